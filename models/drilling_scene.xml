@@ -1,0 +1,61 @@
+<!--
+  Collaborative drilling scene: floor, lights, the iiwa 7 R800 with the drilling tool (iiwa7.xml,
+  which includes drill_tool.xml), and a strand-board workpiece 400 x 110 x 10 mm (y x z x x) on a
+  stage that slides it along base y to the next hole location.
+
+  At theta_nom the bit tip (site `tcp`) is at (0.9328, 0, 0.1905); the board's front face is 95 mm
+  ahead of it, at x = 1.0278. The robot must stay the first body tree of the worldbody.
+  Contact parameters of the workpiece belong to the drilling trials (cobot_drill.workpiece).
+-->
+<mujoco model="drilling_scene">
+  <include file="iiwa7.xml"/>
+
+  <option timestep="0.0005" integrator="implicitfast" gravity="0 0 -9.81"/>
+
+  <visual>
+    <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
+    <global azimuth="150" elevation="-20"/>
+  </visual>
+
+  <asset>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.2 0.3 0.4" rgb2="0.1 0.2 0.3"
+             width="512" height="512"/>
+    <material name="grid" texture="grid" texrepeat="8 8" reflectance="0.1"/>
+  </asset>
+
+  <worldbody>
+    <light name="top" pos="0.5 0 2.5" dir="0 0 -1" directional="true"/>
+    <geom name="floor" type="plane" size="3 3 0.05" material="grid" contype="0" conaffinity="0"
+          group="0"/>
+
+    <!-- Fixed stage base: a table with a rail along y. -->
+    <body name="stage_base" pos="1.09 0 0">
+      <geom name="stage_table_geom" type="box" size="0.06 0.35 0.055" pos="0 0 0.055"
+            contype="0" conaffinity="0" group="1" rgba="0.5 0.5 0.55 1"/>
+      <geom name="stage_rail_geom" type="box" size="0.02 0.35 0.01" pos="0 0 0.12"
+            contype="0" conaffinity="0" group="1" rgba="0.3 0.3 0.3 1"/>
+
+      <!-- Sliding carriage with the board clamp; stage_y moves the board sideways. -->
+      <body name="stage_carriage" pos="0 0 0.13">
+        <joint name="stage_y" type="slide" axis="0 1 0" range="-0.2 0.2" damping="200"/>
+        <inertial pos="0 0 0" mass="2.0" diaginertia="0.01 0.01 0.01"/>
+        <geom name="stage_carriage_geom" type="box" size="0.04 0.06 0.005" pos="0 0 0.005"
+              contype="0" conaffinity="0" group="1" rgba="0.2 0.2 0.25 1"/>
+
+        <!-- Strand board (~600 kg/m^3): 10 mm thick along x, 400 mm wide along y, 110 mm high
+             along z; centre at base (1.0328, 0, 0.1905), front face at x = 1.0278. -->
+        <body name="workpiece" pos="-0.0572 0 0.0605">
+          <inertial pos="0 0 0" mass="0.264" diaginertia="0.003786 0.000270 0.003525"/>
+          <geom name="board_geom" type="box" size="0.005 0.2 0.055" contype="1" conaffinity="2"
+                group="1" rgba="0.78 0.64 0.42 1"/>
+          <site name="board_front" pos="-0.005 0 0" size="0.003"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+
+  <actuator>
+    <position name="stage_y_servo" joint="stage_y" kp="2000" ctrlrange="-0.2 0.2"/>
+  </actuator>
+
+</mujoco>

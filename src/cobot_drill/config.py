@@ -1,0 +1,211 @@
+"""Strict TOML configuration: scenario files become frozen dataclasses, or a clear error.
+
+A configuration dataclass declares each key with :func:`param`, which records the allowed range and
+unit. :func:`from_table` builds the dataclass from a TOML table and rejects unknown keys, missing
+keys, wrong types and out-of-range values with a :class:`~cobot_drill.errors.ConfigError` that
+names the file, the key and what is allowed.
+
+Example:
+    >>> @dataclasses.dataclass(frozen=True)
+    ... class Human:
+    ...     m_h: float = param(2.0, lo=0.0, hi=5.0, unit="kg")
+    >>> from_table(Human, {"m_h": 1.0}, source="human.toml", section="human")
+    Human(m_h=1.0)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import types
+import typing
+from pathlib import Path
+from typing import Any, TypeVar
+
+from cobot_drill.errors import ConfigError
+from cobot_drill.paths import scenarios_dir
+
+T = TypeVar("T")
+
+_MISSING = dataclasses.MISSING
+
+
+def param(
+    default: Any = _MISSING,
+    *,
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_open: bool = False,
+    hi_open: bool = False,
+    unit: str = "",
+    choices: tuple[str, ...] | None = None,
+    doc: str = "",
+) -> Any:
+    """A dataclass field with a validated range ``[lo, hi]`` (``lo_open``/``hi_open`` exclude ends).
+
+    For sequences the range applies to every element. ``choices`` restricts strings.
+    """
+    meta = {
+        "lo": lo,
+        "hi": hi,
+        "lo_open": lo_open,
+        "hi_open": hi_open,
+        "unit": unit,
+        "choices": choices,
+        "doc": doc,
+    }
+    if isinstance(default, (list, dict)):
+        frozen = tuple(default) if isinstance(default, list) else default
+        return dataclasses.field(default_factory=lambda: frozen, metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+def range_text(meta: dict[str, Any]) -> str:
+    """Human-readable allowed range of a :func:`param` field."""
+    if meta.get("choices"):
+        return "one of " + ", ".join(repr(c) for c in meta["choices"])
+    lo, hi = meta.get("lo"), meta.get("hi")
+    left = "(" if meta.get("lo_open") else "["
+    right = ")" if meta.get("hi_open") else "]"
+    lo_s = "-inf" if lo is None else f"{lo:g}"
+    hi_s = "inf" if hi is None else f"{hi:g}"
+    unit = f" {meta['unit']}" if meta.get("unit") else ""
+    return f"{left}{lo_s}, {hi_s}{right}{unit}"
+
+
+def check_range(value: float, meta: dict[str, Any], where: str) -> None:
+    """Raise ConfigError if ``value`` is not finite or outside the field's range."""
+    lo, hi = meta.get("lo"), meta.get("hi")
+    bad = not math.isfinite(value)
+    if lo is not None:
+        bad |= value < lo or (meta.get("lo_open", False) and value == lo)
+    if hi is not None:
+        bad |= value > hi or (meta.get("hi_open", False) and value == hi)
+    if bad:
+        raise ConfigError(f"{where} = {value!r} is outside the allowed range {range_text(meta)}")
+
+
+def _type_name(tp: Any) -> str:
+    return getattr(tp, "__name__", str(tp))
+
+
+def _convert(value: Any, tp: Any, meta: dict[str, Any], where: str) -> Any:
+    origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if value is None:
+            return None
+        return _convert(value, args[0], meta, where)
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if not isinstance(value, list):
+            raise ConfigError(f"{where} must be an array, got {type(value).__name__} {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(v, args[0], meta, f"{where}[{i}]") for i, v in enumerate(value))
+        if len(value) != len(args):
+            raise ConfigError(f"{where} must have {len(args)} elements, got {len(value)}")
+        return tuple(
+            _convert(v, a, meta, f"{where}[{i}]")
+            for i, (v, a) in enumerate(zip(value, args, strict=True))
+        )
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise ConfigError(f"{where} must be a table, got {type(value).__name__}")
+        return _build(tp, value, where)
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{where} must be a number {range_text(meta)}, got {value!r}")
+        value = float(value)
+        check_range(value, meta, where)
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{where} must be an integer {range_text(meta)}, got {value!r}")
+        check_range(float(value), meta, where)
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where} must be true or false, got {value!r}")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{where} must be a string, got {value!r}")
+        if meta.get("choices") and value not in meta["choices"]:
+            raise ConfigError(f"{where} = {value!r} is not {range_text(meta)}")
+        return value
+    raise TypeError(
+        f"unsupported configuration type {_type_name(tp)} at {where}"
+    )  # pragma: no cover
+
+
+def _build(cls: type[T], table: dict[str, Any], where: str) -> T:
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    unknown = sorted(set(table) - set(fields))
+    if unknown:
+        raise ConfigError(
+            f"{where}: unknown key {unknown[0]!r}; valid keys: {', '.join(sorted(fields))}"
+        )
+    kwargs = {}
+    for name, f in fields.items():
+        key_where = f"{where}.{name}"
+        if name not in table:
+            if f.default is _MISSING and f.default_factory is _MISSING:
+                raise ConfigError(f"{key_where} is missing ({range_text(dict(f.metadata))})")
+            continue
+        kwargs[name] = _convert(table[name], hints[name], dict(f.metadata), key_where)
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+
+
+def from_table(cls: type[T], table: dict[str, Any], *, source: str, section: str = "") -> T:
+    """Build the frozen dataclass ``cls`` from a TOML table, validating every key.
+
+    Args:
+        cls: a dataclass whose fields use :func:`param`.
+        table: the parsed TOML table.
+        source: file name shown in error messages.
+        section: table name shown in error messages (e.g. ``"human"`` or ``"sets.II"``).
+
+    Raises:
+        ConfigError: unknown/missing key, wrong type, or value out of range.
+    """
+    where = f"{source}: [{section}]" if section else f"{source}:"
+    return _build(cls, table, where)
+
+
+def load_toml(path: str | Path) -> dict[str, Any]:
+    """Read a TOML file; a bare name is looked up in ``scenarios/``.
+
+    Raises:
+        ConfigError: if the file is missing or not valid TOML.
+    """
+    p = Path(path)
+    if not p.suffix:
+        p = p.with_suffix(".toml")
+    if not p.is_absolute() and not p.exists():
+        p = scenarios_dir() / p
+    if not p.is_file():
+        raise ConfigError(f"{p}: scenario file not found")
+    try:
+        with p.open("rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p}: not valid TOML: {exc}") from None
+
+
+def require_tables(
+    data: dict[str, Any], *, source: str, allowed: tuple[str, ...], required: tuple[str, ...] = ()
+) -> None:
+    """Check a file's top-level tables: unknown tables are errors, required ones must exist."""
+    unknown = sorted(set(data) - set(allowed))
+    if unknown:
+        raise ConfigError(
+            f"{source}: unknown table {unknown[0]!r}; valid tables: {', '.join(allowed)}"
+        )
+    for name in required:
+        if name not in data:
+            raise ConfigError(f"{source}: missing table [{name}]")

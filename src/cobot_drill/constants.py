@@ -1,0 +1,48 @@
+"""Names shared by the MJCF files and the code, in one place so they cannot drift apart."""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Robot model file (arm plus drilling tool) and the drilling scene that includes it.
+ROBOT_FILE = "iiwa7.xml"
+SCENE_FILE = "drilling_scene.xml"
+
+#: Arm joints, base to flange.
+ARM_JOINTS: tuple[str, ...] = ("j1", "j2", "j3", "j4", "j5", "j6", "j7")
+ARM_ACTUATORS: tuple[str, ...] = tuple(f"{j}_motor" for j in ARM_JOINTS)
+N_ARM = len(ARM_JOINTS)
+
+#: Sites.
+SITE_FLANGE = "flange"
+SITE_PAPER_REF = "paper_ref"  # 0.152 m beyond J6 on the flange axis: the paper's Jacobian point
+SITE_TCP = "tcp"  # bit tip
+SITE_FT_INT = "ft_int"  # flange F/T sensor (paper's F_int)
+SITE_FT_H = "ft_h"  # handle F/T sensor (paper's F_h)
+SITE_BOARD_FRONT = "board_front"
+
+#: Bodies.
+BODY_BASE = "iiwa_link_0"
+BODY_FT_ADAPTER = "ft_adapter"
+BODY_DRILL = "drill"
+BODY_HANDLE = "handle"
+BODY_HAND = "hand"
+BODY_WORKPIECE = "workpiece"
+
+#: Geoms.
+GEOM_BIT = "bit_geom"
+GEOM_BOARD = "board_geom"
+
+#: Sensors (MuJoCo names).
+SENSOR_F_INT = "ft_int_force"
+SENSOR_T_INT = "ft_int_torque"
+SENSOR_F_H = "ft_h_force"
+SENSOR_T_H = "ft_h_torque"
+
+#: Stage.
+JOINT_STAGE = "stage_y"
+ACTUATOR_STAGE = "stage_y_servo"
+
+#: The paper's nominal configuration theta_nom [rad] (paper eq. for theta_nom).
+THETA_NOM = np.array([0.0, np.pi / 3, 0.0, -np.pi / 4, 0.0, 5 * np.pi / 12, 0.0])
+THETA_NOM.setflags(write=False)

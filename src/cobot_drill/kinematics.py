@@ -1,0 +1,174 @@
+"""Forward kinematics, geometric Jacobians, inverse kinematics and the paper's k_i coefficients.
+
+All on Pinocchio's model built from the MJCF (:mod:`cobot_drill.robot`). Frames: positions in the
+base (world) frame [m]; Jacobians ``J_site_world`` are 6x7 with linear rows first, expressed in
+base-aligned axes at the site's origin (Pinocchio's ``LOCAL_WORLD_ALIGNED``, MuJoCo's
+``mj_jacSite``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pinocchio as pin
+
+from cobot_drill import constants as C
+from cobot_drill.errors import KinematicsError, ModelError
+from cobot_drill.robot import RobotModel
+
+
+@dataclasses.dataclass(frozen=True)
+class IKOptions:
+    """Settings of the damped least-squares IK.
+
+    Attributes:
+        tol_pos: position tolerance [m].
+        tol_rot: orientation tolerance [rad].
+        max_iter: Newton iterations before the target is declared unreachable.
+        damping: Levenberg-Marquardt damping lambda [m] (regularises near singularities).
+    """
+
+    tol_pos: float = 1e-9
+    tol_rot: float = 1e-9
+    max_iter: int = 100
+    damping: float = 1e-6
+
+
+class Kinematics:
+    """FK/Jacobian/IK workspace on a :class:`RobotModel` (owns its ``pin.Data``; not thread-safe).
+
+    Args:
+        robot: the loaded robot model.
+    """
+
+    def __init__(self, robot: RobotModel):
+        self.robot = robot
+        self.model = robot.pin_model
+        self.data = self.model.createData()
+        self._frames: dict[str, int] = {}
+
+    def frame_id(self, site: str) -> int:
+        """Pinocchio frame id of a site, or ModelError listing the valid sites."""
+        fid = self._frames.get(site)
+        if fid is None:
+            if not self.model.existFrame(site):
+                valid = [f.name for f in self.model.frames if f.type == pin.FrameType.OP_FRAME]
+                raise ModelError(f"unknown site {site!r}; valid sites: {', '.join(valid)}")
+            fid = self.model.getFrameId(site)
+            self._frames[site] = fid
+        return fid
+
+    def _update(self, q: np.ndarray) -> None:
+        pin.framesForwardKinematics(self.model, self.data, q)
+
+    def fk(self, q: np.ndarray, site: str = C.SITE_TCP) -> tuple[np.ndarray, np.ndarray]:
+        """Pose of ``site`` at configuration ``q``.
+
+        Returns:
+            ``(p_world_site [m], R_world_site)``.
+
+        Raises:
+            KinematicsError: ``q`` outside the joint limits.
+        """
+        q = self.robot.check_configuration(q)
+        fid = self.frame_id(site)
+        self._update(q)
+        oMf = self.data.oMf[fid]
+        return oMf.translation.copy(), oMf.rotation.copy()
+
+    def jacobian(self, q: np.ndarray, site: str = C.SITE_TCP) -> np.ndarray:
+        """Geometric Jacobian ``J_site_world`` (6x7, linear rows first, base-aligned axes)."""
+        q = self.robot.check_configuration(q)
+        fid = self.frame_id(site)
+        return pin.computeFrameJacobian(
+            self.model, self.data, q, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        ).copy()
+
+    def jacobian_coefficients(
+        self, q: np.ndarray = C.THETA_NOM, site: str = C.SITE_PAPER_REF, axis: int = 0
+    ) -> np.ndarray:
+        """The paper's k_i = J[axis, i] * J^+[i, axis] (eq. for G = sum k_i T_i; axis 0 = x).
+
+        They are the diagonal weights of K_11 = (J T J^+)_11 for a diagonal T(s); they sum to 1
+        because J J^+ = I.
+
+        Returns:
+            ``k`` of length 7.
+        """
+        J = self.jacobian(q, site)
+        Jp = np.linalg.pinv(J)
+        return J[axis, :] * Jp[:, axis]
+
+    def ik(
+        self,
+        p_target: np.ndarray,
+        R_target: np.ndarray,
+        q_init: np.ndarray,
+        site: str = C.SITE_TCP,
+        options: IKOptions = IKOptions(),
+    ) -> np.ndarray:
+        """Joint angles placing ``site`` at ``(p_target, R_target)``, starting from ``q_init``.
+
+        Damped least-squares Newton iterations on the 6-D pose error; each step is clipped to the
+        joint limits, so the result always respects them. The minimum-norm steps keep the
+        redundant arm close to ``q_init`` (warm-start with the previous solution on a path).
+
+        Raises:
+            KinematicsError: the target is not reached within the tolerances (unreachable or
+                outside the limits), with the remaining error.
+        """
+        q = self.robot.check_configuration(q_init).copy()
+        p_target = np.asarray(p_target, dtype=float)
+        R_target = np.asarray(R_target, dtype=float)
+        if p_target.shape != (3,) or R_target.shape != (3, 3):
+            raise KinematicsError("IK target needs a 3-vector position and a 3x3 rotation")
+        if not (np.all(np.isfinite(p_target)) and np.all(np.isfinite(R_target))):
+            raise KinematicsError(f"IK target is not finite: {p_target}")
+        fid = self.frame_id(site)
+        lo, hi = self.robot.q_lower, self.robot.q_upper
+        lam2 = options.damping**2
+        err = np.zeros(6)
+        for _ in range(options.max_iter):
+            self._update(q)
+            oMf = self.data.oMf[fid]
+            err[:3] = p_target - oMf.translation
+            err[3:] = pin.log3(R_target @ oMf.rotation.T)
+            if (
+                np.linalg.norm(err[:3]) <= options.tol_pos
+                and np.linalg.norm(err[3:]) <= options.tol_rot
+            ):
+                return q
+            J = pin.computeFrameJacobian(
+                self.model, self.data, q, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+            )
+            dq = J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(6), err)
+            q = np.clip(q + dq, lo, hi)
+        raise KinematicsError(
+            f"IK target {np.array2string(p_target, precision=4)} m for site {site!r} is unreachable "
+            f"within the joint limits: position error {np.linalg.norm(err[:3]):.3e} m, "
+            f"orientation error {np.linalg.norm(err[3:]):.3e} rad after {options.max_iter} iterations"
+        )
+
+    def ik_path(
+        self,
+        p_path: np.ndarray,
+        R_target: np.ndarray,
+        q_init: np.ndarray,
+        site: str = C.SITE_TCP,
+        options: IKOptions = IKOptions(),
+    ) -> np.ndarray:
+        """Joint angles along a Cartesian path ``p_path`` (N x 3) at fixed orientation.
+
+        Each point is warm-started from the previous solution.
+
+        Returns:
+            ``(N, 7)`` joint angles.
+        """
+        p_path = np.atleast_2d(np.asarray(p_path, dtype=float))
+        out = np.empty((p_path.shape[0], C.N_ARM))
+        q = np.asarray(q_init, dtype=float)
+        for k, p in enumerate(p_path):
+            q = self.ik(p, R_target, q, site, options)
+            out[k] = q
+        return out
