@@ -3,8 +3,12 @@
   which includes drill_tool.xml), and a strand-board workpiece 400 x 110 x 10 mm (y x z x x) on a
   stage that slides it along base y to the next hole location.
 
-  At theta_nom the bit tip (site `tcp`) is at (0.9328, 0, 0.1905); the board's front face is 95 mm
-  ahead of it, at x = 1.0278. The robot must stay the first body tree of the worldbody.
+  At theta_nom the bit tip (site `tcp`) is at (0.9328, 0, 0.1905) and touches the board's front face
+  (x = 0.9328). A trial starts with the tip 95 mm behind the face (the paper's d = 95 mm), so the
+  contact phase happens at theta_nom, where G(s) was identified. (The face cannot be 95 mm *ahead* of
+  the tip at theta_nom: at fixed tool orientation the tip can advance at most 61 mm from theta_nom
+  before J2-J6 (0.8 m) is fully stretched; see README "Geometry".)
+  The robot must stay the first body tree of the worldbody.
   Contact parameters of the workpiece belong to the drilling trials (cobot_drill.workpiece).
 -->
 <mujoco model="drilling_scene">
@@ -29,7 +33,7 @@
           group="0"/>
 
     <!-- Fixed stage base: a table with a rail along y. -->
-    <body name="stage_base" pos="1.09 0 0">
+    <body name="stage_base" pos="0.995 0 0">
       <geom name="stage_table_geom" type="box" size="0.06 0.35 0.055" pos="0 0 0.055"
             contype="0" conaffinity="0" group="1" rgba="0.5 0.5 0.55 1"/>
       <geom name="stage_rail_geom" type="box" size="0.02 0.35 0.01" pos="0 0 0.12"
@@ -43,8 +47,8 @@
               contype="0" conaffinity="0" group="1" rgba="0.2 0.2 0.25 1"/>
 
         <!-- Strand board (~600 kg/m^3): 10 mm thick along x, 400 mm wide along y, 110 mm high
-             along z; centre at base (1.0328, 0, 0.1905), front face at x = 1.0278. -->
-        <body name="workpiece" pos="-0.0572 0 0.0605">
+             along z; centre at base (0.93778, 0, 0.19047), front face at the tip, x = 0.93278. -->
+        <body name="workpiece" pos="-0.05721951 0 0.06047238">
           <inertial pos="0 0 0" mass="0.264" diaginertia="0.003786 0.000270 0.003525"/>
           <geom name="board_geom" type="box" size="0.005 0.2 0.055" contype="1" conaffinity="2"
                 group="1" rgba="0.78 0.64 0.42 1"/>

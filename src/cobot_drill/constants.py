@@ -43,6 +43,10 @@ SENSOR_T_H = "ft_h_torque"
 JOINT_STAGE = "stage_y"
 ACTUATOR_STAGE = "stage_y_servo"
 
+#: Distance of the bit tip from the board at the start of a trial [m] (the paper's d = 95 mm).
+#: The board's front face touches the tip at THETA_NOM, so the start pose is 95 mm behind it.
+DRIVE_DISTANCE_M = 0.095
+
 #: The paper's nominal configuration theta_nom [rad] (paper eq. for theta_nom).
 THETA_NOM = np.array([0.0, np.pi / 3, 0.0, -np.pi / 4, 0.0, 5 * np.pi / 12, 0.0])
 THETA_NOM.setflags(write=False)

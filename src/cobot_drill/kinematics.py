@@ -55,7 +55,7 @@ class Kinematics:
             if not self.model.existFrame(site):
                 valid = [f.name for f in self.model.frames if f.type == pin.FrameType.OP_FRAME]
                 raise ModelError(f"unknown site {site!r}; valid sites: {', '.join(valid)}")
-            fid = self.model.getFrameId(site)
+            fid = self.model.getFrameId(site, pin.FrameType.OP_FRAME)
             self._frames[site] = fid
         return fid
 
@@ -145,9 +145,10 @@ class Kinematics:
             dq = J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(6), err)
             q = np.clip(q + dq, lo, hi)
         raise KinematicsError(
-            f"IK target {np.array2string(p_target, precision=4)} m for site {site!r} is unreachable "
-            f"within the joint limits: position error {np.linalg.norm(err[:3]):.3e} m, "
-            f"orientation error {np.linalg.norm(err[3:]):.3e} rad after {options.max_iter} iterations"
+            f"IK target {np.array2string(p_target, precision=4)} m for site {site!r} is "
+            f"unreachable within the joint limits: position error {np.linalg.norm(err[:3]):.3e} m, "
+            f"orientation error {np.linalg.norm(err[3:]):.3e} rad "
+            f"after {options.max_iter} iterations"
         )
 
     def ik_path(

@@ -1,4 +1,4 @@
-"""Where the project's data lives: ``models/``, ``scenarios/`` and the default output root ``runs/``.
+"""Where the project's data lives: ``models/``, ``scenarios/`` and the output root ``runs/``.
 
 The package is installed in editable mode from a checkout (``pip install -e .``), so these folders
 are found relative to this file, from any working directory. ``COBOT_DRILL_ROOT`` overrides the

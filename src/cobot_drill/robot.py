@@ -7,6 +7,12 @@ parser reads neither ``<include>`` nor MuJoCo's defaults, so it gets the file *a
 MJCF document which ``pin.buildModelFromMJCF`` reads. No second description of kinematics or
 inertias exists.
 
+Pinocchio 4.1's MJCF parser places a site of a body that hangs on fixed bodies relative to the
+wrong ancestor (it composes only the innermost body offset): :func:`load_pinocchio` therefore
+re-derives every body and site frame placement from MuJoCo's compilation of the same file at the
+zero configuration (``_align_frames``); a test checks the two libraries agree to 1e-9 m at random
+configurations, so a silent parser change cannot slip through.
+
 The operator's hand (body ``hand``) is massless in the file, so Pinocchio's model - which the joint
 position controller uses as its internal model - knows the robot and the tool only.
 """
@@ -76,9 +82,36 @@ def load_pinocchio(path: str | Path = C.ROBOT_FILE) -> pin.Model:
         flat = Path(tmp) / "flat_robot.xml"
         flat.write_text(xml)
         try:
-            return pin.buildModelFromMJCF(str(flat))
+            model = pin.buildModelFromMJCF(str(flat))
         except Exception as exc:
             raise ModelError(f"{path}: Pinocchio could not build the model: {exc}") from None
+    _align_frames(model, spec.compile())
+    return model
+
+
+def _align_frames(model: pin.Model, mj_model: mujoco.MjModel) -> None:
+    """Set each Pinocchio BODY/OP_FRAME placement (relative to its parent joint) from MuJoCo.
+
+    Both come from one MJCF; this only mends the parser's placement of frames on fixed bodies.
+    """
+    mj_data = mujoco.MjData(mj_model)
+    mujoco.mj_kinematics(mj_model, mj_data)  # qpos0 = zero configuration for hinge joints
+    data = model.createData()
+    pin.forwardKinematics(model, data, pin.neutral(model))
+    for frame in model.frames:
+        if frame.type == pin.FrameType.OP_FRAME:
+            i = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_SITE, frame.name)
+            if i < 0:
+                continue
+            R, p = mj_data.site_xmat[i].reshape(3, 3), mj_data.site_xpos[i]
+        elif frame.type == pin.FrameType.BODY:
+            i = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_BODY, frame.name)
+            if i < 0:
+                continue
+            R, p = mj_data.xmat[i].reshape(3, 3), mj_data.xpos[i]
+        else:
+            continue
+        frame.placement = data.oMi[frame.parentJoint].actInv(pin.SE3(R.copy(), p.copy()))
 
 
 def name_id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str, kind: str) -> int:
@@ -166,7 +199,8 @@ def load_robot(scene: str | Path = C.SCENE_FILE, robot: str | Path = C.ROBOT_FIL
     pin_names = list(pin_model.names)[1:]
     if pin_names != list(C.ARM_JOINTS):
         raise ModelError(
-            f"{robot_path}: Pinocchio joints {pin_names} are not the arm joints {list(C.ARM_JOINTS)}"
+            f"{robot_path}: Pinocchio joints {pin_names} are not the arm joints "
+            f"{list(C.ARM_JOINTS)}"
         )
     acts = [name_id(mj_model, mujoco.mjtObj.mjOBJ_ACTUATOR, a, "actuator") for a in C.ARM_ACTUATORS]
     lower = mj_model.jnt_range[jids, 0].copy()

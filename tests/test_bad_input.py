@@ -1,0 +1,110 @@
+"""Failure paths of model loading, names and configuration files."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from cobot_drill import ConfigError, KinematicsError, ModelError, load_mujoco, load_robot
+from cobot_drill import constants as C
+from cobot_drill.config import from_table, load_toml, param, require_tables
+from cobot_drill.robot import load_pinocchio
+
+
+def test_missing_mjcf(tmp_path):
+    missing = tmp_path / "nope.xml"
+    with pytest.raises(ModelError, match=r"nope\.xml: MJCF file not found"):
+        load_mujoco(missing)
+    with pytest.raises(ModelError, match=r"nope\.xml"):
+        load_robot(scene=missing)
+
+
+@pytest.mark.parametrize(
+    ("text", "mujoco_says"),
+    [
+        ("<mujoco><worldbody><body></mujoco>", "XML parse error"),
+        ('<mujoco><worldbody><geom type="blob"/></worldbody></mujoco>', "invalid keyword"),
+    ],
+)
+def test_malformed_mjcf_names_file_and_mujoco_message(tmp_path, text, mujoco_says):
+    bad = tmp_path / "bad.xml"
+    bad.write_text(text)
+    with pytest.raises(ModelError, match=rf"bad\.xml: MuJoCo could not .*{mujoco_says}"):
+        load_mujoco(bad)
+    with pytest.raises(ModelError, match=r"bad\.xml"):
+        load_pinocchio(bad)
+
+
+def test_unknown_site_lists_valid_ones(kin):
+    with pytest.raises(ModelError, match=r"unknown site 'tip'; valid sites: .*tcp"):
+        kin.fk(C.THETA_NOM, "tip")
+
+
+def test_unknown_joint_lists_valid_ones(robot):
+    import mujoco
+
+    from cobot_drill.robot import name_id
+
+    with pytest.raises(ModelError, match=r"unknown joint 'j8'; valid joints: j1, j2"):
+        name_id(robot.mj_model, mujoco.mjtObj.mjOBJ_JOINT, "j8", "joint")
+
+
+@pytest.mark.parametrize(
+    ("q", "match"),
+    [
+        ([0, 0, 0], "7 joint angles"),
+        ([0, 0, 0, 0, 0, 0, float("nan")], "non-finite"),
+        ([0, 2.2, 0, 0, 0, 0, 0], r"joint j2 = 2\.2.* \[-2\.09440, 2\.09440\] rad"),
+        ([0, 0, 0, 0, 0, 0, -3.1], r"joint j7 .*-3\.05433"),
+    ],
+)
+def test_configuration_rejected(robot, q, match):
+    with pytest.raises(KinematicsError, match=match):
+        robot.check_configuration(q)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Human:
+    m_h: float = param(2.0, lo=0.0, hi=5.0, unit="kg")
+    delay_s: float = param(0.18, lo=0.0, hi=1.0, lo_open=True, unit="s")
+    name: str = param("expert", choices=("expert", "novice"))
+    reps: int = param(4, lo=1, hi=100)
+    gains: tuple[float, ...] = param([1.0, 2.0], lo=0.0)
+
+
+@pytest.mark.parametrize(
+    ("table", "match"),
+    [
+        ({"m_hh": 1.0}, r"h\.toml: \[human\]: unknown key 'm_hh'; valid keys: delay_s, gains"),
+        ({"m_h": "heavy"}, r"\[human\]\.m_h must be a number \[0, 5\] kg, got 'heavy'"),
+        ({"m_h": True}, r"m_h must be a number"),
+        ({"m_h": 7.5}, r"\[human\]\.m_h = 7\.5 is outside the allowed range \[0, 5\] kg"),
+        ({"m_h": float("nan")}, r"m_h = nan is outside"),
+        ({"delay_s": 0.0}, r"delay_s = 0\.0 is outside the allowed range \(0, 1\] s"),
+        ({"name": "robot"}, r"name = 'robot' is not one of 'expert', 'novice'"),
+        ({"reps": 2.5}, r"reps must be an integer"),
+        ({"gains": [1.0, -1.0]}, r"gains\[1\] = -1\.0 is outside"),
+        ({"gains": 3.0}, r"gains must be an array"),
+    ],
+)
+def test_config_validation_names_file_key_and_range(table, match):
+    with pytest.raises(ConfigError, match=match):
+        from_table(_Human, table, source="h.toml", section="human")
+
+
+def test_config_accepts_valid_table():
+    h = from_table(_Human, {"m_h": 5, "gains": [0.5]}, source="h.toml", section="human")
+    assert h == _Human(m_h=5.0, gains=(0.5,))
+    assert isinstance(h.m_h, float)
+
+
+def test_load_toml_errors(tmp_path):
+    with pytest.raises(ConfigError, match="scenario file not found"):
+        load_toml(tmp_path / "none.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("a = [1,\n")
+    with pytest.raises(ConfigError, match=r"bad\.toml: not valid TOML"):
+        load_toml(bad)
+    with pytest.raises(ConfigError, match=r"x\.toml: unknown table 'humna'; valid tables: human"):
+        require_tables({"humna": {}}, source="x.toml", allowed=("human",))
