@@ -1,0 +1,173 @@
+"""The simulated arm: MuJoCo physics of the scene driven by the 1 kHz joint position controller.
+
+One :meth:`ArmSimulator.tick` is one FRI cycle: read the measured joint positions and velocities,
+run one JPC update, hold its torques (zero-order hold) over ``substeps = 1 ms / timestep`` MuJoCo
+steps. The stage joint is held at 0 by its position actuator. Callers reach the physics through
+:attr:`ArmSimulator.data`: set ``data.xfrc_applied`` (or use :meth:`apply_force_at_site`) before a
+tick, read sensors after it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+
+from cobot_drill import constants as C
+from cobot_drill.errors import CobotDrillError
+from cobot_drill.jpc import DT, JointPositionController, JPCOutput
+from cobot_drill.robot import RobotModel, name_id
+
+
+class SimError(CobotDrillError, ValueError):
+    """Bad input to the simulator (reference shape, substeps, not reset)."""
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SimLog:
+    """Record of :meth:`ArmSimulator.run` (one row per tick).
+
+    Attributes:
+        t: tick times [s] (N), starting at 0 after the reset.
+        q_ref: joint references [rad] (N, 7).
+        q: measured joint positions at the start of each tick [rad] (N, 7).
+        saturated: torque saturation per tick and joint (N, 7 bools).
+    """
+
+    t: np.ndarray
+    q_ref: np.ndarray
+    q: np.ndarray
+    saturated: np.ndarray
+
+
+class ArmSimulator:
+    """MuJoCo scene + JPC, stepped in 1 ms ticks (owns its ``MjData``; not thread-safe).
+
+    Args:
+        robot: the robot model (its ``mj_model`` is the scene).
+        jpc: the joint position controller driving the arm.
+
+    Raises:
+        SimError: the model timestep does not divide the 1 ms control period.
+    """
+
+    def __init__(self, robot: RobotModel, jpc: JointPositionController):
+        self.robot = robot
+        self.jpc = jpc
+        self.model = robot.mj_model
+        self.data = mujoco.MjData(self.model)
+        h = float(self.model.opt.timestep)
+        self.substeps = round(DT / h)
+        if self.substeps < 1 or abs(self.substeps * h - DT) > 1e-12:
+            raise SimError(f"model timestep {h} s does not divide the control period {DT} s")
+        qa, da, aa = robot.qpos_adr, robot.dof_adr, robot.actuator_ids
+        n = C.N_ARM
+        contiguous = all(
+            np.array_equal(a, np.arange(a[0], a[0] + n)) for a in (qa, da, np.asarray(aa))
+        )
+        if not contiguous:
+            raise SimError("the arm's qpos/dof/actuator addresses must be contiguous")
+        self._q = self.data.qpos[qa[0] : qa[0] + n]
+        self._qd = self.data.qvel[da[0] : da[0] + n]
+        self._ctrl = self.data.ctrl[aa[0] : aa[0] + n]
+        self._stage_qpos = self.model.jnt_qposadr[
+            name_id(self.model, mujoco.mjtObj.mjOBJ_JOINT, C.JOINT_STAGE, "joint")
+        ]
+        self._stage_act = name_id(self.model, mujoco.mjtObj.mjOBJ_ACTUATOR, C.ACTUATOR_STAGE, "")
+        self._sites: dict[str, int] = {}
+        self.time = 0.0
+        self._ready = False
+
+    def reset(self, q0: np.ndarray) -> None:
+        """Arm at rest at ``q0`` [rad], stage at 0, no applied forces, JPC reset at ``q0``."""
+        q0 = self.robot.check_configuration(q0)
+        mujoco.mj_resetData(self.model, self.data)
+        self._q[:] = q0
+        self.data.qpos[self._stage_qpos] = 0.0
+        self.data.ctrl[self._stage_act] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+        self.jpc.reset(q0)
+        self.time = 0.0
+        self._ready = True
+
+    @property
+    def q(self) -> np.ndarray:
+        """Measured arm joint positions [rad] (copy)."""
+        return self._q.copy()
+
+    @property
+    def qd(self) -> np.ndarray:
+        """Measured arm joint velocities [rad/s] (copy)."""
+        return self._qd.copy()
+
+    def site_id(self, site: str) -> int:
+        sid = self._sites.get(site)
+        if sid is None:
+            sid = name_id(self.model, mujoco.mjtObj.mjOBJ_SITE, site, "site")
+            self._sites[site] = sid
+        return sid
+
+    def site_pos(self, site: str) -> np.ndarray:
+        """World position of a site after the last tick [m] (copy)."""
+        return self.data.site_xpos[self.site_id(site)].copy()
+
+    def apply_force_at_site(self, site: str, F_world: np.ndarray) -> None:
+        """Set ``xfrc_applied`` of the site's body to the force ``F_world`` [N] acting at the site.
+
+        ``xfrc_applied`` acts at the body's centre of mass, so the moment (p_site − p_com) × F is
+        added. Positions are those of the last tick; call before every tick to follow the motion.
+        """
+        sid = self.site_id(site)
+        bid = self.model.site_bodyid[sid]
+        F = np.asarray(F_world, dtype=float)
+        r = self.data.site_xpos[sid] - self.data.xipos[bid]
+        self.data.xfrc_applied[bid, :3] = F
+        self.data.xfrc_applied[bid, 3:] = np.cross(r, F)
+
+    def tick(self, q_ref: np.ndarray) -> JPCOutput:
+        """One 1 ms cycle: JPC update from the current measurements, then the physics substeps.
+
+        Args:
+            q_ref: joint position references [rad] (7).
+
+        Returns:
+            The JPC output applied during this tick (torques, saturation flags, θ_des).
+        """
+        if not self._ready:
+            raise SimError("call reset(q0) before tick()")
+        out = self.jpc.step(q_ref, self._q, self._qd)
+        self._ctrl[:] = out.tau
+        mujoco.mj_step(self.model, self.data, nstep=self.substeps)
+        self.time += DT
+        return out
+
+    def run(self, q_ref: np.ndarray) -> SimLog:
+        """Run one tick per row of ``q_ref`` (N, 7) [rad] and record q at the start of each tick.
+
+        The fast path for long experiments (no per-tick allocation or checks beyond the array).
+        """
+        if not self._ready:
+            raise SimError("call reset(q0) before run()")
+        ref = np.ascontiguousarray(q_ref, dtype=float)
+        if ref.ndim != 2 or ref.shape[1] != C.N_ARM or not np.all(np.isfinite(ref)):
+            raise SimError(f"q_ref must be a finite (N, {C.N_ARM}) array, got shape {ref.shape}")
+        n_tick = ref.shape[0]
+        q_log = np.empty_like(ref)
+        sat_log = np.empty(ref.shape, dtype=bool)
+        m, d, ns = self.model, self.data, self.substeps
+        jpc = self.jpc
+        compute = jpc.compute
+        tau, sat = jpc.tau_buffer, jpc.saturated_buffer
+        q, qd, ctrl = self._q, self._qd, self._ctrl
+        step = mujoco.mj_step
+        t0 = self.time
+        for k in range(n_tick):
+            q_log[k] = q
+            compute(ref[k], q, qd)
+            sat_log[k] = sat
+            ctrl[:] = tau
+            step(m, d, ns)
+        self.time = t0 + n_tick * DT
+        t = t0 + DT * np.arange(n_tick)
+        return SimLog(t=t, q_ref=ref, q=q_log, saturated=sat_log)

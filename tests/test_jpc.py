@@ -1,0 +1,186 @@
+"""The simulated FRI joint position controller: configuration, holding, stiffness, fidelity."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cobot_drill import THETA_NOM
+from cobot_drill.errors import ConfigError, KinematicsError
+from cobot_drill.jpc import (
+    PAPER_T,
+    JointPositionController,
+    JointTF,
+    JPCError,
+    ServoGains,
+    load_joint_dynamics,
+    servo_spectral_radius,
+    tcp_stiffness,
+)
+from cobot_drill.sim import ArmSimulator
+
+GOOD_TF = "b1 = 24.0\nb0 = 900.0\na1 = 48.0\na0 = 900.0\n"
+
+
+def _toml(tmp_path, body: str, name: str = "dyn.toml"):
+    p = tmp_path / name
+    p.write_text(body)
+    return p
+
+
+def _full_toml(**override: str) -> str:
+    parts = []
+    for j in range(1, 8):
+        parts.append(f"[j{j}]\n" + override.get(f"j{j}", GOOD_TF))
+    if "extra" in override:
+        parts.append(override["extra"])
+    return "\n".join(parts)
+
+
+@pytest.fixture(scope="module")
+def dyn():
+    return load_joint_dynamics()
+
+
+def test_default_file_holds_the_papers_T2_T4_T6(dyn):
+    for joint, (b1, b0, a1, a0) in PAPER_T.items():
+        tf = dyn.tf(joint)
+        assert (tf.b1, tf.b0, tf.a1, tf.a0) == (b1, b0, a1, a0)
+    for tf in dyn.tfs:
+        assert tf.a1 > 0 and tf.a0 > 0
+        assert 2.0 < tf.omega_n / (2 * np.pi) < 20.0  # similar bandwidth, Hz
+
+
+def test_a_custom_file_loads(tmp_path):
+    dyn = load_joint_dynamics(_toml(tmp_path, _full_toml(extra="[servo]\nomega = 250.0\n")))
+    assert dyn.servo.omega == 250.0
+    assert dyn.j3.a0 == 900.0
+
+
+@pytest.mark.parametrize(
+    ("body", "match"),
+    [
+        (_full_toml(j2="b1 = 1.0\nb0 = 900.0\na1 = 48.0\na0 = -900.0\n"), r"j2.a0 = -900.0"),
+        (_full_toml(j2="b1 = 1.0\nb0 = 900.0\na1 = 0.0\na0 = 900.0\n"), r"j2.a1 = 0.0"),
+        (_full_toml(j4="b1 = 1.0\nb0 = 900.0\na1 = 48.0\na0 = nan\n"), r"j4.a0 = nan"),
+        (_full_toml(j4="b1 = 1.0\nb0 = 900.0\na1 = 48.0\na0 = inf\n"), r"j4.a0 = inf"),
+        (_full_toml(j5="b1 = 1.0\nb0 = 900.0\na1 = 48.0\n"), r"j5.a0 is missing"),
+        (_full_toml(j5=GOOD_TF + "c = 2.0\n"), r"unknown key 'c'; valid keys: a0, a1, b0, b1"),
+        (_full_toml(j6="b1 = 1.0\nb0 = 450.0\na1 = 48.0\na0 = 900.0\n"), r"DC gain"),
+        (_full_toml(j6='b1 = 1.0\nb0 = 900.0\na1 = "x"\na0 = 900.0\n'), r"must be a number"),
+        (_full_toml(extra="[servo]\nomega = 5000.0\n"), r"servo.omega = 5000.0"),
+        (_full_toml(extra="[joint8]\n" + GOOD_TF), r"unknown table 'joint8'"),
+        ("[j1]\n" + GOOD_TF, r"missing table \[j2\]"),
+    ],
+)
+def test_bad_dynamics_files_are_rejected(tmp_path, body, match):
+    with pytest.raises(ConfigError, match=match):
+        load_joint_dynamics(_toml(tmp_path, body))
+
+
+def test_missing_file_is_rejected(tmp_path):
+    with pytest.raises(ConfigError, match="not found"):
+        load_joint_dynamics(tmp_path / "nope.toml")
+
+
+def test_jointtf_validates_direct_construction():
+    with pytest.raises(ConfigError, match="finite and positive"):
+        JointTF(b1=1.0, b0=1.0, a1=-1.0, a0=1.0)
+    tf = JointTF(b1=25.69, b0=749.3, a1=29.04, a0=752.7)
+    half = tf.scaled_bandwidth(0.5)
+    np.testing.assert_allclose(half.freqresp([1.0, 3.0]), tf.freqresp([2.0, 6.0]), rtol=1e-12)
+
+
+def test_servo_stability_is_checked(robot, dyn):
+    assert servo_spectral_radius(ServoGains(300.0, 1.0)) < 0.85
+    unstable = dataclass_replace_servo(dyn, ServoGains(600.0, 2.0))
+    with pytest.raises(ConfigError, match="not robustly stable"):
+        JointPositionController(robot, unstable)
+
+
+def dataclass_replace_servo(dyn, servo):
+    import dataclasses
+
+    return dataclasses.replace(dyn, servo=servo)
+
+
+def test_unknown_mode_and_bad_inputs(robot, dyn):
+    with pytest.raises(ConfigError, match="valid modes: computed_torque, pd"):
+        JointPositionController(robot, dyn, mode="impedance")
+    jpc = JointPositionController(robot, dyn)
+    with pytest.raises(JPCError, match="reset"):
+        jpc.step(THETA_NOM, THETA_NOM, np.zeros(7))
+    jpc.reset(THETA_NOM)
+    with pytest.raises(JPCError, match="q_ref must be 7 finite numbers"):
+        jpc.step(THETA_NOM[:6], THETA_NOM, np.zeros(7))
+    with pytest.raises(JPCError, match="qd must be 7 finite numbers"):
+        jpc.step(THETA_NOM, THETA_NOM, np.full(7, np.nan))
+    with pytest.raises(KinematicsError, match="outside its limits"):
+        jpc.reset(THETA_NOM + np.array([0, 3.0, 0, 0, 0, 0, 0]))
+
+
+@pytest.mark.parametrize("mode", ["computed_torque", "pd"])
+def test_holds_theta_nom_against_gravity(robot, dyn, mode):
+    sim = ArmSimulator(robot, JointPositionController(robot, dyn, mode=mode))
+    sim.reset(THETA_NOM)
+    log = sim.run(np.tile(THETA_NOM, (1000, 1)))
+    assert not log.saturated.any()
+    assert np.abs(log.q[-200:] - THETA_NOM).max() <= 1e-4
+    assert np.abs(sim.qd).max() < 1e-4
+
+
+def test_tcp_stiffness_against_50N_along_x(robot, dyn):
+    k = tcp_stiffness(robot, dyn)  # [N/m]
+    assert k >= 1e5  # 50 N moves the TCP at most 0.5 mm
+    assert 50.0 / k <= 0.5e-3
+    # Predicted by the design: Kp / (J M^-1 J^T)_xx at θ_nom (2.15 kg).
+    assert k == pytest.approx(dyn.servo.kp * 2.15, rel=0.05)
+
+
+def test_saturation_is_reported_and_torque_limited(robot, dyn):
+    jpc = JointPositionController(robot, dyn)
+    sim = ArmSimulator(robot, jpc)
+    sim.reset(THETA_NOM)
+    ref = np.tile(THETA_NOM, (300, 1))
+    ref[:, 5] += 0.5  # a 0.5 rad step on j6 (τ limit 40 N·m)
+    log = sim.run(ref)
+    assert log.saturated[:, 5].any()
+    out = sim.tick(ref[-1])
+    assert np.all(np.abs(out.tau) <= robot.tau_max)
+    jpc.reset(THETA_NOM)
+    out = jpc.step(ref[0], THETA_NOM, np.zeros(7))
+    assert out.saturated[5] and out.any_saturated
+    assert abs(out.tau[5]) == pytest.approx(robot.tau_max[5])
+
+
+def _sampled_response(robot, dyn, joint: int, f_hz: float, mode="computed_torque") -> complex:
+    """θ_k/θ_ref,k at f_hz from one stepped-sine run (DFT over 3 whole periods)."""
+    sim = ArmSimulator(robot, JointPositionController(robot, dyn, mode=mode))
+    sim.reset(THETA_NOM)
+    per = round(1000 / f_hz)
+    n_settle = max(per, 400)
+    n = n_settle + 3 * per
+    t = np.arange(n) * 1e-3
+    ref = np.tile(THETA_NOM, (n, 1))
+    ref[:, joint - 1] += np.deg2rad(0.5) * np.sin(2 * np.pi * f_hz * t)
+    log = sim.run(ref)
+    e = np.exp(-2j * np.pi * f_hz * t[n_settle:])
+    y = log.q[n_settle:, joint - 1] - THETA_NOM[joint - 1]
+    u = ref[n_settle:, joint - 1] - THETA_NOM[joint - 1]
+    return complex(np.sum(y * e) / np.sum(u * e))
+
+
+@pytest.mark.parametrize("joint", [2, 4, 6])
+@pytest.mark.parametrize("f_hz", [1.0, 8.0, 20.0])
+def test_sampled_response_follows_T_i(robot, dyn, joint, f_hz):
+    H = _sampled_response(robot, dyn, joint, f_hz)
+    ratio = H / complex(dyn.tf(joint).freqresp(f_hz))
+    assert abs(20 * np.log10(abs(ratio))) < 0.2  # dB (issue tolerance 0.5)
+    assert abs(np.degrees(np.angle(ratio))) < 1.0  # deg (issue tolerance 3)
+
+
+def test_pd_mode_is_only_for_comparison(robot, dyn):
+    # Without feed-forward the decentralised PD lags visibly at 20 Hz: documented, not a target.
+    H = _sampled_response(robot, dyn, 6, 20.0, mode="pd")
+    ratio = H / complex(dyn.tf(6).freqresp(20.0))
+    assert abs(np.degrees(np.angle(ratio))) > 3.0
