@@ -1,0 +1,85 @@
+"""Vectorised root-location tests of real polynomials, without computing roots.
+
+* :func:`hurwitz_stable`: are all roots in the open left half plane? Routh's array, evaluated for a
+  whole batch of polynomials at once: a polynomial is Hurwitz iff (after making the leading
+  coefficient positive) every element of the first column of its Routh array is strictly positive.
+  A zero in the first column (a root on the imaginary axis, or a singular case) counts as *not*
+  stable, which is the right answer for open-left-half-plane stability.
+* :func:`schur_to_hurwitz`: the bilinear map z = (1 + w)/(1 − w) takes the open unit disc to the
+  open left half plane, so ``hurwitz_stable(schur_to_hurwitz(c))`` tests that every root of c(z)
+  lies strictly inside the unit circle. A root at z = −1 drops the degree (leading coefficient 0),
+  which :func:`hurwitz_stable` reports as not stable.
+
+Coefficients are in descending powers, the last axis indexing them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def hurwitz_stable(coeffs: np.ndarray) -> np.ndarray:
+    """Batched Routh–Hurwitz test.
+
+    Args:
+        coeffs: real array (..., n + 1), descending powers; n >= 1.
+
+    Returns:
+        bool array (...): True where every root has strictly negative real part.
+    """
+    c = np.asarray(coeffs, dtype=float)
+    n = c.shape[-1] - 1
+    lead = c[..., 0]
+    ok = (lead != 0.0) & np.all(np.isfinite(c), axis=-1)
+    c = c * np.where(lead < 0.0, -1.0, 1.0)[..., None]
+    ok &= np.all(c > 0.0, axis=-1)  # necessary condition, and guarantees row 0, 1 leads > 0
+    width = n // 2 + 1
+    prev = np.zeros((*c.shape[:-1], width))
+    cur = np.zeros((*c.shape[:-1], width))
+    prev[..., : len(range(0, n + 1, 2))] = c[..., 0::2]
+    cur[..., : len(range(1, n + 1, 2))] = c[..., 1::2]
+    for _ in range(n - 1):
+        pivot = cur[..., 0]
+        good = pivot > 0.0
+        ok &= good
+        safe = np.where(good, pivot, 1.0)
+        nxt = np.zeros_like(prev)
+        nxt[..., :-1] = prev[..., 1:] - (prev[..., 0] / safe)[..., None] * cur[..., 1:]
+        prev, cur = cur, nxt
+    ok &= cur[..., 0] > 0.0
+    return ok
+
+
+def _bilinear_matrix(n: int) -> np.ndarray:
+    """M with w-coefficients = M @ z-coefficients for (1 − w)^n c((1 + w)/(1 − w))."""
+    m = np.zeros((n + 1, n + 1))
+    for k in range(n + 1):  # coefficient c_k multiplies z^(n-k) -> (1+w)^(n-k) (1-w)^k
+        p = np.array([1.0])
+        for _ in range(n - k):
+            p = np.polymul(p, [1.0, 1.0])
+        for _ in range(k):
+            p = np.polymul(p, [-1.0, 1.0])
+        m[:, k] = np.pad(p, (n + 1 - len(p), 0))
+    return m
+
+
+def schur_to_hurwitz(coeffs: np.ndarray) -> np.ndarray:
+    """Map c(z) to (1 − w)^n c((1 + w)/(1 − w)): |z| < 1 ⇔ Re w < 0 (linear in c).
+
+    Args:
+        coeffs: real array (..., n + 1), descending powers of z.
+
+    Returns:
+        array (..., n + 1), descending powers of w.
+    """
+    c = np.asarray(coeffs, dtype=float)
+    m = _bilinear_matrix(c.shape[-1] - 1)
+    return c @ m.T
+
+
+def schur_stable(coeffs: np.ndarray) -> np.ndarray:
+    """True where every root of c(z) lies strictly inside the unit circle (batched)."""
+    return hurwitz_stable(schur_to_hurwitz(coeffs))
+
+
+__all__ = ["hurwitz_stable", "schur_stable", "schur_to_hurwitz"]

@@ -1,0 +1,226 @@
+"""The cobot model G(s) = V(s)/V_ref(s): the paper's, or one read from ``identification.json``.
+
+The paper identifies, per joint i, T_i(s) = θ_i(s)/θ_i^ref(s) with a first-order numerator and a
+second-order denominator (paper eq. for T_2, T_4, T_6) and combines them at θ_nom into
+G(s) = K_11(s) = k_2 T_2(s) + k_4 T_4(s) + k_6 T_6(s) (paper eq. G = kT). Polynomials are
+coefficient tuples in descending powers of s, as numpy and python-control use them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import control
+import numpy as np
+import scipy.signal
+
+from cobot_drill.analysis.errors import AnalysisError
+
+#: The paper's T_i(s), joint -> (num, den) (paper eq. for T_2, T_4, T_6).
+PAPER_JOINT_TFS: dict[int, tuple[tuple[float, ...], tuple[float, ...]]] = {
+    2: ((25.69, 749.3), (1.0, 29.04, 752.7)),
+    4: ((65.99, 1679.0), (1.0, 72.97, 1723.0)),
+    6: ((63.77, 6564.0), (1.0, 95.39, 6513.0)),
+}
+#: The paper's weights k_i of G = Σ k_i T_i (paper eq. G = kT).
+PAPER_K: dict[int, float] = {2: -0.1896, 4: 1.6550, 6: -0.4654}
+
+
+def _poly(value: Any, field: str) -> tuple[float, ...]:
+    """A polynomial from a list of finite numbers, with leading zeros stripped."""
+    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence | np.ndarray):
+        raise AnalysisError(f"{field} must be a list of numbers, got {value!r}")
+    out = []
+    for i, c in enumerate(value):
+        if isinstance(c, bool) or not isinstance(c, (int, float, np.floating, np.integer)):
+            raise AnalysisError(f"{field}[{i}] must be a number, got {c!r}")
+        if not math.isfinite(float(c)):
+            raise AnalysisError(f"{field}[{i}] = {c!r} is not finite")
+        out.append(float(c))
+    while out and out[0] == 0.0:
+        out.pop(0)
+    if not out:
+        raise AnalysisError(f"{field} must hold at least one non-zero coefficient")
+    return tuple(out)
+
+
+@dataclasses.dataclass(frozen=True)
+class Plant:
+    """A stable, proper LTI cobot model G(s) = num(s)/den(s) from v_ref to v.
+
+    Attributes:
+        num: numerator coefficients, descending powers of s.
+        den: denominator coefficients, descending powers of s.
+        source: where it came from (``"paper"`` or a file path), for reports.
+        joints: the per-joint T_i(s) it was built from, joint -> (num, den), if known.
+        k: the weights k_i of G = Σ k_i T_i, if known.
+
+    Raises:
+        AnalysisError: non-finite or empty coefficients, improper G, or a pole with
+            non-negative real part (the message names ``G.num``/``G.den``).
+    """
+
+    num: tuple[float, ...]
+    den: tuple[float, ...]
+    source: str = "paper"
+    joints: Mapping[int, tuple[tuple[float, ...], tuple[float, ...]]] = dataclasses.field(
+        default_factory=dict
+    )
+    k: Mapping[int, float] = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        num = _poly(self.num, "G.num")
+        den = _poly(self.den, "G.den")
+        object.__setattr__(self, "num", num)
+        object.__setattr__(self, "den", den)
+        if len(num) > len(den):
+            raise AnalysisError(
+                f"G.num has degree {len(num) - 1} > degree {len(den) - 1} of G.den: "
+                "G must be proper"
+            )
+        if len(den) < 2:
+            raise AnalysisError("G.den must have degree >= 1 (G needs at least one pole)")
+        poles = self.poles()
+        if np.any(poles.real >= 0.0):
+            bad = ", ".join(f"{p:.4g}" for p in poles[poles.real >= 0.0])
+            raise AnalysisError(
+                f"G.den: G is not stable (poles with real part >= 0: {bad}); the analysis needs a "
+                "stable cobot model"
+            )
+
+    def poles(self) -> np.ndarray:
+        """Poles of G [rad/s]."""
+        return np.roots(self.den)
+
+    def zeros(self) -> np.ndarray:
+        """Zeros of G [rad/s]."""
+        return np.roots(self.num)
+
+    def response(self, w_rad_s: np.ndarray | float) -> np.ndarray:
+        """G(jω) at angular frequencies ``w_rad_s`` [rad/s] (any shape)."""
+        jw = 1j * np.asarray(w_rad_s, dtype=float)
+        return np.polyval(self.num, jw) / np.polyval(self.den, jw)
+
+    def tf(self) -> control.TransferFunction:
+        """G as a python-control transfer function."""
+        return control.tf(list(self.num), list(self.den))
+
+    def phase_margin_deg(self) -> float:
+        """Phase margin of G [deg] (python-control), the paper's robustness figure for G (136°).
+
+        Raises:
+            AnalysisError: if |G(jω)| never crosses 1.
+        """
+        _, pm, _, _, _, _ = control.stability_margins(self.tf())
+        if not math.isfinite(pm):
+            raise AnalysisError("G has no gain crossover (|G(jω)| never equals 1): no phase margin")
+        return float(pm)
+
+    def c2d_zoh(self, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """G under a zero-order hold at period ``dt_s`` [s]: (num, den), descending powers of z."""
+        num, den, _ = scipy.signal.cont2discrete((self.num, self.den), dt_s, method="zoh")
+        num = np.atleast_1d(np.squeeze(num))
+        num = np.trim_zeros(num, "f") if np.any(num) else num
+        return num, np.asarray(den, dtype=float)
+
+
+def combine_joints(
+    joints: Mapping[int, tuple[Sequence[float], Sequence[float]]], k: Mapping[int, float]
+) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """G = Σ k_i T_i over the joints in ``k`` (paper eq. G = kT), by polynomial arithmetic.
+
+    Returns:
+        (num, den) of G in descending powers of s (den the product of the T_i denominators).
+    """
+    num = np.zeros(1)
+    den = np.ones(1)
+    for i in sorted(k):
+        n_i, d_i = (np.asarray(p, dtype=float) for p in joints[i])
+        num = np.polyadd(np.polymul(num, d_i), k[i] * np.polymul(n_i, den))
+        den = np.polymul(den, d_i)
+    return tuple(num.tolist()), tuple(den.tolist())
+
+
+def paper_plant() -> Plant:
+    """The paper's G = −0.1896 T_2 + 1.6550 T_4 − 0.4654 T_6 (6 poles, 5 zeros)."""
+    num, den = combine_joints(PAPER_JOINT_TFS, PAPER_K)
+    return Plant(num=num, den=den, source="paper", joints=dict(PAPER_JOINT_TFS), k=dict(PAPER_K))
+
+
+def _joint_entries(data: dict[str, Any]) -> dict[str, Any]:
+    if "joints" in data:
+        joints = data["joints"]
+        if not isinstance(joints, dict):
+            raise AnalysisError("joints must be an object {joint number: {num, den}}")
+        return joints
+    return {key: val for key, val in data.items() if key.isdigit() and isinstance(val, dict)}
+
+
+def load_plant(path: str | Path) -> Plant:
+    """Read G from an ``identification.json`` (written by ``scripts/identify.py``).
+
+    Required: ``"G": {"num": [...], "den": [...]}``. Optional: per-joint ``{"num", "den"}``
+    (top-level keys ``"2"``, ``"4"``, ... or under ``"joints"``) and ``"G": {"k": {"2": ..}}``;
+    when both are present, G must agree with Σ k_i T_i (relative error ≤ 1e-3 on 0.01–100 Hz).
+
+    Raises:
+        AnalysisError: missing file, invalid JSON, missing or malformed field (named), an improper
+            or unstable G, or G inconsistent with its T_i.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise AnalysisError(f"identification file not found: {p}")
+    try:
+        data = json.loads(p.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise AnalysisError(f"{p}: not valid JSON: {exc}") from None
+    if not isinstance(data, dict):
+        raise AnalysisError(f'{p}: the top level must be an object holding "G"')
+    g = data.get("G")
+    if not isinstance(g, dict):
+        raise AnalysisError(f'{p}: missing field "G" (an object with "num" and "den")')
+    for key in ("num", "den"):
+        if key not in g:
+            raise AnalysisError(f"{p}: missing field G.{key}")
+    joints: dict[int, tuple[tuple[float, ...], tuple[float, ...]]] = {}
+    for key, entry in _joint_entries(data).items():
+        if not isinstance(entry, dict) or "num" not in entry or "den" not in entry:
+            raise AnalysisError(f'{p}: joint {key} must hold "num" and "den"')
+        joints[int(key)] = (
+            _poly(entry["num"], f"{key}.num"),
+            _poly(entry["den"], f"{key}.den"),
+        )
+    k: dict[int, float] = {}
+    if "k" in g:
+        if not isinstance(g["k"], dict):
+            raise AnalysisError(f"{p}: G.k must be an object {{joint number: weight}}")
+        for key, val in g["k"].items():
+            if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
+                raise AnalysisError(f"{p}: G.k.{key} must be a finite number, got {val!r}")
+            k[int(key)] = float(val)
+    try:
+        plant = Plant(num=g["num"], den=g["den"], source=str(p), joints=joints, k=k)
+    except AnalysisError as exc:
+        raise AnalysisError(f"{p}: {exc}") from None
+    if k and all(i in joints for i in k):
+        num, den = combine_joints(joints, k)
+        w = 2 * np.pi * np.logspace(-2, 2, 200)
+        ref = np.polyval(num, 1j * w) / np.polyval(den, 1j * w)
+        err = np.max(np.abs(plant.response(w) - ref) / np.maximum(np.abs(ref), 1e-12))
+        if err > 1e-3:
+            raise AnalysisError(
+                f"{p}: G.num/G.den disagree with Σ k_i T_i of the joints (relative error {err:.3g})"
+            )
+    return plant
+
+
+def plant_from_spec(spec: str | Path) -> Plant:
+    """``"paper"`` → :func:`paper_plant`; anything else is a path for :func:`load_plant`."""
+    if str(spec) == "paper":
+        return paper_plant()
+    return load_plant(spec)

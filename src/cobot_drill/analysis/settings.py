@@ -1,0 +1,151 @@
+"""Settings of the LTI analysis, read strictly from ``scenarios/analysis.toml``.
+
+Tables: ``[bounds]`` (the paper's human-arm/environment bounds), ``[filter]`` (H), ``[cost]``
+(the parasitic-impedance cost) and ``[discrete]`` (the sampled loop, beyond the paper).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+from cobot_drill.config import from_table, load_toml, param, require_tables
+from cobot_drill.errors import ConfigError
+
+#: Default settings file (bare name: looked up in ``scenarios/``).
+ANALYSIS_FILE = "analysis"
+
+
+@dataclasses.dataclass(frozen=True)
+class Bounds:
+    """Bounds of the equivalent impedance Z_eq (paper section "Equivalent Impedance").
+
+    m_eq = m_h, b_eq = b_h (the environment is a pure stiffness), k_eq = k_h + k_e.
+
+    Attributes:
+        m_h_max: upper bound of the human-arm mass m_h [kg] (paper: 5).
+        b_h_max: upper bound of the human-arm damping b_h [N*s/m] (paper: 41).
+        k_h_max: upper bound of the human-arm stiffness k_h [N/m] (paper: 401).
+        k_eq_min: lower bound of k_eq [N/m] (paper: 401 = k_h_max, i.e. k_e = 0).
+        k_eq_max: upper bound of k_eq [N/m] (paper: 17000).
+    """
+
+    m_h_max: float = param(5.0, lo=0.0, unit="kg")
+    b_h_max: float = param(41.0, lo=0.0, unit="N*s/m")
+    k_h_max: float = param(401.0, lo=0.0, unit="N/m")
+    k_eq_min: float = param(401.0, lo=0.0, lo_open=True, unit="N/m")
+    k_eq_max: float = param(17000.0, lo=0.0, lo_open=True, unit="N/m")
+
+    def __post_init__(self) -> None:
+        if self.k_eq_max < self.k_eq_min:
+            raise ConfigError(
+                f"k_eq_max = {self.k_eq_max!r} must be >= k_eq_min = {self.k_eq_min!r} [N/m]"
+            )
+
+
+@dataclasses.dataclass(frozen=True)
+class FilterSettings:
+    """The force filter H(s): Butterworth low pass (paper: 2nd order, 5 Hz).
+
+    Attributes:
+        fc_hz: cut-off frequency [Hz].
+        order: filter order.
+    """
+
+    fc_hz: float = param(5.0, lo=0.0, lo_open=True, unit="Hz")
+    order: int = param(2, lo=1, hi=10)
+
+
+@dataclasses.dataclass(frozen=True)
+class CostSettings:
+    """The parasitic-impedance cost C = Σ W(f) log10|ΔZ(j2πf)| (paper eq. for C).
+
+    Attributes:
+        f_min_hz: lowest frequency [Hz] (paper: 0.01).
+        f_max_hz: highest frequency [Hz] (paper: 30).
+        n_freq: number of log-spaced frequencies (not given in the paper).
+        weight_fc_hz: cut-off of the Butterworth weight W [Hz] (paper: 5).
+        weight_order: order of the Butterworth weight W (paper: 5).
+    """
+
+    f_min_hz: float = param(0.01, lo=0.0, lo_open=True, unit="Hz")
+    f_max_hz: float = param(30.0, lo=0.0, lo_open=True, unit="Hz")
+    n_freq: int = param(200, lo=2, hi=100000)
+    weight_fc_hz: float = param(5.0, lo=0.0, lo_open=True, unit="Hz")
+    weight_order: int = param(5, lo=1, hi=20)
+
+    def __post_init__(self) -> None:
+        if self.f_max_hz <= self.f_min_hz:
+            raise ConfigError(
+                f"f_max_hz = {self.f_max_hz!r} must be > f_min_hz = {self.f_min_hz!r} [Hz]"
+            )
+
+
+ADMITTANCE_METHODS = ("backward_euler", "tustin")
+
+
+@dataclasses.dataclass(frozen=True)
+class Sampling:
+    """The sampled admittance loop (beyond the paper).
+
+    Attributes:
+        fs_hz: rate of the admittance controller and force filter [Hz] (paper: 500).
+        delay_samples: extra delay in the loop, whole controller samples (>= 0).
+        admittance_method: discretisation of Y, ``"backward_euler"`` or ``"tustin"``.
+    """
+
+    fs_hz: float = param(500.0, lo=0.0, lo_open=True, unit="Hz")
+    delay_samples: int = param(0, lo=0, hi=1000)
+    admittance_method: str = param("backward_euler", choices=ADMITTANCE_METHODS)
+
+    def __post_init__(self) -> None:
+        if self.admittance_method not in ADMITTANCE_METHODS:
+            raise ConfigError(
+                f"admittance_method = {self.admittance_method!r} is not one of "
+                + ", ".join(ADMITTANCE_METHODS)
+            )
+        if isinstance(self.delay_samples, bool) or not isinstance(self.delay_samples, int):
+            raise ConfigError(f"delay_samples must be an integer >= 0, got {self.delay_samples!r}")
+        if self.delay_samples < 0:
+            raise ConfigError(f"delay_samples = {self.delay_samples} must be >= 0")
+        if not self.fs_hz > 0.0 or self.fs_hz == float("inf"):
+            raise ConfigError(f"fs_hz = {self.fs_hz!r} must be finite and > 0 [Hz]")
+
+    @property
+    def dt_s(self) -> float:
+        """The sample period [s]."""
+        return 1.0 / self.fs_hz
+
+
+@dataclasses.dataclass(frozen=True)
+class AnalysisConfig:
+    """All analysis settings (one frozen object, one TOML file)."""
+
+    bounds: Bounds = dataclasses.field(default_factory=Bounds)
+    filter: FilterSettings = dataclasses.field(default_factory=FilterSettings)
+    cost: CostSettings = dataclasses.field(default_factory=CostSettings)
+    discrete: Sampling = dataclasses.field(default_factory=Sampling)
+
+
+_TABLES = {"bounds": Bounds, "filter": FilterSettings, "cost": CostSettings, "discrete": Sampling}
+
+
+def load_analysis_config(path: str | Path | None = None) -> AnalysisConfig:
+    """Read the analysis settings; missing tables take their defaults (the paper's values).
+
+    Args:
+        path: a TOML file; default ``scenarios/analysis.toml``.
+
+    Raises:
+        ConfigError: missing file, unknown table or key, wrong type, value out of range.
+    """
+    source = str(path if path is not None else ANALYSIS_FILE)
+    data = load_toml(path if path is not None else ANALYSIS_FILE)
+    require_tables(data, source=source, allowed=tuple(_TABLES))
+    parts = {}
+    for name, cls in _TABLES.items():
+        if name in data:
+            if not isinstance(data[name], dict):
+                raise ConfigError(f"{source}: {name} must be a table")
+            parts[name] = from_table(cls, data[name], source=source, section=name)
+    return AnalysisConfig(**parts)
