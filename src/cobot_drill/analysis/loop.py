@@ -191,13 +191,15 @@ class CharPoly:
         b = np.asarray(b, dtype=float)[..., None]
         return m * self.p_m + b * self.p_b + self.q
 
-    def stable(self, m: np.ndarray | float, b: np.ndarray | float, gain: float = 1.0) -> np.ndarray:
-        """Stability at (m, b), with the loop gain G Y H Z_eq multiplied by ``gain`` (default 1).
+    def stable(
+        self, m: np.ndarray | float, b: np.ndarray | float, gain: np.ndarray | float = 1.0
+    ) -> np.ndarray:
+        """Stability at (m, b) [kg, N*s/m], with the loop gain multiplied by ``gain`` (default 1).
 
         Multiplying the loop gain by k is the same as dividing both m and b by k.
         """
         m, b = np.broadcast_arrays(np.asarray(m, dtype=float), np.asarray(b, dtype=float))
-        c = self.coefficients(m, b) + (gain - 1.0) * self.q
+        c = self.coefficients(m, b) + (np.asarray(gain, dtype=float)[..., None] - 1.0) * self.q
         # Scale s = α s' (α = 2π·5 rad/s; in w, α T/2 ≈ the same frequency) to balance the
         # coefficients; the roots scale by a positive factor, so their half plane does not change.
         n = c.shape[-1] - 1

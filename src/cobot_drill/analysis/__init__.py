@@ -1,0 +1,103 @@
+"""LTI stability and transparency analysis of the coupled human–robot–environment loop.
+
+Independent of the simulator: it needs only transfer functions. Paper sections "The Closed-Loop
+System", "Stability Analysis" and "Transparency". Entry points: :func:`stability_map`,
+:func:`transparency_map`, :func:`assess_pair` (used before a trial) and
+:func:`butterworth_digital` (the force filter the 500 Hz controller runs).
+"""
+
+from cobot_drill.analysis.assess import PairAssessment, assess_pair
+from cobot_drill.analysis.errors import AnalysisError
+from cobot_drill.analysis.hurwitz import hurwitz_stable, schur_stable
+from cobot_drill.analysis.loop import (
+    CharPoly,
+    Corner,
+    admittance_digital,
+    butterworth_analog,
+    butterworth_digital,
+    characteristic_polynomial,
+    closed_loop,
+    loop_gain,
+)
+from cobot_drill.analysis.plant import (
+    PAPER_JOINT_TFS,
+    PAPER_K,
+    Plant,
+    load_plant,
+    paper_plant,
+    plant_from_spec,
+)
+from cobot_drill.analysis.settings import (
+    AnalysisConfig,
+    Bounds,
+    CostSettings,
+    FilterSettings,
+    Sampling,
+    load_analysis_config,
+)
+from cobot_drill.analysis.stability import (
+    CornerMap,
+    MapGrid,
+    StabilityMap,
+    corners_from_bounds,
+    gain_margin_db,
+    lowest_stable_b,
+    pair_stable,
+    phase_margin_deg,
+    robustness_map,
+    stability_map,
+)
+from cobot_drill.analysis.transparency import (
+    TransparencyMap,
+    cost_frequencies_hz,
+    cost_map,
+    cost_weights,
+    parasitic_cost,
+    parasitic_impedance,
+    transparency_map,
+)
+
+__all__ = [
+    "PAPER_JOINT_TFS",
+    "PAPER_K",
+    "AnalysisConfig",
+    "AnalysisError",
+    "Bounds",
+    "CharPoly",
+    "Corner",
+    "CornerMap",
+    "CostSettings",
+    "FilterSettings",
+    "MapGrid",
+    "PairAssessment",
+    "Plant",
+    "Sampling",
+    "StabilityMap",
+    "TransparencyMap",
+    "admittance_digital",
+    "assess_pair",
+    "butterworth_analog",
+    "butterworth_digital",
+    "characteristic_polynomial",
+    "closed_loop",
+    "corners_from_bounds",
+    "cost_frequencies_hz",
+    "cost_map",
+    "cost_weights",
+    "gain_margin_db",
+    "hurwitz_stable",
+    "load_analysis_config",
+    "load_plant",
+    "loop_gain",
+    "lowest_stable_b",
+    "pair_stable",
+    "paper_plant",
+    "parasitic_cost",
+    "parasitic_impedance",
+    "phase_margin_deg",
+    "plant_from_spec",
+    "robustness_map",
+    "schur_stable",
+    "stability_map",
+    "transparency_map",
+]

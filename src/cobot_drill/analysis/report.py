@@ -1,0 +1,162 @@
+"""JSON reports of the maps (``stability_map.json``, ``transparency_map.json``) and run folders.
+
+JSON holds no NaN or infinity: "no value" is ``null``. Boolean maps are indexed
+``stable[i_m][i_b]`` (stated in each file as ``"index_order": ["m", "b"]``).
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cobot_drill.analysis.assess import assess_pair
+from cobot_drill.analysis.errors import AnalysisError
+from cobot_drill.analysis.plant import Plant
+from cobot_drill.analysis.settings import AnalysisConfig
+from cobot_drill.analysis.stability import StabilityMap, robustness_map
+from cobot_drill.analysis.transparency import TransparencyMap
+from cobot_drill.parameter_sets import AdmittanceSet
+
+
+def _num(x: float | None) -> float | None:
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _nums(a: np.ndarray) -> list[Any]:
+    return [_num(v) if np.ndim(v) == 0 else _nums(v) for v in np.asarray(a, dtype=float)]
+
+
+def sets_report(
+    sets: dict[str, AdmittanceSet], k_eq: float, plant: Plant, config: AnalysisConfig
+) -> dict[str, dict[str, Any]]:
+    """Per set: m, b, robust, b_min_robust, min_gain_margin_db, stable per corner, cost."""
+    out = {}
+    for name, s in sets.items():
+        a = assess_pair(s.m, s.b, k_eq=k_eq, plant=plant, config=config)
+        out[name] = {
+            "m": s.m,
+            "b": s.b,
+            "robust": a.robust,
+            "b_min_robust": _num(a.b_min_robust),
+            "min_gain_margin_db": _num(a.min_gain_margin_db),
+            "stable_per_corner": list(a.stable),
+            "cost": _num(a.cost),
+        }
+    return out
+
+
+def _corner_entries(smap: StabilityMap) -> list[dict[str, Any]]:
+    return [
+        {
+            "m_eq": cm.corner.m_eq,
+            "b_eq": cm.corner.b_eq,
+            "stable": cm.stable.tolist(),
+            "b_min": _nums(cm.b_min),
+        }
+        for cm in smap.corners
+    ]
+
+
+def stability_report(
+    smap: StabilityMap,
+    sets: dict[str, dict[str, Any]],
+    plant: Plant,
+    discrete: StabilityMap | None = None,
+    robustness: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> dict[str, Any]:
+    """The ``stability_map.json`` content."""
+    rep: dict[str, Any] = {
+        "k_eq": smap.k_eq,
+        "plant": plant.source,
+        "index_order": ["m", "b"],
+        "m": smap.m.tolist(),
+        "b": smap.b.tolist(),
+        "corners": _corner_entries(smap),
+        "robust": smap.robust.tolist(),
+        "robust_b_min": _nums(smap.robust_b_min),
+        "sets": sets,
+    }
+    if discrete is not None and discrete.sampling is not None:
+        rep["discrete"] = {
+            "fs_hz": discrete.sampling.fs_hz,
+            "delay_samples": discrete.sampling.delay_samples,
+            "admittance_method": discrete.sampling.admittance_method,
+            "corners": _corner_entries(discrete),
+            "robust_b_min": _nums(discrete.robust_b_min),
+        }
+    if robustness is not None:
+        m, b, gm = robustness
+        rep["robustness"] = {
+            "measure": "smallest gain margin over the corners [dB] (60 means >= 60)",
+            "m": m.tolist(),
+            "b": b.tolist(),
+            "min_gain_margin_db": _nums(gm),
+        }
+    return rep
+
+
+def transparency_report(
+    tmap: TransparencyMap, sets: dict[str, dict[str, Any]], plant: Plant, config: AnalysisConfig
+) -> dict[str, Any]:
+    """The ``transparency_map.json`` content."""
+    c = config.cost
+    return {
+        "k_eq": tmap.k_eq,
+        "plant": plant.source,
+        "index_order": ["m", "b"],
+        "m": tmap.m.tolist(),
+        "b": tmap.b.tolist(),
+        "cost_definition": {
+            "formula": "C = sum_f W(f) log10 |dZ(j 2 pi f)|, |dZ| = 1/|G Y H|",
+            "f_min_hz": c.f_min_hz,
+            "f_max_hz": c.f_max_hz,
+            "n_freq": c.n_freq,
+            "weight": f"|Butterworth order {c.weight_order} at {c.weight_fc_hz:g} Hz|",
+        },
+        "cost": _nums(tmap.cost),
+        "allowable": _nums(tmap.allowable),
+        "sets": sets,
+    }
+
+
+def new_run_dir(prefix: str, out: str | Path | None, root: Path) -> Path:
+    """Choose (not create) the output folder: ``out``, or a new ``root/prefix_YYYYmmdd-HHMMSS[_n]``.
+
+    Raises:
+        AnalysisError: if ``out`` exists and is not an empty folder (runs are never overwritten).
+    """
+    if out is not None:
+        p = Path(out)
+        if p.exists() and (not p.is_dir() or any(p.iterdir())):
+            raise AnalysisError(f"--out {p} already exists and is not empty; choose a new folder")
+        return p
+    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    p = root / f"{prefix}_{stamp}"
+    n = 1
+    while p.exists():
+        p = root / f"{prefix}_{stamp}_{n}"
+        n += 1
+    return p
+
+
+def write_json(path: Path, data: dict[str, Any]) -> None:
+    """Write strict JSON (``allow_nan=False``: a NaN left in is a bug, not a silent value)."""
+    path.write_text(json.dumps(data, allow_nan=False, indent=1))
+
+
+__all__ = [
+    "new_run_dir",
+    "robustness_map",
+    "sets_report",
+    "stability_report",
+    "transparency_report",
+    "write_json",
+]

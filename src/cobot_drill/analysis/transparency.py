@@ -1,0 +1,117 @@
+"""Transparency: the parasitic impedance ΔZ and its cost (paper section "Transparency").
+
+* |ΔZ(jω)| = 1/|G(jω) Y(jω) H(jω)| (paper eq. delZSimple), with Z_des = Z_e;
+* C = Σ_f W(f) log10|ΔZ(j2πf)| over log-spaced f in [0.01, 30] Hz, W(f) = |B_5(j2πf)| the magnitude
+  of a 5th-order Butterworth low pass at 5 Hz (paper eq. parasiticcost). The paper does not state
+  the base of the logarithm or the number of frequencies: here log10 and ``CostSettings.n_freq``
+  (default 200). Only differences of C between parameter pairs carry meaning.
+
+Since log|ΔZ| = log|m jω + b| − log|G H|, the cost map is one small matrix product per grid.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import scipy.signal
+
+from cobot_drill.analysis.loop import butterworth_analog, check_pair
+from cobot_drill.analysis.plant import Plant
+from cobot_drill.analysis.settings import CostSettings, FilterSettings
+from cobot_drill.analysis.stability import MapGrid, StabilityMap
+
+
+def cost_frequencies_hz(cost: CostSettings | None = None) -> np.ndarray:
+    """The log-spaced frequencies of the cost [Hz] (paper: 0.01 to 30 Hz)."""
+    cost = cost or CostSettings()
+    return np.logspace(np.log10(cost.f_min_hz), np.log10(cost.f_max_hz), cost.n_freq)
+
+
+def cost_weights(f_hz: np.ndarray, cost: CostSettings | None = None) -> np.ndarray:
+    """W(f) = |B(j2πf)|, B a Butterworth low pass (paper: 5th order at 5 Hz)."""
+    cost = cost or CostSettings()
+    num, den = scipy.signal.butter(
+        cost.weight_order, 2.0 * np.pi * cost.weight_fc_hz, btype="low", analog=True
+    )
+    jw = 2j * np.pi * np.asarray(f_hz, dtype=float)
+    return np.abs(np.polyval(num, jw) / np.polyval(den, jw))
+
+
+def parasitic_impedance(
+    plant: Plant,
+    m: np.ndarray | float,
+    b: np.ndarray | float,
+    f_hz: np.ndarray,
+    filt: FilterSettings | None = None,
+) -> np.ndarray:
+    """|ΔZ(j2πf)| = 1/|G Y H| [N*s/m] (paper eq. delZSimple), shape broadcast(m, b) + (n_f,)."""
+    m, b = check_pair(m, b)
+    filt = filt or FilterSettings()
+    w = 2.0 * np.pi * np.asarray(f_hz, dtype=float)
+    n_h, d_h = butterworth_analog(filt.fc_hz, filt.order)
+    gh = plant.response(w) * np.polyval(n_h, 1j * w) / np.polyval(d_h, 1j * w)
+    y_inv = m[..., None] * (1j * w) + b[..., None]  # 1/Y = m jω + b
+    return np.abs(y_inv) / np.abs(gh)
+
+
+def parasitic_cost(
+    plant: Plant,
+    m: np.ndarray | float,
+    b: np.ndarray | float,
+    cost: CostSettings | None = None,
+    filt: FilterSettings | None = None,
+) -> np.ndarray:
+    """C = Σ W log10|ΔZ| (paper eq. parasiticcost), shape broadcast(m, b)."""
+    f = cost_frequencies_hz(cost)
+    wts = cost_weights(f, cost)
+    return np.log10(parasitic_impedance(plant, m, b, f, filt)) @ wts
+
+
+@dataclasses.dataclass(frozen=True)
+class TransparencyMap:
+    """Parasitic cost over an (m, b) grid, and the allowable map.
+
+    Attributes:
+        m: (n_m,) admittance masses [kg].
+        b: (n_b,) admittance dampings [N*s/m].
+        cost: (n_m, n_b) parasitic-impedance cost C (paper Figure "Parasitic impedance cost map").
+        allowable: (n_m, n_b) C where robustly stable, NaN elsewhere (paper Figure "allowable").
+        k_eq: the stiffness [N/m] of the stability map used for the allowable map.
+    """
+
+    m: np.ndarray
+    b: np.ndarray
+    cost: np.ndarray
+    allowable: np.ndarray
+    k_eq: float
+
+
+def transparency_map(
+    plant: Plant,
+    stability: StabilityMap,
+    cost: CostSettings | None = None,
+    filt: FilterSettings | None = None,
+) -> TransparencyMap:
+    """The cost map on the grid of ``stability``, and the allowable map (cost where robust)."""
+    mm, bb = np.meshgrid(stability.m, stability.b, indexing="ij")
+    c = parasitic_cost(plant, mm, bb, cost, filt)
+    return TransparencyMap(
+        m=stability.m,
+        b=stability.b,
+        cost=c,
+        allowable=np.where(stability.robust, c, np.nan),
+        k_eq=stability.k_eq,
+    )
+
+
+def cost_map(
+    plant: Plant,
+    grid: MapGrid | None = None,
+    cost: CostSettings | None = None,
+    filt: FilterSettings | None = None,
+) -> np.ndarray:
+    """The cost C on a grid alone (independent of k_eq and the corners), (n_m, n_b)."""
+    grid = grid or MapGrid()
+    mm, bb = np.meshgrid(grid.m, grid.b, indexing="ij")
+    return parasitic_cost(plant, mm, bb, cost, filt)
