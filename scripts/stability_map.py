@@ -1,0 +1,71 @@
+"""Stability map of the admittance-controlled drilling loop over (m, b) for one k_eq.
+
+Per corner (m_eq, b_eq) of the paper's human bounds: the stable grid points and the boundary
+b_min(m); the robust region (stable for every corner); the paper's sets I-III with their
+margins; the same for the loop sampled at the controller rate; the smallest gain margin over the
+corners as a map.
+Writes DIR/stability_map.json and PNG figures (DIR: a new folder under runs/ unless --out).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from cobot_drill.analysis import MapGrid, Sampling, load_analysis_config, plant_from_spec
+from cobot_drill.analysis.runs import run_stability_map
+from cobot_drill.errors import CobotDrillError
+
+_GRID = MapGrid()
+_SAMPLING = Sampling()
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--keq", type=float, default=17000.0, help="k_eq [N/m] (default 17000)")
+    ap.add_argument("--plant", default="paper", help="'paper' or an identification.json path")
+    ap.add_argument("--m-max", type=float, default=_GRID.m_max, help="largest m [kg]")
+    ap.add_argument("--b-max", type=float, default=_GRID.b_max, help="largest b [N*s/m]")
+    ap.add_argument("--n-m", type=int, default=_GRID.n_m, help="number of m values")
+    ap.add_argument("--n-b", type=int, default=_GRID.n_b, help="number of b values")
+    ap.add_argument("--m-min", type=float, default=None, help="smallest m [kg] (default m_max/n_m)")
+    ap.add_argument("--b-min", type=float, default=None, help="smallest b (default b_max/n_b)")
+    ap.add_argument(
+        "--discrete", action=argparse.BooleanOptionalAction, default=True,
+        help="also the loop sampled at --fs (default on)",
+    )  # fmt: skip
+    ap.add_argument("--fs", type=float, default=_SAMPLING.fs_hz, help="controller rate [Hz]")
+    ap.add_argument("--delay", type=int, default=_SAMPLING.delay_samples, help="extra samples")
+    ap.add_argument(
+        "--admittance", default=_SAMPLING.admittance_method, help="backward_euler or tustin"
+    )
+    ap.add_argument(
+        "--n-robust", type=int, default=40, help="robustness map points per axis, 0=off"
+    )
+    ap.add_argument("--config", default=None, help="analysis settings TOML (default analysis.toml)")
+    ap.add_argument("--out", default=None, help="output folder (new; default under runs/)")
+    args = ap.parse_args(argv)
+    try:
+        config = load_analysis_config(args.config)
+        plant = plant_from_spec(args.plant)
+        grid = MapGrid(args.m_max, args.b_max, args.n_m, args.n_b, args.m_min, args.b_min)
+        sampling = (
+            Sampling(fs_hz=args.fs, delay_samples=args.delay, admittance_method=args.admittance)
+            if args.discrete
+            else None
+        )
+        rgrid = None
+        if args.n_robust:
+            rgrid = MapGrid(
+                args.m_max, args.b_max, args.n_robust, args.n_robust, args.m_min, args.b_min
+            )
+        out = run_stability_map(plant, args.keq, grid, config, args.out, sampling, rgrid)
+    except (CobotDrillError, ValueError) as exc:
+        print(f"stability_map.py: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {out / 'stability_map.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

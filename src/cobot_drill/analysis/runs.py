@@ -1,0 +1,91 @@
+"""The map runs behind ``scripts/stability_map.py`` and ``scripts/transparency_map.py``.
+
+Everything is computed and validated first; the output folder is created only when there is
+something complete to write into it (no partial output folder on bad input).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from cobot_drill.analysis.figures import plot_field, plot_stability, plot_transparency
+from cobot_drill.analysis.plant import Plant
+from cobot_drill.analysis.report import (
+    new_run_dir,
+    sets_report,
+    stability_report,
+    transparency_report,
+    write_json,
+)
+from cobot_drill.analysis.settings import AnalysisConfig, Sampling
+from cobot_drill.analysis.stability import MapGrid, robustness_map, stability_map
+from cobot_drill.analysis.transparency import transparency_map
+from cobot_drill.parameter_sets import load_sets
+from cobot_drill.paths import runs_dir
+
+
+def run_stability_map(
+    plant: Plant,
+    k_eq: float,
+    grid: MapGrid,
+    config: AnalysisConfig,
+    out: str | Path | None = None,
+    sampling: Sampling | None = None,
+    robustness_grid: MapGrid | None = None,
+) -> Path:
+    """Continuous (and, if ``sampling``, sampled) stability maps, robustness map, JSON and PNGs.
+
+    Writes ``stability_map.json``, ``stability_map.png``, ``stability_continuous_vs_sampled.png``
+    (with ``sampling``) and ``robustness_map.png`` (with ``robustness_grid``).
+
+    Returns:
+        The output folder.
+    """
+    target = new_run_dir("stability_map", out, runs_dir())
+    sets = load_sets()
+    smap = stability_map(plant, k_eq, grid, filt=config.filter)
+    dmap = (
+        stability_map(plant, k_eq, grid, filt=config.filter, sampling=sampling)
+        if sampling
+        else None
+    )
+    rob = None
+    if robustness_grid is not None:
+        gm = robustness_map(plant, k_eq, robustness_grid, filt=config.filter)
+        rob = (robustness_grid.m, robustness_grid.b, gm)
+    rep = stability_report(smap, sets_report(sets, k_eq, plant, config), plant, dmap, rob)
+    target.mkdir(parents=True, exist_ok=True)
+    write_json(target / "stability_map.json", rep)
+    plot_stability(smap, sets, target / "stability_map.png")
+    if dmap is not None:
+        plot_stability(smap, sets, target / "stability_continuous_vs_sampled.png", discrete=dmap)
+    if rob is not None:
+        plot_field(
+            rob[0], rob[1], rob[2], sets, target / "robustness_map.png",
+            f"Smallest gain margin over the corners, k_eq = {k_eq:g} N/m",
+            "gain margin [dB] (blank: not robustly stable)",
+        )  # fmt: skip
+    return target
+
+
+def run_transparency_map(
+    plant: Plant,
+    k_eq: float,
+    grid: MapGrid,
+    config: AnalysisConfig,
+    out: str | Path | None = None,
+) -> Path:
+    """Cost map and allowable map (at ``k_eq``): ``transparency_map.json`` and PNGs.
+
+    Returns:
+        The output folder.
+    """
+    target = new_run_dir("transparency_map", out, runs_dir())
+    sets = load_sets()
+    smap = stability_map(plant, k_eq, grid, filt=config.filter)
+    tmap = transparency_map(plant, smap, config.cost, config.filter)
+    rep = transparency_report(tmap, sets_report(sets, k_eq, plant, config), plant, config)
+    target.mkdir(parents=True, exist_ok=True)
+    write_json(target / "transparency_map.json", rep)
+    plot_transparency(tmap, sets, target)
+    return target
