@@ -42,6 +42,10 @@ from cobot_drill.analysis.hurwitz import hurwitz_stable
 from cobot_drill.analysis.plant import Plant
 from cobot_drill.analysis.settings import FilterSettings, Sampling
 
+#: Highest controller rate [Hz] for which the sampled-loop χ is validated against a state-space
+#: reference; above ~10 kHz the ZOH numerator's zeros (clustered near z = 1) lose accuracy.
+MAX_SAMPLED_FS_HZ = 5000.0
+
 
 def _positive(name: str, value: float, unit: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
@@ -279,6 +283,12 @@ def _discrete_char_poly(
     """
     t = sampling.dt_s
     wc = 2.0 * np.pi * filt.fc_hz
+    if sampling.fs_hz > MAX_SAMPLED_FS_HZ:
+        raise AnalysisError(
+            f"fs_hz = {sampling.fs_hz:g} Hz: the sampled analysis is validated up to "
+            f"{MAX_SAMPLED_FS_HZ:g} Hz (above, rounding in the ZOH zeros breaks it); use the "
+            "continuous-time analysis for faster loops"
+        )
     if filt.fc_hz >= sampling.fs_hz / 2.0:
         raise AnalysisError(
             f"fc_hz = {filt.fc_hz} must be below the Nyquist frequency {sampling.fs_hz / 2} Hz"

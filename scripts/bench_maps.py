@@ -1,0 +1,63 @@
+"""Benchmark: a straightforward python-control per-point loop vs the vectorised stability map.
+
+On the same sub-grid and corners, in the same run: per point, build T(s) = G Y/(1 + G Y H Z_eq)
+with python-control and test its poles; then the batched Routh-Hurwitz map. Checks point-by-point
+agreement, prints both times, the speed-up ratio, and the time of the full 200 x 200 x 4 map.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import control
+import numpy as np
+
+from cobot_drill.analysis import MapGrid, closed_loop, corners_from_bounds, paper_plant
+from cobot_drill.analysis import stability_map as vector_map
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--keq", type=float, default=17000.0, help="k_eq [N/m]")
+    ap.add_argument("--n", type=int, default=20, help="sub-grid points per axis (python-control)")
+    args = ap.parse_args(argv)
+    plant = paper_plant()
+    corners = corners_from_bounds()
+    sub = MapGrid(n_m=args.n, n_b=args.n)
+    t0 = time.perf_counter()
+    ref = np.array(
+        [
+            [
+                [
+                    bool(np.all(control.poles(closed_loop(plant, m, b, c, args.keq)).real < 0))
+                    for b in sub.b
+                ]
+                for m in sub.m
+            ]
+            for c in corners
+        ]
+    )
+    t_ref = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    smap = vector_map(plant, args.keq, sub, corners)
+    t_vec = time.perf_counter() - t0
+    got = np.array([cm.stable for cm in smap.corners])
+    n_pts = ref.size
+    n_bad = int(np.sum(ref != got))
+    t0 = time.perf_counter()
+    vector_map(plant, args.keq, MapGrid(), corners)
+    t_full = time.perf_counter() - t0
+    print(f"sub-grid {args.n} x {args.n} x {len(corners)} corners = {n_pts} points")
+    print(f"python-control per point: {t_ref:.3f} s ({1e3 * t_ref / n_pts:.2f} ms/point)")
+    print(f"vectorised:               {t_vec * 1e3:.2f} ms")
+    print(f"speed-up:                 {t_ref / t_vec:.0f}x")
+    print(f"disagreeing points:       {n_bad} of {n_pts}")
+    print(f"full 200 x 200 x 4 map:   {t_full:.3f} s (python-control estimate "
+          f"{t_ref / n_pts * 160000 / 60:.1f} min)")  # fmt: skip
+    return 0 if n_bad == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
