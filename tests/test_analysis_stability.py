@@ -165,7 +165,6 @@ def test_map_speed_shape_200x200() -> None:
         (lambda: MapGrid(m_max=float("nan")), r"m_max = nan must be a finite"),
         (lambda: stability_map(G, 17000.0, corners=()), r"at least one"),
         (lambda: assess_pair(20.0, 0.0), r"b = 0\.0 must be finite and > 0"),
-        (lambda: butterworth_digital(300.0, 500.0), r"below the Nyquist"),
         (
             lambda: pair_stable(G, 20.0, 900.0, 17000.0, sampling=Sampling(fs_hz=20000.0)),
             r"validated up to 5000 Hz",

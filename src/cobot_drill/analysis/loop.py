@@ -41,6 +41,7 @@ from cobot_drill.analysis.errors import AnalysisError
 from cobot_drill.analysis.hurwitz import hurwitz_stable
 from cobot_drill.analysis.plant import Plant
 from cobot_drill.analysis.settings import FilterSettings, Sampling
+from cobot_drill.filters import admittance_digital, admittance_parts, butterworth_digital
 
 #: Highest controller rate [Hz] for which the sampled-loop χ is validated against a state-space
 #: reference; above ~10 kHz the ZOH numerator's zeros (clustered near z = 1) lose accuracy.
@@ -105,58 +106,6 @@ def butterworth_analog(fc_hz: float, order: int) -> tuple[np.ndarray, np.ndarray
     _positive("fc_hz", fc_hz, "Hz")
     num, den = scipy.signal.butter(order, 2.0 * np.pi * fc_hz, btype="low", analog=True)
     return np.atleast_1d(num).astype(float), np.asarray(den, dtype=float)
-
-
-def butterworth_digital(
-    fc_hz: float, fs_hz: float, order: int = 2
-) -> tuple[np.ndarray, np.ndarray]:
-    """Digital Butterworth low pass for a controller running at ``fs_hz``, for reuse by it.
-
-    Bilinear (Tustin) transform with the cut-off prewarped so that |H_d| = 1/√2 exactly at
-    ``fc_hz`` (``scipy.signal.butter(order, fc_hz, fs=fs_hz)``). Run it as the direct-form
-    difference equation ``a[0] y_k = Σ b[i] u_{k−i} − Σ_{i≥1} a[i] y_{k−i}`` (``a[0] == 1``), e.g.
-    with ``scipy.signal.lfilter(b, a, u)``; unit DC gain.
-
-    Args:
-        fc_hz: cut-off frequency [Hz], 0 < fc_hz < fs_hz/2.
-        fs_hz: sampling rate [Hz].
-        order: filter order (the paper's H: 2).
-
-    Returns:
-        (b, a): numerator and denominator in descending powers of z (ascending powers of z^−1).
-
-    Raises:
-        AnalysisError: if the cut-off is not below the Nyquist frequency.
-    """
-    _positive("fs_hz", fs_hz, "Hz")
-    _positive("fc_hz", fc_hz, "Hz")
-    if fc_hz >= fs_hz / 2.0:
-        raise AnalysisError(f"fc_hz = {fc_hz} must be below the Nyquist frequency {fs_hz / 2} Hz")
-    b, a = scipy.signal.butter(order, fc_hz, btype="low", fs=fs_hz)
-    return np.asarray(b, dtype=float), np.asarray(a, dtype=float)
-
-
-def admittance_digital(
-    m: float, b: float, fs_hz: float, method: str = "backward_euler"
-) -> tuple[np.ndarray, np.ndarray]:
-    """Discrete admittance Y_d(z) = V_ref/F (descending powers of z).
-
-    ``"backward_euler"``: m (v_k − v_{k−1})/T + b v_k = F_k, so Y_d = T z/((m + bT) z − m);
-    ``"tustin"``: s → (2/T)(z − 1)/(z + 1).
-    """
-    m, b = (float(x) for x in check_pair(m, b))
-    num, pm, pb = _admittance_parts(fs_hz, method)
-    return num, m * pm + b * pb
-
-
-def _admittance_parts(fs_hz: float, method: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Y_d = num / (m p_m + b p_b): (num, p_m, p_b)."""
-    t = 1.0 / fs_hz
-    if method == "backward_euler":
-        return np.array([t, 0.0]), np.array([1.0, -1.0]), np.array([t, 0.0])
-    if method == "tustin":
-        return np.array([1.0, 1.0]), (2.0 / t) * np.array([1.0, -1.0]), np.array([1.0, 1.0])
-    raise AnalysisError(f"admittance_method = {method!r} is not one of backward_euler, tustin")
 
 
 def _pad(*polys: np.ndarray) -> list[np.ndarray]:
@@ -313,7 +262,7 @@ def _discrete_char_poly(
     elif sampling.admittance_method == "tustin":  # (z + 1) / (m (2/T)(z − 1) + b (z + 1))
         n_y, pm_y, pb_y = 2.0 * np.array([0.0, 1.0]), (2.0 / t) * two_w, 2.0 * np.array([0.0, 1.0])
     else:
-        _admittance_parts(sampling.fs_hz, sampling.admittance_method)  # raises
+        admittance_parts(sampling.fs_hz, sampling.admittance_method)  # raises
     n_ie = _pad(
         corner.m_eq * np.polymul(two_w, two_w),
         corner.b_eq * t * np.polymul(one_p, two_w),
