@@ -1,0 +1,58 @@
+"""Benchmark the default identification sweep: wall time, simulated seconds and real-time factor,
+beside a bare mj_step loop of the same model in the same run."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import mujoco
+
+from cobot_drill import THETA_NOM, load_robot
+from cobot_drill.identification import SweepConfig, run_sweep
+from cobot_drill.jpc import load_joint_dynamics
+
+
+def bare_mj_step_rtf(seconds: float) -> tuple[float, float]:
+    """Real-time factor and µs per 1 ms of a bare mj_step loop (no controller) of the scene."""
+    robot = load_robot()
+    m = robot.mj_model
+    d = mujoco.MjData(m)
+    d.qpos[robot.qpos_adr] = THETA_NOM
+    n = round(seconds / m.opt.timestep)
+    t0 = time.perf_counter()
+    for _ in range(n):
+        mujoco.mj_step(m, d)
+    wall = time.perf_counter() - t0
+    return seconds / wall, wall / seconds * 1e3
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--workers", type=int, default=0, help="processes, 0 = one per CPU")
+    p.add_argument("--bare-seconds", type=float, default=20.0, help="simulated s of the bare loop")
+    a = p.parse_args(argv)
+    cfg = SweepConfig(workers=a.workers)
+    dyn = load_joint_dynamics()
+    t0 = time.perf_counter()
+    res = run_sweep(cfg, dyn, progress=print)
+    wall = time.perf_counter() - t0
+    rtf_bare, us_bare = bare_mj_step_rtf(a.bare_seconds)
+    n_freq = sum(len(f.freqs_hz) for f in res.frf.values())
+    print(
+        f"sweep: {len(cfg.joints)} joints x {n_freq // len(cfg.joints)} frequencies "
+        f"({cfg.fmin}-{cfg.fmax} Hz)"
+    )
+    print(f"  wall time        {wall:8.2f} s")
+    print(f"  simulated        {res.sim_seconds:8.1f} s")
+    print(f"  real-time factor {res.sim_seconds / wall:8.1f} x (all workers)")
+    print(
+        f"bare mj_step loop, 1 process, same model: real-time factor {rtf_bare:.1f} x "
+        f"({us_bare:.1f} µs per simulated ms)"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,140 @@
+"""Identify the simulated cobot: sine sweeps of joints (default 2, 4, 6) at a configuration
+(default θ_nom), 2/1 fits of T_i(s), and G(s) = Σ k_i T_i(s) with its phase margin.
+
+Writes DIR/identification.json and Bode / root-locus figures into a new folder (default: a new
+folder under runs/) and prints the fitted T_i beside the paper's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from cobot_drill import THETA_NOM, CobotDrillError, load_robot
+from cobot_drill.identification import SweepConfig, comparison_table, identify, write_outputs
+from cobot_drill.identification.sweep import plan_experiments
+from cobot_drill.jpc import load_joint_dynamics
+from cobot_drill.paths import runs_dir
+
+DEFAULTS = SweepConfig()
+
+
+def _fields() -> dict:
+    return {f.name: f.default for f in dataclasses.fields(SweepConfig) if f.name != "joints"}
+
+
+def parse_joints(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise CobotDrillError(f"--joints {text!r}: give joint numbers like 2,4,6") from None
+
+
+def parse_config(text: str | None) -> np.ndarray:
+    if text is None or text == "nom":
+        return THETA_NOM.copy()
+    try:
+        q = np.array([float(x) for x in text.split(",")])
+    except ValueError:
+        raise CobotDrillError(
+            f"--config {text!r}: give 7 comma-separated joint angles [rad] or 'nom'"
+        ) from None
+    return q
+
+
+def main(argv: list[str] | None = None) -> int:
+    d = _fields()
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--joints", default="2,4,6", help="joint numbers (default: %(default)s)")
+    p.add_argument(
+        "--amplitude-deg",
+        type=float,
+        default=d["amplitude_deg"],
+        help="excitation amplitude [deg] (default: %(default)s)",
+    )
+    p.add_argument("--fmin", type=float, default=d["fmin"], help="[Hz] (default: %(default)s)")
+    p.add_argument("--fmax", type=float, default=d["fmax"], help="[Hz] (default: %(default)s)")
+    p.add_argument(
+        "--nfreq",
+        type=int,
+        default=d["nfreq"],
+        help="log-spaced frequencies (default: %(default)s)",
+    )
+    p.add_argument(
+        "--periods",
+        type=int,
+        default=d["periods"],
+        help="measured periods per run (default: %(default)s)",
+    )
+    p.add_argument(
+        "--multisine-below-hz",
+        type=float,
+        default=d["multisine_below_hz"],
+        help="measure lower frequencies in one multisine run, 0 = never (default: %(default)s)",
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=d["workers"],
+        help="processes, 0 = automatic (default: %(default)s)",
+    )
+    p.add_argument(
+        "--config",
+        default=None,
+        help="joint configuration: 7 comma-separated angles [rad] (default: θ_nom)",
+    )
+    p.add_argument(
+        "--dynamics",
+        default=None,
+        help="joint-dynamics TOML (default: scenarios/joint_dynamics.toml)",
+    )
+    p.add_argument(
+        "--mode",
+        default="computed_torque",
+        choices=["computed_torque", "pd"],
+        help="JPC inner servo (default: %(default)s)",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="output folder, must not exist (default: a new folder under runs/)",
+    )
+    a = p.parse_args(argv)
+    try:
+        cfg = SweepConfig(
+            joints=parse_joints(a.joints),
+            amplitude_deg=a.amplitude_deg,
+            fmin=a.fmin,
+            fmax=a.fmax,
+            nfreq=a.nfreq,
+            periods=a.periods,
+            multisine_below_hz=a.multisine_below_hz,
+            workers=a.workers,
+        )
+        dyn = load_joint_dynamics(a.dynamics)
+        robot = load_robot()
+        q0 = robot.check_configuration(parse_config(a.config))
+        plan_experiments(cfg, q0, dyn, robot.q_lower, robot.q_upper)  # limits, before running
+        out = a.out or runs_dir() / time.strftime("identify_%Y%m%d-%H%M%S")
+        if out.exists():
+            raise CobotDrillError(f"output folder {out} already exists; choose a new --out")
+        print(f"identifying joints {list(cfg.joints)} at q0 = {np.round(q0, 4).tolist()}")
+        ident = identify(robot, dyn, cfg, q0, mode=a.mode, progress=print)
+        print(comparison_table(ident))
+        print(f"{ident.sweep.sim_seconds:.0f} s simulated in {ident.sweep.wall_seconds:.1f} s wall")
+        for path in write_outputs(ident, out):
+            print(f"wrote {path}")
+    except CobotDrillError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,168 @@
+"""Fit T(s) = (b1 s + b0)/(s² + a1 s + a0) to frequency-response data (our own tfest(…, 2, 1)).
+
+Recipe (see shared notes on identification): Levy's linear least squares (B − H·A) → a few
+Sanathanan–Koerner iterations (Levy weighted by 1/|A_prev|²) → weighted nonlinear least squares
+(:func:`scipy.optimize.least_squares`) on the log residual log(Ĥ/H) = Δln|H| + jΔ∠H, each point
+weighted by its own relative uncertainty, variables scaled by the start, a1, a0 > 0. The log form
+is unbiased under relative noise; ``residual="complex"`` uses (Ĥ − H)/σ instead.
+
+Reported: parameters, FitPercent = 100·(1 − ‖H − Ĥ‖/‖H − mean(H)‖) on the complex response (as
+MATLAB's tfest), and the largest magnitude [dB] and phase [deg] deviation between data and fit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import scipy.optimize
+
+from cobot_drill.errors import CobotDrillError
+
+
+class FitError(CobotDrillError, ValueError):
+    """Not enough or invalid data for a 2/1 fit, or the fit failed."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Fit21:
+    """A fitted T(s) = (b1 s + b0)/(s² + a1 s + a0).
+
+    Attributes:
+        b1, b0, a1, a0: coefficients [1/s, 1/s², 1/s, 1/s²].
+        fit_percent: FitPercent on the complex response [%].
+        max_db_dev: largest |20 log10|Ĥ/H|| over the fitted points [dB].
+        max_deg_dev: largest |∠(Ĥ/H)| over the fitted points [deg].
+        n_points: number of fitted points.
+    """
+
+    b1: float
+    b0: float
+    a1: float
+    a0: float
+    fit_percent: float
+    max_db_dev: float
+    max_deg_dev: float
+    n_points: int
+
+    @property
+    def num(self) -> list[float]:
+        return [self.b1, self.b0]
+
+    @property
+    def den(self) -> list[float]:
+        return [1.0, self.a1, self.a0]
+
+    @property
+    def params(self) -> np.ndarray:
+        return np.array([self.b1, self.b0, self.a1, self.a0])
+
+    def freqresp(self, f_hz: np.ndarray) -> np.ndarray:
+        return tf21_response(self.params, f_hz)
+
+
+def tf21_response(p: np.ndarray, f_hz: np.ndarray) -> np.ndarray:
+    """Complex response of (b1 s + b0)/(s² + a1 s + a0) at s = j2πf for p = (b1, b0, a1, a0)."""
+    s = 2j * np.pi * np.asarray(f_hz, dtype=float)
+    b1, b0, a1, a0 = p
+    return (b1 * s + b0) / (s * s + a1 * s + a0)
+
+
+def _levy(s: np.ndarray, H: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Weighted linear LS of b1 s + b0 − H(a1 s + a0) = H s² for (b1, b0, a1, a0)."""
+    Acols = np.stack([s, np.ones_like(s), -H * s, -H], axis=1) * w[:, None]
+    rhs = H * s * s * w
+    Ar = np.vstack([Acols.real, Acols.imag])
+    br = np.concatenate([rhs.real, rhs.imag])
+    scale = np.linalg.norm(Ar, axis=0)
+    scale[scale == 0] = 1.0
+    x, *_ = np.linalg.lstsq(Ar / scale, br, rcond=None)
+    return x / scale
+
+
+def fit_tf21(
+    f_hz: np.ndarray,
+    H: np.ndarray,
+    sigma: np.ndarray | None = None,
+    *,
+    residual: str = "log",
+    sk_iterations: int = 5,
+    sigma_floor: float = 1e-4,
+) -> Fit21:
+    """Fit a 2/1 transfer function to measured points.
+
+    Args:
+        f_hz: frequencies [Hz] (> 0).
+        H: complex responses at ``f_hz``.
+        sigma: uncertainty of each H (absolute, same units); None = equal weights.
+        residual: ``"log"`` (default) or ``"complex"``.
+        sk_iterations: Sanathanan–Koerner iterations after Levy.
+        sigma_floor: relative uncertainty below which points are not weighted up further [-]
+            (noise-free simulation gives σ ≈ 1e-15).
+
+    Raises:
+        FitError: fewer than 3 points, non-finite data, unknown residual, or no stable fit.
+    """
+    f = np.asarray(f_hz, dtype=float)
+    H = np.asarray(H, dtype=complex)
+    if f.shape != H.shape or f.ndim != 1 or f.size < 3:
+        raise FitError(f"need ≥ 3 points with matching shapes, got {f.shape} and {H.shape}")
+    if not (np.all(np.isfinite(f)) and np.all(f > 0) and np.all(np.isfinite(H))):
+        raise FitError("frequencies must be finite and > 0, responses finite")
+    if np.any(H == 0):
+        raise FitError("a response is exactly 0: cannot fit in log form")
+    if residual not in ("log", "complex"):
+        raise FitError(f"unknown residual {residual!r}; valid: 'log', 'complex'")
+    rel = np.ones_like(f) if sigma is None else np.asarray(sigma, dtype=float) / np.abs(H)
+    rel = np.maximum(rel, sigma_floor)
+    s = 2j * np.pi * f
+    # Levy weighted by the point weights, then SK re-weighting by 1/|A_prev(s)|.
+    w = 1.0 / rel
+    p = _levy(s, H, w / np.abs(H))
+    for _ in range(sk_iterations):
+        A_prev = s * s + p[2] * s + p[3]
+        p = _levy(s, H, w / np.abs(H) / np.abs(A_prev) * np.abs(s * s).max())
+    if not (p[2] > 0 and p[3] > 0):  # unstable linear start: fall back to a neutral guess
+        wn = 2 * np.pi * np.median(f)
+        p = np.array([0.0, wn * wn, 2 * 0.7 * wn, wn * wn])
+    x0 = p.copy()
+    scale = np.maximum(np.abs(x0), 1e-6 * np.abs(x0).max())
+
+    def resid(z: np.ndarray) -> np.ndarray:
+        Hh = tf21_response(z * scale, f)
+        if residual == "log":
+            r = np.log(Hh / H)
+            r = (r.real + 1j * ((r.imag + np.pi) % (2 * np.pi) - np.pi)) / rel
+        else:
+            r = (Hh - H) / (rel * np.abs(H))
+        return np.concatenate([r.real, r.imag])
+
+    lo = np.array([-np.inf, -np.inf, 0.0, 0.0])
+    z0 = x0 / scale
+    z0[2:] = np.maximum(z0[2:], 1e-9)
+    sol = scipy.optimize.least_squares(
+        resid,
+        z0,
+        bounds=(lo, np.inf),
+        x_scale=1.0,
+        xtol=1e-14,
+        ftol=1e-14,
+        gtol=1e-14,
+        max_nfev=2000,
+    )
+    pf = sol.x * scale
+    if not (np.all(np.isfinite(pf)) and pf[2] > 0 and pf[3] > 0):
+        raise FitError(f"no stable 2/1 fit found (a1, a0 = {pf[2]:.4g}, {pf[3]:.4g})")
+    Hh = tf21_response(pf, f)
+    fit_percent = 100.0 * (1.0 - np.linalg.norm(H - Hh) / np.linalg.norm(H - H.mean()))
+    ratio = Hh / H
+    return Fit21(
+        b1=float(pf[0]),
+        b0=float(pf[1]),
+        a1=float(pf[2]),
+        a0=float(pf[3]),
+        fit_percent=float(fit_percent),
+        max_db_dev=float(np.max(np.abs(20 * np.log10(np.abs(ratio))))),
+        max_deg_dev=float(np.max(np.abs(np.degrees(np.angle(ratio))))),
+        n_points=int(f.size),
+    )

@@ -1,0 +1,77 @@
+"""The robot's transfer function along x, G(s) = Σ k_i T_i(s) (paper eq. for G = K_11), and its
+poles, zeros and phase margin (python-control)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import control as ct
+import numpy as np
+
+from cobot_drill import constants as C
+from cobot_drill.kinematics import Kinematics
+from cobot_drill.robot import RobotModel
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class PlantG:
+    """G(s) = Σ k_i T_i(s) and its analysis.
+
+    Attributes:
+        k: joint number → k_i [-] (identified joints only).
+        tf: G as a python-control transfer function.
+        poles, zeros: complex roots [rad/s].
+        phase_margin_deg: phase margin of G [deg] (inf when |G| never crosses 1).
+        crossover_rad_s: gain-crossover frequency of the phase margin [rad/s] (nan if none).
+        k_unmodelled: sum of |k_i| of joints not in ``k`` (0 at θ_nom for joints 2, 4, 6).
+    """
+
+    k: dict[int, float]
+    tf: ct.TransferFunction
+    poles: np.ndarray
+    zeros: np.ndarray
+    phase_margin_deg: float
+    crossover_rad_s: float
+    k_unmodelled: float
+
+    @property
+    def num(self) -> list[float]:
+        return [float(x) for x in np.atleast_1d(np.squeeze(self.tf.num[0][0]))]
+
+    @property
+    def den(self) -> list[float]:
+        return [float(x) for x in np.atleast_1d(np.squeeze(self.tf.den[0][0]))]
+
+
+def jacobian_k(robot: RobotModel, q: np.ndarray = C.THETA_NOM) -> np.ndarray:
+    """The paper's k_i at ``q`` for the ``paper_ref`` site, x axis (7 values)."""
+    return Kinematics(robot).jacobian_coefficients(q, site=C.SITE_PAPER_REF, axis=0)
+
+
+def robot_plant(tfs: dict[int, tuple[list[float], list[float]]], k_all: np.ndarray) -> PlantG:
+    """Combine per-joint T_i = (num, den) with the k_i into G = Σ k_i T_i and analyse it.
+
+    Args:
+        tfs: joint number → (num, den) coefficient lists (descending powers of s).
+        k_all: the 7 k_i of :func:`jacobian_k`.
+    """
+    G = None
+    k = {}
+    for j in sorted(tfs):
+        num, den = tfs[j]
+        k[j] = float(k_all[j - 1])
+        term = k[j] * ct.tf(num, den)
+        G = term if G is None else G + term
+    if G is None:
+        raise ValueError("no joint transfer functions given")
+    _gm, pm, _wcg, wcp = ct.margin(G)
+    unmodelled = float(sum(abs(k_all[i]) for i in range(C.N_ARM) if (i + 1) not in tfs))
+    return PlantG(
+        k=k,
+        tf=G,
+        poles=np.asarray(G.poles()),
+        zeros=np.asarray(G.zeros()),
+        phase_margin_deg=float(pm),
+        crossover_rad_s=float(wcp),
+        k_unmodelled=unmodelled,
+    )

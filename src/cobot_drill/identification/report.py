@@ -1,0 +1,219 @@
+"""Identification end to end: sweep → fits → G, then ``identification.json`` and figures."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Callable
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from cobot_drill import constants as C
+from cobot_drill.identification.fit import Fit21, fit_tf21
+from cobot_drill.identification.plant import PlantG, jacobian_k, robot_plant
+from cobot_drill.identification.sweep import (
+    IdentificationError,
+    JointFRF,
+    SweepConfig,
+    SweepResult,
+    run_sweep,
+)
+from cobot_drill.jpc import PAPER_T, ControlMode, JointDynamics
+from cobot_drill.robot import RobotModel
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Identification:
+    """Result of :func:`identify`: measured responses, fitted T_i, G and its analysis."""
+
+    sweep: SweepResult
+    fits: dict[int, Fit21]
+    G: PlantG
+
+
+def identify(
+    robot: RobotModel,
+    dynamics: JointDynamics,
+    config: SweepConfig,
+    q0: np.ndarray = C.THETA_NOM,
+    *,
+    mode: ControlMode | str = ControlMode.COMPUTED_TORQUE,
+    progress: Callable[[str], None] | None = None,
+) -> Identification:
+    """Measure the simulated arm, fit each joint's T_i (flagged points excluded), build G.
+
+    Raises:
+        IdentificationError: bad settings (before running), or too few unflagged points.
+    """
+    q0 = robot.check_configuration(q0)
+    sweep = run_sweep(
+        config,
+        dynamics,
+        q0,
+        mode=mode,
+        q_lower=robot.q_lower,
+        q_upper=robot.q_upper,
+        progress=progress,
+    )
+    fits = {}
+    for j, frf in sweep.frf.items():
+        ok = ~frf.flagged
+        if ok.sum() < 4:
+            raise IdentificationError(
+                f"joint {j}: only {int(ok.sum())} of {ok.size} points are free of saturation and "
+                "distortion; lower --amplitude-deg"
+            )
+        fits[j] = fit_tf21(frf.freqs_hz[ok], frf.H[ok], frf.H_std[ok])
+    G = robot_plant({j: (f.num, f.den) for j, f in fits.items()}, jacobian_k(robot, q0))
+    return Identification(sweep=sweep, fits=fits, G=G)
+
+
+def to_json(ident: Identification) -> dict:
+    """The ``identification.json`` document (keys as in issue 3, plus per-point flags)."""
+    cfg = ident.sweep.config
+    doc: dict = {}
+    for j, frf in ident.sweep.frf.items():
+        fit = ident.fits[j]
+        doc[str(j)] = {
+            "num": fit.num,
+            "den": fit.den,
+            "freqs_hz": frf.freqs_hz.tolist(),
+            "mag_db": frf.mag_db.tolist(),
+            "phase_deg": frf.phase_deg.tolist(),
+            "fit_percent": fit.fit_percent,
+            "flagged": frf.flag_reasons(cfg.distortion_limit),
+        }
+    G = ident.G
+    doc["G"] = {
+        "k": {str(j): v for j, v in G.k.items()},
+        "num": G.num,
+        "den": G.den,
+        "phase_margin_deg": G.phase_margin_deg,
+    }
+    return doc
+
+
+def comparison_table(ident: Identification) -> str:
+    """Fitted T_i beside the paper's (where the paper has one)."""
+    rows = [
+        f"{'joint':>5}  {'':8} {'b1':>9} {'b0':>9} {'a1':>9} {'a0':>9}  {'Fit%':>7} "
+        f"{'max dB':>7} {'max deg':>7}"
+    ]
+    for j, fit in ident.fits.items():
+        rows.append(
+            f"{j:>5}  {'fit':8} {fit.b1:9.3f} {fit.b0:9.1f} {fit.a1:9.3f} {fit.a0:9.1f}  "
+            f"{fit.fit_percent:7.3f} {fit.max_db_dev:7.3f} {fit.max_deg_dev:7.3f}"
+        )
+        if j in PAPER_T:
+            b1, b0, a1, a0 = PAPER_T[j]
+            rows.append(f"{'':>5}  {'paper':8} {b1:9.3f} {b0:9.1f} {a1:9.3f} {a0:9.1f}")
+    G = ident.G
+    rows.append(
+        f"G = Σ k_i T_i, k = {', '.join(f'k{j}={v:+.4f}' for j, v in G.k.items())}: "
+        f"phase margin {G.phase_margin_deg:.2f}° at {G.crossover_rad_s:.2f} rad/s (paper: 136°)"
+    )
+    return "\n".join(rows)
+
+
+def _bode_joint(ax_m, ax_p, frf: JointFRF, fit: Fit21, j: int) -> None:
+    f = np.geomspace(frf.freqs_hz.min(), frf.freqs_hz.max(), 400)
+    Hf = fit.freqresp(f)
+    ok = ~frf.flagged
+    ax_m.semilogx(frf.freqs_hz[ok], frf.mag_db[ok], "o", ms=4, label="measured (simulation)")
+    ax_p.semilogx(frf.freqs_hz[ok], frf.phase_deg[ok], "o", ms=4)
+    if (~ok).any():
+        ax_m.semilogx(frf.freqs_hz[~ok], frf.mag_db[~ok], "rx", label="flagged (not fitted)")
+        ax_p.semilogx(frf.freqs_hz[~ok], frf.phase_deg[~ok], "rx")
+    ax_m.semilogx(f, 20 * np.log10(np.abs(Hf)), "-", label="fit")
+    ax_p.semilogx(f, np.degrees(np.unwrap(np.angle(Hf))), "-")
+    if j in PAPER_T:
+        from cobot_drill.identification.fit import tf21_response
+
+        Hp = tf21_response(np.array(PAPER_T[j]), f)
+        ax_m.semilogx(f, 20 * np.log10(np.abs(Hp)), "k--", lw=1, label="paper")
+        ax_p.semilogx(f, np.degrees(np.unwrap(np.angle(Hp))), "k--", lw=1)
+    ax_m.set_title(f"joint {j}: T{j}(s) = θ{j}/θ{j}_ref")
+    ax_m.set_ylabel("magnitude [dB]")
+    ax_p.set_ylabel("phase [deg]")
+    ax_p.set_xlabel("frequency [Hz]")
+    ax_m.grid(True, which="both", alpha=0.3)
+    ax_p.grid(True, which="both", alpha=0.3)
+    ax_m.legend(fontsize=7)
+
+
+def write_figures(ident: Identification, out_dir: Path) -> list[Path]:
+    """Bode plots of data vs fit per joint, and root locus + Bode of G with the phase margin."""
+    paths = []
+    joints = list(ident.fits)
+    fig, axes = plt.subplots(2, len(joints), figsize=(4.5 * len(joints), 6), squeeze=False)
+    for c, j in enumerate(joints):
+        _bode_joint(axes[0, c], axes[1, c], ident.sweep.frf[j], ident.fits[j], j)
+    fig.tight_layout()
+    p = out_dir / "bode_joints.png"
+    fig.savefig(p, dpi=120)
+    plt.close(fig)
+    paths.append(p)
+
+    G = ident.G
+    fig, (ax_rl, ax_m, ax_p) = plt.subplots(1, 3, figsize=(15, 4.5))
+    num, den = np.array(G.num), np.array(G.den)
+    gains = np.concatenate([[0.0], np.geomspace(1e-3, 1e3, 600)])
+    for K in gains:
+        r = np.roots(np.polyadd(den, K * num))
+        ax_rl.plot(r.real, r.imag, ".", color="tab:blue", ms=1)
+    ax_rl.plot(G.poles.real, G.poles.imag, "x", color="k", ms=8, label="poles of G")
+    if G.zeros.size:
+        ax_rl.plot(G.zeros.real, G.zeros.imag, "o", mfc="none", color="k", ms=8, label="zeros")
+    cl = np.roots(np.polyadd(den, num))
+    ax_rl.plot(cl.real, cl.imag, "s", color="tab:red", ms=5, label="closed loop, K = 1")
+    ax_rl.axvline(0, color="grey", lw=0.8)
+    ax_rl.set_xlabel("real axis [rad/s]")
+    ax_rl.set_ylabel("imaginary axis [rad/s]")
+    ax_rl.set_title("root locus of G(s)")
+    ax_rl.legend(fontsize=7)
+    w = np.geomspace(2 * np.pi * 0.01, 2 * np.pi * 100, 600)
+    Gw = np.polyval(num, 1j * w) / np.polyval(den, 1j * w)
+    ax_m.semilogx(w, 20 * np.log10(np.abs(Gw)))
+    ax_m.axhline(0, color="grey", lw=0.8)
+    ax_m.set_xlabel("frequency [rad/s]")
+    ax_m.set_ylabel("magnitude [dB]")
+    ax_m.set_title("Bode magnitude of G(s)")
+    ph = np.degrees(np.unwrap(np.angle(Gw)))
+    ax_p.semilogx(w, ph)
+    ax_p.axhline(-180, color="grey", lw=0.8)
+    if np.isfinite(G.crossover_rad_s):
+        wc = G.crossover_rad_s
+        phc = np.degrees(np.angle(np.polyval(num, 1j * wc) / np.polyval(den, 1j * wc)))
+        ax_m.plot([wc], [0.0], "o", color="tab:blue")
+        ax_p.plot([wc], [phc], "o", color="tab:blue")
+        ax_p.annotate(
+            f"phase margin {G.phase_margin_deg:.1f}°",
+            (wc, phc),
+            textcoords="offset points",
+            xytext=(10, -20),
+        )
+        ax_p.vlines(wc, -180, phc, colors="tab:blue", linestyles=":")
+    ax_p.set_xlabel("frequency [rad/s]")
+    ax_p.set_ylabel("phase [deg]")
+    ax_p.set_title("Bode phase of G(s)")
+    for ax in (ax_m, ax_p):
+        ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    p = out_dir / "G_rootlocus_bode.png"
+    fig.savefig(p, dpi=120)
+    plt.close(fig)
+    paths.append(p)
+    return paths
+
+
+def write_outputs(ident: Identification, out_dir: Path) -> list[Path]:
+    """Create ``out_dir`` and write ``identification.json`` and the figures into it."""
+    out_dir.mkdir(parents=True, exist_ok=False)
+    p = out_dir / "identification.json"
+    p.write_text(json.dumps(to_json(ident), indent=2))
+    return [p, *write_figures(ident, out_dir)]

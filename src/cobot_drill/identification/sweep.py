@@ -1,0 +1,467 @@
+"""Frequency-response measurement of one joint's θ_i/θ_i^ref on the simulated arm (paper's
+Identification Method).
+
+For a configuration q0 (default θ_nom) and each selected joint, all other joints hold q0 and the
+joint's reference oscillates about q0[i]. Two kinds of experiment, both periodic and evaluated by
+a DFT over whole periods after settling (≥ 1 period and ≥ 5 slowest time constants):
+
+- **Stepped sine** (frequencies ≥ ``multisine_below_hz``): one frequency per run, amplitude
+  ``amplitude_deg``; the period is a whole number of 1 ms samples (the frequency is rounded
+  accordingly and the measured frequency is reported). Harmonic distortion is
+  ``sqrt(|Y(2f)|² + |Y(3f)|²)/|Y(f)|``.
+- **Multisine** (the band below ``multisine_below_hz``, where one stepped-sine period costs up to
+  100 s of simulation): one run with lines at odd multiples n·f0 of the base f0 ≈ f_min (targets
+  rounded to odd n, raised to the next free odd n where two coincide, so the band's lowest points
+  are linearly spaced), Schroeder phases, scaled so that the *peak* reference deviation equals
+  ``amplitude_deg`` (so joint-limit checks are the same as for a stepped sine). Each line's
+  distortion uses the response at its even harmonic 2n (never excited) and at 3n when 3n is not
+  excited, relative to its own response.
+
+Per period p the response H_p = Y_p/U_p is computed; H = ΣY/ΣU over all periods, its uncertainty
+std(H_p)/√P. A point is flagged (and not fitted) if the torque saturated at any tick of its run or
+the distortion exceeds ``distortion_limit``.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import dataclasses
+import multiprocessing
+import os
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from cobot_drill import constants as C
+from cobot_drill.config import param
+from cobot_drill.errors import CobotDrillError
+from cobot_drill.jpc import RATE_HZ, ControlMode, JointDynamics
+
+#: Frequencies the sweep accepts: the open interval (0, F_NYQUIST) [Hz].
+F_NYQUIST = RATE_HZ / 2.0
+
+
+class IdentificationError(CobotDrillError, ValueError):
+    """Bad sweep settings (frequencies, amplitude, joints), detected before anything runs."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepConfig:
+    """Settings of a sine-sweep identification.
+
+    Attributes:
+        joints: joint numbers to identify (1..7).
+        amplitude_deg: excitation amplitude (peak deviation of the reference) [deg].
+        fmin, fmax: lowest and highest frequency [Hz], within (0, 500).
+        nfreq: number of log-spaced frequencies.
+        periods: measured periods per stepped-sine run (≥ 2: the per-period spread is the
+            uncertainty).
+        multisine_periods: measured periods of the multisine run (≥ 2; each costs 1/f_min).
+        settle_periods: discarded periods before measuring (≥ 1).
+        settle_time_constants: discarded slowest time constants before measuring (≥ 5).
+        multisine_below_hz: frequencies below this are measured in one multisine run (0: never).
+        distortion_limit: harmonic distortion above which a point is flagged [-].
+        workers: parallel processes (0: one per CPU; more than the CPUs is much slower).
+    """
+
+    joints: tuple[int, ...] = param([2, 4, 6], lo=1, hi=C.N_ARM)
+    amplitude_deg: float = param(0.5, unit="deg")
+    fmin: float = param(0.01, unit="Hz")
+    fmax: float = param(20.0, unit="Hz")
+    nfreq: int = param(25, lo=4, hi=400)
+    periods: int = param(3, lo=2, hi=50)
+    multisine_periods: int = param(2, lo=2, hi=50)
+    settle_periods: int = param(1, lo=1, hi=50)
+    settle_time_constants: float = param(5.0, lo=5.0, hi=100.0)
+    multisine_below_hz: float = param(1.0, lo=0.0, hi=F_NYQUIST, unit="Hz")
+    distortion_limit: float = param(0.05, lo=0.0, lo_open=True, hi=1.0)
+    workers: int = param(0, lo=0, hi=64)
+
+    def __post_init__(self) -> None:
+        bad = [j for j in self.joints if not (isinstance(j, int) and 1 <= j <= C.N_ARM)]
+        if bad or not self.joints:
+            raise IdentificationError(
+                f"unknown joint(s) {bad or '(none given)'}; valid joints: 1..{C.N_ARM}"
+            )
+        if len(set(self.joints)) != len(self.joints):
+            raise IdentificationError(f"joints {list(self.joints)} repeat a joint")
+        for name in ("fmin", "fmax"):
+            f = getattr(self, name)
+            if not (np.isfinite(f) and 0.0 < f < F_NYQUIST):
+                raise IdentificationError(
+                    f"{name} = {f!r} Hz is outside (0, {F_NYQUIST:g}) Hz (1 kHz sampling)"
+                )
+        if not self.fmin < self.fmax:
+            raise IdentificationError(f"fmin = {self.fmin} Hz must be below fmax = {self.fmax} Hz")
+        if not (np.isfinite(self.amplitude_deg) and self.amplitude_deg > 0.0):
+            raise IdentificationError(
+                f"amplitude_deg = {self.amplitude_deg!r} must be a positive number of degrees"
+            )
+        if not 4 <= self.nfreq <= 400:
+            raise IdentificationError(f"nfreq = {self.nfreq} must be within [4, 400]")
+        if (
+            self.periods < 2
+            or self.multisine_periods < 2
+            or self.settle_periods < 1
+            or self.settle_time_constants < 5.0
+        ):
+            raise IdentificationError(
+                "need periods ≥ 2, settle_periods ≥ 1 and settle_time_constants ≥ 5, got "
+                f"{self.periods}, {self.settle_periods}, {self.settle_time_constants}"
+            )
+
+    @property
+    def amplitude_rad(self) -> float:
+        return float(np.deg2rad(self.amplitude_deg))
+
+
+@dataclasses.dataclass(frozen=True)
+class Experiment:
+    """One simulation run: joint ``joint`` excited at lines ``n·f0`` (stepped sine: one line).
+
+    Attributes:
+        joint: joint number (1..7).
+        period_samples: samples of one period of f0 (f0 = 1000/period_samples Hz).
+        lines: excited multiples n of f0.
+        amps: amplitude of each line [rad].
+        phases: phase of each line [rad].
+        settle_samples: discarded samples (a whole number of periods).
+        periods: measured periods.
+        kind: "sine" or "multisine".
+    """
+
+    joint: int
+    period_samples: int
+    lines: tuple[int, ...]
+    amps: tuple[float, ...]
+    phases: tuple[float, ...]
+    settle_samples: int
+    periods: int
+    kind: str
+
+    @property
+    def f0(self) -> float:
+        return RATE_HZ / self.period_samples
+
+    @property
+    def n_samples(self) -> int:
+        return self.settle_samples + self.periods * self.period_samples
+
+    @property
+    def sim_seconds(self) -> float:
+        return self.n_samples / RATE_HZ
+
+    def excitation(self, t: np.ndarray) -> np.ndarray:
+        """Reference deviation δθ_ref(t) [rad]."""
+        w = 2 * np.pi * self.f0 * np.asarray(self.lines, dtype=float)
+        return np.sin(np.outer(t, w) + np.asarray(self.phases)) @ np.asarray(self.amps)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class ExperimentResult:
+    """Measured lines of one :class:`Experiment`.
+
+    Attributes:
+        joint: joint number.
+        freqs_hz: frequencies of the lines [Hz].
+        H: θ_i/θ_i^ref at the lines (complex).
+        H_std: uncertainty of H, std over periods / √P (same units as |H|).
+        distortion: harmonic distortion per line [-].
+        saturated: torque saturated at any tick of the run.
+        sim_seconds: simulated time of the run [s].
+        wall_seconds: wall time of the run [s].
+    """
+
+    joint: int
+    freqs_hz: np.ndarray
+    H: np.ndarray
+    H_std: np.ndarray
+    distortion: np.ndarray
+    saturated: bool
+    sim_seconds: float
+    wall_seconds: float
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class JointFRF:
+    """Measured frequency response θ_i/θ_i^ref of one joint (all its experiments, sorted).
+
+    Attributes:
+        joint: joint number.
+        freqs_hz: measured frequencies [Hz].
+        H: complex response.
+        H_std: uncertainty of H.
+        distortion: harmonic distortion [-].
+        saturated: torque saturation during the point's run.
+        flagged: True where the point must not be fitted (saturation or distortion).
+    """
+
+    joint: int
+    freqs_hz: np.ndarray
+    H: np.ndarray
+    H_std: np.ndarray
+    distortion: np.ndarray
+    saturated: np.ndarray
+    flagged: np.ndarray
+
+    @property
+    def mag_db(self) -> np.ndarray:
+        return 20.0 * np.log10(np.abs(self.H))
+
+    @property
+    def phase_deg(self) -> np.ndarray:
+        return np.degrees(np.unwrap(np.angle(self.H)))
+
+    def flag_reasons(self, distortion_limit: float) -> list[str | None]:
+        out: list[str | None] = []
+        for s, d in zip(self.saturated, self.distortion, strict=True):
+            why = []
+            if s:
+                why.append("torque saturation")
+            if d > distortion_limit:
+                why.append(f"harmonic distortion {100 * d:.1f} %")
+            out.append(", ".join(why) if why else None)
+        return out
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SweepResult:
+    """All joints' measured responses and the cost of measuring them."""
+
+    config: SweepConfig
+    q0: np.ndarray
+    frf: dict[int, JointFRF]
+    sim_seconds: float
+    wall_seconds: float
+
+
+def _odd_lines(targets: np.ndarray) -> list[int]:
+    lines: list[int] = []
+    for x in targets:
+        n = max(1, 2 * round((x - 1) / 2) + 1)
+        if lines and n <= lines[-1]:
+            n = lines[-1] + 2
+        lines.append(n)
+    return lines
+
+
+def _slowest_time_constant(dynamics: JointDynamics, joint: int) -> float:
+    tf = dynamics.tf(joint)
+    poles = np.roots([1.0, tf.a1, tf.a0])
+    tau_prefilter = 1.0 / np.min(-poles.real)
+    tau_servo = 1.0 / (dynamics.servo.zeta * dynamics.servo.omega)
+    return float(max(tau_prefilter, tau_servo))
+
+
+def plan_experiments(
+    config: SweepConfig, q0: np.ndarray, dynamics: JointDynamics, q_lower, q_upper
+) -> list[Experiment]:
+    """The runs of a sweep, validated against the joint limits before anything runs.
+
+    Raises:
+        IdentificationError: the amplitude would take a joint outside its limits.
+    """
+    A = config.amplitude_rad
+    for j in config.joints:
+        i = j - 1
+        if q0[i] - A < q_lower[i] or q0[i] + A > q_upper[i]:
+            raise IdentificationError(
+                f"amplitude {config.amplitude_deg}° about q0[{j}] = {np.degrees(q0[i]):.3f}° "
+                f"leaves joint {j}'s limits [{np.degrees(q_lower[i]):.3f}, "
+                f"{np.degrees(q_upper[i]):.3f}]°; lower --amplitude-deg"
+            )
+    targets = np.geomspace(config.fmin, config.fmax, config.nfreq)
+    low = targets[targets < config.multisine_below_hz]
+    high = targets[targets >= config.multisine_below_hz]
+    exps: list[Experiment] = []
+    for j in config.joints:
+        tau = _slowest_time_constant(dynamics, j)
+        if low.size:
+            N0 = round(RATE_HZ / config.fmin)
+            f0 = RATE_HZ / N0
+            lines = _odd_lines(low / f0)
+            k = np.arange(len(lines))
+            phases = -np.pi * k * (k + 1) / len(lines) + np.pi / 2  # Schroeder (cosine → sine)
+            t = np.arange(N0) / RATE_HZ
+            unit = Experiment(j, N0, tuple(lines), (1.0,) * len(lines), tuple(phases), 0, 1, "")
+            peak = np.max(np.abs(unit.excitation(t)))
+            n_settle = N0 * max(
+                config.settle_periods, int(np.ceil(config.settle_time_constants * tau * f0))
+            )
+            exps.append(
+                Experiment(
+                    j,
+                    N0,
+                    tuple(lines),
+                    (A / peak,) * len(lines),
+                    tuple(phases),
+                    n_settle,
+                    config.multisine_periods,
+                    "multisine",
+                )
+            )
+        for f in high:
+            Np = max(3, round(RATE_HZ / f))
+            fa = RATE_HZ / Np
+            n_per = max(
+                config.settle_periods, int(np.ceil(config.settle_time_constants * tau * fa))
+            )
+            exps.append(Experiment(j, Np, (1,), (A,), (0.0,), n_per * Np, config.periods, "sine"))
+    return exps
+
+
+def analyse(exp: Experiment, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, ...]:
+    """DFT over whole periods: (freqs, H, H_std, distortion) of the measured segment.
+
+    Args:
+        exp: the experiment.
+        y: measured joint deviation over the measurement window [rad] (periods·N samples).
+        u: reference deviation over the same window [rad].
+    """
+    P, N = exp.periods, exp.period_samples
+    Y = np.fft.rfft(y.reshape(P, N), axis=1)
+    U = np.fft.rfft(u.reshape(P, N), axis=1)
+    lines = np.asarray(exp.lines)
+    Hp = Y[:, lines] / U[:, lines]
+    Ysum, Usum = Y.sum(axis=0), U.sum(axis=0)
+    H = Ysum[lines] / Usum[lines]
+    spread = np.sqrt(np.sum(np.abs(Hp - Hp.mean(axis=0)) ** 2, axis=0) / (P - 1))
+    H_std = spread / np.sqrt(P)
+    excited = set(exp.lines)
+    dist = np.zeros(len(lines))
+    for k, n in enumerate(exp.lines):
+        acc = 0.0
+        for h in (2, 3):
+            b = h * n
+            if b < Ysum.size and b not in excited:
+                acc += abs(Ysum[b]) ** 2
+        dist[k] = np.sqrt(acc) / abs(Ysum[n])
+    return exp.f0 * lines, H, H_std, dist
+
+
+_WORKER: dict = {}
+
+
+def _worker_sim(dynamics: JointDynamics, mode: str):
+    from cobot_drill.jpc import JointPositionController
+    from cobot_drill.robot import load_robot
+    from cobot_drill.sim import ArmSimulator
+
+    key = (dynamics, mode)
+    if _WORKER.get("key") != key:
+        robot = _WORKER.get("robot") or load_robot()
+        _WORKER.update(
+            key=key,
+            robot=robot,
+            sim=ArmSimulator(robot, JointPositionController(robot, dynamics, mode)),
+        )
+    return _WORKER["sim"]
+
+
+def run_experiment(
+    exp: Experiment, q0: np.ndarray, dynamics: JointDynamics, mode: str = "computed_torque"
+) -> ExperimentResult:
+    """Simulate one experiment on the arm (JPC + MuJoCo) and measure its lines."""
+    t0 = time.perf_counter()
+    sim = _worker_sim(dynamics, mode)
+    sim.reset(q0)
+    t = np.arange(exp.n_samples) / RATE_HZ
+    du = exp.excitation(t)
+    ref = np.tile(q0, (exp.n_samples, 1))
+    ref[:, exp.joint - 1] += du
+    log = sim.run(ref)
+    s = exp.settle_samples
+    y = log.q[s:, exp.joint - 1] - q0[exp.joint - 1]
+    freqs, H, H_std, dist = analyse(exp, y, du[s:])
+    return ExperimentResult(
+        joint=exp.joint,
+        freqs_hz=freqs,
+        H=H,
+        H_std=H_std,
+        distortion=dist,
+        saturated=bool(log.saturated.any()),
+        sim_seconds=exp.sim_seconds,
+        wall_seconds=time.perf_counter() - t0,
+    )
+
+
+def run_sweep(
+    config: SweepConfig,
+    dynamics: JointDynamics,
+    q0: np.ndarray = C.THETA_NOM,
+    *,
+    mode: ControlMode | str = ControlMode.COMPUTED_TORQUE,
+    q_lower: np.ndarray | None = None,
+    q_upper: np.ndarray | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> SweepResult:
+    """Measure θ_i/θ_i^ref of every configured joint on the simulated arm.
+
+    Runs are spread over ``config.workers`` processes (longest first); ``workers = 1`` runs in
+    this process.
+
+    Raises:
+        IdentificationError: bad settings or an amplitude leaving the joint limits (before any
+            simulation).
+    """
+    from cobot_drill.robot import load_robot
+
+    mode = ControlMode(mode).value
+    q0 = np.asarray(q0, dtype=float)
+    if q_lower is None or q_upper is None:
+        robot = load_robot()
+        robot.check_configuration(q0)
+        q_lower, q_upper = robot.q_lower, robot.q_upper
+    exps = plan_experiments(config, q0, dynamics, q_lower, q_upper)
+    order = sorted(range(len(exps)), key=lambda k: -exps[k].n_samples)
+    # More processes than cores slows every process down ~3x on a 2-core machine: never do that.
+    workers = config.workers or (os.cpu_count() or 1)
+    workers = max(1, min(workers, len(exps)))
+    remaining = {j: sum(e.joint == j for e in exps) for j in config.joints}
+    results: dict[int, list[ExperimentResult]] = {j: [] for j in config.joints}
+    t_start = time.perf_counter()
+
+    def done(r: ExperimentResult) -> None:
+        results[r.joint].append(r)
+        remaining[r.joint] -= 1
+        if remaining[r.joint] == 0 and progress is not None:
+            n = sum(len(x.freqs_hz) for x in results[r.joint])
+            sim_s = sum(x.sim_seconds for x in results[r.joint])
+            progress(
+                f"joint {r.joint}: {n} frequencies measured ({sim_s:.0f} s simulated), "
+                f"{time.perf_counter() - t_start:.1f} s elapsed"
+            )
+
+    if workers == 1:
+        for k in order:
+            done(run_experiment(exps[k], q0, dynamics, mode))
+    else:
+        ctx = multiprocessing.get_context("spawn")
+        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+            futs = [pool.submit(run_experiment, exps[k], q0, dynamics, mode) for k in order]
+            for fut in cf.as_completed(futs):
+                done(fut.result())
+    frf = {}
+    for j in config.joints:
+        rs = results[j]
+        f = np.concatenate([r.freqs_hz for r in rs])
+        idx = np.argsort(f)
+        sat = np.concatenate([np.full(len(r.freqs_hz), r.saturated) for r in rs])[idx]
+        dist = np.concatenate([r.distortion for r in rs])[idx]
+        frf[j] = JointFRF(
+            joint=j,
+            freqs_hz=f[idx],
+            H=np.concatenate([r.H for r in rs])[idx],
+            H_std=np.concatenate([r.H_std for r in rs])[idx],
+            distortion=dist,
+            saturated=sat,
+            flagged=sat | (dist > config.distortion_limit),
+        )
+    return SweepResult(
+        config=config,
+        q0=q0.copy(),
+        frf=frf,
+        sim_seconds=float(sum(e.sim_seconds for e in exps)),
+        wall_seconds=time.perf_counter() - t_start,
+    )

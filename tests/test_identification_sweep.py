@@ -1,0 +1,163 @@
+"""Sine-sweep identification of the simulated arm: fidelity against the paper, bad input, flags."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cobot_drill import THETA_NOM
+from cobot_drill.identification import (
+    IdentificationError,
+    SweepConfig,
+    identify,
+    plan_experiments,
+    run_sweep,
+    tf21_response,
+)
+from cobot_drill.jpc import PAPER_T, load_joint_dynamics
+
+DENSE = np.geomspace(0.01, 20.0, 300)
+DB_TOL, DEG_TOL = 0.5, 3.0
+
+
+def _dev(H: np.ndarray, H_ref: np.ndarray) -> tuple[float, float]:
+    r = H / H_ref
+    return float(np.max(np.abs(20 * np.log10(np.abs(r))))), float(
+        np.max(np.abs(np.degrees(np.angle(r))))
+    )
+
+
+@pytest.fixture(scope="module")
+def dyn():
+    return load_joint_dynamics()
+
+
+def _check_against(ident, targets):
+    for j, p in targets.items():
+        frf = ident.sweep.frf[j]
+        assert not frf.flagged.any()
+        db, deg = _dev(frf.H, tf21_response(np.array(p), frf.freqs_hz))
+        assert db <= DB_TOL and deg <= DEG_TOL, (j, db, deg)  # measured points
+        db, deg = _dev(ident.fits[j].freqresp(DENSE), tf21_response(np.array(p), DENSE))
+        assert db <= DB_TOL and deg <= DEG_TOL, (j, db, deg)  # identified T_i, 0.01-20 Hz
+
+
+def test_fast_identification_matches_the_paper(robot, dyn):
+    """CI variant: 8 stepped sines 0.5-20 Hz per joint (the slow test does the full sweep)."""
+    cfg = SweepConfig(fmin=0.5, fmax=20.0, nfreq=8, multisine_below_hz=0.0, workers=1)
+    ident = identify(robot, dyn, cfg)
+    _check_against(ident, PAPER_T)
+    assert ident.G.phase_margin_deg == pytest.approx(136.0, abs=2.0)
+    assert set(ident.G.k) == {2, 4, 6}
+    assert ident.G.k_unmodelled < 1e-9
+
+
+def test_fast_multisine_band_matches_the_paper(robot, dyn):
+    cfg = SweepConfig(joints=(2,), fmin=0.1, fmax=20.0, nfreq=10, multisine_below_hz=1.0, workers=1)
+    ident = identify(robot, dyn, cfg)
+    f = ident.sweep.frf[2].freqs_hz
+    assert (f < 1.0).sum() >= 4  # the multisine lines were measured
+    _check_against(ident, {2: PAPER_T[2]})
+
+
+def test_halved_bandwidth_is_measured_not_echoed(robot, dyn, tmp_path):
+    """A TOML with T4 at half bandwidth is what the identification finds."""
+    half = dyn.tf(4).scaled_bandwidth(0.5)
+    src = (robot.scene_path.parents[1] / "scenarios" / "joint_dynamics.toml").read_text()
+    old = "[j4]  # paper: T4 = (65.99 s + 1679) / (s^2 + 72.97 s + 1723)\nb1 = 65.99\nb0 = 1679.0\n"
+    old += "a1 = 72.97\na0 = 1723.0\n"
+    assert old in src
+    new = f"[j4]\nb1 = {half.b1}\nb0 = {half.b0}\na1 = {half.a1}\na0 = {half.a0}\n"
+    path = tmp_path / "half.toml"
+    path.write_text(src.replace(old, new))
+    dyn_half = load_joint_dynamics(path)
+    cfg = SweepConfig(joints=(4,), fmin=0.25, fmax=20.0, nfreq=8, multisine_below_hz=0.0, workers=1)
+    ident = identify(robot, dyn_half, cfg)
+    target = (half.b1, half.b0, half.a1, half.a0)
+    _check_against(ident, {4: target})
+    np.testing.assert_allclose(ident.fits[4].params, target, rtol=0.03)
+    db, _ = _dev(ident.fits[4].freqresp(DENSE), tf21_response(np.array(PAPER_T[4]), DENSE))
+    assert db > 3.0  # clearly not the paper's T4
+
+
+@pytest.mark.slow
+def test_full_default_sweep_matches_the_paper(robot, dyn):
+    ident = identify(robot, dyn, SweepConfig())
+    assert all(len(f.freqs_hz) >= 25 for f in ident.sweep.frf.values())
+    _check_against(ident, PAPER_T)
+    assert ident.G.phase_margin_deg == pytest.approx(136.0, abs=2.0)
+
+
+def test_plan_settles_and_uses_whole_periods(robot, dyn):
+    cfg = SweepConfig()
+    exps = plan_experiments(cfg, THETA_NOM, dyn, robot.q_lower, robot.q_upper)
+    n_freq = {j: sum(len(e.lines) for e in exps if e.joint == j) for j in cfg.joints}
+    assert all(n >= 25 for n in n_freq.values())
+    for e in exps:
+        assert e.settle_samples % e.period_samples == 0
+        assert e.settle_samples >= e.period_samples
+        tf = dyn.tf(e.joint)
+        tau = 1.0 / (tf.a1 / 2) if tf.zeta < 1 else 1.0 / np.min(-np.roots([1, tf.a1, tf.a0]).real)
+        assert e.settle_samples / 1000.0 >= 5 * tau - 1e-9
+        if e.kind == "multisine":
+            assert all(n % 2 == 1 for n in e.lines)
+            assert len(set(e.lines)) == len(e.lines)
+            t = np.arange(e.period_samples) / 1000.0
+            assert np.max(np.abs(e.excitation(t))) == pytest.approx(cfg.amplitude_rad, rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        ({"fmin": 0.0}, r"fmin = 0.0 Hz is outside \(0, 500\) Hz"),
+        ({"fmin": -1.0}, r"fmin = -1.0 Hz is outside"),
+        ({"fmax": 500.0}, r"fmax = 500.0 Hz is outside"),
+        ({"fmax": 800.0}, r"fmax = 800.0 Hz is outside"),
+        ({"fmin": 5.0, "fmax": 2.0}, "must be below"),
+        ({"amplitude_deg": 0.0}, "positive number of degrees"),
+        ({"amplitude_deg": -0.5}, "positive number of degrees"),
+        ({"joints": (0, 2)}, r"unknown joint\(s\) \[0\]; valid joints: 1..7"),
+        ({"joints": (2, 8)}, r"unknown joint\(s\) \[8\]"),
+        ({"joints": ()}, "unknown joint"),
+        ({"joints": (2, 2)}, "repeat"),
+        ({"nfreq": 2}, "nfreq"),
+        ({"periods": 1}, "periods ≥ 2"),
+    ],
+)
+def test_bad_sweep_settings_raise(kw, match):
+    with pytest.raises(IdentificationError, match=match):
+        SweepConfig(**kw)
+
+
+def test_amplitude_leaving_joint_limits_raises_before_running(robot, dyn):
+    q0 = THETA_NOM.copy()
+    q0[1] = robot.q_upper[1] - np.deg2rad(0.3)
+    with pytest.raises(IdentificationError, match="leaves joint 2's limits"):
+        run_sweep(SweepConfig(), dyn, q0, q_lower=robot.q_lower, q_upper=robot.q_upper)
+
+
+def test_saturation_and_distortion_are_flagged(robot, dyn):
+    cfg = SweepConfig(
+        joints=(6,),
+        amplitude_deg=15.0,
+        fmin=10.0,
+        fmax=20.0,
+        nfreq=4,
+        multisine_below_hz=0.0,
+        workers=1,
+    )
+    frf = run_sweep(cfg, dyn, q_lower=robot.q_lower, q_upper=robot.q_upper).frf[6]
+    assert frf.saturated[-1] and frf.flagged[-1]
+    assert "torque saturation" in frf.flag_reasons(cfg.distortion_limit)[-1]
+    cfg = SweepConfig(
+        joints=(6,),
+        fmin=2.0,
+        fmax=20.0,
+        nfreq=4,
+        multisine_below_hz=0.0,
+        workers=1,
+        distortion_limit=1e-12,
+    )
+    frf = run_sweep(cfg, dyn, q_lower=robot.q_lower, q_upper=robot.q_upper).frf[6]
+    assert frf.flagged.all() and not frf.saturated.any()
+    assert "harmonic distortion" in frf.flag_reasons(cfg.distortion_limit)[0]
