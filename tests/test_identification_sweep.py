@@ -102,8 +102,10 @@ def test_plan_settles_and_uses_whole_periods(robot, dyn):
         if e.kind == "multisine":
             assert all(n % 2 == 1 for n in e.lines)
             assert len(set(e.lines)) == len(e.lines)
-            t = np.arange(e.period_samples) / 1000.0
+            t = (e.ramp_samples + np.arange(e.period_samples)) / 1000.0
             assert np.max(np.abs(e.excitation(t))) == pytest.approx(cfg.amplitude_rad, rel=1e-9)
+            assert e.excitation(np.array([0.0, 0.001]))[0] == 0.0  # faded in: no jump
+            assert e.ramp_samples > 0
 
 
 @pytest.mark.parametrize(

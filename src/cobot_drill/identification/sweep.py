@@ -15,7 +15,9 @@ a DFT over whole periods after settling (≥ 1 period and ≥ 5 slowest time con
   are linearly spaced), Schroeder phases, scaled so that the *peak* reference deviation equals
   ``amplitude_deg`` (so joint-limit checks are the same as for a stepped sine). Each line's
   distortion uses the response at its even harmonic 2n (never excited) and at 3n when 3n is not
-  excited, relative to its own response.
+  excited, relative to its own response. Its sum of sines does not start at 0, so it is faded in
+  (raised cosine over 1/10 of its period) *before* the settling time: a jump of the reference
+  would saturate the torque.
 
 Per period p the response H_p = Y_p/U_p is computed; H = ΣY/ΣU over all periods, its uncertainty
 std(H_p)/√P. A point is flagged (and not fitted) if the torque saturated at any tick of its run or
@@ -129,6 +131,8 @@ class Experiment:
         settle_samples: discarded samples (a whole number of periods).
         periods: measured periods.
         kind: "sine" or "multisine".
+        ramp_samples: raised-cosine fade-in before the settling (a multisine does not start at
+            0: a jump of the reference would saturate the torque on the first tick).
     """
 
     joint: int
@@ -139,6 +143,7 @@ class Experiment:
     settle_samples: int
     periods: int
     kind: str
+    ramp_samples: int = 0
 
     @property
     def f0(self) -> float:
@@ -146,7 +151,12 @@ class Experiment:
 
     @property
     def n_samples(self) -> int:
-        return self.settle_samples + self.periods * self.period_samples
+        return self.ramp_samples + self.settle_samples + self.periods * self.period_samples
+
+    @property
+    def measure_start(self) -> int:
+        """First sample of the measurement window."""
+        return self.ramp_samples + self.settle_samples
 
     @property
     def sim_seconds(self) -> float:
@@ -154,8 +164,14 @@ class Experiment:
 
     def excitation(self, t: np.ndarray) -> np.ndarray:
         """Reference deviation δθ_ref(t) [rad]."""
+        t = np.asarray(t, dtype=float)
         w = 2 * np.pi * self.f0 * np.asarray(self.lines, dtype=float)
-        return np.sin(np.outer(t, w) + np.asarray(self.phases)) @ np.asarray(self.amps)
+        t_ramp = self.ramp_samples / RATE_HZ
+        x = np.sin(np.outer(t - t_ramp, w) + np.asarray(self.phases)) @ np.asarray(self.amps)
+        if self.ramp_samples:
+            env = 0.5 * (1.0 - np.cos(np.pi * np.clip(t / t_ramp, 0.0, 1.0)))
+            x *= env
+        return x
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -299,6 +315,7 @@ def plan_experiments(
                     n_settle,
                     config.multisine_periods,
                     "multisine",
+                    ramp_samples=N0 // 10,
                 )
             )
         for f in high:
@@ -371,7 +388,7 @@ def run_experiment(
     ref = np.tile(q0, (exp.n_samples, 1))
     ref[:, exp.joint - 1] += du
     log = sim.run(ref)
-    s = exp.settle_samples
+    s = exp.measure_start
     y = log.q[s:, exp.joint - 1] - q0[exp.joint - 1]
     freqs, H, H_std, dist = analyse(exp, y, du[s:])
     return ExperimentResult(
