@@ -41,8 +41,8 @@ The stiff servo's own poles (ω = 300 rad/s, discrete eigenvalues ≤ 0.82 at 1 
 the prefilter's, so they do not appear in θ/θ_ref; they do set the stiffness against external
 forces. ``mode="pd"`` is a decentralised PD + gravity compensation (constant gains
 ``diag(M(q0))·ω_pd²``, ``diag(M(q0))·2ζω_pd`` with ω_pd = :data:`PD_OMEGA`, no acceleration
-feed-forward, no coupling compensation) kept only to compare against: it is soft (TCP stiffness
-~3e3 N/m) and does not meet the fidelity above.
+feed-forward, no coupling compensation) kept only to compare against: it is soft (its stiffness
+scales with ω_pd² ≈ 1/56 of the default servo's) and does not meet the fidelity above.
 """
 
 from __future__ import annotations
