@@ -30,9 +30,13 @@
             contype="0" conaffinity="0" group="1" rgba="0.1 0.45 0.75 1"/>
       <geom name="drill_chuck_geom" type="cylinder" size="0.018 0.02" pos="-0.1 0 0.09"
             zaxis="1 0 0" contype="0" conaffinity="0" group="1" rgba="0.6 0.6 0.6 1"/>
-      <!-- Bit: 80 mm long, 8 mm diameter; the only colliding geom of the robot. -->
-      <geom name="bit_geom" type="cylinder" size="0.004 0.04" pos="-0.16 0 0.09" zaxis="1 0 0"
-            contype="2" conaffinity="0" group="1" rgba="0.8 0.8 0.85 1"/>
+      <!-- Bit: 80 mm long, 8 mm diameter. Its rounded tip (a sphere whose front is the TCP) is the
+           only colliding geom of the robot: it touches the workpiece's cutting faces. Its solref
+           matches the faces' (MuJoCo mixes the two geoms' solref) for a stiff contact. -->
+      <geom name="bit_geom" type="cylinder" size="0.004 0.038" pos="-0.158 0 0.09" zaxis="1 0 0"
+            contype="0" conaffinity="0" group="1" rgba="0.8 0.8 0.85 1"/>
+      <geom name="bit_tip_geom" type="sphere" size="0.004" pos="-0.196 0 0.09" contype="2"
+            conaffinity="0" condim="1" solref="0.001 1" group="1" rgba="0.8 0.8 0.85 1"/>
       <site name="tcp" pos="-0.2 0 0.09" size="0.004" rgba="1 0 0 1"/>
 
       <body name="handle" pos="0.12 0 0.09">

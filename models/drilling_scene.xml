@@ -50,9 +50,50 @@
              along z; centre at base (0.93778, 0, 0.19047), front face at the tip, x = 0.93278. -->
         <body name="workpiece" pos="-0.05721951 0 0.06047238">
           <inertial pos="0 0 0" mass="0.264" diaginertia="0.003786 0.000270 0.003525"/>
-          <geom name="board_geom" type="box" size="0.005 0.2 0.055" contype="1" conaffinity="2"
+          <!-- The board geom is visual: the bit interacts with the board only through the
+               cutting faces below (the bit is aligned with one hole at a time by the stage). -->
+          <geom name="board_geom" type="box" size="0.005 0.2 0.055" contype="0" conaffinity="0"
                 group="1" rgba="0.78 0.64 0.42 1"/>
           <site name="board_front" pos="-0.005 0 0" size="0.003"/>
+          <!-- Four hole locations (board y = -0.15, -0.05, 0.05, 0.15). Each has a cutting face:
+               a small body on a slide joint along x whose spring (stiffness k_e, set from
+               scenarios/materials.toml by cobot_drill.workpiece) is the board's local stiffness;
+               its spring reference advances as material is removed. At rest the face's front
+               surface lies in the board's front face. The contact is stiff (solref time constant
+               1 ms, twice the timestep) and the face light (0.1 kg), so the stiffness the bit
+               feels is within 1 % of k_e (tests/test_workpiece.py). -->
+          <body name="hole_0_face" pos="-0.005 -0.15 0">
+            <joint name="hole_0_x" type="slide" axis="1 0 0" range="-0.002 0.02" stiffness="16599"
+                   damping="0"/>
+            <inertial pos="0.001 0 0" mass="0.1" diaginertia="4e-6 4e-6 4e-6"/>
+            <geom name="hole_0_face_geom" type="box" size="0.001 0.006 0.006" pos="0.001 0 0"
+                  contype="0" conaffinity="2" condim="1" solref="0.001 1" group="2"
+                  rgba="0.55 0.4 0.25 1"/>
+          </body>
+          <body name="hole_1_face" pos="-0.005 -0.05 0">
+            <joint name="hole_1_x" type="slide" axis="1 0 0" range="-0.002 0.02" stiffness="16599"
+                   damping="0"/>
+            <inertial pos="0.001 0 0" mass="0.1" diaginertia="4e-6 4e-6 4e-6"/>
+            <geom name="hole_1_face_geom" type="box" size="0.001 0.006 0.006" pos="0.001 0 0"
+                  contype="0" conaffinity="2" condim="1" solref="0.001 1" group="2"
+                  rgba="0.55 0.4 0.25 1"/>
+          </body>
+          <body name="hole_2_face" pos="-0.005 0.05 0">
+            <joint name="hole_2_x" type="slide" axis="1 0 0" range="-0.002 0.02" stiffness="16599"
+                   damping="0"/>
+            <inertial pos="0.001 0 0" mass="0.1" diaginertia="4e-6 4e-6 4e-6"/>
+            <geom name="hole_2_face_geom" type="box" size="0.001 0.006 0.006" pos="0.001 0 0"
+                  contype="0" conaffinity="2" condim="1" solref="0.001 1" group="2"
+                  rgba="0.55 0.4 0.25 1"/>
+          </body>
+          <body name="hole_3_face" pos="-0.005 0.15 0">
+            <joint name="hole_3_x" type="slide" axis="1 0 0" range="-0.002 0.02" stiffness="16599"
+                   damping="0"/>
+            <inertial pos="0.001 0 0" mass="0.1" diaginertia="4e-6 4e-6 4e-6"/>
+            <geom name="hole_3_face_geom" type="box" size="0.001 0.006 0.006" pos="0.001 0 0"
+                  contype="0" conaffinity="2" condim="1" solref="0.001 1" group="2"
+                  rgba="0.55 0.4 0.25 1"/>
+          </body>
         </body>
       </body>
     </body>

@@ -197,6 +197,12 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         raise ConfigError(f"{p}: not valid TOML: {exc}") from None
 
 
+def toml_source(path: str | Path) -> str:
+    """The file name shown in error messages for a scenario path or bare name."""
+    p = str(path)
+    return p if p.endswith(".toml") else f"{p}.toml"
+
+
 def require_tables(
     data: dict[str, Any], *, source: str, allowed: tuple[str, ...], required: tuple[str, ...] = ()
 ) -> None:

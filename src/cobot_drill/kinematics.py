@@ -47,6 +47,7 @@ class Kinematics:
         self.model = robot.pin_model
         self.data = self.model.createData()
         self._frames: dict[str, int] = {}
+        self._reg: dict[float, np.ndarray] = {}
 
     def frame_id(self, site: str) -> int:
         """Pinocchio frame id of a site, or ModelError listing the valid sites."""
@@ -127,23 +128,22 @@ class Kinematics:
             raise KinematicsError(f"IK target is not finite: {p_target}")
         fid = self.frame_id(site)
         lo, hi = self.robot.q_lower, self.robot.q_upper
-        lam2 = options.damping**2
+        reg = self._reg.get(options.damping)
+        if reg is None:
+            reg = self._reg[options.damping] = options.damping**2 * np.eye(6)
+        tol_p2, tol_r2 = options.tol_pos**2, options.tol_rot**2
         err = np.zeros(6)
+        model, data, oMf = self.model, self.data, self.data.oMf
+        lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         for _ in range(options.max_iter):
-            self._update(q)
-            oMf = self.data.oMf[fid]
-            err[:3] = p_target - oMf.translation
-            err[3:] = pin.log3(R_target @ oMf.rotation.T)
-            if (
-                np.linalg.norm(err[:3]) <= options.tol_pos
-                and np.linalg.norm(err[3:]) <= options.tol_rot
-            ):
+            # One call: forward kinematics, the frame's placement and its Jacobian.
+            J = pin.computeFrameJacobian(model, data, q, fid, lwa)
+            M = oMf[fid]
+            err[:3] = p_target - M.translation
+            err[3:] = pin.log3(R_target @ M.rotation.T)
+            if err[:3] @ err[:3] <= tol_p2 and err[3:] @ err[3:] <= tol_r2:
                 return q
-            J = pin.computeFrameJacobian(
-                self.model, self.data, q, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-            )
-            dq = J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(6), err)
-            q = np.clip(q + dq, lo, hi)
+            q = np.clip(q + J.T @ np.linalg.solve(J @ J.T + reg, err), lo, hi)
         raise KinematicsError(
             f"IK target {np.array2string(p_target, precision=4)} m for site {site!r} is "
             f"unreachable within the joint limits: position error {np.linalg.norm(err[:3]):.3e} m, "

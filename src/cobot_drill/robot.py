@@ -174,15 +174,16 @@ class RobotModel:
             raise KinematicsError(
                 f"a configuration has {C.N_ARM} joint angles, got shape {q.shape}"
             )
+        # Fast path (hot loops): comparisons with NaN are False, so NaN falls through to the checks.
+        if (self.q_lower <= q).all() and (q <= self.q_upper).all():
+            return q
         if not np.all(np.isfinite(q)):
             raise KinematicsError(f"configuration has non-finite joint angles: {q}")
-        bad = np.flatnonzero((q < self.q_lower) | (q > self.q_upper))
-        if bad.size:
-            i = int(bad[0])
-            raise KinematicsError(
-                f"joint {C.ARM_JOINTS[i]} = {q[i]:.6f} rad is outside its limits "
-                f"[{self.q_lower[i]:.5f}, {self.q_upper[i]:.5f}] rad"
-            )
+        i = int(np.flatnonzero((q < self.q_lower) | (q > self.q_upper))[0])
+        raise KinematicsError(
+            f"joint {C.ARM_JOINTS[i]} = {q[i]:.6f} rad is outside its limits "
+            f"[{self.q_lower[i]:.5f}, {self.q_upper[i]:.5f}] rad"
+        )
         return q
 
 
