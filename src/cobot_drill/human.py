@@ -1,0 +1,300 @@
+"""The scripted human operator holding the drill's handle.
+
+Physical part (acts through MuJoCo): the hand body ``hand`` gets the arm's effective mass m_h
+(set in the model at run time, so the controller's internal model never knows it); along base x
+the arm applies
+
+    F_h = F_vol + k_h (x_plan - x) + b_h (v_plan - v) + F_tremor,
+
+where x, v are the hand's (handle's) position and velocity, x_plan the intended trajectory,
+F_vol the voluntary (muscle) force, and F_tremor band-limited tremor from a seeded generator. The
+hand also carries its own weight (m_h g upwards), as a person holds their arm.
+
+Intention (uses what the AR display shows, seen ``reaction_delay_s`` late; the hand's own position
+and velocity are felt ``proprioceptive_delay_s`` late):
+* driving: a minimum-jerk plan from the start to ``approach_gap_m`` before the board surface
+  (``drive_duration_s``), then a slow guarded approach at ``approach_speed_m_per_s`` until
+  contact is seen; F_vol is a PID on the *delayed* error x_plan - x, softly limited to the force
+  the operator is willing to push with (``max_force_N`` * tanh(F_pid / ``max_force_N``)), followed
+  by first-order muscle dynamics.
+  With the admittance v = F/b, a larger b needs more force and lags more: nothing is scripted about
+  forces or speeds.
+* penetration (from the moment contact is *seen*): drilling is force-led, so the operator's
+  voluntary force ramps to a thrust ``push_force_N`` (over ``push_ramp_s``) while the arm's
+  passive spring follows the hand; the operator watches the displayed depth (tip beyond the original
+  surface, so it includes the board's elastic give), extrapolates it by ``anticipation_s`` and,
+  when it reaches ``target_depth_m``, eases off (the voluntary force relaxes) for ``ease_off_s``.
+  If the readout then stays within ``depth_tolerance_m`` of the target the operator withdraws,
+  otherwise pushes again. The depth error is an outcome.
+* withdrawal: a minimum-jerk pull-back by ``withdraw_distance_m``.
+* release (scenario option): at a time or depth the hand lets go: m_h = b_h = k_h = 0, no force.
+* trial-to-trial variability: at each reset the drive duration, the push force and the visual
+  delay are scaled by independent factors 1 + ``variability`` * N(0, 1) (clipped to [0.5, 1.5])
+  drawn from the seeded generator, like a person who never repeats a movement exactly.
+
+Discrete-time component at the control rate (1 kHz): :meth:`Human.step`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+from collections import deque
+
+import numpy as np
+from scipy import signal
+
+from cobot_drill.config import from_table, load_toml, param, require_tables, toml_source
+
+
+class Phase(enum.IntEnum):
+    """Task phase as the operator perceives it."""
+
+    DRIVING = 0
+    PENETRATION = 1
+    WITHDRAWAL = 2
+    DONE = 3
+    RELEASED = 4
+
+
+@dataclasses.dataclass(frozen=True)
+class ReleaseParams:
+    """Scheduled release of the handle."""
+
+    mode: str = param("none", choices=("none", "time", "depth"))
+    at: float = param(0.0, lo=0.0, unit="s or m")
+
+
+@dataclasses.dataclass(frozen=True)
+class HumanParams:
+    """Operator parameters (``scenarios/human.toml``); bounds of the paper for m_h, b_h, k_h."""
+
+    m_h: float = param(2.0, lo=0.0, hi=5.0, unit="kg")
+    b_h: float = param(20.0, lo=0.0, hi=41.0, unit="N*s/m")
+    k_h: float = param(401.0, lo=0.0, hi=401.0, unit="N/m")
+    reaction_delay_s: float = param(0.18, lo=0.0, hi=1.0, unit="s")
+    proprioceptive_delay_s: float = param(0.05, lo=0.0, hi=1.0, unit="s")
+    kp_N_per_m: float = param(2500.0, lo=0.0, hi=1e5, unit="N/m")
+    ki_N_per_m_s: float = param(500.0, lo=0.0, hi=1e5, unit="N/(m*s)")
+    kd_N_s_per_m: float = param(150.0, lo=0.0, hi=1e4, unit="N*s/m")
+    muscle_time_constant_s: float = param(0.04, lo=0.001, hi=1.0, unit="s")
+    max_force_N: float = param(50.0, lo=1.0, hi=500.0, unit="N")
+    drive_duration_s: float = param(2.5, lo=0.2, hi=60.0, unit="s")
+    approach_gap_m: float = param(0.008, lo=0.0, hi=0.05, unit="m")
+    approach_speed_m_per_s: float = param(0.004, lo=1e-4, hi=0.1, unit="m/s")
+    push_force_N: float = param(35.0, lo=0.0, hi=300.0, unit="N")
+    push_ramp_s: float = param(0.3, lo=0.0, hi=5.0, unit="s")
+    target_depth_m: float = param(0.005, lo=0.0005, hi=0.1, unit="m")
+    anticipation_s: float = param(0.10, lo=0.0, hi=1.0, unit="s")
+    ease_off_s: float = param(0.6, lo=0.0, hi=5.0, unit="s")
+    depth_tolerance_m: float = param(0.0003, lo=0.0, hi=0.005, unit="m")
+    withdraw_distance_m: float = param(0.03, lo=0.001, hi=0.1, unit="m")
+    withdraw_duration_s: float = param(1.0, lo=0.1, hi=10.0, unit="s")
+    tremor_std_N: float = param(0.5, lo=0.0, hi=20.0, unit="N")
+    variability: float = param(0.1, lo=0.0, hi=0.3)
+    release: ReleaseParams = dataclasses.field(default_factory=ReleaseParams)
+
+
+def load_human(path: str = "human") -> HumanParams:
+    """Read ``scenarios/<path>.toml`` (tables ``[human]`` and optional ``[release]``)."""
+    data = load_toml(path)
+    src = toml_source(path)
+    require_tables(data, source=src, allowed=("human", "release"), required=("human",))
+    params = from_table(HumanParams, data["human"], source=src, section="human")
+    release = from_table(ReleaseParams, data.get("release", {}), source=src, section="release")
+    return dataclasses.replace(params, release=release)
+
+
+def min_jerk(t: float, T: float) -> tuple[float, float]:
+    """Normalised minimum-jerk profile s(t) in [0, 1] and its rate [1/s] over duration T."""
+    if t <= 0.0:
+        return 0.0, 0.0
+    if t >= T:
+        return 1.0, 0.0
+    u = t / T
+    return 10 * u**3 - 15 * u**4 + 6 * u**5, (30 * u**2 - 60 * u**3 + 30 * u**4) / T
+
+
+@dataclasses.dataclass
+class HumanOutput:
+    """What the operator does this tick."""
+
+    F_x: float  # force on the handle along base x [N] (from the arm, without the weight support)
+    phase: Phase
+    x_plan: float  # intended position [m]
+    target_reached: bool  # the operator decided the target depth is reached (this tick)
+    released: bool
+
+
+class Human:
+    """Discrete-time operator model (see module docstring).
+
+    Args:
+        params: the operator's parameters.
+        dt: tick [s] (the 1 kHz control period).
+        rng: random generator for tremor (seeded by the caller).
+    """
+
+    def __init__(self, params: HumanParams, dt: float, rng: np.random.Generator):
+        self.p = params
+        self.dt = dt
+        self.rng = rng
+        self.n_prop = max(1, round(params.proprioceptive_delay_s / dt))
+        self._tremor = np.zeros(0)
+
+    # --- episode -------------------------------------------------------------------------
+    def reset(self, x0: float, x_surface: float) -> None:
+        """Start of a trial: the hand at ``x0`` [m] at rest, the board surface at ``x_surface``."""
+        p = self.p
+        f = np.clip(1.0 + p.variability * self.rng.standard_normal(3), 0.5, 1.5)
+        self.drive_T = p.drive_duration_s * f[0]
+        self.push_force = p.push_force_N * f[1]
+        self.reaction_delay = p.reaction_delay_s * f[2]
+        self.n_delay = max(1, round(self.reaction_delay / self.dt))
+        self.t = 0.0
+        self.x0 = x0
+        self.x_surface = x_surface
+        self.phase = Phase.DRIVING
+        self.released = False
+        self.m_h, self.b_h, self.k_h = self.p.m_h, self.p.b_h, self.p.k_h
+        self.F_vol = 0.0
+        self.integral = 0.0
+        self.seen: deque[tuple[float, bool]] = deque(
+            [(0.0, False)] * self.n_delay, maxlen=self.n_delay
+        )
+        self.felt: deque[tuple[float, float]] = deque([(x0, 0.0)] * self.n_prop, maxlen=self.n_prop)
+        self.plan_start_t = 0.0
+        self.plan_from = x0
+        self.plan_to = x_surface - self.p.approach_gap_m
+        self.plan_T = self.drive_T
+        self.contact_x = x_surface
+        self.pen_start_t = 0.0
+        self.easing_since: float | None = None
+        self.depth_hist: deque[float] = deque([0.0] * self.n_delay, maxlen=self.n_delay)
+        self._k = 0
+
+    def prepare_tremor(self, n_ticks: int) -> None:
+        """Draw the tremor for ``n_ticks`` ticks at once: white noise from the generator,
+        band-passed 8-12 Hz (4th-order Butterworth), scaled to ``tremor_std_N``."""
+        if not self.p.tremor_std_N:
+            self._tremor = np.zeros(n_ticks)
+            return
+        fs = 1.0 / self.dt
+        b, a = signal.butter(2, [8.0, 12.0], btype="band", fs=fs)
+        _, h = signal.freqz(b, a, worN=4096, fs=fs)
+        gain = self.p.tremor_std_N / np.sqrt(np.mean(np.abs(h) ** 2))
+        self._tremor = gain * signal.lfilter(b, a, self.rng.standard_normal(n_ticks))
+
+    def plan(self, t: float) -> tuple[float, float]:
+        """Intended position and velocity at time ``t``."""
+        if self.phase == Phase.PENETRATION:
+            return self.contact_x, 0.0
+        if self.phase == Phase.DRIVING and t > self.plan_T:
+            v = self.p.approach_speed_m_per_s
+            return self.plan_to + v * (t - self.plan_T), v
+        s, ds = min_jerk(t - self.plan_start_t, self.plan_T)
+        span = self.plan_to - self.plan_from
+        return self.plan_from + span * s, span * ds
+
+    def _tremor_now(self) -> float:
+        k = self._k
+        self._k = k + 1
+        return float(self._tremor[k]) if k < self._tremor.size else 0.0
+
+    def release_now(self) -> None:
+        """The hand lets go of the handle."""
+        self.released = True
+        self.phase = Phase.RELEASED
+        self.m_h = self.b_h = self.k_h = 0.0
+        self.F_vol = 0.0
+
+    def step(
+        self, x: float, v: float, depth_display: float, in_contact: bool, hole_depth: float
+    ) -> HumanOutput:
+        """One tick.
+
+        Args:
+            x: handle position along base x [m] (proprioception; the plan error uses it delayed).
+            v: handle velocity [m/s].
+            depth_display: the AR display's depth: tip beyond the original surface [m] (>= 0).
+            in_contact: the display shows contact (penetration view).
+            hole_depth: the hole's actual depth [m] (only for a depth-scheduled release).
+        """
+        p = self.p
+        dt = self.dt
+        t = self.t
+        reached = False
+        rel = p.release
+        if not self.released and (
+            (rel.mode == "time" and t >= rel.at) or (rel.mode == "depth" and hole_depth >= rel.at)
+        ):
+            self.release_now()
+        # What the operator sees now was on the display reaction_delay_s ago; what the hand feels
+        # happened proprioceptive_delay_s ago.
+        depth_seen, contact_seen = self.seen[0]
+        self.seen.append((depth_display, in_contact))
+        x_seen, v_seen = self.felt[0]
+        self.felt.append((x, v))
+        depth_rate = (depth_seen - self.depth_hist[0]) / (self.n_delay * dt)
+        self.depth_hist.append(depth_seen)
+
+        if self.phase == Phase.DRIVING and contact_seen:
+            self.phase = Phase.PENETRATION
+            self.pen_start_t = t
+            self.contact_x = x_seen
+            self.integral *= 0.5  # re-plan: keep part of the effort already built up
+        elif self.phase == Phase.PENETRATION and self.easing_since is None:
+            predicted = depth_seen + max(depth_rate, 0.0) * p.anticipation_s
+            if predicted >= p.target_depth_m:
+                self.easing_since = t  # stop pushing, watch the readout settle
+                self.hold_x = x_seen
+                self.integral = 0.0
+        elif self.phase == Phase.PENETRATION and t - self.easing_since >= p.ease_off_s:
+            if depth_seen >= p.target_depth_m - p.depth_tolerance_m:
+                reached = True
+                self.easing_since = None
+                self.phase = Phase.WITHDRAWAL
+                self.plan_start_t = t
+                self.plan_from = x_seen
+                self.plan_to = x_seen - p.withdraw_distance_m
+                self.plan_T = p.withdraw_duration_s
+                self.integral = 0.0
+            else:  # not deep enough: push again from here
+                self.easing_since = None
+                self.pen_start_t = t
+                self.contact_x = x_seen
+        elif (
+            self.phase == Phase.WITHDRAWAL and t - self.plan_start_t >= p.withdraw_duration_s + 0.5
+        ):
+            self.phase = Phase.DONE
+
+        if self.released:
+            self.t = t + dt
+            return HumanOutput(0.0, Phase.RELEASED, x, False, True)
+
+        x_plan, v_plan = self.plan(t)
+        if self.easing_since is not None:  # relaxed: no voluntary force, the arm just holds on
+            self.F_vol += -self.F_vol * dt / p.muscle_time_constant_s
+            F = self.F_vol + self.k_h * (self.hold_x - x) - self.b_h * v + self._tremor_now()
+            self.t = t + dt
+            return HumanOutput(F, self.phase, self.hold_x, False, False)
+        if self.phase == Phase.PENETRATION:  # force-led drilling, spring follows the hand
+            ramp = 1.0 if p.push_ramp_s == 0 else min(1.0, (t - self.pen_start_t) / p.push_ramp_s)
+            self.F_vol += (ramp * self.push_force - self.F_vol) * dt / p.muscle_time_constant_s
+            F = self.F_vol + self.k_h * (x_seen - x) - self.b_h * v + self._tremor_now()
+            self.t = t + dt
+            return HumanOutput(F, self.phase, x_seen, False, False)
+        x_plan_seen, v_plan_seen = self.plan(t - p.proprioceptive_delay_s)
+        err = x_plan_seen - x_seen
+        derr = v_plan_seen - v_seen
+        self.integral += err * dt
+        F_pid = p.kp_N_per_m * err + p.ki_N_per_m_s * self.integral + p.kd_N_s_per_m * derr
+        F_cmd = p.max_force_N * math.tanh(F_pid / p.max_force_N)
+        # Anti-windup: stop integrating once the effort is mostly saturated.
+        if abs(F_pid) > p.max_force_N:
+            self.integral -= err * dt
+        self.F_vol += (F_cmd - self.F_vol) * dt / p.muscle_time_constant_s
+        F = self.F_vol + self.k_h * (x_plan - x) + self.b_h * (v_plan - v) + self._tremor_now()
+        self.t = t + dt
+        return HumanOutput(F, self.phase, x_plan, reached, False)

@@ -1,0 +1,155 @@
+"""The drillable, spring-like strand-board workpiece on its moving stage.
+
+Each hole location of the board (``models/drilling_scene.xml``) has a *cutting face*: a small body
+on a slide joint along base x, held by the joint spring of stiffness k_e. The bit's rounded tip
+touches the face through a MuJoCo contact, so the contact force is produced by MuJoCo and felt by
+both F/T sensors. The spring's reference position is the hole's bottom: material removal moves it.
+
+Cutting law (a modelling choice, parameters in ``scenarios/materials.toml``): with the spring's
+thrust F = k_e (q_face - depth),
+
+    d(depth)/dt = cut_rate * max(0, F - thrust_threshold),
+
+integrated at the 1 kHz control rate. The depth cannot exceed the board thickness (break-through is
+reported). The stage slides the board along y so that the next hole faces the bit.
+
+Discrete-time component at 1 kHz: :meth:`Workpiece.step` (inputs: MuJoCo state; outputs: depth,
+thrust; state: per-hole depth).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+
+from cobot_drill import constants as C
+from cobot_drill.config import from_table, load_toml, param, toml_source
+from cobot_drill.errors import ConfigError
+from cobot_drill.robot import name_id
+
+#: Hole locations along the board's y axis [m] (one cutting face each, see the scene MJCF).
+HOLE_Y = (-0.15, -0.05, 0.05, 0.15)
+
+
+@dataclasses.dataclass(frozen=True)
+class Material:
+    """Workpiece material (see ``scenarios/materials.toml``)."""
+
+    name: str = "strand_board"
+    k_e: float = param(16599.0, lo=0.0, hi=1e6, lo_open=True, unit="N/m")
+    b_e: float = param(0.0, lo=0.0, hi=1e4, unit="N*s/m")
+    cut_rate: float = param(6.8e-5, lo=0.0, hi=1e-2, unit="m/(N*s)")
+    thrust_threshold: float = param(8.0, lo=0.0, hi=1e3, unit="N")
+    thickness: float = param(0.010, lo=0.001, hi=0.1, unit="m")
+
+
+def load_material(name: str = "strand_board", path: str = "materials") -> Material:
+    """A material from ``scenarios/materials.toml`` (strictly validated).
+
+    Raises:
+        ConfigError: unknown material (lists the valid ones) or invalid values.
+    """
+    data = load_toml(path)
+    if name not in data:
+        raise ConfigError(
+            f"{toml_source(path)}: unknown material {name!r}; valid: {', '.join(data)}"
+        )
+    table = dict(data[name])
+    return dataclasses.replace(
+        from_table(Material, table, source=toml_source(path), section=name), name=name
+    )
+
+
+class Workpiece:
+    """Runtime state of the board: per-hole depths, the active hole and the stage target.
+
+    Args:
+        model: the scene model (its joint stiffness/damping of the cutting faces is set here).
+        material: the board material.
+    """
+
+    def __init__(self, model: mujoco.MjModel, material: Material):
+        self.model = model
+        self.material = material
+        self.n_holes = len(HOLE_Y)
+        joints = [
+            name_id(model, mujoco.mjtObj.mjOBJ_JOINT, f"hole_{i}_x", "joint")
+            for i in range(self.n_holes)
+        ]
+        self.qadr = model.jnt_qposadr[joints].copy()
+        self.dadr = model.jnt_dofadr[joints].copy()
+        self.geoms = np.array(
+            [
+                name_id(model, mujoco.mjtObj.mjOBJ_GEOM, f"hole_{i}_face_geom", "geom")
+                for i in range(self.n_holes)
+            ]
+        )
+        self.stage_qadr = model.jnt_qposadr[
+            name_id(model, mujoco.mjtObj.mjOBJ_JOINT, C.JOINT_STAGE, "joint")
+        ]
+        self.stage_act = name_id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, C.ACTUATOR_STAGE, "actuator")
+        self.bit_geom = name_id(model, mujoco.mjtObj.mjOBJ_GEOM, "bit_tip_geom", "geom")
+        model.jnt_stiffness[joints] = material.k_e
+        model.dof_damping[self.dadr] = material.b_e
+        self.depth = np.zeros(self.n_holes)
+        self.active = 0
+        self.broke_through = False
+        self.thrust = 0.0
+        self.reset_board()
+
+    def reset_board(self) -> None:
+        """A fresh board: every hole at depth 0."""
+        self.depth[:] = 0.0
+        self.model.qpos_spring[self.qadr] = 0.0
+        self.broke_through = False
+
+    def stage_target(self, hole: int) -> float:
+        """Stage position [m] that puts ``hole`` in front of the bit (board y = -stage y)."""
+        if not 0 <= hole < self.n_holes:
+            raise ConfigError(f"hole index {hole} outside 0..{self.n_holes - 1}")
+        return -HOLE_Y[hole]
+
+    def select_hole(self, data: mujoco.MjData, hole: int, *, teleport: bool = False) -> None:
+        """Command the stage to the hole (``teleport`` also places it there at once)."""
+        y = self.stage_target(hole)
+        self.active = hole
+        data.ctrl[self.stage_act] = y
+        if teleport:
+            data.qpos[self.stage_qadr] = y
+            data.qvel[self.model.jnt_dofadr[self.model.actuator_trnid[self.stage_act, 0]]] = 0.0
+
+    def face_x(self, data: mujoco.MjData, hole: int | None = None) -> float:
+        """Displacement of a hole's cutting face from the board's front face [m]."""
+        h = self.active if hole is None else hole
+        return float(data.qpos[self.qadr[h]])
+
+    def step(self, data: mujoco.MjData, dt: float) -> float:
+        """Advance the cutting law of the active hole by ``dt`` [s]; returns its depth [m]."""
+        h = self.active
+        mat = self.material
+        self.thrust = max(0.0, mat.k_e * (data.qpos[self.qadr[h]] - self.depth[h]))
+        excess = self.thrust - mat.thrust_threshold
+        if excess > 0.0 and not self.broke_through:
+            d = self.depth[h] + mat.cut_rate * excess * dt
+            if d >= mat.thickness:
+                d = mat.thickness
+                self.broke_through = True
+            self.depth[h] = d
+            self.model.qpos_spring[self.qadr[h]] = d
+        return float(self.depth[h])
+
+    def contact_force(self, data: mujoco.MjData) -> float:
+        """Normal force between the bit tip and the active cutting face [N] (>= 0)."""
+        total = 0.0
+        f = np.zeros(6)
+        g = self.geoms[self.active]
+        for i in range(data.ncon):
+            c = data.contact[i]
+            if (c.geom1 == g and c.geom2 == self.bit_geom) or (
+                c.geom2 == g and c.geom1 == self.bit_geom
+            ):
+                mujoco.mj_contactForce(self.model, data, i, f)
+                total += f[0]
+        return total

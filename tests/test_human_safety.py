@@ -1,0 +1,128 @@
+"""The scripted operator and the safety layer as discrete-time components."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from cobot_drill import ConfigError
+from cobot_drill.human import Human, HumanParams, Phase, ReleaseParams, load_human, min_jerk
+from cobot_drill.safety import SafetyLimits, SafetyMonitor, StopReason
+
+
+def test_min_jerk_profile():
+    T = 2.0
+    assert min_jerk(0.0, T) == (0.0, 0.0)
+    assert min_jerk(T, T) == (1.0, 0.0)
+    s, ds = min_jerk(T / 2, T)
+    assert s == pytest.approx(0.5)
+    assert ds == pytest.approx(1.875 / T)  # peak rate of the minimum-jerk profile
+
+
+def test_default_human_within_paper_bounds():
+    h = load_human()
+    assert 0 <= h.m_h <= 5 and 0 <= h.b_h <= 41 and 0 <= h.k_h <= 401
+    assert 0.15 <= h.reaction_delay_s <= 0.2
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("[human]\nm_h = 7.0\n", r"\[human\]\.m_h = 7\.0 is outside the allowed range \[0, 5\] kg"),
+        ("[human]\nk_h = 500.0\n", r"k_h = 500\.0 is outside the allowed range \[0, 401\] N/m"),
+        ("[human]\nmass = 1.0\n", r"unknown key 'mass'"),
+        ("[human]\n[release]\nmode = 'sometimes'\n", r"mode = 'sometimes' is not one of"),
+        ("[humans]\n", r"unknown table 'humans'"),
+    ],
+)
+def test_human_file_validation(tmp_path, text, match):
+    p = tmp_path / "h.toml"
+    p.write_text(text)
+    with pytest.raises(ConfigError, match=match):
+        load_human(str(p))
+
+
+def _drive(human: Human, n: int, x: float = 0.0) -> list:
+    return [human.step(x, 0.0, 0.0, False, 0.0) for _ in range(n)]
+
+
+def test_human_is_deterministic_per_seed():
+    p = HumanParams()
+    runs = []
+    for seed in (1, 1, 2):
+        h = Human(p, 1e-3, np.random.default_rng(seed))
+        h.reset(0.0, 0.1)
+        h.prepare_tremor(2000)
+        runs.append([o.F_x for o in _drive(h, 2000)])
+    assert runs[0] == runs[1]
+    assert runs[0] != runs[2]
+
+
+def test_voluntary_force_reacts_after_the_proprioceptive_delay():
+    p = dataclasses.replace(HumanParams(), tremor_std_N=0.0, k_h=0.0, b_h=0.0, variability=0.0)
+    h = Human(p, 1e-3, np.random.default_rng(0))
+    h.reset(0.0, 0.1)
+    h.prepare_tremor(10)
+    F = np.array([o.F_x for o in _drive(h, 300)])
+    n_delay = round(p.proprioceptive_delay_s / 1e-3)
+    # The plan starts at t = 0 but the operator acts on the delayed error: no force before then.
+    assert np.all(np.abs(F[: n_delay - 1]) < 1e-9)
+    assert F[-1] > 0.1
+
+
+def test_release_drops_impedance_and_force():
+    p = dataclasses.replace(HumanParams(), release=ReleaseParams(mode="time", at=0.1))
+    h = Human(p, 1e-3, np.random.default_rng(0))
+    h.reset(0.0, 0.1)
+    h.prepare_tremor(1000)
+    outs = _drive(h, 200, x=-0.01)
+    assert not outs[50].released and outs[150].released
+    assert outs[150].F_x == 0.0 and outs[150].phase == Phase.RELEASED
+    assert h.m_h == h.b_h == h.k_h == 0.0
+
+
+def _monitor(**kw) -> SafetyMonitor:
+    return SafetyMonitor(dataclasses.replace(SafetyLimits(), **kw), 500.0)
+
+
+@pytest.mark.parametrize(
+    ("sample", "reason"),
+    [
+        ((0.3, 0.0, False), StopReason.TCP_SPEED),
+        ((0.0, 300.0, False), StopReason.INTERACTION_FORCE),
+        ((float("nan"), 0.0, False), StopReason.NON_FINITE),
+    ],
+)
+def test_safety_limits(sample, reason):
+    assert _monitor().step(*sample) == reason
+
+
+def test_safety_saturation_must_persist():
+    mon = _monitor(max_saturation_s=0.05)
+    assert all(mon.step(0.0, 0.0, True) is None for _ in range(25))  # 50 ms: still allowed
+    assert mon.step(0.0, 0.0, True) == StopReason.TORQUE_SATURATION
+
+
+def _oscillate(mon: SafetyMonitor, amp: np.ndarray, f_hz: float = 8.0):
+    t = np.arange(amp.size) / 500.0
+    for ti, a in zip(t, amp, strict=True):
+        r = mon.step(float(a * np.sin(2 * np.pi * f_hz * ti)), 0.0, False)
+        if r is not None:
+            return r, ti
+    return None, None
+
+
+def test_growing_oscillation_is_stopped_and_steady_one_is_not():
+    n = 2500  # 5 s
+    growing = 0.002 * np.exp(np.arange(n) / 500.0 * 1.5)
+    reason, t_stop = _oscillate(_monitor(), growing)
+    assert reason == StopReason.OSCILLATION and t_stop < 5.0
+    steady = np.full(n, 0.006)  # above the floor, below the sustained limit, not growing
+    assert _oscillate(_monitor(), steady) == (None, None)
+
+
+def test_sustained_oscillation_is_stopped():
+    reason, _ = _oscillate(_monitor(), np.full(1000, 0.02))
+    assert reason in (StopReason.SUSTAINED_OSCILLATION, StopReason.OSCILLATION)

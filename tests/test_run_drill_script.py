@@ -1,0 +1,83 @@
+"""scripts/run_drill.py: the main job's command line, its outputs and its bad-input paths."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / "scripts" / "run_drill.py"
+
+
+def _run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, str(SCRIPT), *args], capture_output=True, text=True, cwd="/", timeout=300
+    )
+
+
+def test_one_trial_of_set_II_writes_summary(tmp_path):
+    out = tmp_path / "run"
+    r = _run("--set", "II", "--reps", "1", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "prediction: m = 20 kg, b = 900 N·s/m at k_eq = 17000 N/m: robustly stable" in r.stdout
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["set"], s["m"], s["b"]) == ("II", 20.0, 900.0)
+    keys = {
+        "rep",
+        "completed",
+        "safety_stop",
+        "depth_mm",
+        "depth_error_mm",
+        "A_V",
+        "E_h_drive",
+        "E_h_pen",
+        "mean_F_h_drive",
+        "mean_v_drive",
+        "peak_F_int",
+        "duration_s",
+    }
+    assert keys <= set(s["trials"][0])
+    assert s["prediction"]["robust"] is True
+    z = np.load(out / "trial_00.npz")
+    assert z["F_int"].size == z["t"].size > 1000
+    assert (out / "signals.png").stat().st_size > 10_000
+    # Never overwrite: the same --out again is refused.
+    r2 = _run("--set", "II", "--reps", "1", "--out", str(out))
+    assert r2.returncode == 2 and "already exists" in r2.stderr
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        (["--set", "IV"], "unknown parameter set 'IV'"),
+        (["--m", "0", "--b", "900"], "--m must be a positive finite number"),
+        (["--m", "20", "--b", "nan"], "--b must be a positive finite number"),
+        (["--set", "II", "--reps", "0"], "--reps must be >= 1"),
+        (["--set", "II", "--m", "3"], "either --set or --m/--b"),
+        (["--set", "II", "--material", "oak"], "unknown material 'oak'"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line_and_no_folder(tmp_path, args, match):
+    out = tmp_path / "never"
+    r = _run(*args, "--out", str(out))
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and match in lines[0], r.stderr
+    assert not out.exists()
+
+
+def test_bad_scenario_file_names_file_and_key(tmp_path):
+    bad = tmp_path / "human_bad.toml"
+    bad.write_text("[human]\nm_h = 2.0\nreaction_delay = 0.2\n")
+    r = _run("--set", "II", "--human", str(bad), "--out", str(tmp_path / "x"))
+    assert r.returncode == 2
+    assert "human_bad.toml: [human]: unknown key 'reaction_delay'" in r.stderr
+    deep = tmp_path / "human_deep.toml"
+    deep.write_text("[human]\ntarget_depth_m = 0.012\n")
+    r = _run("--set", "II", "--human", str(deep), "--out", str(tmp_path / "y"))
+    assert r.returncode == 2 and "not less than the board thickness" in r.stderr

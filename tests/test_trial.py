@@ -1,0 +1,105 @@
+"""Closed-loop drilling trials: the admittance loop, the operator and the board together."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from cobot_drill.admittance import AdmittanceConfig
+from cobot_drill.human import ReleaseParams, load_human
+from cobot_drill.metrics import compute_metrics
+from cobot_drill.parameter_sets import get_set
+from cobot_drill.safety import StopReason
+from cobot_drill.trial import SIGNALS, DrillingTrial, TrialPhase, load_trial_config
+from cobot_drill.workpiece import load_material
+
+
+def _trial(robot, m, b, human=None):
+    return DrillingTrial(
+        robot,
+        AdmittanceConfig(m=m, b=b),
+        human or load_human(),
+        load_material(),
+        load_trial_config(),
+    )
+
+
+def _finite(log) -> bool:
+    """Every logged signal is finite (x_plan is NaN by design once the hand has let go)."""
+    keep = [i for i, name in enumerate(SIGNALS) if name != "x_plan"]
+    return bool(np.all(np.isfinite(log.data[:, keep])))
+
+
+@pytest.fixture(scope="module")
+def set_II_outcome(robot):
+    s = get_set("II")
+    return _trial(robot, s.m, s.b).run(0, np.random.default_rng([0, 0]))
+
+
+def test_set_II_trial_completes(set_II_outcome):
+    o = set_II_outcome
+    log = o.log
+    assert o.completed and o.safety_stop is None
+    assert _finite(log)
+    assert abs(o.final_depth - 0.005) <= 0.001
+    texts = [e[1] for e in log.events]
+    for expected in ("contact: penetration phase", "target depth reached (display)"):
+        assert expected in texts
+    phases = log["phase"]
+    # Phases come in the task's order: driving, penetration, withdrawal.
+    changes = phases[np.flatnonzero(np.diff(phases)) + 1]
+    assert list(changes) == [TrialPhase.PENETRATION, TrialPhase.WITHDRAWAL]
+    # Tared sensors read ~0 before the operator acts.
+    assert abs(log["F_int"][0]) < 0.5 and abs(log["F_h"][0]) < 0.5
+
+
+def test_set_II_trial_physics(set_II_outcome):
+    log = set_II_outcome.log
+    drive = log["phase"] == TrialPhase.DRIVING
+    # Pushing forward moves the robot forward: F_int and v share sign, and without contact the
+    # flange sensor sees the hand's force (plus the tool's small inertia).
+    assert np.mean(log["v"][drive]) > 0.01
+    corr = np.corrcoef(log["F_int"][drive], log["F_h"][drive])[0, 1]
+    assert corr > 0.95
+    # The admittance: in steady pushing v_ref ~ F_filt / b.
+    b = get_set("II").b
+    k = np.argmax(log["v_ref"])
+    assert log["v_ref"][k] == pytest.approx(log["F_filt"][k] / b, rel=0.1)
+    # Contact: the flange sensor sees human + board, the board pushes back.
+    pen = log["phase"] == TrialPhase.PENETRATION
+    assert np.max(log["F_contact"][pen]) > 10.0
+    m = compute_metrics(set_II_outcome, 0)
+    assert m.E_h_drive > 0 and m.duration_pen_s > 0.5 and m.A_V > 0
+
+
+def test_trials_are_reproducible_from_the_seed(robot, set_II_outcome):
+    s = get_set("II")
+    again = _trial(robot, s.m, s.b).run(0, np.random.default_rng([0, 0]))
+    np.testing.assert_array_equal(again.log.data, set_II_outcome.log.data)
+    other = _trial(robot, s.m, s.b).run(0, np.random.default_rng([1, 0]))
+    assert not np.array_equal(other.log.data[:, 1], set_II_outcome.log.data[:, 1])
+
+
+def test_unstable_pair_is_stopped_by_the_safety_layer(robot):
+    """m = 50, b = 400 is far outside the robust region; in contact the loop chatters."""
+    o = _trial(robot, 50.0, 400.0).run(0, np.random.default_rng([0, 0]))
+    assert not o.completed
+    assert o.safety_stop in (StopReason.SUSTAINED_OSCILLATION, StopReason.OSCILLATION)
+    log = o.log
+    assert _finite(log)
+    assert any(t.startswith("safety stop") for _, t in log.events)
+    # After the controlled stop the robot holds still.
+    assert np.max(np.abs(log["v"][-25:])) < 2e-3
+    assert log["phase"][-1] == TrialPhase.STOPPED
+
+
+def test_release_mid_penetration_does_not_crash(robot):
+    human = dataclasses.replace(load_human(), release=ReleaseParams(mode="depth", at=0.002))
+    trial = dataclasses.replace(load_trial_config(), max_duration_s=10.0)
+    t = DrillingTrial(robot, AdmittanceConfig(m=20.0, b=900.0), human, load_material(), trial)
+    o = t.run(1, np.random.default_rng([0, 1]))
+    assert "human released the handle" in [e[1] for e in o.log.events]
+    assert _finite(o.log)
+    assert 0.0019 < o.final_depth < 0.005

@@ -1,0 +1,112 @@
+"""The spring-like, drillable workpiece: MuJoCo contact force = k_e x compression, cutting law."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+import pytest
+
+from cobot_drill import THETA_NOM, ConfigError
+from cobot_drill import constants as C
+from cobot_drill.jpc import JointPositionController, load_joint_dynamics
+from cobot_drill.sim import ArmSimulator
+from cobot_drill.workpiece import HOLE_Y, Material, Workpiece, load_material
+
+
+@pytest.fixture
+def pressed(robot, kin):
+    """The JPC holds the bit tip 2 mm into hole 1's cutting face."""
+    model = mujoco.MjModel.from_xml_path(str(robot.scene_path))
+    r = dataclasses.replace(robot, mj_model=model)
+    wp = Workpiece(model, load_material())
+    sim = ArmSimulator(r, JointPositionController(r, load_joint_dynamics()))
+    sim.reset(THETA_NOM)
+    wp.select_hole(sim.data, 1, teleport=True)
+    p0, R0 = kin.fk(THETA_NOM)
+    q = kin.ik(p0 + [0.002, 0, 0], R0, THETA_NOM)
+    for _ in range(2000):
+        sim.tick(q)
+    return sim, wp, p0
+
+
+def test_static_contact_force_is_k_e_times_compression(pressed):
+    sim, wp, p0 = pressed
+    k_e = wp.material.k_e
+    F_contact = wp.contact_force(sim.data)
+    compression = wp.face_x(sim.data) - wp.depth[1]
+    assert F_contact > 10.0
+    assert F_contact == pytest.approx(k_e * compression, rel=0.02)
+    # The stiffness the bit feels (force over tip penetration beyond the surface) is k_e too:
+    # the contact itself adds little compliance.
+    tip = sim.data.site(C.SITE_TCP).xpos[0] - p0[0]
+    assert F_contact / tip == pytest.approx(k_e, rel=0.02)
+
+
+def test_both_sensors_feel_the_contact(pressed):
+    sim, wp, _ = pressed
+    d = sim.data
+    R = d.site(C.SITE_FT_INT).xmat.reshape(3, 3)
+    f_world = R @ d.sensor(C.SENSOR_F_INT).data
+    # MuJoCo reports the wrench the tool exerts on the flange: +x when the board pushes back.
+    assert f_world[0] == pytest.approx(wp.contact_force(d), rel=1e-3)
+
+
+def test_cutting_law_against_closed_form(robot):
+    """With the face held at x, thrust = k_e (x - d); d' = c (k_e (x - d) - F_th)."""
+    model = mujoco.MjModel.from_xml_path(str(robot.scene_path))
+    mat = Material(k_e=16599.0, cut_rate=6.8e-5, thrust_threshold=8.0, thickness=0.010)
+    wp = Workpiece(model, mat)
+    data = mujoco.MjData(model)
+    x = 0.003
+    data.qpos[wp.qadr[0]] = x
+    dt, n = 1e-4, 20000
+    for _ in range(n):
+        wp.step(data, dt)
+    lam = mat.cut_rate * mat.k_e
+    d_inf = x - mat.thrust_threshold / mat.k_e
+    expected = d_inf * (1 - np.exp(-lam * n * dt))
+    assert wp.depth[0] == pytest.approx(expected, rel=2e-3)
+    assert model.qpos_spring[wp.qadr[0]] == wp.depth[0]  # the spring's rest moves with the hole
+    # Below the threshold nothing is cut.
+    wp.reset_board()
+    data.qpos[wp.qadr[0]] = 0.5 * mat.thrust_threshold / mat.k_e
+    wp.step(data, 0.1)
+    assert wp.depth[0] == 0.0
+
+
+def test_break_through_is_reported(robot):
+    model = mujoco.MjModel.from_xml_path(str(robot.scene_path))
+    wp = Workpiece(model, Material(cut_rate=1e-2, thickness=0.004))
+    data = mujoco.MjData(model)
+    data.qpos[wp.qadr[0]] = 0.02
+    for _ in range(1000):
+        wp.step(data, 1e-3)
+    assert wp.broke_through
+    assert wp.depth[0] == 0.004
+
+
+def test_stage_aligns_each_hole_with_the_bit(pressed):
+    sim, wp, p0 = pressed
+    for hole in range(len(HOLE_Y)):
+        wp.select_hole(sim.data, hole, teleport=True)
+        mujoco.mj_forward(sim.model, sim.data)
+        face = sim.data.geom(f"hole_{hole}_face_geom").xpos
+        assert face[1] == pytest.approx(p0[1], abs=1e-9)
+        assert face[2] == pytest.approx(p0[2], abs=1e-6)
+
+
+def test_material_file_and_errors(tmp_path):
+    m = load_material("strand_board")
+    assert m.k_e + 401.0 == pytest.approx(17000.0)  # k_eq of the paper with k_h = 401
+    assert load_material("stiff_board").k_e == pytest.approx(2 * m.k_e)
+    with pytest.raises(ConfigError, match=r"unknown material 'oak'; valid: strand_board"):
+        load_material("oak")
+    bad = tmp_path / "mats.toml"
+    bad.write_text("[soft]\nk_e = -5.0\n")
+    with pytest.raises(ConfigError, match=r"mats\.toml: \[soft\]\.k_e = -5\.0 is outside"):
+        load_material("soft", str(bad))
+    bad.write_text("[soft]\nk_ee = 5.0\n")
+    with pytest.raises(ConfigError, match=r"unknown key 'k_ee'"):
+        load_material("soft", str(bad))
