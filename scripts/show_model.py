@@ -7,6 +7,7 @@ import sys
 
 from cobot_drill import CobotDrillError, load_robot
 from cobot_drill import constants as C
+from cobot_drill.jpc import load_joint_dynamics, tcp_stiffness
 from cobot_drill.summary import model_summary
 
 
@@ -17,7 +18,15 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         robot = load_robot(args.scene, args.robot)
-        print(model_summary(robot))
+        dyn = load_joint_dynamics()
+        k = tcp_stiffness(robot, dyn)
+        extra = {
+            "JPC TCP stiffness along x at theta_nom (50 N at the tip, simulated)": (
+                f"{k:.3g} N/m (deflection {50.0 / k * 1e3:.3f} mm; servo omega "
+                f"{dyn.servo.omega:g} rad/s)"
+            )
+        }
+        print(model_summary(robot, extra))
     except CobotDrillError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -6,16 +6,12 @@ JSON holds no NaN or infinity: "no value" is ``null``. Boolean maps are indexed
 
 from __future__ import annotations
 
-import datetime as _dt
-import json
 import math
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from cobot_drill.analysis.assess import assess_pair
-from cobot_drill.analysis.errors import AnalysisError
 from cobot_drill.analysis.plant import Plant
 from cobot_drill.analysis.settings import AnalysisConfig
 from cobot_drill.analysis.stability import StabilityMap, robustness_map
@@ -127,36 +123,9 @@ def transparency_report(
     }
 
 
-def new_run_dir(prefix: str, out: str | Path | None, root: Path) -> Path:
-    """Choose (not create) the output folder: ``out``, or a new ``root/prefix_YYYYmmdd-HHMMSS[_n]``.
-
-    Raises:
-        AnalysisError: if ``out`` exists and is not an empty folder (runs are never overwritten).
-    """
-    if out is not None:
-        p = Path(out)
-        if p.exists() and (not p.is_dir() or any(p.iterdir())):
-            raise AnalysisError(f"--out {p} already exists and is not empty; choose a new folder")
-        return p
-    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-    p = root / f"{prefix}_{stamp}"
-    n = 1
-    while p.exists():
-        p = root / f"{prefix}_{stamp}_{n}"
-        n += 1
-    return p
-
-
-def write_json(path: Path, data: dict[str, Any]) -> None:
-    """Write strict JSON (``allow_nan=False``: a NaN left in is a bug, not a silent value)."""
-    path.write_text(json.dumps(data, allow_nan=False, indent=1))
-
-
 __all__ = [
-    "new_run_dir",
     "robustness_map",
     "sets_report",
     "stability_report",
     "transparency_report",
-    "write_json",
 ]

@@ -10,18 +10,12 @@ from pathlib import Path
 
 from cobot_drill.analysis.figures import plot_field, plot_stability, plot_transparency
 from cobot_drill.analysis.plant import Plant
-from cobot_drill.analysis.report import (
-    new_run_dir,
-    sets_report,
-    stability_report,
-    transparency_report,
-    write_json,
-)
+from cobot_drill.analysis.report import sets_report, stability_report, transparency_report
 from cobot_drill.analysis.settings import AnalysisConfig, Sampling
 from cobot_drill.analysis.stability import MapGrid, robustness_map, stability_map
 from cobot_drill.analysis.transparency import transparency_map
+from cobot_drill.outputs import new_run_dir, write_json
 from cobot_drill.parameter_sets import load_sets
-from cobot_drill.paths import runs_dir
 
 
 def run_stability_map(
@@ -41,7 +35,7 @@ def run_stability_map(
     Returns:
         The output folder.
     """
-    target = new_run_dir("stability_map", out, runs_dir())
+    target = new_run_dir("stability_map", out)
     sets = load_sets()
     smap = stability_map(plant, k_eq, grid, filt=config.filter)
     dmap = (
@@ -80,7 +74,7 @@ def run_transparency_map(
     Returns:
         The output folder.
     """
-    target = new_run_dir("transparency_map", out, runs_dir())
+    target = new_run_dir("transparency_map", out)
     sets = load_sets()
     smap = stability_map(plant, k_eq, grid, filt=config.filter)
     tmap = transparency_map(plant, smap, config.cost, config.filter)

@@ -1,0 +1,40 @@
+"""scripts/show_model.py prints the newcomer's summary; bad input exits 2."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "show_model.py"
+
+
+def test_show_model_prints_summary():
+    r = subprocess.run([sys.executable, str(SCRIPT)], capture_output=True, text=True, cwd="/")
+    assert r.returncode == 0, r.stderr
+    out = r.stdout
+    for needle in (
+        "arm joints",
+        "j2: [-2.09440, +2.09440]",
+        "ft_int_force",
+        "paper_ref",
+        "k2 = -0.1896",
+        "k4 = +1.6550",
+        "k6 = -0.4654",
+        "TCP (bit tip) at theta_nom",
+    ):
+        assert needle in out
+    line = next(x for x in out.splitlines() if x.startswith("JPC TCP stiffness"))
+    k = float(line.split(": ")[1].split(" N/m")[0])
+    assert k >= 1e5  # the issue's stiffness requirement, measured
+
+
+def test_show_model_bad_scene_exits_2():
+    r = subprocess.run(
+        [sys.executable, str(SCRIPT), "--scene", "nope.xml"],
+        capture_output=True,
+        text=True,
+        cwd="/",
+    )
+    assert r.returncode == 2
+    assert r.stderr.strip().count("\n") == 0 and "MJCF file not found" in r.stderr
