@@ -1,0 +1,8 @@
+"""Rerun recordings of drilling trials (3D scene, signals, the paper's AR display, events) and of
+identification sweeps, written headless as ``.rrd`` files with their viewer layout."""
+
+from cobot_drill.recording.blueprint import TIMELINE, trial_blueprint
+from cobot_drill.recording.hud import HUD_PX_PER_M
+from cobot_drill.recording.trial import TrialScene, record_trial, time_ns
+
+__all__ = ["HUD_PX_PER_M", "TIMELINE", "TrialScene", "record_trial", "time_ns", "trial_blueprint"]
