@@ -15,6 +15,13 @@ Data flow, per the paper's Figure "Control architecture for LBR iiwa":
 
 The human's effort is E_h(t) = ∫ F_h v dt [J]: the work the operator's force on the handle (the
 handle sensor's reading along x) does on the robot, v the TCP velocity along x.
+
+Fault injection (:mod:`cobot_drill.faults`, optional ``faults`` argument): sensor faults corrupt the
+tared F_int the controller and the safety layer see (the log keeps the true reading in
+``F_int_true``); command faults sit between the interpolated 1 kHz reference and the JPC (the log's
+``q_ref`` stays the reference the controller sent). Their generator is spawned from the trial's
+(``rng.spawn``, which leaves the trial's own draws unchanged); without faults nothing is drawn
+and the trial is bit-for-bit the same as without fault support.
 """
 
 from __future__ import annotations
@@ -28,6 +35,7 @@ import numpy as np
 from cobot_drill import constants as C
 from cobot_drill.admittance import AdmittanceConfig, AdmittanceController
 from cobot_drill.config import from_table, load_toml, param, require_tables, toml_source
+from cobot_drill.faults import CommandChannel, FaultConfig, SensorFaultInjector
 from cobot_drill.human import Human, HumanParams, Phase
 from cobot_drill.jpc import JointPositionController, load_joint_dynamics
 from cobot_drill.kinematics import IKOptions, Kinematics
@@ -92,6 +100,7 @@ SIGNALS: dict[str, str] = {
     "human_phase": "",  # human.Phase
     "x_plan": "m",  # operator's intended position of the handle
     "saturated": "",  # any joint torque saturated this sample
+    "F_int_true": "N",  # F_int before injected sensor faults (equals F_int without faults)
 }
 
 
@@ -136,6 +145,9 @@ class TrialOutcome:
     target_depth: float  # [m]
     hole: int
     rate_hz: float
+    faults: FaultConfig | None = None
+    #: counts of injected events: spikes, dropouts, lost and stale command packets
+    fault_counts: tuple[tuple[str, int], ...] = ()
 
 
 def start_configuration(kin: Kinematics) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -164,6 +176,7 @@ class DrillingTrial:
         human: operator parameters.
         material: the workpiece material.
         config: trial settings and safety limits.
+        faults: injected sensor and command faults (None or inactive: none).
     """
 
     def __init__(
@@ -173,6 +186,7 @@ class DrillingTrial:
         human: HumanParams,
         material: Material,
         config: TrialConfig,
+        faults: FaultConfig | None = None,
     ):
         model = mujoco.MjModel.from_xml_path(str(robot.scene_path))  # private copy
         self.robot = dataclasses.replace(robot, mj_model=model)
@@ -180,6 +194,7 @@ class DrillingTrial:
         self.adm_cfg = admittance
         self.human_params = human
         self.config = config
+        self.faults = faults if faults is not None and faults.active else None
         self.kin = Kinematics(self.robot)
         self.workpiece = Workpiece(model, material)
         self.jpc = JointPositionController(self.robot, load_joint_dynamics())
@@ -247,6 +262,14 @@ class DrillingTrial:
         )
         human.prepare_tremor(round(cfg.max_duration_s / dt) + 1)
         t0 = sim.time
+        sensor_fault: SensorFaultInjector | None = None
+        channel: CommandChannel | None = None
+        if self.faults is not None:
+            frng = rng.spawn(1)[0]
+            if self.faults.sensor.active:
+                sensor_fault = SensorFaultInjector(self.faults.sensor, cfg.admittance_rate_hz, frng)
+            if self.faults.command.active:
+                channel = CommandChannel(self.faults.command, q_ref, frng)
 
         n_max = round(cfg.max_duration_s / dt_a)
         rows = np.zeros((n_max, len(SIGNALS)))
@@ -269,7 +292,9 @@ class DrillingTrial:
         while k < n_max:
             t = sim.time - t0
             # --- 500 Hz: admittance update ------------------------------------------------
-            F_int = self._sensor_x(self.s_f_int) - bias_int
+            F_int = F_int_true = self._sensor_x(self.s_f_int) - bias_int
+            if sensor_fault is not None:
+                F_int = sensor_fault.step(F_int_true, t)
             F_h = self._sensor_x(self.s_f_h) - bias_h
             x_meas = float(tcp_xpos[0])
             v = (x_meas - x_prev) / dt_a
@@ -314,6 +339,7 @@ class DrillingTrial:
                 human.phase,
                 human.plan(human.t)[0] if not human.released else np.nan,
                 sat_any,
+                F_int_true,
             )
             qref_log[k] = q_target
             q_log[k] = sim.q
@@ -348,6 +374,8 @@ class DrillingTrial:
                 data.xfrc_applied[self.hand_body, 0] = out_h.F_x
                 data.xfrc_applied[self.hand_body, 2] = 0.0 if human.released else w_support
                 wp.step(data, dt)
+                if channel is not None:
+                    q_ref = channel.step(q_ref, sim.time - t0)
                 out = sim.tick(q_ref)
                 sat_any |= out.any_saturated
             if not contact_seen and F_contact > 0.5:
@@ -374,4 +402,17 @@ class DrillingTrial:
             target_depth=hp.target_depth_m,
             hole=hole,
             rate_hz=cfg.admittance_rate_hz,
+            faults=self.faults,
+            fault_counts=_fault_counts(sensor_fault, channel),
         )
+
+
+def _fault_counts(
+    sensor: SensorFaultInjector | None, channel: CommandChannel | None
+) -> tuple[tuple[str, int], ...]:
+    out: list[tuple[str, int]] = []
+    if sensor is not None:
+        out += [("spikes", sensor.n_spikes), ("dropouts", sensor.n_dropouts)]
+    if channel is not None:
+        out += [("lost_packets", channel.n_lost), ("stale_packets", channel.n_stale)]
+    return tuple(out)
