@@ -60,5 +60,6 @@ def to_jsonable(x: Any) -> Any:
 
 
 def write_json(path: Path, data: dict[str, Any]) -> None:
-    """Write strict JSON (``allow_nan=False``: a NaN left in is a bug, not a silent value)."""
-    path.write_text(json.dumps(data, allow_nan=False, indent=1))
+    """Write strict JSON: numpy values converted, non-finite floats as null (:func:`to_jsonable`);
+    ``allow_nan=False`` then guards against anything left over."""
+    path.write_text(json.dumps(to_jsonable(data), allow_nan=False, indent=1))

@@ -1,0 +1,93 @@
+"""scripts/reproduce_paper.py --quick: the report's table rows, not just that files exist."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "reproduce_paper.py"
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("repro") / "report"
+    r = subprocess.run(
+        [sys.executable, str(SCRIPT), "--quick", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        cwd="/",
+        timeout=600,
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    return out, r.stdout
+
+
+def test_progress_lines_per_stage(report):
+    _, stdout = report
+    for stage in ("[1] identification", "[2] stability", "[3] drilling trials"):
+        assert stage in stdout
+
+
+def test_report_rows_carry_the_papers_numbers(report):
+    out, _ = report
+    rows = {r["quantity"]: r for r in json.loads((out / "report.json").read_text())["rows"]}
+    expect_pass = [
+        "k2 (eq. G = Σ k_i T_i)",
+        "k4 (eq. G = Σ k_i T_i)",
+        "k6 (eq. G = Σ k_i T_i)",
+        "T2(jω) 0.01–20 Hz, fit vs paper",
+        "T4(jω) 0.01–20 Hz, fit vs paper",
+        "T6(jω) 0.01–20 Hz, fit vs paper",
+        "phase margin of identified G",
+        "phase margin of the paper's G",
+        "m=50, b=780, k_eq=17000: stable with m_eq=5, unstable with m_eq=0",
+        "k_eq=401, m=0.5: lowest allowable b with b_eq=41",
+        "k_eq=401, m=0.5, b=17: stable with b_eq=0, unstable with b_eq=41",
+    ]
+    for q in expect_pass:
+        assert rows[q]["passed"] is True, rows[q]
+    assert rows["phase margin of the paper's G"]["paper"] == "136°"
+    pm = float(rows["phase margin of identified G"]["ours"].rstrip("°"))
+    assert abs(pm - 136.0) <= 2.0
+    for name in ("I", "II", "III"):
+        assert any(q.startswith(f"set {name} (") for q in rows)
+    assert sum(q.startswith("finding:") for q in rows) >= 6
+    assert all(r["passed"] in (True, False, None) for r in rows.values())
+
+
+def test_markdown_and_html_reports(report):
+    out, _ = report
+    md = (out / "report.md").read_text()
+    assert "| quantity | paper | this project | tolerance | verdict |" in md
+    for fig in (
+        "stability_17000.png",
+        "stability_401.png",
+        "transparency_cost_map.png",
+        "transparency_allowable_map.png",
+        "identification_bode_joints.png",
+        "trials_normalised_signals.png",
+        "trials_bars.png",
+    ):
+        assert f"figures/{fig}" in md
+        assert (out / "figures" / fig).stat().st_size > 5000
+    html = (out / "report.html").read_text()
+    assert html.count("data:image/png;base64,") >= 9
+    assert "Run metadata" in md and "mujoco" in md
+
+
+def test_existing_output_folder_is_refused(tmp_path):
+    out = tmp_path / "full"
+    out.mkdir()
+    (out / "x").write_text("earlier result")
+    r = subprocess.run(
+        [sys.executable, str(SCRIPT), "--quick", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        cwd="/",
+    )
+    assert r.returncode == 2 and "already exists" in r.stderr
+    assert (out / "x").read_text() == "earlier result"
