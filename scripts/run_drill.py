@@ -3,7 +3,9 @@
 Runs --reps trials (driving + penetration + withdrawal) of a parameter set of the paper's Table 1
 (--set I|II|III, from scenarios/paper_sets.toml) or of any pair --m/--b, prints the pair's predicted
 robust stability, a table of the trials' metrics, and writes summary.json, the time series
-(trial_XX.npz) and figures into a new folder (default under runs/).
+(trial_XX.npz), figures and one Rerun recording per trial (trial_XX.rrd: 3D scene, signals, the
+paper's AR display, events; --no-rerun skips them, --spawn opens the viewer) into a new folder
+(default under runs/).
 """
 
 from __future__ import annotations
@@ -35,6 +37,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--trial", default="trial", help="trial scenario file (default: %(default)s)")
     p.add_argument("--material", help="material in scenarios/materials.toml (default: trial's)")
     p.add_argument("--keq", type=float, default=17000.0, help="k_eq for the prediction [N/m]")
+    rec = p.add_mutually_exclusive_group()
+    rec.add_argument("--no-rerun", action="store_true", help="do not write trial_XX.rrd")
+    rec.add_argument("--spawn", action="store_true", help="open the Rerun viewer at the end")
     return p.parse_args(argv)
 
 
@@ -75,8 +80,15 @@ def main(argv: list[str] | None = None) -> int:
 
     print(f"prediction: {assessment.summary()}")
     print(f"running {a.reps} trial(s) of set {name} (seed {a.seed}) -> {out_dir}")
+    recorder = None
+    if not a.no_rerun:
+        from cobot_drill.recording import SetRecorder
+
+        recorder = SetRecorder(out_dir, name, a.seed)
     t0 = time.perf_counter()
-    result = run_set(robot, name, admittance, human, material, config, a.reps, a.seed, print)
+    result = run_set(
+        robot, name, admittance, human, material, config, a.reps, a.seed, print, recorder
+    )
     wall = time.perf_counter() - t0
     write_set(
         result,
@@ -90,9 +102,21 @@ def main(argv: list[str] | None = None) -> int:
                 "cost": assessment.cost,
             },
             "wall_time_s": wall,
+            "recording_wall_time_s": recorder.seconds if recorder else None,
         },
     )
     print(format_table(result))
+    if recorder is not None:
+        size = sum(p.stat().st_size for p in recorder.paths) / 1e6
+        print(
+            f"recorded {len(recorder.paths)} trial(s) (trial_XX.rrd, {size:.1f} MB) in "
+            f"{recorder.seconds:.2f} s ({100 * recorder.seconds / (wall - recorder.seconds):.1f} "
+            "% of the trials' run time)"
+        )
+        if a.spawn:
+            from cobot_drill.recording import open_viewer
+
+            open_viewer(recorder.paths)
     print(f"wrote {out_dir} ({wall:.1f} s)")
     return 0
 

@@ -42,8 +42,15 @@ def run_set(
     reps: int = 4,
     seed: int = 0,
     progress: Callable[[str], None] | None = None,
+    on_trial: Callable[[DrillingTrial, int, TrialOutcome], None] | None = None,
 ) -> SetResult:
-    """Run ``reps`` trials of one admittance pair."""
+    """Run ``reps`` trials of one admittance pair.
+
+    Args:
+        on_trial: called as ``on_trial(trial, rep, outcome)`` right after each trial, while the
+            trial object still describes that trial's scene (e.g. to record it, see
+            :class:`cobot_drill.recording.SetRecorder`).
+    """
     if reps < 1:
         raise ValueError(f"reps must be >= 1, got {reps}")
     trial = DrillingTrial(robot, admittance, human, material, config)
@@ -53,6 +60,8 @@ def run_set(
         if hole == 0:
             trial.workpiece.reset_board()
         outcome = trial.run(hole, np.random.default_rng([seed, rep]))
+        if on_trial is not None:
+            on_trial(trial, rep, outcome)
         m = compute_metrics(outcome, rep)
         outcomes.append(outcome)
         metrics.append(m)

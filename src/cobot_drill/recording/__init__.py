@@ -3,6 +3,15 @@ identification sweeps, written headless as ``.rrd`` files with their viewer layo
 
 from cobot_drill.recording.blueprint import TIMELINE, trial_blueprint
 from cobot_drill.recording.hud import HUD_PX_PER_M
-from cobot_drill.recording.trial import TrialScene, record_trial, time_ns
+from cobot_drill.recording.trial import SetRecorder, TrialScene, open_viewer, record_trial, time_ns
 
-__all__ = ["HUD_PX_PER_M", "TIMELINE", "TrialScene", "record_trial", "time_ns", "trial_blueprint"]
+__all__ = [
+    "HUD_PX_PER_M",
+    "TIMELINE",
+    "SetRecorder",
+    "TrialScene",
+    "open_viewer",
+    "record_trial",
+    "time_ns",
+    "trial_blueprint",
+]

@@ -20,6 +20,9 @@ the trial's run time, and the same trial gives the same signal content, sample f
 from __future__ import annotations
 
 import dataclasses
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import mujoco
@@ -240,3 +243,43 @@ def record_trial(
         rec.flush()
         rec.disconnect()
     return path
+
+
+class SetRecorder:
+    """``on_trial`` callback of :func:`cobot_drill.session.run_set`: writes ``trial_XX.rrd``.
+
+    Args:
+        out_dir: the run folder (created on the first trial).
+        set_name: parameter set name (part of the recording id).
+        seed: the set's seed (part of the recording id).
+
+    Attributes:
+        paths: the files written, in trial order.
+        seconds: wall time spent recording [s].
+    """
+
+    def __init__(self, out_dir: str | Path, set_name: str, seed: int):
+        self.out_dir = Path(out_dir)
+        self.set_name = set_name
+        self.seed = seed
+        self.paths: list[Path] = []
+        self.seconds = 0.0
+
+    def __call__(self, trial, rep: int, outcome: TrialOutcome) -> None:
+        t0 = time.perf_counter()
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        rid = f"drill_{self.set_name}_seed{self.seed}_rep{rep:02d}"
+        path = record_trial(
+            TrialScene.of(trial),
+            outcome,
+            self.out_dir / f"trial_{rep:02d}.rrd",
+            recording_id=rid,
+            name=f"set {self.set_name}, seed {self.seed}, trial {rep + 1} (hole {outcome.hole})",
+        )
+        self.paths.append(path)
+        self.seconds += time.perf_counter() - t0
+
+
+def open_viewer(paths: list[Path]) -> subprocess.Popen:
+    """Open the Rerun viewer on recordings (a detached ``rerun`` process)."""
+    return subprocess.Popen([sys.executable, "-m", "rerun_cli", *map(str, paths)])
