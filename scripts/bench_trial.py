@@ -1,14 +1,19 @@
-"""Benchmark one drilling trial: its real-time factor beside a bare mj_step loop of the same scene.
+"""Benchmark one drilling trial: its real-time factor beside a bare mj_step loop of the same scene,
+and the cost of its Rerun recording.
 
 Runs a trial of set II (logging included), then steps the same scene with zero torque for the same
-simulated time, and prints both real-time factors and their ratio. Goal: >= 25x real time.
+simulated time, and prints both real-time factors and their ratio. Goal: >= 25x real time. Then
+records the trial (trial_XX.rrd, as run_drill.py does) and prints the trial's time without and with
+recording and the recording's share. Goal: <= 15 %.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -17,6 +22,7 @@ from cobot_drill import load_robot
 from cobot_drill.admittance import AdmittanceConfig
 from cobot_drill.human import load_human
 from cobot_drill.parameter_sets import get_set
+from cobot_drill.recording import TrialScene, record_trial
 from cobot_drill.trial import DrillingTrial, load_trial_config
 from cobot_drill.workpiece import load_material
 
@@ -53,6 +59,20 @@ def main(argv: list[str] | None = None) -> int:
         f"-> real-time factor {sim_s / bare:.1f}x"
     )
     print(f"ratio trial / bare mj_step wall time: {best / bare:.1f}")
+    rec_best = np.inf
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "trial_00.rrd"
+        for _ in range(a.repeat):
+            path.unlink(missing_ok=True)
+            t0 = time.perf_counter()
+            record_trial(TrialScene.of(trial), outcome, path, recording_id="bench")
+            rec_best = min(rec_best, time.perf_counter() - t0)
+        size_mb = path.stat().st_size / 1e6
+    print(
+        f"trial without recording: {best:.3f} s wall, with recording: {best + rec_best:.3f} s "
+        f"(recording {rec_best:.3f} s = {100 * rec_best / best:.1f} % of the trial, goal <= 15 %; "
+        f"{size_mb:.1f} MB .rrd)"
+    )
     return 0
 
 
