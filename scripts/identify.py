@@ -2,7 +2,8 @@
 (default θ_nom), 2/1 fits of T_i(s), and G(s) = Σ k_i T_i(s) with its phase margin.
 
 Writes DIR/identification.json and Bode / root-locus figures into a new folder (default: a new
-folder under runs/) and prints the fitted T_i beside the paper's.
+folder under runs/) and prints the fitted T_i beside the paper's. With --rerun, also DIR/sweeps.rrd:
+every experiment's reference and response over time (a second, identical simulation of the sweep).
 """
 
 from __future__ import annotations
@@ -105,6 +106,12 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="output folder, must not exist (default: a new folder under runs/)",
     )
+    p.add_argument(
+        "--rerun",
+        action="store_true",
+        help="also record every experiment's reference vs response to DIR/sweeps.rrd "
+        "(re-simulates the sweep: about twice the run time)",
+    )
     a = p.parse_args(argv)
     try:
         cfg = SweepConfig(
@@ -130,6 +137,23 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{ident.sweep.sim_seconds:.0f} s simulated in {ident.sweep.wall_seconds:.1f} s wall")
         for path in write_outputs(ident, out):
             print(f"wrote {path}")
+        if a.rerun:
+            from cobot_drill.recording.sweep import record_sweep
+
+            t0 = time.perf_counter()
+            path, dev = record_sweep(
+                ident.sweep,
+                dyn,
+                out / "sweeps.rrd",
+                mode=a.mode,
+                q_lower=robot.q_lower,
+                q_upper=robot.q_upper,
+            )
+            size_mb, wall = path.stat().st_size / 1e6, time.perf_counter() - t0
+            print(
+                f"wrote {path} ({size_mb:.1f} MB, {wall:.1f} s; "
+                f"re-run H deviates from the measured by {dev:.1e} relative)"
+            )
     except CobotDrillError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -1,0 +1,150 @@
+"""Record the identification sweeps (reference vs response per joint and frequency) to an ``.rrd``.
+
+The sweep workers return only the measured lines (:class:`~cobot_drill.identification.sweep.
+ExperimentResult`), not their time series. The simulation is deterministic (no randomness, same
+MuJoCo model, same JPC), so this module re-runs each planned experiment — in worker processes like
+the sweep — keeping the time series, and checks that the DFT of the re-run
+(:func:`~cobot_drill.identification.sweep.analyse`) reproduces the sweep's H: the recorded signals
+are the ones that were measured. Recording therefore costs about one more sweep of simulation.
+
+Entities: ``/sweep/j<i>/<kind>_<f>Hz/{reference,response}`` (deviation from q0 [rad], each
+experiment on ``sim_time`` from 0), ``/events`` one text entry per experiment with |H| and ∠H.
+Long runs are decimated to at least :data:`SAMPLES_PER_PERIOD` samples per period of their highest
+line.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import dataclasses
+import multiprocessing
+import os
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+
+from cobot_drill.identification.sweep import Experiment, SweepResult, analyse, plan_experiments
+from cobot_drill.jpc import RATE_HZ, JointDynamics
+from cobot_drill.recording.blueprint import TIMELINE, sweep_blueprint
+
+SAMPLES_PER_PERIOD = 50
+_WORKER: dict = {}
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class ExperimentSeries:
+    """Time series of one experiment at 1 kHz: reference and response deviations from q0 [rad]."""
+
+    exp: Experiment
+    reference: np.ndarray
+    response: np.ndarray
+    H: np.ndarray  # analyse() of this run at the experiment's lines
+
+
+def _sim(dynamics: JointDynamics, mode: str):
+    from cobot_drill.jpc import JointPositionController
+    from cobot_drill.robot import load_robot
+    from cobot_drill.sim import ArmSimulator
+
+    key = (dynamics, mode)
+    if _WORKER.get("key") != key:
+        robot = _WORKER.get("robot") or load_robot()
+        _WORKER.update(
+            key=key,
+            robot=robot,
+            sim=ArmSimulator(robot, JointPositionController(robot, dynamics, mode)),
+        )
+    return _WORKER["sim"]
+
+
+def experiment_series(
+    exp: Experiment, q0: np.ndarray, dynamics: JointDynamics, mode: str
+) -> ExperimentSeries:
+    """Simulate one experiment exactly as :func:`~cobot_drill.identification.sweep.run_experiment`
+    does, keeping its reference and response."""
+    sim = _sim(dynamics, mode)
+    sim.reset(q0)
+    t = np.arange(exp.n_samples) / RATE_HZ
+    du = exp.excitation(t)
+    ref = np.tile(q0, (exp.n_samples, 1))
+    ref[:, exp.joint - 1] += du
+    log = sim.run(ref)
+    y = log.q[:, exp.joint - 1] - q0[exp.joint - 1]
+    s = exp.measure_start
+    _, H, _, _ = analyse(exp, y[s:], du[s:])
+    return ExperimentSeries(exp, du, y, H)
+
+
+def _label(exp: Experiment) -> str:
+    f = exp.f0 * exp.lines[0]
+    return f"{exp.kind}_{f:.4g}Hz".replace(".", "p")
+
+
+def record_sweep(
+    sweep: SweepResult,
+    dynamics: JointDynamics,
+    path: str | Path,
+    *,
+    mode: str = "computed_torque",
+    q_lower: np.ndarray,
+    q_upper: np.ndarray,
+    recording_id: str = "identification_sweep",
+) -> tuple[Path, float]:
+    """Re-run the sweep's experiments and write their time series to ``path``.
+
+    Returns:
+        ``(path, max_rel_dev)``: the largest relative deviation between the re-run's H and the
+        sweep's (0 when the re-run reproduces the measurement, as it should).
+    """
+    exps = plan_experiments(sweep.config, sweep.q0, dynamics, q_lower, q_upper)
+    workers = max(1, min(sweep.config.workers or (os.cpu_count() or 1), len(exps)))
+    if workers == 1:
+        series = [experiment_series(e, sweep.q0, dynamics, mode) for e in exps]
+    else:
+        ctx = multiprocessing.get_context("spawn")
+        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+            n = len(exps)
+            series = list(
+                pool.map(experiment_series, exps, [sweep.q0] * n, [dynamics] * n, [mode] * n)
+            )
+    rec = rr.RecordingStream("cobot_drill", recording_id=recording_id, send_properties=False)
+    rec.set_log_time_enabled(False)
+    rec.set_log_tick_enabled(False)
+    rec.save(Path(path), default_blueprint=sweep_blueprint())
+    dev = 0.0
+    try:
+        for s in series:
+            e = s.exp
+            frf = sweep.frf[e.joint]
+            f_lines = e.f0 * np.asarray(e.lines)
+            idx = [int(np.argmin(np.abs(frf.freqs_hz - f))) for f in f_lines]
+            dev = max(dev, float(np.max(np.abs(s.H - frf.H[idx]) / np.abs(frf.H[idx]))))
+            step = max(1, int(e.period_samples / (SAMPLES_PER_PERIOD * max(e.lines))))
+            k = np.arange(0, e.n_samples, step)
+            times = rr.TimeColumn(
+                TIMELINE, duration=(k * round(1e9 / RATE_HZ)).astype("timedelta64[ns]")
+            )
+            base = f"/sweep/j{e.joint}/{_label(e)}"
+            for name, arr, color in (
+                ("reference", s.reference, (150, 150, 150)),
+                ("response", s.response, (230, 120, 30)),
+            ):
+                rec.log(
+                    f"{base}/{name}",
+                    rr.SeriesLines(colors=[color], names=[f"j{e.joint} {name} [rad]"]),
+                    static=True,
+                )
+                rec.send_columns(
+                    f"{base}/{name}", indexes=[times], columns=rr.Scalars.columns(scalars=arr[k])
+                )
+            rec.set_time(TIMELINE, duration=np.timedelta64(0, "ns"))
+            lines = ", ".join(
+                f"{f:.4g} Hz: |H| {abs(h):.4f}, ∠H {np.degrees(np.angle(h)):.2f}°"
+                for f, h in zip(f_lines, s.H, strict=True)
+            )
+            rec.log("/events", rr.TextLog(f"joint {e.joint} {e.kind} {base}: {lines}"))
+    finally:
+        rec.flush()
+        rec.disconnect()
+    return Path(path), dev

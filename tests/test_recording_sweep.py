@@ -1,0 +1,51 @@
+"""cobot_drill.recording.sweep: identification sweeps recorded (reference vs response per joint and
+frequency), and the re-run reproduces the measured H exactly."""
+
+from __future__ import annotations
+
+import numpy as np
+import pyarrow as pa
+import rerun as rr
+from rerun.chunk import RrdReader
+
+from cobot_drill import THETA_NOM
+from cobot_drill.identification import SweepConfig, run_sweep
+from cobot_drill.identification.sweep import plan_experiments
+from cobot_drill.jpc import RATE_HZ, load_joint_dynamics
+from cobot_drill.recording.sweep import record_sweep
+
+
+def test_sweep_recording(robot, tmp_path):
+    rr.set_strict_mode(True)
+    try:
+        cfg = SweepConfig(
+            joints=(6,), fmin=2.0, fmax=20.0, nfreq=4, multisine_below_hz=0.0, workers=1
+        )
+        dyn = load_joint_dynamics()
+        q0 = robot.check_configuration(THETA_NOM)
+        sweep = run_sweep(cfg, dyn, q0, q_lower=robot.q_lower, q_upper=robot.q_upper)
+        path, dev = record_sweep(
+            sweep, dyn, tmp_path / "sweeps.rrd", q_lower=robot.q_lower, q_upper=robot.q_upper
+        )
+    finally:
+        rr.set_strict_mode(False)
+    assert dev == 0.0  # deterministic re-run: the recorded signals are the measured ones
+    exps = plan_experiments(cfg, q0, dyn, robot.q_lower, robot.q_upper)
+    paths = {str(p) for p in RrdReader(path).store().schema().entity_paths()}
+    refs = sorted(p for p in paths if p.startswith("/sweep/j6/") and p.endswith("/reference"))
+    assert len(refs) == len(exps) == 4
+    assert {p.replace("/reference", "/response") for p in refs} <= paths
+    assert RrdReader(path).blueprints()
+    # The reference of one experiment equals its planned excitation at the recorded times.
+    e = exps[0]
+    label = f"sine_{e.f0:.4g}Hz".replace(".", "p")
+    t, v = [], []
+    for ch in RrdReader(path).stream():
+        if str(ch.entity_path) == f"/sweep/j6/{label}/reference":
+            rb = ch.to_record_batch()
+            if "sim_time" in rb.schema.names:
+                t += rb.column("sim_time").cast(pa.int64()).to_pylist()
+                v += [x[0] for x in rb.column("Scalars:scalars").to_pylist()]
+    t = np.asarray(t) * 1e-9
+    assert len(t) > 100
+    np.testing.assert_allclose(v, e.excitation(np.round(t * RATE_HZ) / RATE_HZ), atol=1e-12)
