@@ -101,6 +101,14 @@ class Kinematics:
         Jp = np.linalg.pinv(J)
         return J[axis, :] * Jp[:, axis]
 
+    def moving_joints(
+        self, q: np.ndarray, site: str, axis: int = 0, tol: float = 1e-3
+    ) -> tuple[int, ...]:
+        """Joint numbers (1-based) whose k_i exceeds ``tol`` in magnitude: the joints that move
+        for motion along ``axis`` and so need identifying (paper: 2, 4, 6 for the iiwa)."""
+        k = self.jacobian_coefficients(q, site, axis)
+        return tuple(int(i) + 1 for i in np.flatnonzero(np.abs(k) > tol))
+
     def ik(
         self,
         p_target: np.ndarray,

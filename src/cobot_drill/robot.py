@@ -7,11 +7,11 @@ parser reads neither ``<include>`` nor MuJoCo's defaults, so it gets the file *a
 MJCF document which ``pin.buildModelFromMJCF`` reads. No second description of kinematics or
 inertias exists.
 
-Pinocchio 4.1's MJCF parser places a site of a body that hangs on fixed bodies relative to the
-wrong ancestor (it composes only the innermost body offset): :func:`load_pinocchio` therefore
-re-derives every body and site frame placement from MuJoCo's compilation of the same file at the
-zero configuration (``_align_frames``); a test checks the two libraries agree to 1e-9 m at random
-configurations, so a silent parser change cannot slip through.
+The flattened document carries 6 significant digits, and Pinocchio 4.1's MJCF parser places a site
+of a body that hangs on fixed bodies relative to the wrong ancestor: :func:`pinocchio_from_spec`
+therefore takes the structure from the document and every placement and inertia from MuJoCo's
+double-precision compilation of the same file at the zero configuration (``_align``); tests check
+the two libraries agree to 1e-9 at random configurations, so a parser change cannot slip through.
 
 The operator's hand (body ``hand``) is massless in the file, so Pinocchio's model - which the joint
 position controller uses as its internal model - knows the robot and the tool only.
@@ -73,45 +73,90 @@ def load_pinocchio(path: str | Path = C.ROBOT_FILE) -> pin.Model:
     Raises:
         ModelError: when the file is missing/malformed or Pinocchio cannot read it.
     """
-    spec = load_spec(path)
+    return pinocchio_from_spec(load_spec(path), str(path))
+
+
+def pinocchio_from_spec(spec: mujoco.MjSpec, label: str) -> pin.Model:
+    """Pinocchio model of the (single-tree) robot described by ``spec``.
+
+    ``spec.to_xml()`` gives Pinocchio the structure (bodies, joints, axes, sites); its numbers are
+    printed with 6 significant digits, so every joint placement, body inertia and frame placement
+    is then set from MuJoCo's double-precision compilation of the same spec (:func:`_align`).
+
+    Raises:
+        ModelError: when MuJoCo or Pinocchio cannot read the model.
+    """
     try:
         xml = spec.to_xml()
+        mj_model = spec.compile()
     except Exception as exc:
-        raise ModelError(f"{path}: MuJoCo could not flatten the model: {exc}") from None
+        raise ModelError(f"{label}: MuJoCo could not compile/flatten the model: {exc}") from None
     with tempfile.TemporaryDirectory() as tmp:
         flat = Path(tmp) / "flat_robot.xml"
         flat.write_text(xml)
         try:
             model = pin.buildModelFromMJCF(str(flat))
         except Exception as exc:
-            raise ModelError(f"{path}: Pinocchio could not build the model: {exc}") from None
-    _align_frames(model, spec.compile())
+            raise ModelError(f"{label}: Pinocchio could not build the model: {exc}") from None
+    _align(model, mj_model, label)
     return model
 
 
-def _align_frames(model: pin.Model, mj_model: mujoco.MjModel) -> None:
-    """Set each Pinocchio BODY/OP_FRAME placement (relative to its parent joint) from MuJoCo.
+def _align(model: pin.Model, mj_model: mujoco.MjModel, label: str) -> None:
+    """Joint placements, inertias and BODY/OP_FRAME placements of ``model`` from MuJoCo at qpos0.
 
-    Both come from one MJCF; this only mends the parser's placement of frames on fixed bodies.
+    Both come from one source file; this removes the flattening's rounding and mends Pinocchio
+    4.1's misplacement of sites on chains of fixed bodies. Each joint's frame is its MuJoCo body's
+    frame (joints with an offset ``pos`` are rejected).
     """
-    mj_data = mujoco.MjData(mj_model)
-    mujoco.mj_kinematics(mj_model, mj_data)  # qpos0 = zero configuration for hinge joints
-    data = model.createData()
-    pin.forwardKinematics(model, data, pin.neutral(model))
+    d = mujoco.MjData(mj_model)
+    mujoco.mj_kinematics(mj_model, d)  # qpos0: the zero configuration of hinge joints
+
+    def pose(R: np.ndarray, p: np.ndarray) -> pin.SE3:
+        return pin.SE3(np.array(R, dtype=float).reshape(3, 3), np.array(p, dtype=float))
+
+    body_of_joint = {0: 0}  # pin joint id -> MuJoCo body id (universe -> world)
+    for jid in range(1, model.njoints):
+        name = model.names[jid]
+        k = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if k < 0:
+            raise ModelError(f"{label}: Pinocchio joint {name!r} has no MuJoCo joint")
+        if np.any(mj_model.jnt_pos[k] != 0.0):
+            raise ModelError(f"{label}: joint {name!r} has an offset pos; put it in its body")
+        body_of_joint[jid] = int(mj_model.jnt_bodyid[k])
+    oMi = {j: pose(d.xmat[b], d.xpos[b]) for j, b in body_of_joint.items()}
+    for jid in range(1, model.njoints):
+        model.jointPlacements[jid] = oMi[model.parents[jid]].actInv(oMi[jid])
+    joint_of_body = {b: j for j, b in body_of_joint.items()}
+    inertias = {j: pin.Inertia.Zero() for j in range(1, model.njoints)}
+    for b in range(1, mj_model.nbody):
+        a = b
+        while a not in joint_of_body:  # nearest ancestor that carries a joint
+            a = int(mj_model.body_parentid[a])
+        j = joint_of_body[a]
+        if j == 0 or mj_model.body_mass[b] == 0.0:
+            continue
+        R = oMi[j].rotation.T @ d.ximat[b].reshape(3, 3)
+        c = oMi[j].actInv(d.xipos[b].copy())
+        inertias[j] += pin.Inertia(
+            float(mj_model.body_mass[b]), c, R @ np.diag(mj_model.body_inertia[b]) @ R.T
+        )
+    for j, inertia in inertias.items():
+        model.inertias[j] = inertia
     for frame in model.frames:
         if frame.type == pin.FrameType.OP_FRAME:
             i = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_SITE, frame.name)
             if i < 0:
                 continue
-            R, p = mj_data.site_xmat[i].reshape(3, 3), mj_data.site_xpos[i]
+            M = pose(d.site_xmat[i], d.site_xpos[i])
         elif frame.type == pin.FrameType.BODY:
             i = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_BODY, frame.name)
             if i < 0:
                 continue
-            R, p = mj_data.xmat[i].reshape(3, 3), mj_data.xpos[i]
+            M = pose(d.xmat[i], d.xpos[i])
         else:
             continue
-        frame.placement = data.oMi[frame.parentJoint].actInv(pin.SE3(R.copy(), p.copy()))
+        frame.placement = oMi[frame.parentJoint].actInv(M)
 
 
 def name_id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str, kind: str) -> int:
@@ -139,13 +184,18 @@ class RobotModel:
     Attributes:
         mj_model: compiled MuJoCo model of the scene (robot, tool, stage, workpiece).
         pin_model: Pinocchio model of the robot (arm + tool; no hand, no scene).
-        scene_path: MJCF file of ``mj_model``.
-        robot_path: MJCF file of ``pin_model``.
-        qpos_adr: qpos addresses of j1..j7 in ``mj_model``.
-        dof_adr: dof addresses of j1..j7 in ``mj_model``.
+        scene_path: source file of ``mj_model``.
+        robot_path: source file of ``pin_model``.
+        qpos_adr: qpos addresses of the arm joints in ``mj_model``.
+        dof_adr: dof addresses of the arm joints in ``mj_model``.
         actuator_ids: actuator ids of the joint torque motors.
         q_lower, q_upper: joint position limits [rad].
         tau_max: joint torque limits [N*m].
+        name: the robot's name (``scenarios/robots/<name>.toml``).
+        joint_names: the arm joints, base to flange.
+        tcp_site: the tool point; ``ref_site``: the Jacobian point of the k_i.
+        q_nom: nominal configuration [rad]; ``drilling_axis``: base axis of the tool motion.
+        joint_dynamics: the JPC's reference-dynamics file (in ``scenarios/``).
     """
 
     mj_model: mujoco.MjModel
@@ -158,22 +208,28 @@ class RobotModel:
     q_lower: np.ndarray
     q_upper: np.ndarray
     tau_max: np.ndarray
+    name: str = "iiwa7"
+    joint_names: tuple[str, ...] = C.ARM_JOINTS
+    tcp_site: str = C.SITE_TCP
+    ref_site: str = C.SITE_PAPER_REF
+    q_nom: np.ndarray = dataclasses.field(default_factory=lambda: C.THETA_NOM)
+    drilling_axis: int = 0
+    joint_dynamics: str = "joint_dynamics"
 
     @property
-    def joint_names(self) -> tuple[str, ...]:
-        return C.ARM_JOINTS
+    def n_joints(self) -> int:
+        return len(self.joint_names)
 
     def check_configuration(self, q: np.ndarray) -> np.ndarray:
-        """Return ``q`` as a float array of length 7, or raise for wrong shape, NaN or limits.
+        """Return ``q`` as a float array of the arm's size, or raise for shape, NaN or limits.
 
         Raises:
             KinematicsError: naming the offending joint, its value and its limits.
         """
         q = np.asarray(q, dtype=float)
-        if q.shape != (C.N_ARM,):
-            raise KinematicsError(
-                f"a configuration has {C.N_ARM} joint angles, got shape {q.shape}"
-            )
+        n = len(self.joint_names)
+        if q.shape != (n,):
+            raise KinematicsError(f"a configuration has {n} joint angles, got shape {q.shape}")
         # Fast path (hot loops): comparisons with NaN are False, so NaN falls through to the checks.
         if (self.q_lower <= q).all() and (q <= self.q_upper).all():
             return q
@@ -181,46 +237,79 @@ class RobotModel:
             raise KinematicsError(f"configuration has non-finite joint angles: {q}")
         i = int(np.flatnonzero((q < self.q_lower) | (q > self.q_upper))[0])
         raise KinematicsError(
-            f"joint {C.ARM_JOINTS[i]} = {q[i]:.6f} rad is outside its limits "
+            f"joint {self.joint_names[i]} = {q[i]:.6f} rad is outside its limits "
             f"[{self.q_lower[i]:.5f}, {self.q_upper[i]:.5f}] rad"
         )
-        return q
+
+
+def build_robot_model(
+    mj_model: mujoco.MjModel,
+    pin_model: pin.Model,
+    scene_path: Path,
+    robot_path: Path,
+    *,
+    name: str = "iiwa7",
+    joints: tuple[str, ...] = C.ARM_JOINTS,
+    tcp_site: str = C.SITE_TCP,
+    ref_site: str = C.SITE_PAPER_REF,
+    q_nom: np.ndarray = C.THETA_NOM,
+    drilling_axis: int = 0,
+    joint_dynamics: str = "joint_dynamics",
+) -> RobotModel:
+    """Check that the two models describe one arm (joints, actuators, sites) and bundle them.
+
+    Raises:
+        ModelError: the Pinocchio joints are not the arm joints, or a name is missing.
+    """
+    jids = [name_id(mj_model, mujoco.mjtObj.mjOBJ_JOINT, j, "joint") for j in joints]
+    pin_names = list(pin_model.names)[1:]
+    if pin_names != list(joints):
+        raise ModelError(
+            f"{robot_path}: Pinocchio joints {pin_names} are not the arm joints {list(joints)}"
+        )
+    acts = [
+        name_id(mj_model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"{j}_motor", "actuator") for j in joints
+    ]
+    for site in (tcp_site, ref_site):
+        name_id(mj_model, mujoco.mjtObj.mjOBJ_SITE, site, "site")
+    q_nom = np.array(q_nom, dtype=float)
+    arrays = dict(
+        qpos_adr=mj_model.jnt_qposadr[jids].copy(),
+        dof_adr=mj_model.jnt_dofadr[jids].copy(),
+        actuator_ids=np.array(acts),
+        q_lower=mj_model.jnt_range[jids, 0].copy(),
+        q_upper=mj_model.jnt_range[jids, 1].copy(),
+        tau_max=mj_model.actuator_ctrlrange[acts, 1].copy(),
+        q_nom=q_nom,
+    )
+    for arr in arrays.values():
+        arr.setflags(write=False)
+    robot = RobotModel(
+        mj_model=mj_model,
+        pin_model=pin_model,
+        scene_path=scene_path,
+        robot_path=robot_path,
+        name=name,
+        joint_names=tuple(joints),
+        tcp_site=tcp_site,
+        ref_site=ref_site,
+        drilling_axis=drilling_axis,
+        joint_dynamics=joint_dynamics,
+        **arrays,
+    )
+    robot.check_configuration(q_nom)
+    return robot
 
 
 def load_robot(scene: str | Path = C.SCENE_FILE, robot: str | Path = C.ROBOT_FILE) -> RobotModel:
-    """Load the scene into MuJoCo and the robot into Pinocchio, and check they describe one arm.
+    """Load the iiwa scene into MuJoCo and the robot into Pinocchio (they must share the arm).
+
+    Other arms: :func:`cobot_drill.robots.load_named_robot`.
 
     Raises:
         ModelError: a file is missing/malformed, or the two models do not share the arm joints.
     """
     scene_path, robot_path = _resolve(scene), _resolve(robot)
-    mj_model = load_mujoco(scene_path)
-    pin_model = load_pinocchio(robot_path)
-    jids = [name_id(mj_model, mujoco.mjtObj.mjOBJ_JOINT, j, "joint") for j in C.ARM_JOINTS]
-    pin_names = list(pin_model.names)[1:]
-    if pin_names != list(C.ARM_JOINTS):
-        raise ModelError(
-            f"{robot_path}: Pinocchio joints {pin_names} are not the arm joints "
-            f"{list(C.ARM_JOINTS)}"
-        )
-    acts = [name_id(mj_model, mujoco.mjtObj.mjOBJ_ACTUATOR, a, "actuator") for a in C.ARM_ACTUATORS]
-    lower = mj_model.jnt_range[jids, 0].copy()
-    upper = mj_model.jnt_range[jids, 1].copy()
-    tau_max = mj_model.actuator_ctrlrange[acts, 1].copy()
-    arrays = dict(
-        qpos_adr=mj_model.jnt_qposadr[jids].copy(),
-        dof_adr=mj_model.jnt_dofadr[jids].copy(),
-        actuator_ids=np.array(acts),
-        q_lower=lower,
-        q_upper=upper,
-        tau_max=tau_max,
-    )
-    for a in arrays.values():
-        a.setflags(write=False)
-    return RobotModel(
-        mj_model=mj_model,
-        pin_model=pin_model,
-        scene_path=scene_path,
-        robot_path=robot_path,
-        **arrays,
+    return build_robot_model(
+        load_mujoco(scene_path), load_pinocchio(robot_path), scene_path, robot_path
     )

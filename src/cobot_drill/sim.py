@@ -62,7 +62,7 @@ class ArmSimulator:
         if self.substeps < 1 or abs(self.substeps * h - DT) > 1e-12:
             raise SimError(f"model timestep {h} s does not divide the control period {DT} s")
         qa, da, aa = robot.qpos_adr, robot.dof_adr, robot.actuator_ids
-        n = C.N_ARM
+        n = robot.n_joints
         contiguous = all(
             np.array_equal(a, np.arange(a[0], a[0] + n)) for a in (qa, da, np.asarray(aa))
         )
@@ -71,10 +71,14 @@ class ArmSimulator:
         self._q = self.data.qpos[qa[0] : qa[0] + n]
         self._qd = self.data.qvel[da[0] : da[0] + n]
         self._ctrl = self.data.ctrl[aa[0] : aa[0] + n]
-        self._stage_qpos = self.model.jnt_qposadr[
-            name_id(self.model, mujoco.mjtObj.mjOBJ_JOINT, C.JOINT_STAGE, "joint")
-        ]
-        self._stage_act = name_id(self.model, mujoco.mjtObj.mjOBJ_ACTUATOR, C.ACTUATOR_STAGE, "")
+        # The drilling scene's stage (absent from a bare robot's model, e.g. another arm).
+        stage = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, C.JOINT_STAGE)
+        self._stage_qpos = self.model.jnt_qposadr[stage] if stage >= 0 else None
+        self._stage_act = (
+            name_id(self.model, mujoco.mjtObj.mjOBJ_ACTUATOR, C.ACTUATOR_STAGE, "actuator")
+            if stage >= 0
+            else None
+        )
         self._sites: dict[str, int] = {}
         self.time = 0.0
         self._ready = False
@@ -84,8 +88,9 @@ class ArmSimulator:
         q0 = self.robot.check_configuration(q0)
         mujoco.mj_resetData(self.model, self.data)
         self._q[:] = q0
-        self.data.qpos[self._stage_qpos] = 0.0
-        self.data.ctrl[self._stage_act] = 0.0
+        if self._stage_qpos is not None:
+            self.data.qpos[self._stage_qpos] = 0.0
+            self.data.ctrl[self._stage_act] = 0.0
         mujoco.mj_forward(self.model, self.data)
         self.jpc.reset(q0)
         self.time = 0.0
@@ -150,8 +155,9 @@ class ArmSimulator:
         if not self._ready:
             raise SimError("call reset(q0) before run()")
         ref = np.ascontiguousarray(q_ref, dtype=float)
-        if ref.ndim != 2 or ref.shape[1] != C.N_ARM or not np.all(np.isfinite(ref)):
-            raise SimError(f"q_ref must be a finite (N, {C.N_ARM}) array, got shape {ref.shape}")
+        n = self.robot.n_joints
+        if ref.ndim != 2 or ref.shape[1] != n or not np.all(np.isfinite(ref)):
+            raise SimError(f"q_ref must be a finite (N, {n}) array, got shape {ref.shape}")
         n_tick = ref.shape[0]
         q_log = np.empty_like(ref)
         sat_log = np.empty(ref.shape, dtype=bool)

@@ -1,0 +1,290 @@
+"""Robot definitions: ``scenarios/robots/<name>.toml`` describes an arm; :func:`load_named_robot`
+loads it into a :class:`~cobot_drill.robot.RobotModel` shared by MuJoCo and Pinocchio.
+
+Two sources:
+
+* ``mjcf``: model files of this project's ``models/`` (the iiwa 7: ``iiwa7.xml`` inside the
+  drilling scene).
+* ``example-robot-data``: a URDF shipped by the ``example-robot-data`` package (the Franka Emika
+  Panda). MuJoCo compiles the URDF after its ``<visual>``/``<collision>`` meshes are removed (MuJoCo
+  reads no COLLADA) and the listed links (e.g. the gripper's fingers, which would add joints) are
+  dropped; the link geometry is replaced by primitive geoms derived from it (a capsule from each
+  body's origin to each child body's origin, a sphere on leaf bodies, radius from the TOML);
+  torque motors with the URDF's effort limits, sites, a floor and a light are added. Inertias,
+  joints and limits are the URDF's. Pinocchio gets the same model (:func:`pinocchio_from_spec`).
+
+Adding a third arm is a new TOML file (plus, at most, a model file).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tempfile
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from cobot_drill.config import from_table, load_toml, param, require_tables, toml_source
+from cobot_drill.errors import ConfigError, ModelError
+from cobot_drill.paths import scenarios_dir
+from cobot_drill.robot import (
+    RobotModel,
+    build_robot_model,
+    load_mujoco,
+    load_pinocchio,
+    pinocchio_from_spec,
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class SiteSpec:
+    """A site added to a URDF-built model: ``pos`` [m] in the frame of ``body``."""
+
+    name: str
+    body: str
+    pos: tuple[float, float, float] = param([0.0, 0.0, 0.0], lo=-5.0, hi=5.0, unit="m")
+
+
+@dataclasses.dataclass(frozen=True)
+class UrdfSource:
+    """How to turn a URDF of ``example-robot-data`` into a simulation model."""
+
+    path: str  # inside the package's robots/ folder
+    drop_links: tuple[str, ...] = param([])
+    geom_radius: float = param(0.04, lo=0.001, hi=0.5, unit="m")
+    rgba: tuple[float, float, float, float] = param([0.9, 0.9, 0.9, 1.0], lo=0.0, hi=1.0)
+    timestep: float = param(0.0005, lo=1e-5, hi=0.001, unit="s")
+    sites: tuple[SiteSpec, ...] = param([])
+
+
+@dataclasses.dataclass(frozen=True)
+class RobotSpec:
+    """One robot (``scenarios/robots/<name>.toml``, table ``[robot]`` and, for URDFs, ``[urdf]``).
+
+    Attributes:
+        name: the robot's name (the file's stem).
+        source: ``"mjcf"`` (files in models/) or ``"example-robot-data"`` (a URDF).
+        robot_file, scene_file: MJCF files (``mjcf`` source).
+        joints: the arm's joint names, base to flange.
+        tcp_site: the tool point.
+        ref_site: the Jacobian point of the k_i (the paper's ``paper_ref`` for the iiwa).
+        q_nom: nominal configuration [rad] (the paper's theta_nom for the iiwa).
+        drilling_axis: base axis of the tool motion (0 = x).
+        joint_dynamics: the JPC's reference-dynamics file in scenarios/.
+    """
+
+    name: str
+    source: str = param("mjcf", choices=("mjcf", "example-robot-data"))
+    robot_file: str = ""
+    scene_file: str = ""
+    joints: tuple[str, ...] = param([])
+    tcp_site: str = "tcp"
+    ref_site: str = "tcp"
+    q_nom: tuple[float, ...] = param([], lo=-6.3, hi=6.3, unit="rad")
+    drilling_axis: int = param(0, lo=0, hi=2)
+    joint_dynamics: str = "joint_dynamics"
+    urdf: UrdfSource | None = None
+
+
+def robots_dir() -> Path:
+    return scenarios_dir() / "robots"
+
+
+def robot_names() -> list[str]:
+    """Names of the robots defined in ``scenarios/robots/``."""
+    return sorted(p.stem for p in robots_dir().glob("*.toml"))
+
+
+def load_robot_spec(name: str) -> RobotSpec:
+    """The definition of robot ``name``.
+
+    Raises:
+        ConfigError: unknown robot (lists the valid names) or an invalid file.
+    """
+    names = robot_names()
+    if name not in names:
+        raise ConfigError(f"unknown robot {name!r}; valid robots: {', '.join(names)}")
+    path = robots_dir() / f"{name}.toml"
+    data = load_toml(path)
+    src = toml_source(path)
+    require_tables(data, source=src, allowed=("robot", "urdf"), required=("robot",))
+    table = dict(data["robot"])
+    if "name" in table:
+        raise ConfigError(f"{src}: [robot]: the name is the file's stem; remove key 'name'")
+    spec = from_table(RobotSpec, {"name": name, **table}, source=src, section="robot")
+    if spec.source == "example-robot-data":
+        if "urdf" not in data:
+            raise ConfigError(f"{src}: source 'example-robot-data' needs a [urdf] table")
+        u = dict(data["urdf"])
+        sites = tuple(
+            from_table(SiteSpec, s, source=src, section=f"urdf.sites[{i}]")
+            for i, s in enumerate(u.pop("sites", []))
+        )
+        urdf = dataclasses.replace(
+            from_table(UrdfSource, u, source=src, section="urdf"), sites=sites
+        )
+        spec = dataclasses.replace(spec, urdf=urdf)
+    elif not spec.robot_file:
+        raise ConfigError(f"{src}: [robot].robot_file is required for source 'mjcf'")
+    if len(spec.q_nom) != len(spec.joints) or not spec.joints:
+        raise ConfigError(
+            f"{src}: [robot].q_nom has {len(spec.q_nom)} angles for {len(spec.joints)} joints"
+        )
+    return spec
+
+
+def example_robot_data_dir() -> Path:
+    """The ``robots/`` folder of the installed ``example-robot-data`` package.
+
+    Raises:
+        ModelError: if the package (or its data) is not installed.
+    """
+    try:
+        import example_robot_data  # noqa: F401  (cmeel package: data under cmeel.prefix)
+    except ImportError:
+        pass
+    import importlib.util
+    import sys
+
+    for base in map(Path, sys.path):
+        cand = base / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
+        if cand.is_dir():
+            return cand
+    if importlib.util.find_spec("example_robot_data") is None:
+        raise ModelError(
+            "the example-robot-data package is not installed (pip install example-robot-data); "
+            f"robots available without it: {', '.join(n for n in robot_names() if n == 'iiwa7')}"
+        )
+    raise ModelError("example-robot-data is installed but its robots/ data folder was not found")
+
+
+def urdf_spec(spec: RobotSpec) -> mujoco.MjSpec:
+    """MuJoCo spec of a URDF robot (see module docstring for what is changed and why)."""
+    u = spec.urdf
+    assert u is not None
+    path = example_robot_data_dir() / u.path
+    if not path.is_file():
+        raise ModelError(f"{path}: URDF not found in example-robot-data")
+    root = ET.parse(path).getroot()
+    drop = set(u.drop_links)
+    for link in list(root.findall("link")):
+        if link.get("name") in drop:
+            root.remove(link)
+            continue
+        for tag in ("visual", "collision"):
+            for e in link.findall(tag):
+                link.remove(e)
+    for joint in list(root.findall("joint")):
+        if joint.find("child").get("link") in drop:
+            root.remove(joint)
+    ext = ET.SubElement(root, "mujoco")
+    ET.SubElement(ext, "compiler", {"fusestatic": "false", "balanceinertia": "false"})
+    with tempfile.TemporaryDirectory() as tmp:
+        clean = Path(tmp) / path.name
+        ET.ElementTree(root).write(clean)
+        try:
+            ms = mujoco.MjSpec.from_file(str(clean))
+        except Exception as exc:
+            raise ModelError(f"{path}: MuJoCo could not read the URDF: {exc}") from None
+    ms.option.timestep = u.timestep
+    ms.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    compiled = ms.compile()
+    # Primitive geoms from the link geometry: bodies' origins and their children's.
+    children: dict[int, list[int]] = {}
+    for b in range(1, compiled.nbody):
+        children.setdefault(int(compiled.body_parentid[b]), []).append(b)
+    for b in range(1, compiled.nbody):
+        body = ms.body(compiled.body(b).name)
+        kids = children.get(b, [])
+        for c in kids:
+            p = np.array(compiled.body_pos[c])
+            if np.linalg.norm(p) < 1e-6:
+                continue
+            body.add_geom(
+                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                fromto=[0, 0, 0, *p],
+                size=[u.geom_radius, 0, 0],
+                rgba=list(u.rgba),
+                contype=0,
+                conaffinity=0,
+                group=1,
+                density=0.0,
+            )
+        if not kids:
+            body.add_geom(
+                type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                size=[u.geom_radius, 0, 0],
+                rgba=list(u.rgba),
+                contype=0,
+                conaffinity=0,
+                group=1,
+                density=0.0,
+            )
+    for s in u.sites:
+        body = ms.body(s.body)
+        if body is None:
+            raise ModelError(f"{spec.name}: site {s.name!r}: no body {s.body!r} in {path.name}")
+        body.add_site(name=s.name, pos=list(s.pos), size=[0.005, 0, 0])
+    for j in spec.joints:
+        k = compiled.joint(j).id
+        lim = float(compiled.jnt_actfrcrange[k, 1])
+        if not lim > 0:
+            raise ModelError(f"{path}: joint {j!r} has no effort limit")
+        ms.add_actuator(
+            name=f"{j}_motor",
+            target=j,
+            trntype=mujoco.mjtTrn.mjTRN_JOINT,
+            ctrlrange=[-lim, lim],
+            ctrllimited=True,
+        )
+    ms.worldbody.add_geom(
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[3, 3, 0.05],
+        contype=0,
+        conaffinity=0,
+        rgba=[0.2, 0.3, 0.4, 1],
+    )
+    ms.worldbody.add_light(name="top", pos=[0, 0, 3], dir=[0, 0, -1])
+    return ms
+
+
+def load_named_robot(name: str = "iiwa7") -> RobotModel:
+    """Load robot ``name`` of ``scenarios/robots/`` into MuJoCo and Pinocchio.
+
+    Raises:
+        ConfigError: unknown robot (the message lists the valid ones).
+        ModelError: missing/malformed model or missing example-robot-data.
+    """
+    spec = load_robot_spec(name)
+    fields = dict(
+        name=spec.name,
+        joints=spec.joints,
+        tcp_site=spec.tcp_site,
+        ref_site=spec.ref_site,
+        q_nom=np.array(spec.q_nom),
+        drilling_axis=spec.drilling_axis,
+        joint_dynamics=spec.joint_dynamics,
+    )
+    if spec.source == "mjcf":
+        robot_path = _models_path(spec.robot_file)
+        scene_path = _models_path(spec.scene_file or spec.robot_file)
+        return build_robot_model(
+            load_mujoco(scene_path), load_pinocchio(robot_path), scene_path, robot_path, **fields
+        )
+    ms = urdf_spec(spec)
+    try:
+        mj_model = ms.compile()
+    except Exception as exc:
+        raise ModelError(f"{name}: MuJoCo could not compile the model: {exc}") from None
+    path = example_robot_data_dir() / spec.urdf.path
+    return build_robot_model(mj_model, pinocchio_from_spec(ms, spec.name), path, path, **fields)
+
+
+def _models_path(name: str) -> Path:
+    from cobot_drill.paths import models_dir
+
+    p = Path(name)
+    return p if p.is_absolute() else models_dir() / p
