@@ -1,0 +1,182 @@
+"""Fault scenarios: ``scenarios/faults/*.toml`` files, each run as drilling trials of some sets.
+
+File layout (strict: unknown tables or keys are errors naming the file and key)::
+
+    [scenario]
+    description = "..."
+    sets = ["I", "II", "III"]        # parameter sets of paper_sets.toml
+    pairs = [[50.0, 780.0]]          # extra (m, b) pairs (optional)
+    human = "human"                  # human scenario file (e.g. "faults/release_mid_penetration")
+    material = "strand_board"        # materials.toml entry (e.g. "stiff_board")
+    seed = 0
+    max_duration_s = 25.0
+    [sensor]  ... cobot_drill.faults.SensorFaults
+    [command] ... cobot_drill.faults.CommandFaults
+
+A file with a ``[human]`` table is a human file used by a scenario, not a scenario itself.
+For each trial the result records what the safety layer did, whether any logged value is
+non-finite, and a digest of the log (same seed → same digest).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cobot_drill.admittance import AdmittanceConfig
+from cobot_drill.config import from_table, load_toml, param, require_tables
+from cobot_drill.errors import ConfigError
+from cobot_drill.faults import FAULT_TABLES, FaultConfig, fault_config_from_tables
+from cobot_drill.human import load_human
+from cobot_drill.parameter_sets import load_sets
+from cobot_drill.paths import scenarios_dir
+from cobot_drill.robot import RobotModel
+from cobot_drill.trial import DrillingTrial, TrialOutcome, load_trial_config
+from cobot_drill.workpiece import load_material
+
+
+@dataclasses.dataclass(frozen=True)
+class ScenarioHeader:
+    """The ``[scenario]`` table."""
+
+    description: str = ""
+    sets: tuple[str, ...] = ("I", "II", "III")
+    pairs: tuple[tuple[float, float], ...] = ()
+    human: str = "human"
+    material: str = "strand_board"
+    seed: int = param(0, lo=0, hi=2**31)
+    max_duration_s: float = param(25.0, lo=0.5, hi=600.0, unit="s")
+
+
+@dataclasses.dataclass(frozen=True)
+class FaultScenario:
+    name: str
+    header: ScenarioHeader
+    faults: FaultConfig
+
+
+def fault_scenario_files() -> list[Path]:
+    """The scenario files of ``scenarios/faults/`` (human files excluded)."""
+    out = []
+    for p in sorted((scenarios_dir() / "faults").glob("*.toml")):
+        if "human" not in load_toml(p):
+            out.append(p)
+    return out
+
+
+def load_fault_scenario(path: str | Path) -> FaultScenario:
+    """Read and validate one scenario file (bare names are looked up in ``scenarios/faults/``).
+
+    Raises:
+        ConfigError: missing file, unknown table or key, bad value, unknown set or material.
+    """
+    p = Path(path)
+    if not p.suffix:
+        p = p.with_suffix(".toml")
+    if not p.is_absolute() and not p.exists():
+        p = scenarios_dir() / "faults" / p
+    data = load_toml(p)
+    src = str(p)
+    require_tables(data, source=src, allowed=("scenario", *FAULT_TABLES), required=("scenario",))
+    header = from_table(ScenarioHeader, data["scenario"], source=src, section="scenario")
+    known = load_sets()
+    for s in header.sets:
+        if s not in known:
+            raise ConfigError(
+                f"{src}: [scenario].sets: unknown set {s!r}; valid: {', '.join(known)}"
+            )
+    for m, b in header.pairs:
+        AdmittanceConfig(m=m, b=b)
+    load_material(header.material)
+    load_human(header.human)
+    return FaultScenario(p.stem, header, fault_config_from_tables(data, src))
+
+
+@dataclasses.dataclass(frozen=True)
+class ScenarioTrial:
+    """One trial of a scenario: what happened and how to check it again."""
+
+    label: str
+    m: float
+    b: float
+    completed: bool
+    safety_stop: str | None
+    stop_time: float | None
+    final_depth_mm: float
+    max_osc_rms_mm_s: float
+    finite: bool
+    digest: str
+    fault_counts: dict[str, int]
+
+
+def _digest(o: TrialOutcome) -> str:
+    h = hashlib.sha256()
+    for a in (o.log.data, o.log.q_ref, o.log.qpos):
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()[:16]
+
+
+def _max_osc_rms(o: TrialOutcome, window_s: float = 0.2) -> float:
+    from scipy import signal
+
+    fs = o.rate_hz
+    b, a = signal.butter(2, 3.0, btype="high", fs=fs)
+    hp = signal.lfilter(b, a, o.log["v"])
+    n = round(window_s * fs)
+    k = len(hp) // n
+    if k == 0:
+        return 0.0
+    return float(np.sqrt(np.mean(hp[: k * n].reshape(k, n) ** 2, axis=1)).max())
+
+
+def run_fault_scenario(
+    robot: RobotModel, scenario: FaultScenario, only: tuple[str, ...] | None = None
+) -> list[ScenarioTrial]:
+    """Run one trial per set/pair of ``scenario`` (``only``: a subset of the labels)."""
+    h = scenario.header
+    cfg = dataclasses.replace(load_trial_config(), max_duration_s=h.max_duration_s)
+    human = load_human(h.human)
+    material = load_material(h.material)
+    sets = load_sets()
+    pairs = [(s, sets[s].m, sets[s].b) for s in h.sets]
+    pairs += [(f"m{m:g}_b{b:g}", m, b) for m, b in h.pairs]
+    out = []
+    for label, m, b in pairs:
+        if only is not None and label not in only:
+            continue
+        trial = DrillingTrial(
+            robot, AdmittanceConfig(m=m, b=b), human, material, cfg, faults=scenario.faults
+        )
+        o = trial.run(1, np.random.default_rng([h.seed, 1]))
+        data = np.delete(o.log.data, list(o.log.as_dict()).index("x_plan"), axis=1)
+        out.append(
+            ScenarioTrial(
+                label=label,
+                m=m,
+                b=b,
+                completed=o.completed,
+                safety_stop=o.safety_stop.value if o.safety_stop else None,
+                stop_time=o.stop_time,
+                final_depth_mm=o.final_depth * 1e3,
+                max_osc_rms_mm_s=_max_osc_rms(o) * 1e3,
+                finite=bool(np.all(np.isfinite(data)) and np.all(np.isfinite(o.log.qpos))),
+                digest=_digest(o),
+                fault_counts=dict(o.fault_counts),
+            )
+        )
+    return out
+
+
+def scenario_report(scenario: FaultScenario, trials: list[ScenarioTrial]) -> dict[str, Any]:
+    return {
+        "scenario": scenario.name,
+        "description": scenario.header.description,
+        "material": scenario.header.material,
+        "human": scenario.header.human,
+        "faults": dataclasses.asdict(scenario.faults),
+        "trials": [dataclasses.asdict(t) for t in trials],
+    }
