@@ -14,9 +14,10 @@ What an episode is (the physics the analysis assumes, in MuJoCo):
   bit pressed in by preload/(k_e + k_h). A **small disturbance**, a rectangular force pulse of
   ``disturbance_N`` for ``disturbance_s`` at ``disturbance_at_s``, then probes the loop.
 * The controller is the trial's: tared F_int along x → H → Y(m, b) → x_ref, joint references by
-  IK (here its second-order Taylor expansion about θ_nom along x, exact to < 1e-9 rad over the few
-  millimetres of an episode), interpolated to 1 kHz, the JPC (its exact linear part, batched, and
-  the computed-torque RNEA per episode), MuJoCo at 0.5 ms (``mujoco.rollout`` on a thread pool).
+  IK (here its second-order Taylor expansion about θ_nom along x: within 1e-7 rad of the IK for
+  |Δx| ≤ 1 mm, 2e-6 rad at 2 mm; an episode moves 1-2 mm), interpolated to 1 kHz, the JPC (its
+  exact linear part, batched, and the computed-torque RNEA per episode), MuJoCo at 0.5 ms
+  (``mujoco.rollout`` on a thread pool).
   Measured x and F_int come from MuJoCo sensors (framepos of the TCP, the flange force sensor
   rotated to the base by framexaxis/yaxis/zaxis), the velocity by differencing x at 2 ms.
 
@@ -231,7 +232,7 @@ class BatchEpisodeSim:
         opts = IKOptions(tol_pos=1e-12, tol_rot=1e-12, max_iter=50)
         p0, R = kin.fk(C.THETA_NOM, C.SITE_TCP)
         self.x_nom = float(p0[0])
-        h = 2e-3
+        h = 5e-4
         qs = [
             kin.ik(p0 + np.array([d, 0.0, 0.0]), R, C.THETA_NOM, C.SITE_TCP, opts)
             for d in (-h, 0.0, h)

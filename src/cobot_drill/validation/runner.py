@@ -11,8 +11,10 @@ threads, processes or a cluster:
 * :class:`RayBackend`: one Ray task per chunk (``ray`` is an optional dependency; ``local_mode``
   for tests). Point ``address`` at a cluster when one machine is not enough.
 
-Results are independent of the backend and the chunking: episodes do not interact, the physics
-warm start is reset every step, and fault generators are seeded per episode.
+Episodes do not interact, the physics warm start is reset every step and fault generators are
+seeded per episode, so the same chunk gives bit-for-bit the same results; another chunking or
+backend changes only the summation order of the batched matrix products (relative differences
+~1e-11 measured, verdicts equal).
 """
 
 from __future__ import annotations

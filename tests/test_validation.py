@@ -1,0 +1,183 @@
+"""Contact-stability episodes, the runner backends, the empirical map and its script."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from cobot_drill.analysis import Corner, MapGrid, paper_plant
+from cobot_drill.errors import ConfigError
+from cobot_drill.paths import project_root
+from cobot_drill.validation.empirical import corner_episode, empirical_map
+from cobot_drill.validation.episode import BatchEpisodeSim, EpisodeSettings, EpisodeSpec, Verdict
+from cobot_drill.validation.runner import RayBackend, ThreadBackend, make_backend, run_episodes
+
+SHORT = EpisodeSettings(duration_s=1.0)
+K_E = 16599.0  # strand board; k_eq = 17000 with k_h = 401
+
+
+@pytest.fixture(scope="module")
+def sim(robot):
+    s = BatchEpisodeSim(robot, nthread=2)
+    yield s
+    s.close()
+
+
+def test_episode_ik_expansion_matches_ik(sim, robot):
+    from cobot_drill import constants as C
+    from cobot_drill.kinematics import IKOptions, Kinematics
+
+    kin = Kinematics(robot)
+    p, R = kin.fk(C.THETA_NOM, C.SITE_TCP)
+    for dx, tol in ((-1e-3, 1e-7), (1e-3, 1e-7), (2e-3, 3e-6), (4e-3, 3e-5)):
+        opts = IKOptions(tol_pos=1e-12, tol_rot=1e-12, max_iter=50)
+        q = kin.ik(p + np.array([dx, 0, 0]), R, C.THETA_NOM, C.SITE_TCP, opts)
+        q_lin = sim.q_nom + sim.dq_dx * dx + 0.5 * sim.d2q_dx2 * dx * dx
+        np.testing.assert_allclose(q_lin, q, atol=tol)
+
+
+def test_episodes_deterministic_across_chunks_and_backends(sim):
+    specs = [
+        EpisodeSpec(20.0, 900.0, 2.0, 20.0, 401.0, K_E),
+        EpisodeSpec(50.0, 300.0, 0.0, 0.0, 401.0, K_E),
+        EpisodeSpec(0.5, 17.0, 5.0, 41.0, 401.0, 0.0),
+    ]
+    a = sim.run(specs, SHORT)
+    a2 = sim.run(specs, SHORT)
+    b = sim.run(specs[::-1], SHORT)[::-1]
+    c = run_episodes(specs, SHORT, ThreadBackend(nthread=1), chunk_size=2)
+    for x, x2, y, z in zip(a, a2, b, c, strict=True):
+        assert x.growth_rate == x2.growth_rate  # same batch: bit for bit
+        # other batch compositions: BLAS summation order only
+        np.testing.assert_allclose([y.growth_rate, z.growth_rate], x.growth_rate, rtol=1e-8)
+        assert x.verdict == y.verdict == z.verdict
+    assert a[0].verdict is Verdict.STABLE and a[0].contact_fraction == 1.0
+    assert a[1].verdict is Verdict.UNSTABLE  # far below every boundary
+    assert all(r.finite for r in a)
+
+
+def test_bad_episode_input():
+    with pytest.raises(ConfigError, match="episode b = -1"):
+        EpisodeSpec(m=1.0, b=-1.0)
+    with pytest.raises(ConfigError, match="need at least 3 windows"):
+        EpisodeSettings(duration_s=0.7)
+    with pytest.raises(ConfigError, match="unknown backend 'dask'; valid: thread, process, ray"):
+        make_backend("dask")
+    with pytest.raises(ConfigError, match="chunk_size"):
+        run_episodes([], SHORT, chunk_size=0)
+
+
+def test_ray_local_mode():
+    pytest.importorskip("ray")
+    specs = [EpisodeSpec(20.0, 900.0, 2.0, 20.0, 401.0, K_E)]
+    got = run_episodes(specs, SHORT, RayBackend(local_mode=True))
+    ref = run_episodes(specs, SHORT, ThreadBackend(nthread=1))
+    assert got[0].growth_rate == ref[0].growth_rate
+
+
+# --- the paper's worked examples, decided by simulation -------------------------------------
+# Honest outcomes (see the issue 7 report): the simulated boundary at k_eq = 17000 lies below the
+# analytic one, so m = 50, b = 780 is stable in simulation also without the hand's mass; in the
+# soft case the simulation agrees with the *sampled* analysis (unstable with b_h = 0 too).
+
+
+@pytest.mark.parametrize(
+    ("spec", "paper"),
+    [
+        pytest.param(
+            EpisodeSpec(50.0, 780.0, 5.0, 0.0, 401.0, K_E), Verdict.STABLE, id="m50b780-mh5"
+        ),
+        pytest.param(
+            EpisodeSpec(50.0, 780.0, 0.0, 0.0, 401.0, K_E), Verdict.UNSTABLE, id="m50b780-released",
+            marks=pytest.mark.xfail(strict=True, reason="simulated boundary below the analytic"),
+        ),
+        pytest.param(
+            EpisodeSpec(0.5, 17.0, 5.0, 0.0, 401.0, 0.0), Verdict.STABLE, id="soft-bh0",
+            marks=pytest.mark.xfail(strict=True, reason="sim agrees with the sampled analysis"),
+        ),
+        pytest.param(
+            EpisodeSpec(0.5, 17.0, 5.0, 41.0, 401.0, 0.0), Verdict.UNSTABLE, id="soft-bh41"
+        ),
+    ],
+)  # fmt: skip
+def test_paper_examples_in_simulation(sim, spec, paper):
+    (res,) = sim.run([spec], EpisodeSettings())
+    assert res.verdict is paper, res
+
+
+def test_empirical_map_coarse(robot):
+    grid = MapGrid(m_max=60.0, b_max=1600.0, n_m=3, n_b=3, b_min=200.0)
+    emap = empirical_map(
+        paper_plant(), 17000.0, grid, (Corner(0.0, 0.0),), SHORT, ThreadBackend(nthread=2)
+    )
+    assert emap.stable.shape == (1, 3, 3)
+    assert not emap.stable[0, :, 0].any()  # b = 200: unstable at every m, as the analysis says
+    assert emap.stable[0, :, 2].all()  # b = 1600: stable
+    agree = emap.agreement(emap.continuous)
+    assert 0.0 <= agree["agreement"] <= 1.0
+    assert corner_episode(Corner(5.0, 41.0), 17000.0, 1.0, 2.0).k_e == K_E
+
+
+def _script(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, str(project_root() / "scripts" / "empirical_map.py"), *args],
+        capture_output=True, text=True, cwd=cwd,
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        (["--corner", "5"], "corner '5' must be 'm_eq,b_eq'"),
+        (["--corner=-1,0"], "m_eq = -1.0 must be finite and >= 0"),
+        (["--keq", "-5"], "--keq -5.0 must be finite and > 0"),
+        (["--n-m", "1"], "grid n_m = 1 must be an integer >= 2"),
+        (["--backend", "dask"], "unknown backend 'dask'"),
+        (["--duration", "0.6"], "need at least 3 windows"),
+        (["--latency-ms", "500"], "latency"),
+    ],
+)
+def test_script_bad_input(tmp_path, args, match):
+    out = tmp_path / "new"
+    r = _script(*args, "--out", str(out))
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and match in lines[0], r.stderr
+    assert not out.exists()
+
+
+def test_script_writes_json_and_figure(tmp_path):
+    out = tmp_path / "em"
+    r = _script(
+        "--n-m", "2", "--n-b", "2", "--corner", "0,0", "--duration", "1.0", "--out", str(out)
+    )
+    assert r.returncode == 0, r.stderr
+    rep = json.loads((out / "empirical_map.json").read_text())
+    assert (out / "empirical_map.png").is_file()
+    c = rep["corners"][0]
+    assert len(c["simulated_stable"]) == 2 and "continuous_stable" in c and "discrete_stable" in c
+    assert 0.0 <= rep["agreement_discrete"]["agreement"] <= 1.0
+
+
+@pytest.mark.slow
+def test_empirical_map_full(robot):
+    """The issue's map: 40 x 40 x 4 episodes (minutes)."""
+    grid = MapGrid(n_m=40, n_b=40)
+    from cobot_drill.analysis import corners_from_bounds
+
+    emap = empirical_map(paper_plant(), 17000.0, grid, corners_from_bounds())
+    assert emap.agreement(emap.discrete)["agreement"] > 0.8
+
+
+def test_latency_settings_reach_the_analysis():
+    from cobot_drill.faults import CommandFaults, FaultConfig
+
+    st = dataclasses.replace(SHORT, faults=FaultConfig(command=CommandFaults(latency_ms=4)))
+    grid = MapGrid(n_m=2, n_b=2)
+    emap = empirical_map(paper_plant(), 17000.0, grid, (Corner(5.0, 0.0),), st)
+    assert emap.discrete.sampling.delay_samples == 2
