@@ -1,9 +1,12 @@
-"""Identify the simulated cobot: sine sweeps of joints (default 2, 4, 6) at a configuration
-(default θ_nom), 2/1 fits of T_i(s), and G(s) = Σ k_i T_i(s) with its phase margin.
+"""Identify the simulated cobot: sine sweeps of the joints that move the tool along the drilling
+axis (found from the Jacobian: 2, 4, 6 for the iiwa at θ_nom) at a configuration (default the
+robot's nominal one), 2/1 fits of T_i(s), and G(s) = Σ k_i T_i(s) with its phase margin.
 
-Writes DIR/identification.json and Bode / root-locus figures into a new folder (default: a new
-folder under runs/) and prints the fitted T_i beside the paper's. With --rerun, also DIR/sweeps.rrd:
-every experiment's reference and response over time (a second, identical simulation of the sweep).
+--robot picks an arm of scenarios/robots/ (iiwa7, panda). Writes DIR/identification.json and
+Bode / root-locus figures into a new folder (default: a new folder under runs/) and prints the
+fitted T_i beside the configured reference dynamics (for the iiwa, the paper's T2, T4, T6).
+With --rerun, also DIR/sweeps.rrd: every experiment's reference and response over time (a second,
+identical simulation of the sweep).
 """
 
 from __future__ import annotations
@@ -16,11 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
-from cobot_drill import THETA_NOM, CobotDrillError, load_robot
+from cobot_drill import CobotDrillError, Kinematics
 from cobot_drill.identification import SweepConfig, comparison_table, identify, write_outputs
 from cobot_drill.identification.sweep import plan_experiments
 from cobot_drill.jpc import load_joint_dynamics
 from cobot_drill.paths import runs_dir
+from cobot_drill.robots import load_named_robot, robot_names
 
 DEFAULTS = SweepConfig()
 
@@ -36,14 +40,14 @@ def parse_joints(text: str) -> tuple[int, ...]:
         raise CobotDrillError(f"--joints {text!r}: give joint numbers like 2,4,6") from None
 
 
-def parse_config(text: str | None) -> np.ndarray:
+def parse_config(text: str | None, q_nom: np.ndarray) -> np.ndarray:
     if text is None or text == "nom":
-        return THETA_NOM.copy()
+        return np.array(q_nom, dtype=float)
     try:
         q = np.array([float(x) for x in text.split(",")])
     except ValueError:
         raise CobotDrillError(
-            f"--config {text!r}: give 7 comma-separated joint angles [rad] or 'nom'"
+            f"--config {text!r}: give {len(q_nom)} comma-separated joint angles [rad] or 'nom'"
         ) from None
     return q
 
@@ -51,7 +55,14 @@ def parse_config(text: str | None) -> np.ndarray:
 def main(argv: list[str] | None = None) -> int:
     d = _fields()
     p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--joints", default="2,4,6", help="joint numbers (default: %(default)s)")
+    p.add_argument(
+        "--robot", default="iiwa7", help=f"arm: {', '.join(robot_names())} (default: %(default)s)"
+    )
+    p.add_argument(
+        "--joints",
+        default="auto",
+        help="joint numbers, e.g. 2,4,6, or 'auto': those with k_i != 0 (default: %(default)s)",
+    )
     p.add_argument(
         "--amplitude-deg",
         type=float,
@@ -114,8 +125,14 @@ def main(argv: list[str] | None = None) -> int:
     )
     a = p.parse_args(argv)
     try:
+        robot = load_named_robot(a.robot)
+        q0 = robot.check_configuration(parse_config(a.config, robot.q_nom))
+        if a.joints == "auto":
+            joints = Kinematics(robot).moving_joints(q0, robot.ref_site, robot.drilling_axis)
+        else:
+            joints = parse_joints(a.joints)
         cfg = SweepConfig(
-            joints=parse_joints(a.joints),
+            joints=joints,
             amplitude_deg=a.amplitude_deg,
             fmin=a.fmin,
             fmax=a.fmax,
@@ -124,16 +141,17 @@ def main(argv: list[str] | None = None) -> int:
             multisine_below_hz=a.multisine_below_hz,
             workers=a.workers,
         )
-        dyn = load_joint_dynamics(a.dynamics)
-        robot = load_robot()
-        q0 = robot.check_configuration(parse_config(a.config))
+        dyn = load_joint_dynamics(a.dynamics or robot.joint_dynamics)
         plan_experiments(cfg, q0, dyn, robot.q_lower, robot.q_upper)  # limits, before running
         out = a.out or runs_dir() / time.strftime("identify_%Y%m%d-%H%M%S")
         if out.exists():
             raise CobotDrillError(f"output folder {out} already exists; choose a new --out")
-        print(f"identifying joints {list(cfg.joints)} at q0 = {np.round(q0, 4).tolist()}")
+        print(
+            f"identifying joints {list(cfg.joints)} of {robot.name} at q0 = "
+            f"{np.round(q0, 4).tolist()}"
+        )
         ident = identify(robot, dyn, cfg, q0, mode=a.mode, progress=print)
-        print(comparison_table(ident))
+        print(comparison_table(ident, dyn))
         print(f"{ident.sweep.sim_seconds:.0f} s simulated in {ident.sweep.wall_seconds:.1f} s wall")
         for path in write_outputs(ident, out):
             print(f"wrote {path}")
@@ -148,6 +166,7 @@ def main(argv: list[str] | None = None) -> int:
                 mode=a.mode,
                 q_lower=robot.q_lower,
                 q_upper=robot.q_upper,
+                robot_name=robot.name,
             )
             size_mb, wall = path.stat().st_size / 1e6, time.perf_counter() - t0
             print(

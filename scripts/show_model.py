@@ -6,22 +6,26 @@ import argparse
 import sys
 
 from cobot_drill import CobotDrillError, load_robot
-from cobot_drill import constants as C
 from cobot_drill.jpc import load_joint_dynamics, tcp_stiffness
+from cobot_drill.robots import load_named_robot, robot_names
 from cobot_drill.summary import model_summary
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--scene", default=C.SCENE_FILE, help="scene MJCF (default: %(default)s)")
-    parser.add_argument("--robot", default=C.ROBOT_FILE, help="robot MJCF (default: %(default)s)")
+    parser.add_argument(
+        "--robot", default="iiwa7", help=f"arm: {', '.join(robot_names())} (default: %(default)s)"
+    )
+    parser.add_argument("--scene", help="scene MJCF instead of the robot definition's")
     args = parser.parse_args(argv)
     try:
-        robot = load_robot(args.scene, args.robot)
-        dyn = load_joint_dynamics()
-        k = tcp_stiffness(robot, dyn)
+        robot = load_named_robot(args.robot)
+        if args.scene:  # e.g. a modified scene around the same robot file
+            robot = load_robot(args.scene, robot.robot_path)
+        dyn = load_joint_dynamics(robot.joint_dynamics)
+        k = tcp_stiffness(robot, dyn, q=robot.q_nom)
         extra = {
-            "JPC TCP stiffness along x at theta_nom (50 N at the tip, simulated)": (
+            "JPC TCP stiffness along x at theta_nom (50 N at the TCP, simulated)": (
                 f"{k:.3g} N/m (deflection {50.0 / k * 1e3:.3f} mm; servo omega "
                 f"{dyn.servo.omega:g} rad/s)"
             )

@@ -10,8 +10,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from cobot_drill.analysis import MapGrid, load_analysis_config, plant_from_spec
-from cobot_drill.analysis.runs import run_transparency_map
+from cobot_drill.analysis import MapGrid, load_analysis_config
+from cobot_drill.analysis.runs import resolve_plant, run_transparency_map
 from cobot_drill.errors import CobotDrillError
 
 _GRID = MapGrid()
@@ -20,7 +20,11 @@ _GRID = MapGrid()
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--keq", type=float, default=17000.0, help="k_eq [N/m] of the allowable map")
-    ap.add_argument("--plant", default="paper", help="'paper' or an identification.json path")
+    ap.add_argument("--robot", default="iiwa7", help="arm of scenarios/robots/ (default iiwa7)")
+    ap.add_argument(
+        "--plant", default=None,
+        help="'paper', 'model' or an identification.json path (default: the robot's)",
+    )  # fmt: skip
     ap.add_argument("--m-max", type=float, default=_GRID.m_max, help="largest m [kg]")
     ap.add_argument("--b-max", type=float, default=_GRID.b_max, help="largest b [N*s/m]")
     ap.add_argument("--n-m", type=int, default=_GRID.n_m, help="number of m values")
@@ -32,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     try:
         config = load_analysis_config(args.config)
-        plant = plant_from_spec(args.plant)
+        plant = resolve_plant(args.robot, args.plant)
         grid = MapGrid(args.m_max, args.b_max, args.n_m, args.n_b, args.m_min, args.b_min)
         out = run_transparency_map(plant, args.keq, grid, config, args.out)
     except (CobotDrillError, ValueError) as exc:

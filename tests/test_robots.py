@@ -103,3 +103,90 @@ def test_robot_file_validation(tmp_path, monkeypatch):
     )
     with pytest.raises(ConfigError, match=r"q_nom has 1 angles for 2 joints"):
         R.load_robot_spec("short")
+
+
+def test_panda_identification_recovers_its_configured_dynamics(panda):
+    """The same pipeline on the second arm: the joints found from the Jacobian are measured and
+    their fits match the configured T_i within the iiwa's tolerances (0.5 dB, 3°)."""
+    from cobot_drill.identification import SweepConfig, identify, tf21_response
+    from cobot_drill.jpc import load_joint_dynamics
+
+    dyn = load_joint_dynamics(panda.joint_dynamics)
+    joints = Kinematics(panda).moving_joints(panda.q_nom, panda.ref_site)
+    cfg = SweepConfig(
+        joints=joints, fmin=0.5, fmax=20.0, nfreq=8, multisine_below_hz=0.0, workers=1
+    )
+    ident = identify(panda, dyn, cfg, panda.q_nom)
+    dense = np.geomspace(0.01, 20.0, 300)
+    for j in joints:
+        tf = dyn.tf(j)
+        target = np.array([tf.b1, tf.b0, tf.a1, tf.a0])
+        assert not ident.sweep.frf[j].flagged.any()
+        r = ident.fits[j].freqresp(dense) / tf21_response(target, dense)
+        assert np.max(np.abs(20 * np.log10(np.abs(r)))) <= 0.5, j
+        assert np.max(np.abs(np.degrees(np.angle(r)))) <= 3.0, j
+    assert set(ident.G.k) == set(joints)
+    assert ident.G.phase_margin_deg > 0
+
+
+def test_panda_maps_from_its_configured_G(tmp_path):
+    from cobot_drill.analysis import MapGrid, load_analysis_config, stability_map
+    from cobot_drill.analysis.runs import resolve_plant
+
+    G = resolve_plant("panda")
+    assert "panda" in G.source and set(G.k) == {2, 3, 4, 6}
+    smap = stability_map(G, 17000.0, MapGrid(n_m=30, n_b=30), filt=load_analysis_config().filter)
+    assert smap.robust.any() and not smap.robust.all()
+    from cobot_drill.analysis import AnalysisError
+
+    with pytest.raises(AnalysisError, match="the paper's G belongs to the iiwa"):
+        resolve_plant("panda", "paper")
+
+
+@pytest.mark.parametrize("script", ["identify.py", "stability_map.py", "transparency_map.py"])
+def test_scripts_take_robot_and_reject_unknown_ones(script, tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / script
+    r = subprocess.run(
+        [sys.executable, str(path), "--robot", "ur5", "--out", str(tmp_path / "x")],
+        capture_output=True,
+        text=True,
+        cwd="/",
+    )
+    assert r.returncode == 2 and "valid robots: iiwa7, panda" in r.stderr
+    assert not (tmp_path / "x").exists()
+
+
+def test_stability_map_script_for_the_panda(tmp_path):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "stability_map.py"
+    out = tmp_path / "map"
+    r = subprocess.run(
+        [
+            sys.executable,
+            str(path),
+            "--robot",
+            "panda",
+            "--n-m",
+            "20",
+            "--n-b",
+            "20",
+            "--n-robust",
+            "0",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        cwd="/",
+    )
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((out / "stability_map.json").read_text())
+    assert doc["plant"] == "panda: configured T_i"

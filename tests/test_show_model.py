@@ -21,12 +21,29 @@ def test_show_model_prints_summary():
         "k2 = -0.1896",
         "k4 = +1.6550",
         "k6 = -0.4654",
-        "TCP (bit tip) at theta_nom",
+        "TCP (tcp) at theta_nom",
+        "joints moving the TCP along the axis (|k_i| > 1e-3): [2, 4, 6]",
     ):
         assert needle in out
     line = next(x for x in out.splitlines() if x.startswith("JPC TCP stiffness"))
     k = float(line.split(": ")[1].split(" N/m")[0])
     assert k >= 1e5  # the stiffness requirement, measured
+
+
+def test_show_model_panda():
+    r = subprocess.run(
+        [sys.executable, str(SCRIPT), "--robot", "panda"], capture_output=True, text=True, cwd="/"
+    )
+    assert r.returncode == 0, r.stderr
+    assert "robot: panda" in r.stdout and "panda_joint7" in r.stdout
+    assert "(|k_i| > 1e-3): [2, 3, 4, 6]" in r.stdout
+
+
+def test_show_model_unknown_robot_lists_valid_ones():
+    r = subprocess.run(
+        [sys.executable, str(SCRIPT), "--robot", "ur5"], capture_output=True, text=True, cwd="/"
+    )
+    assert r.returncode == 2 and "valid robots: iiwa7, panda" in r.stderr
 
 
 def test_show_model_bad_scene_exits_2():

@@ -478,14 +478,14 @@ def tcp_stiffness(
     n = round(settle_s / DT)
     for _ in range(n // 3):
         sim.tick(q)
-    p0 = sim.site_pos(C.SITE_TCP)
+    p0 = sim.site_pos(robot.tcp_site)
     F = np.zeros(3)
     F[axis] = force_N
     ds = []
     for _ in range(n):
-        sim.apply_force_at_site(C.SITE_TCP, F)
+        sim.apply_force_at_site(robot.tcp_site, F)
         sim.tick(q)
-        ds.append(sim.site_pos(C.SITE_TCP)[axis] - p0[axis])
+        ds.append(sim.site_pos(robot.tcp_site)[axis] - p0[axis])
     d_end = ds[-1]
     if abs(ds[-1] - ds[-n // 10]) > 1e-3 * abs(d_end) + 1e-9:
         raise CobotDrillError(f"TCP deflection did not settle in {settle_s} s: {ds[-n // 10 :]}")

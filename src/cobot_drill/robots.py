@@ -73,6 +73,8 @@ class RobotSpec:
         q_nom: nominal configuration [rad] (the paper's theta_nom for the iiwa).
         drilling_axis: base axis of the tool motion (0 = x).
         joint_dynamics: the JPC's reference-dynamics file in scenarios/.
+        plant: the maps' default G: ``"paper"`` (the paper's identified G, the iiwa only) or
+            ``"model"`` (Σ k_i T_i of ``joint_dynamics`` at ``q_nom``).
     """
 
     name: str
@@ -85,6 +87,7 @@ class RobotSpec:
     q_nom: tuple[float, ...] = param([], lo=-6.3, hi=6.3, unit="rad")
     drilling_axis: int = param(0, lo=0, hi=2)
     joint_dynamics: str = "joint_dynamics"
+    plant: str = param("model", choices=("paper", "model"))
     urdf: UrdfSource | None = None
 
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from cobot_drill import constants as C
 from cobot_drill.kinematics import Kinematics
 from cobot_drill.robot import RobotModel
 
@@ -19,14 +18,19 @@ def model_summary(robot: RobotModel, extra: dict[str, str] | None = None) -> str
     """
     m = robot.mj_model
     kin = Kinematics(robot)
-    lines = [f"scene: {robot.scene_path}", f"robot (Pinocchio): {robot.robot_path}", ""]
+    lines = [
+        f"robot: {robot.name}",
+        f"scene: {robot.scene_path}",
+        f"robot (Pinocchio): {robot.robot_path}",
+        "",
+    ]
     lines.append(f"bodies ({m.nbody}):")
     for i in range(m.nbody):
         parent = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, m.body_parentid[i])
         lines.append(f"  {m.body(i).name:<16} parent {parent:<16} mass {m.body_mass[i]:7.4f} kg")
     lines.append("")
     lines.append("arm joints (limits [rad], torque limit [N*m]):")
-    for k, name in enumerate(C.ARM_JOINTS):
+    for k, name in enumerate(robot.joint_names):
         axis = m.jnt_axis[m.joint(name).id]
         lines.append(
             f"  {name}: [{robot.q_lower[k]:+.5f}, {robot.q_upper[k]:+.5f}]  "
@@ -40,19 +44,25 @@ def model_summary(robot: RobotModel, extra: dict[str, str] | None = None) -> str
         lines.append(f"  {m.sensor(i).name:<16} {kind:<7} on site {site}")
     lines.append("sites: " + ", ".join(m.site(i).name for i in range(m.nsite)))
     lines.append("")
-    p, R = kin.fk(C.THETA_NOM, C.SITE_TCP)
-    lines.append(f"theta_nom [rad]: {np.array2string(C.THETA_NOM, precision=4)}")
-    lines.append(f"TCP (bit tip) at theta_nom [m]: {np.array2string(p, precision=4)}")
-    bit = np.round(-R[:, 0], 6) + 0.0
-    lines.append(f"bit direction (base frame): {np.array2string(bit, precision=3)}")
-    p_ref, _ = kin.fk(C.THETA_NOM, C.SITE_PAPER_REF)
-    lines.append(f"paper_ref at theta_nom [m]: {np.array2string(p_ref, precision=4)}")
-    k = kin.jacobian_coefficients(C.THETA_NOM, C.SITE_PAPER_REF)
+    q = robot.q_nom
+    p, R = kin.fk(q, robot.tcp_site)
+    lines.append(f"nominal configuration (theta_nom) [rad]: {np.array2string(q, precision=4)}")
+    lines.append(f"TCP ({robot.tcp_site}) at theta_nom [m]: {np.array2string(p, precision=4)}")
     lines.append(
-        "k_i = J[0,i] J+[i,0] at theta_nom, paper_ref: "
-        + ", ".join(f"k{i + 1} = {v:+.4f}" for i, v in enumerate(k))
-        + f"  (sum {k.sum():.6f}; paper: k2 = -0.1896, k4 = +1.6550, k6 = -0.4654)"
+        "TCP frame axes x, y, z (base frame): "
+        + ", ".join(np.array2string(np.round(R[:, i], 6) + 0.0, precision=3) for i in range(3))
     )
+    p_ref, _ = kin.fk(q, robot.ref_site)
+    lines.append(f"{robot.ref_site} at theta_nom [m]: {np.array2string(p_ref, precision=4)}")
+    k = kin.jacobian_coefficients(q, robot.ref_site, robot.drilling_axis)
+    lines.append(
+        f"k_i = J[a,i] J+[i,a] along base axis a = {robot.drilling_axis}, at theta_nom, "
+        f"{robot.ref_site}: "
+        + ", ".join(f"k{i + 1} = {v:+.4f}" for i, v in enumerate(k))
+        + f"  (sum {k.sum():.6f})"
+    )
+    moving = kin.moving_joints(q, robot.ref_site, robot.drilling_axis)
+    lines.append(f"joints moving the TCP along the axis (|k_i| > 1e-3): {list(moving)}")
     for label, value in (extra or {}).items():
         lines.append(f"{label}: {value}")
     return "\n".join(lines)

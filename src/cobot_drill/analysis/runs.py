@@ -8,14 +8,41 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from cobot_drill.analysis.errors import AnalysisError
 from cobot_drill.analysis.figures import plot_field, plot_stability, plot_transparency
-from cobot_drill.analysis.plant import Plant
+from cobot_drill.analysis.plant import Plant, plant_from_spec
 from cobot_drill.analysis.report import sets_report, stability_report, transparency_report
 from cobot_drill.analysis.settings import AnalysisConfig, Sampling
 from cobot_drill.analysis.stability import MapGrid, robustness_map, stability_map
 from cobot_drill.analysis.transparency import transparency_map
 from cobot_drill.outputs import new_run_dir, write_json
 from cobot_drill.parameter_sets import load_sets
+
+
+def resolve_plant(robot: str = "iiwa7", plant: str | None = None) -> Plant:
+    """The G of the maps for ``--robot``/``--plant``: ``"paper"`` (the paper's G, for the robot
+    whose definition says so: the iiwa), ``"model"`` (Σ k_i T_i of the robot's configured joint
+    dynamics at its nominal configuration) or an ``identification.json`` path; default: the
+    robot definition's ``plant``.
+
+    Raises:
+        ConfigError: unknown robot; AnalysisError: a G that does not belong to the robot.
+    """
+    from cobot_drill.identification.plant import configured_plant
+    from cobot_drill.jpc import load_joint_dynamics
+    from cobot_drill.robots import load_named_robot, load_robot_spec
+
+    spec = load_robot_spec(robot)
+    choice = plant or spec.plant
+    if choice == "paper" and spec.plant != "paper":
+        raise AnalysisError(
+            f"the paper's G belongs to the iiwa; for --robot {robot} use --plant model or an "
+            "identification.json of that robot"
+        )
+    if choice == "model":
+        r = load_named_robot(robot)
+        return configured_plant(r, load_joint_dynamics(r.joint_dynamics))
+    return plant_from_spec(choice)
 
 
 def run_stability_map(

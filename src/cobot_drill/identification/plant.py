@@ -8,7 +8,7 @@ import dataclasses
 import control as ct
 import numpy as np
 
-from cobot_drill import constants as C
+from cobot_drill.jpc import JointDynamics
 from cobot_drill.kinematics import Kinematics
 from cobot_drill.robot import RobotModel
 
@@ -43,9 +43,11 @@ class PlantG:
         return [float(x) for x in np.atleast_1d(np.squeeze(self.tf.den[0][0]))]
 
 
-def jacobian_k(robot: RobotModel, q: np.ndarray = C.THETA_NOM) -> np.ndarray:
-    """The paper's k_i at ``q`` for the ``paper_ref`` site, x axis (7 values)."""
-    return Kinematics(robot).jacobian_coefficients(q, site=C.SITE_PAPER_REF, axis=0)
+def jacobian_k(robot: RobotModel, q: np.ndarray | None = None) -> np.ndarray:
+    """The paper's k_i at ``q`` (default the robot's nominal configuration) for the robot's
+    reference site (the iiwa's ``paper_ref``) along its drilling axis."""
+    q = robot.q_nom if q is None else q
+    return Kinematics(robot).jacobian_coefficients(q, site=robot.ref_site, axis=robot.drilling_axis)
 
 
 def robot_plant(tfs: dict[int, tuple[list[float], list[float]]], k_all: np.ndarray) -> PlantG:
@@ -65,7 +67,7 @@ def robot_plant(tfs: dict[int, tuple[list[float], list[float]]], k_all: np.ndarr
     if G is None:
         raise ValueError("no joint transfer functions given")
     _gm, pm, _wcg, wcp = ct.margin(G)
-    unmodelled = float(sum(abs(k_all[i]) for i in range(C.N_ARM) if (i + 1) not in tfs))
+    unmodelled = float(sum(abs(k_all[i]) for i in range(len(k_all)) if (i + 1) not in tfs))
     return PlantG(
         k=k,
         tf=G,
@@ -75,3 +77,18 @@ def robot_plant(tfs: dict[int, tuple[list[float], list[float]]], k_all: np.ndarr
         crossover_rad_s=float(wcp),
         k_unmodelled=unmodelled,
     )
+
+
+def configured_plant(robot: RobotModel, dynamics: JointDynamics, q: np.ndarray | None = None):
+    """The G the configured JPC is built to give: Σ k_i T_i of the reference dynamics, over the
+    joints that move the tool (|k_i| > 1e-3), at ``q`` (default the nominal configuration), as an
+    :class:`~cobot_drill.analysis.Plant` for the maps. No simulation: use ``identify.py`` for the
+    measured G."""
+    from cobot_drill.analysis.plant import Plant, combine_joints
+
+    q = robot.q_nom if q is None else q
+    k_all = jacobian_k(robot, q)
+    k = {i + 1: float(v) for i, v in enumerate(k_all) if abs(v) > 1e-3}
+    joints = {j: (dynamics.tf(j).num, dynamics.tf(j).den) for j in k}
+    num, den = combine_joints(joints, k)
+    return Plant(num=num, den=den, source=f"{robot.name}: configured T_i", joints=joints, k=k)

@@ -59,6 +59,7 @@ def identify(
         q_lower=robot.q_lower,
         q_upper=robot.q_upper,
         progress=progress,
+        robot_name=robot.name,
     )
     fits = {}
     for j, frf in sweep.frf.items():
@@ -98,8 +99,9 @@ def to_json(ident: Identification) -> dict:
     return doc
 
 
-def comparison_table(ident: Identification) -> str:
-    """Fitted T_i beside the paper's (where the paper has one)."""
+def comparison_table(ident: Identification, target: JointDynamics | None = None) -> str:
+    """Fitted T_i beside the configured reference dynamics ``target`` (for the iiwa's default
+    file, T2, T4, T6 are the paper's) or, without ``target``, beside the paper's T2, T4, T6."""
     rows = [
         f"{'joint':>5}  {'':8} {'b1':>9} {'b0':>9} {'a1':>9} {'a0':>9}  {'Fit%':>7} "
         f"{'max dB':>7} {'max deg':>7}"
@@ -109,13 +111,21 @@ def comparison_table(ident: Identification) -> str:
             f"{j:>5}  {'fit':8} {fit.b1:9.3f} {fit.b0:9.1f} {fit.a1:9.3f} {fit.a0:9.1f}  "
             f"{fit.fit_percent:7.3f} {fit.max_db_dev:7.3f} {fit.max_deg_dev:7.3f}"
         )
-        if j in PAPER_T:
-            b1, b0, a1, a0 = PAPER_T[j]
-            rows.append(f"{'':>5}  {'paper':8} {b1:9.3f} {b0:9.1f} {a1:9.3f} {a0:9.1f}")
+        if target is not None:
+            tf = target.tf(j)
+            ref = (tf.b1, tf.b0, tf.a1, tf.a0)
+            label = "paper" if PAPER_T.get(j) == ref else "target"
+        elif j in PAPER_T:
+            ref, label = PAPER_T[j], "paper"
+        else:
+            continue
+        b1, b0, a1, a0 = ref
+        rows.append(f"{'':>5}  {label:8} {b1:9.3f} {b0:9.1f} {a1:9.3f} {a0:9.1f}")
     G = ident.G
     rows.append(
         f"G = Σ k_i T_i, k = {', '.join(f'k{j}={v:+.4f}' for j, v in G.k.items())}: "
-        f"phase margin {G.phase_margin_deg:.2f}° at {G.crossover_rad_s:.2f} rad/s (paper: 136°)"
+        f"phase margin {G.phase_margin_deg:.2f}° at {G.crossover_rad_s:.2f} rad/s "
+        "(paper, iiwa: 136°)"
     )
     return "\n".join(rows)
 

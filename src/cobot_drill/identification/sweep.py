@@ -360,44 +360,64 @@ def analyse(exp: Experiment, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, 
 _WORKER: dict = {}
 
 
-def _worker_sim(dynamics: JointDynamics, mode: str):
+def _worker_sim(dynamics: JointDynamics, mode: str, robot_name: str):
     from cobot_drill.jpc import JointPositionController
-    from cobot_drill.robot import load_robot
+    from cobot_drill.robots import load_named_robot
     from cobot_drill.sim import ArmSimulator
 
-    key = (dynamics, mode)
+    key = (dynamics, mode, robot_name)
     if _WORKER.get("key") != key:
-        robot = _WORKER.get("robot") or load_robot()
+        robots = _WORKER.setdefault("robots", {})
+        robot = robots.get(robot_name) or load_named_robot(robot_name)
+        robots[robot_name] = robot
         _WORKER.update(
-            key=key,
-            robot=robot,
-            sim=ArmSimulator(robot, JointPositionController(robot, dynamics, mode)),
+            key=key, sim=ArmSimulator(robot, JointPositionController(robot, dynamics, mode))
         )
     return _WORKER["sim"]
 
 
-def run_experiment(
-    exp: Experiment, q0: np.ndarray, dynamics: JointDynamics, mode: str = "computed_torque"
-) -> ExperimentResult:
-    """Simulate one experiment on the arm (JPC + MuJoCo) and measure its lines."""
-    t0 = time.perf_counter()
-    sim = _worker_sim(dynamics, mode)
+def simulate_experiment(
+    exp: Experiment,
+    q0: np.ndarray,
+    dynamics: JointDynamics,
+    mode: str = "computed_torque",
+    robot_name: str = "iiwa7",
+) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Run one experiment on the arm (JPC + MuJoCo) from rest at ``q0``.
+
+    Returns:
+        ``(du, y, saturated)``: the reference's and the response's deviation from q0 of the
+        excited joint at 1 kHz [rad], and whether any torque saturated.
+    """
+    sim = _worker_sim(dynamics, mode, robot_name)
     sim.reset(q0)
     t = np.arange(exp.n_samples) / RATE_HZ
     du = exp.excitation(t)
     ref = np.tile(q0, (exp.n_samples, 1))
     ref[:, exp.joint - 1] += du
     log = sim.run(ref)
+    return du, log.q[:, exp.joint - 1] - q0[exp.joint - 1], bool(log.saturated.any())
+
+
+def run_experiment(
+    exp: Experiment,
+    q0: np.ndarray,
+    dynamics: JointDynamics,
+    mode: str = "computed_torque",
+    robot_name: str = "iiwa7",
+) -> ExperimentResult:
+    """Simulate one experiment on the arm and measure its lines."""
+    t0 = time.perf_counter()
+    du, y, saturated = simulate_experiment(exp, q0, dynamics, mode, robot_name)
     s = exp.measure_start
-    y = log.q[s:, exp.joint - 1] - q0[exp.joint - 1]
-    freqs, H, H_std, dist = analyse(exp, y, du[s:])
+    freqs, H, H_std, dist = analyse(exp, y[s:], du[s:])
     return ExperimentResult(
         joint=exp.joint,
         freqs_hz=freqs,
         H=H,
         H_std=H_std,
         distortion=dist,
-        saturated=bool(log.saturated.any()),
+        saturated=saturated,
         sim_seconds=exp.sim_seconds,
         wall_seconds=time.perf_counter() - t0,
     )
@@ -412,6 +432,7 @@ def run_sweep(
     q_lower: np.ndarray | None = None,
     q_upper: np.ndarray | None = None,
     progress: Callable[[str], None] | None = None,
+    robot_name: str = "iiwa7",
 ) -> SweepResult:
     """Measure θ_i/θ_i^ref of every configured joint on the simulated arm.
 
@@ -422,12 +443,12 @@ def run_sweep(
         IdentificationError: bad settings or an amplitude leaving the joint limits (before any
             simulation).
     """
-    from cobot_drill.robot import load_robot
+    from cobot_drill.robots import load_named_robot
 
     mode = ControlMode(mode).value
     q0 = np.asarray(q0, dtype=float)
     if q_lower is None or q_upper is None:
-        robot = load_robot()
+        robot = load_named_robot(robot_name)
         robot.check_configuration(q0)
         q_lower, q_upper = robot.q_lower, robot.q_upper
     exps = plan_experiments(config, q0, dynamics, q_lower, q_upper)
@@ -452,11 +473,13 @@ def run_sweep(
 
     if workers == 1:
         for k in order:
-            done(run_experiment(exps[k], q0, dynamics, mode))
+            done(run_experiment(exps[k], q0, dynamics, mode, robot_name))
     else:
         ctx = multiprocessing.get_context("spawn")
         with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            futs = [pool.submit(run_experiment, exps[k], q0, dynamics, mode) for k in order]
+            futs = [
+                pool.submit(run_experiment, exps[k], q0, dynamics, mode, robot_name) for k in order
+            ]
             for fut in cf.as_completed(futs):
                 done(fut.result())
     frf = {}

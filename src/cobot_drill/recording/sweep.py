@@ -24,12 +24,17 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
-from cobot_drill.identification.sweep import Experiment, SweepResult, analyse, plan_experiments
+from cobot_drill.identification.sweep import (
+    Experiment,
+    SweepResult,
+    analyse,
+    plan_experiments,
+    simulate_experiment,
+)
 from cobot_drill.jpc import RATE_HZ, JointDynamics
 from cobot_drill.recording.blueprint import TIMELINE, sweep_blueprint
 
 SAMPLES_PER_PERIOD = 50
-_WORKER: dict = {}
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -42,35 +47,16 @@ class ExperimentSeries:
     H: np.ndarray  # analyse() of this run at the experiment's lines
 
 
-def _sim(dynamics: JointDynamics, mode: str):
-    from cobot_drill.jpc import JointPositionController
-    from cobot_drill.robot import load_robot
-    from cobot_drill.sim import ArmSimulator
-
-    key = (dynamics, mode)
-    if _WORKER.get("key") != key:
-        robot = _WORKER.get("robot") or load_robot()
-        _WORKER.update(
-            key=key,
-            robot=robot,
-            sim=ArmSimulator(robot, JointPositionController(robot, dynamics, mode)),
-        )
-    return _WORKER["sim"]
-
-
 def experiment_series(
-    exp: Experiment, q0: np.ndarray, dynamics: JointDynamics, mode: str
+    exp: Experiment,
+    q0: np.ndarray,
+    dynamics: JointDynamics,
+    mode: str,
+    robot_name: str = "iiwa7",
 ) -> ExperimentSeries:
-    """Simulate one experiment exactly as :func:`~cobot_drill.identification.sweep.run_experiment`
-    does, keeping its reference and response."""
-    sim = _sim(dynamics, mode)
-    sim.reset(q0)
-    t = np.arange(exp.n_samples) / RATE_HZ
-    du = exp.excitation(t)
-    ref = np.tile(q0, (exp.n_samples, 1))
-    ref[:, exp.joint - 1] += du
-    log = sim.run(ref)
-    y = log.q[:, exp.joint - 1] - q0[exp.joint - 1]
+    """Simulate one experiment exactly as the sweep does
+    (:func:`~cobot_drill.identification.sweep.simulate_experiment`), keeping its time series."""
+    du, y, _ = simulate_experiment(exp, q0, dynamics, mode, robot_name)
     s = exp.measure_start
     _, H, _, _ = analyse(exp, y[s:], du[s:])
     return ExperimentSeries(exp, du, y, H)
@@ -90,6 +76,7 @@ def record_sweep(
     q_lower: np.ndarray,
     q_upper: np.ndarray,
     recording_id: str = "identification_sweep",
+    robot_name: str = "iiwa7",
 ) -> tuple[Path, float]:
     """Re-run the sweep's experiments and write their time series to ``path``.
 
@@ -100,13 +87,20 @@ def record_sweep(
     exps = plan_experiments(sweep.config, sweep.q0, dynamics, q_lower, q_upper)
     workers = max(1, min(sweep.config.workers or (os.cpu_count() or 1), len(exps)))
     if workers == 1:
-        series = [experiment_series(e, sweep.q0, dynamics, mode) for e in exps]
+        series = [experiment_series(e, sweep.q0, dynamics, mode, robot_name) for e in exps]
     else:
         ctx = multiprocessing.get_context("spawn")
         with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
             n = len(exps)
             series = list(
-                pool.map(experiment_series, exps, [sweep.q0] * n, [dynamics] * n, [mode] * n)
+                pool.map(
+                    experiment_series,
+                    exps,
+                    [sweep.q0] * n,
+                    [dynamics] * n,
+                    [mode] * n,
+                    [robot_name] * n,
+                )
             )
     rec = rr.RecordingStream("cobot_drill", recording_id=recording_id, send_properties=False)
     rec.set_log_time_enabled(False)
