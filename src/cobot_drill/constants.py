@@ -33,6 +33,19 @@ BODY_WORKPIECE = "workpiece"
 GEOM_BIT = "bit_geom"
 GEOM_BOARD = "board_geom"
 
+#: Cutting faces of the workpiece, one per hole location i (see drilling_scene.xml).
+def hole_face_body(i: int) -> str:
+    return f"hole_{i}_face"
+
+
+def hole_face_joint(i: int) -> str:
+    return f"hole_{i}_x"
+
+
+def hole_face_geom(i: int) -> str:
+    return f"hole_{i}_face_geom"
+
+
 #: Sensors (MuJoCo names).
 SENSOR_F_INT = "ft_int_force"
 SENSOR_T_INT = "ft_int_torque"

@@ -75,14 +75,14 @@ class Workpiece:
         self.material = material
         self.n_holes = len(HOLE_Y)
         joints = [
-            name_id(model, mujoco.mjtObj.mjOBJ_JOINT, f"hole_{i}_x", "joint")
+            name_id(model, mujoco.mjtObj.mjOBJ_JOINT, C.hole_face_joint(i), "joint")
             for i in range(self.n_holes)
         ]
         self.qadr = model.jnt_qposadr[joints].copy()
         self.dadr = model.jnt_dofadr[joints].copy()
         self.geoms = np.array(
             [
-                name_id(model, mujoco.mjtObj.mjOBJ_GEOM, f"hole_{i}_face_geom", "geom")
+                name_id(model, mujoco.mjtObj.mjOBJ_GEOM, C.hole_face_geom(i), "geom")
                 for i in range(self.n_holes)
             ]
         )

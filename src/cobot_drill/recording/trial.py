@@ -130,7 +130,7 @@ def _log_world(
 
     # The active hole: a cylinder from the board's front face into the board, length = depth.
     wp = model.body(C.BODY_WORKPIECE).id
-    face = model.body(f"hole_{outcome.hole}_face").id  # names as in cobot_drill.workpiece
+    face = model.body(C.hole_face_body(outcome.hole)).id
     depth = np.asarray(log["depth"], dtype=float)
     local = model.body_pos[face] + np.outer(depth / 2, [1.0, 0.0, 0.0])  # (N, 3) in the board
     centers = replay.xpos[:, wp] + np.einsum("nij,nj->ni", _mats(replay.xquat[:, wp]), local)
