@@ -12,28 +12,17 @@ from __future__ import annotations
 import argparse
 import sys
 
-from cobot_drill.analysis import MapGrid, Sampling, load_analysis_config
-from cobot_drill.analysis.runs import resolve_plant, run_stability_map
+from cobot_drill.analysis import MapGrid, Sampling
+from cobot_drill.analysis.runs import add_map_arguments, map_inputs, run_stability_map
 from cobot_drill.errors import CobotDrillError
 
-_GRID = MapGrid()
 _SAMPLING = Sampling()
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--keq", type=float, default=17000.0, help="k_eq [N/m] (default 17000)")
-    ap.add_argument("--robot", default="iiwa7", help="arm of scenarios/robots/ (default iiwa7)")
-    ap.add_argument(
-        "--plant", default=None,
-        help="'paper', 'model' or an identification.json path (default: the robot's)",
-    )  # fmt: skip
-    ap.add_argument("--m-max", type=float, default=_GRID.m_max, help="largest m [kg]")
-    ap.add_argument("--b-max", type=float, default=_GRID.b_max, help="largest b [N*s/m]")
-    ap.add_argument("--n-m", type=int, default=_GRID.n_m, help="number of m values")
-    ap.add_argument("--n-b", type=int, default=_GRID.n_b, help="number of b values")
-    ap.add_argument("--m-min", type=float, default=None, help="smallest m [kg] (default m_max/n_m)")
-    ap.add_argument("--b-min", type=float, default=None, help="smallest b (default b_max/n_b)")
+    add_map_arguments(ap)
     ap.add_argument(
         "--discrete", action=argparse.BooleanOptionalAction, default=True,
         help="also the loop sampled at --fs (default on)",
@@ -46,13 +35,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--n-robust", type=int, default=40, help="robustness map points per axis, 0=off"
     )
-    ap.add_argument("--config", default=None, help="analysis settings TOML (default analysis.toml)")
-    ap.add_argument("--out", default=None, help="output folder (new; default under runs/)")
     args = ap.parse_args(argv)
     try:
-        config = load_analysis_config(args.config)
-        plant = resolve_plant(args.robot, args.plant)
-        grid = MapGrid(args.m_max, args.b_max, args.n_m, args.n_b, args.m_min, args.b_min)
+        config, plant, grid = map_inputs(args)
         sampling = (
             Sampling(fs_hz=args.fs, delay_samples=args.delay, admittance_method=args.admittance)
             if args.discrete

@@ -6,17 +6,45 @@ something complete to write into it (no partial output folder on bad input).
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 from cobot_drill.analysis.errors import AnalysisError
 from cobot_drill.analysis.figures import plot_field, plot_stability, plot_transparency
 from cobot_drill.analysis.plant import Plant, plant_from_spec
 from cobot_drill.analysis.report import sets_report, stability_report, transparency_report
-from cobot_drill.analysis.settings import AnalysisConfig, Sampling
+from cobot_drill.analysis.settings import AnalysisConfig, Sampling, load_analysis_config
 from cobot_drill.analysis.stability import MapGrid, robustness_map, stability_map
 from cobot_drill.analysis.transparency import transparency_map
 from cobot_drill.outputs import new_run_dir, write_json
 from cobot_drill.parameter_sets import load_sets
+
+
+def add_map_arguments(ap: argparse.ArgumentParser) -> None:
+    """The command-line options every map script shares: robot/plant, (m, b) grid, settings,
+    output folder."""
+    g = MapGrid()
+    ap.add_argument("--robot", default="iiwa7", help="arm of scenarios/robots/ (default iiwa7)")
+    ap.add_argument(
+        "--plant", default=None,
+        help="'paper', 'model' or an identification.json path (default: the robot's)",
+    )  # fmt: skip
+    ap.add_argument("--m-max", type=float, default=g.m_max, help="largest m [kg]")
+    ap.add_argument("--b-max", type=float, default=g.b_max, help="largest b [N*s/m]")
+    ap.add_argument("--n-m", type=int, default=g.n_m, help="number of m values")
+    ap.add_argument("--n-b", type=int, default=g.n_b, help="number of b values")
+    ap.add_argument("--m-min", type=float, default=None, help="smallest m [kg] (default m_max/n_m)")
+    ap.add_argument("--b-min", type=float, default=None, help="smallest b (default b_max/n_b)")
+    ap.add_argument("--config", default=None, help="analysis settings TOML (default analysis.toml)")
+    ap.add_argument("--out", default=None, help="output folder (new; default under runs/)")
+
+
+def map_inputs(args: argparse.Namespace) -> tuple[AnalysisConfig, Plant, MapGrid]:
+    """Validated settings, G and grid from the options of :func:`add_map_arguments`."""
+    config = load_analysis_config(args.config)
+    plant = resolve_plant(args.robot, args.plant)
+    grid = MapGrid(args.m_max, args.b_max, args.n_m, args.n_b, args.m_min, args.b_min)
+    return config, plant, grid
 
 
 def resolve_plant(robot: str = "iiwa7", plant: str | None = None) -> Plant:
