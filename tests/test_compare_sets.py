@@ -31,7 +31,7 @@ def _result(name: str, **kw) -> SetResult:
 
 def test_checker_reports_holding_and_failing_findings():
     ok = {
-        "I": _result("I", mean_F_h_drive=33.0, E_h_drive=4.5, mean_v_drive=0.020),
+        "I": _result("I", mean_F_h_drive=33.0, E_h_drive=4.5, mean_v_drive=0.018),
         "II": _result("II", A_V=0.0025),
         "III": _result("III", A_V=0.004, depth_error_mm=0.45),
     }
