@@ -36,8 +36,11 @@ def test_checker_reports_holding_and_failing_findings():
         "III": _result("III", A_V=0.004, depth_error_mm=0.45),
     }
     assert all(c.holds for c in check_findings(ok))
-    bad = dict(ok, III=_result("III", A_V=0.001, depth_error_mm=1.5, safety_stop="tcp_speed",
-                               completed=False))  # fmt: skip
+    bad = dict(
+        ok,
+        II=_result("II", A_V=0.0025, depth_error_mm=1.5),
+        III=_result("III", A_V=0.001, depth_error_mm=0.1, safety_stop="tcp_speed", completed=False),
+    )
     verdicts = {c.finding: c.holds for c in check_findings(bad)}
     assert not verdicts["A_V larger for III (m = 50) than for II (m = 20)"]
     assert not verdicts["ε larger for III than for I and II"]
