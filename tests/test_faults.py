@@ -82,7 +82,10 @@ def test_command_latency_loss_and_jitter():
         ({"sensor": {"noise_std_N": -1.0}}, r"\[sensor\].noise_std_N = -1.0 is outside"),
         ({"command": {"latency_ms": 2.5}}, r"\[command\].latency_ms must be an integer"),
         ({"command": {"loss_probability": 1.0}}, r"loss_probability = 1.0 is outside"),
-        ({"sensor": {"dropout_hold_cycles": 0}}, r"dropout_hold_cycles = 0.0 is outside the allowed range \[1, 1000\]"),
+        (
+            {"sensor": {"dropout_hold_cycles": 0}},
+            r"dropout_hold_cycles = 0.0 is outside the allowed range \[1, 1000\]",
+        ),
         ({"command": 3}, r"x.toml: command must be a table"),
     ],
 )
