@@ -28,7 +28,7 @@ def report(tmp_path_factory):
 
 def test_progress_lines_per_stage(report):
     _, stdout = report
-    for stage in ("[1] identification", "[2] stability", "[3] drilling trials"):
+    for stage in ("[1] identification", "[2] stability", "[3] drilling trials", "[4] beyond"):
         assert stage in stdout
 
 
@@ -57,6 +57,10 @@ def test_report_rows_carry_the_papers_numbers(report):
         assert any(q.startswith(f"set {name} (") for q in rows)
     assert sum(q.startswith("finding:") for q in rows) >= 6
     assert all(r["passed"] in (True, False, None) for r in rows.values())
+    # Beyond the paper: the worked examples decided by simulation, with a verdict either way.
+    sim = [q for q in rows if q.startswith("simulated contact episode:")]
+    assert len(sim) == 4 and all(rows[q]["passed"] in (True, False) for q in sim)
+    assert rows["fault scenarios: no NaN, no crash"]["passed"] is True
 
 
 def test_markdown_and_html_reports(report):
@@ -75,7 +79,8 @@ def test_markdown_and_html_reports(report):
         assert f"figures/{fig}" in md
         assert (out / "figures" / fig).stat().st_size > 5000
     html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") >= 9
+    assert html.count("data:image/png;base64,") >= 10
+    assert "figures/empirical_map.png" in md and "Fault scenarios" in md
     assert "Run metadata" in md and "mujoco" in md
 
 

@@ -26,6 +26,7 @@ from cobot_drill.analysis import (
     Corner,
     MapGrid,
     Sampling,
+    corners_from_bounds,
     load_analysis_config,
     paper_plant,
 )
@@ -65,9 +66,15 @@ class ReproduceConfig:
     reps: int = 4
     grid_n: int = 200
 
+    empirical_n: int = 12  # grid points per axis of the empirical-vs-analytic map
+    fault_scenarios: tuple[str, ...] | None = None  # None: every file of scenarios/faults/
+
     @classmethod
     def make(cls, quick: bool, seed: int = 0) -> ReproduceConfig:
-        return cls(quick=True, seed=seed, reps=1, grid_n=60) if quick else cls(seed=seed)
+        if quick:
+            return cls(quick=True, seed=seed, reps=1, grid_n=60, empirical_n=5,
+                       fault_scenarios=("release", "sensor_noise"))  # fmt: skip
+        return cls(seed=seed)
 
     def sweep(self) -> SweepConfig:
         # Quick: 10 frequencies from 0.05 Hz (no 100 s multisine), the same fidelity checks.
@@ -309,6 +316,77 @@ class Reproduction:
             {"findings": [dataclasses.asdict(c) for c in check_findings(results)]},
         )
 
+    def stage_validation(self) -> None:
+        """Beyond the paper: simulation against the analysis, and fault scenarios."""
+        from cobot_drill.validation.empirical import run_empirical_map
+        from cobot_drill.validation.episode import EpisodeSettings, EpisodeSpec, Verdict
+        from cobot_drill.validation.runner import run_episodes
+        from cobot_drill.validation.scenarios import (
+            fault_scenario_files,
+            load_fault_scenario,
+            run_fault_scenario,
+        )
+
+        G = paper_plant()
+        k_e = 17000.0 - 401.0
+        # (label, episode (m, b, m_h, b_h, k_h, k_e), the paper's verdict)
+        examples = [
+            ("m=50, b=780, m_h=5 kg on the handle (k_eq=17000)",
+             EpisodeSpec(50.0, 780.0, 5.0, 0.0, 401.0, k_e), "stable"),
+            ("m=50, b=780, hand released (m_eq=0)",
+             EpisodeSpec(50.0, 780.0, 0.0, 0.0, 401.0, k_e), "unstable"),
+            ("k_e=0, m=0.5, b=17, m_h=5, b_h=0",
+             EpisodeSpec(0.5, 17.0, 5.0, 0.0, 401.0, 0.0), "stable"),
+            ("k_e=0, m=0.5, b=17, m_h=5, b_h=41",
+             EpisodeSpec(0.5, 17.0, 5.0, 41.0, 401.0, 0.0), "unstable"),
+        ]  # fmt: skip
+        res = run_episodes([e[1] for e in examples], EpisodeSettings())
+        for (label, _, paper), r in zip(examples, res, strict=True):
+            got = "stable" if r.verdict is Verdict.STABLE else "unstable"
+            self.row(f"simulated contact episode: {label}", paper,
+                     f"{got} (growth {r.growth_rate:+.2f} /s"
+                     + (f", {r.safety_stop}" if r.safety_stop else "") + ")",
+                     "same verdict", got == paper)  # fmt: skip
+        n = self.cfg.empirical_n
+        d, rep = run_empirical_map(
+            G, 17000.0, MapGrid(n_m=n, n_b=n), corners_from_bounds(), EpisodeSettings(),
+            out=self.out / "empirical_map",
+        )  # fmt: skip
+        agree = (rep["agreement_continuous"]["agreement"], rep["agreement_discrete"]["agreement"])
+        self.row("empirical vs analytic map, k_eq=17000: agreement (continuous / sampled)",
+                 "-", f"{agree[0]:.3f} / {agree[1]:.3f}", "informational", None)  # fmt: skip
+        off = rep["agreement_continuous"]["b_min_offset_median"]
+        self.row(
+            "empirical minus analytic b_min, median over m and corners",
+            "-",
+            "none" if off is None else f"{off:+.0f} N·s/m",
+            "informational",
+            None,
+        )
+        self._fig(
+            d / "empirical_map.png",
+            "empirical_map.png",
+            f"Beyond the paper: every point of a {n}x{n} grid per corner decided by a MuJoCo "
+            "contact episode (bit preloaded on the board, a small force pulse), over the "
+            "analytic boundaries (continuous and 500 Hz sampled).",
+            into=self.beyond,
+        )
+        names = self.cfg.fault_scenarios
+        files = [p for p in fault_scenario_files() if names is None or p.stem in names]
+        rows = []
+        for path in files:
+            sc = load_fault_scenario(path)
+            for t in run_fault_scenario(self.robot, sc):
+                rows.append((sc.name, t.label, "yes" if t.completed else "no",
+                             t.safety_stop or "-", f"{t.final_depth_mm:.2f}",
+                             f"{t.max_osc_rms_mm_s:.1f}", "yes" if t.finite else "NO"))  # fmt: skip
+        self.beyond.append(Paragraph("Fault scenarios (scenarios/faults/), one trial per set:"))
+        self.beyond.append(Table(("scenario", "set", "completed", "safety stop", "depth [mm]",
+                                  "max osc. RMS [mm/s]", "finite"), tuple(rows)))  # fmt: skip
+        self.row("fault scenarios: no NaN, no crash", "-",
+                 f"{sum(r[-1] == 'yes' for r in rows)}/{len(rows)} trials finite", "all",
+                 all(r[-1] == "yes" for r in rows))  # fmt: skip
+
     # --- report --------------------------------------------------------------------------
     def write_report(self, wall: float) -> tuple[Path, Path]:
         versions = []
@@ -368,4 +446,5 @@ class Reproduction:
         self._stage("identification of T2, T4, T6 and G", self.stage_identification)
         self._stage("stability, transparency and allowable maps", self.stage_analysis)
         self._stage("drilling trials of sets I-III", self.stage_trials)
+        self._stage("beyond the paper: simulation vs analysis, faults", self.stage_validation)
         return self.write_report(time.perf_counter() - t0)
