@@ -3,10 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
-import shutil
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -22,7 +18,6 @@ from cobot_drill.faults import (
     fault_config_from_tables,
 )
 from cobot_drill.human import load_human
-from cobot_drill.paths import project_root
 from cobot_drill.trial import DrillingTrial, load_trial_config
 from cobot_drill.workpiece import load_material
 
@@ -105,37 +100,18 @@ def _short_trial_parts(robot):
     return robot, AdmittanceConfig(m=20.0, b=900.0), load_human(), load_material(), cfg
 
 
-def _load_trial_before(tmp_path):
-    if shutil.which("git") is None:
-        pytest.skip("git not available")
-    try:
-        text = subprocess.run(
-            ["git", "show", f"{TRIAL_BEFORE_FAULTS}:src/cobot_drill/trial.py"],
-            cwd=project_root(), capture_output=True, text=True, check=True,
-        ).stdout  # fmt: skip
-    except subprocess.CalledProcessError:
-        pytest.skip(f"commit {TRIAL_BEFORE_FAULTS} not in this checkout")
-    path = tmp_path / "trial_before_faults.py"
-    path.write_text(text)
-    spec = importlib.util.spec_from_file_location("trial_before_faults", path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["trial_before_faults"] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_no_faults_is_bit_for_bit_the_trial_before_fault_support(robot, tmp_path):
-    before = _load_trial_before(tmp_path)
+def test_no_faults_leaves_the_trial_untouched(robot):
+    """``faults=None`` and an inactive ``FaultConfig()`` run the same loop: identical logs, and the
+    logged F_int is the sensor's own reading. (When fault support landed, a trial without faults
+    was checked bit for bit against the trial before it, commit 6900778.)"""
     parts = _short_trial_parts(robot)
-    old = before.DrillingTrial(*parts).run(1, np.random.default_rng([0, 1]))
-    for faults in (None, FaultConfig()):
-        new = DrillingTrial(*parts, faults=faults).run(1, np.random.default_rng([0, 1]))
-        n_old = old.log.data.shape[1]
-        np.testing.assert_array_equal(new.log.data[:, :n_old], old.log.data)
-        for name in ("q_ref", "q", "qpos"):
-            np.testing.assert_array_equal(getattr(new.log, name), getattr(old.log, name))
-        assert new.log.events == old.log.events
-        np.testing.assert_array_equal(new.log["F_int_true"], new.log["F_int"])
+    a = DrillingTrial(*parts, faults=None).run(1, np.random.default_rng([0, 1]))
+    b = DrillingTrial(*parts, faults=FaultConfig()).run(1, np.random.default_rng([0, 1]))
+    np.testing.assert_array_equal(a.log.data, b.log.data)
+    for name in ("q_ref", "q", "qpos"):
+        np.testing.assert_array_equal(getattr(a.log, name), getattr(b.log, name))
+    assert a.log.events == b.log.events
+    np.testing.assert_array_equal(a.log["F_int_true"], a.log["F_int"])
 
 
 def test_faulty_trial_is_reproducible_and_finite(robot):

@@ -159,6 +159,36 @@ class Kinematics:
             f"after {options.max_iter} iterations"
         )
 
+    def ik_step(
+        self,
+        p_target: np.ndarray,
+        R_target: np.ndarray,
+        q: np.ndarray,
+        site: str = C.SITE_TCP,
+        damping: float = 1e-6,
+    ) -> tuple[np.ndarray, float]:
+        """One damped least-squares step towards ``(p_target, R_target)`` from ``q`` (clipped to the
+        joint limits), for real-time loops whose target moves a little per cycle: the residual
+        left by one step is carried into, and removed by, the next cycle's step.
+
+        Returns:
+            ``(q_new, e)`` with ``e`` the norm of the 6-D pose error at ``q`` (before the step).
+        """
+        fid = self.frame_id(site)
+        reg = self._reg.get(damping)
+        if reg is None:
+            reg = self._reg[damping] = damping**2 * np.eye(6)
+        J = pin.computeFrameJacobian(
+            self.model, self.data, q, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
+        M = self.data.oMf[fid]
+        err = np.empty(6)
+        err[:3] = p_target - M.translation
+        err[3:] = pin.log3(R_target @ M.rotation.T)
+        dq = J.T @ np.linalg.solve(J @ J.T + reg, err)
+        q_new = np.clip(q + dq, self.robot.q_lower, self.robot.q_upper)
+        return q_new, float(np.sqrt(err @ err))
+
     def ik_path(
         self,
         p_path: np.ndarray,

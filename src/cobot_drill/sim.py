@@ -147,6 +147,19 @@ class ArmSimulator:
         self.time += DT
         return out
 
+    def tick_fast(self, q_ref: np.ndarray) -> bool:
+        """:meth:`tick` for hot loops: no output object; returns whether any torque saturated.
+
+        The torques, saturation flags and θ_des stay readable in the JPC's buffers
+        (``jpc.tau_buffer``, ``jpc.saturated_buffer``, ``jpc.q_des_buffer``) until the next tick.
+        """
+        jpc = self.jpc
+        jpc.compute(q_ref, self._q, self._qd)
+        self._ctrl[:] = jpc.tau_buffer
+        mujoco.mj_step(self.model, self.data, nstep=self.substeps)
+        self.time += DT
+        return bool(jpc.saturated_buffer.any())
+
     def run(self, q_ref: np.ndarray) -> SimLog:
         """Run one tick per row of ``q_ref`` (N, 7) [rad] and record q at the start of each tick.
 

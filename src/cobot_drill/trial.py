@@ -296,6 +296,8 @@ class DrillingTrial:
             if sensor_fault is not None:
                 F_int = sensor_fault.step(F_int_true, t)
             F_h = self._sensor_x(self.s_f_h) - bias_h
+            # FK of the joints as measured now (mj_step leaves site_xpos one substep behind).
+            mujoco.mj_kinematics(model, data)
             x_meas = float(tcp_xpos[0])
             v = (x_meas - x_prev) / dt_a
             x_prev = x_meas
@@ -319,7 +321,11 @@ class DrillingTrial:
                 ramp = max(0.0, 1.0 - (t - stop_time) / cfg.stop_ramp_s) if cfg.stop_ramp_s else 0
                 p_ref[0] += v_stop * ramp * dt_a
             q_prev_target = q_target
-            q_target = kin.ik(p_ref, self.R_tcp, q_target, C.SITE_TCP, self.ik_options)
+            # One IK step per cycle (the target moves < 1 mm per 2 ms); converge fully when a
+            # larger error shows up (e.g. the first cycle).
+            q_target, ik_err = kin.ik_step(p_ref, self.R_tcp, q_target, C.SITE_TCP)
+            if ik_err > 1e-4:
+                q_target = kin.ik(p_ref, self.R_tcp, q_target, C.SITE_TCP, self.ik_options)
             E_h += F_h * v * dt_a
             rows[k] = (
                 t,
@@ -376,8 +382,7 @@ class DrillingTrial:
                 wp.step(data, dt)
                 if channel is not None:
                     q_ref = channel.step(q_ref, sim.time - t0)
-                out = sim.tick(q_ref)
-                sat_any |= out.any_saturated
+                sat_any |= sim.tick_fast(q_ref)
             if not contact_seen and F_contact > 0.5:
                 contact_seen = True
                 if phase == TrialPhase.DRIVING:
