@@ -197,6 +197,20 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         raise ConfigError(f"{p}: not valid TOML: {exc}") from None
 
 
+def load_sectioned(cls: type[T], path: str | Path, main: str, nested: tuple[str, ...] = ()) -> T:
+    """Read a scenario file whose table ``[main]`` holds ``cls`` and whose optional tables
+    ``[n]``, for ``n`` in ``nested``, hold the dataclass fields of that name (e.g. ``[human]`` and
+    ``[release]``). Unknown tables and keys are errors naming the file and the table.
+    """
+    data = load_toml(path)
+    src = toml_source(path)
+    require_tables(data, source=src, allowed=(main, *nested), required=(main,))
+    obj = from_table(cls, data[main], source=src, section=main)
+    hints = typing.get_type_hints(cls)
+    subs = {n: from_table(hints[n], data.get(n, {}), source=src, section=n) for n in nested}
+    return dataclasses.replace(obj, **subs)
+
+
 def toml_source(path: str | Path) -> str:
     """The file name shown in error messages for a scenario path or bare name."""
     p = str(path)

@@ -45,7 +45,7 @@ from collections import deque
 import numpy as np
 from scipy import signal
 
-from cobot_drill.config import from_table, load_toml, param, require_tables, toml_source
+from cobot_drill.config import load_sectioned, param
 
 
 class Phase(enum.IntEnum):
@@ -98,12 +98,7 @@ class HumanParams:
 
 def load_human(path: str = "human") -> HumanParams:
     """Read ``scenarios/<path>.toml`` (tables ``[human]`` and optional ``[release]``)."""
-    data = load_toml(path)
-    src = toml_source(path)
-    require_tables(data, source=src, allowed=("human", "release"), required=("human",))
-    params = from_table(HumanParams, data["human"], source=src, section="human")
-    release = from_table(ReleaseParams, data.get("release", {}), source=src, section="release")
-    return dataclasses.replace(params, release=release)
+    return load_sectioned(HumanParams, path, "human", ("release",))
 
 
 def min_jerk(t: float, T: float) -> tuple[float, float]:

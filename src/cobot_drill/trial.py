@@ -34,7 +34,7 @@ import numpy as np
 
 from cobot_drill import constants as C
 from cobot_drill.admittance import AdmittanceConfig, AdmittanceController
-from cobot_drill.config import from_table, load_toml, param, require_tables, toml_source
+from cobot_drill.config import load_sectioned, param
 from cobot_drill.faults import CommandChannel, FaultConfig, SensorFaultInjector
 from cobot_drill.human import Human, HumanParams, Phase
 from cobot_drill.jpc import JointPositionController, load_joint_dynamics
@@ -73,12 +73,7 @@ class TrialConfig:
 
 def load_trial_config(path: str = "trial") -> TrialConfig:
     """Read ``scenarios/<path>.toml`` (tables ``[trial]`` and ``[safety]``)."""
-    data = load_toml(path)
-    src = toml_source(path)
-    require_tables(data, source=src, allowed=("trial", "safety"), required=("trial",))
-    cfg = from_table(TrialConfig, data["trial"], source=src, section="trial")
-    safety = from_table(SafetyLimits, data.get("safety", {}), source=src, section="safety")
-    return dataclasses.replace(cfg, safety=safety)
+    return load_sectioned(TrialConfig, path, "trial", ("safety",))
 
 
 #: Signals logged at the admittance rate, with units (column order of ``TrialLog.data``).
