@@ -17,7 +17,8 @@ import dataclasses
 import sys
 import time
 
-from cobot_drill.analysis import Corner, MapGrid, corners_from_bounds, plant_from_spec
+from cobot_drill.analysis import Corner, MapGrid, corners_from_bounds
+from cobot_drill.analysis.runs import add_map_arguments, map_inputs
 from cobot_drill.errors import CobotDrillError
 from cobot_drill.faults import CommandFaults, FaultConfig
 from cobot_drill.validation.empirical import run_empirical_map
@@ -54,24 +55,16 @@ def main(argv: list[str] | None = None) -> int:
         "--corner", type=_corner, action="append", default=None,
         help="corner m_eq,b_eq [kg, N*s/m], repeatable (default: the paper's four)",
     )  # fmt: skip
-    ap.add_argument("--plant", default="paper", help="'paper' or an identification.json path")
-    ap.add_argument("--m-max", type=float, default=_GRID.m_max, help="largest m [kg]")
-    ap.add_argument("--b-max", type=float, default=_GRID.b_max, help="largest b [N*s/m]")
-    ap.add_argument("--n-m", type=int, default=_GRID.n_m, help="number of m values")
-    ap.add_argument("--n-b", type=int, default=_GRID.n_b, help="number of b values")
-    ap.add_argument("--m-min", type=float, default=None, help="smallest m [kg] (default m_max/n_m)")
-    ap.add_argument("--b-min", type=float, default=None, help="smallest b (default b_max/n_b)")
+    add_map_arguments(ap, grid=_GRID, robot=False)  # episodes run in the iiwa's drilling scene
     ap.add_argument("--k-h-max", type=float, default=401.0, help="hand stiffness k_h [N/m]")
     ap.add_argument("--duration", type=float, default=_EP.duration_s, help="episode length [s]")
     ap.add_argument("--preload", type=float, default=_EP.preload_N, help="feed force [N]")
     ap.add_argument("--latency-ms", type=int, default=0, help="extra command latency [ms]")
     ap.add_argument("--backend", default="thread", help=f"one of {', '.join(BACKENDS)}")
     ap.add_argument("--workers", type=int, default=0, help="threads/processes (0: all cores)")
-    ap.add_argument("--out", default=None, help="output folder (new; default under runs/)")
     args = ap.parse_args(argv)
     try:
-        plant = plant_from_spec(args.plant)
-        grid = MapGrid(args.m_max, args.b_max, args.n_m, args.n_b, args.m_min, args.b_min)
+        _, plant, grid = map_inputs(args)
         corners = tuple(args.corner) if args.corner else corners_from_bounds()
         if not (args.keq > 0 and args.keq < float("inf")):
             raise CobotDrillError(f"--keq {args.keq!r} must be finite and > 0 [N/m]")

@@ -135,23 +135,12 @@ class Kinematics:
         if not (np.all(np.isfinite(p_target)) and np.all(np.isfinite(R_target))):
             raise KinematicsError(f"IK target is not finite: {p_target}")
         fid = self.frame_id(site)
-        lo, hi = self.robot.q_lower, self.robot.q_upper
-        reg = self._reg.get(options.damping)
-        if reg is None:
-            reg = self._reg[options.damping] = options.damping**2 * np.eye(6)
         tol_p2, tol_r2 = options.tol_pos**2, options.tol_rot**2
-        err = np.zeros(6)
-        model, data, oMf = self.model, self.data, self.data.oMf
-        lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         for _ in range(options.max_iter):
-            # One call: forward kinematics, the frame's placement and its Jacobian.
-            J = pin.computeFrameJacobian(model, data, q, fid, lwa)
-            M = oMf[fid]
-            err[:3] = p_target - M.translation
-            err[3:] = pin.log3(R_target @ M.rotation.T)
+            J, err = self._pose_error(q, p_target, R_target, fid)
             if err[:3] @ err[:3] <= tol_p2 and err[3:] @ err[3:] <= tol_r2:
                 return q
-            q = np.clip(q + J.T @ np.linalg.solve(J @ J.T + reg, err), lo, hi)
+            q = self._dls_update(q, J, err, options.damping)
         raise KinematicsError(
             f"IK target {np.array2string(p_target, precision=4)} m for site {site!r} is "
             f"unreachable within the joint limits: position error {np.linalg.norm(err[:3]):.3e} m, "
@@ -174,10 +163,14 @@ class Kinematics:
         Returns:
             ``(q_new, e)`` with ``e`` the norm of the 6-D pose error at ``q`` (before the step).
         """
-        fid = self.frame_id(site)
-        reg = self._reg.get(damping)
-        if reg is None:
-            reg = self._reg[damping] = damping**2 * np.eye(6)
+        J, err = self._pose_error(q, p_target, R_target, self.frame_id(site))
+        return self._dls_update(q, J, err, damping), float(np.sqrt(err @ err))
+
+    def _pose_error(
+        self, q: np.ndarray, p_target: np.ndarray, R_target: np.ndarray, fid: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The frame's Jacobian at ``q`` and its 6-D pose error to the target (one Pinocchio call
+        does the forward kinematics, the placement and the Jacobian)."""
         J = pin.computeFrameJacobian(
             self.model, self.data, q, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         )
@@ -185,9 +178,15 @@ class Kinematics:
         err = np.empty(6)
         err[:3] = p_target - M.translation
         err[3:] = pin.log3(R_target @ M.rotation.T)
+        return J, err
+
+    def _dls_update(self, q: np.ndarray, J: np.ndarray, err: np.ndarray, damping: float):
+        """q + J^T (J J^T + λ² I)^-1 err, clipped to the joint limits."""
+        reg = self._reg.get(damping)
+        if reg is None:
+            reg = self._reg[damping] = damping**2 * np.eye(6)
         dq = J.T @ np.linalg.solve(J @ J.T + reg, err)
-        q_new = np.clip(q + dq, self.robot.q_lower, self.robot.q_upper)
-        return q_new, float(np.sqrt(err @ err))
+        return np.clip(q + dq, self.robot.q_lower, self.robot.q_upper)
 
     def ik_path(
         self,

@@ -20,11 +20,14 @@ from cobot_drill.outputs import new_run_dir, write_json
 from cobot_drill.parameter_sets import load_sets
 
 
-def add_map_arguments(ap: argparse.ArgumentParser) -> None:
-    """The command-line options every map script shares: robot/plant, (m, b) grid, settings,
-    output folder."""
-    g = MapGrid()
-    ap.add_argument("--robot", default="iiwa7", help="arm of scenarios/robots/ (default iiwa7)")
+def add_map_arguments(
+    ap: argparse.ArgumentParser, grid: MapGrid | None = None, robot: bool = True
+) -> None:
+    """The command-line options every map script shares: robot (``robot=False``: the iiwa only)
+    and plant, the (m, b) grid (defaults from ``grid``), settings, output folder."""
+    g = grid or MapGrid()
+    if robot:
+        ap.add_argument("--robot", default="iiwa7", help="arm of scenarios/robots/ (default iiwa7)")
     ap.add_argument(
         "--plant", default=None,
         help="'paper', 'model' or an identification.json path (default: the robot's)",
@@ -42,7 +45,7 @@ def add_map_arguments(ap: argparse.ArgumentParser) -> None:
 def map_inputs(args: argparse.Namespace) -> tuple[AnalysisConfig, Plant, MapGrid]:
     """Validated settings, G and grid from the options of :func:`add_map_arguments`."""
     config = load_analysis_config(args.config)
-    plant = resolve_plant(args.robot, args.plant)
+    plant = resolve_plant(getattr(args, "robot", "iiwa7"), args.plant)
     grid = MapGrid(args.m_max, args.b_max, args.n_m, args.n_b, args.m_min, args.b_min)
     return config, plant, grid
 
