@@ -19,6 +19,7 @@ Adding a third arm is a new TOML file (plus, at most, a model file).
 from __future__ import annotations
 
 import dataclasses
+import sys
 import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -139,28 +140,21 @@ def load_robot_spec(name: str) -> RobotSpec:
 
 
 def example_robot_data_dir() -> Path:
-    """The ``robots/`` folder of the installed ``example-robot-data`` package.
+    """The ``robots/`` folder of the installed ``example-robot-data`` package (a cmeel package: its
+    data lies under ``<site-packages>/cmeel.prefix/share``).
 
     Raises:
-        ModelError: if the package (or its data) is not installed.
+        ModelError: if the package's data is not installed, naming the robots that need no extra.
     """
-    try:
-        import example_robot_data  # noqa: F401  (cmeel package: data under cmeel.prefix)
-    except ImportError:
-        pass
-    import importlib.util
-    import sys
-
     for base in map(Path, sys.path):
         cand = base / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
         if cand.is_dir():
             return cand
-    if importlib.util.find_spec("example_robot_data") is None:
-        raise ModelError(
-            "the example-robot-data package is not installed (pip install example-robot-data); "
-            f"robots available without it: {', '.join(n for n in robot_names() if n == 'iiwa7')}"
-        )
-    raise ModelError("example-robot-data is installed but its robots/ data folder was not found")
+    own = [n for n in robot_names() if load_robot_spec(n).source == "mjcf"]
+    raise ModelError(
+        "the example-robot-data package is not installed (pip install -e '.[robots]'); "
+        f"robots that need no extra package: {', '.join(own)}"
+    )
 
 
 def urdf_spec(spec: RobotSpec) -> mujoco.MjSpec:
