@@ -316,10 +316,11 @@ class DrillingTrial:
                 ramp = max(0.0, 1.0 - (t - stop_time) / cfg.stop_ramp_s) if cfg.stop_ramp_s else 0
                 p_ref[0] += v_stop * ramp * dt_a
             q_prev_target = q_target
-            # One IK step per cycle (the target moves < 1 mm per 2 ms); converge fully when a
-            # larger error shows up (e.g. the first cycle).
+            # One IK step per cycle: the target moves ~0.1 mm per 2 ms and one Newton step leaves
+            # a residual of order e² / (arm length), removed by the next cycle. Converge fully
+            # when a large error shows up (> 1 mm, e.g. after a jump of the reference).
             q_target, ik_err = kin.ik_step(p_ref, self.R_tcp, q_target, C.SITE_TCP)
-            if ik_err > 1e-4:
+            if ik_err > 1e-3:
                 q_target = kin.ik(p_ref, self.R_tcp, q_target, C.SITE_TCP, self.ik_options)
             E_h += F_h * v * dt_a
             rows[k] = (
