@@ -103,3 +103,17 @@ def test_release_mid_penetration_does_not_crash(robot):
     assert "human released the handle" in [e[1] for e in o.log.events]
     assert _finite(o.log)
     assert 0.0019 < o.final_depth < 0.005
+
+
+def test_stage_slides_the_board_between_trials(robot):
+    """The second trial starts with the board where the first left it; the stage slides it to the
+    next hole before the operator starts (no teleport)."""
+    cfg = dataclasses.replace(load_trial_config(), max_duration_s=0.2)
+    t = DrillingTrial(robot, AdmittanceConfig(m=20.0, b=900.0), load_human(), load_material(), cfg)
+    first = t.run(0, np.random.default_rng(0))
+    assert not any(e[1].startswith("stage moved") for e in first.log.events)
+    second = t.run(1, np.random.default_rng(0))
+    moved = [e[1] for e in second.log.events if e[1].startswith("stage moved")]
+    assert moved and "hole 1 (100 mm in" in moved[0]
+    stage = robot.mj_model.joint("stage_y").qposadr[0]
+    assert second.log.qpos[0, stage] == pytest.approx(t.workpiece.stage_target(1), abs=1e-4)

@@ -67,6 +67,7 @@ class TrialConfig:
     max_duration_s: float = param(25.0, lo=0.1, hi=600.0, unit="s")
     hold_after_stop_s: float = param(0.3, lo=0.0, hi=5.0, unit="s")
     stop_ramp_s: float = param(0.1, lo=0.0, hi=2.0, unit="s")
+    stage_move_max_s: float = param(3.0, lo=0.1, hi=30.0, unit="s")
     material: str = "strand_board"
     safety: SafetyLimits = dataclasses.field(default_factory=SafetyLimits)
 
@@ -204,6 +205,7 @@ class DrillingTrial:
         self.s_f_h = adr[model.sensor(C.SENSOR_F_H).id]
         self.board_site = model.site(C.SITE_BOARD_FRONT).id
         self.x_surface = 0.0  # board front face x [m], read after the stage has moved
+        self.stage_y: float | None = None  # stage position at the end of the last trial [m]
         self.ratio = round(self.jpc.rate_hz / config.admittance_rate_hz)
         if abs(self.ratio * config.admittance_rate_hz - self.jpc.rate_hz) > 1e-9:
             raise ValueError("the admittance rate must divide the 1 kHz JPC rate")
@@ -225,10 +227,13 @@ class DrillingTrial:
         dt_a = 1.0 / cfg.admittance_rate_hz
         ratio = self.ratio
         sim.reset(self.q_start)
-        wp.select_hole(data, hole, teleport=True)
+        if self.stage_y is None:  # the first trial: the board is already in place
+            wp.select_hole(data, hole, teleport=True)
+        else:  # the stage slides the board from the last hole to this one (during the settle)
+            data.qpos[wp.stage_qadr] = self.stage_y
+            wp.select_hole(data, hole)
         _set_hand_mass(model, self.hand_body, hp.m_h)
         mujoco.mj_forward(model, data)
-        self.x_surface = float(data.site_xpos[self.board_site][0])
 
         human = Human(hp, dt, rng)
         adm = AdmittanceController(self.adm_cfg)
@@ -240,12 +245,32 @@ class DrillingTrial:
         p_ref = self.p_start.copy()
         events: list[tuple[float, str]] = []
 
-        # Settle with the hand on the handle (weight supported, no voluntary force), then tare.
+        # Settle with the hand on the handle (weight supported, no voluntary force) while the
+        # stage reaches the hole, then tare.
         n_settle = round(cfg.settle_s / dt)
+        n_max_settle = n_settle + round(cfg.stage_move_max_s / dt)
         w_support = hp.m_h * GRAVITY
-        for _ in range(n_settle):
+        y_target = wp.stage_target(hole)
+        stage_dof = model.jnt_dofadr[model.actuator_trnid[wp.stage_act, 0]]
+        y_from = float(data.qpos[wp.stage_qadr])
+        n = 0
+        while n < n_settle or (
+            abs(data.qpos[wp.stage_qadr] - y_target) > 1e-4 or abs(data.qvel[stage_dof]) > 1e-3
+        ):
+            if n >= n_max_settle:
+                raise ValueError(
+                    f"the stage did not reach hole {hole} within stage_move_max_s = "
+                    f"{cfg.stage_move_max_s} s"
+                )
             data.xfrc_applied[self.hand_body, 2] = w_support
-            sim.tick(q_ref)
+            sim.tick_fast(q_ref)
+            n += 1
+        slide_mm = abs(y_target - y_from) * 1e3
+        if slide_mm > 1e-6:
+            events.append(
+                (0.0, f"stage moved the board to hole {hole} ({slide_mm:.0f} mm in {n * dt:.2f} s)")
+            )
+        self.x_surface = float(data.site_xpos[self.board_site][0])
         bias_int = self._sensor_x(self.s_f_int)
         bias_h = self._sensor_x(self.s_f_h)
         tcp_xpos = data.site_xpos[self.tcp_site]  # view: FK of the measured joints
@@ -394,6 +419,7 @@ class DrillingTrial:
             tuple(events),
         )
         completed = stop is None and human.phase == Phase.DONE
+        self.stage_y = float(data.qpos[wp.stage_qadr])
         return TrialOutcome(
             log=log,
             completed=completed,
