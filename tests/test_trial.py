@@ -117,3 +117,25 @@ def test_stage_slides_the_board_between_trials(robot):
     assert moved and "hole 1 (100 mm in" in moved[0]
     stage = robot.mj_model.joint("stage_y").qposadr[0]
     assert second.log.qpos[0, stage] == pytest.approx(t.workpiece.stage_target(1), abs=1e-4)
+
+
+def test_operator_feels_the_handle_velocity_every_tick(robot, monkeypatch):
+    """The hand's velocity is differentiated from the handle position each 1 ms tick; a position
+    left one physics substep behind on every other tick made it alternate (55 / 18 mm/s at a true
+    37 mm/s). In smooth driving it now changes by little from one tick to the next."""
+    from cobot_drill import human as human_mod
+
+    seen = []
+    step = human_mod.Human.step
+
+    def spy(self, x, v, *args):
+        seen.append(v)
+        return step(self, x, v, *args)
+
+    monkeypatch.setattr(human_mod.Human, "step", spy)
+    cfg = dataclasses.replace(load_trial_config(), max_duration_s=2.0)
+    t = DrillingTrial(robot, AdmittanceConfig(m=20.0, b=900.0), load_human(), load_material(), cfg)
+    t.run(0, np.random.default_rng(0))
+    v = np.array(seen[500:2000])  # driving, moving at tens of mm/s
+    assert np.max(np.abs(v)) > 0.01
+    assert np.max(np.abs(np.diff(v))) < 0.003

@@ -12,7 +12,7 @@ from cobot_drill import THETA_NOM, ConfigError
 from cobot_drill import constants as C
 from cobot_drill.jpc import JointPositionController, load_joint_dynamics
 from cobot_drill.sim import ArmSimulator
-from cobot_drill.workpiece import HOLE_Y, Material, Workpiece, load_material
+from cobot_drill.workpiece import Material, Workpiece, load_material
 
 
 @pytest.fixture
@@ -83,13 +83,20 @@ def test_break_through_is_reported(robot):
     data.qpos[wp.qadr[0]] = 0.02
     for _ in range(1000):
         wp.step(data, 1e-3)
-    assert wp.broke_through
+    assert wp.broke_through[0] and not wp.broke_through[1:].any()
     assert wp.depth[0] == 0.004
+    # Another hole of the same board is still drilled.
+    wp.active = 1
+    data.qpos[wp.qadr[1]] = 0.003
+    wp.step(data, 1e-3)
+    assert wp.depth[1] > 0.0
 
 
 def test_stage_aligns_each_hole_with_the_bit(pressed):
     sim, wp, p0 = pressed
-    for hole in range(len(HOLE_Y)):
+    assert wp.n_holes == 4  # the scene's cutting faces
+    np.testing.assert_allclose(wp.hole_y, [-0.15, -0.05, 0.05, 0.15])
+    for hole in range(wp.n_holes):
         wp.select_hole(sim.data, hole, teleport=True)
         mujoco.mj_forward(sim.model, sim.data)
         face = sim.data.geom(f"hole_{hole}_face_geom").xpos

@@ -31,6 +31,7 @@ BODY_WORKPIECE = "workpiece"
 
 #: Geoms.
 GEOM_BIT = "bit_geom"
+GEOM_BIT_TIP = "bit_tip_geom"  # the bit's colliding tip
 GEOM_BOARD = "board_geom"
 
 #: Cutting faces of the workpiece, one per hole location i (see drilling_scene.xml).

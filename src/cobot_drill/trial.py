@@ -339,7 +339,9 @@ class DrillingTrial:
             else:
                 # Controlled stop: the reference velocity ramps to zero, then the robot holds.
                 ramp = max(0.0, 1.0 - (t - stop_time) / cfg.stop_ramp_s) if cfg.stop_ramp_s else 0
-                p_ref[0] += v_stop * ramp * dt_a
+                adm.v_ref = v_stop * ramp  # logged as sent
+                p_ref[0] += adm.v_ref * dt_a
+                adm.x_ref = p_ref[0]
             q_prev_target = q_target
             # One IK step per cycle: the target moves ~0.1 mm per 2 ms and one Newton step leaves
             # a residual of order e² / (arm length), removed by the next cycle. Converge fully
@@ -384,6 +386,8 @@ class DrillingTrial:
                     q_ref = q_prev_target + (q_target - q_prev_target) * ((j + 1) / ratio)
                 else:
                     q_ref = q_target
+                if j:  # the 500 Hz block refreshed the kinematics for j = 0 (see there)
+                    mujoco.mj_kinematics(model, data)
                 x_h = data.site_xpos[self.handle_site][0]
                 v_h = (x_h - x_handle_prev) / dt
                 x_handle_prev = x_h
@@ -409,7 +413,7 @@ class DrillingTrial:
                 if phase == TrialPhase.DRIVING:
                     phase = TrialPhase.PENETRATION
                 events.append((t, "contact: penetration phase"))
-            if wp.broke_through and "break-through" not in [e[1] for e in events]:
+            if wp.broke_through[wp.active] and "break-through" not in [e[1] for e in events]:
                 events.append((t, "break-through"))
         log = TrialLog(
             rows[:k].copy(),

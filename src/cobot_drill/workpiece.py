@@ -29,9 +29,6 @@ from cobot_drill.config import from_table, load_toml, param, toml_source
 from cobot_drill.errors import ConfigError
 from cobot_drill.robot import name_id
 
-#: Hole locations along the board's y axis [m] (one cutting face each, see the scene MJCF).
-HOLE_Y = (-0.15, -0.05, 0.05, 0.15)
-
 
 @dataclasses.dataclass(frozen=True)
 class Material:
@@ -73,7 +70,15 @@ class Workpiece:
     def __init__(self, model: mujoco.MjModel, material: Material):
         self.model = model
         self.material = material
-        self.n_holes = len(HOLE_Y)
+        # The hole locations are the cutting faces of the scene MJCF (hole_0_face, hole_1_face, ..).
+        faces = []
+        while mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, C.hole_face_body(len(faces))) >= 0:
+            faces.append(model.body(C.hole_face_body(len(faces))).id)
+        if not faces:
+            raise ConfigError(f"the scene has no cutting faces ({C.hole_face_body(0)}, ...)")
+        self.n_holes = len(faces)
+        #: y of each hole in the board's frame [m] (the faces' body positions).
+        self.hole_y = tuple(float(model.body_pos[b][1]) for b in faces)
         joints = [
             name_id(model, mujoco.mjtObj.mjOBJ_JOINT, C.hole_face_joint(i), "joint")
             for i in range(self.n_holes)
@@ -90,12 +95,12 @@ class Workpiece:
             name_id(model, mujoco.mjtObj.mjOBJ_JOINT, C.JOINT_STAGE, "joint")
         ]
         self.stage_act = name_id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, C.ACTUATOR_STAGE, "actuator")
-        self.bit_geom = name_id(model, mujoco.mjtObj.mjOBJ_GEOM, "bit_tip_geom", "geom")
+        self.bit_geom = name_id(model, mujoco.mjtObj.mjOBJ_GEOM, C.GEOM_BIT_TIP, "geom")
         model.jnt_stiffness[joints] = material.k_e
         model.dof_damping[self.dadr] = material.b_e
         self.depth = np.zeros(self.n_holes)
         self.active = 0
-        self.broke_through = False
+        self.broke_through = np.zeros(self.n_holes, dtype=bool)
         self.thrust = 0.0
         self.reset_board()
 
@@ -103,13 +108,13 @@ class Workpiece:
         """A fresh board: every hole at depth 0."""
         self.depth[:] = 0.0
         self.model.qpos_spring[self.qadr] = 0.0
-        self.broke_through = False
+        self.broke_through[:] = False
 
     def stage_target(self, hole: int) -> float:
         """Stage position [m] that puts ``hole`` in front of the bit (board y = -stage y)."""
         if not 0 <= hole < self.n_holes:
             raise ConfigError(f"hole index {hole} outside 0..{self.n_holes - 1}")
-        return -HOLE_Y[hole]
+        return -self.hole_y[hole]
 
     def select_hole(self, data: mujoco.MjData, hole: int, *, teleport: bool = False) -> None:
         """Command the stage to the hole (``teleport`` also places it there at once)."""
@@ -131,11 +136,11 @@ class Workpiece:
         mat = self.material
         self.thrust = max(0.0, mat.k_e * (data.qpos[self.qadr[h]] - self.depth[h]))
         excess = self.thrust - mat.thrust_threshold
-        if excess > 0.0 and not self.broke_through:
+        if excess > 0.0 and not self.broke_through[h]:
             d = self.depth[h] + mat.cut_rate * excess * dt
             if d >= mat.thickness:
                 d = mat.thickness
-                self.broke_through = True
+                self.broke_through[h] = True
             self.depth[h] = d
             self.model.qpos_spring[self.qadr[h]] = d
         return float(self.depth[h])
