@@ -108,3 +108,16 @@ def test_load_toml_errors(tmp_path):
         load_toml(bad)
     with pytest.raises(ConfigError, match=r"x\.toml: unknown table 'humna'; valid tables: human"):
         require_tables({"humna": {}}, source="x.toml", allowed=("human",))
+
+
+def test_bare_scenario_names_ignore_the_working_directory(tmp_path, monkeypatch):
+    """A stray human.toml in the working directory must not replace scenarios/human.toml."""
+    from cobot_drill.human import load_human
+
+    default = load_human()
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "human.toml").write_text("[human]\nm_h = 4.5\n")
+    assert load_human() == default
+    assert load_human("human.toml").m_h == 4.5  # an explicit path is taken as given
+    with pytest.raises(ConfigError, match=r"/scenarios/nope\.toml: scenario file not found"):
+        load_toml("nope")

@@ -177,17 +177,23 @@ def from_table(cls: type[T], table: dict[str, Any], *, source: str, section: str
     return _build(cls, table, where)
 
 
+def resolve_toml(path: str | Path) -> Path:
+    """The file a scenario argument names: a bare name (no ``.toml``, e.g. ``"human"`` or
+    ``"faults/release"``) always lives in ``scenarios/``, whatever the working directory; a path
+    ending in ``.toml`` is taken as given."""
+    p = Path(path)
+    if p.suffix == ".toml":
+        return p
+    return scenarios_dir() / p.with_suffix(".toml")
+
+
 def load_toml(path: str | Path) -> dict[str, Any]:
-    """Read a TOML file; a bare name is looked up in ``scenarios/``.
+    """Read a TOML file (see :func:`resolve_toml` for how a name is found).
 
     Raises:
-        ConfigError: if the file is missing or not valid TOML.
+        ConfigError: if the file is missing or not valid TOML, naming the resolved path.
     """
-    p = Path(path)
-    if not p.suffix:
-        p = p.with_suffix(".toml")
-    if not p.is_absolute() and not p.exists():
-        p = scenarios_dir() / p
+    p = resolve_toml(path)
     if not p.is_file():
         raise ConfigError(f"{p}: scenario file not found")
     try:
@@ -212,9 +218,8 @@ def load_sectioned(cls: type[T], path: str | Path, main: str, nested: tuple[str,
 
 
 def toml_source(path: str | Path) -> str:
-    """The file name shown in error messages for a scenario path or bare name."""
-    p = str(path)
-    return p if p.endswith(".toml") else f"{p}.toml"
+    """The file named in error messages for a scenario path or bare name: the resolved path."""
+    return str(resolve_toml(path))
 
 
 def require_tables(

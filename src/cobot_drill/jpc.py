@@ -56,7 +56,7 @@ import pinocchio as pin
 import scipy.linalg
 
 from cobot_drill import constants as C
-from cobot_drill.config import from_table, load_toml, param, require_tables
+from cobot_drill.config import from_table, load_toml, param, require_tables, toml_source
 from cobot_drill.errors import CobotDrillError, ConfigError
 from cobot_drill.robot import RobotModel
 
@@ -217,7 +217,7 @@ def load_joint_dynamics(path: str | Path | None = None) -> JointDynamics:
     """
     name = JOINT_DYNAMICS_FILE if path is None else path
     data = load_toml(name)
-    source = str(name)
+    source = toml_source(name)
     tables = (*C.ARM_JOINTS, "servo")
     require_tables(data, source=source, allowed=tables, required=C.ARM_JOINTS)
     dyn = from_table(JointDynamics, data, source=source)

@@ -11,7 +11,7 @@ import dataclasses
 import math
 from pathlib import Path
 
-from cobot_drill.config import from_table, load_toml, param, require_tables
+from cobot_drill.config import from_table, load_toml, param, require_tables, toml_source
 from cobot_drill.errors import ConfigError
 
 #: The file holding the paper's Table 1 (bare name: looked up in ``scenarios/``).
@@ -63,7 +63,7 @@ def load_sets(path: str | Path | None = None) -> dict[str, AdmittanceSet]:
         ConfigError: missing file, unknown tables or keys, non-positive or non-finite m or b,
             or no set at all.
     """
-    source = str(path if path is not None else SETS_FILE)
+    source = toml_source(path if path is not None else SETS_FILE)
     data = load_toml(path if path is not None else SETS_FILE)
     require_tables(data, source=source, allowed=("sets",), required=("sets",))
     tables = data["sets"]

@@ -34,7 +34,7 @@ from cobot_drill.paths import models_dir
 
 def _resolve(path: str | Path) -> Path:
     p = Path(path)
-    if not p.is_absolute() and not p.exists():
+    if len(p.parts) == 1:  # a bare file name: a model of models/, whatever the working directory
         p = models_dir() / p
     if not p.is_file():
         raise ModelError(f"{p}: MJCF file not found")

@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from cobot_drill.config import from_table, load_toml, param, require_tables
+from cobot_drill.config import from_table, load_toml, param, require_tables, toml_source
 from cobot_drill.errors import ConfigError
 
 #: Default settings file (bare name: looked up in ``scenarios/``).
@@ -139,7 +139,7 @@ def load_analysis_config(path: str | Path | None = None) -> AnalysisConfig:
     Raises:
         ConfigError: missing file, unknown table or key, wrong type, value out of range.
     """
-    source = str(path if path is not None else ANALYSIS_FILE)
+    source = toml_source(path if path is not None else ANALYSIS_FILE)
     data = load_toml(path if path is not None else ANALYSIS_FILE)
     require_tables(data, source=source, allowed=tuple(_TABLES))
     parts = {}

@@ -75,10 +75,8 @@ def load_fault_scenario(path: str | Path) -> FaultScenario:
         ConfigError: missing file, unknown table or key, bad value, unknown set or material.
     """
     p = Path(path)
-    if not p.suffix:
-        p = p.with_suffix(".toml")
-    if not p.is_absolute() and not p.exists():
-        p = scenarios_dir() / "faults" / p
+    if p.suffix != ".toml":  # a bare name: a file of scenarios/faults/
+        p = scenarios_dir() / "faults" / p.with_suffix(".toml")
     data = load_toml(p)
     src = str(p)
     require_tables(data, source=src, allowed=("scenario", *FAULT_TABLES), required=("scenario",))
