@@ -121,3 +121,29 @@ def test_bare_scenario_names_ignore_the_working_directory(tmp_path, monkeypatch)
     assert load_human("human.toml").m_h == 4.5  # an explicit path is taken as given
     with pytest.raises(ConfigError, match=r"/scenarios/nope\.toml: scenario file not found"):
         load_toml("nope")
+
+
+def _configs():
+    from cobot_drill.faults import CommandFaults
+    from cobot_drill.human import HumanParams, ReleaseParams
+    from cobot_drill.trial import TrialConfig
+    from cobot_drill.validation.episode import EpisodeSettings
+    from cobot_drill.workpiece import Material
+
+    return [
+        (lambda: HumanParams(m_h=100.0), r"HumanParams\.m_h = 100\.0 is outside the allowed range"),
+        (lambda: HumanParams(b_h=-5.0), r"HumanParams\.b_h = -5\.0"),
+        (lambda: dataclasses.replace(HumanParams(), k_h=1000.0), r"HumanParams\.k_h = 1000\.0"),
+        (lambda: TrialConfig(admittance_rate_hz=10.0), r"TrialConfig\.admittance_rate_hz = 10\.0"),
+        (lambda: CommandFaults(latency_ms=-3), r"CommandFaults\.latency_ms = -3\.0"),
+        (lambda: EpisodeSettings(preload_N=-50.0), r"EpisodeSettings\.preload_N = -50\.0"),
+        (lambda: Material(k_e=0.0), r"Material\.k_e = 0\.0"),
+        (lambda: ReleaseParams(mode="later"), r"ReleaseParams\.mode = 'later' is not one of"),
+    ]
+
+
+@pytest.mark.parametrize(("build", "match"), _configs())
+def test_configs_built_in_code_are_validated_too(build, match):
+    """Ranges hold for objects built directly or with dataclasses.replace, not only from TOML."""
+    with pytest.raises(ConfigError, match=match):
+        build()

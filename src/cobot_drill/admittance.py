@@ -13,7 +13,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from cobot_drill.config import param
+from cobot_drill.config import check_params, param
 from cobot_drill.errors import ConfigError
 from cobot_drill.filters import (
     ADMITTANCE_METHODS,
@@ -56,6 +56,7 @@ class AdmittanceConfig:
             raise ConfigError(
                 f"admittance method {self.method!r} is not one of {', '.join(ADMITTANCE_METHODS)}"
             )
+        check_params(self)
 
     @property
     def dt(self) -> float:

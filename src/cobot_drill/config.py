@@ -86,6 +86,31 @@ def check_range(value: float, meta: dict[str, Any], where: str) -> None:
         raise ConfigError(f"{where} = {value!r} is outside the allowed range {range_text(meta)}")
 
 
+def check_params(obj: Any) -> None:
+    """Check every :func:`param` range and choice of a dataclass instance (call it from
+    ``__post_init__``), so objects built in code or with ``dataclasses.replace`` are held to the
+    same ranges as those read from TOML.
+
+    Raises:
+        ConfigError: naming the class, the field, the value and the allowed range.
+    """
+    name = type(obj).__name__
+    for f in dataclasses.fields(obj):
+        meta = dict(f.metadata)
+        if not any(meta.get(k) is not None for k in ("lo", "hi", "choices")):
+            continue
+        value = getattr(obj, f.name)
+        seq = isinstance(value, (tuple, list))
+        for i, v in enumerate(value if seq else (value,)):
+            where = f"{name}.{f.name}" + (f"[{i}]" if seq else "")
+            if isinstance(v, bool) or v is None:
+                continue
+            if isinstance(v, (int, float)):
+                check_range(float(v), meta, where)
+            elif isinstance(v, str) and meta.get("choices") and v not in meta["choices"]:
+                raise ConfigError(f"{where} = {v!r} is not {range_text(meta)}")
+
+
 def _type_name(tp: Any) -> str:
     return getattr(tp, "__name__", str(tp))
 

@@ -34,6 +34,7 @@ GEOM_BIT = "bit_geom"
 GEOM_BIT_TIP = "bit_tip_geom"  # the bit's colliding tip
 GEOM_BOARD = "board_geom"
 
+
 #: Cutting faces of the workpiece, one per hole location i (see drilling_scene.xml).
 def hole_face_body(i: int) -> str:
     return f"hole_{i}_face"

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from cobot_drill.config import from_table, param
+from cobot_drill.config import check_params, from_table, param
 from cobot_drill.errors import ConfigError
 
 
@@ -67,6 +67,9 @@ class SensorFaults:
             or self.dropout_rate_hz
         )
 
+    def __post_init__(self) -> None:
+        check_params(self)
+
 
 @dataclasses.dataclass(frozen=True)
 class CommandFaults:
@@ -87,6 +90,9 @@ class CommandFaults:
     @property
     def active(self) -> bool:
         return bool(self.latency_ms or self.loss_probability or self.jitter_ms)
+
+    def __post_init__(self) -> None:
+        check_params(self)
 
 
 @dataclasses.dataclass(frozen=True)

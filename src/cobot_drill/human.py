@@ -45,7 +45,7 @@ from collections import deque
 import numpy as np
 from scipy import signal
 
-from cobot_drill.config import load_sectioned, param
+from cobot_drill.config import check_params, load_sectioned, param
 
 
 class Phase(enum.IntEnum):
@@ -64,6 +64,9 @@ class ReleaseParams:
 
     mode: str = param("none", choices=("none", "time", "depth"))
     at: float = param(0.0, lo=0.0, unit="s or m")
+
+    def __post_init__(self) -> None:
+        check_params(self)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -94,6 +97,9 @@ class HumanParams:
     tremor_std_N: float = param(0.5, lo=0.0, hi=20.0, unit="N")
     variability: float = param(0.1, lo=0.0, hi=0.3)
     release: ReleaseParams = dataclasses.field(default_factory=ReleaseParams)
+
+    def __post_init__(self) -> None:
+        check_params(self)
 
 
 def load_human(path: str = "human") -> HumanParams:

@@ -27,7 +27,14 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from cobot_drill.config import from_table, load_toml, param, require_tables, toml_source
+from cobot_drill.config import (
+    check_params,
+    from_table,
+    load_toml,
+    param,
+    require_tables,
+    toml_source,
+)
 from cobot_drill.errors import ConfigError, ModelError
 from cobot_drill.paths import scenarios_dir
 from cobot_drill.robot import (
@@ -47,6 +54,9 @@ class SiteSpec:
     body: str
     pos: tuple[float, float, float] = param([0.0, 0.0, 0.0], lo=-5.0, hi=5.0, unit="m")
 
+    def __post_init__(self) -> None:
+        check_params(self)
+
 
 @dataclasses.dataclass(frozen=True)
 class UrdfSource:
@@ -58,6 +68,9 @@ class UrdfSource:
     rgba: tuple[float, float, float, float] = param([0.9, 0.9, 0.9, 1.0], lo=0.0, hi=1.0)
     timestep: float = param(0.0005, lo=1e-5, hi=0.001, unit="s")
     sites: tuple[SiteSpec, ...] = param([])
+
+    def __post_init__(self) -> None:
+        check_params(self)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -90,6 +103,9 @@ class RobotSpec:
     joint_dynamics: str = "joint_dynamics"
     plant: str = param("model", choices=("paper", "model"))
     urdf: UrdfSource | None = None
+
+    def __post_init__(self) -> None:
+        check_params(self)
 
 
 def robots_dir() -> Path:

@@ -25,7 +25,7 @@ import math
 
 from scipy import signal
 
-from cobot_drill.config import param
+from cobot_drill.config import check_params, param
 from cobot_drill.filters import DiscreteFilter
 
 
@@ -51,6 +51,9 @@ class SafetyLimits:
     osc_rms_limit_m_per_s: float = param(0.010, lo=0.0, lo_open=True, unit="m/s")
     sustained_windows: int = param(2, lo=1, hi=100)
     growth_windows: int = param(3, lo=1, hi=100)
+
+    def __post_init__(self) -> None:
+        check_params(self)
 
 
 class SafetyMonitor:

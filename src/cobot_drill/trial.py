@@ -34,7 +34,7 @@ import numpy as np
 
 from cobot_drill import constants as C
 from cobot_drill.admittance import AdmittanceConfig, AdmittanceController
-from cobot_drill.config import load_sectioned, param
+from cobot_drill.config import check_params, load_sectioned, param
 from cobot_drill.faults import CommandChannel, FaultConfig, SensorFaultInjector
 from cobot_drill.human import Human, HumanParams, Phase
 from cobot_drill.jpc import JointPositionController, load_joint_dynamics
@@ -70,6 +70,9 @@ class TrialConfig:
     stage_move_max_s: float = param(3.0, lo=0.1, hi=30.0, unit="s")
     material: str = "strand_board"
     safety: SafetyLimits = dataclasses.field(default_factory=SafetyLimits)
+
+    def __post_init__(self) -> None:
+        check_params(self)
 
 
 def load_trial_config(path: str = "trial") -> TrialConfig:

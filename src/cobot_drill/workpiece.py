@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 
 from cobot_drill import constants as C
-from cobot_drill.config import from_table, load_toml, param, toml_source
+from cobot_drill.config import check_params, from_table, load_toml, param, toml_source
 from cobot_drill.errors import ConfigError
 from cobot_drill.robot import name_id
 
@@ -40,6 +40,9 @@ class Material:
     cut_rate: float = param(6.8e-5, lo=0.0, hi=1e-2, unit="m/(N*s)")
     thrust_threshold: float = param(8.0, lo=0.0, hi=1e3, unit="N")
     thickness: float = param(0.010, lo=0.001, hi=0.1, unit="m")
+
+    def __post_init__(self) -> None:
+        check_params(self)
 
 
 def load_material(name: str = "strand_board", path: str = "materials") -> Material:

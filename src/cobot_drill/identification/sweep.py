@@ -36,7 +36,7 @@ from collections.abc import Callable
 import numpy as np
 
 from cobot_drill import constants as C
-from cobot_drill.config import param
+from cobot_drill.config import check_params, param
 from cobot_drill.errors import CobotDrillError
 from cobot_drill.jpc import RATE_HZ, ControlMode, JointDynamics
 
@@ -112,6 +112,7 @@ class SweepConfig:
                 "need periods ≥ 2, settle_periods ≥ 1 and settle_time_constants ≥ 5, got "
                 f"{self.periods}, {self.settle_periods}, {self.settle_time_constants}"
             )
+        check_params(self)
 
     @property
     def amplitude_rad(self) -> float:

@@ -45,7 +45,7 @@ from mujoco import rollout
 from scipy import signal
 
 from cobot_drill import constants as C
-from cobot_drill.config import param
+from cobot_drill.config import check_params, param
 from cobot_drill.errors import ConfigError
 from cobot_drill.faults import CommandChannel, FaultConfig, SensorFaultInjector
 from cobot_drill.filters import admittance_digital, butterworth_digital
@@ -127,6 +127,7 @@ class EpisodeSettings:
                 f"duration_s = {self.duration_s} s leaves {t_eval:.3g} s after the disturbance; "
                 f"need at least 3 windows of {self.window_s} s"
             )
+        check_params(self)
 
 
 @dataclasses.dataclass(frozen=True)

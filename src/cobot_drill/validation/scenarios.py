@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from cobot_drill.admittance import AdmittanceConfig
-from cobot_drill.config import from_table, load_toml, param, require_tables
+from cobot_drill.config import check_params, from_table, load_toml, param, require_tables
 from cobot_drill.errors import ConfigError
 from cobot_drill.faults import FAULT_TABLES, FaultConfig, fault_config_from_tables
 from cobot_drill.human import load_human
@@ -50,6 +50,9 @@ class ScenarioHeader:
     material: str = "strand_board"
     seed: int = param(0, lo=0, hi=2**31)
     max_duration_s: float = param(25.0, lo=0.5, hi=600.0, unit="s")
+
+    def __post_init__(self) -> None:
+        check_params(self)
 
 
 @dataclasses.dataclass(frozen=True)
