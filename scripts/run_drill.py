@@ -69,9 +69,9 @@ def main(argv: list[str] | None = None) -> int:
                 f"target depth {human.target_depth_m * 1e3:g} mm is not less than the board "
                 f"thickness {material.thickness * 1e3:g} mm"
             )
-        from cobot_drill.analysis import assess_pair
+        from cobot_drill.analysis import assess_pair, load_analysis_config
 
-        assessment = assess_pair(m, b, k_eq=a.keq)
+        assessment = assess_pair(m, b, k_eq=a.keq, config=load_analysis_config())
         out_dir = new_run_dir(f"drill_{name}", a.out)
         robot = load_robot()
     except (CobotDrillError, ValueError) as exc:

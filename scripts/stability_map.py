@@ -16,8 +16,6 @@ from cobot_drill.analysis import MapGrid, Sampling
 from cobot_drill.analysis.runs import add_map_arguments, map_inputs, run_stability_map
 from cobot_drill.errors import CobotDrillError
 
-_SAMPLING = Sampling()
-
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
@@ -27,19 +25,22 @@ def main(argv: list[str] | None = None) -> int:
         "--discrete", action=argparse.BooleanOptionalAction, default=True,
         help="also the loop sampled at --fs (default on)",
     )  # fmt: skip
-    ap.add_argument("--fs", type=float, default=_SAMPLING.fs_hz, help="controller rate [Hz]")
-    ap.add_argument("--delay", type=int, default=_SAMPLING.delay_samples, help="extra samples")
-    ap.add_argument(
-        "--admittance", default=_SAMPLING.admittance_method, help="backward_euler or tustin"
-    )
+    ap.add_argument("--fs", type=float, default=None, help="controller rate [Hz] (default: config)")
+    ap.add_argument("--delay", type=int, default=None, help="extra samples (default: config)")
+    ap.add_argument("--admittance", default=None, help="backward_euler or tustin (default: config)")
     ap.add_argument(
         "--n-robust", type=int, default=40, help="robustness map points per axis, 0=off"
     )
     args = ap.parse_args(argv)
     try:
         config, plant, grid = map_inputs(args)
+        d = config.discrete  # analysis.toml [discrete], overridden by the options given
         sampling = (
-            Sampling(fs_hz=args.fs, delay_samples=args.delay, admittance_method=args.admittance)
+            Sampling(
+                fs_hz=d.fs_hz if args.fs is None else args.fs,
+                delay_samples=d.delay_samples if args.delay is None else args.delay,
+                admittance_method=args.admittance or d.admittance_method,
+            )
             if args.discrete
             else None
         )

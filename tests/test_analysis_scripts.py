@@ -99,3 +99,27 @@ def test_refuses_to_overwrite(tmp_path, capsys) -> None:
     (tmp_path / "x.txt").write_text("earlier run")
     assert _main("stability_map.py")([*SMALL, "--out", str(tmp_path)]) == 2
     assert "not empty" in capsys.readouterr().err
+
+
+def test_analysis_settings_file_drives_the_map(tmp_path):
+    """[bounds] and [discrete] of the settings file reach the map (not only the sets' report)."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "scenarios" / "analysis.toml").read_text()
+    cfg = tmp_path / "analysis_heavy.toml"
+    cfg.write_text(text.replace("m_h_max = 5.0", "m_h_max = 8.0").replace(
+        "delay_samples = 0", "delay_samples = 2"))  # fmt: skip
+    out = tmp_path / "map"
+    r = subprocess.run(
+        [sys.executable, str(root / "scripts" / "stability_map.py"), "--config", str(cfg),
+         "--n-m", "12", "--n-b", "12", "--n-robust", "0", "--out", str(out)],
+        capture_output=True, text=True, cwd="/",
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((out / "stability_map.json").read_text())
+    assert sorted({c["m_eq"] for c in doc["corners"]}) == [0.0, 8.0]
+    assert doc["discrete"]["delay_samples"] == 2

@@ -14,7 +14,12 @@ from cobot_drill.analysis.figures import plot_field, plot_stability, plot_transp
 from cobot_drill.analysis.plant import Plant, plant_from_spec
 from cobot_drill.analysis.report import sets_report, stability_report, transparency_report
 from cobot_drill.analysis.settings import AnalysisConfig, Sampling, load_analysis_config
-from cobot_drill.analysis.stability import MapGrid, robustness_map, stability_map
+from cobot_drill.analysis.stability import (
+    MapGrid,
+    corners_from_bounds,
+    robustness_map,
+    stability_map,
+)
 from cobot_drill.analysis.transparency import transparency_map
 from cobot_drill.outputs import new_run_dir, write_json
 from cobot_drill.parameter_sets import load_sets
@@ -95,15 +100,16 @@ def run_stability_map(
     """
     target = new_run_dir("stability_map", out)
     sets = load_sets()
-    smap = stability_map(plant, k_eq, grid, filt=config.filter)
+    corners = corners_from_bounds(config.bounds)
+    smap = stability_map(plant, k_eq, grid, corners, filt=config.filter)
     dmap = (
-        stability_map(plant, k_eq, grid, filt=config.filter, sampling=sampling)
+        stability_map(plant, k_eq, grid, corners, filt=config.filter, sampling=sampling)
         if sampling
         else None
     )
     rob = None
     if robustness_grid is not None:
-        gm = robustness_map(plant, k_eq, robustness_grid, filt=config.filter)
+        gm = robustness_map(plant, k_eq, robustness_grid, corners, filt=config.filter)
         rob = (robustness_grid.m, robustness_grid.b, gm)
     rep = stability_report(smap, sets_report(sets, k_eq, plant, config), plant, dmap, rob)
     target.mkdir(parents=True, exist_ok=True)
@@ -134,7 +140,7 @@ def run_transparency_map(
     """
     target = new_run_dir("transparency_map", out)
     sets = load_sets()
-    smap = stability_map(plant, k_eq, grid, filt=config.filter)
+    smap = stability_map(plant, k_eq, grid, corners_from_bounds(config.bounds), config.filter)
     tmap = transparency_map(plant, smap, config.cost, config.filter)
     rep = transparency_report(tmap, sets_report(sets, k_eq, plant, config), plant, config)
     target.mkdir(parents=True, exist_ok=True)
