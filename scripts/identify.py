@@ -23,7 +23,7 @@ from cobot_drill import CobotDrillError, Kinematics
 from cobot_drill.identification import SweepConfig, comparison_table, identify, write_outputs
 from cobot_drill.identification.sweep import plan_experiments
 from cobot_drill.jpc import load_joint_dynamics
-from cobot_drill.paths import runs_dir
+from cobot_drill.outputs import new_run_dir
 from cobot_drill.robots import load_named_robot, robot_names
 
 DEFAULTS = SweepConfig()
@@ -103,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--dynamics",
         default=None,
-        help="joint-dynamics TOML (default: scenarios/joint_dynamics.toml)",
+        help="joint-dynamics TOML (default: the robot definition's joint_dynamics)",
     )
     p.add_argument(
         "--mode",
@@ -143,9 +143,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         dyn = load_joint_dynamics(a.dynamics or robot.joint_dynamics)
         plan_experiments(cfg, q0, dyn, robot.q_lower, robot.q_upper)  # limits, before running
-        out = a.out or runs_dir() / time.strftime("identify_%Y%m%d-%H%M%S")
-        if out.exists():
-            raise CobotDrillError(f"output folder {out} already exists; choose a new --out")
+        out = new_run_dir(f"identify_{robot.name}", a.out)
         print(
             f"identifying joints {list(cfg.joints)} of {robot.name} at q0 = "
             f"{np.round(q0, 4).tolist()}"

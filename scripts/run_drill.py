@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import shutil
 import sys
 import time
 
@@ -80,44 +81,51 @@ def main(argv: list[str] | None = None) -> int:
 
     print(f"prediction: {assessment.summary()}")
     print(f"running {a.reps} trial(s) of set {name} (seed {a.seed}) -> {out_dir}")
-    recorder = None
-    if not a.no_rerun:
-        from cobot_drill.recording import SetRecorder
+    existed = out_dir.exists()
+    try:
+        recorder = None
+        if not a.no_rerun:
+            from cobot_drill.recording import SetRecorder
 
-        recorder = SetRecorder(out_dir, name, a.seed)
-    t0 = time.perf_counter()
-    result = run_set(
-        robot, name, admittance, human, material, config, a.reps, a.seed, print, recorder
-    )
-    wall = time.perf_counter() - t0
-    write_set(
-        result,
-        out_dir,
-        extra={
-            "prediction": {
-                "k_eq": assessment.k_eq,
-                "robust": assessment.robust,
-                "b_min_robust": assessment.b_min_robust,
-                "min_gain_margin_db": assessment.min_gain_margin_db,
-                "cost": assessment.cost,
-            },
-            "wall_time_s": wall,
-            "recording_wall_time_s": recorder.seconds if recorder else None,
-        },
-    )
-    print(format_table(result))
-    if recorder is not None:
-        size = sum(p.stat().st_size for p in recorder.paths) / 1e6
-        print(
-            f"recorded {len(recorder.paths)} trial(s) (trial_XX.rrd, {size:.1f} MB) in "
-            f"{recorder.seconds:.2f} s ({100 * recorder.seconds / (wall - recorder.seconds):.1f} "
-            "% of the trials' run time)"
+            recorder = SetRecorder(out_dir, name, a.seed)
+        t0 = time.perf_counter()
+        result = run_set(
+            robot, name, admittance, human, material, config, a.reps, a.seed, print, recorder
         )
-        if a.spawn:
-            from cobot_drill.recording import open_viewer
+        wall = time.perf_counter() - t0
+        write_set(
+            result,
+            out_dir,
+            extra={
+                "prediction": {
+                    "k_eq": assessment.k_eq,
+                    "robust": assessment.robust,
+                    "b_min_robust": assessment.b_min_robust,
+                    "min_gain_margin_db": assessment.min_gain_margin_db,
+                    "cost": assessment.cost,
+                },
+                "wall_time_s": wall,
+                "recording_wall_time_s": recorder.seconds if recorder else None,
+            },
+        )
+        print(format_table(result))
+        if recorder is not None:
+            size = sum(p.stat().st_size for p in recorder.paths) / 1e6
+            share = 100 * recorder.seconds / (wall - recorder.seconds)
+            print(
+                f"recorded {len(recorder.paths)} trial(s) (trial_XX.rrd, {size:.1f} MB) in "
+                f"{recorder.seconds:.2f} s ({share:.1f} % of the trials' run time)"
+            )
+            if a.spawn:
+                from cobot_drill.recording import open_viewer
 
-            open_viewer(recorder.paths)
-    print(f"wrote {out_dir} ({wall:.1f} s)")
+                open_viewer(recorder.paths)
+        print(f"wrote {out_dir} ({wall:.1f} s)")
+    except CobotDrillError as exc:  # e.g. an IK target the arm cannot reach: no partial results
+        if not existed:
+            shutil.rmtree(out_dir, ignore_errors=True)
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     return 0
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from cobot_drill import CobotDrillError, load_robot
+from cobot_drill import CobotDrillError
 from cobot_drill.jpc import load_joint_dynamics, tcp_stiffness
 from cobot_drill.robots import load_named_robot, robot_names
 from cobot_drill.summary import model_summary
@@ -16,12 +16,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--robot", default="iiwa7", help=f"arm: {', '.join(robot_names())} (default: %(default)s)"
     )
-    parser.add_argument("--scene", help="scene MJCF instead of the robot definition's")
     args = parser.parse_args(argv)
     try:
         robot = load_named_robot(args.robot)
-        if args.scene:  # e.g. a modified scene around the same robot file
-            robot = load_robot(args.scene, robot.robot_path)
         dyn = load_joint_dynamics(robot.joint_dynamics)
         k = tcp_stiffness(robot, dyn, q=robot.q_nom)
         extra = {

@@ -81,3 +81,16 @@ def test_bad_scenario_file_names_file_and_key(tmp_path):
     deep.write_text("[human]\ntarget_depth_m = 0.012\n")
     r = _run("--set", "II", "--human", str(deep), "--out", str(tmp_path / "y"))
     assert r.returncode == 2 and "not less than the board thickness" in r.stderr
+
+
+def test_failure_during_the_trials_leaves_no_partial_folder(tmp_path):
+    """A run that fails after it started (here: the stage cannot reach the second hole in the
+    allowed time) exits 2 with one line and removes the folder it had begun to fill."""
+    src = (ROOT / "scenarios" / "trial.toml").read_text()
+    bad = tmp_path / "trial_slow_stage.toml"
+    bad.write_text(src.replace("stage_move_max_s = 3.0", "stage_move_max_s = 0.1"))
+    out = tmp_path / "run"
+    r = _run("--set", "II", "--reps", "2", "--trial", str(bad), "--out", str(out))
+    assert r.returncode == 2
+    assert "the stage did not reach hole 1" in r.stderr and r.stderr.count("\n") == 1
+    assert not out.exists()

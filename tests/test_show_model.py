@@ -44,14 +44,3 @@ def test_show_model_unknown_robot_lists_valid_ones():
         [sys.executable, str(SCRIPT), "--robot", "ur5"], capture_output=True, text=True, cwd="/"
     )
     assert r.returncode == 2 and "valid robots: iiwa7, panda" in r.stderr
-
-
-def test_show_model_bad_scene_exits_2():
-    r = subprocess.run(
-        [sys.executable, str(SCRIPT), "--scene", "nope.xml"],
-        capture_output=True,
-        text=True,
-        cwd="/",
-    )
-    assert r.returncode == 2
-    assert r.stderr.strip().count("\n") == 0 and "MJCF file not found" in r.stderr

@@ -42,6 +42,7 @@ import enum
 import math
 from collections import deque
 
+import mujoco
 import numpy as np
 from scipy import signal
 
@@ -100,6 +101,17 @@ class HumanParams:
 
     def __post_init__(self) -> None:
         check_params(self)
+
+
+#: Gravitational acceleration [m/s^2] (the scene's gravity), for the hand's weight support.
+GRAVITY = 9.81
+
+
+def set_hand_mass(model: mujoco.MjModel, body: int, m_h: float) -> None:
+    """Give the hand body the arm's effective mass m_h [kg] (inertia of a 4 cm sphere). Only the
+    simulated world gets it: the controller's Pinocchio model never knows the hand."""
+    model.body_mass[body] = m_h
+    model.body_inertia[body] = 0.4 * m_h * 0.04**2
 
 
 def load_human(path: str = "human") -> HumanParams:

@@ -35,16 +35,15 @@ import numpy as np
 from cobot_drill import constants as C
 from cobot_drill.admittance import AdmittanceConfig, AdmittanceController
 from cobot_drill.config import check_params, load_sectioned, param
+from cobot_drill.errors import ConfigError
 from cobot_drill.faults import CommandChannel, FaultConfig, SensorFaultInjector
-from cobot_drill.human import Human, HumanParams, Phase
+from cobot_drill.human import GRAVITY, Human, HumanParams, Phase, set_hand_mass
 from cobot_drill.jpc import JointPositionController, load_joint_dynamics
 from cobot_drill.kinematics import IKOptions, Kinematics
 from cobot_drill.robot import RobotModel
 from cobot_drill.safety import SafetyLimits, SafetyMonitor, StopReason
 from cobot_drill.sim import ArmSimulator
 from cobot_drill.workpiece import Material, Workpiece
-
-GRAVITY = 9.81
 
 
 class TrialPhase(enum.IntEnum):
@@ -160,12 +159,6 @@ def start_configuration(kin: Kinematics) -> tuple[np.ndarray, np.ndarray, np.nda
     return kin.ik(p0, R, C.THETA_NOM), p0, R
 
 
-def _set_hand_mass(model: mujoco.MjModel, body: int, m_h: float) -> None:
-    """The operator's arm mass at the handle (a 4 cm sphere's inertia)."""
-    model.body_mass[body] = m_h
-    model.body_inertia[body] = 0.4 * m_h * 0.04**2
-
-
 class DrillingTrial:
     """Runs trials on its own copy of the scene (material and hand mass are set on the copy).
 
@@ -235,7 +228,7 @@ class DrillingTrial:
         else:  # the stage slides the board from the last hole to this one (during the settle)
             data.qpos[wp.stage_qadr] = self.stage_y
             wp.select_hole(data, hole)
-        _set_hand_mass(model, self.hand_body, hp.m_h)
+        set_hand_mass(model, self.hand_body, hp.m_h)
         mujoco.mj_forward(model, data)
 
         human = Human(hp, dt, rng)
@@ -261,7 +254,7 @@ class DrillingTrial:
             abs(data.qpos[wp.stage_qadr] - y_target) > 1e-4 or abs(data.qvel[stage_dof]) > 1e-3
         ):
             if n >= n_max_settle:
-                raise ValueError(
+                raise ConfigError(
                     f"the stage did not reach hole {hole} within stage_move_max_s = "
                     f"{cfg.stage_move_max_s} s"
                 )
@@ -398,7 +391,7 @@ class DrillingTrial:
                 hphase_before = human.phase
                 out_h = human.step(x_h, v_h, tip_depth, in_contact, depth)
                 if out_h.released and hphase_before != Phase.RELEASED:
-                    _set_hand_mass(model, self.hand_body, 0.0)
+                    set_hand_mass(model, self.hand_body, 0.0)
                     events.append((t, "human released the handle"))
                 if human.phase != hphase_before and not out_h.released:
                     events.append((t, f"operator: {human.phase.name.lower()}"))

@@ -34,6 +34,7 @@ class Identification:
     sweep: SweepResult
     fits: dict[int, Fit21]
     G: PlantG
+    target: JointDynamics | None = None  # the JPC's configured reference dynamics
 
 
 def identify(
@@ -71,7 +72,7 @@ def identify(
             )
         fits[j] = fit_tf21(frf.freqs_hz[ok], frf.H[ok], frf.H_std[ok])
     G = robot_plant({j: (f.num, f.den) for j, f in fits.items()}, jacobian_k(robot, q0))
-    return Identification(sweep=sweep, fits=fits, G=G)
+    return Identification(sweep=sweep, fits=fits, G=G, target=dynamics)
 
 
 def to_json(ident: Identification) -> dict:
@@ -99,9 +100,21 @@ def to_json(ident: Identification) -> dict:
     return doc
 
 
+def _reference(ident: Identification, j: int) -> tuple[tuple[float, ...], str] | None:
+    """The curve to compare joint ``j`` with: the configured T_j (labelled "paper" when it is the
+    paper's, as T2, T4, T6 of the iiwa's default file)."""
+    if ident.target is None:
+        return None
+    tf = ident.target.tf(j)
+    ref = (tf.b1, tf.b0, tf.a1, tf.a0)
+    return ref, ("paper" if PAPER_T.get(j) == ref else "configured")
+
+
 def comparison_table(ident: Identification, target: JointDynamics | None = None) -> str:
-    """Fitted T_i beside the configured reference dynamics ``target`` (for the iiwa's default
-    file, T2, T4, T6 are the paper's) or, without ``target``, beside the paper's T2, T4, T6."""
+    """Fitted T_i beside the configured reference dynamics (``target``, default the one the
+    identification ran with; for the iiwa's default file T2, T4, T6 are the paper's)."""
+    if target is not None:
+        ident = dataclasses.replace(ident, target=target)
     rows = [
         f"{'joint':>5}  {'':8} {'b1':>9} {'b0':>9} {'a1':>9} {'a0':>9}  {'Fit%':>7} "
         f"{'max dB':>7} {'max deg':>7}"
@@ -111,15 +124,10 @@ def comparison_table(ident: Identification, target: JointDynamics | None = None)
             f"{j:>5}  {'fit':8} {fit.b1:9.3f} {fit.b0:9.1f} {fit.a1:9.3f} {fit.a0:9.1f}  "
             f"{fit.fit_percent:7.3f} {fit.max_db_dev:7.3f} {fit.max_deg_dev:7.3f}"
         )
-        if target is not None:
-            tf = target.tf(j)
-            ref = (tf.b1, tf.b0, tf.a1, tf.a0)
-            label = "paper" if PAPER_T.get(j) == ref else "target"
-        elif j in PAPER_T:
-            ref, label = PAPER_T[j], "paper"
-        else:
+        r = _reference(ident, j)
+        if r is None:
             continue
-        b1, b0, a1, a0 = ref
+        (b1, b0, a1, a0), label = r
         rows.append(f"{'':>5}  {label:8} {b1:9.3f} {b0:9.1f} {a1:9.3f} {a0:9.1f}")
     G = ident.G
     rows.append(
@@ -130,7 +138,7 @@ def comparison_table(ident: Identification, target: JointDynamics | None = None)
     return "\n".join(rows)
 
 
-def _bode_joint(ax_m, ax_p, frf: JointFRF, fit: Fit21, j: int) -> None:
+def _bode_joint(ax_m, ax_p, frf: JointFRF, fit: Fit21, j: int, ref) -> None:
     f = np.geomspace(frf.freqs_hz.min(), frf.freqs_hz.max(), 400)
     Hf = fit.freqresp(f)
     ok = ~frf.flagged
@@ -141,11 +149,11 @@ def _bode_joint(ax_m, ax_p, frf: JointFRF, fit: Fit21, j: int) -> None:
         ax_p.semilogx(frf.freqs_hz[~ok], frf.phase_deg[~ok], "rx")
     ax_m.semilogx(f, 20 * np.log10(np.abs(Hf)), "-", label="fit")
     ax_p.semilogx(f, np.degrees(np.unwrap(np.angle(Hf))), "-")
-    if j in PAPER_T:
+    if ref is not None:
         from cobot_drill.identification.fit import tf21_response
 
-        Hp = tf21_response(np.array(PAPER_T[j]), f)
-        ax_m.semilogx(f, 20 * np.log10(np.abs(Hp)), "k--", lw=1, label="paper")
+        Hp = tf21_response(np.array(ref[0]), f)
+        ax_m.semilogx(f, 20 * np.log10(np.abs(Hp)), "k--", lw=1, label=ref[1])
         ax_p.semilogx(f, np.degrees(np.unwrap(np.angle(Hp))), "k--", lw=1)
     ax_m.set_title(f"joint {j}: T{j}(s) = θ{j}/θ{j}_ref")
     ax_m.set_ylabel("magnitude [dB]")
@@ -162,7 +170,9 @@ def write_figures(ident: Identification, out_dir: Path) -> list[Path]:
     joints = list(ident.fits)
     fig, axes = plt.subplots(2, len(joints), figsize=(4.5 * len(joints), 6), squeeze=False)
     for c, j in enumerate(joints):
-        _bode_joint(axes[0, c], axes[1, c], ident.sweep.frf[j], ident.fits[j], j)
+        _bode_joint(
+            axes[0, c], axes[1, c], ident.sweep.frf[j], ident.fits[j], j, _reference(ident, j)
+        )
     fig.tight_layout()
     p = out_dir / "bode_joints.png"
     fig.savefig(p, dpi=120)
@@ -226,7 +236,7 @@ def write_figures(ident: Identification, out_dir: Path) -> list[Path]:
 
 def write_outputs(ident: Identification, out_dir: Path) -> list[Path]:
     """Create ``out_dir`` and write ``identification.json`` and the figures into it."""
-    out_dir.mkdir(parents=True, exist_ok=False)
+    out_dir.mkdir(parents=True, exist_ok=True)
     p = out_dir / "identification.json"
     p.write_text(json.dumps(to_json(ident), indent=2))
     return [p, *write_figures(ident, out_dir)]

@@ -30,6 +30,7 @@ from cobot_drill.analysis import (
     load_analysis_config,
     paper_plant,
 )
+from cobot_drill.analysis.plant import PAPER_K
 from cobot_drill.analysis.runs import run_stability_map, run_transparency_map
 from cobot_drill.analysis.stability import lowest_stable_b, pair_stable
 from cobot_drill.compare import check_findings, plot_bars, plot_normalised_signals
@@ -53,8 +54,7 @@ from cobot_drill.session import run_set, write_set
 from cobot_drill.trial import load_trial_config
 from cobot_drill.workpiece import load_material
 
-PAPER_PM_DEG = 136.0
-PAPER_K = {2: -0.1896, 4: 1.6550, 6: -0.4654}
+PAPER_PM_DEG = 136.0  # the paper's phase margin of G [deg]
 
 
 @dataclasses.dataclass(frozen=True)

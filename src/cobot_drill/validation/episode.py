@@ -49,13 +49,13 @@ from cobot_drill.config import check_params, param
 from cobot_drill.errors import ConfigError
 from cobot_drill.faults import CommandChannel, FaultConfig, SensorFaultInjector
 from cobot_drill.filters import admittance_digital, butterworth_digital
+from cobot_drill.human import GRAVITY, set_hand_mass
 from cobot_drill.jpc import JointPositionController, load_joint_dynamics
 from cobot_drill.kinematics import IKOptions, Kinematics
 from cobot_drill.robot import RobotModel
 from cobot_drill.safety import SafetyLimits, SafetyMonitor
 from cobot_drill.workpiece import Material, Workpiece
 
-GRAVITY = 9.81
 #: Hole used by the episodes (any hole: they are alike).
 EPISODE_HOLE = 1
 
@@ -161,12 +161,6 @@ class EpisodeResult:
         return d
 
 
-def _set_hand_mass(model: mujoco.MjModel, body: int, m_h: float) -> None:
-    """The operator's arm mass at the handle (a 4 cm sphere's inertia, as in the trial)."""
-    model.body_mass[body] = m_h
-    model.body_inertia[body] = 0.4 * m_h * 0.04**2
-
-
 class _BatchIIR:
     """Direct form II transposed IIR filters, one per row (coefficients (B, n), a[:, 0] = 1)."""
 
@@ -207,7 +201,7 @@ class _SceneVariant:
             model.geom_conaffinity[self.workpiece.geoms] = 0
             model.geom_contype[self.workpiece.geoms] = 0
         self.hand_body = model.body(C.BODY_HAND).id
-        _set_hand_mass(model, self.hand_body, m_h)
+        set_hand_mass(model, self.hand_body, m_h)
 
 
 class BatchEpisodeSim:
