@@ -97,3 +97,15 @@ def test_missing_file(tmp_path) -> None:
 def test_unstable_plant_object() -> None:
     with pytest.raises(AnalysisError, match=r"G\.den: G is not stable"):
         Plant(num=(1.0,), den=(1.0, 0.0))
+
+
+def test_identification_file_with_a_non_numeric_joint_key(tmp_path):
+    import json
+
+    from cobot_drill.analysis import AnalysisError, load_plant
+
+    p = tmp_path / "identification.json"
+    G = {"num": [1.0, 1.0], "den": [1.0, 2.0, 1.0], "k": {"two": 1.0}}
+    p.write_text(json.dumps({"G": G}))
+    with pytest.raises(AnalysisError, match=r"identification\.json: G\.k key 'two' is not a joint"):
+        load_plant(p)

@@ -139,3 +139,18 @@ def test_operator_feels_the_handle_velocity_every_tick(robot, monkeypatch):
     v = np.array(seen[500:2000])  # driving, moving at tens of mm/s
     assert np.max(np.abs(v)) > 0.01
     assert np.max(np.abs(np.diff(v))) < 0.003
+
+
+def test_a_set_is_reproducible_from_the_seed(robot):
+    """run_set reuses one trial object over the holes (the stage slides between them): the same
+    seed gives the same numbers, another seed other numbers."""
+    from cobot_drill.session import run_set
+
+    cfg = dataclasses.replace(load_trial_config(), max_duration_s=3.0)
+    args = (robot, "II", AdmittanceConfig(m=20.0, b=900.0), load_human(), load_material(), cfg, 2)
+    a, b, c = run_set(*args, seed=3), run_set(*args, seed=3), run_set(*args, seed=4)
+    for oa, ob in zip(a.outcomes, b.outcomes, strict=True):
+        np.testing.assert_array_equal(oa.log.data, ob.log.data)
+        np.testing.assert_array_equal(oa.log.qpos, ob.log.qpos)
+    assert a.metrics == b.metrics
+    assert not np.array_equal(a.outcomes[1].log.data, c.outcomes[1].log.data)

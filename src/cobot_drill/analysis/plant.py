@@ -161,6 +161,16 @@ def _joint_entries(data: dict[str, Any]) -> dict[str, Any]:
     return {key: val for key, val in data.items() if key.isdigit() and isinstance(val, dict)}
 
 
+def _joint_number(key: str, path: Path, field: str) -> int:
+    """A joint key of an identification file ("2", "4", ...) as an integer, or a clear error."""
+    try:
+        return int(key)
+    except (TypeError, ValueError):
+        raise AnalysisError(
+            f"{path}: {field} key {key!r} is not a joint number (use 1, 2, ...)"
+        ) from None
+
+
 def load_plant(path: str | Path) -> Plant:
     """Read G from an ``identification.json`` (written by ``scripts/identify.py``).
 
@@ -191,7 +201,7 @@ def load_plant(path: str | Path) -> Plant:
     for key, entry in _joint_entries(data).items():
         if not isinstance(entry, dict) or "num" not in entry or "den" not in entry:
             raise AnalysisError(f'{p}: joint {key} must hold "num" and "den"')
-        joints[int(key)] = (
+        joints[_joint_number(key, p, "joint")] = (
             _poly(entry["num"], f"{key}.num"),
             _poly(entry["den"], f"{key}.den"),
         )
@@ -202,7 +212,7 @@ def load_plant(path: str | Path) -> Plant:
         for key, val in g["k"].items():
             if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
                 raise AnalysisError(f"{p}: G.k.{key} must be a finite number, got {val!r}")
-            k[int(key)] = float(val)
+            k[_joint_number(key, p, "G.k")] = float(val)
     try:
         plant = Plant(num=g["num"], den=g["den"], source=str(p), joints=joints, k=k)
     except AnalysisError as exc:

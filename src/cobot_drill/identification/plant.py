@@ -57,15 +57,13 @@ def robot_plant(tfs: dict[int, tuple[list[float], list[float]]], k_all: np.ndarr
         tfs: joint number → (num, den) coefficient lists (descending powers of s).
         k_all: the 7 k_i of :func:`jacobian_k`.
     """
-    G = None
-    k = {}
-    for j in sorted(tfs):
-        num, den = tfs[j]
-        k[j] = float(k_all[j - 1])
-        term = k[j] * ct.tf(num, den)
-        G = term if G is None else G + term
-    if G is None:
+    if not tfs:
         raise ValueError("no joint transfer functions given")
+    from cobot_drill.analysis.plant import combine_joints  # the one G = Σ k_i T_i
+
+    k = {j: float(k_all[j - 1]) for j in sorted(tfs)}
+    num, den = combine_joints(tfs, k)
+    G = ct.tf(list(num), list(den))
     _gm, pm, _wcg, wcp = ct.margin(G)
     unmodelled = float(sum(abs(k_all[i]) for i in range(len(k_all)) if (i + 1) not in tfs))
     return PlantG(
@@ -81,14 +79,15 @@ def robot_plant(tfs: dict[int, tuple[list[float], list[float]]], k_all: np.ndarr
 
 def configured_plant(robot: RobotModel, dynamics: JointDynamics, q: np.ndarray | None = None):
     """The G the configured JPC is built to give: Σ k_i T_i of the reference dynamics, over the
-    joints that move the tool (|k_i| > 1e-3), at ``q`` (default the nominal configuration), as an
-    :class:`~cobot_drill.analysis.Plant` for the maps. No simulation: use ``identify.py`` for the
-    measured G."""
+    joints that move the tool (:meth:`Kinematics.moving_joints`), at ``q`` (default the nominal
+    configuration), as an :class:`~cobot_drill.analysis.Plant` for the maps. No simulation: use
+    ``identify.py`` for the measured G."""
     from cobot_drill.analysis.plant import Plant, combine_joints
 
     q = robot.q_nom if q is None else q
     k_all = jacobian_k(robot, q)
-    k = {i + 1: float(v) for i, v in enumerate(k_all) if abs(v) > 1e-3}
+    moving = Kinematics(robot).moving_joints(q, robot.ref_site, robot.drilling_axis)
+    k = {j: float(k_all[j - 1]) for j in moving}
     joints = {j: (dynamics.tf(j).num, dynamics.tf(j).den) for j in k}
     num, den = combine_joints(joints, k)
     return Plant(num=num, den=den, source=f"{robot.name}: configured T_i", joints=joints, k=k)
