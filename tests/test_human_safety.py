@@ -126,3 +126,20 @@ def test_growing_oscillation_is_stopped_and_steady_one_is_not():
 def test_sustained_oscillation_is_stopped():
     reason, _ = _oscillate(_monitor(), np.full(1000, 0.02))
     assert reason in (StopReason.SUSTAINED_OSCILLATION, StopReason.OSCILLATION)
+
+
+def test_offline_oscillation_measure_equals_the_monitors():
+    """The episodes and fault reports use the same windowed RMS as the live safety monitor."""
+    from cobot_drill.safety import oscillation_window_rms
+
+    lim = dataclasses.replace(
+        SafetyLimits(), max_tcp_speed_m_per_s=10.0, osc_rms_limit_m_per_s=10.0, growth_windows=100
+    )
+    mon = SafetyMonitor(lim, 500.0)
+    v = 0.01 * np.random.default_rng(1).standard_normal(1000)
+    live = []
+    for k, x in enumerate(v):
+        assert mon.step(float(x), 0.0, False) is None
+        if (k + 1) % mon.window_n == 0:
+            live.append(mon.osc_rms)
+    np.testing.assert_allclose(oscillation_window_rms(v, 500.0, lim.osc_window_s), live, rtol=1e-12)

@@ -23,10 +23,33 @@ import dataclasses
 import enum
 import math
 
+import numpy as np
 from scipy import signal
 
 from cobot_drill.config import check_params, param
 from cobot_drill.filters import DiscreteFilter
+
+#: The oscillation measure: the TCP velocity high-passed at this cutoff (2nd-order Butterworth)
+#: removes the intended motion; its RMS over windows is what the monitor and the offline
+#: analyses (contact episodes, fault scenarios) compare.
+OSC_HIGHPASS_HZ = 3.0
+
+
+def oscillation_highpass(fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """(b, a) of the oscillation measure's high pass at ``fs_hz``."""
+    return signal.butter(2, OSC_HIGHPASS_HZ, btype="high", fs=fs_hz)
+
+
+def oscillation_window_rms(
+    v: np.ndarray, fs_hz: float, window_s: float, start: int = 0
+) -> np.ndarray:
+    """RMS [m/s] of the high-passed velocity ``v`` (sampled at ``fs_hz``) over consecutive whole
+    windows of ``window_s`` from sample ``start`` on (offline form of the monitor's measure)."""
+    hp = signal.lfilter(*oscillation_highpass(fs_hz), v)
+    n = round(window_s * fs_hz)
+    k = max(0, (len(hp) - start) // n)
+    seg = hp[start : start + k * n].reshape(k, n)
+    return np.sqrt(np.mean(seg * seg, axis=1))
 
 
 class StopReason(enum.StrEnum):
@@ -64,8 +87,7 @@ class SafetyMonitor:
         self.dt = 1.0 / fs_hz
         self.window_n = max(1, round(limits.osc_window_s * fs_hz))
         self._sat_max_n = round(limits.max_saturation_s * fs_hz)  # samples allowed in a row
-        b, a = signal.butter(2, 3.0, btype="high", fs=fs_hz)
-        self._hp = DiscreteFilter(b, a)
+        self._hp = DiscreteFilter(*oscillation_highpass(fs_hz))
         self.reset()
 
     def reset(self) -> None:

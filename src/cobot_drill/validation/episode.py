@@ -42,7 +42,6 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 from mujoco import rollout
-from scipy import signal
 
 from cobot_drill import constants as C
 from cobot_drill.config import check_params, param
@@ -53,7 +52,7 @@ from cobot_drill.human import GRAVITY, set_hand_mass
 from cobot_drill.jpc import JointPositionController, load_joint_dynamics
 from cobot_drill.kinematics import IKOptions, Kinematics
 from cobot_drill.robot import RobotModel
-from cobot_drill.safety import SafetyLimits, SafetyMonitor
+from cobot_drill.safety import SafetyLimits, SafetyMonitor, oscillation_window_rms
 from cobot_drill.workpiece import Material, Workpiece
 
 #: Hole used by the episodes (any hole: they are alike).
@@ -418,12 +417,8 @@ def growth_and_rms(v: np.ndarray, settings: EpisodeSettings) -> tuple[float, np.
     """Growth rate σ [1/s] and the window RMS [m/s] of the 3 Hz high-passed velocity ``v``."""
     st = settings
     fs = st.admittance_rate_hz
-    b, a = signal.butter(2, 3.0, btype="high", fs=fs)
-    hp = signal.lfilter(b, a, v)
-    nw = round(st.window_s * fs)
     start = round((st.disturbance_at_s + st.window_s) * fs)
-    seg = hp[start : start + ((len(hp) - start) // nw) * nw].reshape(-1, nw)
-    rms = np.sqrt(np.mean(seg * seg, axis=1))
+    rms = oscillation_window_rms(v, fs, st.window_s, start)
     t = (np.arange(len(rms)) + 0.5) * st.window_s
     lr = np.log(np.maximum(rms, 1e-12))
     sigma = float(np.polyfit(t, lr, 1)[0])

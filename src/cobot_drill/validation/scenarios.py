@@ -35,6 +35,7 @@ from cobot_drill.human import load_human
 from cobot_drill.parameter_sets import load_sets
 from cobot_drill.paths import scenarios_dir
 from cobot_drill.robot import RobotModel
+from cobot_drill.safety import oscillation_window_rms
 from cobot_drill.trial import DrillingTrial, TrialOutcome, load_trial_config
 from cobot_drill.workpiece import load_material
 
@@ -122,16 +123,8 @@ def _digest(o: TrialOutcome) -> str:
 
 
 def _max_osc_rms(o: TrialOutcome, window_s: float = 0.2) -> float:
-    from scipy import signal
-
-    fs = o.rate_hz
-    b, a = signal.butter(2, 3.0, btype="high", fs=fs)
-    hp = signal.lfilter(b, a, o.log["v"])
-    n = round(window_s * fs)
-    k = len(hp) // n
-    if k == 0:
-        return 0.0
-    return float(np.sqrt(np.mean(hp[: k * n].reshape(k, n) ** 2, axis=1)).max())
+    rms = oscillation_window_rms(o.log["v"], o.rate_hz, window_s)
+    return float(rms.max()) if rms.size else 0.0
 
 
 def run_fault_scenario(
