@@ -208,33 +208,17 @@ def urdf_spec(spec: RobotSpec) -> mujoco.MjSpec:
     children: dict[int, list[int]] = {}
     for b in range(1, compiled.nbody):
         children.setdefault(int(compiled.body_parentid[b]), []).append(b)
+    visual = dict(rgba=list(u.rgba), contype=0, conaffinity=0, group=1, density=0.0)
     for b in range(1, compiled.nbody):
         body = ms.body(compiled.body(b).name)
         kids = children.get(b, [])
         for c in kids:
             p = np.array(compiled.body_pos[c])
-            if np.linalg.norm(p) < 1e-6:
-                continue
-            body.add_geom(
-                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                fromto=[0, 0, 0, *p],
-                size=[u.geom_radius, 0, 0],
-                rgba=list(u.rgba),
-                contype=0,
-                conaffinity=0,
-                group=1,
-                density=0.0,
-            )
+            if np.linalg.norm(p) >= 1e-6:
+                body.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, *p],
+                              size=[u.geom_radius, 0, 0], **visual)  # fmt: skip
         if not kids:
-            body.add_geom(
-                type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                size=[u.geom_radius, 0, 0],
-                rgba=list(u.rgba),
-                contype=0,
-                conaffinity=0,
-                group=1,
-                density=0.0,
-            )
+            body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[u.geom_radius, 0, 0], **visual)
     for s in u.sites:
         body = ms.body(s.body)
         if body is None:

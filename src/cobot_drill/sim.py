@@ -133,6 +133,10 @@ class ArmSimulator:
     def tick(self, q_ref: np.ndarray) -> JPCOutput:
         """One 1 ms cycle: JPC update from the current measurements, then the physics substeps.
 
+        Afterwards the body and site poses (``data.xpos``, ``data.site_xpos``) belong to the state
+        reached (``mj_step`` alone leaves them one substep behind); sensor readings and contact
+        forces are those of the last substep.
+
         Args:
             q_ref: joint position references [rad] (7).
 
@@ -144,6 +148,7 @@ class ArmSimulator:
         out = self.jpc.step(q_ref, self._q, self._qd)
         self._ctrl[:] = out.tau
         mujoco.mj_step(self.model, self.data, nstep=self.substeps)
+        mujoco.mj_kinematics(self.model, self.data)  # positions of the state now, not a substep ago
         self.time += DT
         return out
 
@@ -157,6 +162,7 @@ class ArmSimulator:
         jpc.compute(q_ref, self._q, self._qd)
         self._ctrl[:] = jpc.tau_buffer
         mujoco.mj_step(self.model, self.data, nstep=self.substeps)
+        mujoco.mj_kinematics(self.model, self.data)  # positions of the state now, not a substep ago
         self.time += DT
         return bool(jpc.saturated_buffer.any())
 

@@ -312,8 +312,7 @@ class DrillingTrial:
             if sensor_fault is not None:
                 F_int = sensor_fault.step(F_int_true, t)
             F_h = self._sensor_x(self.s_f_h) - bias_h
-            # FK of the joints as measured now (mj_step leaves site_xpos one substep behind).
-            mujoco.mj_kinematics(model, data)
+            # FK of the joints as measured now (the simulator keeps site_xpos current).
             x_meas = float(tcp_xpos[0])
             v = (x_meas - x_prev) / dt_a
             x_prev = x_meas
@@ -382,8 +381,6 @@ class DrillingTrial:
                     q_ref = q_prev_target + (q_target - q_prev_target) * ((j + 1) / ratio)
                 else:
                     q_ref = q_target
-                if j:  # the 500 Hz block refreshed the kinematics for j = 0 (see there)
-                    mujoco.mj_kinematics(model, data)
                 x_h = data.site_xpos[self.handle_site][0]
                 v_h = (x_h - x_handle_prev) / dt
                 x_handle_prev = x_h
