@@ -26,6 +26,7 @@ import time
 from cobot_drill.report import ReproduceConfig, Reproduction
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir
+from cobot_drill.run.provenance import lock_warning
 
 
 def build_parser() -> cli.Parser:
@@ -40,6 +41,8 @@ def build_parser() -> cli.Parser:
 def main(a: argparse.Namespace) -> int:
     cfg = ReproduceConfig.make(a.quick, a.seed)
     with RunDir.create("reproduce_paper", a.out) as run:
+        if (note := lock_warning()) is not None:
+            print(note)
         rep = Reproduction(run.path, cfg, progress=cli.progress(print))
         t0 = time.perf_counter()
         md, page = rep.run()

@@ -52,6 +52,7 @@ from cobot_drill.report.maps import scenario_cost_plant, scenario_models, scenar
 from cobot_drill.report.sets import format_table, observed, write_set
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir
+from cobot_drill.run.provenance import lock_warning
 from cobot_drill.validation.schedule import check_schedule_on
 
 #: The trials' video: frames per second; default frame size [px].
@@ -232,6 +233,8 @@ def main(a: argparse.Namespace) -> int:
         else toml_source(cli.scenario_path(a.schedule, "schedules")),
     }
     with RunDir.create(f"drill_{name}", a.out) as run:
+        if (note := lock_warning()) is not None:
+            print(note)
         if switching is not None:
             modes = ", ".join(f"{md.name} ({md.m_kg:g} kg, {md.b_N_s_per_m:g} N·s/m)"
                               for md in schedule.modes)  # fmt: skip

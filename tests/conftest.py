@@ -36,3 +36,7 @@ PAPER_T: dict[int, tuple[float, float, float, float]] = {
 }
 #: The paper's k2, k4, k6 (paper eq. G = kT).
 PAPER_K: dict[int, float] = {2: -0.1896, 4: 1.6550, 6: -0.4654}
+
+#: The time limit of a test's subprocess: a guard against a hang only, far above any expected run
+#: time on a loaded 2-core machine (CI allows 90 minutes), never a speed check.
+HANG_GUARD_S = 3600

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import HANG_GUARD_S
+
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = ["--n-m", "12", "--n-b", "12"]
 
@@ -17,7 +19,7 @@ SMALL = ["--n-m", "12", "--n-b", "12"]
 def _run(script: str, *args: str) -> subprocess.CompletedProcess:
     return subprocess.run(
         [sys.executable, str(ROOT / "scripts" / script), *args],
-        capture_output=True, text=True, timeout=120,
+        capture_output=True, text=True, timeout=HANG_GUARD_S,
     )  # fmt: skip
 
 
@@ -119,7 +121,7 @@ def test_empirical_map_one_point(tmp_path) -> None:
     args = ["--n-m", "1", "--m-min", "50", "--corner", "0,0", "--duration", "7", "--out", str(out)]
     r = subprocess.run(
         [sys.executable, str(ROOT / "scripts" / "empirical_map.py"), *args],
-        capture_output=True, text=True, timeout=300, cwd=tmp_path,
+        capture_output=True, text=True, timeout=HANG_GUARD_S, cwd=tmp_path,
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
     rep = json.loads((out / "empirical_map.json").read_text())

@@ -25,6 +25,7 @@ from cobot_drill.report.findings import (
 )
 from cobot_drill.world.human import load_human
 from cobot_drill.world.workpiece import load_material
+from conftest import HANG_GUARD_S
 
 _BASE = TrialMetrics(
     rep=0, hole=0, completed=True, safety_stop=None, stop_time_s=None, depth_mm=5.0,
@@ -179,7 +180,7 @@ def test_the_script_rejects_bad_input_before_any_work(tmp_path):
     out = tmp_path / "out"
     r = subprocess.run(
         [sys.executable, str(script), "--only", "nosuch", "--out", str(out)],
-        capture_output=True, text=True, timeout=120,
+        capture_output=True, text=True, timeout=HANG_GUARD_S,
     )  # fmt: skip
     assert r.returncode == 2
     assert r.stderr.splitlines()[0].startswith("findings_robustness.py: error: unknown variant")

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import HANG_GUARD_S
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -47,7 +49,7 @@ def _interrupt(
             os.killpg(p.pid, sig)
         else:
             p.send_signal(sig)
-        _, err = p.communicate(timeout=120)
+        _, err = p.communicate(timeout=HANG_GUARD_S)
     return p.returncode, err
 
 

@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from conftest import HANG_GUARD_S
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -24,7 +26,11 @@ def test_the_api_example_runs(tmp_path):
     shutil.copytree(ROOT / "examples", tmp_path / "examples")
     (tmp_path / "example.py").write_text(_block("<!-- ci: api example -->", "python"))
     r = subprocess.run(
-        [sys.executable, "example.py"], capture_output=True, text=True, cwd=tmp_path, timeout=300
+        [sys.executable, "example.py"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=HANG_GUARD_S,
     )
     assert r.returncode == 0, r.stderr[-3000:]
     assert "prediction for m = 35 kg, b = 1100 N·s/m at the scenario's k_eq" in r.stdout
@@ -49,7 +55,7 @@ def test_the_study_command_line_runs_with_own_files(tmp_path):
     out = tmp_path / "study"
     r = subprocess.run(
         [sys.executable, *line[1:], "--reps", "1", "--no-rerun", "--out", str(out)],
-        capture_output=True, text=True, cwd=ROOT, timeout=300,
+        capture_output=True, text=True, cwd=ROOT, timeout=HANG_GUARD_S,
     )  # fmt: skip
     assert r.returncode == 0, r.stderr[-3000:]
     assert "k_eq = k_e + k_h = 40000 + 401 = 40401 N/m" in r.stdout

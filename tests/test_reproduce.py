@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import HANG_GUARD_S
+
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "reproduce_paper.py"
 
 
@@ -20,7 +22,7 @@ def report(tmp_path_factory):
         capture_output=True,
         text=True,
         cwd="/",
-        timeout=600,
+        timeout=HANG_GUARD_S,
     )
     assert r.returncode == 0, r.stderr[-2000:]
     return out, r.stdout

@@ -10,13 +10,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import HANG_GUARD_S
+
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "run_drill.py"
 
 
 def _run(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, str(SCRIPT), *args], capture_output=True, text=True, cwd="/", timeout=300
+        [sys.executable, str(SCRIPT), *args],
+        capture_output=True,
+        text=True,
+        cwd="/",
+        timeout=HANG_GUARD_S,
     )
 
 
@@ -50,7 +56,7 @@ def test_one_trial_of_set_II_writes_summary(tmp_path):
     assert len(verdicts) == 3 and all(v["robust_over_operator_bounds"] for v in verdicts)
     assert s["prediction"]["scenario"]["k_eq_N_per_m"] == 17000.0
     assert s["configuration"]["material"]["name"] == "strand_board"
-    assert s["provenance"]["git_commit"]
+    assert s["provenance"]["git_commit"] and s["provenance"]["lock"]["matches"] in (True, False)
     z = np.load(out / "trial_00.npz")
     assert z["F_int"].size == z["t"].size > 1000
     assert (out / "signals.png").stat().st_size > 10_000

@@ -24,6 +24,7 @@ from cobot_drill.recording.snapshot import (
     recording_span,
     snapshot_name,
 )
+from conftest import HANG_GUARD_S
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "snapshot.py"
@@ -31,7 +32,11 @@ SCRIPT = ROOT / "scripts" / "snapshot.py"
 
 def _run(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, str(SCRIPT), *args], capture_output=True, text=True, cwd="/", timeout=600
+        [sys.executable, str(SCRIPT), *args],
+        capture_output=True,
+        text=True,
+        cwd="/",
+        timeout=HANG_GUARD_S,
     )
 
 

@@ -40,6 +40,11 @@ def scenarios_dir() -> Path:
     return data_dir() / "scenarios"
 
 
+def lock_file() -> Path:
+    """The lock of the exact package versions the README's numbers were made with."""
+    return Path(str(resources.files("cobot_drill") / "data" / "lock.txt"))
+
+
 def checkout_root() -> Path | None:
     """The source checkout the package runs from (editable install), or None if installed."""
     here = Path(__file__).resolve()

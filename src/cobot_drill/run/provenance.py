@@ -4,9 +4,9 @@ resolved, in SI units with unit-suffixed keys.
 Every JSON file a script writes carries two sections built here:
 
 * ``"provenance"`` (:func:`provenance`): the package version, the git commit of the checkout it
-  ran from (``null`` when installed from a wheel), whether the checkout had uncommitted changes
-  is not recorded (that would need git itself), the Python and platform, the versions of the
-  packages the numbers depend on, the command line and the time (UTC).
+  ran from (``null`` when installed from a wheel) and whether it had uncommitted changes, the
+  Python and platform, the versions of the packages the numbers depend on, their comparison with
+  the lock the README's numbers were made with (``data/lock.txt``), the command line and the time.
 * ``"configuration"`` (:func:`record_of` of each resolved object): a configuration dataclass
   becomes a dict whose keys carry the unit of their :func:`~cobot_drill.config.param` field
   (``m_h`` [kg] -> ``m_h_kg``, ``k_e`` [N/m] -> ``k_e_N_per_m``; a key that already ends in its
@@ -25,16 +25,19 @@ from __future__ import annotations
 import dataclasses
 import datetime as _dt
 import enum
+import functools
 import importlib.metadata
 import math
 import platform
 import re
+import shutil
+import subprocess
 import sys
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from cobot_drill.resources import checkout_root
+from cobot_drill.resources import checkout_root, lock_file
 
 #: The packages whose versions a record lists (distribution names; absent ones are null).
 PACKAGES = (
@@ -53,15 +56,20 @@ def package_version() -> str:
         return "unknown"
 
 
-def package_versions() -> dict[str, str | None]:
-    """``{distribution: version}`` of :data:`PACKAGES` (None: not installed)."""
-    out: dict[str, str | None] = {}
+@functools.cache
+def _package_versions() -> tuple[tuple[str, str | None], ...]:
+    out = []
     for name in PACKAGES:
         try:
-            out[name] = importlib.metadata.version(name)
+            out.append((name, importlib.metadata.version(name)))
         except importlib.metadata.PackageNotFoundError:
-            out[name] = None
-    return out
+            out.append((name, None))
+    return tuple(out)
+
+
+def package_versions() -> dict[str, str | None]:
+    """``{distribution: version}`` of :data:`PACKAGES` (None: not installed; read once)."""
+    return dict(_package_versions())
 
 
 def git_commit(root: Path | None = None) -> str | None:
@@ -108,11 +116,81 @@ def _common_dir(git: Path) -> Path:
         return git
 
 
+def git_dirty(root: Path | None = None) -> bool | None:
+    """Whether the checkout ``root`` (default: the package's) has uncommitted changes to tracked
+    files; None without a checkout or without git."""
+    root = checkout_root() if root is None else Path(root)
+    git = shutil.which("git")
+    if root is None or git is None or not (root / ".git").exists():
+        return None
+    try:
+        r = subprocess.run(
+            [git, "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=30,
+            check=False,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return bool(r.stdout.strip()) if r.returncode == 0 else None
+
+
+def locked_versions(path: Path | None = None) -> dict[str, str]:
+    """``{normalised distribution name: version}`` of the lock (``name==version`` lines)."""
+    text = (lock_file() if path is None else Path(path)).read_text()
+    out: dict[str, str] = {}
+    for line in text.splitlines():
+        line = line.split("#", 1)[0].strip()
+        if "==" in line:
+            name, version = (part.strip() for part in line.split("==", 1))
+            out[_normalise(name)] = version
+    return out
+
+
+def _normalise(name: str) -> str:
+    return re.sub(r"[-_.]+", "-", name).lower()
+
+
+def lock_comparison(path: Path | None = None) -> dict[str, Any]:
+    """The installed versions of :data:`PACKAGES` against the lock: ``{"matches": bool,
+    "differ": {name: {"locked": v, "installed": v}}}``; a package not installed is no difference
+    (an extra), ``"matches"`` None if the lock cannot be read."""
+    try:
+        locked = locked_versions(path)
+    except OSError:
+        return {"matches": None, "differ": {}}
+    installed = package_versions()
+    differ = {
+        name: {"locked": locked[_normalise(name)], "installed": version}
+        for name, version in installed.items()
+        if version is not None
+        and _normalise(name) in locked
+        and locked[_normalise(name)] != version
+    }
+    return {"matches": not differ, "differ": differ}
+
+
+def lock_warning(comparison: Mapping[str, Any] | None = None) -> str | None:
+    """One console line when the installed packages differ from the lock, else None."""
+    comparison = lock_comparison() if comparison is None else comparison
+    differ = comparison.get("differ") or {}
+    if not differ:
+        return None
+    shown = ", ".join(f"{n} {d['installed']} (lock {d['locked']})" for n, d in differ.items())
+    return (
+        f"note: installed versions differ from the lock: {shown}; "
+        "numbers may differ from the README's"
+    )
+
+
 def provenance(argv: list[str] | None = None) -> dict[str, Any]:
     """The ``"provenance"`` section of a record (module docstring)."""
     return {
         "cobot_drill_version": package_version(),
         "git_commit": git_commit(),
+        "git_dirty": git_dirty(),
+        "lock": lock_comparison(),
         "python": platform.python_version(),
         "platform": platform.platform(),
         "packages": package_versions(),
