@@ -4,6 +4,7 @@ its wall time against the budget, and, as the baseline measured in the same run,
 of the same episodes would take (--grid x --grid x 4 episodes at the search's own episodes/s).
 Prints the ratio grid / search."""
 
+# ruff: noqa: E402 (the heavy imports come after the command line is checked)
 from __future__ import annotations
 
 import signal
@@ -16,11 +17,8 @@ elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C 
 import argparse
 import time
 
-import numpy as np
-
 from cobot_drill.run import cli
 from cobot_drill.run.backends import LocalBackend, cores
-from cobot_drill.validation.empirical import boundary_map
 
 BUDGET_S = 600.0
 
@@ -54,6 +52,13 @@ def main(args: argparse.Namespace) -> int:
     )
     return 0
 
+
+if __name__ == "__main__":
+    cli.answer_early(main)
+
+import numpy as np
+
+from cobot_drill.validation.empirical import boundary_map
 
 if __name__ == "__main__":
     cli.run(main)

@@ -1,6 +1,7 @@
 """Benchmark the default identification sweep: wall time, simulated seconds and real-time factor,
 beside a bare mj_step loop of the same model in the same run."""
 
+# ruff: noqa: E402 (the heavy imports come after the command line is checked)
 from __future__ import annotations
 
 import signal
@@ -13,11 +14,6 @@ elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C 
 import argparse
 import time
 
-import mujoco
-
-from cobot_drill import THETA_NOM, load_robot
-from cobot_drill.control.jpc import load_joint_dynamics
-from cobot_drill.identification import SweepConfig, run_sweep
 from cobot_drill.run import cli
 
 
@@ -69,6 +65,15 @@ def main(a: argparse.Namespace) -> int:
     )
     return 0
 
+
+if __name__ == "__main__":
+    cli.answer_early(main)
+
+import mujoco
+
+from cobot_drill import THETA_NOM, load_robot
+from cobot_drill.control.jpc import load_joint_dynamics
+from cobot_drill.identification import SweepConfig, run_sweep
 
 if __name__ == "__main__":
     cli.run(main)

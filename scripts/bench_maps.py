@@ -6,6 +6,7 @@ agreement, prints both times, the speed-up ratio, and the time of the full 200 x
 Exit status 1 if any point disagrees.
 """
 
+# ruff: noqa: E402 (the heavy imports come after the command line is checked)
 from __future__ import annotations
 
 import signal
@@ -18,11 +19,6 @@ elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C 
 import argparse
 import time
 
-import control
-import numpy as np
-
-from cobot_drill.analysis import MapGrid, closed_loop, corners_from_bounds, paper_plant
-from cobot_drill.analysis import stability_map as vector_map
 from cobot_drill.run import cli
 
 
@@ -75,6 +71,15 @@ def main(args: argparse.Namespace) -> int:
           f"{t_ref / n_pts * 160000 / 60:.1f} min)")  # fmt: skip
     return 0 if n_bad == 0 else 1
 
+
+if __name__ == "__main__":
+    cli.answer_early(main)
+
+import control
+import numpy as np
+
+from cobot_drill.analysis import MapGrid, closed_loop, corners_from_bounds, paper_plant
+from cobot_drill.analysis import stability_map as vector_map
 
 if __name__ == "__main__":
     cli.run(main)

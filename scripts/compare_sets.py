@@ -14,6 +14,7 @@ Exit status: 0 done, 2 bad input (one line on stderr, nothing written), 1 the ru
 130 interrupted (the incomplete folder removed).
 """
 
+# ruff: noqa: E402 (the heavy imports come after the command line is checked)
 from __future__ import annotations
 
 import signal
@@ -27,30 +28,11 @@ import argparse
 import dataclasses
 import time
 
-from cobot_drill.analysis import load_analysis_config
-from cobot_drill.analysis.assess import predict_scenario
+from cobot_drill.analysis.settings import load_analysis_config
 from cobot_drill.config import toml_source
-from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.parameter_sets import load_sets
 from cobot_drill.control.spec import load_controller_spec
 from cobot_drill.errors import ConfigError
-from cobot_drill.experiments.api import resolve_inputs
-from cobot_drill.experiments.session import run_set
-from cobot_drill.report.compare import (
-    check_findings,
-    format_results_table,
-    plot_bars,
-    plot_normalised_signals,
-    results_record,
-)
-from cobot_drill.report.maps import (
-    add_pair_argument,
-    pairs_of,
-    scenario_cost_plant,
-    scenario_models,
-    scenario_of,
-)
-from cobot_drill.report.sets import format_table, observed, write_set
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir, to_jsonable
 from cobot_drill.run.provenance import with_provenance
@@ -83,7 +65,7 @@ def build_parser() -> cli.Parser:
         "--config", type=cli.scenario("analysis settings file"), default="analysis",
         help="analysis settings of the prediction (bounds, cost)",
     )  # fmt: skip
-    add_pair_argument(p, "run beside the sets")
+    cli.add_pair_argument(p, "run beside the sets")
     return p
 
 
@@ -188,6 +170,34 @@ def main(a: argparse.Namespace) -> int:
     print(f"wrote {out} ({time.perf_counter() - t0:.1f} s)")
     return 0
 
+
+def check_files(a: argparse.Namespace) -> None:
+    """The input files read without the simulator: the sets, the controller, the analysis."""
+    load_sets()
+    load_analysis_config(a.config, controller=load_controller_spec(a.controller))
+
+
+if __name__ == "__main__":
+    cli.answer_early(main, check_files)
+
+from cobot_drill.analysis.assess import predict_scenario
+from cobot_drill.control.admittance import AdmittancePair
+from cobot_drill.experiments.api import resolve_inputs
+from cobot_drill.experiments.session import run_set
+from cobot_drill.report.compare import (
+    check_findings,
+    format_results_table,
+    plot_bars,
+    plot_normalised_signals,
+    results_record,
+)
+from cobot_drill.report.maps import (
+    pairs_of,
+    scenario_cost_plant,
+    scenario_models,
+    scenario_of,
+)
+from cobot_drill.report.sets import format_table, observed, write_set
 
 if __name__ == "__main__":
     cli.run(main)

@@ -38,8 +38,6 @@ from cobot_drill.errors import ConfigError
 from cobot_drill.experiments.episodes import EpisodeSettings
 from cobot_drill.model.robots import robot_names
 from cobot_drill.report.maps import (
-    add_controller_argument,
-    add_pair_argument,
     config_source,
     format_empirical_pair_table,
     pairs_of,
@@ -109,8 +107,8 @@ def build_parser() -> cli.Parser:
              "(extra delay, in the episodes too); a name of scenarios/ or your own file, with or "
              "without .toml (default analysis)",
     )  # fmt: skip
-    add_controller_argument(p)
-    add_pair_argument(p, "mark and compare with the simulated boundary")
+    cli.add_controller_argument(p)
+    cli.add_pair_argument(p, "mark and compare with the simulated boundary")
     p.add_argument(
         "--out", type=cli.out_folder(), default=None, help="output folder (default: under runs/)"
     )

@@ -15,6 +15,7 @@ Exit status: 0 done, 2 bad input (one line on stderr, nothing written), 1 the ru
 130 interrupted (the incomplete folder removed).
 """
 
+# ruff: noqa: E402 (the heavy imports come after the command line is checked)
 from __future__ import annotations
 
 import signal
@@ -27,14 +28,8 @@ elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C 
 import argparse
 import time
 
-from cobot_drill.experiments.trial import load_trial_config
-from cobot_drill.experiments.variants import load_variants
-from cobot_drill.report.findings import format_verdicts, run_robustness, write_robustness
-from cobot_drill.report.mechanism import run_mechanism, write_mechanism
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir
-from cobot_drill.world.human import load_human
-from cobot_drill.world.workpiece import load_material
 
 
 def build_parser() -> cli.Parser:
@@ -125,6 +120,16 @@ def main(a: argparse.Namespace) -> int:
     print(f"wrote {out} ({time.perf_counter() - t0:.1f} s in all)")
     return 0
 
+
+if __name__ == "__main__":
+    cli.answer_early(main)
+
+from cobot_drill.experiments.trial import load_trial_config
+from cobot_drill.experiments.variants import load_variants
+from cobot_drill.report.findings import format_verdicts, run_robustness, write_robustness
+from cobot_drill.report.mechanism import run_mechanism, write_mechanism
+from cobot_drill.world.human import load_human
+from cobot_drill.world.workpiece import load_material
 
 if __name__ == "__main__":
     cli.run(main)

@@ -11,6 +11,7 @@ joints) and the robust region over the task's workspace.
 Exit status: 0 done, 2 bad input (one line on stderr, nothing written), 1 failed, 130 interrupted.
 """
 
+# ruff: noqa: E402 (the heavy imports come after the command line is checked)
 from __future__ import annotations
 
 import signal
@@ -23,7 +24,6 @@ elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C 
 import argparse
 import time
 
-from cobot_drill.report import ReproduceConfig, Reproduction
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir
 
@@ -52,6 +52,11 @@ def main(a: argparse.Namespace) -> int:
     )
     return 0
 
+
+if __name__ == "__main__":
+    cli.answer_early(main)
+
+from cobot_drill.report import ReproduceConfig, Reproduction
 
 if __name__ == "__main__":
     cli.run(main)

@@ -22,6 +22,7 @@ Exit status: 0 done, 2 bad input (one line on stderr, nothing written), 1 the ru
 130 interrupted (the incomplete folder removed).
 """
 
+# ruff: noqa: E402 (the heavy imports come after the command line is checked)
 from __future__ import annotations
 
 import signal
@@ -36,23 +37,15 @@ import dataclasses
 import importlib.util
 import time
 
-from cobot_drill.analysis import load_analysis_config
-from cobot_drill.analysis.assess import predict_scenario
-from cobot_drill.analysis.switching import load_schedule
+from cobot_drill.analysis.settings import load_analysis_config
 from cobot_drill.config import toml_source
-from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.parameter_sets import get_set
 from cobot_drill.control.spec import load_controller_spec
-from cobot_drill.experiments.api import resolve_inputs
-from cobot_drill.experiments.session import run_set
-from cobot_drill.model.robots import robot_names
-from cobot_drill.recording import SetRecorder, TrialScene, open_viewer
-from cobot_drill.recording.video import render_video
-from cobot_drill.report.maps import scenario_cost_plant, scenario_models, scenario_of
-from cobot_drill.report.sets import format_table, observed, write_set
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir
-from cobot_drill.validation.schedule import check_schedule_on
+
+# The simulator, the analysis and the plotting stack are imported at the end of this file, once
+# the command line is checked (cli.answer_early): --help and bad input answer at once.
 
 #: The trials' video: frames per second; default frame size [px].
 VIDEO_FPS = 30.0
@@ -109,7 +102,7 @@ def build_parser() -> cli.Parser:
     )
     p.add_argument(
         "--robot",
-        type=cli.text("a robot name", robot_names()),
+        type=cli.text("a robot name", cli.robot_names()),
         default="iiwa7",
         help="the arm (scenarios/robots/; one with the drilling scene)",
     )
@@ -314,6 +307,27 @@ def main(a: argparse.Namespace) -> int:
         open_viewer([out / p.name for p in recorder.paths])
     return 0
 
+
+def check_files(a: argparse.Namespace) -> None:
+    """The input files read without the simulator: controller, analysis settings, set."""
+    load_analysis_config(a.config, controller=load_controller_spec(a.controller))
+    if a.set_name is not None and a.m is None and a.b is None and a.schedule is None:
+        get_set(a.set_name)
+
+
+if __name__ == "__main__":
+    cli.answer_early(main, check_files)
+
+from cobot_drill.analysis.assess import predict_scenario
+from cobot_drill.analysis.switching import load_schedule
+from cobot_drill.control.admittance import AdmittancePair
+from cobot_drill.experiments.api import resolve_inputs
+from cobot_drill.experiments.session import run_set
+from cobot_drill.recording import SetRecorder, TrialScene, open_viewer
+from cobot_drill.recording.video import render_video
+from cobot_drill.report.maps import scenario_cost_plant, scenario_models, scenario_of
+from cobot_drill.report.sets import format_table, observed, write_set
+from cobot_drill.validation.schedule import check_schedule_on
 
 if __name__ == "__main__":
     cli.run(main)

@@ -8,6 +8,7 @@ complete). Exit status: 0 done, 2 bad input (one line on stderr, nothing written
 selection with no trial in it), 1 failed, 130 interrupted.
 """
 
+# ruff: noqa: E402 (the heavy imports come after the command line is checked)
 from __future__ import annotations
 
 import signal
@@ -19,17 +20,10 @@ elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C 
 
 import argparse
 
-from cobot_drill import load_robot
 from cobot_drill.errors import ConfigError
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir
 from cobot_drill.run.provenance import with_provenance
-from cobot_drill.validation.scenarios import (
-    fault_scenario_files,
-    load_fault_scenario,
-    run_fault_scenario,
-    scenario_report,
-)
 
 
 def build_parser() -> cli.Parser:
@@ -100,6 +94,17 @@ def main(args: argparse.Namespace) -> int:
     print(f"wrote {out / path.name}")
     return 0
 
+
+if __name__ == "__main__":
+    cli.answer_early(main)
+
+from cobot_drill import load_robot
+from cobot_drill.validation.scenarios import (
+    fault_scenario_files,
+    load_fault_scenario,
+    run_fault_scenario,
+    scenario_report,
+)
 
 if __name__ == "__main__":
     cli.run(main)

@@ -3,6 +3,7 @@
 Exit status: 0 done, 2 bad input (one line on stderr), 1 failed, 130 interrupted.
 """
 
+# ruff: noqa: E402 (the heavy imports come after the command line is checked)
 from __future__ import annotations
 
 import signal
@@ -14,10 +15,6 @@ elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C 
 
 import argparse
 
-from cobot_drill.control.jpc import load_joint_dynamics
-from cobot_drill.experiments.stiffness import tcp_stiffness
-from cobot_drill.model.robots import load_named_robot, robot_names
-from cobot_drill.model.summary import model_summary
 from cobot_drill.run import cli
 
 
@@ -27,7 +24,7 @@ def build_parser() -> cli.Parser:
         "--robot",
         type=cli.text("a robot name"),
         default="iiwa7",
-        help=f"arm: {', '.join(robot_names())}",
+        help=f"arm: {', '.join(cli.robot_names())}",
     )
     return p
 
@@ -46,6 +43,14 @@ def main(args: argparse.Namespace) -> int:
     print(model_summary(robot, extra))
     return 0
 
+
+if __name__ == "__main__":
+    cli.answer_early(main)
+
+from cobot_drill.control.jpc import load_joint_dynamics
+from cobot_drill.experiments.stiffness import tcp_stiffness
+from cobot_drill.model.robots import load_named_robot
+from cobot_drill.model.summary import model_summary
 
 if __name__ == "__main__":
     cli.run(main)

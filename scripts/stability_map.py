@@ -11,6 +11,7 @@ appears only once complete). Exit status: 0 done, 2 bad input (one line on stder
 written), 1 failed, 130 interrupted.
 """
 
+# ruff: noqa: E402 (the heavy imports come after the command line is checked)
 from __future__ import annotations
 
 import signal
@@ -24,15 +25,8 @@ import argparse
 import dataclasses
 import json
 
-from cobot_drill.analysis import MapGrid, Sampling
+from cobot_drill.analysis.settings import Sampling, load_analysis_config
 from cobot_drill.control.spec import ADMITTANCE_METHODS
-from cobot_drill.report.maps import (
-    add_map_arguments,
-    map_inputs,
-    pair_table,
-    pairs_of,
-    run_stability_map,
-)
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir
 
@@ -40,7 +34,7 @@ from cobot_drill.run.outputs import RunDir
 def build_parser() -> cli.Parser:
     p = cli.Parser(__file__, __doc__)
     p.add_argument("--keq", type=cli.STIFFNESS, default=17000.0, help="k_eq [N/m]")
-    add_map_arguments(p)
+    cli.add_map_arguments(p)
     p.set_types(cli.map_option_types())
     p.add_argument(
         "--discrete",
@@ -116,6 +110,22 @@ def main(args: argparse.Namespace) -> int:
     print(f"wrote {out / 'stability_map.json'}")
     return 0
 
+
+def check_files(args: argparse.Namespace) -> None:
+    """The input files read without the simulator: the analysis settings and the controller."""
+    load_analysis_config(args.config, controller=args.controller)
+
+
+if __name__ == "__main__":
+    cli.answer_early(main, check_files)
+
+from cobot_drill.analysis import MapGrid
+from cobot_drill.report.maps import (
+    map_inputs,
+    pair_table,
+    pairs_of,
+    run_stability_map,
+)
 
 if __name__ == "__main__":
     cli.run(main)

@@ -9,6 +9,7 @@ unless --out; it appears only once complete).
 Exit status: 0 done, 2 bad input (one line on stderr, nothing written), 1 failed, 130 interrupted.
 """
 
+# ruff: noqa: E402 (the heavy imports come after the command line is checked)
 from __future__ import annotations
 
 import signal
@@ -21,13 +22,7 @@ elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C 
 import argparse
 import json
 
-from cobot_drill.report.maps import (
-    add_map_arguments,
-    map_inputs,
-    pair_table,
-    pairs_of,
-    run_transparency_map,
-)
+from cobot_drill.analysis.settings import load_analysis_config
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir
 
@@ -37,7 +32,7 @@ def build_parser() -> cli.Parser:
     p.add_argument(
         "--keq", type=cli.STIFFNESS, default=17000.0, help="k_eq [N/m] of the allowable map"
     )
-    add_map_arguments(p)
+    cli.add_map_arguments(p)
     p.set_types(cli.map_option_types())
     return p
 
@@ -54,6 +49,21 @@ def main(args: argparse.Namespace) -> int:
     print(f"wrote {out / 'transparency_map.json'}")
     return 0
 
+
+def check_files(args: argparse.Namespace) -> None:
+    """The input files read without the simulator: the analysis settings and the controller."""
+    load_analysis_config(args.config, controller=args.controller)
+
+
+if __name__ == "__main__":
+    cli.answer_early(main, check_files)
+
+from cobot_drill.report.maps import (
+    map_inputs,
+    pair_table,
+    pairs_of,
+    run_transparency_map,
+)
 
 if __name__ == "__main__":
     cli.run(main)

@@ -21,10 +21,8 @@ try:
     import argparse
     import time
 
-    from cobot_drill.model.robots import robot_names
     from cobot_drill.run import cli
     from cobot_drill.run.outputs import RunDir
-    from cobot_drill.validation.poles import run_poles, summary, write_poles
 except KeyboardInterrupt:  # Ctrl-C while starting (here, or in a worker process importing us)
     if __name__ == "__main__":
         print(f"{os.path.basename(__file__)}: interrupted while starting", file=sys.stderr)
@@ -37,7 +35,7 @@ EXIT_OUTSIDE_GOAL = 3
 def build_parser() -> cli.Parser:
     p = cli.Parser(__file__, __doc__)
     p.add_argument(
-        "--robot", type=cli.text("a robot name", robot_names()), default="iiwa7",
+        "--robot", type=cli.text("a robot name", cli.robot_names()), default="iiwa7",
         help="robot definition (scenarios/robots/) with the drilling scene",
     )  # fmt: skip
     p.add_argument("--keq", type=cli.STIFFNESS, default=17000.0, help="k_eq [N/m]")
@@ -83,6 +81,16 @@ def main(args: argparse.Namespace) -> int:
     print(f"wrote {out / 'poles.json'} and {out / 'poles.png'}")
     return 0 if s["within_goal"] == s["points"] else EXIT_OUTSIDE_GOAL
 
+
+if __name__ == "__main__":
+    cli.answer_early(main)  # --help and bad options: answered before the simulator is imported
+
+try:
+    from cobot_drill.validation.poles import run_poles, summary, write_poles
+except KeyboardInterrupt:  # Ctrl-C while importing
+    if __name__ == "__main__":
+        print(f"{os.path.basename(__file__)}: interrupted while starting", file=sys.stderr)
+    sys.exit(130)
 
 if __name__ == "__main__":
     cli.run(main)

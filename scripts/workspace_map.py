@@ -15,6 +15,7 @@ under runs/; it appears only once complete).
 Exit status: 0 done, 2 bad input (one line on stderr, nothing written), 1 failed, 130 interrupted.
 """
 
+# ruff: noqa: E402 (the heavy imports come after the command line is checked)
 from __future__ import annotations
 
 import signal
@@ -27,29 +28,16 @@ elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C 
 import argparse
 import time
 
-import numpy as np
-
-from cobot_drill.analysis.workspace import plot_workspace, pose_terms, task_poses, workspace_map
-from cobot_drill.control.admittance import AdmittancePair
-from cobot_drill.control.jpc import load_joint_dynamics
-from cobot_drill.experiments.session import run_set
-from cobot_drill.experiments.trial import load_trial_config
-from cobot_drill.identification.plant import episode_loop_at
-from cobot_drill.identification.poses import identify_at_poses, robot_at_pose
-from cobot_drill.identification.sweep import SweepConfig
-from cobot_drill.model.robots import load_named_robot, robot_names
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir, to_jsonable
 from cobot_drill.run.provenance import with_provenance
-from cobot_drill.world.human import load_human
-from cobot_drill.world.workpiece import load_material
 
 
 def build_parser() -> cli.Parser:
     p = cli.Parser(__file__, __doc__)
     p.add_argument(
         "--robot",
-        type=cli.text("a robot name", robot_names()),
+        type=cli.text("a robot name", cli.robot_names()),
         default="iiwa7",
         help="arm (its drilling scene)",
     )
@@ -173,6 +161,23 @@ def main(args: argparse.Namespace) -> int:
     print(f"{len(poses)} poses in {el:.0f} s; wrote {out / 'workspace_map.json'}")
     return 0
 
+
+if __name__ == "__main__":
+    cli.answer_early(main)
+
+import numpy as np
+
+from cobot_drill.analysis.workspace import plot_workspace, pose_terms, task_poses, workspace_map
+from cobot_drill.control.admittance import AdmittancePair
+from cobot_drill.control.jpc import load_joint_dynamics
+from cobot_drill.experiments.session import run_set
+from cobot_drill.experiments.trial import load_trial_config
+from cobot_drill.identification.plant import episode_loop_at
+from cobot_drill.identification.poses import identify_at_poses, robot_at_pose
+from cobot_drill.identification.sweep import SweepConfig
+from cobot_drill.model.robots import load_named_robot
+from cobot_drill.world.human import load_human
+from cobot_drill.world.workpiece import load_material
 
 if __name__ == "__main__":
     cli.run(main)

@@ -3,8 +3,8 @@
 Implements Aydin, Sirintuna, Basdogan, "Towards Collaborative Drilling with a Cobot Using
 Admittance Controller", and goes beyond it. See README.md for the data flow.
 
-The main entry points are exported here (the experiment and analysis ones are imported when
-first used, so ``import cobot_drill`` stays light):
+The main entry points are exported here, each imported when first used (so ``import cobot_drill``
+loads neither the simulator nor the plotting stack):
 
 * experiments: :func:`run_trial` (one trial, one call), :func:`run_trials`, :func:`run_set`,
   :func:`compute_metrics`;
@@ -24,7 +24,6 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from cobot_drill.constants import THETA_NOM
 from cobot_drill.errors import (
     CobotDrillError,
     ConfigError,
@@ -33,12 +32,16 @@ from cobot_drill.errors import (
     ModelError,
     RunError,
 )
-from cobot_drill.model.kinematics import IKOptions, Kinematics
-from cobot_drill.model.robot import RobotModel, load_mujoco, load_pinocchio
-from cobot_drill.model.robots import load_named_robot as load_robot
 
 #: Exported name -> the module that defines it (imported on first use).
 _LAZY: dict[str, str] = {
+    "THETA_NOM": "cobot_drill.constants",
+    "IKOptions": "cobot_drill.model.kinematics",
+    "Kinematics": "cobot_drill.model.kinematics",
+    "RobotModel": "cobot_drill.model.robot",
+    "load_mujoco": "cobot_drill.model.robot",
+    "load_pinocchio": "cobot_drill.model.robot",
+    "load_robot": "cobot_drill.model.robots",
     "run_trial": "cobot_drill.experiments.api",
     "run_trials": "cobot_drill.experiments.api",
     "TrialResult": "cobot_drill.experiments.api",
@@ -85,20 +88,16 @@ _LAZY: dict[str, str] = {
     "load_material": "cobot_drill.world.workpiece",
 }
 
+#: Exported under another name than the defining module's.
+_RENAMED = {"load_robot": "load_named_robot"}
+
 __all__ = [
-    "THETA_NOM",
     "CobotDrillError",
     "ConfigError",
-    "IKOptions",
     "InputError",
-    "Kinematics",
     "KinematicsError",
     "ModelError",
-    "RobotModel",
     "RunError",
-    "load_mujoco",
-    "load_pinocchio",
-    "load_robot",
     *sorted(_LAZY),
 ]
 __version__ = "0.1.0"
@@ -109,7 +108,7 @@ def __getattr__(name: str) -> Any:
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'cobot_drill' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
+    value = getattr(importlib.import_module(module), _RENAMED.get(name, name))
     globals()[name] = value
     return value
 

@@ -7,98 +7,79 @@ System", "Stability Analysis" and "Transparency". Entry points: :func:`stability
 filter the 500 Hz controller runs).
 """
 
-from cobot_drill.analysis.assess import PairAssessment, assess_pair
-from cobot_drill.analysis.errors import AnalysisError
-from cobot_drill.analysis.hurwitz import hurwitz_stable, schur_stable
-from cobot_drill.analysis.loop import (
-    CharPoly,
-    Corner,
-    admittance_digital,
-    butterworth_analog,
-    butterworth_digital,
-    characteristic_polynomial,
-    closed_loop,
-    loop_gain,
-)
-from cobot_drill.analysis.plant import (
-    Plant,
-    load_plant,
-    paper_phase_margin_deg,
-    paper_plant,
-    paper_weights,
-    plant_from_spec,
-)
-from cobot_drill.analysis.settings import (
-    AnalysisConfig,
-    Bounds,
-    CostSettings,
-    FilterSettings,
-    Sampling,
-    load_analysis_config,
-)
-from cobot_drill.analysis.stability import (
-    CornerMap,
-    MapGrid,
-    StabilityMap,
-    corners_from_bounds,
-    gain_margin_db,
-    lowest_stable_b,
-    pair_stable,
-    phase_margin_deg,
-    robustness_map,
-    stability_map,
-)
-from cobot_drill.analysis.transparency import (
-    TransparencyMap,
-    cost_frequencies_hz,
-    cost_map,
-    cost_weights,
-    parasitic_cost,
-    parasitic_impedance,
-    transparency_map,
-)
+import importlib
+from typing import Any
 
-__all__ = [
-    "AnalysisConfig",
-    "AnalysisError",
-    "Bounds",
-    "CharPoly",
-    "Corner",
-    "CornerMap",
-    "CostSettings",
-    "FilterSettings",
-    "MapGrid",
-    "PairAssessment",
-    "Plant",
-    "Sampling",
-    "StabilityMap",
-    "TransparencyMap",
-    "admittance_digital",
-    "assess_pair",
-    "butterworth_analog",
-    "butterworth_digital",
-    "characteristic_polynomial",
-    "closed_loop",
-    "corners_from_bounds",
-    "cost_frequencies_hz",
-    "cost_map",
-    "cost_weights",
-    "gain_margin_db",
-    "hurwitz_stable",
-    "load_analysis_config",
-    "load_plant",
-    "loop_gain",
-    "lowest_stable_b",
-    "pair_stable",
-    "paper_phase_margin_deg",
-    "paper_plant",
-    "paper_weights",
-    "parasitic_cost",
-    "parasitic_impedance",
-    "phase_margin_deg",
-    "plant_from_spec",
-    "robustness_map",
-    "schur_stable",
-    "stability_map",
-    "transparency_map",
-]
+#: Submodule -> the names exported from it (each imported when first used, so that the settings
+#: loader does not load python-control and SciPy's signal processing).
+_EXPORTS: dict[str, tuple[str, ...]] = {
+    "assess": ("PairAssessment", "assess_pair"),
+    "errors": ("AnalysisError",),
+    "hurwitz": ("hurwitz_stable", "schur_stable"),
+    "loop": (
+        "CharPoly",
+        "Corner",
+        "admittance_digital",
+        "butterworth_analog",
+        "butterworth_digital",
+        "characteristic_polynomial",
+        "closed_loop",
+        "loop_gain",
+    ),
+    "plant": (
+        "Plant",
+        "load_plant",
+        "paper_phase_margin_deg",
+        "paper_plant",
+        "paper_weights",
+        "plant_from_spec",
+    ),
+    "settings": (
+        "AnalysisConfig",
+        "Bounds",
+        "CostSettings",
+        "FilterSettings",
+        "Sampling",
+        "load_analysis_config",
+    ),
+    "stability": (
+        "CornerMap",
+        "MapGrid",
+        "StabilityMap",
+        "corners_from_bounds",
+        "gain_margin_db",
+        "lowest_stable_b",
+        "pair_stable",
+        "phase_margin_deg",
+        "robustness_map",
+        "stability_map",
+    ),
+    "transparency": (
+        "TransparencyMap",
+        "cost_frequencies_hz",
+        "cost_map",
+        "cost_weights",
+        "parasitic_cost",
+        "parasitic_impedance",
+        "transparency_map",
+    ),
+}
+_LAZY = {
+    name: f"cobot_drill.analysis.{module}" for module, names in _EXPORTS.items() for name in names
+}
+
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name: str) -> Any:
+    """The exported names of :data:`_EXPORTS`, imported on first use (PEP 562)."""
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'cobot_drill.analysis' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

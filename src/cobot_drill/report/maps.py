@@ -63,7 +63,6 @@ from cobot_drill.control.spec import ControllerSpec, load_controller_spec
 from cobot_drill.identification.plant import SimPlantOptions, configured_plant, sim_loop
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import load_named_robot, load_robot_spec
-from cobot_drill.run import cli
 from cobot_drill.run.outputs import new_run_dir, to_jsonable, write_json
 from cobot_drill.run.provenance import with_provenance
 from cobot_drill.validation.empirical import BoundaryMap, boundary_report, plot_boundary_map
@@ -75,55 +74,6 @@ from cobot_drill.world.workpiece import Material, load_material
 MAX_CURVE_POINTS_MULTIBODY = 30
 #: Bisection steps of the boundary curves (the bracket ends at 2**-20 of the grid's b spacing).
 CURVE_BISECTIONS = 20
-
-
-def add_map_arguments(
-    ap: argparse.ArgumentParser, grid: MapGrid | None = None, robot: bool = True
-) -> None:
-    """The command-line options every map script shares: robot (``robot=False``: the iiwa only)
-    and plant, the (m, b) grid (defaults from ``grid``), settings, controller, own pairs, output
-    folder."""
-    g = grid or MapGrid()
-    if robot:
-        ap.add_argument("--robot", default="iiwa7", help="arm of scenarios/robots/ (default iiwa7)")
-    ap.add_argument(
-        "--plant", default=None,
-        help="'paper', 'model', 'sim' (the robot as simulated: G at the tool point, tool mass, "
-             "multibody arm, contact, the sampled loop) or an identification.json path "
-             "(default: the robot's)",
-    )  # fmt: skip
-    ap.add_argument("--m-max", type=float, default=g.m_max, help="largest m [kg]")
-    ap.add_argument("--b-max", type=float, default=g.b_max, help="largest b [N*s/m]")
-    ap.add_argument("--n-m", type=int, default=g.n_m, help="number of m values")
-    ap.add_argument("--n-b", type=int, default=g.n_b, help="number of b values")
-    ap.add_argument("--m-min", type=float, default=None, help="smallest m [kg] (default m_max/n_m)")
-    ap.add_argument("--b-min", type=float, default=None, help="smallest b (default b_max/n_b)")
-    ap.add_argument(
-        "--config", default=None,
-        help="analysis settings: bounds, cost ([bounds], [cost], [sampled]); a name of "
-             "scenarios/ or your own file, with or without .toml (default analysis)",
-    )  # fmt: skip
-    add_controller_argument(ap)
-    add_pair_argument(ap)
-    ap.add_argument("--out", default=None, help="output folder (new; default under runs/)")
-
-
-def add_controller_argument(ap: argparse.ArgumentParser) -> None:
-    """``--controller``: the controller specification file (rate, H, Y's method)."""
-    ap.add_argument(
-        "--controller", type=cli.scenario("controller specification"), default=None,
-        help="controller specification (rate, force filter H, discretisation of Y): a name of "
-             "scenarios/ or your own file, with or without .toml (default controller)",
-    )  # fmt: skip
-
-
-def add_pair_argument(ap: argparse.ArgumentParser, what: str = "mark and report") -> None:
-    """``--pair M,B``: a researcher's own admittance pair, repeatable (:data:`cli.PAIR`: m and
-    b within their bounds; a bad value is a one-line error and exit status 2)."""
-    ap.add_argument(
-        "--pair", type=cli.PAIR, action="append", default=None,
-        help=f"an own admittance pair M,B [kg, N*s/m] to {what}, repeatable",
-    )  # fmt: skip
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

@@ -30,8 +30,6 @@ Example:
 from __future__ import annotations
 
 import contextlib
-import ctypes
-import ctypes.util
 import datetime as _dt
 import errno
 import json
@@ -45,14 +43,24 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-import mujoco
-import numpy as np
-
 from cobot_drill.errors import InputError, RunError
 from cobot_drill.resources import runs_dir
+from cobot_drill.run.mujoco_log import (
+    MUJOCO_LOG,
+    MUJOCO_LOG_ENV,
+    count_mujoco_warnings,
+    restore_mujoco_log,
+    route_as_parent,
+    route_mujoco_log,
+)
 
-#: File name of MuJoCo's log inside a run folder (MuJoCo's own default name).
-MUJOCO_LOG = "MUJOCO_LOG.TXT"
+__all__ = [
+    "MUJOCO_LOG", "MUJOCO_LOG_ENV", "Interrupted", "OutputError", "PublishError", "RunDir",
+    "atomic_path", "check_interrupt", "check_output_folder", "count_mujoco_warnings",
+    "critical_section", "new_run_dir", "partial_name", "rename_noreplace", "restore_mujoco_log",
+    "route_mujoco_log", "to_jsonable", "worker_initializer", "write_json",
+]  # fmt: skip
+
 _PARTIAL = ".partial"
 
 
@@ -169,14 +177,9 @@ def to_jsonable(x: Any) -> Any:
         return {str(k): to_jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
         return [to_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
+    if hasattr(x, "dtype") and hasattr(x, "tolist"):  # a numpy array or scalar
         return to_jsonable(x.tolist())
-    if isinstance(x, (np.bool_, bool)):
-        return bool(x)
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        x = float(x)
+    if isinstance(x, float):
         return x if math.isfinite(x) else None
     return x
 
@@ -190,67 +193,19 @@ def write_json(path: Path, data: dict[str, Any]) -> None:
         tmp.write_text(text)
 
 
-# --- MuJoCo's log ----------------------------------------------------------------------------
-def route_mujoco_log(path: str | Path | None, console: bool = False) -> tuple[str, bool, bool]:
-    """Send MuJoCo's log (its warnings) to the file ``path`` instead of ``MUJOCO_LOG.TXT`` in the
-    working directory; ``None``: no log file at all. ``console``: also print them (MuJoCo's
-    default; off here, the counters in ``MjData.warning`` are how the simulation reacts).
-
-    Applies to this process only: a worker process must call it too (e.g. as a pool initializer,
-    :func:`worker_initializer`).
-
-    Returns:
-        The previous ``(logfile, logto_file, logto_console)``, for :func:`restore_mujoco_log`.
-    """
-    cfg = mujoco.MjLogConfig.get()
-    old = (str(cfg.logfile), bool(cfg.logto_file), bool(cfg.logto_console))
-    if path is None:
-        cfg.logto_file = False
-    else:
-        text = str(Path(path).absolute())
-        if len(text.encode()) >= 1023:
-            raise OutputError(f"MuJoCo log path {text!r} is longer than MuJoCo takes (1023 bytes)")
-        cfg.logfile = text
-        cfg.logto_file = True
-    cfg.logto_console = console
-    cfg.set()
-    return old
-
-
-def restore_mujoco_log(previous: tuple[str, bool, bool]) -> None:
-    """Undo :func:`route_mujoco_log`."""
-    cfg = mujoco.MjLogConfig.get()
-    cfg.logfile, cfg.logto_file, cfg.logto_console = previous
-    cfg.set()
-
-
+# --- MuJoCo's log: while a RunDir is open, into its folder -------------------------------------
 def worker_initializer(mujoco_log: str | None = None) -> None:
-    """Initializer of a worker process (``ProcessPoolExecutor(initializer=...)``): ignore SIGINT
-    (the parent handles Ctrl-C and ends the workers; a worker's own ``KeyboardInterrupt`` would
-    print a traceback) and route MuJoCo's log to ``mujoco_log`` (None: no log file)."""
+    """Initializer of a worker process: ignore SIGINT (the parent takes Ctrl-C and ends the
+    workers) and send MuJoCo's log to ``mujoco_log`` (None: no log file)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     route_mujoco_log(mujoco_log)
 
 
-def count_mujoco_warnings(path: Path) -> int:
-    """Number of messages in a MuJoCo log file (0 if there is none)."""
-    try:
-        text = path.read_text(errors="replace")
-    except FileNotFoundError:
-        return 0
-    return sum(1 for line in text.splitlines() if line.startswith(("WARNING", "ERROR")))
-
-
 # The run folders that take MuJoCo's log, most recent last (it goes into the last one), and the
-# configuration before the first of them.
+# setting before the first of them.
 _MJ_STACK: list[Any] = []
 _MJ_BASE: list[tuple[str, bool, bool]] = []
 _MJ_LOCK = threading.Lock()
-
-
-#: Environment variable naming the MuJoCo log of the open run folder, so that worker processes
-#: (a process pool's workers import the script, hence this module) log into it too.
-MUJOCO_LOG_ENV = "COBOT_DRILL_MUJOCO_LOG"
 
 
 def _mujoco_log_open(run: RunDir) -> None:
@@ -275,15 +230,7 @@ def _mujoco_log_close(run: RunDir) -> None:
             os.environ.pop(MUJOCO_LOG_ENV, None)
 
 
-def _route_as_parent() -> None:
-    """In a worker process of a run (the variable inherited): log where the run does."""
-    path = os.environ.get(MUJOCO_LOG_ENV)
-    if path:
-        with contextlib.suppress(Exception):
-            route_mujoco_log(path)
-
-
-_route_as_parent()
+route_as_parent()
 
 
 # --- folders ---------------------------------------------------------------------------------
@@ -317,40 +264,21 @@ def partial_name(final: Path) -> Path:
     return final.parent / f".{final.name}{_PARTIAL}"
 
 
-def _libc_renameat2() -> Any:
-    name = ctypes.util.find_library("c")
-    try:
-        libc = ctypes.CDLL(name, use_errno=True)
-        fn = libc.renameat2
-    except (OSError, AttributeError, TypeError):
-        return None
-    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
-    fn.restype = ctypes.c_int
-    return fn
-
-
-_RENAMEAT2 = _libc_renameat2()
-_AT_FDCWD = -100
-_RENAME_NOREPLACE = 1
-
-
 def rename_noreplace(src: Path, dst: Path) -> None:
-    """Rename ``src`` to ``dst`` in one step, failing if ``dst`` exists (Linux ``renameat2`` with
-    ``RENAME_NOREPLACE``; elsewhere, or on a file system without it: check, then rename).
+    """Rename the folder ``src`` to ``dst`` in one step, failing if ``dst`` exists.
 
     Raises:
-        FileExistsError: ``dst`` exists.
+        FileExistsError: ``dst`` exists; OSError: someone wrote into ``dst`` meanwhile.
     """
-    if _RENAMEAT2 is not None:
-        rc = _RENAMEAT2(_AT_FDCWD, os.fsencode(src), _AT_FDCWD, os.fsencode(dst), _RENAME_NOREPLACE)
-        if rc == 0:
-            return
-        err = ctypes.get_errno()
-        if err not in (errno.EINVAL, errno.ENOSYS, errno.ENOTSUP):
-            raise OSError(err, os.strerror(err), str(dst))
-    if os.path.lexists(dst):
-        raise FileExistsError(errno.EEXIST, os.strerror(errno.EEXIST), str(dst))
-    os.rename(src, dst)
+    # No platform call: claim dst by an exclusive mkdir, then rename(2), which replaces an empty
+    # folder in one step and fails (ENOTEMPTY) if another process put anything into it.
+    os.mkdir(dst)
+    try:
+        os.rename(src, dst)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.rmdir(dst)
+        raise
 
 
 def _make_parents(folder: Path) -> list[Path]:
@@ -628,19 +556,17 @@ class RunDir:
 
     def _rename_to_final(self) -> Path:
         if self.explicit:
-            if self.final.is_dir():
-                try:
-                    self.final.rmdir()  # the empty folder the user gave: replaced by ours
-                except OSError:
-                    raise PublishError(
-                        f"--out {self.final} was written to by someone else during the run; "
-                        "nothing published"
-                    ) from None
             try:
-                rename_noreplace(self.path, self.final)
-            except FileExistsError:
+                if self.final.is_dir():  # the empty folder the user gave: replaced in one step
+                    os.rename(self.path, self.final)
+                else:
+                    rename_noreplace(self.path, self.final)
+            except OSError as exc:
+                if exc.errno not in (errno.EEXIST, errno.ENOTEMPTY, errno.ENOTDIR):
+                    raise
                 raise PublishError(
-                    f"--out {self.final} appeared during the run; nothing published"
+                    f"--out {self.final} appeared or was written to by someone else during the "
+                    "run; nothing published"
                 ) from None
             return self.final
         assert self._prefix_root is not None

@@ -1,0 +1,361 @@
+"""The command line's converters (``type=`` of an option): each checks one option's text against
+stated bounds and says them in the option's help (``bounds``). Ranges per quantity come from
+:mod:`cobot_drill.run.quantities`; a value outside them is an ``argparse.ArgumentTypeError``
+naming the value and the allowed range. Light to import: no simulator, no plotting."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import tomllib
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from cobot_drill.config import resolve_toml
+from cobot_drill.resources import scenarios_dir
+from cobot_drill.run import outputs
+from cobot_drill.run.backends import MAX_WORKERS_PER_CORE, cores
+from cobot_drill.run.quantities import (
+    ADMITTANCE_DAMPING,
+    ADMITTANCE_MASS,
+    CORNER_DAMPING,
+    CORNER_MASS,
+    EPISODE_MAP_POINTS,
+    MAP_POINTS,
+    SEED,
+    SEED_MAX,
+    STIFFNESS,
+    Integer,
+    Real,
+)
+
+__all__ = [
+    "ADMITTANCE_DAMPING", "ADMITTANCE_MASS", "CORNER_DAMPING", "CORNER_MASS",
+    "EPISODE_MAP_POINTS", "MAP_POINTS", "MAX_INPUT_BYTES", "PAIR", "SEED_MAX", "STIFFNESS",
+    "Integer", "MaterialSpec", "OutFolder", "PlantSpec", "Real", "Scenario", "Text", "Vector",
+    "check_text_file", "count_or_off", "from_param", "integer", "map_option_types", "material",
+    "max_workers", "out_folder", "plant_spec", "real", "robot_names", "scenario", "scenario_path",
+    "seed", "text", "vector", "workers",
+]  # fmt: skip
+
+#: Largest input file read by a converter's check [bytes] (scenario files are a few kB).
+MAX_INPUT_BYTES = 16 * 2**20
+
+
+def real(
+    lo: float, hi: float, unit: str = "", *, lo_open: bool = False, hi_open: bool = False
+) -> Real:
+    """Converter: a finite float in ``[lo, hi]`` [unit] (``lo_open``/``hi_open``: open ends)."""
+    return Real(float(lo), float(hi), unit, lo_open, hi_open)
+
+
+def integer(lo: int, hi: int, unit: str = "") -> Integer:
+    """Converter: an integer in ``[lo, hi]``."""
+    return Integer(int(lo), int(hi), unit)
+
+
+def count_or_off(lo: int, hi: int, zero: str = "off", unit: str = "") -> Integer:
+    """Converter: 0 (meaning ``zero``) or an integer in ``[lo, hi]``, e.g. ``--n-robust``."""
+    return Integer(int(lo), int(hi), unit, zero)
+
+
+def seed() -> Integer:
+    """Converter: a random seed, an integer in [0, 2**32 - 1]."""
+    return SEED
+
+
+def max_workers() -> int:
+    """The most workers an option accepts: :data:`MAX_WORKERS_PER_CORE` per usable core."""
+    return MAX_WORKERS_PER_CORE * cores()
+
+
+def workers() -> Integer:
+    """Converter: worker threads/processes, 0 (all cores) or 1 .. 4 x the usable cores."""
+    return Integer(1, max_workers(), zero="all cores")
+
+
+@dataclasses.dataclass(frozen=True)
+class Text:
+    """A non-empty single-line string; ``choices``: one of them."""
+
+    what: str = "a name"
+    choices: tuple[str, ...] | None = None
+
+    @property
+    def bounds(self) -> str | None:
+        return f"one of {', '.join(self.choices)}" if self.choices else None
+
+    def __call__(self, text: str) -> str:
+        if not text.strip():
+            raise argparse.ArgumentTypeError(f"is empty; give {self.what}")
+        if any(c in text for c in "\n\r\0"):
+            raise argparse.ArgumentTypeError(f"{text!r} holds a line break or NUL character")
+        if self.choices and text not in self.choices:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {self.bounds}")
+        return text
+
+
+def text(what: str = "a name", choices: Sequence[str] | None = None) -> Text:
+    """Converter: a non-empty one-line string (``choices``: one of them)."""
+    return Text(what, tuple(choices) if choices else None)
+
+
+def check_text_file(path: Path, what: str = "file") -> Path:
+    """Check that ``path`` is a readable UTF-8 text file of sane size, before a loader parses it.
+
+    Raises:
+        argparse.ArgumentTypeError: naming the file and what is wrong with it.
+    """
+    if not path.exists():
+        raise argparse.ArgumentTypeError(f"{path}: {what} not found")
+    if not path.is_file():
+        raise argparse.ArgumentTypeError(f"{path}: is not a file")
+    try:
+        size = path.stat().st_size
+        if size > MAX_INPUT_BYTES:
+            raise argparse.ArgumentTypeError(
+                f"{path}: {size} bytes is larger than a {what} can be ({MAX_INPUT_BYTES} bytes)"
+            )
+        data = path.read_bytes()
+    except OSError as exc:
+        raise argparse.ArgumentTypeError(f"{path}: cannot be read: {exc.strerror}") from None
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise argparse.ArgumentTypeError(
+            f"{path}: not a text file (byte {data[exc.start]:#04x} at offset {exc.start} is not "
+            "UTF-8)"
+        ) from None
+    if b"\0" in data:
+        raise argparse.ArgumentTypeError(f"{path}: not a text file (it holds NUL bytes)")
+    return path
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """A scenario file: a path, with or without ``.toml`` (a researcher's own file, absolute or
+    relative to the working directory), or a name of ``scenarios/`` (``human``,
+    ``faults/release``); it must exist and be a UTF-8 text file. Returns the text as given (the
+    loaders resolve it the same way, :func:`cobot_drill.config.resolve_toml`)."""
+
+    what: str = "scenario file"
+    folder: str = ""
+
+    @property
+    def bounds(self) -> str:
+        where = f"scenarios/{self.folder}" if self.folder else "scenarios/"
+        return f"a .toml file (the suffix may be left out) or a name of {where}, not empty"
+
+    def __call__(self, value: str) -> str:
+        Text(f"a {self.what}")(value)
+        p = Path(value)
+        if p.suffix not in ("", ".toml"):
+            raise argparse.ArgumentTypeError(
+                f"{value!r}: a {self.what} is a .toml file (the suffix may be left out) or a "
+                "name of scenarios/"
+            )
+        path = scenario_path(value, self.folder)
+        check_text_file(path, self.what)
+        try:
+            empty = not tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError:
+            empty = False  # the loader reports the syntax error, naming the file and line
+        if empty:
+            raise argparse.ArgumentTypeError(
+                f"{path}: the {self.what} is empty (omit the option to use the default)"
+            )
+        return value
+
+
+def scenario(what: str = "scenario file", folder: str = "") -> Scenario:
+    """Converter: a scenario name or ``.toml`` path that exists and is text (``folder``: the
+    sub-folder of ``scenarios/`` bare names live in, e.g. ``"faults"``)."""
+    return Scenario(what, folder)
+
+
+@dataclasses.dataclass(frozen=True)
+class MaterialSpec:
+    """A workpiece material: a name of ``scenarios/materials.toml`` (``strand_board``), a
+    researcher's own file holding one material (``my/mdf`` or ``my/mdf.toml``) or ``FILE:NAME``
+    for one of several in a file. A file must exist and be text; names are checked by the loader
+    (:func:`cobot_drill.world.workpiece.load_material`), which lists the valid ones."""
+
+    @property
+    def bounds(self) -> str:
+        return (
+            "a name of scenarios/materials.toml, your own FILE holding one material, or "
+            "FILE:NAME (FILE with or without .toml)"
+        )
+
+    def __call__(self, value: str) -> str:
+        Text("a material")(value)
+        if ":" in value:
+            file, name = value.rsplit(":", 1)
+            if not file.strip() or not name.strip():
+                raise argparse.ArgumentTypeError(
+                    f"{value!r}: give FILE:NAME (the file and a material in it)"
+                )
+        elif "/" in value or value.endswith(".toml"):
+            file = value
+        else:
+            return value  # a name of materials.toml (or a file of that name in the cwd)
+        if Path(file).suffix not in ("", ".toml"):
+            raise argparse.ArgumentTypeError(
+                f"{file!r}: a material file is a .toml file (the suffix may be left out)"
+            )
+        check_text_file(resolve_toml(file), "material file")
+        return value
+
+
+def material() -> MaterialSpec:
+    """Converter: ``--material`` (:class:`MaterialSpec`)."""
+    return MaterialSpec()
+
+
+@dataclasses.dataclass(frozen=True)
+class PlantSpec:
+    """``paper``, ``model``, ``sim`` (the robot as simulated) or the path of an existing
+    ``identification.json``."""
+
+    keywords: tuple[str, ...] = ("paper", "model", "sim")
+
+    @property
+    def bounds(self) -> str:
+        return f"{', '.join(self.keywords)} or an identification.json path"
+
+    def __call__(self, value: str) -> str:
+        Text("a plant")(value)
+        if value in self.keywords:
+            return value
+        check_text_file(Path(value), "identification file")
+        return value
+
+
+def plant_spec(keywords: Sequence[str] = ("paper", "model", "sim")) -> PlantSpec:
+    """Converter: a plant keyword or the path of a readable JSON text file."""
+    return PlantSpec(tuple(keywords))
+
+
+@dataclasses.dataclass(frozen=True)
+class Vector:
+    """Comma-separated numbers, one per component ``(name, Real)``."""
+
+    parts: tuple[tuple[str, Real], ...]
+    example: str = ""
+    what: str = ""
+
+    @property
+    def bounds(self) -> str:
+        return ", ".join(f"{n} in {r.bounds}" for n, r in self.parts)
+
+    def __call__(self, value: str) -> tuple[float, ...]:
+        names = ",".join(n for n, _ in self.parts)
+        items = [v.strip() for v in value.split(",")]
+        if len(items) != len(self.parts):
+            ex = f", e.g. {self.example}" if self.example else ""
+            what = f"{self.what} " if self.what else ""
+            raise argparse.ArgumentTypeError(
+                f"{what}{value!r} must be '{names}' ({len(self.parts)} comma-separated numbers{ex})"
+            )
+        out = []
+        for item, (name, conv) in zip(items, self.parts, strict=True):
+            try:
+                out.append(conv(item))
+            except argparse.ArgumentTypeError as exc:
+                raise argparse.ArgumentTypeError(f"{name} {exc}") from None
+        return tuple(out)
+
+
+def vector(*parts: tuple[str, Real], example: str = "", what: str = "") -> Vector:
+    """Converter: comma-separated numbers, each within its own bounds, e.g.
+    ``vector(("m", real(0.01, 1000, "kg")), ("b", real(0.1, 1e5, "N*s/m")))`` for ``--pair``."""
+    return Vector(tuple(parts), example, what)
+
+
+@dataclasses.dataclass(frozen=True)
+class OutFolder:
+    """An output folder that can be created: new (its nearest existing ancestor a writable
+    folder) or an existing empty folder; checked when the option is read, before any work."""
+
+    @property
+    def bounds(self) -> str:
+        return "a new or empty folder"
+
+    def __call__(self, value: str) -> Path:
+        try:
+            return outputs.check_output_folder(value)
+        except outputs.OutputError as exc:
+            raise argparse.ArgumentTypeError(str(exc).removeprefix("--out ")) from None
+
+
+def out_folder() -> OutFolder:
+    """Converter: ``--out``, checked creatable and writable up front
+    (:func:`cobot_drill.run.outputs.check_output_folder`)."""
+    return OutFolder()
+
+
+def scenario_path(value: str, folder: str = "") -> Path:
+    """The file a scenario option names (see :class:`Scenario`): a name of ``scenarios/folder``
+    if there is one, else the path as :func:`~cobot_drill.config.resolve_toml` finds it."""
+    p = Path(value)
+    if folder and p.suffix != ".toml" and not p.is_absolute():
+        packaged = resolve_toml(Path(folder) / p)
+        if packaged.is_file():
+            return packaged
+    return resolve_toml(p)
+
+
+def from_param(
+    cls: type, name: str, lo: float | None = None, hi: float | None = None
+) -> Real | Integer:
+    """Converter with the range of a configuration field declared with
+    :func:`cobot_drill.config.param` (``lo``/``hi`` narrow it), so the option and the file obey
+    one rule. E.g. ``from_param(EpisodeSettings, "duration_s")``.
+
+    Raises:
+        ValueError: the field has no finite range (give ``lo``/``hi``) - a programming error.
+    """
+    f = {f.name: f for f in dataclasses.fields(cls)}[name]
+    meta = dict(f.metadata)
+    lo_v = meta.get("lo") if lo is None else lo
+    hi_v = meta.get("hi") if hi is None else hi
+    if lo_v is None or hi_v is None:
+        raise ValueError(f"{cls.__name__}.{name} has no finite range; give lo and hi")
+    if f.type in (int, "int"):
+        return Integer(math.ceil(lo_v), math.floor(hi_v), meta.get("unit", ""))
+    return Real(
+        float(lo_v),
+        float(hi_v),
+        meta.get("unit", ""),
+        bool(meta.get("lo_open")) and lo is None,
+        bool(meta.get("hi_open")) and hi is None,
+    )
+
+
+#: An admittance pair ``--pair M,B`` (repeatable on the map scripts and compare_sets.py).
+PAIR = vector(("m", ADMITTANCE_MASS), ("b", ADMITTANCE_DAMPING), example="35,1100", what="pair")
+
+
+def map_option_types(points: Integer = MAP_POINTS) -> dict[str, Any]:
+    """Converters of the options every map script shares (``cli.add_map_arguments``),
+    by destination: the grid bounds and sizes, the plant, the settings file, the robot, --out."""
+    return {
+        "m_max": ADMITTANCE_MASS,
+        "b_max": ADMITTANCE_DAMPING,
+        "m_min": ADMITTANCE_MASS,
+        "b_min": ADMITTANCE_DAMPING,
+        "n_m": points,
+        "n_b": points,
+        "plant": plant_spec(),
+        "config": scenario("analysis settings file"),
+        "robot": text("a robot name"),
+        "out": out_folder(),
+    }
+
+
+def robot_names() -> list[str]:
+    """The robots of ``scenarios/robots/`` (``model.robots.robot_names``'s list, read here without
+    loading the model layer: a test checks they agree)."""
+    return sorted(p.stem for p in (scenarios_dir() / "robots").glob("*.toml"))

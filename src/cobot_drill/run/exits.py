@@ -1,0 +1,365 @@
+"""How a script ends: exit statuses, one line on stderr per outcome, and Ctrl-C/SIGTERM.
+
+* :func:`script` makes ``body(args)`` a ``main(argv) -> int`` (:func:`guarded`): InputError -> 2,
+  RunError or an OSError while writing -> 1, an interruption -> 130, each one line and no
+  traceback; a bug -> 1 with the error first, then its traceback.
+* :func:`run`, the ``__main__`` entry: SIGINT/SIGTERM handled (:func:`handle_signals`; a watchdog
+  thread ends the run if the main thread cannot), exit with ``main``'s status.
+"""
+
+from __future__ import annotations
+
+import _thread
+import argparse
+import contextlib
+import functools
+import multiprocessing
+import os
+import select
+import signal
+import socket
+import sys
+import threading
+import time
+import traceback
+import warnings
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+from cobot_drill.errors import InputError, RunError
+from cobot_drill.run import outputs
+
+#: Exit statuses.
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split()) or "(no message)"
+
+
+def _say(prog: str, text: str) -> None:
+    print(f"{prog}: {_one_line(text)}", file=sys.stderr, flush=True)
+
+
+def _interrupted_text(signum: int | None) -> str:
+    removed, published = outputs.take_discarded()
+    what = outputs.signal_name(signum) if signum is not None else "SIGINT"
+    parts = []
+    if removed:
+        parts.append(f"removed the incomplete {', '.join(map(str, removed))}")
+    if published:
+        parts.append(f"{', '.join(map(str, published))} was complete and is kept")
+    return f"interrupted ({what}); " + ("; ".join(parts) or "nothing was written")
+
+
+def _discard_all() -> None:
+    for run in outputs.live_run_dirs():
+        run.discard()
+
+
+def guarded(prog: str, body: Callable[[], int | None]) -> int:
+    """Run ``body`` and map its outcome to an exit status with at most one line on stderr (see
+    the module docstring); open run folders are removed on any failure."""
+    caught: list[warnings.WarningMessage] = []
+    outputs.take_discarded()  # the message of an interruption names this run's folders only
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("default")
+            rc = body()
+            outputs.check_interrupt()  # a KeyboardInterrupt swallowed on the way
+        status = EXIT_OK if rc is None else int(rc)
+    except outputs.Interrupted as exc:
+        outputs.handling_interrupt.set()
+        _discard_all()
+        _say(prog, _interrupted_text(exc.signum))
+        status = EXIT_INTERRUPTED
+    except KeyboardInterrupt:
+        outputs.handling_interrupt.set()
+        _discard_all()
+        _say(prog, _interrupted_text(outputs.interrupt_pending() or signal.SIGINT))
+        status = EXIT_INTERRUPTED
+    except InputError as exc:
+        _discard_all()
+        _say(prog, f"error: {exc}")
+        status = EXIT_BAD_INPUT
+    except RunError as exc:
+        _discard_all()
+        _say(prog, f"failed: {exc}")
+        status = EXIT_FAILED
+    except OSError as exc:  # e.g. the disk filled up while writing
+        _discard_all()
+        where = f": {exc.filename}" if exc.filename else ""
+        _say(prog, f"failed: {exc.strerror or exc}{where}")
+        status = EXIT_FAILED
+    except MemoryError:
+        _discard_all()
+        _say(prog, "failed: out of memory (use a smaller grid or fewer workers)")
+        status = EXIT_FAILED
+    except SystemExit:
+        _discard_all()
+        raise
+    except Exception as exc:  # a bug: the error first, then the traceback to report it
+        _discard_all()
+        _say(prog, f"internal error: {type(exc).__name__}: {exc} (a bug; traceback follows)")
+        traceback.print_exc()
+        status = EXIT_FAILED
+    if status != EXIT_BAD_INPUT:  # bad input: its one line only
+        _print_warnings(caught)
+    return status
+
+
+def _print_warnings(caught: list[warnings.WarningMessage]) -> None:
+    seen = set()
+    for w in caught or ():
+        line = f"warning: {w.category.__name__}: {_one_line(str(w.message))}"
+        if line not in seen:
+            seen.add(line)
+            print(line, file=sys.stderr)
+
+
+def script(
+    build: Callable[[], argparse.ArgumentParser],
+) -> Callable[[Callable[[argparse.Namespace], int | None]], Callable[..., int]]:
+    """Decorator: ``body(args)`` becomes ``main(argv=None) -> int`` (parse with ``build()``,
+    run, map the outcome to an exit status, :func:`guarded`). ``main.parser`` is ``build``."""
+
+    def wrap(body: Callable[[argparse.Namespace], int | None]) -> Callable[..., int]:
+        @functools.wraps(body)
+        def main(argv: Sequence[str] | None = None) -> int:
+            parser = build()
+            return guarded(parser.prog, lambda: body(parser.parse_args(argv)))
+
+        main.parser = build  # type: ignore[attr-defined]
+        return main
+
+    return wrap
+
+
+def note_mujoco_warnings(run: outputs.RunDir) -> None:
+    """Print one line if MuJoCo logged warnings during the run (they are in its folder)."""
+    if run.mujoco_warnings:
+        print(
+            f"MuJoCo logged {run.mujoco_warnings} warning(s): {run.final / outputs.MUJOCO_LOG}",
+            file=sys.stderr,
+        )
+
+
+def checkpoint() -> None:
+    """A safe point of a long run: raises :class:`~cobot_drill.run.outputs.Interrupted` once an
+    interruption was requested (even if its ``KeyboardInterrupt`` was swallowed)."""
+    outputs.check_interrupt()
+
+
+def progress(fn: Callable[..., Any] = print) -> Callable[..., Any]:
+    """A progress callback that is also a safe point: it raises
+    :class:`~cobot_drill.run.outputs.Interrupted` once an interruption was requested."""
+
+    def call(*args: Any, **kw: Any) -> Any:
+        outputs.check_interrupt()
+        return fn(*args, **kw)
+
+    return call
+
+
+# --- signals ---------------------------------------------------------------------------------
+#: Seconds the main thread has, after a signal, to start its clean-up before the watchdog does it
+#: (the main thread may be inside a long C call, or waiting for worker threads).
+GRACE_S = 3.0
+#: Seconds the clean-up may take before the watchdog ends the process anyway.
+CLEANUP_S = 60.0
+_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+_REDELIVER = 255  # the byte by which the unraisable hook asks the watchdog to deliver again
+_sig: dict[str, Any] = {
+    "raised": False, "reraise": 0, "redeliver": 0, "prog": "cobot_drill", "wake": None,
+}  # fmt: skip
+
+
+def _on_signal(signum: int, frame: Any) -> None:
+    """The Python-level handler (main thread): record, then raise :class:`Interrupted` once - or
+    again when the first one was swallowed (:func:`_unraisable`); inside a critical section the
+    raise waits for its end."""
+    outputs.request_interrupt(signum)
+    if outputs.in_critical_section():
+        outputs.defer_interrupt()
+        return
+    if _sig["raised"] and not _sig["reraise"]:
+        return  # a second signal while handling the first: the watchdog ends the process
+    if _sig["reraise"]:
+        _sig["reraise"] -= 1
+    _sig["raised"] = True
+    raise outputs.Interrupted(signum)
+
+
+def _unraisable(hook: Callable[[Any], None], u: Any) -> None:
+    """``sys.unraisablehook``: an interruption raised where Python cannot propagate it (a
+    ``__del__``, a callback from C) is not printed but delivered again, so it is never lost."""
+    if u.exc_type is not None and issubclass(u.exc_type, KeyboardInterrupt):
+        _sig["reraise"] += 1
+        with contextlib.suppress(Exception):  # the watchdog delivers it again, from outside
+            _sig["wake"].send(bytes([_REDELIVER]))
+        return
+    hook(u)
+
+
+def end_children(timeout_s: float = 1.0) -> None:
+    """Terminate this process's worker processes (``multiprocessing``: process pools), then
+    kill those still there after ``timeout_s``; an interrupted run leaves none behind."""
+    kids = multiprocessing.active_children()
+    for p in kids:
+        with contextlib.suppress(Exception):
+            p.terminate()
+    deadline = time.monotonic() + timeout_s
+    for p in kids:
+        with contextlib.suppress(Exception):
+            p.join(max(0.0, deadline - time.monotonic()))
+            if p.is_alive():
+                p.kill()
+
+
+def _emergency(signum: int) -> NoReturn:
+    """The watchdog's way out: remove the partial folders, end the workers, one line, exit 130
+    at once."""
+    with contextlib.suppress(Exception):
+        _discard_all()
+    with contextlib.suppress(Exception):
+        end_children()
+    with contextlib.suppress(Exception):
+        sys.stdout.flush()
+    msg = f"{_sig['prog']}: {_interrupted_text(signum)}\n"
+    with contextlib.suppress(OSError):
+        os.write(2, msg.encode())
+    os._exit(EXIT_INTERRUPTED)
+
+
+def _watchdog(sock: socket.socket, finished: threading.Event) -> None:
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, set(_SIGNALS))  # this thread takes the signals
+    deadline: float | None = None
+    first: int | None = None
+    while not finished.is_set():
+        timeout = None if deadline is None else max(0.0, deadline - time.monotonic())
+        ready, _, _ = select.select([sock], [], [], timeout)
+        if ready:
+            try:
+                data = sock.recv(64)
+            except OSError:
+                return
+            if not data:
+                return
+            for b in data:
+                if b == _REDELIVER:  # swallowed in a __del__ or a C callback: deliver again
+                    time.sleep(0.005)  # once the main thread is out of the hook
+                    _sig["redeliver"] += 1
+                    _thread.interrupt_main(first or signal.SIGINT)
+                    continue
+                if b not in _SIGNALS:
+                    continue
+                if _sig["redeliver"] > 0:  # our own re-delivery, not a new signal
+                    _sig["redeliver"] -= 1
+                    continue
+                outputs.request_interrupt(b)
+                if first is None:
+                    first = b
+                    deadline = time.monotonic() + GRACE_S
+                    end_children()  # the workers' results are not needed any more; a pool
+                    # whose workers are gone lets the main thread's clean-up through at once
+                elif not finished.is_set():
+                    _emergency(first)  # asked twice: stop now
+            continue
+        if finished.is_set() or first is None:
+            continue
+        if outputs.handling_interrupt.is_set():  # the main thread is cleaning up: let it
+            outputs.handling_interrupt.clear()
+            deadline = time.monotonic() + CLEANUP_S
+            continue
+        _emergency(first)
+
+
+@contextlib.contextmanager
+def handle_signals(after: Callable[[int, Any], None] | None = None) -> Iterator[None]:
+    """While the block runs, SIGINT and SIGTERM interrupt the run: the main thread gets
+    :class:`~cobot_drill.run.outputs.Interrupted` (removing its partial folders on the way out);
+    a watchdog thread woken by the signal itself removes them and exits 130 if the main thread
+    has not started to clean up within :data:`GRACE_S` (a long C call, worker threads), or at
+    once on a second signal. ``after``: the handler left in place when the block ends (default:
+    the previous ones). Main thread only.
+
+    Signal masks: a script blocks SIGINT and SIGTERM while it imports (see the scripts' first
+    lines): a signal then waits, pending, and arrives here once it can be handled; they are
+    unblocked here. Its worker processes (which import the script as ``__mp_main__``) block
+    SIGINT for good: a Ctrl-C sent to the whole process group does not make each print a
+    KeyboardInterrupt traceback; the parent ends them (:func:`end_children`).
+    """
+    old = {s: signal.signal(s, _on_signal) for s in _SIGNALS}
+    old_hook = sys.unraisablehook
+    rsock, wsock = socket.socketpair()
+    finished = threading.Event()
+    dog = threading.Thread(target=_watchdog, args=(rsock, finished), daemon=True, name="sigdog")
+    old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, set())
+    old_fd = -1
+    try:
+        with outputs.critical_section():  # a signal during the set-up is raised at its end
+            sys.unraisablehook = functools.partial(_unraisable, old_hook)
+            wsock.setblocking(False)
+            old_fd = signal.set_wakeup_fd(wsock.fileno(), warn_on_full_buffer=False)
+            _sig["wake"] = wsock
+            dog.start()  # unblocks both for itself
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, set(_SIGNALS))  # a pending one arrives
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
+        finished.set()
+        signal.set_wakeup_fd(old_fd)
+        for s, h in old.items():
+            signal.signal(s, h if after is None else after)
+        sys.unraisablehook = old_hook
+        with contextlib.suppress(OSError):
+            wsock.send(b"\0")  # wake the watchdog so it sees `finished`
+        if dog.is_alive():
+            dog.join(timeout=1.0)
+        rsock.close()
+        wsock.close()
+
+
+def _late_signal(signum: int, frame: Any) -> None:
+    """After the body returned: results are final; leave at once without a traceback."""
+    _say(_sig["prog"], f"interrupted ({outputs.signal_name(signum)}) while exiting; outputs kept")
+    os._exit(EXIT_INTERRUPTED)
+
+
+def run(main: Callable[[Sequence[str] | None], int], argv: Sequence[str] | None = None) -> NoReturn:
+    """The entry of a script (``if __name__ == "__main__": cli.run(main)``): MuJoCo's log off
+    the working directory (printed instead; a run folder takes it while open), signals handled
+    (:func:`handle_signals`), exit with ``main``'s status. After an interruption the worker
+    processes are ended and the process exits within :data:`GRACE_S` even if worker threads are
+    still inside a task."""
+    build = getattr(main, "parser", None)
+    _sig["prog"] = build().prog if callable(build) else Path(sys.argv[0]).name or "cobot_drill"
+    outputs.route_mujoco_log(None, console=True)
+    try:
+        with handle_signals(after=_late_signal):
+            try:
+                status = main(sys.argv[1:] if argv is None else list(argv))
+            except SystemExit as exc:  # --help
+                status = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    except KeyboardInterrupt as exc:  # arrived outside the body's own handling (e.g. pending
+        _discard_all()  # since the start-up)
+        _say(_sig["prog"], _interrupted_text(getattr(exc, "signum", signal.SIGINT)))
+        status = EXIT_INTERRUPTED
+    with contextlib.suppress(Exception):
+        sys.stdout.flush()
+        sys.stderr.flush()
+    if status == EXIT_INTERRUPTED:
+        end_children()
+        # The one line is out. What the interpreter's teardown may still print about pools whose
+        # workers were just ended (concurrent.futures' exit hook writing to a closed wake-up
+        # pipe: "Exception ignored ... Bad file descriptor", seen 1 in ~3 runs) is not the
+        # user's business: stderr goes to the null device from here on.
+        with contextlib.suppress(OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), 2)
+        # Exit normally (finalizers release the pools' semaphores), but at the latest after
+        # GRACE_S: worker threads still inside a long task must not hold the exit up.
+        timer = threading.Timer(GRACE_S, os._exit, args=(EXIT_INTERRUPTED,))
+        timer.daemon = True
+        timer.start()
+    sys.exit(status)

@@ -1,0 +1,126 @@
+"""One allowed range per quantity a user gives, read by the command line's converters
+(:mod:`cobot_drill.run.converters`) and by the API's checks (:mod:`cobot_drill.experiments.api`),
+so that both refuse the same values with the same words.
+
+A range checks command-line text (``conv("35")``, raising ``argparse.ArgumentTypeError``) and
+values given in code (``ADMITTANCE_MASS.check(m, "m")``, raising
+:class:`~cobot_drill.errors.InputError` naming the argument and the range).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import numbers
+from typing import Any
+
+from cobot_drill.config import range_text
+from cobot_drill.errors import InputError
+
+#: Seeds are integers in [0, SEED_MAX] (the conventional 32-bit seeds; numpy takes any >= 0).
+SEED_MAX = 2**32 - 1
+
+
+@dataclasses.dataclass(frozen=True)
+class Real:
+    """A finite float within ``[lo, hi]`` (``lo_open``/``hi_open`` exclude an end) [unit]."""
+
+    lo: float
+    hi: float
+    unit: str = ""
+    lo_open: bool = False
+    hi_open: bool = False
+
+    @property
+    def bounds(self) -> str:
+        return range_text(dataclasses.asdict(self))
+
+    def within(self, value: float) -> bool:
+        bad = not math.isfinite(value) or value < self.lo or value > self.hi
+        bad |= (self.lo_open and value == self.lo) or (self.hi_open and value == self.hi)
+        return not bad
+
+    def __call__(self, text: str) -> float:
+        try:
+            value = float(text)
+        except (TypeError, ValueError):
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not a number (allowed: {self.bounds})"
+            ) from None
+        if not self.within(value):
+            raise argparse.ArgumentTypeError(
+                f"{text.strip()} is outside the allowed range {self.bounds}"
+            )
+        return value
+
+    def check(self, value: Any, name: str) -> float:
+        """``value`` given in code as a float, or InputError naming ``name`` and the range."""
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            raise InputError(f"{name} must be a number in {self.bounds}, got {value!r}")
+        if not self.within(float(value)):
+            raise InputError(f"{name} = {value!r} is outside the allowed range {self.bounds}")
+        return float(value)
+
+
+@dataclasses.dataclass(frozen=True)
+class Integer:
+    """An integer within ``[lo, hi]``; ``zero`` (if given) says what 0 means when 0 is allowed
+    outside the range (e.g. ``"off"``, ``"all cores"``)."""
+
+    lo: int
+    hi: int
+    unit: str = ""
+    zero: str | None = None
+
+    @property
+    def bounds(self) -> str:
+        unit = f" {self.unit}" if self.unit else ""
+        text = f"an integer in [{self.lo}, {self.hi}]{unit}"
+        return f"0 ({self.zero}) or {text}" if self.zero is not None and self.lo > 0 else text
+
+    def within(self, value: int) -> bool:
+        return (value == 0 and self.zero is not None) or self.lo <= value <= self.hi
+
+    def __call__(self, text: str) -> int:
+        try:
+            value = int(str(text).strip(), 10)
+        except (TypeError, ValueError):
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not an integer (allowed: {self.bounds})"
+            ) from None
+        if not self.within(value):
+            raise argparse.ArgumentTypeError(f"{value} is outside the allowed range: {self.bounds}")
+        return value
+
+    def check(self, value: Any, name: str) -> int:
+        """``value`` given in code as an int, or InputError naming ``name`` and the range."""
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+            raise InputError(f"{name} must be {self.bounds}, got {value!r}")
+        if not self.within(int(value)):
+            raise InputError(f"{name} = {value!r} is outside the allowed range: {self.bounds}")
+        return int(value)
+
+
+# --- the quantities ----------------------------------------------------------------------------
+#: Admittance mass m of Y = 1/(m s + b) [kg]: the paper's maps span (0, 60]; below 0.01 kg or
+#: above 1000 kg the loop's numbers lose meaning (and precision).
+ADMITTANCE_MASS = Real(0.01, 1000.0, "kg")
+#: Admittance damping b [N*s/m]: the paper's maps span (0, 1600].
+ADMITTANCE_DAMPING = Real(0.1, 1e5, "N*s/m")
+#: Equivalent stiffness k_eq = k_h + k_e [N/m]: the paper's 401 .. 17000; up to a steel plate's.
+STIFFNESS = Real(1.0, 1e7, "N/m")
+#: Equivalent (human-arm) mass m_eq [kg] and damping b_eq [N*s/m] of a corner.
+CORNER_MASS = Real(0.0, 50.0, "kg")
+CORNER_DAMPING = Real(0.0, 1000.0, "N*s/m")
+#: A random seed.
+SEED = Integer(0, SEED_MAX)
+#: Trials of one set (run_drill.py --reps, the API's reps).
+REPS = Integer(1, 100)
+#: Grid points per axis of an analytic (m, b) map: 500 x 500 x 4 corners needs about 2 GB for
+#: the transparency map's frequency responses.
+MAP_POINTS = Integer(2, 500)
+#: Grid points per axis of a simulated (m, b) map (one MuJoCo episode per point and corner).
+EPISODE_MAP_POINTS = Integer(2, 100)
+#: The paper's (m, b) map: (0, 60] kg x (0, 1600] N*s/m, 200 x 200 points (MapGrid's defaults).
+PAPER_GRID = {"m_max": 60.0, "b_max": 1600.0, "n_m": 200, "n_b": 200}
