@@ -275,3 +275,46 @@ def test_own_scenario_files_with_or_without_the_suffix(tmp_path, monkeypatch):
     assert resolve_toml("human").parent.name == "scenarios"
     with pytest.raises(ConfigError, match=r"x\.bin: a scenario file ends in \.toml"):
         resolve_toml("/tmp/x.bin")
+
+
+# --- one range per quantity: the API refuses what the command line refuses, in the same words --
+def _api_calls():
+    from cobot_drill.experiments.api import run_trial, run_trials
+    from cobot_drill.report.maps import predict
+
+    return [
+        (lambda: predict("15", 800), r"^m must be a number in \[0\.01, 1000\] kg, got '15'$"),
+        (lambda: predict(20, True), r"^b must be a number in \[0\.1, 100000\] N\*s/m, got True$"),
+        (lambda: predict(20, 900, controller={"admittance_rate_hz": 250}),
+         r"^controller must be a name, a path or a ControllerSpec, None, got dict$"),
+        (lambda: run_trial(20, 900, seed=-1), r"^seed = -1 is outside the allowed range: an int"),
+        (lambda: run_trial(20, 900, seed=1.5), r"^seed must be an integer in \[0, 4294967295\]"),
+        (lambda: run_trials(20, 900, reps=0), r"^reps = 0 is outside the allowed range"),
+        (lambda: run_trial(20, 900, human=3), r"^human must be a name, a path or a HumanParams"),
+    ]  # fmt: skip
+
+
+@pytest.mark.parametrize("case", range(7))
+def test_the_api_checks_types_and_ranges(case):
+    call, match = _api_calls()[case]
+    with pytest.raises(InputError, match=match):
+        call()
+
+
+def test_mass_beyond_the_range_same_words_from_api_and_command_line():
+    from cobot_drill.experiments.api import run_trial
+    from cobot_drill.report.maps import predict
+    from cobot_drill.run.quantities import ADMITTANCE_MASS
+
+    said = []
+    for call in (lambda: predict(1e5, 800), lambda: run_trial(1e5, 800)):
+        with pytest.raises(InputError) as info:
+            call()
+        said.append(str(info.value))
+    p = cli.Parser("run_drill.py")
+    p.add_argument("--m", type=cli.ADMITTANCE_MASS)  # as run_drill.py's --m
+    with pytest.raises(cli.UsageError) as info:
+        p.parse_args(["--m", "1e5"])
+    said.append(str(info.value))
+    assert ADMITTANCE_MASS.bounds == "[0.01, 1000] kg"
+    assert all(f"is outside the allowed range {ADMITTANCE_MASS.bounds}" in s for s in said), said

@@ -24,7 +24,7 @@ import numpy as np
 
 from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.spec import ControllerSpec, load_controller_spec
-from cobot_drill.errors import ConfigError
+from cobot_drill.errors import ConfigError, InputError
 from cobot_drill.experiments.metrics import TrialMetrics, compute_metrics
 from cobot_drill.experiments.session import SetResult, run_set
 from cobot_drill.experiments.trial import (
@@ -35,6 +35,7 @@ from cobot_drill.experiments.trial import (
 )
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import check_drilling_robot, load_named_robot
+from cobot_drill.run.quantities import ADMITTANCE_DAMPING, ADMITTANCE_MASS, REPS, SEED
 from cobot_drill.world.human import HumanParams, load_human
 from cobot_drill.world.workpiece import Material, load_material
 
@@ -89,6 +90,11 @@ def resolve_inputs(
         ConfigError: an unknown name, a missing or invalid file, a target depth not less than
             the board's thickness.
     """
+    check_source("material", material, Material, none_ok=True)
+    check_source("human", human, HumanParams)
+    check_source("trial", trial, TrialConfig)
+    check_source("controller", controller, ControllerSpec, none_ok=True)
+    check_source("robot", robot, RobotModel)
     cfg = trial if isinstance(trial, TrialConfig) else load_trial_config(str(trial))
     hum = human if isinstance(human, HumanParams) else load_human(str(human))
     mat = (
@@ -148,9 +154,9 @@ def run_trial(
         InputError: bad inputs (before anything runs); SimulationError: the state went
             non-finite.
     """
-    pair = AdmittancePair(m=m, b=b)
+    pair = AdmittancePair(*check_pair(m, b))
+    SEED.check(seed, "seed")
     mat, hum, cfg, spec, rob = resolve_inputs(material, human, trial, controller, robot)
-    _check_seed(seed)
     t = DrillingTrial(rob, pair, hum, mat, cfg, spec)
     outcome = t.run(0, np.random.default_rng([seed, 0]))
     return TrialResult(outcome, compute_metrics(outcome, 0), pair, mat, hum, cfg, spec, seed)
@@ -173,13 +179,30 @@ def run_trials(
     """``reps`` trials of one pair as ``run_drill.py`` runs them (:func:`~cobot_drill.
     experiments.session.run_set`: hole ``r % 4``, generator ``default_rng([seed, r])``); inputs
     as :func:`run_trial`'s. ``name`` labels the set (default ``"M,B"``)."""
-    pair = AdmittancePair(m=m, b=b)
+    pair = AdmittancePair(*check_pair(m, b))
+    REPS.check(reps, "reps")
+    SEED.check(seed, "seed")
     mat, hum, cfg, spec, rob = resolve_inputs(material, human, trial, controller, robot)
-    _check_seed(seed)
     label = name or f"{pair.m:g},{pair.b:g}"
     return run_set(rob, label, pair, hum, mat, cfg, reps, seed, progress, None, spec)
 
 
-def _check_seed(seed: int) -> None:
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ConfigError(f"seed must be an integer >= 0, got {seed!r}")
+def check_pair(m: float, b: float) -> tuple[float, float]:
+    """The admittance pair (m [kg], b [N*s/m]) given in code, as floats within the command line's
+    ranges (:mod:`cobot_drill.run.quantities`).
+
+    Raises:
+        InputError: naming the argument and its allowed range.
+    """
+    return ADMITTANCE_MASS.check(m, "m"), ADMITTANCE_DAMPING.check(b, "b")
+
+
+def check_source(name: str, value: object, cls: type, none_ok: bool = False) -> None:
+    """An input given as a scenario name, a path or a ``cls`` object (``none_ok``: or None), else
+    InputError naming the argument."""
+    if isinstance(value, (str, Path, cls)) or (none_ok and value is None):
+        return
+    none = ", None" if none_ok else ""
+    raise InputError(
+        f"{name} must be a name, a path or a {cls.__name__}{none}, got {type(value).__name__}"
+    )
