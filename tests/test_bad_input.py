@@ -318,3 +318,12 @@ def test_mass_beyond_the_range_same_words_from_api_and_command_line():
     said.append(str(info.value))
     assert ADMITTANCE_MASS.bounds == "[0.01, 1000] kg"
     assert all(f"is outside the allowed range {ADMITTANCE_MASS.bounds}" in s for s in said), said
+
+
+def test_the_admittance_pair_reads_the_same_range():
+    from cobot_drill.control.admittance import AdmittancePair
+
+    with pytest.raises(ConfigError, match=r"AdmittancePair\.m = 100000\.0 is outside the allowed "
+                       r"range \[0\.01, 1000\] kg"):  # fmt: skip
+        AdmittancePair(1e5, 900.0)
+    assert cli.from_param(AdmittancePair, "b") == cli.ADMITTANCE_DAMPING

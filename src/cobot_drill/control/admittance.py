@@ -22,6 +22,7 @@ from cobot_drill.config import check_params, param
 from cobot_drill.control.filters import DiscreteFilter, admittance_digital, butterworth_digital
 from cobot_drill.control.spec import ControllerSpec
 from cobot_drill.errors import InputError
+from cobot_drill.run.quantities import ADMITTANCE_DAMPING, ADMITTANCE_MASS
 
 
 @dataclasses.dataclass(frozen=True)
@@ -29,13 +30,12 @@ class AdmittancePair:
     """The admittance parameters of Y(s) = 1/(m s + b) (paper eq. 2).
 
     Attributes:
-        m: admittance mass [kg], at least 10 g.
-        b: admittance damping [N*s/m], at least 0.1 (smaller values are not a controller: the
-            time constant m/b and the steady speed F/b run away).
+        m: admittance mass [kg]; b: admittance damping [N*s/m] (the ranges of
+            :mod:`cobot_drill.run.quantities`, which the command line and the API use too).
     """
 
-    m: float = param(20.0, lo=0.01, hi=1e5, unit="kg")
-    b: float = param(900.0, lo=0.1, hi=1e6, unit="N*s/m")
+    m: float = param(20.0, **ADMITTANCE_MASS.meta)
+    b: float = param(900.0, **ADMITTANCE_DAMPING.meta)
 
     def __post_init__(self) -> None:
         check_params(self)

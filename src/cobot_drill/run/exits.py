@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from cobot_drill.errors import InputError, RunError
-from cobot_drill.run import outputs
+from cobot_drill.run import interrupts, outputs
 
 #: Exit statuses.
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -44,7 +44,7 @@ def _say(prog: str, text: str) -> None:
 
 def _interrupted_text(signum: int | None) -> str:
     removed, published = outputs.take_discarded()
-    what = outputs.signal_name(signum) if signum is not None else "SIGINT"
+    what = interrupts.signal_name(signum) if signum is not None else "SIGINT"
     parts = []
     if removed:
         parts.append(f"removed the incomplete {', '.join(map(str, removed))}")
@@ -67,17 +67,17 @@ def guarded(prog: str, body: Callable[[], int | None]) -> int:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("default")
             rc = body()
-            outputs.check_interrupt()  # a KeyboardInterrupt swallowed on the way
+            interrupts.check_interrupt()  # a KeyboardInterrupt swallowed on the way
         status = EXIT_OK if rc is None else int(rc)
-    except outputs.Interrupted as exc:
-        outputs.handling_interrupt.set()
+    except interrupts.Interrupted as exc:
+        interrupts.handling_interrupt.set()
         _discard_all()
         _say(prog, _interrupted_text(exc.signum))
         status = EXIT_INTERRUPTED
     except KeyboardInterrupt:
-        outputs.handling_interrupt.set()
+        interrupts.handling_interrupt.set()
         _discard_all()
-        _say(prog, _interrupted_text(outputs.interrupt_pending() or signal.SIGINT))
+        _say(prog, _interrupted_text(interrupts.interrupt_pending() or signal.SIGINT))
         status = EXIT_INTERRUPTED
     except InputError as exc:
         _discard_all()
@@ -146,17 +146,17 @@ def note_mujoco_warnings(run: outputs.RunDir) -> None:
 
 
 def checkpoint() -> None:
-    """A safe point of a long run: raises :class:`~cobot_drill.run.outputs.Interrupted` once an
+    """A safe point of a long run: raises :class:`~cobot_drill.run.interrupts.Interrupted` once an
     interruption was requested (even if its ``KeyboardInterrupt`` was swallowed)."""
-    outputs.check_interrupt()
+    interrupts.check_interrupt()
 
 
 def progress(fn: Callable[..., Any] = print) -> Callable[..., Any]:
     """A progress callback that is also a safe point: it raises
-    :class:`~cobot_drill.run.outputs.Interrupted` once an interruption was requested."""
+    :class:`~cobot_drill.run.interrupts.Interrupted` once an interruption was requested."""
 
     def call(*args: Any, **kw: Any) -> Any:
-        outputs.check_interrupt()
+        interrupts.check_interrupt()
         return fn(*args, **kw)
 
     return call
@@ -179,16 +179,16 @@ def _on_signal(signum: int, frame: Any) -> None:
     """The Python-level handler (main thread): record, then raise :class:`Interrupted` once - or
     again when the first one was swallowed (:func:`_unraisable`); inside a critical section the
     raise waits for its end."""
-    outputs.request_interrupt(signum)
-    if outputs.in_critical_section():
-        outputs.defer_interrupt()
+    interrupts.request_interrupt(signum)
+    if interrupts.in_critical_section():
+        interrupts.defer_interrupt()
         return
     if _sig["raised"] and not _sig["reraise"]:
         return  # a second signal while handling the first: the watchdog ends the process
     if _sig["reraise"]:
         _sig["reraise"] -= 1
     _sig["raised"] = True
-    raise outputs.Interrupted(signum)
+    raise interrupts.Interrupted(signum)
 
 
 def _unraisable(hook: Callable[[Any], None], u: Any) -> None:
@@ -257,7 +257,7 @@ def _watchdog(sock: socket.socket, finished: threading.Event) -> None:
                 if _sig["redeliver"] > 0:  # our own re-delivery, not a new signal
                     _sig["redeliver"] -= 1
                     continue
-                outputs.request_interrupt(b)
+                interrupts.request_interrupt(b)
                 if first is None:
                     first = b
                     deadline = time.monotonic() + GRACE_S
@@ -268,8 +268,8 @@ def _watchdog(sock: socket.socket, finished: threading.Event) -> None:
             continue
         if finished.is_set() or first is None:
             continue
-        if outputs.handling_interrupt.is_set():  # the main thread is cleaning up: let it
-            outputs.handling_interrupt.clear()
+        if interrupts.handling_interrupt.is_set():  # the main thread is cleaning up: let it
+            interrupts.handling_interrupt.clear()
             deadline = time.monotonic() + CLEANUP_S
             continue
         _emergency(first)
@@ -277,18 +277,13 @@ def _watchdog(sock: socket.socket, finished: threading.Event) -> None:
 
 @contextlib.contextmanager
 def handle_signals(after: Callable[[int, Any], None] | None = None) -> Iterator[None]:
-    """While the block runs, SIGINT and SIGTERM interrupt the run: the main thread gets
-    :class:`~cobot_drill.run.outputs.Interrupted` (removing its partial folders on the way out);
-    a watchdog thread woken by the signal itself removes them and exits 130 if the main thread
-    has not started to clean up within :data:`GRACE_S` (a long C call, worker threads), or at
-    once on a second signal. ``after``: the handler left in place when the block ends (default:
-    the previous ones). Main thread only.
+    """While the block runs, SIGINT/SIGTERM raise :class:`~.interrupts.Interrupted` in the main
+    thread; a watchdog thread removes the partial folders and exits 130 if the main thread has not
+    begun to clean up within :data:`GRACE_S`, or at once on a second signal. ``after``: the
+    handler left when the block ends (default: the previous ones). Main thread only.
 
-    Signal masks: a script blocks SIGINT and SIGTERM while it imports (see the scripts' first
-    lines): a signal then waits, pending, and arrives here once it can be handled; they are
-    unblocked here. Its worker processes (which import the script as ``__mp_main__``) block
-    SIGINT for good: a Ctrl-C sent to the whole process group does not make each print a
-    KeyboardInterrupt traceback; the parent ends them (:func:`end_children`).
+    Scripts block both signals while importing (a signal waits, pending, and arrives here); their
+    worker processes block SIGINT for good (the parent ends them, :func:`end_children`).
     """
     old = {s: signal.signal(s, _on_signal) for s in _SIGNALS}
     old_hook = sys.unraisablehook
@@ -298,7 +293,7 @@ def handle_signals(after: Callable[[int, Any], None] | None = None) -> Iterator[
     old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, set())
     old_fd = -1
     try:
-        with outputs.critical_section():  # a signal during the set-up is raised at its end
+        with interrupts.critical_section():  # a signal during the set-up is raised at its end
             sys.unraisablehook = functools.partial(_unraisable, old_hook)
             wsock.setblocking(False)
             old_fd = signal.set_wakeup_fd(wsock.fileno(), warn_on_full_buffer=False)
@@ -323,7 +318,8 @@ def handle_signals(after: Callable[[int, Any], None] | None = None) -> Iterator[
 
 def _late_signal(signum: int, frame: Any) -> None:
     """After the body returned: results are final; leave at once without a traceback."""
-    _say(_sig["prog"], f"interrupted ({outputs.signal_name(signum)}) while exiting; outputs kept")
+    name = interrupts.signal_name(signum)
+    _say(_sig["prog"], f"interrupted ({name}) while exiting; outputs kept")
     os._exit(EXIT_INTERRUPTED)
 
 

@@ -1,23 +1,11 @@
-"""Output folders and files: a run writes into a new folder of its own, which appears complete or
-not at all.
+"""Output folders that appear complete or not at all (:class:`RunDir`).
 
-A run's folder (:class:`RunDir`) is claimed at the start by creating, exclusively, its hidden
-*partial* sibling ``.NAME.partial``: two runs never share a folder (the second finds the claim and
-stops before doing any work, or - for an automatic name - takes the next free one). Everything is
-written into the partial folder, each file under a temporary name and then renamed
-(:func:`atomic_path`), so no reader ever sees half a file. :meth:`RunDir.publish` renames the
-complete folder to its final name in one step and fails if that name appeared meanwhile; a run
-that fails or is interrupted removes its partial folder instead. Readers therefore see under a
-final name only complete folders; a ``.NAME.partial`` left behind (only a ``kill -9`` can leave
-one) marks an incomplete run and blocks that name until removed.
-
-Interruption (Ctrl-C, SIGTERM) is recorded here (:func:`request_interrupt`, installed as the
-signal handler by :mod:`cobot_drill.run.cli`): :meth:`RunDir.publish` refuses to publish once an
-interruption was requested, even if the ``KeyboardInterrupt`` itself was swallowed somewhere.
-
-MuJoCo writes its warnings to ``MUJOCO_LOG.TXT`` in the working directory; while a
-:class:`RunDir` is open its log goes into the run folder instead (:func:`route_mujoco_log`), and
-the count of logged warnings is kept (:attr:`RunDir.mujoco_warnings`).
+Guarantees: a run's folder is claimed by an exclusive ``mkdir`` of its hidden sibling
+``.NAME.partial`` (two runs never share one); files are written under temporary names and renamed
+(:func:`atomic_path`); :meth:`RunDir.publish` renames the whole folder to its final name in one
+step, and not after an interruption (:mod:`.interrupts`); a failed or interrupted run removes its
+partial folder. Only ``kill -9`` leaves a ``.NAME.partial``, which blocks that name. While a
+folder is open, MuJoCo's log goes into it (:mod:`.mujoco_log`).
 
 Example:
     >>> with RunDir.create("stability_map", out=None) as run:   # doctest: +SKIP
@@ -45,6 +33,18 @@ from typing import Any
 
 from cobot_drill.errors import InputError, RunError
 from cobot_drill.resources import runs_dir
+from cobot_drill.run.interrupts import (
+    Interrupted,
+    check_interrupt,
+    critical_section,
+    defer_interrupt,
+    handling_interrupt,
+    in_critical_section,
+    interrupt_pending,
+    request_interrupt,
+    reset_interrupt,
+    signal_name,
+)
 from cobot_drill.run.mujoco_log import (
     MUJOCO_LOG,
     MUJOCO_LOG_ENV,
@@ -57,8 +57,10 @@ from cobot_drill.run.mujoco_log import (
 __all__ = [
     "MUJOCO_LOG", "MUJOCO_LOG_ENV", "Interrupted", "OutputError", "PublishError", "RunDir",
     "atomic_path", "check_interrupt", "check_output_folder", "count_mujoco_warnings",
-    "critical_section", "new_run_dir", "partial_name", "rename_noreplace", "restore_mujoco_log",
-    "route_mujoco_log", "to_jsonable", "worker_initializer", "write_json",
+    "critical_section", "defer_interrupt", "handling_interrupt", "in_critical_section",
+    "interrupt_pending", "live_run_dirs", "new_run_dir", "partial_name", "rename_noreplace",
+    "request_interrupt", "reset_interrupt", "restore_mujoco_log", "route_mujoco_log",
+    "signal_name", "take_discarded", "to_jsonable", "worker_initializer", "write_json",
 ]  # fmt: skip
 
 _PARTIAL = ".partial"
@@ -70,80 +72,6 @@ class OutputError(InputError):
 
 class PublishError(RunError):
     """A complete run could not be published under its final name (it appeared meanwhile)."""
-
-
-class Interrupted(KeyboardInterrupt):
-    """The run was interrupted by a signal (SIGINT: Ctrl-C, or SIGTERM).
-
-    Attributes:
-        signum: the signal number.
-    """
-
-    def __init__(self, signum: int = signal.SIGINT):
-        self.signum = int(signum)
-        super().__init__(signal_name(signum))
-
-
-def signal_name(signum: int) -> str:
-    """``"SIGINT"`` for ``signal.SIGINT`` and so on."""
-    try:
-        return signal.Signals(signum).name
-    except ValueError:
-        return f"signal {signum}"
-
-
-# --- interruption ----------------------------------------------------------------------------
-# One process-wide state: the first interrupting signal, and whether the main thread is inside a
-# section that must not be torn apart (publishing, removing a partial folder).
-_state = threading.local()  # per thread: depth of critical sections
-_interrupt: dict[str, Any] = {"signum": None, "deferred": False}
-
-
-def request_interrupt(signum: int) -> None:
-    """Record that the run was asked to stop (the signal handler's first step)."""
-    if _interrupt["signum"] is None:
-        _interrupt["signum"] = int(signum)
-
-
-def interrupt_pending() -> int | None:
-    """The signal that interrupted this run, or None."""
-    return _interrupt["signum"]
-
-
-def reset_interrupt() -> None:
-    """Forget a recorded interruption (for tests and long-lived processes)."""
-    _interrupt["signum"] = None
-    _interrupt["deferred"] = False
-
-
-def check_interrupt() -> None:
-    """Raise :class:`Interrupted` if an interruption was requested (a safe point of the run)."""
-    if _interrupt["signum"] is not None:
-        raise Interrupted(_interrupt["signum"])
-
-
-def in_critical_section() -> bool:
-    """Whether this thread is inside :func:`critical_section` (a signal handler then defers)."""
-    return getattr(_state, "depth", 0) > 0
-
-
-def defer_interrupt() -> None:
-    """Called by a signal handler inside a critical section: raise when the section ends."""
-    _interrupt["deferred"] = True
-
-
-@contextlib.contextmanager
-def critical_section() -> Iterator[None]:
-    """A section an interruption must not cut in two (a rename and its bookkeeping); a signal
-    arriving inside is raised as :class:`Interrupted` when the section ends."""
-    _state.depth = getattr(_state, "depth", 0) + 1
-    try:
-        yield
-    finally:
-        _state.depth -= 1
-    if _state.depth == 0 and _interrupt["deferred"]:
-        _interrupt["deferred"] = False
-        raise Interrupted(_interrupt["signum"] or signal.SIGINT)
 
 
 # --- files -----------------------------------------------------------------------------------
@@ -329,8 +257,6 @@ _LIVE_LOCK = threading.Lock()
 #: the one-line message of an interrupted run).
 _DISCARDED: list[Path] = []
 _PUBLISHED: list[Path] = []
-#: Set when the main thread starts handling an interruption (removing its partial folders).
-handling_interrupt = threading.Event()
 
 
 def live_run_dirs() -> list[RunDir]:

@@ -2,6 +2,7 @@
 (:mod:`cobot_drill.run.converters`) and by the API's checks (:mod:`cobot_drill.experiments.api`),
 so that both refuse the same values with the same words.
 
+A configuration field declares the same range with ``param(default, **ADMITTANCE_MASS.meta)``.
 A range checks command-line text (``conv("35")``, raising ``argparse.ArgumentTypeError``) and
 values given in code (``ADMITTANCE_MASS.check(m, "m")``, raising
 :class:`~cobot_drill.errors.InputError` naming the argument and the range).
@@ -35,6 +36,11 @@ class Real:
     @property
     def bounds(self) -> str:
         return range_text(dataclasses.asdict(self))
+
+    @property
+    def meta(self) -> dict[str, Any]:
+        """The range as keywords of :func:`cobot_drill.config.param` (a configuration field)."""
+        return dataclasses.asdict(self)
 
     def within(self, value: float) -> bool:
         bad = not math.isfinite(value) or value < self.lo or value > self.hi
