@@ -285,16 +285,13 @@ def _api_calls():
     return [
         (lambda: predict("15", 800), r"^m must be a number in \[0\.01, 1000\] kg, got '15'$"),
         (lambda: predict(20, True), r"^b must be a number in \[0\.1, 100000\] N\*s/m, got True$"),
-        (lambda: predict(20, 900, controller={"admittance_rate_hz": 250}),
-         r"^controller must be a name, a path or a ControllerSpec, None, got dict$"),
         (lambda: run_trial(20, 900, seed=-1), r"^seed = -1 is outside the allowed range: an int"),
         (lambda: run_trial(20, 900, seed=1.5), r"^seed must be an integer in \[0, 4294967295\]"),
         (lambda: run_trials(20, 900, reps=0), r"^reps = 0 is outside the allowed range"),
-        (lambda: run_trial(20, 900, human=3), r"^human must be a name, a path or a HumanParams"),
     ]  # fmt: skip
 
 
-@pytest.mark.parametrize("case", range(7))
+@pytest.mark.parametrize("case", range(5))
 def test_the_api_checks_types_and_ranges(case):
     call, match = _api_calls()[case]
     with pytest.raises(InputError, match=match):

@@ -24,7 +24,7 @@ import numpy as np
 
 from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.spec import ControllerSpec, load_controller_spec
-from cobot_drill.errors import ConfigError, InputError
+from cobot_drill.errors import ConfigError
 from cobot_drill.experiments.metrics import TrialMetrics, compute_metrics
 from cobot_drill.experiments.session import SetResult, run_set
 from cobot_drill.experiments.trial import (
@@ -90,11 +90,6 @@ def resolve_inputs(
         ConfigError: an unknown name, a missing or invalid file, a target depth not less than
             the board's thickness.
     """
-    check_source("material", material, Material, none_ok=True)
-    check_source("human", human, HumanParams)
-    check_source("trial", trial, TrialConfig)
-    check_source("controller", controller, ControllerSpec, none_ok=True)
-    check_source("robot", robot, RobotModel)
     cfg = trial if isinstance(trial, TrialConfig) else load_trial_config(str(trial))
     hum = human if isinstance(human, HumanParams) else load_human(str(human))
     mat = (
@@ -195,14 +190,3 @@ def check_pair(m: float, b: float) -> tuple[float, float]:
         InputError: naming the argument and its allowed range.
     """
     return ADMITTANCE_MASS.check(m, "m"), ADMITTANCE_DAMPING.check(b, "b")
-
-
-def check_source(name: str, value: object, cls: type, none_ok: bool = False) -> None:
-    """An input given as a scenario name, a path or a ``cls`` object (``none_ok``: or None), else
-    InputError naming the argument."""
-    if isinstance(value, (str, Path, cls)) or (none_ok and value is None):
-        return
-    none = ", None" if none_ok else ""
-    raise InputError(
-        f"{name} must be a name, a path or a {cls.__name__}{none}, got {type(value).__name__}"
-    )

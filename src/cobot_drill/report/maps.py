@@ -60,7 +60,7 @@ from cobot_drill.config import toml_source
 from cobot_drill.control.jpc import load_joint_dynamics
 from cobot_drill.control.parameter_sets import AdmittanceSet, load_sets
 from cobot_drill.control.spec import ControllerSpec, load_controller_spec
-from cobot_drill.experiments.api import check_pair, check_source
+from cobot_drill.experiments.api import check_pair
 from cobot_drill.identification.plant import SimPlantOptions, configured_plant, sim_loop
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import load_named_robot, load_robot_spec
@@ -543,11 +543,6 @@ def predict(
         InputError: a bad pair, file or value.
     """
     m, b = check_pair(m, b)
-    for name, value, cls in (("material", material, Material), ("human", human, HumanParams),
-                             ("robot", robot, RobotModel)):  # fmt: skip
-        check_source(name, value, cls)
-    check_source("controller", controller, ControllerSpec, none_ok=True)
-    check_source("config", config, AnalysisConfig, none_ok=True)
     mat = material if isinstance(material, Material) else load_material(material)
     hum = human if isinstance(human, HumanParams) else load_human(human)
     spec = controller if isinstance(controller, ControllerSpec) else load_controller_spec(
