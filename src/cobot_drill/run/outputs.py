@@ -1,23 +1,11 @@
-"""Output folders and files: a run writes into a new folder of its own, which appears complete or
-not at all.
+"""Output folders that appear complete or not at all (:class:`RunDir`).
 
-A run's folder (:class:`RunDir`) is claimed at the start by creating, exclusively, its hidden
-*partial* sibling ``.NAME.partial``: two runs never share a folder (the second finds the claim and
-stops before doing any work, or - for an automatic name - takes the next free one). Everything is
-written into the partial folder, each file under a temporary name and then renamed
-(:func:`atomic_path`), so no reader ever sees half a file. :meth:`RunDir.publish` renames the
-complete folder to its final name in one step and fails if that name appeared meanwhile; a run
-that fails or is interrupted removes its partial folder instead. Readers therefore see under a
-final name only complete folders; a ``.NAME.partial`` left behind (only a ``kill -9`` can leave
-one) marks an incomplete run and blocks that name until removed.
-
-Interruption (Ctrl-C, SIGTERM) is recorded here (:func:`request_interrupt`, installed as the
-signal handler by :mod:`cobot_drill.run.cli`): :meth:`RunDir.publish` refuses to publish once an
-interruption was requested, even if the ``KeyboardInterrupt`` itself was swallowed somewhere.
-
-MuJoCo writes its warnings to ``MUJOCO_LOG.TXT`` in the working directory; while a
-:class:`RunDir` is open its log goes into the run folder instead (:func:`route_mujoco_log`), and
-the count of logged warnings is kept (:attr:`RunDir.mujoco_warnings`).
+Guarantees: a run's folder is claimed by an exclusive ``mkdir`` of its hidden sibling
+``.NAME.partial`` (two runs never share one); files are written under temporary names and renamed
+(:func:`atomic_path`); :meth:`RunDir.publish` renames the whole folder to its final name in one
+step, and not after an interruption (:mod:`.interrupts`); a failed or interrupted run removes its
+partial folder. Only ``kill -9`` leaves a ``.NAME.partial``, which blocks that name. While a
+folder is open, MuJoCo's log goes into it (:mod:`.mujoco_log`).
 
 Example:
     >>> with RunDir.create("stability_map", out=None) as run:   # doctest: +SKIP
@@ -30,8 +18,6 @@ Example:
 from __future__ import annotations
 
 import contextlib
-import ctypes
-import ctypes.util
 import datetime as _dt
 import errno
 import json
@@ -45,14 +31,38 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-import mujoco
-import numpy as np
-
 from cobot_drill.errors import InputError, RunError
 from cobot_drill.resources import runs_dir
+from cobot_drill.run.interrupts import (
+    Interrupted,
+    check_interrupt,
+    critical_section,
+    defer_interrupt,
+    handling_interrupt,
+    in_critical_section,
+    interrupt_pending,
+    request_interrupt,
+    reset_interrupt,
+    signal_name,
+)
+from cobot_drill.run.mujoco_log import (
+    MUJOCO_LOG,
+    MUJOCO_LOG_ENV,
+    count_mujoco_warnings,
+    restore_mujoco_log,
+    route_as_parent,
+    route_mujoco_log,
+)
 
-#: File name of MuJoCo's log inside a run folder (MuJoCo's own default name).
-MUJOCO_LOG = "MUJOCO_LOG.TXT"
+__all__ = [
+    "MUJOCO_LOG", "MUJOCO_LOG_ENV", "Interrupted", "OutputError", "PublishError", "RunDir",
+    "atomic_path", "check_interrupt", "check_output_folder", "count_mujoco_warnings",
+    "critical_section", "defer_interrupt", "handling_interrupt", "in_critical_section",
+    "interrupt_pending", "live_run_dirs", "new_run_dir", "partial_name", "rename_noreplace",
+    "request_interrupt", "reset_interrupt", "restore_mujoco_log", "route_mujoco_log",
+    "signal_name", "take_discarded", "to_jsonable", "worker_initializer", "write_json",
+]  # fmt: skip
+
 _PARTIAL = ".partial"
 
 
@@ -62,80 +72,6 @@ class OutputError(InputError):
 
 class PublishError(RunError):
     """A complete run could not be published under its final name (it appeared meanwhile)."""
-
-
-class Interrupted(KeyboardInterrupt):
-    """The run was interrupted by a signal (SIGINT: Ctrl-C, or SIGTERM).
-
-    Attributes:
-        signum: the signal number.
-    """
-
-    def __init__(self, signum: int = signal.SIGINT):
-        self.signum = int(signum)
-        super().__init__(signal_name(signum))
-
-
-def signal_name(signum: int) -> str:
-    """``"SIGINT"`` for ``signal.SIGINT`` and so on."""
-    try:
-        return signal.Signals(signum).name
-    except ValueError:
-        return f"signal {signum}"
-
-
-# --- interruption ----------------------------------------------------------------------------
-# One process-wide state: the first interrupting signal, and whether the main thread is inside a
-# section that must not be torn apart (publishing, removing a partial folder).
-_state = threading.local()  # per thread: depth of critical sections
-_interrupt: dict[str, Any] = {"signum": None, "deferred": False}
-
-
-def request_interrupt(signum: int) -> None:
-    """Record that the run was asked to stop (the signal handler's first step)."""
-    if _interrupt["signum"] is None:
-        _interrupt["signum"] = int(signum)
-
-
-def interrupt_pending() -> int | None:
-    """The signal that interrupted this run, or None."""
-    return _interrupt["signum"]
-
-
-def reset_interrupt() -> None:
-    """Forget a recorded interruption (for tests and long-lived processes)."""
-    _interrupt["signum"] = None
-    _interrupt["deferred"] = False
-
-
-def check_interrupt() -> None:
-    """Raise :class:`Interrupted` if an interruption was requested (a safe point of the run)."""
-    if _interrupt["signum"] is not None:
-        raise Interrupted(_interrupt["signum"])
-
-
-def in_critical_section() -> bool:
-    """Whether this thread is inside :func:`critical_section` (a signal handler then defers)."""
-    return getattr(_state, "depth", 0) > 0
-
-
-def defer_interrupt() -> None:
-    """Called by a signal handler inside a critical section: raise when the section ends."""
-    _interrupt["deferred"] = True
-
-
-@contextlib.contextmanager
-def critical_section() -> Iterator[None]:
-    """A section an interruption must not cut in two (a rename and its bookkeeping); a signal
-    arriving inside is raised as :class:`Interrupted` when the section ends."""
-    _state.depth = getattr(_state, "depth", 0) + 1
-    try:
-        yield
-    finally:
-        _state.depth -= 1
-    if _state.depth == 0 and _interrupt["deferred"]:
-        _interrupt["deferred"] = False
-        raise Interrupted(_interrupt["signum"] or signal.SIGINT)
 
 
 # --- files -----------------------------------------------------------------------------------
@@ -169,14 +105,9 @@ def to_jsonable(x: Any) -> Any:
         return {str(k): to_jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
         return [to_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
+    if hasattr(x, "dtype") and hasattr(x, "tolist"):  # a numpy array or scalar
         return to_jsonable(x.tolist())
-    if isinstance(x, (np.bool_, bool)):
-        return bool(x)
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        x = float(x)
+    if isinstance(x, float):
         return x if math.isfinite(x) else None
     return x
 
@@ -190,67 +121,19 @@ def write_json(path: Path, data: dict[str, Any]) -> None:
         tmp.write_text(text)
 
 
-# --- MuJoCo's log ----------------------------------------------------------------------------
-def route_mujoco_log(path: str | Path | None, console: bool = False) -> tuple[str, bool, bool]:
-    """Send MuJoCo's log (its warnings) to the file ``path`` instead of ``MUJOCO_LOG.TXT`` in the
-    working directory; ``None``: no log file at all. ``console``: also print them (MuJoCo's
-    default; off here, the counters in ``MjData.warning`` are how the simulation reacts).
-
-    Applies to this process only: a worker process must call it too (e.g. as a pool initializer,
-    :func:`worker_initializer`).
-
-    Returns:
-        The previous ``(logfile, logto_file, logto_console)``, for :func:`restore_mujoco_log`.
-    """
-    cfg = mujoco.MjLogConfig.get()
-    old = (str(cfg.logfile), bool(cfg.logto_file), bool(cfg.logto_console))
-    if path is None:
-        cfg.logto_file = False
-    else:
-        text = str(Path(path).absolute())
-        if len(text.encode()) >= 1023:
-            raise OutputError(f"MuJoCo log path {text!r} is longer than MuJoCo takes (1023 bytes)")
-        cfg.logfile = text
-        cfg.logto_file = True
-    cfg.logto_console = console
-    cfg.set()
-    return old
-
-
-def restore_mujoco_log(previous: tuple[str, bool, bool]) -> None:
-    """Undo :func:`route_mujoco_log`."""
-    cfg = mujoco.MjLogConfig.get()
-    cfg.logfile, cfg.logto_file, cfg.logto_console = previous
-    cfg.set()
-
-
+# --- MuJoCo's log: while a RunDir is open, into its folder -------------------------------------
 def worker_initializer(mujoco_log: str | None = None) -> None:
-    """Initializer of a worker process (``ProcessPoolExecutor(initializer=...)``): ignore SIGINT
-    (the parent handles Ctrl-C and ends the workers; a worker's own ``KeyboardInterrupt`` would
-    print a traceback) and route MuJoCo's log to ``mujoco_log`` (None: no log file)."""
+    """Initializer of a worker process: ignore SIGINT (the parent takes Ctrl-C and ends the
+    workers) and send MuJoCo's log to ``mujoco_log`` (None: no log file)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     route_mujoco_log(mujoco_log)
 
 
-def count_mujoco_warnings(path: Path) -> int:
-    """Number of messages in a MuJoCo log file (0 if there is none)."""
-    try:
-        text = path.read_text(errors="replace")
-    except FileNotFoundError:
-        return 0
-    return sum(1 for line in text.splitlines() if line.startswith(("WARNING", "ERROR")))
-
-
 # The run folders that take MuJoCo's log, most recent last (it goes into the last one), and the
-# configuration before the first of them.
+# setting before the first of them.
 _MJ_STACK: list[Any] = []
 _MJ_BASE: list[tuple[str, bool, bool]] = []
 _MJ_LOCK = threading.Lock()
-
-
-#: Environment variable naming the MuJoCo log of the open run folder, so that worker processes
-#: (a process pool's workers import the script, hence this module) log into it too.
-MUJOCO_LOG_ENV = "COBOT_DRILL_MUJOCO_LOG"
 
 
 def _mujoco_log_open(run: RunDir) -> None:
@@ -275,15 +158,7 @@ def _mujoco_log_close(run: RunDir) -> None:
             os.environ.pop(MUJOCO_LOG_ENV, None)
 
 
-def _route_as_parent() -> None:
-    """In a worker process of a run (the variable inherited): log where the run does."""
-    path = os.environ.get(MUJOCO_LOG_ENV)
-    if path:
-        with contextlib.suppress(Exception):
-            route_mujoco_log(path)
-
-
-_route_as_parent()
+route_as_parent()
 
 
 # --- folders ---------------------------------------------------------------------------------
@@ -317,40 +192,21 @@ def partial_name(final: Path) -> Path:
     return final.parent / f".{final.name}{_PARTIAL}"
 
 
-def _libc_renameat2() -> Any:
-    name = ctypes.util.find_library("c")
-    try:
-        libc = ctypes.CDLL(name, use_errno=True)
-        fn = libc.renameat2
-    except (OSError, AttributeError, TypeError):
-        return None
-    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
-    fn.restype = ctypes.c_int
-    return fn
-
-
-_RENAMEAT2 = _libc_renameat2()
-_AT_FDCWD = -100
-_RENAME_NOREPLACE = 1
-
-
 def rename_noreplace(src: Path, dst: Path) -> None:
-    """Rename ``src`` to ``dst`` in one step, failing if ``dst`` exists (Linux ``renameat2`` with
-    ``RENAME_NOREPLACE``; elsewhere, or on a file system without it: check, then rename).
+    """Rename the folder ``src`` to ``dst`` in one step, failing if ``dst`` exists.
 
     Raises:
-        FileExistsError: ``dst`` exists.
+        FileExistsError: ``dst`` exists; OSError: someone wrote into ``dst`` meanwhile.
     """
-    if _RENAMEAT2 is not None:
-        rc = _RENAMEAT2(_AT_FDCWD, os.fsencode(src), _AT_FDCWD, os.fsencode(dst), _RENAME_NOREPLACE)
-        if rc == 0:
-            return
-        err = ctypes.get_errno()
-        if err not in (errno.EINVAL, errno.ENOSYS, errno.ENOTSUP):
-            raise OSError(err, os.strerror(err), str(dst))
-    if os.path.lexists(dst):
-        raise FileExistsError(errno.EEXIST, os.strerror(errno.EEXIST), str(dst))
-    os.rename(src, dst)
+    # No platform call: claim dst by an exclusive mkdir, then rename(2), which replaces an empty
+    # folder in one step and fails (ENOTEMPTY) if another process put anything into it.
+    os.mkdir(dst)
+    try:
+        os.rename(src, dst)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.rmdir(dst)
+        raise
 
 
 def _make_parents(folder: Path) -> list[Path]:
@@ -401,8 +257,6 @@ _LIVE_LOCK = threading.Lock()
 #: the one-line message of an interrupted run).
 _DISCARDED: list[Path] = []
 _PUBLISHED: list[Path] = []
-#: Set when the main thread starts handling an interruption (removing its partial folders).
-handling_interrupt = threading.Event()
 
 
 def live_run_dirs() -> list[RunDir]:
@@ -628,19 +482,17 @@ class RunDir:
 
     def _rename_to_final(self) -> Path:
         if self.explicit:
-            if self.final.is_dir():
-                try:
-                    self.final.rmdir()  # the empty folder the user gave: replaced by ours
-                except OSError:
-                    raise PublishError(
-                        f"--out {self.final} was written to by someone else during the run; "
-                        "nothing published"
-                    ) from None
             try:
-                rename_noreplace(self.path, self.final)
-            except FileExistsError:
+                if self.final.is_dir():  # the empty folder the user gave: replaced in one step
+                    os.rename(self.path, self.final)
+                else:
+                    rename_noreplace(self.path, self.final)
+            except OSError as exc:
+                if exc.errno not in (errno.EEXIST, errno.ENOTEMPTY, errno.ENOTDIR):
+                    raise
                 raise PublishError(
-                    f"--out {self.final} appeared during the run; nothing published"
+                    f"--out {self.final} appeared or was written to by someone else during the "
+                    "run; nothing published"
                 ) from None
             return self.final
         assert self._prefix_root is not None
