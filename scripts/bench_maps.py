@@ -1,8 +1,9 @@
 """Benchmark: a straightforward python-control per-point loop vs the vectorised stability map.
 
 On the same sub-grid and corners, in the same run: per point, build T(s) = G Y/(1 + G Y H Z_eq)
-with python-control and test its poles; then the batched Routh-Hurwitz map. Checks point-by-point
-agreement, prints both times, the speed-up ratio, and the time of the full 200 x 200 x 4 map.
+with python-control (``Loop.closed_loop``) and test its poles; then the batched Routh-Hurwitz
+map. Checks point-by-point agreement, prints both times, the speed-up ratio, and the time of the
+full 200 x 200 x 4 map.
 Exit status 1 if any point disagrees.
 """
 
@@ -21,8 +22,8 @@ import time
 import control
 import numpy as np
 
-from cobot_drill.analysis import MapGrid, closed_loop, corners_from_bounds, paper_plant
-from cobot_drill.analysis import stability_map as vector_map
+from cobot_drill.analysis import Loop, MapGrid, ScalarLoop, corners_from_bounds, paper_plant
+from cobot_drill.analysis import model_stability_map as vector_map
 from cobot_drill.run import cli
 
 
@@ -36,6 +37,11 @@ def build_parser() -> cli.Parser:
         help="sub-grid points per axis (python-control)",
     )
     return p
+
+
+def closed_loop(plant, m: float, b: float, corner, k_eq: float) -> control.TransferFunction:
+    """T(s) of one point, built afresh (the per-point baseline)."""
+    return Loop(plant, corner, k_eq).closed_loop(m, b)
 
 
 @cli.script(build_parser)
@@ -58,13 +64,13 @@ def main(args: argparse.Namespace) -> int:
     )
     t_ref = time.perf_counter() - t0
     t0 = time.perf_counter()
-    smap = vector_map(plant, args.keq, sub, corners)
+    smap = vector_map(ScalarLoop(plant), args.keq, sub, corners)
     t_vec = time.perf_counter() - t0
     got = np.array([cm.stable for cm in smap.corners])
     n_pts = ref.size
     n_bad = int(np.sum(ref != got))
     t0 = time.perf_counter()
-    vector_map(plant, args.keq, MapGrid(), corners)
+    vector_map(ScalarLoop(plant), args.keq, MapGrid(), corners)
     t_full = time.perf_counter() - t0
     print(f"sub-grid {args.n} x {args.n} x {len(corners)} corners = {n_pts} points")
     print(f"python-control per point: {t_ref:.3f} s ({1e3 * t_ref / n_pts:.2f} ms/point)")

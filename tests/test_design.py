@@ -22,7 +22,6 @@ from cobot_drill.analysis.design import (
 from cobot_drill.analysis.errors import AnalysisError
 from cobot_drill.analysis.robustness import RayEngine, RayGrid, UncertaintyBox, worst_case
 from cobot_drill.analysis.settings import CostSettings, load_analysis_config
-from cobot_drill.analysis.stability import gain_margin_db
 from cobot_drill.analysis.transparency import cost_frequencies_hz, cost_weights, parasitic_cost
 from cobot_drill.control.parameter_sets import load_sets
 from cobot_drill.identification.plant import paper_loop
@@ -101,8 +100,8 @@ def test_sets_on_the_map(engine, dmap) -> None:
     assert set(placed) == {"I", "II", "III"}
     ii = placed["II"]
     # set II's worst case is the corner (0, 0) at k_eq_max: the maps' Routh gain scan agrees
-    poly = engine.charpoly(ii.worst.point)
-    assert ii.margin_db == pytest.approx(float(gain_margin_db(poly, 20.0, 900.0)), abs=0.01)
+    loop = engine.loop(ii.worst.point)
+    assert ii.margin_db == pytest.approx(float(loop.gain_margin_db(20.0, 900.0)), abs=0.01)
     assert all(p.dominated for p in placed.values())
     rec = recommend(None, ii.margin_db, engine, PAPER.plant, dmap)
     assert rec.point.cost < ii.cost - 10.0  # same robustness, clearly more transparent

@@ -29,7 +29,7 @@ from cobot_drill.analysis.robustness import (
     worst_case_map,
 )
 from cobot_drill.analysis.settings import Sampling, load_analysis_config
-from cobot_drill.analysis.stability import corners_from_bounds, gain_margin_db
+from cobot_drill.analysis.stability import corners_from_bounds
 from cobot_drill.control.parameter_sets import load_sets
 from cobot_drill.identification.plant import SimPlantOptions, paper_loop, sim_loop
 
@@ -96,12 +96,12 @@ def test_box_grid_and_point_validation() -> None:
 # --- the gain margin ---------------------------------------------------------------------------
 @pytest.mark.parametrize("model", [PAPER, PAPER_500], ids=["continuous", "500 Hz"])
 def test_gain_margin_matches_stability_scan(model) -> None:
-    """Against stability.gain_margin_db (the maps' scan in the gain, an independent code path)."""
+    """Against Loop.gain_margin_db (the maps' scan in the gain, an independent code path)."""
     eng = RayEngine(model)
     for c in corners_from_bounds():
         p = BoxPoint(c.m_eq, c.b_eq, 17000.0)
         for m, b in ((20.0, 900.0), (5.0, 1200.0)):
-            ref = float(gain_margin_db(eng.charpoly(p), m, b))
+            ref = float(model.at(p.corner, p.k_eq).gain_margin_db(m, b))
             assert margin_at(eng, Metric.GAIN_MARGIN, m, b, p) == pytest.approx(ref, abs=0.01)
 
 
@@ -116,10 +116,9 @@ def test_gain_margin_is_signed_and_scales_along_the_ray() -> None:
     # an unstable pair: negative, the gain reduction it needs
     bad = margin_at(eng, Metric.GAIN_MARGIN, 20.0, 300.0, p)
     assert bad < 0
-    assert eng.charpoly(p).stable(20.0 * 10 ** (-bad / 20) * 1.01, 300.0 * 10 ** (-bad / 20) * 1.01)
-    assert not eng.charpoly(p).stable(
-        20.0 * 10 ** (-bad / 20) * 0.99, 300.0 * 10 ** (-bad / 20) * 0.99
-    )
+    k = 10 ** (-bad / 20)
+    assert eng.loop(p).stable(20.0 * k * 1.01, 300.0 * k * 1.01)
+    assert not eng.loop(p).stable(20.0 * k * 0.99, 300.0 * k * 0.99)
 
 
 def test_arm_gain_margin_matches_direct_bisection(sim) -> None:
@@ -152,7 +151,7 @@ def test_scalar_matrices_match_charpoly(robot, delay) -> None:
     for p in (BoxPoint(5.0, 41.0, 17000.0), BoxPoint(0.0, 0.0, 401.0)):
         for m, b in ((20.0, 900.0), (3.0, 300.0)):
             ev = np.linalg.eigvals(eng.matrices(p, np.array(m), np.array(b)))
-            r = eng.charpoly(p).roots(m, b)
+            r = eng.loop(p).charpoly.roots(m, b)
             if model.sampling is not None:
                 ev, r = ev[np.abs(ev) > 1e-9], r[np.abs(r) > 1e-9]
             assert ev.size == r.size
@@ -167,7 +166,7 @@ def test_stable_sets_find_a_pocket_np_roots_confirm() -> None:
     m_ref = math.sqrt(80.0)
     (iv,) = stable_sets(eng, p, m_ref, np.array([0.25]), (-3.0, 3.0))
     assert iv.shape[0] == 2
-    poly = eng.charpoly(p)
+    poly = eng.loop(p).charpoly
     for s in np.linspace(-3.0, 3.0, 121):
         k = 10.0**s
         roots_stable = bool(np.all(poly.roots(m_ref / k, 0.25 * m_ref / k).real < 0))

@@ -1,10 +1,8 @@
 """The one LTI representation: python-control transfer functions, evaluated in one place.
 
-Every transfer function of the project - the joints' T_i, the cobot's G, the filter H, the
-admittance Y, the fits - is a :class:`control.TransferFunction` (continuous, or discrete with its
-sample period). This module builds them from coefficient lists, evaluates frequency responses
-(always given frequencies in Hz: s = j 2π f, or z = e^{j 2π f T} for a discrete system) and
-computes margins, so no module evaluates ``polyval(jω)`` or calls ``stability_margins`` by hand.
+Every transfer function (T_i, G, H, Y, the fits) is a :class:`control.TransferFunction`; responses
+take frequencies in Hz (s = j 2π f, z = e^{j 2π f T}); margins by ``control.stability_margins``.
+No other module evaluates polynomials at jω or computes margins by hand.
 """
 
 from __future__ import annotations
@@ -33,18 +31,18 @@ def coefficients(sys: TransferFunction) -> tuple[tuple[float, ...], tuple[float,
     return tuple(num.tolist()) or (0.0,), tuple(den.tolist())
 
 
-def freqresp(sys: TransferFunction, f_hz: np.ndarray | float) -> np.ndarray:
-    """Complex response at frequencies ``f_hz`` [Hz] (any shape): G(j 2π f), or G(e^{j 2π f T}).
-
-    Evaluated from the coefficients in Horner form (as python-control's ``__call__``), vectorised
-    over any array shape.
-    """
-    f = np.asarray(f_hz, dtype=float)
+def evaluate(sys: TransferFunction, x: np.ndarray | complex) -> np.ndarray:
+    """num(x)/den(x) at complex points ``x`` (any shape) of s (or z), in Horner form."""
     num, den = coefficients(sys)
-    x = 2j * np.pi * f
+    return np.polyval(num, x) / np.polyval(den, x)
+
+
+def freqresp(sys: TransferFunction, f_hz: np.ndarray | float) -> np.ndarray:
+    """Complex response at frequencies ``f_hz`` [Hz] (any shape): G(j 2π f), or G(e^{j 2π f T})."""
+    x = 2j * np.pi * np.asarray(f_hz, dtype=float)
     if sys.isdtime(strict=True):
         x = np.exp(x * sys.dt)
-    return np.polyval(num, x) / np.polyval(den, x)
+    return evaluate(sys, x)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,17 +72,3 @@ def margins(sys: TransferFunction | control.StateSpace) -> Margins:
         phase_crossover_hz=float(wpc) / (2 * math.pi) if math.isfinite(wpc) else math.nan,
         gain_crossover_hz=float(wgc) / (2 * math.pi) if math.isfinite(wgc) else math.nan,
     )
-
-
-def weighted_sum(
-    parts: Sequence[tuple[float, TransferFunction]],
-) -> TransferFunction:
-    """Σ k_i T_i of continuous SISO transfer functions, by polynomial arithmetic (no cancellation;
-    the denominator is the product of the parts' denominators)."""
-    num = np.zeros(1)
-    den = np.ones(1)
-    for k, t in parts:
-        n_i, d_i = (np.asarray(p, dtype=float) for p in coefficients(t))
-        num = np.polyadd(np.polymul(num, d_i), k * np.polymul(n_i, den))
-        den = np.polymul(den, d_i)
-    return tf(num, den)

@@ -18,13 +18,13 @@ import numpy as np
 
 from cobot_drill.analysis.box import BoxPoint, UncertaintyBox
 from cobot_drill.analysis.errors import AnalysisError
-from cobot_drill.analysis.loop import Corner, characteristic_polynomial, check_pair
+from cobot_drill.analysis.loop import Corner, ScalarLoop, check_pair
 from cobot_drill.analysis.models import LoopModel, dominant
 from cobot_drill.analysis.plant import Plant, paper_plant
 from cobot_drill.analysis.rays import RayEngine
 from cobot_drill.analysis.robustness import worst_case
 from cobot_drill.analysis.settings import AnalysisConfig, Bounds
-from cobot_drill.analysis.stability import corners_from_bounds, gain_margin_db, lowest_stable_b
+from cobot_drill.analysis.stability import corners_from_bounds
 from cobot_drill.analysis.transparency import parasitic_cost
 
 
@@ -93,9 +93,10 @@ def assess_pair(
     plant = plant or paper_plant()
     config = config or AnalysisConfig()
     corners = corners_from_bounds(config.bounds)
-    polys = [characteristic_polynomial(plant, c, k_eq, config.filter) for c in corners]
-    stable = tuple(bool(p.stable(m, b)) for p in polys)
-    gms = tuple(float(gain_margin_db(p, m, b)) for p in polys)
+    model = ScalarLoop(plant, filt=config.filter)
+    loops = [model.at(c, k_eq) for c in corners]
+    stable = tuple(bool(lp.stable(m, b)) for lp in loops)
+    gms = tuple(float(lp.gain_margin_db(m, b)) for lp in loops)
     robust = all(stable)
     return PairAssessment(
         m=m,
@@ -104,7 +105,7 @@ def assess_pair(
         corners=corners,
         stable=stable,
         robust=robust,
-        b_min_robust=lowest_stable_b(plant, m, k_eq, corners, filt=config.filter),
+        b_min_robust=model.lowest_stable_b(m, corners, k_eq),
         gain_margin_db=gms,
         min_gain_margin_db=float(np.min(gms)) if robust else float("nan"),
         cost=float(parasitic_cost(plant, m, b, config.cost, config.filter)),

@@ -1,53 +1,42 @@
-"""The coupled human–robot–environment loop: Y, H, Z_eq, T(s) and its characteristic polynomial.
+"""The scalar admittance loop along the axis: a :class:`Loop` gives χ, L, T, poles and margins.
 
-Continuous time (paper section "The Closed-Loop System"):
-
-* Y(s) = 1/(m s + b), the admittance (paper eq. for V_ref = F_int Y);
-* H(s), a Butterworth low pass (paper: 2nd order, 5 Hz);
-* Z_eq(s) = (m_eq s² + b_eq s + k_eq)/s (paper section "Equivalent Impedance");
-* T(s) = G Y / (1 + G Y H Z_eq) (paper eq. closedLoopTF).
-
-The characteristic polynomial is the un-cancelled
-``χ(s) = den_G·den_Y·den_H·s + num_G·num_Y·num_H·(m_eq s² + b_eq s + k_eq)``. No factor is
-cancelled: a common factor of a numerator and a denominator (e.g. a zero of G at −b/m) stays a root
-of χ, so "every root of χ in the open left half plane" is internal stability of the interconnection,
-never weaker than the poles of a reduced T(s). χ is affine in (m, b): χ = m·p_m + b·p_b + q, which
-the vectorised maps use (:class:`CharPoly`).
-
-Sampled loop (beyond the paper), at the controller rate f_s with period T_s, as the 500 Hz
-controller runs it: F_int sampled → H_d(z) (Butterworth, bilinear with prewarping at f_c, see
-:func:`butterworth_digital`) → Y_d(z) (backward Euler, ``m (v_k − v_{k−1})/T_s + b v_k = F_k``, or
-Tustin) → optional delay z^−d → x_ref,k = x_ref,k−1 + T_s v_ref,k (the controller integrates v_ref
-to a position reference) → zero-order hold → G(s) (position reference to position, the same T_i as
-velocities) sampled: G_zoh(z) = c2d(G, T_s, "zoh"). The equivalent impedance acts on the sampled
-measured position x_k with derivatives taken by backward differences, as the controller
-measures velocity by differentiating position: F_k = m_eq Δ²x_k/T_s² + b_eq Δx_k/T_s + k_eq x_k.
-Integration and differences together equal Z_eq(s) under s → (z − 1)/(T_s z), so the sampled
-loop tends to the continuous one as T_s → 0. This is a model of the sampled contact force, not an
-exact sampled-data description of a continuous human and environment (which, with the relative
-degree one of G, would make an impulsive inertial force at each reference step).
+Ports: F_int [N] → H → Y → v_ref [m/s] → G → v [m/s]; Z_eq = (m_eq s² + b_eq s + k_eq)/s.
+Continuous: T = G Y/(1 + G Y H Z_eq) (paper eq. closedLoopTF); sampled at the controller rate:
+H_d, Y_d, z^−d, x_ref,k = x_ref,k−1 + T_s v_ref,k and the exact sampled plant Z_d.
+χ = m p_m + b p_b + q, uncancelled (paper "The Closed-Loop System"). Methods: docs/analysis.md.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import control
 import numpy as np
 import scipy.signal
 
+from cobot_drill import lti
 from cobot_drill.analysis.errors import AnalysisError
 from cobot_drill.analysis.hurwitz import hurwitz_stable
 from cobot_drill.analysis.plant import Plant
 from cobot_drill.analysis.sampled import sampled_impedance
-from cobot_drill.analysis.settings import FilterSettings, Sampling
+from cobot_drill.analysis.settings import Bounds, FilterSettings, Sampling
 from cobot_drill.control.filters import admittance_digital, admittance_parts, butterworth_digital
+
+__all__ = [
+    "GM_CAP", "MAX_SAMPLED_FS_HZ", "NO_TERMS", "CharPoly", "Corner", "Loop", "LoopTerms",
+    "ScalarLoop", "admittance_digital", "butterworth_analog", "butterworth_digital",
+    "characteristic_polynomial", "check_pair", "corners_from_bounds",
+]  # fmt: skip
 
 #: Highest controller rate [Hz] for which the sampled-loop χ is validated against a state-space
 #: reference; above it the sampled plant's zeros (clustered near z = 1) lose accuracy. (The JPC
 #: runs at 1 kHz: no controller samples faster.)
 MAX_SAMPLED_FS_HZ = 2000.0
+#: Gain margins are searched in [1/GM_CAP, GM_CAP]; a margin reported as 20·log10(GM_CAP) dB means
+#: "at least that much".
+GM_CAP = 1000.0
 
 
 def _positive(name: str, value: float, unit: str) -> float:
@@ -105,34 +94,17 @@ class Corner:
 
 @dataclasses.dataclass(frozen=True)
 class LoopTerms:
-    """What the robot as simulated adds to the paper's loop (each term can be left out).
+    """What the robot as simulated adds to the paper's loop (docs/analysis.md, "Loop terms").
 
-    The paper's loop measures the force and meets the environment at the point where G was
-    identified, with no inertia between sensor and contact and a motion controller "not affected
-    by these forces". The simulated iiwa departs from that in two ways besides the point of G
-    (which is the plant's own :attr:`~cobot_drill.analysis.plant.Plant.site`):
-
-    * the tool's mass beyond the F_int sensor, ``m_tool_kg``: the sensor reads the force on the tool
-      minus the tool's inertia, F_int = −(m_eq s² + b_eq s + k_eq) X − m_tool s² X, so it acts as
-      equivalent mass for the force path only (the arm's servo already carries the tool);
-    * the arm's compliance at the control point along the axis, ``compliance`` = C(s) [m/N]
-      (``(num, den)``): the servo is stiff, not rigid, so external forces move the tool,
-      X = G X_ref + C F_ext with F_ext = −(m_eq s² + b_eq s + k_eq) X; the arm is in series with
-      the board (statically k_eq' = k_eq k_arm/(k_eq + k_arm), k_arm = 1/C(0)).
-
-    With both, X = G/(1 + C P) X_ref and F_int = −(P + m_tool s²) X, P = m_eq s² + b_eq s + k_eq.
-
-    * the contact's own stiffness, ``contact_stiffness_n_per_m`` (MuJoCo's soft contact between
-      bit and board): in series with the environment, k_eq → k_eq k_c/(k_eq + k_c) (exact for
-      the board; k_eq's hand share, ≤ 401 of 17000 N/m, is not behind the contact, an error below
-      0.02 % of k_eq).
+    With them X = G d_C/(d_C + n_C P) X_ref and F_int = −(P + m_tool s²) X, P = m_eq s² + b_eq s
+    + k_eq, k_eq in series with the contact, m_eq plus the environment's mass.
 
     Attributes:
         m_tool_kg: tool mass beyond the force sensor [kg] (0: the paper's assumption).
-        compliance: C(s) as (num, den) in descending powers of s [m/N], or None (rigid arm).
-        contact_stiffness_n_per_m: the contact's stiffness [N/m] (inf: rigid contact).
-        m_env_kg: mass of the environment moving with the tip (the simulated board's cutting
-            face) [kg]: it adds to m_eq (0: the paper's Z_e = k_e/s).
+        compliance: the arm's C(s) = n_C/d_C along the axis, (num, den) descending powers of s
+            [m/N], or None (rigid arm).
+        contact_stiffness_n_per_m: the contact's stiffness [N/m] in series with k_eq (inf: rigid).
+        m_env_kg: mass of the environment moving with the tip [kg], added to m_eq (0: the paper's).
     """
 
     m_tool_kg: float = 0.0
@@ -203,7 +175,7 @@ def _pad(*polys: np.ndarray) -> list[np.ndarray]:
 
 @dataclasses.dataclass(frozen=True)
 class CharPoly:
-    """χ(m, b) = m·p_m + b·p_b + q for one corner and k_eq, in s (continuous) or z (sampled).
+    """χ(m, b) = m·p_m + b·p_b + q of one :class:`Loop`, in s (continuous) or w (sampled).
 
     For the sampled loop the coefficients are those of (1 − w)^n χ((1 + w)/(1 − w)), in powers of
     w = (z − 1)/(z + 1), which maps |z| < 1 onto Re w < 0; ``dt_s`` is then the sample period.
@@ -253,45 +225,44 @@ class CharPoly:
         r = np.roots(self.coefficients(m, b))
         return (1.0 + r) / (1.0 - r) if self.discrete else r
 
+    def gain_margin_db(
+        self, m: np.ndarray | float, b: np.ndarray | float, n_scan: int = 61, n_bisect: int = 20
+    ) -> np.ndarray:
+        """Gain margin [dB] at (m, b) (batched): min(20 log10 k_up, −20 log10 k_down) of the
+        nearest gains k at which k·L is unstable, by a scan in k and a bisection on
+        :meth:`stable`; capped at 20·log10(GM_CAP) = 60 dB, NaN where unstable at k = 1."""
+        m, b = np.broadcast_arrays(np.asarray(m, dtype=float), np.asarray(b, dtype=float))
+        nominal = self.stable(m, b)
+        cap = math.log10(GM_CAP)
+        margins = []
+        for sign in (1.0, -1.0):  # log10 k from 0 towards +cap, and towards −cap
+            grid = np.linspace(0.0, cap, n_scan)[1:]
+            found = np.zeros(m.shape, dtype=bool)
+            lo = np.zeros(m.shape)
+            hi = np.full(m.shape, cap)
+            prev = np.zeros(m.shape)
+            for x in grid:
+                st = self.stable(m, b, gain=10.0 ** (sign * x))
+                new = ~found & ~st
+                lo = np.where(new, prev, lo)
+                hi = np.where(new, x, hi)
+                found |= new
+                prev = np.where(found, prev, x)
+            for _ in range(n_bisect):
+                mid = 0.5 * (lo + hi)
+                st = self.stable(m, b, gain=10.0 ** (sign * mid))
+                lo = np.where(found & st, mid, lo)
+                hi = np.where(found & ~st, mid, hi)
+            margins.append(np.where(found, hi, cap) * 20.0)
+        out = np.minimum(margins[0], margins[1])
+        return np.where(nominal, out, np.nan)
 
-def characteristic_polynomial(
-    plant: Plant,
-    corner: Corner,
-    k_eq: float,
-    filt: FilterSettings | None = None,
-    sampling: Sampling | None = None,
-    terms: LoopTerms | None = None,
-) -> CharPoly:
-    """χ of the loop for one corner (m_eq, b_eq) and stiffness k_eq [N/m].
-
-    Args:
-        plant: the cobot model G.
-        corner: (m_eq, b_eq).
-        k_eq: equivalent stiffness [N/m], finite and > 0 (k_eq = 0 leaves a root at s = 0).
-        filt: the filter H (default: the paper's 2nd order, 5 Hz).
-        sampling: None for the continuous loop; else the sampled loop (see the module docstring).
-        terms: what the robot as simulated adds (:class:`LoopTerms`; default none: the paper's
-            loop). With them χ = (m s + b)·s·d_H·d_G·(d_C + n_C P) + n_G·n_H·d_C·(P + m_tool s²).
-
-    Raises:
-        AnalysisError: for a non-positive or non-finite k_eq, or a filter cut-off above Nyquist.
-    """
-    k_eq = _positive("k_eq", k_eq, "N/m")
-    filt = filt or FilterSettings.of()
-    terms = terms or NO_TERMS
-    k_eq = terms.k_eq_effective(k_eq)
-    corner = terms.environment(corner)
-    if sampling is None:
-        n_h, d_h = butterworth_analog(filt.fc_hz, filt.order)
-        d_c, a_c = terms.arm_factors(corner, k_eq)
-        base = np.polymul(np.polymul(np.polymul(plant.den, d_h), a_c), [1.0, 0.0])
-        p_m = np.polymul(base, [1.0, 0.0])
-        p_b = base
-        sensed = [corner.m_eq + terms.m_tool_kg, corner.b_eq, k_eq]
-        q = np.polymul(np.polymul(np.polymul(plant.num, n_h), d_c), sensed)
-        p_m, p_b, q = _pad(p_m, p_b, q)
-        return CharPoly(p_m=p_m, p_b=p_b, q=q, discrete=False)
-    return _discrete_char_poly(plant, corner, k_eq, filt, sampling, terms)
+    def loop_response(self, m: float, b: float, w_rad_s: np.ndarray) -> np.ndarray:
+        """L = q/(m p_m + b p_b) at s = jω (sampled: at w = j tan(ωT/2), i.e. z = e^{jωT});
+        the closed loop is ∝ 1 + L."""
+        w = np.asarray(w_rad_s, dtype=float)
+        x = 1j * (np.tan(w * self.dt_s / 2.0) if self.discrete else w)
+        return lti.evaluate(lti.tf(self.q, m * self.p_m + b * self.p_b), x)
 
 
 def _to_w(roots: np.ndarray, gain: float) -> np.ndarray:
@@ -310,162 +281,291 @@ def _one_minus_w(k: int) -> np.ndarray:
     return p
 
 
-def _poly_to_w(coeffs: np.ndarray) -> np.ndarray:
-    """(1 − w)^n c((1 + w)/(1 − w)) of a low-degree polynomial c(z), via its roots."""
-    c = np.trim_zeros(np.asarray(coeffs, dtype=float), "f")
-    return _to_w(np.roots(c), c[0])
+def corners_from_bounds(bounds: Bounds | None = None) -> tuple[Corner, ...]:
+    """The four corners (m_eq, b_eq) ∈ {0, m_h_max} × {0, b_h_max} (paper: {0, 5} × {0, 41})."""
+    bounds = bounds or Bounds()
+    return tuple(
+        Corner(m_eq=m_eq, b_eq=b_eq)
+        for m_eq in (0.0, bounds.m_h_max)
+        for b_eq in (0.0, bounds.b_h_max)
+    )
 
 
-def force_path(
-    plant: Plant, corner: Corner, k_eq: float, terms: LoopTerms = NO_TERMS
-) -> tuple[np.ndarray, np.ndarray]:
-    """Z_c(s) = (m_eq' s² + b_eq s + k_eq)·G'(s), (num, den): the continuous path from the
-    prefilter's reference to minus the sensed force (see :mod:`cobot_drill.analysis.sampled`)."""
-    d_c, a_c = terms.arm_factors(corner, k_eq)
-    sensed = [corner.m_eq + terms.m_tool_kg, corner.b_eq, k_eq]
-    num = np.polymul(np.polymul(plant.num, d_c), sensed)
-    den = np.polymul(plant.den, a_c)
-    return num, den
+@dataclasses.dataclass(frozen=True, eq=False)
+class Loop:
+    """The scalar loop at one corner and stiffness; the admittance pair (m [kg], b [N·s/m]) is
+    every method's argument (χ is affine in it). The one place χ, L, T and their poles are built.
 
+    Attributes:
+        plant: G(s), v_ref → v.
+        corner: (m_eq, b_eq) of the human (and environment).
+        k_eq: equivalent stiffness [N/m], finite and > 0.
+        filt: the force filter H (default the controller's, the paper's 2nd order at 5 Hz).
+        sampling: None for continuous time, else the sampled loop at the controller's rate.
+        terms: what the robot as simulated adds (default none: the paper's loop).
 
-def sampled_plant_zpk(
-    plant: Plant,
-    corner: Corner,
-    k_eq: float,
-    sampling: Sampling,
-    terms: LoopTerms = NO_TERMS,
-) -> tuple[np.ndarray, np.ndarray, float]:
-    """(zeros, poles, gain) of the sampled plant Z_d(z), F_k = −Z_d x_ref,k."""
-    num, den = force_path(plant, corner, k_eq, terms)
-    return sampled_impedance(
-        num, den, sampling.dt_s, sampling.ticks_per_sample, sampling.reference_mode,
-        sampling.sensor_lag_s,
-    )  # fmt: skip
-
-
-def _discrete_char_poly(
-    plant: Plant,
-    corner: Corner,
-    k_eq: float,
-    filt: FilterSettings,
-    sampling: Sampling,
-    terms: LoopTerms = NO_TERMS,
-) -> CharPoly:
-    """χ of the sampled loop, built factor by factor directly in w = (z − 1)/(z + 1).
-
-    Forming the degree-12 χ(z) in powers of z first would lose the roots clustered near z = 1
-    (poles of ~10 rad/s at 500 Hz) to rounding; each low-degree factor is mapped to w on its own
-    (from its roots: exact for H_d, whose w form is the prewarped analog filter, and for the
-    poles of the sampled plant, which are e^{pT}), and only then multiplied. The plant from the
-    reference sample to the force sample is the exact sampled-data Z_d(z) of
-    :mod:`cobot_drill.analysis.sampled` (the reference interpolation, the tool's and hand's
-    inertia, the arm's compliance and the sensor's timing included).
+    Raises:
+        AnalysisError: k_eq not finite and > 0; a sampled loop above :data:`MAX_SAMPLED_FS_HZ`
+            or with the filter's cut-off at or above Nyquist.
     """
-    t = sampling.dt_s
-    wc = 2.0 * np.pi * filt.fc_hz
-    if sampling.fs_hz > MAX_SAMPLED_FS_HZ:
-        raise AnalysisError(
-            f"fs_hz = {sampling.fs_hz:g} Hz: the sampled analysis is validated up to "
-            f"{MAX_SAMPLED_FS_HZ:g} Hz (above, rounding in the ZOH zeros breaks it); use the "
-            "continuous-time analysis for faster loops"
-        )
-    if filt.fc_hz >= sampling.fs_hz / 2.0:
-        raise AnalysisError(
-            f"fc_hz = {filt.fc_hz} must be below the Nyquist frequency {sampling.fs_hz / 2} Hz"
-        )
-    # H_d(z) = H(s = K w), K = ωc / tan(ωc T/2) (bilinear with prewarping); (1−w)^2 cancels.
-    n_ha, d_ha = butterworth_analog(filt.fc_hz, filt.order)
-    kw = wc / np.tan(wc * t / 2.0)
-    scale = kw ** np.arange(len(d_ha) - 1, -1, -1.0)
-    d_h = d_ha * scale
-    n_h = np.pad(n_ha, (len(d_ha) - len(n_ha), 0)) * scale
-    # Z_d = N/D from its zeros, poles and gain; both as forms of the same degree in w.
-    zeros, poles, gain = sampled_plant_zpk(plant, corner, k_eq, sampling, terms)
-    n_z = _to_w(zeros, gain)
-    d_z = _to_w(poles, 1.0)
-    n_z = np.polymul(n_z, _one_minus_w(len(poles) - len(zeros)))
-    # Y_d = n_y/(m p_m + b p_b) and I·E, mapped by hand (z = (1+w)/(1−w), times (1−w)^deg).
-    one_p = np.array([1.0, 1.0])  # 1 + w
-    two_w = np.array([2.0, 0.0])  # (z − 1)(1 − w) = 2w
-    if sampling.admittance_method == "backward_euler":  # T z / ((m + bT) z − m)
-        n_y, pm_y, pb_y = t * one_p, two_w, t * one_p
-    elif sampling.admittance_method == "tustin":  # (z + 1) / (m (2/T)(z − 1) + b (z + 1))
-        n_y, pm_y, pb_y = 2.0 * np.array([0.0, 1.0]), (2.0 / t) * two_w, 2.0 * np.array([0.0, 1.0])
-    else:
-        admittance_parts(sampling.fs_hz, sampling.admittance_method)  # raises
-    # The integrator x_ref,k = x_ref,k−1 + T v_k, T z/(z − 1) = T (1 + w)/(2 w), and Z_d.
-    n_ie = np.polymul(t * one_p, n_z)
-    d_ie = np.polymul(two_w, d_z)
-    d_delay = np.poly(-np.ones(sampling.delay_samples)) if sampling.delay_samples else np.ones(1)
-    n_delay = _one_minus_w(sampling.delay_samples)
-    # z^-d = (1 − w)^d / (1 + w)^d : put (1 + w)^d in the denominator, (1 − w)^d in the numerator.
-    d_rest = np.polymul(np.polymul(d_h, d_ie), d_delay)
-    n_rest = np.polymul(np.polymul(n_h, n_ie), n_delay)
-    p_m = np.polymul(pm_y, d_rest)
-    p_b = np.polymul(pb_y, d_rest)
-    q = np.polymul(n_y, n_rest)
-    p_m, p_b, q = _pad(p_m, p_b, q)
-    return CharPoly(p_m=p_m, p_b=p_b, q=q, discrete=True, dt_s=t)
+
+    plant: Plant
+    corner: Corner
+    k_eq: float
+    filt: FilterSettings | None = None
+    sampling: Sampling | None = None
+    terms: LoopTerms | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "k_eq", _positive("k_eq", self.k_eq, "N/m"))
+        object.__setattr__(self, "filt", self.filt or FilterSettings.of())
+        object.__setattr__(self, "terms", self.terms or NO_TERMS)
+        s, f = self.sampling, self.filt
+        if s is not None and s.fs_hz > MAX_SAMPLED_FS_HZ:
+            raise AnalysisError(
+                f"fs_hz = {s.fs_hz:g} Hz: the sampled analysis is validated up to "
+                f"{MAX_SAMPLED_FS_HZ:g} Hz (above, rounding in the ZOH zeros breaks it); use the "
+                "continuous-time analysis for faster loops"
+            )
+        if s is not None and f.fc_hz >= s.fs_hz / 2.0:
+            raise AnalysisError(
+                f"fc_hz = {f.fc_hz} must be below the Nyquist frequency {s.fs_hz / 2} Hz"
+            )
+
+    @property
+    def k_eff(self) -> float:
+        """k_eq with the contact in series [N/m]."""
+        return self.terms.k_eq_effective(self.k_eq)  # type: ignore[union-attr]
+
+    @property
+    def corner_eff(self) -> Corner:
+        """The corner with the environment's mass added to m_eq."""
+        return self.terms.environment(self.corner)  # type: ignore[union-attr]
+
+    def _arm(self) -> tuple[np.ndarray, np.ndarray, list[float]]:
+        """(d_C, d_C + n_C P, sensed impedance m_eq' s² + b_eq s + k_eq) with m_eq' = m_eq +
+        m_tool."""
+        c, k = self.corner_eff, self.k_eff
+        d_c, a_c = self.terms.arm_factors(c, k)  # type: ignore[union-attr]
+        return d_c, a_c, [c.m_eq + self.terms.m_tool_kg, c.b_eq, k]  # type: ignore[union-attr]
+
+    def force_path(self) -> tuple[np.ndarray, np.ndarray]:
+        """Z_c(s) = (m_eq' s² + b_eq s + k_eq)·G'(s), (num, den): the continuous path from the
+        prefilter's reference to minus the sensed force (:mod:`cobot_drill.analysis.sampled`)."""
+        d_c, a_c, sensed = self._arm()
+        num = np.polymul(np.polymul(self.plant.num, d_c), sensed)
+        den = np.polymul(self.plant.den, a_c)
+        return num, den
+
+    def sampled_plant_zpk(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """(zeros, poles, gain) of the sampled plant Z_d(z), F_k = −Z_d x_ref,k."""
+        s = self.sampling
+        if s is None:
+            raise AnalysisError("the sampled plant needs a sampled loop (sampling is None)")
+        num, den = self.force_path()
+        return sampled_impedance(num, den, s.dt_s, s.ticks_per_sample, s.reference_mode,
+                                 s.sensor_lag_s)  # fmt: skip
+
+    @functools.cached_property
+    def charpoly(self) -> CharPoly:
+        """χ = (m s + b)·s·d_H·d_G·(d_C + n_C P) + n_G·n_H·d_C·(P + m_tool s²) (continuous), or
+        the sampled loop's χ in w = (z − 1)/(z + 1)."""
+        if self.sampling is not None:
+            return self._sampled_charpoly()
+        n_h, d_h = butterworth_analog(self.filt.fc_hz, self.filt.order)  # type: ignore[union-attr]
+        d_c, a_c, sensed = self._arm()
+        base = np.polymul(np.polymul(np.polymul(self.plant.den, d_h), a_c), [1.0, 0.0])
+        p_m = np.polymul(base, [1.0, 0.0])
+        p_b = base
+        q = np.polymul(np.polymul(np.polymul(self.plant.num, n_h), d_c), sensed)
+        p_m, p_b, q = _pad(p_m, p_b, q)
+        return CharPoly(p_m=p_m, p_b=p_b, q=q, discrete=False)
+
+    def _sampled_charpoly(self) -> CharPoly:
+        """χ of the sampled loop, factor by factor in w (docs/analysis.md, "The sampled loop"):
+        each low-degree factor mapped to w from its roots, then multiplied."""
+        sampling, filt = self.sampling, self.filt
+        assert sampling is not None and filt is not None
+        t = sampling.dt_s
+        wc = 2.0 * np.pi * filt.fc_hz
+        # H_d(z) = H(s = K w), K = ωc / tan(ωc T/2) (bilinear with prewarping); (1−w)^2 cancels.
+        n_ha, d_ha = butterworth_analog(filt.fc_hz, filt.order)
+        kw = wc / np.tan(wc * t / 2.0)
+        scale = kw ** np.arange(len(d_ha) - 1, -1, -1.0)
+        d_h = d_ha * scale
+        n_h = np.pad(n_ha, (len(d_ha) - len(n_ha), 0)) * scale
+        # Z_d = N/D from its zeros, poles and gain; both as forms of the same degree in w.
+        zeros, poles, gain = self.sampled_plant_zpk()
+        n_z = _to_w(zeros, gain)
+        d_z = _to_w(poles, 1.0)
+        n_z = np.polymul(n_z, _one_minus_w(len(poles) - len(zeros)))
+        # Y_d = n_y/(m p_m + b p_b) and I·E, mapped by hand (z = (1+w)/(1−w), times (1−w)^deg).
+        one_p = np.array([1.0, 1.0])  # 1 + w
+        two_w = np.array([2.0, 0.0])  # (z − 1)(1 − w) = 2w
+        if sampling.admittance_method == "backward_euler":  # T z / ((m + bT) z − m)
+            n_y, pm_y, pb_y = t * one_p, two_w, t * one_p
+        elif sampling.admittance_method == "tustin":  # (z + 1) / (m (2/T)(z − 1) + b (z + 1))
+            two = 2.0 * np.array([0.0, 1.0])
+            n_y, pm_y, pb_y = two, (2.0 / t) * two_w, two
+        else:
+            admittance_parts(sampling.fs_hz, sampling.admittance_method)  # raises
+        # The integrator x_ref,k = x_ref,k−1 + T v_k, T z/(z − 1) = T (1 + w)/(2 w), and Z_d.
+        n_ie = np.polymul(t * one_p, n_z)
+        d_ie = np.polymul(two_w, d_z)
+        d = sampling.delay_samples
+        d_delay = np.poly(-np.ones(d)) if d else np.ones(1)
+        n_delay = _one_minus_w(d)
+        # z^-d = (1 − w)^d / (1 + w)^d: (1 + w)^d in the denominator, (1 − w)^d in the numerator.
+        d_rest = np.polymul(np.polymul(d_h, d_ie), d_delay)
+        n_rest = np.polymul(np.polymul(n_h, n_ie), n_delay)
+        p_m = np.polymul(pm_y, d_rest)
+        p_b = np.polymul(pb_y, d_rest)
+        q = np.polymul(n_y, n_rest)
+        p_m, p_b, q = _pad(p_m, p_b, q)
+        return CharPoly(p_m=p_m, p_b=p_b, q=q, discrete=True, dt_s=t)
+
+    def stable(
+        self, m: np.ndarray | float, b: np.ndarray | float, gain: np.ndarray | float = 1.0
+    ) -> np.ndarray:
+        """Stability at (m, b) (batched), the loop gain times ``gain``: every root of χ in the
+        open left half plane (sampled: inside the unit circle)."""
+        m, b = check_pair(m, b)
+        return self.charpoly.stable(m, b, gain)
+
+    def poles(self, m: float, b: float) -> np.ndarray:
+        """The closed loop's poles [rad/s]: the roots of χ, or for the sampled loop s = ln(z)/T
+        of its roots z (principal branch: |Im s| ≤ π/T)."""
+        check_pair(m, b)
+        r = self.charpoly.roots(m, b)
+        if self.charpoly.discrete:
+            r = np.log(r.astype(complex)) / self.charpoly.dt_s
+        return r
+
+    def _blocks(self, m: float, b: float) -> tuple:
+        """The loop's blocks as python-control systems: continuous (G', Y, H, Z_s) with
+        G' = G d_C/(d_C + n_C P), Z_s = (m_eq' s² + b_eq s + k_eq)/s; sampled (Z_d·I, z^−d·Y_d, H_d)
+        as StateSpace (one degree-12 polynomial ratio would lose the roots near z = 1)."""
+        m, b = (float(x) for x in check_pair(m, b))
+        filt = self.filt
+        assert filt is not None
+        if self.sampling is None:
+            d_c, a_c, sensed = self._arm()
+            n_h, d_h = butterworth_analog(filt.fc_hz, filt.order)
+            g = self.plant.tf() * control.tf(list(d_c), list(a_c))
+            return (g, control.tf([1.0], [m, b]), control.tf(list(n_h), list(d_h)),
+                    control.tf(sensed, [1.0, 0.0]))  # fmt: skip
+        s = self.sampling
+        t = s.dt_s
+        n_h, d_h = butterworth_digital(filt.fc_hz, s.fs_hz, filt.order)
+        n_y, d_y = admittance_digital(m, b, s.fs_hz, s.admittance_method)
+        h = control.ss(control.tf(list(n_h), list(d_h), t))
+        y = control.ss(control.tf(list(n_y), list(d_y), t))
+        integ = control.ss(control.tf([t, 0.0], [1.0, -1.0], t))  # x_ref,k = x_ref,k−1 + T v_ref,k
+        zeros, poles, gain = self.sampled_plant_zpk()
+        z_d = control.ss(control.zpk(zeros, poles, gain, dt=t))  # F_k = −Z_d x_ref,k
+        delay = control.ss(control.tf([1.0], list(np.pad([1.0], (0, s.delay_samples))), t))
+        return z_d * integ, delay * y, h
+
+    def loop_gain(self, m: float, b: float) -> control.TransferFunction | control.StateSpace:
+        """L = G' Y H Z_s (TransferFunction), or the sampled Z_d·I·z^−d·Y_d·H_d (StateSpace)."""
+        if self.sampling is None:
+            g, y, h, z = self._blocks(m, b)
+            return g * y * h * z
+        zi, dy, h = self._blocks(m, b)
+        return zi * dy * h
+
+    def closed_loop(self, m: float, b: float) -> control.TransferFunction | control.StateSpace:
+        """T = G' Y/(1 + G' Y H Z_s), F_h → v, uncancelled (its poles are the roots of χ); the
+        sampled loop: from a force added to the filtered force to v_ref,k, z^−d Y_d/(1 + L)."""
+        if self.sampling is None:
+            g, y, h, z = self._blocks(m, b)
+            return control.feedback(g * y, h * z)
+        zi, dy, h = self._blocks(m, b)
+        return control.feedback(dy, h * zi)
+
+    def margins(self, m: float, b: float) -> lti.Margins:
+        """Gain and phase margins of L (python-control, :func:`cobot_drill.lti.margins`)."""
+        return lti.margins(self.loop_gain(m, b))
+
+    def gain_margin_db(self, m: np.ndarray | float, b: np.ndarray | float) -> np.ndarray:
+        """Gain margin [dB] by the Routh test of χ (batched, :meth:`CharPoly.gain_margin_db`)."""
+        return self.charpoly.gain_margin_db(m, b)
 
 
-def loop_gain(
-    plant: Plant,
-    m: float,
-    b: float,
-    corner: Corner,
-    k_eq: float,
-    filt: FilterSettings | None = None,
-    sampling: Sampling | None = None,
-    terms: LoopTerms | None = None,
-) -> control.TransferFunction | control.StateSpace:
-    """The loop gain: L = G Y H Z_eq as a python-control TF, or the sampled loop as a StateSpace.
+@dataclasses.dataclass(frozen=True)
+class ScalarLoop:
+    """The scalar loop over corners and stiffnesses (a :class:`~cobot_drill.analysis.models.
+    LoopModel`): :meth:`at` gives the :class:`Loop` of one corner and k_eq.
 
-    With :class:`LoopTerms`, L = G d_C/(d_C + n_C P) · Y · H · (P + m_tool s²)/s. The closed loop
-    is ``control.feedback(L, 1)``; its poles are the roots of χ.
+    Attributes:
+        plant: G(s); terms: what the robot as simulated adds; filt: the force filter H;
+        sampling: None for continuous time; label: for reports.
     """
-    m, b = (float(x) for x in check_pair(m, b))
-    k_eq = _positive("k_eq", k_eq, "N/m")
-    filt = filt or FilterSettings.of()
-    terms = terms or NO_TERMS
-    k_eq = terms.k_eq_effective(k_eq)
-    corner = terms.environment(corner)
-    d_c, a_c = terms.arm_factors(corner, k_eq)
-    arm = control.tf(list(d_c), list(a_c))
-    m_sensed = corner.m_eq + terms.m_tool_kg
-    if sampling is None:
-        n_h, d_h = butterworth_analog(filt.fc_hz, filt.order)
-        g = plant.tf() * arm
-        y = control.tf([1.0], [m, b])
-        h = control.tf(list(n_h), list(d_h))
-        z = control.tf([m_sensed, corner.b_eq, k_eq], [1.0, 0.0])
-        return g * y * h * z
-    # Sampled loop: a product of per-block state-space models (forming one degree-12 polynomial
-    # ratio first would lose the roots near z = 1 to rounding).
-    t = sampling.dt_s
-    n_h, d_h = butterworth_digital(filt.fc_hz, sampling.fs_hz, filt.order)
-    n_y, d_y = admittance_digital(m, b, sampling.fs_hz, sampling.admittance_method)
-    h = control.ss(control.tf(list(n_h), list(d_h), t))
-    y = control.ss(control.tf(list(n_y), list(d_y), t))
-    integ = control.ss(control.tf([t, 0.0], [1.0, -1.0], t))  # x_ref,k = x_ref,k−1 + T v_ref,k
-    zeros, poles, gain = sampled_plant_zpk(plant, corner, k_eq, sampling, terms)
-    z_d = control.ss(control.zpk(zeros, poles, gain, dt=t))  # F_k = −Z_d x_ref,k
-    delay = control.ss(control.tf([1.0], list(np.pad([1.0], (0, sampling.delay_samples))), t))
-    return z_d * integ * delay * y * h
+
+    plant: Plant
+    terms: LoopTerms = dataclasses.field(default_factory=LoopTerms)
+    filt: FilterSettings | None = None
+    sampling: Sampling | None = None
+    label: str = ""
+
+    def at(self, corner: Corner, k_eq: float) -> Loop:
+        """The loop at ``corner`` and ``k_eq`` [N/m]."""
+        return Loop(self.plant, corner, k_eq, self.filt, self.sampling, self.terms)
+
+    def poles(self, m: float, b: float, corner: Corner, k_eq: float) -> np.ndarray:
+        return self.at(corner, k_eq).poles(m, b)
+
+    def stable(self, m: float, b: float, corner: Corner, k_eq: float) -> bool:
+        return bool(self.at(corner, k_eq).stable(m, b))
+
+    def stable_grid(self, m: np.ndarray, b: np.ndarray, corner: Corner, k_eq: float) -> np.ndarray:
+        """:meth:`stable` over the grid m × b, bool (n_m, n_b)."""
+        mm, bb = np.meshgrid(m, b, indexing="ij")
+        return self.at(corner, k_eq).charpoly.stable(mm, bb)
+
+    def lowest_stable_b(
+        self, m: float, corners: tuple[Corner, ...] | None, k_eq: float, b_max: float = 5000.0,
+        n: int = 2001, tol: float = 1e-3,
+    ) -> float | None:  # fmt: skip
+        """The lowest b [N*s/m] stable at every corner (default the paper's four) at one m [kg]:
+        a scan of ``n`` values over (0, b_max] (no monotonicity assumed), then a bisection
+        between the lowest stable one and the unstable value below, to ``tol``; None if none."""
+        check_pair(m, b_max)
+        corners = corners if corners is not None else corners_from_bounds()
+        if not corners:
+            raise AnalysisError("corners must hold at least one (m_eq, b_eq) corner")
+        polys = [self.at(c, k_eq).charpoly for c in corners]
+
+        def ok(bv: np.ndarray) -> np.ndarray:
+            out = np.ones(np.shape(bv), dtype=bool)
+            for p in polys:
+                out &= p.stable(np.full(np.shape(bv), float(m)), bv)
+            return out
+
+        bs = np.linspace(b_max / n, b_max, n)
+        st = ok(bs)
+        if not st.any():
+            return None
+        i = int(np.argmax(st))
+        if i == 0:
+            lo, hi = 0.0, float(bs[0])
+            if bool(ok(np.array([tol]))[0]):
+                return float(tol)
+        else:
+            lo, hi = float(bs[i - 1]), float(bs[i])
+        while hi - lo > tol:
+            mid = 0.5 * (lo + hi)
+            if bool(ok(np.array([mid]))[0]):
+                hi = mid
+            else:
+                lo = mid
+        return hi
 
 
-def closed_loop(
-    plant: Plant,
-    m: float,
-    b: float,
-    corner: Corner,
-    k_eq: float,
-    filt: FilterSettings | None = None,
-) -> control.TransferFunction:
-    """T(s) = G Y / (1 + G Y H Z_eq) (paper eq. closedLoopTF), by python-control, uncancelled."""
-    m, b = (float(x) for x in check_pair(m, b))
-    k_eq = _positive("k_eq", k_eq, "N/m")
-    filt = filt or FilterSettings.of()
-    n_h, d_h = butterworth_analog(filt.fc_hz, filt.order)
-    gy = plant.tf() * control.tf([1.0], [m, b])
-    hz = control.tf(list(n_h), list(d_h)) * control.tf([corner.m_eq, corner.b_eq, k_eq], [1.0, 0.0])
-    return control.feedback(gy, hz)
+def characteristic_polynomial(
+    plant: Plant, corner: Corner, k_eq: float, filt: FilterSettings | None = None,
+    sampling: Sampling | None = None, terms: LoopTerms | None = None,
+) -> CharPoly:  # fmt: skip
+    """``Loop(plant, corner, k_eq, filt, sampling, terms).charpoly`` (for callers outside the
+    analysis package)."""
+    return Loop(plant, corner, k_eq, filt, sampling, terms).charpoly

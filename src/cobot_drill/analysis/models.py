@@ -1,16 +1,6 @@
-"""Loop models: one interface over the paper's scalar loop and the multibody model of the arm.
-
-A :class:`LoopModel` answers, for an admittance pair (m, b), a corner (m_eq, b_eq) and a stiffness
-k_eq: the closed-loop poles, stability, and the lowest b stable at every corner. Two
-implementations:
-
-* :class:`ScalarLoop` - G(s) along the axis with the :class:`~cobot_drill.analysis.loop.LoopTerms`
-  (tool mass, a scalar arm compliance, the contact), continuous or sampled; stability by the
-  Routh-Hurwitz test of the characteristic polynomial (the paper's analysis is this with no terms
-  and G at the paper's point);
-* :class:`ArmLoop` - the small-signal multibody model of the JPC-held arm, tool and hand
-  (:mod:`cobot_drill.analysis.arm_model`), continuous or exactly sampled; stability from
-  eigenvalues.
+"""Loop models: one interface (poles, stability, lowest stable b) over the scalar loop along the
+axis (:class:`~cobot_drill.analysis.loop.ScalarLoop`, Routh test of χ) and the multibody model of
+the JPC-held arm, tool and hand (:class:`ArmLoop`, eigenvalues). Methods: docs/analysis.md.
 """
 
 from __future__ import annotations
@@ -22,21 +12,12 @@ from typing import Protocol
 import numpy as np
 
 from cobot_drill.analysis import arm_model as am
-from cobot_drill.analysis.loop import Corner, LoopTerms
-from cobot_drill.analysis.plant import Plant
+from cobot_drill.analysis.loop import Corner, ScalarLoop
 from cobot_drill.analysis.settings import FilterSettings, Sampling
-from cobot_drill.analysis.stability import (
-    CornerMap,
-    MapGrid,
-    StabilityMap,
-    closed_loop_poles,
-    corners_from_bounds,
-    dominant_mode,
-    lowest_stable_on_grid,
-    pair_stable,
-    stability_map,
-)
-from cobot_drill.analysis.stability import lowest_stable_b as _scalar_lowest_stable_b
+from cobot_drill.analysis.stability import dominant_mode, model_stability_map
+
+__all__ = ["ArmLoop", "LoopModel", "ScalarLoop", "boundary_shift_table", "dominant",
+           "model_stability_map"]  # fmt: skip
 
 
 class LoopModel(Protocol):
@@ -57,29 +38,6 @@ def dominant(model: LoopModel, m: float, b: float, corner: Corner, k_eq: float,
              band_hz: tuple[float, float] = (0.5, 20.0)) -> tuple[float, float]:  # fmt: skip
     """(σ [1/s], f [Hz]) of the model's least damped oscillatory pole in ``band_hz``."""
     return dominant_mode(model.poles(m, b, corner, k_eq), band_hz)
-
-
-@dataclasses.dataclass(frozen=True)
-class ScalarLoop:
-    """The loop along the axis (:mod:`cobot_drill.analysis.loop`): G, H, Y, Z_eq and terms."""
-
-    plant: Plant
-    terms: LoopTerms = dataclasses.field(default_factory=LoopTerms)
-    filt: FilterSettings | None = None
-    sampling: Sampling | None = None
-    label: str = ""
-
-    def poles(self, m: float, b: float, corner: Corner, k_eq: float) -> np.ndarray:
-        return closed_loop_poles(self.plant, m, b, corner, k_eq, self.filt, self.sampling,
-                                 self.terms)  # fmt: skip
-
-    def stable(self, m: float, b: float, corner: Corner, k_eq: float) -> bool:
-        return pair_stable(self.plant, m, b, k_eq, (corner,), self.filt, self.sampling,
-                           self.terms)[0]  # fmt: skip
-
-    def lowest_stable_b(self, m: float, corners: tuple[Corner, ...], k_eq: float) -> float | None:
-        return _scalar_lowest_stable_b(self.plant, m, k_eq, corners, filt=self.filt,
-                                       sampling=self.sampling, terms=self.terms)  # fmt: skip
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -133,30 +91,6 @@ class ArmLoop:
         """:meth:`stable` over the grid m × b, bool (n_m, n_b)."""
         return am.stable_grid(self.arm, m, b, corner, k_eq, self._k_h(k_eq), self.filt,
                               self.sampling, self._plant(corner, k_eq))  # fmt: skip
-
-
-def model_stability_map(
-    model: LoopModel, k_eq: float, grid: MapGrid | None = None,
-    corners: tuple[Corner, ...] | None = None,
-) -> StabilityMap:  # fmt: skip
-    """The stability map of any loop model (the paper's Figure, for the robot as simulated too):
-    a :class:`ScalarLoop` by its characteristic polynomials, an :class:`ArmLoop` by the
-    eigenvalues of its closed-loop matrix at every grid point (no assumption on the shape of the
-    stable region)."""
-    if isinstance(model, ScalarLoop):
-        return stability_map(model.plant, k_eq, grid, corners, model.filt, model.sampling,
-                             model.terms)  # fmt: skip
-    grid = grid or MapGrid()
-    corners = corners if corners is not None else corners_from_bounds()
-    maps = []
-    robust = np.ones((grid.m.size, grid.b.size), dtype=bool)
-    for corner in corners:
-        st = model.stable_grid(grid.m, grid.b, corner, k_eq)
-        robust &= st
-        maps.append(CornerMap(corner=corner, stable=st, b_min=lowest_stable_on_grid(st, grid.b)))
-    return StabilityMap(k_eq=float(k_eq), m=grid.m, b=grid.b, corners=tuple(maps), robust=robust,
-                        robust_b_min=lowest_stable_on_grid(robust, grid.b),
-                        sampling=getattr(model, "sampling", None))  # fmt: skip
 
 
 def boundary_shift_table(

@@ -26,15 +26,8 @@ import scipy.signal
 from cobot_drill.analysis import arm_model as am
 from cobot_drill.analysis.box import BoxPoint
 from cobot_drill.analysis.errors import AnalysisError
-from cobot_drill.analysis.loop import (
-    CharPoly,
-    butterworth_analog,
-    characteristic_polynomial,
-    check_pair,
-    force_path,
-    sampled_plant_zpk,
-)
-from cobot_drill.analysis.models import ArmLoop, LoopModel, ScalarLoop
+from cobot_drill.analysis.loop import Loop, ScalarLoop, butterworth_analog, check_pair
+from cobot_drill.analysis.models import ArmLoop, LoopModel
 from cobot_drill.analysis.settings import FilterSettings
 from cobot_drill.control.filters import admittance_parts
 
@@ -104,23 +97,18 @@ class RayEngine:
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise AnalysisError(f"workers = {workers!r} must be an integer >= 1")
         self.workers = workers
-        self._cache: dict[tuple[float, float, float], CharPoly] = {}
+        self._cache: dict[tuple[float, float, float], Loop] = {}
         self._bases: dict[tuple[float, float, float], tuple[np.ndarray, ...]] = {}
-        self.n_points = 0
 
     def key(self, p: BoxPoint) -> tuple[float, float, float]:
         return (float(p.m_eq_kg), float(p.b_eq_N_s_per_m), float(p.k_eq_N_per_m))
 
-    def charpoly(self, p: BoxPoint) -> CharPoly:
-        """χ of a :class:`ScalarLoop` at ``p``."""
+    def loop(self, p: BoxPoint) -> Loop:
+        """The :class:`~cobot_drill.analysis.loop.Loop` of a :class:`ScalarLoop` at ``p``."""
         key = self.key(p)
         if key not in self._cache:
-            m = self.model
-            self.n_points += 1
-            self._cache[key] = characteristic_polynomial(
-                m.plant, p.corner, p.k_eq, m.filt, m.sampling, m.terms
-            )
-        return self._cache[key]  # type: ignore[return-value]
+            self._cache[key] = self.model.at(p.corner, p.k_eq)  # type: ignore[union-attr]
+        return self._cache[key]
 
     def _coefficients(self, m: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(α, γ) of the ArmLoop's matrix M = Pa + α Bα + γ Bγ: continuous (1/m, b/m), sampled
@@ -153,7 +141,6 @@ class RayEngine:
 
     def _arm_basis(self, p: BoxPoint) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         model: ArmLoop = self.model  # type: ignore[assignment]
-        self.n_points += 1
         k_h = min(model.k_h_max, p.k_eq)
         pairs = ((1.0, 20.0), (2.0, 20.0), (1.0, 200.0))
         if self.sampling is None:
@@ -173,16 +160,14 @@ class RayEngine:
     def _scalar_forward(self, p: BoxPoint) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(A, B, C) of S: v_ref → minus the filtered force, F_filt = −S v_ref, of a
         :class:`ScalarLoop` (continuous: H·Z_c/s; sampled: H_d·Z_d·z^−d·T z/(z − 1), the blocks
-        of :func:`~cobot_drill.analysis.loop.loop_gain`) from its zeros and poles as a cascade of
-        second-order sections, balanced (a companion form of the whole would make the
+        of :meth:`~cobot_drill.analysis.loop.Loop.loop_gain`) from its zeros and poles as a
+        cascade of second-order sections, balanced (a companion form of the whole would make the
         per-mode Lyapunov functions of :mod:`~cobot_drill.analysis.switching` useless)."""
-        model: ScalarLoop = self.model  # type: ignore[assignment]
-        terms = model.terms
-        corner, k_eq = terms.environment(p.corner), terms.k_eq_effective(p.k_eq)
+        loop = self.loop(p)
         f = self.filt
         if self.sampling is None:
             n_h, d_h = butterworth_analog(f.fc_hz, f.order)
-            num, den = force_path(model.plant, corner, k_eq, terms)
+            num, den = loop.force_path()
             num = np.trim_zeros(np.asarray(num, dtype=float), "f")
             zeros = np.concatenate([np.roots(num), np.roots(n_h)])
             poles = np.concatenate([np.roots(den), np.roots(d_h), [0.0]])
@@ -191,7 +176,7 @@ class RayEngine:
         else:
             dt = self.sampling.dt_s
             zh, ph, kh = scipy.signal.butter(f.order, f.fc_hz, fs=self.sampling.fs_hz, output="zpk")
-            zz, pz, kz = sampled_plant_zpk(model.plant, corner, k_eq, self.sampling, terms)
+            zz, pz, kz = loop.sampled_plant_zpk()
             d = self.sampling.delay_samples
             zeros = np.concatenate([zh, zz, [0.0]])
             poles = np.concatenate([ph, pz, np.zeros(d), [1.0]])
@@ -240,7 +225,7 @@ class RayEngine:
         m = np.broadcast_to(m_ref / k, k.shape)
         b = np.broadcast_to(beta * m_ref / k, k.shape)
         if isinstance(self.model, ScalarLoop):
-            return self.charpoly(p).stable(m, b)
+            return self.loop(p).charpoly.stable(m, b)
         mats = self.matrices(p, m, b).reshape(-1, *self.basis(p)[0].shape)
         parts = np.array_split(np.arange(mats.shape[0]), min(self.workers, mats.shape[0]))
         if len(parts) > 1:
@@ -255,7 +240,7 @@ class RayEngine:
     def poles(self, p: BoxPoint, m: float, b: float) -> np.ndarray:
         """Closed-loop poles [rad/s] (sampled: s = ln(z)/T of the roots, z = 0 dropped)."""
         if isinstance(self.model, ScalarLoop):
-            z = self.charpoly(p).roots(m, b)
+            z = self.loop(p).charpoly.roots(m, b)
         else:
             z = np.linalg.eigvals(self.matrices(p, np.array(m), np.array(b)))
         if self.sampling is None:
@@ -267,11 +252,7 @@ class RayEngine:
         """L(jω) of the loop at (m, b), closed loop ∝ 1 + L (sampled: on z = e^{jωT})."""
         w = np.asarray(w_rad_s, dtype=float)
         if isinstance(self.model, ScalarLoop):
-            poly = self.charpoly(p)
-            x = 1j * (np.tan(w * poly.dt_s / 2.0) if poly.discrete else w)
-            return np.polyval(poly.q, x) / (
-                m * np.polyval(poly.p_m, x) + b * np.polyval(poly.p_b, x)
-            )
+            return self.loop(p).charpoly.loop_response(m, b, w)
         Pa, Ba, Bg = self.basis(p)
         a, g = self._coefficients(np.array(m), np.array(b))
         M0 = Pa + g * Bg

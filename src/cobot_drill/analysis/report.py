@@ -18,7 +18,7 @@ from cobot_drill.analysis.assess import assess_pair
 from cobot_drill.analysis.figures import BoundaryCurves
 from cobot_drill.analysis.plant import Plant
 from cobot_drill.analysis.settings import AnalysisConfig
-from cobot_drill.analysis.stability import StabilityMap, robustness_map
+from cobot_drill.analysis.stability import StabilityMap
 from cobot_drill.analysis.transparency import TransparencyMap
 from cobot_drill.control.parameter_sets import AdmittanceSet
 
@@ -158,7 +158,6 @@ def transparency_report(
 
 __all__ = [
     "curves_entry",
-    "robustness_map",
     "sets_report",
     "stability_report",
     "transparency_report",

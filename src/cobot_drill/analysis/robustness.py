@@ -70,7 +70,7 @@ import scipy.optimize
 
 from cobot_drill.analysis.box import BOX_GRID, BoxPoint, UncertaintyBox
 from cobot_drill.analysis.loop import check_pair
-from cobot_drill.analysis.models import LoopModel, ScalarLoop
+from cobot_drill.analysis.models import LoopModel
 from cobot_drill.analysis.rays import (
     CAP_DB,
     Ray,
@@ -81,7 +81,6 @@ from cobot_drill.analysis.rays import (
     set_margin_db,
     stable_sets,
 )
-from cobot_drill.analysis.stability import lowest_stable_b as _scalar_lowest_stable_b
 
 __all__ = [
     "BOX_GRID", "CAP_DB", "TIE_DB", "BoxPoint", "BoxSearch", "CandidateScore", "Metric", "Ray",
@@ -142,12 +141,7 @@ def _delay_margin(engine: RayEngine, m: float, b: float, p: BoxPoint, n_w: int =
 
 def _damping_margin(engine: RayEngine, m: float, b: float, p: BoxPoint) -> float:
     """b/b_min − 1 with b_min the lowest stable damping at this mass and box point."""
-    model = engine.model
-    if isinstance(model, ScalarLoop):
-        bmin = _scalar_lowest_stable_b(model.plant, m, p.k_eq, (p.corner,), filt=model.filt,
-                                       sampling=model.sampling, terms=model.terms)  # fmt: skip
-    else:
-        bmin = model.lowest_stable_b(m, (p.corner,), p.k_eq)
+    bmin = engine.model.lowest_stable_b(m, (p.corner,), p.k_eq)
     if bmin is None:
         return -1.0
     return b / bmin - 1.0

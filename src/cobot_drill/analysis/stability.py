@@ -1,50 +1,34 @@
 """Stability maps over the admittance parameters (m, b) (paper section "Stability Analysis").
 
-For each corner (m_eq, b_eq) of the human-arm bounds and a given k_eq, every grid point (m, b) is
-tested by the batched Routh–Hurwitz test of the characteristic polynomial χ (affine in (m, b), see
-:mod:`cobot_drill.analysis.loop`). Boundaries are derived from the per-point result: b_min(m) is the
-lowest grid b that is stable at that m, without assuming that everything above it is stable too.
-The robust region is the set stable for all corners (the paper's shaded region).
-
-Robustness (the paper's future work): the gain margin of the loop L = G Y H Z_eq. Multiplying L by
-k is the same as dividing m and b by k (χ = m p_m + b p_b + q), so the gain margin is found along
-the ray through (m, b) by a scan in k and a bisection, batched over the grid.
+Per corner (m_eq, b_eq) and k_eq, every grid point is tested (the scalar loop by the batched Routh
+test of χ); b_min(m) is the lowest stable grid b, the robust region is stable at every corner.
+Methods: docs/analysis.md.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Protocol
 
-import control
 import numpy as np
 
 from cobot_drill.analysis.errors import AnalysisError
 from cobot_drill.analysis.loop import (
-    CharPoly,
+    GM_CAP,
     Corner,
     LoopTerms,
-    characteristic_polynomial,
-    check_pair,
-    loop_gain,
+    ScalarLoop,
+    corners_from_bounds,
 )
 from cobot_drill.analysis.plant import Plant
-from cobot_drill.analysis.settings import Bounds, FilterSettings, Sampling
+from cobot_drill.analysis.settings import FilterSettings, Sampling
 
-#: Gain margins are searched in [1/GM_CAP, GM_CAP]; a margin reported as 20·log10(GM_CAP) dB means
-#: "at least that much".
-GM_CAP = 1000.0
-
-
-def corners_from_bounds(bounds: Bounds | None = None) -> tuple[Corner, ...]:
-    """The four corners (m_eq, b_eq) ∈ {0, m_h_max} × {0, b_h_max} (paper: {0, 5} × {0, 41})."""
-    bounds = bounds or Bounds()
-    return tuple(
-        Corner(m_eq=m_eq, b_eq=b_eq)
-        for m_eq in (0.0, bounds.m_h_max)
-        for b_eq in (0.0, bounds.b_h_max)
-    )
-
+__all__ = [
+    "GM_CAP", "MAX_B_N_S_PER_M", "MAX_GRID_POINTS", "MAX_M_KG", "CornerMap", "MapGrid",
+    "StabilityMap", "corners_from_bounds", "dominant_mode", "lowest_stable_on_grid",
+    "model_stability_map", "robustness_map", "stability_map",
+]  # fmt: skip
 
 #: The largest grid the maps accept: points per axis, m [kg], b [N·s/m] (the scripts cap the
 #: points at 500: a 1000 x 1000 transparency map's responses need tens of GB).
@@ -156,223 +140,64 @@ class StabilityMap:
     sampling: Sampling | None = None
 
 
-def _char_polys(
-    plant: Plant,
-    k_eq: float,
-    corners: tuple[Corner, ...],
-    filt: FilterSettings | None,
-    sampling: Sampling | None,
-    terms: LoopTerms | None = None,
-) -> list[CharPoly]:
-    if not corners:
-        raise AnalysisError("corners must hold at least one (m_eq, b_eq) corner")
-    return [characteristic_polynomial(plant, c, k_eq, filt, sampling, terms) for c in corners]
+class GridModel(Protocol):
+    """A loop model that tests a whole (m, b) grid at one corner and stiffness."""
+
+    def stable_grid(
+        self, m: np.ndarray, b: np.ndarray, corner: Corner, k_eq: float
+    ) -> np.ndarray: ...
 
 
-def stability_map(
-    plant: Plant,
-    k_eq: float,
-    grid: MapGrid | None = None,
+def model_stability_map(
+    model: GridModel, k_eq: float, grid: MapGrid | None = None,
     corners: tuple[Corner, ...] | None = None,
-    filt: FilterSettings | None = None,
-    sampling: Sampling | None = None,
-    terms: LoopTerms | None = None,
-) -> StabilityMap:
-    """The stability map (paper Figures "Stability map ... k_eq = 17000" and "... k_e = 0").
-
-    Args:
-        plant: the cobot model G.
-        k_eq: equivalent stiffness [N/m], > 0.
-        grid: the (m, b) grid (default 200 × 200 over (0, 60] kg × (0, 1600] N*s/m).
-        corners: the (m_eq, b_eq) corners (default: the paper's four).
-        filt: the force filter H (default the paper's).
-        sampling: None for continuous time, else the sampled loop.
-        terms: what the robot as simulated adds (default none: the paper's loop).
+) -> StabilityMap:  # fmt: skip
+    """The stability map of a loop model (paper Figures "Stability map ... k_eq = 17000" and
+    "... k_e = 0"): a :class:`~cobot_drill.analysis.loop.ScalarLoop` by the Routh test of χ, an
+    :class:`~cobot_drill.analysis.models.ArmLoop` by eigenvalues, at every grid point (default
+    200 × 200 over (0, 60] kg × (0, 1600] N*s/m) and corner (default the paper's four).
 
     Raises:
         AnalysisError: bad k_eq, grid or corners.
     """
     grid = grid or MapGrid()
     corners = corners if corners is not None else corners_from_bounds()
-    polys = _char_polys(plant, k_eq, corners, filt, sampling, terms)
-    m, b = grid.m, grid.b
-    mm, bb = np.meshgrid(m, b, indexing="ij")
+    if not corners:
+        raise AnalysisError("corners must hold at least one (m_eq, b_eq) corner")
     maps = []
-    robust = np.ones(mm.shape, dtype=bool)
-    for corner, poly in zip(corners, polys, strict=True):
-        st = poly.stable(mm, bb)
+    robust = np.ones((grid.m.size, grid.b.size), dtype=bool)
+    for corner in corners:
+        st = model.stable_grid(grid.m, grid.b, corner, k_eq)
         robust &= st
-        maps.append(CornerMap(corner=corner, stable=st, b_min=lowest_stable_on_grid(st, b)))
-    return StabilityMap(
-        k_eq=float(k_eq),
-        m=m,
-        b=b,
-        corners=tuple(maps),
-        robust=robust,
-        robust_b_min=lowest_stable_on_grid(robust, b),
-        sampling=sampling,
-    )
+        maps.append(CornerMap(corner=corner, stable=st, b_min=lowest_stable_on_grid(st, grid.b)))
+    return StabilityMap(k_eq=float(k_eq), m=grid.m, b=grid.b, corners=tuple(maps), robust=robust,
+                        robust_b_min=lowest_stable_on_grid(robust, grid.b),
+                        sampling=getattr(model, "sampling", None))  # fmt: skip
 
 
-def pair_stable(
-    plant: Plant,
-    m: float,
-    b: float,
-    k_eq: float,
-    corners: tuple[Corner, ...] | None = None,
-    filt: FilterSettings | None = None,
-    sampling: Sampling | None = None,
-    terms: LoopTerms | None = None,
-) -> tuple[bool, ...]:
-    """Stability of one pair (m [kg], b [N*s/m]) at each corner."""
-    check_pair(m, b)
-    corners = corners if corners is not None else corners_from_bounds()
-    polys = _char_polys(plant, k_eq, corners, filt, sampling, terms)
-    return tuple(bool(p.stable(m, b)) for p in polys)
-
-
-def lowest_stable_b(
-    plant: Plant,
-    m: float,
-    k_eq: float,
-    corners: tuple[Corner, ...] | None = None,
-    b_max: float = 5000.0,
-    n: int = 2001,
-    tol: float = 1e-3,
-    filt: FilterSettings | None = None,
-    sampling: Sampling | None = None,
-    terms: LoopTerms | None = None,
-) -> float | None:
-    """The lowest b [N*s/m] at which the loop is stable for every corner, at one m [kg].
-
-    A scan of ``n`` values over (0, b_max] finds the lowest stable one (no monotonicity assumed);
-    a bisection between it and the unstable value below refines it to ``tol``.
-
-    Returns:
-        The lowest robustly stable b, or None if no b in (0, b_max] is.
-    """
-    check_pair(m, b_max)
-    corners = corners if corners is not None else corners_from_bounds()
-    polys = _char_polys(plant, k_eq, corners, filt, sampling, terms)
-
-    def ok(bv: np.ndarray) -> np.ndarray:
-        out = np.ones(np.shape(bv), dtype=bool)
-        for p in polys:
-            out &= p.stable(np.full(np.shape(bv), float(m)), bv)
-        return out
-
-    bs = np.linspace(b_max / n, b_max, n)
-    st = ok(bs)
-    if not st.any():
-        return None
-    i = int(np.argmax(st))
-    if i == 0:
-        lo, hi = 0.0, float(bs[0])
-        if bool(ok(np.array([tol]))[0]):
-            return float(tol)
-    else:
-        lo, hi = float(bs[i - 1]), float(bs[i])
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        if bool(ok(np.array([mid]))[0]):
-            hi = mid
-        else:
-            lo = mid
-    return hi
-
-
-def gain_margin_db(
-    poly: CharPoly,
-    m: np.ndarray | float,
-    b: np.ndarray | float,
-    n_scan: int = 61,
-    n_bisect: int = 20,
-) -> np.ndarray:
-    """Gain margin [dB] of the loop at (m, b) (batched): min of the upward and downward margins.
-
-    The upward margin is the smallest k > 1 with k·L unstable, the downward the largest k < 1;
-    the margin is min(20 log10 k_up, −20 log10 k_down), capped at 20·log10(GM_CAP) = 60 dB, and
-    NaN where the loop is unstable at k = 1.
-    """
-    m, b = np.broadcast_arrays(np.asarray(m, dtype=float), np.asarray(b, dtype=float))
-    nominal = poly.stable(m, b)
-    cap = math.log10(GM_CAP)
-    margins = []
-    for sign in (1.0, -1.0):  # log10 k from 0 towards +cap, and towards −cap
-        grid = np.linspace(0.0, cap, n_scan)[1:]
-        found = np.zeros(m.shape, dtype=bool)
-        lo = np.zeros(m.shape)
-        hi = np.full(m.shape, cap)
-        prev = np.zeros(m.shape)
-        for x in grid:
-            st = poly.stable(m, b, gain=10.0 ** (sign * x))
-            new = ~found & ~st
-            lo = np.where(new, prev, lo)
-            hi = np.where(new, x, hi)
-            found |= new
-            prev = np.where(found, prev, x)
-        for _ in range(n_bisect):
-            mid = 0.5 * (lo + hi)
-            st = poly.stable(m, b, gain=10.0 ** (sign * mid))
-            lo = np.where(found & st, mid, lo)
-            hi = np.where(found & ~st, mid, hi)
-        margins.append(np.where(found, hi, cap) * 20.0)
-    out = np.minimum(margins[0], margins[1])
-    return np.where(nominal, out, np.nan)
+def stability_map(
+    plant: Plant, k_eq: float, grid: MapGrid | None = None,
+    corners: tuple[Corner, ...] | None = None, filt: FilterSettings | None = None,
+    sampling: Sampling | None = None, terms: LoopTerms | None = None,
+) -> StabilityMap:  # fmt: skip
+    """:func:`model_stability_map` of ``ScalarLoop(plant, terms, filt, sampling)``."""
+    return model_stability_map(ScalarLoop(plant, terms or LoopTerms(), filt, sampling), k_eq,
+                               grid, corners)  # fmt: skip
 
 
 def robustness_map(
-    plant: Plant,
-    k_eq: float,
-    grid: MapGrid | None = None,
+    loop: ScalarLoop, k_eq: float, grid: MapGrid | None = None,
     corners: tuple[Corner, ...] | None = None,
-    filt: FilterSettings | None = None,
-    sampling: Sampling | None = None,
-    terms: LoopTerms | None = None,
-) -> np.ndarray:
-    """The smallest gain margin over the corners [dB], (n_m, n_b); NaN where not robustly stable."""
+) -> np.ndarray:  # fmt: skip
+    """The smallest gain margin over the corners [dB], (n_m, n_b) (default a 60 × 60 grid); NaN
+    where not robustly stable."""
     grid = grid or MapGrid(n_m=60, n_b=60)
     corners = corners if corners is not None else corners_from_bounds()
-    polys = _char_polys(plant, k_eq, corners, filt, sampling, terms)
+    if not corners:
+        raise AnalysisError("corners must hold at least one (m_eq, b_eq) corner")
+    loops = [loop.at(c, k_eq) for c in corners]
     mm, bb = np.meshgrid(grid.m, grid.b, indexing="ij")
-    return np.min(np.stack([gain_margin_db(p, mm, bb) for p in polys]), axis=0)
-
-
-def phase_margin_deg(
-    plant: Plant,
-    m: float,
-    b: float,
-    corner: Corner,
-    k_eq: float,
-    filt: FilterSettings | None = None,
-    sampling: Sampling | None = None,
-    terms: LoopTerms | None = None,
-) -> float:
-    """Phase margin [deg] of L at one pair and corner (python-control); inf if |L| never is 1."""
-    _, pm, _, _, _, _ = control.stability_margins(
-        loop_gain(plant, m, b, corner, k_eq, filt, sampling, terms)
-    )
-    return float(pm)
-
-
-def closed_loop_poles(
-    plant: Plant,
-    m: float,
-    b: float,
-    corner: Corner,
-    k_eq: float,
-    filt: FilterSettings | None = None,
-    sampling: Sampling | None = None,
-    terms: LoopTerms | None = None,
-) -> np.ndarray:
-    """The closed loop's poles [rad/s] at one pair and corner: the roots of χ, or for the sampled
-    loop s = ln(z)/T of its roots z (principal branch: |Im s| ≤ π/T)."""
-    check_pair(m, b)
-    poly = characteristic_polynomial(plant, corner, k_eq, filt, sampling, terms)
-    r = poly.roots(m, b)
-    if poly.discrete:
-        r = np.log(r.astype(complex)) / poly.dt_s
-    return r
+    return np.min(np.stack([lp.gain_margin_db(mm, bb) for lp in loops]), axis=0)
 
 
 def dominant_mode(

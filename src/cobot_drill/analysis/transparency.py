@@ -1,12 +1,7 @@
 """Transparency: the parasitic impedance ΔZ and its cost (paper section "Transparency").
 
-* |ΔZ(jω)| = 1/|G(jω) Y(jω) H(jω)| (paper eq. delZSimple), with Z_des = Z_e;
-* C = Σ_f W(f) log10|ΔZ(j2πf)| over log-spaced f in [0.01, 30] Hz, W(f) = |B_5(j2πf)| the magnitude
-  of a 5th-order Butterworth low pass at 5 Hz (paper eq. parasiticcost). The paper does not state
-  the base of the logarithm or the number of frequencies: here log10 and ``CostSettings.n_freq``
-  (default 200). Only differences of C between parameter pairs carry meaning.
-
-Since log|ΔZ| = log|m jω + b| − log|G H|, the cost map is one small matrix product per grid.
+|ΔZ(jω)| = 1/|G Y H| [N·s/m] (paper eq. delZSimple); C = Σ_f W(f) log10|ΔZ(j2πf)|, W = |B_5| a
+5th-order Butterworth at 5 Hz (paper eq. parasiticcost). Methods: docs/analysis.md.
 """
 
 from __future__ import annotations
@@ -14,8 +9,8 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-import scipy.signal
 
+from cobot_drill import lti
 from cobot_drill.analysis.loop import butterworth_analog, check_pair
 from cobot_drill.analysis.plant import Plant
 from cobot_drill.analysis.settings import CostSettings, FilterSettings
@@ -31,11 +26,8 @@ def cost_frequencies_hz(cost: CostSettings | None = None) -> np.ndarray:
 def cost_weights(f_hz: np.ndarray, cost: CostSettings | None = None) -> np.ndarray:
     """W(f) = |B(j2πf)|, B a Butterworth low pass (paper: 5th order at 5 Hz)."""
     cost = cost or CostSettings()
-    num, den = scipy.signal.butter(
-        cost.weight_order, 2.0 * np.pi * cost.weight_fc_hz, btype="low", analog=True
-    )
-    jw = 2j * np.pi * np.asarray(f_hz, dtype=float)
-    return np.abs(np.polyval(num, jw) / np.polyval(den, jw))
+    num, den = butterworth_analog(cost.weight_fc_hz, cost.weight_order)
+    return np.abs(lti.freqresp(lti.tf(num, den), f_hz))
 
 
 def parasitic_impedance(
@@ -49,8 +41,7 @@ def parasitic_impedance(
     m, b = check_pair(m, b)
     filt = filt or FilterSettings.of()
     w = 2.0 * np.pi * np.asarray(f_hz, dtype=float)
-    n_h, d_h = butterworth_analog(filt.fc_hz, filt.order)
-    gh = plant.response(w) * np.polyval(n_h, 1j * w) / np.polyval(d_h, 1j * w)
+    gh = plant.response(w) * lti.freqresp(lti.tf(*butterworth_analog(filt.fc_hz, filt.order)), f_hz)
     y_inv = m[..., None] * (1j * w) + b[..., None]  # 1/Y = m jω + b
     return np.abs(y_inv) / np.abs(gh)
 

@@ -36,7 +36,7 @@ from cobot_drill.analysis.figures import (
     plot_stability,
     plot_transparency,
 )
-from cobot_drill.analysis.loop import Corner, characteristic_polynomial
+from cobot_drill.analysis.loop import Corner
 from cobot_drill.analysis.models import LoopModel, ScalarLoop, model_stability_map
 from cobot_drill.analysis.plant import Plant, check_plant, plant_from_spec
 from cobot_drill.analysis.rays import RayEngine
@@ -53,7 +53,6 @@ from cobot_drill.analysis.stability import (
     StabilityMap,
     corners_from_bounds,
     robustness_map,
-    stability_map,
 )
 from cobot_drill.analysis.transparency import parasitic_cost, transparency_map
 from cobot_drill.config import toml_source
@@ -333,13 +332,12 @@ def _point_stable(model: LoopModel, k_eq: float) -> Callable[[Corner, np.ndarray
                                                               np.ndarray]:  # fmt: skip
     """``f(corner, m, b)``: stability at the points (m[i], b[i]), batched for a scalar loop."""
     if isinstance(model, ScalarLoop):
-        polys: dict[Corner, Any] = {}
+        loops: dict[Corner, Any] = {}
 
         def scalar(c: Corner, m: np.ndarray, b: np.ndarray) -> np.ndarray:
-            if c not in polys:
-                polys[c] = characteristic_polynomial(model.plant, c, k_eq, model.filt,
-                                                     model.sampling, model.terms)  # fmt: skip
-            return np.asarray(polys[c].stable(m, b), dtype=bool)
+            if c not in loops:
+                loops[c] = model.at(c, k_eq)
+            return np.asarray(loops[c].charpoly.stable(m, b), dtype=bool)
 
         return scalar
 
@@ -449,19 +447,11 @@ def run_stability_map(
     corners = corners_from_bounds(config.bounds)
     models = loop_models(plant, config, sampling, k_eq)
     rob = None
-    if isinstance(plant, SimAnalysis):
-        smap = model_stability_map(models["continuous"], k_eq, grid, corners)
-        dmap = model_stability_map(models["sampled"], k_eq, grid, corners) if sampling else None
-    else:
-        smap = stability_map(plant, k_eq, grid, corners, filt=config.filter)
-        dmap = (
-            stability_map(plant, k_eq, grid, corners, filt=config.filter, sampling=sampling)
-            if sampling
-            else None
-        )
-        if robustness_grid is not None:
-            gm = robustness_map(plant, k_eq, robustness_grid, corners, filt=config.filter)
-            rob = (robustness_grid.m, robustness_grid.b, gm)
+    smap = model_stability_map(models["continuous"], k_eq, grid, corners)
+    dmap = model_stability_map(models["sampled"], k_eq, grid, corners) if sampling else None
+    if not isinstance(plant, SimAnalysis) and robustness_grid is not None:
+        gm = robustness_map(models["continuous"], k_eq, robustness_grid, corners)
+        rob = (robustness_grid.m, robustness_grid.b, gm)
     curves = boundary_curves(models["continuous"], smap, "continuous")
     dcurves = boundary_curves(models["sampled"], dmap, "sampled") if dmap is not None else None
     cost_plant = _cost_plant(plant)
@@ -511,10 +501,9 @@ def run_transparency_map(
     corners = corners_from_bounds(config.bounds)
     if isinstance(plant, SimAnalysis):
         models = {"sampled": loop_models(plant, config, config.discrete, k_eq)["sampled"]}
-        smap = model_stability_map(models["sampled"], k_eq, grid, corners)
     else:
         models = loop_models(plant, config, None)
-        smap = stability_map(plant, k_eq, grid, corners, config.filter)
+    smap = model_stability_map(next(iter(models.values())), k_eq, grid, corners)
     tmap = transparency_map(_cost_plant(plant), smap, config.cost, config.filter)
     sets_rep = pair_entries(sets, models, k_eq, config, _cost_plant(plant))
     pairs_rep = pair_entries(pairs, models, k_eq, config, _cost_plant(plant))

@@ -31,9 +31,9 @@ from cobot_drill.analysis import (
     paper_plant,
 )
 from cobot_drill.analysis.design import plot_design
-from cobot_drill.analysis.models import boundary_shift_table
+from cobot_drill.analysis.models import ScalarLoop, boundary_shift_table
 from cobot_drill.analysis.plant import paper_phase_margin_deg, paper_weights
-from cobot_drill.analysis.stability import lowest_stable_b, pair_stable
+from cobot_drill.analysis.stability import corners_from_bounds
 from cobot_drill.analysis.workspace import (
     plot_workspace,
     pose_terms,
@@ -305,8 +305,9 @@ class Reproduction:
             abs(pm - paper_phase_margin_deg()) <= 1.0,
         )
         c50, c00 = Corner(5.0, 0.0), Corner(0.0, 0.0)
-        s5 = pair_stable(G, 50.0, 780.0, 17000.0, corners=(c50,))[0]
-        s0 = pair_stable(G, 50.0, 780.0, 17000.0, corners=(c00,))[0]
+        loop = ScalarLoop(G)
+        s5 = loop.stable(50.0, 780.0, c50, 17000.0)
+        s0 = loop.stable(50.0, 780.0, c00, 17000.0)
         self.row(
             "m=50, b=780, k_eq=17000: stable with m_eq=5, unstable with m_eq=0",
             "stable / unstable",
@@ -314,7 +315,7 @@ class Reproduction:
             "exact",
             s5 and not s0,
         )
-        bmin = lowest_stable_b(G, 0.5, 401.0, corners=(Corner(0.0, 41.0), Corner(5.0, 41.0)))
+        bmin = loop.lowest_stable_b(0.5, (Corner(0.0, 41.0), Corner(5.0, 41.0)), 401.0)
         self.row(
             "k_eq=401, m=0.5: lowest allowable b with b_eq=41",
             "23 N·s/m",
@@ -322,8 +323,8 @@ class Reproduction:
             "±1",
             bmin is not None and abs(bmin - 23.0) <= 1.0,
         )
-        a = pair_stable(G, 0.5, 17.0, 401.0, corners=(Corner(5.0, 0.0),))[0]
-        b = pair_stable(G, 0.5, 17.0, 401.0, corners=(Corner(5.0, 41.0),))[0]
+        a = loop.stable(0.5, 17.0, Corner(5.0, 0.0), 401.0)
+        b = loop.stable(0.5, 17.0, Corner(5.0, 41.0), 401.0)
         self.row(
             "k_eq=401, m=0.5, b=17: stable with b_eq=0, unstable with b_eq=41",
             "stable / unstable",
@@ -332,7 +333,7 @@ class Reproduction:
             a and not b,
         )
         for name, s in load_sets().items():
-            st = pair_stable(G, s.m, s.b, 17000.0)
+            st = [loop.stable(s.m, s.b, c, 17000.0) for c in corners_from_bounds()]
             self.row(
                 f"set {name} (m={s.m:g}, b={s.b:g}) robustly stable at k_eq=17000",
                 "yes",
