@@ -130,14 +130,6 @@ class LoopTerms:
                 raise AnalysisError(f"compliance C(0) = {c0:.3g} m/N must be > 0")
             object.__setattr__(self, "compliance", (tuple(num.tolist()), tuple(den.tolist())))
 
-    @property
-    def stiffness_n_per_m(self) -> float:
-        """The arm's static stiffness 1/C(0) [N/m] (inf without compliance)."""
-        if self.compliance is None:
-            return math.inf
-        num, den = self.compliance
-        return den[-1] / num[-1]
-
     def environment(self, corner: Corner) -> Corner:
         """The corner with the environment's mass added to m_eq."""
         if not self.m_env_kg:

@@ -14,13 +14,11 @@ from typing import Any
 
 import numpy as np
 
-from cobot_drill.analysis.assess import assess_pair
 from cobot_drill.analysis.figures import BoundaryCurves
 from cobot_drill.analysis.plant import Plant
 from cobot_drill.analysis.settings import AnalysisConfig
 from cobot_drill.analysis.stability import StabilityMap
 from cobot_drill.analysis.transparency import TransparencyMap
-from cobot_drill.control.parameter_sets import AdmittanceSet
 
 
 def _num(x: float | None) -> float | None:
@@ -32,26 +30,6 @@ def _num(x: float | None) -> float | None:
 
 def _nums(a: np.ndarray) -> list[Any]:
     return [_num(v) if np.ndim(v) == 0 else _nums(v) for v in np.asarray(a, dtype=float)]
-
-
-def sets_report(
-    sets: dict[str, AdmittanceSet], k_eq: float, plant: Plant, config: AnalysisConfig
-) -> dict[str, dict[str, Any]]:
-    """Per set, the paper's analysis (:func:`assess_pair`): m_kg, b_N_s_per_m, robust,
-    b_min_robust_N_s_per_m, min_gain_margin_db (over the corners), stable_per_corner, cost."""
-    out = {}
-    for name, s in sets.items():
-        a = assess_pair(s.m, s.b, k_eq=k_eq, plant=plant, config=config)
-        out[name] = {
-            "m_kg": s.m,
-            "b_N_s_per_m": s.b,
-            "robust": a.robust,
-            "b_min_robust_N_s_per_m": _num(a.b_min_robust),
-            "min_gain_margin_db": _num(a.min_gain_margin_db),
-            "stable_per_corner": list(a.stable),
-            "cost": _num(a.cost),
-        }
-    return out
 
 
 def _corner_entries(smap: StabilityMap) -> list[dict[str, Any]]:
@@ -158,7 +136,6 @@ def transparency_report(
 
 __all__ = [
     "curves_entry",
-    "sets_report",
     "stability_report",
     "transparency_report",
 ]

@@ -232,8 +232,6 @@ class AnalysisConfig:
 
 
 _TABLES = {"bounds": Bounds, "cost": CostSettings, "sampled": SampledSettings}
-_MOVED = {"filter": "filter_cutoff_hz, filter_order", "discrete": "admittance_rate_hz, "
-          "admittance_method"}  # fmt: skip
 
 
 def load_analysis_config(
@@ -247,17 +245,10 @@ def load_analysis_config(
             ``scenarios/controller.toml``).
 
     Raises:
-        ConfigError: missing file, unknown table or key, wrong type, value out of range, or a
-            controller setting in the analysis file (it belongs to ``controller.toml``).
+        ConfigError: missing file, unknown table or key, wrong type, value out of range.
     """
     source = toml_source(path if path is not None else ANALYSIS_FILE)
     data = load_toml(path if path is not None else ANALYSIS_FILE)
-    for name, keys in _MOVED.items():
-        if name in data:
-            raise ConfigError(
-                f"{source}: table [{name}] moved to controller.toml ([controller] {keys}): the "
-                "trials, the episodes and the analysis share one controller specification"
-            )
     require_tables(data, source=source, allowed=tuple(_TABLES))
     parts = {}
     for name, cls in _TABLES.items():
