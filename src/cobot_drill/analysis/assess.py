@@ -1,12 +1,6 @@
-"""One admittance pair's predicted stability, robustness and transparency, before a trial.
-
-* :func:`assess_pair`: the paper's analysis of a pair at one k_eq over the corners of the bounds.
-* :func:`predict_scenario`: the prediction for a drilling scenario (:class:`Scenario`: this
-  operator on this workpiece, k_eq = k_e + k_h) by several loop models at once - the paper's G
-  continuous and sampled as the controller runs it, the robot as simulated - each with its
-  verdict for this operator, robustly over the operator bounds, and the worst-case gain margin
-  over the scenario's uncertainty box; :meth:`ScenarioPrediction.compare` sets it against what
-  the trials showed.
+"""One pair's predicted stability, robustness and transparency before a trial: :func:`assess_pair`
+(the paper's analysis at one k_eq over the corners), :func:`predict_scenario` (several loop models,
+verdicts over the operator bounds, worst-case gain margin [dB]). Methods: docs/analysis.md.
 """
 
 from __future__ import annotations

@@ -1,8 +1,7 @@
-"""The uncertainty box of the equivalent impedance Z_eq = (m_eq s² + b_eq s + k_eq)/s: its
-points, grids, vertices (the paper's corners) and where a point lies (vertex, edge, face or
-interior). The paper's box is analysis.toml's :class:`~cobot_drill.analysis.settings.Bounds`:
-m_eq ∈ [0, 5] kg, b_eq ∈ [0, 41] N·s/m, k_eq ∈ [401, 17000] N/m (:meth:`UncertaintyBox.
-from_bounds`)."""
+"""The uncertainty box of Z_eq = (m_eq s² + b_eq s + k_eq)/s: m_eq [kg], b_eq [N·s/m], k_eq
+[N/m] (the paper's [0, 5] × [0, 41] × [401, 17000]); points, grids, vertices, and where a point
+lies (vertex, edge, face, interior).
+"""
 
 from __future__ import annotations
 
@@ -55,7 +54,7 @@ class BoxPoint:
 
 @dataclasses.dataclass(frozen=True)
 class UncertaintyBox:
-    """The box of equivalent impedances (module docstring); build it with :meth:`from_bounds`.
+    """The box of equivalent impedances (docs/analysis.md); build it with :meth:`from_bounds`.
 
     Attributes:
         m_eq_max_kg, b_eq_max_N_s_per_m: upper bounds of m_eq [kg] and b_eq [N·s/m] (lower: 0

@@ -1,32 +1,6 @@
-"""The design map: stability robustness against transparency over (m, b), its Pareto front and
-the recommended admittance (the paper's future work: "a general framework to design an optimal
-admittance controller"; issue 18).
-
-Robustness is the worst-case gain margin over the uncertainty box
-(:mod:`cobot_drill.analysis.robustness`), transparency the parasitic-impedance cost C of the
-paper (:func:`cobot_drill.analysis.transparency.parasitic_cost`, lower is more transparent).
-
-Both are simple along a ray b/m = β (the admittance's pole [1/s]): C = W log10 m + c(β) with
-W = Σ_f W(f) (since |ΔZ| = |m jω + b|/|G H| = m |jω + β|/|G H|), and the worst-case margin rises
-by 20 dB per decade of m along the ray (heavier is lower loop gain). So on a ray the lowest C
-meeting a margin is the lightest pair meeting it, and the best ray minimises c(β) − W·hi(β)
-(hi: the upper end of the ray's robustly stable interval), whatever the margin - as long as no
-bound of the (m, b) range binds.
-
-On the paper's loop and on the robot as simulated a bound does bind: at a fixed b the margin
-*grows* as m falls (b = 721 N·s/m: 1.60 dB at 1 kg, 0.17 dB at 10 kg, −0.54 dB at 20 kg on the
-paper's loop; 3.94, 2.59, 1.83 dB on the robot as simulated - the admittance's pole b/m moves
-out of the loop's crossover and takes its phase lag with it), and C falls too. Mass is pure
-parasitic impedance here: the Pareto set lies on the lightest masses of the range (m ≤ 2.3 kg
-on the default 41 × 41 map of m ∈ [1, 60] kg, b ∈ [10, 1600] N·s/m), the front is close to a
-straight line of slope about W/20 = 7.9 per dB in (margin, C), and the recommendation is the range's
-lightest mass with the lowest b that meets the margin. How light an admittance the operator
-accepts (a feel, a velocity limit, a task-performance metric the paper leaves open) is the
-designer's input, ``m_range`` of the :class:`~cobot_drill.analysis.robustness.RayGrid`.
-
-:func:`recommend` finds the pair: the best of the map's rays, polished by a narrowing scan in β
-between its neighbours, then checked over the whole box (:func:`~cobot_drill.analysis.robustness.
-worst_case`, refined) and moved up its ray until the refined worst case meets the margin.
+"""The design map: worst-case gain margin [dB] against the parasitic cost C over (m, b), its
+Pareto front and the recommended admittance (beyond the paper). Along a ray b/m = β,
+C = W log10 m + c(β). Methods: docs/analysis.md, "Design".
 """
 
 from __future__ import annotations

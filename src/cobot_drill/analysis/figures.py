@@ -1,15 +1,5 @@
-"""Figures of the maps in the paper's form: labelled, with units.
-
-Each function draws into the matplotlib ``Axes`` it is given (``ax``; default: a new figure of its
-own, made without pyplot, so no global state and no GUI backend are involved), writes the figure
-to ``path`` if one is given, and returns the Axes - for a script, a notebook or a paper's own
-figure alike::
-
-    fig, ax = plt.subplots()
-    plot_stability(smap, sets, ax=ax, pairs={"own": AdmittanceSet("own", 35, 1100)})
-
-Boundaries are drawn from the lowest stable b found by bisection (:class:`BoundaryCurves`) when
-they are given, not from the grid's staircase; the grid's robust region is shaded.
+"""Figures of the maps in the paper's form (labelled, with units), each into a given matplotlib
+``Axes`` (default a new pyplot-free figure), written to ``path`` if given; the Axes returned.
 """
 
 from __future__ import annotations

@@ -1,16 +1,5 @@
-"""Vectorised root-location tests of real polynomials, without computing roots.
-
-* :func:`hurwitz_stable`: are all roots in the open left half plane? Routh's array, evaluated for a
-  whole batch of polynomials at once: a polynomial is Hurwitz iff (after making the leading
-  coefficient positive) every element of the first column of its Routh array is strictly positive.
-  A zero in the first column (a root on the imaginary axis, or a singular case) counts as *not*
-  stable, which is the right answer for open-left-half-plane stability.
-* :func:`schur_to_hurwitz`: the bilinear map z = (1 + w)/(1 − w) takes the open unit disc to the
-  open left half plane, so ``hurwitz_stable(schur_to_hurwitz(c))`` tests that every root of c(z)
-  lies strictly inside the unit circle. A root at z = −1 drops the degree (leading coefficient 0),
-  which :func:`hurwitz_stable` reports as not stable.
-
-Coefficients are in descending powers, the last axis indexing them.
+"""Batched root-location tests of real polynomials (coefficients descending, last axis): Routh's
+array for the open left half plane; z = (1 + w)/(1 − w) for the open unit disc.
 """
 
 from __future__ import annotations

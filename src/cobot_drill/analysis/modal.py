@@ -1,118 +1,7 @@
-"""Dominant-mode identification of a transient response: growth rate σ [1/s], frequency f [Hz].
-
-Purpose
--------
-A contact-stability episode answers a small force pulse with a velocity (or force) time series.
-Near the stability boundary that response is dominated by one lightly damped closed-loop mode
-(2-3 Hz for the admittance loop, growing or decaying, σ within about ±3 1/s), on top of a slower
-drift, faster well-damped modes and a little numerical noise. :func:`estimate_mode` fits
-
-    y(t) ≈ Σ_k e^{σ_k τ} (a_k cos ω_k τ + b_k sin ω_k τ)      oscillatory modes, ω_k = 2π f_k
-         + Σ_r c_r e^{λ_r τ}                                  real poles (drift, fast decays)
-         + Σ_{j ≤ trend_order} d_j (τ / (T/2))^j              polynomial trend (offset, slope)
-
-(τ = time from the centre of the fit window of length T) and reports the dominant mode's σ [1/s],
-f [Hz], their confidence intervals, the damping ratio ζ = -σ / sqrt(σ² + (2π f)²) and a verdict
-(:class:`ModeVerdict`): UNSTABLE when the whole σ interval is above 0, STABLE when it is below 0,
-UNDECIDED otherwise.
-
-Method
-------
-1. **Initial poles: matrix pencil** (Hua & Sarkar 1990). The signal is low-passed (8th-order
-   Butterworth at 0.8 × the new Nyquist frequency, zero-phase), stripped of a few filter lengths
-   at each end and of its least-squares polynomial trend, and decimated to about
-   ``pencil_fs_hz`` (default 100 Hz, never below 4 × ``band_hz[1]``): the Hankel matrix then spans
-   several periods of a 2-3 Hz mode at a small cost (pencil parameter L = min(M/3, 120) of M
-   samples). The model order K is the number of Hankel singular values above
-   max(1e-7 s_max, ``noise_factor`` × median s): for a noisy signal the median singular value is
-   the noise floor (white noise alone reaches at most ~3.5 × the median in 1500 trials of 1-10 s;
-   default factor 5), for a noise-free one the relative threshold is. The poles are the
-   eigenvalues of the pencil of the K-dimensional signal subspace.
-2. **Dominant mode**: the amplitudes of all poles are fitted linearly to the full-rate samples;
-   the dominant mode is the oscillatory one with f inside ``band_hz`` and the largest energy
-   Σ y_k(t_n)² over the window; modes within 10 % of that energy are tied and the least damped
-   (smallest ζ) wins. Poles slower than one cycle per window become real poles (a drift); real
-   poles with |λ| T < 0.05 are left to the polynomial.
-3. **Fit window**: at least ``min_periods`` (3) dominant periods are required, else
-   :class:`ModalError` states the window length needed. The window is cut to a whole number of
-   periods, dropping the low-energy end (the start of a growing mode, the end of a decaying one).
-4. **Joint refinement**: the dominant mode and every mode with at least ``rel_energy`` (1e-3) of
-   its energy (at most ``max_modes`` oscillatory modes and as many real poles) are refined by
-   nonlinear least squares on the **raw full-rate samples** of the window
-   (``scipy.optimize.least_squares``, Levenberg-Marquardt) in the variable-projection form: only
-   the poles (σ_k, ω_k, λ_r) are iterated, the amplitudes and the trend are solved linearly at
-   every step (Kaufman's Jacobian). Modes that degenerate (merge, pass the Nyquist frequency,
-   fall below one cycle per window, carry < 1e-6 of the signal's energy) are removed and the fit
-   repeated.
-5. **Detection**: the residual energy the dominant mode removes, in units of the residual
-   variance at its frequency (white variance × the HAC/white ratio below), must exceed
-   ``detect_threshold`` (default 50; white noise alone gives a median of 11-15 and at most 30 in
-   300 trials of 1.5-8 s; a σ = -1 mode at 5 dB SNR over 8 s at 500 Hz gives ~10⁴, at -5 dB
-   ~10³). Otherwise, as when the pencil finds no singular value above the noise floor or the
-   signal is a polynomial trend, :class:`NoModeError` (a :class:`ModalError`) "no oscillatory
-   mode found" is raised: **pure noise raises NoModeError**, it does not return UNDECIDED.
-
-Confidence interval, and why this one
--------------------------------------
-The Gauss-Newton covariance s² (JᵀJ)⁻¹ assumes independent residuals. The residuals of a
-deterministic simulation are model mismatch (an unresolved fast mode, the pulse's transient,
-a slightly amplitude-dependent damping) and are correlated, so that covariance can be far too
-small. A single effective-sample-size factor from the residual's autocorrelation does not fix
-it either: what biases σ is the residual's content *at the mode's frequency*, and a 2.3 Hz
-mismatch has almost no zero-frequency content, i.e. an integrated autocorrelation near zero.
-So two layers are used:
-
-* **HAC sandwich** (Newey & West 1987; Andrews 1991). Linearised, θ̂ - θ ≈ Σ_n u_n with the
-  influence series u_n = (XᵀX)⁻¹ x_n e_n (x_n: the Jacobian row of all parameters, poles and
-  linear ones; e_n: the residual). Its long-run variance is estimated with a Parzen kernel
-  (little spectral leakage, so fast residual content does not leak in) whose truncation lag
-  follows Andrews' AR(1) plug-in rule, capped at half a block. Because u is the residual
-  demodulated by the Jacobian, which oscillates at the mode's frequency, this is the
-  per-parameter effective-sample-size correction that *does* see correlation at the mode's
-  frequency. For white residuals it reduces to the usual covariance.
-* **Block-jackknife consistency check** (the sub-window spread, done so that it stays valid when
-  the information sits at one end, as for a growing or a fast-decaying mode). The window is cut
-  into G = min(``n_blocks``, 2 × whole periods) ≥ 3 contiguous blocks and the delete-one-block
-  estimates are computed for the linearised model, δ_g = -A_(g)⁻¹ X_gᵀ e_g. Under the model
-  their variance is known, A_(g)⁻¹ - A⁻¹ (Hausman), scaled by the HAC/white ratio; the Birge
-  ratio S² = mean_g δ_g² / E₀[δ_g²] (a χ²_{G-1}/(G-1) variable, expectation 1) measures whether
-  the data disagree with themselves more than the noise explains. The HAC variance is multiplied
-  by max(1, S²) (the Particle Data Group's scale factor). This catches non-stationary mismatch
-  (σ changing along the window, correlation longer than the HAC lag) that no stationary-noise
-  model can, at the price of slightly conservative white-noise intervals.
-
-The interval is θ̂ ± z_{(1+confidence)/2} SE (normal quantile) with SE floored at 1e-8 |s| (the
-solver's resolution). f's interval is ω's divided by 2π. Measured on 8 s damped sinusoids at
-500 Hz (σ in ±{0.03, 0.3, 1} 1/s, f in {2.3, 3.1} Hz, 200 draws each, tests/test_modal.py):
-with white noise at 20 and 5 dB SNR the 95 % intervals cover σ in 93.5-99 % of the draws
-(mean 96 %; SE/SD ≈ 1.0-1.2) and f in 93.5-98 %, |bias| ≤ 0.003 1/s; with noise band-limited
-around the mode's frequency, where the white-noise covariance covers 17-43 %, they cover
-89-92 %; with noise far above the mode (20-60 Hz) they are conservative (SE/SD ≈ 2).
-
-Assumptions
------------
-Uniform sampling at ``fs_hz``; a response that is linear over the window (a sum of exponentially
-damped sinusoids, real exponentials and a low-order trend); the dominant mode resolved from its
-neighbours (|Δf| ≳ 1/T) and inside ``band_hz``; additive noise stationary over a block.
-
-Failure modes
--------------
-* Fewer than ``min_periods`` periods → :class:`ModalError` giving the window length needed.
-* Two modes closer than ~1/T Hz are fitted as one beating mode: σ is biased and the interval can
-  miss it (2.3 and 2.35 Hz over 8 s: σ = -0.33 ± 0.03 for a true -0.2); the hints are
-  ``ci_inflation`` ≳ 1.5 with a ``fit_r2`` below what the noise explains. 0.1 Hz apart over 8 s,
-  they are resolved.
-* A limit cycle (a saturating unstable loop, a chattering unilateral contact) has σ ≈ 0 with a
-  narrow interval: UNDECIDED or marginal, not "unstable" — check the amplitude as well.
-* A stationary random response (noise-driven, band-limited to the band) is not a transient: a few
-  modes can fit a short record of it and σ then describes its largest burst. Use the function
-  on the free response after a pulse.
-* A growing mode whose energy sits in its last periods, or strong noise at the mode's frequency:
-  valid but wide intervals; pure (white) noise: :class:`NoModeError`.
-* Modes above ~0.4 × ``pencil_fs_hz`` are not modelled; they stay in the residual (a 60 or
-  120 Hz transient changed neither σ nor its interval measurably).
-
-Units: time [s], σ and λ [1/s], f [Hz], ω [rad/s], amplitude in the unit of y.
+"""Dominant-mode identification of a transient response: growth rate σ [1/s], frequency f [Hz],
+their confidence intervals, ζ and a verdict (matrix pencil, variable-projection least squares,
+HAC sandwich and block-jackknife intervals). Method, validation and failure modes:
+docs/analysis.md, "Dominant-mode identification".
 """
 
 from __future__ import annotations
@@ -598,7 +487,7 @@ def estimate_mode(
 ) -> ModeEstimate:
     """Growth rate σ [1/s] and frequency f [Hz] of the dominant mode of ``y``, with intervals.
 
-    See the module docstring for the method. Typical input: 3-10 s at 500 Hz of the response to a
+    See docs/analysis.md for the method. Typical input: 3-10 s at 500 Hz of the response to a
     force pulse, starting after the pulse.
 
     Args:

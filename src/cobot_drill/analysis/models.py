@@ -21,7 +21,7 @@ __all__ = ["ArmLoop", "LoopModel", "ScalarLoop", "boundary_shift_table", "domina
 
 
 class LoopModel(Protocol):
-    """What a loop model answers (see the module docstring)."""
+    """What a loop model answers (docs/analysis.md)."""
 
     label: str
 

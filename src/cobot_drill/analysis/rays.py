@@ -1,14 +1,8 @@
-"""Stability of a loop model along rays b/m = β through the origin of the (m, b) plane.
+"""Stability of a loop model along rays b/m = β [1/s] through the origin of the (m, b) plane.
 
-The pair (m, b) at loop gain k is (m/k, b/k) (scaling Y by k, exactly, for the continuous and the
-discrete admittance): a ray's stable set in log k gives every pair on it at once.
-:class:`RayEngine` answers stability batched for one loop model (the paper's scalar loop by the
-Routh test of its χ, the multibody :class:`~cobot_drill.analysis.models.ArmLoop` by eigenvalues)
-and gives the closed-loop state matrix in a physical state shared by every pair
-(:meth:`RayEngine.matrices`, used by :mod:`cobot_drill.analysis.switching`);
-:func:`stable_sets` scans a ray, :class:`Ray` holds one ray over a set of box points,
-:class:`RayGrid` the pairs of a design map. The metric built on them is in
-:mod:`cobot_drill.analysis.robustness`.
+At loop gain k the pair (m, b) is (m/k, b/k): one scan of log k gives every pair on a ray.
+:class:`RayEngine` (stability, poles, L(jω), the closed-loop state matrix), :func:`stable_sets`,
+:class:`Ray`, :class:`RayGrid`. Methods: docs/analysis.md, "Robustness".
 """
 
 from __future__ import annotations

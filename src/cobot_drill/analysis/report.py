@@ -1,10 +1,5 @@
-"""JSON reports of the maps (``stability_map.json``, ``transparency_map.json``).
-
-JSON holds no NaN or infinity: "no value" is ``null``. Keys carry their SI unit (``k_eq_N_per_m``,
-``m_kg``, ``b_min_N_s_per_m``). Boolean maps are indexed ``stable[i_m][i_b]`` (stated in each
-file as ``"index_order": ["m", "b"]``). Boundaries: ``b_min_N_s_per_m`` of a corner is the lowest
-stable *grid* b (a staircase of the grid's spacing); ``boundary_curves`` holds the lowest stable
-b found by bisection (what the figures draw).
+"""JSON reports of the maps: no NaN or infinity ("no value" is null), keys with SI units, boolean
+maps indexed ``[i_m][i_b]``; ``b_min_N_s_per_m`` the grid's staircase, ``boundary_curves`` bisected.
 """
 
 from __future__ import annotations

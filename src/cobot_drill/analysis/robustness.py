@@ -1,60 +1,9 @@
-"""Stability robustness over the whole uncertainty box (the paper's future work; issue 18).
+"""The worst-case gain margin [dB] over the uncertainty box (m_eq, b_eq, k_eq) (beyond the paper).
 
-The box (paper section "Equivalent Impedance", ``analysis.toml``'s :class:`Bounds`):
-m_eq ∈ [0, m_h_max], b_eq ∈ [0, b_h_max], k_eq ∈ [k_eq_min, k_eq_max] - the paper's
-[0, 5] kg × [0, 41] N·s/m × [401, 17000] N/m. The paper tests its 4 corners (m_eq, b_eq) at
-k_eq = 17000 and at 401: the 8 vertices of the box. Nothing makes a vertex the worst point: even
-for the paper's loop, whose χ is affine in (m_eq, b_eq, k_eq), the edge theorem (Bartlett,
-Hollot & Huang 1988) puts the worst root location on an *edge* of the box, not a vertex; with the
-sampled loop or the arm's terms χ is not affine in them at all. So the worst case is searched
-over the whole box: a coarse grid (the vertices included), then a bounded Nelder-Mead search from
-the best grid points (:func:`worst_case`); the result says where it lies (vertex, edge, face or
-interior) and whether the paper's corners are the worst.
-
-The metric (chosen): the worst-case **gain margin** [dB] over the box: at each box point the
-distance, in dB of a factor k on the loop gain L = G Y H Z_eq, from k = 1 to the nearest end of
-the set of k at which the closed loop is stable (min(20 log10 k_up, −20 log10 k_down) when that
-set is one interval), the minimum over the box; signed - below 0 dB where the pair is unstable at
-some point of the box (then −GM is the gain change it would need) - and capped at ±CAP_DB.
-Scaling L by k is exactly scaling Y by k, i.e. dividing (m, b) by k - for the continuous
-Y = 1/(m s + b) and for the discrete one (backward Euler or Tustin) alike - so it is defined for
-every :class:`~cobot_drill.analysis.models.LoopModel`: the paper's scalar loop by the Routh test
-of χ = m p_m + b p_b + k q, the multibody :class:`~cobot_drill.analysis.models.ArmLoop` by the
-eigenvalues of its closed-loop matrix, which is affine in k (no frequency sweep, no assumption
-on the shape of the stable set: a ray may hold a stable pocket, :func:`stable_sets`).
-
-**Ray property.** The pair (m, b) at gain k is (m/k, b/k): every pair on a ray b/m = β through
-the origin is read off one scan of the stable set in log k. β = b/m [1/s] is the admittance's own
-pole (Y = 1/(m (s + β))); up its ray the margin rises by 20 dB per decade of m towards the
-set's upper end. A map over (m, b) therefore needs one scan per ray and box point, not per pair
-(:class:`RayGrid`, :class:`Ray`, :func:`worst_case_map`).
-
-Candidates compared (:func:`compare_candidates`, worst case over the box's 2×2×5 grid at
-10 × 10 pairs m ∈ [2, 80] kg × b ∈ [50, 2000] N·s/m, log-spaced; first the paper's loop sampled at
-500 Hz, then the robot as simulated; "monotone" = the fraction of masses at which the value does
-not fall as b rises across the robustly stable pairs; cost per pair and box grid):
-
-* worst-case decay rate −max Re(s) over all closed-loop poles [1/s]: right sign everywhere but
-  *anti*-monotone (0 of 10 masses): the slowest pole is the admittance against the stiffness,
-  s ≈ −k_eq/b, which more damping makes slower - at m = 10 kg it falls from 0.43 /s at
-  b = 881 to 0.28 at 1327 and 0.19 at 2000 N·s/m while the pair moves away from the boundary
-  (the robot as simulated: 0.42, 0.28, 0.19). 1.2 ms per pair (8 ms simulated).
-* worst-case delay margin [ms]: monotone (10 of 10) and meaningful (the extra latency the pair
-  tolerates: 17 ms at (10 kg, 881 N·s/m), 64 ms at 1327), but 0 for every unstable pair (no
-  distance on the unstable side to guide a search or rank the unstable pairs), a frequency
-  sweep with crossover refinement per pair and box point: 10 ms per pair on the paper's loop,
-  5.6 s on the multibody loop.
-* relative distance in b, b/b_min(m) − 1: monotone (10 of 10) by construction, but it measures
-  along b only - blind to the loop's gain and to m - and costs a bisection in b per mass and box
-  point (0.40 s per pair sampled).
-* worst-case gain margin [dB]: monotone (10 of 10), right sign everywhere (0 dB exactly on the
-  boundary), signed, defined for both loop models, and along a ray one stability interval
-  serves every pair: a 41 × 41 map costs 0.2 s on the paper's loop (0.1 ms per pair), 11 s on the
-  multibody loop with 2 threads (6.5 ms per pair; 31 and 200 ms pair by pair). Meaningful: the
-  factor by which the human's and the board's impedance, G's gain, or 1/(m, b) may grow before
-  the loop oscillates. **Chosen.**
-
-Outputs are frozen dataclasses with units in their names; ``to_dict`` gives JSON-ready data.
+GM = min(20 log10 k_up, −20 log10 k_down) of the set of stable gains k on L = G Y H Z_eq, signed,
+capped at ±CAP_DB; worst case by a coarse grid and a bounded Nelder-Mead search. The candidates
+compared (decay rate, delay margin, damping margin) and why the gain margin: docs/analysis.md,
+"Robustness".
 """
 
 from __future__ import annotations
@@ -94,7 +43,7 @@ TIE_DB = 0.01
 
 
 class Metric(enum.Enum):
-    """The robustness candidates (module docstring); values name the unit."""
+    """The robustness candidates (docs/analysis.md); values name the unit."""
 
     GAIN_MARGIN = "gain_margin_db"
     DECAY_RATE = "decay_rate_per_s"
@@ -328,7 +277,7 @@ def worst_case_map(
     box_grid: tuple[int, int, int] = BOX_GRID,
 ) -> WorstCaseMap:
     """The worst-case gain margin at every pair of ``grid`` over the ``box_grid`` points of the
-    box: exact on each ray (one stable-set scan per ray and box point, see the module docstring);
+    box: exact on each ray (one stable-set scan per ray and box point, docs/analysis.md);
     :func:`worst_case` refines single pairs over the whole box."""
     t0 = time.perf_counter()
     engine = model if isinstance(model, RayEngine) else RayEngine(model)
@@ -377,7 +326,7 @@ def compare_candidates(
     metrics: Sequence[Metric] = tuple(Metric),
     box_grid: tuple[int, int, int] = BOX_GRID,
 ) -> tuple[CandidateScore, ...]:
-    """Score the candidates on the pairs m × b (module docstring): monotonicity in b, agreement
+    """Score the candidates on the pairs m × b (docs/analysis.md): monotonicity in b, agreement
     with robust stability, cost per pair."""
     box = box or UncertaintyBox.from_bounds()
     engine = RayEngine(model)

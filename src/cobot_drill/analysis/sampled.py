@@ -1,27 +1,6 @@
-"""The sampled-data plant of the admittance loop: from the controller's reference sample to the
-next force sample, exactly.
-
-The controller (rate 1/T) reads the tared force F_k, filters it, runs Y and integrates to the
-reference x_ref,k. Between two samples the joint position controller receives the references
-tick by tick (``ticks_per_sample`` ticks of T/ticks) - interpolated linearly from x_ref,k−1 to
-x_ref,k, or held - and its prefilter extrapolates each tick's reference linearly from the previous
-tick's (:mod:`cobot_drill.control.jpc`), so the prefilter's input u(t) is piecewise linear. The
-continuous part is everything from u to the force the sensor reads:
-
-    F_int(s) = −Z_c(s) U(s),   Z_c = (m_eq' s² + b_eq s + k_eq) · G'(s),
-    G' = G d_C/(d_C + n_C P),  P = m_eq s² + b_eq s + k_eq,  m_eq' = m_eq + m_tool
-
-(:class:`~cobot_drill.analysis.loop.LoopTerms`). Z_c has relative degree −1 (the inertia of the
-hand and tool responds at once to the slope of u), so F = E u̇ + D u + C x with a strictly proper
-remainder of state x; over each tick the state is propagated exactly for the affine input
-(a matrix exponential of the system augmented with u and its slope). The force is sampled
-``sensor_lag_s`` before the sample instant (MuJoCo computes sensors at the start of a tick's last
-physics substep). The result is Z_d(z) with F_k = −Z_d(z) x_ref,k, a rational function of z whose
-poles are e^{λT} of Z_c's poles (and 0 from the reference's one-sample memory).
-
-Compared with zero-order holding x_ref into G and forming the force from backward differences of
-the sampled position (the approximation this replaces), the inertial force is no longer one sample
-late and the interpolation and sensor timing are the simulation's own.
+"""The exact sampled-data plant Z_d(z), F_k = −Z_d x_ref,k: from the controller's reference
+sample [m] to the next force sample [N], through Z_c = (m_eq' s² + b_eq s + k_eq)·G'(s), the
+tick-wise reference interpolation and the sensor's timing. Methods: docs/analysis.md.
 """
 
 from __future__ import annotations
@@ -80,7 +59,7 @@ def sampled_impedance(
     reference_mode: str = "interpolate",
     sensor_lag_s: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Z_d(z) = −F_k/x_ref,k of the continuous force path Z_c = num/den (see module docstring).
+    """Z_d(z) = −F_k/x_ref,k of the continuous force path Z_c = num/den (docs/analysis.md).
 
     Args:
         num, den: Z_c(s) [N/m], descending powers of s (relative degree ≥ −1, stable den).

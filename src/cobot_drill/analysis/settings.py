@@ -1,11 +1,5 @@
-"""Settings of the LTI analysis, read strictly from ``scenarios/analysis.toml``.
-
-Tables: ``[bounds]`` (the paper's human-arm/environment bounds), ``[cost]`` (the
-parasitic-impedance cost) and ``[sampled]`` (an extra delay of the sampled loop, beyond the
-paper). The controller - the force filter H, the admittance rate and discretisation - is not an
-analysis setting: it is the one :class:`~cobot_drill.control.spec.ControllerSpec` of
-``scenarios/controller.toml`` that the trials and episodes run too (:class:`FilterSettings` and
-:class:`Sampling` are views of it).
+"""Settings of the LTI analysis from ``scenarios/analysis.toml`` (``[bounds]``, ``[cost]``,
+``[sampled]``); H and the sampled loop are views of the one controller spec (controller.toml).
 """
 
 from __future__ import annotations

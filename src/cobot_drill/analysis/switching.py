@@ -1,42 +1,7 @@
-"""Variable admittance: (m, b) scheduled by the task phase or by the measured contact force, and
-the stability argument for switching between its linear modes (issue 18, beyond the paper).
-
-A :class:`Schedule` holds the modes (each an admittance pair with the worst-case margin it must
-keep) and the rule that picks one: ``"force"`` (by the filtered contact force, with hysteresis) or
-``"phase"`` (by the trial's phase: driving, penetration, withdrawal), and a minimum dwell time
-the controller enforces between two switches. :meth:`Schedule.next_mode` is the rule as a pure
-function for the controller.
-
-**The switched system.** A switch changes only the admittance's coefficients; the loop's state -
-the plant's, the filter's, the reference, v (and for the sampled loop v_k−1 and the last filtered
-force) - is kept (a bumpless switch: v is continuous). With the closed-loop matrices of
-:meth:`~cobot_drill.analysis.robustness.RayEngine.matrices`, whose state is that physical one,
-the loop is x⁺ = A_σ x (sampled at the controller's rate; ẋ = A_σ x in continuous time), σ the
-active mode. The contact comes and goes whatever the mode (the trial enters penetration on
-contact, so the driving mode meets the board first), so every mode is checked over the whole box.
-
-**The argument** (:func:`check_schedule`), at every grid point of the box:
-
-1. every mode keeps its margin: its worst-case gain margin over the box (refined search,
-   :func:`~cobot_drill.analysis.robustness.worst_case`) is at least its ``min_margin_db``;
-2. two modes (the schedule's usual case): A_1 − A_2 has rank one (the force enters the
-   admittance through one row), so a common quadratic Lyapunov function exists - and the loop is
-   stable under *arbitrary* switching - if and only if A_1 A_2 has no real negative eigenvalue
-   (continuous time; Shorten & Narendra, IEEE TAC 48(4), 2003, for pairs with a rank-one
-   difference). The sampled loop is mapped to that case by the Cayley transform
-   C(A) = (A + I)⁻¹(A − I), which keeps the rank-one difference and maps AᵀPA − P ≺ 0 onto
-   C(A)ᵀP + P C(A) ≺ 0 with the same P. No LMI solver is needed (scipy and numpy only);
-3. otherwise (no common function at some point, or more than two modes) a dwell-time bound:
-   with per-mode Lyapunov functions V_i = xᵀP_i x that decay at least by r_i² per sample
-   (AᵢᵀPᵢAᵢ ≼ rᵢ²Pᵢ, r_i halfway between the mode's spectral radius and 1) and jump by at most
-   μ = max λ_max(P_i⁻¹P_j) at a switch, the loop is stable if every mode is held for
-   N > ln μ / (−2 ln max r_i) samples (Morse 1996; Hespanha & Morse 1999); the schedule's
-   ``min_dwell_s`` must reach N·T. The bound is sufficient only (conservative).
-
-A schedule that fails 1, or 3 where 2 fails, is rejected (:class:`SwitchingVerdict`,
-:func:`require_stable`). Not covered: the environment's own switching (contact made and lost
-while a mode is active), which a fixed admittance meets as well; the argument holds at the box's
-grid points, as the worst-case search's coarse grid does.
+"""Variable admittance: modes (m, b) switched by the contact force or the trial's phase, and the
+stability argument for switching (beyond the paper): every mode keeps its margin; a common
+quadratic Lyapunov function (rank-one difference: A_1 A_2 has no real negative eigenvalue), else
+a dwell time N > ln μ/(−2 ln r). Methods and references: docs/analysis.md, "Switching".
 """
 
 from __future__ import annotations
@@ -103,7 +68,7 @@ class Mode:
 
 @dataclasses.dataclass(frozen=True)
 class Schedule:
-    """Modes and the rule that switches between them (module docstring).
+    """Modes and the rule that switches between them (docs/analysis.md).
 
     Attributes:
         modes: the modes; with the force rule, in order of rising force.
@@ -227,8 +192,8 @@ def rank_one(D: np.ndarray, rtol: float = 1e-8) -> bool:
 
 def common_lyapunov_rank_one(A1: np.ndarray, A2: np.ndarray, discrete: bool) -> tuple[bool, float]:
     """The exact test for a common quadratic Lyapunov function of two stable matrices whose
-    difference has rank one (module docstring, item 2): (exists, the most negative real
-    eigenvalue of C_1 C_2 relative to its spectrum's size, 0 if none).
+    difference has rank one (docs/analysis.md, "Switching", item 2): (exists, the most negative
+    real eigenvalue of C_1 C_2 relative to its spectrum's size, 0 if none).
 
     Raises:
         ScheduleError: a matrix that is not stable, or a difference of rank above one.
@@ -255,9 +220,9 @@ def _balance(mats: list[np.ndarray]) -> list[np.ndarray]:
 
 
 def dwell_time_s(mats: list[np.ndarray], discrete: bool, dt_s: float = 0.0) -> float:
-    """A dwell time [s] that makes switching among the stable ``mats`` stable (module docstring,
-    item 3): N·dt_s samples with N > ln μ/(−2 ln r) (sampled), or ln μ/(2σ) (continuous);
-    inf if a mode is not stable or the bound exceeds :data:`MAX_DWELL_S`."""
+    """A dwell time [s] that makes switching among the stable ``mats`` stable (docs/analysis.md,
+    "Switching", item 3): N·dt_s samples with N > ln μ/(−2 ln r) (sampled), or ln μ/(2σ)
+    (continuous); inf if a mode is not stable or the bound exceeds :data:`MAX_DWELL_S`."""
     mats = _balance([np.asarray(A, dtype=float) for A in mats])
     n = mats[0].shape[0]
     Ps, rates = [], []
@@ -335,7 +300,7 @@ class PointCheck:
 
 @dataclasses.dataclass(frozen=True)
 class SwitchingVerdict:
-    """The stability argument's outcome for a schedule (module docstring).
+    """The stability argument's outcome for a schedule (docs/analysis.md).
 
     Attributes:
         accepted: the schedule passes; reasons: why not (empty when accepted).
@@ -372,7 +337,7 @@ def check_schedule(
     box_grid: tuple[int, int, int] = BOX_GRID,
     refine: bool = True,
 ) -> SwitchingVerdict:
-    """The stability argument (module docstring) for ``schedule`` on the loop model of
+    """The stability argument (docs/analysis.md) for ``schedule`` on the loop model of
     ``engine`` (continuous or sampled as the model is), over the box's grid points."""
     box = box or UncertaintyBox.from_bounds()
     discrete = engine.sampling is not None

@@ -1,19 +1,6 @@
-"""The task's workspace, not one pose: k_i, G and the robust region along the drilling axis at
-every pose of the task (issue 14, item 5).
-
-The task's poses (:func:`task_poses`), all with the tool's orientation of θ_nom (the bit along the
-drilling axis): the **drive path** (the tip from the trial's start, 95 mm behind the board, to
-the board), the **hole locations** (the tip at each hole of the board, y = ±0.05, ±0.15 m, as if
-the board did not slide), and a **grid of start poses** around θ_nom within the reach the README
-documents (the tip can advance at most ~61 mm along +x from θ_nom with the orientation held; the
-grid keeps 30 mm of it, lateral ±0.15 m, vertical ±0.05 m). A pose the IK cannot reach, or
-reaches within 0.1 rad of a joint limit, is dropped (listed with the reason).
-
-Per pose (:func:`pose_terms`): the k_i at the tool point and at the paper's point, G = Σ k_i T_i
-of the configured T_i, its phase margin. With a loop model per pose (the robot as simulated
-there, built by the caller: this module imports no simulator), :func:`workspace_map` gives the
-lowest robust b at each mass (stable at every corner of the paper's bounds and both k_eq bounds)
-and, over a grid of (m, b), the pairs robustly stable at every pose.
+"""k_i, G and the robust region along the drilling axis at every pose of the task (drive path,
+holes, a grid of start poses): :func:`task_poses`, :func:`pose_terms`, :func:`workspace_map`.
+Methods: docs/analysis.md, "The task's workspace".
 """
 
 from __future__ import annotations
@@ -81,7 +68,7 @@ def _offsets() -> list[tuple[str, str, tuple[float, float, float]]]:
 def task_poses(
     robot: RobotModel, offsets: Sequence[tuple[str, str, tuple[float, float, float]]] | None = None
 ) -> tuple[list[TaskPose], list[tuple[str, str]]]:
-    """The task's poses (module docstring) by IK from θ_nom, tool orientation held.
+    """The task's poses (docs/analysis.md) by IK from θ_nom, tool orientation held.
 
     Returns:
         (poses, dropped): the reachable poses and (label, reason) of those dropped.
@@ -233,7 +220,7 @@ def workspace_map(
     bounds: Bounds | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> WorkspaceMap:
-    """The robust region over the task (module docstring).
+    """The robust region over the task (docs/analysis.md).
 
     Args:
         poses, terms: the poses and their :func:`pose_terms`.
