@@ -61,19 +61,30 @@ def test_episodes_deterministic_across_chunks_and_backends(sim):
 
 
 def test_episodes_run_the_trials_blocks(sim, robot):
-    """The validated loop is the loop the trials run: the same block classes, one scheduler."""
-    import inspect
-
-    from cobot_drill.experiments import episodes, trial
-    from cobot_drill.loop import blocks
+    """The validated loop is the loop the trials run: under the scheduler's timing, an episode and
+    a trial update the same blocks, each once per controller sample or once per physics tick."""
+    from cobot_drill.control.admittance import AdmittancePair
+    from cobot_drill.experiments.trial import DrillingTrial, load_trial_config
+    from cobot_drill.loop.scheduler import timing
+    from cobot_drill.world.human import load_human
+    from cobot_drill.world.workpiece import load_material
 
     shared = {"Sensors", "Safety", "Admittance", "IK", "References", "Servo", "Recorder"}
-    for mod in (episodes, trial):
-        src = inspect.getsource(mod)
+    with timing() as episode:
+        sim.run([EpisodeSpec(20.0, 900.0, 2.0, 20.0, 401.0, K_E)], SHORT)
+    cfg = dataclasses.replace(load_trial_config(), max_duration_s=0.5)
+    trial = DrillingTrial(robot, AdmittancePair(20.0, 900.0), load_human(), load_material(), cfg)
+    with timing() as drill:
+        trial.run(0, np.random.default_rng(0))
+    rates = {}
+    for times in (episode, drill):
+        assert shared <= set(times.calls)
+        n_samples, n_ticks = times.calls["Sensors"], times.ticks
+        assert 0 < n_samples < n_ticks
         for name in shared:
-            assert f"{name}(" in src, (mod.__name__, name)
-        assert "Loop(" in src
-    assert {n for n, _ in inspect.getmembers(blocks, inspect.isclass)} >= shared
+            assert times.calls[name] in (n_samples, n_ticks), name
+        rates[times is episode] = {n: times.calls[n] == n_ticks for n in shared}
+    assert rates[True] == rates[False]  # each block at the same rate in both
 
 
 def test_bad_episode_input():
