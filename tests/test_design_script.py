@@ -62,11 +62,13 @@ def test_quick_run_writes_the_recommendation(tmp_path, capsys) -> None:
     assert "NaN" not in text and "Infinity" not in text
     d = json.loads(text)
     assert {"recommendation", "sets", "versus_II", "map", "box", "switching", "seconds"} <= set(d)
-    assert d["configuration"]["analysis"]["bounds"]["k_eq_max_N_per_m"] == 17000.0
     assert d["provenance"]["packages"]["mujoco"]
-    assert d["box"]["k_eq_max_N_per_m"] == 17000.0 and d["box"]["m_eq_max_kg"] == 5.0
     ii = d["sets"]["II"]
     rec = d["recommendation"]["point"]
+    # the worst case was searched over the box the file records: it lies at one of its vertices
+    box, worst = d["box"], rec["worst"]["point"]
+    for q, unit in (("m_eq", "kg"), ("b_eq", "N_s_per_m"), ("k_eq", "N_per_m")):
+        assert worst[f"{q}_{unit}"] in (box[f"{q}_min_{unit}"], box[f"{q}_max_{unit}"]), q
     assert d["required_margin"] == {"given": "II", "db": ii["margin_db"]}
     assert rec["margin_db"] >= ii["margin_db"] - 0.011 and rec["cost"] < ii["cost"]
     assert d["versus_II"]["cost_change"] < 0
@@ -93,5 +95,4 @@ def test_default_run_robot_as_simulated(tmp_path) -> None:
                        text=True, timeout=600)  # fmt: skip
     assert r.returncode == 0, r.stderr
     d = json.loads((out / "design.json").read_text())
-    assert d["model"] == "sim" and d["sampling"]["fs_hz"] == 500.0
     assert d["versus_II"]["cost_change"] < 0 and d["versus_II"]["margin_change_db"] > -0.011

@@ -48,8 +48,15 @@ def test_one_trial_of_set_II_writes_summary(tmp_path):
     assert keys <= set(s["trials"][0])
     verdicts = s["prediction"]["verdicts"]
     assert len(verdicts) == 3 and all(v["robust_over_operator_bounds"] for v in verdicts)
-    assert s["prediction"]["scenario"]["k_eq_N_per_m"] == 17000.0
-    assert s["configuration"]["material"]["name"] == "strand_board"
+    # the prediction is of the scenario the trials ran: this operator on this board
+    scen, op, board = (
+        s["prediction"]["scenario"],
+        s["configuration"]["operator"],
+        s["configuration"]["material"],
+    )
+    assert scen["k_eq_N_per_m"] == pytest.approx(op["k_h_N_per_m"] + board["k_e_N_per_m"])
+    assert scen["b_eq_N_s_per_m"] == pytest.approx(op["b_h_N_s_per_m"] + board["b_e_N_s_per_m"])
+    assert scen["m_eq_kg"] == pytest.approx(op["m_h_kg"])
     assert s["provenance"]["git_commit"]
     z = np.load(out / "trial_00.npz")
     assert z["F_int"].size == z["t"].size > 1000
