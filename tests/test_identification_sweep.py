@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -65,14 +67,13 @@ def test_halved_bandwidth_is_measured_not_echoed(robot, dyn, tmp_path):
     """A TOML with T4 at half bandwidth is what the identification finds."""
     half = dyn.tf(4).scaled_bandwidth(0.5)
     src = (robot.scene_path.parents[1] / "scenarios" / "joint_dynamics.toml").read_text()
-    old = '[j4]  # paper: T4 = (65.99 s + 1679) / (s^2 + 72.97 s + 1723)\nsource = "paper"\n'
-    old += "b1 = 65.99\nb0 = 1679.0\n"
-    old += "a1 = 72.97\na0 = 1723.0\n"
-    assert old in src
-    new = f"[j4]\nb1 = {half.b1}\nb0 = {half.b0}\na1 = {half.a1}\na0 = {half.a0}\n"
+    new = f"[j4]\nb1 = {half.b1}\nb0 = {half.b0}\na1 = {half.a1}\na0 = {half.a0}\n\n"
     path = tmp_path / "half.toml"
-    path.write_text(src.replace(old, new))
+    path.write_text(re.sub(r"(?ms)^\[j4\].*?(?=^\[|\Z)", new, src))  # the [j4] table replaced
     dyn_half = load_joint_dynamics(path)
+    t4, t2 = dyn_half.tf(4), dyn_half.tf(2)
+    assert (t4.b1, t4.b0, t4.a1, t4.a0) == (half.b1, half.b0, half.a1, half.a0)
+    assert (t2.num, t2.den) == (dyn.tf(2).num, dyn.tf(2).den)  # the other joints as they were
     cfg = SweepConfig(joints=(4,), fmin=0.25, fmax=20.0, nfreq=8, multisine_below_hz=0.0, workers=1)
     ident = identify(robot, dyn_half, cfg)
     target = (half.b1, half.b0, half.a1, half.a0)
