@@ -299,10 +299,14 @@ def test_recorded_drill_pose_reproduces_the_logged_tip_position(normal):
     assert np.median(np.abs(x_tip - x)) < 1e-5
 
 
-def test_blueprint_is_stored(normal):
+def test_the_stored_blueprint_applies_to_the_recording(normal):
+    """The viewer applies a file's default blueprint to the recordings of its application: one
+    blueprint and one recording, of the same application, the recording under its given id."""
     _, _, path = normal
-    bps = RrdReader(path).blueprints()
-    assert len(bps) == 1 and bps[0].kind == "blueprint" and bps[0].application_id == "cobot_drill"
+    reader = RrdReader(path)
+    (bp,), (rec,) = reader.blueprints(), reader.recordings()
+    assert bp.application_id == rec.application_id
+    assert rec.recording_id == "test_II"
 
 
 def test_F_int_equals_the_trial_log_sample_for_sample(normal):
