@@ -1,12 +1,6 @@
-"""One admittance pair's predicted stability, robustness and transparency, before a trial.
-
-* :func:`assess_pair`: the paper's analysis of a pair at one k_eq over the corners of the bounds.
-* :func:`predict_scenario`: the prediction for a drilling scenario (:class:`Scenario`: this
-  operator on this workpiece, k_eq = k_e + k_h) by several loop models at once - the paper's G
-  continuous and sampled as the controller runs it, the robot as simulated - each with its
-  verdict for this operator, robustly over the operator bounds, and the worst-case gain margin
-  over the scenario's uncertainty box; :meth:`ScenarioPrediction.compare` sets it against what
-  the trials showed.
+"""One pair's predicted stability, robustness and transparency before a trial: :func:`assess_pair`
+(the paper's analysis at one k_eq over the corners), :func:`predict_scenario` (several loop models,
+verdicts over the operator bounds, worst-case gain margin [dB]). Methods: docs/analysis.md.
 """
 
 from __future__ import annotations
@@ -18,13 +12,13 @@ import numpy as np
 
 from cobot_drill.analysis.box import BoxPoint, UncertaintyBox
 from cobot_drill.analysis.errors import AnalysisError
-from cobot_drill.analysis.loop import Corner, characteristic_polynomial, check_pair
+from cobot_drill.analysis.loop import Corner, ScalarLoop, check_pair
 from cobot_drill.analysis.models import LoopModel, dominant
 from cobot_drill.analysis.plant import Plant, paper_plant
 from cobot_drill.analysis.rays import RayEngine
 from cobot_drill.analysis.robustness import worst_case
 from cobot_drill.analysis.settings import AnalysisConfig, Bounds
-from cobot_drill.analysis.stability import corners_from_bounds, gain_margin_db, lowest_stable_b
+from cobot_drill.analysis.stability import corners_from_bounds
 from cobot_drill.analysis.transparency import parasitic_cost
 
 
@@ -93,9 +87,10 @@ def assess_pair(
     plant = plant or paper_plant()
     config = config or AnalysisConfig()
     corners = corners_from_bounds(config.bounds)
-    polys = [characteristic_polynomial(plant, c, k_eq, config.filter) for c in corners]
-    stable = tuple(bool(p.stable(m, b)) for p in polys)
-    gms = tuple(float(gain_margin_db(p, m, b)) for p in polys)
+    model = ScalarLoop(plant, filt=config.filter)
+    loops = [model.at(c, k_eq) for c in corners]
+    stable = tuple(bool(lp.stable(m, b)) for lp in loops)
+    gms = tuple(float(lp.gain_margin_db(m, b)) for lp in loops)
     robust = all(stable)
     return PairAssessment(
         m=m,
@@ -104,7 +99,7 @@ def assess_pair(
         corners=corners,
         stable=stable,
         robust=robust,
-        b_min_robust=lowest_stable_b(plant, m, k_eq, corners, filt=config.filter),
+        b_min_robust=model.lowest_stable_b(m, corners, k_eq),
         gain_margin_db=gms,
         min_gain_margin_db=float(np.min(gms)) if robust else float("nan"),
         cost=float(parasitic_cost(plant, m, b, config.cost, config.filter)),

@@ -1,10 +1,5 @@
-"""JSON reports of the maps (``stability_map.json``, ``transparency_map.json``).
-
-JSON holds no NaN or infinity: "no value" is ``null``. Keys carry their SI unit (``k_eq_N_per_m``,
-``m_kg``, ``b_min_N_s_per_m``). Boolean maps are indexed ``stable[i_m][i_b]`` (stated in each
-file as ``"index_order": ["m", "b"]``). Boundaries: ``b_min_N_s_per_m`` of a corner is the lowest
-stable *grid* b (a staircase of the grid's spacing); ``boundary_curves`` holds the lowest stable
-b found by bisection (what the figures draw).
+"""JSON reports of the maps: no NaN or infinity ("no value" is null), keys with SI units, boolean
+maps indexed ``[i_m][i_b]``; ``b_min_N_s_per_m`` the grid's staircase, ``boundary_curves`` bisected.
 """
 
 from __future__ import annotations
@@ -14,13 +9,11 @@ from typing import Any
 
 import numpy as np
 
-from cobot_drill.analysis.assess import assess_pair
 from cobot_drill.analysis.figures import BoundaryCurves
 from cobot_drill.analysis.plant import Plant
 from cobot_drill.analysis.settings import AnalysisConfig
-from cobot_drill.analysis.stability import StabilityMap, robustness_map
+from cobot_drill.analysis.stability import StabilityMap
 from cobot_drill.analysis.transparency import TransparencyMap
-from cobot_drill.control.parameter_sets import AdmittanceSet
 
 
 def _num(x: float | None) -> float | None:
@@ -32,26 +25,6 @@ def _num(x: float | None) -> float | None:
 
 def _nums(a: np.ndarray) -> list[Any]:
     return [_num(v) if np.ndim(v) == 0 else _nums(v) for v in np.asarray(a, dtype=float)]
-
-
-def sets_report(
-    sets: dict[str, AdmittanceSet], k_eq: float, plant: Plant, config: AnalysisConfig
-) -> dict[str, dict[str, Any]]:
-    """Per set, the paper's analysis (:func:`assess_pair`): m_kg, b_N_s_per_m, robust,
-    b_min_robust_N_s_per_m, min_gain_margin_db (over the corners), stable_per_corner, cost."""
-    out = {}
-    for name, s in sets.items():
-        a = assess_pair(s.m, s.b, k_eq=k_eq, plant=plant, config=config)
-        out[name] = {
-            "m_kg": s.m,
-            "b_N_s_per_m": s.b,
-            "robust": a.robust,
-            "b_min_robust_N_s_per_m": _num(a.b_min_robust),
-            "min_gain_margin_db": _num(a.min_gain_margin_db),
-            "stable_per_corner": list(a.stable),
-            "cost": _num(a.cost),
-        }
-    return out
 
 
 def _corner_entries(smap: StabilityMap) -> list[dict[str, Any]]:
@@ -158,8 +131,6 @@ def transparency_report(
 
 __all__ = [
     "curves_entry",
-    "robustness_map",
-    "sets_report",
     "stability_report",
     "transparency_report",
 ]

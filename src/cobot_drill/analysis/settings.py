@@ -1,11 +1,5 @@
-"""Settings of the LTI analysis, read strictly from ``scenarios/analysis.toml``.
-
-Tables: ``[bounds]`` (the paper's human-arm/environment bounds), ``[cost]`` (the
-parasitic-impedance cost) and ``[sampled]`` (an extra delay of the sampled loop, beyond the
-paper). The controller - the force filter H, the admittance rate and discretisation - is not an
-analysis setting: it is the one :class:`~cobot_drill.control.spec.ControllerSpec` of
-``scenarios/controller.toml`` that the trials and episodes run too (:class:`FilterSettings` and
-:class:`Sampling` are views of it).
+"""Settings of the LTI analysis from ``scenarios/analysis.toml`` (``[bounds]``, ``[cost]``,
+``[sampled]``); H and the sampled loop are views of the one controller spec (controller.toml).
 """
 
 from __future__ import annotations
@@ -232,8 +226,6 @@ class AnalysisConfig:
 
 
 _TABLES = {"bounds": Bounds, "cost": CostSettings, "sampled": SampledSettings}
-_MOVED = {"filter": "filter_cutoff_hz, filter_order", "discrete": "admittance_rate_hz, "
-          "admittance_method"}  # fmt: skip
 
 
 def load_analysis_config(
@@ -247,17 +239,10 @@ def load_analysis_config(
             ``scenarios/controller.toml``).
 
     Raises:
-        ConfigError: missing file, unknown table or key, wrong type, value out of range, or a
-            controller setting in the analysis file (it belongs to ``controller.toml``).
+        ConfigError: missing file, unknown table or key, wrong type, value out of range.
     """
     source = toml_source(path if path is not None else ANALYSIS_FILE)
     data = load_toml(path if path is not None else ANALYSIS_FILE)
-    for name, keys in _MOVED.items():
-        if name in data:
-            raise ConfigError(
-                f"{source}: table [{name}] moved to controller.toml ([controller] {keys}): the "
-                "trials, the episodes and the analysis share one controller specification"
-            )
     require_tables(data, source=source, allowed=tuple(_TABLES))
     parts = {}
     for name, cls in _TABLES.items():
