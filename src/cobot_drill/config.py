@@ -1,17 +1,6 @@
-"""Strict TOML configuration: scenario files become frozen dataclasses, or a clear error.
-
-A configuration dataclass declares each key with :func:`param`, which records the allowed range and
-unit. :func:`from_table` builds the dataclass from a TOML table and rejects unknown keys, missing
-keys, wrong types and out-of-range values with a :class:`~cobot_drill.errors.ConfigError` that
-names the file, the key and what is allowed.
-
-Example:
-    >>> @dataclasses.dataclass(frozen=True)
-    ... class Human:
-    ...     m_h: float = param(2.0, lo=0.0, hi=5.0, unit="kg")
-    >>> from_table(Human, {"m_h": 1.0}, source="human.toml", section="human")
-    Human(m_h=1.0)
-"""
+"""Strict TOML configuration: scenario files become frozen dataclasses (:func:`param` records
+each key's range and unit) or a :class:`~cobot_drill.errors.ConfigError` naming file, key and
+range."""
 
 from __future__ import annotations
 

@@ -1,15 +1,6 @@
-"""The package's exceptions: one base class, split by what failed.
-
-* :class:`InputError` (also a ``ValueError``): the input is wrong - a configuration value, a model
-  file, a command-line option, an argument. Raised before any work is done; scripts turn it into
-  one line on stderr and exit status 2.
-* :class:`RunError` (also a ``RuntimeError``): the input was valid but the work failed - the
-  simulation's state went non-finite, MuJoCo warned, an inverse-kinematics target on the way was
-  unreachable, a fit did not converge. Scripts report it with exit status 1 and publish nothing.
-
-Every module's own exception derives from one of the two (e.g. ``ConfigError(InputError)``,
-``SimulationError(RunError)``), so callers can catch by kind or by module.
-"""
+"""The package's exceptions: :class:`InputError` (also a ValueError: bad input, exit 2) and
+:class:`RunError` (also a RuntimeError: the work failed, exit 1); every module's derives from
+one."""
 
 
 class CobotDrillError(Exception):

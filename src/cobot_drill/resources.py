@@ -1,11 +1,5 @@
-"""Where the project's data lives: the MJCF models, the TOML scenarios and the output root.
-
-``models/`` and ``scenarios/`` are package data (``cobot_drill/data/``), found through
-:mod:`importlib.resources`, so a wheel installed anywhere finds them; in a checkout the top-level
-``models`` and ``scenarios`` are links to the same folders. Run outputs go under ``runs/``: the
-checkout's when the package runs from one (editable install), else the working directory's;
-``COBOT_DRILL_RUNS`` overrides it.
-"""
+"""Where the project's data lives: package data ``models/`` and ``scenarios/``
+(importlib.resources) and the output root ``runs/`` (``COBOT_DRILL_RUNS`` overrides it)."""
 
 from __future__ import annotations
 

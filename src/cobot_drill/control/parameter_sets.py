@@ -1,9 +1,5 @@
-"""The paper's admittance parameter sets (Table 1), read from ``scenarios/paper_sets.toml``.
-
-Example:
-    >>> get_set("II")
-    AdmittanceSet(name='II', m=20.0, b=900.0)
-"""
+"""The paper's admittance parameter sets (Table 1: I, II, III), read from
+``scenarios/paper_sets.toml``."""
 
 from __future__ import annotations
 

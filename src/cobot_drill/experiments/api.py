@@ -1,17 +1,12 @@
-"""One-call experiments for a researcher's own script: a drilling trial or a set of trials with
-any admittance pair, material, operator, trial settings and controller, each given as a name of
-``scenarios/``, a path to an own file (with or without ``.toml``) or the configuration object.
+"""One-call experiments for a researcher's script: a trial or a set with any pair, material,
+operator, trial settings and controller (a name of ``scenarios/``, an own file or an object).
 
 Example::
 
-    from cobot_drill import run_trial
-
-    trial = run_trial(35.0, 1100.0, material="my_study/mdf.toml", human="my_study/heavy_human",
-                      controller="my_study/controller_1khz", seed=0)
+    trial = run_trial(35.0, 1100.0, material="my_study/mdf.toml", seed=0)
     print(trial.metrics.A_V, trial.outcome.completed)
 
-The trial of ``run_trial(m, b, seed=s)`` is the first trial of ``run_drill.py --m M --b B
---seed S`` (hole 0 of a fresh board, generator ``default_rng([s, 0])``): the same numbers.
+``run_trial(m, b, seed=s)`` is the first trial of ``run_drill.py --m M --b B --seed S``.
 """
 
 from __future__ import annotations

@@ -1,34 +1,5 @@
-"""Per-trial metrics of the paper's experiment ("Results and Discussion").
-
-* ``A_V``: the paper's "mean value of peak amplitude of oscillations for the end-effector velocity"
-  in the penetration phase, as oscillations of the admittance loop (:func:`oscillation_amplitude`):
-  the TCP velocity v is band-passed between the operator's bandwidth and the controller's
-  (:func:`loop_band`): above :data:`OPERATOR_BANDWIDTH_HZ` = 2 Hz, which removes the operator's
-  intended motion (intentional arm motion is band-limited to about 2 Hz: the paper, citing Brooks
-  1990 and Dimeas 2016), and below the corner of the controller's force filter H (5 Hz in
-  ``controller.toml``), above which the admittance does not respond to force, so that what is left
-  is the motion the loop's dynamics make and its damping damps (the spindle's vibration at
-  50 Hz and the 8-12 Hz tremor are forced vibrations of the held arm, not the loop's; they are
-  in ``A_V_broadband``). Both edges 4th-order Butterworth, causal, run over the whole trial from
-  rest, so that the filters have settled long before contact and nothing after the penetration
-  leaks back into it. The penetration window of the band-passed velocity is cut into half-cycles
-  at its sign changes (with a dead band of :data:`SIGN_DEADBAND_M_PER_S`), and A_V is the mean
-  over the complete half-cycles of each one's peak |v_bp| [m/s] (0 when there is no complete
-  half-cycle: no oscillation). A sinusoid of amplitude A in the band gives ≈ A (the filters' gain
-  at 3 Hz is 0.975); a push within the operator's bandwidth gives ≈ 0.
-* ``A_V_rms``: √2 × the RMS of the same band-passed velocity over the penetration window [m/s]
-  (the amplitude of a sinusoid of that RMS): a peak-free cross-check of A_V.
-* ``A_V_broadband``: A_V with the high-pass only (everything above 2 Hz, the spindle's vibration
-  included) [m/s].
-* ``ε`` (``depth_error_mm``): |hole depth at the end - target depth| [mm], the hole depth being the
-  material removed; ``depth_overshoot_mm`` the signed difference (> 0: too deep).
-* ``contact_losses``: how often the bit left the board (contact force back to 0) during the
-  penetration phase (one continuous penetration: 0).
-* ``E_h``: the human's effort, cumulative work of the handle force, ``∫ F_h v dt`` [J], reported at
-  the end of driving (``E_h_drive``) and as the increase during penetration (``E_h_pen``).
-* ``mean_F_h_drive``, ``mean_v_drive``: mean |F_h| [N] and mean v [m/s] in the driving phase;
-  ``peak_F_int``: the largest |F_int| of the trial [N].
-"""
+"""Per-trial metrics of the paper's experiment: A_V, A_V_rms, A_V_broadband [m/s], ε [mm],
+contact losses, E_h [J] and the driving means (definitions and sources: docs/report.md)."""
 
 from __future__ import annotations
 

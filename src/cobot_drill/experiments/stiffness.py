@@ -1,10 +1,5 @@
-"""Stiffness of the JPC-held arm at the tool, measured in simulation (static force, settled
-deflection).
-
-The servo of :mod:`cobot_drill.control.jpc` is stiff, not rigid: a force on the tool deflects it.
-This stiffness is in series with the workpiece in contact (the analysis of the robot as simulated
-needs it).
-"""
+"""Stiffness [N/m] of the JPC-held arm at the tool, measured in simulation (static force, settled
+deflection); in series with the workpiece in contact."""
 
 from __future__ import annotations
 
@@ -77,8 +72,9 @@ def contact_stiffness(
     model = robot.new_scene_model()
     r = dataclasses.replace(robot, mj_model=model)
     wp = Workpiece(model, Material(name="contact probe", k_e=k_e))
-    sim = ArmSimulator(r, JointPositionController(r, load_joint_dynamics(r.joint_dynamics,
-                                                                          r.n_joints)))  # fmt: skip
+    sim = ArmSimulator(
+        r, JointPositionController(r, load_joint_dynamics(r.joint_dynamics, r.n_joints))
+    )
     sim.reset(r.q_nom)
     wp.select_hole(sim.data, hole, teleport=True)
     mujoco.mj_forward(model, sim.data)

@@ -1,13 +1,5 @@
-"""Operator variants: named changes of the operator (``human.toml``) and of the trial's display
-(``trial.toml``) from ``scenarios/operator_variants.toml``, for asking how robust a finding is
-(``scripts/findings_robustness.py``).
-
-A variant is a table ``[<name>]`` with a ``description``, a ``source`` (where its values come
-from) and optional inline tables ``human = {...}`` and ``trial = {...}`` of keys of
-:class:`~cobot_drill.world.human.HumanParams` and :class:`~cobot_drill.experiments.trial.
-TrialConfig` (scalar keys only), applied on top of the defaults the caller passes. Unknown keys,
-wrong types and out-of-range values are errors naming the file, the variant and the key.
-"""
+"""Operator variants (``scenarios/operator_variants.toml``): named changes of ``human.toml`` and
+``trial.toml``, applied on the caller's defaults and validated strictly (docs/operator.md)."""
 
 from __future__ import annotations
 

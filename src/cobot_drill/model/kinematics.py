@@ -1,10 +1,5 @@
-"""Forward kinematics, geometric Jacobians, inverse kinematics and the paper's k_i coefficients.
-
-All on Pinocchio's model built from the MJCF (:mod:`cobot_drill.model.robot`). Frames: positions
-in the base (world) frame [m]; Jacobians ``J_site_world`` are 6x7 with linear rows first,
-expressed in base-aligned axes at the site's origin (Pinocchio's ``LOCAL_WORLD_ALIGNED``, MuJoCo's
-``mj_jacSite``).
-"""
+"""Forward kinematics, Jacobians ``J_site_world`` (6x7, linear rows first, base-aligned axes at
+the site), inverse kinematics and the paper's k_i, on Pinocchio's model of the MJCF [m, rad]."""
 
 from __future__ import annotations
 

@@ -1,22 +1,4 @@
-"""Viewer layouts stored in the recordings, sized for a 1600 × 1000 window.
-
-Trial recording (:func:`trial_blueprint`)::
-
-    +-------------------------------+---------------------------------+
-    |  scene (3D: arm, drill, board)|  tabs: forces · velocity · depth|
-    |  default eye on arm and board |        distance · effort        |
-    |                               |        joints (grid, 1 per joint)|
-    +---------------+---------------+                                 |
-    | drill close-up| AR display    +---------------------------------+
-    | (3D, the hole)| (2:1 canvas)  |  events (time, level, message)  |
-    +---------------+---------------+---------------------------------+
-    time panel (collapsed: play controls and the time line)
-
-The AR display's panel is given the canvas's 2:1 shape by the row and column shares
-(:data:`LEFT_SHARE`, :data:`BOTTOM_ROW_SHARE`, :data:`AR_COLUMN_SHARE`). Each plot's time axis
-spans the trial plus :data:`LEGEND_MARGIN` of its duration on the right, where the legend sits
-(top right) over no data.
-"""
+"""Viewer layouts stored in the recordings, sized for a 1600 × 1000 window (docs/recording.md)."""
 
 from __future__ import annotations
 

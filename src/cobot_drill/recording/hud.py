@@ -1,25 +1,6 @@
-"""The paper's AR display (Experimental Procedure, Figure "Visual information displayed ... through
-the AR interface") as a 2D panel ``/hud``.
-
-* Driving phase: the distance of the bit tip to the workpiece, as text [mm].
-* From the first contact on (penetration, withdrawal, and a stop after contact): the board's
-  cross-section as a red bar (the part that must not be penetrated, ``thickness − target``) and a
-  white bar (the depth to drill, ``target``), the surface at the right end; a blue bar grows from
-  right to left with the depth shown to the operator.
-* A green circle while the controller is active (cleared at a safety stop).
-
-The blue bar shows the **depth the operator sees** (``display_depth``: what the trial's display
-computes, by default the tip's travel with the board's elastic give removed from the two force
-sensors, ``cobot_drill.experiments.trial``), the depth the operator acts on; the label under the
-bars gives it beside the hole's true depth (``depth``, the material removed).
-
-HUD coordinates are display pixels, x to the right, y down, the canvas ``HUD_WIDTH × HUD_HEIGHT``
-drawn as a filled panel of its own colour; lengths along the bars are :data:`HUD_PX_PER_M` pixels
-per metre of board (30 px/mm). Rerun's 2D boxes are outlines only, so each bar is a filled 2 × 2 px
-image scaled to the bar (``Transform3D`` translation and scale) under its exact ``Boxes2D``
-outline; texts are ``Points2D`` labels, which Rerun centres on their point, so every text is placed
-at the canvas's centre line.
-"""
+"""The paper's AR display as a 2D panel ``/hud`` [display px, x right, y down]: the distance
+while driving, the board's bars and the displayed depth after contact, a green circle while the
+controller is active (docs/recording.md)."""
 
 from __future__ import annotations
 

@@ -1,14 +1,5 @@
-"""Triangle meshes of MuJoCo's primitive geoms, with vertex normals, in the geom's own frame.
-
-MuJoCo's conventions (``mjtGeom``): every primitive is centred at the geom frame's origin, its axis
-along z; ``size`` holds half sizes (box: half extents; sphere: radius; ellipsoid: semi-axes;
-cylinder and capsule: radius, half length of the cylindrical part). The meshes here follow them,
-so a geom's mesh is placed by its pose alone (``geom_pos``, ``geom_quat``), capsules included.
-
-Each function returns a :class:`TriMesh`: ``positions`` ``(V, 3)`` [m], ``normals`` ``(V, 3)``
-(unit, outward), ``triangles`` ``(T, 3)`` vertex indices, counter-clockwise seen from outside.
-Flat faces (box sides, cylinder caps) have their own vertices so that shading shows their edges.
-"""
+"""Triangle meshes of MuJoCo's primitive geoms in the geom's frame (centred, axis z, ``size``
+half sizes): positions [m], outward unit normals, triangles counter-clockwise seen from outside."""
 
 from __future__ import annotations
 

@@ -1,15 +1,5 @@
-"""The project's colours, one place for the recordings and the report's figures.
-
-Pure data (RGB 0..255 tuples) and two helpers, importing nothing from the package, so any layer can
-use it; :mod:`cobot_drill.report.style` re-exports it with the figure defaults.
-
-* :data:`SET_COLORS`: one colour per parameter set of the paper's Table 1 (I, II, III), from the
-  Okabe-Ito colour-blind-safe palette; :func:`set_color` for any set name.
-* :data:`SIGNAL_COLORS`: one colour per logged signal (``cobot_drill.experiments.trial.SIGNALS``).
-* :data:`JOINT_COLORS`: one colour per arm joint j1..j7; a reference is drawn :func:`lighter`.
-* :data:`PHASE_COLORS`: one colour per task phase (driving, penetration, withdrawal, stopped).
-* :data:`HUD_COLORS`: the paper's AR display.
-"""
+"""The project's colours (RGB 0..255) for the recordings and the report's figures; pure data that
+imports nothing from the package (docs/recording.md, "Colours")."""
 
 from __future__ import annotations
 

@@ -1,19 +1,5 @@
-"""The MuJoCo scene as Rerun archetypes: shapes from the model, body poses by replaying ``qpos``.
-
-Every visual geom (the geom groups MuJoCo renders by default, ``MjvOption().geomgroup``) becomes
-one entity ``/world/<body>/<geom>``: a shaded triangle mesh (:mod:`.meshes`, with vertex normals,
-in the geom's colour as MuJoCo draws it) logged static, with the geom's pose in its body frame
-(``geom_pos``, ``geom_quat``) as a static ``Transform3D``. Each body that carries a visual geom is
-an entity ``/world/<body>`` holding the body's world pose (``T_world_body``): static for bodies
-welded to the world, over time for the others, computed by ``mj_kinematics`` on a copy of the
-model from the logged ``qpos``. Bodies are siblings under ``/world`` (their poses are world poses),
-geoms are children of their body.
-
-Planes (the floor) are drawn as a rectangle cut to the rest of the scene's extent plus
-:data:`FLOOR_MARGIN_M`, in their material's colour times the mean colour of its texture (MuJoCo's
-checker floor, which Rerun cannot texture the same way, would otherwise draw plain white).
-MuJoCo quaternions are wxyz, Rerun's xyzw.
-"""
+"""The MuJoCo scene as Rerun archetypes: a static mesh per visual geom, body poses T_world_body
+by replaying ``qpos`` (MuJoCo quaternions wxyz, Rerun's xyzw; docs/recording.md)."""
 
 from __future__ import annotations
 

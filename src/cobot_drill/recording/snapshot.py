@@ -1,18 +1,5 @@
-"""Screenshots of a recording in the real Rerun viewer, headless, at chosen moments.
-
-The viewer (``rerun --headless``, the same binary a user opens, rendering with whatever Vulkan
-adapter there is: Mesa's software rasteriser ``llvmpipe`` on a machine without a GPU, Debian
-package ``mesa-vulkan-drivers``) is started on a free loopback port and driven through Rerun's
-viewer-control API (:class:`rerun.experimental.ViewerClient`): open the file (its stored blueprint
-applies, as when a user opens it), move the time cursor to each moment (paused), and capture the
-whole window. The viewer paints in the background and fetches data on demand, so each capture is
-repeated until two consecutive ones are identical (:data:`SETTLE_SHOTS` at most): the picture a
-user sees once the viewer has caught up; the first waits until the viewer's start-up notifications
-have gone (:data:`NOTIFICATIONS_S`). The headless viewer has only the Inter font: a text with a
-glyph Inter lacks (e.g. ∠) makes it panic, reported as :class:`SnapshotError` with its message.
-
-Images are ``window`` pixels (logical points = pixels in headless mode), PNG.
-"""
+"""Screenshots of a recording in the real Rerun viewer, headless (``rerun --headless`` driven by
+its viewer-control API) at chosen times; PNG in window pixels (docs/recording.md)."""
 
 from __future__ import annotations
 

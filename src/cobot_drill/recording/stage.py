@@ -1,18 +1,5 @@
-"""The stage's slide from the last hole to this one, which happens before a trial's log starts.
-
-A trial's log begins after the settle (:meth:`cobot_drill.experiments.trial.DrillingTrial._settle`),
-during which the stage's position servo slides the board from the previous hole's stage position
-``y_from`` to this hole's ``y_to`` (event ``STAGE_MOVED``: distance and duration). The log holds
-only the end of that motion, so a recording shows the slide by re-running the stage's own dynamics
-from the model: the slide joint is its own kinematic tree (no contact: the stage geoms do not
-collide), so its motion is the linear system
-
-    M ÿ = kp (y_to − y) − (b + kv) ẏ,   y(0) = y_from,  ẏ(0) = 0,
-
-with M the joint's inertia (``mj_fullM``: carriage, board and cutting faces, armature included),
-kp and kv the position actuator's gains and b the joint's damping, solved exactly per sample
-(matrix exponential). Its rows go on the recording's timeline before 0 (``−duration .. 0``).
-"""
+"""The stage's slide before a trial's log starts, re-run from the model for the recording: M ÿ =
+kp (y_to − y) − (b + kv) ẏ, y(0) = y_from, ẏ(0) = 0, solved exactly per sample [m, s]."""
 
 from __future__ import annotations
 

@@ -1,21 +1,5 @@
-"""Record the identification sweeps (reference vs response per joint and frequency) to an ``.rrd``.
-
-The sweep workers return only the measured lines (:class:`~cobot_drill.identification.sweep.
-ExperimentResult`), not their time series. The simulation is deterministic (no randomness, same
-MuJoCo model, same JPC), so this module re-runs each planned experiment — in worker processes like
-the sweep — keeping the time series, and checks that the DFT of the re-run
-(:func:`~cobot_drill.identification.sweep.analyse`) reproduces the sweep's H: the recorded signals
-are the ones that were measured. Recording therefore costs about one more sweep of simulation.
-
-Entities: ``/sweep/j<i>/<kind>_<f>Hz/{reference,response}`` (deviation from q0 [rad], each
-experiment on ``sim_time`` from 0), ``/events`` one text entry per experiment with |H| and arg H.
-Long runs are decimated to at least :data:`SAMPLES_PER_PERIOD` samples per period of their highest
-line.
-
-Layout (:func:`~cobot_drill.recording.blueprint.sweep_blueprint`): one tab per joint, the joint's
-responses in its colour (:data:`~cobot_drill.recording.palette.JOINT_COLORS`), darker for lower
-frequencies, each reference lighter of the same colour and thicker, under the experiments' log.
-"""
+"""Record the identification sweeps (reference and response [rad] per joint and frequency) to an
+``.rrd``: each experiment re-run, its DFT checked against the sweep's H (docs/recording.md)."""
 
 from __future__ import annotations
 

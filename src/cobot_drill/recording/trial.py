@@ -1,28 +1,5 @@
-"""Record one drilling trial into an ``.rrd`` file (headless): 3D scene, signals, AR HUD, events.
-
-Entity layout:
-
-* ``/world/<body>[/<geom>]``: the MuJoCo scene as shaded meshes (:mod:`.scene`); the board is drawn
-  :data:`BOARD_ALPHA` translucent so the holes inside it show. ``/world/<board>/holes/hole_<i>``:
-  each drilled hole as a dark cylinder from the board's front face, as long as the hole is deep
-  (the active hole grows over time, holes drilled by earlier trials of the set are static).
-  ``/world/forces/{F_int,F_h,F_contact}``: F_int at the flange sensor and F_h at the handle sensor
-  (along base x, as measured), the board's push on the bit at the tip (along −x), as labelled
-  arrows of :data:`FORCE_ARROW_M_PER_N`.
-* ``/plots/<group>/<signal>``: the trial log's signals (:data:`PLOTS`, depth and distance in mm,
-  velocity in mm/s), each group's plot with the task phases as coloured bands under its data
-  (``/plots/<group>/phases/<k>_<phase>``); ``/plots/joints/j<i>`` (q_ref, q) and
-  ``/plots/joint_error`` (q − q_ref per joint [mrad]), one colour per joint.
-* ``/hud/...``: the paper's AR display (:mod:`.hud`).
-* ``/events``: the trial's events as text log entries at their time.
-
-Time: one timeline ``sim_time`` (duration), row ``k`` of the log at ``k · round(1e9 / rate)`` ns,
-exactly the logging grid (no wall-clock timeline: ``set_log_time_enabled(False)``). When the stage
-slid the board from another hole before the trial (``TrialScene.stage_from_m``), that slide is
-shown before 0 (:mod:`.stage`). Everything per sample is buffered in numpy and sent with
-``send_columns``, so a recording costs a few percent of the trial's run time, and the same trial
-gives the same content, sample for sample.
-"""
+"""Record one drilling trial into an ``.rrd`` file (headless): 3D scene, signals, the AR display
+and events on the log's ``sim_time`` timeline (entities and time: docs/recording.md)."""
 
 from __future__ import annotations
 

@@ -1,18 +1,5 @@
-"""A video of a trial for talks and papers: MuJoCo's own renderer, offscreen, with the AR display.
-
-Each frame replays the logged ``qpos`` row nearest to its time (``mj_kinematics``), renders the
-scene offscreen with MuJoCo's renderer from the recording's default camera
-(:func:`~cobot_drill.recording.blueprint.scene_eye`, as a free ``MjvCamera``), adds the force
-arrows F_int, F_h (beside their sensors as in the recording, along base x,
-:data:`FORCE_ARROW_M_PER_N`) and composites the
-paper's AR display (:func:`hud_image`, the same geometry as the recording's ``/hud``) and a
-caption (time, phase) onto it. Frames are written as H.264 ``.mp4`` (yuv420p, playable everywhere)
-by ``imageio`` with the ``ffmpeg`` of ``imageio-ffmpeg``.
-
-OpenGL: the backend is ``MUJOCO_GL`` if set (``egl``, ``osmesa``, ``glfw``), else EGL when there
-is no display. Without a GPU, Mesa's EGL renders in software (Debian ``libegl1``,
-``libegl-mesa0``, ``libgl1-mesa-dri``: about 0.2 s per 640 × 480 frame on 2 cores).
-"""
+"""A trial's video (H.264 ``.mp4``, the 'video' extra): MuJoCo's offscreen renderer replaying
+``qpos``, force arrows and the AR display composited (OpenGL backends: docs/recording.md)."""
 
 from __future__ import annotations
 

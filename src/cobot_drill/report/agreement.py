@@ -1,11 +1,5 @@
-"""The report's section "Theory against simulation": the paper's analysis, the analysis of the
-robot as simulated and the simulation side by side (worked examples, the step-by-step boundary
-table, the boundary map, the pole comparison, the paper-ideal scenario).
-
-Everything here formats results computed elsewhere (:mod:`cobot_drill.validation`); the verdicts
-compare like with like: the paper-ideal simulation against the paper's analysis, the default
-robot's simulation against the analysis of the robot as simulated.
-"""
+"""The report's "Theory against simulation" tables: the worked examples and the step-by-step
+boundary, formatted from :mod:`cobot_drill.validation`'s results (docs/report.md)."""
 
 from __future__ import annotations
 
@@ -46,24 +40,48 @@ def worked_examples_table(
         s_paper = dominant(paper, e.spec.m, e.spec.b, e.corner, e.k_eq)[0]
         s_sim = dominant(sim_plant, e.spec.m, e.spec.b, e.corner, e.k_eq)[0]
         word = "stable" if e.paper_stable else "unstable"
-        rows.append((
-            e.label, word, _f(s_paper), _f(s_sim), _verdict(r), _f(o.sigma_sim_plant),
-            _verdict(o.result),
-        ))  # fmt: skip
-        checks.append((
-            f"worked example, paper-ideal scenario: {e.label}", word, _verdict(o.result),
-            "same verdict", o.reproduced,
-        ))  # fmt: skip
+        rows.append(
+            (
+                e.label,
+                word,
+                _f(s_paper),
+                _f(s_sim),
+                _verdict(r),
+                _f(o.sigma_sim_plant),
+                _verdict(o.result),
+            )
+        )
+        checks.append(
+            (
+                f"worked example, paper-ideal scenario: {e.label}",
+                word,
+                _verdict(o.result),
+                "same verdict",
+                o.reproduced,
+            )
+        )
         like = r.verdict.stable_side is (s_sim < 0)
-        checks.append((
-            f"worked example, robot as simulated: {e.label}",
-            f"analysis of the robot: σ {_f(s_sim)} /s", _verdict(r), "same sign of σ", like,
-        ))  # fmt: skip
+        checks.append(
+            (
+                f"worked example, robot as simulated: {e.label}",
+                f"analysis of the robot: σ {_f(s_sim)} /s",
+                _verdict(r),
+                "same sign of σ",
+                like,
+            )
+        )
     table = Table(
-        ("example", "paper", "paper's analysis σ [1/s]", "iiwa7 analysis σ [1/s]",
-         "iiwa7 simulation", "paper-ideal analysis σ [1/s]", "paper-ideal simulation"),
+        (
+            "example",
+            "paper",
+            "paper's analysis σ [1/s]",
+            "iiwa7 analysis σ [1/s]",
+            "iiwa7 simulation",
+            "paper-ideal analysis σ [1/s]",
+            "paper-ideal simulation",
+        ),
         tuple(rows),
-    )  # fmt: skip
+    )
     return table, checks
 
 

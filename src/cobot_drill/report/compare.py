@@ -1,12 +1,5 @@
-"""The paper's comparison of parameter sets I-III: normalised-time signals, A_V/ε bars and the
-checks of its findings (Experimental Evaluation, "Results and Discussion").
-
-Statistics say what they rest on: a spread (± std, ± standard error) is drawn only with at least
-two trials per set, and every figure states n; each finding's check records the trials per set
-and, for the findings known not to hold robustly in this simulation, a pointer to where that is
-explained (:data:`KNOWN_DEVIATIONS`). Plot functions draw into given Axes (or new figures of
-their own, without pyplot), write ``path`` if given and return the Axes.
-"""
+"""The paper's comparison of sets I-III: normalised-time signals, A_V/ε bars and the checks of
+its findings; a spread is drawn only with two or more trials per set (docs/report.md)."""
 
 from __future__ import annotations
 
@@ -96,8 +89,13 @@ def plot_normalised_signals(
                 ax = axes[i, j]
                 n = Y.shape[0]
                 spread = "mean ± std" if n > 1 else "single trial"
-                ax.plot(tn, Y.mean(0), lw=1.2, color=color,
-                        label=f"{r.name}: m={a.m:g}, b={a.b:g} ({spread}, n = {n})")  # fmt: skip
+                ax.plot(
+                    tn,
+                    Y.mean(0),
+                    lw=1.2,
+                    color=color,
+                    label=f"{r.name}: m={a.m:g}, b={a.b:g} ({spread}, n = {n})",
+                )
                 if n > 1:
                     sd = Y.std(0, ddof=1)
                     ax.fill_between(tn, Y.mean(0) - sd, Y.mean(0) + sd, color=color, alpha=0.2)
@@ -148,8 +146,14 @@ def plot_bars(
             ax.plot(np.full(v.size, x[i]), v, "o", color="k", ms=3, alpha=0.7)
             if se is not None:
                 ax.errorbar(x[i], mu, yerr=se, color="k", capsize=5, lw=1.2)
-            ax.annotate(f"n = {v.size}", (x[i], 0), textcoords="offset points", xytext=(0, 3),
-                        ha="center", fontsize=7)  # fmt: skip
+            ax.annotate(
+                f"n = {v.size}",
+                (x[i], 0),
+                textcoords="offset points",
+                xytext=(0, 3),
+                ha="center",
+                fontsize=7,
+            )
         ax.set_xticks(x, names)
         ax.set_ylabel(label)
         ax.set_xlabel("parameter set")
@@ -192,8 +196,9 @@ class FindingCheck:
     def line(self) -> str:
         """One console line: the verdict, the finding, the numbers and what they rest on."""
         note = "; one trial per set: no spread, a single sample" if self.n_per_set == 1 else ""
-        known = f" (known: {self.known_deviation})" if not self.holds and self.known_deviation \
-            else ""  # fmt: skip
+        known = (
+            f" (known: {self.known_deviation})" if not self.holds and self.known_deviation else ""
+        )
         return f"[{self.verdict}] {self.finding}: {self.detail}{note}{known}"
 
 
@@ -278,12 +283,16 @@ def results_record(results: Sequence[SetResult]) -> dict[str, dict[str, object]]
         av, av_se = mean_se([m.A_V for m in r.metrics])
         eps, eps_se = mean_se([m.depth_error_mm * 1e-3 for m in r.metrics])
         out[r.name] = {
-            "m_kg": r.admittance.m, "b_N_s_per_m": r.admittance.b, "trials": r.n,
-            "A_V_mean_m_per_s": av, "A_V_se_m_per_s": av_se,
-            "depth_error_mean_m": eps, "depth_error_se_m": eps_se,
+            "m_kg": r.admittance.m,
+            "b_N_s_per_m": r.admittance.b,
+            "trials": r.n,
+            "A_V_mean_m_per_s": av,
+            "A_V_se_m_per_s": av_se,
+            "depth_error_mean_m": eps,
+            "depth_error_se_m": eps_se,
             "completed": sum(m.completed for m in r.metrics),
             "safety_stops": [m.safety_stop for m in r.metrics if m.safety_stop],
-        }  # fmt: skip
+        }
     return out
 
 

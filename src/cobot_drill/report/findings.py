@@ -1,21 +1,5 @@
-"""How robust each of the paper's findings is: the findings over operator variants and seeds.
-
-Each finding of the paper's experiment (:data:`FINDINGS`: driving: lower F_h, lower E_h, higher v
-with b = 900 than with 1500; penetration: A_V and ε larger for set III) is a set of contrasts
-``mean(high) - mean(low)`` of one trial metric between parameter sets, with the mechanism the
-paper names. :func:`run_robustness` runs sets I-III for every operator variant
-(:mod:`cobot_drill.experiments.variants`) and seed through the project's parallel runner
-(:mod:`cobot_drill.run.backends`: one task per variant, set and seed); :func:`robustness_table`
-turns the trials' metrics into effect sizes with 95 % confidence intervals (Welch's t over the
-trials of all seeds: ``reps`` per seed) and a status per variant and finding:
-
-* ``holds``: every contrast's interval lies above 0 (the paper's direction);
-* ``contradicted``: some contrast's interval lies below 0;
-* ``inconclusive``: otherwise.
-
-and a verdict per finding over the variants: ``holds in all``, ``holds in some (k of n)`` or
-``holds in none``. Nothing here is tuned: what does not hold is reported with its numbers.
-"""
+"""How robust each of the paper's findings is over operator variants and seeds: contrasts with 95
+% intervals (Welch), a status per variant and a verdict per finding (docs/report.md)."""
 
 from __future__ import annotations
 
@@ -66,32 +50,52 @@ class Finding:
 
 FINDINGS: tuple[Finding, ...] = (
     Finding(
-        "F_h_drive", "mean |F_h| in driving lower with b = 900 (II, III) than with b = 1500 (I)",
-        "mean_F_h_drive", 1.0, "N", (("I", "II"), ("I", "III")),
+        "F_h_drive",
+        "mean |F_h| in driving lower with b = 900 (II, III) than with b = 1500 (I)",
+        "mean_F_h_drive",
+        1.0,
+        "N",
+        (("I", "II"), ("I", "III")),
         "in driving v ≈ F/b: the same approach needs less force from the operator at lower b",
     ),
     Finding(
-        "E_h_drive", "E_h in driving lower with b = 900 (II, III) than with b = 1500 (I)",
-        "E_h_drive", 1.0, "J", (("I", "II"), ("I", "III")),
+        "E_h_drive",
+        "E_h in driving lower with b = 900 (II, III) than with b = 1500 (I)",
+        "E_h_drive",
+        1.0,
+        "J",
+        (("I", "II"), ("I", "III")),
         "the work ∫F_h v dt over the same distance falls with the force: lower b, less effort",
     ),
     Finding(
-        "v_drive", "mean v in driving higher with b = 900 (II, III) than with b = 1500 (I)",
-        "mean_v_drive", 1e3, "mm/s", (("II", "I"), ("III", "I")),
+        "v_drive",
+        "mean v in driving higher with b = 900 (II, III) than with b = 1500 (I)",
+        "mean_v_drive",
+        1e3,
+        "mm/s",
+        (("II", "I"), ("III", "I")),
         "at the force the operator is willing to apply, v ≈ F/b is higher at lower b",
     ),
     Finding(
-        "A_V", "A_V larger for III (m = 50) than for II (m = 20)",
-        "A_V", 1e3, "mm/s", (("III", "II"),),
+        "A_V",
+        "A_V larger for III (m = 50) than for II (m = 20)",
+        "A_V",
+        1e3,
+        "mm/s",
+        (("III", "II"),),
         "larger m at the same b moves the loop towards the stability boundary: its dominant "
         "pole is less damped, so oscillations in penetration are damped less",
     ),
     Finding(
-        "epsilon", "ε larger for III than for I and II",
-        "depth_error_mm", 1.0, "mm", (("III", "I"), ("III", "II")),
+        "epsilon",
+        "ε larger for III than for I and II",
+        "depth_error_mm",
+        1.0,
+        "mm",
+        (("III", "I"), ("III", "II")),
         "with a larger admittance mass the drill is harder to decelerate when the operator stops",
     ),
-)  # fmt: skip
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -120,9 +124,15 @@ def run_set_task(task: SetTask, threads: int) -> tuple[TrialMetrics, ...]:
     is one thread)."""
     del threads
     r = run_set(
-        _robot(task.robot), task.set_name, AdmittancePair(m=task.m, b=task.b), task.human,
-        task.material, task.trial, task.reps, task.seed,
-    )  # fmt: skip
+        _robot(task.robot),
+        task.set_name,
+        AdmittancePair(m=task.m, b=task.b),
+        task.human,
+        task.material,
+        task.trial,
+        task.reps,
+        task.seed,
+    )
     return r.metrics
 
 
@@ -180,9 +190,13 @@ def run_robustness(
     for task, ms in zip(tasks, results, strict=True):
         metrics.setdefault((task.variant, task.set_name), []).extend(ms)
     return RobustnessRun(
-        tuple(variants), tuple(int(s) for s in seeds), reps,
-        {k: tuple(v) for k, v in metrics.items()}, wall, backend.name,
-    )  # fmt: skip
+        tuple(variants),
+        tuple(int(s) for s in seeds),
+        reps,
+        {k: tuple(v) for k, v in metrics.items()},
+        wall,
+        backend.name,
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -273,8 +287,10 @@ def robustness_table(
         for v in run.variants:
             cs = []
             for hi, lo in f.contrasts:
-                xs = [np.array([getattr(m, f.metric) for m in run.metrics[(v.name, s)]]) * f.scale
-                      for s in (hi, lo)]  # fmt: skip
+                xs = [
+                    np.array([getattr(m, f.metric) for m in run.metrics[(v.name, s)]]) * f.scale
+                    for s in (hi, lo)
+                ]
                 cs.append(contrast(hi, lo, xs[0], xs[1]))
             incomplete = sum(
                 not m.completed for s in SETS for m in run.metrics.get((v.name, s), ())
@@ -351,19 +367,34 @@ def plot_robustness(
             n = len(r.contrasts)
             for j, c in enumerate(r.contrasts):
                 y = i + (j - (n - 1) / 2) * 0.25
-                ax.errorbar(c.diff, y, xerr=[[c.diff - c.ci_low], [c.ci_high - c.diff]],
-                            fmt="o", ms=4, capsize=2, color=colors[r.status])  # fmt: skip
+                ax.errorbar(
+                    c.diff,
+                    y,
+                    xerr=[[c.diff - c.ci_low], [c.ci_high - c.diff]],
+                    fmt="o",
+                    ms=4,
+                    capsize=2,
+                    color=colors[r.status],
+                )
                 if i == 0:
-                    ax.annotate(f"{c.high}−{c.low}", (c.diff, y), fontsize=6,
-                                xytext=(3, 3), textcoords="offset points")  # fmt: skip
+                    ax.annotate(
+                        f"{c.high}−{c.low}",
+                        (c.diff, y),
+                        fontsize=6,
+                        xytext=(3, 3),
+                        textcoords="offset points",
+                    )
         ax.axvline(0.0, color="k", ls="--", lw=0.8)
         ax.set_title(f.key, fontsize=9)
         ax.set_xlabel(f"Δ [{f.unit}]")
         ax.grid(alpha=0.3)
     axes[0].set_yticks(range(len(variants)), variants, fontsize=8)
     axes[0].invert_yaxis()
-    fig.suptitle("the paper's findings over operator variants (95 % CI; green: holds, "
-                 "grey: inconclusive, red: contradicted)", fontsize=9)  # fmt: skip
+    fig.suptitle(
+        "the paper's findings over operator variants (95 % CI; green: holds, "
+        "grey: inconclusive, red: contradicted)",
+        fontsize=9,
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -374,11 +405,21 @@ def robustness_dict(
 ) -> dict:
     """The JSON content: settings, variants, per-set means, rows and verdicts."""
     means = {
-        f"{v}/{s}": {k: float(np.mean([getattr(m, k) for m in ms]))
-                     for k in ("mean_F_h_drive", "E_h_drive", "mean_v_drive", "A_V", "A_V_rms",
-                               "depth_error_mm", "depth_overshoot_mm", "contact_losses")}
+        f"{v}/{s}": {
+            k: float(np.mean([getattr(m, k) for m in ms]))
+            for k in (
+                "mean_F_h_drive",
+                "E_h_drive",
+                "mean_v_drive",
+                "A_V",
+                "A_V_rms",
+                "depth_error_mm",
+                "depth_overshoot_mm",
+                "contact_losses",
+            )
+        }
         for (v, s), ms in run.metrics.items()
-    }  # fmt: skip
+    }
     return to_jsonable(
         {
             "seeds": list(run.seeds),

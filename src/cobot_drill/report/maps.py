@@ -1,19 +1,6 @@
 """The map runs behind ``scripts/stability_map.py`` and ``scripts/transparency_map.py``, the
-analysis of a researcher's own pairs (``--pair M,B``) and the prediction of a drilling scenario.
-
-Everything is computed and validated first; the output folder is created only when there is
-something complete to write into it (no partial output folder on bad input).
-
-* :func:`run_stability_map`, :func:`run_transparency_map`: maps, JSON (with the resolved
-  configuration and provenance, :mod:`cobot_drill.run.provenance`) and figures; the paper's sets
-  and the own pairs marked; boundaries from the lowest stable b by bisection
-  (:func:`boundary_curves`).
-* :func:`pair_entries` / :func:`format_pair_table`: each pair's robust stability, lowest robust
-  b and worst-case gain margin over the operator bounds at k_eq (continuous and sampled) and its
-  parasitic cost; the console table.
-* :func:`scenario_models` / :func:`predict`: the prediction for a pair in a scenario (own
-  material, operator, controller): the paper's G continuous and sampled, the robot as simulated.
-"""
+analysis of own pairs (``--pair M,B``) and a scenario's prediction; the output folder appears
+only when complete (methods: docs/analysis.md)."""
 
 from __future__ import annotations
 

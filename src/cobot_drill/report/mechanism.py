@@ -1,15 +1,5 @@
-"""The mechanism behind "A_V larger for III": A_V against the damping of the loop's dominant pole.
-
-For a sweep of admittance pairs (default: b = 900 N·s/m with m ∈ {10, 20, 35, 50, 65} kg, and the
-paper's sets I-III, i.e. also (20, 1500)) the drilling trials measure A_V
-(:mod:`cobot_drill.experiments.metrics`), and the analysis of the robot as simulated
-(:func:`cobot_drill.identification.plant.sim_loop`, all of the paper's assumptions dropped) gives
-the loop's dominant pole (:func:`cobot_drill.analysis.models.dominant`) at the operator's corner
-(m_h, b_h of ``human.toml``) and k_eq = k_e + k_h of the trial's material and operator: σ [1/s],
-f [Hz], damping ratio ζ = -σ / sqrt(σ² + (2πf)²). The paper's mechanism predicts A_V to rise as ζ
-falls: :func:`run_mechanism` reports Spearman's rank correlation between ζ and the mean A_V over
-the pairs (negative: the mechanism holds) and :func:`plot_mechanism` the figure.
-"""
+"""The mechanism behind "A_V larger for III": Spearman's ρ between A_V and the damping ratio ζ =
+-σ / sqrt(σ² + (2πf)²) of the loop's dominant pole over admittance pairs (docs/report.md)."""
 
 from __future__ import annotations
 
@@ -134,8 +124,10 @@ def run_mechanism(
     """Trials and dominant poles of every pair (see the module docstring)."""
     pairs = tuple(pairs or default_pairs())
     backend = backend or LocalBackend()
-    tasks = [SetTask(label, label, m, b, seed, reps, human, trial, material, robot)
-             for label, m, b in pairs]  # fmt: skip
+    tasks = [
+        SetTask(label, label, m, b, seed, reps, human, trial, material, robot)
+        for label, m, b in pairs
+    ]
     t0 = time.perf_counter()
     results: list[tuple[TrialMetrics, ...]] = backend.map(run_set_task, tasks, progress)
     wall = time.perf_counter() - t0
@@ -147,11 +139,18 @@ def run_mechanism(
         sigma, f = dominant(model, m, b, corner, k_eq)
         points.append(
             PairPoint(
-                label, m, b, sigma, f, damping_ratio(sigma, f),
-                tuple(x.A_V for x in ms), tuple(x.A_V_rms for x in ms),
-                tuple(x.A_V_broadband for x in ms), sum(x.completed for x in ms),
+                label,
+                m,
+                b,
+                sigma,
+                f,
+                damping_ratio(sigma, f),
+                tuple(x.A_V for x in ms),
+                tuple(x.A_V_rms for x in ms),
+                tuple(x.A_V_broadband for x in ms),
+                sum(x.completed for x in ms),
             )
-        )  # fmt: skip
+        )
     z = [p.zeta for p in points]
 
     def rho(values: Sequence[float]) -> tuple[float, float]:
@@ -161,11 +160,18 @@ def run_mechanism(
     zt = [p.zeta for p in points for _ in p.A_V]
     at = [a for p in points for a in p.A_V]
     return MechanismResult(
-        tuple(points), corner, k_eq, r, p,
+        tuple(points),
+        corner,
+        k_eq,
+        r,
+        p,
         rho([float(np.mean(p.A_V_rms)) for p in points])[0],
         rho([float(np.mean(p.A_V_broadband)) for p in points])[0],
-        spearman(zt, at)[0], seed, reps, wall,
-    )  # fmt: skip
+        spearman(zt, at)[0],
+        seed,
+        reps,
+        wall,
+    )
 
 
 def plot_mechanism(result: MechanismResult, path: Path) -> None:
@@ -189,18 +195,31 @@ def plot_mechanism(result: MechanismResult, path: Path) -> None:
         ms=4,
         label=f"A_V_rms, ρ = {result.rho_rms:+.2f}",
     )
-    ax.plot(z, [1e3 * float(np.mean(p.A_V_broadband)) for p in pts], "^:", ms=4,
-            label=f"A_V broadband (> 2 Hz), ρ = {result.rho_broadband:+.2f}")  # fmt: skip
+    ax.plot(
+        z,
+        [1e3 * float(np.mean(p.A_V_broadband)) for p in pts],
+        "^:",
+        ms=4,
+        label=f"A_V broadband (> 2 Hz), ρ = {result.rho_broadband:+.2f}",
+    )
     for i, p in enumerate(pts):  # labels alternately above and below the line
-        ax.annotate(f"{p.label}\n{p.f_hz:.1f} Hz", (p.zeta, 1e3 * p.mean_A_V), fontsize=7,
-                    xytext=(5, 8 if i % 2 else -24), textcoords="offset points")  # fmt: skip
+        ax.annotate(
+            f"{p.label}\n{p.f_hz:.1f} Hz",
+            (p.zeta, 1e3 * p.mean_A_V),
+            fontsize=7,
+            xytext=(5, 8 if i % 2 else -24),
+            textcoords="offset points",
+        )
     ax.set_xlabel(
         "damping ratio ζ of the loop's dominant pole (analysis of the robot as simulated)"
     )
     ax.set_ylabel("A_V in penetration [mm/s]")
-    ax.set_title(f"A_V against the loop's damping (k_eq = {result.k_eq:g} N/m, corner m_h = "
-                 f"{result.corner.m_eq:g} kg, b_h = {result.corner.b_eq:g} N·s/m; "
-                 f"{result.reps} trials, seed {result.seed})", fontsize=8)  # fmt: skip
+    ax.set_title(
+        f"A_V against the loop's damping (k_eq = {result.k_eq:g} N/m, corner m_h = "
+        f"{result.corner.m_eq:g} kg, b_h = {result.corner.b_eq:g} N·s/m; "
+        f"{result.reps} trials, seed {result.seed})",
+        fontsize=8,
+    )
     ax.set_ylim(bottom=0.0)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)

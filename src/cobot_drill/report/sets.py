@@ -1,22 +1,5 @@
-"""The outputs of a set of trials: ``summary.json``, one ``trial_XX.npz`` per trial, figures and
-the console table.
-
-``summary.json`` says what was run and what came out, in SI units with unit-suffixed keys:
-
-* ``set``, ``m_kg``, ``b_N_s_per_m``, ``seed`` (trial ``r`` draws from
-  ``numpy.random.default_rng([seed, r])``, listed per trial as ``rng_seed``);
-* ``trials``: per trial the metrics of :class:`~cobot_drill.experiments.metrics.TrialMetrics`
-  under SI keys (:data:`TRIAL_KEYS`: ``A_V`` [m/s] -> ``A_V_m_per_s``, ``depth_mm`` ->
-  ``depth_m`` in metres, ...);
-* ``time_series``: the files, each signal's unit, the phase names;
-* ``configuration`` (robot, controller specification, material, operator, trial settings,
-  seeds) and ``provenance`` (package version, git commit, package versions:
-  :mod:`cobot_drill.run.provenance`); the caller's ``extra`` (e.g. the prediction).
-
-``trial_XX.npz`` holds the logged signals (:data:`~cobot_drill.experiments.trial.SIGNALS`,
-units in ``summary.json``), the phases by name (``phase``, ``human_phase``; their codes as
-``phase_code``, ``human_phase_code``) and the events.
-"""
+"""A set of trials' outputs: ``summary.json`` (SI units, unit-suffixed keys, configuration and
+provenance; docs/report.md), one ``trial_XX.npz`` per trial, figures and the console table."""
 
 from __future__ import annotations
 

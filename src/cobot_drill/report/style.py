@@ -1,24 +1,5 @@
-"""Figure style of the report: the project's palette and matplotlib defaults, in one place.
-
-The colours are :mod:`cobot_drill.recording.palette`'s (the recordings use the same ones, so a set,
-a signal, a joint or a phase has one colour everywhere), re-exported here with matplotlib helpers:
-
-* :func:`set_color` / :data:`SET_COLORS`: parameter sets I, II, III (and further, custom ones).
-* :func:`signal_color`, :func:`joint_color`, :func:`phase_color`: as matplotlib RGB tuples.
-* :func:`axis_label` ("F_h [N]"), :data:`UNITS`: labels carry units.
-* :data:`RC` and :func:`figure_style` (a context manager) or :func:`apply`: readable sizes (fonts
-  for a figure printed at its size: 10 pt text, 8 pt legends), light grid, 150 dpi PNGs with tight
-  bounding boxes, and the set colours as the default colour cycle.
-
-Usage::
-
-    from cobot_drill.report import style
-
-    with style.figure_style():
-        fig, ax = plt.subplots(figsize=style.FIGSIZE)
-        ax.plot(t, F_h, color=style.set_color("II"), label="set II")
-        ax.set_ylabel(style.axis_label("F_h", "N"))
-"""
+"""Figure style of the report: the project's palette (:mod:`cobot_drill.recording.palette`) and
+matplotlib defaults (``with style.figure_style(): ...``; docs/recording.md, "Colours")."""
 
 from __future__ import annotations
 

@@ -1,18 +1,5 @@
-"""The simulated stability boundary b_min(m) per corner: the zero crossing of σ(b) of MuJoCo
-episodes, found by a bracketing secant search (a few episodes per point, not a grid).
-
-For each admittance mass m and corner (m_eq, b_eq) the search starts from a bracket around an
-analytic guess (±5 % of the loop model's boundary; it only saves episodes: the result is where
-the *simulated* σ changes sign), widens it until the simulated σ changes sign across it, and then
-replaces one end per round by the secant through the bracket (Illinois variant: an end kept twice
-has its σ halved), until the bracket is narrower than ``tol_rel`` of b or the new point's σ is
-within its own confidence interval of 0. All pending points of all (m, corner) pairs run together
-as one batch of episodes per round.
-
-An episode whose response grew but could not be fitted (the bit left the board, the reference left
-the workspace) counts as unstable with σ = :data:`UNFITTED_GROWTH` for the secant. The boundary is
-the secant's root of the final bracket; its uncertainty is half the bracket.
-"""
+"""The simulated stability boundary b_min(m) [N·s/m] per corner: the zero crossing of the MuJoCo
+episodes' σ(b) [1/s], by a bracketing secant search (Illinois; docs/report.md)."""
 
 from __future__ import annotations
 
@@ -74,14 +61,19 @@ class BoundaryPoint:
 
     def as_dict(self) -> dict:
         return {
-            "m_kg": self.m, "m_eq_kg": self.corner.m_eq, "b_eq_N_s_per_m": self.corner.b_eq,
-            "k_eq_N_per_m": self.k_eq, "b_sim_N_s_per_m": self.b_sim,
+            "m_kg": self.m,
+            "m_eq_kg": self.corner.m_eq,
+            "b_eq_N_s_per_m": self.corner.b_eq,
+            "k_eq_N_per_m": self.k_eq,
+            "b_sim_N_s_per_m": self.b_sim,
             "b_sim_halfwidth_N_s_per_m": self.b_sim_halfwidth,
-            "b_analytic_N_s_per_m": self.b_analytic, "offset_N_s_per_m": self.offset,
+            "b_analytic_N_s_per_m": self.b_analytic,
+            "offset_N_s_per_m": self.offset,
             "within_goal": self.within_goal,
-            "episodes": [{"b_N_s_per_m": b, "sigma_per_s": s, "verdict": v}
-                         for b, s, v in self.episodes],
-        }  # fmt: skip
+            "episodes": [
+                {"b_N_s_per_m": b, "sigma_per_s": s, "verdict": v} for b, s, v in self.episodes
+            ],
+        }
 
 
 def latency_samples(settings: EpisodeSettings) -> int:
@@ -92,9 +84,12 @@ def latency_samples(settings: EpisodeSettings) -> int:
 
 
 def episode_loop_model(
-    robot: RobotModel, settings: EpisodeSettings, k_eq: float, k_h_max: float = 401.0,
+    robot: RobotModel,
+    settings: EpisodeSettings,
+    k_eq: float,
+    k_h_max: float = 401.0,
     label: str = "",
-) -> LoopModel:  # fmt: skip
+) -> LoopModel:
     """The analysis of ``robot`` as simulated, as the episodes at ``k_eq`` run it: the multibody
     arm, tool and hand, the contact, the episodes' controller sampled as the simulation runs it,
     linearised where the feed force holds the bit (``preload_N``/k_eq into the board; at the
@@ -104,11 +99,19 @@ def episode_loop_model(
     k_e = k_eq - k_h
     offset = settings.preload_N / k_eq if k_e > 0 else 0.0
     opts = SimPlantOptions(
-        contact=k_e > 0, board_mass=k_e > 0, operating_point_m=offset,
+        contact=k_e > 0,
+        board_mass=k_e > 0,
+        operating_point_m=offset,
         delay_samples=latency_samples(settings),
-    )  # fmt: skip
-    return sim_loop(robot, opts, settings.controller, k_e=k_e if k_e > 0 else 16599.0,
-                    label=label, k_h_max=k_h_max)  # fmt: skip
+    )
+    return sim_loop(
+        robot,
+        opts,
+        settings.controller,
+        k_e=k_e if k_e > 0 else 16599.0,
+        label=label,
+        k_h_max=k_h_max,
+    )
 
 
 def _sigma(r: EpisodeResult) -> float | None:
@@ -174,8 +177,7 @@ class _Search:
             (b0, s0), (b1, s1) = self.lo, self.hi
             b = b0 + s0 * (b1 - b0) / (s0 - s1) if s0 != s1 else 0.5 * (b0 + b1)
             hw = 0.5 * abs(b1 - b0)
-        return BoundaryPoint(self.m, self.corner, k_eq, b, hw, self.b_analytic,
-                             tuple(self.history))  # fmt: skip
+        return BoundaryPoint(self.m, self.corner, k_eq, b, hw, self.b_analytic, tuple(self.history))
 
 
 def simulated_boundary(

@@ -1,23 +1,5 @@
-"""The design's recommendation checked in simulation (issue 18.4): trials and measured margins.
-
-The analysis (:mod:`cobot_drill.analysis.design`) recommends, on the robot as simulated, the
-lowest-cost admittance pair whose worst-case gain margin over the paper's uncertainty box is at
-least set II's; a variable schedule (:mod:`cobot_drill.analysis.switching`) goes further. Here
-both run beside sets I–III:
-
-* **trials**: ``len(seeds)`` × ``reps`` drilling trials per pair (the default operator, board
-  and display), the paper's driving metrics (mean F_h, effort E_h, speed v) and penetration
-  metrics (A_V, ε) with their mean and standard deviation;
-* **measured margin**: at the box's worst case (m_eq = b_eq = 0, k_eq = 17000 N/m: where the
-  analysis puts every pair's worst case) the gain margin the simulation shows. Dividing (m, b) by
-  κ multiplies the loop gain by κ, so the simulated margin is 20 log10 κ* with κ* the scale at
-  which the contact episodes' fitted growth rate σ crosses zero (a secant search on ln κ, from
-  the predicted margin). A schedule's modes are measured one by one.
-
-Verdict: the recommendation beats set II if its driving force and effort are lower and its speed
-higher (each beyond the other's standard error) while its predicted and measured margins are at
-least set II's (within 0.1 dB); otherwise the report says which does not hold.
-"""
+"""The design's recommendation checked in simulation: trials per pair, and the measured
+worst-case gain margin 20 log10 κ* [dB] beside the predicted (docs/report.md, stage 5)."""
 
 from __future__ import annotations
 
@@ -142,18 +124,24 @@ class DesignCheck:
         rows = {}
         for c in self.candidates:
             rows[c.name] = {
-                "m_kg": c.pair.m, "b_N_s_per_m": c.pair.b, "predicted_margin_db": c.margin_db,
+                "m_kg": c.pair.m,
+                "b_N_s_per_m": c.pair.b,
+                "predicted_margin_db": c.margin_db,
                 "schedule": None if c.schedule is None else c.schedule.to_dict(),
-                "metrics": {f: dict(zip(("mean", "std", "n"), self.stats(c.name, f), strict=True))
-                            for f, *_ in METRICS},
-            }  # fmt: skip
+                "metrics": {
+                    f: dict(zip(("mean", "std", "n"), self.stats(c.name, f), strict=True))
+                    for f, *_ in METRICS
+                },
+            }
         ok, why = self.beats_set_ii()
         return {
             "candidates": rows,
             "measured_margins": [dataclasses.asdict(m) for m in self.margins],
-            "recommended": self.recommended.to_dict(), "set_II": self.set_ii.to_dict(),
-            "recommendation_beats_set_II": ok, "why_not": why,
-        }  # fmt: skip
+            "recommended": self.recommended.to_dict(),
+            "set_II": self.set_ii.to_dict(),
+            "recommendation_beats_set_II": ok,
+            "why_not": why,
+        }
 
 
 def _trial_task(task: tuple, threads: int) -> list[TrialMetrics]:
@@ -162,8 +150,14 @@ def _trial_task(task: tuple, threads: int) -> list[TrialMetrics]:
     m, b, schedule_name, seed, reps = task
     robot = load_named_robot("iiwa7")
     schedule = None if schedule_name is None else load_schedule(schedule_name)
-    trial = DrillingTrial(robot, AdmittancePair(m, b), load_human(), load_material(),
-                          load_trial_config(), schedule=schedule)  # fmt: skip
+    trial = DrillingTrial(
+        robot,
+        AdmittancePair(m, b),
+        load_human(),
+        load_material(),
+        load_trial_config(),
+        schedule=schedule,
+    )
     out = []
     for rep in range(reps):
         hole = rep % trial.workpiece.n_holes
@@ -175,28 +169,45 @@ def _trial_task(task: tuple, threads: int) -> list[TrialMetrics]:
 
 
 def _measure_margins(
-    pairs: Sequence[tuple[str, float, float, float]], settings: EpisodeSettings,
-    backend: Backend | None, rounds: int = 5, tol_db: float = 0.05,
-) -> list[MeasuredMargin]:  # fmt: skip
+    pairs: Sequence[tuple[str, float, float, float]],
+    settings: EpisodeSettings,
+    backend: Backend | None,
+    rounds: int = 5,
+    tol_db: float = 0.05,
+) -> list[MeasuredMargin]:
     """Secant search on ln κ for every (name, m, b, predicted dB) at the worst case, batched."""
     k_h = 401.0
     state = []
     for name, m, b, pred in pairs:
         k0 = 10 ** (pred / 20.0)
-        state.append({"name": name, "m": m, "b": b, "pred": pred, "lo": None, "hi": None,
-                      "pending": [k0 * 0.97, k0 * 1.03], "hist": []})  # fmt: skip
+        state.append(
+            {
+                "name": name,
+                "m": m,
+                "b": b,
+                "pred": pred,
+                "lo": None,
+                "hi": None,
+                "pending": [k0 * 0.97, k0 * 1.03],
+                "hist": [],
+            }
+        )
     for _ in range(rounds):
         jobs = [(s, k) for s in state for k in s["pending"]]
         if not jobs:
             break
-        specs = [EpisodeSpec(m=s["m"] / k, b=s["b"] / k, k_h=k_h, k_e=17000.0 - k_h)
-                 for s, k in jobs]  # fmt: skip
+        specs = [
+            EpisodeSpec(m=s["m"] / k, b=s["b"] / k, k_h=k_h, k_e=17000.0 - k_h) for s, k in jobs
+        ]
         res = run_episodes(specs, settings, backend)
         for s in state:
             s["pending"] = []
         for (s, k), r in zip(jobs, res, strict=True):
-            sig = r.sigma_per_s if r.mode is not None else (1.0 if r.verdict.stable_side is False
-                                                            else math.nan)  # fmt: skip
+            sig = (
+                r.sigma_per_s
+                if r.mode is not None
+                else (1.0 if r.verdict.stable_side is False else math.nan)
+            )
             s["hist"].append((float(k), float(sig), r.verdict.value))
             if not math.isfinite(sig):
                 continue
@@ -224,8 +235,9 @@ def _measure_margins(
             a, b = math.log(lo[0]), math.log(hi[0])
             x = a + lo[1] * (b - a) / (lo[1] - hi[1])
             meas, half = 20 * x / math.log(10), 10 * (b - a) / math.log(10)
-        out.append(MeasuredMargin(s["name"], s["m"], s["b"], s["pred"], meas, half,
-                                  tuple(s["hist"])))  # fmt: skip
+        out.append(
+            MeasuredMargin(s["name"], s["m"], s["b"], s["pred"], meas, half, tuple(s["hist"]))
+        )
     return out
 
 
@@ -254,31 +266,40 @@ def check_design(
     recommendation = recommend(box, max(0.0, placed["II"].margin_db), engine, plant, dmap)
     rec = recommendation.point
     rec = place("recommended", rec.m_kg, rec.b_N_s_per_m, engine, dmap, plant, box)
-    say(f"design: recommended m = {rec.m_kg:.2f} kg, b = {rec.b_N_s_per_m:.1f} N*s/m "
+    say(
+        f"design: recommended m = {rec.m_kg:.2f} kg, b = {rec.b_N_s_per_m:.1f} N*s/m "
         f"({rec.margin_db:.2f} dB, C {rec.cost:.1f}; set II {placed['II'].margin_db:.2f} dB, "
-        f"C {placed['II'].cost:.1f})")  # fmt: skip
+        f"C {placed['II'].cost:.1f})"
+    )
     sch = load_schedule(schedule)
     sch_margin = min(worst_case(engine, md.m_kg, md.b_N_s_per_m, box).value for md in sch.modes)
-    cands = [Candidate(n, AdmittancePair(sets[n].m, sets[n].b), None, placed[n].margin_db)
-             for n in sets]  # fmt: skip
-    cands.append(Candidate("recommended", AdmittancePair(rec.m_kg, rec.b_N_s_per_m), None,
-                           rec.margin_db))  # fmt: skip
+    cands = [
+        Candidate(n, AdmittancePair(sets[n].m, sets[n].b), None, placed[n].margin_db) for n in sets
+    ]
+    cands.append(
+        Candidate("recommended", AdmittancePair(rec.m_kg, rec.b_N_s_per_m), None, rec.margin_db)
+    )
     first = sch.modes[0]
-    cands.append(Candidate("schedule", AdmittancePair(first.m_kg, first.b_N_s_per_m), sch,
-                           sch_margin))  # fmt: skip
+    cands.append(
+        Candidate("schedule", AdmittancePair(first.m_kg, first.b_N_s_per_m), sch, sch_margin)
+    )
     tasks, owners = [], []
     for c in cands:
         for seed in seeds:
-            tasks.append((c.pair.m, c.pair.b, None if c.schedule is None else schedule, int(seed),
-                          int(reps)))  # fmt: skip
+            tasks.append(
+                (c.pair.m, c.pair.b, None if c.schedule is None else schedule, int(seed), int(reps))
+            )
             owners.append(c.name)
     say(f"trials: {len(tasks) * reps} ({len(cands)} candidates x {len(seeds)} seeds x {reps})")
     res = backend.map(_trial_task, tasks)
     trials: dict[str, list[TrialMetrics]] = {c.name: [] for c in cands}
     for name, ms in zip(owners, res, strict=True):
         trials[name] += ms
-    pairs = [(c.name, c.pair.m, c.pair.b, worst_case(engine, c.pair.m, c.pair.b, box).value)
-             for c in cands if c.schedule is None]  # fmt: skip
+    pairs = [
+        (c.name, c.pair.m, c.pair.b, worst_case(engine, c.pair.m, c.pair.b, box).value)
+        for c in cands
+        if c.schedule is None
+    ]
     pairs += [
         (
             f"schedule:{md.name}",
@@ -290,5 +311,13 @@ def check_design(
     ]
     say(f"measured margins: {len(pairs)} pairs at the worst case (m_eq = b_eq = 0, k_eq = 17000)")
     margins = _measure_margins(pairs, settings, backend)
-    return DesignCheck(tuple(cands), {k: tuple(v) for k, v in trials.items()}, tuple(margins),
-                       rec, placed["II"], dmap, recommendation, tuple(placed.values()))  # fmt: skip
+    return DesignCheck(
+        tuple(cands),
+        {k: tuple(v) for k, v in trials.items()},
+        tuple(margins),
+        rec,
+        placed["II"],
+        dmap,
+        recommendation,
+        tuple(placed.values()),
+    )

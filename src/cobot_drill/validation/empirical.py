@@ -1,17 +1,5 @@
-"""The empirical stability boundary: b_min(m) per corner found by MuJoCo contact episodes, beside
-the analysis of the robot as simulated and the paper's.
-
-A corner (m_eq, b_eq) at k_eq becomes episodes with the hand m_h = m_eq, b_h = b_eq, the hand
-stiffness k_h = min(k_h_max, k_eq) and the board k_e = k_eq − k_h (the paper: k_eq = k_h + k_e,
-m_eq = m_h, b_eq = b_h). For each mass and corner the boundary is the zero crossing of the
-episodes' fitted growth rate σ(b), found by the secant search of
-:func:`cobot_drill.validation.boundary.simulated_boundary` (a few episodes per point, not a grid).
-
-The analytic curves beside it: the analysis of the robot as the episodes run it
-(:func:`~cobot_drill.validation.boundary.episode_loop_model`; its boundary is the search's guess
-and the reference of the agreement goal, within 2 % or 10 N·s/m), and the paper's G, continuous
-and sampled (the controller's loop, with the command latency in whole samples).
-"""
+"""The empirical stability boundary b_min(m) per corner from MuJoCo contact episodes (m_h = m_eq,
+b_h = b_eq, k_h = min(k_h_max, k_eq), k_e = k_eq − k_h), beside the analyses (docs/report.md)."""
 
 from __future__ import annotations
 
@@ -110,17 +98,25 @@ class BoundaryMap:
             "points": len(self.points),
             "within_goal": sum(p.within_goal for p in self.points),
             "without_a_bracket": int(np.sum(~np.isfinite(off))),
-            "goal": {"rel": REL_TOL, "abs_N_s_per_m": ABS_TOL_N_S_PER_M,
-                     "reference": self.reference},
+            "goal": {
+                "rel": REL_TOL,
+                "abs_N_s_per_m": ABS_TOL_N_S_PER_M,
+                "reference": self.reference,
+            },
             "offset_median_N_s_per_m": float(np.median(fin)) if fin.size else None,
             "offset_max_abs_N_s_per_m": float(np.max(np.abs(fin))) if fin.size else None,
-            "worst": {"m_kg": worst.m, "m_eq_kg": worst.corner.m_eq,
-                      "b_eq_N_s_per_m": worst.corner.b_eq, "offset_N_s_per_m": worst.offset},
+            "worst": {
+                "m_kg": worst.m,
+                "m_eq_kg": worst.corner.m_eq,
+                "b_eq_N_s_per_m": worst.corner.b_eq,
+                "offset_N_s_per_m": worst.offset,
+            },
             "episodes": self.episodes,
-            "episode_verdicts": {v: sum(e[2] == v for p in self.points for e in p.episodes)
-                                 for v in sorted({e[2] for p in self.points
-                                                  for e in p.episodes})},
-        }  # fmt: skip
+            "episode_verdicts": {
+                v: sum(e[2] == v for p in self.points for e in p.episodes)
+                for v in sorted({e[2] for p in self.points for e in p.episodes})
+            },
+        }
 
 
 def reference_curves(
@@ -131,8 +127,9 @@ def reference_curves(
     spec = settings.controller or load_controller_spec()
     filt = FilterSettings.of(spec)
     sampling = Sampling.of(spec, delay_samples)
-    rate = f"{spec.admittance_rate_hz:g} Hz" + (f" +{delay_samples} samples" if delay_samples
-                                                else "")  # fmt: skip
+    rate = f"{spec.admittance_rate_hz:g} Hz" + (
+        f" +{delay_samples} samples" if delay_samples else ""
+    )
     return {
         robot_model.label: robot_model,
         "paper's G, continuous": ScalarLoop(paper_plant(), filt=filt, label="paper continuous"),
@@ -164,43 +161,67 @@ def boundary_map(
     settings = settings or EpisodeSettings()
     corners = tuple(corners) if corners is not None else corners_from_bounds()
     delay = latency_samples(settings)
-    model = episode_loop_model(load_named_robot(robot), settings, k_eq, k_h_max,
-                               label=f"{robot} as simulated")  # fmt: skip
+    model = episode_loop_model(
+        load_named_robot(robot), settings, k_eq, k_h_max, label=f"{robot} as simulated"
+    )
     points = simulated_boundary(
         model, masses, corners, k_eq, settings, backend, k_h_max, progress=progress, robot=robot
     )
     curve_m = np.linspace(min(masses), max(masses), n_curve)
     curves = {}
     for label, lm in reference_curves(model, settings, delay).items():
-        curves[label] = np.array([
-            [np.nan if (v := lm.lowest_stable_b(float(m), (c,), k_eq)) is None else v
-             for m in curve_m]
-            for c in corners
-        ])  # fmt: skip
+        curves[label] = np.array(
+            [
+                [
+                    np.nan if (v := lm.lowest_stable_b(float(m), (c,), k_eq)) is None else v
+                    for m in curve_m
+                ]
+                for c in corners
+            ]
+        )
     return BoundaryMap(
-        robot, float(k_eq), float(k_h_max), np.asarray(masses, dtype=float), corners,
-        tuple(points), curve_m, curves, model.label, settings, delay,
-    )  # fmt: skip
+        robot,
+        float(k_eq),
+        float(k_h_max),
+        np.asarray(masses, dtype=float),
+        corners,
+        tuple(points),
+        curve_m,
+        curves,
+        model.label,
+        settings,
+        delay,
+    )
 
 
 def boundary_report(bmap: BoundaryMap) -> dict[str, Any]:
     """The ``empirical_map.json`` content."""
     st = bmap.settings
-    return to_jsonable({
-        "robot": bmap.robot, "k_eq_N_per_m": bmap.k_eq, "k_h_max_N_per_m": bmap.k_h_max,
-        "method": "secant search on the zero crossing of the episodes' fitted sigma(b)",
-        "episode": {k: v for k, v in dataclasses.asdict(st).items()
-                    if k not in ("faults", "safety", "controller")}
-        | {"faults": dataclasses.asdict(st.faults)}
-        | {"controller": None if st.controller is None else dataclasses.asdict(st.controller)},
-        "delay_samples": bmap.delay_samples,
-        "summary": bmap.summary(),
-        "masses_kg": bmap.masses,
-        "corners": [{"m_eq_kg": c.m_eq, "b_eq_N_s_per_m": c.b_eq} for c in bmap.corners],
-        "points": [p.as_dict() for p in bmap.points],
-        "curves": {"m_kg": bmap.curve_m, "index_order": ["corner", "m"],
-                   "b_min_N_s_per_m": bmap.curves},
-    })  # fmt: skip
+    return to_jsonable(
+        {
+            "robot": bmap.robot,
+            "k_eq_N_per_m": bmap.k_eq,
+            "k_h_max_N_per_m": bmap.k_h_max,
+            "method": "secant search on the zero crossing of the episodes' fitted sigma(b)",
+            "episode": {
+                k: v
+                for k, v in dataclasses.asdict(st).items()
+                if k not in ("faults", "safety", "controller")
+            }
+            | {"faults": dataclasses.asdict(st.faults)}
+            | {"controller": None if st.controller is None else dataclasses.asdict(st.controller)},
+            "delay_samples": bmap.delay_samples,
+            "summary": bmap.summary(),
+            "masses_kg": bmap.masses,
+            "corners": [{"m_eq_kg": c.m_eq, "b_eq_N_s_per_m": c.b_eq} for c in bmap.corners],
+            "points": [p.as_dict() for p in bmap.points],
+            "curves": {
+                "m_kg": bmap.curve_m,
+                "index_order": ["corner", "m"],
+                "b_min_N_s_per_m": bmap.curves,
+            },
+        }
+    )
 
 
 def plot_boundary_map(
@@ -218,10 +239,24 @@ def plot_boundary_map(
     for i, c in enumerate(bmap.corners):
         col = f"C{i}"
         for k, curve in enumerate(bmap.curves.values()):
-            ax.plot(bmap.curve_m, curve[i], _STYLES[k % 4], color=col, lw=1.8 if k == 0 else 1.2,
-                    alpha=1.0 if k == 0 else 0.6)  # fmt: skip
-        ax.errorbar(bmap.masses, b_sim[i], yerr=hw[i], fmt="o", ms=4, color=col, capsize=2,
-                    label=f"simulated, {c.label}")  # fmt: skip
+            ax.plot(
+                bmap.curve_m,
+                curve[i],
+                _STYLES[k % 4],
+                color=col,
+                lw=1.8 if k == 0 else 1.2,
+                alpha=1.0 if k == 0 else 0.6,
+            )
+        ax.errorbar(
+            bmap.masses,
+            b_sim[i],
+            yerr=hw[i],
+            fmt="o",
+            ms=4,
+            color=col,
+            capsize=2,
+            label=f"simulated, {c.label}",
+        )
         ax2.plot(bmap.masses, b_sim[i] - b_ref[i], "o-", ms=3, color=col, lw=0.8)
     for k, label in enumerate(bmap.curves):  # the curves' styles, in grey
         ax.plot([], [], _STYLES[k % 4], color="0.3", lw=1.8 if k == 0 else 1.2, label=label)

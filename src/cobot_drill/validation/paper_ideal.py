@@ -1,26 +1,5 @@
-"""The paper's assumptions imposed in simulation: its worked examples and its continuous boundary.
-
-The paper's analysis (Section "Stability analysis") assumes the interaction force is measured and
-the environment acts at the point whose velocity G(s) = Σ k_i T_i(s) describes, no tool mass
-between the F_int sensor and the contacts, an arm that external forces do not move, and continuous
-time. The scenario ``iiwa7_paper_ideal`` (``scenarios/robots/iiwa7_paper_ideal.toml`` with
-``joint_dynamics_paper_ideal.toml`` and ``controller_paper_ideal.toml``) imposes these as far as
-the simulation can:
-
-* the bit tip, the handle's line and the board at the paper's point ``paper_ref``;
-* the tool's mass before the F_int sensor (the sensor reads the contact forces only);
-* the JPC's servo at ω = 1000 rad/s (the tip's stiffness ≈ 5e6 N/m against a 17000 N/m board);
-* the admittance loop at the JPC's 1 kHz, a 0.25 ms physics step and a stiffer contact.
-
-What cannot be imposed - the 1 kHz JPC and sampled loop, the finite servo and contact stiffness,
-the multibody arm - is measured by the same step-by-step table as the default robot's
-(:func:`cobot_drill.identification.plant.simulation_steps`), so each residual has a number.
-
-:func:`run_paper_ideal` runs the paper's worked examples as contact episodes (the verdict from the
-fitted growth rate σ, beside the paper's continuous σ and the sim-plant analysis' σ) and the
-simulated boundary b_min(m) at m = 20 and 50 kg (and the soft case m = 0.5 kg, k_e = 0) against
-the paper's continuous boundary.
-"""
+"""The paper's assumptions imposed in simulation (robot ``iiwa7_paper_ideal``): its worked
+examples as episodes and its continuous boundary, against the paper's analysis (docs/report.md)."""
 
 from __future__ import annotations
 
@@ -82,22 +61,30 @@ class WorkedExample:
 #: The paper's two worked examples, each a pair of episodes (Section "Stability maps").
 WORKED_EXAMPLES = (
     WorkedExample(
-        "m=50, b=780, m_h=5", EpisodeSpec(50.0, 780.0, 5.0, 0.0, K_H, K_E), True,
+        "m=50, b=780, m_h=5",
+        EpisodeSpec(50.0, 780.0, 5.0, 0.0, K_H, K_E),
+        True,
         "m = 50 kg, b = 780 Ns/m, selected for the upper limit of m_eq",
     ),
     WorkedExample(
-        "m=50, b=780, hand released", EpisodeSpec(50.0, 780.0, 0.0, 0.0, K_H, K_E), False,
+        "m=50, b=780, hand released",
+        EpisodeSpec(50.0, 780.0, 0.0, 0.0, K_H, K_E),
+        False,
         "if a person completely releases her/his contact ... shifts to the unstable zone",
     ),
     WorkedExample(
-        "k_e=0: m=0.5, b=17, b_h=0", EpisodeSpec(0.5, 17.0, 5.0, 0.0, K_H, 0.0), True,
+        "k_e=0: m=0.5, b=17, b_h=0",
+        EpisodeSpec(0.5, 17.0, 5.0, 0.0, K_H, 0.0),
+        True,
         "m = 0.5 kg and b = 17 Ns/m considering only the lower bound b_eq = 0",
     ),
     WorkedExample(
-        "k_e=0: m=0.5, b=17, b_h=41", EpisodeSpec(0.5, 17.0, 5.0, 41.0, K_H, 0.0), False,
+        "k_e=0: m=0.5, b=17, b_h=41",
+        EpisodeSpec(0.5, 17.0, 5.0, 41.0, K_H, 0.0),
+        False,
         "the lowest allowable value for b is 23 Ns/m when b_eq increases to its maximum",
     ),
-)  # fmt: skip
+)
 
 #: The boundary cases: (k_eq [N/m], masses [kg], corners); every mass at every corner. The
 #: issue's m = 20 and 50 kg at the paper's two corners, and the soft case of the second example.
@@ -131,14 +118,20 @@ class ExampleOutcome:
     def as_dict(self) -> dict:
         r = self.result
         return {
-            "example": self.example.label, "quote": self.example.quote,
+            "example": self.example.label,
+            "quote": self.example.quote,
             **dataclasses.asdict(self.example.spec),
-            "paper_stable": self.example.paper_stable, "verdict": r.verdict.value,
-            "sigma_sim_per_s": r.sigma_per_s, "sigma_ci_per_s": _ci(r),
-            "f_sim_hz": r.f_hz, "contact_fraction": r.contact_fraction,
-            "sigma_paper_per_s": self.sigma_paper, "sigma_sim_plant_per_s": self.sigma_sim_plant,
-            "reproduced": self.reproduced, "note": r.note,
-        }  # fmt: skip
+            "paper_stable": self.example.paper_stable,
+            "verdict": r.verdict.value,
+            "sigma_sim_per_s": r.sigma_per_s,
+            "sigma_ci_per_s": _ci(r),
+            "f_sim_hz": r.f_hz,
+            "contact_fraction": r.contact_fraction,
+            "sigma_paper_per_s": self.sigma_paper,
+            "sigma_sim_plant_per_s": self.sigma_sim_plant,
+            "reproduced": self.reproduced,
+            "note": r.note,
+        }
 
 
 def _ci(r: EpisodeResult) -> list[float] | None:
@@ -175,17 +168,22 @@ class PaperIdealReport:
 
     def as_dict(self) -> dict:
         return {
-            "robot": ROBOT, "controller": CONTROLLER_FILE,
+            "robot": ROBOT,
+            "controller": CONTROLLER_FILE,
             "examples": [e.as_dict() for e in self.examples],
             "examples_reproduced": self.examples_reproduced,
             "boundary": [
-                {**p.as_dict(), "b_sim_plant_N_s_per_m": bs,
-                 "offset_rel": p.offset / p.b_analytic, "within_2_percent": self.boundary_within(p)}
+                {
+                    **p.as_dict(),
+                    "b_sim_plant_N_s_per_m": bs,
+                    "offset_rel": p.offset / p.b_analytic,
+                    "within_2_percent": self.boundary_within(p),
+                }
                 for p, bs in zip(self.boundary, self.sim_plant_boundary, strict=True)
             ],
             "boundary_reproduced": self.boundary_reproduced,
             "steps": list(self.steps),
-        }  # fmt: skip
+        }
 
 
 def paper_ideal_controller() -> ControllerSpec:
@@ -229,8 +227,9 @@ def run_paper_ideal(
         )
     sim_b = tuple(_none_nan(sim_plant.lowest_stable_b(p.m, (p.corner,), p.k_eq)) for p in boundary)
     k_eq, masses, corners = cases[0]
-    steps = boundary_shift_table(simulation_steps(robot, controller=controller), masses, corners,
-                                 k_eq)  # fmt: skip
+    steps = boundary_shift_table(
+        simulation_steps(robot, controller=controller), masses, corners, k_eq
+    )
     return PaperIdealReport(examples, tuple(boundary), tuple(steps), sim_b)
 
 

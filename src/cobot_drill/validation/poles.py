@@ -1,18 +1,5 @@
-"""Pole for pole: the dominant closed-loop mode of MuJoCo episodes beside the sim-plant analysis.
-
-Each point is an admittance pair (m, b) at a corner (m_eq, b_eq) of the paper's human bounds and a
-stiffness k_eq (an episode with the hand m_h = m_eq, b_h = b_eq, k_h = min(k_h_max, k_eq) and the
-board k_e = k_eq − k_h). The simulation's σ [1/s] and f [Hz] come from the episode's response
-(:func:`cobot_drill.analysis.modal.estimate_mode`, with a confidence interval); the analysis'
-from the dominant pole of the loop of the robot as simulated
-(:func:`cobot_drill.identification.plant.sim_loop`: the multibody arm, tool and hand at the
-episode's operating point, the contact, the controller's sampled loop and the sensor's timing).
-Goal (the theory-vs-simulation issue): |Δσ| ≤ 0.05 /s and |Δf| ≤ 2 % at every point.
-
-The default points: the four corners × m ∈ {10, 20, 35, 50} kg × three b around each corner's
-analytic boundary at k_eq = 17000 N/m (b_min − 40, b_min, b_min + 40 N·s/m), and the soft case
-k_e = 0 (m = 0.5 kg, k_h = 401 N/m, b_h ∈ {0, 41} N·s/m, three b around its boundary, ±2 N·s/m).
-"""
+"""Pole for pole: the episodes' dominant mode (σ [1/s], f [Hz]) beside the analysis of the robot
+as simulated; goal |Δσ| ≤ 0.05 /s and |Δf| ≤ 2 % (docs/report.md)."""
 
 from __future__ import annotations
 
@@ -64,9 +51,14 @@ class PolePoint:
     def episode(self, band_hz: tuple[float, float] | None = None) -> EpisodeSpec:
         """The episode that realises this point, its mode looked for in ``band_hz``."""
         return EpisodeSpec(
-            m=self.m, b=self.b, m_h=self.corner.m_eq, b_h=self.corner.b_eq, k_h=self.k_h,
-            k_e=self.k_eq - self.k_h, band_hz=band_hz,
-        )  # fmt: skip
+            m=self.m,
+            b=self.b,
+            m_h=self.corner.m_eq,
+            b_h=self.corner.b_eq,
+            k_h=self.k_h,
+            k_e=self.k_eq - self.k_h,
+            band_hz=band_hz,
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -108,15 +100,26 @@ class PoleComparison:
         ci = e.mode.sigma_ci if e.mode is not None else (math.nan, math.nan)
         fci = e.mode.f_ci if e.mode is not None else (math.nan, math.nan)
         return {
-            "group": p.group, "m_kg": p.m, "b_N_s_per_m": p.b, "m_eq_kg": p.corner.m_eq,
-            "b_eq_N_s_per_m": p.corner.b_eq, "k_eq_N_per_m": p.k_eq, "k_h_N_per_m": p.k_h,
-            "verdict": e.verdict.value, "sigma_sim_per_s": e.sigma_per_s,
-            "sigma_sim_ci_per_s": list(ci), "f_sim_hz": e.f_hz, "f_sim_ci_hz": list(fci),
-            "sigma_analysis_per_s": self.sigma_analytic, "f_analysis_hz": self.f_analytic_hz,
-            "d_sigma_per_s": self.d_sigma, "d_f_rel": self.d_f_rel,
-            "within_goal": self.within_goal, "contact_fraction": e.contact_fraction,
+            "group": p.group,
+            "m_kg": p.m,
+            "b_N_s_per_m": p.b,
+            "m_eq_kg": p.corner.m_eq,
+            "b_eq_N_s_per_m": p.corner.b_eq,
+            "k_eq_N_per_m": p.k_eq,
+            "k_h_N_per_m": p.k_h,
+            "verdict": e.verdict.value,
+            "sigma_sim_per_s": e.sigma_per_s,
+            "sigma_sim_ci_per_s": list(ci),
+            "f_sim_hz": e.f_hz,
+            "f_sim_ci_hz": list(fci),
+            "sigma_analysis_per_s": self.sigma_analytic,
+            "f_analysis_hz": self.f_analytic_hz,
+            "d_sigma_per_s": self.d_sigma,
+            "d_f_rel": self.d_f_rel,
+            "within_goal": self.within_goal,
+            "contact_fraction": e.contact_fraction,
             "note": e.note,
-        }  # fmt: skip
+        }
 
 
 def pole_points(
@@ -146,8 +149,10 @@ def pole_points(
             if b0 is None:
                 continue
             group = f"soft: k_e=0, m=0.5, m_eq={corner.m_eq:g}, b_eq={b_h:g}"
-            out += [PolePoint(0.5, round(b0 + d, 2), corner, k_soft, k_soft, group, "soft")
-                    for d in (-2.0, 0.0, 2.0)]  # fmt: skip
+            out += [
+                PolePoint(0.5, round(b0 + d, 2), corner, k_soft, k_soft, group, "soft")
+                for d in (-2.0, 0.0, 2.0)
+            ]
     return out
 
 
@@ -202,8 +207,7 @@ def sigma_curves(comparisons: Sequence[PoleComparison]) -> dict[str, dict[str, n
     out = {}
     for g, cs in groups.items():
         cs = sorted(cs, key=lambda c: c.point.b)
-        ci = np.array([c.episode.mode.sigma_ci if c.episode.mode else (np.nan, np.nan)
-                       for c in cs])  # fmt: skip
+        ci = np.array([c.episode.mode.sigma_ci if c.episode.mode else (np.nan, np.nan) for c in cs])
         out[g] = {
             "b": np.array([c.point.b for c in cs]),
             "sigma_sim": np.array([c.episode.sigma_per_s for c in cs]),
@@ -233,8 +237,9 @@ def run_poles(
     models = {"contact": episode_loop_model(r, settings, k_eq, bounds.k_h_max)}
     if soft:
         models["soft"] = episode_loop_model(r, settings, bounds.k_h_max, bounds.k_h_max)
-    points = pole_points(models["contact"], k_eq, masses, bounds=bounds,
-                         soft_model=models.get("soft"))  # fmt: skip
+    points = pole_points(
+        models["contact"], k_eq, masses, bounds=bounds, soft_model=models.get("soft")
+    )
     return compare_poles(points, models, settings, backend, progress=progress, robot=robot)
 
 
@@ -257,8 +262,16 @@ def plot_sigma_curves(comparisons: Sequence[PoleComparison], path: Path) -> None
             lab = g.rsplit(", ", 1)[-1] if not g.startswith("soft") else g.split(", ", 2)[-1]
             ax.plot(c["b"], c["sigma_analysis"], "-", color=col, lw=1.2)
             lo, hi = c["sigma_sim"] - c["sigma_sim_lo"], c["sigma_sim_hi"] - c["sigma_sim"]
-            ax.errorbar(c["b"], c["sigma_sim"], yerr=np.vstack([lo, hi]), fmt="o", ms=4,
-                        color=col, capsize=2, label=lab)  # fmt: skip
+            ax.errorbar(
+                c["b"],
+                c["sigma_sim"],
+                yerr=np.vstack([lo, hi]),
+                fmt="o",
+                ms=4,
+                color=col,
+                capsize=2,
+                label=lab,
+            )
         ax.axhline(0.0, color="0.5", lw=0.6)
         ax.set_title(key, fontsize=8)
         ax.set_xlabel("admittance damping b [N·s/m]")
@@ -286,9 +299,16 @@ def write_poles(
 ) -> dict:
     """Write ``poles.json`` (the summary and every point, ``configuration`` and the provenance)
     and ``poles.png`` into ``folder``."""
-    doc = to_jsonable(with_provenance({"robot": robot, "summary": summary(comparisons),
-                                       "points": [c.as_dict() for c in comparisons]},
-                                      configuration))  # fmt: skip
+    doc = to_jsonable(
+        with_provenance(
+            {
+                "robot": robot,
+                "summary": summary(comparisons),
+                "points": [c.as_dict() for c in comparisons],
+            },
+            configuration,
+        )
+    )
     write_json(folder / "poles.json", doc)
     plot_sigma_curves(comparisons, folder / "poles.png")
     return doc

@@ -1,22 +1,5 @@
-"""Fault scenarios: ``scenarios/faults/*.toml`` files, each run as drilling trials of some sets.
-
-File layout (strict: unknown tables or keys are errors naming the file and key)::
-
-    [scenario]
-    description = "..."
-    sets = ["I", "II", "III"]        # parameter sets of paper_sets.toml
-    pairs = [[50.0, 780.0]]          # extra (m, b) pairs (optional)
-    human = "human"                  # human scenario file (e.g. "faults/release_mid_penetration")
-    material = "strand_board"        # materials.toml entry (e.g. "stiff_board")
-    seed = 0
-    max_duration_s = 25.0
-    [sensor]  ... cobot_drill.world.faults.SensorFaults
-    [command] ... cobot_drill.world.faults.CommandFaults
-
-A file with a ``[human]`` table is a human file used by a scenario, not a scenario itself.
-For each trial the result records what the safety layer did, whether any logged value is
-non-finite, and a digest of the log (same seed → same digest).
-"""
+"""Fault scenarios: ``scenarios/faults/*.toml`` (``[scenario]``, ``[sensor]``, ``[command]``;
+strict), each run as trials of some sets; per trial the safety stop, finiteness and a log digest."""
 
 from __future__ import annotations
 
@@ -104,8 +87,10 @@ def load_fault_scenario(path: str | Path) -> FaultScenario:
             AdmittancePair(m=m, b=b)
         except ConfigError as exc:
             raise ConfigError(f"{src}: [scenario].pairs[{i}]: {exc}") from None
-    for what, load, name in (("material", load_material, header.material),
-                             ("human", load_human, header.human)):  # fmt: skip
+    for what, load, name in (
+        ("material", load_material, header.material),
+        ("human", load_human, header.human),
+    ):
         try:
             load(name)
         except ConfigError as exc:

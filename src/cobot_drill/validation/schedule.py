@@ -1,10 +1,5 @@
-"""A variable admittance checked against the robot as simulated, before a trial runs it.
-
-:func:`cobot_drill.analysis.switching.require_stable` needs a loop model; the one that describes
-the simulated robot - and that the contact-stability episodes agree with pole for pole - is
-:func:`~cobot_drill.validation.boundary.episode_loop_model`. This module joins the two for the
-trial's callers (scripts, the API), which sit above both.
-"""
+"""A variable admittance checked against the robot as simulated
+(:func:`~cobot_drill.validation.boundary.episode_loop_model`) before a trial runs it."""
 
 from __future__ import annotations
 
