@@ -14,6 +14,7 @@ from cobot_drill.identification.plant import episode_loop_at
 from cobot_drill.identification.sweep import SweepConfig
 from cobot_drill.model.robots import build_robot, load_named_robot, load_robot_spec
 from cobot_drill.report.pipeline import QUICK_TASK_POSES, ReproduceConfig, Reproduction
+from cobot_drill.report.stages import Stage, arm_physics
 
 POSES = ("drive -95 mm", "drive +0 mm")
 #: The smallest stage: J2 only, 4 stepped sines 0.5-20 Hz; 2 tip-stiffness frequencies; the
@@ -35,7 +36,7 @@ def stage(tmp_path_factory):
     out = tmp_path_factory.mktemp("physics") / "report"
     out.mkdir()
     rep = Reproduction(out, TINY, progress=lambda s: None)
-    rep._stage("beyond the paper: arm physics and workspace", rep.stage_arm_physics)
+    rep.run_stage(Stage.of(arm_physics))
     rep.write_report(1.0)
     return rep, {r.quantity: r for r in rep.rows}
 

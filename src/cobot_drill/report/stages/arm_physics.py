@@ -1,0 +1,356 @@
+"""Stage 6, beyond the paper (issue 14): the arm as physical as public data allow
+(``cfg.physical_robot``): T_i at θ_nom with and without payload, the tip stiffness, b_min's
+sensitivity to the joints' physics, and the robust region over the task's workspace."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from cobot_drill.analysis.workspace import (
+    WorkspaceMap,
+    plot_workspace,
+    pose_terms,
+    robust_at_poses,
+    select_poses,
+    task_poses,
+    workspace_map,
+)
+from cobot_drill.control.joint_dynamics import paper_joint_tfs
+from cobot_drill.control.jpc import load_joint_dynamics
+from cobot_drill.control.parameter_sets import load_sets
+from cobot_drill.identification.payload import (
+    JointCase,
+    case_check,
+    payload_study,
+    plot_payload_study,
+    study_to_dict,
+    tip_stiffness_table,
+)
+from cobot_drill.identification.plant import episode_loop_at
+from cobot_drill.identification.sensitivity import (
+    MASSES_KG,
+    Sensitivity,
+    sensitivity_report,
+    sensitivity_rows,
+)
+from cobot_drill.model.robots import load_named_robot
+from cobot_drill.report.document import Heading, Paragraph, Table
+from cobot_drill.report.stages.common import Context, Figures, Row, Section, info
+from cobot_drill.run.outputs import write_json
+
+TITLE = "beyond the paper: arm physics and workspace"
+
+
+@dataclasses.dataclass(frozen=True)
+class Result:
+    robot: str  # the physical robot's name
+    study: dict[str, list[JointCase]]  # T_i per payload case (label → joints)
+    stiffness: dict  # |F/X| at the tip [N/m] per robot: f_hz, model_N_per_m, simulated_N_per_m
+    sensitivity: Sensitivity  # b_min against joint stiffness and tool mass (files written)
+    n_poses: int  # the task's poses analysed
+    dropped: tuple[tuple[str, str], ...]  # (label, reason) of poses out of reach
+    workspace: WorkspaceMap
+    sets_robust: dict[str, tuple[float, float, list[bool]]]  # set → (m, b, robust per pose)
+
+
+def compute(ctx: Context) -> Result:
+    cfg, name = ctx.cfg, ctx.cfg.physical_robot
+    study = payload_study(name, config=cfg.physics_sweep())
+    stiffness = tip_stiffness_table((ctx.robot.name, name), cfg.stiffness_freqs_hz)
+    sens = sensitivity_report(
+        ctx.out / "arm_physics" / "sensitivity",
+        name,
+        cfg.sens_scales,
+        cfg.sens_tool_extra_kg,
+        cfg.sens_assumptions,
+    )
+    robot = load_named_robot(name)
+    dyn = load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
+    poses, dropped = task_poses(robot)
+    if cfg.workspace_poses is not None:
+        poses = select_poses(poses, cfg.workspace_poses)
+    terms = [pose_terms(robot, dyn, p.q) for p in poses]
+    loops: dict = {}
+
+    def loop_at(p, k):
+        if (p.label, k) not in loops:
+            loops[p.label, k] = episode_loop_at(robot, p.q, k)
+        return loops[p.label, k]
+
+    wmap = workspace_map(
+        poses,
+        terms,
+        loop_at,
+        m_grid=np.linspace(2.0, 60.0, cfg.workspace_n_m),
+        b_grid=np.geomspace(20.0, 5000.0, cfg.workspace_n_b),
+    )
+    sets = {
+        n: (s.m, s.b, robust_at_poses(poses, loop_at, s.m, s.b)) for n, s in load_sets().items()
+    }
+    return Result(name, study, stiffness, sens, len(poses), tuple(dropped), wmap, sets)
+
+
+def plot(res: Result, ctx: Context) -> Figures:
+    name, folder = res.robot, ctx.out / "arm_physics"
+    (folder / "identification").mkdir(parents=True)
+    write_json(folder / "identification" / "payload_study.json", study_to_dict(res.study))
+    plot_payload_study(res.study, folder / "identification" / "payload_bode.png")
+    (folder / "tip_stiffness").mkdir()
+    write_json(folder / "tip_stiffness" / "tip_stiffness.json", res.stiffness)
+    (folder / "workspace").mkdir()
+    dropped = [{"label": lab, "reason": why} for lab, why in res.dropped]
+    write_json(
+        folder / "workspace" / "workspace_map.json",
+        {"robot": name, **res.workspace.to_dict(), "dropped": dropped},
+    )
+    plot_workspace(
+        res.workspace,
+        folder / "workspace" / "workspace_map.png",
+        f"{name}: the task's workspace ({res.n_poses} poses)",
+    )
+    return {
+        "payload": ctx.figure(
+            folder / "identification" / "payload_bode.png",
+            "arm_physics_payload_bode.png",
+            f"{name}: T2, T4, T6 measured (markers) and fitted (dashed) on the motor side "
+            "without payload, with the hand and with the heavier tool, beside the paper's "
+            "(grey). Measured points near the links' resonance can exceed the tolerance where "
+            "the smooth 2/1 fit does not; the check takes the larger.",
+        ),
+        "sensitivity": ctx.figure(
+            folder / "sensitivity" / "sensitivity.png",
+            "arm_physics_sensitivity.png",
+            f"{name}: b_min at m = 20 and 50 kg, corners (0, 0) and (5, 41), against the joint "
+            "stiffness (left) and the tool's mass beyond the sensor (right; dashed: ideal "
+            "joints).",
+        ),
+        "workspace": ctx.figure(
+            folder / "workspace" / "workspace_map.png",
+            "arm_physics_workspace_map.png",
+            f"{name}: k_i along the axis per pose, the per-pose lowest robust b at m = 20 and "
+            "50 kg, and the (m, b) robustly stable at every pose of the task (green).",
+        ),
+    }
+
+
+def _intro(res: Result, ctx: Context) -> Paragraph:
+    cfg, name, sw = ctx.cfg, res.robot, ctx.cfg.physics_sweep()
+    quick = ""
+    if cfg.quick:
+        quick = (
+            f" Quick mode: the sweeps have {sw.nfreq} frequencies from {sw.fmin:g} Hz (full: 25 "
+            f"from 0.01 Hz), the tip stiffness {len(cfg.stiffness_freqs_hz)} frequencies, the "
+            f"sensitivity {len(cfg.sens_scales)} joint stiffnesses and "
+            f"{len(cfg.sens_tool_extra_kg)} tool masses"
+            + ("" if cfg.sens_assumptions else " without the one-at-a-time assumptions")
+            + f", the workspace {len(cfg.workspace_poses or ())} of the task's poses (full: all) "
+            f"on a {cfg.workspace_n_m} x {cfg.workspace_n_b} (m, b) grid (full: 24 x 48)."
+        )
+    return Paragraph(
+        f"Everything else in this report is the default robot {ctx.robot.name}, whose joints are "
+        f"ideal (no friction, armature or elasticity). Robot {name} has the same kinematics, tool "
+        "and scene with joint friction (Coulomb + viscous), armature and series elasticity (a "
+        "rotor, a spring and a damper to each link) as parameters of its definition, each with "
+        f"its source or stated assumption (scenarios/robots/{name}.toml; none is an iiwa 7 "
+        "measurement). Its JPC measures and drives the motor side, as a real joint servo: the "
+        "command prefilter is the paper's T_i (what FRI's interpolation and trajectory smoothing "
+        "do to a command, identified by the paper from commanded to measured position), the "
+        "servo is a stiff computed-torque loop on the rotor that adds nothing measurable to T_i "
+        "below 20 Hz; the link behind the spring has dynamics of its own." + quick
+    )
+
+
+def _fit_cells(label: str, joint: int, side: str, f, db: float, deg: float) -> tuple[str, ...]:
+    """A row of the payload table: a 2/1 fit's coefficients and its deviation from the paper's."""
+    coeffs = (f"{f.b1:.2f}", f"{f.b0:.1f}", f"{f.a1:.2f}", f"{f.a0:.1f}")
+    return (label, f"T{joint}", side, *coeffs, f"{db:.2f}", f"{deg:.2f}")
+
+
+def _identification(res: Result) -> tuple[list[Row], list]:
+    name, paper, rows, table = res.robot, paper_joint_tfs(), [], []
+    for label, cases in res.study.items():
+        for jc in cases:
+            t, f = paper[jc.joint], jc.fit
+            db, deg, ok = case_check(jc)
+            # The check is the arm as the paper identified it (no payload); with a payload the
+            # deviation is the change the sweep measures: no verdict.
+            nominal = label == "nominal"
+            rows.append(
+                Row(
+                    f"{name}: T{jc.joint} at θ_nom, {label} (motor side), 0.01–20 Hz vs paper",
+                    f"({t.b1:g} s + {t.b0:g})/(s² + {t.a1:g} s + {t.a0:g})",
+                    f"({f.b1:.4g} s + {f.b0:.4g})/(s² + {f.a1:.4g} s + {f.a0:.4g}); "
+                    f"{db:.2f} dB, {deg:.2f}°",
+                    "≤ 0.5 dB, ≤ 3°" if nominal else "- (the payload's effect, measured)",
+                    ok if nominal else None,
+                )
+            )
+            table.append(_fit_cells(label, jc.joint, "motor", f, db, deg))
+            if jc.fit_link is not None:
+                link = (jc.max_db_link, jc.max_deg_link)
+                table.append(_fit_cells(label, jc.joint, "link", jc.fit_link, *link))
+    for j, t in paper.items():
+        table.append(
+            ("paper", f"T{j}", "-", f"{t.b1:g}", f"{t.b0:g}", f"{t.a1:g}", f"{t.a0:g}", "-", "-")
+        )
+    blocks = [
+        Paragraph(
+            "T_i identified at θ_nom by the sine sweep on the physical arm: without payload, with "
+            "a 5 kg hand the controller's model does not know, and with a 2 kg heavier tool (its "
+            "load data not updated). The motor side is what the JPC and FRI measure and what the "
+            "paper's T_i are compared with (the larger of the fit's deviation over 0.01–20 Hz and "
+            "the measured points'); the link side (measured points' deviation) shows the joints' "
+            "own resonance, which the motor-side measurement does not see."
+        ),
+        Table(
+            ("case", "T_i", "side", "b1", "b0", "a1", "a0", "max dB vs paper", "max deg vs paper"),
+            tuple(table),
+        ),
+    ]
+    return rows, blocks
+
+
+def _stiffness(res: Result, ctx: Context) -> tuple[list[Row], list]:
+    tab, robots = res.stiffness, (ctx.robot.name, res.robot)
+    f = tab[res.robot]["f_hz"]
+    table = []
+    for i, fi in enumerate(f):
+        cells = ["static" if fi == 0.0 else f"{fi:g}", "∞ (rigid arm assumed)"]
+        for r in robots:
+            cells += [f"{tab[r]['model_N_per_m'][i]:.3g}", f"{tab[r]['simulated_N_per_m'][i]:.3g}"]
+        table.append(tuple(cells))
+    band = [i for i, fi in enumerate(f) if 1.0 <= fi <= 20.0]
+    rows = []
+    for r in robots:
+        ks = tab[r]["simulated_N_per_m"]
+        lo = min(ks[i] for i in band) if band else float("nan")
+        rows.append(
+            info(
+                f"arm stiffness at the tip along the axis, {r}: static / lowest over 1–20 Hz",
+                "∞ (the analysis: external forces do not move the arm)",
+                f"{ks[0]:.3g} / {lo:.3g} N/m (simulated)" if f[0] == 0.0 else f"{lo:.3g} N/m",
+            )
+        )
+    head = ("f [Hz]", "paper", *(f"{r} {k}" for r in robots for k in ("model", "simulated")))
+    blocks = [
+        Paragraph(
+            "The arm's stiffness |F/X| at the bit tip along the drilling axis [N/m], the JPC "
+            "holding θ_nom: from the small-signal model of the simulated arm and measured in the "
+            "simulation (a sinusoidal force at the tip). The paper's analysis assumes that "
+            "external forces do not move the arm; the board (1.66e4 N/m) is in series with it."
+        ),
+        Table(head, tuple(table)),
+    ]
+    return rows, blocks
+
+
+def _sensitivity(res: Result, ctx: Context) -> tuple[list[Row], list]:
+    sens, cfg, name = res.sensitivity, ctx.cfg, res.robot
+    header, table = sensitivity_rows(sens)
+    src = dict(sens.assumptions)
+    phys, ideal = src["sourced values"], src["ideal joints (today's default)"]
+    keys = header[1:]
+    rows = []
+    for m in MASSES_KG:
+        ks = [k for k in keys if k.startswith(f"m={m:g},")]
+        rows.append(
+            info(
+                f"b_min at m = {m:g}, k_eq = 17000 (corners (0,0), (5,41)), the robot as "
+                f"simulated: {name} vs {ctx.robot.name}",
+                "-",
+                " / ".join(f"{phys[k]:.0f}" for k in ks)
+                + " vs "
+                + " / ".join(f"{ideal[k]:.0f}" for k in ks)
+                + " N·s/m",
+            )
+        )
+
+    def spread(items) -> str:
+        return "; ".join(
+            f"{k}: {np.nanmin([r[k] for *_, r in items]):.0f}–"
+            f"{np.nanmax([r[k] for *_, r in items]):.0f}"
+            for k in keys
+        )
+
+    def moved(items) -> str:
+        base = ideal if items is sens.tool_ideal else phys
+        return f"{np.nanmax([abs(r[k] - base[k]) for *_, r in items for k in keys]):.0f}"
+
+    text = (
+        f"Sensitivity of b_min [N·s/m] (k_eq = 17000 N/m, the analysis of the robot as the "
+        f"contact episodes run it) to the joints' physics of {name}. Over joint stiffness "
+        f"x{min(cfg.sens_scales):g}–x{max(cfg.sens_scales):g} of the sourced values: "
+        f"{spread(sens.stiffness)}. Over the tool's mass beyond the F_int sensor "
+        f"({sens.tool[0][1]:.2f}–{sens.tool[-1][1]:.2f} kg): {spread(sens.tool)} (ideal "
+        f"joints: {spread(sens.tool_ideal)}). The largest shift of b_min from the sourced "
+        f"values is {moved(sens.stiffness)} N·s/m over the joint stiffness and "
+        f"{moved(sens.tool)} over the tool's mass; with ideal joints the tool's mass moves "
+        f"it by at most {moved(sens.tool_ideal)}."
+    )
+    return rows, [Paragraph(text), Table(header, table)]
+
+
+def _workspace(res: Result) -> tuple[list[Row], Paragraph]:
+    wmap, name, n = res.workspace, res.robot, res.n_poses
+    over = wmap.b_min_over_task()
+    parts, rows = [], []
+    for j, m in enumerate(wmap.masses):
+        col, worst = wmap.b_min[:, j], wmap.worst_pose(j)
+        lo, hi = np.nanmin(col), np.nanmax(col)
+        parts.append(
+            f"At m = {m:g} kg the lowest robust b ranges over {lo:.0f}–{hi:.0f} N·s/m "
+            f"(least favourable pose: {worst.label}; robust at every pose: b ≥ "
+            f"{over[j]:.0f})"
+        )
+        rows.append(
+            info(
+                f"workspace ({name}, {n} poses): lowest b robust at every pose, m = {m:g}",
+                "-",
+                f"{over[j]:.0f} N·s/m (per pose {lo:.0f}–{hi:.0f}; worst {worst.label})",
+            )
+        )
+    verdicts = []
+    for sname, (m, b, ok) in res.sets_robust.items():
+        word = "yes" if all(ok) else "no"
+        verdicts.append(f"set {sname} {'is' if all(ok) else 'is NOT'} ({sum(ok)}/{len(ok)} poses)")
+        rows.append(
+            info(
+                f"workspace ({name}): set {sname} (m={m:g}, b={b:g}) robustly stable at every task "
+                "pose",
+                "-",
+                f"{word} ({sum(ok)}/{len(ok)} poses)",
+            )
+        )
+    dropped = f" ({len(res.dropped)} dropped as unreachable)" if res.dropped else ""
+    text = (
+        f"The robust region over the task's workspace for {name}: {n} poses{dropped} (drive "
+        "path, hole locations, start poses around θ_nom), each analysed as the robot is "
+        "simulated there, robust = stable at every corner of the paper's human bounds and at "
+        "k_eq = 401 and 17000 N/m. "
+        + "; ".join(parts)
+        + ". Over the whole task, "
+        + ", ".join(verdicts)
+        + " robustly stable."
+    )
+    return rows, Paragraph(text)
+
+
+def section(res: Result, ctx: Context, figs: Figures) -> Section:
+    r_id, b_id = _identification(res)
+    r_st, b_st = _stiffness(res, ctx)
+    r_se, b_se = _sensitivity(res, ctx)
+    r_ws, p_ws = _workspace(res)
+    beyond = (
+        Heading(f"The arm's physics and the task's workspace (robot {res.robot})", 3),
+        _intro(res, ctx),
+        *b_id,
+        figs["payload"],
+        *b_st,
+        *b_se,
+        figs["sensitivity"],
+        p_ws,
+        figs["workspace"],
+    )
+    return Section(rows=tuple(r_id + r_st + r_se + r_ws), beyond=beyond)
