@@ -50,7 +50,7 @@ from cobot_drill.report.maps import (
     scenario_models,
     scenario_of,
 )
-from cobot_drill.report.sets import format_table, observed, write_set
+from cobot_drill.report.sets import format_table, prediction_vs_trials, write_set
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir, to_jsonable
 from cobot_drill.run.provenance import with_provenance
@@ -149,10 +149,9 @@ def main(a: argparse.Namespace) -> int:
                 robot, name, AdmittancePair(m=s.m, b=s.b), human, material, config, a.reps,
                 a.seed, cli.progress(print), None, spec,
             )  # fmt: skip
-            oscillated, seen = observed(r)
             write_set(r, run.path / _folder(name, is_pair), extra={
                 "prediction": predictions[name].to_dict(),
-                "prediction_vs_trials": predictions[name].compare(oscillated, seen),
+                "prediction_vs_trials": prediction_vs_trials(predictions[name], r),
             }, configuration={"files": files, "analysis": analysis})  # fmt: skip
             print(format_table(r))
             results[name] = r

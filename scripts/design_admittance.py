@@ -1,9 +1,12 @@
 """Design the admittance: the pair (m, b) with the lowest parasitic cost C whose worst-case gain
 margin over the human and workpiece bounds meets a required margin (issue 18).
 
-The loop model is the robot as simulated (--model sim: the multibody arm, tool and hand sampled at
---rate with --delay samples of extra latency), the paper's analysis (--model paper: its G,
-continuous) or the paper's G sampled (--model paper-sampled). The uncertainty box is m_eq in
+The loop model is the robot as simulated (--model sim: the multibody arm, tool and hand sampled as
+the controller runs, with --delay samples of extra latency), the paper's analysis (--model paper:
+its G, continuous) or the paper's G sampled (--model paper-sampled). The controller (rate, force
+filter H, discretisation of Y) is the one file --controller that the trials and maps run too
+(--rate overrides its rate); --delay defaults to [sampled] delay_samples of --config; design.json
+records the controller and the sampling actually used. The uncertainty box is m_eq in
 [0, --m-h-max], b_eq in [0, --b-h-max], k_eq in [--k-eq-min, --k-eq-max] (defaults: the [bounds]
 of analysis.toml). The margin is a number [dB], or the name of a parameter set of
 scenarios/paper_sets.toml (default II: no loss of robustness against set II). Prints the
@@ -48,9 +51,10 @@ try:
         Sampling,
         load_analysis_config,
     )
+    from cobot_drill.config import toml_source
     from cobot_drill.control.parameter_sets import load_sets
     from cobot_drill.control.spec import ControllerSpec
-    from cobot_drill.report.maps import resolve_plant
+    from cobot_drill.report.maps import add_controller_argument, resolve_plant
     from cobot_drill.run import cli
     from cobot_drill.run.backends import cores
     from cobot_drill.run.outputs import RunDir
@@ -88,10 +92,11 @@ def build_parser() -> cli.Parser:
                    help="b_eq bound [N*s/m] (default: config)")  # fmt: skip
     p.add_argument("--k-eq-min", type=cli.STIFFNESS, help="k_eq low [N/m] (default: config)")
     p.add_argument("--k-eq-max", type=cli.STIFFNESS, help="k_eq high [N/m] (default: config)")
+    add_controller_argument(p)
     p.add_argument("--rate", type=cli.from_param(ControllerSpec, "admittance_rate_hz"),
-                   help="controller rate [Hz] (default: controller.toml)")  # fmt: skip
-    p.add_argument("--delay", type=cli.from_param(Sampling, "delay_samples"), default=0,
-                   help="extra latency [controller samples]")  # fmt: skip
+                   help="controller rate [Hz] (default: --controller's)")  # fmt: skip
+    p.add_argument("--delay", type=cli.from_param(Sampling, "delay_samples"),
+                   help="extra latency [samples] (default: --config's [sampled])")  # fmt: skip
     p.add_argument("--m-min", type=cli.ADMITTANCE_MASS, default=1.0, help="lightest m [kg]")
     p.add_argument("--m-max", type=cli.ADMITTANCE_MASS, default=60.0, help="heaviest m [kg]")
     p.add_argument("--b-min", type=cli.ADMITTANCE_DAMPING, default=10.0, help="lowest b [N*s/m]")
@@ -110,7 +115,7 @@ def build_parser() -> cli.Parser:
 
 def _inputs(args: argparse.Namespace):
     """Everything validated before any work: the box, the grid, the model and the cost's G."""
-    config = load_analysis_config(args.config)
+    config = load_analysis_config(args.config, controller=args.controller)
     b0 = config.bounds
     bounds = Bounds(
         m_h_max=b0.m_h_max if args.m_h_max is None else args.m_h_max,
@@ -122,28 +127,32 @@ def _inputs(args: argparse.Namespace):
     box = rob.UncertaintyBox.from_bounds(bounds)
     grid = rob.RayGrid.covering((args.m_min, args.m_max), (args.b_min, args.b_max), args.n_rays,
                                 args.n_masses)  # fmt: skip
+    if args.rate is not None:  # the controller used, recorded as such (design.json)
+        config = dataclasses.replace(
+            config, controller=dataclasses.replace(config.controller, admittance_rate_hz=args.rate)
+        )
     spec = config.controller
-    if args.rate is not None:
-        spec = dataclasses.replace(spec, admittance_rate_hz=args.rate)
     sets = load_sets()
     if isinstance(args.margin, str) and args.margin not in sets:
         raise cli.UsageError(
             f"argument --margin: {args.margin!r} is not a parameter set; valid: {', '.join(sets)}"
         )
-    sampling = Sampling.of(spec, args.delay)
+    delay = config.sampled.delay_samples if args.delay is None else args.delay
+    sampling = Sampling.of(spec, delay)
     if args.model == "sim":
         sim = resolve_plant("iiwa7", "sim", spec)
-        return box, grid, sim.model(sampling), sim.plant, sets, config
+        return box, grid, sim.model(sampling), sim.plant, sets, config, sampling
     filt = FilterSettings.of(spec)
-    model = ScalarLoop(paper_plant(), filt=filt, label="paper",
-                       sampling=sampling if args.model == "paper-sampled" else None)  # fmt: skip
-    return box, grid, model, model.plant, sets, config
+    used = sampling if args.model == "paper-sampled" else None
+    model = ScalarLoop(paper_plant(), filt=filt, label="paper", sampling=used)
+    return box, grid, model, model.plant, sets, config, used
 
 
 @cli.script(build_parser)
 def main(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
-    box, grid, model, plant, sets, config = _inputs(args)
+    box, grid, model, plant, sets, config, sampling = _inputs(args)
+    spec = config.controller
     engine = rob.RayEngine(model, workers=args.workers or cores())
     t_in = time.perf_counter()
     dmap = design_map(engine, plant, grid, box, config.cost, engine.filt)
@@ -170,8 +179,8 @@ def main(args: argparse.Namespace) -> int:
     ref = by_name.get("II")
     rep = {
         "model": args.model, "model_label": getattr(model, "label", ""),
-        "sampling": None if getattr(model, "sampling", None) is None
-        else dataclasses.asdict(model.sampling),
+        "controller": dataclasses.asdict(spec),
+        "sampling": None if sampling is None else dataclasses.asdict(sampling),
         "box": box.to_dict(), "metric": rob.Metric.GAIN_MARGIN.value,
         "required_margin": {"given": args.margin, "db": req},
         "range": {"m_kg": grid.m_range_kg, "b_N_s_per_m": grid.b_range_N_s_per_m},
@@ -199,7 +208,12 @@ def main(args: argparse.Namespace) -> int:
     plot_tradeoff(dmap, rec, placed, ax=ax2)
     fig.tight_layout()
     with RunDir.create("design_admittance", args.out) as run:
-        run.write_json("design.json", with_provenance(rep, {"analysis": config, "box": box}))
+        files = {
+            "analysis": toml_source(args.config or "analysis"),
+            "controller": toml_source(args.controller or "controller"),
+        }
+        record = {"analysis": config, "controller": spec, "files": files, "box": box}
+        run.write_json("design.json", with_provenance(rep, record))
         fig.savefig(run.path / "design.png", dpi=110)
         out = run.publish()
     w = pt.worst
@@ -207,6 +221,18 @@ def main(args: argparse.Namespace) -> int:
           f"{box.b_eq_max_N_s_per_m:g}] N*s/m, k_eq [{box.k_eq_min_N_per_m:g}, "
           f"{box.k_eq_max_N_per_m:g}] N/m; required margin {req:.3f} dB "
           f"({args.margin})")  # fmt: skip
+    loop = (
+        "continuous"
+        if sampling is None
+        else (f"sampled at {sampling.fs_hz:g} Hz, {sampling.delay_samples} extra sample(s)")
+    )
+    rate = "" if args.rate is None else f" (--rate {args.rate:g} Hz)"
+    print(
+        f"controller {toml_source(args.controller or 'controller')}{rate}: "
+        f"{spec.admittance_rate_hz:g} Hz, H order {spec.filter_order} at "
+        f"{spec.filter_cutoff_hz:g} Hz, Y {spec.admittance_method}, references "
+        f"{spec.reference_mode}; loop {loop}"
+    )
     print(f"recommended m = {pt.m_kg:.4g} kg, b = {pt.b_N_s_per_m:.5g} N*s/m (b/m = "
           f"{pt.beta_per_s:.4g} /s): C = {pt.cost:.2f}, worst-case margin {pt.margin_db:.3f} dB "
           f"at m_eq = {w.point.m_eq_kg:g} kg, b_eq = {w.point.b_eq_N_s_per_m:g} N*s/m, k_eq = "

@@ -49,7 +49,7 @@ from cobot_drill.model.robots import robot_names
 from cobot_drill.recording import SetRecorder, TrialScene, open_viewer
 from cobot_drill.recording.video import render_video
 from cobot_drill.report.maps import scenario_cost_plant, scenario_models, scenario_of
-from cobot_drill.report.sets import format_table, observed, write_set
+from cobot_drill.report.sets import format_table, prediction_vs_trials, write_set
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir
 from cobot_drill.validation.schedule import check_schedule_on
@@ -246,9 +246,10 @@ def main(a: argparse.Namespace) -> int:
             print(f"  (--keq: a what-if; the trials' scenario has k_eq = "
                   f"{material.k_e + human.k_h:g} N/m)")  # fmt: skip
         print(
-            f"running {a.reps} trial(s) of set {name} (seed {a.seed}; {material.name}, "
-            f"controller at {spec.admittance_rate_hz:g} Hz with H at {spec.filter_cutoff_hz:g} "
-            f"Hz) -> {run.final}"
+            f"running {a.reps} trial(s) of set {name} (seed {a.seed}; {material.name}; operator "
+            f"{files['human']}; controller at {spec.admittance_rate_hz:g} Hz with H at "
+            f"{spec.filter_cutoff_hz:g} Hz (order {spec.filter_order}), Y {spec.admittance_method}"
+            f", references {spec.reference_mode}, from {files['controller']}) -> {run.final}"
         )
         recorder = None if a.no_rerun else SetRecorder(run.path, name, a.seed)
         videos: list[str] = []
@@ -270,8 +271,7 @@ def main(a: argparse.Namespace) -> int:
             cli.progress(print), on_trial, spec, schedule,
         )  # fmt: skip
         wall = time.perf_counter() - t0
-        oscillated, seen = observed(result)
-        check = for_trials.compare(oscillated, seen)
+        check = prediction_vs_trials(for_trials, result)
         if a.keq is not None:
             check += f" (the prediction at the trials' own k_eq = {actual.k_eq:g} N/m)"
         video_rec = None

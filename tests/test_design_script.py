@@ -74,7 +74,7 @@ def test_quick_run_writes_the_recommendation(tmp_path, capsys) -> None:
     assert d["switching"]["accepted"] is True
     assert (out / "design.png").stat().st_size > 10_000
     lines = capsys.readouterr().out.splitlines()
-    assert lines[1].startswith("recommended m = ") and "wrote" in lines[-1]
+    assert lines[2].startswith("recommended m = ") and "wrote" in lines[-1]
 
 
 def test_numeric_margin(tmp_path, capsys) -> None:

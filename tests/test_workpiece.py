@@ -204,12 +204,14 @@ def test_own_material_files(tmp_path):
     from cobot_drill.errors import ConfigError
     from cobot_drill.world.workpiece import load_material
 
+    rest = ("b_e = 0.0\ncut_rate = 6.8e-5\nthrust_threshold = 8.0\nthickness = 0.01\n"
+            "density_std = 0.1\ndensity_corr_length_m = 0.0006\n")  # every key is required
     f = tmp_path / "mdf.toml"
-    f.write_text("[mdf]\nk_e = 40000.0\n")
+    f.write_text(f"[mdf]\nk_e = 40000.0\n{rest}")
     assert load_material(str(f)).k_e == 40000.0
     assert load_material(str(f.with_suffix(""))).name == "mdf"
     two = tmp_path / "two.toml"
-    two.write_text("[a]\nk_e = 20000.0\n[b]\nk_e = 30000.0\n")
+    two.write_text(f"[a]\nk_e = 20000.0\n{rest}[b]\nk_e = 30000.0\n{rest}")
     assert load_material(f"{two}:b").k_e == 30000.0
     with pytest.raises(ConfigError, match=r"two\.toml: holds 2 materials \(a, b\); name one"):
         load_material(str(two))

@@ -164,7 +164,7 @@ def _convert(value: Any, tp: Any, meta: dict[str, Any], where: str) -> Any:
     )  # pragma: no cover
 
 
-def _build(cls: type[T], table: dict[str, Any], where: str) -> T:
+def _build(cls: type[T], table: dict[str, Any], where: str, complete: bool = False) -> T:
     if not isinstance(table, dict):
         raise ConfigError(f"{where} must be a table, got {type(table).__name__} {table!r}")
     hints = typing.get_type_hints(cls)
@@ -180,6 +180,11 @@ def _build(cls: type[T], table: dict[str, Any], where: str) -> T:
         if name not in table:
             if f.default is _MISSING and f.default_factory is _MISSING:
                 raise ConfigError(f"{key_where} is missing ({range_text(dict(f.metadata))})")
+            if complete:  # no silent default for a physical parameter
+                raise ConfigError(
+                    f"{key_where} is missing: every key of the table is required (give it, "
+                    f"{range_text(dict(f.metadata))}; e.g. {name} = {f.default!r})"
+                )
             continue
         kwargs[name] = _convert(table[name], hints[name], dict(f.metadata), key_where)
     try:
@@ -188,7 +193,9 @@ def _build(cls: type[T], table: dict[str, Any], where: str) -> T:
         raise ConfigError(f"{where}: {exc}") from None
 
 
-def from_table(cls: type[T], table: dict[str, Any], *, source: str, section: str = "") -> T:
+def from_table(
+    cls: type[T], table: dict[str, Any], *, source: str, section: str = "", complete: bool = False
+) -> T:
     """Build the frozen dataclass ``cls`` from a TOML table, validating every key.
 
     Args:
@@ -196,12 +203,13 @@ def from_table(cls: type[T], table: dict[str, Any], *, source: str, section: str
         table: the parsed TOML table.
         source: file name shown in error messages.
         section: table name shown in error messages (e.g. ``"human"`` or ``"sets.II"``).
+        complete: every field must be given (no default taken silently).
 
     Raises:
         ConfigError: unknown/missing key, wrong type, or value out of range.
     """
     where = f"{source}: [{section}]" if section else f"{source}:"
-    return _build(cls, table, where)
+    return _build(cls, table, where, complete)
 
 
 def resolve_toml(path: str | Path) -> Path:

@@ -13,9 +13,11 @@ the console table.
   seeds) and ``provenance`` (package version, git commit, package versions:
   :mod:`cobot_drill.run.provenance`); the caller's ``extra`` (e.g. the prediction).
 
-``trial_XX.npz`` holds the logged signals (:data:`~cobot_drill.experiments.trial.SIGNALS`,
-units in ``summary.json``), the phases by name (``phase``, ``human_phase``; their codes as
-``phase_code``, ``human_phase_code``) and the events.
+``trial_XX.npz`` holds the logged signals (:data:`~cobot_drill.experiments.trial.SIGNALS`),
+the phases by name (``phase``, ``human_phase``; their codes as ``phase_code``,
+``human_phase_code``), the events and ``units``: one row (array name, unit) per array of the file
+(``dict(np.load(f)["units"])["F_h"] == "N"``), so the file says what it holds without
+``summary.json``.
 """
 
 from __future__ import annotations
@@ -27,7 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from cobot_drill.control.safety import StopReason
+from cobot_drill.analysis.assess import ScenarioPrediction
+from cobot_drill.control.safety import SafetyLimits, StopReason
 from cobot_drill.experiments.metrics import TrialMetrics
 from cobot_drill.experiments.session import SetResult
 from cobot_drill.experiments.trial import SIGNALS, TrialPhase
@@ -155,19 +158,57 @@ def write_set(
         if "saturated" in arrays:
             arrays["saturated"] = np.asarray(arrays["saturated"]).astype(bool)
         events = outcome.log.events
-        np.savez_compressed(
-            out_dir / f"trial_{rep:02d}.npz",
-            event_t=np.array([e.t for e in events]),
-            event_kind=np.array([e.kind.value for e in events]),
-            event_text=np.array([e.text for e in events]),
-            **arrays,
-        )
+        arrays |= {
+            "event_t": np.array([e.t for e in events]),
+            "event_kind": np.array([e.kind.value for e in events]),
+            "event_text": np.array([e.text for e in events]),
+        }
+        np.savez_compressed(out_dir / f"trial_{rep:02d}.npz", units=npz_units(arrays), **arrays)
     plot_set_signals(result, out_dir / "signals.png")
 
 
-def observed(result: SetResult) -> tuple[bool, str]:
-    """What the trials showed about stability: (a trial was stopped for oscillation, a phrase
-    for the message)."""
+#: Units of the arrays of ``trial_XX.npz`` that are not logged signals.
+NPZ_UNITS: dict[str, str] = {
+    "phase": "name",
+    "human_phase": "name",
+    "phase_code": "code (see summary.json phase_names)",
+    "human_phase_code": "code (see summary.json human_phase_names)",
+    "saturated": "bool",
+    "event_t": "s",
+    "event_kind": "name",
+    "event_text": "text",
+    "q_ref": "rad",
+    "q": "rad",
+    "qpos": "MuJoCo qpos (m, rad)",
+}
+
+
+def npz_units(arrays: Mapping[str, Any]) -> np.ndarray:
+    """(n, 2) strings: each array's name and unit (:data:`SIGNALS`, :data:`NPZ_UNITS`; ``-``
+    for a dimensionless signal).
+
+    Raises:
+        KeyError: an array without a known unit (a new signal must declare its unit)."""
+    rows = []
+    for k in arrays:
+        unit = NPZ_UNITS[k] if k in NPZ_UNITS else (SIGNALS[k] or "-")
+        rows.append((k, unit))
+    return np.array(rows, dtype=str).reshape(-1, 2)
+
+
+def min_contact_s(limits: SafetyLimits | None = None) -> float:
+    """The contact time [s] a trial needs to show an oscillation: the safety monitor decides a
+    growing oscillation after ``growth_windows + 1`` windows of ``osc_window_s`` and a sustained
+    one after ``sustained_windows`` (the trial's :class:`SafetyLimits`; defaults 4 x 0.2 s)."""
+    lim = limits or SafetyLimits()
+    return max(lim.growth_windows + 1, lim.sustained_windows) * lim.osc_window_s
+
+
+def observed(result: SetResult) -> tuple[bool | None, str]:
+    """What the trials showed about stability in contact: (True: a trial was stopped for
+    oscillation; False: trials in contact long enough (:func:`min_contact_s`) did not
+    oscillate; None: no evidence, no trial was in contact that long), a phrase for the
+    message."""
     ms = result.metrics
     osc = [m for m in ms if m.safety_stop in OSCILLATION_STOPS]
     other = sorted({m.safety_stop for m in ms if m.safety_stop and m.safety_stop not in
@@ -179,8 +220,36 @@ def observed(result: SetResult) -> tuple[bool, str]:
     if osc:
         when = ", ".join(f"{m.safety_stop} at {m.stop_time_s:.1f} s" for m in osc)
         return True, f"{len(osc)} of {len(ms)} trial(s) were stopped for oscillation ({when}){tail}"
-    return False, (f"no trial oscillated ({len(ms)} trial(s), no oscillation stop, "
-                   f"A_V at most {av:.2f} mm/s){tail}")  # fmt: skip
+    need = min_contact_s(result.config.safety if result.config is not None else None)
+    seen = [m for m in ms if m.duration_pen_s >= need]
+    if not seen:
+        longest = max((m.duration_pen_s for m in ms), default=0.0)
+        depth = max((m.depth_mm for m in ms), default=0.0)
+        done = sum(m.completed for m in ms)
+        return None, (
+            f"no trial was in contact with the board long enough to show an oscillation "
+            f"({len(ms)} trial(s), {done} completed: longest contact {longest:.2f} s, the safety "
+            f"monitor needs {need:.2f} s; depth at most {depth:.2f} mm){tail}"
+        )
+    few = ""
+    if len(seen) < len(ms):
+        few = f", {len(ms) - len(seen)} without {need:.2f} s of contact say nothing"
+    return False, (
+        f"no trial oscillated ({len(seen)} trial(s) in contact for at least {need:.2f} s{few}, "
+        f"no oscillation stop, A_V at most {av:.2f} mm/s){tail}"
+    )
+
+
+def prediction_vs_trials(prediction: ScenarioPrediction, result: SetResult) -> str:
+    """One line: the trials' evidence (:func:`observed`) against the prediction's verdicts
+    (:meth:`ScenarioPrediction.compare`), or "inconclusive", naming why, without evidence."""
+    oscillated, seen = observed(result)
+    if oscillated is None:
+        said = "; ".join(
+            f"{v.label}: {'stable' if v.stable else 'unstable'}" for v in prediction.verdicts
+        )
+        return f"prediction vs trials: inconclusive: {seen}; the prediction ({said}) is untested"
+    return prediction.compare(oscillated, seen)
 
 
 def format_table(result: SetResult) -> str:

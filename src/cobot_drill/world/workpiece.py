@@ -88,11 +88,13 @@ def load_material(name: str = "strand_board", path: str = "materials") -> Materi
     hold several) or ``FILE`` (a file holding exactly one material); FILE with or without
     ``.toml`` (:func:`cobot_drill.config.resolve_toml`). A file's material tables hold the keys of
     :class:`Material` (``k_e``, ``b_e``, ``cut_rate``, ``thrust_threshold``, ``thickness``,
-    ``density_std``, ``density_corr_length_m``); the table's name is the material's name.
+    ``density_std``, ``density_corr_length_m``), every one of them (no physical parameter taken
+    from a default); the table's name is the material's name.
 
     Raises:
         ConfigError: an empty name, unknown material (lists the valid ones), a file with several
-            materials and no name, a material that is not a table, or invalid values.
+            materials and no name, a material that is not a table, a missing key, or invalid
+            values.
     """
     if not isinstance(name, str) or not name.strip():
         raise ConfigError(f"a material name is needed, got {name!r}")
@@ -118,7 +120,7 @@ def load_material(name: str = "strand_board", path: str = "materials") -> Materi
         raise ConfigError(f"{src}: [{name}] must be a table, got {type(table).__name__}")
     if "name" in table:
         raise ConfigError(f"{src}: [{name}]: the material's name is its table's; remove key 'name'")
-    return from_table(Material, {"name": name, **table}, source=src, section=name)
+    return from_table(Material, {"name": name, **table}, source=src, section=name, complete=True)
 
 
 def _is_file(spec: str) -> bool:
