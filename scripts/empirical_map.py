@@ -35,7 +35,7 @@ import numpy as np
 from cobot_drill.analysis import Corner, corners_from_bounds, load_analysis_config
 from cobot_drill.analysis.settings import warn_beyond
 from cobot_drill.errors import ConfigError
-from cobot_drill.experiments.episodes import EpisodeSettings
+from cobot_drill.experiments.episodes import MIN_FIT_S, EpisodeSettings
 from cobot_drill.model.robots import robot_names
 from cobot_drill.report.maps import (
     add_controller_argument,
@@ -86,9 +86,10 @@ def build_parser() -> cli.Parser:
     )  # fmt: skip
     p.add_argument(
         "--duration",
-        type=cli.from_param(EpisodeSettings, "duration_s"),
+        type=cli.from_param(EpisodeSettings, "duration_s", lo=_EP.min_duration_s),
         default=_EP.duration_s,
-        help="episode length [s]",
+        help=f"episode length [s] (the pulse at {_EP.pulse_at_s:g} s, {_EP.fit_delay_s:g} s "
+        f"delay, then at least {MIN_FIT_S:g} s to fit the mode: 3 periods at 2 Hz)",
     )
     p.add_argument(
         "--preload",

@@ -1,6 +1,6 @@
 """Identify the simulated cobot: sine sweeps of the joints that move the tool along the drilling
-axis (found from the Jacobian: 2, 4, 6 for the iiwa at θ_nom) at a configuration (default the
-robot's nominal one), 2/1 fits of T_i(s), and G(s) = Σ k_i T_i(s) with its phase margin.
+axis (found from the Jacobian: 2, 4, 6 for the iiwa at θ_nom) at a pose (--pose: joint angles;
+default the robot's nominal one), 2/1 fits of T_i(s), and G(s) = Σ k_i T_i(s) with its phase margin.
 
 --robot picks an arm of scenarios/robots/ (iiwa7, panda). Writes DIR/identification.json and
 Bode / root-locus figures into a new folder (default: a new folder under runs/; it appears only
@@ -47,14 +47,14 @@ def parse_joints(text: str) -> tuple[int, ...]:
         raise InputError(f"--joints {text!r}: give joint numbers like 2,4,6") from None
 
 
-def parse_config(text: str | None, q_nom: np.ndarray) -> np.ndarray:
+def parse_pose(text: str | None, q_nom: np.ndarray) -> np.ndarray:
     if text is None or text == "nom":
         return np.array(q_nom, dtype=float)
     try:
         q = np.array([float(x) for x in text.split(",")])
     except ValueError:
         raise InputError(
-            f"--config {text!r}: give {len(q_nom)} comma-separated joint angles [rad] or 'nom'"
+            f"--pose {text!r}: give {len(q_nom)} comma-separated joint angles [rad] or 'nom'"
         ) from None
     return q
 
@@ -102,10 +102,10 @@ def build_parser() -> cli.Parser:
     )
     p.add_argument("--workers", type=cli.workers(), default=d["workers"], help="processes")
     p.add_argument(
-        "--config",
+        "--pose",
         type=cli.text("joint angles"),
         default=None,
-        help="joint configuration: comma-separated angles [rad] or 'nom' (default: nominal)",
+        help="the arm's joint angles: comma-separated [rad] or 'nom' (default: nominal)",
     )
     p.add_argument(
         "--dynamics",
@@ -137,7 +137,7 @@ def build_parser() -> cli.Parser:
 @cli.script(build_parser)
 def main(a: argparse.Namespace) -> int:
     robot = load_named_robot(a.robot)
-    q0 = robot.check_configuration(parse_config(a.config, robot.q_nom))
+    q0 = robot.check_configuration(parse_pose(a.pose, robot.q_nom))
     if a.joints == "auto":
         joints = Kinematics(robot).moving_joints(q0, robot.ref_site, robot.drilling_axis)
     else:

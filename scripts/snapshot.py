@@ -6,6 +6,8 @@ Opens the recording in the Rerun viewer (``rerun --headless``: no display needed
 it renders with Mesa's software Vulkan, Debian package mesa-vulkan-drivers) with its stored layout,
 moves the time cursor to each moment of sim_time [s] and writes what a user would see as
 t<seconds>s.png (one per moment, window size pixels) into a new folder --out, with viewer.log.
+Exit status: 0 done, 2 bad input (one line on stderr, nothing written), 1 the viewer failed,
+130 interrupted (Ctrl-C: the viewer ended, no folder left).
 """
 
 from __future__ import annotations
@@ -50,6 +52,9 @@ def main(argv: list[str] | None = None) -> int:
     except SnapshotError as exc:
         print(f"snapshot.py: error: {exc}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:  # Ctrl-C: the viewer is ended and the partial folder removed
+        print("snapshot.py: interrupted; nothing written", file=sys.stderr)
+        return 130
     for path in paths:
         print(path)
     return 0

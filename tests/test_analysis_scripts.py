@@ -99,7 +99,7 @@ def test_bad_input_exit_2_subprocess(tmp_path, script: str, args: list[str], mat
         ("empirical_map.py", ["--corner", "1e300,0"], "argument --corner: m_eq 1e300 is outside"),
         ("empirical_map.py", ["--corner", "5"], "corner '5' must be 'm_eq,b_eq'"),
         ("empirical_map.py", ["--backend", "dask"], "'dask' is not one of local, process, ray"),
-        ("empirical_map.py", ["--duration", "0.6"], "to fit the mode after the pulse"),
+        ("empirical_map.py", ["--duration", "0.6"], "outside the allowed range [6.02, 120] s"),
         ("empirical_map.py", ["--latency-ms", "500"], "argument --latency-ms: 500 is outside"),
         ("empirical_map.py", ["--m-min", "50", "--m-max", "20"], "must be below --m-max"),
         ("empirical_map.py", ["--robot", "ur5"], "argument --robot: 'ur5' is not one of"),

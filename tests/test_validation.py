@@ -203,7 +203,7 @@ def _script(*args, cwd=None):
         (["--m-min", "50", "--m-max", "10"], "--m-min 50 kg must be below --m-max 10 kg"),
         (["--backend", "dask"], "argument --backend"),
         (["--robot", "ur5"], "argument --robot"),
-        (["--duration", "0.6"], "to fit the mode after the pulse"),
+        (["--duration", "0.6"], "outside the allowed range [6.02, 120] s"),
         (["--latency-ms", "500"], "argument --latency-ms"),
     ],
 )

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import tomllib
 import types
 import typing
@@ -220,8 +221,11 @@ def resolve_toml(path: str | Path) -> Path:
     to the working directory (a researcher's own file, ``my/heavy_human``).
 
     Raises:
-        ConfigError: a path with another suffix (``x.bin``, ``x.json``).
+        ConfigError: not a name or path, a path with another suffix (``x.bin``, ``x.json``).
     """
+    if not isinstance(path, (str, os.PathLike)):
+        given = f"{type(path).__name__} {path!r}"[:200]
+        raise ConfigError(f"a scenario file is given by its name or path, not {given}")
     p = Path(path)
     if p.suffix == ".toml":
         return p

@@ -36,9 +36,9 @@ import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from cobot_drill.analysis.errors import AnalysisError
+from cobot_drill.analysis.figures import axes_or_new
 from cobot_drill.analysis.plant import Plant
 from cobot_drill.analysis.robustness import (
     BOX_GRID,
@@ -359,8 +359,7 @@ def plot_design(
     Returns:
         The Axes.
     """
-    if ax is None:
-        ax = Figure(figsize=(7.0, 5.2)).subplots()
+    ax = axes_or_new(ax, (7.0, 5.2))
     g = design.grid  # the rays reach beyond the range's rectangle: the axes clip to it
     levels = np.arange(-20.0, 20.1, 2.0)
     cs = ax.contourf(g.m, g.b, design.margin_db, levels=levels, cmap="RdYlGn", extend="both")
@@ -403,8 +402,7 @@ def plot_tradeoff(
 ):
     """The trade-off plane: C against the worst-case margin for every pair of the map, the
     Pareto set, the front along the rays, the chosen pair and the sets. Returns the Axes."""
-    if ax is None:
-        ax = Figure(figsize=(5.5, 4.5)).subplots()
+    ax = axes_or_new(ax, (5.5, 4.5))
     inside = design.grid.inside & (design.margin_db > -CAP_DB)
     ax.plot(design.margin_db[inside], design.cost[inside], ".", color="0.8", ms=2, label="pairs")
     if design.pareto.size:

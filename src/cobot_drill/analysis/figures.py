@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -25,6 +26,7 @@ from matplotlib.figure import Figure
 from cobot_drill.analysis.stability import StabilityMap
 from cobot_drill.analysis.transparency import TransparencyMap
 from cobot_drill.control.parameter_sets import AdmittanceSet
+from cobot_drill.errors import InputError
 
 _STYLES = ("-", "--", "-.", ":")
 #: Marker of a researcher's own pair (the paper's sets: black stars).
@@ -54,6 +56,35 @@ class BoundaryCurves:
 def new_axes(figsize: tuple[float, float] = (6.4, 4.8)) -> Axes:
     """Axes on a new figure of their own (no pyplot: nothing global, no GUI backend)."""
     return Figure(figsize=figsize).add_subplot()
+
+
+def check_axes(axes: Any, n: int | None = None, what: str = "ax") -> Any:
+    """``axes`` as given when it is a matplotlib ``Axes`` (``n`` None) or ``n`` of them (a
+    sequence or array); None passes (the caller makes a new figure).
+
+    Raises:
+        InputError: anything else, naming ``what``, what was given and what is allowed."""
+    if axes is None:
+        return None
+    if n is None:
+        if not isinstance(axes, Axes):
+            raise InputError(
+                f"{what} must be a matplotlib Axes (or None: a new figure), got "
+                f"{type(axes).__name__} {axes!r}"[:200]
+            )
+        return axes
+    flat = np.asarray(axes, dtype=object).ravel() if not isinstance(axes, Axes) else [axes]
+    if len(flat) != n or not all(isinstance(a, Axes) for a in flat):
+        raise InputError(
+            f"{what} must be {n} matplotlib Axes (or None: a new figure), got "
+            f"{type(axes).__name__} {axes!r}"[:200]
+        )
+    return axes
+
+
+def axes_or_new(ax: Axes | None, figsize: tuple[float, float] = (6.4, 4.8)) -> Axes:
+    """``ax`` (checked: :func:`check_axes`) or Axes on a new figure (:func:`new_axes`)."""
+    return check_axes(ax) if ax is not None else new_axes(figsize)
 
 
 def save(ax: Axes, path: str | Path | None, dpi: int = 120) -> Axes:
@@ -114,7 +145,7 @@ def plot_stability(
     Returns:
         The Axes.
     """
-    ax = ax if ax is not None else new_axes()
+    ax = axes_or_new(ax)
     ax.contourf(smap.m, smap.b, smap.robust.T.astype(float), levels=[0.5, 1.5], colors=["0.85"])
     how = "lowest stable b by bisection" if curves is not None else "lowest stable grid b"
     if curves is not None:
@@ -171,7 +202,7 @@ def plot_field(
 ) -> Axes:
     """A colour map of ``values[i_m, i_b]`` (NaN left blank), the sets (and ``pairs``) marked;
     written to ``path`` if given. Returns the Axes."""
-    ax = ax if ax is not None else new_axes()
+    ax = axes_or_new(ax)
     mesh = ax.pcolormesh(m, b, np.ma.masked_invalid(values).T, shading="auto", cmap="viridis")
     ax.figure.colorbar(mesh, ax=ax, label=colorbar)
     mark_sets(ax, sets, pairs)
@@ -194,7 +225,7 @@ def plot_transparency(
     ``axes`` (default: two new figures); written as ``cost_map.png`` and ``allowable_map.png``
     into ``out_dir`` if given. Returns the two Axes."""
     out = None if out_dir is None else Path(out_dir)
-    a_cost, a_allow = axes if axes is not None else (None, None)
+    a_cost, a_allow = check_axes(axes, 2, "axes") if axes is not None else (None, None)
     label = "C = Σ W log10|ΔZ| [-]"
     a_cost = plot_field(tmap.m, tmap.b, tmap.cost, sets,
                         None if out is None else out / "cost_map.png",

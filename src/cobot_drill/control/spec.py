@@ -17,6 +17,7 @@ admittance samples.
 from __future__ import annotations
 
 import dataclasses
+import os
 from pathlib import Path
 
 from cobot_drill.config import (
@@ -102,8 +103,15 @@ def load_controller_spec(path: str | Path | None = None) -> ControllerSpec:
     """Read ``[controller]`` of ``scenarios/controller.toml`` (or of ``path``).
 
     Raises:
-        ConfigError: missing file or table, unknown key, value out of range, inconsistent rates.
+        ConfigError: not a name or path, missing file or table, unknown key, value out of range,
+            inconsistent rates.
     """
+    if path is not None and not isinstance(path, (str, os.PathLike)):
+        given = f"{type(path).__name__} {path!r}"[:200]
+        raise ConfigError(
+            "controller: give the name or path of a controller file, or a ControllerSpec "
+            f"(e.g. ControllerSpec(admittance_rate_hz=250.0)), not {given}"
+        )
     name = CONTROLLER_FILE if path is None else path
     data = load_toml(name)
     src = toml_source(name)

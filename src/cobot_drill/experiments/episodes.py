@@ -72,6 +72,8 @@ from cobot_drill.world.faults import FaultConfig
 from cobot_drill.world.human import set_hand_mass
 from cobot_drill.world.workpiece import MIN_K_E_N_PER_M, Material, Workpiece
 
+#: The shortest fit of the mode after the pulse [s]: 3 periods at 2 Hz.
+MIN_FIT_S = 1.5
 #: Hole used by the episodes (any hole: they are alike).
 EPISODE_HOLE = 1
 
@@ -180,11 +182,12 @@ class EpisodeSettings:
                 f"pulse_at_s = {self.pulse_at_s} s must not come before the feed force has "
                 f"ramped up (preload_ramp_s = {self.preload_ramp_s} s)"
             )
-        fit = self.duration_s - (self.pulse_at_s + self.pulse_s + self.fit_delay_s)
-        if fit < 1.5:
+        if self.duration_s < self.min_duration_s:
             raise ConfigError(
-                f"duration_s = {self.duration_s} s leaves {fit:.3g} s to fit the mode after "
-                f"the pulse; need at least 1.5 s (3 periods at 2 Hz)"
+                f"duration_s = {self.duration_s:g} s leaves "
+                f"{self.duration_s - self.fit_start_s:.3g} s to fit the mode after the pulse; "
+                f"need at least {MIN_FIT_S:g} s (3 periods at 2 Hz): duration_s >= "
+                f"{self.min_duration_s:.4g} s"
             )
         lo, hi = self.band_hz
         if not lo < hi:
@@ -193,6 +196,11 @@ class EpisodeSettings:
     @property
     def fit_start_s(self) -> float:
         return self.pulse_at_s + self.pulse_s + self.fit_delay_s
+
+    @property
+    def min_duration_s(self) -> float:
+        """The shortest episode [s]: the fit's start and :data:`MIN_FIT_S` of fit."""
+        return self.fit_start_s + MIN_FIT_S
 
 
 @dataclasses.dataclass(frozen=True)

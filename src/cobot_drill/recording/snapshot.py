@@ -226,7 +226,8 @@ def render_snapshots(
         the PNG paths, in the order of ``times_s``.
 
     Raises:
-        InputError: the file is not a recording, a moment lies outside it, ``out_dir`` exists.
+        InputError: the file is not a recording, a moment lies outside it, ``out_dir`` exists
+            or cannot be created.
         SnapshotError: the viewer could not start or render.
     """
     rrd = Path(rrd).resolve()
@@ -237,8 +238,14 @@ def render_snapshots(
     w, h = window
     if not (100 <= w <= 8000 and 100 <= h <= 8000):
         raise InputError(f"window {w}x{h} px outside 100..8000 px")
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    try:  # before the viewer starts: a folder that cannot be written is bad input
+        out_dir.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    except OSError as exc:
+        raise InputError(
+            f"--out {out_dir}: cannot create a folder in {out_dir.parent} "
+            f"({exc.strerror or exc}); choose a writable place"
+        ) from None
     log = tmp / "viewer.log"
     try:
         t_start = time.monotonic()

@@ -18,6 +18,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from cobot_drill.analysis.figures import check_axes
 from cobot_drill.experiments.session import SetResult
 from cobot_drill.experiments.trial import TrialPhase
 from cobot_drill.report import style
@@ -78,6 +79,7 @@ def plot_normalised_signals(
     a set's trials, ± one standard deviation shaded where it has two or more; ``axes``: a (4, 2)
     array of Axes (default: a new figure). Returns the axes."""
     phases = (TrialPhase.DRIVING, TrialPhase.PENETRATION)
+    check_axes(axes, 2 * len(_SIGNALS), "axes")
     if axes is None:
         fig = Figure(figsize=(11, 10), layout="constrained")
         axes = fig.subplots(len(_SIGNALS), 2, sharex=True)
@@ -127,6 +129,7 @@ def plot_bars(
     """A_V and ε per set (paper's bar figure): bars at the mean, every trial as a dot, ± one
     standard error only for sets of two or more trials; n stated on each bar. ``axes``: two
     Axes (default: a new figure). Returns them."""
+    check_axes(axes, 2, "axes")
     if axes is None:
         fig = Figure(figsize=(9, 3.8), layout="constrained")
         axes = tuple(fig.subplots(1, 2))

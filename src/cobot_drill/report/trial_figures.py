@@ -10,6 +10,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from cobot_drill.analysis.figures import check_axes
 from cobot_drill.experiments.session import SetResult
 
 _PANELS = (
@@ -28,6 +29,7 @@ def plot_set_signals(
 ) -> np.ndarray:
     """Signals of every trial of a set against time, one panel per signal (``axes``: seven
     Axes, default a new figure). Returns the Axes."""
+    check_axes(axes, len(_PANELS), "axes")
     if axes is None:
         fig = Figure(figsize=(9, 12.5), layout="constrained")
         axes = fig.subplots(len(_PANELS), 1, sharex=True)
