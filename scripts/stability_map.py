@@ -28,9 +28,11 @@ from cobot_drill.analysis import MapGrid, Sampling
 from cobot_drill.control.spec import ADMITTANCE_METHODS
 from cobot_drill.report.maps import (
     add_map_arguments,
+    loops_title,
     map_inputs,
     pair_table,
     pairs_of,
+    plant_title,
     run_stability_map,
 )
 from cobot_drill.run import cli
@@ -111,8 +113,14 @@ def main(args: argparse.Namespace) -> int:
         )
         doc = json.loads((run.path / "stability_map.json").read_text())
         out = run.publish()
-    print(pair_table(doc, f"sets and own pairs at k_eq = {args.keq:g} N/m, over the operator "
-                          "bounds (GM worst: the smallest gain margin over them):"))  # fmt: skip
+    head = f"{plant_title(plant)}; {loops_title(sampling)}"
+    print(
+        pair_table(
+            doc,
+            f"{head}\nsets and own pairs at k_eq = {args.keq:g} N/m, over the operator bounds "
+            "(GM worst: the smallest gain margin over them):",
+        )
+    )
     print(f"wrote {out / 'stability_map.json'}")
     return 0
 

@@ -1,7 +1,8 @@
 """Parasitic-impedance cost map C(m, b) and allowable map (cost where robustly stable at k_eq).
 
-C = Σ W(f) log10|ΔZ(j2πf)|, |ΔZ| = 1/|G Y H|, f log-spaced over 0.01–30 Hz, W = |5th-order
-Butterworth at 5 Hz| (paper section "Transparency"). Writes DIR/transparency_map.json, cost_map.png
+C = Σ W(f) log10|ΔZ(j2πf)| / Σ W(f), |ΔZ| = 1/|G Y H| [N*s/m], f log-spaced over 0.01–30 Hz,
+W = |5th-order Butterworth at 5 Hz| (paper section "Transparency"; its sum over Σ W: the weighted
+mean, independent of the number of frequencies). Writes DIR/transparency_map.json, cost_map.png
 and allowable_map.png, the paper's sets I-III and your own pairs (--pair M,B, repeatable) marked,
 and prints a table of the sets and pairs: robustly stable at k_eq, the lowest robust b at their m,
 the worst-case gain margin over the operator bounds, the cost C (DIR: a new folder under runs/
@@ -22,10 +23,12 @@ import argparse
 import json
 
 from cobot_drill.report.maps import (
+    SimAnalysis,
     add_map_arguments,
     map_inputs,
     pair_table,
     pairs_of,
+    plant_title,
     run_transparency_map,
 )
 from cobot_drill.run import cli
@@ -49,8 +52,18 @@ def main(args: argparse.Namespace) -> int:
         run_transparency_map(plant, args.keq, grid, config, run.path, pairs=pairs_of(args.pair))
         doc = json.loads((run.path / "transparency_map.json").read_text())
         out = run.publish()
-    print(pair_table(doc, f"sets and own pairs at k_eq = {args.keq:g} N/m, over the operator "
-                          "bounds (GM worst: the smallest gain margin over them):"))  # fmt: skip
+    d = config.discrete  # the robot as simulated: allowable where its sampled loop is stable
+    loops = (
+        f"loop sampled at {d.fs_hz:g} Hz" if isinstance(plant, SimAnalysis) else "continuous loop"
+    )
+    head = f"{plant_title(plant)}; {loops}"
+    print(
+        pair_table(
+            doc,
+            f"{head}\nsets and own pairs at k_eq = {args.keq:g} N/m, over the operator bounds "
+            "(GM worst: the smallest gain margin over them):",
+        )
+    )
     print(f"wrote {out / 'transparency_map.json'}")
     return 0
 

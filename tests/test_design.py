@@ -23,7 +23,7 @@ from cobot_drill.analysis.errors import AnalysisError
 from cobot_drill.analysis.robustness import RayEngine, RayGrid, UncertaintyBox, worst_case
 from cobot_drill.analysis.settings import CostSettings, load_analysis_config
 from cobot_drill.analysis.stability import gain_margin_db
-from cobot_drill.analysis.transparency import cost_frequencies_hz, cost_weights, parasitic_cost
+from cobot_drill.analysis.transparency import parasitic_cost
 from cobot_drill.control.parameter_sets import load_sets
 from cobot_drill.identification.plant import paper_loop
 
@@ -57,9 +57,10 @@ def test_pareto_indices_against_brute_force() -> None:
 
 
 def test_cost_along_a_ray_is_w_log10_m_plus_a_constant() -> None:
-    """C(m, βm) − W log10 m does not depend on m (W = Σ W(f)): the design map's ray property."""
+    """C(m, βm) − W log10 m does not depend on m (W = 1: C's weights W(f) / Σ W(f) sum to one):
+    the design map's ray property."""
     cost = CostSettings()
-    w = cost_weights(cost_frequencies_hz(cost), cost).sum()
+    w = 1.0
     for beta in (5.0, 45.0, 700.0):
         m = np.array([1.0, 7.0, 60.0])
         c = parasitic_cost(PAPER.plant, m, beta * m, cost, PAPER.filt)
@@ -105,7 +106,9 @@ def test_sets_on_the_map(engine, dmap) -> None:
     assert ii.margin_db == pytest.approx(float(gain_margin_db(poly, 20.0, 900.0)), abs=0.01)
     assert all(p.dominated for p in placed.values())
     rec = recommend(None, ii.margin_db, engine, PAPER.plant, dmap)
-    assert rec.point.cost < ii.cost - 10.0  # same robustness, clearly more transparent
+    # same robustness, clearly more transparent (C is a mean: 10 of the old sum over 200
+    # frequencies, whose weights sum to 157.8, is 0.063)
+    assert rec.point.cost < ii.cost - 0.063
     assert rec.point.margin_db >= ii.margin_db - 0.011
 
 

@@ -6,12 +6,12 @@ Robustness is the worst-case gain margin over the uncertainty box
 (:mod:`cobot_drill.analysis.robustness`), transparency the parasitic-impedance cost C of the
 paper (:func:`cobot_drill.analysis.transparency.parasitic_cost`, lower is more transparent).
 
-Both are simple along a ray b/m = β (the admittance's pole [1/s]): C = W log10 m + c(β) with
-W = Σ_f W(f) (since |ΔZ| = |m jω + b|/|G H| = m |jω + β|/|G H|), and the worst-case margin rises
-by 20 dB per decade of m along the ray (heavier is lower loop gain). So on a ray the lowest C
-meeting a margin is the lightest pair meeting it, and the best ray minimises c(β) − W·hi(β)
-(hi: the upper end of the ray's robustly stable interval), whatever the margin - as long as no
-bound of the (m, b) range binds.
+Both are simple along a ray b/m = β (the admittance's pole [1/s]): C = W log10 m + c(β), W = 1
+(|ΔZ| = |m jω + b|/|G H| = m |jω + β|/|G H|, and C's weights sum to one), and the worst-case
+margin rises by 20 dB per decade of m along the ray (heavier is lower loop gain). So on a ray
+the lowest C meeting a margin is the lightest pair meeting it, and the best ray minimises
+c(β) − W·hi(β) (hi: the upper end of the ray's robustly stable interval), whatever the
+margin - as long as no bound of the (m, b) range binds.
 
 On the paper's loop and on the robot as simulated a bound does bind: at a fixed b the margin
 *grows* as m falls (b = 721 N·s/m: 1.60 dB at 1 kg, 0.17 dB at 10 kg, −0.54 dB at 20 kg on the
@@ -19,8 +19,8 @@ paper's loop; 3.94, 2.59, 1.83 dB on the robot as simulated - the admittance's p
 out of the loop's crossover and takes its phase lag with it), and C falls too. Mass is pure
 parasitic impedance here: the Pareto set lies on the lightest masses of the range (m ≤ 2.3 kg
 on the default 41 × 41 map of m ∈ [1, 60] kg, b ∈ [10, 1600] N·s/m), the front is close to a
-straight line of slope about W/20 = 7.9 per dB in (margin, C), and the recommendation is the range's
-lightest mass with the lowest b that meets the margin. How light an admittance the operator
+straight line of slope about W/20 = 0.05 per dB in (margin, C), and the recommendation is the
+range's lightest mass with the lowest b that meets the margin. How light an admittance the operator
 accepts (a feel, a velocity limit, a task-performance metric the paper leaves open) is the
 designer's input, ``m_range`` of the :class:`~cobot_drill.analysis.robustness.RayGrid`.
 
@@ -36,6 +36,7 @@ import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+import scipy.interpolate
 
 from cobot_drill.analysis.errors import AnalysisError
 from cobot_drill.analysis.figures import axes_or_new
@@ -59,6 +60,8 @@ from cobot_drill.analysis.transparency import parasitic_cost
 from cobot_drill.control.parameter_sets import AdmittanceSet
 from cobot_drill.errors import RunError
 
+#: The design map labels its cost contours at this fraction of the mass range.
+LABEL_AT_M_FRACTION = 0.7
 #: Two margins closer than this [dB] count as equal.
 MARGIN_TOL_DB = 0.01
 #: At most this many heavier tries after the whole-box check of the recommendation.
@@ -365,22 +368,33 @@ def plot_design(
     cs = ax.contourf(g.m, g.b, design.margin_db, levels=levels, cmap="RdYlGn", extend="both")
     ax.figure.colorbar(cs, ax=ax, label="worst-case gain margin over the box [dB]")
     ax.contour(g.m, g.b, design.margin_db, levels=[0.0], colors="k", linewidths=1.5)
-    c_in = design.cost[g.inside]
-    cc = ax.contour(g.m, g.b, design.cost, levels=np.linspace(c_in.min(), c_in.max(), 9)[1:-1],
-                    colors="0.3", linewidths=0.7, linestyles="--")  # fmt: skip
-    ax.clabel(cc, fontsize=6, fmt="C=%.0f")
+    # cost levels of evenly spaced b at one mass, each labelled there: labels a b-step apart
+    # (C grows like log b, so levels evenly spaced in C crowd at low b and their labels overlap)
+    m_lab = g.m_range_kg[0] + LABEL_AT_M_FRACTION * (g.m_range_kg[1] - g.m_range_kg[0])
+    b_lab = np.linspace(*g.b_range_N_s_per_m, 9)[1:-2]  # the top eighth: the legend's
+    pts = (g.m[g.inside], g.b[g.inside])
+    c_lab = scipy.interpolate.griddata(
+        pts, design.cost[g.inside], (np.full_like(b_lab, m_lab), b_lab)
+    )
+    ok = np.isfinite(c_lab)
+    if np.count_nonzero(ok) >= 2 and np.all(np.diff(c_lab[ok]) > 0):
+        cc = ax.contour(
+            g.m, g.b, design.cost, levels=c_lab[ok], colors="0.3", linewidths=0.7, linestyles="--"
+        )
+        at = [(m_lab, float(b)) for b in b_lab[ok]]
+        ax.clabel(cc, fontsize=6, fmt="C=%.2f", manual=at)
     if design.pareto.size:
         pm = g.m[design.pareto[:, 0], design.pareto[:, 1]]
         pb = g.b[design.pareto[:, 0], design.pareto[:, 1]]
         ax.plot(pm, pb, ".", color="navy", ms=3, label="Pareto set (grid)")
     for p in sets:
         ax.plot(p.m_kg, p.b_N_s_per_m, "k*", ms=11)
-        ax.annotate(f"{p.name} ({p.margin_db:.1f} dB, C={p.cost:.0f})", (p.m_kg, p.b_N_s_per_m),
+        ax.annotate(f"{p.name} ({p.margin_db:.1f} dB, C={p.cost:.2f})", (p.m_kg, p.b_N_s_per_m),
                     textcoords="offset points", xytext=(5, 5), fontsize=7)  # fmt: skip
     if recommendation is not None:
         p = recommendation.point
         ax.plot(p.m_kg, p.b_N_s_per_m, "o", mfc="none", mec="blue", mew=2, ms=11,
-                label=f"recommended ({p.margin_db:.1f} dB, C={p.cost:.0f})")  # fmt: skip
+                label=f"recommended ({p.margin_db:.1f} dB, C={p.cost:.2f})")  # fmt: skip
         xs = np.array(g.m_range_kg)
         ax.plot(
             xs, p.beta_per_s * xs, ":", color="blue", lw=1, label=f"b/m = {p.beta_per_s:.3g} /s"
@@ -390,7 +404,7 @@ def plot_design(
     ax.set_xlabel("admittance mass m [kg]")
     ax.set_ylabel("admittance damping b [N·s/m]")
     ax.set_title(title or "Design map: robustness vs parasitic cost C", fontsize=9)
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=7, loc="upper right")
     return ax
 
 
@@ -411,14 +425,16 @@ def plot_tradeoff(
                 label="Pareto set (grid)")  # fmt: skip
     ax.plot(design.front_margin_db, design.front_cost, "-", color="navy", lw=1,
             label="front along the rays")  # fmt: skip
-    for p in sets:
+    for p in sets:  # the name centred above its star: the sets lie above the front, close
         ax.plot(p.margin_db, p.cost, "k*", ms=10)
-        ax.annotate(p.name, (p.margin_db, p.cost), textcoords="offset points", xytext=(5, 3))
+        ax.annotate(
+            p.name, (p.margin_db, p.cost), textcoords="offset points", xytext=(0, 7), ha="center"
+        )
     if recommendation is not None:
         p = recommendation.point
         ax.plot(p.margin_db, p.cost, "o", mfc="none", mec="blue", mew=2, ms=10, label="recommended")
     ax.set_xlabel("worst-case gain margin [dB]")
-    ax.set_ylabel("parasitic cost C [-]")
+    ax.set_ylabel("parasitic cost C [log10(N·s/m)]")
     fin = np.isfinite(design.front_cost)
     top = float(design.front_margin_db[fin].max()) if fin.any() else 20.0
     ax.set_xlim(-10.0, top + 2.0)

@@ -226,7 +226,7 @@ def plot_transparency(
     into ``out_dir`` if given. Returns the two Axes."""
     out = None if out_dir is None else Path(out_dir)
     a_cost, a_allow = check_axes(axes, 2, "axes") if axes is not None else (None, None)
-    label = "C = Σ W log10|ΔZ| [-]"
+    label = "C = Σ W log10|ΔZ| / Σ W [log10(N·s/m)]"
     a_cost = plot_field(tmap.m, tmap.b, tmap.cost, sets,
                         None if out is None else out / "cost_map.png",
                         "Parasitic impedance cost C", label, ax=a_cost, pairs=pairs)  # fmt: skip

@@ -143,7 +143,8 @@ def transparency_report(
         "m_kg": tmap.m.tolist(),
         "b_N_s_per_m": tmap.b.tolist(),
         "cost_definition": {
-            "formula": "C = sum_f W(f) log10 |dZ(j 2 pi f)|, |dZ| = 1/|G Y H|",
+            "formula": "C = sum_f W(f) log10 |dZ(j 2 pi f)| / sum_f W(f), |dZ| = 1/|G Y H| "
+            "[N*s/m]: the W-weighted mean over the log-spaced f (independent of n_freq)",
             "f_min_hz": c.f_min_hz,
             "f_max_hz": c.f_max_hz,
             "n_freq": c.n_freq,

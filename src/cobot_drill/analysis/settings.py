@@ -119,7 +119,8 @@ class FilterSettings:
 
 @dataclasses.dataclass(frozen=True)
 class CostSettings:
-    """The parasitic-impedance cost C = Σ W(f) log10|ΔZ(j2πf)| (paper eq. for C).
+    """The parasitic-impedance cost C = Σ W(f) log10|ΔZ(j2πf)| / Σ W(f) (paper eq. for C over
+    Σ W: a weighted mean, so it does not depend on ``n_freq``).
 
     Attributes:
         f_min_hz: lowest frequency [Hz] (paper: 0.01).

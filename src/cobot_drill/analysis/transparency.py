@@ -1,10 +1,12 @@
 """Transparency: the parasitic impedance ΔZ and its cost (paper section "Transparency").
 
 * |ΔZ(jω)| = 1/|G(jω) Y(jω) H(jω)| (paper eq. delZSimple), with Z_des = Z_e;
-* C = Σ_f W(f) log10|ΔZ(j2πf)| over log-spaced f in [0.01, 30] Hz, W(f) = |B_5(j2πf)| the magnitude
-  of a 5th-order Butterworth low pass at 5 Hz (paper eq. parasiticcost). The paper does not state
-  the base of the logarithm or the number of frequencies: here log10 and ``CostSettings.n_freq``
-  (default 200). Only differences of C between parameter pairs carry meaning.
+* C = Σ_f W(f) log10|ΔZ(j2πf)| / Σ_f W(f) over log-spaced f in [0.01, 30] Hz, W(f) = |B_5(j2πf)|
+  the magnitude of a 5th-order Butterworth low pass at 5 Hz: the paper's sum (eq. parasiticcost)
+  divided by Σ W, i.e. the W-weighted mean of log10|ΔZ| over log f (10^C [N*s/m] is the weighted
+  geometric mean of |ΔZ|). The paper states neither the log's base nor the number of frequencies,
+  and its sum grows with their number (halving ``CostSettings.n_freq`` halves it); the mean does
+  not (to the grid's quadrature error) and ranks pairs as the sum does on any one grid.
 
 Since log|ΔZ| = log|m jω + b| − log|G H|, the cost map is one small matrix product per grid.
 """
@@ -62,10 +64,11 @@ def parasitic_cost(
     cost: CostSettings | None = None,
     filt: FilterSettings | None = None,
 ) -> np.ndarray:
-    """C = Σ W log10|ΔZ| (paper eq. parasiticcost), shape broadcast(m, b)."""
+    """C = Σ W log10|ΔZ| / Σ W [log10(N*s/m)] (paper eq. parasiticcost over Σ W: independent of
+    the grid's size), shape broadcast(m, b)."""
     f = cost_frequencies_hz(cost)
     wts = cost_weights(f, cost)
-    return np.log10(parasitic_impedance(plant, m, b, f, filt)) @ wts
+    return np.log10(parasitic_impedance(plant, m, b, f, filt)) @ (wts / wts.sum())
 
 
 @dataclasses.dataclass(frozen=True)

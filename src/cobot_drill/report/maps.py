@@ -245,6 +245,28 @@ def loop_models(
     return out
 
 
+def plant_title(plant: Plant | SimAnalysis) -> str:
+    """What a map's G is, for headers and titles: the paper's, the robot's configured joint
+    dynamics, an identification file, or the robot as simulated."""
+    if isinstance(plant, SimAnalysis):
+        return plant.source
+    if plant.source == "paper":
+        return "the paper's G"
+    if plant.source.endswith(".json"):
+        return f"G identified in {plant.source}"
+    return f"G of {plant.source}"
+
+
+def loops_title(sampling: Sampling | None) -> str:
+    """The loops a map shows: continuous, and sampled as ``sampling`` says (if given)."""
+    if sampling is None:
+        return "continuous loop"
+    return (
+        f"continuous and sampled at {sampling.fs_hz:g} Hz (Y {sampling.admittance_method}, "
+        f"+{sampling.delay_samples} samples)"
+    )
+
+
 def _cost_plant(plant: Plant | SimAnalysis) -> Plant:
     return plant.plant if isinstance(plant, SimAnalysis) else plant
 
@@ -473,16 +495,18 @@ def run_stability_map(
                                                  **dict(record or {})))  # fmt: skip
     target.mkdir(parents=True, exist_ok=True)
     write_json(target / "stability_map.json", rep)
-    plot_stability(smap, sets, target / "stability_map.png", title_plant=plant.source,
+    title = plant_title(plant)
+    plot_stability(smap, sets, target / "stability_map.png", title_plant=title,
                    pairs=pairs, curves=curves)  # fmt: skip
     if dmap is not None:
         plot_stability(smap, sets, target / "stability_continuous_vs_sampled.png", discrete=dmap,
-                       title_plant=plant.source, pairs=pairs, curves=curves,
+                       title_plant=title, pairs=pairs, curves=curves,
                        discrete_curves=dcurves)  # fmt: skip
     if rob is not None:
         plot_field(
             rob[0], rob[1], rob[2], sets, target / "robustness_map.png",
-            f"Smallest gain margin over the corners, k_eq = {k_eq:g} N/m",
+            f"Smallest gain margin over the corners, k_eq = {k_eq:g} N/m\n{title}, continuous "
+            f"loop (H at {config.filter.fc_hz:g} Hz)",
             "gain margin [dB] (blank: not robustly stable)", pairs=pairs,
         )  # fmt: skip
     return target

@@ -255,8 +255,8 @@ def check_design(
     rec = recommendation.point
     rec = place("recommended", rec.m_kg, rec.b_N_s_per_m, engine, dmap, plant, box)
     say(f"design: recommended m = {rec.m_kg:.2f} kg, b = {rec.b_N_s_per_m:.1f} N*s/m "
-        f"({rec.margin_db:.2f} dB, C {rec.cost:.1f}; set II {placed['II'].margin_db:.2f} dB, "
-        f"C {placed['II'].cost:.1f})")  # fmt: skip
+        f"({rec.margin_db:.2f} dB, C {rec.cost:.3f}; set II {placed['II'].margin_db:.2f} dB, "
+        f"C {placed['II'].cost:.3f})")  # fmt: skip
     sch = load_schedule(schedule)
     sch_margin = min(worst_case(engine, md.m_kg, md.b_N_s_per_m, box).value for md in sch.modes)
     cands = [Candidate(n, AdmittancePair(sets[n].m, sets[n].b), None, placed[n].margin_db)
