@@ -17,6 +17,7 @@ is no display. Without a GPU, Mesa's EGL renders in software (Debian ``libegl1``
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import os
 from pathlib import Path
@@ -38,6 +39,46 @@ FORCE_ARROW_M_PER_N = 0.005
 FORCE_ARROW_RADIUS_M = 0.006
 #: Camera distance against the recording's default eye (MuJoCo's 45° field of view is narrower).
 VIEW_DISTANCE = 1.3
+#: The AR display's width as a fraction of the frame's (it scales with the frame: at 1280 x 720
+#: it is 422 x 211 px in the top right corner, above the arm; at 640 x 368, 211 x 106 px).
+HUD_FRAME_FRACTION = 0.33
+#: Margins of the display and the caption against the frame's width [-].
+MARGIN_FRAME_FRACTION = 1 / 80
+
+
+@dataclasses.dataclass(frozen=True)
+class Layout:
+    """Where the overlays go on a ``width × height`` px frame.
+
+    Attributes:
+        hud_scale: the AR display's scale against its 400 × 200 px canvas; hud_xy: its top left
+            corner [px]; font_px: the caption's font size [px]; margin_px: the margins [px].
+    """
+
+    hud_scale: float
+    hud_xy: tuple[int, int]
+    font_px: int
+    margin_px: int
+
+    @property
+    def hud_size(self) -> tuple[int, int]:
+        return round(hud.HUD_WIDTH * self.hud_scale), round(hud.HUD_HEIGHT * self.hud_scale)
+
+    def caption_xy(self, width: int, height: int, caption_px: float) -> tuple[int, int]:
+        """The caption's top left corner: top left beside the display if it fits there, else
+        the bottom left (a small frame), never under the display."""
+        if self.margin_px + caption_px <= self.hud_xy[0] - self.margin_px:
+            return self.margin_px, self.margin_px
+        return self.margin_px, height - self.margin_px - self.font_px
+
+
+def layout(width: int, height: int, hud_fraction: float = HUD_FRAME_FRACTION) -> Layout:
+    """The overlays of a ``width × height`` frame: the display ``hud_fraction`` of its width in
+    the top right corner, the caption's font 1/40 of its height (at least 10 px)."""
+    margin = max(4, round(width * MARGIN_FRAME_FRACTION))
+    scale = hud_fraction * width / hud.HUD_WIDTH
+    x = width - round(hud.HUD_WIDTH * scale) - margin
+    return Layout(scale, (x, margin), max(10, height // 40), margin)
 
 
 def _font(size: int) -> ImageFont.ImageFont:
@@ -190,7 +231,7 @@ def render_video(
     size: tuple[int, int] = (1280, 720),
     start_s: float = 0.0,
     end_s: float | None = None,
-    hud_scale: float = 1.25,
+    hud_fraction: float = HUD_FRAME_FRACTION,
 ) -> Path:
     """Render the trial to an ``.mp4`` (module docstring).
 
@@ -199,7 +240,7 @@ def render_video(
         path: the ``.mp4`` to write (its folder must exist; an existing file is an error).
         fps: frames per second; size: ``(width, height)`` [px], multiples of 16.
         start_s, end_s: the part of the trial to render [s] (default: all of it).
-        hud_scale: size of the AR display against its 400 × 200 px canvas.
+        hud_fraction: the AR display's width as a fraction of the frame's (:func:`layout`).
 
     Returns:
         ``path``. The video has ``floor((end_s − start_s) · fps) + 1`` frames.
@@ -229,6 +270,10 @@ def render_video(
         )
     if path.suffix.lower() != ".mp4" or path.exists() or not path.parent.is_dir():
         raise InputError(f"{path}: expected a new .mp4 file in an existing folder")
+    if not (isinstance(hud_fraction, (int, float)) and 0.1 <= hud_fraction <= 0.6):
+        raise InputError(
+            f"hud_fraction must be in [0.1, 0.6] of the frame width, got {hud_fraction}"
+        )
 
     m = scene.model
     rows = frame_rows(len(log["t"]), outcome.rate_hz, fps, start_s, end_s)
@@ -243,7 +288,8 @@ def render_video(
     )
     stopped = np.maximum.accumulate(phase == TrialPhase.STOPPED)
     stop_text = None if outcome.safety_stop is None else f"SAFETY STOP: {outcome.safety_stop.value}"
-    font = _font(max(12, h // 40))
+    lay = layout(w, h, hud_fraction)
+    font = _font(lay.font_px)
     renderer = _Offscreen(m, w, h)
     tmp = path.with_name(f".{path.name}.part.mp4")
     try:
@@ -275,15 +321,16 @@ def render_video(
                     bool(touched[k]),
                     not bool(stopped[k]),
                     stop_text,
-                    hud_scale,
+                    lay.hud_scale,
                 )
-                frame.paste(panel, (w - panel.width - 16, 16), panel)
+                frame.paste(panel, lay.hud_xy, panel)
                 caption = (
                     f"t = {log['t'][k]:5.2f} s   {TrialPhase(int(phase[k])).name.lower()}"
                     f"   F_h {log['F_h'][k]:5.1f} N (blue)   F_int {log['F_int'][k]:5.1f} N"
                     " (red)"
                 )
-                ImageDraw.Draw(frame).text((16, 12), caption, fill=(255, 255, 255), font=font)
+                at = lay.caption_xy(w, h, font.getlength(caption))
+                ImageDraw.Draw(frame).text(at, caption, fill=(255, 255, 255), font=font)
                 writer.append_data(np.asarray(frame))
         tmp.rename(path)
     finally:

@@ -44,6 +44,7 @@ from cobot_drill.analysis.switching import Schedule, load_schedule
 from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.jpc import load_joint_dynamics
 from cobot_drill.control.parameter_sets import load_sets
+from cobot_drill.control.spec import ControllerSpec
 from cobot_drill.experiments.episodes import EpisodeSettings, EpisodeSpec, run_episodes
 from cobot_drill.experiments.metrics import TrialMetrics, compute_metrics
 from cobot_drill.experiments.trial import DrillingTrial, load_trial_config
@@ -159,11 +160,11 @@ class DesignCheck:
 def _trial_task(task: tuple, threads: int) -> list[TrialMetrics]:
     """One candidate's trials of one seed (a runner task)."""
     del threads
-    m, b, schedule_name, seed, reps = task
+    m, b, schedule_name, seed, reps, spec = task
     robot = load_named_robot("iiwa7")
     schedule = None if schedule_name is None else load_schedule(schedule_name)
     trial = DrillingTrial(robot, AdmittancePair(m, b), load_human(), load_material(),
-                          load_trial_config(), schedule=schedule)  # fmt: skip
+                          load_trial_config(), spec, schedule=schedule)  # fmt: skip
     out = []
     for rep in range(reps):
         hole = rep % trial.workpiece.n_holes
@@ -235,14 +236,16 @@ def check_design(
     backend: Backend | None = None,
     schedule: str = SCHEDULE,
     progress: Callable[[str], None] | None = None,
+    controller: ControllerSpec | None = None,
 ) -> DesignCheck:
     """Recommend on the robot as simulated (set II's margin required), then run the trials and
-    the margin measurements (module docstring)."""
+    the margin measurements (module docstring), all with the one ``controller`` (default
+    ``scenarios/controller.toml``)."""
     say = progress or (lambda _s: None)
     backend = backend or LocalBackend()
     robot = load_named_robot("iiwa7")
-    config = load_analysis_config()
-    settings = EpisodeSettings()
+    config = load_analysis_config(controller=controller)
+    settings = EpisodeSettings(controller=config.controller)
     model = episode_loop_model(robot, settings, 17000.0, label="iiwa7 as simulated")
     engine = RayEngine(model)
     plant = configured_plant(robot, load_joint_dynamics(robot.joint_dynamics), site=robot.tcp_site)
@@ -270,7 +273,7 @@ def check_design(
     for c in cands:
         for seed in seeds:
             tasks.append((c.pair.m, c.pair.b, None if c.schedule is None else schedule, int(seed),
-                          int(reps)))  # fmt: skip
+                          int(reps), config.controller))  # fmt: skip
             owners.append(c.name)
     say(f"trials: {len(tasks) * reps} ({len(cands)} candidates x {len(seeds)} seeds x {reps})")
     res = backend.map(_trial_task, tasks)
