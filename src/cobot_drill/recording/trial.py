@@ -66,6 +66,13 @@ ARROW_OFFSET_M: dict[str, np.ndarray] = {
     "F_h": np.array([0.0, -0.09, -0.02]),
     "F_contact": np.array([0.0, -0.05, -0.03]),
 }
+#: The force arrows' labels: one column above the arrows' starts (at their mean x, y; the highest
+#: start + LABEL_ABOVE_M), rows LABEL_ROW_M apart [m] (about 1.3 text heights at the default
+#: camera), top to bottom in this order, each in its arrow's colour.
+LABEL_ROW_M = 0.07
+LABEL_ABOVE_M = 0.05
+LABEL_ORDER = ("F_int", "F_h", "F_contact")
+LABEL_POINT_RADIUS_M = 0.002  # the dot that carries each label [m]
 #: Opacity of the board (0..255) so that the holes inside it show.
 BOARD_ALPHA = 150
 HOLE_COLOR = (45, 25, 12, 255)
@@ -408,6 +415,8 @@ def _log_world(
     zeros = np.zeros(len(depth))
     label_rows = np.arange(0, len(log["t"]), max(1, round(outcome.rate_hz / LABEL_RATE_HZ)))
     t_label = time_ns(len(log["t"]), outcome.rate_hz)[label_rows]
+    label_times = rr.TimeColumn(TIMELINE, duration=t_label.astype("timedelta64[ns]"))
+    starts = {}
     for name, site_name, sign in (
         ("F_int", C.SITE_FT_INT, 1.0),
         ("F_h", C.SITE_FT_H, 1.0),
@@ -420,6 +429,7 @@ def _log_world(
         R = _mats(replay.xquat[:, body])  # (N, 3, 3) world <- body
         off_b = R[0].T @ ARROW_OFFSET_M[name]
         origins = replay.site_xpos[:, site] + R @ off_b
+        starts[name] = origins
         leader = f"{layout.body_paths[body]}/force_leaders/{name}"
         p0 = R[0].T @ (replay.site_xpos[0, site] - replay.xpos[0, body])
         rec.log(
@@ -427,24 +437,38 @@ def _log_world(
             rr.LineStrips3D([[p0, p0 + off_b]], colors=[(200, 200, 200, 160)], radii=[0.0012]),
             static=True,
         )
-        F_all = np.asarray(log[name], dtype=float)
-        F = F_all[rows]
+        F = np.asarray(log[name], dtype=float)[rows]
         path = f"/world/forces/{name}"
         rec.log(
             path,
-            rr.Arrows3D.from_fields(
-                colors=[SIGNAL_COLORS[name]], radii=[FORCE_ARROW_RADIUS_M], show_labels=True
-            ),
+            rr.Arrows3D.from_fields(colors=[SIGNAL_COLORS[name]], radii=[FORCE_ARROW_RADIUS_M]),
             static=True,
         )
         vec = np.column_stack([sign * FORCE_ARROW_M_PER_N * F, zeros, zeros])
         rec.send_columns(
             path, indexes=[times], columns=rr.Arrows3D.columns(vectors=vec, origins=origins)
         )
+    # The labels apart from the arrows (the three start within a few cm of each other and their
+    # labels overlapped there): one column above the starts, a row apart.
+    column = np.mean([starts[n] for n in LABEL_ORDER], axis=0)
+    column[:, 2] = np.max([starts[n][:, 2] for n in LABEL_ORDER], axis=0) + LABEL_ABOVE_M
+    for k, name in enumerate(LABEL_ORDER):
+        at = column.copy()
+        at[:, 2] += (len(LABEL_ORDER) - 1 - k) * LABEL_ROW_M
+        path = f"/world/forces/{name}_label"
+        rec.log(
+            path,
+            rr.Points3D.from_fields(
+                colors=[SIGNAL_COLORS[name]], radii=[LABEL_POINT_RADIUS_M], show_labels=True
+            ),
+            static=True,
+        )
+        rec.send_columns(path, indexes=[times], columns=rr.Points3D.columns(positions=at))
+        F_all = np.asarray(log[name], dtype=float)
         rec.send_columns(
             path,
-            indexes=[rr.TimeColumn(TIMELINE, duration=t_label.astype("timedelta64[ns]"))],
-            columns=rr.Arrows3D.columns(labels=[f"{name} {f:.1f} N" for f in F_all[label_rows]]),
+            indexes=[label_times],
+            columns=rr.Points3D.columns(labels=[f"{name} {f:.1f} N" for f in F_all[label_rows]]),
         )
     return replay
 
