@@ -29,6 +29,8 @@ from cobot_drill.control.parameter_sets import AdmittanceSet
 from cobot_drill.errors import InputError
 
 _STYLES = ("-", "--", "-.", ":")
+#: A point's label goes below (left) when the point lies in this top (right) part of the axes.
+LABEL_EDGE_FRACTION = 0.15
 #: Marker of a researcher's own pair (the paper's sets: black stars).
 PAIR_STYLE = {"marker": "D", "color": "crimson", "ms": 7, "mec": "white", "mew": 0.8}
 
@@ -102,14 +104,26 @@ def mark_sets(
     pairs: Mapping[str, AdmittanceSet] | None = None,
 ) -> None:
     """The paper's sets as black stars, a researcher's pairs as :data:`PAIR_STYLE` diamonds,
-    each labelled."""
+    each labelled (inside the axes: below and left of a point near the top or right edge, so
+    a label never reaches the title; set I at b = 1500 of 1600 N·s/m did)."""
     for name, s in sets.items():
         ax.plot(s.m, s.b, "k*", ms=10)
-        ax.annotate(name, (s.m, s.b), textcoords="offset points", xytext=(5, 5))
+        off, ha, va = _label_side(ax, s.m, s.b)
+        ax.annotate(name, (s.m, s.b), textcoords="offset points", xytext=off, ha=ha, va=va)
     for i, (name, p) in enumerate((pairs or {}).items()):
         ax.plot(p.m, p.b, ls="none", label="own pair(s)" if i == 0 else None, **PAIR_STYLE)
         ax.annotate(name, (p.m, p.b), textcoords="offset points", xytext=(6, -11),
                     color=PAIR_STYLE["color"], fontsize=8)  # fmt: skip
+
+
+def _label_side(ax: Axes, x: float, y: float) -> tuple[tuple[int, int], str, str]:
+    """(offset [pt], ha, va) of a point's label: above right, or below / left where the point
+    lies in the top / right :data:`LABEL_EDGE_FRACTION` of the axes' limits."""
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    right = x1 != x0 and (x - x0) / (x1 - x0) > 1.0 - LABEL_EDGE_FRACTION
+    top = y1 != y0 and (y - y0) / (y1 - y0) > 1.0 - LABEL_EDGE_FRACTION
+    offset = (-6 if right else 5, -6 if top else 5)
+    return offset, "right" if right else "left", "top" if top else "bottom"
 
 
 def _labels(ax: Axes) -> None:
@@ -226,14 +240,15 @@ def plot_transparency(
     into ``out_dir`` if given. Returns the two Axes."""
     out = None if out_dir is None else Path(out_dir)
     a_cost, a_allow = check_axes(axes, 2, "axes") if axes is not None else (None, None)
-    label = "C = Σ W log10|ΔZ| / Σ W [log10(N·s/m)]"
+    label = "C [log10(N·s/m)]"  # C = Σ W log10|ΔZ| / Σ W: the titles say so
     a_cost = plot_field(tmap.m, tmap.b, tmap.cost, sets,
                         None if out is None else out / "cost_map.png",
-                        "Parasitic impedance cost C", label, ax=a_cost, pairs=pairs)  # fmt: skip
+                        "Parasitic impedance cost C\n(Σ W log10|ΔZ| / Σ W)", label, ax=a_cost,
+                        pairs=pairs)  # fmt: skip
     a_allow = plot_field(
         tmap.m, tmap.b, tmap.allowable, sets,
         None if out is None else out / "allowable_map.png",
-        f"Allowable parameters, k_eq = {tmap.k_eq:g} N/m (blank: not robustly stable)", label,
+        f"Allowable parameters, k_eq = {tmap.k_eq:g} N/m\n(blank: not robustly stable)", label,
         ax=a_allow, pairs=pairs,
     )  # fmt: skip
     return a_cost, a_allow
