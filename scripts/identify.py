@@ -53,9 +53,11 @@ def parse_pose(text: str | None, q_nom: np.ndarray) -> np.ndarray:
     try:
         q = np.array([float(x) for x in text.split(",")])
     except ValueError:
+        q = None
+    if q is None or q.shape != (len(q_nom),):
         raise InputError(
             f"--pose {text!r}: give {len(q_nom)} comma-separated joint angles [rad] or 'nom'"
-        ) from None
+        )
     return q
 
 

@@ -13,10 +13,19 @@ Exit status: 0 done, 2 bad input (one line on stderr, nothing written), 1 the vi
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 
-from cobot_drill.errors import InputError
-from cobot_drill.recording.snapshot import WINDOW, SnapshotError, render_snapshots
+if __name__ == "__main__":  # Ctrl-C and SIGTERM end the start-up too (see the except below)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+
+try:
+    from cobot_drill.errors import InputError
+    from cobot_drill.recording.snapshot import WINDOW, SnapshotError, render_snapshots
+except KeyboardInterrupt:  # Ctrl-C while importing (rerun, MuJoCo): one line, 130
+    print("snapshot.py: interrupted while starting; nothing written", file=sys.stderr)
+    sys.exit(130)
 
 
 class _Parser(argparse.ArgumentParser):
