@@ -52,7 +52,7 @@ def test_writes_json_and_figures(main, tmp_path, capsys):
         (["--workers", "100000"], "argument --workers: 100000 is outside"),
         (["--joints", "2,9"], "unknown joint(s) [9]"),
         (["--joints", "a"], "give joint numbers"),
-        (["--pose", "0,1,2"], "7 joint angles"),
+        (["--pose", "0,1,2"], "give 7 comma-separated joint angles"),
         (["--dynamics", "/nonexistent.toml"], "not found"),
         (["--dynamics", "/tmp/dyn.txt"], "is a .toml file (the suffix may be left out)"),
         (
