@@ -20,7 +20,10 @@ elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C 
 import argparse
 
 from cobot_drill import load_robot
+from cobot_drill.config import toml_source
+from cobot_drill.control.spec import load_controller_spec
 from cobot_drill.errors import ConfigError
+from cobot_drill.report.maps import add_controller_argument
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir
 from cobot_drill.run.provenance import with_provenance
@@ -47,6 +50,7 @@ def build_parser() -> cli.Parser:
         default=None,
         help="run only this set/pair label (repeatable)",
     )
+    add_controller_argument(p)
     p.add_argument(
         "--out", type=cli.out_folder(), default=None, help="output folder (default: under runs/)"
     )
@@ -76,13 +80,14 @@ def main(args: argparse.Namespace) -> int:
                 f"--only {', '.join(only)} selects no trial of scenario {idle[0]} (its trials: "
                 f"{', '.join(labels[idle[0]])}); name the scenarios to run"
             )
+    spec = load_controller_spec(args.controller)  # every scenario's trials run this controller
     robot = load_robot()
     with RunDir.create("faults", args.out) as run:
         reports = []
         for sc in scenarios:
             cli.checkpoint()  # a safe point between scenarios
             mine = None if only is None else tuple(x for x in only if x in labels[sc.name])
-            trials = run_fault_scenario(robot, sc, mine)
+            trials = run_fault_scenario(robot, sc, mine, controller=spec)
             reports.append(scenario_report(sc, trials))
             for t in trials:
                 stop = (
@@ -93,7 +98,13 @@ def main(args: argparse.Namespace) -> int:
                     f"depth {t.final_depth_mm:5.2f} mm  osc {t.max_osc_rms_mm_s:6.2f} mm/s  "
                     f"finite={t.finite} {t.digest}"
                 )
-        record = {"robot": robot.name, "scenario_files": names, "only": list(only or [])}
+        record = {
+            "robot": robot.name,
+            "scenario_files": names,
+            "only": list(only or []),
+            "controller": spec,
+            "controller_file": toml_source(args.controller or "controller"),
+        }
         path = run.write_json("faults.json", with_provenance({"scenarios": reports}, record))
         out = run.publish()
     cli.note_mujoco_warnings(run)

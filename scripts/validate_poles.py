@@ -21,7 +21,11 @@ try:
     import argparse
     import time
 
+    from cobot_drill.config import toml_source
+    from cobot_drill.control.spec import load_controller_spec
+    from cobot_drill.experiments.episodes import EpisodeSettings
     from cobot_drill.model.robots import robot_names
+    from cobot_drill.report.maps import add_controller_argument
     from cobot_drill.run import cli
     from cobot_drill.run.outputs import RunDir
     from cobot_drill.validation.poles import run_poles, summary, write_poles
@@ -46,6 +50,7 @@ def build_parser() -> cli.Parser:
         help="admittance masses m [kg]",
     )  # fmt: skip
     p.add_argument("--no-soft", action="store_true", help="without the soft case k_e = 0")
+    add_controller_argument(p)
     cli.add_runner_arguments(p, "local")
     p.add_argument("--out", type=cli.out_folder(), help="output folder (default: under runs/)")
     return p
@@ -54,14 +59,17 @@ def build_parser() -> cli.Parser:
 @cli.script(build_parser)
 def main(args: argparse.Namespace) -> int:
     backend = cli.backend_of(args)
+    spec = load_controller_spec(args.controller)  # the episodes' and the analysis' controller
+    settings = EpisodeSettings(controller=spec)
     with RunDir.create("validate_poles", args.out) as run:
         t0 = time.perf_counter()
         cmp = run_poles(
-            robot=args.robot, k_eq=args.keq, masses=tuple(args.masses), backend=backend,
-            soft=not args.no_soft, progress=cli.progress(lambda *a: None),
+            robot=args.robot, k_eq=args.keq, masses=tuple(args.masses), settings=settings,
+            backend=backend, soft=not args.no_soft, progress=cli.progress(lambda *a: None),
         )  # fmt: skip
         record = {"robot": args.robot, "k_eq_N_per_m": args.keq, "masses_kg": list(args.masses),
-                  "soft_case": not args.no_soft, "backend": args.backend}  # fmt: skip
+                  "soft_case": not args.no_soft, "backend": args.backend, "controller": spec,
+                  "controller_file": toml_source(args.controller or "controller")}  # fmt: skip
         write_poles(cmp, run.path, args.robot, record)
         el = time.perf_counter() - t0
         out = run.publish()

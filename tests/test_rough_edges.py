@@ -452,3 +452,41 @@ def test_set_labels_stay_below_the_title() -> None:
             e = t.get_window_extent(r)
             assert box.y0 <= e.y0 and e.y1 <= box.y1, t.get_text()
     plt.close(fig)
+
+
+def test_poles_and_faults_run_the_controller_file(study, tmp_path, monkeypatch, capsys) -> None:
+    """validate_poles.py and run_faults.py take --controller too: it reaches the episodes and
+    the trials, and the record."""
+    from cobot_drill.control.spec import load_controller_spec
+
+    c250 = load_controller_spec(str(study["dir"] / "c250"))
+    seen: dict[str, Any] = {}
+
+    class Stop(Exception):
+        pass
+
+    def poles(**kw: Any) -> Any:
+        seen["poles"] = kw["settings"].controller
+        raise Stop
+
+    poles_mod = _module("validate_poles.py")
+    monkeypatch.setattr(poles_mod, "run_poles", poles)
+    argv = ["--controller", str(study["dir"] / "c250"), "--out", str(tmp_path / "p")]
+    with contextlib.suppress(Stop), contextlib.redirect_stdout(io.StringIO()):
+        poles_mod.main(argv)
+    assert seen["poles"] == c250
+
+    def faults(robot: Any, sc: Any, only: Any, controller: Any = None) -> list:
+        seen["faults"] = controller
+        return []
+
+    faults_mod = _module("run_faults.py")
+    monkeypatch.setattr(faults_mod, "run_fault_scenario", faults)
+    _run(
+        "run_faults.py",
+        ["release", "--controller", str(study["dir"] / "c250"), "--out", str(tmp_path / "f")],
+    )
+    assert seen["faults"] == c250
+    rec = json.loads((tmp_path / "f" / "faults.json").read_text())["configuration"]
+    assert rec["controller"]["admittance_rate_hz"] == 250.0
+    assert rec["controller_file"] == str(study["dir"] / "c250.toml")

@@ -31,6 +31,7 @@ from cobot_drill.config import check_params, from_table, load_toml, param, requi
 from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.parameter_sets import load_sets
 from cobot_drill.control.safety import oscillation_window_rms
+from cobot_drill.control.spec import ControllerSpec
 from cobot_drill.errors import ConfigError
 from cobot_drill.experiments.trial import DrillingTrial, TrialOutcome, load_trial_config
 from cobot_drill.model.robot import RobotModel
@@ -143,9 +144,13 @@ def _max_osc_rms(o: TrialOutcome, window_s: float = 0.2) -> float:
 
 
 def run_fault_scenario(
-    robot: RobotModel, scenario: FaultScenario, only: tuple[str, ...] | None = None
+    robot: RobotModel,
+    scenario: FaultScenario,
+    only: tuple[str, ...] | None = None,
+    controller: ControllerSpec | None = None,
 ) -> list[ScenarioTrial]:
-    """Run one trial per set/pair of ``scenario`` (``only``: a subset of its labels).
+    """Run one trial per set/pair of ``scenario`` (``only``: a subset of its labels) with the
+    ``controller`` (default ``scenarios/controller.toml``).
 
     Raises:
         ConfigError: a label of ``only`` that the scenario does not have.
@@ -168,7 +173,7 @@ def run_fault_scenario(
         if only is not None and label not in only:
             continue
         trial = DrillingTrial(
-            robot, AdmittancePair(m=m, b=b), human, material, cfg, faults=scenario.faults
+            robot, AdmittancePair(m=m, b=b), human, material, cfg, controller, scenario.faults
         )
         o = trial.run(1, np.random.default_rng([h.seed, 1]))
         data = np.delete(o.log.data, list(o.log.as_dict()).index("x_plan"), axis=1)
