@@ -204,8 +204,10 @@ def test_own_material_files(tmp_path):
     from cobot_drill.errors import ConfigError
     from cobot_drill.world.workpiece import load_material
 
-    rest = ("b_e = 0.0\ncut_rate = 6.8e-5\nthrust_threshold = 8.0\nthickness = 0.01\n"
-            "density_std = 0.1\ndensity_corr_length_m = 0.0006\n")  # every key is required
+    rest = (
+        "b_e = 0.0\ncut_rate = 6.8e-5\nthrust_threshold = 8.0\nthickness = 0.01\n"
+        "density_std = 0.1\ndensity_corr_length_m = 0.0006\n"
+    )  # every key is required
     f = tmp_path / "mdf.toml"
     f.write_text(f"[mdf]\nk_e = 40000.0\n{rest}")
     assert load_material(str(f)).k_e == 40000.0
