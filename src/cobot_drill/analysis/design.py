@@ -1,6 +1,6 @@
 """The design map: worst-case gain margin [dB] against the parasitic cost C over (m, b), its
 Pareto front and the recommended admittance (beyond the paper). Along a ray b/m = β,
-C = W log10 m + c(β). Methods: docs/analysis.md, "Design".
+C = log10 m + c(β) (C's weights sum to one). Methods: docs/analysis.md, "Design".
 """
 
 from __future__ import annotations
@@ -10,9 +10,10 @@ import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-from matplotlib.figure import Figure
+import scipy.interpolate
 
 from cobot_drill.analysis.errors import AnalysisError
+from cobot_drill.analysis.figures import axes_or_new
 from cobot_drill.analysis.plant import Plant
 from cobot_drill.analysis.robustness import (
     BOX_GRID,
@@ -33,6 +34,8 @@ from cobot_drill.analysis.transparency import parasitic_cost
 from cobot_drill.control.parameter_sets import AdmittanceSet
 from cobot_drill.errors import RunError
 
+#: The design map labels its cost contours at this fraction of the mass range.
+LABEL_AT_M_FRACTION = 0.7
 #: Two margins closer than this [dB] count as equal.
 MARGIN_TOL_DB = 0.01
 #: At most this many heavier tries after the whole-box check of the recommendation.
@@ -333,29 +336,39 @@ def plot_design(
     Returns:
         The Axes.
     """
-    if ax is None:
-        ax = Figure(figsize=(7.0, 5.2)).subplots()
+    ax = axes_or_new(ax, (7.0, 5.2))
     g = design.grid  # the rays reach beyond the range's rectangle: the axes clip to it
     levels = np.arange(-20.0, 20.1, 2.0)
     cs = ax.contourf(g.m, g.b, design.margin_db, levels=levels, cmap="RdYlGn", extend="both")
     ax.figure.colorbar(cs, ax=ax, label="worst-case gain margin over the box [dB]")
     ax.contour(g.m, g.b, design.margin_db, levels=[0.0], colors="k", linewidths=1.5)
-    c_in = design.cost[g.inside]
-    cc = ax.contour(g.m, g.b, design.cost, levels=np.linspace(c_in.min(), c_in.max(), 9)[1:-1],
-                    colors="0.3", linewidths=0.7, linestyles="--")  # fmt: skip
-    ax.clabel(cc, fontsize=6, fmt="C=%.0f")
+    # cost levels of evenly spaced b at one mass, each labelled there: labels a b-step apart
+    # (C grows like log b, so levels evenly spaced in C crowd at low b and their labels overlap)
+    m_lab = g.m_range_kg[0] + LABEL_AT_M_FRACTION * (g.m_range_kg[1] - g.m_range_kg[0])
+    b_lab = np.linspace(*g.b_range_N_s_per_m, 9)[1:-2]  # the top eighth: the legend's
+    pts = (g.m[g.inside], g.b[g.inside])
+    c_lab = scipy.interpolate.griddata(
+        pts, design.cost[g.inside], (np.full_like(b_lab, m_lab), b_lab)
+    )
+    ok = np.isfinite(c_lab)
+    if np.count_nonzero(ok) >= 2 and np.all(np.diff(c_lab[ok]) > 0):
+        cc = ax.contour(
+            g.m, g.b, design.cost, levels=c_lab[ok], colors="0.3", linewidths=0.7, linestyles="--"
+        )
+        at = [(m_lab, float(b)) for b in b_lab[ok]]
+        ax.clabel(cc, fontsize=6, fmt="C=%.2f", manual=at)
     if design.pareto.size:
         pm = g.m[design.pareto[:, 0], design.pareto[:, 1]]
         pb = g.b[design.pareto[:, 0], design.pareto[:, 1]]
         ax.plot(pm, pb, ".", color="navy", ms=3, label="Pareto set (grid)")
     for p in sets:
         ax.plot(p.m_kg, p.b_N_s_per_m, "k*", ms=11)
-        ax.annotate(f"{p.name} ({p.margin_db:.1f} dB, C={p.cost:.0f})", (p.m_kg, p.b_N_s_per_m),
+        ax.annotate(f"{p.name} ({p.margin_db:.1f} dB, C={p.cost:.2f})", (p.m_kg, p.b_N_s_per_m),
                     textcoords="offset points", xytext=(5, 5), fontsize=7)  # fmt: skip
     if recommendation is not None:
         p = recommendation.point
         ax.plot(p.m_kg, p.b_N_s_per_m, "o", mfc="none", mec="blue", mew=2, ms=11,
-                label=f"recommended ({p.margin_db:.1f} dB, C={p.cost:.0f})")  # fmt: skip
+                label=f"recommended ({p.margin_db:.1f} dB, C={p.cost:.2f})")  # fmt: skip
         xs = np.array(g.m_range_kg)
         ax.plot(
             xs, p.beta_per_s * xs, ":", color="blue", lw=1, label=f"b/m = {p.beta_per_s:.3g} /s"
@@ -365,7 +378,7 @@ def plot_design(
     ax.set_xlabel("admittance mass m [kg]")
     ax.set_ylabel("admittance damping b [N·s/m]")
     ax.set_title(title or "Design map: robustness vs parasitic cost C", fontsize=9)
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=7, loc="upper right")
     return ax
 
 
@@ -377,8 +390,7 @@ def plot_tradeoff(
 ):
     """The trade-off plane: C against the worst-case margin for every pair of the map, the
     Pareto set, the front along the rays, the chosen pair and the sets. Returns the Axes."""
-    if ax is None:
-        ax = Figure(figsize=(5.5, 4.5)).subplots()
+    ax = axes_or_new(ax, (5.5, 4.5))
     inside = design.grid.inside & (design.margin_db > -CAP_DB)
     ax.plot(design.margin_db[inside], design.cost[inside], ".", color="0.8", ms=2, label="pairs")
     if design.pareto.size:
@@ -387,14 +399,16 @@ def plot_tradeoff(
                 label="Pareto set (grid)")  # fmt: skip
     ax.plot(design.front_margin_db, design.front_cost, "-", color="navy", lw=1,
             label="front along the rays")  # fmt: skip
-    for p in sets:
+    for p in sets:  # the name centred above its star: the sets lie above the front, close
         ax.plot(p.margin_db, p.cost, "k*", ms=10)
-        ax.annotate(p.name, (p.margin_db, p.cost), textcoords="offset points", xytext=(5, 3))
+        ax.annotate(
+            p.name, (p.margin_db, p.cost), textcoords="offset points", xytext=(0, 7), ha="center"
+        )
     if recommendation is not None:
         p = recommendation.point
         ax.plot(p.margin_db, p.cost, "o", mfc="none", mec="blue", mew=2, ms=10, label="recommended")
     ax.set_xlabel("worst-case gain margin [dB]")
-    ax.set_ylabel("parasitic cost C [-]")
+    ax.set_ylabel("parasitic cost C [log10(N·s/m)]")
     fin = np.isfinite(design.front_cost)
     top = float(design.front_margin_db[fin].max()) if fin.any() else 20.0
     ax.set_xlim(-10.0, top + 2.0)

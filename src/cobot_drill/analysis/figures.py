@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -15,8 +16,11 @@ from matplotlib.figure import Figure
 from cobot_drill.analysis.stability import StabilityMap
 from cobot_drill.analysis.transparency import TransparencyMap
 from cobot_drill.control.parameter_sets import AdmittanceSet
+from cobot_drill.errors import InputError
 
 _STYLES = ("-", "--", "-.", ":")
+#: A point's label goes below (left) when the point lies in this top (right) part of the axes.
+LABEL_EDGE_FRACTION = 0.15
 #: Marker of a researcher's own pair (the paper's sets: black stars).
 PAIR_STYLE = {"marker": "D", "color": "crimson", "ms": 7, "mec": "white", "mew": 0.8}
 
@@ -46,6 +50,35 @@ def new_axes(figsize: tuple[float, float] = (6.4, 4.8)) -> Axes:
     return Figure(figsize=figsize).add_subplot()
 
 
+def check_axes(axes: Any, n: int | None = None, what: str = "ax") -> Any:
+    """``axes`` as given when it is a matplotlib ``Axes`` (``n`` None) or ``n`` of them (a
+    sequence or array); None passes (the caller makes a new figure).
+
+    Raises:
+        InputError: anything else, naming ``what``, what was given and what is allowed."""
+    if axes is None:
+        return None
+    if n is None:
+        if not isinstance(axes, Axes):
+            raise InputError(
+                f"{what} must be a matplotlib Axes (or None: a new figure), got "
+                f"{type(axes).__name__} {axes!r}"[:200]
+            )
+        return axes
+    flat = np.asarray(axes, dtype=object).ravel() if not isinstance(axes, Axes) else [axes]
+    if len(flat) != n or not all(isinstance(a, Axes) for a in flat):
+        raise InputError(
+            f"{what} must be {n} matplotlib Axes (or None: a new figure), got "
+            f"{type(axes).__name__} {axes!r}"[:200]
+        )
+    return axes
+
+
+def axes_or_new(ax: Axes | None, figsize: tuple[float, float] = (6.4, 4.8)) -> Axes:
+    """``ax`` (checked: :func:`check_axes`) or Axes on a new figure (:func:`new_axes`)."""
+    return check_axes(ax) if ax is not None else new_axes(figsize)
+
+
 def save(ax: Axes, path: str | Path | None, dpi: int = 120) -> Axes:
     """Write ``ax``'s figure to ``path`` (if given; laid out first); returns ``ax``."""
     if path is not None:
@@ -61,14 +94,26 @@ def mark_sets(
     pairs: Mapping[str, AdmittanceSet] | None = None,
 ) -> None:
     """The paper's sets as black stars, a researcher's pairs as :data:`PAIR_STYLE` diamonds,
-    each labelled."""
+    each labelled (inside the axes: below and left of a point near the top or right edge, so
+    a label never reaches the title; set I at b = 1500 of 1600 N·s/m did)."""
     for name, s in sets.items():
         ax.plot(s.m, s.b, "k*", ms=10)
-        ax.annotate(name, (s.m, s.b), textcoords="offset points", xytext=(5, 5))
+        off, ha, va = _label_side(ax, s.m, s.b)
+        ax.annotate(name, (s.m, s.b), textcoords="offset points", xytext=off, ha=ha, va=va)
     for i, (name, p) in enumerate((pairs or {}).items()):
         ax.plot(p.m, p.b, ls="none", label="own pair(s)" if i == 0 else None, **PAIR_STYLE)
         ax.annotate(name, (p.m, p.b), textcoords="offset points", xytext=(6, -11),
                     color=PAIR_STYLE["color"], fontsize=8)  # fmt: skip
+
+
+def _label_side(ax: Axes, x: float, y: float) -> tuple[tuple[int, int], str, str]:
+    """(offset [pt], ha, va) of a point's label: above right, or below / left where the point
+    lies in the top / right :data:`LABEL_EDGE_FRACTION` of the axes' limits."""
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    right = x1 != x0 and (x - x0) / (x1 - x0) > 1.0 - LABEL_EDGE_FRACTION
+    top = y1 != y0 and (y - y0) / (y1 - y0) > 1.0 - LABEL_EDGE_FRACTION
+    offset = (-6 if right else 5, -6 if top else 5)
+    return offset, "right" if right else "left", "top" if top else "bottom"
 
 
 def _labels(ax: Axes) -> None:
@@ -104,7 +149,7 @@ def plot_stability(
     Returns:
         The Axes.
     """
-    ax = ax if ax is not None else new_axes()
+    ax = axes_or_new(ax)
     ax.contourf(smap.m, smap.b, smap.robust.T.astype(float), levels=[0.5, 1.5], colors=["0.85"])
     how = "lowest stable b by bisection" if curves is not None else "lowest stable grid b"
     if curves is not None:
@@ -161,7 +206,7 @@ def plot_field(
 ) -> Axes:
     """A colour map of ``values[i_m, i_b]`` (NaN left blank), the sets (and ``pairs``) marked;
     written to ``path`` if given. Returns the Axes."""
-    ax = ax if ax is not None else new_axes()
+    ax = axes_or_new(ax)
     mesh = ax.pcolormesh(m, b, np.ma.masked_invalid(values).T, shading="auto", cmap="viridis")
     ax.figure.colorbar(mesh, ax=ax, label=colorbar)
     mark_sets(ax, sets, pairs)
@@ -184,15 +229,16 @@ def plot_transparency(
     ``axes`` (default: two new figures); written as ``cost_map.png`` and ``allowable_map.png``
     into ``out_dir`` if given. Returns the two Axes."""
     out = None if out_dir is None else Path(out_dir)
-    a_cost, a_allow = axes if axes is not None else (None, None)
-    label = "C = Σ W log10|ΔZ| [-]"
+    a_cost, a_allow = check_axes(axes, 2, "axes") if axes is not None else (None, None)
+    label = "C [log10(N·s/m)]"  # C = Σ W log10|ΔZ| / Σ W: the titles say so
     a_cost = plot_field(tmap.m, tmap.b, tmap.cost, sets,
                         None if out is None else out / "cost_map.png",
-                        "Parasitic impedance cost C", label, ax=a_cost, pairs=pairs)  # fmt: skip
+                        "Parasitic impedance cost C\n(Σ W log10|ΔZ| / Σ W)", label, ax=a_cost,
+                        pairs=pairs)  # fmt: skip
     a_allow = plot_field(
         tmap.m, tmap.b, tmap.allowable, sets,
         None if out is None else out / "allowable_map.png",
-        f"Allowable parameters, k_eq = {tmap.k_eq:g} N/m (blank: not robustly stable)", label,
+        f"Allowable parameters, k_eq = {tmap.k_eq:g} N/m\n(blank: not robustly stable)", label,
         ax=a_allow, pairs=pairs,
     )  # fmt: skip
     return a_cost, a_allow

@@ -1,7 +1,8 @@
 """Transparency: the parasitic impedance ΔZ and its cost (paper section "Transparency").
 
-|ΔZ(jω)| = 1/|G Y H| [N·s/m] (paper eq. delZSimple); C = Σ_f W(f) log10|ΔZ(j2πf)|, W = |B_5| a
-5th-order Butterworth at 5 Hz (paper eq. parasiticcost). Methods: docs/analysis.md.
+|ΔZ(jω)| = 1/|G Y H| [N·s/m] (paper eq. delZSimple); C = Σ_f W(f) log10|ΔZ(j2πf)| / Σ_f W(f),
+W = |B_5| a 5th-order Butterworth at 5 Hz: the paper's sum (eq. parasiticcost) as a weighted mean,
+so that it does not depend on the number of frequencies. Methods: docs/analysis.md.
 """
 
 from __future__ import annotations
@@ -53,10 +54,11 @@ def parasitic_cost(
     cost: CostSettings | None = None,
     filt: FilterSettings | None = None,
 ) -> np.ndarray:
-    """C = Σ W log10|ΔZ| (paper eq. parasiticcost), shape broadcast(m, b)."""
+    """C = Σ W log10|ΔZ| / Σ W [log10(N*s/m)] (paper eq. parasiticcost over Σ W: independent of
+    the grid's size), shape broadcast(m, b)."""
     f = cost_frequencies_hz(cost)
     wts = cost_weights(f, cost)
-    return np.log10(parasitic_impedance(plant, m, b, f, filt)) @ wts
+    return np.log10(parasitic_impedance(plant, m, b, f, filt)) @ (wts / wts.sum())
 
 
 @dataclasses.dataclass(frozen=True)
