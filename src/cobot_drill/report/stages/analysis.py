@@ -70,8 +70,9 @@ def plot(res: Result, ctx: Context) -> Figures:
             png,
             f"transparency_{png.name}",
             f"{png.stem}: the paper's parasitic-impedance cost map / allowable-parameter map "
-            "(cost where robustly stable). The paper gives neither the log base nor the number "
-            "of frequencies: only differences of C are comparable.",
+            "(cost where robustly stable). C is the W-weighted mean of log10|ΔZ| (the paper's sum "
+            "over Σ W); the paper gives neither the log base nor the number of frequencies, so "
+            "its absolute values cannot be compared with the paper's figure.",
         )
     return figs
 
