@@ -54,7 +54,7 @@ try:
     from cobot_drill.config import toml_source
     from cobot_drill.control.parameter_sets import load_sets
     from cobot_drill.control.spec import ControllerSpec
-    from cobot_drill.report.maps import add_controller_argument, resolve_plant
+    from cobot_drill.report.maps import resolve_plant
     from cobot_drill.run import cli
     from cobot_drill.run.backends import cores
     from cobot_drill.run.outputs import RunDir
@@ -92,7 +92,7 @@ def build_parser() -> cli.Parser:
                    help="b_eq bound [N*s/m] (default: config)")  # fmt: skip
     p.add_argument("--k-eq-min", type=cli.STIFFNESS, help="k_eq low [N/m] (default: config)")
     p.add_argument("--k-eq-max", type=cli.STIFFNESS, help="k_eq high [N/m] (default: config)")
-    add_controller_argument(p)
+    cli.add_controller_argument(p)
     p.add_argument("--rate", type=cli.from_param(ControllerSpec, "admittance_rate_hz"),
                    help="controller rate [Hz] (default: --controller's)")  # fmt: skip
     p.add_argument("--delay", type=cli.from_param(Sampling, "delay_samples"),
