@@ -25,7 +25,7 @@ def _drive(robot, ref: np.ndarray) -> SafetyMonitor:
     ticks = round(1000.0 / FS_HZ)
     tau_abs, qd_abs = np.zeros((1, 7)), np.zeros((1, 7))
     for k, q_ref in enumerate(ref):
-        sim.tick_fast(q_ref)
+        sim.tick(q_ref)
         tau_abs = np.maximum(tau_abs, np.abs(sim.jpc.tau_cmd_buffer))
         qd_abs = np.maximum(qd_abs, np.abs(sim.qd_meas))
         if (k + 1) % ticks == 0:

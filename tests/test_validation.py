@@ -61,19 +61,24 @@ def test_episodes_deterministic_across_chunks_and_backends(sim):
 
 
 def test_episodes_run_the_trials_blocks(sim, robot):
-    """The validated loop is the loop the trials run: the same block classes, one scheduler."""
-    import inspect
-
-    from cobot_drill.experiments import episodes, trial
+    """The validated loop is the loop the trials run: one diagram builder, the same blocks of
+    the loop (sensors to physics) in the same order; only the world and the observers differ."""
+    from cobot_drill.control.admittance import AdmittancePair
+    from cobot_drill.experiments.trial import DrillingTrial, load_trial_config
     from cobot_drill.loop import blocks
+    from cobot_drill.world.human import load_human
+    from cobot_drill.world.workpiece import load_material
 
-    shared = {"Sensors", "Safety", "Admittance", "IK", "References", "Servo", "Recorder"}
-    for mod in (episodes, trial):
-        src = inspect.getsource(mod)
-        for name in shared:
-            assert f"{name}(" in src, (mod.__name__, name)
-        assert "Loop(" in src
-    assert {n for n, _ in inspect.getmembers(blocks, inspect.isclass)} >= shared
+    pair = AdmittancePair(20.0, 900.0)
+    trial = DrillingTrial(robot, pair, load_human(), load_material(), load_trial_config())
+    episodes = sim.diagram([EpisodeSpec(m=20.0, b=900.0)], SHORT)
+
+    def chain(diagram):
+        return [type(b).__name__ for b in diagram.blocks if type(b).__module__ == blocks.__name__]
+
+    assert chain(trial.diagram) == chain(episodes)
+    loop = "Sensors SensorFaultBlock Safety Admittance IK Recorder References CommandFaultBlock"
+    assert chain(episodes) == [*loop.split(), "Servo", "Physics"]
 
 
 def test_bad_episode_input():

@@ -172,6 +172,7 @@ def test_spindle_ripple_acts_on_the_active_face_in_proportion_to_the_thrust(robo
     flutes; without thrust there is no ripple."""
     import math
 
+    from cobot_drill.loop.scheduler import Loop
     from cobot_drill.loop.world_blocks import Board
     from cobot_drill.world.excitation import SpindleParams
 
@@ -183,19 +184,20 @@ def test_spindle_ripple_acts_on_the_active_face_in_proportion_to_the_thrust(robo
     wp.active = 2
     data.qpos[wp.qadr[2]] = 0.002  # the face held 2 mm in: thrust k_e * 2 mm
     board = Board(wp, data, 1e-3, 0, sp, phase=0.4)
+    Loop([board], 1, batch=1)
     board.reset()
-    face = wp.face_bodies[2]
+    w = board.w_faces[0]  # the faces' wrenches, (n_faces, 6)
     F = []
     for k in range(40):
         board.update(k, 0)
-        F.append(data.xfrc_applied[face, 0])
+        F.append(w[2, 0])
     thrust = wp.material.k_e * 0.002
     t = np.arange(40) * 1e-3
     np.testing.assert_allclose(F, -0.1 * thrust * np.sin(2 * math.pi * 50.0 * t + 0.4), atol=1e-9)
-    assert not np.any(data.xfrc_applied[[b for b in wp.face_bodies if b != face]])
+    assert not np.any(np.delete(w, 2, axis=0))
     data.qpos[wp.qadr[2]] = 0.0
     board.update(40, 0)
-    assert data.xfrc_applied[face, 0] == 0.0
+    assert w[2, 0] == 0.0
 
 
 def test_own_material_files(tmp_path):

@@ -1,34 +1,12 @@
 """Contact-stability episodes: the trial's admittance loop in sustained contact, many at once.
 
-What an episode is (the physics the analysis assumes, in MuJoCo):
-
-* The arm starts at rest at its nominal pose (θ_nom for the iiwa), where the bit tip just touches
-  the cutting face of a hole (the paper identified G there). The board is the spring k_e of that
-  face (no material is cut: the cutting law is not run), reached through MuJoCo's stiff unilateral
-  contact; k_e = 0 removes the contact (the soft case of the paper: only the hand).
-* The operator's arm is the corner's passive impedance at the handle: the hand body's mass m_h (in
-  MuJoCo, so the controller never knows it), a damper b_h and a spring k_h towards the hand's start
-  position, with its weight m_h g supported; ``released`` is m_h = b_h = k_h = 0. So that the bit
-  stays on the board (a bilateral contact, as the linear analysis assumes) a **massless feed force**
-  ``preload_N`` pushes the handle towards the board, raised slowly (raised cosine over
-  ``preload_ramp_s``) so that the ramp itself does not excite the loop; with k_e = 0 there is no
-  board and no feed force. A **small probing pulse** of ``pulse_N`` for ``pulse_s`` at
-  ``pulse_at_s`` then excites the closed loop's modes.
-* The controller is the trial's, block for block (:mod:`cobot_drill.loop.blocks`: the same
-  sensors, H, Y, integrator, IK, reference interpolation, JPC, from the one controller
-  specification), run by the same scheduler for B episodes at once, the physics of each on
-  MuJoCo's rollout thread pool (:class:`cobot_drill.world.batch.BatchPhysics`).
-
-Verdict (linear growth, not a threshold): the dominant closed-loop mode is estimated from the
-TCP velocity after the pulse (:func:`cobot_drill.analysis.modal.estimate_mode`: matrix pencil
-and variable-projection fit, σ [1/s] and f [Hz] with confidence intervals). UNSTABLE when σ > 0
-beyond its interval, STABLE when σ < 0 beyond it, UNDECIDED when the interval straddles 0 (run it
-longer). An episode in which the bit left the board after the feed-force ramp (contact fraction
-below ``min_contact_fraction``) is reported as LOST_CONTACT: a unilateral contact that opens caps
-the growth, so σ would no longer describe the linear loop. A non-finite state, or a simulation
-MuJoCo reset (its warning that the state went bad: the state is then garbage), is FAILED. The safety
-monitor watches from the start but only reports: the loop is not stopped, so the verdict is about
-the loop itself.
+An episode: the arm at rest at θ_nom, the bit on a hole's cutting face (the board's spring k_e;
+k_e = 0: no board), the operator a passive impedance (m_h, b_h, k_h) at the handle with a feed
+force ``preload_N`` (raised cosine over ``preload_ramp_s``) and a probing pulse; the diagram of the
+trial (:class:`~cobot_drill.loop.diagram.Diagram`) for B episodes at once on
+:class:`~cobot_drill.world.batch.BatchPhysics`. Verdict: the sign of the dominant mode's σ [1/s]
+after the pulse beyond its interval (:func:`~cobot_drill.analysis.modal.estimate_mode`), or
+LOST_CONTACT, DIVERGED, FAILED (:class:`Verdict`). Methods and assumptions: ``docs/episodes.md``.
 """
 
 from __future__ import annotations
@@ -50,18 +28,8 @@ from cobot_drill.control.jpc import JointPositionController, load_joint_dynamics
 from cobot_drill.control.safety import SafetyLimits, StopReason
 from cobot_drill.control.spec import ControllerSpec, load_controller_spec
 from cobot_drill.errors import ConfigError
-from cobot_drill.loop.blocks import (
-    IK,
-    Admittance,
-    CommandFaultBlock,
-    Recorder,
-    References,
-    Safety,
-    SensorFaultBlock,
-    Sensors,
-    Servo,
-)
-from cobot_drill.loop.scheduler import Loop, Rate
+from cobot_drill.loop.blocks import Recorder, Safety
+from cobot_drill.loop.diagram import Controller, Diagram
 from cobot_drill.loop.world_blocks import BoardContact, PassiveHand
 from cobot_drill.model.kinematics import Kinematics
 from cobot_drill.model.robot import RobotModel
@@ -224,10 +192,6 @@ class EpisodeResult:
     finite: bool
     note: str = ""
 
-    @property
-    def growth_rate(self) -> float:
-        return self.sigma_per_s
-
     def as_dict(self) -> dict:
         d = {k: v for k, v in dataclasses.asdict(self).items() if k != "mode"}
         d["verdict"] = self.verdict.value
@@ -296,94 +260,80 @@ class BatchEpisodeSim:
         """Simulate ``specs`` together and decide each (see the module docstring)."""
         if not specs:
             return []
-        st, spec_c = settings, settings.controller
-        assert spec_c is not None
-        B = len(specs)
-        r = self.robot
-        variants = [self.variant(s.m_h, s.k_e) for s in specs]
-        models = [v.model for v in variants]
-        m0, wp = models[0], variants[0].workpiece
-        datas = []
-        for m in models:
-            d = mujoco.MjData(m)
-            r.place(d, r.q_nom)  # links and, with elastic joints, motors
-            wp.select_hole(d, EPISODE_HOLE, teleport=True)
-            mujoco.mj_forward(m, d)
-            datas.append(d)
-        ax = r.drilling_axis
-        x_surface = float(datas[0].site_xpos[m0.site(C.SITE_BOARD_FRONT).id][ax])
-        physics = BatchPhysics(r, models, datas, self._pool, self.nthread)
-        jpc = JointPositionController(r, self.dynamics, batch=B)
-        jpc.reset(r.q_nom)
-        dt_a, dt_t = spec_c.dt_s, spec_c.jpc_dt_s
-        k_e = np.array([s.k_e for s in specs])
-        hand = PassiveHand(
-            m0, [s.m_h for s in specs], [s.b_h for s in specs], [s.k_h for s in specs],
-            np.where(k_e > 0, st.preload_N, 0.0), st.preload_ramp_s, st.pulse_N,
-            st.pulse_at_s, st.pulse_s, ax, dt_a, dt_t,
-        )  # fmt: skip
-        sensors = Sensors(m0, ax, dt_a)
-        admittance = Admittance([s.pair for s in specs], spec_c, stop_on_safety=False)
-        ik = IK(self.kin, self.p_nom, self.R_nom, ax, strict=False)
-        contact = BoardContact(x_surface, wp.qadr[EPISODE_HOLE], k_e)
-        n_a = round(st.duration_s / dt_a)
-        recorder = Recorder(("v", "x", "F_int", "contact", "F_board"), n_a)
-        safety = Safety(st.safety, r, spec_c.admittance_rate_hz)
-        faults = self._faults(specs, st, spec_c)
-        sample_faults = [b for b in faults if b.rate is Rate.SAMPLE]
-        tick_faults = [b for b in faults if b.rate is Rate.TICK]
-        blocks = [
-            sensors, *sample_faults, safety, admittance, ik, contact, recorder,
-            References(spec_c, r.n_joints), *tick_faults, hand, Servo(jpc, physics),
-        ]  # fmt: skip
-        sources = {
-            "sensordata": physics.sensordata, "q_meas": physics.q_meas,
-            "qd_meas": physics.qd_meas, "qpos": physics.qpos, "xfrc": physics.xfrc,
-        }  # fmt: skip
-        loop = Loop(blocks, spec_c.ticks_per_sample, B, sources)
-        loop.reset()
-        # Settle at rest with the hands' weight supported, then tare and anchor the hand springs.
-        hand.anchor()
-        q_hold = np.tile(r.q_nom, (B, 1))
-        for _ in range(max(1, round(st.settle_s / dt_t))):
-            jpc.compute(q_hold, physics.q_meas, physics.qd_meas)
-            physics.apply_torques(jpc.tau_buffer)
-        sensors.tare()
-        hand.anchor()
-        admittance.reset_at(sensors.x)
-        ik.reset_at(r.q_nom)
-        loop.run(n_a)
-        v = recorder.series("v")
-        fin = np.all(np.isfinite(v), axis=0) & np.all(np.isfinite(recorder.series("F_int")), axis=0)
-        cont = recorder.series("contact")
-        i0 = round(st.preload_ramp_s / dt_a)
+        st, r = settings, self.robot
+        diagram = self.diagram(specs, st)
+        if st.faults.active:  # an episode's sensor and command faults draw from one generator
+            diagram.seed([np.random.default_rng([s.seed, 7]) for s in specs], r.q_nom)
+        diagram.settle(r.q_nom, max(1, round(st.settle_s / st.controller.jpc_dt_s)))
+        diagram.start(r.q_nom)
+        rec, physics, ik = diagram.recorder, diagram.physics, diagram.ik
+        diagram.run(rec.n_max)
+        v = rec.series("v")
+        fin = np.all(np.isfinite(v), axis=0) & np.all(np.isfinite(rec.series("F_int")), axis=0)
+        cont = rec.series("contact")[round(st.preload_ramp_s / st.controller.dt_s) :]
+        failed = "MuJoCo reset the simulation (its state went bad)"
         return [
             self._decide(
                 s,
                 v[:, i],
-                cont[i0:, i],
+                cont[:, i],
                 bool(fin[i]) and not physics.reset[i],
-                safety,
+                diagram.safety,
                 i,
                 st,
                 bool(ik.unreachable[i]),
-                "MuJoCo reset the simulation (its state went bad)" if physics.reset[i] else "",
+                failed if physics.reset[i] else "",
             )
             for i, s in enumerate(specs)
         ]
 
-    def _faults(self, specs, st: EpisodeSettings, spec_c: ControllerSpec) -> list:
-        f = st.faults
-        if not f.active:
-            return []
-        rngs = [np.random.default_rng([s.seed, 7]) for s in specs]
-        out = []
-        if f.sensor.active:
-            out.append(SensorFaultBlock(f.sensor, spec_c.admittance_rate_hz, rngs))
-        if f.command.active:
-            # The sensor and command faults of an episode draw from one generator.
-            out.append(CommandFaultBlock(f.command, self.robot.q_nom, rngs, spec_c))
-        return out
+    def diagram(self, specs: list[EpisodeSpec], st: EpisodeSettings) -> Diagram:
+        """The loop of a batch: the episodes' scene variants at rest at θ_nom on the hole."""
+        r, spec_c = self.robot, st.controller
+        variants = [self.variant(s.m_h, s.k_e) for s in specs]
+        m0, wp = variants[0].model, variants[0].workpiece
+        datas = []
+        for v in variants:
+            d = mujoco.MjData(v.model)
+            r.place(d, r.q_nom)  # links and, with elastic joints, motors
+            wp.select_hole(d, EPISODE_HOLE, teleport=True)
+            mujoco.mj_forward(v.model, d)
+            datas.append(d)
+        ax = r.drilling_axis
+        x_surface = float(datas[0].site_xpos[m0.site(C.SITE_BOARD_FRONT).id][ax])
+        physics = BatchPhysics(r, [v.model for v in variants], datas, self._pool, self.nthread)
+        jpc = JointPositionController(r, self.dynamics, batch=len(specs))
+        jpc.reset(r.q_nom)
+        k_e = np.array([s.k_e for s in specs])
+        hand = PassiveHand(
+            m0, [s.m_h for s in specs], [s.b_h for s in specs], [s.k_h for s in specs],
+            np.where(k_e > 0, st.preload_N, 0.0), st.preload_ramp_s, st.pulse_N,
+            st.pulse_at_s, st.pulse_s, ax, spec_c.dt_s, spec_c.jpc_dt_s,
+        )  # fmt: skip
+        contact = BoardContact(x_surface, wp.qadr[EPISODE_HOLE], k_e)
+        recorder = Recorder(
+            ("v", "x", "F_int", "contact", "F_board"), round(st.duration_s / spec_c.dt_s)
+        )
+        ctrl = Controller(
+            spec_c,
+            self.kin,
+            self.p_nom,
+            self.R_nom,
+            [s.pair for s in specs],
+            st.safety,
+            stop_on_safety=False,
+            strict_ik=False,
+            faults=st.faults,
+        )
+        return Diagram(
+            physics,
+            jpc,
+            controller=ctrl,
+            world=[hand],
+            observers=[contact],
+            recorder=recorder,
+            wrenches={"w_hand": hand.hand},
+        )
 
     def _decide(
         self,

@@ -1,50 +1,10 @@
-"""One collaborative drilling trial: the paper's admittance loop around the simulated iiwa.
+"""One collaborative drilling trial: the paper's admittance loop around the simulated iiwa, with
+the operator and the board as the world (:class:`~cobot_drill.loop.diagram.Diagram`).
 
-The loop is the blocks of :mod:`cobot_drill.loop.blocks` run by the one scheduler
-(:class:`cobot_drill.loop.scheduler.Loop`), with the operator and the board as the world
-(:mod:`cobot_drill.loop.world_blocks`) and :class:`TrialTask`, which follows the task's phases,
-at the controller's sample rate. The controller - rates, filter, discretisation, reference
-interpolation - is the one :class:`~cobot_drill.control.spec.ControllerSpec`.
-
-Per admittance sample: F/T sensors (F_int: human + environment + tool inertia, tared at rest), the
-task (phase, display, effort), the safety layer, H → Y → x_ref, IK for the bit tip (its other
-coordinates and orientation held at the start pose). Per 1 ms tick: the references (interpolated or
-held), the operator, the board's cutting law, the JPC and MuJoCo.
-
-The human's effort is E_h(t) = ∫ F_h v dt [J]: the work the operator's force on the handle (the
-handle sensor's reading along x) does on the robot, v the TCP velocity along x.
-
-The AR display (the paper's Figure of the penetration view) shows the drilling depth. What it shows
-is ``TrialConfig.display_depth``:
-
-* ``"compensated"`` (default): the tip's travel beyond the surface as the system finds it,
-  minus the board's elastic give: ``max(0, (x - x_touch) - F_board / k_e)``. The board's reaction
-  is estimated from the robot's two force sensors, ``F_board = F_h - F_int`` (the handle sensor
-  minus the flange sensor: the force on the tool from everything but the hand, i.e. the board plus
-  the tool's small inertia), the median of its last three samples (which rejects single-sample
-  sensor spikes) low-passed at ``DISPLAY_FORCE_CUTOFF_HZ`` (first order; a display need not
-  follow the spindle ripple); ``k_e`` is the board's nominal stiffness
-  (``materials.toml``). The surface is found by touch-off: ``x_touch = x - F_board / k_e`` at the
-  first sample within ``TOUCH_WINDOW_M`` of the board where the median ``F_board`` exceeds
-  ``TOUCH_FORCE_N`` (before it the display shows 0). This is what a real system with these two
-  sensors and a calibrated board stiffness could compute, and it reads the hole's depth to within
-  the contact's own compliance (~0.015 mm at 35 N) — also where the bit meets its cutting face
-  off-centre (the tip's travel beyond the board's front plane then differs from the face's).
-* ``"tip_travel"``: the raw travel ``max(0, x - x_surface)``, which includes the board's elastic
-  give (35 N / 16.6 kN/m ≈ 2.1 mm): the operator stops at a displayed 5 mm while the hole is
-  ≈ 3 mm deep (the earlier display; with the pecking operator it makes the operator peck).
-* ``"hole"``: the material removed (the simulation's hole depth; no real system measures it).
-
-Excitation (:mod:`cobot_drill.world.excitation`): each trial draws the board's density profile
-along its hole (the material's ``density_std``) and the spindle ripple's phase (``[spindle]``) from
-a generator spawned from the trial's, so that the operator's own draws do not depend on them.
-
-Fault injection (:mod:`cobot_drill.world.faults`, optional ``faults`` argument): sensor faults
-corrupt the tared F_int the controller and the safety layer see (the log keeps the true reading in
-``F_int_true``); command faults sit between the interpolated 1 kHz reference and the JPC (the
-log's ``q_ref`` stays the reference the controller sent). Their generator is spawned from the
-trial's (``rng.spawn``, which leaves the trial's own draws unchanged); without faults nothing is
-drawn.
+Logged per admittance sample: :data:`SIGNALS` (units beside each). The operator's effort
+E_h = ∫ F_h v dt [J]; the AR display's depth ``TrialConfig.display_depth`` (``"compensated"``:
+max(0, (x - x_touch) - F_board / k_e), F_board = F_h - F_int; ``"tip_travel"``: max(0,
+x - x_surface); ``"hole"``). Methods, assumptions and the random draws: ``docs/episodes.md``.
 """
 
 from __future__ import annotations
@@ -69,25 +29,16 @@ from cobot_drill.control.safety import (
 )
 from cobot_drill.control.spec import ControllerSpec, load_controller_spec
 from cobot_drill.errors import ConfigError, SimulationError
-from cobot_drill.loop.blocks import (
-    IK,
-    Admittance,
-    CommandFaultBlock,
-    Recorder,
-    References,
-    Safety,
-    SensorFaultBlock,
-    Sensors,
-    Servo,
-)
+from cobot_drill.loop.blocks import Recorder
+from cobot_drill.loop.diagram import Controller, Diagram
 from cobot_drill.loop.events import Event, EventKind
-from cobot_drill.loop.scheduler import Block, Bus, Loop, Rate
+from cobot_drill.loop.scheduler import Block, Bus, Rate
 from cobot_drill.loop.world_blocks import Board, Operator
 from cobot_drill.model.kinematics import Kinematics
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.world.excitation import DensityProfile, SpindleParams
 from cobot_drill.world.faults import FaultConfig
-from cobot_drill.world.human import GRAVITY, Human, HumanParams, Phase, set_hand_mass
+from cobot_drill.world.human import Human, HumanParams, Phase, set_hand_mass
 from cobot_drill.world.sim import ArmSimulator
 from cobot_drill.world.workpiece import Material, Workpiece
 
@@ -95,7 +46,6 @@ from cobot_drill.world.workpiece import Material, Workpiece
 class TrialPhase(enum.IntEnum):
     """Phase of the task as the system sees it (logged)."""
 
-    SETTLE = -1
     DRIVING = 0
     PENETRATION = 1
     WITHDRAWAL = 2
@@ -110,9 +60,6 @@ TOUCH_WINDOW_M = 0.002
 #: Corner of the first-order low-pass on the display's board-force estimate [Hz] (the controller's
 #: force filter H has its corner at 5 Hz too).
 DISPLAY_FORCE_CUTOFF_HZ = 5.0
-
-#: Keys of trial.toml [trial] that moved to controller.toml.
-_MOVED_TO_CONTROLLER = ("admittance_rate_hz", "reference_mode")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -138,21 +85,13 @@ def load_trial_config(path: str = "trial") -> TrialConfig:
     """Read ``scenarios/<path>.toml`` (tables ``[trial]``, ``[safety]`` and ``[spindle]``).
 
     Raises:
-        ConfigError: invalid or unknown keys; a controller setting in the trial file (it belongs
-            to ``controller.toml``, which the trials, episodes and analysis share).
+        ConfigError: invalid or unknown keys.
     """
     data = load_toml(path)
     if not data and path != "trial":
         raise ConfigError(f"{toml_source(path)}: the trial file is empty")
-    table = data.get("trial", {})
-    if not isinstance(table, dict):
+    if not isinstance(data.get("trial", {}), dict):
         raise ConfigError(f"{toml_source(path)}: [trial] must be a table")
-    for key in _MOVED_TO_CONTROLLER:
-        if key in table:
-            raise ConfigError(
-                f"{toml_source(path)}: [trial].{key} belongs to controller.toml ([controller]), "
-                "which the trials, the episodes and the analysis share"
-            )
     return load_sectioned(TrialConfig, path, "trial", ("safety", "spindle"))
 
 
@@ -259,20 +198,20 @@ _PHASE_NAMES = types.MappingProxyType({int(p): p.name.lower() for p in TrialPhas
 class AdmittanceSchedule(Block):
     """A variable admittance (:class:`~cobot_drill.analysis.switching.Schedule`), once per sample
     after the admittance: the rule picks the mode from this sample's filtered force and the task's
-    phase (and the dwell time since the last switch); a new mode switches Y for the next sample,
-    bumplessly (:meth:`~cobot_drill.control.admittance.AdmittanceController.set_pair`: v is
-    continuous).
+    phase (and the dwell time since the last switch); the admittance takes a new mode's pair at
+    the next sample, bumplessly (:class:`~cobot_drill.loop.blocks.Admittance`).
 
     Inputs: ``F_filt`` [N], ``phase`` (:class:`TrialPhase`).
-    Outputs: ``admittance_mode`` (the active mode's index; 0 without a schedule, the fixed pair).
+    Outputs: ``admittance_mode`` (its state: the active mode's index; 0 without a schedule).
     """
 
     rate = Rate.SAMPLE
     inputs = ("F_filt", "phase")
     outputs = ("admittance_mode",)
+    states = outputs
 
-    def __init__(self, schedule: Schedule | None, admittance: Admittance, dt: float, emit):
-        self.schedule, self.admittance, self.dt, self.emit = schedule, admittance, float(dt), emit
+    def __init__(self, schedule: Schedule | None, dt: float, emit):
+        self.schedule, self.dt, self.emit = schedule, float(dt), emit
         modes = () if schedule is None else schedule.modes
         self.pairs = tuple(AdmittancePair(m.m_kg, m.b_N_s_per_m) for m in modes)
 
@@ -280,13 +219,11 @@ class AdmittanceSchedule(Block):
         self._F, self._phase = bus["F_filt"], bus["phase"]
 
     def declare(self, bus: Bus) -> None:
-        self.admittance_mode = bus.add("admittance_mode", owner=self.name)
+        self.admittance_mode = bus.add("admittance_mode")
 
     def reset(self) -> None:
         self.mode, self.k_switch = 0, 0
         self.admittance_mode[0] = 0.0
-        if self.pairs:
-            self.admittance.ctrl.set_pair(0, self.pairs[0])
 
     def update(self, k: int, j: int) -> None:
         if self.schedule is None:
@@ -296,15 +233,9 @@ class AdmittanceSchedule(Block):
                                       (k - self.k_switch) * self.dt)  # fmt: skip
         if nxt != self.mode:
             self.mode, self.k_switch = nxt, k
-            self.admittance.ctrl.set_pair(0, self.pairs[nxt])
             p = self.pairs[nxt]
-            self.emit(
-                Event(
-                    k * self.dt,
-                    EventKind.ADMITTANCE_MODE,
-                    {"mode": self.schedule.modes[nxt].name, "m": p.m, "b": p.b},
-                )
-            )
+            data = {"mode": self.schedule.modes[nxt].name, "m": p.m, "b": p.b}
+            self.emit(Event(k * self.dt, EventKind.ADMITTANCE_MODE, data))
         self.admittance_mode[0] = float(self.mode)
 
 
@@ -330,14 +261,14 @@ class TrialTask(Block):
         self,
         workpiece: Workpiece,
         data: mujoco.MjData,
-        x_surface: float,
         tau_max: np.ndarray,
         dt: float,
         hold_after_stop_s: float,
         emit,
         display: str = "compensated",
     ):
-        self.wp, self.data, self.x_surface = workpiece, data, float(x_surface)
+        self.wp, self.data = workpiece, data
+        self.x_surface = 0.0  # the board's front face along the axis [m], set per run
         self.display = {"compensated": 0, "tip_travel": 1, "hole": 2}[display]
         self.inv_k_e = 1.0 / workpiece.material.k_e
         tau = 1.0 / (2.0 * np.pi * DISPLAY_FORCE_CUTOFF_HZ)
@@ -353,7 +284,7 @@ class TrialTask(Block):
     def declare(self, bus: Bus) -> None:
         for name in self.outputs:
             dtype = bool if name in ("in_contact", "saturated") else float
-            setattr(self, name, bus.add(name, dtype=dtype, owner=self.name))
+            setattr(self, name, bus.add(name, dtype=dtype))
 
     def reset(self) -> None:
         self.E_h[0] = 0.0
@@ -481,44 +412,66 @@ class DrillingTrial:
         self.x_surface = 0.0  # board front face along the axis [m], read after the stage moved
         self.stage_y: float | None = None  # stage position at the end of the last trial [m]
 
+        self._events: list[Event] = []  # the current run's
+        self.diagram = self._diagram()
+
     @property
     def rate_hz(self) -> float:
         return self.controller.admittance_rate_hz
 
-    def _settle(self, hole: int, events: list[Event]) -> None:
-        """Hold the start pose with the hand's weight supported while the stage brings the hole."""
-        cfg, sim, data, wp = self.config, self.sim, self.sim.data, self.workpiece
-        sim.reset(self.q_start)
-        if self.stage_y is None:  # the first trial: the board is already in place
-            wp.select_hole(data, hole, teleport=True)
-        else:  # the stage slides the board from the last hole to this one (during the settle)
-            data.qpos[wp.stage_qadr] = self.stage_y
-            wp.select_hole(data, hole)
-        set_hand_mass(self.model, self.hand_body, self.human_params.m_h)
-        mujoco.mj_forward(self.model, data)
-        dt = self.jpc.dt
-        n_settle = round(cfg.settle_s / dt)
-        n_max = n_settle + round(cfg.stage_move_max_s / dt)
-        y_target = wp.stage_target(hole)
-        stage_dof = self.model.jnt_dofadr[self.model.actuator_trnid[wp.stage_act, 0]]
-        y_from = float(data.qpos[wp.stage_qadr])
-        w = self.human_params.m_h * GRAVITY
-        n = 0
-        while n < n_settle or (
-            abs(data.qpos[wp.stage_qadr] - y_target) > 1e-4 or abs(data.qvel[stage_dof]) > 1e-3
-        ):
-            if n >= n_max:
-                raise ConfigError(
-                    f"the stage did not reach hole {hole} within stage_move_max_s = "
-                    f"{cfg.stage_move_max_s} s"
+    def _diagram(self) -> Diagram:
+        cfg, spec, ax, emit = (
+            self.config,
+            self.controller,
+            self.robot.drilling_axis,
+            self._events.append,
+        )
+        dt_t = self.jpc.dt
+        self.task = TrialTask(
+            self.workpiece,
+            self.sim.data,
+            self.robot.tau_max,
+            spec.dt_s,
+            cfg.hold_after_stop_s,
+            emit,
+            cfg.display_depth,
+        )
+        self.scheduled = AdmittanceSchedule(self.schedule, spec.dt_s, emit)
+        self.operator = Operator(
+            self.model, self.sim.data, ax, dt_t, spec.dt_s, self.human_params.m_h, emit
+        )
+        self.board = Board(self.workpiece, self.sim.data, dt_t, ax, cfg.spindle)
+        n_max = round(cfg.max_duration_s / spec.dt_s)
+        self.recorder = Recorder((*SIGNALS, "q_target", "q_meas", "qpos"), n_max)
+
+        def on_stop(i: int, stop: Stop, t: float) -> None:
+            emit(
+                Event(
+                    t, EventKind.SAFETY_STOP, {"reason": stop.reason.value, "detail": stop.detail}
                 )
-            data.xfrc_applied[self.hand_body, 2] = w
-            sim.tick_fast(self.q_start)
-            n += 1
-        slide_mm = abs(y_target - y_from) * 1e3
-        if slide_mm > 1e-6:
-            data_ev = {"hole": hole, "distance_mm": slide_mm, "duration_s": n * dt}
-            events.append(Event(0.0, EventKind.STAGE_MOVED, data_ev))
+            )
+
+        ctrl = Controller(
+            spec,
+            self.kin,
+            self.p_start,
+            self.R_tcp,
+            [self.pair],
+            cfg.safety,
+            self.scheduled.pairs,
+            on_stop,
+            stop_ramp_s=cfg.stop_ramp_s,
+            faults=self.faults,
+        )
+        return Diagram(
+            self.sim,
+            self.jpc,
+            controller=ctrl,
+            world=[self.operator, self.board],
+            observers=[self.task, self.scheduled],
+            recorder=self.recorder,
+            wrenches={"w_hand": self.hand_body, "w_faces": self.board.bodies},
+        )
 
     def run(self, hole: int, rng: np.random.Generator) -> TrialOutcome:
         """One trial at hole ``hole`` of the board (the stage moves the board there first).
@@ -526,59 +479,70 @@ class DrillingTrial:
         Raises:
             SimulationError: the state went non-finite (the trial publishes nothing).
         """
-        cfg, spec, sim, data = self.config, self.controller, self.sim, self.sim.data
-        events: list[Event] = []
-        self._settle(hole, events)
-        self.x_surface = float(data.site_xpos[self.board_site][self.robot.drilling_axis])
-        ax, dt_a = self.robot.drilling_axis, spec.dt_s
+        events, data, ax = self._events, self.sim.data, self.robot.drilling_axis
+        events.clear()
+        self._settle(hole)
+        self.x_surface = self.task.x_surface = float(data.site_xpos[self.board_site][ax])
         human = Human(self.human_params, self.jpc.dt, rng)
         x_h = float(data.site_xpos[self.model.site(C.SITE_FT_H).id][ax])
         x_tip = float(data.site_xpos[self.model.site(self.robot.tcp_site).id][ax])
         human.reset(x_h, self.x_surface + (x_h - x_tip))
-        human.prepare_tremor(round(cfg.max_duration_s / self.jpc.dt) + 1)
+        human.prepare_tremor(round(self.config.max_duration_s / self.jpc.dt) + 1)
         exc_rng, fault_rng = rng.spawn(2)
         mat = self.workpiece.material
         self.workpiece.set_density(
             DensityProfile.draw(mat.density_std, mat.density_corr_length_m, mat.thickness, exc_rng)
         )
-        spindle_phase = float(exc_rng.uniform(0.0, 2.0 * np.pi))
-        faults = [] if self.faults is None else self._fault_blocks(fault_rng)
-        sensors = Sensors(self.model, ax, dt_a)
-        task = TrialTask(self.workpiece, data, self.x_surface, self.robot.tau_max, dt_a,
-                         cfg.hold_after_stop_s, events.append, cfg.display_depth)  # fmt: skip
-        admittance = Admittance([self.pair], spec, stop_on_safety=True, stop_ramp_s=cfg.stop_ramp_s)
-        ik = IK(self.kin, self.p_start, self.R_tcp, ax)
-        n_max = round(cfg.max_duration_s / dt_a)
-        recorder = Recorder((*SIGNALS, "q_target", "q_meas", "qpos"), n_max)
-
-        def on_stop(i: int, stop: Stop, t: float) -> None:
-            events.append(Event(t, EventKind.SAFETY_STOP, {"reason": stop.reason.value,
-                                                          "detail": stop.detail}))  # fmt: skip
-
-        safety = Safety(cfg.safety, self.robot, spec.admittance_rate_hz, on_stop)
-        operator = Operator(human, self.model, data, ax, dt_a, events.append)
-        scheduled = AdmittanceSchedule(self.schedule, admittance, dt_a, events.append)
-        blocks = [sensors, *[b for b in faults if b.rate is Rate.SAMPLE], safety, task,
-                  admittance, scheduled, ik, recorder, References(spec, self.robot.n_joints),
-                  *[b for b in faults if b.rate is Rate.TICK], operator,
-                  Board(self.workpiece, data, self.jpc.dt, ax, cfg.spindle, spindle_phase),
-                  Servo(self.jpc, sim)]  # fmt: skip
-        loop = Loop(blocks, spec.ticks_per_sample, 1, self._sources())
-        loop.reset()
-        # Tare at rest, start the controller, the operator and the display from here.
-        sensors.tare()
-        admittance.reset_at(sensors.x)
-        ik.reset_at(self.q_start)
-        operator.reset()
+        self.board.phase = float(exc_rng.uniform(0.0, 2.0 * np.pi))
+        self.operator.use(human)
+        self.diagram.seed([fault_rng], self.q_start)
+        self.diagram.start(self.q_start)
         events.append(Event(0.0, EventKind.DRIVING))
-        loop.run(n_max, task.finished)
-        rec = recorder
+        self.diagram.run(self.recorder.n_max, self.task.finished)
+        return self._outcome(hole, human)
+
+    def _settle(self, hole: int) -> None:
+        """Hold the start pose with the hand's weight supported while the stage brings the hole."""
+        cfg, sim, data, wp, model = self.config, self.sim, self.sim.data, self.workpiece, self.model
+        sim.reset(self.q_start)
+        if self.stage_y is None:  # the first trial: the board is already in place
+            wp.select_hole(data, hole, teleport=True)
+        else:  # the stage slides the board from the last hole to this one (during the settle)
+            data.qpos[wp.stage_qadr] = self.stage_y
+            wp.select_hole(data, hole)
+        set_hand_mass(model, self.hand_body, self.human_params.m_h)
+        mujoco.mj_forward(model, data)
+        dt = self.jpc.dt
+        y_target, y_from = wp.stage_target(hole), float(data.qpos[wp.stage_qadr])
+        stage_dof = model.jnt_dofadr[model.actuator_trnid[wp.stage_act, 0]]
+
+        def arrived() -> bool:
+            return not (
+                abs(data.qpos[wp.stage_qadr] - y_target) > 1e-4 or abs(data.qvel[stage_dof]) > 1e-3
+            )
+
+        n_settle = round(cfg.settle_s / dt)
+        n = self.diagram.settle(
+            self.q_start, n_settle, arrived, n_settle + round(cfg.stage_move_max_s / dt)
+        )
+        if n is None:
+            raise ConfigError(
+                f"the stage did not reach hole {hole} within stage_move_max_s = "
+                f"{cfg.stage_move_max_s} s"
+            )
+        slide_mm = abs(y_target - y_from) * 1e3
+        if slide_mm > 1e-6:
+            data_ev = {"hole": hole, "distance_mm": slide_mm, "duration_s": n * dt}
+            self._events.append(Event(0.0, EventKind.STAGE_MOVED, data_ev))
+
+    def _outcome(self, hole: int, human: Human) -> TrialOutcome:
+        rec, spec, safety = self.recorder, self.controller, self.diagram.safety
         log = TrialLog(
             np.column_stack([rec.series(s)[:, 0].astype(float) for s in SIGNALS]),
             rec.series("q_target")[:, 0].copy(),
             rec.series("q_meas")[:, 0].copy(),
             rec.series("qpos")[:, 0].copy(),
-            tuple(sorted(events, key=lambda e: e.t)),
+            tuple(sorted(self._events, key=lambda e: e.t)),
         )
         keep = [i for i, s in enumerate(SIGNALS) if s != "x_plan"]
         if not (np.all(np.isfinite(log.data[:, keep])) and np.all(np.isfinite(log.qpos))):
@@ -586,7 +550,7 @@ class DrillingTrial:
                 f"the trial's state went non-finite (m = {self.pair.m:g}, b = {self.pair.b:g})"
             )
         stop = safety.stops[0]
-        self.stage_y = float(data.qpos[self.workpiece.stage_qadr])
+        self.stage_y = float(self.sim.data.qpos[self.workpiece.stage_qadr])
         return TrialOutcome(
             log=log,
             completed=stop is None and human.phase == Phase.DONE,
@@ -597,34 +561,17 @@ class DrillingTrial:
             hole=hole,
             rate_hz=spec.admittance_rate_hz,
             faults=self.faults,
-            fault_counts=self._fault_counts(faults),
+            fault_counts=self._fault_counts(),
             force_filter_cutoff_hz=spec.filter_cutoff_hz,
         )
 
-    def _sources(self) -> dict[str, np.ndarray]:
-        sim = self.sim
-        return {"sensordata": sim.sensordata, "q_meas": sim.q_meas, "qd_meas": sim.qd_meas,
-                "qpos": sim.qpos, "xfrc": sim.xfrc}  # fmt: skip
-
-    def _fault_blocks(self, frng: np.random.Generator) -> list[Block]:
-        out: list[Block] = []
-        assert self.faults is not None
-        if self.faults.sensor.active:
-            out.append(SensorFaultBlock(self.faults.sensor, self.rate_hz, [frng]))
-        if self.faults.command.active:
-            out.append(
-                CommandFaultBlock(self.faults.command, self.q_start, [frng], self.controller)
-            )
-        return out
-
-    @staticmethod
-    def _fault_counts(blocks: list[Block]) -> tuple[tuple[str, int], ...]:
+    def _fault_counts(self) -> tuple[tuple[str, int], ...]:
         out: list[tuple[str, int]] = []
-        for b in blocks:
-            if isinstance(b, SensorFaultBlock):
-                inj = b.injectors[0]
-                out += [("spikes", inj.n_spikes), ("dropouts", inj.n_dropouts)]
-            elif isinstance(b, CommandFaultBlock):
-                ch = b.channels[0]
-                out += [("lost_packets", ch.n_lost), ("stale_packets", ch.n_stale)]
+        sf, cf = self.diagram.sensor_faults, self.diagram.command_faults
+        if sf.faults is not None:
+            inj = sf.injectors[0]
+            out += [("spikes", inj.n_spikes), ("dropouts", inj.n_dropouts)]
+        if cf.faults is not None:
+            ch = cf.channels[0]
+            out += [("lost_packets", ch.n_lost), ("stale_packets", ch.n_stale)]
         return tuple(out)

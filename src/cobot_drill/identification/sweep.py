@@ -47,6 +47,10 @@ from cobot_drill import constants as C
 from cobot_drill.config import check_params, param
 from cobot_drill.control.jpc import RATE_HZ, ControlMode, JointDynamics, JointPositionController
 from cobot_drill.errors import InputError
+from cobot_drill.loop.blocks import Recorder, ReferenceTable
+from cobot_drill.loop.diagram import Diagram
+from cobot_drill.loop.scheduler import Rate
+from cobot_drill.loop.world_blocks import HeldWrench
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import RobotSpec, build_robot, load_named_robot
 from cobot_drill.run.backends import Backend, ProcessBackend
@@ -565,40 +569,6 @@ def _worker_sim(dynamics: JointDynamics, mode: str, robot_name: str, rig: SweepR
     return _WORKER["sim"]
 
 
-def _start(sim: ArmSimulator, q0: np.ndarray, rig: SweepRig | None) -> None:
-    """Reset ``sim`` at rest at ``q0``: an elastic arm's links and motors placed at their static
-    equilibrium, the hand's weight held."""
-    robot = sim.robot
-    sim.reset(q0)
-    if robot.elastic:
-        robot.place(sim.data, q0)
-        mujoco.mj_forward(sim.model, sim.data)
-        sim.jpc.reset(q0)
-    if rig is not None and rig.hand_kg > 0.0:
-        sim.data.xfrc_applied[sim.model.body(C.BODY_HAND).id, 2] = rig.hand_kg * _G
-
-
-def _run_with_links(sim: ArmSimulator, ref: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
-    """:meth:`ArmSimulator.run` that also records the arm's (link) joints: (measured q, link q,
-    saturated) per tick."""
-    n_tick = ref.shape[0]
-    q_log, l_log = np.empty_like(ref), np.empty_like(ref)
-    sat = False
-    m, d, ns = sim.model, sim.data, sim.substeps
-    jpc, q, qd = sim.jpc, sim.q_meas, sim.qd_meas
-    tau = jpc.tau_buffer[0]
-    aid = sim.robot.actuator_ids
-    links = sim.robot.arm_qpos_adr
-    for k in range(n_tick):
-        q_log[k] = q[0]
-        l_log[k] = d.qpos[links]
-        jpc.compute(ref[k : k + 1], q, qd)
-        sat |= bool(jpc.saturated_buffer.any())
-        d.ctrl[aid] = tau
-        mujoco.mj_step(m, d, ns)
-    return q_log, l_log, sat
-
-
 def simulate_experiment(
     exp: Experiment,
     q0: np.ndarray,
@@ -607,7 +577,8 @@ def simulate_experiment(
     robot_name: str = "iiwa7",
     rig: SweepRig | None = None,
 ) -> tuple[np.ndarray, np.ndarray, bool] | tuple[np.ndarray, np.ndarray, bool, np.ndarray]:
-    """Run one experiment on the arm (JPC + MuJoCo) from rest at ``q0``.
+    """Run one experiment on the arm (JPC + MuJoCo) from rest at ``q0`` (an elastic arm's links
+    and motors at their static equilibrium, a rig's hand's weight held).
 
     Returns:
         ``(du, y, saturated)``: the reference's and the response's deviation from q0 of the
@@ -615,18 +586,28 @@ def simulate_experiment(
         fourth element, the link's deviation.
     """
     sim = _worker_sim(dynamics, mode, robot_name, rig)
-    _start(sim, q0, rig)
-    t = np.arange(exp.n_samples) / RATE_HZ
-    du = exp.excitation(t)
+    robot, i = sim.robot, exp.joint - 1
+    sim.reset(q0)
+    du = exp.excitation(np.arange(exp.n_samples) / RATE_HZ)
     ref = np.tile(q0, (exp.n_samples, 1))
-    ref[:, exp.joint - 1] += du
-    i = exp.joint - 1
-    if sim.robot.elastic:
-        q_log, l_log, sat = _run_with_links(sim, ref)
-        y0 = sim.robot.measured_at_rest(q0)[i]
-        return du, q_log[:, i] - y0, sat, l_log[:, i] - q0[i]
-    log = sim.run(ref)
-    return du, log.q[:, i] - q0[i], bool(log.saturated.any())
+    ref[:, i] += du
+    world, wrenches = [], None
+    if rig is not None and rig.hand_kg > 0.0:
+        world = [HeldWrench("w_hand", [0.0, 0.0, rig.hand_kg * _G, 0.0, 0.0, 0.0])]
+        wrenches = {"w_hand": sim.model.body(C.BODY_HAND).id}
+    names = ("q_meas", "tau_abs", *(("qpos",) if robot.elastic else ()))
+    rec = Recorder(names, exp.n_samples, Rate.TICK)
+    loop = Diagram(
+        sim, sim.jpc, reference=ReferenceTable(ref), world=world, recorder=rec, wrenches=wrenches
+    )
+    loop.start(q0)
+    loop.run(exp.n_samples)
+    y = rec.series("q_meas")[:, 0, i]
+    sat = bool(np.any(rec.series("tau_abs") > sim.jpc.tau_max))
+    if robot.elastic:
+        links = rec.series("qpos")[:, 0, robot.arm_qpos_adr[i]]
+        return du, y - robot.measured_at_rest(q0)[i], sat, links - q0[i]
+    return du, y - q0[i], sat
 
 
 def run_experiment(

@@ -1,47 +1,41 @@
-"""The controller's blocks: the paper's admittance loop around the simulated iiwa, batched.
+"""The loop's blocks: the paper's admittance loop around the simulated iiwa, batched.
 
-Per admittance sample (rate of the :class:`~cobot_drill.control.spec.ControllerSpec`):
-:class:`Sensors` → (:class:`SensorFaultBlock`) → :class:`Safety` → :class:`Admittance` →
-:class:`IK`;
-per 1 ms JPC tick: :class:`References` → (:class:`CommandFaultBlock`) → the world's blocks →
-:class:`Servo` (JPC + physics). Every block works on B loops at once (the trial: B = 1).
+Per admittance sample: :class:`Sensors` → :class:`SensorFaultBlock` → :class:`Safety` →
+:class:`Admittance` → :class:`IK`; per 1 ms tick: :class:`References` →
+:class:`CommandFaultBlock` (or a :class:`ReferenceTable`) → the world's blocks → :class:`Servo`
+(the JPC) → :class:`Physics`.
+Every block works on B loops at once (the trial: B = 1). Costs and the one-loop float paths:
+``docs/episodes.md``.
 
 Ports (bus signals, shape (B,) unless stated; units SI):
 
 =============  ===========================================================  ============
 signal         meaning                                                      written by
 =============  ===========================================================  ============
-sensordata     MuJoCo sensors (B, nsensordata)                              physics
-q_meas, qd_meas measured joints (B, n) [rad], [rad/s]                       physics
-xfrc           body wrenches applied next tick (B, nbody, 6) [N, N*m]      world blocks
+sensordata     MuJoCo sensors (B, nsensordata)                              Physics
+q_meas, qd_meas measured joints (B, n) [rad], [rad/s]                       Physics
+qpos           the whole MuJoCo position (B, nq)                            Physics
+w_hand         wrench on the hand body (B, 6) [N, N*m]                      world blocks
+w_faces        wrenches on the cutting faces (B, n_faces, 6) [N, N*m]       Board
 F_int_true     flange F/T force along the drilling axis, tared [N]          Sensors
-F_int          the same as the controller sees it (after sensor faults)     Sensors/faults
+F_int          the same as the controller sees it (after sensor faults)     SensorFaultBlock
 F_h            handle F/T force along the axis, tared [N]                   Sensors
 x, v           bit tip position along the axis [m], its difference [m/s]    Sensors
 stopped        the safety layer has stopped this loop (bool)                Safety
 F_filt, v_ref  after H [N]; admittance output [m/s]                         Admittance
 x_ref          integrated reference along the axis [m]                      Admittance
+admittance_mode index of the active admittance pair (scheduled)             a schedule
 q_target       IK of x_ref, (B, n) [rad]; q_prev the previous sample's      IK
 q_ref          the 1 ms reference (interpolated or held), (B, n) [rad]      References
-q_cmd          the reference the JPC receives (after command faults)        References/faults
+q_cmd          the reference the JPC receives (after command faults)        CommandFaultBlock
+                                                                            (ReferenceTable)
+tau            the torques held over the tick, (B, n) [N*m]                 Servo
 tau_abs        largest commanded |τ| since the sample began, (B, n) [N*m]   Servo
 qd_abs         largest measured |q̇| since the sample began, (B, n) [rad/s]  Servo
 =============  ===========================================================  ============
 
-What compensates what: F_int is tared at rest (tool weight, hand weight support) by
-:meth:`Sensors.tare`; v is the backward difference of x at the sample rate, as the paper
-differentiates forward kinematics; MuJoCo computes every sensor at the start of a tick's last
-physics substep (half a millisecond before the tick ends), for the trial and the episodes alike.
-
-Cost: at B = 1 (a trial) numpy's overhead per call, not arithmetic, is what a block costs, and
-an operation on whole arrays of one shape into a separate, preallocated output is numpy's
-cheapest (broadcasting, in-place updates of one-element arrays and Python-level helpers cost two
-to five times more). So the blocks make their views and buffers once (``declare``/``connect``)
-and update with such operations, which serve a batch of episodes just as well. At B = 1 the
-scalar blocks (Sensors, the filters and the integrator of Admittance) compute on Python floats
-instead: IEEE doubles like numpy's, each operation the same and in the same order, so the same
-numbers bit for bit, at a fraction of numpy's per-call cost; ``scripts/bench_trial.py --blocks``
-prints the time per block.
+F_int is tared at rest by :meth:`Sensors.tare`; v = (x[k] - x[k-1]) / T; MuJoCo computes every
+sensor at the start of a tick's last physics substep.
 """
 
 from __future__ import annotations
@@ -82,7 +76,7 @@ class Sensors(Block):
 
     rate = Rate.SAMPLE
     inputs = ("sensordata",)
-    outputs = ("F_int_true", "F_int", "F_h", "x", "v")
+    outputs = ("F_int_true", "F_h", "x", "v")
 
     def __init__(self, model, axis: int, dt: float):
         self.axis = int(axis)
@@ -100,11 +94,10 @@ class Sensors(Block):
 
     def declare(self, bus: Bus) -> None:
         B = bus.batch
-        self.F_int_true = bus.add("F_int_true", owner=self.name)
-        self.F_int = bus.add("F_int", owner=self.name)
-        self.F_h = bus.add("F_h", owner=self.name)
-        self.x = bus.add("x", owner=self.name)
-        self.v = bus.add("v", owner=self.name)
+        self.F_int_true = bus.add("F_int_true")
+        self.F_h = bus.add("F_h")
+        self.x = bus.add("x")
+        self.v = bus.add("v")
         self._g = np.zeros((B, 6, 2))
         self._p = np.zeros((B, 3, 2))
         self._s = np.zeros((B, 2))  # see _sums; columns (flange, handle)
@@ -122,16 +115,6 @@ class Sensors(Block):
         # One loop: the same operations on floats (in the same order: the same numbers).
         self._one = bus.batch == 1
         self._sd_row, self._gather_flat = self.sd[0], self._gather.ravel()
-
-    @property
-    def bias_int(self) -> np.ndarray:
-        """The flange force at the tare [N] (B,), subtracted from every reading."""
-        return -self._s_tare[:, 0]
-
-    @property
-    def bias_h(self) -> np.ndarray:
-        """The handle force at the tare [N] (B,)."""
-        return -self._s_tare[:, 1]
 
     def _sums(self) -> np.ndarray:
         """``R_a0 f_0 + R_a1 f_1 + R_a2 f_2`` of both sensors, (B, 2), in this order: minus the
@@ -155,7 +138,6 @@ class Sensors(Block):
         self._sums()
         # F = -(sum) - (-(sum at the tare)) = (sum at the tare) - sum, exactly.
         np.subtract(self._st_int, self._s_int, self.F_int_true)
-        self.F_int[...] = self.F_int_true
         np.subtract(self._st_h, self._s_h, self.F_h)
         # v: backward difference of x (the bus still holds the last sample's x).
         np.subtract(self._sd_x, self.x, self._dx)
@@ -171,8 +153,7 @@ class Sensors(Block):
         s_int = (a0i * f0i + a1i * f1i) + a2i * f2i
         s_h = (a0h * f0h + a1h * f1h) + a2h * f2h
         st = self._s_tare
-        self.F_int_true[0] = F = st.item(0, 0) - s_int
-        self.F_int[0] = F
+        self.F_int_true[0] = st.item(0, 0) - s_int
         self.F_h[0] = st.item(0, 1) - s_h
         x_now = self._sd_row.item(self._a_x)
         self.v[0] = (x_now - self.x.item(0)) / self.dt
@@ -180,22 +161,39 @@ class Sensors(Block):
 
 
 class SensorFaultBlock(Block):
-    """Injected F/T sensor faults (:class:`~cobot_drill.world.faults.SensorFaultInjector`, one
-    per loop): F_int_true → F_int."""
+    """Injected F/T sensor faults, F_int_true → F_int [N] (one
+    :class:`~cobot_drill.world.faults.SensorFaultInjector` per loop); without faults (None or
+    inactive) F_int = F_int_true.
+
+    Args:
+        faults: the sensor faults.
+        fs_hz: the admittance rate [Hz].
+    """
 
     rate = Rate.SAMPLE
     inputs = ("F_int_true",)
-    outputs = ()
+    outputs = ("F_int",)
 
-    def __init__(self, faults: SensorFaults, fs_hz: float, rngs: list[np.random.Generator]):
-        self.injectors = [SensorFaultInjector(faults, fs_hz, g) for g in rngs]
-        self.dt = 1.0 / fs_hz
+    def __init__(self, faults: SensorFaults | None, fs_hz: float):
+        self.faults = faults if faults is not None and faults.active else None
+        self.fs, self.dt = float(fs_hz), 1.0 / fs_hz
+        self.injectors: list[SensorFaultInjector] = []
+
+    def seed(self, rngs: list[np.random.Generator]) -> None:
+        """Fresh injectors drawing from ``rngs`` (one per loop) for the next run."""
+        if self.faults is not None:
+            self.injectors = [SensorFaultInjector(self.faults, self.fs, g) for g in rngs]
+
+    def declare(self, bus: Bus) -> None:
+        self.F = bus.add("F_int")
 
     def connect(self, bus: Bus) -> None:
         self.F_true = bus["F_int_true"]
-        self.F = bus["F_int"]
 
     def update(self, k: int, j: int) -> None:
+        if self.faults is None:
+            self.F[...] = self.F_true
+            return
         t = k * self.dt
         for i, inj in enumerate(self.injectors):
             self.F[i] = inj.step(float(self.F_true[i]), t)
@@ -230,7 +228,7 @@ class Safety(Block):
             self.limits, self.fs, self.robot.tau_max, self.robot.qd_max, self.robot.joint_names,
             batch=bus.batch,
         )  # fmt: skip
-        self.stopped = bus.add("stopped", dtype=bool, owner=self.name)
+        self.stopped = bus.add("stopped", dtype=bool)
         self.stop_time = np.full(bus.batch, np.nan)
 
     def connect(self, bus: Bus) -> None:
@@ -262,11 +260,12 @@ class Admittance(Block):
 
     With ``stop_on_safety`` a stopped loop makes a controlled stop: v_ref ramps linearly from its
     value at the stop to zero over ``stop_ramp_s``, x_ref integrates it, then the robot holds.
-    Without it the safety layer only reports (the episodes judge the loop itself).
+    Without it the safety layer only reports (the episodes judge the loop itself). With
+    ``modes`` (one loop) the pair is ``modes[admittance_mode]``, switched bumplessly before the
+    sample after the mode changed.
     """
 
     rate = Rate.SAMPLE
-    inputs = ("F_int", "stopped")
     outputs = ("F_filt", "v_ref", "x_ref")
 
     def __init__(
@@ -275,20 +274,25 @@ class Admittance(Block):
         spec: ControllerSpec,
         stop_on_safety: bool = True,
         stop_ramp_s: float = 0.1,
+        modes: tuple[AdmittancePair, ...] = (),
     ):
         self.ctrl = AdmittanceController(pairs, spec)
         self.dt = spec.dt_s
         self.stop_on_safety = stop_on_safety
         self.stop_ramp_s = float(stop_ramp_s)
+        self.modes = tuple(modes)
+        self.inputs = ("F_int", "stopped", *(("admittance_mode",) if self.modes else ()))
 
     def connect(self, bus: Bus) -> None:
         self.F, self.stopped = bus["F_int"], bus["stopped"]
+        if self.modes:
+            self._mode_in = bus["admittance_mode"]
 
     def declare(self, bus: Bus) -> None:
         # the controller writes its outputs straight into the bus's signals
-        self.F_filt = bus.add("F_filt", owner=self.name)
-        self.v_ref = bus.add("v_ref", owner=self.name)
-        self.x_ref = bus.add("x_ref", owner=self.name)
+        self.F_filt = bus.add("F_filt")
+        self.v_ref = bus.add("v_ref")
+        self.x_ref = bus.add("x_ref")
         self.ctrl.use_buffers(self.F_filt, self.v_ref, self.x_ref)
         B = bus.batch
         self._v_stop = np.zeros(B)
@@ -297,12 +301,21 @@ class Admittance(Block):
         self._one = B == 1
 
     def reset_at(self, x0: np.ndarray) -> None:
-        """At rest at ``x0`` [m] (B,) with the filter settled on zero force (after taring)."""
+        """At rest at ``x0`` [m] (B,) with the filter settled on zero force (after taring), in
+        the first mode."""
+        if self.modes:
+            self._mode = 0
+            self.ctrl.set_pair(0, self.modes[0])
         self.ctrl.reset(x0)
         self._held[:] = False
         self._k_stop[:] = -1
 
     def update(self, k: int, j: int) -> None:
+        if self.modes:
+            mode = int(self._mode_in.item(0))
+            if mode != self._mode:
+                self._mode = mode
+                self.ctrl.set_pair(0, self.modes[mode])
         stopped = self.stopped.item(0) if self._one else np.count_nonzero(self.stopped)
         if not (self.stop_on_safety and stopped):
             self.ctrl.step(self.F)
@@ -365,8 +378,8 @@ class IK(Block):
 
     def declare(self, bus: Bus) -> None:
         n = self.kin.robot.n_joints
-        self.q_target = bus.add("q_target", (n,), owner=self.name)
-        self.q_prev = bus.add("q_prev", (n,), owner=self.name)
+        self.q_target = bus.add("q_target", (n,))
+        self.q_prev = bus.add("q_prev", (n,))
         self.unreachable = np.zeros(bus.batch, dtype=bool)
         self._one = bus.batch == 1
         self._q_row = self.q_target[0]  # one loop: its row, a view made once
@@ -411,7 +424,7 @@ class References(Block):
 
     rate = Rate.TICK
     inputs = ("q_prev", "q_target")
-    outputs = ("q_ref", "q_cmd")
+    outputs = ("q_ref",)
 
     def __init__(self, spec: ControllerSpec, n_joints: int):
         self.n = int(n_joints)
@@ -423,8 +436,7 @@ class References(Block):
 
     def declare(self, bus: Bus) -> None:
         n = self.n
-        self.q_ref = bus.add("q_ref", (n,), owner=self.name)
-        self.q_cmd = bus.add("q_cmd", (n,), owner=self.name)
+        self.q_ref = bus.add("q_ref", (n,))
         B = bus.batch
         self._dq = np.zeros((B, n))  # q_target - q_prev of this sample
         self._step = np.zeros((B, n))
@@ -439,72 +451,108 @@ class References(Block):
             np.add(self._step, self.q_prev, self.q_ref)
         else:
             self.q_ref[...] = self.q_target
-        self.q_cmd[...] = self.q_ref
 
 
 class CommandFaultBlock(Block):
-    """Injected faults of the reference path to the JPC (one
-    :class:`~cobot_drill.world.faults.CommandChannel` per loop): q_ref → q_cmd."""
+    """Injected faults of the reference path to the JPC, q_ref → q_cmd [rad] (one
+    :class:`~cobot_drill.world.faults.CommandChannel` per loop); without faults q_cmd = q_ref.
+
+    Args:
+        faults: the command faults (None or inactive: none).
+        spec: the controller specification (its rates).
+        n_joints: n.
+    """
 
     rate = Rate.TICK
     inputs = ("q_ref",)
-    outputs = ()
+    outputs = ("q_cmd",)
 
-    def __init__(
-        self,
-        faults: CommandFaults,
-        q0: np.ndarray,
-        rngs: list[np.random.Generator],
-        spec: ControllerSpec,
-    ):
-        q0 = np.atleast_2d(q0)
-        self.channels = [
-            CommandChannel(faults, q0[min(i, len(q0) - 1)], g) for i, g in enumerate(rngs)
-        ]
+    def __init__(self, faults: CommandFaults | None, spec: ControllerSpec, n_joints: int):
+        self.faults = faults if faults is not None and faults.active else None
         self.dt_s, self.dt_t = spec.dt_s, spec.jpc_dt_s
+        self.n = int(n_joints)
+        self.channels: list[CommandChannel] = []
+
+    def seed(self, rngs: list[np.random.Generator], q0: np.ndarray) -> None:
+        """Fresh channels drawing from ``rngs`` (one per loop), holding ``q0`` ((n,) or (B, n))."""
+        if self.faults is not None:
+            q0 = np.atleast_2d(q0)
+            self.channels = [
+                CommandChannel(self.faults, q0[min(i, len(q0) - 1)], g) for i, g in enumerate(rngs)
+            ]
+
+    def declare(self, bus: Bus) -> None:
+        self.q_cmd = bus.add("q_cmd", (self.n,))
 
     def connect(self, bus: Bus) -> None:
-        self.q_ref, self.q_cmd = bus["q_ref"], bus["q_cmd"]
+        self.q_ref = bus["q_ref"]
 
     def update(self, k: int, j: int) -> None:
+        if self.faults is None:
+            self.q_cmd[...] = self.q_ref
+            return
         t = k * self.dt_s + j * self.dt_t
         for i, ch in enumerate(self.channels):
             self.q_cmd[i] = ch.step(self.q_ref[i], t)
 
 
-class Servo(Block):
-    """The JPC and the physics: one 1 ms tick of every loop.
+class ReferenceTable(Block):
+    """Joint references from a table, one row per tick: q_cmd = table[tick] [rad] (one arm).
 
-    Reads ``q_cmd`` and the measured joints, computes the torques
-    (:class:`~cobot_drill.control.jpc.JointPositionController`, batched), holds them over the
-    tick (``physics.apply_torques``) and keeps, per sample, the largest commanded |τ| and measured
-    |q̇| for the safety layer.
+    Args:
+        table: (N, n) references [rad].
+        ticks_per_sample: the loop's ticks per sample (row ``k * ticks_per_sample + j``).
+    """
+
+    rate = Rate.TICK
+    outputs = ("q_cmd",)
+
+    def __init__(self, table: np.ndarray, ticks_per_sample: int = 1):
+        self.table = np.ascontiguousarray(table, dtype=float)
+        self.ticks = int(ticks_per_sample)
+
+    def declare(self, bus: Bus) -> None:
+        self.q_cmd = bus.add("q_cmd", self.table.shape[1:])
+
+    def update(self, k: int, j: int) -> None:
+        self.q_cmd[0] = self.table[k * self.ticks + j]
+
+
+class Servo(Block):
+    """The JPC (:class:`~cobot_drill.control.jpc.JointPositionController`, batched), once per
+    tick: q_cmd, q_meas, qd_meas → tau [N*m] (held over the tick by :class:`Physics`), and per
+    sample the largest commanded |τ| and measured |q̇| for the safety layer (tau_abs, qd_abs).
     """
 
     rate = Rate.TICK
     inputs = ("q_cmd", "q_meas", "qd_meas")
-    outputs = ("tau_abs", "qd_abs")
+    outputs = ("tau", "tau_abs", "qd_abs")
 
-    def __init__(self, jpc: JointPositionController, physics):
-        self.jpc, self.physics = jpc, physics
-        self._tau_cmd, self._tau = jpc.tau_cmd_buffer, jpc.tau_buffer  # fixed buffers
-        self._compute, self._apply = jpc.compute, physics.apply_torques
+    def __init__(self, jpc: JointPositionController):
+        self.jpc = jpc
+        self._tau_cmd = jpc.tau_cmd_buffer  # fixed buffers
+        self._compute = jpc.compute
 
     def connect(self, bus: Bus) -> None:
         self.q_cmd, self.q, self.qd = bus["q_cmd"], bus["q_meas"], bus["qd_meas"]
 
     def declare(self, bus: Bus) -> None:
         n = self.jpc.n
+        self.tau = bus.alias("tau", self.jpc.tau_buffer)
         # tau_abs and qd_abs side by side in one array, (B, 2n): one |.| and one maximum per
         # tick serve both; _now is this tick's (tau_cmd, qd)
         self._both = np.zeros((bus.batch, 2 * n))
         self._now = np.zeros((bus.batch, 2 * n))
-        self.tau_abs = bus.alias("tau_abs", self._both[:, :n], owner=self.name)
-        self.qd_abs = bus.alias("qd_abs", self._both[:, n:], owner=self.name)
+        self.tau_abs = bus.alias("tau_abs", self._both[:, :n])
+        self.qd_abs = bus.alias("qd_abs", self._both[:, n:])
         self._now_tau, self._now_qd = self._now[:, :n], self._now[:, n:]
 
     def reset(self) -> None:
         self._both[:] = 0.0
+
+    def hold(self, q_hold: np.ndarray) -> None:
+        """The settle phase's tick: tau for the reference ``q_hold`` (B, n) [rad]."""
+        self._compute(q_hold, self.q, self.qd)
 
     def update(self, k: int, j: int) -> None:
         self._compute(self.q_cmd, self.q, self.qd)
@@ -518,11 +566,55 @@ class Servo(Block):
             self._now_qd[...] = self.qd
             np.abs(now, now)
             np.maximum(self._both, now, out=self._both)
-        self._apply(self._tau)
+
+
+class Physics(Block):
+    """The arm's physics (:class:`~cobot_drill.world.sim.ArmPhysics`: one arm or a batch), one
+    1 ms tick: tau (B, n) [N*m] and the wrench ports held over the tick's substeps.
+
+    Inputs: ``tau``; each wrench port, (B, 6) on one body or (B, k, 6) on k consecutive bodies
+    [N, N*m] (world frame, at the body's centre of mass). Outputs (its state: read before the
+    update, the state at the tick's start): ``q_meas``, ``qd_meas``, ``sensordata``, ``qpos``.
+
+    Args:
+        physics: the simulator.
+        wrenches: port name → body id, or a range of consecutive body ids.
+    """
+
+    rate = Rate.TICK
+    outputs = ("q_meas", "qd_meas", "sensordata", "qpos")
+    states = outputs
+
+    def __init__(self, physics, wrenches: dict[str, int | range] | None = None):
+        self.physics = physics
+        self.wrenches: dict[str, int | slice] = {}
+        for name, bodies in (wrenches or {}).items():
+            if isinstance(bodies, range):
+                if bodies.step != 1 or not len(bodies):
+                    raise ConfigError(f"wrench port {name!r}: bodies must be consecutive")
+                bodies = slice(bodies.start, bodies.stop)
+            self.wrenches[name] = bodies
+        self.inputs = ("tau", *self.wrenches)
+        self._apply = physics.apply_torques
+
+    def declare(self, bus: Bus) -> None:
+        p = self.physics
+        for name in self.outputs:
+            bus.alias(name, getattr(p, name))
+
+    def connect(self, bus: Bus) -> None:
+        self.tau = bus["tau"]
+        xfrc = self.physics.xfrc
+        self._ports = [(xfrc[:, at], bus[name]) for name, at in self.wrenches.items()]
+
+    def update(self, k: int, j: int) -> None:
+        for dst, w in self._ports:
+            dst[...] = w
+        self._apply(self.tau)
 
 
 class Recorder(Block):
-    """Records bus signals once per sample into preallocated arrays (the run's log).
+    """Records bus signals once per sample (or tick) into preallocated arrays (the run's log).
 
     The signals of one sample are gathered in one call into a row of floats (bool and int
     signals are stored as exact small floats and returned in their own dtype by
@@ -530,15 +622,15 @@ class Recorder(Block):
 
     Args:
         names: the signals to record.
-        n_max: the most samples a run can have.
+        n_max: the most samples (ticks) a run can have.
+        rate: when to record.
 
     Raises:
         ConfigError: a signal whose array cannot be viewed as (B, -1) without a copy.
     """
 
-    rate = Rate.SAMPLE
-
-    def __init__(self, names: tuple[str, ...], n_max: int):
+    def __init__(self, names: tuple[str, ...], n_max: int, rate: Rate = Rate.SAMPLE):
+        self.rate = rate
         self.names = tuple(names)
         self.inputs = self.names
         self.n_max = int(n_max)

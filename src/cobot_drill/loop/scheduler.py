@@ -7,15 +7,14 @@ In the spirit of Drake's systems framework, small enough to stay out of the hot 
   (:attr:`Block.outputs`). Signals live on a :class:`Bus`: named arrays with a leading batch
   dimension B (the trial: B = 1; a batch of contact-stability episodes: one row per episode),
   written in place, so wiring costs nothing per step;
-* :class:`Loop` checks the wiring once (every input is produced by a block, or by the loop's
-  sources, before it is read within a sample: a sample block may read a tick block's output of
-  the previous sample, a tick block the held output of the current sample) and then runs, per
+* :class:`Loop` checks the wiring once (every input is produced by a block before it is read
+  within a sample, unless it is its writer's state: a sample block may read a tick block's output
+  of the previous sample, a tick block the held output of the current sample) and then runs, per
   admittance sample ``k``, the sample blocks in order and then ``ticks_per_sample`` times the tick
   blocks in order (``update(k, j)``, j the tick within the sample).
 
-The loop knows nothing of drilling: the trial (:mod:`cobot_drill.experiments.trial`) and the
-episodes (:mod:`cobot_drill.experiments.episodes`) are two assemblies of blocks from
-:mod:`cobot_drill.loop.blocks` run by this same scheduler.
+The loop knows nothing of drilling: :mod:`cobot_drill.loop.diagram` assembles the blocks of
+:mod:`cobot_drill.loop.blocks` for the trial, the episodes and the identification sweeps.
 """
 
 from __future__ import annotations
@@ -81,6 +80,8 @@ class Bus:
 
     Scalar float signals (shape (B,)) are rows of one array, the :attr:`arena` (slots, B), in the
     order they are added (:meth:`slot`), so that a recorder copies them all in one operation.
+    A block creates only the outputs it declares (:meth:`add`, :meth:`alias`) and reads only its
+    declared inputs (``bus[name]``: a read-only view).
     """
 
     #: Rows of the arena; scalar float signals beyond them get arrays of their own.
@@ -92,15 +93,27 @@ class Bus:
         self.owner: dict[str, str] = {}
         self.arena = np.zeros((self.ARENA_SLOTS, self.batch))
         self._slots: dict[str, int] = {}
+        self._block: Block | None = None  # the block declaring or connecting now
+
+    def _writer(self, name: str, owner: str) -> str:
+        b = self._block
+        if b is not None:
+            if name not in b.outputs:
+                raise ConfigError(
+                    f"block {b.name} writes {name!r}, which it does not declare as an output"
+                )
+            owner = b.name
+        if name in self._signals:
+            raise ConfigError(
+                f"signal {name!r} is written by both {self.owner[name]!r} and {owner!r}"
+            )
+        return owner
 
     def add(
         self, name: str, shape: tuple[int, ...] = (), dtype: type = float, owner: str = ""
     ) -> np.ndarray:
         """Create signal ``name`` (zeros of shape (B, *shape)) and return it."""
-        if name in self._signals:
-            raise ConfigError(
-                f"signal {name!r} is written by both {self.owner[name]!r} and {owner!r}"
-            )
+        owner = self._writer(name, owner)
         if (
             shape == ()
             and np.dtype(dtype) == self.arena.dtype
@@ -120,10 +133,7 @@ class Bus:
 
     def alias(self, name: str, array: np.ndarray, owner: str = "") -> np.ndarray:
         """Register an existing array (e.g. a view of the physics' state) as signal ``name``."""
-        if name in self._signals:
-            raise ConfigError(
-                f"signal {name!r} is written by both {self.owner[name]!r} and {owner!r}"
-            )
+        owner = self._writer(name, owner)
         if array.shape[0] != self.batch:
             raise ConfigError(f"signal {name!r} has batch {array.shape[0]}, the loop {self.batch}")
         self._signals[name] = array
@@ -131,12 +141,19 @@ class Bus:
         return array
 
     def __getitem__(self, name: str) -> np.ndarray:
+        b = self._block
+        if b is not None and name not in b.inputs:
+            raise ConfigError(
+                f"block {b.name} reads {name!r}, which it does not declare as an input"
+            )
         try:
-            return self._signals[name]
+            view = self._signals[name].view()
         except KeyError:
             raise ConfigError(
                 f"no signal {name!r} on the bus; signals: {', '.join(sorted(self._signals))}"
             ) from None
+        view.flags.writeable = False
+        return view
 
     def __contains__(self, name: str) -> bool:
         return name in self._signals
@@ -151,13 +168,15 @@ class Block:
 
     Subclasses set :attr:`rate`, :attr:`inputs` and :attr:`outputs`, create their outputs on the
     bus in :meth:`declare` (``bus.add``), take their inputs from it in :meth:`connect` (after every
-    block has declared), and implement :meth:`update`. A block's state is its own; it reads no
-    other block's private fields.
+    block has declared; read-only), and implement :meth:`update`. Outputs listed in :attr:`states`
+    hold the block's state: a block before it may read them (the value of the last update). A
+    block's state is its own; it reads no other block's private fields.
     """
 
     rate: ClassVar[Rate] = Rate.SAMPLE
     inputs: tuple[str, ...] = ()
     outputs: tuple[str, ...] = ()
+    states: tuple[str, ...] = ()
 
     @property
     def name(self) -> str:
@@ -172,6 +191,12 @@ class Block:
     def reset(self) -> None:
         """Return to the initial state (before a run)."""
 
+    def rest(self) -> None:
+        """Set the outputs the world holds at rest (before the settle phase)."""
+
+    def start(self) -> None:
+        """Begin the run from the tared state (after :meth:`reset`)."""
+
     def update(self, k: int, j: int) -> None:
         """Advance: sample ``k`` (and tick ``j`` within it, for tick blocks)."""
         raise NotImplementedError
@@ -184,34 +209,29 @@ class Loop:
         blocks: the blocks, sample and tick blocks each in their update order.
         ticks_per_sample: JPC ticks per admittance sample (the controller specification's).
         batch: B, the number of loops run together.
-        sources: signals provided from outside the blocks (e.g. the physics' state views).
 
     Raises:
-        ConfigError: a signal written twice, an input nobody writes, or an input read before it is
-            written within the same rate.
+        ConfigError: a signal written twice or by a block that does not declare it, an input
+            nobody writes or a block does not declare, or an input read before it is written
+            within the same rate (unless it is the writer's state).
     """
 
-    def __init__(
-        self,
-        blocks: Sequence[Block],
-        ticks_per_sample: int,
-        batch: int,
-        sources: dict[str, np.ndarray] | None = None,
-    ):
-        self.bus = Bus(batch)
-        for name, arr in (sources or {}).items():
-            self.bus.alias(name, arr, owner="source")
+    def __init__(self, blocks: Sequence[Block], ticks_per_sample: int, batch: int):
+        self.bus = bus = Bus(batch)
         self.blocks = tuple(blocks)
         for b in self.blocks:
-            b.declare(self.bus)
-            missing = [o for o in b.outputs if o not in self.bus]
+            bus._block = b
+            b.declare(bus)
+            missing = [o for o in b.outputs if o not in bus]
             if missing:
                 raise ConfigError(f"block {b.name} declares outputs it did not create: {missing}")
         for b in self.blocks:
-            missing = [i for i in b.inputs if i not in self.bus]
+            missing = [i for i in b.inputs if i not in bus]
             if missing:
                 raise ConfigError(f"block {b.name} reads {missing[0]!r}, which no block writes")
-            b.connect(self.bus)
+            bus._block = b
+            b.connect(bus)
+        bus._block = None
         self._check_wiring()
         self.sample_blocks = tuple(b for b in self.blocks if b.rate is Rate.SAMPLE)
         self.tick_blocks = tuple(b for b in self.blocks if b.rate is Rate.TICK)
@@ -223,10 +243,8 @@ class Loop:
         producers = {o: b for b in self.blocks for o in b.outputs}
         for b in self.blocks:
             for name in b.inputs:
-                if name not in self.bus:
-                    raise ConfigError(f"block {b.name} reads {name!r}, which no block writes")
-                p = producers.get(name)
-                if p is None or p is b:
+                p = producers[name]
+                if p is b or name in p.states:
                     continue
                 if p.rate is b.rate and name not in written[b.rate]:
                     raise ConfigError(

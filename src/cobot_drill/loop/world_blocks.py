@@ -9,8 +9,8 @@
   pulse (the contact-stability episodes);
 * :class:`BoardContact` - whether the bit touches its cutting face, per loop (sample rate).
 
-They write the body wrenches of the next tick (``xfrc``) and read the physics' state; none of them
-knows the controller.
+They write the wrench ports of the next tick (``w_hand``, ``w_faces``: :class:`~cobot_drill.loop.
+blocks.Physics` applies them) and read the physics' state; none of them knows the controller.
 """
 
 from __future__ import annotations
@@ -30,57 +30,71 @@ from cobot_drill.world.workpiece import Workpiece
 
 
 class Operator(Block):
-    """The scripted operator on one arm (see :mod:`cobot_drill.world.human`).
+    """The scripted operator on one arm (:class:`~cobot_drill.world.human.Human`, given per run
+    by :meth:`use`).
 
     Inputs (held from the last sample): ``display_depth`` [m] (the depth the AR display shows),
     ``in_contact`` (the display's contact view), ``depth`` [m] (the hole, for a depth-scheduled
-    release). Outputs: ``human_phase`` (:class:`~cobot_drill.world.human.Phase`),
-    ``x_plan`` [m] (the intended handle position, NaN once released; written at the last tick
-    of a sample, where the sample blocks read it), ``target_reached`` (the operator judged the
-    target reached at this sample).
+    release). Outputs: ``w_hand`` (the hand's force along the axis and its weight supported
+    [N]), ``human_phase`` (:class:`~cobot_drill.world.human.Phase`), ``x_plan`` [m] (the
+    intended handle position, NaN once released; written at the last tick of a sample, where the
+    sample blocks read it), ``target_reached`` (the operator judged the target reached at this
+    sample).
 
     Args:
-        human: the operator model (reset by the trial).
-        model, data: the arm's scene (one arm).
+        model, data: the arm's scene (one arm; the handle's position is read from ``data``).
         axis: the drilling axis.
+        dt_tick, dt_sample: the JPC tick and the admittance sample period [s].
+        m_h: the hand's mass [kg] (its weight supported).
         emit: receives the operator's events.
     """
 
     rate = Rate.TICK
     inputs = ("display_depth", "in_contact", "depth")
-    outputs = ("human_phase", "x_plan", "target_reached")
+    outputs = ("w_hand", "human_phase", "x_plan", "target_reached")
 
     def __init__(
         self,
-        human: Human,
         model: mujoco.MjModel,
         data: mujoco.MjData,
         axis: int,
+        dt_tick: float,
         dt_sample: float,
+        m_h: float,
         emit: Callable[[Event], None],
     ):
-        self.human, self.model, self.data = human, model, data
+        self.model, self.data = model, data
+        self.w_support = m_h * GRAVITY
         self.axis = int(axis)
-        self.dt = human.dt
+        self.dt = float(dt_tick)
         self.dt_sample = float(dt_sample)
         self.emit = emit
         self.hand = model.body(C.BODY_HAND).id
         self.handle = model.site(C.SITE_FT_H).id
-        self.w_support = human.p.m_h * GRAVITY
         self._last_tick = round(self.dt_sample / self.dt) - 1
-        self._handle_pos = data.site_xpos[self.handle]  # views of the MjData, made once
-        self._xfrc_hand = data.xfrc_applied[self.hand]
+        self._handle_pos = data.site_xpos[self.handle]  # a view of the MjData, made once
+
+    def use(self, human: Human) -> None:
+        """The operator of the next run."""
+        self.human = human
 
     def connect(self, bus: Bus) -> None:
         self.display_depth, self.in_contact = bus["display_depth"], bus["in_contact"]
         self.depth = bus["depth"]
 
     def declare(self, bus: Bus) -> None:
-        self.phase = bus.add("human_phase", dtype=int, owner=self.name)
-        self.x_plan = bus.add("x_plan", owner=self.name)
-        self.reached = bus.add("target_reached", dtype=bool, owner=self.name)
+        self.w_hand = bus.add("w_hand", (6,))
+        self._w = self.w_hand[0]
+        self.phase = bus.add("human_phase", dtype=int)
+        self.x_plan = bus.add("x_plan")
+        self.reached = bus.add("target_reached", dtype=bool)
 
-    def reset(self) -> None:
+    def rest(self) -> None:
+        """The hand's weight supported, no force along the axis."""
+        self._w[:] = 0.0
+        self._w[2] = self.w_support
+
+    def start(self) -> None:
         self._x_prev = self._handle_pos.item(self.axis)
         self.phase[0] = self.human.phase
         self.reached[0] = False
@@ -106,9 +120,9 @@ class Operator(Block):
             self.reached[0] = out.target_reached
         elif out.target_reached:
             self.reached[0] = True
-        xf = self._xfrc_hand
-        xf[ax] = out.F_x
-        xf[2] = 0.0 if h.released else self.w_support
+        w = self._w
+        w[ax] = out.F_x
+        w[2] = 0.0 if h.released else self.w_support
         if j == self._last_tick:  # x_plan is logged at the samples: the plan after this tick
             self.x_plan[0] = math.nan if h.released else h.plan(h.t)[0]
 
@@ -119,16 +133,19 @@ class Board(Block):
     the active cutting face along the axis, ``F = -ripple_fraction * thrust * sin(2π f t + φ)``
     (:class:`~cobot_drill.world.excitation.SpindleParams`; no thrust, no ripple).
 
+    Output: ``w_faces`` (the wrenches on the cutting faces, (1, n_faces, 6) [N]).
+
     Args:
         workpiece: the board.
-        data: the arm's MuJoCo data (the face's applied force is written into it).
+        data: the arm's MuJoCo data (the cutting law reads the contact from it).
         dt: the tick [s].
         axis: the drilling axis.
         spindle: the spindle (None: no ripple).
-        phase: the ripple's phase φ [rad].
+        phase: the ripple's phase φ [rad] (a trial draws it per run).
     """
 
     rate = Rate.TICK
+    outputs = ("w_faces",)
 
     def __init__(
         self,
@@ -147,12 +164,22 @@ class Board(Block):
         self.phase = float(phase)
         self._n = 0
 
+    @property
+    def bodies(self) -> range:
+        """The cutting faces' body ids (consecutive), the bodies of ``w_faces``."""
+        f = self.wp.face_bodies
+        return range(f[0], f[0] + len(f))
+
+    def declare(self, bus: Bus) -> None:
+        self.w_faces = bus.add("w_faces", (len(self.wp.face_bodies), 6))
+
+    def rest(self) -> None:
+        self.w_faces[:] = 0.0
+
     def reset(self) -> None:
         self._n = 0
-        xf = self.data.xfrc_applied
-        for b in self.wp.face_bodies:
-            xf[b, self.axis] = 0.0
-        self._xf_face = xf[self.wp.face_bodies[self.wp.active]]  # a view, made once
+        self.w_faces[:] = 0.0
+        self._w_face = self.w_faces[0, self.wp.active]  # a view, made once per run
 
     def update(self, k: int, j: int) -> None:
         wp = self.wp
@@ -160,7 +187,7 @@ class Board(Block):
         if self.ripple:
             n = self._n
             self._n = n + 1
-            self._xf_face[self.axis] = (
+            self._w_face[self.axis] = (
                 -self.ripple * wp.thrust * math.sin(self.omega * n * self.dt + self.phase)
             )
 
@@ -169,10 +196,11 @@ class PassiveHand(Block):
     """A batch of passive hands: mass m_h (in the model), damper b_h, spring k_h to the start
     position, the hand's weight supported, plus a massless feed force and a probing pulse.
 
-    Along the axis, on the hand body: ``F = preload(t) + pulse(t) + k_h (x_0 − x) − b_h v_h``;
-    ``preload(t) = preload_N · (1 − cos(π t / ramp_s))/2`` over ``ramp_s`` then constant, and a
-    rectangular pulse of ``pulse_N`` over ``[pulse_at_s, pulse_at_s + pulse_s)``. ``x`` is the
-    tip's position sensor, ``v_h`` the handle's velocity sensor (the handle moves with the tip).
+    Along the axis, on the hand body (``w_hand``): ``F = preload(t) + pulse(t) + k_h (x_0 − x)
+    − b_h v_h``; ``preload(t) = preload_N · (1 − cos(π t / ramp_s))/2`` over ``ramp_s`` then
+    constant, and a rectangular pulse of ``pulse_N`` over ``[pulse_at_s, pulse_at_s +
+    pulse_s)``. ``x`` is the tip's position sensor, ``v_h`` the handle's velocity sensor, x_0 the
+    tip's position at the start.
 
     Args:
         model: a model of the batch (sensor layout, the hand body).
@@ -184,7 +212,8 @@ class PassiveHand(Block):
     """
 
     rate = Rate.TICK
-    inputs = ("sensordata", "xfrc")
+    inputs = ("sensordata",)
+    outputs = ("w_hand",)
 
     def __init__(
         self,
@@ -210,14 +239,20 @@ class PassiveHand(Block):
         self.axis = int(axis)
         self.dt_s, self.dt_t = float(dt_sample), float(dt_tick)
 
-    def connect(self, bus: Bus) -> None:
-        self.sd, self.xfrc = bus["sensordata"], bus["xfrc"]
+    def declare(self, bus: Bus) -> None:
+        self.w_hand = bus.add("w_hand", (6,))
         self.x0 = np.zeros(bus.batch)
 
-    def anchor(self) -> None:
+    def connect(self, bus: Bus) -> None:
+        self.sd = bus["sensordata"]
+
+    def rest(self) -> None:
+        """The hands' weight supported."""
+        self.w_hand[:, 2] = self.m_h * GRAVITY
+
+    def start(self) -> None:
         """The springs' rest position: the tip's position now."""
         self.x0[:] = self.sd[:, self.a_x]
-        self.xfrc[:, self.hand, 2] = self.m_h * GRAVITY
 
     def feed_force(self, t: float) -> np.ndarray:
         """Feed force plus pulse at time ``t`` [s] [N] (B,)."""
@@ -229,9 +264,34 @@ class PassiveHand(Block):
     def update(self, k: int, j: int) -> None:
         t = k * self.dt_s + j * self.dt_t
         x, vh = self.sd[:, self.a_x], self.sd[:, self.a_v]
-        self.xfrc[:, self.hand, self.axis] = (
-            self.feed_force(t) + self.k_h * (self.x0 - x) - self.b_h * vh
-        )
+        self.w_hand[:, self.axis] = self.feed_force(t) + self.k_h * (self.x0 - x) - self.b_h * vh
+
+
+class HeldWrench(Block):
+    """A wrench held constant on one port (e.g. a hand's weight supported) [N, N*m] (B, 6).
+
+    Args:
+        port: the wrench port written.
+        wrench: (6,) or (B, 6).
+    """
+
+    rate = Rate.TICK
+
+    def __init__(self, port: str, wrench: np.ndarray):
+        self.outputs = (port,)
+        self.wrench = np.asarray(wrench, dtype=float)
+
+    def declare(self, bus: Bus) -> None:
+        self.w = bus.add(self.outputs[0], (6,))
+
+    def rest(self) -> None:
+        self.w[:] = self.wrench
+
+    def reset(self) -> None:
+        self.w[:] = self.wrench
+
+    def update(self, k: int, j: int) -> None:
+        pass
 
 
 class BoardContact(Block):
@@ -257,8 +317,8 @@ class BoardContact(Block):
         self.x, self.qpos = bus["x"], bus["qpos"]
 
     def declare(self, bus: Bus) -> None:
-        self.contact = bus.add("contact", dtype=bool, owner=self.name)
-        self.F_board = bus.add("F_board", owner=self.name)
+        self.contact = bus.add("contact", dtype=bool)
+        self.F_board = bus.add("F_board")
 
     def update(self, k: int, j: int) -> None:
         face = self.qpos[:, self.qadr]

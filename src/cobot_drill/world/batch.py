@@ -56,6 +56,7 @@ class BatchPhysics:
                 raise BatchPhysicsError("the models of a batch must share their layout")
         self.robot = robot
         self.models = list(models)
+        self.model = m0  # the layout
         self.batch = B = len(models)
         self.substeps = round(DT / m0.opt.timestep)
         self._pool = pool

@@ -1,20 +1,17 @@
-"""The simulated arm: MuJoCo physics of the scene driven by the 1 kHz joint position controller.
+"""The simulated arm: MuJoCo physics of the scene, stepped in 1 ms ticks.
 
-One :meth:`ArmSimulator.tick` is one FRI cycle: read the measured joint positions and velocities,
-run one JPC update, hold its torques (zero-order hold) over ``substeps = 1 ms / timestep`` MuJoCo
-steps. The stage joint is held at 0 by its position actuator. Callers reach the physics through
-:attr:`ArmSimulator.data`: set ``data.xfrc_applied`` (or use :meth:`apply_force_at_site`) before a
-tick, read sensors after it.
-
-The same simulator is the physics of a closed loop with one arm (:mod:`cobot_drill.loop`): its
-port arrays (:attr:`q_meas`, :attr:`qd_meas`, :attr:`qpos`, :attr:`sensordata`, :attr:`xfrc`,
-shape (1, ...)) are views of
-the ``MjData``, as :class:`cobot_drill.world.batch.BatchPhysics` offers them for many arms.
+:meth:`ArmSimulator.apply_torques` is the one step: the joint torques and ``data.xfrc_applied``
+held over ``substeps = 1 ms / timestep`` MuJoCo steps, then ``mj_kinematics`` (poses of the state
+reached); :meth:`ArmSimulator.tick` and :meth:`ArmSimulator.run` put the JPC in front of it. The
+stage joint is held by its position actuator. :class:`ArmPhysics` is what a loop's
+:class:`~cobot_drill.loop.blocks.Physics` block needs; :class:`ArmSimulator` (B = 1, views of the
+``MjData``) and :class:`cobot_drill.world.batch.BatchPhysics` implement it.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from typing import Protocol
 
 import mujoco
 import numpy as np
@@ -25,6 +22,28 @@ from cobot_drill.errors import InputError
 from cobot_drill.model.robot import RobotModel, name_id
 
 _mj_step, _mj_kinematics = mujoco.mj_step, mujoco.mj_kinematics  # the 1 kHz path's calls
+
+
+class ArmPhysics(Protocol):
+    """The physics of B arms of one layout, stepped in 1 ms ticks.
+
+    Ports: the state ``q_meas``, ``qd_meas`` (B, n) [rad, rad/s], ``sensordata``
+    (B, nsensordata), ``qpos`` (B, nq); the input ``xfrc`` (B, nbody, 6) [N, N*m] (applied body
+    wrenches, world frame, at the centre of mass) and the torques of :meth:`apply_torques`.
+    """
+
+    robot: RobotModel
+    model: mujoco.MjModel  # the layout (sensors, bodies)
+    batch: int
+    q_meas: np.ndarray
+    qd_meas: np.ndarray
+    sensordata: np.ndarray
+    qpos: np.ndarray
+    xfrc: np.ndarray
+
+    def apply_torques(self, tau: np.ndarray) -> None:
+        """Hold ``tau`` (B, n) [N*m] and ``xfrc`` over one tick."""
+        ...
 
 
 class SimError(InputError):
@@ -163,22 +182,8 @@ class ArmSimulator:
         if not self._ready:
             raise SimError("call reset(q0) before tick()")
         out = self.jpc.step(np.asarray(q_ref, dtype=float), self._q, self._qd)
-        self._ctrl[:] = out.tau
-        mujoco.mj_step(self.model, self.data, nstep=self.substeps)
-        mujoco.mj_kinematics(self.model, self.data)  # positions of the state now, not a substep ago
-        self.time += DT
+        self.apply_torques(out.tau)
         return out
-
-    def tick_fast(self, q_ref: np.ndarray) -> bool:
-        """:meth:`tick` for hot loops: no output object; returns whether any torque saturated.
-
-        The torques, saturation flags and θ_des stay readable in the JPC's buffers
-        (``jpc.tau_buffer``, ``jpc.saturated_buffer``, ``jpc.q_des_buffer``) until the next tick.
-        """
-        jpc = self.jpc
-        jpc.compute(q_ref[None] if q_ref.ndim == 1 else q_ref, self.q_meas, self.qd_meas)
-        self.apply_torques(jpc.tau_buffer)
-        return bool(jpc.saturated_buffer.any())
 
     def apply_torques(self, tau: np.ndarray) -> None:
         """Hold the joint torques ``tau`` [N·m] ((1, n) or (n,)) over one 1 ms tick and step the
@@ -190,10 +195,8 @@ class ArmSimulator:
         self.time += DT
 
     def run(self, q_ref: np.ndarray) -> SimLog:
-        """Run one tick per row of ``q_ref`` (N, 7) [rad] and record q at the start of each tick.
-
-        The fast path for long experiments (no per-tick allocation or checks beyond the array).
-        """
+        """Run one tick per row of ``q_ref`` (N, 7) [rad] and record q at the start of each tick
+        (checks the array once, then :meth:`tick` without its per-tick checks)."""
         if not self._ready:
             raise SimError("call reset(q0) before run()")
         ref = np.ascontiguousarray(q_ref, dtype=float)
@@ -203,19 +206,15 @@ class ArmSimulator:
         n_tick = ref.shape[0]
         q_log = np.empty_like(ref)
         sat_log = np.empty(ref.shape, dtype=bool)
-        m, d, ns = self.model, self.data, self.substeps
         jpc = self.jpc
-        compute = jpc.compute
-        tau = jpc.tau_buffer[0]
-        q, qd, ctrl = self.q_meas, self.qd_meas, self._ctrl
-        step = mujoco.mj_step
+        compute, tau = jpc.compute, jpc.tau_buffer
+        q, qd, apply = self.q_meas, self.qd_meas, self.apply_torques
         t0 = self.time
         for k in range(n_tick):
             q_log[k] = q[0]
             compute(ref[k : k + 1], q, qd)
             sat_log[k] = jpc.saturated_buffer[0]
-            ctrl[:] = tau
-            step(m, d, ns)
+            apply(tau)
         self.time = t0 + n_tick * DT
         t = t0 + DT * np.arange(n_tick)
         return SimLog(t=t, q_ref=ref, q=q_log, saturated=sat_log)

@@ -1,0 +1,180 @@
+"""The one diagram builder: the blocks of a closed loop around the arm, wired once.
+
+:class:`Diagram` assembles, in this order, per sample: [:class:`~cobot_drill.loop.blocks.Sensors`
+→ :class:`~cobot_drill.loop.blocks.SensorFaultBlock` → :class:`~cobot_drill.loop.blocks.Safety`
+→ :class:`~cobot_drill.loop.blocks.Admittance`] → the observers → [:class:`~cobot_drill.loop.
+blocks.IK`] → a sample recorder; per tick: [:class:`~cobot_drill.loop.blocks.References` →
+:class:`~cobot_drill.loop.blocks.CommandFaultBlock`] or a reference block → the world's blocks →
+:class:`~cobot_drill.loop.blocks.Servo` → a tick recorder → :class:`~cobot_drill.loop.blocks.
+Physics` (brackets: with a :class:`Controller`). Its phases: :meth:`Diagram.settle` (hold a pose,
+the world at rest), :meth:`Diagram.start` (reset, tare, start) and :meth:`Diagram.run`. The
+trial, the episodes and the identification sweeps are its three uses (``docs/episodes.md``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from cobot_drill.control.admittance import AdmittancePair
+from cobot_drill.control.jpc import JointPositionController
+from cobot_drill.control.safety import SafetyLimits, Stop
+from cobot_drill.control.spec import ControllerSpec
+from cobot_drill.loop.blocks import (
+    IK,
+    Admittance,
+    CommandFaultBlock,
+    Physics,
+    Recorder,
+    References,
+    Safety,
+    SensorFaultBlock,
+    Sensors,
+    Servo,
+)
+from cobot_drill.loop.scheduler import Block, Loop, Rate
+from cobot_drill.model.kinematics import Kinematics
+from cobot_drill.world.faults import FaultConfig
+from cobot_drill.world.sim import ArmPhysics
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Controller:
+    """The admittance controller of a diagram.
+
+    Attributes:
+        spec: the controller specification.
+        kin: the kinematics workspace (its robot: limits, axis, tip site).
+        p0, R: the tip's start position [m] (3,) and orientation (3, 3), held but along the axis.
+        pairs: one admittance pair per loop; ``modes``: a scheduled admittance's pairs (one loop).
+        safety: the safety limits; ``on_stop(i, stop, t)`` is told of every stop.
+        stop_on_safety: a stopped loop makes a controlled stop over ``stop_ramp_s`` [s].
+        strict_ik: an unreachable target raises (else the loop is flagged and holds).
+        faults: injected sensor and command faults (None: none).
+    """
+
+    spec: ControllerSpec
+    kin: Kinematics
+    p0: np.ndarray
+    R: np.ndarray
+    pairs: Sequence[AdmittancePair]
+    safety: SafetyLimits
+    modes: tuple[AdmittancePair, ...] = ()
+    on_stop: Callable[[int, Stop, float], None] | None = None
+    stop_on_safety: bool = True
+    stop_ramp_s: float = 0.1
+    strict_ik: bool = True
+    faults: FaultConfig | None = None
+
+
+class Diagram:
+    """One closed loop around the arm (see the module docstring), built once, run many times.
+
+    Args:
+        physics: the arm's physics (one arm or a batch).
+        jpc: the joint position controller (of the physics' batch).
+        controller: the admittance controller (None: ``reference`` writes ``q_cmd``).
+        reference: a tick block writing ``q_cmd`` (without a controller).
+        world: the world's tick blocks (writing the wrench ports).
+        observers: sample blocks after the admittance (the task, a schedule, contact).
+        recorder: the log (a sample or a tick recorder).
+        wrenches: wrench port → body id or range of consecutive bodies (:class:`Physics`).
+        ticks_per_sample: JPC ticks per sample (default: the controller's).
+    """
+
+    def __init__(
+        self,
+        physics: ArmPhysics,
+        jpc: JointPositionController,
+        *,
+        controller: Controller | None = None,
+        reference: Block | None = None,
+        world: Sequence[Block] = (),
+        observers: Sequence[Block] = (),
+        recorder: Recorder | None = None,
+        wrenches: dict[str, int | range] | None = None,
+        ticks_per_sample: int | None = None,
+    ):
+        self.physics, self.jpc, self.controller = physics, jpc, controller
+        robot = physics.robot
+        self.servo, self.phys = Servo(jpc), Physics(physics, wrenches)
+        self.recorder = recorder
+        sample: list[Block] = []
+        tick: list[Block] = []
+        if controller is not None:
+            c, spec, ax = controller, controller.spec, robot.drilling_axis
+            f = c.faults
+            self.sensors = Sensors(physics.model, ax, spec.dt_s)
+            self.sensor_faults = SensorFaultBlock(f and f.sensor, spec.admittance_rate_hz)
+            self.safety = Safety(c.safety, robot, spec.admittance_rate_hz, c.on_stop)
+            self.admittance = Admittance(
+                list(c.pairs), spec, c.stop_on_safety, c.stop_ramp_s, c.modes
+            )
+            self.ik = IK(c.kin, c.p0, c.R, ax, strict=c.strict_ik)
+            self.command_faults = CommandFaultBlock(f and f.command, spec, robot.n_joints)
+            sample = [
+                self.sensors,
+                self.sensor_faults,
+                self.safety,
+                self.admittance,
+                *observers,
+                self.ik,
+            ]
+            tick = [References(spec, robot.n_joints), self.command_faults]
+            ticks_per_sample = ticks_per_sample or spec.ticks_per_sample
+        else:
+            sample = list(observers)
+            tick = [] if reference is None else [reference]
+        tick += [*world, self.servo]
+        if recorder is not None:
+            (sample if recorder.rate is Rate.SAMPLE else tick).append(recorder)
+        tick.append(self.phys)
+        self.blocks = (*sample, *tick)
+        self.loop = Loop(self.blocks, ticks_per_sample or 1, physics.batch)
+
+    def seed(self, rngs: list[np.random.Generator], q0: np.ndarray) -> None:
+        """The injected faults' generators for the next run (one per loop; the sensor and the
+        command faults of a loop draw from one), the command channel holding ``q0``."""
+        self.sensor_faults.seed(rngs)
+        self.command_faults.seed(rngs, q0)
+
+    def settle(
+        self,
+        q_hold: np.ndarray,
+        n_min: int,
+        until: Callable[[], bool] | None = None,
+        n_max: int | None = None,
+    ) -> int | None:
+        """Hold ``q_hold`` [rad] ((n,) or (B, n)) with the world at rest (every block's
+        :meth:`~cobot_drill.loop.scheduler.Block.rest`): the JPC and the physics, at least
+        ``n_min`` ticks and until ``until()``. Returns the ticks run, None if ``until`` did not
+        hold within ``n_max`` ticks."""
+        for b in self.blocks:
+            b.rest()
+        q = np.ascontiguousarray(np.broadcast_to(q_hold, self.jpc.tau_buffer.shape), dtype=float)
+        hold, step = self.servo.hold, self.phys.update
+        n = 0
+        while n < n_min or (until is not None and not until()):
+            if n_max is not None and n >= n_max:
+                return None
+            hold(q)
+            step(0, 0)
+            n += 1
+        return n
+
+    def start(self, q0: np.ndarray) -> None:
+        """Reset every block, tare the sensors and start the controller at rest at ``q0`` [rad]
+        ((n,) or (B, n)), then the other blocks (``Block.start``)."""
+        self.loop.reset()
+        if self.controller is not None:
+            self.sensors.tare()
+            self.admittance.reset_at(self.sensors.x)
+            self.ik.reset_at(q0)
+        for b in self.blocks:
+            b.start()
+
+    def run(self, n_samples: int, done: Callable[[int], bool] | None = None) -> int:
+        """Run up to ``n_samples`` samples (:meth:`~cobot_drill.loop.scheduler.Loop.run`)."""
+        return self.loop.run(n_samples, done)
