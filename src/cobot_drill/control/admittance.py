@@ -1,15 +1,9 @@
 """The admittance controller of the paper, V_ref(s) = F_int(s) / (m s + b) = F_int Y(s) (eq. 2),
 along the drilling axis, with the force filter H in front of it and the integrator behind.
 
-Discrete-time block at the controller's admittance rate (:class:`~cobot_drill.control.spec.
-ControllerSpec`), for a batch of B loops (the trial: B = 1; a batch of episodes: one per episode):
-
-* inputs: F_int[k] [N] along the drilling axis (tared sensor reading), shape (B,);
-* outputs: F_filt[k] [N] (after H), v_ref[k] [m/s] and x_ref[k] = x_ref[k-1] + T v_ref[k] [m];
-* state: H's and Y's delay registers, x_ref.
-
-H and Y come from :mod:`cobot_drill.control.filters`, the same design functions the sampled-loop
-analysis uses, with the rate, cut-off and discretisation of the one controller specification.
+Discrete-time block at the admittance rate, for B loops: input F_int[k] [N] (B,); outputs
+F_filt[k] [N], v_ref[k] [m/s], x_ref[k] = x_ref[k-1] + T v_ref[k] [m]; state: H's and Y's delay
+registers, x_ref. H and Y: :mod:`cobot_drill.control.filters` (the analysis' design functions).
 """
 
 from __future__ import annotations

@@ -1,25 +1,9 @@
-"""The safety layer: watches the trial at the admittance rate and stops it like a cobot would.
+"""The safety layer: watches each loop at the admittance rate and stops it like a cobot would
+(stop conditions and limits: ``docs/episodes.md``, ``scenarios/trial.toml`` ``[safety]``).
 
-Stop conditions (limits in ``scenarios/trial.toml`` ``[safety]``):
-
-* TCP speed above ``max_tcp_speed_m_per_s`` (default 0.25 m/s);
-* |F_int| above ``max_F_int_N``;
-* a joint torque the controller commands beyond the joint's limit (the robot definition's
-  ``tau_max``): KUKA's controller does not clamp such a command silently, it stops the arm; the
-  stop names the joint, the commanded value and the limit;
-* a measured joint speed beyond the joint's limit (``qd_max``), likewise;
-* growing oscillation: the RMS of the TCP velocity high-passed at 3 Hz, over consecutive windows
-  of ``osc_window_s``, exceeds ``osc_rms_floor_m_per_s`` and grows by ``osc_growth_factor`` or more
-  for ``growth_windows`` windows in a row;
-* sustained oscillation: that RMS stays above ``osc_rms_limit_m_per_s`` for ``sustained_windows``
-  windows in a row (the trials of sets I-III stay below 5 mm/s). With a unilateral contact an
-  unstable loop does not grow without bound: the bit loses contact and chatters on the board at a
-  bounded amplitude, which this rule catches.
-
-Discrete-time component at the admittance rate, for a batch of B loops (the trial: B = 1):
-:meth:`SafetyMonitor.step` (inputs: TCP speed (B,) [m/s], F_int (B,) [N], the largest commanded
-|tau| (B, n) [N*m] and |qd| (B, n) [rad/s] since the last sample; output: a mask of the loops that
-stopped at this sample). Each loop stops once; its :class:`Stop` (reason and detail) stays in
+:meth:`SafetyMonitor.step`, for B loops (inputs: TCP speed (B,) [m/s], F_int (B,) [N], the
+largest commanded |tau| (B, n) [N*m] and |qd| (B, n) [rad/s] since the last sample; output: a
+mask of the loops that stopped at this sample). Each loop stops once; its :class:`Stop` stays in
 :attr:`SafetyMonitor.stops`.
 """
 
@@ -180,7 +164,6 @@ class SafetyMonitor:
         self._window = np.zeros((self.window_n, B))  # the window's TCP speeds [m/s]
         # The watched values of a sample side by side, (B, 2 + 2n): v, F_int, |tau|, |qd|.
         n = max([len(x) for x in (self.tau_max, self.qd_max) if x is not None], default=0)
-        self._n_joints = n
         inf = np.full(n, np.inf)
         limit_row = np.concatenate(
             (

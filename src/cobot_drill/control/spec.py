@@ -1,17 +1,10 @@
 """The one specification of the admittance controller: rates, force filter, discretisation.
 
-The drilling trials, the contact-stability episodes and the sampled-loop analysis all read the
-controller from one :class:`ControllerSpec` (``scenarios/controller.toml``), so changing the
-admittance rate or the filter in that file changes all three together; nothing else carries a
-rate or a cut-off of its own.
-
-The loop (paper Figures "Control architecture" and "... LBR iiwa 7 R800 to follow a given
-v_ref"): every ``1/admittance_rate_hz`` the tared flange force F_int is filtered by H (Butterworth
-low pass of ``filter_order`` at ``filter_cutoff_hz``, bilinear with prewarping), the admittance
-Y = 1/(m s + b) (discretised by ``admittance_method``) gives v_ref, its integral x_ref goes through
-the IK to joint references; the JPC runs at the fixed FRI rate :data:`JPC_RATE_HZ` and receives the
-references interpolated (``reference_mode = "interpolate"``) or held (``"hold"``) between two
-admittance samples.
+The trials, the episodes and the sampled-loop analysis read the controller from one
+:class:`ControllerSpec` (``scenarios/controller.toml``): every ``1/admittance_rate_hz`` [s] H
+(Butterworth of ``filter_order`` at ``filter_cutoff_hz`` [Hz]), Y = 1/(m s + b) (paper eq. 2, by
+``admittance_method``), the integral x_ref, the IK; the JPC at :data:`JPC_RATE_HZ` with the
+references interpolated or held (``reference_mode``). The loop: ``docs/episodes.md``.
 """
 
 from __future__ import annotations

@@ -381,8 +381,6 @@ class IK(Block):
         self.q_target = bus.add("q_target", (n,))
         self.q_prev = bus.add("q_prev", (n,))
         self.unreachable = np.zeros(bus.batch, dtype=bool)
-        self._one = bus.batch == 1
-        self._q_row = self.q_target[0]  # one loop: its row, a view made once
 
     def reset_at(self, q0: np.ndarray) -> None:
         """Start at ``q0`` (n,) or (B, n) [rad]."""
@@ -392,10 +390,6 @@ class IK(Block):
 
     def update(self, k: int, j: int) -> None:
         self.q_prev[...] = self.q_target
-        if self._one:
-            if not self.unreachable.item(0):
-                self._update_row(0, self._q_row)
-            return
         for i in range(self.q_target.shape[0]):
             if not self.unreachable[i]:
                 self._update_row(i, self.q_target[i])

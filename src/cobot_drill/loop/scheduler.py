@@ -1,20 +1,11 @@
 """Blocks with declared rates and ports, and the one multi-rate scheduler that runs them.
 
-In the spirit of Drake's systems framework, small enough to stay out of the hot path:
-
-* a :class:`Block` declares its rate (:attr:`Block.rate`: once per admittance **sample**, or once
-  per 1 ms JPC **tick**), the signals it reads (:attr:`Block.inputs`) and writes
-  (:attr:`Block.outputs`). Signals live on a :class:`Bus`: named arrays with a leading batch
-  dimension B (the trial: B = 1; a batch of contact-stability episodes: one row per episode),
-  written in place, so wiring costs nothing per step;
-* :class:`Loop` checks the wiring once (every input is produced by a block before it is read
-  within a sample, unless it is its writer's state: a sample block may read a tick block's output
-  of the previous sample, a tick block the held output of the current sample) and then runs, per
-  admittance sample ``k``, the sample blocks in order and then ``ticks_per_sample`` times the tick
-  blocks in order (``update(k, j)``, j the tick within the sample).
-
-The loop knows nothing of drilling: :mod:`cobot_drill.loop.diagram` assembles the blocks of
-:mod:`cobot_drill.loop.blocks` for the trial, the episodes and the identification sweeps.
+A :class:`Block` declares its rate (:class:`Rate`: per admittance sample or per 1 ms tick), its
+inputs, its outputs and which outputs are its state; signals are (B, ...) arrays on a
+:class:`Bus`. :class:`Loop` checks the wiring once (declared writes and reads only; an input
+written before it is read within a rate unless it is its writer's state) and runs, per sample k,
+the sample blocks, then ``ticks_per_sample`` times the tick blocks (``update(k, j)``).
+:mod:`cobot_drill.loop.diagram` assembles the loop; ``docs/episodes.md`` describes it.
 """
 
 from __future__ import annotations

@@ -1,16 +1,10 @@
-"""Many arms at once: the MuJoCo physics of B independent scenes stepped together.
+"""Many arms at once: the MuJoCo physics of B independent scenes (each its own model) stepped
+together, one 1 ms tick a :meth:`mujoco.rollout.Rollout.rollout` call over the substeps.
 
-The physics of a batch of contact-stability episodes (:mod:`cobot_drill.experiments.episodes`):
-each element has its own compiled model (its hand mass and board stiffness differ) and its own
-state; one 1 ms tick of all of them is one :meth:`mujoco.rollout.Rollout.rollout` call over the
-substeps, on MuJoCo's thread pool. The port arrays are those of
-:class:`cobot_drill.world.sim.ArmSimulator` with a batch dimension: :attr:`q_meas`,
-:attr:`qd_meas` (B, n), :attr:`sensordata` (B, nsensordata), :attr:`qpos` (B, nq) and the
-inputs :attr:`xfrc` (B, nbody, 6) and the joint torques given to :meth:`apply_torques`.
-
-The warm start of the constraint solver is reset at every tick, so an element's trajectory does
-not depend on the others in its batch (bit for bit within a batch composition; across
-compositions only BLAS summation order differs).
+The ports of :class:`cobot_drill.world.sim.ArmPhysics` with a batch dimension: ``q_meas``,
+``qd_meas`` (B, n), ``sensordata`` (B, nsensordata), ``qpos`` (B, nq); inputs ``xfrc`` (B, nbody,
+6) [N, N*m] and the torques of :meth:`BatchPhysics.apply_torques` (B, n) [N*m]. The solver's warm
+start is reset every tick: an element's trajectory does not depend on the others in its batch.
 """
 
 from __future__ import annotations

@@ -1,23 +1,12 @@
-"""What excites a real drill in penetration, besides the operator: the spindle and the board.
+"""What excites the drill besides the operator: the spindle and the board (``docs/workpiece.md``).
 
-Two physical sources (the operator's own force fluctuation and tremor are the operator's, in
-:mod:`cobot_drill.world.human`):
+* :class:`SpindleParams`: ``F_r(t) = ripple_fraction * thrust(t) * sin(2π f t + φ)`` [N] on the
+  active cutting face, ``f = speed_rpm / 60 * flutes`` [Hz];
+* :class:`DensityProfile`: ``ρ_rel(d) = exp(σ_ln g(d) - σ_ln²/2)``, g a unit Gaussian process
+  along the depth with autocorrelation ``exp(-Δd² / (2 ℓ²))``, ``σ_ln = sqrt(log(1 +
+  density_std²))``.
 
-* **Spindle force ripple** (:class:`SpindleParams`, ``scenarios/trial.toml`` ``[spindle]``): each
-  flute's engagement modulates the cutting force at the tooth-passing frequency
-  ``f = speed_rpm / 60 * flutes`` [Hz]. Modelled as a force of amplitude ``ripple_fraction`` times
-  the current thrust on the active cutting face, along the drilling axis, with a random phase:
-  ``F_r(t) = ripple_fraction * thrust(t) * sin(2π f t + φ)``. In contact it reaches the bit (and the
-  F_int sensor) through the contact; without contact there is no thrust and no ripple.
-* **Density variation along the hole** (:class:`DensityProfile`, from the material's
-  ``density_std`` and ``density_corr_length_m`` in ``scenarios/materials.toml``): strand board's
-  local density varies from strand to strand, so the cutting resistance varies with the depth.
-  A seeded log-normal profile ``ρ_rel(d) = exp(σ_ln g(d) - σ_ln²/2)`` of mean 1, where ``g`` is a
-  unit Gaussian process along the depth with autocorrelation ``exp(-Δd² / (2 ℓ²))`` and
-  ``σ_ln = sqrt(log(1 + density_std²))`` (so the profile's standard deviation is
-  ``density_std``); the cutting law (:mod:`cobot_drill.world.workpiece`) uses it.
-
-Both are seeded: every draw comes from the generator passed in.
+Every draw comes from the generator passed in.
 """
 
 from __future__ import annotations

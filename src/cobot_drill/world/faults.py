@@ -1,27 +1,11 @@
-"""Fault injection for the drilling trials and the contact-stability episodes.
+"""Fault injection of the trials and the episodes (``docs/episodes.md``): the F/T sensor and the
+command path.
 
-Two places in the loop can fail, as on a real iiwa with an FRI link:
-
-* **the F/T sensor** (:class:`SensorFaults`), at the admittance rate: white noise of a given σ, a
-  bias (an offset that appears after taring), spikes (Poisson arrivals, random sign), and dropped
-  samples (the driver repeats the last good sample for ``dropout_hold_cycles`` cycles);
-* **the command path** (:class:`CommandFaults`), at the 1 kHz JPC rate: an extra latency of
-  ``latency_ms`` ticks, lost packets (the JPC holds the last reference it received) and jitter
-  (each packet is delayed by a further uniform 0..``jitter_ms`` ticks; a packet that arrives after
-  a newer one is discarded, as FRI keeps only the newest).
-
-Faults start at ``onset_s`` after taring (the trial's t = 0), so the tare is never corrupted.
-Randomness is passed in: :class:`SensorFaultInjector` and :class:`CommandChannel` take an
-``np.random.Generator``. With no fault configured (:attr:`FaultConfig.active` false) the trial
-does not create them and draws nothing, so its results are bit-for-bit those without fault
-support.
-
-Fault files: ``scenarios/faults/*.toml`` (see :mod:`cobot_drill.validation.scenarios`); tables
-``[sensor]`` and ``[command]`` are read by :func:`fault_config_from_tables`.
-
-Discrete-time components: :meth:`SensorFaultInjector.step` (input: the tared reading F [N] and the
-time t [s]; output: the reading the controller sees [N]); :meth:`CommandChannel.step` (input: the
-reference sent this tick (7) [rad]; output: the reference the JPC applies (7) [rad]).
+:meth:`SensorFaultInjector.step` at the admittance rate (inputs: the tared reading F [N], the time
+t [s]; output: the reading the controller sees [N]); :meth:`CommandChannel.step` at 1 kHz (input:
+the reference sent this tick (7) [rad]; output: the reference the JPC applies (7) [rad]). Faults
+start at ``onset_s`` after taring; randomness comes from the generator passed in. Files:
+``scenarios/faults/*.toml``, tables ``[sensor]`` and ``[command]``.
 """
 
 from __future__ import annotations
@@ -110,8 +94,6 @@ class FaultConfig:
     def active(self) -> bool:
         return self.sensor.active or self.command.active
 
-
-NO_FAULTS = FaultConfig()
 
 FAULT_TABLES = ("sensor", "command")
 

@@ -1,49 +1,11 @@
-"""The scripted human operator holding the drill's handle.
+"""The scripted human operator holding the drill's handle (``docs/operator.md``).
 
-Physical part (acts through MuJoCo): the hand body ``hand`` gets the arm's effective mass m_h
-(set in the model at run time, so the controller's internal model never knows it); along base x
-the arm applies
-
-    F_h = F_vol + k_h (x_plan - x) + b_h (v_plan - v) + F_tremor,
-
-where x, v are the hand's (handle's) position and velocity, x_plan the intended trajectory,
-F_vol the voluntary (muscle) force, and F_tremor the involuntary force (below). The
-hand also carries its own weight (m_h g upwards), as a person holds their arm.
-
-F_tremor, the operator's involuntary force, has two seeded parts (drawn for the whole trial by
-:meth:`Human.prepare_tremor`): physiological tremor, 8-12 Hz band-limited noise of standard
-deviation ``tremor_std_N``, and the slow fluctuation of any sustained voluntary force,
-signal-dependent (standard deviation ``force_cv`` * |F_vol|) and band-limited to 0.5-4 Hz, where
-most of a steady isometric force's fluctuation lies (sources in ``scenarios/human.toml``).
-
-Intention (uses what the AR display shows, seen ``reaction_delay_s`` late; the hand's own position
-and velocity are felt ``proprioceptive_delay_s`` late):
-* driving: a minimum-jerk plan from the start to ``approach_gap_m`` before the board surface
-  (``drive_duration_s``), then a slow guarded approach at ``approach_speed_m_per_s`` until
-  contact is seen; F_vol is a PID on the *delayed* error x_plan - x, softly limited to the force
-  the operator is willing to push with (``max_force_N`` * tanh(F_pid / ``max_force_N``)), followed
-  by first-order muscle dynamics.
-  With the admittance v = F/b, a larger b needs more force and lags more: nothing is scripted about
-  forces or speeds.
-* penetration (from the moment contact is *seen*): drilling is force-led, so the operator's
-  voluntary force ramps to a thrust ``push_force_N`` (over ``push_ramp_s``) while the arm's
-  passive spring follows the hand; the operator watches the AR display's depth (what it shows is
-  the trial's choice: :class:`cobot_drill.experiments.trial.TrialConfig` ``display_depth``),
-  extrapolates it by ``anticipation_s``, and
-  - ``penetration = "continuous"`` (default, the paper's one penetration phase from first contact
-    until the target depth is reached): when the extrapolated reading reaches ``target_depth_m``
-    the operator stops pushing and withdraws at once;
-  - ``penetration = "pecking"`` (a variant): at the target the operator eases off (the voluntary
-    force relaxes) for ``ease_off_s``; if the readout then stays within ``depth_tolerance_m`` of
-    the target the operator withdraws, otherwise pushes again.
-  The depth error is an outcome.
-* withdrawal: a minimum-jerk pull-back by ``withdraw_distance_m``.
-* release (scenario option): at a time or depth the hand lets go: m_h = b_h = k_h = 0, no force.
-* trial-to-trial variability: at each reset the drive duration, the push force and the visual
-  delay are scaled by independent factors 1 + ``variability`` * N(0, 1) (clipped to [0.5, 1.5])
-  drawn from the seeded generator, like a person who never repeats a movement exactly.
-
-Discrete-time component at the control rate (1 kHz): :meth:`Human.step`.
+Along base x on the hand body (mass m_h, in the MuJoCo model only), with its weight m_h g held:
+``F_h = F_vol + k_h (x_plan - x) + b_h (v_plan - v) + F_tremor`` [N]; phases driving,
+penetration (``continuous`` or ``pecking``), withdrawal, release; parameters
+``scenarios/human.toml``. Discrete-time component at 1 kHz: :meth:`Human.step` (inputs: the
+handle's x [m] and v [m/s], the displayed depth [m], contact seen, the hole's depth [m]; output:
+F_x [N], the phase, target reached).
 """
 
 from __future__ import annotations

@@ -1,23 +1,10 @@
-"""The drillable, spring-like strand-board workpiece on its moving stage.
+"""The drillable, spring-like strand-board workpiece on its moving stage (``docs/workpiece.md``).
 
-Each hole location of the board (``models/drilling_scene.xml``) has a *cutting face*: a small body
-on a slide joint along base x, held by the joint spring of stiffness k_e. The bit's rounded tip
-touches the face through a MuJoCo contact, so the contact force is produced by MuJoCo and felt by
-both F/T sensors. The spring's reference position is the hole's bottom: material removal moves it.
-
-Cutting law (a modelling choice, parameters in ``scenarios/materials.toml``): with the spring's
-thrust F = k_e (q_face - depth) and the board's relative density ρ at the current depth (a
-:class:`~cobot_drill.world.excitation.DensityProfile`; 1 for a uniform board),
-
-    d(depth)/dt = (cut_rate / ρ) * max(0, F - ρ * thrust_threshold),
-
-integrated at the 1 kHz control rate: the cutting resistance scales with the local density (a
-denser strand needs more thrust to start cutting and yields less per newton beyond it). The
-depth cannot exceed the board thickness (break-through is reported). The stage slides the board
-along y so that the next hole faces the bit.
-
-Discrete-time component at 1 kHz: :meth:`Workpiece.step` (inputs: MuJoCo state; outputs: depth,
-thrust; state: per-hole depth).
+Each hole has a cutting face on a slide joint along base x, spring k_e [N/m], touched by the bit
+through a MuJoCo contact. Cutting law: ``d(depth)/dt = (cut_rate / ρ) * max(0, F - ρ *
+thrust_threshold)``, F = k_e (q_face - depth) [N], ρ the relative density at the depth.
+Discrete-time component at 1 kHz: :meth:`Workpiece.step` (input: the MuJoCo state; outputs:
+depth [m], thrust [N]; state: per-hole depth).
 """
 
 from __future__ import annotations
