@@ -564,7 +564,8 @@ def _worker_sim(dynamics: JointDynamics, mode: str, robot_name: str, rig: SweepR
     if _WORKER.get("key") != key:
         robot = _rig_robot(robot_name, rig)
         _WORKER.update(
-            key=key, sim=ArmSimulator(robot, JointPositionController(robot, dynamics, mode))
+            key=key,
+            sim=ArmSimulator(robot, JointPositionController(robot, dynamics, mode), poses=False),
         )
     return _WORKER["sim"]
 

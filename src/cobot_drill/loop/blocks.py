@@ -610,9 +610,8 @@ class Physics(Block):
 class Recorder(Block):
     """Records bus signals once per sample (or tick) into preallocated arrays (the run's log).
 
-    The signals of one sample are gathered in one call into a row of floats (bool and int
-    signals are stored as exact small floats and returned in their own dtype by
-    :meth:`series`).
+    The signals of one sample are copied into a row of floats (bool and int signals are stored
+    as exact small floats and returned in their own dtype by :meth:`series`).
 
     Args:
         names: the signals to record.
@@ -659,8 +658,12 @@ class Recorder(Block):
             flat.append(v)
             self._cols[nm] = (c, c + v.shape[1], a.shape[1:], a.dtype)
             c += v.shape[1]
-        self._flat = flat
         self._rows = np.zeros((self.n_max, bus.batch, c))
+        # one copy per source into its columns (cheaper than one concatenate of them all)
+        self._copies, c = [], 0
+        for v in flat:
+            self._copies.append((self._rows[:, :, c : c + v.shape[1]], v))
+            c += v.shape[1]
         self.n = 0
 
     def reset(self) -> None:
@@ -668,7 +671,8 @@ class Recorder(Block):
 
     def update(self, k: int, j: int) -> None:
         n = self.n
-        np.concatenate(self._flat, axis=1, out=self._rows[n])
+        for dst, src in self._copies:
+            dst[n] = src
         self.n = n + 1
 
     def series(self, name: str) -> np.ndarray:

@@ -1,8 +1,9 @@
 """The simulated arm: MuJoCo physics of the scene, stepped in 1 ms ticks.
 
 :meth:`ArmSimulator.apply_torques` is the one step: the joint torques and ``data.xfrc_applied``
-held over ``substeps = 1 ms / timestep`` MuJoCo steps, then ``mj_kinematics`` (poses of the state
-reached); :meth:`ArmSimulator.tick` and :meth:`ArmSimulator.run` put the JPC in front of it. The
+held over ``substeps = 1 ms / timestep`` MuJoCo steps, then (``poses``) ``mj_kinematics``: the
+poses of the state reached; :meth:`ArmSimulator.tick` and :meth:`ArmSimulator.run` put the JPC in
+front of it. The
 stage joint is held by its position actuator. :class:`ArmPhysics` is what a loop's
 :class:`~cobot_drill.loop.blocks.Physics` block needs; :class:`ArmSimulator` (B = 1, views of the
 ``MjData``) and :class:`cobot_drill.world.batch.BatchPhysics` implement it.
@@ -73,13 +74,17 @@ class ArmSimulator:
     Args:
         robot: the robot model (its ``mj_model`` is the scene).
         jpc: the joint position controller driving the arm.
+        poses: after each tick, the body and site poses of the state reached (``mj_kinematics``;
+            the operator reads the handle's); False where only the state and the sensors are read
+            (the identification sweeps), which MuJoCo's step computes anyway.
 
     Raises:
         SimError: the model timestep does not divide the 1 ms control period.
     """
 
-    def __init__(self, robot: RobotModel, jpc: JointPositionController):
+    def __init__(self, robot: RobotModel, jpc: JointPositionController, poses: bool = True):
         self.robot = robot
+        self.poses = bool(poses)
         self.jpc = jpc
         self.model = robot.mj_model
         self.data = mujoco.MjData(self.model)
@@ -187,11 +192,12 @@ class ArmSimulator:
 
     def apply_torques(self, tau: np.ndarray) -> None:
         """Hold the joint torques ``tau`` [N·m] ((1, n) or (n,)) over one 1 ms tick and step the
-        physics; afterwards the kinematics are those of the state reached."""
+        physics; afterwards (with :attr:`poses`) the poses are those of the state reached."""
         self._ctrl_row[...] = tau
         m, d = self.model, self.data
         _mj_step(m, d, self.substeps)
-        _mj_kinematics(m, d)  # positions of the state now, not a substep ago
+        if self.poses:
+            _mj_kinematics(m, d)  # positions of the state now, not a substep ago
         self.time += DT
 
     def run(self, q_ref: np.ndarray) -> SimLog:
