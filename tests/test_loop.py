@@ -173,3 +173,19 @@ def test_the_one_loop_controller_is_a_row_of_a_batch_bit_for_bit(robot):
         out[B] = np.array(rows)
     assert np.all(np.abs(out[1][:, 0]) > 0)  # a force to filter
     np.testing.assert_array_equal(out[1], out[3])
+
+
+def test_a_trial_builds_its_diagram_once(robot):
+    """DrillingTrial wires its loop at construction and runs every hole on it."""
+    import dataclasses
+
+    from cobot_drill.experiments.trial import DrillingTrial, load_trial_config
+    from cobot_drill.world.human import load_human
+    from cobot_drill.world.workpiece import load_material
+
+    cfg = dataclasses.replace(load_trial_config(), max_duration_s=0.1)
+    t = DrillingTrial(robot, AdmittancePair(20.0, 900.0), load_human(), load_material(), cfg)
+    diagram, blocks = t.diagram, t.diagram.loop.blocks
+    for hole in (0, 1):
+        t.run(hole, np.random.default_rng(hole))
+        assert t.diagram is diagram and t.diagram.loop.blocks == blocks
