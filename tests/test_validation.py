@@ -61,6 +61,27 @@ def test_episodes_deterministic_across_chunks_and_backends(sim):
 
 
 def test_episodes_run_the_trials_blocks(sim, robot):
+    """The validated loop is the loop the trials run: one diagram builder, the same blocks of
+    the loop (sensors to physics) in the same order; only the world and the observers differ."""
+    from cobot_drill.control.admittance import AdmittancePair
+    from cobot_drill.experiments.trial import DrillingTrial, load_trial_config
+    from cobot_drill.loop import blocks
+    from cobot_drill.world.human import load_human
+    from cobot_drill.world.workpiece import load_material
+
+    pair = AdmittancePair(20.0, 900.0)
+    trial = DrillingTrial(robot, pair, load_human(), load_material(), load_trial_config())
+    episodes = sim.diagram([EpisodeSpec(m=20.0, b=900.0)], SHORT)
+
+    def chain(diagram):
+        return [type(b).__name__ for b in diagram.blocks if type(b).__module__ == blocks.__name__]
+
+    assert chain(trial.diagram) == chain(episodes)
+    loop = "Sensors SensorFaultBlock Safety Admittance IK Recorder References CommandFaultBlock"
+    assert chain(episodes) == [*loop.split(), "Servo", "Physics"]
+
+
+def test_episodes_and_trials_update_their_blocks_at_the_same_rates(sim, robot):
     """The validated loop is the loop the trials run: under the scheduler's timing, an episode and
     a trial update the same blocks, each once per controller sample or once per physics tick."""
     from cobot_drill.control.admittance import AdmittancePair
