@@ -393,12 +393,15 @@ def test_same_trial_gives_identical_signal_content(normal, tmp_path):
     again = record_trial(sc, outcome, tmp_path / "again.rrd", recording_id="test_II")
 
     def content(p):
+        """Each entity's rows, whatever chunks the batcher cut them into (its flushes are timed,
+        so under load the same rows may be split differently)."""
         out = collections.defaultdict(list)
         for entity, rbs in _chunks(p).items():
             for rb in rbs:
-                keep = [n for n in rb.schema.names if n != "rerun.controls.RowId"]
-                out[entity].append({n: rb.column(n).to_pylist() for n in keep})
-        return dict(out)
+                keep = sorted(n for n in rb.schema.names if n != "rerun.controls.RowId")
+                cols = {n: rb.column(n).to_pylist() for n in keep}
+                out[entity] += [repr([(n, cols[n][i]) for n in keep]) for i in range(rb.num_rows)]
+        return {entity: sorted(rows) for entity, rows in out.items()}
 
     assert content(again) == content(path)
     assert "log_time" not in RrdReader(path).store().schema().column_names()
