@@ -314,6 +314,8 @@ class BatchEpisodeSim:
         x_surface = float(datas[0].site_xpos[m0.site(C.SITE_BOARD_FRONT).id][ax])
         physics = BatchPhysics(r, models, datas, self._pool, self.nthread)
         jpc = JointPositionController(r, self.dynamics, batch=B)
+        if r.elastic:  # the motor encoders beside the links
+            jpc.bind_motors(physics.qm_meas, physics.qmd_meas)
         jpc.reset(r.q_nom)
         dt_a, dt_t = spec_c.dt_s, spec_c.jpc_dt_s
         k_e = np.array([s.k_e for s in specs])
