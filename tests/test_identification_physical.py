@@ -1,6 +1,7 @@
-"""Identification that measures the arm (issue 14, item 3): with elastic joints the sweep of the
-motor side reproduces the paper's T_i at θ_nom, and the hand, a heavier tool or another pose
-change what it measures; the amplitude planner foresees the joints' resonances."""
+"""Identification that measures the arm (issues 14, 24): with elastic joints under their
+calibrated controller the sweep of the reported position (the link through the torque sensor)
+reproduces the paper's T_i at θ_nom, and the hand, a heavier tool or another pose change what it
+measures; the amplitude planner foresees the joints' resonances."""
 
 from __future__ import annotations
 
@@ -43,9 +44,9 @@ def test_fast_physical_identification_matches_the_paper(phys, dyn):
         assert not frf.flagged.any()
         db, deg = _dev(frf.H, tf21_response(np.array(PAPER_T[j]), frf.freqs_hz))
         assert db <= 0.5 and deg <= 3.0, (j, db, deg)
-        # The link is not the motor: it resonates (the tip's own dynamics).
+        # What is reported is the link (through the torque sensor, docs/robot.md).
         db_l, _ = _dev(frf.H_link, frf.H)
-        assert db_l > 3.0
+        assert db_l < 1e-9
 
 
 def test_the_hand_changes_what_the_sweep_measures(phys, dyn):
