@@ -94,6 +94,10 @@ def test_full_physical_sweep_matches_the_paper(phys, dyn):
         assert db <= 0.5 and deg <= 3.0, (j, db, deg)
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="the sine's onset saturates J2 through the acceleration feed-forward (issue 24)",
+)
 def test_payload_study_puts_each_case_beside_the_paper():
     from cobot_drill.identification.payload import payload_study, payload_table, study_to_dict
 

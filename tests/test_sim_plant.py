@@ -242,9 +242,9 @@ def test_simulated_boundary_by_secant_at_one_point(robot):
             marks=pytest.mark.xfail(
                 strict=True,
                 reason=(
-                    "issue 24: the soft case's 8.8 Hz mode grows 0.064 1/s faster in the episodes than "
-                    "the analysis says (sigma +0.351 vs +0.286 at b_min - 2, -0.212 vs -0.276 at "
-                    "b_min + 2; f within 0.1 %)"
+                    "issue 24: the soft case's 8.8 Hz mode grows 0.064 1/s faster in the "
+                    "episodes than the analysis says (sigma +0.351 vs +0.286 at b_min - 2, "
+                    "-0.212 vs -0.276 at b_min + 2; f within 0.1 %)"
                 ),
             ),
         ),

@@ -16,6 +16,7 @@ import numpy as np
 from cobot_drill import constants as C
 from cobot_drill.control.jpc import DT, JointDynamics, JointPositionController, load_joint_dynamics
 from cobot_drill.errors import SimulationError
+from cobot_drill.model.kinematics import Kinematics
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.world.sim import ArmSimulator
 from cobot_drill.world.workpiece import Material, Workpiece
@@ -89,8 +90,6 @@ def contact_stiffness(
     a = r.drilling_axis
     q_ref = r.q_nom
     if r.elastic:  # integral action holds the links against a push: press by the reference
-        from cobot_drill.model.kinematics import Kinematics
-
         u = np.linalg.pinv(Kinematics(r).jacobian(r.q_nom, r.tcp_site))[:, a]
         q_ref = r.q_nom + u * (force_N / k_e)
     k_vals = []
