@@ -292,7 +292,7 @@ def _physical_matrices(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
         C[:n, r] -= D
         C[r, :n] -= D
         T[r] = np.eye(n)
-        S[:, :n] = np.eye(n)  # reported: the links (through the torque sensors)
+        S[:, r] = np.eye(n)
     else:
         T[:n] = np.eye(n)
         S[:, :n] = np.eye(n)
@@ -319,14 +319,11 @@ def _physical_plant(
     iz, ix, iv = slice(0, nc), slice(nc, nc + Nx), slice(nc + Nx, N)
     tau_X = np.zeros((n, N))
     tau_X[:, iz] = c.Cz
-    Sm = np.eye(Nx) if c.measures == "all" else S  # what the JPC reads
-    tau_X[:, ix] = c.Dq @ Sm
-    tau_X[:, iv] = c.Dqd @ Sm
+    tau_X[:, ix] = c.Dq @ S
+    tau_X[:, iv] = c.Dqd @ S
     tau_r, tau_s = c.Du @ u, c.Ds @ u
     A = np.zeros((N, N))
     A[iz, iz] = c.A
-    if c.Cq is not None:
-        A[iz, ix] = c.Cq
     A[ix, iv] = np.eye(Nx)
     acc_X = Minv @ (T @ tau_X)
     acc_X[:, ix] -= Minv @ Ke
@@ -357,7 +354,7 @@ def _physical_tick_maps(
     assert c is not None
     n, h = arm.n, arm.substep_s
     Mt, Kx, C, T, S, k_b, jt, jh, s_x = _physical_matrices(arm, corner, k_eq, k_h)
-    Nx, nc = Mt.shape[0], c.L.shape[0] - n  # the discrete law's states
+    Nx, nc = Mt.shape[0], c.n_c
     # MuJoCo's implicitfast: the damping's entries inside the mass matrix's sparsity (a rotor
     # and its link are not ancestor and descendant) are implicit.
     C_imp = np.diag(np.diag(C))
@@ -374,14 +371,12 @@ def _physical_tick_maps(
     im = slice(nc + n + 2 * Nx, nc + 2 * n + 2 * Nx)
     imd = slice(nc + 2 * n + 2 * Nx, N)
     L = c.L  # [z, u_k, u_prev, q, qd] -> [z', τ]
-    nm = Nx if c.measures == "all" else n  # the JPC reads every coordinate, or the driven
-    Sm = np.eye(Nx) if c.measures == "all" else S
-    Xs, Xu = np.zeros((nc + 2 * n + 2 * nm, N)), np.zeros((nc + 2 * n + 2 * nm, n))
+    Xs, Xu = np.zeros((nc + 4 * n, N)), np.zeros((nc + 4 * n, n))
     Xs[:nc, iz] = np.eye(nc)
     Xu[nc : nc + n] = np.eye(n)
     Xs[nc + n : nc + 2 * n, iup] = np.eye(n)
-    Xs[nc + 2 * n : nc + 2 * n + nm, ix] = Sm
-    Xs[nc + 2 * n + nm :, iv] = Sm
+    Xs[nc + 2 * n : nc + 3 * n, ix] = S
+    Xs[nc + 3 * n :, iv] = S
     Os, Ou = L @ Xs, L @ Xu
     tau_s, tau_u = T @ Os[nc:], T @ Ou[nc:]
     fh = np.zeros(N)
