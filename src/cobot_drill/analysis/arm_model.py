@@ -1,50 +1,6 @@
 """The small-signal multibody model of the JPC-held arm, its tool and the operator's hand, and the
-admittance loop closed around it: poles from eigenvalues, continuous or sampled.
-
-Where :class:`~cobot_drill.analysis.loop.LoopTerms` keeps the paper's one-dimensional view (G along
-the axis, a scalar compliance C(s) in series with the environment), this model keeps the arm's n
-joints: the hand's inertia loads the servo in every direction (it resists the tool's small
-rotations during transients as well as its motion along the axis), which moves the loop's
-fast modes - the soft case's 14 Hz mode, where a 5 kg hand on a 0.5 kg admittance puts the
-loop's crossover, most of all.
-
-Small-signal equations at an operating point (rest, gravity compensated; per joint i the JPC's
-prefilter T_i = (b1 s + b0)/(s² + a1 s + a0) in the JPC's states y, w; θ_des = y):
-
-* prefilter: ẏ = w + b1 ⊙ u x_ref, ẇ = −a0 ⊙ y − a1 ⊙ w + (b0 − a1 b1) ⊙ u x_ref, with
-  u = J⁺ e_a the IK's joint reference per metre of x_ref along the axis a;
-* computed-torque servo on the controller's model M (arm + tool, no hand), the hand's inertia
-  M_h = J_hᵀ diag(m_h I₃, I_h) J_h unknown to it:
-  (M + M_h) θ̈ = M (θ̈_des + Kd (θ̇_des − θ̇) + Kp (θ_des − θ)) + J_tᵀ F_b + J_hᵀ F_h,
-  with θ̈_des = −a0 y − a1 θ̇_des + b0 u x_ref + b1 u ẋ_ref;
-* environment along the axis: the board F_b = −k_b x_tip − m_e ẍ_tip at the tip (k_b: board
-  and contact in series; m_e: the board's moving face), the hand's spring and damper
-  F_h = −k_h x_h − b_h ẋ_h at the hand; (M + M_h + m_e J_t,aᵀ J_t,a) θ̈ = ... on the left;
-* the sensor: F_int = F_b + F_h − s_a θ̈, s_a = Σ m_b J_b,a over the bodies beyond the sensor
-  (tool and hand).
-
-State X = [y, w, θ, θ̇] (4n); Ẋ = A X + B x_ref + B1 ẋ_ref; F_int = C X + D x_ref + E ẋ_ref.
-The continuous loop closes it with H, Y = 1/(m s + b) and ẋ_ref = v_ref.
-
-The sampled loop is the simulation's own discrete structure, linearised: per 1 ms tick the JPC's
-exact map (prefilter, feed-forward, the servo's torque held over the tick), the physics'
-semi-implicit Euler substeps, the hand's force from the previous tick's sensors, the force read at
-the start of the last substep; per controller sample the references interpolated (or held) over
-the ticks and the controller's discrete H and Y. Its poles are those of the simulation's small
-motions, without the continuous idealisation of the servo (whose sampled torque leads the
-continuous model by about half a millisecond: 3.4° at 14 Hz with a 5 kg hand).
-
-**Physical joints** (:class:`JointTerms`, with the JPC's own linear law
-:class:`~cobot_drill.control.jpc.JPCSmallSignal`): the coordinates are the arm's joints q and,
-with elastic joints, the rotors θ (Spong's reduced model): M_t v̇ = T τ − K_x x − C v + forces,
-x = [q, θ], with the rotors' inertia B, the springs K and dampers D between rotor and link, the
-joints' viscous friction and the slope of their regularised Coulomb friction (the small-motion
-law), and the gravity's stiffness G0 = ∂g/∂q on the links (the elastic JPC compensates gravity
-at the desired pose, not the measured one). The JPC measures and drives the rotors (elastic) or
-the links (rigid). MuJoCo's implicitfast integrator takes every velocity-proportional force
-implicitly, (M_t + h C_imp) Δv = h f, with C_imp the damping's entries within the sparsity of the
-mass matrix (a rotor and its link are on different branches of the tree: the coupling term of the
-transmission's damper is left explicit); the hand's damper is an applied force (explicit).
+admittance loop closed around it: poles from eigenvalues, continuous or sampled (the JPC's exact
+tick map, MuJoCo's semi-implicit substeps). Methods: docs/robot.md.
 """
 
 from __future__ import annotations

@@ -1,79 +1,9 @@
-"""The simulated FRI Joint Position Controller (JPC): a discrete-time system at 1 kHz.
-
-On the real iiwa the paper commands joint positions through FRI's JPC and measures, per joint,
-``T_i(s) = θ_i/θ_i^ref = (b1 s + b0)/(s² + a1 s + a0)`` (paper eq. for T2, T4, T6). The paper's
-analysis also assumes that external forces do not move the cobot. This controller reproduces both:
-
-1. **Reference prefilter** (per joint, the configured ``T_i``): its output is the desired motion
-   ``θ_des, θ̇_des, θ̈_des``. It acts on the deviation from the operating point ``q0`` given to
-   :meth:`JointPositionController.reset`, ``θ_des = q0 + T_i (θ_ref − q0)``, because the fitted
-   ``T_i(0)`` are not exactly 1 (0.9955, 0.9745, 1.0078): applied to absolute angles they would
-   offset a held pose by up to 27 mrad.
-2. **Stiff inner computed-torque servo** on Pinocchio's model of arm + tool (never the hand or the
-   workpiece): ``τ = M(q)(θ̈_ff + Kd(θ̇_des − θ̇) + Kp(θ_des − θ)) + h(q, θ̇)``, evaluated as one
-   RNEA call. ``Kp = ω²``, ``Kd = 2ζω``; at θ_nom the TCP stiffness along x is
-   ``Kp / (J M⁻¹ Jᵀ)_xx ≈ 2.15 kg · Kp`` (≈ 1.9e5 N/m for ω = 300 rad/s).
+"""The simulated FRI Joint Position Controller (JPC), a discrete-time system at 1 kHz: the
+paper's T_i as a reference prefilter (paper eq. for T2, T4, T6) and a stiff computed-torque
+servo; with elastic joints a motor-side servo. Methods: docs/jpc.md.
 
 Inputs (every 1 ms): ``q_ref`` [rad] (7), measured ``q`` [rad] (7) and ``qd`` [rad/s] (7).
-State: prefilter states (2 per joint), the previous reference.
-Outputs: ``tau`` [N·m] (7) clipped to ``robot.tau_max`` (held by the simulator for the whole tick),
-``saturated`` (7 bools, True where the unclipped torque exceeded the limit), ``q_des`` [rad].
-
-What compensates what (so that the *sampled* θ_k/θ_k^ref equals T_i(jω) up to 20 Hz):
-
-- **Zero-order hold of the reference** would lag by ω·dt/2 (3.6° at 20 Hz). Over the tick
-  ``[t_k, t_k+dt]`` the prefilter is driven by the reference extrapolated linearly,
-  ``u(t) = u_k + (u_k − u_{k−1})(t − t_k)/dt``, which reproduces a smooth reference to
-  O((ω dt)²) (−0.07 dB, < 0.1° at 20 Hz), and it is integrated *exactly* over the tick (matrix
-  exponential of the prefilter augmented with u and its slope). T_i has relative degree 1, so
-  θ̈_des contains ``b1 u̇``: the slope is what makes the acceleration target available.
-- **Zero-order hold of the torque**: the feed-forward acceleration is the mean desired acceleration
-  over the coming tick, ``θ̈_ff = (v_tgt(t_{k+1}) − v_tgt(t_k))/dt`` from the prefilter's states at
-  both ends of the tick, so the held torque lands the velocity on target at the end of the tick
-  and the position to O(dt³). Without it the servo's own lag (≈ 2ζ/ω·ω rad, > 10° at 20 Hz) would
-  add to T_i.
-- **MuJoCo's semi-implicit Euler** (``qpos += h·qvel_new`` per substep ``h``) makes qpos lead qvel
-  by h/2. The velocity target is therefore ``v_tgt(t) = θ̇_des(t − h/2) ≈ θ̇_des − (h/2)θ̈_des``;
-  without this shift the Kd term fights a phantom velocity error ``θ̈·h/2`` and the magnitude at
-  20 Hz is off by ≈ 0.35 dB. ``h`` is taken from the simulated model (``velocity_lag_s``).
-
-The stiff servo's own poles (ω = 300 rad/s, discrete eigenvalues ≤ 0.82 at 1 kHz) are far above
-the prefilter's, so they do not appear in θ/θ_ref; they do set the stiffness against external
-forces. ``mode="pd"`` is a decentralised PD + gravity compensation (constant gains
-``diag(M(q0))·ω_pd²``, ``diag(M(q0))·2ζω_pd`` with ω_pd = :data:`PD_OMEGA`, no acceleration
-feed-forward, no coupling compensation) kept only to compare against: it is soft (its stiffness
-scales with ω_pd² ≈ 1/56 of the default servo's) and does not meet the fidelity above.
-
-**Which part is FRI's command path and which the servo.** The prefilter is the command path: the
-paper identified T_i on the real arm from the commanded to the measured joint position, and the
-stiff inner loop adds nothing to them below 20 Hz, so T_i are attributed to FRI's interpolation
-and the robot's trajectory smoothing (KUKA publishes neither), the servo to the stiffness
-against external forces (the simulated robot's own dynamics).
-
-**Physical joints** (a robot definition's ``[joint_physics]``, :class:`~cobot_drill.model.robot.
-JointPhysics`). *Rigid joints with armature and friction*: the same servo on a model that knows
-the rotor inertia (Pinocchio's ``armature``), with friction fed forward at the desired velocity,
-``Fv v̄ + sat(Fc/v_s · v̄, Fc)`` (v̄ the mean desired velocity over the tick), and MuJoCo's
-implicit damping compensated (``h·c·a``). *Elastic joints* (Spong's reduced model: rotor B,
-spring K and damper D to the link): like a real joint servo the JPC measures and drives the motor
-side only. It is a computed-torque servo on the rotor, ``τ = B̂ (θ̈* + Kd (θ̇* − θ̇) + Kp (θ* − θ))
-+ τ̂_J + friction``, B̂ = B + h (c + D) MuJoCo's implicit rotor inertia, with
-
-* the motor target θ* = θ_d + K⁻¹ (g(θ_d) − g(q_nom)): the prefilter's link target plus the
-  spring's static deflection under gravity (the measured motor angle is referred to the link at
-  the nominal load, :attr:`RobotModel.motor_offset`), so the links rest where commanded;
-* τ̂_J, the joint torque the motor must push against, from the controller's model of the links:
-  the gravity g(θ_d) and the dynamic part of an internal linear model of the elastic links at the
-  operating point q0 (M0 ë + D ė + (K + G0) e = −M0 θ̈_d + D K⁻¹ G0 θ̇_d, e the links' lag behind
-  θ_d, G0 = ∂g/∂q), integrated exactly over the tick with the prefilter; its mean over the tick
-  is fed forward.
-
-With its model exact (the arm and the tool at q0, no external force) the motor follows the
-prefilter as closely as the rigid servo does, so the measured (motor-side) θ_i/θ_i^ref is T_i;
-what the model does not know - the hand, a heavier tool, the contact - loads the motor through
-the spring and shows in the identification. The links are driven through their springs: the
-motor loop (Kp = ω², B Kp ≈ 10 K) holds the rotors stiffly and the link modes are damped by the
-springs' dampers only. Measured ports: ``q``, ``qd`` are the rotors' angle and speed.
+Outputs: ``tau`` [N·m] (7) clipped to ``robot.tau_max``, ``saturated`` (7 bools), ``q_des`` [rad].
 """
 
 from __future__ import annotations

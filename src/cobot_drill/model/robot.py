@@ -1,20 +1,6 @@
-"""Load the one robot model: MuJoCo compiles the MJCF, Pinocchio is built from the same MJCF.
-
-``models/iiwa7.xml`` (arm plus the drilling tool of ``drill_tool.xml``) is the robot;
-``models/drilling_scene.xml`` includes it and adds floor, stage and workpiece. Pinocchio's MJCF
-parser reads neither ``<include>`` nor MuJoCo's defaults, so it gets the file *as MuJoCo parsed it*:
-:meth:`mujoco.MjSpec.to_xml` flattens ``iiwa7.xml`` (includes resolved, defaults applied) into one
-MJCF document which ``pin.buildModelFromMJCF`` reads. No second description of kinematics or
-inertias exists.
-
-The flattened document carries 6 significant digits, and Pinocchio 4.1's MJCF parser places a site
-of a body that hangs on fixed bodies relative to the wrong ancestor: :func:`pinocchio_from_spec`
-therefore takes the structure from the document and every placement and inertia from MuJoCo's
-double-precision compilation of the same file at the zero configuration (``_align``); tests check
-the two libraries agree to 1e-9 at random configurations, so a parser change cannot slip through.
-
-The operator's hand (body ``hand``) is massless in the file, so Pinocchio's model - which the joint
-position controller uses as its internal model - knows the robot and the tool only.
+"""Load the one robot model: MuJoCo compiles the MJCF and Pinocchio is built from the same MJCF
+(as MuJoCo parsed it; placements and inertias from MuJoCo's double-precision compilation).
+Methods: docs/robot.md.
 """
 
 from __future__ import annotations
