@@ -13,7 +13,12 @@ import pytest
 
 from cobot_drill import ConfigError
 from cobot_drill.analysis import Corner
-from cobot_drill.analysis.arm_model import _physical_matrices, reduced_compliance, tip_compliance
+from cobot_drill.analysis.arm_model import (
+    _physical_matrices,
+    implicit_damping,
+    reduced_compliance,
+    tip_compliance,
+)
 from cobot_drill.control.jpc import JointPositionController, load_joint_dynamics
 from cobot_drill.identification.plant import arm_model
 from cobot_drill.model import robots as R
@@ -160,9 +165,7 @@ def test_small_signal_physics_is_mujocos_own_linearisation(phys, rigid_phys, whi
     arm = arm_model(r)
     Mt, Kx, Cd, T, _, _, _, _, _ = _physical_matrices(arm, Corner(0.0, 0.0), 0.0, 0.0)
     h, n = m.opt.timestep, 7
-    C_imp = np.diag(np.diag(Cd))
-    C_imp[:n, :n] = Cd[:n, :n]
-    W = np.linalg.inv(Mt + h * C_imp)
+    W = np.linalg.inv(Mt + h * implicit_damping(Cd, arm.joints, n))
     dofs = np.concatenate([r.arm_dof_adr, r.dof_adr]) if r.elastic else r.dof_adr
     Avx, Avv, Bv = -h * W @ Kx, np.eye(len(dofs)) - h * W @ Cd, h * W @ T
     np.testing.assert_allclose(A[np.ix_(nv + dofs, dofs)], Avx, atol=1e-6 * np.abs(Avx).max())

@@ -6,6 +6,7 @@ tick map, MuJoCo's semi-implicit substeps). Methods: docs/robot.md.
 from __future__ import annotations
 
 import dataclasses
+import importlib.metadata
 import math
 
 import numpy as np
@@ -300,6 +301,28 @@ def _physical_plant(
     return A, B, B1, Cf, D, E
 
 
+def _mujoco_minor() -> tuple[int, int]:
+    major, minor = importlib.metadata.version("mujoco").split(".")[:2]
+    return int(major), int(minor)
+
+
+#: MuJoCo ≥ 4.2 integrates velocity forces of a tendon that spans two branches of the tree (the
+#: rotor-link transmission's damper) explicitly; 4.0-4.1 put their diagonal in the implicit
+#: matrix (MuJoCo 4.2.0 changelog, bug fixes: "cross-branch tendon and actuator velocity forces").
+CROSS_BRANCH_DAMPING_EXPLICIT = _mujoco_minor() >= (4, 2)
+
+
+def implicit_damping(C: np.ndarray, joints: JointTerms | None, n: int) -> np.ndarray:
+    """The part of the damping matrix ``C`` that MuJoCo's implicitfast takes implicitly: the
+    entries within the mass matrix's sparsity (a rotor and its link are on different branches),
+    without the transmission's damper where MuJoCo integrates it explicitly."""
+    if joints is not None and joints.elastic and CROSS_BRANCH_DAMPING_EXPLICIT:
+        return np.diag(np.concatenate([joints.c_link, joints.c_rotor]))
+    C_imp = np.diag(np.diag(C))
+    C_imp[:n, :n] = C[:n, :n]
+    return C_imp
+
+
 def _physical_tick_maps(
     arm: ArmModel, corner: Corner, k_eq: float, k_h: float, substeps: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -311,11 +334,7 @@ def _physical_tick_maps(
     n, h = arm.n, arm.substep_s
     Mt, Kx, C, T, S, k_b, jt, jh, s_x = _physical_matrices(arm, corner, k_eq, k_h)
     Nx, nc = Mt.shape[0], c.n_c
-    # MuJoCo's implicitfast: the damping's entries inside the mass matrix's sparsity (a rotor
-    # and its link are not ancestor and descendant) are implicit.
-    C_imp = np.diag(np.diag(C))
-    C_imp[:n, :n] = C[:n, :n]
-    Wi = np.linalg.inv(Mt + h * C_imp)
+    Wi = np.linalg.inv(Mt + h * implicit_damping(C, arm.joints, n))
     Kb = np.zeros((Nx, Nx))
     Kb[:n, :n] = k_b * np.outer(jt, jt)
     Ks = Kx + Kb
