@@ -20,6 +20,7 @@ elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C 
 
 import argparse
 
+from cobot_drill.control.spec import load_controller_spec
 from cobot_drill.errors import ConfigError
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir
@@ -103,12 +104,16 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
+def check_files(args: argparse.Namespace) -> None:
+    """The controller file, read without the simulator."""
+    load_controller_spec(args.controller)
+
+
 if __name__ == "__main__":
-    cli.answer_early(main)
+    cli.answer_early(main, check_files)
 
 from cobot_drill import load_robot
 from cobot_drill.config import toml_source
-from cobot_drill.control.spec import load_controller_spec
 from cobot_drill.validation.scenarios import (
     fault_scenario_files,
     load_fault_scenario,

@@ -21,6 +21,7 @@ try:
     import argparse
     import time
 
+    from cobot_drill.control.spec import load_controller_spec
     from cobot_drill.run import cli
     from cobot_drill.run.outputs import RunDir
 except KeyboardInterrupt:  # Ctrl-C while starting (here, or in a worker process importing us)
@@ -86,12 +87,17 @@ def main(args: argparse.Namespace) -> int:
     return 0 if s["within_goal"] == s["points"] else EXIT_OUTSIDE_GOAL
 
 
+def check_files(args: argparse.Namespace) -> None:
+    """The controller file, read without the simulator."""
+    load_controller_spec(args.controller)
+
+
 if __name__ == "__main__":
-    cli.answer_early(main)  # --help and bad options: answered before the simulator is imported
+    # --help and bad options: answered before the simulator is imported
+    cli.answer_early(main, check_files)
 
 try:
     from cobot_drill.config import toml_source
-    from cobot_drill.control.spec import load_controller_spec
     from cobot_drill.experiments.episodes import EpisodeSettings
     from cobot_drill.validation.poles import run_poles, summary, write_poles
 except KeyboardInterrupt:  # Ctrl-C while importing

@@ -15,6 +15,7 @@ from cobot_drill.report.document import Block, Heading, Paragraph, Table, to_htm
 from cobot_drill.report.settings import QUICK_TASK_POSES, ReproduceConfig
 from cobot_drill.report.stages import STAGES, Context, Row, Stage
 from cobot_drill.run.outputs import write_json
+from cobot_drill.run.provenance import with_provenance
 
 __all__ = ["QUICK_TASK_POSES", "ReproduceConfig", "Reproduction", "Row", "StageTime"]
 
@@ -109,7 +110,7 @@ class Reproduction:
             "quick": self.cfg.quick,
             "seed": self.cfg.seed,
         }
-        write_json(self.out / "report.json", doc)
+        write_json(self.out / "report.json", with_provenance(doc, {"reproduce": self.cfg}))
         return md, page
 
     def run(self, stages: Sequence[Stage] = STAGES) -> tuple[Path, Path]:

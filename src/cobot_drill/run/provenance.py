@@ -125,7 +125,15 @@ def git_dirty(root: Path | None = None) -> bool | None:
         return None
     try:
         r = subprocess.run(
-            [git, "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            [
+                git,
+                "--no-optional-locks",
+                "-C",
+                str(root),
+                "status",
+                "--porcelain",
+                "--untracked-files=no",
+            ],
             capture_output=True,
             text=True,
             timeout=30,
