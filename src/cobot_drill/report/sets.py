@@ -90,8 +90,7 @@ def _series_record(result: SetResult) -> dict[str, Any]:
     return {
         "files": [f"trial_{rep:02d}.npz" for rep in range(len(result.outcomes))],
         "rate_hz": result.outcomes[0].rate_hz if result.outcomes else None,
-        "signal_units": {k: "name" if k in ("phase", "human_phase") else (v or "-")
-                         for k, v in SIGNALS.items()},
+        "signal_units": {k: _unit(k) for k in SIGNALS},
         "phase_names": {str(k): v for k, v in PHASE_NAMES.items()},
         "human_phase_names": {str(k): v for k, v in HUMAN_PHASE_NAMES.items()},
         "joint_arrays": {"q_ref": "rad", "q": "rad", "qpos": "MuJoCo qpos (m, rad)"},
@@ -171,11 +170,12 @@ def npz_units(arrays: Mapping[str, Any]) -> np.ndarray:
 
     Raises:
         KeyError: an array without a known unit (a new signal must declare its unit)."""
-    rows = []
-    for k in arrays:
-        unit = NPZ_UNITS[k] if k in NPZ_UNITS else (SIGNALS[k] or "-")
-        rows.append((k, unit))
-    return np.array(rows, dtype=str).reshape(-1, 2)
+    return np.array([(k, _unit(k)) for k in arrays], dtype=str).reshape(-1, 2)
+
+
+def _unit(name: str) -> str:
+    """The unit of a logged signal or npz array: one table for summary.json and the npz."""
+    return NPZ_UNITS[name] if name in NPZ_UNITS else (SIGNALS[name] or "-")
 
 
 def min_contact_s(limits: SafetyLimits | None = None) -> float:
