@@ -101,7 +101,9 @@ def main() -> None:
         print(f"- **{name}** ({tag})")
         for line in lines:
             print(f"    - `{line}`")
-    if not failed:
+    if not a.junit.is_file():
+        print(f"The suite did not finish (pytest exit {a.status}, no results): nothing is known.")
+    elif not failed:
         print("None: the newest releases give the locked suite's results.")
     if a.log is not None and a.log.is_file():
         tail = a.log.read_text().splitlines()[-3:]
