@@ -28,6 +28,8 @@ elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C 
 import argparse
 import time
 
+from cobot_drill.config import toml_source
+from cobot_drill.control.spec import load_controller_spec
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir, to_jsonable
 from cobot_drill.run.provenance import with_provenance
@@ -55,6 +57,7 @@ def build_parser() -> cli.Parser:
         help="also one drilling trial at the least favourable pose (m = 20 kg) and one at "
         "theta_nom, with b halfway between their lowest robust b (a rigid-joint robot only)",
     )
+    cli.add_controller_argument(p)
     p.add_argument("--workers", type=cli.workers(), default=0, help="processes of the sweeps")
     p.add_argument(
         "--out",
@@ -65,7 +68,7 @@ def build_parser() -> cli.Parser:
     return p
 
 
-def pose_trials(robot, poses, wmap) -> dict:
+def pose_trials(robot, poses, wmap, spec) -> dict:
     """One trial at theta_nom and one at the least favourable pose (m = masses[0]), b halfway
     between their lowest robust b: robust at theta_nom, not over the task."""
     i_nom = next(i for i, p in enumerate(poses) if not any(p.offset_m))
@@ -80,7 +83,8 @@ def pose_trials(robot, poses, wmap) -> dict:
     for i in (i_nom, i_worst):
         pose = poses[i]
         res = run_set(robot_at_pose(robot, pose), pose.label, AdmittancePair(m=m, b=b), human,
-                      material, cfg, reps=1, seed=0, progress=cli.progress(print))  # fmt: skip
+                      material, cfg, reps=1, seed=0, progress=cli.progress(print),
+                      controller=spec)  # fmt: skip
         t = res.metrics[0]
         trials.append({"pose": pose.label, "m_kg": m, "b_N_s_per_m": b,
                        "robust_b_min_N_s_per_m": float(wmap.b_min[i, 0]),
@@ -103,13 +107,14 @@ def main(args: argparse.Namespace) -> int:
             "pose needs a rigid-joint robot (e.g. iiwa7)"
         )
     dyn = load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
+    spec = load_controller_spec(args.controller)  # the analysis' sampled loop and the trials'
     poses, dropped = task_poses(robot)
     with RunDir.create(f"workspace_map_{robot.name}", args.out) as run:
         t0 = time.perf_counter()
         print(f"{robot.name}: {len(poses)} poses of the task ({len(dropped)} dropped)")
         terms = [pose_terms(robot, dyn, p.q) for p in poses]
         wmap = workspace_map(
-            poses, terms, lambda p, k: episode_loop_at(robot, p.q, k),
+            poses, terms, lambda p, k: episode_loop_at(robot, p.q, k, controller=spec),
             m_grid=np.linspace(2.0, 60.0, args.n_m), b_grid=np.geomspace(20.0, 5000.0, args.n_b),
             progress=cli.progress(print),
         )  # fmt: skip
@@ -126,10 +131,11 @@ def main(args: argparse.Namespace) -> int:
                     f"T{j} within {i.max_db[j]:.2f} dB / {i.max_deg[j]:.2f} deg of the "
                     "configured" for j in i.fits))  # fmt: skip
         if args.trial:
-            doc["trial"] = pose_trials(robot, poses, wmap)
+            doc["trial"] = pose_trials(robot, poses, wmap, spec)
         record = {"robot": robot.name, "joint_dynamics": robot.joint_dynamics,
                   "grid": {"n_m": args.n_m, "n_b": args.n_b}, "identify_poses": args.identify,
-                  "trial": args.trial}  # fmt: skip
+                  "trial": args.trial, "controller": spec,
+                  "controller_file": toml_source(args.controller or "controller")}  # fmt: skip
         run.write_json("workspace_map.json", to_jsonable(with_provenance(doc, record)))
         plot_workspace(wmap, run.file("workspace_map.png"),
                        f"{robot.name}: the task's workspace ({len(poses)} poses)")  # fmt: skip
@@ -162,8 +168,13 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
+def check_files(args: argparse.Namespace) -> None:
+    """The controller file, read without the simulator."""
+    load_controller_spec(args.controller)
+
+
 if __name__ == "__main__":
-    cli.answer_early(main)
+    cli.answer_early(main, check_files)
 
 import numpy as np
 

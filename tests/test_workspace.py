@@ -139,6 +139,9 @@ def test_script_writes_the_map(tmp_path):
     assert r.returncode == 0, r.stderr
     doc = json.loads((tmp_path / "w" / "workspace_map.json").read_text())
     assert len(doc["poses"]) == 41 and (tmp_path / "w" / "workspace_map.png").is_file()
+    ctl = doc["configuration"]["controller"]  # the controller the sampled analysis used
+    assert doc["configuration"]["controller_file"].endswith("controller.toml")
+    assert ctl["admittance_rate_hz"] == 500.0
 
 
 def test_robot_at_pose_moves_the_board_with_the_tip(robot, poses):
