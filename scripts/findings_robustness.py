@@ -28,6 +28,8 @@ elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C 
 import argparse
 import time
 
+from cobot_drill.config import toml_source
+from cobot_drill.control.spec import load_controller_spec
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir
 
@@ -57,6 +59,7 @@ def build_parser() -> cli.Parser:
     )
     p.add_argument("--no-mechanism", action="store_true", help="skip the mechanism check")
     cli.add_runner_arguments(p, "process", "threads/processes")
+    cli.add_controller_argument(p)
     p.add_argument("--out", type=cli.out_folder(), help="output folder (default: under runs/)")
     return p
 
@@ -74,6 +77,7 @@ def main(a: argparse.Namespace) -> int:
             raise cli.UsageError(f"unknown variant {unknown[0]!r}; valid: {', '.join(names)}")
         variants = tuple(v for v in variants if v.name in a.only)
     backend = cli.backend_of(a)
+    spec = load_controller_spec(a.controller)  # the trials' and the mechanism's analysis'
     seeds = tuple(range(a.seeds))
     n_trials = len(variants) * 3 * len(seeds) * a.reps
     with RunDir.create("findings_robustness", a.out) as run:
@@ -88,16 +92,27 @@ def main(a: argparse.Namespace) -> int:
                 print(f"  {i}/{n} sets done ({time.perf_counter() - t0:.0f} s)", flush=True)
 
         rob = run_robustness(
-            variants, human, config, material, seeds, a.reps, backend, cli.progress(every_ninth)
+            variants,
+            human,
+            config,
+            material,
+            seeds,
+            a.reps,
+            backend,
+            cli.progress(every_ninth),
+            controller=spec,
         )
         record = {"operator": human, "trial": config, "material": material,
                   "variants_file": a.variants, "seeds": seeds, "reps": a.reps,
-                  "backend": a.backend, "workers": a.workers}  # fmt: skip
+                  "backend": a.backend, "workers": a.workers, "controller": spec,
+                  "controller_file": toml_source(a.controller or "controller")}  # fmt: skip
         verdicts, _ = write_robustness(rob, run.path, record)
         print(f"robustness: {n_trials} trials in {rob.wall_s:.1f} s wall")
         mech = None
         if not a.no_mechanism:
-            mech = run_mechanism(human, config, material, seed=0, reps=a.reps, backend=backend)
+            mech = run_mechanism(
+                human, config, material, seed=0, reps=a.reps, backend=backend, controller=spec
+            )
             write_mechanism(mech, run.path, record)
             print(f"mechanism: {len(mech.points) * a.reps} trials in {mech.wall_s:.1f} s wall")
         out = run.publish()
@@ -121,8 +136,13 @@ def main(a: argparse.Namespace) -> int:
     return 0
 
 
+def check_files(a: argparse.Namespace) -> None:
+    """The controller file, read without the simulator."""
+    load_controller_spec(a.controller)
+
+
 if __name__ == "__main__":
-    cli.answer_early(main)
+    cli.answer_early(main, check_files)
 
 from cobot_drill.experiments.trial import load_trial_config
 from cobot_drill.experiments.variants import load_variants

@@ -88,6 +88,7 @@ _BAD_CONTROLLER = "[controller]\nadmittance_rate_hz = 5.0\n"
         ("run_faults.py", ["--controller", "ctl.toml"], "is outside the allowed range [10"),
         ("validate_poles.py", ["--controller", "ctl.toml"], "is outside the allowed range [10"),
         ("workspace_map.py", ["--controller", "ctl.toml"], "is outside the allowed range [10"),
+        ("findings_robustness.py", ["--controller", "ctl.toml"], "is outside the allowed range"),
     ],
 )
 def test_bad_input_is_rejected_before_the_heavy_imports(tmp_path, script, argv, says):

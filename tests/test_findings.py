@@ -186,3 +186,27 @@ def test_the_script_rejects_bad_input_before_any_work(tmp_path):
     assert r.stderr.splitlines()[0].startswith("findings_robustness.py: error: unknown variant")
     assert "valid: default, push_25N" in r.stderr
     assert not out.exists()
+
+
+def test_the_controller_file_reaches_every_trial_of_the_runner(monkeypatch):
+    """A 250 Hz controller (the issue-26 study): every task carries it and hands it to the
+    trials it runs."""
+    from cobot_drill.control.spec import load_controller_spec
+    from cobot_drill.report import findings
+
+    spec = dataclasses.replace(load_controller_spec(), admittance_rate_hz=250.0)
+    tasks = findings.robustness_tasks(load_variants()[:1], load_human(), load_trial_config(),
+                                      load_material(), (0,), 1, controller=spec)  # fmt: skip
+    assert len(tasks) == 3 and all(t.controller == spec for t in tasks)
+    seen = []
+
+    class _Result:
+        metrics = ()
+
+    def spy(*args, controller=None, **kw):
+        seen.append(controller)
+        return _Result()
+
+    monkeypatch.setattr(findings, "run_set", spy)
+    findings.run_set_task(tasks[0], 1)
+    assert seen == [spec]

@@ -20,6 +20,7 @@ from scipy import stats
 
 from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.parameter_sets import load_sets
+from cobot_drill.control.spec import ControllerSpec
 from cobot_drill.experiments.metrics import TrialMetrics
 from cobot_drill.experiments.session import run_set
 from cobot_drill.experiments.trial import TrialConfig
@@ -112,6 +113,7 @@ class SetTask:
     trial: TrialConfig
     material: Material
     robot: str = "iiwa7"
+    controller: ControllerSpec | None = None  # None: scenarios/controller.toml
 
 
 @functools.lru_cache(maxsize=2)
@@ -132,6 +134,7 @@ def run_set_task(task: SetTask, threads: int) -> tuple[TrialMetrics, ...]:
         task.trial,
         task.reps,
         task.seed,
+        controller=task.controller,
     )
     return r.metrics
 
@@ -156,6 +159,7 @@ def robustness_tasks(
     seeds: Sequence[int] = (0, 1, 2),
     reps: int = 4,
     robot: str = "iiwa7",
+    controller: ControllerSpec | None = None,
 ) -> list[SetTask]:
     """One task per variant, set (I-III of ``paper_sets.toml``) and seed, in that order."""
     sets = load_sets()
@@ -165,7 +169,11 @@ def robustness_tasks(
         for name in SETS:
             s = sets[name]
             for seed in seeds:
-                out.append(SetTask(v.name, name, s.m, s.b, int(seed), reps, h, t, material, robot))
+                out.append(
+                    SetTask(
+                        v.name, name, s.m, s.b, int(seed), reps, h, t, material, robot, controller
+                    )
+                )
     return out
 
 
@@ -179,10 +187,11 @@ def run_robustness(
     backend: Backend | None = None,
     progress: Callable[[int, int], None] | None = None,
     robot: str = "iiwa7",
+    controller: ControllerSpec | None = None,
 ) -> RobustnessRun:
     """Run every variant x set x seed (``reps`` trials each) on ``backend`` (default: local)."""
     backend = backend or LocalBackend()
-    tasks = robustness_tasks(variants, human, trial, material, seeds, reps, robot)
+    tasks = robustness_tasks(variants, human, trial, material, seeds, reps, robot, controller)
     t0 = time.perf_counter()
     results = backend.map(run_set_task, tasks, progress)
     wall = time.perf_counter() - t0

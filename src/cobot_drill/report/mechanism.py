@@ -20,6 +20,7 @@ from scipy import stats
 from cobot_drill.analysis.loop import Corner
 from cobot_drill.analysis.models import dominant
 from cobot_drill.control.parameter_sets import load_sets
+from cobot_drill.control.spec import ControllerSpec
 from cobot_drill.experiments.metrics import TrialMetrics
 from cobot_drill.experiments.trial import TrialConfig
 from cobot_drill.identification.plant import SimPlantOptions, sim_loop
@@ -120,18 +121,19 @@ def run_mechanism(
     backend: Backend | None = None,
     progress: Callable[[int, int], None] | None = None,
     robot: str = "iiwa7",
+    controller: ControllerSpec | None = None,
 ) -> MechanismResult:
     """Trials and dominant poles of every pair (see the module docstring)."""
     pairs = tuple(pairs or default_pairs())
     backend = backend or LocalBackend()
     tasks = [
-        SetTask(label, label, m, b, seed, reps, human, trial, material, robot)
+        SetTask(label, label, m, b, seed, reps, human, trial, material, robot, controller)
         for label, m, b in pairs
     ]
     t0 = time.perf_counter()
     results: list[tuple[TrialMetrics, ...]] = backend.map(run_set_task, tasks, progress)
     wall = time.perf_counter() - t0
-    model = sim_loop(load_named_robot(robot), SimPlantOptions(), k_e=material.k_e)
+    model = sim_loop(load_named_robot(robot), SimPlantOptions(), controller, k_e=material.k_e)
     corner = Corner(human.m_h, human.b_h)
     k_eq = material.k_e + human.k_h
     points = []
