@@ -38,7 +38,7 @@ import importlib.util
 import time
 
 from cobot_drill.analysis.settings import load_analysis_config
-from cobot_drill.config import toml_source
+from cobot_drill.config import defaults_taken, toml_source
 from cobot_drill.control.parameter_sets import get_set
 from cobot_drill.control.spec import load_controller_spec
 from cobot_drill.run import cli
@@ -214,6 +214,7 @@ def main(a: argparse.Namespace) -> int:
     prediction = predicted(scenario)
     # The trials run the actual scenario: a what-if k_eq is never held against them.
     for_trials = prediction if a.keq is None else predicted(actual)
+    defaults = defaults_taken(HumanParams, a.human or "human", "human")
     files = {
         "human": toml_source(a.human),
         "trial": toml_source(a.trial),
@@ -247,6 +248,10 @@ def main(a: argparse.Namespace) -> int:
             f"{spec.filter_cutoff_hz:g} Hz (order {spec.filter_order}), Y {spec.admittance_method}"
             f", references {spec.reference_mode}, from {files['controller']}) -> {run.final}"
         )
+        if defaults:
+            shown = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
+                              for k, v in defaults.items())  # fmt: skip
+            print(f"operator file leaves out (defaults taken): {shown}")
         recorder = None if a.no_rerun else SetRecorder(run.path, name, a.seed)
         videos: list[str] = []
         video_s = [0.0]
@@ -287,6 +292,7 @@ def main(a: argparse.Namespace) -> int:
             },
             configuration={
                 "files": files,
+                "operator_defaults_taken": defaults,
                 "analysis": analysis,
                 "keq_what_if_N_per_m": a.keq,
                 "schedule": schedule,
@@ -331,6 +337,7 @@ from cobot_drill.recording.video import render_video
 from cobot_drill.report.maps import scenario_cost_plant, scenario_models, scenario_of
 from cobot_drill.report.sets import format_table, prediction_vs_trials, write_set
 from cobot_drill.validation.schedule import check_schedule_on
+from cobot_drill.world.human import HumanParams
 
 if __name__ == "__main__":
     cli.run(main)

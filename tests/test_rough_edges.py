@@ -490,3 +490,17 @@ def test_poles_and_faults_run_the_controller_file(study, tmp_path, monkeypatch, 
     rec = json.loads((tmp_path / "f" / "faults.json").read_text())["configuration"]
     assert rec["controller"]["admittance_rate_hz"] == 250.0
     assert rec["controller_file"] == str(study["dir"] / "c250.toml")
+
+
+def test_operator_defaults_taken_are_named(tmp_path):
+    """An operator file may leave keys out (they take HumanParams' defaults): run_drill.py prints
+    and records which, with their values."""
+    from cobot_drill.config import defaults_taken
+    from cobot_drill.world.human import HumanParams, load_human
+
+    f = tmp_path / "op.toml"
+    f.write_text("[human]\nm_h = 4.0\nk_h = 250.0\n")
+    taken = defaults_taken(HumanParams, f, "human")
+    assert "m_h" not in taken and "k_h" not in taken
+    assert taken["b_h"] == load_human(str(f)).b_h and "reaction_delay_s" in taken
+    assert defaults_taken(HumanParams, "human", "human").keys() <= taken.keys()

@@ -263,6 +263,17 @@ def load_sectioned(cls: type[T], path: str | Path, main: str, nested: tuple[str,
     return dataclasses.replace(obj, **subs)
 
 
+def defaults_taken(cls: type, path: str | Path, section: str) -> dict[str, Any]:
+    """The scalar fields of ``cls`` that the table ``[section]`` of the file leaves out, with the
+    defaults they take: ``{name: default}`` (to print and record them)."""
+    table = load_toml(path).get(section, {})
+    return {
+        f.name: f.default
+        for f in dataclasses.fields(cls)
+        if f.init and f.name not in table and isinstance(f.default, (int, float, str, bool))
+    }
+
+
 def toml_source(path: str | Path) -> str:
     """The file named in error messages for a scenario path or bare name: the resolved path."""
     return str(resolve_toml(path))
