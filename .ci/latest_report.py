@@ -56,6 +56,7 @@ def main() -> None:
     ap.add_argument("--status", type=int, required=True)
     ap.add_argument("--seconds", type=int, required=True)
     ap.add_argument("--log", type=Path)
+    ap.add_argument("--commit", default="unknown")
     a = ap.parse_args()
     lock, inst = locked(a.lock), installed()
     moved = sorted(
