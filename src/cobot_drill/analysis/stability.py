@@ -23,6 +23,7 @@ from cobot_drill.analysis.loop import (
 )
 from cobot_drill.analysis.plant import Plant
 from cobot_drill.analysis.settings import FilterSettings, Sampling
+from cobot_drill.run.quantities import ADMITTANCE_DAMPING, ADMITTANCE_MASS
 
 __all__ = [
     "GM_CAP", "MAX_B_N_S_PER_M", "MAX_GRID_POINTS", "MAX_M_KG", "CornerMap", "MapGrid",
@@ -33,8 +34,8 @@ __all__ = [
 #: The largest grid the maps accept: points per axis, m [kg], b [N·s/m] (the scripts cap the
 #: points at 500: a 1000 x 1000 transparency map's responses need tens of GB).
 MAX_GRID_POINTS = 1000
-MAX_M_KG = 1000.0
-MAX_B_N_S_PER_M = 1e5
+MAX_M_KG = ADMITTANCE_MASS.hi  # the one range of each quantity (run/quantities.py)
+MAX_B_N_S_PER_M = ADMITTANCE_DAMPING.hi
 
 
 @dataclasses.dataclass(frozen=True)
