@@ -117,9 +117,14 @@ def _common_dir(git: Path) -> Path:
 
 
 def git_dirty(root: Path | None = None) -> bool | None:
-    """Whether the checkout ``root`` (default: the package's) has uncommitted changes to tracked
-    files; None without a checkout or without git."""
-    root = checkout_root() if root is None else Path(root)
+    """Whether the checkout ``root`` (default: the package's) had uncommitted changes to tracked
+    files when the process first asked (one ``git status`` per process, not one per record);
+    None without a checkout or without git."""
+    return _git_dirty(checkout_root() if root is None else Path(root))
+
+
+@functools.cache
+def _git_dirty(root: Path | None) -> bool | None:
     git = shutil.which("git")
     if root is None or git is None or not (root / ".git").exists():
         return None
