@@ -61,6 +61,10 @@ def _run(script: str, args: list[str]) -> str:
     return out.getvalue()
 
 
+#: A design run small enough for a test: the paper's sampled loop, 5 rays x 5 masses.
+_QUICK_DESIGN = ("--model", "paper-sampled", "--n-rays", "5", "--n-masses", "5")
+
+
 @pytest.fixture(scope="module")
 def study(tmp_path_factory) -> dict[str, Any]:
     """The study's files and its three runs: a 2 s trial (recorded), a map and the design."""
@@ -95,20 +99,7 @@ def study(tmp_path_factory) -> dict[str, Any]:
         "stability_map.py",
         ["--n-m", "4", "--n-b", "4", "--n-robust", "0", *common, "--out", str(d / "map")],
     )
-    design = _run(
-        "design_admittance.py",
-        [
-            "--model",
-            "paper-sampled",
-            "--n-rays",
-            "5",
-            "--n-masses",
-            "5",
-            *common,
-            "--out",
-            str(d / "design"),
-        ],
-    )
+    design = _run("design_admittance.py", [*_QUICK_DESIGN, *common, "--out", str(d / "design")])
     return {"dir": d, "drill": drill, "map": smap, "design": design}
 
 
@@ -144,20 +135,7 @@ def test_one_controller_in_trials_map_design_and_records(study) -> None:
 def test_design_rate_override_is_recorded(tmp_path) -> None:
     _run(
         "design_admittance.py",
-        [
-            "--model",
-            "paper-sampled",
-            "--n-rays",
-            "5",
-            "--n-masses",
-            "5",
-            "--rate",
-            "250",
-            "--delay",
-            "2",
-            "--out",
-            str(tmp_path / "o"),
-        ],
+        [*_QUICK_DESIGN, "--rate", "250", "--delay", "2", "--out", str(tmp_path / "o")],
     )
     d = json.loads((tmp_path / "o" / "design.json").read_text())
     assert d["controller"]["admittance_rate_hz"] == 250.0
