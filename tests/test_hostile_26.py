@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from cobot_drill.errors import ConfigError, InputError
+from conftest import HANG_GUARD_S
 
 ROOT = Path(__file__).resolve().parents[1]
 _MODULES: dict[str, Any] = {}
@@ -117,25 +118,28 @@ def test_snapshot_into_a_read_only_folder(tiny_rrd, tmp_path) -> None:
 
 
 def test_snapshot_ctrl_c_one_line_130_no_folder(tiny_rrd, tmp_path) -> None:
-    out = tmp_path / "shots"
-    p = subprocess.Popen(
-        [
-            sys.executable,
-            str(ROOT / "scripts" / "snapshot.py"),
-            str(tiny_rrd),
-            "--at",
-            "0.5",
-            "--out",
-            str(out),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
+    """Ctrl-C while the script waits for its viewer (a stand-in that never answers, so the test
+    does not depend on this machine having a Vulkan adapter or on how fast it starts)."""
+    out, started = tmp_path / "shots", tmp_path / "viewer_started"
+    viewer = tmp_path / "viewer"
+    viewer.write_text(f"#!/bin/sh\ntouch {started}\nexec sleep 600\n")
+    viewer.chmod(0o755)
+    run = (
+        "import runpy, sys; import cobot_drill.recording.snapshot as s; "
+        f"s._rerun_binary = lambda: {str(viewer)!r}; sys.argv = sys.argv[1:]; "
+        "runpy.run_path(sys.argv[0], run_name='__main__')"
     )
-    time.sleep(6.0)  # while importing, starting the viewer or waiting for its notifications
+    argv = [str(ROOT / "scripts" / "snapshot.py"), str(tiny_rrd), "--at", "0.5", "--out", str(out)]
+    p = subprocess.Popen(
+        [sys.executable, "-c", run, *argv],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+    )  # fmt: skip
+    deadline = time.monotonic() + HANG_GUARD_S
+    while not started.exists() and p.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert started.exists(), p.communicate()[1]
     os.killpg(p.pid, signal.SIGINT)
-    _, err = p.communicate(timeout=60)
+    _, err = p.communicate(timeout=HANG_GUARD_S)
     lines = err.strip().splitlines()
     assert p.returncode == 130, err
     assert len(lines) == 1 and lines[0].startswith("snapshot.py: interrupted"), err
