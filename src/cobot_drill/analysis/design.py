@@ -33,6 +33,7 @@ from cobot_drill.analysis.settings import Bounds, CostSettings, FilterSettings
 from cobot_drill.analysis.transparency import parasitic_cost
 from cobot_drill.control.parameter_sets import AdmittanceSet
 from cobot_drill.errors import RunError
+from cobot_drill.run.quantities import REQUIRED_MARGIN
 
 #: The design map labels its cost contours at this fraction of the mass range.
 LABEL_AT_M_FRACTION = 0.7
@@ -264,10 +265,11 @@ def recommend(
         DesignError: no pair of the range meets it (the message names the most robust one).
     """
     if isinstance(required_margin_db, bool) or not (
-        isinstance(required_margin_db, (int, float)) and 0.0 <= required_margin_db < CAP_DB
+        isinstance(required_margin_db, (int, float)) and REQUIRED_MARGIN.within(required_margin_db)
     ):
         raise AnalysisError(
-            f"required_margin_db = {required_margin_db!r} must be a number in [0, {CAP_DB:g}) dB"
+            f"required_margin_db = {required_margin_db!r} must be a number in "
+            f"{REQUIRED_MARGIN.bounds}"
         )
     box = bounds if isinstance(bounds, UncertaintyBox) else UncertaintyBox.from_bounds(bounds)
     grid, pts = design.grid, design.worst.points

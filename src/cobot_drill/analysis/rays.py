@@ -24,9 +24,10 @@ from cobot_drill.analysis.loop import Loop, ScalarLoop, butterworth_analog, chec
 from cobot_drill.analysis.models import ArmLoop, LoopModel
 from cobot_drill.analysis.settings import FilterSettings
 from cobot_drill.control.filters import admittance_parts
+from cobot_drill.run.quantities import MARGIN_CAP_DB
 
 #: Margins are capped at ±CAP_DB [dB] (a factor of 100 on the loop gain): "at least that much".
-CAP_DB = 40.0
+CAP_DB = MARGIN_CAP_DB
 #: Resolution of the stability scan along a ray [decades of k]; bisection refines each end.
 SCAN_STEP_DEC = 0.2
 N_BISECT = 12

@@ -22,9 +22,7 @@ from cobot_drill.config import (
     toml_source,
 )
 from cobot_drill.errors import ConfigError
-
-#: Rate of FRI's joint position controller [Hz] (fixed by the robot's interface).
-JPC_RATE_HZ = 1000
+from cobot_drill.run.quantities import JPC_RATE_HZ  # FRI's joint position controller [Hz]
 
 #: Discretisations of Y = 1/(m s + b).
 ADMITTANCE_METHODS = ("backward_euler", "tustin")

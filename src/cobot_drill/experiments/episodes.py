@@ -35,13 +35,12 @@ from cobot_drill.model.kinematics import Kinematics
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import load_named_robot
 from cobot_drill.run.backends import Backend, LocalBackend, Progress, chunks
+from cobot_drill.run.quantities import EPISODE_DURATION, FEED_FORCE, MIN_FIT_S
 from cobot_drill.world.batch import BatchPhysics
 from cobot_drill.world.faults import FaultConfig
 from cobot_drill.world.human import set_hand_mass
 from cobot_drill.world.workpiece import MIN_K_E_N_PER_M, Material, Workpiece
 
-#: The shortest fit of the mode after the pulse [s]: 3 periods at 2 Hz.
-MIN_FIT_S = 1.5
 #: Hole used by the episodes (any hole: they are alike).
 EPISODE_HOLE = 1
 
@@ -126,9 +125,9 @@ class EpisodeSettings:
         controller: the controller specification (default ``scenarios/controller.toml``).
     """
 
-    duration_s: float = param(12.0, lo=0.5, hi=120.0, unit="s")
+    duration_s: float = param(12.0, **EPISODE_DURATION.meta)
     settle_s: float = param(0.05, lo=0.002, hi=2.0, unit="s")
-    preload_N: float = param(20.0, lo=0.0, hi=200.0, unit="N")
+    preload_N: float = param(20.0, **FEED_FORCE.meta)
     preload_ramp_s: float = param(3.0, lo=0.0, hi=30.0, unit="s")
     pulse_N: float = param(5.0, lo=0.0, hi=100.0, unit="N")
     pulse_at_s: float = param(4.0, lo=0.0, hi=100.0, unit="s")

@@ -54,6 +54,13 @@ from cobot_drill.loop.world_blocks import HeldWrench
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import RobotSpec, build_robot, load_named_robot
 from cobot_drill.run.backends import Backend, ProcessBackend
+from cobot_drill.run.quantities import (
+    MULTISINE_BELOW,
+    SWEEP_AMPLITUDE,
+    SWEEP_FREQUENCIES,
+    SWEEP_FREQUENCY,
+    SWEEP_PERIODS,
+)
 from cobot_drill.world.human import set_hand_mass
 from cobot_drill.world.sim import ArmSimulator
 
@@ -61,7 +68,7 @@ from cobot_drill.world.sim import ArmSimulator
 _G = 9.81
 
 #: Frequencies the sweep accepts: the open interval (0, F_NYQUIST) [Hz].
-F_NYQUIST = RATE_HZ / 2.0
+F_NYQUIST = SWEEP_FREQUENCY.hi
 
 
 class IdentificationError(InputError):
@@ -91,15 +98,15 @@ class SweepConfig:
     """
 
     joints: tuple[int, ...] = param([2, 4, 6], lo=1, hi=C.N_ARM)
-    amplitude_deg: float = param(0.5, unit="deg")
-    fmin: float = param(0.01, unit="Hz")
-    fmax: float = param(20.0, unit="Hz")
-    nfreq: int = param(25, lo=4, hi=400)
-    periods: int = param(3, lo=2, hi=50)
-    multisine_periods: int = param(2, lo=2, hi=50)
+    amplitude_deg: float = param(0.5, **SWEEP_AMPLITUDE.meta)
+    fmin: float = param(0.01, **SWEEP_FREQUENCY.meta)
+    fmax: float = param(20.0, **SWEEP_FREQUENCY.meta)
+    nfreq: int = param(25, **SWEEP_FREQUENCIES.meta)
+    periods: int = param(3, **SWEEP_PERIODS.meta)
+    multisine_periods: int = param(2, **SWEEP_PERIODS.meta)
     settle_periods: int = param(1, lo=1, hi=50)
     settle_time_constants: float = param(5.0, lo=5.0, hi=100.0)
-    multisine_below_hz: float = param(1.0, lo=0.0, hi=F_NYQUIST, unit="Hz")
+    multisine_below_hz: float = param(1.0, **MULTISINE_BELOW.meta)
     distortion_limit: float = param(0.05, lo=0.0, lo_open=True, hi=1.0)
     torque_fraction: float = param(0.5, lo=0.0, hi=1.0)
     workers: int = param(0, lo=0, hi=64)
@@ -114,26 +121,28 @@ class SweepConfig:
             raise IdentificationError(f"joints {list(self.joints)} repeat a joint")
         for name in ("fmin", "fmax"):
             f = getattr(self, name)
-            if not (np.isfinite(f) and 0.0 < f < F_NYQUIST):
+            if not SWEEP_FREQUENCY.within(f):
                 raise IdentificationError(
-                    f"{name} = {f!r} Hz is outside (0, {F_NYQUIST:g}) Hz (1 kHz sampling)"
+                    f"{name} = {f!r} Hz is outside {SWEEP_FREQUENCY.bounds} (1 kHz sampling)"
                 )
         if not self.fmin < self.fmax:
             raise IdentificationError(f"fmin = {self.fmin} Hz must be below fmax = {self.fmax} Hz")
-        if not (np.isfinite(self.amplitude_deg) and self.amplitude_deg > 0.0):
+        if not SWEEP_AMPLITUDE.within(self.amplitude_deg):
             raise IdentificationError(
-                f"amplitude_deg = {self.amplitude_deg!r} must be a positive number of degrees"
+                f"amplitude_deg = {self.amplitude_deg!r} must be a positive number of degrees "
+                f"(allowed: {SWEEP_AMPLITUDE.bounds})"
             )
-        if not 4 <= self.nfreq <= 400:
-            raise IdentificationError(f"nfreq = {self.nfreq} must be within [4, 400]")
+        if not SWEEP_FREQUENCIES.within(self.nfreq):
+            raise IdentificationError(f"nfreq = {self.nfreq} must be {SWEEP_FREQUENCIES.bounds}")
         if (
-            self.periods < 2
-            or self.multisine_periods < 2
+            self.periods < SWEEP_PERIODS.lo
+            or self.multisine_periods < SWEEP_PERIODS.lo
             or self.settle_periods < 1
             or self.settle_time_constants < 5.0
         ):
             raise IdentificationError(
-                "need periods ≥ 2, settle_periods ≥ 1 and settle_time_constants ≥ 5, got "
+                f"need periods ≥ {SWEEP_PERIODS.lo}, settle_periods ≥ 1 and settle_time_constants "
+                f"≥ 5, got "
                 f"{self.periods}, {self.settle_periods}, {self.settle_time_constants}"
             )
         check_params(self)

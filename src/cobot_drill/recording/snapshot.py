@@ -21,9 +21,10 @@ from rerun.experimental import ViewerClient
 
 from cobot_drill.errors import InputError, RunError
 from cobot_drill.recording.blueprint import TIMELINE
+from cobot_drill.run.quantities import SNAPSHOT_WINDOW, WINDOW_SIDE
 
 #: Default window size (the issue's reference size) [px].
-WINDOW = (1600, 1000)
+WINDOW = SNAPSHOT_WINDOW
 #: Captures per moment at most while waiting for two identical ones.
 SETTLE_SHOTS = 8
 #: Seconds to wait for the viewer to start and answer.
@@ -223,8 +224,8 @@ def render_snapshots(
         raise InputError(f"--out {out_dir} already exists; choose a new folder")
     times = check_times(times_s, recording_span(rrd))
     w, h = window
-    if not (100 <= w <= 8000 and 100 <= h <= 8000):
-        raise InputError(f"window {w}x{h} px outside 100..8000 px")
+    if not (WINDOW_SIDE.within(w) and WINDOW_SIDE.within(h)):
+        raise InputError(f"window {w}x{h} px outside {WINDOW_SIDE.lo}..{WINDOW_SIDE.hi} px")
     try:  # before the viewer starts: a folder that cannot be written is bad input
         out_dir.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))

@@ -85,6 +85,13 @@ class Integer:
         text = f"an integer in [{self.lo}, {self.hi}]{unit}"
         return f"0 ({self.zero}) or {text}" if self.zero is not None and self.lo > 0 else text
 
+    @property
+    def meta(self) -> dict[str, Any]:
+        """The range as keywords of :func:`cobot_drill.config.param` (a range without ``zero``)."""
+        if self.zero is not None:
+            raise ValueError("a configuration field cannot say what 0 means")  # a programming error
+        return {"lo": self.lo, "hi": self.hi, "unit": self.unit}
+
     def within(self, value: int) -> bool:
         return (value == 0 and self.zero is not None) or self.lo <= value <= self.hi
 
@@ -130,3 +137,53 @@ MAP_POINTS = Integer(2, 500)
 EPISODE_MAP_POINTS = Integer(2, 100)
 #: The paper's (m, b) map: (0, 60] kg x (0, 1600] N*s/m, 200 x 200 points (MapGrid's defaults).
 PAPER_GRID = {"m_max": 60.0, "b_max": 1600.0, "n_m": 200, "n_b": 200}
+
+#: The joint position controller's rate [Hz] (the arm's 1 kHz FRI clock).
+JPC_RATE_HZ = 1000
+#: Sine-sweep frequencies [Hz] (SweepConfig's fmin, fmax): the open band below the JPC's Nyquist.
+SWEEP_FREQUENCY = Real(0.0, JPC_RATE_HZ / 2.0, "Hz", lo_open=True, hi_open=True)
+#: Frequencies below this are measured in one multisine run [Hz] (0: never).
+MULTISINE_BELOW = Real(0.0, JPC_RATE_HZ / 2.0, "Hz", hi_open=True)
+#: A sweep's excitation amplitude (peak deviation of a joint's reference) [deg].
+SWEEP_AMPLITUDE = Real(0.0, 90.0, "deg", lo_open=True)
+#: Log-spaced frequencies of a sweep.
+SWEEP_FREQUENCIES = Integer(4, 400)
+#: Measured periods per sweep run (>= 2: the per-period spread is the uncertainty).
+SWEEP_PERIODS = Integer(2, 50)
+#: The default sweep (``SweepConfig()``), for the command line's help without the simulator (a
+#: test checks that they agree).
+SWEEP_DEFAULTS = {
+    "amplitude_deg": 0.5, "fmin": 0.01, "fmax": 20.0, "nfreq": 25, "periods": 3,
+    "multisine_below_hz": 1.0, "workers": 0,
+}  # fmt: skip
+#: A contact-stability episode's length after taring [s] (EpisodeSettings.duration_s).
+EPISODE_DURATION = Real(0.5, 120.0, "s")
+#: The least time to fit an episode's mode after its pulse [s]: 3 periods at 2 Hz.
+MIN_FIT_S = 1.5
+#: The default episode (``EpisodeSettings()``), for the command line's help and bounds without
+#: the simulator: its length, feed force [N], pulse start, fit delay and shortest length [s]
+#: (a test checks that they agree).
+EPISODE_DEFAULTS = {
+    "duration_s": 12.0, "preload_N": 20.0, "pulse_at_s": 4.0, "fit_delay_s": 0.5,
+    "min_duration_s": 6.02,
+}  # fmt: skip
+#: The default episode's length [s]: at least its shortest (the fit after the pulse).
+DEFAULT_EPISODE_DURATION = dataclasses.replace(
+    EPISODE_DURATION, lo=EPISODE_DEFAULTS["min_duration_s"]
+)
+#: The feed force on the handle towards the board [N] (EpisodeSettings.preload_N).
+FEED_FORCE = Real(0.0, 200.0, "N")
+#: Extra latency of every joint reference, whole 1 ms ticks [ms] (CommandFaults.latency_ms).
+COMMAND_LATENCY = Integer(0, 200, "ms")
+#: The empirical map's default masses: m_min .. m_max [kg], n_m evenly spaced (validation's
+#: DEFAULT_MASSES; a test checks that they agree).
+EMPIRICAL_MASSES = {"m_min": 1.0, "m_max": 60.0, "n_m": 20}
+#: Gain margins are capped at +-MARGIN_CAP_DB [dB] (a factor of 100 on the loop gain): "at least
+#: that much".
+MARGIN_CAP_DB = 40.0
+#: A required worst-case gain margin [dB] (the design's, a driving mode's): below the cap.
+REQUIRED_MARGIN = Real(0.0, MARGIN_CAP_DB, "dB", hi_open=True)
+#: A side of the Rerun viewer's window [px] (snapshot.py --window).
+WINDOW_SIDE = Integer(100, 8000, "px")
+#: The viewer's default window (the issue's reference size) [px].
+SNAPSHOT_WINDOW = (1600, 1000)

@@ -18,6 +18,7 @@ import numpy as np
 
 from cobot_drill.config import check_params, from_table, param
 from cobot_drill.errors import ConfigError
+from cobot_drill.run.quantities import COMMAND_LATENCY
 
 
 @dataclasses.dataclass(frozen=True)
@@ -66,7 +67,7 @@ class CommandFaults:
         onset_s: faults act from this time after taring [s].
     """
 
-    latency_ms: int = param(0, lo=0, hi=200, unit="ms")
+    latency_ms: int = param(0, **COMMAND_LATENCY.meta)
     loss_probability: float = param(0.0, lo=0.0, hi=0.9, unit="")
     jitter_ms: int = param(0, lo=0, hi=50, unit="ms")
     onset_s: float = param(0.0, lo=0.0, hi=600.0, unit="s")
