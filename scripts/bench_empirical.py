@@ -2,6 +2,7 @@
 factor per core (simulated seconds per wall-clock second and core), for a batch of grid points
 of the empirical map, and the projected time of the 40 x 40 x 4 map."""
 
+# ruff: noqa: E402 (the heavy imports come after the command line is checked)
 from __future__ import annotations
 
 import signal
@@ -14,14 +15,11 @@ elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C 
 import argparse
 import time
 
-import numpy as np
-
-from cobot_drill import load_robot
-from cobot_drill.analysis import corners_from_bounds
-from cobot_drill.experiments.episodes import BatchEpisodeSim, EpisodeSettings
 from cobot_drill.run import cli
 from cobot_drill.run.backends import cores
-from cobot_drill.validation.empirical import corner_episode
+from cobot_drill.run.quantities import DEFAULT_EPISODE_DURATION, EPISODE_DEFAULTS
+
+# The simulator is imported at the end of this file, once the command line is checked.
 
 
 def build_parser() -> cli.Parser:
@@ -32,8 +30,8 @@ def build_parser() -> cli.Parser:
     p.add_argument("--threads", type=cli.workers(), default=0, help="rollout threads")
     p.add_argument(
         "--duration",
-        type=cli.from_param(EpisodeSettings, "duration_s"),
-        default=EpisodeSettings().duration_s,
+        type=DEFAULT_EPISODE_DURATION,
+        default=EPISODE_DEFAULTS["duration_s"],
         help="episode length [s]",
     )
     return p
@@ -69,6 +67,16 @@ def main(args: argparse.Namespace) -> int:
     print(f"projected 40 x 40 x 4 = 6400 episodes: {6400 / eps / 60:.1f} min")
     return 0
 
+
+if __name__ == "__main__":
+    cli.answer_early(main)
+
+import numpy as np
+
+from cobot_drill import load_robot
+from cobot_drill.analysis import corners_from_bounds
+from cobot_drill.experiments.episodes import BatchEpisodeSim, EpisodeSettings
+from cobot_drill.validation.empirical import corner_episode
 
 if __name__ == "__main__":
     cli.run(main)

@@ -14,25 +14,35 @@ the recording's share. Goal: <= 15 %.
 1 ms tick (from a separate, timed run: the timer itself adds a little to every block).
 """
 
+# ruff: noqa: E402 (the heavy imports come after the command line is checked)
 from __future__ import annotations
 
+import signal
+
+if __name__ == "__main__":  # a Ctrl-C or SIGTERM while importing waits for cli.run: one line, 130
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+
 import argparse
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-import mujoco
-import numpy as np
-
-from cobot_drill import load_robot
-from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.parameter_sets import get_set
-from cobot_drill.experiments.trial import DrillingTrial, load_trial_config
-from cobot_drill.loop.scheduler import timing
-from cobot_drill.recording import TrialScene, record_trial
-from cobot_drill.world.human import load_human
-from cobot_drill.world.workpiece import load_material
+from cobot_drill.run import cli
+
+# The simulator and the recording are imported at the end of this file, once the command line is
+# checked (cli.answer_early): --help and bad input answer at once.
+
+
+def build_parser() -> cli.Parser:
+    p = cli.Parser(__file__, __doc__)
+    p.add_argument(
+        "--set", dest="set_name", type=cli.text("a set name"), default="II",
+        help="parameter set of the paper: I, II or III",
+    )  # fmt: skip
+    p.add_argument("--repeat", type=cli.integer(1, 50), default=2, help="timed runs, best kept")
+    p.add_argument("--blocks", action="store_true", help="also print the time per block")
+    return p
 
 
 def _timed(f) -> tuple[float, float]:
@@ -93,16 +103,10 @@ def _block_table(make_trial) -> None:
     print("  (Servo is the JPC and the physics: mj_step over the tick's substeps, mj_kinematics)")
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--set", dest="set_name", default="II", help="parameter set (default: II)")
-    p.add_argument("--repeat", type=int, default=2, help="timed runs, best kept (default: 2)")
-    p.add_argument("--blocks", action="store_true", help="also print the time per block")
-    a = p.parse_args(argv)
-    if a.repeat < 1:
-        p.error(f"--repeat must be >= 1, got {a.repeat}")
-    robot = load_robot()
+@cli.script(build_parser)
+def main(a: argparse.Namespace) -> int:
     s = get_set(a.set_name)
+    robot = load_robot()
 
     def make_trial() -> DrillingTrial:
         return DrillingTrial(
@@ -111,6 +115,7 @@ def main(argv: list[str] | None = None) -> int:
 
     runs = []
     for _ in range(a.repeat):
+        cli.checkpoint()
         trial = make_trial()
         w0, c0 = time.perf_counter(), time.process_time()
         outcome = trial.run(0, np.random.default_rng(0))
@@ -169,5 +174,24 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def check_set(a: argparse.Namespace) -> None:
+    """The parameter set, read without the simulator."""
+    get_set(a.set_name)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    cli.answer_early(main, check_set)
+
+import mujoco
+import numpy as np
+
+from cobot_drill import load_robot
+from cobot_drill.control.admittance import AdmittancePair
+from cobot_drill.experiments.trial import DrillingTrial, load_trial_config
+from cobot_drill.loop.scheduler import timing
+from cobot_drill.recording import TrialScene, record_trial
+from cobot_drill.world.human import load_human
+from cobot_drill.world.workpiece import load_material
+
+if __name__ == "__main__":
+    cli.run(main)

@@ -18,54 +18,36 @@ appears only once complete). Exit status: 0 done, 2 bad input (one line on stder
 written), 1 failed (e.g. no pair of the range meets the margin), 130 interrupted.
 """
 
+# ruff: noqa: E402 (the heavy imports come after the command line is checked)
 from __future__ import annotations
 
-import os
 import signal
-import sys
 
-if __name__ == "__main__":  # Ctrl-C and SIGTERM end the start-up too (see the except below)
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
+if __name__ == "__main__":  # a Ctrl-C or SIGTERM while importing waits for cli.run: one line, 130
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C and ends it
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
 
-try:
-    import argparse
-    import dataclasses
-    import re
-    import time
+import argparse
+import dataclasses
+import re
+import time
 
-    from cobot_drill.analysis import robustness as rob
-    from cobot_drill.analysis import switching as sw
-    from cobot_drill.analysis.design import (
-        design_map,
-        place_sets,
-        plot_design,
-        plot_tradeoff,
-        recommend,
-    )
-    from cobot_drill.analysis.models import ScalarLoop
-    from cobot_drill.analysis.plant import paper_plant
-    from cobot_drill.analysis.settings import (
-        Bounds,
-        FilterSettings,
-        Sampling,
-        load_analysis_config,
-    )
-    from cobot_drill.config import toml_source
-    from cobot_drill.control.parameter_sets import load_sets
-    from cobot_drill.control.spec import ControllerSpec
-    from cobot_drill.report.maps import resolve_plant
-    from cobot_drill.run import cli
-    from cobot_drill.run.backends import cores
-    from cobot_drill.run.outputs import RunDir
-    from cobot_drill.run.provenance import with_provenance
-except KeyboardInterrupt:  # Ctrl-C while starting (here, or in a worker process importing us)
-    if __name__ == "__main__":
-        print(f"{os.path.basename(__file__)}: interrupted while starting", file=sys.stderr)
-    sys.exit(130)
+from cobot_drill.analysis.settings import Bounds, FilterSettings, Sampling, load_analysis_config
+from cobot_drill.config import toml_source
+from cobot_drill.control.parameter_sets import load_sets
+from cobot_drill.control.spec import ControllerSpec
+from cobot_drill.run import cli
+from cobot_drill.run.backends import cores
+from cobot_drill.run.outputs import RunDir
+from cobot_drill.run.provenance import with_provenance
+from cobot_drill.run.quantities import REQUIRED_MARGIN
+
+# The analysis and the plotting stack are imported at the end of this file, once the command
+# line is checked (cli.answer_early): --help and bad input answer at once.
 
 MODELS = ("sim", "paper", "paper-sampled")
-MARGIN = cli.real(0.0, rob.CAP_DB, "dB", hi_open=True)
+MARGIN = REQUIRED_MARGIN
 
 
 class Margin:
@@ -113,8 +95,8 @@ def build_parser() -> cli.Parser:
     return p
 
 
-def _inputs(args: argparse.Namespace):
-    """Everything validated before any work: the box, the grid, the model and the cost's G."""
+def _settings(args: argparse.Namespace):
+    """The inputs read without the analysis: the settings (with --rate), the bounds, the sets."""
     config = load_analysis_config(args.config, controller=args.controller)
     b0 = config.bounds
     bounds = Bounds(
@@ -124,19 +106,25 @@ def _inputs(args: argparse.Namespace):
         k_eq_min=b0.k_eq_min if args.k_eq_min is None else args.k_eq_min,
         k_eq_max=b0.k_eq_max if args.k_eq_max is None else args.k_eq_max,
     )
-    box = rob.UncertaintyBox.from_bounds(bounds)
-    grid = rob.RayGrid.covering((args.m_min, args.m_max), (args.b_min, args.b_max), args.n_rays,
-                                args.n_masses)  # fmt: skip
     if args.rate is not None:  # the controller used, recorded as such (design.json)
         config = dataclasses.replace(
             config, controller=dataclasses.replace(config.controller, admittance_rate_hz=args.rate)
         )
-    spec = config.controller
     sets = load_sets()
     if isinstance(args.margin, str) and args.margin not in sets:
         raise cli.UsageError(
             f"argument --margin: {args.margin!r} is not a parameter set; valid: {', '.join(sets)}"
         )
+    return config, bounds, sets
+
+
+def _inputs(args: argparse.Namespace):
+    """Everything validated before any work: the box, the grid, the model and the cost's G."""
+    config, bounds, sets = _settings(args)
+    box = rob.UncertaintyBox.from_bounds(bounds)
+    grid = rob.RayGrid.covering((args.m_min, args.m_max), (args.b_min, args.b_max), args.n_rays,
+                                args.n_masses)  # fmt: skip
+    spec = config.controller
     delay = config.sampled.delay_samples if args.delay is None else args.delay
     sampling = Sampling.of(spec, delay)
     if args.model == "sim":
@@ -254,6 +242,22 @@ def main(args: argparse.Namespace) -> int:
     print(f"{t_end - t0:.1f} s (map {t_map - t_in:.1f} s); wrote {out / 'design.json'}")
     return 0
 
+
+if __name__ == "__main__":
+    cli.answer_early(main, _settings)
+
+from cobot_drill.analysis import robustness as rob
+from cobot_drill.analysis import switching as sw
+from cobot_drill.analysis.design import (
+    design_map,
+    place_sets,
+    plot_design,
+    plot_tradeoff,
+    recommend,
+)
+from cobot_drill.analysis.models import ScalarLoop
+from cobot_drill.analysis.plant import paper_plant
+from cobot_drill.report.maps import resolve_plant
 
 if __name__ == "__main__":
     cli.run(main)

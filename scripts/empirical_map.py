@@ -17,6 +17,7 @@ Writes DIR/empirical_map.json and DIR/empirical_map.png (DIR: a new folder under
 Exit status: 0 done, 2 bad input (one line on stderr, nothing written), 1 failed, 130 interrupted.
 """
 
+# ruff: noqa: E402 (the heavy imports come after the command line is checked)
 from __future__ import annotations
 
 import signal
@@ -27,28 +28,25 @@ elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C 
     signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
 
 import argparse
-import dataclasses
 import time
 
-import numpy as np
-
-from cobot_drill.analysis import Corner, corners_from_bounds, load_analysis_config
-from cobot_drill.analysis.settings import warn_beyond
+from cobot_drill.analysis.settings import load_analysis_config
 from cobot_drill.errors import ConfigError
-from cobot_drill.experiments.episodes import MIN_FIT_S, EpisodeSettings
-from cobot_drill.model.robots import robot_names
-from cobot_drill.report.maps import (
-    config_source,
-    format_empirical_pair_table,
-    pairs_of,
-    write_empirical_map,
-)
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir
-from cobot_drill.validation.empirical import DEFAULT_MASSES, boundary_map
-from cobot_drill.world.faults import CommandFaults, FaultConfig
+from cobot_drill.run.quantities import (
+    COMMAND_LATENCY,
+    DEFAULT_EPISODE_DURATION,
+    EMPIRICAL_MASSES,
+    EPISODE_DEFAULTS,
+    FEED_FORCE,
+    MIN_FIT_S,
+)
 
-_EP = EpisodeSettings()
+# The simulator, the episodes and the plotting stack are imported at the end of this file, once
+# the command line is checked (cli.answer_early): --help and bad input answer at once.
+
+_EP = EPISODE_DEFAULTS
 
 
 def build_parser() -> cli.Parser:
@@ -65,18 +63,27 @@ def build_parser() -> cli.Parser:
     )
     p.add_argument(
         "--robot",
-        type=cli.text("a robot name", robot_names()),
+        type=cli.text("a robot name", cli.robot_names()),
         default="iiwa7",
         help="arm whose drilling scene the episodes run",
     )
     p.add_argument(
-        "--m-min", type=cli.ADMITTANCE_MASS, default=min(DEFAULT_MASSES), help="smallest mass [kg]"
+        "--m-min",
+        type=cli.ADMITTANCE_MASS,
+        default=EMPIRICAL_MASSES["m_min"],
+        help="smallest mass [kg]",
     )
     p.add_argument(
-        "--m-max", type=cli.ADMITTANCE_MASS, default=max(DEFAULT_MASSES), help="largest mass [kg]"
+        "--m-max",
+        type=cli.ADMITTANCE_MASS,
+        default=EMPIRICAL_MASSES["m_max"],
+        help="largest mass [kg]",
     )
     p.add_argument(
-        "--n-m", type=cli.integer(1, 100), default=len(DEFAULT_MASSES), help="masses, evenly spaced"
+        "--n-m",
+        type=cli.integer(1, 100),
+        default=EMPIRICAL_MASSES["n_m"],
+        help="masses, evenly spaced",
     )
     p.add_argument(
         "--k-h-max", type=cli.real(0.0, 1e4, "N/m"), default=None,
@@ -84,20 +91,20 @@ def build_parser() -> cli.Parser:
     )  # fmt: skip
     p.add_argument(
         "--duration",
-        type=cli.from_param(EpisodeSettings, "duration_s", lo=_EP.min_duration_s),
-        default=_EP.duration_s,
-        help=f"episode length [s] (the pulse at {_EP.pulse_at_s:g} s, {_EP.fit_delay_s:g} s "
+        type=DEFAULT_EPISODE_DURATION,
+        default=_EP["duration_s"],
+        help=f"episode length [s] (the pulse at {_EP['pulse_at_s']:g} s, {_EP['fit_delay_s']:g} s "
         f"delay, then at least {MIN_FIT_S:g} s to fit the mode: 3 periods at 2 Hz)",
     )
     p.add_argument(
         "--preload",
-        type=cli.from_param(EpisodeSettings, "preload_N"),
-        default=_EP.preload_N,
+        type=FEED_FORCE,
+        default=_EP["preload_N"],
         help="feed force [N]",
     )
     p.add_argument(
         "--latency-ms",
-        type=cli.from_param(CommandFaults, "latency_ms"),
+        type=COMMAND_LATENCY,
         default=0,
         help="extra command latency [ms]",
     )
@@ -137,8 +144,8 @@ def main(args: argparse.Namespace) -> int:
     # the controller's rate divides the 1 kHz joint rate: an extra sample is whole milliseconds
     extra_ms = round(config.sampled.delay_samples * 1e3 / config.controller.admittance_rate_hz)
     faults = FaultConfig(command=CommandFaults(latency_ms=args.latency_ms + extra_ms))
-    settings = dataclasses.replace(
-        _EP, duration_s=args.duration, preload_N=args.preload, faults=faults,
+    settings = EpisodeSettings(
+        duration_s=args.duration, preload_N=args.preload, faults=faults,
         controller=config.controller,
     )  # fmt: skip
     pairs = pairs_of(args.pair)
@@ -181,6 +188,28 @@ def main(args: argparse.Namespace) -> int:
     print(f"wrote {out / 'empirical_map.json'}")
     return 0
 
+
+def check_files(args: argparse.Namespace) -> None:
+    """The input files read without the simulator: the analysis settings and the controller."""
+    load_analysis_config(args.config, controller=args.controller)
+
+
+if __name__ == "__main__":
+    cli.answer_early(main, check_files)
+
+import numpy as np
+
+from cobot_drill.analysis import Corner, corners_from_bounds
+from cobot_drill.analysis.settings import warn_beyond
+from cobot_drill.experiments.episodes import EpisodeSettings
+from cobot_drill.report.maps import (
+    config_source,
+    format_empirical_pair_table,
+    pairs_of,
+    write_empirical_map,
+)
+from cobot_drill.validation.empirical import boundary_map
+from cobot_drill.world.faults import CommandFaults, FaultConfig
 
 if __name__ == "__main__":
     cli.run(main)

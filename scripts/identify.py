@@ -10,6 +10,7 @@ response over time (a second, identical simulation of the sweep).
 Exit status: 0 done, 2 bad input (one line on stderr, nothing written), 1 failed, 130 interrupted.
 """
 
+# ruff: noqa: E402 (the heavy imports come after the command line is checked)
 from __future__ import annotations
 
 import signal
@@ -20,24 +21,25 @@ elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C 
     signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
 
 import argparse
-import dataclasses
 import time
 
-import numpy as np
-
-from cobot_drill import Kinematics
-from cobot_drill.control.jpc import load_joint_dynamics
 from cobot_drill.errors import InputError
-from cobot_drill.identification import SweepConfig, comparison_table, identify, write_outputs
-from cobot_drill.identification.sweep import F_NYQUIST, plan_experiments, torque_budget
-from cobot_drill.model.robots import load_named_robot, robot_names
-from cobot_drill.recording.sweep import record_sweep
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir
+from cobot_drill.run.quantities import (
+    MULTISINE_BELOW,
+    SWEEP_AMPLITUDE,
+    SWEEP_DEFAULTS,
+    SWEEP_FREQUENCIES,
+    SWEEP_FREQUENCY,
+    SWEEP_PERIODS,
+)
 
-DEFAULTS = SweepConfig()
+# The simulator and the identification are imported at the end of this file, once the command
+# line is checked (cli.answer_early): --help and bad input answer at once.
+
 #: Sweep frequencies [Hz]: below 1 mHz one period is more than 1000 s of simulation.
-FREQUENCY = cli.real(1e-3, F_NYQUIST, "Hz", hi_open=True)
+FREQUENCY = cli.real(1e-3, SWEEP_FREQUENCY.hi, "Hz", hi_open=True)
 
 
 def parse_joints(text: str) -> tuple[int, ...]:
@@ -62,13 +64,13 @@ def parse_pose(text: str | None, q_nom: np.ndarray) -> np.ndarray:
 
 
 def build_parser() -> cli.Parser:
-    d = {f.name: f.default for f in dataclasses.fields(SweepConfig) if f.name != "joints"}
+    d = SWEEP_DEFAULTS
     p = cli.Parser(__file__, __doc__)
     p.add_argument(
         "--robot",
         type=cli.text("a robot name"),
         default="iiwa7",
-        help=f"arm: {', '.join(robot_names())}",
+        help=f"arm: {', '.join(cli.robot_names())}",
     )
     p.add_argument(
         "--joints",
@@ -78,7 +80,7 @@ def build_parser() -> cli.Parser:
     )
     p.add_argument(
         "--amplitude-deg",
-        type=cli.real(0.0, 90.0, "deg", lo_open=True),
+        type=SWEEP_AMPLITUDE,
         default=d["amplitude_deg"],
         help="excitation amplitude [deg]",
     )
@@ -86,19 +88,19 @@ def build_parser() -> cli.Parser:
     p.add_argument("--fmax", type=FREQUENCY, default=d["fmax"], help="highest frequency [Hz]")
     p.add_argument(
         "--nfreq",
-        type=cli.from_param(SweepConfig, "nfreq"),
+        type=SWEEP_FREQUENCIES,
         default=d["nfreq"],
         help="log-spaced frequencies",
     )
     p.add_argument(
         "--periods",
-        type=cli.from_param(SweepConfig, "periods"),
+        type=SWEEP_PERIODS,
         default=d["periods"],
         help="measured periods per run",
     )
     p.add_argument(
         "--multisine-below-hz",
-        type=cli.real(0.0, F_NYQUIST, "Hz", hi_open=True),
+        type=MULTISINE_BELOW,
         default=d["multisine_below_hz"],
         help="measure lower frequencies in one multisine run, 0 = never",
     )
@@ -192,6 +194,18 @@ def main(a: argparse.Namespace) -> int:
         print(f"wrote {out / name}" + (f" {rerun_note}" if name == "sweeps.rrd" else ""))
     return 0
 
+
+if __name__ == "__main__":
+    cli.answer_early(main)
+
+import numpy as np
+
+from cobot_drill import Kinematics
+from cobot_drill.control.jpc import load_joint_dynamics
+from cobot_drill.identification import SweepConfig, comparison_table, identify, write_outputs
+from cobot_drill.identification.sweep import plan_experiments, torque_budget
+from cobot_drill.model.robots import load_named_robot
+from cobot_drill.recording.sweep import record_sweep
 
 if __name__ == "__main__":
     cli.run(main)

@@ -12,62 +12,67 @@ Exit status: 0 done, 2 bad input (one line on stderr, nothing written), 1 the vi
 
 from __future__ import annotations
 
-import argparse
 import signal
 import sys
 
-if __name__ == "__main__":  # Ctrl-C and SIGTERM end the start-up too (see the except below)
+if __name__ == "__main__":  # Ctrl-C and SIGTERM end the start-up too (see the excepts below)
     signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, signal.default_int_handler)
 
+_STARTING = "snapshot.py: interrupted while starting; nothing written"
 try:
-    from cobot_drill.errors import InputError
-    from cobot_drill.recording.snapshot import WINDOW, SnapshotError, render_snapshots
-except KeyboardInterrupt:  # Ctrl-C while importing (rerun, MuJoCo): one line, 130
-    print("snapshot.py: interrupted while starting; nothing written", file=sys.stderr)
+    import argparse
+
+    from cobot_drill.run import cli
+    from cobot_drill.run.quantities import SNAPSHOT_WINDOW, WINDOW_SIDE
+except KeyboardInterrupt:  # Ctrl-C while importing: one line, 130
+    print(_STARTING, file=sys.stderr)
     sys.exit(130)
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2
-        print(f"snapshot.py: error: {message}", file=sys.stderr)
-        sys.exit(2)
-
-
 def _window(text: str) -> tuple[int, int]:
+    """``--window WxH`` [px], each side within :data:`WINDOW_SIDE`."""
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
         raise argparse.ArgumentTypeError(
             f"{text!r}: expected WIDTHxHEIGHT, e.g. 1600x1000"
         ) from None
+    if not (WINDOW_SIDE.within(w) and WINDOW_SIDE.within(h)):
+        raise argparse.ArgumentTypeError(
+            f"window {w}x{h} px outside {WINDOW_SIDE.lo}..{WINDOW_SIDE.hi} px"
+        )
     return w, h
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = _Parser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def build_parser() -> cli.Parser:
+    p = cli.Parser(__file__, __doc__)
     p.add_argument("rrd", help="the recording (.rrd), e.g. runs/<run>/trial_00.rrd")
     p.add_argument("--at", type=float, nargs="+", required=True, metavar="SECONDS",
                    help="moments on the recording's sim_time [s]")  # fmt: skip
     p.add_argument("--out", required=True, help="output folder (must not exist)")
-    p.add_argument("--window", type=_window, default=WINDOW, metavar="WxH",
-                   help=f"viewer window [px] (default: {WINDOW[0]}x{WINDOW[1]})")  # fmt: skip
-    a = p.parse_args(argv)
-    try:
-        paths = render_snapshots(a.rrd, a.at, a.out, window=a.window)
-    except InputError as exc:
-        print(f"snapshot.py: error: {exc}", file=sys.stderr)
-        return 2
-    except SnapshotError as exc:
-        print(f"snapshot.py: error: {exc}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:  # Ctrl-C: the viewer is ended and the partial folder removed
-        print("snapshot.py: interrupted; nothing written", file=sys.stderr)
-        return 130
-    for path in paths:
+    p.add_argument("--window", type=_window, default=SNAPSHOT_WINDOW, metavar="WxH",
+                   help=f"viewer window [px] (default: {SNAPSHOT_WINDOW[0]}x"
+                        f"{SNAPSHOT_WINDOW[1]})")  # fmt: skip
+    return p
+
+
+@cli.script(build_parser)
+def main(a: argparse.Namespace) -> int:
+    # InputError: 2; SnapshotError: 1; Ctrl-C: the viewer is ended, the partial folder removed
+    for path in render_snapshots(a.rrd, a.at, a.out, window=a.window):
         print(path)
     return 0
 
+
+if __name__ == "__main__":
+    cli.answer_early(main)
+
+try:
+    from cobot_drill.recording.snapshot import render_snapshots
+except KeyboardInterrupt:  # Ctrl-C while importing (rerun, MuJoCo): one line, 130
+    print(_STARTING, file=sys.stderr)
+    sys.exit(130)
 
 if __name__ == "__main__":
     sys.exit(main())
