@@ -1,10 +1,17 @@
 """The command line answers before the heavy imports: ``--help`` and bad input of each script end
 without loading the simulator, the multibody library, SciPy's signal processing, python-control
-or Matplotlib (the modules are read from ``python -X importtime``, not timed; the time itself is
-measured by ``scripts/bench_cli.py``)."""
+or Matplotlib (the modules are read from ``sys.modules``, not timed; the time itself is measured
+by ``scripts/bench_cli.py``).
+
+One interpreter runs every script's cases (:data:`_DRIVER`: each script in a process forked from
+it, each command line as ``__main__``): ``--help``, an unknown option, a bad value of every option
+whose converter refuses one (``nan``), and the cases of :data:`_CASES`. Two command lines also run
+as programs of their own, under ``python -X importtime`` (issue 25: ``run_drill.py --seed -1``).
+"""
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -16,85 +23,252 @@ ROOT = Path(__file__).resolve().parents[1]
 #: Modules a rejected or --help command line must not import.
 HEAVY = ("mujoco", "pinocchio", "matplotlib", "control", "scipy.signal", "numpy")
 
-#: Scripts whose options are all checked before their heavy imports.
+#: Every script: its options are all checked before its heavy imports.
 LIGHT = [
-    "bench_boundary.py", "bench_cli.py", "bench_identify.py", "bench_maps.py", "compare_sets.py",
-    "findings_robustness.py", "reproduce_paper.py", "run_drill.py", "run_faults.py",
-    "show_model.py", "stability_map.py", "transparency_map.py", "validate_poles.py",
-    "workspace_map.py",
+    "bench_boundary.py", "bench_cli.py", "bench_empirical.py", "bench_identify.py",
+    "bench_maps.py", "bench_trial.py", "compare_sets.py", "design_admittance.py",
+    "empirical_map.py", "findings_robustness.py", "identify.py", "reproduce_paper.py",
+    "run_drill.py", "run_faults.py", "show_model.py", "snapshot.py", "stability_map.py",
+    "transparency_map.py", "validate_poles.py", "workspace_map.py",
 ]  # fmt: skip
-#: Scripts whose parser still needs a heavy module, and which one (not yet light).
-HEAVY_PARSER = {
-    "identify.py": "SweepConfig's ranges (identification.sweep)",
-    "empirical_map.py": "EpisodeSettings' and CommandFaults' ranges (experiments.episodes)",
-    "bench_empirical.py": "EpisodeSettings' ranges (experiments.episodes)",
-    "design_admittance.py": "the design's margins (analysis.design)",
-    "bench_trial.py": "argparse after the imports",
-    "snapshot.py": "argparse after the imports (recording.snapshot)",
+#: Arguments a script requires (before an unknown option is the error argparse reports).
+_REQUIRED = {"snapshot.py": ["x.rrd", "--at", "1", "--out", "shots"]}
+
+_BAD_ANALYSIS = "[bounds]\nbogus = 1.0\n"
+_BAD_CONTROLLER = "[controller]\nadmittance_rate_hz = 5.0\n"
+_OUTSIDE = "is outside the allowed range"
+#: Per script: (argv, what the one line says) beyond --help, an unknown option and ``nan``s.
+_CASES: dict[str, list[tuple[list[str], str]]] = {
+    "run_drill.py": [
+        (["--seed", "-1"], "argument --seed: -1 is outside the allowed range"),
+        (["--m", "1e5", "--b", "900"], "[0.01, 1000] kg"),
+        (["--set", "IV"], "unknown parameter set 'IV'"),
+        (["--human", "nope"], "human scenario not found"),
+        (["--set", "II", "--config", "an.toml"], "an.toml: [bounds]: unknown key"),
+        (["--set", "II", "--controller", "ctl.toml"], "admittance_rate_hz = 5.0"),
+    ],
+    "compare_sets.py": [(["--config", "an.toml"], "an.toml: [bounds]: unknown key 'bogus'")],
+    "stability_map.py": [
+        (["--n-m", "1"], "argument --n-m: 1 is outside"),
+        (["--controller", "ctl.toml"], f"{_OUTSIDE} [10"),
+    ],
+    "transparency_map.py": [(["--config", "an.toml"], "unknown key 'bogus'")],
+    "show_model.py": [(["--robot", ""], "argument --robot")],
+    "run_faults.py": [(["--controller", "ctl.toml"], f"{_OUTSIDE} [10")],
+    "validate_poles.py": [(["--controller", "ctl.toml"], f"{_OUTSIDE} [10")],
+    "workspace_map.py": [(["--controller", "ctl.toml"], f"{_OUTSIDE} [10")],
+    "findings_robustness.py": [(["--controller", "ctl.toml"], _OUTSIDE)],
+    "identify.py": [
+        (["--fmin", "0.0001"], f"argument --fmin: 0.0001 {_OUTSIDE} [0.001, 500) Hz"),
+        (["--amplitude-deg", "0"], f"{_OUTSIDE} (0, 90] deg"),
+        (["--nfreq", "3"], "argument --nfreq: 3 is outside the allowed range: an integer in [4,"),
+        (["--periods", "1"], "argument --periods: 1 is outside"),
+        (["--multisine-below-hz", "500"], f"{_OUTSIDE} [0, 500) Hz"),
+    ],
+    "empirical_map.py": [
+        (["--duration", "4"], f"argument --duration: 4 {_OUTSIDE} [6.02, 120] s"),
+        (["--preload", "300"], f"{_OUTSIDE} [0, 200] N"),
+        (["--latency-ms", "500"], "argument --latency-ms: 500 is outside"),
+        (["--robot", "ur5"], "argument --robot: 'ur5' is not one of"),
+        (["--controller", "ctl.toml"], f"{_OUTSIDE} [10"),
+        (["--config", "an.toml"], "unknown key 'bogus'"),
+    ],
+    "bench_empirical.py": [(["--duration", "3"], f"{_OUTSIDE} [6.02, 120] s")],
+    "design_admittance.py": [
+        (["--margin", "40"], f"argument --margin: 40 {_OUTSIDE} [0, 40) dB"),
+        (["--margin", "IV"], "'IV' is not a parameter set; valid: I, II, III"),
+        (["--drive-margin", "-1"], "argument --drive-margin: -1 is outside"),
+        (["--controller", "ctl.toml"], f"{_OUTSIDE} [10"),
+        (["--k-eq-min", "20000"], "k_eq_max = 17000.0 must be >= k_eq_min = 20000.0"),
+        (["--rate", "300"], "admittance_rate_hz = 300 Hz must divide"),
+    ],
+    "bench_trial.py": [
+        (["--set", "IV"], "unknown parameter set 'IV'"),
+        (["--repeat", "0"], "argument --repeat: 0 is outside"),
+    ],
+    "snapshot.py": [
+        (["x.rrd", "--at", "1", "--out", "o", "--window", "50x50"], "outside 100..8000 px"),
+        (["x.rrd", "--at", "1", "--out", "o", "--window", "big"], "expected WIDTHxHEIGHT"),
+        (["x.rrd", "--out", "o"], "required: --at"),
+    ],
 }
 
+#: Runs the scripts' command lines (JSON on stdin: per script its path, working folder, required
+#: arguments and cases) in one interpreter, each script in a process forked from it (its own
+#: ``sys.modules``), each command line as ``__main__``; prints per command line its status, stderr
+#: lines and the heavy modules loaded after it. It never runs a script's work: ``cli.run`` is
+#: replaced (a command line that gets there: status "ran"). Before the cases, the script's parser
+#: (caught at ``cli.answer_early``) gives each option whose converter or choices refuse ``nan`` a
+#: case of its own.
+_DRIVER = r"""
+import argparse, contextlib, io, json, os, runpy, sys, traceback
+from cobot_drill.run import cli
 
-def _run(script: str, *argv: str, cwd: Path) -> tuple[int, list[str], set[str]]:
-    """(exit status, stderr lines other than import times, modules imported)."""
-    env = dict(os.environ, COBOT_DRILL_RUNS=str(cwd / "runs"))
+spec = json.load(sys.stdin)
+heavy = tuple(spec["heavy"])
+real_early = cli.answer_early
+
+
+class Caught(BaseException):
+    pass
+
+
+def catch(main, check=None):
+    raise Caught(main.parser())
+
+
+def ran(*a, **k):
+    raise SystemExit("ran")
+
+
+def one(path, argv):
+    sys.argv = [path, *argv]
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            runpy.run_path(path, run_name="__main__")
+            status = "returned"
+        except SystemExit as exc:
+            status = exc.code if exc.code is not None else 0
+    return status, err.getvalue().splitlines()
+
+
+def nan_cases(parser, required):
+    out = []
+    for a in parser._actions:
+        if not a.option_strings or a.nargs == 0:
+            continue
+        refused = a.choices is not None and "nan" not in a.choices
+        if a.type is not None and not refused:
+            try:
+                a.type("nan")
+            except (argparse.ArgumentTypeError, ValueError):
+                refused = True
+        if refused:
+            out.append([[*required, a.option_strings[-1], "nan"],
+                        f"argument {'/'.join(a.option_strings)}: "])
+    return out
+
+
+def script(job):
+    os.chdir(job["cwd"])
+    os.environ["COBOT_DRILL_RUNS"] = os.path.join(job["cwd"], "runs")
+    cli.answer_early = catch
+    try:
+        runpy.run_path(job["path"], run_name="__main__")
+        return {"parser": False}
+    except Caught as exc:
+        parser = exc.args[0]
+    cli.answer_early, cli.run = real_early, ran
+    results = []
+    heavy_at_start = sorted(m for m in heavy if m in sys.modules)
+    for argv, says in [*job["cases"], *nan_cases(parser, job["required"])]:
+        before = set(sys.modules)
+        status, err = one(job["path"], argv)
+        new = sorted(m for m in set(sys.modules) - before if m in heavy)
+        results.append({"argv": argv, "says": says, "status": status, "err": err, "heavy": new})
+    return {"parser": True, "heavy_at_start": heavy_at_start, "results": results}
+
+
+report = {}
+for name, job in spec["scripts"].items():
+    rfd, wfd = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: this script only
+        os.close(rfd)
+        try:
+            doc = script(job)
+        except BaseException:
+            doc = {"crashed": traceback.format_exc()}
+        with os.fdopen(wfd, "w") as f:
+            json.dump(doc, f)
+        os._exit(0)
+    os.close(wfd)
+    with os.fdopen(rfd) as f:
+        text = f.read()
+    os.waitpid(pid, 0)
+    report[name] = json.loads(text) if text else {"crashed": "no report"}
+print(json.dumps(report))
+"""
+
+
+def _env(cwd: Path) -> dict[str, str]:
+    return dict(os.environ, COBOT_DRILL_RUNS=str(cwd / "runs"))
+
+
+def _files(d: Path) -> None:
+    (d / "an.toml").write_text(_BAD_ANALYSIS)
+    (d / "ctl.toml").write_text(_BAD_CONTROLLER)
+
+
+def _written(d: Path) -> list[str]:
+    return sorted(p.name for p in d.iterdir() if p.name not in ("an.toml", "ctl.toml"))
+
+
+@pytest.fixture(scope="module")
+def light(tmp_path_factory) -> dict[str, tuple[Path, dict]]:
+    """Per script: its working folder and the driver's report (one interpreter for all)."""
+    jobs, dirs = {}, {}
+    for script in LIGHT:
+        d = dirs[script] = tmp_path_factory.mktemp(script[:-3])
+        _files(d)
+        required = _REQUIRED.get(script, [])
+        cases = [(["--help"], ""), ([*required, "--no-such-option"], "unrecognized arguments")]
+        cases += _CASES.get(script, [])
+        jobs[script] = {"path": str(ROOT / "scripts" / script), "cwd": str(d),
+                        "required": required, "cases": cases}  # fmt: skip
     p = subprocess.run(
-        [sys.executable, "-X", "importtime", str(ROOT / "scripts" / script), *argv],
-        capture_output=True, text=True, cwd=cwd, env=env, timeout=120,
+        [sys.executable, "-c", _DRIVER], input=json.dumps({"heavy": HEAVY, "scripts": jobs}),
+        capture_output=True, text=True, timeout=300,
     )  # fmt: skip
-    lines = p.stderr.splitlines()
-    modules = {ln.rsplit("|", 1)[1].strip() for ln in lines if ln.startswith("import time:")}
-    return p.returncode, [ln for ln in lines if not ln.startswith("import time:")], modules
-
-
-def _check(script: str, argv: list[str], status: int, tmp_path: Path, says: str = "") -> None:
-    rc, err, modules = _run(script, *argv, cwd=tmp_path)
-    assert rc == status, (argv, err)
-    if status == 2:
-        assert len(err) == 1 and err[0].startswith(f"{script}: error: "), err
-        assert says in err[0], err
-    assert not sorted(m for m in modules if m in HEAVY), (script, argv)
-    assert list(tmp_path.iterdir()) == [p for p in tmp_path.iterdir() if p.suffix == ".toml"]
+    assert p.returncode == 0, p.stderr
+    report = json.loads(p.stdout)
+    return {script: (dirs[script], report[script]) for script in LIGHT}
 
 
 @pytest.mark.parametrize("script", LIGHT)
-def test_help_and_unknown_options_are_light(tmp_path, script):
-    _check(script, ["--help"], 0, tmp_path)
-    _check(script, ["--no-such-option"], 2, tmp_path, "unrecognized arguments")
+def test_help_and_bad_input_are_light(light, script):
+    """--help (0), an unknown option, a bad value of each option and the script's own cases (2):
+    one line ``script: error: ...``, nothing written, no heavy module imported."""
+    cwd, doc = light[script]
+    assert "crashed" not in doc, doc.get("crashed")
+    assert doc["parser"], f"{script} does not call cli.answer_early"
+    assert not doc["heavy_at_start"], doc["heavy_at_start"]
+    for r in doc["results"]:
+        argv, err = r["argv"], r["err"]
+        assert not r["heavy"], (script, argv, r["heavy"])
+        if argv == ["--help"]:
+            assert r["status"] == 0, (argv, err)
+            continue
+        assert r["status"] == 2, (argv, r["status"], err)
+        assert len(err) == 1 and err[0].startswith(f"{script}: error: "), (argv, err)
+        assert r["says"] in err[0], (argv, err)
+    assert _written(cwd) == [], _written(cwd)
+
+
+@pytest.mark.parametrize("argv", [["--seed", "-1"], ["--help"]])
+def test_run_drill_answers_as_a_program_without_the_heavy_imports(tmp_path, argv):
+    """Issue 25's case, in an interpreter of its own: exit status, one line, no heavy module."""
+    p = subprocess.run(
+        [sys.executable, "-X", "importtime", str(ROOT / "scripts" / "run_drill.py"), *argv],
+        capture_output=True, text=True, cwd=tmp_path, env=_env(tmp_path), timeout=120,
+    )  # fmt: skip
+    lines = p.stderr.splitlines()
+    modules = {ln.rsplit("|", 1)[1].strip() for ln in lines if ln.startswith("import time:")}
+    err = [ln for ln in lines if not ln.startswith("import time:")]
+    assert not sorted(m for m in modules if m in HEAVY), argv
+    if argv == ["--help"]:
+        assert p.returncode == 0 and not err, err
+    else:
+        assert p.returncode == 2 and len(err) == 1, err
+        assert err[0].startswith("run_drill.py: error: argument --seed: -1 is outside"), err
+    assert _written(tmp_path) == []
 
 
 def test_every_script_is_listed():
     names = {p.name for p in (ROOT / "scripts").glob("*.py")}
-    assert names == set(LIGHT) | set(HEAVY_PARSER)
-
-
-_BAD_ANALYSIS = "[bounds]\nbogus = 1.0\n"
-_BAD_CONTROLLER = "[controller]\nadmittance_rate_hz = 5.0\n"
-
-
-@pytest.mark.parametrize(
-    ("script", "argv", "says"),
-    [
-        ("run_drill.py", ["--seed", "-1"], "argument --seed: -1 is outside the allowed range"),
-        ("run_drill.py", ["--m", "1e5", "--b", "900"], "[0.01, 1000] kg"),
-        ("run_drill.py", ["--set", "IV"], "unknown parameter set 'IV'"),
-        ("run_drill.py", ["--human", "nope"], "human scenario not found"),
-        ("run_drill.py", ["--set", "II", "--config", "an.toml"], "an.toml: [bounds]: unknown key"),
-        ("run_drill.py", ["--set", "II", "--controller", "ctl.toml"], "admittance_rate_hz = 5.0"),
-        ("compare_sets.py", ["--config", "an.toml"], "an.toml: [bounds]: unknown key 'bogus'"),
-        ("stability_map.py", ["--n-m", "1"], "argument --n-m: 1 is outside"),
-        ("stability_map.py", ["--controller", "ctl.toml"], "is outside the allowed range [10"),
-        ("transparency_map.py", ["--config", "an.toml"], "unknown key 'bogus'"),
-        ("show_model.py", ["--robot", ""], "argument --robot"),
-        ("run_faults.py", ["--controller", "ctl.toml"], "is outside the allowed range [10"),
-        ("validate_poles.py", ["--controller", "ctl.toml"], "is outside the allowed range [10"),
-        ("workspace_map.py", ["--controller", "ctl.toml"], "is outside the allowed range [10"),
-        ("findings_robustness.py", ["--controller", "ctl.toml"], "is outside the allowed range"),
-    ],
-)
-def test_bad_input_is_rejected_before_the_heavy_imports(tmp_path, script, argv, says):
-    (tmp_path / "an.toml").write_text(_BAD_ANALYSIS)
-    (tmp_path / "ctl.toml").write_text(_BAD_CONTROLLER)
-    _check(script, argv, 2, tmp_path, says)
+    assert names == set(LIGHT)
+    assert set(_CASES) <= names and set(_REQUIRED) <= names
 
 
 _LAZY = """
@@ -119,11 +293,23 @@ def test_package_exports_are_lazy_and_the_mujoco_log_waits_for_mujoco(tmp_path):
 
 
 def test_the_light_lists_agree_with_the_model_layer():
+    """The light copies of defaults (run/quantities.py) are the defaults of the heavy layers."""
+    import numpy as np
+
     from cobot_drill.analysis import MapGrid
+    from cobot_drill.experiments.episodes import EpisodeSettings
+    from cobot_drill.identification import SweepConfig
     from cobot_drill.model.robots import robot_names
     from cobot_drill.run import cli
-    from cobot_drill.run.quantities import PAPER_GRID
+    from cobot_drill.run import quantities as q
+    from cobot_drill.validation.empirical import DEFAULT_MASSES
 
     assert cli.robot_names() == robot_names()
     g = MapGrid()
-    assert PAPER_GRID == {"m_max": g.m_max, "b_max": g.b_max, "n_m": g.n_m, "n_b": g.n_b}
+    assert q.PAPER_GRID == {"m_max": g.m_max, "b_max": g.b_max, "n_m": g.n_m, "n_b": g.n_b}
+    ep = EpisodeSettings()
+    assert q.EPISODE_DEFAULTS == {k: getattr(ep, k) for k in q.EPISODE_DEFAULTS}
+    sweep = SweepConfig()
+    assert q.SWEEP_DEFAULTS == {k: getattr(sweep, k) for k in q.SWEEP_DEFAULTS}
+    m = q.EMPIRICAL_MASSES
+    assert DEFAULT_MASSES == tuple(np.linspace(m["m_min"], m["m_max"], m["n_m"]))
