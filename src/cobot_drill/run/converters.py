@@ -312,7 +312,7 @@ def from_param(
 ) -> Real | Integer:
     """Converter with the range of a configuration field declared with
     :func:`cobot_drill.config.param` (``lo``/``hi`` narrow it), so the option and the file obey
-    one rule. E.g. ``from_param(EpisodeSettings, "duration_s")``.
+    one rule. E.g. ``from_param(Sampling, "delay_samples")``.
 
     Raises:
         ValueError: the field has no finite range (give ``lo``/``hi``) - a programming error.
