@@ -6,6 +6,11 @@ A configuration field declares the same range with ``param(default, **ADMITTANCE
 A range checks command-line text (``conv("35")``, raising ``argparse.ArgumentTypeError``) and
 values given in code (``ADMITTANCE_MASS.check(m, "m")``, raising
 :class:`~cobot_drill.errors.InputError` naming the argument and the range).
+
+Light to import, so that a script checks its options before the simulator: beside the ranges,
+the numbers they are made of (``JPC_RATE_HZ``, ``MARGIN_CAP_DB``) and light copies of the
+defaults a help text states (``SWEEP_DEFAULTS``, ``EPISODE_DEFAULTS``, ``PAPER_GRID``; a test
+checks them against the heavy layers).
 """
 
 from __future__ import annotations
