@@ -15,7 +15,7 @@ import scipy.signal
 from cobot_drill import constants as C
 from cobot_drill.analysis import Corner, paper_plant
 from cobot_drill.analysis import arm_model as am
-from cobot_drill.analysis.loop import LoopTerms, characteristic_polynomial
+from cobot_drill.analysis.loop import Loop, LoopTerms
 from cobot_drill.analysis.modal import estimate_mode
 from cobot_drill.analysis.models import ArmLoop, ScalarLoop, dominant
 from cobot_drill.analysis.settings import FilterSettings
@@ -136,7 +136,7 @@ def test_scalar_terms_against_an_ode_of_the_loop(robot, b):
     assert est.sigma_per_s == pytest.approx(s_ref, abs=2e-3)
     assert est.f_hz == pytest.approx(f_ref, rel=1e-3)
     # and its characteristic polynomial is affine in (m, b) as the maps assume
-    poly = characteristic_polynomial(G, corner, k_eq, FILT, terms=terms)
+    poly = Loop(G, corner, k_eq, FILT, terms=terms).charpoly
     np.testing.assert_allclose(poly.coefficients(m, b), m * poly.p_m + b * poly.p_b + poly.q)
 
 
@@ -204,8 +204,8 @@ def test_board_face_mass_is_a_mass_at_the_tip(robot):
     G = paper_plant()
     t = LoopTerms(m_env_kg=0.3)
     np.testing.assert_allclose(
-        characteristic_polynomial(G, Corner(1.0, 10.0), 17000.0, FILT, terms=t).q,
-        characteristic_polynomial(G, Corner(1.3, 10.0), 17000.0, FILT).q,
+        Loop(G, Corner(1.0, 10.0), 17000.0, FILT, terms=t).charpoly.q,
+        Loop(G, Corner(1.3, 10.0), 17000.0, FILT).charpoly.q,
     )
 
 

@@ -47,14 +47,7 @@ def freqresp(sys: TransferFunction, f_hz: np.ndarray | float) -> np.ndarray:
 
 @dataclasses.dataclass(frozen=True)
 class Margins:
-    """Stability margins of an open loop L (python-control's ``stability_margins``).
-
-    Attributes:
-        gain_margin_db: gain margin [dB] (inf if the phase never crosses −180°).
-        phase_margin_deg: phase margin [deg] (inf if |L| never crosses 1).
-        phase_crossover_hz: frequency of the gain margin [Hz] (nan if none).
-        gain_crossover_hz: frequency of the phase margin [Hz] (nan if none).
-    """
+    """Stability margins of an open loop L [dB, deg]: inf where no crossover, its frequency nan."""
 
     gain_margin_db: float
     phase_margin_deg: float

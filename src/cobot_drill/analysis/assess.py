@@ -1,7 +1,5 @@
 """One pair's predicted stability, robustness and transparency before a trial: :func:`assess_pair`
-(the paper's analysis at one k_eq over the corners), :func:`predict_scenario` (several loop models,
-verdicts over the operator bounds, worst-case gain margin [dB]). Methods: docs/analysis.md.
-"""
+(the paper's analysis) and :func:`predict_scenario` (several loop models). docs/analysis.md."""
 
 from __future__ import annotations
 
@@ -24,20 +22,10 @@ from cobot_drill.analysis.transparency import parasitic_cost
 
 @dataclasses.dataclass(frozen=True)
 class PairAssessment:
-    """The analysis of one pair (m, b) at one k_eq over the corners of the human bounds.
+    """The analysis of one pair at one k_eq over the corners of the human bounds.
 
-    Attributes:
-        m: admittance mass [kg].
-        b: admittance damping [N*s/m].
-        k_eq: equivalent stiffness [N/m].
-        corners: the corners (m_eq, b_eq) examined.
-        stable: per corner, is the continuous loop stable?
-        robust: stable at every corner.
-        b_min_robust: the lowest b [N*s/m] robustly stable at this m (None if none up to 5000).
-        gain_margin_db: per corner gain margin [dB] (NaN where unstable; 60 means ≥ 60).
-        min_gain_margin_db: the smallest over the corners [dB] (NaN if not robust).
-        cost: parasitic-impedance cost C (paper eq. parasiticcost).
-    """
+    ``b_min_robust``: None if none up to 5000 N*s/m; gain margins NaN where unstable, 60 means >=
+    60; ``cost``: C (paper eq. parasiticcost)."""
 
     m: float
     b: float
@@ -68,18 +56,9 @@ def assess_pair(
     plant: Plant | None = None,
     config: AnalysisConfig | None = None,
 ) -> PairAssessment:
-    """Predict robust stability, the distance to the robust boundary, and the parasitic cost.
+    """Robust stability, distance to the robust boundary and the cost of (m, b) at ``k_eq``.
 
-    Args:
-        m: admittance mass [kg], finite and > 0.
-        b: admittance damping [N*s/m], finite and > 0.
-        k_eq: equivalent stiffness [N/m] (default the paper's worst case, 17000).
-        plant: the cobot model (default the paper's G).
-        config: analysis settings (default the paper's bounds, H and cost).
-
-    Raises:
-        AnalysisError: non-positive or non-finite m, b or k_eq.
-    """
+    Defaults: the paper's worst case 17000 N/m, G, bounds, H and cost."""
     m_arr, b_arr = check_pair(m, b)
     if m_arr.ndim or b_arr.ndim:
         raise AnalysisError(f"m and b must be scalars, got m={m!r}, b={b!r}")
@@ -114,14 +93,8 @@ WORST_CASE_GRID = (2, 2, 3)
 
 @dataclasses.dataclass(frozen=True)
 class Scenario:
-    """The equivalent impedance of a drilling scenario (paper section "Equivalent Impedance"):
-    the operator's arm (m_h, b_h, k_h) holding the tool against the workpiece (k_e, b_e):
-    m_eq = m_h, b_eq = b_h + b_e, k_eq = k_h + k_e.
-
-    Attributes:
-        m_h: the operator's arm mass [kg]; b_h: its damping [N*s/m]; k_h: its stiffness [N/m].
-        k_e: the workpiece's stiffness at the bit [N/m]; b_e: its damping [N*s/m].
-    """
+    """An operator (m_h, b_h, k_h) on a workpiece (k_e, b_e) (paper section "Equivalent Impedance"):
+    m_eq = m_h, b_eq = b_h + b_e, k_eq = k_h + k_e."""
 
     m_h: float
     b_h: float
@@ -167,9 +140,8 @@ class Scenario:
         return tuple(Corner(m, self.b_e + b) for m in (0.0, m_hi) for b in (0.0, b_hi))
 
     def box(self, bounds: Bounds) -> UncertaintyBox:
-        """The uncertainty box of every operator within ``bounds`` on this workpiece: m_eq in
-        [0, m_h_max], b_eq in [b_e, b_e + b_h_max], k_eq in [k_e, k_e + k_h_max] (widened to
-        hold this operator)."""
+        """The box of every operator within ``bounds`` on this workpiece (widened to hold this
+        one)."""
         return UncertaintyBox(
             m_eq_max_kg=max(bounds.m_h_max, self.m_h),
             b_eq_max_N_s_per_m=self.b_e + max(bounds.b_h_max, self.b_h),
@@ -196,19 +168,11 @@ class Scenario:
 
 @dataclasses.dataclass(frozen=True)
 class Verdict:
-    """What one loop model predicts for a pair in a scenario.
+    """One loop model's prediction for a pair in a scenario.
 
-    Attributes:
-        label: the model (e.g. ``"continuous (paper's G)"``).
-        stable: the loop with this very operator on this workpiece is stable.
-        sigma_per_s, f_hz: its dominant oscillatory pole: growth rate [1/s] (> 0: growing) and
-            frequency [Hz] (NaN: none in 0.5-20 Hz).
-        robust: stable at every corner of the operator bounds at the scenario's k_eq.
-        b_min_robust: the lowest robustly stable b at this m [N*s/m] (None: none up to 5000).
-        worst_margin_db: the worst-case gain margin over the scenario's box [dB] (negative:
-            unstable somewhere in it; capped at ±40 dB).
-        worst_point: where in the box it is.
-    """
+    ``stable``: with this operator; (``sigma_per_s``, ``f_hz``) its dominant pole (NaN: none in
+    0.5-20 Hz); ``robust`` over the bounds' corners; ``worst_margin_db`` over the box (capped ±40
+    dB)."""
 
     label: str
     stable: bool
@@ -250,15 +214,8 @@ def _finite(x: float | None) -> float | None:
 
 @dataclasses.dataclass(frozen=True)
 class ScenarioPrediction:
-    """The prediction for a pair (m, b) in a scenario by each loop model (:func:`predict_scenario`).
-
-    Attributes:
-        m, b: the pair [kg], [N*s/m]; scenario: the equivalent impedance.
-        bounds: the analysis' bounds; bounds_source: where they come from (a file).
-        outside: how the scenario lies outside the bounds (empty: inside).
-        verdicts: one per model, in the order given.
-        cost: the parasitic-impedance cost C of the pair (paper eq. parasiticcost).
-    """
+    """The prediction for (m, b) in a scenario by each model (``verdicts``, in order); ``outside``:
+    how the scenario exceeds ``bounds`` (empty: inside)."""
 
     m: float
     b: float
@@ -283,9 +240,8 @@ class ScenarioPrediction:
         return out
 
     def compare(self, oscillated: bool, observed: str) -> str:
-        """One line: does what the trials showed (``oscillated``: a trial was stopped for
-        oscillation; ``observed``: what was seen, for the message) contradict a model's verdict
-        for this operator?"""
+        """One line: do the trials (``oscillated``: one was stopped for oscillation) contradict a
+        model's verdict for this operator?"""
         wrong = [v for v in self.verdicts if v.stable == oscillated]
         right = [v for v in self.verdicts if v.stable != oscillated]
         if not wrong:
@@ -325,23 +281,10 @@ def predict_scenario(
     cost_plant: Plant | None = None,
     bounds_source: str = "analysis.toml",
 ) -> ScenarioPrediction:
-    """Predict a pair's stability in a scenario by each loop model: with this very operator
-    (its dominant pole), robustly over the operator bounds at the scenario's k_eq (the lowest
-    robust b), and the worst-case gain margin over the scenario's box
-    (:func:`cobot_drill.analysis.robustness.worst_case`).
+    """Each model's prediction: with this operator (dominant pole), over the bounds at k_eq (lowest
+    robust b), and the worst-case margin over the box (robustness.worst_case).
 
-    Args:
-        m, b: the pair [kg], [N*s/m].
-        scenario: the operator and workpiece.
-        models: label -> loop model (e.g. continuous and sampled paper's G, the robot as
-            simulated).
-        config: the analysis settings (bounds, cost, the controller's filter).
-        cost_plant: the G of the cost (default the paper's).
-        bounds_source: where ``config``'s bounds come from, for the messages.
-
-    Raises:
-        AnalysisError: a bad pair or scenario.
-    """
+    ``models``: label -> loop model; ``cost_plant`` default the paper's G."""
     m_arr, b_arr = check_pair(m, b)
     m, b = float(m_arr), float(b_arr)
     config = config or AnalysisConfig()

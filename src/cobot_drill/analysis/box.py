@@ -1,7 +1,5 @@
-"""The uncertainty box of Z_eq = (m_eq s² + b_eq s + k_eq)/s: m_eq [kg], b_eq [N·s/m], k_eq
-[N/m] (the paper's [0, 5] × [0, 41] × [401, 17000]); points, grids, vertices, and where a point
-lies (vertex, edge, face, interior).
-"""
+"""The uncertainty box of Z_eq = (m_eq s² + b_eq s + k_eq)/s (the paper's [0, 5] kg × [0, 41] N·s/m
+× [401, 17000] N/m): points, grids, vertices and where a point lies."""
 
 from __future__ import annotations
 
@@ -23,12 +21,7 @@ BOX_GRID = (2, 2, 5)
 
 @dataclasses.dataclass(frozen=True)
 class BoxPoint:
-    """One equivalent impedance Z_eq = (m_eq s² + b_eq s + k_eq)/s of the box.
-
-    Attributes:
-        m_eq_kg: equivalent mass [kg]; b_eq_N_s_per_m: damping [N·s/m]; k_eq_N_per_m:
-            stiffness [N/m].
-    """
+    """One equivalent impedance Z_eq = (m_eq s² + b_eq s + k_eq)/s of the box."""
 
     m_eq_kg: float
     b_eq_N_s_per_m: float
@@ -54,14 +47,8 @@ class BoxPoint:
 
 @dataclasses.dataclass(frozen=True)
 class UncertaintyBox:
-    """The box of equivalent impedances (docs/analysis.md); build it with :meth:`from_bounds`.
-
-    Attributes:
-        m_eq_max_kg, b_eq_max_N_s_per_m: upper bounds of m_eq [kg] and b_eq [N·s/m] (lower: 0
-            unless given).
-        k_eq_min_N_per_m, k_eq_max_N_per_m: the range of k_eq [N/m].
-        m_eq_min_kg, b_eq_min_N_s_per_m: lower bounds (default 0).
-    """
+    """The box of equivalent impedances (docs/analysis.md), see :meth:`from_bounds`; lower bounds of
+    m_eq and b_eq default to 0."""
 
     m_eq_max_kg: float = 5.0
     b_eq_max_N_s_per_m: float = 41.0

@@ -1,7 +1,5 @@
-"""The design map: worst-case gain margin [dB] against the parasitic cost C over (m, b), its
-Pareto front and the recommended admittance (beyond the paper). Along a ray b/m = β,
-C = log10 m + c(β) (C's weights sum to one). Methods: docs/analysis.md, "Design".
-"""
+"""The design map (beyond the paper): worst-case gain margin against the parasitic cost C over (m,
+b), its Pareto front and the recommended pair. docs/analysis.md, "Design"."""
 
 from __future__ import annotations
 
@@ -51,17 +49,10 @@ class DesignError(RunError):
 
 @dataclasses.dataclass(frozen=True)
 class DesignMap:
-    """Robustness and transparency on a :class:`~cobot_drill.analysis.robustness.RayGrid`.
+    """Robustness (``worst.margin_db`` [dB]) and cost C on a RayGrid, (n_β, n_m) each.
 
-    Attributes:
-        worst: the worst-case gain margin map (``worst.margin_db``, (n_β, n_m) [dB]).
-        cost: (n_β, n_m) parasitic-impedance cost C [-].
-        pareto: (k, 2) indices (i_β, i_m) of the non-dominated pairs inside the range (lowest C
-            for their margin), by increasing C.
-        front_margin_db, front_cost, front_beta_per_s: the front along the rays, per margin
-            level: the lowest C over the rays that meets it, and on which ray.
-        cost_settings, filt: what the cost was computed with.
-    """
+    ``pareto``: (k, 2) indices (i_β, i_m) of the non-dominated pairs by increasing C;
+    ``front_*``: per margin level the lowest C over the rays that meets it, and on which ray."""
 
     worst: WorstCaseMap
     cost: np.ndarray
@@ -138,17 +129,10 @@ def design_map(
     box_grid: tuple[int, int, int] = BOX_GRID,
     front_levels_db: Sequence[float] | None = None,
 ) -> DesignMap:
-    """The worst-case margin and the cost C on ``grid``, the Pareto set and the front.
+    """The worst-case margin and C on ``grid`` (``model`` a RayEngine), the Pareto set and the
+    front.
 
-    Args:
-        model: the loop model's engine (:class:`~cobot_drill.analysis.robustness.RayEngine`).
-        cost_plant: the G of the cost C (the paper's, or G at the robot's tool point).
-        grid: the pairs (rays × masses) and the (m, b) rectangle.
-        box: the uncertainty box (default: analysis.toml's bounds).
-        cost, filt: the cost's settings and the force filter H (default: the controller's).
-        box_grid: the coarse grid over the box.
-        front_levels_db: the margins at which the front is traced (default 0 to 20 dB by 1).
-    """
+    Defaults: analysis.toml's box, the controller's H, front levels 0 to 20 dB by 1."""
     cost = cost or CostSettings()
     filt = filt or model.filt
     wmap = worst_case_map(model, grid, box, box_grid)
@@ -172,17 +156,9 @@ def design_map(
 
 @dataclasses.dataclass(frozen=True)
 class DesignPoint:
-    """A pair placed on the design map.
-
-    Attributes:
-        name: e.g. ``"II"`` or ``"recommended"``.
-        m_kg, b_N_s_per_m: the pair; beta_per_s: b/m [1/s].
-        cost: its parasitic cost C [-].
-        margin_db: its worst-case gain margin over the whole box [dB] (refined search).
-        worst: where that worst case lies (and whether the paper's corners are the worst).
-        front_cost: the front's C at the same margin (NaN outside the front's range).
-        dominated: C exceeds the front's by more than 1e-3 (a cheaper pair is as robust).
-    """
+    """A pair on the design map: its C, refined worst-case margin [dB] over the box and where
+    (``worst``); ``front_cost`` the front's C at that margin; ``dominated`` by more than 1e-3 in
+    C."""
 
     name: str
     m_kg: float
@@ -223,14 +199,8 @@ def place_sets(
 
 @dataclasses.dataclass(frozen=True)
 class Recommendation:
-    """The lowest-C pair meeting a worst-case margin.
-
-    Attributes:
-        required_margin_db: the margin asked for [dB].
-        point: the pair (its C, its refined worst case and where it lies).
-        grid_beta_per_s: the best of the map's rays before the polish in β.
-        checks: whole-box checks made (each may make the pair heavier).
-    """
+    """The lowest-C pair meeting ``required_margin_db``; ``grid_beta_per_s`` before the polish in β,
+    ``checks`` the whole-box checks made."""
 
     required_margin_db: float
     point: DesignPoint
@@ -249,20 +219,11 @@ def recommend(
     cost_plant: Plant,
     design: DesignMap,
 ) -> Recommendation:
-    """The pair with the lowest parasitic cost C whose worst-case gain margin over the box is at
-    least ``required_margin_db``, within the design map's (m, b) range.
+    """The lowest-C pair of the design map's range with a worst-case margin >=
+    ``required_margin_db``.
 
-    Args:
-        bounds: the uncertainty box, or ``analysis.toml``'s bounds it is made of (None: the
-            file's defaults).
-        required_margin_db: the worst-case gain margin required [dB], in [0, CAP_DB).
-        model: the loop model's engine; cost_plant: the G of the cost.
-        design: the design map (:func:`design_map`) of the same model, plant and box.
-
-    Raises:
-        AnalysisError: a margin out of range.
-        DesignError: no pair of the range meets it (the message names the most robust one).
-    """
+    ``bounds`` None: analysis.toml's. AnalysisError: margin outside [0, CAP_DB); DesignError: no
+    pair meets it (the message names the most robust one)."""
     if isinstance(required_margin_db, bool) or not (
         isinstance(required_margin_db, (int, float)) and 0.0 <= required_margin_db < CAP_DB
     ):
@@ -327,15 +288,8 @@ def plot_design(
     ax=None,
     title: str = "",
 ):
-    """The design map in the (m, b) plane: the worst-case margin (filled contours [dB]), the
-    cost C (labelled contour lines), the Pareto set, the chosen pair and the sets.
-
-    Args:
-        ax: a matplotlib Axes to draw into (default: a new figure's).
-
-    Returns:
-        The Axes.
-    """
+    """``ax`` (default a new figure's) with the margin [dB] filled, C as contour lines, the Pareto
+    set, the chosen pair and the sets."""
     ax = axes_or_new(ax, (7.0, 5.2))
     g = design.grid  # the rays reach beyond the range's rectangle: the axes clip to it
     levels = np.arange(-20.0, 20.1, 2.0)

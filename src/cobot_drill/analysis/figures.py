@@ -1,6 +1,5 @@
-"""Figures of the maps in the paper's form (labelled, with units), each into a given matplotlib
-``Axes`` (default a new pyplot-free figure), written to ``path`` if given; the Axes returned.
-"""
+"""Figures of the maps in the paper's form, each into a given matplotlib ``Axes`` (default a new
+pyplot-free figure), written to ``path`` if given; the Axes returned."""
 
 from __future__ import annotations
 
@@ -27,16 +26,8 @@ PAIR_STYLE = {"marker": "D", "color": "crimson", "ms": 7, "mec": "white", "mew":
 
 @dataclasses.dataclass(frozen=True)
 class BoundaryCurves:
-    """Boundaries b_min(m) of a loop model from the lowest stable b (bisection to
-    ``tol_N_s_per_m``), at the masses ``m`` [kg].
-
-    Attributes:
-        m: (n,) masses [kg].
-        corners: (n_corner, n) lowest stable b per corner [N*s/m] (NaN: none on the grid).
-        robust: (n,) lowest b stable at every corner [N*s/m].
-        label: the model, for the legend (e.g. ``"continuous"``).
-        tol_N_s_per_m: the bisection's final bracket.
-    """
+    """Boundaries b_min(m) [N*s/m] per corner and robust, at masses ``m`` [kg], by bisection to
+    ``tol_N_s_per_m`` (NaN: none on the grid); ``label`` for the legend."""
 
     m: np.ndarray
     corners: np.ndarray
@@ -51,11 +42,8 @@ def new_axes(figsize: tuple[float, float] = (6.4, 4.8)) -> Axes:
 
 
 def check_axes(axes: Any, n: int | None = None, what: str = "ax") -> Any:
-    """``axes`` as given when it is a matplotlib ``Axes`` (``n`` None) or ``n`` of them (a
-    sequence or array); None passes (the caller makes a new figure).
-
-    Raises:
-        InputError: anything else, naming ``what``, what was given and what is allowed."""
+    """``axes`` if an ``Axes`` (``n`` None) or ``n`` of them, or None; InputError naming ``what``
+    else."""
     if axes is None:
         return None
     if n is None:
@@ -93,9 +81,8 @@ def mark_sets(
     sets: Mapping[str, AdmittanceSet],
     pairs: Mapping[str, AdmittanceSet] | None = None,
 ) -> None:
-    """The paper's sets as black stars, a researcher's pairs as :data:`PAIR_STYLE` diamonds,
-    each labelled (inside the axes: below and left of a point near the top or right edge, so
-    a label never reaches the title; set I at b = 1500 of 1600 N·s/m did)."""
+    """The paper's sets (black stars) and ``pairs`` (:data:`PAIR_STYLE`), labelled inside the axes
+    (below-left near the top or right edge, never into the title)."""
     for name, s in sets.items():
         ax.plot(s.m, s.b, "k*", ms=10)
         off, ha, va = _label_side(ax, s.m, s.b)
@@ -133,22 +120,10 @@ def plot_stability(
     curves: BoundaryCurves | None = None,
     discrete_curves: BoundaryCurves | None = None,
 ) -> Axes:
-    """Boundary b_min(m) per corner, the robust region shaded, the sets (and ``pairs``) marked;
-    optionally the sampled loop's boundaries (same colours, thin) and robust boundaries.
+    """b_min(m) per corner, the robust region shaded, the sets and ``pairs``; the sampled loop's
+    thin.
 
-    Args:
-        smap: the continuous map (its grid's robust region is shaded).
-        sets: the paper's sets; pairs: a researcher's own pairs.
-        path: where to write the figure (None: not written).
-        discrete: the sampled loop's map.
-        title_plant: names the model in the title.
-        ax: the Axes to draw into (default: a new figure).
-        curves, discrete_curves: the boundaries from the lowest stable b (bisection); without
-            them the grid's lowest stable b is drawn (a staircase of the grid's b spacing).
-
-    Returns:
-        The Axes.
-    """
+    ``curves``: bisected boundaries (without: the grid's staircase); ``path`` None: not written."""
     ax = axes_or_new(ax)
     ax.contourf(smap.m, smap.b, smap.robust.T.astype(float), levels=[0.5, 1.5], colors=["0.85"])
     how = "lowest stable b by bisection" if curves is not None else "lowest stable grid b"
@@ -225,9 +200,8 @@ def plot_transparency(
     axes: tuple[Axes, Axes] | None = None,
     pairs: Mapping[str, AdmittanceSet] | None = None,
 ) -> tuple[Axes, Axes]:
-    """The cost map (paper Figure "Parasitic impedance cost map") and the allowable map, into
-    ``axes`` (default: two new figures); written as ``cost_map.png`` and ``allowable_map.png``
-    into ``out_dir`` if given. Returns the two Axes."""
+    """The cost map (paper Figure "Parasitic impedance cost map") and the allowable map into
+    ``axes``, written as ``cost_map.png`` and ``allowable_map.png`` into ``out_dir`` if given."""
     out = None if out_dir is None else Path(out_dir)
     a_cost, a_allow = check_axes(axes, 2, "axes") if axes is not None else (None, None)
     label = "C [log10(N·s/m)]"  # C = Σ W log10|ΔZ| / Σ W: the titles say so

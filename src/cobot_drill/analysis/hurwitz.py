@@ -1,6 +1,5 @@
-"""Batched root-location tests of real polynomials (coefficients descending, last axis): Routh's
-array for the open left half plane; z = (1 + w)/(1 − w) for the open unit disc.
-"""
+"""Batched root-location tests of real polynomials (descending, last axis): Routh for Re s < 0; z =
+(1 + w)/(1 − w) for |z| < 1."""
 
 from __future__ import annotations
 
@@ -8,14 +7,7 @@ import numpy as np
 
 
 def hurwitz_stable(coeffs: np.ndarray) -> np.ndarray:
-    """Batched Routh–Hurwitz test.
-
-    Args:
-        coeffs: real array (..., n + 1), descending powers; n >= 1.
-
-    Returns:
-        bool array (...): True where every root has strictly negative real part.
-    """
+    """Batched Routh–Hurwitz test of (..., n + 1) coefficients: True where every root has Re < 0."""
     c = np.asarray(coeffs, dtype=float)
     n = c.shape[-1] - 1
     lead = c[..., 0]
@@ -53,14 +45,7 @@ def _bilinear_matrix(n: int) -> np.ndarray:
 
 
 def schur_to_hurwitz(coeffs: np.ndarray) -> np.ndarray:
-    """Map c(z) to (1 − w)^n c((1 + w)/(1 − w)): |z| < 1 ⇔ Re w < 0 (linear in c).
-
-    Args:
-        coeffs: real array (..., n + 1), descending powers of z.
-
-    Returns:
-        array (..., n + 1), descending powers of w.
-    """
+    """(..., n + 1) coefficients of (1 − w)^n c((1 + w)/(1 − w)): |z| < 1 ⇔ Re w < 0."""
     c = np.asarray(coeffs, dtype=float)
     m = _bilinear_matrix(c.shape[-1] - 1)
     return c @ m.T

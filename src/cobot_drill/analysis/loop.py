@@ -1,10 +1,7 @@
 """The scalar admittance loop along the axis: a :class:`Loop` gives χ, L, T, poles and margins.
 
-Ports: F_int [N] → H → Y → v_ref [m/s] → G → v [m/s]; Z_eq = (m_eq s² + b_eq s + k_eq)/s.
-Continuous: T = G Y/(1 + G Y H Z_eq) (paper eq. closedLoopTF); sampled at the controller rate:
-H_d, Y_d, z^−d, x_ref,k = x_ref,k−1 + T_s v_ref,k and the exact sampled plant Z_d.
-χ = m p_m + b p_b + q, uncancelled (paper "The Closed-Loop System"). Methods: docs/analysis.md.
-"""
+F_int → H → Y → v_ref → G → v, Z_eq = (m_eq s² + b_eq s + k_eq)/s; T = G Y/(1 + G Y H Z_eq) (paper
+eq. closedLoopTF), χ = m p_m + b p_b + q, continuous or sampled (docs/analysis.md)."""
 
 from __future__ import annotations
 
@@ -27,40 +24,28 @@ from cobot_drill.control.filters import admittance_digital, admittance_parts, bu
 __all__ = [
     "GM_CAP", "MAX_SAMPLED_FS_HZ", "NO_TERMS", "CharPoly", "Corner", "Loop", "LoopTerms",
     "ScalarLoop", "admittance_digital", "butterworth_analog", "butterworth_digital",
-    "characteristic_polynomial", "check_pair", "corners_from_bounds",
+    "check_pair", "corners_from_bounds",
 ]  # fmt: skip
 
-#: Highest controller rate [Hz] for which the sampled-loop χ is validated against a state-space
-#: reference; above it the sampled plant's zeros (clustered near z = 1) lose accuracy. (The JPC
-#: runs at 1 kHz: no controller samples faster.)
+#: Highest controller rate [Hz] at which the sampled χ is validated against a state-space
+#: reference (above, the sampled plant's zeros near z = 1 lose accuracy; the JPC runs at 1 kHz).
 MAX_SAMPLED_FS_HZ = 2000.0
-#: Gain margins are searched in [1/GM_CAP, GM_CAP]; a margin reported as 20·log10(GM_CAP) dB means
-#: "at least that much".
+#: Gain margins are searched in [1/GM_CAP, GM_CAP] (20·log10(GM_CAP) dB means "at least").
 GM_CAP = 1000.0
 
 
-def _positive(name: str, value: float, unit: str) -> float:
+def _positive(name: str, value: float, unit: str, allow_zero: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
         raise AnalysisError(f"{name} must be a number [{unit}], got {value!r}")
-    if not (math.isfinite(value) and value > 0.0):
-        raise AnalysisError(f"{name} = {value!r} must be finite and > 0 [{unit}]")
-    return float(value)
-
-
-def _nonnegative(name: str, value: float, unit: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise AnalysisError(f"{name} must be a number [{unit}], got {value!r}")
-    if not (math.isfinite(value) and value >= 0.0):
-        raise AnalysisError(f"{name} = {value!r} must be finite and >= 0 [{unit}]")
+    if not (math.isfinite(value) and (value > 0.0 or (allow_zero and value == 0.0))):
+        raise AnalysisError(
+            f"{name} = {value!r} must be finite and {'>=' if allow_zero else '>'} 0 [{unit}]"
+        )
     return float(value)
 
 
 def check_pair(m: np.ndarray | float, b: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
-    """Validate admittance parameters (arrays allowed): finite and > 0.
-
-    Raises:
-        AnalysisError: naming ``m`` [kg] or ``b`` [N*s/m].
-    """
+    """m [kg], b [N*s/m] (arrays allowed) as arrays; AnalysisError unless finite and > 0."""
     out = []
     for name, val, unit in (("m", m, "kg"), ("b", b, "N*s/m")):
         arr = np.asarray(val, dtype=float) if not isinstance(val, bool) else None
@@ -72,19 +57,14 @@ def check_pair(m: np.ndarray | float, b: np.ndarray | float) -> tuple[np.ndarray
 
 @dataclasses.dataclass(frozen=True)
 class Corner:
-    """One combination of the equivalent mass and damping (a "corner" of the paper's bounds).
-
-    Attributes:
-        m_eq: equivalent mass m_eq = m_h [kg], >= 0.
-        b_eq: equivalent damping b_eq = b_h [N*s/m], >= 0.
-    """
+    """One (m_eq [kg], b_eq [N*s/m]) of the human, both >= 0 (a corner of the paper's bounds)."""
 
     m_eq: float
     b_eq: float
 
     def __post_init__(self) -> None:
-        _nonnegative("m_eq", self.m_eq, "kg")
-        _nonnegative("b_eq", self.b_eq, "N*s/m")
+        _positive("m_eq", self.m_eq, "kg", allow_zero=True)
+        _positive("b_eq", self.b_eq, "N*s/m", allow_zero=True)
 
     @property
     def label(self) -> str:
@@ -94,18 +74,13 @@ class Corner:
 
 @dataclasses.dataclass(frozen=True)
 class LoopTerms:
-    """What the robot as simulated adds to the paper's loop (docs/analysis.md, "Loop terms").
-
-    With them X = G d_C/(d_C + n_C P) X_ref and F_int = −(P + m_tool s²) X, P = m_eq s² + b_eq s
-    + k_eq, k_eq in series with the contact, m_eq plus the environment's mass.
+    """What the simulated robot adds to the paper's loop (docs/analysis.md, "Loop terms").
 
     Attributes:
-        m_tool_kg: tool mass beyond the force sensor [kg] (0: the paper's assumption).
-        compliance: the arm's C(s) = n_C/d_C along the axis, (num, den) descending powers of s
-            [m/N], or None (rigid arm).
-        contact_stiffness_n_per_m: the contact's stiffness [N/m] in series with k_eq (inf: rigid).
-        m_env_kg: mass of the environment moving with the tip [kg], added to m_eq (0: the paper's).
-    """
+        m_tool_kg: tool mass beyond the force sensor (0: the paper's assumption).
+        compliance: the arm's C(s) = n_C/d_C along the axis [m/N], (num, den) descending, or None.
+        contact_stiffness_n_per_m: the contact in series with k_eq (inf: rigid).
+        m_env_kg: environment mass moving with the tip, added to m_eq (0: the paper's)."""
 
     m_tool_kg: float = 0.0
     compliance: tuple[tuple[float, ...], tuple[float, ...]] | None = None
@@ -113,8 +88,8 @@ class LoopTerms:
     m_env_kg: float = 0.0
 
     def __post_init__(self) -> None:
-        _nonnegative("m_tool_kg", self.m_tool_kg, "kg")
-        _nonnegative("m_env_kg", self.m_env_kg, "kg")
+        _positive("m_tool_kg", self.m_tool_kg, "kg", allow_zero=True)
+        _positive("m_env_kg", self.m_env_kg, "kg", allow_zero=True)
         if not self.contact_stiffness_n_per_m > 0:
             raise AnalysisError("contact_stiffness_n_per_m must be > 0 (inf: a rigid contact)")
         if self.compliance is not None:
@@ -167,16 +142,10 @@ def _pad(*polys: np.ndarray) -> list[np.ndarray]:
 
 @dataclasses.dataclass(frozen=True)
 class CharPoly:
-    """χ(m, b) = m·p_m + b·p_b + q of one :class:`Loop`, in s (continuous) or w (sampled).
+    """χ(m, b) = m·p_m + b·p_b + q of one :class:`Loop`: equal-length coefficients, descending.
 
-    For the sampled loop the coefficients are those of (1 − w)^n χ((1 + w)/(1 − w)), in powers of
-    w = (z − 1)/(z + 1), which maps |z| < 1 onto Re w < 0; ``dt_s`` is then the sample period.
-
-    Attributes:
-        p_m, p_b, q: equal-length coefficient arrays, descending powers of s or w.
-        discrete: False for χ(s), True for χ in w (the sampled loop).
-        dt_s: sample period [s] of the sampled loop (0 for continuous time).
-    """
+    In s (continuous), or for the sampled loop (``discrete``, period ``dt_s`` [s]) in
+    w = (z − 1)/(z + 1), those of (1 − w)^n χ((1 + w)/(1 − w)) (docs/analysis.md)."""
 
     p_m: np.ndarray
     p_b: np.ndarray
@@ -191,7 +160,7 @@ class CharPoly:
             object.__setattr__(self, name, arr)
 
     def coefficients(self, m: np.ndarray | float, b: np.ndarray | float) -> np.ndarray:
-        """Coefficients of χ for broadcastable arrays m [kg], b [N*s/m]: shape (..., n + 1)."""
+        """χ's coefficients at broadcastable m [kg], b [N*s/m]: shape (..., n + 1)."""
         m = np.asarray(m, dtype=float)[..., None]
         b = np.asarray(b, dtype=float)[..., None]
         return m * self.p_m + b * self.p_b + self.q
@@ -199,10 +168,7 @@ class CharPoly:
     def stable(
         self, m: np.ndarray | float, b: np.ndarray | float, gain: np.ndarray | float = 1.0
     ) -> np.ndarray:
-        """Stability at (m, b) [kg, N*s/m], with the loop gain multiplied by ``gain`` (default 1).
-
-        Multiplying the loop gain by k is the same as dividing both m and b by k.
-        """
+        """Stability at (m, b) with the loop gain times ``gain`` (= m and b divided by it)."""
         m, b = np.broadcast_arrays(np.asarray(m, dtype=float), np.asarray(b, dtype=float))
         c = self.coefficients(m, b) + (np.asarray(gain, dtype=float)[..., None] - 1.0) * self.q
         # Scale s = α s' (α = 2π·5 rad/s; in w, α T/2 ≈ the same frequency) to balance the
@@ -220,9 +186,8 @@ class CharPoly:
     def gain_margin_db(
         self, m: np.ndarray | float, b: np.ndarray | float, n_scan: int = 61, n_bisect: int = 20
     ) -> np.ndarray:
-        """Gain margin [dB] at (m, b) (batched): min(20 log10 k_up, −20 log10 k_down) of the
-        nearest gains k at which k·L is unstable, by a scan in k and a bisection on
-        :meth:`stable`; capped at 20·log10(GM_CAP) = 60 dB, NaN where unstable at k = 1."""
+        """Gain margin [dB] at (m, b) (batched), by a scan in k and a bisection on :meth:`stable`;
+        capped at 20·log10(GM_CAP), NaN where unstable at k = 1."""
         m, b = np.broadcast_arrays(np.asarray(m, dtype=float), np.asarray(b, dtype=float))
         nominal = self.stable(m, b)
         cap = math.log10(GM_CAP)
@@ -250,15 +215,14 @@ class CharPoly:
         return np.where(nominal, out, np.nan)
 
     def loop_response(self, m: float, b: float, w_rad_s: np.ndarray) -> np.ndarray:
-        """L = q/(m p_m + b p_b) at s = jω (sampled: at w = j tan(ωT/2), i.e. z = e^{jωT});
-        the closed loop is ∝ 1 + L."""
+        """L = q/(m p_m + b p_b) at s = jω (sampled: z = e^{jωT}); the closed loop is ∝ 1 + L."""
         w = np.asarray(w_rad_s, dtype=float)
         x = 1j * (np.tan(w * self.dt_s / 2.0) if self.discrete else w)
         return lti.evaluate(lti.tf(self.q, m * self.p_m + b * self.p_b), x)
 
 
 def _to_w(roots: np.ndarray, gain: float) -> np.ndarray:
-    """ŵ-polynomial of gain·Π(z − r_i) under z = (1 + w)/(1 − w), times (1 − w)^deg: real coeffs."""
+    """w-polynomial of gain·Π(z − r_i) under z = (1 + w)/(1 − w), times (1 − w)^deg (real)."""
     p = np.array([gain], dtype=complex)
     for r in roots:
         p = np.polymul(p, [1.0 + r, 1.0 - r])  # (1 + w) − r (1 − w)
@@ -285,21 +249,11 @@ def corners_from_bounds(bounds: Bounds | None = None) -> tuple[Corner, ...]:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Loop:
-    """The scalar loop at one corner and stiffness; the admittance pair (m [kg], b [N·s/m]) is
-    every method's argument (χ is affine in it). The one place χ, L, T and their poles are built.
+    """The scalar loop at one corner and k_eq [N/m]; every method takes the admittance pair (m, b).
 
-    Attributes:
-        plant: G(s), v_ref → v.
-        corner: (m_eq, b_eq) of the human (and environment).
-        k_eq: equivalent stiffness [N/m], finite and > 0.
-        filt: the force filter H (default the controller's, the paper's 2nd order at 5 Hz).
-        sampling: None for continuous time, else the sampled loop at the controller's rate.
-        terms: what the robot as simulated adds (default none: the paper's loop).
-
-    Raises:
-        AnalysisError: k_eq not finite and > 0; a sampled loop above :data:`MAX_SAMPLED_FS_HZ`
-            or with the filter's cut-off at or above Nyquist.
-    """
+    The one place χ, L, T and their poles are built. ``filt`` defaults to the controller's
+    filter, ``sampling`` None is continuous time, ``terms`` None the paper's loop. AnalysisError:
+    k_eq not finite and > 0, sampled above :data:`MAX_SAMPLED_FS_HZ` or fc at or above Nyquist."""
 
     plant: Plant
     corner: Corner
@@ -335,15 +289,13 @@ class Loop:
         return self.terms.environment(self.corner)  # type: ignore[union-attr]
 
     def _arm(self) -> tuple[np.ndarray, np.ndarray, list[float]]:
-        """(d_C, d_C + n_C P, sensed impedance m_eq' s² + b_eq s + k_eq) with m_eq' = m_eq +
-        m_tool."""
+        """(d_C, d_C + n_C P, sensed impedance [m_eq + m_tool, b_eq, k_eq])."""
         c, k = self.corner_eff, self.k_eff
         d_c, a_c = self.terms.arm_factors(c, k)  # type: ignore[union-attr]
         return d_c, a_c, [c.m_eq + self.terms.m_tool_kg, c.b_eq, k]  # type: ignore[union-attr]
 
     def force_path(self) -> tuple[np.ndarray, np.ndarray]:
-        """Z_c(s) = (m_eq' s² + b_eq s + k_eq)·G'(s), (num, den): the continuous path from the
-        prefilter's reference to minus the sensed force (:mod:`cobot_drill.analysis.sampled`)."""
+        """Z_c(s) = (m_eq' s² + b_eq s + k_eq)·G'(s), (num, den): reference → −sensed force."""
         d_c, a_c, sensed = self._arm()
         num = np.polymul(np.polymul(self.plant.num, d_c), sensed)
         den = np.polymul(self.plant.den, a_c)
@@ -360,8 +312,7 @@ class Loop:
 
     @functools.cached_property
     def charpoly(self) -> CharPoly:
-        """χ = (m s + b)·s·d_H·d_G·(d_C + n_C P) + n_G·n_H·d_C·(P + m_tool s²) (continuous), or
-        the sampled loop's χ in w = (z − 1)/(z + 1)."""
+        """χ = (m s + b)·s·d_H·d_G·(d_C + n_C P) + n_G·n_H·d_C·(P + m_tool s²), or sampled in w."""
         if self.sampling is not None:
             return self._sampled_charpoly()
         n_h, d_h = butterworth_analog(self.filt.fc_hz, self.filt.order)  # type: ignore[union-attr]
@@ -374,8 +325,7 @@ class Loop:
         return CharPoly(p_m=p_m, p_b=p_b, q=q, discrete=False)
 
     def _sampled_charpoly(self) -> CharPoly:
-        """χ of the sampled loop, factor by factor in w (docs/analysis.md, "The sampled loop"):
-        each low-degree factor mapped to w from its roots, then multiplied."""
+        """χ of the sampled loop in w, factor by factor (docs/analysis.md, "The sampled loop")."""
         sampling, filt = self.sampling, self.filt
         assert sampling is not None and filt is not None
         t = sampling.dt_s
@@ -419,14 +369,12 @@ class Loop:
     def stable(
         self, m: np.ndarray | float, b: np.ndarray | float, gain: np.ndarray | float = 1.0
     ) -> np.ndarray:
-        """Stability at (m, b) (batched), the loop gain times ``gain``: every root of χ in the
-        open left half plane (sampled: inside the unit circle)."""
+        """Stability at (m, b) (batched), the loop gain times ``gain``: every root of χ stable."""
         m, b = check_pair(m, b)
         return self.charpoly.stable(m, b, gain)
 
     def poles(self, m: float, b: float) -> np.ndarray:
-        """The closed loop's poles [rad/s]: the roots of χ, or for the sampled loop s = ln(z)/T
-        of its roots z (principal branch: |Im s| ≤ π/T)."""
+        """The closed loop's poles [rad/s]: roots of χ, or s = ln(z)/T of the sampled roots z."""
         check_pair(m, b)
         r = self.charpoly.roots(m, b)
         if self.charpoly.discrete:
@@ -434,9 +382,8 @@ class Loop:
         return r
 
     def _blocks(self, m: float, b: float) -> tuple:
-        """The loop's blocks as python-control systems: continuous (G', Y, H, Z_s) with
-        G' = G d_C/(d_C + n_C P), Z_s = (m_eq' s² + b_eq s + k_eq)/s; sampled (Z_d·I, z^−d·Y_d, H_d)
-        as StateSpace (one degree-12 polynomial ratio would lose the roots near z = 1)."""
+        """Continuous (G', Y, H, Z_s) as transfer functions, or sampled (Z_d·I, z^−d·Y_d, H_d) as
+        StateSpace (one degree-12 polynomial ratio would lose the roots near z = 1)."""
         m, b = (float(x) for x in check_pair(m, b))
         filt = self.filt
         assert filt is not None
@@ -467,8 +414,8 @@ class Loop:
         return zi * dy * h
 
     def closed_loop(self, m: float, b: float) -> control.TransferFunction | control.StateSpace:
-        """T = G' Y/(1 + G' Y H Z_s), F_h → v, uncancelled (its poles are the roots of χ); the
-        sampled loop: from a force added to the filtered force to v_ref,k, z^−d Y_d/(1 + L)."""
+        """T = G' Y/(1 + G' Y H Z_s), F_h → v, uncancelled (poles = roots of χ); sampled: a force
+        added to the filtered force → v_ref,k, z^−d Y_d/(1 + L)."""
         if self.sampling is None:
             g, y, h, z = self._blocks(m, b)
             return control.feedback(g * y, h * z)
@@ -480,19 +427,13 @@ class Loop:
         return lti.margins(self.loop_gain(m, b))
 
     def gain_margin_db(self, m: np.ndarray | float, b: np.ndarray | float) -> np.ndarray:
-        """Gain margin [dB] by the Routh test of χ (batched, :meth:`CharPoly.gain_margin_db`)."""
+        """Gain margin [dB] by the Routh test of χ (batched)."""
         return self.charpoly.gain_margin_db(m, b)
 
 
 @dataclasses.dataclass(frozen=True)
 class ScalarLoop:
-    """The scalar loop over corners and stiffnesses (a :class:`~cobot_drill.analysis.models.
-    LoopModel`): :meth:`at` gives the :class:`Loop` of one corner and k_eq.
-
-    Attributes:
-        plant: G(s); terms: what the robot as simulated adds; filt: the force filter H;
-        sampling: None for continuous time; label: for reports.
-    """
+    """The scalar loop over corners and stiffnesses (a LoopModel); :meth:`at` gives a Loop."""
 
     plant: Plant
     terms: LoopTerms = dataclasses.field(default_factory=LoopTerms)
@@ -511,7 +452,7 @@ class ScalarLoop:
         return bool(self.at(corner, k_eq).stable(m, b))
 
     def stable_grid(self, m: np.ndarray, b: np.ndarray, corner: Corner, k_eq: float) -> np.ndarray:
-        """:meth:`stable` over the grid m × b, bool (n_m, n_b)."""
+        """Stability over the grid m × b, bool (n_m, n_b)."""
         mm, bb = np.meshgrid(m, b, indexing="ij")
         return self.at(corner, k_eq).charpoly.stable(mm, bb)
 
@@ -519,9 +460,8 @@ class ScalarLoop:
         self, m: float, corners: tuple[Corner, ...] | None, k_eq: float, b_max: float = 5000.0,
         n: int = 2001, tol: float = 1e-3,
     ) -> float | None:  # fmt: skip
-        """The lowest b [N*s/m] stable at every corner (default the paper's four) at one m [kg]:
-        a scan of ``n`` values over (0, b_max] (no monotonicity assumed), then a bisection
-        between the lowest stable one and the unstable value below, to ``tol``; None if none."""
+        """The lowest b [N*s/m] stable at every corner at m [kg]: a scan of ``n`` values over
+        (0, b_max], then a bisection to ``tol``; None if none is."""
         check_pair(m, b_max)
         corners = corners if corners is not None else corners_from_bounds()
         if not corners:
@@ -552,12 +492,3 @@ class ScalarLoop:
             else:
                 lo = mid
         return hi
-
-
-def characteristic_polynomial(
-    plant: Plant, corner: Corner, k_eq: float, filt: FilterSettings | None = None,
-    sampling: Sampling | None = None, terms: LoopTerms | None = None,
-) -> CharPoly:  # fmt: skip
-    """``Loop(plant, corner, k_eq, filt, sampling, terms).charpoly`` (for callers outside the
-    analysis package)."""
-    return Loop(plant, corner, k_eq, filt, sampling, terms).charpoly

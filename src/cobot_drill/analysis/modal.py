@@ -1,8 +1,5 @@
-"""Dominant-mode identification of a transient response: growth rate σ [1/s], frequency f [Hz],
-their confidence intervals, ζ and a verdict (matrix pencil, variable-projection least squares,
-HAC sandwich and block-jackknife intervals). Method, validation and failure modes:
-docs/analysis.md, "Dominant-mode identification".
-"""
+"""Dominant-mode identification of a transient response: σ [1/s], f [Hz], their intervals, ζ and a
+verdict. Method and failure modes: docs/analysis.md, "Dominant-mode identification"."""
 
 from __future__ import annotations
 
@@ -53,10 +50,7 @@ class ModeVerdict(enum.StrEnum):
 
 
 def classify(sigma: float, ci: Sequence[float]) -> ModeVerdict:
-    """Verdict from a growth rate σ [1/s] and its interval (lo, hi) [1/s].
-
-    UNSTABLE when lo > 0 (σ > 0 beyond its interval), STABLE when hi < 0, UNDECIDED otherwise.
-    """
+    """UNSTABLE if the interval of σ is above 0, STABLE if below, else UNDECIDED."""
     try:
         lo, hi = (float(v) for v in ci)
         sig = float(sigma)
@@ -73,25 +67,11 @@ def classify(sigma: float, ci: Sequence[float]) -> ModeVerdict:
 
 @dataclasses.dataclass(frozen=True)
 class ModeEstimate:
-    """The dominant mode of a response, y ~ amplitude e^{σ t} cos(2π f t + φ).
+    """The dominant mode of a response, y ~ amplitude e^{σ t} cos(2π f t + φ), docs/analysis.md.
 
-    Attributes:
-        sigma_per_s: growth rate σ [1/s] (> 0 growing).
-        sigma_ci: (lo, hi) confidence interval of σ [1/s].
-        f_hz: frequency f [Hz]; f_ci: its (lo, hi) interval [Hz].
-        damping_ratio: ζ = -σ / sqrt(σ² + (2π f)²) [-] (< 0 growing).
-        amplitude: the mode's envelope at the start of the fit window [unit of y].
-        fit_r2: fraction of the windowed signal's variance explained by the whole model.
-        n_periods: dominant periods in the fit window.
-        method: the pipeline and its settings, in words.
-        confidence: the intervals' level.
-        sigma_se_per_s, f_se_hz: the standard errors behind the intervals.
-        ci_inflation: factor the block-jackknife check applied to σ's HAC standard error
-            (1: the blocks agree with each other within the noise).
-        t_start_s, t_stop_s: the fit window on the caller's clock (y[0] at ``t0_s``) [s].
-        n_modes: oscillatory modes in the final model (the dominant included).
-        n_real_poles: real (drift, fast decay) poles in the final model.
-    """
+    ``amplitude``: the envelope at the fit window's start [unit of y]; ``fit_r2``: the variance
+    the model explains; ``ci_inflation``: the jackknife's factor on σ's HAC standard error (1:
+    agree); ``t_start_s``, ``t_stop_s`` on the caller's clock; ``n_modes`` includes the dominant."""
 
     sigma_per_s: float
     sigma_ci: tuple[float, float]
@@ -485,34 +465,10 @@ def estimate_mode(
     n_blocks: int = 8,
     detect_threshold: float = 50.0,
 ) -> ModeEstimate:
-    """Growth rate σ [1/s] and frequency f [Hz] of the dominant mode of ``y``, with intervals.
+    """The dominant mode of ``y`` (1-D, at ``fs_hz``) in ``band_hz``, with intervals.
 
-    See docs/analysis.md for the method. Typical input: 3-10 s at 500 Hz of the response to a
-    force pulse, starting after the pulse.
-
-    Args:
-        y: 1-D real, finite response sampled at ``fs_hz``.
-        fs_hz: sampling rate [Hz], > 0.
-        t0_s: time of y[0] on the caller's clock [s]; only shifts ``t_start_s``/``t_stop_s``.
-        band_hz: (lo, hi) [Hz], 0 < lo < hi < fs_hz/2: where the dominant mode is looked for
-            (modes outside are still modelled if they carry energy).
-        order: the pencil's model order (complex exponentials, ≥ 2; an oscillatory mode counts
-            2); None: chosen from the Hankel singular values.
-        confidence: level of the intervals, in (0, 1).
-        trend_order: degree of the polynomial trend fitted with the modes, 0-3.
-        min_periods: dominant periods the window must hold, 1-100.
-        pencil_fs_hz: target rate [Hz] of the decimated signal seen by the pencil.
-        max_modes: most oscillatory modes (and most real poles) in the joint fit, 1-50.
-        rel_energy: a mode joins the joint fit if its energy is ≥ this × the dominant's, [0, 1].
-        noise_factor: Hankel singular values above this × their median are signal, ≥ 1.
-        n_blocks: most blocks of the jackknife check, 3-1000.
-        detect_threshold: least energy of the dominant mode in units of the residual variance
-            at its frequency, ≥ 0.
-
-    Raises:
-        ModalError: bad input; or the window holds fewer than ``min_periods`` periods.
-        NoModeError: (a ModalError) no oscillatory mode found in the band, e.g. pure noise.
-    """
+    Settings and their ranges: docs/analysis.md. ModalError: bad input or fewer than
+    ``min_periods`` periods; NoModeError: no oscillatory mode in the band (e.g. noise)."""
     fs = _real("fs_hz", fs_hz, "a finite number > 0 [Hz]", lambda v: math.isfinite(v) and v > 0)
     arr = _check_signal(y)
     t0 = _real("t0_s", t0_s, "a finite number [s]", math.isfinite)

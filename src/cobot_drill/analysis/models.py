@@ -1,7 +1,5 @@
-"""Loop models: one interface (poles, stability, lowest stable b) over the scalar loop along the
-axis (:class:`~cobot_drill.analysis.loop.ScalarLoop`, Routh test of χ) and the multibody model of
-the JPC-held arm, tool and hand (:class:`ArmLoop`, eigenvalues). Methods: docs/analysis.md.
-"""
+"""Loop models behind one interface (poles, stability, lowest stable b): the scalar loop
+(:class:`~cobot_drill.analysis.loop.ScalarLoop`) and :class:`ArmLoop` (docs/analysis.md)."""
 
 from __future__ import annotations
 
@@ -44,13 +42,8 @@ def dominant(model: LoopModel, m: float, b: float, corner: Corner, k_eq: float,
 class ArmLoop:
     """The multibody model of the arm, tool and hand in the admittance loop.
 
-    Attributes:
-        arm: the small-signal model at its operating point.
-        filt: the force filter (default the controller's).
-        sampling: the sampled loop, or None for continuous time.
-        k_h_max: the hand's share of k_eq is min(k_h_max, k_eq) [N/m] (the paper's 401).
-        label: for reports.
-    """
+    The hand's share of k_eq is min(k_h_max, k_eq) [N/m] (the paper's 401); ``sampling`` None is
+    continuous time."""
 
     arm: am.ArmModel
     filt: FilterSettings | None = None
@@ -65,8 +58,7 @@ class ArmLoop:
         return min(self.k_h_max, k_eq)
 
     def _plant(self, corner: Corner, k_eq: float) -> am.SampledPlant | None:
-        """The sampled plant of a corner and stiffness, computed once (it is independent of
-        the admittance pair)."""
+        """The sampled plant of a corner and stiffness, cached (independent of (m, b))."""
         if self.sampling is None:
             return None
         key = (corner, float(k_eq))
@@ -88,7 +80,7 @@ class ArmLoop:
                                   self.sampling)  # fmt: skip
 
     def stable_grid(self, m: np.ndarray, b: np.ndarray, corner: Corner, k_eq: float) -> np.ndarray:
-        """:meth:`stable` over the grid m × b, bool (n_m, n_b)."""
+        """Stability over the grid m × b, bool (n_m, n_b)."""
         return am.stable_grid(self.arm, m, b, corner, k_eq, self._k_h(k_eq), self.filt,
                               self.sampling, self._plant(corner, k_eq))  # fmt: skip
 

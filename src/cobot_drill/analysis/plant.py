@@ -1,10 +1,5 @@
-"""The cobot model G(s) = V(s)/V_ref(s): the paper's, or one read from ``identification.json``.
-
-The paper identifies, per joint i, T_i(s) = θ_i(s)/θ_i^ref(s) with a first-order numerator and a
-second-order denominator (paper eq. for T_2, T_4, T_6) and combines them at θ_nom into
-G(s) = K_11(s) = k_2 T_2(s) + k_4 T_4(s) + k_6 T_6(s) (paper eq. G = kT). Polynomials are
-coefficient tuples in descending powers of s, as numpy and python-control use them.
-"""
+"""The cobot model G(s) = V(s)/V_ref(s) = Σ k_i T_i(s) (paper eq. G = kT): the paper's, or one
+read from ``identification.json``; coefficients in descending powers of s (docs/analysis.md)."""
 
 from __future__ import annotations
 
@@ -17,7 +12,6 @@ from typing import Any
 
 import control
 import numpy as np
-import scipy.signal
 
 from cobot_drill import lti
 from cobot_drill.analysis.errors import AnalysisError
@@ -54,7 +48,7 @@ def paper_joint_tf_coefficients() -> dict[int, tuple[tuple[float, ...], tuple[fl
 
 
 def _poly(value: Any, field: str) -> tuple[float, ...]:
-    """A polynomial from a list of finite numbers, with leading zeros stripped."""
+    """A polynomial from a list of finite numbers, leading zeros stripped."""
     if isinstance(value, (str, bytes)) or not isinstance(value, Sequence | np.ndarray):
         raise AnalysisError(f"{field} must be a list of numbers, got {value!r}")
     out = []
@@ -73,21 +67,10 @@ def _poly(value: Any, field: str) -> tuple[float, ...]:
 
 @dataclasses.dataclass(frozen=True)
 class Plant:
-    """A stable, proper LTI cobot model G(s) = num(s)/den(s) from v_ref to v.
+    """A stable, proper G(s) = num(s)/den(s), v_ref → v (else AnalysisError naming G.num, G.den).
 
-    Attributes:
-        num: numerator coefficients, descending powers of s.
-        den: denominator coefficients, descending powers of s.
-        source: where it came from (``"paper"`` or a file path), for reports.
-        joints: the per-joint T_i(s) it was built from, joint -> (num, den), if known.
-        k: the weights k_i of G = Σ k_i T_i, if known.
-        site: the point G belongs to (the Jacobian point of the k_i: ``"paper_ref"`` for the
-            paper's G, ``"tcp"`` for the bit tip where the simulated loop acts), if known.
-
-    Raises:
-        AnalysisError: non-finite or empty coefficients, improper G, or a pole with
-            non-negative real part (the message names ``G.num``/``G.den``).
-    """
+    ``source``: "paper" or a file path; ``joints``: the T_i it was built from; ``k``: its weights;
+    ``site``: the Jacobian point of the k_i ("paper_ref" for the paper's G, "tcp" the bit tip)."""
 
     num: tuple[float, ...]
     den: tuple[float, ...]
@@ -143,32 +126,17 @@ class Plant:
         return lti.margins(self.tf())
 
     def phase_margin_deg(self) -> float:
-        """Phase margin of G [deg] (python-control), the paper's robustness figure for G (136°).
-
-        Raises:
-            AnalysisError: if |G(jω)| never crosses 1.
-        """
+        """Phase margin of G [deg] (the paper's 136°); AnalysisError if |G(jω)| never crosses 1."""
         pm = self.margins().phase_margin_deg
         if not math.isfinite(pm):
             raise AnalysisError("G has no gain crossover (|G(jω)| never equals 1): no phase margin")
         return float(pm)
 
-    def c2d_zoh(self, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
-        """G under a zero-order hold at period ``dt_s`` [s]: (num, den), descending powers of z."""
-        num, den, _ = scipy.signal.cont2discrete((self.num, self.den), dt_s, method="zoh")
-        num = np.atleast_1d(np.squeeze(num))
-        num = np.trim_zeros(num, "f") if np.any(num) else num
-        return num, np.asarray(den, dtype=float)
-
 
 def combine_joints(
     joints: Mapping[int, tuple[Sequence[float], Sequence[float]]], k: Mapping[int, float]
 ) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """G = Σ k_i T_i over the joints in ``k`` (paper eq. G = kT), by polynomial arithmetic.
-
-    Returns:
-        (num, den) of G in descending powers of s (den the product of the T_i denominators).
-    """
+    """(num, den) of G = Σ k_i T_i over the joints in ``k`` (paper eq. G = kT)."""
     num = np.zeros(1)
     den = np.ones(1)
     for i in sorted(k):
@@ -195,7 +163,7 @@ def _joint_entries(data: dict[str, Any]) -> dict[str, Any]:
 
 
 def _joint_number(key: str, path: Path, field: str) -> int:
-    """A joint key of an identification file ("2", "4", ...) as an integer, or a clear error."""
+    """A joint key ("2", "4", ...) as an integer, or an AnalysisError."""
     try:
         return int(key)
     except (TypeError, ValueError):
@@ -210,13 +178,8 @@ SERVO_DC_GAIN = (0.5, 2.0)
 
 
 def check_servo(what: str, num: Sequence[float], den: Sequence[float], max_order: int = 12) -> None:
-    """The rules for the transfer function of a servo that follows its reference (a joint's T_i,
-    the cobot's G = V/V_ref): finite coefficients, proper, of order 1 .. ``max_order``, static
-    gain within :data:`SERVO_DC_GAIN` (a negative, tiny or huge gain is a wrong file, not a cobot).
-
-    Raises:
-        AnalysisError: naming ``what`` and the broken rule.
-    """
+    """AnalysisError naming ``what`` unless num/den is a servo's transfer function: finite,
+    proper, of order 1 .. ``max_order``, static gain within :data:`SERVO_DC_GAIN`."""
     num = [float(c) for c in num]
     den = [float(c) for c in den]
     if not all(math.isfinite(c) for c in (*num, *den)):
@@ -238,12 +201,7 @@ def check_servo(what: str, num: Sequence[float], den: Sequence[float], max_order
 
 
 def check_plant(plant: Plant) -> Plant:
-    """:func:`check_servo` for a cobot model G and each of its T_i (order at most 4), named by
-    the model's source. Returns ``plant``.
-
-    Raises:
-        AnalysisError: the first broken rule.
-    """
+    """``plant`` after :func:`check_servo` of G and of each T_i (order <= 4)."""
     check_servo(f"{plant.source}: G", plant.num, plant.den)
     for j, (num, den) in sorted(plant.joints.items()):
         check_servo(f"{plant.source}: T_{j}", num, den, max_order=4)
@@ -251,17 +209,10 @@ def check_plant(plant: Plant) -> Plant:
 
 
 def load_plant(path: str | Path) -> Plant:
-    """Read G from an ``identification.json`` (written by ``scripts/identify.py``).
+    """G from an ``identification.json`` (``scripts/identify.py``), format in docs/analysis.md.
 
-    Required: ``"G": {"num": [...], "den": [...]}``. Optional: per-joint ``{"num", "den"}``
-    (top-level keys ``"2"``, ``"4"``, ... or under ``"joints"``) and ``"G": {"k": {"2": ..}}``;
-    when both are present, G must agree with Σ k_i T_i (relative error ≤ 1e-3 on 0.01–100 Hz).
-
-    Raises:
-        AnalysisError: missing file, invalid JSON, missing or malformed field (named), an improper
-            or unstable G or T_i, a static gain outside :data:`SERVO_DC_GAIN`, or G inconsistent
-            with its T_i; each message names the file.
-    """
+    AnalysisError naming the file: missing, not JSON, a field missing or malformed, an improper or
+    unstable G or T_i, a static gain outside :data:`SERVO_DC_GAIN`, or G ≠ Σ k_i T_i (1e-3)."""
     p = Path(path)
     if not p.is_file():
         raise AnalysisError(f"identification file not found: {p}")
@@ -308,7 +259,7 @@ def load_plant(path: str | Path) -> Plant:
     if k and all(i in joints for i in k):
         num, den = combine_joints(joints, k)
         w = 2 * np.pi * np.logspace(-2, 2, 200)
-        ref = np.polyval(num, 1j * w) / np.polyval(den, 1j * w)
+        ref = lti.evaluate(lti.tf(num, den), 1j * w)
         err = np.max(np.abs(plant.response(w) - ref) / np.maximum(np.abs(ref), 1e-12))
         if err > 1e-3:
             raise AnalysisError(

@@ -1,9 +1,5 @@
-"""Stability of a loop model along rays b/m = β [1/s] through the origin of the (m, b) plane.
-
-At loop gain k the pair (m, b) is (m/k, b/k): one scan of log k gives every pair on a ray.
-:class:`RayEngine` (stability, poles, L(jω), the closed-loop state matrix), :func:`stable_sets`,
-:class:`Ray`, :class:`RayGrid`. Methods: docs/analysis.md, "Robustness".
-"""
+"""Stability of a loop model along rays b/m = β [1/s] through the origin of the (m, b) plane: at
+loop gain k the pair is (m/k, b/k). Methods: docs/analysis.md, "Rays"."""
 
 from __future__ import annotations
 
@@ -71,14 +67,8 @@ def _cascade(zeros: np.ndarray, poles: np.ndarray, gain: float, dt: float | None
 
 
 class RayEngine:
-    """Stability of one loop model along rays through the origin of the (m, b) plane, batched;
-    the per-box-point work (χ, or the closed-loop matrix's basis) is done once and cached.
-
-    For a box point, a reference mass ``m_ref`` [kg] and ratios β = b/m [1/s]:
-    :meth:`stable` tells stability at (m_ref/k, β m_ref/k), i.e. at gain k on the pair
-    (m_ref, β m_ref). ``workers`` threads share the ArmLoop's eigenvalues (LAPACK releases the
-    GIL).
-    """
+    """A loop model's stability along rays (m_ref/k, β m_ref/k) per box point, batched and cached;
+    ``workers`` threads share an ArmLoop's eigenvalues (LAPACK releases the GIL)."""
 
     def __init__(self, model: LoopModel, workers: int = 1):
         if not isinstance(model, (ScalarLoop, ArmLoop)):
@@ -114,15 +104,8 @@ class RayEngine:
         return num[0] / den0, (m * pm[1] + b * pb[1]) / den0
 
     def basis(self, p: BoxPoint) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(Pa, Bα, Bγ) of the closed-loop state matrix M = Pa + α Bα + γ Bγ at ``p``.
-
-        The state is physical and the same for every pair (m, b) - the plant's, the filter's,
-        the integrator's and the admittance's own (v, and for the sampled loop v_k−1 and the last
-        filtered force) - so two pairs' matrices describe one system whose admittance switches
-        (:mod:`cobot_drill.analysis.switching`). An :class:`ArmLoop` from three evaluations of
-        its closed-loop matrix; a :class:`ScalarLoop` from a state-space form of its loop
-        (:meth:`_scalar_forward`). M − M' of two pairs has rank one: the force enters the
-        admittance through one row."""
+        """(Pa, Bα, Bγ) of the closed-loop state matrix M = Pa + α Bα + γ Bγ at ``p``: one physical
+        state for every pair, M − M' of rank one (docs/analysis.md, "Rays")."""
         key = self.key(p)
         if key in self._bases:
             return self._bases[key]
@@ -152,11 +135,8 @@ class RayEngine:
         return tuple(np.tensordot(sol[i], stack, axes=1) for i in range(3))  # type: ignore
 
     def _scalar_forward(self, p: BoxPoint) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(A, B, C) of S: v_ref → minus the filtered force, F_filt = −S v_ref, of a
-        :class:`ScalarLoop` (continuous: H·Z_c/s; sampled: H_d·Z_d·z^−d·T z/(z − 1), the blocks
-        of :meth:`~cobot_drill.analysis.loop.Loop.loop_gain`) from its zeros and poles as a
-        cascade of second-order sections, balanced (a companion form of the whole would make the
-        per-mode Lyapunov functions of :mod:`~cobot_drill.analysis.switching` useless)."""
+        """(A, B, C) of S: v_ref → −F_filt of a ScalarLoop as a balanced cascade of second-order
+        sections (a companion form would spoil the Lyapunov functions of switching.py)."""
         loop = self.loop(p)
         f = self.filt
         if self.sampling is None:
@@ -264,13 +244,9 @@ def stable_sets(
     engine: RayEngine, p: BoxPoint, m_ref: float, beta: np.ndarray,
     span: tuple[float, float] = (-CAP_DB / 20.0, CAP_DB / 20.0), step: float = SCAN_STEP_DEC,
 ) -> list[np.ndarray]:  # fmt: skip
-    """Where the rays b/m = ``beta`` [1/s] through (m_ref, β m_ref) are stable at box point ``p``:
-    per ray an (n, 2) array of intervals (lo, hi) in log10 k (the pair (m_ref/k, β m_ref/k)),
-    from a scan over ``span`` decades with ``step``; every transition refined by bisection
-    (:data:`N_BISECT` steps, the stable side kept); ±inf at the scan's ends.
-
-    A ray may hold several intervals (a conditionally stable pocket); none where nothing in the
-    span is stable."""
+    """Per ray b/m = ``beta`` at ``p``: an (n, 2) array of stable intervals in log10 k of (m_ref/k,
+    β m_ref/k), scanned over ``span`` decades, ends bisected (:data:`N_BISECT`); ±inf at the
+    ends."""
     beta = np.atleast_1d(np.asarray(beta, dtype=float))
     n = max(2, math.ceil((span[1] - span[0]) / step) + 1)
     grid = np.linspace(span[0], span[1], n)
@@ -298,9 +274,8 @@ def stable_sets(
 
 
 def set_margin_db(intervals: np.ndarray, s: np.ndarray | float = 0.0) -> np.ndarray:
-    """The signed gain margin [dB] at log10 k = ``s`` of a ray stable on ``intervals`` (n, 2):
-    inside one, 20·(distance to its nearest end); outside, −20·(distance to the nearest
-    interval); −CAP_DB if there is none; clipped to ±CAP_DB."""
+    """Signed gain margin [dB] at log10 k = ``s`` of a ray stable on ``intervals``: 20·(distance to
+    the nearest end) inside, negative outside, −CAP_DB if none; clipped to ±CAP_DB."""
     s = np.asarray(s, dtype=float)
     if intervals.shape[0] == 0:
         return np.full(s.shape, -CAP_DB)
@@ -325,13 +300,8 @@ def intersect(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @dataclasses.dataclass(frozen=True)
 class RayGrid:
-    """Pairs on rays through the origin: (m_j, β_i m_j), β = b/m [1/s] log-spaced, m [kg]
-    log-spaced; ``inside`` marks the pairs within the rectangle the grid was made to cover.
-
-    Attributes:
-        beta_per_s: (n_β,) ratios b/m [1/s], increasing; m_kg: (n_m,) masses [kg], increasing.
-        m_range_kg, b_range_N_s_per_m: the rectangle (low, high) covered.
-    """
+    """Pairs (m_j, β_i m_j), β and m log-spaced and increasing; ``inside`` marks the pairs in the
+    rectangle (``m_range_kg``, ``b_range_N_s_per_m``) the grid covers."""
 
     beta_per_s: np.ndarray
     m_kg: np.ndarray
@@ -385,13 +355,8 @@ class RayGrid:
 
 @dataclasses.dataclass(frozen=True)
 class Ray:
-    """The stability of one ray b/m = β over the box's grid points.
-
-    Attributes:
-        beta_per_s: the ratio [1/s]; points: the box points.
-        sets: per box point, its stable intervals in log10 k around the reference mass.
-        robust: the intersection of the sets (stable at every point), (n, 2).
-    """
+    """One ray's stable intervals in log10 k per box point; ``robust`` their intersection, (n,
+    2)."""
 
     beta_per_s: float
     points: tuple[BoxPoint, ...]

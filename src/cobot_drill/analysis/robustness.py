@@ -1,10 +1,6 @@
-"""The worst-case gain margin [dB] over the uncertainty box (m_eq, b_eq, k_eq) (beyond the paper).
-
-GM = min(20 log10 k_up, −20 log10 k_down) of the set of stable gains k on L = G Y H Z_eq, signed,
-capped at ±CAP_DB; worst case by a coarse grid and a bounded Nelder-Mead search. The candidates
-compared (decay rate, delay margin, damping margin) and why the gain margin: docs/analysis.md,
-"Robustness".
-"""
+"""The worst-case gain margin [dB] over the uncertainty box (m_eq, b_eq, k_eq) (beyond the paper):
+signed, capped at ±CAP_DB, by a coarse grid and a bounded Nelder-Mead search; the candidates
+compared and why the gain margin: docs/analysis.md, "Robustness"."""
 
 from __future__ import annotations
 
@@ -108,18 +104,10 @@ def margin_at(engine: RayEngine, metric: Metric, m: float, b: float, p: BoxPoint
 # --- the worst case over the box -----------------------------------------------------------------
 @dataclasses.dataclass(frozen=True)
 class WorstCase:
-    """The worst point of the box for one pair (m, b) and one metric.
+    """The worst (lowest) value of ``metric`` (unit ``metric.unit``) over the box for one pair.
 
-    Attributes:
-        metric: which candidate (:class:`Metric`; the value's unit is ``metric.unit``).
-        m_kg, b_N_s_per_m: the admittance pair.
-        value: the worst (lowest) value found over the box.
-        point: where it lies; location: ``"vertex"``, ``"edge"``, ``"face"`` or ``"interior"``.
-        grid_value: the worst value on the coarse grid (before the local search).
-        corners_value, corners_point: the worst over the paper's 8 corners (the box's vertices).
-        corners_are_worst: the corners' worst is within :data:`TIE_DB` of the box's.
-        n_evaluations: box points evaluated.
-    """
+    ``location``: vertex, edge, face or interior; ``grid_value`` before the local search;
+    ``corners_*``: over the paper's 8 corners, ``corners_are_worst`` within :data:`TIE_DB`."""
 
     metric: Metric
     m_kg: float
@@ -144,13 +132,7 @@ class WorstCase:
 
 @dataclasses.dataclass(frozen=True)
 class BoxSearch:
-    """The lowest value of a function over the box (:func:`search_box`).
-
-    Attributes:
-        value, point: the lowest value found and where.
-        grid_value, grid_point: the lowest on the coarse grid.
-        n_evaluations: function evaluations.
-    """
+    """The lowest value of a function over the box and where; ``grid_*`` on the coarse grid."""
 
     value: float
     point: BoxPoint
@@ -166,9 +148,8 @@ def search_box(
     refine: bool = True,
     n_starts: int = 2,
 ) -> BoxSearch:
-    """Minimise ``fun`` over the box: the coarse ``grid`` (its vertices included), then a bounded
-    Nelder-Mead search over the free axes (normalised coordinates, k_eq logarithmic) from the
-    ``n_starts`` lowest grid points (``refine``), its first simplex one grid cell wide."""
+    """Minimise ``fun`` over the box: the coarse ``grid``, then a bounded Nelder-Mead over the free
+    axes (normalised, k_eq logarithmic) from the ``n_starts`` lowest grid points, one cell wide."""
     pts = box.grid(grid)
     vals = np.array([fun(p) for p in pts])
     order = np.argsort(vals, kind="stable")
@@ -213,12 +194,7 @@ def worst_case(
     refine: bool = True,
     n_starts: int = 2,
 ) -> WorstCase:
-    """The worst point of the box for the pair (m [kg], b [N·s/m]) (:func:`search_box` of
-    ``metric``), and the worst of the paper's corners beside it.
-
-    Raises:
-        AnalysisError: a bad pair, box or grid.
-    """
+    """The worst point of the box for (m [kg], b [N·s/m]) and ``metric``, and the worst corner."""
     m, b = (float(x) for x in check_pair(m, b))
     box = box or UncertaintyBox.from_bounds()
     engine = model if isinstance(model, RayEngine) else RayEngine(model)
@@ -244,15 +220,8 @@ def worst_case(
 
 @dataclasses.dataclass(frozen=True)
 class WorstCaseMap:
-    """The worst-case gain margin over the box's grid points on a :class:`RayGrid`.
-
-    Attributes:
-        grid: the pairs; margin_db: (n_β, n_m) worst-case gain margin [dB] (negative: unstable
-            somewhere in the box), capped at ±CAP_DB.
-        worst: (n_β, n_m) index into ``points`` of the worst box point.
-        points: the box's grid points; rays: per β its :class:`Ray`.
-        seconds: time taken [s].
-    """
+    """The worst-case margin [dB] (n_β, n_m) over the box's grid ``points`` on a RayGrid (< 0:
+    unstable somewhere, capped ±CAP_DB); ``worst`` indexes the worst point, ``rays`` per β."""
 
     grid: RayGrid
     margin_db: np.ndarray
@@ -276,9 +245,8 @@ def worst_case_map(
     box: UncertaintyBox | None = None,
     box_grid: tuple[int, int, int] = BOX_GRID,
 ) -> WorstCaseMap:
-    """The worst-case gain margin at every pair of ``grid`` over the ``box_grid`` points of the
-    box: exact on each ray (one stable-set scan per ray and box point, docs/analysis.md);
-    :func:`worst_case` refines single pairs over the whole box."""
+    """The worst-case margin at every pair of ``grid`` over the ``box_grid`` points, exact on each
+    ray (docs/analysis.md); :func:`worst_case` refines single pairs over the whole box."""
     t0 = time.perf_counter()
     engine = model if isinstance(model, RayEngine) else RayEngine(model)
     box = box or UncertaintyBox.from_bounds()
@@ -295,16 +263,11 @@ def worst_case_map(
 # --- the comparison of the candidates ------------------------------------------------------------
 @dataclasses.dataclass(frozen=True)
 class CandidateScore:
-    """How one candidate behaves on a grid of pairs (worst case over the box's coarse grid).
+    """A candidate metric on a grid of pairs (worst case over the coarse box grid), docs
+    "Robustness".
 
-    Attributes:
-        metric: the candidate; values: (n_m, n_b) its worst-case value per pair.
-        monotone_in_b: fraction of masses at which it does not decrease with b across the
-            robustly stable pairs (more damping moves away from the boundary).
-        sign_agreement: fraction of pairs where "value above its stability threshold" agrees
-            with "stable at every grid point of the box".
-        seconds_per_pair: cost of one pair's worst case over the coarse box grid [s].
-    """
+    ``monotone_in_b``: fraction of masses where it does not decrease with b; ``sign_agreement``:
+    fraction of pairs where "above its threshold" agrees with "stable at every box grid point"."""
 
     metric: Metric
     values: np.ndarray

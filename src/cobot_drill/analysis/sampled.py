@@ -1,7 +1,5 @@
-"""The exact sampled-data plant Z_d(z), F_k = −Z_d x_ref,k: from the controller's reference
-sample [m] to the next force sample [N], through Z_c = (m_eq' s² + b_eq s + k_eq)·G'(s), the
-tick-wise reference interpolation and the sensor's timing. Methods: docs/analysis.md.
-"""
+"""The exact sampled-data plant Z_d(z), F_k = −Z_d x_ref,k, through the tick-wise reference
+interpolation and the sensor's timing (docs/analysis.md, "The exact sampled plant Z_d")."""
 
 from __future__ import annotations
 
@@ -59,20 +57,10 @@ def sampled_impedance(
     reference_mode: str = "interpolate",
     sensor_lag_s: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Z_d(z) = −F_k/x_ref,k of the continuous force path Z_c = num/den (docs/analysis.md).
+    """(zeros, poles, gain) of Z_d(z) = −F_k/x_ref,k of Z_c = num/den [N/m] (docs/analysis.md).
 
-    Args:
-        num, den: Z_c(s) [N/m], descending powers of s (relative degree ≥ −1, stable den).
-        dt_s: the controller's sample period T [s].
-        ticks_per_sample: JPC ticks per sample.
-        reference_mode: ``"interpolate"`` or ``"hold"`` (how the ticks receive the references).
-        sensor_lag_s: how long before the sample instant the force is measured [s], in
-            [0, T/ticks).
-
-    Returns:
-        (zeros, poles, gain) of Z_d(z) (zeros from the generalised eigenvalue problem of the
-        state-space form, poles its eigenvalues: accurate also for poles clustered near z = 1).
-    """
+    ``dt_s``: the sample period [s]; ``sensor_lag_s`` in [0, dt_s/ticks_per_sample). Zeros and
+    poles from the state-space form: accurate also for poles clustered near z = 1."""
     n_t = int(ticks_per_sample)
     dt = dt_s / n_t
     if not 0.0 <= sensor_lag_s < dt:

@@ -1,6 +1,5 @@
-"""Settings of the LTI analysis from ``scenarios/analysis.toml`` (``[bounds]``, ``[cost]``,
-``[sampled]``); H and the sampled loop are views of the one controller spec (controller.toml).
-"""
+"""Settings of the LTI analysis from ``scenarios/analysis.toml``; H and the sampled loop are views
+of the one controller spec (controller.toml)."""
 
 from __future__ import annotations
 
@@ -25,17 +24,10 @@ ANALYSIS_FILE = "analysis"
 
 @dataclasses.dataclass(frozen=True)
 class Bounds:
-    """Bounds of the equivalent impedance Z_eq (paper section "Equivalent Impedance").
+    """Bounds of Z_eq (paper section "Equivalent Impedance"): m_eq = m_h, b_eq = b_h, k_eq = k_h +
+    k_e.
 
-    m_eq = m_h, b_eq = b_h (the environment is a pure stiffness), k_eq = k_h + k_e.
-
-    Attributes:
-        m_h_max: upper bound of the human-arm mass m_h [kg] (paper: 5).
-        b_h_max: upper bound of the human-arm damping b_h [N*s/m] (paper: 41).
-        k_h_max: upper bound of the human-arm stiffness k_h [N/m] (paper: 401).
-        k_eq_min: lower bound of k_eq [N/m] (paper: 401 = k_h_max, i.e. k_e = 0).
-        k_eq_max: upper bound of k_eq [N/m] (paper: 17000).
-    """
+    The paper's: m_h <= 5 kg, b_h <= 41 N*s/m, k_h <= 401 N/m, 401 <= k_eq <= 17000 N/m."""
 
     m_h_max: float = param(5.0, lo=0.0, unit="kg")
     b_h_max: float = param(41.0, lo=0.0, unit="N*s/m")
@@ -53,10 +45,8 @@ class Bounds:
     def outside(
         self, m_h: float, b_h: float, k_eq: float, k_h: float | None = None
     ) -> tuple[str, ...]:
-        """How an operator (m_h [kg], b_h [N*s/m]; its k_h [N/m] if known) and the equivalent
-        stiffness k_eq [N/m] lie outside these bounds: one phrase per bound exceeded, e.g.
-        ``"k_eq = 40401 N/m > k_eq_max = 17000 N/m"``; empty when inside. (The bounds are the
-        operator's: a workpiece's own b_e adds to b_eq = b_h + b_e without leaving them.)"""
+        """One phrase per bound that (m_h [kg], b_h [N*s/m], k_h [N/m] if known) and k_eq [N/m]
+        exceed, e.g. ``"k_eq = 40401 N/m > k_eq_max = 17000 N/m"``; empty when inside."""
         out = []
         checks = [("m_h", m_h, "m_h_max", self.m_h_max, "kg"),
                   ("b_h", b_h, "b_h_max", self.b_h_max, "N*s/m"),
@@ -72,13 +62,12 @@ class Bounds:
 
 
 class BoundsWarning(UserWarning):
-    """A value beyond the bounds of the paper or of the analysis: allowed, but the analysis'
-    robust-stability statements do not cover it."""
+    """A value beyond the bounds: allowed, but not covered by the robust-stability analysis."""
 
 
 def warn_beyond(what: str, phrases: tuple[str, ...], bounds_source: str) -> None:
-    """Warn (:class:`BoundsWarning`) that ``what`` lies beyond the bounds of ``bounds_source``,
-    listing ``phrases`` (:meth:`Bounds.outside`); nothing when ``phrases`` is empty."""
+    """Warn (:class:`BoundsWarning`) that ``what`` exceeds ``bounds_source`` by ``phrases``, if
+    any."""
     if phrases:
         warnings.warn(
             f"{what} lies beyond the {bounds_source} ({'; '.join(phrases)}): allowed, but "
@@ -90,13 +79,7 @@ def warn_beyond(what: str, phrases: tuple[str, ...], bounds_source: str) -> None
 
 @dataclasses.dataclass(frozen=True)
 class FilterSettings:
-    """The force filter H(s): Butterworth low pass (paper: 2nd order, 5 Hz); a view of the
-    controller specification (:meth:`of`).
-
-    Attributes:
-        fc_hz: cut-off frequency [Hz].
-        order: filter order.
-    """
+    """The force filter H(s), a Butterworth low pass (paper: 2nd order, 5 Hz); see :meth:`of`."""
 
     fc_hz: float = param(5.0, lo=0.0, lo_open=True, unit="Hz")
     order: int = param(2, lo=1, hi=10)
@@ -113,16 +96,10 @@ class FilterSettings:
 
 @dataclasses.dataclass(frozen=True)
 class CostSettings:
-    """The parasitic-impedance cost C = Σ W(f) log10|ΔZ(j2πf)| / Σ W(f) (paper eq. for C over
-    Σ W: a weighted mean, so it does not depend on ``n_freq``).
+    """The parasitic-impedance cost C = Σ W(f) log10|ΔZ(j2πf)| / Σ W(f) (paper eq. for C).
 
-    Attributes:
-        f_min_hz: lowest frequency [Hz] (paper: 0.01).
-        f_max_hz: highest frequency [Hz] (paper: 30).
-        n_freq: number of log-spaced frequencies (not given in the paper).
-        weight_fc_hz: cut-off of the Butterworth weight W [Hz] (paper: 5).
-        weight_order: order of the Butterworth weight W (paper: 5).
-    """
+    Log-spaced frequencies (paper: 0.01–30 Hz; ``n_freq`` not given), W a Butterworth (paper: 5
+    Hz, 5th order)."""
 
     f_min_hz: float = param(0.01, lo=0.0, lo_open=True, unit="Hz")
     f_max_hz: float = param(30.0, lo=0.0, lo_open=True, unit="Hz")
@@ -139,18 +116,11 @@ class CostSettings:
 
 @dataclasses.dataclass(frozen=True)
 class Sampling:
-    """The sampled admittance loop (beyond the paper).
+    """The sampled admittance loop (beyond the paper), docs/analysis.md "The sampled loop".
 
-    Attributes:
-        fs_hz: rate of the admittance controller and force filter [Hz] (paper: 500).
-        delay_samples: extra delay in the loop, whole controller samples (>= 0).
-        admittance_method: discretisation of Y, ``"backward_euler"`` or ``"tustin"``.
-        reference_mode: how the JPC's ticks receive the references between two samples
-            (``"interpolate"`` or ``"hold"``, the controller's).
-        ticks_per_sample: JPC ticks per sample (the controller's).
-        sensor_lag_s: how long before the sample instant the force is measured [s] (the
-            simulation: half a millisecond, the physics substep; 0: at the instant).
-    """
+    ``delay_samples``: extra delay in whole samples; ``reference_mode`` and ``ticks_per_sample``:
+    the controller's; ``sensor_lag_s``: how early before the sample the force is measured (0: at
+    it)."""
 
     fs_hz: float = param(500.0, lo=0.0, lo_open=True, hi=2000.0, unit="Hz")
     delay_samples: int = param(0, lo=0, hi=100)
@@ -182,8 +152,8 @@ class Sampling:
     def of(
         cls, spec: ControllerSpec | None = None, delay_samples: int = 0, sensor_lag_s: float = 0.0
     ) -> Sampling:
-        """The sampled loop of the controller ``spec`` (default ``scenarios/controller.toml``)
-        with ``delay_samples`` of extra delay and the force measured ``sensor_lag_s`` early."""
+        """The sampled loop of ``spec`` (default controller.toml) with extra delay and sensor
+        lag."""
         spec = spec or load_controller_spec()
         return cls(
             spec.admittance_rate_hz, delay_samples, spec.admittance_method, spec.reference_mode,
@@ -193,11 +163,7 @@ class Sampling:
 
 @dataclasses.dataclass(frozen=True)
 class SampledSettings:
-    """``[sampled]``: the sampled loop's extra delay (a what-if beyond the controller's own).
-
-    Attributes:
-        delay_samples: extra delay in whole controller samples.
-    """
+    """``[sampled]``: the extra delay in whole samples (a what-if beyond the controller's own)."""
 
     delay_samples: int = param(0, lo=0, hi=100)
 
@@ -207,8 +173,7 @@ class SampledSettings:
 
 @dataclasses.dataclass(frozen=True)
 class AnalysisConfig:
-    """All analysis settings: the bounds and the cost (``analysis.toml``) and the one controller
-    specification (``controller.toml``)."""
+    """All analysis settings: bounds and cost (``analysis.toml``), the controller spec."""
 
     bounds: Bounds = dataclasses.field(default_factory=Bounds)
     cost: CostSettings = dataclasses.field(default_factory=CostSettings)
@@ -232,16 +197,10 @@ _TABLES = {"bounds": Bounds, "cost": CostSettings, "sampled": SampledSettings}
 def load_analysis_config(
     path: str | Path | None = None, controller: ControllerSpec | str | Path | None = None
 ) -> AnalysisConfig:
-    """Read the analysis settings; missing tables take their defaults (the paper's values).
+    """The analysis settings of ``path`` (default ``scenarios/analysis.toml``) and ``controller``.
 
-    Args:
-        path: a TOML file; default ``scenarios/analysis.toml``.
-        controller: the controller specification, or its file (default
-            ``scenarios/controller.toml``).
-
-    Raises:
-        ConfigError: missing file, unknown table or key, wrong type, value out of range.
-    """
+    Missing tables take the paper's values; ConfigError: missing file, unknown table or key,
+    wrong type, value out of range."""
     source = toml_source(path if path is not None else ANALYSIS_FILE)
     data = load_toml(path if path is not None else ANALYSIS_FILE)
     require_tables(data, source=source, allowed=tuple(_TABLES))

@@ -1,9 +1,6 @@
-"""Stability maps over the admittance parameters (m, b) (paper section "Stability Analysis").
+"""Stability maps over the admittance pair (m, b) (paper section "Stability Analysis").
 
-Per corner (m_eq, b_eq) and k_eq, every grid point is tested (the scalar loop by the batched Routh
-test of χ); b_min(m) is the lowest stable grid b, the robust region is stable at every corner.
-Methods: docs/analysis.md.
-"""
+Per corner and k_eq every grid point; b_min(m); the robust region (docs/analysis.md)."""
 
 from __future__ import annotations
 
@@ -14,13 +11,7 @@ from typing import Protocol
 import numpy as np
 
 from cobot_drill.analysis.errors import AnalysisError
-from cobot_drill.analysis.loop import (
-    GM_CAP,
-    Corner,
-    LoopTerms,
-    ScalarLoop,
-    corners_from_bounds,
-)
+from cobot_drill.analysis.loop import GM_CAP, Corner, LoopTerms, ScalarLoop, corners_from_bounds
 from cobot_drill.analysis.plant import Plant
 from cobot_drill.analysis.settings import FilterSettings, Sampling
 from cobot_drill.run.quantities import ADMITTANCE_DAMPING, ADMITTANCE_MASS
@@ -40,16 +31,9 @@ MAX_B_N_S_PER_M = ADMITTANCE_DAMPING.hi
 
 @dataclasses.dataclass(frozen=True)
 class MapGrid:
-    """A rectangular, linearly spaced grid of admittance parameters (m, b).
+    """A linearly spaced grid of m [kg] × b [N*s/m], n_m and n_b >= 2 points.
 
-    Attributes:
-        m_max: largest admittance mass [kg]; the grid is m_max/n_m ... m_max unless m_min is given.
-        b_max: largest admittance damping [N*s/m].
-        n_m: number of m values (>= 2).
-        n_b: number of b values (>= 2).
-        m_min: smallest mass [kg] (default m_max/n_m, so the grid covers (0, m_max]).
-        b_min: smallest damping [N*s/m] (default b_max/n_b).
-    """
+    Each axis runs from its minimum (default max/n, so the grid covers (0, max]) to its maximum."""
 
     m_max: float = 60.0
     b_max: float = 1600.0
@@ -105,13 +89,7 @@ def lowest_stable_on_grid(stable: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @dataclasses.dataclass(frozen=True)
 class CornerMap:
-    """The stability of one corner over the grid.
-
-    Attributes:
-        corner: (m_eq, b_eq).
-        stable: bool (n_m, n_b), ``stable[i, j]`` at (m[i], b[j]).
-        b_min: (n_m,) lowest stable grid b per m [N*s/m], NaN where no b on the grid is stable.
-    """
+    """One corner: ``stable[i, j]`` at (m[i], b[j]); ``b_min`` [N*s/m] per m, NaN: none."""
 
     corner: Corner
     stable: np.ndarray
@@ -120,17 +98,10 @@ class CornerMap:
 
 @dataclasses.dataclass(frozen=True)
 class StabilityMap:
-    """Stability over an (m, b) grid for every corner, and the robust region.
+    """Stability over an (m, b) grid per corner; ``robust``: stable at every corner.
 
-    Attributes:
-        k_eq: equivalent stiffness [N/m].
-        m: (n_m,) admittance masses [kg].
-        b: (n_b,) admittance dampings [N*s/m].
-        corners: one :class:`CornerMap` per corner.
-        robust: bool (n_m, n_b): stable for every corner.
-        robust_b_min: (n_m,) lowest robustly stable grid b per m, NaN where none.
-        sampling: None for the continuous loop, else the sampled loop's settings.
-    """
+    ``robust_b_min``: the lowest robustly stable b per m (NaN: none); ``sampling`` None: continuous
+    time."""
 
     k_eq: float
     m: np.ndarray
@@ -153,14 +124,9 @@ def model_stability_map(
     model: GridModel, k_eq: float, grid: MapGrid | None = None,
     corners: tuple[Corner, ...] | None = None,
 ) -> StabilityMap:  # fmt: skip
-    """The stability map of a loop model (paper Figures "Stability map ... k_eq = 17000" and
-    "... k_e = 0"): a :class:`~cobot_drill.analysis.loop.ScalarLoop` by the Routh test of χ, an
-    :class:`~cobot_drill.analysis.models.ArmLoop` by eigenvalues, at every grid point (default
-    200 × 200 over (0, 60] kg × (0, 1600] N*s/m) and corner (default the paper's four).
+    """A loop model's stability map (paper Figures "Stability map ... k_eq = 17000", "k_e = 0").
 
-    Raises:
-        AnalysisError: bad k_eq, grid or corners.
-    """
+    Default grid 200 × 200 over (0, 60] kg × (0, 1600] N*s/m, default corners the paper's four."""
     grid = grid or MapGrid()
     corners = corners if corners is not None else corners_from_bounds()
     if not corners:
@@ -181,16 +147,16 @@ def stability_map(
     corners: tuple[Corner, ...] | None = None, filt: FilterSettings | None = None,
     sampling: Sampling | None = None, terms: LoopTerms | None = None,
 ) -> StabilityMap:  # fmt: skip
-    """:func:`model_stability_map` of ``ScalarLoop(plant, terms, filt, sampling)``."""
-    return model_stability_map(ScalarLoop(plant, terms or LoopTerms(), filt, sampling), k_eq,
-                               grid, corners)  # fmt: skip
+    """:func:`model_stability_map` of ``ScalarLoop(plant, terms, filt, sampling)`` (public API)."""
+    loop = ScalarLoop(plant, terms or LoopTerms(), filt, sampling)
+    return model_stability_map(loop, k_eq, grid, corners)
 
 
 def robustness_map(
     loop: ScalarLoop, k_eq: float, grid: MapGrid | None = None,
     corners: tuple[Corner, ...] | None = None,
 ) -> np.ndarray:  # fmt: skip
-    """The smallest gain margin over the corners [dB], (n_m, n_b) (default a 60 × 60 grid); NaN
+    """The smallest gain margin over the corners [dB], (n_m, n_b) (default grid 60 × 60); NaN
     where not robustly stable."""
     grid = grid or MapGrid(n_m=60, n_b=60)
     corners = corners if corners is not None else corners_from_bounds()
@@ -204,11 +170,7 @@ def robustness_map(
 def dominant_mode(
     poles: np.ndarray, band_hz: tuple[float, float] = (0.5, 20.0)
 ) -> tuple[float, float]:
-    """The least damped oscillatory pole with its frequency in ``band_hz``: (σ [1/s], f [Hz]).
-
-    The pole an episode's response is dominated by near the stability boundary (the rightmost
-    complex pair in the band); (nan, nan) if there is none.
-    """
+    """(σ [1/s], f [Hz]) of the least damped oscillatory pole in ``band_hz`` ((nan, nan): none)."""
     f = np.abs(poles.imag) / (2 * np.pi)
     sel = (poles.imag > 0) & (f >= band_hz[0]) & (f <= band_hz[1])
     if not sel.any():

@@ -1,8 +1,5 @@
-"""Variable admittance: modes (m, b) switched by the contact force or the trial's phase, and the
-stability argument for switching (beyond the paper): every mode keeps its margin; a common
-quadratic Lyapunov function (rank-one difference: A_1 A_2 has no real negative eigenvalue), else
-a dwell time N > ln μ/(−2 ln r). Methods and references: docs/analysis.md, "Switching".
-"""
+"""Variable admittance (beyond the paper): modes (m, b) switched by the contact force or the trial's
+phase, and the argument that switching is stable (docs/analysis.md, "Switching")."""
 
 from __future__ import annotations
 
@@ -47,13 +44,7 @@ class ScheduleError(AnalysisError):
 
 @dataclasses.dataclass(frozen=True)
 class Mode:
-    """One admittance of a schedule.
-
-    Attributes:
-        name: the mode's name (unique in its schedule), e.g. ``"transparent"``.
-        m_kg: admittance mass [kg]; b_N_s_per_m: admittance damping [N·s/m].
-        min_margin_db: the worst-case gain margin over the box it must keep [dB] (0: stable).
-    """
+    """One admittance of a schedule, with the worst-case margin [dB] it must keep (0: stable)."""
 
     name: str = param("")
     m_kg: float = param(1.0, lo=0.0, lo_open=True, unit="kg")
@@ -68,18 +59,10 @@ class Mode:
 
 @dataclasses.dataclass(frozen=True)
 class Schedule:
-    """Modes and the rule that switches between them (docs/analysis.md).
+    """Modes and the rule switching them (docs/analysis.md): ``"force"`` (modes by rising force).
 
-    Attributes:
-        modes: the modes; with the force rule, in order of rising force.
-        rule: ``"force"`` or ``"phase"``.
-        force_up_N: force rule: switch from mode i to i + 1 when the filtered contact force
-            rises above ``force_up_N[i]`` [N] (increasing).
-        force_down_N: force rule: switch back from i + 1 to i when it falls below
-            ``force_down_N[i]`` [N] (< ``force_up_N[i]``: hysteresis).
-        phase_modes: phase rule: the mode of each phase of :data:`PHASES`.
-        min_dwell_s: the shortest time between two switches [s], enforced by the controller.
-    """
+    Up at ``force_up_N[i]``, back below ``force_down_N[i]`` (hysteresis) or ``"phase"``
+    (``phase_modes`` per phase of :data:`PHASES`); at most one switch per ``min_dwell_s``."""
 
     modes: tuple[Mode, ...] = ()
     rule: str = param("force", choices=RULES)
@@ -137,14 +120,8 @@ class Schedule:
         raise ScheduleError(f"no mode {name!r}; valid: {', '.join(m.name for m in self.modes)}")
 
     def next_mode(self, current: int, force_N: float, phase: str, since_switch_s: float) -> int:
-        """The mode after one controller sample (the rule as the controller runs it).
-
-        Args:
-            current: the active mode's index.
-            force_N: the filtered contact force's magnitude [N] (force rule).
-            phase: the trial's phase, lower case (phase rule; other phases keep the mode).
-            since_switch_s: time since the last switch [s]; none before ``min_dwell_s``.
-        """
+        """The mode index after one controller sample; ``force_N`` the filtered contact force's
+        magnitude, ``phase`` lower case."""
         if since_switch_s < self.min_dwell_s:
             return current
         if self.rule == "force":
@@ -165,12 +142,8 @@ class Schedule:
 
 
 def load_schedule(path: str | Path) -> Schedule:
-    """A schedule from the ``[schedule]`` table of a TOML file (modes as ``[[schedule.modes]]``).
-
-    Raises:
-        ConfigError: a missing file or table, an unknown key, a value out of range.
-        ScheduleError: a schedule that is inconsistent (thresholds, phases, names).
-    """
+    """The ``[schedule]`` table of a TOML file; ConfigError (file, table, key, range) or
+    ScheduleError (inconsistent thresholds, phases, names)."""
     source = toml_source(path)
     data = load_toml(path)
     require_tables(data, source=source, allowed=("schedule",), required=("schedule",))
@@ -191,13 +164,8 @@ def rank_one(D: np.ndarray, rtol: float = 1e-8) -> bool:
 
 
 def common_lyapunov_rank_one(A1: np.ndarray, A2: np.ndarray, discrete: bool) -> tuple[bool, float]:
-    """The exact test for a common quadratic Lyapunov function of two stable matrices whose
-    difference has rank one (docs/analysis.md, "Switching", item 2): (exists, the most negative
-    real eigenvalue of C_1 C_2 relative to its spectrum's size, 0 if none).
-
-    Raises:
-        ScheduleError: a matrix that is not stable, or a difference of rank above one.
-    """
+    """(exists, most negative real eigenvalue of C_1 C_2 relative to its spectrum, 0 if none):
+    the exact common-Lyapunov test for stable A1, A2 differing by rank one (docs "Switching", 2)."""
     for A in (A1, A2):
         ev = np.linalg.eigvals(A)
         if (np.max(np.abs(ev)) >= 1.0) if discrete else (np.max(ev.real) >= 0.0):
@@ -220,9 +188,8 @@ def _balance(mats: list[np.ndarray]) -> list[np.ndarray]:
 
 
 def dwell_time_s(mats: list[np.ndarray], discrete: bool, dt_s: float = 0.0) -> float:
-    """A dwell time [s] that makes switching among the stable ``mats`` stable (docs/analysis.md,
-    "Switching", item 3): N·dt_s samples with N > ln μ/(−2 ln r) (sampled), or ln μ/(2σ)
-    (continuous); inf if a mode is not stable or the bound exceeds :data:`MAX_DWELL_S`."""
+    """A dwell time [s] stabilising switching among ``mats`` (docs "Switching", 3): N·dt_s with N >
+    ln μ/(−2 ln r), or ln μ/(2σ); inf if a mode is unstable or above :data:`MAX_DWELL_S`."""
     mats = _balance([np.asarray(A, dtype=float) for A in mats])
     n = mats[0].shape[0]
     Ps, rates = [], []
@@ -278,15 +245,8 @@ class ModeCheck:
 
 @dataclasses.dataclass(frozen=True)
 class PointCheck:
-    """Items 2 and 3 at one box point.
-
-    Attributes:
-        point: the box point.
-        common_lyapunov: a common quadratic Lyapunov function exists (two modes only; None:
-            not tested - more modes, or a mode unstable here).
-        dwell_required_s: the dwell-time bound [s] (0 with a common Lyapunov function; inf:
-            none within :data:`MAX_DWELL_S` or a mode unstable here).
-    """
+    """Items 2 and 3 at one box point; ``common_lyapunov`` None: not tested, ``dwell_required_s`` 0
+    with a common Lyapunov function, inf: none within :data:`MAX_DWELL_S`."""
 
     point: BoxPoint
     common_lyapunov: bool | None
@@ -300,15 +260,8 @@ class PointCheck:
 
 @dataclasses.dataclass(frozen=True)
 class SwitchingVerdict:
-    """The stability argument's outcome for a schedule (docs/analysis.md).
-
-    Attributes:
-        accepted: the schedule passes; reasons: why not (empty when accepted).
-        modes: item 1 per mode; points: items 2 and 3 per box point.
-        dwell_required_s: the largest dwell bound over the points [s] (0: arbitrary switching
-            is stable).
-        discrete: the sampled loop (else continuous time).
-    """
+    """The stability argument's outcome for a schedule (docs/analysis.md): item 1 per mode, items 2
+    and 3 per box point; ``dwell_required_s`` 0: arbitrary switching is stable."""
 
     accepted: bool
     reasons: tuple[str, ...]

@@ -1,9 +1,5 @@
-"""Transparency: the parasitic impedance ΔZ and its cost (paper section "Transparency").
-
-|ΔZ(jω)| = 1/|G Y H| [N·s/m] (paper eq. delZSimple); C = Σ_f W(f) log10|ΔZ(j2πf)| / Σ_f W(f),
-W = |B_5| a 5th-order Butterworth at 5 Hz: the paper's sum (eq. parasiticcost) as a weighted mean,
-so that it does not depend on the number of frequencies. Methods: docs/analysis.md.
-"""
+"""Transparency (paper section "Transparency"): |ΔZ(jω)| = 1/|G Y H| (eq. delZSimple) and the cost C
+(eq. parasiticcost) as a weighted mean over frequency. docs/analysis.md."""
 
 from __future__ import annotations
 
@@ -63,15 +59,8 @@ def parasitic_cost(
 
 @dataclasses.dataclass(frozen=True)
 class TransparencyMap:
-    """Parasitic cost over an (m, b) grid, and the allowable map.
-
-    Attributes:
-        m: (n_m,) admittance masses [kg].
-        b: (n_b,) admittance dampings [N*s/m].
-        cost: (n_m, n_b) parasitic-impedance cost C (paper Figure "Parasitic impedance cost map").
-        allowable: (n_m, n_b) C where robustly stable, NaN elsewhere (paper Figure "allowable").
-        k_eq: the stiffness [N/m] of the stability map used for the allowable map.
-    """
+    """Cost C (n_m, n_b) over an (m, b) grid (paper Figure "Parasitic impedance cost map"), and
+    ``allowable``: C where robustly stable at ``k_eq``, NaN elsewhere."""
 
     m: np.ndarray
     b: np.ndarray

@@ -1,7 +1,5 @@
 """k_i, G and the robust region along the drilling axis at every pose of the task (drive path,
-holes, a grid of start poses): :func:`task_poses`, :func:`pose_terms`, :func:`workspace_map`.
-Methods: docs/analysis.md, "The task's workspace".
-"""
+holes, a grid of start poses). docs/analysis.md, "The task's workspace"."""
 
 from __future__ import annotations
 
@@ -37,14 +35,8 @@ LIMIT_MARGIN_RAD = 0.1
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class TaskPose:
-    """One pose of the task.
-
-    Attributes:
-        label: e.g. ``"drive -95 mm"``, ``"hole y=+0.15"``, ``"grid dx=-50 dy=+150 dz=+50 mm"``.
-        kind: ``"drive"``, ``"hole"`` or ``"grid"``.
-        offset_m: the tip's offset from its θ_nom position in base axes [m] (3).
-        q: the configuration [rad] (n).
-    """
+    """One pose: ``kind`` "drive", "hole" or "grid"; ``offset_m`` the tip's offset from θ_nom in
+    base axes."""
 
     label: str
     kind: str
@@ -68,11 +60,8 @@ def _offsets() -> list[tuple[str, str, tuple[float, float, float]]]:
 def task_poses(
     robot: RobotModel, offsets: Sequence[tuple[str, str, tuple[float, float, float]]] | None = None
 ) -> tuple[list[TaskPose], list[tuple[str, str]]]:
-    """The task's poses (docs/analysis.md) by IK from θ_nom, tool orientation held.
-
-    Returns:
-        (poses, dropped): the reachable poses and (label, reason) of those dropped.
-    """
+    """(poses, dropped (label, reason)) by IK from θ_nom, tool orientation held
+    (docs/analysis.md)."""
     kin = Kinematics(robot)
     p_nom, R = kin.fk(robot.q_nom, robot.tcp_site)
     poses, dropped = [], []
@@ -93,14 +82,8 @@ def task_poses(
 
 @dataclasses.dataclass(frozen=True)
 class PoseTerms:
-    """k_i and G along the axis at one pose.
-
-    Attributes:
-        k_tip, k_paper: the n k_i at the tool point and at the robot's reference site.
-        G_tip: G = Σ k_i T_i at the tool point (configured T_i, all joints with k_i ≠ 0).
-        phase_margin_deg: G_tip's phase margin [deg].
-        crossover_rad_s: its gain crossover [rad/s].
-    """
+    """k_i at the tool point and at the reference site, G_tip = Σ k_i T_i at the tool point and its
+    phase margin and gain crossover, at one pose."""
 
     k_tip: tuple[float, ...]
     k_paper: tuple[float, ...]
@@ -133,18 +116,8 @@ def pose_terms(robot: RobotModel, dynamics: JointDynamics, q: np.ndarray) -> Pos
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class WorkspaceMap:
-    """The robust region over the task.
-
-    Attributes:
-        poses: the poses analysed.
-        terms: their :class:`PoseTerms`.
-        masses: masses of the per-pose b_min [kg].
-        b_min: (n_pose, n_mass) the lowest b robustly stable at the pose [N·s/m] (NaN: none
-            below the grid's top).
-        m_grid, b_grid: the (m, b) grid of the robust set [kg, N·s/m].
-        robust: (n_pose, n_m, n_b) robustly stable at each pose (every corner and k_eq).
-        k_eq: the stiffness bounds [N/m].
-    """
+    """The robust region over the task: ``b_min`` (n_pose, n_mass) per pose [N·s/m] (NaN: none on
+    the grid), ``robust`` (n_pose, n_m, n_b) at every corner and k_eq."""
 
     poses: tuple[TaskPose, ...]
     terms: tuple[PoseTerms, ...]
@@ -220,16 +193,8 @@ def workspace_map(
     bounds: Bounds | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> WorkspaceMap:
-    """The robust region over the task (docs/analysis.md).
-
-    Args:
-        poses, terms: the poses and their :func:`pose_terms`.
-        loop_at: the loop model of the robot as simulated at a pose for a k_eq (its stiffness
-            bound: the operating point and the board differ).
-        masses: the masses of the per-pose b_min [kg].
-        m_grid, b_grid: the (m, b) grid of the robust set.
-        bounds: the human bounds (default the paper's).
-    """
+    """The robust region over the task (docs/analysis.md); ``loop_at(pose, k_eq)`` the loop model of
+    the robot as simulated; ``bounds`` default the paper's."""
     corners, k_eqs = robust_corners(bounds)
     m_grid = np.linspace(2.0, 60.0, 30) if m_grid is None else np.asarray(m_grid, dtype=float)
     b_grid = np.geomspace(20.0, 5000.0, 60) if b_grid is None else np.asarray(b_grid)
@@ -254,11 +219,7 @@ def workspace_map(
 
 
 def select_poses(poses: Sequence[TaskPose], labels: Sequence[str]) -> list[TaskPose]:
-    """The poses of ``labels``, in their order (a reduced task, e.g. the report's quick mode).
-
-    Raises:
-        KinematicsError: a label that is not one of ``poses`` (the valid ones listed).
-    """
+    """The poses of ``labels`` in their order; KinematicsError naming the valid ones otherwise."""
     by_label = {p.label: p for p in poses}
     bad = [lab for lab in labels if lab not in by_label]
     if bad:
