@@ -15,7 +15,7 @@ from typing import Any
 _EXPORTS: dict[str, tuple[str, ...]] = {
     "assess": ("PairAssessment", "assess_pair"),
     "errors": ("AnalysisError",),
-    "hurwitz": ("hurwitz_stable", "schur_stable"),
+    "hurwitz": ("hurwitz_stable", "schur_to_hurwitz"),
     "loop": (
         "CharPoly",
         "Corner",

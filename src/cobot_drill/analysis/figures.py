@@ -155,7 +155,7 @@ def plot_stability(
         c_m, c_rob = (
             (curves.m, curves.robust) if curves is not None else (smap.m, smap.robust_b_min)
         )
-        ax.plot(c_m, c_rob, "k--", lw=1.5, label="robust boundary, continuous")  # fmt: skip
+        ax.plot(c_m, c_rob, "k--", lw=1.5, label="robust boundary, continuous")
     mark_sets(ax, sets, pairs)
     _labels(ax)
     title = f"Stability map, k_eq = {smap.k_eq:g} N/m (shaded: robustly stable grid points)"

@@ -51,9 +51,4 @@ def schur_to_hurwitz(coeffs: np.ndarray) -> np.ndarray:
     return c @ m.T
 
 
-def schur_stable(coeffs: np.ndarray) -> np.ndarray:
-    """True where every root of c(z) lies strictly inside the unit circle (batched)."""
-    return hurwitz_stable(schur_to_hurwitz(coeffs))
-
-
-__all__ = ["hurwitz_stable", "schur_stable", "schur_to_hurwitz"]
+__all__ = ["hurwitz_stable", "schur_to_hurwitz"]

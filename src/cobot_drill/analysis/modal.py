@@ -240,11 +240,7 @@ class _Model:
     def solve(self, theta, y):
         """Linear amplitudes for the poles theta: (basis, amplitudes, residual, scaled basis)."""
         B = self.basis(theta)
-        norms = np.linalg.norm(B, axis=0)
-        norms[norms == 0.0] = 1.0
-        Bs = B / norms
-        a_s = np.linalg.lstsq(Bs, y, rcond=1e-13)[0]
-        return B, a_s / norms, y - Bs @ a_s, Bs
+        return (B, *_scaled_lstsq(B, y))
 
     def derivs(self, theta, a):
         """∂(B a)/∂θ: one column per pole parameter."""
@@ -272,12 +268,13 @@ class _Model:
         return np.array(e)
 
 
-def _residual(basis: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Residual of the linear least-squares fit of y on the (column-scaled) basis."""
+def _scaled_lstsq(basis: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Least squares of y on the column-scaled basis: (amplitudes, residual, scaled basis)."""
     norms = np.linalg.norm(basis, axis=0)
     norms[norms == 0.0] = 1.0
     bs = basis / norms
-    return y - bs @ np.linalg.lstsq(bs, y, rcond=1e-13)[0]
+    a_s = np.linalg.lstsq(bs, y, rcond=1e-13)[0]
+    return a_s / norms, y - bs @ a_s, bs
 
 
 def _varpro_fit(model: _Model, theta0: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -579,7 +576,7 @@ def estimate_mode(
     # 5. Detection: the energy the dominant mode explains, in units of the noise at its frequency.
     keep = np.ones(B.shape[1], dtype=bool)
     keep[idx] = False
-    e_without = _residual(B[:, keep], yw)
+    e_without = _scaled_lstsq(B[:, keep], yw)[1]
     rss = float(e @ e)
     dof = max(n_win - B.shape[1] - theta.size, 1)
     noise = rss / dof * max(float(np.max(unc.hac_over_white)), 1.0)

@@ -298,8 +298,7 @@ def check_schedule(
     reasons = []
     checks = []
     for mode in schedule.modes:
-        wc = worst_case(engine, mode.m_kg, mode.b_N_s_per_m, box, Metric.GAIN_MARGIN,
-                        refine=refine)  # fmt: skip
+        wc = worst_case(engine, mode.m_kg, mode.b_N_s_per_m, box, Metric.GAIN_MARGIN, refine=refine)
         ok = wc.value >= mode.min_margin_db
         checks.append(ModeCheck(mode, wc, ok))
         if not ok:

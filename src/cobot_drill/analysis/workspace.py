@@ -141,8 +141,7 @@ class WorkspaceMap:
     def b_min_over_task(self) -> np.ndarray:
         """(n_mass,) the lowest b robustly stable at every pose at each of ``masses``
         [N·s/m]: the largest per-pose b_min (exact, not the grid's; NaN: none at some pose)."""
-        return np.array([np.nan if np.any(np.isnan(c)) else float(np.max(c))
-                         for c in self.b_min.T])  # fmt: skip
+        return np.array([np.nan if np.any(np.isnan(c)) else float(np.max(c)) for c in self.b_min.T])
 
     def worst_pose(self, mass_index: int) -> TaskPose:
         """The pose with the highest b_min at ``masses[mass_index]`` (the least favourable)."""
