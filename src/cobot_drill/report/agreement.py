@@ -29,12 +29,9 @@ def worked_examples_table(
     default_results: Sequence[EpisodeResult],
     ideal: PaperIdealReport,
 ) -> tuple[Table, list[tuple[str, str, str, str, bool]]]:
-    """The four worked examples: the paper's analysis, the default robot (its analysis and its
-    simulation) and the paper-ideal scenario (its simulation).
-
-    Returns:
-        The table and the check rows (quantity, paper, ours, tolerance, passed).
-    """
+    """(table, check rows (quantity, paper, ours, tolerance, passed)) of the four worked examples:
+    the paper's analysis, the default robot's analysis and simulation, the paper-ideal
+    simulation."""
     rows, checks = [], []
     for e, r, o in zip(examples, default_results, ideal.examples, strict=True):
         s_paper = dominant(paper, e.spec.m, e.spec.b, e.corner, e.k_eq)[0]
@@ -92,13 +89,8 @@ def _point_key(m: float, c: Corner) -> str:
 def step_table(
     steps: Sequence[dict], simulated: Sequence[BoundaryPoint], title: str
 ) -> list[Block]:
-    """The step-by-step boundary table (from :func:`~cobot_drill.analysis.models.
-    boundary_shift_table`), with the simulation's boundary as its last row.
-
-    One column per (m, corner): b_min [N·s/m] and, in brackets, the step's shift from the row
-    above. The last row is the simulated boundary (secant search on the episodes' σ) and its
-    offset from the last analysis step.
-    """
+    """The step-by-step boundary table (docs/report.md): per (m, corner) b_min [N·s/m] and the
+    step's shift in brackets; last row the simulated boundary and its offset from the last step."""
     keys: list[str] = []
     per: dict[str, dict[str, tuple[float, float]]] = {}
     labels: list[str] = []

@@ -15,6 +15,7 @@ from cobot_drill.analysis.figures import check_axes
 from cobot_drill.experiments.session import SetResult
 from cobot_drill.experiments.trial import TrialPhase
 from cobot_drill.report import style
+from cobot_drill.report.findings import FINDINGS, SETS
 
 N_NORM = 200  # samples of normalised time per phase
 _SIGNALS = (
@@ -68,9 +69,8 @@ def _color(result: SetResult, order: int) -> tuple[float, float, float]:
 def plot_normalised_signals(
     results: Sequence[SetResult], path: str | Path | None = None, axes: np.ndarray | None = None
 ) -> np.ndarray:
-    """F_int, F_h, v, E_h vs normalised time per phase (paper's time-plot figure): the mean over
-    a set's trials, ± one standard deviation shaded where it has two or more; ``axes``: a (4, 2)
-    array of Axes (default: a new figure). Returns the axes."""
+    """F_int, F_h, v, E_h vs normalised time per phase (paper's time-plot figure) into (4, 2)
+    ``axes``: the mean over a set's trials, ± one standard deviation where it has two or more."""
     phases = (TrialPhase.DRIVING, TrialPhase.PENETRATION)
     check_axes(axes, 2 * len(_SIGNALS), "axes")
     if axes is None:
@@ -124,9 +124,8 @@ def mean_se(x: np.ndarray) -> tuple[float, float | None]:
 def plot_bars(
     results: Sequence[SetResult], path: str | Path | None = None, axes: Sequence[Axes] | None = None
 ) -> tuple[Axes, Axes]:
-    """A_V and ε per set (paper's bar figure): bars at the mean, every trial as a dot, ± one
-    standard error only for sets of two or more trials; n stated on each bar. ``axes``: two
-    Axes (default: a new figure). Returns them."""
+    """A_V and ε per set (paper's bar figure) into two ``axes``: the mean, every trial a dot, ± one
+    standard error for sets of two or more, n on each bar."""
     check_axes(axes, 2, "axes")
     if axes is None:
         fig = Figure(figsize=(9, 3.8), layout="constrained")
@@ -174,14 +173,10 @@ def plot_bars(
 
 @dataclasses.dataclass(frozen=True)
 class FindingCheck:
-    """One qualitative finding of the paper and whether the simulation shows it.
+    """One finding of the paper, whether these trials show it (``detail``: the numbers).
 
-    Attributes:
-        finding: the finding; holds: whether these trials show it; detail: the numbers.
-        n_per_set: the fewest trials of a set it rests on (1: one sample per set, no spread).
-        known_deviation: for a finding this simulation is known not to reproduce robustly, the
-            pointer to the explanation (:data:`KNOWN_DEVIATIONS`); "" otherwise.
-    """
+    ``n_per_set``: the fewest trials of a set it rests on; ``known_deviation``: the pointer to
+    :data:`KNOWN_DEVIATIONS` for a finding known not to reproduce robustly, else ""."""
 
     finding: str
     holds: bool
@@ -217,38 +212,11 @@ def check_findings(results: dict[str, SetResult]) -> list[FindingCheck]:
         return FindingCheck(finding, bool(holds), detail, n, KNOWN_DEVIATIONS.get(finding, ""))
 
     out = []
-    I, II, III = "I", "II", "III"  # noqa: E741 - the paper's set names
-    for key, label, sign in (
-        ("mean_F_h_drive", "mean |F_h| in driving", -1),
-        ("E_h_drive", "E_h in driving", -1),
-        ("mean_v_drive", "mean v in driving", +1),
-    ):
-        vals = {k: mean(k, key) for k in (I, II, III)}
-        ok = all(sign * (vals[k] - vals[I]) > 0 for k in (II, III))
-        word = "lower" if sign < 0 else "higher"
-        out.append(
-            check(
-                f"{label} {word} with b = 900 (II, III) than with b = 1500 (I)",
-                ok,
-                ", ".join(f"{k}: {v:.4g}" for k, v in vals.items()),
-            )
-        )
-    av = {k: mean(k, "A_V") * 1e3 for k in (I, II, III)}
-    out.append(
-        check(
-            "A_V larger for III (m = 50) than for II (m = 20)",
-            av[III] > av[II],
-            ", ".join(f"{k}: {v:.3f} mm/s" for k, v in av.items()),
-        )
-    )
-    eps = {k: mean(k, "depth_error_mm") for k in (I, II, III)}
-    out.append(
-        check(
-            "ε larger for III than for I and II",
-            eps[III] > eps[I] and eps[III] > eps[II],
-            ", ".join(f"{k}: {v:.3f} mm" for k, v in eps.items()),
-        )
-    )
+    for f in FINDINGS:
+        vals = {k: mean(k, f.metric) for k in SETS}
+        scale, fmt = f.detail
+        detail = ", ".join(f"{k}: {fmt.format(v * scale)}" for k, v in vals.items())
+        out.append(check(f.statement, all(vals[hi] > vals[lo] for hi, lo in f.contrasts), detail))
     allm = [m for r in results.values() for m in r.metrics]
     out.append(
         check(

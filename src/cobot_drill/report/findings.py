@@ -47,6 +47,7 @@ class Finding:
     unit: str
     contrasts: tuple[tuple[str, str], ...]  # (high, low) set names
     mechanism: str
+    detail: tuple[float, str] = (1.0, "{:.4g}")  # (scale, format) of a mean in check_findings
 
 
 FINDINGS: tuple[Finding, ...] = (
@@ -86,6 +87,7 @@ FINDINGS: tuple[Finding, ...] = (
         (("III", "II"),),
         "larger m at the same b moves the loop towards the stability boundary: its dominant "
         "pole is less damped, so oscillations in penetration are damped less",
+        (1e3, "{:.3f} mm/s"),
     ),
     Finding(
         "epsilon",
@@ -95,6 +97,7 @@ FINDINGS: tuple[Finding, ...] = (
         "mm",
         (("III", "I"), ("III", "II")),
         "with a larger admittance mass the drill is harder to decelerate when the operator stops",
+        (1.0, "{:.3f} mm"),
     ),
 )
 
@@ -446,9 +449,8 @@ def robustness_dict(
 def write_robustness(
     run: RobustnessRun, folder: Path, configuration: Mapping[str, Any] | None = None
 ) -> tuple[tuple[Verdict, ...], Path]:
-    """``robustness.json`` (with ``configuration`` and the provenance), ``robustness.md`` (table
-    and verdicts) and ``robustness.png`` into ``folder``; returns the verdicts and the figure's
-    path."""
+    """(verdicts, figure path) after writing ``robustness.json``, ``.md`` and ``.png`` into
+    ``folder``."""
     rows, verdicts = robustness_table(run)
     folder.mkdir(parents=True, exist_ok=True)
     doc = with_provenance(robustness_dict(run, rows, verdicts), configuration)

@@ -1,6 +1,5 @@
-"""The map runs behind ``scripts/stability_map.py`` and ``scripts/transparency_map.py``, the
-analysis of own pairs (``--pair M,B``) and a scenario's prediction; the output folder appears
-only when complete (methods: docs/analysis.md)."""
+"""The map runs of ``scripts/stability_map.py`` and ``scripts/transparency_map.py``, own pairs
+(``--pair M,B``) and a scenario's prediction; the folder appears only when complete."""
 
 from __future__ import annotations
 
@@ -65,15 +64,8 @@ CURVE_BISECTIONS = 20
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class SimAnalysis:
-    """``--plant sim``: the analysis of the robot as simulated
-    (:func:`cobot_drill.identification.plant.sim_loop`: G at the tool point, the tool's mass
-    beyond the F_int sensor, the multibody arm, tool and hand held by the JPC, the contact), at
-    the nominal pose, continuous or sampled as the controller runs it.
-
-    Attributes:
-        robot: the robot; controller: the controller specification (rate, H, Y's method).
-        plant: G at the tool point (the transparency cost's G).
-    """
+    """``--plant sim``: the robot as simulated (identification.plant.sim_loop) at the nominal pose;
+    ``plant`` is G at the tool point (the transparency cost's G)."""
 
     robot: RobotModel
     controller: ControllerSpec
@@ -87,9 +79,8 @@ class SimAnalysis:
     def model(
         self, sampling: Sampling | None = None, k_e: float = 16599.0, k_h_max: float = 401.0
     ) -> LoopModel:
-        """The loop model: continuous (``sampling`` None) or sampled at ``sampling``'s rate,
-        method, interpolation and delay; the contact measured on a board of ``k_e`` [N/m], the
-        hand's stiffness min(k_h_max, k_eq) [N/m]."""
+        """The loop model, continuous (``sampling`` None) or sampled; the contact on a board of
+        ``k_e`` [N/m], the hand's stiffness min(k_h_max, k_eq) [N/m]."""
         if sampling is None:
             opts = SimPlantOptions(sampled=False, sensor_timing=False)
             return sim_loop(self.robot, opts, self.controller, k_e=k_e, label=self.source,
@@ -120,15 +111,11 @@ def config_source(path: str | Path | None, default: str) -> str:
 def resolve_plant(
     robot: str = "iiwa7", plant: str | None = None, controller: ControllerSpec | None = None
 ) -> Plant | SimAnalysis:
-    """The G of the maps for ``--robot``/``--plant``: ``"paper"`` (the paper's G, for the robot
-    whose definition says so: the iiwa), ``"model"`` (Σ k_i T_i of the robot's configured joint
-    dynamics at its nominal configuration), ``"sim"`` (:class:`SimAnalysis`, for a robot with the
-    drilling tool and scene) or an ``identification.json`` path; default: the robot
-    definition's ``plant``.
+    """The maps' G for ``--robot``/``--plant``: "paper" (the iiwa's), "model" (Σ k_i T_i of the
+    configured joints at θ_nom), "sim" (:class:`SimAnalysis`) or an ``identification.json``.
 
-    Raises:
-        ConfigError: unknown robot; AnalysisError: a G that does not belong to the robot.
-    """
+    Default: the robot definition's ``plant``. ConfigError: unknown robot; AnalysisError: a G
+    that does not belong to the robot."""
 
     spec = load_robot_spec(robot)
     choice = plant or spec.plant
@@ -215,10 +202,8 @@ def pair_entries(
     config: AnalysisConfig,
     cost_plant: Plant,
 ) -> dict[str, dict[str, Any]]:
-    """Per pair and loop model: stable at each corner of the bounds at ``k_eq``, robust, the
-    lowest robust b at its m, the worst-case gain margin over the operator bounds at ``k_eq``
-    (:func:`~cobot_drill.analysis.robustness.worst_case`, negative: unstable for some operator)
-    and where; the parasitic cost C."""
+    """Per pair and model: stability per corner at ``k_eq``, robust, the lowest robust b at its m,
+    the worst-case margin over the operator bounds and where, and the cost C."""
     corners = corners_from_bounds(config.bounds)
     b = config.bounds
     box = UncertaintyBox(b.m_h_max, b.b_h_max, float(k_eq), float(k_eq))
@@ -270,18 +255,6 @@ def format_pair_table(entries: Mapping[str, Mapping[str, Any]], title: str = "")
     return "\n".join(rows)
 
 
-def pair_report(
-    pairs: Mapping[str, AdmittanceSet], k_eq: float, config: AnalysisConfig | None = None,
-    robot: str = "iiwa7", plant: str | None = None,
-) -> dict[str, dict[str, Any]]:  # fmt: skip
-    """:func:`pair_entries` of ``pairs`` at ``k_eq`` [N/m] with the robot's G (``plant``:
-    :func:`resolve_plant`), continuous and sampled as ``config``'s controller runs it."""
-    config = config or load_analysis_config()
-    g = resolve_plant(robot, plant, config.controller)
-    models = loop_models(g, config, config.discrete, k_eq)
-    return pair_entries(pairs, models, k_eq, config, _cost_plant(g))
-
-
 def pair_table(doc: Mapping[str, Any], title: str = "") -> str:
     """:func:`format_pair_table` of a map's record (its ``"sets"`` and ``"pairs"``)."""
     return format_pair_table({**doc.get("sets", {}), **doc.get("pairs", {})}, title)
@@ -310,11 +283,9 @@ def _point_stable(model: LoopModel, k_eq: float) -> Callable[[Corner, np.ndarray
 
 
 def boundary_curves(model: LoopModel, smap: StabilityMap, label: str = "") -> BoundaryCurves:
-    """The map's boundaries as the lowest stable b: per corner and robustly, bisected between the
-    grid's lowest stable b and the grid point below it (:data:`CURVE_BISECTIONS` steps), at every
-    grid mass of a scalar loop (batched) or at most :data:`MAX_CURVE_POINTS_MULTIBODY` of a
-    multibody one. Where the lowest grid b is already stable the curve is that b (the grid does
-    not reach below it); NaN where no grid b is stable."""
+    """The map's boundaries as the lowest stable b per corner and robust, bisected below the grid's
+    (:data:`CURVE_BISECTIONS`) at every mass (scalar) or :data:`MAX_CURVE_POINTS_MULTIBODY`
+    (multibody)."""
     n = smap.m.size
     if isinstance(model, ScalarLoop) or n <= MAX_CURVE_POINTS_MULTIBODY:
         idx = np.arange(n)
@@ -340,9 +311,9 @@ def boundary_curves(model: LoopModel, smap: StabilityMap, label: str = "") -> Bo
         out[sel] = hi_s
         return out
 
-    per_corner = np.array([
-        bisect(cm.b_min, lambda mm, bb, c=cm.corner: f(c, mm, bb)) for cm in smap.corners
-    ])  # fmt: skip
+    per_corner = np.array(
+        [bisect(cm.b_min, lambda mm, bb, c=cm.corner: f(c, mm, bb)) for cm in smap.corners]
+    )
 
     def all_ok(mm: np.ndarray, bb: np.ndarray) -> np.ndarray:
         st = np.ones(mm.shape, dtype=bool)
@@ -390,17 +361,9 @@ def run_stability_map(
     pairs: Mapping[str, AdmittanceSet] | None = None,
     record: Mapping[str, Any] | None = None,
 ) -> Path:
-    """Continuous (and, if ``sampling``, sampled) stability maps, robustness map, JSON and PNGs.
-
-    Writes ``stability_map.json`` (maps, boundary curves, the sets' and ``pairs``' entries of
-    :func:`pair_entries`, configuration and provenance; ``record``: more configuration),
-    ``stability_map.png``, ``stability_continuous_vs_sampled.png`` (with ``sampling``) and
-    ``robustness_map.png`` (with ``robustness_grid``; the paper's loop only: the gain margin
-    map is not defined for the multibody loop of :class:`SimAnalysis`).
-
-    Returns:
-        The output folder.
-    """
+    """The output folder with ``stability_map.json`` and ``.png``, with ``sampling`` the sampled
+    comparison and with ``robustness_grid`` the robustness map (paper's loop only)
+    (docs/report.md)."""
     target = new_run_dir("stability_map", out)
     sets = load_sets()
     pairs = dict(pairs or {})
@@ -449,14 +412,8 @@ def run_transparency_map(
     pairs: Mapping[str, AdmittanceSet] | None = None,
     record: Mapping[str, Any] | None = None,
 ) -> Path:
-    """Cost map and allowable map (at ``k_eq``): ``transparency_map.json`` (with the sets' and
-    ``pairs``' entries, configuration and provenance) and PNGs. With :class:`SimAnalysis` the
-    cost is of G at the tool point and the allowable region is where the robot as simulated,
-    sampled as the controller runs it, is robustly stable.
-
-    Returns:
-        The output folder.
-    """
+    """The output folder with ``transparency_map.json`` and the cost and allowable PNGs at ``k_eq``
+    (:class:`SimAnalysis`: G at the tool point, allowable where the sampled robot is robust)."""
     target = new_run_dir("transparency_map", out)
     sets = load_sets()
     pairs = dict(pairs or {})
@@ -487,11 +444,9 @@ def scenario_models(
     delay_samples: int = 0,
     plant: Plant | None = None,
 ) -> dict[str, LoopModel]:
-    """The loop models of a scenario's prediction: the robot's G (default: its definition's,
-    the paper's for the iiwa) continuous and sampled as ``controller`` runs it (with
-    ``delay_samples`` of extra delay), and - for a robot with the drilling scene - the robot as
-    simulated, sampled, its contact measured on a board of ``k_e`` [N/m], the hand's stiffness
-    ``k_h`` [N/m]."""
+    """A scenario's loop models: the robot's G continuous and sampled as ``controller`` runs it
+    (``delay_samples`` extra), and with the drilling scene the robot as simulated (board
+    ``k_e``, hand ``k_h``)."""
     spec = load_robot_spec(robot.name)
     g = plant if plant is not None else resolve_plant(robot.name, None, controller)
     if isinstance(g, SimAnalysis):  # a robot whose own G is the simulated one
@@ -515,8 +470,7 @@ def scenario_models(
 
 def scenario_of(human: HumanParams, material: Material) -> Scenario:
     """The equivalent impedance of an operator on a workpiece (k_eq = k_e + k_h, ...)."""
-    return Scenario(m_h=human.m_h, b_h=human.b_h, k_h=human.k_h, k_e=material.k_e,
-                    b_e=material.b_e)  # fmt: skip
+    return Scenario(m_h=human.m_h, b_h=human.b_h, k_h=human.k_h, k_e=material.k_e, b_e=material.b_e)
 
 
 def predict(
@@ -528,20 +482,9 @@ def predict(
     robot: str | RobotModel = "iiwa7",
     config: str | Path | AnalysisConfig | None = None,
 ) -> ScenarioPrediction:
-    """The prediction for the pair (m [kg], b [N*s/m]) in a scenario: each model's verdict for
-    this operator on this workpiece, robustly over the operator bounds, and the worst-case gain
-    margin (:func:`cobot_drill.analysis.assess.predict_scenario` with :func:`scenario_models`).
-
-    Args:
-        material: a material (name, ``FILE``, ``FILE:NAME`` or a :class:`Material`).
-        human: the operator (a scenario name or file, or :class:`HumanParams`).
-        controller: the controller specification (file or object; default controller.toml).
-        robot: the robot (name or model).
-        config: the analysis settings (bounds, cost; file or object; default analysis.toml).
-
-    Raises:
-        InputError: a bad pair, file or value.
-    """
+    """The prediction for (m [kg], b [N*s/m]) in a scenario (:func:`predict_scenario` of
+    :func:`scenario_models`); each argument a name, file or object. InputError: a bad pair, file
+    or value."""
     m, b = check_pair(m, b)
     mat = material if isinstance(material, Material) else load_material(material)
     hum = human if isinstance(human, HumanParams) else load_human(human)
@@ -594,10 +537,8 @@ def _at_mass(masses: np.ndarray, values: np.ndarray, m: float) -> tuple[float | 
 def empirical_pair_entries(
     bmap: BoundaryMap, pairs: Mapping[str, AdmittanceSet]
 ) -> dict[str, dict[str, Any]]:
-    """Per pair and corner: the simulated boundary b_min linearly interpolated at the pair's m
-    (between the searched masses), the reference analysis' b_min there (its fine curve), and
-    whether the pair's b lies above the simulated boundary (None where there is none at m).
-    ``above_everywhere``: above at every corner (None if some corner has no boundary at m)."""
+    """Per pair and corner: the simulated b_min interpolated at its m, the analysis' b_min there
+    and whether b lies above (None: no boundary at m); ``above_everywhere`` over the corners."""
     ref = bmap.curves[bmap.reference]
     out: dict[str, dict[str, Any]] = {}
     for name, s in pairs.items():
@@ -645,9 +586,8 @@ def plot_empirical_map(
     sets: Mapping[str, AdmittanceSet] | None = None,
     pairs: Mapping[str, AdmittanceSet] | None = None,
 ) -> tuple[Axes, Axes]:
-    """The figure of :func:`cobot_drill.validation.empirical.plot_boundary_map` (the simulated
-    b_min(m) over the analytic curves, the offset below) with the ``sets`` and ``pairs`` marked
-    (:func:`mark_sets`). Writes ``path`` if given; returns the two Axes."""
+    """The two Axes of validation.empirical.plot_boundary_map with ``sets`` and ``pairs`` marked;
+    ``path`` written if given."""
     return plot_boundary_map(bmap, path, mark=lambda ax: mark_sets(ax, sets or {}, pairs))
 
 
@@ -657,10 +597,8 @@ def write_empirical_map(
     pairs: Mapping[str, AdmittanceSet] | None = None,
     configuration: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """``empirical_map.json`` (:func:`~cobot_drill.validation.empirical.boundary_report`, the
-    sets' and ``pairs``' entries of :func:`empirical_pair_entries`, ``configuration`` and
-    provenance) and ``empirical_map.png`` (:func:`plot_empirical_map`) into ``folder`` (which
-    exists). Returns the record."""
+    """The record written to ``folder`` as ``empirical_map.json`` (boundary report, pair entries,
+    configuration, provenance), with ``empirical_map.png``."""
     folder = Path(folder)
     sets = load_sets()
     pairs = dict(pairs or {})

@@ -94,7 +94,7 @@ def _series_record(result: SetResult) -> dict[str, Any]:
         "phase_names": {str(k): v for k, v in PHASE_NAMES.items()},
         "human_phase_names": {str(k): v for k, v in HUMAN_PHASE_NAMES.items()},
         "joint_arrays": {"q_ref": "rad", "q": "rad", "qpos": "MuJoCo qpos (m, rad)"},
-    }  # fmt: skip
+    }
 
 
 def summary_dict(
@@ -165,11 +165,7 @@ NPZ_UNITS: dict[str, str] = {
 
 
 def npz_units(arrays: Mapping[str, Any]) -> np.ndarray:
-    """(n, 2) strings: each array's name and unit (:data:`SIGNALS`, :data:`NPZ_UNITS`; ``-``
-    for a dimensionless signal).
-
-    Raises:
-        KeyError: an array without a known unit (a new signal must declare its unit)."""
+    """(n, 2) strings name, unit (``-``: dimensionless); KeyError for an array of no known unit."""
     return np.array([(k, _unit(k)) for k in arrays], dtype=str).reshape(-1, 2)
 
 
@@ -179,18 +175,15 @@ def _unit(name: str) -> str:
 
 
 def min_contact_s(limits: SafetyLimits | None = None) -> float:
-    """The contact time [s] a trial needs to show an oscillation: the safety monitor decides a
-    growing oscillation after ``growth_windows + 1`` windows of ``osc_window_s`` and a sustained
-    one after ``sustained_windows`` (the trial's :class:`SafetyLimits`; defaults 4 x 0.2 s)."""
+    """The contact time [s] a trial needs to show an oscillation: (``growth_windows`` + 1) or
+    ``sustained_windows`` windows of ``osc_window_s`` of the safety limits (default 4 x 0.2 s)."""
     lim = limits or SafetyLimits()
     return max(lim.growth_windows + 1, lim.sustained_windows) * lim.osc_window_s
 
 
 def observed(result: SetResult) -> tuple[bool | None, str]:
-    """What the trials showed about stability in contact: (True: a trial was stopped for
-    oscillation; False: trials in contact long enough (:func:`min_contact_s`) did not
-    oscillate; None: no evidence, no trial was in contact that long), a phrase for the
-    message."""
+    """(True: a trial was stopped for oscillation, False: trials long enough in contact did not
+    oscillate, None: no evidence) and a phrase for the message."""
     ms = result.metrics
     osc = [m for m in ms if m.safety_stop in OSCILLATION_STOPS]
     other = sorted({m.safety_stop for m in ms if m.safety_stop and m.safety_stop not in

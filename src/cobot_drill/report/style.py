@@ -23,7 +23,6 @@ from cobot_drill.recording.palette import set_color as _set_rgb
 __all__ = [
     "EXTRA_SET_COLORS",
     "FIGSIZE",
-    "FIGSIZE_TALL",
     "JOINT_COLORS",
     "PHASE_COLORS",
     "RC",
@@ -33,16 +32,13 @@ __all__ = [
     "apply",
     "axis_label",
     "figure_style",
-    "joint_color",
     "lighter",
-    "phase_color",
     "set_color",
     "signal_color",
 ]
 
-#: A one-column figure and a stacked-panels figure [in].
+#: A one-column figure [in].
 FIGSIZE = (6.4, 3.6)
-FIGSIZE_TALL = (6.4, 8.0)
 
 #: Units of the quantities the figures plot (SI, or the scaled unit a figure shows).
 UNITS: dict[str, str] = {
@@ -94,29 +90,10 @@ def set_color(name: str, order: int = 0) -> tuple[float, float, float]:
 
 
 def signal_color(name: str) -> tuple[float, float, float]:
-    """A logged signal's colour (``F_int``, ``F_h``, ``v``, ``depth``, ...), matplotlib RGB.
-
-    Raises:
-        KeyError: an unknown signal (the message lists the known ones).
-    """
+    """A logged signal's matplotlib RGB colour; KeyError listing the known ones."""
     if name not in SIGNAL_COLORS:
         raise KeyError(f"no colour for signal {name!r}; known: {', '.join(SIGNAL_COLORS)}")
     return to_mpl(SIGNAL_COLORS[name])
-
-
-def joint_color(j: int, reference: bool = False) -> tuple[float, float, float]:
-    """Joint ``j``'s colour (1..7); its reference lighter (``reference=True``)."""
-    if not 1 <= j <= len(JOINT_COLORS):
-        raise ValueError(f"joint {j} outside 1..{len(JOINT_COLORS)}")
-    c = JOINT_COLORS[j - 1]
-    return to_mpl(lighter(c, 0.55) if reference else c)
-
-
-def phase_color(name: str) -> tuple[float, float, float]:
-    """A task phase's colour (driving, penetration, withdrawal, stopped), matplotlib RGB."""
-    if name not in PHASE_COLORS:
-        raise KeyError(f"no colour for phase {name!r}; known: {', '.join(PHASE_COLORS)}")
-    return to_mpl(PHASE_COLORS[name])
 
 
 def axis_label(name: str, unit: str | None = None) -> str:

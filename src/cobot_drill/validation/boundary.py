@@ -31,15 +31,8 @@ ABS_TOL_N_S_PER_M = 10.0
 
 @dataclasses.dataclass(frozen=True)
 class BoundaryPoint:
-    """The simulated and analytic boundary at one (m, corner).
-
-    Attributes:
-        m: admittance mass [kg]; corner: (m_eq, b_eq); k_eq [N/m].
-        b_sim: the simulated boundary [N·s/m] (nan if no bracket was found).
-        b_sim_halfwidth: half the final bracket [N·s/m].
-        b_analytic: the loop model's boundary [N·s/m].
-        episodes: (b, σ, verdict) of every episode run for this point, in order.
-    """
+    """The simulated boundary ``b_sim`` [N·s/m] (nan: no bracket, ± ``b_sim_halfwidth``) and the
+    model's ``b_analytic`` at one (m, corner); ``episodes``: (b, σ, verdict) in order."""
 
     m: float
     corner: Corner
@@ -90,11 +83,9 @@ def episode_loop_model(
     k_h_max: float = 401.0,
     label: str = "",
 ) -> LoopModel:
-    """The analysis of ``robot`` as simulated, as the episodes at ``k_eq`` run it: the multibody
-    arm, tool and hand, the contact, the episodes' controller sampled as the simulation runs it,
-    linearised where the feed force holds the bit (``preload_N``/k_eq into the board; at the
-    nominal pose, without the contact, when there is no board) and with the episodes' command
-    latency in whole samples."""
+    """The loop model of ``robot`` as the episodes at ``k_eq`` run it: multibody, sampled,
+    linearised where the feed force holds the bit (nominal pose without a board), the command
+    latency in samples."""
     k_h = min(k_h_max, k_eq)
     k_e = k_eq - k_h
     offset = settings.preload_N / k_eq if k_e > 0 else 0.0
@@ -194,11 +185,8 @@ def simulated_boundary(
     progress: Callable[[str], None] | None = None,
     robot: str = "iiwa7",
 ) -> list[BoundaryPoint]:
-    """The simulated b_min(m) per corner beside ``model``'s (see the module docstring).
-
-    Raises:
-        ConfigError: no mass or no corner, or a bad tolerance.
-    """
+    """The simulated b_min(m) per corner beside ``model``'s; ConfigError: no mass or corner, bad
+    tolerance."""
     if not masses or not corners:
         raise ConfigError("the boundary search needs at least one mass and one corner")
     if not 0 < tol_rel < 0.5:

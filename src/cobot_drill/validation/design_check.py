@@ -64,15 +64,9 @@ class Candidate:
 
 @dataclasses.dataclass(frozen=True)
 class MeasuredMargin:
-    """The simulated gain margin of one pair at the worst case.
-
-    Attributes:
-        name: the pair's (or mode's) name; m_kg, b_N_s_per_m: the pair.
-        predicted_db: the analysis' margin at the same point [dB].
-        measured_db: 20 log10 κ* [dB] (NaN if no sign change was bracketed).
-        bracket_db: the final bracket's half width [dB].
-        episodes: (κ, σ [1/s], verdict) of every episode.
-    """
+    """The simulated gain margin 20 log10 κ* [dB] of one pair at the worst case (NaN: no sign
+    change bracketed, ± ``bracket_db``) beside ``predicted_db``; ``episodes``: (κ, σ [1/s],
+    verdict)."""
 
     name: str
     m_kg: float
@@ -251,9 +245,8 @@ def check_design(
     progress: Callable[[str], None] | None = None,
     controller: ControllerSpec | None = None,
 ) -> DesignCheck:
-    """Recommend on the robot as simulated (set II's margin required), then run the trials and
-    the margin measurements (module docstring), all with the one ``controller`` (default
-    ``scenarios/controller.toml``)."""
+    """Recommend on the robot as simulated (set II's margin required), then run the trials and the
+    margin measurements, all with ``controller`` (default controller.toml)."""
     say = progress or (lambda _s: None)
     backend = backend or LocalBackend()
     robot = load_named_robot("iiwa7")

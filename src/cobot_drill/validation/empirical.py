@@ -43,17 +43,9 @@ def corner_episode(corner: Corner, k_eq: float, m: float, b: float, k_h_max: flo
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class BoundaryMap:
-    """The simulated boundary per corner and mass, with the analytic curves.
-
-    Attributes:
-        robot: the robot definition the episodes ran; k_eq [N/m]; k_h_max [N/m].
-        masses: (n_m,) admittance masses [kg]; corners: the corners.
-        points: the boundary points, corner-major (``points[i * n_m + j]``: corner i, mass j).
-        curve_m: (n_fine,) masses of the analytic curves [kg].
-        curves: label -> (n_corner, n_fine) analytic b_min [N·s/m] (NaN where none).
-        reference: the label of the curve the goal refers to (the robot as simulated).
-        settings: the episode settings; delay_samples: the latency in whole samples.
-    """
+    """The simulated boundary per corner and mass (``points[i * n_m + j]``: corner i, mass j) with
+    the analytic ``curves`` (label -> (n_corner, n_fine) b_min [N·s/m]) at ``curve_m``;
+    ``reference``: the curve the goal refers to."""
 
     robot: str
     k_eq: float
@@ -148,16 +140,8 @@ def boundary_map(
     n_curve: int = 60,
     progress: Callable[[str], None] | None = None,
 ) -> BoundaryMap:
-    """Search the simulated boundary at every mass and corner (module docstring).
-
-    Args:
-        masses: admittance masses [kg]; corners: default the paper's four.
-        k_eq: [N/m]; k_h_max: the hand's share of k_eq is min(k_h_max, k_eq) [N/m].
-        settings: the episodes (controller, feed force, faults: a command latency is modelled).
-        backend: where the episodes run; robot: the robot definition (its drilling scene).
-        n_curve: masses of the analytic curves.
-        progress: called with one line per search round.
-    """
+    """Search the simulated boundary at every mass and corner (default the paper's four); the
+    hand's share of k_eq is min(k_h_max, k_eq); ``progress`` gets one line per search round."""
     settings = settings or EpisodeSettings()
     corners = tuple(corners) if corners is not None else corners_from_bounds()
     delay = latency_samples(settings)
@@ -229,10 +213,8 @@ def plot_boundary_map(
     path: str | Path | None = None,
     mark: Callable[[Axes], None] | None = None,
 ) -> tuple[Axes, Axes]:
-    """The simulated b_min(m) (markers with the final bracket) over the analytic curves, one
-    colour per corner; below, the offset from the reference analysis with the goal band.
-    ``mark(ax)`` adds marks to the upper Axes (e.g. admittance pairs) before its legend is
-    drawn. Writes ``path`` if given; returns the two Axes."""
+    """The two Axes: simulated b_min(m) with brackets over the analytic curves, below the offset
+    from the reference with the goal band; ``mark(ax)`` adds marks before the legend."""
     fig = Figure(figsize=(8.5, 7.5))
     ax, ax2 = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1.3]})
     b_sim, hw, b_ref = bmap.b_sim, bmap.b_sim_halfwidth, bmap.b_analytic

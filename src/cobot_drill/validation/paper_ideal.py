@@ -36,13 +36,8 @@ BOUNDARY_REL_TOL = 0.02
 
 @dataclasses.dataclass(frozen=True)
 class WorkedExample:
-    """One of the paper's worked examples: an admittance pair, a partner and the paper's verdict.
-
-    Attributes:
-        label: short name; spec: the episode (m, b, m_h, b_h, k_h, k_e).
-        paper_stable: the paper's verdict (from its continuous analysis).
-        quote: where the paper says so.
-    """
+    """One of the paper's worked examples: the episode ``spec`` (m, b, m_h, b_h, k_h, k_e), the
+    paper's verdict and ``quote`` where the paper says so."""
 
     label: str
     spec: EpisodeSpec
@@ -96,14 +91,7 @@ BOUNDARY_CASES: tuple[tuple[float, tuple[float, ...], tuple[Corner, ...]], ...] 
 
 @dataclasses.dataclass(frozen=True)
 class ExampleOutcome:
-    """A worked example in the scenario: the episode and both analyses' dominant pole.
-
-    Attributes:
-        example: the example.
-        result: the episode's result (verdict, fitted σ and f, contact fraction).
-        sigma_paper: σ [1/s] of the paper's continuous analysis.
-        sigma_sim_plant: σ [1/s] of the analysis of the scenario as simulated.
-    """
+    """A worked example's episode beside σ [1/s] of the paper's analysis and of the scenario's."""
 
     example: WorkedExample
     result: EpisodeResult
@@ -140,15 +128,8 @@ def _ci(r: EpisodeResult) -> list[float] | None:
 
 @dataclasses.dataclass(frozen=True)
 class PaperIdealReport:
-    """Everything :func:`run_paper_ideal` measured.
-
-    Attributes:
-        examples: the worked examples in the scenario.
-        boundary: the simulated boundary against the paper's continuous one, per point.
-        steps: the step table of the scenario (from the paper's analysis to the scenario as
-            simulated, one assumption at a time): the residuals that cannot be imposed.
-        sim_plant_boundary: the analysis of the scenario as simulated, b_min per boundary point.
-    """
+    """What :func:`run_paper_ideal` measured; ``steps``: the step table from the paper's analysis
+    to the scenario as simulated (the residuals that cannot be imposed)."""
 
     examples: tuple[ExampleOutcome, ...]
     boundary: tuple[BoundaryPoint, ...]
@@ -197,14 +178,8 @@ def run_paper_ideal(
     cases: Sequence[tuple[float, tuple[float, ...], tuple[Corner, ...]]] = BOUNDARY_CASES,
     progress: Callable[[str], None] | None = None,
 ) -> PaperIdealReport:
-    """Run the worked examples and the boundary search in the paper-ideal scenario.
-
-    Args:
-        settings: episode settings (their controller is replaced by the scenario's).
-        backend: where the episodes run (default this process).
-        cases: the boundary cases (k_eq, masses, corners); the step table is of the first.
-        progress: called with one line per stage.
-    """
+    """The worked examples and the boundary search in the paper-ideal scenario (the settings'
+    controller replaced by the scenario's); the step table is of the first case."""
     controller = paper_ideal_controller()
     settings = dataclasses.replace(settings or EpisodeSettings(), controller=controller)
     robot = load_named_robot(ROBOT)

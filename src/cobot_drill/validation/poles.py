@@ -63,14 +63,7 @@ class PolePoint:
 
 @dataclasses.dataclass(frozen=True)
 class PoleComparison:
-    """Simulation beside analysis at one point.
-
-    Attributes:
-        point: the point.
-        episode: the simulated episode's result (verdict, σ with its interval, f).
-        sigma_analytic: σ of the analysis' dominant pole [1/s].
-        f_analytic_hz: its frequency [Hz].
-    """
+    """One point's episode beside the analysis' dominant pole (σ [1/s], f [Hz])."""
 
     point: PolePoint
     episode: EpisodeResult
@@ -166,12 +159,9 @@ def compare_poles(
     progress=None,
     robot: str = "iiwa7",
 ) -> list[PoleComparison]:
-    """Simulate every point and put its dominant mode beside the analysis' dominant pole.
-
-    ``models`` maps a point's case (``"contact"``, ``"soft"``) to the loop model that describes it
-    (the operating point differs: the soft case has no board and no feed force).
-    The episode's mode is looked for in a band around the analysis' (0.7×…1.4× its frequency), so
-    that the same mode is compared when the response holds several."""
+    """Every point simulated beside the analysis' dominant pole; ``models`` maps its case
+    ("contact", "soft") to its loop model; the mode is sought within 0.7-1.4x the analysis'
+    frequency."""
     settings = settings or EpisodeSettings()
     analytic = [dominant(models[p.case], p.m, p.b, p.corner, p.k_eq, band_hz) for p in points]
     specs = [
@@ -228,9 +218,8 @@ def run_poles(
     soft: bool = True,
     progress: Callable[[str], None] | None = None,
 ) -> list[PoleComparison]:
-    """The default points (module docstring) of ``robot``, simulated and analysed: each case's
-    analysis is the robot as the episodes run it
-    (:func:`~cobot_drill.validation.boundary.episode_loop_model`)."""
+    """The default points (docs/report.md) of ``robot``, simulated and analysed by
+    :func:`~cobot_drill.validation.boundary.episode_loop_model`."""
     settings = settings or EpisodeSettings()
     bounds = bounds or Bounds()
     r = load_named_robot(robot)

@@ -63,11 +63,8 @@ def fault_scenario_files() -> list[Path]:
 
 
 def load_fault_scenario(path: str | Path) -> FaultScenario:
-    """Read and validate one scenario file (bare names are looked up in ``scenarios/faults/``).
-
-    Raises:
-        ConfigError: missing file, unknown table or key, bad value, unknown set or material.
-    """
+    """One scenario file (bare names in ``scenarios/faults/``); ConfigError: missing file, unknown
+    table or key, bad value, unknown set or material."""
     p = Path(path)
     if p.suffix != ".toml":  # a bare name: a file of scenarios/faults/
         p = scenarios_dir() / "faults" / p.with_suffix(".toml")
@@ -134,12 +131,8 @@ def run_fault_scenario(
     only: tuple[str, ...] | None = None,
     controller: ControllerSpec | None = None,
 ) -> list[ScenarioTrial]:
-    """Run one trial per set/pair of ``scenario`` (``only``: a subset of its labels) with the
-    ``controller`` (default ``scenarios/controller.toml``).
-
-    Raises:
-        ConfigError: a label of ``only`` that the scenario does not have.
-    """
+    """One trial per set/pair of ``scenario`` (``only``: those labels; ConfigError for an unknown
+    one)."""
     h = scenario.header
     if only is not None:
         unknown = [x for x in only if x not in scenario.labels()]
