@@ -1,11 +1,6 @@
-"""LTI stability and transparency analysis of the coupled human–robot–environment loop.
-
-Independent of the simulator: it needs only transfer functions. Paper sections "The Closed-Loop
-System", "Stability Analysis" and "Transparency". Entry points: :func:`stability_map`,
-:func:`transparency_map`, :func:`assess_pair` (used before a trial) and
-:func:`butterworth_digital` (re-exported from :mod:`cobot_drill.control.filters`: the force
-filter the 500 Hz controller runs).
-"""
+"""LTI stability and transparency analysis of the human–robot–environment loop, from transfer
+functions alone (no simulator); paper sections "The Closed-Loop System", "Stability Analysis",
+"Transparency" (docs/analysis.md)."""
 
 import importlib
 from typing import Any

@@ -22,10 +22,8 @@ from cobot_drill.analysis.transparency import parasitic_cost
 
 @dataclasses.dataclass(frozen=True)
 class PairAssessment:
-    """The analysis of one pair at one k_eq over the corners of the human bounds.
-
-    ``b_min_robust``: None if none up to 5000 N*s/m; gain margins NaN where unstable, 60 means >=
-    60; ``cost``: C (paper eq. parasiticcost)."""
+    """One pair at one k_eq over the corners of the human bounds: gain margins NaN where unstable
+    (60 means >= 60), ``b_min_robust`` None: none up to 5000 N*s/m, ``cost``: C."""
 
     m: float
     b: float
@@ -168,11 +166,9 @@ class Scenario:
 
 @dataclasses.dataclass(frozen=True)
 class Verdict:
-    """One loop model's prediction for a pair in a scenario.
-
-    ``stable``: with this operator; (``sigma_per_s``, ``f_hz``) its dominant pole (NaN: none in
-    0.5-20 Hz); ``robust`` over the bounds' corners; ``worst_margin_db`` over the box (capped ±40
-    dB)."""
+    """One loop model's prediction for a pair in a scenario: ``stable`` with this operator, its
+    dominant pole (NaN: none in 0.5-20 Hz), ``robust`` over the bounds' corners and the
+    worst-case margin over the box (capped ±40 dB)."""
 
     label: str
     stable: bool

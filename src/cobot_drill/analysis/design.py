@@ -129,10 +129,8 @@ def design_map(
     box_grid: tuple[int, int, int] = BOX_GRID,
     front_levels_db: Sequence[float] | None = None,
 ) -> DesignMap:
-    """The worst-case margin and C on ``grid`` (``model`` a RayEngine), the Pareto set and the
-    front.
-
-    Defaults: analysis.toml's box, the controller's H, front levels 0 to 20 dB by 1."""
+    """The worst-case margin and C on ``grid`` (``model`` a RayEngine), the Pareto set and front;
+    defaults: analysis.toml's box, the controller's H, front levels 0 to 20 dB by 1."""
     cost = cost or CostSettings()
     filt = filt or model.filt
     wmap = worst_case_map(model, grid, box, box_grid)
@@ -156,9 +154,8 @@ def design_map(
 
 @dataclasses.dataclass(frozen=True)
 class DesignPoint:
-    """A pair on the design map: its C, refined worst-case margin [dB] over the box and where
-    (``worst``); ``front_cost`` the front's C at that margin; ``dominated`` by more than 1e-3 in
-    C."""
+    """A pair on the design map: its C, refined worst-case margin [dB] over the box and where;
+    ``front_cost``: the front's C at that margin; ``dominated``: by more than 1e-3 in C."""
 
     name: str
     m_kg: float
@@ -219,11 +216,10 @@ def recommend(
     cost_plant: Plant,
     design: DesignMap,
 ) -> Recommendation:
-    """The lowest-C pair of the design map's range with a worst-case margin >=
-    ``required_margin_db``.
+    """The lowest-C pair of the map's range with a worst-case margin >= ``required_margin_db``.
 
-    ``bounds`` None: analysis.toml's. AnalysisError: margin outside [0, CAP_DB); DesignError: no
-    pair meets it (the message names the most robust one)."""
+    AnalysisError: a margin outside [0, CAP_DB); DesignError: no pair meets it (the message
+    names the most robust one). ``bounds`` None: analysis.toml's."""
     if isinstance(required_margin_db, bool) or not (
         isinstance(required_margin_db, (int, float)) and 0.0 <= required_margin_db < CAP_DB
     ):

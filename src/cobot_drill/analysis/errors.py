@@ -4,7 +4,4 @@ from cobot_drill.errors import InputError
 
 
 class AnalysisError(InputError):
-    """Bad input to the LTI analysis: a parameter, grid, bound or plant file that cannot be used.
-
-    The message names the offending field and what is allowed.
-    """
+    """Bad input to the LTI analysis (parameter, grid, bound, plant file); the message names it."""

@@ -120,10 +120,9 @@ def plot_stability(
     curves: BoundaryCurves | None = None,
     discrete_curves: BoundaryCurves | None = None,
 ) -> Axes:
-    """b_min(m) per corner, the robust region shaded, the sets and ``pairs``; the sampled loop's
-    thin.
-
-    ``curves``: bisected boundaries (without: the grid's staircase); ``path`` None: not written."""
+    """b_min(m) per corner, the robust region shaded, the sets and ``pairs``, the sampled loop's
+    thin; ``curves``: bisected boundaries (else the grid's staircase); ``path`` None: not
+    written."""
     ax = axes_or_new(ax)
     ax.contourf(smap.m, smap.b, smap.robust.T.astype(float), levels=[0.5, 1.5], colors=["0.85"])
     how = "lowest stable b by bisection" if curves is not None else "lowest stable grid b"

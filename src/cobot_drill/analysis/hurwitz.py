@@ -1,5 +1,5 @@
-"""Batched root-location tests of real polynomials (descending, last axis): Routh for Re s < 0; z =
-(1 + w)/(1 − w) for |z| < 1."""
+"""Batched root-location tests of real polynomials (descending, last axis): Routh for Re s < 0, and
+z = (1 + w)/(1 − w) for |z| < 1."""
 
 from __future__ import annotations
 

@@ -96,8 +96,7 @@ class ModeEstimate:
         return classify(self.sigma_per_s, self.sigma_ci)
 
 
-# ---------------------------------------------------------------------------------------------
-# Input checks
+# --- input checks ---------------------------------------------------------------------------------
 
 
 def _real(name: str, val, allowed: str, ok) -> float:
@@ -139,8 +138,7 @@ def _check_band(band_hz, nyq: float) -> tuple[float, float]:
     return float(lo), float(hi)
 
 
-# ---------------------------------------------------------------------------------------------
-# Matrix pencil on the low-passed, decimated signal
+# --- matrix pencil on the low-passed, decimated signal --------------------------------------------
 
 
 def _poly_basis(tau: np.ndarray, half: float, trend_order: int) -> np.ndarray:
@@ -207,8 +205,7 @@ def _split_poles(s_all, fd, span):
     return osc, real
 
 
-# ---------------------------------------------------------------------------------------------
-# Variable-projection model
+# --- variable-projection model --------------------------------------------------------------------
 
 
 @dataclasses.dataclass
@@ -365,8 +362,7 @@ def _dominant(osc, energy, band) -> int | None:
     return min(tied, key=lambda i: -osc[i][0] / math.hypot(*osc[i]))
 
 
-# ---------------------------------------------------------------------------------------------
-# Uncertainty
+# --- uncertainty ----------------------------------------------------------------------------------
 
 
 def _parzen_lrv(u: np.ndarray, lag: int) -> np.ndarray:
@@ -441,8 +437,7 @@ def _uncertainty(model, theta, a, B, e, idx, n_blocks, period_samples) -> _Uncer
     return _Uncertainty(np.sqrt(v_hac * infl), np.sqrt(v_hac), ratio, lag, n_g)
 
 
-# ---------------------------------------------------------------------------------------------
-# The estimator
+# --- the estimator --------------------------------------------------------------------------------
 
 
 def estimate_mode(

@@ -40,10 +40,8 @@ def dominant(model: LoopModel, m: float, b: float, corner: Corner, k_eq: float,
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class ArmLoop:
-    """The multibody model of the arm, tool and hand in the admittance loop.
-
-    The hand's share of k_eq is min(k_h_max, k_eq) [N/m] (the paper's 401); ``sampling`` None is
-    continuous time."""
+    """The multibody model of the arm, tool and hand in the admittance loop; the hand's share of
+    k_eq is min(k_h_max, k_eq) [N/m] (the paper's 401); ``sampling`` None: continuous time."""
 
     arm: am.ArmModel
     filt: FilterSettings | None = None

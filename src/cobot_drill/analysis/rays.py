@@ -244,9 +244,8 @@ def stable_sets(
     engine: RayEngine, p: BoxPoint, m_ref: float, beta: np.ndarray,
     span: tuple[float, float] = (-CAP_DB / 20.0, CAP_DB / 20.0), step: float = SCAN_STEP_DEC,
 ) -> list[np.ndarray]:  # fmt: skip
-    """Per ray b/m = ``beta`` at ``p``: an (n, 2) array of stable intervals in log10 k of (m_ref/k,
-    β m_ref/k), scanned over ``span`` decades, ends bisected (:data:`N_BISECT`); ±inf at the
-    ends."""
+    """Per ray b/m = ``beta`` at ``p``: (n, 2) stable intervals in log10 k of (m_ref/k, β m_ref/k),
+    scanned over ``span`` decades, ends bisected (:data:`N_BISECT`), ±inf at the scan's ends."""
     beta = np.atleast_1d(np.asarray(beta, dtype=float))
     n = max(2, math.ceil((span[1] - span[0]) / step) + 1)
     grid = np.linspace(span[0], span[1], n)

@@ -1,6 +1,5 @@
-"""JSON reports of the maps: no NaN or infinity ("no value" is null), keys with SI units, boolean
-maps indexed ``[i_m][i_b]``; ``b_min_N_s_per_m`` the grid's staircase, ``boundary_curves`` bisected.
-"""
+"""JSON reports of the maps: no NaN or infinity (null), keys with SI units, boolean maps indexed
+``[i_m][i_b]``; ``b_min_N_s_per_m`` the grid's staircase, ``boundary_curves`` bisected."""
 
 from __future__ import annotations
 

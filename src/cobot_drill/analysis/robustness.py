@@ -263,11 +263,9 @@ def worst_case_map(
 # --- the comparison of the candidates ------------------------------------------------------------
 @dataclasses.dataclass(frozen=True)
 class CandidateScore:
-    """A candidate metric on a grid of pairs (worst case over the coarse box grid), docs
-    "Robustness".
-
-    ``monotone_in_b``: fraction of masses where it does not decrease with b; ``sign_agreement``:
-    fraction of pairs where "above its threshold" agrees with "stable at every box grid point"."""
+    """A candidate metric over a grid of pairs (worst case on the coarse box grid):
+    ``monotone_in_b``, the fraction of masses where it does not fall with b; ``sign_agreement``,
+    of pairs where "above its threshold" agrees with "stable at every box grid point"."""
 
     metric: Metric
     values: np.ndarray

@@ -24,10 +24,8 @@ ANALYSIS_FILE = "analysis"
 
 @dataclasses.dataclass(frozen=True)
 class Bounds:
-    """Bounds of Z_eq (paper section "Equivalent Impedance"): m_eq = m_h, b_eq = b_h, k_eq = k_h +
-    k_e.
-
-    The paper's: m_h <= 5 kg, b_h <= 41 N*s/m, k_h <= 401 N/m, 401 <= k_eq <= 17000 N/m."""
+    """Bounds of Z_eq: m_eq = m_h, b_eq = b_h, k_eq = k_h + k_e (paper section "Equivalent
+    Impedance": m_h <= 5 kg, b_h <= 41 N*s/m, k_h <= 401 N/m, 401 <= k_eq <= 17000 N/m)."""
 
     m_h_max: float = param(5.0, lo=0.0, unit="kg")
     b_h_max: float = param(41.0, lo=0.0, unit="N*s/m")
@@ -96,10 +94,8 @@ class FilterSettings:
 
 @dataclasses.dataclass(frozen=True)
 class CostSettings:
-    """The parasitic-impedance cost C = Σ W(f) log10|ΔZ(j2πf)| / Σ W(f) (paper eq. for C).
-
-    Log-spaced frequencies (paper: 0.01–30 Hz; ``n_freq`` not given), W a Butterworth (paper: 5
-    Hz, 5th order)."""
+    """The cost C = Σ W(f) log10|ΔZ(j2πf)| / Σ W(f) (paper eq. for C) over log-spaced f (paper:
+    0.01–30 Hz, ``n_freq`` not given), W a Butterworth (paper: 5 Hz, 5th order)."""
 
     f_min_hz: float = param(0.01, lo=0.0, lo_open=True, unit="Hz")
     f_max_hz: float = param(30.0, lo=0.0, lo_open=True, unit="Hz")
@@ -116,11 +112,10 @@ class CostSettings:
 
 @dataclasses.dataclass(frozen=True)
 class Sampling:
-    """The sampled admittance loop (beyond the paper), docs/analysis.md "The sampled loop".
+    """The sampled admittance loop (beyond the paper; docs/analysis.md "The sampled loop").
 
-    ``delay_samples``: extra delay in whole samples; ``reference_mode`` and ``ticks_per_sample``:
-    the controller's; ``sensor_lag_s``: how early before the sample the force is measured (0: at
-    it)."""
+    ``delay_samples``: extra delay in whole samples; ``sensor_lag_s``: how early before the
+    sample the force is measured (0: at it); the rest the controller's."""
 
     fs_hz: float = param(500.0, lo=0.0, lo_open=True, hi=2000.0, unit="Hz")
     delay_samples: int = param(0, lo=0, hi=100)

@@ -98,10 +98,8 @@ class CornerMap:
 
 @dataclasses.dataclass(frozen=True)
 class StabilityMap:
-    """Stability over an (m, b) grid per corner; ``robust``: stable at every corner.
-
-    ``robust_b_min``: the lowest robustly stable b per m (NaN: none); ``sampling`` None: continuous
-    time."""
+    """Stability over an (m, b) grid per corner; ``robust``: at every corner, ``robust_b_min`` its
+    lowest b per m (NaN: none); ``sampling`` None: continuous time."""
 
     k_eq: float
     m: np.ndarray

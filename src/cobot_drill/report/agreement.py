@@ -29,9 +29,8 @@ def worked_examples_table(
     default_results: Sequence[EpisodeResult],
     ideal: PaperIdealReport,
 ) -> tuple[Table, list[tuple[str, str, str, str, bool]]]:
-    """(table, check rows (quantity, paper, ours, tolerance, passed)) of the four worked examples:
-    the paper's analysis, the default robot's analysis and simulation, the paper-ideal
-    simulation."""
+    """(table, check rows (quantity, paper, ours, tolerance, passed)) of the worked examples: the
+    paper's analysis, the default robot's analysis and simulation, the paper-ideal simulation."""
     rows, checks = [], []
     for e, r, o in zip(examples, default_results, ideal.examples, strict=True):
         s_paper = dominant(paper, e.spec.m, e.spec.b, e.corner, e.k_eq)[0]

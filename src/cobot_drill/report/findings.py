@@ -257,7 +257,7 @@ def contrast(high: str, low: str, x_high: np.ndarray, x_low: np.ndarray) -> Cont
 
 
 def status(contrasts: Sequence[Contrast]) -> str:
-    """``holds`` / ``contradicted`` / ``inconclusive`` (see the module docstring)."""
+    """contradicted if an interval lies below 0, holds if all lie above, else inconclusive."""
     if any(c.ci_high < 0.0 for c in contrasts):
         return "contradicted"
     if all(c.ci_low > 0.0 for c in contrasts):

@@ -283,9 +283,8 @@ def _point_stable(model: LoopModel, k_eq: float) -> Callable[[Corner, np.ndarray
 
 
 def boundary_curves(model: LoopModel, smap: StabilityMap, label: str = "") -> BoundaryCurves:
-    """The map's boundaries as the lowest stable b per corner and robust, bisected below the grid's
-    (:data:`CURVE_BISECTIONS`) at every mass (scalar) or :data:`MAX_CURVE_POINTS_MULTIBODY`
-    (multibody)."""
+    """The map's boundaries (lowest stable b per corner and robust), bisected below the grid's
+    (:data:`CURVE_BISECTIONS`) at every mass, or :data:`MAX_CURVE_POINTS_MULTIBODY` of them."""
     n = smap.m.size
     if isinstance(model, ScalarLoop) or n <= MAX_CURVE_POINTS_MULTIBODY:
         idx = np.arange(n)
@@ -361,9 +360,9 @@ def run_stability_map(
     pairs: Mapping[str, AdmittanceSet] | None = None,
     record: Mapping[str, Any] | None = None,
 ) -> Path:
-    """The output folder with ``stability_map.json`` and ``.png``, with ``sampling`` the sampled
-    comparison and with ``robustness_grid`` the robustness map (paper's loop only)
-    (docs/report.md)."""
+    """The output folder: ``stability_map.json`` and ``.png``, the sampled comparison
+    (``sampling``) and the robustness map (``robustness_grid``, paper's loop only);
+    docs/report.md."""
     target = new_run_dir("stability_map", out)
     sets = load_sets()
     pairs = dict(pairs or {})
@@ -444,9 +443,8 @@ def scenario_models(
     delay_samples: int = 0,
     plant: Plant | None = None,
 ) -> dict[str, LoopModel]:
-    """A scenario's loop models: the robot's G continuous and sampled as ``controller`` runs it
-    (``delay_samples`` extra), and with the drilling scene the robot as simulated (board
-    ``k_e``, hand ``k_h``)."""
+    """A scenario's loop models: the robot's G continuous and sampled (``delay_samples`` extra),
+    and with the drilling scene the robot as simulated (board ``k_e``, hand ``k_h``)."""
     spec = load_robot_spec(robot.name)
     g = plant if plant is not None else resolve_plant(robot.name, None, controller)
     if isinstance(g, SimAnalysis):  # a robot whose own G is the simulated one
@@ -482,9 +480,8 @@ def predict(
     robot: str | RobotModel = "iiwa7",
     config: str | Path | AnalysisConfig | None = None,
 ) -> ScenarioPrediction:
-    """The prediction for (m [kg], b [N*s/m]) in a scenario (:func:`predict_scenario` of
-    :func:`scenario_models`); each argument a name, file or object. InputError: a bad pair, file
-    or value."""
+    """(m [kg], b [N*s/m]) in a scenario: :func:`predict_scenario` of :func:`scenario_models`, each
+    argument a name, file or object; InputError: a bad pair, file or value."""
     m, b = check_pair(m, b)
     mat = material if isinstance(material, Material) else load_material(material)
     hum = human if isinstance(human, HumanParams) else load_human(human)

@@ -123,7 +123,7 @@ def run_mechanism(
     robot: str = "iiwa7",
     controller: ControllerSpec | None = None,
 ) -> MechanismResult:
-    """Trials and dominant poles of every pair (see the module docstring)."""
+    """Trials and dominant poles of every pair (docs/report.md)."""
     pairs = tuple(pairs or default_pairs())
     backend = backend or LocalBackend()
     tasks = [

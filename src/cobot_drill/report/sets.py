@@ -101,7 +101,7 @@ def summary_dict(
     result: SetResult, extra: Mapping[str, Any] | None = None,
     configuration: Mapping[str, Any] | None = None,
 ) -> dict:  # fmt: skip
-    """The ``summary.json`` content of a set (module docstring); ``configuration`` adds to (and
+    """The ``summary.json`` content of a set (docs/report.md); ``configuration`` adds to (and
     overrides) what the result itself records."""
     d: dict[str, Any] = {
         "set": result.name,

@@ -83,9 +83,8 @@ def episode_loop_model(
     k_h_max: float = 401.0,
     label: str = "",
 ) -> LoopModel:
-    """The loop model of ``robot`` as the episodes at ``k_eq`` run it: multibody, sampled,
-    linearised where the feed force holds the bit (nominal pose without a board), the command
-    latency in samples."""
+    """``robot``'s loop model as the episodes at ``k_eq`` run it: multibody, sampled, linearised
+    where the feed force holds the bit (no board: nominal pose), with the command latency."""
     k_h = min(k_h_max, k_eq)
     k_e = k_eq - k_h
     offset = settings.preload_N / k_eq if k_e > 0 else 0.0

@@ -64,9 +64,8 @@ class Candidate:
 
 @dataclasses.dataclass(frozen=True)
 class MeasuredMargin:
-    """The simulated gain margin 20 log10 κ* [dB] of one pair at the worst case (NaN: no sign
-    change bracketed, ± ``bracket_db``) beside ``predicted_db``; ``episodes``: (κ, σ [1/s],
-    verdict)."""
+    """One pair's simulated gain margin 20 log10 κ* [dB] at the worst case (NaN: none bracketed, ±
+    ``bracket_db``) beside ``predicted_db``; ``episodes``: (κ, σ [1/s], verdict)."""
 
     name: str
     m_kg: float
@@ -79,7 +78,7 @@ class MeasuredMargin:
 
 @dataclasses.dataclass(frozen=True)
 class DesignCheck:
-    """Everything :func:`check_design` measured (see the module docstring)."""
+    """Everything :func:`check_design` measured (docs/report.md)."""
 
     candidates: tuple[Candidate, ...]
     trials: dict[str, tuple[TrialMetrics, ...]]

@@ -36,16 +36,15 @@ _STYLES = ("-", "--", "-.", ":")
 
 
 def corner_episode(corner: Corner, k_eq: float, m: float, b: float, k_h_max: float = 401.0):
-    """The episode of one pair and corner (see the module docstring)."""
+    """The episode of one pair and corner (docs/report.md)."""
     k_h = min(k_h_max, k_eq)
     return EpisodeSpec(m=m, b=b, m_h=corner.m_eq, b_h=corner.b_eq, k_h=k_h, k_e=k_eq - k_h)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class BoundaryMap:
-    """The simulated boundary per corner and mass (``points[i * n_m + j]``: corner i, mass j) with
-    the analytic ``curves`` (label -> (n_corner, n_fine) b_min [N·s/m]) at ``curve_m``;
-    ``reference``: the curve the goal refers to."""
+    """The simulated boundary per corner and mass (``points[i * n_m + j]``: corner i, mass j) and
+    the analytic ``curves`` (label -> (n_corner, n_fine) b_min [N·s/m]) at ``curve_m``."""
 
     robot: str
     k_eq: float

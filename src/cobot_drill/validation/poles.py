@@ -123,7 +123,7 @@ def pole_points(
     bounds: Bounds | None = None,
     soft_model: LoopModel | None = None,
 ) -> list[PolePoint]:
-    """The default points (module docstring), b placed around ``model``'s boundaries."""
+    """The default points (docs/report.md), b placed around ``model``'s boundaries."""
     bounds = bounds or Bounds()
     out: list[PolePoint] = []
     k_h = min(bounds.k_h_max, k_eq)
@@ -159,9 +159,8 @@ def compare_poles(
     progress=None,
     robot: str = "iiwa7",
 ) -> list[PoleComparison]:
-    """Every point simulated beside the analysis' dominant pole; ``models`` maps its case
-    ("contact", "soft") to its loop model; the mode is sought within 0.7-1.4x the analysis'
-    frequency."""
+    """Every point simulated beside its analysis' dominant pole (``models``: case -> loop model),
+    the simulated mode sought within 0.7-1.4x the analysis' frequency."""
     settings = settings or EpisodeSettings()
     analytic = [dominant(models[p.case], p.m, p.b, p.corner, p.k_eq, band_hz) for p in points]
     specs = [
