@@ -230,7 +230,6 @@ def _to_w(roots: np.ndarray, gain: float) -> np.ndarray:
 
 
 def _one_minus_w(k: int) -> np.ndarray:
-    """(1 − w)^k."""
     p = np.ones(1)
     for _ in range(k):
         p = np.polymul(p, [-1.0, 1.0])
@@ -442,7 +441,6 @@ class ScalarLoop:
     label: str = ""
 
     def at(self, corner: Corner, k_eq: float) -> Loop:
-        """The loop at ``corner`` and ``k_eq`` [N/m]."""
         return Loop(self.plant, corner, k_eq, self.filt, self.sampling, self.terms)
 
     def poles(self, m: float, b: float, corner: Corner, k_eq: float) -> np.ndarray:

@@ -118,7 +118,6 @@ class Plant:
         return lti.freqresp(self.tf(), f_hz)
 
     def tf(self) -> control.TransferFunction:
-        """G as a python-control transfer function."""
         return lti.tf(self.num, self.den)
 
     def margins(self) -> lti.Margins:

@@ -88,7 +88,6 @@ class RayEngine:
         return (float(p.m_eq_kg), float(p.b_eq_N_s_per_m), float(p.k_eq_N_per_m))
 
     def loop(self, p: BoxPoint) -> Loop:
-        """The :class:`~cobot_drill.analysis.loop.Loop` of a :class:`ScalarLoop` at ``p``."""
         key = self.key(p)
         if key not in self._cache:
             self._cache[key] = self.model.at(p.corner, p.k_eq)  # type: ignore[union-attr]

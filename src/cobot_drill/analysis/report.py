@@ -39,7 +39,6 @@ def _corner_entries(smap: StabilityMap) -> list[dict[str, Any]]:
 
 
 def curves_entry(curves: BoundaryCurves) -> dict[str, Any]:
-    """The JSON of :class:`BoundaryCurves`."""
     return {
         "method": "lowest stable b by bisection between grid points",
         "tol_N_s_per_m": curves.tol_N_s_per_m,

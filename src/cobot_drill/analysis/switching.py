@@ -113,7 +113,6 @@ class Schedule:
                 raise ScheduleError("force thresholds belong to a force schedule (rule = 'force')")
 
     def index(self, name: str) -> int:
-        """The index of mode ``name``."""
         for i, m in enumerate(self.modes):
             if m.name == name:
                 return i

@@ -93,7 +93,6 @@ class PoseTerms:
 
 
 def pose_terms(robot: RobotModel, dynamics: JointDynamics, q: np.ndarray) -> PoseTerms:
-    """:class:`PoseTerms` of ``robot`` at ``q``."""
     kin = Kinematics(robot)
     a = robot.drilling_axis
     k_tip = kin.jacobian_coefficients(q, site=robot.tcp_site, axis=a)
