@@ -1,10 +1,5 @@
-"""The admittance controller of the paper, V_ref(s) = F_int(s) / (m s + b) = F_int Y(s) (eq. 2),
-along the drilling axis, with the force filter H in front of it and the integrator behind.
-
-Discrete-time block at the admittance rate, for B loops: input F_int[k] [N] (B,); outputs
-F_filt[k] [N], v_ref[k] [m/s], x_ref[k] = x_ref[k-1] + T v_ref[k] [m]; state: H's and Y's delay
-registers, x_ref. H and Y: :mod:`cobot_drill.control.filters` (the analysis' design functions).
-"""
+"""The paper's admittance V_ref = Y(s) F_int, Y = 1/(m s + b) (eq. 2), along the drilling axis:
+H, then Y, then x_ref[k] = x_ref[k-1] + T v_ref[k], for B loops (docs/episodes.md, "The loop")."""
 
 from __future__ import annotations
 
@@ -21,12 +16,7 @@ from cobot_drill.run.quantities import ADMITTANCE_DAMPING, ADMITTANCE_MASS
 
 @dataclasses.dataclass(frozen=True)
 class AdmittancePair:
-    """The admittance parameters of Y(s) = 1/(m s + b) (paper eq. 2).
-
-    Attributes:
-        m: admittance mass [kg]; b: admittance damping [N*s/m] (the ranges of
-            :mod:`cobot_drill.run.quantities`, which the command line and the API use too).
-    """
+    """m [kg], b [N*s/m] of Y(s) = 1/(m s + b) (paper eq. 2; ranges: :mod:`~.run.quantities`)."""
 
     m: float = param(20.0, **ADMITTANCE_MASS.meta)
     b: float = param(900.0, **ADMITTANCE_DAMPING.meta)
@@ -36,12 +26,7 @@ class AdmittancePair:
 
 
 class AdmittanceController:
-    """H then Y then integration for B loops, one admittance sample per :meth:`step`.
-
-    Args:
-        pairs: the admittance pair of each loop (B of them).
-        spec: the controller specification (rate, filter, discretisation).
-    """
+    """H then Y then integration for B loops (one pair each), one sample per :meth:`step`."""
 
     def __init__(
         self, pairs: list[AdmittancePair] | tuple[AdmittancePair, ...], spec: ControllerSpec
@@ -81,11 +66,11 @@ class AdmittanceController:
 
     def set_pair(self, i: int, pair: AdmittancePair) -> None:
         """Switch loop ``i`` to ``pair`` between two samples, bumplessly: Y's new coefficients act
-        on the same history (the last filtered force and v_ref, which stay as they are: v is
-        continuous across the switch, the switched loop the analysis checks,
-        :mod:`cobot_drill.analysis.switching`)."""
-        num, den = admittance_digital(pair.m, pair.b, self.spec.admittance_rate_hz,
-                                      self.spec.admittance_method)  # fmt: skip
+        on the same history, v continuous (the switched loop :mod:`~.analysis.switching` checks)."""
+        spec = self.spec
+        num, den = admittance_digital(
+            pair.m, pair.b, spec.admittance_rate_hz, spec.admittance_method
+        )
         self.Y.set_row(i, num, den, float(self.F_filt[i]), float(self.v_ref[i]))
         pairs = list(self.pairs)
         pairs[i] = pair

@@ -1,10 +1,5 @@
-"""Discrete-time linear filters as explicit state-space components (direct form II transposed).
-
-Used by the 500 Hz admittance loop: the force filter H (paper: 2nd-order Butterworth low pass at
-5 Hz, here digital by the bilinear transform with prewarping at the cutoff) and the admittance Y.
-The design functions are the single source of both the controller and the sampled-loop analysis
-(:mod:`cobot_drill.analysis.loop`), so the two cannot drift apart.
-"""
+"""The force filter H and the admittance Y as discrete filters (direct form II transposed); the
+one design of both the controller and the sampled-loop analysis (docs/episodes.md, "The loop")."""
 
 from __future__ import annotations
 
@@ -22,23 +17,8 @@ class FilterError(InputError):
 def butterworth_digital(
     fc_hz: float, fs_hz: float, order: int = 2
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Digital Butterworth low pass for a loop running at ``fs_hz``.
-
-    Bilinear (Tustin) transform with the cut-off prewarped so that |H_d| = 1/√2 exactly at
-    ``fc_hz`` (``scipy.signal.butter(order, fc_hz, fs=fs_hz)``); unit DC gain. The 500 Hz
-    controller runs it (:class:`DiscreteFilter`) and the sampled-loop analysis models it.
-
-    Args:
-        fc_hz: cut-off frequency [Hz], 0 < fc_hz < fs_hz/2.
-        fs_hz: sampling rate [Hz].
-        order: filter order (the paper's H: 2 at 5 Hz).
-
-    Returns:
-        (b, a): numerator and denominator in ascending powers of z^-1 (a[0] = 1).
-
-    Raises:
-        FilterError: if the cut-off is not in (0, fs/2) or the order is < 1.
-    """
+    """(b, a) in ascending powers of z^-1 of the Butterworth low pass H at ``fs_hz``: bilinear,
+    prewarped so that |H_d| = 1/√2 at ``fc_hz`` in (0, fs/2) (paper: order 2 at 5 Hz)."""
     if not (np.isfinite(fc_hz) and np.isfinite(fs_hz) and fs_hz > 0 and 0 < fc_hz < fs_hz / 2):
         raise FilterError(f"fc_hz = {fc_hz} must lie in (0, fs/2) with fs_hz = {fs_hz} Hz")
     if order < 1:
@@ -72,22 +52,8 @@ def admittance_digital(
 
 
 class DiscreteFilter:
-    """y[k] = (b(z^-1)/a(z^-1)) u[k] for a bank of B filters, one sample per :meth:`step`.
-
-    Direct form II transposed, row ``i`` with its own coefficients ``(b[i], a[i])``: the trial
-    runs one filter (B = 1), a batch of contact-stability episodes one per episode.
-
-    Inputs: u[k], shape (B,). Outputs: y[k], shape (B,). State: ``n - 1`` delay registers per row
-    (:attr:`z`, shape (B, n - 1)).
-
-    Args:
-        b, a: numerator and denominator coefficients in z^-1, shape (n,) (shared by every row,
-            ``batch`` rows) or (B, n) (one row per filter); normalised so that a[:, 0] = 1.
-        batch: the number of rows B when ``b`` and ``a`` are shared (default 1).
-
-    Raises:
-        FilterError: non-finite coefficients, a[0] = 0, or shapes that do not match.
-    """
+    """y[k] = (b(z^-1)/a(z^-1)) u[k] for B filters (direct form II transposed), one sample (B,)
+    per :meth:`step`; ``b``, ``a``: (n,) shared by ``batch`` rows, or (B, n) one row per filter."""
 
     def __init__(self, b: np.ndarray, a: np.ndarray, batch: int | None = None):
         b = np.asarray(b, dtype=float)
@@ -142,14 +108,8 @@ class DiscreteFilter:
                 self._zt[:, i] = signal.lfilter_zi(self.b[i], self.a[i]) * u0[i]
 
     def set_row(self, i: int, b: np.ndarray, a: np.ndarray, u_prev: float, y_prev: float) -> None:
-        """Give row ``i`` new first-order coefficients, its state carried over bumplessly: the
-        register is rebuilt from the last input and output, ``z = b1 u_{k-1} − a1 y_{k-1}``, so the
-        next output is the new filter's response to the same history (a first-order filter's
-        whole state is its last input and output).
-
-        Raises:
-            FilterError: a filter that is not first order, or coefficients of another order.
-        """
+        """Give row ``i`` new first-order coefficients bumplessly: the register rebuilt from the
+        last input and output, ``z = b1 u_{k-1} − a1 y_{k-1}`` (a first-order filter's state)."""
         b = np.asarray(b, dtype=float)
         a = np.asarray(a, dtype=float)
         if self.b.shape[1] != 2 or b.shape != (2,) or a.shape != (2,) or a[0] == 0:
@@ -165,19 +125,8 @@ class DiscreteFilter:
         self._b1, self._a1 = self.b[0].tolist(), self.a[0].tolist()
 
     def step(self, u: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """Advance one sample: ``u`` of shape (B,) in, y of shape (B,) out.
-
-        ``y = b0 u + z0``; ``z_i <- (z_{i+1} + b_{i+1} u) - a_{i+1} y``; ``z_last <- b_n u -
-        a_n y`` (in this order of operations, as ``scipy.signal.lfilter``).
-
-        Args:
-            u: the input sample of every row (B,).
-            out: where to write y (B,), not ``u`` itself; default an internal buffer, overwritten
-                by the next call.
-
-        Returns:
-            y (``out`` if given).
-        """
+        """Returns y (B,) for u (B,), into ``out`` (not ``u``; default a buffer the next call
+        overwrites): ``y = b0 u + z0``, ``z_i <- (z_{i+1} + b_{i+1} u) - a_{i+1} y``, as lfilter."""
         y = self._y if out is None else out
         if self._one:
             self._step_one(u.item(0), y)

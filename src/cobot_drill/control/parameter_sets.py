@@ -16,13 +16,7 @@ SETS_FILE = "paper_sets"
 
 @dataclasses.dataclass(frozen=True)
 class AdmittanceSet:
-    """One admittance parameter pair of Y(s) = 1/(m s + b) (paper eq. for Y).
-
-    Attributes:
-        name: the set's label, e.g. ``"II"``.
-        m: admittance mass [kg], finite and > 0.
-        b: admittance damping [N*s/m], finite and > 0.
-    """
+    """A named pair of Y(s) = 1/(m s + b) (e.g. ``"II"``): m [kg], b [N*s/m], finite and > 0."""
 
     name: str
     m: float
@@ -47,18 +41,8 @@ class _SetTable:
 
 
 def load_sets(path: str | Path | None = None) -> dict[str, AdmittanceSet]:
-    """Read every ``[sets.NAME]`` table of a parameter-set file.
-
-    Args:
-        path: the TOML file; default ``scenarios/paper_sets.toml``.
-
-    Returns:
-        The sets by name, in file order.
-
-    Raises:
-        ConfigError: missing file, unknown tables or keys, non-positive or non-finite m or b,
-            or no set at all.
-    """
+    """The ``[sets.NAME]`` tables of ``path`` (default ``scenarios/paper_sets.toml``) by name, in
+    file order; ConfigError: a missing file, unknown tables or keys, bad m or b, no set."""
     source = toml_source(path if path is not None else SETS_FILE)
     data = load_toml(path if path is not None else SETS_FILE)
     require_tables(data, source=source, allowed=("sets",), required=("sets",))
@@ -75,11 +59,7 @@ def load_sets(path: str | Path | None = None) -> dict[str, AdmittanceSet]:
 
 
 def get_set(name: str, path: str | Path | None = None) -> AdmittanceSet:
-    """One set by name, e.g. ``get_set("II")``.
-
-    Raises:
-        ConfigError: if ``name`` is not a set of the file (the message lists the valid names).
-    """
+    """One set by name, e.g. ``get_set("II")`` (ConfigError listing the valid names)."""
     sets = load_sets(path)
     if name not in sets:
         raise ConfigError(f"unknown parameter set {name!r}; valid sets: {', '.join(sets)}")

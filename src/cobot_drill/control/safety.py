@@ -1,11 +1,5 @@
 """The safety layer: watches each loop at the admittance rate and stops it like a cobot would
-(stop conditions and limits: ``docs/episodes.md``, ``scenarios/trial.toml`` ``[safety]``).
-
-:meth:`SafetyMonitor.step`, for B loops (inputs: TCP speed (B,) [m/s], F_int (B,) [N], the
-largest commanded |tau| (B, n) [N*m] and |qd| (B, n) [rad/s] since the last sample; output: a
-mask of the loops that stopped at this sample). Each loop stops once; its :class:`Stop` stays in
-:attr:`SafetyMonitor.stops`.
-"""
+(stop conditions and limits: docs/episodes.md "Safety layer", ``scenarios/trial.toml``)."""
 
 from __future__ import annotations
 
@@ -53,16 +47,10 @@ class StopReason(enum.StrEnum):
 
 @dataclasses.dataclass(frozen=True)
 class Stop:
-    """Why and when a loop was stopped.
-
-    Attributes:
-        reason: the condition.
-        detail: what was measured against which limit (e.g. ``"joint j2 torque -181.2 N*m beyond
-            its limit 176 N*m"``).
-    """
+    """Why a loop was stopped."""
 
     reason: StopReason
-    detail: str
+    detail: str  # the value against its limit, e.g. "j2 commanded torque 181.2 N*m beyond ..."
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,19 +74,9 @@ def check_limits_within_the_arm(
     limits: SafetyLimits, J_tcp: np.ndarray, axis: int, tau_max: np.ndarray,
     qd_max: np.ndarray | None, where: str = "",
 ) -> None:  # fmt: skip
-    """Refuse limits the arm cannot reach at a pose, where they would never fire: a force
-    ``max_F_int_N`` along ``axis`` at the tool point that needs more torque than some joint has
-    (|J_a,i| F ≤ τ_max,i: F_arm = min_i τ_max,i / |J_a,i|), and a TCP speed beyond what the
-    joints' speed limits allow along the axis with the IK's joint direction u = J⁺ e_a
-    (v_arm = min_i q̇_max,i / |u_i|).
-
-    Args:
-        limits: the safety limits; J_tcp: the tool point's 6×n Jacobian at the pose.
-        axis: the drilling axis; tau_max, qd_max: the joint limits [N·m], [rad/s] (n,).
-        where: names the pose in the message (e.g. "at the trial's start pose").
-
-    Raises:
-        ConfigError: naming the limit, the arm's value and the joint that sets it.
+    """ConfigError for limits the arm cannot reach at the pose of ``J_tcp`` (6×n), where they
+    would never fire: ``max_F_int_N`` above F_arm = min_i τ_max,i / |J_a,i|, or the TCP speed above
+    v_arm = min_i q̇_max,i / |u_i| with the IK's direction u = J⁺ e_a; ``where`` names the pose.
     """
     ja = np.abs(np.asarray(J_tcp, dtype=float)[axis])
     with np.errstate(divide="ignore"):
@@ -125,23 +103,12 @@ def check_limits_within_the_arm(
 
 
 class SafetyMonitor:
-    """Checks one admittance sample of B loops at a time (rate ``fs_hz``).
+    """Checks one admittance sample of B loops at a time (rate ``fs_hz``); ``tau_max`` [N*m],
+    ``qd_max`` [rad/s] (n,) or None (not checked).
 
-    The instantaneous limits are checked at every sample: first one comparison of all the
-    watched values against their limits (|v|, |F_int|, |tau| and |qd| of every joint; NaN fails
-    it too), and only when it fails the per-loop checks that name the reason. The oscillation
-    rules are decided at the end of each window, so the monitor keeps the window's TCP speeds and
-    high-passes them then, in one ``scipy.signal.lfilter`` call with its state carried from window
-    to window (the same recursion, sample for sample, as a filter stepped per sample, and the
-    same computation as the offline :func:`oscillation_window_rms`).
-
-    Args:
-        limits: the safety layer's limits.
-        fs_hz: the admittance rate [Hz].
-        tau_max: joint torque limits [N*m] (n,), or None (not checked).
-        qd_max: joint speed limits [rad/s] (n,), or None (not checked).
-        joint_names: names of the joints, for the stop's detail.
-        batch: number of loops B.
+    Every sample: one comparison of all watched values against their limits (NaN fails it), the
+    per-loop checks only when it fails. At each window's end its TCP speeds are high-passed in one
+    ``lfilter`` call, the state carried (the same numbers as :func:`oscillation_window_rms`).
     """
 
     def __init__(
@@ -209,13 +176,8 @@ class SafetyMonitor:
         tau_abs: np.ndarray | None = None,
         qd_abs: np.ndarray | None = None,
     ) -> np.ndarray:
-        """One sample: TCP speed along the axis [m/s], F_int [N] (both (B,)), the largest
-        commanded |tau| [N*m] and measured |qd| [rad/s] since the last sample (both (B, n)).
-
-        Returns:
-            Mask (B,) of the loops that stopped at this sample (see :attr:`stops`); when none
-            did, the shared read-only :attr:`no_stop`.
-        """
+        """One sample (``tau_abs``, ``qd_abs``: the largest since the last); returns the mask (B,)
+        of the loops that stopped now (:attr:`stops`), or the shared read-only :attr:`no_stop`."""
         if self._all_within(v_tcp, F_int, tau_abs, qd_abs):
             new = self.no_stop
             self._window[self._n] = v_tcp
@@ -266,9 +228,8 @@ class SafetyMonitor:
         for i in np.flatnonzero(bad):
             self._stop(i, StopReason.NON_FINITE, "non-finite TCP speed or F_int", new)
         for i in np.flatnonzero(np.abs(v_tcp) > lim.max_tcp_speed_m_per_s):
-            self._stop(i, StopReason.TCP_SPEED,
-                       f"TCP speed {v_tcp[i]:.3f} m/s beyond {lim.max_tcp_speed_m_per_s:g} m/s",
-                       new)  # fmt: skip
+            detail = f"TCP speed {v_tcp[i]:.3f} m/s beyond {lim.max_tcp_speed_m_per_s:g} m/s"
+            self._stop(i, StopReason.TCP_SPEED, detail, new)
         for i in np.flatnonzero(np.abs(F_int) > lim.max_F_int_N):
             detail = f"|F_int| {abs(F_int[i]):.1f} N beyond {lim.max_F_int_N:g} N"
             self._stop(i, StopReason.INTERACTION_FORCE, detail, new)
@@ -281,9 +242,8 @@ class SafetyMonitor:
             over = arr > limit
             for i in np.flatnonzero(over.any(axis=1)):
                 j = int(np.argmax(arr[i] / limit))
-                self._stop(i, reason,
-                           f"{self._joint(j)} {what} {arr[i, j]:.4g} {unit} beyond its limit "
-                           f"{limit[j]:.4g} {unit}", new)  # fmt: skip
+                value = f"{arr[i, j]:.4g} {unit} beyond its limit {limit[j]:.4g} {unit}"
+                self._stop(i, reason, f"{self._joint(j)} {what} {value}", new)
         self._window[self._n] = np.where(bad, 0.0, v_tcp)
         return new
 
@@ -299,13 +259,11 @@ class SafetyMonitor:
         self._loud = np.where(rms > lim.osc_rms_limit_m_per_s, self._loud + 1, 0)
         self._last_rms = rms
         self._n = 0
+        growing = f"growing x{lim.osc_growth_factor:g} per window for {lim.growth_windows} windows"
+        loud = f"above {1e3 * lim.osc_rms_limit_m_per_s:g} mm/s for {lim.sustained_windows} windows"
         for i in np.flatnonzero(self._growing >= lim.growth_windows):
-            self._stop(i, StopReason.OSCILLATION,
-                       f"oscillation RMS {1e3 * rms[i]:.1f} mm/s growing x"
-                       f"{lim.osc_growth_factor:g} per window for {lim.growth_windows} "
-                       "windows", new)  # fmt: skip
+            detail = f"oscillation RMS {1e3 * rms[i]:.1f} mm/s {growing}"
+            self._stop(i, StopReason.OSCILLATION, detail, new)
         for i in np.flatnonzero(self._loud >= lim.sustained_windows):
-            self._stop(i, StopReason.SUSTAINED_OSCILLATION,
-                       f"oscillation RMS {1e3 * rms[i]:.1f} mm/s above "
-                       f"{1e3 * lim.osc_rms_limit_m_per_s:g} mm/s for "
-                       f"{lim.sustained_windows} windows", new)  # fmt: skip
+            detail = f"oscillation RMS {1e3 * rms[i]:.1f} mm/s {loud}"
+            self._stop(i, StopReason.SUSTAINED_OSCILLATION, detail, new)

@@ -1,10 +1,5 @@
-"""The one specification of the admittance controller: rates, force filter, discretisation.
-
-The trials, the episodes and the sampled-loop analysis read the controller from one
-:class:`ControllerSpec` (``scenarios/controller.toml``): every ``1/admittance_rate_hz`` [s] H
-(Butterworth of ``filter_order`` at ``filter_cutoff_hz`` [Hz]), Y = 1/(m s + b) (paper eq. 2, by
-``admittance_method``), the integral x_ref, the IK; the JPC at :data:`JPC_RATE_HZ` with the
-references interpolated or held (``reference_mode``). The loop: ``docs/episodes.md``.
+"""The one specification of the admittance controller (``scenarios/controller.toml``): rates,
+force filter, discretisation, read by the trials, the episodes and the analysis (docs/episodes.md).
 """
 
 from __future__ import annotations
@@ -38,25 +33,11 @@ CONTROLLER_FILE = "controller"
 
 @dataclasses.dataclass(frozen=True)
 class ControllerSpec:
-    """The admittance controller as every experiment and the sampled analysis run it.
+    """The admittance controller as every experiment and the sampled analysis run it (paper:
+    500 Hz, H of order 2 at 5 Hz); the rate must divide the JPC's, the cut-off be below half it."""
 
-    Attributes:
-        admittance_rate_hz: rate of F/T read, H, Y, integration and IK [Hz] (paper: 500); must
-            divide the 1 kHz JPC rate.
-        filter_cutoff_hz: cut-off of the force filter H [Hz] (paper: 5); below half the rate.
-        filter_order: order of the Butterworth H (paper: 2).
-        admittance_method: discretisation of Y, ``"backward_euler"`` (m (v_k − v_{k−1})/T +
-            b v_k = F_k) or ``"tustin"``.
-        reference_mode: ``"interpolate"`` (linear between two admittance samples, the new target
-            reached one JPC tick later) or ``"hold"``.
-
-    Raises:
-        ConfigError: a value out of range, a rate that does not divide the JPC rate, or a
-            cut-off at or above half the admittance rate.
-    """
-
-    admittance_rate_hz: float = param(500.0, lo=10.0, hi=JPC_RATE_HZ, unit="Hz")
-    filter_cutoff_hz: float = param(5.0, lo=0.0, lo_open=True, hi=200.0, unit="Hz")
+    admittance_rate_hz: float = param(500.0, lo=10.0, hi=JPC_RATE_HZ, unit="Hz")  # F/T to IK
+    filter_cutoff_hz: float = param(5.0, lo=0.0, lo_open=True, hi=200.0, unit="Hz")  # of H
     filter_order: int = param(2, lo=1, hi=8)
     admittance_method: str = param("backward_euler", choices=ADMITTANCE_METHODS)
     reference_mode: str = param("interpolate", choices=REFERENCE_MODES)
@@ -93,12 +74,7 @@ class ControllerSpec:
 
 
 def load_controller_spec(path: str | Path | None = None) -> ControllerSpec:
-    """Read ``[controller]`` of ``scenarios/controller.toml`` (or of ``path``).
-
-    Raises:
-        ConfigError: not a name or path, missing file or table, unknown key, value out of range,
-            inconsistent rates.
-    """
+    """Read ``[controller]`` of ``scenarios/controller.toml`` (or of ``path``); ConfigError."""
     if path is not None and not isinstance(path, (str, os.PathLike)):
         given = f"{type(path).__name__} {path!r}"[:200]
         raise ConfigError(
