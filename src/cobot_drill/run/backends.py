@@ -1,17 +1,5 @@
-"""The one runner: a picklable function mapped over tasks, in this process, on a process pool or
-on Ray - the identification sweeps, the episode batches and the trial batches all use it.
-
-A task function has the signature ``fn(task, threads) -> result``: ``threads`` is how many threads
-the task may use itself (MuJoCo's rollout pool, for a batch of episodes): all the cores for the
-local backend, one per process for the others, so a machine is never oversubscribed. Results come
-back in task order whatever the backend, and every task carries everything it needs (seeds
-included), so the same tasks give the same results on every backend.
-
-* :class:`LocalBackend` (default): the tasks one after the other in this process.
-* :class:`ProcessBackend`: a local pool of ``workers`` processes (``spawn``: no state is inherited).
-* :class:`RayBackend`: one Ray task per task (``pip install -e ".[cluster]"``): a local Ray instance
-  (``num_cpus``) or an existing cluster (``address``, e.g. ``"auto"`` after ``ray start --head``).
-"""
+"""The one runner: ``fn(task, threads) -> result`` mapped over tasks in this process, on a process
+pool or on Ray, results in task order (docs/index.md, "Run folders, records and runners")."""
 
 from __future__ import annotations
 
@@ -151,11 +139,8 @@ BACKENDS = ("local", "process", "ray")
 
 def make_backend(name: str = "local", workers: int = 0, address: str | None = None) -> Backend:
     """A backend by name: ``local`` (``workers`` threads per task), ``process`` (``workers``
-    processes) or ``ray`` (``workers`` CPUs of a local instance, or the cluster at ``address``).
-
-    Raises:
-        ConfigError: unknown backend, or a worker count that is negative or oversubscribes.
-    """
+    processes) or ``ray`` (``workers`` CPUs of a local instance, or the cluster at ``address``);
+    ConfigError: an unknown backend, or a worker count that is negative or oversubscribes."""
     _check_workers(workers)
     if name in ("local", "thread"):  # "thread": the earlier name of the local backend
         return LocalBackend(threads=workers)

@@ -1,11 +1,5 @@
-"""How a script ends: exit statuses, one line on stderr per outcome, and Ctrl-C/SIGTERM.
-
-* :func:`script` makes ``body(args)`` a ``main(argv) -> int`` (:func:`guarded`): InputError -> 2,
-  RunError or an OSError while writing -> 1, an interruption -> 130, each one line and no
-  traceback; a bug -> 1 with the error first, then its traceback.
-* :func:`run`, the ``__main__`` entry: SIGINT/SIGTERM handled (:func:`handle_signals`; a watchdog
-  thread ends the run if the main thread cannot), exit with ``main``'s status.
-"""
+"""How a script ends: exit statuses 2/1/130, one line on stderr per outcome, Ctrl-C and SIGTERM
+(:func:`script`, :func:`run`; docs/index.md, "Run folders, records and runners")."""
 
 from __future__ import annotations
 

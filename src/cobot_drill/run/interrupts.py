@@ -15,11 +15,7 @@ handling_interrupt = threading.Event()
 
 
 class Interrupted(KeyboardInterrupt):
-    """The run was interrupted by a signal (SIGINT: Ctrl-C, or SIGTERM).
-
-    Attributes:
-        signum: the signal number.
-    """
+    """The run was interrupted by the signal ``signum`` (SIGINT: Ctrl-C, or SIGTERM)."""
 
     def __init__(self, signum: int = signal.SIGINT):
         self.signum = int(signum)

@@ -1,18 +1,8 @@
-"""Output folders that appear complete or not at all (:class:`RunDir`).
+"""Output folders that appear complete or not at all (:class:`RunDir`; guarantees: docs/index.md,
+"Run folders").
 
-Guarantees: a run's folder is claimed by an exclusive ``mkdir`` of its hidden sibling
-``.NAME.partial`` (two runs never share one); files are written under temporary names and renamed
-(:func:`atomic_path`); :meth:`RunDir.publish` renames the whole folder to its final name in one
-step, and not after an interruption (:mod:`.interrupts`); a failed or interrupted run removes its
-partial folder. Only ``kill -9`` leaves a ``.NAME.partial``, which blocks that name. While a
-folder is open, MuJoCo's log goes into it (:mod:`.mujoco_log`).
-
-Example:
-    >>> with RunDir.create("stability_map", out=None) as run:   # doctest: +SKIP
-    ...     run.write_json("stability_map.json", report)
-    ...     with run.path_for("map.png") as tmp:
-    ...         fig.savefig(tmp)
-    ...     run.publish()
+Example: ``with RunDir.create("map", out=None) as run: run.write_json("map.json", doc);
+run.publish()``.
 """
 
 from __future__ import annotations
@@ -163,15 +153,8 @@ route_as_parent()
 
 # --- folders ---------------------------------------------------------------------------------
 def new_run_dir(prefix: str, out: str | Path | None = None, root: Path | None = None) -> Path:
-    """Choose (not create) an output folder: ``out``, or a new ``root/prefix_YYYYmmdd-HHMMSS[_n]``.
-
-    A lower-level helper kept for library functions that take an output folder; a script claims
-    its folder with :class:`RunDir` and passes :attr:`RunDir.path` (an empty folder, accepted
-    here) to them.
-
-    Raises:
-        OutputError: if ``out`` exists and is not an empty folder.
-    """
+    """Choose (not create) an output folder: ``out`` (OutputError unless new or empty), or a new
+    ``root/prefix_YYYYmmdd-HHMMSS[_n]``; for library functions (a script passes ``RunDir.path``)."""
     if out is not None:
         p = Path(out)
         if p.exists() and (not p.is_dir() or any(p.iterdir())):
@@ -193,13 +176,8 @@ def partial_name(final: Path) -> Path:
 
 
 def rename_noreplace(src: Path, dst: Path) -> None:
-    """Rename the folder ``src`` to ``dst`` in one step, failing if ``dst`` exists.
-
-    Raises:
-        FileExistsError: ``dst`` exists; OSError: someone wrote into ``dst`` meanwhile.
-    """
-    # No platform call: claim dst by an exclusive mkdir, then rename(2), which replaces an empty
-    # folder in one step and fails (ENOTEMPTY) if another process put anything into it.
+    """Rename the folder ``src`` to ``dst`` in one step: FileExistsError if ``dst`` exists, OSError
+    if someone wrote into it meanwhile (no platform call: why in docs/index.md, "Run folders")."""
     os.mkdir(dst)
     try:
         os.rename(src, dst)
@@ -278,16 +256,9 @@ def take_discarded() -> tuple[list[Path], list[Path]]:
 class RunDir:
     """A run's output folder, claimed at the start and published complete (module docstring).
 
-    Use :meth:`create`, as a context manager: leaving the block without :meth:`publish` (an
-    error, an interruption, or simply no publish) removes the partial folder and any parent
-    folder it created.
-
-    Attributes:
-        final: the folder the results will have once published.
-        path: where to write now (the partial folder; equal to ``final`` once published).
-        published: whether :meth:`publish` succeeded.
-        mujoco_warnings: messages MuJoCo logged during the run (its log: ``MUJOCO_LOG.TXT`` in
-            the folder), counted at :meth:`publish`.
+    Use :meth:`create` as a context manager: leaving it without :meth:`publish` removes the
+    partial folder and the parent folders it created. :attr:`path` is where to write now (the
+    partial folder, then :attr:`final`); :attr:`mujoco_warnings` is counted at publish.
     """
 
     def __init__(
@@ -322,17 +293,9 @@ class RunDir:
         mujoco_log: bool = True,
     ) -> RunDir:
         """Claim a new run folder: ``out`` (new, or an existing empty folder), or a new
-        ``root/prefix_YYYYmmdd-HHMMSS[_n]`` (``root`` default: :func:`runs_dir`).
-
-        Args:
-            prefix: name of an automatic folder (e.g. ``"drill_II"``).
-            out: the folder the user asked for.
-            root: parent of automatic folders.
-            mujoco_log: send MuJoCo's log into the folder while it is open.
-
-        Raises:
-            OutputError: ``out`` is a file, or a folder that is not empty, or is being written
-                by another run, or cannot be created (the message says why).
+        ``root/prefix_YYYYmmdd-HHMMSS[_n]`` (``root`` default: :func:`runs_dir`); ``mujoco_log``:
+        MuJoCo's log into it while open. OutputError (saying why): ``out`` is a file, not empty,
+        being written by another run, or cannot be created.
         """
         check_interrupt()
         run = None
@@ -456,15 +419,10 @@ class RunDir:
             _mujoco_log_close(self)
 
     def publish(self) -> Path:
-        """Rename the complete folder to :attr:`final` in one step.
+        """Rename the complete folder to :attr:`final` in one step; returns it (now :attr:`path`).
 
-        Returns:
-            The final folder (now also :attr:`path`).
-
-        Raises:
-            Interrupted: an interruption was requested (nothing is published).
-            PublishError: ``final`` appeared meanwhile (``--out``; an automatic name takes the
-                next free one instead).
+        Interrupted: an interruption was requested (nothing published); PublishError: ``--out``
+        appeared meanwhile (an automatic name takes the next free one instead).
         """
         if self.published:
             return self.final
@@ -546,10 +504,7 @@ class RunDir:
 def check_output_folder(out: str | Path) -> Path:
     """Check, without creating anything, that ``out`` can become a run's output folder: it does
     not exist or is an empty folder, and its nearest existing ancestor is a folder in which a
-    folder can be created (tried with a probe folder, removed at once).
-
-    Raises:
-        OutputError: naming the reason (a file, not empty, a file in the way, not writable).
+    folder can be created (tried with a probe folder, removed at once); else OutputError saying why.
     """
     p = Path(out)
     if str(out) == "":

@@ -1,24 +1,5 @@
-"""What a run's records say about themselves: the code that made them and the configuration it
-resolved, in SI units with unit-suffixed keys.
-
-Every JSON file a script writes carries two sections built here:
-
-* ``"provenance"`` (:func:`provenance`): the package version, the git commit of the checkout it
-  ran from (``null`` when installed from a wheel) and whether it had uncommitted changes, the
-  Python and platform, the versions of the packages the numbers depend on, their comparison with
-  the lock the README's numbers were made with (``data/lock.txt``), the command line and the time.
-* ``"configuration"`` (:func:`record_of` of each resolved object): a configuration dataclass
-  becomes a dict whose keys carry the unit of their :func:`~cobot_drill.config.param` field
-  (``m_h`` [kg] -> ``m_h_kg``, ``k_e`` [N/m] -> ``k_e_N_per_m``; a key that already ends in its
-  unit is kept, ``reaction_delay_s``), so a file read alone says what its numbers are.
-
-Example:
-    >>> doc = with_provenance({"k_eq_N_per_m": 17000.0}, {"controller": spec})  # doctest: +SKIP
-    >>> run.write_json("stability_map.json", doc)  # doctest: +SKIP
-
-The git commit is read from the checkout's ``.git`` folder (``HEAD``, the ref it names, or
-``packed-refs``), without running git.
-"""
+"""The ``"provenance"`` and ``"configuration"`` sections of every JSON record, keys unit-suffixed
+(what they hold: docs/index.md, "Run folders, records and runners")."""
 
 from __future__ import annotations
 
