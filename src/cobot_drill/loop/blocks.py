@@ -66,13 +66,8 @@ def _sensor_adr(model, name: str) -> int:
 
 
 class Sensors(Block):
-    """The measurements the controller reads, from MuJoCo's sensors (see module docstring).
-
-    Args:
-        model: the scene (its sensor layout; every element of a batch shares it).
-        axis: the drilling axis in base coordinates (0 = x).
-        dt: the admittance sample period [s].
-    """
+    """The measurements the controller reads, from MuJoCo's sensors (see module docstring);
+    ``model``'s sensor layout is every loop's, ``dt`` the sample period [s]."""
 
     rate = Rate.SAMPLE
     inputs = ("sensordata",)
@@ -117,8 +112,8 @@ class Sensors(Block):
         self._sd_row, self._gather_flat = self.sd[0], self._gather.ravel()
 
     def _sums(self) -> np.ndarray:
-        """``R_a0 f_0 + R_a1 f_1 + R_a2 f_2`` of both sensors, (B, 2), in this order: minus the
-        force on the tool along the axis (MuJoCo reports the force on the sensor's parent)."""
+        """``R_a0 f_0 + R_a1 f_1 + R_a2 f_2`` of both sensors (B, 2): minus the force on the tool
+        along the axis (MuJoCo reports the force on the sensor's parent)."""
         s, (p0, p1, p2) = self._s, self._p_c
         self.sd.take(self._gather, 1, self._g, "clip")
         np.multiply(self._g_axes, self._g_force, self._p)
@@ -161,14 +156,8 @@ class Sensors(Block):
 
 
 class SensorFaultBlock(Block):
-    """Injected F/T sensor faults, F_int_true → F_int [N] (one
-    :class:`~cobot_drill.world.faults.SensorFaultInjector` per loop); without faults (None or
-    inactive) F_int = F_int_true.
-
-    Args:
-        faults: the sensor faults.
-        fs_hz: the admittance rate [Hz].
-    """
+    """Injected F/T sensor faults, F_int_true → F_int [N] (a
+    :class:`~cobot_drill.world.faults.SensorFaultInjector` per loop); none: F_int = F_int_true."""
 
     rate = Rate.SAMPLE
     inputs = ("F_int_true",)
@@ -200,14 +189,8 @@ class SensorFaultBlock(Block):
 
 
 class Safety(Block):
-    """The safety layer (:class:`~cobot_drill.control.safety.SafetyMonitor`) on every loop.
-
-    Args:
-        limits: the safety limits.
-        robot: the robot (its torque and speed limits, joint names).
-        fs_hz: the admittance rate [Hz].
-        on_stop: called as ``on_stop(i, stop, t)`` when loop ``i`` stops.
-    """
+    """The safety layer (:class:`~cobot_drill.control.safety.SafetyMonitor`) on every loop;
+    ``on_stop(i, stop, t)`` is called when loop ``i`` stops."""
 
     rate = Rate.SAMPLE
     inputs = ("v", "F_int", "tau_abs", "qd_abs")
@@ -258,11 +241,9 @@ class Safety(Block):
 class Admittance(Block):
     """H → Y → integration (:class:`~cobot_drill.control.admittance.AdmittanceController`).
 
-    With ``stop_on_safety`` a stopped loop makes a controlled stop: v_ref ramps linearly from its
-    value at the stop to zero over ``stop_ramp_s``, x_ref integrates it, then the robot holds.
-    Without it the safety layer only reports (the episodes judge the loop itself). With
-    ``modes`` (one loop) the pair is ``modes[admittance_mode]``, switched bumplessly before the
-    sample after the mode changed.
+    ``stop_on_safety``: a stopped loop ramps v_ref linearly to zero over ``stop_ramp_s``, then
+    holds (else the safety layer only reports). ``modes`` (one loop): the pair is
+    ``modes[admittance_mode]``, switched bumplessly at the sample after a change.
     """
 
     rate = Rate.SAMPLE
@@ -336,23 +317,12 @@ class Admittance(Block):
 
 
 class IK(Block):
-    """Joint references for the bit tip at x_ref along the axis, the rest of its pose held.
+    """Joint references for the bit tip at x_ref along the axis, the rest of its pose (``p0``
+    [m], ``R``) held: one damped least-squares step per sample, a full solve above
+    :attr:`FULL_SOLVE_ABOVE` (docs/episodes.md).
 
-    One damped least-squares step per sample and loop (the target moves ~0.1 mm per 2 ms, one
-    Newton step leaves a residual of order e²/(arm length), removed by the next sample); a full
-    solve when the error exceeds 1 mm (e.g. after a jump of the reference).
-
-    A target the arm cannot reach within its joint limits (the loop has driven the reference out
-    of the workspace) raises :class:`~cobot_drill.errors.SimulationError` with ``strict``; else the
-    loop keeps its last reachable target and is flagged in :attr:`unreachable` (a batch of
-    episodes goes on with the others).
-
-    Args:
-        kin: the kinematics workspace.
-        p0: the tip's position at the start [m] (3,), its other coordinates held.
-        R: the tip's orientation, held.
-        axis: the drilling axis (0 = x).
-        strict: raise on an unreachable target (see above).
+    An unreachable target raises :class:`~cobot_drill.errors.SimulationError` with ``strict``;
+    else the loop keeps its last target and is flagged in :attr:`unreachable`.
     """
 
     rate = Rate.SAMPLE
@@ -448,14 +418,8 @@ class References(Block):
 
 
 class CommandFaultBlock(Block):
-    """Injected faults of the reference path to the JPC, q_ref → q_cmd [rad] (one
-    :class:`~cobot_drill.world.faults.CommandChannel` per loop); without faults q_cmd = q_ref.
-
-    Args:
-        faults: the command faults (None or inactive: none).
-        spec: the controller specification (its rates).
-        n_joints: n.
-    """
+    """Injected faults of the reference path to the JPC, q_ref → q_cmd [rad] (a
+    :class:`~cobot_drill.world.faults.CommandChannel` per loop); none: q_cmd = q_ref."""
 
     rate = Rate.TICK
     inputs = ("q_ref",)
@@ -491,12 +455,8 @@ class CommandFaultBlock(Block):
 
 
 class ReferenceTable(Block):
-    """Joint references from a table, one row per tick: q_cmd = table[tick] [rad] (one arm).
-
-    Args:
-        table: (N, n) references [rad].
-        ticks_per_sample: the loop's ticks per sample (row ``k * ticks_per_sample + j``).
-    """
+    """Joint references from a table (N, n) [rad], one row per tick (row ``k *
+    ticks_per_sample + j``): q_cmd of one arm."""
 
     rate = Rate.TICK
     outputs = ("q_cmd",)
@@ -563,16 +523,11 @@ class Servo(Block):
 
 
 class Physics(Block):
-    """The arm's physics (:class:`~cobot_drill.world.sim.ArmPhysics`: one arm or a batch), one
-    1 ms tick: tau (B, n) [N*m] and the wrench ports held over the tick's substeps.
+    """The arm's physics (:class:`~cobot_drill.world.sim.ArmPhysics`), one 1 ms tick: tau (B, n)
+    [N*m] and the wrench ports held over its substeps.
 
-    Inputs: ``tau``; each wrench port, (B, 6) on one body or (B, k, 6) on k consecutive bodies
-    [N, N*m] (world frame, at the body's centre of mass). Outputs (its state: read before the
-    update, the state at the tick's start): ``q_meas``, ``qd_meas``, ``sensordata``, ``qpos``.
-
-    Args:
-        physics: the simulator.
-        wrenches: port name → body id, or a range of consecutive body ids.
+    ``wrenches``: port → body id, (B, 6), or a range of consecutive bodies, (B, k, 6) [N, N*m]
+    (world frame, at the centre of mass). The outputs are its state at the tick's start.
     """
 
     rate = Rate.TICK
@@ -608,19 +563,9 @@ class Physics(Block):
 
 
 class Recorder(Block):
-    """Records bus signals once per sample (or tick) into preallocated arrays (the run's log).
-
-    The signals of one sample are copied into a row of floats (bool and int signals are stored
-    as exact small floats and returned in their own dtype by :meth:`series`).
-
-    Args:
-        names: the signals to record.
-        n_max: the most samples (ticks) a run can have.
-        rate: when to record.
-
-    Raises:
-        ConfigError: a signal whose array cannot be viewed as (B, -1) without a copy.
-    """
+    """Records ``names`` once per sample (or tick), up to ``n_max`` rows, as floats (bool and int
+    signals exactly; :meth:`series` returns their dtype). ConfigError: a signal that cannot be
+    viewed as (B, -1) without a copy."""
 
     def __init__(self, names: tuple[str, ...], n_max: int, rate: Rate = Rate.SAMPLE):
         self.rate = rate

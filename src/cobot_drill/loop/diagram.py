@@ -1,14 +1,10 @@
 """The one diagram builder: the blocks of a closed loop around the arm, wired once.
 
-:class:`Diagram` assembles, in this order, per sample: [:class:`~cobot_drill.loop.blocks.Sensors`
-→ :class:`~cobot_drill.loop.blocks.SensorFaultBlock` → :class:`~cobot_drill.loop.blocks.Safety`
-→ :class:`~cobot_drill.loop.blocks.Admittance`] → the observers → [:class:`~cobot_drill.loop.
-blocks.IK`] → a sample recorder; per tick: [:class:`~cobot_drill.loop.blocks.References` →
-:class:`~cobot_drill.loop.blocks.CommandFaultBlock`] or a reference block → the world's blocks →
-:class:`~cobot_drill.loop.blocks.Servo` → a tick recorder → :class:`~cobot_drill.loop.blocks.
-Physics` (brackets: with a :class:`Controller`). Its phases: :meth:`Diagram.settle` (hold a pose,
-the world at rest), :meth:`Diagram.start` (reset, tare, start) and :meth:`Diagram.run`. The
-trial, the episodes and the identification sweeps are its three uses (``docs/episodes.md``).
+Per sample: [Sensors → SensorFaultBlock → Safety → Admittance] → observers → [IK] → a sample
+recorder; per tick: [References → CommandFaultBlock] or a reference block → world → Servo → a tick
+recorder → Physics (brackets: with a :class:`Controller`). Phases: :meth:`Diagram.settle`,
+:meth:`Diagram.start`, :meth:`Diagram.run`; used by the trial, the episodes and the
+identification sweeps (docs/episodes.md).
 """
 
 from __future__ import annotations
@@ -42,27 +38,16 @@ from cobot_drill.world.sim import ArmPhysics
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Controller:
-    """The admittance controller of a diagram.
-
-    Attributes:
-        spec: the controller specification.
-        kin: the kinematics workspace (its robot: limits, axis, tip site).
-        p0, R: the tip's start position [m] (3,) and orientation (3, 3), held but along the axis.
-        pairs: one admittance pair per loop; ``modes``: a scheduled admittance's pairs (one loop).
-        safety: the safety limits; ``on_stop(i, stop, t)`` is told of every stop.
-        stop_on_safety: a stopped loop makes a controlled stop over ``stop_ramp_s`` [s].
-        strict_ik: an unreachable target raises (else the loop is flagged and holds).
-        faults: injected sensor and command faults (None: none).
-    """
+    """The admittance controller of a diagram (the blocks' arguments: :mod:`~.blocks`)."""
 
     spec: ControllerSpec
     kin: Kinematics
-    p0: np.ndarray
-    R: np.ndarray
-    pairs: Sequence[AdmittancePair]
+    p0: np.ndarray  # the tip's start [m] (3,), held but along the axis
+    R: np.ndarray  # its orientation (3, 3), held
+    pairs: Sequence[AdmittancePair]  # one per loop
     safety: SafetyLimits
-    modes: tuple[AdmittancePair, ...] = ()
-    on_stop: Callable[[int, Stop, float], None] | None = None
+    modes: tuple[AdmittancePair, ...] = ()  # a scheduled admittance's pairs (one loop)
+    on_stop: Callable[[int, Stop, float], None] | None = None  # on_stop(i, stop, t)
     stop_on_safety: bool = True
     stop_ramp_s: float = 0.1
     strict_ik: bool = True
@@ -72,16 +57,8 @@ class Controller:
 class Diagram:
     """One closed loop around the arm (see the module docstring), built once, run many times.
 
-    Args:
-        physics: the arm's physics (one arm or a batch).
-        jpc: the joint position controller (of the physics' batch).
-        controller: the admittance controller (None: ``reference`` writes ``q_cmd``).
-        reference: a tick block writing ``q_cmd`` (without a controller).
-        world: the world's tick blocks (writing the wrench ports).
-        observers: sample blocks after the admittance (the task, a schedule, contact).
-        recorder: the log (a sample or a tick recorder).
-        wrenches: wrench port → body id or range of consecutive bodies (:class:`Physics`).
-        ticks_per_sample: JPC ticks per sample (default: the controller's).
+    Without a ``controller`` the tick block ``reference`` writes ``q_cmd``; ``observers`` are
+    sample blocks after the admittance; ``wrenches``: port → body id or range (:class:`Physics`).
     """
 
     def __init__(

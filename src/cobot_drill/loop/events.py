@@ -47,13 +47,7 @@ _TEXT = {
 
 @dataclasses.dataclass(frozen=True)
 class Event:
-    """One event.
-
-    Attributes:
-        t: time since taring [s].
-        kind: what happened.
-        data: its details (see :class:`EventKind`), read-only.
-    """
+    """One event: ``t`` since taring [s], its ``kind``, read-only ``data`` (:class:`EventKind`)."""
 
     t: float
     kind: EventKind

@@ -23,15 +23,9 @@ from cobot_drill.errors import ConfigError
 
 
 class BlockTimes:
-    """Where a loop's time goes: per block name, the seconds spent in ``update`` and the calls
-    (filled by :meth:`Loop.run` within :func:`timing`; blocks of one class share a name).
-
-    Attributes:
-        seconds: block name -> wall time in ``update`` [s] (``perf_counter``).
-        calls: block name -> number of updates.
-        run_s: wall time of the runs themselves [s] (the blocks, the scheduler, ``done``).
-        ticks: JPC ticks run.
-    """
+    """Where a loop's time goes (filled by :meth:`Loop.run` within :func:`timing`): per block
+    name (one per class) the wall time in ``update`` [s] and the calls; ``run_s`` the runs' wall
+    time [s] (blocks, scheduler, ``done``), ``ticks`` the JPC ticks run."""
 
     def __init__(self) -> None:
         self.seconds: dict[str, float] = defaultdict(float)
@@ -45,12 +39,8 @@ _timing: BlockTimes | None = None
 
 @contextlib.contextmanager
 def timing() -> Iterator[BlockTimes]:
-    """Time every block of every :meth:`Loop.run` within the ``with`` statement (benchmarks:
-    ``scripts/bench_trial.py --blocks``); outside it the loop runs untimed, at no cost.
-
-    The timer adds two ``perf_counter`` calls per update, so the total runs a little slower than
-    untimed; the shares are what this is for.
-    """
+    """Time every block of every :meth:`Loop.run` within the ``with`` statement (two
+    ``perf_counter`` calls per update: the shares, not the total; untimed outside it)."""
     global _timing
     outer, _timing = _timing, BlockTimes()
     try:
@@ -194,17 +184,11 @@ class Block:
 
 
 class Loop:
-    """The multi-rate scheduler of one closed loop (see the module docstring).
+    """The multi-rate scheduler of B loops run together (``blocks`` in update order per rate).
 
-    Args:
-        blocks: the blocks, sample and tick blocks each in their update order.
-        ticks_per_sample: JPC ticks per admittance sample (the controller specification's).
-        batch: B, the number of loops run together.
-
-    Raises:
-        ConfigError: a signal written twice or by a block that does not declare it, an input
-            nobody writes or a block does not declare, or an input read before it is written
-            within the same rate (unless it is the writer's state).
+    Raises ConfigError on bad wiring: a signal written twice or by a block that does not declare
+    it, an input nobody writes or its block does not declare, or an input read before it is
+    written within a rate (unless it is the writer's state).
     """
 
     def __init__(self, blocks: Sequence[Block], ticks_per_sample: int, batch: int):
@@ -251,57 +235,46 @@ class Loop:
     def run(self, n_samples: int, done: Callable[[int], bool] | None = None) -> int:
         """Run up to ``n_samples`` admittance samples; after each sample's blocks, ``done(k)``
         may end the run before its ticks. Returns the number of samples run."""
-        if _timing is not None:
-            return self._run_timed(n_samples, done, _timing)
-        samples = [b.update for b in self.sample_blocks]
-        ticks = [b.update for b in self.tick_blocks]
+        times = _timing
+        if times is None:
+            samples = [b.update for b in self.sample_blocks]
+            ticks = [b.update for b in self.tick_blocks]
+        else:
+            samples = [_timed(b, times) for b in self.sample_blocks]
+            ticks = [_timed(b, times) for b in self.tick_blocks]
+            t_run = time.perf_counter()
         tick_range = range(self.ticks_per_sample)
         k = self.k
         end = k + n_samples
+        stopped = False  # by done(k), before the last sample's ticks
         while k < end:
             for update in samples:
                 update(k, 0)
             if done is not None and done(k):
                 k += 1
+                stopped = True
                 break
             for j in tick_range:
                 for update in ticks:
                     update(k, j)
             k += 1
+        if times is not None:
+            times.run_s += time.perf_counter() - t_run
+            times.ticks += (k - self.k - stopped) * self.ticks_per_sample
         ran = k - self.k
         self.k = k
         return ran
 
-    def _run_timed(
-        self, n_samples: int, done: Callable[[int], bool] | None, times: BlockTimes
-    ) -> int:
-        """:meth:`run`, with each update timed into ``times`` (see :func:`timing`)."""
-        clock = time.perf_counter
-        sec, calls = times.seconds, times.calls
-        samples = [(b.name, b.update) for b in self.sample_blocks]
-        ticks = [(b.name, b.update) for b in self.tick_blocks]
-        tick_range = range(self.ticks_per_sample)
-        k = self.k
-        end = k + n_samples
-        t_run = clock()
-        while k < end:
-            for name, update in samples:
-                t0 = clock()
-                update(k, 0)
-                sec[name] += clock() - t0
-                calls[name] += 1
-            if done is not None and done(k):
-                k += 1
-                break
-            for j in tick_range:
-                for name, update in ticks:
-                    t0 = clock()
-                    update(k, j)
-                    sec[name] += clock() - t0
-                    calls[name] += 1
-                times.ticks += 1
-            k += 1
-        times.run_s += clock() - t_run
-        ran = k - self.k
-        self.k = k
-        return ran
+
+def _timed(block: Block, times: BlockTimes) -> Callable[[int, int], None]:
+    """``block.update``, timed into ``times`` (see :func:`timing`)."""
+    name, update, clock = block.name, block.update, time.perf_counter
+    seconds, calls = times.seconds, times.calls
+
+    def timed(k: int, j: int) -> None:
+        t0 = clock()
+        update(k, j)
+        seconds[name] += clock() - t0
+        calls[name] += 1
+
+    return timed

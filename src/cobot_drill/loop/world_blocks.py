@@ -1,17 +1,6 @@
-"""The world's blocks: what the controller acts on, at the 1 ms tick.
-
-* :class:`Operator` - the scripted person at the handle (:class:`cobot_drill.world.human.Human`),
-  one arm (B = 1): reads the handle's motion and the AR display, applies the hand's force;
-* :class:`Board` - the cutting law of the workpiece (:class:`cobot_drill.world.workpiece.
-  Workpiece`) and the spindle's force ripple on the active cutting face
-  (:mod:`cobot_drill.world.excitation`), one arm;
-* :class:`PassiveHand` - a batch of passive hand impedances with a feed force and a probing force
-  pulse (the contact-stability episodes);
-* :class:`BoardContact` - whether the bit touches its cutting face, per loop (sample rate).
-
-They write the wrench ports of the next tick (``w_hand``, ``w_faces``: :class:`~cobot_drill.loop.
-blocks.Physics` applies them) and read the physics' state; none of them knows the controller.
-"""
+"""The world's blocks (operator, board, passive hands, contact): they read the physics' state
+and write the wrench ports ``w_hand``, ``w_faces`` of the next tick, never the controller's
+signals (models: docs/operator.md, docs/workpiece.md, docs/episodes.md)."""
 
 from __future__ import annotations
 
@@ -30,23 +19,12 @@ from cobot_drill.world.workpiece import Workpiece
 
 
 class Operator(Block):
-    """The scripted operator on one arm (:class:`~cobot_drill.world.human.Human`, given per run
-    by :meth:`use`).
+    """The scripted operator on one arm (:class:`~cobot_drill.world.human.Human`, set per run
+    by :meth:`use`); the inputs are the AR display's (held from the last sample).
 
-    Inputs (held from the last sample): ``display_depth`` [m] (the depth the AR display shows),
-    ``in_contact`` (the display's contact view), ``depth`` [m] (the hole, for a depth-scheduled
-    release). Outputs: ``w_hand`` (the hand's force along the axis and its weight supported
-    [N]), ``human_phase`` (:class:`~cobot_drill.world.human.Phase`), ``x_plan`` [m] (the
-    intended handle position, NaN once released; written at the last tick of a sample, where the
-    sample blocks read it), ``target_reached`` (the operator judged the target reached at this
-    sample).
-
-    Args:
-        model, data: the arm's scene (one arm; the handle's position is read from ``data``).
-        axis: the drilling axis.
-        dt_tick, dt_sample: the JPC tick and the admittance sample period [s].
-        m_h: the hand's mass [kg] (its weight supported).
-        emit: receives the operator's events.
+    ``w_hand``: the force along the axis and the hand's weight m_h·g supported [N];
+    ``x_plan``: the intended handle position [m] (NaN once released), written at a sample's last
+    tick; ``target_reached``: judged at this sample.
     """
 
     rate = Rate.TICK
@@ -128,20 +106,10 @@ class Operator(Block):
 
 
 class Board(Block):
-    """The workpiece at every tick (one arm): the active hole deepens under thrust
-    (:meth:`cobot_drill.world.workpiece.Workpiece.step`), and the spindle's force ripple acts on
-    the active cutting face along the axis, ``F = -ripple_fraction * thrust * sin(2π f t + φ)``
-    (:class:`~cobot_drill.world.excitation.SpindleParams`; no thrust, no ripple).
+    """The workpiece at every tick (one arm): the cutting law deepens the active hole and the
+    spindle ripple acts on its face, ``w_faces`` (1, n_faces, 6) [N] (docs/workpiece.md).
 
-    Output: ``w_faces`` (the wrenches on the cutting faces, (1, n_faces, 6) [N]).
-
-    Args:
-        workpiece: the board.
-        data: the arm's MuJoCo data (the cutting law reads the contact from it).
-        dt: the tick [s].
-        axis: the drilling axis.
-        spindle: the spindle (None: no ripple).
-        phase: the ripple's phase φ [rad] (a trial draws it per run).
+    ``spindle`` None: no ripple; ``phase``: the ripple's φ [rad] (a trial draws it per run).
     """
 
     rate = Rate.TICK
@@ -193,22 +161,9 @@ class Board(Block):
 
 
 class PassiveHand(Block):
-    """A batch of passive hands: mass m_h (in the model), damper b_h, spring k_h to the start
-    position, the hand's weight supported, plus a massless feed force and a probing pulse.
-
-    Along the axis, on the hand body (``w_hand``): ``F = preload(t) + pulse(t) + k_h (x_0 − x)
-    − b_h v_h``; ``preload(t) = preload_N · (1 − cos(π t / ramp_s))/2`` over ``ramp_s`` then
-    constant, and a rectangular pulse of ``pulse_N`` over ``[pulse_at_s, pulse_at_s +
-    pulse_s)``. ``x`` is the tip's position sensor, ``v_h`` the handle's velocity sensor, x_0 the
-    tip's position at the start.
-
-    Args:
-        model: a model of the batch (sensor layout, the hand body).
-        m_h, b_h, k_h: per loop [kg], [N*s/m], [N/m] (B,).
-        preload_N: the feed force per loop [N] (B,) (0 where there is no board to stay on).
-        ramp_s, pulse_N, pulse_at_s, pulse_s: the feed force's ramp and the pulse.
-        axis: the drilling axis.
-        dt_sample: the admittance sample period [s]; dt_tick: the JPC tick [s].
+    """A batch of passive hands (docs/episodes.md): on the hand body along the axis
+    ``F = preload(t) + pulse(t) + k_h (x_0 − x) − b_h v_h`` [N] (x the tip, v_h the handle, x_0
+    the tip at the start), the weight m_h·g supported; m_h, b_h, k_h, preload_N per loop (B,).
     """
 
     rate = Rate.TICK
@@ -268,12 +223,7 @@ class PassiveHand(Block):
 
 
 class HeldWrench(Block):
-    """A wrench held constant on one port (e.g. a hand's weight supported) [N, N*m] (B, 6).
-
-    Args:
-        port: the wrench port written.
-        wrench: (6,) or (B, 6).
-    """
+    """A wrench held constant on ``port`` (e.g. a hand's weight), (6,) or (B, 6) [N, N*m]."""
 
     rate = Rate.TICK
 
@@ -295,14 +245,9 @@ class HeldWrench(Block):
 
 
 class BoardContact(Block):
-    """Whether each loop's bit touches its cutting face (the tip at or beyond the face, within
-    ``tol_m``), and the face's spring force k_e·(face displacement) [N] (sample rate).
-
-    Args:
-        x_surface: the board's front face along the axis at rest [m].
-        face_qadr: qpos address of the episode's cutting face.
-        k_e: per loop [N/m] (B,); 0: no board.
-    """
+    """``contact``: each loop's tip at or beyond its cutting face (within ``tol_m``; ``x_surface``
+    the face at rest [m]); ``F_board``: the face's spring force k_e·(face displacement) [N];
+    k_e per loop (B,) [N/m], 0: no board."""
 
     rate = Rate.SAMPLE
     inputs = ("x", "qpos")
