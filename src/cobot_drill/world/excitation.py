@@ -1,12 +1,5 @@
-"""What excites the drill besides the operator: the spindle and the board (``docs/workpiece.md``).
-
-* :class:`SpindleParams`: ``F_r(t) = ripple_fraction * thrust(t) * sin(2π f t + φ)`` [N] on the
-  active cutting face, ``f = speed_rpm / 60 * flutes`` [Hz];
-* :class:`DensityProfile`: ``ρ_rel(d) = exp(σ_ln g(d) - σ_ln²/2)``, g a unit Gaussian process
-  along the depth with autocorrelation ``exp(-Δd² / (2 ℓ²))``, ``σ_ln = sqrt(log(1 +
-  density_std²))``.
-
-Every draw comes from the generator passed in.
+"""What excites the drill besides the operator: the spindle ripple F_r = ripple_fraction · thrust
+· sin(2π f t + φ) and the board's density ρ_rel(d) = exp(σ_ln g(d) − σ_ln²/2) (docs/workpiece.md).
 """
 
 from __future__ import annotations
@@ -40,12 +33,8 @@ class SpindleParams:
 
 
 class DensityProfile:
-    """Relative density of the board along a hole: ``values[i]`` at depth ``i * step_m`` [-]
-    (read-only; :meth:`at` interpolates).
-
-    Raises:
-        ValueError: fewer than two values, or a value that is not finite and positive.
-    """
+    """Relative density of the board along a hole: ``values[i]`` (>= 2, finite, > 0) at depth
+    ``i * step_m`` [-] (read-only; :meth:`at` interpolates)."""
 
     __slots__ = ("_list", "_values", "step_m")
 
@@ -73,14 +62,8 @@ class DensityProfile:
     def draw(
         cls, std: float, corr_length_m: float, depth_m: float, rng: np.random.Generator
     ) -> DensityProfile:
-        """A seeded profile over ``depth_m`` (see the module docstring); ``std == 0``: uniform.
-
-        Args:
-            std: standard deviation of the relative density [-].
-            corr_length_m: correlation length ℓ of the variation along the depth [m].
-            depth_m: depth the profile must cover (the board's thickness) [m].
-            rng: the generator every draw comes from.
-        """
+        """A profile over ``depth_m`` drawn from ``rng``: relative density σ ``std`` (0: uniform),
+        correlation length ℓ ``corr_length_m`` [m] along the depth."""
         if std == 0.0:
             return cls.uniform(depth_m)
         if not (std > 0.0 and corr_length_m > 0.0 and depth_m > 0.0):

@@ -1,12 +1,5 @@
-"""Fault injection of the trials and the episodes (``docs/episodes.md``): the F/T sensor and the
-command path.
-
-:meth:`SensorFaultInjector.step` at the admittance rate (inputs: the tared reading F [N], the time
-t [s]; output: the reading the controller sees [N]); :meth:`CommandChannel.step` at 1 kHz (input:
-the reference sent this tick (7) [rad]; output: the reference the JPC applies (7) [rad]). Faults
-start at ``onset_s`` after taring; randomness comes from the generator passed in. Files:
-``scenarios/faults/*.toml``, tables ``[sensor]`` and ``[command]``.
-"""
+"""Injected faults of the F/T sensor (admittance rate) and the command path (1 kHz), from
+``onset_s`` after taring (docs/episodes.md, "Faults"; ``scenarios/faults/*.toml``)."""
 
 from __future__ import annotations
 
@@ -22,17 +15,8 @@ from cobot_drill.errors import ConfigError
 
 @dataclasses.dataclass(frozen=True)
 class SensorFaults:
-    """Faults of the flange F/T sensor reading F_int along x (see module docstring).
-
-    Attributes:
-        noise_std_N: σ of white Gaussian noise added to every sample [N].
-        bias_N: offset added after taring [N].
-        spike_rate_hz: mean rate of spikes [1/s] (Poisson arrivals).
-        spike_amplitude_N: magnitude of a spike (random sign, one sample) [N].
-        dropout_rate_hz: mean rate of dropouts [1/s]; each repeats the last good sample.
-        dropout_hold_cycles: how many admittance cycles a dropout holds the last sample.
-        onset_s: faults act from this time after taring [s].
-    """
+    """Faults of the flange F/T sensor's F_int: white noise, a bias, Poisson spikes of random
+    sign, dropouts holding the last good sample for ``dropout_hold_cycles`` samples."""
 
     noise_std_N: float = param(0.0, lo=0.0, hi=100.0, unit="N")
     bias_N: float = param(0.0, lo=-200.0, hi=200.0, unit="N")
@@ -57,14 +41,8 @@ class SensorFaults:
 
 @dataclasses.dataclass(frozen=True)
 class CommandFaults:
-    """Faults of the joint-reference path to the JPC (see module docstring).
-
-    Attributes:
-        latency_ms: extra delay of every reference, whole 1 ms ticks.
-        loss_probability: probability that a 1 ms packet is lost [-].
-        jitter_ms: extra random delay of each packet, uniform over 0..jitter_ms ticks.
-        onset_s: faults act from this time after taring [s].
-    """
+    """Faults of the joint-reference path to the JPC: a latency, lost 1 ms packets, and a jitter
+    of a further uniform 0..``jitter_ms`` ticks per packet."""
 
     latency_ms: int = param(0, lo=0, hi=200, unit="ms")
     loss_probability: float = param(0.0, lo=0.0, hi=0.9, unit="")
@@ -99,11 +77,7 @@ FAULT_TABLES = ("sensor", "command")
 
 
 def fault_config_from_tables(data: dict[str, Any], source: str) -> FaultConfig:
-    """Build a :class:`FaultConfig` from the ``[sensor]`` and ``[command]`` tables of a file.
-
-    Raises:
-        ConfigError: unknown key, wrong type or value out of range (naming file and key).
-    """
+    """A :class:`FaultConfig` from a file's ``[sensor]`` and ``[command]`` tables; ConfigError."""
     parts: dict[str, Any] = {}
     for name, cls in (("sensor", SensorFaults), ("command", CommandFaults)):
         if name in data:
@@ -114,13 +88,7 @@ def fault_config_from_tables(data: dict[str, Any], source: str) -> FaultConfig:
 
 
 class SensorFaultInjector:
-    """Corrupts the tared F_int samples at the admittance rate ``fs_hz``.
-
-    Args:
-        faults: the sensor faults.
-        fs_hz: admittance rate [Hz].
-        rng: generator for noise, spikes and dropouts.
-    """
+    """Corrupts the tared F_int samples at the admittance rate ``fs_hz`` (draws from ``rng``)."""
 
     def __init__(self, faults: SensorFaults, fs_hz: float, rng: np.random.Generator):
         self.f = faults
@@ -157,13 +125,8 @@ class SensorFaultInjector:
 
 
 class CommandChannel:
-    """The 1 kHz reference path to the JPC with latency, loss and jitter (module docstring).
-
-    Args:
-        faults: the command faults.
-        q0: the reference the JPC holds before the first packet arrives [rad] (7).
-        rng: generator for losses and jitter.
-    """
+    """The 1 kHz reference path to the JPC with latency, loss and jitter; it holds ``q0`` [rad]
+    until the first packet arrives (draws from ``rng``)."""
 
     def __init__(self, faults: CommandFaults, q0: np.ndarray, rng: np.random.Generator):
         self.f = faults

@@ -1,12 +1,5 @@
-"""The scripted human operator holding the drill's handle (``docs/operator.md``).
-
-Along base x on the hand body (mass m_h, in the MuJoCo model only), with its weight m_h g held:
-``F_h = F_vol + k_h (x_plan - x) + b_h (v_plan - v) + F_tremor`` [N]; phases driving,
-penetration (``continuous`` or ``pecking``), withdrawal, release; parameters
-``scenarios/human.toml``. Discrete-time component at 1 kHz: :meth:`Human.step` (inputs: the
-handle's x [m] and v [m/s], the displayed depth [m], contact seen, the hole's depth [m]; output:
-F_x [N], the phase, target reached).
-"""
+"""The scripted operator at the drill's handle, at 1 kHz: F_h = F_vol + k_h (x_plan - x) +
+b_h (v_plan - v) + F_tremor [N] along base x (docs/operator.md; ``scenarios/human.toml``)."""
 
 from __future__ import annotations
 
@@ -49,23 +42,15 @@ class ReleaseParams:
         check_params(self)
 
 
-#: Physical ranges of the passive arm impedance (beyond them no human arm: an error): m_h up to
-#: 50 kg (the whole body leaning on the handle), b_h up to 1000 N*s/m, k_h up to 10 kN/m (a
-#: braced, co-contracted arm stays below a few kN/m). Values beyond the paper's bounds (m_h <= 5
-#: kg, b_h <= 41 N*s/m, k_h <= 401 N/m, or those of an analysis settings file) are allowed: the
-#: prediction of a scenario says when its operator lies beyond the bounds of the analysis
-#: (:func:`cobot_drill.analysis.assess.predict_scenario`).
+#: Physical ranges of the passive arm impedance (beyond them no human arm: an error; beyond the
+#: analysis' bounds is allowed, docs/operator.md).
 M_H_MAX_KG, B_H_MAX_N_S_PER_M, K_H_MAX_N_PER_M = 50.0, 1000.0, 1e4
 
 
 @dataclasses.dataclass(frozen=True)
 class HumanParams:
-    """Operator parameters (``scenarios/human.toml``).
-
-    m_h, b_h, k_h: the passive arm impedance within physical ranges (:data:`M_H_MAX_KG`, ...);
-    values beyond the analysis' bounds are allowed (:meth:`beyond_bounds` says how far; the
-    prediction of a scenario, which knows its bounds file, warns).
-    """
+    """Operator parameters (``scenarios/human.toml``); :meth:`beyond_bounds` says how far m_h,
+    b_h, k_h lie beyond the analysis' bounds."""
 
     m_h: float = param(2.0, lo=0.0, hi=M_H_MAX_KG, unit="kg")
     b_h: float = param(20.0, lo=0.0, hi=B_H_MAX_N_S_PER_M, unit="N*s/m")
@@ -130,13 +115,8 @@ def _band_filter(band_hz: tuple[float, float], fs: float) -> tuple[np.ndarray, f
 
 
 def load_human(path: str = "human") -> HumanParams:
-    """Read an operator file (tables ``[human]`` and optional ``[release]``): a name of
-    ``scenarios/`` (``"human"``) or a researcher's own file, with or without ``.toml``
-    (:func:`cobot_drill.config.resolve_toml`).
-
-    Raises:
-        ConfigError: missing file, unknown table or key, a value outside its physical range.
-    """
+    """Read an operator file (``[human]``, optional ``[release]``; a name of ``scenarios/`` or a
+    path, :func:`~cobot_drill.config.resolve_toml`); ConfigError for a bad file, key or value."""
     return load_sectioned(HumanParams, path, "human", ("release",))
 
 
@@ -162,13 +142,7 @@ class HumanOutput:
 
 
 class Human:
-    """Discrete-time operator model (see module docstring).
-
-    Args:
-        params: the operator's parameters.
-        dt: tick [s] (the 1 kHz control period).
-        rng: random generator for tremor (seeded by the caller).
-    """
+    """Discrete-time operator model (see module docstring); ``dt`` the tick [s], ``rng`` draws."""
 
     def __init__(self, params: HumanParams, dt: float, rng: np.random.Generator):
         self.p = params
@@ -216,10 +190,8 @@ class Human:
         self._depth_rate_dt = self.n_delay * self.dt
 
     def prepare_tremor(self, n_ticks: int) -> None:
-        """Draw the involuntary force for ``n_ticks`` ticks at once (from the generator):
-        tremor, white noise band-passed 8-12 Hz (4th-order Butterworth band-pass), scaled to
-        ``tremor_std_N``; then the relative fluctuation of the voluntary force, white noise
-        band-passed 0.5-4 Hz, scaled to ``force_cv`` (multiplied by |F_vol| each tick)."""
+        """Draw the involuntary force of ``n_ticks`` ticks at once: tremor (8-12 Hz), then the
+        fluctuation of F_vol (0.5-4 Hz) (docs/operator.md, "Involuntary force")."""
         self._tremor = self._band_noise(n_ticks, (8.0, 12.0), self.p.tremor_std_N)
         self._fluct = self._band_noise(n_ticks, (0.5, 4.0), self.p.force_cv)
 
@@ -270,16 +242,8 @@ class Human:
     def step(
         self, x: float, v: float, depth_display: float, in_contact: bool, hole_depth: float
     ) -> HumanOutput:
-        """One tick.
-
-        Args:
-            x: handle position along base x [m] (proprioception; the plan error uses it delayed).
-            v: handle velocity [m/s].
-            depth_display: the depth the AR display shows [m] (>= 0; see the trial's
-                ``display_depth``).
-            in_contact: the display shows contact (penetration view).
-            hole_depth: the hole's actual depth [m] (only for a depth-scheduled release).
-        """
+        """One tick: the handle's ``x`` [m], ``v`` [m/s] (felt delayed), the displayed depth [m]
+        and contact (seen delayed), the hole's depth [m] (a depth-scheduled release only)."""
         p = self.p
         dt = self.dt
         t = self.t

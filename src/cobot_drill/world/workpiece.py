@@ -1,11 +1,5 @@
-"""The drillable, spring-like strand-board workpiece on its moving stage (``docs/workpiece.md``).
-
-Each hole has a cutting face on a slide joint along base x, spring k_e [N/m], touched by the bit
-through a MuJoCo contact. Cutting law: ``d(depth)/dt = (cut_rate / ρ) * max(0, F - ρ *
-thrust_threshold)``, F = k_e (q_face - depth) [N], ρ the relative density at the depth.
-Discrete-time component at 1 kHz: :meth:`Workpiece.step` (input: the MuJoCo state; outputs:
-depth [m], thrust [N]; state: per-hole depth).
-"""
+"""The drillable strand board on its stage: a cutting face per hole on a spring k_e, and the
+cutting law d(depth)/dt = (cut_rate / ρ) max(0, F - ρ thrust_threshold) (docs/workpiece.md)."""
 
 from __future__ import annotations
 
@@ -27,30 +21,15 @@ from cobot_drill.errors import ConfigError
 from cobot_drill.model.robot import name_id
 from cobot_drill.world.excitation import DensityProfile
 
-#: The softest workpiece [N/m]: a board that a 20 N push compresses by more than 0.2 m is no
-#: workpiece (the cutting face's travel ends well before; the paper's soft case k_e = 0 is the
-#: hand alone, without a board: the episodes model it as such).
+#: The softest workpiece [N/m] (a 20 N push would compress it 0.2 m; k_e = 0 is no board).
 MIN_K_E_N_PER_M = 100.0
 
 
 @dataclasses.dataclass(frozen=True)
 class Material:
-    """Workpiece material (see ``scenarios/materials.toml``).
+    """Workpiece material (keys and sources: docs/workpiece.md, "Materials"); ConfigError."""
 
-    Attributes:
-        name: what the material is called (required: records name what was drilled), e.g.
-            ``"strand_board"`` or a researcher's ``"mdf"``.
-        k_e: the board's stiffness at the bit [N/m] (k_eq = k_e + k_h).
-        b_e: damping of the cutting face [N*s/m] (b_eq = b_h + b_e).
-        cut_rate, thrust_threshold: the cutting law (module docstring).
-        thickness: board thickness [m].
-        density_std, density_corr_length_m: the density variation along a hole.
-
-    Raises:
-        ConfigError: an empty name, or a value outside its range.
-    """
-
-    name: str
+    name: str  # required: records name what was drilled
     k_e: float = param(16599.0, lo=MIN_K_E_N_PER_M, hi=1e6, unit="N/m")
     b_e: float = param(0.0, lo=0.0, hi=1e4, unit="N*s/m")
     cut_rate: float = param(6.8e-5, lo=0.0, hi=1e-2, unit="m/(N*s)")
@@ -70,19 +49,9 @@ class Material:
 
 
 def load_material(name: str = "strand_board", path: str = "materials") -> Material:
-    """A material, strictly validated: ``name`` is a material of ``path`` (default
-    ``scenarios/materials.toml``), ``FILE:name`` (a material of a researcher's own file, which may
-    hold several) or ``FILE`` (a file holding exactly one material); FILE with or without
-    ``.toml`` (:func:`cobot_drill.config.resolve_toml`). A file's material tables hold the keys of
-    :class:`Material` (``k_e``, ``b_e``, ``cut_rate``, ``thrust_threshold``, ``thickness``,
-    ``density_std``, ``density_corr_length_m``), every one of them (no physical parameter taken
-    from a default); the table's name is the material's name.
-
-    Raises:
-        ConfigError: an empty name, unknown material (lists the valid ones), a file with several
-            materials and no name, a material that is not a table, a missing key, or invalid
-            values.
-    """
+    """A material of ``path``, ``FILE:name`` or ``FILE`` (one material), every key of
+    :class:`Material` given (none from a default); ConfigError naming what is wrong (an unknown
+    material lists the valid ones). docs/workpiece.md, "Materials"."""
     if not isinstance(name, str) or not name.strip():
         raise ConfigError(f"a material name is needed, got {name!r}")
     if ":" in name:
@@ -119,12 +88,8 @@ def _is_file(spec: str) -> bool:
 
 
 class Workpiece:
-    """Runtime state of the board: per-hole depths, the active hole and the stage target.
-
-    Args:
-        model: the scene model (its joint stiffness/damping of the cutting faces is set here).
-        material: the board material.
-    """
+    """Runtime state of the board: per-hole depths, the active hole and the stage target (sets
+    the cutting faces' joint stiffness and damping in ``model``)."""
 
     def __init__(self, model: mujoco.MjModel, material: Material):
         self.model = model
