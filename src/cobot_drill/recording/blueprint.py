@@ -95,6 +95,18 @@ def _plot(origin: str, name: str, duration_s: float | None, legend: bool = True)
     )
 
 
+def _world_view(name: str, hide: tuple[str, ...], eye: Eye | None) -> rrb.Spatial3DView:
+    """A 3D view of ``/world`` without the paths ``hide``, from ``eye`` (None: the viewer's)."""
+    return rrb.Spatial3DView(
+        origin="/world",
+        contents=["+ $origin/**", *(f"- {p}" for p in hide)],
+        name=name,
+        background=SCENE_BACKGROUND,
+        line_grid=rrb.LineGrid3D(visible=False),
+        eye_controls=eye.controls() if eye else None,
+    )
+
+
 def trial_blueprint(
     duration_s: float | None = None,
     scene: Eye | None = None,
@@ -123,23 +135,9 @@ def trial_blueprint(
     joints.append(_plot(f"/plots/{JOINT_ERROR_VIEW[1]}", JOINT_ERROR_VIEW[0], duration_s, False))
     tabs.append(rrb.Grid(*joints, grid_columns=2, name="joints"))
     left = rrb.Vertical(
-        rrb.Spatial3DView(
-            origin="/world",
-            contents=["+ $origin/**", *(f"- {p}" for p in scene_hide)],
-            name="scene",
-            background=SCENE_BACKGROUND,
-            line_grid=rrb.LineGrid3D(visible=False),
-            eye_controls=scene.controls() if scene else None,
-        ),
+        _world_view("scene", scene_hide, scene),
         rrb.Horizontal(
-            rrb.Spatial3DView(
-                origin="/world",
-                contents=["+ $origin/**", *(f"- {p}" for p in closeup_hide)],
-                name="close-up: cut board, hole, target (white)",
-                background=SCENE_BACKGROUND,
-                line_grid=rrb.LineGrid3D(visible=False),
-                eye_controls=closeup.controls() if closeup else None,
-            ),
+            _world_view("close-up: cut board, hole, target (white)", closeup_hide, closeup),
             rrb.Spatial2DView(
                 origin="/hud",
                 name="AR display",

@@ -236,6 +236,11 @@ def log_scene_static(
         )
 
 
+def time_column(times_ns, timeline: str = "sim_time") -> rr.TimeColumn:
+    """Times ``times_ns`` [ns] as a duration column on ``timeline``."""
+    return rr.TimeColumn(timeline, duration=np.asarray(times_ns).astype("timedelta64[ns]"))
+
+
 def send_body_poses(
     rec: rr.RecordingStream,
     layout: SceneLayout,
@@ -249,8 +254,7 @@ def send_body_poses(
     A body that did not move during the replay (the stage parked at its hole, idle cutting faces)
     gets one row at the first time instead of a column of equal rows.
     """
-    all_rows = rr.TimeColumn(timeline, duration=np.asarray(times_ns).astype("timedelta64[ns]"))
-    first_row = rr.TimeColumn(timeline, duration=np.asarray(times_ns[:1]).astype("timedelta64[ns]"))
+    all_rows, first_row = time_column(times_ns, timeline), time_column(times_ns[:1], timeline)
     xpos = np.ascontiguousarray(replay.xpos.transpose(1, 0, 2))  # (nbody, N, 3)
     xquat = np.ascontiguousarray(replay.xquat.transpose(1, 0, 2))
     for b in layout.moving:

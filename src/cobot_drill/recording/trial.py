@@ -71,21 +71,12 @@ _Z_TO_X = np.array([_C45, 0.0, _C45, 0.0])  # wxyz: rotates a cylinder's z axis 
 
 @dataclasses.dataclass(frozen=True)
 class TrialScene:
-    """What a recording needs from the trial besides its log (read right after ``trial.run``).
+    """What a recording needs from the trial besides its log (read right after ``trial.run``)."""
 
-    Attributes:
-        model: the trial's MjModel (geometry; its hand mass changes at run time, its shapes do not).
-        thickness: board thickness [m].
-        hole_depths: depth of every hole of the board at the end of the trial [m] (holes other
-            than the trial's were drilled by earlier trials; empty: only the trial's hole drawn).
-        stage_from_m: stage position before the trial's settle [m] (the previous hole's), to show
-            the stage's slide; None: not shown.
-    """
-
-    model: mujoco.MjModel
-    thickness: float
-    hole_depths: tuple[float, ...] = ()
-    stage_from_m: float | None = None
+    model: mujoco.MjModel  # the trial's (its shapes; the hand mass changes at run time)
+    thickness: float  # the board's [m]
+    hole_depths: tuple[float, ...] = ()  # every hole's at the end [m]; (): only the trial's drawn
+    stage_from_m: float | None = None  # the stage before the settle [m]; None: no slide shown
 
     @classmethod
     def of(cls, trial, stage_from_m: float | None = None) -> TrialScene:
@@ -118,21 +109,23 @@ def _phase_runs(phase: np.ndarray) -> list[tuple[int, int, str]]:
     ]
 
 
+def _series(rec: rr.RecordingStream, path: str, lines: rr.SeriesLines, times, scalars) -> None:
+    """A plot's static style ``lines`` and its ``scalars`` (``rr.Scalars.columns``) at ``times``."""
+    rec.log(path, lines, static=True)
+    rec.send_columns(path, indexes=[times], columns=scalars)
+
+
 def _log_phase_bands(
     rec: rr.RecordingStream, group: str, y_band: float, runs, t_ns: np.ndarray
 ) -> None:
     for i, (a, b, name) in enumerate(runs):
-        path = f"/plots/{group}/phases/{i}_{name}"
         color = PHASE_COLORS.get(name, (150, 150, 150))
-        rec.log(
-            path,
+        _series(
+            rec,
+            f"/plots/{group}/phases/{i}_{name}",
             rr.SeriesLines(colors=[color], names=[name], widths=[PHASE_BAND_WIDTH]),
-            static=True,
-        )
-        rec.send_columns(
-            path,
-            indexes=[rr.TimeColumn(TIMELINE, duration=t_ns[[a, b]].astype("timedelta64[ns]"))],
-            columns=rr.Scalars.columns(scalars=np.full(2, y_band)),
+            scene.time_column(t_ns[[a, b]]),
+            rr.Scalars.columns(scalars=np.full(2, y_band)),
         )
 
 
@@ -150,62 +143,41 @@ def _log_plots(
     for group, (scale, unit, signals) in PLOTS.items():
         plotted = []
         for name in signals:
-            path = f"/plots/{group}/{name}"
             values = np.asarray(log[name], dtype=np.float64) * scale
             plotted.append(values)
-            rec.log(
-                path,
-                rr.SeriesLines(colors=[SIGNAL_COLORS[name]], names=[_series_name(name, unit)]),
-                static=True,
-            )
-            rec.send_columns(path, indexes=[times], columns=rr.Scalars.columns(scalars=values))
+            lines = rr.SeriesLines(colors=[SIGNAL_COLORS[name]], names=[_series_name(name, unit)])
+            _series(rec, f"/plots/{group}/{name}", lines, times, rr.Scalars.columns(scalars=values))
         if group == "depth":  # the operator's target, for reading the depth against it
-            path = "/plots/depth/target"
             target = np.full(2, outcome.target_depth * scale)
             plotted.append(target)
-            rec.log(
-                path,
-                rr.SeriesLines(
-                    colors=[SIGNAL_COLORS["target_depth"]], names=[f"target [{unit}]"], widths=[1.0]
-                ),
-                static=True,
+            lines = rr.SeriesLines(
+                colors=[SIGNAL_COLORS["target_depth"]], names=[f"target [{unit}]"], widths=[1.0]
             )
-            rec.send_columns(
-                path,
-                indexes=[rr.TimeColumn(TIMELINE, duration=t_ns[[0, -1]].astype("timedelta64[ns]"))],
-                columns=rr.Scalars.columns(scalars=target),
+            target_times = scene.time_column(t_ns[[0, -1]])
+            _series(
+                rec, "/plots/depth/target", lines, target_times, rr.Scalars.columns(scalars=target)
             )
         _log_phase_bands(rec, group, _band_level(plotted), runs, t_ns)
+    # (N, k) columns per row: joint i's (reference, measured), then every joint's error
     for i, joint in enumerate(C.ARM_JOINTS):
-        path = f"/plots/joints/{joint}"
         c = JOINT_COLORS[i]
-        rec.log(
-            path,
-            rr.SeriesLines(
-                colors=[lighter(c, 0.55), c],
-                names=[f"{joint} q_ref [rad]", f"{joint} q [rad]"],
-                widths=[3.5, 1.5],
-            ),
-            static=True,
+        lines = rr.SeriesLines(
+            colors=[lighter(c, 0.55), c],
+            names=[f"{joint} q_ref [rad]", f"{joint} q [rad]"],
+            widths=[3.5, 1.5],
         )
-        pairs = np.column_stack([log.q_ref[:, i], log.q[:, i]])  # (N, 2): reference, measured
-        rec.send_columns(
-            path,
-            indexes=[times],
-            columns=rr.Scalars.columns(scalars=pairs.ravel()).partition(np.full(len(pairs), 2)),
-        )
-    err = (log.q - log.q_ref) * 1e3
-    rec.log(
-        "/plots/joint_error",
-        rr.SeriesLines(
-            colors=list(JOINT_COLORS), names=[f"{j} q − q_ref [mrad]" for j in C.ARM_JOINTS]
-        ),
-        static=True,
+        pairs = np.column_stack([log.q_ref[:, i], log.q[:, i]])
+        _series(rec, f"/plots/joints/{joint}", lines, times, _rows_of(pairs))
+    lines = rr.SeriesLines(
+        colors=list(JOINT_COLORS), names=[f"{j} q − q_ref [mrad]" for j in C.ARM_JOINTS]
     )
-    rec.send_columns(
-        "/plots/joint_error",
-        indexes=[times],
-        columns=rr.Scalars.columns(scalars=err.ravel()).partition(np.full(len(err), err.shape[1])),
+    _series(rec, "/plots/joint_error", lines, times, _rows_of((log.q - log.q_ref) * 1e3))
+
+
+def _rows_of(values: np.ndarray) -> rr.ComponentColumnList:
+    """``rr.Scalars`` columns of ``values`` (N, k): one row of k scalars per time."""
+    return rr.Scalars.columns(scalars=values.ravel()).partition(
+        np.full(len(values), values.shape[1])
     )
 
 
@@ -297,7 +269,7 @@ def _log_cutaway(
         rec.log(path, section)
         rec.send_columns(
             path,
-            indexes=[rr.TimeColumn(TIMELINE, duration=t_ns[grown].astype("timedelta64[ns]"))],
+            indexes=[scene.time_column(t_ns[grown])],
             columns=rr.Transform3D.columns(
                 translation=np.tile([front, y_h, z_h], (grown.size, 1)),
                 scale=np.column_stack([depth[grown], np.ones((grown.size, 2))]),
@@ -347,7 +319,7 @@ def _log_world(
         replay_all.xpos[n_pre:], replay_all.xquat[n_pre:], replay_all.site_xpos[n_pre:]
     )
     t_ns = t_ns[rows]
-    times = rr.TimeColumn(TIMELINE, duration=t_ns.astype("timedelta64[ns]"))
+    times = scene.time_column(t_ns)
 
     # The holes: dark cylinders from the board's front face, in the board's frame.
     wp = model.body(C.BODY_WORKPIECE).id
@@ -380,7 +352,7 @@ def _log_world(
         rec.log(path, rr.Transform3D.from_fields(quaternion=q_hole), static=True)
         rec.send_columns(
             path,
-            indexes=[rr.TimeColumn(TIMELINE, duration=t_ns[grown].astype("timedelta64[ns]"))],
+            indexes=[scene.time_column(t_ns[grown])],
             columns=rr.Transform3D.columns(translation=centres, scale=scales),
         )
 
@@ -392,7 +364,7 @@ def _log_world(
     zeros = np.zeros(len(depth))
     label_rows = np.arange(0, len(log["t"]), max(1, round(outcome.rate_hz / LABEL_RATE_HZ)))
     t_label = time_ns(len(log["t"]), outcome.rate_hz)[label_rows]
-    label_times = rr.TimeColumn(TIMELINE, duration=t_label.astype("timedelta64[ns]"))
+    label_times = scene.time_column(t_label)
     starts = {}
     for name, site_name, sign in (
         ("F_int", C.SITE_FT_INT, 1.0),
@@ -520,24 +492,16 @@ def record_trial(
     recording_id: str,
     name: str | None = None,
 ) -> Path:
-    """Write the recording of one trial to ``path`` (``.rrd``, blueprint included).
+    """Write one trial's recording (``.rrd``, blueprint included) to ``path``; returns it.
 
-    Args:
-        sc: the trial's scene (:meth:`TrialScene.of`).
-        outcome: the trial's outcome.
-        path: output file.
-        recording_id: stable id (e.g. ``"drill_II_seed0_rep00"``) so the same trial gives the
-            same recording.
-        name: recording name shown in the viewer (default: ``recording_id``).
-
-    Returns:
-        ``path``.
+    ``recording_id`` is stable (e.g. ``"drill_II_seed0_rep00"``: the same trial, the same
+    recording); ``name`` is shown in the viewer (default: the id).
     """
     path = Path(path)
     log = outcome.log
     n = log.data.shape[0]
     t_ns = time_ns(n, outcome.rate_hz)
-    times = rr.TimeColumn(TIMELINE, duration=t_ns.astype("timedelta64[ns]"))
+    times = scene.time_column(t_ns)
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id, send_properties=False)
     rec.set_log_time_enabled(False)
     rec.set_log_tick_enabled(False)
@@ -571,17 +535,8 @@ def record_trial(
 
 class SetRecorder:
     """``on_trial`` callback of :func:`~cobot_drill.experiments.session.run_set`: writes
-    ``trial_XX.rrd``.
-
-    Args:
-        out_dir: the run folder (created on the first trial).
-        set_name: parameter set name (part of the recording id).
-        seed: the set's seed (part of the recording id).
-
-    Attributes:
-        paths: the files written, in trial order.
-        seconds: wall time spent recording [s].
-    """
+    ``out_dir/trial_XX.rrd`` (the folder made on the first trial); ``paths`` in trial order,
+    ``seconds`` the wall time spent [s]."""
 
     def __init__(self, out_dir: str | Path, set_name: str, seed: int):
         self.out_dir = Path(out_dir)
