@@ -37,14 +37,8 @@ from cobot_drill.world.workpiece import Material, load_material
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class TrialResult:
-    """One trial and what it ran with.
-
-    Attributes:
-        outcome: the trial's log and end state (:class:`~cobot_drill.experiments.trial.
-            TrialOutcome`); metrics: its metrics (A_V [m/s], depth [mm], ...).
-        pair: the admittance pair; material, human, config, controller: the resolved inputs;
-        seed: the trial drew from ``np.random.default_rng([seed, 0])``.
-    """
+    """One trial, its metrics and the resolved inputs it ran with (drawing from
+    ``np.random.default_rng([seed, 0])``)."""
 
     outcome: TrialOutcome
     metrics: TrialMetrics
@@ -79,12 +73,8 @@ def resolve_inputs(
     robot: str | RobotModel = "iiwa7",
 ) -> tuple[Material, HumanParams, TrialConfig, ControllerSpec, RobotModel]:
     """The configuration objects a trial runs with, from names, own files or objects (module
-    docstring); ``material`` None: the trial settings' material.
-
-    Raises:
-        ConfigError: an unknown name, a missing or invalid file, a target depth not less than
-            the board's thickness.
-    """
+    docstring); ``material`` None: the trial settings' material. ConfigError: an unknown name,
+    a bad file, a target depth not less than the board's thickness."""
     cfg = trial if isinstance(trial, TrialConfig) else load_trial_config(str(trial))
     hum = human if isinstance(human, HumanParams) else load_human(str(human))
     mat = (
@@ -123,26 +113,10 @@ def run_trial(
     robot: str | RobotModel = "iiwa7",
     seed: int = 0,
 ) -> TrialResult:
-    """One drilling trial with the admittance pair (m [kg], b [N*s/m]) at hole 0 of a fresh
-    board.
+    """One drilling trial with Y = 1/(m s + b) (m [kg], b [N*s/m]) at hole 0 of a fresh board;
+    each input a name of ``scenarios/``, an own file or an object (:func:`resolve_inputs`).
 
-    Args:
-        m, b: the admittance Y = 1/(m s + b).
-        material: the workpiece (a name of ``scenarios/materials.toml``, ``FILE``, ``FILE:NAME``
-            or a :class:`Material`; default: the trial settings' material).
-        human: the operator (a scenario name, an own file or :class:`HumanParams`).
-        trial: the trial settings and safety limits (name, file or :class:`TrialConfig`).
-        controller: the controller specification (file or :class:`ControllerSpec`; default
-            ``scenarios/controller.toml``).
-        robot: the robot (a name of ``scenarios/robots/`` or a loaded model).
-        seed: the trial draws from ``np.random.default_rng([seed, 0])``.
-
-    Returns:
-        The outcome, its metrics and the resolved inputs.
-
-    Raises:
-        InputError: bad inputs (before anything runs); SimulationError: the state went
-            non-finite.
+    InputError: bad inputs (before anything runs); SimulationError: the state went non-finite.
     """
     pair = AdmittancePair(*check_pair(m, b))
     SEED.check(seed, "seed")
@@ -178,10 +152,6 @@ def run_trials(
 
 
 def check_pair(m: float, b: float) -> tuple[float, float]:
-    """The admittance pair (m [kg], b [N*s/m]) given in code, as floats within the command line's
-    ranges (:mod:`cobot_drill.run.quantities`).
-
-    Raises:
-        InputError: naming the argument and its allowed range.
-    """
+    """(m [kg], b [N*s/m]) as floats within the command line's ranges (:mod:`~.run.quantities`;
+    InputError naming the argument and its range)."""
     return ADMITTANCE_MASS.check(m, "m"), ADMITTANCE_DAMPING.check(b, "b")

@@ -17,8 +17,7 @@ OPERATOR_BANDWIDTH_HZ = 2.0
 #: Order of A_V's band edges (Butterworth).
 FILTER_ORDER = 4
 #: Half-cycles of the band-passed velocity change sign only beyond this dead band [m/s] (a
-#: numerical floor, 1 % of the smallest A_V of interest: it keeps round-off from splitting
-#: half-cycles and does not change amplitudes above it).
+#: numerical floor against round-off, 1 % of the smallest A_V of interest).
 SIGN_DEADBAND_M_PER_S = 1e-5
 
 

@@ -24,18 +24,10 @@ from cobot_drill.world.workpiece import Material
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class SetResult:
-    """The trials of one parameter set, and what they ran with (for the records).
+    """The trials of one parameter set in order, and the resolved inputs they ran with (None when
+    not known; for the records)."""
 
-    Attributes:
-        name: the set's name (``"II"``, or a pair's ``"35,1100"``).
-        admittance: the pair; seed: the set's seed (trial ``r`` draws from
-            ``np.random.default_rng([seed, r])``).
-        outcomes, metrics: per trial, in order.
-        robot: the robot's name; human, material, config, controller: the resolved operator,
-            workpiece, trial settings and controller specification (None when not known).
-    """
-
-    name: str
+    name: str  # "II", or a pair's "35,1100"
     admittance: AdmittancePair
     seed: int
     outcomes: tuple[TrialOutcome, ...]
@@ -66,19 +58,12 @@ def run_set(
     controller: ControllerSpec | None = None,
     schedule: Schedule | None = None,
 ) -> SetResult:
-    """Run ``reps`` trials of one admittance pair (or of a variable admittance: ``schedule``,
-    whose first mode is then ``admittance``; check its switching first,
-    :func:`cobot_drill.validation.schedule.check_schedule_on`).
-
-    Args:
-        on_trial: called as ``on_trial(trial, rep, outcome)`` right after each trial, while the
-            trial object still describes that trial's scene (e.g. to record it, see
-            :class:`cobot_drill.recording.SetRecorder`).
-    """
+    """Run ``reps`` trials of one pair (or of a ``schedule`` whose first mode is ``admittance``;
+    check it first, :func:`~cobot_drill.validation.schedule.check_schedule_on`); ``on_trial(trial,
+    rep, outcome)`` runs right after each, while ``trial`` still holds its scene."""
     if isinstance(reps, bool) or not isinstance(reps, int) or reps < 1:
         raise ConfigError(f"reps must be an integer >= 1, got {reps!r}")
-    trial = DrillingTrial(robot, admittance, human, material, config, controller,
-                          schedule=schedule)  # fmt: skip
+    trial = DrillingTrial(robot, admittance, human, material, config, controller, schedule)
     outcomes, metrics = [], []
     for rep in range(reps):
         hole = rep % trial.workpiece.n_holes

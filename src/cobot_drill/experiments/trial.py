@@ -1,11 +1,6 @@
-"""One collaborative drilling trial: the paper's admittance loop around the simulated iiwa, with
-the operator and the board as the world (:class:`~cobot_drill.loop.diagram.Diagram`).
-
-Logged per admittance sample: :data:`SIGNALS` (units beside each). The operator's effort
-E_h = ∫ F_h v dt [J]; the AR display's depth ``TrialConfig.display_depth`` (``"compensated"``:
-max(0, (x - x_touch) - F_board / k_e), F_board = F_h - F_int; ``"tip_travel"``: max(0,
-x - x_surface); ``"hole"``). Methods, assumptions and the random draws: ``docs/episodes.md``.
-"""
+"""One collaborative drilling trial: the paper's admittance loop around the simulated iiwa, the
+operator and the board as its world; logged per sample: :data:`SIGNALS` (E_h = ∫ F_h v dt, the
+display's depth: docs/episodes.md, "Trials")."""
 
 from __future__ import annotations
 
@@ -82,11 +77,7 @@ class TrialConfig:
 
 
 def load_trial_config(path: str = "trial") -> TrialConfig:
-    """Read ``scenarios/<path>.toml`` (tables ``[trial]``, ``[safety]`` and ``[spindle]``).
-
-    Raises:
-        ConfigError: invalid or unknown keys.
-    """
+    """Read ``scenarios/<path>.toml`` (``[trial]``, ``[safety]``, ``[spindle]``); ConfigError."""
     data = load_toml(path)
     if not data and path != "trial":
         raise ConfigError(f"{toml_source(path)}: the trial file is empty")
@@ -122,21 +113,13 @@ SIGNALS: dict[str, str] = {
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class TrialLog:
-    """Time series of one trial at the admittance rate.
+    """Time series of one trial at the admittance rate."""
 
-    Attributes:
-        data: ``(N, len(SIGNALS))`` array, columns in :data:`SIGNALS` order.
-        q_ref, q: ``(N, n)`` joint targets sent and measured angles [rad].
-        qpos: ``(N, nq)`` the whole MuJoCo state position (arm, stage, cutting faces), enough to
-            replay the scene's geometry (``mj_kinematics``).
-        events: typed events in time order.
-    """
-
-    data: np.ndarray
-    q_ref: np.ndarray
-    q: np.ndarray
-    qpos: np.ndarray
-    events: tuple[Event, ...]
+    data: np.ndarray  # (N, len(SIGNALS)), columns in SIGNALS order
+    q_ref: np.ndarray  # (N, n) joint targets sent [rad]
+    q: np.ndarray  # (N, n) measured [rad]
+    qpos: np.ndarray  # (N, nq) the whole MuJoCo position: replays the scene (mj_kinematics)
+    events: tuple[Event, ...]  # in time order
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.data[:, list(SIGNALS).index(name)]
@@ -179,11 +162,8 @@ _DONE = int(Phase.DONE)
 
 
 def start_configuration(kin: Kinematics) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Start pose: the tip ``DRIVE_DISTANCE_M`` behind its nominal position (orientation kept).
-
-    Returns:
-        ``(q_start, p_tcp_start, R_tcp)``.
-    """
+    """``(q_start, p_tcp_start, R_tcp)``: the tip ``DRIVE_DISTANCE_M`` behind its nominal
+    position, the orientation kept."""
     robot = kin.robot
     p_nom, R = kin.fk(robot.q_nom, robot.tcp_site)
     p0 = p_nom.copy()
@@ -196,14 +176,9 @@ _PHASE_NAMES = types.MappingProxyType({int(p): p.name.lower() for p in TrialPhas
 
 
 class AdmittanceSchedule(Block):
-    """A variable admittance (:class:`~cobot_drill.analysis.switching.Schedule`), once per sample
-    after the admittance: the rule picks the mode from this sample's filtered force and the task's
-    phase (and the dwell time since the last switch); the admittance takes a new mode's pair at
-    the next sample, bumplessly (:class:`~cobot_drill.loop.blocks.Admittance`).
-
-    Inputs: ``F_filt`` [N], ``phase`` (:class:`TrialPhase`).
-    Outputs: ``admittance_mode`` (its state: the active mode's index; 0 without a schedule).
-    """
+    """A variable admittance (:class:`~cobot_drill.analysis.switching.Schedule`) after the
+    admittance: the mode from F_filt [N], the phase and the dwell time, taken by the admittance at
+    the next sample; ``admittance_mode`` (its state) is the index, 0 without a schedule."""
 
     rate = Rate.SAMPLE
     inputs = ("F_filt", "phase")
@@ -241,14 +216,8 @@ class AdmittanceSchedule(Block):
 
 class TrialTask(Block):
     """The task as the system sees it, once per sample (one arm): the AR display's values, the
-    phase, the operator's effort, the events, and when the trial is over.
-
-    Inputs: ``x``, ``v``, ``F_h``, ``F_int``, ``stopped``, ``human_phase``, ``target_reached``,
-    ``tau_abs``.
-    Outputs: ``t`` [s], ``depth`` (hole) [m], ``tip_depth`` (the tip's travel) [m],
-    ``display_depth`` and ``distance`` (the display) [m], ``F_contact`` [N], ``in_contact``
-    (display), ``E_h`` [J], ``phase`` (:class:`TrialPhase`), ``saturated``.
-    """
+    phase, the operator's effort E_h, the events, and when the trial is over (units:
+    :data:`SIGNALS`)."""
 
     rate = Rate.SAMPLE
     inputs = ("x", "v", "F_h", "F_int", "stopped", "human_phase", "target_reached", "tau_abs")
@@ -298,7 +267,6 @@ class TrialTask(Block):
         self._F_b1 = self._F_b2 = 0.0  # the last two samples of F_board, for the median
         self.broke = False
         self.stop_k: int | None = None
-        self.done_now = False
 
     def update(self, k: int, j: int) -> None:
         t = k * self.dt
@@ -352,26 +320,14 @@ class TrialTask(Block):
             return True
         if self._human_phase.item(0) == _DONE:
             self.emit(Event(k * self.dt, EventKind.COMPLETE))
-            self.done_now = True
             return True
         return False
 
 
 class DrillingTrial:
-    """Runs trials on its own copy of the scene (material and hand mass are set on the copy).
-
-    Args:
-        robot: the loaded robot model.
-        pair: the admittance pair (m, b).
-        human: operator parameters.
-        material: the workpiece material.
-        config: trial settings and safety limits.
-        controller: the controller specification (default ``scenarios/controller.toml``).
-        faults: injected sensor and command faults (None or inactive: none).
-        schedule: a variable admittance (:class:`~cobot_drill.analysis.switching.Schedule`;
-            ``pair`` is then its first mode); check its switching first
-            (:func:`~cobot_drill.analysis.switching.require_stable`).
-    """
+    """Runs trials on its own copy of the scene (material and hand mass set on the copy), its
+    diagram built once; ``schedule``: a variable admittance whose first mode replaces ``pair``
+    (check it first, :func:`~cobot_drill.analysis.switching.require_stable`)."""
 
     def __init__(
         self,
@@ -474,11 +430,8 @@ class DrillingTrial:
         )
 
     def run(self, hole: int, rng: np.random.Generator) -> TrialOutcome:
-        """One trial at hole ``hole`` of the board (the stage moves the board there first).
-
-        Raises:
-            SimulationError: the state went non-finite (the trial publishes nothing).
-        """
+        """One trial at ``hole`` (the stage moves the board there first); SimulationError: the
+        state went non-finite."""
         events, data, ax = self._events, self.sim.data, self.robot.drilling_axis
         events.clear()
         self._settle(hole)

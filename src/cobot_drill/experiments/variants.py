@@ -56,12 +56,8 @@ def load_variants(
     trial: TrialConfig | None = None,
 ) -> tuple[OperatorVariant, ...]:
     """The variants of ``scenarios/<path>.toml``, in file order, each checked by applying it to
-    ``human`` and ``trial`` (default: the dataclasses' defaults).
-
-    Raises:
-        ConfigError: an empty file, a variant without a description, unknown keys, wrong types or
-            values out of range (naming the file, the variant and the key).
-    """
+    ``human`` and ``trial`` (default: the dataclasses' defaults); ConfigError naming the file,
+    the variant and the key."""
     data = load_toml(path)
     src = toml_source(path)
     if not data:
