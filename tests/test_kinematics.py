@@ -59,7 +59,10 @@ def test_reach_limit_ahead_of_theta_nom(kin):
 def test_ik_path_along_drilling_axis(kin):
     p0, R0 = kin.fk(THETA_NOM, C.SITE_TCP)
     path = p0 + np.outer(np.linspace(-C.DRIVE_DISTANCE_M, 0.005, 51), [1, 0, 0])
-    qs = kin.ik_path(path, R0, THETA_NOM)
+    qs, q = [], THETA_NOM
+    for p in path:  # each point warm-started from the previous solution
+        q = kin.ik(p, R0, q)
+        qs.append(q)
     for q, p in zip(qs, path, strict=True):
         np.testing.assert_allclose(kin.fk(q, C.SITE_TCP)[0], p, atol=1e-6)
     # Steps stay small: the redundant arm does not jump between IK branches.

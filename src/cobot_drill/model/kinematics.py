@@ -17,27 +17,16 @@ from cobot_drill.model.robot import RobotModel
 
 @dataclasses.dataclass(frozen=True)
 class IKOptions:
-    """Settings of the damped least-squares IK.
+    """Settings of the damped least-squares IK."""
 
-    Attributes:
-        tol_pos: position tolerance [m].
-        tol_rot: orientation tolerance [rad].
-        max_iter: Newton iterations before the target is declared unreachable.
-        damping: Levenberg-Marquardt damping lambda [m] (regularises near singularities).
-    """
-
-    tol_pos: float = 1e-9
-    tol_rot: float = 1e-9
-    max_iter: int = 100
-    damping: float = 1e-6
+    tol_pos: float = 1e-9  # [m]
+    tol_rot: float = 1e-9  # [rad]
+    max_iter: int = 100  # Newton iterations before the target is declared unreachable
+    damping: float = 1e-6  # Levenberg-Marquardt λ [m] (regularises near singularities)
 
 
 class Kinematics:
-    """FK/Jacobian/IK workspace on a :class:`RobotModel` (owns its ``pin.Data``; not thread-safe).
-
-    Args:
-        robot: the loaded robot model.
-    """
+    """FK/Jacobian/IK workspace on a :class:`RobotModel` (owns a ``pin.Data``: not thread-safe)."""
 
     def __init__(self, robot: RobotModel):
         self.robot = robot
@@ -61,14 +50,7 @@ class Kinematics:
         pin.framesForwardKinematics(self.model, self.data, q)
 
     def fk(self, q: np.ndarray, site: str = C.SITE_TCP) -> tuple[np.ndarray, np.ndarray]:
-        """Pose of ``site`` at configuration ``q``.
-
-        Returns:
-            ``(p_world_site [m], R_world_site)``.
-
-        Raises:
-            KinematicsError: ``q`` outside the joint limits.
-        """
+        """``(p_world_site [m], R_world_site)`` at ``q`` (KinematicsError outside the limits)."""
         q = self.robot.check_configuration(q)
         fid = self.frame_id(site)
         self._update(q)
@@ -86,18 +68,8 @@ class Kinematics:
     def jacobian_coefficients(
         self, q: np.ndarray | None = None, site: str | None = None, axis: int | None = None
     ) -> np.ndarray:
-        """The paper's k_i = J[axis, i] * J^+[i, axis] (eq. for G = sum k_i T_i; axis 0 = x).
-
-        They are the diagonal weights of K_11 = (J T J^+)_11 for a diagonal T(s); they sum to 1
-        because J J^+ = I.
-
-        Args:
-            q: the configuration (default the robot's nominal one); site: default the robot's
-                reference site (the iiwa's ``paper_ref``); axis: default its drilling axis.
-
-        Returns:
-            ``k``, one per joint.
-        """
+        """The paper's k_i = J[axis, i] J^+[i, axis] of G = Σ k_i T_i, one per joint (they sum to 1:
+        J J^+ = I); defaults: the robot's nominal q, reference site and drilling axis."""
         q = self.robot.q_nom if q is None else q
         site = self.robot.ref_site if site is None else site
         axis = self.robot.drilling_axis if axis is None else axis
@@ -121,16 +93,9 @@ class Kinematics:
         site: str = C.SITE_TCP,
         options: IKOptions = IKOptions(),
     ) -> np.ndarray:
-        """Joint angles placing ``site`` at ``(p_target, R_target)``, starting from ``q_init``.
-
-        Damped least-squares Newton iterations on the 6-D pose error; each step is clipped to the
-        joint limits, so the result always respects them. The minimum-norm steps keep the
-        redundant arm close to ``q_init`` (warm-start with the previous solution on a path).
-
-        Raises:
-            KinematicsError: the target is not reached within the tolerances (unreachable or
-                outside the limits), with the remaining error.
-        """
+        """Joint angles placing ``site`` at ``(p_target, R_target)``: damped least-squares Newton
+        steps from ``q_init``, each clipped to the joint limits (minimum-norm: the redundant arm
+        stays near ``q_init``). KinematicsError with the remaining error if not reached."""
         q = self.robot.check_configuration(q_init).copy()
         p_target = np.asarray(p_target, dtype=float)
         R_target = np.asarray(R_target, dtype=float)
@@ -160,13 +125,8 @@ class Kinematics:
         site: str = C.SITE_TCP,
         damping: float = 1e-6,
     ) -> tuple[np.ndarray, float]:
-        """One damped least-squares step towards ``(p_target, R_target)`` from ``q`` (clipped to the
-        joint limits), for real-time loops whose target moves a little per cycle: the residual
-        left by one step is carried into, and removed by, the next cycle's step.
-
-        Returns:
-            ``(q_new, e)`` with ``e`` the norm of the 6-D pose error at ``q`` (before the step).
-        """
+        """``(q_new, e)``: one clipped damped least-squares step from ``q`` (a real-time loop's next
+        cycle removes the residual) and the 6-D pose error's norm ``e`` at ``q``, before it."""
         J, err = self._pose_error(q, p_target, R_target, self.frame_id(site))
         return self._dls_update(q, J, err, damping), math.sqrt(err @ err)
 
@@ -196,26 +156,3 @@ class Kinematics:
             raise KinematicsError(f"IK: J J^T + damping is not positive definite (info {info})")
         # minimum(maximum(.)) is np.clip's result, without its wrapper's overhead (500 Hz path)
         return np.minimum(np.maximum(q + J.T @ y, self.robot.q_lower), self.robot.q_upper)
-
-    def ik_path(
-        self,
-        p_path: np.ndarray,
-        R_target: np.ndarray,
-        q_init: np.ndarray,
-        site: str = C.SITE_TCP,
-        options: IKOptions = IKOptions(),
-    ) -> np.ndarray:
-        """Joint angles along a Cartesian path ``p_path`` (N x 3) at fixed orientation.
-
-        Each point is warm-started from the previous solution.
-
-        Returns:
-            ``(N, n)`` joint angles.
-        """
-        p_path = np.atleast_2d(np.asarray(p_path, dtype=float))
-        out = np.empty((p_path.shape[0], self.robot.n_joints))
-        q = np.asarray(q_init, dtype=float)
-        for k, p in enumerate(p_path):
-            q = self.ik(p, R_target, q, site, options)
-            out[k] = q
-        return out

@@ -10,12 +10,8 @@ from cobot_drill.model.robot import RobotModel
 
 
 def model_summary(robot: RobotModel, extra: dict[str, str] | None = None) -> str:
-    """Text summary of the scene and robot at the paper's nominal configuration.
-
-    Args:
-        robot: the loaded model.
-        extra: further ``label: value`` lines (e.g. the controller's TCP stiffness).
-    """
+    """Text summary of the scene and robot at the paper's nominal configuration, then ``extra``'s
+    ``label: value`` lines (e.g. the controller's TCP stiffness)."""
     m = robot.mj_model
     kin = Kinematics(robot)
     lines = [
