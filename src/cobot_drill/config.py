@@ -30,12 +30,9 @@ def param(
     hi_open: bool = False,
     unit: str = "",
     choices: tuple[str, ...] | None = None,
-    doc: str = "",
 ) -> Any:
-    """A dataclass field with a validated range ``[lo, hi]`` (``lo_open``/``hi_open`` exclude ends).
-
-    For sequences the range applies to every element. ``choices`` restricts strings.
-    """
+    """A dataclass field with a validated range ``[lo, hi]`` (``lo_open``/``hi_open`` exclude ends),
+    applied to every element of a sequence; ``choices`` restricts strings."""
     meta = {
         "lo": lo,
         "hi": hi,
@@ -43,7 +40,6 @@ def param(
         "hi_open": hi_open,
         "unit": unit,
         "choices": choices,
-        "doc": doc,
     }
     if isinstance(default, (list, dict)):
         frozen = tuple(default) if isinstance(default, list) else default
@@ -78,12 +74,8 @@ def check_range(value: float, meta: dict[str, Any], where: str) -> None:
 
 def check_params(obj: Any) -> None:
     """Check every :func:`param` range and choice of a dataclass instance (call it from
-    ``__post_init__``), so objects built in code or with ``dataclasses.replace`` are held to the
-    same ranges as those read from TOML.
-
-    Raises:
-        ConfigError: naming the class, the field, the value and the allowed range.
-    """
+    ``__post_init__``): objects built in code are held to the ranges of TOML; ConfigError names
+    the class, the field, the value and the range."""
     name = type(obj).__name__
     for f in dataclasses.fields(obj):
         meta = dict(f.metadata)
@@ -186,18 +178,8 @@ def _build(cls: type[T], table: dict[str, Any], where: str, complete: bool = Fal
 def from_table(
     cls: type[T], table: dict[str, Any], *, source: str, section: str = "", complete: bool = False
 ) -> T:
-    """Build the frozen dataclass ``cls`` from a TOML table, validating every key.
-
-    Args:
-        cls: a dataclass whose fields use :func:`param`.
-        table: the parsed TOML table.
-        source: file name shown in error messages.
-        section: table name shown in error messages (e.g. ``"human"`` or ``"sets.II"``).
-        complete: every field must be given (no default taken silently).
-
-    Raises:
-        ConfigError: unknown/missing key, wrong type, or value out of range.
-    """
+    """The frozen dataclass ``cls`` from a TOML table, every key validated (ConfigError naming
+    ``source`` and ``section``); ``complete``: every field must be given, no default taken."""
     where = f"{source}: [{section}]" if section else f"{source}:"
     return _build(cls, table, where, complete)
 
@@ -207,11 +189,8 @@ def resolve_toml(path: str | Path) -> Path:
     suffix, an absolute path's ``.toml`` file; a relative name is the scenario of that name in
     ``scenarios/`` (``"human"``, ``"faults/release"``: a file in the working directory never
     replaces one of the package's) or, if there is none, the ``.toml`` file of that path relative
-    to the working directory (a researcher's own file, ``my/heavy_human``).
-
-    Raises:
-        ConfigError: not a name or path, a path with another suffix (``x.bin``, ``x.json``).
-    """
+    to the working directory (a researcher's own file, ``my/heavy_human``). ConfigError: not a
+    name or path, or another suffix."""
     if not isinstance(path, (str, os.PathLike)):
         given = f"{type(path).__name__} {path!r}"[:200]
         raise ConfigError(f"a scenario file is given by its name or path, not {given}")
@@ -232,11 +211,7 @@ def resolve_toml(path: str | Path) -> Path:
 
 
 def load_toml(path: str | Path) -> dict[str, Any]:
-    """Read a TOML file (see :func:`resolve_toml` for how a name is found).
-
-    Raises:
-        ConfigError: if the file is missing or not valid TOML, naming the resolved path.
-    """
+    """Read a TOML file (:func:`resolve_toml`); ConfigError naming the path: missing or invalid."""
     p = resolve_toml(path)
     if not p.is_file():
         raise ConfigError(f"{p}: scenario file not found")

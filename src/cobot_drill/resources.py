@@ -11,11 +11,7 @@ from cobot_drill.errors import ModelError
 
 
 def data_dir() -> Path:
-    """The package's data folder (holding ``models/`` and ``scenarios/``).
-
-    Raises:
-        ModelError: if the package was installed without its data.
-    """
+    """The package's data folder (``models/``, ``scenarios/``); ModelError if it is missing."""
     root = Path(str(resources.files("cobot_drill") / "data"))
     if not (root / "models").is_dir() or not (root / "scenarios").is_dir():
         raise ModelError(
