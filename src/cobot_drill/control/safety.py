@@ -78,28 +78,32 @@ def check_limits_within_the_arm(
     would never fire: ``max_F_int_N`` above F_arm = min_i τ_max,i / |J_a,i|, or the TCP speed above
     v_arm = min_i q̇_max,i / |u_i| with the IK's direction u = J⁺ e_a; ``where`` names the pose.
     """
-    ja = np.abs(np.asarray(J_tcp, dtype=float)[axis])
-    with np.errstate(divide="ignore"):
-        f_arm = np.where(ja > 1e-9, np.asarray(tau_max, dtype=float) / ja, np.inf)
-    i = int(np.argmin(f_arm))
-    if limits.max_F_int_N > f_arm[i]:
+    J = np.asarray(J_tcp, dtype=float)
+    f_arm, i = _weakest_joint(tau_max, J[axis])
+    if limits.max_F_int_N > f_arm:
         raise ConfigError(
             f"[safety].max_F_int_N = {limits.max_F_int_N:g} N is more than the arm can push along "
-            f"the axis {where}: {f_arm[i]:.0f} N (joint {i + 1}'s torque limit); the torque stop "
+            f"the axis {where}: {f_arm:.0f} N (joint {i + 1}'s torque limit); the torque stop "
             "would fire first"
         )
     if qd_max is None:
         return
-    u = np.abs(np.linalg.pinv(np.asarray(J_tcp, dtype=float))[:, axis])
-    with np.errstate(divide="ignore"):
-        v_arm = np.where(u > 1e-9, np.asarray(qd_max, dtype=float) / u, np.inf)
-    i = int(np.argmin(v_arm))
-    if limits.max_tcp_speed_m_per_s > v_arm[i]:
+    v_arm, i = _weakest_joint(qd_max, np.linalg.pinv(J)[:, axis])
+    if limits.max_tcp_speed_m_per_s > v_arm:
         raise ConfigError(
             f"[safety].max_tcp_speed_m_per_s = {limits.max_tcp_speed_m_per_s:g} m/s is faster "
-            f"than the joints allow along the axis {where}: {v_arm[i]:.3f} m/s (joint {i + 1}'s "
+            f"than the joints allow along the axis {where}: {v_arm:.3f} m/s (joint {i + 1}'s "
             "speed limit)"
         )
+
+
+def _weakest_joint(limit: np.ndarray, per_unit: np.ndarray) -> tuple[float, int]:
+    """``(min_i limit_i / |per_unit_i|, i)``: the bound of the weakest joint (a still one: none)."""
+    d = np.abs(per_unit)
+    with np.errstate(divide="ignore"):
+        bound = np.where(d > 1e-9, np.asarray(limit, dtype=float) / d, np.inf)
+    i = int(np.argmin(bound))
+    return float(bound[i]), i
 
 
 class SafetyMonitor:

@@ -115,15 +115,8 @@ def trial_blueprint(
     closeup_hide: tuple[str, ...] = (),
     active_tab: int = 0,
 ) -> rrb.Blueprint:
-    """The trial layout (module docstring).
-
-    Args:
-        duration_s: the trial's duration [s] (time axes end there plus :data:`LEGEND_MARGIN`;
-            default: the viewer's own range).
-        scene, closeup: default cameras of the two 3D views (default: the viewer's own).
-        scene_hide, closeup_hide: entity path expressions left out of each 3D view.
-        active_tab: the plot tab shown first (0: forces · velocity, ..., 3: joints).
-    """
+    """The trial layout (module docstring): time axes to ``duration_s`` [s] plus
+    :data:`LEGEND_MARGIN`, the 3D views' cameras and hidden paths (None, (): the viewer's)."""
     tabs = [
         rrb.Vertical(*(_plot(f"/plots/{sub}", name, duration_s) for name, sub in views), name=tab)
         for tab, views in PLOT_TABS

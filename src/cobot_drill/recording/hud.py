@@ -94,19 +94,9 @@ def log_hud(
     stop_text: str | None = None,
     label_every: int = 1,
 ) -> None:
-    """Log the HUD for a whole trial.
-
-    Args:
-        rec: the recording.
-        times_ns: ``(N,)`` sim time of each logged row [ns].
-        phase: ``(N,)`` :class:`~cobot_drill.experiments.trial.TrialPhase` per row.
-        depth: hole depth [m]; shown_depth: the depth the display shows [m]; distance: tip to
-            surface [m].
-        thickness: board thickness [m]; target_depth: depth to drill [m].
-        stop_text: shown (and the green circle cleared) from the first STOPPED row on.
-        label_every: the distance and depth texts are sent every ``label_every`` rows (and at the
-            phase's first row); the bars at every row.
-    """
+    """Log the HUD for a whole trial, rows at ``times_ns`` (N,) [ns]; lengths [m]. ``stop_text``
+    replaces the green circle from the first STOPPED row; the texts go every ``label_every`` rows
+    (and at a phase's first), the bars every row."""
     n = len(times_ns)
     phase = np.asarray(phase).astype(int)
     stopped = phase == TrialPhase.STOPPED

@@ -50,14 +50,8 @@ def geom_rgba(model: mujoco.MjModel, g: int) -> np.ndarray:
 def geom_mesh(
     model: mujoco.MjModel, g: int, plane_half: tuple[float, float] | None = None
 ) -> meshes.TriMesh:
-    """The triangle mesh of one geom in its own frame.
-
-    Args:
-        plane_half: half extents [m] to draw a plane with (default: its ``size``).
-
-    Raises:
-        ValueError: for geom types without a primitive here (mesh, hfield, sdf); the scene has none.
-    """
+    """The triangle mesh of one geom in its own frame (a plane ``plane_half`` [m], default its
+    size); ValueError for a mesh, hfield or sdf geom (the scene has none)."""
     t = mujoco.mjtGeom(int(model.geom_type[g]))
     s = model.geom_size[g]
     if t == mujoco.mjtGeom.mjGEOM_BOX:
@@ -107,19 +101,11 @@ def mesh_archetype(mesh: meshes.TriMesh, rgba: np.ndarray) -> rr.Mesh3D:
 
 @dataclasses.dataclass(frozen=True)
 class SceneLayout:
-    """Which geoms are drawn and under which entity paths.
-
-    Attributes:
-        geoms: geom ids drawn.
-        bodies: body ids that carry a drawn geom (world body 0 excluded: its geoms are static).
-        moving: the subset of ``bodies`` not welded to the world (posed over time).
-        body_paths: entity path of each body in ``bodies``.
-        geom_paths: entity path of each geom in ``geoms``.
-    """
+    """Which geoms are drawn and under which entity paths."""
 
     geoms: tuple[int, ...]
-    bodies: tuple[int, ...]
-    moving: tuple[int, ...]
+    bodies: tuple[int, ...]  # those carrying a drawn geom, the world body 0 excluded
+    moving: tuple[int, ...]  # of ``bodies``, those not welded to the world
     body_paths: dict[int, str]
     geom_paths: dict[int, str]
 
@@ -148,17 +134,11 @@ def scene_layout(model: mujoco.MjModel, root: str = "/world") -> SceneLayout:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Replay:
-    """World poses from replaying logged ``qpos`` rows (``mj_kinematics``).
+    """World poses from replaying logged ``qpos`` rows (``mj_kinematics``)."""
 
-    Attributes:
-        xpos: ``(N, nbody, 3)`` body positions [m].
-        xquat: ``(N, nbody, 4)`` body orientations (MuJoCo wxyz).
-        site_xpos: ``(N, nsite, 3)`` site positions [m].
-    """
-
-    xpos: np.ndarray
-    xquat: np.ndarray
-    site_xpos: np.ndarray
+    xpos: np.ndarray  # (N, nbody, 3) [m]
+    xquat: np.ndarray  # (N, nbody, 4), MuJoCo's wxyz
+    site_xpos: np.ndarray  # (N, nsite, 3) [m]
 
 
 def replay_kinematics(model: mujoco.MjModel, qpos: np.ndarray) -> Replay:
@@ -197,13 +177,8 @@ def log_scene_static(
     qpos: np.ndarray | None = None,
     alpha: dict[int, int] | None = None,
 ) -> None:
-    """Meshes and in-body poses of all drawn geoms, and the poses of world-fixed bodies (static).
-
-    Args:
-        qpos: a pose of the scene (default ``qpos0``): planes are cut to the other geoms' extent
-            there.
-        alpha: opacity (0..255) to draw some geoms with, by geom id (default: the model's).
-    """
+    """Meshes and in-body poses of all drawn geoms, and the poses of world-fixed bodies (static);
+    planes cut to the other geoms' extent at ``qpos`` (default qpos0), ``alpha`` by geom id."""
     d = mujoco.MjData(copy.deepcopy(model))
     if qpos is not None:
         d.qpos[:] = qpos

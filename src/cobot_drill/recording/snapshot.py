@@ -45,11 +45,7 @@ class RecordingSpan:
 
 
 def recording_span(path: str | Path) -> RecordingSpan:
-    """Read the ``sim_time`` range of an ``.rrd`` (without a viewer).
-
-    Raises:
-        InputError: not a readable, complete Rerun recording, or no ``sim_time`` timeline.
-    """
+    """The ``sim_time`` range of an ``.rrd``, read without a viewer (InputError: unreadable)."""
     p = Path(path)
     if not p.is_file():
         raise InputError(f"{p}: no such recording file")
@@ -70,11 +66,7 @@ def recording_span(path: str | Path) -> RecordingSpan:
 
 
 def check_times(times_s: Sequence[float], span: RecordingSpan) -> tuple[float, ...]:
-    """The moments, checked to lie within the recording.
-
-    Raises:
-        InputError: no moment, a non-finite one, or one outside ``span``.
-    """
+    """The moments as floats, InputError unless there is one and all lie within ``span``."""
     if not times_s:
         raise InputError("give at least one moment (--at SECONDS ...)")
     out = []
@@ -109,14 +101,9 @@ def _rerun_binary() -> str:
 
 @contextlib.contextmanager
 def headless_viewer(window: tuple[int, int] = WINDOW, log_path: Path | None = None) -> Iterator:
-    """A headless Rerun viewer on a free loopback port; yields a connected ``ViewerClient``.
-
-    The viewer runs in its own process group, ended (SIGTERM, then SIGKILL) on exit.
-
-    Raises:
-        SnapshotError: the viewer exited or did not answer within :data:`START_TIMEOUT_S`
-            (e.g. no Vulkan adapter: ``apt-get install mesa-vulkan-drivers``).
-    """
+    """A headless Rerun viewer (own process group, SIGTERM then SIGKILL at the end) on a free
+    loopback port; yields a connected ``ViewerClient``. SnapshotError: it exited or did not answer
+    within :data:`START_TIMEOUT_S` (no Vulkan adapter: ``apt-get install mesa-vulkan-drivers``)."""
     port = _free_port()
     log = open(log_path or os.devnull, "wb")  # closed below
     cmd = [
@@ -203,20 +190,9 @@ def render_snapshots(
     *,
     window: tuple[int, int] = WINDOW,
 ) -> list[Path]:
-    """Screenshots of ``rrd`` in the headless viewer at ``times_s`` [s of sim_time].
-
-    Writes ``out_dir/<snapshot_name(t)>`` for each moment and ``out_dir/viewer.log``. ``out_dir``
-    must not exist: the images are made in a temporary folder beside it, renamed to ``out_dir``
-    once all are written (an interrupted run leaves no folder that looks complete).
-
-    Returns:
-        the PNG paths, in the order of ``times_s``.
-
-    Raises:
-        InputError: the file is not a recording, a moment lies outside it, ``out_dir`` exists
-            or cannot be created.
-        SnapshotError: the viewer could not start or render.
-    """
+    """Screenshots of ``rrd`` at ``times_s`` [s of sim_time]: the PNG paths in that order,
+    ``out_dir/<snapshot_name(t)>`` and ``viewer.log``, made beside the new ``out_dir`` and renamed
+    to it once complete. InputError: bad file, moment or ``out_dir``; SnapshotError: the viewer."""
     rrd = Path(rrd).resolve()
     out_dir = Path(out_dir)
     if out_dir.exists():

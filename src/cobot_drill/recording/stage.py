@@ -15,11 +15,7 @@ from cobot_drill import constants as C
 def stage_slide(
     model: mujoco.MjModel, y_from: float, y_to: float, duration_s: float, rate_hz: float
 ) -> np.ndarray:
-    """Stage positions [m] at ``k / rate_hz`` for ``k = 0 .. round(duration_s·rate_hz) − 1``.
-
-    Raises:
-        ValueError: a non-positive duration or rate.
-    """
+    """Stage positions [m] at ``k / rate_hz`` for ``k = 0 .. round(duration_s·rate_hz) − 1``."""
     if not (duration_s > 0 and rate_hz > 0):
         raise ValueError(f"duration_s and rate_hz must be > 0, got {duration_s}, {rate_hz}")
     act = model.actuator(C.ACTUATOR_STAGE).id

@@ -75,12 +75,8 @@ def record_sweep(
     recording_id: str = "identification_sweep",
     robot_name: str = "iiwa7",
 ) -> tuple[Path, float]:
-    """Re-run the sweep's experiments and write their time series to ``path``.
-
-    Returns:
-        ``(path, max_rel_dev)``: the largest relative deviation between the re-run's H and the
-        sweep's (0 when the re-run reproduces the measurement, as it should).
-    """
+    """Re-run the sweep's experiments into ``path``; returns ``(path, max_rel_dev)``, the largest
+    relative deviation of the re-run's H from the sweep's (0: reproduced, as it should be)."""
     budget = torque_budget(load_named_robot(robot_name), sweep.q0)
     exps = plan_experiments(sweep.config, sweep.q0, dynamics, q_lower, q_upper, budget)
     workers = max(1, min(sweep.config.workers or (os.cpu_count() or 1), len(exps)))

@@ -35,15 +35,10 @@ MARGIN_FRAME_FRACTION = 1 / 80
 
 @dataclasses.dataclass(frozen=True)
 class Layout:
-    """Where the overlays go on a ``width × height`` px frame.
+    """Where the overlays go on a ``width × height`` px frame (sizes [px])."""
 
-    Attributes:
-        hud_scale: the AR display's scale against its 400 × 200 px canvas; hud_xy: its top left
-            corner [px]; font_px: the caption's font size [px]; margin_px: the margins [px].
-    """
-
-    hud_scale: float
-    hud_xy: tuple[int, int]
+    hud_scale: float  # the AR display's against its 400 × 200 px canvas
+    hud_xy: tuple[int, int]  # its top left corner
     font_px: int
     margin_px: int
 
@@ -89,15 +84,9 @@ def hud_image(
     stop_text: str | None = None,
     scale: float = 1.0,
 ) -> Image.Image:
-    """The AR display at one moment as an RGBA image (``HUD_WIDTH × HUD_HEIGHT`` × ``scale`` px),
-    with the recording's geometry (:mod:`.hud`): green circle while active, the distance while
-    driving, from the first contact the red/white bars with the blue bar and the depth readout.
-
-    Args:
-        phase: :class:`~cobot_drill.experiments.trial.TrialPhase`; depths and distance [m];
-        touched: the bit has touched the board (the bars show from then on).
-        active: the controller is active (no safety stop).
-    """
+    """The AR display at one moment (lengths [m]) as an RGBA image, ``HUD_WIDTH × HUD_HEIGHT`` ×
+    ``scale`` px in the recording's geometry (:mod:`.hud`): the bars once ``touched``, the green
+    circle while ``active`` (no safety stop)."""
     s = float(scale)
     img = Image.new("RGBA", (round(hud.HUD_WIDTH * s), round(hud.HUD_HEIGHT * s)), hud.CANVAS)
     dr = ImageDraw.Draw(img)
@@ -220,21 +209,9 @@ def render_video(
     end_s: float | None = None,
     hud_fraction: float = HUD_FRAME_FRACTION,
 ) -> Path:
-    """Render the trial to an ``.mp4`` (module docstring).
-
-    Args:
-        scene: the trial's scene (:meth:`TrialScene.of`), outcome: its outcome.
-        path: the ``.mp4`` to write (its folder must exist; an existing file is an error).
-        fps: frames per second; size: ``(width, height)`` [px], multiples of 16.
-        start_s, end_s: the part of the trial to render [s] (default: all of it).
-        hud_fraction: the AR display's width as a fraction of the frame's (:func:`layout`).
-
-    Returns:
-        ``path``. The video has ``floor((end_s − start_s) · fps) + 1`` frames.
-
-    Raises:
-        InputError: bad fps, size, time range or path.
-    """
+    """Render the trial's ``start_s``..``end_s`` [s] (default all) to the new ``.mp4`` ``path``:
+    ``floor((end_s − start_s) · fps) + 1`` frames of ``size`` [px] (multiples of 16); returns
+    ``path``. InputError: bad fps, size, time range or path."""
     try:  # the optional 'video' extra
         import imageio.v2 as imageio
     except ImportError:

@@ -63,44 +63,39 @@ def guarded(prog: str, body: Callable[[], int | None]) -> int:
             rc = body()
             interrupts.check_interrupt()  # a KeyboardInterrupt swallowed on the way
         status = EXIT_OK if rc is None else int(rc)
-    except interrupts.Interrupted as exc:
-        interrupts.handling_interrupt.set()
-        _discard_all()
-        _say(prog, _interrupted_text(exc.signum))
-        status = EXIT_INTERRUPTED
-    except KeyboardInterrupt:
-        interrupts.handling_interrupt.set()
-        _discard_all()
-        _say(prog, _interrupted_text(interrupts.interrupt_pending() or signal.SIGINT))
-        status = EXIT_INTERRUPTED
-    except InputError as exc:
-        _discard_all()
-        _say(prog, f"error: {exc}")
-        status = EXIT_BAD_INPUT
-    except RunError as exc:
-        _discard_all()
-        _say(prog, f"failed: {exc}")
-        status = EXIT_FAILED
-    except OSError as exc:  # e.g. the disk filled up while writing
-        _discard_all()
-        where = f": {exc.filename}" if exc.filename else ""
-        _say(prog, f"failed: {exc.strerror or exc}{where}")
-        status = EXIT_FAILED
-    except MemoryError:
-        _discard_all()
-        _say(prog, "failed: out of memory (use a smaller grid or fewer workers)")
-        status = EXIT_FAILED
-    except SystemExit:
-        _discard_all()
-        raise
-    except Exception as exc:  # a bug: the error first, then the traceback to report it
-        _discard_all()
-        _say(prog, f"internal error: {type(exc).__name__}: {exc} (a bug; traceback follows)")
-        traceback.print_exc()
-        status = EXIT_FAILED
+    except (Exception, KeyboardInterrupt, SystemExit) as exc:
+        if isinstance(exc, KeyboardInterrupt):
+            interrupts.handling_interrupt.set()
+        _discard_all()  # any failure: the open run folders go first
+        if isinstance(exc, SystemExit):
+            raise
+        status = _report(prog, exc)
     if status != EXIT_BAD_INPUT:  # bad input: its one line only
         _print_warnings(caught)
     return status
+
+
+def _report(prog: str, exc: BaseException) -> int:
+    """One line on stderr for the failure ``exc`` (a bug: then its traceback); its exit status."""
+    if isinstance(exc, KeyboardInterrupt):
+        signum = exc.signum if isinstance(exc, interrupts.Interrupted) else None
+        signum = signum or interrupts.interrupt_pending() or signal.SIGINT
+        _say(prog, _interrupted_text(signum))
+        return EXIT_INTERRUPTED
+    if isinstance(exc, InputError):
+        _say(prog, f"error: {exc}")
+        return EXIT_BAD_INPUT
+    if isinstance(exc, RunError):
+        _say(prog, f"failed: {exc}")
+    elif isinstance(exc, OSError):  # e.g. the disk filled up while writing
+        where = f": {exc.filename}" if exc.filename else ""
+        _say(prog, f"failed: {exc.strerror or exc}{where}")
+    elif isinstance(exc, MemoryError):
+        _say(prog, "failed: out of memory (use a smaller grid or fewer workers)")
+    else:  # a bug: the error first, then the traceback to report it
+        _say(prog, f"internal error: {type(exc).__name__}: {exc} (a bug; traceback follows)")
+        traceback.print_exc()
+    return EXIT_FAILED
 
 
 def _print_warnings(caught: list[warnings.WarningMessage]) -> None:
