@@ -225,10 +225,8 @@ def load_toml(path: str | Path) -> dict[str, Any]:
 
 
 def load_sectioned(cls: type[T], path: str | Path, main: str, nested: tuple[str, ...] = ()) -> T:
-    """Read a scenario file whose table ``[main]`` holds ``cls`` and whose optional tables
-    ``[n]``, for ``n`` in ``nested``, hold the dataclass fields of that name (e.g. ``[human]`` and
-    ``[release]``). Unknown tables and keys are errors naming the file and the table.
-    """
+    """``cls`` from the table ``[main]``, its dataclass fields named in ``nested`` from optional
+    tables of those names (``[human]``, ``[release]``); unknown tables and keys: ConfigError."""
     data = load_toml(path)
     src = toml_source(path)
     require_tables(data, source=src, allowed=(main, *nested), required=(main,))

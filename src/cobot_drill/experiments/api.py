@@ -1,13 +1,7 @@
-"""One-call experiments for a researcher's script: a trial or a set with any pair, material,
-operator, trial settings and controller (a name of ``scenarios/``, an own file or an object).
-
-Example::
-
-    trial = run_trial(35.0, 1100.0, material="my_study/mdf.toml", seed=0)
-    print(trial.metrics.A_V, trial.outcome.completed)
-
-``run_trial(m, b, seed=s)`` is the first trial of ``run_drill.py --m M --b B --seed S``.
-"""
+"""One-call experiments for a researcher's script: a trial or a set with any pair and inputs (a
+name of ``scenarios/``, an own file or an object), e.g. ``run_trial(35.0, 1100.0,
+material="my_study/mdf.toml", seed=0).metrics.A_V``; ``run_trial(m, b, seed=s)`` is the first
+trial of ``run_drill.py --m M --b B --seed S``."""
 
 from __future__ import annotations
 

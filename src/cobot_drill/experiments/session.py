@@ -1,8 +1,5 @@
-"""A set of drilling trials (the paper's 4 repetitions per parameter set) and its outputs.
-
-Repetition ``r`` drills hole ``r % 4`` of the board (a fresh board every 4 holes); its random
-generator is ``np.random.default_rng([seed, r])``, so the same seed gives the same numbers.
-"""
+"""A set of drilling trials (the paper's 4 per parameter set): repetition ``r`` drills hole
+``r % 4`` (a fresh board every 4) and draws from ``np.random.default_rng([seed, r])``."""
 
 from __future__ import annotations
 

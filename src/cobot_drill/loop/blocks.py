@@ -1,11 +1,5 @@
-"""The loop's blocks: the paper's admittance loop around the simulated iiwa, batched.
-
-Per admittance sample: :class:`Sensors` → :class:`SensorFaultBlock` → :class:`Safety` →
-:class:`Admittance` → :class:`IK`; per 1 ms tick: :class:`References` →
-:class:`CommandFaultBlock` (or a :class:`ReferenceTable`) → the world's blocks → :class:`Servo`
-(the JPC) → :class:`Physics`.
-Every block works on B loops at once (the trial: B = 1). Costs and the one-loop float paths:
-``docs/episodes.md``.
+"""The paper's admittance loop around the simulated iiwa as blocks, each on B loops at once (the
+trial: B = 1); their order: :mod:`.diagram`; what each does and costs: docs/episodes.md.
 
 Ports (bus signals, shape (B,) unless stated; units SI):
 
@@ -33,9 +27,6 @@ tau            the torques held over the tick, (B, n) [N*m]                 Serv
 tau_abs        largest commanded |τ| since the sample began, (B, n) [N*m]   Servo
 qd_abs         largest measured |q̇| since the sample began, (B, n) [rad/s]  Servo
 =============  ===========================================================  ============
-
-F_int is tared at rest by :meth:`Sensors.tare`; v = (x[k] - x[k-1]) / T; MuJoCo computes every
-sensor at the start of a tick's last physics substep.
 """
 
 from __future__ import annotations

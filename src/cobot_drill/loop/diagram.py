@@ -124,10 +124,8 @@ class Diagram:
         until: Callable[[], bool] | None = None,
         n_max: int | None = None,
     ) -> int | None:
-        """Hold ``q_hold`` [rad] ((n,) or (B, n)) with the world at rest (every block's
-        :meth:`~cobot_drill.loop.scheduler.Block.rest`): the JPC and the physics, at least
-        ``n_min`` ticks and until ``until()``. Returns the ticks run, None if ``until`` did not
-        hold within ``n_max`` ticks."""
+        """Hold ``q_hold`` [rad] with the world at rest (``Block.rest``; JPC and physics only) for
+        ``n_min`` ticks and until ``until()``; the ticks run, None if not within ``n_max``."""
         for b in self.blocks:
             b.rest()
         q = np.ascontiguousarray(np.broadcast_to(q_hold, self.jpc.tau_buffer.shape), dtype=float)

@@ -1,12 +1,5 @@
-"""Blocks with declared rates and ports, and the one multi-rate scheduler that runs them.
-
-A :class:`Block` declares its rate (:class:`Rate`: per admittance sample or per 1 ms tick), its
-inputs, its outputs and which outputs are its state; signals are (B, ...) arrays on a
-:class:`Bus`. :class:`Loop` checks the wiring once (declared writes and reads only; an input
-written before it is read within a rate unless it is its writer's state) and runs, per sample k,
-the sample blocks, then ``ticks_per_sample`` times the tick blocks (``update(k, j)``).
-:mod:`cobot_drill.loop.diagram` assembles the loop; ``docs/episodes.md`` describes it.
-"""
+"""Blocks with declared rates and ports on a :class:`Bus`, and the one multi-rate scheduler
+:class:`Loop` that checks their wiring once and runs them (docs/episodes.md, "The scheduler")."""
 
 from __future__ import annotations
 
@@ -57,13 +50,9 @@ class Rate(enum.Enum):
 
 
 class Bus:
-    """The signals of one loop: name → array of shape (B, ...) (the blocks' ports).
-
-    Scalar float signals (shape (B,)) are rows of one array, the :attr:`arena` (slots, B), in the
-    order they are added (:meth:`slot`), so that a recorder copies them all in one operation.
-    A block creates only the outputs it declares (:meth:`add`, :meth:`alias`) and reads only its
-    declared inputs (``bus[name]``: a read-only view).
-    """
+    """The signals of one loop: name → array (B, ...); a block creates only its declared outputs
+    and reads its declared inputs as read-only views. Scalar float signals are rows of one
+    :attr:`arena` (slots, B), so that a recorder copies them in one operation."""
 
     #: Rows of the arena; scalar float signals beyond them get arrays of their own.
     ARENA_SLOTS = 64
@@ -145,14 +134,9 @@ class Bus:
 
 
 class Block:
-    """A discrete-time block: a rate, declared ports, a state, :meth:`update`.
-
-    Subclasses set :attr:`rate`, :attr:`inputs` and :attr:`outputs`, create their outputs on the
-    bus in :meth:`declare` (``bus.add``), take their inputs from it in :meth:`connect` (after every
-    block has declared; read-only), and implement :meth:`update`. Outputs listed in :attr:`states`
-    hold the block's state: a block before it may read them (the value of the last update). A
-    block's state is its own; it reads no other block's private fields.
-    """
+    """A discrete-time block: a rate, declared ports, :meth:`update`. Outputs in :attr:`states`
+    are its state: a block before it reads the last update's value. It reads no other block's
+    private fields."""
 
     rate: ClassVar[Rate] = Rate.SAMPLE
     inputs: tuple[str, ...] = ()

@@ -9,6 +9,7 @@ import rerun as rr
 
 from cobot_drill.experiments.trial import TrialPhase
 from cobot_drill.recording.palette import HUD_COLORS
+from cobot_drill.recording.scene import time_column
 
 HUD_WIDTH = 400.0
 HUD_HEIGHT = 200.0
@@ -64,8 +65,26 @@ def blue_bar(depth_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return mins, sizes
 
 
-def _at(times: np.ndarray, rows: np.ndarray) -> rr.TimeColumn:
-    return rr.TimeColumn("sim_time", duration=times[rows].astype("timedelta64[ns]"))
+def distance_text(distance_m: float) -> str:
+    return f"distance to workpiece {1e3 * distance_m:5.1f} mm"
+
+
+def depth_text(shown_m: float, target_m: float, hole_m: float) -> str:
+    hole = f"(hole {1e3 * hole_m:4.2f} mm)"
+    return f"depth {1e3 * shown_m:4.2f} mm / target {1e3 * target_m:g} mm   {hole}"
+
+
+def _texts(rec, path: str, times: rr.TimeColumn, xy: list[float], labels: list[str]) -> None:
+    """Text ``labels`` at ``xy`` [px], one per time, in the display's text style."""
+    positions = np.tile(xy, (len(labels), 1))
+    rec.send_columns(
+        path, indexes=[times], columns=rr.Points2D.columns(positions=positions, labels=labels)
+    )
+    rec.log(
+        path,
+        rr.Points2D.from_fields(radii=[0.0], colors=[TEXT], show_labels=True, draw_order=10.0),
+        static=True,
+    )
 
 
 def _label(rec, path: str, xy, text: str, color=TEXT) -> None:
@@ -132,19 +151,8 @@ def log_hud(
     # Driving: distance to the workpiece, until the first contact.
     rows = np.arange(0, k_touch, label_every)
     if rows.size:
-        labels = [f"distance to workpiece {1e3 * d:5.1f} mm" for d in distance[rows]]
-        rec.send_columns(
-            PATH_DISTANCE,
-            indexes=[_at(times_ns, rows)],
-            columns=rr.Points2D.columns(
-                positions=np.tile([X_MID, HUD_HEIGHT / 2], (rows.size, 1)), labels=labels
-            ),
-        )
-        rec.log(
-            PATH_DISTANCE,
-            rr.Points2D.from_fields(radii=[0.0], colors=[TEXT], show_labels=True, draw_order=10.0),
-            static=True,
-        )
+        labels = [distance_text(d) for d in distance[rows]]
+        _texts(rec, PATH_DISTANCE, time_column(times_ns[rows]), [X_MID, HUD_HEIGHT / 2], labels)
     if k_touch >= n:
         return
     at(k_touch)
@@ -174,7 +182,7 @@ def log_hud(
     half = sizes / 2
     rec.send_columns(
         PATH_BLUE,
-        indexes=[_at(times_ns, rows)],
+        indexes=[time_column(times_ns[rows])],
         columns=rr.Boxes2D.columns(half_sizes=half, centers=mins + half),
     )
     rec.log(
@@ -190,23 +198,12 @@ def log_hud(
         tr, sc = fill(mins[k0:], sizes[k0:])
         rec.send_columns(
             PATH_BLUE_FILL,
-            indexes=[_at(times_ns, rows[k0:])],
+            indexes=[time_column(times_ns[rows[k0:]])],
             columns=rr.Transform3D.columns(translation=tr, scale=sc),
         )
     rows = np.arange(k_touch, n, label_every)
     labels = [
-        f"depth {1e3 * sd:4.2f} mm / target {1e3 * target_depth:g} mm   (hole {1e3 * d:4.2f} mm)"
+        depth_text(sd, target_depth, d)
         for d, sd in zip(depth[rows], shown_depth[rows], strict=True)
     ]
-    rec.send_columns(
-        PATH_DEPTH_TEXT,
-        indexes=[_at(times_ns, rows)],
-        columns=rr.Points2D.columns(
-            positions=np.tile([X_MID, BAR_Y + BAR_H + 34.0], (rows.size, 1)), labels=labels
-        ),
-    )
-    rec.log(
-        PATH_DEPTH_TEXT,
-        rr.Points2D.from_fields(radii=[0.0], colors=[TEXT], show_labels=True, draw_order=10.0),
-        static=True,
-    )
+    _texts(rec, PATH_DEPTH_TEXT, time_column(times_ns[rows]), [X_MID, BAR_Y + BAR_H + 34.0], labels)

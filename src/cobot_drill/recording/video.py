@@ -105,7 +105,7 @@ def hud_image(
     elif stop_text:
         text(hud.X_MID, 28, stop_text, hud.RED)
     if not touched:
-        text(hud.X_MID, hud.HUD_HEIGHT / 2, f"distance to workpiece {1e3 * distance:5.1f} mm")
+        text(hud.X_MID, hud.HUD_HEIGHT / 2, hud.distance_text(distance))
         return img
     w_total = thickness * hud.HUD_PX_PER_M
     w_white = target_depth * hud.HUD_PX_PER_M
@@ -114,12 +114,7 @@ def hud_image(
     (mins,), (sizes,) = hud.blue_bar(np.array([shown_depth]))
     if sizes[0] > 0:
         box(*mins, *sizes, hud.BLUE, outline=(15, 45, 120, 255))
-    text(
-        hud.X_MID,
-        hud.BAR_Y + hud.BAR_H + 34,
-        f"depth {1e3 * shown_depth:4.2f} mm / target {1e3 * target_depth:g} mm"
-        f"   (hole {1e3 * depth:4.2f} mm)",
-    )
+    text(hud.X_MID, hud.BAR_Y + hud.BAR_H + 34, hud.depth_text(shown_depth, target_depth, depth))
     del phase
     return img
 
