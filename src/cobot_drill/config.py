@@ -120,17 +120,12 @@ def _convert(value: Any, tp: Any, meta: dict[str, Any], where: str) -> Any:
         if not isinstance(value, dict):
             raise ConfigError(f"{where} must be a table, got {type(value).__name__}")
         return _build(tp, value, where)
-    if tp is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{where} must be a number {range_text(meta)}, got {value!r}")
-        value = float(value)
-        check_range(value, meta, where)
-        return value
-    if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where} must be an integer {range_text(meta)}, got {value!r}")
+    if tp is float or tp is int:
+        if isinstance(value, bool) or not isinstance(value, (int, float) if tp is float else int):
+            kind = "a number" if tp is float else "an integer"
+            raise ConfigError(f"{where} must be {kind} {range_text(meta)}, got {value!r}")
         check_range(float(value), meta, where)
-        return value
+        return float(value) if tp is float else value
     if tp is bool:
         if not isinstance(value, bool):
             raise ConfigError(f"{where} must be true or false, got {value!r}")
