@@ -204,8 +204,8 @@ class AdmittanceSchedule(Block):
         if self.schedule is None:
             return
         phase = _PHASE_NAMES.get(int(self._phase[0]), "")
-        nxt = self.schedule.next_mode(self.mode, float(self._F[0]), phase,
-                                      (k - self.k_switch) * self.dt)  # fmt: skip
+        dwell_s = (k - self.k_switch) * self.dt
+        nxt = self.schedule.next_mode(self.mode, float(self._F[0]), phase, dwell_s)
         if nxt != self.mode:
             self.mode, self.k_switch = nxt, k
             p = self.pairs[nxt]

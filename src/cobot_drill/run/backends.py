@@ -79,9 +79,10 @@ class ProcessBackend:
         out: list[Any] = [None] * len(tasks)
         # Workers ignore Ctrl-C (the parent handles it and ends them) and log MuJoCo's warnings
         # where the parent's run does.
-        init = (outputs.worker_initializer, (os.environ.get(outputs.MUJOCO_LOG_ENV),))
-        pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=init[0],
-                                      initargs=init[1])  # fmt: skip
+        log = os.environ.get(outputs.MUJOCO_LOG_ENV)
+        pool = cf.ProcessPoolExecutor(
+            max_workers=n, mp_context=ctx, initializer=outputs.worker_initializer, initargs=(log,)
+        )
         try:
             futs = {pool.submit(fn, t, 1): i for i, t in enumerate(tasks)}
             done = 0
@@ -116,8 +117,8 @@ class RayBackend:
         if not ray.is_initialized():
             kw: dict[str, Any] = {"ignore_reinit_error": True, "log_to_driver": False}
             if self.address is None:
-                kw |= {"num_cpus": _check_workers(self.num_cpus, "num_cpus"),
-                       "include_dashboard": False}  # fmt: skip
+                cpus = _check_workers(self.num_cpus, "num_cpus")
+                kw |= {"num_cpus": cpus, "include_dashboard": False}
             else:
                 kw["address"] = self.address
             try:

@@ -68,8 +68,8 @@ def load_material(name: str = "strand_board", path: str = "materials") -> Materi
             )
         (name,) = data
     if name not in data:
-        own = " (or your own file: FILE, or FILE:NAME for one of several)" if (
-            path == "materials") else ""  # fmt: skip
+        own = " (or your own file: FILE, or FILE:NAME for one of several)"
+        own = own if path == "materials" else ""
         raise ConfigError(f"{src}: unknown material {name!r}; valid: {', '.join(data)}{own}")
     table = data[name]
     if not isinstance(table, dict):
