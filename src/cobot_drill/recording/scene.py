@@ -12,6 +12,7 @@ import rerun as rr
 
 from cobot_drill.recording import meshes
 
+APPLICATION_ID = "cobot_drill"
 #: Floor drawn around the other geoms' extent, this much beyond it on each side [m].
 FLOOR_MARGIN_M = 0.35
 
@@ -209,6 +210,21 @@ def log_scene_static(
             geom_archetype(model, g, rgba, plane_half),
             static=True,
         )
+
+
+def open_recording(path, recording_id: str, blueprint) -> rr.RecordingStream:
+    """A recording saved to ``path`` with ``blueprint``, on sim time only (no wall clock, tick)."""
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id, send_properties=False)
+    rec.set_log_time_enabled(False)
+    rec.set_log_tick_enabled(False)
+    rec.save(path, default_blueprint=blueprint)
+    return rec
+
+
+def send_series(rec: rr.RecordingStream, path: str, lines: rr.SeriesLines, times, scalars) -> None:
+    """A plot's static style ``lines`` and its ``scalars`` (``rr.Scalars.columns``) at ``times``."""
+    rec.log(path, lines, static=True)
+    rec.send_columns(path, indexes=[times], columns=scalars)
 
 
 def time_column(times_ns, timeline: str = "sim_time") -> rr.TimeColumn:

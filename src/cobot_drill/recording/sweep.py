@@ -24,6 +24,7 @@ from cobot_drill.identification.sweep import (
 from cobot_drill.model.robots import load_named_robot
 from cobot_drill.recording.blueprint import TIMELINE, sweep_blueprint
 from cobot_drill.recording.palette import JOINT_COLORS, lighter
+from cobot_drill.recording.scene import open_recording, send_series, time_column
 
 SAMPLES_PER_PERIOD = 50
 
@@ -96,11 +97,8 @@ def record_sweep(
                     [robot_name] * n,
                 )
             )
-    rec = rr.RecordingStream("cobot_drill", recording_id=recording_id, send_properties=False)
-    rec.set_log_time_enabled(False)
-    rec.set_log_tick_enabled(False)
     joints = sorted({s.exp.joint for s in series})
-    rec.save(Path(path), default_blueprint=sweep_blueprint(joints))
+    rec = open_recording(Path(path), recording_id, sweep_blueprint(joints))
     # per joint, its experiments from the lowest frequency (darkest) to the highest (lightest)
     rank = {}
     for j in joints:
@@ -119,9 +117,7 @@ def record_sweep(
             dev = max(dev, float(np.max(np.abs(s.H - frf.H[idx]) / np.abs(frf.H[idx]))))
             step = max(1, int(e.period_samples / (SAMPLES_PER_PERIOD * max(e.lines))))
             k = np.arange(0, e.n_samples, step)
-            times = rr.TimeColumn(
-                TIMELINE, duration=(k * round(1e9 / RATE_HZ)).astype("timedelta64[ns]")
-            )
+            times = time_column(k * round(1e9 / RATE_HZ), TIMELINE)
             base = f"/sweep/j{e.joint}/{_label(e)}"
             c = _shade(JOINT_COLORS[e.joint - 1], rank[i])
             f_hz = e.f0 * e.lines[0]
@@ -129,18 +125,9 @@ def record_sweep(
                 ("reference", s.reference, lighter(c, 0.55), 3.0),
                 ("response", s.response, c, 1.5),
             ):
-                rec.log(
-                    f"{base}/{name}",
-                    rr.SeriesLines(
-                        colors=[color],
-                        names=[f"j{e.joint} {name} {f_hz:.3g} Hz [rad]"],
-                        widths=[width],
-                    ),
-                    static=True,
-                )
-                rec.send_columns(
-                    f"{base}/{name}", indexes=[times], columns=rr.Scalars.columns(scalars=arr[k])
-                )
+                label = f"j{e.joint} {name} {f_hz:.3g} Hz [rad]"
+                lines = rr.SeriesLines(colors=[color], names=[label], widths=[width])
+                send_series(rec, f"{base}/{name}", lines, times, rr.Scalars.columns(scalars=arr[k]))
             rec.set_time(TIMELINE, duration=np.timedelta64(0, "ns"))
             lines = ", ".join(
                 f"{f:.4g} Hz: |H| {abs(h):.4f}, arg H {np.degrees(np.angle(h)):.2f}°"

@@ -24,9 +24,8 @@ from cobot_drill.recording.palette import (
     SIGNAL_COLORS,
     lighter,
 )
+from cobot_drill.recording.scene import send_series, time_column
 from cobot_drill.recording.stage import stage_slide
-
-APPLICATION_ID = "cobot_drill"
 
 #: Force arrows in the 3D view: length per newton [m/N].
 FORCE_ARROW_M_PER_N = 0.005
@@ -109,22 +108,16 @@ def _phase_runs(phase: np.ndarray) -> list[tuple[int, int, str]]:
     ]
 
 
-def _series(rec: rr.RecordingStream, path: str, lines: rr.SeriesLines, times, scalars) -> None:
-    """A plot's static style ``lines`` and its ``scalars`` (``rr.Scalars.columns``) at ``times``."""
-    rec.log(path, lines, static=True)
-    rec.send_columns(path, indexes=[times], columns=scalars)
-
-
 def _log_phase_bands(
     rec: rr.RecordingStream, group: str, y_band: float, runs, t_ns: np.ndarray
 ) -> None:
     for i, (a, b, name) in enumerate(runs):
         color = PHASE_COLORS.get(name, (150, 150, 150))
-        _series(
+        send_series(
             rec,
             f"/plots/{group}/phases/{i}_{name}",
             rr.SeriesLines(colors=[color], names=[name], widths=[PHASE_BAND_WIDTH]),
-            scene.time_column(t_ns[[a, b]]),
+            time_column(t_ns[[a, b]]),
             rr.Scalars.columns(scalars=np.full(2, y_band)),
         )
 
@@ -146,15 +139,17 @@ def _log_plots(
             values = np.asarray(log[name], dtype=np.float64) * scale
             plotted.append(values)
             lines = rr.SeriesLines(colors=[SIGNAL_COLORS[name]], names=[_series_name(name, unit)])
-            _series(rec, f"/plots/{group}/{name}", lines, times, rr.Scalars.columns(scalars=values))
+            send_series(
+                rec, f"/plots/{group}/{name}", lines, times, rr.Scalars.columns(scalars=values)
+            )
         if group == "depth":  # the operator's target, for reading the depth against it
             target = np.full(2, outcome.target_depth * scale)
             plotted.append(target)
             lines = rr.SeriesLines(
                 colors=[SIGNAL_COLORS["target_depth"]], names=[f"target [{unit}]"], widths=[1.0]
             )
-            target_times = scene.time_column(t_ns[[0, -1]])
-            _series(
+            target_times = time_column(t_ns[[0, -1]])
+            send_series(
                 rec, "/plots/depth/target", lines, target_times, rr.Scalars.columns(scalars=target)
             )
         _log_phase_bands(rec, group, _band_level(plotted), runs, t_ns)
@@ -167,11 +162,11 @@ def _log_plots(
             widths=[3.5, 1.5],
         )
         pairs = np.column_stack([log.q_ref[:, i], log.q[:, i]])
-        _series(rec, f"/plots/joints/{joint}", lines, times, _rows_of(pairs))
+        send_series(rec, f"/plots/joints/{joint}", lines, times, _rows_of(pairs))
     lines = rr.SeriesLines(
         colors=list(JOINT_COLORS), names=[f"{j} q − q_ref [mrad]" for j in C.ARM_JOINTS]
     )
-    _series(rec, "/plots/joint_error", lines, times, _rows_of((log.q - log.q_ref) * 1e3))
+    send_series(rec, "/plots/joint_error", lines, times, _rows_of((log.q - log.q_ref) * 1e3))
 
 
 def _rows_of(values: np.ndarray) -> rr.ComponentColumnList:
@@ -269,7 +264,7 @@ def _log_cutaway(
         rec.log(path, section)
         rec.send_columns(
             path,
-            indexes=[scene.time_column(t_ns[grown])],
+            indexes=[time_column(t_ns[grown])],
             columns=rr.Transform3D.columns(
                 translation=np.tile([front, y_h, z_h], (grown.size, 1)),
                 scale=np.column_stack([depth[grown], np.ones((grown.size, 2))]),
@@ -319,7 +314,7 @@ def _log_world(
         replay_all.xpos[n_pre:], replay_all.xquat[n_pre:], replay_all.site_xpos[n_pre:]
     )
     t_ns = t_ns[rows]
-    times = scene.time_column(t_ns)
+    times = time_column(t_ns)
 
     # The holes: dark cylinders from the board's front face, in the board's frame.
     wp = model.body(C.BODY_WORKPIECE).id
@@ -352,7 +347,7 @@ def _log_world(
         rec.log(path, rr.Transform3D.from_fields(quaternion=q_hole), static=True)
         rec.send_columns(
             path,
-            indexes=[scene.time_column(t_ns[grown])],
+            indexes=[time_column(t_ns[grown])],
             columns=rr.Transform3D.columns(translation=centres, scale=scales),
         )
 
@@ -364,7 +359,7 @@ def _log_world(
     zeros = np.zeros(len(depth))
     label_rows = np.arange(0, len(log["t"]), max(1, round(outcome.rate_hz / LABEL_RATE_HZ)))
     t_label = time_ns(len(log["t"]), outcome.rate_hz)[label_rows]
-    label_times = scene.time_column(t_label)
+    label_times = time_column(t_label)
     starts = {}
     for name, site_name, sign in (
         ("F_int", C.SITE_FT_INT, 1.0),
@@ -501,11 +496,8 @@ def record_trial(
     log = outcome.log
     n = log.data.shape[0]
     t_ns = time_ns(n, outcome.rate_hz)
-    times = scene.time_column(t_ns)
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id, send_properties=False)
-    rec.set_log_time_enabled(False)
-    rec.set_log_tick_enabled(False)
-    rec.save(path, default_blueprint=blueprint_for(sc, outcome))
+    times = time_column(t_ns)
+    rec = scene.open_recording(path, recording_id, blueprint_for(sc, outcome))
     try:
         rec.send_recording_name(name or recording_id)
         rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
