@@ -136,7 +136,6 @@ class HumanOutput:
 
     F_x: float  # force on the handle along base x [N] (from the arm, without the weight support)
     phase: Phase
-    x_plan: float  # intended position [m]
     target_reached: bool  # the operator decided the target depth is reached (this tick)
     released: bool
 
@@ -290,20 +289,20 @@ class Human:
 
         if self.released:
             self.t = t + dt
-            return HumanOutput(0.0, _RELEASED, x, False, True)
+            return HumanOutput(0.0, _RELEASED, False, True)
 
         x_plan, v_plan = self.plan(t)
         if self.easing_since is not None:  # relaxed: no voluntary force, the arm just holds on
             self.F_vol += -self.F_vol * dt / p.muscle_time_constant_s
             F = self.F_vol + self.k_h * (self.hold_x - x) - self.b_h * v + self._tremor_now()
             self.t = t + dt
-            return HumanOutput(F, self.phase, self.hold_x, False, False)
+            return HumanOutput(F, self.phase, False, False)
         if self.phase is _PENETRATION:  # force-led drilling, spring follows the hand
             ramp = 1.0 if p.push_ramp_s == 0 else min(1.0, (t - self.pen_start_t) / p.push_ramp_s)
             self.F_vol += (ramp * self.push_force - self.F_vol) * dt / p.muscle_time_constant_s
             F = self.F_vol + self.k_h * (x_seen - x) - self.b_h * v + self._tremor_now()
             self.t = t + dt
-            return HumanOutput(F, self.phase, x_seen, False, False)
+            return HumanOutput(F, self.phase, False, False)
         x_plan_seen, v_plan_seen = self.plan(t - p.proprioceptive_delay_s)
         err = x_plan_seen - x_seen
         derr = v_plan_seen - v_seen
@@ -316,4 +315,4 @@ class Human:
         self.F_vol += (F_cmd - self.F_vol) * dt / p.muscle_time_constant_s
         F = self.F_vol + self.k_h * (x_plan - x) + self.b_h * (v_plan - v) + self._tremor_now()
         self.t = t + dt
-        return HumanOutput(F, self.phase, x_plan, reached, False)
+        return HumanOutput(F, self.phase, reached, False)
