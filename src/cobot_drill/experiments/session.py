@@ -60,7 +60,7 @@ def run_set(
     rep, outcome)`` runs right after each, while ``trial`` still holds its scene."""
     if isinstance(reps, bool) or not isinstance(reps, int) or reps < 1:
         raise ConfigError(f"reps must be an integer >= 1, got {reps!r}")
-    trial = DrillingTrial(robot, admittance, human, material, config, controller, schedule)
+    trial = DrillingTrial(robot, admittance, human, material, config, controller, schedule=schedule)
     outcomes, metrics = [], []
     for rep in range(reps):
         hole = rep % trial.workpiece.n_holes
