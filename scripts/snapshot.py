@@ -10,24 +10,18 @@ Exit status: 0 done, 2 bad input (one line on stderr, nothing written), 1 the vi
 130 interrupted (Ctrl-C: the viewer ended, no folder left).
 """
 
+# ruff: noqa: E402 (the heavy imports come after the command line is checked)
 from __future__ import annotations
 
 import signal
-import sys
 
-if __name__ == "__main__":  # Ctrl-C and SIGTERM end the start-up too (see the excepts below)
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
+if __name__ == "__main__":  # a Ctrl-C or SIGTERM while importing waits for cli.run: one line, 130
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
 
-_STARTING = "snapshot.py: interrupted while starting; nothing written"
-try:
-    import argparse
+import argparse
 
-    from cobot_drill.run import cli
-    from cobot_drill.run.quantities import SNAPSHOT_WINDOW, WINDOW_SIDE
-except KeyboardInterrupt:  # Ctrl-C while importing: one line, 130
-    print(_STARTING, file=sys.stderr)
-    sys.exit(130)
+from cobot_drill.run import cli
+from cobot_drill.run.quantities import SNAPSHOT_WINDOW, WINDOW_SIDE
 
 
 def _window(text: str) -> tuple[int, int]:
@@ -68,11 +62,7 @@ def main(a: argparse.Namespace) -> int:
 if __name__ == "__main__":
     cli.answer_early(main)
 
-try:
-    from cobot_drill.recording.snapshot import render_snapshots
-except KeyboardInterrupt:  # Ctrl-C while importing (rerun, MuJoCo): one line, 130
-    print(_STARTING, file=sys.stderr)
-    sys.exit(130)
+from cobot_drill.recording.snapshot import render_snapshots
 
 if __name__ == "__main__":
-    sys.exit(main())
+    cli.run(main)

@@ -117,9 +117,11 @@ def test_snapshot_into_a_read_only_folder(tiny_rrd, tmp_path) -> None:
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
 
 
-def test_snapshot_ctrl_c_one_line_130_no_folder(tiny_rrd, tmp_path) -> None:
-    """Ctrl-C while the script waits for its viewer (a stand-in that never answers, so the test
-    does not depend on this machine having a Vulkan adapter or on how fast it starts)."""
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=lambda s: s.name)
+def test_snapshot_ctrl_c_one_line_130_no_folder(tiny_rrd, tmp_path, sig) -> None:
+    """Ctrl-C or SIGTERM while the script waits for its viewer (a stand-in that never answers, so
+    the test does not depend on this machine having a Vulkan adapter or on how fast it starts);
+    the one line names the signal."""
     out, started = tmp_path / "shots", tmp_path / "viewer_started"
     viewer = tmp_path / "viewer"
     viewer.write_text(f"#!/bin/sh\ntouch {started}\nexec sleep 600\n")
@@ -138,11 +140,11 @@ def test_snapshot_ctrl_c_one_line_130_no_folder(tiny_rrd, tmp_path) -> None:
     while not started.exists() and p.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
     assert started.exists(), p.communicate()[1]
-    os.killpg(p.pid, signal.SIGINT)
+    os.killpg(p.pid, sig)
     _, err = p.communicate(timeout=HANG_GUARD_S)
     lines = err.strip().splitlines()
     assert p.returncode == 130, err
-    assert len(lines) == 1 and lines[0].startswith("snapshot.py: interrupted"), err
+    assert len(lines) == 1 and lines[0].startswith(f"snapshot.py: interrupted ({sig.name})"), err
     assert not out.exists() and not list(tmp_path.glob(".shots.*"))
 
 
