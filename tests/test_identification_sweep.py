@@ -121,6 +121,7 @@ def test_plan_settles_and_uses_whole_periods(robot, dyn):
         ({"fmin": 5.0, "fmax": 2.0}, "must be below"),
         ({"amplitude_deg": 0.0}, "positive number of degrees"),
         ({"amplitude_deg": -0.5}, "positive number of degrees"),
+        ({"amplitude_deg": 120.0}, r"120.0 must be a positive number of degrees within \(0, 90\]"),
         ({"joints": (0, 2)}, r"unknown joint\(s\) \[0\]; valid joints: 1..7"),
         ({"joints": (2, 8)}, r"unknown joint\(s\) \[8\]"),
         ({"joints": ()}, "unknown joint"),

@@ -130,7 +130,7 @@ class SweepConfig:
         if not SWEEP_AMPLITUDE.within(self.amplitude_deg):
             raise IdentificationError(
                 f"amplitude_deg = {self.amplitude_deg!r} must be a positive number of degrees "
-                f"(allowed: {SWEEP_AMPLITUDE.bounds})"
+                f"within {SWEEP_AMPLITUDE.bounds}"
             )
         if not SWEEP_FREQUENCIES.within(self.nfreq):
             raise IdentificationError(f"nfreq = {self.nfreq} must be {SWEEP_FREQUENCIES.bounds}")
