@@ -195,8 +195,13 @@ def main(a: argparse.Namespace) -> int:
     return 0
 
 
+def check_robot(args: argparse.Namespace) -> None:
+    """The robot's name, checked without the model layer."""
+    cli.check_robot_name(args.robot)
+
+
 if __name__ == "__main__":
-    cli.answer_early(main)
+    cli.answer_early(main, check_robot)
 
 import numpy as np
 

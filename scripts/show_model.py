@@ -44,8 +44,13 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
+def check_robot(args: argparse.Namespace) -> None:
+    """The robot's name, checked without the model layer."""
+    cli.check_robot_name(args.robot)
+
+
 if __name__ == "__main__":
-    cli.answer_early(main)
+    cli.answer_early(main, check_robot)
 
 from cobot_drill.control.jpc import load_joint_dynamics
 from cobot_drill.experiments.stiffness import tcp_stiffness

@@ -37,6 +37,7 @@ _REQUIRED = {"snapshot.py": ["x.rrd", "--at", "1", "--out", "shots"]}
 _BAD_ANALYSIS = "[bounds]\nbogus = 1.0\n"
 _BAD_CONTROLLER = "[controller]\nadmittance_rate_hz = 5.0\n"
 _OUTSIDE = "is outside the allowed range"
+_UNKNOWN_ROBOT = (["--robot", "ur5"], "unknown robot 'ur5'; valid robots: iiwa7")
 #: Per script: (argv, what the one line says) beyond --help, an unknown option and ``nan``s.
 _CASES: dict[str, list[tuple[list[str], str]]] = {
     "run_drill.py": [
@@ -51,9 +52,10 @@ _CASES: dict[str, list[tuple[list[str], str]]] = {
     "stability_map.py": [
         (["--n-m", "1"], "argument --n-m: 1 is outside"),
         (["--controller", "ctl.toml"], f"{_OUTSIDE} [10"),
+        _UNKNOWN_ROBOT,
     ],
-    "transparency_map.py": [(["--config", "an.toml"], "unknown key 'bogus'")],
-    "show_model.py": [(["--robot", ""], "argument --robot")],
+    "transparency_map.py": [(["--config", "an.toml"], "unknown key 'bogus'"), _UNKNOWN_ROBOT],
+    "show_model.py": [(["--robot", ""], "argument --robot"), _UNKNOWN_ROBOT],
     "run_faults.py": [(["--controller", "ctl.toml"], f"{_OUTSIDE} [10")],
     "validate_poles.py": [(["--controller", "ctl.toml"], f"{_OUTSIDE} [10")],
     "workspace_map.py": [(["--controller", "ctl.toml"], f"{_OUTSIDE} [10")],
@@ -64,6 +66,7 @@ _CASES: dict[str, list[tuple[list[str], str]]] = {
         (["--nfreq", "3"], "argument --nfreq: 3 is outside the allowed range: an integer in [4,"),
         (["--periods", "1"], "argument --periods: 1 is outside"),
         (["--multisine-below-hz", "500"], f"{_OUTSIDE} [0, 500) Hz"),
+        _UNKNOWN_ROBOT,
     ],
     "empirical_map.py": [
         (["--duration", "4"], f"argument --duration: 4 {_OUTSIDE} [6.02, 120] s"),

@@ -50,6 +50,7 @@ from cobot_drill.model.robot import (
     pinocchio_from_spec,
 )
 from cobot_drill.resources import models_dir, scenarios_dir
+from cobot_drill.run.converters import check_robot_name
 
 
 @dataclasses.dataclass(frozen=True)
@@ -178,9 +179,7 @@ def load_robot_spec(name: str) -> RobotSpec:
         ConfigError: unknown robot (lists the valid names) or an invalid file.
     """
     names = robot_names()
-    if name not in names:
-        raise ConfigError(f"unknown robot {name!r}; valid robots: {', '.join(names)}")
-    path = robots_dir() / f"{name}.toml"
+    path = robots_dir() / f"{check_robot_name(name, names)}.toml"
     data = load_toml(path)
     src = toml_source(path)
     require_tables(data, source=src, allowed=("robot", "urdf", "variant", "joint_physics"),

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from cobot_drill.config import resolve_toml
+from cobot_drill.errors import ConfigError
 from cobot_drill.resources import scenarios_dir
 from cobot_drill.run import outputs
 from cobot_drill.run.backends import MAX_WORKERS_PER_CORE, cores
@@ -35,9 +36,9 @@ __all__ = [
     "ADMITTANCE_DAMPING", "ADMITTANCE_MASS", "CORNER_DAMPING", "CORNER_MASS",
     "EPISODE_MAP_POINTS", "MAP_POINTS", "MAX_INPUT_BYTES", "PAIR", "SEED_MAX", "STIFFNESS",
     "Integer", "MaterialSpec", "OutFolder", "PlantSpec", "Real", "Scenario", "Text", "Vector",
-    "check_text_file", "count_or_off", "from_param", "integer", "map_option_types", "material",
-    "max_workers", "out_folder", "plant_spec", "real", "robot_names", "scenario", "scenario_path",
-    "seed", "text", "vector", "workers",
+    "check_robot_name", "check_text_file", "count_or_off", "from_param", "integer",
+    "map_option_types", "material", "max_workers", "out_folder", "plant_spec", "real",
+    "robot_names", "scenario", "scenario_path", "seed", "text", "vector", "workers",
 ]  # fmt: skip
 
 #: Largest input file read by a converter's check [bytes] (scenario files are a few kB).
@@ -359,3 +360,12 @@ def robot_names() -> list[str]:
     """The robots of ``scenarios/robots/`` (``model.robots.robot_names``'s list, read here without
     loading the model layer: a test checks they agree)."""
     return sorted(p.stem for p in (scenarios_dir() / "robots").glob("*.toml"))
+
+
+def check_robot_name(name: str, names: Sequence[str] | None = None) -> str:
+    """``name`` if it is one of ``names`` (default :func:`robot_names`), else ConfigError listing
+    them (the model layer's check, here so that a script makes it before loading that layer)."""
+    names = robot_names() if names is None else names
+    if name not in names:
+        raise ConfigError(f"unknown robot {name!r}; valid robots: {', '.join(names)}")
+    return name
