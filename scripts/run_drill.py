@@ -163,12 +163,21 @@ def _check_video_extra() -> None:
         )
 
 
+def check_pair_options(a: argparse.Namespace) -> None:
+    """One way of giving the pair: --set, both --m and --b, or --schedule alone."""
+    if a.schedule is not None and (a.set_name is not None or a.m is not None or a.b is not None):
+        raise cli.UsageError("give --schedule without --set/--m/--b (its modes are the pairs)")
+    if a.set_name is not None and (a.m is not None or a.b is not None):
+        raise cli.UsageError("give either --set or --m/--b, not both")
+    if a.schedule is None and a.set_name is None and (a.m is None or a.b is None):
+        raise cli.UsageError("give --set I|II|III or both --m and --b")
+
+
 @cli.script(build_parser)
 def main(a: argparse.Namespace) -> int:
+    check_pair_options(a)
     schedule = None
     if a.schedule is not None:
-        if a.set_name is not None or a.m is not None or a.b is not None:
-            raise cli.UsageError("give --schedule without --set/--m/--b (its modes are the pairs)")
         schedule = load_schedule(cli.scenario_path(a.schedule, "schedules"))
         # The prediction is for the mode in contact, where stability is at stake: the
         # penetration phase's (phase rule) or the highest force's (force rule).
@@ -176,15 +185,11 @@ def main(a: argparse.Namespace) -> int:
         contact = (by_name[schedule.phase_modes[1]] if schedule.rule == "phase"
                    else schedule.modes[-1])  # fmt: skip
         a.m, a.b = contact.m_kg, contact.b_N_s_per_m
-    if a.set_name is not None and (a.m is not None or a.b is not None):
-        raise cli.UsageError("give either --set or --m/--b, not both")
     if a.set_name is not None:
         s = get_set(a.set_name)
         name, m, b = s.name, s.m, s.b
-    elif a.m is not None and a.b is not None:
-        name, m, b = ("schedule" if schedule else "custom"), a.m, a.b
     else:
-        raise cli.UsageError("give --set I|II|III or both --m and --b")
+        name, m, b = ("schedule" if schedule else "custom"), a.m, a.b
     video_size = _video_size(a)
     if a.video:
         _check_video_extra()
@@ -318,7 +323,12 @@ def main(a: argparse.Namespace) -> int:
 
 
 def check_files(a: argparse.Namespace) -> None:
-    """The input files read without the simulator: controller, analysis settings, set."""
+    """The input files read without the simulator: controller, analysis settings, set (after the
+    pair's and the video's options)."""
+    check_pair_options(a)
+    _video_size(a)
+    if a.video:
+        _check_video_extra()
     load_analysis_config(a.config, controller=load_controller_spec(a.controller))
     if a.set_name is not None and a.m is None and a.b is None and a.schedule is None:
         get_set(a.set_name)

@@ -47,6 +47,10 @@ _CASES: dict[str, list[tuple[list[str], str]]] = {
         (["--human", "nope"], "human scenario not found"),
         (["--set", "II", "--config", "an.toml"], "an.toml: [bounds]: unknown key"),
         (["--set", "II", "--controller", "ctl.toml"], "admittance_rate_hz = 5.0"),
+        ([], "give --set I|II|III or both --m and --b"),
+        (["--m", "20"], "give --set I|II|III or both --m and --b"),
+        (["--set", "II", "--b", "900"], "give either --set or --m/--b, not both"),
+        (["--set", "II", "--video-size", "640,480"], "--video-size needs --video"),
     ],
     "compare_sets.py": [(["--config", "an.toml"], "an.toml: [bounds]: unknown key 'bogus'")],
     "stability_map.py": [
