@@ -123,12 +123,17 @@ def build_parser() -> cli.Parser:
     return p
 
 
-@cli.script(build_parser)
-def main(args: argparse.Namespace) -> int:
+def check_masses(args: argparse.Namespace) -> None:
+    """--m-min below --m-max (equal: one mass, --n-m 1)."""
     if args.m_min > args.m_max or (args.n_m > 1 and args.m_min == args.m_max):
         raise ConfigError(
             f"--m-min {args.m_min:g} kg must be below --m-max {args.m_max:g} kg (one mass: --n-m 1)"
         )
+
+
+@cli.script(build_parser)
+def main(args: argparse.Namespace) -> int:
+    check_masses(args)
     config = load_analysis_config(args.config, controller=args.controller)
     source = config_source(args.config, "analysis")
     masses = tuple(float(m) for m in np.linspace(args.m_min, args.m_max, args.n_m))
@@ -190,7 +195,9 @@ def main(args: argparse.Namespace) -> int:
 
 
 def check_files(args: argparse.Namespace) -> None:
-    """The input files read without the simulator: the analysis settings and the controller."""
+    """The input files read without the simulator: the analysis settings and the controller (after
+    the masses)."""
+    check_masses(args)
     load_analysis_config(args.config, controller=args.controller)
 
 

@@ -76,6 +76,7 @@ _CASES: dict[str, list[tuple[list[str], str]]] = {
         (["--duration", "4"], f"argument --duration: 4 {_OUTSIDE} [6.02, 120] s"),
         (["--preload", "300"], f"{_OUTSIDE} [0, 200] N"),
         (["--latency-ms", "500"], "argument --latency-ms: 500 is outside"),
+        (["--m-min", "50", "--m-max", "10"], "--m-min 50 kg must be below --m-max 10 kg"),
         (["--robot", "ur5"], "argument --robot: 'ur5' is not one of"),
         (["--controller", "ctl.toml"], f"{_OUTSIDE} [10"),
         (["--config", "an.toml"], "unknown key 'bogus'"),
