@@ -29,6 +29,7 @@ from cobot_drill.analysis.settings import Sampling, load_analysis_config
 from cobot_drill.control.spec import ADMITTANCE_METHODS
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir
+from cobot_drill.run.quantities import JPC_RATE_HZ
 
 
 def build_parser() -> cli.Parser:
@@ -74,13 +75,7 @@ def main(args: argparse.Namespace) -> int:
     if args.discrete:
         changes: dict = {}
         if args.fs is not None:
-            ticks = 1000.0 / args.fs  # the JPC runs at 1 kHz: whole ticks per sample
-            if abs(ticks - round(ticks)) > 1e-9:
-                raise cli.UsageError(
-                    f"argument --fs: {args.fs:g} Hz is not 1000 Hz divided by a whole number of "
-                    "JPC ticks (e.g. 1000, 500, 250, 200)"
-                )
-            changes |= {"fs_hz": args.fs, "ticks_per_sample": round(ticks)}
+            changes |= {"fs_hz": args.fs, "ticks_per_sample": ticks_per_sample(args.fs)}
         if args.delay is not None:
             changes["delay_samples"] = args.delay
         if args.admittance is not None:
@@ -117,11 +112,24 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
+def ticks_per_sample(fs_hz: float) -> int:
+    """JPC ticks per sample at ``--fs`` [Hz] (the JPC runs at 1 kHz: a whole number of them)."""
+    ticks = JPC_RATE_HZ / fs_hz
+    if abs(ticks - round(ticks)) > 1e-9:
+        raise cli.UsageError(
+            f"argument --fs: {fs_hz:g} Hz is not {JPC_RATE_HZ} Hz divided by a whole number of "
+            "JPC ticks (e.g. 1000, 500, 250, 200)"
+        )
+    return round(ticks)
+
+
 def check_files(args: argparse.Namespace) -> None:
     """The input files read without the simulator: the analysis settings and the controller (and
-    the robot's name)."""
+    the robot's name, --fs)."""
     load_analysis_config(args.config, controller=args.controller)
     cli.check_robot_name(args.robot)
+    if args.discrete and args.fs is not None:
+        ticks_per_sample(args.fs)
 
 
 if __name__ == "__main__":

@@ -56,6 +56,7 @@ _CASES: dict[str, list[tuple[list[str], str]]] = {
     "stability_map.py": [
         (["--n-m", "1"], "argument --n-m: 1 is outside"),
         (["--controller", "ctl.toml"], f"{_OUTSIDE} [10"),
+        (["--discrete", "--fs", "300"], "argument --fs: 300 Hz is not 1000 Hz divided"),
         _UNKNOWN_ROBOT,
     ],
     "transparency_map.py": [(["--config", "an.toml"], "unknown key 'bogus'"), _UNKNOWN_ROBOT],
