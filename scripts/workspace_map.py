@@ -98,8 +98,7 @@ def pose_trials(robot, poses, wmap, spec) -> dict:
 
 @cli.script(build_parser)
 def main(args: argparse.Namespace) -> int:
-    if args.workers and not args.identify:
-        raise cli.UsageError("argument --workers: the sweeps' processes need --identify N > 0")
+    check_workers(args)
     robot = load_named_robot(args.robot)
     if args.trial and robot.elastic:
         raise cli.UsageError(
@@ -168,8 +167,15 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
+def check_workers(args: argparse.Namespace) -> None:
+    """--workers only with the sweeps they run (--identify)."""
+    if args.workers and not args.identify:
+        raise cli.UsageError("argument --workers: the sweeps' processes need --identify N > 0")
+
+
 def check_files(args: argparse.Namespace) -> None:
-    """The controller file, read without the simulator."""
+    """The controller file, read without the simulator (after --workers)."""
+    check_workers(args)
     load_controller_spec(args.controller)
 
 

@@ -63,7 +63,10 @@ _CASES: dict[str, list[tuple[list[str], str]]] = {
     "show_model.py": [(["--robot", ""], "argument --robot"), _UNKNOWN_ROBOT],
     "run_faults.py": [(["--controller", "ctl.toml"], f"{_OUTSIDE} [10")],
     "validate_poles.py": [(["--controller", "ctl.toml"], f"{_OUTSIDE} [10")],
-    "workspace_map.py": [(["--controller", "ctl.toml"], f"{_OUTSIDE} [10")],
+    "workspace_map.py": [
+        (["--controller", "ctl.toml"], f"{_OUTSIDE} [10"),
+        (["--workers", "2"], "argument --workers: the sweeps' processes need --identify N > 0"),
+    ],
     "findings_robustness.py": [(["--controller", "ctl.toml"], _OUTSIDE)],
     "identify.py": [
         (["--fmin", "0.0001"], f"argument --fmin: 0.0001 {_OUTSIDE} [0.001, 500) Hz"),
