@@ -65,7 +65,8 @@ def main() -> None:
     print("# .ci/latest: the suite against the newest releases (not the gate)")
     print()
     print(
-        f"Run {dt.datetime.now(dt.UTC):%Y-%m-%d %H:%M} UTC on commit {a.commit}; pytest exit {a.status}, {a.seconds} s."
+        f"Run {dt.datetime.now(dt.UTC):%Y-%m-%d %H:%M} UTC on commit {a.commit}; "
+        f"pytest exit {a.status}, {a.seconds} s."
     )
     print()
     print("## Versions that differ from the lock")
