@@ -2,6 +2,14 @@
 
 from __future__ import annotations
 
+import os
+
+# One BLAS thread per test process (and the scripts it starts): the suite runs a worker per core
+# (pytest-xdist), and OpenBLAS threads spinning against each other made numerical tests 5-40x
+# slower (test_modal's coloured-noise case 3.4 s alone, 12-118 s beside a second worker). Set
+# before NumPy loads OpenBLAS, which reads it once.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import pytest
 
 from cobot_drill import Kinematics, load_robot

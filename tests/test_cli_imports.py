@@ -19,6 +19,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import HANG_GUARD_S
+
 ROOT = Path(__file__).resolve().parents[1]
 #: Modules a rejected or --help command line must not import.
 HEAVY = ("mujoco", "pinocchio", "matplotlib", "control", "scipy.signal", "numpy")
@@ -219,7 +221,7 @@ def light(tmp_path_factory) -> dict[str, tuple[Path, dict]]:
                         "required": required, "cases": cases}  # fmt: skip
     p = subprocess.run(
         [sys.executable, "-c", _DRIVER], input=json.dumps({"heavy": HEAVY, "scripts": jobs}),
-        capture_output=True, text=True, timeout=300,
+        capture_output=True, text=True, timeout=HANG_GUARD_S,
     )  # fmt: skip
     assert p.returncode == 0, p.stderr
     report = json.loads(p.stdout)
@@ -251,7 +253,7 @@ def test_run_drill_answers_as_a_program_without_the_heavy_imports(tmp_path, argv
     """Issue 25's case, in an interpreter of its own: exit status, one line, no heavy module."""
     p = subprocess.run(
         [sys.executable, "-X", "importtime", str(ROOT / "scripts" / "run_drill.py"), *argv],
-        capture_output=True, text=True, cwd=tmp_path, env=_env(tmp_path), timeout=120,
+        capture_output=True, text=True, cwd=tmp_path, env=_env(tmp_path), timeout=HANG_GUARD_S,
     )  # fmt: skip
     lines = p.stderr.splitlines()
     modules = {ln.rsplit("|", 1)[1].strip() for ln in lines if ln.startswith("import time:")}

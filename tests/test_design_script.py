@@ -12,6 +12,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import HANG_GUARD_S
+
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "design_admittance.py"
 QUICK = ["--model", "paper", "--n-rays", "9", "--n-masses", "9"]
@@ -50,7 +52,7 @@ def test_bad_input_one_line_exit_2_no_folder(tmp_path, capsys, args, match) -> N
 def test_bad_input_subprocess(tmp_path) -> None:
     out = tmp_path / "out"
     r = subprocess.run([sys.executable, str(SCRIPT), "--margin", "IV", "--out", str(out)],
-                       capture_output=True, text=True, timeout=120)  # fmt: skip
+                       capture_output=True, text=True, timeout=HANG_GUARD_S)  # fmt: skip
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
     assert not out.exists() and r.stdout == ""
 
@@ -92,7 +94,7 @@ def test_default_run_robot_as_simulated(tmp_path) -> None:
     """The default: the robot as simulated at the controller's rate, set II's margin."""
     out = tmp_path / "sim"
     r = subprocess.run([sys.executable, str(SCRIPT), "--out", str(out)], capture_output=True,
-                       text=True, timeout=600)  # fmt: skip
+                       text=True, timeout=HANG_GUARD_S)  # fmt: skip
     assert r.returncode == 0, r.stderr
     d = json.loads((out / "design.json").read_text())
     assert d["versus_II"]["cost_change"] < 0 and d["versus_II"]["margin_change_db"] > -0.011

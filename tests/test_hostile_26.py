@@ -77,7 +77,7 @@ def _snapshot(*args: str) -> subprocess.CompletedProcess:
         [sys.executable, str(ROOT / "scripts" / "snapshot.py"), *args],
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=HANG_GUARD_S,
     )
 
 

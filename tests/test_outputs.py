@@ -29,6 +29,7 @@ from cobot_drill.run.outputs import (
     to_jsonable,
     write_json,
 )
+from conftest import HANG_GUARD_S
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -244,7 +245,7 @@ def _in_parallel(*cmds: list[str], env: dict | None = None) -> list[tuple[int, s
     out = []
     for p in procs:
         with p:
-            o, e = p.communicate(timeout=120)
+            o, e = p.communicate(timeout=HANG_GUARD_S)
         out.append((p.returncode, o, e))
     return out
 
