@@ -38,15 +38,78 @@ def _companion(r: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
     return A, B, r.copy()
 
 
-def _affine_step(A: np.ndarray, B: np.ndarray, tau: float) -> tuple[np.ndarray, ...]:
-    """x(τ) = Φ x0 + Γ0 u0 + Γ1 s for u(t) = u0 + s t: (Φ, Γ0, Γ1)."""
+def _affine_step(
+    A: np.ndarray, B: np.ndarray, tau: float, B1: np.ndarray | None = None
+) -> tuple[np.ndarray, ...]:
+    """x(τ) = Φ x0 + Γ0 u0 + Γ1 s for u(t) = u0 + s t and ẋ = A x + B u + B1 u̇: (Φ, Γ0, Γ1);
+    B, B1 (n, p) or (n,)."""
     n = A.shape[0]
-    aug = np.zeros((n + 2, n + 2))
+    B2 = B.reshape(n, -1)
+    p = B2.shape[1]
+    aug = np.zeros((n + 2 * p, n + 2 * p))
     aug[:n, :n] = A
-    aug[:n, n] = B
-    aug[n, n + 1] = 1.0
+    aug[:n, n : n + p] = B2
+    if B1 is not None:
+        aug[:n, n + p :] = B1.reshape(n, p)
+    aug[n : n + p, n + p :] = np.eye(p)
     E = scipy.linalg.expm(aug * tau)
-    return E[:n, :n], E[:n, n], E[:n, n + 1]
+    if B.ndim == 1:
+        return E[:n, :n], E[:n, n], E[:n, n + 1]
+    return E[:n, :n], E[:n, n : n + p], E[:n, n + p :]
+
+
+def sampled_force_path(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray | float, E: np.ndarray | float,
+    dt_s: float, ticks_per_sample: int = 2, reference_mode: str = "interpolate",
+    sensor_lag_s: float = 0.0, B1: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """(Ad, Bd, Cd, Dd) of the force path ẋ = A x + B u + B1 u̇, Z u = C x + D u + E u̇ sampled
+    as the controller runs it (docs/analysis.md): s_{k+1} = Ad s_k + Bd q_k, Z u_{k+1} = Cd s_k +
+    Dd q_k, s = [x, q_{k−1}]; q the reference samples (p), B (n, p) or (n,) for one input."""
+    n_t = int(ticks_per_sample)
+    dt = dt_s / n_t
+    if not 0.0 <= sensor_lag_s < dt:
+        raise AnalysisError(f"sensor_lag_s = {sensor_lag_s} must lie in [0, {dt}) s")
+    if reference_mode not in ("interpolate", "hold"):
+        raise AnalysisError(f"reference_mode {reference_mode!r} is not 'interpolate' or 'hold'")
+    n = A.shape[0]
+    p = 1 if B.ndim == 1 else B.shape[1]
+    # Tick j's reference start value and slope, as rows over (q_prev, q_now):
+    # u_j = (1 − α_j) q_prev + α_j q_now; the previous tick's is α_{−1} = 0 (the last tick of the
+    # previous sample had reached q_prev in both modes).
+    alpha = [(j + 1) / n_t if reference_mode == "interpolate" else 1.0 for j in range(n_t)]
+    # State z = [x, q_prev]; input q_now. Propagate x over the ticks.
+    Ax = np.eye(n)
+    Bp = np.zeros(B.shape)
+    Bn = np.zeros(B.shape)
+    prev = 0.0
+    lag_out = None
+    for j, a_j in enumerate(alpha):
+        u0 = np.array([1.0 - a_j, a_j])  # coefficients of (q_prev, q_now)
+        s = (u0 - np.array([1.0 - prev, prev])) / dt
+        if j == n_t - 1:  # the sensor reads during the last tick, sensor_lag_s before its end
+            tau = dt - sensor_lag_s
+            Phi, G0, G1 = _affine_step(A, B, tau, B1)
+            x_m = (Phi @ Ax, Phi @ Bp + G0 * u0[0] + G1 * s[0], Phi @ Bn + G0 * u0[1] + G1 * s[1])
+            u_m = u0 + s * tau
+            lag_out = (C @ x_m[0], C @ x_m[1] + D * u_m[0] + E * s[0],
+                       C @ x_m[2] + D * u_m[1] + E * s[1])  # fmt: skip
+        Phi, G0, G1 = _affine_step(A, B, dt, B1)
+        Ax, Bp, Bn = (
+            Phi @ Ax,
+            Phi @ Bp + G0 * u0[0] + G1 * s[0],
+            Phi @ Bn + G0 * u0[1] + G1 * s[1],
+        )
+        prev = a_j
+    assert lag_out is not None
+    Cx, Dp, Dn = lag_out
+    # s_{k+1} = [Ax x_k + Bp q_{k-1} + Bn q_k; q_k];  F_{k+1} = Cx x_k + Dp q_{k-1} + Dn q_k.
+    Ad = np.zeros((n + p, n + p))
+    Ad[:n, :n] = Ax
+    Ad[:n, n:] = Bp.reshape(n, p)
+    Bd = np.vstack([Bn.reshape(n, p), np.eye(p)])
+    Cd = np.hstack([np.atleast_2d(Cx), np.reshape(Dp, (-1, p))])
+    return Ad, Bd, Cd, np.reshape(Dn, (-1, p))
 
 
 def sampled_impedance(
@@ -61,50 +124,10 @@ def sampled_impedance(
 
     ``dt_s``: the sample period [s]; ``sensor_lag_s`` in [0, dt_s/ticks_per_sample). Zeros and
     poles from the state-space form: accurate also for poles clustered near z = 1."""
-    n_t = int(ticks_per_sample)
-    dt = dt_s / n_t
-    if not 0.0 <= sensor_lag_s < dt:
-        raise AnalysisError(f"sensor_lag_s = {sensor_lag_s} must lie in [0, {dt}) s")
-    if reference_mode not in ("interpolate", "hold"):
-        raise AnalysisError(f"reference_mode {reference_mode!r} is not 'interpolate' or 'hold'")
     r, d, D, E = _strictly_proper_split(num, den)
     A, B, C = _companion(r, d)
-    n = A.shape[0]
-    # Tick j's reference start value and slope, as rows over (q_prev, q_now):
-    # u_j = (1 − α_j) q_prev + α_j q_now; the previous tick's is α_{−1} = 0 (the last tick of the
-    # previous sample had reached q_prev in both modes).
-    alpha = [(j + 1) / n_t if reference_mode == "interpolate" else 1.0 for j in range(n_t)]
-    # State z = [x, q_prev]; input q_now. Propagate x over the ticks.
-    Ax = np.eye(n)
-    Bp = np.zeros(n)
-    Bn = np.zeros(n)
-    prev = 0.0
-    lag_out = None
-    for j, a_j in enumerate(alpha):
-        u0 = np.array([1.0 - a_j, a_j])  # coefficients of (q_prev, q_now)
-        s = (u0 - np.array([1.0 - prev, prev])) / dt
-        if j == n_t - 1:  # the sensor reads during the last tick, sensor_lag_s before its end
-            tau = dt - sensor_lag_s
-            Phi, G0, G1 = _affine_step(A, B, tau)
-            x_m = (Phi @ Ax, Phi @ Bp + G0 * u0[0] + G1 * s[0], Phi @ Bn + G0 * u0[1] + G1 * s[1])
-            u_m = u0 + s * tau
-            lag_out = (C @ x_m[0], C @ x_m[1] + D * u_m[0] + E * s[0],
-                       C @ x_m[2] + D * u_m[1] + E * s[1])  # fmt: skip
-        Phi, G0, G1 = _affine_step(A, B, dt)
-        Ax, Bp, Bn = (
-            Phi @ Ax,
-            Phi @ Bp + G0 * u0[0] + G1 * s[0],
-            Phi @ Bn + G0 * u0[1] + G1 * s[1],
-        )
-        prev = a_j
-    assert lag_out is not None
-    Cx, Dp, Dn = lag_out
-    # s_{k+1} = [Ax x_k + Bp q_{k-1} + Bn q_k; q_k];  F_{k+1} = Cx x_k + Dp q_{k-1} + Dn q_k.
-    Ad = np.zeros((n + 1, n + 1))
-    Ad[:n, :n] = Ax
-    Ad[:n, n] = Bp
-    Bd = np.concatenate([Bn, [1.0]])
-    Cd = np.concatenate([Cx, [Dp]])
-    zeros, poles, gain = scipy.signal.ss2zpk(Ad, Bd[:, None], Cd[None, :], np.array([[Dn]]))
+    Ad, Bd, Cd, Dd = sampled_force_path(A, B, C, D, E, dt_s, ticks_per_sample, reference_mode,
+                                        sensor_lag_s)  # fmt: skip
+    zeros, poles, gain = scipy.signal.ss2zpk(Ad, Bd, Cd, Dd)
     # F = z^{-1}·(the system's output): one more pole at z = 0.
     return np.asarray(zeros), np.concatenate([np.asarray(poles), [0.0]]), float(gain)
