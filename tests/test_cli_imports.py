@@ -26,10 +26,10 @@ HEAVY = ("mujoco", "pinocchio", "matplotlib", "control", "scipy.signal", "numpy"
 #: Every script: its options are all checked before its heavy imports.
 LIGHT = [
     "bench_boundary.py", "bench_cli.py", "bench_empirical.py", "bench_identify.py",
-    "bench_maps.py", "bench_trial.py", "compare_sets.py", "design_admittance.py",
-    "empirical_map.py", "findings_robustness.py", "identify.py", "reproduce_paper.py",
-    "run_drill.py", "run_faults.py", "show_model.py", "snapshot.py", "stability_map.py",
-    "transparency_map.py", "validate_poles.py", "workspace_map.py",
+    "bench_maps.py", "bench_trial.py", "cartesian_map.py", "compare_sets.py",
+    "design_admittance.py", "empirical_map.py", "findings_robustness.py", "identify.py",
+    "reproduce_paper.py", "run_drill.py", "run_faults.py", "show_model.py", "snapshot.py",
+    "stability_map.py", "transparency_map.py", "validate_poles.py", "workspace_map.py",
 ]  # fmt: skip
 #: Arguments a script requires (before an unknown option is the error argparse reports).
 _REQUIRED = {"snapshot.py": ["x.rrd", "--at", "1", "--out", "shots"]}
@@ -48,6 +48,13 @@ _CASES: dict[str, list[tuple[list[str], str]]] = {
         (["--set", "II", "--controller", "ctl.toml"], "admittance_rate_hz = 5.0"),
     ],
     "compare_sets.py": [(["--config", "an.toml"], "an.toml: [bounds]: unknown key 'bogus'")],
+    "cartesian_map.py": [
+        (["--n-m", "1"], "argument --n-m: 1 is outside"),
+        (["--k-tangential", "-1"], "argument --k-tangential: -1 is outside"),
+        (["--plants", "both,sim"], "argument --plants"),
+        (["--config", "an.toml"], "an.toml: [bounds]: unknown key 'bogus'"),
+        (["--controller", "ctl.toml"], f"{_OUTSIDE} [10"),
+    ],
     "stability_map.py": [
         (["--n-m", "1"], "argument --n-m: 1 is outside"),
         (["--controller", "ctl.toml"], f"{_OUTSIDE} [10"),

@@ -131,6 +131,10 @@ STIFFNESS = Real(1.0, 1e7, "N/m")
 #: Equivalent (human-arm) mass m_eq [kg] and damping b_eq [N*s/m] of a corner.
 CORNER_MASS = Real(0.0, 50.0, "kg")
 CORNER_DAMPING = Real(0.0, 1000.0, "N*s/m")
+#: The board's tangential stiffness beyond the hand's [N/m] (cartesian_map.py; 0: sliding).
+TANGENTIAL_STIFFNESS = Real(0.0, 1e7, "N/m")
+#: Masses of the Cartesian map (cartesian_map.py --n-m: m_max·k/n_m, k = 1 .. n_m).
+CARTESIAN_MASSES = Integer(2, 60)
 #: A random seed.
 SEED = Integer(0, SEED_MAX)
 #: Trials of one set (run_drill.py --reps, the API's reps).

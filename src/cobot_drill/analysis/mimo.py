@@ -1,0 +1,469 @@
+"""The arm as a matrix, K(s) = J(θ) diag(T_1..T_n)(s) J†(θ) (paper eq. VKVref), and the coupled
+Cartesian admittance loop closed around its translational block (docs/analysis.md, "K(s) and the
+MIMO loop").
+
+K maps the reference twist V_ref to the twist V of a named site; its (x, x) entry is the paper's
+G = Σ k_i T_i. The MIMO loop: F_int (3) → H per axis → z^−d → Y = (M s + B)⁻¹ (3×3, diagonal in a
+task frame or full; a direction may be held stiff: no admittance) → x_ref = ∫ v_ref → the arm K
+(with, for the robot as simulated, the tool's mass beyond the sensor, the JPC-held arm's
+compliance matrix, the contact and the board face's mass) → the environment: the hand
+(isotropic m_h, b_h, k_h) and the board (stiff along its normal, a stated tangential stiffness).
+
+Joint dynamics the paper did not identify (its T_2, T_4, T_6 only): :data:`PAPER_STAND_INS`
+gives each of joints 1, 3, 5, 7 the identified T_i of the nearest joint with the same drive
+(the iiwa 7 R800's rated torques, /work/shared/facts/iiwa7.md after KUKA's data sheet:
+176/176/110/110/110/40/40 N·m): T_1 := T_2 (176 N·m), T_3 := T_4 and T_5 := T_4 (110 N·m),
+T_7 := T_6 (40 N·m). The same drive and the neighbouring load is the best guess without a
+measurement; override with ``stand_ins``. The robot as simulated uses the T_i its JPC is
+configured with (``joint_dynamics.toml``: the paper's for 2, 4, 6, stated assumptions for the
+others): those are its physics.
+
+Tangential environment: the bit sliding on the board under Coulomb friction adds no small-signal
+stiffness or damping (dF/dv = 0 at a steady sliding speed; sticking makes the direction held),
+so the default tangential stiffness is :data:`TANGENTIAL_STIFFNESS_N_PER_M` = 0 N/m beyond the
+hand's (an assumption, overridable: a bit engaged in its hole is stiff laterally).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from collections.abc import Callable, Mapping, Sequence
+
+import control
+import numpy as np
+import scipy.linalg
+
+from cobot_drill import lti
+from cobot_drill.analysis.errors import AnalysisError
+from cobot_drill.analysis.loop import Corner, butterworth_analog, check_pair
+from cobot_drill.analysis.plant import paper_joint_tf_coefficients
+from cobot_drill.analysis.sampled import sampled_force_path
+from cobot_drill.analysis.settings import FilterSettings, Sampling
+from cobot_drill.control.filters import admittance_digital, butterworth_digital
+
+__all__ = [
+    "AXES", "PAPER_STAND_INS", "TANGENTIAL_STIFFNESS_N_PER_M", "Admittance3", "ArmTerms3",
+    "CartesianPlant", "Environment3", "MimoLoop", "paper_joints",
+]  # fmt: skip
+
+AXES = ("x", "y", "z")
+#: Joints the paper did not identify → the identified joint whose T_i they take (module doc).
+PAPER_STAND_INS: Mapping[int, int] = {1: 2, 3: 4, 5: 4, 7: 6}
+#: The board's tangential stiffness beyond the hand's [N/m] (module docstring: an assumption).
+TANGENTIAL_STIFFNESS_N_PER_M = 0.0
+
+JointTFs = Mapping[int, tuple[tuple[float, ...], tuple[float, ...]]]
+
+
+def paper_joints(
+    n: int = 7, stand_ins: Mapping[int, int] | None = None
+) -> tuple[dict[int, tuple[tuple[float, ...], tuple[float, ...]]], dict[int, str]]:
+    """(T_i per joint, the source of each) of the paper's T_2, T_4, T_6 and ``stand_ins``."""
+    paper = paper_joint_tf_coefficients()
+    stand_ins = dict(PAPER_STAND_INS if stand_ins is None else stand_ins)
+    tfs, sources = {}, {}
+    for j in range(1, n + 1):
+        if j in paper:
+            tfs[j], sources[j] = paper[j], "paper"
+        elif stand_ins.get(j) in paper:
+            tfs[j] = paper[stand_ins[j]]
+            sources[j] = f"assumed: the paper's T_{stand_ins[j]} (nearest joint, same drive)"
+        else:
+            raise AnalysisError(f"joint {j}: no T_i (the paper identified {sorted(paper)}; "
+                                f"stand_ins give {dict(stand_ins)})")  # fmt: skip
+    return tfs, sources
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class CartesianPlant:
+    """K(s) = J diag(T_i) J† at one pose: ``J`` the 6×n Jacobian of ``site`` (linear rows first,
+    base-aligned axes), ``joints`` every joint's T_i = (num, den) in s, ``sources`` per joint."""
+
+    J: np.ndarray
+    joints: JointTFs
+    sources: Mapping[int, str] = dataclasses.field(default_factory=dict)
+    site: str = ""
+    q: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        J = np.array(self.J, dtype=float)
+        if J.ndim != 2 or J.shape[0] != 6 or not np.all(np.isfinite(J)):
+            raise AnalysisError(f"J must be a finite 6×n Jacobian, got shape {J.shape}")
+        if sorted(self.joints) != list(range(1, J.shape[1] + 1)):
+            raise AnalysisError(f"joints {sorted(self.joints)} must be 1..{J.shape[1]} (one T_i "
+                                "per column of J)")  # fmt: skip
+        J.setflags(write=False)
+        object.__setattr__(self, "J", J)
+
+    @functools.cached_property
+    def J_pinv(self) -> np.ndarray:
+        """J† (n×6), the Moore-Penrose pseudo-inverse."""
+        return np.linalg.pinv(self.J)
+
+    def weights(self, row: int = 0, col: int = 0) -> np.ndarray:
+        """k_i = J[row, i] J†[i, col] of entry (row, col) (the paper's k_i: (0, 0))."""
+        return self.J[row] * self.J_pinv[:, col]
+
+    @functools.cached_property
+    def _joint_ss(self) -> control.StateSpace:
+        return control.append(*(control.ss(lti.tf(*self.joints[j])) for j in sorted(self.joints)))
+
+    def ss(self, diagonal_only: bool = False) -> control.StateSpace:
+        """K as a 6×6 python-control StateSpace (2n states); ``diagonal_only``: its off-diagonal
+        entries dropped (the coupling's share)."""
+        t = self._joint_ss
+        if not diagonal_only:
+            return control.ss(t.A, t.B @ self.J_pinv, self.J @ t.C, self.J @ t.D @ self.J_pinv)
+        return self._diagonal(range(6))
+
+    def translational(self, diagonal_only: bool = False) -> control.StateSpace:
+        """The 3×3 block v_ref (linear) → v (linear) of K, orientation references zero."""
+        t = self._joint_ss
+        if diagonal_only:
+            return self._diagonal(range(3))
+        Jp = self.J_pinv[:, :3]
+        return control.ss(t.A, t.B @ Jp, self.J[:3] @ t.C, self.J[:3] @ t.D @ Jp)
+
+    def _diagonal(self, rows: Sequence[int]) -> control.StateSpace:
+        t = self._joint_ss
+        return control.append(*(control.ss(t.A, t.B @ self.J_pinv[:, [r]], self.J[[r]] @ t.C,
+                                           self.J[[r]] @ t.D @ self.J_pinv[:, [r]])
+                                for r in rows))  # fmt: skip
+
+    def freqresp(self, f_hz: np.ndarray | float) -> np.ndarray:
+        """K(j2πf), shape (..., 6, 6), from each T_i's response (:func:`lti.freqresp`)."""
+        f = np.asarray(f_hz, dtype=float)
+        t = np.stack([lti.freqresp(lti.tf(*self.joints[j]), f) for j in sorted(self.joints)], -1)
+        return np.einsum("ai,...i,ib->...ab", self.J, t, self.J_pinv)
+
+    def record(self) -> dict:
+        """The JSON record: site, pose, J, the T_i and their sources."""
+        return {"site": self.site, "q_rad": None if self.q is None else list(map(float, self.q)),
+                "jacobian": self.J.tolist(),
+                "joints": {str(j): {"num": list(n), "den": list(d),
+                                    "source": self.sources.get(j, "")}
+                           for j, (n, d) in sorted(self.joints.items())}}  # fmt: skip
+
+
+@dataclasses.dataclass(frozen=True)
+class Environment3:
+    """The hand and the board as 3×3 impedances at one corner (m_h, b_h) and normal stiffness.
+
+    Along ``normal`` (unit, base frame) the one-axis analysis's k_eq: the hand's k_h =
+    min(k_hand, k_eq) and the board's k_eq − k_h, in series with ``contact_stiffness_n_per_m``
+    and moving ``env_mass_kg`` with it; tangential to it the hand's k_h plus ``tangential``
+    [N/m]; the hand is isotropic (m_h I, b_h I)."""
+
+    normal: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    k_hand_n_per_m: float = 401.0
+    tangential_n_per_m: float = TANGENTIAL_STIFFNESS_N_PER_M
+    contact_stiffness_n_per_m: float = math.inf
+    env_mass_kg: float = 0.0
+
+    def __post_init__(self) -> None:
+        n = np.asarray(self.normal, dtype=float)
+        if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) == 0:
+            raise AnalysisError(f"normal {self.normal!r} must be a non-zero 3-vector")
+        object.__setattr__(self, "normal", tuple(float(x) for x in n / np.linalg.norm(n)))
+        for name in ("k_hand_n_per_m", "tangential_n_per_m", "env_mass_kg"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise AnalysisError(f"{name} = {v!r} must be finite and >= 0")
+        if not self.contact_stiffness_n_per_m > 0:
+            raise AnalysisError("contact_stiffness_n_per_m must be > 0 (inf: rigid)")
+
+    def matrices(self, corner: Corner, k_eq: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(M_e [kg], B_e [N·s/m], K_e [N/m]), 3×3 base frame, of the hand and the board."""
+        n = np.asarray(self.normal)
+        nn, eye = np.outer(n, n), np.eye(3)
+        k_h = min(self.k_hand_n_per_m, k_eq)
+        k_b = k_eq - k_h
+        k_c = self.contact_stiffness_n_per_m
+        if k_b > 0 and math.isfinite(k_c):
+            k_b = k_b * k_c / (k_b + k_c)
+        m_env = self.env_mass_kg if k_eq > k_h else 0.0
+        M = corner.m_eq * eye + m_env * nn
+        B = corner.b_eq * eye
+        K = k_h * eye + k_b * nn + self.tangential_n_per_m * (eye - nn)
+        return M, B, K
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class ArmTerms3:
+    """What the simulated robot adds (the 3-D :class:`~cobot_drill.analysis.loop.LoopTerms`):
+    ``m_tool_kg`` beyond the sensor, the JPC-held arm's compliance C(s) = c/(s² + kd s + kp)
+    with ``mobility`` c = (J M⁻¹ Jᵀ) translational [1/kg] (None: rigid)."""
+
+    m_tool_kg: float = 0.0
+    mobility: np.ndarray | None = None
+    kp: float = 0.0
+    kd: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.mobility is not None:
+            c = np.array(self.mobility, dtype=float)
+            if c.shape != (3, 3) or not np.all(np.linalg.eigvalsh(0.5 * (c + c.T)) > 0):
+                raise AnalysisError("mobility must be a symmetric positive definite 3×3")
+            if not (self.kp > 0 and self.kd > 0):
+                raise AnalysisError("the compliance needs the servo's kp, kd > 0")
+            object.__setattr__(self, "mobility", c)
+
+    def diagonal(self) -> ArmTerms3:
+        """The same terms with the compliance's off-diagonal entries dropped."""
+        if self.mobility is None:
+            return self
+        return dataclasses.replace(self, mobility=np.diag(np.diag(self.mobility)))
+
+
+RIGID = ArmTerms3()
+
+
+@dataclasses.dataclass(frozen=True)
+class Admittance3:
+    """Y = (M s + B)⁻¹ in the task frame ``R`` (columns: task axes in the base frame), M [kg]
+    and B [N·s/m] symmetric 3×3 (positive definite on the free axes); ``held`` axes are not
+    admittance-controlled (v_ref = 0 along them)."""
+
+    M: tuple[tuple[float, ...], ...]
+    B: tuple[tuple[float, ...], ...]
+    held: tuple[bool, bool, bool] = (False, False, False)
+    R: tuple[tuple[float, ...], ...] = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+
+    def __post_init__(self) -> None:
+        M, B, R = (np.asarray(x, dtype=float) for x in (self.M, self.B, self.R))
+        for name, a in (("M", M), ("B", B), ("R", R)):
+            if a.shape != (3, 3) or not np.all(np.isfinite(a)):
+                raise AnalysisError(f"{name} must be a finite 3×3")
+        if not np.allclose(R.T @ R, np.eye(3), atol=1e-9):
+            raise AnalysisError("R must be orthonormal")
+        if all(self.held):
+            raise AnalysisError("every axis held: no admittance left")
+        free = [i for i in range(3) if not self.held[i]]
+        for name, a in (("M", M), ("B", B)):
+            f = a[np.ix_(free, free)]
+            if not np.allclose(f, f.T) or not np.all(np.linalg.eigvalsh(f) > 0):
+                raise AnalysisError(f"{name} on the free axes must be symmetric positive definite")
+
+    @classmethod
+    def axis(cls, axis: int, m: float, b: float, R: np.ndarray | None = None) -> Admittance3:
+        """(m, b) along task axis ``axis``, the other two held stiff."""
+        d = np.zeros(3)
+        d[axis] = 1.0
+        held = tuple(bool(i != axis) for i in range(3))
+        return cls(_t(np.diag(d * m + (1 - d))), _t(np.diag(d * b + (1 - d))), held,  # type: ignore[arg-type]
+                   _t(np.eye(3) if R is None else R))  # fmt: skip
+
+    @classmethod
+    def direction(cls, u: Sequence[float], m: float, b: float) -> Admittance3:
+        """(m, b) along the unit direction ``u`` (base frame), the orthogonal plane held."""
+        u = np.asarray(u, dtype=float)
+        u = u / np.linalg.norm(u)
+        q, _ = np.linalg.qr(np.column_stack([u, np.eye(3)]))
+        R = q[:, :3] * np.sign(q[:, 0] @ u)
+        return cls.axis(0, m, b, R)
+
+    @classmethod
+    def isotropic(cls, m: float, b: float) -> Admittance3:
+        """M = m I, B = b I on every axis (hand guiding)."""
+        return cls(_t(m * np.eye(3)), _t(b * np.eye(3)))
+
+    def modes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(W (3, r), m_i, b_i): Y = Σ_i w_i w_iᵀ/(m_i s + b_i) over the r free modes (diagonal
+        M, B: the task axes; full: generalised eigenvectors, Wᵀ M W = I)."""
+        M, B, R = (np.asarray(x, dtype=float) for x in (self.M, self.B, self.R))
+        free = [i for i in range(3) if not self.held[i]]
+        Mf, Bf = M[np.ix_(free, free)], B[np.ix_(free, free)]
+        Rf = R[:, free]
+        if (
+            np.count_nonzero(Mf - np.diag(np.diag(Mf))) == 0
+            and np.count_nonzero(Bf - np.diag(np.diag(Bf))) == 0
+        ):
+            return Rf, np.diag(Mf).copy(), np.diag(Bf).copy()
+        lam, V = scipy.linalg.eigh(Bf, Mf)
+        return Rf @ V, np.ones(len(free)), lam
+
+
+def _t(a: np.ndarray) -> tuple[tuple[float, ...], ...]:
+    return tuple(tuple(float(x) for x in row) for row in np.asarray(a))
+
+
+def force_path(
+    K: control.StateSpace, env: tuple[np.ndarray, np.ndarray, np.ndarray], arm: ArmTerms3
+) -> tuple[np.ndarray, ...]:
+    """(A, B, B1, C, D, E) of the force path from the position reference u (3) to Z u = −F_int:
+    ẋ = A x + B u + B1 u̇, Z u = C x + D u + E u̇ (3-D of docs/analysis.md's Z_c).
+
+    x_K = K u (K strictly proper), the arm's deflection δ: c⁻¹(δ̈ + kd δ̇ + kp δ) = −F_env
+    (with compliance), x = x_K + δ, F_env = M_e ẍ + B_e ẋ + K_e x, −F_int = F_env + m_tool ẍ."""
+    A_k, B_k, C_k, D_k = (np.asarray(x, dtype=float) for x in (K.A, K.B, K.C, K.D))
+    if np.any(D_k != 0):
+        raise AnalysisError("K must be strictly proper (every T_i is)")
+    Me, Be, Ke = env
+    Ms = Me + arm.m_tool_kg * np.eye(3)
+    nk = A_k.shape[0]
+    # Rows over [ξ, δ, δ̇ | u | u̇] of the tip's position, velocity and K's acceleration.
+    nd = 0 if arm.mobility is None else 6
+    N = nk + nd
+    z3, e3 = np.zeros((3, 3)), np.eye(3)
+
+    def rows(xi, d, dd, u, ud):
+        parts = [xi] + ([d, dd] if nd else [])
+        return np.hstack(parts), u, ud
+
+    pos = rows(C_k, e3, z3, z3, z3)
+    vel = rows(C_k @ A_k, z3, e3, C_k @ B_k, z3)
+    acc_k = rows(C_k @ A_k @ A_k, z3, z3, C_k @ A_k @ B_k, C_k @ B_k)
+    A = np.zeros((N, N))
+    A[:nk, :nk] = A_k
+    B = np.zeros((N, 3))
+    B[:nk] = B_k
+    B1 = np.zeros((N, 3))
+    if nd:
+        lam = np.linalg.inv(arm.mobility)
+        Winv = np.linalg.inv(lam + Me)
+        # δ̈ = W⁻¹[−M_e ẍ_K − B_e ẋ − K_e x − Λ (kd δ̇ + kp δ)]
+        spring = (np.hstack([np.zeros((3, nk)), arm.kp * lam, arm.kd * lam]), z3, z3)
+        ddd = tuple(-Winv @ (Me @ a + Be @ v + Ke @ p + s)
+                    for a, v, p, s in zip(acc_k, vel, pos, spring, strict=True))  # fmt: skip
+        A[nk : nk + 3, nk + 3 :] = e3
+        A[nk + 3 :], B[nk + 3 :], B1[nk + 3 :] = ddd
+        acc = tuple(a + d for a, d in zip(acc_k, ddd, strict=True))
+    else:
+        acc = acc_k
+    C, D, E = (Ms @ a + Be @ v + Ke @ p for a, v, p in zip(acc, vel, pos, strict=True))
+    return A, B, B1, C, D, E
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class MimoLoop:
+    """The Cartesian admittance loop (module docstring) over corners and normal stiffnesses;
+    ``sampling`` None: continuous time; ``diagonal_only``: K's (and the compliance's)
+    off-diagonal entries dropped (the coupling's share)."""
+
+    plant: CartesianPlant
+    env: Environment3 = dataclasses.field(default_factory=Environment3)
+    filt: FilterSettings | None = None
+    sampling: Sampling | None = None
+    arm: ArmTerms3 = RIGID
+    diagonal_only: bool = False
+    label: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "filt", self.filt or FilterSettings.of())
+        object.__setattr__(self, "_cache", {})
+
+    def uncoupled(self) -> MimoLoop:
+        """This loop with K's and the compliance's off-diagonal entries dropped."""
+        return dataclasses.replace(self, diagonal_only=True, arm=self.arm.diagonal(),
+                                   label=f"{self.label} (diagonal K)")  # fmt: skip
+
+    def force_path(self, corner: Corner, k_eq: float) -> tuple[np.ndarray, ...]:
+        """:func:`force_path` at a corner and normal stiffness k_eq [N/m]."""
+        K = self.plant.translational(self.diagonal_only)
+        return force_path(K, self.env.matrices(corner, k_eq), self.arm)
+
+    def plant_system(self, corner: Corner, k_eq: float) -> control.StateSpace:
+        """Z: [u; u̇] (6) → −F_int (3) (continuous), or the sampled x_ref,k (3) → −F_int,k (3)
+        (the force read one sample later), cached per corner and k_eq."""
+        key = (corner, float(k_eq))
+        cache = self._cache  # type: ignore[attr-defined]
+        if key not in cache:
+            A, B, B1, C, D, E = self.force_path(corner, k_eq)
+            s = self.sampling
+            if s is None:
+                cache[key] = control.ss(A, np.hstack([B, B1]), C, np.hstack([D, E]))
+            else:
+                Ad, Bd, Cd, Dd = sampled_force_path(
+                    A,
+                    B,
+                    C,
+                    D,
+                    E,
+                    s.dt_s,
+                    s.ticks_per_sample,
+                    s.reference_mode,
+                    s.sensor_lag_s,
+                    B1=B1,
+                )
+                unit = control.ss(np.zeros((3, 3)), np.eye(3), np.eye(3), np.zeros((3, 3)), s.dt_s)
+                cache[key] = unit * control.ss(Ad, Bd, Cd, Dd, s.dt_s)  # fmt: skip
+        return cache[key]
+
+    def controller(self, adm: Admittance3) -> control.StateSpace:
+        """F_int (3) → [x_ref; v_ref] (6) continuous, x_ref (3) sampled: per free mode H, the
+        extra delay, Y and the integrator (the controller specification's discretisation)."""
+        W, ms, bs = adm.modes()
+        filt, s = self.filt, self.sampling
+        assert filt is not None
+        chains = []
+        for m, b in zip(ms, bs, strict=True):
+            check_pair(m, b)
+            if s is None:
+                h = control.ss(lti.tf(*butterworth_analog(filt.fc_hz, filt.order)))
+                y = control.ss(lti.tf([1.0], [m, b]))
+                integ = control.ss([[0.0]], [[1.0]], [[1.0], [0.0]], [[0.0], [1.0]])
+                chains.append(integ * y * h)
+                continue
+            t = s.dt_s
+            h = control.ss(lti.tf(*butterworth_digital(filt.fc_hz, s.fs_hz, filt.order), dt=t))
+            y = control.ss(lti.tf(*admittance_digital(m, b, s.fs_hz, s.admittance_method), dt=t))
+            delay = control.ss(lti.tf([1.0], np.pad([1.0], (0, s.delay_samples)), dt=t))
+            integ = control.ss(lti.tf([t, 0.0], [1.0, -1.0], dt=t))
+            chains.append(integ * y * delay * h)
+        c = control.append(*chains)
+        if s is None:  # outputs per mode [x_i, v_i] → [x_ref (3); v_ref (3)]
+            out = np.zeros((6, 2 * len(chains)))
+            out[:3, 0::2], out[3:, 1::2] = W, W
+        else:
+            out = W
+        return control.ss(c.A, c.B @ W.T, out @ c.C, out @ c.D @ W.T, c.dt)
+
+    def closed_loop(self, adm: Admittance3, corner: Corner, k_eq: float) -> control.StateSpace:
+        """The interconnection F_h → x_ref (continuous: and v_ref): control.feedback of the
+        controller with Z (negative: F_int = F_h − Z x_ref)."""
+        return control.feedback(self.controller(adm), self.plant_system(corner, k_eq))
+
+    def poles(self, adm: Admittance3, corner: Corner, k_eq: float) -> np.ndarray:
+        """Closed-loop poles [rad/s] (sampled: s = ln(z)/T, the buffers' z = 0 dropped)."""
+        p = self.closed_loop(adm, corner, k_eq).poles()
+        if self.sampling is None:
+            return p
+        p = p[np.abs(p) > 1e-12]
+        return np.log(p.astype(complex)) / self.sampling.dt_s
+
+    def stable(self, adm: Admittance3, corner: Corner, k_eq: float) -> bool:
+        """Every closed-loop pole in the open left half plane (|z| < 1 sampled)."""
+        p = self.closed_loop(adm, corner, k_eq).poles()
+        return bool(np.all(p.real < 0) if self.sampling is None else np.all(np.abs(p) < 1.0))
+
+    def lowest_stable_b(
+        self, admittance: Callable[[float, float], Admittance3], m: float,
+        corners: Sequence[Corner], k_eqs: Sequence[float], b_max: float = 5000.0,
+        n: int = 200, tol: float = 1e-3,
+    ) -> float | None:  # fmt: skip
+        """The lowest b [N·s/m] of ``admittance(m, b)`` stable at every corner and normal k_eq
+        (the box per direction): the first stable of ``n`` values over (0, b_max], then a
+        bisection to ``tol`` (as the one-axis models); None if none is."""
+        check_pair(m, b_max)
+        pts = [(c, float(k)) for k in k_eqs for c in corners]
+        if not pts:
+            raise AnalysisError("corners and k_eqs must give at least one box point")
+
+        def ok(b: float) -> bool:
+            adm = admittance(m, b)
+            return all(self.stable(adm, c, k) for c, k in pts)
+
+        bs = np.linspace(b_max / n, b_max, n)
+        i = next((k for k, b in enumerate(bs) if ok(float(b))), None)
+        if i is None:
+            return None
+        lo, hi = (0.0, float(bs[0])) if i == 0 else (float(bs[i - 1]), float(bs[i]))
+        while hi - lo > tol:
+            mid = 0.5 * (lo + hi)
+            if ok(mid):
+                hi = mid
+            else:
+                lo = mid
+        return hi

@@ -1,0 +1,218 @@
+"""The Cartesian stability map of ``scripts/cartesian_map.py``: the MIMO admittance loop
+(:mod:`cobot_drill.analysis.mimo`) of the robot as simulated and of the paper's T_i, per axis the
+robust b_min over the masses, the worst direction and the coupling's share (docs/analysis.md,
+"K(s) and the MIMO loop")."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from matplotlib.figure import Figure
+
+from cobot_drill.analysis.errors import AnalysisError
+from cobot_drill.analysis.loop import Corner
+from cobot_drill.analysis.mimo import (
+    AXES,
+    Admittance3,
+    ArmTerms3,
+    CartesianPlant,
+    Environment3,
+    MimoLoop,
+    paper_joints,
+)
+from cobot_drill.analysis.models import LoopModel
+from cobot_drill.analysis.settings import FilterSettings
+from cobot_drill.control.jpc import load_joint_dynamics
+from cobot_drill.control.spec import ControllerSpec, load_controller_spec
+from cobot_drill.identification.plant import SimPlantOptions, sim_loop
+from cobot_drill.model.kinematics import Kinematics
+from cobot_drill.model.robot import RobotModel
+
+
+def cartesian_plant(
+    robot: RobotModel, joints: dict, sources: dict, site: str, q: np.ndarray | None = None
+) -> CartesianPlant:
+    """K(s) of ``robot`` at ``q`` (default the nominal configuration) and ``site``."""
+    q = np.asarray(robot.q_nom if q is None else q, dtype=float)
+    return CartesianPlant(Kinematics(robot).jacobian(q, site), joints, sources, site, q)
+
+
+def mobility(robot: RobotModel, q: np.ndarray, site: str) -> np.ndarray:
+    """(J M⁻¹ Jᵀ) translational at ``site`` [1/kg]: the inverse of the arm-and-tool's Cartesian
+    inertia (the scalar loop's c is its drilling-axis diagonal entry)."""
+    J = Kinematics(robot).jacobian(q, site)[:3]
+    M = pin.crba(robot.pin_model, robot.pin_model.createData(), q)
+    M = np.triu(M) + np.triu(M, 1).T
+    return J @ np.linalg.solve(M, J.T)
+
+
+def sim_mimo_loop(
+    robot: RobotModel, controller: ControllerSpec | None = None, k_e: float = 16599.0,
+    k_h_max: float = 401.0, tangential_n_per_m: float = 0.0,
+) -> MimoLoop:  # fmt: skip
+    """The MIMO loop of ``robot`` as simulated at θ_nom: K at the tool point from the JPC's
+    configured T_i, the tool mass, the arm's compliance matrix, the contact and the board
+    face's mass of the scalar sim loop (:func:`sim_loop` without the multibody model), sampled
+    as the controller runs it, the board's normal along the drilling axis."""
+    controller = controller or load_controller_spec()
+    if robot.joint_physics is not None and not robot.joint_physics.ideal:
+        raise AnalysisError("the MIMO sim loop needs ideal joints (compliance c/(s² + kd s + kp))")
+    scalar = sim_loop(robot, SimPlantOptions(multibody=False), controller, k_e=k_e)
+    dyn = load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
+    joints = {j: (dyn.tf(j).num, dyn.tf(j).den) for j in range(1, robot.n_joints + 1)}
+    sources = {j: f"configured ({dyn.tf(j).source})" for j in joints}
+    q = np.asarray(robot.q_nom, dtype=float)
+    plant = cartesian_plant(robot, joints, sources, robot.tcp_site, q)
+    terms = scalar.terms
+    arm = ArmTerms3(terms.m_tool_kg, mobility(robot, q, robot.tcp_site), dyn.servo.kp,
+                    dyn.servo.kd)  # fmt: skip
+    normal = np.eye(3)[robot.drilling_axis]
+    env = Environment3(tuple(normal), k_h_max, tangential_n_per_m,
+                       terms.contact_stiffness_n_per_m, terms.m_env_kg)  # fmt: skip
+    return MimoLoop(plant, env, scalar.filt, scalar.sampling, arm,
+                    label=f"{robot.name} as simulated (K at {robot.tcp_site})")  # fmt: skip
+
+
+def paper_mimo_loop(
+    robot: RobotModel, controller: ControllerSpec | None = None, k_h_max: float = 401.0,
+    tangential_n_per_m: float = 0.0, stand_ins: dict[int, int] | None = None,
+) -> MimoLoop:  # fmt: skip
+    """The paper's analysis in 3-D: K of the paper's T_i (joints 1, 3, 5, 7 stand-ins) at the
+    robot's reference site, a rigid arm and contact, continuous time, the controller's H."""
+    joints, sources = paper_joints(robot.n_joints, stand_ins)
+    plant = cartesian_plant(robot, joints, sources, robot.ref_site)
+    normal = np.eye(3)[robot.drilling_axis]
+    env = Environment3(tuple(normal), k_h_max, tangential_n_per_m)
+    return MimoLoop(plant, env, FilterSettings.of(controller), None,
+                    label=f"the paper's T_i (K at {robot.ref_site})")  # fmt: skip
+
+
+#: The directions of the map (base frame; normalised): the axes, the face and the body diagonals.
+DIRECTIONS: dict[str, tuple[float, float, float]] = {
+    "x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0), "xy": (1.0, 1.0, 0.0),
+    "xz": (1.0, 0.0, 1.0), "yz": (0.0, 1.0, 1.0), "xyz": (1.0, 1.0, 1.0),
+}  # fmt: skip
+#: The admittances whose coupling's share is mapped (the axes, and M = m I, B = b I).
+COUPLING_OF = ("x", "y", "z", "isotropic")
+
+
+def admittance_of(name: str) -> Callable[[float, float], Admittance3]:
+    """(m, b) → the admittance ``name``: one of :data:`DIRECTIONS` (the others held stiff) or
+    ``"isotropic"`` (every axis)."""
+    if name == "isotropic":
+        return Admittance3.isotropic
+    if name in AXES:
+        i = AXES.index(name)
+        return lambda m, b: Admittance3.axis(i, m, b)
+    u = DIRECTIONS[name]
+    return lambda m, b: Admittance3.direction(u, m, b)
+
+
+@dataclasses.dataclass(frozen=True)
+class CartesianMap:
+    """Robust b_min [N·s/m] per admittance (``b_min[name]``, NaN: none up to b_max) at each
+    mass [kg] of one loop, K full and with its off-diagonal entries dropped (``b_min_diagonal``),
+    and the one-axis analysis's boundary at the same masses (``one_axis``)."""
+
+    label: str
+    masses: np.ndarray
+    b_min: dict[str, np.ndarray]
+    b_min_diagonal: dict[str, np.ndarray]
+    one_axis: np.ndarray
+    seconds: float
+
+    def worst(self) -> list[str]:
+        """Per mass, the direction with the largest b_min (the isotropic admittance aside)."""
+        names = [n for n in self.b_min if n != "isotropic"]
+        vals = np.array([self.b_min[n] for n in names])
+        return [names[int(np.nanargmax(vals[:, j]))] for j in range(self.masses.size)]
+
+    def coupling_share(self, name: str) -> np.ndarray:
+        """(b_min − b_min with K diagonal)/b_min with K diagonal, per mass."""
+        return (self.b_min[name] - self.b_min_diagonal[name]) / self.b_min_diagonal[name]
+
+    def x_against_one_axis(self) -> np.ndarray:
+        """The x entry's relative difference from the one-axis robust boundary, per mass."""
+        return (self.b_min["x"] - self.one_axis) / self.one_axis
+
+    def to_dict(self) -> dict:
+        return {
+            "label": self.label, "masses_kg": self.masses.tolist(),
+            "b_min_N_s_per_m": {n: _nan_none(v) for n, v in self.b_min.items()},
+            "b_min_diagonal_K_N_s_per_m": {n: _nan_none(v) for n, v in self.b_min_diagonal.items()},
+            "coupling_share": {n: _nan_none(self.coupling_share(n)) for n in self.b_min_diagonal},
+            "worst_direction": self.worst(),
+            "one_axis_b_min_N_s_per_m": _nan_none(self.one_axis),
+            "x_minus_one_axis_rel": _nan_none(self.x_against_one_axis()), "seconds": self.seconds,
+        }  # fmt: skip
+
+
+def _nan_none(a: np.ndarray) -> list[float | None]:
+    return [None if not np.isfinite(x) else float(x) for x in np.asarray(a, dtype=float)]
+
+
+def cartesian_map(
+    loop: MimoLoop, one_axis: LoopModel, masses: Sequence[float], corners: Sequence[Corner],
+    k_eq: float, directions: Sequence[str] = tuple(DIRECTIONS),
+    coupling_of: Sequence[str] = COUPLING_OF, progress: Callable[[str], None] | None = None,
+) -> CartesianMap:  # fmt: skip
+    """The robust b_min of each admittance at each mass over the corners at normal stiffness
+    ``k_eq`` [N/m] (the box per direction: the hand's corners, the board's k_eq along its
+    normal, the hand's k_h and the tangential stiffness across), and ``one_axis``'s."""
+    t0 = time.perf_counter()
+    m = np.asarray(masses, dtype=float)
+    flat = loop.uncoupled()
+    names = list(dict.fromkeys([*directions, *coupling_of]))
+
+    def col(lp: MimoLoop, name: str) -> np.ndarray:
+        adm = admittance_of(name)
+        out = [lp.lowest_stable_b(adm, float(mi), corners, [k_eq]) for mi in m]
+        return np.array([np.nan if b is None else b for b in out])
+
+    b_min, b_diag = {}, {}
+    for name in names:
+        b_min[name] = col(loop, name)
+        if name in coupling_of:
+            b_diag[name] = col(flat, name)
+        if progress:
+            progress(f"{loop.label}: {name} done ({time.perf_counter() - t0:.0f} s)")
+    ref = [one_axis.lowest_stable_b(float(mi), tuple(corners), k_eq) for mi in m]
+    one = np.array([np.nan if b is None else b for b in ref])
+    return CartesianMap(loop.label, m, b_min, b_diag, one, time.perf_counter() - t0)
+
+
+def plot_cartesian(maps: Sequence[CartesianMap], path: str | Path, title: str) -> None:
+    """b_min vs m per axis (and isotropic), one panel per loop, the one-axis boundary marked."""
+    fig = Figure(figsize=(6.2 * len(maps), 4.6))
+    axes = fig.subplots(1, len(maps), squeeze=False)
+    styles = {"x": ("C0", "-"), "y": ("C1", "-"), "z": ("C2", "-"), "isotropic": ("k", "--")}
+    for ax, mp in zip(axes[0], maps, strict=True):
+        for name, (c, ls) in styles.items():
+            if name in mp.b_min:
+                ax.plot(
+                    mp.masses,
+                    mp.b_min[name],
+                    ls,
+                    color=c,
+                    marker="o",
+                    ms=3,
+                    label=f"{name} (full K)" if name != "isotropic" else "isotropic M, B",
+                )
+            if name in mp.b_min_diagonal and name != "isotropic":
+                ax.plot(mp.masses, mp.b_min_diagonal[name], ":", color=c, lw=1.2,
+                        label=f"{name}, K diagonal")  # fmt: skip
+        ax.plot(mp.masses, mp.one_axis, "x", color="r", ms=7, label="one-axis analysis (x)")
+        ax.set_yscale("log")
+        ax.set_xlabel("admittance mass m [kg]")
+        ax.set_ylabel("robust b_min [N·s/m]")
+        ax.set_title(mp.label, fontsize=9)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7, loc="center right")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)

@@ -1,0 +1,204 @@
+"""K(s) = J T(s) J† as a MIMO object and the coupled Cartesian admittance loop (issue 27, items 2,
+4 and 7): K's (x, x) entry is today's G, the poles of the python-control interconnection against
+the return difference det(I + L), and the one-axis analysis as the special case."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cobot_drill.analysis.errors import AnalysisError
+from cobot_drill.analysis.loop import Corner, ScalarLoop, corners_from_bounds
+from cobot_drill.analysis.mimo import PAPER_STAND_INS, Admittance3, paper_joints
+from cobot_drill.analysis.plant import paper_joint_tf_coefficients
+from cobot_drill.control.filters import admittance_digital, butterworth_digital
+from cobot_drill.control.jpc import load_joint_dynamics
+from cobot_drill.identification.plant import (
+    SimPlantOptions,
+    configured_plant,
+    jacobian_k,
+    plant_from_fits,
+    sim_loop,
+)
+from cobot_drill.report.cartesian import paper_mimo_loop, sim_mimo_loop
+
+F_HZ = np.array([0.01, 0.3, 1.0, 4.7, 20.0, 150.0])
+CORNERS = corners_from_bounds()
+
+
+@pytest.fixture(scope="module")
+def sim(robot):
+    return sim_mimo_loop(robot)
+
+
+@pytest.fixture(scope="module")
+def paper(robot):
+    return paper_mimo_loop(robot)
+
+
+def _rel(a, b):
+    return np.max(np.abs(np.asarray(a) - np.asarray(b)) / np.abs(np.asarray(b)))
+
+
+def test_k_xx_is_todays_g_at_the_tool_point(robot, sim):
+    """The simulated arm's K(x, x) equals configured_plant's G = Σ k_i T_i at the tcp to 1e-9."""
+    g = configured_plant(robot, load_joint_dynamics(robot.joint_dynamics), site=robot.tcp_site)
+    K = sim.plant.ss()
+    ref = g.freqresp(F_HZ)
+    k_ss = np.array([K(2j * np.pi * f)[0, 0] for f in F_HZ])
+    assert _rel(k_ss, ref) < 1e-9
+    assert _rel(sim.plant.freqresp(F_HZ)[:, 0, 0], ref) < 1e-9
+    assert (
+        _rel(np.array([sim.plant.translational()(2j * np.pi * f)[0, 0] for f in F_HZ]), ref) < 1e-9
+    )
+
+
+def test_k_xx_is_the_papers_g_of_the_jacobian_k(robot, paper):
+    """The paper's K(x, x) (stand-ins for 1, 3, 5, 7) is Σ k_i T_i of T2, T4, T6 at paper_ref."""
+    tfs = paper_joint_tf_coefficients()
+    g = plant_from_fits(tfs, jacobian_k(robot), "paper T_i", robot.ref_site)
+    assert _rel(paper.plant.freqresp(F_HZ)[:, 0, 0], g.freqresp(F_HZ)) < 1e-9
+    np.testing.assert_allclose(paper.plant.weights(0, 0)[[1, 3, 5]], [-0.1896, 1.6550, -0.4654],
+                               atol=5e-5)  # fmt: skip
+
+
+def test_j_jpinv_is_identity_and_k_is_identity_statically_for_unit_servos(sim):
+    J, Jp = sim.plant.J, sim.plant.J_pinv
+    np.testing.assert_allclose(J @ Jp, np.eye(6), atol=1e-12)
+    assert sim.plant.ss().ninputs == sim.plant.ss().noutputs == 6
+    assert sim.plant.translational().noutputs == 3
+    for r in range(6):  # the k_i of each diagonal entry sum to 1
+        assert sim.plant.weights(r, r).sum() == pytest.approx(1.0, abs=1e-12)
+
+
+def test_stand_ins_are_the_same_drive_and_overridable():
+    tfs, src = paper_joints()
+    p = paper_joint_tf_coefficients()
+    assert dict(PAPER_STAND_INS) == {1: 2, 3: 4, 5: 4, 7: 6}
+    assert tfs[1] == p[2] and tfs[3] == p[4] and tfs[5] == p[4] and tfs[7] == p[6]
+    assert src[2] == "paper" and "T_2" in src[1]
+    tfs2, _ = paper_joints(stand_ins={1: 6, 3: 6, 5: 6, 7: 6})
+    assert tfs2[1] == p[6]
+    with pytest.raises(AnalysisError, match="joint 1"):
+        paper_joints(stand_ins={3: 4, 5: 4, 7: 6})
+
+
+def test_full_admittance_modes_rebuild_y():
+    M = np.array([[20.0, 3.0, 0.0], [3.0, 30.0, 1.0], [0.0, 1.0, 25.0]])
+    B = np.array([[700.0, 50.0, 10.0], [50.0, 900.0, 0.0], [10.0, 0.0, 800.0]])
+    W, m, b = Admittance3(M.tolist(), B.tolist()).modes()
+    s = 3.0 + 7.0j
+    Y = (W / (m * s + b)) @ W.T
+    np.testing.assert_allclose(Y, np.linalg.inv(M * s + B), rtol=1e-12)
+
+
+def _l_of_z(loop, adm, corner, k_eq, z):
+    """L(z) = Z(z) I(z) Y(z) z^−d H(z) from the blocks' own formulas (no python-control)."""
+    s = loop.sampling
+    Ad, Bd, Cd, Dd = (np.asarray(x) for x in (
+        loop.plant_system(corner, k_eq).A, loop.plant_system(corner, k_eq).B,
+        loop.plant_system(corner, k_eq).C, loop.plant_system(corner, k_eq).D))  # fmt: skip
+    Z = Cd @ np.linalg.solve(z * np.eye(Ad.shape[0]) - Ad, Bd) + Dd
+    nh, dh = butterworth_digital(loop.filt.fc_hz, s.fs_hz, loop.filt.order)
+    W, ms, bs = adm.modes()
+    y = [np.polyval(n, z) / np.polyval(d, z)
+         for n, d in (admittance_digital(m, b, s.fs_hz, s.admittance_method)
+                      for m, b in zip(ms, bs, strict=True))]  # fmt: skip
+    scalar = np.polyval(nh, z) / np.polyval(dh, z) * z ** (-s.delay_samples) * s.dt_s * z / (z - 1)
+    return Z @ (W * (np.array(y) * scalar)) @ W.T
+
+
+@pytest.mark.parametrize("which", ["isotropic", "full"])
+def test_interconnection_poles_against_the_return_difference(sim, which):
+    """det(zI − A_cl) = det(zI − A_K) det(zI − A_Z) det(I + L(z)) on a contour, and
+    σ_min(I + L(p)) ≈ 0 at the least damped closed-loop poles: python-control's feedback of
+    the MIMO blocks against L evaluated block by block."""
+    if which == "isotropic":
+        adm = Admittance3.isotropic(20.0, 650.0)
+    else:
+        adm = Admittance3([[20, 2, 1], [2, 25, 0], [1, 0, 30]], [[650, 40, 0], [40, 700, 20],
+                                                                  [0, 20, 600]])  # fmt: skip
+    corner, k = Corner(5.0, 41.0), 17000.0
+    cl = sim.closed_loop(adm, corner, k)
+    ctrl, plant = sim.controller(adm), sim.plant_system(corner, k)
+    for z in 1.05 * np.exp(1j * np.linspace(0.1, 3.0, 5)):
+        lhs = np.linalg.slogdet(z * np.eye(cl.nstates) - cl.A)
+        r1 = np.linalg.slogdet(z * np.eye(ctrl.nstates) - ctrl.A)
+        r2 = np.linalg.slogdet(z * np.eye(plant.nstates) - plant.A)
+        rd = np.linalg.det(np.eye(3) + _l_of_z(sim, adm, corner, k, z))
+        assert lhs[1] == pytest.approx(r1[1] + r2[1] + np.log(abs(rd)), abs=1e-6)
+        assert lhs[0] == pytest.approx(r1[0] * r2[0] * rd / abs(rd), abs=1e-6)
+    p = cl.poles()
+    p = p[np.argsort(-np.abs(p))][:6]  # the slowest (closest to the unit circle)
+    for z in p:
+        sv = np.linalg.svd(np.eye(3) + _l_of_z(sim, adm, corner, k, z), compute_uv=False)
+        assert sv[-1] / sv[0] < 1e-5, (z, sv)
+
+
+def test_held_axes_and_diagonal_k_give_the_scalar_poles(robot, paper):
+    """y, z held and K diagonal: the paper's x loop's poles contain the roots of the scalar χ."""
+    tfs = paper_joint_tf_coefficients()
+    g = plant_from_fits(tfs, jacobian_k(robot), "paper T_i", robot.ref_site)
+    scalar = ScalarLoop(g, filt=paper.filt)
+    loop = paper.uncoupled()
+    for corner, k in ((Corner(5.0, 41.0), 17000.0), (Corner(0.0, 0.0), 401.0)):
+        mimo = loop.poles(Admittance3.axis(0, 50.0, 780.0), corner, k)
+        for r in scalar.poles(50.0, 780.0, corner, k):
+            assert np.min(np.abs(mimo - r)) < 1e-6 * max(1.0, abs(r)), r
+
+
+def test_special_case_paper_boundary_equals_the_one_axis_analysis(robot, paper):
+    """x admittance, y and z held: the paper's b_min equals the scalar loop's of the same G
+    (bisection tolerance 1e-3 N·s/m), full K within 1e-4."""
+    tfs = paper_joint_tf_coefficients()
+    g = plant_from_fits(tfs, jacobian_k(robot), "paper T_i", robot.ref_site)
+    scalar = ScalarLoop(g, filt=paper.filt)
+    ax = lambda m, b: Admittance3.axis(0, m, b)  # noqa: E731
+    for m in (20.0, 50.0):
+        ref = scalar.lowest_stable_b(m, CORNERS, 17000.0)
+        assert paper.uncoupled().lowest_stable_b(ax, m, CORNERS, [17000.0]) == pytest.approx(
+            ref, abs=2e-3)  # fmt: skip
+        assert paper.lowest_stable_b(ax, m, CORNERS, [17000.0]) == pytest.approx(ref, rel=1e-4)
+
+
+def test_special_case_sim_boundary_within_one_percent_of_stability_map_sim(robot, sim):
+    """x admittance, y and z held: the simulated robot's MIMO b_min within 1 % of the one-axis
+    robust boundary of ``stability_map.py --plant sim`` (the sampled multibody ArmLoop)."""
+    ref_model = sim_loop(robot, SimPlantOptions(), k_e=17000.0 - 401.0)
+    ax = lambda m, b: Admittance3.axis(0, m, b)  # noqa: E731
+    for m in (20.0, 50.0):
+        ref = ref_model.lowest_stable_b(m, CORNERS, 17000.0)
+        got = sim.lowest_stable_b(ax, m, CORNERS, [17000.0])
+        assert got == pytest.approx(ref, rel=0.01), (m, got, ref)
+
+
+def test_a_held_direction_needs_an_admittance_left():
+    with pytest.raises(AnalysisError, match="every axis held"):
+        Admittance3([[1, 0, 0]] * 3, [[1, 0, 0]] * 3, (True, True, True))
+    with pytest.raises(AnalysisError, match="positive definite"):
+        Admittance3([[1, 2, 0], [2, 1, 0], [0, 0, 1]], np.eye(3).tolist())
+
+
+def test_cartesian_map_script_writes_each_axis_and_the_x_entry_agrees(tmp_path, capsys):
+    """scripts/cartesian_map.py (two masses): per plant b_min per axis at each mass, the worst
+    direction, the coupling's share, and the x entry within 1 % of the one-axis boundary."""
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "cartesian_map.py"
+    spec = importlib.util.spec_from_file_location("cartesian_map_script", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["--n-m", "2", "--m-max", "40", "--out", str(tmp_path / "o")]) == 0
+    doc = json.loads((tmp_path / "o" / "cartesian_map.json").read_text())
+    assert "provenance" in doc and set(doc["plants"]) == {"sim", "paper"}
+    for plant in doc["plants"].values():
+        assert plant["masses_kg"] == [20.0, 40.0]
+        for axis in ("x", "y", "z", "isotropic"):
+            assert len(plant["b_min_N_s_per_m"][axis]) == 2
+            assert len(plant["coupling_share"][axis]) == 2
+        assert plant["worst_direction"] == ["x", "x"]
+        assert max(abs(d) for d in plant["x_minus_one_axis_rel"]) < 0.01
+    assert (tmp_path / "o" / "cartesian_map.png").is_file()
+    assert "worst direction x" in capsys.readouterr().out
