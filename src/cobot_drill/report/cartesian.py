@@ -187,32 +187,60 @@ def cartesian_map(
 
 
 def plot_cartesian(maps: Sequence[CartesianMap], path: str | Path, title: str) -> None:
-    """b_min vs m per axis (and isotropic), one panel per loop, the one-axis boundary marked."""
-    fig = Figure(figsize=(6.2 * len(maps), 4.6))
-    axes = fig.subplots(1, len(maps), squeeze=False)
-    styles = {"x": ("C0", "-"), "y": ("C1", "-"), "z": ("C2", "-"), "isotropic": ("k", "--")}
-    for ax, mp in zip(axes[0], maps, strict=True):
-        for name, (c, ls) in styles.items():
+    """Per loop (a column): b_min vs m per axis and isotropic, the one-axis boundary marked
+    (top); the coupling's share and the x entry against the one-axis analysis in % (bottom)."""
+    fig = Figure(figsize=(6.2 * len(maps), 7.4))
+    axes = fig.subplots(2, len(maps), squeeze=False, sharey="row", height_ratios=(3, 2))
+    styles = {"isotropic": ("0.55", "-", 4.0), "x": ("C0", "-", 1.5), "y": ("C1", "-", 1.5),
+              "z": ("C2", "-", 1.5)}  # fmt: skip
+    for top, bottom, mp in zip(axes[0], axes[1], maps, strict=True):
+        for name, (c, ls, lw) in styles.items():
             if name in mp.b_min:
-                ax.plot(
+                label = (
+                    f"{name} (y, z held)"
+                    if name == "x"
+                    else ("M = m I, B = b I" if name == "isotropic" else f"{name} (others held)")
+                )
+                top.plot(
+                    mp.masses, mp.b_min[name], ls, color=c, lw=lw, marker="o", ms=3, label=label
+                )
+            if name in mp.b_min_diagonal:
+                bottom.plot(
                     mp.masses,
-                    mp.b_min[name],
+                    100 * mp.coupling_share(name),
                     ls,
                     color=c,
+                    lw=lw,
                     marker="o",
                     ms=3,
-                    label=f"{name} (full K)" if name != "isotropic" else "isotropic M, B",
+                    label=f"{name}: coupling's share",
                 )
-            if name in mp.b_min_diagonal and name != "isotropic":
-                ax.plot(mp.masses, mp.b_min_diagonal[name], ":", color=c, lw=1.2,
-                        label=f"{name}, K diagonal")  # fmt: skip
-        ax.plot(mp.masses, mp.one_axis, "x", color="r", ms=7, label="one-axis analysis (x)")
-        ax.set_yscale("log")
-        ax.set_xlabel("admittance mass m [kg]")
-        ax.set_ylabel("robust b_min [N·s/m]")
-        ax.set_title(mp.label, fontsize=9)
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7, loc="center right")
+        top.plot(
+            mp.masses,
+            mp.one_axis,
+            "x",
+            color="r",
+            ms=8,
+            mew=1.5,
+            label="one-axis analysis (stability_map.py)",
+        )
+        bottom.plot(
+            mp.masses,
+            100 * mp.x_against_one_axis(),
+            "--",
+            color="r",
+            lw=1.2,
+            label="x − one-axis analysis",
+        )
+        top.set_yscale("log")
+        top.set_ylabel("robust b_min [N·s/m]")
+        top.set_title(mp.label, fontsize=9)
+        bottom.set_xlabel("admittance mass m [kg]")
+        bottom.set_ylabel("Δb_min [%]")
+        bottom.axhline(0.0, color="k", lw=0.6)
+        for ax in (top, bottom):
+            ax.grid(True, which="both", alpha=0.3)
+            ax.legend(fontsize=7, loc="center right" if ax is top else "best")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
