@@ -14,7 +14,7 @@ import scipy.linalg
 import scipy.signal
 
 from cobot_drill.analysis.errors import AnalysisError
-from cobot_drill.analysis.loop import Corner, check_pair
+from cobot_drill.analysis.loop import Corner, check_pair, first_stable_b
 from cobot_drill.analysis.settings import FilterSettings, Sampling
 from cobot_drill.control.filters import (
     admittance_digital,
@@ -740,15 +740,4 @@ def lowest_stable_b(
         return all(stable(arm, m, bv, c, k_eq, k_h, filt, sampling, p)
                    for c, p in zip(corners, plants, strict=True))  # fmt: skip
 
-    bs = np.linspace(b_max / n, b_max, n)
-    i = next((k for k, bv in enumerate(bs) if ok(float(bv))), None)
-    if i is None:
-        return None
-    lo, hi = (0.0, float(bs[0])) if i == 0 else (float(bs[i - 1]), float(bs[i]))
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        if ok(mid):
-            hi = mid
-        else:
-            lo = mid
-    return hi
+    return first_stable_b(ok, b_max, n, tol)

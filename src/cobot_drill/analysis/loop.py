@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+from collections.abc import Callable
 
 import control
 import numpy as np
@@ -24,7 +25,7 @@ from cobot_drill.control.filters import admittance_digital, admittance_parts, bu
 __all__ = [
     "GM_CAP", "MAX_SAMPLED_FS_HZ", "NO_TERMS", "CharPoly", "Corner", "Loop", "LoopTerms",
     "ScalarLoop", "admittance_digital", "butterworth_analog", "butterworth_digital",
-    "check_pair", "corners_from_bounds",
+    "check_pair", "corners_from_bounds", "first_stable_b",
 ]  # fmt: skip
 
 #: Highest controller rate [Hz] at which the sampled χ is validated against a state-space
@@ -53,6 +54,25 @@ def check_pair(m: np.ndarray | float, b: np.ndarray | float) -> tuple[np.ndarray
             raise AnalysisError(f"{name} = {val!r} must be finite and > 0 [{unit}]")
         out.append(arr)
     return out[0], out[1]
+
+
+def first_stable_b(
+    ok: Callable[[float], bool], b_max: float = 5000.0, n: int = 200, tol: float = 1e-3
+) -> float | None:
+    """The lowest b [N·s/m] where ``ok(b)``: the first of ``n`` values over (0, b_max], then a
+    bisection to ``tol`` below it; None if none is (the loop models' boundary search)."""
+    bs = np.linspace(b_max / n, b_max, n)
+    i = next((k for k, bv in enumerate(bs) if ok(float(bv))), None)
+    if i is None:
+        return None
+    lo, hi = (0.0, float(bs[0])) if i == 0 else (float(bs[i - 1]), float(bs[i]))
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if ok(mid):
+            hi = mid
+        else:
+            lo = mid
+    return hi
 
 
 @dataclasses.dataclass(frozen=True)

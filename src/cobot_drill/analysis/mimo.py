@@ -37,7 +37,7 @@ import scipy.linalg
 
 from cobot_drill import lti
 from cobot_drill.analysis.errors import AnalysisError
-from cobot_drill.analysis.loop import Corner, butterworth_analog, check_pair
+from cobot_drill.analysis.loop import Corner, butterworth_analog, check_pair, first_stable_b
 from cobot_drill.analysis.plant import paper_joint_tf_coefficients
 from cobot_drill.analysis.sampled import sampled_force_path
 from cobot_drill.analysis.settings import FilterSettings, Sampling
@@ -455,15 +455,4 @@ class MimoLoop:
             adm = admittance(m, b)
             return all(self.stable(adm, c, k) for c, k in pts)
 
-        bs = np.linspace(b_max / n, b_max, n)
-        i = next((k for k, b in enumerate(bs) if ok(float(b))), None)
-        if i is None:
-            return None
-        lo, hi = (0.0, float(bs[0])) if i == 0 else (float(bs[i - 1]), float(bs[i]))
-        while hi - lo > tol:
-            mid = 0.5 * (lo + hi)
-            if ok(mid):
-                hi = mid
-            else:
-                lo = mid
-        return hi
+        return first_stable_b(ok, b_max, n, tol)
