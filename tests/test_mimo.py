@@ -62,7 +62,7 @@ def test_k_xx_is_the_papers_g_of_the_jacobian_k(robot, paper):
                                atol=5e-5)  # fmt: skip
 
 
-def test_j_jpinv_is_identity_and_k_is_identity_statically_for_unit_servos(sim):
+def test_j_jpinv_is_identity_and_each_diagonal_entrys_k_i_sum_to_one(sim):
     J, Jp = sim.plant.J, sim.plant.J_pinv
     np.testing.assert_allclose(J @ Jp, np.eye(6), atol=1e-12)
     assert sim.plant.ss().ninputs == sim.plant.ss().noutputs == 6
@@ -170,6 +170,21 @@ def test_special_case_sim_boundary_within_one_percent_of_stability_map_sim(robot
         ref = ref_model.lowest_stable_b(m, CORNERS, 17000.0)
         got = sim.lowest_stable_b(ax, m, CORNERS, [17000.0])
         assert got == pytest.approx(ref, rel=0.01), (m, got, ref)
+
+
+def test_a_direction_along_an_axis_is_that_axis_and_another_pose_moves_k(robot, paper):
+    """Admittance3.direction(e_x) gives the x axis's b_min; at another pose K(x, x) is that
+    pose's Σ k_i T_i (K at any pose)."""
+    cs = (Corner(5.0, 41.0),)
+    along = paper.lowest_stable_b(lambda m, b: Admittance3.direction((1, 0, 0), m, b), 20.0, cs,
+                                  [17000.0])  # fmt: skip
+    axis = paper.lowest_stable_b(lambda m, b: Admittance3.axis(0, m, b), 20.0, cs, [17000.0])
+    assert along == pytest.approx(axis, abs=2e-3)
+    q = np.asarray(robot.q_nom) + np.array([0.2, -0.1, 0.3, 0.15, -0.2, 0.1, 0.4])
+    moved = paper_mimo_loop(robot, q=q)
+    g = plant_from_fits(moved.plant.joints, jacobian_k(robot, q), "moved", robot.ref_site)
+    assert _rel(moved.plant.freqresp(F_HZ)[:, 0, 0], g.freqresp(F_HZ)) < 1e-9
+    assert _rel(moved.plant.freqresp(F_HZ)[:, 0, 0], paper.plant.freqresp(F_HZ)[:, 0, 0]) > 1e-3
 
 
 def test_a_held_direction_needs_an_admittance_left():

@@ -53,20 +53,21 @@ def mobility(robot: RobotModel, q: np.ndarray, site: str) -> np.ndarray:
 
 def sim_mimo_loop(
     robot: RobotModel, controller: ControllerSpec | None = None, k_e: float = 16599.0,
-    k_h_max: float = 401.0, tangential_n_per_m: float = 0.0,
+    k_h_max: float = 401.0, tangential_n_per_m: float = 0.0, q0: np.ndarray | None = None,
 ) -> MimoLoop:  # fmt: skip
-    """The MIMO loop of ``robot`` as simulated at θ_nom: K at the tool point from the JPC's
+    """The MIMO loop of ``robot`` as simulated at ``q0`` (default θ_nom; the JPC reset there):
+    K at the tool point from the JPC's
     configured T_i, the tool mass, the arm's compliance matrix, the contact and the board
     face's mass of the scalar sim loop (:func:`sim_loop` without the multibody model), sampled
     as the controller runs it, the board's normal along the drilling axis."""
     controller = controller or load_controller_spec()
     if robot.joint_physics is not None and not robot.joint_physics.ideal:
         raise AnalysisError("the MIMO sim loop needs ideal joints (compliance c/(s² + kd s + kp))")
-    scalar = sim_loop(robot, SimPlantOptions(multibody=False), controller, k_e=k_e)
+    q = np.asarray(robot.q_nom if q0 is None else q0, dtype=float)
+    scalar = sim_loop(robot, SimPlantOptions(multibody=False), controller, k_e=k_e, q0=q)
     dyn = load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
     joints = {j: (dyn.tf(j).num, dyn.tf(j).den) for j in range(1, robot.n_joints + 1)}
     sources = {j: f"configured ({dyn.tf(j).source})" for j in joints}
-    q = np.asarray(robot.q_nom, dtype=float)
     plant = cartesian_plant(robot, joints, sources, robot.tcp_site, q)
     terms = scalar.terms
     arm = ArmTerms3(terms.m_tool_kg, mobility(robot, q, robot.tcp_site), dyn.servo.kp,
@@ -81,11 +82,13 @@ def sim_mimo_loop(
 def paper_mimo_loop(
     robot: RobotModel, controller: ControllerSpec | None = None, k_h_max: float = 401.0,
     tangential_n_per_m: float = 0.0, stand_ins: dict[int, int] | None = None,
+    q: np.ndarray | None = None,
 ) -> MimoLoop:  # fmt: skip
     """The paper's analysis in 3-D: K of the paper's T_i (joints 1, 3, 5, 7 stand-ins) at the
-    robot's reference site, a rigid arm and contact, continuous time, the controller's H."""
+    robot's reference site and ``q`` (default θ_nom), a rigid arm and contact, continuous time,
+    the controller's H."""
     joints, sources = paper_joints(robot.n_joints, stand_ins)
-    plant = cartesian_plant(robot, joints, sources, robot.ref_site)
+    plant = cartesian_plant(robot, joints, sources, robot.ref_site, q)
     normal = np.eye(3)[robot.drilling_axis]
     env = Environment3(tuple(normal), k_h_max, tangential_n_per_m)
     return MimoLoop(plant, env, FilterSettings.of(controller), None,
