@@ -249,7 +249,7 @@ def _physical_matrices(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
         C[:n, r] -= D
         C[r, :n] -= D
         T[r] = np.eye(n)
-        S[:, r] = np.eye(n)
+        S[:, :n] = np.eye(n)  # reported: the links (through the torque sensors)
     else:
         T[:n] = np.eye(n)
         S[:, :n] = np.eye(n)
@@ -276,11 +276,14 @@ def _physical_plant(
     iz, ix, iv = slice(0, nc), slice(nc, nc + Nx), slice(nc + Nx, N)
     tau_X = np.zeros((n, N))
     tau_X[:, iz] = c.Cz
-    tau_X[:, ix] = c.Dq @ S
-    tau_X[:, iv] = c.Dqd @ S
+    Sm = np.eye(Nx) if c.measures == "all" else S  # what the JPC reads
+    tau_X[:, ix] = c.Dq @ Sm
+    tau_X[:, iv] = c.Dqd @ Sm
     tau_r, tau_s = c.Du @ u, c.Ds @ u
     A = np.zeros((N, N))
     A[iz, iz] = c.A
+    if c.Cq is not None:
+        A[iz, ix] = c.Cq
     A[ix, iv] = np.eye(Nx)
     acc_X = Minv @ (T @ tau_X)
     acc_X[:, ix] -= Minv @ Ke
@@ -333,7 +336,7 @@ def _physical_tick_maps(
     assert c is not None
     n, h = arm.n, arm.substep_s
     Mt, Kx, C, T, S, k_b, jt, jh, s_x = _physical_matrices(arm, corner, k_eq, k_h)
-    Nx, nc = Mt.shape[0], c.n_c
+    Nx, nc = Mt.shape[0], c.L.shape[0] - n  # the discrete law's states
     Wi = np.linalg.inv(Mt + h * implicit_damping(C, arm.joints, n))
     Kb = np.zeros((Nx, Nx))
     Kb[:n, :n] = k_b * np.outer(jt, jt)
@@ -346,12 +349,14 @@ def _physical_tick_maps(
     im = slice(nc + n + 2 * Nx, nc + 2 * n + 2 * Nx)
     imd = slice(nc + 2 * n + 2 * Nx, N)
     L = c.L  # [z, u_k, u_prev, q, qd] -> [z', τ]
-    Xs, Xu = np.zeros((nc + 4 * n, N)), np.zeros((nc + 4 * n, n))
+    nm = Nx if c.measures == "all" else n  # the JPC reads every coordinate, or the driven
+    Sm = np.eye(Nx) if c.measures == "all" else S
+    Xs, Xu = np.zeros((nc + 2 * n + 2 * nm, N)), np.zeros((nc + 2 * n + 2 * nm, n))
     Xs[:nc, iz] = np.eye(nc)
     Xu[nc : nc + n] = np.eye(n)
     Xs[nc + n : nc + 2 * n, iup] = np.eye(n)
-    Xs[nc + 2 * n : nc + 3 * n, ix] = S
-    Xs[nc + 3 * n :, iv] = S
+    Xs[nc + 2 * n : nc + 2 * n + nm, ix] = Sm
+    Xs[nc + 2 * n + nm :, iv] = Sm
     Os, Ou = L @ Xs, L @ Xu
     tau_s, tau_u = T @ Os[nc:], T @ Ou[nc:]
     fh = np.zeros(N)

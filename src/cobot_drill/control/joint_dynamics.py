@@ -99,25 +99,16 @@ class JointTF:
 
 @dataclasses.dataclass(frozen=True)
 class ServoGains:
-    """Inner computed-torque servo: ``Kp = omega²``, ``Kd = 2·zeta·omega``.
-
-    With elastic joints the servo acts on the motors (:mod:`cobot_drill.control.jpc`), by
-    default with these gains on the rotor's inertia B (``Kp = B omega²``: a motor loop about ten
-    times stiffer than the spring, the links damped by their transmission only); with
-    ``motor_stiffness_ratio`` r > 0 its position gain is r times the joint's spring (at most
-    B·omega²) and its velocity gain the one that damps the joint's vibration best
-    (:func:`cobot_drill.control.jpc.elastic_servo_gains`): softer, better damped.
+    """Inner computed-torque servo of rigid joints: ``Kp = omega²``, ``Kd = 2·zeta·omega``
+    (elastic joints have their own calibrated gains, docs/jpc.md).
 
     Attributes:
         omega: servo bandwidth [rad/s].
         zeta: servo damping ratio [-].
-        motor_stiffness_ratio: elastic joints: the motor loop's stiffness over the spring's
-            (0: the gains above on the rotor inertia) [-].
     """
 
     omega: float = param(300.0, lo=10.0, hi=1000.0, unit="rad/s")
     zeta: float = param(1.0, lo=0.3, hi=2.0)
-    motor_stiffness_ratio: float = param(0.0, lo=0.0, hi=100.0)
 
     def __post_init__(self) -> None:
         check_params(self)

@@ -1,15 +1,20 @@
-"""The simulated FRI Joint Position Controller (JPC), a discrete-time system at 1 kHz: the
-paper's T_i as a reference prefilter (paper eq. for T2, T4, T6) and a stiff computed-torque
-servo; with elastic joints a motor-side servo. Methods: docs/jpc.md.
+"""The simulated FRI Joint Position Controller (JPC): a discrete-time system at 1 kHz.
 
-Inputs (every 1 ms): ``q_ref`` [rad] (7), measured ``q`` [rad] (7) and ``qd`` [rad/s] (7).
-Outputs: ``tau`` [N·m] (7) clipped to ``robot.tau_max``, ``saturated`` (7 bools), ``q_des`` [rad].
+Inputs (every 1 ms): ``q_ref`` [rad] (n), the reported joint position ``q`` [rad] and rate
+``qd`` [rad/s] (n); with elastic joints also the motor encoders (:meth:`JointPositionController.
+bind_motors`). Outputs: ``tau`` [N·m] clipped to ``robot.tau_max``, the unclipped torque, the
+saturation flags and ``q_des`` [rad]. Rigid joints: the paper's T_i as a command prefilter and a
+stiff computed-torque servo (the paper's assumptions). Elastic joints: no prefilter, full state
+feedback of motors and joint torques with integral action and the reference's derivatives fed
+forward, calibrated to the T_i (Albu-Schäffer/Ott/Hirzinger structure). Methods, compensations,
+calibration and assumptions: docs/jpc.md.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import enum
+import math
 
 import numpy as np
 import pinocchio as pin
@@ -48,7 +53,6 @@ __all__ = [
     "JointPositionController",
     "JointTF",
     "ServoGains",
-    "elastic_servo_gains",
     "load_joint_dynamics",
     "servo_spectral_radius",
 ]
@@ -85,42 +89,47 @@ def _spectral_radius(kp: float, kd: float, dt: float, substeps: int) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(Phi))))
 
 
-def _joint_modes(B: float, M: float, K: float, D: float, c: float, kp: float, kd: float):
-    """Closed-loop poles of one elastic joint (rotor B with friction c, spring K and damper D to
-    a link of inertia M) under the motor PD (kp, kd) [rad/s]."""
-    P = np.polyadd(np.polymul([B, c + kd + D, K + kp], [M, D, K]), -np.polymul([D, K], [D, K]))
-    return np.roots(P)
+def feedforward_taps(gains: np.ndarray, dt: float = DT) -> np.ndarray:
+    """The elastic law's feed-forward as taps (5, n) on u_k .. u_{k−4}: Σ_m f_m ∇^m u / dt^m
+    (``gains`` (9, n), rows f1..f4 last)."""
+    c = np.zeros((5, gains.shape[1]))
+    for m in range(1, 5):
+        for j in range(m + 1):
+            c[j] += gains[4 + m] * (-1.0) ** j * math.comb(m, j) / dt**m
+    return c
 
 
-def elastic_servo_gains(
-    B: np.ndarray, M: np.ndarray, K: np.ndarray, D: np.ndarray, c: np.ndarray,
-    ratio: float, omega_max: float, dt: float = DT, substeps: int = 2,
-) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-    """The motor-side PD of elastic joints, designed per joint on its own model (rotor B, link
-    inertia M with the other joints held, spring K, damper D, rotor friction slope c):
-    the position gain is ``ratio`` times the spring (the joint's static stiffness is then
-    K·ratio/(1 + ratio)) and at most B ω_max² (the 1 kHz loop), the velocity gain maximises the
-    damping ratio of the joint's slowest-damped mode (the link's vibration, damped through the
-    spring by the motor), at most 0.5 B/dt (the sampled velocity feedback removes at most half a
-    velocity error per tick) with the sampled motor loop stable.
-
-    Returns:
-        (Kp [N·m/rad], Kd [N·m·s/rad]) per joint.
-    """
-    n = len(B)
-    kp, kd = np.zeros(n), np.zeros(n)
-    for i in range(n):
-        kp[i] = min(ratio * K[i], B[i] * omega_max**2)
-        best = (-np.inf, 0.0)
-        for k in np.geomspace(1e-3, 1e2, 241) * np.sqrt(kp[i] * B[i]):
-            if k > 0.5 * B[i] / dt or _spectral_radius(kp[i] / B[i], k / B[i], dt, substeps) >= 1:
-                continue
-            r = _joint_modes(B[i], M[i], K[i], D[i], c[i], kp[i], k)
-            z = np.inf if np.all(np.abs(r) < 1e-9) else float(np.min(-r.real / np.abs(r)))
-            if z > best[0]:
-                best = (z, k)
-        kd[i] = best[1]
-    return kp, kd
+def elastic_small_signal(gains: np.ndarray, K: np.ndarray, G0: np.ndarray,
+                         dt: float = DT) -> JPCSmallSignal:  # fmt: skip
+    """The elastic joints' law (docs/jpc.md) linearised where the gravity stiffness is ``G0``
+    (g(u) ≈ g(q0) + G0 (u − q0)), for gains (9, n) and springs ``K`` [N·m/rad]. Controller
+    states z = [ξ, u_{k−2}, u_{k−3}, u_{k−4}]; it reads the links and the rotors, x = [q, θ],
+    v = [q̇, θ̇]."""
+    n = gains.shape[1]
+    Id, Z = np.eye(n), np.zeros((n, n))
+    kq, kqd, kth, kthd, ki = (np.diag(v) for v in gains[:5])
+    c = [np.diag(v) for v in feedforward_taps(gains, dt)]
+    tau_u = G0 + kq + kth @ (Id + G0 / K[:, None])
+    # rows over [z (4n), u_k, u_{k−1}, x (2n), v (2n)]
+    L = np.zeros((5 * n, 10 * n))
+    L[:n, :n] = Id
+    L[:n, 4 * n : 5 * n] = dt * Id
+    L[:n, 6 * n : 7 * n] = -dt * Id
+    L[n : 2 * n, 5 * n : 6 * n] = Id  # u_{k−2}' = u_{k−1}
+    L[2 * n : 3 * n, n : 2 * n] = Id
+    L[3 * n : 4 * n, 2 * n : 3 * n] = Id
+    t = L[4 * n :]
+    t[:, :n] = -ki
+    t[:, n : 2 * n], t[:, 2 * n : 3 * n], t[:, 3 * n : 4 * n] = c[2], c[3], c[4]
+    t[:, 4 * n : 5 * n], t[:, 5 * n : 6 * n] = tau_u + c[0], c[1]
+    t[:, 6 * n : 7 * n], t[:, 7 * n : 8 * n] = -kq, -kth
+    t[:, 8 * n : 9 * n], t[:, 9 * n :] = -kqd, -kthd
+    # Continuous (the feed-forward of the velocity only): ξ̇ = u − q.
+    return JPCSmallSignal(
+        L=L, A=np.zeros((n, n)), Bu=Id, Bs=np.zeros((n, n)), Cz=-ki, Du=tau_u,
+        Ds=np.diag(gains[5]), Dq=np.hstack([-kq, -kth]), Dqd=np.hstack([-kqd, -kthd]),
+        drives="rotors", measures="all", Cq=np.hstack([-Id, Z]),
+    )  # fmt: skip
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -158,6 +167,9 @@ class JPCSmallSignal:
         A, Bu, Bs, Cz, Du, Ds, Dq, Dqd: the continuous law.
         drives: ``"links"`` (rigid joints: the torque acts on, and q is, the arm's joints) or
             ``"rotors"`` (elastic joints: the motors).
+        measures: ``"driven"`` (q, qd are the driven coordinates) or ``"all"`` (q, qd are every
+            coordinate x = [links, rotors]: the elastic joints' torque sensors read the links).
+        Cq: with ``"all"``, ż's dependence on x (continuous; None: none).
     """
 
     L: np.ndarray
@@ -170,6 +182,8 @@ class JPCSmallSignal:
     Dq: np.ndarray
     Dqd: np.ndarray
     drives: str
+    measures: str = "driven"
+    Cq: np.ndarray | None = None
 
     @property
     def n_c(self) -> int:
@@ -365,125 +379,48 @@ class JointPositionController:
     # ------------------------------------------------------------------ elastic joints
     def _init_elastic(self) -> None:
         n, B = self.n, self.batch
-        p = self.physics
+        p, gains = self.physics, self.robot.joint_control
         assert p is not None
-        self._K, self._D = np.array(p.stiffness), np.array(p.damping)
-        self._fv, self._fc, self._kc = p.viscous, p.coulomb, p.coulomb_slope
-        c_rotor = p.viscous + p.coulomb_slope + p.damping
-        self._Bhat = p.rotor_inertia + self._h * c_rotor
-        gains = self.dynamics.servo
-        if self.mode is ControlMode.PD:
-            kp = self._Bhat * PD_OMEGA**2
-            kd = self._Bhat * 2.0 * gains.zeta * PD_OMEGA
-        elif gains.motor_stiffness_ratio == 0.0:  # the servo's gains on the rotor inertia
-            kp, kd = self._Bhat * gains.kp, self._Bhat * gains.kd
-        else:
-            M_nom = np.diag(self._link_model(np.asarray(self.robot.q_nom, dtype=float))[0])
-            kp, kd = elastic_servo_gains(
-                self._Bhat, M_nom, self._K, self._D, p.viscous + p.coulomb_slope,
-                gains.motor_stiffness_ratio, gains.omega, DT, max(1, round(DT / self._h)),
-            )  # fmt: skip
-        self._kp_m, self._kd_m = kp, kd
-        # Gravity enters as Γ ⊙ (g(θ_d) − g(q0)): the static deflection K⁻¹ g through the motor
-        # stiffness Kp, and g itself (the joint torque the motor holds).
-        self._gamma = 1.0 + kp / self._K
-        self._g_nom = self.robot.gravity(self.robot.q_nom)
-        # xi = [y, w, e, ė, u_k, u_{k−1}, θ, θ̇, 1] -> [y', w', e', ė', τ_lin, v̄]
-        self._xi = np.zeros((B, 8 * n + 1))
-        xi = self._xi
-        self._xi_y, self._xi_state = xi[:, :n], xi[:, : 4 * n]
-        self._xi_u, self._xi_u_prev = xi[:, 4 * n : 5 * n], xi[:, 5 * n : 6 * n]
-        self._xi_q, self._xi_qd = xi[:, 6 * n : 7 * n], xi[:, 7 * n : 8 * n]
-        m = 6 * n
-        self._lin, self._out = np.zeros((B, m)), np.zeros((B, m))
-        self._out_state = self._out[:, : 4 * n]
-        self._out_tau, self._vbar = self._out[:, 4 * n : 5 * n], self._out[:, 5 * n :]
-        self._offs = np.zeros((B, m))
-        self._g0 = np.zeros(n)
-        self._set_operating_point(np.asarray(self.robot.q_nom, dtype=float))
+        if gains is None:
+            raise ConfigError(
+                f"robot {self.robot.name!r} has elastic joints but no [joint_control] gains"
+            )
+        if self.mode is not ControlMode.COMPUTED_TORQUE:
+            raise ConfigError("elastic joints have one joint controller (mode computed_torque)")
+        self._K = np.array(p.stiffness)
+        self._offset = np.array(self.robot.motor_offset)
+        G = gains.matrix  # (9, n): k_q, k_qd, k_th, k_thd, k_i, f1..f4
+        self._kq, self._kqd, self._kth, self._kthd, self._ki = G[:5]
+        self._ff = feedforward_taps(G)  # τ_ff = Σ_j c_j u_{k−j}
+        self._uh = np.zeros((5, B, n))  # u_k, u_{k−1}, ..., u_{k−4}
+        self._xi_int = np.zeros((B, n))  # ξ = ∫ (u − q̂) dt
+        self._th = self._thd = None
 
-    def _link_model(self, q0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(M0, G0): the links' inertia and gravity stiffness ∂g/∂q at ``q0``."""
-        M = pin.crba(self._pin, self._pdata, q0)
-        M0 = np.triu(M) + np.triu(M, 1).T
-        G0 = np.asarray(pin.computeGeneralizedGravityDerivatives(self._pin, self._pdata, q0))
-        return M0.copy(), 0.5 * (G0 + G0.T)
+    def bind_motors(self, theta: np.ndarray, theta_d: np.ndarray) -> None:
+        """Elastic joints: the views (B, n) of the motor encoders' angle [rad] (link-referred,
+        read with the robot's ``motor_offset``) and rate [rad/s], read beside the reported
+        links q, q̇ (the links through the torque sensors, q̂ = θ − τ_J/K)."""
+        self._th, self._thd = theta, theta_d
 
-    def _elastic_law(self, q0: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
-        """The elastic servo at operating point ``q0``: the runtime map (6n, 8n) over the
-        deviations xi (gravity's G0 y part left to the runtime's Γ (g(θ_d) − g(q0))), the same
-        with it (the linear law), and the continuous law's blocks."""
-        n = self.n
-        M0, G0 = self._link_model(q0)
-        K, D = self._K, self._D
-        Kinv_G0 = G0 / K[:, None]
-        PG = np.eye(n) + Kinv_G0
-        b1, b0, a1, a0 = _tf_vectors(self.dynamics)
-        Id, Z = np.eye(n), np.zeros((n, n))
-        # Rows over Zc = [y, w, e, ė, u, s] (6n).
-        R_y = np.hstack([Id, Z, Z, Z, Z, Z])
-        R_vd = np.hstack([Z, Id, Z, Z, np.diag(b1), Z])
-        R_ad = np.hstack([-np.diag(a0), -np.diag(a1), Z, Z, np.diag(b0 - a1 * b1), np.diag(b1)])
-        Minv = np.linalg.inv(M0)
-        F = np.zeros((6 * n, 6 * n))
-        F[:n] = R_vd - np.hstack([Z, Z, Z, Z, Z, Z])  # ẏ = w + b1 u
-        F[n : 2 * n] = np.hstack([-np.diag(a0), -np.diag(a1), Z, Z, np.diag(b0 - a1 * b1), Z])  # ẇ
-        F[2 * n : 3 * n, 3 * n : 4 * n] = Id  # ė
-        F[3 * n : 4 * n] = (
-            np.hstack([Z, Z, -Minv @ (np.diag(K) + G0), -Minv @ np.diag(D), Z, Z])
-            + Minv @ (D[:, None] * Kinv_G0) @ R_vd
-            - R_ad
-        )  # ë
-        F[4 * n : 5 * n, 5 * n :] = Id  # u̇ = s
-        R_p = PG @ R_y  # θ* (linear)
-        R_v = PG @ R_vd  # θ̇*
-        R_a = PG @ R_ad  # θ̈*
-        R_J = np.hstack([G0, Z, -np.diag(K), -np.diag(D), Z, Z]) + (D[:, None] * Kinv_G0) @ R_vd
-        # Exact over the tick: E = e^{F dt}, and the mean (1/dt)∫ e^{F t} dt (Van Loan).
-        N6 = 6 * n
-        big = np.zeros((2 * N6, 2 * N6))
-        big[:N6, :N6], big[:N6, N6:] = F * DT, np.eye(N6)
-        EE = scipy.linalg.expm(big)
-        E, Ebar = EE[:N6, :N6], EE[:N6, N6:]  # Ebar = (1/dt)∫ e^{Ft} dt (F scaled by dt)
-        to_z = np.zeros((N6, 6 * n))  # Zc = to_z @ [y, w, e, ė, u_k, u_{k-1}]
-        to_z[: 5 * n, : 5 * n] = np.eye(5 * n)
-        to_z[5 * n :, 4 * n : 5 * n] = Id / DT
-        to_z[5 * n :, 5 * n :] = -Id / DT
-        Z0, Z1 = to_z, E @ to_z
-        c = self.velocity_lag_s
-        Bh = self._Bhat[:, None]
-        kp, kd = self._kp_m[:, None], self._kd_m[:, None]
-        v0, v1 = (R_v - c * R_a) @ Z0, (R_v - c * R_a) @ Z1
-        vbar = (R_p @ Z1 - R_p @ Z0) / DT
-        fric = (self._fv + self._kc)[:, None]
-        ct = self.mode is ControlMode.COMPUTED_TORQUE
-        tau = kd * v0 + kp * (R_p @ Z0)
-        if ct:
-            tau = tau + Bh * (v1 - v0) / DT + R_J @ Ebar @ Z0 + fric * vbar
-        else:
-            tau = tau + np.hstack([G0, Z, Z, Z, Z, Z]) @ Z0
-        lin = np.zeros((6 * n, 8 * n))
-        lin[: 4 * n, : 6 * n] = Z1[: 4 * n]
-        lin[4 * n : 5 * n, : 6 * n] = tau
-        lin[4 * n : 5 * n, 6 * n : 7 * n] = -kp * Id
-        lin[4 * n : 5 * n, 7 * n :] = -kd * Id
-        lin[5 * n :, : 6 * n] = vbar
-        run = lin.copy()
-        run[4 * n : 5 * n, :n] -= self._gamma[:, None] * G0  # the runtime adds Γ (g(θ_d) − g0)
-        cont = dict(F=F, R_p=R_p, R_v=R_v, R_a=R_a, R_J=R_J, G0=G0, PG=PG, ct=ct)
-        return run, lin, cont
-
-    def _set_operating_point(self, q0: np.ndarray) -> None:
-        """Build the elastic servo's maps at ``q0`` (its internal link model is linear there)."""
-        n = self.n
-        run, lin, cont = self._elastic_law(q0)
-        self._op = q0.copy()
-        self._L_lin, self._cont = lin, cont
-        L = np.zeros((run.shape[0], 8 * n + 1))
-        L[:, : 8 * n] = run
-        self._LT = L.T.copy()
-        self._g0 = self.robot.gravity(q0)
-        self._theta0 = self.robot.measured_at_rest(q0)
+    def _compute_elastic(self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray) -> None:
+        """The elastic joints' law (docs/jpc.md): ``q``, ``qd`` the links (reported), the
+        motors from :meth:`bind_motors`."""
+        if self._th is None:
+            raise JPCError("elastic joints: bind_motors() the motor encoders' views first")
+        uh = self._uh
+        uh[1:] = uh[:-1].copy()
+        uh[0] = q_ref
+        tau = self._tau_cmd
+        pm, pd = self._pin, self._pdata
+        for i in range(self.batch):
+            tau[i] = pin.computeGeneralizedGravity(pm, pd, uh[0, i])
+        e_th = self._th + self._offset - uh[0] - tau / self._K  # θ − u − g(u)/K
+        tau -= self._kq * (q - uh[0]) + self._kqd * qd + self._kth * e_th + self._kthd * self._thd
+        tau -= self._ki * self._xi_int
+        tau += np.einsum("jn,jbn->bn", self._ff, uh)
+        self._xi_int += DT * (uh[0] - q)
+        self._qdes[...] = uh[0]
+        self._saturate(tau)
 
     # ------------------------------------------------------------------ common
     def reset(self, q0: np.ndarray) -> None:
@@ -492,32 +429,20 @@ class JointPositionController:
 
         Raises:
             KinematicsError: ``q0`` of the wrong shape, non-finite or outside the joint limits.
-            JPCError: with elastic joints, arms of one batch at different ``q0`` (the internal
-                link model is linearised at one operating point).
         """
         n, B = self.n, self.batch
         q0 = np.broadcast_to(np.asarray(q0, dtype=float), (B, n))
         for row in q0:
             self.robot.check_configuration(row)
         self._q0[:] = q0
-        xi = self._xi
-        xi[:] = 0.0
-        if self.elastic:
-            if B > 1 and np.max(np.abs(q0 - q0[0])) > 1e-12:
-                raise JPCError("with elastic joints every arm of a batch starts at one q0")
-            if np.max(np.abs(q0[0] - self._op)) > 0.0:
-                self._set_operating_point(q0[0].copy())
-            # Constants of working with absolute u, θ: −L·offsets, plus the rest torque g(q0).
-            offs = np.zeros((B, 8 * n + 1))
-            offs[:, 4 * n : 5 * n] = q0
-            offs[:, 5 * n : 6 * n] = q0
-            offs[:, 6 * n : 7 * n] = self._theta0
-            self._offs[:] = -(offs @ self._LT)
-            self._offs[:, 4 * n : 5 * n] += self._g0
-            xi[:, 4 * n : 5 * n] = q0
+        if self.elastic:  # at rest at q0: no integral, the reference's history at q0
+            self._uh[:] = q0
+            self._xi_int[:] = 0.0
             self._qdes[:] = q0
             self._ready = True
             return
+        xi = self._xi
+        xi[:] = 0.0
         # At rest with u = q0 (deviation 0): y = 0, w = −b1·0 = 0. The map works on absolute
         # u, q: the constant terms L·(−offsets) go into the last column, per arm (a column of
         # xi @ LT only scales the shared row, so the offsets are added to xi's constant part).
@@ -551,26 +476,7 @@ class JointPositionController:
         q0 = np.asarray(self.robot.q_nom if q0 is None else q0, dtype=float)
         Id, Zn = np.eye(n), np.zeros((n, n))
         if self.elastic:
-            _, lin, cont = self._elastic_law(q0)
-            Lk = np.zeros((5 * n, 8 * n))
-            Lk[: 4 * n] = lin[: 4 * n]
-            Lk[4 * n :] = lin[4 * n : 5 * n]
-            F, ct = cont["F"], cont["ct"]
-            Bh = (self.physics.rotor_inertia)[:, None]
-            kp, kd = self._kp_m[:, None], self._kd_m[:, None]
-            fric = (self._fv + self._kc)[:, None]
-            # Continuous: τ = B θ̈* + Kd (θ̇* − θ̇) + Kp (θ* − θ) + τ̂_J + fric θ̇*.
-            tau = kd * cont["R_v"] + kp * cont["R_p"]
-            if ct:
-                tau = tau + Bh * cont["R_a"] + cont["R_J"] + fric * cont["R_v"]
-            else:
-                tau = tau + np.hstack([cont["G0"], Zn, Zn, Zn, Zn, Zn])
-            A = F[: 4 * n, : 4 * n]
-            return JPCSmallSignal(
-                L=Lk, A=A, Bu=F[: 4 * n, 4 * n : 5 * n], Bs=F[: 4 * n, 5 * n :],
-                Cz=tau[:, : 4 * n], Du=tau[:, 4 * n : 5 * n], Ds=tau[:, 5 * n :],
-                Dq=-kp * Id, Dqd=-kd * Id, drives="rotors",
-            )  # fmt: skip
+            return self._elastic_small_signal(q0)
         L = self._build_map()
         M = pin.crba(self._pin, self._pdata, q0)
         M0 = np.triu(M) + np.triu(M, 1).T
@@ -606,6 +512,10 @@ class JointPositionController:
             L=Lk, A=A, Bu=Bu, Bs=Bs, Cz=Cz, Du=Du, Ds=Ds, Dq=-kp * Ma + G0, Dqd=-kd * Ma,
             drives="links",
         )  # fmt: skip
+
+    def _elastic_small_signal(self, q0: np.ndarray) -> JPCSmallSignal:
+        G0 = np.asarray(pin.computeGeneralizedGravityDerivatives(self._pin, self._pdata, q0))
+        return elastic_small_signal(self.robot.joint_control.matrix, self._K, 0.5 * (G0 + G0.T))
 
     @property
     def q0(self) -> np.ndarray:
@@ -676,19 +586,6 @@ class JointPositionController:
         o.tau_row[...] = self._rnea(self._pin, self._pdata, o.q_row, o.qd_row, o.acc_row)
         if self.physics is not None:
             self._add_joint_physics(tau)
-        self._saturate(tau)
-
-    def _compute_elastic(self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray) -> None:
-        self._advance(q_ref, q, qd)
-        self._xi_state[...] = self._out_state
-        tau = self._tau_cmd
-        tau[...] = self._out_tau
-        pm, pd, g0, gam = self._pin, self._pdata, self._g0, self._gamma
-        for i in range(self.batch):
-            tau[i] += gam * (pin.computeGeneralizedGravity(pm, pd, self._qdes[i]) - g0)
-        if self._ct:
-            vb = self._vbar
-            tau += np.clip(self._kc * vb, -self._fc, self._fc) - self._kc * vb
         self._saturate(tau)
 
     @property

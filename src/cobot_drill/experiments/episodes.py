@@ -311,6 +311,8 @@ class BatchEpisodeSim:
         x_surface = float(datas[0].site_xpos[m0.site(C.SITE_BOARD_FRONT).id][ax])
         physics = BatchPhysics(r, [v.model for v in variants], datas, self._pool, self.nthread)
         jpc = JointPositionController(r, self.dynamics, batch=len(specs))
+        if r.elastic:  # the motor encoders beside the links
+            jpc.bind_motors(physics.qm_meas, physics.qmd_meas)
         jpc.reset(r.q_nom)
         k_e = np.array([s.k_e for s in specs])
         hand = PassiveHand(

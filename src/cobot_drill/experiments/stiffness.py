@@ -11,6 +11,7 @@ import numpy as np
 from cobot_drill import constants as C
 from cobot_drill.control.jpc import DT, JointDynamics, JointPositionController, load_joint_dynamics
 from cobot_drill.errors import SimulationError
+from cobot_drill.model.kinematics import Kinematics
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.world.sim import ArmSimulator
 from cobot_drill.world.workpiece import Material, Workpiece
@@ -64,7 +65,9 @@ def contact_stiffness(
     MuJoCo's contacts are soft (the board's cutting faces and the bit tip have solref = 1 ms,
     damping ratio 1): under load the tip sinks a little into the face, a spring in series with the
     board's k_e. The arm holds θ_nom with the tip on the face of ``hole``, a force pushes the hand
-    towards the board, and k_c = (contact force) / (penetration) once settled.
+    towards the board (elastic joints, whose integral action holds the links against a push:
+    also the reference is moved force/k_e into the board), and k_c = (contact force) /
+    (penetration) once settled.
 
     Raises:
         SimulationError: the contact did not settle or carries no load.
@@ -81,11 +84,15 @@ def contact_stiffness(
     tcp, hand = model.site(r.tcp_site).id, model.body(C.BODY_HAND).id
     board = model.site(C.SITE_BOARD_FRONT).id
     a = r.drilling_axis
+    q_ref = r.q_nom
+    if r.elastic:  # integral action holds the links against a push: press by the reference
+        u = np.linalg.pinv(Kinematics(r).jacobian(r.q_nom, r.tcp_site))[:, a]
+        q_ref = r.q_nom + u * (force_N / k_e)
     k_vals = []
     for _ in range(3):
         for _ in range(500):
             sim.data.xfrc_applied[hand, a] = force_N
-            sim.tick(r.q_nom)
+            sim.tick(q_ref)
         F_c = wp.contact_force(sim.data)
         pen = (sim.data.site_xpos[tcp][a] - sim.data.site_xpos[board][a]) - wp.face_x(sim.data)
         if not (F_c > 0 and pen > 0):

@@ -413,7 +413,7 @@ def joint_terms(robot: RobotModel, q: np.ndarray, data: mujoco.MjData) -> JointT
         return JointTerms(G0=G0, c_link=c_link)
     Mfull = np.zeros((m.nv, m.nv))
     mujoco.mj_fullM(m, data, Mfull)
-    rot = robot.dof_adr
+    rot = robot.rotor_dof_adr
     names = [f"{j}_transmission" for j in robot.joint_names]
     tids = [m.tendon(t).id for t in names]
     return JointTerms(

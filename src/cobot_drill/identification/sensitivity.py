@@ -31,7 +31,6 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from cobot_drill.analysis.loop import Corner
-from cobot_drill.control.jpc import load_joint_dynamics
 from cobot_drill.identification.plant import episode_loop_at
 from cobot_drill.model.robots import RobotSpec, VariantSpec, build_robot, load_robot_spec
 
@@ -171,26 +170,7 @@ def run_sensitivity(
     rows = tuple((lab, b_min_row(s)) for lab, s in variants)
     if not assumptions:
         return Sensitivity(robot, stiff, tool, tool_ideal, rows, ())
-    assumptions = rows
-    dyn = load_joint_dynamics(spec.joint_dynamics)
-    damped_file = dataclasses.replace(dyn.servo, motor_stiffness_ratio=1.0)
-    servo = (("stiff motor loop (Kp = B·300², default)", dict(assumptions[0][1])),
-             ("damped motor loop (Kp = K, Kd for the links' damping)",
-              _row_with_servo(spec, damped_file)))  # fmt: skip
-    return Sensitivity(robot, stiff, tool, tool_ideal, assumptions, servo)
-
-
-def _row_with_servo(spec: RobotSpec, servo) -> dict[str, float]:
-    robot = build_robot(spec)
-    dyn = dataclasses.replace(load_joint_dynamics(spec.joint_dynamics), servo=servo)
-    k_eq = 17000.0
-    loop = episode_loop_at(robot, k_eq=k_eq, dynamics=dyn)
-    out = {}
-    for m in MASSES_KG:
-        for c in CORNERS:
-            b = loop.lowest_stable_b(m, (c,), k_eq)
-            out[_key(m, c)] = math.nan if b is None else float(b)
-    return out
+    return Sensitivity(robot, stiff, tool, tool_ideal, rows, ())
 
 
 def sensitivity_rows(sens: Sensitivity) -> tuple[tuple[str, ...], tuple[tuple[str, ...], ...]]:

@@ -289,6 +289,45 @@ class JointPhysics:
         return dataclasses.replace(self, **fixed)
 
 
+#: The elastic joints' controller gains, in the order of :attr:`JointControl.matrix`.
+JOINT_CONTROL_GAINS = ("k_q", "k_qd", "k_th", "k_thd", "k_i", "f1", "f2", "f3", "f4")
+
+
+@dataclasses.dataclass(frozen=True)
+class JointControl:
+    """The elastic joints' position controller (a robot definition's ``[joint_control]``,
+    docs/jpc.md), per joint: feedback of the link through the torque sensor ``k_q``
+    [N·m/rad], ``k_qd`` [N·m·s/rad], of the motor ``k_th`` [N·m/rad], ``k_thd`` [N·m·s/rad],
+    of the integral of the link's error ``k_i`` [N·m/(rad·s)], and feed-forward of the
+    reference's derivatives 1-4 ``f1``..``f4`` [N·m·s^m/rad].
+
+    Attributes:
+        calibration: how the gains were found (the fit and its residual).
+    """
+
+    k_q: tuple[float, ...] = param([], lo=-1e9, hi=1e9)
+    k_qd: tuple[float, ...] = param([], lo=-1e9, hi=1e9)
+    k_th: tuple[float, ...] = param([], lo=-1e9, hi=1e9)
+    k_thd: tuple[float, ...] = param([], lo=-1e9, hi=1e9)
+    k_i: tuple[float, ...] = param([], lo=-1e12, hi=1e12)
+    f1: tuple[float, ...] = param([], lo=-1e9, hi=1e9)
+    f2: tuple[float, ...] = param([], lo=-1e9, hi=1e9)
+    f3: tuple[float, ...] = param([], lo=-1e9, hi=1e9)
+    f4: tuple[float, ...] = param([], lo=-1e9, hi=1e9)
+    calibration: str = ""
+
+    def __post_init__(self) -> None:
+        check_params(self)
+        lens = {len(getattr(self, k)) for k in JOINT_CONTROL_GAINS}
+        if len(lens) != 1 or 0 in lens:
+            raise ConfigError("JointControl needs one value per joint in every gain")
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """The gains as rows (9, n) in the order of :data:`JOINT_CONTROL_GAINS`."""
+        return np.array([getattr(self, k) for k in JOINT_CONTROL_GAINS], dtype=float)
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class RobotModel:
     """Read-only description of the simulated robot: MuJoCo scene + Pinocchio robot.
@@ -298,8 +337,9 @@ class RobotModel:
         pin_model: Pinocchio model of the robot (arm + tool; no hand, no scene).
         scene_path: source file of ``mj_model``.
         robot_path: source file of ``pin_model``.
-        qpos_adr: qpos addresses of the measured joint coordinates in ``mj_model`` (what the JPC
-            reads: the arm joints; with elastic joints, the motors' rotors).
+        qpos_adr: qpos addresses of the measured (reported) joint coordinates in ``mj_model``:
+            the arm joints (with elastic joints the links, as estimated through the torque
+            sensors: what FRI reports, docs/robot.md).
         dof_adr: dof addresses of the measured joint coordinates in ``mj_model``.
         actuator_ids: actuator ids of the joint torque motors.
         q_lower, q_upper: joint position limits [rad].
@@ -314,11 +354,14 @@ class RobotModel:
             definition's ``[variant]``); None: the scene is the file ``scene_path``.
         joint_physics: the joints' friction, armature and elasticity (None: ideal joints).
         link_qpos_adr, link_dof_adr: qpos and dof addresses of the arm's (link) joints; None: the
-            measured ones (rigid joints).
+            measured ones.
+        rotor_qpos_adr, rotor_dof_adr: with elastic joints, the motors' rotors (the motor
+            encoders the joint controller reads beside the reported links); None: rigid.
         motor_offset: with elastic joints, the measured motor angle's offset from the motor's
             true angle [rad]: the spring's deflection holding the arm and tool at ``q_nom``,
             K⁻¹ g(q_nom), so that motors placed at ``q_nom`` hold the links at rest there (the
             encoders are referred to the link at the nominal load); None: rigid.
+        joint_control: the elastic joints' controller gains (None: rigid joints).
         pristine_scene: a compiled copy of the scene kept unchanged, for
             :meth:`new_scene_model` (full precision; None: compile ``scene_xml`` or the file).
     """
@@ -345,8 +388,11 @@ class RobotModel:
     joint_physics: JointPhysics | None = None
     link_qpos_adr: np.ndarray | None = None
     link_dof_adr: np.ndarray | None = None
+    rotor_qpos_adr: np.ndarray | None = None
+    rotor_dof_adr: np.ndarray | None = None
     motor_offset: np.ndarray | None = None
     pristine_scene: mujoco.MjModel | None = None
+    joint_control: JointControl | None = None
 
     def new_scene_model(self) -> mujoco.MjModel:
         """A fresh, private compilation of the scene (for an experiment that edits its model:
@@ -379,19 +425,22 @@ class RobotModel:
         return np.asarray(g).copy()
 
     def measured_at_rest(self, q: np.ndarray) -> np.ndarray:
-        """The measured joint coordinates [rad] when the arm rests at link configuration ``q``
-        held against gravity: ``q`` for rigid joints; with elastic joints the motors lead the
-        links by the deflection K⁻¹ g(q), read with the :attr:`motor_offset`."""
+        """The measured (reported) joint coordinates [rad] when the arm rests at link
+        configuration ``q``: ``q`` (with elastic joints the links through the torque sensors)."""
+        return np.asarray(q, dtype=float).copy()
+
+    def motors_at_rest(self, q: np.ndarray) -> np.ndarray:
+        """Elastic joints: the motor encoders [rad] when the arm rests at link configuration
+        ``q`` held against gravity: the motors lead the links by the deflection K⁻¹ g(q), read
+        with the :attr:`motor_offset`."""
         q = np.asarray(q, dtype=float)
-        if not self.elastic:
-            return q.copy()
         K = self.joint_physics.stiffness
         return q + self.gravity(q) / K - self.motor_offset
 
     def place(self, data: mujoco.MjData, q: np.ndarray) -> None:
         """Put the arm at rest at link configuration ``q`` in ``data`` (qpos only; call
         ``mj_forward`` after): the arm's joints at ``q`` and, with elastic joints, the motors at
-        :meth:`measured_at_rest` (the springs then hold the arm and tool against gravity).
+        :meth:`motors_at_rest` (the springs then hold the arm and tool against gravity).
 
         Raises:
             KinematicsError: ``q`` of the wrong shape, non-finite or outside the joint limits.
@@ -399,7 +448,7 @@ class RobotModel:
         q = self.check_configuration(q)
         data.qpos[self.arm_qpos_adr] = q
         if self.elastic:
-            data.qpos[self.qpos_adr] = self.measured_at_rest(q)
+            data.qpos[self.rotor_qpos_adr] = self.motors_at_rest(q)
 
     @property
     def n_joints(self) -> int:
@@ -445,11 +494,13 @@ def build_robot_model(
     joint_physics: JointPhysics | None = None,
     motor_offset: np.ndarray | None = None,
     pristine_scene: mujoco.MjModel | None = None,
+    joint_control: JointControl | None = None,
 ) -> RobotModel:
     """Check that the two models describe one arm (joints, actuators, sites) and bundle them.
 
-    With elastic ``joint_physics`` the measured coordinates are the rotors' joints
-    ``<joint>_rotor`` (built by :func:`cobot_drill.model.robots.apply_joint_physics`).
+    With elastic ``joint_physics`` the rotors' joints ``<joint>_rotor`` (built by
+    :func:`cobot_drill.model.robots.apply_joint_physics`) are the motor encoders beside the
+    reported links.
 
     Raises:
         ModelError: the Pinocchio joints are not the arm joints, or a name is missing.
@@ -473,8 +524,8 @@ def build_robot_model(
         name_id(mj_model, mujoco.mjtObj.mjOBJ_SITE, site, "site")
     q_nom = np.array(q_nom, dtype=float)
     arrays = dict(
-        qpos_adr=mj_model.jnt_qposadr[mids].copy(),
-        dof_adr=mj_model.jnt_dofadr[mids].copy(),
+        qpos_adr=mj_model.jnt_qposadr[jids].copy(),
+        dof_adr=mj_model.jnt_dofadr[jids].copy(),
         actuator_ids=np.array(acts),
         q_lower=mj_model.jnt_range[jids, 0].copy(),
         q_upper=mj_model.jnt_range[jids, 1].copy(),
@@ -487,8 +538,8 @@ def build_robot_model(
             raise ModelError(f"{robot_path}: qd_max needs {len(joints)} positive speed limits")
         arrays["qd_max"] = qd_max
     if elastic:
-        arrays["link_qpos_adr"] = mj_model.jnt_qposadr[jids].copy()
-        arrays["link_dof_adr"] = mj_model.jnt_dofadr[jids].copy()
+        arrays["rotor_qpos_adr"] = mj_model.jnt_qposadr[mids].copy()
+        arrays["rotor_dof_adr"] = mj_model.jnt_dofadr[mids].copy()
         arrays["motor_offset"] = np.array(motor_offset, dtype=float)
     if joint_physics is not None and joint_physics.n_joints != len(joints):
         raise ModelError(
@@ -511,6 +562,7 @@ def build_robot_model(
         scene_xml=scene_xml,
         joint_physics=joint_physics,
         pristine_scene=pristine_scene,
+        joint_control=joint_control,
         **arrays,
     )
     robot.check_configuration(q_nom)

@@ -40,6 +40,7 @@ from cobot_drill.config import (
 )
 from cobot_drill.errors import ConfigError, ModelError
 from cobot_drill.model.robot import (
+    JointControl,
     JointPhysics,
     JointPhysicsSources,
     RobotModel,
@@ -139,6 +140,7 @@ class RobotSpec:
             table if it has one, else ideal joints). One line switches a robot to another's
             sourced joint physics.
         physics: the parsed joint physics (None: ideal joints).
+        control: the elastic joints' controller gains (``[joint_control]``, docs/jpc.md).
     """
 
     name: str
@@ -157,6 +159,7 @@ class RobotSpec:
     variant: VariantSpec | None = None
     joint_physics: str = ""
     physics: JointPhysics | None = None
+    control: JointControl | None = None
 
     def __post_init__(self) -> None:
         check_params(self)
@@ -183,8 +186,8 @@ def load_robot_spec(name: str) -> RobotSpec:
     path = robots_dir() / f"{name}.toml"
     data = load_toml(path)
     src = toml_source(path)
-    require_tables(data, source=src, allowed=("robot", "urdf", "variant", "joint_physics"),
-                   required=("robot",))  # fmt: skip
+    tables = ("robot", "urdf", "variant", "joint_physics", "joint_control")
+    require_tables(data, source=src, allowed=tables, required=("robot",))
     table = dict(data["robot"])
     if "name" in table:
         raise ConfigError(f"{src}: [robot]: the name is the file's stem; remove key 'name'")
@@ -225,7 +228,17 @@ def load_robot_spec(name: str) -> RobotSpec:
             f"{src}: [joint_physics] has values for {physics.n_joints} joints, the arm has "
             f"{len(spec.joints)}"
         )
-    return dataclasses.replace(spec, physics=physics)
+    control, csrc = None, src
+    ctable = data.get("joint_control")
+    if ctable is None and spec.joint_physics and spec.joint_physics != spec.name:
+        other = robots_dir() / f"{spec.joint_physics}.toml"  # its joints come with their controller
+        ctable, csrc = load_toml(other).get("joint_control"), toml_source(other)
+    if ctable is not None:
+        control = from_table(JointControl, ctable, source=csrc, section="joint_control")
+        if len(control.k_q) != len(spec.joints):
+            raise ConfigError(f"{csrc}: [joint_control] has gains for {len(control.k_q)} joints, "
+                              f"the arm has {len(spec.joints)}")  # fmt: skip
+    return dataclasses.replace(spec, physics=physics, control=control)
 
 
 def _joint_physics(spec: RobotSpec, data: dict, src: str, names: list[str]) -> JointPhysics | None:
@@ -515,7 +528,7 @@ def apply_joint_physics(
         tendon.wrap_joint(j, -1.0)
         ms.actuator(f"{j}_motor").target = f"{j}_rotor"
         _add_friction(ms, f"{j}_rotor", float(Fc[i]), float(kc[i]))
-    return {"joint_physics": physics, "motor_offset": offset}
+    return {"joint_physics": physics, "motor_offset": offset, "joint_control": robot.control}
 
 
 def _poly(c: float) -> np.ndarray:

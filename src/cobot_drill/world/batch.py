@@ -75,6 +75,10 @@ class BatchPhysics:
         q_off, v_off = 1 + qa, 1 + m0.nq + da  # time is the first state element
         self.q_meas = self.state[:, q_off : q_off + n]
         self.qd_meas = self.state[:, v_off : v_off + n]
+        if robot.elastic:  # the motor encoders of elastic joints (B, n)
+            ra, rda = int(robot.rotor_qpos_adr[0]), int(robot.rotor_dof_adr[0])
+            self.qm_meas = self.state[:, 1 + ra : 1 + ra + n]
+            self.qmd_meas = self.state[:, 1 + m0.nq + rda : 1 + m0.nq + rda + n]
         self.qpos = self.state[:, 1 : 1 + m0.nq]
         self.qvel = self.state[:, 1 + m0.nq : 1 + m0.nq + m0.nv]
         self._tau = self._ctrl[:, 0, aa : aa + n]

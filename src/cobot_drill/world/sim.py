@@ -107,6 +107,9 @@ class ArmSimulator:
         #: Port views (1, ...) of the MjData: measured joints, sensors, applied body wrenches.
         self.q_meas = self.data.qpos[None, qa[0] : qa[0] + n]
         self.qd_meas = self.data.qvel[None, da[0] : da[0] + n]
+        if robot.elastic:  # the motor encoders beside the links (through the torque sensors)
+            ra, rda = int(robot.rotor_qpos_adr[0]), int(robot.rotor_dof_adr[0])
+            jpc.bind_motors(self.data.qpos[None, ra : ra + n], self.data.qvel[None, rda : rda + n])
         self.sensordata = self.data.sensordata[None]
         self.xfrc = self.data.xfrc_applied[None]
         self.qpos = self.data.qpos[None]

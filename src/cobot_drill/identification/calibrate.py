@@ -1,0 +1,191 @@
+"""Calibration of the elastic joints' controller (docs/jpc.md): the gains (9, n) of
+:mod:`cobot_drill.control.jpc`'s elastic law fitted on the coupled arm's sampled small-signal
+model (:mod:`cobot_drill.analysis.arm_model`) so that each joint's commanded → reported position
+response is its target T_i(s) over 0.01-20 Hz, robustly stable under the loads of
+:data:`ROBUST_CASES`."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pinocchio as pin
+import scipy.optimize
+
+from cobot_drill.analysis.arm_model import _tick_maps
+from cobot_drill.analysis.loop import Corner
+from cobot_drill.control.jpc import elastic_small_signal
+from cobot_drill.identification.plant import arm_model
+from cobot_drill.model.robot import JOINT_CONTROL_GAINS
+
+#: Frequencies of the calibration [Hz] (the paper's band).
+F_BAND_HZ = (0.01, 20.0)
+#: The coupled closed loop's largest |eigenvalue| per 1 ms tick (0.99995: sigma <= -0.05 1/s).
+RHO_MAX = 0.99995
+#: The same in contact with a board (its integral action slows down against the board).
+RHO_MAX_LOADED = 0.99999
+
+
+def joint_control_table(gains: np.ndarray, residuals: list[tuple[float, float]]) -> str:
+    """The ``[joint_control]`` TOML table of calibrated gains (9, n)."""
+    names = JOINT_CONTROL_GAINS
+    rows = ["[joint_control]"]
+    worst = ", ".join(f"j{i + 1} {db:.3f} dB / {deg:.2f} deg" for i, (db, deg) in
+                      enumerate(residuals))  # fmt: skip
+    rows.append(
+        'calibration = "scripts/calibrate_arm.py (cobot_drill.identification.calibrate.'
+        "calibrate_robust): the gains refined on the coupled arm's sampled small-signal model "
+        "at q_nom so that each joint's reported response matches T_i over 0.01-20 Hz (the "
+        "paper's joints weighted 1, the assumed 0.2), stable with a 5 kg hand and a 50000 N/m "
+        "board; velocity and acceleration feed-forward (f3 = f4 = 0). Worst deviation from T_i "
+        f'on that model: {worst}"'
+    )
+    for i, k in enumerate(names):
+        vals = ", ".join(f"{v:.10g}" for v in gains[i])
+        rows.append(f"{k} = [{vals}]")
+    return "\n".join(rows)
+
+
+def coupled_responses(arm, gains: np.ndarray, K: np.ndarray, G0: np.ndarray, f_hz: np.ndarray,
+                      joints) -> tuple[dict[int, np.ndarray], float]:  # fmt: skip
+    """Each joint's reported response to its own command on the whole arm's small-signal
+    sampled model (:mod:`cobot_drill.analysis.arm_model`, the multibody links coupled), and the
+    closed loop's spectral radius."""
+    arm = dataclasses.replace(arm, ctrl=elastic_small_signal(gains, K, G0))
+    S, U, _, _ = _tick_maps(arm, Corner(0.0, 0.0), 0.0, 0.0, arm.substeps)
+    lam = np.linalg.eigvals(S)
+    n = arm.n
+    nc = arm.ctrl.L.shape[0] - n
+    Ns = S.shape[0]
+    cols = [j - 1 for j in joints]
+    X = np.array([np.linalg.solve(zk * np.eye(Ns) - S, U[:, cols])
+                  for zk in np.exp(2j * np.pi * np.asarray(f_hz) * 1e-3)])  # fmt: skip
+    # the link j (reported), read before the tick's command
+    out = {j: X[:, nc + n + j - 1, k] for k, j in enumerate(joints)}
+    return out, float(np.max(np.abs(lam)))
+
+
+def _coupled_setup(robot):
+    G0 = np.asarray(pin.computeGeneralizedGravityDerivatives(
+        robot.pin_model, robot.pin_model.createData(), robot.q_nom))  # fmt: skip
+    return arm_model(robot), np.array(robot.joint_physics.stiffness), 0.5 * (G0 + G0.T)
+
+
+def coupled_deviation(robot, gains: np.ndarray, targets: dict,
+                      nfreq: int = 40) -> list[tuple[float, float]]:  # fmt: skip
+    """Per joint (in ``targets``' order) the worst |ΔdB|, |Δdeg| of the coupled sampled model's
+    reported response from its target over the band."""
+    arm, K, G0 = _coupled_setup(robot)
+    f = np.geomspace(*F_BAND_HZ, nfreq)
+    H, _ = coupled_responses(arm, gains, K, G0, f, sorted(targets))
+    out = []
+    for j in sorted(targets):
+        x = H[j] / targets[j].freqresp(f)
+        out.append((float(np.max(np.abs(20 * np.log10(np.abs(x))))),
+                    float(np.max(np.abs(np.angle(x, deg=True))))))  # fmt: skip
+    return out
+
+
+#: Loads the calibrated arm must stay stable with (hand mass at the tool [kg], stiffness at the
+#: tip [N/m]): the operator's hand and the board the paper drilled.
+ROBUST_CASES = ((0.0, 0.0), (5.0, 0.0), (0.0, 50000.0), (5.0, 50000.0), (2.0, 17000.0))
+
+
+def as_gains(p: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """Feedback gains (5, n) from the torque-feedback form's (K_P, K_D, K_T, K_S, K_I) > 0
+    (docs/jpc.md): k_q = −K K_T, k_qd = −K K_S, k_th = K_P − k_q, k_thd = K_D − k_qd,
+    k_i = −K_I."""
+    KP, KD, KT, KS, KI = p
+    kq, kqd = -K * KT, -K * KS
+    return np.array([kq, kqd, KP - kq, KD - kqd, -KI])
+
+
+def torque_feedback_form(fb: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """(K_P, K_D, K_T, K_S, K_I) of feedback gains (5, n) (inverse of :func:`as_gains`)."""
+    kq, kqd, kth, kthd, ki = fb
+    return np.array([kq + kth, kqd + kthd, -kq / K, -kqd / K, -ki])
+
+
+def calibrate_robust(robot, gains: np.ndarray, targets: dict, weights: dict,
+                     nfreq: int = 30, max_nfev: int = 30, log=None,
+                     n_ff: int = 2) -> np.ndarray:  # fmt: skip
+    """Refine the gains (9, n) in the torque-feedback form (motor PD and integral action
+    positive, torque feedback and its derivative of either sign) so that each joint's reported
+    response on the coupled arm matches its target and the closed loop is stable for every
+    load of :data:`ROBUST_CASES`; the feed-forward of the command's first ``n_ff`` derivatives
+    by least squares (2: velocity and acceleration; the jerk and snap of a 1 kHz command that
+    changes its slope at every admittance sample kick the wrist to its torque limit)."""
+    arm, K, G0 = _coupled_setup(robot)
+    n = robot.n_joints
+    f = np.geomspace(*F_BAND_HZ, nfreq)
+    joints = sorted(targets)
+    R = {j: targets[j].freqresp(f) for j in joints}
+    tf0 = torque_feedback_form(gains[:5], K)
+    pos = [0, 1, 4]  # K_P, K_D, K_I > 0 (log); K_T, K_S of either sign (scaled)
+    scale = np.array([1.0, 1.0, 1.0, 1e-2, 1.0])[:, None]
+    x0 = tf0 / scale
+    x0[pos] = np.log(np.maximum(tf0[pos], 1e-4))
+    x0 = x0.ravel()
+
+    def full(p):
+        g = np.zeros((9, n))
+        q = p.reshape(5, n) * scale
+        q[pos] = np.exp(p.reshape(5, n)[pos])
+        g[:5] = as_gains(q, K)
+        base, _ = coupled_responses(arm, g, K, G0, f, joints)
+        cols = []
+        for m in range(n_ff):
+            gm = g.copy()
+            gm[5 + m] = 1.0
+            cols.append(coupled_responses(arm, gm, K, G0, f, joints)[0])
+        sc = np.array([1.0, 1e-2, 1e-4, 1e-6])[:n_ff]
+        for j in joints:
+            w = 1.0 / np.abs(R[j])
+            A = np.array([cols[m][j] - base[j] for m in range(n_ff)]).T * w[:, None]
+            y = (R[j] - base[j]) * w
+            g[5 : 5 + n_ff, j - 1] = (
+                np.linalg.lstsq(
+                    np.vstack([A.real, A.imag]) * sc, np.concatenate([y.real, y.imag]), rcond=None
+                )[0]
+                * sc
+            )
+        return g  # fmt: skip
+
+    def err(p):
+        g = full(p)
+        H, _ = coupled_responses(arm, g, K, G0, f, joints)
+        res = [np.concatenate([20 * np.log10(np.abs(H[j] / R[j])) / 0.5,
+                               np.angle(H[j] / R[j], deg=True) / 3.0]) * weights[j]
+               for j in joints]  # fmt: skip
+        a2 = dataclasses.replace(arm, ctrl=elastic_small_signal(g, K, G0))
+        rhos = [float(np.max(np.abs(np.linalg.eigvals(
+            _tick_maps(a2, Corner(m_h, 0.0), k, 0.0, a2.substeps)[0]))))
+            for m_h, k in ROBUST_CASES]  # fmt: skip
+        lim = np.array([RHO_MAX if k == 0.0 else RHO_MAX_LOADED for _, k in ROBUST_CASES])
+        res.append(1e2 * np.maximum(0.0, np.array(rhos) - lim) / (1.0 - lim))
+        if log is not None:
+            worst = max(np.max(np.abs(r)) for r in res[:-1])
+            log(f"worst {worst:.3f} rho {np.round(rhos, 6)}", g, worst, bool(np.all(res[-1] == 0)))
+        return np.concatenate(res)
+
+    r = scipy.optimize.least_squares(err, x0, max_nfev=max_nfev, diff_step=1e-2)
+    return full(r.x)
+
+
+def passive_start(robot, targets: dict) -> np.ndarray:
+    """A stable start (9, n) in the torque-feedback form: the motor's inertia halved by the
+    torque feedback (K_T = 1), a small torque-derivative gain (K_S = 2 ms), the motor stiffness
+    K_P in series with the spring giving the link T_i's natural frequency on M_ii, K_D for T_i's
+    damping on M_ii + B/2, K_I = K_P · 1/s; no feed-forward."""
+    arm, K, _ = _coupled_setup(robot)
+    M = np.diag(arm.M)
+    B = np.array(robot.joint_physics.rotor_inertia)
+    w2 = np.array([targets[j].a0 for j in sorted(targets)])
+    z = np.array([targets[j].zeta for j in sorted(targets)])
+    m_w2 = M * w2
+    KP = m_w2 * K / (K - m_w2)
+    KT = np.ones_like(K)
+    KD = 2.0 * z * np.sqrt(w2) * (M + B / (1.0 + KT))
+    g = np.zeros((9, len(K)))
+    g[:5] = as_gains(np.array([KP, KD, KT, np.full_like(K, 0.002), KP]), K)
+    return g
