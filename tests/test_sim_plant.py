@@ -233,23 +233,7 @@ def test_simulated_boundary_by_secant_at_one_point(robot):
     assert len(p.episodes) <= 5
 
 
-@pytest.mark.parametrize(
-    "case",
-    [
-        "contact",
-        pytest.param(
-            "soft",
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason=(
-                    "issue 24: the soft case's 8.8 Hz mode grows 0.064 1/s faster in the "
-                    "episodes than the analysis says (sigma +0.351 vs +0.286 at b_min - 2, "
-                    "-0.212 vs -0.276 at b_min + 2; f within 0.1 %)"
-                ),
-            ),
-        ),
-    ],
-)
+@pytest.mark.parametrize("case", ["contact", "soft"])
 def test_poles_agree_with_episodes_for_the_physical_arm(case):
     """The multibody model with the joints' physics (rotors, springs, friction, the elastic
     joints' controller) pole for pole against episodes of iiwa7_physical: a contact point near
