@@ -109,6 +109,12 @@ def test_plan_settles_and_uses_whole_periods(robot, dyn):
             assert np.max(np.abs(e.excitation(t))) == pytest.approx(cfg.amplitude_rad, rel=1e-9)
             assert e.excitation(np.array([0.0, 0.001]))[0] == 0.0  # faded in: no jump
             assert e.ramp_samples > 0
+        else:  # a stepped sine starts from rest: no velocity step, the fade-in not measured
+            u = e.excitation(np.arange(3) / 1000.0)
+            peak_step = e.amps[0] * 2 * np.pi * e.f0 / 1000.0
+            assert abs(u[0]) < 1e-15 and abs(u[1] - u[0]) < 1e-3 * peak_step
+            assert e.ramp_samples == cfg.ramp_periods * e.period_samples
+            assert e.measure_start == e.ramp_samples + e.settle_samples
 
 
 @pytest.mark.parametrize(

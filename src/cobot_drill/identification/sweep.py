@@ -10,8 +10,10 @@ a DFT over whole periods after settling (≥ 1 period and ≥ 5 slowest time con
   headroom its motor has left beside gravity (see :func:`torque_limited_amplitude`: the iiwa 7's
   J2 has 176 N·m, 62 of them holding θ_nom against gravity, and a 0.5° sine at 20 Hz would ask
   about 115 more); the period is a whole number of 1 ms samples (the frequency is rounded
-  accordingly and the measured frequency is reported). Harmonic distortion is
-  ``sqrt(|Y(2f)|² + |Y(3f)|²)/|Y(f)|``.
+  accordingly and the measured frequency is reported), faded in by a raised cosine over
+  ``ramp_periods`` periods before its settling (from rest: zero velocity and acceleration at the
+  onset; a velocity step would be a torque impulse through an acceleration feed-forward).
+  Harmonic distortion is ``sqrt(|Y(2f)|² + |Y(3f)|²)/|Y(f)|``.
 - **Multisine** (the band below ``multisine_below_hz``, where one stepped-sine period costs up to
   100 s of simulation): one run with lines at odd multiples n·f0 of the base f0 ≈ f_min (targets
   rounded to odd n, raised to the next free odd n where two coincide, so the band's lowest points
@@ -82,6 +84,8 @@ class SweepConfig:
         multisine_periods: measured periods of the multisine run (≥ 2; each costs 1/f_min).
         settle_periods: discarded periods before measuring (≥ 1).
         settle_time_constants: discarded slowest time constants before measuring (≥ 5).
+        ramp_periods: a stepped sine's raised-cosine fade-in before its settling [periods]
+            (0: the sine starts with a velocity step).
         multisine_below_hz: frequencies below this are measured in one multisine run (0: never).
         distortion_limit: harmonic distortion above which a point is flagged [-].
         torque_fraction: share of a joint's torque headroom (limit minus gravity at q0) a
@@ -99,6 +103,7 @@ class SweepConfig:
     multisine_periods: int = param(2, lo=2, hi=50)
     settle_periods: int = param(1, lo=1, hi=50)
     settle_time_constants: float = param(5.0, lo=5.0, hi=100.0)
+    ramp_periods: int = param(2, lo=0, hi=50)
     multisine_below_hz: float = param(1.0, lo=0.0, hi=F_NYQUIST, unit="Hz")
     distortion_limit: float = param(0.05, lo=0.0, lo_open=True, hi=1.0)
     torque_fraction: float = param(0.5, lo=0.0, hi=1.0)
@@ -183,8 +188,9 @@ class Experiment:
         settle_samples: discarded samples (a whole number of periods).
         periods: measured periods.
         kind: "sine" or "multisine".
-        ramp_samples: raised-cosine fade-in before the settling (a multisine does not start at
-            0: a jump of the reference would saturate the torque on the first tick).
+        ramp_samples: raised-cosine fade-in before the settling: a multisine does not start at
+            0, a sine starts with a velocity step (through an acceleration feed-forward either
+            is a torque impulse).
     """
 
     joint: int
@@ -496,7 +502,8 @@ def plan_experiments(
                 config.settle_periods, int(np.ceil(config.settle_time_constants * tau * fa))
             )
             Af = torque_limited_amplitude(A, fa, j, dynamics, budget, config.torque_fraction)
-            exps.append(Experiment(j, Np, (1,), (Af,), (0.0,), n_per * Np, config.periods, "sine"))
+            exps.append(Experiment(j, Np, (1,), (Af,), (0.0,), n_per * Np, config.periods, "sine",
+                                   ramp_samples=config.ramp_periods * Np))  # fmt: skip
     return exps
 
 
