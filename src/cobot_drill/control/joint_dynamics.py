@@ -155,13 +155,6 @@ class JointDynamics:
             raise ConfigError(f"unknown joint {joint!r}; valid joints: 1..{self.n_joints}")
         return self.joints[joint - 1]
 
-    def replace_joint(self, joint: int, tf: JointTF) -> JointDynamics:
-        """A copy with joint number ``joint`` given the reference dynamics ``tf``."""
-        self.tf(joint)
-        joints = list(self.joints)
-        joints[joint - 1] = tf
-        return dataclasses.replace(self, joints=tuple(joints))
-
 
 def load_joint_dynamics(path: str | Path | None = None, n_joints: int = 7) -> JointDynamics:
     """Load and validate per-joint reference dynamics (default ``scenarios/joint_dynamics``).
