@@ -25,12 +25,13 @@ a DFT over whole periods after settling (≥ 1 period and ≥ 5 slowest time con
   would saturate the torque.
 
 Per period p the response H_p = Y_p/U_p is computed; H = ΣY/ΣU over all periods, its uncertainty
-std(H_p)/√P. A point is flagged (and not fitted) if the torque saturated at any tick of its run or
-the distortion exceeds ``distortion_limit``.
+std(H_p)/√P. A stepped sine whose torque saturated is run again at half the amplitude (at most
+``saturation_retries`` times); a point is flagged (and not fitted) if the torque saturated at any
+tick of its last run or the distortion exceeds ``distortion_limit``.
 
-The measured joint is what the JPC measures and FRI reports: the arm's joint (rigid joints) or,
-with elastic joints, the motor (link-referred). For elastic joints the link's own response is
-measured beside it (``H_link``). A :class:`SweepRig` runs the sweep on a robot definition changed
+The measured joint is what FRI reports: the arm's joint (rigid joints) or, with elastic joints,
+the link through the torque sensor (docs/robot.md); the link's own response is kept beside it
+(``H_link``). A :class:`SweepRig` runs the sweep on a robot definition changed
 in code (a study's joint physics) and with a payload the controller does not know: the
 operator's hand (its weight held, as the episodes do) or a heavier tool.
 """
@@ -86,6 +87,8 @@ class SweepConfig:
         settle_time_constants: discarded slowest time constants before measuring (≥ 5).
         ramp_periods: a stepped sine's raised-cosine fade-in before its settling [periods]
             (0: the sine starts with a velocity step).
+        saturation_retries: a stepped sine whose torque saturated is run again at half the
+            amplitude, at most this many times (the planner's torque estimate is a prior).
         multisine_below_hz: frequencies below this are measured in one multisine run (0: never).
         distortion_limit: harmonic distortion above which a point is flagged [-].
         torque_fraction: share of a joint's torque headroom (limit minus gravity at q0) a
@@ -104,6 +107,7 @@ class SweepConfig:
     settle_periods: int = param(1, lo=1, hi=50)
     settle_time_constants: float = param(5.0, lo=5.0, hi=100.0)
     ramp_periods: int = param(2, lo=0, hi=50)
+    saturation_retries: int = param(2, lo=0, hi=5)
     multisine_below_hz: float = param(1.0, lo=0.0, hi=F_NYQUIST, unit="Hz")
     distortion_limit: float = param(0.05, lo=0.0, lo_open=True, hi=1.0)
     torque_fraction: float = param(0.5, lo=0.0, hi=1.0)
@@ -191,6 +195,7 @@ class Experiment:
         ramp_samples: raised-cosine fade-in before the settling: a multisine does not start at
             0, a sine starts with a velocity step (through an acceleration feed-forward either
             is a torque impulse).
+        retries: runs again at half the amplitude allowed when the torque saturates.
     """
 
     joint: int
@@ -202,6 +207,7 @@ class Experiment:
     periods: int
     kind: str
     ramp_samples: int = 0
+    retries: int = 0
 
     @property
     def f0(self) -> float:
@@ -248,6 +254,8 @@ class ExperimentResult:
         u, y: the reference's and the response's deviation at 1 kHz [rad], when kept (a sweep
             with ``keep_series``: what a recording shows, from the run itself).
         H_link: with elastic joints, the link's θ_i/θ_i^ref at the lines (else None).
+        amplitude_rad: the amplitude of the run measured (the planned one, or lower after a
+            saturated run) [rad].
     """
 
     joint: int
@@ -261,6 +269,7 @@ class ExperimentResult:
     u: np.ndarray | None = None
     y: np.ndarray | None = None
     H_link: np.ndarray | None = None
+    amplitude_rad: float = float("nan")
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -503,7 +512,8 @@ def plan_experiments(
             )
             Af = torque_limited_amplitude(A, fa, j, dynamics, budget, config.torque_fraction)
             exps.append(Experiment(j, Np, (1,), (Af,), (0.0,), n_per * Np, config.periods, "sine",
-                                   ramp_samples=config.ramp_periods * Np))  # fmt: skip
+                                   ramp_samples=config.ramp_periods * Np,
+                                   retries=config.saturation_retries))  # fmt: skip
     return exps
 
 
@@ -627,9 +637,15 @@ def run_experiment(
     keep_series: bool = False,
     rig: SweepRig | None = None,
 ) -> ExperimentResult:
-    """Simulate one experiment on the arm and measure its lines."""
+    """Simulate one experiment on the arm and measure its lines (a saturated stepped sine
+    again at half the amplitude, up to ``exp.retries`` times)."""
     t0 = time.perf_counter()
     out = simulate_experiment(exp, q0, dynamics, mode, robot_name, rig)
+    for _ in range(exp.retries if exp.kind == "sine" else 0):
+        if not out[2]:
+            break
+        exp = dataclasses.replace(exp, amps=tuple(0.5 * a for a in exp.amps))
+        out = simulate_experiment(exp, q0, dynamics, mode, robot_name, rig)
     du, y, saturated = out[:3]
     s = exp.measure_start
     freqs, H, H_std, dist = analyse(exp, y[s:], du[s:])
@@ -646,6 +662,7 @@ def run_experiment(
         u=du if keep_series else None,
         y=y if keep_series else None,
         H_link=H_link,
+        amplitude_rad=float(max(exp.amps)),
     )
 
 
