@@ -4,8 +4,9 @@
 From the robot's current gains (default) or, with --from-scratch, from a stable start in the
 torque-feedback form: the gains refined on the coupled arm's sampled small-signal model so that
 each joint's reported response matches its T_i over 0.01-20 Hz, stable with a 5 kg hand and a
-50000 N/m board (cobot_drill.identification.calibrate.calibrate_robust); the command's velocity
-and acceleration fed forward. Exit status: 0 done, 2 bad input.
+50000 N/m board, each link held at least as stiffly as its T_i's mode implies
+(cobot_drill.identification.calibrate.calibrate_robust); the command's velocity and acceleration
+fed forward. Exit status: 0 done, 2 bad input.
 """
 
 from __future__ import annotations

@@ -24,6 +24,15 @@ F_BAND_HZ = (0.01, 20.0)
 RHO_MAX = 0.99995
 #: The same in contact with a board (its integral action slows down against the board).
 RHO_MAX_LOADED = 0.99999
+#: The least damping ratio of the closed loop's oscillatory modes (above 0.5 Hz), every load.
+ZETA_MIN = 0.05
+
+
+def least_damping(lam: np.ndarray, dt_s: float = 1e-3, f_min_hz: float = 0.5) -> float:
+    """The least damping ratio ζ = −σ/|s| of the modes s = ln(λ)/dt above ``f_min_hz``."""
+    s = np.log(lam[np.abs(lam) > 1e-12].astype(complex)) / dt_s
+    osc = np.abs(s.imag) > 2 * np.pi * f_min_hz
+    return float(np.min(-s.real[osc] / np.abs(s[osc]))) if osc.any() else 1.0
 
 
 def joint_control_table(gains: np.ndarray, residuals: list[tuple[float, float]]) -> str:
@@ -37,8 +46,9 @@ def joint_control_table(gains: np.ndarray, residuals: list[tuple[float, float]])
         "calibrate_robust): the gains refined on the coupled arm's sampled small-signal model "
         "at q_nom so that each joint's reported response matches T_i over 0.01-20 Hz (the "
         "paper's joints weighted 1, the assumed 0.2), stable with a 5 kg hand and a 50000 N/m "
-        "board; velocity and acceleration feed-forward (f3 = f4 = 0). Worst deviation from T_i "
-        f'on that model: {worst}"'
+        "board with every oscillatory mode damped zeta >= 0.05, each link held at least as "
+        "stiffly as M_ii w_i^2 (its T_i's mode; both constraints met within 1 %); velocity and "
+        f'acceleration feed-forward (f3 = f4 = 0). Worst deviation from T_i on that model: {worst}"'
     )
     for i, k in enumerate(names):
         vals = ", ".join(f"{v:.10g}" for v in gains[i])
@@ -106,17 +116,39 @@ def torque_feedback_form(fb: np.ndarray, K: np.ndarray) -> np.ndarray:
     return np.array([kq + kth, kqd + kthd, -kq / K, -kqd / K, -ki])
 
 
+def link_stiffness(gains: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """Each joint's proportional stiffness against a torque at its link, the integral action
+    aside [N·m/rad] (n,): K K_P / (K (1 + K_T) + K_P) (docs/jpc.md)."""
+    KP, _, KT, _, _ = torque_feedback_form(gains[:5], K)
+    return K * KP / (K * (1.0 + KT) + KP)
+
+
+def held_link_stiffness(robot, targets: dict) -> np.ndarray:
+    """M_ii ω_i² [N·m/rad] (n,): the stiffness that holds link i (the others held) at its
+    T_i's natural frequency ω_i (the T_i read as the controller-held elastic joint's mode)."""
+    arm = arm_model(robot)
+    return np.diag(arm.M) * np.array([targets[j].a0 for j in sorted(targets)])
+
+
+#: The calibration's floor on :func:`link_stiffness`, as a share of :func:`held_link_stiffness`.
+STIFFNESS_FLOOR = 1.0
+
+
 def calibrate_robust(robot, gains: np.ndarray, targets: dict, weights: dict,
-                     nfreq: int = 30, max_nfev: int = 30, log=None,
-                     n_ff: int = 2) -> np.ndarray:  # fmt: skip
+                     nfreq: int = 30, max_nfev: int = 30, log=None, n_ff: int = 2,
+                     stiffness_floor: float = STIFFNESS_FLOOR) -> np.ndarray:  # fmt: skip
     """Refine the gains (9, n) in the torque-feedback form (motor PD and integral action
     positive, torque feedback and its derivative of either sign) so that each joint's reported
-    response on the coupled arm matches its target and the closed loop is stable for every
-    load of :data:`ROBUST_CASES`; the feed-forward of the command's first ``n_ff`` derivatives
-    by least squares (2: velocity and acceleration; the jerk and snap of a 1 kHz command that
-    changes its slope at every admittance sample kick the wrist to its torque limit)."""
+    response on the coupled arm matches its target, the closed loop is stable for every load of
+    :data:`ROBUST_CASES` (spectral radius, and every oscillatory mode damped at least
+    :data:`ZETA_MIN`) and each link is held at least ``stiffness_floor`` times as stiffly as
+    its T_i's mode implies (:func:`held_link_stiffness`); the feed-forward of the command's
+    first ``n_ff`` derivatives by least squares (2: velocity and acceleration; the jerk and snap
+    of a 1 kHz command that changes its slope at every admittance sample kick the wrist to its
+    torque limit)."""
     arm, K, G0 = _coupled_setup(robot)
     n = robot.n_joints
+    k_floor = stiffness_floor * held_link_stiffness(robot, targets)
     f = np.geomspace(*F_BAND_HZ, nfreq)
     joints = sorted(targets)
     R = {j: targets[j].freqresp(f) for j in joints}
@@ -158,14 +190,18 @@ def calibrate_robust(robot, gains: np.ndarray, targets: dict, weights: dict,
                                np.angle(H[j] / R[j], deg=True) / 3.0]) * weights[j]
                for j in joints]  # fmt: skip
         a2 = dataclasses.replace(arm, ctrl=elastic_small_signal(g, K, G0))
-        rhos = [float(np.max(np.abs(np.linalg.eigvals(
-            _tick_maps(a2, Corner(m_h, 0.0), k, 0.0, a2.substeps)[0]))))
-            for m_h, k in ROBUST_CASES]  # fmt: skip
+        lams = [np.linalg.eigvals(_tick_maps(a2, Corner(m_h, 0.0), k, 0.0, a2.substeps)[0])
+                for m_h, k in ROBUST_CASES]  # fmt: skip
+        rhos = [float(np.max(np.abs(lam))) for lam in lams]
+        zetas = np.array([least_damping(lam) for lam in lams])
         lim = np.array([RHO_MAX if k == 0.0 else RHO_MAX_LOADED for _, k in ROBUST_CASES])
-        res.append(1e2 * np.maximum(0.0, np.array(rhos) - lim) / (1.0 - lim))
+        res.append(np.concatenate([1e2 * np.maximum(0.0, np.array(rhos) - lim) / (1.0 - lim),
+                                   1e2 * np.maximum(0.0, 1.0 - zetas / ZETA_MIN)]))  # fmt: skip
+        res.append(1e2 * np.maximum(0.0, 1.0 - link_stiffness(g, K) / k_floor))
         if log is not None:
-            worst = max(np.max(np.abs(r)) for r in res[:-1])
-            log(f"worst {worst:.3f} rho {np.round(rhos, 6)}", g, worst, bool(np.all(res[-1] == 0)))
+            worst = max(np.max(np.abs(r)) for r in res[:-2])
+            ok = bool(np.all(res[-1] == 0) and np.all(res[-2] == 0))
+            log(f"worst {worst:.3f} rho {np.round(rhos, 6)}", g, worst, ok)
         return np.concatenate(res)
 
     r = scipy.optimize.least_squares(err, x0, max_nfev=max_nfev, diff_step=1e-2)
