@@ -31,14 +31,6 @@ TINY = dataclasses.replace(
 )
 
 
-#: Issue 24: the report's arm-physics stage sweeps iiwa7_physical at 0.5 deg; the calibrated
-#: controller's acceleration feed-forward turns each stepped sine's onset (a velocity step) into a
-#: torque impulse beyond J2's limit (427 N*m at 6 Hz), so the sweep flags its points as saturated
-#: and the stage stops. Fix: a sine that ramps in (identification/sweep.py) or a smoother
-#: feed-forward (recalibration).
-_ONSET = pytest.mark.xfail(strict=True, reason="issue 24: the sweep's onset saturates J2")
-
-
 @pytest.fixture(scope="module")
 def stage(tmp_path_factory):
     out = tmp_path_factory.mktemp("physics") / "report"
@@ -49,11 +41,10 @@ def stage(tmp_path_factory):
     return rep, {r.quantity: r for r in rep.rows}
 
 
-@_ONSET
 def test_identification_rows_check_the_issues_tolerance(stage):
     _, rows = stage
     for case in ("nominal", "hand 5 kg", "tool +2 kg"):
-        r = rows[f"iiwa7_physical: T2 at θ_nom, {case} (motor side), 0.01–20 Hz vs paper"]
+        r = rows[f"iiwa7_physical: T2 at θ_nom, {case} (reported link), 0.01–20 Hz vs paper"]
         if case == "nominal":  # the issue's check: the arm as the paper identified it
             assert r.tolerance == "≤ 0.5 dB, ≤ 3°" and r.passed in (True, False)
         else:  # a payload's deviation is what the sweep measures: no verdict
@@ -63,11 +54,14 @@ def test_identification_rows_check_the_issues_tolerance(stage):
                    .split(", "))  # fmt: skip
         if case == "nominal":
             assert r.passed == (db <= 0.5 and deg <= 3.0)
-    # The motor side of the physical arm reproduces the paper's T2 (issue 14, item 2).
-    assert rows["iiwa7_physical: T2 at θ_nom, nominal (motor side), 0.01–20 Hz vs paper"].passed
 
 
-@_ONSET
+def test_nominal_T2_row_meets_the_issues_tolerance(stage):
+    """Issue 24, item 2: the reported link's T2 at θ_nom within 0.5 dB / 3° of the paper's."""
+    _, rows = stage
+    assert rows["iiwa7_physical: T2 at θ_nom, nominal (reported link), 0.01–20 Hz vs paper"].passed
+
+
 def test_tip_stiffness_rows_physical_below_ideal(stage):
     _, rows = stage
     vals = {}
@@ -79,7 +73,6 @@ def test_tip_stiffness_rows_physical_below_ideal(stage):
     assert vals["iiwa7_physical"] < vals["iiwa7"] / 5  # the joints' springs in series
 
 
-@_ONSET
 def test_sensitivity_rows_are_the_changed_robots_analysis(stage):
     _, rows = stage
     spec = load_robot_spec("iiwa7_physical")
@@ -97,7 +90,6 @@ def test_sensitivity_rows_are_the_changed_robots_analysis(stage):
         assert r.ours == expect + " N·s/m"
 
 
-@_ONSET
 def test_workspace_rows_are_the_per_pose_analysis(stage):
     _, rows = stage
     robot = load_named_robot("iiwa7_physical")
@@ -118,7 +110,6 @@ def test_workspace_rows_are_the_per_pose_analysis(stage):
         assert r.ours == f"{'yes' if all(ok) else 'no'} ({sum(ok)}/2 poses)"
 
 
-@_ONSET
 def test_report_carries_the_section_and_figures(stage):
     rep, _ = stage
     md = (rep.out / "report.md").read_text()

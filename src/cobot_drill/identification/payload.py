@@ -4,8 +4,8 @@ with a heavier tool, and the arm's stiffness at the tip (issue 14, item 3).
 The controller's model knows the arm and the tool, never the hand; a 2 kg heavier tool is a
 payload its model does not know either (KUKA's load data not updated). Each case is a full sine
 sweep (:mod:`.sweep`) of the joints that move the tip along the axis, fitted (:mod:`.fit`) and
-put beside the paper's identified T2, T4, T6; with elastic joints the sweep measures the motor
-side (what the JPC and FRI measure) and the link side beside it.
+put beside the paper's identified T2, T4, T6; with elastic joints the sweep measures what FRI
+reports, the link through the torque sensor (docs/robot.md).
 
 The tip's stiffness along the drilling axis: static and over 1-20 Hz, from the small-signal model
 of the simulated arm (:func:`cobot_drill.analysis.arm_model.tip_compliance`, exact for the
@@ -55,12 +55,12 @@ class JointCase:
 
     Attributes:
         joint: joint number.
-        fit: the 2/1 fit of the measured (motor-side with elastic joints) response.
+        fit: the 2/1 fit of the measured (reported) response.
         max_db, max_deg: the measured points' largest deviation from the paper's T_i [dB, deg]
             (NaN: the paper has no T_i for this joint).
         fit_link: elastic joints: the 2/1 fit of the link's response (None otherwise).
         max_db_link, max_deg_link: the link's largest deviation from the paper's T_i.
-        freqs_hz, H: the measured (unflagged) points: frequencies [Hz] and the motor-side
+        freqs_hz, H: the measured (unflagged) points: frequencies [Hz] and the reported
             response (None: not kept).
     """
 
@@ -132,7 +132,7 @@ def fit_deviation(fit: Fit21, joint: int, f_hz: np.ndarray = CHECK_BAND_HZ) -> t
 
 
 def case_check(row: JointCase) -> tuple[float, float, bool]:
-    """The issue's check of one case's joint (motor side, what the JPC and FRI measure): the
+    """The issue's check of one case's joint (the reported position, as FRI reports it): the
     larger of the fit's deviation from the paper's T_i over 0.01-20 Hz and the measured points'
     [dB, deg], and whether both are within 0.5 dB and 3 deg."""
     fdb, fdeg = fit_deviation(row.fit, row.joint)
@@ -141,7 +141,7 @@ def case_check(row: JointCase) -> tuple[float, float, bool]:
 
 
 def plot_payload_study(study: dict[str, list[JointCase]], path) -> None:
-    """Bode plot of each case's measured points (markers) and fit (dashed), motor side, beside
+    """Bode plot of each case's measured points (markers) and fit (dashed), reported, beside
     the paper's T_i, one column per joint."""
     paper = paper_joint_tfs()
     joints = [r.joint for r in next(iter(study.values()))]
@@ -162,7 +162,7 @@ def plot_payload_study(study: dict[str, list[JointCase]], path) -> None:
             if row.H is not None:
                 am.semilogx(row.freqs_hz, 20 * np.log10(np.abs(row.H)), f"C{i}o", ms=3)
                 ap.semilogx(row.freqs_hz, np.degrees(np.angle(row.H)), f"C{i}o", ms=3)
-        am.set_title(f"T{j} (motor side)", fontsize=9)
+        am.set_title(f"T{j} (reported)", fontsize=9)
         am.set_ylabel("magnitude [dB]")
         ap.set_ylabel("phase [deg]")
         ap.set_xlabel("frequency [Hz]")
@@ -176,19 +176,19 @@ def plot_payload_study(study: dict[str, list[JointCase]], path) -> None:
 def payload_table(study: dict[str, list[JointCase]]) -> str:
     """The study as a text table, the paper's T_i beside each case's fit."""
     paper = paper_joint_tfs()
-    lines = [f"{'case':12} {'joint':>5} {'':6} {'b1':>8} {'b0':>8} {'a1':>8} {'a0':>8} "
+    lines = [f"{'case':12} {'joint':>5} {'':8} {'b1':>8} {'b0':>8} {'a1':>8} {'a0':>8} "
              f"{'max dB':>7} {'max deg':>7}"]  # fmt: skip
     for label, rows in study.items():
         for row in rows:
-            for side, fit, db, deg in (("motor", row.fit, row.max_db, row.max_deg),
+            for side, fit, db, deg in (("reported", row.fit, row.max_db, row.max_deg),
                                        ("link", row.fit_link, row.max_db_link,
                                         row.max_deg_link)):  # fmt: skip
                 if fit is None:
                     continue
-                lines.append(f"{label:12} {row.joint:>5} {side:6} {fit.b1:8.2f} {fit.b0:8.1f} "
+                lines.append(f"{label:12} {row.joint:>5} {side:8} {fit.b1:8.2f} {fit.b0:8.1f} "
                              f"{fit.a1:8.2f} {fit.a0:8.1f} {db:7.2f} {deg:7.2f}")  # fmt: skip
     for j, t in paper.items():
-        lines.append(f"{'paper':12} {j:>5} {'':6} {t.b1:8.2f} {t.b0:8.1f} {t.a1:8.2f} "
+        lines.append(f"{'paper':12} {j:>5} {'':8} {t.b1:8.2f} {t.b0:8.1f} {t.a1:8.2f} "
                      f"{t.a0:8.1f}")  # fmt: skip
     return "\n".join(lines)
 
