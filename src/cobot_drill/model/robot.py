@@ -405,7 +405,7 @@ class RobotModel:
 
     @property
     def elastic(self) -> bool:
-        """The joints are elastic: the JPC measures and drives the motor side."""
+        """The joints are elastic: the JPC drives the motors, reads them and the torque sensors."""
         return self.joint_physics is not None and self.joint_physics.elastic
 
     @property

@@ -114,10 +114,10 @@ def plot(res: Result, ctx: Context) -> Figures:
         "payload": ctx.figure(
             folder / "identification" / "payload_bode.png",
             "arm_physics_payload_bode.png",
-            f"{name}: T2, T4, T6 measured (markers) and fitted (dashed) on the motor side "
-            "without payload, with the hand and with the heavier tool, beside the paper's "
-            "(grey). Measured points near the links' resonance can exceed the tolerance where "
-            "the smooth 2/1 fit does not; the check takes the larger.",
+            f"{name}: T2, T4, T6 measured (markers) and fitted (dashed), the reported (link) "
+            "position, without payload, with the hand and with the heavier tool, beside the "
+            "paper's (grey). The check takes the larger of the fit's and the measured points' "
+            "deviation.",
         ),
         "sensitivity": ctx.figure(
             folder / "sensitivity" / "sensitivity.png",
@@ -149,16 +149,20 @@ def _intro(res: Result, ctx: Context) -> Paragraph:
             f"on a {cfg.workspace_n_m} x {cfg.workspace_n_b} (m, b) grid (full: 24 x 48)."
         )
     return Paragraph(
-        f"Everything else in this report is the default robot {ctx.robot.name}, whose joints are "
-        f"ideal (no friction, armature or elasticity). Robot {name} has the same kinematics, tool "
-        "and scene with joint friction (Coulomb + viscous), armature and series elasticity (a "
-        "rotor, a spring and a damper to each link) as parameters of its definition, each with "
-        f"its source or stated assumption (scenarios/robots/{name}.toml; none is an iiwa 7 "
-        "measurement). Its JPC measures and drives the motor side, as a real joint servo: the "
-        "command prefilter is the paper's T_i (what FRI's interpolation and trajectory smoothing "
-        "do to a command, identified by the paper from commanded to measured position), the "
-        "servo is a stiff computed-torque loop on the rotor that adds nothing measurable to T_i "
-        "below 20 Hz; the link behind the spring has dynamics of its own." + quick
+        f"Everything else in this report is the default robot {ctx.robot.name}: ideal joints "
+        "under the paper's T_i imposed as a command prefilter (the paper's assumptions). Robot "
+        f"{name} has the same kinematics, tool and scene with elastic joints of the LBR class: "
+        "per joint a rotor (armature), a harmonic-drive spring and damper to the link, Coulomb "
+        "and viscous friction, each value with its source or stated assumption "
+        f"(scenarios/robots/{name}.toml; none is an iiwa 7 measurement). Its joint controller "
+        "has no prefilter: state feedback of the motor encoders and the joint torque sensors "
+        "with integral action on the link's error and the command's velocity and acceleration "
+        "fed forward (the flexible-joint structure of Albu-Schäffer, Ott and Hirzinger), its "
+        "gains calibrated on the coupled arm's sampled small-signal model so that the reported "
+        "position's response at θ_nom without payload is the paper's T_i, with each link held "
+        "at least as stiffly as its T_i's mode implies (docs/jpc.md). FRI is assumed to report "
+        "the link, estimated through the torque sensor. Away from θ_nom and with a payload the "
+        "same gains act on other physics: those T_i are predictions." + quick
     )
 
 
@@ -179,7 +183,7 @@ def _identification(res: Result) -> tuple[list[Row], list]:
             nominal = label == "nominal"
             rows.append(
                 Row(
-                    f"{name}: T{jc.joint} at θ_nom, {label} (motor side), 0.01–20 Hz vs paper",
+                    f"{name}: T{jc.joint} at θ_nom, {label} (reported link), 0.01–20 Hz vs paper",
                     f"({t.b1:g} s + {t.b0:g})/(s² + {t.a1:g} s + {t.a0:g})",
                     f"({f.b1:.4g} s + {f.b0:.4g})/(s² + {f.a1:.4g} s + {f.a0:.4g}); "
                     f"{db:.2f} dB, {deg:.2f}°",
@@ -187,22 +191,19 @@ def _identification(res: Result) -> tuple[list[Row], list]:
                     ok if nominal else None,
                 )
             )
-            table.append(_fit_cells(label, jc.joint, "motor", f, db, deg))
-            if jc.fit_link is not None:
-                link = (jc.max_db_link, jc.max_deg_link)
-                table.append(_fit_cells(label, jc.joint, "link", jc.fit_link, *link))
+            table.append(_fit_cells(label, jc.joint, "reported", f, db, deg))
     for j, t in paper.items():
         table.append(
             ("paper", f"T{j}", "-", f"{t.b1:g}", f"{t.b0:g}", f"{t.a1:g}", f"{t.a0:g}", "-", "-")
         )
     blocks = [
         Paragraph(
-            "T_i identified at θ_nom by the sine sweep on the physical arm: without payload, with "
-            "a 5 kg hand the controller's model does not know, and with a 2 kg heavier tool (its "
-            "load data not updated). The motor side is what the JPC and FRI measure and what the "
-            "paper's T_i are compared with (the larger of the fit's deviation over 0.01–20 Hz and "
-            "the measured points'); the link side (measured points' deviation) shows the joints' "
-            "own resonance, which the motor-side measurement does not see."
+            "T_i identified at θ_nom by the sine sweep on the physical arm: without payload (the "
+            "calibration's case: the check), with a 5 kg hand the controller's model does not "
+            "know, and with a 2 kg heavier tool (its load data not updated): the payload cases "
+            "are predictions (the paper: bandwidth falls with the load a joint carries). The "
+            "response is the reported position, the link through the torque sensor; the "
+            "deviation is the larger of the 2/1 fit's over 0.01–20 Hz and the measured points'."
         ),
         Table(
             ("case", "T_i", "side", "b1", "b0", "a1", "a0", "max dB vs paper", "max deg vs paper"),
