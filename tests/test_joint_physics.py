@@ -337,3 +337,32 @@ def test_a_configuration_that_diverges_in_mujoco_is_predicted_unstable():
         bad = int(sim.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
         assert (bad > 0) == diverges
         assert (rho > 1.0) == diverges
+
+
+def test_the_calibration_holds_each_link_and_damps_every_mode(phys):
+    """Issue 24 (b): the calibrated gains hold each link at least as stiffly as its T_i's mode
+    implies (the soft J2 of the first calibration, 116 N·m/rad, let the bit pass beside the
+    board's face) and damp every oscillatory mode with each load of ROBUST_CASES (both within
+    1 %, the calibration's penalties being soft)."""
+    from cobot_drill.analysis.arm_model import _tick_maps
+    from cobot_drill.control.jpc import elastic_small_signal
+    from cobot_drill.identification import calibrate as cal
+
+    dyn = load_joint_dynamics(phys.joint_dynamics)
+    targets = {j: dyn.tf(j) for j in range(1, 8)}
+    G, K = phys.joint_control.matrix, np.array(phys.joint_physics.stiffness)
+    assert np.all(cal.link_stiffness(G, K) >= 0.99 * cal.held_link_stiffness(phys, targets))
+    arm, K, G0 = cal._coupled_setup(phys)
+    arm = dataclasses.replace(arm, ctrl=elastic_small_signal(G, K, G0))
+    for m_h, k in cal.ROBUST_CASES:
+        lam = np.linalg.eigvals(_tick_maps(arm, Corner(m_h, 0.0), k, 0.0, arm.substeps)[0])
+        assert np.max(np.abs(lam)) < 1.0
+        assert cal.least_damping(lam) >= 0.99 * cal.ZETA_MIN, (m_h, k)
+
+
+def test_least_damping_reads_the_modes_of_a_sampled_system():
+    from cobot_drill.identification.calibrate import least_damping
+
+    s = np.array([-0.1 * 2 * np.pi * 5 + 2j * np.pi * 5 * np.sqrt(0.99), -3.0])
+    lam = np.exp(np.concatenate([s, s.conj()]) * 1e-3)
+    assert least_damping(lam) == pytest.approx(0.1, rel=1e-9)
