@@ -213,6 +213,11 @@ def _identification(res: Result) -> tuple[list[Row], list]:
     return rows, blocks
 
 
+def _stiffness_cell(k: float) -> str:
+    """A tip stiffness [N/m] for the table; beyond 1e12 the model's integral action (∞)."""
+    return "∞ (integral action)" if k > 1e12 else f"{k:.3g}"
+
+
 def _stiffness(res: Result, ctx: Context) -> tuple[list[Row], list]:
     tab, robots = res.stiffness, (ctx.robot.name, res.robot)
     f = tab[res.robot]["f_hz"]
@@ -220,7 +225,8 @@ def _stiffness(res: Result, ctx: Context) -> tuple[list[Row], list]:
     for i, fi in enumerate(f):
         cells = ["static" if fi == 0.0 else f"{fi:g}", "∞ (rigid arm assumed)"]
         for r in robots:
-            cells += [f"{tab[r]['model_N_per_m'][i]:.3g}", f"{tab[r]['simulated_N_per_m'][i]:.3g}"]
+            cells += [_stiffness_cell(tab[r]["model_N_per_m"][i]),
+                      _stiffness_cell(tab[r]["simulated_N_per_m"][i])]  # fmt: skip
         table.append(tuple(cells))
     band = [i for i, fi in enumerate(f) if 1.0 <= fi <= 20.0]
     rows = []
