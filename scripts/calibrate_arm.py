@@ -4,40 +4,50 @@
 From the robot's current gains (default) or, with --from-scratch, from a stable start in the
 torque-feedback form: the gains refined on the coupled arm's sampled small-signal model so that
 each joint's reported response matches its T_i over 0.01-20 Hz, stable with a 5 kg hand and a
-50000 N/m board, each link held at least as stiffly as its T_i's mode implies
-(cobot_drill.identification.calibrate.calibrate_robust); the command's velocity and acceleration
-fed forward. Exit status: 0 done, 2 bad input.
+50000 N/m board with every mode damped, each link held at least as stiffly as its T_i's mode
+implies (cobot_drill.identification.calibrate.calibrate_robust); the command's velocity and
+acceleration fed forward.
+
+Exit status: 0 done, 2 bad input (one line on stderr), 1 failed, 130 interrupted.
 """
 
+# ruff: noqa: E402 (the heavy imports come after the command line is checked)
 from __future__ import annotations
 
+import signal
+
+if __name__ == "__main__":  # a Ctrl-C or SIGTERM while importing waits for cli.run: one line, 130
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C and ends it
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+
 import argparse
-import sys
 
-from cobot_drill.control.joint_dynamics import load_joint_dynamics
-from cobot_drill.identification.calibrate import (
-    calibrate_robust,
-    coupled_deviation,
-    joint_control_table,
-    passive_start,
-)
-from cobot_drill.model.robots import load_named_robot, robot_names
+from cobot_drill.errors import InputError
+from cobot_drill.run import cli
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--robot", default="iiwa7_physical")
-    ap.add_argument("--from-scratch", action="store_true")
-    ap.add_argument("--evaluations", type=int, default=40)
-    args = ap.parse_args()
-    if args.robot not in robot_names():
-        print(f"--robot {args.robot!r}: valid robots: {', '.join(robot_names())}", file=sys.stderr)
-        return 2
+def build_parser() -> cli.Parser:
+    p = cli.Parser(__file__, __doc__)
+    p.add_argument(
+        "--robot", type=cli.text("a robot name", cli.robot_names()), default="iiwa7_physical",
+        help="robot definition with elastic joints (scenarios/robots/)",
+    )  # fmt: skip
+    p.add_argument("--from-scratch", action="store_true", help="start from the passive gains")
+    p.add_argument(
+        "--evaluations", type=cli.integer(1, 1000), default=40,
+        help="least-squares evaluations (each about 36 model solves)",
+    )  # fmt: skip
+    return p
+
+
+@cli.script(build_parser)
+def main(args: argparse.Namespace) -> int:
     robot = load_named_robot(args.robot)
     if not robot.elastic or (robot.joint_control is None and not args.from_scratch):
-        print(f"--robot {args.robot!r}: needs elastic joints (and gains, or --from-scratch)",
-              file=sys.stderr)  # fmt: skip
-        return 2
+        raise InputError(
+            f"--robot {args.robot!r}: needs elastic joints (and gains, or --from-scratch)"
+        )
     dyn = load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
     targets = {j: dyn.tf(j) for j in range(1, robot.n_joints + 1)}
     # the joints the paper identified count fully, the assumed ones at 0.2
@@ -50,4 +60,16 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    cli.answer_early(main)
+
+from cobot_drill.control.joint_dynamics import load_joint_dynamics
+from cobot_drill.identification.calibrate import (
+    calibrate_robust,
+    coupled_deviation,
+    joint_control_table,
+    passive_start,
+)
+from cobot_drill.model.robots import load_named_robot
+
+if __name__ == "__main__":
+    cli.run(main)

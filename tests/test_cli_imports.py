@@ -26,10 +26,10 @@ HEAVY = ("mujoco", "pinocchio", "matplotlib", "control", "scipy.signal", "numpy"
 #: Every script: its options are all checked before its heavy imports.
 LIGHT = [
     "bench_boundary.py", "bench_cli.py", "bench_empirical.py", "bench_identify.py",
-    "bench_maps.py", "bench_trial.py", "compare_sets.py", "design_admittance.py",
-    "empirical_map.py", "findings_robustness.py", "identify.py", "reproduce_paper.py",
-    "run_drill.py", "run_faults.py", "show_model.py", "snapshot.py", "stability_map.py",
-    "transparency_map.py", "validate_poles.py", "workspace_map.py",
+    "bench_maps.py", "bench_trial.py", "calibrate_arm.py", "compare_sets.py",
+    "design_admittance.py", "empirical_map.py", "findings_robustness.py", "identify.py",
+    "reproduce_paper.py", "run_drill.py", "run_faults.py", "show_model.py", "snapshot.py",
+    "stability_map.py", "transparency_map.py", "validate_poles.py", "workspace_map.py",
 ]  # fmt: skip
 #: Arguments a script requires (before an unknown option is the error argparse reports).
 _REQUIRED = {"snapshot.py": ["x.rrd", "--at", "1", "--out", "shots"]}
@@ -54,6 +54,7 @@ _CASES: dict[str, list[tuple[list[str], str]]] = {
     ],
     "transparency_map.py": [(["--config", "an.toml"], "unknown key 'bogus'")],
     "show_model.py": [(["--robot", ""], "argument --robot")],
+    "calibrate_arm.py": [(["--evaluations", "0"], f"argument --evaluations: 0 {_OUTSIDE}")],
     "run_faults.py": [(["--controller", "ctl.toml"], f"{_OUTSIDE} [10")],
     "validate_poles.py": [(["--controller", "ctl.toml"], f"{_OUTSIDE} [10")],
     "workspace_map.py": [(["--controller", "ctl.toml"], f"{_OUTSIDE} [10")],
