@@ -1,12 +1,5 @@
-"""Blocks with declared rates and ports, and the one multi-rate scheduler that runs them.
-
-A :class:`Block` declares its rate (:class:`Rate`: per admittance sample or per 1 ms tick), its
-inputs, its outputs and which outputs are its state; signals are (B, ...) arrays on a
-:class:`Bus`. :class:`Loop` checks the wiring once (declared writes and reads only; an input
-written before it is read within a rate unless it is its writer's state) and runs, per sample k,
-the sample blocks, then ``ticks_per_sample`` times the tick blocks (``update(k, j)``).
-:mod:`cobot_drill.loop.diagram` assembles the loop; ``docs/episodes.md`` describes it.
-"""
+"""Blocks with declared rates and ports on a :class:`Bus`, and the one multi-rate scheduler
+:class:`Loop` that checks their wiring once and runs them (docs/episodes.md, "The scheduler")."""
 
 from __future__ import annotations
 
@@ -23,15 +16,9 @@ from cobot_drill.errors import ConfigError
 
 
 class BlockTimes:
-    """Where a loop's time goes: per block name, the seconds spent in ``update`` and the calls
-    (filled by :meth:`Loop.run` within :func:`timing`; blocks of one class share a name).
-
-    Attributes:
-        seconds: block name -> wall time in ``update`` [s] (``perf_counter``).
-        calls: block name -> number of updates.
-        run_s: wall time of the runs themselves [s] (the blocks, the scheduler, ``done``).
-        ticks: JPC ticks run.
-    """
+    """Where a loop's time goes (filled by :meth:`Loop.run` within :func:`timing`): per block
+    name (one per class) the wall time in ``update`` [s] and the calls; ``run_s`` the runs' wall
+    time [s] (blocks, scheduler, ``done``), ``ticks`` the JPC ticks run."""
 
     def __init__(self) -> None:
         self.seconds: dict[str, float] = defaultdict(float)
@@ -45,12 +32,8 @@ _timing: BlockTimes | None = None
 
 @contextlib.contextmanager
 def timing() -> Iterator[BlockTimes]:
-    """Time every block of every :meth:`Loop.run` within the ``with`` statement (benchmarks:
-    ``scripts/bench_trial.py --blocks``); outside it the loop runs untimed, at no cost.
-
-    The timer adds two ``perf_counter`` calls per update, so the total runs a little slower than
-    untimed; the shares are what this is for.
-    """
+    """Time every block of every :meth:`Loop.run` within the ``with`` statement (two
+    ``perf_counter`` calls per update: the shares, not the total; untimed outside it)."""
     global _timing
     outer, _timing = _timing, BlockTimes()
     try:
@@ -67,13 +50,9 @@ class Rate(enum.Enum):
 
 
 class Bus:
-    """The signals of one loop: name → array of shape (B, ...) (the blocks' ports).
-
-    Scalar float signals (shape (B,)) are rows of one array, the :attr:`arena` (slots, B), in the
-    order they are added (:meth:`slot`), so that a recorder copies them all in one operation.
-    A block creates only the outputs it declares (:meth:`add`, :meth:`alias`) and reads only its
-    declared inputs (``bus[name]``: a read-only view).
-    """
+    """The signals of one loop: name → array (B, ...); a block creates only its declared outputs
+    and reads its declared inputs as read-only views. Scalar float signals are rows of one
+    :attr:`arena` (slots, B), so that a recorder copies them in one operation."""
 
     #: Rows of the arena; scalar float signals beyond them get arrays of their own.
     ARENA_SLOTS = 64
@@ -155,14 +134,9 @@ class Bus:
 
 
 class Block:
-    """A discrete-time block: a rate, declared ports, a state, :meth:`update`.
-
-    Subclasses set :attr:`rate`, :attr:`inputs` and :attr:`outputs`, create their outputs on the
-    bus in :meth:`declare` (``bus.add``), take their inputs from it in :meth:`connect` (after every
-    block has declared; read-only), and implement :meth:`update`. Outputs listed in :attr:`states`
-    hold the block's state: a block before it may read them (the value of the last update). A
-    block's state is its own; it reads no other block's private fields.
-    """
+    """A discrete-time block: a rate, declared ports, :meth:`update`. Outputs in :attr:`states`
+    are its state: a block before it reads the last update's value. It reads no other block's
+    private fields."""
 
     rate: ClassVar[Rate] = Rate.SAMPLE
     inputs: tuple[str, ...] = ()
@@ -194,17 +168,11 @@ class Block:
 
 
 class Loop:
-    """The multi-rate scheduler of one closed loop (see the module docstring).
+    """The multi-rate scheduler of B loops run together (``blocks`` in update order per rate).
 
-    Args:
-        blocks: the blocks, sample and tick blocks each in their update order.
-        ticks_per_sample: JPC ticks per admittance sample (the controller specification's).
-        batch: B, the number of loops run together.
-
-    Raises:
-        ConfigError: a signal written twice or by a block that does not declare it, an input
-            nobody writes or a block does not declare, or an input read before it is written
-            within the same rate (unless it is the writer's state).
+    Raises ConfigError on bad wiring: a signal written twice or by a block that does not declare
+    it, an input nobody writes or its block does not declare, or an input read before it is
+    written within a rate (unless it is the writer's state).
     """
 
     def __init__(self, blocks: Sequence[Block], ticks_per_sample: int, batch: int):
@@ -251,57 +219,46 @@ class Loop:
     def run(self, n_samples: int, done: Callable[[int], bool] | None = None) -> int:
         """Run up to ``n_samples`` admittance samples; after each sample's blocks, ``done(k)``
         may end the run before its ticks. Returns the number of samples run."""
-        if _timing is not None:
-            return self._run_timed(n_samples, done, _timing)
-        samples = [b.update for b in self.sample_blocks]
-        ticks = [b.update for b in self.tick_blocks]
+        times = _timing
+        if times is None:
+            samples = [b.update for b in self.sample_blocks]
+            ticks = [b.update for b in self.tick_blocks]
+        else:
+            samples = [_timed(b, times) for b in self.sample_blocks]
+            ticks = [_timed(b, times) for b in self.tick_blocks]
+            t_run = time.perf_counter()
         tick_range = range(self.ticks_per_sample)
         k = self.k
         end = k + n_samples
+        stopped = False  # by done(k), before the last sample's ticks
         while k < end:
             for update in samples:
                 update(k, 0)
             if done is not None and done(k):
                 k += 1
+                stopped = True
                 break
             for j in tick_range:
                 for update in ticks:
                     update(k, j)
             k += 1
+        if times is not None:
+            times.run_s += time.perf_counter() - t_run
+            times.ticks += (k - self.k - stopped) * self.ticks_per_sample
         ran = k - self.k
         self.k = k
         return ran
 
-    def _run_timed(
-        self, n_samples: int, done: Callable[[int], bool] | None, times: BlockTimes
-    ) -> int:
-        """:meth:`run`, with each update timed into ``times`` (see :func:`timing`)."""
-        clock = time.perf_counter
-        sec, calls = times.seconds, times.calls
-        samples = [(b.name, b.update) for b in self.sample_blocks]
-        ticks = [(b.name, b.update) for b in self.tick_blocks]
-        tick_range = range(self.ticks_per_sample)
-        k = self.k
-        end = k + n_samples
-        t_run = clock()
-        while k < end:
-            for name, update in samples:
-                t0 = clock()
-                update(k, 0)
-                sec[name] += clock() - t0
-                calls[name] += 1
-            if done is not None and done(k):
-                k += 1
-                break
-            for j in tick_range:
-                for name, update in ticks:
-                    t0 = clock()
-                    update(k, j)
-                    sec[name] += clock() - t0
-                    calls[name] += 1
-                times.ticks += 1
-            k += 1
-        times.run_s += clock() - t_run
-        ran = k - self.k
-        self.k = k
-        return ran
+
+def _timed(block: Block, times: BlockTimes) -> Callable[[int, int], None]:
+    """``block.update``, timed into ``times`` (see :func:`timing`)."""
+    name, update, clock = block.name, block.update, time.perf_counter
+    seconds, calls = times.seconds, times.calls
+
+    def timed(k: int, j: int) -> None:
+        t0 = clock()
+        update(k, j)
+        seconds[name] += clock() - t0
+        calls[name] += 1
+
+    return timed

@@ -12,6 +12,7 @@ import rerun as rr
 
 from cobot_drill.recording import meshes
 
+APPLICATION_ID = "cobot_drill"
 #: Floor drawn around the other geoms' extent, this much beyond it on each side [m].
 FLOOR_MARGIN_M = 0.35
 
@@ -50,14 +51,8 @@ def geom_rgba(model: mujoco.MjModel, g: int) -> np.ndarray:
 def geom_mesh(
     model: mujoco.MjModel, g: int, plane_half: tuple[float, float] | None = None
 ) -> meshes.TriMesh:
-    """The triangle mesh of one geom in its own frame.
-
-    Args:
-        plane_half: half extents [m] to draw a plane with (default: its ``size``).
-
-    Raises:
-        ValueError: for geom types without a primitive here (mesh, hfield, sdf); the scene has none.
-    """
+    """The triangle mesh of one geom in its own frame (a plane ``plane_half`` [m], default its
+    size); ValueError for a mesh, hfield or sdf geom (the scene has none)."""
     t = mujoco.mjtGeom(int(model.geom_type[g]))
     s = model.geom_size[g]
     if t == mujoco.mjtGeom.mjGEOM_BOX:
@@ -107,19 +102,11 @@ def mesh_archetype(mesh: meshes.TriMesh, rgba: np.ndarray) -> rr.Mesh3D:
 
 @dataclasses.dataclass(frozen=True)
 class SceneLayout:
-    """Which geoms are drawn and under which entity paths.
-
-    Attributes:
-        geoms: geom ids drawn.
-        bodies: body ids that carry a drawn geom (world body 0 excluded: its geoms are static).
-        moving: the subset of ``bodies`` not welded to the world (posed over time).
-        body_paths: entity path of each body in ``bodies``.
-        geom_paths: entity path of each geom in ``geoms``.
-    """
+    """Which geoms are drawn and under which entity paths."""
 
     geoms: tuple[int, ...]
-    bodies: tuple[int, ...]
-    moving: tuple[int, ...]
+    bodies: tuple[int, ...]  # those carrying a drawn geom, the world body 0 excluded
+    moving: tuple[int, ...]  # of ``bodies``, those not welded to the world
     body_paths: dict[int, str]
     geom_paths: dict[int, str]
 
@@ -148,17 +135,11 @@ def scene_layout(model: mujoco.MjModel, root: str = "/world") -> SceneLayout:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Replay:
-    """World poses from replaying logged ``qpos`` rows (``mj_kinematics``).
+    """World poses from replaying logged ``qpos`` rows (``mj_kinematics``)."""
 
-    Attributes:
-        xpos: ``(N, nbody, 3)`` body positions [m].
-        xquat: ``(N, nbody, 4)`` body orientations (MuJoCo wxyz).
-        site_xpos: ``(N, nsite, 3)`` site positions [m].
-    """
-
-    xpos: np.ndarray
-    xquat: np.ndarray
-    site_xpos: np.ndarray
+    xpos: np.ndarray  # (N, nbody, 3) [m]
+    xquat: np.ndarray  # (N, nbody, 4), MuJoCo's wxyz
+    site_xpos: np.ndarray  # (N, nsite, 3) [m]
 
 
 def replay_kinematics(model: mujoco.MjModel, qpos: np.ndarray) -> Replay:
@@ -197,13 +178,8 @@ def log_scene_static(
     qpos: np.ndarray | None = None,
     alpha: dict[int, int] | None = None,
 ) -> None:
-    """Meshes and in-body poses of all drawn geoms, and the poses of world-fixed bodies (static).
-
-    Args:
-        qpos: a pose of the scene (default ``qpos0``): planes are cut to the other geoms' extent
-            there.
-        alpha: opacity (0..255) to draw some geoms with, by geom id (default: the model's).
-    """
+    """Meshes and in-body poses of all drawn geoms, and the poses of world-fixed bodies (static);
+    planes cut to the other geoms' extent at ``qpos`` (default qpos0), ``alpha`` by geom id."""
     d = mujoco.MjData(copy.deepcopy(model))
     if qpos is not None:
         d.qpos[:] = qpos
@@ -236,6 +212,26 @@ def log_scene_static(
         )
 
 
+def open_recording(path, recording_id: str, blueprint) -> rr.RecordingStream:
+    """A recording saved to ``path`` with ``blueprint``, on sim time only (no wall clock, tick)."""
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id, send_properties=False)
+    rec.set_log_time_enabled(False)
+    rec.set_log_tick_enabled(False)
+    rec.save(path, default_blueprint=blueprint)
+    return rec
+
+
+def send_series(rec: rr.RecordingStream, path: str, lines: rr.SeriesLines, times, scalars) -> None:
+    """A plot's static style ``lines`` and its ``scalars`` (``rr.Scalars.columns``) at ``times``."""
+    rec.log(path, lines, static=True)
+    rec.send_columns(path, indexes=[times], columns=scalars)
+
+
+def time_column(times_ns, timeline: str = "sim_time") -> rr.TimeColumn:
+    """Times ``times_ns`` [ns] as a duration column on ``timeline``."""
+    return rr.TimeColumn(timeline, duration=np.asarray(times_ns).astype("timedelta64[ns]"))
+
+
 def send_body_poses(
     rec: rr.RecordingStream,
     layout: SceneLayout,
@@ -249,8 +245,7 @@ def send_body_poses(
     A body that did not move during the replay (the stage parked at its hole, idle cutting faces)
     gets one row at the first time instead of a column of equal rows.
     """
-    all_rows = rr.TimeColumn(timeline, duration=np.asarray(times_ns).astype("timedelta64[ns]"))
-    first_row = rr.TimeColumn(timeline, duration=np.asarray(times_ns[:1]).astype("timedelta64[ns]"))
+    all_rows, first_row = time_column(times_ns, timeline), time_column(times_ns[:1], timeline)
     xpos = np.ascontiguousarray(replay.xpos.transpose(1, 0, 2))  # (nbody, N, 3)
     xquat = np.ascontiguousarray(replay.xquat.transpose(1, 0, 2))
     for b in layout.moving:
