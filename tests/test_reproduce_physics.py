@@ -44,7 +44,7 @@ def stage(tmp_path_factory):
 def test_identification_rows_check_the_issues_tolerance(stage):
     _, rows = stage
     for case in ("nominal", "hand 5 kg", "tool +2 kg"):
-        r = rows[f"iiwa7_physical: T2 at θ_nom, {case} (motor side), 0.01–20 Hz vs paper"]
+        r = rows[f"iiwa7_physical: T2 at θ_nom, {case} (reported link), 0.01–20 Hz vs paper"]
         if case == "nominal":  # the issue's check: the arm as the paper identified it
             assert r.tolerance == "≤ 0.5 dB, ≤ 3°" and r.passed in (True, False)
         else:  # a payload's deviation is what the sweep measures: no verdict
@@ -54,8 +54,12 @@ def test_identification_rows_check_the_issues_tolerance(stage):
                    .split(", "))  # fmt: skip
         if case == "nominal":
             assert r.passed == (db <= 0.5 and deg <= 3.0)
-    # The motor side of the physical arm reproduces the paper's T2 (issue 14, item 2).
-    assert rows["iiwa7_physical: T2 at θ_nom, nominal (motor side), 0.01–20 Hz vs paper"].passed
+
+
+def test_nominal_T2_row_meets_the_issues_tolerance(stage):
+    """Issue 24, item 2: the reported link's T2 at θ_nom within 0.5 dB / 3° of the paper's."""
+    _, rows = stage
+    assert rows["iiwa7_physical: T2 at θ_nom, nominal (reported link), 0.01–20 Hz vs paper"].passed
 
 
 def test_tip_stiffness_rows_physical_below_ideal(stage):

@@ -1,0 +1,75 @@
+"""Calibrate the elastic joints' controller of a robot to its T_i (docs/jpc.md): prints the
+[joint_control] table for scenarios/robots/<robot>.toml (paste it over the old one).
+
+From the robot's current gains (default) or, with --from-scratch, from a stable start in the
+torque-feedback form: the gains refined on the coupled arm's sampled small-signal model so that
+each joint's reported response matches its T_i over 0.01-20 Hz, stable with a 5 kg hand and a
+50000 N/m board with every mode damped, each link held at least as stiffly as its T_i's mode
+implies (cobot_drill.identification.calibrate.calibrate_robust); the command's velocity and
+acceleration fed forward.
+
+Exit status: 0 done, 2 bad input (one line on stderr), 1 failed, 130 interrupted.
+"""
+
+# ruff: noqa: E402 (the heavy imports come after the command line is checked)
+from __future__ import annotations
+
+import signal
+
+if __name__ == "__main__":  # a Ctrl-C or SIGTERM while importing waits for cli.run: one line, 130
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C and ends it
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+
+import argparse
+
+from cobot_drill.errors import InputError
+from cobot_drill.run import cli
+
+
+def build_parser() -> cli.Parser:
+    p = cli.Parser(__file__, __doc__)
+    p.add_argument(
+        "--robot", type=cli.text("a robot name", cli.robot_names()), default="iiwa7_physical",
+        help="robot definition with elastic joints (scenarios/robots/)",
+    )  # fmt: skip
+    p.add_argument("--from-scratch", action="store_true", help="start from the passive gains")
+    p.add_argument(
+        "--evaluations", type=cli.integer(1, 1000), default=40,
+        help="least-squares evaluations (each about 36 model solves)",
+    )  # fmt: skip
+    return p
+
+
+@cli.script(build_parser)
+def main(args: argparse.Namespace) -> int:
+    robot = load_named_robot(args.robot)
+    if not robot.elastic or (robot.joint_control is None and not args.from_scratch):
+        raise InputError(
+            f"--robot {args.robot!r}: needs elastic joints (and gains, or --from-scratch)"
+        )
+    dyn = load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
+    targets = {j: dyn.tf(j) for j in range(1, robot.n_joints + 1)}
+    # the joints the paper identified count fully, the assumed ones at 0.2
+    weights = {j: 1.0 if t.source == "paper" else 0.2 for j, t in targets.items()}
+    start = passive_start(robot, targets) if args.from_scratch else robot.joint_control.matrix
+    start[7:] = 0.0  # no jerk or snap feed-forward
+    G = calibrate_robust(robot, start, targets, weights, max_nfev=args.evaluations)
+    print(joint_control_table(G, coupled_deviation(robot, G, targets)))
+    return 0
+
+
+if __name__ == "__main__":
+    cli.answer_early(main)
+
+from cobot_drill.control.joint_dynamics import load_joint_dynamics
+from cobot_drill.identification.calibrate import (
+    calibrate_robust,
+    coupled_deviation,
+    joint_control_table,
+    passive_start,
+)
+from cobot_drill.model.robots import load_named_robot
+
+if __name__ == "__main__":
+    cli.run(main)
