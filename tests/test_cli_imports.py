@@ -19,6 +19,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import HANG_GUARD_S
+
 ROOT = Path(__file__).resolve().parents[1]
 #: Modules a rejected or --help command line must not import.
 HEAVY = ("mujoco", "pinocchio", "matplotlib", "control", "scipy.signal", "numpy")
@@ -26,10 +28,11 @@ HEAVY = ("mujoco", "pinocchio", "matplotlib", "control", "scipy.signal", "numpy"
 #: Every script: its options are all checked before its heavy imports.
 LIGHT = [
     "bench_boundary.py", "bench_cli.py", "bench_empirical.py", "bench_identify.py",
-    "bench_maps.py", "bench_trial.py", "compare_sets.py", "design_admittance.py",
-    "empirical_map.py", "findings_robustness.py", "identify.py", "reproduce_paper.py",
-    "run_drill.py", "run_faults.py", "show_model.py", "snapshot.py", "stability_map.py",
-    "transparency_map.py", "validate_poles.py", "workspace_map.py",
+    "bench_maps.py", "bench_trial.py", "calibrate_arm.py", "cartesian_map.py",
+    "compare_sets.py",
+    "design_admittance.py", "empirical_map.py", "findings_robustness.py", "identify.py",
+    "reproduce_paper.py", "run_drill.py", "run_faults.py", "show_model.py", "snapshot.py",
+    "stability_map.py", "transparency_map.py", "validate_poles.py", "workspace_map.py",
 ]  # fmt: skip
 #: Arguments a script requires (before an unknown option is the error argparse reports).
 _REQUIRED = {"snapshot.py": ["x.rrd", "--at", "1", "--out", "shots"]}
@@ -53,6 +56,13 @@ _CASES: dict[str, list[tuple[list[str], str]]] = {
         (["--set", "II", "--video-size", "640,480"], "--video-size needs --video"),
     ],
     "compare_sets.py": [(["--config", "an.toml"], "an.toml: [bounds]: unknown key 'bogus'")],
+    "cartesian_map.py": [
+        (["--n-m", "1"], "argument --n-m: 1 is outside"),
+        (["--k-tangential", "-1"], "argument --k-tangential: -1 is outside"),
+        (["--plants", "both,sim"], "argument --plants"),
+        (["--config", "an.toml"], "an.toml: [bounds]: unknown key 'bogus'"),
+        (["--controller", "ctl.toml"], f"{_OUTSIDE} [10"),
+    ],
     "stability_map.py": [
         (["--n-m", "1"], "argument --n-m: 1 is outside"),
         (["--controller", "ctl.toml"], f"{_OUTSIDE} [10"),
@@ -61,6 +71,7 @@ _CASES: dict[str, list[tuple[list[str], str]]] = {
     ],
     "transparency_map.py": [(["--config", "an.toml"], "unknown key 'bogus'"), _UNKNOWN_ROBOT],
     "show_model.py": [(["--robot", ""], "argument --robot"), _UNKNOWN_ROBOT],
+    "calibrate_arm.py": [(["--evaluations", "0"], f"argument --evaluations: 0 {_OUTSIDE}")],
     "run_faults.py": [(["--controller", "ctl.toml"], f"{_OUTSIDE} [10")],
     "validate_poles.py": [(["--controller", "ctl.toml"], f"{_OUTSIDE} [10")],
     "workspace_map.py": [
@@ -231,7 +242,7 @@ def light(tmp_path_factory) -> dict[str, tuple[Path, dict]]:
                         "required": required, "cases": cases}  # fmt: skip
     p = subprocess.run(
         [sys.executable, "-c", _DRIVER], input=json.dumps({"heavy": HEAVY, "scripts": jobs}),
-        capture_output=True, text=True, timeout=300,
+        capture_output=True, text=True, timeout=HANG_GUARD_S,
     )  # fmt: skip
     assert p.returncode == 0, p.stderr
     report = json.loads(p.stdout)
@@ -263,7 +274,7 @@ def test_run_drill_answers_as_a_program_without_the_heavy_imports(tmp_path, argv
     """Issue 25's case, in an interpreter of its own: exit status, one line, no heavy module."""
     p = subprocess.run(
         [sys.executable, "-X", "importtime", str(ROOT / "scripts" / "run_drill.py"), *argv],
-        capture_output=True, text=True, cwd=tmp_path, env=_env(tmp_path), timeout=120,
+        capture_output=True, text=True, cwd=tmp_path, env=_env(tmp_path), timeout=HANG_GUARD_S,
     )  # fmt: skip
     lines = p.stderr.splitlines()
     modules = {ln.rsplit("|", 1)[1].strip() for ln in lines if ln.startswith("import time:")}

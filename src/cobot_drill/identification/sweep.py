@@ -10,8 +10,10 @@ a DFT over whole periods after settling (≥ 1 period and ≥ 5 slowest time con
   headroom its motor has left beside gravity (see :func:`torque_limited_amplitude`: the iiwa 7's
   J2 has 176 N·m, 62 of them holding θ_nom against gravity, and a 0.5° sine at 20 Hz would ask
   about 115 more); the period is a whole number of 1 ms samples (the frequency is rounded
-  accordingly and the measured frequency is reported). Harmonic distortion is
-  ``sqrt(|Y(2f)|² + |Y(3f)|²)/|Y(f)|``.
+  accordingly and the measured frequency is reported), faded in by a raised cosine over
+  ``ramp_periods`` periods before its settling (from rest: zero velocity and acceleration at the
+  onset; a velocity step would be a torque impulse through an acceleration feed-forward).
+  Harmonic distortion is ``sqrt(|Y(2f)|² + |Y(3f)|²)/|Y(f)|``.
 - **Multisine** (the band below ``multisine_below_hz``, where one stepped-sine period costs up to
   100 s of simulation): one run with lines at odd multiples n·f0 of the base f0 ≈ f_min (targets
   rounded to odd n, raised to the next free odd n where two coincide, so the band's lowest points
@@ -23,12 +25,13 @@ a DFT over whole periods after settling (≥ 1 period and ≥ 5 slowest time con
   would saturate the torque.
 
 Per period p the response H_p = Y_p/U_p is computed; H = ΣY/ΣU over all periods, its uncertainty
-std(H_p)/√P. A point is flagged (and not fitted) if the torque saturated at any tick of its run or
-the distortion exceeds ``distortion_limit``.
+std(H_p)/√P. A stepped sine whose torque saturated is run again at half the amplitude (at most
+``saturation_retries`` times); a point is flagged (and not fitted) if the torque saturated at any
+tick of its last run or the distortion exceeds ``distortion_limit``.
 
-The measured joint is what the JPC measures and FRI reports: the arm's joint (rigid joints) or,
-with elastic joints, the motor (link-referred). For elastic joints the link's own response is
-measured beside it (``H_link``). A :class:`SweepRig` runs the sweep on a robot definition changed
+The measured joint is what FRI reports: the arm's joint (rigid joints) or, with elastic joints,
+the link through the torque sensor (docs/robot.md); the link's own response is kept beside it
+(``H_link``). A :class:`SweepRig` runs the sweep on a robot definition changed
 in code (a study's joint physics) and with a payload the controller does not know: the
 operator's hand (its weight held, as the episodes do) or a heavier tool.
 """
@@ -89,6 +92,10 @@ class SweepConfig:
         multisine_periods: measured periods of the multisine run (≥ 2; each costs 1/f_min).
         settle_periods: discarded periods before measuring (≥ 1).
         settle_time_constants: discarded slowest time constants before measuring (≥ 5).
+        ramp_periods: a stepped sine's raised-cosine fade-in before its settling [periods]
+            (0: the sine starts with a velocity step).
+        saturation_retries: a stepped sine whose torque saturated is run again at half the
+            amplitude, at most this many times (the planner's torque estimate is a prior).
         multisine_below_hz: frequencies below this are measured in one multisine run (0: never).
         distortion_limit: harmonic distortion above which a point is flagged [-].
         torque_fraction: share of a joint's torque headroom (limit minus gravity at q0) a
@@ -106,6 +113,8 @@ class SweepConfig:
     multisine_periods: int = param(2, **SWEEP_PERIODS.meta)
     settle_periods: int = param(1, lo=1, hi=50)
     settle_time_constants: float = param(5.0, lo=5.0, hi=100.0)
+    ramp_periods: int = param(2, lo=0, hi=50)
+    saturation_retries: int = param(2, lo=0, hi=5)
     multisine_below_hz: float = param(1.0, **MULTISINE_BELOW.meta)
     distortion_limit: float = param(0.05, lo=0.0, lo_open=True, hi=1.0)
     torque_fraction: float = param(0.5, lo=0.0, hi=1.0)
@@ -192,8 +201,10 @@ class Experiment:
         settle_samples: discarded samples (a whole number of periods).
         periods: measured periods.
         kind: "sine" or "multisine".
-        ramp_samples: raised-cosine fade-in before the settling (a multisine does not start at
-            0: a jump of the reference would saturate the torque on the first tick).
+        ramp_samples: raised-cosine fade-in before the settling: a multisine does not start at
+            0, a sine starts with a velocity step (through an acceleration feed-forward either
+            is a torque impulse).
+        retries: runs again at half the amplitude allowed when the torque saturates.
     """
 
     joint: int
@@ -205,6 +216,7 @@ class Experiment:
     periods: int
     kind: str
     ramp_samples: int = 0
+    retries: int = 0
 
     @property
     def f0(self) -> float:
@@ -251,6 +263,8 @@ class ExperimentResult:
         u, y: the reference's and the response's deviation at 1 kHz [rad], when kept (a sweep
             with ``keep_series``: what a recording shows, from the run itself).
         H_link: with elastic joints, the link's θ_i/θ_i^ref at the lines (else None).
+        amplitude_rad: the amplitude of the run measured (the planned one, or lower after a
+            saturated run) [rad].
     """
 
     joint: int
@@ -264,6 +278,7 @@ class ExperimentResult:
     u: np.ndarray | None = None
     y: np.ndarray | None = None
     H_link: np.ndarray | None = None
+    amplitude_rad: float = float("nan")
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -505,7 +520,9 @@ def plan_experiments(
                 config.settle_periods, int(np.ceil(config.settle_time_constants * tau * fa))
             )
             Af = torque_limited_amplitude(A, fa, j, dynamics, budget, config.torque_fraction)
-            exps.append(Experiment(j, Np, (1,), (Af,), (0.0,), n_per * Np, config.periods, "sine"))
+            exps.append(Experiment(j, Np, (1,), (Af,), (0.0,), n_per * Np, config.periods, "sine",
+                                   ramp_samples=config.ramp_periods * Np,
+                                   retries=config.saturation_retries))  # fmt: skip
     return exps
 
 
@@ -629,9 +646,15 @@ def run_experiment(
     keep_series: bool = False,
     rig: SweepRig | None = None,
 ) -> ExperimentResult:
-    """Simulate one experiment on the arm and measure its lines."""
+    """Simulate one experiment on the arm and measure its lines (a saturated stepped sine
+    again at half the amplitude, up to ``exp.retries`` times)."""
     t0 = time.perf_counter()
     out = simulate_experiment(exp, q0, dynamics, mode, robot_name, rig)
+    for _ in range(exp.retries if exp.kind == "sine" else 0):
+        if not out[2]:
+            break
+        exp = dataclasses.replace(exp, amps=tuple(0.5 * a for a in exp.amps))
+        out = simulate_experiment(exp, q0, dynamics, mode, robot_name, rig)
     du, y, saturated = out[:3]
     s = exp.measure_start
     freqs, H, H_std, dist = analyse(exp, y[s:], du[s:])
@@ -648,6 +671,7 @@ def run_experiment(
         u=du if keep_series else None,
         y=y if keep_series else None,
         H_link=H_link,
+        amplitude_rad=float(max(exp.amps)),
     )
 
 
