@@ -85,7 +85,14 @@ def main(args: argparse.Namespace) -> int:
         sim = SimAnalysis(robot, config.controller, configured_plant(robot, load_joint_dynamics(
             robot.joint_dynamics), site=robot.tcp_site))  # fmt: skip
         one_axis = loop_models(sim, config, config.discrete, args.keq)["sampled"]
-        mimo = sim_mimo_loop(robot, config.controller, k_e, bounds.k_h_max, args.k_tangential)
+        mimo = sim_mimo_loop(
+            robot,
+            config.controller,
+            k_e,
+            bounds.k_h_max,
+            args.k_tangential,
+            delay_samples=config.sampled.delay_samples,
+        )
         loops.append(("sim", mimo, one_axis))
     if args.plants in ("both", "paper"):
         mimo = paper_mimo_loop(robot, config.controller, bounds.k_h_max, args.k_tangential)

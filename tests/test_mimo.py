@@ -217,3 +217,28 @@ def test_cartesian_map_script_writes_each_axis_and_the_x_entry_agrees(tmp_path, 
         assert max(abs(d) for d in plant["x_minus_one_axis_rel"]) < 0.01
     assert (tmp_path / "o" / "cartesian_map.png").is_file()
     assert "worst direction x" in capsys.readouterr().out
+
+
+def test_cartesian_map_sim_loop_takes_the_configs_extra_delay(tmp_path):
+    """--config's [sampled] delay_samples reaches the MIMO sim loop as it reaches the one-axis
+    model: the x entry stays within 1 % of it (with delay 1 the MIMO loop ignored it: 3.25 %)."""
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    import cobot_drill
+
+    src = Path(cobot_drill.__file__).parent / "data" / "scenarios" / "analysis.toml"
+    text = src.read_text()
+    assert "delay_samples = 0" in text
+    cfg = tmp_path / "delay.toml"
+    cfg.write_text(text.replace("delay_samples = 0", "delay_samples = 1"))
+    path = Path(__file__).resolve().parents[1] / "scripts" / "cartesian_map.py"
+    spec = importlib.util.spec_from_file_location("cartesian_map_script", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    argv = ["--plants", "sim", "--n-m", "2", "--m-max", "40", "--config", str(cfg)]
+    assert mod.main([*argv, "--out", str(tmp_path / "o")]) == 0
+    plant = json.loads((tmp_path / "o" / "cartesian_map.json").read_text())["plants"]["sim"]
+    assert plant["sampling"]["delay_samples"] == 1
+    assert max(abs(d) for d in plant["x_minus_one_axis_rel"]) < 0.01

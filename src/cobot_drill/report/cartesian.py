@@ -54,17 +54,20 @@ def mobility(robot: RobotModel, q: np.ndarray, site: str) -> np.ndarray:
 def sim_mimo_loop(
     robot: RobotModel, controller: ControllerSpec | None = None, k_e: float = 16599.0,
     k_h_max: float = 401.0, tangential_n_per_m: float = 0.0, q0: np.ndarray | None = None,
+    delay_samples: int = 0,
 ) -> MimoLoop:  # fmt: skip
     """The MIMO loop of ``robot`` as simulated at ``q0`` (default θ_nom; the JPC reset there):
     K at the tool point from the JPC's
     configured T_i, the tool mass, the arm's compliance matrix, the contact and the board
     face's mass of the scalar sim loop (:func:`sim_loop` without the multibody model), sampled
-    as the controller runs it, the board's normal along the drilling axis."""
+    as the controller runs it with ``delay_samples`` extra samples of delay (the analysis
+    settings' ``[sampled]``), the board's normal along the drilling axis."""
     controller = controller or load_controller_spec()
     if robot.joint_physics is not None and not robot.joint_physics.ideal:
         raise AnalysisError("the MIMO sim loop needs ideal joints (compliance c/(s² + kd s + kp))")
     q = np.asarray(robot.q_nom if q0 is None else q0, dtype=float)
-    scalar = sim_loop(robot, SimPlantOptions(multibody=False), controller, k_e=k_e, q0=q)
+    opts = SimPlantOptions(multibody=False, delay_samples=delay_samples)
+    scalar = sim_loop(robot, opts, controller, k_e=k_e, q0=q)
     dyn = load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
     joints = {j: (dyn.tf(j).num, dyn.tf(j).den) for j in range(1, robot.n_joints + 1)}
     sources = {j: f"configured ({dyn.tf(j).source})" for j in joints}
