@@ -150,20 +150,12 @@ class ArmModel:
         """
         if self.joints is not None:
             return _physical_plant(self, corner, k_eq, k_h)
-        n, a = self.n, self.axis
+        n = self.n
         b1, b0, a1, a0 = (self.tf[:, i] for i in range(4))
         m_h = corner.m_eq
-        Jh = self.J_hand
-        rho2 = self.hand_gyration_m**2
-        Mh = m_h * (Jh[:3].T @ Jh[:3] + rho2 * Jh[3:].T @ Jh[3:])
-        jt, jh = self.J_tip[a], Jh[a]
-        k_board = k_eq - k_h
-        m_env = self.env_mass_kg if k_board > 0 else 0.0
+        Mh, jt, jh, k_board, m_env = _environment(self, corner, k_eq, k_h)
         Mt = self.M + Mh + m_env * np.outer(jt, jt)
         Mt_inv_M = np.linalg.solve(Mt, self.M)
-        k_c = self.contact_stiffness_n_per_m
-        if k_board > 0 and math.isfinite(k_c):
-            k_board = k_board * k_c / (k_board + k_c)
         # Forces along the axis as rows over (θ, θ̇): F_ext = −K θ − Bd θ̇ (generalised: Jᵀ F).
         Kx = k_board * np.outer(jt, jt) + k_h * np.outer(jh, jh)
         Bx = corner.b_eq * np.outer(jh, jh)
@@ -326,71 +318,6 @@ def implicit_damping(C: np.ndarray, joints: JointTerms | None, n: int) -> np.nda
     return C_imp
 
 
-def _physical_tick_maps(
-    arm: ArmModel, corner: Corner, k_eq: float, k_h: float, substeps: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`_tick_maps` of the physical model. State s = [z, u_prev, x, v, q_m, q̇_m]: the JPC's
-    states and previous reference, the coordinates and their rates, and the joints at the start
-    of the last physics substep (the sensors)."""
-    c = arm.ctrl
-    assert c is not None
-    n, h = arm.n, arm.substep_s
-    Mt, Kx, C, T, S, k_b, jt, jh, s_x = _physical_matrices(arm, corner, k_eq, k_h)
-    Nx, nc = Mt.shape[0], c.L.shape[0] - n  # the discrete law's states
-    Wi = np.linalg.inv(Mt + h * implicit_damping(C, arm.joints, n))
-    Kb = np.zeros((Nx, Nx))
-    Kb[:n, :n] = k_b * np.outer(jt, jt)
-    Ks = Kx + Kb
-    N = nc + n + 2 * Nx + 2 * n
-    iz = slice(0, nc)
-    iup = slice(nc, nc + n)
-    ix = slice(nc + n, nc + n + Nx)
-    iv = slice(nc + n + Nx, nc + n + 2 * Nx)
-    im = slice(nc + n + 2 * Nx, nc + 2 * n + 2 * Nx)
-    imd = slice(nc + 2 * n + 2 * Nx, N)
-    L = c.L  # [z, u_k, u_prev, q, qd] -> [z', τ]
-    nm = Nx if c.measures == "all" else n  # the JPC reads every coordinate, or the driven
-    Sm = np.eye(Nx) if c.measures == "all" else S
-    Xs, Xu = np.zeros((nc + 2 * n + 2 * nm, N)), np.zeros((nc + 2 * n + 2 * nm, n))
-    Xs[:nc, iz] = np.eye(nc)
-    Xu[nc : nc + n] = np.eye(n)
-    Xs[nc + n : nc + 2 * n, iup] = np.eye(n)
-    Xs[nc + 2 * n : nc + 2 * n + nm, ix] = Sm
-    Xs[nc + 2 * n + nm :, iv] = Sm
-    Os, Ou = L @ Xs, L @ Xu
-    tau_s, tau_u = T @ Os[nc:], T @ Ou[nc:]
-    fh = np.zeros(N)
-    fh[im] = -k_h * jh
-    fh[imd] = -corner.b_eq * jh
-    Fh = np.zeros((Nx, N))
-    Fh[:n] = np.outer(jh, fh)
-    cur_s, cur_u = np.eye(N), np.zeros((N, n))
-    Fs = Fu = m_s = m_u = None
-    for k in range(substeps):
-        x_s, x_u, v_s, v_u = cur_s[ix], cur_u[ix], cur_s[iv], cur_u[iv]
-        f_s = tau_s + Fh - Ks @ x_s - C @ v_s
-        f_u = tau_u - Ks @ x_u - C @ v_u
-        dv_s, dv_u = h * (Wi @ f_s), h * (Wi @ f_u)
-        if k == substeps - 1:
-            acc_s, acc_u = dv_s[:n] / h, dv_u[:n] / h
-            Fs = -k_b * (jt @ x_s[:n]) + fh - s_x @ acc_s
-            Fu = -k_b * (jt @ x_u[:n]) - s_x @ acc_u
-            m_s = np.vstack([x_s[:n], v_s[:n]]).copy()
-            m_u = np.vstack([x_u[:n], v_u[:n]]).copy()
-        nxt_s, nxt_u = cur_s.copy(), cur_u.copy()
-        nxt_s[iv] = v_s + dv_s
-        nxt_u[iv] = v_u + dv_u
-        nxt_s[ix] = x_s + h * nxt_s[iv]
-        nxt_u[ix] = x_u + h * nxt_u[iv]
-        cur_s, cur_u = nxt_s, nxt_u
-    cur_s[iz], cur_u[iz] = Os[:nc], Ou[:nc]
-    cur_s[iup], cur_u[iup] = 0.0, np.eye(n)
-    cur_s[nc + n + 2 * Nx :] = m_s
-    cur_u[nc + n + 2 * Nx :] = m_u
-    assert Fs is not None and Fu is not None
-    return cur_s, cur_u, Fs, Fu
-
-
 def _compliance_ss(arm: ArmModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(A, b_F, c_x): the arm held at its references, an axial force F at the tip as input, the
     tip's axial displacement as output (no hand, no environment)."""
@@ -493,75 +420,77 @@ def continuous_matrix(
 def _tick_maps(
     arm: ArmModel, corner: Corner, k_eq: float, k_h: float, substeps: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """One JPC tick of the simulated arm as a linear map (the sampled loop's building block).
+    """One JPC tick of the simulated arm as a linear map s' = S s + U u (docs/robot.md).
 
-    State s = [y, w, u_prev, θ, θ̇, θ_m, θ̇_m] (7n): the JPC's prefilter states and previous
-    reference (:attr:`ArmModel.jpc_map` is the JPC's own exact map), the joints, and the joints at
-    the start of the last physics substep (where MuJoCo computes the sensors). Per tick: the JPC
-    reads (θ, θ̇) and the reference u, holds τ = M a over the tick; the hand's spring and damper
-    force is computed from the sensors (the previous tick's θ_m, θ̇_m) and held; ``substeps``
-    semi-implicit Euler steps (θ̇ += h θ̈, θ += h θ̇) integrate (M + M_h) θ̈ = τ + forces with the
-    board's spring evaluated each substep.
+    State s = [z, u_prev, x, v, q_m, q̇_m]: the JPC's states (rigid: y, w) and previous
+    reference, the coordinates and their rates, the joints at the start of the last substep.
 
     Returns:
-        (S, U, Fs, Fu): s' = S s + U u, and the sensed force during this tick's last substep
-        F = Fs s + Fu u.
+        (S, U, Fs, Fu): the map, and the force sensed in the last substep F = Fs s + Fu u.
     """
-    if arm.joints is not None:
-        return _physical_tick_maps(arm, corner, k_eq, k_h, substeps)
-    n, a = arm.n, arm.axis
-    h = arm.substep_s
-    m_h = corner.m_eq
-    Jh = arm.J_hand
-    Mh = m_h * (Jh[:3].T @ Jh[:3] + arm.hand_gyration_m**2 * Jh[3:].T @ Jh[3:])
-    jt, jh = arm.J_tip[a], Jh[a]
-    k_b = k_eq - k_h
-    m_env = arm.env_mass_kg if k_b > 0 else 0.0
-    Mt_inv = np.linalg.inv(arm.M + Mh + m_env * np.outer(jt, jt))
-    k_c = arm.contact_stiffness_n_per_m
-    if k_b > 0 and math.isfinite(k_c):
-        k_b = k_b * k_c / (k_b + k_c)
-    Kb = k_b * np.outer(jt, jt)
-    N = 7 * n
-    sl = [slice(i * n, (i + 1) * n) for i in range(7)]
-    iy, iw, iup, ith, ithd, im, imd = sl
-    # The JPC: xi = [y, w, u_k, u_{k-1}, q, qd] -> [y', w', a_lin] (deviations from q0).
-    L = arm.jpc_map
-    Xs, Xu = np.zeros((6 * n, N)), np.zeros((6 * n, n))
-    Xs[0:n, iy] = np.eye(n)
-    Xs[n : 2 * n, iw] = np.eye(n)
-    Xu[2 * n : 3 * n] = np.eye(n)
-    Xs[3 * n : 4 * n, iup] = np.eye(n)
-    Xs[4 * n : 5 * n, ith] = np.eye(n)
-    Xs[5 * n : 6 * n, ithd] = np.eye(n)
+    n, h = arm.n, arm.substep_s
+    if arm.joints is None:  # rigid ideal joints, the computed-torque servo τ = M a
+        Mh, jt, jh, k_b, m_env = _environment(arm, corner, k_eq, k_h)
+        Mt = arm.M + Mh + m_env * np.outer(jt, jt)
+        Kx, C = np.zeros((n, n)), np.zeros((n, n))
+        Wi = np.linalg.inv(Mt)
+        s_x = arm.sensed + corner.m_eq * jh + m_env * jt
+        L, nc, Sm, T = arm.jpc_map, 2 * n, np.eye(n), arm.M
+    else:
+        c = arm.ctrl
+        assert c is not None
+        Mt, Kx, C, T, S, k_b, jt, jh, s_x = _physical_matrices(arm, corner, k_eq, k_h)
+        Wi = np.linalg.inv(Mt + h * implicit_damping(C, arm.joints, n))
+        L, nc = c.L, c.L.shape[0] - n  # [z, u_k, u_prev, q, qd] -> [z', τ]
+        Sm = np.eye(Mt.shape[0]) if c.measures == "all" else S  # what the JPC reads
+    Nx, nm = Mt.shape[0], Sm.shape[0]
+    Kb = np.zeros((Nx, Nx))
+    Kb[:n, :n] = k_b * np.outer(jt, jt)
+    Ks = Kx + Kb
+    N = nc + n + 2 * Nx + 2 * n
+    iz = slice(0, nc)
+    iup = slice(nc, nc + n)
+    ix = slice(nc + n, nc + n + Nx)
+    iv = slice(nc + n + Nx, nc + n + 2 * Nx)
+    im = slice(nc + n + 2 * Nx, nc + 2 * n + 2 * Nx)
+    imd = slice(nc + 2 * n + 2 * Nx, N)
+    Xs, Xu = np.zeros((nc + 2 * n + 2 * nm, N)), np.zeros((nc + 2 * n + 2 * nm, n))
+    Xs[:nc, iz] = np.eye(nc)
+    Xu[nc : nc + n] = np.eye(n)
+    Xs[nc + n : nc + 2 * n, iup] = np.eye(n)
+    Xs[nc + 2 * n : nc + 2 * n + nm, ix] = Sm
+    Xs[nc + 2 * n + nm :, iv] = Sm
     Os, Ou = L @ Xs, L @ Xu
-    tau_s, tau_u = arm.M @ Os[2 * n :], arm.M @ Ou[2 * n :]
+    tau_s, tau_u = T @ Os[nc:], T @ Ou[nc:]
     # The hand's spring and damper from last tick's sensors, held over this tick.
     fh = np.zeros(N)
     fh[im] = -k_h * jh
     fh[imd] = -corner.b_eq * jh
-    s_x = arm.sensed + m_h * jh + m_env * jt
+    Fh = np.zeros((Nx, N))
+    Fh[:n] = np.outer(jh, fh)
     cur_s, cur_u = np.eye(N), np.zeros((N, n))
-    Fs = Fu = None
+    Fs = Fu = m_s = m_u = None
+    # MuJoCo's semi-implicit Euler: v += h W⁻¹ f, x += h v, the board's spring every substep.
     for k in range(substeps):
-        th_s, th_u = cur_s[ith], cur_u[ith]
-        acc_s = Mt_inv @ (tau_s + np.outer(jh, fh) - Kb @ th_s)
-        acc_u = Mt_inv @ (tau_u - Kb @ th_u)
+        x_s, x_u, v_s, v_u = cur_s[ix], cur_u[ix], cur_s[iv], cur_u[iv]
+        f_s = tau_s + Fh - Ks @ x_s - C @ v_s
+        f_u = tau_u - Ks @ x_u - C @ v_u
+        acc_s, acc_u = Wi @ f_s, Wi @ f_u
         if k == substeps - 1:
-            Fs = -k_b * (jt @ th_s) + fh - s_x @ acc_s
-            Fu = -k_b * (jt @ th_u) - s_x @ acc_u
-            m_s, m_u = cur_s[[*range(3 * n, 5 * n)]].copy(), cur_u[[*range(3 * n, 5 * n)]].copy()
+            Fs = -k_b * (jt @ x_s[:n]) + fh - s_x @ acc_s[:n]
+            Fu = -k_b * (jt @ x_u[:n]) - s_x @ acc_u[:n]
+            m_s = np.vstack([x_s[:n], v_s[:n]]).copy()
+            m_u = np.vstack([x_u[:n], v_u[:n]]).copy()
         nxt_s, nxt_u = cur_s.copy(), cur_u.copy()
-        nxt_s[ithd] = cur_s[ithd] + h * acc_s
-        nxt_u[ithd] = cur_u[ithd] + h * acc_u
-        nxt_s[ith] = cur_s[ith] + h * nxt_s[ithd]
-        nxt_u[ith] = cur_u[ith] + h * nxt_u[ithd]
+        nxt_s[iv] = v_s + h * acc_s
+        nxt_u[iv] = v_u + h * acc_u
+        nxt_s[ix] = x_s + h * nxt_s[iv]
+        nxt_u[ix] = x_u + h * nxt_u[iv]
         cur_s, cur_u = nxt_s, nxt_u
-    cur_s[iy], cur_u[iy] = Os[0:n], Ou[0:n]
-    cur_s[iw], cur_u[iw] = Os[n : 2 * n], Ou[n : 2 * n]
+    cur_s[iz], cur_u[iz] = Os[:nc], Ou[:nc]
     cur_s[iup], cur_u[iup] = 0.0, np.eye(n)
-    cur_s[[*range(5 * n, 7 * n)]] = m_s
-    cur_u[[*range(5 * n, 7 * n)]] = m_u
+    cur_s[nc + n + 2 * Nx :] = m_s
+    cur_u[nc + n + 2 * Nx :] = m_u
     assert Fs is not None and Fu is not None
     return cur_s, cur_u, Fs, Fu
 
