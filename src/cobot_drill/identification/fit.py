@@ -1,13 +1,5 @@
-"""Fit T(s) = (b1 s + b0)/(s² + a1 s + a0) to frequency-response data (our own tfest(…, 2, 1)).
-
-Recipe (see shared notes on identification): Levy's linear least squares (B − H·A) → a few
-Sanathanan–Koerner iterations (Levy weighted by 1/|A_prev|²) → weighted nonlinear least squares
-(:func:`scipy.optimize.least_squares`) on the log residual log(Ĥ/H) = Δln|H| + jΔ∠H, each point
-weighted by its own relative uncertainty, variables scaled by the start, a1, a0 > 0. The log form
-is unbiased under relative noise; ``residual="complex"`` uses (Ĥ − H)/σ instead.
-
-Reported: parameters, FitPercent = 100·(1 − ‖H − Ĥ‖/‖H − mean(H)‖) on the complex response (as
-MATLAB's tfest), and the largest magnitude [dB] and phase [deg] deviation between data and fit.
+"""Fit T(s) = (b1 s + b0)/(s² + a1 s + a0) to frequency-response data (our own tfest(…, 2, 1):
+Levy, Sanathanan–Koerner, log-residual least squares). Methods: docs/identification.md.
 """
 
 from __future__ import annotations
@@ -65,7 +57,7 @@ def tf21_response(p: np.ndarray, f_hz: np.ndarray) -> np.ndarray:
     """Complex response of (b1 s + b0)/(s² + a1 s + a0) at s = j2πf for p = (b1, b0, a1, a0)."""
     s = 2j * np.pi * np.asarray(f_hz, dtype=float)
     b1, b0, a1, a0 = p
-    return (b1 * s + b0) / (s * s + a1 * s + a0)
+    return np.polyval([b1, b0], s) / np.polyval([1.0, a1, a0], s)
 
 
 def _levy(s: np.ndarray, H: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -120,7 +112,7 @@ def fit_tf21(
     w = 1.0 / rel
     p = _levy(s, H, w / np.abs(H))
     for _ in range(sk_iterations):
-        A_prev = s * s + p[2] * s + p[3]
+        A_prev = np.polyval([1.0, p[2], p[3]], s)
         p = _levy(s, H, w / np.abs(H) / np.abs(A_prev) * np.abs(s * s).max())
     if not (p[2] > 0 and p[3] > 0):  # unstable linear start: fall back to a neutral guess
         wn = 2 * np.pi * np.median(f)

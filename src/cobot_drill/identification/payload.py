@@ -1,17 +1,5 @@
-"""Identification that measures the arm: T_i at θ_nom with and without the operator's hand and
-with a heavier tool, and the arm's stiffness at the tip (issue 14, item 3).
-
-The controller's model knows the arm and the tool, never the hand; a 2 kg heavier tool is a
-payload its model does not know either (KUKA's load data not updated). Each case is a full sine
-sweep (:mod:`.sweep`) of the joints that move the tip along the axis, fitted (:mod:`.fit`) and
-put beside the paper's identified T2, T4, T6; with elastic joints the sweep measures what FRI
-reports, the link through the torque sensor (docs/robot.md).
-
-The tip's stiffness along the drilling axis: static and over 1-20 Hz, from the small-signal model
-of the simulated arm (:func:`cobot_drill.analysis.arm_model.tip_compliance`, exact for the
-simulation: tests compare it with the simulation) and measured in the simulation by a sinusoidal
-force at the tip (:func:`simulated_tip_stiffness`). The paper's analysis assumes external forces
-do not move the arm (an infinite stiffness).
+"""T_i with the operator's hand and a heavier tool the controller does not know, and the arm's
+stiffness at the tip (issue 14, item 3). Methods: docs/identification.md.
 """
 
 from __future__ import annotations

@@ -1,17 +1,5 @@
-"""The robot's G(s) = V/V_ref along the drilling axis at a named point, and the robot as simulated.
-
-G(s) = Σ k_i(θ, site) T_i(s) (paper eq. for G = K_11) with k_i = J[a, i] J⁺[i, a] of the 6×n
-Jacobian at ``site`` (:meth:`cobot_drill.model.kinematics.Kinematics.jacobian_coefficients`):
-the paper's k2, k4, k6 belong to its reference point ``paper_ref``; the loop of the simulated
-iiwa commands, measures and touches at the bit tip ``tcp``, where the k_i differ (the joints lag
-differently, so the tool rotates slightly in transients).
-
-:func:`sim_loop` assembles what the analysis needs to predict the simulation (the "sim" plant of
-the maps and the report): G at the control point, the tool's mass beyond the F_int sensor, the
-arm's compliance (scalar, or the multibody model of arm, tool and hand), the contact's own
-stiffness, the sampled loop of the one controller specification with the sensor's timing, and
-the operating point; each term can be switched off (:class:`SimPlantOptions`), so every step from
-the paper's analysis to the simulation is named (:func:`simulation_steps`).
+"""G(s) = Σ k_i T_i(s) along the drilling axis at a named point (paper eq. for G = K_11), and the
+robot as simulated (:func:`sim_loop`, :func:`arm_model`). Methods: docs/identification.md.
 """
 
 from __future__ import annotations

@@ -1,39 +1,5 @@
-"""Frequency-response measurement of one joint's θ_i/θ_i^ref on the simulated arm (paper's
-Identification Method).
-
-For a configuration q0 (default θ_nom) and each selected joint, all other joints hold q0 and the
-joint's reference oscillates about q0[i]. Two kinds of experiment, both periodic and evaluated by
-a DFT over whole periods after settling (≥ 1 period and ≥ 5 slowest time constants):
-
-- **Stepped sine** (frequencies ≥ ``multisine_below_hz``): one frequency per run, amplitude
-  ``amplitude_deg``, lowered where the joint's torque would exceed ``torque_fraction`` of the
-  headroom its motor has left beside gravity (see :func:`torque_limited_amplitude`: the iiwa 7's
-  J2 has 176 N·m, 62 of them holding θ_nom against gravity, and a 0.5° sine at 20 Hz would ask
-  about 115 more); the period is a whole number of 1 ms samples (the frequency is rounded
-  accordingly and the measured frequency is reported), faded in by a raised cosine over
-  ``ramp_periods`` periods before its settling (from rest: zero velocity and acceleration at the
-  onset; a velocity step would be a torque impulse through an acceleration feed-forward).
-  Harmonic distortion is ``sqrt(|Y(2f)|² + |Y(3f)|²)/|Y(f)|``.
-- **Multisine** (the band below ``multisine_below_hz``, where one stepped-sine period costs up to
-  100 s of simulation): one run with lines at odd multiples n·f0 of the base f0 ≈ f_min (targets
-  rounded to odd n, raised to the next free odd n where two coincide, so the band's lowest points
-  are linearly spaced), Schroeder phases, scaled so that the *peak* reference deviation equals
-  ``amplitude_deg`` (so joint-limit checks are the same as for a stepped sine). Each line's
-  distortion uses the response at its even harmonic 2n (never excited) and at 3n when 3n is not
-  excited, relative to its own response. Its sum of sines does not start at 0, so it is faded in
-  (raised cosine over 1/10 of its period) *before* the settling time: a jump of the reference
-  would saturate the torque.
-
-Per period p the response H_p = Y_p/U_p is computed; H = ΣY/ΣU over all periods, its uncertainty
-std(H_p)/√P. A stepped sine whose torque saturated is run again at half the amplitude (at most
-``saturation_retries`` times); a point is flagged (and not fitted) if the torque saturated at any
-tick of its last run or the distortion exceeds ``distortion_limit``.
-
-The measured joint is what FRI reports: the arm's joint (rigid joints) or, with elastic joints,
-the link through the torque sensor (docs/robot.md); the link's own response is kept beside it
-(``H_link``). A :class:`SweepRig` runs the sweep on a robot definition changed
-in code (a study's joint physics) and with a payload the controller does not know: the
-operator's hand (its weight held, as the episodes do) or a heavier tool.
+"""Frequency response θ_i/θ_i^ref of one joint of the simulated arm by stepped sines and a
+multisine (the paper's Identification Method). Methods: docs/identification.md.
 """
 
 from __future__ import annotations
@@ -69,9 +35,6 @@ from cobot_drill.world.sim import ArmSimulator
 
 #: Gravity along base z [m/s²] (the hand's weight is held).
 _G = 9.81
-
-#: Frequencies the sweep accepts: the open interval (0, F_NYQUIST) [Hz].
-F_NYQUIST = SWEEP_FREQUENCY.hi
 
 
 class IdentificationError(InputError):
