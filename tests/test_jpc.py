@@ -184,3 +184,37 @@ def test_pd_mode_is_only_for_comparison(robot, dyn):
     H = _sampled_response(robot, dyn, 6, 20.0, mode="pd")
     ratio = H / complex(dyn.tf(6).freqresp(20.0))
     assert abs(np.degrees(np.angle(ratio))) > 3.0
+
+
+@pytest.mark.parametrize("physical", [False, True])
+def test_one_arm_fast_path_is_the_batched_path_bit_for_bit(robot, dyn, physical):
+    """The fused one-arm path (B = 1, computed torque) against the batched path run on the same
+    one arm, over 200 ticks of random references and measurements (rigid joints, with and
+    without the joints' armature and friction compensation). Row 0 of a batch of two differs
+    from both by up to 6e-14 of the largest torque (the linear map over 2 rows; measured)."""
+    import dataclasses
+
+    from cobot_drill.model import robots as R
+
+    r = robot
+    if physical:
+        spec = R.load_robot_spec("iiwa7_physical")
+        rigid = spec.physics.replaced(elasticity=False)
+        r = R.build_robot(dataclasses.replace(spec, physics=rigid))
+    d = load_joint_dynamics(r.joint_dynamics, r.n_joints)
+    fast, batched = JointPositionController(r, d), JointPositionController(r, d)
+    assert fast._one is not None
+    batched._one = None  # the batched path of compute()
+    fast.reset(THETA_NOM)
+    batched.reset(THETA_NOM)
+    rng = np.random.default_rng(7)
+    q_ref, q, qd = np.zeros((1, 7)), np.zeros((1, 7)), np.zeros((1, 7))
+    for _ in range(200):
+        q_ref[0] = THETA_NOM + 0.01 * rng.standard_normal(7)
+        q[0] = THETA_NOM + 0.01 * rng.standard_normal(7)
+        qd[0] = 0.1 * rng.standard_normal(7)
+        fast.compute(q_ref, q, qd)
+        batched.compute(q_ref.copy(), q.copy(), qd.copy())
+        np.testing.assert_array_equal(fast.tau_cmd_buffer, batched.tau_cmd_buffer)
+        np.testing.assert_array_equal(fast.tau_buffer, batched.tau_buffer)
+        np.testing.assert_array_equal(fast.q_des_buffer, batched.q_des_buffer)

@@ -1,27 +1,7 @@
-"""The arm as a matrix, K(s) = J(θ) diag(T_1..T_n)(s) J†(θ) (paper eq. VKVref), and the coupled
-Cartesian admittance loop closed around its translational block (docs/analysis.md, "K(s) and the
-MIMO loop").
-
-K maps the reference twist V_ref to the twist V of a named site; its (x, x) entry is the paper's
-G = Σ k_i T_i. The MIMO loop: F_int (3) → H per axis → z^−d → Y = (M s + B)⁻¹ (3×3, diagonal in a
-task frame or full; a direction may be held stiff: no admittance) → x_ref = ∫ v_ref → the arm K
-(with, for the robot as simulated, the tool's mass beyond the sensor, the JPC-held arm's
-compliance matrix, the contact and the board face's mass) → the environment: the hand
-(isotropic m_h, b_h, k_h) and the board (stiff along its normal, a stated tangential stiffness).
-
-Joint dynamics the paper did not identify (its T_2, T_4, T_6 only): :data:`PAPER_STAND_INS`
-gives each of joints 1, 3, 5, 7 the identified T_i of the nearest joint with the same drive
-(the iiwa 7 R800's rated torques, /work/shared/facts/iiwa7.md after KUKA's data sheet:
-176/176/110/110/110/40/40 N·m): T_1 := T_2 (176 N·m), T_3 := T_4 and T_5 := T_4 (110 N·m),
-T_7 := T_6 (40 N·m). The same drive and the neighbouring load is the best guess without a
-measurement; override with ``stand_ins``. The robot as simulated uses the T_i its JPC is
-configured with (``joint_dynamics.toml``: the paper's for 2, 4, 6, stated assumptions for the
-others): those are its physics.
-
-Tangential environment: the bit sliding on the board under Coulomb friction adds no small-signal
-stiffness or damping (dF/dv = 0 at a steady sliding speed; sticking makes the direction held),
-so the default tangential stiffness is :data:`TANGENTIAL_STIFFNESS_N_PER_M` = 0 N/m beyond the
-hand's (an assumption, overridable: a bit engaged in its hole is stiff laterally).
+"""The arm as a matrix K(s) = J(θ) diag(T_1..T_n)(s) J†(θ) (paper eq. VKVref), its (x, x) entry
+G, and the Cartesian admittance loop closed around its translational block; the stand-ins for
+T_1, T_3, T_5, T_7 and the tangential stiffness are assumptions. Methods: docs/analysis.md,
+"K(s) and the MIMO loop".
 """
 
 from __future__ import annotations
@@ -49,9 +29,11 @@ __all__ = [
 ]  # fmt: skip
 
 AXES = ("x", "y", "z")
-#: Joints the paper did not identify → the identified joint whose T_i they take (module doc).
+#: Joints the paper did not identify → the identified joint of the same drive whose T_i they take
+#: (iiwa 7 R800 rated torques 176/176/110/110/110/40/40 N·m; an assumption, docs/analysis.md).
 PAPER_STAND_INS: Mapping[int, int] = {1: 2, 3: 4, 5: 4, 7: 6}
-#: The board's tangential stiffness beyond the hand's [N/m] (module docstring: an assumption).
+#: The board's tangential stiffness beyond the hand's [N/m] (an assumption: the bit sliding under
+#: Coulomb friction adds none, dF/dv = 0; docs/analysis.md).
 TANGENTIAL_STIFFNESS_N_PER_M = 0.0
 
 JointTFs = Mapping[int, tuple[tuple[float, ...], tuple[float, ...]]]
@@ -338,7 +320,7 @@ def force_path(
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class MimoLoop:
-    """The Cartesian admittance loop (module docstring) over corners and normal stiffnesses;
+    """The Cartesian admittance loop (docs/analysis.md) over corners and normal stiffnesses;
     ``sampling`` None: continuous time; ``diagonal_only``: K's (and the compliance's)
     off-diagonal entries dropped (the coupling's share)."""
 

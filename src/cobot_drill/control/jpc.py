@@ -1,13 +1,6 @@
-"""The simulated FRI Joint Position Controller (JPC): a discrete-time system at 1 kHz.
-
-Inputs (every 1 ms): ``q_ref`` [rad] (n), the reported joint position ``q`` [rad] and rate
-``qd`` [rad/s] (n); with elastic joints also the motor encoders (:meth:`JointPositionController.
-bind_motors`). Outputs: ``tau`` [N·m] clipped to ``robot.tau_max``, the unclipped torque, the
-saturation flags and ``q_des`` [rad]. Rigid joints: the paper's T_i as a command prefilter and a
-stiff computed-torque servo (the paper's assumptions). Elastic joints: no prefilter, full state
-feedback of motors and joint torques with integral action and the reference's derivatives fed
-forward, calibrated to the T_i (Albu-Schäffer/Ott/Hirzinger structure). Methods, compensations,
-calibration and assumptions: docs/jpc.md.
+"""The simulated FRI Joint Position Controller (JPC) at 1 kHz: rigid joints, T_i as a prefilter and
+a computed-torque servo (the paper's assumptions); elastic joints, state feedback with integral
+action calibrated to the T_i (Albu-Schäffer/Ott/Hirzinger). Methods: docs/jpc.md.
 """
 
 from __future__ import annotations
@@ -207,7 +200,7 @@ class _OneArm:
 
 
 class JointPositionController:
-    """The simulated FRI JPC for a batch of B arms (see the module docstring for the design).
+    """The simulated FRI JPC for a batch of B arms (design: docs/jpc.md).
 
     Ports (every 1 ms), arrays of shape (B, n): inputs ``q_ref`` [rad], measured ``q`` [rad] and
     ``qd`` [rad/s] (the arm's joints; with elastic joints the motors', link-referred); outputs in
@@ -324,7 +317,7 @@ class JointPositionController:
             self._fv, self._fc, self._kc = p.viscous, p.coulomb, p.coulomb_slope
 
     def _build_map(self) -> np.ndarray:
-        """Linear map xi → [y_{k+1}, w_{k+1}, a_lin (, v̄)] (see the module docstring); the
+        """Linear map xi → [y_{k+1}, w_{k+1}, a_lin (, v̄)] (docs/jpc.md); the
         mean desired velocity v̄ over the tick only with joint friction."""
         n = self.robot.n_joints
         fric = self.physics is not None

@@ -77,7 +77,7 @@ def payload_study(
     config: SweepConfig | None = None,
     spec=None,
 ) -> dict[str, list[JointCase]]:
-    """Identify T_i at θ_nom for every case (module docstring).
+    """Identify T_i at θ_nom for every case (docs/identification.md).
 
     Args:
         robot: the robot definition (``scenarios/robots``).
@@ -263,7 +263,7 @@ def tip_stiffness_table(
     robots: Sequence[str] = ("iiwa7", "iiwa7_physical"), f_hz: Sequence[float] = STIFFNESS_FREQS_HZ
 ) -> dict:
     """|F/X| at the tip along the axis [N/m] per robot and frequency: the model's and the
-    simulation's (module docstring)."""
+    simulation's (docs/identification.md)."""
     out = {}
     for name in robots:
         r = load_named_robot(name)

@@ -1,19 +1,6 @@
-"""Robot definitions: ``scenarios/robots/<name>.toml`` describes an arm; :func:`load_named_robot`
-loads it into a :class:`~cobot_drill.model.robot.RobotModel` shared by MuJoCo and Pinocchio.
-
-Two sources:
-
-* ``mjcf``: model files of this project's ``models/`` (the iiwa 7: ``iiwa7.xml`` inside the
-  drilling scene).
-* ``example-robot-data``: a URDF shipped by the ``example-robot-data`` package (the Franka Emika
-  Panda). MuJoCo compiles the URDF after its ``<visual>``/``<collision>`` meshes are removed (MuJoCo
-  reads no COLLADA) and the listed links (e.g. the gripper's fingers, which would add joints) are
-  dropped; the link geometry is replaced by primitive geoms derived from it (a capsule from each
-  body's origin to each child body's origin, a sphere on leaf bodies, radius from the TOML);
-  torque motors with the URDF's effort limits, sites, a floor and a light are added. Inertias,
-  joints and limits are the URDF's. Pinocchio gets the same model (:func:`pinocchio_from_spec`).
-
-Adding a third arm is a new TOML file (plus, at most, a model file).
+"""Robot definitions: ``scenarios/robots/<name>.toml`` (source ``mjcf`` or ``example-robot-data``)
+loaded into one :class:`~cobot_drill.model.robot.RobotModel` for MuJoCo and Pinocchio.
+Methods: docs/robot.md, "Robot definitions".
 """
 
 from __future__ import annotations
@@ -297,7 +284,7 @@ def example_robot_data_dir() -> Path:
 
 
 def urdf_spec(spec: RobotSpec) -> mujoco.MjSpec:
-    """MuJoCo spec of a URDF robot (see module docstring for what is changed and why)."""
+    """MuJoCo spec of a URDF robot (what is changed and why: docs/robot.md)."""
     u = spec.urdf
     assert u is not None
     path = example_robot_data_dir() / u.path

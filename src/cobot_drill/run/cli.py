@@ -1,40 +1,6 @@
-"""The scripts' command line: a :class:`Parser` whose errors are one line and exit status 2, the
-converters of :mod:`.converters` (ranges from :mod:`.quantities`) and the exits and interrupt
-handling of :mod:`.exits`, under one name. Light to import: a script parses and checks its options
-(:func:`answer_early`) before it imports the simulator and the plotting stack.
-
-A script (see ``scripts/stability_map.py``)::
-
-    import signal
-
-    if __name__ == "__main__":  # a signal while importing waits for cli.run: one line, 130
-        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-    elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C
-        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-
-    from cobot_drill.run import cli
-    from cobot_drill.run.outputs import RunDir
-
-    def build_parser() -> cli.Parser:
-        p = cli.Parser(__file__, __doc__)
-        p.add_argument("--keq", type=cli.STIFFNESS, default=17000.0, help="k_eq [N/m]")
-        p.add_argument("--out", type=cli.out_folder(), help="output folder")
-        return p
-
-    @cli.script(build_parser)
-    def main(args) -> int:
-        ...  # read and check every input (InputError: exit 2), then:
-        with RunDir.create("name", args.out) as run:
-            ...  # write into run.path
-            run.publish()
-        return 0
-
-    if __name__ == "__main__":
-        cli.answer_early(main)  # --help and bad options: answered before the imports below
-    from cobot_drill.analysis import stability_map  # the heavy imports, used by main
-
-    if __name__ == "__main__":
-        cli.run(main)
+"""The scripts' command line: :class:`Parser` (errors: one line, exit 2), the converters of
+:mod:`.converters` and the exits of :mod:`.exits` under one name; light to import
+(:func:`answer_early` before the heavy imports). A script's shape: docs/index.md.
 """
 
 from __future__ import annotations
