@@ -34,7 +34,7 @@ def _arr(x, shape: tuple[int, ...], name: str) -> np.ndarray:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class JointTerms:
-    """The joints' physics in the small-signal model (module docstring).
+    """The joints' physics in the small-signal model (docs/robot.md).
 
     Attributes:
         G0: the gravity's stiffness ∂g/∂q of arm and tool at the operating point [N·m/rad]
@@ -76,7 +76,7 @@ class JointTerms:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class ArmModel:
-    """The numbers of the small-signal model (module docstring) at one operating point.
+    """The numbers of the small-signal model (docs/robot.md) at one operating point.
 
     Attributes:
         M: the controller's joint-space inertia of arm and tool [kg·m², kg·m, kg] (n, n).

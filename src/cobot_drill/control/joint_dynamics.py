@@ -1,8 +1,6 @@
-"""The joints' reference dynamics T_i(s) = θ_i/θ_i^ref and the JPC's servo gains, as data.
-
-``scenarios/joint_dynamics.toml`` (one table ``[j1]`` ... ``[jN]`` per joint of the arm, and
-``[servo]``) is the single place the paper's identified T2, T4, T6 are stored (paper eq. for
-T2, T4, T6; tables marked ``source = "paper"``); the other joints' are stated assumptions.
+"""The joints' reference dynamics T_i(s) = θ_i/θ_i^ref (paper eq. for T2, T4, T6) and the JPC's
+servo gains, from ``scenarios/joint_dynamics.toml`` (the paper's T2, T4, T6 stored only there;
+the other joints' stated assumptions). Methods: docs/jpc.md.
 """
 
 from __future__ import annotations

@@ -1,12 +1,6 @@
-"""Contact-stability episodes: the trial's admittance loop in sustained contact, many at once.
-
-An episode: the arm at rest at θ_nom, the bit on a hole's cutting face (the board's spring k_e;
-k_e = 0: no board), the operator a passive impedance (m_h, b_h, k_h) at the handle with a feed
-force ``preload_N`` (raised cosine over ``preload_ramp_s``) and a probing pulse; the diagram of the
-trial (:class:`~cobot_drill.loop.diagram.Diagram`) for B episodes at once on
-:class:`~cobot_drill.world.batch.BatchPhysics`. Verdict: the sign of the dominant mode's σ [1/s]
-after the pulse beyond its interval (:func:`~cobot_drill.analysis.modal.estimate_mode`), or
-LOST_CONTACT, DIVERGED, FAILED (:class:`Verdict`). Methods and assumptions: ``docs/episodes.md``.
+"""Contact-stability episodes: the trial's admittance loop in sustained contact, B at once on
+:class:`~cobot_drill.world.batch.BatchPhysics`; verdict from the sign of the dominant mode's σ
+[1/s] after a probing pulse (:class:`Verdict`). Methods and assumptions: docs/episodes.md.
 """
 
 from __future__ import annotations
@@ -46,7 +40,7 @@ EPISODE_HOLE = 1
 
 
 class Verdict(enum.StrEnum):
-    """An episode's verdict (see the module docstring)."""
+    """An episode's verdict (docs/episodes.md)."""
 
     STABLE = "stable"  # σ < 0 beyond its interval
     UNSTABLE = "unstable"  # σ > 0 beyond its interval
@@ -107,7 +101,7 @@ class EpisodeSpec:
 
 @dataclasses.dataclass(frozen=True)
 class EpisodeSettings:
-    """Shared settings of a batch of episodes (see the module docstring); the controller is the
+    """Shared settings of a batch of episodes (docs/episodes.md); the controller is the
     one :class:`~cobot_drill.control.spec.ControllerSpec`.
 
     Attributes:
@@ -176,7 +170,7 @@ class EpisodeResult:
 
     Attributes:
         spec: the episode.
-        verdict: see the module docstring.
+        verdict: docs/episodes.md, "Contact-stability episodes".
         mode: the dominant mode's estimate (None when none could be estimated).
         sigma_per_s: its growth rate [1/s] (NaN without a mode).
         f_hz: its frequency [Hz] (NaN without a mode).
@@ -264,7 +258,7 @@ class BatchEpisodeSim:
         self._pool.close()
 
     def run(self, specs: list[EpisodeSpec], settings: EpisodeSettings) -> list[EpisodeResult]:
-        """Simulate ``specs`` together and decide each (see the module docstring)."""
+        """Simulate ``specs`` together and decide each (docs/episodes.md)."""
         if not specs:
             return []
         st, r = settings, self.robot

@@ -95,22 +95,9 @@ def arm_compliance(
     q: np.ndarray | None = None,
     site: str | None = None,
 ) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """The JPC-held arm's compliance along the axis at ``site``, C(s) = X/F [m/N].
-
-    The computed-torque servo cancels the arm's and the tool's dynamics, so an external force F at
-    the site moves the joints by the servo's error dynamics ë + Kd ė + Kp e = M⁻¹ Jᵀ F (the
-    prefilter does not see the force): C(s) = c/(s² + Kd s + Kp) with c = (J M⁻¹ Jᵀ)_aa, the
-    inverse of the arm-and-tool's effective mass along the axis at the site. Statically
-    1/C(0) = Kp/c (1.94e5 N/m at the iiwa's tip at θ_nom: c = 1/2.15 kg⁻¹, Kp = 300²).
-
-    With physical joints (friction, armature, elasticity) C(s) is the multibody model's
-    (:func:`cobot_drill.analysis.arm_model.tip_compliance`) reduced to its two most important
-    modes and a constant, exact statically
-    (:func:`~cobot_drill.analysis.arm_model.reduced_compliance`).
-
-    Returns:
-        (num, den) of C(s).
-    """
+    """(num, den) of the JPC-held arm's compliance C(s) = X/F [m/N] along the axis at ``site``:
+    c/(s² + Kd s + Kp), c = (J M⁻¹ Jᵀ)_aa (rigid ideal joints), else the multibody model's
+    reduced to two modes and a constant (docs/identification.md)."""
     q = robot.q_nom if q is None else np.asarray(q, dtype=float)
     site = robot.tcp_site if site is None else site
     if robot.joint_physics is not None and not robot.joint_physics.ideal:
@@ -224,12 +211,8 @@ def sim_loop(
     at the pose ``q0`` (default the nominal configuration; the JPC reset there).
 
     Args:
-        robot: the robot (its tool point, reference site, model, JPC dynamics file).
-        options: the assumptions dropped.
-        controller: the controller specification (default ``scenarios/controller.toml``).
-        dynamics: the JPC's joint dynamics (default the robot's file).
+        controller: default ``scenarios/controller.toml``.
         k_e: the board's stiffness for the contact's measurement [N/m].
-        label: the model's label (reports).
         k_h_max: the multibody model's hand stiffness is min(k_h_max, k_eq) [N/m] (the rest of
             k_eq is the board's).
         q0: the pose [rad] (the episodes' start; the operating point is ``operating_point_m``
@@ -336,13 +319,8 @@ def arm_model(
     q_ctrl: np.ndarray | None = None,
 ) -> ArmModel:
     """The small-signal multibody model (:class:`~cobot_drill.analysis.arm_model.ArmModel`) of
-    ``robot`` at ``q`` (default the nominal configuration) with its tip at ``site`` (default the
-    tool point): the controller's inertia (Pinocchio), the tip's and the hand's Jacobians, the
-    tool bodies beyond the F_int sensor (MuJoCo's body masses and centres of mass), the IK's
-    joint direction J⁺ e_a and the JPC's T_i and gains; with physical joints (the robot's
-    ``joint_physics``) also the joints' terms read from the simulation model (rotor inertias,
-    springs, dampers, friction slopes) and the JPC's linear law at its operating point
-    ``q_ctrl`` (default the nominal configuration: where the episodes reset it)."""
+    ``robot`` at ``q`` (default θ_nom) with its tip at ``site`` (default the tool point), read from
+    the simulation (docs/identification.md); the JPC linearised at ``q_ctrl`` (default θ_nom)."""
     dynamics = dynamics or load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
     q = robot.q_nom if q is None else np.asarray(q, dtype=float)
     site = robot.tcp_site if site is None else site
@@ -384,9 +362,7 @@ def arm_model(
 
 def joint_terms(robot: RobotModel, q: np.ndarray, data: mujoco.MjData) -> JointTerms:
     """The joints' physics of ``robot`` at ``q`` as the simulation has them
-    (:class:`~cobot_drill.analysis.arm_model.JointTerms`): MuJoCo's rotor inertias (the mass
-    matrix's diagonal at ``data``), dof damping, the regularised Coulomb actuators' slopes and
-    the transmission tendons' stiffness and damping; the gravity stiffness from Pinocchio."""
+    (:class:`~cobot_drill.analysis.arm_model.JointTerms`; docs/identification.md)."""
     m = robot.mj_model
     G0 = np.asarray(pin.computeGeneralizedGravityDerivatives(
         robot.pin_model, robot.pin_model.createData(), np.asarray(q, dtype=float)))  # fmt: skip

@@ -180,26 +180,14 @@ class JointPhysicsSources:
 
 @dataclasses.dataclass(frozen=True)
 class JointPhysics:
-    """The joints' physics beyond an ideal hinge (a robot definition's ``[joint_physics]``).
-
-    Per joint (base to flange), all referred to the link side of the gear:
-
-    * friction on the motor side: Coulomb ``coulomb_N_m`` [N·m], regularised as a saturated
-      viscous law ``−sat(coulomb/v_s · q̇, coulomb)`` with ``v_s = coulomb_transition_rad_s``
-      (a smooth model, like Gaz et al.'s identified sigmoid: small motions see the slope
-      coulomb/v_s, fast ones the Coulomb level), and viscous ``viscous_N_m_s_per_rad``;
-    * armature ``armature_kg_m2``: the rotor's inertia through the gear, I_m·N² [kg·m²];
-    * elasticity: a spring ``stiffness_N_m_per_rad`` and damper ``damping_N_m_s_per_rad``
-      between the motor (rotor) and the link (Spong's reduced model of an elastic joint).
-
-    Each of the three can be switched off (``friction``, ``armature``, ``elasticity``); its
-    numbers then stay in the file but act as zero. Elasticity needs the armature (the motor side
-    needs an inertia).
+    """The joints' physics beyond an ideal hinge (``[joint_physics]``; docs/robot.md): per joint,
+    link-referred, friction −sat(coulomb/v_s · q̇, coulomb) − viscous·q̇ on the motor side,
+    armature I_m·N², and Spong's rotor-link spring and damper.
 
     Attributes:
-        friction, armature, elasticity: the switches.
-        coulomb_N_m, coulomb_transition_rad_s, viscous_N_m_s_per_rad, armature_kg_m2,
-            stiffness_N_m_per_rad, damping_N_m_s_per_rad: per-joint values.
+        friction, armature, elasticity: switches (off: the numbers act as zero; elasticity
+            needs the armature).
+        coulomb_transition_rad_s: v_s of the regularised Coulomb law.
         sources: each quantity's source or stated assumption.
     """
 

@@ -453,23 +453,9 @@ def apply_joint_physics(
     ms: mujoco.MjSpec, robot: RobotSpec, physics: JointPhysics, pin_model: pin.Model
 ) -> dict:
     """Edit the simulation's spec (the scene, or the URDF robot) to give the arm's joints
-    ``physics``; set the rotor inertia in the controller's model ``pin_model`` when the joints
-    are rigid. Returns the extra :func:`build_robot_model` arguments.
-
-    Rigid joints: the hinge gets the armature (``armature``) and the viscous friction
-    (``damping``, integrated implicitly by MuJoCo); Coulomb friction is a velocity actuator
-    ``<joint>_friction`` with gain coulomb/v_s and force range ±coulomb (ctrl stays 0).
-
-    Elastic joints (Spong's reduced model, M(q) q̈ + c + g = τ_J, B θ̈ + τ_J = τ − friction,
-    τ_J = K(θ − q) + D(θ̇ − q̇)): each joint gets a rotor, a body on the arm's fixed base with a
-    hinge ``<joint>_rotor`` (armature B, viscous friction, Coulomb actuator) whose angle is the
-    motor's, link-referred; a fixed tendon ``<joint>_transmission`` = rotor − link with the
-    joint's stiffness and damping; the torque motor ``<joint>_motor`` drives the rotor. The
-    spring's rest length holds arm and tool at ``q_nom`` when rotor = link (the rotor angle is
-    read with the offset K⁻¹ g(q_nom), :attr:`RobotModel.motor_offset`), and the arm's hinges are
-    referenced at ``q_nom`` (``ref``, the body frames turned to match: the kinematics are
-    unchanged), so a model placed by its motor angles at ``q_nom`` starts at rest at ``q_nom``.
-    """
+    ``physics`` (rigid: armature, damping, a Coulomb actuator; elastic: Spong's rotor, tendon and
+    motor, docs/robot.md); the rotor inertia goes into ``pin_model`` when the joints are rigid.
+    Returns the extra :func:`build_robot_model` arguments."""
     data = pin_model.createData()
     q_nom = np.array(robot.q_nom, dtype=float)
     g_nom = np.asarray(pin.computeGeneralizedGravity(pin_model, data, q_nom)).copy()

@@ -1,16 +1,9 @@
-"""One allowed range per quantity a user gives, read by the command line's converters
-(:mod:`cobot_drill.run.converters`) and by the API's checks (:mod:`cobot_drill.experiments.api`),
-so that both refuse the same values with the same words.
-
-A configuration field declares the same range with ``param(default, **ADMITTANCE_MASS.meta)``.
-A range checks command-line text (``conv("35")``, raising ``argparse.ArgumentTypeError``) and
-values given in code (``ADMITTANCE_MASS.check(m, "m")``, raising
-:class:`~cobot_drill.errors.InputError` naming the argument and the range).
-
-Light to import, so that a script checks its options before the simulator: beside the ranges,
-the numbers they are made of (``JPC_RATE_HZ``, ``MARGIN_CAP_DB``) and light copies of the
-defaults a help text states (``SWEEP_DEFAULTS``, ``EPISODE_DEFAULTS``, ``PAPER_GRID``; a test
-checks them against the heavy layers).
+"""One allowed range per user-given quantity, shared by the command line's converters, the API's
+checks and config fields (``param(default, **ADMITTANCE_MASS.meta)``): ``conv("35")`` raises
+``argparse.ArgumentTypeError``, ``ADMITTANCE_MASS.check(m, "m")`` an InputError, in the same
+words. Light to import, with light copies of the defaults a help text states
+(``SWEEP_DEFAULTS``, ``EPISODE_DEFAULTS``, ``PAPER_GRID``; a test checks them against the heavy
+layers).
 """
 
 from __future__ import annotations

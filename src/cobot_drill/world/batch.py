@@ -1,10 +1,6 @@
-"""Many arms at once: the MuJoCo physics of B independent scenes (each its own model) stepped
-together, one 1 ms tick a :meth:`mujoco.rollout.Rollout.rollout` call over the substeps.
-
-The ports of :class:`cobot_drill.world.sim.ArmPhysics` with a batch dimension: ``q_meas``,
-``qd_meas`` (B, n), ``sensordata`` (B, nsensordata), ``qpos`` (B, nq); inputs ``xfrc`` (B, nbody,
-6) [N, N*m] and the torques of :meth:`BatchPhysics.apply_torques` (B, n) [N*m]. The solver's warm
-start is reset every tick: an element's trajectory does not depend on the others in its batch.
+"""B independent scenes stepped together, one 1 ms tick a :meth:`mujoco.rollout.Rollout.rollout`
+call: the ports of :class:`cobot_drill.world.sim.ArmPhysics` with a batch dimension. The warm
+start is reset every tick, so an element's trajectory does not depend on its batch.
 """
 
 from __future__ import annotations

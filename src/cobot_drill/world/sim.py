@@ -1,12 +1,7 @@
-"""The simulated arm: MuJoCo physics of the scene, stepped in 1 ms ticks.
-
-:meth:`ArmSimulator.apply_torques` is the one step: the joint torques and ``data.xfrc_applied``
-held over ``substeps = 1 ms / timestep`` MuJoCo steps, then (``poses``) ``mj_kinematics``: the
-poses of the state reached; :meth:`ArmSimulator.tick` and :meth:`ArmSimulator.run` put the JPC in
-front of it. The
-stage joint is held by its position actuator. :class:`ArmPhysics` is what a loop's
-:class:`~cobot_drill.loop.blocks.Physics` block needs; :class:`ArmSimulator` (B = 1, views of the
-``MjData``) and :class:`cobot_drill.world.batch.BatchPhysics` implement it.
+"""The simulated arm: MuJoCo physics of the scene in 1 ms ticks (:meth:`ArmSimulator.apply_torques`:
+torques and ``xfrc_applied`` held over the substeps, then ``mj_kinematics``), the stage held by
+its actuator. :class:`ArmPhysics`: the ports a loop's Physics block needs, implemented by
+:class:`ArmSimulator` (B = 1) and :class:`~cobot_drill.world.batch.BatchPhysics` (docs/episodes.md).
 """
 
 from __future__ import annotations
