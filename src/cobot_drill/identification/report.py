@@ -8,6 +8,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+import control
 import matplotlib
 
 matplotlib.use("Agg")
@@ -199,15 +200,13 @@ def write_figures(ident: Identification, out_dir: Path) -> list[Path]:
 
     G = ident.G
     fig, (ax_rl, ax_m, ax_p) = plt.subplots(1, 3, figsize=(15, 4.5))
-    num, den = np.array(G.num), np.array(G.den)
     gains = np.concatenate([[0.0], np.geomspace(1e-3, 1e3, 600)])
-    for K in gains:
-        r = np.roots(np.polyadd(den, K * num))
-        ax_rl.plot(r.real, r.imag, ".", color="tab:blue", ms=1)
+    loci = control.root_locus_map(G.tf(), gains).loci  # closed-loop poles of K G, (gains, n)
+    ax_rl.plot(loci.real, loci.imag, ".", color="tab:blue", ms=1)
     ax_rl.plot(G.poles().real, G.poles().imag, "x", color="k", ms=8, label="poles of G")
     if G.zeros().size:
         ax_rl.plot(G.zeros().real, G.zeros().imag, "o", mfc="none", color="k", ms=8, label="zeros")
-    cl = np.roots(np.polyadd(den, num))
+    cl = control.feedback(G.tf(), 1).poles()
     ax_rl.plot(cl.real, cl.imag, "s", color="tab:red", ms=5, label="closed loop, K = 1")
     R = 1.3 * max(np.abs(np.concatenate([G.poles(), G.zeros()])).max(), 1.0)
     ax_rl.set_xlim(-R, 0.25 * R)
