@@ -34,10 +34,7 @@ class JointTF:
     """Target reference dynamics of one joint, T_i(s) = (b1 s + b0)/(s² + a1 s + a0).
 
     Attributes:
-        b1: numerator s coefficient [1/s] (0 allowed: no zero).
-        b0: numerator constant [1/s²].
-        a1: denominator s coefficient [1/s] (> 0: stable).
-        a0: denominator constant [1/s²] (> 0: stable).
+        b1, b0, a1, a0: coefficients [1/s, 1/s², 1/s, 1/s²] (b1 = 0: no zero; a1, a0 > 0: stable).
         source: where the numbers come from: ``"paper"`` (the paper's identification),
             ``"assumed"`` or ``"identified"`` (by this project's sweep).
     """
@@ -101,8 +98,7 @@ class ServoGains:
     (elastic joints have their own calibrated gains, docs/jpc.md).
 
     Attributes:
-        omega: servo bandwidth [rad/s].
-        zeta: servo damping ratio [-].
+        omega, zeta: bandwidth [rad/s] and damping ratio [-].
     """
 
     omega: float = param(300.0, lo=10.0, hi=1000.0, unit="rad/s")
@@ -128,7 +124,6 @@ class JointDynamics:
 
     Attributes:
         joints: T_i of joints 1..n in joint order.
-        servo: the inner servo's gains.
     """
 
     joints: tuple[JointTF, ...]

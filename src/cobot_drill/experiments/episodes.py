@@ -169,7 +169,6 @@ class EpisodeResult:
     """Outcome of one episode.
 
     Attributes:
-        spec: the episode.
         verdict: docs/episodes.md, "Contact-stability episodes".
         mode: the dominant mode's estimate (None when none could be estimated).
         sigma_per_s: its growth rate [1/s] (NaN without a mode).
@@ -228,7 +227,6 @@ class BatchEpisodeSim:
     once; every :meth:`run` assembles its own loop and state.
 
     Args:
-        robot: the robot model.
         nthread: threads of the physics pool (0 or 1: the calling thread).
     """
 

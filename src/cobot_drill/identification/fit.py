@@ -25,7 +25,6 @@ class Fit21:
         fit_percent: FitPercent on the complex response [%].
         max_db_dev: largest |20 log10|Ĥ/H|| over the fitted points [dB].
         max_deg_dev: largest |∠(Ĥ/H)| over the fitted points [deg].
-        n_points: number of fitted points.
     """
 
     b1: float

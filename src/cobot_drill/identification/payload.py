@@ -42,7 +42,6 @@ class JointCase:
     """One joint in one case.
 
     Attributes:
-        joint: joint number.
         fit: the 2/1 fit of the measured (reported) response.
         max_db, max_deg: the measured points' largest deviation from the paper's T_i [dB, deg]
             (NaN: the paper has no T_i for this joint).

@@ -156,13 +156,11 @@ class Experiment:
     """One simulation run: joint ``joint`` excited at lines ``n·f0`` (stepped sine: one line).
 
     Attributes:
-        joint: joint number (1..7).
         period_samples: samples of one period of f0 (f0 = 1000/period_samples Hz).
         lines: excited multiples n of f0.
         amps: amplitude of each line [rad].
         phases: phase of each line [rad].
         settle_samples: discarded samples (a whole number of periods).
-        periods: measured periods.
         kind: "sine" or "multisine".
         ramp_samples: raised-cosine fade-in before the settling: a multisine does not start at
             0, a sine starts with a velocity step (through an acceleration feed-forward either
@@ -215,14 +213,11 @@ class ExperimentResult:
     """Measured lines of one :class:`Experiment`.
 
     Attributes:
-        joint: joint number.
         freqs_hz: frequencies of the lines [Hz].
         H: θ_i/θ_i^ref at the lines (complex).
         H_std: uncertainty of H, std over periods / √P (same units as |H|).
         distortion: harmonic distortion per line [-].
         saturated: torque saturated at any tick of the run.
-        sim_seconds: simulated time of the run [s].
-        wall_seconds: wall time of the run [s].
         u, y: the reference's and the response's deviation at 1 kHz [rad], when kept (a sweep
             with ``keep_series``: what a recording shows, from the run itself).
         H_link: with elastic joints, the link's θ_i/θ_i^ref at the lines (else None).
@@ -249,9 +244,6 @@ class JointFRF:
     """Measured frequency response θ_i/θ_i^ref of one joint (all its experiments, sorted).
 
     Attributes:
-        joint: joint number.
-        freqs_hz: measured frequencies [Hz].
-        H: complex response.
         H_std: uncertainty of H.
         distortion: harmonic distortion [-].
         saturated: torque saturation during the point's run.
@@ -493,7 +485,6 @@ def analyse(exp: Experiment, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, 
     """DFT over whole periods: (freqs, H, H_std, distortion) of the measured segment.
 
     Args:
-        exp: the experiment.
         y: measured joint deviation over the measurement window [rad] (periods·N samples).
         u: reference deviation over the same window [rad].
     """

@@ -113,7 +113,6 @@ class RobotSpec:
         source: ``"mjcf"`` (files in models/) or ``"example-robot-data"`` (a URDF).
         robot_file, scene_file: MJCF files (``mjcf`` source).
         joints: the arm's joint names, base to flange.
-        tcp_site: the tool point.
         ref_site: the Jacobian point of the k_i (the paper's ``paper_ref`` for the iiwa).
         q_nom: nominal configuration [rad] (the paper's theta_nom for the iiwa).
         drilling_axis: base axis of the tool motion (0 = x).

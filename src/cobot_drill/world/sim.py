@@ -68,7 +68,6 @@ class ArmSimulator:
 
     Args:
         robot: the robot model (its ``mj_model`` is the scene).
-        jpc: the joint position controller driving the arm.
         poses: after each tick, the body and site poses of the state reached (``mj_kinematics``;
             the operator reads the handle's); False where only the state and the sensors are read
             (the identification sweeps), which MuJoCo's step computes anyway.
