@@ -33,7 +33,12 @@ def coefficients(sys: TransferFunction) -> tuple[tuple[float, ...], tuple[float,
 
 def evaluate(sys: TransferFunction, x: np.ndarray | complex) -> np.ndarray:
     """num(x)/den(x) at complex points ``x`` (any shape) of s (or z), in Horner form."""
-    num, den = coefficients(sys)
+    return ratio(*coefficients(sys), x)
+
+
+def ratio(num: Sequence[float], den: Sequence[float], x: np.ndarray | complex) -> np.ndarray:
+    """num(x)/den(x) of coefficients in descending powers, in Horner form (no TransferFunction
+    built: for a fit's residual)."""
     return np.polyval(num, x) / np.polyval(den, x)
 
 

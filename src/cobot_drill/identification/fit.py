@@ -9,6 +9,7 @@ import dataclasses
 import numpy as np
 import scipy.optimize
 
+from cobot_drill import lti
 from cobot_drill.errors import RunError
 
 
@@ -56,7 +57,7 @@ def tf21_response(p: np.ndarray, f_hz: np.ndarray) -> np.ndarray:
     """Complex response of (b1 s + b0)/(s² + a1 s + a0) at s = j2πf for p = (b1, b0, a1, a0)."""
     s = 2j * np.pi * np.asarray(f_hz, dtype=float)
     b1, b0, a1, a0 = p
-    return np.polyval([b1, b0], s) / np.polyval([1.0, a1, a0], s)
+    return lti.ratio([b1, b0], [1.0, a1, a0], s)
 
 
 def _levy(s: np.ndarray, H: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -111,7 +112,7 @@ def fit_tf21(
     w = 1.0 / rel
     p = _levy(s, H, w / np.abs(H))
     for _ in range(sk_iterations):
-        A_prev = np.polyval([1.0, p[2], p[3]], s)
+        A_prev = lti.ratio([1.0, p[2], p[3]], [1.0], s)  # the last fit's denominator
         p = _levy(s, H, w / np.abs(H) / np.abs(A_prev) * np.abs(s * s).max())
     if not (p[2] > 0 and p[3] > 0):  # unstable linear start: fall back to a neutral guess
         wn = 2 * np.pi * np.median(f)
