@@ -1,17 +1,5 @@
-"""Identification that measures the arm: T_i at θ_nom with and without the operator's hand and
-with a heavier tool, and the arm's stiffness at the tip (issue 14, item 3).
-
-The controller's model knows the arm and the tool, never the hand; a 2 kg heavier tool is a
-payload its model does not know either (KUKA's load data not updated). Each case is a full sine
-sweep (:mod:`.sweep`) of the joints that move the tip along the axis, fitted (:mod:`.fit`) and
-put beside the paper's identified T2, T4, T6; with elastic joints the sweep measures what FRI
-reports, the link through the torque sensor (docs/robot.md).
-
-The tip's stiffness along the drilling axis: static and over 1-20 Hz, from the small-signal model
-of the simulated arm (:func:`cobot_drill.analysis.arm_model.tip_compliance`, exact for the
-simulation: tests compare it with the simulation) and measured in the simulation by a sinusoidal
-force at the tip (:func:`simulated_tip_stiffness`). The paper's analysis assumes external forces
-do not move the arm (an infinite stiffness).
+"""T_i with the operator's hand and a heavier tool the controller does not know, and the arm's
+stiffness at the tip (issue 14, item 3). Methods: docs/identification.md.
 """
 
 from __future__ import annotations
@@ -54,7 +42,6 @@ class JointCase:
     """One joint in one case.
 
     Attributes:
-        joint: joint number.
         fit: the 2/1 fit of the measured (reported) response.
         max_db, max_deg: the measured points' largest deviation from the paper's T_i [dB, deg]
             (NaN: the paper has no T_i for this joint).
@@ -89,7 +76,7 @@ def payload_study(
     config: SweepConfig | None = None,
     spec=None,
 ) -> dict[str, list[JointCase]]:
-    """Identify T_i at θ_nom for every case (module docstring).
+    """Identify T_i at θ_nom for every case (docs/identification.md).
 
     Args:
         robot: the robot definition (``scenarios/robots``).
@@ -275,7 +262,7 @@ def tip_stiffness_table(
     robots: Sequence[str] = ("iiwa7", "iiwa7_physical"), f_hz: Sequence[float] = STIFFNESS_FREQS_HZ
 ) -> dict:
     """|F/X| at the tip along the axis [N/m] per robot and frequency: the model's and the
-    simulation's (module docstring)."""
+    simulation's (docs/identification.md)."""
     out = {}
     for name in robots:
         r = load_named_robot(name)

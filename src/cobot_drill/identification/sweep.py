@@ -1,39 +1,5 @@
-"""Frequency-response measurement of one joint's θ_i/θ_i^ref on the simulated arm (paper's
-Identification Method).
-
-For a configuration q0 (default θ_nom) and each selected joint, all other joints hold q0 and the
-joint's reference oscillates about q0[i]. Two kinds of experiment, both periodic and evaluated by
-a DFT over whole periods after settling (≥ 1 period and ≥ 5 slowest time constants):
-
-- **Stepped sine** (frequencies ≥ ``multisine_below_hz``): one frequency per run, amplitude
-  ``amplitude_deg``, lowered where the joint's torque would exceed ``torque_fraction`` of the
-  headroom its motor has left beside gravity (see :func:`torque_limited_amplitude`: the iiwa 7's
-  J2 has 176 N·m, 62 of them holding θ_nom against gravity, and a 0.5° sine at 20 Hz would ask
-  about 115 more); the period is a whole number of 1 ms samples (the frequency is rounded
-  accordingly and the measured frequency is reported), faded in by a raised cosine over
-  ``ramp_periods`` periods before its settling (from rest: zero velocity and acceleration at the
-  onset; a velocity step would be a torque impulse through an acceleration feed-forward).
-  Harmonic distortion is ``sqrt(|Y(2f)|² + |Y(3f)|²)/|Y(f)|``.
-- **Multisine** (the band below ``multisine_below_hz``, where one stepped-sine period costs up to
-  100 s of simulation): one run with lines at odd multiples n·f0 of the base f0 ≈ f_min (targets
-  rounded to odd n, raised to the next free odd n where two coincide, so the band's lowest points
-  are linearly spaced), Schroeder phases, scaled so that the *peak* reference deviation equals
-  ``amplitude_deg`` (so joint-limit checks are the same as for a stepped sine). Each line's
-  distortion uses the response at its even harmonic 2n (never excited) and at 3n when 3n is not
-  excited, relative to its own response. Its sum of sines does not start at 0, so it is faded in
-  (raised cosine over 1/10 of its period) *before* the settling time: a jump of the reference
-  would saturate the torque.
-
-Per period p the response H_p = Y_p/U_p is computed; H = ΣY/ΣU over all periods, its uncertainty
-std(H_p)/√P. A stepped sine whose torque saturated is run again at half the amplitude (at most
-``saturation_retries`` times); a point is flagged (and not fitted) if the torque saturated at any
-tick of its last run or the distortion exceeds ``distortion_limit``.
-
-The measured joint is what FRI reports: the arm's joint (rigid joints) or, with elastic joints,
-the link through the torque sensor (docs/robot.md); the link's own response is kept beside it
-(``H_link``). A :class:`SweepRig` runs the sweep on a robot definition changed
-in code (a study's joint physics) and with a payload the controller does not know: the
-operator's hand (its weight held, as the episodes do) or a heavier tool.
+"""Frequency response θ_i/θ_i^ref of one joint of the simulated arm by stepped sines and a
+multisine (the paper's Identification Method). Methods: docs/identification.md.
 """
 
 from __future__ import annotations
@@ -69,9 +35,6 @@ from cobot_drill.world.sim import ArmSimulator
 
 #: Gravity along base z [m/s²] (the hand's weight is held).
 _G = 9.81
-
-#: Frequencies the sweep accepts: the open interval (0, F_NYQUIST) [Hz].
-F_NYQUIST = SWEEP_FREQUENCY.hi
 
 
 class IdentificationError(InputError):
@@ -193,13 +156,11 @@ class Experiment:
     """One simulation run: joint ``joint`` excited at lines ``n·f0`` (stepped sine: one line).
 
     Attributes:
-        joint: joint number (1..7).
         period_samples: samples of one period of f0 (f0 = 1000/period_samples Hz).
         lines: excited multiples n of f0.
         amps: amplitude of each line [rad].
         phases: phase of each line [rad].
         settle_samples: discarded samples (a whole number of periods).
-        periods: measured periods.
         kind: "sine" or "multisine".
         ramp_samples: raised-cosine fade-in before the settling: a multisine does not start at
             0, a sine starts with a velocity step (through an acceleration feed-forward either
@@ -252,14 +213,11 @@ class ExperimentResult:
     """Measured lines of one :class:`Experiment`.
 
     Attributes:
-        joint: joint number.
         freqs_hz: frequencies of the lines [Hz].
         H: θ_i/θ_i^ref at the lines (complex).
         H_std: uncertainty of H, std over periods / √P (same units as |H|).
         distortion: harmonic distortion per line [-].
         saturated: torque saturated at any tick of the run.
-        sim_seconds: simulated time of the run [s].
-        wall_seconds: wall time of the run [s].
         u, y: the reference's and the response's deviation at 1 kHz [rad], when kept (a sweep
             with ``keep_series``: what a recording shows, from the run itself).
         H_link: with elastic joints, the link's θ_i/θ_i^ref at the lines (else None).
@@ -286,9 +244,6 @@ class JointFRF:
     """Measured frequency response θ_i/θ_i^ref of one joint (all its experiments, sorted).
 
     Attributes:
-        joint: joint number.
-        freqs_hz: measured frequencies [Hz].
-        H: complex response.
         H_std: uncertainty of H.
         distortion: harmonic distortion [-].
         saturated: torque saturation during the point's run.
@@ -530,7 +485,6 @@ def analyse(exp: Experiment, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, 
     """DFT over whole periods: (freqs, H, H_std, distortion) of the measured segment.
 
     Args:
-        exp: the experiment.
         y: measured joint deviation over the measurement window [rad] (periods·N samples).
         u: reference deviation over the same window [rad].
     """

@@ -1,19 +1,6 @@
-"""Robot definitions: ``scenarios/robots/<name>.toml`` describes an arm; :func:`load_named_robot`
-loads it into a :class:`~cobot_drill.model.robot.RobotModel` shared by MuJoCo and Pinocchio.
-
-Two sources:
-
-* ``mjcf``: model files of this project's ``models/`` (the iiwa 7: ``iiwa7.xml`` inside the
-  drilling scene).
-* ``example-robot-data``: a URDF shipped by the ``example-robot-data`` package (the Franka Emika
-  Panda). MuJoCo compiles the URDF after its ``<visual>``/``<collision>`` meshes are removed (MuJoCo
-  reads no COLLADA) and the listed links (e.g. the gripper's fingers, which would add joints) are
-  dropped; the link geometry is replaced by primitive geoms derived from it (a capsule from each
-  body's origin to each child body's origin, a sphere on leaf bodies, radius from the TOML);
-  torque motors with the URDF's effort limits, sites, a floor and a light are added. Inertias,
-  joints and limits are the URDF's. Pinocchio gets the same model (:func:`pinocchio_from_spec`).
-
-Adding a third arm is a new TOML file (plus, at most, a model file).
+"""Robot definitions: ``scenarios/robots/<name>.toml`` (source ``mjcf`` or ``example-robot-data``)
+loaded into one :class:`~cobot_drill.model.robot.RobotModel` for MuJoCo and Pinocchio.
+Methods: docs/robot.md, "Robot definitions".
 """
 
 from __future__ import annotations
@@ -127,7 +114,6 @@ class RobotSpec:
         source: ``"mjcf"`` (files in models/) or ``"example-robot-data"`` (a URDF).
         robot_file, scene_file: MJCF files (``mjcf`` source).
         joints: the arm's joint names, base to flange.
-        tcp_site: the tool point.
         ref_site: the Jacobian point of the k_i (the paper's ``paper_ref`` for the iiwa).
         q_nom: nominal configuration [rad] (the paper's theta_nom for the iiwa).
         drilling_axis: base axis of the tool motion (0 = x).
@@ -296,7 +282,7 @@ def example_robot_data_dir() -> Path:
 
 
 def urdf_spec(spec: RobotSpec) -> mujoco.MjSpec:
-    """MuJoCo spec of a URDF robot (see module docstring for what is changed and why)."""
+    """MuJoCo spec of a URDF robot (what is changed and why: docs/robot.md)."""
     u = spec.urdf
     assert u is not None
     path = example_robot_data_dir() / u.path
@@ -465,23 +451,9 @@ def apply_joint_physics(
     ms: mujoco.MjSpec, robot: RobotSpec, physics: JointPhysics, pin_model: pin.Model
 ) -> dict:
     """Edit the simulation's spec (the scene, or the URDF robot) to give the arm's joints
-    ``physics``; set the rotor inertia in the controller's model ``pin_model`` when the joints
-    are rigid. Returns the extra :func:`build_robot_model` arguments.
-
-    Rigid joints: the hinge gets the armature (``armature``) and the viscous friction
-    (``damping``, integrated implicitly by MuJoCo); Coulomb friction is a velocity actuator
-    ``<joint>_friction`` with gain coulomb/v_s and force range ±coulomb (ctrl stays 0).
-
-    Elastic joints (Spong's reduced model, M(q) q̈ + c + g = τ_J, B θ̈ + τ_J = τ − friction,
-    τ_J = K(θ − q) + D(θ̇ − q̇)): each joint gets a rotor, a body on the arm's fixed base with a
-    hinge ``<joint>_rotor`` (armature B, viscous friction, Coulomb actuator) whose angle is the
-    motor's, link-referred; a fixed tendon ``<joint>_transmission`` = rotor − link with the
-    joint's stiffness and damping; the torque motor ``<joint>_motor`` drives the rotor. The
-    spring's rest length holds arm and tool at ``q_nom`` when rotor = link (the rotor angle is
-    read with the offset K⁻¹ g(q_nom), :attr:`RobotModel.motor_offset`), and the arm's hinges are
-    referenced at ``q_nom`` (``ref``, the body frames turned to match: the kinematics are
-    unchanged), so a model placed by its motor angles at ``q_nom`` starts at rest at ``q_nom``.
-    """
+    ``physics`` (rigid: armature, damping, a Coulomb actuator; elastic: Spong's rotor, tendon and
+    motor, docs/robot.md); the rotor inertia goes into ``pin_model`` when the joints are rigid.
+    Returns the extra :func:`build_robot_model` arguments."""
     data = pin_model.createData()
     q_nom = np.array(robot.q_nom, dtype=float)
     g_nom = np.asarray(pin.computeGeneralizedGravity(pin_model, data, q_nom)).copy()
