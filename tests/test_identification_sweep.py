@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 
 import numpy as np
@@ -92,7 +93,7 @@ def test_full_default_sweep_matches_the_paper(robot, dyn):
 
 
 def test_plan_settles_and_uses_whole_periods(robot, dyn):
-    cfg = SweepConfig()
+    cfg = SweepConfig(ramp_periods=2)
     exps = plan_experiments(cfg, THETA_NOM, dyn, robot.q_lower, robot.q_upper)
     n_freq = {j: sum(len(e.lines) for e in exps if e.joint == j) for j in cfg.joints}
     assert all(n >= 25 for n in n_freq.values())
@@ -174,6 +175,25 @@ def test_saturation_and_distortion_are_flagged(robot, dyn):
     frf = run_sweep(cfg, dyn, q_lower=robot.q_lower, q_upper=robot.q_upper).frf[6]
     assert frf.flagged.all() and not frf.saturated.any()
     assert "harmonic distortion" in frf.flag_reasons(cfg.distortion_limit)[0]
+
+
+def test_the_stepped_sines_fade_in_on_elastic_joints_only(robot, dyn):
+    """ramp_periods = None: 2 periods on elastic joints (their acceleration feed-forward turns a
+    velocity step into a torque impulse), none on ideal joints (the default arm's sweep as
+    before the fade-in existed); a number given is used on both."""
+    from cobot_drill import load_robot
+    from cobot_drill.identification.sweep import ELASTIC_RAMP_PERIODS, torque_budget
+
+    cfg = SweepConfig(joints=(2,), fmin=1.0, fmax=20.0, nfreq=4, multisine_below_hz=0.0)
+    physical = load_robot("iiwa7_physical")
+    q0 = physical.q_nom
+    cases = [(robot, torque_budget(robot, THETA_NOM), 0),
+             (physical, torque_budget(physical, q0), ELASTIC_RAMP_PERIODS)]  # fmt: skip
+    for arm, budget, ramp in cases:
+        for given, want in ((None, ramp), (3, 3)):
+            c = dataclasses.replace(cfg, ramp_periods=given)
+            exps = plan_experiments(c, q0, dyn, arm.q_lower, arm.q_upper, budget)
+            assert [e.ramp_samples for e in exps] == [want * e.period_samples for e in exps]
 
 
 def test_amplitude_is_lowered_within_the_torque_headroom(robot, dyn):

@@ -35,6 +35,8 @@ from cobot_drill.world.sim import ArmSimulator
 
 #: Gravity along base z [m/s²] (the hand's weight is held).
 _G = 9.81
+#: A stepped sine's fade-in on elastic joints [periods] (SweepConfig.ramp_periods = None).
+ELASTIC_RAMP_PERIODS = 2
 
 
 class IdentificationError(InputError):
@@ -56,7 +58,8 @@ class SweepConfig:
         settle_periods: discarded periods before measuring (≥ 1).
         settle_time_constants: discarded slowest time constants before measuring (≥ 5).
         ramp_periods: a stepped sine's raised-cosine fade-in before its settling [periods]
-            (0: the sine starts with a velocity step).
+            (0: the sine starts with a velocity step; None: 2 on elastic joints, whose
+            acceleration feed-forward turns that step into a torque impulse, else 0).
         saturation_retries: a stepped sine whose torque saturated is run again at half the
             amplitude, at most this many times (the planner's torque estimate is a prior).
         multisine_below_hz: frequencies below this are measured in one multisine run (0: never).
@@ -76,7 +79,7 @@ class SweepConfig:
     multisine_periods: int = param(2, **SWEEP_PERIODS.meta)
     settle_periods: int = param(1, lo=1, hi=50)
     settle_time_constants: float = param(5.0, lo=5.0, hi=100.0)
-    ramp_periods: int = param(2, lo=0, hi=50)
+    ramp_periods: int | None = param(None, lo=0, hi=50)
     saturation_retries: int = param(2, lo=0, hi=5)
     multisine_below_hz: float = param(1.0, **MULTISINE_BELOW.meta)
     distortion_limit: float = param(0.05, lo=0.0, lo_open=True, hi=1.0)
@@ -437,6 +440,9 @@ def plan_experiments(
                 f"leaves joint {j}'s limits [{np.degrees(q_lower[i]):.3f}, "
                 f"{np.degrees(q_upper[i]):.3f}]°; lower --amplitude-deg"
             )
+    ramp = config.ramp_periods
+    if ramp is None:
+        ramp = ELASTIC_RAMP_PERIODS if budget is not None and budget.elastic is not None else 0
     targets = np.geomspace(config.fmin, config.fmax, config.nfreq)
     low = targets[targets < config.multisine_below_hz]
     high = targets[targets >= config.multisine_below_hz]
@@ -476,7 +482,7 @@ def plan_experiments(
             )
             Af = torque_limited_amplitude(A, fa, j, dynamics, budget, config.torque_fraction)
             exps.append(Experiment(j, Np, (1,), (Af,), (0.0,), n_per * Np, config.periods, "sine",
-                                   ramp_samples=config.ramp_periods * Np,
+                                   ramp_samples=ramp * Np,
                                    retries=config.saturation_retries))  # fmt: skip
     return exps
 
