@@ -171,9 +171,12 @@ def main(a: argparse.Namespace) -> int:
 
 
 def check_files(a: argparse.Namespace) -> None:
-    """The input files read without the simulator: the sets, the controller, the analysis."""
+    """The input files read without the simulator: the sets, the controller, the analysis, the
+    material."""
     load_sets()
     load_analysis_config(a.config, controller=load_controller_spec(a.controller))
+    if a.material is not None:
+        cli.material_table(a.material)
 
 
 if __name__ == "__main__":

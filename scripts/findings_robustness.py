@@ -28,7 +28,7 @@ elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C 
 import argparse
 import time
 
-from cobot_drill.config import toml_source
+from cobot_drill.config import load_toml, toml_source
 from cobot_drill.control.spec import load_controller_spec
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir
@@ -71,10 +71,7 @@ def main(a: argparse.Namespace) -> int:
     material = load_material(config.material)
     variants = load_variants(a.variants, human, config)
     if a.only:
-        names = [v.name for v in variants]
-        unknown = [n for n in a.only if n not in names]
-        if unknown:
-            raise cli.UsageError(f"unknown variant {unknown[0]!r}; valid: {', '.join(names)}")
+        check_only([v.name for v in variants], a.only)
         variants = tuple(v for v in variants if v.name in a.only)
     backend = cli.backend_of(a)
     spec = load_controller_spec(a.controller)  # the trials' and the mechanism's analysis'
@@ -136,9 +133,19 @@ def main(a: argparse.Namespace) -> int:
     return 0
 
 
+def check_only(names: list[str], only: list[str]) -> None:
+    """Every ``--only`` one of the variants' ``names`` (their file's tables, in order)."""
+    unknown = [n for n in only if n not in names]
+    if unknown:
+        raise cli.UsageError(f"unknown variant {unknown[0]!r}; valid: {', '.join(names)}")
+
+
 def check_files(a: argparse.Namespace) -> None:
-    """The controller file, read without the simulator."""
+    """The controller file and ``--only`` (the variants file's tables), read without the
+    simulator."""
     load_controller_spec(a.controller)
+    if a.only:
+        check_only(list(load_toml(a.variants)), a.only)
 
 
 if __name__ == "__main__":

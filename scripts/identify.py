@@ -196,8 +196,10 @@ def main(a: argparse.Namespace) -> int:
 
 
 def check_robot(args: argparse.Namespace) -> None:
-    """The robot's name, checked without the model layer."""
+    """The robot's name and ``--joints``, checked without the model layer."""
     cli.check_robot_name(args.robot)
+    if args.joints != "auto":
+        parse_joints(args.joints)
 
 
 if __name__ == "__main__":

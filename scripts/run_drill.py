@@ -323,8 +323,8 @@ def main(a: argparse.Namespace) -> int:
 
 
 def check_files(a: argparse.Namespace) -> None:
-    """The input files read without the simulator: controller, analysis settings, set (after the
-    pair's and the video's options)."""
+    """The input files read without the simulator: controller, analysis settings, set, material
+    (after the pair's and the video's options)."""
     check_pair_options(a)
     _video_size(a)
     if a.video:
@@ -332,6 +332,8 @@ def check_files(a: argparse.Namespace) -> None:
     load_analysis_config(a.config, controller=load_controller_spec(a.controller))
     if a.set_name is not None and a.m is None and a.b is None and a.schedule is None:
         get_set(a.set_name)
+    if a.material is not None:
+        cli.material_table(a.material)
 
 
 if __name__ == "__main__":

@@ -21,7 +21,6 @@ elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C 
 import argparse
 
 from cobot_drill.control.spec import load_controller_spec
-from cobot_drill.errors import ConfigError
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir
 from cobot_drill.run.provenance import with_provenance
@@ -51,7 +50,7 @@ def build_parser() -> cli.Parser:
 
 @cli.script(build_parser)
 def main(args: argparse.Namespace) -> int:
-    names = args.scenario or [str(p) for p in fault_scenario_files()]
+    names = args.scenario or [str(p) for p in cli.fault_scenario_files()]
     scenarios = []
     for n in names:
         with cli.about(cli.scenario_path(n, "faults")):
@@ -59,19 +58,7 @@ def main(args: argparse.Namespace) -> int:
     labels = {sc.name: sc.labels() for sc in scenarios}
     only = tuple(args.only) if args.only else None
     if only is not None:
-        known = {lab for labs in labels.values() for lab in labs}
-        unknown = [o for o in only if o not in known]
-        if unknown:
-            raise ConfigError(
-                f"--only {unknown[0]!r} names no trial of the scenarios; valid: "
-                + ", ".join(sorted(known))
-            )
-        idle = [sc.name for sc in scenarios if not set(only) & set(labels[sc.name])]
-        if idle:
-            raise ConfigError(
-                f"--only {', '.join(only)} selects no trial of scenario {idle[0]} (its trials: "
-                f"{', '.join(labels[idle[0]])}); name the scenarios to run"
-            )
+        cli.check_only_labels(only, labels)
     spec = load_controller_spec(args.controller)  # every scenario's trials run this controller
     robot = load_robot()
     with RunDir.create("faults", args.out) as run:
@@ -105,8 +92,20 @@ def main(args: argparse.Namespace) -> int:
 
 
 def check_files(args: argparse.Namespace) -> None:
-    """The controller file, read without the simulator."""
+    """The controller file and ``--only`` (the scenarios' trial labels, read with tomllib),
+    without the simulator; a malformed scenario is left to its loader."""
     load_controller_spec(args.controller)
+    if not args.only:
+        return
+    labels = {}
+    for n in args.scenario or [str(p) for p in cli.fault_scenario_files()]:
+        path = cli.scenario_path(n, "faults")
+        with cli.about(path):
+            labs = cli.fault_scenario_labels(path)
+        if labs is None:
+            return
+        labels[path.stem] = labs
+    cli.check_only_labels(args.only, labels)
 
 
 if __name__ == "__main__":
@@ -115,7 +114,6 @@ if __name__ == "__main__":
 from cobot_drill import load_robot
 from cobot_drill.config import toml_source
 from cobot_drill.validation.scenarios import (
-    fault_scenario_files,
     load_fault_scenario,
     run_fault_scenario,
     scenario_report,

@@ -19,6 +19,7 @@ if __name__ == "__main__":  # a Ctrl-C or SIGTERM while importing waits for cli.
     signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
 
 import argparse
+from pathlib import Path
 
 from cobot_drill.run import cli
 from cobot_drill.run.quantities import SNAPSHOT_WINDOW, WINDOW_SIDE
@@ -59,8 +60,14 @@ def main(a: argparse.Namespace) -> int:
     return 0
 
 
+def check_paths(a: argparse.Namespace) -> None:
+    """``--out`` new and the recording a file (as :func:`render_snapshots`), without Rerun."""
+    cli.check_new_folder(a.out)
+    cli.check_recording_file(Path(a.rrd).resolve())
+
+
 if __name__ == "__main__":
-    cli.answer_early(main)
+    cli.answer_early(main, check_paths)
 
 from cobot_drill.recording.snapshot import render_snapshots
 

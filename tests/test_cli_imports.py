@@ -39,6 +39,12 @@ _REQUIRED = {"snapshot.py": ["x.rrd", "--at", "1", "--out", "shots"]}
 
 _BAD_ANALYSIS = "[bounds]\nbogus = 1.0\n"
 _BAD_CONTROLLER = "[controller]\nadmittance_rate_hz = 5.0\n"
+_TWO_MATERIALS = "[a]\nk_e = 1e4\n[b]\nk_e = 2e4\n"
+_INPUTS = ("an.toml", "ctl.toml", "mats.toml")
+_UNKNOWN_MATERIAL = (
+    ["--material", "nope"],
+    "materials.toml: unknown material 'nope'; valid: strand_board",
+)
 _OUTSIDE = "is outside the allowed range"
 _UNKNOWN_ROBOT = (["--robot", "ur5"], "unknown robot 'ur5'; valid robots: iiwa7")
 #: Per script: (argv, what the one line says) beyond --help, an unknown option and ``nan``s.
@@ -54,8 +60,20 @@ _CASES: dict[str, list[tuple[list[str], str]]] = {
         (["--m", "20"], "give --set I|II|III or both --m and --b"),
         (["--set", "II", "--b", "900"], "give either --set or --m/--b, not both"),
         (["--set", "II", "--video-size", "640,480"], "--video-size needs --video"),
+        (["--set", "II", *_UNKNOWN_MATERIAL[0]], _UNKNOWN_MATERIAL[1]),
+        (
+            ["--set", "II", "--material", "mats.toml:c"],
+            "mats.toml: unknown material 'c'; valid: a, b",
+        ),
+        (
+            ["--set", "II", "--material", "./mats.toml"],
+            "holds 2 materials (a, b); name one as ./mats",
+        ),
     ],
-    "compare_sets.py": [(["--config", "an.toml"], "an.toml: [bounds]: unknown key 'bogus'")],
+    "compare_sets.py": [
+        (["--config", "an.toml"], "an.toml: [bounds]: unknown key 'bogus'"),
+        _UNKNOWN_MATERIAL,
+    ],
     "cartesian_map.py": [
         (["--n-m", "1"], "argument --n-m: 1 is outside"),
         (["--k-tangential", "-1"], "argument --k-tangential: -1 is outside"),
@@ -72,19 +90,30 @@ _CASES: dict[str, list[tuple[list[str], str]]] = {
     "transparency_map.py": [(["--config", "an.toml"], "unknown key 'bogus'"), _UNKNOWN_ROBOT],
     "show_model.py": [(["--robot", ""], "argument --robot"), _UNKNOWN_ROBOT],
     "calibrate_arm.py": [(["--evaluations", "0"], f"argument --evaluations: 0 {_OUTSIDE}")],
-    "run_faults.py": [(["--controller", "ctl.toml"], f"{_OUTSIDE} [10")],
+    "run_faults.py": [
+        (["--controller", "ctl.toml"], f"{_OUTSIDE} [10"),
+        (
+            ["--only", "nope"],
+            "--only 'nope' names no trial of the scenarios; valid: I, II, III, m50",
+        ),
+        (["--only", "m50_b780"], "--only m50_b780 selects no trial of scenario command_jitter"),
+    ],
     "validate_poles.py": [(["--controller", "ctl.toml"], f"{_OUTSIDE} [10")],
     "workspace_map.py": [
         (["--controller", "ctl.toml"], f"{_OUTSIDE} [10"),
         (["--workers", "2"], "argument --workers: the sweeps' processes need --identify N > 0"),
     ],
-    "findings_robustness.py": [(["--controller", "ctl.toml"], _OUTSIDE)],
+    "findings_robustness.py": [
+        (["--controller", "ctl.toml"], _OUTSIDE),
+        (["--only", "nope"], "unknown variant 'nope'; valid: default, push_25N, push_50N"),
+    ],
     "identify.py": [
         (["--fmin", "0.0001"], f"argument --fmin: 0.0001 {_OUTSIDE} [0.001, 500) Hz"),
         (["--amplitude-deg", "0"], f"{_OUTSIDE} (0, 90] deg"),
         (["--nfreq", "3"], "argument --nfreq: 3 is outside the allowed range: an integer in [4,"),
         (["--periods", "1"], "argument --periods: 1 is outside"),
         (["--multisine-below-hz", "500"], f"{_OUTSIDE} [0, 500) Hz"),
+        (["--joints", "a,b"], "--joints 'a,b': give joint numbers like 2,4,6"),
         _UNKNOWN_ROBOT,
     ],
     "empirical_map.py": [
@@ -113,6 +142,8 @@ _CASES: dict[str, list[tuple[list[str], str]]] = {
         (["x.rrd", "--at", "1", "--out", "o", "--window", "50x50"], "outside 100..8000 px"),
         (["x.rrd", "--at", "1", "--out", "o", "--window", "big"], "expected WIDTHxHEIGHT"),
         (["x.rrd", "--out", "o"], "required: --at"),
+        (["x.rrd", "--at", "1", "--out", "o"], "x.rrd: no such recording file"),
+        (["x.rrd", "--at", "1", "--out", "."], "--out . already exists; choose a new folder"),
     ],
 }
 
@@ -222,10 +253,11 @@ def _env(cwd: Path) -> dict[str, str]:
 def _files(d: Path) -> None:
     (d / "an.toml").write_text(_BAD_ANALYSIS)
     (d / "ctl.toml").write_text(_BAD_CONTROLLER)
+    (d / "mats.toml").write_text(_TWO_MATERIALS)
 
 
 def _written(d: Path) -> list[str]:
-    return sorted(p.name for p in d.iterdir() if p.name not in ("an.toml", "ctl.toml"))
+    return sorted(p.name for p in d.iterdir() if p.name not in _INPUTS)
 
 
 @pytest.fixture(scope="module")
@@ -316,16 +348,20 @@ def test_package_exports_are_lazy_and_the_mujoco_log_waits_for_mujoco(tmp_path):
 
 
 def test_the_light_lists_agree_with_the_model_layer():
-    """The light copies of defaults (run/quantities.py) are the defaults of the heavy layers."""
+    """The light copies of defaults (run/quantities.py) are the defaults of the heavy layers; the
+    light reads of the fault scenarios' trial labels and of the variants' names, the loaders'."""
     import numpy as np
 
     from cobot_drill.analysis import MapGrid
+    from cobot_drill.config import load_toml
     from cobot_drill.experiments.episodes import EpisodeSettings
+    from cobot_drill.experiments.variants import load_variants
     from cobot_drill.identification import SweepConfig
     from cobot_drill.model.robots import robot_names
     from cobot_drill.run import cli
     from cobot_drill.run import quantities as q
     from cobot_drill.validation.empirical import DEFAULT_MASSES
+    from cobot_drill.validation.scenarios import fault_scenario_files, load_fault_scenario
 
     assert cli.robot_names() == robot_names()
     g = MapGrid()
@@ -336,3 +372,6 @@ def test_the_light_lists_agree_with_the_model_layer():
     assert q.SWEEP_DEFAULTS == {k: getattr(sweep, k) for k in q.SWEEP_DEFAULTS}
     m = q.EMPIRICAL_MASSES
     assert DEFAULT_MASSES == tuple(np.linspace(m["m_min"], m["m_max"], m["n_m"]))
+    for path in fault_scenario_files():  # run_faults.py --only, read with tomllib
+        assert cli.fault_scenario_labels(path) == load_fault_scenario(path).labels(), path
+    assert list(load_toml("operator_variants")) == [v.name for v in load_variants()]

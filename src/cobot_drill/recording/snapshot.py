@@ -21,6 +21,7 @@ from rerun.experimental import ViewerClient
 
 from cobot_drill.errors import InputError, RunError
 from cobot_drill.recording.blueprint import TIMELINE
+from cobot_drill.run.converters import check_new_folder, check_recording_file
 from cobot_drill.run.quantities import SNAPSHOT_WINDOW, WINDOW_SIDE
 
 #: Default window size (the issue's reference size) [px].
@@ -47,9 +48,7 @@ class RecordingSpan:
 
 def recording_span(path: str | Path) -> RecordingSpan:
     """The ``sim_time`` range of an ``.rrd``, read without a viewer (InputError: unreadable)."""
-    p = Path(path)
-    if not p.is_file():
-        raise InputError(f"{p}: no such recording file")
+    p = check_recording_file(path)
     lo, hi = None, None
     try:
         for ch in RrdReader(p).stream():
@@ -195,9 +194,7 @@ def render_snapshots(
     ``out_dir/<snapshot_name(t)>`` and ``viewer.log``, made beside the new ``out_dir`` and renamed
     to it once complete. InputError: bad file, moment or ``out_dir``; SnapshotError: the viewer."""
     rrd = Path(rrd).resolve()
-    out_dir = Path(out_dir)
-    if out_dir.exists():
-        raise InputError(f"--out {out_dir} already exists; choose a new folder")
+    out_dir = check_new_folder(out_dir)
     times = check_times(times_s, recording_span(rrd))
     w, h = window
     if not (WINDOW_SIDE.within(w) and WINDOW_SIDE.within(h)):

@@ -13,8 +13,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from cobot_drill.config import resolve_toml
-from cobot_drill.errors import ConfigError
+from cobot_drill.config import load_toml, resolve_toml, toml_source
+from cobot_drill.errors import ConfigError, InputError
 from cobot_drill.resources import scenarios_dir
 from cobot_drill.run import outputs
 from cobot_drill.run.backends import MAX_WORKERS_PER_CORE, cores
@@ -34,10 +34,12 @@ from cobot_drill.run.quantities import (
 
 __all__ = [
     "ADMITTANCE_DAMPING", "ADMITTANCE_MASS", "CORNER_DAMPING", "CORNER_MASS",
-    "EPISODE_MAP_POINTS", "MAP_POINTS", "MAX_INPUT_BYTES", "PAIR", "SEED_MAX", "STIFFNESS",
-    "Integer", "MaterialSpec", "OutFolder", "PlantSpec", "Real", "Scenario", "Text", "Vector",
-    "check_robot_name", "check_text_file", "count_or_off", "from_param", "integer",
-    "map_option_types", "material", "max_workers", "out_folder", "plant_spec", "real",
+    "EPISODE_MAP_POINTS", "FAULT_SETS", "MAP_POINTS", "MAX_INPUT_BYTES", "PAIR", "SEED_MAX",
+    "STIFFNESS", "Integer", "MaterialSpec", "OutFolder", "PlantSpec", "Real", "Scenario", "Text",
+    "Vector", "check_new_folder", "check_only_labels", "check_recording_file",
+    "check_robot_name", "check_text_file", "count_or_off", "fault_scenario_files",
+    "fault_scenario_labels", "fault_trial_labels", "from_param", "integer", "map_option_types",
+    "material", "material_table", "max_workers", "out_folder", "plant_spec", "real",
     "robot_names", "scenario", "scenario_path", "seed", "text", "vector", "workers",
 ]  # fmt: skip
 
@@ -180,8 +182,8 @@ def scenario(what: str = "scenario file", folder: str = "") -> Scenario:
 class MaterialSpec:
     """A workpiece material: a name of ``scenarios/materials.toml`` (``strand_board``), a
     researcher's own file holding one material (``my/mdf`` or ``my/mdf.toml``) or ``FILE:NAME``
-    for one of several in a file. A file must exist and be text; names are checked by the loader
-    (:func:`cobot_drill.world.workpiece.load_material`), which lists the valid ones."""
+    for one of several in a file. A file must exist and be text; names are checked by
+    :func:`material_table` (the loader's check, made by the scripts before the heavy imports)."""
 
     @property
     def bounds(self) -> str:
@@ -369,3 +371,114 @@ def check_robot_name(name: str, names: Sequence[str] | None = None) -> str:
     if name not in names:
         raise ConfigError(f"unknown robot {name!r}; valid robots: {', '.join(names)}")
     return name
+
+
+def material_table(spec: str, path: str = "materials") -> tuple[str, dict[str, Any], str]:
+    """``(name, table, source)`` of a material of ``path``, ``FILE:name`` or ``FILE`` (one
+    material), read with tomllib (the check of ``world.workpiece.load_material``); ConfigError
+    naming what is wrong (an unknown material lists the valid ones)."""
+    name = spec
+    if not isinstance(name, str) or not name.strip():
+        raise ConfigError(f"a material name is needed, got {name!r}")
+    if ":" in name:
+        path, name = name.rsplit(":", 1)
+    elif path == "materials" and _is_material_file(name):
+        path, name = name, ""
+    data = load_toml(path)
+    src = toml_source(path)
+    if not name:
+        if len(data) != 1:
+            raise ConfigError(
+                f"{src}: holds {len(data)} materials ({', '.join(data) or 'none'}); name one as "
+                f"{path}:NAME"
+            )
+        (name,) = data
+    if name not in data:
+        own = " (or your own file: FILE, or FILE:NAME for one of several)"
+        own = own if path == "materials" else ""
+        raise ConfigError(f"{src}: unknown material {name!r}; valid: {', '.join(data)}{own}")
+    table = data[name]
+    if not isinstance(table, dict):
+        raise ConfigError(f"{src}: [{name}] must be a table, got {type(table).__name__}")
+    if "name" in table:
+        raise ConfigError(f"{src}: [{name}]: the material's name is its table's; remove key 'name'")
+    return name, table, src
+
+
+def _is_material_file(spec: str) -> bool:
+    """Whether a material argument names a file rather than a material of materials.toml."""
+    try:
+        return resolve_toml(spec).is_file() and ("/" in spec or spec.endswith(".toml"))
+    except ConfigError:
+        return False
+
+
+#: The sets a fault scenario's trials run when its ``[scenario]`` names none.
+FAULT_SETS = ("I", "II", "III")
+
+
+def fault_trial_labels(
+    sets: Sequence[str], pairs: Sequence[tuple[float, float]]
+) -> tuple[str, ...]:
+    """A fault scenario's trial labels, in order: the sets, then ``m<m>_b<b>`` per extra pair."""
+    return (*sets, *(f"m{m:g}_b{b:g}" for m, b in pairs))
+
+
+def fault_scenario_files() -> list[Path]:
+    """The scenario files of ``scenarios/faults/`` (human files excluded)."""
+    files = sorted((scenarios_dir() / "faults").glob("*.toml"))
+    return [p for p in files if "human" not in load_toml(p)]
+
+
+def fault_scenario_labels(path: str | Path) -> tuple[str, ...] | None:
+    """The trial labels of a fault scenario file, read with tomllib; None if its ``[scenario]``
+    sets or pairs are malformed (``validation.scenarios.load_fault_scenario`` says how)."""
+    table = load_toml(path).get("scenario")
+    if not isinstance(table, dict):
+        return None
+    sets, pairs = table.get("sets", FAULT_SETS), table.get("pairs", ())
+
+    def number(v: Any) -> bool:
+        return isinstance(v, int | float) and not isinstance(v, bool)
+
+    if not isinstance(sets, list | tuple) or not all(isinstance(x, str) for x in sets):
+        return None
+    if not isinstance(pairs, list | tuple) or not all(
+        isinstance(p, list | tuple) and len(p) == 2 and all(map(number, p)) for p in pairs
+    ):
+        return None
+    return fault_trial_labels(sets, pairs)
+
+
+def check_only_labels(only: Sequence[str], labels: dict[str, Sequence[str]]) -> None:
+    """``--only`` of run_faults.py: every label a trial of some scenario (``labels``: per scenario
+    its trial labels) and every scenario with a trial selected; else ConfigError."""
+    known = {lab for labs in labels.values() for lab in labs}
+    unknown = [o for o in only if o not in known]
+    if unknown:
+        raise ConfigError(
+            f"--only {unknown[0]!r} names no trial of the scenarios; valid: "
+            + ", ".join(sorted(known))
+        )
+    idle = [name for name, labs in labels.items() if not set(only) & set(labs)]
+    if idle:
+        raise ConfigError(
+            f"--only {', '.join(only)} selects no trial of scenario {idle[0]} (its trials: "
+            f"{', '.join(labels[idle[0]])}); name the scenarios to run"
+        )
+
+
+def check_recording_file(path: str | Path) -> Path:
+    """``path`` if it is a file, else InputError (snapshot.py's recording, before Rerun loads)."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"{p}: no such recording file")
+    return p
+
+
+def check_new_folder(out_dir: str | Path) -> Path:
+    """``out_dir`` if nothing is there yet, else InputError (snapshot.py's ``--out``)."""
+    p = Path(out_dir)
+    if p.exists():
+        raise InputError(f"--out {p} already exists; choose a new folder")
+    return p

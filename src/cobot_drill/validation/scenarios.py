@@ -19,6 +19,11 @@ from cobot_drill.errors import ConfigError
 from cobot_drill.experiments.trial import DrillingTrial, TrialOutcome, load_trial_config
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.resources import scenarios_dir
+from cobot_drill.run.converters import (
+    FAULT_SETS,
+    fault_scenario_files,  # noqa: F401 (the scenarios' list, read here by their users)
+    fault_trial_labels,
+)
 from cobot_drill.world.faults import FAULT_TABLES, FaultConfig, fault_config_from_tables
 from cobot_drill.world.human import load_human
 from cobot_drill.world.workpiece import load_material
@@ -29,7 +34,7 @@ class ScenarioHeader:
     """The ``[scenario]`` table."""
 
     description: str = ""
-    sets: tuple[str, ...] = ("I", "II", "III")
+    sets: tuple[str, ...] = FAULT_SETS
     pairs: tuple[tuple[float, float], ...] = ()
     human: str = "human"
     material: str = "strand_board"
@@ -50,16 +55,7 @@ class FaultScenario:
 
     def labels(self) -> tuple[str, ...]:
         """The labels of its trials, in order: the sets, then ``m<m>_b<b>`` per extra pair."""
-        return (*self.header.sets, *(f"m{m:g}_b{b:g}" for m, b in self.header.pairs))
-
-
-def fault_scenario_files() -> list[Path]:
-    """The scenario files of ``scenarios/faults/`` (human files excluded)."""
-    out = []
-    for p in sorted((scenarios_dir() / "faults").glob("*.toml")):
-        if "human" not in load_toml(p):
-            out.append(p)
-    return out
+        return fault_trial_labels(self.header.sets, self.header.pairs)
 
 
 def load_fault_scenario(path: str | Path) -> FaultScenario:

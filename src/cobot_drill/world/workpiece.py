@@ -9,16 +9,10 @@ import mujoco
 import numpy as np
 
 from cobot_drill import constants as C
-from cobot_drill.config import (
-    check_params,
-    from_table,
-    load_toml,
-    param,
-    resolve_toml,
-    toml_source,
-)
+from cobot_drill.config import check_params, from_table, param
 from cobot_drill.errors import ConfigError
 from cobot_drill.model.robot import name_id
+from cobot_drill.run.converters import material_table
 from cobot_drill.world.excitation import DensityProfile
 
 #: The softest workpiece [N/m] (a 20 N push would compress it 0.2 m; k_e = 0 is no board).
@@ -52,39 +46,8 @@ def load_material(name: str = "strand_board", path: str = "materials") -> Materi
     """A material of ``path``, ``FILE:name`` or ``FILE`` (one material), every key of
     :class:`Material` given (none from a default); ConfigError naming what is wrong (an unknown
     material lists the valid ones). docs/workpiece.md, "Materials"."""
-    if not isinstance(name, str) or not name.strip():
-        raise ConfigError(f"a material name is needed, got {name!r}")
-    if ":" in name:
-        path, name = name.rsplit(":", 1)
-    elif path == "materials" and _is_file(name):
-        path, name = name, ""
-    data = load_toml(path)
-    src = toml_source(path)
-    if not name:
-        if len(data) != 1:
-            raise ConfigError(
-                f"{src}: holds {len(data)} materials ({', '.join(data) or 'none'}); name one as "
-                f"{path}:NAME"
-            )
-        (name,) = data
-    if name not in data:
-        own = " (or your own file: FILE, or FILE:NAME for one of several)"
-        own = own if path == "materials" else ""
-        raise ConfigError(f"{src}: unknown material {name!r}; valid: {', '.join(data)}{own}")
-    table = data[name]
-    if not isinstance(table, dict):
-        raise ConfigError(f"{src}: [{name}] must be a table, got {type(table).__name__}")
-    if "name" in table:
-        raise ConfigError(f"{src}: [{name}]: the material's name is its table's; remove key 'name'")
+    name, table, src = material_table(name, path)
     return from_table(Material, {"name": name, **table}, source=src, section=name, complete=True)
-
-
-def _is_file(spec: str) -> bool:
-    """Whether a material argument names a file rather than a material of materials.toml."""
-    try:
-        return resolve_toml(spec).is_file() and ("/" in spec or spec.endswith(".toml"))
-    except ConfigError:
-        return False
 
 
 class Workpiece:
