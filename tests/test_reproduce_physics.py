@@ -10,6 +10,7 @@ import pytest
 
 from cobot_drill.analysis.workspace import robust_corners, select_poses, task_poses
 from cobot_drill.control.parameter_sets import load_sets
+from cobot_drill.identification import sensitivity as S
 from cobot_drill.identification.plant import episode_loop_at
 from cobot_drill.identification.sweep import SweepConfig
 from cobot_drill.model.robots import build_robot, load_named_robot, load_robot_spec
@@ -133,3 +134,24 @@ def test_quick_mode_reduces_the_stage_and_its_poses_exist():
     assert full.workspace_poses is None and q.workspace_n_m < full.workspace_n_m
     poses = task_poses(load_named_robot("iiwa7_physical"))[0]
     assert [p.label for p in select_poses(poses, QUICK_TASK_POSES)] == list(QUICK_TASK_POSES)
+
+
+def test_side_by_side_table_is_both_arms(stage):
+    """Issue 24, item 6: the two arms in one table; the b_min cells are each robot's analysis
+    and the damping range is the damping variants' (the stiffness kept)."""
+    rep, _ = stage
+    md = (rep.out / "report.md").read_text()
+    head = "| quantity | iiwa7 (the paper's assumptions) | iiwa7_physical (calibrated) |"
+    assert head in md
+    table = md[md.index(head) :].split("\n\n")[0]
+    spec = load_robot_spec("iiwa7_physical")
+    phys = S.b_min_row(spec)
+    ideal = S.b_min_row(dataclasses.replace(spec, physics=None))
+    k = S.study_key(20.0, S.CORNERS[0])
+    assert f"| b_min [N·s/m], m = 20, corner (0, 0) | {ideal[k]:.0f} | {phys[k]:.0f} |" in table
+    assert "| T2 at θ_nom vs the paper's (goal 0.5 dB / 3°) |" in table
+    rows = [S.b_min_row(S.damping_variant(spec, s)) for s in S.DAMPING_SCALES]
+    lo, hi = (f"{f(v for r in rows for v in r.values()):.0f}" for f in (min, max))
+    assert f"| b_min over joint damping x0.5–x3 [N·s/m] | - (no joint damping) | {lo}–{hi} |" in (
+        table
+    )

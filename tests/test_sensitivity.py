@@ -43,12 +43,19 @@ def test_rows_are_the_changed_robots_analysis(spec):
     loop = episode_loop_at(build_robot(ideal), k_eq=17000.0)
     for m in S.MASSES_KG:
         for c in S.CORNERS:
-            assert row[S._key(m, c)] == pytest.approx(loop.lowest_stable_b(m, (c,), 17000.0))
-    assert 500.0 < row[S._key(20.0, S.CORNERS[0])] < 700.0  # iiwa7's 599
+            assert row[S.study_key(m, c)] == pytest.approx(loop.lowest_stable_b(m, (c,), 17000.0))
+    assert 500.0 < row[S.study_key(20.0, S.CORNERS[0])] < 700.0  # iiwa7's 599
+
+
+def test_damping_variant_scales_the_damping_only(spec):
+    v = S.damping_variant(spec, 3.0)
+    assert np.allclose(v.physics.damping_N_m_s_per_rad,
+                       3.0 * np.array(spec.physics.damping_N_m_s_per_rad))  # fmt: skip
+    assert np.array_equal(v.physics.stiffness_N_m_per_rad, spec.physics.stiffness_N_m_per_rad)
 
 
 def test_the_table_lists_every_variant():
-    rows = {S._key(m, c): 1.0 for m in S.MASSES_KG for c in S.CORNERS}
+    rows = {S.study_key(m, c): 1.0 for m in S.MASSES_KG for c in S.CORNERS}
     sens = S.Sensitivity("x", ((1.0, 5000.0, rows),), ((0.0, 2.15, rows),), ((0.0, 2.15, rows),),
                          (("sourced values", rows),), (("stiff", rows),))  # fmt: skip
     table = S.sensitivity_table(sens)
@@ -57,18 +64,20 @@ def test_the_table_lists_every_variant():
 
 
 def test_quick_study_has_the_sourced_and_ideal_rows_only():
-    sens = S.run_sensitivity(scales=(1.0,), tool_extra_kg=(0.0,), assumptions=False)
+    sens = S.run_sensitivity(scales=(1.0,), tool_extra_kg=(0.0,), assumptions=False,
+                             damping_scales=(1.0,))  # fmt: skip
     assert [lab for lab, _ in sens.assumptions] == ["sourced values",
                                                     "ideal joints (today's default)"]  # fmt: skip
     assert sens.servo == ()
     assert sens.stiffness[0][2] == sens.assumptions[0][1] == sens.tool[0][2]
+    assert sens.damping[0][2] == sens.assumptions[0][1]  # D x1 is the sourced robot
     header, rows = S.sensitivity_rows(sens)
-    assert header[0] == "variant" and len(header) == 5 and len(rows) == 5
+    assert header[0] == "variant" and len(header) == 5 and len(rows) == 6
     assert rows[-1][1] == f"{sens.assumptions[1][1][header[1]]:.0f}"
 
 
 def test_a_missing_b_min_is_named_not_nan():
-    rows = {S._key(m, c): math.nan for m in S.MASSES_KG for c in S.CORNERS}
+    rows = {S.study_key(m, c): math.nan for m in S.MASSES_KG for c in S.CORNERS}
     sens = S.Sensitivity("x", (), (), (), (("sourced values", rows),), ())
     assert S.sensitivity_rows(sens)[1][0][1] == "none ≤ 5000"
 

@@ -1,7 +1,7 @@
 """How much the answers depend on the joints' physics: the lowest robustly stable b at m = 20
 and 50 kg and the extreme corners (0, 0) and (5, 41) of the paper's human bounds, as functions of
-the joint stiffness and of the tool's mass beyond the F_int sensor, and one assumption changed at
-a time (issue 14, item 4).
+the joint stiffness, of the joint damping and of the tool's mass beyond the F_int sensor, and one
+assumption changed at a time (issues 14 and 24).
 
 Each point is the analysis of the robot as the contact episodes run it
 (:func:`cobot_drill.identification.plant.sim_loop`: the multibody arm, tool and hand with the
@@ -12,8 +12,9 @@ the feed force holds the bit) - the model that agrees with the MuJoCo episodes p
 model of the joints is the definition's), so T_i stay the paper's.
 
 Scaling the stiffness keeps the transmission's damping ratio (d = 2 ζ √(K B), the definition's
-assumption); the tool's mass changes in the simulation and in the controller's model (its load
-data updated). Call for the report: :func:`sensitivity_report` (JSON, figure, table).
+assumption); scaling the damping keeps the stiffness; the tool's mass changes in the simulation
+and in the controller's model (its load data updated). Call for the report:
+:func:`sensitivity_report` (JSON, figure, table).
 """
 
 from __future__ import annotations
@@ -39,6 +40,9 @@ MASSES_KG = (20.0, 50.0)
 CORNERS = (Corner(0.0, 0.0), Corner(5.0, 41.0))
 #: Joint-stiffness scales of the sourced values (5000/2500 N·m/rad: 2000-15000 on J1-J5).
 STIFFNESS_SCALES = (0.4, 0.6, 0.8, 1.0, 1.5, 2.0, 3.0)
+#: Joint-damping scales of the assumed values (ζ = 0.1 of the motor-link mode: 0.05-0.3; the
+#: issue-24 review's x3, and x0.5).
+DAMPING_SCALES = (0.5, 1.0, 2.0, 3.0)
 #: Tool mass beyond the sensor, added to the drill [kg] (the tool has 2.15 kg).
 TOOL_EXTRA_KG = (-1.0, 0.0, 1.0, 2.0, 3.0)
 
@@ -56,11 +60,12 @@ def b_min_row(spec: RobotSpec, k_eq: float = 17000.0) -> dict[str, float]:
     for m in MASSES_KG:
         for c in CORNERS:
             b = loop.lowest_stable_b(m, (c,), k_eq)
-            out[_key(m, c)] = math.nan if b is None else float(b)
+            out[study_key(m, c)] = math.nan if b is None else float(b)
     return out
 
 
-def _key(m: float, c: Corner) -> str:
+def study_key(m: float, c: Corner) -> str:
+    """The row key of mass ``m`` [kg] and corner ``c``."""
     return f"m={m:g}, corner=({c.m_eq:g},{c.b_eq:g})"
 
 
@@ -77,6 +82,12 @@ def stiffness_variant(spec: RobotSpec, scale: float) -> RobotSpec:
         stiffness_N_m_per_rad=np.array(p.stiffness_N_m_per_rad) * scale,
         damping_N_m_s_per_rad=np.array(p.damping_N_m_s_per_rad) * math.sqrt(scale),
     )
+
+
+def damping_variant(spec: RobotSpec, scale: float) -> RobotSpec:
+    """``spec`` with every joint's damping scaled by ``scale`` (the stiffness kept)."""
+    d = np.array(spec.physics.damping_N_m_s_per_rad)
+    return _physics(spec, damping_N_m_s_per_rad=d * scale)
 
 
 def tool_variant(spec: RobotSpec, extra_kg: float) -> RobotSpec:
@@ -114,6 +125,7 @@ class Sensitivity:
         tool_ideal: the same with ideal joints.
         assumptions: (label, row), one assumption changed at a time.
         servo: (label, row): the JPC's motor loop, stiff (default) or damped.
+        damping: (scale, J2's damping [N·m·s/rad], row) per scale, the stiffness kept.
     """
 
     robot: str
@@ -122,6 +134,7 @@ class Sensitivity:
     tool_ideal: tuple
     assumptions: tuple
     servo: tuple
+    damping: tuple = ()
 
     def to_dict(self) -> dict:
         return {
@@ -134,6 +147,8 @@ class Sensitivity:
                                        for e, m, r in self.tool_ideal],
             "assumptions": [{"change": lab, "b_min": r} for lab, r in self.assumptions],
             "servo": [{"servo": lab, "b_min": r} for lab, r in self.servo],
+            "damping": [{"scale": s, "D_j2_N_m_s_per_rad": d, "b_min": r}
+                        for s, d, r in self.damping],
         }  # fmt: skip
 
 
@@ -142,6 +157,7 @@ def run_sensitivity(
     scales: Sequence[float] = STIFFNESS_SCALES,
     tool_extra_kg: Sequence[float] = TOOL_EXTRA_KG,
     assumptions: bool = True,
+    damping_scales: Sequence[float] = DAMPING_SCALES,
 ) -> Sensitivity:
     """The study (module docstring) for the physical definition ``robot``.
 
@@ -151,6 +167,7 @@ def run_sensitivity(
         tool_extra_kg: masses added to the drill [kg].
         assumptions: also one assumption changed at a time and the damped motor loop (False:
             only the sourced values and ideal joints; a quick study).
+        damping_scales: joint-damping scales of the assumed values.
     """
     spec = load_robot_spec(robot)
     if spec.physics is None:
@@ -158,6 +175,9 @@ def run_sensitivity(
     k2 = spec.physics.stiffness_N_m_per_rad[1]
     stiff = tuple((float(s), float(k2 * s), b_min_row(stiffness_variant(spec, s)))
                   for s in scales)  # fmt: skip
+    d2 = spec.physics.damping_N_m_s_per_rad[1]
+    damp = tuple((float(s), float(d2 * s), b_min_row(damping_variant(spec, s)))
+                 for s in damping_scales)  # fmt: skip
     tool_base = 2.15
     tool = tuple((float(e), tool_base + e, b_min_row(tool_variant(spec, e)))
                  for e in tool_extra_kg)  # fmt: skip
@@ -168,23 +188,23 @@ def run_sensitivity(
     if not assumptions:
         variants = variants[:2]
     rows = tuple((lab, b_min_row(s)) for lab, s in variants)
-    if not assumptions:
-        return Sensitivity(robot, stiff, tool, tool_ideal, rows, ())
-    return Sensitivity(robot, stiff, tool, tool_ideal, rows, ())
+    return Sensitivity(robot, stiff, tool, tool_ideal, rows, (), damp)
 
 
 def sensitivity_rows(sens: Sensitivity) -> tuple[tuple[str, ...], tuple[tuple[str, ...], ...]]:
     """(header, rows) of the study's table: b_min [N·s/m] per (m, corner) for every variant."""
-    keys = [_key(m, c) for m in MASSES_KG for c in CORNERS]
+    keys = [study_key(m, c) for m in MASSES_KG for c in CORNERS]
     labelled = [(f"K x{s:g} (J2 {k:.0f} N·m/rad)", r) for s, k, r in sens.stiffness]
+    labelled += [(f"D x{s:g} (J2 {d:.3g} N·m·s/rad)", r) for s, d, r in sens.damping]
     labelled += [(f"tool {mt:.2f} kg beyond the sensor", r) for _, mt, r in sens.tool]
     labelled += [(f"ideal joints, tool {mt:.2f} kg", r) for _, mt, r in sens.tool_ideal]
     labelled += list(sens.assumptions) + list(sens.servo)
-    rows = tuple((lab, *(_cell(r[k]) for k in keys)) for lab, r in labelled)
+    rows = tuple((lab, *(b_min_cell(r[k]) for k in keys)) for lab, r in labelled)
     return ("variant", *keys), rows
 
 
-def _cell(b: float) -> str:
+def b_min_cell(b: float) -> str:
+    """A b_min [N·s/m] for a table (NaN: none below 5000 N·s/m)."""
     return "none ≤ 5000" if math.isnan(b) else f"{b:.0f}"
 
 
@@ -197,27 +217,32 @@ def sensitivity_table(sens: Sensitivity) -> str:
 
 
 def plot_sensitivity(sens: Sensitivity, path: Path) -> None:
-    """b_min against the joint stiffness (left) and the tool's mass beyond the sensor (right),
-    one line per (m, corner); the tool panel with ideal joints dashed."""
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    """b_min against the joint stiffness (left), the joint damping (middle) and the tool's mass
+    beyond the sensor (right), one line per (m, corner); the tool panel with ideal joints
+    dashed."""
+    fig, (ax1, ax3, ax2) = plt.subplots(1, 3, figsize=(15, 4.2))
     keys = [(m, c) for m in MASSES_KG for c in CORNERS]
     for i, (m, c) in enumerate(keys):
-        k = _key(m, c)
+        k = study_key(m, c)
         col = f"C{i}"
         ax1.plot([s[1] for s in sens.stiffness], [s[2][k] for s in sens.stiffness], "o-",
                  color=col, label=k)  # fmt: skip
         ax2.plot([t[1] for t in sens.tool], [t[2][k] for t in sens.tool], "o-", color=col,
                  label=k)  # fmt: skip
+        ax3.plot([d[1] for d in sens.damping], [d[2][k] for d in sens.damping], "o-",
+                 color=col)  # fmt: skip
         ax2.plot([t[1] for t in sens.tool_ideal], [t[2][k] for t in sens.tool_ideal], "s--",
                  color=col, alpha=0.6)  # fmt: skip
     ax1.set_xscale("log")
     ax1.set_xlabel("joint stiffness of J1-J5 [N·m/rad] (J6-J7: half)")
     ax2.set_xlabel("tool mass beyond the F_int sensor [kg] (dashed: ideal joints)")
-    for ax in (ax1, ax2):
+    ax3.set_xlabel("joint damping of J1-J2 [N·m·s/rad] (the others in proportion)")
+    for ax in (ax1, ax3, ax2):
         ax.set_ylabel("lowest stable b at k_eq = 17000 N/m [N·s/m]")
         ax.grid(True, which="both", alpha=0.3)
     ax1.legend(fontsize=7)
     ax1.set_title(f"{sens.robot}: b_min vs joint stiffness", fontsize=9)
+    ax3.set_title("b_min vs joint damping (stiffness kept)", fontsize=9)
     ax2.set_title("b_min vs tool mass beyond the sensor", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -230,13 +255,14 @@ def sensitivity_report(
     scales: Sequence[float] = STIFFNESS_SCALES,
     tool_extra_kg: Sequence[float] = TOOL_EXTRA_KG,
     assumptions: bool = True,
+    damping_scales: Sequence[float] = DAMPING_SCALES,
 ) -> Sensitivity:
     """Run the study (:func:`run_sensitivity`'s arguments) and write ``sensitivity.json``,
     ``sensitivity.png`` and ``sensitivity.md`` (the table) into ``folder`` (created if
     missing)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    sens = run_sensitivity(robot, scales, tool_extra_kg, assumptions)
+    sens = run_sensitivity(robot, scales, tool_extra_kg, assumptions, damping_scales)
     (folder / "sensitivity.json").write_text(json.dumps(sens.to_dict(), indent=1))
     plot_sensitivity(sens, folder / "sensitivity.png")
     (folder / "sensitivity.md").write_text(sensitivity_table(sens) + "\n")

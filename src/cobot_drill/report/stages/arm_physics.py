@@ -1,6 +1,7 @@
-"""Stage 6, beyond the paper (issue 14): the arm as physical as public data allow
-(``cfg.physical_robot``): T_i at θ_nom with and without payload, the tip stiffness, b_min's
-sensitivity to the joints' physics, and the robust region over the task's workspace."""
+"""Stage 6, beyond the paper (issues 14, 24): the arm as physical as public data allow
+(``cfg.physical_robot``) beside the ideal arm (the paper's assumptions): T_i at θ_nom with and
+without payload, the tip stiffness, b_min's sensitivity to the joints' stiffness, damping and
+tool, and the robust region over the task's workspace."""
 
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ from cobot_drill.control.joint_dynamics import paper_joint_tfs
 from cobot_drill.control.jpc import load_joint_dynamics
 from cobot_drill.control.parameter_sets import load_sets
 from cobot_drill.identification.payload import (
+    DEFAULT_CASES,
     JointCase,
     case_check,
     payload_study,
@@ -30,10 +32,14 @@ from cobot_drill.identification.payload import (
 )
 from cobot_drill.identification.plant import episode_loop_at
 from cobot_drill.identification.sensitivity import (
+    CORNERS,
+    DAMPING_SCALES,
     MASSES_KG,
     Sensitivity,
+    b_min_cell,
     sensitivity_report,
     sensitivity_rows,
+    study_key,
 )
 from cobot_drill.model.robots import load_named_robot
 from cobot_drill.report.document import Heading, Paragraph, Table
@@ -53,11 +59,13 @@ class Result:
     dropped: tuple[tuple[str, str], ...]  # (label, reason) of poses out of reach
     workspace: WorkspaceMap
     sets_robust: dict[str, tuple[float, float, list[bool]]]  # set → (m, b, robust per pose)
+    ideal_nominal: tuple[JointCase, ...] = ()  # the default (ideal) arm's T_i at θ_nom
 
 
 def compute(ctx: Context) -> Result:
     cfg, name = ctx.cfg, ctx.cfg.physical_robot
     study = payload_study(name, config=cfg.physics_sweep())
+    ideal = payload_study(ctx.robot.name, cases=DEFAULT_CASES[:1], config=cfg.physics_sweep())
     stiffness = tip_stiffness_table((ctx.robot.name, name), cfg.stiffness_freqs_hz)
     sens = sensitivity_report(
         ctx.out / "arm_physics" / "sensitivity",
@@ -65,6 +73,7 @@ def compute(ctx: Context) -> Result:
         cfg.sens_scales,
         cfg.sens_tool_extra_kg,
         cfg.sens_assumptions,
+        DAMPING_SCALES,
     )
     robot = load_named_robot(name)
     dyn = load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
@@ -89,7 +98,8 @@ def compute(ctx: Context) -> Result:
     sets = {
         n: (s.m, s.b, robust_at_poses(poses, loop_at, s.m, s.b)) for n, s in load_sets().items()
     }
-    return Result(name, study, stiffness, sens, len(poses), tuple(dropped), wmap, sets)
+    return Result(name, study, stiffness, sens, len(poses), tuple(dropped), wmap, sets,
+                  tuple(ideal["nominal"]))  # fmt: skip
 
 
 def plot(res: Result, ctx: Context) -> Figures:
@@ -123,8 +133,8 @@ def plot(res: Result, ctx: Context) -> Figures:
             folder / "sensitivity" / "sensitivity.png",
             "arm_physics_sensitivity.png",
             f"{name}: b_min at m = 20 and 50 kg, corners (0, 0) and (5, 41), against the joint "
-            "stiffness (left) and the tool's mass beyond the sensor (right; dashed: ideal "
-            "joints).",
+            "stiffness (left), the joint damping (middle) and the tool's mass beyond the sensor "
+            "(right; dashed: ideal joints).",
         ),
         "workspace": ctx.figure(
             folder / "workspace" / "workspace_map.png",
@@ -289,14 +299,69 @@ def _sensitivity(res: Result, ctx: Context) -> tuple[list[Row], list]:
         f"Sensitivity of b_min [N·s/m] (k_eq = 17000 N/m, the analysis of the robot as the "
         f"contact episodes run it) to the joints' physics of {name}. Over joint stiffness "
         f"x{min(cfg.sens_scales):g}–x{max(cfg.sens_scales):g} of the sourced values: "
-        f"{spread(sens.stiffness)}. Over the tool's mass beyond the F_int sensor "
+        f"{spread(sens.stiffness)}. Over joint damping x{min(DAMPING_SCALES):g}–"
+        f"x{max(DAMPING_SCALES):g} of the assumed values (the stiffness kept): "
+        f"{spread(sens.damping)}. Over the tool's mass beyond the F_int sensor "
         f"({sens.tool[0][1]:.2f}–{sens.tool[-1][1]:.2f} kg): {spread(sens.tool)} (ideal "
         f"joints: {spread(sens.tool_ideal)}). The largest shift of b_min from the sourced "
-        f"values is {moved(sens.stiffness)} N·s/m over the joint stiffness and "
+        f"values is {moved(sens.stiffness)} N·s/m over the joint stiffness, "
+        f"{moved(sens.damping)} over the joint damping and "
         f"{moved(sens.tool)} over the tool's mass; with ideal joints the tool's mass moves "
         f"it by at most {moved(sens.tool_ideal)}."
     )
     return rows, [Paragraph(text), Table(header, table)]
+
+
+def _tip_cell(tab: dict) -> str:
+    """Static / lowest simulated tip stiffness over 1–20 Hz of one robot's table [N/m]."""
+    f, ks = tab["f_hz"], tab["simulated_N_per_m"]
+    band = [k for fi, k in zip(f, ks, strict=True) if 1.0 <= fi <= 20.0]
+    return f"{_stiffness_cell(ks[0])} / {min(band):.3g}" if f[0] == 0.0 and band else "-"
+
+
+def _side_by_side(res: Result, ctx: Context) -> tuple[list[Row], list]:
+    """The two arms in one table (issue 24, item 6): T_i at θ_nom, b_min, tip stiffness and
+    b_min's spread over the joints' sourced stiffness and damping ranges."""
+    sens, ideal_name, name = res.sensitivity, ctx.robot.name, res.robot
+    src = dict(sens.assumptions)
+    phys, ideal = src["sourced values"], src["ideal joints (today's default)"]
+    table = []
+    for jc_i, jc_p in zip(res.ideal_nominal, res.study["nominal"], strict=True):
+        cells = []
+        for jc in (jc_i, jc_p):
+            db, deg, ok = case_check(jc)
+            cells.append(f"{db:.2f} dB / {deg:.2f}° ({'within' if ok else 'NOT within'})")
+        table.append((f"T{jc_p.joint} at θ_nom vs the paper's (goal 0.5 dB / 3°)", *cells))
+    for m in MASSES_KG:
+        for c in CORNERS:
+            k = study_key(m, c)
+            table.append((f"b_min [N·s/m], m = {m:g}, corner ({c.m_eq:g}, {c.b_eq:g})",
+                          b_min_cell(ideal[k]), b_min_cell(phys[k])))  # fmt: skip
+    tips = (_tip_cell(res.stiffness[r]) for r in (ideal_name, name))
+    table.append(("tip stiffness along the axis [N/m], static / lowest over 1–20 Hz", *tips))
+
+    def rng(items) -> str:
+        vals = [r[k] for *_, r in items for k in r]
+        return f"{np.nanmin(vals):.0f}–{np.nanmax(vals):.0f}"
+
+    scales = [s for s, *_ in sens.stiffness]
+    table.append((f"b_min over joint stiffness x{min(scales):g}–x{max(scales):g} [N·s/m]",
+                  "- (rigid joints)", rng(sens.stiffness)))  # fmt: skip
+    table.append((f"b_min over joint damping x{min(DAMPING_SCALES):g}–x{max(DAMPING_SCALES):g} "
+                  "[N·s/m]", "- (no joint damping)", rng(sens.damping)))  # fmt: skip
+    head = ("quantity", f"{ideal_name} (the paper's assumptions)", f"{name} (calibrated)")
+    text = Paragraph(
+        f"The two arms side by side. {ideal_name}: ideal joints under the paper's T_i imposed "
+        f"as a command prefilter. {name}: elastic joints under the calibrated torque-feedback "
+        "controller, no prefilter (its T_i come out of the physics; docs/jpc.md gives the "
+        "calibration's limit). T_i: the sweep at θ_nom without payload, the larger of the 2/1 "
+        "fit's and the measured points' deviation; b_min: the analysis of each robot as the "
+        "contact episodes run it (k_eq = 17000 N/m; the ideal arm's row is the same "
+        "definition with ideal joints); the b_min ranges over every (m, corner) of the study. "
+        "Set II's trials on the physical arm are run by scripts/run_drill.py --robot "
+        f"{name}, not by this report."
+    )
+    return [], [text, Table(head, tuple(table))]
 
 
 def _workspace(res: Result) -> tuple[list[Row], Paragraph]:
@@ -349,9 +414,11 @@ def section(res: Result, ctx: Context, figs: Figures) -> Section:
     r_st, b_st = _stiffness(res, ctx)
     r_se, b_se = _sensitivity(res, ctx)
     r_ws, p_ws = _workspace(res)
+    _, b_sb = _side_by_side(res, ctx)
     beyond = (
         Heading(f"The arm's physics and the task's workspace (robot {res.robot})", 3),
         _intro(res, ctx),
+        *b_sb,
         *b_id,
         figs["payload"],
         *b_st,
