@@ -35,25 +35,34 @@ def least_damping(lam: np.ndarray, dt_s: float = 1e-3, f_min_hz: float = 0.5) ->
     return float(np.min(-s.real[osc] / np.abs(s[osc]))) if osc.any() else 1.0
 
 
-def joint_control_table(gains: np.ndarray, residuals: list[tuple[float, float]]) -> str:
-    """The ``[joint_control]`` TOML table of calibrated gains (9, n)."""
+def joint_control_table(gains: np.ndarray, residuals: list[tuple[float, float]],
+                        how: str = "") -> str:  # fmt: skip
+    """The ``[joint_control]`` TOML table of calibrated gains (9, n); ``how``: the search's
+    command line options."""
     names = JOINT_CONTROL_GAINS
     rows = ["[joint_control]"]
     worst = ", ".join(f"j{i + 1} {db:.3f} dB / {deg:.2f} deg" for i, (db, deg) in
                       enumerate(residuals))  # fmt: skip
     rows.append(
-        'calibration = "scripts/calibrate_arm.py (cobot_drill.identification.calibrate.'
-        "calibrate_robust): the gains refined on the coupled arm's sampled small-signal model "
-        "at q_nom so that each joint's reported response matches T_i over 0.01-20 Hz (the "
-        "paper's joints weighted 1, the assumed 0.2), stable with a 5 kg hand and a 50000 N/m "
-        "board with every oscillatory mode damped zeta >= 0.05, each link held at least as "
-        "stiffly as M_ii w_i^2 (its T_i's mode; both constraints met within 1 %); velocity and "
-        f'acceleration feed-forward (f3 = f4 = 0). Worst deviation from T_i on that model: {worst}"'
+        f'calibration = "scripts/calibrate_arm.py{how} (cobot_drill.identification.calibrate.'
+        "calibrate_global, calibrate_robust): the gains refined on the coupled arm's sampled "
+        "small-signal model at q_nom so that each joint's reported response matches T_i over "
+        "0.01-20 Hz (the paper's joints weighted 1, the assumed 0.2), stable with a 5 kg hand "
+        "and a 50000 N/m board with every oscillatory mode damped zeta >= 0.05, each link held "
+        "at least as stiffly as M_ii w_i^2 (its T_i's mode; both constraints met within 1 %); "
+        f"{_FEED_FORWARD[int(np.any(gains[7] != 0))]}. Worst deviation from T_i on that model: "
+        f'{worst}"'
     )
     for i, k in enumerate(names):
         vals = ", ".join(f"{v:.10g}" for v in gains[i])
         rows.append(f"{k} = [{vals}]")
     return "\n".join(rows)
+
+
+_FEED_FORWARD = (
+    "velocity and acceleration feed-forward (f3 = f4 = 0)",
+    "velocity, acceleration and jerk feed-forward (f4 = 0: the snap's kick stopped set II)",
+)
 
 
 def coupled_responses(arm, gains: np.ndarray, K: np.ndarray, G0: np.ndarray, f_hz: np.ndarray,
@@ -134,35 +143,49 @@ def held_link_stiffness(robot, targets: dict) -> np.ndarray:
 STIFFNESS_FLOOR = 1.0
 
 
-def calibrate_robust(robot, gains: np.ndarray, targets: dict, weights: dict,
-                     nfreq: int = 30, max_nfev: int = 30, log=None, n_ff: int = 2,
-                     stiffness_floor: float = STIFFNESS_FLOOR) -> np.ndarray:  # fmt: skip
-    """Refine the gains (9, n) in the torque-feedback form (motor PD and integral action
-    positive, torque feedback and its derivative of either sign) so that each joint's reported
-    response on the coupled arm matches its target, the closed loop is stable for every load of
-    :data:`ROBUST_CASES` (spectral radius, and every oscillatory mode damped at least
-    :data:`ZETA_MIN`) and each link is held at least ``stiffness_floor`` times as stiffly as
-    its T_i's mode implies (:func:`held_link_stiffness`); the feed-forward of the command's
-    first ``n_ff`` derivatives by least squares (2: velocity and acceleration; the jerk and snap
-    of a 1 kHz command that changes its slope at every admittance sample kick the wrist to its
-    torque limit)."""
+@dataclasses.dataclass(frozen=True)
+class Constraints:
+    """What a calibration must keep: each link held at least ``stiffness_floor`` times
+    :func:`held_link_stiffness`, every oscillatory mode of :data:`ROBUST_CASES` damped at least
+    ``zeta_min``, the command's first ``n_ff`` derivatives fed forward (2: velocity and
+    acceleration; 3 adds the jerk)."""
+
+    stiffness_floor: float = STIFFNESS_FLOOR
+    zeta_min: float = ZETA_MIN
+    n_ff: int = 2
+
+
+#: Scale of the torque-feedback form's parameters (K_P, K_D, K_T, K_S, K_I) in the search.
+_SCALE = np.array([1.0, 1.0, 1.0, 1e-2, 1.0])[:, None]
+#: The parameters searched on a log scale (K_P, K_D, K_I > 0).
+_POS = [0, 1, 4]
+
+
+def _encode(gains: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """The search vector (5 n,) of gains (9, n): log K_P, log K_D, K_T, K_S / 0.01, log K_I."""
+    tf0 = torque_feedback_form(gains[:5], K)
+    x0 = tf0 / _SCALE
+    x0[_POS] = np.log(np.maximum(tf0[_POS], 1e-4))
+    return x0.ravel()
+
+
+def _problem(robot, targets: dict, weights: dict, nfreq: int, cons: Constraints):
+    """The calibration's ``full`` (search vector → gains (9, n), the feed-forward by least
+    squares) and ``residuals`` (search vector → the fit's scaled deviations per joint, and the
+    constraints' relative violations × 100)."""
     arm, K, G0 = _coupled_setup(robot)
     n = robot.n_joints
-    k_floor = stiffness_floor * held_link_stiffness(robot, targets)
+    k_floor = cons.stiffness_floor * held_link_stiffness(robot, targets)
     f = np.geomspace(*F_BAND_HZ, nfreq)
     joints = sorted(targets)
     R = {j: targets[j].freqresp(f) for j in joints}
-    tf0 = torque_feedback_form(gains[:5], K)
-    pos = [0, 1, 4]  # K_P, K_D, K_I > 0 (log); K_T, K_S of either sign (scaled)
-    scale = np.array([1.0, 1.0, 1.0, 1e-2, 1.0])[:, None]
-    x0 = tf0 / scale
-    x0[pos] = np.log(np.maximum(tf0[pos], 1e-4))
-    x0 = x0.ravel()
+    n_ff = cons.n_ff
+    lim = np.array([RHO_MAX if k == 0.0 else RHO_MAX_LOADED for _, k in ROBUST_CASES])
 
     def full(p):
         g = np.zeros((9, n))
-        q = p.reshape(5, n) * scale
-        q[pos] = np.exp(p.reshape(5, n)[pos])
+        q = p.reshape(5, n) * _SCALE
+        q[_POS] = np.exp(p.reshape(5, n)[_POS])
         g[:5] = as_gains(q, K)
         base, _ = coupled_responses(arm, g, K, G0, f, joints)
         cols = []
@@ -183,29 +206,105 @@ def calibrate_robust(robot, gains: np.ndarray, targets: dict, weights: dict,
             )
         return g  # fmt: skip
 
-    def err(p):
+    def residuals(p):
         g = full(p)
         H, _ = coupled_responses(arm, g, K, G0, f, joints)
-        res = [np.concatenate([20 * np.log10(np.abs(H[j] / R[j])) / 0.5,
+        fit = [np.concatenate([20 * np.log10(np.abs(H[j] / R[j])) / 0.5,
                                np.angle(H[j] / R[j], deg=True) / 3.0]) * weights[j]
                for j in joints]  # fmt: skip
         a2 = dataclasses.replace(arm, ctrl=elastic_small_signal(g, K, G0))
         lams = [np.linalg.eigvals(_tick_maps(a2, Corner(m_h, 0.0), k, 0.0, a2.substeps)[0])
                 for m_h, k in ROBUST_CASES]  # fmt: skip
-        rhos = [float(np.max(np.abs(lam))) for lam in lams]
+        rhos = np.array([float(np.max(np.abs(lam))) for lam in lams])
         zetas = np.array([least_damping(lam) for lam in lams])
-        lim = np.array([RHO_MAX if k == 0.0 else RHO_MAX_LOADED for _, k in ROBUST_CASES])
-        res.append(np.concatenate([1e2 * np.maximum(0.0, np.array(rhos) - lim) / (1.0 - lim),
-                                   1e2 * np.maximum(0.0, 1.0 - zetas / ZETA_MIN)]))  # fmt: skip
-        res.append(1e2 * np.maximum(0.0, 1.0 - link_stiffness(g, K) / k_floor))
-        if log is not None:
-            worst = max(np.max(np.abs(r)) for r in res[:-2])
-            ok = bool(np.all(res[-1] == 0) and np.all(res[-2] == 0))
-            log(f"worst {worst:.3f} rho {np.round(rhos, 6)}", g, worst, ok)
-        return np.concatenate(res)
+        stab = np.concatenate([1e2 * np.maximum(0.0, rhos - lim) / (1.0 - lim),
+                               1e2 * np.maximum(0.0, 1.0 - zetas / cons.zeta_min)])  # fmt: skip
+        stiff = 1e2 * np.maximum(0.0, 1.0 - link_stiffness(g, K) / k_floor)
+        return g, fit, stab, stiff, rhos
 
-    r = scipy.optimize.least_squares(err, x0, max_nfev=max_nfev, diff_step=1e-2)
+    return full, residuals
+
+
+def calibrate_robust(robot, gains: np.ndarray, targets: dict, weights: dict,
+                     nfreq: int = 30, max_nfev: int = 30, log=None, n_ff: int = 2,
+                     stiffness_floor: float = STIFFNESS_FLOOR,
+                     zeta_min: float = ZETA_MIN) -> np.ndarray:  # fmt: skip
+    """Refine the gains (9, n) in the torque-feedback form (motor PD and integral action
+    positive, torque feedback and its derivative of either sign) by local least squares so that
+    each joint's reported response on the coupled arm matches its target, the closed loop is
+    stable for every load of :data:`ROBUST_CASES` (spectral radius, and every oscillatory mode
+    damped at least ``zeta_min``) and each link is held at least ``stiffness_floor`` times as
+    stiffly as its T_i's mode implies (:func:`held_link_stiffness`); the feed-forward of the
+    command's first ``n_ff`` derivatives by least squares (2: velocity and acceleration; the
+    jerk and snap of a 1 kHz command that changes its slope at every admittance sample kick the
+    wrist to its torque limit)."""
+    K = np.array(robot.joint_physics.stiffness)
+    full, residuals = _problem(robot, targets, weights, nfreq,
+                               Constraints(stiffness_floor, zeta_min, n_ff))  # fmt: skip
+
+    def err(p):
+        g, fit, stab, stiff, rhos = residuals(p)
+        if log is not None:
+            worst = max(np.max(np.abs(r)) for r in fit)
+            ok = bool(np.all(stab == 0) and np.all(stiff == 0))
+            log(f"worst {worst:.3f} rho {np.round(rhos, 6)}", g, worst, ok)
+        return np.concatenate([*fit, stab, stiff])
+
+    r = scipy.optimize.least_squares(err, _encode(gains, K), max_nfev=max_nfev, diff_step=1e-2)
     return full(r.x)
+
+
+@dataclasses.dataclass(frozen=True)
+class GlobalResult:
+    """A global search's best gains (9, n), its worst scaled deviation over the weighted joints
+    (1: 0.5 dB / 3 deg), its worst constraint violation [%] and the evaluations it took."""
+
+    gains: np.ndarray
+    worst: float
+    violation_pct: float
+    evaluations: int
+
+
+def calibrate_global(robot, gains: np.ndarray, targets: dict, weights: dict,
+                     cons: Constraints = Constraints(), joints=(2, 4, 6), nfreq: int = 30,
+                     max_evaluations: int = 20000, seed: int = 0,
+                     log_span: float = np.log(4.0), kt_span: float = 1.5,
+                     ks_span: float = 3.0) -> GlobalResult:  # fmt: skip
+    """A bounded global search (scipy's differential evolution, one worker) of ``joints``'
+    torque-feedback parameters around ``gains`` (the other joints held at theirs): log K_P,
+    log K_D, log K_I within ± ``log_span``, K_T within ± ``kt_span``, K_S within ± ``ks_span``
+    × 10 ms; the objective the worst weighted |ΔdB|/0.5, |Δdeg|/3 plus the worst constraint
+    violation [%], the feed-forward solved inside each evaluation."""
+    K = np.array(robot.joint_physics.stiffness)
+    n = robot.n_joints
+    _, residuals = _problem(robot, targets, weights, nfreq, cons)
+    p0 = _encode(gains, K).reshape(5, n)
+    cols = [j - 1 for j in joints]
+    span = np.array([log_span, log_span, kt_span, ks_span, log_span])[:, None]
+    lo = (p0[:, cols] - span).ravel()
+    hi = (p0[:, cols] + span).ravel()
+    count = [0]
+
+    def expand(x):
+        p = p0.copy()
+        p[:, cols] = x.reshape(5, len(cols))
+        return p.ravel()
+
+    def score(x):
+        count[0] += 1
+        _, fit, stab, stiff, _ = residuals(expand(x))
+        worst = max(float(np.max(np.abs(r))) for r in fit)
+        return worst + float(max(np.max(stab), np.max(stiff)))
+
+    popsize = 10
+    r = scipy.optimize.differential_evolution(
+        score, list(zip(lo, hi, strict=True)), popsize=popsize, seed=seed, polish=False, workers=1,
+        maxiter=max(1, max_evaluations // (popsize * len(lo)) - 1), tol=1e-6,
+        x0=p0[:, cols].ravel(), init="sobol",
+    )  # fmt: skip
+    g, fit, stab, stiff, _ = residuals(expand(r.x))
+    worst = max(float(np.max(np.abs(q))) for q in fit)
+    return GlobalResult(g, worst, float(max(np.max(stab), np.max(stiff))), count[0])
 
 
 def passive_start(robot, targets: dict) -> np.ndarray:
