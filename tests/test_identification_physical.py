@@ -33,15 +33,10 @@ def _dev(H, H_ref):
             float(np.max(np.abs(np.degrees(np.angle(r))))))  # fmt: skip
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue 24 not met: the calibration holding each link at M_ii w_i^2 and damping "
-    "every mode 0.05 gives J2 0.29 dB / 6.96 deg over 6 stepped sines 2-20 Hz (coupled model "
-    "0.84 dB / 5.2 deg, J4 1.87 dB / 6.7 deg over 0.01-20 Hz)",
-)
 def test_fast_physical_identification_matches_the_paper(phys, dyn):
     """CI variant (the slow test: the full sweep): 6 stepped sines 2-20 Hz, J2 and J4, through
-    the links' resonances."""
+    the links' resonances (issue 24's tolerance, met since the jerk feed-forward; before: J2
+    0.29 dB / 6.96 deg)."""
     cfg = SweepConfig(joints=(2, 4), fmin=2.0, fmax=20.0, nfreq=6, multisine_below_hz=0.0,
                       workers=1)  # fmt: skip
     ident = identify(phys, dyn, cfg)

@@ -270,13 +270,12 @@ def test_elastic_joints_give_the_papers_T_i_within_the_issues_tolerance(phys, jo
     assert abs(np.degrees(np.angle(ratio))) < 3.0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue 24 not met on J4: +1.87 dB / +6.1 deg at 20 Hz on the coupled model (the "
-    "calibration holding each link at M_ii w_i^2 and damping every mode 0.05)",
-)
 def test_j4_at_20_hz_is_within_the_issues_tolerance(phys):
-    assert abs(20 * np.log10(abs(_paper_ratio(phys, 4, 20.0, 0.02)))) < 0.5
+    """J4 at the band's edge, the calibration's worst before the jerk feed-forward (1.87 dB /
+    6.1 deg; now 0.29 dB / 2.1 deg worst over the band on the coupled model)."""
+    ratio = _paper_ratio(phys, 4, 20.0, 0.02)
+    assert abs(20 * np.log10(abs(ratio))) < 0.5
+    assert abs(np.degrees(np.angle(ratio))) < 3.0
 
 
 def test_jpc_holds_the_elastic_arm_at_rest(phys):
@@ -366,3 +365,22 @@ def test_least_damping_reads_the_modes_of_a_sampled_system():
     s = np.array([-0.1 * 2 * np.pi * 5 + 2j * np.pi * 5 * np.sqrt(0.99), -3.0])
     lam = np.exp(np.concatenate([s, s.conj()]) * 1e-3)
     assert least_damping(lam) == pytest.approx(0.1, rel=1e-9)
+
+
+def test_the_global_search_is_never_worse_than_its_start(phys):
+    """calibrate_global: the start is in the population, so its best scores at most the start's
+    (worst weighted deviation + worst violation [%]) and stays within the search's bounds."""
+    from cobot_drill.identification import calibrate as cal
+
+    dyn = load_joint_dynamics(phys.joint_dynamics)
+    targets = {j: dyn.tf(j) for j in range(1, 8)}
+    weights = {j: 1.0 if t.source == "paper" else 0.2 for j, t in targets.items()}
+    G, K = phys.joint_control.matrix.copy(), np.array(phys.joint_physics.stiffness)
+    _, residuals = cal._problem(phys, targets, weights, 30, cal.Constraints())
+    _, fit, stab, stiff, _ = residuals(cal._encode(G, K))
+    start = max(float(np.max(np.abs(r))) for r in fit) + max(np.max(stab), np.max(stiff))
+    res = cal.calibrate_global(phys, G, targets, weights, joints=(6,), max_evaluations=200)
+    assert res.worst + res.violation_pct <= start + 1e-9
+    p0, p = cal._encode(G, K).reshape(5, 7), cal._encode(res.gains, K).reshape(5, 7)
+    assert np.allclose(np.delete(p, 5, axis=1), np.delete(p0, 5, axis=1), rtol=1e-9, atol=1e-9)
+    assert np.all(np.abs(p[[0, 1, 4], 5] - p0[[0, 1, 4], 5]) <= np.log(4.0) + 1e-9)
