@@ -75,8 +75,8 @@ def test_report_rows_carry_the_papers_numbers(report):
     margins = [q for q in rows if q.startswith("design: measured vs predicted")]
     assert margins and all(rows[q]["passed"] is True for q in margins)
     # The arm's physics (issues 14, 24): T2, T4, T6 of the physical iiwa in three cases, checked;
-    # the nominal T2 within the tolerance (T4 and T6 miss it: the strict xfails of
-    # test_joint_physics and test_identification_physical); the tip stiffness, b_min and the
+    # the nominal T2 within the tolerance (T4 and T6 too since the jerk feed-forward: quick report
+    # 0.23 dB / 1.15 deg, 0.34 / 1.84); the tip stiffness, b_min and the
     # workspace beside.
     for j in (2, 4, 6):
         for case in ("nominal", "hand 5 kg", "tool +2 kg"):
