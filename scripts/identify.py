@@ -33,6 +33,7 @@ from cobot_drill.run.quantities import (
     SWEEP_FREQUENCIES,
     SWEEP_FREQUENCY,
     SWEEP_PERIODS,
+    check_sweep_joints,
 )
 
 # The simulator and the identification are imported at the end of this file, once the command
@@ -196,10 +197,11 @@ def main(a: argparse.Namespace) -> int:
 
 
 def check_robot(args: argparse.Namespace) -> None:
-    """The robot's name and ``--joints``, checked without the model layer."""
+    """The robot's name and ``--joints`` (syntax, range, repeats), checked without the model
+    layer."""
     cli.check_robot_name(args.robot)
     if args.joints != "auto":
-        parse_joints(args.joints)
+        check_sweep_joints(parse_joints(args.joints))
 
 
 if __name__ == "__main__":

@@ -114,6 +114,8 @@ _CASES: dict[str, list[tuple[list[str], str]]] = {
         (["--periods", "1"], "argument --periods: 1 is outside"),
         (["--multisine-below-hz", "500"], f"{_OUTSIDE} [0, 500) Hz"),
         (["--joints", "a,b"], "--joints 'a,b': give joint numbers like 2,4,6"),
+        (["--joints", "2,9"], "unknown joint(s) [9]; valid joints: 1..7"),
+        (["--joints", "2,2"], "joints [2, 2] repeat a joint"),
         _UNKNOWN_ROBOT,
     ],
     "empirical_map.py": [
@@ -352,6 +354,7 @@ def test_the_light_lists_agree_with_the_model_layer():
     light reads of the fault scenarios' trial labels and of the variants' names, the loaders'."""
     import numpy as np
 
+    from cobot_drill import constants as C
     from cobot_drill.analysis import MapGrid
     from cobot_drill.config import load_toml
     from cobot_drill.experiments.episodes import EpisodeSettings
@@ -364,6 +367,7 @@ def test_the_light_lists_agree_with_the_model_layer():
     from cobot_drill.validation.scenarios import fault_scenario_files, load_fault_scenario
 
     assert cli.robot_names() == robot_names()
+    assert q.N_ARM == C.N_ARM
     g = MapGrid()
     assert q.PAPER_GRID == {"m_max": g.m_max, "b_max": g.b_max, "n_m": g.n_m, "n_b": g.n_b}
     ep = EpisodeSettings()

@@ -29,6 +29,7 @@ from cobot_drill.run.quantities import (
     SWEEP_FREQUENCIES,
     SWEEP_FREQUENCY,
     SWEEP_PERIODS,
+    check_sweep_joints,
 )
 from cobot_drill.world.human import set_hand_mass
 from cobot_drill.world.sim import ArmSimulator
@@ -87,13 +88,10 @@ class SweepConfig:
     workers: int = param(0, lo=0, hi=64)
 
     def __post_init__(self) -> None:
-        bad = [j for j in self.joints if not (isinstance(j, int) and 1 <= j <= C.N_ARM)]
-        if bad or not self.joints:
-            raise IdentificationError(
-                f"unknown joint(s) {bad or '(none given)'}; valid joints: 1..{C.N_ARM}"
-            )
-        if len(set(self.joints)) != len(self.joints):
-            raise IdentificationError(f"joints {list(self.joints)} repeat a joint")
+        try:
+            check_sweep_joints(self.joints, C.N_ARM)
+        except InputError as exc:
+            raise IdentificationError(str(exc)) from None
         for name in ("fmin", "fmax"):
             f = getattr(self, name)
             if not SWEEP_FREQUENCY.within(f):

@@ -152,6 +152,21 @@ SWEEP_AMPLITUDE = Real(0.0, 90.0, "deg", lo_open=True)
 SWEEP_FREQUENCIES = Integer(4, 400)
 #: Measured periods per sweep run (>= 2: the per-period spread is the uncertainty).
 SWEEP_PERIODS = Integer(2, 50)
+
+#: The arm's joints (a light copy of ``constants.N_ARM``; a test checks that they agree).
+N_ARM = 7
+
+
+def check_sweep_joints(joints: tuple, n_arm: int = N_ARM) -> None:
+    """A sweep's joint numbers: each an int in 1..``n_arm``, at least one, none repeated; else
+    InputError (``SweepConfig``'s check, light for the command line)."""
+    bad = [j for j in joints if not (isinstance(j, int) and 1 <= j <= n_arm)]
+    if bad or not joints:
+        raise InputError(f"unknown joint(s) {bad or '(none given)'}; valid joints: 1..{n_arm}")
+    if len(set(joints)) != len(joints):
+        raise InputError(f"joints {list(joints)} repeat a joint")
+
+
 #: The default sweep (``SweepConfig()``), for the command line's help without the simulator (a
 #: test checks that they agree).
 SWEEP_DEFAULTS = {
