@@ -3,7 +3,7 @@ and the cost of its Rerun recording.
 
 Runs a trial of set II (logging included; a fresh trial object each repeat, so that every repeat
 runs the same trial), then steps the same scene with zero torque for the same simulated time, and
-prints both real-time factors and their ratio (goal: <= 2.5). Beside it, clearly labelled, a
+prints both real-time factors and their ratio (goal: <= 3, issue 25). Beside it, clearly labelled, a
 second baseline: the same physics stepped from a Python loop, one mj_step call per 1 ms tick (what
 any Python controller at 1 kHz pays before computing anything). The trial's time is the best of
 ``--repeat`` runs, the baselines' the best of five times as many. Then records the trial
@@ -140,7 +140,7 @@ def main(a: argparse.Namespace) -> int:
         f"bare mj_step loop, same scene and time: {bare:.3f} s wall "
         f"-> real-time factor {sim_s / bare:.1f}x"
     )
-    print(f"ratio trial / bare mj_step wall time: {best / bare:.1f} (goal <= 2.5)")
+    print(f"ratio trial / bare mj_step wall time: {best / bare:.1f} (goal <= 3)")
     med, med_cpu = _median(runs)
     bare_med, bare_med_cpu = _median(bare_runs)
     print(
