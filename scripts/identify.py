@@ -33,7 +33,9 @@ from cobot_drill.run.quantities import (
     SWEEP_FREQUENCIES,
     SWEEP_FREQUENCY,
     SWEEP_PERIODS,
+    check_sweep_band,
     check_sweep_joints,
+    parse_pose,
 )
 
 # The simulator and the identification are imported at the end of this file, once the command
@@ -48,20 +50,6 @@ def parse_joints(text: str) -> tuple[int, ...]:
         return tuple(int(x) for x in text.split(",") if x.strip())
     except ValueError:
         raise InputError(f"--joints {text!r}: give joint numbers like 2,4,6") from None
-
-
-def parse_pose(text: str | None, q_nom: np.ndarray) -> np.ndarray:
-    if text is None or text == "nom":
-        return np.array(q_nom, dtype=float)
-    try:
-        q = np.array([float(x) for x in text.split(",")])
-    except ValueError:
-        q = None
-    if q is None or q.shape != (len(q_nom),):
-        raise InputError(
-            f"--pose {text!r}: give {len(q_nom)} comma-separated joint angles [rad] or 'nom'"
-        )
-    return q
 
 
 def build_parser() -> cli.Parser:
@@ -142,7 +130,8 @@ def build_parser() -> cli.Parser:
 @cli.script(build_parser)
 def main(a: argparse.Namespace) -> int:
     robot = load_named_robot(a.robot)
-    q0 = robot.check_configuration(parse_pose(a.pose, robot.q_nom))
+    pose = parse_pose(a.pose, robot.n_joints)
+    q0 = robot.check_configuration(robot.q_nom if pose is None else np.array(pose))
     if a.joints == "auto":
         joints = Kinematics(robot).moving_joints(q0, robot.ref_site, robot.drilling_axis)
     else:
@@ -197,11 +186,13 @@ def main(a: argparse.Namespace) -> int:
 
 
 def check_robot(args: argparse.Namespace) -> None:
-    """The robot's name and ``--joints`` (syntax, range, repeats), checked without the model
-    layer."""
+    """The robot's name, ``--joints`` (syntax, range, repeats), the band and ``--pose``, checked
+    without the model layer."""
     cli.check_robot_name(args.robot)
     if args.joints != "auto":
         check_sweep_joints(parse_joints(args.joints))
+    check_sweep_band(args.fmin, args.fmax)
+    parse_pose(args.pose)
 
 
 if __name__ == "__main__":

@@ -29,6 +29,7 @@ from cobot_drill.run.quantities import (
     SWEEP_FREQUENCIES,
     SWEEP_FREQUENCY,
     SWEEP_PERIODS,
+    check_sweep_band,
     check_sweep_joints,
 )
 from cobot_drill.world.human import set_hand_mass
@@ -98,8 +99,10 @@ class SweepConfig:
                 raise IdentificationError(
                     f"{name} = {f!r} Hz is outside {SWEEP_FREQUENCY.bounds} (1 kHz sampling)"
                 )
-        if not self.fmin < self.fmax:
-            raise IdentificationError(f"fmin = {self.fmin} Hz must be below fmax = {self.fmax} Hz")
+        try:
+            check_sweep_band(self.fmin, self.fmax)
+        except InputError as exc:
+            raise IdentificationError(str(exc)) from None
         if not SWEEP_AMPLITUDE.within(self.amplitude_deg):
             raise IdentificationError(
                 f"amplitude_deg = {self.amplitude_deg!r} must be a positive number of degrees "

@@ -167,6 +167,28 @@ def check_sweep_joints(joints: tuple, n_arm: int = N_ARM) -> None:
         raise InputError(f"joints {list(joints)} repeat a joint")
 
 
+def check_sweep_band(fmin: float, fmax: float) -> None:
+    """A sweep's band: fmin below fmax [Hz]; else InputError (``SweepConfig``'s check, light)."""
+    if not fmin < fmax:
+        raise InputError(f"fmin = {fmin} Hz must be below fmax = {fmax} Hz")
+
+
+def parse_pose(text: str | None, n_arm: int = N_ARM) -> tuple[float, ...] | None:
+    """``--pose``: ``n_arm`` comma-separated joint angles [rad], or None for 'nom'/not given;
+    else InputError."""
+    if text is None or text == "nom":
+        return None
+    try:
+        q = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        q = ()
+    if len(q) != n_arm:
+        raise InputError(
+            f"--pose {text!r}: give {n_arm} comma-separated joint angles [rad] or 'nom'"
+        )
+    return q
+
+
 #: The default sweep (``SweepConfig()``), for the command line's help without the simulator (a
 #: test checks that they agree).
 SWEEP_DEFAULTS = {
