@@ -79,7 +79,7 @@ def main(args: argparse.Namespace) -> int:
     bounds = config.bounds
     corners = corners_from_bounds(bounds)
     masses = [args.m_max * k / args.n_m for k in range(1, args.n_m + 1)]
-    k_e = args.keq - bounds.k_h_max if args.keq > bounds.k_h_max else 16599.0
+    k_e = scenario_k_e(args.keq, bounds.k_h_max)
     loops = []
     if args.plants in ("both", "sim"):
         sim = SimAnalysis(robot, config.controller, configured_plant(robot, load_joint_dynamics(
@@ -174,7 +174,7 @@ from cobot_drill.report.cartesian import (
     plot_cartesian,
     sim_mimo_loop,
 )
-from cobot_drill.report.maps import SimAnalysis, loop_models
+from cobot_drill.report.maps import SimAnalysis, loop_models, scenario_k_e
 
 if __name__ == "__main__":
     cli.run(main)

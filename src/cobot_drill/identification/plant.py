@@ -89,6 +89,15 @@ def tool_mass_beyond_sensor(robot: RobotModel) -> float:
     return total
 
 
+def arm_mobility(robot: RobotModel, q: np.ndarray, site: str) -> np.ndarray:
+    """J M⁻¹ Jᵀ, translational, at ``site`` [1/kg]: the inverse of the arm-and-tool's Cartesian
+    inertia (rigid joints)."""
+    J = Kinematics(robot).jacobian(q, site)[:3]
+    M = pin.crba(robot.pin_model, robot.pin_model.createData(), q)
+    M = np.triu(M) + np.triu(M, 1).T
+    return J @ np.linalg.solve(M, J.T)
+
+
 def arm_compliance(
     robot: RobotModel,
     dynamics: JointDynamics,
@@ -102,11 +111,8 @@ def arm_compliance(
     site = robot.tcp_site if site is None else site
     if robot.joint_physics is not None and not robot.joint_physics.ideal:
         return reduced_compliance(arm_model(robot, dynamics, q, site))
-    J = Kinematics(robot).jacobian(q, site)
-    M = pin.crba(robot.pin_model, robot.pin_model.createData(), q)
-    M = np.triu(M) + np.triu(M, 1).T
     a = robot.drilling_axis
-    c = float((J @ np.linalg.solve(M, J.T))[a, a])
+    c = float(arm_mobility(robot, q, site)[a, a])
     s = dynamics.servo
     return (c,), (1.0, s.kd, s.kp)
 

@@ -11,7 +11,6 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 from matplotlib.figure import Figure
 
 from cobot_drill.analysis.errors import AnalysisError
@@ -29,7 +28,7 @@ from cobot_drill.analysis.models import LoopModel
 from cobot_drill.analysis.settings import FilterSettings
 from cobot_drill.control.jpc import load_joint_dynamics
 from cobot_drill.control.spec import ControllerSpec, load_controller_spec
-from cobot_drill.identification.plant import SimPlantOptions, sim_loop
+from cobot_drill.identification.plant import SimPlantOptions, arm_mobility, sim_loop
 from cobot_drill.model.kinematics import Kinematics
 from cobot_drill.model.robot import RobotModel
 
@@ -40,15 +39,6 @@ def cartesian_plant(
     """K(s) of ``robot`` at ``q`` (default the nominal configuration) and ``site``."""
     q = np.asarray(robot.q_nom if q is None else q, dtype=float)
     return CartesianPlant(Kinematics(robot).jacobian(q, site), joints, sources, site, q)
-
-
-def mobility(robot: RobotModel, q: np.ndarray, site: str) -> np.ndarray:
-    """(J M⁻¹ Jᵀ) translational at ``site`` [1/kg]: the inverse of the arm-and-tool's Cartesian
-    inertia (the scalar loop's c is its drilling-axis diagonal entry)."""
-    J = Kinematics(robot).jacobian(q, site)[:3]
-    M = pin.crba(robot.pin_model, robot.pin_model.createData(), q)
-    M = np.triu(M) + np.triu(M, 1).T
-    return J @ np.linalg.solve(M, J.T)
 
 
 def sim_mimo_loop(
@@ -73,7 +63,7 @@ def sim_mimo_loop(
     sources = {j: f"configured ({dyn.tf(j).source})" for j in joints}
     plant = cartesian_plant(robot, joints, sources, robot.tcp_site, q)
     terms = scalar.terms
-    arm = ArmTerms3(terms.m_tool_kg, mobility(robot, q, robot.tcp_site), dyn.servo.kp,
+    arm = ArmTerms3(terms.m_tool_kg, arm_mobility(robot, q, robot.tcp_site), dyn.servo.kp,
                     dyn.servo.kd)  # fmt: skip
     normal = np.eye(3)[robot.drilling_axis]
     env = Environment3(tuple(normal), k_h_max, tangential_n_per_m,

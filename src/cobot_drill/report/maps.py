@@ -150,15 +150,19 @@ def pairs_of(values: Sequence[tuple[float, float]] | None) -> dict[str, Admittan
     return out
 
 
+def scenario_k_e(k_eq: float | None, k_h_max: float) -> float:
+    """The workpiece's k_e [N/m] of a map at ``k_eq`` = k_e + k_h_max (the default board's 16599
+    when ``k_eq`` is None or not above the hand's k_h_max)."""
+    return 16599.0 if k_eq is None or k_eq <= k_h_max else k_eq - k_h_max
+
+
 def loop_models(
     plant: Plant | SimAnalysis, config: AnalysisConfig, sampling: Sampling | None,
     k_eq: float | None = None,
 ) -> dict[str, LoopModel]:  # fmt: skip
     """``{"continuous": ..., "sampled": ...}`` (the latter with ``sampling``) of a map's G."""
     if isinstance(plant, SimAnalysis):
-        k_e = 16599.0 if k_eq is None or k_eq <= config.bounds.k_h_max else (
-            k_eq - config.bounds.k_h_max)  # fmt: skip
-        kw = {"k_e": k_e, "k_h_max": config.bounds.k_h_max}
+        kw = {"k_e": scenario_k_e(k_eq, config.bounds.k_h_max), "k_h_max": config.bounds.k_h_max}
         out = {"continuous": plant.model(None, **kw)}
         if sampling is not None:
             out["sampled"] = plant.model(sampling, **kw)
