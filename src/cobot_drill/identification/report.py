@@ -236,7 +236,8 @@ def write_figures(ident: Identification, out_dir: Path) -> list[Path]:
             f"phase margin {mg.phase_margin_deg:.1f}°",
             (wc, phc),
             textcoords="offset points",
-            xytext=(10, -20),
+            xytext=(-8, -30),
+            ha="right",  # below-left of the crossover: the curve runs above it there
         )
         ax_p.vlines(wc, -180, phc, colors="tab:blue", linestyles=":")
     ax_p.set_xlabel("frequency [rad/s]")
