@@ -29,7 +29,7 @@ import dataclasses
 import time
 
 from cobot_drill.analysis.settings import load_analysis_config
-from cobot_drill.config import toml_source
+from cobot_drill.config import DEFAULT_ROBOT, toml_source
 from cobot_drill.control.parameter_sets import load_sets
 from cobot_drill.control.spec import load_controller_spec
 from cobot_drill.errors import ConfigError
@@ -64,6 +64,10 @@ def build_parser() -> cli.Parser:
     p.add_argument(
         "--config", type=cli.scenario("analysis settings file"), default="analysis",
         help="analysis settings of the prediction (bounds, cost)",
+    )  # fmt: skip
+    p.add_argument(
+        "--robot", type=cli.text("a robot name", cli.robot_names()), default=DEFAULT_ROBOT,
+        help="the arm (scenarios/robots/; one with the drilling scene)",
     )  # fmt: skip
     cli.add_pair_argument(p, "run beside the sets")
     return p
@@ -101,7 +105,7 @@ def main(a: argparse.Namespace) -> int:
         raise ConfigError(f"paper_sets.toml lacks the paper's set(s) {', '.join(missing)}")
     pairs = {n: p for n, p in pairs_of(a.pair).items() if n not in SETS}
     material, human, config, spec, robot = resolve_inputs(
-        a.material, a.human, a.trial, load_controller_spec(a.controller), "iiwa7"
+        a.material, a.human, a.trial, load_controller_spec(a.controller), a.robot
     )
     analysis = load_analysis_config(a.config, controller=spec)
     scenario = scenario_of(human, material)

@@ -34,7 +34,7 @@ import re
 import time
 
 from cobot_drill.analysis.settings import Bounds, FilterSettings, Sampling, load_analysis_config
-from cobot_drill.config import toml_source
+from cobot_drill.config import DEFAULT_ROBOT, toml_source
 from cobot_drill.control.parameter_sets import load_sets
 from cobot_drill.control.spec import ControllerSpec
 from cobot_drill.run import cli
@@ -128,7 +128,7 @@ def _inputs(args: argparse.Namespace):
     delay = config.sampled.delay_samples if args.delay is None else args.delay
     sampling = Sampling.of(spec, delay)
     if args.model == "sim":
-        sim = resolve_plant("iiwa7", "sim", spec)
+        sim = resolve_plant(DEFAULT_ROBOT, "sim", spec)
         return box, grid, sim.model(sampling), sim.plant, sets, config, sampling
     filt = FilterSettings.of(spec)
     used = sampling if args.model == "paper-sampled" else None

@@ -31,6 +31,7 @@ import argparse
 import time
 
 from cobot_drill.analysis.settings import load_analysis_config
+from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.errors import ConfigError
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir
@@ -64,7 +65,7 @@ def build_parser() -> cli.Parser:
     p.add_argument(
         "--robot",
         type=cli.text("a robot name", cli.robot_names()),
-        default="iiwa7",
+        default=DEFAULT_ROBOT,
         help="arm whose drilling scene the episodes run",
     )
     p.add_argument(

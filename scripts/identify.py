@@ -23,6 +23,7 @@ elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C 
 import argparse
 import time
 
+from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.errors import InputError
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir
@@ -58,7 +59,7 @@ def build_parser() -> cli.Parser:
     p.add_argument(
         "--robot",
         type=cli.text("a robot name"),
-        default="iiwa7",
+        default=DEFAULT_ROBOT,
         help=f"arm: {', '.join(cli.robot_names())}",
     )
     p.add_argument(

@@ -38,7 +38,7 @@ import importlib.util
 import time
 
 from cobot_drill.analysis.settings import load_analysis_config
-from cobot_drill.config import defaults_taken, toml_source
+from cobot_drill.config import DEFAULT_ROBOT, defaults_taken, toml_source
 from cobot_drill.control.parameter_sets import get_set
 from cobot_drill.control.spec import load_controller_spec
 from cobot_drill.run import cli
@@ -104,7 +104,7 @@ def build_parser() -> cli.Parser:
     p.add_argument(
         "--robot",
         type=cli.text("a robot name", cli.robot_names()),
-        default="iiwa7",
+        default=DEFAULT_ROBOT,
         help="the arm (scenarios/robots/; one with the drilling scene)",
     )
     p.add_argument(

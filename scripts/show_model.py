@@ -15,6 +15,7 @@ elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C 
 
 import argparse
 
+from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.run import cli
 
 
@@ -23,7 +24,7 @@ def build_parser() -> cli.Parser:
     p.add_argument(
         "--robot",
         type=cli.text("a robot name"),
-        default="iiwa7",
+        default=DEFAULT_ROBOT,
         help=f"arm: {', '.join(cli.robot_names())}",
     )
     return p

@@ -17,6 +17,8 @@ from __future__ import annotations
 import os
 import sys
 
+from cobot_drill.config import DEFAULT_ROBOT
+
 try:
     import argparse
     import time
@@ -36,7 +38,7 @@ EXIT_OUTSIDE_GOAL = 3
 def build_parser() -> cli.Parser:
     p = cli.Parser(__file__, __doc__)
     p.add_argument(
-        "--robot", type=cli.text("a robot name", cli.robot_names()), default="iiwa7",
+        "--robot", type=cli.text("a robot name", cli.robot_names()), default=DEFAULT_ROBOT,
         help="robot definition (scenarios/robots/) with the drilling scene",
     )  # fmt: skip
     p.add_argument("--keq", type=cli.STIFFNESS, default=17000.0, help="k_eq [N/m]")

@@ -18,6 +18,9 @@ from cobot_drill.resources import scenarios_dir
 
 T = TypeVar("T")
 
+#: The arm every command and function uses unless told otherwise (scenarios/robots/<name>.toml).
+DEFAULT_ROBOT = "iiwa7"
+
 _MISSING = dataclasses.MISSING
 
 

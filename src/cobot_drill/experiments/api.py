@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.spec import ControllerSpec, load_controller_spec
 from cobot_drill.errors import ConfigError
@@ -64,7 +65,7 @@ def resolve_inputs(
     human: str | HumanParams = "human",
     trial: str | Path | TrialConfig = "trial",
     controller: str | Path | ControllerSpec | None = None,
-    robot: str | RobotModel = "iiwa7",
+    robot: str | RobotModel = DEFAULT_ROBOT,
 ) -> tuple[Material, HumanParams, TrialConfig, ControllerSpec, RobotModel]:
     """The configuration objects a trial runs with, from names, own files or objects (module
     docstring); ``material`` None: the trial settings' material. ConfigError: an unknown name,
@@ -104,7 +105,7 @@ def run_trial(
     human: str | HumanParams = "human",
     trial: str | Path | TrialConfig = "trial",
     controller: str | Path | ControllerSpec | None = None,
-    robot: str | RobotModel = "iiwa7",
+    robot: str | RobotModel = DEFAULT_ROBOT,
     seed: int = 0,
 ) -> TrialResult:
     """One drilling trial with Y = 1/(m s + b) (m [kg], b [N*s/m]) at hole 0 of a fresh board;
@@ -130,7 +131,7 @@ def run_trials(
     human: str | HumanParams = "human",
     trial: str | Path | TrialConfig = "trial",
     controller: str | Path | ControllerSpec | None = None,
-    robot: str | RobotModel = "iiwa7",
+    robot: str | RobotModel = DEFAULT_ROBOT,
     seed: int = 0,
     progress: Callable[[str], None] | None = None,
 ) -> SetResult:

@@ -16,7 +16,7 @@ from mujoco import rollout
 
 from cobot_drill import constants as C
 from cobot_drill.analysis.modal import ModalError, ModeEstimate, estimate_mode
-from cobot_drill.config import check_params, param
+from cobot_drill.config import DEFAULT_ROBOT, check_params, param
 from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.jpc import JointPositionController, load_joint_dynamics
 from cobot_drill.control.safety import SafetyLimits, StopReason
@@ -441,7 +441,7 @@ def run_episodes(
     settings: EpisodeSettings | None = None,
     backend: Backend | None = None,
     chunk_size: int = 160,
-    robot: str = "iiwa7",
+    robot: str = DEFAULT_ROBOT,
     progress: Progress | None = None,
 ) -> list[EpisodeResult]:
     """Run episodes in chunks of ``chunk_size`` on ``backend`` (default: this process, all cores).

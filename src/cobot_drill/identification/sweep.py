@@ -13,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from cobot_drill import constants as C
-from cobot_drill.config import check_params, param
+from cobot_drill.config import DEFAULT_ROBOT, check_params, param
 from cobot_drill.control.jpc import RATE_HZ, ControlMode, JointDynamics, JointPositionController
 from cobot_drill.errors import InputError
 from cobot_drill.loop.blocks import Recorder, ReferenceTable
@@ -562,7 +562,7 @@ def simulate_experiment(
     q0: np.ndarray,
     dynamics: JointDynamics,
     mode: str = "computed_torque",
-    robot_name: str = "iiwa7",
+    robot_name: str = DEFAULT_ROBOT,
     rig: SweepRig | None = None,
 ) -> tuple[np.ndarray, np.ndarray, bool] | tuple[np.ndarray, np.ndarray, bool, np.ndarray]:
     """Run one experiment on the arm (JPC + MuJoCo) from rest at ``q0`` (an elastic arm's links
@@ -603,7 +603,7 @@ def run_experiment(
     q0: np.ndarray,
     dynamics: JointDynamics,
     mode: str = "computed_torque",
-    robot_name: str = "iiwa7",
+    robot_name: str = DEFAULT_ROBOT,
     keep_series: bool = False,
     rig: SweepRig | None = None,
 ) -> ExperimentResult:
@@ -653,7 +653,7 @@ def run_sweep(
     q_lower: np.ndarray | None = None,
     q_upper: np.ndarray | None = None,
     progress: Callable[[str], None] | None = None,
-    robot_name: str = "iiwa7",
+    robot_name: str = DEFAULT_ROBOT,
     backend: Backend | None = None,
     keep_series: bool = False,
     rig: SweepRig | None = None,

@@ -18,6 +18,7 @@ import pinocchio as pin
 
 from cobot_drill import constants as C
 from cobot_drill.config import (
+    DEFAULT_ROBOT,
     check_params,
     from_table,
     load_toml,
@@ -371,7 +372,7 @@ def check_drilling_robot(name: str) -> None:
         )
 
 
-def load_named_robot(name: str = "iiwa7") -> RobotModel:
+def load_named_robot(name: str = DEFAULT_ROBOT) -> RobotModel:
     """Load robot ``name`` of ``scenarios/robots/`` into MuJoCo and Pinocchio.
 
     Raises:

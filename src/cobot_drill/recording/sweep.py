@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
+from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.control.jpc import RATE_HZ, JointDynamics
 from cobot_drill.identification.sweep import (
     Experiment,
@@ -44,7 +45,7 @@ def experiment_series(
     q0: np.ndarray,
     dynamics: JointDynamics,
     mode: str,
-    robot_name: str = "iiwa7",
+    robot_name: str = DEFAULT_ROBOT,
 ) -> ExperimentSeries:
     """Simulate one experiment exactly as the sweep does
     (:func:`~cobot_drill.identification.sweep.simulate_experiment`), keeping its time series."""
@@ -74,7 +75,7 @@ def record_sweep(
     q_lower: np.ndarray,
     q_upper: np.ndarray,
     recording_id: str = "identification_sweep",
-    robot_name: str = "iiwa7",
+    robot_name: str = DEFAULT_ROBOT,
 ) -> tuple[Path, float]:
     """Re-run the sweep's experiments into ``path``; returns ``(path, max_rel_dev)``, the largest
     relative deviation of the re-run's H from the sweep's (0: reproduced, as it should be)."""

@@ -18,6 +18,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from scipy import stats
 
+from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.parameter_sets import load_sets
 from cobot_drill.control.spec import ControllerSpec
@@ -115,7 +116,7 @@ class SetTask:
     human: HumanParams
     trial: TrialConfig
     material: Material
-    robot: str = "iiwa7"
+    robot: str = DEFAULT_ROBOT
     controller: ControllerSpec | None = None  # None: scenarios/controller.toml
 
 
@@ -161,7 +162,7 @@ def robustness_tasks(
     material: Material,
     seeds: Sequence[int] = (0, 1, 2),
     reps: int = 4,
-    robot: str = "iiwa7",
+    robot: str = DEFAULT_ROBOT,
     controller: ControllerSpec | None = None,
 ) -> list[SetTask]:
     """One task per variant, set (I-III of ``paper_sets.toml``) and seed, in that order."""
@@ -189,7 +190,7 @@ def run_robustness(
     reps: int = 4,
     backend: Backend | None = None,
     progress: Callable[[int, int], None] | None = None,
-    robot: str = "iiwa7",
+    robot: str = DEFAULT_ROBOT,
     controller: ControllerSpec | None = None,
 ) -> RobustnessRun:
     """Run every variant x set x seed (``reps`` trials each) on ``backend`` (default: local)."""

@@ -41,7 +41,7 @@ from cobot_drill.analysis.stability import (
     robustness_map,
 )
 from cobot_drill.analysis.transparency import parasitic_cost, transparency_map
-from cobot_drill.config import toml_source
+from cobot_drill.config import DEFAULT_ROBOT, toml_source
 from cobot_drill.control.jpc import load_joint_dynamics
 from cobot_drill.control.parameter_sets import AdmittanceSet, load_sets
 from cobot_drill.control.spec import ControllerSpec, load_controller_spec
@@ -97,7 +97,7 @@ def map_inputs(args: argparse.Namespace) -> tuple[AnalysisConfig, Plant | SimAna
     """Validated settings (``--config``, ``--controller``), G and grid from the options of
     :func:`add_map_arguments`."""
     config = load_analysis_config(args.config, controller=getattr(args, "controller", None))
-    plant = resolve_plant(getattr(args, "robot", "iiwa7"), args.plant, config.controller)
+    plant = resolve_plant(getattr(args, "robot", DEFAULT_ROBOT), args.plant, config.controller)
     check_plant(_cost_plant(plant))  # a G (and T_i) no servo has is bad input
     grid = MapGrid(args.m_max, args.b_max, args.n_m, args.n_b, args.m_min, args.b_min)
     return config, plant, grid
@@ -109,7 +109,7 @@ def config_source(path: str | Path | None, default: str) -> str:
 
 
 def resolve_plant(
-    robot: str = "iiwa7", plant: str | None = None, controller: ControllerSpec | None = None
+    robot: str = DEFAULT_ROBOT, plant: str | None = None, controller: ControllerSpec | None = None
 ) -> Plant | SimAnalysis:
     """The maps' G for ``--robot``/``--plant``: "paper" (the iiwa's), "model" (Σ k_i T_i of the
     configured joints at θ_nom), "sim" (:class:`SimAnalysis`) or an ``identification.json``.
@@ -481,7 +481,7 @@ def predict(
     material: str | Material = "strand_board",
     human: str | HumanParams = "human",
     controller: str | Path | ControllerSpec | None = None,
-    robot: str | RobotModel = "iiwa7",
+    robot: str | RobotModel = DEFAULT_ROBOT,
     config: str | Path | AnalysisConfig | None = None,
 ) -> ScenarioPrediction:
     """(m [kg], b [N*s/m]) in a scenario: :func:`predict_scenario` of :func:`scenario_models`, each

@@ -19,6 +19,7 @@ from scipy import stats
 
 from cobot_drill.analysis.loop import Corner
 from cobot_drill.analysis.models import dominant
+from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.control.parameter_sets import load_sets
 from cobot_drill.control.spec import ControllerSpec
 from cobot_drill.experiments.metrics import TrialMetrics
@@ -120,7 +121,7 @@ def run_mechanism(
     reps: int = 4,
     backend: Backend | None = None,
     progress: Callable[[int, int], None] | None = None,
-    robot: str = "iiwa7",
+    robot: str = DEFAULT_ROBOT,
     controller: ControllerSpec | None = None,
 ) -> MechanismResult:
     """Trials and dominant poles of every pair (docs/report.md)."""

@@ -14,6 +14,7 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import Any, NoReturn
 
+from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.errors import InputError
 from cobot_drill.run.backends import BACKENDS, Backend, make_backend
 from cobot_drill.run.converters import *  # noqa: F403 (the converters, as cli.NAME)
@@ -74,7 +75,11 @@ def add_map_arguments(ap: argparse.ArgumentParser, grid: Any = None, robot: bool
     ``MapGrid``; None: the paper's), settings, controller, own pairs, output folder."""
     g = grid or SimpleNamespace(**PAPER_GRID)
     if robot:
-        ap.add_argument("--robot", default="iiwa7", help="arm of scenarios/robots/ (default iiwa7)")
+        ap.add_argument(
+            "--robot",
+            default=DEFAULT_ROBOT,
+            help="arm of scenarios/robots/ (default " + DEFAULT_ROBOT + ")",
+        )
     ap.add_argument(
         "--plant", default=None,
         help="'paper', 'model', 'sim' (the robot as simulated: G at the tool point, tool mass, "

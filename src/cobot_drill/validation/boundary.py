@@ -9,6 +9,7 @@ from collections.abc import Callable, Sequence
 
 from cobot_drill.analysis.loop import Corner
 from cobot_drill.analysis.models import LoopModel
+from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.control.spec import load_controller_spec
 from cobot_drill.errors import ConfigError
 from cobot_drill.experiments.episodes import (
@@ -182,7 +183,7 @@ def simulated_boundary(
     max_rounds: int = 8,
     chunk_size: int = 40,
     progress: Callable[[str], None] | None = None,
-    robot: str = "iiwa7",
+    robot: str = DEFAULT_ROBOT,
 ) -> list[BoundaryPoint]:
     """The simulated b_min(m) per corner beside ``model``'s; ConfigError: no mass or corner, bad
     tolerance."""

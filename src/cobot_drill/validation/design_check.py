@@ -23,6 +23,7 @@ from cobot_drill.analysis.rays import RayEngine, RayGrid
 from cobot_drill.analysis.robustness import worst_case
 from cobot_drill.analysis.settings import load_analysis_config
 from cobot_drill.analysis.switching import Schedule, load_schedule
+from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.jpc import load_joint_dynamics
 from cobot_drill.control.parameter_sets import load_sets
@@ -142,7 +143,7 @@ def _trial_task(task: tuple, threads: int) -> list[TrialMetrics]:
     """One candidate's trials of one seed (a runner task)."""
     del threads
     m, b, schedule_name, seed, reps, spec = task
-    robot = load_named_robot("iiwa7")
+    robot = load_named_robot(DEFAULT_ROBOT)
     schedule = None if schedule_name is None else load_schedule(schedule_name)
     trial = DrillingTrial(
         robot,
@@ -248,7 +249,7 @@ def check_design(
     margin measurements, all with ``controller`` (default controller.toml)."""
     say = progress or (lambda _s: None)
     backend = backend or LocalBackend()
-    robot = load_named_robot("iiwa7")
+    robot = load_named_robot(DEFAULT_ROBOT)
     config = load_analysis_config(controller=controller)
     settings = EpisodeSettings(controller=config.controller)
     model = episode_loop_model(robot, settings, 17000.0, label="iiwa7 as simulated")

@@ -15,6 +15,7 @@ from matplotlib.figure import Figure
 from cobot_drill.analysis import Corner, FilterSettings, Sampling, corners_from_bounds
 from cobot_drill.analysis.models import LoopModel, ScalarLoop
 from cobot_drill.analysis.plant import paper_plant
+from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.control.spec import load_controller_spec
 from cobot_drill.experiments.episodes import EpisodeSettings, EpisodeSpec
 from cobot_drill.model.robots import load_named_robot
@@ -134,7 +135,7 @@ def boundary_map(
     k_eq: float = 17000.0,
     settings: EpisodeSettings | None = None,
     backend: Backend | None = None,
-    robot: str = "iiwa7",
+    robot: str = DEFAULT_ROBOT,
     k_h_max: float = 401.0,
     n_curve: int = 60,
     progress: Callable[[str], None] | None = None,

@@ -19,6 +19,7 @@ from cobot_drill.analysis.loop import Corner
 from cobot_drill.analysis.models import LoopModel, dominant
 from cobot_drill.analysis.settings import Bounds
 from cobot_drill.analysis.stability import corners_from_bounds
+from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.experiments.episodes import (
     EpisodeResult,
     EpisodeSettings,
@@ -157,7 +158,7 @@ def compare_poles(
     band_hz: tuple[float, float] = (0.5, 20.0),
     chunk_size: int = 16,
     progress=None,
-    robot: str = "iiwa7",
+    robot: str = DEFAULT_ROBOT,
 ) -> list[PoleComparison]:
     """Every point simulated beside its analysis' dominant pole (``models``: case -> loop model),
     the simulated mode sought within 0.7-1.4x the analysis' frequency."""
@@ -208,7 +209,7 @@ def sigma_curves(comparisons: Sequence[PoleComparison]) -> dict[str, dict[str, n
 
 
 def run_poles(
-    robot: str = "iiwa7",
+    robot: str = DEFAULT_ROBOT,
     k_eq: float = 17000.0,
     masses: Sequence[float] = (10.0, 20.0, 35.0, 50.0),
     settings: EpisodeSettings | None = None,
