@@ -34,13 +34,24 @@ def build_parser() -> cli.Parser:
 def main(args: argparse.Namespace) -> int:
     robot = load_named_robot(args.robot)
     dyn = load_joint_dynamics(robot.joint_dynamics)
-    k = tcp_stiffness(robot, dyn, q=robot.q_nom)
-    extra = {
-        "JPC TCP stiffness along x at theta_nom (50 N at the TCP, simulated)": (
-            f"{k:.3g} N/m (deflection {50.0 / k * 1e3:.3f} mm; servo omega "
-            f"{dyn.servo.omega:g} rad/s)"
-        )
-    }
+    if robot.elastic:  # integral action: statically held; the springs yield dynamically
+        f = np.array(STIFFNESS_FREQS_HZ[1:])
+        k = np.abs(model_tip_stiffness(robot, f))
+        i = int(np.argmin(k))
+        extra = {
+            "JPC TCP stiffness along x at theta_nom (small-signal model, 1-20 Hz)": (
+                f"lowest {k[i]:.3g} N/m at {f[i]:g} Hz, {k[-1]:.3g} N/m at {f[-1]:g} Hz; "
+                "static: held (integral action on the link)"
+            )
+        }
+    else:
+        k = tcp_stiffness(robot, dyn, q=robot.q_nom)
+        extra = {
+            "JPC TCP stiffness along x at theta_nom (50 N at the TCP, simulated)": (
+                f"{k:.3g} N/m (deflection {50.0 / k * 1e3:.3f} mm; servo omega "
+                f"{dyn.servo.omega:g} rad/s)"
+            )
+        }
     print(model_summary(robot, extra))
     return 0
 
@@ -53,8 +64,11 @@ def check_robot(args: argparse.Namespace) -> None:
 if __name__ == "__main__":
     cli.answer_early(main, check_robot)
 
+import numpy as np
+
 from cobot_drill.control.jpc import load_joint_dynamics
 from cobot_drill.experiments.stiffness import tcp_stiffness
+from cobot_drill.identification.payload import STIFFNESS_FREQS_HZ, model_tip_stiffness
 from cobot_drill.model.robots import load_named_robot
 from cobot_drill.model.summary import model_summary
 

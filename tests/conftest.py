@@ -27,7 +27,9 @@ def mujoco_log(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def robot():
-    return load_robot()
+    """The ideal-joint iiwa ("the paper's assumptions": its T_i imposed), named explicitly: the
+    tests written against the paper's T_i hold for it, whatever the default robot is."""
+    return load_robot("iiwa7")
 
 
 @pytest.fixture

@@ -23,7 +23,7 @@ def test_measured_gain_margin_of_set_ii_is_the_predicted():
     """Scaling (m, b) by 1/κ multiplies the loop gain by κ: the episodes' σ crosses zero at the
     κ of the analysis' gain margin (4.03 dB for set II at m_eq = b_eq = 0, k_eq = 17000)."""
     (mm,) = _measure_margins([("II", 20.0, 900.0, 4.03)], EpisodeSettings(),
-                             LocalBackend(threads=2))  # fmt: skip
+                             LocalBackend(threads=2), robot="iiwa7")  # fmt: skip
     assert mm.measured_db == pytest.approx(4.03, abs=0.1), mm
     assert mm.bracket_db <= 0.1 and len(mm.episodes) <= 6
 

@@ -25,7 +25,8 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
 SMALL = ["--n-m", "6", "--n-b", "6"]
 #: One mass, one corner, the shortest episodes the fit allows.
-EMPIRICAL = ["--n-m", "1", "--m-min", "50", "--corner", "0,0", "--duration", "6.1"]
+EMPIRICAL = ["--n-m", "1", "--m-min", "50", "--corner", "0,0", "--duration", "6.1",
+             "--robot", "iiwa7"]  # fmt: skip
 
 _MODULES: dict[str, Any] = {}
 

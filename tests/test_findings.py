@@ -163,7 +163,7 @@ def test_the_mechanism_check_runs_trials_and_the_analysis(robot):
 
     trial = dataclasses.replace(load_trial_config(), max_duration_s=0.4)
     pairs = (("a", 10.0, 900.0), ("b", 35.0, 900.0), ("c", 65.0, 900.0))
-    res = run_mechanism(load_human(), trial, load_material(), pairs, seed=0, reps=2)
+    res = run_mechanism(load_human(), trial, load_material(), pairs, seed=0, reps=2, robot="iiwa7")
     z = [p.zeta for p in res.points]
     assert z[0] > z[1] > z[2] > 0.0
     assert all(p.A_V == (0.0, 0.0) and 1.5 < p.f_hz < 4.0 for p in res.points)

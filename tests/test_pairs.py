@@ -13,7 +13,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["--n-m", "8", "--n-b", "8"]
 #: One mass, one corner, the shortest episodes the fit allows: the cheapest empirical map.
-EMPIRICAL = ["--n-m", "1", "--m-min", "50", "--corner", "0,0", "--duration", "6.1"]
+EMPIRICAL = ["--n-m", "1", "--m-min", "50", "--corner", "0,0", "--duration", "6.1",
+             "--robot", "iiwa7"]  # fmt: skip
 
 
 def _main(script: str):

@@ -23,9 +23,16 @@ def test_sweep_recording(robot, tmp_path):
         )
         dyn = load_joint_dynamics()
         q0 = robot.check_configuration(THETA_NOM)
-        sweep = run_sweep(cfg, dyn, q0, q_lower=robot.q_lower, q_upper=robot.q_upper)
+        sweep = run_sweep(
+            cfg, dyn, q0, q_lower=robot.q_lower, q_upper=robot.q_upper, robot_name="iiwa7"
+        )
         path, dev = record_sweep(
-            sweep, dyn, tmp_path / "sweeps.rrd", q_lower=robot.q_lower, q_upper=robot.q_upper
+            sweep,
+            dyn,
+            tmp_path / "sweeps.rrd",
+            q_lower=robot.q_lower,
+            q_upper=robot.q_upper,
+            robot_name="iiwa7",
         )
     finally:
         rr.set_strict_mode(False)

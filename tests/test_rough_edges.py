@@ -22,6 +22,8 @@ from typing import Any
 import numpy as np
 import pytest
 
+from cobot_drill.config import DEFAULT_ROBOT
+
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLER_250 = """[controller]
 admittance_rate_hz = 250.0
@@ -293,7 +295,7 @@ def test_map_header_and_figures_name_the_plant_and_loops(tmp_path, monkeypatch) 
             str(tmp_path / "s"),
         ],
     )
-    assert out.splitlines()[0].startswith("iiwa7 as simulated (G at ")
+    assert out.splitlines()[0].startswith(f"{DEFAULT_ROBOT} as simulated (G at ")
     assert out.splitlines()[0].endswith("; continuous loop")
 
 

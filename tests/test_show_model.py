@@ -9,8 +9,17 @@ from pathlib import Path
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "show_model.py"
 
 
+def test_show_model_prints_an_elastic_arms_stiffness():
+    r = subprocess.run([sys.executable, str(SCRIPT), "--robot", "iiwa7_physical"],
+                       capture_output=True, text=True, cwd="/")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    line = next(x for x in r.stdout.splitlines() if x.startswith("JPC TCP stiffness"))
+    assert "small-signal model" in line and "static: held" in line
+
+
 def test_show_model_prints_summary():
-    r = subprocess.run([sys.executable, str(SCRIPT)], capture_output=True, text=True, cwd="/")
+    r = subprocess.run([sys.executable, str(SCRIPT), "--robot", "iiwa7"], capture_output=True,
+                       text=True, cwd="/")  # fmt: skip
     assert r.returncode == 0, r.stderr
     out = r.stdout
     for needle in (

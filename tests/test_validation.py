@@ -45,7 +45,7 @@ def test_episodes_deterministic_across_chunks_and_backends(sim):
     a = sim.run(specs, SHORT)
     a2 = sim.run(specs, SHORT)
     b = sim.run(specs[::-1], SHORT)[::-1]
-    c = run_episodes(specs, SHORT, LocalBackend(threads=1), chunk_size=2)
+    c = run_episodes(specs, SHORT, LocalBackend(threads=1), chunk_size=2, robot="iiwa7")
     for x, x2, y, z in zip(a, a2, b, c, strict=True):
         assert x.verdict == x2.verdict == y.verdict == z.verdict
         if x.mode is None:
@@ -187,7 +187,7 @@ def test_boundary_map_at_one_mass_and_corner(tmp_path):
     """The empirical map is a boundary search: a few episodes per (m, corner), its point within
     the goal of the analysis of the robot as simulated, the paper's curves beside it, JSON and
     figure written."""
-    bm = boundary_map((30.0,), (Corner(5.0, 41.0),), backend=LocalBackend(threads=2))
+    bm = boundary_map((30.0,), (Corner(5.0, 41.0),), backend=LocalBackend(threads=2), robot="iiwa7")
     (p,) = bm.points
     assert p.within_goal and len(p.episodes) <= 5, p.as_dict()
     assert p.b_analytic == pytest.approx(bm.curves[bm.reference][0, 0], rel=1e-6)
@@ -250,8 +250,8 @@ def test_script_bad_input(tmp_path, args, match):
 
 def test_script_writes_json_and_figure(tmp_path):
     out = tmp_path / "em"
-    r = _script("--n-m", "1", "--m-min", "30", "--m-max", "30", "--corner", "0,0", "--out",
-                str(out))  # fmt: skip
+    r = _script("--n-m", "1", "--m-min", "30", "--m-max", "30", "--corner", "0,0", "--robot",
+                "iiwa7", "--out", str(out))  # fmt: skip
     assert r.returncode == 0, r.stderr
     rep = json.loads((out / "empirical_map.json").read_text())
     assert (out / "empirical_map.png").is_file()

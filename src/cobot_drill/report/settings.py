@@ -48,6 +48,7 @@ class ReproduceConfig:
     # joint-stiffness scales, tool masses added [kg], one assumption changed at a time, the task's
     # poses (None: all of analysis.workspace.task_poses) and the robust set's (m, b) grid.
     physical_robot: str = "iiwa7_physical"
+    ideal_robot: str = "iiwa7"  # the paper's assumptions: its T_i imposed on ideal joints
     physics_sweep_config: SweepConfig | None = None
     stiffness_freqs_hz: tuple[float, ...] = STIFFNESS_FREQS_HZ
     sens_scales: tuple[float, ...] = STIFFNESS_SCALES

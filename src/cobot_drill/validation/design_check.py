@@ -142,8 +142,8 @@ class DesignCheck:
 def _trial_task(task: tuple, threads: int) -> list[TrialMetrics]:
     """One candidate's trials of one seed (a runner task)."""
     del threads
-    m, b, schedule_name, seed, reps, spec = task
-    robot = load_named_robot(DEFAULT_ROBOT)
+    m, b, schedule_name, seed, reps, spec, robot_name = task
+    robot = load_named_robot(robot_name)
     schedule = None if schedule_name is None else load_schedule(schedule_name)
     trial = DrillingTrial(
         robot,
@@ -170,6 +170,7 @@ def _measure_margins(
     backend: Backend | None,
     rounds: int = 5,
     tol_db: float = 0.05,
+    robot: str = DEFAULT_ROBOT,
 ) -> list[MeasuredMargin]:
     """Secant search on ln κ for every (name, m, b, predicted dB) at the worst case, batched."""
     k_h = 401.0
@@ -195,7 +196,7 @@ def _measure_margins(
         specs = [
             EpisodeSpec(m=s["m"] / k, b=s["b"] / k, k_h=k_h, k_e=17000.0 - k_h) for s, k in jobs
         ]
-        res = run_episodes(specs, settings, backend)
+        res = run_episodes(specs, settings, backend, robot=robot)
         for s in state:
             s["pending"] = []
         for (s, k), r in zip(jobs, res, strict=True):
@@ -244,15 +245,16 @@ def check_design(
     schedule: str = SCHEDULE,
     progress: Callable[[str], None] | None = None,
     controller: ControllerSpec | None = None,
+    robot_name: str = DEFAULT_ROBOT,
 ) -> DesignCheck:
     """Recommend on the robot as simulated (set II's margin required), then run the trials and the
     margin measurements, all with ``controller`` (default controller.toml)."""
     say = progress or (lambda _s: None)
     backend = backend or LocalBackend()
-    robot = load_named_robot(DEFAULT_ROBOT)
+    robot = load_named_robot(robot_name)
     config = load_analysis_config(controller=controller)
     settings = EpisodeSettings(controller=config.controller)
-    model = episode_loop_model(robot, settings, 17000.0, label="iiwa7 as simulated")
+    model = episode_loop_model(robot, settings, 17000.0, label=f"{robot.name} as simulated")
     engine = RayEngine(model)
     plant = configured_plant(robot, load_joint_dynamics(robot.joint_dynamics), site=robot.tcp_site)
     box = UncertaintyBox.from_bounds(config.bounds)
@@ -291,6 +293,7 @@ def check_design(
                     int(seed),
                     int(reps),
                     config.controller,
+                    robot_name,
                 )
             )
             owners.append(c.name)
@@ -314,7 +317,7 @@ def check_design(
         for md in sch.modes
     ]
     say(f"measured margins: {len(pairs)} pairs at the worst case (m_eq = b_eq = 0, k_eq = 17000)")
-    margins = _measure_margins(pairs, settings, backend)
+    margins = _measure_margins(pairs, settings, backend, robot=robot_name)
     return DesignCheck(
         tuple(cands),
         {k: tuple(v) for k, v in trials.items()},

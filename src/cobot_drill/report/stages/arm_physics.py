@@ -65,8 +65,8 @@ class Result:
 def compute(ctx: Context) -> Result:
     cfg, name = ctx.cfg, ctx.cfg.physical_robot
     study = payload_study(name, config=cfg.physics_sweep())
-    ideal = payload_study(ctx.robot.name, cases=DEFAULT_CASES[:1], config=cfg.physics_sweep())
-    stiffness = tip_stiffness_table((ctx.robot.name, name), cfg.stiffness_freqs_hz)
+    ideal = payload_study(cfg.ideal_robot, cases=DEFAULT_CASES[:1], config=cfg.physics_sweep())
+    stiffness = tip_stiffness_table((cfg.ideal_robot, name), cfg.stiffness_freqs_hz)
     sens = sensitivity_report(
         ctx.out / "arm_physics" / "sensitivity",
         name,
@@ -158,9 +158,12 @@ def _intro(res: Result, ctx: Context) -> Paragraph:
             + f", the workspace {len(cfg.workspace_poses or ())} of the task's poses (full: all) "
             f"on a {cfg.workspace_n_m} x {cfg.workspace_n_b} (m, b) grid (full: 24 x 48)."
         )
+    others = f"the default robot {ctx.robot.name}"
+    if ctx.robot.name != cfg.ideal_robot:
+        others += f", its 'Theory against simulation' {cfg.ideal_robot}"
     return Paragraph(
-        f"Everything else in this report is the default robot {ctx.robot.name}: ideal joints "
-        "under the paper's T_i imposed as a command prefilter (the paper's assumptions). Robot "
+        f"Everything else in this report runs {others}: ideal joints under the paper's T_i "
+        "imposed as a command prefilter (the paper's assumptions). Robot "
         f"{name} has the same kinematics, tool and scene with elastic joints of the LBR class: "
         "per joint a rotor (armature), a harmonic-drive spring and damper to the link, Coulomb "
         "and viscous friction, each value with its source or stated assumption "
@@ -229,7 +232,7 @@ def _stiffness_cell(k: float) -> str:
 
 
 def _stiffness(res: Result, ctx: Context) -> tuple[list[Row], list]:
-    tab, robots = res.stiffness, (ctx.robot.name, res.robot)
+    tab, robots = res.stiffness, (ctx.cfg.ideal_robot, res.robot)
     f = tab[res.robot]["f_hz"]
     table = []
     for i, fi in enumerate(f):
@@ -275,7 +278,7 @@ def _sensitivity(res: Result, ctx: Context) -> tuple[list[Row], list]:
         rows.append(
             info(
                 f"b_min at m = {m:g}, k_eq = 17000 (corners (0,0), (5,41)), the robot as "
-                f"simulated: {name} vs {ctx.robot.name}",
+                f"simulated: {name} vs {ctx.cfg.ideal_robot}",
                 "-",
                 " / ".join(f"{phys[k]:.0f}" for k in ks)
                 + " vs "
@@ -322,7 +325,7 @@ def _tip_cell(tab: dict) -> str:
 def _side_by_side(res: Result, ctx: Context) -> tuple[list[Row], list]:
     """The two arms in one table (issue 24, item 6): T_i at θ_nom, b_min, tip stiffness and
     b_min's spread over the joints' sourced stiffness and damping ranges."""
-    sens, ideal_name, name = res.sensitivity, ctx.robot.name, res.robot
+    sens, ideal_name, name = res.sensitivity, ctx.cfg.ideal_robot, res.robot
     src = dict(sens.assumptions)
     phys, ideal = src["sourced values"], src["ideal joints (today's default)"]
     table = []

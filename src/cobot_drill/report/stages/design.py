@@ -43,7 +43,7 @@ def plot(res: Result, ctx: Context) -> Figures:
     folder.mkdir()
     write_json(folder / "design_check.json", dc.to_dict())
     fig = MplFigure(figsize=(8.0, 5.6))
-    title = "Design map, iiwa7 as simulated: worst-case gain margin over the box"
+    title = f"Design map, {ctx.robot.name} as simulated: worst-case gain margin over the box"
     plot_design(dc.design, dc.recommendation, dc.placed, ax=fig.subplots(), title=title)
     fig.tight_layout()
     fig.savefig(folder / "design_map.png", dpi=110)

@@ -49,7 +49,8 @@ class Result:
 def compute(ctx: Context) -> Result:
     robot = ctx.robot
     k = Kinematics(robot).jacobian_coefficients(robot.q_nom, C.SITE_PAPER_REF)
-    ident = identify(robot, load_joint_dynamics(), ctx.cfg.sweep(), robot.q_nom)
+    dynamics = load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
+    ident = identify(robot, dynamics, ctx.cfg.sweep(), robot.q_nom)
     fits = []
     for j, fit in ident.fits.items():
         tp = paper_joint_tfs()[j]

@@ -9,6 +9,7 @@ from cobot_drill.analysis import Corner
 from cobot_drill.analysis.models import boundary_shift_table
 from cobot_drill.experiments.episodes import EpisodeSettings, run_episodes
 from cobot_drill.identification.plant import paper_loop, simulation_steps
+from cobot_drill.model.robots import load_named_robot
 from cobot_drill.report.agreement import step_table, worked_examples_table
 from cobot_drill.report.document import Heading, Paragraph, Table
 from cobot_drill.report.stages.common import Context, Figures, Row, Section, info
@@ -40,16 +41,18 @@ THREE_MODELS = (
     "fitted growth rate σ of their dominant mode and its 95 % interval. The paper-ideal scenario "
     "(robot iiwa7_paper_ideal) imposes the paper's assumptions in simulation as far as it can: "
     "tip, handle line and board at the paper's point, the tool's mass before the sensor, a servo "
-    "stiff enough that the arm is 300 times stiffer than the board, the loop at 1 kHz."
+    "stiff enough that the arm is 300 times stiffer than the board, the loop at 1 kHz. This "
+    "section's robot is iiwa7, the paper's T_i imposed on ideal joints (the paper's assumptions); "
+    "the default robot, iiwa7_physical, is checked the same way in the arm-physics section."
 )
 
 
 @dataclasses.dataclass(frozen=True)
 class Result:
-    sim_plant: object  # analysis LoopModel of iiwa7 as simulated, k_eq = 17000 N/m
+    sim_plant: object  # analysis LoopModel of the ideal arm as simulated, k_eq = 17000 N/m
     paper: object  # the paper's LoopModel
     ideal: PaperIdealReport  # the paper-ideal scenario
-    default_results: tuple  # the worked examples' episodes on the default robot
+    default_results: tuple  # the worked examples' episodes on the ideal arm
     boundary: BoundaryMap  # the simulated boundary b_min(m) per corner
     steps: tuple[dict, ...]  # b_min under the paper's analysis, one assumption dropped at a time
     poles: object  # validation.poles result: simulated vs analysed dominant mode
@@ -57,16 +60,19 @@ class Result:
 
 
 def compute(ctx: Context) -> Result:
-    cfg, robot = ctx.cfg, ctx.robot
-    settings = EpisodeSettings()
-    sim_plant = episode_loop_model(robot, settings, 17000.0, label="iiwa7 as simulated")
+    cfg, robot = ctx.cfg, load_named_robot(ctx.cfg.ideal_robot)
+    settings, name = EpisodeSettings(), ctx.cfg.ideal_robot
+    sim_plant = episode_loop_model(robot, settings, 17000.0, label=f"{name} as simulated")
     cases = BOUNDARY_CASES if cfg.ideal_soft_case else BOUNDARY_CASES[:1]
     ideal = run_paper_ideal(cases=cases, progress=ctx.progress)
-    default_res = run_episodes([e.spec for e in WORKED_EXAMPLES], settings)
+    default_res = run_episodes([e.spec for e in WORKED_EXAMPLES], settings, robot=name)
     bmap = boundary_map(
-        masses=tuple(sorted(set(cfg.boundary_masses))), settings=settings, progress=ctx.progress
+        masses=tuple(sorted(set(cfg.boundary_masses))),
+        settings=settings,
+        progress=ctx.progress,
+        robot=name,
     )
-    poles = run_poles(masses=cfg.pole_masses, settings=settings, progress=None)
+    poles = run_poles(masses=cfg.pole_masses, settings=settings, progress=None, robot=name)
     steps = boundary_shift_table(
         simulation_steps(robot), (20.0, 50.0), (Corner(0.0, 0.0), Corner(5.0, 41.0)), 17000.0
     )
@@ -75,7 +81,7 @@ def compute(ctx: Context) -> Result:
     for path in fault_scenario_files():
         if names is None or path.stem in names:
             sc = load_fault_scenario(path)
-            faults += [(sc.name, t) for t in run_fault_scenario(robot, sc)]
+            faults += [(sc.name, t) for t in run_fault_scenario(ctx.robot, sc)]
     return Result(
         sim_plant, paper_loop(), ideal, tuple(default_res), bmap, tuple(steps), poles, tuple(faults)
     )
@@ -90,7 +96,7 @@ def plot(res: Result, ctx: Context) -> Figures:
     write_json(folder / "steps.json", {"steps": list(res.steps)})
     pfolder = ctx.out / "poles"
     pfolder.mkdir()
-    write_poles(res.poles, pfolder, "iiwa7")
+    write_poles(res.poles, pfolder, ctx.cfg.ideal_robot)
     return {
         "empirical_map": ctx.figure(
             folder / "empirical_map.png",
@@ -197,8 +203,8 @@ def section(res: Result, ctx: Context, figs: Figures) -> Section:
         *step_table(
             res.steps,
             res.boundary.points,
-            "Every difference from the paper, measured (iiwa7, k_eq = 17000 N/m): b_min "
-            "[N·s/m] under the paper's analysis, then one assumption dropped at a time "
+            f"Every difference from the paper, measured ({ctx.cfg.ideal_robot}, k_eq = 17000 "
+            "N/m): b_min [N·s/m] under the paper's analysis, then one assumption dropped at a time "
             "(in brackets the step's shift), then the simulation.",
         ),
         *step_table(
