@@ -1,12 +1,16 @@
 """Identify the simulated cobot: sine sweeps of the joints that move the tool along the drilling
-axis (found from the Jacobian: 2, 4, 6 for the iiwa at θ_nom) at a pose (--pose: joint angles;
-default the robot's nominal one), 2/1 fits of T_i(s), and G(s) = Σ k_i T_i(s) with its phase margin.
+axis (found from the Jacobian: 2, 4, 6 for the iiwa at θ_nom; --joints all: every joint) at a
+pose (--pose: joint angles; default the robot's nominal one), 2/1 fits of T_i(s), and
+G(s) = Σ k_i T_i(s) with its phase margin.
 
 --robot picks an arm of scenarios/robots/ (iiwa7, panda). Writes DIR/identification.json and
 Bode / root-locus figures into a new folder (default: a new folder under runs/; it appears only
 once complete) and prints the fitted T_i beside the configured reference dynamics (for the iiwa,
-the paper's T2, T4, T6). With --rerun, also DIR/sweeps.rrd: every experiment's reference and
-response over time (a second, identical simulation of the sweep).
+the paper's T2, T4, T6), and per joint its bandwidth, its deviation from the paper's T_i or
+(joints 1, 3, 5, 7) the MIMO analysis's stand-in, and where it comes from: measured from the
+physics (an elastic arm such as iiwa7_physical) or imposed (the ideal arm's prefilter: the paper's,
+or a stated stand-in assumption). With --rerun, also DIR/sweeps.rrd: every experiment's reference
+and response over time (a second, identical simulation of the sweep).
 Exit status: 0 done, 2 bad input (one line on stderr, nothing written), 1 failed, 130 interrupted.
 """
 
@@ -24,6 +28,7 @@ import argparse
 import time
 
 from cobot_drill.config import DEFAULT_ROBOT
+from cobot_drill.constants import N_ARM
 from cobot_drill.errors import InputError
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir
@@ -47,6 +52,8 @@ FREQUENCY = cli.real(1e-3, SWEEP_FREQUENCY.hi, "Hz", hi_open=True)
 
 
 def parse_joints(text: str) -> tuple[int, ...]:
+    if text.strip() == "all":
+        return tuple(range(1, N_ARM + 1))
     try:
         return tuple(int(x) for x in text.split(",") if x.strip())
     except ValueError:
@@ -66,7 +73,7 @@ def build_parser() -> cli.Parser:
         "--joints",
         type=cli.text("joint numbers"),
         default="auto",
-        help="joint numbers, e.g. 2,4,6, or 'auto': those with k_i != 0",
+        help="joint numbers, e.g. 2,4,6, 'all' (1..7), or 'auto': those with k_i != 0",
     )
     p.add_argument(
         "--amplitude-deg",
@@ -157,6 +164,7 @@ def main(a: argparse.Namespace) -> int:
         )
         ident = identify(robot, dyn, cfg, q0, mode=a.mode, progress=cli.progress(print))
         print(comparison_table(ident, dyn))
+        print(origin_table(ident))
         print(f"{ident.sweep.sim_seconds:.0f} s simulated in {ident.sweep.wall_seconds:.1f} s wall")
         record = {"robot": robot.name, "q0_rad": q0, "sweep": cfg, "mode": a.mode,
                   "joint_dynamics": a.dynamics or robot.joint_dynamics}  # fmt: skip
@@ -204,6 +212,7 @@ import numpy as np
 from cobot_drill import Kinematics
 from cobot_drill.control.jpc import load_joint_dynamics
 from cobot_drill.identification import SweepConfig, comparison_table, identify, write_outputs
+from cobot_drill.identification.report import origin_table
 from cobot_drill.identification.sweep import plan_experiments, torque_budget
 from cobot_drill.model.robots import load_named_robot
 from cobot_drill.recording.sweep import record_sweep

@@ -52,3 +52,13 @@ def test_relative_noise_gives_no_bias():
 def test_bad_fit_input(f, H, kw, match):
     with pytest.raises(FitError, match=match):
         fit_tf21(f, H, **kw)
+
+
+def test_bandwidth_of_a_butterworth_pair_is_its_corner():
+    """ω²/(s² + √2 ω s + ω²) is 3 dB down at ω exactly."""
+    from cobot_drill.identification.fit import Fit21
+
+    w = 2 * np.pi * 7.0
+    fit = Fit21(0.0, w * w, np.sqrt(2.0) * w, w * w, 100.0, 0.0, 0.0, 10)
+    assert fit.bandwidth_hz() == pytest.approx(7.0, rel=1e-9)
+    assert np.isnan(fit.bandwidth_hz(f_max_hz=5.0))

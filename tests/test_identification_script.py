@@ -76,3 +76,32 @@ def test_binary_dynamics_file_names_the_file(main, tmp_path, capsys):
     assert main(["--dynamics", str(binary), "--out", str(tmp_path / "run")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "dyn.toml: not a text file" in err[0]
+
+
+def test_joints_all_is_every_joint():
+    spec = importlib.util.spec_from_file_location("identify_script_all", SCRIPT)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.parse_joints("all") == (1, 2, 3, 4, 5, 6, 7)
+
+
+@pytest.mark.parametrize(
+    ("robot", "joint", "origin", "against"),
+    [
+        ("iiwa7", "1", "stand-in assumption", "stand-in: the paper's T_2"),
+        ("iiwa7", "6", "imposed: the paper's T_6", "paper"),
+        ("iiwa7_physical", "3", "measured: the joint's physics", "stand-in: the paper's T_4"),
+    ],
+)
+def test_each_joint_says_where_its_t_comes_from(main, tmp_path, capsys, robot, joint, origin,
+                                                against):  # fmt: skip
+    """Per joint: measured from the physics (iiwa7_physical) or imposed by the ideal arm's
+    prefilter (the paper's T_i, or a stated stand-in), its bandwidth, and its deviation from the
+    paper's T_i or the MIMO analysis's stand-in (joints 1, 3, 5, 7)."""
+    argv = ["--robot", robot, "--joints", joint, "--fmin", "2", "--fmax", "20", "--nfreq", "4",
+            "--multisine-below-hz", "0", "--workers", "1"]  # fmt: skip
+    assert main([*argv, "--out", str(tmp_path / "run")]) == 0
+    doc = json.loads((tmp_path / "run" / "identification.json").read_text())[joint]
+    assert doc["origin"].startswith(origin) and doc["against"] == against
+    assert 1.0 < doc["bandwidth_hz"] < 30.0 and doc["max_db"] >= 0.0 and doc["max_deg"] >= 0.0
+    assert origin in capsys.readouterr().out

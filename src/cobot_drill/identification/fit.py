@@ -52,6 +52,20 @@ class Fit21:
     def freqresp(self, f_hz: np.ndarray) -> np.ndarray:
         return tf21_response(self.params, f_hz)
 
+    def bandwidth_hz(self, f_max_hz: float = 500.0) -> float:
+        """The lowest frequency [Hz] where |T| is 3 dB below |T(0)| (NaN: not below f_max_hz)."""
+        g0 = abs(self.b0 / self.a0)
+        f = np.geomspace(1e-3, f_max_hz, 2000)
+        below = np.nonzero(np.abs(self.freqresp(f)) < g0 / np.sqrt(2.0))[0]
+        if below.size == 0:
+            return float("nan")
+        k = int(below[0])
+        if k == 0:
+            return float(f[0])
+        half = g0 / np.sqrt(2.0)
+        return float(scipy.optimize.brentq(
+            lambda x: abs(self.freqresp(np.array([x]))[0]) - half, f[k - 1], f[k]))  # fmt: skip
+
 
 def tf21_response(p: np.ndarray, f_hz: np.ndarray) -> np.ndarray:
     """Complex response of (b1 s + b0)/(s² + a1 s + a0) at s = j2πf for p = (b1, b0, a1, a0)."""

@@ -16,7 +16,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from cobot_drill import constants as C
+from cobot_drill.analysis.mimo import PAPER_STAND_INS
 from cobot_drill.analysis.plant import Plant
+from cobot_drill.control.joint_dynamics import JointTF, paper_joint_tfs
 from cobot_drill.control.jpc import ControlMode, JointDynamics
 from cobot_drill.identification.fit import Fit21, fit_tf21, tf21_response
 from cobot_drill.identification.plant import jacobian_k, plant_from_fits, unmodelled_k
@@ -28,6 +30,7 @@ from cobot_drill.identification.sweep import (
     SweepRig,
     run_sweep,
 )
+from cobot_drill.model.kinematics import Kinematics
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.run.outputs import to_jsonable
 from cobot_drill.run.provenance import with_provenance
@@ -39,9 +42,63 @@ class Identification:
 
     sweep: SweepResult
     fits: dict[int, Fit21]
-    G: Plant  # Σ k_i T_i at G.site
+    G: Plant | None  # Σ k_i T_i at G.site (None: no identified joint moves the site along the axis)
     target: JointDynamics | None = None  # the JPC's configured reference dynamics
     k_unmodelled: float = 0.0  # Σ |k_i| of the joints not identified
+    origins: dict[int, str] = dataclasses.field(default_factory=dict)  # per joint, joint_origin
+
+
+#: The band over which a T_i is compared with the paper's or its stand-in [Hz].
+COMPARE_BAND_HZ = np.geomspace(0.01, 20.0, 200)
+
+
+def joint_origin(robot: RobotModel, dynamics: JointDynamics, joint: int) -> str:
+    """Where the measured T_``joint`` comes from: the physics of an elastic arm (measured), or
+    the ideal arm's JPC prefilter (the paper's T_i, or a stated stand-in assumption)."""
+    tf = dynamics.tf(joint)
+    if robot.elastic:
+        target = "the paper's" if tf.source == "paper" else f"the {tf.source}"
+        return (f"measured: the joint's physics (rotor, spring, damper, friction) under the joint "
+                f"controller, calibrated towards {target} T_{joint}")  # fmt: skip
+    if tf.source == "paper":
+        return f"imposed: the paper's T_{joint} as the JPC's prefilter (ideal joints)"
+    return (f"stand-in assumption: the {tf.source} T_{joint} of {robot.joint_dynamics}.toml as the "
+            "JPC's prefilter (ideal joints; the paper did not identify this joint)")  # fmt: skip
+
+
+def stand_in_of(joint: int) -> tuple[int, JointTF] | None:
+    """(i, the paper's T_i) that the MIMO analysis takes for ``joint``: its own if the paper
+    identified it, else :data:`cobot_drill.analysis.mimo.PAPER_STAND_INS`'s (None: neither)."""
+    paper = paper_joint_tfs()
+    i = joint if joint in paper else PAPER_STAND_INS.get(joint)
+    return None if i not in paper else (i, paper[i])
+
+
+def joint_summary(ident: Identification, joint: int) -> dict[str, Any]:
+    """Per joint: origin, the fit's bandwidth [Hz], and its largest deviation over 0.01–20 Hz
+    from the paper's T_j or (joints the paper did not identify) its MIMO stand-in [dB, deg]."""
+    fit = ident.fits[joint]
+    out: dict[str, Any] = {"origin": ident.origins.get(joint, ""),
+                           "bandwidth_hz": fit.bandwidth_hz()}  # fmt: skip
+    ref = stand_in_of(joint)
+    if ref is not None:
+        i, tf = ref
+        r = fit.freqresp(COMPARE_BAND_HZ) / tf.freqresp(COMPARE_BAND_HZ)
+        out["against"] = "paper" if i == joint else f"stand-in: the paper's T_{i}"
+        out["max_db"] = float(np.max(np.abs(20 * np.log10(np.abs(r)))))
+        out["max_deg"] = float(np.max(np.abs(np.degrees(np.angle(r)))))
+    return out
+
+
+def origin_table(ident: Identification) -> str:
+    """Per joint: the bandwidth, against the paper's T_j or its stand-in, and the origin."""
+    rows = [f"{'joint':>5} {'f_3dB Hz':>8}  {'against':<24} {'max dB':>7} {'max deg':>7}  origin"]
+    for j in ident.fits:
+        s = joint_summary(ident, j)
+        rows.append(f"{j:>5} {s['bandwidth_hz']:8.2f}  {s.get('against', '-'):<24} "
+                    f"{s.get('max_db', float('nan')):7.2f} {s.get('max_deg', float('nan')):7.2f}  "
+                    f"{s['origin']}")  # fmt: skip
+    return "\n".join(rows)
 
 
 def identify(
@@ -88,9 +145,12 @@ def identify(
     site = robot.ref_site if site is None else site
     k_all = jacobian_k(robot, q0, site)
     tfs = {j: (tuple(f.num), tuple(f.den)) for j, f in fits.items()}
-    G = plant_from_fits(tfs, k_all, f"{robot.name}: identified T_i at {site}", site)
+    moving = Kinematics(robot).moving_joints(q0, site, robot.drilling_axis)
+    G = (plant_from_fits(tfs, k_all, f"{robot.name}: identified T_i at {site}", site)
+         if set(fits) & set(moving) else None)  # fmt: skip
+    origins = {j: joint_origin(robot, dynamics, j) for j in fits}
     return Identification(sweep=sweep, fits=fits, G=G, target=dynamics,
-                          k_unmodelled=unmodelled_k(k_all, fits))  # fmt: skip
+                          k_unmodelled=unmodelled_k(k_all, fits), origins=origins)  # fmt: skip
 
 
 def to_json(ident: Identification) -> dict:
@@ -107,8 +167,12 @@ def to_json(ident: Identification) -> dict:
             "phase_deg": frf.phase_deg.tolist(),
             "fit_percent": fit.fit_percent,
             "flagged": frf.flag_reasons(cfg.distortion_limit),
+            **joint_summary(ident, j),
         }
     G = ident.G
+    if G is None:
+        doc["G"] = None  # no identified joint moves the site along the axis
+        return doc
     doc["G"] = {
         "site": G.site,
         "k": {str(j): v for j, v in G.k.items()},
@@ -150,6 +214,9 @@ def comparison_table(ident: Identification, target: JointDynamics | None = None)
         (b1, b0, a1, a0), label = r
         rows.append(f"{'':>5}  {label:8} {b1:9.3f} {b0:9.1f} {a1:9.3f} {a0:9.1f}")
     G = ident.G
+    if G is None:
+        rows.append("G: none of these joints moves the reference site along the drilling axis")
+        return "\n".join(rows)
     mg = G.margins()
     rows.append(
         f"G = Σ k_i T_i at {G.site}, k = {', '.join(f'k{j}={v:+.4f}' for j, v in G.k.items())}: "
@@ -199,6 +266,8 @@ def write_figures(ident: Identification, out_dir: Path) -> list[Path]:
     paths.append(p)
 
     G = ident.G
+    if G is None:
+        return paths
     fig, (ax_rl, ax_m, ax_p) = plt.subplots(1, 3, figsize=(15, 4.5))
     gains = np.concatenate([[0.0], np.geomspace(1e-3, 1e3, 600)])
     loci = control.root_locus_map(G.tf(), gains).loci  # closed-loop poles of K G, (gains, n)
