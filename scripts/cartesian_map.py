@@ -3,8 +3,10 @@
 K(s) = J T(s) J† (the paper's eq. VKVref) at θ_nom as a 6×6 system; the admittance along one
 direction (x, y, z, the face and body diagonals; the others held stiff) or along every axis
 (M = m I, B = b I); the hand isotropic (the corners of --config's bounds), the board stiff along
-the drilling axis (--keq), --k-tangential across (default 0: the bit sliding). For the robot as
-simulated (K at the bit tip from the JPC's T_i, tool mass, compliance matrix, contact, the
+the drilling axis (--keq), --k-tangential across (default 0: the bit sliding). For --robot as
+simulated (ideal joints: K at the bit tip from the JPC's T_i, tool mass, compliance matrix,
+contact; physical joints, e.g. iiwa7_physical: K = J T(s) J† with T(s) the arm model's coupled
+7×7 commanded → reported joints, the hand and board loading that multibody model; both in the
 sampled loop: the --plant sim of stability_map.py) and for the paper's T_i (joints 1, 3, 5, 7:
 the nearest joint of the same drive; continuous, rigid): per axis the robust b_min at each mass,
 with K full and with its off-diagonal entries dropped (the coupling's share), the worst direction,
@@ -28,6 +30,7 @@ import argparse
 import dataclasses
 
 from cobot_drill.analysis.settings import load_analysis_config
+from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir, to_jsonable
 from cobot_drill.run.provenance import with_provenance
@@ -44,6 +47,12 @@ QUOTED_MASSES = (20.0, 50.0)
 
 def build_parser() -> cli.Parser:
     p = cli.Parser(__file__, __doc__)
+    p.add_argument(
+        "--robot",
+        type=cli.text("a robot name"),
+        default=DEFAULT_ROBOT,
+        help=f"arm with the drilling scene: {', '.join(cli.robot_names())}",
+    )
     p.add_argument("--keq", type=STIFFNESS, default=17000.0, help="k_eq along the normal [N/m]")
     p.add_argument(
         "--k-tangential",
@@ -75,12 +84,13 @@ def build_parser() -> cli.Parser:
 @cli.script(build_parser)
 def main(args: argparse.Namespace) -> int:
     config = load_analysis_config(args.config, controller=args.controller)
-    robot = load_named_robot("iiwa7")
+    robot = load_named_robot(args.robot)
     bounds = config.bounds
     corners = corners_from_bounds(bounds)
     masses = [args.m_max * k / args.n_m for k in range(1, args.n_m + 1)]
     k_e = scenario_k_e(args.keq, bounds.k_h_max)
     loops = []
+    physical = robot.joint_physics is not None and not robot.joint_physics.ideal
     if args.plants in ("both", "sim"):
         sim = SimAnalysis(robot, config.controller, configured_plant(robot, load_joint_dynamics(
             robot.joint_dynamics), site=robot.tcp_site))  # fmt: skip
@@ -115,6 +125,10 @@ def main(args: argparse.Namespace) -> int:
                 "one_axis_model": getattr(one_axis, "label", ""),
             }  # fmt: skip
         doc["assumptions"] = {
+            "sim_joints": "measured: the physical arm model's coupled T(s) (commanded → reported "
+            "joints; the hand and the board load the multibody model)" if physical else
+            "configured: the JPC's prefilter T_i (joint_dynamics: the paper's T2, T4, T6; T1, "
+            "T3, T5, T7 the file's stated assumptions)",
             "stand_ins": {str(k): v for k, v in PAPER_STAND_INS.items()},
             "stand_ins_why": "the nearest identified joint with the same drive (iiwa 7 R800 rated "
             "torques 176/176/110/110/110/40/40 N·m, KUKA data sheet)",
@@ -156,7 +170,8 @@ def summary(key: str, cmap) -> str:
 
 
 def check_files(args: argparse.Namespace) -> None:
-    """The analysis settings and the controller, read without the simulator."""
+    """The robot's name, the analysis settings and the controller, read without the simulator."""
+    cli.check_robot_name(args.robot)
     load_analysis_config(args.config, controller=args.controller)
 
 

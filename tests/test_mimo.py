@@ -20,10 +20,17 @@ from cobot_drill.identification.plant import (
     plant_from_fits,
     sim_loop,
 )
+from cobot_drill.model.robots import load_named_robot
 from cobot_drill.report.cartesian import paper_mimo_loop, sim_mimo_loop
 
 F_HZ = np.array([0.01, 0.3, 1.0, 4.7, 20.0, 150.0])
 CORNERS = corners_from_bounds()
+
+
+@pytest.fixture(scope="module")
+def robot():
+    """The ideal arm (the paper's T_i imposed as the JPC's prefilter), named explicitly."""
+    return load_named_robot("iiwa7")
 
 
 @pytest.fixture(scope="module")
@@ -205,7 +212,8 @@ def test_cartesian_map_script_writes_each_axis_and_the_x_entry_agrees(tmp_path, 
     spec = importlib.util.spec_from_file_location("cartesian_map_script", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    assert mod.main(["--n-m", "2", "--m-max", "40", "--out", str(tmp_path / "o")]) == 0
+    argv = ["--robot", "iiwa7", "--n-m", "2", "--m-max", "40"]
+    assert mod.main([*argv, "--out", str(tmp_path / "o")]) == 0
     doc = json.loads((tmp_path / "o" / "cartesian_map.json").read_text())
     assert "provenance" in doc and set(doc["plants"]) == {"sim", "paper"}
     for plant in doc["plants"].values():
@@ -237,8 +245,132 @@ def test_cartesian_map_sim_loop_takes_the_configs_extra_delay(tmp_path):
     spec = importlib.util.spec_from_file_location("cartesian_map_script", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    argv = ["--plants", "sim", "--n-m", "2", "--m-max", "40", "--config", str(cfg)]
+    argv = ["--robot", "iiwa7", "--plants", "sim", "--n-m", "2", "--m-max", "40", "--config",
+            str(cfg)]  # fmt: skip
     assert mod.main([*argv, "--out", str(tmp_path / "o")]) == 0
     plant = json.loads((tmp_path / "o" / "cartesian_map.json").read_text())["plants"]["sim"]
     assert plant["sampling"]["delay_samples"] == 1
     assert max(abs(d) for d in plant["x_minus_one_axis_rel"]) < 0.01
+
+
+# --- the physical arm (iiwa7_physical): K = J T(z) J†, the multibody model loaded in 3-D ------
+@pytest.fixture(scope="module")
+def phys_robot():
+    return load_named_robot("iiwa7_physical")
+
+
+@pytest.fixture(scope="module")
+def phys(phys_robot):
+    return sim_mimo_loop(phys_robot, k_e=17000.0 - 401.0)
+
+
+@pytest.fixture(scope="module")
+def phys_one_axis(phys_robot):
+    """The one-axis ``stability_map.py --robot iiwa7_physical --plant sim`` model (ArmLoop)."""
+    return sim_loop(phys_robot, SimPlantOptions(), k_e=17000.0 - 401.0)
+
+
+def test_physical_x_entry_is_the_one_axis_plant(phys, phys_one_axis):
+    """The 3-D force path's x entry with the environment along x only (its one-axis model, the
+    diagonal of the uncoupled loop) is ``ArmModel.plant`` continuous and ``sampled_plant``
+    sampled to 1e-9 relative: the same equations in matrix form, so only rounding differs
+    (measured 6e-15 continuous, 2e-13 sampled; the solves' conditioning allows more)."""
+    from cobot_drill.analysis import arm_model as am
+
+    corner, k = Corner(5.0, 41.0), 17000.0
+    A, B, B1, C, D, E = phys.plant._path(phys.env, corner, k, 0)
+    A1, b, b1, c, d, e = phys_one_axis.arm.plant(corner, k, 401.0)
+    for f in (0.1, 1.0, 5.0, 20.0, 100.0):
+        s = 2j * np.pi * f
+        z3 = (C @ np.linalg.solve(s * np.eye(A.shape[0]) - A, B + s * B1) + D + s * E)[0, 0]
+        z1 = c @ np.linalg.solve(s * np.eye(A1.shape[0]) - A1, b + s * b1) + d + s * e
+        assert abs(z3 + z1) < 1e-9 * abs(z1), (f, z3, z1)  # Z = −F_int
+    Az, Rp, Rn, Cm, Dp, Dn = am.sampled_plant(phys_one_axis.arm, corner, k, 401.0,
+                                              phys_one_axis.sampling)  # fmt: skip
+    Ad, Bd, Cd, Dd = phys.plant.sampled_path(phys.env, corner, k, phys.sampling, True)
+    ns = Az.shape[0]
+    Ao = np.block([[Az, Rp[:, None]], [np.zeros((1, ns + 1))]])
+    Bo, Co = np.append(Rn, 1.0)[:, None], np.append(Cm, Dp)[None]
+    for w in (0.01, 0.1, 0.5, 2.0):
+        z = 1.05 * np.exp(1j * w)
+        h1 = (Co @ np.linalg.solve(z * np.eye(ns + 1) - Ao, Bo))[0, 0] + Dn
+        h3 = (Cd @ np.linalg.solve(z * np.eye(Ad.shape[0]) - Ad, Bd) + Dd)[0, 0]
+        assert abs(h3 + h1) < 1e-9 * abs(h1), (w, h3, h1)
+
+
+def test_physical_k_is_the_coupled_joint_response_with_unit_static_gain(phys_robot, phys):
+    """T(z) per JPC tick: square n×n, coupled (off-diagonal entries), static gain I (the
+    controller's integral action), so K(0) = J J† = I; its diagonal at 5 Hz within 3 dB / 15°
+    of the joint's configured T_i (the calibration's target: the paper's for 2, 4, 6)."""
+    p = phys.plant
+    T = p.joint_ss()
+    assert T.ninputs == T.noutputs == 7 and T.dt == pytest.approx(0.001)
+    np.testing.assert_allclose(np.real(np.asarray(T.dcgain())), np.eye(7), atol=1e-9)
+    np.testing.assert_allclose(np.real(p.freqresp(0.0)), np.eye(6), atol=1e-9)
+    K5 = p.freqresp(5.0)
+    assert abs(K5[2, 0]) > 0.1 * abs(K5[0, 0])  # x drives z at 5 Hz: the joints are coupled
+    dyn = load_joint_dynamics(phys_robot.joint_dynamics)
+    A, B, Cm = (np.asarray(x) for x in (T.A, T.B, T.C))
+    z = np.exp(2j * np.pi * 5.0 * T.dt)
+    Tz = Cm @ np.linalg.solve(z * np.eye(A.shape[0]) - A, B)
+    for j in (2, 4, 6):
+        r = Tz[j - 1, j - 1] / dyn.tf(j).freqresp(5.0)
+        assert abs(20 * np.log10(abs(r))) < 3.0 and abs(np.degrees(np.angle(r))) < 15.0, (j, r)
+    assert p.record()["K0_diag"] == pytest.approx([1.0] * 6, abs=1e-9)
+
+
+def test_physical_boundary_one_axis_and_coupled(phys, phys_one_axis):
+    """x admittance, y and z held: with the coupling dropped the x entry is the one-axis robust
+    boundary (bisection tolerance); with it, within 1 % at m = 20 and 50 (measured +0.34 %,
+    +0.43 %: the lateral hand on the coupled arm)."""
+    ax = lambda m, b: Admittance3.axis(0, m, b)  # noqa: E731
+    ref = phys_one_axis.lowest_stable_b(20.0, CORNERS, 17000.0)
+    assert phys.uncoupled().lowest_stable_b(ax, 20.0, CORNERS, [17000.0]) == pytest.approx(
+        ref, abs=2e-3)  # fmt: skip
+    for m in (20.0, 50.0):
+        ref = phys_one_axis.lowest_stable_b(m, CORNERS, 17000.0)
+        got = phys.lowest_stable_b(ax, m, CORNERS, [17000.0])
+        assert got == pytest.approx(ref, rel=0.01), (m, got, ref)
+
+
+@pytest.mark.xfail(strict=True, reason="measured miss: at m = 5 kg the coupled x entry is 188.9 "
+                   "N·s/m against the one-axis 191.4 (−1.32 %): the coupling's share (with it "
+                   "dropped, equal); issue 27's 1 % holds from m = 10 kg (−0.05 %) on")  # fmt: skip
+def test_physical_boundary_at_5_kg_within_one_percent(phys, phys_one_axis):
+    ax = lambda m, b: Admittance3.axis(0, m, b)  # noqa: E731
+    ref = phys_one_axis.lowest_stable_b(5.0, CORNERS, 17000.0)
+    got = phys.lowest_stable_b(ax, 5.0, CORNERS, [17000.0])
+    assert got == pytest.approx(ref, rel=0.01), (got, ref)
+
+
+def _cartesian_script():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "cartesian_map.py"
+    spec = importlib.util.spec_from_file_location("cartesian_map_script", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_cartesian_map_script_on_the_physical_arm(tmp_path):
+    """--robot iiwa7_physical: the x entry within 1 % of the one-axis boundary at m = 20, 40,
+    worst direction x, and the record says the sim T_i are measured from the physics."""
+    import json
+
+    argv = ["--robot", "iiwa7_physical", "--plants", "sim", "--n-m", "2", "--m-max", "40"]
+    assert _cartesian_script().main([*argv, "--out", str(tmp_path / "o")]) == 0
+    doc = json.loads((tmp_path / "o" / "cartesian_map.json").read_text())
+    plant = doc["plants"]["sim"]
+    assert doc["configuration"]["robot"] == "iiwa7_physical"
+    assert max(abs(d) for d in plant["x_minus_one_axis_rel"]) < 0.01
+    assert plant["worst_direction"] == ["x", "x"]
+    assert doc["assumptions"]["sim_joints"].startswith("measured")
+    assert plant["K"]["K0_diag"] == pytest.approx([1.0] * 6, abs=1e-9)
+
+
+def test_cartesian_map_script_refuses_an_unknown_robot(tmp_path, capsys):
+    assert _cartesian_script().main(["--robot", "nosuch", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "nosuch" in err[0] and not (tmp_path / "o").exists()

@@ -1,6 +1,8 @@
 """The arm as a matrix K(s) = J(θ) diag(T_1..T_n)(s) J†(θ) (paper eq. VKVref), its (x, x) entry
 G, and the Cartesian admittance loop closed around its translational block; the stand-ins for
-T_1, T_3, T_5, T_7 and the tangential stiffness are assumptions. Methods: docs/analysis.md,
+T_1, T_3, T_5, T_7 and the tangential stiffness are assumptions. A physical arm
+(:class:`PhysicalCartesianPlant`): K = J T(s) J† with T the coupled n×n joint response of its
+multibody model, which the hand and the board load in 3-D. Methods: docs/analysis.md,
 "K(s) and the MIMO loop".
 """
 
@@ -16,6 +18,7 @@ import numpy as np
 import scipy.linalg
 
 from cobot_drill import lti
+from cobot_drill.analysis import arm_model as am
 from cobot_drill.analysis.errors import AnalysisError
 from cobot_drill.analysis.loop import Corner, butterworth_analog, check_pair, first_stable_b
 from cobot_drill.analysis.plant import paper_joint_tf_coefficients
@@ -25,7 +28,7 @@ from cobot_drill.control.filters import admittance_digital, butterworth_digital
 
 __all__ = [
     "AXES", "PAPER_STAND_INS", "TANGENTIAL_STIFFNESS_N_PER_M", "Admittance3", "ArmTerms3",
-    "CartesianPlant", "Environment3", "MimoLoop", "paper_joints",
+    "CartesianPlant", "Environment3", "MimoLoop", "PhysicalCartesianPlant", "paper_joints",
 ]  # fmt: skip
 
 AXES = ("x", "y", "z")
@@ -58,8 +61,23 @@ def paper_joints(
     return tfs, sources
 
 
+class _JacobianTerms:
+    """J† and the k_i of a plant with a 6×n Jacobian ``J``."""
+
+    J: np.ndarray
+
+    @functools.cached_property
+    def J_pinv(self) -> np.ndarray:
+        """J† (n×6), the Moore-Penrose pseudo-inverse."""
+        return np.linalg.pinv(self.J)
+
+    def weights(self, row: int = 0, col: int = 0) -> np.ndarray:
+        """k_i = J[row, i] J†[i, col] of entry (row, col) (the paper's k_i: (0, 0))."""
+        return self.J[row] * self.J_pinv[:, col]
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
-class CartesianPlant:
+class CartesianPlant(_JacobianTerms):
     """K(s) = J diag(T_i) J† at one pose: ``J`` the 6×n Jacobian of ``site`` (linear rows first,
     base-aligned axes), ``joints`` every joint's T_i = (num, den) in s, ``sources`` per joint."""
 
@@ -78,15 +96,6 @@ class CartesianPlant:
                                 "per column of J)")  # fmt: skip
         J.setflags(write=False)
         object.__setattr__(self, "J", J)
-
-    @functools.cached_property
-    def J_pinv(self) -> np.ndarray:
-        """J† (n×6), the Moore-Penrose pseudo-inverse."""
-        return np.linalg.pinv(self.J)
-
-    def weights(self, row: int = 0, col: int = 0) -> np.ndarray:
-        """k_i = J[row, i] J†[i, col] of entry (row, col) (the paper's k_i: (0, 0))."""
-        return self.J[row] * self.J_pinv[:, col]
 
     @functools.cached_property
     def _joint_ss(self) -> control.StateSpace:
@@ -156,16 +165,22 @@ class Environment3:
         if not self.contact_stiffness_n_per_m > 0:
             raise AnalysisError("contact_stiffness_n_per_m must be > 0 (inf: rigid)")
 
-    def matrices(self, corner: Corner, k_eq: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(M_e [kg], B_e [N·s/m], K_e [N/m]), 3×3 base frame, of the hand and the board."""
-        n = np.asarray(self.normal)
-        nn, eye = np.outer(n, n), np.eye(3)
+    def split(self, k_eq: float) -> tuple[float, float, float]:
+        """(k_h, k_b, m_env): the hand's share of k_eq [N/m], the board's rest in series with the
+        contact [N/m], the board face's mass moving with the tip (0 without a board) [kg]."""
         k_h = min(self.k_hand_n_per_m, k_eq)
         k_b = k_eq - k_h
         k_c = self.contact_stiffness_n_per_m
         if k_b > 0 and math.isfinite(k_c):
             k_b = k_b * k_c / (k_b + k_c)
         m_env = self.env_mass_kg if k_eq > k_h else 0.0
+        return k_h, k_b, m_env
+
+    def matrices(self, corner: Corner, k_eq: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(M_e [kg], B_e [N·s/m], K_e [N/m]), 3×3 base frame, of the hand and the board."""
+        n = np.asarray(self.normal)
+        nn, eye = np.outer(n, n), np.eye(3)
+        k_h, k_b, m_env = self.split(k_eq)
         M = corner.m_eq * eye + m_env * nn
         B = corner.b_eq * eye
         K = k_h * eye + k_b * nn + self.tangential_n_per_m * (eye - nn)
@@ -324,7 +339,7 @@ class MimoLoop:
     ``sampling`` None: continuous time; ``diagonal_only``: K's (and the compliance's)
     off-diagonal entries dropped (the coupling's share)."""
 
-    plant: CartesianPlant
+    plant: CartesianPlant | PhysicalCartesianPlant
     env: Environment3 = dataclasses.field(default_factory=Environment3)
     filt: FilterSettings | None = None
     sampling: Sampling | None = None
@@ -342,7 +357,10 @@ class MimoLoop:
                                    label=f"{self.label} (diagonal K)")  # fmt: skip
 
     def force_path(self, corner: Corner, k_eq: float) -> tuple[np.ndarray, ...]:
-        """:func:`force_path` at a corner and normal stiffness k_eq [N/m]."""
+        """:func:`force_path` at a corner and normal stiffness k_eq [N/m] (a physical arm: its
+        :meth:`PhysicalCartesianPlant.force_path`)."""
+        if isinstance(self.plant, PhysicalCartesianPlant):
+            return self.plant.force_path(self.env, corner, k_eq, self.diagonal_only)
         K = self.plant.translational(self.diagonal_only)
         return force_path(K, self.env.matrices(corner, k_eq), self.arm)
 
@@ -352,8 +370,14 @@ class MimoLoop:
         key = (corner, float(k_eq))
         cache = self._cache  # type: ignore[attr-defined]
         if key not in cache:
-            A, B, B1, C, D, E = self.force_path(corner, k_eq)
             s = self.sampling
+            if s is not None and isinstance(self.plant, PhysicalCartesianPlant):
+                Ad, Bd, Cd, Dd = self.plant.sampled_path(self.env, corner, k_eq, s,
+                                                         self.diagonal_only)  # fmt: skip
+                unit = control.ss(np.zeros((3, 3)), np.eye(3), np.eye(3), np.zeros((3, 3)), s.dt_s)
+                cache[key] = unit * control.ss(Ad, Bd, Cd, Dd, s.dt_s)
+                return cache[key]
+            A, B, B1, C, D, E = self.force_path(corner, k_eq)
             if s is None:
                 cache[key] = control.ss(A, np.hstack([B, B1]), C, np.hstack([D, E]))
             else:
@@ -438,3 +462,249 @@ class MimoLoop:
             return all(self.stable(adm, c, k) for c, k in pts)
 
         return first_stable_b(ok, b_max, n, tol)
+
+
+# --- the physical arm: elastic joints under the LBR-class joint controller -------------------
+@dataclasses.dataclass(frozen=True, eq=False)
+class PhysicalCartesianPlant(_JacobianTerms):
+    """K = J T J† of an arm with physical joints (docs/analysis.md, "K(s) and the MIMO loop"):
+    T(z) the n×n transfer matrix commanded → reported joint positions per JPC tick of the
+    small-signal multibody model ``arm`` (an :class:`~cobot_drill.analysis.arm_model.ArmModel`
+    with joints and controller; free: no hand, no board), dynamically coupled. In the loop the
+    hand and the board load that model itself (:meth:`force_path`, :meth:`sampled_path`): with
+    elastic joints the arm's answer to a force does not separate from K. ``sensed`` (3, n):
+    Σ m_b J_b of the tool beyond the F_int sensor per base axis; ``sources`` per joint."""
+
+    arm: am.ArmModel
+    sensed: np.ndarray
+    sources: Mapping[int, str] = dataclasses.field(default_factory=dict)
+    site: str = ""
+    q: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.arm.joints is None or self.arm.ctrl is None:
+            raise AnalysisError("PhysicalCartesianPlant needs an ArmModel with joints and ctrl")
+        s = np.array(self.sensed, dtype=float)
+        if s.shape != (3, self.arm.n) or not np.all(np.isfinite(s)):
+            raise AnalysisError(f"sensed must be a finite (3, {self.arm.n}), got {s.shape}")
+        object.__setattr__(self, "sensed", s)
+
+    @property
+    def J(self) -> np.ndarray:  # type: ignore[override]
+        """The tip's 6×n Jacobian."""
+        return self.arm.J_tip
+
+    @functools.cached_property
+    def _joint_ss(self) -> control.StateSpace:
+        """T(z): joint references (n) → reported joints (n) over one JPC tick as the simulation
+        runs it (:func:`_tick_maps3` without hand or board: the controller's exact tick map,
+        MuJoCo's substeps), the links at the tick's end (reported through the torque sensors)."""
+        arm, n = self.arm, self.arm.n
+        free = Environment3(k_hand_n_per_m=0.0, env_mass_kg=0.0)
+        S, U, _, _ = _tick_maps3(self, free, Corner(0.0, 0.0), 0.0, None)
+        nc = arm.ctrl.L.shape[0] - n
+        Cy = np.zeros((n, S.shape[0]))
+        Cy[:, nc + n : nc + 2 * n] = np.eye(n)
+        return control.ss(S, U, Cy, np.zeros((n, n)), arm.substep_s * arm.substeps)
+
+    def joint_ss(self) -> control.StateSpace:
+        """T(z) (n×n), sampled at the JPC's tick, as a python-control StateSpace."""
+        return self._joint_ss
+
+    def ss(self, diagonal_only: bool = False) -> control.StateSpace:
+        """K = J T J† (6×6, sampled at the JPC's tick); ``diagonal_only``: its diagonal
+        entries alone."""
+        return self._k(range(6), diagonal_only)
+
+    def translational(self, diagonal_only: bool = False) -> control.StateSpace:
+        """The 3×3 block v_ref (linear) → v (linear) of K."""
+        return self._k(range(3), diagonal_only)
+
+    def _k(self, rows: Sequence[int], diagonal_only: bool) -> control.StateSpace:
+        t, r = self._joint_ss, list(rows)
+        if not diagonal_only:
+            return control.ss(t.A, t.B @ self.J_pinv[:, r], self.J[r] @ t.C,
+                              np.zeros((len(r), len(r))), t.dt)  # fmt: skip
+        return control.append(*(control.ss(t.A, t.B @ self.J_pinv[:, [i]], self.J[[i]] @ t.C,
+                                           np.zeros((1, 1)), t.dt) for i in r))  # fmt: skip
+
+    def freqresp(self, f_hz: np.ndarray | float) -> np.ndarray:
+        """K(e^{j2πf T}), shape (..., 6, 6) (T the JPC's tick)."""
+        f = np.atleast_1d(np.asarray(f_hz, dtype=float))
+        t = self._joint_ss
+        A, B, Cm = (np.asarray(x) for x in (t.A, t.B, t.C))
+        eye = np.eye(A.shape[0])
+        z = np.exp(2j * np.pi * f * t.dt)
+        T = np.stack([Cm @ np.linalg.solve(zk * eye - A, B) for zk in z])
+        out = np.einsum("ai,fij,jb->fab", self.J, T, self.J_pinv)
+        return out if np.ndim(f_hz) else out[0]
+
+    def record(self) -> dict:
+        """The JSON record: site, pose, J, per joint T_ii's static gain and source."""
+        T0 = np.real(self.freqresp(0.0))
+        Tjj = np.real(np.diag(np.asarray(self._joint_ss.dcgain())))
+        return {"site": self.site, "q_rad": None if self.q is None else list(map(float, self.q)),
+                "jacobian": self.J.tolist(), "K0_diag": np.diag(T0).tolist(),
+                "model": "physical: J T(z) J†, T the arm model's commanded → reported joints "
+                         "per JPC tick (dynamically coupled)", "dt_s": float(self._joint_ss.dt),
+                "joints": {str(j): {"T_jj_0": float(Tjj[j - 1]), "source": self.sources.get(j, "")}
+                           for j in range(1, self.arm.n + 1)}}  # fmt: skip
+
+    def _env(
+        self, env: Environment3, corner: Corner, k_eq: float, axis: int | None
+    ) -> tuple[np.ndarray, ...]:
+        """(M_t, K_x, C, T, S, K_tip, K_hand, B_hand, s3): the model's matrices with the hand's
+        inertia and the board face's mass, the environment's 3×3 at the tip (board, tangential)
+        and at the hand, the sensed inertia rows; ``axis``: every 3×3 reduced to its (a, a)
+        entry (the one-axis model along a)."""
+        k_h, k_b, m_env = env.split(k_eq)
+        nv = np.asarray(env.normal)
+        nn, eye = np.outer(nv, nv), np.eye(3)
+        Kt = k_b * nn + env.tangential_n_per_m * (eye - nn)
+        Kh, Bh, Me = k_h * eye, corner.b_eq * eye, m_env * nn
+        if axis is not None:
+            P = np.zeros((3, 3))
+            P[axis, axis] = 1.0
+            Kt, Kh, Bh, Me = (a[axis, axis] * P for a in (Kt, Kh, Bh, Me))
+        arm, n = self.arm, self.arm.n
+        Mt, Kx, C, T, S = am._physical_matrices(arm, corner, 0.0, 0.0)[:5]
+        Jt, Jh = arm.J_tip[:3], arm.J_hand[:3]
+        Mt[:n, :n] += Jt.T @ Me @ Jt
+        s3 = self.sensed + corner.m_eq * Jh + Me @ Jt
+        return Mt, Kx, C, T, S, Kt, Kh, Bh, s3
+
+    def _inputs(self, axis: int | None) -> tuple[np.ndarray, list[int]]:
+        rows = [0, 1, 2] if axis is None else [axis]
+        return self.J_pinv[:, rows], rows
+
+    def _path(self, env: Environment3, corner: Corner, k_eq: float, axis: int | None):
+        """(A, B, B1, C, D, E) of u → Z u = −F_int (continuous; ``axis``: its one-axis model):
+        the free arm with the hand's inertia (``ArmModel.plant``, per input direction), its
+        accelerations M_t0 a = f re-solved with the board face's mass and the environment's
+        springs and dampers added (M_t a = f − ΔK x − ΔC v)."""
+        arm, n, nc = self.arm, self.arm.n, self.arm.ctrl.n_c
+        Mt, _, _, _, _, Kt, Kh, Bh, s3 = self._env(env, corner, k_eq, axis)
+        free = Corner(corner.m_eq, 0.0)  # the hand's inertia, not its damper
+        Mt0 = am._physical_matrices(arm, free, 0.0, 0.0)[0]
+        U, rows = self._inputs(axis)
+        cols = [dataclasses.replace(arm, u=u).plant(free, 0.0, 0.0) for u in U.T]
+        A, B, B1 = cols[0][0].copy(), np.column_stack([c[1] for c in cols]), \
+            np.column_stack([c[2] for c in cols])  # fmt: skip
+        Jt, Jh = arm.J_tip[:3], arm.J_hand[:3]
+        Nx = Mt.shape[0]
+        iv = slice(nc + Nx, nc + 2 * Nx)
+        dF = np.zeros((Nx, A.shape[0]))  # −ΔK x − ΔC v over the state
+        dF[:n, nc : nc + n] = -(Jt.T @ Kt @ Jt + Jh.T @ Kh @ Jh)
+        dF[:n, nc + Nx : nc + Nx + n] = -(Jh.T @ Bh @ Jh)
+        A[iv] = np.linalg.solve(Mt, Mt0 @ A[iv] + dF)
+        B[iv] = np.linalg.solve(Mt, Mt0 @ B[iv])
+        B1[iv] = np.linalg.solve(Mt, Mt0 @ B1[iv])
+        F = np.zeros((3, A.shape[0]))  # F_int over the state
+        F[:, nc : nc + n] = -(Kt @ Jt + Kh @ Jh)
+        F[:, nc + Nx : nc + Nx + n] = -(Bh @ Jh)
+        F -= s3 @ A[iv][:n]
+        D, E = -s3 @ B[iv][:n], -s3 @ B1[iv][:n]
+        return A, B, B1, -F[rows], -D[rows], -E[rows]
+
+    def force_path(
+        self, env: Environment3, corner: Corner, k_eq: float, diagonal_only: bool = False
+    ) -> tuple[np.ndarray, ...]:
+        """(A, B, B1, C, D, E) of the 3-D force path u → Z u = −F_int (continuous, as
+        :func:`force_path`); ``diagonal_only``: the three one-axis models side by side."""
+        if not diagonal_only:
+            return self._path(env, corner, k_eq, None)
+        return _block_diag([self._path(env, corner, k_eq, a) for a in range(3)])
+
+    def sampled_path(
+        self, env: Environment3, corner: Corner, k_eq: float, sampling: Sampling,
+        diagonal_only: bool = False,
+    ) -> tuple[np.ndarray, ...]:  # fmt: skip
+        """(Ad, Bd, Cd, Dd) of x_ref,k → Z u_{k+1} = −F_int,k+1 (state [s, x_ref,k−1]) as the
+        simulation runs it: the JPC's exact tick map, MuJoCo's semi-implicit substeps, the hand
+        held over a tick and the force read in the last substep (:func:`_tick_maps3`)."""
+        if not diagonal_only:
+            return self._sampled(env, corner, k_eq, sampling, None)
+        return _block_diag([self._sampled(env, corner, k_eq, sampling, a) for a in range(3)])
+
+    def _sampled(self, env, corner, k_eq, sampling, axis):
+        S, U, Fs, Fu = _tick_maps3(self, env, corner, k_eq, axis)
+        Uin, rows = self._inputs(axis)
+        Ub, Fsb, Fub = U @ Uin, Fs[rows], Fu[rows] @ Uin
+        Ns, p = S.shape[0], len(rows)
+        interp = sampling.reference_mode == "interpolate"
+        n_t = sampling.ticks_per_sample
+        Az, Rp, Rn = np.eye(Ns), np.zeros((Ns, p)), np.zeros((Ns, p))
+        meas = None
+        for j in range(n_t):
+            a_j = (j + 1) / n_t if interp else 1.0
+            if j == n_t - 1:
+                meas = (Fsb @ Az, Fsb @ Rp + (1.0 - a_j) * Fub, Fsb @ Rn + a_j * Fub)
+            Az, Rp, Rn = S @ Az, S @ Rp + (1.0 - a_j) * Ub, S @ Rn + a_j * Ub
+        assert meas is not None
+        Cm, Dp, Dn = meas
+        Ad = np.block([[Az, Rp], [np.zeros((p, Ns)), np.zeros((p, p))]])
+        Bd = np.vstack([Rn, np.eye(p)])
+        return Ad, Bd, -np.hstack([Cm, Dp]), -Dn
+
+
+def _block_diag(parts: Sequence[tuple[np.ndarray, ...]]) -> tuple[np.ndarray, ...]:
+    """Systems side by side: each matrix block diagonal."""
+    return tuple(scipy.linalg.block_diag(*(np.atleast_2d(p[i]) for p in parts))
+                 for i in range(len(parts[0])))  # fmt: skip
+
+
+def _tick_maps3(
+    plant: PhysicalCartesianPlant, env: Environment3, corner: Corner, k_eq: float,
+    axis: int | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """One JPC tick s' = S s + U u (u the n joint references) and the force F_int (3) sensed in
+    the last substep F = Fs s + Fu u: the scheme of :func:`cobot_drill.analysis.arm_model.
+    _tick_maps` (state [z, u_prev, x, v, q_m, q̇_m], MuJoCo's semi-implicit substeps) with the
+    3-D environment (the board and tangential springs at the tip every substep, the hand's
+    spring and damper from last tick's sensors held over the tick); along one axis it is that
+    function's map (tests/test_mimo.py, 1e-9)."""
+    arm, n, h, c = plant.arm, plant.arm.n, plant.arm.substep_s, plant.arm.ctrl
+    Mt, Kx, C, T, S, Kt, Kh, Bh, s3 = plant._env(env, corner, k_eq, axis)
+    Jt, Jh = arm.J_tip[:3], arm.J_hand[:3]
+    Wi = np.linalg.inv(Mt + h * am.implicit_damping(C, arm.joints, n))
+    L, nc = c.L, c.L.shape[0] - n
+    Sm = np.eye(Mt.shape[0]) if c.measures == "all" else S
+    Nx, nm = Mt.shape[0], Sm.shape[0]
+    Ks = Kx.copy()
+    Ks[:n, :n] += Jt.T @ Kt @ Jt
+    N = nc + n + 2 * Nx + 2 * n
+    iz, iup = slice(0, nc), slice(nc, nc + n)
+    ix, iv = slice(nc + n, nc + n + Nx), slice(nc + n + Nx, nc + n + 2 * Nx)
+    im, imd = slice(nc + n + 2 * Nx, nc + 2 * n + 2 * Nx), slice(nc + 2 * n + 2 * Nx, N)
+    # L's columns [z, u_k, u_prev, q, qd] placed on the tick state (Os) and the reference (Ou).
+    Os = np.zeros((L.shape[0], N))
+    Os[:, iz], Os[:, iup] = L[:, :nc], L[:, nc + n : nc + 2 * n]
+    Os[:, ix] = L[:, nc + 2 * n : nc + 2 * n + nm] @ Sm
+    Os[:, iv] = L[:, nc + 2 * n + nm :] @ Sm
+    Ou = L[:, nc : nc + n]
+    tau_s, tau_u = T @ Os[nc:], T @ Ou[nc:]
+    fh = np.zeros((3, N))  # the hand's force from last tick's sensors
+    fh[:, im] = -Kh @ Jh
+    fh[:, imd] = -Bh @ Jh
+    Fh = np.zeros((Nx, N))
+    Fh[:n] = Jh.T @ fh
+    KtJ = Kt @ Jt
+    cur_s, cur_u = np.eye(N), np.zeros((N, n))
+    Fs = Fu = m_s = m_u = None
+    for k in range(arm.substeps):
+        x_s, x_u, v_s, v_u = cur_s[ix], cur_u[ix], cur_s[iv], cur_u[iv]
+        acc_s = Wi @ (tau_s + Fh - Ks @ x_s - C @ v_s)
+        acc_u = Wi @ (tau_u - Ks @ x_u - C @ v_u)
+        if k == arm.substeps - 1:
+            Fs = -KtJ @ x_s[:n] + fh - s3 @ acc_s[:n]
+            Fu = -KtJ @ x_u[:n] - s3 @ acc_u[:n]
+            m_s, m_u = np.vstack([x_s[:n], v_s[:n]]), np.vstack([x_u[:n], v_u[:n]])
+        nxt_s, nxt_u = cur_s.copy(), cur_u.copy()
+        nxt_s[iv], nxt_u[iv] = v_s + h * acc_s, v_u + h * acc_u
+        nxt_s[ix], nxt_u[ix] = x_s + h * nxt_s[iv], x_u + h * nxt_u[iv]
+        cur_s, cur_u = nxt_s, nxt_u
+    cur_s[iz], cur_u[iz] = Os[:nc], Ou[:nc]
+    cur_s[iup], cur_u[iup] = 0.0, np.eye(n)
+    cur_s[nc + n + 2 * Nx :], cur_u[nc + n + 2 * Nx :] = m_s, m_u
+    assert Fs is not None and Fu is not None
+    return cur_s, cur_u, Fs, Fu

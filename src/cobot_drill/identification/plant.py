@@ -337,20 +337,8 @@ def arm_model(
     M = np.triu(M) + np.triu(M, 1).T
     m = robot.mj_model
     d = mujoco.MjData(m)
-    robot.place(d, q)
-    mujoco.mj_forward(m, d)
-    sensor, hand = m.body(C.BODY_FT_ADAPTER).id, m.body(C.BODY_HAND).id
     a = robot.drilling_axis
-    sensed = np.zeros(robot.n_joints)
-    jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
-    for b in range(1, m.nbody):
-        anc = b
-        while anc not in (0, sensor):
-            anc = int(m.body_parentid[anc])
-        if anc != sensor or b == hand or m.body_mass[b] == 0:
-            continue
-        mujoco.mj_jacBodyCom(m, d, jacp, jacr, b)
-        sensed += m.body_mass[b] * jacp[a, robot.arm_dof_adr]
+    sensed = sensed_rows(robot, q, d)[a]
     tf = np.array([[t.b1, t.b0, t.a1, t.a0] for t in dynamics.tfs])
     h = float(m.opt.timestep)
     jpc = JointPositionController(robot, dynamics)
@@ -364,6 +352,28 @@ def arm_model(
         return ArmModel(jpc_map=jpc.linear_map(), **common)
     q_ctrl = robot.q_nom if q_ctrl is None else np.asarray(q_ctrl, dtype=float)
     return ArmModel(joints=joint_terms(robot, q, d), ctrl=jpc.small_signal(q_ctrl), **common)
+
+
+def sensed_rows(robot: RobotModel, q: np.ndarray, data: mujoco.MjData | None = None) -> np.ndarray:
+    """Σ m_b J_b over the tool's bodies beyond the F_int sensor (hand excluded), per base axis
+    (3, n) [kg·m, kg] at ``q``: the inertia the sensor reads (``ArmModel.sensed`` is one row);
+    ``data`` is left placed at ``q``."""
+    m = robot.mj_model
+    d = mujoco.MjData(m) if data is None else data
+    robot.place(d, q)
+    mujoco.mj_forward(m, d)
+    sensor, hand = m.body(C.BODY_FT_ADAPTER).id, m.body(C.BODY_HAND).id
+    rows = np.zeros((3, robot.n_joints))
+    jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    for b in range(1, m.nbody):
+        anc = b
+        while anc not in (0, sensor):
+            anc = int(m.body_parentid[anc])
+        if anc != sensor or b == hand or m.body_mass[b] == 0:
+            continue
+        mujoco.mj_jacBodyCom(m, d, jacp, jacr, b)
+        rows += m.body_mass[b] * jacp[:, robot.arm_dof_adr]
+    return rows
 
 
 def joint_terms(robot: RobotModel, q: np.ndarray, data: mujoco.MjData) -> JointTerms:

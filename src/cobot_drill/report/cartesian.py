@@ -22,13 +22,14 @@ from cobot_drill.analysis.mimo import (
     CartesianPlant,
     Environment3,
     MimoLoop,
+    PhysicalCartesianPlant,
     paper_joints,
 )
-from cobot_drill.analysis.models import LoopModel
+from cobot_drill.analysis.models import ArmLoop, LoopModel
 from cobot_drill.analysis.settings import FilterSettings
 from cobot_drill.control.jpc import load_joint_dynamics
 from cobot_drill.control.spec import ControllerSpec, load_controller_spec
-from cobot_drill.identification.plant import SimPlantOptions, arm_mobility, sim_loop
+from cobot_drill.identification.plant import SimPlantOptions, arm_mobility, sensed_rows, sim_loop
 from cobot_drill.model.kinematics import Kinematics
 from cobot_drill.model.robot import RobotModel
 
@@ -53,9 +54,10 @@ def sim_mimo_loop(
     as the controller runs it with ``delay_samples`` extra samples of delay (the analysis
     settings' ``[sampled]``), the board's normal along the drilling axis."""
     controller = controller or load_controller_spec()
-    if robot.joint_physics is not None and not robot.joint_physics.ideal:
-        raise AnalysisError("the MIMO sim loop needs ideal joints (compliance c/(s² + kd s + kp))")
     q = np.asarray(robot.q_nom if q0 is None else q0, dtype=float)
+    if robot.joint_physics is not None and not robot.joint_physics.ideal:
+        return physical_mimo_loop(robot, controller, k_e, k_h_max, tangential_n_per_m, q,
+                                  delay_samples)  # fmt: skip
     opts = SimPlantOptions(multibody=False, delay_samples=delay_samples)
     scalar = sim_loop(robot, opts, controller, k_e=k_e, q0=q)
     dyn = load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
@@ -70,6 +72,33 @@ def sim_mimo_loop(
                        terms.contact_stiffness_n_per_m, terms.m_env_kg)  # fmt: skip
     return MimoLoop(plant, env, scalar.filt, scalar.sampling, arm,
                     label=f"{robot.name} as simulated (K at {robot.tcp_site})")  # fmt: skip
+
+
+def physical_mimo_loop(
+    robot: RobotModel, controller: ControllerSpec | None = None, k_e: float = 16599.0,
+    k_h_max: float = 401.0, tangential_n_per_m: float = 0.0, q0: np.ndarray | None = None,
+    delay_samples: int = 0,
+) -> MimoLoop:  # fmt: skip
+    """The MIMO loop of a robot with physical joints as simulated at ``q0`` (default θ_nom):
+    the one-axis ``--plant sim`` model's multibody arm (:func:`sim_loop`, its contact, board
+    face, sampling and filter) loaded in 3-D (:class:`PhysicalCartesianPlant`), K = J T(s) J†
+    at the tool point, the board's normal along the drilling axis."""
+    controller = controller or load_controller_spec()
+    q = np.asarray(robot.q_nom if q0 is None else q0, dtype=float)
+    one = sim_loop(robot, SimPlantOptions(delay_samples=delay_samples), controller, k_e=k_e,
+                   k_h_max=k_h_max, q0=q)  # fmt: skip
+    if not isinstance(one, ArmLoop) or one.arm.joints is None:
+        raise AnalysisError(f"{robot.name}: the sim loop is not a physical multibody model")
+    arm = one.arm
+    sources = {j: "physics: the arm model's commanded → reported joints (coupled)"
+               for j in range(1, robot.n_joints + 1)}  # fmt: skip
+    plant = PhysicalCartesianPlant(arm, sensed_rows(robot, q), sources, robot.tcp_site, q)
+    normal = np.eye(3)[robot.drilling_axis]
+    env = Environment3(tuple(normal), k_h_max, tangential_n_per_m, arm.contact_stiffness_n_per_m,
+                       arm.env_mass_kg)  # fmt: skip
+    return MimoLoop(plant, env, one.filt, one.sampling,
+                    label=f"{robot.name} as simulated (K = J T J† at {robot.tcp_site}, "
+                          "physical joints)")  # fmt: skip
 
 
 def paper_mimo_loop(
