@@ -28,12 +28,12 @@ import argparse
 import time
 
 from cobot_drill.config import DEFAULT_ROBOT
-from cobot_drill.constants import N_ARM
 from cobot_drill.errors import InputError
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir
 from cobot_drill.run.quantities import (
     MULTISINE_BELOW,
+    N_ARM,
     SWEEP_AMPLITUDE,
     SWEEP_DEFAULTS,
     SWEEP_FREQUENCIES,
