@@ -23,7 +23,7 @@ def main():
 
 def test_writes_json_and_figures(main, tmp_path, capsys):
     out = tmp_path / "run"
-    assert main([*FAST, "--out", str(out)]) == 0
+    assert main([*FAST, "--robot", "iiwa7", "--out", str(out)]) == 0
     doc = json.loads((out / "identification.json").read_text())
     assert set(doc) == {"6", "G", "configuration", "provenance"}
     assert doc["configuration"]["robot"] == "iiwa7" and doc["provenance"]["git_commit"]
