@@ -115,11 +115,14 @@ def _l_of_z(loop, adm, corner, k_eq, z):
     return Z @ (W * (np.array(y) * scalar)) @ W.T
 
 
-@pytest.mark.parametrize("which", ["isotropic", "full"])
-def test_interconnection_poles_against_the_return_difference(sim, which):
+@pytest.mark.parametrize(("arm", "which"), [("sim", "isotropic"), ("sim", "full"),
+                                            ("phys", "isotropic")])  # fmt: skip
+def test_interconnection_poles_against_the_return_difference(request, arm, which):
     """det(zI − A_cl) = det(zI − A_K) det(zI − A_Z) det(I + L(z)) on a contour, and
     σ_min(I + L(p)) ≈ 0 at the least damped closed-loop poles: python-control's feedback of
-    the MIMO blocks against L evaluated block by block."""
+    the MIMO blocks against L evaluated block by block (the ideal arm; the physical arm's
+    sampled 3-D tick map)."""
+    sim = request.getfixturevalue(arm)
     if which == "isotropic":
         adm = Admittance3.isotropic(20.0, 650.0)
     else:
