@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import types
+from collections.abc import Callable, Sequence
 
 import mujoco
 import numpy as np
@@ -31,6 +32,7 @@ from cobot_drill.loop.scheduler import Block, Bus, Rate
 from cobot_drill.loop.world_blocks import Board, Operator
 from cobot_drill.model.kinematics import Kinematics
 from cobot_drill.model.robot import RobotModel
+from cobot_drill.world.arms import ArmBatch, side_by_side
 from cobot_drill.world.excitation import DensityProfile, SpindleParams
 from cobot_drill.world.faults import FaultConfig
 from cobot_drill.world.human import Human, HumanParams, Phase, set_hand_mass
@@ -176,9 +178,10 @@ _PHASE_NAMES = types.MappingProxyType({int(p): p.name.lower() for p in TrialPhas
 
 
 class AdmittanceSchedule(Block):
-    """A variable admittance (:class:`~cobot_drill.analysis.switching.Schedule`) after the
-    admittance: the mode from F_filt [N], the phase and the dwell time, taken by the admittance at
-    the next sample; ``admittance_mode`` (its state) is the index, 0 without a schedule."""
+    """A variable admittance (:class:`~cobot_drill.analysis.switching.Schedule`, one arm) after
+    the admittance: the mode from F_filt [N], the phase and the dwell time, taken by the
+    admittance at the next sample; ``admittance_mode`` (its state) is the index, 0 without a
+    schedule."""
 
     rate = Rate.SAMPLE
     inputs = ("F_filt", "phase")
@@ -210,14 +213,38 @@ class AdmittanceSchedule(Block):
             self.mode, self.k_switch = nxt, k
             p = self.pairs[nxt]
             data = {"mode": self.schedule.modes[nxt].name, "m": p.m, "b": p.b}
-            self.emit(Event(k * self.dt, EventKind.ADMITTANCE_MODE, data))
+            self.emit(0, Event(k * self.dt, EventKind.ADMITTANCE_MODE, data))
         self.admittance_mode[0] = float(self.mode)
 
 
+class _TaskState:
+    """One arm's task state within :class:`TrialTask` (a run's)."""
+
+    __slots__ = (
+        "F_b1",
+        "F_b2",
+        "F_board_lp",
+        "broke",
+        "contact_seen",
+        "phase",
+        "stop_k",
+        "x_touch",
+    )
+
+    def __init__(self) -> None:
+        self.phase = TrialPhase.DRIVING
+        self.contact_seen = False
+        self.x_touch: float | None = None  # the display's surface, found at touch-off [m]
+        self.F_board_lp = 0.0
+        self.F_b1 = self.F_b2 = 0.0  # the last two samples of F_board, for the median
+        self.broke = False
+        self.stop_k: int | None = None
+
+
 class TrialTask(Block):
-    """The task as the system sees it, once per sample (one arm): the AR display's values, the
-    phase, the operator's effort E_h, the events, and when the trial is over (units:
-    :data:`SIGNALS`)."""
+    """The task as the system sees it, once per sample on each of B arms: the AR display's
+    values, the phase, the operator's effort E_h, the events (``emit(i, event)``), and when a
+    trial is over (:meth:`finished`; units: :data:`SIGNALS`)."""
 
     rate = Rate.SAMPLE
     inputs = ("x", "v", "F_h", "F_int", "stopped", "human_phase", "target_reached", "tau_abs")
@@ -228,18 +255,19 @@ class TrialTask(Block):
 
     def __init__(
         self,
-        workpiece: Workpiece,
-        data: mujoco.MjData,
+        workpieces: Sequence[Workpiece],
+        datas: Sequence[mujoco.MjData],
         tau_max: np.ndarray,
         dt: float,
         hold_after_stop_s: float,
-        emit,
+        emit: Callable[[int, Event], None],
         display: str = "compensated",
     ):
-        self.wp, self.data = workpiece, data
-        self.x_surface = 0.0  # the board's front face along the axis [m], set per run
+        self.wps, self.datas = tuple(workpieces), tuple(datas)
+        B = len(self.wps)
+        self.x_surface = [0.0] * B  # the boards' front faces along the axis [m], set per run
         self.display = {"compensated": 0, "tip_travel": 1, "hole": 2}[display]
-        self.inv_k_e = 1.0 / workpiece.material.k_e
+        self.inv_k_e = [1.0 / wp.material.k_e for wp in self.wps]
         tau = 1.0 / (2.0 * np.pi * DISPLAY_FORCE_CUTOFF_HZ)
         self.alpha = float(dt) / (tau + float(dt))
         self.tau_max = np.asarray(tau_max)
@@ -249,6 +277,7 @@ class TrialTask(Block):
     def connect(self, bus: Bus) -> None:
         for name in self.inputs:
             setattr(self, f"_{name}", bus[name])
+        self.live = bus.elements.live
 
     def declare(self, bus: Bus) -> None:
         for name in self.outputs:
@@ -256,78 +285,325 @@ class TrialTask(Block):
             setattr(self, name, bus.add(name, dtype=dtype))
 
     def reset(self) -> None:
-        self.E_h[0] = 0.0
-        self._phase = TrialPhase.DRIVING  # the phase, kept here as the member it is
-        self.phase[0] = self._phase
+        self.E_h[:] = 0.0
+        self.state = [_TaskState() for _ in self.wps]
+        self.phase[:] = TrialPhase.DRIVING
         self._tau_over = np.zeros(self._tau_abs.shape, dtype=bool)
         self._tau_max_b = np.broadcast_to(self.tau_max, self._tau_abs.shape).copy()
-        self.contact_seen = False
-        self.x_touch: float | None = None  # the display's surface, found at touch-off [m]
-        self.F_board_lp = 0.0
-        self._F_b1 = self._F_b2 = 0.0  # the last two samples of F_board, for the median
-        self.broke = False
-        self.stop_k: int | None = None
 
     def update(self, k: int, j: int) -> None:
-        t = k * self.dt
-        x, wp, xs = self._x.item(0), self.wp, self.x_surface
-        self.t[0] = t
-        self.depth[0] = hole = wp.depth.item(wp.active)
-        self.tip_depth[0] = travel = max(0.0, x - xs)
-        if self.display == 0:  # travel from touch-off minus the board's give
-            F_0, F_1, F_2 = self._F_h.item(0) - self._F_int.item(0), self._F_b1, self._F_b2
-            self._F_b1, self._F_b2 = F_0, F_1
-            F_b = max(min(F_0, F_1), min(max(F_0, F_1), F_2))  # median of three
-            self.F_board_lp = F_lp = self.F_board_lp + self.alpha * (F_b - self.F_board_lp)
-            if self.x_touch is None:
-                if F_b > TOUCH_FORCE_N and x >= xs - TOUCH_WINDOW_M:
-                    self.x_touch = x - F_b * self.inv_k_e
-                self.display_depth[0] = 0.0
-            else:
-                shown = x - self.x_touch - F_lp * self.inv_k_e
-                self.display_depth[0] = shown if shown > 0.0 else 0.0
-        else:
-            self.display_depth[0] = travel if self.display == 1 else hole
-        self.distance[0] = max(0.0, xs - x)
-        self.in_contact[0] = x >= xs - 2e-4
-        F_c = wp.contact_force(self.data)
-        self.F_contact[0] = F_c
-        self.E_h[0] = self.E_h.item(0) + self._F_h.item(0) * self._v.item(0) * self.dt
         np.greater(self._tau_abs, self._tau_max_b, self._tau_over)
-        self.saturated[0] = np.count_nonzero(self._tau_over) > 0
-        phase = self._phase
-        if self._stopped.item(0) and phase is not TrialPhase.STOPPED:
+        for i in self.live:
+            self._update_one(i, k, self.state[i])
+
+    def _update_one(self, i: int, k: int, st: _TaskState) -> None:
+        t = k * self.dt
+        x, wp, xs = self._x.item(i), self.wps[i], self.x_surface[i]
+        self.t[i] = t
+        self.depth[i] = hole = wp.depth.item(wp.active)
+        self.tip_depth[i] = travel = max(0.0, x - xs)
+        if self.display == 0:  # travel from touch-off minus the board's give
+            F_0, F_1, F_2 = self._F_h.item(i) - self._F_int.item(i), st.F_b1, st.F_b2
+            st.F_b1, st.F_b2 = F_0, F_1
+            F_b = max(min(F_0, F_1), min(max(F_0, F_1), F_2))  # median of three
+            st.F_board_lp = F_lp = st.F_board_lp + self.alpha * (F_b - st.F_board_lp)
+            if st.x_touch is None:
+                if F_b > TOUCH_FORCE_N and x >= xs - TOUCH_WINDOW_M:
+                    st.x_touch = x - F_b * self.inv_k_e[i]
+                self.display_depth[i] = 0.0
+            else:
+                shown = x - st.x_touch - F_lp * self.inv_k_e[i]
+                self.display_depth[i] = shown if shown > 0.0 else 0.0
+        else:
+            self.display_depth[i] = travel if self.display == 1 else hole
+        self.distance[i] = max(0.0, xs - x)
+        self.in_contact[i] = x >= xs - 2e-4
+        F_c = wp.contact_force(self.datas[i])
+        self.F_contact[i] = F_c
+        self.E_h[i] = self.E_h.item(i) + self._F_h.item(i) * self._v.item(i) * self.dt
+        self.saturated[i] = np.count_nonzero(self._tau_over[i]) > 0
+        phase = st.phase
+        if self._stopped.item(i) and phase is not TrialPhase.STOPPED:
             phase = TrialPhase.STOPPED
-            self.stop_k = k
-        if self._target_reached.item(0) and phase is TrialPhase.PENETRATION:
+            st.stop_k = k
+        if self._target_reached.item(i) and phase is TrialPhase.PENETRATION:
             phase = TrialPhase.WITHDRAWAL
-            self.emit(Event(t, EventKind.TARGET_REACHED))
-        if not self.contact_seen and F_c > 0.5:
-            self.contact_seen = True
+            self.emit(i, Event(t, EventKind.TARGET_REACHED))
+        if not st.contact_seen and F_c > 0.5:
+            st.contact_seen = True
             if phase is TrialPhase.DRIVING:
                 phase = TrialPhase.PENETRATION
-            self.emit(Event(t, EventKind.CONTACT))
-        if not self.broke and wp.broke_through[wp.active]:
-            self.broke = True
-            self.emit(Event(t, EventKind.BREAK_THROUGH, {"hole": wp.active}))
-        if phase is not self._phase:
-            self._phase = phase
-            self.phase[0] = phase
+            self.emit(i, Event(t, EventKind.CONTACT))
+        if not st.broke and wp.broke_through[wp.active]:
+            st.broke = True
+            self.emit(i, Event(t, EventKind.BREAK_THROUGH, {"hole": wp.active}))
+        if phase is not st.phase:
+            st.phase = phase
+            self.phase[i] = phase
 
-    def finished(self, k: int) -> bool:
-        """The trial is over: the operator is done, or the hold after a safety stop has passed."""
-        if self.stop_k is not None and (k - self.stop_k) * self.dt >= self.hold_s:
+    def finished(self, i: int, k: int) -> bool:
+        """Trial ``i`` is over: the operator is done, or the hold after a safety stop has passed."""
+        stop_k = self.state[i].stop_k
+        if stop_k is not None and (k - stop_k) * self.dt >= self.hold_s:
             return True
-        if self._human_phase.item(0) == _DONE:
-            self.emit(Event(k * self.dt, EventKind.COMPLETE))
+        if self._human_phase.item(i) == _DONE:
+            self.emit(i, Event(k * self.dt, EventKind.COMPLETE))
             return True
         return False
 
 
-class DrillingTrial:
-    """Runs trials on its own copy of the scene (material and hand mass set on the copy), its
-    diagram built once; ``schedule``: a variable admittance whose first mode replaces ``pair``
-    (check it first, :func:`~cobot_drill.analysis.switching.require_stable`)."""
+class TrialBatch:
+    """B trials run together through one diagram (built once), each on its own copy of the
+    scene (material and hand mass set on the copy) with its own arm, JPC, operator and board:
+    each trial's numbers are those it has alone, and each ends alone (:meth:`run_all`).
+
+    ``pairs``, ``humans``, ``materials``: one per trial; ``schedule`` (one trial only): a
+    variable admittance whose first mode replaces the pair (check it first,
+    :func:`~cobot_drill.analysis.switching.require_stable`).
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        pairs: Sequence[AdmittancePair],
+        humans: Sequence[HumanParams],
+        materials: Sequence[Material],
+        config: TrialConfig,
+        controller: ControllerSpec | None = None,
+        faults: FaultConfig | None = None,
+        schedule: Schedule | None = None,
+    ):
+        B = len(pairs)
+        if B < 1 or len(humans) != B or len(materials) != B:
+            raise ConfigError(
+                f"a trial batch needs one pair, operator and material per trial, got "
+                f"{len(pairs)}, {len(humans)}, {len(materials)}"
+            )
+        if schedule is not None and B > 1:
+            raise ConfigError("a scheduled admittance runs one trial at a time (batch of 1)")
+        self.batch = B
+        self.models = [robot.new_scene_model() for _ in range(B)]  # private copies
+        self.robots = [dataclasses.replace(robot, mj_model=m) for m in self.models]
+        self.robot = self.robots[0]
+        self.schedule = schedule
+        if schedule is not None:  # the admittance starts in the schedule's first mode
+            first = schedule.modes[0]
+            pairs = [AdmittancePair(first.m_kg, first.b_N_s_per_m)]
+        self.pairs = tuple(pairs)
+        self.humans = tuple(humans)
+        self.config = config
+        self.controller = controller or load_controller_spec()
+        self.faults = faults if faults is not None and faults.active else None
+        self.kin = Kinematics(self.robot)
+        self.workpieces = [Workpiece(m, mat) for m, mat in zip(self.models, materials, strict=True)]
+        dyn = load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
+        self.jpcs = [JointPositionController(r, dyn) for r in self.robots]
+        self.sims = [ArmSimulator(r, j) for r, j in zip(self.robots, self.jpcs, strict=True)]
+        self.physics, self.jpc = side_by_side(self.sims, self.jpcs)
+        self.q_start, self.p_start, self.R_tcp = start_configuration(self.kin)
+        check_limits_within_the_arm(
+            config.safety, self.kin.jacobian(self.q_start, self.robot.tcp_site),
+            self.robot.drilling_axis, self.robot.tau_max, self.robot.qd_max,
+            f"at the trial's start pose ({robot.name})",
+        )  # fmt: skip
+        m0 = self.models[0]
+        self.hand_body = m0.body(C.BODY_HAND).id
+        self.board_site = m0.site(C.SITE_BOARD_FRONT).id
+        #: the boards' front faces along the axis [m], read after the stage moved
+        self.x_surfaces = [0.0] * B
+        #: the stages' positions at the end of the last trials [m] (None: none run yet)
+        self.stage_ys: list[float | None] = [None] * B
+        self._events: list[list[Event]] = [[] for _ in range(B)]  # the current run's
+        self.diagram = self._diagram()
+
+    @property
+    def rate_hz(self) -> float:
+        return self.controller.admittance_rate_hz
+
+    def _emit(self, i: int, event: Event) -> None:
+        self._events[i].append(event)
+
+    def _diagram(self) -> Diagram:
+        cfg, spec, ax, emit = self.config, self.controller, self.robot.drilling_axis, self._emit
+        dt_t, datas = self.jpcs[0].dt, [s.data for s in self.sims]
+        self.task = TrialTask(
+            self.workpieces, datas, self.robot.tau_max, spec.dt_s, cfg.hold_after_stop_s, emit,
+            cfg.display_depth,
+        )  # fmt: skip
+        self.scheduled = AdmittanceSchedule(self.schedule, spec.dt_s, emit)
+        self.operator = Operator(
+            self.models, datas, ax, dt_t, spec.dt_s, [h.m_h for h in self.humans], emit
+        )
+        self.board = Board(self.workpieces, datas, dt_t, ax, cfg.spindle)
+        n_max = round(cfg.max_duration_s / spec.dt_s)
+        self.recorder = Recorder((*SIGNALS, "q_target", "q_meas", "qpos"), n_max)
+
+        def on_stop(i: int, stop: Stop, t: float) -> None:
+            data = {"reason": stop.reason.value, "detail": stop.detail}
+            emit(i, Event(t, EventKind.SAFETY_STOP, data))
+
+        ctrl = Controller(
+            spec, self.kin, self.p_start, self.R_tcp, list(self.pairs), cfg.safety,
+            self.scheduled.pairs, on_stop, stop_ramp_s=cfg.stop_ramp_s, faults=self.faults,
+        )  # fmt: skip
+        return Diagram(
+            self.physics,
+            self.jpc,
+            controller=ctrl,
+            world=[self.operator, self.board],
+            observers=[self.task, self.scheduled],
+            recorder=self.recorder,
+            wrenches={"w_hand": self.hand_body, "w_faces": self.board.bodies},
+        )
+
+    def run_all(
+        self, holes: Sequence[int], rngs: Sequence[np.random.Generator]
+    ) -> list[TrialOutcome]:
+        """Trial ``i`` at ``holes[i]`` (its stage moves the board there first) drawing from
+        ``rngs[i]``; each ends alone. SimulationError: a trial's state went non-finite."""
+        B, ax = self.batch, self.robot.drilling_axis
+        if len(holes) != B or len(rngs) != B:
+            raise ConfigError(f"{B} trials need {B} holes and generators")
+        for ev in self._events:
+            ev.clear()
+        self._settle(holes)
+        humans, fault_rngs = [], []
+        m0 = self.models[0]
+        site_h, site_tip = m0.site(C.SITE_FT_H).id, m0.site(self.robot.tcp_site).id
+        for i, (sim, wp, rng) in enumerate(zip(self.sims, self.workpieces, rngs, strict=True)):
+            data = sim.data
+            self.x_surfaces[i] = self.task.x_surface[i] = float(data.site_xpos[self.board_site][ax])
+            human = Human(self.humans[i], self.jpcs[i].dt, rng)
+            x_h, x_tip = float(data.site_xpos[site_h][ax]), float(data.site_xpos[site_tip][ax])
+            human.reset(x_h, self.x_surfaces[i] + (x_h - x_tip))
+            human.prepare_tremor(round(self.config.max_duration_s / self.jpcs[i].dt) + 1)
+            exc_rng, fault_rng = rng.spawn(2)
+            mat = wp.material
+            wp.set_density(
+                DensityProfile.draw(
+                    mat.density_std, mat.density_corr_length_m, mat.thickness, exc_rng
+                )
+            )
+            self.board.phase[i] = float(exc_rng.uniform(0.0, 2.0 * np.pi))
+            humans.append(human)
+            fault_rngs.append(fault_rng)
+        self.operator.use(humans)
+        self.diagram.seed(fault_rngs, self.q_start)
+        self.diagram.start(self.q_start)
+        for ev in self._events:
+            ev.append(Event(0.0, EventKind.DRIVING))
+        outcomes: list[TrialOutcome | None] = [None] * B
+        live = self.diagram.elements.live
+
+        def done(k: int) -> bool:
+            for i in [i for i in live if self.task.finished(i, k)]:
+                outcomes[i] = self._outcome(i, holes[i], humans[i])
+                self.diagram.retire(i)
+            return not live
+
+        self.diagram.run(self.recorder.n_max, done)
+        for i in list(live):  # the trials that ran to max_duration_s
+            outcomes[i] = self._outcome(i, holes[i], humans[i])
+        bad = [o for o in outcomes if isinstance(o, SimulationError)]
+        if bad:
+            raise bad[0]
+        return outcomes
+
+    def _settle(self, holes: Sequence[int]) -> None:
+        """Hold the start pose with the hands' weight supported while the stages bring the
+        holes."""
+        cfg, dt, B = self.config, self.jpcs[0].dt, self.batch
+        targets, froms, dofs = [], [], []
+        for i, (sim, wp, model) in enumerate(
+            zip(self.sims, self.workpieces, self.models, strict=True)
+        ):
+            data, hole = sim.data, holes[i]
+            sim.reset(self.q_start)
+            if self.stage_ys[i] is None:  # the first trial: the board is already in place
+                wp.select_hole(data, hole, teleport=True)
+            else:  # the stage slides the board from the last hole to this one (during the settle)
+                data.qpos[wp.stage_qadr] = self.stage_ys[i]
+                wp.select_hole(data, hole)
+            set_hand_mass(model, self.hand_body, self.humans[i].m_h)
+            mujoco.mj_forward(model, data)
+            targets.append(wp.stage_target(hole))
+            froms.append(float(data.qpos[wp.stage_qadr]))
+            dofs.append(model.jnt_dofadr[model.actuator_trnid[wp.stage_act, 0]])
+        if isinstance(self.physics, ArmBatch):
+            self.physics.pull()
+        stage = [(s.data, wp.stage_qadr) for s, wp in zip(self.sims, self.workpieces, strict=True)]
+        arrived = np.zeros(B, dtype=bool)
+
+        def at_holes() -> np.ndarray:
+            for i, (data, qadr) in enumerate(stage):
+                arrived[i] = not (
+                    abs(data.qpos[qadr] - targets[i]) > 1e-4 or abs(data.qvel[dofs[i]]) > 1e-3
+                )
+            return arrived
+
+        n_settle = round(cfg.settle_s / dt)
+        ticks = self.diagram.settle(
+            self.q_start, n_settle, at_holes, n_settle + round(cfg.stage_move_max_s / dt)
+        )
+        if ticks is None:
+            late = [holes[i] for i in range(B) if not arrived[i]]
+            raise ConfigError(
+                f"the stage did not reach hole {late[0]} within stage_move_max_s = "
+                f"{cfg.stage_move_max_s} s"
+            )
+        for i in range(B):
+            slide_mm = abs(targets[i] - froms[i]) * 1e3
+            if slide_mm > 1e-6:
+                data_ev = {"hole": holes[i], "distance_mm": slide_mm, "duration_s": ticks[i] * dt}
+                self._events[i].append(Event(0.0, EventKind.STAGE_MOVED, data_ev))
+
+    def _outcome(self, i: int, hole: int, human: Human) -> TrialOutcome | SimulationError:
+        """Trial ``i``'s outcome as it ends (a SimulationError to raise: non-finite)."""
+        rec, spec, safety, pair = self.recorder, self.controller, self.diagram.safety, self.pairs[i]
+        log = TrialLog(
+            np.column_stack([rec.series(s)[:, i].astype(float) for s in SIGNALS]),
+            rec.series("q_target")[:, i].copy(),
+            rec.series("q_meas")[:, i].copy(),
+            rec.series("qpos")[:, i].copy(),
+            tuple(sorted(self._events[i], key=lambda e: e.t)),
+        )
+        keep = [j for j, s in enumerate(SIGNALS) if s != "x_plan"]
+        if not (np.all(np.isfinite(log.data[:, keep])) and np.all(np.isfinite(log.qpos))):
+            return SimulationError(
+                f"the trial's state went non-finite (m = {pair.m:g}, b = {pair.b:g})"
+            )
+        stop = safety.stops[i]
+        wp = self.workpieces[i]
+        self.stage_ys[i] = float(self.sims[i].data.qpos[wp.stage_qadr])
+        return TrialOutcome(
+            log=log,
+            completed=stop is None and human.phase == Phase.DONE,
+            stop=stop,
+            stop_time=None if stop is None else float(safety.stop_time[i]),
+            final_depth=float(wp.depth[hole]),
+            target_depth=self.humans[i].target_depth_m,
+            hole=hole,
+            rate_hz=spec.admittance_rate_hz,
+            faults=self.faults,
+            fault_counts=self._fault_counts(i),
+            force_filter_cutoff_hz=spec.filter_cutoff_hz,
+        )
+
+    def _fault_counts(self, i: int) -> tuple[tuple[str, int], ...]:
+        out: list[tuple[str, int]] = []
+        sf, cf = self.diagram.sensor_faults, self.diagram.command_faults
+        if sf.faults is not None:
+            inj = sf.injectors[i]
+            out += [("spikes", inj.n_spikes), ("dropouts", inj.n_dropouts)]
+        if cf.faults is not None:
+            ch = cf.channels[i]
+            out += [("lost_packets", ch.n_lost), ("stale_packets", ch.n_stale)]
+        return tuple(out)
+
+
+class DrillingTrial(TrialBatch):
+    """One trial (a :class:`TrialBatch` of one) on its own copy of the scene, its diagram built
+    once; ``schedule``: a variable admittance whose first mode replaces ``pair``."""
 
     def __init__(
         self,
@@ -340,191 +616,21 @@ class DrillingTrial:
         faults: FaultConfig | None = None,
         schedule: Schedule | None = None,
     ):
-        model = robot.new_scene_model()  # private copy
-        self.robot = dataclasses.replace(robot, mj_model=model)
-        self.model = model
-        self.schedule = schedule
-        if schedule is not None:  # the admittance starts in the schedule's first mode
-            first = schedule.modes[0]
-            pair = AdmittancePair(first.m_kg, first.b_N_s_per_m)
-        self.pair = pair
-        self.human_params = human
-        self.config = config
-        self.controller = controller or load_controller_spec()
-        self.faults = faults if faults is not None and faults.active else None
-        self.kin = Kinematics(self.robot)
-        self.workpiece = Workpiece(model, material)
-        dyn = load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
-        self.jpc = JointPositionController(self.robot, dyn)
-        self.sim = ArmSimulator(self.robot, self.jpc)
-        self.q_start, self.p_start, self.R_tcp = start_configuration(self.kin)
-        check_limits_within_the_arm(
-            config.safety, self.kin.jacobian(self.q_start, self.robot.tcp_site),
-            self.robot.drilling_axis, self.robot.tau_max, self.robot.qd_max,
-            f"at the trial's start pose ({robot.name})",
-        )  # fmt: skip
-        self.hand_body = model.body(C.BODY_HAND).id
-        self.board_site = model.site(C.SITE_BOARD_FRONT).id
-        self.x_surface = 0.0  # board front face along the axis [m], read after the stage moved
-        self.stage_y: float | None = None  # stage position at the end of the last trial [m]
-
-        self._events: list[Event] = []  # the current run's
-        self.diagram = self._diagram()
+        super().__init__(robot, [pair], [human], [material], config, controller, faults, schedule)
+        self.pair, self.human_params = self.pairs[0], human
+        self.model, self.workpiece, self.sim = self.models[0], self.workpieces[0], self.sims[0]
 
     @property
-    def rate_hz(self) -> float:
-        return self.controller.admittance_rate_hz
+    def x_surface(self) -> float:
+        """The board's front face along the axis [m], read after the stage moved."""
+        return self.x_surfaces[0]
 
-    def _diagram(self) -> Diagram:
-        cfg, spec, ax, emit = (
-            self.config,
-            self.controller,
-            self.robot.drilling_axis,
-            self._events.append,
-        )
-        dt_t = self.jpc.dt
-        self.task = TrialTask(
-            self.workpiece,
-            self.sim.data,
-            self.robot.tau_max,
-            spec.dt_s,
-            cfg.hold_after_stop_s,
-            emit,
-            cfg.display_depth,
-        )
-        self.scheduled = AdmittanceSchedule(self.schedule, spec.dt_s, emit)
-        self.operator = Operator(
-            self.model, self.sim.data, ax, dt_t, spec.dt_s, self.human_params.m_h, emit
-        )
-        self.board = Board(self.workpiece, self.sim.data, dt_t, ax, cfg.spindle)
-        n_max = round(cfg.max_duration_s / spec.dt_s)
-        self.recorder = Recorder((*SIGNALS, "q_target", "q_meas", "qpos"), n_max)
-
-        def on_stop(i: int, stop: Stop, t: float) -> None:
-            emit(
-                Event(
-                    t, EventKind.SAFETY_STOP, {"reason": stop.reason.value, "detail": stop.detail}
-                )
-            )
-
-        ctrl = Controller(
-            spec,
-            self.kin,
-            self.p_start,
-            self.R_tcp,
-            [self.pair],
-            cfg.safety,
-            self.scheduled.pairs,
-            on_stop,
-            stop_ramp_s=cfg.stop_ramp_s,
-            faults=self.faults,
-        )
-        return Diagram(
-            self.sim,
-            self.jpc,
-            controller=ctrl,
-            world=[self.operator, self.board],
-            observers=[self.task, self.scheduled],
-            recorder=self.recorder,
-            wrenches={"w_hand": self.hand_body, "w_faces": self.board.bodies},
-        )
+    @property
+    def stage_y(self) -> float | None:
+        """The stage's position at the end of the last trial [m]."""
+        return self.stage_ys[0]
 
     def run(self, hole: int, rng: np.random.Generator) -> TrialOutcome:
         """One trial at ``hole`` (the stage moves the board there first); SimulationError: the
         state went non-finite."""
-        events, data, ax = self._events, self.sim.data, self.robot.drilling_axis
-        events.clear()
-        self._settle(hole)
-        self.x_surface = self.task.x_surface = float(data.site_xpos[self.board_site][ax])
-        human = Human(self.human_params, self.jpc.dt, rng)
-        x_h = float(data.site_xpos[self.model.site(C.SITE_FT_H).id][ax])
-        x_tip = float(data.site_xpos[self.model.site(self.robot.tcp_site).id][ax])
-        human.reset(x_h, self.x_surface + (x_h - x_tip))
-        human.prepare_tremor(round(self.config.max_duration_s / self.jpc.dt) + 1)
-        exc_rng, fault_rng = rng.spawn(2)
-        mat = self.workpiece.material
-        self.workpiece.set_density(
-            DensityProfile.draw(mat.density_std, mat.density_corr_length_m, mat.thickness, exc_rng)
-        )
-        self.board.phase = float(exc_rng.uniform(0.0, 2.0 * np.pi))
-        self.operator.use(human)
-        self.diagram.seed([fault_rng], self.q_start)
-        self.diagram.start(self.q_start)
-        events.append(Event(0.0, EventKind.DRIVING))
-        self.diagram.run(self.recorder.n_max, self.task.finished)
-        return self._outcome(hole, human)
-
-    def _settle(self, hole: int) -> None:
-        """Hold the start pose with the hand's weight supported while the stage brings the hole."""
-        cfg, sim, data, wp, model = self.config, self.sim, self.sim.data, self.workpiece, self.model
-        sim.reset(self.q_start)
-        if self.stage_y is None:  # the first trial: the board is already in place
-            wp.select_hole(data, hole, teleport=True)
-        else:  # the stage slides the board from the last hole to this one (during the settle)
-            data.qpos[wp.stage_qadr] = self.stage_y
-            wp.select_hole(data, hole)
-        set_hand_mass(model, self.hand_body, self.human_params.m_h)
-        mujoco.mj_forward(model, data)
-        dt = self.jpc.dt
-        y_target, y_from = wp.stage_target(hole), float(data.qpos[wp.stage_qadr])
-        stage_dof = model.jnt_dofadr[model.actuator_trnid[wp.stage_act, 0]]
-
-        def arrived() -> bool:
-            return not (
-                abs(data.qpos[wp.stage_qadr] - y_target) > 1e-4 or abs(data.qvel[stage_dof]) > 1e-3
-            )
-
-        n_settle = round(cfg.settle_s / dt)
-        n = self.diagram.settle(
-            self.q_start, n_settle, arrived, n_settle + round(cfg.stage_move_max_s / dt)
-        )
-        if n is None:
-            raise ConfigError(
-                f"the stage did not reach hole {hole} within stage_move_max_s = "
-                f"{cfg.stage_move_max_s} s"
-            )
-        slide_mm = abs(y_target - y_from) * 1e3
-        if slide_mm > 1e-6:
-            data_ev = {"hole": hole, "distance_mm": slide_mm, "duration_s": n * dt}
-            self._events.append(Event(0.0, EventKind.STAGE_MOVED, data_ev))
-
-    def _outcome(self, hole: int, human: Human) -> TrialOutcome:
-        rec, spec, safety = self.recorder, self.controller, self.diagram.safety
-        log = TrialLog(
-            np.column_stack([rec.series(s)[:, 0].astype(float) for s in SIGNALS]),
-            rec.series("q_target")[:, 0].copy(),
-            rec.series("q_meas")[:, 0].copy(),
-            rec.series("qpos")[:, 0].copy(),
-            tuple(sorted(self._events, key=lambda e: e.t)),
-        )
-        keep = [i for i, s in enumerate(SIGNALS) if s != "x_plan"]
-        if not (np.all(np.isfinite(log.data[:, keep])) and np.all(np.isfinite(log.qpos))):
-            raise SimulationError(
-                f"the trial's state went non-finite (m = {self.pair.m:g}, b = {self.pair.b:g})"
-            )
-        stop = safety.stops[0]
-        self.stage_y = float(self.sim.data.qpos[self.workpiece.stage_qadr])
-        return TrialOutcome(
-            log=log,
-            completed=stop is None and human.phase == Phase.DONE,
-            stop=stop,
-            stop_time=None if stop is None else float(safety.stop_time[0]),
-            final_depth=float(self.workpiece.depth[hole]),
-            target_depth=self.human_params.target_depth_m,
-            hole=hole,
-            rate_hz=spec.admittance_rate_hz,
-            faults=self.faults,
-            fault_counts=self._fault_counts(),
-            force_filter_cutoff_hz=spec.filter_cutoff_hz,
-        )
-
-    def _fault_counts(self) -> tuple[tuple[str, int], ...]:
-        out: list[tuple[str, int]] = []
-        sf, cf = self.diagram.sensor_faults, self.diagram.command_faults
-        if sf.faults is not None:
-            inj = sf.injectors[0]
-            out += [("spikes", inj.n_spikes), ("dropouts", inj.n_dropouts)]
-        if cf.faults is not None:
-            ch = cf.channels[0]
-            out += [("lost_packets", ch.n_lost), ("stale_packets", ch.n_stale)]
-        return tuple(out)
+        return self.run_all([hole], [rng])[0]

@@ -3,8 +3,8 @@
 Per sample: [Sensors → SensorFaultBlock → Safety → Admittance] → observers → [IK] → a sample
 recorder; per tick: [References → CommandFaultBlock] or a reference block → world → Servo → a tick
 recorder → Physics (brackets: with a :class:`Controller`). Phases: :meth:`Diagram.settle`,
-:meth:`Diagram.start`, :meth:`Diagram.run`; used by the trial, the episodes and the
-identification sweeps (docs/episodes.md).
+:meth:`Diagram.start`, :meth:`Diagram.run`, each loop ending alone by :meth:`Diagram.retire`; used
+by the trials (one or B), the episodes and the identification sweeps (docs/episodes.md).
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.jpc import JointPositionController
 from cobot_drill.control.safety import SafetyLimits, Stop
 from cobot_drill.control.spec import ControllerSpec
+from cobot_drill.errors import ConfigError
 from cobot_drill.loop.blocks import (
     IK,
     Admittance,
@@ -110,6 +111,13 @@ class Diagram:
         tick.append(self.phys)
         self.blocks = (*sample, *tick)
         self.loop = Loop(self.blocks, ticks_per_sample or 1, physics.batch)
+        #: The loops still running (a retired one is held: :meth:`retire`).
+        self.elements = self.loop.elements
+        follow = [getattr(p, "follow", None) for p in (physics, jpc)]
+        self._follows = all(f is not None for f in follow)
+        if self._follows:
+            for f in follow:
+                f(self.elements.live)
 
     def seed(self, rngs: list[np.random.Generator], q0: np.ndarray) -> None:
         """The injected faults' generators for the next run (one per loop; the sensor and the
@@ -121,27 +129,58 @@ class Diagram:
         self,
         q_hold: np.ndarray,
         n_min: int,
-        until: Callable[[], bool] | None = None,
+        until: Callable[[], bool | np.ndarray] | None = None,
         n_max: int | None = None,
-    ) -> int | None:
+    ) -> np.ndarray | None:
         """Hold ``q_hold`` [rad] with the world at rest (``Block.rest``; JPC and physics only) for
-        ``n_min`` ticks and until ``until()``; the ticks run, None if not within ``n_max``."""
+        ``n_min`` ticks and until ``until()`` (a bool, or (B,): loop i is held, paused, from its
+        own arrival while the others settle); the ticks each loop ran (B,), None if one did not
+        arrive within ``n_max``. ConfigError: a pause on a physics that cannot pause a loop."""
         for b in self.blocks:
             b.rest()
         q = np.ascontiguousarray(np.broadcast_to(q_hold, self.jpc.tau_buffer.shape), dtype=float)
-        hold, step = self.servo.hold, self.phys.update
+        hold, step, el = self.servo.hold, self.phys.update, self.elements
+        el.restart()
+        ticks = np.zeros(el.batch, dtype=int)
         n = 0
-        while n < n_min or (until is not None and not until()):
+        while True:
+            if n >= n_min:
+                if until is None:
+                    break
+                arrived = np.broadcast_to(until(), (el.batch,))
+                for i in [i for i in el.live if arrived[i]]:
+                    ticks[i] = n
+                    self._pause(i)
+                if not el.live:
+                    return ticks
             if n_max is not None and n >= n_max:
                 return None
             hold(q)
             step(0, 0)
             n += 1
-        return n
+        ticks[:] = n
+        return ticks
+
+    def _pause(self, i: int) -> None:
+        el = self.elements
+        if not self._follows and len(el.live) > 1:
+            raise ConfigError(
+                f"{type(self.physics).__name__} steps its loops together: loop {i} cannot stop "
+                "alone (use world.arms.side_by_side)"
+            )
+        el.retire(i)
+
+    def retire(self, i: int) -> None:
+        """Loop ``i`` ends here: its physics and JPC are held, the IK keeps its target (its
+        ``unreachable`` flag), the per-loop blocks skip it; the others run on."""
+        self._pause(i)
+        if self.controller is not None:
+            self.ik.unreachable[i] = True
 
     def start(self, q0: np.ndarray) -> None:
         """Reset every block, tare the sensors and start the controller at rest at ``q0`` [rad]
         ((n,) or (B, n)), then the other blocks (``Block.start``)."""
+        self.elements.restart()
         self.loop.reset()
         if self.controller is not None:
             self.sensors.tare()

@@ -49,16 +49,40 @@ class Rate(enum.Enum):
     TICK = "tick"  # once per 1 ms JPC tick
 
 
+class Elements:
+    """Which of the B loops still run: ``mask`` (B,) bools, ``live`` their indices in order (one
+    list, changed in place: blocks keep it). A retired loop is held as it was (its physics is not
+    stepped, its per-loop blocks skip it) while the others go on."""
+
+    def __init__(self, batch: int):
+        self.batch = int(batch)
+        self.mask = np.ones(self.batch, dtype=bool)
+        self.live: list[int] = list(range(self.batch))
+
+    def restart(self) -> None:
+        """Every loop runs again."""
+        self.mask[:] = True
+        self.live[:] = range(self.batch)
+
+    def retire(self, i: int) -> None:
+        """Loop ``i`` stops here."""
+        if self.mask[i]:
+            self.mask[i] = False
+            self.live.remove(i)
+
+
 class Bus:
     """The signals of one loop: name → array (B, ...); a block creates only its declared outputs
     and reads its declared inputs as read-only views. Scalar float signals are rows of one
-    :attr:`arena` (slots, B), so that a recorder copies them in one operation."""
+    :attr:`arena` (slots, B), so that a recorder copies them in one operation; :attr:`elements`:
+    the loops still running (:class:`Elements`)."""
 
     #: Rows of the arena; scalar float signals beyond them get arrays of their own.
     ARENA_SLOTS = 64
 
     def __init__(self, batch: int):
         self.batch = int(batch)
+        self.elements = Elements(self.batch)
         self._signals: dict[str, np.ndarray] = {}
         self.owner: dict[str, str] = {}
         self.arena = np.zeros((self.ARENA_SLOTS, self.batch))
@@ -177,6 +201,7 @@ class Loop:
 
     def __init__(self, blocks: Sequence[Block], ticks_per_sample: int, batch: int):
         self.bus = bus = Bus(batch)
+        self.elements = bus.elements
         self.blocks = tuple(blocks)
         for b in self.blocks:
             bus._block = b

@@ -5,7 +5,7 @@ signals (models: docs/operator.md, docs/workpiece.md, docs/episodes.md)."""
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import mujoco
 import numpy as np
@@ -19,12 +19,12 @@ from cobot_drill.world.workpiece import Workpiece
 
 
 class Operator(Block):
-    """The scripted operator on one arm (:class:`~cobot_drill.world.human.Human`, set per run
-    by :meth:`use`); the inputs are the AR display's (held from the last sample).
+    """The scripted operators of B arms (:class:`~cobot_drill.world.human.Human`, one per arm,
+    set per run by :meth:`use`); the inputs are the AR display's (held from the last sample).
 
-    ``w_hand``: the force along the axis and the hand's weight m_h·g supported [N];
-    ``x_plan``: the intended handle position [m] (NaN once released), written at a sample's last
-    tick; ``target_reached``: judged at this sample.
+    ``w_hand``: the force along the axis and the hand's weight m_h·g supported [N] (``m_h`` per
+    arm (B,)); ``x_plan``: the intended handle position [m] (NaN once released), written at a
+    sample's last tick; ``target_reached``: judged at this sample. ``emit(i, event)``.
     """
 
     rate = Rate.TICK
@@ -33,83 +33,92 @@ class Operator(Block):
 
     def __init__(
         self,
-        model: mujoco.MjModel,
-        data: mujoco.MjData,
+        models: Sequence[mujoco.MjModel],
+        datas: Sequence[mujoco.MjData],
         axis: int,
         dt_tick: float,
         dt_sample: float,
-        m_h: float,
-        emit: Callable[[Event], None],
+        m_h: Sequence[float],
+        emit: Callable[[int, Event], None],
     ):
-        self.model, self.data = model, data
-        self.w_support = m_h * GRAVITY
+        self.models, self.datas = tuple(models), tuple(datas)
+        self.w_support = [m * GRAVITY for m in m_h]
         self.axis = int(axis)
         self.dt = float(dt_tick)
         self.dt_sample = float(dt_sample)
         self.emit = emit
-        self.hand = model.body(C.BODY_HAND).id
-        self.handle = model.site(C.SITE_FT_H).id
+        self.hand = models[0].body(C.BODY_HAND).id
+        self.handle = models[0].site(C.SITE_FT_H).id
         self._last_tick = round(self.dt_sample / self.dt) - 1
-        self._handle_pos = data.site_xpos[self.handle]  # a view of the MjData, made once
+        self._handle_pos = [d.site_xpos[self.handle] for d in datas]  # views, made once
+        self._x_prev = [0.0] * len(datas)
 
-    def use(self, human: Human) -> None:
-        """The operator of the next run."""
-        self.human = human
+    def use(self, humans: Sequence[Human]) -> None:
+        """The operators of the next run (one per arm)."""
+        self.humans = tuple(humans)
 
     def connect(self, bus: Bus) -> None:
         self.display_depth, self.in_contact = bus["display_depth"], bus["in_contact"]
         self.depth = bus["depth"]
+        self.live = bus.elements.live
 
     def declare(self, bus: Bus) -> None:
         self.w_hand = bus.add("w_hand", (6,))
-        self._w = self.w_hand[0]
+        self._w = list(self.w_hand)  # row views
         self.phase = bus.add("human_phase", dtype=int)
         self.x_plan = bus.add("x_plan")
         self.reached = bus.add("target_reached", dtype=bool)
 
     def rest(self) -> None:
-        """The hand's weight supported, no force along the axis."""
-        self._w[:] = 0.0
-        self._w[2] = self.w_support
+        """The hands' weight supported, no force along the axis."""
+        for w, support in zip(self._w, self.w_support, strict=True):
+            w[:] = 0.0
+            w[2] = support
 
     def start(self) -> None:
-        self._x_prev = self._handle_pos.item(self.axis)
-        self.phase[0] = self.human.phase
-        self.reached[0] = False
-        self.x_plan[0] = self.human.plan(self.human.t)[0]
+        for i, h in enumerate(self.humans):
+            self._x_prev[i] = self._handle_pos[i].item(self.axis)
+            self.phase[i] = h.phase
+            self.reached[i] = False
+            self.x_plan[i] = h.plan(h.t)[0]
 
     def update(self, k: int, j: int) -> None:
-        h, ax = self.human, self.axis
-        x = self._handle_pos.item(ax)
-        v = (x - self._x_prev) / self.dt
-        self._x_prev = x
-        before = h.phase
-        out = h.step(x, v, self.display_depth.item(0), self.in_contact.item(0),
-                     self.depth.item(0))  # fmt: skip
-        if h.phase is not before:
-            t = k * self.dt_sample
-            if out.released:
-                set_hand_mass(self.model, self.hand, 0.0)
-                self.emit(Event(t, EventKind.RELEASE))
-            else:
-                self.emit(Event(t, EventKind.OPERATOR_PHASE, {"phase": h.phase.name.lower()}))
-            self.phase[0] = h.phase
-        if j == 0:
-            self.reached[0] = out.target_reached
-        elif out.target_reached:
-            self.reached[0] = True
-        w = self._w
-        w[ax] = out.F_x
-        w[2] = 0.0 if h.released else self.w_support
-        if j == self._last_tick:  # x_plan is logged at the samples: the plan after this tick
-            self.x_plan[0] = math.nan if h.released else h.plan(h.t)[0]
+        ax, x_prev = self.axis, self._x_prev
+        last = j == self._last_tick
+        for i in self.live:
+            h = self.humans[i]
+            x = self._handle_pos[i].item(ax)
+            v = (x - x_prev[i]) / self.dt
+            x_prev[i] = x
+            before = h.phase
+            out = h.step(x, v, self.display_depth.item(i), self.in_contact.item(i),
+                         self.depth.item(i))  # fmt: skip
+            if h.phase is not before:
+                t = k * self.dt_sample
+                if out.released:
+                    set_hand_mass(self.models[i], self.hand, 0.0)
+                    self.emit(i, Event(t, EventKind.RELEASE))
+                else:
+                    self.emit(
+                        i, Event(t, EventKind.OPERATOR_PHASE, {"phase": h.phase.name.lower()})
+                    )
+                self.phase[i] = h.phase
+            if j == 0:
+                self.reached[i] = out.target_reached
+            elif out.target_reached:
+                self.reached[i] = True
+            w = self._w[i]
+            w[ax] = out.F_x
+            w[2] = 0.0 if h.released else self.w_support[i]
+            if last:  # x_plan is logged at the samples: the plan after this tick
+                self.x_plan[i] = math.nan if h.released else h.plan(h.t)[0]
 
 
 class Board(Block):
-    """The workpiece at every tick (one arm): the cutting law deepens the active hole and the
-    spindle ripple acts on its face, ``w_faces`` (1, n_faces, 6) [N] (docs/workpiece.md).
+    """The workpieces of B arms at every tick: the cutting law deepens each active hole and the
+    spindle ripple acts on its face, ``w_faces`` (B, n_faces, 6) [N] (docs/workpiece.md).
 
-    ``spindle`` None: no ripple; ``phase``: the ripple's φ [rad] (a trial draws it per run).
+    ``spindle`` None: no ripple; ``phase``: each ripple's φ [rad] (a trial draws it per run).
     """
 
     rate = Rate.TICK
@@ -117,47 +126,52 @@ class Board(Block):
 
     def __init__(
         self,
-        workpiece: Workpiece,
-        data: mujoco.MjData,
+        workpieces: Sequence[Workpiece],
+        datas: Sequence[mujoco.MjData],
         dt: float,
         axis: int = 0,
         spindle: SpindleParams | None = None,
-        phase: float = 0.0,
     ):
-        self.wp, self.data, self.dt = workpiece, data, float(dt)
+        self.wps, self.datas, self.dt = tuple(workpieces), tuple(datas), float(dt)
         self.axis = int(axis)
         on = spindle is not None and spindle.ripple_fraction > 0 and spindle.frequency_hz > 0
         self.ripple = spindle.ripple_fraction if on else 0.0
         self.omega = 2.0 * math.pi * spindle.frequency_hz if on else 0.0
-        self.phase = float(phase)
-        self._n = 0
+        self.phase = [0.0] * len(self.wps)
+        self._n = [0] * len(self.wps)
 
     @property
     def bodies(self) -> range:
         """The cutting faces' body ids (consecutive), the bodies of ``w_faces``."""
-        f = self.wp.face_bodies
+        f = self.wps[0].face_bodies
         return range(f[0], f[0] + len(f))
 
     def declare(self, bus: Bus) -> None:
-        self.w_faces = bus.add("w_faces", (len(self.wp.face_bodies), 6))
+        self.w_faces = bus.add("w_faces", (len(self.wps[0].face_bodies), 6))
+
+    def connect(self, bus: Bus) -> None:
+        self.live = bus.elements.live
 
     def rest(self) -> None:
         self.w_faces[:] = 0.0
 
     def reset(self) -> None:
-        self._n = 0
+        self._n = [0] * len(self.wps)
         self.w_faces[:] = 0.0
-        self._w_face = self.w_faces[0, self.wp.active]  # a view, made once per run
+        # views, made once per run
+        self._w_face = [self.w_faces[i, wp.active] for i, wp in enumerate(self.wps)]
 
     def update(self, k: int, j: int) -> None:
-        wp = self.wp
-        wp.step(self.data, self.dt)
-        if self.ripple:
-            n = self._n
-            self._n = n + 1
-            self._w_face[self.axis] = (
-                -self.ripple * wp.thrust * math.sin(self.omega * n * self.dt + self.phase)
-            )
+        ripple, n = self.ripple, self._n
+        for i in self.live:
+            wp = self.wps[i]
+            wp.step(self.datas[i], self.dt)
+            if ripple:
+                n_i = n[i]
+                n[i] = n_i + 1
+                self._w_face[i][self.axis] = (
+                    -ripple * wp.thrust * math.sin(self.omega * n_i * self.dt + self.phase[i])
+                )
 
 
 class PassiveHand(Block):

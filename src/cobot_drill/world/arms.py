@@ -1,0 +1,142 @@
+"""B single arms side by side, each stepped by its own code: the :class:`~.sim.ArmPhysics` ports
+(B, ...) over B :class:`~.sim.ArmSimulator` (:class:`ArmBatch`) and the JPC's over B one-arm
+controllers (:class:`JPCBatch`), so that every arm's numbers are those it has alone. Both follow
+the loop's :class:`~cobot_drill.loop.scheduler.Elements`: a retired arm is neither computed nor
+stepped. :func:`side_by_side`: one arm is the arm itself (its views, no copies).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from cobot_drill.control.jpc import JointPositionController
+from cobot_drill.errors import InputError
+from cobot_drill.world.sim import ArmSimulator
+
+
+class ArmBatchError(InputError):
+    """Arms of a batch that do not share a layout or a controller."""
+
+
+def _rows(a: np.ndarray) -> list[np.ndarray]:
+    """Row views (1, ...) of ``a`` (B, ...), made once."""
+    return [a[i : i + 1] for i in range(a.shape[0])]
+
+
+class _RowCache:
+    """Row views of the last array passed (the loop passes the same arrays every tick)."""
+
+    __slots__ = ("rows", "src")
+
+    def __init__(self) -> None:
+        self.src: np.ndarray | None = None
+        self.rows: list[np.ndarray] = []
+
+    def of(self, a: np.ndarray) -> list[np.ndarray]:
+        if a is not self.src:
+            self.src, self.rows = a, _rows(a)
+        return self.rows
+
+
+class ArmBatch:
+    """The ports of B :class:`~.sim.ArmSimulator` of one layout; :meth:`apply_torques` steps each
+    live arm by its own ``apply_torques`` (the wrenches copied in, the state copied out).
+
+    Ports: ``q_meas``, ``qd_meas`` (B, n) [rad, rad/s], ``sensordata`` (B, nsensordata),
+    ``qpos`` (B, nq), ``xfrc`` (B, nbody, 6) [N, N*m]; :meth:`pull` after changing an arm's MjData.
+    """
+
+    def __init__(self, sims: Sequence[ArmSimulator]):
+        if not sims:
+            raise ArmBatchError("a batch needs at least one arm")
+        m0 = sims[0].model
+        for s in sims:
+            m = s.model
+            if (m.nq, m.nv, m.nbody, m.nsensordata) != (m0.nq, m0.nv, m0.nbody, m0.nsensordata):
+                raise ArmBatchError("the arms of a batch must share their scene's layout")
+        self.sims = tuple(sims)
+        self.robot = sims[0].robot
+        self.model = m0
+        self.batch = B = len(sims)
+        n, qa, da = self.robot.n_joints, int(self.robot.qpos_adr[0]), int(self.robot.dof_adr[0])
+        self.qpos = np.zeros((B, m0.nq))
+        self.q_meas = self.qpos[:, qa : qa + n]
+        self.qd_meas = np.zeros((B, n))
+        self.sensordata = np.zeros((B, m0.nsensordata))
+        self.xfrc = np.zeros((B, m0.nbody, 6))
+        self._da = da
+        self._tau = _RowCache()
+        self._live: list[int] = list(range(B))
+        self.pull()
+
+    def follow(self, live: list[int]) -> None:
+        """Step only the arms in ``live`` (the loop's ``Elements.live``, kept)."""
+        self._live = live
+
+    def pull(self, i: int | None = None) -> None:
+        """Copy arm ``i``'s state (every arm's: None) from its MjData into the ports."""
+        n, da = self.robot.n_joints, self._da
+        for j in range(self.batch) if i is None else (i,):
+            d = self.sims[j].data
+            self.qpos[j] = d.qpos
+            self.qd_meas[j] = d.qvel[da : da + n]
+            self.sensordata[j] = d.sensordata
+            self.xfrc[j] = d.xfrc_applied
+
+    def apply_torques(self, tau: np.ndarray) -> None:
+        """Hold ``tau`` (B, n) [N*m] and ``xfrc`` over one 1 ms tick on every live arm."""
+        rows, sims, n, da = self._tau.of(tau), self.sims, self.robot.n_joints, self._da
+        qpos, qd, sd, xfrc = self.qpos, self.qd_meas, self.sensordata, self.xfrc
+        for i in self._live:
+            s = sims[i]
+            d = s.data
+            d.xfrc_applied[...] = xfrc[i]
+            s.apply_torques(rows[i])
+            qpos[i] = d.qpos
+            qd[i] = d.qvel[da : da + n]
+            sd[i] = d.sensordata
+
+
+class JPCBatch:
+    """The JPC's ports (:class:`~cobot_drill.control.jpc.JointPositionController`, (B, n)) over B
+    one-arm controllers, each computing its live arm by its own ``compute``."""
+
+    def __init__(self, jpcs: Sequence[JointPositionController]):
+        if not jpcs or any(j.batch != 1 or j.n != jpcs[0].n for j in jpcs):
+            raise ArmBatchError("a JPC batch needs one-arm controllers of one joint count")
+        self.jpcs = tuple(jpcs)
+        self.batch = B = len(jpcs)
+        self.n = n = jpcs[0].n
+        self.dt = jpcs[0].dt
+        self.tau_buffer = np.zeros((B, n))
+        self.tau_cmd_buffer = np.zeros((B, n))
+        self._caches = (_RowCache(), _RowCache(), _RowCache())
+        self._live: list[int] = list(range(B))
+
+    def follow(self, live: list[int]) -> None:
+        """Compute only the arms in ``live`` (the loop's ``Elements.live``, kept)."""
+        self._live = live
+
+    def compute(self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray) -> None:
+        """One 1 ms update of every live arm; inputs (B, n), outputs in the buffers (B, n)."""
+        c_ref, c_q, c_qd = self._caches
+        r, rq, rqd = c_ref.of(q_ref), c_q.of(q), c_qd.of(qd)
+        tau, tau_cmd, jpcs = self.tau_buffer, self.tau_cmd_buffer, self.jpcs
+        for i in self._live:
+            j = jpcs[i]
+            j.compute(r[i], rq[i], rqd[i])
+            tau[i] = j.tau_buffer[0]
+            tau_cmd[i] = j.tau_cmd_buffer[0]
+
+
+def side_by_side(
+    sims: Sequence[ArmSimulator], jpcs: Sequence[JointPositionController]
+) -> tuple[ArmSimulator | ArmBatch, JointPositionController | JPCBatch]:
+    """The physics and the JPC of a loop over these arms: one arm itself, else the batches."""
+    if len(sims) != len(jpcs):
+        raise ArmBatchError(f"{len(sims)} arms and {len(jpcs)} controllers")
+    if len(sims) == 1:
+        return sims[0], jpcs[0]
+    return ArmBatch(sims), JPCBatch(jpcs)

@@ -1,0 +1,97 @@
+"""Batched trials (issue 25, item 1): B trials through one diagram, each bit for bit the trial it
+is alone, each ending alone (robot named: iiwa7)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from cobot_drill.control.admittance import AdmittancePair
+from cobot_drill.control.parameter_sets import get_set
+from cobot_drill.errors import ConfigError
+from cobot_drill.experiments.session import SetPlan, run_set, run_sets
+from cobot_drill.experiments.trial import TrialBatch, load_trial_config
+from cobot_drill.model.robots import load_named_robot
+from cobot_drill.world.human import load_human
+from cobot_drill.world.workpiece import load_material
+
+ROBOT = "iiwa7"
+
+
+@pytest.fixture(scope="module")
+def iiwa7():
+    return load_named_robot(ROBOT)
+
+
+def _same_outcome(a, b) -> None:
+    """Every logged array equal (np.array_equal, NaN where NaN), events and summary alike."""
+    la, lb = a.log.as_dict(), b.log.as_dict()
+    assert la.keys() == lb.keys()
+    for name in la:
+        assert np.array_equal(la[name], lb[name], equal_nan=True), name
+    assert a.log.events == b.log.events
+    assert (a.completed, a.stop, a.stop_time, a.final_depth, a.hole) == (
+        b.completed, b.stop, b.stop_time, b.final_depth, b.hole,
+    )  # fmt: skip
+
+
+def test_sets_side_by_side_are_the_sets_alone(iiwa7):
+    """Two seeds of set II, one of set III and an unstable pair (m = 50, b = 200: stopped by the
+    safety layer, so it ends early and alone), two repetitions (the second slides the stage, a
+    settle of its own length per trial) in one batch, against run_set one by one."""
+    human, material, cfg = load_human(), load_material(), load_trial_config()
+    II, III = (get_set(n) for n in ("II", "III"))
+    plans = [
+        SetPlan("II", AdmittancePair(II.m, II.b), human, 0),
+        SetPlan("II", AdmittancePair(II.m, II.b), human, 1),
+        SetPlan("III", AdmittancePair(III.m, III.b), human, 0),
+        SetPlan("50,200", AdmittancePair(50.0, 200.0), human, 0),
+    ]
+    batch = run_sets(iiwa7, plans, material, cfg, reps=2)
+    alone = [run_set(iiwa7, p.name, p.admittance, p.human, material, cfg, 2, p.seed) for p in plans]
+    assert alone[3].outcomes[0].stop is not None  # the early end is exercised
+    durations = {len(o.log.data) for r in alone for o in r.outcomes}
+    assert len(durations) > 2  # the trials end at different samples
+    for b, a in zip(batch, alone, strict=True):
+        for ob, oa in zip(b.outcomes, a.outcomes, strict=True):
+            _same_outcome(ob, oa)
+        assert [dataclasses.asdict(m) for m in b.metrics] == [
+            dataclasses.asdict(m) for m in a.metrics
+        ]
+
+
+def test_batch_refuses_mismatched_inputs(iiwa7):
+    with pytest.raises(ConfigError, match="one pair, operator and material per trial"):
+        TrialBatch(
+            iiwa7, [AdmittancePair(20.0, 900.0)] * 2, [load_human()], [load_material()] * 2,
+            load_trial_config(),
+        )  # fmt: skip
+
+
+def test_batch_with_faults_on_elastic_joints():
+    """The physical arm (elastic joints, their JPC) with sensor and command faults: three trials of
+    one batch against each alone (one generator per trial feeds its faults; the trials end at different samples)."""
+    from cobot_drill.experiments.trial import DrillingTrial
+    from cobot_drill.world.faults import CommandFaults, FaultConfig, SensorFaults
+
+    robot = load_named_robot("iiwa7_physical")
+    faults = FaultConfig(
+        SensorFaults(noise_std_N=0.5, spike_rate_hz=2.0, spike_amplitude_N=5.0),
+        CommandFaults(latency_ms=1),
+    )
+    human, material, cfg = load_human(), load_material(), load_trial_config()
+    pairs = [
+        AdmittancePair(35.0, 1100.0),
+        AdmittancePair(20.0, 900.0),
+        AdmittancePair(35.0, 1100.0),
+    ]
+    seeds = [0, 0, 5]
+    batch = TrialBatch(robot, pairs, [human] * 3, [material] * 3, cfg, faults=faults)
+    together = batch.run_all([0, 0, 0], [np.random.default_rng([s, 0]) for s in seeds])
+    for pair, seed, ob in zip(pairs, seeds, together, strict=True):
+        alone = DrillingTrial(robot, pair, human, material, cfg, faults=faults)
+        oa = alone.run(0, np.random.default_rng([seed, 0]))
+        _same_outcome(ob, oa)
+        assert ob.fault_counts == oa.fault_counts and ob.fault_counts
