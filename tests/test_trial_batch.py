@@ -71,8 +71,9 @@ def test_batch_refuses_mismatched_inputs(iiwa7):
 
 
 def test_batch_with_faults_on_elastic_joints():
-    """The physical arm (elastic joints, their JPC) with sensor and command faults: three trials of
-    one batch against each alone (one generator per trial feeds its faults; the trials end at different samples)."""
+    """The physical arm (elastic joints, their JPC) with sensor and command faults: three trials
+    of one batch against each alone (one generator per trial feeds its faults; the trials end at
+    different samples)."""
     from cobot_drill.experiments.trial import DrillingTrial
     from cobot_drill.world.faults import CommandFaults, FaultConfig, SensorFaults
 
@@ -95,3 +96,33 @@ def test_batch_with_faults_on_elastic_joints():
         oa = alone.run(0, np.random.default_rng([seed, 0]))
         _same_outcome(ob, oa)
         assert ob.fault_counts == oa.fault_counts and ob.fault_counts
+
+
+def test_run_batch_is_run_trial():
+    """The API: run_batch in batches of 2 (three trials: a batch of one at the end)."""
+    from cobot_drill import run_batch, run_trial
+
+    pairs, seeds = [(35.0, 1100.0), (20.0, 900.0), (35.0, 1100.0)], [0, 1, 2]
+    together = run_batch(pairs, seeds, robot=ROBOT, batch=2)
+    for (m, b), s, r in zip(pairs, seeds, together, strict=True):
+        alone = run_trial(m, b, seed=s, robot=ROBOT)
+        _same_outcome(r.outcome, alone.outcome)
+        assert dataclasses.asdict(r.metrics) == dataclasses.asdict(alone.metrics)
+        assert (r.pair, r.seed) == (alone.pair, alone.seed)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"pairs": [(35.0, 1100.0)], "seeds": [0, 1]}, "one seed per pair"),
+        ({"pairs": [(35.0, 1100.0)], "seeds": [0], "batch": 0}, "batch"),
+        ({"pairs": [(0.0, 1100.0)], "seeds": [0]}, "m"),
+        ({"pairs": [(35.0, 1100.0)], "seeds": [-1]}, "seed"),
+    ],
+)
+def test_run_batch_refuses_bad_input(kwargs, match):
+    from cobot_drill import run_batch
+    from cobot_drill.errors import InputError
+
+    with pytest.raises(InputError, match=match):
+        run_batch(robot=ROBOT, **kwargs)

@@ -7,7 +7,8 @@ The main entry points are exported here, each imported when first used (so ``imp
 loads neither the simulator nor the plotting stack):
 
 * experiments: :func:`run_trial` (one trial, one call), :func:`run_trials`, :func:`run_set`,
-  :func:`compute_metrics`;
+  batched (B trials through one loop, each bit for bit alone): :func:`run_batch`,
+  :func:`run_sets`; :func:`compute_metrics`;
 * the prediction of a scenario: :func:`predict` (continuous, sampled, the robot as simulated),
   :func:`assess_pair`, :func:`worst_case`;
 * maps: :func:`stability_map`, :func:`transparency_map`, :class:`MapGrid`, :func:`paper_plant`;
@@ -44,12 +45,16 @@ _LAZY: dict[str, str] = {
     "load_robot": "cobot_drill.model.robots",
     "run_trial": "cobot_drill.experiments.api",
     "run_trials": "cobot_drill.experiments.api",
+    "run_batch": "cobot_drill.experiments.api",
     "TrialResult": "cobot_drill.experiments.api",
     "run_set": "cobot_drill.experiments.session",
+    "run_sets": "cobot_drill.experiments.session",
+    "SetPlan": "cobot_drill.experiments.session",
     "SetResult": "cobot_drill.experiments.session",
     "compute_metrics": "cobot_drill.experiments.metrics",
     "TrialMetrics": "cobot_drill.experiments.metrics",
     "DrillingTrial": "cobot_drill.experiments.trial",
+    "TrialBatch": "cobot_drill.experiments.trial",
     "TrialConfig": "cobot_drill.experiments.trial",
     "load_trial_config": "cobot_drill.experiments.trial",
     "predict": "cobot_drill.report.maps",

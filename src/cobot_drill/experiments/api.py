@@ -6,7 +6,7 @@ trial of ``run_drill.py --m M --b B --seed S``."""
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -19,13 +19,14 @@ from cobot_drill.experiments.metrics import TrialMetrics, compute_metrics
 from cobot_drill.experiments.session import SetResult, run_set
 from cobot_drill.experiments.trial import (
     DrillingTrial,
+    TrialBatch,
     TrialConfig,
     TrialOutcome,
     load_trial_config,
 )
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import check_drilling_robot, load_named_robot
-from cobot_drill.run.quantities import ADMITTANCE_DAMPING, ADMITTANCE_MASS, REPS, SEED
+from cobot_drill.run.quantities import ADMITTANCE_DAMPING, ADMITTANCE_MASS, BATCH, REPS, SEED
 from cobot_drill.world.human import HumanParams, load_human
 from cobot_drill.world.workpiece import Material, load_material
 
@@ -119,6 +120,40 @@ def run_trial(
     t = DrillingTrial(rob, pair, hum, mat, cfg, spec)
     outcome = t.run(0, np.random.default_rng([seed, 0]))
     return TrialResult(outcome, compute_metrics(outcome, 0), pair, mat, hum, cfg, spec, seed)
+
+
+def run_batch(
+    pairs: Sequence[tuple[float, float]],
+    seeds: Sequence[int],
+    *,
+    material: str | Material | None = None,
+    human: str | HumanParams = "human",
+    trial: str | Path | TrialConfig = "trial",
+    controller: str | Path | ControllerSpec | None = None,
+    robot: str | RobotModel = DEFAULT_ROBOT,
+    batch: int = 32,
+) -> list[TrialResult]:
+    """``run_trial(m, b, seed=s)`` for every ``(m, b)`` of ``pairs`` with its seed, ``batch`` at a
+    time through one loop (:class:`~.trial.TrialBatch`): each result bit for bit run_trial's.
+
+    InputError: bad inputs (before anything runs); SimulationError: a state went non-finite.
+    """
+    if len(pairs) != len(seeds):
+        raise ConfigError(f"{len(pairs)} pairs and {len(seeds)} seeds: give one seed per pair")
+    BATCH.check(batch, "batch")
+    checked = [AdmittancePair(*check_pair(m, b)) for m, b in pairs]
+    for s in seeds:
+        SEED.check(s, "seed")
+    mat, hum, cfg, spec, rob = resolve_inputs(material, human, trial, controller, robot)
+    out: list[TrialResult] = []
+    for lo in range(0, len(checked), batch):
+        part, part_seeds = checked[lo : lo + batch], seeds[lo : lo + batch]
+        B = len(part)
+        t = TrialBatch(rob, part, [hum] * B, [mat] * B, cfg, spec)
+        rngs = [np.random.default_rng([s, 0]) for s in part_seeds]
+        for pair, s, o in zip(part, part_seeds, t.run_all([0] * B, rngs), strict=True):
+            out.append(TrialResult(o, compute_metrics(o, 0), pair, mat, hum, cfg, spec, s))
+    return out
 
 
 def run_trials(

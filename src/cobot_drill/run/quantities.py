@@ -132,6 +132,8 @@ CARTESIAN_MASSES = Integer(2, 60)
 SEED = Integer(0, SEED_MAX)
 #: Trials of one set (run_drill.py --reps, the API's reps).
 REPS = Integer(1, 100)
+#: Trials run together through one batched loop (the API's batch, compare_sets.py --batch).
+BATCH = Integer(1, 256)
 #: Grid points per axis of an analytic (m, b) map: 500 x 500 x 4 corners needs about 2 GB for
 #: the transparency map's frequency responses.
 MAP_POINTS = Integer(2, 500)
