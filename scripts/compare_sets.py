@@ -9,6 +9,8 @@ prediction and the measured numbers of sets and pairs, configuration and provena
 prediction of each set and pair at the scenario's k_eq = k_e + k_h (robustly stable over the
 operator bounds, lowest robust b, worst-case gain margin, cost), what the trials measured, and
 whether each of the paper's findings comes out of the simulation (judged on sets I-III only).
+The sets and pairs run side by side: repetition r of all of them is one batched loop (each trial
+bit for bit what it is alone).
 
 Exit status: 0 done, 2 bad input (one line on stderr, nothing written), 1 the run failed,
 130 interrupted (the incomplete folder removed).
@@ -128,13 +130,16 @@ def main(a: argparse.Namespace) -> int:
             print(line)  # the warning that the scenario lies beyond the analysis' bounds
     with RunDir.create("compare_sets", a.out) as run:
         t0 = time.perf_counter()
-        results = {}
         for name, (s, is_pair) in runs.items():
             print(f"{'pair' if is_pair else 'set'} {name}: m = {s.m:g} kg, b = {s.b:g} N·s/m")
-            r = run_set(
-                robot, name, AdmittancePair(m=s.m, b=s.b), human, material, config, a.reps,
-                a.seed, cli.progress(print), None, spec,
-            )  # fmt: skip
+        # every set and pair side by side, repetition r of all of them one batched loop (each
+        # trial bit for bit what it is alone)
+        plans = [
+            SetPlan(n, AdmittancePair(m=s.m, b=s.b), human, a.seed) for n, (s, _) in runs.items()
+        ]
+        batch = run_sets(robot, plans, material, config, a.reps, cli.progress(print), spec)
+        results = {}
+        for (name, (_, is_pair)), r in zip(runs.items(), batch, strict=True):
             write_set(r, run.path / _folder(name, is_pair), extra={
                 "prediction": predictions[name].to_dict(),
                 "prediction_vs_trials": prediction_vs_trials(predictions[name], r),
@@ -189,7 +194,7 @@ if __name__ == "__main__":
 from cobot_drill.analysis.assess import predict_scenario
 from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.experiments.api import resolve_inputs
-from cobot_drill.experiments.session import run_set
+from cobot_drill.experiments.session import SetPlan, run_sets
 from cobot_drill.report.compare import (
     check_findings,
     format_results_table,
