@@ -205,8 +205,8 @@ def test_the_controller_file_reaches_every_trial_of_the_runner(monkeypatch):
 
     def spy(*args, controller=None, **kw):
         seen.append(controller)
-        return _Result()
+        return [_Result() for _ in args[1]]
 
-    monkeypatch.setattr(findings, "run_set", spy)
-    findings.run_set_task(tasks[0], 1)
+    monkeypatch.setattr(findings, "run_sets", spy)
+    assert findings.run_set_batch(tuple(tasks), 1) == [(), (), ()]
     assert seen == [spec]

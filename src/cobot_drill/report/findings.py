@@ -23,7 +23,7 @@ from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.parameter_sets import load_sets
 from cobot_drill.control.spec import ControllerSpec
 from cobot_drill.experiments.metrics import TrialMetrics
-from cobot_drill.experiments.session import run_set
+from cobot_drill.experiments.session import SetPlan, run_sets
 from cobot_drill.experiments.trial import TrialConfig
 from cobot_drill.experiments.variants import OperatorVariant
 from cobot_drill.model.robots import load_named_robot
@@ -125,22 +125,45 @@ def _robot(name: str):
     return load_named_robot(name)
 
 
-def run_set_task(task: SetTask, threads: int) -> tuple[TrialMetrics, ...]:
-    """The runner's task function: ``task.reps`` trials of one set (``threads`` unused: a trial
-    is one thread)."""
+#: Sets run side by side in one process (one batched loop per repetition, :func:`run_sets`).
+SET_BATCH = 16
+
+
+def run_set_batch(tasks: tuple[SetTask, ...], threads: int) -> list[tuple[TrialMetrics, ...]]:
+    """A runner task: sets that share reps, trial settings, material, robot and controller, side
+    by side (:func:`~cobot_drill.experiments.session.run_sets`; each as it is alone)."""
     del threads
-    r = run_set(
-        _robot(task.robot),
-        task.set_name,
-        AdmittancePair(m=task.m, b=task.b),
-        task.human,
-        task.material,
-        task.trial,
-        task.reps,
-        task.seed,
-        controller=task.controller,
-    )
-    return r.metrics
+    t = tasks[0]
+    plans = [SetPlan(k.set_name, AdmittancePair(m=k.m, b=k.b), k.human, k.seed) for k in tasks]
+    results = run_sets(_robot(t.robot), plans, t.material, t.trial, t.reps, controller=t.controller)
+    return [r.metrics for r in results]
+
+
+def map_set_tasks(
+    backend: Backend,
+    tasks: Sequence[SetTask],
+    progress: Callable[[int, int], None] | None = None,
+    batch: int = SET_BATCH,
+) -> list[tuple[TrialMetrics, ...]]:
+    """Every task's metrics, in order: compatible neighbours in batches of up to ``batch`` sets,
+    the batches spread over ``backend``'s workers; ``progress(sets done, sets)``."""
+    groups: list[list[SetTask]] = []
+    for t in tasks:
+        g = groups[-1] if groups else None
+        if g is not None and len(g) < batch and _shared(g[0]) == _shared(t):
+            g.append(t)
+        else:
+            groups.append([t])
+    sizes = np.cumsum([len(g) for g in groups])
+    n = len(tasks)
+    each = None if progress is None else (lambda i, _: progress(int(sizes[i - 1]), n))
+    out = backend.map(run_set_batch, [tuple(g) for g in groups], each)
+    return [ms for part in out for ms in part]
+
+
+def _shared(t: SetTask) -> tuple:
+    """What the sets of one batch share."""
+    return (t.reps, t.trial, t.material, t.robot, t.controller)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -197,7 +220,7 @@ def run_robustness(
     backend = backend or LocalBackend()
     tasks = robustness_tasks(variants, human, trial, material, seeds, reps, robot, controller)
     t0 = time.perf_counter()
-    results = backend.map(run_set_task, tasks, progress)
+    results = map_set_tasks(backend, tasks, progress)
     wall = time.perf_counter() - t0
     metrics: dict[tuple[str, str], list[TrialMetrics]] = {}
     for task, ms in zip(tasks, results, strict=True):

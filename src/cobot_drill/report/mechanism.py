@@ -26,7 +26,7 @@ from cobot_drill.experiments.metrics import TrialMetrics
 from cobot_drill.experiments.trial import TrialConfig
 from cobot_drill.identification.plant import SimPlantOptions, sim_loop
 from cobot_drill.model.robots import load_named_robot
-from cobot_drill.report.findings import SetTask, run_set_task
+from cobot_drill.report.findings import SetTask, map_set_tasks
 from cobot_drill.run.backends import Backend, LocalBackend
 from cobot_drill.run.outputs import to_jsonable, write_json
 from cobot_drill.run.provenance import with_provenance
@@ -132,7 +132,7 @@ def run_mechanism(
         for label, m, b in pairs
     ]
     t0 = time.perf_counter()
-    results: list[tuple[TrialMetrics, ...]] = backend.map(run_set_task, tasks, progress)
+    results: list[tuple[TrialMetrics, ...]] = map_set_tasks(backend, tasks, progress)
     wall = time.perf_counter() - t0
     model = sim_loop(load_named_robot(robot), SimPlantOptions(), controller, k_e=material.k_e)
     corner = Corner(human.m_h, human.b_h)
