@@ -28,7 +28,8 @@ HEAVY = ("mujoco", "pinocchio", "matplotlib", "control", "scipy.signal", "numpy"
 #: Every script: its options are all checked before its heavy imports.
 LIGHT = [
     "bench_boundary.py", "bench_cli.py", "bench_empirical.py", "bench_identify.py",
-    "bench_maps.py", "bench_trial.py", "calibrate_arm.py", "cartesian_map.py",
+    "bench_maps.py", "bench_trial.py", "bench_trials_batch.py", "calibrate_arm.py",
+    "cartesian_map.py",
     "compare_sets.py",
     "design_admittance.py", "empirical_map.py", "findings_robustness.py", "identify.py",
     "reproduce_paper.py", "run_drill.py", "run_faults.py", "show_model.py", "snapshot.py",
@@ -141,6 +142,12 @@ _CASES: dict[str, list[tuple[list[str], str]]] = {
     ],
     "bench_trial.py": [
         (["--set", "IV"], "unknown parameter set 'IV'"),
+        (["--repeat", "0"], "argument --repeat: 0 is outside"),
+    ],
+    "bench_trials_batch.py": [
+        (["--set", "IV"], "unknown parameter set 'IV'"),
+        (["--batches", "1,0"], "argument --batches: batch sizes must be 1 .. 128"),
+        (["--batches", "8,x"], "is not a comma-separated list of integers"),
         (["--repeat", "0"], "argument --repeat: 0 is outside"),
     ],
     "snapshot.py": [
