@@ -7,7 +7,7 @@ import dataclasses
 
 from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.parameter_sets import load_sets
-from cobot_drill.experiments.session import SetResult, run_set
+from cobot_drill.experiments.session import SetPlan, SetResult, run_sets
 from cobot_drill.experiments.trial import load_trial_config
 from cobot_drill.experiments.variants import load_variants
 from cobot_drill.report.compare import (
@@ -47,20 +47,10 @@ def compute(ctx: Context) -> Result:
     cfg = ctx.cfg
     human, trial_cfg = load_human(), load_trial_config()
     material = load_material(trial_cfg.material)
-    sets = {
-        name: run_set(
-            ctx.robot,
-            name,
-            AdmittancePair(m=s.m, b=s.b),
-            human,
-            material,
-            trial_cfg,
-            cfg.reps,
-            cfg.seed,
-            ctx.progress,
-        )
-        for name, s in load_sets().items()
-    }
+    named = load_sets()
+    plans = [SetPlan(n, AdmittancePair(m=s.m, b=s.b), human, cfg.seed) for n, s in named.items()]
+    batch = run_sets(ctx.robot, plans, material, trial_cfg, cfg.reps, ctx.progress)
+    sets = dict(zip(named, batch, strict=True))  # side by side: each set as it is alone
     variants = load_variants()
     if cfg.robust_variants is not None:
         variants = variants[: cfg.robust_variants]
