@@ -28,7 +28,7 @@ import time
 from pathlib import Path
 
 from cobot_drill.control.parameter_sets import get_set
-from cobot_drill.run import cli
+from cobot_drill.run import benchmark, cli
 
 # The simulator and the recording are imported at the end of this file, once the command line is
 # checked (cli.answer_early): --help and bad input answer at once.
@@ -45,18 +45,11 @@ def build_parser() -> cli.Parser:
     return p
 
 
-def _timed(f) -> tuple[float, float]:
-    """(wall, CPU) time of ``f()`` [s] (CPU time: this process's, immune to time-sharing)."""
-    w0, c0 = time.perf_counter(), time.process_time()
-    f()
-    return time.perf_counter() - w0, time.process_time() - c0
-
-
 def _bare(model: mujoco.MjModel, data: mujoco.MjData, q0, qpos_adr, n: int):
     """(wall, CPU) time of ``n`` physics steps in one mj_step call [s]."""
     mujoco.mj_resetData(model, data)
     data.qpos[qpos_adr] = q0
-    return _timed(lambda: mujoco.mj_step(model, data, nstep=n))
+    return benchmark.timed(lambda: mujoco.mj_step(model, data, nstep=n))
 
 
 def _ticks(model: mujoco.MjModel, data: mujoco.MjData, q0, qpos_adr, n: int, sub: int):
@@ -69,13 +62,7 @@ def _ticks(model: mujoco.MjModel, data: mujoco.MjData, q0, qpos_adr, n: int, sub
         for _ in range(n // sub):
             step(model, data, sub)
 
-    return _timed(run)
-
-
-def _best(times) -> tuple[float, float]:
-    """Best wall and best CPU time of ``(wall, cpu)`` pairs."""
-    walls, cpus = zip(*times, strict=True)
-    return min(walls), min(cpus)
+    return benchmark.timed(run)
 
 
 def _median(times) -> tuple[float, float]:
@@ -120,7 +107,7 @@ def main(a: argparse.Namespace) -> int:
         w0, c0 = time.perf_counter(), time.process_time()
         outcome = trial.run(0, np.random.default_rng(0))
         runs.append((time.perf_counter() - w0, time.process_time() - c0))
-    best, best_cpu = _best(runs)
+    best, best_cpu = benchmark.best(runs)
     sim_s = float(outcome.log["t"][-1]) + trial.config.settle_s
     model = robot.mj_model
     data = mujoco.MjData(model)
@@ -130,8 +117,10 @@ def main(a: argparse.Namespace) -> int:
     # does not flatter the ratio.
     reps = range(5 * a.repeat)
     bare_runs = [_bare(model, data, trial.q_start, robot.qpos_adr, n) for _ in reps]
-    bare, bare_cpu = _best(bare_runs)
-    loop, loop_cpu = _best(_ticks(model, data, trial.q_start, robot.qpos_adr, n, sub) for _ in reps)
+    bare, bare_cpu = benchmark.best(bare_runs)
+    loop, loop_cpu = benchmark.best(
+        _ticks(model, data, trial.q_start, robot.qpos_adr, n, sub) for _ in reps
+    )
     print(
         f"trial of set {a.set_name}: {sim_s:.2f} s simulated in {best:.2f} s wall "
         f"-> real-time factor {sim_s / best:.1f}x (goal >= 25x)"

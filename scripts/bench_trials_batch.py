@@ -19,11 +19,10 @@ if __name__ == "__main__":  # a Ctrl-C or SIGTERM while importing waits for cli.
 
 import argparse
 import os
-import time
 
 from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.control.parameter_sets import get_set
-from cobot_drill.run import cli
+from cobot_drill.run import benchmark, cli
 
 #: The largest batch the benchmark runs (memory: about 10 MB per trial).
 MAX_BATCH = 128
@@ -59,19 +58,6 @@ def build_parser() -> cli.Parser:
     return p
 
 
-def _timed(f) -> tuple[float, float]:
-    """(wall, CPU) time of ``f()`` [s] (CPU time: this process's, immune to time-sharing)."""
-    w0, c0 = time.perf_counter(), time.process_time()
-    f()
-    return time.perf_counter() - w0, time.process_time() - c0
-
-
-def _best(times) -> tuple[float, float]:
-    """Best wall and best CPU time of ``(wall, cpu)`` pairs."""
-    walls, cpus = zip(*times, strict=True)
-    return min(walls), min(cpus)
-
-
 def _bare(model, datas, q0, qpos_adr, steps: list[int]) -> tuple[float, float]:
     """(wall, CPU) time of element i stepping ``steps[i]`` physics steps in one mj_step call."""
     for d in datas:
@@ -82,7 +68,7 @@ def _bare(model, datas, q0, qpos_adr, steps: list[int]) -> tuple[float, float]:
         for d, n in zip(datas, steps, strict=True):
             mujoco.mj_step(model, d, nstep=n)
 
-    return _timed(run)
+    return benchmark.timed(run)
 
 
 @cli.script(build_parser)
@@ -107,15 +93,18 @@ def main(a: argparse.Namespace) -> int:
             cli.checkpoint()
             batch = TrialBatch(robot, [pair] * B, [human] * B, [material] * B, cfg)
             rngs = [np.random.default_rng([seed, 0]) for seed in range(B)]
-            w0, c0 = time.perf_counter(), time.process_time()
-            outcomes = batch.run_all([0] * B, rngs)
-            runs.append((time.perf_counter() - w0, time.process_time() - c0))
-        wall, cpu = _best(runs)
+            outcomes = []
+            runs.append(
+                benchmark.timed(
+                    lambda b=batch, r=rngs, o=outcomes, h=[0] * B: o.extend(b.run_all(h, r))
+                )
+            )
+        wall, cpu = benchmark.best(runs)
         sim_s = [float(o.log["t"][-1]) + cfg.settle_s for o in outcomes]
         steps = [round(t / model.opt.timestep) for t in sim_s]
         datas = [mujoco.MjData(model) for _ in range(B)]
         q0 = batch.q_start
-        bare, bare_cpu = _best(
+        bare, bare_cpu = benchmark.best(
             _bare(model, datas, q0, robot.qpos_adr, steps) for _ in range(3 * a.repeat)
         )
         total_ms = 1e3 * sum(sim_s)
