@@ -119,13 +119,8 @@ def main(a: argparse.Namespace) -> int:
     return 0
 
 
-def check_set(a: argparse.Namespace) -> None:
-    """The parameter set, read without the simulator."""
-    get_set(a.set_name)
-
-
-if __name__ == "__main__":
-    cli.answer_early(main, check_set)
+if __name__ == "__main__":  # the parameter set read without the simulator
+    cli.answer_early(main, lambda a: get_set(a.set_name))
 
 import mujoco
 import numpy as np
