@@ -126,3 +126,36 @@ def test_run_batch_refuses_bad_input(kwargs, match):
 
     with pytest.raises(InputError, match=match):
         run_batch(robot=ROBOT, **kwargs)
+
+
+def test_each_trial_settles_for_its_own_ticks(iiwa7):
+    """Holes 1 and 3 after hole 0: the stages slide 100 and 300 mm, so one trial's settle ends
+    while the other's goes on (it is paused, not stepped); both equal the trials alone."""
+    from cobot_drill.experiments.trial import DrillingTrial
+    from cobot_drill.loop.events import EventKind
+
+    human, material, cfg = load_human(), load_material(), load_trial_config()
+    pair = AdmittancePair(35.0, 1100.0)
+    batch = TrialBatch(iiwa7, [pair] * 2, [human] * 2, [material] * 2, cfg)
+    first = batch.run_all([0, 0], [np.random.default_rng([s, 0]) for s in (0, 1)])
+    second = batch.run_all([1, 3], [np.random.default_rng([s, 1]) for s in (0, 1)])
+    slides = [
+        [e.data["duration_s"] for e in o.log.events if e.kind is EventKind.STAGE_MOVED]
+        for o in second
+    ]
+    assert slides[0][0] < slides[1][0]  # the settles differ in length
+    for seed, hole, o0, o1 in zip((0, 1), (1, 3), first, second, strict=True):
+        alone = DrillingTrial(iiwa7, pair, human, material, cfg)
+        _same_outcome(o0, alone.run(0, np.random.default_rng([seed, 0])))
+        _same_outcome(o1, alone.run(hole, np.random.default_rng([seed, 1])))
+
+
+def test_a_loop_of_a_rollout_batch_cannot_end_alone(iiwa7):
+    """The episodes' physics steps its loops together (one rollout call): retiring one of them is
+    refused, not silently ignored."""
+    from cobot_drill.experiments.episodes import BatchEpisodeSim, EpisodeSettings, EpisodeSpec
+
+    with BatchEpisodeSim(iiwa7) as sim:
+        d = sim.diagram([EpisodeSpec(m=20.0, b=900.0)] * 2, EpisodeSettings())
+        with pytest.raises(ConfigError, match="cannot stop alone"):
+            d.retire(0)

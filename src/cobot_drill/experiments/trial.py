@@ -554,7 +554,11 @@ class TrialBatch:
         for i in range(B):
             slide_mm = abs(targets[i] - froms[i]) * 1e3
             if slide_mm > 1e-6:
-                data_ev = {"hole": holes[i], "distance_mm": slide_mm, "duration_s": ticks[i] * dt}
+                data_ev = {
+                    "hole": holes[i],
+                    "distance_mm": slide_mm,
+                    "duration_s": int(ticks[i]) * dt,
+                }
                 self._events[i].append(Event(0.0, EventKind.STAGE_MOVED, data_ev))
 
     def _outcome(self, i: int, hole: int, human: Human) -> TrialOutcome | SimulationError:
