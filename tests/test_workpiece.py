@@ -183,7 +183,8 @@ def test_spindle_ripple_acts_on_the_active_face_in_proportion_to_the_thrust(robo
     data = mujoco.MjData(model)
     wp.active = 2
     data.qpos[wp.qadr[2]] = 0.002  # the face held 2 mm in: thrust k_e * 2 mm
-    board = Board(wp, data, 1e-3, 0, sp, phase=0.4)
+    board = Board([wp], [data], 1e-3, 0, sp)  # a batch of one board
+    board.phase[0] = 0.4
     Loop([board], 1, batch=1)
     board.reset()
     w = board.w_faces[0]  # the faces' wrenches, (n_faces, 6)

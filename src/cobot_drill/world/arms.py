@@ -66,9 +66,22 @@ class ArmBatch:
         self.qd_meas = np.zeros((B, n))
         self.sensordata = np.zeros((B, m0.nsensordata))
         self.xfrc = np.zeros((B, m0.nbody, 6))
-        self._da = da
         self._tau = _RowCache()
         self._live: list[int] = list(range(B))
+        # per arm, made once (MjData's arrays stay where they are): its step, its wrenches' port
+        # row and MjData array, (port row, MjData array) of its state
+        self._io = [
+            (
+                s.apply_torques,
+                (s.data.xfrc_applied, self.xfrc[i]),
+                (
+                    (self.qpos[i], s.data.qpos),
+                    (self.qd_meas[i], s.data.qvel[da : da + n]),
+                    (self.sensordata[i], s.data.sensordata),
+                ),
+            )
+            for i, s in enumerate(self.sims)
+        ]
         self.pull()
 
     def follow(self, live: list[int]) -> None:
@@ -77,26 +90,21 @@ class ArmBatch:
 
     def pull(self, i: int | None = None) -> None:
         """Copy arm ``i``'s state (every arm's: None) from its MjData into the ports."""
-        n, da = self.robot.n_joints, self._da
         for j in range(self.batch) if i is None else (i,):
-            d = self.sims[j].data
-            self.qpos[j] = d.qpos
-            self.qd_meas[j] = d.qvel[da : da + n]
-            self.sensordata[j] = d.sensordata
-            self.xfrc[j] = d.xfrc_applied
+            _, (xfrc_dst, xfrc), outs = self._io[j]
+            for dst, src in outs:
+                dst[...] = src
+            xfrc[...] = xfrc_dst
 
     def apply_torques(self, tau: np.ndarray) -> None:
         """Hold ``tau`` (B, n) [N*m] and ``xfrc`` over one 1 ms tick on every live arm."""
-        rows, sims, n, da = self._tau.of(tau), self.sims, self.robot.n_joints, self._da
-        qpos, qd, sd, xfrc = self.qpos, self.qd_meas, self.sensordata, self.xfrc
+        rows, io = self._tau.of(tau), self._io
         for i in self._live:
-            s = sims[i]
-            d = s.data
-            d.xfrc_applied[...] = xfrc[i]
-            s.apply_torques(rows[i])
-            qpos[i] = d.qpos
-            qd[i] = d.qvel[da : da + n]
-            sd[i] = d.sensordata
+            step, (xfrc_dst, xfrc), outs = io[i]
+            xfrc_dst[...] = xfrc
+            step(rows[i])
+            for dst, src in outs:
+                dst[...] = src
 
 
 class JPCBatch:
@@ -114,6 +122,12 @@ class JPCBatch:
         self.tau_cmd_buffer = np.zeros((B, n))
         self._caches = (_RowCache(), _RowCache(), _RowCache())
         self._live: list[int] = list(range(B))
+        # per arm, made once: its compute, (batch row, its buffer row) of tau and tau_cmd
+        self._io = [
+            (j.compute, (self.tau_buffer[i], j.tau_buffer[0], self.tau_cmd_buffer[i],
+                         j.tau_cmd_buffer[0]))
+            for i, j in enumerate(self.jpcs)
+        ]  # fmt: skip
 
     def follow(self, live: list[int]) -> None:
         """Compute only the arms in ``live`` (the loop's ``Elements.live``, kept)."""
@@ -122,13 +136,12 @@ class JPCBatch:
     def compute(self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray) -> None:
         """One 1 ms update of every live arm; inputs (B, n), outputs in the buffers (B, n)."""
         c_ref, c_q, c_qd = self._caches
-        r, rq, rqd = c_ref.of(q_ref), c_q.of(q), c_qd.of(qd)
-        tau, tau_cmd, jpcs = self.tau_buffer, self.tau_cmd_buffer, self.jpcs
+        r, rq, rqd, io = c_ref.of(q_ref), c_q.of(q), c_qd.of(qd), self._io
         for i in self._live:
-            j = jpcs[i]
-            j.compute(r[i], rq[i], rqd[i])
-            tau[i] = j.tau_buffer[0]
-            tau_cmd[i] = j.tau_cmd_buffer[0]
+            compute, (tau, tau_j, tau_cmd, tau_cmd_j) = io[i]
+            compute(r[i], rq[i], rqd[i])
+            tau[...] = tau_j
+            tau_cmd[...] = tau_cmd_j
 
 
 def side_by_side(
