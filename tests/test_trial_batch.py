@@ -99,11 +99,13 @@ def test_batch_with_faults_on_elastic_joints():
 
 
 def test_run_batch_is_run_trial():
-    """The API: run_batch in batches of 2 (three trials: a batch of one at the end)."""
+    """The API: sets I, II, III and II again (four seeds) in batches of 3 (a batch of one at the
+    end), against run_trial one by one."""
     from cobot_drill import run_batch, run_trial
 
-    pairs, seeds = [(35.0, 1100.0), (20.0, 900.0), (35.0, 1100.0)], [0, 1, 2]
-    together = run_batch(pairs, seeds, robot=ROBOT, batch=2)
+    pairs = [(s.m, s.b) for s in (get_set(n) for n in ("I", "II", "III", "II"))]
+    seeds = [0, 1, 2, 3]
+    together = run_batch(pairs, seeds, robot=ROBOT, batch=3)
     for (m, b), s, r in zip(pairs, seeds, together, strict=True):
         alone = run_trial(m, b, seed=s, robot=ROBOT)
         _same_outcome(r.outcome, alone.outcome)
