@@ -148,11 +148,12 @@ class Diagram:
                 if until is None:
                     break
                 arrived = np.broadcast_to(until(), (el.batch,))
-                for i in [i for i in el.live if arrived[i]]:
-                    ticks[i] = n
-                    self._pause(i)
-                if not el.live:
+                newly = [i for i in el.live if arrived[i]]
+                ticks[newly] = n
+                if len(newly) == len(el.live):  # the last ones arrived together
                     return ticks
+                for i in newly:
+                    self._pause(i)
             if n_max is not None and n >= n_max:
                 return None
             hold(q)
