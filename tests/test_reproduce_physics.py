@@ -155,3 +155,15 @@ def test_side_by_side_table_is_both_arms(stage):
     assert f"| b_min over joint damping x0.5–x3 [N·s/m] | - (no joint damping) | {lo}–{hi} |" in (
         table
     )
+
+
+def test_the_experiment_on_both_arms(stage):
+    """Issue 24, item 6: the paper's findings on the ideal and the physical arm side by side, and
+    the A_V mechanism's poles on the physical arm (each pair's ζ the analysis' own)."""
+    rep, _ = stage
+    md = (rep.out / "report.md").read_text()
+    head = "| finding | iiwa7 | iiwa7_physical |"
+    assert head in md
+    table = md[md.index(head) :].split("\n\n")[0].splitlines()[2:]
+    assert len(table) >= 6 and all(row.count("hold") >= 2 for row in table)
+    assert "| pair | m [kg] | b [N·s/m] | ζ | f [Hz] | A_V [mm/s] |" in md

@@ -18,9 +18,12 @@ from cobot_drill.analysis.workspace import (
     task_poses,
     workspace_map,
 )
+from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.joint_dynamics import paper_joint_tfs
 from cobot_drill.control.jpc import load_joint_dynamics
 from cobot_drill.control.parameter_sets import load_sets
+from cobot_drill.experiments.session import SetPlan, run_sets
+from cobot_drill.experiments.trial import load_trial_config
 from cobot_drill.identification.payload import (
     DEFAULT_CASES,
     JointCase,
@@ -42,9 +45,14 @@ from cobot_drill.identification.sensitivity import (
     study_key,
 )
 from cobot_drill.model.robots import load_named_robot
+from cobot_drill.report.compare import FindingCheck, check_findings
 from cobot_drill.report.document import Heading, Paragraph, Table
+from cobot_drill.report.mechanism import MechanismResult, run_mechanism
 from cobot_drill.report.stages.common import Context, Figures, Row, Section, info
+from cobot_drill.run.backends import make_backend
 from cobot_drill.run.outputs import write_json
+from cobot_drill.world.human import load_human
+from cobot_drill.world.workpiece import load_material
 
 TITLE = "beyond the paper: arm physics and workspace"
 
@@ -60,6 +68,8 @@ class Result:
     workspace: WorkspaceMap
     sets_robust: dict[str, tuple[float, float, list[bool]]]  # set → (m, b, robust per pose)
     ideal_nominal: tuple[JointCase, ...] = ()  # the default (ideal) arm's T_i at θ_nom
+    findings: dict[str, tuple[FindingCheck, ...]] | None = None  # the paper's, per robot
+    mechanism: MechanismResult | None = None  # A_V against ζ on the physical arm
 
 
 def compute(ctx: Context) -> Result:
@@ -98,8 +108,62 @@ def compute(ctx: Context) -> Result:
     sets = {
         n: (s.m, s.b, robust_at_poses(poses, loop_at, s.m, s.b)) for n, s in load_sets().items()
     }
+    findings, mech = _experiment(ctx, name)
     return Result(name, study, stiffness, sens, len(poses), tuple(dropped), wmap, sets,
-                  tuple(ideal["nominal"]))  # fmt: skip
+                  tuple(ideal["nominal"]), findings, mech)  # fmt: skip
+
+
+def _experiment(ctx: Context, name: str) -> tuple[dict, MechanismResult]:
+    """The paper's experiment on both arms (sets I-III, ``cfg.reps`` each, the default operator)
+    and the A_V mechanism on the physical arm."""
+    cfg, human, trial_cfg = ctx.cfg, load_human(), load_trial_config()
+    material = load_material(trial_cfg.material)
+    named = load_sets()
+    plans = [SetPlan(n, AdmittancePair(m=s.m, b=s.b), human, cfg.seed) for n, s in named.items()]
+    findings = {}
+    for robot in (cfg.ideal_robot, name):
+        sets = run_sets(load_named_robot(robot), plans, material, trial_cfg, cfg.reps)
+        findings[robot] = tuple(check_findings(dict(zip(named, sets, strict=True))))
+    mech = run_mechanism(human, trial_cfg, material, seed=cfg.seed, reps=cfg.mechanism_reps,
+                         backend=make_backend("process", 0), robot=name)  # fmt: skip
+    return findings, mech
+
+
+def _experiment_blocks(res: Result, ctx: Context) -> list:
+    """The findings side by side, and the physical arm's dominant poles against A_V."""
+    if res.findings is None or res.mechanism is None:
+        return []
+    robots = tuple(res.findings)
+    rows = []
+    for i, f in enumerate(res.findings[robots[0]]):
+        cells = [f.finding]
+        for r in robots:
+            g = res.findings[r][i]
+            cells.append(("holds" if g.holds else "does not hold") + f": {g.detail}")
+        rows.append(tuple(cells))
+    mech = res.mechanism
+    pts = tuple(
+        (p.label, f"{p.m:g}", f"{p.b:g}", f"{p.zeta:.3f}", f"{p.f_hz:.2f}",
+         f"{1e3 * float(np.mean(p.A_V)):.3f}")
+        for p in mech.points
+    )  # fmt: skip
+    n = ctx.cfg.reps
+    return [
+        Paragraph(
+            f"The paper's experiment on both arms (sets I–III, {n} trial(s) each, seed "
+            f"{ctx.cfg.seed}, the default operator): which of the paper's findings these trials "
+            "show."
+        ),
+        Table(("finding", *robots), tuple(rows)),
+        Paragraph(
+            f"The paper's mechanism for 'A_V larger for III' on {res.robot}: the damping ratio ζ "
+            "of the least-damped pole of its loop (analysis of the robot as simulated, "
+            f"k_eq = {mech.k_eq:g} N/m) and A_V in penetration (mean over "
+            f"{ctx.cfg.mechanism_reps} trial(s)); Spearman ρ(ζ, A_V) = {mech.rho:+.2f} "
+            f"(p = {mech.p_value:.3g})."
+        ),
+        Table(("pair", "m [kg]", "b [N·s/m]", "ζ", "f [Hz]", "A_V [mm/s]"), pts),
+    ]
 
 
 def plot(res: Result, ctx: Context) -> Figures:
@@ -429,5 +493,6 @@ def section(res: Result, ctx: Context, figs: Figures) -> Section:
         figs["sensitivity"],
         p_ws,
         figs["workspace"],
+        *_experiment_blocks(res, ctx),
     )
     return Section(rows=tuple(r_id + r_st + r_se + r_ws), beyond=beyond)
