@@ -44,6 +44,8 @@ class JointTerms:
         rotor_inertia: the rotors' inertia (elastic joints; empty: rigid) [kg·m²] (n or 0).
         stiffness, damping: the transmission's spring and damper, rotor to link (elastic) (n).
         c_rotor: velocity-proportional force on each rotor (viscous friction, Coulomb slope) (n).
+        K_load: the static external loads' stiffness −∂(Jᵀf)/∂q at the operating point (the feed
+            force at the hand, the board's reaction at the bit) [N·m/rad] (n, n; empty: none).
     """
 
     G0: np.ndarray
@@ -52,10 +54,13 @@ class JointTerms:
     stiffness: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
     damping: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
     c_rotor: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    K_load: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self) -> None:
         n = np.asarray(self.G0).shape[0]
         object.__setattr__(self, "G0", _arr(self.G0, (n, n), "G0"))
+        k_load = np.zeros((n, n)) if np.asarray(self.K_load).size == 0 else self.K_load
+        object.__setattr__(self, "K_load", _arr(k_load, (n, n), "K_load"))
         object.__setattr__(self, "c_link", _arr(self.c_link, (n,), "c_link"))
         nr = np.asarray(self.rotor_inertia).size
         if nr not in (0, n):
@@ -212,7 +217,8 @@ def _environment(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
 
 def _physical_matrices(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
     """(M_t, K_x, C, T, S, k_b, jt, jh, s_x) of the physical model in x = [q (, θ)]: inertia,
-    stiffness (gravity, the transmission's springs; not the environment), damping (friction,
+    stiffness (gravity, the static loads, the transmission's springs; not the environment's
+    springs), damping (friction,
     the transmission's dampers; not the hand), torque input T (N_x, n), measured selection
     S (n, N_x)."""
     jt_ = arm.joints
@@ -223,7 +229,7 @@ def _physical_matrices(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
     Mt = np.zeros((Nx, Nx))
     Mt[:n, :n] = arm.M + Mh + m_env * np.outer(jt, jt)
     Kx = np.zeros((Nx, Nx))
-    Kx[:n, :n] = jt_.G0
+    Kx[:n, :n] = jt_.G0 + jt_.K_load
     C = np.zeros((Nx, Nx))
     C[:n, :n] = np.diag(jt_.c_link)
     T = np.zeros((Nx, n))

@@ -239,7 +239,7 @@ def sim_loop(
         if o.point != "control":
             raise ConfigError("the multibody model acts at the robot's tool point")
         arm = arm_model(robot, dynamics, q, site, contact_stiffness_n_per_m=k_c, env_mass_kg=m_env,
-                        q_ctrl=q0)  # fmt: skip
+                        q_ctrl=q0, feed_force_N=k_e * o.operating_point_m)  # fmt: skip
         return ArmLoop(arm, filt, sampling, k_h_max=k_h_max, label=label)
     plant = configured_plant(robot, dynamics, q, site)
     terms = LoopTerms(
@@ -323,10 +323,13 @@ def arm_model(
     contact_stiffness_n_per_m: float = math.inf,
     env_mass_kg: float = 0.0,
     q_ctrl: np.ndarray | None = None,
+    feed_force_N: float = 0.0,
 ) -> ArmModel:
     """The small-signal multibody model (:class:`~cobot_drill.analysis.arm_model.ArmModel`) of
     ``robot`` at ``q`` (default θ_nom) with its tip at ``site`` (default the tool point), read from
-    the simulation (docs/identification.md); the JPC linearised at ``q_ctrl`` (default θ_nom)."""
+    the simulation (docs/identification.md); the JPC linearised at ``q_ctrl`` (default θ_nom);
+    ``feed_force_N`` [N]: the static force pressing the bit into the board at ``q``
+    (:func:`load_stiffness`; elastic joints only)."""
     dynamics = dynamics or load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
     q = robot.q_nom if q is None else np.asarray(q, dtype=float)
     site = robot.tcp_site if site is None else site
@@ -363,11 +366,50 @@ def arm_model(
     if jpc.physics is None:
         return ArmModel(jpc_map=jpc.linear_map(), **common)
     q_ctrl = robot.q_nom if q_ctrl is None else np.asarray(q_ctrl, dtype=float)
-    return ArmModel(joints=joint_terms(robot, q, d), ctrl=jpc.small_signal(q_ctrl), **common)
+    terms = joint_terms(robot, q, d, feed_force_N)
+    return ArmModel(joints=terms, ctrl=jpc.small_signal(q_ctrl), **common)
 
 
-def joint_terms(robot: RobotModel, q: np.ndarray, data: mujoco.MjData) -> JointTerms:
-    """The joints' physics of ``robot`` at ``q`` as the simulation has them
+def load_stiffness(
+    robot: RobotModel, q: np.ndarray, feed_force_N: float, eps_rad: float = 1e-6
+) -> np.ndarray:
+    """The feed force's stiffness −∂Q/∂q [N·m/rad] (n, n) at ``q``: Q = J_handᵀ f − J_bitᵀ f,
+    f = ``feed_force_N`` along the drilling axis, pushed at the hand's centre of mass (where the
+    episodes apply it) and returned by the board through the bit tip sphere's centre (a frictionless
+    normal contact), both points fixed to their bodies (central differences, ``eps_rad``)."""
+    n = robot.n_joints
+    if feed_force_N == 0.0:
+        return np.zeros((n, n))
+    m = robot.mj_model
+    d = mujoco.MjData(m)
+    hand, tip = m.body(C.BODY_HAND).id, m.geom(C.GEOM_BIT_TIP).id
+    f = np.zeros(3)
+    f[robot.drilling_axis] = feed_force_N
+    jac = np.zeros((3, m.nv))
+
+    def Q(qk: np.ndarray) -> np.ndarray:
+        robot.place(d, qk)
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_jac(m, d, jac, None, d.xipos[hand], hand)
+        out = jac.T @ f
+        mujoco.mj_jac(m, d, jac, None, d.geom_xpos[tip], int(m.geom_bodyid[tip]))
+        return (out - jac.T @ f)[robot.arm_dof_adr]
+
+    q = np.asarray(q, dtype=float)
+    K = np.zeros((n, n))
+    for j in range(n):
+        e = np.zeros(n)
+        e[j] = eps_rad
+        K[:, j] = -(Q(q + e) - Q(q - e)) / (2.0 * eps_rad)
+    return 0.5 * (K + K.T)
+
+
+def joint_terms(
+    robot: RobotModel, q: np.ndarray, data: mujoco.MjData, feed_force_N: float = 0.0
+) -> JointTerms:
+    """The joints' physics of ``robot`` at ``q`` as the simulation has them, with the feed
+    force's stiffness (:func:`load_stiffness`) on elastic joints
     (:class:`~cobot_drill.analysis.arm_model.JointTerms`; docs/identification.md)."""
     m = robot.mj_model
     G0 = np.asarray(pin.computeGeneralizedGravityDerivatives(
@@ -389,5 +431,5 @@ def joint_terms(robot: RobotModel, q: np.ndarray, data: mujoco.MjData) -> JointT
     return JointTerms(
         G0=G0, c_link=c_link, rotor_inertia=np.diag(Mfull)[rot].copy(),
         stiffness=m.tendon_stiffness[tids].copy(), damping=m.tendon_damping[tids].copy(),
-        c_rotor=c_dof[rot],
+        c_rotor=c_dof[rot], K_load=load_stiffness(robot, q, feed_force_N),
     )  # fmt: skip
