@@ -6,6 +6,7 @@ import dataclasses
 
 import pytest
 
+from cobot_drill.analysis.box import BoxPoint
 from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.experiments.episodes import EpisodeSettings
 from cobot_drill.experiments.metrics import TrialMetrics
@@ -22,7 +23,8 @@ from cobot_drill.validation.design_check import (
 def test_measured_gain_margin_of_set_ii_is_the_predicted():
     """Scaling (m, b) by 1/κ multiplies the loop gain by κ: the episodes' σ crosses zero at the
     κ of the analysis' gain margin (4.03 dB for set II at m_eq = b_eq = 0, k_eq = 17000)."""
-    (mm,) = _measure_margins([("II", 20.0, 900.0, 4.03)], EpisodeSettings(),
+    (mm,) = _measure_margins([("II", 20.0, 900.0, 4.03, BoxPoint(0.0, 0.0, 17000.0))],
+                             EpisodeSettings(),
                              LocalBackend(threads=2), robot="iiwa7")  # fmt: skip
     assert mm.measured_db == pytest.approx(4.03, abs=0.1), mm
     assert mm.bracket_db <= 0.1 and len(mm.episodes) <= 6

@@ -9,7 +9,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from cobot_drill.analysis.box import UncertaintyBox
+from cobot_drill.analysis.box import BoxPoint, UncertaintyBox
 from cobot_drill.analysis.design import (
     DesignMap,
     DesignPoint,
@@ -165,17 +165,18 @@ def _trial_task(task: tuple, threads: int) -> list[TrialMetrics]:
 
 
 def _measure_margins(
-    pairs: Sequence[tuple[str, float, float, float]],
+    pairs: Sequence[tuple[str, float, float, float, BoxPoint]],
     settings: EpisodeSettings,
     backend: Backend | None,
     rounds: int = 5,
     tol_db: float = 0.05,
     robot: str = DEFAULT_ROBOT,
 ) -> list[MeasuredMargin]:
-    """Secant search on ln κ for every (name, m, b, predicted dB) at the worst case, batched."""
+    """Secant search on ln κ for every (name, m, b, predicted dB, the box's point it is predicted
+    at: the hand m_eq, b_eq, and k_eq), batched."""
     k_h = 401.0
     state = []
-    for name, m, b, pred in pairs:
+    for name, m, b, pred, at in pairs:
         k0 = 10 ** (pred / 20.0)
         state.append(
             {
@@ -183,6 +184,7 @@ def _measure_margins(
                 "m": m,
                 "b": b,
                 "pred": pred,
+                "at": at,
                 "lo": None,
                 "hi": None,
                 "pending": [k0 * 0.97, k0 * 1.03],
@@ -194,8 +196,10 @@ def _measure_margins(
         if not jobs:
             break
         specs = [
-            EpisodeSpec(m=s["m"] / k, b=s["b"] / k, k_h=k_h, k_e=17000.0 - k_h) for s, k in jobs
-        ]
+            EpisodeSpec(m=s["m"] / k, b=s["b"] / k, m_h=s["at"].m_eq_kg, b_h=s["at"].b_eq_N_s_per_m,
+                        k_h=k_h, k_e=s["at"].k_eq_N_per_m - k_h)
+            for s, k in jobs
+        ]  # fmt: skip
         res = run_episodes(specs, settings, backend, robot=robot)
         for s in state:
             s["pending"] = []
@@ -302,21 +306,13 @@ def check_design(
     trials: dict[str, list[TrialMetrics]] = {c.name: [] for c in cands}
     for name, ms in zip(owners, res, strict=True):
         trials[name] += ms
-    pairs = [
-        (c.name, c.pair.m, c.pair.b, worst_case(engine, c.pair.m, c.pair.b, box).value)
-        for c in cands
-        if c.schedule is None
-    ]
-    pairs += [
-        (
-            f"schedule:{md.name}",
-            md.m_kg,
-            md.b_N_s_per_m,
-            worst_case(engine, md.m_kg, md.b_N_s_per_m, box).value,
-        )
-        for md in sch.modes
-    ]
-    say(f"measured margins: {len(pairs)} pairs at the worst case (m_eq = b_eq = 0, k_eq = 17000)")
+    named = [(c.name, c.pair.m, c.pair.b) for c in cands if c.schedule is None]
+    named += [(f"schedule:{md.name}", md.m_kg, md.b_N_s_per_m) for md in sch.modes]
+    pairs = []
+    for name, m, b in named:
+        wc = worst_case(engine, m, b, box)
+        pairs.append((name, m, b, wc.value, wc.point))
+    say(f"measured margins: {len(pairs)} pairs, each at its worst case of the box")
     margins = _measure_margins(pairs, settings, backend, robot=robot_name)
     return DesignCheck(
         tuple(cands),
