@@ -1,5 +1,6 @@
 """The one specification of the admittance controller (``scenarios/controller.toml``): rates,
-force filter, discretisation, read by the trials, the episodes and the analysis (docs/episodes.md).
+force filter, discretisation and the task frame (each axis admittance-controlled or held), read by
+the trials, the episodes and the analysis (docs/episodes.md).
 """
 
 from __future__ import annotations
@@ -7,6 +8,8 @@ from __future__ import annotations
 import dataclasses
 import os
 from pathlib import Path
+
+import numpy as np
 
 from cobot_drill.config import (
     check_params,
@@ -25,6 +28,17 @@ ADMITTANCE_METHODS = ("backward_euler", "tustin")
 #: How the JPC receives the references between two admittance samples.
 REFERENCE_MODES = ("interpolate", "hold")
 
+#: Per task axis: V_ref = Y F_int along it ("admittance") or no motion along it ("held", stiff).
+AXIS_MODES = ("admittance", "held")
+
+#: The base frame's axes, the default task frame (rows).
+BASE_AXES = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+
+#: How far the task axes may be from orthonormal (rows of R Rᵀ − I) [-].
+ORTHONORMAL_TOL = 1e-6
+
+Vector3 = tuple[float, float, float]
+
 #: Default file (bare name: looked up in ``scenarios/``).
 CONTROLLER_FILE = "controller"
 
@@ -32,16 +46,21 @@ CONTROLLER_FILE = "controller"
 @dataclasses.dataclass(frozen=True)
 class ControllerSpec:
     """The admittance controller as every experiment and the sampled analysis run it (paper:
-    500 Hz, H of order 2 at 5 Hz); the rate must divide the JPC's, the cut-off be below half it."""
+    500 Hz, H of order 2 at 5 Hz); the rate must divide the JPC's, the cut-off be below half it.
+    ``task_axes``: the task frame's axes (rows, unit vectors in the base frame), ``axis_modes``
+    per axis (the drilling task: x admittance-controlled, y and z held)."""
 
     admittance_rate_hz: float = param(500.0, lo=10.0, hi=JPC_RATE_HZ, unit="Hz")  # F/T to IK
     filter_cutoff_hz: float = param(5.0, lo=0.0, lo_open=True, hi=200.0, unit="Hz")  # of H
     filter_order: int = param(2, lo=1, hi=8)
     admittance_method: str = param("backward_euler", choices=ADMITTANCE_METHODS)
     reference_mode: str = param("interpolate", choices=REFERENCE_MODES)
+    task_axes: tuple[Vector3, Vector3, Vector3] = param(list(BASE_AXES))
+    axis_modes: tuple[str, str, str] = param(["admittance", "held", "held"], choices=AXIS_MODES)
 
     def __post_init__(self) -> None:
         check_params(self)
+        self._check_task_frame()
         ratio = round(JPC_RATE_HZ / self.admittance_rate_hz)
         if abs(ratio * self.admittance_rate_hz - JPC_RATE_HZ) > 1e-9:
             valid = ", ".join(f"{JPC_RATE_HZ / k:g}" for k in (1, 2, 4, 5, 10, 20))
@@ -54,6 +73,66 @@ class ControllerSpec:
                 f"filter_cutoff_hz = {self.filter_cutoff_hz:g} Hz must be below half the "
                 f"admittance rate ({self.admittance_rate_hz / 2:g} Hz)"
             )
+
+    def _check_task_frame(self) -> None:
+        axes = self.task_axes
+        if len(axes) != 3 or any(len(a) != 3 for a in axes):
+            raise ConfigError(f"task_axes = {axes!r} must be 3 rows of 3 numbers (unit vectors)")
+        R = np.array(axes, dtype=float)
+        if not np.all(np.isfinite(R)):
+            raise ConfigError(f"task_axes = {axes!r} must be finite")
+        dev = float(np.abs(R @ R.T - np.eye(3)).max())
+        if dev > ORTHONORMAL_TOL:
+            raise ConfigError(
+                f"task_axes must be orthonormal rows (R Rᵀ = I within {ORTHONORMAL_TOL:g}; off by "
+                f"{dev:.3g}), e.g. {[list(a) for a in BASE_AXES]}"
+            )
+        if len(self.axis_modes) != 3:
+            raise ConfigError(f"axis_modes = {self.axis_modes!r} must name 3 axes ({AXIS_MODES})")
+        if "admittance" not in self.axis_modes:
+            raise ConfigError(
+                f"axis_modes = {list(self.axis_modes)}: at least one axis must be 'admittance'"
+            )
+        object.__setattr__(self, "task_axes", tuple(tuple(float(x) for x in a) for a in axes))
+
+    @property
+    def free_axes(self) -> tuple[int, ...]:
+        """The admittance-controlled task axes (indices into ``task_axes``), in order."""
+        return tuple(i for i, m in enumerate(self.axis_modes) if m == "admittance")
+
+    @property
+    def directions(self) -> np.ndarray:
+        """The free axes' unit vectors in the base frame, (r, 3); row 0 the primary axis (the
+        scalar signals F_int, x, v, x_ref of the loop are along it)."""
+        return np.array([self.task_axes[i] for i in self.free_axes])
+
+    @property
+    def base_axis(self) -> int | None:
+        """The base axis the primary direction is (None: oblique); one free axis only."""
+        d = self.directions
+        if d.shape[0] != 1:
+            return None
+        hits = np.flatnonzero(d[0] == 1.0)
+        return int(hits[0]) if hits.size == 1 and np.count_nonzero(d[0]) == 1 else None
+
+    def along(self, direction: Vector3 | np.ndarray) -> ControllerSpec:
+        """This specification admittance-controlled along the unit ``direction`` (base frame)
+        only, the orthogonal plane held (task axes: ``direction`` and two completing it)."""
+        u = np.asarray(direction, dtype=float)
+        if u.shape != (3,) or not np.all(np.isfinite(u)) or not np.linalg.norm(u) > 0:
+            raise ConfigError(f"direction {direction!r} must be a non-zero 3-vector")
+        u = u / np.linalg.norm(u)
+        k = int(np.argmax(np.abs(u)))
+        if np.count_nonzero(u) == 1 and u[k] == 1.0:  # a base axis: the base frame permuted
+            rows = [BASE_AXES[k]] + [a for i, a in enumerate(BASE_AXES) if i != k]
+        else:
+            q, _ = np.linalg.qr(np.column_stack([u, np.eye(3)]))
+            R = q[:, :3] * np.sign(q[:, 0] @ u)
+            R[:, 0] = u
+            rows = [tuple(float(x) for x in R[:, i]) for i in range(3)]
+        return dataclasses.replace(
+            self, task_axes=tuple(rows), axis_modes=("admittance", "held", "held")
+        )
 
     @property
     def dt_s(self) -> float:

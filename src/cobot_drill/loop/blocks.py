@@ -11,13 +11,16 @@ q_meas, qd_meas measured joints (B, n) [rad], [rad/s]                       Phys
 qpos           the whole MuJoCo position (B, nq)                            Physics
 w_hand         wrench on the hand body (B, 6) [N, N*m]                      world blocks
 w_faces        wrenches on the cutting faces (B, n_faces, 6) [N, N*m]       Board
-F_int_true     flange F/T force along the drilling axis, tared [N]          Sensors
+F_int_true     flange F/T force along the primary axis, tared [N]           Sensors
 F_int          the same as the controller sees it (after sensor faults)     SensorFaultBlock
 F_h            handle F/T force along the axis, tared [N]                   Sensors
 x, v           bit tip position along the axis [m], its difference [m/s]    Sensors
+F_int_axes     with r > 1 free task axes: F_int along each, (B, r) [N]      Sensors
+x_axes         the tip's position along each free axis, (B, r) [m]          Sensors
 stopped        the safety layer has stopped this loop (bool)                Safety
 F_filt, v_ref  after H [N]; admittance output [m/s]                         Admittance
 x_ref          integrated reference along the axis [m]                      Admittance
+*_axes         with r > 1: F_filt, v_ref, x_ref per free axis, (B, r)       Admittance
 admittance_mode index of the active admittance pair (scheduled)             a schedule
 q_target       IK of x_ref, (B, n) [rad]; q_prev the previous sample's      IK
 q_ref          the 1 ms reference (interpolated or held), (B, n) [rad]      References
@@ -27,6 +30,9 @@ tau            the torques held over the tick, (B, n) [N*m]                 Serv
 tau_abs        largest commanded |τ| since the sample began, (B, n) [N*m]   Servo
 qd_abs         largest measured |q̇| since the sample began, (B, n) [rad/s]  Servo
 =============  ===========================================================  ============
+
+The primary axis: the controller's first admittance-controlled task axis (the drilling axis of the
+paper's task, ``ControllerSpec.directions[0]``); held task axes do not move.
 """
 
 from __future__ import annotations
@@ -36,7 +42,7 @@ from collections.abc import Callable
 import numpy as np
 
 from cobot_drill import constants as C
-from cobot_drill.control.admittance import AdmittanceController, AdmittancePair
+from cobot_drill.control.admittance import AdmittanceController, AdmittancePair, CartesianPair
 from cobot_drill.control.jpc import JointPositionController
 from cobot_drill.control.safety import SafetyLimits, SafetyMonitor, Stop
 from cobot_drill.control.spec import ControllerSpec
@@ -58,7 +64,8 @@ def _sensor_adr(model, name: str) -> int:
 
 class Sensors(Block):
     """The measurements the controller reads, from MuJoCo's sensors (see module docstring);
-    ``model``'s sensor layout is every loop's, ``dt`` the sample period [s]."""
+    ``model``'s sensor layout is every loop's, ``dt`` the sample period [s]; along base axis
+    ``axis`` (other directions: :class:`CartesianSensors`)."""
 
     rate = Rate.SAMPLE
     inputs = ("sensordata",)
@@ -117,6 +124,11 @@ class Sensors(Block):
         self._s_tare[...] = self._sums()
         self.x[...] = self._sd_x
 
+    @property
+    def positions(self) -> np.ndarray:
+        """The tip's position along the free axes, (B·r,) [m] (here: x)."""
+        return self.x
+
     def update(self, k: int, j: int) -> None:
         if self._one:
             self._update_one()
@@ -144,6 +156,72 @@ class Sensors(Block):
         x_now = self._sd_row.item(self._a_x)
         self.v[0] = (x_now - self.x.item(0)) / self.dt
         self.x[0] = x_now
+
+
+class CartesianSensors(Sensors):
+    """:class:`Sensors` along the unit ``directions`` (r, 3) of the free task axes: F_int, F_h,
+    x, v along the first, F_int_axes and x_axes (B, r) along all when r > 1."""
+
+    def __init__(self, model, directions: np.ndarray, dt: float):
+        self.dt = float(dt)
+        D = np.atleast_2d(np.asarray(directions, dtype=float))
+        if D.ndim != 2 or D.shape[1] != 3 or not 1 <= D.shape[0] <= 3:
+            raise ConfigError(f"sensor directions must be (r, 3), r in 1..3, got {D.shape}")
+        self.D = D
+        self.r = D.shape[0]
+        a_f = [_sensor_adr(model, s) for s in (C.SENSOR_F_INT, C.SENSOR_F_H)]
+        a_ax = [[_sensor_adr(model, s) for s in axes]
+                for axes in (C.SENSOR_F_INT_AXES, C.SENSOR_F_H_AXES)]  # fmt: skip
+        # R[s, a, c] = sensor s's frame axis c, component a (world); f[s, c]; the tip p[a]
+        self._iR = np.array([[[a_ax[k][c] + a for c in range(3)] for a in range(3)]
+                             for k in range(2)])  # fmt: skip
+        self._if = np.array([[a_f[k] + c for c in range(3)] for k in range(2)])
+        self._ip = _sensor_adr(model, C.SENSOR_TCP_POS) + np.arange(3)
+        if self.r > 1:
+            self.outputs = (*Sensors.outputs, "F_int_axes", "x_axes")
+
+    def declare(self, bus: Bus) -> None:
+        B = bus.batch
+        self.F_int_true = bus.add("F_int_true")
+        self.F_h = bus.add("F_h")
+        self.x = bus.add("x")
+        self.v = bus.add("v")
+        if self.r > 1:
+            self.F_axes = bus.add("F_int_axes", (self.r,))
+            self.x_axes = bus.add("x_axes", (self.r,))
+        self._S_tare = np.zeros((B, 2, 3))
+
+    def connect(self, bus: Bus) -> None:
+        self.sd = bus["sensordata"]
+
+    def _world(self) -> tuple[np.ndarray, np.ndarray]:
+        """(−(forces on the tool) of both sensors (B, 2, 3), the tip (B, 3)), base frame."""
+        sd = self.sd
+        S = np.einsum("bkac,bkc->bka", sd[:, self._iR], sd[:, self._if])
+        return S, sd[:, self._ip]
+
+    def tare(self) -> None:
+        S, p = self._world()
+        self._S_tare[...] = S
+        self.x[...] = p @ self.D[0]
+        if self.r > 1:
+            self.x_axes[...] = p @ self.D.T
+
+    @property
+    def positions(self) -> np.ndarray:
+        return self.x if self.r == 1 else self.x_axes.reshape(-1)
+
+    def update(self, k: int, j: int) -> None:
+        S, p = self._world()
+        F = (self._S_tare - S) @ self.D.T  # (B, 2, r)
+        self.F_int_true[...] = F[:, 0, 0]
+        self.F_h[...] = F[:, 1, 0]
+        x = p @ self.D[0]
+        self.v[...] = (x - self.x) / self.dt
+        self.x[...] = x
+        if self.r > 1:
+            self.F_axes[...] = F[:, 0]
+            self.x_axes[...] = p @ self.D.T
 
 
 class SensorFaultBlock(Block):
@@ -234,7 +312,8 @@ class Admittance(Block):
 
     ``stop_on_safety``: a stopped loop ramps v_ref linearly to zero over ``stop_ramp_s``, then
     holds (else the safety layer only reports). ``modes`` (one loop): the pair is
-    ``modes[admittance_mode]``, switched bumplessly at the sample after a change.
+    ``modes[admittance_mode]``, switched bumplessly at the sample after a change. With r > 1
+    admittance-controlled task axes it reads F_int_axes and writes the ``*_axes`` signals.
     """
 
     rate = Rate.SAMPLE
@@ -242,7 +321,7 @@ class Admittance(Block):
 
     def __init__(
         self,
-        pairs: list[AdmittancePair],
+        pairs: list[AdmittancePair | CartesianPair],
         spec: ControllerSpec,
         stop_on_safety: bool = True,
         stop_ramp_s: float = 0.1,
@@ -253,10 +332,15 @@ class Admittance(Block):
         self.stop_on_safety = stop_on_safety
         self.stop_ramp_s = float(stop_ramp_s)
         self.modes = tuple(modes)
-        self.inputs = ("F_int", "stopped", *(("admittance_mode",) if self.modes else ()))
+        self.r = self.ctrl.r
+        force = "F_int" if self.r == 1 else "F_int_axes"
+        self.inputs = (force, "stopped", *(("admittance_mode",) if self.modes else ()))
+        if self.r > 1:
+            self.outputs = (*Admittance.outputs, "F_filt_axes", "v_ref_axes", "x_ref_axes")
 
     def connect(self, bus: Bus) -> None:
-        self.F, self.stopped = bus["F_int"], bus["stopped"]
+        self.stopped = bus["stopped"]
+        self.F = bus["F_int"] if self.r == 1 else bus["F_int_axes"].reshape(-1)
         if self.modes:
             self._mode_in = bus["admittance_mode"]
 
@@ -265,8 +349,13 @@ class Admittance(Block):
         self.F_filt = bus.add("F_filt")
         self.v_ref = bus.add("v_ref")
         self.x_ref = bus.add("x_ref")
-        self.ctrl.use_buffers(self.F_filt, self.v_ref, self.x_ref)
-        B = bus.batch
+        if self.r == 1:
+            self.ctrl.use_buffers(self.F_filt, self.v_ref, self.x_ref)
+        else:  # per free axis (B, r), their rows the controller's (loop-major)
+            self._axes = [bus.add(f"{n}_axes", (self.r,)) for n in ("F_filt", "v_ref", "x_ref")]
+            self.ctrl.use_buffers(*(a.reshape(-1) for a in self._axes))
+        B = bus.batch * self.r  # the controller's rows
+        self._v, self._x = self.ctrl.v_ref, self.ctrl.x_ref
         self._v_stop = np.zeros(B)
         self._k_stop = np.full(B, -1)
         self._held = np.zeros(B, dtype=bool)
@@ -291,26 +380,37 @@ class Admittance(Block):
         stopped = self.stopped.item(0) if self._one else np.count_nonzero(self.stopped)
         if not (self.stop_on_safety and stopped):
             self.ctrl.step(self.F)
+            self._primary()
             return
-        newly = self.stopped & ~self._held
-        self._v_stop[newly] = self.v_ref[newly]
+        rows = self.stopped if self.r == 1 else np.repeat(self.stopped, self.r)
+        v_ref, x_ref = self._v, self._x
+        newly = rows & ~self._held
+        self._v_stop[newly] = v_ref[newly]
         self._k_stop[newly] = k
         self._held |= newly
-        x_keep = self.x_ref.copy()
+        x_keep = x_ref.copy()
         self.ctrl.step(self.F)
         h = self._held
         if self.stop_ramp_s > 0:
             ramp = np.maximum(0.0, 1.0 - (k - self._k_stop[h]) * self.dt / self.stop_ramp_s)
         else:
             ramp = 0.0
-        self.v_ref[h] = self._v_stop[h] * ramp  # logged as sent
-        self.x_ref[h] = x_keep[h] + self.v_ref[h] * self.dt
+        v_ref[h] = self._v_stop[h] * ramp  # logged as sent
+        x_ref[h] = x_keep[h] + v_ref[h] * self.dt
+        self._primary()
+
+    def _primary(self) -> None:
+        """With r > 1: F_filt, v_ref, x_ref along the primary axis from the per-axis signals."""
+        if self.r > 1:
+            for dst, src in zip((self.F_filt, self.v_ref, self.x_ref), self._axes, strict=True):
+                dst[...] = src[:, 0]
 
 
 class IK(Block):
-    """Joint references for the bit tip at x_ref along the axis, the rest of its pose (``p0``
-    [m], ``R``) held: one damped least-squares step per sample, a full solve above
-    :attr:`FULL_SOLVE_ABOVE` (docs/episodes.md).
+    """Joint references for the bit tip at x_ref along the axis (base axis ``axis``, or along the
+    unit ``directions`` (r, 3) of the free task axes: x_ref_axes with r > 1), the rest of its pose
+    (``p0`` [m], ``R``) held: one damped least-squares step of the full twist per sample, a full
+    solve above :attr:`FULL_SOLVE_ABOVE` (docs/episodes.md).
 
     An unreachable target raises :class:`~cobot_drill.errors.SimulationError` with ``strict``;
     else the loop keeps its last target and is flagged in :attr:`unreachable`.
@@ -324,7 +424,13 @@ class IK(Block):
     FULL_SOLVE_ABOVE = 1e-3
 
     def __init__(
-        self, kin: Kinematics, p0: np.ndarray, R: np.ndarray, axis: int, strict: bool = True
+        self,
+        kin: Kinematics,
+        p0: np.ndarray,
+        R: np.ndarray,
+        axis: int,
+        strict: bool = True,
+        directions: np.ndarray | None = None,
     ):
         self.kin = kin
         self.strict = strict
@@ -333,9 +439,14 @@ class IK(Block):
         self.axis = int(axis)
         self.site = kin.robot.tcp_site
         self.options = IKOptions(tol_pos=1e-8, tol_rot=1e-8, max_iter=20)
+        self.D = None if directions is None else np.atleast_2d(np.asarray(directions, float))
+        if self.D is not None:  # p = (p0 off the free axes) + Dᵀ x_ref
+            self._p_held = self.p - self.D.T @ (self.D @ self.p)
+            if self.D.shape[0] > 1:
+                self.inputs = ("x_ref_axes",)
 
     def connect(self, bus: Bus) -> None:
-        self.x_ref = bus["x_ref"]
+        self.x_ref = bus[self.inputs[0]]
 
     def declare(self, bus: Bus) -> None:
         n = self.kin.robot.n_joints
@@ -358,7 +469,11 @@ class IK(Block):
     def _update_row(self, i: int, q_row: np.ndarray) -> None:
         """Loop ``i``'s step (``q_row``: its row of q_target, updated in place)."""
         p, kin, R, site = self.p, self.kin, self.R, self.site
-        p[self.axis] = self.x_ref.item(i)
+        if self.D is None:
+            p[self.axis] = self.x_ref.item(i)
+        else:
+            p[...] = self._p_held + self.x_ref[i] @ self.D if self.D.shape[0] > 1 else (
+                self._p_held + self.x_ref.item(i) * self.D[0])  # fmt: skip
         q, err = kin.ik_step(p, R, q_row, site)
         if err > self.FULL_SOLVE_ABOVE:
             try:

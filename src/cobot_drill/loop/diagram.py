@@ -14,13 +14,15 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from cobot_drill.control.admittance import AdmittancePair
+from cobot_drill.control.admittance import AdmittancePair, CartesianPair
 from cobot_drill.control.jpc import JointPositionController
 from cobot_drill.control.safety import SafetyLimits, Stop
 from cobot_drill.control.spec import ControllerSpec
+from cobot_drill.errors import ConfigError
 from cobot_drill.loop.blocks import (
     IK,
     Admittance,
+    CartesianSensors,
     CommandFaultBlock,
     Physics,
     Recorder,
@@ -42,9 +44,9 @@ class Controller:
 
     spec: ControllerSpec
     kin: Kinematics
-    p0: np.ndarray  # the tip's start [m] (3,), held but along the axis
+    p0: np.ndarray  # the tip's start [m] (3,), held but along the free task axes
     R: np.ndarray  # its orientation (3, 3), held
-    pairs: Sequence[AdmittancePair]  # one per loop
+    pairs: Sequence[AdmittancePair | CartesianPair]  # one per loop
     safety: SafetyLimits
     modes: tuple[AdmittancePair, ...] = ()  # a scheduled admittance's pairs (one loop)
     on_stop: Callable[[int, Stop, float], None] | None = None  # on_stop(i, stop, t)
@@ -81,15 +83,22 @@ class Diagram:
         sample: list[Block] = []
         tick: list[Block] = []
         if controller is not None:
-            c, spec, ax = controller, controller.spec, robot.drilling_axis
+            c, spec = controller, controller.spec
             f = c.faults
-            self.sensors = Sensors(physics.model, ax, spec.dt_s)
+            ax, dirs = spec.base_axis, spec.directions  # base axis None: along ``dirs``
+            if dirs.shape[0] > 1 and f is not None and f.sensor.active:
+                raise ConfigError("sensor faults act along one axis: with more than one "
+                                  "admittance-controlled axis give no [sensor] faults")  # fmt: skip
+            if ax is None:
+                self.sensors: Sensors = CartesianSensors(physics.model, dirs, spec.dt_s)
+            else:
+                self.sensors = Sensors(physics.model, ax, spec.dt_s)
             self.sensor_faults = SensorFaultBlock(f and f.sensor, spec.admittance_rate_hz)
             self.safety = Safety(c.safety, robot, spec.admittance_rate_hz, c.on_stop)
             self.admittance = Admittance(
                 list(c.pairs), spec, c.stop_on_safety, c.stop_ramp_s, c.modes
             )
-            self.ik = IK(c.kin, c.p0, c.R, ax, strict=c.strict_ik)
+            self.ik = IK(c.kin, c.p0, c.R, ax or 0, c.strict_ik, None if ax is not None else dirs)
             self.command_faults = CommandFaultBlock(f and f.command, spec, robot.n_joints)
             sample = [
                 self.sensors,
@@ -145,7 +154,7 @@ class Diagram:
         self.loop.reset()
         if self.controller is not None:
             self.sensors.tare()
-            self.admittance.reset_at(self.sensors.x)
+            self.admittance.reset_at(self.sensors.positions)
             self.ik.reset_at(q0)
         for b in self.blocks:
             b.start()
