@@ -21,7 +21,9 @@ from cobot_drill.analysis.loop import Corner, butterworth_analog, check_pair, fi
 from cobot_drill.analysis.plant import paper_joint_tf_coefficients
 from cobot_drill.analysis.sampled import sampled_force_path
 from cobot_drill.analysis.settings import FilterSettings, Sampling
+from cobot_drill.control.admittance import AdmittancePair, CartesianPair
 from cobot_drill.control.filters import admittance_digital, butterworth_digital
+from cobot_drill.control.spec import ControllerSpec
 
 __all__ = [
     "AXES", "PAPER_STAND_INS", "TANGENTIAL_STIFFNESS_N_PER_M", "Admittance3", "ArmTerms3",
@@ -438,3 +440,23 @@ class MimoLoop:
             return all(self.stable(adm, c, k) for c, k in pts)
 
         return first_stable_b(ok, b_max, n, tol)
+
+
+# --- Addition (issue 27 item 3, worktree cart3): the controller specification's task frame, so
+# the analysis reads the one ControllerSpec the trials and episodes run.
+
+
+def spec_admittance(
+    spec: ControllerSpec, pair: AdmittancePair | CartesianPair
+) -> Admittance3:  # fmt: skip
+    """The :class:`Admittance3` of ``spec``'s task frame (``task_axes``, ``axis_modes``) and
+    ``pair``: (m, b) on every admittance-controlled axis, or a pair's M, B (held axes: 1)."""
+    held = tuple(mode == "held" for mode in spec.axis_modes)
+    if isinstance(pair, AdmittancePair):
+        M, B = (np.diag([1.0 if h else v for h in held]) for v in (pair.m, pair.b))
+    else:
+        free = np.array([not h for h in held])
+        keep = np.outer(free, free)
+        M, B = (np.where(keep, np.asarray(a), np.diag((~free).astype(float)))
+                for a in (pair.M, pair.B))  # fmt: skip
+    return Admittance3(_t(M), _t(B), held, _t(np.array(spec.task_axes).T))  # type: ignore[arg-type]

@@ -6,10 +6,10 @@ the trials, the episodes and the analysis (docs/episodes.md).
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
-
-import numpy as np
 
 from cobot_drill.config import (
     check_params,
@@ -78,10 +78,10 @@ class ControllerSpec:
         axes = self.task_axes
         if len(axes) != 3 or any(len(a) != 3 for a in axes):
             raise ConfigError(f"task_axes = {axes!r} must be 3 rows of 3 numbers (unit vectors)")
-        R = np.array(axes, dtype=float)
-        if not np.all(np.isfinite(R)):
+        if not all(math.isfinite(x) for a in axes for x in a):
             raise ConfigError(f"task_axes = {axes!r} must be finite")
-        dev = float(np.abs(R @ R.T - np.eye(3)).max())
+        dev = max(abs(_dot(a, b) - float(i == j)) for i, a in enumerate(axes)
+                  for j, b in enumerate(axes))  # fmt: skip
         if dev > ORTHONORMAL_TOL:
             raise ConfigError(
                 f"task_axes must be orthonormal rows (R Rᵀ = I within {ORTHONORMAL_TOL:g}; off by "
@@ -101,37 +101,24 @@ class ControllerSpec:
         return tuple(i for i, m in enumerate(self.axis_modes) if m == "admittance")
 
     @property
-    def directions(self) -> np.ndarray:
+    def directions(self) -> tuple[Vector3, ...]:
         """The free axes' unit vectors in the base frame, (r, 3); row 0 the primary axis (the
         scalar signals F_int, x, v, x_ref of the loop are along it)."""
-        return np.array([self.task_axes[i] for i in self.free_axes])
+        return tuple(self.task_axes[i] for i in self.free_axes)
 
     @property
     def base_axis(self) -> int | None:
-        """The base axis the primary direction is (None: oblique); one free axis only."""
+        """The base axis the primary direction is (None: oblique, or more than one free axis)."""
         d = self.directions
-        if d.shape[0] != 1:
+        if len(d) != 1 or sorted(d[0]) != [0.0, 0.0, 1.0]:
             return None
-        hits = np.flatnonzero(d[0] == 1.0)
-        return int(hits[0]) if hits.size == 1 and np.count_nonzero(d[0]) == 1 else None
+        return d[0].index(1.0)
 
-    def along(self, direction: Vector3 | np.ndarray) -> ControllerSpec:
+    def along(self, direction: Sequence[float]) -> ControllerSpec:
         """This specification admittance-controlled along the unit ``direction`` (base frame)
-        only, the orthogonal plane held (task axes: ``direction`` and two completing it)."""
-        u = np.asarray(direction, dtype=float)
-        if u.shape != (3,) or not np.all(np.isfinite(u)) or not np.linalg.norm(u) > 0:
-            raise ConfigError(f"direction {direction!r} must be a non-zero 3-vector")
-        u = u / np.linalg.norm(u)
-        k = int(np.argmax(np.abs(u)))
-        if np.count_nonzero(u) == 1 and u[k] == 1.0:  # a base axis: the base frame permuted
-            rows = [BASE_AXES[k]] + [a for i, a in enumerate(BASE_AXES) if i != k]
-        else:
-            q, _ = np.linalg.qr(np.column_stack([u, np.eye(3)]))
-            R = q[:, :3] * np.sign(q[:, 0] @ u)
-            R[:, 0] = u
-            rows = [tuple(float(x) for x in R[:, i]) for i in range(3)]
+        only, the orthogonal plane held (task axes: :func:`frame_along`)."""
         return dataclasses.replace(
-            self, task_axes=tuple(rows), axis_modes=("admittance", "held", "held")
+            self, task_axes=frame_along(direction), axis_modes=("admittance", "held", "held")
         )
 
     @property
@@ -148,6 +135,44 @@ class ControllerSpec:
     def ticks_per_sample(self) -> int:
         """JPC ticks per admittance sample."""
         return round(JPC_RATE_HZ / self.admittance_rate_hz)
+
+
+def _dot(a: Sequence[float], b: Sequence[float]) -> float:
+    return sum(x * y for x, y in zip(a, b, strict=True))
+
+
+def _cross(a: Sequence[float], b: Sequence[float]) -> Vector3:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _unit(a: Sequence[float], what: str = "direction") -> Vector3:
+    n = math.sqrt(_dot(a, a)) if len(a) == 3 and all(math.isfinite(x) for x in a) else 0.0
+    if not n > 0:
+        raise ConfigError(f"{what} {tuple(a)!r} must be a finite non-zero 3-vector")
+    return (a[0] / n, a[1] / n, a[2] / n)
+
+
+def frame_along(direction: Sequence[float]) -> tuple[Vector3, Vector3, Vector3]:
+    """Right-handed task axes (rows) whose first is the unit ``direction``: a base axis gives the
+    base frame's axes, cyclically; else u, t = u × e_k / |·| (e_k: u's smallest component),
+    u × t."""
+    u = _unit(direction)
+    if sorted(u) == [0.0, 0.0, 1.0]:
+        k = u.index(1.0)
+        return tuple(BASE_AXES[(k + i) % 3] for i in range(3))  # type: ignore[return-value]
+    k = min(range(3), key=lambda i: abs(u[i]))
+    t = _unit(_cross(u, BASE_AXES[k]))
+    return (u, t, _cross(u, t))
+
+
+def direction_of(name: str) -> Vector3:
+    """The unit vector of a direction named by its base axes, e.g. ``"y"``, ``"xz"``, ``"xyz"``
+    (their normalised sum)."""
+    if not name or set(name) - set("xyz") or len(set(name)) != len(name):
+        raise ConfigError(
+            f"direction {name!r}: name it by distinct base axes, e.g. x, y, z, xz, xyz"
+        )
+    return _unit([float(a in name) for a in "xyz"])
 
 
 def load_controller_spec(path: str | Path | None = None) -> ControllerSpec:

@@ -8,7 +8,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import mujoco
 import numpy as np
@@ -288,9 +288,9 @@ class BatchEpisodeSim:
 
     def diagram(self, specs: list[EpisodeSpec], st: EpisodeSettings) -> Diagram:
         """The loop of a batch: the episodes' scene variants at rest at θ_nom on the hole."""
-        r, spec_c = self.robot, st.controller
+        r, spec_c = self.robot, self.controller_spec(st)
         variants = [self.variant(s.m_h, s.k_e) for s in specs]
-        m0, wp = variants[0].model, variants[0].workpiece
+        wp = variants[0].workpiece
         datas = []
         for v in variants:
             d = mujoco.MjData(v.model)
@@ -298,20 +298,12 @@ class BatchEpisodeSim:
             wp.select_hole(d, EPISODE_HOLE, teleport=True)
             mujoco.mj_forward(v.model, d)
             datas.append(d)
-        ax = r.drilling_axis
-        x_surface = float(datas[0].site_xpos[m0.site(C.SITE_BOARD_FRONT).id][ax])
         physics = BatchPhysics(r, [v.model for v in variants], datas, self._pool, self.nthread)
         jpc = JointPositionController(r, self.dynamics, batch=len(specs))
         if r.elastic:  # the motor encoders beside the links
             jpc.bind_motors(physics.qm_meas, physics.qmd_meas)
         jpc.reset(r.q_nom)
-        k_e = np.array([s.k_e for s in specs])
-        hand = PassiveHand(
-            m0, [s.m_h for s in specs], [s.b_h for s in specs], [s.k_h for s in specs],
-            np.where(k_e > 0, st.preload_N, 0.0), st.preload_ramp_s, st.pulse_N,
-            st.pulse_at_s, st.pulse_s, ax, spec_c.dt_s, spec_c.jpc_dt_s,
-        )  # fmt: skip
-        contact = BoardContact(x_surface, wp.qadr[EPISODE_HOLE], k_e)
+        hand, contact = self.world(variants[0], datas[0], specs, st, spec_c)
         recorder = Recorder(
             ("v", "x", "F_int", "contact", "F_board"), round(st.duration_s / spec_c.dt_s)
         )
@@ -335,6 +327,26 @@ class BatchEpisodeSim:
             recorder=recorder,
             wrenches={"w_hand": hand.hand},
         )
+
+    def controller_spec(self, st: EpisodeSettings) -> ControllerSpec:
+        """The controller of the episodes (the settings')."""
+        assert st.controller is not None
+        return st.controller
+
+    def world(
+        self, v: _Variant, data: mujoco.MjData, specs: list[EpisodeSpec], st: EpisodeSettings,
+        spec_c: ControllerSpec,
+    ) -> tuple[PassiveHand, BoardContact]:  # fmt: skip
+        """The passive hands along the drilling axis and the board's contact of a batch."""
+        ax = self.robot.drilling_axis
+        x_surface = float(data.site_xpos[v.model.site(C.SITE_BOARD_FRONT).id][ax])
+        k_e = np.array([s.k_e for s in specs])
+        hand = PassiveHand(
+            v.model, [s.m_h for s in specs], [s.b_h for s in specs], [s.k_h for s in specs],
+            np.where(k_e > 0, st.preload_N, 0.0), st.preload_ramp_s, st.pulse_N,
+            st.pulse_at_s, st.pulse_s, ax, spec_c.dt_s, spec_c.jpc_dt_s,
+        )  # fmt: skip
+        return hand, BoardContact(x_surface, v.workpiece.qadr[EPISODE_HOLE], k_e)
 
     def _decide(
         self,
@@ -449,8 +461,22 @@ def run_episodes(
     Returns:
         One result per spec, in the order of ``specs``.
     """
+    return map_chunks(run_episode_chunk, (robot,), specs, settings, backend, chunk_size, progress)
+
+
+def map_chunks(
+    task: Callable[..., list[EpisodeResult]],
+    head: tuple,
+    specs: Sequence[EpisodeSpec],
+    settings: EpisodeSettings | None,
+    backend: Backend | None,
+    chunk_size: int,
+    progress: Progress | None,
+) -> list[EpisodeResult]:
+    """``specs`` in chunks of ``chunk_size``, each ``task((*head, chunk, settings), threads)`` on
+    ``backend`` (default: this process, all cores); one result per spec, in order."""
     settings = settings or EpisodeSettings()
     backend = backend or LocalBackend()
     parts = chunks(tuple(specs), chunk_size)
-    out = backend.map(run_episode_chunk, [(robot, c, settings) for c in parts], progress)
+    out = backend.map(task, [(*head, c, settings) for c in parts], progress)
     return [r for part in out for r in part]

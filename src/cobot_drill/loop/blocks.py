@@ -85,12 +85,16 @@ class Sensors(Block):
         )
         self._a_x = _sensor_adr(model, C.SENSOR_TCP_POS) + self.axis
 
-    def declare(self, bus: Bus) -> None:
-        B = bus.batch
+    def _declare_outputs(self, bus: Bus) -> None:
+        """The four scalar outputs, in this order (their arena rows)."""
         self.F_int_true = bus.add("F_int_true")
         self.F_h = bus.add("F_h")
         self.x = bus.add("x")
         self.v = bus.add("v")
+
+    def declare(self, bus: Bus) -> None:
+        B = bus.batch
+        self._declare_outputs(bus)
         self._g = np.zeros((B, 6, 2))
         self._p = np.zeros((B, 3, 2))
         self._s = np.zeros((B, 2))  # see _sums; columns (flange, handle)
@@ -182,10 +186,7 @@ class CartesianSensors(Sensors):
 
     def declare(self, bus: Bus) -> None:
         B = bus.batch
-        self.F_int_true = bus.add("F_int_true")
-        self.F_h = bus.add("F_h")
-        self.x = bus.add("x")
-        self.v = bus.add("v")
+        self._declare_outputs(bus)
         if self.r > 1:
             self.F_axes = bus.add("F_int_axes", (self.r,))
             self.x_axes = bus.add("x_axes", (self.r,))

@@ -86,7 +86,7 @@ class Diagram:
             c, spec = controller, controller.spec
             f = c.faults
             ax, dirs = spec.base_axis, spec.directions  # base axis None: along ``dirs``
-            if dirs.shape[0] > 1 and f is not None and f.sensor.active:
+            if len(dirs) > 1 and f is not None and f.sensor.active:
                 raise ConfigError("sensor faults act along one axis: with more than one "
                                   "admittance-controlled axis give no [sensor] faults")  # fmt: skip
             if ax is None:

@@ -159,16 +159,18 @@ def compare_poles(
     chunk_size: int = 16,
     progress=None,
     robot: str = DEFAULT_ROBOT,
+    runner: Callable[..., list[EpisodeResult]] = run_episodes,
 ) -> list[PoleComparison]:
     """Every point simulated beside its analysis' dominant pole (``models``: case -> loop model),
-    the simulated mode sought within 0.7-1.4x the analysis' frequency."""
+    the simulated mode sought within 0.7-1.4x the analysis' frequency; ``runner`` runs the
+    episodes (:func:`~.episodes.run_episodes`' arguments)."""
     settings = settings or EpisodeSettings()
     analytic = [dominant(models[p.case], p.m, p.b, p.corner, p.k_eq, band_hz) for p in points]
     specs = [
         p.episode((0.7 * f, 1.4 * f) if math.isfinite(f) else None)
         for p, (_, f) in zip(points, analytic, strict=True)
     ]
-    res = run_episodes(specs, settings, backend, chunk_size, robot=robot, progress=progress)
+    res = runner(specs, settings, backend, chunk_size, robot=robot, progress=progress)
     return [PoleComparison(p, r, s, f) for p, r, (s, f) in zip(points, res, analytic, strict=True)]
 
 
