@@ -24,6 +24,7 @@ from cobot_drill.experiments.episodes import (
     EpisodeSpec,
     _Variant,
     map_chunks,
+    run_cached,
 )
 from cobot_drill.loop.cartesian_blocks import PassiveHand3
 from cobot_drill.loop.world_blocks import BoardContact
@@ -147,10 +148,6 @@ class CartesianEpisodeSim(BatchEpisodeSim):
         return hand, BoardContact(self.s_surface, v.face_qadr, k_e)
 
 
-#: One simulator per (process, robot, direction, threads), built on first use.
-_SIMS: dict[tuple[str, tuple[float, ...], bool, int], CartesianEpisodeSim] = {}
-
-
 def run_cartesian_chunk(
     chunk: tuple[str, tuple[float, float, float], tuple[EpisodeSpec, ...], EpisodeSettings],
     threads: int,
@@ -158,11 +155,9 @@ def run_cartesian_chunk(
     """A runner task: ``(robot name, direction, all_axes, specs, settings)`` on this process's
     simulator."""
     robot_name, u, all_axes, specs, settings = chunk
-    key = (robot_name, tuple(u), bool(all_axes), int(threads))
-    sim = _SIMS.get(key)
-    if sim is None:
-        sim = _SIMS[key] = CartesianEpisodeSim(load_named_robot(robot_name), u, threads, all_axes)
-    return sim.run(list(specs), settings)
+    key = ("cartesian", robot_name, tuple(u), bool(all_axes), int(threads))
+    return run_cached(key, lambda: CartesianEpisodeSim(load_named_robot(robot_name), u, threads,
+                                                       all_axes), specs, settings)  # fmt: skip
 
 
 def run_cartesian_episodes(

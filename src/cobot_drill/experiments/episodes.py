@@ -431,8 +431,18 @@ _ARM_LIMITS = (
 )  # fmt: skip
 
 
-#: One simulator per (process, thread count), built on first use by :func:`run_episode_chunk`.
-_SIMS: dict[tuple[str, int], BatchEpisodeSim] = {}
+#: One simulator per (process, kind, thread count), built on first use by :func:`run_cached`.
+_SIMS: dict[tuple, BatchEpisodeSim] = {}
+
+
+def run_cached(
+    key: tuple, make: Callable[[], BatchEpisodeSim], specs, settings: EpisodeSettings
+) -> list[EpisodeResult]:
+    """``specs`` on this process's simulator ``key`` (built by ``make()`` on first use)."""
+    sim = _SIMS.get(key)
+    if sim is None:
+        sim = _SIMS[key] = make()
+    return sim.run(list(specs), settings)
 
 
 def run_episode_chunk(
@@ -441,11 +451,9 @@ def run_episode_chunk(
     """A runner task (:mod:`cobot_drill.run.backends`): ``(robot name, specs, settings)`` run on
     this process's simulator with ``threads`` physics threads."""
     robot_name, specs, settings = chunk
-    key = (robot_name, int(threads))
-    sim = _SIMS.get(key)
-    if sim is None:
-        sim = _SIMS[key] = BatchEpisodeSim(load_named_robot(robot_name), nthread=threads)
-    return sim.run(list(specs), settings)
+    return run_cached((robot_name, int(threads)),
+                      lambda: BatchEpisodeSim(load_named_robot(robot_name), nthread=threads),
+                      specs, settings)  # fmt: skip
 
 
 def run_episodes(
