@@ -9,7 +9,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from cobot_drill.analysis.box import UncertaintyBox
+from cobot_drill.analysis.box import BoxPoint, UncertaintyBox
 from cobot_drill.analysis.design import (
     DesignMap,
     DesignPoint,
@@ -142,8 +142,8 @@ class DesignCheck:
 def _trial_task(task: tuple, threads: int) -> list[TrialMetrics]:
     """One candidate's trials of one seed (a runner task)."""
     del threads
-    m, b, schedule_name, seed, reps, spec = task
-    robot = load_named_robot(DEFAULT_ROBOT)
+    m, b, schedule_name, seed, reps, spec, robot_name = task
+    robot = load_named_robot(robot_name)
     schedule = None if schedule_name is None else load_schedule(schedule_name)
     trial = DrillingTrial(
         robot,
@@ -165,16 +165,18 @@ def _trial_task(task: tuple, threads: int) -> list[TrialMetrics]:
 
 
 def _measure_margins(
-    pairs: Sequence[tuple[str, float, float, float]],
+    pairs: Sequence[tuple[str, float, float, float, BoxPoint]],
     settings: EpisodeSettings,
     backend: Backend | None,
     rounds: int = 5,
     tol_db: float = 0.05,
+    robot: str = DEFAULT_ROBOT,
 ) -> list[MeasuredMargin]:
-    """Secant search on ln κ for every (name, m, b, predicted dB) at the worst case, batched."""
+    """Secant search on ln κ for every (name, m, b, predicted dB, the box's point it is predicted
+    at: the hand m_eq, b_eq, and k_eq), batched."""
     k_h = 401.0
     state = []
-    for name, m, b, pred in pairs:
+    for name, m, b, pred, at in pairs:
         k0 = 10 ** (pred / 20.0)
         state.append(
             {
@@ -182,6 +184,7 @@ def _measure_margins(
                 "m": m,
                 "b": b,
                 "pred": pred,
+                "at": at,
                 "lo": None,
                 "hi": None,
                 "pending": [k0 * 0.97, k0 * 1.03],
@@ -193,9 +196,11 @@ def _measure_margins(
         if not jobs:
             break
         specs = [
-            EpisodeSpec(m=s["m"] / k, b=s["b"] / k, k_h=k_h, k_e=17000.0 - k_h) for s, k in jobs
-        ]
-        res = run_episodes(specs, settings, backend)
+            EpisodeSpec(m=s["m"] / k, b=s["b"] / k, m_h=s["at"].m_eq_kg, b_h=s["at"].b_eq_N_s_per_m,
+                        k_h=k_h, k_e=s["at"].k_eq_N_per_m - k_h)
+            for s, k in jobs
+        ]  # fmt: skip
+        res = run_episodes(specs, settings, backend, robot=robot)
         for s in state:
             s["pending"] = []
         for (s, k), r in zip(jobs, res, strict=True):
@@ -244,15 +249,16 @@ def check_design(
     schedule: str = SCHEDULE,
     progress: Callable[[str], None] | None = None,
     controller: ControllerSpec | None = None,
+    robot_name: str = DEFAULT_ROBOT,
 ) -> DesignCheck:
     """Recommend on the robot as simulated (set II's margin required), then run the trials and the
     margin measurements, all with ``controller`` (default controller.toml)."""
     say = progress or (lambda _s: None)
     backend = backend or LocalBackend()
-    robot = load_named_robot(DEFAULT_ROBOT)
+    robot = load_named_robot(robot_name)
     config = load_analysis_config(controller=controller)
     settings = EpisodeSettings(controller=config.controller)
-    model = episode_loop_model(robot, settings, 17000.0, label="iiwa7 as simulated")
+    model = episode_loop_model(robot, settings, 17000.0, label=f"{robot.name} as simulated")
     engine = RayEngine(model)
     plant = configured_plant(robot, load_joint_dynamics(robot.joint_dynamics), site=robot.tcp_site)
     box = UncertaintyBox.from_bounds(config.bounds)
@@ -291,6 +297,7 @@ def check_design(
                     int(seed),
                     int(reps),
                     config.controller,
+                    robot_name,
                 )
             )
             owners.append(c.name)
@@ -299,22 +306,14 @@ def check_design(
     trials: dict[str, list[TrialMetrics]] = {c.name: [] for c in cands}
     for name, ms in zip(owners, res, strict=True):
         trials[name] += ms
-    pairs = [
-        (c.name, c.pair.m, c.pair.b, worst_case(engine, c.pair.m, c.pair.b, box).value)
-        for c in cands
-        if c.schedule is None
-    ]
-    pairs += [
-        (
-            f"schedule:{md.name}",
-            md.m_kg,
-            md.b_N_s_per_m,
-            worst_case(engine, md.m_kg, md.b_N_s_per_m, box).value,
-        )
-        for md in sch.modes
-    ]
-    say(f"measured margins: {len(pairs)} pairs at the worst case (m_eq = b_eq = 0, k_eq = 17000)")
-    margins = _measure_margins(pairs, settings, backend)
+    named = [(c.name, c.pair.m, c.pair.b) for c in cands if c.schedule is None]
+    named += [(f"schedule:{md.name}", md.m_kg, md.b_N_s_per_m) for md in sch.modes]
+    pairs = []
+    for name, m, b in named:
+        wc = worst_case(engine, m, b, box)
+        pairs.append((name, m, b, wc.value, wc.point))
+    say(f"measured margins: {len(pairs)} pairs, each at its worst case of the box")
+    margins = _measure_margins(pairs, settings, backend, robot=robot_name)
     return DesignCheck(
         tuple(cands),
         {k: tuple(v) for k, v in trials.items()},
