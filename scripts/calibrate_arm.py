@@ -80,7 +80,7 @@ def main(args: argparse.Namespace) -> int:
         )
         if on
     )
-    print(joint_control_table(G, coupled_deviation(robot, G, targets), how))  # fmt: skip
+    print(joint_control_table(G, coupled_deviation(robot, G, targets), how))
     return 0
 
 

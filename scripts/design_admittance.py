@@ -82,8 +82,7 @@ def build_parser() -> cli.Parser:
     p.add_argument("--m-min", type=cli.ADMITTANCE_MASS, default=1.0, help="lightest m [kg]")
     p.add_argument("--m-max", type=cli.ADMITTANCE_MASS, default=60.0, help="heaviest m [kg]")
     p.add_argument("--b-min", type=cli.ADMITTANCE_DAMPING, default=10.0, help="lowest b [N*s/m]")
-    p.add_argument("--b-max", type=cli.ADMITTANCE_DAMPING, default=1600.0,
-                   help="highest b [N*s/m]")  # fmt: skip
+    p.add_argument("--b-max", type=cli.ADMITTANCE_DAMPING, default=1600.0, help="highest b [N*s/m]")
     p.add_argument("--n-rays", type=cli.integer(5, 200), default=41, help="rays b/m of the map")
     p.add_argument("--n-masses", type=cli.integer(5, 400), default=41, help="masses per ray")
     p.add_argument("--drive-margin", type=MARGIN,

@@ -204,7 +204,7 @@ def _problem(robot, targets: dict, weights: dict, nfreq: int, cons: Constraints)
                 )[0]
                 * sc
             )
-        return g  # fmt: skip
+        return g
 
     def residuals(p):
         g = full(p)
@@ -229,15 +229,9 @@ def calibrate_robust(robot, gains: np.ndarray, targets: dict, weights: dict,
                      nfreq: int = 30, max_nfev: int = 30, log=None, n_ff: int = 2,
                      stiffness_floor: float = STIFFNESS_FLOOR,
                      zeta_min: float = ZETA_MIN) -> np.ndarray:  # fmt: skip
-    """Refine the gains (9, n) in the torque-feedback form (motor PD and integral action
-    positive, torque feedback and its derivative of either sign) by local least squares so that
-    each joint's reported response on the coupled arm matches its target, the closed loop is
-    stable for every load of :data:`ROBUST_CASES` (spectral radius, and every oscillatory mode
-    damped at least ``zeta_min``) and each link is held at least ``stiffness_floor`` times as
-    stiffly as its T_i's mode implies (:func:`held_link_stiffness`); the feed-forward of the
-    command's first ``n_ff`` derivatives by least squares (2: velocity and acceleration; the
-    jerk and snap of a 1 kHz command that changes its slope at every admittance sample kick the
-    wrist to its torque limit)."""
+    """The gains (9, n) refined by local least squares to the targets, stable (ζ ≥ ``zeta_min``)
+    under :data:`ROBUST_CASES`, links held ≥ ``stiffness_floor`` × T_i's stiffness, feed-forward
+    of the first ``n_ff`` derivatives (docs/jpc.md, "Calibration")."""
     K = np.array(robot.joint_physics.stiffness)
     full, residuals = _problem(robot, targets, weights, nfreq,
                                Constraints(stiffness_floor, zeta_min, n_ff))  # fmt: skip
@@ -270,11 +264,9 @@ def calibrate_global(robot, gains: np.ndarray, targets: dict, weights: dict,
                      max_evaluations: int = 20000, seed: int = 0,
                      log_span: float = np.log(4.0), kt_span: float = 1.5,
                      ks_span: float = 3.0) -> GlobalResult:  # fmt: skip
-    """A bounded global search (scipy's differential evolution, one worker) of ``joints``'
-    torque-feedback parameters around ``gains`` (the other joints held at theirs): log K_P,
-    log K_D, log K_I within ± ``log_span``, K_T within ± ``kt_span``, K_S within ± ``ks_span``
-    × 10 ms; the objective the worst weighted |ΔdB|/0.5, |Δdeg|/3 plus the worst constraint
-    violation [%], the feed-forward solved inside each evaluation."""
+    """Differential evolution of ``joints``' log K_P, log K_D, log K_I (± ``log_span``), K_T
+    (± ``kt_span``), K_S (± ``ks_span`` × 10 ms) around ``gains``; objective: worst |ΔdB|/0.5,
+    |Δdeg|/3 plus the worst constraint violation [%] (docs/jpc.md, "Calibration")."""
     K = np.array(robot.joint_physics.stiffness)
     n = robot.n_joints
     _, residuals = _problem(robot, targets, weights, nfreq, cons)

@@ -95,19 +95,13 @@ def fit_tf21(
     sk_iterations: int = 5,
     sigma_floor: float = 1e-4,
 ) -> Fit21:
-    """Fit a 2/1 transfer function to measured points.
+    """Fit a 2/1 transfer function to measured points (Levy, then Sanathanan–Koerner).
 
     Args:
-        f_hz: frequencies [Hz] (> 0).
-        H: complex responses at ``f_hz``.
-        sigma: uncertainty of each H (absolute, same units); None = equal weights.
-        residual: ``"log"`` (default) or ``"complex"``.
-        sk_iterations: Sanathanan–Koerner iterations after Levy.
+        sigma: absolute uncertainty of each H (None: equal weights).
         sigma_floor: relative uncertainty below which points are not weighted up further [-]
             (noise-free simulation gives σ ≈ 1e-15).
-
-    Raises:
-        FitError: fewer than 3 points, non-finite data, unknown residual, or no stable fit.
+    Raises FitError: fewer than 3 points, non-finite data, unknown residual, or no stable fit.
     """
     f = np.asarray(f_hz, dtype=float)
     H = np.asarray(H, dtype=complex)

@@ -39,16 +39,9 @@ CHECK_TOL_DB, CHECK_TOL_DEG = 0.5, 3.0
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class JointCase:
-    """One joint in one case.
-
-    Attributes:
-        fit: the 2/1 fit of the measured (reported) response.
-        max_db, max_deg: the measured points' largest deviation from the paper's T_i [dB, deg]
-            (NaN: the paper has no T_i for this joint).
-        fit_link: elastic joints: the 2/1 fit of the link's response (None otherwise).
-        max_db_link, max_deg_link: the link's largest deviation from the paper's T_i.
-        freqs_hz, H: the measured (unflagged) points: frequencies [Hz] and the reported
-            response (None: not kept).
+    """One joint in one case: the 2/1 fit of the reported response and its points' largest
+    deviation from the paper's T_i [dB, deg] (NaN: no paper T_i); ``*_link``: elastic joints'
+    link (None / NaN otherwise); ``freqs_hz``, ``H``: the unflagged points (None: not kept).
     """
 
     joint: int
@@ -76,17 +69,8 @@ def payload_study(
     config: SweepConfig | None = None,
     spec=None,
 ) -> dict[str, list[JointCase]]:
-    """Identify T_i at θ_nom for every case (docs/identification.md).
-
-    Args:
-        robot: the robot definition (``scenarios/robots``).
-        cases: (label, payload) pairs.
-        config: the sweep (default :class:`SweepConfig`: joints 2, 4, 6, 0.5°, 0.01-20 Hz).
-        spec: a robot definition changed in code (overrides ``robot``'s file).
-
-    Returns:
-        label -> one :class:`JointCase` per identified joint.
-    """
+    """label -> a :class:`JointCase` per joint: T_i at θ_nom for every (label, payload) case
+    (docs/identification.md); ``spec``: a definition changed in code (overrides ``robot``)."""
     r = load_named_robot(robot) if spec is None else build_robot(spec)
     dyn = load_joint_dynamics(r.joint_dynamics, r.n_joints)
     config = config or SweepConfig()
@@ -175,8 +159,7 @@ def payload_table(study: dict[str, list[JointCase]]) -> str:
                 lines.append(f"{label:12} {row.joint:>5} {side:8} {fit.b1:8.2f} {fit.b0:8.1f} "
                              f"{fit.a1:8.2f} {fit.a0:8.1f} {db:7.2f} {deg:7.2f}")  # fmt: skip
     for j, t in paper.items():
-        lines.append(f"{'paper':12} {j:>5} {'':8} {t.b1:8.2f} {t.b0:8.1f} {t.a1:8.2f} "
-                     f"{t.a0:8.1f}")  # fmt: skip
+        lines.append(f"{'paper':12} {j:>5} {'':8} {t.b1:8.2f} {t.b0:8.1f} {t.a1:8.2f} {t.a0:8.1f}")
     return "\n".join(lines)
 
 

@@ -1,15 +1,5 @@
-"""The identification re-run at other poses of the task: do the T_i move with the pose?
-(issue 14, item 5; the poses are :func:`cobot_drill.analysis.workspace.task_poses`.)
-
-Each pose gets the full sine sweep of the joints that move the tip along the axis there
-(:func:`cobot_drill.model.kinematics.Kinematics.moving_joints`), fitted, and compared with the
-configured T_i (the paper's T2, T4, T6 for the iiwa). The board's contact is switched off for
-the sweep (the bit would touch a hole's face at some poses).
-
-:func:`robot_at_pose` moves the task to a pose, for a drilling trial there: the robot's nominal
-pose becomes the pose and the drilling scene's stage (table, carriage, board and its holes) moves
-by the pose's tip offset, so the trial (which starts 95 mm behind the nominal pose and has the
-stage bring each hole in front of the bit) drills at that pose.
+"""The identification re-run at other poses of the task (issue 14, item 5), and the task moved
+to a pose for a trial there. Methods: docs/identification.md, "Other poses of the task".
 """
 
 from __future__ import annotations
@@ -33,14 +23,8 @@ from cobot_drill.model.robot import RobotModel
 
 @dataclasses.dataclass(frozen=True)
 class PoseIdentification:
-    """T_i identified at one pose.
-
-    Attributes:
-        label: the pose.
-        fits: joint -> (b1, b0, a1, a0) of the 2/1 fit.
-        max_db, max_deg: joint -> the measured points' largest deviation from the configured
-            T_i [dB, deg].
-    """
+    """T_i identified at pose ``label``: per joint the 2/1 fit (b1, b0, a1, a0) and the points'
+    largest deviation from the configured T_i [dB, deg]."""
 
     label: str
     fits: dict[int, tuple[float, float, float, float]]
@@ -56,7 +40,7 @@ class PoseIdentification:
 def identify_at_poses(
     robot: RobotModel, poses: Sequence[TaskPose], config: SweepConfig | None = None
 ) -> list[PoseIdentification]:
-    """Identify the T_i at each pose (module docstring)."""
+    """Identify the T_i at each pose (docs/identification.md)."""
     dyn = load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
     kin = Kinematics(robot)
     out = []
@@ -77,12 +61,8 @@ def identify_at_poses(
 
 
 def robot_at_pose(robot: RobotModel, pose: TaskPose) -> RobotModel:
-    """``robot`` with the task moved to ``pose`` (module docstring): nominal pose ``pose.q``, the
-    stage's base moved by ``pose.offset_m`` in a private copy of the scene.
-
-    Raises:
-        ModelError: an elastic robot (its springs' rest deflection is computed for its own
-            nominal pose), or a scene without the drilling stage.
+    """``robot`` with the task moved to ``pose`` (docs/identification.md): nominal pose
+    ``pose.q``, the stage moved by ``pose.offset_m``; ModelError if elastic or without the stage.
     """
     if robot.elastic:
         raise ModelError(

@@ -113,12 +113,8 @@ def identify(
     keep_series: bool = False,
     rig: SweepRig | None = None,
 ) -> Identification:
-    """Measure the simulated arm, fit each joint's T_i (flagged points excluded), build G at
-    ``site`` (default the robot's reference site, the paper's point for the iiwa). ``rig``: a
-    changed robot definition or a payload (:class:`~cobot_drill.identification.sweep.SweepRig`).
-
-    Raises:
-        IdentificationError: bad settings (before running), or too few unflagged points.
+    """Measure the simulated arm, fit each joint's T_i (unflagged points), build G at ``site``
+    (default: the robot's reference site); IdentificationError for bad settings or too few points.
     """
     q0 = robot.check_configuration(q0)
     sweep = run_sweep(

@@ -1,20 +1,6 @@
-"""How much the answers depend on the joints' physics: the lowest robustly stable b at m = 20
-and 50 kg and the extreme corners (0, 0) and (5, 41) of the paper's human bounds, as functions of
-the joint stiffness, of the joint damping and of the tool's mass beyond the F_int sensor, and one
-assumption changed at a time (issues 14 and 24).
-
-Each point is the analysis of the robot as the contact episodes run it
-(:func:`cobot_drill.identification.plant.sim_loop`: the multibody arm, tool and hand with the
-joints' physics, the contact, the board face, the controller's sampled loop, linearised where
-the feed force holds the bit) - the model that agrees with the MuJoCo episodes point for point
-(:mod:`cobot_drill.validation.poles`). A changed robot is its definition changed in code
-(:func:`cobot_drill.model.robots.build_robot`); the JPC is redesigned for it automatically (its
-model of the joints is the definition's), so T_i stay the paper's.
-
-Scaling the stiffness keeps the transmission's damping ratio (d = 2 ζ √(K B), the definition's
-assumption); scaling the damping keeps the stiffness; the tool's mass changes in the simulation
-and in the controller's model (its load data updated). Call for the report:
-:func:`sensitivity_report` (JSON, figure, table).
+"""How the lowest robustly stable b (m = 20, 50 kg; corners (0, 0), (5, 41)) depends on the
+joints' stiffness, damping and the tool's mass, one assumption at a time (issues 14, 24).
+Methods: docs/identification.md, "Sensitivity to the joints' physics".
 """
 
 from __future__ import annotations
@@ -119,13 +105,9 @@ class Sensitivity:
     """The study's numbers (b_min [N·s/m] per (m, corner) key of :func:`b_min_row`).
 
     Attributes:
-        robot: the physical definition studied.
-        stiffness: (scale, J2's stiffness [N·m/rad], row) per scale.
-        tool: (extra kg, tool mass beyond the sensor [kg], row) per mass, physical joints.
-        tool_ideal: the same with ideal joints.
-        assumptions: (label, row), one assumption changed at a time.
-        servo: (label, row): the JPC's motor loop, stiff (default) or damped.
-        damping: (scale, J2's damping [N·m·s/rad], row) per scale, the stiffness kept.
+        stiffness, damping: (scale, J2's value [N·m/rad], [N·m·s/rad], row) per scale.
+        tool, tool_ideal: (extra kg, tool mass beyond the sensor [kg], row), physical / ideal.
+        assumptions, servo: (label, row); servo: the JPC's motor loop, stiff or damped.
     """
 
     robot: str
@@ -159,28 +141,19 @@ def run_sensitivity(
     assumptions: bool = True,
     damping_scales: Sequence[float] = DAMPING_SCALES,
 ) -> Sensitivity:
-    """The study (module docstring) for the physical definition ``robot``.
-
-    Args:
-        robot: a robot definition with ``[joint_physics]``.
-        scales: joint-stiffness scales of the sourced values.
-        tool_extra_kg: masses added to the drill [kg].
-        assumptions: also one assumption changed at a time and the damped motor loop (False:
-            only the sourced values and ideal joints; a quick study).
-        damping_scales: joint-damping scales of the assumed values.
-    """
+    """The study (docs/identification.md) for the physical definition ``robot``: ``scales`` and
+    ``damping_scales`` of the sourced values, ``tool_extra_kg`` [kg] added to the drill, and with
+    ``assumptions`` one assumption changed at a time and the damped motor loop."""
     spec = load_robot_spec(robot)
     if spec.physics is None:
         raise ValueError(f"robot {robot!r} has no [joint_physics] to vary")
     k2 = spec.physics.stiffness_N_m_per_rad[1]
-    stiff = tuple((float(s), float(k2 * s), b_min_row(stiffness_variant(spec, s)))
-                  for s in scales)  # fmt: skip
+    stiff = tuple((float(s), float(k2 * s), b_min_row(stiffness_variant(spec, s))) for s in scales)
     d2 = spec.physics.damping_N_m_s_per_rad[1]
     damp = tuple((float(s), float(d2 * s), b_min_row(damping_variant(spec, s)))
                  for s in damping_scales)  # fmt: skip
     tool_base = 2.15
-    tool = tuple((float(e), tool_base + e, b_min_row(tool_variant(spec, e)))
-                 for e in tool_extra_kg)  # fmt: skip
+    tool = tuple((float(e), tool_base + e, b_min_row(tool_variant(spec, e))) for e in tool_extra_kg)
     ideal = dataclasses.replace(spec, physics=None)
     tool_ideal = tuple((float(e), tool_base + e, b_min_row(tool_variant(ideal, e)))
                        for e in tool_extra_kg)  # fmt: skip
@@ -227,10 +200,8 @@ def plot_sensitivity(sens: Sensitivity, path: Path) -> None:
         col = f"C{i}"
         ax1.plot([s[1] for s in sens.stiffness], [s[2][k] for s in sens.stiffness], "o-",
                  color=col, label=k)  # fmt: skip
-        ax2.plot([t[1] for t in sens.tool], [t[2][k] for t in sens.tool], "o-", color=col,
-                 label=k)  # fmt: skip
-        ax3.plot([d[1] for d in sens.damping], [d[2][k] for d in sens.damping], "o-",
-                 color=col)  # fmt: skip
+        ax2.plot([t[1] for t in sens.tool], [t[2][k] for t in sens.tool], "o-", color=col, label=k)
+        ax3.plot([d[1] for d in sens.damping], [d[2][k] for d in sens.damping], "o-", color=col)
         ax2.plot([t[1] for t in sens.tool_ideal], [t[2][k] for t in sens.tool_ideal], "s--",
                  color=col, alpha=0.6)  # fmt: skip
     ax1.set_xscale("log")

@@ -47,29 +47,15 @@ class IdentificationError(InputError):
 
 @dataclasses.dataclass(frozen=True)
 class SweepConfig:
-    """Settings of a sine-sweep identification.
+    """Settings of a sine-sweep identification (each one's role: docs/identification.md).
 
     Attributes:
-        joints: joint numbers to identify (1..7).
-        amplitude_deg: excitation amplitude (peak deviation of the reference) [deg].
-        fmin, fmax: lowest and highest frequency [Hz], within (0, 500).
-        nfreq: number of log-spaced frequencies.
-        periods: measured periods per stepped-sine run (≥ 2: the per-period spread is the
-            uncertainty).
-        multisine_periods: measured periods of the multisine run (≥ 2; each costs 1/f_min).
-        settle_periods: discarded periods before measuring (≥ 1).
-        settle_time_constants: discarded slowest time constants before measuring (≥ 5).
-        ramp_periods: a stepped sine's raised-cosine fade-in before its settling [periods]
-            (0: the sine starts with a velocity step; None: 2 on elastic joints, whose
-            acceleration feed-forward turns that step into a torque impulse, else 0).
-        saturation_retries: a stepped sine whose torque saturated is run again at half the
-            amplitude, at most this many times (the planner's torque estimate is a prior).
-        multisine_below_hz: frequencies below this are measured in one multisine run (0: never).
-        distortion_limit: harmonic distortion above which a point is flagged [-].
-        torque_fraction: share of a joint's torque headroom (limit minus gravity at q0) a
-            stepped sine may use; its amplitude is lowered accordingly [-] (0: the amplitude is
-            never lowered, and points that saturate are flagged).
-        workers: parallel processes (0: one per CPU; more than the CPUs is much slower).
+        amplitude_deg: peak deviation of the reference [deg]; ``fmin``, ``fmax`` [Hz] in (0, 500).
+        periods, multisine_periods: measured periods per run (≥ 2: their spread is the error).
+        settle_periods, settle_time_constants: discarded before measuring (≥ 1, ≥ 5).
+        ramp_periods: a stepped sine's raised-cosine fade-in (None: 2 on elastic joints, else 0).
+        torque_fraction: share of the torque headroom (limit minus gravity at q0) a stepped sine
+            may use (0: never lowered); ``workers``: processes (0: one per CPU).
     """
 
     joints: tuple[int, ...] = param([2, 4, 6], lo=1, hi=C.N_ARM)
@@ -130,16 +116,9 @@ class SweepConfig:
 
 @dataclasses.dataclass(frozen=True)
 class SweepRig:
-    """What the sweep runs on beyond a named robot: a robot definition changed in code and a
-    payload the controller's model does not know.
-
-    Attributes:
-        spec: the robot definition (None: ``robot_name``'s file).
-        hand_kg: the operator's hand's mass at the handle [kg], its weight held.
-        tool_extra_kg: mass added to the drill at its centre of mass [kg] (inertia scaled), its
-            weight not compensated by the controller.
-        contact: the bit collides with the board (False: a sweep at a pose where it would
-            touch a hole's face).
+    """What the sweep runs on beyond a named robot: a definition changed in code (``spec``;
+    None: the file), a payload the controller does not know (the hand at the handle, its weight
+    held; ``tool_extra_kg`` at the drill, not compensated) and whether the bit meets the board.
     """
 
     spec: RobotSpec | None = None
@@ -161,14 +140,8 @@ class Experiment:
 
     Attributes:
         period_samples: samples of one period of f0 (f0 = 1000/period_samples Hz).
-        lines: excited multiples n of f0.
-        amps: amplitude of each line [rad].
-        phases: phase of each line [rad].
-        settle_samples: discarded samples (a whole number of periods).
-        kind: "sine" or "multisine".
-        ramp_samples: raised-cosine fade-in before the settling: a multisine does not start at
-            0, a sine starts with a velocity step (through an acceleration feed-forward either
-            is a torque impulse).
+        amps, phases: of each line [rad]; ``kind``: "sine" or "multisine".
+        settle_samples, ramp_samples: discarded whole periods; raised-cosine fade-in before them.
         retries: runs again at half the amplitude allowed when the torque saturates.
     """
 
@@ -217,16 +190,10 @@ class ExperimentResult:
     """Measured lines of one :class:`Experiment`.
 
     Attributes:
-        freqs_hz: frequencies of the lines [Hz].
-        H: θ_i/θ_i^ref at the lines (complex).
-        H_std: uncertainty of H, std over periods / √P (same units as |H|).
-        distortion: harmonic distortion per line [-].
-        saturated: torque saturated at any tick of the run.
-        u, y: the reference's and the response's deviation at 1 kHz [rad], when kept (a sweep
-            with ``keep_series``: what a recording shows, from the run itself).
-        H_link: with elastic joints, the link's θ_i/θ_i^ref at the lines (else None).
-        amplitude_rad: the amplitude of the run measured (the planned one, or lower after a
-            saturated run) [rad].
+        H: θ_i/θ_i^ref at the lines; ``H_std``: std over periods / √P; ``distortion`` [-].
+        u, y: reference and response deviation at 1 kHz [rad] (``keep_series``; else None).
+        H_link: elastic joints: the link's θ_i/θ_i^ref (else None).
+        amplitude_rad: the amplitude measured (lower than planned after a saturated run).
     """
 
     joint: int
@@ -245,14 +212,8 @@ class ExperimentResult:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class JointFRF:
-    """Measured frequency response θ_i/θ_i^ref of one joint (all its experiments, sorted).
-
-    Attributes:
-        H_std: uncertainty of H.
-        distortion: harmonic distortion [-].
-        saturated: torque saturation during the point's run.
-        flagged: True where the point must not be fitted (saturation or distortion).
-        H_link: with elastic joints, the link's response (else None).
+    """Measured frequency response θ_i/θ_i^ref of one joint (all its experiments, sorted);
+    ``flagged``: not to be fitted (saturated or distorted); ``H_link``: elastic joints' links.
     """
 
     joint: int
@@ -424,14 +385,8 @@ def plan_experiments(
     q_upper,
     budget: TorqueBudget | None = None,
 ) -> list[Experiment]:
-    """The runs of a sweep, validated against the joint limits before anything runs.
-
-    With a ``budget`` the stepped sines' amplitudes are lowered where the torque would exceed
-    ``config.torque_fraction`` of the headroom (:func:`torque_limited_amplitude`).
-
-    Raises:
-        IdentificationError: the amplitude would take a joint outside its limits.
-    """
+    """The runs of a sweep (amplitudes within ``budget``: :func:`torque_limited_amplitude`);
+    IdentificationError, before anything runs, when one would leave the joint limits."""
     A = config.amplitude_rad
     for j in config.joints:
         i = j - 1
@@ -489,12 +444,8 @@ def plan_experiments(
 
 
 def analyse(exp: Experiment, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, ...]:
-    """DFT over whole periods: (freqs, H, H_std, distortion) of the measured segment.
-
-    Args:
-        y: measured joint deviation over the measurement window [rad] (periods·N samples).
-        u: reference deviation over the same window [rad].
-    """
+    """DFT over whole periods: (freqs, H, H_std, distortion) of the measured window's joint
+    deviation ``y`` and reference deviation ``u`` [rad] (periods·N samples)."""
     P, N = exp.periods, exp.period_samples
     Y = np.fft.rfft(y.reshape(P, N), axis=1)
     U = np.fft.rfft(u.reshape(P, N), axis=1)
@@ -594,7 +545,7 @@ def simulate_experiment(
     sat = bool(np.any(rec.series("tau_abs") > sim.jpc.tau_max))
     if robot.elastic:
         links = rec.series("qpos")[:, 0, robot.arm_qpos_adr[i]]
-        return du, y - robot.measured_at_rest(q0)[i], sat, links - q0[i]
+        return du, y - q0[i], sat, links - q0[i]
     return du, y - q0[i], sat
 
 
@@ -658,15 +609,8 @@ def run_sweep(
     keep_series: bool = False,
     rig: SweepRig | None = None,
 ) -> SweepResult:
-    """Measure θ_i/θ_i^ref of every configured joint on the simulated arm.
-
-    The runs go to ``backend`` (default: a process pool of ``config.workers`` processes, longest
-    run first; ``workers = 1``: this process). ``rig``: a changed robot definition and a payload
-    (:class:`SweepRig`).
-
-    Raises:
-        IdentificationError: bad settings or an amplitude leaving the joint limits (before any
-            simulation).
+    """θ_i/θ_i^ref of every configured joint on the simulated arm, the runs on ``backend``
+    (default: ``config.workers`` processes, longest first); IdentificationError before any run.
     """
     mode = ControlMode(mode).value
     q0 = np.asarray(q0, dtype=float)

@@ -30,11 +30,7 @@ def _resolve(path: str | Path) -> Path:
 
 
 def load_spec(path: str | Path) -> mujoco.MjSpec:
-    """Parse an MJCF file into an editable :class:`mujoco.MjSpec`.
-
-    Raises:
-        ModelError: naming the file and MuJoCo's message when missing or malformed.
-    """
+    """An MJCF file as an editable MjSpec; ModelError (file, MuJoCo's message) when bad."""
     p = _resolve(path)
     try:
         return mujoco.MjSpec.from_file(str(p))
@@ -43,11 +39,7 @@ def load_spec(path: str | Path) -> mujoco.MjSpec:
 
 
 def load_mujoco(path: str | Path = C.SCENE_FILE) -> mujoco.MjModel:
-    """Compile an MJCF file (default: the drilling scene) into an :class:`mujoco.MjModel`.
-
-    Raises:
-        ModelError: naming the file and MuJoCo's message when missing or malformed.
-    """
+    """An MJCF file (default: the scene) compiled; ModelError (file, MuJoCo's message) when bad."""
     p = _resolve(path)
     try:
         return mujoco.MjModel.from_xml_path(str(p))
@@ -56,24 +48,13 @@ def load_mujoco(path: str | Path = C.SCENE_FILE) -> mujoco.MjModel:
 
 
 def load_pinocchio(path: str | Path = C.ROBOT_FILE) -> pin.Model:
-    """Build a Pinocchio model from the MJCF robot file (flattened by MuJoCo, see module doc).
-
-    Raises:
-        ModelError: when the file is missing/malformed or Pinocchio cannot read it.
-    """
+    """A Pinocchio model of the MJCF robot file (:func:`pinocchio_from_spec`)."""
     return pinocchio_from_spec(load_spec(path), str(path))
 
 
 def pinocchio_from_spec(spec: mujoco.MjSpec, label: str) -> pin.Model:
-    """Pinocchio model of the (single-tree) robot described by ``spec``.
-
-    ``spec.to_xml()`` gives Pinocchio the structure (bodies, joints, axes, sites); its numbers are
-    printed with 6 significant digits, so every joint placement, body inertia and frame placement
-    is then set from MuJoCo's double-precision compilation of the same spec (:func:`_align`).
-
-    Raises:
-        ModelError: when MuJoCo or Pinocchio cannot read the model.
-    """
+    """Pinocchio model of the single-tree robot of ``spec``: structure from ``spec.to_xml()``
+    (6 digits), numbers from MuJoCo's compilation (:func:`_align`); ModelError when unreadable."""
     try:
         xml = spec.to_xml()
         mj_model = spec.compile()
@@ -91,12 +72,8 @@ def pinocchio_from_spec(spec: mujoco.MjSpec, label: str) -> pin.Model:
 
 
 def _align(model: pin.Model, mj_model: mujoco.MjModel, label: str) -> None:
-    """Joint placements, inertias and BODY/OP_FRAME placements of ``model`` from MuJoCo at qpos0.
-
-    Both come from one source file; this removes the flattening's rounding and mends Pinocchio
-    4.1's misplacement of sites on chains of fixed bodies. Each joint's frame is its MuJoCo body's
-    frame (joints with an offset ``pos`` are rejected).
-    """
+    """Set ``model``'s joint, inertia and frame placements from MuJoCo at qpos0 (no rounding; mends
+    Pinocchio 4.1's sites on fixed-body chains); a joint's frame is its body's (no offset pos)."""
     d = mujoco.MjData(mj_model)
     mujoco.mj_kinematics(mj_model, d)  # qpos0: the zero configuration of hinge joints
 
@@ -182,13 +159,8 @@ class JointPhysicsSources:
 class JointPhysics:
     """The joints' physics beyond an ideal hinge (``[joint_physics]``; docs/robot.md): per joint,
     link-referred, friction −sat(coulomb/v_s · q̇, coulomb) − viscous·q̇ on the motor side,
-    armature I_m·N², and Spong's rotor-link spring and damper.
-
-    Attributes:
-        friction, armature, elasticity: switches (off: the numbers act as zero; elasticity
-            needs the armature).
-        coulomb_transition_rad_s: v_s of the regularised Coulomb law.
-        sources: each quantity's source or stated assumption.
+    armature I_m·N², and Spong's rotor-link spring and damper; ``friction``, ``armature``,
+    ``elasticity`` switch them (off: zero; elasticity needs the armature).
     """
 
     friction: bool = True
@@ -287,10 +259,7 @@ class JointControl:
     docs/jpc.md), per joint: feedback of the link through the torque sensor ``k_q``
     [N·m/rad], ``k_qd`` [N·m·s/rad], of the motor ``k_th`` [N·m/rad], ``k_thd`` [N·m·s/rad],
     of the integral of the link's error ``k_i`` [N·m/(rad·s)], and feed-forward of the
-    reference's derivatives 1-4 ``f1``..``f4`` [N·m·s^m/rad].
-
-    Attributes:
-        calibration: how the gains were found (the fit and its residual).
+    reference's derivatives 1-4 ``f1``..``f4`` [N·m·s^m/rad]; ``calibration``: how they were found.
     """
 
     k_q: tuple[float, ...] = param([], lo=-1e9, hi=1e9)
@@ -318,40 +287,21 @@ class JointControl:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class RobotModel:
-    """Read-only description of the simulated robot: MuJoCo scene + Pinocchio robot.
+    """Read-only description of the simulated robot: MuJoCo scene + Pinocchio robot (arm + tool).
 
     Attributes:
-        mj_model: compiled MuJoCo model of the scene (robot, tool, stage, workpiece).
-        pin_model: Pinocchio model of the robot (arm + tool; no hand, no scene).
-        scene_path: source file of ``mj_model``.
-        robot_path: source file of ``pin_model``.
-        qpos_adr: qpos addresses of the measured (reported) joint coordinates in ``mj_model``:
-            the arm joints (with elastic joints the links, as estimated through the torque
-            sensors: what FRI reports, docs/robot.md).
-        dof_adr: dof addresses of the measured joint coordinates in ``mj_model``.
-        actuator_ids: actuator ids of the joint torque motors.
-        q_lower, q_upper: joint position limits [rad].
-        tau_max: joint torque limits [N*m].
-        name: the robot's name (``scenarios/robots/<name>.toml``).
-        joint_names: the arm joints, base to flange.
+        qpos_adr, dof_adr: the measured arm joints in ``mj_model`` (elastic joints: the links as
+            the torque sensors estimate them, what FRI reports; docs/robot.md).
+        q_lower, q_upper [rad], tau_max [N*m], qd_max [rad/s] (None: not enforced): joint limits.
         tcp_site: the tool point; ``ref_site``: the Jacobian point of the k_i.
         q_nom: nominal configuration [rad]; ``drilling_axis``: base axis of the tool motion.
         joint_dynamics: the JPC's reference-dynamics file (in ``scenarios/``).
-        qd_max: joint speed limits [rad/s] (None: not known, not enforced).
-        scene_xml: the scene as one MJCF document, when it is a variant built in code (a robot
-            definition's ``[variant]``); None: the scene is the file ``scene_path``.
-        joint_physics: the joints' friction, armature and elasticity (None: ideal joints).
-        link_qpos_adr, link_dof_adr: qpos and dof addresses of the arm's (link) joints; None: the
-            measured ones.
-        rotor_qpos_adr, rotor_dof_adr: with elastic joints, the motors' rotors (the motor
-            encoders the joint controller reads beside the reported links); None: rigid.
-        motor_offset: with elastic joints, the measured motor angle's offset from the motor's
-            true angle [rad]: the spring's deflection holding the arm and tool at ``q_nom``,
-            K⁻¹ g(q_nom), so that motors placed at ``q_nom`` hold the links at rest there (the
-            encoders are referred to the link at the nominal load); None: rigid.
-        joint_control: the elastic joints' controller gains (None: rigid joints).
-        pristine_scene: a compiled copy of the scene kept unchanged, for
-            :meth:`new_scene_model` (full precision; None: compile ``scene_xml`` or the file).
+        scene_xml: the scene as one MJCF document for a ``[variant]``; None: the file.
+        link_*_adr: the arm's link joints (None: the measured ones); ``rotor_*_adr``: elastic
+            joints' motor rotors (None: rigid).
+        motor_offset: elastic joints' encoder offset K⁻¹ g(q_nom) [rad], so motors placed at
+            ``q_nom`` hold the links at rest there; None: rigid.
+        pristine_scene: an unchanged compiled copy for :meth:`new_scene_model` (None: compile).
     """
 
     mj_model: mujoco.MjModel
@@ -383,8 +333,7 @@ class RobotModel:
     joint_control: JointControl | None = None
 
     def new_scene_model(self) -> mujoco.MjModel:
-        """A fresh, private compilation of the scene (for an experiment that edits its model:
-        the hand's mass, the board's stiffness)."""
+        """A fresh, private compilation of the scene (for an experiment that edits its model)."""
         if self.pristine_scene is not None:
             return copy.deepcopy(self.pristine_scene)
         if self.scene_xml is not None:
@@ -412,11 +361,6 @@ class RobotModel:
         g = pin.computeGeneralizedGravity(self.pin_model, self.pin_model.createData(), q)
         return np.asarray(g).copy()
 
-    def measured_at_rest(self, q: np.ndarray) -> np.ndarray:
-        """The measured (reported) joint coordinates [rad] when the arm rests at link
-        configuration ``q``: ``q`` (with elastic joints the links through the torque sensors)."""
-        return np.asarray(q, dtype=float).copy()
-
     def motors_at_rest(self, q: np.ndarray) -> np.ndarray:
         """Elastic joints: the motor encoders [rad] when the arm rests at link configuration
         ``q`` held against gravity: the motors lead the links by the deflection K⁻¹ g(q), read
@@ -426,13 +370,8 @@ class RobotModel:
         return q + self.gravity(q) / K - self.motor_offset
 
     def place(self, data: mujoco.MjData, q: np.ndarray) -> None:
-        """Put the arm at rest at link configuration ``q`` in ``data`` (qpos only; call
-        ``mj_forward`` after): the arm's joints at ``q`` and, with elastic joints, the motors at
-        :meth:`motors_at_rest` (the springs then hold the arm and tool against gravity).
-
-        Raises:
-            KinematicsError: ``q`` of the wrong shape, non-finite or outside the joint limits.
-        """
+        """Put the arm at rest at link configuration ``q`` (qpos only; elastic: motors at
+        :meth:`motors_at_rest`); KinematicsError for a bad ``q`` (:meth:`check_configuration`)."""
         q = self.check_configuration(q)
         data.qpos[self.arm_qpos_adr] = q
         if self.elastic:
@@ -443,11 +382,7 @@ class RobotModel:
         return len(self.joint_names)
 
     def check_configuration(self, q: np.ndarray) -> np.ndarray:
-        """Return ``q`` as a float array of the arm's size, or raise for shape, NaN or limits.
-
-        Raises:
-            KinematicsError: naming the offending joint, its value and its limits.
-        """
+        """``q`` as a float array of the arm's size; KinematicsError for shape, NaN or limits."""
         q = np.asarray(q, dtype=float)
         n = len(self.joint_names)
         if q.shape != (n,):
@@ -484,15 +419,8 @@ def build_robot_model(
     pristine_scene: mujoco.MjModel | None = None,
     joint_control: JointControl | None = None,
 ) -> RobotModel:
-    """Check that the two models describe one arm (joints, actuators, sites) and bundle them.
-
-    With elastic ``joint_physics`` the rotors' joints ``<joint>_rotor`` (built by
-    :func:`cobot_drill.model.robots.apply_joint_physics`) are the motor encoders beside the
-    reported links.
-
-    Raises:
-        ModelError: the Pinocchio joints are not the arm joints, or a name is missing.
-    """
+    """Check that the two models describe one arm (joints, actuators, sites) and bundle them
+    (elastic: joints ``<joint>_rotor`` are the motor encoders); ModelError when they do not."""
     jids = [name_id(mj_model, mujoco.mjtObj.mjOBJ_JOINT, j, "joint") for j in joints]
     elastic = joint_physics is not None and joint_physics.elastic
     mids = (
@@ -560,13 +488,8 @@ def build_robot_model(
 def load_robot_files(
     scene: str | Path = C.SCENE_FILE, robot: str | Path = C.ROBOT_FILE
 ) -> RobotModel:
-    """Load a scene into MuJoCo and a robot into Pinocchio (they must share the arm), without a
-    robot definition (no speed limits). The robots of ``scenarios/robots/``:
-    :func:`cobot_drill.model.robots.load_named_robot` (``cobot_drill.load_robot``).
-
-    Raises:
-        ModelError: a file is missing/malformed, or the two models do not share the arm joints.
-    """
+    """A scene (MuJoCo) and a robot (Pinocchio) sharing the arm, without a robot definition
+    (no speed limits; named robots: ``cobot_drill.load_robot``); ModelError when not."""
     scene_path, robot_path = _resolve(scene), _resolve(robot)
     return build_robot_model(
         load_mujoco(scene_path), load_pinocchio(robot_path), scene_path, robot_path

@@ -75,19 +75,14 @@ class VariantSpec:
     a scenario that imposes assumptions a simulation can impose (the paper's, for instance).
 
     Attributes:
-        tool_point: a site of the robot: the bit tip (the tool point, where the loop commands,
-            measures and touches), the handle's line and the board move there ("" : unchanged).
-        tool_mass: where the tool's bodies beyond the F_int sensor (adapter, drill, handle; not
-            the hand) keep their mass: "beyond_sensor" (unchanged: the sensor reads the tool's
-            inertia besides the contact forces), "before_sensor" (moved, pose and inertia
-            unchanged, to bodies fixed to the sensor's parent: the arm carries the same load, the
-            sensor reads the contact forces only) or "none" (removed).
-        timestep_s: the physics step [s] (0: unchanged); must divide 1 ms.
-        contact_timeconst_s: solref time constant of the bit-board contact [s] (0: unchanged;
-            MuJoCo needs at least two timesteps).
-        tool_extra_kg: mass added to the drill (beyond the F_int sensor) at its centre of mass,
-            inertia scaled with the mass, in the simulation and the controller's model alike
-            (the tool's load data updated) [kg]; negative removes mass.
+        tool_point: a site to which the bit tip, the handle's line and the board move ("": keep).
+        tool_mass: the mass of the tool beyond the F_int sensor: "beyond_sensor" (unchanged: the
+            sensor reads its inertia too), "before_sensor" (moved to the sensor's parent: the arm
+            carries the same load, the sensor reads contact only) or "none" (removed).
+        timestep_s, contact_timeconst_s: physics step (divides 1 ms) and bit-board solref time
+            constant (at least two steps) [s]; 0: unchanged.
+        tool_extra_kg: mass added at the drill's centre of mass (inertia scaled), in simulation
+            and the controller's model alike [kg]; negative removes mass.
     """
 
     tool_point: str = ""
@@ -111,24 +106,13 @@ class RobotSpec:
     """One robot (``scenarios/robots/<name>.toml``, table ``[robot]`` and, for URDFs, ``[urdf]``).
 
     Attributes:
-        name: the robot's name (the file's stem).
-        source: ``"mjcf"`` (files in models/) or ``"example-robot-data"`` (a URDF).
-        robot_file, scene_file: MJCF files (``mjcf`` source).
-        joints: the arm's joint names, base to flange.
-        ref_site: the Jacobian point of the k_i (the paper's ``paper_ref`` for the iiwa).
-        q_nom: nominal configuration [rad] (the paper's theta_nom for the iiwa).
-        drilling_axis: base axis of the tool motion (0 = x).
-        joint_dynamics: the JPC's reference-dynamics file in scenarios/.
-        plant: the maps' default G: ``"paper"`` (the paper's identified G, the iiwa only) or
-            ``"model"`` (Σ k_i T_i of ``joint_dynamics`` at ``q_nom``).
-        qd_max_deg_s: joint speed limits [deg/s] (the manufacturer's data sheet), one per joint;
-            the safety layer stops the arm beyond them. (Torque limits are the model's actuator
-            ranges.)
-        joint_physics: the robot whose ``[joint_physics]`` table this one uses ("": its own
-            table if it has one, else ideal joints). One line switches a robot to another's
-            sourced joint physics.
-        physics: the parsed joint physics (None: ideal joints).
-        control: the elastic joints' controller gains (``[joint_control]``, docs/jpc.md).
+        source: ``"mjcf"`` (``robot_file``, ``scene_file`` in models/) or ``"example-robot-data"``.
+        ref_site: the Jacobian point of the k_i; ``q_nom`` [rad]; ``drilling_axis`` (0 = x).
+        plant: the maps' default G: ``"paper"`` (identified, the iiwa only) or ``"model"``
+            (Σ k_i T_i of ``joint_dynamics`` at ``q_nom``).
+        qd_max_deg_s: joint speed limits [deg/s] (data sheet) the safety layer enforces.
+        joint_physics: the robot whose ``[joint_physics]`` this one uses ("": its own, if any);
+            ``physics``: parsed (None: ideal); ``control``: ``[joint_control]`` (docs/jpc.md).
     """
 
     name: str
@@ -163,11 +147,7 @@ def robot_names() -> list[str]:
 
 
 def load_robot_spec(name: str) -> RobotSpec:
-    """The definition of robot ``name``.
-
-    Raises:
-        ConfigError: unknown robot (lists the valid names) or an invalid file.
-    """
+    """The definition of robot ``name``; ConfigError (listing the valid names) when bad."""
     names = robot_names()
     path = robots_dir() / f"{check_robot_name(name, names)}.toml"
     data = load_toml(path)
@@ -265,12 +245,8 @@ def _joint_physics(spec: RobotSpec, data: dict, src: str, names: list[str]) -> J
 
 
 def example_robot_data_dir() -> Path:
-    """The ``robots/`` folder of the installed ``example-robot-data`` package (a cmeel package: its
-    data lies under ``<site-packages>/cmeel.prefix/share``).
-
-    Raises:
-        ModelError: if the package's data is not installed, naming the robots that need no extra.
-    """
+    """``example-robot-data``'s ``robots/`` (under ``<site-packages>/cmeel.prefix/share``);
+    ModelError naming the robots that need no extra when it is not installed."""
     for base in map(Path, sys.path):
         cand = base / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
         if cand.is_dir():
@@ -358,12 +334,7 @@ def urdf_spec(spec: RobotSpec) -> mujoco.MjSpec:
 
 
 def check_drilling_robot(name: str) -> None:
-    """A robot the drilling trials can run: one with the drilling tool and scene (an MJCF
-    robot; the Panda of example-robot-data has neither).
-
-    Raises:
-        ConfigError: unknown robot, or one without the scene.
-    """
+    """ConfigError unless ``name`` has the drilling tool and scene (an MJCF robot)."""
     spec = load_robot_spec(name)
     if spec.source != "mjcf":
         raise ConfigError(
@@ -373,22 +344,12 @@ def check_drilling_robot(name: str) -> None:
 
 
 def load_named_robot(name: str = DEFAULT_ROBOT) -> RobotModel:
-    """Load robot ``name`` of ``scenarios/robots/`` into MuJoCo and Pinocchio.
-
-    Raises:
-        ConfigError: unknown robot (the message lists the valid ones).
-        ModelError: missing/malformed model or missing example-robot-data.
-    """
+    """Robot ``name`` of ``scenarios/robots/`` in MuJoCo and Pinocchio (:func:`build_robot`)."""
     return build_robot(load_robot_spec(name))
 
 
 def build_robot(spec: RobotSpec) -> RobotModel:
-    """The :class:`RobotModel` of a robot definition (:func:`load_robot_spec`, possibly changed
-    in code: a study's joint physics or variant).
-
-    Raises:
-        ModelError: missing/malformed model or missing example-robot-data.
-    """
+    """The :class:`RobotModel` of a (possibly edited) definition; ModelError for bad files."""
     name = spec.name
     fields = dict(
         name=spec.name,
@@ -513,8 +474,7 @@ def _add_friction(ms: mujoco.MjSpec, joint: str, coulomb: float, slope: float) -
     ``slope``, ctrl 0) limited to ±``coulomb``; MuJoCo integrates its slope implicitly."""
     if coulomb <= 0.0:
         return
-    a = ms.add_actuator(name=f"{joint}_friction", target=joint,
-                        trntype=mujoco.mjtTrn.mjTRN_JOINT)  # fmt: skip
+    a = ms.add_actuator(name=f"{joint}_friction", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
     a.set_to_velocity(kv=slope)
     a.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
     a.forcerange = np.array([-coulomb, coulomb])
@@ -522,12 +482,8 @@ def _add_friction(ms: mujoco.MjSpec, joint: str, coulomb: float, slope: float) -
 
 
 def apply_variant(ms: mujoco.MjSpec, v: VariantSpec, robot: RobotSpec, is_scene: bool) -> None:
-    """Edit an MJCF spec (the robot's or its scene's) as :class:`VariantSpec` says.
-
-    The tool point: the world positions at the nominal configuration of the robot's tool point
-    and of ``v.tool_point`` give the shift; the tool point's site, the bit's geoms and the handle
-    move by it in the tool body's frame, the stage (in the scene) by it in the world.
-    """
+    """Edit an MJCF spec (robot's or scene's) as :class:`VariantSpec` says; the tool point's
+    shift at q_nom moves its site, bit and handle (tool frame) and the stage (world)."""
     if v.timestep_s:
         ms.option.timestep = v.timestep_s
     if v.contact_timeconst_s and v.contact_timeconst_s < 2.0 * ms.option.timestep:
