@@ -239,12 +239,8 @@ def send_body_poses(
     times_ns: np.ndarray,
     timeline: str = "sim_time",
 ) -> None:
-    """Poses of the moving bodies as columns on ``timeline`` at ``times_ns`` [ns] (one row per
-    ``qpos`` row).
-
-    A body that did not move during the replay (the stage parked at its hole, idle cutting faces)
-    gets one row at the first time instead of a column of equal rows.
-    """
+    """Poses of the moving bodies as columns on ``timeline`` at ``times_ns`` [ns] (a row per
+    ``qpos`` row); a body that did not move gets one row at the first time."""
     all_rows, first_row = time_column(times_ns, timeline), time_column(times_ns[:1], timeline)
     xpos = np.ascontiguousarray(replay.xpos.transpose(1, 0, 2))  # (nbody, N, 3)
     xquat = np.ascontiguousarray(replay.xquat.transpose(1, 0, 2))

@@ -488,10 +488,7 @@ def record_trial(
     name: str | None = None,
 ) -> Path:
     """Write one trial's recording (``.rrd``, blueprint included) to ``path``; returns it.
-
-    ``recording_id`` is stable (e.g. ``"drill_II_seed0_rep00"``: the same trial, the same
-    recording); ``name`` is shown in the viewer (default: the id).
-    """
+    ``recording_id``: stable (``"drill_II_seed0_rep00"``); ``name``: shown (default: the id)."""
     path = Path(path)
     log = outcome.log
     n = log.data.shape[0]

@@ -47,12 +47,9 @@ def sim_mimo_loop(
     k_h_max: float = 401.0, tangential_n_per_m: float = 0.0, q0: np.ndarray | None = None,
     delay_samples: int = 0,
 ) -> MimoLoop:  # fmt: skip
-    """The MIMO loop of ``robot`` as simulated at ``q0`` (default θ_nom; the JPC reset there):
-    K at the tool point from the JPC's
-    configured T_i, the tool mass, the arm's compliance matrix, the contact and the board
-    face's mass of the scalar sim loop (:func:`sim_loop` without the multibody model), sampled
-    as the controller runs it with ``delay_samples`` extra samples of delay (the analysis
-    settings' ``[sampled]``), the board's normal along the drilling axis."""
+    """The MIMO loop of ``robot`` as simulated at ``q0`` (default θ_nom): K at the tool point from
+    the configured T_i with the terms of :func:`sim_loop` (no multibody model), sampled as the
+    controller runs it (``delay_samples`` extra), the board's normal along the drilling axis."""
     controller = controller or load_controller_spec()
     q = np.asarray(robot.q_nom if q0 is None else q0, dtype=float)
     if robot.joint_physics is not None and not robot.joint_physics.ideal:

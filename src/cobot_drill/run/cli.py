@@ -121,11 +121,8 @@ def add_pair_argument(ap: argparse.ArgumentParser, what: str = "mark and report"
 
 
 def backend_of(args: argparse.Namespace) -> Backend:
-    """The backend of :func:`add_runner_arguments`' options.
-
-    Raises:
-        UsageError: ``--ray-address`` without ``--backend ray``.
-    """
+    """The backend of :func:`add_runner_arguments`' options (UsageError: ``--ray-address``
+    without ``--backend ray``)."""
     if args.ray_address is not None and args.backend != "ray":
         raise UsageError("--ray-address needs --backend ray")
     return make_backend(args.backend, args.workers, args.ray_address)
@@ -133,13 +130,8 @@ def backend_of(args: argparse.Namespace) -> Backend:
 
 # --- parser ----------------------------------------------------------------------------------
 class Parser(argparse.ArgumentParser):
-    """``argparse`` with one-line errors (raised as :class:`UsageError`, which :func:`script`
-    reports as ``prog: error: ...`` and exit status 2) and help texts that state each option's
-    allowed values and default.
-
-    Args:
-        script_file: the script's ``__file__`` (its name becomes ``prog``).
-        description: the script's ``__doc__``.
+    """``argparse`` for a script's ``__file__`` and ``__doc__``: one-line errors (UsageError:
+    ``prog: error: ...``, exit 2) and help texts stating each option's allowed values and default.
     """
 
     def __init__(self, script_file: str | Path, description: str | None = None, **kw: Any):

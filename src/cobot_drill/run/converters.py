@@ -106,11 +106,8 @@ def text(what: str = "a name", choices: Sequence[str] | None = None) -> Text:
 
 
 def check_text_file(path: Path, what: str = "file") -> Path:
-    """Check that ``path`` is a readable UTF-8 text file of sane size, before a loader parses it.
-
-    Raises:
-        argparse.ArgumentTypeError: naming the file and what is wrong with it.
-    """
+    """ArgumentTypeError (naming the file and the fault) unless ``path`` is a readable UTF-8
+    text file of sane size, before a loader parses it."""
     if not path.exists():
         raise argparse.ArgumentTypeError(f"{path}: {what} not found")
     if not path.is_file():
@@ -313,13 +310,8 @@ def scenario_path(value: str, folder: str = "") -> Path:
 def from_param(
     cls: type, name: str, lo: float | None = None, hi: float | None = None
 ) -> Real | Integer:
-    """Converter with the range of a configuration field declared with
-    :func:`cobot_drill.config.param` (``lo``/``hi`` narrow it), so the option and the file obey
-    one rule. E.g. ``from_param(Sampling, "delay_samples")``.
-
-    Raises:
-        ValueError: the field has no finite range (give ``lo``/``hi``) - a programming error.
-    """
+    """Converter with the range of a :func:`cobot_drill.config.param` field (``lo``/``hi``
+    narrow it), e.g. ``from_param(Sampling, "delay_samples")``; ValueError: no finite range."""
     f = {f.name: f for f in dataclasses.fields(cls)}[name]
     meta = dict(f.metadata)
     lo_v = meta.get("lo") if lo is None else lo
