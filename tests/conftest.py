@@ -13,7 +13,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import pytest
 
 from cobot_drill import Kinematics, load_robot
-from cobot_drill.run.outputs import restore_mujoco_log, route_mujoco_log
+from cobot_drill.run.mujoco_log import restore_mujoco_log, route_mujoco_log
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -14,7 +14,7 @@ from cobot_drill.config import from_table, load_toml, param, require_tables
 from cobot_drill.control.spec import ControllerSpec
 from cobot_drill.errors import InputError, RunError
 from cobot_drill.model.robot import load_pinocchio, load_robot_files
-from cobot_drill.run import cli, outputs
+from cobot_drill.run import cli, interrupts
 
 
 def test_missing_mjcf(tmp_path):
@@ -218,7 +218,7 @@ def test_cli_exit_statuses(capsys, raised, status, first):
     def body():
         raise raised
 
-    outputs.reset_interrupt()
+    interrupts.reset_interrupt()
     assert cli.guarded("prog.py", body) == status
     err = capsys.readouterr().err.splitlines()
     assert err[0].startswith(first), err

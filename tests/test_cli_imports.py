@@ -342,7 +342,8 @@ _LAZY = """
 import sys
 import cobot_drill, cobot_drill.analysis
 from cobot_drill.run import cli
-from cobot_drill.run.outputs import RunDir, route_mujoco_log
+from cobot_drill.run.mujoco_log import route_mujoco_log
+from cobot_drill.run.outputs import RunDir
 route_mujoco_log(sys.argv[1])  # before MuJoCo is imported: applied when it is
 assert not [m for m in {heavy} if m in sys.modules], sorted(sys.modules)
 assert cobot_drill.load_robot.__name__ == "load_named_robot"

@@ -38,7 +38,7 @@ from cobot_drill.control.parameter_sets import load_sets
 from cobot_drill.errors import InputError
 from cobot_drill.experiments.trial import load_trial_config
 from cobot_drill.resources import scenarios_dir
-from cobot_drill.run import cli, outputs
+from cobot_drill.run import cli, interrupts
 from cobot_drill.validation.scenarios import load_fault_scenario
 from cobot_drill.world.human import load_human
 from cobot_drill.world.workpiece import load_material
@@ -237,7 +237,7 @@ def _check_script(script: str, data: st.DataObject, sandbox: Path) -> None:
         mock.patch.object(mod, name, _NoRunDir if name == "RunDir" else _reached)
         for name in SCRIPTS[script]
     ]
-    outputs.reset_interrupt()
+    interrupts.reset_interrupt()
     with contextlib.ExitStack() as stack:
         for p in patches:
             stack.enter_context(p)

@@ -14,10 +14,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from cobot_drill.run import outputs
+from cobot_drill.run import interrupts, outputs
+from cobot_drill.run.interrupts import Interrupted
+from cobot_drill.run.mujoco_log import MUJOCO_LOG
 from cobot_drill.run.outputs import (
-    MUJOCO_LOG,
-    Interrupted,
     OutputError,
     PublishError,
     RunDir,
@@ -36,9 +36,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(autouse=True)
 def _no_interrupt():
-    outputs.reset_interrupt()
+    interrupts.reset_interrupt()
     yield
-    outputs.reset_interrupt()
+    interrupts.reset_interrupt()
 
 
 def _hidden(folder: Path) -> list[str]:
@@ -78,7 +78,7 @@ def test_an_interrupted_run_is_never_published(tmp_path):
     with pytest.raises(Interrupted):
         with RunDir.create("x", root=tmp_path) as run:
             run.write_text("a.txt", "a")
-            outputs.request_interrupt(2)  # the KeyboardInterrupt itself was swallowed somewhere
+            interrupts.request_interrupt(2)  # the KeyboardInterrupt itself was swallowed somewhere
             run.publish()
     assert list(tmp_path.iterdir()) == []
 

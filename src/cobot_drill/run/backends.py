@@ -11,7 +11,7 @@ from collections.abc import Callable, Sequence
 from typing import Any, Protocol
 
 from cobot_drill.errors import ConfigError, RunError
-from cobot_drill.run import outputs
+from cobot_drill.run import mujoco_log, outputs
 
 TaskFn = Callable[[Any, int], Any]
 Progress = Callable[[int, int], None]
@@ -79,7 +79,7 @@ class ProcessBackend:
         out: list[Any] = [None] * len(tasks)
         # Workers ignore Ctrl-C (the parent handles it and ends them) and log MuJoCo's warnings
         # where the parent's run does.
-        log = os.environ.get(outputs.MUJOCO_LOG_ENV)
+        log = os.environ.get(mujoco_log.MUJOCO_LOG_ENV)
         pool = cf.ProcessPoolExecutor(
             max_workers=n, mp_context=ctx, initializer=outputs.worker_initializer, initargs=(log,)
         )

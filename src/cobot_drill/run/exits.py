@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from cobot_drill.errors import InputError, RunError
-from cobot_drill.run import interrupts, outputs
+from cobot_drill.run import interrupts, mujoco_log, outputs
 
 #: Exit statuses.
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -129,7 +129,7 @@ def note_mujoco_warnings(run: outputs.RunDir) -> None:
     """Print one line if MuJoCo logged warnings during the run (they are in its folder)."""
     if run.mujoco_warnings:
         print(
-            f"MuJoCo logged {run.mujoco_warnings} warning(s): {run.final / outputs.MUJOCO_LOG}",
+            f"MuJoCo logged {run.mujoco_warnings} warning(s): {run.final / mujoco_log.MUJOCO_LOG}",
             file=sys.stderr,
         )
 
@@ -320,7 +320,7 @@ def run(main: Callable[[Sequence[str] | None], int], argv: Sequence[str] | None 
     still inside a task."""
     build = getattr(main, "parser", None)
     _sig["prog"] = build().prog if callable(build) else Path(sys.argv[0]).name or "cobot_drill"
-    outputs.route_mujoco_log(None, console=True)
+    mujoco_log.route_mujoco_log(None, console=True)
     try:
         with handle_signals(after=_late_signal):
             try:

@@ -24,16 +24,10 @@ from typing import Any
 from cobot_drill.errors import InputError, RunError
 from cobot_drill.resources import runs_dir
 from cobot_drill.run.interrupts import (
-    Interrupted,
     check_interrupt,
     critical_section,
-    defer_interrupt,
     handling_interrupt,
-    in_critical_section,
     interrupt_pending,
-    request_interrupt,
-    reset_interrupt,
-    signal_name,
 )
 from cobot_drill.run.mujoco_log import (
     MUJOCO_LOG,
@@ -43,15 +37,6 @@ from cobot_drill.run.mujoco_log import (
     route_as_parent,
     route_mujoco_log,
 )
-
-__all__ = [
-    "MUJOCO_LOG", "MUJOCO_LOG_ENV", "Interrupted", "OutputError", "PublishError", "RunDir",
-    "atomic_path", "check_interrupt", "check_output_folder", "count_mujoco_warnings",
-    "critical_section", "defer_interrupt", "handling_interrupt", "in_critical_section",
-    "interrupt_pending", "live_run_dirs", "new_run_dir", "partial_name", "rename_noreplace",
-    "request_interrupt", "reset_interrupt", "restore_mujoco_log", "route_mujoco_log",
-    "signal_name", "take_discarded", "to_jsonable", "worker_initializer", "write_json",
-]  # fmt: skip
 
 _PARTIAL = ".partial"
 
