@@ -69,17 +69,16 @@ def add_runner_arguments(
     )  # fmt: skip
 
 
-def add_map_arguments(ap: argparse.ArgumentParser, grid: Any = None, robot: bool = True) -> None:
+def add_map_arguments(ap: argparse.ArgumentParser) -> None:
     """The options every map script shares (their converters: :func:`map_option_types`): robot
-    (``robot=False``: the iiwa only) and plant, the (m, b) grid (defaults from ``grid``, a
-    ``MapGrid``; None: the paper's), settings, controller, own pairs, output folder."""
-    g = grid or SimpleNamespace(**PAPER_GRID)
-    if robot:
-        ap.add_argument(
-            "--robot",
-            default=DEFAULT_ROBOT,
-            help="arm of scenarios/robots/ (default " + DEFAULT_ROBOT + ")",
-        )
+    and plant, the (m, b) grid (defaults: the paper's), settings, controller, own pairs, output
+    folder."""
+    g = SimpleNamespace(**PAPER_GRID)
+    ap.add_argument(
+        "--robot",
+        default=DEFAULT_ROBOT,
+        help="arm of scenarios/robots/ (default " + DEFAULT_ROBOT + ")",
+    )
     ap.add_argument(
         "--plant", default=None,
         help="'paper', 'model', 'sim' (the robot as simulated: G at the tool point, tool mass, "
