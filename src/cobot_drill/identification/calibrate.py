@@ -15,6 +15,7 @@ import scipy.optimize
 from cobot_drill.analysis.arm_model import _tick_maps
 from cobot_drill.analysis.loop import Corner
 from cobot_drill.control.jpc import elastic_small_signal
+from cobot_drill.identification.fit import max_deviation
 from cobot_drill.identification.plant import arm_model
 from cobot_drill.model.robot import JOINT_CONTROL_GAINS
 
@@ -99,9 +100,7 @@ def coupled_deviation(robot, gains: np.ndarray, targets: dict,
     H, _ = coupled_responses(arm, gains, K, G0, f, sorted(targets))
     out = []
     for j in sorted(targets):
-        x = H[j] / targets[j].freqresp(f)
-        out.append((float(np.max(np.abs(20 * np.log10(np.abs(x))))),
-                    float(np.max(np.abs(np.angle(x, deg=True))))))  # fmt: skip
+        out.append(max_deviation(H[j] / targets[j].freqresp(f)))
     return out
 
 

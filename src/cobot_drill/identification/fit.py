@@ -17,6 +17,12 @@ class FitError(RunError):
     """Not enough or invalid data for a 2/1 fit, or the fit failed."""
 
 
+def max_deviation(ratio: np.ndarray) -> tuple[float, float]:
+    """The largest |20 log10 |ratio|| [dB] and |∠ratio| [deg] of a complex response ratio."""
+    return (float(np.max(np.abs(20 * np.log10(np.abs(ratio))))),
+            float(np.max(np.abs(np.degrees(np.angle(ratio))))))  # fmt: skip
+
+
 @dataclasses.dataclass(frozen=True)
 class Fit21:
     """A fitted T(s) = (b1 s + b0)/(s² + a1 s + a0).
@@ -155,14 +161,14 @@ def fit_tf21(
         raise FitError(f"no stable 2/1 fit found (a1, a0 = {pf[2]:.4g}, {pf[3]:.4g})")
     Hh = tf21_response(pf, f)
     fit_percent = 100.0 * (1.0 - np.linalg.norm(H - Hh) / np.linalg.norm(H - H.mean()))
-    ratio = Hh / H
+    max_db_dev, max_deg_dev = max_deviation(Hh / H)
     return Fit21(
         b1=float(pf[0]),
         b0=float(pf[1]),
         a1=float(pf[2]),
         a0=float(pf[3]),
         fit_percent=float(fit_percent),
-        max_db_dev=float(np.max(np.abs(20 * np.log10(np.abs(ratio))))),
-        max_deg_dev=float(np.max(np.abs(np.degrees(np.angle(ratio))))),
+        max_db_dev=max_db_dev,
+        max_deg_dev=max_deg_dev,
         n_points=int(f.size),
     )

@@ -14,7 +14,7 @@ from matplotlib.figure import Figure
 from cobot_drill.analysis.arm_model import tip_compliance
 from cobot_drill.control.joint_dynamics import paper_joint_tfs
 from cobot_drill.control.jpc import DT, JointPositionController, load_joint_dynamics
-from cobot_drill.identification.fit import Fit21, fit_tf21
+from cobot_drill.identification.fit import Fit21, fit_tf21, max_deviation
 from cobot_drill.identification.plant import arm_model
 from cobot_drill.identification.report import identify
 from cobot_drill.identification.sweep import SweepConfig, SweepRig
@@ -58,9 +58,7 @@ class JointCase:
 def _deviation(f: np.ndarray, H: np.ndarray, paper) -> tuple[float, float]:
     if paper is None:
         return float("nan"), float("nan")
-    r = H / paper.freqresp(f)
-    return (float(np.max(np.abs(20 * np.log10(np.abs(r))))),
-            float(np.max(np.abs(np.degrees(np.angle(r))))))  # fmt: skip
+    return max_deviation(H / paper.freqresp(f))
 
 
 def payload_study(

@@ -15,6 +15,7 @@ from cobot_drill import constants as C
 from cobot_drill.analysis.workspace import TaskPose
 from cobot_drill.control.jpc import load_joint_dynamics
 from cobot_drill.errors import ModelError
+from cobot_drill.identification.fit import max_deviation
 from cobot_drill.identification.report import identify
 from cobot_drill.identification.sweep import SweepConfig, SweepRig
 from cobot_drill.model.kinematics import Kinematics
@@ -54,8 +55,7 @@ def identify_at_poses(
             r = frf.H[ok] / dyn.tf(j).freqresp(frf.freqs_hz[ok])
             f = ident.fits[j]
             fits[j] = (f.b1, f.b0, f.a1, f.a0)
-            db[j] = float(np.max(np.abs(20 * np.log10(np.abs(r)))))
-            deg[j] = float(np.max(np.abs(np.degrees(np.angle(r)))))
+            db[j], deg[j] = max_deviation(r)
         out.append(PoseIdentification(pose.label, fits, db, deg))
     return out
 

@@ -20,7 +20,7 @@ from cobot_drill.analysis.mimo import PAPER_STAND_INS
 from cobot_drill.analysis.plant import Plant
 from cobot_drill.control.joint_dynamics import JointTF, paper_joint_tfs
 from cobot_drill.control.jpc import ControlMode, JointDynamics
-from cobot_drill.identification.fit import Fit21, fit_tf21, tf21_response
+from cobot_drill.identification.fit import Fit21, fit_tf21, max_deviation, tf21_response
 from cobot_drill.identification.plant import jacobian_k, plant_from_fits, unmodelled_k
 from cobot_drill.identification.sweep import (
     IdentificationError,
@@ -85,8 +85,7 @@ def joint_summary(ident: Identification, joint: int) -> dict[str, Any]:
         i, tf = ref
         r = fit.freqresp(COMPARE_BAND_HZ) / tf.freqresp(COMPARE_BAND_HZ)
         out["against"] = "paper" if i == joint else f"stand-in: the paper's T_{i}"
-        out["max_db"] = float(np.max(np.abs(20 * np.log10(np.abs(r)))))
-        out["max_deg"] = float(np.max(np.abs(np.degrees(np.angle(r)))))
+        out["max_db"], out["max_deg"] = max_deviation(r)
     return out
 
 
