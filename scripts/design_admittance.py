@@ -47,20 +47,19 @@ from cobot_drill.run.quantities import REQUIRED_MARGIN
 # line is checked (cli.answer_early): --help and bad input answer at once.
 
 MODELS = ("sim", "paper", "paper-sampled")
-MARGIN = REQUIRED_MARGIN
 
 
 class Margin:
     """``--margin``: a number of dB in [0, CAP_DB), or a parameter set's name (its own worst-case
     margin under the same model: no loss of robustness against it)."""
 
-    bounds = f"a number in {MARGIN.bounds} or a parameter set's name (e.g. II)"
+    bounds = f"a number in {REQUIRED_MARGIN.bounds} or a parameter set's name (e.g. II)"
 
     def __call__(self, text: str) -> float | str:
         t = text.strip()
         if re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", t) and t.lower() not in ("nan", "inf"):
             return t
-        return MARGIN(t)
+        return REQUIRED_MARGIN(t)
 
 
 def build_parser() -> cli.Parser:
@@ -85,7 +84,7 @@ def build_parser() -> cli.Parser:
     p.add_argument("--b-max", type=cli.ADMITTANCE_DAMPING, default=1600.0, help="highest b [N*s/m]")
     p.add_argument("--n-rays", type=cli.integer(5, 200), default=41, help="rays b/m of the map")
     p.add_argument("--n-masses", type=cli.integer(5, 400), default=41, help="masses per ray")
-    p.add_argument("--drive-margin", type=MARGIN,
+    p.add_argument("--drive-margin", type=REQUIRED_MARGIN,
                    help="also check a two-mode schedule: driving mode margin [dB]")  # fmt: skip
     p.add_argument("--config", type=cli.scenario("analysis settings file"),
                    help="analysis settings TOML (default analysis.toml)")  # fmt: skip

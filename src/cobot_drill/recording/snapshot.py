@@ -24,8 +24,6 @@ from cobot_drill.recording.blueprint import TIMELINE
 from cobot_drill.run.converters import check_new_folder, check_recording_file
 from cobot_drill.run.quantities import SNAPSHOT_WINDOW, WINDOW_SIDE
 
-#: Default window size (the issue's reference size) [px].
-WINDOW = SNAPSHOT_WINDOW
 #: Captures per moment at most while waiting for two identical ones.
 SETTLE_SHOTS = 8
 #: Seconds to wait for the viewer to start and answer.
@@ -100,7 +98,9 @@ def _rerun_binary() -> str:
 
 
 @contextlib.contextmanager
-def headless_viewer(window: tuple[int, int] = WINDOW, log_path: Path | None = None) -> Iterator:
+def headless_viewer(
+    window: tuple[int, int] = SNAPSHOT_WINDOW, log_path: Path | None = None
+) -> Iterator:
     """A headless Rerun viewer (own process group, SIGTERM then SIGKILL at the end) on a free
     loopback port; yields a connected ``ViewerClient``. SnapshotError: it exited or did not answer
     within :data:`START_TIMEOUT_S` (no Vulkan adapter: ``apt-get install mesa-vulkan-drivers``)."""
@@ -188,7 +188,7 @@ def render_snapshots(
     times_s: Sequence[float],
     out_dir: str | Path,
     *,
-    window: tuple[int, int] = WINDOW,
+    window: tuple[int, int] = SNAPSHOT_WINDOW,
 ) -> list[Path]:
     """Screenshots of ``rrd`` at ``times_s`` [s of sim_time]: the PNG paths in that order,
     ``out_dir/<snapshot_name(t)>`` and ``viewer.log``, made beside the new ``out_dir`` and renamed
