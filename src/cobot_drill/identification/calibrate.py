@@ -1,8 +1,6 @@
-"""Calibration of the elastic joints' controller (docs/jpc.md): the gains (9, n) of
-:mod:`cobot_drill.control.jpc`'s elastic law fitted on the coupled arm's sampled small-signal
-model (:mod:`cobot_drill.analysis.arm_model`) so that each joint's commanded → reported position
-response is its target T_i(s) over 0.01-20 Hz, robustly stable under the loads of
-:data:`ROBUST_CASES`."""
+"""Calibration of the elastic joints' controller: its gains (9, n) fitted on the coupled arm's
+sampled small-signal model to each joint's target T_i(s) over 0.01-20 Hz, robustly stable under
+:data:`ROBUST_CASES` (docs/jpc.md, "Calibration")."""
 
 from __future__ import annotations
 

@@ -25,14 +25,8 @@ def max_deviation(ratio: np.ndarray) -> tuple[float, float]:
 
 @dataclasses.dataclass(frozen=True)
 class Fit21:
-    """A fitted T(s) = (b1 s + b0)/(s² + a1 s + a0).
-
-    Attributes:
-        b1, b0, a1, a0: coefficients [1/s, 1/s², 1/s, 1/s²].
-        fit_percent: FitPercent on the complex response [%].
-        max_db_dev: largest |20 log10|Ĥ/H|| over the fitted points [dB].
-        max_deg_dev: largest |∠(Ĥ/H)| over the fitted points [deg].
-    """
+    """A fitted T(s) = (b1 s + b0)/(s² + a1 s + a0) [1/s, 1/s², 1/s, 1/s²]; ``fit_percent`` on
+    the complex response [%]; ``max_*_dev``: :func:`max_deviation` of Ĥ/H at the fitted points."""
 
     b1: float
     b0: float

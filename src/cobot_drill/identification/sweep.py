@@ -283,18 +283,13 @@ def _slowest_time_constant(
 
 @dataclasses.dataclass(frozen=True)
 class TorqueBudget:
-    """What the motors can spend on an excitation at q0.
+    """What the motors can spend on an excitation at q0, per joint (n,).
 
     Attributes:
-        inertia: diagonal of the joint-space mass matrix at q0 [kg·m²] (n,) (with elastic
-            joints the rotor's inertia added: at low frequency the motor moves both).
-        gravity: gravity torques at q0 [N·m] (n,).
-        tau_max: torque limits [N·m] (n,).
-        link_decay_s: elastic joints: the links' vibration's decay time 2 M_ii / D with the
-            motors held [s] (n,) (the settling of a run), else None.
-        elastic: elastic joints: per joint (rotor inertia B, stiffness K, damping D) (3, n),
-            else None.
-        mass_matrix: elastic joints: the links' inertia M(q0) (n, n), else None.
+        inertia: the mass matrix's diagonal [kg·m²] (elastic: plus the rotor's); ``gravity``,
+            ``tau_max`` [N·m].
+        link_decay_s: elastic joints: the links' decay time 2 M_ii / D, motors held [s].
+        elastic: elastic joints: (B, K, D) (3, n); ``mass_matrix``: the links' M(q0) (n, n).
     """
 
     inertia: np.ndarray
@@ -516,14 +511,8 @@ def simulate_experiment(
     robot_name: str = DEFAULT_ROBOT,
     rig: SweepRig | None = None,
 ) -> tuple[np.ndarray, np.ndarray, bool] | tuple[np.ndarray, np.ndarray, bool, np.ndarray]:
-    """Run one experiment on the arm (JPC + MuJoCo) from rest at ``q0`` (an elastic arm's links
-    and motors at their static equilibrium, a rig's hand's weight held).
-
-    Returns:
-        ``(du, y, saturated)``: the reference's and the response's deviation from q0 of the
-        excited joint at 1 kHz [rad], and whether any torque saturated; with elastic joints a
-        fourth element, the link's deviation.
-    """
+    """``(du, y, saturated)``: one experiment from rest at ``q0``, the excited joint's reference
+    and response deviation at 1 kHz [rad] and any torque saturation; elastic: also the link's."""
     sim = _worker_sim(dynamics, mode, robot_name, rig)
     robot, i = sim.robot, exp.joint - 1
     sim.reset(q0)

@@ -1,9 +1,5 @@
-"""Output folders that appear complete or not at all (:class:`RunDir`; guarantees: docs/index.md,
-"Run folders").
-
-Example: ``with RunDir.create("map", out=None) as run: run.write_json("map.json", doc);
-run.publish()``.
-"""
+"""Output folders that appear complete or not at all (:class:`RunDir`; guarantees and an example:
+docs/index.md, "Run folders, records and runners")."""
 
 from __future__ import annotations
 

@@ -1,10 +1,6 @@
-"""One allowed range per user-given quantity, shared by the command line's converters, the API's
-checks and config fields (``param(default, **ADMITTANCE_MASS.meta)``): ``conv("35")`` raises
-``argparse.ArgumentTypeError``, ``ADMITTANCE_MASS.check(m, "m")`` an InputError, in the same
-words. Light to import, with light copies of the defaults a help text states
-(``SWEEP_DEFAULTS``, ``EPISODE_DEFAULTS``, ``PAPER_GRID``; a test checks them against the heavy
-layers).
-"""
+"""One allowed range per user-given quantity for the command line (``conv("35")``), the API
+(``ADMITTANCE_MASS.check(m, "m")``) and config fields (``param(..., **ADMITTANCE_MASS.meta)``), in
+the same words; light to import, with tested copies of the defaults help texts state."""
 
 from __future__ import annotations
 
