@@ -17,16 +17,16 @@ class FitError(RunError):
     """Not enough or invalid data for a 2/1 fit, or the fit failed."""
 
 
+def max_deviation(ratio: np.ndarray) -> tuple[float, float]:
+    """The largest |20 log10 |ratio|| [dB] and |∠ratio| [deg] of a complex response ratio."""
+    return (float(np.max(np.abs(20 * np.log10(np.abs(ratio))))),
+            float(np.max(np.abs(np.degrees(np.angle(ratio))))))  # fmt: skip
+
+
 @dataclasses.dataclass(frozen=True)
 class Fit21:
-    """A fitted T(s) = (b1 s + b0)/(s² + a1 s + a0).
-
-    Attributes:
-        b1, b0, a1, a0: coefficients [1/s, 1/s², 1/s, 1/s²].
-        fit_percent: FitPercent on the complex response [%].
-        max_db_dev: largest |20 log10|Ĥ/H|| over the fitted points [dB].
-        max_deg_dev: largest |∠(Ĥ/H)| over the fitted points [deg].
-    """
+    """A fitted T(s) = (b1 s + b0)/(s² + a1 s + a0) [1/s, 1/s², 1/s, 1/s²]; ``fit_percent`` on
+    the complex response [%]; ``max_*_dev``: :func:`max_deviation` of Ĥ/H at the fitted points."""
 
     b1: float
     b0: float
@@ -95,19 +95,13 @@ def fit_tf21(
     sk_iterations: int = 5,
     sigma_floor: float = 1e-4,
 ) -> Fit21:
-    """Fit a 2/1 transfer function to measured points.
+    """Fit a 2/1 transfer function to measured points (Levy, then Sanathanan–Koerner).
 
     Args:
-        f_hz: frequencies [Hz] (> 0).
-        H: complex responses at ``f_hz``.
-        sigma: uncertainty of each H (absolute, same units); None = equal weights.
-        residual: ``"log"`` (default) or ``"complex"``.
-        sk_iterations: Sanathanan–Koerner iterations after Levy.
+        sigma: absolute uncertainty of each H (None: equal weights).
         sigma_floor: relative uncertainty below which points are not weighted up further [-]
             (noise-free simulation gives σ ≈ 1e-15).
-
-    Raises:
-        FitError: fewer than 3 points, non-finite data, unknown residual, or no stable fit.
+    Raises FitError: fewer than 3 points, non-finite data, unknown residual, or no stable fit.
     """
     f = np.asarray(f_hz, dtype=float)
     H = np.asarray(H, dtype=complex)
@@ -161,14 +155,14 @@ def fit_tf21(
         raise FitError(f"no stable 2/1 fit found (a1, a0 = {pf[2]:.4g}, {pf[3]:.4g})")
     Hh = tf21_response(pf, f)
     fit_percent = 100.0 * (1.0 - np.linalg.norm(H - Hh) / np.linalg.norm(H - H.mean()))
-    ratio = Hh / H
+    max_db_dev, max_deg_dev = max_deviation(Hh / H)
     return Fit21(
         b1=float(pf[0]),
         b0=float(pf[1]),
         a1=float(pf[2]),
         a0=float(pf[3]),
         fit_percent=float(fit_percent),
-        max_db_dev=float(np.max(np.abs(20 * np.log10(np.abs(ratio))))),
-        max_deg_dev=float(np.max(np.abs(np.degrees(np.angle(ratio))))),
+        max_db_dev=max_db_dev,
+        max_deg_dev=max_deg_dev,
         n_points=int(f.size),
     )
