@@ -65,3 +65,18 @@ def test_row_is_frozen_and_says_its_verdict():
     assert Row("q", "1", "2", "±1", np.float64(0.5) <= 1.0).passed is True
     with pytest.raises(dataclasses.FrozenInstanceError):
         r.passed = True  # type: ignore[misc]
+
+
+def test_validation_section_names_its_robots_as_configured(tmp_path):
+    """The theory-against-simulation text names the robots the stage runs (the ideal arm's
+    episodes, the default robot's fault scenarios), not literal names (robots named: iiwa7)."""
+    from types import SimpleNamespace
+
+    from cobot_drill.report.stages import validation
+
+    cfg = dataclasses.replace(ReproduceConfig.make(quick=True), ideal_robot="iiwa7")
+    for default in ("iiwa7", "iiwa7_physical"):
+        ctx = SimpleNamespace(cfg=cfg, robot=SimpleNamespace(name=default))
+        text = validation._robots(ctx)
+        assert "episodes run on iiwa7 " in text and f"default robot {default}." in text
+    assert "iiwa7" not in validation.THREE_MODELS.replace("iiwa7_paper_ideal", "")

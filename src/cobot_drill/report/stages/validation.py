@@ -41,10 +41,17 @@ THREE_MODELS = (
     "fitted growth rate σ of their dominant mode and its 95 % interval. The paper-ideal scenario "
     "(robot iiwa7_paper_ideal) imposes the paper's assumptions in simulation as far as it can: "
     "tip, handle line and board at the paper's point, the tool's mass before the sensor, a servo "
-    "stiff enough that the arm is 300 times stiffer than the board, the loop at 1 kHz. This "
-    "section's robot is iiwa7, the paper's T_i imposed on ideal joints (the paper's assumptions); "
-    "the default robot, iiwa7_physical, is checked the same way in the arm-physics section."
+    "stiff enough that the arm is 300 times stiffer than the board, the loop at 1 kHz."
 )
+
+
+def _robots(ctx: Context) -> str:
+    """Which robot this section's episodes run on, and which its fault scenarios."""
+    ideal, default = ctx.cfg.ideal_robot, ctx.robot.name
+    return (
+        f"This section's episodes run on {ideal} (the paper's T_i imposed on ideal joints: the "
+        f"paper's assumptions), its fault scenarios on the default robot {default}."
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -197,7 +204,7 @@ def section(res: Result, ctx: Context, figs: Figures) -> Section:
     iboundary = [p for p in res.ideal.boundary if p.k_eq == 17000.0]
     beyond = [
         Heading("Theory against simulation", 3),
-        Paragraph(THREE_MODELS),
+        Paragraph(f"{THREE_MODELS} {_robots(ctx)}"),
         Paragraph("The paper's worked examples (σ of the dominant mode, 1/s):"),
         table,
         *step_table(
