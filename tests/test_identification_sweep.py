@@ -146,7 +146,8 @@ def test_amplitude_leaving_joint_limits_raises_before_running(robot, dyn):
     q0 = THETA_NOM.copy()
     q0[1] = robot.q_upper[1] - np.deg2rad(0.3)
     with pytest.raises(IdentificationError, match="leaves joint 2's limits"):
-        run_sweep(SweepConfig(), dyn, q0, q_lower=robot.q_lower, q_upper=robot.q_upper)
+        run_sweep(SweepConfig(), dyn, q0, q_lower=robot.q_lower, q_upper=robot.q_upper,
+                  robot_name=robot.name)  # fmt: skip
 
 
 def test_saturation_and_distortion_are_flagged(robot, dyn):
@@ -160,7 +161,8 @@ def test_saturation_and_distortion_are_flagged(robot, dyn):
         workers=1,
         torque_fraction=0.0,  # the amplitude is not lowered: the points saturate
     )
-    frf = run_sweep(cfg, dyn, q_lower=robot.q_lower, q_upper=robot.q_upper).frf[6]
+    frf = run_sweep(cfg, dyn, q_lower=robot.q_lower, q_upper=robot.q_upper,
+                    robot_name=robot.name).frf[6]  # fmt: skip
     assert frf.saturated[-1] and frf.flagged[-1]
     assert "torque saturation" in frf.flag_reasons(cfg.distortion_limit)[-1]
     cfg = SweepConfig(
@@ -172,7 +174,8 @@ def test_saturation_and_distortion_are_flagged(robot, dyn):
         workers=1,
         distortion_limit=1e-12,
     )
-    frf = run_sweep(cfg, dyn, q_lower=robot.q_lower, q_upper=robot.q_upper).frf[6]
+    frf = run_sweep(cfg, dyn, q_lower=robot.q_lower, q_upper=robot.q_upper,
+                    robot_name=robot.name).frf[6]  # fmt: skip
     assert frf.flagged.all() and not frf.saturated.any()
     assert "harmonic distortion" in frf.flag_reasons(cfg.distortion_limit)[0]
 

@@ -221,14 +221,15 @@ def test_poles_agree_with_episodes_at_two_points(robot):
         PolePoint(20.0, b0 + 20.0, c0, 17000.0, 401.0, "contact"),
         PolePoint(0.5, b_soft + 2.0, c5, 401.0, 401.0, "soft", case="soft"),
     ]
-    cmp = compare_poles(points, {"contact": contact, "soft": soft}, EpisodeSettings())
+    cmp = compare_poles(points, {"contact": contact, "soft": soft}, EpisodeSettings(),
+                        robot=robot.name)  # fmt: skip
     for c in cmp:
         assert c.within_goal, c.as_dict()
 
 
 def test_simulated_boundary_by_secant_at_one_point(robot):
     model = sim_loop(robot, SimPlantOptions(operating_point_m=20.0 / 17000.0))
-    (p,) = simulated_boundary(model, [50.0], [Corner(0.0, 0.0)], 17000.0)
+    (p,) = simulated_boundary(model, [50.0], [Corner(0.0, 0.0)], 17000.0, robot=robot.name)
     assert p.within_goal, p.as_dict()
     assert len(p.episodes) <= 5
 
