@@ -60,7 +60,7 @@ def test_the_verdict_names_what_does_not_hold():
 
 @pytest.mark.slow
 def test_check_design_recommendation_beats_set_ii():
-    dc = check_design(seeds=(0,), reps=2, backend=LocalBackend(threads=2))
+    dc = check_design(seeds=(0,), reps=2, backend=LocalBackend(threads=2), robot_name="iiwa7")
     ok, why = dc.beats_set_ii()
     assert ok, why
     for m in dc.margins:

@@ -203,7 +203,7 @@ def test_boundary_map_at_one_mass_and_corner(tmp_path):
 @pytest.mark.slow
 def test_boundary_map_full():
     """The issue's map: 20 masses over 1..60 kg x the four corners at k_eq = 17000 (minutes)."""
-    bm = boundary_map(backend=LocalBackend())
+    bm = boundary_map(backend=LocalBackend(), robot="iiwa7")
     s = bm.summary()
     assert s["within_goal"] == s["points"] == 80, s
 
