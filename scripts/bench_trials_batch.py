@@ -74,6 +74,7 @@ def _bare(model, datas, q0, qpos_adr, steps: list[int]) -> tuple[float, float]:
 @cli.script(build_parser)
 def main(a: argparse.Namespace) -> int:
     s = get_set(a.set_name)
+    check_drilling_robot(a.robot)  # the trials need the drilling scene (bad input: exit 2)
     robot = load_named_robot(a.robot)
     human, material, cfg = load_human(), load_material(), load_trial_config()
     pair = AdmittancePair(m=s.m, b=s.b)
@@ -127,7 +128,7 @@ import numpy as np
 
 from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.experiments.trial import TrialBatch, load_trial_config
-from cobot_drill.model.robots import load_named_robot
+from cobot_drill.model.robots import check_drilling_robot, load_named_robot
 from cobot_drill.world.human import load_human
 from cobot_drill.world.workpiece import load_material
 

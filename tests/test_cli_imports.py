@@ -389,3 +389,16 @@ def test_the_light_lists_agree_with_the_model_layer():
     for path in fault_scenario_files():  # run_faults.py --only, read with tomllib
         assert cli.fault_scenario_labels(path) == load_fault_scenario(path).labels(), path
     assert list(load_toml("operator_variants")) == [v.name for v in load_variants()]
+
+
+def test_bench_trials_batch_refuses_an_arm_without_the_drilling_scene(tmp_path):
+    """--robot panda (no drilling tool or scene): one line, exit 2, before any trial (was an
+    internal error from the missing meshes)."""
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "bench_trials_batch.py"), "--robot", "panda",
+         "--batches", "1"],
+        capture_output=True, text=True, cwd=tmp_path, timeout=HANG_GUARD_S,
+    )  # fmt: skip
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "has no drilling tool and scene" in lines[0], r.stderr
