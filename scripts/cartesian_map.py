@@ -84,6 +84,7 @@ def build_parser() -> cli.Parser:
 @cli.script(build_parser)
 def main(args: argparse.Namespace) -> int:
     config = load_analysis_config(args.config, controller=args.controller)
+    check_drilling_robot(args.robot)  # K at the bit tip: the drilling tool and scene
     robot = load_named_robot(args.robot)
     bounds = config.bounds
     corners = corners_from_bounds(bounds)
@@ -182,7 +183,7 @@ from cobot_drill.analysis.loop import corners_from_bounds
 from cobot_drill.analysis.mimo import PAPER_STAND_INS
 from cobot_drill.control.jpc import load_joint_dynamics
 from cobot_drill.identification.plant import configured_plant, paper_loop
-from cobot_drill.model.robots import load_named_robot
+from cobot_drill.model.robots import check_drilling_robot, load_named_robot
 from cobot_drill.report.cartesian import (
     cartesian_map,
     paper_mimo_loop,

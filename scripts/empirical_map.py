@@ -135,6 +135,7 @@ def check_masses(args: argparse.Namespace) -> None:
 @cli.script(build_parser)
 def main(args: argparse.Namespace) -> int:
     check_masses(args)
+    check_drilling_robot(args.robot)  # the episodes need the drilling scene
     config = load_analysis_config(args.config, controller=args.controller)
     source = config_source(args.config, "analysis")
     masses = tuple(float(m) for m in np.linspace(args.m_min, args.m_max, args.n_m))
@@ -210,6 +211,7 @@ import numpy as np
 from cobot_drill.analysis import Corner, corners_from_bounds
 from cobot_drill.analysis.settings import warn_beyond
 from cobot_drill.experiments.episodes import EpisodeSettings
+from cobot_drill.model.robots import check_drilling_robot
 from cobot_drill.report.maps import (
     config_source,
     format_empirical_pair_table,

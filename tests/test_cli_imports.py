@@ -391,14 +391,24 @@ def test_the_light_lists_agree_with_the_model_layer():
     assert list(load_toml("operator_variants")) == [v.name for v in load_variants()]
 
 
-def test_bench_trials_batch_refuses_an_arm_without_the_drilling_scene(tmp_path):
-    """--robot panda (no drilling tool or scene): one line, exit 2, before any trial (was an
-    internal error from the missing meshes)."""
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["bench_trials_batch.py", "--batches", "1"],
+        ["cartesian_map.py", "--n-m", "2", "--plants", "sim"],
+        ["validate_poles.py", "--masses", "10"],
+        ["empirical_map.py", "--n-m", "2"],
+    ],
+)
+def test_scripts_refuse_an_arm_without_the_drilling_scene(tmp_path, argv):
+    """--robot panda (no drilling tool or scene): one line, exit 2, before any work (was an
+    internal error from the Panda's missing meshes)."""
+    script, *rest = argv
     r = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "bench_trials_batch.py"), "--robot", "panda",
-         "--batches", "1"],
+        [sys.executable, str(ROOT / "scripts" / script), "--robot", "panda", *rest],
         capture_output=True, text=True, cwd=tmp_path, timeout=HANG_GUARD_S,
     )  # fmt: skip
     assert r.returncode == 2, r.stderr
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "has no drilling tool and scene" in lines[0], r.stderr
+    assert not any(tmp_path.iterdir())
