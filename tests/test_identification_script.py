@@ -8,8 +8,6 @@ from pathlib import Path
 
 import pytest
 
-from cobot_drill.config import DEFAULT_ROBOT
-
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "identify.py"
 FAST = ["--joints", "6", "--fmin", "1", "--fmax", "20", "--nfreq", "5"]
 FAST += ["--multisine-below-hz", "0", "--workers", "1"]
@@ -28,7 +26,7 @@ def test_writes_json_and_figures(main, tmp_path, capsys):
     assert main([*FAST, "--robot", "iiwa7", "--out", str(out)]) == 0
     doc = json.loads((out / "identification.json").read_text())
     assert set(doc) == {"6", "G", "configuration", "provenance"}
-    assert doc["configuration"]["robot"] == DEFAULT_ROBOT and doc["provenance"]["git_commit"]
+    assert doc["configuration"]["robot"] == "iiwa7" and doc["provenance"]["git_commit"]
     assert {"num", "den", "freqs_hz", "mag_db", "phase_deg", "fit_percent"} <= set(doc["6"])
     assert len(doc["6"]["num"]) == 2 and doc["6"]["den"][0] == 1.0
     assert {"k", "num", "den", "phase_margin_deg"} <= set(doc["G"])
