@@ -65,3 +65,30 @@ def test_check_design_recommendation_beats_set_ii():
     assert ok, why
     for m in dc.margins:
         assert m.measured_db == pytest.approx(m.predicted_db, abs=0.1), m
+
+
+def test_the_design_text_says_where_each_worst_case_lies():
+    """The report names each pair's worst point as measured (iiwa7: all at m_eq = b_eq = 0,
+    k_eq = 17000; iiwa7_physical: set II's at the soft end), not a fixed corner."""
+    from types import SimpleNamespace
+
+    from cobot_drill.report.stages.design import ABOUT, _worst_points
+
+    stiff, soft = BoxPoint(0.0, 0.0, 17000.0), BoxPoint(5.0, 0.0, 401.66)
+    one = SimpleNamespace(
+        margins=(
+            MeasuredMargin("II", 20, 900, 4.03, 4.03, 0.01, (), stiff),
+            MeasuredMargin("I", 20, 1500, 9.0, 9.0, 0.01, (), stiff),
+        )
+    )
+    assert _worst_points(one) == (
+        "for every pair here the worst case is m_eq = 0 kg, b_eq = 0 N·s/m, k_eq = 17000 N/m"
+    )
+    two = SimpleNamespace(
+        margins=(
+            MeasuredMargin("II", 20, 900, 12.4, float("nan"), 0.0, (), soft),
+            MeasuredMargin("III", 50, 900, 12.6, 12.6, 0.01, (), stiff),
+        )
+    )
+    text = ABOUT.format(worst=_worst_points(two))
+    assert "II at m_eq = 5 kg, b_eq = 0 N·s/m, k_eq = 401.66 N/m; III at m_eq = 0 kg" in text

@@ -66,7 +66,8 @@ class Candidate:
 @dataclasses.dataclass(frozen=True)
 class MeasuredMargin:
     """One pair's simulated gain margin 20 log10 κ* [dB] at the worst case (NaN: none bracketed, ±
-    ``bracket_db``) beside ``predicted_db``; ``episodes``: (κ, σ [1/s], verdict)."""
+    ``bracket_db``) beside ``predicted_db``; ``episodes``: (κ, σ [1/s], verdict); ``at``: the box's
+    point both are taken at (its worst case)."""
 
     name: str
     m_kg: float
@@ -75,6 +76,7 @@ class MeasuredMargin:
     measured_db: float
     bracket_db: float
     episodes: tuple[tuple[float, float, str], ...]
+    at: BoxPoint | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -236,9 +238,8 @@ def _measure_margins(
             a, b = math.log(lo[0]), math.log(hi[0])
             x = a + lo[1] * (b - a) / (lo[1] - hi[1])
             meas, half = 20 * x / math.log(10), 10 * (b - a) / math.log(10)
-        out.append(
-            MeasuredMargin(s["name"], s["m"], s["b"], s["pred"], meas, half, tuple(s["hist"]))
-        )
+        hist = tuple(s["hist"])
+        out.append(MeasuredMargin(s["name"], s["m"], s["b"], s["pred"], meas, half, hist, s["at"]))
     return out
 
 

@@ -18,9 +18,9 @@ TITLE = "beyond the paper: design of the admittance"
 ABOUT = (
     "The paper's future work. The robustness metric is the worst-case gain margin over the whole "
     "uncertainty box (m_eq ∈ [0, 5] kg, b_eq ∈ [0, 41] N·s/m, k_eq ∈ [401, 17000] N/m), searched "
-    "beyond the corners; for every pair here the worst case is the corner m_eq = b_eq = 0, k_eq = "
-    "17000. The recommendation is the pair with the lowest parasitic cost C that keeps set II's "
-    "margin, on the robot as simulated; the schedule is light while driving and robust from "
+    "beyond the corners; {worst}. The recommendation is the pair with the lowest parasitic cost C "
+    "that keeps set II's margin, on the robot as simulated; the schedule is light while driving "
+    "and robust from "
     "contact on (its switching checked stable by a common quadratic Lyapunov function). The "
     "measured margin is the scale of (m, b) at which contact episodes at the worst case lose "
     "stability."
@@ -52,6 +52,22 @@ def plot(res: Result, ctx: Context) -> Figures:
         "(lines), the Pareto set, the recommended pair and sets I–III."
     )
     return {"design_map": ctx.figure(folder / "design_map.png", "design_map.png", caption)}
+
+
+def _worst_points(dc: DesignCheck) -> str:
+    """Where each pair's worst case lies (the point its margin is predicted and measured at)."""
+
+    def point(m) -> str:
+        a = m.at
+        return (f"m_eq = {a.m_eq_kg:.3g} kg, b_eq = {a.b_eq_N_s_per_m:.3g} N·s/m, "
+                f"k_eq = {a.k_eq_N_per_m:.5g} N/m")  # fmt: skip
+
+    placed = [m for m in dc.margins if m.at is not None]
+    if not placed:
+        return "the measured margins name no point"
+    if len({point(m) for m in placed}) == 1:
+        return f"for every pair here the worst case is {point(placed[0])}"
+    return "the worst case of each pair: " + "; ".join(f"{m.name} at {point(m)}" for m in placed)
 
 
 def _candidates(dc: DesignCheck) -> Table:
@@ -103,7 +119,7 @@ def section(res: Result, ctx: Context, figs: Figures) -> Section:
     spread = ")." if n > 1 else "; one trial: no spread)."
     beyond = (
         Heading("Design: a robustness metric and an optimal admittance", 3),
-        Paragraph(ABOUT),
+        Paragraph(ABOUT.format(worst=_worst_points(dc))),
         _candidates(dc),
         Paragraph(f"Trials per pair: {n} (mean ± standard deviation" + spread),
         figs["design_map"],
