@@ -79,7 +79,7 @@ SCRIPTS: dict[str, tuple[str, ...]] = {
     "empirical_map.py": ("RunDir",),
     "run_faults.py": ("load_robot", "RunDir"),
     "reproduce_paper.py": ("RunDir",),
-    "show_model.py": ("tcp_stiffness",),
+    "show_model.py": ("tcp_stiffness", "model_tip_stiffness"),
     "bench_identify.py": ("run_sweep",),
     "bench_maps.py": ("closed_loop", "vector_map"),
     "bench_empirical.py": ("BatchEpisodeSim",),
