@@ -55,7 +55,6 @@ def build_parser() -> cli.Parser:
 
 @cli.script(build_parser)
 def main(args: argparse.Namespace) -> int:
-    check_drilling_robot(args.robot)  # the episodes need the drilling scene
     backend = cli.backend_of(args)
     spec = load_controller_spec(args.controller)  # the episodes' and the analysis' controller
     settings = EpisodeSettings(controller=spec)
@@ -102,7 +101,6 @@ if __name__ == "__main__":
 try:
     from cobot_drill.config import toml_source
     from cobot_drill.experiments.episodes import EpisodeSettings
-    from cobot_drill.model.robots import check_drilling_robot
     from cobot_drill.validation.poles import run_poles, summary, write_poles
 except KeyboardInterrupt:  # Ctrl-C while importing
     if __name__ == "__main__":

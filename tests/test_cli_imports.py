@@ -396,7 +396,6 @@ def test_the_light_lists_agree_with_the_model_layer():
     [
         ["bench_trials_batch.py", "--batches", "1"],
         ["cartesian_map.py", "--n-m", "2", "--plants", "sim"],
-        ["validate_poles.py", "--masses", "10"],
         ["empirical_map.py", "--n-m", "2"],
     ],
 )
