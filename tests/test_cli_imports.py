@@ -390,3 +390,25 @@ def test_the_light_lists_agree_with_the_model_layer():
     for path in fault_scenario_files():  # run_faults.py --only, read with tomllib
         assert cli.fault_scenario_labels(path) == load_fault_scenario(path).labels(), path
     assert list(load_toml("operator_variants")) == [v.name for v in load_variants()]
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["bench_trials_batch.py", "--batches", "1"],
+        ["cartesian_map.py", "--n-m", "2", "--plants", "sim"],
+        ["empirical_map.py", "--n-m", "2"],
+    ],
+)
+def test_scripts_refuse_an_arm_without_the_drilling_scene(tmp_path, argv):
+    """--robot panda (no drilling tool or scene): one line, exit 2, before any work (was an
+    internal error from the Panda's missing meshes)."""
+    script, *rest = argv
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / script), "--robot", "panda", *rest],
+        capture_output=True, text=True, cwd=tmp_path, timeout=HANG_GUARD_S,
+    )  # fmt: skip
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "has no drilling tool and scene" in lines[0], r.stderr
+    assert not any(tmp_path.iterdir())
