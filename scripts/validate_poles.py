@@ -85,6 +85,7 @@ def build_parser() -> cli.Parser:
 
 @cli.script(build_parser)
 def main(args: argparse.Namespace) -> int:
+    check_drilling_robot(args.robot)  # the episodes need the drilling scene (bad input: exit 2)
     backend = cli.backend_of(args)
     spec = load_controller_spec(args.controller)  # the episodes' and the analysis' controller
     settings = EpisodeSettings(controller=spec)
@@ -186,7 +187,7 @@ try:
     from cobot_drill.analysis.settings import Bounds
     from cobot_drill.config import toml_source
     from cobot_drill.experiments.episodes import EpisodeSettings
-    from cobot_drill.model.robots import load_named_robot
+    from cobot_drill.model.robots import check_drilling_robot, load_named_robot
     from cobot_drill.report.cartesian import sim_mimo_loop
     from cobot_drill.validation.boundary import latency_samples
     from cobot_drill.validation.cartesian_poles import (

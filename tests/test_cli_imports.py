@@ -412,3 +412,16 @@ def test_scripts_refuse_an_arm_without_the_drilling_scene(tmp_path, argv):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "has no drilling tool and scene" in lines[0], r.stderr
     assert not any(tmp_path.iterdir())
+
+
+def test_validate_poles_refuses_an_arm_without_the_drilling_scene(tmp_path):
+    """--robot panda: one line, exit 2, before any episode (was an internal error)."""
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "validate_poles.py"), "--robot", "panda",
+         "--out", str(tmp_path / "o")],
+        capture_output=True, text=True, cwd=tmp_path, timeout=HANG_GUARD_S,
+    )  # fmt: skip
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "has no drilling tool and scene" in lines[0], r.stderr
+    assert not (tmp_path / "o").exists()
