@@ -142,6 +142,21 @@ class ArmModel:
     def n(self) -> int:
         return self.M.shape[0]
 
+    @property
+    def n_c(self) -> int:
+        """The JPC's states in continuous time: y, w per joint (rigid ideal joints) or the
+        controller's."""
+        return 2 * self.n if self.ctrl is None else self.ctrl.n_c
+
+    @property
+    def tick_law(self) -> tuple[np.ndarray, int]:
+        """(L, n_z): the JPC's map over one tick [z, u_k, u_prev, q, qd] → [z', τ or a] and its
+        states' count (rigid ideal joints: ``jpc_map``, y and w per joint)."""
+        if self.ctrl is None:
+            assert self.jpc_map is not None
+            return self.jpc_map, 2 * self.n
+        return self.ctrl.L, self.ctrl.L.shape[0] - self.n
+
     def plant(
         self, corner: Corner, k_eq: float, k_h: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]:
@@ -216,15 +231,19 @@ def _environment(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
 
 
 def _physical_matrices(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
-    """(M_t, K_x, C, T, S, k_b, jt, jh, s_x) of the physical model in x = [q (, θ)]: inertia,
+    """(M_t, K_x, C, T, S, k_b, jt, jh, s_x) of the multibody model in x = [q (, θ)]: inertia,
     stiffness (gravity, the static loads, the transmission's springs; not the environment's
-    springs), damping (friction,
-    the transmission's dampers; not the hand), torque input T (N_x, n), measured selection
-    S (n, N_x)."""
+    springs), damping (friction, the transmission's dampers; not the hand), torque input T
+    (N_x, n) of the JPC's output, measured selection S (n, N_x); rigid ideal joints: K_x = C =
+    0, T = M (the computed-torque servo τ = M a), S = I."""
     jt_ = arm.joints
-    assert jt_ is not None
     n = arm.n
     Mh, jt, jh, k_b, m_env = _environment(arm, corner, k_eq, k_h)
+    s_x = arm.sensed + corner.m_eq * jh + m_env * jt
+    if jt_ is None:
+        Mt = arm.M + Mh + m_env * np.outer(jt, jt)
+        Z = np.zeros((n, n))
+        return Mt, Z, Z.copy(), arm.M, np.eye(n), k_b, jt, jh, s_x
     Nx = jt_.n_x
     Mt = np.zeros((Nx, Nx))
     Mt[:n, :n] = arm.M + Mh + m_env * np.outer(jt, jt)
@@ -251,7 +270,6 @@ def _physical_matrices(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
     else:
         T[:n] = np.eye(n)
         S[:, :n] = np.eye(n)
-    s_x = arm.sensed + corner.m_eq * jh + m_env * jt
     return Mt, Kx, C, T, S, k_b, jt, jh, s_x
 
 
@@ -426,33 +444,52 @@ def continuous_matrix(
 def _tick_maps(
     arm: ArmModel, corner: Corner, k_eq: float, k_h: float, substeps: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """One JPC tick of the simulated arm as a linear map s' = S s + U u (docs/robot.md).
-
-    State s = [z, u_prev, x, v, q_m, q̇_m]: the JPC's states (rigid: y, w) and previous
-    reference, the coordinates and their rates, the joints at the start of the last substep.
+    """One JPC tick of the simulated arm as a linear map s' = S s + U u (docs/robot.md): the
+    environment along the axis (:func:`tick_map` with one row).
 
     Returns:
         (S, U, Fs, Fu): the map, and the force sensed in the last substep F = Fs s + Fu u.
     """
+    Mt, Kx, C, T, S, k_b, jt, jh, s_x = _physical_matrices(arm, corner, k_eq, k_h)
+    return tick_map(arm, Mt, Kx, C, T, S, (jt, k_b), (jh, k_h, corner.b_eq), s_x, substeps)
+
+
+def _along(J: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Jᵀ f: generalised forces of the forces ``f`` along the rows ``J`` (p, n), or along one
+    row (n,) of a force row (N,)."""
+    return np.outer(J, f) if J.ndim == 1 else J.T @ f
+
+
+def tick_map(
+    arm: ArmModel, Mt: np.ndarray, Kx: np.ndarray, C: np.ndarray, T: np.ndarray,
+    S: np.ndarray, tip: tuple, hand: tuple, sensed: np.ndarray, substeps: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """One JPC tick s' = S s + U u (u the n joint references) and the force sensed in the last
+    substep F = Fs s + Fu u, as the simulation runs it (docs/robot.md): the JPC's exact tick
+    map (rigid ideal joints: ``arm.jpc_map``), MuJoCo's semi-implicit substeps, the springs at
+    the tip every substep, the hand's spring and damper from last tick's sensors held over the
+    tick.
+
+    State s = [z, u_prev, x, v, q_m, q̇_m]: the JPC's states (rigid: y, w) and previous
+    reference, the coordinates and their rates, the joints at the start of the last substep.
+
+    Args:
+        Mt, Kx, C, T, S: :func:`_physical_matrices` (the environment's inertia in M_t).
+        tip: (J_t, K_t): the tip's rows (p, n) and the springs there (p, p) [N/m]; one axis:
+            a row (n,) and a scalar.
+        hand: (J_h, K_h, B_h): the hand's rows, spring [N/m] and damper [N·s/m] (as ``tip``).
+        sensed: the inertia the sensor reads over the joints' accelerations (p, n) or (n,).
+    """
+    Jt, Kt = tip
+    Jh, Kh, Bh = hand
     n, h = arm.n, arm.substep_s
-    if arm.joints is None:  # rigid ideal joints, the computed-torque servo τ = M a
-        Mh, jt, jh, k_b, m_env = _environment(arm, corner, k_eq, k_h)
-        Mt = arm.M + Mh + m_env * np.outer(jt, jt)
-        Kx, C = np.zeros((n, n)), np.zeros((n, n))
-        Wi = np.linalg.inv(Mt)
-        s_x = arm.sensed + corner.m_eq * jh + m_env * jt
-        L, nc, Sm, T = arm.jpc_map, 2 * n, np.eye(n), arm.M
-    else:
-        c = arm.ctrl
-        assert c is not None
-        Mt, Kx, C, T, S, k_b, jt, jh, s_x = _physical_matrices(arm, corner, k_eq, k_h)
-        Wi = np.linalg.inv(Mt + h * implicit_damping(C, arm.joints, n))
-        L, nc = c.L, c.L.shape[0] - n  # [z, u_k, u_prev, q, qd] -> [z', τ]
-        Sm = np.eye(Mt.shape[0]) if c.measures == "all" else S  # what the JPC reads
+    Wi = np.linalg.inv(Mt + h * implicit_damping(C, arm.joints, n))
+    L, nc = arm.tick_law
+    # what the JPC reads (rigid ideal joints: the joints; the computed-torque servo τ = M a)
+    Sm = S if arm.ctrl is None or arm.ctrl.measures != "all" else np.eye(Mt.shape[0])
     Nx, nm = Mt.shape[0], Sm.shape[0]
-    Kb = np.zeros((Nx, Nx))
-    Kb[:n, :n] = k_b * np.outer(jt, jt)
-    Ks = Kx + Kb
+    Ks = Kx.copy()
+    Ks[:n, :n] += Kt * np.outer(Jt, Jt) if Jt.ndim == 1 else Jt.T @ Kt @ Jt
     N = nc + n + 2 * Nx + 2 * n
     iz = slice(0, nc)
     iup = slice(nc, nc + n)
@@ -469,11 +506,11 @@ def _tick_maps(
     Os, Ou = L @ Xs, L @ Xu
     tau_s, tau_u = T @ Os[nc:], T @ Ou[nc:]
     # The hand's spring and damper from last tick's sensors, held over this tick.
-    fh = np.zeros(N)
-    fh[im] = -k_h * jh
-    fh[imd] = -corner.b_eq * jh
+    fh = np.zeros(Jh.shape[:-1] + (N,))
+    fh[..., im] = -np.dot(Kh, Jh)
+    fh[..., imd] = -np.dot(Bh, Jh)
     Fh = np.zeros((Nx, N))
-    Fh[:n] = np.outer(jh, fh)
+    Fh[:n] = _along(Jh, fh)
     cur_s, cur_u = np.eye(N), np.zeros((N, n))
     Fs = Fu = m_s = m_u = None
     # MuJoCo's semi-implicit Euler: v += h W⁻¹ f, x += h v, the board's spring every substep.
@@ -483,8 +520,8 @@ def _tick_maps(
         f_u = tau_u - Ks @ x_u - C @ v_u
         acc_s, acc_u = Wi @ f_s, Wi @ f_u
         if k == substeps - 1:
-            Fs = -k_b * (jt @ x_s[:n]) + fh - s_x @ acc_s[:n]
-            Fu = -k_b * (jt @ x_u[:n]) - s_x @ acc_u[:n]
+            Fs = -np.dot(Kt, Jt @ x_s[:n]) + fh - sensed @ acc_s[:n]
+            Fu = -np.dot(Kt, Jt @ x_u[:n]) - sensed @ acc_u[:n]
             m_s = np.vstack([x_s[:n], v_s[:n]]).copy()
             m_u = np.vstack([x_u[:n], v_u[:n]]).copy()
         nxt_s, nxt_u = cur_s.copy(), cur_u.copy()

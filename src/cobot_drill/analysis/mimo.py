@@ -339,7 +339,9 @@ def force_path(
 class MimoLoop:
     """The Cartesian admittance loop (docs/analysis.md) over corners and normal stiffnesses;
     ``sampling`` None: continuous time; ``diagonal_only``: K's (and the compliance's)
-    off-diagonal entries dropped (the coupling's share)."""
+    off-diagonal entries dropped (the coupling's share); ``body``: the multibody arm the hand
+    and the board load (its force path, continuous and per JPC tick, in place of K with
+    ``arm``'s terms; a :class:`PhysicalCartesianPlant` ``plant`` is its own)."""
 
     plant: CartesianPlant | PhysicalCartesianPlant
     env: Environment3 = dataclasses.field(default_factory=Environment3)
@@ -348,10 +350,16 @@ class MimoLoop:
     arm: ArmTerms3 = RIGID
     diagonal_only: bool = False
     label: str = ""
+    body: PhysicalCartesianPlant | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "filt", self.filt or FilterSettings.of())
         object.__setattr__(self, "_cache", {})
+
+    @property
+    def multibody(self) -> PhysicalCartesianPlant | None:
+        """The multibody arm of the force path (None: K with ``arm``'s terms)."""
+        return self.plant if isinstance(self.plant, PhysicalCartesianPlant) else self.body
 
     def uncoupled(self) -> MimoLoop:
         """This loop with K's and the compliance's off-diagonal entries dropped."""
@@ -359,10 +367,10 @@ class MimoLoop:
                                    label=f"{self.label} (diagonal K)")  # fmt: skip
 
     def force_path(self, corner: Corner, k_eq: float) -> tuple[np.ndarray, ...]:
-        """:func:`force_path` at a corner and normal stiffness k_eq [N/m] (a physical arm: its
+        """:func:`force_path` at a corner and normal stiffness k_eq [N/m] (a multibody arm: its
         :meth:`PhysicalCartesianPlant.force_path`)."""
-        if isinstance(self.plant, PhysicalCartesianPlant):
-            return self.plant.force_path(self.env, corner, k_eq, self.diagonal_only)
+        if self.multibody is not None:
+            return self.multibody.force_path(self.env, corner, k_eq, self.diagonal_only)
         K = self.plant.translational(self.diagonal_only)
         return force_path(K, self.env.matrices(corner, k_eq), self.arm)
 
@@ -373,9 +381,9 @@ class MimoLoop:
         cache = self._cache  # type: ignore[attr-defined]
         if key not in cache:
             s = self.sampling
-            if s is not None and isinstance(self.plant, PhysicalCartesianPlant):
-                Ad, Bd, Cd, Dd = self.plant.sampled_path(self.env, corner, k_eq, s,
-                                                         self.diagonal_only)  # fmt: skip
+            if s is not None and self.multibody is not None:
+                Ad, Bd, Cd, Dd = self.multibody.sampled_path(self.env, corner, k_eq, s,
+                                                             self.diagonal_only)  # fmt: skip
                 unit = control.ss(np.zeros((3, 3)), np.eye(3), np.eye(3), np.zeros((3, 3)), s.dt_s)
                 cache[key] = unit * control.ss(Ad, Bd, Cd, Dd, s.dt_s)
                 return cache[key]
@@ -472,9 +480,11 @@ class PhysicalCartesianPlant(_JacobianTerms):
     """K = J T J† of an arm with physical joints (docs/analysis.md, "K(s) and the MIMO loop"):
     T(z) the n×n transfer matrix commanded → reported joint positions per JPC tick of the
     small-signal multibody model ``arm`` (an :class:`~cobot_drill.analysis.arm_model.ArmModel`
-    with joints and controller; free: no hand, no board), dynamically coupled. In the loop the
-    hand and the board load that model itself (:meth:`force_path`, :meth:`sampled_path`): with
-    elastic joints the arm's answer to a force does not separate from K. ``sensed`` (3, n):
+    with joints and controller, or ideal joints and the JPC's ``jpc_map``; free: no hand, no
+    board), dynamically coupled. In the loop the hand and the board load that model itself
+    (:meth:`force_path`, :meth:`sampled_path`): with elastic joints the arm's answer to a force
+    does not separate from K; with ideal ones it is the one-axis sim plant's multibody model
+    loaded in 3-D (:attr:`MimoLoop.body`). ``sensed`` (3, n):
     Σ m_b J_b of the tool beyond the F_int sensor per base axis; ``sources`` per joint."""
 
     arm: am.ArmModel
@@ -484,8 +494,9 @@ class PhysicalCartesianPlant(_JacobianTerms):
     q: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        if self.arm.joints is None or self.arm.ctrl is None:
-            raise AnalysisError("PhysicalCartesianPlant needs an ArmModel with joints and ctrl")
+        if self.arm.ctrl is None and self.arm.jpc_map is None:
+            raise AnalysisError("PhysicalCartesianPlant needs an ArmModel with the JPC's law "
+                                "(joints and ctrl, or the ideal joints' jpc_map)")  # fmt: skip
         s = np.array(self.sensed, dtype=float)
         if s.shape != (3, self.arm.n) or not np.all(np.isfinite(s)):
             raise AnalysisError(f"sensed must be a finite (3, {self.arm.n}), got {s.shape}")
@@ -504,7 +515,7 @@ class PhysicalCartesianPlant(_JacobianTerms):
         arm, n = self.arm, self.arm.n
         free = Environment3(k_hand_n_per_m=0.0, env_mass_kg=0.0)
         S, U, _, _ = _tick_maps3(self, free, Corner(0.0, 0.0), 0.0, None)
-        nc = arm.ctrl.L.shape[0] - n
+        nc = arm.tick_law[1]
         Cy = np.zeros((n, S.shape[0]))
         Cy[:, nc + n : nc + 2 * n] = np.eye(n)
         return control.ss(S, U, Cy, np.zeros((n, n)), arm.substep_s * arm.substeps)
@@ -584,7 +595,7 @@ class PhysicalCartesianPlant(_JacobianTerms):
         the free arm with the hand's inertia (``ArmModel.plant``, per input direction), its
         accelerations M_t0 a = f re-solved with the board face's mass and the environment's
         springs and dampers added (M_t a = f − ΔK x − ΔC v)."""
-        arm, n, nc = self.arm, self.arm.n, self.arm.ctrl.n_c
+        arm, n, nc = self.arm, self.arm.n, self.arm.n_c
         Mt, _, _, _, _, Kt, Kh, Bh, s3 = self._env(env, corner, k_eq, axis)
         free = Corner(corner.m_eq, 0.0)  # the hand's inertia, not its damper
         Mt0 = am._physical_matrices(arm, free, 0.0, 0.0)[0]
@@ -660,56 +671,13 @@ def _tick_maps3(
     axis: int | None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
     """One JPC tick s' = S s + U u (u the n joint references) and the force F_int (3) sensed in
-    the last substep F = Fs s + Fu u: the scheme of :func:`cobot_drill.analysis.arm_model.
-    _tick_maps` (state [z, u_prev, x, v, q_m, q̇_m], MuJoCo's semi-implicit substeps) with the
-    3-D environment (the board and tangential springs at the tip every substep, the hand's
-    spring and damper from last tick's sensors held over the tick); along one axis it is that
-    function's map (tests/test_mimo.py, 1e-9)."""
-    arm, n, h, c = plant.arm, plant.arm.n, plant.arm.substep_s, plant.arm.ctrl
+    the last substep F = Fs s + Fu u: :func:`cobot_drill.analysis.arm_model.tick_map` with the
+    3-D environment (the board and tangential springs at the tip, the hand's spring and damper
+    at the hand); along one axis it is the one-axis map (tests/test_mimo.py, 1e-9)."""
+    arm = plant.arm
     Mt, Kx, C, T, S, Kt, Kh, Bh, s3 = plant._env(env, corner, k_eq, axis)
     Jt, Jh = arm.J_tip[:3], arm.J_hand[:3]
-    Wi = np.linalg.inv(Mt + h * am.implicit_damping(C, arm.joints, n))
-    L, nc = c.L, c.L.shape[0] - n
-    Sm = np.eye(Mt.shape[0]) if c.measures == "all" else S
-    Nx, nm = Mt.shape[0], Sm.shape[0]
-    Ks = Kx.copy()
-    Ks[:n, :n] += Jt.T @ Kt @ Jt
-    N = nc + n + 2 * Nx + 2 * n
-    iz, iup = slice(0, nc), slice(nc, nc + n)
-    ix, iv = slice(nc + n, nc + n + Nx), slice(nc + n + Nx, nc + n + 2 * Nx)
-    im, imd = slice(nc + n + 2 * Nx, nc + 2 * n + 2 * Nx), slice(nc + 2 * n + 2 * Nx, N)
-    # L's columns [z, u_k, u_prev, q, qd] placed on the tick state (Os) and the reference (Ou).
-    Os = np.zeros((L.shape[0], N))
-    Os[:, iz], Os[:, iup] = L[:, :nc], L[:, nc + n : nc + 2 * n]
-    Os[:, ix] = L[:, nc + 2 * n : nc + 2 * n + nm] @ Sm
-    Os[:, iv] = L[:, nc + 2 * n + nm :] @ Sm
-    Ou = L[:, nc : nc + n]
-    tau_s, tau_u = T @ Os[nc:], T @ Ou[nc:]
-    fh = np.zeros((3, N))  # the hand's force from last tick's sensors
-    fh[:, im] = -Kh @ Jh
-    fh[:, imd] = -Bh @ Jh
-    Fh = np.zeros((Nx, N))
-    Fh[:n] = Jh.T @ fh
-    KtJ = Kt @ Jt
-    cur_s, cur_u = np.eye(N), np.zeros((N, n))
-    Fs = Fu = m_s = m_u = None
-    for k in range(arm.substeps):
-        x_s, x_u, v_s, v_u = cur_s[ix], cur_u[ix], cur_s[iv], cur_u[iv]
-        acc_s = Wi @ (tau_s + Fh - Ks @ x_s - C @ v_s)
-        acc_u = Wi @ (tau_u - Ks @ x_u - C @ v_u)
-        if k == arm.substeps - 1:
-            Fs = -KtJ @ x_s[:n] + fh - s3 @ acc_s[:n]
-            Fu = -KtJ @ x_u[:n] - s3 @ acc_u[:n]
-            m_s, m_u = np.vstack([x_s[:n], v_s[:n]]), np.vstack([x_u[:n], v_u[:n]])
-        nxt_s, nxt_u = cur_s.copy(), cur_u.copy()
-        nxt_s[iv], nxt_u[iv] = v_s + h * acc_s, v_u + h * acc_u
-        nxt_s[ix], nxt_u[ix] = x_s + h * nxt_s[iv], x_u + h * nxt_u[iv]
-        cur_s, cur_u = nxt_s, nxt_u
-    cur_s[iz], cur_u[iz] = Os[:nc], Ou[:nc]
-    cur_s[iup], cur_u[iup] = 0.0, np.eye(n)
-    cur_s[nc + n + 2 * Nx :], cur_u[nc + n + 2 * Nx :] = m_s, m_u
-    assert Fs is not None and Fu is not None
-    return cur_s, cur_u, Fs, Fu
+    return am.tick_map(arm, Mt, Kx, C, T, S, (Jt, Kt), (Jh, Kh, Bh), s3, arm.substeps)
 
 
 # --- Addition (issue 27 item 3, worktree cart3): the controller specification's task frame, so

@@ -48,11 +48,11 @@ def sim_mimo_loop(
     delay_samples: int = 0,
 ) -> MimoLoop:  # fmt: skip
     """The MIMO loop of ``robot`` as simulated at ``q0`` (default θ_nom; the JPC reset there):
-    K at the tool point from the JPC's
-    configured T_i, the tool mass, the arm's compliance matrix, the contact and the board
-    face's mass of the scalar sim loop (:func:`sim_loop` without the multibody model), sampled
-    as the controller runs it with ``delay_samples`` extra samples of delay (the analysis
-    settings' ``[sampled]``), the board's normal along the drilling axis."""
+    K at the tool point from the JPC's configured T_i; the force path the one-axis ``--plant
+    sim`` multibody arm loaded in 3-D (:func:`physical_mimo_loop`: the 1 kHz JPC's tick map and
+    substeps, its contact, board face, sampling with ``delay_samples`` extra samples of delay
+    and filter); the scalar sim loop's tool mass and compliance matrix kept as ``arm`` (the
+    record); the board's normal along the drilling axis."""
     controller = controller or load_controller_spec()
     q = np.asarray(robot.q_nom if q0 is None else q0, dtype=float)
     if robot.joint_physics is not None and not robot.joint_physics.ideal:
@@ -67,11 +67,11 @@ def sim_mimo_loop(
     terms = scalar.terms
     arm = ArmTerms3(terms.m_tool_kg, arm_mobility(robot, q, robot.tcp_site), dyn.servo.kp,
                     dyn.servo.kd)  # fmt: skip
-    normal = np.eye(3)[robot.drilling_axis]
-    env = Environment3(tuple(normal), k_h_max, tangential_n_per_m,
-                       terms.contact_stiffness_n_per_m, terms.m_env_kg)  # fmt: skip
-    return MimoLoop(plant, env, scalar.filt, scalar.sampling, arm,
-                    label=f"{robot.name} as simulated (K at {robot.tcp_site})")  # fmt: skip
+    body = physical_mimo_loop(robot, controller, k_e, k_h_max, tangential_n_per_m, q,
+                              delay_samples)  # fmt: skip
+    return MimoLoop(plant, body.env, body.filt, body.sampling, arm, body=body.plant,
+                    label=f"{robot.name} as simulated (K at {robot.tcp_site}, the multibody "
+                          "arm loaded in 3-D)")  # fmt: skip
 
 
 def physical_mimo_loop(
@@ -79,7 +79,7 @@ def physical_mimo_loop(
     k_h_max: float = 401.0, tangential_n_per_m: float = 0.0, q0: np.ndarray | None = None,
     delay_samples: int = 0,
 ) -> MimoLoop:  # fmt: skip
-    """The MIMO loop of a robot with physical joints as simulated at ``q0`` (default θ_nom):
+    """The MIMO loop of a robot's multibody model as simulated at ``q0`` (default θ_nom):
     the one-axis ``--plant sim`` model's multibody arm (:func:`sim_loop`, its contact, board
     face, sampling and filter) loaded in 3-D (:class:`PhysicalCartesianPlant`), K = J T(s) J†
     at the tool point, the board's normal along the drilling axis."""
@@ -87,8 +87,8 @@ def physical_mimo_loop(
     q = np.asarray(robot.q_nom if q0 is None else q0, dtype=float)
     one = sim_loop(robot, SimPlantOptions(delay_samples=delay_samples), controller, k_e=k_e,
                    k_h_max=k_h_max, q0=q)  # fmt: skip
-    if not isinstance(one, ArmLoop) or one.arm.joints is None:
-        raise AnalysisError(f"{robot.name}: the sim loop is not a physical multibody model")
+    if not isinstance(one, ArmLoop):
+        raise AnalysisError(f"{robot.name}: the sim loop is not a multibody model")
     arm = one.arm
     sources = {j: "physics: the arm model's commanded → reported joints (coupled)"
                for j in range(1, robot.n_joints + 1)}  # fmt: skip

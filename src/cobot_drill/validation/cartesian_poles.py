@@ -81,12 +81,16 @@ def direction_loop(
     all_axes: bool = False,
 ) -> DirectionLoop:  # fmt: skip
     """The analysis of the episodes along direction ``name``: ``factory``'s loop linearised where
-    the feed force holds the tip (``preload_N / k_eq`` along u), the board's normal u, the
-    controller's task frame (``all_axes``: every axis admittance-controlled)."""
+    the feed force holds the tip (``preload_N / k_eq`` along u), the board's normal u, the hand
+    at the tip (a multibody ``body``: as :func:`~cobot_drill.experiments.cartesian.face_scene`
+    holds it), the controller's task frame (``all_axes``: every axis admittance-controlled)."""
     assert settings.controller is not None
     u = np.array(direction_of(name))
     loop = factory(operating_point(robot, u, settings.preload_N / k_eq))
     loop = dataclasses.replace(loop, env=dataclasses.replace(loop.env, normal=tuple(u)))
+    if loop.body is not None:
+        arm = dataclasses.replace(loop.body.arm, J_hand=loop.body.arm.J_tip)
+        loop = dataclasses.replace(loop, body=dataclasses.replace(loop.body, arm=arm))
     spec = along(settings.controller, u, all_axes)
     return DirectionLoop(loop, spec, f"{loop.label}, along {name}")
 
