@@ -485,13 +485,15 @@ class PhysicalCartesianPlant(_JacobianTerms):
     (:meth:`force_path`, :meth:`sampled_path`): with elastic joints the arm's answer to a force
     does not separate from K; with ideal ones it is the one-axis sim plant's multibody model
     loaded in 3-D (:attr:`MimoLoop.body`). ``sensed`` (3, n):
-    Σ m_b J_b of the tool beyond the F_int sensor per base axis; ``sources`` per joint."""
+    Σ m_b J_b of the tool beyond the F_int sensor per base axis; ``sources`` per joint;
+    ``contact`` (3, n): the linear Jacobian of the point the board touches (None: the tip)."""
 
     arm: am.ArmModel
     sensed: np.ndarray
     sources: Mapping[int, str] = dataclasses.field(default_factory=dict)
     site: str = ""
     q: np.ndarray | None = None
+    contact: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.arm.ctrl is None and self.arm.jpc_map is None:
@@ -501,6 +503,15 @@ class PhysicalCartesianPlant(_JacobianTerms):
         if s.shape != (3, self.arm.n) or not np.all(np.isfinite(s)):
             raise AnalysisError(f"sensed must be a finite (3, {self.arm.n}), got {s.shape}")
         object.__setattr__(self, "sensed", s)
+        if self.contact is not None:
+            object.__setattr__(self, "contact", am._arr(self.contact, (3, self.arm.n),
+                                                        "contact"))  # fmt: skip
+
+    @property
+    def J_board(self) -> np.ndarray:
+        """(3, n): where the board touches (``contact``, the point's linear Jacobian; None: the
+        tip), its springs and its face's mass acting there."""
+        return self.arm.J_tip[:3] if self.contact is None else self.contact
 
     @property
     def J(self) -> np.ndarray:  # type: ignore[override]
@@ -581,7 +592,7 @@ class PhysicalCartesianPlant(_JacobianTerms):
             Kt, Kh, Bh, Me = (a[axis, axis] * P for a in (Kt, Kh, Bh, Me))
         arm, n = self.arm, self.arm.n
         Mt, Kx, C, T, S = am._physical_matrices(arm, corner, 0.0, 0.0)[:5]
-        Jt, Jh = arm.J_tip[:3], arm.J_hand[:3]
+        Jt, Jh = self.J_board, arm.J_hand[:3]
         Mt[:n, :n] += Jt.T @ Me @ Jt
         s3 = self.sensed + corner.m_eq * Jh + Me @ Jt
         return Mt, Kx, C, T, S, Kt, Kh, Bh, s3
@@ -603,7 +614,7 @@ class PhysicalCartesianPlant(_JacobianTerms):
         cols = [dataclasses.replace(arm, u=u).plant(free, 0.0, 0.0) for u in U.T]
         A, B, B1 = cols[0][0].copy(), np.column_stack([c[1] for c in cols]), \
             np.column_stack([c[2] for c in cols])  # fmt: skip
-        Jt, Jh = arm.J_tip[:3], arm.J_hand[:3]
+        Jt, Jh = self.J_board, arm.J_hand[:3]
         Nx = Mt.shape[0]
         iv = slice(nc + Nx, nc + 2 * Nx)
         dF = np.zeros((Nx, A.shape[0]))  # −ΔK x − ΔC v over the state
@@ -676,7 +687,7 @@ def _tick_maps3(
     at the hand); along one axis it is the one-axis map (tests/test_mimo.py, 1e-9)."""
     arm = plant.arm
     Mt, Kx, C, T, S, Kt, Kh, Bh, s3 = plant._env(env, corner, k_eq, axis)
-    Jt, Jh = arm.J_tip[:3], arm.J_hand[:3]
+    Jt, Jh = plant.J_board, arm.J_hand[:3]
     return am.tick_map(arm, Mt, Kx, C, T, S, (Jt, Kt), (Jh, Kh, Bh), s3, arm.substeps)
 
 

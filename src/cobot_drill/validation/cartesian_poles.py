@@ -12,6 +12,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import mujoco
 import numpy as np
 
 from cobot_drill.analysis.loop import Corner
@@ -20,7 +21,7 @@ from cobot_drill.analysis.settings import Bounds
 from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.spec import ControllerSpec, direction_of
-from cobot_drill.experiments.cartesian import along, run_cartesian_episodes
+from cobot_drill.experiments.cartesian import BIT_TIP_GEOM, along, run_cartesian_episodes
 from cobot_drill.experiments.episodes import EpisodeSettings
 from cobot_drill.model.kinematics import Kinematics
 from cobot_drill.model.robot import RobotModel
@@ -81,18 +82,37 @@ def direction_loop(
     all_axes: bool = False,
 ) -> DirectionLoop:  # fmt: skip
     """The analysis of the episodes along direction ``name``: ``factory``'s loop linearised where
-    the feed force holds the tip (``preload_N / k_eq`` along u), the board's normal u, the hand
-    at the tip (a multibody ``body``: as :func:`~cobot_drill.experiments.cartesian.face_scene`
-    holds it), the controller's task frame (``all_axes``: every axis admittance-controlled)."""
+    the feed force holds the tip (``preload_N / k_eq`` along u), the board's normal u, the
+    controller's task frame (``all_axes``: every axis admittance-controlled); a multibody
+    ``body`` gets the scene of :func:`~cobot_drill.experiments.cartesian.face_scene`: the hand
+    at the tip, the face touching the tip sphere's front along u
+    (:func:`face_contact_jacobian`)."""
     assert settings.controller is not None
     u = np.array(direction_of(name))
     loop = factory(operating_point(robot, u, settings.preload_N / k_eq))
     loop = dataclasses.replace(loop, env=dataclasses.replace(loop.env, normal=tuple(u)))
     if loop.body is not None:
-        arm = dataclasses.replace(loop.body.arm, J_hand=loop.body.arm.J_tip)
-        loop = dataclasses.replace(loop, body=dataclasses.replace(loop.body, arm=arm))
+        b = loop.body
+        contact = face_contact_jacobian(robot, b.q if b.q is not None else robot.q_nom, u)
+        arm = dataclasses.replace(b.arm, J_hand=b.arm.J_tip)
+        loop = dataclasses.replace(loop, body=dataclasses.replace(b, arm=arm, contact=contact))
     spec = along(settings.controller, u, all_axes)
     return DirectionLoop(loop, spec, f"{loop.label}, along {name}")
+
+
+def face_contact_jacobian(robot: RobotModel, q: np.ndarray, u: Sequence[float]) -> np.ndarray:
+    """(3, n) [m/rad]: the linear Jacobian at ``q`` of the point where the face of the Cartesian
+    episodes touches the bit, the tip sphere's front along the unit ``u`` (the tool point only
+    along the bit's axis)."""
+    m = robot.mj_model
+    d = mujoco.MjData(m)
+    robot.place(d, q)
+    mujoco.mj_forward(m, d)
+    g = m.geom(BIT_TIP_GEOM).id
+    point = d.geom_xpos[g] + m.geom_size[g][0] * np.asarray(u, dtype=float)
+    jacp = np.zeros((3, m.nv))
+    mujoco.mj_jac(m, d, jacp, None, point, int(m.geom_bodyid[g]))
+    return jacp[:, robot.arm_dof_adr]
 
 
 def crossing(b: np.ndarray, sigma: np.ndarray) -> float:
@@ -228,6 +248,7 @@ def write_cartesian_poles(
 
 __all__ = [
     "BOUNDARY_TOL_REL", "DEFAULT_DIRECTIONS", "DirectionLoop", "GroupBoundary", "PolePoint",
-    "boundaries", "cartesian_summary", "crossing", "direction_loop", "met", "operating_point",
+    "boundaries", "cartesian_summary", "crossing", "direction_loop", "face_contact_jacobian",
+    "met", "operating_point",
     "run_cartesian_poles", "write_cartesian_poles",
 ]  # fmt: skip
