@@ -4,10 +4,10 @@ K(s) = J T(s) J† (the paper's eq. VKVref) at θ_nom as a 6×6 system; the admi
 direction (x, y, z, the face and body diagonals; the others held stiff) or along every axis
 (M = m I, B = b I); the hand isotropic (the corners of --config's bounds), the board stiff along
 the drilling axis (--keq), --k-tangential across (default 0: the bit sliding). For --robot as
-simulated (ideal joints: K at the bit tip from the JPC's T_i, tool mass, compliance matrix,
-contact; physical joints, e.g. iiwa7_physical: K = J T(s) J† with T(s) the arm model's coupled
-7×7 commanded → reported joints, the hand and board loading that multibody model; both in the
-sampled loop: the --plant sim of stability_map.py) and for the paper's T_i (joints 1, 3, 5, 7:
+simulated (ideal joints: K at the bit tip from the JPC's T_i; physical joints, e.g.
+iiwa7_physical: K = J T(s) J† with T(s) the arm model's coupled 7×7 commanded → reported joints;
+both: the hand and board loading the multibody model of stability_map.py's --plant sim in 3-D,
+its 1 kHz JPC tick map in the sampled loop) and for the paper's T_i (joints 1, 3, 5, 7:
 the nearest joint of the same drive; continuous, rigid): per axis the robust b_min at each mass,
 with K full and with its off-diagonal entries dropped (the coupling's share), the worst direction,
 and the one-axis analysis at the same masses (the x entry must agree within 1 %).

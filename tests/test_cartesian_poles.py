@@ -20,12 +20,14 @@ from cobot_drill.control.spec import ControllerSpec, direction_of, load_controll
 from cobot_drill.errors import ConfigError
 from cobot_drill.experiments.cartesian import CartesianEpisodeSim
 from cobot_drill.experiments.episodes import EpisodeSettings, EpisodeSpec
+from cobot_drill.model.kinematics import Kinematics
 from cobot_drill.model.robots import load_named_robot
 from cobot_drill.report.cartesian import sim_mimo_loop
 from cobot_drill.validation.cartesian_poles import (
     boundaries,
     cartesian_summary,
     crossing,
+    face_contact_jacobian,
     run_cartesian_poles,
 )
 from cobot_drill.validation.poles import F_TOL_REL, SIGMA_TOL_PER_S
@@ -71,6 +73,18 @@ def test_the_analysis_reads_the_controllers_task_frame():
     full = ControllerSpec(axis_modes=("admittance",) * 3)
     M = ((20.0, 3.0, -1.0), (3.0, 15.0, 2.0), (-1.0, 2.0, 30.0))
     assert spec_admittance(full, CartesianPair(M, M)).M == M
+
+
+def test_the_face_touches_the_tip_spheres_front(iiwa7):
+    """face_contact_jacobian: along the bit's axis (base x at θ_nom) the tool point's; along y
+    the point 4 mm × (y − x) from it (v = v_tcp + ω × δ)."""
+    q = iiwa7.q_nom
+    J = Kinematics(iiwa7).jacobian(q, iiwa7.tcp_site)
+    np.testing.assert_allclose(face_contact_jacobian(iiwa7, q, (1.0, 0.0, 0.0)), J[:3], atol=1e-12)
+    dx, dy, dz = 0.004 * np.array([-1.0, 1.0, 0.0])
+    skew = np.array([[0.0, -dz, dy], [dz, 0.0, -dx], [-dy, dx, 0.0]])
+    np.testing.assert_allclose(face_contact_jacobian(iiwa7, q, (0.0, 1.0, 0.0)),
+                               J[:3] - skew @ J[3:], atol=1e-12)  # fmt: skip
 
 
 def test_crossing_is_linear_between_the_bracketing_points():
@@ -126,38 +140,25 @@ def full(iiwa7):
                                settings=settings)  # fmt: skip
 
 
-def _hand_mass_misses(c) -> bool:
-    """The measured misses: the hand's 5 kg at m = 20 kg along x and the diagonal."""
-    return c.point.corner.m_eq > 0 and c.point.m == 20.0 and c.point.case in ("x", "xyz")
-
-
 @pytest.mark.slow
 def test_every_direction_pole_for_pole(full):
-    """x, y, z, xyz x the four corners x m = 20, 50 x three b (96 episodes): every boundary
-    within 2 %, every point within |Δσ| ≤ 0.05 /s and |Δf| ≤ 2 % but the measured misses."""
+    """x, y, z, xyz x the four corners x m = 20, 50 x three b (96 episodes): every point within
+    |Δσ| ≤ 0.05 /s and |Δf| ≤ 2 %, every boundary within 2 % (the multibody arm with the hand
+    at the tip and the face at the tip sphere's front)."""
     s = cartesian_summary(full)
     assert s["points"] == 96 and s["boundaries"] == 32
     assert s["boundaries_within_goal"] == 32, [b.as_dict() for b in boundaries(full)]
-    assert s["max_abs_d_f_rel"] <= F_TOL_REL
-    for c in full:
-        if not _hand_mass_misses(c):
-            assert c.within_goal, c.as_dict()
+    assert s["within_goal"] == 96, [c.as_dict() for c in full if not c.within_goal]
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured: with the hand's 5 kg at the tip and m = 20 kg the episodes' sigma is "
-    "0.059-0.072 /s below MimoLoop's along x (6 points), 0.062-0.065 along xyz (b_min - 40, 2 "
-    "points) (x, b = 542.8: episode -0.065, MimoLoop -0.000); "
-    "the one-axis multibody model with the hand and tool mass at the tip (the exact 1 kHz JPC "
-    "map) gives -0.069: MimoLoop's reduced arm (continuous servo in the sampled loop) is the "
-    "difference (in continuous time the two models differ by 0.017 at m_h = 0 and 5 alike)",
-)
 def test_the_hand_mass_corners_at_m_20(full):
-    misses = [c for c in full if _hand_mass_misses(c)]
-    assert len(misses) == 12
-    assert all(c.within_goal for c in misses), [round(c.d_sigma, 3) for c in misses]
+    """The hand's 5 kg at m = 20 kg along x and the diagonal (MimoLoop's reduced arm missed them
+    by 0.059-0.072 /s): within the goal with the one-axis sim plant's multibody arm."""
+    hand = [c for c in full if c.point.corner.m_eq > 0 and c.point.m == 20.0
+            and c.point.case in ("x", "xyz")]  # fmt: skip
+    assert len(hand) == 12
+    assert all(c.within_goal for c in hand), [round(c.d_sigma, 3) for c in hand]
 
 
 def _run(*args: str) -> subprocess.CompletedProcess:

@@ -182,6 +182,24 @@ def test_special_case_sim_boundary_within_one_percent_of_stability_map_sim(robot
         assert got == pytest.approx(ref, rel=0.01), (m, got, ref)
 
 
+def test_ideal_arm_force_path_is_the_one_axis_multibody_model(robot, sim):
+    """The ideal arm's MIMO loop loads the one-axis sim plant's multibody model (the 1 kHz
+    JPC's tick map, substeps) in 3-D: with the coupling dropped its x entry's b_min is the
+    ArmLoop's (bisection tolerance), and its x loop's poles
+    contain the one-axis sampled loop's."""
+    from cobot_drill.analysis import arm_model as am
+
+    one = sim_loop(robot, SimPlantOptions())
+    ax = lambda m, b: Admittance3.axis(0, m, b)  # noqa: E731
+    ref = one.lowest_stable_b(20.0, CORNERS, 17000.0)
+    assert sim.uncoupled().lowest_stable_b(ax, 20.0, CORNERS, [17000.0]) == pytest.approx(
+        ref, abs=2e-3)  # fmt: skip
+    for corner, k in ((Corner(5.0, 41.0), 17000.0), (Corner(0.0, 0.0), 17000.0)):
+        mimo = sim.uncoupled().poles(Admittance3.axis(0, 20.0, 600.0), corner, k)
+        for r in am.poles(one.arm, 20.0, 600.0, corner, k, 401.0, one.filt, one.sampling):
+            assert np.min(np.abs(mimo - r)) < 1e-6 * max(1.0, abs(r)), r
+
+
 def test_a_direction_along_an_axis_is_that_axis_and_another_pose_moves_k(robot, paper):
     """Admittance3.direction(e_x) gives the x axis's b_min; at another pose K(x, x) is that
     pose's Σ k_i T_i (K at any pose)."""
