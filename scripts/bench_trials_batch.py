@@ -20,7 +20,6 @@ if __name__ == "__main__":  # a Ctrl-C or SIGTERM while importing waits for cli.
 import argparse
 import os
 
-from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.control.parameter_sets import get_set
 from cobot_drill.run import benchmark, cli
 
@@ -51,10 +50,7 @@ def build_parser() -> cli.Parser:
         "--batches", type=_batches, default=(1, 8, 32), help="batch sizes B (comma-separated)"
     )
     p.add_argument("--repeat", type=cli.integer(1, 50), default=1, help="timed runs, best kept")
-    p.add_argument(
-        "--robot", type=cli.text("a robot name", cli.robot_names()), default=DEFAULT_ROBOT,
-        help="the arm (scenarios/robots/; one with the drilling scene)",
-    )  # fmt: skip
+    cli.add_robot_argument(p, "the arm (scenarios/robots/; one with the drilling scene)")
     return p
 
 

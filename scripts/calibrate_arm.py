@@ -32,10 +32,9 @@ from cobot_drill.run import cli
 
 def build_parser() -> cli.Parser:
     p = cli.Parser(__file__, __doc__)
-    p.add_argument(
-        "--robot", type=cli.text("a robot name", cli.robot_names()), default="iiwa7_physical",
-        help="robot definition with elastic joints (scenarios/robots/)",
-    )  # fmt: skip
+    cli.add_robot_argument(
+        p, "robot definition with elastic joints (scenarios/robots/)", default="iiwa7_physical"
+    )
     p.add_argument("--from-scratch", action="store_true", help="start from the passive gains")
     p.add_argument(
         "--evaluations", type=cli.integer(1, 1000), default=40,

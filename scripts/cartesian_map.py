@@ -30,7 +30,6 @@ import argparse
 import dataclasses
 
 from cobot_drill.analysis.settings import load_analysis_config
-from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir, to_jsonable
 from cobot_drill.run.provenance import with_provenance
@@ -47,11 +46,8 @@ QUOTED_MASSES = (20.0, 50.0)
 
 def build_parser() -> cli.Parser:
     p = cli.Parser(__file__, __doc__)
-    p.add_argument(
-        "--robot",
-        type=cli.text("a robot name"),
-        default=DEFAULT_ROBOT,
-        help=f"arm with the drilling scene: {', '.join(cli.robot_names())}",
+    cli.add_robot_argument(
+        p, f"arm with the drilling scene: {', '.join(cli.robot_names())}", listed=False
     )
     p.add_argument("--keq", type=STIFFNESS, default=17000.0, help="k_eq along the normal [N/m]")
     p.add_argument(

@@ -31,7 +31,7 @@ import dataclasses
 import time
 
 from cobot_drill.analysis.settings import load_analysis_config
-from cobot_drill.config import DEFAULT_ROBOT, toml_source
+from cobot_drill.config import toml_source
 from cobot_drill.control.parameter_sets import load_sets
 from cobot_drill.control.spec import load_controller_spec
 from cobot_drill.errors import ConfigError
@@ -67,10 +67,7 @@ def build_parser() -> cli.Parser:
         "--config", type=cli.scenario("analysis settings file"), default="analysis",
         help="analysis settings of the prediction (bounds, cost)",
     )  # fmt: skip
-    p.add_argument(
-        "--robot", type=cli.text("a robot name", cli.robot_names()), default=DEFAULT_ROBOT,
-        help="the arm (scenarios/robots/; one with the drilling scene)",
-    )  # fmt: skip
+    cli.add_robot_argument(p, "the arm (scenarios/robots/; one with the drilling scene)")
     cli.add_pair_argument(p, "run beside the sets")
     return p
 

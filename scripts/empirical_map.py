@@ -31,7 +31,6 @@ import argparse
 import time
 
 from cobot_drill.analysis.settings import load_analysis_config
-from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.errors import ConfigError
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir
@@ -62,12 +61,7 @@ def build_parser() -> cli.Parser:
         default=None,
         help="corner m_eq,b_eq [kg, N*s/m], repeatable (default: the four of --config's bounds)",
     )
-    p.add_argument(
-        "--robot",
-        type=cli.text("a robot name", cli.robot_names()),
-        default=DEFAULT_ROBOT,
-        help="arm whose drilling scene the episodes run",
-    )
+    cli.add_robot_argument(p, "arm whose drilling scene the episodes run")
     p.add_argument(
         "--m-min",
         type=cli.ADMITTANCE_MASS,

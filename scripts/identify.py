@@ -27,7 +27,6 @@ elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C 
 import argparse
 import time
 
-from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.errors import InputError
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir
@@ -63,12 +62,7 @@ def parse_joints(text: str) -> tuple[int, ...]:
 def build_parser() -> cli.Parser:
     d = SWEEP_DEFAULTS
     p = cli.Parser(__file__, __doc__)
-    p.add_argument(
-        "--robot",
-        type=cli.text("a robot name"),
-        default=DEFAULT_ROBOT,
-        help=f"arm: {', '.join(cli.robot_names())}",
-    )
+    cli.add_robot_argument(p, f"arm: {', '.join(cli.robot_names())}", listed=False)
     p.add_argument(
         "--joints",
         type=cli.text("joint numbers"),

@@ -38,7 +38,7 @@ import importlib.util
 import time
 
 from cobot_drill.analysis.settings import load_analysis_config
-from cobot_drill.config import DEFAULT_ROBOT, defaults_taken, toml_source
+from cobot_drill.config import defaults_taken, toml_source
 from cobot_drill.control.parameter_sets import get_set
 from cobot_drill.control.spec import load_controller_spec
 from cobot_drill.run import cli
@@ -101,12 +101,7 @@ def build_parser() -> cli.Parser:
         help="analysis settings of the prediction (bounds, cost): a name of scenarios/ or your "
         "own file",
     )
-    p.add_argument(
-        "--robot",
-        type=cli.text("a robot name", cli.robot_names()),
-        default=DEFAULT_ROBOT,
-        help="the arm (scenarios/robots/; one with the drilling scene)",
-    )
+    cli.add_robot_argument(p, "the arm (scenarios/robots/; one with the drilling scene)")
     p.add_argument(
         "--keq",
         type=cli.STIFFNESS,

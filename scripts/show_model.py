@@ -15,18 +15,12 @@ elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C 
 
 import argparse
 
-from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.run import cli
 
 
 def build_parser() -> cli.Parser:
     p = cli.Parser(__file__, __doc__)
-    p.add_argument(
-        "--robot",
-        type=cli.text("a robot name"),
-        default=DEFAULT_ROBOT,
-        help=f"arm: {', '.join(cli.robot_names())}",
-    )
+    cli.add_robot_argument(p, f"arm: {', '.join(cli.robot_names())}", listed=False)
     return p
 
 

@@ -25,8 +25,6 @@ from __future__ import annotations
 import os
 import sys
 
-from cobot_drill.config import DEFAULT_ROBOT
-
 try:
     import argparse
     import time
@@ -59,10 +57,7 @@ def directions(text: str) -> tuple[str, ...]:
 
 def build_parser() -> cli.Parser:
     p = cli.Parser(__file__, __doc__)
-    p.add_argument(
-        "--robot", type=cli.text("a robot name", cli.robot_names()), default=DEFAULT_ROBOT,
-        help="robot definition (scenarios/robots/) with the drilling scene",
-    )  # fmt: skip
+    cli.add_robot_argument(p, "robot definition (scenarios/robots/) with the drilling scene")
     p.add_argument("--keq", type=cli.STIFFNESS, default=17000.0, help="k_eq [N/m]")
     p.add_argument(
         "--masses", type=cli.ADMITTANCE_MASS, nargs="+", default=[10.0, 20.0, 35.0, 50.0],

@@ -28,7 +28,7 @@ elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C 
 import argparse
 import time
 
-from cobot_drill.config import DEFAULT_ROBOT, toml_source
+from cobot_drill.config import toml_source
 from cobot_drill.control.spec import load_controller_spec
 from cobot_drill.run import cli
 from cobot_drill.run.outputs import RunDir, to_jsonable
@@ -37,12 +37,7 @@ from cobot_drill.run.provenance import with_provenance
 
 def build_parser() -> cli.Parser:
     p = cli.Parser(__file__, __doc__)
-    p.add_argument(
-        "--robot",
-        type=cli.text("a robot name", cli.robot_names()),
-        default=DEFAULT_ROBOT,
-        help="arm (its drilling scene)",
-    )
+    cli.add_robot_argument(p, "arm (its drilling scene)")
     p.add_argument("--n-m", type=cli.integer(2, 200), default=24, help="masses of the grid")
     p.add_argument("--n-b", type=cli.integer(2, 400), default=48, help="dampings of the grid")
     p.add_argument(

@@ -18,7 +18,7 @@ from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.errors import InputError
 from cobot_drill.run.backends import BACKENDS, Backend, make_backend
 from cobot_drill.run.converters import *  # noqa: F403 (the converters, as cli.NAME)
-from cobot_drill.run.converters import PAIR, scenario, text, workers
+from cobot_drill.run.converters import PAIR, robot_names, scenario, text, workers
 from cobot_drill.run.converters import __all__ as _converters
 from cobot_drill.run.exits import (
     CLEANUP_S,
@@ -108,6 +108,15 @@ def add_controller_argument(ap: argparse.ArgumentParser) -> None:
         help="controller specification (rate, force filter H, discretisation of Y): a name of "
              "scenarios/ or your own file, with or without .toml (default controller)",
     )  # fmt: skip
+
+
+def add_robot_argument(
+    ap: argparse.ArgumentParser, help: str, default: str = DEFAULT_ROBOT, listed: bool = True
+) -> None:
+    """``--robot NAME`` of ``scenarios/robots/`` (``listed``: argparse refuses other names; else the
+    script's early check does, with the valid names in its message)."""
+    names = robot_names() if listed else None
+    ap.add_argument("--robot", type=text("a robot name", names), default=default, help=help)
 
 
 def add_pair_argument(ap: argparse.ArgumentParser, what: str = "mark and report") -> None:
