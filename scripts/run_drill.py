@@ -3,7 +3,9 @@
 Runs --reps trials (driving + penetration + withdrawal) of a parameter set of the paper's Table 1
 (--set I|II|III, from scenarios/paper_sets.toml) or of any pair --m/--b, in the scenario given by
 --human, --trial, --material, --controller and --robot (each a name of scenarios/ or your own
-file, with or without .toml; a material also FILE:NAME).
+file, with or without .toml; a material also FILE:NAME). --task guide: the operator guides the
+drill in 3-D from a start pose to the hole (--guide, scenarios/guide.toml; the admittance on every
+axis, M = m I, B = b I), then drills it; --tilt turns the board about the vertical (either task).
 
 Before the trials it prints the prediction at the scenario's own equivalent impedance (k_eq =
 k_e + k_h from the material and the operator, m_eq = m_h, b_eq = b_h + b_e): continuous and
@@ -65,6 +67,21 @@ def build_parser() -> cli.Parser:
     p.add_argument(
         "--b", type=cli.ADMITTANCE_DAMPING, help="admittance damping [N*s/m] (instead of --set)"
     )
+    p.add_argument(
+        "--task", type=cli.text("a task", ("drill", "guide")), default="drill",
+        help="drill: the paper's task (along the drilling axis); guide: hand guiding in 3-D from "
+             "a start pose to the hole, then drilling",
+    )  # fmt: skip
+    p.add_argument(
+        "--guide", type=cli.scenario("guide file"), default=None,
+        help="the guide task's start pose and lateral tremor: a name of scenarios/ or your own "
+             "file (default: guide; needs --task guide)",
+    )  # fmt: skip
+    p.add_argument(
+        "--tilt", type=cli.BOARD_TILT, default=None,
+        help="the board turned about the vertical through the hole [deg] (default: the trial "
+             "settings' board_tilt_deg, 0)",
+    )  # fmt: skip
     p.add_argument("--reps", type=cli.integer(1, 100), default=4, help="trials")
     p.add_argument("--seed", type=cli.seed(), default=0, help="random seed")
     p.add_argument(
@@ -159,7 +176,12 @@ def _check_video_extra() -> None:
 
 
 def check_pair_options(a: argparse.Namespace) -> None:
-    """One way of giving the pair: --set, both --m and --b, or --schedule alone."""
+    """One way of giving the pair: --set, both --m and --b, or --schedule alone; --guide and
+    --task guide together, a schedule not in it."""
+    if a.guide is not None and a.task != "guide":
+        raise cli.UsageError("--guide needs --task guide")
+    if a.schedule is not None and a.task == "guide":
+        raise cli.UsageError("--schedule acts along the drilling axis: not with --task guide")
     if a.schedule is not None and (a.set_name is not None or a.m is not None or a.b is not None):
         raise cli.UsageError("give --schedule without --set/--m/--b (its modes are the pairs)")
     if a.set_name is not None and (a.m is not None or a.b is not None):
@@ -193,6 +215,9 @@ def main(a: argparse.Namespace) -> int:
     material, human, config, spec, robot = resolve_inputs(
         a.material, a.human, a.trial, spec, a.robot
     )
+    if a.tilt is not None:
+        config = dataclasses.replace(config, board_tilt_deg=a.tilt)
+    guide = None if a.task != "guide" else load_guide_config(a.guide or "guide")
     analysis = load_analysis_config(a.config, controller=spec)
     switching = None if schedule is None else check_schedule_on(robot, schedule, spec)
     actual = scenario_of(human, material)
@@ -225,6 +250,7 @@ def main(a: argparse.Namespace) -> int:
         "schedule": None
         if a.schedule is None
         else toml_source(cli.scenario_path(a.schedule, "schedules")),
+        "guide": None if guide is None else toml_source(a.guide or "guide"),
     }
     with RunDir.create(f"drill_{name}", a.out) as run:
         if (note := lock_warning()) is not None:
@@ -242,6 +268,8 @@ def main(a: argparse.Namespace) -> int:
         if a.keq is not None:
             print(f"  (--keq: a what-if; the trials' scenario has k_eq = "
                   f"{material.k_e + human.k_h:g} N/m)")  # fmt: skip
+        if guide is not None or config.board_tilt_deg:
+            print(guide_note(guide, config.board_tilt_deg, files["guide"]))
         print(
             f"running {a.reps} trial(s) of set {name} (seed {a.seed}; {material.name}; operator "
             f"{files['human']}; controller at {spec.admittance_rate_hz:g} Hz with H at "
@@ -269,7 +297,7 @@ def main(a: argparse.Namespace) -> int:
         t0 = time.perf_counter()
         result = run_set(
             robot, name, admittance, human, material, config, a.reps, a.seed,
-            cli.progress(print), on_trial, spec, schedule,
+            cli.progress(print), on_trial, spec, schedule, guide,
         )  # fmt: skip
         wall = time.perf_counter() - t0
         check = prediction_vs_trials(for_trials, result)
@@ -317,6 +345,21 @@ def main(a: argparse.Namespace) -> int:
     return 0
 
 
+def guide_note(guide, tilt_deg: float, source: str | None) -> str:
+    """What the trials do beyond the paper's task, and what the prediction above is for."""
+    board = f"the board turned {tilt_deg:g} deg about the vertical" if tilt_deg else "the board"
+    if guide is None:
+        return (f"task: drill {board} along its normal (the admittance along it, the other axes "
+                "held); the prediction above is along base x at theta_nom")  # fmt: skip
+    (a, b), back = guide.start_lateral_m, guide.start_back_m
+    return (
+        f"task: guide ({source}): the tip from {back * 1e3:g} mm behind the hole and "
+        f"{a * 1e3:g}, {b * 1e3:g} mm across, to the hole of {board}, then drilling; M = m I, "
+        "B = b I on all three axes (the prediction above is along base x only; every axis: "
+        "cartesian_map.py)"
+    )
+
+
 def check_files(a: argparse.Namespace) -> None:
     """The input files read without the simulator: controller, analysis settings, set, material
     (after the pair's and the video's options)."""
@@ -338,6 +381,7 @@ from cobot_drill.analysis.assess import predict_scenario
 from cobot_drill.analysis.switching import load_schedule
 from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.experiments.api import resolve_inputs
+from cobot_drill.experiments.guide import load_guide_config
 from cobot_drill.experiments.session import run_set
 from cobot_drill.recording import SetRecorder, TrialScene, open_viewer
 from cobot_drill.recording.video import render_video

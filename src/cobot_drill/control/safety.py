@@ -71,15 +71,21 @@ class SafetyLimits:
 
 
 def check_limits_within_the_arm(
-    limits: SafetyLimits, J_tcp: np.ndarray, axis: int, tau_max: np.ndarray,
+    limits: SafetyLimits, J_tcp: np.ndarray, axis: int | np.ndarray, tau_max: np.ndarray,
     qd_max: np.ndarray | None, where: str = "",
 ) -> None:  # fmt: skip
     """ConfigError for limits the arm cannot reach at the pose of ``J_tcp`` (6×n), where they
     would never fire: ``max_F_int_N`` above F_arm = min_i τ_max,i / |J_a,i|, or the TCP speed above
-    v_arm = min_i q̇_max,i / |u_i| with the IK's direction u = J⁺ e_a; ``where`` names the pose.
+    v_arm = min_i q̇_max,i / |u_i| with the IK's direction u = J⁺ e_a; ``axis``: a base axis, or a
+    unit direction (3,); ``where`` names the pose.
     """
     J = np.asarray(J_tcp, dtype=float)
-    f_arm, i = _weakest_joint(tau_max, J[axis])
+    e = np.zeros(J.shape[0])
+    if isinstance(axis, (int, np.integer)):
+        e[axis] = 1.0
+    else:  # a unit direction
+        e[:3] = axis
+    f_arm, i = _weakest_joint(tau_max, e @ J)
     if limits.max_F_int_N > f_arm:
         raise ConfigError(
             f"[safety].max_F_int_N = {limits.max_F_int_N:g} N is more than the arm can push along "
@@ -88,7 +94,7 @@ def check_limits_within_the_arm(
         )
     if qd_max is None:
         return
-    v_arm, i = _weakest_joint(qd_max, np.linalg.pinv(J)[:, axis])
+    v_arm, i = _weakest_joint(qd_max, np.linalg.pinv(J) @ e)
     if limits.max_tcp_speed_m_per_s > v_arm:
         raise ConfigError(
             f"[safety].max_tcp_speed_m_per_s = {limits.max_tcp_speed_m_per_s:g} m/s is faster "

@@ -51,6 +51,14 @@ class TrialMetrics:
     duration_drive_s: float
     duration_pen_s: float
     duration_withdraw_s: float
+    #: the hand-guiding task only (None otherwise): the tip's distance from the hole's axis when
+    #: the bit touched the board [mm] (None: it never did), its largest distance from the straight
+    #: line from its start to the hole while driving [mm], A_V across d in penetration (the larger
+    #: lateral axis') [m/s], the mean |F_h| across d while driving [N]
+    lateral_error_at_contact_mm: float | None = None
+    path_deviation_max_mm: float | None = None
+    A_V_lateral: float | None = None
+    mean_F_h_lateral_drive: float | None = None
 
 
 def band_passed(v: np.ndarray, rate_hz: float, band_hz: tuple[float, float | None]) -> np.ndarray:
@@ -128,6 +136,7 @@ def compute_metrics(outcome: TrialOutcome, rep: int) -> TrialMetrics:
     band = loop_band(outcome.force_filter_cutoff_hz)
     a_v, a_v_rms = oscillation_amplitude(log["v"], outcome.rate_hz, pen, band)
     a_v_bb, _ = oscillation_amplitude(log["v"], outcome.rate_hz, pen, (band[0], None))
+    guide = _guide_metrics(outcome, drive, pen, band) if "x_axes" in log.axes else {}
     return TrialMetrics(
         rep=rep,
         hole=outcome.hole,
@@ -150,4 +159,29 @@ def compute_metrics(outcome: TrialOutcome, rep: int) -> TrialMetrics:
         duration_drive_s=_phase_duration(phase, TrialPhase.DRIVING, dt),
         duration_pen_s=_phase_duration(phase, TrialPhase.PENETRATION, dt),
         duration_withdraw_s=_phase_duration(phase, TrialPhase.WITHDRAWAL, dt),
+        **guide,
     )
+
+
+def _guide_metrics(
+    outcome: TrialOutcome, drive: np.ndarray, pen: np.ndarray, band: tuple[float, float]
+) -> dict[str, float | None]:
+    """The hand-guiding task's fields of :class:`TrialMetrics` (see there)."""
+    log, geo = outcome.log, outcome.geometry
+    p = log.axes["x_axes"] @ geo.frame  # the tip, base frame (the task axes are orthonormal)
+    touch = np.flatnonzero(log["F_contact"] > 0.5)
+    lat_err = float(np.linalg.norm(geo.lateral(p[touch[0]]))) * 1e3 if touch.size else None
+    u = geo.hole_point - geo.tip_start
+    u = u / np.linalg.norm(u)
+    rel = p[drive] - geo.tip_start
+    off = rel - np.outer(rel @ u, u)
+    dev = float(np.max(np.linalg.norm(off, axis=1))) * 1e3 if drive.any() else 0.0
+    v_lat = log.axes["v_axes"][:, 1:]
+    a_v = max(oscillation_amplitude(v_lat[:, a], outcome.rate_hz, pen, band)[0] for a in (0, 1))
+    F_lat = np.linalg.norm(log.axes["F_h_axes"][:, 1:][drive], axis=1)
+    return {
+        "lateral_error_at_contact_mm": lat_err,
+        "path_deviation_max_mm": dev,
+        "A_V_lateral": a_v,
+        "mean_F_h_lateral_drive": float(np.mean(F_lat)) if drive.any() else 0.0,
+    }

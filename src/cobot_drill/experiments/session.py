@@ -13,6 +13,7 @@ from cobot_drill.analysis.switching import Schedule
 from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.spec import ControllerSpec
 from cobot_drill.errors import ConfigError
+from cobot_drill.experiments.guide import GuideConfig
 from cobot_drill.experiments.metrics import TrialMetrics, compute_metrics
 from cobot_drill.experiments.trial import DrillingTrial, TrialBatch, TrialConfig, TrialOutcome
 from cobot_drill.model.robot import RobotModel
@@ -35,6 +36,7 @@ class SetResult:
     material: Material | None = None
     config: TrialConfig | None = None
     controller: ControllerSpec | None = None
+    guide: GuideConfig | None = None  # the hand-guiding task's (None: the paper's task)
 
     @property
     def n(self) -> int:
@@ -65,12 +67,15 @@ def run_set(
     on_trial: Callable[[DrillingTrial, int, TrialOutcome], None] | None = None,
     controller: ControllerSpec | None = None,
     schedule: Schedule | None = None,
+    guide: GuideConfig | None = None,
 ) -> SetResult:
     """Run ``reps`` trials of one pair (or of a ``schedule`` whose first mode is ``admittance``;
     check it first, :func:`~cobot_drill.validation.schedule.check_schedule_on`); ``on_trial(trial,
     rep, outcome)`` runs right after each, while ``trial`` still holds its scene."""
     _check_reps(reps)
-    trial = DrillingTrial(robot, admittance, human, material, config, controller, schedule=schedule)
+    trial = DrillingTrial(
+        robot, admittance, human, material, config, controller, schedule=schedule, guide=guide
+    )
     each = None if on_trial is None else (lambda i, rep, o: on_trial(trial, rep, o))
     plan = SetPlan(name, admittance, human, seed)
     return _run(trial, [plan], robot, material, reps, progress, each)[0]
@@ -140,6 +145,6 @@ def _run(
 
     def result(i: int, p: SetPlan) -> SetResult:
         return SetResult(p.name, p.admittance, p.seed, tuple(outcomes[i]), tuple(metrics[i]),
-                         robot.name, p.human, material, cfg, spec)  # fmt: skip
+                         robot.name, p.human, material, cfg, spec, trial.guide)  # fmt: skip
 
     return [result(i, p) for i, p in enumerate(plans)]

@@ -15,7 +15,7 @@ import numpy as np
 from cobot_drill import constants as C
 from cobot_drill.analysis.switching import Schedule
 from cobot_drill.config import check_params, load_sectioned, load_toml, param, toml_source
-from cobot_drill.control.admittance import AdmittancePair
+from cobot_drill.control.admittance import AdmittancePair, CartesianPair
 from cobot_drill.control.jpc import JointPositionController, load_joint_dynamics
 from cobot_drill.control.safety import (
     SafetyLimits,
@@ -25,17 +25,25 @@ from cobot_drill.control.safety import (
 )
 from cobot_drill.control.spec import ControllerSpec, load_controller_spec
 from cobot_drill.errors import ConfigError, SimulationError
+from cobot_drill.experiments.guide import (
+    GuideConfig,
+    TaskGeometry,
+    rotation_z,
+    task_controller,
+    task_geometry,
+)
 from cobot_drill.loop.blocks import Recorder
 from cobot_drill.loop.diagram import Controller, Diagram
 from cobot_drill.loop.events import Event, EventKind
 from cobot_drill.loop.scheduler import Block, Bus, Rate
-from cobot_drill.loop.world_blocks import Board, Operator
+from cobot_drill.loop.world_blocks import Board, GuideOperator, Operator
 from cobot_drill.model.kinematics import Kinematics
 from cobot_drill.model.robot import RobotModel
+from cobot_drill.run.quantities import BOARD_TILT
 from cobot_drill.world.arms import ArmBatch, side_by_side
 from cobot_drill.world.excitation import DensityProfile, SpindleParams
 from cobot_drill.world.faults import FaultConfig
-from cobot_drill.world.human import Human, HumanParams, Phase, set_hand_mass
+from cobot_drill.world.human import Human, HumanParams, LateralHand, Phase, set_hand_mass
 from cobot_drill.world.sim import ArmSimulator
 from cobot_drill.world.workpiece import Material, Workpiece
 
@@ -71,6 +79,7 @@ class TrialConfig:
     stage_move_max_s: float = param(3.0, lo=0.1, hi=30.0, unit="s")
     material: str = "strand_board"
     display_depth: str = param("compensated", choices=("compensated", "tip_travel", "hole"))
+    board_tilt_deg: float = param(0.0, **BOARD_TILT.meta)
     safety: SafetyLimits = dataclasses.field(default_factory=SafetyLimits)
     spindle: SpindleParams = dataclasses.field(default_factory=SpindleParams)
 
@@ -122,6 +131,10 @@ class TrialLog:
     q: np.ndarray  # (N, n) measured [rad]
     qpos: np.ndarray  # (N, nq) the whole MuJoCo position: replays the scene (mj_kinematics)
     events: tuple[Event, ...]  # in time order
+    #: with three admittance-controlled axes: AXIS_SIGNALS, each (N, 3) along the task axes
+    axes: types.MappingProxyType = dataclasses.field(
+        default_factory=lambda: types.MappingProxyType({})
+    )
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.data[:, list(SIGNALS).index(name)]
@@ -131,6 +144,7 @@ class TrialLog:
         out["q_ref"] = self.q_ref
         out["q"] = self.q
         out["qpos"] = self.qpos
+        out.update(self.axes)
         return out
 
     def has(self, kind: EventKind) -> bool:
@@ -154,6 +168,7 @@ class TrialOutcome:
     fault_counts: tuple[tuple[str, int], ...] = ()
     #: corner of the controller's force filter H [Hz] (the loop's band for A_V)
     force_filter_cutoff_hz: float = 5.0
+    geometry: TaskGeometry | None = None  # the task axes, the hole's point, the tip's start
 
     @property
     def safety_stop(self) -> StopReason | None:
@@ -163,14 +178,17 @@ class TrialOutcome:
 _DONE = int(Phase.DONE)
 
 
+#: Signals along the three task axes logged by the hand-guiding task ((N, 3) each, units).
+AXIS_SIGNALS: dict[str, str] = {
+    "F_int_axes": "N", "F_h_axes": "N", "x_axes": "m", "v_axes": "m/s",
+}  # fmt: skip
+
+
 def start_configuration(kin: Kinematics) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(q_start, p_tcp_start, R_tcp)``: the tip ``DRIVE_DISTANCE_M`` behind its nominal
-    position, the orientation kept."""
-    robot = kin.robot
-    p_nom, R = kin.fk(robot.q_nom, robot.tcp_site)
-    p0 = p_nom.copy()
-    p0[robot.drilling_axis] -= C.DRIVE_DISTANCE_M
-    return kin.ik(p0, R, robot.q_nom, robot.tcp_site), p0, R
+    """``(q_start, p_tcp_start, R_tcp)`` of the paper's task: the tip ``DRIVE_DISTANCE_M`` behind
+    its nominal position, the orientation kept."""
+    q0, R, geo = task_geometry(kin, 0.0, None)
+    return q0, geo.tip_start, R
 
 
 #: A phase code of the log -> the phase's name (a schedule's phase rule).
@@ -262,7 +280,11 @@ class TrialTask(Block):
         hold_after_stop_s: float,
         emit: Callable[[int, Event], None],
         display: str = "compensated",
+        axes: int = 1,
     ):
+        self.r = int(axes)
+        if self.r > 1:  # E_h = ∫ F_h · v dt over every task axis
+            self.inputs = (*TrialTask.inputs, "F_h_axes", "v_axes")
         self.wps, self.datas = tuple(workpieces), tuple(datas)
         B = len(self.wps)
         self.x_surface = [0.0] * B  # the boards' front faces along the axis [m], set per run
@@ -320,7 +342,12 @@ class TrialTask(Block):
         self.in_contact[i] = x >= xs - 2e-4
         F_c = wp.contact_force(self.datas[i])
         self.F_contact[i] = F_c
-        self.E_h[i] = self.E_h.item(i) + self._F_h.item(i) * self._v.item(i) * self.dt
+        if self.r == 1:
+            power = self._F_h.item(i) * self._v.item(i)
+        else:
+            F, v = self._F_h_axes[i].tolist(), self._v_axes[i].tolist()  # one order, any batch
+            power = sum(f * u for f, u in zip(F, v, strict=True))
+        self.E_h[i] = self.E_h.item(i) + power * self.dt
         self.saturated[i] = np.count_nonzero(self._tau_over[i]) > 0
         phase = st.phase
         if self._stopped.item(i) and phase is not TrialPhase.STOPPED:
@@ -359,7 +386,8 @@ class TrialBatch:
 
     ``pairs``, ``humans``, ``materials``: one per trial; ``schedule`` (one trial only): a
     variable admittance whose first mode replaces the pair (check it first,
-    :func:`~cobot_drill.analysis.switching.require_stable`).
+    :func:`~cobot_drill.analysis.switching.require_stable`); ``guide``: the hand-guiding task
+    (M = m I, B = b I on every task axis); the board's tilt: ``config.board_tilt_deg``.
     """
 
     def __init__(
@@ -372,6 +400,7 @@ class TrialBatch:
         controller: ControllerSpec | None = None,
         faults: FaultConfig | None = None,
         schedule: Schedule | None = None,
+        guide: GuideConfig | None = None,
     ):
         B = len(pairs)
         if B < 1 or len(humans) != B or len(materials) != B:
@@ -381,6 +410,8 @@ class TrialBatch:
             )
         if schedule is not None and B > 1:
             raise ConfigError("a scheduled admittance runs one trial at a time (batch of 1)")
+        if schedule is not None and guide is not None:
+            raise ConfigError("a scheduled admittance acts along one axis: not in the guide task")
         self.batch = B
         self.models = [robot.new_scene_model() for _ in range(B)]  # private copies
         self.robots = [dataclasses.replace(robot, mj_model=m) for m in self.models]
@@ -392,23 +423,32 @@ class TrialBatch:
         self.pairs = tuple(pairs)
         self.humans = tuple(humans)
         self.config = config
-        self.controller = controller or load_controller_spec()
-        self.faults = faults if faults is not None and faults.active else None
+        self.guide = guide
         self.kin = Kinematics(self.robot)
+        self.q_start, self.R_tcp, self.geometry = task_geometry(
+            self.kin, config.board_tilt_deg, guide
+        )
+        self.p_start = self.geometry.tip_start
+        self.controller = task_controller(
+            controller or load_controller_spec(), self.geometry.frame, guide is not None
+        )
+        self.faults = faults if faults is not None and faults.active else None
         self.workpieces = [Workpiece(m, mat) for m, mat in zip(self.models, materials, strict=True)]
         dyn = load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
         self.jpcs = [JointPositionController(r, dyn) for r in self.robots]
         self.sims = [ArmSimulator(r, j) for r, j in zip(self.robots, self.jpcs, strict=True)]
         self.physics, self.jpc = side_by_side(self.sims, self.jpcs)
-        self.q_start, self.p_start, self.R_tcp = start_configuration(self.kin)
+        d = self.geometry.direction
         check_limits_within_the_arm(
             config.safety, self.kin.jacobian(self.q_start, self.robot.tcp_site),
-            self.robot.drilling_axis, self.robot.tau_max, self.robot.qd_max,
-            f"at the trial's start pose ({robot.name})",
+            self.robot.drilling_axis if self.controller.base_axis is not None else d,
+            self.robot.tau_max, self.robot.qd_max, f"at the trial's start pose ({robot.name})",
         )  # fmt: skip
         m0 = self.models[0]
         self.hand_body = m0.body(C.BODY_HAND).id
         self.board_site = m0.site(C.SITE_BOARD_FRONT).id
+        self.board_body = m0.body(C.BODY_WORKPIECE).id
+        self._board_pos0 = m0.body_pos[self.board_body].copy()
         #: the boards' front faces along the axis [m], read after the stage moved
         self.x_surfaces = [0.0] * B
         #: the stages' positions at the end of the last trials [m] (None: none run yet)
@@ -428,22 +468,33 @@ class TrialBatch:
         dt_t, datas = self.jpcs[0].dt, [s.data for s in self.sims]
         self.task = TrialTask(
             self.workpieces, datas, self.robot.tau_max, spec.dt_s, cfg.hold_after_stop_s, emit,
-            cfg.display_depth,
+            cfg.display_depth, len(spec.free_axes),
         )  # fmt: skip
         self.scheduled = AdmittanceSchedule(self.schedule, spec.dt_s, emit)
-        self.operator = Operator(
-            self.models, datas, ax, dt_t, spec.dt_s, [h.m_h for h in self.humans], emit
-        )
-        self.board = Board(self.workpieces, datas, dt_t, ax, cfg.spindle)
+        m_h = [h.m_h for h in self.humans]
+        frame = self.geometry.frame
+        if spec.base_axis is not None:  # the paper's task
+            self.operator = Operator(self.models, datas, ax, dt_t, spec.dt_s, m_h, emit)
+            self.board = Board(self.workpieces, datas, dt_t, ax, cfg.spindle)
+        else:
+            self.operator = GuideOperator(
+                self.models, datas, frame, self.geometry.hole_point, self.robot.tcp_site, dt_t,
+                spec.dt_s, m_h, emit,
+            )  # fmt: skip
+            self.board = Board(self.workpieces, datas, dt_t, ax, cfg.spindle, frame[0])
+        axes = tuple(AXIS_SIGNALS) if len(spec.free_axes) > 1 else ()
         n_max = round(cfg.max_duration_s / spec.dt_s)
-        self.recorder = Recorder((*SIGNALS, "q_target", "q_meas", "qpos"), n_max)
+        self.recorder = Recorder((*SIGNALS, "q_target", "q_meas", "qpos", *axes), n_max)
 
         def on_stop(i: int, stop: Stop, t: float) -> None:
             data = {"reason": stop.reason.value, "detail": stop.detail}
             emit(i, Event(t, EventKind.SAFETY_STOP, data))
 
+        pairs = list(self.pairs)
+        if self.guide is not None:  # M = m I, B = b I
+            pairs = [CartesianPair.diagonal([p.m] * 3, [p.b] * 3) for p in pairs]
         ctrl = Controller(
-            spec, self.kin, self.p_start, self.R_tcp, list(self.pairs), cfg.safety,
+            spec, self.kin, self.p_start, self.R_tcp, pairs, cfg.safety,
             self.scheduled.pairs, on_stop, stop_ramp_s=cfg.stop_ramp_s, faults=self.faults,
         )  # fmt: skip
         return Diagram(
@@ -467,17 +518,32 @@ class TrialBatch:
         for ev in self._events:
             ev.clear()
         self._settle(holes)
-        humans, fault_rngs = [], []
+        humans, laterals, fault_rngs = [], [], []
         m0 = self.models[0]
         site_h, site_tip = m0.site(C.SITE_FT_H).id, m0.site(self.robot.tcp_site).id
+        geo, guided = self.geometry, self.guide is not None
+        n_ticks = round(self.config.max_duration_s / self.jpcs[0].dt) + 1
         for i, (sim, wp, rng) in enumerate(zip(self.sims, self.workpieces, rngs, strict=True)):
             data = sim.data
-            self.x_surfaces[i] = self.task.x_surface[i] = float(data.site_xpos[self.board_site][ax])
             human = Human(self.humans[i], self.jpcs[i].dt, rng)
-            x_h, x_tip = float(data.site_xpos[site_h][ax]), float(data.site_xpos[site_tip][ax])
-            human.reset(x_h, self.x_surfaces[i] + (x_h - x_tip))
-            human.prepare_tremor(round(self.config.max_duration_s / self.jpcs[i].dt) + 1)
-            exc_rng, fault_rng = rng.spawn(2)
+            if geo.tilt_deg == 0.0 and not guided:
+                x_s = float(data.site_xpos[self.board_site][ax])
+                x_h, x_tip = float(data.site_xpos[site_h][ax]), float(data.site_xpos[site_tip][ax])
+            else:  # along d; the hole's point on the face (the board turned about it)
+                hole_at = data.xmat[self.board_body].reshape(3, 3) @ [0.0, wp.hole_y[holes[i]], 0.0]
+                x_s = float((data.site_xpos[self.board_site] + hole_at) @ geo.direction)
+                x_h, x_tip = (float(data.site_xpos[s] @ geo.direction) for s in (site_h, site_tip))
+            self.x_surfaces[i] = self.task.x_surface[i] = x_s
+            human.reset(x_h, x_s + (x_h - x_tip))
+            human.prepare_tremor(n_ticks)
+            exc_rng, fault_rng, lateral_rng = rng.spawn(3) if guided else (*rng.spawn(2), None)
+            if guided:
+                lateral = LateralHand(human.p, human.dt, lateral_rng,
+                                      self.guide.lateral_tremor_std_N)  # fmt: skip
+                e0 = geo.lateral(data.site_xpos[site_tip])
+                lateral.reset((float(e0[0]), float(e0[1])), human.drive_T)
+                lateral.prepare_tremor(n_ticks)
+                laterals.append(lateral)
             mat = wp.material
             wp.set_density(
                 DensityProfile.draw(
@@ -487,7 +553,7 @@ class TrialBatch:
             self.board.phase[i] = float(exc_rng.uniform(0.0, 2.0 * np.pi))
             humans.append(human)
             fault_rngs.append(fault_rng)
-        self.operator.use(humans)
+        self.operator.use(humans, *([laterals] if guided else []))
         self.diagram.seed(fault_rngs, self.q_start)
         self.diagram.start(self.q_start)
         for ev in self._events:
@@ -525,6 +591,7 @@ class TrialBatch:
                 data.qpos[wp.stage_qadr] = self.stage_ys[i]
                 wp.select_hole(data, hole)
             set_hand_mass(model, self.hand_body, self.humans[i].m_h)
+            self._tilt_board(model, wp, hole)
             mujoco.mj_forward(model, data)
             targets.append(wp.stage_target(hole))
             froms.append(float(data.qpos[wp.stage_qadr]))
@@ -542,9 +609,14 @@ class TrialBatch:
             return arrived
 
         n_settle = round(cfg.settle_s / dt)
+        clamp = self.geometry.tilt_deg != 0.0  # a turned board's thrust pushes along the rail
+        for wp in self.workpieces if clamp else ():
+            wp.clamp_stage(False)
         ticks = self.diagram.settle(
             self.q_start, n_settle, at_holes, n_settle + round(cfg.stage_move_max_s / dt)
         )
+        for wp in self.workpieces if clamp else ():
+            wp.clamp_stage(True)
         if ticks is None:
             late = [holes[i] for i in range(B) if not arrived[i]]
             raise ConfigError(
@@ -561,15 +633,28 @@ class TrialBatch:
                 }
                 self._events[i].append(Event(0.0, EventKind.STAGE_MOVED, data_ev))
 
+    def _tilt_board(self, model: mujoco.MjModel, wp: Workpiece, hole: int) -> None:
+        """The board turned by ``board_tilt_deg`` about base z through ``hole``'s point on its
+        front face (the stage brings that point in front of the bit)."""
+        tilt = self.geometry.tilt_deg
+        if tilt == 0.0:
+            return
+        R = rotation_z(tilt)
+        c = self.models[0].body_pos[wp.face_bodies[hole]]  # the face's front, board frame
+        model.body_pos[self.board_body] = self._board_pos0 + c - R @ c
+        mujoco.mju_mat2Quat(model.body_quat[self.board_body], R.ravel())
+
     def _outcome(self, i: int, hole: int, human: Human) -> TrialOutcome | SimulationError:
         """Trial ``i``'s outcome as it ends (a SimulationError to raise: non-finite)."""
         rec, spec, safety, pair = self.recorder, self.controller, self.diagram.safety, self.pairs[i]
+        axes = {s: rec.series(s)[:, i].copy() for s in AXIS_SIGNALS if s in rec.names}
         log = TrialLog(
             np.column_stack([rec.series(s)[:, i].astype(float) for s in SIGNALS]),
             rec.series("q_target")[:, i].copy(),
             rec.series("q_meas")[:, i].copy(),
             rec.series("qpos")[:, i].copy(),
             tuple(sorted(self._events[i], key=lambda e: e.t)),
+            types.MappingProxyType(axes),
         )
         keep = [j for j, s in enumerate(SIGNALS) if s != "x_plan"]
         if not (np.all(np.isfinite(log.data[:, keep])) and np.all(np.isfinite(log.qpos))):
@@ -591,6 +676,7 @@ class TrialBatch:
             faults=self.faults,
             fault_counts=self._fault_counts(i),
             force_filter_cutoff_hz=spec.filter_cutoff_hz,
+            geometry=self.geometry,
         )
 
     def _fault_counts(self, i: int) -> tuple[tuple[str, int], ...]:
@@ -607,7 +693,8 @@ class TrialBatch:
 
 class DrillingTrial(TrialBatch):
     """One trial (a :class:`TrialBatch` of one) on its own copy of the scene, its diagram built
-    once; ``schedule``: a variable admittance whose first mode replaces ``pair``."""
+    once; ``schedule``: a variable admittance whose first mode replaces ``pair``; ``guide``: the
+    hand-guiding task."""
 
     def __init__(
         self,
@@ -619,8 +706,11 @@ class DrillingTrial(TrialBatch):
         controller: ControllerSpec | None = None,
         faults: FaultConfig | None = None,
         schedule: Schedule | None = None,
+        guide: GuideConfig | None = None,
     ):
-        super().__init__(robot, [pair], [human], [material], config, controller, faults, schedule)
+        super().__init__(
+            robot, [pair], [human], [material], config, controller, faults, schedule, guide
+        )
         self.pair, self.human_params = self.pairs[0], human
         self.model, self.workpiece, self.sim = self.models[0], self.workpieces[0], self.sims[0]
 

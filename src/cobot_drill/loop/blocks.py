@@ -16,7 +16,9 @@ F_int          the same as the controller sees it (after sensor faults)     Sens
 F_h            handle F/T force along the axis, tared [N]                   Sensors
 x, v           bit tip position along the axis [m], its difference [m/s]    Sensors
 F_int_axes     with r > 1 free task axes: F_int along each, (B, r) [N]      Sensors
+F_h_axes       with r > 1 free task axes: F_h along each, (B, r) [N]        Sensors
 x_axes         the tip's position along each free axis, (B, r) [m]          Sensors
+v_axes         with r > 1: its difference, (B, r) [m/s]                     Sensors
 stopped        the safety layer has stopped this loop (bool)                Safety
 F_filt, v_ref  after H [N]; admittance output [m/s]                         Admittance
 x_ref          integrated reference along the axis [m]                      Admittance
@@ -182,14 +184,16 @@ class CartesianSensors(Sensors):
         self._if = np.array([[a_f[k] + c for c in range(3)] for k in range(2)])
         self._ip = _sensor_adr(model, C.SENSOR_TCP_POS) + np.arange(3)
         if self.r > 1:
-            self.outputs = (*Sensors.outputs, "F_int_axes", "x_axes")
+            self.outputs = (*Sensors.outputs, "F_int_axes", "F_h_axes", "x_axes", "v_axes")
 
     def declare(self, bus: Bus) -> None:
         B = bus.batch
         self._declare_outputs(bus)
         if self.r > 1:
             self.F_axes = bus.add("F_int_axes", (self.r,))
+            self.F_h_axes = bus.add("F_h_axes", (self.r,))
             self.x_axes = bus.add("x_axes", (self.r,))
+            self.v_axes = bus.add("v_axes", (self.r,))
         self._S_tare = np.zeros((B, 2, 3))
 
     def connect(self, bus: Bus) -> None:
@@ -198,15 +202,14 @@ class CartesianSensors(Sensors):
     def _world(self) -> tuple[np.ndarray, np.ndarray]:
         """(−(forces on the tool) of both sensors (B, 2, 3), the tip (B, 3)), base frame."""
         sd = self.sd
-        S = np.einsum("bkac,bkc->bka", sd[:, self._iR], sd[:, self._if])
-        return S, sd[:, self._ip]
+        return _along(sd[:, self._iR], sd[:, self._if][:, :, None, :]), sd[:, self._ip]
 
     def tare(self) -> None:
         S, p = self._world()
         self._S_tare[...] = S
-        self.x[...] = p @ self.D[0]
+        self.x[...] = _along(self.D[0], p)
         if self.r > 1:
-            self.x_axes[...] = p @ self.D.T
+            self.x_axes[...] = _along(self.D, p[:, None, :])
 
     @property
     def positions(self) -> np.ndarray:
@@ -214,15 +217,24 @@ class CartesianSensors(Sensors):
 
     def update(self, k: int, j: int) -> None:
         S, p = self._world()
-        F = (self._S_tare - S) @ self.D.T  # (B, 2, r)
+        F = _along(self.D, (self._S_tare - S)[:, :, None, :])  # (B, 2, r)
         self.F_int_true[...] = F[:, 0, 0]
         self.F_h[...] = F[:, 1, 0]
-        x = p @ self.D[0]
+        x = _along(self.D[0], p)
         self.v[...] = (x - self.x) / self.dt
         self.x[...] = x
         if self.r > 1:
             self.F_axes[...] = F[:, 0]
-            self.x_axes[...] = p @ self.D.T
+            self.F_h_axes[...] = F[:, 1]
+            x_axes = _along(self.D, p[:, None, :])
+            self.v_axes[...] = (x_axes - self.x_axes) / self.dt
+            self.x_axes[...] = x_axes
+
+
+def _along(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Σ_c A[..., c] b[..., c] summed in the order c = 0, 1, 2 (broadcast): the same numbers in
+    any batch (a matmul's order depends on the shapes)."""
+    return (A[..., 0] * b[..., 0] + A[..., 1] * b[..., 1]) + A[..., 2] * b[..., 2]
 
 
 class SensorFaultBlock(Block):

@@ -14,7 +14,7 @@ from cobot_drill import constants as C
 from cobot_drill.loop.events import Event, EventKind
 from cobot_drill.loop.scheduler import Block, Bus, Rate
 from cobot_drill.world.excitation import SpindleParams
-from cobot_drill.world.human import GRAVITY, Human, set_hand_mass
+from cobot_drill.world.human import GRAVITY, Human, HumanOutput, LateralHand, set_hand_mass
 from cobot_drill.world.workpiece import Workpiece
 
 
@@ -90,28 +90,89 @@ class Operator(Block):
             x = self._handle_pos[i].item(ax)
             v = (x - x_prev[i]) / self.dt
             x_prev[i] = x
-            before = h.phase
-            out = h.step(x, v, self.display_depth.item(i), self.in_contact.item(i),
-                         self.depth.item(i))  # fmt: skip
-            if h.phase is not before:
-                t = k * self.dt_sample
-                if out.released:
-                    set_hand_mass(self.models[i], self.hand, 0.0)
-                    self.emit(i, Event(t, EventKind.RELEASE))
-                else:
-                    self.emit(
-                        i, Event(t, EventKind.OPERATOR_PHASE, {"phase": h.phase.name.lower()})
-                    )
-                self.phase[i] = h.phase
-            if j == 0:
-                self.reached[i] = out.target_reached
-            elif out.target_reached:
-                self.reached[i] = True
+            out = self._step(i, h, x, v, k, j, last)
             w = self._w[i]
             w[ax] = out.F_x
             w[2] = 0.0 if h.released else self.w_support[i]
-            if last:  # x_plan is logged at the samples: the plan after this tick
-                self.x_plan[i] = math.nan if h.released else h.plan(h.t)[0]
+
+    def _step(
+        self, i: int, h: Human, x: float, v: float, k: int, j: int, last: bool
+    ) -> HumanOutput:
+        """Operator ``i``'s tick along the axis: its step, events, phase, target_reached, x_plan."""
+        before = h.phase
+        out = h.step(x, v, self.display_depth.item(i), self.in_contact.item(i), self.depth.item(i))
+        if h.phase is not before:
+            t = k * self.dt_sample
+            if out.released:
+                set_hand_mass(self.models[i], self.hand, 0.0)
+                self.emit(i, Event(t, EventKind.RELEASE))
+            else:
+                self.emit(i, Event(t, EventKind.OPERATOR_PHASE, {"phase": h.phase.name.lower()}))
+            self.phase[i] = h.phase
+        if j == 0:
+            self.reached[i] = out.target_reached
+        elif out.target_reached:
+            self.reached[i] = True
+        if last:  # x_plan is logged at the samples: the plan after this tick
+            self.x_plan[i] = math.nan if h.released else h.plan(h.t)[0]
+        return out
+
+
+class GuideOperator(Operator):
+    """:class:`Operator` in the task ``frame`` (rows: d, then two lateral axes; base frame): the
+    :class:`~cobot_drill.world.human.Human` along d (the handle's position), with ``laterals``
+    (:meth:`use`) a :class:`~cobot_drill.world.human.LateralHand` across d aiming the bit's tip
+    (what the operator looks at) at the hole's axis through ``hole_point`` [m]; ``w_hand`` = F_d d
+    + F_1 t_1 + F_2 t_2 [N], the weight supported."""
+
+    def __init__(self, models, datas, frame, hole_point, tip_site: str, dt_tick, dt_sample, m_h,
+                 emit):  # fmt: skip
+        super().__init__(models, datas, 0, dt_tick, dt_sample, m_h, emit)
+        self.frame = np.asarray(frame, dtype=float)
+        self._lat = self.frame[1:]
+        self._hole_lat = self._lat @ np.asarray(hole_point, dtype=float)
+        tip = models[0].site(tip_site).id
+        self._tip_pos = [d.site_xpos[tip] for d in datas]  # views, made once
+        B = len(self.datas)
+        self._x_prev_d = [0.0] * B
+        self._e_prev = np.zeros((B, 2))
+        self.laterals: tuple[LateralHand, ...] = ()
+
+    def use(self, humans: Sequence[Human], laterals: Sequence[LateralHand] = ()) -> None:
+        """The operators of the next run, and their lateral hands (none: force along d only)."""
+        self.humans, self.laterals = tuple(humans), tuple(laterals)
+
+    def lateral_offset(self, i: int) -> np.ndarray:
+        """Arm ``i``'s tip off the hole's axis along the lateral task axes [m] (2,)."""
+        return self._lat @ self._tip_pos[i] - self._hole_lat
+
+    def start(self) -> None:
+        super().start()
+        d = self.frame[0]
+        for i in range(len(self.humans)):
+            self._x_prev_d[i] = float(d @ self._handle_pos[i])
+            self._e_prev[i] = self.lateral_offset(i)
+
+    def update(self, k: int, j: int) -> None:
+        last, F, d = j == self._last_tick, np.zeros(3), self.frame[0]
+        for i in self.live:
+            h = self.humans[i]
+            x = float(d @ self._handle_pos[i])
+            v = (x - self._x_prev_d[i]) / self.dt
+            self._x_prev_d[i] = x
+            out = self._step(i, h, x, v, k, j, last)
+            F[0] = out.F_x
+            if self.laterals:
+                lat = self.laterals[i]
+                if out.released:
+                    lat.release_now()
+                e = self.lateral_offset(i)
+                de = (e - self._e_prev[i]) / self.dt
+                self._e_prev[i] = e
+                F[1], F[2] = lat.step(float(e[0]), float(e[1]), float(de[0]), float(de[1]))
+            w = self._w[i]
+            w[:3] = F @ self.frame
+            w[2] += 0.0 if h.released else self.w_support[i]
 
 
 class Board(Block):
@@ -131,9 +192,12 @@ class Board(Block):
         dt: float,
         axis: int = 0,
         spindle: SpindleParams | None = None,
+        direction: np.ndarray | None = None,
     ):
         self.wps, self.datas, self.dt = tuple(workpieces), tuple(datas), float(dt)
         self.axis = int(axis)
+        #: the drilling direction d of a turned board (the ripple along it); None: the axis
+        self.direction = None if direction is None else np.asarray(direction, dtype=float)
         on = spindle is not None and spindle.ripple_fraction > 0 and spindle.frequency_hz > 0
         self.ripple = spindle.ripple_fraction if on else 0.0
         self.omega = 2.0 * math.pi * spindle.frequency_hz if on else 0.0
@@ -169,9 +233,11 @@ class Board(Block):
             if ripple:
                 n_i = n[i]
                 n[i] = n_i + 1
-                self._w_face[i][self.axis] = (
-                    -ripple * wp.thrust * math.sin(self.omega * n_i * self.dt + self.phase[i])
-                )
+                F = -ripple * wp.thrust * math.sin(self.omega * n_i * self.dt + self.phase[i])
+                if self.direction is None:
+                    self._w_face[i][self.axis] = F
+                else:
+                    self._w_face[i][:3] = F * self.direction
 
 
 class PassiveHand(Block):

@@ -352,11 +352,18 @@ def _log_world(
         )
 
     _log_cutaway(rec, sc, outcome, board_path, depth, t_ns)
+    geo = outcome.geometry
+    d = np.array([1.0, 0.0, 0.0]) if geo is None else geo.direction
+    if geo is not None and geo.guided:  # the tip's path and the straight reach the operator planned
+        tip = replay.site_xpos[:, model.site(C.SITE_TCP).id]
+        rec.log("/world/guide/tip_path", rr.LineStrips3D([tip], colors=[(255, 200, 60)],
+                radii=[0.0015]), static=True)  # fmt: skip
+        rec.log("/world/guide/plan", rr.LineStrips3D([[geo.tip_start, geo.hole_point]],
+                colors=[(200, 200, 200, 160)], radii=[0.001]), static=True)  # fmt: skip
 
     # Force arrows: F_int at the flange sensor, F_h at the handle, the contact force at the tip,
     # drawn ARROW_OFFSET_M beside their point (inside the tool they would be hidden; the offset
     # is fixed in the sensor's body, as of the first row), with a static leader line in that body.
-    zeros = np.zeros(len(depth))
     label_rows = np.arange(0, len(log["t"]), max(1, round(outcome.rate_hz / LABEL_RATE_HZ)))
     t_label = time_ns(len(log["t"]), outcome.rate_hz)[label_rows]
     label_times = time_column(t_label)
@@ -381,14 +388,17 @@ def _log_world(
             rr.LineStrips3D([[p0, p0 + off_b]], colors=[(200, 200, 200, 160)], radii=[0.0012]),
             static=True,
         )
-        F = np.asarray(log[name], dtype=float)[rows]
         path = f"/world/forces/{name}"
         rec.log(
             path,
             rr.Arrows3D.from_fields(colors=[SIGNAL_COLORS[name]], radii=[FORCE_ARROW_RADIUS_M]),
             static=True,
         )
-        vec = np.column_stack([sign * FORCE_ARROW_M_PER_N * F, zeros, zeros])
+        if f"{name}_axes" in log.axes:  # every task axis: the force in 3-D
+            vec = FORCE_ARROW_M_PER_N * (log.axes[f"{name}_axes"][rows] @ geo.frame)
+        else:  # along the drilling direction
+            F = np.asarray(log[name], dtype=float)[rows]
+            vec = np.outer(sign * FORCE_ARROW_M_PER_N * F, d)
         rec.send_columns(
             path, indexes=[times], columns=rr.Arrows3D.columns(vectors=vec, origins=origins)
         )
@@ -409,6 +419,8 @@ def _log_world(
         )
         rec.send_columns(path, indexes=[times], columns=rr.Points3D.columns(positions=at))
         F_all = np.asarray(log[name], dtype=float)
+        if f"{name}_axes" in log.axes:  # every task axis: the magnitude
+            F_all = np.linalg.norm(log.axes[f"{name}_axes"], axis=1)
         rec.send_columns(
             path,
             indexes=[label_times],

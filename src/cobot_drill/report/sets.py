@@ -15,7 +15,7 @@ from cobot_drill.analysis.assess import ScenarioPrediction
 from cobot_drill.control.safety import SafetyLimits, StopReason
 from cobot_drill.experiments.metrics import TrialMetrics
 from cobot_drill.experiments.session import SetResult
-from cobot_drill.experiments.trial import SIGNALS, TrialPhase
+from cobot_drill.experiments.trial import AXIS_SIGNALS, SIGNALS, TrialPhase
 from cobot_drill.report.trial_figures import plot_set_signals
 from cobot_drill.run.outputs import to_jsonable, write_json
 from cobot_drill.run.provenance import record_of, with_provenance
@@ -45,7 +45,14 @@ TRIAL_KEYS: dict[str, tuple[str, float]] = {
     "duration_drive_s": ("duration_drive_s", 1.0),
     "duration_pen_s": ("duration_pen_s", 1.0),
     "duration_withdraw_s": ("duration_withdraw_s", 1.0),
+    "lateral_error_at_contact_mm": ("lateral_error_at_contact_m", 1e-3),
+    "path_deviation_max_mm": ("path_deviation_max_m", 1e-3),
+    "A_V_lateral": ("A_V_lateral_m_per_s", 1.0),
+    "mean_F_h_lateral_drive": ("mean_F_h_lateral_drive_N", 1.0),
 }
+#: The hand-guiding task's metrics: in a record only when the trial was one.
+GUIDE_FIELDS = ("lateral_error_at_contact_mm", "path_deviation_max_mm", "A_V_lateral",
+                "mean_F_h_lateral_drive")  # fmt: skip
 
 #: Phase codes of the logs -> names (the system's task phase, and the operator's).
 PHASE_NAMES: dict[int, str] = {int(p): p.name.lower() for p in TrialPhase}
@@ -57,7 +64,10 @@ OSCILLATION_STOPS = (StopReason.OSCILLATION.value, StopReason.SUSTAINED_OSCILLAT
 def trial_record(m: TrialMetrics, seed: int) -> dict[str, Any]:
     """One trial's metrics under SI keys (:data:`TRIAL_KEYS`) and its generator's seed."""
     out: dict[str, Any] = {}
+    guided = m.path_deviation_max_mm is not None
     for f in dataclasses.fields(m):
+        if f.name in GUIDE_FIELDS and not guided:
+            continue
         key, scale = TRIAL_KEYS[f.name]
         v = getattr(m, f.name)
         out[key] = v * scale if scale != 1.0 and v is not None else v
@@ -77,6 +87,7 @@ def set_configuration(result: SetResult) -> dict[str, Any]:
         "material": rec(result.material),
         "operator": rec(result.human),
         "trial": rec(result.config),
+        "task": "drill" if result.guide is None else {"guide": rec(result.guide)},
         "admittance": {"m_kg": result.admittance.m, "b_N_s_per_m": result.admittance.b},
         "seeds": {
             "seed": result.seed,
@@ -91,6 +102,7 @@ def _series_record(result: SetResult) -> dict[str, Any]:
         "files": [f"trial_{rep:02d}.npz" for rep in range(len(result.outcomes))],
         "rate_hz": result.outcomes[0].rate_hz if result.outcomes else None,
         "signal_units": {k: _unit(k) for k in SIGNALS},
+        **({"task_axis_signals": {k: _unit(k) for k in AXIS_SIGNALS}} if result.guide else {}),
         "phase_names": {str(k): v for k, v in PHASE_NAMES.items()},
         "human_phase_names": {str(k): v for k, v in HUMAN_PHASE_NAMES.items()},
         "joint_arrays": {"q_ref": "rad", "q": "rad", "qpos": "MuJoCo qpos (m, rad)"},
@@ -171,7 +183,9 @@ def npz_units(arrays: Mapping[str, Any]) -> np.ndarray:
 
 def _unit(name: str) -> str:
     """The unit of a logged signal or npz array: one table for summary.json and the npz."""
-    return NPZ_UNITS[name] if name in NPZ_UNITS else (SIGNALS[name] or "-")
+    if name in NPZ_UNITS:
+        return NPZ_UNITS[name]
+    return AXIS_SIGNALS[name] if name in AXIS_SIGNALS else (SIGNALS[name] or "-")
 
 
 def min_contact_s(limits: SafetyLimits | None = None) -> float:
@@ -247,4 +261,17 @@ def format_table(result: SetResult) -> str:
             f"{m.E_h_drive:8.2f} {m.E_h_pen:8.2f} {m.peak_F_int:8.1f} {m.duration_s:6.1f}  "
             f"{m.safety_stop or '-'}"
         )
+    guided = [m for m in result.metrics if m.path_deviation_max_mm is not None]
+    if guided:
+        rows += ["", "hand guiding (across the drilling direction):",
+                 f"{'rep':>3} {'aim err':>8} {'path dev':>8} {'A_V lat':>8} {'F_h lat':>8}",
+                 f"{'':>3} {'[mm]':>8} {'[mm]':>8} {'[mm/s]':>8} {'[N]':>8}"]  # fmt: skip
+        for m in guided:
+            aim = (
+                "-"
+                if m.lateral_error_at_contact_mm is None
+                else f"{m.lateral_error_at_contact_mm:.2f}"
+            )
+            rows.append(f"{m.rep:>3} {aim:>8} {m.path_deviation_max_mm:8.1f} "
+                        f"{m.A_V_lateral * 1e3:8.3f} {m.mean_F_h_lateral_drive:8.1f}")  # fmt: skip
     return "\n".join(rows)

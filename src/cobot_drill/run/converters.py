@@ -21,6 +21,7 @@ from cobot_drill.run.backends import MAX_WORKERS_PER_CORE, cores
 from cobot_drill.run.quantities import (
     ADMITTANCE_DAMPING,
     ADMITTANCE_MASS,
+    BOARD_TILT,
     CORNER_DAMPING,
     CORNER_MASS,
     EPISODE_MAP_POINTS,
@@ -33,7 +34,7 @@ from cobot_drill.run.quantities import (
 )
 
 __all__ = [
-    "ADMITTANCE_DAMPING", "ADMITTANCE_MASS", "CORNER_DAMPING", "CORNER_MASS",
+    "ADMITTANCE_DAMPING", "ADMITTANCE_MASS", "BOARD_TILT", "CORNER_DAMPING", "CORNER_MASS",
     "EPISODE_MAP_POINTS", "FAULT_SETS", "MAP_POINTS", "MAX_INPUT_BYTES", "PAIR", "SEED_MAX",
     "STIFFNESS", "Integer", "MaterialSpec", "OutFolder", "PlantSpec", "Real", "Scenario", "Text",
     "Vector", "check_new_folder", "check_only_labels", "check_recording_file",

@@ -122,6 +122,9 @@ CORNER_MASS = Real(0.0, 50.0, "kg")
 CORNER_DAMPING = Real(0.0, 1000.0, "N*s/m")
 #: The board's tangential stiffness beyond the hand's [N/m] (cartesian_map.py; 0: sliding).
 TANGENTIAL_STIFFNESS = Real(0.0, 1e7, "N/m")
+#: The board's tilt about base z [deg] (both ways), the tool turned with it: the iiwa reaches the
+#: hole across it (a start pose it cannot reach is an error naming the pose, tests/test_guide.py).
+BOARD_TILT = Real(-30.0, 30.0, "deg")
 #: Masses of the Cartesian map (cartesian_map.py --n-m: m_max·k/n_m, k = 1 .. n_m).
 CARTESIAN_MASSES = Integer(2, 60)
 #: A random seed.

@@ -130,6 +130,20 @@ def min_jerk(t: float, T: float) -> tuple[float, float]:
     return 10 * u**3 - 15 * u**4 + 6 * u**5, (30 * u**2 - 60 * u**3 + 30 * u**4) / T
 
 
+def reach_effort(
+    p: HumanParams, err: float, derr: float, integral: float, F_vol: float, dt: float
+) -> tuple[float, float]:
+    """One tick of the voluntary reach (docs/operator.md, "Driving"): PID on the felt error
+    ``err`` [m], ``derr`` [m/s], saturated at max_force_N (tanh, no integration beyond it), the
+    muscle's first-order lag; the new ``(integral [m*s], F_vol [N])``."""
+    integral += err * dt
+    F_pid = p.kp_N_per_m * err + p.ki_N_per_m_s * integral + p.kd_N_s_per_m * derr
+    F_cmd = p.max_force_N * math.tanh(F_pid / p.max_force_N)
+    if abs(F_pid) > p.max_force_N:  # anti-windup
+        integral -= err * dt
+    return integral, F_vol + (F_cmd - F_vol) * dt / p.muscle_time_constant_s
+
+
 @dataclasses.dataclass(slots=True)
 class HumanOutput:
     """What the operator does this tick."""
@@ -304,15 +318,79 @@ class Human:
             self.t = t + dt
             return HumanOutput(F, self.phase, False, False)
         x_plan_seen, v_plan_seen = self.plan(t - p.proprioceptive_delay_s)
-        err = x_plan_seen - x_seen
-        derr = v_plan_seen - v_seen
-        self.integral += err * dt
-        F_pid = p.kp_N_per_m * err + p.ki_N_per_m_s * self.integral + p.kd_N_s_per_m * derr
-        F_cmd = p.max_force_N * math.tanh(F_pid / p.max_force_N)
-        # Anti-windup: stop integrating once the effort is mostly saturated.
-        if abs(F_pid) > p.max_force_N:
-            self.integral -= err * dt
-        self.F_vol += (F_cmd - self.F_vol) * dt / p.muscle_time_constant_s
+        self.integral, self.F_vol = reach_effort(
+            p, x_plan_seen - x_seen, v_plan_seen - v_seen, self.integral, self.F_vol, dt
+        )
         F = self.F_vol + self.k_h * (x_plan - x) + self.b_h * (v_plan - v) + self._tremor_now()
         self.t = t + dt
         return HumanOutput(F, self.phase, reached, False)
+
+
+class LateralHand:
+    """The operator's hand across the drilling axis in the hand-guiding task (two task axes), at
+    1 kHz: per axis the driving law of :class:`Human` (:func:`reach_effort` on the felt, delayed
+    error) toward e_plan(t) = e_0 (1 − s(t)), the min-jerk reach of the whole drive (a straight
+    line in 3-D, Flash & Hogan 1985), then the hole's axis (e = 0) held; e the bit tip's offset
+    from the hole's axis [m]; F = F_vol + k_h (e_plan − e) + b_h (ė_plan − ė) + F_tremor [N]
+    (docs/operator.md, "Hand guiding")."""
+
+    def __init__(
+        self, params: HumanParams, dt: float, rng: np.random.Generator, tremor_std_N: float
+    ):
+        self.p, self.dt, self.rng = params, float(dt), rng
+        self.tremor_std = float(tremor_std_N)
+        self.n_prop = max(1, round(params.proprioceptive_delay_s / dt))
+        self._tremor: tuple[list[float], list[float]] = ([], [])
+
+    def reset(self, e0: tuple[float, float], drive_T: float) -> None:
+        """Start at ``e0`` [m] off the hole's axis (task axes 1, 2) at rest; ``drive_T`` [s] the
+        reach's duration (the axial :class:`Human`'s)."""
+        self.e0, self.T = (float(e0[0]), float(e0[1])), float(drive_T)
+        self.t, self._k, self.released = 0.0, 0, False
+        self.integral, self.F_vol = [0.0, 0.0], [0.0, 0.0]
+        rest = (self.e0[0], self.e0[1], 0.0, 0.0)
+        self.felt: deque[tuple[float, float, float, float]] = deque(
+            [rest] * self.n_prop, maxlen=self.n_prop
+        )
+
+    def prepare_tremor(self, n_ticks: int) -> None:
+        """Draw both axes' tremor (8-12 Hz, ``tremor_std_N`` each) for ``n_ticks`` ticks."""
+        if not self.tremor_std:
+            self._tremor = ([0.0] * n_ticks, [0.0] * n_ticks)
+            return
+        sos, unit = _band_filter((8.0, 12.0), 1.0 / self.dt)
+        w = self.rng.standard_normal((2, n_ticks))
+        a, b = (self.tremor_std * unit * signal.sosfilt(sos, w, axis=1)).tolist()
+        self._tremor = (a, b)
+
+    def plan(self, t: float) -> tuple[float, float, float, float]:
+        """Intended ``(e_1, e_2 [m], ė_1, ė_2 [m/s])`` at time ``t``."""
+        s, ds = min_jerk(t, self.T)
+        (a, b), r = self.e0, 1.0 - s
+        return a * r, b * r, -a * ds, -b * ds
+
+    def release_now(self) -> None:
+        """The hand lets go of the handle."""
+        self.released = True
+
+    def step(self, e1: float, e2: float, de1: float, de2: float) -> tuple[float, float]:
+        """One tick: the handle's offsets from the hole's axis [m] and their rates [m/s] (felt
+        delayed); the force along task axes 1, 2 [N] (0 once released)."""
+        p, dt, t = self.p, self.dt, self.t
+        felt = self.felt[0]
+        self.felt.append((e1, e2, de1, de2))
+        self.t = t + dt
+        k = self._k
+        self._k = k + 1
+        if self.released:
+            return 0.0, 0.0
+        seen = self.plan(t - p.proprioceptive_delay_s)
+        now = self.plan(t)
+        out = [0.0, 0.0]
+        for a, (e, de) in enumerate(((e1, de1), (e2, de2))):
+            self.integral[a], self.F_vol[a] = reach_effort(
+                p, seen[a] - felt[a], seen[2 + a] - felt[2 + a], self.integral[a], self.F_vol[a], dt
+            )
+            tremor = self._tremor[a][k] if k < len(self._tremor[a]) else 0.0
+            out[a] = self.F_vol[a] + p.k_h * (now[a] - e) + p.b_h * (now[2 + a] - de) + tremor
+        return out[0], out[1]

@@ -50,6 +50,11 @@ def load_material(name: str = "strand_board", path: str = "materials") -> Materi
     return from_table(Material, {"name": name, **table}, source=src, section=name, complete=True)
 
 
+#: The stage clamped [N/m], [N*s/m]: an assumption (5 µm/N along the rail; damping ratio about
+#: 0.7 with the carriage and board, 2.7 kg).
+STAGE_CLAMP_N_PER_M, STAGE_CLAMP_N_S_PER_M = 2e5, 1000.0
+
+
 class Workpiece:
     """Runtime state of the board: per-hole depths, the active hole and the stage target (sets
     the cutting faces' joint stiffness and damping in ``model``)."""
@@ -123,6 +128,17 @@ class Workpiece:
         if teleport:
             data.qpos[self.stage_qadr] = y
             data.qvel[self.model.jnt_dofadr[self.model.actuator_trnid[self.stage_act, 0]]] = 0.0
+
+    def clamp_stage(self, on: bool) -> None:
+        """The stage's servo stiff (``on``: a clamped stage, :data:`STAGE_CLAMP_N_PER_M`, for a
+        turned board whose thrust has a component along the rail) or as the scene has it."""
+        m, a = self.model, self.stage_act
+        dof = m.jnt_dofadr[m.actuator_trnid[a, 0]]
+        if not hasattr(self, "_stage_servo"):
+            self._stage_servo = (float(m.actuator_gainprm[a, 0]), float(m.dof_damping[dof]))
+        kp, damping = (STAGE_CLAMP_N_PER_M, STAGE_CLAMP_N_S_PER_M) if on else self._stage_servo
+        m.actuator_gainprm[a, 0], m.actuator_biasprm[a, 1] = kp, -kp
+        m.dof_damping[dof] = damping
 
     def face_x(self, data: mujoco.MjData, hole: int | None = None) -> float:
         """Displacement of a hole's cutting face from the board's front face [m]."""

@@ -1,0 +1,121 @@
+"""The task's geometry beyond the paper's: a board tilted about base z, and the hand-guiding task
+(``scenarios/guide.toml``): the operator guides the drill in 3-D from a start pose to the hole, then
+drills it along the board's normal (docs/operator.md, "Hand guiding")."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from cobot_drill import constants as C
+from cobot_drill.config import check_params, load_sectioned, param
+from cobot_drill.control.spec import BASE_AXES, ControllerSpec
+from cobot_drill.errors import ConfigError, KinematicsError
+from cobot_drill.model.kinematics import Kinematics
+
+
+@dataclasses.dataclass(frozen=True)
+class GuideConfig:
+    """The hand-guiding task (``[guide]``): the tip's start from its point on the hole's face in
+    the board's frame (behind it along the drilling direction d, then across: along the board and
+    up), the operator's tremor across d. Every value an assumption (docs/operator.md)."""
+
+    start_back_m: float = param(0.15, lo=0.02, hi=0.3, unit="m")
+    start_lateral_m: tuple[float, float] = param([0.10, 0.06], lo=-0.15, hi=0.15, unit="m")
+    lateral_tremor_std_N: float = param(0.5, lo=0.0, hi=20.0, unit="N")
+
+    def __post_init__(self) -> None:
+        check_params(self)
+        if len(self.start_lateral_m) != 2:
+            raise ConfigError(
+                f"start_lateral_m = {list(self.start_lateral_m)} must give 2 offsets [m] (along "
+                "the board, up)"
+            )
+        object.__setattr__(self, "start_lateral_m", tuple(float(x) for x in self.start_lateral_m))
+
+
+def load_guide_config(path: str = "guide") -> GuideConfig:
+    """Read ``[guide]`` of a guide file (a name of ``scenarios/`` or a path); ConfigError."""
+    return load_sectioned(GuideConfig, path, "guide")
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class TaskGeometry:
+    """Where a trial's task lies (base frame): the task axes (rows: d, the drilling direction,
+    then along the board and up), the hole's point on the face [m] and the tip's start [m]."""
+
+    frame: np.ndarray  # (3, 3)
+    hole_point: np.ndarray  # (3,)
+    tip_start: np.ndarray  # (3,)
+    tilt_deg: float = 0.0
+    guided: bool = False  # all three axes admittance-controlled, the operator guiding in 3-D
+
+    @property
+    def direction(self) -> np.ndarray:
+        """The drilling direction d (3,)."""
+        return self.frame[0]
+
+    def lateral(self, p: np.ndarray) -> np.ndarray:
+        """Offsets of points ``p`` (..., 3) from the hole's axis along the two lateral task axes
+        [m] (..., 2)."""
+        return (np.asarray(p) - self.hole_point) @ self.frame[1:].T
+
+
+def rotation_z(tilt_deg: float) -> np.ndarray:
+    """R_z(θ) (3, 3): the identity at 0 exactly."""
+    if tilt_deg == 0.0:
+        return np.eye(3)
+    c, s = math.cos(math.radians(tilt_deg)), math.sin(math.radians(tilt_deg))
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def board_frame(tilt_deg: float, axis: int = 0) -> np.ndarray:
+    """The task axes (rows) of the board turned by ``tilt_deg`` about base z: the base axes from
+    the drilling ``axis`` on (cyclic), each turned."""
+    rows = np.array([BASE_AXES[(axis + i) % 3] for i in range(3)])
+    return rows if tilt_deg == 0.0 else rows @ rotation_z(tilt_deg).T
+
+
+def task_controller(spec: ControllerSpec, frame: np.ndarray, guided: bool) -> ControllerSpec:
+    """``spec`` with the task's frame: admittance along d only (the paper's task on a tilted
+    board) or along all three axes (``guided``); ``spec`` itself for the paper's task. ConfigError:
+    a controller file with its own task frame."""
+    base = ControllerSpec()
+    if not guided and np.array_equal(frame, np.asarray(base.task_axes)):
+        return spec
+    if spec.task_axes != base.task_axes or spec.axis_modes != base.axis_modes:
+        raise ConfigError(
+            "the tilted board and the hand-guiding task set the controller's task frame "
+            f"themselves: give a controller without task_axes/axis_modes (got {spec.axis_modes})"
+        )
+    modes = ("admittance",) * 3 if guided else base.axis_modes
+    axes = tuple(tuple(float(x) for x in r) for r in frame)
+    return dataclasses.replace(spec, task_axes=axes, axis_modes=modes)
+
+
+def task_geometry(
+    kin: Kinematics, tilt_deg: float, guide: GuideConfig | None
+) -> tuple[np.ndarray, np.ndarray, TaskGeometry]:
+    """``(q_start [rad], R_tcp, geometry)``: the tip behind the hole (the paper's d =
+    ``DRIVE_DISTANCE_M``, or the guide's start), the tool along d. ConfigError: unreachable."""
+    robot = kin.robot
+    frame = board_frame(tilt_deg, robot.drilling_axis)
+    p_hole, R = kin.fk(robot.q_nom, robot.tcp_site)
+    if tilt_deg != 0.0:
+        R = rotation_z(tilt_deg) @ R
+    if guide is None:
+        p0 = p_hole - C.DRIVE_DISTANCE_M * frame[0]
+    else:
+        (a, b), back = guide.start_lateral_m, guide.start_back_m
+        p0 = p_hole - back * frame[0] + a * frame[1] + b * frame[2]
+    try:
+        q0 = kin.ik(p0, R, robot.q_nom, robot.tcp_site)
+        kin.ik(p_hole, R, q0, robot.tcp_site)
+    except KinematicsError as exc:
+        raise ConfigError(
+            f"{robot.name} cannot reach the task (board tilt {tilt_deg:g} deg, tip start "
+            f"{np.round(p0, 3).tolist()} m): {exc}"
+        ) from None
+    return q0, R, TaskGeometry(frame, p_hole, p0, float(tilt_deg), guide is not None)

@@ -1,0 +1,110 @@
+"""The hand-guiding task and the tilted board (issue 27 item 6), on the ideal iiwa7: the guide
+completes with the bit on the hole, its effort E_h is the work of the 3-D handle force, a batch
+runs each guided trial bit for bit as alone, the tilted board is drilled along its normal."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from cobot_drill.control.admittance import AdmittancePair
+from cobot_drill.control.spec import ControllerSpec
+from cobot_drill.errors import ConfigError
+from cobot_drill.experiments.guide import GuideConfig, load_guide_config, task_geometry
+from cobot_drill.experiments.metrics import compute_metrics
+from cobot_drill.experiments.trial import DrillingTrial, TrialBatch, load_trial_config
+from cobot_drill.model.kinematics import Kinematics
+from cobot_drill.model.robots import load_named_robot
+from cobot_drill.world.human import load_human
+from cobot_drill.world.workpiece import load_material
+
+ROBOT = "iiwa7"
+SET_II = AdmittancePair(20.0, 900.0)
+#: The cutting face's half size across the hole [m] (drilling_scene.xml: 6 mm).
+FACE_HALF_M = 0.006
+
+
+@pytest.fixture(scope="module")
+def setup():
+    return load_named_robot(ROBOT), load_human(), load_material("strand_board"), load_trial_config()
+
+
+def _trial(setup, tilt=0.0, guide=True, B=1):
+    robot, human, material, cfg = setup
+    cfg = dataclasses.replace(cfg, board_tilt_deg=tilt)
+    g = load_guide_config() if guide else None
+    return TrialBatch(robot, [SET_II] * B, [human] * B, [material] * B, cfg, guide=g)
+
+
+@pytest.fixture(scope="module")
+def guided(setup):
+    t = _trial(setup)
+    return t, t.run_all([0], [np.random.default_rng([0, 0])])[0]
+
+
+def test_the_guided_trial_reaches_the_hole_and_drills_it(guided):
+    t, o = guided
+    m = compute_metrics(o, 0)
+    assert o.completed and m.safety_stop is None
+    assert abs(m.depth_mm - 5.0) < 0.5  # the operator's target, 5 mm (human.toml)
+    # the tip started 100, 60 mm off the axis (guide.toml) and met the face well within it
+    assert o.log.axes["x_axes"][0] @ t.geometry.frame[1:].T == pytest.approx(
+        t.geometry.frame[1:] @ t.geometry.hole_point + [0.10, 0.06], abs=1e-6
+    )
+    assert m.lateral_error_at_contact_mm < FACE_HALF_M * 1e3 / 2
+    assert m.path_deviation_max_mm > 0 and m.A_V_lateral > 0 and m.mean_F_h_lateral_drive > 0
+
+
+def test_E_h_is_the_work_of_the_3d_handle_force(guided):
+    _, o = guided
+    ax, dt = o.log.axes, 1.0 / o.rate_hz
+    E = np.cumsum(np.einsum("ij,ij->i", ax["F_h_axes"], ax["v_axes"])) * dt
+    np.testing.assert_allclose(o.log["E_h"], E, rtol=1e-9, atol=1e-9)
+    # the scalar signals are the components along d (the task frame's first axis)
+    np.testing.assert_array_equal(o.log["F_h"], ax["F_h_axes"][:, 0])
+    np.testing.assert_array_equal(o.log["x"], ax["x_axes"][:, 0])
+
+
+def test_a_batch_runs_each_guided_trial_as_alone(setup, guided):
+    robot, human, material, cfg = setup
+    _, alone0 = guided
+    t = _trial(setup, B=2)
+    both = t.run_all([0, 0], [np.random.default_rng([0, 0]), np.random.default_rng([1, 0])])
+    alone1 = DrillingTrial(robot, SET_II, human, material, cfg, guide=load_guide_config()).run(
+        0, np.random.default_rng([1, 0])
+    )
+    for a, b in ((alone0, both[0]), (alone1, both[1])):
+        np.testing.assert_array_equal(a.log.data, b.log.data)
+        np.testing.assert_array_equal(a.log.qpos, b.log.qpos)
+        for k in a.log.axes:
+            np.testing.assert_array_equal(a.log.axes[k], b.log.axes[k])
+
+
+def test_the_tilted_board_is_drilled_along_its_normal(setup):
+    t = _trial(setup, tilt=20.0, guide=False)
+    o = t.run_all([1], [np.random.default_rng([0, 1])])[0]
+    m = compute_metrics(o, 1)
+    assert o.completed and abs(m.depth_mm - 5.0) < 0.5
+    d = t.geometry.direction
+    assert d == pytest.approx([np.cos(np.radians(20)), np.sin(np.radians(20)), 0.0])
+    # the clamped stage held the hole in front of the bit under the thrust's component along it
+    wp, data = t.workpieces[0], t.sims[0].data
+    assert abs(data.qpos[wp.stage_qadr] - wp.stage_target(1)) < 1e-4
+    # the tool turned with the board: the bit along d at the end
+    R = t.kin.fk(o.log.q[-1], t.robot.tcp_site)[1]
+    R0 = t.kin.fk(t.robot.q_nom, t.robot.tcp_site)[1]
+    assert np.degrees(np.arccos(np.clip((R @ R0.T)[0, 0], -1, 1))) == pytest.approx(20.0, abs=1.5)
+
+
+def test_an_unreachable_start_or_an_own_task_frame_is_refused(setup):
+    robot, human, material, cfg = setup
+    kin = Kinematics(robot)
+    with pytest.raises(ConfigError, match="cannot reach the task"):
+        task_geometry(kin, -30.0, GuideConfig(0.3, (-0.15, -0.15)))
+    own = ControllerSpec(axis_modes=("admittance", "admittance", "held"))
+    with pytest.raises(ConfigError, match="task frame themselves"):
+        TrialBatch(robot, [SET_II], [human], [material], cfg, own, guide=GuideConfig())
+    with pytest.raises(ConfigError, match="start_lateral_m"):
+        GuideConfig(start_lateral_m=(0.1,))
