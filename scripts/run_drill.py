@@ -270,6 +270,10 @@ def main(a: argparse.Namespace) -> int:
                   f"{material.k_e + human.k_h:g} N/m)")  # fmt: skip
         if guide is not None or config.board_tilt_deg:
             print(guide_note(guide, config.board_tilt_deg, files["guide"]))
+        mimo = None if guide is None else guide_prediction(robot, analysis, actual,
+                                                            *guide.admittance(m, b))  # fmt: skip
+        if mimo is not None:
+            print(mimo)
         print(
             f"running {a.reps} trial(s) of set {name} (seed {a.seed}; {material.name}; operator "
             f"{files['human']}; controller at {spec.admittance_rate_hz:g} Hz with H at "
@@ -313,6 +317,7 @@ def main(a: argparse.Namespace) -> int:
             extra={
                 "prediction": prediction.to_dict(),
                 "prediction_vs_trials": check,
+                "prediction_mimo": None if mimo is None else mimo.strip(),
                 "prediction_at_the_trials_k_eq": None if a.keq is None else for_trials.to_dict(),
                 "wall_time_s": wall,
                 "recording_wall_time_s": recorder.seconds if recorder else None,
@@ -352,11 +357,13 @@ def guide_note(guide, tilt_deg: float, source: str | None) -> str:
         return (f"task: drill {board} along its normal (the admittance along it, the other axes "
                 "held); the prediction above is along base x at theta_nom")  # fmt: skip
     (a, b), back = guide.start_lateral_m, guide.start_back_m
+    across = "M = m I, B = b I on all three axes"
+    if guide.lateral_pair:
+        across = "across it m = {:g} kg, b = {:g} N·s/m".format(*guide.lateral_pair)
     return (
         f"task: guide ({source}): the tip from {back * 1e3:g} mm behind the hole and "
-        f"{a * 1e3:g}, {b * 1e3:g} mm across, to the hole of {board}, then drilling; M = m I, "
-        "B = b I on all three axes (the prediction above is along base x only; every axis: "
-        "cartesian_map.py)"
+        f"{a * 1e3:g}, {b * 1e3:g} mm across, to the hole of {board}, then drilling; {across} "
+        "(the prediction above is along base x only; every axis: cartesian_map.py)"
     )
 
 
@@ -385,6 +392,7 @@ from cobot_drill.experiments.guide import load_guide_config
 from cobot_drill.experiments.session import run_set
 from cobot_drill.recording import SetRecorder, TrialScene, open_viewer
 from cobot_drill.recording.video import render_video
+from cobot_drill.report.cartesian import guide_prediction
 from cobot_drill.report.maps import scenario_cost_plant, scenario_models, scenario_of
 from cobot_drill.report.sets import format_table, prediction_vs_trials, write_set
 from cobot_drill.validation.schedule import check_schedule_on

@@ -108,3 +108,48 @@ def test_an_unreachable_start_or_an_own_task_frame_is_refused(setup):
         TrialBatch(robot, [SET_II], [human], [material], cfg, own, guide=GuideConfig())
     with pytest.raises(ConfigError, match="start_lateral_m"):
         GuideConfig(start_lateral_m=(0.1,))
+
+
+def test_a_lateral_pair_sets_the_admittance_across_d(setup):
+    g = GuideConfig(lateral_pair=(5.0, 150.0))
+    assert g.admittance(20.0, 900.0) == ((20.0, 5.0, 5.0), (900.0, 150.0, 150.0))
+    assert GuideConfig().admittance(20.0, 900.0) == ((20.0,) * 3, (900.0,) * 3)
+    with pytest.raises(ConfigError, match=r"lateral_pair = \[5.0\] must be \[m, b\]"):
+        GuideConfig(lateral_pair=(5.0,))
+    with pytest.raises(ConfigError, match=r"lateral_pair m = 0\.001 is outside"):
+        GuideConfig(lateral_pair=(0.001, 150.0))
+    robot, human, material, cfg = setup
+    t = TrialBatch(robot, [SET_II], [human], [material], cfg, guide=g)
+    adm = t.diagram.admittance.ctrl
+    assert [p.M for p in adm.pairs] == [((20.0, 0.0, 0.0), (0.0, 5.0, 0.0), (0.0, 0.0, 5.0))]
+
+
+def test_the_command_line_runs_the_guide_and_refuses_bad_input(tmp_path):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = str(Path(__file__).parents[1] / "scripts" / "run_drill.py")
+    out = tmp_path / "run"
+    run = [sys.executable, script, "--set", "II"]
+    r = subprocess.run([*run, "--task", "guide", "--reps", "1", "--no-rerun", "--out", str(out)],
+                       capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    t = s["trials"][0]
+    assert t["completed"] and t["lateral_error_at_contact_m"] < FACE_HALF_M / 2
+    assert s["configuration"]["task"]["guide"]["start_back_m"] == 0.15
+    assert "MIMO" in s["prediction_mimo"] and "stable" in s["prediction_mimo"]
+    assert {"F_h_axes", "v_axes"} <= set(np.load(out / "trial_00.npz").files)
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[guide]\nstart_back_m = 0.5\n")
+    for args, msg in (
+        (["--tilt", "45"], "--tilt: 45 is outside"),
+        (["--guide", "guide"], "--guide needs --task guide"),
+        (["--task", "guide", "--guide", str(bad)], "start_back_m = 0.5 is outside"),
+    ):
+        r = subprocess.run([*run, *args, "--out", str(tmp_path / "x")], capture_output=True,
+                           text=True)  # fmt: skip
+        assert r.returncode == 2 and msg in r.stderr.splitlines()[0], r.stderr
+        assert not (tmp_path / "x").exists()

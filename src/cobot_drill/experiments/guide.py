@@ -12,8 +12,9 @@ import numpy as np
 from cobot_drill import constants as C
 from cobot_drill.config import check_params, load_sectioned, param
 from cobot_drill.control.spec import BASE_AXES, ControllerSpec
-from cobot_drill.errors import ConfigError, KinematicsError
+from cobot_drill.errors import ConfigError, InputError, KinematicsError
 from cobot_drill.model.kinematics import Kinematics
+from cobot_drill.run.quantities import ADMITTANCE_DAMPING, ADMITTANCE_MASS
 
 
 @dataclasses.dataclass(frozen=True)
@@ -25,6 +26,8 @@ class GuideConfig:
     start_back_m: float = param(0.15, lo=0.02, hi=0.3, unit="m")
     start_lateral_m: tuple[float, float] = param([0.10, 0.06], lo=-0.15, hi=0.15, unit="m")
     lateral_tremor_std_N: float = param(0.5, lo=0.0, hi=20.0, unit="N")
+    #: (m [kg], b [N*s/m]) across d; empty: the pair's on every axis (M = m I, B = b I)
+    lateral_pair: tuple[float, ...] = param([], lo=0.0, lo_open=True)
 
     def __post_init__(self) -> None:
         check_params(self)
@@ -34,6 +37,24 @@ class GuideConfig:
                 "the board, up)"
             )
         object.__setattr__(self, "start_lateral_m", tuple(float(x) for x in self.start_lateral_m))
+        if self.lateral_pair:
+            if len(self.lateral_pair) != 2:
+                raise ConfigError(
+                    f"lateral_pair = {list(self.lateral_pair)} must be [m, b] (kg, N*s/m) or []"
+                )
+            try:
+                m, b = self.lateral_pair
+                pair = (ADMITTANCE_MASS.check(m, "lateral_pair m"),
+                        ADMITTANCE_DAMPING.check(b, "lateral_pair b"))  # fmt: skip
+            except InputError as exc:  # a configuration's error (its file named by the loader)
+                raise ConfigError(str(exc)) from None
+            object.__setattr__(self, "lateral_pair", pair)
+
+    def admittance(self, m: float, b: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """The diagonals of M [kg] and B [N*s/m] on the task axes (d, then across) for the pair
+        ``(m, b)`` along d."""
+        ml, bl = self.lateral_pair or (m, b)
+        return (m, ml, ml), (b, bl, bl)
 
 
 def load_guide_config(path: str = "guide") -> GuideConfig:

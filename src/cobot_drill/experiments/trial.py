@@ -491,8 +491,8 @@ class TrialBatch:
             emit(i, Event(t, EventKind.SAFETY_STOP, data))
 
         pairs = list(self.pairs)
-        if self.guide is not None:  # M = m I, B = b I
-            pairs = [CartesianPair.diagonal([p.m] * 3, [p.b] * 3) for p in pairs]
+        if self.guide is not None:  # M, B diagonal in the task frame
+            pairs = [CartesianPair.diagonal(*self.guide.admittance(p.m, p.b)) for p in pairs]
         ctrl = Controller(
             spec, self.kin, self.p_start, self.R_tcp, pairs, cfg.safety,
             self.scheduled.pairs, on_stop, stop_ramp_s=cfg.stop_ramp_s, faults=self.faults,

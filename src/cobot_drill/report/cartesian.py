@@ -14,7 +14,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from cobot_drill.analysis.errors import AnalysisError
-from cobot_drill.analysis.loop import Corner
+from cobot_drill.analysis.loop import Corner, corners_from_bounds
 from cobot_drill.analysis.mimo import (
     AXES,
     Admittance3,
@@ -269,3 +269,29 @@ def plot_cartesian(maps: Sequence[CartesianMap], path: str | Path, title: str) -
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
+
+
+def guide_prediction(
+    robot: RobotModel, analysis, scenario, M: Sequence[float], B: Sequence[float]
+) -> str:
+    """One line: the MIMO loop of the robot as simulated (at θ_nom, the board along the drilling
+    axis) with diagonal ``M`` [kg], ``B`` [N*s/m] on the base axes, robustly over ``analysis``'s
+    bounds and for the ``scenario``'s operator (its least-damped oscillatory pole)."""
+    b, d = analysis.bounds, analysis.sampled.delay_samples
+    adm = Admittance3(*(tuple(tuple(float(x) for x in r) for r in np.diag(a)) for a in (M, B)))
+    box = sim_mimo_loop(robot, analysis.controller, scenario.k_e, b.k_h_max, delay_samples=d)
+    robust = all(box.stable(adm, c, scenario.k_e + b.k_h_max) for c in corners_from_bounds(b))
+    own = sim_mimo_loop(robot, analysis.controller, scenario.k_e, scenario.k_h, delay_samples=d)
+    p = own.poles(adm, Corner(scenario.m_h, scenario.b_h + scenario.b_e), scenario.k_eq)
+    osc = p[np.abs(p.imag) >= 2 * np.pi * 1.0]  # the modes of 1 Hz and above
+    top = osc[np.argmax(osc.real)] if osc.size else p[np.argmax(p.real)]
+    verdict = "stable" if np.all(p.real < 0) else "UNSTABLE"
+    diag = ", ".join
+    return (
+        f"  MIMO, robot as simulated (M = diag({diag(f'{x:g}' for x in M)}) kg, B = diag("
+        f"{diag(f'{x:g}' for x in B)}) N·s/m, at theta_nom, the hand passive): this operator "
+        f"{verdict} (least-damped pole of 1 Hz or more σ = {top.real:+.2f} 1/s at "
+        f"{abs(top.imag) / (2 * np.pi):.2f} Hz); over the operator bounds "
+        f"{'robustly stable' if robust else 'NOT robustly stable'}; it has no model of the "
+        "operator's delayed voluntary control (docs/operator.md, 'Hand guiding')"
+    )
