@@ -404,7 +404,7 @@ class MimoLoop:
                     B1=B1,
                 )
                 unit = control.ss(np.zeros((3, 3)), np.eye(3), np.eye(3), np.zeros((3, 3)), s.dt_s)
-                cache[key] = unit * control.ss(Ad, Bd, Cd, Dd, s.dt_s)  # fmt: skip
+                cache[key] = unit * control.ss(Ad, Bd, Cd, Dd, s.dt_s)
         return cache[key]
 
     def controller(self, adm: Admittance3) -> control.StateSpace:
@@ -504,8 +504,7 @@ class PhysicalCartesianPlant(_JacobianTerms):
             raise AnalysisError(f"sensed must be a finite (3, {self.arm.n}), got {s.shape}")
         object.__setattr__(self, "sensed", s)
         if self.contact is not None:
-            object.__setattr__(self, "contact", am._arr(self.contact, (3, self.arm.n),
-                                                        "contact"))  # fmt: skip
+            object.__setattr__(self, "contact", am._arr(self.contact, (3, self.arm.n), "contact"))
 
     @property
     def J_board(self) -> np.ndarray:
@@ -695,9 +694,7 @@ def _tick_maps3(
 # the analysis reads the one ControllerSpec the trials and episodes run.
 
 
-def spec_admittance(
-    spec: ControllerSpec, pair: AdmittancePair | CartesianPair
-) -> Admittance3:  # fmt: skip
+def spec_admittance(spec: ControllerSpec, pair: AdmittancePair | CartesianPair) -> Admittance3:
     """The :class:`Admittance3` of ``spec``'s task frame (``task_axes``, ``axis_modes``) and
     ``pair``: (m, b) on every admittance-controlled axis, or a pair's M, B (held axes: 1)."""
     held = tuple(mode == "held" for mode in spec.axis_modes)

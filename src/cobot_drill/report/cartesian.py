@@ -67,8 +67,7 @@ def sim_mimo_loop(
     terms = scalar.terms
     arm = ArmTerms3(terms.m_tool_kg, arm_mobility(robot, q, robot.tcp_site), dyn.servo.kp,
                     dyn.servo.kd)  # fmt: skip
-    body = physical_mimo_loop(robot, controller, k_e, k_h_max, tangential_n_per_m, q,
-                              delay_samples)  # fmt: skip
+    body = physical_mimo_loop(robot, controller, k_e, k_h_max, tangential_n_per_m, q, delay_samples)
     return MimoLoop(plant, body.env, body.filt, body.sampling, arm, body=body.plant,
                     label=f"{robot.name} as simulated (K at {robot.tcp_site}, the multibody "
                           "arm loaded in 3-D)")  # fmt: skip

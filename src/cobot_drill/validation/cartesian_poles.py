@@ -171,12 +171,12 @@ def cartesian_summary(comparisons: Sequence[PoleComparison]) -> dict:
         **summary(comparisons),
         "boundaries_within_goal": sum(b.within_goal for b in bs),
         "boundaries": len(bs),
-        "max_abs_boundary_rel": max((abs(b.rel) for b in bs if math.isfinite(b.rel)),
-                                    default=math.nan),
+        "max_abs_boundary_rel": max(
+            (abs(b.rel) for b in bs if math.isfinite(b.rel)), default=math.nan
+        ),
         "boundary_goal_rel": BOUNDARY_TOL_REL,
-        "per_direction": {d: summary([c for c in comparisons if c.point.case == d])
-                          for d in dirs},
-    }  # fmt: skip
+        "per_direction": {d: summary([c for c in comparisons if c.point.case == d]) for d in dirs},
+    }
 
 
 def met(comparisons: Sequence[PoleComparison]) -> bool:
