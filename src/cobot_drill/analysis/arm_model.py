@@ -34,26 +34,17 @@ def _arr(x, shape: tuple[int, ...], name: str) -> np.ndarray:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class JointTerms:
-    """The joints' physics in the small-signal model (docs/robot.md).
+    """The joints' physics in the small-signal model (docs/robot.md); rotor_inertia empty: rigid.
+    Velocity-proportional forces c_* [N·m·s/rad] are viscous friction and the Coulomb slope."""
 
-    Attributes:
-        G0: the gravity's stiffness ∂g/∂q of arm and tool at the operating point [N·m/rad]
-            (n, n).
-        c_link: velocity-proportional force on each arm joint (viscous friction and Coulomb slope,
-            rigid joints) [N·m·s/rad] (n).
-        rotor_inertia: the rotors' inertia (elastic joints; empty: rigid) [kg·m²] (n or 0).
-        stiffness, damping: the transmission's spring and damper, rotor to link (elastic) (n).
-        c_rotor: velocity-proportional force on each rotor (viscous friction, Coulomb slope) (n).
-        K_load: the static external loads' stiffness −∂(Jᵀf)/∂q at the operating point (the feed
-            force at the hand, the board's reaction at the bit) [N·m/rad] (n, n; empty: none).
-    """
-
-    G0: np.ndarray
-    c_link: np.ndarray
-    rotor_inertia: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    G0: np.ndarray  # the gravity's stiffness ∂g/∂q of arm and tool [N·m/rad] (n, n)
+    c_link: np.ndarray  # on each arm joint (n)
+    rotor_inertia: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))  # [kg·m²]
+    # the transmission's spring and damper, rotor to link (elastic) (n)
     stiffness: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
     damping: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
-    c_rotor: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    c_rotor: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))  # on each rotor
+    # −∂(Jᵀf)/∂q of the static loads (feed force at the hand, board at the bit) [N·m/rad] (n, n)
     K_load: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self) -> None:
@@ -81,51 +72,28 @@ class JointTerms:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class ArmModel:
-    """The numbers of the small-signal model (docs/robot.md) at one operating point.
+    """The numbers of the small-signal model (docs/robot.md) at one operating point; ``joints``
+    None: ideal rigid joints and the computed-torque servo's ``jpc_map``, else with ``ctrl``."""
 
-    Attributes:
-        M: the controller's joint-space inertia of arm and tool [kg·m², kg·m, kg] (n, n).
-        J_tip: the tip's 6×n Jacobian (linear rows first, base-aligned axes).
-        J_hand: the hand's 6×n Jacobian at its centre of mass.
-        sensed: s_a, Σ m_b J_b,a over the tool's bodies beyond the sensor (hand excluded) (n).
-        u: J⁺ e_a, joint references per metre along the axis (n).
-        tf: per joint (b1, b0, a1, a0) of T_i (n, 4).
-        kp, kd: the servo's gains [1/s², 1/s].
-        axis: the drilling axis (0 = x).
-        hand_gyration_m: the hand's radius of gyration [m] (its rotational inertia m_h·ρ²·I).
-        contact_stiffness_n_per_m: the bit-board contact's stiffness in series with the board.
-        env_mass_kg: mass on the board's side that moves with the tip while in contact (the
-            simulated board's cutting face) [kg]: an environment mass the sensor reads, present
-            where there is a board (k_eq > k_h).
-        site: the tip's name (for reports).
-        jpc_map: the JPC's exact linear map over one tick, xi = [y, w, u_k, u_{k−1}, q, qd] →
-            [y', w', a_lin] (3n, 6n) (:meth:`cobot_drill.control.jpc.JointPositionController.
-            linear_map`): the sampled loop runs the servo as the simulation does.
-        substep_s, substeps: the physics step [s] and steps per JPC tick.
-        joints: the joints' physics (None: ideal rigid joints and the computed-torque servo's
-            map ``jpc_map``, the model of version one).
-        ctrl: the JPC's linear law (:meth:`JointPositionController.small_signal`), with
-            ``joints``.
-    """
-
-    M: np.ndarray
-    J_tip: np.ndarray
-    J_hand: np.ndarray
-    sensed: np.ndarray
-    u: np.ndarray
-    tf: np.ndarray
-    kp: float
-    kd: float
-    axis: int = 0
-    hand_gyration_m: float = math.sqrt(0.4) * 0.04
-    contact_stiffness_n_per_m: float = math.inf
-    env_mass_kg: float = 0.0
-    site: str = "tcp"
+    M: np.ndarray  # the controller's joint-space inertia of arm and tool (n, n)
+    J_tip: np.ndarray  # the tip's 6×n Jacobian (linear rows first, base-aligned axes)
+    J_hand: np.ndarray  # the hand's 6×n Jacobian at its centre of mass
+    sensed: np.ndarray  # Σ m_b J_b,a over the tool's bodies beyond the sensor, hand excluded (n)
+    u: np.ndarray  # J⁺ e_a: joint references per metre along the axis (n)
+    tf: np.ndarray  # (b1, b0, a1, a0) of T_i per joint (n, 4)
+    kp: float  # the servo's gains [1/s²]
+    kd: float  # [1/s]
+    axis: int = 0  # the drilling axis (0 = x)
+    hand_gyration_m: float = math.sqrt(0.4) * 0.04  # rotational inertia m_h·ρ²·I
+    contact_stiffness_n_per_m: float = math.inf  # the bit-board contact, in series with the board
+    env_mass_kg: float = 0.0  # the board face's, moving with the tip in contact (k_eq > k_h)
+    site: str = "tcp"  # the tip's name (for reports)
+    # JointPositionController.linear_map: [y, w, u_k, u_{k−1}, q, qd] → [y', w', a_lin] (3n, 6n)
     jpc_map: np.ndarray | None = None
-    substep_s: float = 0.0005
-    substeps: int = 2
+    substep_s: float = 0.0005  # the physics step
+    substeps: int = 2  # physics steps per JPC tick
     joints: JointTerms | None = None
-    ctrl: JPCSmallSignal | None = None
+    ctrl: JPCSmallSignal | None = None  # JointPositionController.small_signal
 
     def __post_init__(self) -> None:
         if (self.joints is None) != (self.ctrl is None):
@@ -160,14 +128,8 @@ class ArmModel:
     def plant(
         self, corner: Corner, k_eq: float, k_h: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]:
-        """(A, B, B1, C, D, E) of the path from x_ref (and its slope) to F_int.
-
-        Args:
-            corner: the hand's mass m_h = m_eq and damping b_h = b_eq.
-            k_eq: the environment's stiffness [N/m]: k_h at the hand, the rest (the board,
-                in series with the contact) at the tip.
-            k_h: the hand's share of k_eq [N/m].
-        """
+        """(A, B, B1, C, D, E) of the path x_ref (and its slope) → F_int (docs/robot.md); the hand
+        m_eq, b_eq of ``corner`` and k_h [N/m], the board's k_eq − k_h at the tip."""
         if self.joints is not None:
             return _physical_plant(self, corner, k_eq, k_h)
         n = self.n
@@ -231,11 +193,9 @@ def _environment(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
 
 
 def _physical_matrices(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
-    """(M_t, K_x, C, T, S, k_b, jt, jh, s_x) of the multibody model in x = [q (, θ)]: inertia,
-    stiffness (gravity, the static loads, the transmission's springs; not the environment's
-    springs), damping (friction, the transmission's dampers; not the hand), torque input T
-    (N_x, n) of the JPC's output, measured selection S (n, N_x); rigid ideal joints: K_x = C =
-    0, T = M (the computed-torque servo τ = M a), S = I."""
+    """(M_t, K_x, C, T, S, k_b, jt, jh, s_x) in x = [q (, θ)] (docs/robot.md): K_x and C without
+    the environment's, T (N_x, n) the JPC's output, S (n, N_x) what is measured; rigid ideal
+    joints: K_x = C = 0, T = M (τ = M a), S = I."""
     jt_ = arm.joints
     n = arm.n
     Mh, jt, jh, k_b, m_env = _environment(arm, corner, k_eq, k_h)
@@ -365,13 +325,8 @@ def _compliance_ss(arm: ArmModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def reduced_compliance(
     arm: ArmModel, n_pairs: int = 2
 ) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """A low-order C(s) = X/F of :func:`tip_compliance` for the scalar loop terms: the modes
-    with the largest static contribution |r/p| (``n_pairs`` oscillatory pairs or real poles),
-    the others' static contribution as a constant (so C(0) is exact).
-
-    Returns:
-        (num, den) in descending powers of s [m/N].
-    """
+    """(num, den) of C(s) = X/F [m/N] of :func:`tip_compliance` reduced to the ``n_pairs`` modes of
+    largest |r/p|, the others' static share a constant (C(0) exact)."""
     A, bF, cx = _compliance_ss(arm)
     w, V = np.linalg.eig(A)
     left = np.linalg.solve(V, bF)
@@ -444,12 +399,7 @@ def continuous_matrix(
 def _tick_maps(
     arm: ArmModel, corner: Corner, k_eq: float, k_h: float, substeps: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """One JPC tick of the simulated arm as a linear map s' = S s + U u (docs/robot.md): the
-    environment along the axis (:func:`tick_map` with one row).
-
-    Returns:
-        (S, U, Fs, Fu): the map, and the force sensed in the last substep F = Fs s + Fu u.
-    """
+    """(S, U, Fs, Fu) of :func:`tick_map` with the environment along the axis."""
     Mt, Kx, C, T, S, k_b, jt, jh, s_x = _physical_matrices(arm, corner, k_eq, k_h)
     return tick_map(arm, Mt, Kx, C, T, S, (jt, k_b), (jh, k_h, corner.b_eq), s_x, substeps)
 
@@ -464,19 +414,13 @@ def tick_map(
     arm: ArmModel, Mt: np.ndarray, Kx: np.ndarray, C: np.ndarray, T: np.ndarray,
     S: np.ndarray, tip: tuple, hand: tuple, sensed: np.ndarray, substeps: int,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
-    """One JPC tick s' = S s + U u (u the n joint references) and the force sensed in the last
-    substep F = Fs s + Fu u, as the simulation runs it (docs/robot.md): the JPC's exact tick
-    map (rigid ideal joints: ``arm.jpc_map``), MuJoCo's semi-implicit substeps, the springs at
-    the tip every substep, the hand's spring and damper from last tick's sensors held over the
-    tick.
-
-    State s = [z, u_prev, x, v, q_m, q̇_m]: the JPC's states (rigid: y, w) and previous
-    reference, the coordinates and their rates, the joints at the start of the last substep.
+    """(S, U, Fs, Fu): one JPC tick s' = S s + U u (u the n joint references) and the force read
+    in its last substep F = Fs s + Fu u, as the simulation runs it (docs/robot.md, "sampled
+    loop"); s = [z, u_prev, x, v, q_m, q̇_m], the last two the joints at that substep's start.
 
     Args:
         Mt, Kx, C, T, S: :func:`_physical_matrices` (the environment's inertia in M_t).
-        tip: (J_t, K_t): the tip's rows (p, n) and the springs there (p, p) [N/m]; one axis:
-            a row (n,) and a scalar.
+        tip: (J_t, K_t): the tip's rows (p, n), its springs (p, p) [N/m]; one axis: (n,), scalar.
         hand: (J_h, K_h, B_h): the hand's rows, spring [N/m] and damper [N·s/m] (as ``tip``).
         sensed: the inertia the sensor reads over the joints' accelerations (p, n) or (n,).
     """
@@ -571,17 +515,9 @@ def sampled_matrix(
     arm: ArmModel, m: float, b: float, corner: Corner, k_eq: float, k_h: float,
     filt: FilterSettings, sampling: Sampling, plant: SampledPlant | None = None,
 ) -> np.ndarray:  # fmt: skip
-    """The closed loop's transition matrix over one controller sample: the simulation's own
-    discrete structure (:func:`_tick_maps` per JPC tick; the references interpolated or held
-    between samples; the force read during the last tick's last substep; the controller's
-    discrete H and Y; ``delay_samples`` of extra delay on the force).
-
-    State at sample k, before the controller runs: [s (the tick state), x_ref,k−1, H_d's state,
-    v_{k−1}, F_filt,k−1, the d + 1 most recent force samples].
-
-    Args:
-        plant: :func:`sampled_plant` of the same arguments, if already computed.
-    """
+    """The closed loop's transition matrix over one controller sample (docs/robot.md), state
+    [s, x_ref,k−1, H_d's, v_{k−1}, F_filt,k−1, the d + 1 latest forces]; ``plant``:
+    :func:`sampled_plant` of the same arguments, if already computed."""
     num_y, den_y = admittance_digital(m, b, sampling.fs_hz, sampling.admittance_method)
     y0, y1 = num_y / den_y[0]
     d1 = den_y[1] / den_y[0]

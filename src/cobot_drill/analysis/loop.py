@@ -94,18 +94,14 @@ class Corner:
 
 @dataclasses.dataclass(frozen=True)
 class LoopTerms:
-    """What the simulated robot adds to the paper's loop (docs/analysis.md, "Loop terms").
+    """What the simulated robot adds to the paper's loop (docs/analysis.md, "Loop terms"); the
+    defaults are the paper's."""
 
-    Attributes:
-        m_tool_kg: tool mass beyond the force sensor (0: the paper's assumption).
-        compliance: the arm's C(s) = n_C/d_C along the axis [m/N], (num, den) descending, or None.
-        contact_stiffness_n_per_m: the contact in series with k_eq (inf: rigid).
-        m_env_kg: environment mass moving with the tip, added to m_eq (0: the paper's)."""
-
-    m_tool_kg: float = 0.0
+    m_tool_kg: float = 0.0  # tool mass beyond the force sensor
+    # the arm's C(s) = n_C/d_C along the axis [m/N], (num, den) descending, or None
     compliance: tuple[tuple[float, ...], tuple[float, ...]] | None = None
-    contact_stiffness_n_per_m: float = math.inf
-    m_env_kg: float = 0.0
+    contact_stiffness_n_per_m: float = math.inf  # the contact in series with k_eq (inf: rigid)
+    m_env_kg: float = 0.0  # environment mass moving with the tip, added to m_eq
 
     def __post_init__(self) -> None:
         _positive("m_tool_kg", self.m_tool_kg, "kg", allow_zero=True)
@@ -325,9 +321,7 @@ class Loop:
         s = self.sampling
         if s is None:
             raise AnalysisError("the sampled plant needs a sampled loop (sampling is None)")
-        num, den = self.force_path()
-        return sampled_impedance(num, den, s.dt_s, s.ticks_per_sample, s.reference_mode,
-                                 s.sensor_lag_s)  # fmt: skip
+        return sampled_impedance(*self.force_path(), s)
 
     @functools.cached_property
     def charpoly(self) -> CharPoly:

@@ -1,10 +1,5 @@
-"""The arm as a matrix K(s) = J(θ) diag(T_1..T_n)(s) J†(θ) (paper eq. VKVref), its (x, x) entry
-G, and the Cartesian admittance loop closed around its translational block; the stand-ins for
-T_1, T_3, T_5, T_7 and the tangential stiffness are assumptions. A physical arm
-(:class:`PhysicalCartesianPlant`): K = J T(s) J† with T the coupled n×n joint response of its
-multibody model, which the hand and the board load in 3-D. Methods: docs/analysis.md,
-"K(s) and the MIMO loop".
-"""
+"""K(s) = J diag(T_i) J† (paper eq. VKVref; a physical arm: J T J†, T coupled) and the Cartesian
+admittance loop around its translational block (docs/analysis.md, "K(s) and the MIMO loop")."""
 
 from __future__ import annotations
 
@@ -142,12 +137,8 @@ class CartesianPlant(_JacobianTerms):
 
 @dataclasses.dataclass(frozen=True)
 class Environment3:
-    """The hand and the board as 3×3 impedances at one corner (m_h, b_h) and normal stiffness.
-
-    Along ``normal`` (unit, base frame) the one-axis analysis's k_eq: the hand's k_h =
-    min(k_hand, k_eq) and the board's k_eq − k_h, in series with ``contact_stiffness_n_per_m``
-    and moving ``env_mass_kg`` with it; tangential to it the hand's k_h plus ``tangential``
-    [N/m]; the hand is isotropic (m_h I, b_h I)."""
+    """The hand (isotropic) and the board as 3×3 impedances: along ``normal`` (base frame) the
+    hand's k_h = min(k_hand, k_eq), the board's k_eq − k_h; tangential k_h + ``tangential``."""
 
     normal: tuple[float, float, float] = (1.0, 0.0, 0.0)
     k_hand_n_per_m: float = 401.0
@@ -291,11 +282,8 @@ def _t(a: np.ndarray) -> tuple[tuple[float, ...], ...]:
 def force_path(
     K: control.StateSpace, env: tuple[np.ndarray, np.ndarray, np.ndarray], arm: ArmTerms3
 ) -> tuple[np.ndarray, ...]:
-    """(A, B, B1, C, D, E) of the force path from the position reference u (3) to Z u = −F_int:
-    ẋ = A x + B u + B1 u̇, Z u = C x + D u + E u̇ (3-D of docs/analysis.md's Z_c).
-
-    x_K = K u (K strictly proper), the arm's deflection δ: c⁻¹(δ̈ + kd δ̇ + kp δ) = −F_env
-    (with compliance), x = x_K + δ, F_env = M_e ẍ + B_e ẋ + K_e x, −F_int = F_env + m_tool ẍ."""
+    """(A, B, B1, C, D, E): ẋ = A x + B u + B1 u̇, Z u = −F_int = C x + D u + E u̇ of the reference
+    u (3), docs/analysis.md's Z_c in 3-D: x = K u + δ, c⁻¹(δ̈ + kd δ̇ + kp δ) = −F_env."""
     A_k, B_k, C_k, D_k = (np.asarray(x, dtype=float) for x in (K.A, K.B, K.C, K.D))
     if np.any(D_k != 0):
         raise AnalysisError("K must be strictly proper (every T_i is)")
@@ -338,10 +326,8 @@ def force_path(
 @dataclasses.dataclass(frozen=True, eq=False)
 class MimoLoop:
     """The Cartesian admittance loop (docs/analysis.md) over corners and normal stiffnesses;
-    ``sampling`` None: continuous time; ``diagonal_only``: K's (and the compliance's)
-    off-diagonal entries dropped (the coupling's share); ``body``: the multibody arm the hand
-    and the board load (its force path, continuous and per JPC tick, in place of K with
-    ``arm``'s terms; a :class:`PhysicalCartesianPlant` ``plant`` is its own)."""
+    ``diagonal_only``: K's and the compliance's off-diagonal entries dropped; ``body``: the
+    multibody arm the hand and board load, in place of K with ``arm``'s terms."""
 
     plant: CartesianPlant | PhysicalCartesianPlant
     env: Environment3 = dataclasses.field(default_factory=Environment3)
@@ -384,27 +370,14 @@ class MimoLoop:
             if s is not None and self.multibody is not None:
                 Ad, Bd, Cd, Dd = self.multibody.sampled_path(self.env, corner, k_eq, s,
                                                              self.diagonal_only)  # fmt: skip
-                unit = control.ss(np.zeros((3, 3)), np.eye(3), np.eye(3), np.zeros((3, 3)), s.dt_s)
-                cache[key] = unit * control.ss(Ad, Bd, Cd, Dd, s.dt_s)
-                return cache[key]
-            A, B, B1, C, D, E = self.force_path(corner, k_eq)
-            if s is None:
-                cache[key] = control.ss(A, np.hstack([B, B1]), C, np.hstack([D, E]))
             else:
-                Ad, Bd, Cd, Dd = sampled_force_path(
-                    A,
-                    B,
-                    C,
-                    D,
-                    E,
-                    s.dt_s,
-                    s.ticks_per_sample,
-                    s.reference_mode,
-                    s.sensor_lag_s,
-                    B1=B1,
-                )
-                unit = control.ss(np.zeros((3, 3)), np.eye(3), np.eye(3), np.zeros((3, 3)), s.dt_s)
-                cache[key] = unit * control.ss(Ad, Bd, Cd, Dd, s.dt_s)
+                A, B, B1, C, D, E = self.force_path(corner, k_eq)
+                if s is None:
+                    cache[key] = control.ss(A, np.hstack([B, B1]), C, np.hstack([D, E]))
+                    return cache[key]
+                Ad, Bd, Cd, Dd = sampled_force_path(A, B, C, D, E, s, B1=B1)
+            unit = control.ss(np.zeros((3, 3)), np.eye(3), np.eye(3), np.zeros((3, 3)), s.dt_s)
+            cache[key] = unit * control.ss(Ad, Bd, Cd, Dd, s.dt_s)
         return cache[key]
 
     def controller(self, adm: Admittance3) -> control.StateSpace:
@@ -477,16 +450,9 @@ class MimoLoop:
 # --- the physical arm: elastic joints under the LBR-class joint controller -------------------
 @dataclasses.dataclass(frozen=True, eq=False)
 class PhysicalCartesianPlant(_JacobianTerms):
-    """K = J T J† of an arm with physical joints (docs/analysis.md, "K(s) and the MIMO loop"):
-    T(z) the n×n transfer matrix commanded → reported joint positions per JPC tick of the
-    small-signal multibody model ``arm`` (an :class:`~cobot_drill.analysis.arm_model.ArmModel`
-    with joints and controller, or ideal joints and the JPC's ``jpc_map``; free: no hand, no
-    board), dynamically coupled. In the loop the hand and the board load that model itself
-    (:meth:`force_path`, :meth:`sampled_path`): with elastic joints the arm's answer to a force
-    does not separate from K; with ideal ones it is the one-axis sim plant's multibody model
-    loaded in 3-D (:attr:`MimoLoop.body`). ``sensed`` (3, n):
-    Σ m_b J_b of the tool beyond the F_int sensor per base axis; ``sources`` per joint;
-    ``contact`` (3, n): the linear Jacobian of the point the board touches (None: the tip)."""
+    """K = J T J†, T(z) the coupled commanded → reported joints per JPC tick of the free ``arm``
+    (docs/analysis.md, "The physical arm"), which the hand and board load in the loop; ``sensed``
+    (3, n) Σ m_b J_b beyond the sensor; ``contact`` (3, n) where the board touches (None: tip)."""
 
     arm: am.ArmModel
     sensed: np.ndarray
@@ -519,9 +485,8 @@ class PhysicalCartesianPlant(_JacobianTerms):
 
     @functools.cached_property
     def _joint_ss(self) -> control.StateSpace:
-        """T(z): joint references (n) → reported joints (n) over one JPC tick as the simulation
-        runs it (:func:`_tick_maps3` without hand or board: the controller's exact tick map,
-        MuJoCo's substeps), the links at the tick's end (reported through the torque sensors)."""
+        """T(z): joint references → reported joints (the links) per JPC tick, hand- and
+        board-free :func:`_tick_maps3`."""
         arm, n = self.arm, self.arm.n
         free = Environment3(k_hand_n_per_m=0.0, env_mass_kg=0.0)
         S, U, _, _ = _tick_maps3(self, free, Corner(0.0, 0.0), 0.0, None)
@@ -576,10 +541,8 @@ class PhysicalCartesianPlant(_JacobianTerms):
     def _env(
         self, env: Environment3, corner: Corner, k_eq: float, axis: int | None
     ) -> tuple[np.ndarray, ...]:
-        """(M_t, K_x, C, T, S, K_tip, K_hand, B_hand, s3): the model's matrices with the hand's
-        inertia and the board face's mass, the environment's 3×3 at the tip (board, tangential)
-        and at the hand, the sensed inertia rows; ``axis``: every 3×3 reduced to its (a, a)
-        entry (the one-axis model along a)."""
+        """(M_t, K_x, C, T, S, K_tip, K_hand, B_hand, s3) with the hand's and the board face's
+        inertia; ``axis``: every 3×3 reduced to its (a, a) entry (the one-axis model)."""
         k_h, k_b, m_env = env.split(k_eq)
         nv = np.asarray(env.normal)
         nn, eye = np.outer(nv, nv), np.eye(3)
@@ -601,10 +564,8 @@ class PhysicalCartesianPlant(_JacobianTerms):
         return self.J_pinv[:, rows], rows
 
     def _path(self, env: Environment3, corner: Corner, k_eq: float, axis: int | None):
-        """(A, B, B1, C, D, E) of u → Z u = −F_int (continuous; ``axis``: its one-axis model):
-        the free arm with the hand's inertia (``ArmModel.plant``, per input direction), its
-        accelerations M_t0 a = f re-solved with the board face's mass and the environment's
-        springs and dampers added (M_t a = f − ΔK x − ΔC v)."""
+        """(A, B, B1, C, D, E) of u → Z u = −F_int (continuous): ``ArmModel.plant`` per input
+        direction, re-solved with the board's mass, springs, dampers (M_t a = f − ΔK x − ΔC v)."""
         arm, n, nc = self.arm, self.arm.n, self.arm.n_c
         Mt, _, _, _, _, Kt, Kh, Bh, s3 = self._env(env, corner, k_eq, axis)
         free = Corner(corner.m_eq, 0.0)  # the hand's inertia, not its damper
@@ -642,9 +603,8 @@ class PhysicalCartesianPlant(_JacobianTerms):
         self, env: Environment3, corner: Corner, k_eq: float, sampling: Sampling,
         diagonal_only: bool = False,
     ) -> tuple[np.ndarray, ...]:  # fmt: skip
-        """(Ad, Bd, Cd, Dd) of x_ref,k → Z u_{k+1} = −F_int,k+1 (state [s, x_ref,k−1]) as the
-        simulation runs it: the JPC's exact tick map, MuJoCo's semi-implicit substeps, the hand
-        held over a tick and the force read in the last substep (:func:`_tick_maps3`)."""
+        """(Ad, Bd, Cd, Dd) of x_ref,k → Z u_{k+1} = −F_int,k+1, state [s, x_ref,k−1], as the
+        simulation runs it (:func:`_tick_maps3`)."""
         if not diagonal_only:
             return self._sampled(env, corner, k_eq, sampling, None)
         return _block_diag([self._sampled(env, corner, k_eq, sampling, a) for a in range(3)])
@@ -680,18 +640,12 @@ def _tick_maps3(
     plant: PhysicalCartesianPlant, env: Environment3, corner: Corner, k_eq: float,
     axis: int | None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
-    """One JPC tick s' = S s + U u (u the n joint references) and the force F_int (3) sensed in
-    the last substep F = Fs s + Fu u: :func:`cobot_drill.analysis.arm_model.tick_map` with the
-    3-D environment (the board and tangential springs at the tip, the hand's spring and damper
-    at the hand); along one axis it is the one-axis map (tests/test_mimo.py, 1e-9)."""
+    """:func:`cobot_drill.analysis.arm_model.tick_map` with the 3-D environment (F_int (3));
+    along one axis the one-axis map (tests/test_mimo.py, 1e-9)."""
     arm = plant.arm
     Mt, Kx, C, T, S, Kt, Kh, Bh, s3 = plant._env(env, corner, k_eq, axis)
     Jt, Jh = plant.J_board, arm.J_hand[:3]
     return am.tick_map(arm, Mt, Kx, C, T, S, (Jt, Kt), (Jh, Kh, Bh), s3, arm.substeps)
-
-
-# --- Addition (issue 27 item 3, worktree cart3): the controller specification's task frame, so
-# the analysis reads the one ControllerSpec the trials and episodes run.
 
 
 def spec_admittance(spec: ControllerSpec, pair: AdmittancePair | CartesianPair) -> Admittance3:

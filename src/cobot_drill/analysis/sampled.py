@@ -8,6 +8,7 @@ import scipy.linalg
 import scipy.signal
 
 from cobot_drill.analysis.errors import AnalysisError
+from cobot_drill.analysis.settings import Sampling
 
 
 def _strictly_proper_split(
@@ -60,14 +61,14 @@ def _affine_step(
 
 def sampled_force_path(
     A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray | float, E: np.ndarray | float,
-    dt_s: float, ticks_per_sample: int = 2, reference_mode: str = "interpolate",
-    sensor_lag_s: float = 0.0, B1: np.ndarray | None = None,
+    sampling: Sampling, B1: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
     """(Ad, Bd, Cd, Dd) of the force path ẋ = A x + B u + B1 u̇, Z u = C x + D u + E u̇ sampled
     as the controller runs it (docs/analysis.md): s_{k+1} = Ad s_k + Bd q_k, Z u_{k+1} = Cd s_k +
     Dd q_k, s = [x, q_{k−1}]; q the reference samples (p), B (n, p) or (n,) for one input."""
-    n_t = int(ticks_per_sample)
-    dt = dt_s / n_t
+    sensor_lag_s, reference_mode = sampling.sensor_lag_s, sampling.reference_mode
+    n_t = int(sampling.ticks_per_sample)
+    dt = sampling.dt_s / n_t
     if not 0.0 <= sensor_lag_s < dt:
         raise AnalysisError(f"sensor_lag_s = {sensor_lag_s} must lie in [0, {dt}) s")
     if reference_mode not in ("interpolate", "hold"):
@@ -113,21 +114,13 @@ def sampled_force_path(
 
 
 def sampled_impedance(
-    num: np.ndarray,
-    den: np.ndarray,
-    dt_s: float,
-    ticks_per_sample: int = 2,
-    reference_mode: str = "interpolate",
-    sensor_lag_s: float = 0.0,
-) -> tuple[np.ndarray, np.ndarray]:
-    """(zeros, poles, gain) of Z_d(z) = −F_k/x_ref,k of Z_c = num/den [N/m] (docs/analysis.md).
-
-    ``dt_s``: the sample period [s]; ``sensor_lag_s`` in [0, dt_s/ticks_per_sample). Zeros and
-    poles from the state-space form: accurate also for poles clustered near z = 1."""
+    num: np.ndarray, den: np.ndarray, sampling: Sampling
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """(zeros, poles, gain) of Z_d(z) = −F_k/x_ref,k of Z_c = num/den [N/m] (docs/analysis.md),
+    from the state-space form: accurate also for poles clustered near z = 1."""
     r, d, D, E = _strictly_proper_split(num, den)
     A, B, C = _companion(r, d)
-    Ad, Bd, Cd, Dd = sampled_force_path(A, B, C, D, E, dt_s, ticks_per_sample, reference_mode,
-                                        sensor_lag_s)  # fmt: skip
+    Ad, Bd, Cd, Dd = sampled_force_path(A, B, C, D, E, sampling)
     zeros, poles, gain = scipy.signal.ss2zpk(Ad, Bd, Cd, Dd)
     # F = z^{-1}·(the system's output): one more pole at z = 0.
     return np.asarray(zeros), np.concatenate([np.asarray(poles), [0.0]]), float(gain)
