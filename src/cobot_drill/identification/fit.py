@@ -95,14 +95,10 @@ def fit_tf21(
     sk_iterations: int = 5,
     sigma_floor: float = 1e-4,
 ) -> Fit21:
-    """Fit a 2/1 transfer function to measured points (Levy, then Sanathanan–Koerner).
-
-    Args:
-        sigma: absolute uncertainty of each H (None: equal weights).
-        sigma_floor: relative uncertainty below which points are not weighted up further [-]
-            (noise-free simulation gives σ ≈ 1e-15).
-    Raises FitError: fewer than 3 points, non-finite data, unknown residual, or no stable fit.
-    """
+    """Fit a 2/1 transfer function to measured points (Levy, then Sanathanan–Koerner);
+    ``sigma`` each H's absolute uncertainty (None: equal weights), ``sigma_floor`` the relative
+    one below which points weigh no more (a noise-free simulation gives σ ≈ 1e-15). FitError:
+    fewer than 3 points, non-finite data, unknown residual, or no stable fit."""
     f = np.asarray(f_hz, dtype=float)
     H = np.asarray(H, dtype=complex)
     if f.shape != H.shape or f.ndim != 1 or f.size < 3:

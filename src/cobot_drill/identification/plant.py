@@ -72,21 +72,24 @@ def configured_plant(
     return plant_from_fits(joints, k_all, f"{robot.name}: configured T_i at {site}", site)
 
 
-def tool_mass_beyond_sensor(robot: RobotModel) -> float:
-    """Mass [kg] of the bodies between the F_int sensor and the contact (the F/T adapter's
-    subtree: adapter, drill, handle), the operator's hand excluded: MuJoCo's force sensor reads the
-    force on this subtree minus its inertia."""
-    m = robot.mj_model
-    sensor = m.body(C.BODY_FT_ADAPTER).id
-    hand = m.body(C.BODY_HAND).id
-    total = 0.0
+def _tool_bodies(m: mujoco.MjModel) -> list[int]:
+    """The F/T adapter's subtree (adapter, drill, handle), the operator's hand excluded."""
+    sensor, hand = m.body(C.BODY_FT_ADAPTER).id, m.body(C.BODY_HAND).id
+    out = []
     for b in range(1, m.nbody):
         a = b
         while a not in (0, sensor):
             a = int(m.body_parentid[a])
         if a == sensor and b != hand:
-            total += float(m.body_mass[b])
-    return total
+            out.append(b)
+    return out
+
+
+def tool_mass_beyond_sensor(robot: RobotModel) -> float:
+    """Mass [kg] of :func:`_tool_bodies`: MuJoCo's force sensor reads the force on them minus
+    their inertia."""
+    m = robot.mj_model
+    return sum(float(m.body_mass[b]) for b in _tool_bodies(m))
 
 
 def arm_mobility(robot: RobotModel, q: np.ndarray, site: str) -> np.ndarray:
@@ -119,37 +122,19 @@ def arm_compliance(
 
 @dataclasses.dataclass(frozen=True)
 class SimPlantOptions:
-    """Which assumptions of the paper the analysis drops to describe the robot as simulated.
+    """Which assumptions of the paper the analysis drops to describe the robot as simulated
+    (docs/identification.md); each True keeps that part of the robot as simulated."""
 
-    Attributes:
-        point: where G is taken: ``"control"`` (the robot's tool point, where the loop commands,
-            measures and touches: the iiwa's bit tip) or ``"paper"`` (the robot's reference site,
-            the paper's point).
-        tool_mass: the tool's mass beyond the F_int sensor as equivalent mass of the force path.
-        arm_compliance: the JPC-held arm's compliance in series with the environment.
-        multibody: the arm, tool and hand as the small-signal multibody model (all joints; the
-            hand's inertia loads the servo in every direction) instead of the scalar terms.
-        contact: the bit-board contact's own stiffness (MuJoCo's soft contact) in series.
-        board_mass: the mass of the board's cutting face, which moves with the tip while in
-            contact (an environment mass; the paper's Z_e = k_e/s has none).
-        sampled: the sampled loop of the controller specification (else continuous time).
-        sensor_timing: with ``sampled``, the force read one physics substep before the sample
-            instant, as MuJoCo computes the sensors at the start of a tick's last substep.
-        operating_point_m: linearise with the tip this far beyond its nominal position along the
-            axis [m] (an episode's feed force presses the bit preload/k_eq into the board).
-        delay_samples: extra delay in whole controller samples (with ``sampled``).
-    """
-
-    point: str = "control"
-    tool_mass: bool = True
-    arm_compliance: bool = True
-    multibody: bool = True
-    contact: bool = True
-    board_mass: bool = True
-    sampled: bool = True
-    sensor_timing: bool = True
-    operating_point_m: float = 0.0
-    delay_samples: int = 0
+    point: str = "control"  # where G is taken: the tool point (the iiwa's bit tip) or "paper"
+    tool_mass: bool = True  # the tool's mass beyond the F_int sensor in the force path
+    arm_compliance: bool = True  # the JPC-held arm's compliance in series with the environment
+    multibody: bool = True  # the small-signal multibody arm, tool and hand, not scalar terms
+    contact: bool = True  # the bit-board contact's own stiffness (MuJoCo's soft contact)
+    board_mass: bool = True  # the board's cutting face moving with the tip (Z_e = k_e/s has none)
+    sampled: bool = True  # the controller specification's sampled loop (else continuous)
+    sensor_timing: bool = True  # sampled: the force read one physics substep before the sample
+    operating_point_m: float = 0.0  # tip beyond nominal along the axis (a feed force's preload)
+    delay_samples: int = 0  # extra delay in whole controller samples (with sampled)
 
     def __post_init__(self) -> None:
         if self.point not in ("control", "paper"):
@@ -212,18 +197,10 @@ def sim_loop(
     k_h_max: float = 401.0,
     q0: np.ndarray | None = None,
 ) -> LoopModel:
-    """The loop model of ``robot`` as simulated, with the assumptions of ``options`` dropped
-    (default all: the full robot as simulated; :data:`PAPER_ASSUMPTIONS`: the paper's analysis),
-    at the pose ``q0`` (default the nominal configuration; the JPC reset there).
-
-    Args:
-        controller: default ``scenarios/controller.toml``.
-        k_e: the board's stiffness for the contact's measurement [N/m].
-        k_h_max: the multibody model's hand stiffness is min(k_h_max, k_eq) [N/m] (the rest of
-            k_eq is the board's).
-        q0: the pose [rad] (the episodes' start; the operating point is ``operating_point_m``
-            beyond it).
-    """
+    """The loop model of ``robot`` as simulated at the pose ``q0`` [rad] (default θ_nom; the JPC
+    reset there), the assumptions of ``options`` dropped (default all; :data:`PAPER_ASSUMPTIONS`:
+    the paper's analysis); ``k_e`` [N/m] the board's for the contact's measurement, the hand
+    min(``k_h_max``, k_eq) [N/m]."""
     o = options or SimPlantOptions()
     controller = controller or load_controller_spec()
     dynamics = dynamics or load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
@@ -285,11 +262,7 @@ def simulation_steps(
     controller: ControllerSpec | None = None,
 ) -> list[LoopModel]:
     """The steps from the paper's analysis to the robot as simulated, one assumption at a time
-    (the report's step-by-step table): the paper's G; G at the control point; the tool's mass;
-    the arm's compliance (scalar); the multibody arm, tool and hand; the contact; the sampled
-    loop as the simulation runs it (the controller's rate, the references per 1 ms JPC tick, the
-    servo's held torque and physics substeps, the sensors read one substep early); the episodes'
-    operating point (the bit pressed ``preload_N``/k_eq into the board)."""
+    (the report's step-by-step table, labelled below)."""
     controller = controller or load_controller_spec()
     o = PAPER_ASSUMPTIONS
     steps: list[tuple[str, SimPlantOptions]] = [
@@ -366,14 +339,10 @@ def sensed_rows(robot: RobotModel, q: np.ndarray, data: mujoco.MjData | None = N
     d = mujoco.MjData(m) if data is None else data
     robot.place(d, q)
     mujoco.mj_forward(m, d)
-    sensor, hand = m.body(C.BODY_FT_ADAPTER).id, m.body(C.BODY_HAND).id
     rows = np.zeros((3, robot.n_joints))
     jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
-    for b in range(1, m.nbody):
-        anc = b
-        while anc not in (0, sensor):
-            anc = int(m.body_parentid[anc])
-        if anc != sensor or b == hand or m.body_mass[b] == 0:
+    for b in _tool_bodies(m):
+        if m.body_mass[b] == 0:
             continue
         mujoco.mj_jacBodyCom(m, d, jacp, jacr, b)
         rows += m.body_mass[b] * jacp[:, robot.arm_dof_adr]

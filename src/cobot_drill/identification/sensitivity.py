@@ -102,13 +102,9 @@ def assumption_variants(spec: RobotSpec) -> list[tuple[str, RobotSpec]]:
 
 @dataclasses.dataclass(frozen=True)
 class Sensitivity:
-    """The study's numbers (b_min [N·s/m] per (m, corner) key of :func:`b_min_row`).
-
-    Attributes:
-        stiffness, damping: (scale, J2's value [N·m/rad], [N·m·s/rad], row) per scale.
-        tool, tool_ideal: (extra kg, tool mass beyond the sensor [kg], row), physical / ideal.
-        assumptions, servo: (label, row); servo: the JPC's motor loop, stiff or damped.
-    """
+    """The study's numbers, rows of b_min [N·s/m] per (m, corner) key of :func:`b_min_row`:
+    ``stiffness``, ``damping`` (scale, J2's value, row); ``tool``, ``tool_ideal`` (extra kg, tool
+    mass beyond the sensor [kg], row); ``assumptions``, ``servo`` (stiff or damped) (label, row)."""
 
     robot: str
     stiffness: tuple

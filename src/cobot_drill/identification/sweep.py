@@ -47,16 +47,11 @@ class IdentificationError(InputError):
 
 @dataclasses.dataclass(frozen=True)
 class SweepConfig:
-    """Settings of a sine-sweep identification (each one's role: docs/identification.md).
-
-    Attributes:
-        amplitude_deg: peak deviation of the reference [deg]; ``fmin``, ``fmax`` [Hz] in (0, 500).
-        periods, multisine_periods: measured periods per run (≥ 2: their spread is the error).
-        settle_periods, settle_time_constants: discarded before measuring (≥ 1, ≥ 5).
-        ramp_periods: a stepped sine's raised-cosine fade-in (None: 2 on elastic joints, else 0).
-        torque_fraction: share of the torque headroom (limit minus gravity at q0) a stepped sine
-            may use (0: never lowered); ``workers``: processes (0: one per CPU).
-    """
+    """Settings of a sine-sweep identification (each one's role: docs/identification.md):
+    ``amplitude_deg`` the reference's peak; ``periods``, ``multisine_periods`` measured per run
+    (their spread is the error), the ``settle_*`` ones discarded before; ``ramp_periods`` a stepped
+    sine's fade-in (None: 2 on elastic joints, else 0); ``torque_fraction`` of the headroom
+    (limit minus gravity at q0) a stepped sine may use (0: never lowered); ``workers`` 0: all."""
 
     joints: tuple[int, ...] = param([2, 4, 6], lo=1, hi=C.N_ARM)
     amplitude_deg: float = param(0.5, **SWEEP_AMPLITUDE.meta)
@@ -136,14 +131,9 @@ class SweepRig:
 
 @dataclasses.dataclass(frozen=True)
 class Experiment:
-    """One simulation run: joint ``joint`` excited at lines ``n·f0`` (stepped sine: one line).
-
-    Attributes:
-        period_samples: samples of one period of f0 (f0 = 1000/period_samples Hz).
-        amps, phases: of each line [rad]; ``kind``: "sine" or "multisine".
-        settle_samples, ramp_samples: discarded whole periods; raised-cosine fade-in before them.
-        retries: runs again at half the amplitude allowed when the torque saturates.
-    """
+    """One simulation run: ``joint`` excited at lines n·f0 (f0 = 1000/period_samples Hz; stepped
+    sine: one line) with ``amps``, ``phases`` [rad]; ``settle_samples`` whole periods discarded
+    after a ``ramp_samples`` fade-in; ``retries`` at half the amplitude on torque saturation."""
 
     joint: int
     period_samples: int
@@ -187,14 +177,9 @@ class Experiment:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class ExperimentResult:
-    """Measured lines of one :class:`Experiment`.
-
-    Attributes:
-        H: θ_i/θ_i^ref at the lines; ``H_std``: std over periods / √P; ``distortion`` [-].
-        u, y: reference and response deviation at 1 kHz [rad] (``keep_series``; else None).
-        H_link: elastic joints: the link's θ_i/θ_i^ref (else None).
-        amplitude_rad: the amplitude measured (lower than planned after a saturated run).
-    """
+    """Measured lines of one :class:`Experiment`: ``H`` θ_i/θ_i^ref, ``H_std`` std over periods
+    / √P; ``u``, ``y`` reference and response deviation at 1 kHz [rad] (``keep_series``, else
+    None); ``H_link`` the elastic joints' link; ``amplitude_rad`` (lower after a saturated run)."""
 
     joint: int
     freqs_hz: np.ndarray
@@ -283,14 +268,9 @@ def _slowest_time_constant(
 
 @dataclasses.dataclass(frozen=True)
 class TorqueBudget:
-    """What the motors can spend on an excitation at q0, per joint (n,).
-
-    Attributes:
-        inertia: the mass matrix's diagonal [kg·m²] (elastic: plus the rotor's); ``gravity``,
-            ``tau_max`` [N·m].
-        link_decay_s: elastic joints: the links' decay time 2 M_ii / D, motors held [s].
-        elastic: elastic joints: (B, K, D) (3, n); ``mass_matrix``: the links' M(q0) (n, n).
-    """
+    """What the motors can spend on an excitation at q0, per joint (n,): ``inertia`` M_ii
+    [kg·m²] (elastic: plus the rotor's), ``gravity``, ``tau_max`` [N·m]; elastic joints only:
+    ``link_decay_s`` 2 M_ii / D (motors held), (B, K, D) ``elastic`` (3, n), ``mass_matrix``."""
 
     inertia: np.ndarray
     gravity: np.ndarray
