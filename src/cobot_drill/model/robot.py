@@ -287,27 +287,15 @@ class JointControl:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class RobotModel:
-    """Read-only description of the simulated robot: MuJoCo scene + Pinocchio robot (arm + tool).
-
-    Attributes:
-        qpos_adr, dof_adr: the measured arm joints in ``mj_model`` (elastic joints: the links as
-            the torque sensors estimate them, what FRI reports; docs/robot.md).
-        q_lower, q_upper [rad], tau_max [N*m], qd_max [rad/s] (None: not enforced): joint limits.
-        tcp_site: the tool point; ``ref_site``: the Jacobian point of the k_i.
-        q_nom: nominal configuration [rad]; ``drilling_axis``: base axis of the tool motion.
-        joint_dynamics: the JPC's reference-dynamics file (in ``scenarios/``).
-        scene_xml: the scene as one MJCF document for a ``[variant]``; None: the file.
-        link_*_adr: the arm's link joints (None: the measured ones); ``rotor_*_adr``: elastic
-            joints' motor rotors (None: rigid).
-        motor_offset: elastic joints' encoder offset K⁻¹ g(q_nom) [rad], so motors placed at
-            ``q_nom`` hold the links at rest there; None: rigid.
-        pristine_scene: an unchanged compiled copy for :meth:`new_scene_model` (None: compile).
-    """
+    """Read-only description of the simulated robot: MuJoCo scene + Pinocchio robot (arm + tool);
+    joint limits in [rad], [N*m], [rad/s] (qd_max None: not enforced)."""
 
     mj_model: mujoco.MjModel
     pin_model: pin.Model
     scene_path: Path
     robot_path: Path
+    # the measured arm joints in mj_model (elastic: the links as the torque sensors estimate them,
+    # what FRI reports; docs/robot.md)
     qpos_adr: np.ndarray
     dof_adr: np.ndarray
     actuator_ids: np.ndarray
@@ -316,20 +304,21 @@ class RobotModel:
     tau_max: np.ndarray
     name: str = "iiwa7"
     joint_names: tuple[str, ...] = C.ARM_JOINTS
-    tcp_site: str = C.SITE_TCP
-    ref_site: str = C.SITE_PAPER_REF
+    tcp_site: str = C.SITE_TCP  # the tool point
+    ref_site: str = C.SITE_PAPER_REF  # the Jacobian point of the k_i
     q_nom: np.ndarray = dataclasses.field(default_factory=lambda: C.THETA_NOM)
-    drilling_axis: int = 0
-    joint_dynamics: str = "joint_dynamics"
+    drilling_axis: int = 0  # base axis of the tool motion
+    joint_dynamics: str = "joint_dynamics"  # the JPC's reference-dynamics file in scenarios/
     qd_max: np.ndarray | None = None
-    scene_xml: str | None = None
+    scene_xml: str | None = None  # the scene as one MJCF document for a [variant]; None: the file
     joint_physics: JointPhysics | None = None
-    link_qpos_adr: np.ndarray | None = None
+    link_qpos_adr: np.ndarray | None = None  # the arm's link joints (None: the measured ones)
     link_dof_adr: np.ndarray | None = None
-    rotor_qpos_adr: np.ndarray | None = None
+    rotor_qpos_adr: np.ndarray | None = None  # elastic joints' motor rotors (None: rigid)
     rotor_dof_adr: np.ndarray | None = None
+    # elastic joints' encoder offset K⁻¹ g(q_nom) [rad]: motors at q_nom hold the links at rest
     motor_offset: np.ndarray | None = None
-    pristine_scene: mujoco.MjModel | None = None
+    pristine_scene: mujoco.MjModel | None = None  # a compiled copy for new_scene_model
     joint_control: JointControl | None = None
 
     def new_scene_model(self) -> mujoco.MjModel:

@@ -72,23 +72,16 @@ class UrdfSource:
 @dataclasses.dataclass(frozen=True)
 class VariantSpec:
     """Edits of an MJCF robot and its scene, made in code on the same files (``[variant]``):
-    a scenario that imposes assumptions a simulation can impose (the paper's, for instance).
+    the assumptions a simulation can impose (the paper's, for instance); 0 or "": unchanged."""
 
-    Attributes:
-        tool_point: a site to which the bit tip, the handle's line and the board move ("": keep).
-        tool_mass: the mass of the tool beyond the F_int sensor: "beyond_sensor" (unchanged: the
-            sensor reads its inertia too), "before_sensor" (moved to the sensor's parent: the arm
-            carries the same load, the sensor reads contact only) or "none" (removed).
-        timestep_s, contact_timeconst_s: physics step (divides 1 ms) and bit-board solref time
-            constant (at least two steps) [s]; 0: unchanged.
-        tool_extra_kg: mass added at the drill's centre of mass (inertia scaled), in simulation
-            and the controller's model alike [kg]; negative removes mass.
-    """
-
-    tool_point: str = ""
+    tool_point: str = ""  # a site to which the bit tip, the handle's line and the board move
+    # the tool's mass beyond the F_int sensor: unchanged (the sensor reads its inertia too), moved
+    # to the sensor's parent (the sensor reads contact only) or removed
     tool_mass: str = param("beyond_sensor", choices=("beyond_sensor", "before_sensor", "none"))
-    timestep_s: float = param(0.0, lo=0.0, hi=0.001, unit="s")
+    timestep_s: float = param(0.0, lo=0.0, hi=0.001, unit="s")  # physics step, divides 1 ms
+    # the bit-board solref time constant (at least two steps)
     contact_timeconst_s: float = param(0.0, lo=0.0, hi=0.01, unit="s")
+    # at the drill's centre of mass (inertia scaled), simulation and controller alike; < 0 removes
     tool_extra_kg: float = param(0.0, lo=-1.5, hi=20.0, unit="kg")
 
     def __post_init__(self) -> None:
@@ -103,35 +96,28 @@ class VariantSpec:
 
 @dataclasses.dataclass(frozen=True)
 class RobotSpec:
-    """One robot (``scenarios/robots/<name>.toml``, table ``[robot]`` and, for URDFs, ``[urdf]``).
-
-    Attributes:
-        source: ``"mjcf"`` (``robot_file``, ``scene_file`` in models/) or ``"example-robot-data"``.
-        ref_site: the Jacobian point of the k_i; ``q_nom`` [rad]; ``drilling_axis`` (0 = x).
-        plant: the maps' default G: ``"paper"`` (identified, the iiwa only) or ``"model"``
-            (Σ k_i T_i of ``joint_dynamics`` at ``q_nom``).
-        qd_max_deg_s: joint speed limits [deg/s] (data sheet) the safety layer enforces.
-        joint_physics: the robot whose ``[joint_physics]`` this one uses ("": its own, if any);
-            ``physics``: parsed (None: ideal); ``control``: ``[joint_control]`` (docs/jpc.md).
-    """
+    """One robot (``scenarios/robots/<name>.toml``: ``[robot]`` and, for URDFs, ``[urdf]``)."""
 
     name: str
+    # mjcf: robot_file and scene_file in models/
     source: str = param("mjcf", choices=("mjcf", "example-robot-data"))
     robot_file: str = ""
     scene_file: str = ""
     joints: tuple[str, ...] = param([])
     tcp_site: str = "tcp"
-    ref_site: str = "tcp"
+    ref_site: str = "tcp"  # the Jacobian point of the k_i
     q_nom: tuple[float, ...] = param([], lo=-6.3, hi=6.3, unit="rad")
-    drilling_axis: int = param(0, lo=0, hi=2)
+    drilling_axis: int = param(0, lo=0, hi=2)  # 0 = x
     joint_dynamics: str = "joint_dynamics"
+    # the maps' default G: the paper's (identified, the iiwa only) or Σ k_i T_i of joint_dynamics
     plant: str = param("model", choices=("paper", "model"))
+    # joint speed limits (data sheet) the safety layer enforces
     qd_max_deg_s: tuple[float, ...] = param([], lo=1.0, hi=1000.0, unit="deg/s")
     urdf: UrdfSource | None = None
     variant: VariantSpec | None = None
-    joint_physics: str = ""
-    physics: JointPhysics | None = None
-    control: JointControl | None = None
+    joint_physics: str = ""  # the robot whose [joint_physics] this one uses ("": its own, if any)
+    physics: JointPhysics | None = None  # parsed (None: ideal)
+    control: JointControl | None = None  # [joint_control] (docs/jpc.md)
 
     def __post_init__(self) -> None:
         check_params(self)
