@@ -196,12 +196,7 @@ from cobot_drill.report.compare import (
     plot_normalised_signals,
     results_record,
 )
-from cobot_drill.report.maps import (
-    pairs_of,
-    scenario_cost_plant,
-    scenario_models,
-    scenario_of,
-)
+from cobot_drill.report.maps import pairs_of, scenario_cost_plant, scenario_models, scenario_of
 from cobot_drill.report.sets import format_table, prediction_vs_trials, write_set
 
 if __name__ == "__main__":

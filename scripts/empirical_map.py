@@ -88,17 +88,9 @@ def build_parser() -> cli.Parser:
         help=f"episode length [s] (the pulse at {_EP['pulse_at_s']:g} s, {_EP['fit_delay_s']:g} s "
         f"delay, then at least {MIN_FIT_S:g} s to fit the mode: 3 periods at 2 Hz)",
     )
+    p.add_argument("--preload", type=FEED_FORCE, default=_EP["preload_N"], help="feed force [N]")
     p.add_argument(
-        "--preload",
-        type=FEED_FORCE,
-        default=_EP["preload_N"],
-        help="feed force [N]",
-    )
-    p.add_argument(
-        "--latency-ms",
-        type=COMMAND_LATENCY,
-        default=0,
-        help="extra command latency [ms]",
+        "--latency-ms", type=COMMAND_LATENCY, default=0, help="extra command latency [ms]"
     )
     cli.add_runner_arguments(p, "local")
     p.add_argument(

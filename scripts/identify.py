@@ -75,16 +75,10 @@ def build_parser() -> cli.Parser:
     p.add_argument("--fmin", type=FREQUENCY, default=d["fmin"], help="lowest frequency [Hz]")
     p.add_argument("--fmax", type=FREQUENCY, default=d["fmax"], help="highest frequency [Hz]")
     p.add_argument(
-        "--nfreq",
-        type=SWEEP_FREQUENCIES,
-        default=d["nfreq"],
-        help="log-spaced frequencies",
+        "--nfreq", type=SWEEP_FREQUENCIES, default=d["nfreq"], help="log-spaced frequencies"
     )
     p.add_argument(
-        "--periods",
-        type=SWEEP_PERIODS,
-        default=d["periods"],
-        help="measured periods per run",
+        "--periods", type=SWEEP_PERIODS, default=d["periods"], help="measured periods per run"
     )
     p.add_argument(
         "--multisine-below-hz",

@@ -16,11 +16,7 @@ import scipy.signal
 from cobot_drill.analysis.errors import AnalysisError
 from cobot_drill.analysis.loop import Corner, check_pair, first_stable_b
 from cobot_drill.analysis.settings import FilterSettings, Sampling
-from cobot_drill.control.filters import (
-    admittance_digital,
-    admittance_parts,
-    butterworth_digital,
-)
+from cobot_drill.control.filters import admittance_digital, admittance_parts, butterworth_digital
 from cobot_drill.control.jpc import JPCSmallSignal
 
 

@@ -77,9 +77,7 @@ def save(ax: Axes, path: str | Path | None, dpi: int = 120) -> Axes:
 
 
 def mark_sets(
-    ax: Axes,
-    sets: Mapping[str, AdmittanceSet],
-    pairs: Mapping[str, AdmittanceSet] | None = None,
+    ax: Axes, sets: Mapping[str, AdmittanceSet], pairs: Mapping[str, AdmittanceSet] | None = None
 ) -> None:
     """The paper's sets (black stars) and ``pairs`` (:data:`PAIR_STYLE`), labelled inside the axes
     (below-left near the top or right edge, never into the title)."""

@@ -14,14 +14,7 @@ from scipy import optimize, signal, stats
 
 from cobot_drill.errors import CobotDrillError
 
-__all__ = [
-    "ModalError",
-    "ModeEstimate",
-    "ModeVerdict",
-    "NoModeError",
-    "classify",
-    "estimate_mode",
-]
+__all__ = ["ModalError", "ModeEstimate", "ModeVerdict", "NoModeError", "classify", "estimate_mode"]
 
 _TWO_PI = 2.0 * math.pi
 _TIE_RTOL = 0.10  # modes within 10 % of the largest energy are tied: the least damped wins

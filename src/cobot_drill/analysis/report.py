@@ -128,8 +128,4 @@ def transparency_report(
     }
 
 
-__all__ = [
-    "curves_entry",
-    "stability_report",
-    "transparency_report",
-]
+__all__ = ["curves_entry", "stability_report", "transparency_report"]

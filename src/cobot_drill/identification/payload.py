@@ -188,11 +188,7 @@ def model_tip_stiffness(
 
 
 def simulated_tip_stiffness(
-    robot: RobotModel,
-    f_hz: float,
-    force_N: float = 5.0,
-    periods: int = 4,
-    settle_s: float = 1.5,
+    robot: RobotModel, f_hz: float, force_N: float = 5.0, periods: int = 4, settle_s: float = 1.5
 ) -> complex:
     """The tip's stiffness F/X along the axis at ``f_hz`` [N/m] (complex; 0 Hz: static),
     measured in the simulation: the JPC holds θ_nom, a force ``force_N``·sin(2πft) along the

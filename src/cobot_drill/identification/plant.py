@@ -56,10 +56,7 @@ def unmodelled_k(k_all: np.ndarray, joints: set[int] | dict) -> float:
 
 
 def configured_plant(
-    robot: RobotModel,
-    dynamics: JointDynamics,
-    q: np.ndarray | None = None,
-    site: str | None = None,
+    robot: RobotModel, dynamics: JointDynamics, q: np.ndarray | None = None, site: str | None = None
 ) -> Plant:
     """The G the configured JPC is built to give: Σ k_i T_i of the reference dynamics, over the
     joints that move ``site`` along the axis (:meth:`Kinematics.moving_joints`), at ``q``
@@ -102,10 +99,7 @@ def arm_mobility(robot: RobotModel, q: np.ndarray, site: str) -> np.ndarray:
 
 
 def arm_compliance(
-    robot: RobotModel,
-    dynamics: JointDynamics,
-    q: np.ndarray | None = None,
-    site: str | None = None,
+    robot: RobotModel, dynamics: JointDynamics, q: np.ndarray | None = None, site: str | None = None
 ) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """(num, den) of the JPC-held arm's compliance C(s) = X/F [m/N] along the axis at ``site``:
     c/(s² + Kd s + Kp), c = (J M⁻¹ Jᵀ)_aa (rigid ideal joints), else the multibody model's
@@ -266,7 +260,7 @@ def simulation_steps(
     controller = controller or load_controller_spec()
     o = PAPER_ASSUMPTIONS
     steps: list[tuple[str, SimPlantOptions]] = [
-        ("G at the control point", dataclasses.replace(o, point="control")),
+        ("G at the control point", dataclasses.replace(o, point="control"))
     ]
     o = steps[-1][1]
     for label, change in (

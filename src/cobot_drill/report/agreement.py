@@ -119,7 +119,4 @@ def step_table(
         d = p.b_sim - per[k][last][0]
         cells.append(f"{p.b_sim:.1f} ± {p.b_sim_halfwidth:.1f} ({d:+.1f})")
     rows.append(("simulation (episodes, σ = 0)", *cells))
-    return [
-        Paragraph(title),
-        Table(("step", *[f"b_min, {k}" for k in keys]), tuple(rows)),
-    ]
+    return [Paragraph(title), Table(("step", *[f"b_min, {k}" for k in keys]), tuple(rows))]

@@ -243,12 +243,7 @@ class RunDir:
     """
 
     def __init__(
-        self,
-        final: Path,
-        partial: Path,
-        explicit: bool,
-        created: list[Path],
-        mujoco_log: bool,
+        self, final: Path, partial: Path, explicit: bool, created: list[Path], mujoco_log: bool
     ) -> None:
         self.final = final
         self.path = partial

@@ -209,9 +209,7 @@ def boundary_report(bmap: BoundaryMap) -> dict[str, Any]:
 
 
 def plot_boundary_map(
-    bmap: BoundaryMap,
-    path: str | Path | None = None,
-    mark: Callable[[Axes], None] | None = None,
+    bmap: BoundaryMap, path: str | Path | None = None, mark: Callable[[Axes], None] | None = None
 ) -> tuple[Axes, Axes]:
     """The two Axes: simulated b_min(m) with brackets over the analytic curves, below the offset
     from the reference with the goal band; ``mark(ax)`` adds marks before the legend."""
