@@ -170,10 +170,8 @@ _CONTACT: dict[tuple[str, float], float] = {}
 
 
 def _contact_stiffness(robot: RobotModel, k_e: float) -> float:
-    """The bit-board contact's own stiffness, measured once per robot definition file (a
-    definition changed in code - a study's joint physics or tool - uses its file's: MuJoCo's soft
-    contact depends a little on the arm holding it, by less than 0.1 % of k_eq in series with the
-    board, and a soft variant's links can ring longer than the measurement's settling check)."""
+    """The bit-board contact's own stiffness [N/m], measured once per robot definition file (why:
+    docs/identification.md, "G and the robot as simulated")."""
     key = (robot.name, float(k_e))
     if key not in _CONTACT:
         base = load_named_robot(robot.name) if robot.name in robot_names() else robot
@@ -232,10 +230,9 @@ def episode_loop_at(
     dynamics: JointDynamics | None = None,
     label: str = "",
 ) -> LoopModel:
-    """The loop of ``robot`` as the contact episodes would run it at pose ``q0`` (default the
-    nominal configuration): the board at k_eq − k_h (none when k_eq ≤ k_h_max) with the bit
-    pressed ``preload_N``/k_eq into it, the hand k_h = min(k_h_max, k_eq) (as
-    :func:`cobot_drill.validation.boundary.episode_loop_model` at θ_nom)."""
+    """The loop of ``robot`` as the contact episodes run it at pose ``q0`` (default θ_nom): the hand
+    k_h = min(k_h_max, k_eq), the board k_eq − k_h (if any) with the bit pressed
+    ``preload_N``/k_eq into it (:func:`cobot_drill.validation.boundary.episode_loop_model`)."""
     k_h = min(k_h_max, k_eq)
     k_e = k_eq - k_h
     opts = SimPlantOptions(contact=k_e > 0, board_mass=k_e > 0,
@@ -292,11 +289,9 @@ def arm_model(
     q_ctrl: np.ndarray | None = None,
     feed_force_N: float = 0.0,
 ) -> ArmModel:
-    """The small-signal multibody model (:class:`~cobot_drill.analysis.arm_model.ArmModel`) of
-    ``robot`` at ``q`` (default θ_nom) with its tip at ``site`` (default the tool point), read from
-    the simulation (docs/identification.md); the JPC linearised at ``q_ctrl`` (default θ_nom);
-    ``feed_force_N`` [N]: the static force pressing the bit into the board at ``q``
-    (:func:`load_stiffness`; elastic joints only)."""
+    """The :class:`~cobot_drill.analysis.arm_model.ArmModel` of ``robot`` at ``q`` (default θ_nom),
+    tip at ``site`` (default the tool point), read from the simulation (docs/identification.md);
+    the JPC linearised at ``q_ctrl`` (default θ_nom); ``feed_force_N``: :func:`load_stiffness`'s."""
     dynamics = dynamics or load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
     q = robot.q_nom if q is None else np.asarray(q, dtype=float)
     site = robot.tcp_site if site is None else site
@@ -346,10 +341,9 @@ def sensed_rows(robot: RobotModel, q: np.ndarray, data: mujoco.MjData | None = N
 def load_stiffness(
     robot: RobotModel, q: np.ndarray, feed_force_N: float, eps_rad: float = 1e-6
 ) -> np.ndarray:
-    """The feed force's stiffness −∂Q/∂q [N·m/rad] (n, n) at ``q``: Q = J_handᵀ f − J_bitᵀ f,
-    f = ``feed_force_N`` along the drilling axis, pushed at the hand's centre of mass (where the
-    episodes apply it) and returned by the board through the bit tip sphere's centre (a frictionless
-    normal contact), both points fixed to their bodies (central differences, ``eps_rad``)."""
+    """The feed force's stiffness −∂Q/∂q [N·m/rad] (n, n) at ``q``, Q = J_handᵀ f − J_bitᵀ f with
+    f = ``feed_force_N`` along the axis at the hand's centre of mass and the bit tip sphere's
+    centre (docs/identification.md; central differences of ``eps_rad``)."""
     n = robot.n_joints
     if feed_force_N == 0.0:
         return np.zeros((n, n))

@@ -280,10 +280,8 @@ class TorqueBudget:
     mass_matrix: np.ndarray | None = None
 
     def impedance(self, joint: int, f_hz: float) -> np.ndarray:
-        """|τ_k/θ_i| of every motor k when joint i = ``joint`` moves at ``f_hz`` and the other
-        motors are held [N·m/rad] (n,): the inertia M_ii ω² of a rigid joint (its own motor
-        only); with elastic joints the rotor's and the springs' load |B s² δ_ki + Z_ki(s)|,
-        Z = S − S (M s² + S)⁻¹ S, S = D s + K (the links resonating against the motors)."""
+        """|τ_k/θ_i| [N·m/rad] (n,) of every motor k, joint i moving at ``f_hz``, the others held:
+        M_ii ω² rigid; elastic |B s² δ_ki + Z_ki(s)|, Z = S − S (M s² + S)⁻¹ S, S = D s + K."""
         i = joint - 1
         w = 2 * np.pi * f_hz
         out = np.zeros(self.inertia.size)
@@ -339,9 +337,8 @@ def torque_limited_amplitude(
     budget: TorqueBudget | None, fraction: float,
 ) -> float:  # fmt: skip
     """The stepped sine's amplitude [rad] at ``f_hz``: ``amplitude_rad``, or less where a motor's
-    expected torque ``|τ_k/θ_i| A |T_i(j2πf)|`` (:meth:`TorqueBudget.impedance`; the configured
-    T_i as the prior an experimenter would use) exceeds ``fraction`` of its headroom
-    ``tau_max − |g(q0)|``."""
+    expected torque |τ_k/θ_i| A |T_i(j2πf)| (the configured T_i) exceeds ``fraction`` of its
+    headroom tau_max − |g(q0)| (docs/identification.md)."""
     if budget is None or fraction == 0:
         return amplitude_rad
     headroom = np.maximum(0.0, budget.tau_max - np.abs(budget.gravity))

@@ -47,12 +47,9 @@ def sim_mimo_loop(
     k_h_max: float = 401.0, tangential_n_per_m: float = 0.0, q0: np.ndarray | None = None,
     delay_samples: int = 0,
 ) -> MimoLoop:  # fmt: skip
-    """The MIMO loop of ``robot`` as simulated at ``q0`` (default θ_nom; the JPC reset there):
-    K at the tool point from the JPC's configured T_i; the force path the one-axis ``--plant
-    sim`` multibody arm loaded in 3-D (:func:`physical_mimo_loop`: the 1 kHz JPC's tick map and
-    substeps, its contact, board face, sampling with ``delay_samples`` extra samples of delay
-    and filter); the scalar sim loop's tool mass and compliance matrix kept as ``arm`` (the
-    record); the board's normal along the drilling axis."""
+    """The MIMO loop of ``robot`` as simulated at ``q0`` (default θ_nom; the JPC reset there),
+    docs/analysis.md "The ideal arm's force path": K at the tool point of the configured T_i, the
+    hand and board loading :func:`physical_mimo_loop`'s arm, the scalar terms kept as ``arm``."""
     controller = controller or load_controller_spec()
     q = np.asarray(robot.q_nom if q0 is None else q0, dtype=float)
     if robot.joint_physics is not None and not robot.joint_physics.ideal:
@@ -78,10 +75,9 @@ def physical_mimo_loop(
     k_h_max: float = 401.0, tangential_n_per_m: float = 0.0, q0: np.ndarray | None = None,
     delay_samples: int = 0,
 ) -> MimoLoop:  # fmt: skip
-    """The MIMO loop of a robot's multibody model as simulated at ``q0`` (default θ_nom):
-    the one-axis ``--plant sim`` model's multibody arm (:func:`sim_loop`, its contact, board
-    face, sampling and filter) loaded in 3-D (:class:`PhysicalCartesianPlant`), K = J T(s) J†
-    at the tool point, the board's normal along the drilling axis."""
+    """The MIMO loop of the one-axis ``--plant sim`` multibody arm (:func:`sim_loop`) at ``q0``
+    (default θ_nom) loaded in 3-D (:class:`PhysicalCartesianPlant`), the board's normal along the
+    drilling axis."""
     controller = controller or load_controller_spec()
     q = np.asarray(robot.q_nom if q0 is None else q0, dtype=float)
     one = sim_loop(robot, SimPlantOptions(delay_samples=delay_samples), controller, k_e=k_e,

@@ -81,12 +81,10 @@ def direction_loop(
     factory: MimoFactory, robot: RobotModel, settings: EpisodeSettings, name: str, k_eq: float,
     all_axes: bool = False,
 ) -> DirectionLoop:  # fmt: skip
-    """The analysis of the episodes along direction ``name``: ``factory``'s loop linearised where
-    the feed force holds the tip (``preload_N / k_eq`` along u), the board's normal u, the
-    controller's task frame (``all_axes``: every axis admittance-controlled); a multibody
-    ``body`` gets the scene of :func:`~cobot_drill.experiments.cartesian.face_scene`: the hand
-    at the tip, the face touching the tip sphere's front along u
-    (:func:`face_contact_jacobian`)."""
+    """The analysis of the episodes along direction ``name`` (board normal u): ``factory``'s loop
+    linearised at the tip pressed ``preload_N / k_eq`` along u, the controller's task frame
+    (``all_axes``: every axis admittance-controlled), a multibody ``body`` in the scene of
+    :func:`~cobot_drill.experiments.cartesian.face_scene` (:func:`face_contact_jacobian`)."""
     assert settings.controller is not None
     u = np.array(direction_of(name))
     loop = factory(operating_point(robot, u, settings.preload_N / k_eq))
