@@ -14,7 +14,7 @@ import scipy.linalg
 import scipy.signal
 
 from cobot_drill.analysis.errors import AnalysisError
-from cobot_drill.analysis.loop import Corner, check_pair, first_stable_b
+from cobot_drill.analysis.loop import Corner, check_pair
 from cobot_drill.analysis.settings import FilterSettings, Sampling
 from cobot_drill.control.filters import admittance_digital, admittance_parts, butterworth_digital
 from cobot_drill.control.jpc import JPCSmallSignal
@@ -586,27 +586,12 @@ def poles(
     return np.log(z.astype(complex)) / sampling.dt_s
 
 
-def stable(
-    arm: ArmModel, m: float, b: float, corner: Corner, k_eq: float, k_h: float,
-    filt: FilterSettings | None = None, sampling: Sampling | None = None,
-    plant: SampledPlant | None = None,
-) -> bool:  # fmt: skip
-    """Every closed-loop pole in the open left half plane (|z| < 1 sampled)."""
-    check_pair(m, b)
-    filt = filt or FilterSettings.of()
-    if sampling is None:
-        ev = np.linalg.eigvals(continuous_matrix(arm, m, b, corner, k_eq, k_h, filt))
-        return bool(np.all(ev.real < 0))
-    ev = np.linalg.eigvals(sampled_matrix(arm, m, b, corner, k_eq, k_h, filt, sampling, plant))
-    return bool(np.all(np.abs(ev) < 1))
-
-
 def stable_grid(
     arm: ArmModel, m: np.ndarray, b: np.ndarray, corner: Corner, k_eq: float, k_h: float,
     filt: FilterSettings | None = None, sampling: Sampling | None = None,
     plant: SampledPlant | None = None,
 ) -> np.ndarray:  # fmt: skip
-    """:func:`stable` over a grid, bool (n_m, n_b): the closed-loop matrix is affine in the
+    """Stability over a grid, bool (n_m, n_b): the closed-loop matrix is affine in the
     admittance's coefficients (sampled: y0, y1, d1; continuous: 1/m, b/m), so it is assembled
     from four basis matrices and every point's eigenvalues come from one batched call."""
     m = np.asarray(m, dtype=float)
@@ -634,19 +619,3 @@ def stable_grid(
     basis = [_sampled_matrix(plant, filt, sampling, *e) - P0 for e in np.eye(3)]
     mats = P0 + sum(c[..., None, None] * B for c, B in zip((y0, y1, d1), basis, strict=True))
     return np.all(np.abs(np.linalg.eigvals(mats)) < 1.0, axis=-1)
-
-
-def lowest_stable_b(
-    arm: ArmModel, m: float, corners: tuple[Corner, ...], k_eq: float, k_h: float,
-    filt: FilterSettings | None = None, sampling: Sampling | None = None,
-    b_max: float = 5000.0, n: int = 200, tol: float = 1e-3,
-) -> float | None:  # fmt: skip
-    """The lowest b [N·s/m] stable at every corner (scan of ``n`` values, then bisection)."""
-    plants = [None if sampling is None else sampled_plant(arm, c, k_eq, k_h, sampling)
-              for c in corners]  # fmt: skip
-
-    def ok(bv: float) -> bool:
-        return all(stable(arm, m, bv, c, k_eq, k_h, filt, sampling, p)
-                   for c, p in zip(corners, plants, strict=True))  # fmt: skip
-
-    return first_stable_b(ok, b_max, n, tol)
