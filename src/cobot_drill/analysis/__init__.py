@@ -10,7 +10,7 @@ from typing import Any
 _EXPORTS: dict[str, tuple[str, ...]] = {
     "assess": ("PairAssessment", "assess_pair"),
     "errors": ("AnalysisError",),
-    "hurwitz": ("hurwitz_stable", "schur_to_hurwitz"),
+    "hurwitz": ("hurwitz_stable",),
     "loop": (
         "CharPoly",
         "Corner",

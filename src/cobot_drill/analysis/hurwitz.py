@@ -1,5 +1,4 @@
-"""Batched root-location tests of real polynomials (descending, last axis): Routh for Re s < 0, and
-z = (1 + w)/(1 − w) for |z| < 1."""
+"""Batched root-location test of real polynomials (descending, last axis): Routh for Re s < 0."""
 
 from __future__ import annotations
 
@@ -31,24 +30,4 @@ def hurwitz_stable(coeffs: np.ndarray) -> np.ndarray:
     return ok
 
 
-def _bilinear_matrix(n: int) -> np.ndarray:
-    """M with w-coefficients = M @ z-coefficients for (1 − w)^n c((1 + w)/(1 − w))."""
-    m = np.zeros((n + 1, n + 1))
-    for k in range(n + 1):  # coefficient c_k multiplies z^(n-k) -> (1+w)^(n-k) (1-w)^k
-        p = np.array([1.0])
-        for _ in range(n - k):
-            p = np.polymul(p, [1.0, 1.0])
-        for _ in range(k):
-            p = np.polymul(p, [-1.0, 1.0])
-        m[:, k] = np.pad(p, (n + 1 - len(p), 0))
-    return m
-
-
-def schur_to_hurwitz(coeffs: np.ndarray) -> np.ndarray:
-    """(..., n + 1) coefficients of (1 − w)^n c((1 + w)/(1 − w)): |z| < 1 ⇔ Re w < 0."""
-    c = np.asarray(coeffs, dtype=float)
-    m = _bilinear_matrix(c.shape[-1] - 1)
-    return c @ m.T
-
-
-__all__ = ["hurwitz_stable", "schur_to_hurwitz"]
+__all__ = ["hurwitz_stable"]
