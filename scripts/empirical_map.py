@@ -20,12 +20,9 @@ Exit status: 0 done, 2 bad input (one line on stderr, nothing written), 1 failed
 # ruff: noqa: E402 (the heavy imports come after the command line is checked)
 from __future__ import annotations
 
-import signal
+from cobot_drill.run.early import hold_signals
 
-if __name__ == "__main__":  # a Ctrl-C or SIGTERM while importing waits for cli.run: one line, 130
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C and ends it
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+hold_signals(__name__)  # a signal while importing waits for cli.run
 
 import argparse
 import time
@@ -91,17 +88,9 @@ def build_parser() -> cli.Parser:
         help=f"episode length [s] (the pulse at {_EP['pulse_at_s']:g} s, {_EP['fit_delay_s']:g} s "
         f"delay, then at least {MIN_FIT_S:g} s to fit the mode: 3 periods at 2 Hz)",
     )
+    p.add_argument("--preload", type=FEED_FORCE, default=_EP["preload_N"], help="feed force [N]")
     p.add_argument(
-        "--preload",
-        type=FEED_FORCE,
-        default=_EP["preload_N"],
-        help="feed force [N]",
-    )
-    p.add_argument(
-        "--latency-ms",
-        type=COMMAND_LATENCY,
-        default=0,
-        help="extra command latency [ms]",
+        "--latency-ms", type=COMMAND_LATENCY, default=0, help="extra command latency [ms]"
     )
     cli.add_runner_arguments(p, "local")
     p.add_argument(

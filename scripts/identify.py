@@ -17,12 +17,9 @@ Exit status: 0 done, 2 bad input (one line on stderr, nothing written), 1 failed
 # ruff: noqa: E402 (the heavy imports come after the command line is checked)
 from __future__ import annotations
 
-import signal
+from cobot_drill.run.early import hold_signals
 
-if __name__ == "__main__":  # a Ctrl-C or SIGTERM while importing waits for cli.run: one line, 130
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C and ends it
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+hold_signals(__name__)  # a signal while importing waits for cli.run
 
 import argparse
 import time
@@ -78,16 +75,10 @@ def build_parser() -> cli.Parser:
     p.add_argument("--fmin", type=FREQUENCY, default=d["fmin"], help="lowest frequency [Hz]")
     p.add_argument("--fmax", type=FREQUENCY, default=d["fmax"], help="highest frequency [Hz]")
     p.add_argument(
-        "--nfreq",
-        type=SWEEP_FREQUENCIES,
-        default=d["nfreq"],
-        help="log-spaced frequencies",
+        "--nfreq", type=SWEEP_FREQUENCIES, default=d["nfreq"], help="log-spaced frequencies"
     )
     p.add_argument(
-        "--periods",
-        type=SWEEP_PERIODS,
-        default=d["periods"],
-        help="measured periods per run",
+        "--periods", type=SWEEP_PERIODS, default=d["periods"], help="measured periods per run"
     )
     p.add_argument(
         "--multisine-below-hz",
