@@ -29,7 +29,12 @@ from cobot_drill.experiments.episodes import (
 from cobot_drill.loop.cartesian_blocks import PassiveHand3
 from cobot_drill.loop.world_blocks import BoardContact
 from cobot_drill.model.robot import RobotModel
-from cobot_drill.model.robots import load_named_robot
+from cobot_drill.model.robots import (
+    load_named_robot,
+    load_robot_spec,
+    mjcf_scene_spec,
+    model_differences,
+)
 from cobot_drill.run.backends import Backend, Progress
 from cobot_drill.world.human import set_hand_mass
 from cobot_drill.world.workpiece import Material, Workpiece
@@ -49,18 +54,18 @@ def face_scene(robot: RobotModel, direction: Sequence[float]) -> tuple[mujoco.Mj
     bit's tip at θ_nom (the board's faces no longer touch it) and the hand held at the tip (as
     the MIMO analysis has it), and the tip's position along the direction then [m] (where
     contact begins)."""
-    if robot.pristine_scene is not None:
-        raise ConfigError(f"{robot.name}: the Cartesian episodes edit the scene file; give a "
-                          "robot with ideal joints (e.g. iiwa7)")  # fmt: skip
     u = np.asarray(direction, dtype=float)
-    plain = robot.new_scene_model()
+    spec = mjcf_scene_spec(load_robot_spec(robot.name))[0]  # the loader's scene spec
+    plain = spec.compile()
+    diff = model_differences(plain, robot.mj_model)
+    if diff:
+        raise ConfigError(f"{robot.name}: the robot differs from its definition's scene in "
+                          f"{', '.join(diff[:4])} (an edited robot has no face scene)")  # fmt: skip
     d = mujoco.MjData(plain)
     robot.place(d, robot.q_nom)
     mujoco.mj_forward(plain, d)
     g = plain.geom(BIT_TIP_GEOM).id
     s = d.geom_xpos[g] + plain.geom_size[g][0] * u  # the sphere's front along u
-    spec = (mujoco.MjSpec.from_string(robot.scene_xml) if robot.scene_xml is not None
-            else mujoco.MjSpec.from_file(str(robot.scene_path)))  # fmt: skip
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, np.array(frame_along(u)).T.ravel())  # columns: u, t, u × t
     body = spec.worldbody.add_body(name=FACE_BODY, pos=s, quat=quat, gravcomp=1.0)

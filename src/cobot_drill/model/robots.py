@@ -356,14 +356,7 @@ def build_robot(spec: RobotSpec) -> RobotModel:
                 load_mujoco(scene_path), load_pinocchio(robot_path), scene_path, robot_path,
                 **fields,
             )  # fmt: skip
-        robot_spec, scene_spec = load_spec(robot_path), load_spec(scene_path)
-        if spec.variant is not None:
-            for s in (robot_spec, scene_spec):
-                apply_variant(s, spec.variant, spec, is_scene=s is scene_spec)
-        pin_model = pinocchio_from_spec(robot_spec, name)
-        extra = {}
-        if physics is not None:
-            extra = apply_joint_physics(scene_spec, spec, physics, pin_model)
+        scene_spec, pin_model, extra = mjcf_scene_spec(spec)
         try:
             mj_model = scene_spec.compile()
             xml = scene_spec.to_xml()
@@ -387,6 +380,47 @@ def build_robot(spec: RobotSpec) -> RobotModel:
         extra["pristine_scene"] = copy.deepcopy(mj_model)
     path = example_robot_data_dir() / spec.urdf.path
     return build_robot_model(mj_model, pin_model, path, path, **fields, **extra)
+
+
+def mjcf_scene_spec(spec: RobotSpec) -> tuple[mujoco.MjSpec, pin.Model, dict]:
+    """(the scene's MjSpec, the Pinocchio robot, the extra :func:`build_robot_model` arguments)
+    of an MJCF definition: its files with ``[variant]`` and ``[joint_physics]`` applied, as
+    :func:`build_robot` compiles them (an experiment adds its bodies to the spec)."""
+    if spec.source != "mjcf":
+        raise ConfigError(f"robot {spec.name!r}: source {spec.source!r} has no MJCF scene")
+    robot_path = _models_path(spec.robot_file)
+    scene_path = _models_path(spec.scene_file or spec.robot_file)
+    robot_spec, scene_spec = load_spec(robot_path), load_spec(scene_path)
+    if spec.variant is not None:
+        for s in (robot_spec, scene_spec):
+            apply_variant(s, spec.variant, spec, is_scene=s is scene_spec)
+    pin_model = pinocchio_from_spec(robot_spec, spec.name)
+    physics = None if spec.physics is None or spec.physics.ideal else spec.physics
+    extra = {} if physics is None else apply_joint_physics(scene_spec, spec, physics, pin_model)
+    return scene_spec, pin_model, extra
+
+
+def model_differences(a: mujoco.MjModel, b: mujoco.MjModel) -> list[str]:
+    """The names of the MjModel arrays (sizes, options and every ``np.ndarray`` attribute) in
+    which ``a`` and ``b`` differ (NaN equal to NaN); empty: the same model."""
+    out = [n for n in ("nq", "nv", "nu", "nbody", "njnt", "ngeom", "nsite", "ntendon", "nsensor")
+           if getattr(a, n) != getattr(b, n)]  # fmt: skip
+    if out:
+        return out
+    for name in dir(a):
+        if name.startswith("_"):
+            continue
+        x = getattr(a, name)
+        if isinstance(x, np.ndarray):
+            y = getattr(b, name)
+            if x.shape != y.shape or not np.array_equal(x, y, equal_nan=x.dtype.kind == "f"):
+                out.append(name)
+    for name in dir(a.opt):
+        x = getattr(a.opt, name)
+        if not name.startswith("_") and isinstance(x, (int, float, np.ndarray)):
+            if not np.array_equal(x, getattr(b.opt, name)):
+                out.append(f"opt.{name}")
+    return out
 
 
 def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
