@@ -14,7 +14,7 @@ direction the contact episodes along it (the admittance along it, the orthogonal
 stiff face along it, the hand isotropic at the tip) beside the MIMO analysis (MimoLoop) linearised
 where the feed force holds the tip; per point the goal above, per group of three b the boundary
 (sigma's zero crossing) within 2 % of the analysis'; no soft case. Writes DIR/cartesian_poles.json
-and DIR/cartesian_poles.png. Needs a robot with ideal joints (e.g. --robot iiwa7). --all-axes:
+and DIR/cartesian_poles.png (ideal or physical joints: iiwa7, iiwa7_physical). --all-axes:
 the admittance (m, b) on all three axes of that frame instead, none held.
 Exit status: 0 done (every point within the goal), 3 done with points outside it, 2 bad input
 (one line on stderr, nothing written), 1 failed, 130 interrupted.
@@ -132,9 +132,6 @@ def cartesian(args: argparse.Namespace, backend, settings) -> int:
     if not k_e > 0:
         raise cli.UsageError(f"--keq {args.keq:g} leaves no board beyond the hand's "
                              f"{bounds.k_h_max:g} N/m (the episodes need one)")  # fmt: skip
-    if robot.elastic or robot.pristine_scene is not None:
-        raise cli.UsageError(f"--robot {args.robot}: the Cartesian episodes and their MIMO "
-                             "analysis need ideal joints (e.g. --robot iiwa7)")  # fmt: skip
 
     def factory(q):
         return sim_mimo_loop(robot, spec, k_e, bounds.k_h_max, 0.0, q0=q,

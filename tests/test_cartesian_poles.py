@@ -1,6 +1,6 @@
 """Cartesian contact episodes beside the MIMO analysis (MimoLoop), pole for pole, on iiwa7 (ideal
 joints): the episodes along x, y, z and the body diagonal, the script's --axes (its bad input:
-tests/test_validate_poles_script.py)."""
+tests/test_validate_poles_script.py; the physical arm: tests/test_cartesian_poles_physical.py)."""
 
 from __future__ import annotations
 
@@ -95,7 +95,7 @@ def test_crossing_is_linear_between_the_bracketing_points():
 
 def test_the_face_and_the_hand_act_along_the_direction(iiwa7):
     """An oblique episode: the feed force holds the tip on the face (contact throughout), the
-    mode is found; a robot with physical joints is refused (the MIMO sim loop needs ideal ones)."""
+    mode is found."""
     u = direction_of("xyz")
     settings = EpisodeSettings(duration_s=3.0, preload_ramp_s=0.5, pulse_at_s=0.6, fit_delay_s=0.3)
     with CartesianEpisodeSim(iiwa7, u) as sim:
@@ -103,8 +103,6 @@ def test_the_face_and_the_hand_act_along_the_direction(iiwa7):
         with pytest.raises(ConfigError, match="needs a face"):
             sim.variant(0.0, 0.0)
     assert r.finite and r.contact_fraction == 1.0 and r.verdict.value == "stable", r
-    with pytest.raises(ConfigError, match="ideal joints"):
-        CartesianEpisodeSim(load_named_robot("iiwa7_physical"), u)
 
 
 def test_a_few_points_in_every_direction(iiwa7):

@@ -39,7 +39,7 @@ def test_one_mass_at_the_four_corners(tmp_path):
         (["--keq", "0"], "argument --keq: 0 is outside"),
         (["--axes", "x,w"], "argument --axes: direction 'w': name it by distinct base axes"),
         (["--axes", "x,x"], "argument --axes: 'x,x' names a direction twice"),
-        (["--axes", "y", "--robot", "iiwa7_physical"], "need ideal joints (e.g. --robot iiwa7)"),
+        (["--axes", "y", "--robot", "panda"], "has no drilling tool and scene"),
         (["--axes", "y", "--robot", "iiwa7", "--keq", "300"], "leaves no board beyond the hand"),
         (["--all-axes"], "--all-axes goes with --axes"),
     ],

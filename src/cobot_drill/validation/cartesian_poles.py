@@ -83,17 +83,19 @@ def direction_loop(
 ) -> DirectionLoop:  # fmt: skip
     """The analysis of the episodes along direction ``name`` (board normal u): ``factory``'s loop
     linearised at the tip pressed ``preload_N / k_eq`` along u, the controller's task frame
-    (``all_axes``: every axis admittance-controlled), a multibody ``body`` in the scene of
-    :func:`~cobot_drill.experiments.cartesian.face_scene` (:func:`face_contact_jacobian`)."""
+    (``all_axes``: every axis admittance-controlled), its multibody arm (``body``, or a physical
+    arm's plant) in the scene of :func:`~cobot_drill.experiments.cartesian.face_scene`
+    (:func:`face_contact_jacobian`)."""
     assert settings.controller is not None
     u = np.array(direction_of(name))
     loop = factory(operating_point(robot, u, settings.preload_N / k_eq))
     loop = dataclasses.replace(loop, env=dataclasses.replace(loop.env, normal=tuple(u)))
-    if loop.body is not None:
-        b = loop.body
+    b = loop.multibody
+    if b is not None:  # the hand at the tip, the face at the tip sphere's front
         contact = face_contact_jacobian(robot, b.q if b.q is not None else robot.q_nom, u)
         arm = dataclasses.replace(b.arm, J_hand=b.arm.J_tip)
-        loop = dataclasses.replace(loop, body=dataclasses.replace(b, arm=arm, contact=contact))
+        b = dataclasses.replace(b, arm=arm, contact=contact)
+        loop = dataclasses.replace(loop, **{"body" if loop.body is not None else "plant": b})
     spec = along(settings.controller, u, all_axes)
     return DirectionLoop(loop, spec, f"{loop.label}, along {name}")
 
@@ -183,6 +185,14 @@ def met(comparisons: Sequence[PoleComparison]) -> bool:
     return s["within_goal"] == s["points"] and s["boundaries_within_goal"] == s["boundaries"]
 
 
+def around(b0: float, offsets: Sequence[float]) -> list[float]:
+    """b [N·s/m] at ``b0`` + each offset, the offsets shrunk in proportion where the lowest
+    would fall below b0/2 (a boundary of 20 N·s/m: ±10 in place of ±40)."""
+    reach = max((-d for d in offsets), default=0.0)
+    scale = min(1.0, 0.5 * b0 / reach) if reach > 0 else 1.0
+    return [round(b0 + scale * d, 1) for d in offsets]
+
+
 def run_cartesian_poles(
     factory: MimoFactory,
     robot: str = DEFAULT_ROBOT,
@@ -198,9 +208,9 @@ def run_cartesian_poles(
     all_axes: bool = False,
 ) -> list[PoleComparison]:
     """Per direction (names: :func:`~cobot_drill.control.spec.direction_of`): the points of
-    :func:`~.poles.pole_points` around ``factory``'s boundary (``corners``: default the
-    bounds'), simulated along it and analysed by :func:`direction_loop` (``all_axes``: the
-    admittance on every axis, M = m I, B = b I)."""
+    :func:`~.poles.pole_points` around ``factory``'s boundary (``offsets``: :func:`around`;
+    ``corners``: default the bounds'), simulated along it and analysed by
+    :func:`direction_loop` (``all_axes``: the admittance on every axis, M = m I, B = b I)."""
     settings = settings or EpisodeSettings()
     bounds = bounds or Bounds()
     r = load_named_robot(robot)
@@ -208,9 +218,10 @@ def run_cartesian_poles(
     for name in directions:
         model = direction_loop(factory, r, settings, name, k_eq, all_axes)
         pts = [
-            dataclasses.replace(p, case=name, group=f"{name}: {p.group}")
-            for p in pole_points(model, k_eq, masses, offsets, bounds)
+            dataclasses.replace(p, b=b, case=name, group=f"{name}: {p.group}")
+            for p in pole_points(model, k_eq, masses, (0.0,), bounds)
             if corners is None or p.corner in corners
+            for b in around(p.b, offsets)
         ]
         runner = functools.partial(run_cartesian_episodes, direction=direction_of(name),
                                    all_axes=all_axes)  # fmt: skip
@@ -246,7 +257,7 @@ def write_cartesian_poles(
 
 __all__ = [
     "BOUNDARY_TOL_REL", "DEFAULT_DIRECTIONS", "DirectionLoop", "GroupBoundary", "PolePoint",
-    "boundaries", "cartesian_summary", "crossing", "direction_loop", "face_contact_jacobian",
-    "met", "operating_point",
+    "around", "boundaries", "cartesian_summary", "crossing", "direction_loop",
+    "face_contact_jacobian", "met", "operating_point",
     "run_cartesian_poles", "write_cartesian_poles",
 ]  # fmt: skip
