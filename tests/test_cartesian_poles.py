@@ -105,12 +105,15 @@ def test_the_face_and_the_hand_act_along_the_direction(iiwa7):
     assert r.finite and r.contact_fraction == 1.0 and r.verdict.value == "stable", r
 
 
-def test_a_few_points_in_every_direction(iiwa7):
-    """x, y, z and the body diagonal at m = 50 kg, the hand's corner (0, 0), b at the MIMO
-    analysis' boundary: the episode's dominant mode within the goal."""
+@pytest.mark.parametrize(("robot", "m"), [(ROBOT, 50.0), ("iiwa7_physical", 20.0)])
+def test_a_few_points_in_every_direction(iiwa7, robot, m):
+    """x, y, z and the body diagonal at m [kg], the hand's corner (0, 0), b at the MIMO
+    analysis' boundary: the episode's dominant mode within the goal (iiwa7_physical: the
+    physical arm's plant; measured |Δσ| ≤ 0.0003 1/s)."""
     settings = EpisodeSettings()
+    r = iiwa7 if robot == ROBOT else load_named_robot(robot)
     cmp = run_cartesian_poles(
-        _factory(iiwa7, settings), ROBOT, ("x", "y", "z", "xyz"), K_EQ, (50.0,), settings,
+        _factory(r, settings), robot, ("x", "y", "z", "xyz"), K_EQ, (m,), settings,
         corners=(Corner(0.0, 0.0),), offsets=(0.0,),
     )  # fmt: skip
     assert [c.point.case for c in cmp] == ["x", "y", "z", "xyz"]

@@ -1,6 +1,7 @@
 """Cartesian contact episodes beside the MIMO analysis on iiwa7_physical (elastic joints under the
-calibrated joint controller): the face scene rebuilt from the loader's scene spec, and a few points
-along x, y, z and the body diagonal (the full check: README, "Every Cartesian direction")."""
+calibrated joint controller): the face scene rebuilt from the loader's scene spec, and the points
+around the boundaries (a few at the boundary: tests/test_cartesian_poles.py; the full check: README,
+"Every Cartesian direction")."""
 
 from __future__ import annotations
 
@@ -24,7 +25,6 @@ from cobot_drill.model.robots import (
 )
 from cobot_drill.report.cartesian import sim_mimo_loop
 from cobot_drill.validation.cartesian_poles import around, boundaries, run_cartesian_poles
-from cobot_drill.validation.poles import F_TOL_REL, SIGMA_TOL_PER_S
 
 ROBOT = "iiwa7_physical"  # elastic joints: the MIMO loop's PhysicalCartesianPlant
 K_EQ, K_H = 17000.0, 401.0
@@ -72,20 +72,6 @@ def test_an_edited_robot_has_no_face_scene(physical):
 def test_the_offsets_shrink_below_a_small_boundary():
     assert around(599.2, (-40.0, 0.0, 40.0)) == [559.2, 599.2, 639.2]
     assert around(35.6, (-40.0, 0.0, 40.0)) == [17.8, 35.6, 53.4]
-
-
-def test_a_few_points_in_every_direction(physical):
-    """x, y, z and the body diagonal at m = 20 kg, the corner (0, 0), b at the MIMO analysis'
-    boundary: the episode's dominant mode within the goal (measured |Δσ| ≤ 0.0003 1/s)."""
-    settings = EpisodeSettings()
-    cmp = run_cartesian_poles(
-        _factory(physical, settings), ROBOT, ("x", "y", "z", "xyz"), K_EQ, (20.0,), settings,
-        corners=(Corner(0.0, 0.0),), offsets=(0.0,),
-    )  # fmt: skip
-    assert [c.point.case for c in cmp] == ["x", "y", "z", "xyz"]
-    for c in cmp:
-        assert abs(c.sigma_analytic) < 2e-3, c.point  # at the analysis' boundary
-        assert abs(c.d_sigma) <= SIGMA_TOL_PER_S and abs(c.d_f_rel) <= F_TOL_REL, c.as_dict()
 
 
 @pytest.mark.slow
