@@ -98,6 +98,21 @@ def test_the_tilted_board_is_drilled_along_its_normal(setup):
     assert np.degrees(np.arccos(np.clip((R @ R0.T)[0, 0], -1, 1))) == pytest.approx(20.0, abs=1.5)
 
 
+def test_a_turned_board_starts_a_trial_with_its_faces_at_rest(setup):
+    # the cutting faces are undamped (b_e = 0); on a turned board their axis has a component along
+    # the stage's rail, so a drilled face left ringing about its depth shook the stage and the face
+    # to drill next (the paper's task at 20 deg before the fix, the holes of one board in turn:
+    # hole 2 6.12 mm with 5 contact losses, hole 3 6.97 mm; on a fresh board 5.07, 5.10 mm)
+    t = _trial(setup, tilt=20.0, guide=False)
+    wp, model, data = t.workpieces[0], t.models[0], t.sims[0].data
+    wp.depth[0] = model.qpos_spring[wp.qadr[0]] = 0.005  # hole 0 drilled 5 mm
+    t.stage_ys[0] = wp.stage_target(0)  # the stage slides the board from hole 0 to hole 1
+    t._settle([1])
+    off = data.qpos[wp.qadr] - model.qpos_spring[wp.qadr]
+    # the stage's slide itself leaves 0.099 mm (iiwa7, 20 deg)
+    assert np.max(np.abs(off)) < 2e-4
+
+
 def test_an_unreachable_start_or_an_own_task_frame_is_refused(setup):
     robot, human, material, cfg = setup
     kin = Kinematics(robot)

@@ -591,7 +591,7 @@ class TrialBatch:
                 data.qpos[wp.stage_qadr] = self.stage_ys[i]
                 wp.select_hole(data, hole)
             set_hand_mass(model, self.hand_body, self.humans[i].m_h)
-            self._tilt_board(model, wp, hole)
+            self._tilt_board(model, data, wp, hole)
             mujoco.mj_forward(model, data)
             targets.append(wp.stage_target(hole))
             froms.append(float(data.qpos[wp.stage_qadr]))
@@ -633,9 +633,11 @@ class TrialBatch:
                 }
                 self._events[i].append(Event(0.0, EventKind.STAGE_MOVED, data_ev))
 
-    def _tilt_board(self, model: mujoco.MjModel, wp: Workpiece, hole: int) -> None:
+    def _tilt_board(
+        self, model: mujoco.MjModel, data: mujoco.MjData, wp: Workpiece, hole: int
+    ) -> None:
         """The board turned by ``board_tilt_deg`` about base z through ``hole``'s point on its
-        front face (the stage brings that point in front of the bit)."""
+        front face (the stage brings that point in front of the bit), its faces at rest."""
         tilt = self.geometry.tilt_deg
         if tilt == 0.0:
             return
@@ -643,6 +645,9 @@ class TrialBatch:
         c = self.models[0].body_pos[wp.face_bodies[hole]]  # the face's front, board frame
         model.body_pos[self.board_body] = self._board_pos0 + c - R @ c
         mujoco.mju_mat2Quat(model.body_quat[self.board_body], R.ravel())
+        # turned, the faces' axes have a component along the stage's rail: a drilled face ringing
+        # from qpos 0 (the reset) would shake the stage and the face to drill (docs/workpiece.md)
+        wp.rest_faces(data)
 
     def _outcome(self, i: int, hole: int, human: Human) -> TrialOutcome | SimulationError:
         """Trial ``i``'s outcome as it ends (a SimulationError to raise: non-finite)."""

@@ -140,6 +140,12 @@ class Workpiece:
         m.actuator_gainprm[a, 0], m.actuator_biasprm[a, 1] = kp, -kp
         m.dof_damping[dof] = damping
 
+    def rest_faces(self, data: mujoco.MjData) -> None:
+        """Every cutting face at rest at its spring's reference (its hole's depth): undamped
+        (b_e = 0), a drilled face left elsewhere rings for the whole trial."""
+        data.qpos[self.qadr] = self.model.qpos_spring[self.qadr]
+        data.qvel[self.dadr] = 0.0
+
     def face_x(self, data: mujoco.MjData, hole: int | None = None) -> float:
         """Displacement of a hole's cutting face from the board's front face [m]."""
         h = self.active if hole is None else hole
