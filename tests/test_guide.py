@@ -67,6 +67,21 @@ def test_E_h_is_the_work_of_the_3d_handle_force(guided):
     np.testing.assert_array_equal(o.log["x"], ax["x_axes"][:, 0])
 
 
+def test_the_recording_and_the_video_draw_the_forces_in_3d(guided):
+    from cobot_drill.recording.trial import force_vectors
+
+    t, o = guided
+    ax, frame = o.log.axes, t.geometry.frame
+    for name in ("F_int", "F_h"):  # the video drew these along base x with the d component only
+        F = force_vectors(o, name)
+        np.testing.assert_allclose(F @ frame.T, ax[f"{name}_axes"], atol=1e-9)
+        assert np.max(np.linalg.norm(F[:, 1:], axis=1)) > 10.0  # the hand pulls across d
+    # the contact force: the board's push on the bit, against d (as in the paper's task)
+    np.testing.assert_array_equal(
+        force_vectors(o, "F_contact"), np.outer(-o.log["F_contact"], t.geometry.direction)
+    )
+
+
 def test_a_batch_runs_each_guided_trial_as_alone(setup, guided):
     robot, human, material, cfg = setup
     _, alone0 = guided

@@ -88,6 +88,20 @@ class TrialScene:
         )
 
 
+#: The arrows' sign along d (the contact force: the board's push on the bit, against d).
+ARROW_SIGN: dict[str, float] = {"F_int": 1.0, "F_h": 1.0, "F_contact": -1.0}
+
+
+def force_vectors(outcome: TrialOutcome, name: str) -> np.ndarray:
+    """The force ``name`` of :data:`ARROW_SIGN` per log row as a base-frame vector [N] (N, 3):
+    from its components along every task axis where logged, else along the drilling direction."""
+    log, geo = outcome.log, outcome.geometry
+    if f"{name}_axes" in log.axes:
+        return log.axes[f"{name}_axes"] @ geo.frame
+    d = np.array([1.0, 0.0, 0.0]) if geo is None else geo.direction
+    return np.outer(ARROW_SIGN[name] * np.asarray(log[name], dtype=float), d)
+
+
 def time_ns(n: int, rate_hz: float) -> np.ndarray:
     """Sim time of rows ``0..n-1`` at ``rate_hz`` [ns] (int64, from the step index)."""
     return np.round(np.arange(n) * (1e9 / rate_hz)).astype(np.int64)
@@ -353,7 +367,6 @@ def _log_world(
 
     _log_cutaway(rec, sc, outcome, board_path, depth, t_ns)
     geo = outcome.geometry
-    d = np.array([1.0, 0.0, 0.0]) if geo is None else geo.direction
     if geo is not None and geo.guided:  # the tip's path and the straight reach the operator planned
         tip = replay.site_xpos[:, model.site(C.SITE_TCP).id]
         rec.log("/world/guide/tip_path", rr.LineStrips3D([tip], colors=[(255, 200, 60)],
@@ -368,10 +381,10 @@ def _log_world(
     t_label = time_ns(len(log["t"]), outcome.rate_hz)[label_rows]
     label_times = time_column(t_label)
     starts = {}
-    for name, site_name, sign in (
-        ("F_int", C.SITE_FT_INT, 1.0),
-        ("F_h", C.SITE_FT_H, 1.0),
-        ("F_contact", C.SITE_TCP, -1.0),
+    for name, site_name in (
+        ("F_int", C.SITE_FT_INT),
+        ("F_h", C.SITE_FT_H),
+        ("F_contact", C.SITE_TCP),
     ):
         site = model.site(site_name).id
         body = int(model.site_bodyid[site])
@@ -394,11 +407,7 @@ def _log_world(
             rr.Arrows3D.from_fields(colors=[SIGNAL_COLORS[name]], radii=[FORCE_ARROW_RADIUS_M]),
             static=True,
         )
-        if f"{name}_axes" in log.axes:  # every task axis: the force in 3-D
-            vec = FORCE_ARROW_M_PER_N * (log.axes[f"{name}_axes"][rows] @ geo.frame)
-        else:  # along the drilling direction
-            F = np.asarray(log[name], dtype=float)[rows]
-            vec = np.outer(sign * FORCE_ARROW_M_PER_N * F, d)
+        vec = FORCE_ARROW_M_PER_N * force_vectors(outcome, name)[rows]
         rec.send_columns(
             path, indexes=[times], columns=rr.Arrows3D.columns(vectors=vec, origins=origins)
         )

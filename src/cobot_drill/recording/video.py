@@ -19,7 +19,7 @@ from cobot_drill.experiments.trial import TrialOutcome, TrialPhase
 from cobot_drill.recording import hud
 from cobot_drill.recording.blueprint import Eye, scene_eye
 from cobot_drill.recording.palette import SIGNAL_COLORS
-from cobot_drill.recording.trial import ARROW_OFFSET_M, TrialScene, scene_points
+from cobot_drill.recording.trial import ARROW_OFFSET_M, TrialScene, force_vectors, scene_points
 
 #: Force arrows in the video: length per newton [m/N], radius [m].
 FORCE_ARROW_M_PER_N = 0.005
@@ -241,6 +241,11 @@ def render_video(
     cam.distance *= VIEW_DISTANCE
     data = mujoco.MjData(m)
     sites = {n: m.site(s).id for n, s in (("F_int", C.SITE_FT_INT), ("F_h", C.SITE_FT_H))}
+    forces = {n: force_vectors(outcome, n) for n in sites}  # base frame [N]: 3-D where logged so
+    # the caption: along d, or the magnitude where the force was logged in 3-D (as the recording)
+    shown = {
+        n: np.linalg.norm(forces[n], axis=1) if f"{n}_axes" in log.axes else log[n] for n in sites
+    }
     phase = log["phase"].astype(int)
     touched = np.maximum.accumulate(
         (phase == TrialPhase.PENETRATION) | (phase == TrialPhase.WITHDRAWAL)
@@ -267,7 +272,7 @@ def render_video(
                 arrows = []
                 for name, sid in sites.items():
                     start = data.site_xpos[sid] + ARROW_OFFSET_M[name]
-                    end = start + [FORCE_ARROW_M_PER_N * float(log[name][k]), 0.0, 0.0]
+                    end = start + FORCE_ARROW_M_PER_N * forces[name][k]
                     arrows.append((start, end, (*np.array(SIGNAL_COLORS[name]) / 255, 1.0)))
                 frame = Image.fromarray(renderer.render(data, cam, arrows))
                 panel = hud_image(
@@ -285,7 +290,7 @@ def render_video(
                 frame.paste(panel, lay.hud_xy, panel)
                 caption = (
                     f"t = {log['t'][k]:5.2f} s   {TrialPhase(int(phase[k])).name.lower()}"
-                    f"   F_h {log['F_h'][k]:5.1f} N (blue)   F_int {log['F_int'][k]:5.1f} N"
+                    f"   F_h {shown['F_h'][k]:5.1f} N (blue)   F_int {shown['F_int'][k]:5.1f} N"
                     " (red)"
                 )
                 at = lay.caption_xy(w, h, font.getlength(caption))
