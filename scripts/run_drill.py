@@ -218,6 +218,9 @@ def main(a: argparse.Namespace) -> int:
     if a.tilt is not None:
         config = dataclasses.replace(config, board_tilt_deg=a.tilt)
     guide = None if a.task != "guide" else load_guide_config(a.guide or "guide")
+    if guide is not None or config.board_tilt_deg:  # before any work: reachable, no own frame
+        geometry = task_geometry(Kinematics(robot), config.board_tilt_deg, guide)[2]
+        task_controller(spec, geometry.frame, guide is not None)
     analysis = load_analysis_config(a.config, controller=spec)
     switching = None if schedule is None else check_schedule_on(robot, schedule, spec)
     actual = scenario_of(human, material)
@@ -388,8 +391,9 @@ from cobot_drill.analysis.assess import predict_scenario
 from cobot_drill.analysis.switching import load_schedule
 from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.experiments.api import resolve_inputs
-from cobot_drill.experiments.guide import load_guide_config
+from cobot_drill.experiments.guide import load_guide_config, task_controller, task_geometry
 from cobot_drill.experiments.session import run_set
+from cobot_drill.model.kinematics import Kinematics
 from cobot_drill.recording import SetRecorder, TrialScene, open_viewer
 from cobot_drill.recording.video import render_video
 from cobot_drill.report.cartesian import guide_prediction

@@ -183,3 +183,25 @@ def test_the_command_line_runs_the_guide_and_refuses_bad_input(tmp_path):
                            text=True)  # fmt: skip
         assert r.returncode == 2 and msg in r.stderr.splitlines()[0], r.stderr
         assert not (tmp_path / "x").exists()
+
+
+def test_the_command_line_refuses_an_unreachable_task_before_any_work(tmp_path):
+    # it printed the prediction (and the task line) first, then the error
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = str(Path(__file__).parents[1] / "scripts" / "run_drill.py")
+    far = tmp_path / "far.toml"
+    far.write_text("[guide]\nstart_back_m = 0.3\nstart_lateral_m = [-0.15, -0.15]\n")
+    own = tmp_path / "own_frame.toml"
+    own.write_text('[controller]\naxis_modes = ["admittance", "admittance", "held"]\n')
+    for args, msg in (
+        (["--task", "guide", "--guide", str(far), "--tilt", "-30"], "iiwa7 cannot reach the task"),
+        (["--tilt", "10", "--controller", str(own)], "set the controller's task frame"),
+    ):
+        r = subprocess.run([sys.executable, script, "--set", "II", "--robot", ROBOT, *args, "--out",
+                            str(tmp_path / "x")], capture_output=True, text=True)  # fmt: skip
+        assert r.returncode == 2 and r.stdout == "", (r.stdout, r.stderr)
+        assert msg in r.stderr.splitlines()[0] and len(r.stderr.splitlines()) == 1, r.stderr
+        assert not (tmp_path / "x").exists()
