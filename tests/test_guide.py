@@ -67,6 +67,21 @@ def test_E_h_is_the_work_of_the_3d_handle_force(guided):
     np.testing.assert_array_equal(o.log["x"], ax["x_axes"][:, 0])
 
 
+def test_the_recording_and_the_video_draw_the_forces_in_3d(guided):
+    from cobot_drill.recording.trial import force_vectors
+
+    t, o = guided
+    ax, frame = o.log.axes, t.geometry.frame
+    for name in ("F_int", "F_h"):  # the video drew these along base x with the d component only
+        F = force_vectors(o, name)
+        np.testing.assert_allclose(F @ frame.T, ax[f"{name}_axes"], atol=1e-9)
+        assert np.max(np.linalg.norm(F[:, 1:], axis=1)) > 10.0  # the hand pulls across d
+    # the contact force: the board's push on the bit, against d (as in the paper's task)
+    np.testing.assert_array_equal(
+        force_vectors(o, "F_contact"), np.outer(-o.log["F_contact"], t.geometry.direction)
+    )
+
+
 def test_a_batch_runs_each_guided_trial_as_alone(setup, guided):
     robot, human, material, cfg = setup
     _, alone0 = guided
@@ -96,6 +111,21 @@ def test_the_tilted_board_is_drilled_along_its_normal(setup):
     R = t.kin.fk(o.log.q[-1], t.robot.tcp_site)[1]
     R0 = t.kin.fk(t.robot.q_nom, t.robot.tcp_site)[1]
     assert np.degrees(np.arccos(np.clip((R @ R0.T)[0, 0], -1, 1))) == pytest.approx(20.0, abs=1.5)
+
+
+def test_a_turned_board_starts_a_trial_with_its_faces_at_rest(setup):
+    # the cutting faces are undamped (b_e = 0); on a turned board their axis has a component along
+    # the stage's rail, so a drilled face left ringing about its depth shook the stage and the face
+    # to drill next (the paper's task at 20 deg before the fix, the holes of one board in turn:
+    # hole 2 6.12 mm with 5 contact losses, hole 3 6.97 mm; on a fresh board 5.07, 5.10 mm)
+    t = _trial(setup, tilt=20.0, guide=False)
+    wp, model, data = t.workpieces[0], t.models[0], t.sims[0].data
+    wp.depth[0] = model.qpos_spring[wp.qadr[0]] = 0.005  # hole 0 drilled 5 mm
+    t.stage_ys[0] = wp.stage_target(0)  # the stage slides the board from hole 0 to hole 1
+    t._settle([1])
+    off = data.qpos[wp.qadr] - model.qpos_spring[wp.qadr]
+    # the stage's slide itself leaves 0.099 mm (iiwa7, 20 deg)
+    assert np.max(np.abs(off)) < 2e-4
 
 
 def test_an_unreachable_start_or_an_own_task_frame_is_refused(setup):
@@ -152,4 +182,26 @@ def test_the_command_line_runs_the_guide_and_refuses_bad_input(tmp_path):
         r = subprocess.run([*run, *args, "--out", str(tmp_path / "x")], capture_output=True,
                            text=True)  # fmt: skip
         assert r.returncode == 2 and msg in r.stderr.splitlines()[0], r.stderr
+        assert not (tmp_path / "x").exists()
+
+
+def test_the_command_line_refuses_an_unreachable_task_before_any_work(tmp_path):
+    # it printed the prediction (and the task line) first, then the error
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = str(Path(__file__).parents[1] / "scripts" / "run_drill.py")
+    far = tmp_path / "far.toml"
+    far.write_text("[guide]\nstart_back_m = 0.3\nstart_lateral_m = [-0.15, -0.15]\n")
+    own = tmp_path / "own_frame.toml"
+    own.write_text('[controller]\naxis_modes = ["admittance", "admittance", "held"]\n')
+    for args, msg in (
+        (["--task", "guide", "--guide", str(far), "--tilt", "-30"], "iiwa7 cannot reach the task"),
+        (["--tilt", "10", "--controller", str(own)], "set the controller's task frame"),
+    ):
+        r = subprocess.run([sys.executable, script, "--set", "II", "--robot", ROBOT, *args, "--out",
+                            str(tmp_path / "x")], capture_output=True, text=True)  # fmt: skip
+        assert r.returncode == 2 and r.stdout == "", (r.stdout, r.stderr)
+        assert msg in r.stderr.splitlines()[0] and len(r.stderr.splitlines()) == 1, r.stderr
         assert not (tmp_path / "x").exists()
