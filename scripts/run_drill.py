@@ -270,8 +270,10 @@ def main(a: argparse.Namespace) -> int:
                   f"{material.k_e + human.k_h:g} N/m)")  # fmt: skip
         if guide is not None or config.board_tilt_deg:
             print(guide_note(guide, config.board_tilt_deg, files["guide"]))
-        mimo = None if guide is None else guide_prediction(robot, analysis, actual,
-                                                            *guide.admittance(m, b))  # fmt: skip
+        mimo = None
+        if guide is not None:
+            M, B = guide.admittance(m, b)
+            mimo = guide_prediction(robot, analysis, actual, M, B, config.board_tilt_deg)
         if mimo is not None:
             print(mimo)
         print(

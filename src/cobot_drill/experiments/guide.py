@@ -78,6 +78,12 @@ class TaskGeometry:
         """The drilling direction d (3,)."""
         return self.frame[0]
 
+    def planned_path(self, approach_gap_m: float) -> np.ndarray:
+        """The operator's plan (3, 3) [m]: the straight reach from the tip's start to the point
+        ``approach_gap_m`` before the hole on its axis, then along d to the hole."""
+        p_app = self.hole_point - approach_gap_m * self.direction
+        return np.array([self.tip_start, p_app, self.hole_point])
+
     def lateral(self, p: np.ndarray) -> np.ndarray:
         """Offsets of points ``p`` (..., 3) from the hole's axis along the two lateral task axes
         [m] (..., 2)."""

@@ -52,8 +52,8 @@ class TrialMetrics:
     duration_pen_s: float
     duration_withdraw_s: float
     #: the hand-guiding task only (None otherwise): the tip's distance from the hole's axis when
-    #: the bit touched the board [mm] (None: it never did), its largest distance from the straight
-    #: line from its start to the hole while driving [mm], A_V across d in penetration (the larger
+    #: the bit touched the board [mm] (None: it never did), its largest distance from the planned
+    #: path while driving (TaskGeometry.planned_path) [mm], A_V across d in penetration (the larger
     #: lateral axis') [m/s], the mean |F_h| across d while driving [N]
     lateral_error_at_contact_mm: float | None = None
     path_deviation_max_mm: float | None = None
@@ -171,11 +171,17 @@ def _guide_metrics(
     p = log.axes["x_axes"] @ geo.frame  # the tip, base frame (the task axes are orthonormal)
     touch = np.flatnonzero(log["F_contact"] > 0.5)
     lat_err = float(np.linalg.norm(geo.lateral(p[touch[0]]))) * 1e3 if touch.size else None
-    u = geo.hole_point - geo.tip_start
-    u = u / np.linalg.norm(u)
-    rel = p[drive] - geo.tip_start
-    off = rel - np.outer(rel @ u, u)
-    dev = float(np.max(np.linalg.norm(off, axis=1))) * 1e3 if drive.any() else 0.0
+    dev = 0.0
+    if drive.any():  # the distance to the plan: the reach's segment, then the hole's axis
+        start, p_app, _ = geo.planned_path(outcome.approach_gap_m)
+        q = p[drive]
+        u = p_app - start
+        s = np.clip((q - start) @ u / (u @ u), 0.0, 1.0)
+        to_reach = np.linalg.norm(q - start - np.outer(s, u), axis=1)
+        to_axis = np.linalg.norm(geo.lateral(q), axis=1)
+        past = (q - p_app) @ geo.direction >= 0.0  # beyond the reach's end: the axis too
+        dist = np.where(past, np.minimum(to_reach, to_axis), to_reach)
+        dev = float(np.max(dist)) * 1e3
     v_lat = log.axes["v_axes"][:, 1:]
     a_v = max(oscillation_amplitude(v_lat[:, a], outcome.rate_hz, pen, band)[0] for a in (0, 1))
     F_lat = np.linalg.norm(log.axes["F_h_axes"][:, 1:][drive], axis=1)

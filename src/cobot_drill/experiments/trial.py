@@ -169,6 +169,7 @@ class TrialOutcome:
     #: corner of the controller's force filter H [Hz] (the loop's band for A_V)
     force_filter_cutoff_hz: float = 5.0
     geometry: TaskGeometry | None = None  # the task axes, the hole's point, the tip's start
+    approach_gap_m: float = 0.0  # where the operator's reach ends, before the face along d [m]
 
     @property
     def safety_stop(self) -> StopReason | None:
@@ -438,12 +439,13 @@ class TrialBatch:
         self.jpcs = [JointPositionController(r, dyn) for r in self.robots]
         self.sims = [ArmSimulator(r, j) for r, j in zip(self.robots, self.jpcs, strict=True)]
         self.physics, self.jpc = side_by_side(self.sims, self.jpcs)
-        d = self.geometry.direction
-        check_limits_within_the_arm(
-            config.safety, self.kin.jacobian(self.q_start, self.robot.tcp_site),
-            self.robot.drilling_axis if self.controller.base_axis is not None else d,
-            self.robot.tau_max, self.robot.qd_max, f"at the trial's start pose ({robot.name})",
-        )  # fmt: skip
+        J = self.kin.jacobian(self.q_start, self.robot.tcp_site)
+        free = [self.robot.drilling_axis] if self.controller.base_axis is not None else [
+            np.asarray(u) for u in self.controller.directions]  # fmt: skip
+        for u in free:  # along each admittance-controlled axis
+            check_limits_within_the_arm(config.safety, J, u, self.robot.tau_max,
+                                        self.robot.qd_max,
+                                        f"at the trial's start pose ({robot.name})")  # fmt: skip
         m0 = self.models[0]
         self.hand_body = m0.body(C.BODY_HAND).id
         self.board_site = m0.site(C.SITE_BOARD_FRONT).id
@@ -682,6 +684,7 @@ class TrialBatch:
             fault_counts=self._fault_counts(i),
             force_filter_cutoff_hz=spec.filter_cutoff_hz,
             geometry=self.geometry,
+            approach_gap_m=self.humans[i].approach_gap_m,
         )
 
     def _fault_counts(self, i: int) -> tuple[tuple[str, int], ...]:

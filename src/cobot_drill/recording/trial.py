@@ -371,7 +371,7 @@ def _log_world(
         tip = replay.site_xpos[:, model.site(C.SITE_TCP).id]
         rec.log("/world/guide/tip_path", rr.LineStrips3D([tip], colors=[(255, 200, 60)],
                 radii=[0.0015]), static=True)  # fmt: skip
-        rec.log("/world/guide/plan", rr.LineStrips3D([[geo.tip_start, geo.hole_point]],
+        rec.log("/world/guide/plan", rr.LineStrips3D([geo.planned_path(outcome.approach_gap_m)],
                 colors=[(200, 200, 200, 160)], radii=[0.001]), static=True)  # fmt: skip
 
     # Force arrows: F_int at the flange sensor, F_h at the handle, the contact force at the tip,

@@ -267,11 +267,13 @@ def plot_cartesian(maps: Sequence[CartesianMap], path: str | Path, title: str) -
 
 
 def guide_prediction(
-    robot: RobotModel, analysis, scenario, M: Sequence[float], B: Sequence[float]
-) -> str:
+    robot: RobotModel, analysis, scenario, M: Sequence[float], B: Sequence[float],
+    tilt_deg: float = 0.0,
+) -> str:  # fmt: skip
     """One line: the MIMO loop of the robot as simulated (at θ_nom, the board along the drilling
-    axis) with diagonal ``M`` [kg], ``B`` [N*s/m] on the base axes, robustly over ``analysis``'s
-    bounds and for the ``scenario``'s operator (its least-damped oscillatory pole)."""
+    axis: a turned board's task frame as the base axes) with diagonal ``M`` [kg], ``B`` [N*s/m]
+    on them, robustly over ``analysis``'s bounds and for the ``scenario``'s operator (its
+    least-damped oscillatory pole)."""
     b, d = analysis.bounds, analysis.sampled.delay_samples
     adm = Admittance3(*(tuple(tuple(float(x) for x in r) for r in np.diag(a)) for a in (M, B)))
     box = sim_mimo_loop(robot, analysis.controller, scenario.k_e, b.k_h_max, delay_samples=d)
@@ -289,4 +291,9 @@ def guide_prediction(
         f"{abs(top.imag) / (2 * np.pi):.2f} Hz); over the operator bounds "
         f"{'robustly stable' if robust else 'NOT robustly stable'}; it has no model of the "
         "operator's delayed voluntary control (docs/operator.md, 'Hand guiding')"
+        + (
+            f"; for the board untilted (the pose at {tilt_deg:g} deg is not analysed)"
+            if tilt_deg
+            else ""
+        )
     )
