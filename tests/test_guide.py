@@ -8,8 +8,10 @@ import dataclasses
 
 import numpy as np
 import pytest
+from scipy import signal
 
 from cobot_drill.control.admittance import AdmittancePair
+from cobot_drill.control.safety import oscillation_highpass
 from cobot_drill.control.spec import ControllerSpec
 from cobot_drill.errors import ConfigError
 from cobot_drill.experiments.guide import GuideConfig, load_guide_config, task_geometry
@@ -205,3 +207,19 @@ def test_the_command_line_refuses_an_unreachable_task_before_any_work(tmp_path):
         assert r.returncode == 2 and r.stdout == "", (r.stdout, r.stderr)
         assert msg in r.stderr.splitlines()[0] and len(r.stderr.splitlines()) == 1, r.stderr
         assert not (tmp_path / "x").exists()
+
+
+def test_the_safety_layer_watches_every_admittance_controlled_axis(setup):
+    """A light lateral admittance (5 kg, 150 N·s/m) under the operator's delayed reach oscillates
+    across d (150 mm/s when only d was watched): the stop comes from a lateral axis."""
+    robot, human, material, cfg = setup
+    g = GuideConfig(lateral_pair=(5.0, 150.0))
+    t = TrialBatch(robot, [SET_II], [human], [material], cfg, guide=g)
+    o = t.run_all([0], [np.random.default_rng([0, 0])])[0]
+    assert o.stop is not None and o.stop.reason.value == "growing_oscillation"
+    assert o.stop_time < 3.0
+    # the safety layer's band (above 3 Hz) over the last window: larger across d than along it
+    b, a = oscillation_highpass(o.rate_hz)
+    hp = signal.lfilter(b, a, o.log.axes["v_axes"], axis=0)[-round(0.2 * o.rate_hz) :]
+    rms = np.sqrt(np.mean(hp**2, axis=0))
+    assert rms[1] > 1.3 * rms[0], rms

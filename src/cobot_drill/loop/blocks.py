@@ -272,7 +272,8 @@ class SensorFaultBlock(Block):
 
 class Safety(Block):
     """The safety layer (:class:`~cobot_drill.control.safety.SafetyMonitor`) on every loop;
-    ``on_stop(i, stop, t)`` is called when loop ``i`` stops."""
+    ``on_stop(i, stop, t)`` is called when loop ``i`` stops. With ``axes`` r > 1 admittance-
+    controlled task axes every axis is watched (v_axes, F_int_axes: a monitor row per axis)."""
 
     rate = Rate.SAMPLE
     inputs = ("v", "F_int", "tau_abs", "qd_abs")
@@ -284,40 +285,72 @@ class Safety(Block):
         robot: RobotModel,
         fs_hz: float,
         on_stop: Callable[[int, Stop, float], None] | None = None,
+        axes: int = 1,
     ):
         self.limits, self.robot, self.fs = limits, robot, float(fs_hz)
         self.on_stop = on_stop
+        self.r = int(axes)
+        if self.r > 1:
+            self.inputs = ("v_axes", "F_int_axes", "tau_abs", "qd_abs")
 
     def declare(self, bus: Bus) -> None:
+        B, r = bus.batch, self.r
         self.monitor = SafetyMonitor(
             self.limits, self.fs, self.robot.tau_max, self.robot.qd_max, self.robot.joint_names,
-            batch=bus.batch,
+            batch=B * r,
         )  # fmt: skip
         self.stopped = bus.add("stopped", dtype=bool)
-        self.stop_time = np.full(bus.batch, np.nan)
+        self.stop_time = np.full(B, np.nan)
+        if r > 1:  # the monitor's rows: loop i's axes at i·r .. i·r + r − 1
+            n = self.robot.n_joints
+            self._rows = [np.zeros(B * r), np.zeros(B * r), np.zeros((B * r, n)),
+                          np.zeros((B * r, n))]  # fmt: skip
+            self._stops: list[Stop | None] = [None] * B
 
     def connect(self, bus: Bus) -> None:
-        self.v, self.F = bus["v"], bus["F_int"]
+        self.v, self.F = bus[self.inputs[0]], bus[self.inputs[1]]
         self.tau_abs, self.qd_abs = bus["tau_abs"], bus["qd_abs"]
 
     def reset(self) -> None:
         self.monitor.reset()
         self.stopped[:] = False
         self.stop_time[:] = np.nan
+        if self.r > 1:
+            self._stops = [None] * len(self.stopped)
 
     @property
     def stops(self) -> list[Stop | None]:
-        return self.monitor.stops
+        return self.monitor.stops if self.r == 1 else self._stops
 
     def update(self, k: int, j: int) -> None:
-        new = self.monitor.step(self.v, self.F, self.tau_abs, self.qd_abs)
-        if new is not self.monitor.no_stop and new.any():
-            t = k / self.fs
-            for i in np.flatnonzero(new):
-                self.stop_time[i] = t
-                if self.on_stop is not None:
-                    self.on_stop(int(i), self.monitor.stops[i], t)
-            self.stopped |= new
+        if self.r == 1:
+            new = self.monitor.step(self.v, self.F, self.tau_abs, self.qd_abs)
+            if new is not self.monitor.no_stop and new.any():
+                self._stopped_now(np.flatnonzero(new), k, self.monitor.stops)
+                self.stopped |= new
+            return
+        B, r = len(self.stopped), self.r
+        v, F, tau, qd = self._rows
+        v.reshape(B, r)[...] = self.v
+        F.reshape(B, r)[...] = self.F
+        tau.reshape(B, r, -1)[...] = self.tau_abs[:, None, :]
+        qd.reshape(B, r, -1)[...] = self.qd_abs[:, None, :]
+        rows = self.monitor.step(v, F, tau, qd)
+        if rows is self.monitor.no_stop or not rows.any():
+            return
+        loops = np.flatnonzero(rows.reshape(B, r).any(axis=1) & ~self.stopped)
+        for i in loops:  # the first axis that stopped names the reason
+            a = int(np.flatnonzero(rows[i * r : (i + 1) * r])[0])
+            self._stops[i] = self.monitor.stops[i * r + a]
+        self._stopped_now(loops, k, self._stops)
+        self.stopped[loops] = True
+
+    def _stopped_now(self, loops: np.ndarray, k: int, stops: list[Stop | None]) -> None:
+        t = k / self.fs
+        for i in loops:
+            self.stop_time[i] = t
+            if self.on_stop is not None:
+                self.on_stop(int(i), stops[i], t)
 
 
 class Admittance(Block):

@@ -94,7 +94,7 @@ class Diagram:
             else:
                 self.sensors = Sensors(physics.model, ax, spec.dt_s)
             self.sensor_faults = SensorFaultBlock(f and f.sensor, spec.admittance_rate_hz)
-            self.safety = Safety(c.safety, robot, spec.admittance_rate_hz, c.on_stop)
+            self.safety = Safety(c.safety, robot, spec.admittance_rate_hz, c.on_stop, len(dirs))
             self.admittance = Admittance(
                 list(c.pairs), spec, c.stop_on_safety, c.stop_ramp_s, c.modes
             )
