@@ -82,3 +82,14 @@ def test_cost_settings_validate() -> None:
 
     with pytest.raises(ConfigError, match=r"f_max_hz = 0\.01 must be > f_min_hz"):
         CostSettings(f_min_hz=0.01, f_max_hz=0.01)
+
+
+def test_one_over_y_through_lti_is_m_jw_plus_b_bit_for_bit() -> None:
+    """1/Y = m s + b on a grid of pairs by :func:`cobot_drill.lti.polynomial`: the hand-written
+    m jω + b to the bit (the cost's numbers did not move when it went through lti)."""
+    from cobot_drill import lti
+
+    f = cost_frequencies_hz()
+    m, b = np.linspace(0.5, 40.0, 7)[:, None, None], np.linspace(1.0, 3000.0, 9)[None, :, None]
+    w = 2.0 * np.pi * f
+    assert np.array_equal(lti.polynomial((m, b), f), m * (1j * w) + b)

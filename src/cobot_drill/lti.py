@@ -1,8 +1,10 @@
-"""The one LTI representation: python-control transfer functions, evaluated in one place.
+"""The scalar LTI representation: python-control transfer functions, evaluated in one place.
 
-Every transfer function (T_i, G, H, Y, the fits) is a :class:`control.TransferFunction`; responses
-take frequencies in Hz (s = j 2π f, z = e^{j 2π f T}); margins by ``control.stability_margins``.
-No other module evaluates polynomials at jω or computes margins by hand.
+Transfer functions (T_i, G, H, Y, the fits) are :class:`control.TransferFunction`; frequencies in
+Hz (s = j 2π f, z = e^{j 2π f T}). Scalar polynomials and transfer functions are evaluated at jω
+only here, classical margins by ``control.stability_margins``; matrix models (MIMO loop, arm state
+space, sweep impedance) solve their own resolvents, and the maps' gain and delay margins are
+searched by a stability test or on L's crossovers (analysis/loop.py, analysis/robustness.py).
 """
 
 from __future__ import annotations
@@ -40,6 +42,16 @@ def ratio(num: Sequence[float], den: Sequence[float], x: np.ndarray | complex) -
     """num(x)/den(x) of coefficients in descending powers, in Horner form (no TransferFunction
     built: for a fit's residual)."""
     return np.polyval(num, x) / np.polyval(den, x)
+
+
+def polynomial(coeffs: Sequence[np.ndarray | float], f_hz: np.ndarray | float) -> np.ndarray:
+    """p(j 2π f) of coefficients in descending powers of s, in Horner form; array coefficients
+    (shape ``(..., 1)``) broadcast against the frequencies (one polynomial per grid point)."""
+    s = 2j * np.pi * np.asarray(f_hz, dtype=float)
+    out = np.zeros_like(s)
+    for c in coeffs:
+        out = out * s + c
+    return out
 
 
 def freqresp(sys: TransferFunction, f_hz: np.ndarray | float) -> np.ndarray:

@@ -37,9 +37,9 @@ def parasitic_impedance(
     """|ΔZ(j2πf)| = 1/|G Y H| [N*s/m] (paper eq. delZSimple), shape broadcast(m, b) + (n_f,)."""
     m, b = check_pair(m, b)
     filt = filt or FilterSettings.of()
-    w = 2.0 * np.pi * np.asarray(f_hz, dtype=float)
-    gh = plant.response(w) * lti.freqresp(lti.tf(*butterworth_analog(filt.fc_hz, filt.order)), f_hz)
-    y_inv = m[..., None] * (1j * w) + b[..., None]  # 1/Y = m jω + b
+    h = lti.tf(*butterworth_analog(filt.fc_hz, filt.order))
+    gh = plant.freqresp(f_hz) * lti.freqresp(h, f_hz)
+    y_inv = lti.polynomial((m[..., None], b[..., None]), f_hz)  # 1/Y = m s + b
     return np.abs(y_inv) / np.abs(gh)
 
 
