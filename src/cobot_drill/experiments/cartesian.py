@@ -129,14 +129,10 @@ class CartesianEpisodeSim(BatchEpisodeSim):
         self._base, self.s_surface = face_scene(robot, u)
         super().__init__(robot, nthread)
 
-    def variant(self, m_h: float, k_e: float) -> _Variant:
+    def new_variant(self, m_h: float, k_e: float) -> _Variant:
         if not k_e > 0:
             raise ConfigError("a Cartesian episode needs a face: k_e > 0")
-        key = (float(m_h), float(k_e))
-        v = self._variants.get(key)
-        if v is None:
-            v = self._variants[key] = _FaceVariant(self._base, *key)
-        return v
+        return _FaceVariant(self._base, m_h, k_e)
 
     def controller_spec(self, st: EpisodeSettings) -> ControllerSpec:
         assert st.controller is not None

@@ -63,24 +63,16 @@ class Verdict(enum.StrEnum):
 
 @dataclasses.dataclass(frozen=True)
 class EpisodeSpec:
-    """One episode: the admittance pair and the coupled impedances.
+    """One episode: the admittance pair and the coupled impedances."""
 
-    Attributes:
-        m: admittance mass [kg]; b: admittance damping [N*s/m].
-        m_h: hand mass [kg]; b_h: hand damping [N*s/m]; k_h: hand stiffness [N/m].
-        k_e: board stiffness [N/m] (0: no contact).
-        seed: seed of the fault generator (only used with faults).
-        band_hz: where this episode's dominant mode is looked for [Hz] (default: the settings').
-    """
-
-    m: float = param(lo=0.0, lo_open=True, hi=1e5, unit="kg")
-    b: float = param(lo=0.0, lo_open=True, hi=1e6, unit="N*s/m")
-    m_h: float = param(0.0, lo=0.0, hi=100.0, unit="kg")
+    m: float = param(lo=0.0, lo_open=True, hi=1e5, unit="kg")  # admittance mass
+    b: float = param(lo=0.0, lo_open=True, hi=1e6, unit="N*s/m")  # admittance damping
+    m_h: float = param(0.0, lo=0.0, hi=100.0, unit="kg")  # the hand's mass, damping, stiffness
     b_h: float = param(0.0, lo=0.0, hi=1e4, unit="N*s/m")
     k_h: float = param(0.0, lo=0.0, hi=1e6, unit="N/m")
-    k_e: float = param(16599.0, lo=0.0, hi=1e7, unit="N/m")
-    seed: int = param(0, lo=0, hi=2**63 - 1)
-    band_hz: tuple[float, float] | None = None
+    k_e: float = param(16599.0, lo=0.0, hi=1e7, unit="N/m")  # the board's (0: no contact)
+    seed: int = param(0, lo=0, hi=2**63 - 1)  # of the fault generator (only used with faults)
+    band_hz: tuple[float, float] | None = None  # where its mode is looked for (None: settings')
 
     def __post_init__(self) -> None:
         check_params(self)
@@ -101,38 +93,22 @@ class EpisodeSpec:
 
 @dataclasses.dataclass(frozen=True)
 class EpisodeSettings:
-    """Shared settings of a batch of episodes (docs/episodes.md); the controller is the
-    one :class:`~cobot_drill.control.spec.ControllerSpec`.
+    """Shared settings of a batch of episodes (docs/episodes.md)."""
 
-    Attributes:
-        duration_s: simulated time after taring [s].
-        settle_s: hold at rest before taring [s].
-        preload_N: feed force on the handle towards the board [N] (0 with no board).
-        preload_ramp_s: its raised-cosine ramp [s].
-        pulse_N, pulse_at_s, pulse_s: the probing pulse [N], its start and duration [s].
-        fit_delay_s: the mode is fitted from this long after the pulse's end [s].
-        band_hz: where the dominant mode is looked for [Hz].
-        min_contact_fraction: below it (after the ramp) the episode lost contact [-].
-        confidence: of the σ interval.
-        faults: injected faults (none by default).
-        safety: the safety monitor's limits (it only reports).
-        controller: the controller specification (default ``scenarios/controller.toml``).
-    """
-
-    duration_s: float = param(12.0, **EPISODE_DURATION.meta)
-    settle_s: float = param(0.05, lo=0.002, hi=2.0, unit="s")
-    preload_N: float = param(20.0, **FEED_FORCE.meta)
-    preload_ramp_s: float = param(3.0, lo=0.0, hi=30.0, unit="s")
-    pulse_N: float = param(5.0, lo=0.0, hi=100.0, unit="N")
+    duration_s: float = param(12.0, **EPISODE_DURATION.meta)  # simulated after taring
+    settle_s: float = param(0.05, lo=0.002, hi=2.0, unit="s")  # at rest before taring
+    preload_N: float = param(20.0, **FEED_FORCE.meta)  # feed force towards the board (0: none)
+    preload_ramp_s: float = param(3.0, lo=0.0, hi=30.0, unit="s")  # its raised-cosine ramp
+    pulse_N: float = param(5.0, lo=0.0, hi=100.0, unit="N")  # the probing pulse, start, length
     pulse_at_s: float = param(4.0, lo=0.0, hi=100.0, unit="s")
     pulse_s: float = param(0.02, lo=0.001, hi=1.0, unit="s")
-    fit_delay_s: float = param(0.5, lo=0.0, hi=10.0, unit="s")
-    band_hz: tuple[float, float] = param([0.5, 20.0], lo=0.01, hi=200.0, unit="Hz")
-    min_contact_fraction: float = param(0.999, lo=0.0, hi=1.0)
-    confidence: float = param(0.95, lo=0.5, hi=0.9999)
-    faults: FaultConfig = dataclasses.field(default_factory=FaultConfig)
-    safety: SafetyLimits = dataclasses.field(default_factory=SafetyLimits)
-    controller: ControllerSpec | None = None
+    fit_delay_s: float = param(0.5, lo=0.0, hi=10.0, unit="s")  # fit from this after the pulse
+    band_hz: tuple[float, float] = param([0.5, 20.0], lo=0.01, hi=200.0, unit="Hz")  # the mode's
+    min_contact_fraction: float = param(0.999, lo=0.0, hi=1.0)  # below it: lost contact
+    confidence: float = param(0.95, lo=0.5, hi=0.9999)  # of the σ interval
+    faults: FaultConfig = dataclasses.field(default_factory=FaultConfig)  # none by default
+    safety: SafetyLimits = dataclasses.field(default_factory=SafetyLimits)  # it only reports
+    controller: ControllerSpec | None = None  # None: scenarios/controller.toml
 
     def __post_init__(self) -> None:
         check_params(self)
@@ -166,31 +142,18 @@ class EpisodeSettings:
 
 @dataclasses.dataclass(frozen=True)
 class EpisodeResult:
-    """Outcome of one episode.
-
-    Attributes:
-        verdict: docs/episodes.md, "Contact-stability episodes".
-        mode: the dominant mode's estimate (None when none could be estimated).
-        sigma_per_s: its growth rate [1/s] (NaN without a mode).
-        f_hz: its frequency [Hz] (NaN without a mode).
-        safety_stop: the safety monitor's stop reason (it does not stop the episode), or None.
-        safety_stop_time: when it fired [s after taring], or None.
-        contact_fraction: fraction of samples after the feed-force ramp with the bit on the face
-            (1 without a board: nothing to lose).
-        finite: every logged value finite.
-        note: why no mode was estimated, if so.
-    """
+    """Outcome of one episode (docs/episodes.md, "Contact-stability episodes")."""
 
     spec: EpisodeSpec
     verdict: Verdict
-    mode: ModeEstimate | None
-    sigma_per_s: float
-    f_hz: float
-    safety_stop: str | None
-    safety_stop_time: float | None
-    contact_fraction: float
-    finite: bool
-    note: str = ""
+    mode: ModeEstimate | None  # the dominant mode (None: none could be estimated)
+    sigma_per_s: float  # its growth rate [1/s] (NaN without a mode)
+    f_hz: float  # its frequency [Hz] (NaN without a mode)
+    safety_stop: str | None  # the monitor's stop reason (it does not stop the episode)
+    safety_stop_time: float | None  # when it fired [s after taring]
+    contact_fraction: float  # of the samples after the ramp with the bit on the face (1: no board)
+    finite: bool  # every logged value finite
+    note: str = ""  # why no mode was estimated, if so
 
     def as_dict(self) -> dict:
         d = {k: v for k, v in dataclasses.asdict(self).items() if k != "mode"}
@@ -221,14 +184,9 @@ class _Variant:
 
 
 class BatchEpisodeSim:
-    """Runs batches of episodes on one process.
-
-    Model apart from state: the compiled scene variants and the controller's fixed parts are built
-    once; every :meth:`run` assembles its own loop and state.
-
-    Args:
-        nthread: threads of the physics pool (0 or 1: the calling thread).
-    """
+    """Runs batches of episodes on one process: the scene variants and the controller's fixed
+    parts built once, each :meth:`run` its own loop and state; ``nthread``: the physics pool's
+    threads (0 or 1: the calling thread)."""
 
     def __init__(self, robot: RobotModel, nthread: int = 0):
         self.robot = robot
@@ -246,11 +204,15 @@ class BatchEpisodeSim:
         self.close()
 
     def variant(self, m_h: float, k_e: float) -> _Variant:
+        """The scene for (m_h, k_e), compiled on first use (:meth:`new_variant`)."""
         key = (float(m_h), float(k_e))
         v = self._variants.get(key)
         if v is None:
-            v = self._variants[key] = _Variant(self.robot, *key)
+            v = self._variants[key] = self.new_variant(*key)
         return v
+
+    def new_variant(self, m_h: float, k_e: float) -> _Variant:
+        return _Variant(self.robot, m_h, k_e)
 
     def close(self) -> None:
         self._pool.close()
@@ -464,11 +426,8 @@ def run_episodes(
     robot: str = DEFAULT_ROBOT,
     progress: Progress | None = None,
 ) -> list[EpisodeResult]:
-    """Run episodes in chunks of ``chunk_size`` on ``backend`` (default: this process, all cores).
-
-    Returns:
-        One result per spec, in the order of ``specs``.
-    """
+    """Run episodes in chunks of ``chunk_size`` on ``backend`` (default: this process, all
+    cores); one result per spec, in the order of ``specs``."""
     return map_chunks(run_episode_chunk, (robot,), specs, settings, backend, chunk_size, progress)
 
 

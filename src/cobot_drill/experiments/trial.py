@@ -451,8 +451,6 @@ class TrialBatch:
         self.board_site = m0.site(C.SITE_BOARD_FRONT).id
         self.board_body = m0.body(C.BODY_WORKPIECE).id
         self._board_pos0 = m0.body_pos[self.board_body].copy()
-        #: the boards' front faces along the axis [m], read after the stage moved
-        self.x_surfaces = [0.0] * B
         #: the stages' positions at the end of the last trials [m] (None: none run yet)
         self.stage_ys: list[float | None] = [None] * B
         self._events: list[list[Event]] = [[] for _ in range(B)]  # the current run's
@@ -535,7 +533,7 @@ class TrialBatch:
                 hole_at = data.xmat[self.board_body].reshape(3, 3) @ [0.0, wp.hole_y[holes[i]], 0.0]
                 x_s = float((data.site_xpos[self.board_site] + hole_at) @ geo.direction)
                 x_h, x_tip = (float(data.site_xpos[s] @ geo.direction) for s in (site_h, site_tip))
-            self.x_surfaces[i] = self.task.x_surface[i] = x_s
+            self.task.x_surface[i] = x_s
             human.reset(x_h, x_s + (x_h - x_tip))
             human.prepare_tremor(n_ticks)
             exc_rng, fault_rng, lateral_rng = rng.spawn(3) if guided else (*rng.spawn(2), None)
@@ -719,18 +717,7 @@ class DrillingTrial(TrialBatch):
         super().__init__(
             robot, [pair], [human], [material], config, controller, faults, schedule, guide
         )
-        self.pair, self.human_params = self.pairs[0], human
         self.model, self.workpiece, self.sim = self.models[0], self.workpieces[0], self.sims[0]
-
-    @property
-    def x_surface(self) -> float:
-        """The board's front face along the axis [m], read after the stage moved."""
-        return self.x_surfaces[0]
-
-    @property
-    def stage_y(self) -> float | None:
-        """The stage's position at the end of the last trial [m]."""
-        return self.stage_ys[0]
 
     def run(self, hole: int, rng: np.random.Generator) -> TrialOutcome:
         """One trial at ``hole`` (the stage moves the board there first); SimulationError: the
