@@ -75,12 +75,12 @@ def test_free_camera_looks_at_the_target():
 
 
 def test_hud_image_bars_follow_the_depth():
-    img = np.asarray(hud_image(1, 0.002, 0.003, 0.0, 0.010, 0.005, touched=True, active=True))
+    img = np.asarray(hud_image(0.002, 0.003, 0.0, 0.010, 0.005, touched=True, active=True))
     assert img.shape == (200, 400, 4)
     row = img[int(hud.BAR_Y + hud.BAR_H / 2)]
     blue = np.all(row[:, :3] == hud.BLUE[:3], axis=1)
     assert blue.sum() == pytest.approx(0.003 * hud.HUD_PX_PER_M, abs=2)  # the shown depth: 90 px
     red = np.all(row[:, :3] == hud.RED[:3], axis=1)
     assert red.sum() == pytest.approx(0.005 * hud.HUD_PX_PER_M, abs=2)
-    driving = np.asarray(hud_image(0, 0.0, 0.0, 0.05, 0.010, 0.005, touched=False, active=True))
+    driving = np.asarray(hud_image(0.0, 0.0, 0.05, 0.010, 0.005, touched=False, active=True))
     assert not np.any(np.all(driving[..., :3] == hud.RED[:3], axis=-1))

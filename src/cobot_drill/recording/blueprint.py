@@ -107,6 +107,22 @@ def _world_view(name: str, hide: tuple[str, ...], eye: Eye | None) -> rrb.Spatia
     )
 
 
+def _events_view(name: str, time_and_level: bool) -> rrb.TextLogView:
+    """The ``/events`` log: its messages, their time and level shown or not."""
+    return rrb.TextLogView(
+        origin="/events",
+        name=name,
+        columns=rrb.TextLogColumns(
+            timeline_columns=[rrb.encodings.TimelineColumn(TIMELINE, visible=time_and_level)],
+            text_log_columns=[
+                rrb.encodings.TextLogColumn("loglevel", visible=time_and_level),
+                rrb.encodings.TextLogColumn("body"),
+                rrb.encodings.TextLogColumn("entitypath", visible=False),
+            ],
+        ),
+    )
+
+
 def trial_blueprint(
     duration_s: float | None = None,
     scene: Eye | None = None,
@@ -145,18 +161,7 @@ def trial_blueprint(
     )
     right = rrb.Vertical(
         rrb.Tabs(*tabs, active_tab=active_tab),
-        rrb.TextLogView(
-            origin="/events",
-            name="events",
-            columns=rrb.TextLogColumns(
-                timeline_columns=[rrb.encodings.TimelineColumn(timeline=TIMELINE)],
-                text_log_columns=[
-                    rrb.encodings.TextLogColumn("loglevel"),
-                    rrb.encodings.TextLogColumn("body"),
-                    rrb.encodings.TextLogColumn("entitypath", visible=False),
-                ],
-            ),
-        ),
+        _events_view("events", time_and_level=True),
         row_shares=[3.3, 1.0],
     )
     return rrb.Blueprint(
@@ -186,20 +191,7 @@ def sweep_blueprint(joints: tuple[int, ...] | list[int] = ()) -> rrb.Blueprint:
     return rrb.Blueprint(
         rrb.Vertical(
             plots,
-            rrb.TextLogView(
-                origin="/events",
-                name="experiments: |H| and arg H per line",
-                columns=rrb.TextLogColumns(
-                    timeline_columns=[
-                        rrb.encodings.TimelineColumn(timeline=TIMELINE, visible=False)
-                    ],
-                    text_log_columns=[
-                        rrb.encodings.TextLogColumn("loglevel", visible=False),
-                        rrb.encodings.TextLogColumn("body"),
-                        rrb.encodings.TextLogColumn("entitypath", visible=False),
-                    ],
-                ),
-            ),
+            _events_view("experiments: |H| and arg H per line", time_and_level=False),
             row_shares=[3, 1],
         ),
         rrb.TimePanel(timeline=TIMELINE, state="collapsed"),

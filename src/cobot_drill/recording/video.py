@@ -73,7 +73,6 @@ def _font(size: int) -> ImageFont.ImageFont:
 
 
 def hud_image(
-    phase: int,
     depth: float,
     shown_depth: float,
     distance: float,
@@ -115,7 +114,6 @@ def hud_image(
     if sizes[0] > 0:
         box(*mins, *sizes, hud.BLUE, outline=(15, 45, 120, 255))
     text(hud.X_MID, hud.BAR_Y + hud.BAR_H + 34, hud.depth_text(shown_depth, target_depth, depth))
-    del phase
     return img
 
 
@@ -276,7 +274,6 @@ def render_video(
                     arrows.append((start, end, (*np.array(SIGNAL_COLORS[name]) / 255, 1.0)))
                 frame = Image.fromarray(renderer.render(data, cam, arrows))
                 panel = hud_image(
-                    int(phase[k]),
                     float(log["depth"][k]),
                     float(log["display_depth"][k]),
                     float(log["distance"][k]),
