@@ -25,15 +25,9 @@ def tcp_stiffness(
     axis: int | None = None,
     settle_s: float = 0.3,
 ) -> float:
-    """TCP stiffness of the JPC-held arm along a base axis, measured in simulation [N/m].
-
-    Holds ``q`` (reference = ``q``; default the robot's nominal configuration), applies
-    ``force_N`` along base axis ``axis`` (default the drilling axis) at the ``tcp`` site through
-    ``xfrc_applied`` and reads the TCP deflection along that axis after ``settle_s``.
-
-    Raises:
-        SimulationError: the deflection has not settled, or is not along the force.
-    """
+    """TCP stiffness [N/m] of the arm holding ``q`` (default θ_nom): ``force_N`` along base
+    ``axis`` (default the drilling axis) at the TCP over the deflection after ``settle_s``.
+    SimulationError: the deflection has not settled, or is not along the force."""
     q = robot.q_nom if q is None else q
     axis = robot.drilling_axis if axis is None else axis
     sim = ArmSimulator(robot, JointPositionController(robot, dynamics))
@@ -60,18 +54,9 @@ def tcp_stiffness(
 def contact_stiffness(
     robot: RobotModel, k_e: float = 16599.0, hole: int = 1, force_N: float = 20.0
 ) -> float:
-    """Stiffness of the bit-board contact itself [N/m], measured in simulation.
-
-    MuJoCo's contacts are soft (the board's cutting faces and the bit tip have solref = 1 ms,
-    damping ratio 1): under load the tip sinks a little into the face, a spring in series with the
-    board's k_e. The arm holds θ_nom with the tip on the face of ``hole``, a force pushes the hand
-    towards the board (elastic joints, whose integral action holds the links against a push:
-    also the reference is moved force/k_e into the board), and k_c = (contact force) /
-    (penetration) once settled.
-
-    Raises:
-        SimulationError: the contact did not settle or carries no load.
-    """
+    """Stiffness k_c [N/m] of MuJoCo's soft bit-board contact (solref 1 ms, in series with k_e;
+    docs/analysis.md): the tip on ``hole``'s face at θ_nom, ``force_N`` on the hand, k_c =
+    contact force / penetration once settled. SimulationError: not settled, or no load."""
     model = robot.new_scene_model()
     r = dataclasses.replace(robot, mj_model=model)
     wp = Workpiece(model, Material(name="contact probe", k_e=k_e))

@@ -381,15 +381,10 @@ class TrialTask(Block):
 
 
 class TrialBatch:
-    """B trials run together through one diagram (built once), each on its own copy of the
-    scene (material and hand mass set on the copy) with its own arm, JPC, operator and board:
-    each trial's numbers are those it has alone, and each ends alone (:meth:`run_all`).
-
-    ``pairs``, ``humans``, ``materials``: one per trial; ``schedule`` (one trial only): a
-    variable admittance whose first mode replaces the pair (check it first,
-    :func:`~cobot_drill.analysis.switching.require_stable`); ``guide``: the hand-guiding task
-    (M = m I, B = b I on every task axis); the board's tilt: ``config.board_tilt_deg``.
-    """
+    """B trials through one diagram (built once), each on its own copy of the scene with its own
+    arm, JPC, operator and board: each trial's numbers are those it has alone, each ends alone
+    (:meth:`run_all`); ``schedule`` (B = 1): a variable admittance whose first mode replaces the
+    pair (check it first: ``switching.require_stable``); ``guide``: the hand-guiding task."""
 
     def __init__(
         self,

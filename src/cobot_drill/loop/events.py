@@ -1,8 +1,5 @@
-"""Typed events of a run: what happened, when, with its data (never free text to search).
-
-An :class:`Event` has a kind (:class:`EventKind`), a time [s] since taring and a small mapping of
-data; :attr:`Event.text` renders it for people (logs, recordings, the console).
-"""
+"""Typed events of a run: a kind (:class:`EventKind`), a time [s] since taring and a small
+mapping of data, never free text to search; :attr:`Event.text` renders one for people."""
 
 from __future__ import annotations
 
@@ -21,7 +18,6 @@ class EventKind(enum.StrEnum):
     CONTACT = "contact"  # first contact of the bit: penetration phase
     OPERATOR_PHASE = "operator_phase"  # data: phase (the operator's human.Phase name)
     TARGET_REACHED = "target_reached"  # the operator judged the displayed depth reached
-    CONTACT_LOST = "contact_lost"  # the bit left the board during penetration
     RELEASE = "release"  # the operator let go of the handle
     SAFETY_STOP = "safety_stop"  # data: reason, detail
     BREAK_THROUGH = "break_through"  # data: hole
@@ -36,7 +32,6 @@ _TEXT = {
     EventKind.CONTACT: "contact: penetration phase",
     EventKind.OPERATOR_PHASE: "operator: {phase}",
     EventKind.TARGET_REACHED: "target depth reached (display)",
-    EventKind.CONTACT_LOST: "contact lost during penetration",
     EventKind.RELEASE: "human released the handle",
     EventKind.SAFETY_STOP: "safety stop: {reason} ({detail})",
     EventKind.BREAK_THROUGH: "break-through at hole {hole}",

@@ -19,13 +19,10 @@ from cobot_drill.world.workpiece import Workpiece
 
 
 class Operator(Block):
-    """The scripted operators of B arms (:class:`~cobot_drill.world.human.Human`, one per arm,
-    set per run by :meth:`use`); the inputs are the AR display's (held from the last sample).
-
-    ``w_hand``: the force along the axis and the hand's weight m_h·g supported [N] (``m_h`` per
-    arm (B,)); ``x_plan``: the intended handle position [m] (NaN once released), written at a
-    sample's last tick; ``target_reached``: judged at this sample. ``emit(i, event)``.
-    """
+    """The scripted operators of B arms (one :class:`~cobot_drill.world.human.Human` each, set
+    per run by :meth:`use`) on the AR display's values: ``w_hand`` the force along the axis and
+    the weight m_h·g supported [N]; ``x_plan`` the intended handle position [m] (NaN once
+    released) at a sample's last tick; ``target_reached`` judged at this sample."""
 
     rate = Rate.TICK
     inputs = ("display_depth", "in_contact", "depth")
@@ -176,11 +173,9 @@ class GuideOperator(Operator):
 
 
 class Board(Block):
-    """The workpieces of B arms at every tick: the cutting law deepens each active hole and the
-    spindle ripple acts on its face, ``w_faces`` (B, n_faces, 6) [N] (docs/workpiece.md).
-
-    ``spindle`` None: no ripple; ``phase``: each ripple's φ [rad] (a trial draws it per run).
-    """
+    """The workpieces of B arms at every tick: the cutting law deepens each active hole, the
+    spindle ripple (None: none; ``phase`` φ [rad] per run) on its face, ``w_faces`` (B, n_faces,
+    6) [N] (docs/workpiece.md)."""
 
     rate = Rate.TICK
     outputs = ("w_faces",)

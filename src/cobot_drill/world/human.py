@@ -327,12 +327,9 @@ class Human:
 
 
 class LateralHand:
-    """The operator's hand across the drilling axis in the hand-guiding task (two task axes), at
-    1 kHz: per axis the driving law of :class:`Human` (:func:`reach_effort` on the felt, delayed
-    error) toward e_plan(t) = e_0 (1 − s(t)), the min-jerk reach of the whole drive (a straight
-    line in 3-D, Flash & Hogan 1985), then the hole's axis (e = 0) held; e the bit tip's offset
-    from the hole's axis [m]; F = F_vol + k_h (e_plan − e) + b_h (ė_plan − ė) + F_tremor [N]
-    (docs/operator.md, "Hand guiding")."""
+    """The hand across the drilling axis in the hand-guiding task, at 1 kHz: per task axis 1, 2
+    :func:`reach_effort` toward e_plan(t) = e_0 (1 − s(t)), e the tip's offset from the hole's
+    axis [m]; F = F_vol + k_h (e_plan − e) + b_h (ė_plan − ė) + F_tremor [N] (docs/operator.md)."""
 
     def __init__(
         self, params: HumanParams, dt: float, rng: np.random.Generator, tremor_std_N: float
