@@ -10,9 +10,7 @@ import rerun.blueprint as rrb
 
 from cobot_drill import constants as C
 from cobot_drill.recording import hud
-
-#: Timeline of every recording: simulated time since the start of the trial (after settling).
-TIMELINE = "sim_time"
+from cobot_drill.recording.scene import TIMELINE
 
 #: Plots, grouped by tab: (tab name, ((view name, entity sub-path under /plots), ...)).
 PLOT_TABS: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = (

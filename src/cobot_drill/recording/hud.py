@@ -9,7 +9,7 @@ import rerun as rr
 
 from cobot_drill.experiments.trial import TrialPhase
 from cobot_drill.recording.palette import HUD_COLORS
-from cobot_drill.recording.scene import time_column
+from cobot_drill.recording.scene import TIMELINE, time_column
 
 HUD_WIDTH = 400.0
 HUD_HEIGHT = 200.0
@@ -124,7 +124,7 @@ def log_hud(
     k_touch = int(np.argmax(touched)) if touched.any() else n
 
     def at(k: int) -> None:
-        rec.set_time("sim_time", duration=np.timedelta64(int(times_ns[k]), "ns"))
+        rec.set_time(TIMELINE, duration=np.timedelta64(int(times_ns[k]), "ns"))
 
     # The display's canvas, a filled panel.
     t0, s0 = fill(np.zeros(2), np.array([HUD_WIDTH, HUD_HEIGHT]))

@@ -13,6 +13,8 @@ import rerun as rr
 from cobot_drill.recording import meshes
 
 APPLICATION_ID = "cobot_drill"
+#: Timeline of every recording: simulated time since the start of the trial (after settling).
+TIMELINE = "sim_time"
 #: Floor drawn around the other geoms' extent, this much beyond it on each side [m].
 FLOOR_MARGIN_M = 0.35
 
@@ -227,9 +229,9 @@ def send_series(rec: rr.RecordingStream, path: str, lines: rr.SeriesLines, times
     rec.send_columns(path, indexes=[times], columns=scalars)
 
 
-def time_column(times_ns, timeline: str = "sim_time") -> rr.TimeColumn:
-    """Times ``times_ns`` [ns] as a duration column on ``timeline``."""
-    return rr.TimeColumn(timeline, duration=np.asarray(times_ns).astype("timedelta64[ns]"))
+def time_column(times_ns) -> rr.TimeColumn:
+    """Times ``times_ns`` [ns] as a duration column on :data:`TIMELINE`."""
+    return rr.TimeColumn(TIMELINE, duration=np.asarray(times_ns).astype("timedelta64[ns]"))
 
 
 def send_body_poses(
@@ -237,11 +239,10 @@ def send_body_poses(
     layout: SceneLayout,
     replay: Replay,
     times_ns: np.ndarray,
-    timeline: str = "sim_time",
 ) -> None:
-    """Poses of the moving bodies as columns on ``timeline`` at ``times_ns`` [ns] (a row per
-    ``qpos`` row); a body that did not move gets one row at the first time."""
-    all_rows, first_row = time_column(times_ns, timeline), time_column(times_ns[:1], timeline)
+    """Poses of the moving bodies as columns at ``times_ns`` [ns] (a row per ``qpos`` row); a
+    body that did not move gets one row at the first time."""
+    all_rows, first_row = time_column(times_ns), time_column(times_ns[:1])
     xpos = np.ascontiguousarray(replay.xpos.transpose(1, 0, 2))  # (nbody, N, 3)
     xquat = np.ascontiguousarray(replay.xquat.transpose(1, 0, 2))
     for b in layout.moving:

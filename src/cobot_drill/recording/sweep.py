@@ -118,7 +118,7 @@ def record_sweep(
             dev = max(dev, float(np.max(np.abs(s.H - frf.H[idx]) / np.abs(frf.H[idx]))))
             step = max(1, int(e.period_samples / (SAMPLES_PER_PERIOD * max(e.lines))))
             k = np.arange(0, e.n_samples, step)
-            times = time_column(k * round(1e9 / RATE_HZ), TIMELINE)
+            times = time_column(k * round(1e9 / RATE_HZ))
             base = f"/sweep/j{e.joint}/{_label(e)}"
             c = _shade(JOINT_COLORS[e.joint - 1], rank[i])
             f_hz = e.f0 * e.lines[0]

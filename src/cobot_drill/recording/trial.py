@@ -306,11 +306,9 @@ def _log_world(
     rec: rr.RecordingStream,
     sc: TrialScene,
     outcome: TrialOutcome,
-    times: rr.TimeColumn,
     t_ns: np.ndarray,
-) -> scene.Replay:
-    """The 3D scene at :data:`SCENE_RATE_HZ` (:func:`scene_rows` of the log); returns the replay
-    of those rows."""
+) -> None:
+    """The 3D scene at :data:`SCENE_RATE_HZ` (:func:`scene_rows` of the log)."""
     model, log = sc.model, outcome.log
     layout = scene.scene_layout(model)
     board_geom = model.geom(C.GEOM_BOARD).id
@@ -323,7 +321,7 @@ def _log_world(
     pre, pre_ns = pre[::every], pre_ns[::every]
     n_pre = len(pre)
     replay_all = scene.replay_kinematics(model, np.vstack([pre, log.qpos[rows]]))
-    scene.send_body_poses(rec, layout, replay_all, np.r_[pre_ns, t_ns[rows]], TIMELINE)
+    scene.send_body_poses(rec, layout, replay_all, np.r_[pre_ns, t_ns[rows]])
     replay = scene.Replay(
         replay_all.xpos[n_pre:], replay_all.xquat[n_pre:], replay_all.site_xpos[n_pre:]
     )
@@ -435,7 +433,6 @@ def _log_world(
             indexes=[label_times],
             columns=rr.Points3D.columns(labels=[f"{name} {f:.1f} N" for f in F_all[label_rows]]),
         )
-    return replay
 
 
 def _mats(quats_wxyz: np.ndarray) -> np.ndarray:
@@ -519,7 +516,7 @@ def record_trial(
     try:
         rec.send_recording_name(name or recording_id)
         rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        _log_world(rec, sc, outcome, times, t_ns)
+        _log_world(rec, sc, outcome, t_ns)
         _log_plots(rec, outcome, times, t_ns)
         stop_text = None
         if outcome.safety_stop is not None:
