@@ -507,7 +507,7 @@ class TrialBatch:
     ) -> list[TrialOutcome]:
         """Trial ``i`` at ``holes[i]`` (its stage moves the board there first) drawing from
         ``rngs[i]``; each ends alone. SimulationError: a trial's state went non-finite."""
-        B, ax = self.batch, self.robot.drilling_axis
+        B = self.batch
         if len(holes) != B or len(rngs) != B:
             raise ConfigError(f"{B} trials need {B} holes and generators")
         for ev in self._events:
@@ -521,13 +521,10 @@ class TrialBatch:
         for i, (sim, wp, rng) in enumerate(zip(self.sims, self.workpieces, rngs, strict=True)):
             data = sim.data
             human = Human(self.humans[i], self.jpcs[i].dt, rng)
-            if geo.tilt_deg == 0.0 and not guided:
-                x_s = float(data.site_xpos[self.board_site][ax])
-                x_h, x_tip = float(data.site_xpos[site_h][ax]), float(data.site_xpos[site_tip][ax])
-            else:  # along d; the hole's point on the face (the board turned about it)
-                hole_at = data.xmat[self.board_body].reshape(3, 3) @ [0.0, wp.hole_y[holes[i]], 0.0]
-                x_s = float((data.site_xpos[self.board_site] + hole_at) @ geo.direction)
-                x_h, x_tip = (float(data.site_xpos[s] @ geo.direction) for s in (site_h, site_tip))
+            # along d: the hole's point on the face (a turned board turns about it), handle, tip
+            hole_at = data.xmat[self.board_body].reshape(3, 3) @ [0.0, wp.hole_y[holes[i]], 0.0]
+            x_s = float((data.site_xpos[self.board_site] + hole_at) @ geo.direction)
+            x_h, x_tip = (float(data.site_xpos[s] @ geo.direction) for s in (site_h, site_tip))
             self.task.x_surface[i] = x_s
             human.reset(x_h, x_s + (x_h - x_tip))
             human.prepare_tremor(n_ticks)
