@@ -17,13 +17,7 @@ from cobot_drill.control.spec import ControllerSpec, load_controller_spec
 from cobot_drill.errors import ConfigError
 from cobot_drill.experiments.metrics import TrialMetrics, compute_metrics
 from cobot_drill.experiments.session import SetResult, run_set
-from cobot_drill.experiments.trial import (
-    DrillingTrial,
-    TrialBatch,
-    TrialConfig,
-    TrialOutcome,
-    load_trial_config,
-)
+from cobot_drill.experiments.trial import TrialBatch, TrialConfig, TrialOutcome, load_trial_config
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import check_drilling_robot, load_named_robot
 from cobot_drill.run.quantities import ADMITTANCE_DAMPING, ADMITTANCE_MASS, BATCH, REPS, SEED
@@ -114,12 +108,8 @@ def run_trial(
 
     InputError: bad inputs (before anything runs); SimulationError: the state went non-finite.
     """
-    pair = AdmittancePair(*check_pair(m, b))
-    SEED.check(seed, "seed")
-    mat, hum, cfg, spec, rob = resolve_inputs(material, human, trial, controller, robot)
-    t = DrillingTrial(rob, pair, hum, mat, cfg, spec)
-    outcome = t.run(0, np.random.default_rng([seed, 0]))
-    return TrialResult(outcome, compute_metrics(outcome, 0), pair, mat, hum, cfg, spec, seed)
+    inputs = dict(material=material, human=human, trial=trial, controller=controller, robot=robot)
+    return run_batch([(m, b)], [seed], **inputs, batch=1)[0]
 
 
 def run_batch(
