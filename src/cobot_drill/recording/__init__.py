@@ -3,19 +3,7 @@ identification sweeps, written headless as ``.rrd`` files with their viewer layo
 them in the real viewer (:mod:`.snapshot`), a trial's video (:mod:`.video`, ``render_video``) and
 the colours shared with the report (:mod:`.palette`)."""
 
-from cobot_drill.recording.blueprint import TIMELINE, trial_blueprint
 from cobot_drill.recording.hud import HUD_PX_PER_M
-from cobot_drill.recording.snapshot import render_snapshots
 from cobot_drill.recording.trial import SetRecorder, TrialScene, open_viewer, record_trial, time_ns
 
-__all__ = [
-    "HUD_PX_PER_M",
-    "TIMELINE",
-    "SetRecorder",
-    "TrialScene",
-    "open_viewer",
-    "record_trial",
-    "render_snapshots",
-    "time_ns",
-    "trial_blueprint",
-]
+__all__ = ["HUD_PX_PER_M", "SetRecorder", "TrialScene", "open_viewer", "record_trial", "time_ns"]
