@@ -42,6 +42,8 @@ PATH_WHITE_FILL = "/hud/board/white_fill"
 PATH_BLUE_FILL = "/hud/board/blue_fill"
 PATH_DEPTH_TEXT = "/hud/board/label"
 PATH_STATUS = "/hud/status"
+#: The display's texts: labels of invisible points, drawn above everything else.
+_TEXT_STYLE = dict(radii=[0.0], show_labels=True, draw_order=10.0)
 
 
 def _solid(rgba: tuple[int, int, int, int]) -> np.ndarray:
@@ -80,25 +82,11 @@ def _texts(rec, path: str, times: rr.TimeColumn, xy: list[float], labels: list[s
     rec.send_columns(
         path, indexes=[times], columns=rr.Points2D.columns(positions=positions, labels=labels)
     )
-    rec.log(
-        path,
-        rr.Points2D.from_fields(radii=[0.0], colors=[TEXT], show_labels=True, draw_order=10.0),
-        static=True,
-    )
+    rec.log(path, rr.Points2D.from_fields(colors=[TEXT], **_TEXT_STYLE), static=True)
 
 
 def _label(rec, path: str, xy, text: str, color=TEXT) -> None:
-    rec.log(
-        path,
-        rr.Points2D(
-            positions=[xy],
-            radii=[0.0],
-            colors=[color],
-            labels=[text],
-            show_labels=True,
-            draw_order=10.0,
-        ),
-    )
+    rec.log(path, rr.Points2D(positions=[xy], colors=[color], labels=[text], **_TEXT_STYLE))
 
 
 def log_hud(
