@@ -222,6 +222,14 @@ def cutaway_paths(board_path: str) -> dict[str, str]:
     }
 
 
+def _grow(rec: rr.RecordingStream, path: str, mesh, t_ns: np.ndarray, translation, scale) -> None:
+    """``mesh`` at ``path`` from the first of ``t_ns`` [ns] on, posed at each (a growing hole)."""
+    rec.set_time(TIMELINE, duration=np.timedelta64(int(t_ns[0]), "ns"))
+    rec.log(path, mesh)
+    columns = rr.Transform3D.columns(translation=translation, scale=scale)
+    rec.send_columns(path, indexes=[time_column(t_ns)], columns=columns)
+
+
 def _log_cutaway(
     rec: rr.RecordingStream,
     sc: TrialScene,
@@ -273,17 +281,9 @@ def _log_cutaway(
     section = scene.mesh_archetype(meshes.TriMesh(pos, nor, tri), np.array(HOLE_COLOR))
     grown = np.flatnonzero(depth > 0)
     if grown.size:
-        path = f"{base}/hole_section"
-        rec.set_time(TIMELINE, duration=np.timedelta64(int(t_ns[grown[0]]), "ns"))
-        rec.log(path, section)
-        rec.send_columns(
-            path,
-            indexes=[time_column(t_ns[grown])],
-            columns=rr.Transform3D.columns(
-                translation=np.tile([front, y_h, z_h], (grown.size, 1)),
-                scale=np.column_stack([depth[grown], np.ones((grown.size, 2))]),
-            ),
-        )
+        at = np.tile([front, y_h, z_h], (grown.size, 1))
+        scale = np.column_stack([depth[grown], np.ones((grown.size, 2))])
+        _grow(rec, f"{base}/hole_section", section, t_ns[grown], at, scale)
     x_t = front + outcome.target_depth
     rec.log(
         f"{base}/target",
@@ -354,14 +354,8 @@ def _log_world(
                 static=True,
             )
             continue
-        rec.set_time(TIMELINE, duration=np.timedelta64(int(t_ns[grown[0]]), "ns"))
-        rec.log(path, unit_cylinder)
         rec.log(path, rr.Transform3D.from_fields(quaternion=q_hole), static=True)
-        rec.send_columns(
-            path,
-            indexes=[time_column(t_ns[grown])],
-            columns=rr.Transform3D.columns(translation=centres, scale=scales),
-        )
+        _grow(rec, path, unit_cylinder, t_ns[grown], centres, scales)
 
     _log_cutaway(rec, sc, outcome, board_path, depth, t_ns)
     geo = outcome.geometry
