@@ -312,8 +312,7 @@ class HeldWrench(Block):
     def rest(self) -> None:
         self.w[:] = self.wrench
 
-    def reset(self) -> None:
-        self.w[:] = self.wrench
+    reset = rest  # held in every phase
 
     def update(self, k: int, j: int) -> None:
         pass
