@@ -51,14 +51,11 @@ class TrialMetrics:
     duration_drive_s: float
     duration_pen_s: float
     duration_withdraw_s: float
-    #: the hand-guiding task only (None otherwise): the tip's distance from the hole's axis when
-    #: the bit touched the board [mm] (None: it never did), its largest distance from the planned
-    #: path while driving (TaskGeometry.planned_path) [mm], A_V across d in penetration (the larger
-    #: lateral axis') [m/s], the mean |F_h| across d while driving [N]
-    lateral_error_at_contact_mm: float | None = None
-    path_deviation_max_mm: float | None = None
-    A_V_lateral: float | None = None
-    mean_F_h_lateral_drive: float | None = None
+    #: the hand-guiding task only (None otherwise)
+    lateral_error_at_contact_mm: float | None = None  # tip off the hole's axis at touch (None: no)
+    path_deviation_max_mm: float | None = None  # tip off TaskGeometry.planned_path, driving, max
+    A_V_lateral: float | None = None  # A_V across d in penetration, the larger lateral axis' [m/s]
+    mean_F_h_lateral_drive: float | None = None  # mean |F_h| across d while driving [N]
 
 
 def band_passed(v: np.ndarray, rate_hz: float, band_hz: tuple[float, float | None]) -> np.ndarray:
