@@ -57,14 +57,10 @@ class TrialPhase(enum.IntEnum):
     STOPPED = 3
 
 
-#: The display's touch-off: the board's force estimate F_h - F_int beyond which the bit is taken to
-#: touch the board [N] (above the tool's inertial force in driving, ~0.2 N), within this distance
-#: of the board's nominal front face [m].
-TOUCH_FORCE_N = 1.0
-TOUCH_WINDOW_M = 0.002
-#: Corner of the first-order low-pass on the display's board-force estimate [Hz] (the controller's
-#: force filter H has its corner at 5 Hz too).
-DISPLAY_FORCE_CUTOFF_HZ = 5.0
+#: The display's touch-off and board-force low-pass (docs/episodes.md, "Trials").
+TOUCH_FORCE_N = 1.0  # F_h - F_int beyond it: touching (the tool's inertia in driving ~0.2 N)
+TOUCH_WINDOW_M = 0.002  # ... within this of the board's nominal front face
+DISPLAY_FORCE_CUTOFF_HZ = 5.0  # first order (H's corner is 5 Hz too)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -42,12 +42,10 @@ ARROW_OFFSET_M: dict[str, np.ndarray] = {
     "F_h": np.array([0.0, -0.09, -0.02]),
     "F_contact": np.array([0.0, -0.05, -0.03]),
 }
-#: The force arrows' labels: one column above the arrows' starts (at their mean x, y; the highest
-#: start + LABEL_ABOVE_M), rows LABEL_ROW_M apart [m] (about 1.3 text heights at the default
-#: camera), top to bottom in this order, each in its arrow's colour.
-LABEL_ROW_M = 0.07
-LABEL_ABOVE_M = 0.05
-LABEL_ORDER = ("F_int", "F_h", "F_contact")
+#: The force arrows' labels, one column above the arrows' starts at their mean x, y:
+LABEL_ROW_M = 0.07  # rows apart [m] (about 1.3 text heights at the default camera)
+LABEL_ABOVE_M = 0.05  # the lowest row above the highest start [m]
+LABEL_ORDER = ("F_int", "F_h", "F_contact")  # top to bottom, each in its arrow's colour
 LABEL_POINT_RADIUS_M = 0.002  # the dot that carries each label [m]
 #: Opacity of the board (0..255) so that the holes inside it show.
 BOARD_ALPHA = 150
