@@ -13,7 +13,7 @@ from scipy import signal
 from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.safety import oscillation_highpass
 from cobot_drill.control.spec import ControllerSpec
-from cobot_drill.errors import ConfigError
+from cobot_drill.errors import ConfigError, InputError
 from cobot_drill.experiments.guide import GuideConfig, load_guide_config, task_geometry
 from cobot_drill.experiments.metrics import compute_metrics
 from cobot_drill.experiments.trial import DrillingTrial, TrialBatch, load_trial_config
@@ -223,3 +223,16 @@ def test_the_safety_layer_watches_every_admittance_controlled_axis(setup):
     hp = signal.lfilter(b, a, o.log.axes["v_axes"], axis=0)[-round(0.2 * o.rate_hz) :]
     rms = np.sqrt(np.mean(hp**2, axis=0))
     assert rms[1] > 1.3 * rms[0], rms
+
+
+def test_the_api_runs_the_guide_as_the_trial_batch(guided):
+    from cobot_drill.experiments.api import run_trial
+
+    _, o = guided
+    r = run_trial(20.0, 900.0, guide="guide", robot=ROBOT, seed=0)
+    np.testing.assert_array_equal(r.outcome.log.data, o.log.data)
+    assert r.guide == load_guide_config()
+    with pytest.raises(
+        InputError, match=r"tilt_deg = 50(\.0)? is outside the allowed range \[-30, 30\]"
+    ):
+        run_trial(20.0, 900.0, tilt_deg=50.0, robot=ROBOT)

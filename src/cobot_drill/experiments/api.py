@@ -15,12 +15,20 @@ from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.spec import ControllerSpec, load_controller_spec
 from cobot_drill.errors import ConfigError
+from cobot_drill.experiments.guide import GuideConfig, load_guide_config
 from cobot_drill.experiments.metrics import TrialMetrics, compute_metrics
 from cobot_drill.experiments.session import SetResult, run_set
 from cobot_drill.experiments.trial import TrialBatch, TrialConfig, TrialOutcome, load_trial_config
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import check_drilling_robot, load_named_robot
-from cobot_drill.run.quantities import ADMITTANCE_DAMPING, ADMITTANCE_MASS, BATCH, REPS, SEED
+from cobot_drill.run.quantities import (
+    ADMITTANCE_DAMPING,
+    ADMITTANCE_MASS,
+    BATCH,
+    BOARD_TILT,
+    REPS,
+    SEED,
+)
 from cobot_drill.world.human import HumanParams, load_human
 from cobot_drill.world.workpiece import Material, load_material
 
@@ -38,6 +46,7 @@ class TrialResult:
     config: TrialConfig
     controller: ControllerSpec
     seed: int
+    guide: GuideConfig | None = None  # the hand-guiding task's (None: the paper's task)
 
     @property
     def completed(self) -> bool:
@@ -102,14 +111,18 @@ def run_trial(
     controller: str | Path | ControllerSpec | None = None,
     robot: str | RobotModel = DEFAULT_ROBOT,
     seed: int = 0,
+    guide: str | Path | GuideConfig | None = None,
+    tilt_deg: float | None = None,
 ) -> TrialResult:
     """One drilling trial with Y = 1/(m s + b) (m [kg], b [N*s/m]) at hole 0 of a fresh board;
-    each input a name of ``scenarios/``, an own file or an object (:func:`resolve_inputs`).
+    each input a name of ``scenarios/``, an own file or an object (:func:`resolve_inputs`);
+    ``guide``: the hand-guiding task (a guide file or object), ``tilt_deg``: the board turned
+    [deg] (default the trial settings').
 
     InputError: bad inputs (before anything runs); SimulationError: the state went non-finite.
     """
     inputs = dict(material=material, human=human, trial=trial, controller=controller, robot=robot)
-    return run_batch([(m, b)], [seed], **inputs, batch=1)[0]
+    return run_batch([(m, b)], [seed], **inputs, batch=1, guide=guide, tilt_deg=tilt_deg)[0]
 
 
 def run_batch(
@@ -122,6 +135,8 @@ def run_batch(
     controller: str | Path | ControllerSpec | None = None,
     robot: str | RobotModel = DEFAULT_ROBOT,
     batch: int = 32,
+    guide: str | Path | GuideConfig | None = None,
+    tilt_deg: float | None = None,
 ) -> list[TrialResult]:
     """``run_trial(m, b, seed=s)`` for every ``(m, b)`` of ``pairs`` with its seed, ``batch`` at a
     time through one loop (:class:`~.trial.TrialBatch`): each result bit for bit run_trial's.
@@ -135,15 +150,27 @@ def run_batch(
     for s in seeds:
         SEED.check(s, "seed")
     mat, hum, cfg, spec, rob = resolve_inputs(material, human, trial, controller, robot)
+    cfg, g = _task(cfg, guide, tilt_deg)
     out: list[TrialResult] = []
     for lo in range(0, len(checked), batch):
         part, part_seeds = checked[lo : lo + batch], seeds[lo : lo + batch]
         B = len(part)
-        t = TrialBatch(rob, part, [hum] * B, [mat] * B, cfg, spec)
+        t = TrialBatch(rob, part, [hum] * B, [mat] * B, cfg, spec, guide=g)
         rngs = [np.random.default_rng([s, 0]) for s in part_seeds]
         for pair, s, o in zip(part, part_seeds, t.run_all([0] * B, rngs), strict=True):
-            out.append(TrialResult(o, compute_metrics(o, 0), pair, mat, hum, cfg, spec, s))
+            out.append(TrialResult(o, compute_metrics(o, 0), pair, mat, hum, cfg, spec, s, g))
     return out
+
+
+def _task(
+    cfg: TrialConfig, guide: str | Path | GuideConfig | None, tilt_deg: float | None
+) -> tuple[TrialConfig, GuideConfig | None]:
+    """The trial settings with ``tilt_deg`` (None: theirs) and the guide task's (None: none)."""
+    if tilt_deg is not None:
+        cfg = dataclasses.replace(cfg, board_tilt_deg=BOARD_TILT.check(tilt_deg, "tilt_deg"))
+    if guide is None or isinstance(guide, GuideConfig):
+        return cfg, guide
+    return cfg, load_guide_config(str(guide))
 
 
 def run_trials(
@@ -159,6 +186,8 @@ def run_trials(
     robot: str | RobotModel = DEFAULT_ROBOT,
     seed: int = 0,
     progress: Callable[[str], None] | None = None,
+    guide: str | Path | GuideConfig | None = None,
+    tilt_deg: float | None = None,
 ) -> SetResult:
     """``reps`` trials of one pair as ``run_drill.py`` runs them (:func:`~cobot_drill.
     experiments.session.run_set`: hole ``r % 4``, generator ``default_rng([seed, r])``); inputs
@@ -167,8 +196,9 @@ def run_trials(
     REPS.check(reps, "reps")
     SEED.check(seed, "seed")
     mat, hum, cfg, spec, rob = resolve_inputs(material, human, trial, controller, robot)
+    cfg, g = _task(cfg, guide, tilt_deg)
     label = name or f"{pair.m:g},{pair.b:g}"
-    return run_set(rob, label, pair, hum, mat, cfg, reps, seed, progress, None, spec)
+    return run_set(rob, label, pair, hum, mat, cfg, reps, seed, progress, None, spec, guide=g)
 
 
 def check_pair(m: float, b: float) -> tuple[float, float]:
