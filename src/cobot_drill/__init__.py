@@ -57,6 +57,8 @@ _LAZY: dict[str, str] = {
     "TrialBatch": "cobot_drill.experiments.trial",
     "TrialConfig": "cobot_drill.experiments.trial",
     "load_trial_config": "cobot_drill.experiments.trial",
+    "GuideConfig": "cobot_drill.experiments.guide",
+    "load_guide_config": "cobot_drill.experiments.guide",
     "predict": "cobot_drill.report.maps",
     "Scenario": "cobot_drill.analysis.assess",
     "ScenarioPrediction": "cobot_drill.analysis.assess",
