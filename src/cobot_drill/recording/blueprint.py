@@ -14,13 +14,19 @@ from cobot_drill.recording.scene import TIMELINE
 
 #: Plots, grouped by tab: (tab name, ((view name, entity sub-path under /plots), ...)).
 PLOT_TABS: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = (
-    ("forces · velocity", (("forces [N]", "force"), ("velocity along x [mm/s]", "velocity"))),
+    (
+        "forces · velocity",
+        (("forces [N]", "force"), ("velocity along the drilling axis [mm/s]", "velocity")),
+    ),
     (
         "depth · distance",
         (("depth [mm]", "depth"), ("distance of the bit tip to the board [mm]", "distance")),
     ),
     ("effort", (("human effort E_h [J]", "effort"),)),
 )
+#: The hand-guiding task's tab: across the drilling direction d (task axes 1, 2).
+GUIDE_TAB = ("across d", (("F_h across the drilling axis [N]", "lateral_force"),
+                          ("the tip off the hole's axis [mm]", "lateral_offset")))  # fmt: skip
 #: Joint plots: one view per joint (q solid, q_ref lighter) and the tracking errors.
 JOINT_ERROR_VIEW = ("tracking error q − q_ref [mrad]", "joint_error")
 
@@ -128,12 +134,14 @@ def trial_blueprint(
     scene_hide: tuple[str, ...] = (),
     closeup_hide: tuple[str, ...] = (),
     active_tab: int = 0,
+    guided: bool = False,
 ) -> rrb.Blueprint:
     """The trial layout (module docstring): time axes to ``duration_s`` [s] plus
-    :data:`LEGEND_MARGIN`, the 3D views' cameras and hidden paths (None, (): the viewer's)."""
+    :data:`LEGEND_MARGIN`, the 3D views' cameras and hidden paths (None, (): the viewer's);
+    ``guided``: the hand-guiding task's tab too."""
     tabs = [
         rrb.Vertical(*(_plot(f"/plots/{sub}", name, duration_s) for name, sub in views), name=tab)
-        for tab, views in PLOT_TABS
+        for tab, views in (*PLOT_TABS, *((GUIDE_TAB,) if guided else ()))
     ]
     joints = [
         _plot(f"/plots/joints/{j}", f"{j} [rad]: q solid, q_ref light", duration_s, legend=False)

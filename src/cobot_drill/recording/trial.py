@@ -165,6 +165,19 @@ def _log_plots(
                 rec, "/plots/depth/target", lines, target_times, rr.Scalars.columns(scalars=target)
             )
         _log_phase_bands(rec, group, _band_level(plotted), runs, t_ns)
+    if "F_h_axes" in log.axes:  # the guide task: across d (task axes 1, 2)
+        geo = outcome.geometry
+        offset = geo.lateral(log.axes["x_axes"] @ geo.frame)  # the tip off the hole's axis [m]
+        lateral = (
+            ("lateral_force", 1.0, "N", log.axes["F_h_axes"][:, 1:], SIGNAL_COLORS["F_h"]),
+            ("lateral_offset", 1e3, "mm", offset, SIGNAL_COLORS["distance"]),
+        )
+        for group, scale, unit, values, color in lateral:
+            for a, name in enumerate(("along the board", "up")):
+                lines = rr.SeriesLines(colors=[lighter(color, 0.5 * a)],
+                                       names=[f"{name} [{unit}]"])  # fmt: skip
+                send_series(rec, f"/plots/{group}/{a}", lines, times,
+                            rr.Scalars.columns(scalars=scale * values[:, a]))  # fmt: skip
     # (N, k) columns per row: joint i's (reference, measured), then every joint's error
     for i, joint in enumerate(C.ARM_JOINTS):
         c = JOINT_COLORS[i]
@@ -476,6 +489,7 @@ def blueprint_for(sc: TrialScene, outcome: TrialOutcome):
         layout.body_paths[b] for b in layout.bodies if sc.model.body(b).name.startswith("hole_")
     ]
     return trial_blueprint(
+        guided="F_h_axes" in outcome.log.axes,
         duration_s=float(outcome.log["t"][-1]),
         scene=scene_eye(p["base"], p["tool"], p["board"]),
         closeup=closeup_eye(p["hole"]),
