@@ -203,8 +203,8 @@ def test_one_arm_fast_path_is_the_batched_path_bit_for_bit(robot, dyn, physical)
         r = R.build_robot(dataclasses.replace(spec, physics=rigid))
     d = load_joint_dynamics(r.joint_dynamics, r.n_joints)
     fast, batched = JointPositionController(r, d), JointPositionController(r, d)
-    assert fast._one is not None
-    batched._one = None  # the batched path of compute()
+    assert fast._rows is not None
+    batched._rows = None  # the batched path of compute()
     fast.reset(THETA_NOM)
     batched.reset(THETA_NOM)
     rng = np.random.default_rng(7)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -188,15 +189,27 @@ def _tf_vectors(dynamics: JointDynamics) -> tuple[np.ndarray, ...]:
     return tuple(np.array([getattr(t, k) for t in dynamics.tfs]) for k in ("b1", "b0", "a1", "a0"))
 
 
-class _OneArm:
-    """Row views of one arm's buffers for the fused 1 kHz path (made once; the input rows are
-    renewed when the caller passes other arrays)."""
+class _Rows:
+    """The row-wise 1 kHz path's views, made once: per arm the rows of its linear map's input
+    and output and of its RNEA's acceleration and torque; the input rows renewed when the caller
+    passes other arrays; ``live``: the arms computed."""
 
-    __slots__ = ("acc_row", "q_row", "q_src", "qd_row", "qd_src", "tau_row")
+    __slots__ = ("acc", "lin", "live", "q", "q_src", "qd", "qd_src", "tau", "xi")
 
-    def __init__(self, tau_row: np.ndarray, acc_row: np.ndarray):
-        self.tau_row, self.acc_row = tau_row, acc_row
-        self.q_src = self.qd_src = self.q_row = self.qd_row = None
+    def __init__(self, xi: np.ndarray, lin: np.ndarray, acc: np.ndarray, tau: np.ndarray):
+        B = xi.shape[0]
+        self.xi, self.lin = [xi[i : i + 1] for i in range(B)], [lin[i : i + 1] for i in range(B)]
+        self.acc, self.tau = list(acc), list(tau)
+        self.live: list[int] = list(range(B))
+        self.q_src = self.qd_src = None
+        self.q: list[np.ndarray] = []
+        self.qd: list[np.ndarray] = []
+
+
+#: The rigid law's arrays of one arm per row: :meth:`JointPositionController.stack` makes the
+#: one-arm controllers' rows of the batch's.
+_RIGID_ROWS = ("_q0", "_M0", "_tau", "_tau_hi", "_tau_cmd", "_sat", "_qdes", "_xi", "_lin",
+               "_out", "_offs")  # fmt: skip
 
 
 class JointPositionController:
@@ -284,14 +297,48 @@ class JointPositionController:
             self._init_elastic()
         else:
             self._init_rigid()
-        # One rigid arm in computed-torque mode (a trial): the fused 1 kHz path, _compute_one.
-        self._one = (
-            _OneArm(self._tau_cmd[0], self._acc[0])
-            if B == 1 and not self.elastic and self._ct
-            else None
-        )
+        # One rigid arm in computed-torque mode (a trial) or a stack of them (:meth:`stack`):
+        # the row-wise path, _compute_rows.
+        self._rows = self._make_rows() if B == 1 and not self.elastic and self._ct else None
         self._rnea = pin.rnea
         self._ready = False
+
+    @classmethod
+    def stack(cls, jpcs: Sequence[JointPositionController]) -> JointPositionController:
+        """One controller of the one-arm controllers ``jpcs`` (rigid joints, computed torque, one
+        law), B = len(jpcs): their states and buffers become its rows (each one's reset and
+        step act on its row), computed row by row where a sum's order could depend on the rows
+        (the linear map, the RNEA) and on all rows at once elsewhere: each arm's numbers are
+        those it has alone. JPCError: controllers that do not share one law."""
+        j0 = jpcs[0]
+        law = [(j._LT, j.tau_max, j.velocity_lag_s) for j in jpcs if not j.elastic and j._ct]
+        if (
+            len(law) != len(jpcs)
+            or any(j.batch != 1 or j._pin is not j0._pin or j.physics is not j0.physics
+                   for j in jpcs)
+            or any(not all(np.array_equal(a, b) for a, b in zip(x, law[0], strict=True))
+                   for x in law)
+        ):  # fmt: skip
+            raise JPCError("a stack needs one-arm rigid computed-torque controllers of one law")
+        out = cls(j0.robot, j0.dynamics, j0.mode, j0.velocity_lag_s, batch=len(jpcs))
+        for i, j in enumerate(jpcs):
+            for name in _RIGID_ROWS:
+                row = getattr(out, name)[i : i + 1]
+                row[...] = getattr(j, name)
+                setattr(j, name, row)
+            j._views()
+            j._rows = j._make_rows()
+        out._rows = out._make_rows()
+        return out
+
+    def _make_rows(self) -> _Rows:
+        return _Rows(self._xi, self._lin, self._acc, self._tau_cmd)
+
+    def follow(self, live: list[int]) -> None:
+        """Compute only the arms in ``live`` (the loop's ``Elements.live``, kept) where the law
+        runs row by row (a stack, one arm); the others compute every arm."""
+        if self._rows is not None:
+            self._rows.live = live
 
     # ------------------------------------------------------------------ rigid joints
     def _init_rigid(self) -> None:
@@ -301,20 +348,23 @@ class JointPositionController:
         # of L holds the constant terms of working with absolute angles.
         self._xi = np.zeros((B, 6 * n + 1))
         m = self._LT.shape[1]
-        # Views made once for the 1 kHz path (numpy's per-call overhead is its cost at B = 1).
-        xi = self._xi
-        self._xi_y, self._xi_yw = xi[:, :n], xi[:, : 2 * n]
-        self._xi_u, self._xi_u_prev = xi[:, 2 * n : 3 * n], xi[:, 3 * n : 4 * n]
-        self._xi_q, self._xi_qd = xi[:, 4 * n : 5 * n], xi[:, 5 * n : 6 * n]
         self._lin, self._out = np.zeros((B, m)), np.zeros((B, m))
-        self._out_yw, self._acc = self._out[:, : 2 * n], self._out[:, 2 * n : 3 * n]
-        self._vbar = self._out[:, 3 * n :]
         self._offs = np.zeros((B, m))
+        self._views()
         p = self.physics
         if p is not None:
             c = p.viscous + p.coulomb_slope
             self._hc = self._h * c  # MuJoCo's implicit damping: an extra inertia h·c
             self._fv, self._fc, self._kc = p.viscous, p.coulomb, p.coulomb_slope
+
+    def _views(self) -> None:
+        """Views of the work rows, made once (numpy's per-call overhead is its cost at B = 1)."""
+        n, xi, out = self.n, self._xi, self._out
+        self._xi_y, self._xi_yw = xi[:, :n], xi[:, : 2 * n]
+        self._xi_u, self._xi_u_prev = xi[:, 2 * n : 3 * n], xi[:, 3 * n : 4 * n]
+        self._xi_q, self._xi_qd = xi[:, 4 * n : 5 * n], xi[:, 5 * n : 6 * n]
+        self._out_yw, self._acc = out[:, : 2 * n], out[:, 2 * n : 3 * n]
+        self._vbar = out[:, 3 * n :]
 
     def _build_map(self) -> np.ndarray:
         """Linear map xi → [y_{k+1}, w_{k+1}, a_lin (, v̄)] (docs/jpc.md); the
@@ -524,8 +574,8 @@ class JointPositionController:
         if self.elastic:
             self._compute_elastic(q_ref, q, qd)
             return
-        if self._one is not None:
-            self._compute_one(q_ref, q, qd)
+        if self._rows is not None:
+            self._compute_rows(q_ref, q, qd)
             return
         self._advance(q_ref, q, qd)
         self._xi_yw[...] = self._out_yw
@@ -543,16 +593,23 @@ class JointPositionController:
             tau += self._M0 * acc
         self._saturate(tau)
 
-    def _advance(self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray) -> None:
+    def _advance(
+        self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray, rows: _Rows | None = None
+    ) -> None:
         """The linear part of every law: θ_des from the prefilter's state, then the state's
         inputs (the reference and its last value, the measurements) and one step of the
-        linear map into :attr:`_out`."""
+        linear map into :attr:`_out` (of every arm at once, or of each live arm of ``rows``)."""
         np.add(self._xi_y, self._q0, self._qdes)
         self._xi_u_prev[...] = self._xi_u
         self._xi_u[...] = q_ref
         self._xi_q[...] = q
         self._xi_qd[...] = qd
-        np.dot(self._xi, self._LT, self._lin)
+        if rows is None:
+            np.dot(self._xi, self._LT, self._lin)
+        else:
+            LT, xi, lin = self._LT, rows.xi, rows.lin
+            for i in rows.live:
+                np.dot(xi[i], LT, lin[i])
         np.add(self._lin, self._offs, self._out)
 
     def _add_joint_physics(self, tau: np.ndarray) -> None:
@@ -566,20 +623,24 @@ class JointPositionController:
         np.minimum(tau, self._tau_max_b, out=self._tau_hi)
         np.maximum(self._tau_hi, self._neg_tau_max_b, out=self._tau)
 
-    def _compute_one(self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray) -> None:
-        """:meth:`compute` of one rigid arm in computed-torque mode: the same operations in the
-        same order (so the same numbers, bit for bit), with one Pinocchio call on row views
-        taken once per distinct input array (the loop passes the same arrays every tick)."""
-        o = self._one
-        if q is not o.q_src or qd is not o.qd_src:
-            o.q_src, o.qd_src, o.q_row, o.qd_row = q, qd, q[0], qd[0]
-        self._advance(q_ref, q, qd)
+    def _compute_rows(self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray) -> None:
+        """:meth:`compute` of rigid arms in computed-torque mode, the linear map and the RNEA
+        row by row (one arm: the same operations as on all rows; a stack: each arm's numbers
+        those it has alone), with row views taken once per distinct input array (the loop
+        passes the same arrays every tick)."""
+        r = self._rows
+        if q is not r.q_src or qd is not r.qd_src:
+            r.q_src, r.qd_src, r.q, r.qd = q, qd, list(q), list(qd)
+        self._advance(q_ref, q, qd, r)
         self._xi_yw[...] = self._out_yw
-        tau = self._tau_cmd
-        o.tau_row[...] = self._rnea(self._pin, self._pdata, o.q_row, o.qd_row, o.acc_row)
+        rnea, pm, pd, tau, q_rows, qd_rows, acc = (
+            self._rnea, self._pin, self._pdata, r.tau, r.q, r.qd, r.acc,
+        )  # fmt: skip
+        for i in r.live:
+            tau[i][...] = rnea(pm, pd, q_rows[i], qd_rows[i], acc[i])
         if self.physics is not None:
-            self._add_joint_physics(tau)
-        self._saturate(tau)
+            self._add_joint_physics(self._tau_cmd)
+        self._saturate(self._tau_cmd)
 
     @property
     def tau_buffer(self) -> np.ndarray:

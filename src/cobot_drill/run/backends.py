@@ -19,6 +19,10 @@ Progress = Callable[[int, int], None]
 #: At most this many workers per core (more only slows a 2-core machine down).
 MAX_WORKERS_PER_CORE = 4
 
+#: Environment variable: the threads one loop may step its arms' physics on (a positive integer;
+#: unset: the process's cores). The process and Ray workers set it to 1 (one core each).
+PHYSICS_THREADS_ENV = "COBOT_DRILL_PHYSICS_THREADS"
+
 
 def cores() -> int:
     """CPU cores this process may use."""
@@ -26,6 +30,33 @@ def cores() -> int:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux
         return os.cpu_count() or 1
+
+
+def physics_threads() -> int:
+    """Threads a loop may step its physics on: :data:`PHYSICS_THREADS_ENV`, else :func:`cores`
+    (ConfigError: not a positive integer)."""
+    text = os.environ.get(PHYSICS_THREADS_ENV)
+    if text is None:
+        return cores()
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise ConfigError(f"{PHYSICS_THREADS_ENV} = {text!r} must be an integer >= 1")
+    return n
+
+
+def _worker_init(log: str | None) -> None:
+    """A pool worker: :func:`~.outputs.worker_initializer`, one physics thread (one core)."""
+    outputs.worker_initializer(log)
+    os.environ[PHYSICS_THREADS_ENV] = "1"
+
+
+def _one_thread(fn: TaskFn, task: Any, threads: int) -> Any:
+    """``fn(task, threads)`` with one physics thread (a Ray task has one CPU)."""
+    os.environ[PHYSICS_THREADS_ENV] = "1"
+    return fn(task, threads)
 
 
 class Backend(Protocol):
@@ -77,11 +108,11 @@ class ProcessBackend:
             return LocalBackend(threads=1).map(fn, tasks, progress)
         ctx = multiprocessing.get_context("spawn")
         out: list[Any] = [None] * len(tasks)
-        # Workers ignore Ctrl-C (the parent handles it and ends them) and log MuJoCo's warnings
-        # where the parent's run does.
+        # Workers ignore Ctrl-C (the parent handles it and ends them), log MuJoCo's warnings
+        # where the parent's run does and step their physics on one thread.
         log = os.environ.get(mujoco_log.MUJOCO_LOG_ENV)
         pool = cf.ProcessPoolExecutor(
-            max_workers=n, mp_context=ctx, initializer=outputs.worker_initializer, initargs=(log,)
+            max_workers=n, mp_context=ctx, initializer=_worker_init, initargs=(log,)
         )
         try:
             futs = {pool.submit(fn, t, 1): i for i, t in enumerate(tasks)}
@@ -125,8 +156,8 @@ class RayBackend:
                 ray.init(**kw)
             except Exception as exc:  # Ray raises ConnectionError, RuntimeError, ...
                 raise RunError(f"could not start or reach Ray ({self.address}): {exc}") from None
-        remote = ray.remote(num_cpus=1)(fn)
-        refs = [remote.remote(t, 1) for t in tasks]
+        remote = ray.remote(num_cpus=1)(_one_thread)
+        refs = [remote.remote(fn, t, 1) for t in tasks]
         out: list[Any] = []
         for i, ref in enumerate(refs):
             out.append(ray.get(ref))

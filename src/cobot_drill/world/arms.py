@@ -2,18 +2,28 @@
 (B, ...) over B :class:`~.sim.ArmSimulator` (:class:`ArmBatch`) and the JPC's over B one-arm
 controllers (:class:`JPCBatch`), so that every arm's numbers are those it has alone. Both follow
 the loop's :class:`~cobot_drill.loop.scheduler.Elements`: a retired arm is neither computed nor
-stepped. :func:`side_by_side`: one arm is the arm itself (its views, no copies).
+stepped. :func:`side_by_side`: one arm is the arm itself (its views, no copies). The arms step on
+up to :func:`~cobot_drill.run.backends.physics_threads` threads (MuJoCo's step releases the GIL;
+each arm's MjData is its own, so its numbers do not depend on the threads).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import itertools
+import queue
+import threading
+import weakref
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from cobot_drill.control.jpc import JointPositionController
+from cobot_drill.control.jpc import JointPositionController, JPCError
 from cobot_drill.errors import InputError
+from cobot_drill.run.backends import physics_threads
 from cobot_drill.world.sim import ArmSimulator
+
+#: Fewest live arms per thread (below, handing a tick to a thread costs more than it saves).
+MIN_ARMS_PER_THREAD = 8
 
 
 class ArmBatchError(InputError):
@@ -40,15 +50,54 @@ class _RowCache:
         return self.rows
 
 
+def _serve(todo: queue.SimpleQueue, done: queue.SimpleQueue) -> None:
+    """A helper thread: run ``fn(part)`` for every ``(fn, part)`` of ``todo`` until None."""
+    while (job := todo.get()) is not None:
+        fn, part = job
+        try:
+            fn(part)
+        except BaseException as exc:  # handed to the caller
+            done.put(exc)
+        else:
+            done.put(None)
+
+
+class _Helpers:
+    """``n`` daemon threads beside the caller's (ended when this object is collected)."""
+
+    def __init__(self, n: int):
+        self.n = n
+        self._todo = [queue.SimpleQueue() for _ in range(n)]
+        self._done: queue.SimpleQueue = queue.SimpleQueue()
+        for q in self._todo:
+            threading.Thread(target=_serve, args=(q, self._done), daemon=True).start()
+        weakref.finalize(self, lambda qs=self._todo: [q.put(None) for q in qs])
+
+    def run(self, fn: Callable[[list[int]], None], parts: list[list[int]]) -> None:
+        """``fn(parts[0])`` on this thread, ``fn(parts[1:])`` on the helpers; the first error."""
+        for q, part in zip(self._todo, parts[1:], strict=False):
+            q.put((fn, part))
+        errors = []
+        try:
+            fn(parts[0])
+        finally:
+            errors = [self._done.get() for _ in parts[1:]]
+        for exc in errors:
+            if exc is not None:
+                raise exc
+
+
 class ArmBatch:
     """The ports of B :class:`~.sim.ArmSimulator` of one layout; :meth:`apply_torques` steps each
     live arm by its own ``apply_torques`` (the wrenches copied in, the state copied out).
 
     Ports: ``q_meas``, ``qd_meas`` (B, n) [rad, rad/s], ``sensordata`` (B, nsensordata),
     ``qpos`` (B, nq), ``xfrc`` (B, nbody, 6) [N, N*m]; :meth:`pull` after changing an arm's MjData.
+    ``threads``: at most this many (None: :func:`~cobot_drill.run.backends.physics_threads`), at
+    least :data:`MIN_ARMS_PER_THREAD` live arms each.
     """
 
-    def __init__(self, sims: Sequence[ArmSimulator]):
+    def __init__(self, sims: Sequence[ArmSimulator], threads: int | None = None):
         if not sims:
             raise ArmBatchError("a batch needs at least one arm")
         m0 = sims[0].model
@@ -82,6 +131,11 @@ class ArmBatch:
             )
             for i, s in enumerate(self.sims)
         ]
+        self.threads = physics_threads() if threads is None else int(threads)
+        if self.threads < 1:
+            raise ArmBatchError(f"threads = {threads!r} must be >= 1")
+        self._helpers: _Helpers | None = None
+        self._rows_now: list[np.ndarray] = []
         self.pull()
 
     def follow(self, live: list[int]) -> None:
@@ -98,8 +152,21 @@ class ArmBatch:
 
     def apply_torques(self, tau: np.ndarray) -> None:
         """Hold ``tau`` (B, n) [N*m] and ``xfrc`` over one 1 ms tick on every live arm."""
-        rows, io = self._tau.of(tau), self._io
-        for i in self._live:
+        self._rows_now = self._tau.of(tau)
+        live = self._live
+        t = min(self.threads, len(live) // MIN_ARMS_PER_THREAD)
+        if t <= 1:
+            self._step(live)
+            return
+        if self._helpers is None or self._helpers.n < t - 1:
+            self._helpers = _Helpers(t - 1)
+        cuts = [len(live) * p // t for p in range(t + 1)]
+        self._helpers.run(self._step, [live[a:b] for a, b in itertools.pairwise(cuts)])
+
+    def _step(self, arms: list[int]) -> None:
+        """One tick of ``arms`` (the torques of :meth:`apply_torques`)."""
+        rows, io = self._rows_now, self._io
+        for i in arms:
             step, (xfrc_dst, xfrc), outs = io[i]
             xfrc_dst[...] = xfrc
             step(rows[i])
@@ -147,9 +214,14 @@ class JPCBatch:
 def side_by_side(
     sims: Sequence[ArmSimulator], jpcs: Sequence[JointPositionController]
 ) -> tuple[ArmSimulator | ArmBatch, JointPositionController | JPCBatch]:
-    """The physics and the JPC of a loop over these arms: one arm itself, else the batches."""
+    """The physics and the JPC of a loop over these arms: one arm itself, else the batches (rigid
+    computed-torque controllers of one law stacked, :meth:`JointPositionController.stack`)."""
     if len(sims) != len(jpcs):
         raise ArmBatchError(f"{len(sims)} arms and {len(jpcs)} controllers")
     if len(sims) == 1:
         return sims[0], jpcs[0]
-    return ArmBatch(sims), JPCBatch(jpcs)
+    try:
+        jpc = JointPositionController.stack(jpcs)
+    except JPCError:
+        jpc = JPCBatch(jpcs)
+    return ArmBatch(sims), jpc
