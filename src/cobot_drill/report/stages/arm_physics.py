@@ -6,6 +6,7 @@ tool, and the robust region over the task's workspace."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
@@ -44,6 +45,7 @@ from cobot_drill.identification.sensitivity import (
     sensitivity_rows,
     study_key,
 )
+from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import load_named_robot
 from cobot_drill.report.compare import FindingCheck, check_findings
 from cobot_drill.report.document import Heading, Paragraph, Table
@@ -98,13 +100,17 @@ def compute(ctx: Context) -> Result:
             loops[p.label, k] = episode_loop_at(robot, p.q, k)
         return loops[p.label, k]
 
-    wmap = workspace_map(
-        poses,
-        terms,
-        loop_at,
-        m_grid=np.linspace(2.0, 60.0, cfg.workspace_n_m),
-        b_grid=np.geomspace(20.0, 5000.0, cfg.workspace_n_b),
+    grids = (
+        np.linspace(2.0, 60.0, cfg.workspace_n_m),
+        np.geomspace(20.0, 5000.0, cfg.workspace_n_b),
     )
+    # One pose per task on the process pool (the poses are independent; the same numbers).
+    parts = make_backend("process", 0).map(_pose_map, [(name, p, *grids) for p in poses])
+    wmap = dataclasses.replace(
+        parts[0], poses=tuple(poses), terms=tuple(terms),
+        b_min=np.concatenate([w.b_min for w in parts]),
+        robust=np.concatenate([w.robust for w in parts]),
+    )  # fmt: skip
     sets = {
         n: (s.m, s.b, robust_at_poses(poses, loop_at, s.m, s.b)) for n, s in load_sets().items()
     }
@@ -113,19 +119,41 @@ def compute(ctx: Context) -> Result:
                   tuple(ideal["nominal"]), findings, mech)  # fmt: skip
 
 
+@functools.cache
+def _robot(name: str) -> RobotModel:
+    return load_named_robot(name)
+
+
+def _pose_map(task: tuple, threads: int) -> WorkspaceMap:
+    """A runner task: the workspace map of one pose, ``(robot name, pose, m_grid, b_grid)``."""
+    name, pose, m_grid, b_grid = task
+    robot = _robot(name)
+    return workspace_map([pose], [None], lambda p, k: episode_loop_at(robot, p.q, k),
+                         m_grid=m_grid, b_grid=b_grid)  # fmt: skip
+
+
+def _findings(task: tuple, threads: int) -> tuple[FindingCheck, ...]:
+    """A runner task: the paper's findings on one arm, ``(robot name, plans, reps)``."""
+    robot, plans, reps = task
+    trial_cfg = load_trial_config()
+    named = [p.name for p in plans]
+    sets = run_sets(_robot(robot), plans, load_material(trial_cfg.material), trial_cfg, reps)
+    return tuple(check_findings(dict(zip(named, sets, strict=True))))
+
+
 def _experiment(ctx: Context, name: str) -> tuple[dict, MechanismResult]:
-    """The paper's experiment on both arms (sets I-III, ``cfg.reps`` each, the default operator)
-    and the A_V mechanism on the physical arm."""
+    """The paper's experiment on both arms (sets I-III, ``cfg.reps`` each, the default operator;
+    one arm per process) and the A_V mechanism on the physical arm."""
     cfg, human, trial_cfg = ctx.cfg, load_human(), load_trial_config()
     material = load_material(trial_cfg.material)
-    named = load_sets()
-    plans = [SetPlan(n, AdmittancePair(m=s.m, b=s.b), human, cfg.seed) for n, s in named.items()]
-    findings = {}
-    for robot in (cfg.ideal_robot, name):
-        sets = run_sets(load_named_robot(robot), plans, material, trial_cfg, cfg.reps)
-        findings[robot] = tuple(check_findings(dict(zip(named, sets, strict=True))))
+    plans = [SetPlan(n, AdmittancePair(m=s.m, b=s.b), human, cfg.seed)
+             for n, s in load_sets().items()]  # fmt: skip
+    backend = make_backend("process", 0)
+    robots = (cfg.ideal_robot, name)
+    checks = backend.map(_findings, [(r, plans, cfg.reps) for r in robots])
+    findings = dict(zip(robots, checks, strict=True))
     mech = run_mechanism(human, trial_cfg, material, seed=cfg.seed, reps=cfg.mechanism_reps,
-                         backend=make_backend("process", 0), robot=name)  # fmt: skip
+                         backend=backend, robot=name)  # fmt: skip
     return findings, mech
 
 
