@@ -7,6 +7,9 @@ torque, one mj_step call of all substeps each, for the same simulated time per e
 the wall time per simulated trial-second of both and their ratio (goal at B = 32: <= 1.5), the
 same in CPU time (immune to other processes), and the machine's load average (other sessions
 share its cores). Times: the best of --repeat runs (the bare loop's: of three times as many).
+``--blocks`` also prints, from a separate timed run at the largest B, each block's time per arm
+and 1 ms tick. The arms' physics steps on COBOT_DRILL_PHYSICS_THREADS threads (default: the
+cores; the bare loop on one).
 """
 
 # ruff: noqa: E402 (the heavy imports come after the command line is checked)
@@ -50,6 +53,7 @@ def build_parser() -> cli.Parser:
         "--batches", type=_batches, default=(1, 8, 32), help="batch sizes B (comma-separated)"
     )
     p.add_argument("--repeat", type=cli.integer(1, 50), default=1, help="timed runs, best kept")
+    p.add_argument("--blocks", action="store_true", help="also print the time per block")
     cli.add_robot_argument(p, "the arm (scenarios/robots/; one with the drilling scene)")
     return p
 
@@ -113,6 +117,16 @@ def main(a: argparse.Namespace) -> int:
         "  (us/trial-ms: wall time per simulated trial-millisecond; ratio: batch / bare mj_step "
         "wall time, goal <= 1.5 at B = 32)"
     )
+    if a.blocks:
+        B = max(a.batches)
+        batch = TrialBatch(robot, [pair] * B, [human] * B, [material] * B, cfg)
+        with timing() as t:
+            outcomes = batch.run_all([0] * B, [np.random.default_rng([s, 0]) for s in range(B)])
+        arm_ms = 1e3 * sum(float(o.log["t"][-1]) + cfg.settle_s for o in outcomes)
+        print(f"where the time goes at B = {B} (one timed run; us per arm and 1 ms tick):")
+        rows = sorted(t.seconds.items(), key=lambda kv: -kv[1])
+        for name, sec in [*rows, ("scheduler", t.run_s - sum(t.seconds.values()))]:
+            print(f"  {name:<20} {1e6 * sec / arm_ms:6.2f}")
     return 0
 
 
@@ -124,6 +138,7 @@ import numpy as np
 
 from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.experiments.trial import TrialBatch, load_trial_config
+from cobot_drill.loop.scheduler import timing
 from cobot_drill.model.robots import check_drilling_robot, load_named_robot
 from cobot_drill.world.human import load_human
 from cobot_drill.world.workpiece import load_material

@@ -1,6 +1,7 @@
 """B single arms side by side, each stepped by its own code: the :class:`~.sim.ArmPhysics` ports
 (B, ...) over B :class:`~.sim.ArmSimulator` (:class:`ArmBatch`) and the JPC's over B one-arm
-controllers (:class:`JPCBatch`), so that every arm's numbers are those it has alone. Both follow
+controllers (stacked, :meth:`~cobot_drill.control.jpc.JointPositionController.stack`, or else
+:class:`JPCBatch`), so that every arm's numbers are those it has alone. Both follow
 the loop's :class:`~cobot_drill.loop.scheduler.Elements`: a retired arm is neither computed nor
 stepped. :func:`side_by_side`: one arm is the arm itself (its views, no copies). The arms step on
 up to :func:`~cobot_drill.run.backends.physics_threads` threads (MuJoCo's step releases the GIL;
