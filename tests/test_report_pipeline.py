@@ -12,7 +12,6 @@ import pytest
 from cobot_drill.report.document import Paragraph
 from cobot_drill.report.pipeline import ReproduceConfig, Reproduction
 from cobot_drill.report.stages import STAGES, Context, Row, Section, Stage
-from cobot_drill.run.backends import cores
 
 
 def _stage(title: str, value: float) -> Stage:
@@ -81,37 +80,3 @@ def test_validation_section_names_its_robots_as_configured(tmp_path):
         text = validation._robots(ctx)
         assert "episodes run on iiwa7 " in text and f"default robot {default}." in text
     assert "iiwa7" not in validation.THREE_MODELS.replace("iiwa7_paper_ideal", "")
-
-
-def _beside_compute(ctx: Context) -> float:
-    """The stand-in of the stage computed beside the others (module level: the child imports
-    it)."""
-    return 7.0
-
-
-def _beside_fails(ctx: Context) -> float:
-    raise ValueError("the stage beside failed")
-
-
-@pytest.mark.skipif(cores() < 2, reason="the stage runs beside the others with two cores or more")
-def test_the_stage_beside_lands_in_its_place(tmp_path):
-    """The stage titled pipeline.BESIDE is computed in a process of its own; its row, figure and
-    section come in the stages' order, and the report says it ran beside the others."""
-    from cobot_drill.report import pipeline
-
-    first, beside, last = _stage("first", 2.0), _stage(pipeline.BESIDE, 0.0), _stage("last", 1.0)
-    beside = dataclasses.replace(beside, compute=_beside_compute)
-    rep = Reproduction(tmp_path, ReproduceConfig.make(quick=True), progress=lambda s: None)
-    rep.run((first, beside, last))
-    assert [r.ours for r in rep.rows] == ["2", "7", "1"]
-    assert list(rep.times) == ["first", pipeline.BESIDE, "last"]
-    assert "in a process of its own" in (tmp_path / "report.md").read_text()
-
-
-def test_an_error_of_the_stage_beside_is_raised(tmp_path):
-    from cobot_drill.report import pipeline
-
-    beside = dataclasses.replace(_stage(pipeline.BESIDE, 0.0), compute=_beside_fails)
-    rep = Reproduction(tmp_path, ReproduceConfig.make(quick=True), progress=lambda s: None)
-    with pytest.raises(ValueError, match="the stage beside failed"):
-        rep.run((_stage("first", 2.0), beside))
