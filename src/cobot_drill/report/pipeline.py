@@ -5,21 +5,15 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.metadata
-import multiprocessing
-import os
 import platform
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
 
 from cobot_drill import load_robot
-from cobot_drill.errors import RunError
 from cobot_drill.report.document import Block, Heading, Paragraph, Table, to_html, to_markdown
 from cobot_drill.report.settings import QUICK_TASK_POSES, ReproduceConfig
-from cobot_drill.report.stages import STAGES, Context, Row, Stage, arm_physics
-from cobot_drill.run import mujoco_log, outputs
-from cobot_drill.run.backends import cores
+from cobot_drill.report.stages import STAGES, Context, Row, Stage
 from cobot_drill.run.outputs import write_json
 from cobot_drill.run.provenance import with_provenance
 
@@ -30,27 +24,6 @@ TITLE = (
     "admittance controller"
 )
 VERSIONS = ("mujoco", "pin", "numpy", "scipy", "control", "rerun-sdk", "matplotlib")
-
-#: The stage computed in a process of its own from the start, beside the others (the longest;
-#: independent of them), when the machine has more than one core.
-BESIDE = arm_physics.TITLE
-
-
-def _aside_progress(msg: str) -> None:
-    print(f"    (beside) {msg}", flush=True)
-
-
-def _compute_aside(conn: Any, compute: Callable, out: Path, cfg: ReproduceConfig, log) -> None:
-    """A child process: ``compute(ctx)``, then ``(ok, result or error, seconds)`` on ``conn``."""
-    outputs.worker_initializer(log)
-    t0 = time.perf_counter()
-    try:
-        res = compute(Context(out, cfg, load_robot(), _aside_progress))
-    except BaseException as exc:  # handed to the parent
-        conn.send((False, exc, 0.0))
-    else:
-        conn.send((True, res, time.perf_counter() - t0))
-    conn.close()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -76,7 +49,6 @@ class Reproduction:
         self.figures: list[Block] = []
         self.beyond: list[Block] = []
         self.times: dict[str, StageTime] = {}
-        self._beside: str | None = None  # the stage computed beside the others
         self.ctx = Context(out, cfg, load_robot(), progress)
 
     @property
@@ -84,19 +56,14 @@ class Reproduction:
         """Each stage's wall time [s], by title."""
         return {k: t.total_s for k, t in self.times.items()}
 
-    def run_stage(self, stage: Stage, computed: tuple[Any, float] | None = None) -> None:
-        """Compute ``stage`` (or take its ``computed`` (result, seconds)), write its outputs and
-        add its section; prints and records its time."""
-        if computed is None:
-            self.progress(f"[{len(self.times) + 1}] {stage.title} ...")
-            t0 = time.perf_counter()
-            result = stage.compute(self.ctx)
-            compute_s = time.perf_counter() - t0
-        else:
-            result, compute_s = computed
+    def run_stage(self, stage: Stage) -> None:
+        """Compute ``stage``, write its outputs and add its section; prints and records its time."""
+        self.progress(f"[{len(self.times) + 1}] {stage.title} ...")
+        t0 = time.perf_counter()
+        result = stage.compute(self.ctx)
         t1 = time.perf_counter()
         sec = stage.section(result, self.ctx, stage.plot(result, self.ctx))
-        t = StageTime(compute_s, time.perf_counter() - t1)
+        t = StageTime(t1 - t0, time.perf_counter() - t1)
         self.rows += sec.rows
         self.figures += sec.figures
         self.beyond += sec.beyond
@@ -125,7 +92,6 @@ class Reproduction:
             Heading("Beyond the paper"),
             *self.beyond,
             Heading("How long each stage took"),
-            *self._beside_note(),
             Table(
                 ("stage", "compute [s]", "files, figures, tables [s]", "wall time [s]"),
                 times + (("total", "", "", f"{wall:.1f}"),),
@@ -147,53 +113,12 @@ class Reproduction:
         write_json(self.out / "report.json", with_provenance(doc, {"reproduce": self.cfg}))
         return md, page
 
-    def _beside_note(self) -> list[Block]:
-        if self._beside is None:
-            return []
-        return [Paragraph(f"The stage '{self._beside}' was computed in a process of its own "
-                          "beside the stages before it: the stages' times add up to more than "
-                          "the total.")]  # fmt: skip
-
     def run(self, stages: Sequence[Stage] = STAGES) -> tuple[Path, Path]:
-        """Every stage, then the report (rows, figures and sections in the stages' order; with
-        more than one core :data:`BESIDE` computed in a process of its own from the start);
-        returns report.md's and report.html's paths."""
+        """Every stage in order, then the report; returns report.md's and report.html's paths."""
         t0 = time.perf_counter()
         self.out.mkdir(parents=True, exist_ok=True)  # a run folder claimed by the caller
-        aside = next((i for i, s in enumerate(stages) if s.title == BESIDE), None)
-        if aside is None or cores() < 2:
-            for stage in stages:
-                self.run_stage(stage)
-            return self.write_report(time.perf_counter() - t0)
-        self.progress(f"[{aside + 1}] {BESIDE} ... (beside the others)")
-        ctx = multiprocessing.get_context("spawn")
-        recv, send = ctx.Pipe(duplex=False)
-        log = os.environ.get(mujoco_log.MUJOCO_LOG_ENV)
-        child = ctx.Process(
-            target=_compute_aside, args=(send, stages[aside].compute, self.out, self.cfg, log)
-        )
-        child.start()
-        send.close()
-        try:
-            for i, stage in enumerate(stages):
-                if i != aside:
-                    self.run_stage(stage)
-                    continue
-                self.progress(f"    waiting for {BESIDE} ...")
-                try:
-                    ok, res, seconds = recv.recv()
-                except EOFError:
-                    raise RunError(
-                        f"the process computing {BESIDE!r} ended without a result"
-                    ) from None
-                if not ok:
-                    raise res
-                self.run_stage(stage, (res, seconds))
-                self._beside = BESIDE
-        finally:
-            if child.is_alive():
-                child.terminate()
-            child.join()
+        for stage in stages:
+            self.run_stage(stage)
         return self.write_report(time.perf_counter() - t0)
 
 

@@ -13,7 +13,6 @@ from cobot_drill.model.robots import load_named_robot
 from cobot_drill.report.agreement import step_table, worked_examples_table
 from cobot_drill.report.document import Heading, Paragraph, Table
 from cobot_drill.report.stages.common import Context, Figures, Row, Section, info
-from cobot_drill.run.backends import make_backend
 from cobot_drill.run.outputs import write_json
 from cobot_drill.validation.boundary import episode_loop_model
 from cobot_drill.validation.empirical import BoundaryMap, boundary_map, write_boundary_map
@@ -68,50 +67,31 @@ class Result:
 
 
 def compute(ctx: Context) -> Result:
-    """The paper-ideal scenario, the simulated boundary and the rest (worked examples, poles,
-    faults) as three tasks on the process pool (independent: the same numbers)."""
     cfg, robot = ctx.cfg, load_named_robot(ctx.cfg.ideal_robot)
     settings, name = EpisodeSettings(), ctx.cfg.ideal_robot
     sim_plant = episode_loop_model(robot, settings, 17000.0, label=f"{name} as simulated")
     cases = BOUNDARY_CASES if cfg.ideal_soft_case else BOUNDARY_CASES[:1]
-    masses = tuple(sorted(set(cfg.boundary_masses)))
-    tasks = [
-        (boundary_map, {"masses": masses, "settings": settings, "progress": _progress,
-                        "robot": name}),
-        (run_paper_ideal, {"cases": cases, "progress": _progress}),
-        (_examples_poles_faults, {"cfg": cfg, "settings": settings, "robot": ctx.robot.name}),
-    ]  # fmt: skip
-    bmap, ideal, (default_res, poles, faults) = make_backend("process", 0).map(_call, tasks)
+    ideal = run_paper_ideal(cases=cases, progress=ctx.progress)
+    default_res = run_episodes([e.spec for e in WORKED_EXAMPLES], settings, robot=name)
+    bmap = boundary_map(
+        masses=tuple(sorted(set(cfg.boundary_masses))),
+        settings=settings,
+        progress=ctx.progress,
+        robot=name,
+    )
+    poles = run_poles(masses=cfg.pole_masses, settings=settings, progress=None, robot=name)
     steps = boundary_shift_table(
         simulation_steps(robot), (20.0, 50.0), (Corner(0.0, 0.0), Corner(5.0, 41.0)), 17000.0
     )
-    return Result(
-        sim_plant, paper_loop(), ideal, tuple(default_res), bmap, tuple(steps), poles, tuple(faults)
-    )
-
-
-def _progress(msg: str) -> None:
-    print(f"    {msg}", flush=True)
-
-
-def _call(task: tuple, threads: int):
-    """A runner task: ``fn(**kwargs)`` of ``(fn, kwargs)``."""
-    fn, kwargs = task
-    return fn(**kwargs)
-
-
-def _examples_poles_faults(cfg, settings: EpisodeSettings, robot: str) -> tuple:
-    """The worked examples' episodes and the poles on the ideal arm, the fault scenarios on
-    ``robot`` (one trial per set)."""
-    name = cfg.ideal_robot
-    default_res = run_episodes([e.spec for e in WORKED_EXAMPLES], settings, robot=name)
-    poles = run_poles(masses=cfg.pole_masses, settings=settings, progress=None, robot=name)
-    names, faults, arm = cfg.fault_scenarios, [], load_named_robot(robot)
+    names = cfg.fault_scenarios
+    faults = []
     for path in fault_scenario_files():
         if names is None or path.stem in names:
             sc = load_fault_scenario(path)
-            faults += [(sc.name, t) for t in run_fault_scenario(arm, sc)]
-    return default_res, poles, faults
+            faults += [(sc.name, t) for t in run_fault_scenario(ctx.robot, sc)]
+    return Result(
+        sim_plant, paper_loop(), ideal, tuple(default_res), bmap, tuple(steps), poles, tuple(faults)
+    )
 
 
 def plot(res: Result, ctx: Context) -> Figures:
