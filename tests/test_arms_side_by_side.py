@@ -3,6 +3,11 @@ arm the numbers it has alone, bit for bit (robot named: iiwa7)."""
 
 from __future__ import annotations
 
+import os
+import signal
+import threading
+import time
+
 import numpy as np
 import pytest
 
@@ -89,6 +94,46 @@ def test_threaded_physics_is_each_arm_alone(iiwa7, threads, monkeypatch):
             ref[i].apply_torques(tau[i])
             np.testing.assert_array_equal(batch.qpos[i], ref[i].data.qpos)
             np.testing.assert_array_equal(batch.sensordata[i], ref[i].data.sensordata)
+
+
+class _Interrupted(Exception):
+    pass
+
+
+def _interrupt(signum, frame):
+    raise _Interrupted
+
+
+@pytest.mark.skipif(
+    threading.current_thread() is not threading.main_thread(), reason="signals: main thread"
+)
+def test_a_run_interrupted_while_waiting_leaves_no_end_to_the_next():
+    """A signal (Ctrl-C) lands while the caller waits for a helper still stepping: the next run
+    waits for that helper's job and its own, and returns only once its part is done (before,
+    it took the interrupted job's end for its own and returned at once: 'fast' not yet run)."""
+    helpers, done = arms._Helpers(1), []
+
+    def slow(part):
+        if part == [1]:
+            time.sleep(0.05)
+            os.kill(os.getpid(), signal.SIGUSR1)  # the caller is waiting by now
+            time.sleep(0.3)
+            done.append("slow")
+
+    def fast(part):
+        if part == [1]:
+            time.sleep(0.05)
+            done.append("fast")
+
+    old = signal.signal(signal.SIGUSR1, _interrupt)
+    try:
+        with pytest.raises(_Interrupted):
+            helpers.run(slow, [[0], [1]])
+    finally:
+        signal.signal(signal.SIGUSR1, old)
+    assert done == []  # interrupted while the helper still worked
+    helpers.run(fast, [[0], [1]])
+    assert done == ["slow", "fast"]
 
 
 def test_side_by_side_stacks_rigid_controllers(iiwa7):

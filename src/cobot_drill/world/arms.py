@@ -72,20 +72,31 @@ class _Helpers:
         self._done: queue.SimpleQueue = queue.SimpleQueue()
         for q in self._todo:
             threading.Thread(target=_serve, args=(q, self._done), daemon=True).start()
+        self._pending = 0  # jobs handed out whose end was not taken yet
         weakref.finalize(self, lambda qs=self._todo: [q.put(None) for q in qs])
 
     def run(self, fn: Callable[[list[int]], None], parts: list[list[int]]) -> None:
-        """``fn(parts[0])`` on this thread, ``fn(parts[1:])`` on the helpers; the first error."""
+        """``fn(parts[0])`` on this thread, ``fn(parts[1:])`` on the helpers; the first error.
+        A run interrupted while it waited (Ctrl-C) leaves jobs pending: the next waits for them."""
+        self._wait()  # an interrupted run's: their ends are not this run's
         for q, part in zip(self._todo, parts[1:], strict=False):
             q.put((fn, part))
-        errors = []
+            self._pending += 1
         try:
             fn(parts[0])
         finally:
-            errors = [self._done.get() for _ in parts[1:]]
+            errors = self._wait()
         for exc in errors:
             if exc is not None:
                 raise exc
+
+    def _wait(self) -> list[BaseException | None]:
+        """The ends of the pending jobs (None or the error each raised)."""
+        ends = []
+        while self._pending:
+            ends.append(self._done.get())
+            self._pending -= 1
+        return ends
 
 
 class ArmBatch:
