@@ -217,6 +217,7 @@ def test_the_safety_layer_watches_every_admittance_controlled_axis(setup):
     t = TrialBatch(robot, [SET_II], [human], [material], cfg, guide=g)
     o = t.run_all([0], [np.random.default_rng([0, 0])])[0]
     assert o.stop is not None and o.stop.reason.value == "growing_oscillation"
+    assert o.stop.detail.endswith("along task axis 2 of 3"), o.stop.detail  # along the board
     assert o.stop_time < 3.0
     # the safety layer's band (above 3 Hz) over the last window: larger across d than along it
     b, a = oscillation_highpass(o.rate_hz)

@@ -46,7 +46,7 @@ import numpy as np
 from cobot_drill import constants as C
 from cobot_drill.control.admittance import AdmittanceController, AdmittancePair, CartesianPair
 from cobot_drill.control.jpc import JointPositionController
-from cobot_drill.control.safety import SafetyLimits, SafetyMonitor, Stop
+from cobot_drill.control.safety import SafetyLimits, SafetyMonitor, Stop, StopReason
 from cobot_drill.control.spec import ControllerSpec
 from cobot_drill.errors import ConfigError, KinematicsError, SimulationError
 from cobot_drill.loop.scheduler import Block, Bus, Rate
@@ -270,6 +270,10 @@ class SensorFaultBlock(Block):
             self.F[i] = inj.step(float(self.F_true[i]), t)
 
 
+#: Stops of the joints' limits: the same on every task axis's monitor row (no axis to name).
+_JOINT_REASONS = (StopReason.TORQUE_LIMIT, StopReason.JOINT_SPEED)
+
+
 class Safety(Block):
     """The safety layer (:class:`~cobot_drill.control.safety.SafetyMonitor`) on every loop;
     ``on_stop(i, stop, t)`` is called when loop ``i`` stops. With ``axes`` r > 1 admittance-
@@ -339,9 +343,12 @@ class Safety(Block):
         if rows is self.monitor.no_stop or not rows.any():
             return
         loops = np.flatnonzero(rows.reshape(B, r).any(axis=1) & ~self.stopped)
-        for i in loops:  # the first axis that stopped names the reason
+        for i in loops:  # the first axis that stopped names the reason (and the axis)
             a = int(np.flatnonzero(rows[i * r : (i + 1) * r])[0])
-            self._stops[i] = self.monitor.stops[i * r + a]
+            stop = self.monitor.stops[i * r + a]
+            if stop is not None and stop.reason not in _JOINT_REASONS:
+                stop = Stop(stop.reason, f"{stop.detail} along task axis {a + 1} of {r}")
+            self._stops[i] = stop
         self._stopped_now(loops, k, self._stops)
         self.stopped[loops] = True
 
