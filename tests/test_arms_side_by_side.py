@@ -5,8 +5,11 @@ from __future__ import annotations
 
 import os
 import signal
+import subprocess
+import sys
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,6 +23,7 @@ from cobot_drill.world.arms import ArmBatch, side_by_side
 from cobot_drill.world.sim import ArmSimulator
 
 ROBOT = "iiwa7"
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -149,6 +153,19 @@ def test_physics_threads_from_the_environment(monkeypatch):
     monkeypatch.setenv(PHYSICS_THREADS_ENV, "zero")
     with pytest.raises(Exception, match=PHYSICS_THREADS_ENV):
         physics_threads()
+
+
+@pytest.mark.parametrize("script", ["compare_sets.py", "run_drill.py"])
+def test_a_bad_physics_threads_variable_is_refused_before_work(script, tmp_path):
+    """Before, compare_sets.py (a batch) refused it only once its trials were built (the sets
+    already printed) and run_drill.py (one trial) ran without reading it."""
+    env = {**os.environ, PHYSICS_THREADS_ENV: "two"}
+    out = tmp_path / "x"
+    argv = [sys.executable, str(ROOT / "scripts" / script), "--reps", "1", "--out", str(out)]
+    r = subprocess.run(argv, capture_output=True, text=True, env=env, timeout=120)
+    assert r.returncode == 2 and r.stdout == "", (r.stdout, r.stderr)
+    assert r.stderr == f"{script}: error: {PHYSICS_THREADS_ENV} = 'two' must be an integer >= 1\n"
+    assert not out.exists()
 
 
 def test_trials_on_two_physics_threads_are_the_trials_alone(iiwa7, monkeypatch):

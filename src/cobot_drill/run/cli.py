@@ -16,7 +16,7 @@ from typing import Any, NoReturn
 
 from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.errors import InputError
-from cobot_drill.run.backends import BACKENDS, Backend, make_backend
+from cobot_drill.run.backends import BACKENDS, Backend, make_backend, physics_threads
 from cobot_drill.run.converters import *  # noqa: F403 (the converters, as cli.NAME)
 from cobot_drill.run.converters import PAIR, robot_names, scenario, text, workers
 from cobot_drill.run.converters import __all__ as _converters
@@ -198,8 +198,9 @@ def about(source: str | Path) -> Iterator[None]:
 def answer_early(
     main: Callable[..., int], check: Callable[[argparse.Namespace], Any] | None = None
 ) -> None:
-    """As a program, before the heavy imports: ``--help`` and options the parser or ``check(args)``
-    refuse (InputError) end the process here with ``main``'s status and line; else return.
+    """As a program, before the heavy imports: ``--help`` and options the parser, the physics
+    threads' environment variable or ``check(args)`` refuse (InputError) end the process here
+    with ``main``'s status and line; else return.
     ``main``: a :func:`script`; ``check``: reads and validates input files (light loaders)."""
     parser = main.parser()  # type: ignore[attr-defined]
 
@@ -207,6 +208,7 @@ def answer_early(
         with warnings.catch_warnings():  # main says them, once
             warnings.simplefilter("ignore")
             args = parser.parse_args(sys.argv[1:])  # --help: prints, exits 0
+            physics_threads()  # its environment variable, read once a batch is built
             if check is not None:
                 check(args)
 
