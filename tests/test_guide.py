@@ -237,3 +237,8 @@ def test_the_api_runs_the_guide_as_the_trial_batch(guided):
         InputError, match=r"tilt_deg = 50(\.0)? is outside the allowed range \[-30, 30\]"
     ):
         run_trial(20.0, 900.0, tilt_deg=50.0, robot=ROBOT)
+
+
+def test_an_empty_guide_name_is_a_config_error():
+    with pytest.raises(ConfigError, match="needs a name or path, not ''"):
+        load_guide_config("")

@@ -193,6 +193,8 @@ def resolve_toml(path: str | Path) -> Path:
         given = f"{type(path).__name__} {path!r}"[:200]
         raise ConfigError(f"a scenario file is given by its name or path, not {given}")
     p = Path(path)
+    if not p.name:
+        raise ConfigError(f"a scenario file needs a name or path, not {str(path)!r}")
     if p.suffix == ".toml":
         return p
     if p.suffix:
