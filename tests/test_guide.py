@@ -242,3 +242,39 @@ def test_the_api_runs_the_guide_as_the_trial_batch(guided):
 def test_an_empty_guide_name_is_a_config_error():
     with pytest.raises(ConfigError, match="needs a name or path, not ''"):
         load_guide_config("")
+
+
+def test_the_safety_layer_checks_the_tcp_speed_over_every_axis(setup):
+    """Each axis within 0.25 m/s, the TCP speed beyond it: the 3-D speed stops the loop (and a
+    slower loop of the same batch runs on)."""
+    from cobot_drill.control.safety import SafetyLimits, StopReason
+    from cobot_drill.loop.blocks import Safety
+    from cobot_drill.loop.scheduler import Block, Loop, Rate
+
+    robot = setup[0]
+    n = robot.n_joints
+
+    class Feed(Block):
+        rate = Rate.SAMPLE
+        outputs = ("v_axes", "F_int_axes", "tau_abs", "qd_abs")
+
+        def declare(self, bus):
+            self.v = bus.add("v_axes", (3,))
+            for name, shape in (("F_int_axes", (3,)), ("tau_abs", (n,)), ("qd_abs", (n,))):
+                bus.add(name, shape)
+
+        def update(self, k, j):
+            self.v[0] = 0.2  # |v| = 0.346 m/s
+            self.v[1] = 0.1  # |v| = 0.173 m/s
+
+    safety = Safety(SafetyLimits(), robot, 500.0, axes=3)
+    loop = Loop([Feed(), safety], 1, 2)
+    loop.reset()
+    loop.run(3)
+    assert list(safety.stopped) == [True, False]
+    stop = safety.stops[0]
+    assert (
+        stop.reason is StopReason.TCP_SPEED
+        and "0.346 m/s beyond 0.25 m/s over the 3" in stop.detail
+    )
+    assert safety.stop_time[0] == 0.0

@@ -340,15 +340,35 @@ class Safety(Block):
         tau.reshape(B, r, -1)[...] = self.tau_abs[:, None, :]
         qd.reshape(B, r, -1)[...] = self.qd_abs[:, None, :]
         rows = self.monitor.step(v, F, tau, qd)
-        if rows is self.monitor.no_stop or not rows.any():
+        if rows is not self.monitor.no_stop and rows.any():
+            loops = np.flatnonzero(rows.reshape(B, r).any(axis=1) & ~self.stopped)
+            for i in loops:  # the first axis that stopped names the reason (and the axis)
+                a = int(np.flatnonzero(rows[i * r : (i + 1) * r])[0])
+                stop = self.monitor.stops[i * r + a]
+                if stop is not None and stop.reason not in _JOINT_REASONS:
+                    stop = Stop(stop.reason, f"{stop.detail} along task axis {a + 1} of {r}")
+                self._stops[i] = stop
+            self._stopped_now(loops, k, self._stops)
+            self.stopped[loops] = True
+        self._norms(k)
+
+    def _norms(self, k: int) -> None:
+        """The TCP speed and |F_int| over the free axes against their limits (each axis within
+        its limit, obliquely up to √r times them); summed in one order in any batch."""
+        lim, r = self.limits, self.r
+        speed = np.sqrt(sum(self.v[:, a] * self.v[:, a] for a in range(r)))
+        force = np.sqrt(sum(self.F[:, a] * self.F[:, a] for a in range(r)))
+        over = ((speed > lim.max_tcp_speed_m_per_s) | (force > lim.max_F_int_N)) & ~self.stopped
+        if not over.any():
             return
-        loops = np.flatnonzero(rows.reshape(B, r).any(axis=1) & ~self.stopped)
-        for i in loops:  # the first axis that stopped names the reason (and the axis)
-            a = int(np.flatnonzero(rows[i * r : (i + 1) * r])[0])
-            stop = self.monitor.stops[i * r + a]
-            if stop is not None and stop.reason not in _JOINT_REASONS:
-                stop = Stop(stop.reason, f"{stop.detail} along task axis {a + 1} of {r}")
-            self._stops[i] = stop
+        loops = np.flatnonzero(over)
+        for i in loops:
+            if speed[i] > lim.max_tcp_speed_m_per_s:
+                what = f"TCP speed {speed[i]:.3f} m/s beyond {lim.max_tcp_speed_m_per_s:g} m/s"
+                self._stops[i] = Stop(StopReason.TCP_SPEED, f"{what} over the {r} axes")
+            else:
+                what = f"|F_int| {force[i]:.1f} N beyond {lim.max_F_int_N:g} N"
+                self._stops[i] = Stop(StopReason.INTERACTION_FORCE, f"{what} over the {r} axes")
         self._stopped_now(loops, k, self._stops)
         self.stopped[loops] = True
 
