@@ -583,7 +583,7 @@ class TrialBatch:
             mujoco.mj_forward(model, data)
             targets.append(wp.stage_target(hole))
             froms.append(float(data.qpos[wp.stage_qadr]))
-            dofs.append(model.jnt_dofadr[model.actuator_trnid[wp.stage_act, 0]])
+            dofs.append(wp.stage_dadr)
         if isinstance(self.physics, ArmBatch):
             self.physics.pull()
         stage = [(s.data, wp.stage_qadr) for s, wp in zip(self.sims, self.workpieces, strict=True)]

@@ -130,9 +130,7 @@ class GuideOperator(Operator):
         self._hole_lat = self._lat @ np.asarray(hole_point, dtype=float)
         tip = models[0].site(tip_site).id
         self._tip_pos = [d.site_xpos[tip] for d in datas]  # views, made once
-        B = len(self.datas)
-        self._x_prev_d = [0.0] * B
-        self._e_prev = np.zeros((B, 2))
+        self._e_prev = np.zeros((len(self.datas), 2))
         self.laterals: tuple[LateralHand, ...] = ()
 
     def use(self, humans: Sequence[Human], laterals: Sequence[LateralHand] = ()) -> None:
@@ -146,8 +144,8 @@ class GuideOperator(Operator):
     def start(self) -> None:
         super().start()
         d = self.frame[0]
-        for i in range(len(self.humans)):
-            self._x_prev_d[i] = float(d @ self._handle_pos[i])
+        for i in range(len(self.humans)):  # the handle along d, not along a base axis
+            self._x_prev[i] = float(d @ self._handle_pos[i])
             self._e_prev[i] = self.lateral_offset(i)
 
     def update(self, k: int, j: int) -> None:
@@ -155,8 +153,8 @@ class GuideOperator(Operator):
         for i in self.live:
             h = self.humans[i]
             x = float(d @ self._handle_pos[i])
-            v = (x - self._x_prev_d[i]) / self.dt
-            self._x_prev_d[i] = x
+            v = (x - self._x_prev[i]) / self.dt
+            self._x_prev[i] = x
             out = self._step(i, h, x, v, k, j, last)
             F[0] = out.F_x
             if self.laterals:

@@ -90,6 +90,10 @@ class Workpiece:
             name_id(model, mujoco.mjtObj.mjOBJ_JOINT, C.JOINT_STAGE, "joint")
         ]
         self.stage_act = name_id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, C.ACTUATOR_STAGE, "actuator")
+        self.stage_dadr = int(model.jnt_dofadr[model.actuator_trnid[self.stage_act, 0]])
+        #: the stage's own servo (kp [N/m], damping [N*s/m]), restored by clamp_stage(False)
+        self._stage_servo = (float(model.actuator_gainprm[self.stage_act, 0]),
+                             float(model.dof_damping[self.stage_dadr]))  # fmt: skip
         self.bit_geom = name_id(model, mujoco.mjtObj.mjOBJ_GEOM, C.GEOM_BIT_TIP, "geom")
         model.jnt_stiffness[joints] = material.k_e
         model.dof_damping[self.dadr] = material.b_e
@@ -127,18 +131,15 @@ class Workpiece:
         data.ctrl[self.stage_act] = y
         if teleport:
             data.qpos[self.stage_qadr] = y
-            data.qvel[self.model.jnt_dofadr[self.model.actuator_trnid[self.stage_act, 0]]] = 0.0
+            data.qvel[self.stage_dadr] = 0.0
 
     def clamp_stage(self, on: bool) -> None:
         """The stage's servo stiff (``on``: a clamped stage, :data:`STAGE_CLAMP_N_PER_M`, for a
         turned board whose thrust has a component along the rail) or as the scene has it."""
         m, a = self.model, self.stage_act
-        dof = m.jnt_dofadr[m.actuator_trnid[a, 0]]
-        if not hasattr(self, "_stage_servo"):
-            self._stage_servo = (float(m.actuator_gainprm[a, 0]), float(m.dof_damping[dof]))
         kp, damping = (STAGE_CLAMP_N_PER_M, STAGE_CLAMP_N_S_PER_M) if on else self._stage_servo
         m.actuator_gainprm[a, 0], m.actuator_biasprm[a, 1] = kp, -kp
-        m.dof_damping[dof] = damping
+        m.dof_damping[self.stage_dadr] = damping
 
     def rest_faces(self, data: mujoco.MjData) -> None:
         """Every cutting face at rest at its spring's reference (its hole's depth): undamped
