@@ -47,6 +47,16 @@ def _interrupted_text(signum: int | None) -> str:
     return f"interrupted ({what}); " + ("; ".join(parts) or "nothing was written")
 
 
+def _say_interrupted(prog: str, signum: int | None) -> None:
+    """The interruption's one line, said by whichever of the main thread and the watchdog comes
+    first (:func:`handle_signals`' gate); the main thread coming second waits for the watchdog's
+    exit instead of saying a second line."""
+    gate = _sig["said"]
+    if gate is not None and not gate.acquire(blocking=False):
+        gate.acquire()  # the watchdog has said it and is ending the process
+    _say(prog, _interrupted_text(signum))
+
+
 def _discard_all() -> None:
     for run in outputs.live_run_dirs():
         run.discard()
@@ -80,7 +90,7 @@ def _report(prog: str, exc: BaseException) -> int:
     if isinstance(exc, KeyboardInterrupt):
         signum = exc.signum if isinstance(exc, interrupts.Interrupted) else None
         signum = signum or interrupts.interrupt_pending() or signal.SIGINT
-        _say(prog, _interrupted_text(signum))
+        _say_interrupted(prog, signum)
         return EXIT_INTERRUPTED
     if isinstance(exc, InputError):
         _say(prog, f"error: {exc}")
@@ -161,6 +171,7 @@ _SIGNALS = (signal.SIGINT, signal.SIGTERM)
 _REDELIVER = 255  # the byte by which the unraisable hook asks the watchdog to deliver again
 _sig: dict[str, Any] = {
     "raised": False, "reraise": 0, "redeliver": 0, "prog": "cobot_drill", "wake": None,
+    "said": None,  # while signals are handled: the gate of the interruption's one line
 }  # fmt: skip
 
 
@@ -215,9 +226,13 @@ def _emergency(signum: int) -> NoReturn:
         end_children()
     with contextlib.suppress(Exception):
         sys.stdout.flush()
-    msg = f"{_sig['prog']}: {_interrupted_text(signum)}\n"
-    with contextlib.suppress(OSError):
-        os.write(2, msg.encode())
+    gate = _sig["said"]
+    if gate is None or gate.acquire(blocking=False):
+        msg = f"{_sig['prog']}: {_interrupted_text(signum)}\n"
+        with contextlib.suppress(OSError):
+            os.write(2, msg.encode())
+    else:  # the main thread is saying it (its clean-up is over): let it finish the line
+        time.sleep(0.5)
     os._exit(EXIT_INTERRUPTED)
 
 
@@ -287,6 +302,7 @@ def handle_signals(after: Callable[[int, Any], None] | None = None) -> Iterator[
             wsock.setblocking(False)
             old_fd = signal.set_wakeup_fd(wsock.fileno(), warn_on_full_buffer=False)
             _sig["wake"] = wsock
+            _sig["said"] = threading.Lock()
             dog.start()  # unblocks both for itself
             signal.pthread_sigmask(signal.SIG_UNBLOCK, set(_SIGNALS))  # a pending one arrives
         yield
@@ -301,6 +317,7 @@ def handle_signals(after: Callable[[int, Any], None] | None = None) -> Iterator[
             wsock.send(b"\0")  # wake the watchdog so it sees `finished`
         if dog.is_alive():
             dog.join(timeout=1.0)
+        _sig["said"] = None
         rsock.close()
         wsock.close()
 
