@@ -21,7 +21,7 @@ from cobot_drill.run.provenance import (
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The packages whose numerics the bit-for-bit tests pin (issue 22).
-PINNED_NUMERICS = ("mujoco", "pin", "numpy", "scipy", "control")
+PINNED_NUMERICS = ("mujoco", "pin", "numpy", "numba", "scipy", "control")
 
 
 def _dependencies() -> dict[str, Requirement]:

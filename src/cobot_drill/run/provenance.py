@@ -22,7 +22,7 @@ from cobot_drill.resources import checkout_root, lock_file
 
 #: The packages whose versions a record lists (distribution names; absent ones are null).
 PACKAGES = (
-    "cobot-drill", "mujoco", "pin", "numpy", "scipy", "control", "matplotlib", "rerun-sdk",
+    "cobot-drill", "mujoco", "pin", "numpy", "numba", "scipy", "control", "matplotlib", "rerun-sdk",
     "imageio", "imageio-ffmpeg",
 )  # fmt: skip
 
