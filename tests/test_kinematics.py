@@ -80,3 +80,42 @@ def test_fk_rejects_configuration_outside_limits(kin):
     q[3] = -2.5
     with pytest.raises(KinematicsError, match=r"joint j4 = -2\.5.*outside its limits \[-2\.0944"):
         kin.fk(q)
+
+
+@pytest.mark.parametrize("band", [(0.0, 1e-6), (1e-6, 1e-3), (1e-3, 3.1), (3.1, np.pi - 1e-9)])
+def test_ik_steps_pose_error_is_the_rotation_vector(kin, robot, band):
+    """The IK step's orientation error at q is log(R_t Rᵀ): against rotation vectors drawn
+    (axis × angle, exp by Rodrigues' formula), small angles and near π included."""
+    from cobot_drill.model.kinematics import _dls_step
+
+    rng = np.random.default_rng(7)
+    worst = 0.0
+    for _ in range(200):
+        axis = rng.standard_normal(3)
+        axis /= np.linalg.norm(axis)
+        rv = axis * rng.uniform(*band)
+        K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+        th = np.linalg.norm(rv)
+        Rd = np.eye(3) + np.sin(th) * K + (1 - np.cos(th)) * K @ K
+        R = np.linalg.qr(rng.standard_normal((3, 3)))[0] * np.array([1, 1, -1])
+        R *= np.sign(np.linalg.det(R))
+        err, q_new = np.empty(6), np.empty(robot.n_joints)
+        J = np.zeros((6, robot.n_joints))
+        e = _dls_step(J, np.zeros(3), Rd @ R, np.zeros(3), R, robot.q_nom, robot.q_lower,
+                       robot.q_upper, 1e-12, q_new, err)  # fmt: skip
+        assert e == pytest.approx(np.linalg.norm(err))
+        worst = max(worst, np.abs(err[3:] - rv).max())
+    assert worst < 1e-13
+
+
+def test_ik_step_moves_toward_the_target(kin, robot):
+    """Steps from a 1 mm pose error converge quadratically (Newton): each error a small fraction of
+    the one before, the first reported error the pose error at q."""
+    q = robot.q_nom
+    p, R = kin.fk(q)
+    offset = np.array([1e-3, -5e-4, 2e-4])
+    q1, e0 = kin.ik_step(p + offset, R, q)
+    q2, e1 = kin.ik_step(p + offset, R, q1)
+    _, e2 = kin.ik_step(p + offset, R, q2)
+    assert e0 == pytest.approx(np.linalg.norm(offset), rel=1e-12)
+    assert e1 < 1e-2 * e0 and e2 < 1e-2 * e1

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg import lapack
+from numba import njit
 
 from cobot_drill import constants as C
 from cobot_drill.errors import KinematicsError, ModelError
@@ -33,7 +33,7 @@ class Kinematics:
         self.model = robot.pin_model
         self.data = self.model.createData()
         self._frames: dict[str, int] = {}
-        self._reg: dict[float, np.ndarray] = {}
+        self._placements: dict[int, tuple] = {}
 
     def frame_id(self, site: str) -> int:
         """Pinocchio frame id of a site, or ModelError listing the valid sites."""
@@ -105,11 +105,12 @@ class Kinematics:
             raise KinematicsError(f"IK target is not finite: {p_target}")
         fid = self.frame_id(site)
         tol_p2, tol_r2 = options.tol_pos**2, options.tol_rot**2
+        err = np.empty(6)
         for _ in range(options.max_iter):
-            J, err = self._pose_error(q, p_target, R_target, fid)
+            q_next, _ = self._step(q, p_target, R_target, fid, options.damping, err)
             if err[:3] @ err[:3] <= tol_p2 and err[3:] @ err[3:] <= tol_r2:
                 return q
-            q = self._dls_update(q, J, err, options.damping)
+            q = q_next
         raise KinematicsError(
             f"IK target {np.array2string(p_target, precision=4)} m for site {site!r} is "
             f"unreachable within the joint limits: position error {np.linalg.norm(err[:3]):.3e} m, "
@@ -127,32 +128,101 @@ class Kinematics:
     ) -> tuple[np.ndarray, float]:
         """``(q_new, e)``: one clipped damped least-squares step from ``q`` (a real-time loop's next
         cycle removes the residual) and the 6-D pose error's norm ``e`` at ``q``, before it."""
-        J, err = self._pose_error(q, p_target, R_target, self.frame_id(site))
-        return self._dls_update(q, J, err, damping), math.sqrt(err @ err)
+        return self._step(q, p_target, R_target, self.frame_id(site), damping, np.empty(6))
 
-    def _pose_error(
-        self, q: np.ndarray, p_target: np.ndarray, R_target: np.ndarray, fid: int
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """The frame's Jacobian at ``q`` and its 6-D pose error to the target (one Pinocchio call
-        does the forward kinematics, the placement and the Jacobian)."""
+    def _step(
+        self,
+        q: np.ndarray,
+        p_target: np.ndarray,
+        R_target: np.ndarray,
+        fid: int,
+        damping: float,
+        err: np.ndarray,
+    ) -> tuple[np.ndarray, float]:
+        """:func:`_dls_step` from ``q``: the next q, and the frame's 6-D pose error at ``q`` (in
+        ``err``) and its norm (one Pinocchio call: forward kinematics, placement, Jacobian)."""
         J = pin.computeFrameJacobian(
             self.model, self.data, q, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         )
-        M = self.data.oMf[fid]
-        err = np.empty(6)
-        err[:3] = p_target - M.translation
-        err[3:] = pin.log3(R_target @ M.rotation.T)
-        return J, err
+        placement = self._placements.get(fid)
+        if placement is None:  # views into data.oMf[fid], which every Jacobian call updates
+            M = self.data.oMf[fid]
+            placement = self._placements[fid] = (M, M.translation, M.rotation)
+        _, p, R = placement
+        q_new = np.empty(q.shape[0])
+        robot = self.robot
+        e = _dls_step(
+            J, p_target, R_target, p, R, q, robot.q_lower, robot.q_upper, damping * damping,
+            q_new, err,
+        )  # fmt: skip
+        if e < 0.0:
+            raise KinematicsError("IK: J J^T + damping is not positive definite")
+        return q_new, e
 
-    def _dls_update(self, q: np.ndarray, J: np.ndarray, err: np.ndarray, damping: float):
-        """q + J^T (J J^T + λ² I)^-1 err, clipped to the joint limits."""
-        reg = self._reg.get(damping)
-        if reg is None:
-            reg = self._reg[damping] = damping**2 * np.eye(6)
-        # J J^T + λ² I is symmetric positive definite: LAPACK's Cholesky solve (dposv) directly,
-        # 6x cheaper than numpy.linalg.solve's wrapper in this 500 Hz path.
-        _, y, info = lapack.dposv(J @ J.T + reg, err)
-        if info != 0:
-            raise KinematicsError(f"IK: J J^T + damping is not positive definite (info {info})")
-        # minimum(maximum(.)) is np.clip's result, without its wrapper's overhead (500 Hz path)
-        return np.minimum(np.maximum(q + J.T @ y, self.robot.q_lower), self.robot.q_upper)
+
+@njit(cache=True)
+def _dls_step(J, p_target, R_target, p, R, q, q_lower, q_upper, lam2, q_new, err) -> float:
+    """One damped least-squares IK step: ``err`` = (p_t − p, log3(R_t Rᵀ)) [m, rad] at q, then
+    ``q_new`` = q + Jᵀ (J Jᵀ + λ² I)⁻¹ err clipped to the limits [rad]; returns |err|, or -1 if
+    J Jᵀ + λ² I is not positive definite (a Cholesky factorisation)."""
+    for i in range(3):
+        err[i] = p_target[i] - p[i]
+    E = np.empty((3, 3))  # R_t Rᵀ
+    for i in range(3):
+        for j in range(3):
+            E[i, j] = R_target[i, 0] * R[j, 0] + R_target[i, 1] * R[j, 1] + R_target[i, 2] * R[j, 2]
+    w0, w1, w2 = (E[2, 1] - E[1, 2]) / 2.0, (E[0, 2] - E[2, 0]) / 2.0, (E[1, 0] - E[0, 1]) / 2.0
+    c = (E[0, 0] + E[1, 1] + E[2, 2] - 1.0) / 2.0  # cos θ
+    sin_t = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    theta = math.atan2(sin_t, c)
+    if c > -0.99:  # θ below 172 deg: θ/sin θ times the antisymmetric part
+        f = theta / sin_t if sin_t > 1e-12 else 1.0 + sin_t * sin_t / 6.0
+        err[3], err[4], err[5] = f * w0, f * w1, f * w2
+    else:  # near π, the axis from E_ii = c + (1 - c) a_i² and E_ij + E_ji = 2 (1 - c) a_i a_j
+        i = 0
+        for k in (1, 2):
+            if E[k, k] > E[i, i]:
+                i = k
+        a = np.empty(3)
+        a[i] = math.sqrt(max(E[i, i] - c, 0.0) / (1.0 - c))
+        if (w0, w1, w2)[i] < 0.0:
+            a[i] = -a[i]
+        for k in range(3):
+            if k != i:
+                a[k] = (E[i, k] + E[k, i]) / (2.0 * (1.0 - c) * a[i])
+        err[3], err[4], err[5] = theta * a[0], theta * a[1], theta * a[2]
+    n = J.shape[1]
+    L = np.zeros((6, 6))  # Cholesky factor of J Jᵀ + λ² I
+    for i in range(6):
+        for j in range(i + 1):
+            s = lam2 if i == j else 0.0
+            for k in range(n):
+                s += J[i, k] * J[j, k]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            if i == j:
+                if s <= 0.0:
+                    return -1.0
+                L[i, i] = math.sqrt(s)
+            else:
+                L[i, j] = s / L[j, j]
+    y = np.empty(6)
+    for i in range(6):  # L z = err, then Lᵀ y = z
+        s = err[i]
+        for k in range(i):
+            s -= L[i, k] * y[k]
+        y[i] = s / L[i, i]
+    for i in range(5, -1, -1):
+        s = y[i]
+        for k in range(i + 1, 6):
+            s -= L[k, i] * y[k]
+        y[i] = s / L[i, i]
+    for k in range(n):
+        s = q[k]
+        for i in range(6):
+            s += J[i, k] * y[i]
+        q_new[k] = min(max(s, q_lower[k]), q_upper[k])
+    e2 = 0.0
+    for i in range(6):
+        e2 += err[i] * err[i]
+    return math.sqrt(e2)
