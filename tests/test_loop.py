@@ -83,6 +83,41 @@ def test_a_block_writes_and_reads_only_its_declared_ports():
         loop.run(1)
 
 
+def test_rows_of_one_block_are_one_array_of_declared_signals():
+    """``Bus.add_rows``: the signals are the rows of one array (arena rows while there is room,
+    so the recorder copies them at once), each a signal of its own; undeclared names refused."""
+
+    class Rows(Block):
+        outputs = ("p", "q")
+
+        def __init__(self, names=("p", "q")):
+            self.names = names
+
+        def declare(self, bus):
+            self.rows = bus.add_rows(self.names)
+
+        def update(self, k, j):
+            self.rows[:, 0] = (k, -k)
+
+    block, seen = Rows(), []
+
+    class Reader(Block):
+        inputs = ("p", "q")
+
+        def connect(self, bus):
+            self.p, self.q = bus["p"], bus["q"]
+
+        def update(self, k, j):
+            seen.append((self.p.item(0), self.q.item(0)))
+
+    loop = Loop([block, Reader()], 1, 1)
+    loop.run(3)
+    assert seen == [(0.0, 0.0), (1.0, -1.0), (2.0, -2.0)]
+    assert block.rows.shape == (2, 1)
+    with pytest.raises(ConfigError, match="Rows writes 'r', which it does not declare"):
+        Loop([Rows(("p", "r"))], 1, 1)
+
+
 def test_a_state_output_may_be_read_before_its_writer():
     """A block may read the state of a block after it (the last update's value), no other
     output: the physics' measurements, a schedule's mode."""

@@ -6,11 +6,13 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import math
 import types
 from collections.abc import Callable, Sequence
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from cobot_drill import constants as C
 from cobot_drill.analysis.switching import Schedule
@@ -232,41 +234,17 @@ class AdmittanceSchedule(Block):
         self.admittance_mode[0] = float(self.mode)
 
 
-class _TaskState:
-    """One arm's task state within :class:`TrialTask` (a run's)."""
-
-    __slots__ = (
-        "F_b1",
-        "F_b2",
-        "F_board_lp",
-        "broke",
-        "contact_seen",
-        "phase",
-        "stop_k",
-        "x_touch",
-    )
-
-    def __init__(self) -> None:
-        self.phase = TrialPhase.DRIVING
-        self.contact_seen = False
-        self.x_touch: float | None = None  # the display's surface, found at touch-off [m]
-        self.F_board_lp = 0.0
-        self.F_b1 = self.F_b2 = 0.0  # the last two samples of F_board, for the median
-        self.broke = False
-        self.stop_k: int | None = None
-
-
 class TrialTask(Block):
     """The task as the system sees it, once per sample on each of B arms: the AR display's
     values, the phase, the operator's effort E_h, the events (``emit(i, event)``), and when a
-    trial is over (:meth:`finished`; units: :data:`SIGNALS`)."""
+    trial is over (:meth:`finished`; units: :data:`SIGNALS`; the arithmetic: :func:`_task_sample`).
+    """
 
     rate = Rate.SAMPLE
     inputs = ("x", "v", "F_h", "F_int", "stopped", "human_phase", "target_reached", "tau_abs")
-    outputs = (
-        "t", "depth", "tip_depth", "display_depth", "distance", "F_contact", "in_contact", "E_h",
-        "phase", "saturated",
-    )  # fmt: skip
+    #: the float outputs, rows of one array (the kernel's ``out``), then the two bool ones
+    rows = ("t", "depth", "tip_depth", "display_depth", "distance", "F_contact", "E_h", "phase")
+    outputs = (*rows, "in_contact", "saturated")
 
     def __init__(
         self,
@@ -284,96 +262,155 @@ class TrialTask(Block):
             self.inputs = (*TrialTask.inputs, "F_h_axes", "v_axes")
         self.wps, self.datas = tuple(workpieces), tuple(datas)
         B = len(self.wps)
-        self.x_surface = [0.0] * B  # the boards' front faces along the axis [m], set per run
+        self.x_surface = np.zeros(B)  # the boards' front faces along the axis [m], set per run
         self.display = {"compensated": 0, "tip_travel": 1, "hole": 2}[display]
-        self.inv_k_e = [1.0 / wp.material.k_e for wp in self.wps]
+        self.inv_k_e = np.array([1.0 / wp.material.k_e for wp in self.wps])
         tau = 1.0 / (2.0 * np.pi * DISPLAY_FORCE_CUTOFF_HZ)
         self.alpha = float(dt) / (tau + float(dt))
         self.tau_max = np.asarray(tau_max)
         self.dt, self.hold_s = float(dt), float(hold_after_stop_s)
         self.emit = emit
+        # per arm: F_board's last two samples, its low-pass [N], the display's surface found
+        # at touch-off [m] (NaN: not yet); contact seen, broken through, phase, stop sample (-1)
+        self._f = np.zeros((B, 4))
+        self._s = np.zeros((B, 4), dtype=np.int64)
+        self._world = np.zeros((B, 3))  # this sample's hole depth [m], F_contact [N], broken
+        self._events = np.zeros(B, dtype=np.int64)
 
     def connect(self, bus: Bus) -> None:
         for name in self.inputs:
             setattr(self, f"_{name}", bus[name])
-        self.live = bus.elements.live
+        self.mask, self.live = bus.elements.mask, bus.elements.live
+        if self.r > 1:
+            self._F_ax, self._v_ax = self._F_h_axes, self._v_axes
+        else:
+            self._F_ax, self._v_ax = self._F_h.reshape(-1, 1), self._v.reshape(-1, 1)
 
     def declare(self, bus: Bus) -> None:
-        for name in self.outputs:
-            dtype = bool if name in ("in_contact", "saturated") else float
-            setattr(self, name, bus.add(name, dtype=dtype))
+        self._out = bus.add_rows(self.rows)
+        for name, row in zip(self.rows, self._out, strict=True):
+            setattr(self, name, row)
+        self.in_contact = bus.add("in_contact", dtype=bool)
+        self.saturated = bus.add("saturated", dtype=bool)
 
     def reset(self) -> None:
         self.E_h[:] = 0.0
-        self.state = [_TaskState() for _ in self.wps]
+        self._f[:] = 0.0
+        self._f[:, 3] = np.nan
+        self._s[:] = 0
+        self._s[:, 2] = TrialPhase.DRIVING
+        self._s[:, 3] = -1
         self.phase[:] = TrialPhase.DRIVING
-        self._tau_over = np.zeros(self._tau_abs.shape, dtype=bool)
         self._tau_max_b = np.broadcast_to(self.tau_max, self._tau_abs.shape).copy()
 
     def update(self, k: int, j: int) -> None:
-        np.greater(self._tau_abs, self._tau_max_b, self._tau_over)
+        world, datas = self._world, self.datas
         for i in self.live:
-            self._update_one(i, k, self.state[i])
-
-    def _update_one(self, i: int, k: int, st: _TaskState) -> None:
-        t = k * self.dt
-        x, wp, xs = self._x.item(i), self.wps[i], self.x_surface[i]
-        self.t[i] = t
-        self.depth[i] = hole = wp.depth.item(wp.active)
-        self.tip_depth[i] = travel = max(0.0, x - xs)
-        if self.display == 0:  # travel from touch-off minus the board's give
-            F_0, F_1, F_2 = self._F_h.item(i) - self._F_int.item(i), st.F_b1, st.F_b2
-            st.F_b1, st.F_b2 = F_0, F_1
-            F_b = max(min(F_0, F_1), min(max(F_0, F_1), F_2))  # median of three
-            st.F_board_lp = F_lp = st.F_board_lp + self.alpha * (F_b - st.F_board_lp)
-            if st.x_touch is None:
-                if F_b > TOUCH_FORCE_N and x >= xs - TOUCH_WINDOW_M:
-                    st.x_touch = x - F_b * self.inv_k_e[i]
-                self.display_depth[i] = 0.0
-            else:
-                shown = x - st.x_touch - F_lp * self.inv_k_e[i]
-                self.display_depth[i] = shown if shown > 0.0 else 0.0
-        else:
-            self.display_depth[i] = travel if self.display == 1 else hole
-        self.distance[i] = max(0.0, xs - x)
-        self.in_contact[i] = x >= xs - 2e-4
-        F_c = wp.contact_force(self.datas[i])
-        self.F_contact[i] = F_c
-        if self.r == 1:
-            power = self._F_h.item(i) * self._v.item(i)
-        else:
-            F, v = self._F_h_axes[i].tolist(), self._v_axes[i].tolist()  # one order, any batch
-            power = sum(f * u for f, u in zip(F, v, strict=True))
-        self.E_h[i] = self.E_h.item(i) + power * self.dt
-        self.saturated[i] = np.count_nonzero(self._tau_over[i]) > 0
-        phase = st.phase
-        if self._stopped.item(i) and phase is not TrialPhase.STOPPED:
-            phase = TrialPhase.STOPPED
-            st.stop_k = k
-        if self._target_reached.item(i) and phase is TrialPhase.PENETRATION:
-            phase = TrialPhase.WITHDRAWAL
-            self.emit(i, Event(t, EventKind.TARGET_REACHED))
-        if not st.contact_seen and F_c > 0.5:
-            st.contact_seen = True
-            if phase is TrialPhase.DRIVING:
-                phase = TrialPhase.PENETRATION
-            self.emit(i, Event(t, EventKind.CONTACT))
-        if not st.broke and wp.broke_through[wp.active]:
-            st.broke = True
-            self.emit(i, Event(t, EventKind.BREAK_THROUGH, {"hole": wp.active}))
-        if phase is not st.phase:
-            st.phase = phase
-            self.phase[i] = phase
+            wp = self.wps[i]
+            h = wp.active
+            world[i, 0] = wp.depth.item(h)
+            world[i, 1] = wp.contact_force(datas[i])
+            world[i, 2] = wp.broke_through[h]
+        events = self._events
+        if _task_sample(
+            self.mask, k * self.dt, k, self.dt, self.display, self.alpha, self._x, self._F_h,
+            self._F_int, self._F_ax, self._v_ax, self.x_surface, self.inv_k_e, world,
+            self._stopped, self._target_reached, self._tau_abs, self._tau_max_b, self._f, self._s,
+            self._out, self.in_contact, self.saturated, events,
+        ):  # fmt: skip
+            t = k * self.dt
+            for i in np.flatnonzero(events).tolist():
+                e = int(events[i])
+                if e & _TARGET_REACHED:
+                    self.emit(i, Event(t, EventKind.TARGET_REACHED))
+                if e & _CONTACT:
+                    self.emit(i, Event(t, EventKind.CONTACT))
+                if e & _BREAK_THROUGH:
+                    self.emit(i, Event(t, EventKind.BREAK_THROUGH, {"hole": self.wps[i].active}))
 
     def finished(self, i: int, k: int) -> bool:
         """Trial ``i`` is over: the operator is done, or the hold after a safety stop has passed."""
-        stop_k = self.state[i].stop_k
-        if stop_k is not None and (k - stop_k) * self.dt >= self.hold_s:
+        stop_k = int(self._s[i, 3])
+        if stop_k >= 0 and (k - stop_k) * self.dt >= self.hold_s:
             return True
         if self._human_phase.item(i) == _DONE:
             self.emit(i, Event(k * self.dt, EventKind.COMPLETE))
             return True
         return False
+
+
+#: The events of :func:`_task_sample`, bits of its ``events`` (B,).
+_TARGET_REACHED, _CONTACT, _BREAK_THROUGH = 1, 2, 4
+_DRIVING_P, _PENETRATION_P, _WITHDRAWAL_P, _STOPPED_P = (int(p) for p in TrialPhase)
+
+
+@njit(cache=True)
+def _task_sample(
+    mask, t, k, dt, display, alpha, x, F_h, F_int, F_ax, v_ax, x_surface, inv_k_e, world,
+    stopped, reached, tau_abs, tau_max, f, s, out, in_contact, saturated, events,
+):  # fmt: skip
+    """One sample of :class:`TrialTask` on every arm of ``mask``: ``out`` rows t, hole depth,
+    tip travel, displayed depth, distance [m], F_contact [N], E_h [J] (+= F_h · v dt), phase;
+    ``f``, ``s`` its state; ``events`` bits of this sample (returns how many arms have any).
+    The display ("compensated"): travel from touch-off minus the board's give F_board/k_e,
+    F_board = F_h − F_int (median of three, first-order low-pass ``alpha``)."""
+    n_events = 0
+    for i in range(mask.shape[0]):
+        events[i] = 0
+        if not mask[i]:
+            continue
+        xi, xs = x[i], x_surface[i]
+        out[0, i] = t
+        out[1, i] = world[i, 0]
+        travel = x[i] - xs
+        out[2, i] = travel = travel if travel > 0.0 else 0.0
+        if display == 0:
+            F_0, F_1, F_2 = F_h[i] - F_int[i], f[i, 0], f[i, 1]
+            f[i, 0], f[i, 1] = F_0, F_1
+            F_b = max(min(F_0, F_1), min(max(F_0, F_1), F_2))  # median of three
+            f[i, 2] = F_lp = f[i, 2] + alpha * (F_b - f[i, 2])
+            if math.isnan(f[i, 3]):
+                if F_b > TOUCH_FORCE_N and xi >= xs - TOUCH_WINDOW_M:
+                    f[i, 3] = xi - F_b * inv_k_e[i]
+                out[3, i] = 0.0
+            else:
+                shown = xi - f[i, 3] - F_lp * inv_k_e[i]
+                out[3, i] = shown if shown > 0.0 else 0.0
+        else:
+            out[3, i] = travel if display == 1 else world[i, 0]
+        gap = xs - xi
+        out[4, i] = gap if gap > 0.0 else 0.0
+        in_contact[i] = xi >= xs - 2e-4
+        F_c = world[i, 1]
+        out[5, i] = F_c
+        power = 0.0
+        for a in range(F_ax.shape[1]):
+            power += F_ax[i, a] * v_ax[i, a]
+        out[6, i] = out[6, i] + power * dt
+        sat = False
+        for jnt in range(tau_abs.shape[1]):
+            if tau_abs[i, jnt] > tau_max[i, jnt]:
+                sat = True
+        saturated[i] = sat
+        phase = s[i, 2]
+        if stopped[i] and phase != _STOPPED_P:
+            phase = _STOPPED_P
+            s[i, 3] = k
+        if reached[i] and phase == _PENETRATION_P:
+            phase = _WITHDRAWAL_P
+            events[i] |= _TARGET_REACHED
+        if not s[i, 0] and F_c > 0.5:
+            s[i, 0] = 1
+            if phase == _DRIVING_P:
+                phase = _PENETRATION_P
+            events[i] |= _CONTACT
+        if not s[i, 1] and world[i, 2]:
+            s[i, 1] = 1
+            events[i] |= _BREAK_THROUGH
+        s[i, 2] = phase
+        out[7, i] = phase
+        n_events += events[i] != 0
+    return n_events
 
 
 class TrialBatch:

@@ -121,6 +121,24 @@ class Bus:
         self.owner[name] = owner
         return arr
 
+    def add_rows(self, names: Sequence[str], owner: str = "") -> np.ndarray:
+        """Create the scalar float signals ``names`` as the rows of one (len(names), B) array
+        (consecutive arena rows while there is room) and return it: one argument for a kernel."""
+        owners = [self._writer(name, owner) for name in names]
+        if len(set(names)) != len(names):
+            raise ConfigError(f"signals {tuple(names)} repeat a name")
+        i = len(self._slots)
+        if i + len(names) <= len(self.arena):
+            rows = self.arena[i : i + len(names)]
+            for j, name in enumerate(names):
+                self._slots[name] = i + j
+        else:
+            rows = np.zeros((len(names), self.batch))
+        for name, row, who in zip(names, rows, owners, strict=True):
+            self._signals[name] = row
+            self.owner[name] = who
+        return rows
+
     def slot(self, name: str) -> int | None:
         """The arena row of signal ``name``, or None (not a scalar float made by :meth:`add`)."""
         return self._slots.get(name)
