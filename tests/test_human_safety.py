@@ -11,7 +11,15 @@ from scipy import signal
 
 from cobot_drill import ConfigError
 from cobot_drill.control.safety import SafetyLimits, SafetyMonitor, StopReason
-from cobot_drill.world.human import Human, HumanParams, Phase, ReleaseParams, load_human, min_jerk
+from cobot_drill.world.human import (
+    Human,
+    HumanParams,
+    OperatorState,
+    Phase,
+    ReleaseParams,
+    load_human,
+    min_jerk,
+)
 
 
 def test_min_jerk_profile():
@@ -180,6 +188,39 @@ def test_the_voluntary_force_fluctuates_in_proportion_to_itself():
     assert P[f >= 10.0].sum() / P.sum() < 0.02
     h.F_vol = 40.0
     assert h._tremor_now() == pytest.approx(40.0 * fl[0])
+
+
+def test_operators_stepped_together_step_as_each_alone():
+    """The kernel over a batch (OperatorState.join, as the Operator block runs B arms) gives each
+    operator the numbers it has stepped alone (B = 1): rows of other delay lengths, modes and
+    release beside it."""
+    base = HumanParams()
+    params = [
+        base,
+        dataclasses.replace(base, penetration="pecking", target_depth_m=0.002),
+        dataclasses.replace(base, release=ReleaseParams(mode="time", at=1.5)),
+    ]
+
+    def operators() -> list[Human]:
+        out = []
+        for seed, p in enumerate(params):
+            h = Human(p, 1e-3, np.random.default_rng(seed))
+            h.reset(0.0, 0.01)
+            h.prepare_tremor(3000)
+            out.append(h)
+        return out
+
+    alone, together = operators(), operators()
+    assert len({h.n_delay for h in alone}) == 3  # delay lines of three lengths
+    OperatorState.join(together)
+    for k in range(4000):
+        x = 0.01 * min(1.0, k / 2000)
+        depth = max(0.0, (k - 1500) * 4e-6)
+        for a, b in zip(alone, together, strict=True):
+            assert a.step(x, 5e-3, depth, k > 1500, depth) == b.step(
+                x, 5e-3, depth, k > 1500, depth
+            )
+    assert {h.phase for h in together} == {Phase.WITHDRAWAL, Phase.RELEASED}
 
 
 TAU_MAX = np.array([176.0, 176.0, 110.0, 110.0, 110.0, 40.0, 40.0])

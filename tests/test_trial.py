@@ -175,16 +175,17 @@ def test_operator_feels_the_handle_velocity_every_tick(robot, monkeypatch):
     """The hand's velocity is differentiated from the handle position each 1 ms tick; a position
     left one physics substep behind on every other tick made it alternate (55 / 18 mm/s at a true
     37 mm/s). In smooth driving it now changes by little from one tick to the next."""
-    from cobot_drill.world import human as human_mod
+    from cobot_drill.loop import world_blocks
+    from cobot_drill.world.human import C_DT, H_XPREV, X_IN
 
     seen = []
-    step = human_mod.Human.step
+    kernel = world_blocks.step_operators
 
-    def spy(self, x, v, *args):
-        seen.append(v)
-        return step(self, x, v, *args)
+    def spy(st, *args):  # the velocity the kernel derives: (x - x_prev) / dt
+        seen.append((st[0, X_IN] - st[0, H_XPREV]) / st[0, C_DT])
+        return kernel(st, *args)
 
-    monkeypatch.setattr(human_mod.Human, "step", spy)
+    monkeypatch.setattr(world_blocks, "step_operators", spy)
     cfg = dataclasses.replace(load_trial_config(), max_duration_s=2.0)
     t = DrillingTrial(robot, AdmittancePair(m=20.0, b=900.0), load_human(), load_material(), cfg)
     t.run(0, np.random.default_rng(0))

@@ -14,15 +14,31 @@ from cobot_drill import constants as C
 from cobot_drill.loop.events import Event, EventKind
 from cobot_drill.loop.scheduler import Block, Bus, Rate
 from cobot_drill.world.excitation import SpindleParams
-from cobot_drill.world.human import GRAVITY, Human, HumanOutput, LateralHand, set_hand_mass
+from cobot_drill.world.human import (
+    E_IN,
+    FRAME,
+    GRAVITY,
+    H_SUP,
+    H_XPREV,
+    I_CHG,
+    L_EPREV,
+    X_IN,
+    Human,
+    LateralHand,
+    OperatorState,
+    set_hand_mass,
+    step_operators,
+)
 from cobot_drill.world.workpiece import Workpiece
 
 
 class Operator(Block):
     """The scripted operators of B arms (one :class:`~cobot_drill.world.human.Human` each, set
-    per run by :meth:`use`) on the AR display's values: ``w_hand`` the force along the axis and
-    the weight m_h·g supported [N]; ``x_plan`` the intended handle position [m] (NaN once
-    released) at a sample's last tick; ``target_reached`` judged at this sample."""
+    per run by :meth:`use`, stepped together by the kernel
+    :func:`~cobot_drill.world.human.step_operators`) on the AR display's values: ``w_hand`` the
+    force along the axis and the weight m_h·g supported [N]; ``x_plan`` the intended handle
+    position [m] (NaN once released) at a sample's last tick; ``target_reached`` judged at this
+    sample."""
 
     rate = Rate.TICK
     inputs = ("display_depth", "in_contact", "depth")
@@ -48,16 +64,29 @@ class Operator(Block):
         self.handle = models[0].site(C.SITE_FT_H).id
         self._last_tick = round(self.dt_sample / self.dt) - 1
         self._handle_pos = [d.site_xpos[self.handle] for d in datas]  # views, made once
-        self._x_prev = [0.0] * len(datas)
+        self.frame = np.zeros((3, 3))
 
     def use(self, humans: Sequence[Human]) -> None:
         """The operators of the next run (one per arm)."""
         self.humans = tuple(humans)
+        self._join(())
+
+    def _join(self, laterals: Sequence[LateralHand]) -> None:
+        """The run's operators in one :class:`~cobot_drill.world.human.OperatorState`."""
+        self.state = s = OperatorState.join(self.humans, laterals)
+        s.st[:, H_SUP] = self.w_support
+        s.st[:, FRAME : FRAME + 9] = self.frame.ravel()
+        self._x, self._e = s.st[:, X_IN], s.st[:, E_IN : E_IN + 2]  # the kernel's inputs
+        self._args = (
+            s.st, s.ist, s.ring, s.noise, self.display_depth, self.in_contact, self.depth,
+            self.mask, self.w_hand, self.phase, self.reached, self.x_plan,
+        )  # fmt: skip
 
     def connect(self, bus: Bus) -> None:
         self.display_depth, self.in_contact = bus["display_depth"], bus["in_contact"]
         self.depth = bus["depth"]
         self.live = bus.elements.live
+        self.mask = bus.elements.mask
 
     def declare(self, bus: Bus) -> None:
         self.w_hand = bus.add("w_hand", (6,))
@@ -73,46 +102,30 @@ class Operator(Block):
             w[2] = support
 
     def start(self) -> None:
+        st = self.state.st
         for i, h in enumerate(self.humans):
-            self._x_prev[i] = self._handle_pos[i].item(self.axis)
+            st[i, H_XPREV] = self._handle_pos[i].item(self.axis)
             self.phase[i] = h.phase
             self.reached[i] = False
             self.x_plan[i] = h.plan(h.t)[0]
 
     def update(self, k: int, j: int) -> None:
-        ax, x_prev = self.axis, self._x_prev
-        last = j == self._last_tick
+        x, pos, ax = self._x, self._handle_pos, self.axis
         for i in self.live:
-            h = self.humans[i]
-            x = self._handle_pos[i].item(ax)
-            v = (x - x_prev[i]) / self.dt
-            x_prev[i] = x
-            out = self._step(i, h, x, v, k, j, last)
-            w = self._w[i]
-            w[ax] = out.F_x
-            w[2] = 0.0 if h.released else self.w_support[i]
+            x[i] = pos[i].item(ax)
+        n = step_operators(*self._args, ax, j == 0, j == self._last_tick, True)
+        if n:
+            self._events(k, n)
 
-    def _step(
-        self, i: int, h: Human, x: float, v: float, k: int, j: int, last: bool
-    ) -> HumanOutput:
-        """Operator ``i``'s tick along the axis: its step, events, phase, target_reached, x_plan."""
-        before = h.phase
-        out = h.step(x, v, self.display_depth.item(i), self.in_contact.item(i), self.depth.item(i))
-        if h.phase is not before:
-            t = k * self.dt_sample
-            if out.released:
+    def _events(self, k: int, n: int) -> None:
+        """The events of the ``n`` operators whose phase changed at this sample ``k``."""
+        for i in self.state.ist[:n, I_CHG].tolist():
+            h, t = self.humans[i], k * self.dt_sample
+            if h.released:
                 set_hand_mass(self.models[i], self.hand, 0.0)
                 self.emit(i, Event(t, EventKind.RELEASE))
             else:
                 self.emit(i, Event(t, EventKind.OPERATOR_PHASE, {"phase": h.phase.name.lower()}))
-            self.phase[i] = h.phase
-        if j == 0:
-            self.reached[i] = out.target_reached
-        elif out.target_reached:
-            self.reached[i] = True
-        if last:  # x_plan is logged at the samples: the plan after this tick
-            self.x_plan[i] = math.nan if h.released else h.plan(h.t)[0]
-        return out
 
 
 class GuideOperator(Operator):
@@ -130,12 +143,12 @@ class GuideOperator(Operator):
         self._hole_lat = self._lat @ np.asarray(hole_point, dtype=float)
         tip = models[0].site(tip_site).id
         self._tip_pos = [d.site_xpos[tip] for d in datas]  # views, made once
-        self._e_prev = np.zeros((len(self.datas), 2))
         self.laterals: tuple[LateralHand, ...] = ()
 
     def use(self, humans: Sequence[Human], laterals: Sequence[LateralHand] = ()) -> None:
         """The operators of the next run, and their lateral hands (none: force along d only)."""
         self.humans, self.laterals = tuple(humans), tuple(laterals)
+        self._join(self.laterals)
 
     def lateral_offset(self, i: int) -> np.ndarray:
         """Arm ``i``'s tip off the hole's axis along the lateral task axes [m] (2,)."""
@@ -143,31 +156,20 @@ class GuideOperator(Operator):
 
     def start(self) -> None:
         super().start()
-        d = self.frame[0]
+        d, st = self.frame[0], self.state.st
         for i in range(len(self.humans)):  # the handle along d, not along a base axis
-            self._x_prev[i] = float(d @ self._handle_pos[i])
-            self._e_prev[i] = self.lateral_offset(i)
+            st[i, H_XPREV] = float(d @ self._handle_pos[i])
+            st[i, L_EPREV : L_EPREV + 2] = self.lateral_offset(i)
 
     def update(self, k: int, j: int) -> None:
-        last, F, d = j == self._last_tick, np.zeros(3), self.frame[0]
+        d, x, e, lateral = self.frame[0], self._x, self._e, bool(self.laterals)
         for i in self.live:
-            h = self.humans[i]
-            x = float(d @ self._handle_pos[i])
-            v = (x - self._x_prev[i]) / self.dt
-            self._x_prev[i] = x
-            out = self._step(i, h, x, v, k, j, last)
-            F[0] = out.F_x
-            if self.laterals:
-                lat = self.laterals[i]
-                if out.released:
-                    lat.release_now()
-                e = self.lateral_offset(i)
-                de = (e - self._e_prev[i]) / self.dt
-                self._e_prev[i] = e
-                F[1], F[2] = lat.step(float(e[0]), float(e[1]), float(de[0]), float(de[1]))
-            w = self._w[i]
-            w[:3] = F @ self.frame
-            w[2] += 0.0 if h.released else self.w_support[i]
+            x[i] = d @ self._handle_pos[i]
+            if lateral:
+                e[i] = self.lateral_offset(i)
+        n = step_operators(*self._args, -1, j == 0, j == self._last_tick, True)
+        if n:
+            self._events(k, n)
 
 
 class Board(Block):

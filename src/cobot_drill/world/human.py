@@ -7,10 +7,14 @@ import dataclasses
 import enum
 import functools
 import math
-from collections import deque
+from collections.abc import Sequence
 
+import llvmlite.ir as ir
 import mujoco
 import numpy as np
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 from scipy import signal
 
 from cobot_drill.analysis.settings import Bounds
@@ -25,10 +29,6 @@ class Phase(enum.IntEnum):
     WITHDRAWAL = 2
     DONE = 3
     RELEASED = 4
-
-
-# The members, for the 1 kHz step (a global is a cheaper lookup than a class attribute).
-_DRIVING, _PENETRATION, _WITHDRAWAL, _DONE, _RELEASED = Phase
 
 
 @dataclasses.dataclass(frozen=True)
@@ -120,6 +120,51 @@ def load_human(path: str = "human") -> HumanParams:
     return load_sectioned(HumanParams, path, "human", ("release",))
 
 
+# --- the 1 kHz step: one numba kernel over B operators (issue 25) ----------------------------
+# The state of B operators lives in the arrays of an :class:`OperatorState`; the columns below.
+# A parameter block (one for the axial hand at 0, one for the lateral hand at LAT):
+C_DT, C_KP, C_KI, C_KD, C_FMAX, C_TAU, C_PROP, C_KH, C_BH = range(9)
+# the axial hand's parameters and state (after its parameter block)
+(H_VAPP, H_ANTIC, H_TARGET, H_EASE, H_TOL, H_WDIST, H_WDUR, H_RAMP, H_PUSH, H_REL_T, H_REL_D,
+ H_RATE_DT, H_SUP, H_T, H_FVOL, H_INT, H_PSTART, H_PFROM, H_PTO, H_PT, H_CX, H_PEN, H_EASING,
+ H_HOLD, H_KH, H_BH, H_MH, H_XPREV, H_F) = range(9, 38)  # fmt: skip
+# the lateral hand's (task axes 1, 2: two columns each where named so)
+LAT = 38
+L_T, L_INT, L_FVOL, L_E0 = LAT + 9, LAT + 10, LAT + 12, LAT + 14
+L_TT, L_EPREV, L_F = LAT + 16, LAT + 17, LAT + 19
+# the block's, per tick: the handle along the axis [m], its velocity [m/s] (unless derived), the
+# tip's lateral offsets [m] (2); the task frame (3, 3) row by row
+X_IN, V_IN, E_IN, FRAME = LAT + 21, LAT + 22, LAT + 23, LAT + 25
+N_ST = FRAME + 9
+# integer state: the axial hand's, then the lateral hand's
+I_PHASE, I_REL, I_EASING, I_K, I_NTR, I_ND, I_NP, I_HD, I_HP, I_CONT = range(10)
+J_ON, J_REL, J_K, J_NTR, J_NP, J_HP = range(10, 16)
+I_CHG = 16  # the rows whose phase changed this tick, from row 0 on
+N_IST = 17
+# delay lines (rings): seen depth, seen contact, depth history (n_delay), felt x, v (n_prop); the
+# lateral hand's felt e_1, e_2, de_1, de_2 (its n_prop) from R_LF
+R_DEPTH, R_CONTACT, R_HIST, R_FX, R_FV, R_LF = range(6)
+N_RING = R_LF + 4
+# prepared involuntary force per tick: tremor [N], fluctuation [-]; the lateral tremor (2) [N]
+N_TREMOR, N_FLUCT, N_LAT = range(3)
+N_NOISE = N_LAT + 2
+
+
+@intrinsic
+def _libm_pow(typingctx, x, y):
+    """C's pow (what CPython's ``**`` of floats calls), by its alias powf64: LLVM would turn
+    ``pow(u, 2.0)`` into ``u * u``, which differs from libm's pow in the last bit."""
+    sig = types.float64(types.float64, types.float64)
+
+    def codegen(context, builder, signature, args):
+        d = ir.DoubleType()
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(d, [d, d]), "powf64")
+        return builder.call(fn, args)
+
+    return sig, codegen
+
+
+@njit(cache=True)
 def min_jerk(t: float, T: float) -> tuple[float, float]:
     """Normalised minimum-jerk profile s(t) in [0, 1] and its rate [1/s] over duration T."""
     if t <= 0.0:
@@ -127,21 +172,296 @@ def min_jerk(t: float, T: float) -> tuple[float, float]:
     if t >= T:
         return 1.0, 0.0
     u = t / T
-    return 10 * u**3 - 15 * u**4 + 6 * u**5, (30 * u**2 - 60 * u**3 + 30 * u**4) / T
+    p2, p3, p4, p5 = (_libm_pow(u, 2.0), _libm_pow(u, 3.0), _libm_pow(u, 4.0),
+                      _libm_pow(u, 5.0))  # fmt: skip
+    return 10.0 * p3 - 15.0 * p4 + 6.0 * p5, (30.0 * p2 - 60.0 * p3 + 30.0 * p4) / T
 
 
-def reach_effort(
-    p: HumanParams, err: float, derr: float, integral: float, F_vol: float, dt: float
-) -> tuple[float, float]:
-    """One tick of the voluntary reach (docs/operator.md, "Driving"): PID on the felt error
-    ``err`` [m], ``derr`` [m/s], saturated at max_force_N (tanh, no integration beyond it), the
-    muscle's first-order lag; the new ``(integral [m*s], F_vol [N])``."""
+@njit(cache=True)
+def reach_effort(st, c, i, err, derr, integral, F_vol):
+    """One tick of the voluntary reach (docs/operator.md, "Driving") with the parameter block at
+    column ``c`` of row ``i``: PID on the felt error ``err`` [m], ``derr`` [m/s], saturated at
+    max_force_N (tanh, no integration beyond it), the muscle's first-order lag; the new
+    ``(integral [m*s], F_vol [N])``."""
+    dt, F_max = st[i, c + C_DT], st[i, c + C_FMAX]
     integral += err * dt
-    F_pid = p.kp_N_per_m * err + p.ki_N_per_m_s * integral + p.kd_N_s_per_m * derr
-    F_cmd = p.max_force_N * math.tanh(F_pid / p.max_force_N)
-    if abs(F_pid) > p.max_force_N:  # anti-windup
+    F_pid = st[i, c + C_KP] * err + st[i, c + C_KI] * integral + st[i, c + C_KD] * derr
+    F_cmd = F_max * math.tanh(F_pid / F_max)
+    if abs(F_pid) > F_max:  # anti-windup
         integral -= err * dt
-    return integral, F_vol + (F_cmd - F_vol) * dt / p.muscle_time_constant_s
+    return integral, F_vol + (F_cmd - F_vol) * dt / st[i, c + C_TAU]
+
+
+@njit(cache=True)
+def _plan(st, ist, i, t):
+    """Operator ``i``'s intended position [m] and velocity [m/s] at time ``t`` [s]."""
+    phase = ist[i, I_PHASE]
+    if phase == 1:  # PENETRATION
+        return st[i, H_CX], 0.0
+    if phase == 0 and t > st[i, H_PT]:  # DRIVING beyond the reach: approach at constant speed
+        v = st[i, H_VAPP]
+        return st[i, H_PTO] + v * (t - st[i, H_PT]), v
+    s, ds = min_jerk(t - st[i, H_PSTART], st[i, H_PT])
+    span = st[i, H_PTO] - st[i, H_PFROM]
+    return st[i, H_PFROM] + span * s, span * ds
+
+
+@njit(cache=True)
+def _tremor_now(st, ist, noise, i):
+    """Operator ``i``'s involuntary force this tick [N]: tremor plus the fluctuation of F_vol."""
+    k = ist[i, I_K]
+    ist[i, I_K] = k + 1
+    if k >= ist[i, I_NTR]:
+        return 0.0
+    F = st[i, H_FVOL]
+    return noise[i, N_TREMOR, k] + noise[i, N_FLUCT, k] * (F if F > 0.0 else -F)
+
+
+@njit(cache=True)
+def _withdraw(st, ist, i, t, x_from):
+    """Operator ``i`` starts the pull-back from ``x_from`` [m] at time ``t`` [s]."""
+    ist[i, I_PHASE] = 2  # WITHDRAWAL
+    st[i, H_PSTART] = t
+    st[i, H_PFROM] = x_from
+    st[i, H_PTO] = x_from - st[i, H_WDIST]
+    st[i, H_PT] = st[i, H_WDUR]
+    st[i, H_INT] = 0.0
+
+
+@njit(cache=True)
+def _release(st, ist, i):
+    """Operator ``i``'s hand lets go of the handle."""
+    ist[i, I_REL] = 1
+    ist[i, I_PHASE] = 4  # RELEASED
+    st[i, H_MH] = st[i, H_BH] = st[i, H_KH] = 0.0
+    st[i, H_FVOL] = 0.0
+
+
+@njit(cache=True)
+def _axial_tick(st, ist, ring, noise, i, x, v, depth_display, in_contact, hole_depth):
+    """Operator ``i``'s tick along the axis: the handle's ``x`` [m], ``v`` [m/s] (felt delayed),
+    the displayed depth [m] and contact (seen delayed), the hole's depth [m] (a depth-scheduled
+    release only); ``(F_x [N], target reached this tick)``."""
+    dt, t = st[i, C_DT], st[i, H_T]
+    reached = False
+    if ist[i, I_REL] == 0 and (t >= st[i, H_REL_T] or hole_depth >= st[i, H_REL_D]):
+        _release(st, ist, i)
+    # What the operator sees now was on the display reaction_delay_s ago; what the hand feels
+    # happened proprioceptive_delay_s ago (rings: the oldest entry at the head, replaced).
+    hd, hp = ist[i, I_HD], ist[i, I_HP]
+    depth_seen, contact_seen = ring[i, R_DEPTH, hd], ring[i, R_CONTACT, hd] != 0.0
+    ring[i, R_DEPTH, hd] = depth_display
+    ring[i, R_CONTACT, hd] = 1.0 if in_contact else 0.0
+    x_seen, v_seen = ring[i, R_FX, hp], ring[i, R_FV, hp]
+    ring[i, R_FX, hp] = x
+    ring[i, R_FV, hp] = v
+    depth_rate = (depth_seen - ring[i, R_HIST, hd]) / st[i, H_RATE_DT]
+    ring[i, R_HIST, hd] = depth_seen
+    ist[i, I_HD] = hd + 1 if hd + 1 < ist[i, I_ND] else 0
+    ist[i, I_HP] = hp + 1 if hp + 1 < ist[i, I_NP] else 0
+
+    phase = ist[i, I_PHASE]
+    if phase == 0 and contact_seen:  # DRIVING
+        ist[i, I_PHASE] = 1
+        st[i, H_PEN] = t
+        st[i, H_CX] = x_seen
+        st[i, H_INT] *= 0.5  # re-plan: keep part of the effort already built up
+    elif phase == 1 and ist[i, I_EASING] == 0:
+        rate = 0.0 if 0.0 > depth_rate else depth_rate  # Python's max(depth_rate, 0.0)
+        predicted = depth_seen + rate * st[i, H_ANTIC]
+        if predicted >= st[i, H_TARGET]:
+            if ist[i, I_CONT]:  # target reached: stop pushing, withdraw
+                reached = True
+                _withdraw(st, ist, i, t, x_seen)
+            else:  # pecking: stop pushing, watch the readout settle
+                ist[i, I_EASING] = 1
+                st[i, H_EASING] = t
+                st[i, H_HOLD] = x_seen
+                st[i, H_INT] = 0.0
+    elif phase == 1 and t - st[i, H_EASING] >= st[i, H_EASE]:
+        ist[i, I_EASING] = 0
+        if depth_seen >= st[i, H_TARGET] - st[i, H_TOL]:
+            reached = True
+            _withdraw(st, ist, i, t, x_seen)
+        else:  # not deep enough: push again from here
+            st[i, H_PEN] = t
+            st[i, H_CX] = x_seen
+    elif phase == 2 and t - st[i, H_PSTART] >= st[i, H_WDUR] + 0.5:
+        ist[i, I_PHASE] = 3  # DONE
+
+    st[i, H_T] = t + dt
+    tau = st[i, C_TAU]
+    if ist[i, I_REL]:
+        F = 0.0
+        reached = False
+    elif ist[i, I_EASING]:  # relaxed: no voluntary force, the arm just holds on
+        st[i, H_FVOL] += -st[i, H_FVOL] * dt / tau
+        tremor = _tremor_now(st, ist, noise, i)
+        F = st[i, H_FVOL] + st[i, H_KH] * (st[i, H_HOLD] - x) - st[i, H_BH] * v + tremor
+        reached = False
+    elif ist[i, I_PHASE] == 1:  # force-led drilling, spring follows the hand
+        ramp_s = st[i, H_RAMP]
+        r = (t - st[i, H_PEN]) / ramp_s if ramp_s != 0.0 else 1.0
+        ramp = r if r < 1.0 else 1.0  # Python's min(1.0, r)
+        F_vol = st[i, H_FVOL]
+        st[i, H_FVOL] = F_vol + (ramp * st[i, H_PUSH] - F_vol) * dt / tau
+        tremor = _tremor_now(st, ist, noise, i)
+        F = st[i, H_FVOL] + st[i, H_KH] * (x_seen - x) - st[i, H_BH] * v + tremor
+        reached = False
+    else:
+        x_plan, v_plan = _plan(st, ist, i, t)
+        x_plan_seen, v_plan_seen = _plan(st, ist, i, t - st[i, C_PROP])
+        st[i, H_INT], st[i, H_FVOL] = reach_effort(
+            st, 0, i, x_plan_seen - x_seen, v_plan_seen - v_seen, st[i, H_INT], st[i, H_FVOL]
+        )
+        tremor = _tremor_now(st, ist, noise, i)
+        F = st[i, H_FVOL] + st[i, H_KH] * (x_plan - x) + st[i, H_BH] * (v_plan - v) + tremor
+    st[i, H_F] = F
+    return F, reached
+
+
+@njit(cache=True)
+def _lateral_plan(st, i, t):
+    """Lateral hand ``i``'s intended ``(e_1, e_2 [m], ė_1, ė_2 [m/s])`` at time ``t`` [s]."""
+    s, ds = min_jerk(t, st[i, L_TT])
+    a, b, r = st[i, L_E0], st[i, L_E0 + 1], 1.0 - s
+    return a * r, b * r, -a * ds, -b * ds
+
+
+@njit(cache=True)
+def _lateral_tick(st, ist, ring, noise, i, e, de):
+    """Lateral hand ``i``'s tick: the offsets ``e`` [m] (2,) from the hole's axis and their rates
+    ``de`` [m/s] (felt delayed); writes its force along task axes 1, 2 [N] to ``L_F`` (0 once
+    released)."""
+    c, hp = LAT, ist[i, J_HP]
+    felt = ring[i, R_LF : R_LF + 4, hp].copy()
+    ring[i, R_LF, hp], ring[i, R_LF + 1, hp] = e[0], e[1]
+    ring[i, R_LF + 2, hp], ring[i, R_LF + 3, hp] = de[0], de[1]
+    ist[i, J_HP] = hp + 1 if hp + 1 < ist[i, J_NP] else 0
+    t = st[i, L_T]
+    st[i, L_T] = t + st[i, c + C_DT]
+    k = ist[i, J_K]
+    ist[i, J_K] = k + 1
+    if ist[i, J_REL]:
+        st[i, L_F] = st[i, L_F + 1] = 0.0
+        return
+    seen = _lateral_plan(st, i, t - st[i, c + C_PROP])
+    now = _lateral_plan(st, i, t)
+    for a in range(2):
+        st[i, L_INT + a], st[i, L_FVOL + a] = reach_effort(
+            st, c, i, seen[a] - felt[a], seen[2 + a] - felt[2 + a], st[i, L_INT + a],
+            st[i, L_FVOL + a],
+        )  # fmt: skip
+        tremor = noise[i, N_LAT + a, k] if k < ist[i, J_NTR] else 0.0
+        st[i, L_F + a] = (st[i, L_FVOL + a] + st[i, c + C_KH] * (now[a] - e[a])
+                          + st[i, c + C_BH] * (now[2 + a] - de[a]) + tremor)  # fmt: skip
+
+
+@njit(cache=True)
+def step_operators(st, ist, ring, noise, display, contact, depth, live, w, phase, reached,
+                   x_plan, axis, first, last, derive):  # fmt: skip
+    """One 1 kHz tick of the ``live`` (B,) operators: in ``st`` the handle along the axis X_IN
+    [m], its velocity V_IN [m/s] (unless ``derive``: differentiated over the tick), the tip's
+    lateral offsets E_IN [m]; ``display``, ``contact``, ``depth`` (B,) the display's depth [m],
+    contact and the hole's depth [m]. Writes ``w`` (B, 6) [N] (``axis`` >= 0 the force along that
+    base axis; -1 the guide task: F_d d + F_1 t_1 + F_2 t_2 through FRAME), the weight supported;
+    ``phase`` where it changed, ``reached`` (set at the ``first`` tick of a sample, or-ed after),
+    ``x_plan`` at the ``last``; the rows whose phase changed to ``ist[:n, I_CHG]``, n returned."""
+    n = 0
+    e, de = np.empty(2), np.empty(2)
+    for i in range(st.shape[0]):
+        if not live[i]:
+            continue
+        x, dt = st[i, X_IN], st[i, C_DT]
+        if derive:
+            v = (x - st[i, H_XPREV]) / dt
+            st[i, H_XPREV] = x
+        else:
+            v = st[i, V_IN]
+        before = ist[i, I_PHASE]
+        F, hit = _axial_tick(st, ist, ring, noise, i, x, v, display[i], contact[i], depth[i])
+        released = ist[i, I_REL] != 0
+        if ist[i, I_PHASE] != before:
+            phase[i] = ist[i, I_PHASE]
+            ist[n, I_CHG] = i
+            n += 1
+        if first:
+            reached[i] = hit
+        elif hit:
+            reached[i] = True
+        if last:  # x_plan is logged at the samples: the plan after this tick
+            x_plan[i] = math.nan if released else _plan(st, ist, i, st[i, H_T])[0]
+        if axis >= 0:
+            w[i, axis] = F
+            w[i, 2] = 0.0 if released else st[i, H_SUP]
+            continue
+        F1 = F2 = 0.0
+        if ist[i, J_ON]:
+            if released:
+                ist[i, J_REL] = 1
+            for a in range(2):
+                e[a] = st[i, E_IN + a]
+                de[a] = (e[a] - st[i, L_EPREV + a]) / dt
+                st[i, L_EPREV + a] = e[a]
+            _lateral_tick(st, ist, ring, noise, i, e, de)
+            F1, F2 = st[i, L_F], st[i, L_F + 1]
+        for c in range(3):
+            w[i, c] = F * st[i, FRAME + c] + F1 * st[i, FRAME + 3 + c] + F2 * st[i, FRAME + 6 + c]
+        w[i, 2] += 0.0 if released else st[i, H_SUP]
+    return n
+
+
+class OperatorState:
+    """The arrays of B operators (their hands along the axis and across it), the rows the kernel
+    :func:`step_operators` steps: ``st`` (B, N_ST), ``ist`` (B, N_IST), delay lines ``ring``
+    (B, N_RING, L), prepared forces ``noise`` (B, N_NOISE, N)."""
+
+    def __init__(self, B: int, L: int = 1, N: int = 1):
+        self.st = np.zeros((B, N_ST))
+        self.ist = np.zeros((B, N_IST), dtype=np.int64)
+        self.ring = np.zeros((B, N_RING, max(1, L)))
+        self.noise = np.zeros((B, N_NOISE, max(1, N)))
+
+    def grow(self, L: int = 0, N: int = 0) -> None:
+        """Delay lines of at least ``L`` entries, prepared forces of at least ``N`` ticks."""
+        if L > self.ring.shape[2]:
+            ring = np.zeros((*self.ring.shape[:2], L))
+            ring[:, :, : self.ring.shape[2]] = self.ring
+            self.ring = ring
+        if N > self.noise.shape[2]:
+            noise = np.zeros((*self.noise.shape[:2], N))
+            noise[:, :, : self.noise.shape[2]] = self.noise
+            self.noise = noise
+
+    @classmethod
+    def join(cls, humans: Sequence[Human], laterals: Sequence[LateralHand] = ()) -> OperatorState:
+        """One state of these operators (row i: ``humans[i]``, and ``laterals[i]`` if given); each
+        then lives in its row."""
+        parts = [(humans, slice(0, LAT), slice(0, J_ON), slice(0, R_LF), slice(0, N_LAT))]
+        if laterals:
+            parts.append((laterals, slice(LAT, X_IN), slice(J_ON, I_CHG), slice(R_LF, None),
+                          slice(N_LAT, None)))  # fmt: skip
+        hands = [h for group, *_ in parts for h in group]
+        out = cls(len(humans), max(h.s.ring.shape[2] for h in hands),
+                  max(h.s.noise.shape[2] for h in hands))  # fmt: skip
+        for group, cs, ci, cr, cn in parts:
+            for i, h in enumerate(group):
+                s, r = h.s, h.row
+                out.st[i, cs], out.ist[i, ci] = s.st[r, cs], s.ist[r, ci]
+                out.ring[i, cr, : s.ring.shape[2]] = s.ring[r, cr]
+                out.noise[i, cn, : s.noise.shape[2]] = s.noise[r, cn]
+        for group, *_ in parts:
+            for i, h in enumerate(group):
+                h.s, h.row = out, i
+        return out
+
+
+def _params_block(st: np.ndarray, c: int, p: HumanParams, dt: float) -> None:
+    """Write the reach's parameters of ``p`` to row 0's parameter block at column ``c``."""
+    st[0, c : c + 9] = (
+        dt, p.kp_N_per_m, p.ki_N_per_m_s, p.kd_N_s_per_m, p.max_force_N,
+        p.muscle_time_constant_s, p.proprioceptive_delay_s, p.k_h, p.b_h,
+    )  # fmt: skip
 
 
 @dataclasses.dataclass(slots=True)
@@ -155,16 +475,49 @@ class HumanOutput:
 
 
 class Human:
-    """Discrete-time operator model (see module docstring); ``dt`` the tick [s], ``rng`` draws."""
+    """Discrete-time operator model (see module docstring); ``dt`` the tick [s], ``rng`` draws.
+    Its state is row :attr:`row` of an :class:`OperatorState` (its own, or a batch's after
+    :meth:`OperatorState.join`); :meth:`step` is the kernel's tick of that row."""
 
     def __init__(self, params: HumanParams, dt: float, rng: np.random.Generator):
         self.p = params
         self.dt = dt
         self.rng = rng
         self.n_prop = max(1, round(params.proprioceptive_delay_s / dt))
-        self._continuous = params.penetration == "continuous"
-        self._tremor: list[float] = []  # [N] per tick (a list: one float read per tick)
-        self._fluct: list[float] = []  # relative fluctuation of F_vol per tick [-]
+        self.s, self.row = OperatorState(1, self.n_prop), 0
+        self._io: tuple | None = None
+
+    # --- the state (row ``row`` of ``s``) ------------------------------------------------
+    t = property(lambda self: float(self.s.st[self.row, H_T]))
+    integral = property(lambda self: float(self.s.st[self.row, H_INT]))
+    m_h = property(lambda self: float(self.s.st[self.row, H_MH]))
+    b_h = property(lambda self: float(self.s.st[self.row, H_BH]))
+    k_h = property(lambda self: float(self.s.st[self.row, H_KH]))
+    phase = property(lambda self: Phase(self.s.ist[self.row, I_PHASE]))
+    released = property(lambda self: bool(self.s.ist[self.row, I_REL]))
+
+    @property
+    def F_vol(self) -> float:
+        """The voluntary force [N]."""
+        return float(self.s.st[self.row, H_FVOL])
+
+    @F_vol.setter
+    def F_vol(self, value: float) -> None:
+        self.s.st[self.row, H_FVOL] = value
+
+    @property
+    def easing_since(self) -> float | None:
+        """When the pecking operator stopped pushing [s] (None: not easing off)."""
+        easing = self.s.ist[self.row, I_EASING]
+        return float(self.s.st[self.row, H_EASING]) if easing else None
+
+    @property
+    def _tremor(self) -> np.ndarray:
+        return self.s.noise[self.row, N_TREMOR, : self.s.ist[self.row, I_NTR]]
+
+    @property
+    def _fluct(self) -> np.ndarray:
+        return self.s.noise[self.row, N_FLUCT, : self.s.ist[self.row, I_NTR]]
 
     # --- episode -------------------------------------------------------------------------
     def reset(self, x0: float, x_surface: float) -> None:
@@ -175,161 +528,87 @@ class Human:
         self.push_force = p.push_force_N * f[1]
         self.reaction_delay = p.reaction_delay_s * f[2]
         self.n_delay = max(1, round(self.reaction_delay / self.dt))
-        self.t = 0.0
         self.x0 = x0
         self.x_surface = x_surface
-        self.phase = Phase.DRIVING
-        self.released = False
-        self.m_h, self.b_h, self.k_h = self.p.m_h, self.p.b_h, self.p.k_h
-        self.F_vol = 0.0
-        self.integral = 0.0
-        self.seen: deque[tuple[float, bool]] = deque(
-            [(0.0, False)] * self.n_delay, maxlen=self.n_delay
-        )
-        self.felt: deque[tuple[float, float]] = deque([(x0, 0.0)] * self.n_prop, maxlen=self.n_prop)
-        self.plan_start_t = 0.0
-        self.plan_from = x0
-        self.plan_to = x_surface - self.p.approach_gap_m
-        self.plan_T = self.drive_T
-        self.contact_x = x_surface
-        self.pen_start_t = 0.0
-        self.easing_since: float | None = None
-        self.depth_hist: deque[float] = deque([0.0] * self.n_delay, maxlen=self.n_delay)
-        self._k = 0
+        self.s.grow(L=max(self.n_delay, self.n_prop))
+        s, r = self.s, self.row
+        st, ist, ring = s.st[r : r + 1], s.ist[r], s.ring[r]
+        st[0, :LAT] = 0.0
+        _params_block(st, 0, p, self.dt)
         # the scheduled release as two thresholds (inf: never), checked every tick
         rel = p.release
-        self._release_t = rel.at if rel.mode == "time" else math.inf
-        self._release_depth = rel.at if rel.mode == "depth" else math.inf
-        self._depth_rate_dt = self.n_delay * self.dt
+        st[0, H_VAPP : H_RATE_DT + 1] = (
+            p.approach_speed_m_per_s, p.anticipation_s, p.target_depth_m, p.ease_off_s,
+            p.depth_tolerance_m, p.withdraw_distance_m, p.withdraw_duration_s, p.push_ramp_s,
+            self.push_force, rel.at if rel.mode == "time" else math.inf,
+            rel.at if rel.mode == "depth" else math.inf, self.n_delay * self.dt,
+        )  # fmt: skip
+        st[0, H_PFROM], st[0, H_PTO] = x0, x_surface - p.approach_gap_m
+        st[0, H_PT], st[0, H_CX] = self.drive_T, x_surface
+        st[0, H_KH], st[0, H_BH], st[0, H_MH] = p.k_h, p.b_h, p.m_h
+        n_tremor = ist[I_NTR]
+        ist[:J_ON] = 0
+        ist[I_PHASE], ist[I_NTR] = Phase.DRIVING, n_tremor
+        ist[I_ND], ist[I_NP], ist[I_CONT] = self.n_delay, self.n_prop, p.penetration == "continuous"
+        ring[:R_LF] = 0.0
+        ring[R_FX] = x0  # felt: (x0, 0) for n_prop ticks; seen: (0, False), the history 0
 
     def prepare_tremor(self, n_ticks: int) -> None:
         """Draw the involuntary force of ``n_ticks`` ticks at once: tremor (8-12 Hz), then the
         fluctuation of F_vol (0.5-4 Hz) (docs/operator.md, "Involuntary force")."""
-        self._tremor = self._band_noise(n_ticks, (8.0, 12.0), self.p.tremor_std_N)
-        self._fluct = self._band_noise(n_ticks, (0.5, 4.0), self.p.force_cv)
+        self.s.grow(N=n_ticks)
+        noise = self.s.noise[self.row]
+        noise[N_TREMOR, :n_ticks] = self._band_noise(n_ticks, (8.0, 12.0), self.p.tremor_std_N)
+        noise[N_FLUCT, :n_ticks] = self._band_noise(n_ticks, (0.5, 4.0), self.p.force_cv)
+        self.s.ist[self.row, I_NTR] = n_ticks
 
-    def _band_noise(self, n: int, band_hz: tuple[float, float], std: float) -> list[float]:
+    def _band_noise(self, n: int, band_hz: tuple[float, float], std: float) -> np.ndarray | float:
         if not std:
-            return [0.0] * n
+            return 0.0
         sos, unit = _band_filter(band_hz, 1.0 / self.dt)
-        return (std * unit * signal.sosfilt(sos, self.rng.standard_normal(n))).tolist()
+        return std * unit * signal.sosfilt(sos, self.rng.standard_normal(n))
 
     def plan(self, t: float) -> tuple[float, float]:
-        """Intended position and velocity at time ``t``."""
-        phase = self.phase
-        if phase is _PENETRATION:
-            return self.contact_x, 0.0
-        if phase is _DRIVING and t > self.plan_T:
-            v = self.p.approach_speed_m_per_s
-            return self.plan_to + v * (t - self.plan_T), v
-        s, ds = min_jerk(t - self.plan_start_t, self.plan_T)
-        span = self.plan_to - self.plan_from
-        return self.plan_from + span * s, span * ds
+        """Intended position [m] and velocity [m/s] at time ``t`` [s]."""
+        return _plan(self.s.st, self.s.ist, self.row, float(t))
 
     def _tremor_now(self) -> float:
         """The involuntary force this tick [N]: tremor plus the fluctuation of F_vol."""
-        k = self._k
-        self._k = k + 1
-        if k >= len(self._tremor):
-            return 0.0
-        F = self.F_vol
-        return self._tremor[k] + self._fluct[k] * (F if F > 0.0 else -F)
-
-    def _withdraw(self, t: float, x_from: float) -> None:
-        """Start the pull-back from ``x_from`` [m] at time ``t`` [s]."""
-        p = self.p
-        self.phase = _WITHDRAWAL
-        self.plan_start_t = t
-        self.plan_from = x_from
-        self.plan_to = x_from - p.withdraw_distance_m
-        self.plan_T = p.withdraw_duration_s
-        self.integral = 0.0
+        return _tremor_now(self.s.st, self.s.ist, self.s.noise, self.row)
 
     def release_now(self) -> None:
         """The hand lets go of the handle."""
-        self.released = True
-        self.phase = Phase.RELEASED
-        self.m_h = self.b_h = self.k_h = 0.0
-        self.F_vol = 0.0
+        _release(self.s.st, self.s.ist, self.row)
 
     def step(
         self, x: float, v: float, depth_display: float, in_contact: bool, hole_depth: float
     ) -> HumanOutput:
-        """One tick: the handle's ``x`` [m], ``v`` [m/s] (felt delayed), the displayed depth [m]
-        and contact (seen delayed), the hole's depth [m] (a depth-scheduled release only)."""
-        p = self.p
-        dt = self.dt
-        t = self.t
-        reached = False
-        if not self.released and (t >= self._release_t or hole_depth >= self._release_depth):
-            self.release_now()
-        # What the operator sees now was on the display reaction_delay_s ago; what the hand feels
-        # happened proprioceptive_delay_s ago.
-        seen, felt, hist = self.seen, self.felt, self.depth_hist
-        depth_seen, contact_seen = seen[0]
-        seen.append((depth_display, in_contact))
-        x_seen, v_seen = felt[0]
-        felt.append((x, v))
-        depth_rate = (depth_seen - hist[0]) / self._depth_rate_dt
-        hist.append(depth_seen)
-
-        phase = self.phase
-        if phase is _DRIVING and contact_seen:
-            self.phase = _PENETRATION
-            self.pen_start_t = t
-            self.contact_x = x_seen
-            self.integral *= 0.5  # re-plan: keep part of the effort already built up
-        elif phase is _PENETRATION and self.easing_since is None:
-            predicted = depth_seen + max(depth_rate, 0.0) * p.anticipation_s
-            if predicted >= p.target_depth_m:
-                if self._continuous:  # target reached: stop pushing, withdraw
-                    reached = True
-                    self._withdraw(t, x_seen)
-                else:  # pecking: stop pushing, watch the readout settle
-                    self.easing_since = t
-                    self.hold_x = x_seen
-                    self.integral = 0.0
-        elif phase is _PENETRATION and t - self.easing_since >= p.ease_off_s:
-            if depth_seen >= p.target_depth_m - p.depth_tolerance_m:
-                reached = True
-                self.easing_since = None
-                self._withdraw(t, x_seen)
-            else:  # not deep enough: push again from here
-                self.easing_since = None
-                self.pen_start_t = t
-                self.contact_x = x_seen
-        elif phase is _WITHDRAWAL and t - self.plan_start_t >= p.withdraw_duration_s + 0.5:
-            self.phase = _DONE
-
-        if self.released:
-            self.t = t + dt
-            return HumanOutput(0.0, _RELEASED, False, True)
-
-        x_plan, v_plan = self.plan(t)
-        if self.easing_since is not None:  # relaxed: no voluntary force, the arm just holds on
-            self.F_vol += -self.F_vol * dt / p.muscle_time_constant_s
-            F = self.F_vol + self.k_h * (self.hold_x - x) - self.b_h * v + self._tremor_now()
-            self.t = t + dt
-            return HumanOutput(F, self.phase, False, False)
-        if self.phase is _PENETRATION:  # force-led drilling, spring follows the hand
-            ramp = 1.0 if p.push_ramp_s == 0 else min(1.0, (t - self.pen_start_t) / p.push_ramp_s)
-            self.F_vol += (ramp * self.push_force - self.F_vol) * dt / p.muscle_time_constant_s
-            F = self.F_vol + self.k_h * (x_seen - x) - self.b_h * v + self._tremor_now()
-            self.t = t + dt
-            return HumanOutput(F, self.phase, False, False)
-        x_plan_seen, v_plan_seen = self.plan(t - p.proprioceptive_delay_s)
-        self.integral, self.F_vol = reach_effort(
-            p, x_plan_seen - x_seen, v_plan_seen - v_seen, self.integral, self.F_vol, dt
-        )
-        F = self.F_vol + self.k_h * (x_plan - x) + self.b_h * (v_plan - v) + self._tremor_now()
-        self.t = t + dt
-        return HumanOutput(F, self.phase, reached, False)
+        """One tick (:func:`step_operators` on this row): the handle's ``x`` [m], ``v`` [m/s]
+        (felt delayed), the displayed depth [m] and contact (seen delayed), the hole's depth [m]
+        (a depth-scheduled release only)."""
+        s, i = self.s, self.row
+        B = s.st.shape[0]
+        if self._io is None or len(self._io[0]) != B:
+            self._io = (np.zeros((2, B)), np.zeros(B, bool), np.zeros(B, bool), np.zeros((B, 6)),
+                        np.zeros(B, np.int64), np.zeros(B, bool), np.zeros(B))  # fmt: skip
+        obs, contact, live, w, phase, reached, x_plan = self._io
+        s.st[i, X_IN], s.st[i, V_IN] = x, v
+        obs[0, i], obs[1, i], contact[i] = depth_display, hole_depth, in_contact
+        live[:] = False
+        live[i] = True
+        step_operators(
+            s.st, s.ist, s.ring, s.noise, obs[0], contact, obs[1], live, w, phase, reached,
+            x_plan, 0, True, False, False,
+        )  # fmt: skip
+        return HumanOutput(float(s.st[i, H_F]), self.phase, bool(reached[i]), self.released)
 
 
 class LateralHand:
     """The hand across the drilling axis in the hand-guiding task, at 1 kHz: per task axis 1, 2
     :func:`reach_effort` toward e_plan(t) = e_0 (1 − s(t)), e the tip's offset from the hole's
-    axis [m]; F = F_vol + k_h (e_plan − e) + b_h (ė_plan − ė) + F_tremor [N] (docs/operator.md)."""
+    axis [m]; F = F_vol + k_h (e_plan − e) + b_h (ė_plan − ė) + F_tremor [N] (docs/operator.md).
+    Its state: the lateral columns of row :attr:`row` of an :class:`OperatorState`, stepped by
+    :func:`step_operators` beside its :class:`Human` (:meth:`OperatorState.join`)."""
 
     def __init__(
         self, params: HumanParams, dt: float, rng: np.random.Generator, tremor_std_N: float
@@ -337,57 +616,42 @@ class LateralHand:
         self.p, self.dt, self.rng = params, float(dt), rng
         self.tremor_std = float(tremor_std_N)
         self.n_prop = max(1, round(params.proprioceptive_delay_s / dt))
-        self._tremor: tuple[list[float], list[float]] = ([], [])
+        self.s, self.row = OperatorState(1, self.n_prop), 0
+
+    t = property(lambda self: float(self.s.st[self.row, L_T]))
+    released = property(lambda self: bool(self.s.ist[self.row, J_REL]))
 
     def reset(self, e0: tuple[float, float], drive_T: float) -> None:
         """Start at ``e0`` [m] off the hole's axis (task axes 1, 2) at rest; ``drive_T`` [s] the
         reach's duration (the axial :class:`Human`'s)."""
         self.e0, self.T = (float(e0[0]), float(e0[1])), float(drive_T)
-        self.t, self._k, self.released = 0.0, 0, False
-        self.integral, self.F_vol = [0.0, 0.0], [0.0, 0.0]
-        rest = (self.e0[0], self.e0[1], 0.0, 0.0)
-        self.felt: deque[tuple[float, float, float, float]] = deque(
-            [rest] * self.n_prop, maxlen=self.n_prop
-        )
+        s, r = self.s, self.row
+        st, ist, ring = s.st[r : r + 1], s.ist[r], s.ring[r]
+        st[0, LAT:X_IN] = 0.0
+        _params_block(st, LAT, self.p, self.dt)
+        st[0, L_E0 : L_E0 + 2], st[0, L_TT] = self.e0, self.T
+        n_tremor = ist[J_NTR]
+        ist[J_ON:I_CHG] = 0
+        ist[J_ON], ist[J_NTR], ist[J_NP] = 1, n_tremor, self.n_prop
+        ring[R_LF:] = 0.0
+        ring[R_LF], ring[R_LF + 1] = self.e0  # felt: (e0, 0) for n_prop ticks
 
     def prepare_tremor(self, n_ticks: int) -> None:
         """Draw both axes' tremor (8-12 Hz, ``tremor_std_N`` each) for ``n_ticks`` ticks."""
+        self.s.grow(N=n_ticks)
+        noise = self.s.noise[self.row]
+        self.s.ist[self.row, J_NTR] = n_ticks
         if not self.tremor_std:
-            self._tremor = ([0.0] * n_ticks, [0.0] * n_ticks)
+            noise[N_LAT:, :n_ticks] = 0.0
             return
         sos, unit = _band_filter((8.0, 12.0), 1.0 / self.dt)
         w = self.rng.standard_normal((2, n_ticks))
-        a, b = (self.tremor_std * unit * signal.sosfilt(sos, w, axis=1)).tolist()
-        self._tremor = (a, b)
+        noise[N_LAT:, :n_ticks] = self.tremor_std * unit * signal.sosfilt(sos, w, axis=1)
 
     def plan(self, t: float) -> tuple[float, float, float, float]:
         """Intended ``(e_1, e_2 [m], ė_1, ė_2 [m/s])`` at time ``t``."""
-        s, ds = min_jerk(t, self.T)
-        (a, b), r = self.e0, 1.0 - s
-        return a * r, b * r, -a * ds, -b * ds
+        return _lateral_plan(self.s.st, self.row, float(t))
 
     def release_now(self) -> None:
         """The hand lets go of the handle."""
-        self.released = True
-
-    def step(self, e1: float, e2: float, de1: float, de2: float) -> tuple[float, float]:
-        """One tick: the handle's offsets from the hole's axis [m] and their rates [m/s] (felt
-        delayed); the force along task axes 1, 2 [N] (0 once released)."""
-        p, dt, t = self.p, self.dt, self.t
-        felt = self.felt[0]
-        self.felt.append((e1, e2, de1, de2))
-        self.t = t + dt
-        k = self._k
-        self._k = k + 1
-        if self.released:
-            return 0.0, 0.0
-        seen = self.plan(t - p.proprioceptive_delay_s)
-        now = self.plan(t)
-        out = [0.0, 0.0]
-        for a, (e, de) in enumerate(((e1, de1), (e2, de2))):
-            self.integral[a], self.F_vol[a] = reach_effort(
-                p, seen[a] - felt[a], seen[2 + a] - felt[2 + a], self.integral[a], self.F_vol[a], dt
-            )
-            tremor = self._tremor[a][k] if k < len(self._tremor[a]) else 0.0
-            out[a] = self.F_vol[a] + p.k_h * (now[a] - e) + p.b_h * (now[2 + a] - de) + tremor
-        return out[0], out[1]
+        self.s.ist[self.row, J_REL] = 1
