@@ -588,16 +588,21 @@ class Human:
         (a depth-scheduled release only)."""
         s, i = self.s, self.row
         B = s.st.shape[0]
-        if self._io is None or len(self._io[0]) != B:
-            self._io = (np.zeros((2, B)), np.zeros(B, bool), np.zeros(B, bool), np.zeros((B, 6)),
-                        np.zeros(B, np.int64), np.zeros(B, bool), np.zeros(B))  # fmt: skip
-        obs, contact, live, w, phase, reached, x_plan = self._io
+        if self._io is None or self._io[1].shape[0] != B:  # the kernel's ports, made once
+            obs, contact = np.zeros((2, B)), np.zeros(B, bool)
+            ports = [a.view() for a in (obs[0], contact, obs[1])]
+            for a in ports:  # read-only, as the bus's: the block's compiled signature
+                a.flags.writeable = False
+            out = (np.zeros(B, bool), np.zeros((B, 6)), np.zeros(B, np.int64), np.zeros(B, bool),
+                   np.zeros(B))  # fmt: skip
+            self._io = (obs, contact, *ports, *out)
+        obs, contact, display, seen_contact, depth, live, w, phase, reached, x_plan = self._io
         s.st[i, X_IN], s.st[i, V_IN] = x, v
         obs[0, i], obs[1, i], contact[i] = depth_display, hole_depth, in_contact
         live[:] = False
         live[i] = True
         step_operators(
-            s.st, s.ist, s.ring, s.noise, obs[0], contact, obs[1], live, w, phase, reached,
+            s.st, s.ist, s.ring, s.noise, display, seen_contact, depth, live, w, phase, reached,
             x_plan, 0, True, False, False,
         )  # fmt: skip
         return HumanOutput(float(s.st[i, H_F]), self.phase, bool(reached[i]), self.released)
