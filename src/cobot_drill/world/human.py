@@ -121,6 +121,8 @@ def load_human(path: str = "human") -> HumanParams:
 
 
 # --- the 1 kHz step: one numba kernel over B operators (issue 25) ----------------------------
+# The phases as plain ints (the kernel's constants).
+_DRIVING, _PENETRATION, _WITHDRAWAL, _DONE, _RELEASED = (int(p) for p in Phase)
 # The state of B operators lives in the arrays of an :class:`OperatorState`; the columns below.
 # A parameter block (one for the axial hand at 0, one for the lateral hand at LAT):
 C_DT, C_KP, C_KI, C_KD, C_FMAX, C_TAU, C_PROP, C_KH, C_BH = range(9)
@@ -152,7 +154,7 @@ N_NOISE = N_LAT + 2
 
 @intrinsic
 def _libm_pow(typingctx, x, y):
-    """C's pow (what CPython's ``**`` of floats calls), by its alias powf64: LLVM would turn
+    """C's pow (what CPython's ``**`` of floats calls), by its glibc alias powf64: LLVM would turn
     ``pow(u, 2.0)`` into ``u * u``, which differs from libm's pow in the last bit."""
     sig = types.float64(types.float64, types.float64)
 
@@ -196,9 +198,9 @@ def reach_effort(st, c, i, err, derr, integral, F_vol):
 def _plan(st, ist, i, t):
     """Operator ``i``'s intended position [m] and velocity [m/s] at time ``t`` [s]."""
     phase = ist[i, I_PHASE]
-    if phase == 1:  # PENETRATION
+    if phase == _PENETRATION:
         return st[i, H_CX], 0.0
-    if phase == 0 and t > st[i, H_PT]:  # DRIVING beyond the reach: approach at constant speed
+    if phase == _DRIVING and t > st[i, H_PT]:  # beyond the reach: approach at constant speed
         v = st[i, H_VAPP]
         return st[i, H_PTO] + v * (t - st[i, H_PT]), v
     s, ds = min_jerk(t - st[i, H_PSTART], st[i, H_PT])
@@ -220,7 +222,7 @@ def _tremor_now(st, ist, noise, i):
 @njit(cache=True)
 def _withdraw(st, ist, i, t, x_from):
     """Operator ``i`` starts the pull-back from ``x_from`` [m] at time ``t`` [s]."""
-    ist[i, I_PHASE] = 2  # WITHDRAWAL
+    ist[i, I_PHASE] = _WITHDRAWAL
     st[i, H_PSTART] = t
     st[i, H_PFROM] = x_from
     st[i, H_PTO] = x_from - st[i, H_WDIST]
@@ -232,7 +234,7 @@ def _withdraw(st, ist, i, t, x_from):
 def _release(st, ist, i):
     """Operator ``i``'s hand lets go of the handle."""
     ist[i, I_REL] = 1
-    ist[i, I_PHASE] = 4  # RELEASED
+    ist[i, I_PHASE] = _RELEASED
     st[i, H_MH] = st[i, H_BH] = st[i, H_KH] = 0.0
     st[i, H_FVOL] = 0.0
 
@@ -261,12 +263,12 @@ def _axial_tick(st, ist, ring, noise, i, x, v, depth_display, in_contact, hole_d
     ist[i, I_HP] = hp + 1 if hp + 1 < ist[i, I_NP] else 0
 
     phase = ist[i, I_PHASE]
-    if phase == 0 and contact_seen:  # DRIVING
-        ist[i, I_PHASE] = 1
+    if phase == _DRIVING and contact_seen:
+        ist[i, I_PHASE] = _PENETRATION
         st[i, H_PEN] = t
         st[i, H_CX] = x_seen
         st[i, H_INT] *= 0.5  # re-plan: keep part of the effort already built up
-    elif phase == 1 and ist[i, I_EASING] == 0:
+    elif phase == _PENETRATION and ist[i, I_EASING] == 0:
         rate = 0.0 if 0.0 > depth_rate else depth_rate  # Python's max(depth_rate, 0.0)
         predicted = depth_seen + rate * st[i, H_ANTIC]
         if predicted >= st[i, H_TARGET]:
@@ -278,7 +280,7 @@ def _axial_tick(st, ist, ring, noise, i, x, v, depth_display, in_contact, hole_d
                 st[i, H_EASING] = t
                 st[i, H_HOLD] = x_seen
                 st[i, H_INT] = 0.0
-    elif phase == 1 and t - st[i, H_EASING] >= st[i, H_EASE]:
+    elif phase == _PENETRATION and t - st[i, H_EASING] >= st[i, H_EASE]:
         ist[i, I_EASING] = 0
         if depth_seen >= st[i, H_TARGET] - st[i, H_TOL]:
             reached = True
@@ -286,8 +288,8 @@ def _axial_tick(st, ist, ring, noise, i, x, v, depth_display, in_contact, hole_d
         else:  # not deep enough: push again from here
             st[i, H_PEN] = t
             st[i, H_CX] = x_seen
-    elif phase == 2 and t - st[i, H_PSTART] >= st[i, H_WDUR] + 0.5:
-        ist[i, I_PHASE] = 3  # DONE
+    elif phase == _WITHDRAWAL and t - st[i, H_PSTART] >= st[i, H_WDUR] + 0.5:
+        ist[i, I_PHASE] = _DONE
 
     st[i, H_T] = t + dt
     tau = st[i, C_TAU]
@@ -299,7 +301,7 @@ def _axial_tick(st, ist, ring, noise, i, x, v, depth_display, in_contact, hole_d
         tremor = _tremor_now(st, ist, noise, i)
         F = st[i, H_FVOL] + st[i, H_KH] * (st[i, H_HOLD] - x) - st[i, H_BH] * v + tremor
         reached = False
-    elif ist[i, I_PHASE] == 1:  # force-led drilling, spring follows the hand
+    elif ist[i, I_PHASE] == _PENETRATION:  # force-led drilling, spring follows the hand
         ramp_s = st[i, H_RAMP]
         r = (t - st[i, H_PEN]) / ramp_s if ramp_s != 0.0 else 1.0
         ramp = r if r < 1.0 else 1.0  # Python's min(1.0, r)
