@@ -64,7 +64,7 @@ class Operator(Block):
         self.handle = models[0].site(C.SITE_FT_H).id
         self._last_tick = round(self.dt_sample / self.dt) - 1
         self._handle_pos = [d.site_xpos[self.handle] for d in datas]  # views, made once
-        self.frame = np.zeros((3, 3))
+        self.frame = np.zeros((3, 3))  # the task frame (GuideOperator); along a base axis none
 
     def use(self, humans: Sequence[Human]) -> None:
         """The operators of the next run (one per arm)."""
