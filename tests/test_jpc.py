@@ -186,12 +186,33 @@ def test_pd_mode_is_only_for_comparison(robot, dyn):
     assert abs(np.degrees(np.angle(ratio))) > 3.0
 
 
+def _numpy_law(jpc, xi, q_ref, q, qd):
+    """An independent reference of the rigid law in numpy (one arm, the JPC's map and offsets):
+    the prefilter and servo's map, the RNEA, the joints' compensation, the clip; advances ``xi``
+    (1, 6n + 1) and returns (tau_cmd, tau, q_des)."""
+    import pinocchio as pin
+
+    n = jpc.n
+    q_des = xi[:, :n] + jpc.q0[:1]
+    xi[:, 3 * n : 4 * n] = xi[:, 2 * n : 3 * n]
+    xi[:, 2 * n : 3 * n], xi[:, 4 * n : 5 * n], xi[:, 5 * n : 6 * n] = q_ref, q, qd
+    out = np.dot(xi, jpc._LT) + jpc._offs[:1]
+    xi[:, : 2 * n] = out[:, : 2 * n]
+    acc = out[0, 2 * n : 3 * n]
+    tau = pin.rnea(jpc.robot.pin_model, jpc.robot.pin_model.createData(), q[0], qd[0], acc)
+    if jpc.physics is not None:
+        vb = out[0, 3 * n :]
+        tau = tau + jpc._hc * acc
+        tau = tau + (jpc._fv * vb + np.clip(jpc._kc * vb, -jpc._fc, jpc._fc))
+    return tau, np.maximum(np.minimum(tau, jpc.tau_max), -jpc.tau_max), q_des[0]
+
+
 @pytest.mark.parametrize("physical", [False, True])
-def test_one_arm_fast_path_is_the_batched_path_bit_for_bit(robot, dyn, physical):
-    """The fused one-arm path (B = 1, computed torque) against the batched path run on the same
-    one arm, over 200 ticks of random references and measurements (rigid joints, with and
-    without the joints' armature and friction compensation). Row 0 of a batch of two differs
-    from both by up to 6e-14 of the largest torque (the linear map over 2 rows; measured)."""
+def test_the_kernels_are_the_numpy_law_in_every_row(robot, dyn, physical):
+    """One arm (B = 1) and each row of a batch of two (each its own inputs) against the law in
+    numpy (:func:`_numpy_law`), bit for bit over 200 ticks of random references and
+    measurements (rigid joints, computed torque, with and without the joints' armature and
+    friction compensation)."""
     import dataclasses
 
     from cobot_drill.model import robots as R
@@ -202,19 +223,20 @@ def test_one_arm_fast_path_is_the_batched_path_bit_for_bit(robot, dyn, physical)
         rigid = spec.physics.replaced(elasticity=False)
         r = R.build_robot(dataclasses.replace(spec, physics=rigid))
     d = load_joint_dynamics(r.joint_dynamics, r.n_joints)
-    fast, batched = JointPositionController(r, d), JointPositionController(r, d)
-    assert fast._rows is not None
-    batched._rows = None  # the batched path of compute()
-    fast.reset(THETA_NOM)
-    batched.reset(THETA_NOM)
+    one, two = JointPositionController(r, d), JointPositionController(r, d, batch=2)
+    one.reset(THETA_NOM)
+    two.reset(THETA_NOM)
+    xi = [one._xi[:1].copy() for _ in range(3)]  # the reference's states: one, two's rows
     rng = np.random.default_rng(7)
-    q_ref, q, qd = np.zeros((1, 7)), np.zeros((1, 7)), np.zeros((1, 7))
+    q_ref, q, qd = np.zeros((2, 7)), np.zeros((2, 7)), np.zeros((2, 7))
     for _ in range(200):
-        q_ref[0] = THETA_NOM + 0.01 * rng.standard_normal(7)
-        q[0] = THETA_NOM + 0.01 * rng.standard_normal(7)
-        qd[0] = 0.1 * rng.standard_normal(7)
-        fast.compute(q_ref, q, qd)
-        batched.compute(q_ref.copy(), q.copy(), qd.copy())
-        np.testing.assert_array_equal(fast.tau_cmd_buffer, batched.tau_cmd_buffer)
-        np.testing.assert_array_equal(fast.tau_buffer, batched.tau_buffer)
-        np.testing.assert_array_equal(fast.q_des_buffer, batched.q_des_buffer)
+        q_ref[:] = THETA_NOM + 0.01 * rng.standard_normal((2, 7))
+        q[:] = THETA_NOM + 0.01 * rng.standard_normal((2, 7))
+        qd[:] = 0.1 * rng.standard_normal((2, 7))
+        one.compute(q_ref[:1], q[:1], qd[:1])
+        two.compute(q_ref, q, qd)
+        for jpc, i, x in ((one, 0, xi[0]), (two, 0, xi[1]), (two, 1, xi[2])):
+            tau_cmd, tau, q_des = _numpy_law(one, x, q_ref[i : i + 1], q[i : i + 1], qd[i : i + 1])
+            np.testing.assert_array_equal(jpc.tau_cmd_buffer[i], tau_cmd)
+            np.testing.assert_array_equal(jpc.tau_buffer[i], tau)
+            np.testing.assert_array_equal(jpc.q_des_buffer[i], q_des)

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 import scipy.linalg
+from numba import njit
 
 from cobot_drill.control.joint_dynamics import (
     JOINT_DYNAMICS_FILE,
@@ -49,6 +50,7 @@ __all__ = [
     "ServoGains",
     "load_joint_dynamics",
     "servo_spectral_radius",
+    "track_peaks",
 ]
 
 
@@ -189,27 +191,106 @@ def _tf_vectors(dynamics: JointDynamics) -> tuple[np.ndarray, ...]:
     return tuple(np.array([getattr(t, k) for t in dynamics.tfs]) for k in ("b1", "b0", "a1", "a0"))
 
 
-class _Rows:
-    """The row-wise 1 kHz path's views, made once: per arm the rows of its linear map's input
-    and output and of its RNEA's acceleration and torque; the input rows renewed when the caller
-    passes other arrays; ``live``: the arms computed."""
-
-    __slots__ = ("acc", "lin", "live", "q", "q_src", "qd", "qd_src", "tau", "xi")
-
-    def __init__(self, xi: np.ndarray, lin: np.ndarray, acc: np.ndarray, tau: np.ndarray):
-        B = xi.shape[0]
-        self.xi, self.lin = [xi[i : i + 1] for i in range(B)], [lin[i : i + 1] for i in range(B)]
-        self.acc, self.tau = list(acc), list(tau)
-        self.live: list[int] = list(range(B))
-        self.q_src = self.qd_src = None
-        self.q: list[np.ndarray] = []
-        self.qd: list[np.ndarray] = []
+# The 1 kHz arithmetic around Pinocchio: one kernel before the RNEA (or the gravity), one after,
+# over all B rows of the work array W (B, ·); columns [q0, M0, θ_des, τ, τ_cmd] (n each), then
+# rigid joints: ξ = [y, w, u_k, u_{k−1}, q, q̇, 1] (6n + 1), the map's output before (lin) and
+# after (out) its offsets (offs) (m each; out = [y_{k+1}, w_{k+1}, a (, v̄)]); elastic joints:
+# the reference's history u_k .. u_{k−4} (5n) and ξ = ∫ (u − q̂) dt (n).
+_CT, _CT_PHYSICS, _PD, _ELASTIC = 0, 1, 2, 3  # the laws of _jpc_post
 
 
-#: The rigid law's arrays of one arm per row: :meth:`JointPositionController.stack` makes the
-#: one-arm controllers' rows of the batch's.
-_RIGID_ROWS = ("_q0", "_M0", "_tau", "_tau_hi", "_tau_cmd", "_sat", "_qdes", "_xi", "_lin",
-               "_out", "_offs")  # fmt: skip
+@njit(cache=True)
+def _jpc_pre(W, Li, Lv, q_ref, q, qd, live, elastic):
+    """Before Pinocchio: rigid joints θ_des = y + q0, ξ's inputs and ξ' = L ξ (rows ``live``; the
+    map's non-zeros Li = [count, columns...], Lv, summed in column order), out = lin + offs, the
+    state (y, w) ← out; elastic joints the reference's history shifted, u_k = ``q_ref``."""
+    B, n = q_ref.shape
+    X = 5 * n
+    if elastic:
+        for b in range(B):
+            w = W[b]
+            for k in range(4, 0, -1):
+                for j in range(n):
+                    w[X + k * n + j] = w[X + (k - 1) * n + j]
+            for j in range(n):
+                w[X + j] = q_ref[b, j]
+        return
+    m = Li.shape[0]
+    LIN = X + 6 * n + 1
+    OUT, OFFS = LIN + m, LIN + 2 * m
+    for b in range(B):
+        w = W[b]
+        for j in range(n):
+            w[2 * n + j] = w[X + j] + w[j]
+            w[X + 3 * n + j] = w[X + 2 * n + j]
+            w[X + 2 * n + j] = q_ref[b, j]
+            w[X + 4 * n + j] = q[b, j]
+            w[X + 5 * n + j] = qd[b, j]
+        if live[b]:
+            for r in range(m):
+                s = 0.0
+                for t in range(Li[r, 0]):
+                    s += w[X + Li[r, 1 + t]] * Lv[r, t]
+                w[LIN + r] = s
+        for r in range(m):
+            w[OUT + r] = w[LIN + r] + w[OFFS + r]
+        for r in range(2 * n):
+            w[X + r] = w[OUT + r]
+
+
+@njit(cache=True)
+def _jpc_post(W, P, q, qd, th, thd, peaks, law, track):
+    """After Pinocchio (τ_cmd holds its torque): the law's terms (rigid joints' armature and
+    friction compensation, M0·a in PD mode, the elastic joints' state feedback, feed-forward and
+    integral), τ = τ_cmd clipped to ±τ_max (P[0]); ``track``: 1 or 2 :func:`track_peaks`."""
+    B, n = q.shape
+    TC, X = 4 * n, 5 * n
+    m = (W.shape[1] - 11 * n - 1) // 3
+    ACC = 11 * n + 1 + m + 2 * n  # out's a, then v̄
+    for b in range(B):
+        w = W[b]
+        for j in range(n):
+            t = w[TC + j]
+            if law == _CT_PHYSICS:  # P: τ_max, h·c, f_v, f_c, k_c
+                t = t + P[1, j] * w[ACC + j]
+                vb = w[ACC + n + j]
+                c = P[4, j] * vb
+                lo, hi = -P[3, j], P[3, j]
+                c = lo if c < lo else c
+                c = hi if c > hi else c
+                t = t + (P[2, j] * vb + c)
+            elif law == _PD:
+                t = t + w[n + j] * w[ACC + j]
+            elif law == _ELASTIC:  # P: τ_max, K, offset, k_q, k_qd, k_th, k_thd, k_i, taps c_0..c_4
+                u = w[X + j]
+                e_th = th[b, j] + P[2, j] - u - t / P[1, j]  # θ − u − g(u)/K
+                t = t - (P[3, j] * (q[b, j] - u) + P[4, j] * qd[b, j] + P[5, j] * e_th
+                         + P[6, j] * thd[b, j])  # fmt: skip
+                t = t - P[7, j] * w[X + 5 * n + j]
+                ff = 0.0
+                for k in range(5):
+                    ff = ff + P[8 + k, j] * w[X + k * n + j]
+                t = t + ff
+                w[X + 5 * n + j] = w[X + 5 * n + j] + DT * (u - q[b, j])
+                w[2 * n + j] = u
+            w[TC + j] = t
+            hi = P[0, j]
+            t = hi if t > hi else t
+            w[3 * n + j] = -hi if t < -hi else t
+    if track:
+        track_peaks(peaks, W[:, TC : TC + n], qd, track == 1)
+
+
+@njit(cache=True)
+def track_peaks(peaks, tau_cmd, qd, first):
+    """The safety layer's running maxima ``peaks`` (B, 2n) = [max |τ_cmd| [N·m], max |q̇| [rad/s]]
+    since the sample's first tick (``first``: they restart here)."""
+    B, n = tau_cmd.shape
+    for b in range(B):
+        for j in range(2 * n):
+            v = abs(tau_cmd[b, j]) if j < n else abs(qd[b, j - n])
+            if first or v > peaks[b, j] or v != v:
+                peaks[b, j] = v
 
 
 class JointPositionController:
@@ -285,31 +366,31 @@ class JointPositionController:
         self._ct = self.mode is ControlMode.COMPUTED_TORQUE
         # the limits per arm (B, n): same-shape operands are numpy's cheapest
         self._tau_max_b = np.tile(self.tau_max, (self.batch, 1))
-        self._neg_tau_max_b = -self._tau_max_b
-        self._q0 = np.zeros((B, n))
-        self._M0 = np.ones((B, n))
-        self._tau = np.zeros((B, n))
-        self._tau_hi = np.zeros((B, n))
-        self._tau_cmd = np.zeros((B, n))
         self._sat = np.zeros((B, n), dtype=bool)
-        self._qdes = np.zeros((B, n))
         if self.elastic:
             self._init_elastic()
         else:
             self._init_rigid()
-        # One rigid arm in computed-torque mode (a trial) or a stack of them (:meth:`stack`):
-        # the row-wise path, _compute_rows.
-        self._rows = self._make_rows() if B == 1 and not self.elastic and self._ct else None
-        self._rnea = pin.rnea
+        self._law = (
+            _ELASTIC if self.elastic else _PD if not self._ct
+            else _CT if self.physics is None else _CT_PHYSICS
+        )  # fmt: skip
+        self._live: list[int] = list(range(B))
+        self._all = np.ones(B, dtype=bool)  # the kernel's rows: every arm, or those in _live
+        self._mask = np.ones(B, dtype=bool)
+        self._no_peaks = np.zeros((B, 2 * n))
+        self._q_src = self._qd_src = None  # the inputs whose row views are in _q_rows, _qd_rows
+        self._q_rows: list[np.ndarray] = []
+        self._qd_rows: list[np.ndarray] = []
+        self._views()
         self._ready = False
 
     @classmethod
     def stack(cls, jpcs: Sequence[JointPositionController]) -> JointPositionController:
         """One controller of the one-arm controllers ``jpcs`` (rigid joints, computed torque, one
         law), B = len(jpcs): their states and buffers become its rows (each one's reset and
-        step act on its row), computed row by row where a sum's order could depend on the rows
-        (the linear map, the RNEA) and on all rows at once elsewhere: each arm's numbers are
-        those it has alone. JPCError: controllers that do not share one law."""
+        step act on its row); the kernels work row by row: each arm's numbers are those it has
+        alone. JPCError: controllers that do not share one law."""
         j0 = jpcs[0]
         law = [(j._LT, j.tau_max, j.velocity_lag_s) for j in jpcs if not j.elastic and j._ct]
         if (
@@ -322,49 +403,58 @@ class JointPositionController:
             raise JPCError("a stack needs one-arm rigid computed-torque controllers of one law")
         out = cls(j0.robot, j0.dynamics, j0.mode, j0.velocity_lag_s, batch=len(jpcs))
         for i, j in enumerate(jpcs):
-            for name in _RIGID_ROWS:
-                row = getattr(out, name)[i : i + 1]
-                row[...] = getattr(j, name)
-                setattr(j, name, row)
+            row = out._W[i : i + 1]
+            row[...] = j._W
+            j._W = row
             j._views()
-            j._rows = j._make_rows()
-        out._rows = out._make_rows()
         return out
 
-    def _make_rows(self) -> _Rows:
-        return _Rows(self._xi, self._lin, self._acc, self._tau_cmd)
-
     def follow(self, live: list[int]) -> None:
-        """Compute only the arms in ``live`` (the loop's ``Elements.live``, kept) where the law
-        runs row by row (a stack, one arm); the others compute every arm."""
-        if self._rows is not None:
-            self._rows.live = live
+        """Compute only the arms in ``live`` (the loop's ``Elements.live``, kept; rigid joints:
+        the others are held, their torques not recomputed); elastic joints compute every arm."""
+        self._live = live
 
     # ------------------------------------------------------------------ rigid joints
     def _init_rigid(self) -> None:
         n, B = self.n, self.batch
         self._LT = self._build_map().T.copy()  # xi (B, 6n+1) @ LT -> (B, 3n [+ n])
         # Work rows xi = [y, w (deviations), u_k, u_{k-1}, q, qd (absolute), 1]; the last column
-        # of L holds the constant terms of working with absolute angles.
-        self._xi = np.zeros((B, 6 * n + 1))
+        # of L holds the constant terms of working with absolute angles. The map's non-zeros
+        # per output, in column order (_jpc_pre): Li = [count, columns...], Lv.
         m = self._LT.shape[1]
-        self._lin, self._out = np.zeros((B, m)), np.zeros((B, m))
-        self._offs = np.zeros((B, m))
-        self._views()
+        nz = [np.flatnonzero(self._LT[:, r]) for r in range(m)]
+        k = max(len(c) for c in nz)
+        self._Li, self._Lv = np.zeros((m, 1 + k), dtype=np.int64), np.zeros((m, k))
+        for r, c in enumerate(nz):
+            self._Li[r, 0], self._Li[r, 1 : 1 + len(c)] = len(c), c
+            self._Lv[r, : len(c)] = self._LT[c, r]
+        self._W = np.zeros((B, 11 * n + 1 + 3 * m))
+        self._W[:, n : 2 * n] = 1.0  # M0 before a reset
+        self._P = np.zeros((5, n))  # τ_max, h·c, f_v, f_c, k_c
+        self._P[0] = self.tau_max
         p = self.physics
         if p is not None:
             c = p.viscous + p.coulomb_slope
             self._hc = self._h * c  # MuJoCo's implicit damping: an extra inertia h·c
             self._fv, self._fc, self._kc = p.viscous, p.coulomb, p.coulomb_slope
+            self._P[1:] = self._hc, self._fv, self._fc, self._kc
 
     def _views(self) -> None:
-        """Views of the work rows, made once (numpy's per-call overhead is its cost at B = 1)."""
-        n, xi, out = self.n, self._xi, self._out
-        self._xi_y, self._xi_yw = xi[:, :n], xi[:, : 2 * n]
-        self._xi_u, self._xi_u_prev = xi[:, 2 * n : 3 * n], xi[:, 3 * n : 4 * n]
-        self._xi_q, self._xi_qd = xi[:, 4 * n : 5 * n], xi[:, 5 * n : 6 * n]
-        self._out_yw, self._acc = out[:, : 2 * n], out[:, 2 * n : 3 * n]
-        self._vbar = out[:, 3 * n :]
+        """Views of the work rows W, made once (and again when :meth:`stack` moves W)."""
+        n, W, B = self.n, self._W, self.batch
+        self._q0, self._M0, self._qdes = W[:, :n], W[:, n : 2 * n], W[:, 2 * n : 3 * n]
+        self._tau, self._tau_cmd = W[:, 3 * n : 4 * n], W[:, 4 * n : 5 * n]
+        self._tau_rows = list(self._tau_cmd)
+        if self.elastic:
+            self._uh = W[:, 5 * n : 10 * n].reshape(B, 5, n).transpose(1, 0, 2)
+            self._xi_int = W[:, 10 * n : 11 * n]
+            self._u_rows = list(self._uh[0])
+            return
+        m = self._LT.shape[1]
+        xi, out = W[:, 5 * n : 11 * n + 1], W[:, 11 * n + 1 + m : 11 * n + 1 + 2 * m]
+        self._xi, self._out, self._offs = xi, out, W[:, 11 * n + 1 + 2 * m :]
+        self._xi_yw, self._xi_u = xi[:, : 2 * n], xi[:, 2 * n : 3 * n]
+        self._acc_rows = list(out[:, 2 * n : 3 * n])
 
     def _build_map(self) -> np.ndarray:
         """Linear map xi → [y_{k+1}, w_{k+1}, a_lin (, v̄)] (docs/jpc.md); the
@@ -431,12 +521,13 @@ class JointPositionController:
         if self.mode is not ControlMode.COMPUTED_TORQUE:
             raise ConfigError("elastic joints have one joint controller (mode computed_torque)")
         self._K = np.array(p.stiffness)
-        self._offset = np.array(self.robot.motor_offset)
         G = gains.matrix  # (9, n): k_q, k_qd, k_th, k_thd, k_i, f1..f4
-        self._kq, self._kqd, self._kth, self._kthd, self._ki = G[:5]
-        self._ff = feedforward_taps(G)  # τ_ff = Σ_j c_j u_{k−j}
-        self._uh = np.zeros((5, B, n))  # u_k, u_{k−1}, ..., u_{k−4}
-        self._xi_int = np.zeros((B, n))  # ξ = ∫ (u − q̂) dt
+        # τ_max, K, the motors' offset, k_q, k_qd, k_th, k_thd, k_i, τ_ff = Σ_j c_j u_{k−j}
+        self._P = np.vstack([self.tau_max, self._K, self.robot.motor_offset, G[:5],
+                             feedforward_taps(G)])  # fmt: skip
+        self._Li, self._Lv = np.zeros((0, 1), dtype=np.int64), np.zeros((0, 1))
+        # u_k, u_{k−1}, ..., u_{k−4}; ξ = ∫ (u − q̂) dt
+        self._W = np.zeros((B, 11 * n))
         self._th = self._thd = None
 
     def bind_motors(self, theta: np.ndarray, theta_d: np.ndarray) -> None:
@@ -444,26 +535,6 @@ class JointPositionController:
         read with the robot's ``motor_offset``) and rate [rad/s], read beside the reported
         links q, q̇ (the links through the torque sensors, q̂ = θ − τ_J/K)."""
         self._th, self._thd = theta, theta_d
-
-    def _compute_elastic(self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray) -> None:
-        """The elastic joints' law (docs/jpc.md): ``q``, ``qd`` the links (reported), the
-        motors from :meth:`bind_motors`."""
-        if self._th is None:
-            raise JPCError("elastic joints: bind_motors() the motor encoders' views first")
-        uh = self._uh
-        uh[1:] = uh[:-1].copy()
-        uh[0] = q_ref
-        tau = self._tau_cmd
-        pm, pd = self._pin, self._pdata
-        for i in range(self.batch):
-            tau[i] = pin.computeGeneralizedGravity(pm, pd, uh[0, i])
-        e_th = self._th + self._offset - uh[0] - tau / self._K  # θ − u − g(u)/K
-        tau -= self._kq * (q - uh[0]) + self._kqd * qd + self._kth * e_th + self._kthd * self._thd
-        tau -= self._ki * self._xi_int
-        tau += np.einsum("jn,jbn->bn", self._ff, uh)
-        self._xi_int += DT * (uh[0] - q)
-        self._qdes[...] = uh[0]
-        self._saturate(tau)
 
     # ------------------------------------------------------------------ common
     def reset(self, q0: np.ndarray) -> None:
@@ -488,10 +559,12 @@ class JointPositionController:
         xi[:] = 0.0
         # At rest with u = q0 (deviation 0): y = 0, w = −b1·0 = 0. The map works on absolute
         # u, q: the constant terms L·(−offsets) go into the last column, per arm (a column of
-        # xi @ LT only scales the shared row, so the offsets are added to xi's constant part).
+        # xi @ LT only scales the shared row, so the offsets are added to xi's constant part);
+        # row by row: each arm's offsets those it has alone.
         offs = np.zeros((B, 6 * n + 1))
         offs[:, 2 * n : 5 * n] = np.tile(q0, (1, 3))
-        self._offs[:] = -(offs @ self._LT)
+        for i in range(B):
+            self._offs[i : i + 1] = -(offs[i : i + 1] @ self._LT)
         xi[:, 2 * n : 3 * n] = q0
         xi[:, -1] = 0.0
         for i in range(B):
@@ -565,82 +638,47 @@ class JointPositionController:
         """Operating point of each arm's prefilter [rad] (B, n) (set by :meth:`reset`)."""
         return self._q0.copy()
 
-    def compute(self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray) -> None:
-        """One 1 ms update of every arm, without checks or copies; inputs (B, n).
+    def compute(
+        self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray, peaks: np.ndarray | None = None,
+        first: bool = True,
+    ) -> None:  # fmt: skip
+        """One 1 ms update of every arm, without checks or copies; inputs (B, n); elastic joints
+        read the motors of :meth:`bind_motors`. ``peaks`` (B, 2n): also the running maxima of
+        |τ_cmd| [N·m] and |q̇| [rad/s] (:func:`track_peaks`), restarted when ``first``.
 
         Results are in :attr:`tau_buffer`, :attr:`tau_cmd_buffer`, :attr:`saturated_buffer` and
         :attr:`q_des_buffer`, overwritten by the next call.
         """
+        if q is not self._q_src or qd is not self._qd_src:  # row views once per input array
+            self._q_src, self._qd_src, self._q_rows, self._qd_rows = q, qd, list(q), list(qd)
+        track = 0 if peaks is None else 1 if first else 2
+        if peaks is None:
+            peaks = self._no_peaks
+        W, pm, pd, tau = self._W, self._pin, self._pdata, self._tau_rows
         if self.elastic:
-            self._compute_elastic(q_ref, q, qd)
+            if self._th is None:
+                raise JPCError("elastic joints: bind_motors() the motor encoders' views first")
+            _jpc_pre(W, self._Li, self._Lv, q_ref, q, qd, self._all, True)
+            for i, u in enumerate(self._u_rows):
+                tau[i][...] = pin.computeGeneralizedGravity(pm, pd, u)
+            _jpc_post(W, self._P, q, qd, self._th, self._thd, peaks, _ELASTIC, track)
             return
-        if self._rows is not None:
-            self._compute_rows(q_ref, q, qd)
-            return
-        self._advance(q_ref, q, qd)
-        self._xi_yw[...] = self._out_yw
-        acc = self._acc
-        tau = self._tau_cmd
+        live = self._live
+        mask = self._all
+        if len(live) != self.batch:
+            mask = self._mask
+            mask[:] = False
+            mask[live] = True
+        _jpc_pre(W, self._Li, self._Lv, q_ref, q, qd, mask, False)
+        q_rows = self._q_rows
         if self._ct:
-            pm, pd = self._pin, self._pdata
-            for i in range(self.batch):
-                tau[i] = pin.rnea(pm, pd, q[i], qd[i], acc[i])
-            if self.physics is not None:
-                self._add_joint_physics(tau)
+            rnea, qd_rows, acc = pin.rnea, self._qd_rows, self._acc_rows
+            for i in live:
+                tau[i][...] = rnea(pm, pd, q_rows[i], qd_rows[i], acc[i])
         else:
-            for i in range(self.batch):
-                tau[i] = pin.computeGeneralizedGravity(self._pin, self._pdata, q[i])
-            tau += self._M0 * acc
-        self._saturate(tau)
-
-    def _advance(
-        self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray, rows: _Rows | None = None
-    ) -> None:
-        """The linear part of every law: θ_des from the prefilter's state, then the state's
-        inputs (the reference and its last value, the measurements) and one step of the
-        linear map into :attr:`_out` (of every arm at once, or of each live arm of ``rows``)."""
-        np.add(self._xi_y, self._q0, self._qdes)
-        self._xi_u_prev[...] = self._xi_u
-        self._xi_u[...] = q_ref
-        self._xi_q[...] = q
-        self._xi_qd[...] = qd
-        if rows is None:
-            np.dot(self._xi, self._LT, self._lin)
-        else:
-            LT, xi, lin = self._LT, rows.xi, rows.lin
-            for i in rows.live:
-                np.dot(xi[i], LT, lin[i])
-        np.add(self._lin, self._offs, self._out)
-
-    def _add_joint_physics(self, tau: np.ndarray) -> None:
-        """The rigid joints' armature, viscous and (regularised) Coulomb friction compensation."""
-        tau += self._hc * self._acc
-        vb = self._vbar
-        tau += self._fv * vb + np.clip(self._kc * vb, -self._fc, self._fc)
-
-    def _saturate(self, tau: np.ndarray) -> None:
-        """The applied torques: ``tau`` clipped to the joints' limits."""
-        np.minimum(tau, self._tau_max_b, out=self._tau_hi)
-        np.maximum(self._tau_hi, self._neg_tau_max_b, out=self._tau)
-
-    def _compute_rows(self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray) -> None:
-        """:meth:`compute` of rigid arms in computed-torque mode, the linear map and the RNEA
-        row by row (one arm: the same operations as on all rows; a stack: each arm's numbers
-        those it has alone), with row views taken once per distinct input array (the loop
-        passes the same arrays every tick)."""
-        r = self._rows
-        if q is not r.q_src or qd is not r.qd_src:
-            r.q_src, r.qd_src, r.q, r.qd = q, qd, list(q), list(qd)
-        self._advance(q_ref, q, qd, r)
-        self._xi_yw[...] = self._out_yw
-        rnea, pm, pd, tau, q_rows, qd_rows, acc = (
-            self._rnea, self._pin, self._pdata, r.tau, r.q, r.qd, r.acc,
-        )  # fmt: skip
-        for i in r.live:
-            tau[i][...] = rnea(pm, pd, q_rows[i], qd_rows[i], acc[i])
-        if self.physics is not None:
-            self._add_joint_physics(self._tau_cmd)
-        self._saturate(self._tau_cmd)
+            for i in live:
+                tau[i][...] = pin.computeGeneralizedGravity(pm, pd, q_rows[i])
+        _jpc_post(W, self._P, q, qd, q, qd, peaks, self._law, track)
 
     @property
     def tau_buffer(self) -> np.ndarray:

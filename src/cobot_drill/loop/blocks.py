@@ -663,7 +663,6 @@ class Servo(Block):
 
     def __init__(self, jpc: JointPositionController):
         self.jpc = jpc
-        self._tau_cmd = jpc.tau_cmd_buffer  # fixed buffers
         self._compute = jpc.compute
 
     def connect(self, bus: Bus) -> None:
@@ -672,13 +671,10 @@ class Servo(Block):
     def declare(self, bus: Bus) -> None:
         n = self.jpc.n
         self.tau = bus.alias("tau", self.jpc.tau_buffer)
-        # tau_abs and qd_abs side by side in one array, (B, 2n): one |.| and one maximum per
-        # tick serve both; _now is this tick's (tau_cmd, qd)
+        # tau_abs and qd_abs side by side in one array, (B, 2n): the JPC's kernel keeps both
         self._both = np.zeros((bus.batch, 2 * n))
-        self._now = np.zeros((bus.batch, 2 * n))
         self.tau_abs = bus.alias("tau_abs", self._both[:, :n])
         self.qd_abs = bus.alias("qd_abs", self._both[:, n:])
-        self._now_tau, self._now_qd = self._now[:, :n], self._now[:, n:]
 
     def reset(self) -> None:
         self._both[:] = 0.0
@@ -688,17 +684,7 @@ class Servo(Block):
         self._compute(q_hold, self.q, self.qd)
 
     def update(self, k: int, j: int) -> None:
-        self._compute(self.q_cmd, self.q, self.qd)
-        if j == 0:
-            self.tau_abs[...] = self._tau_cmd
-            self.qd_abs[...] = self.qd
-            np.abs(self._both, self._both)
-        else:
-            now = self._now
-            self._now_tau[...] = self._tau_cmd
-            self._now_qd[...] = self.qd
-            np.abs(now, now)
-            np.maximum(self._both, now, out=self._both)
+        self._compute(self.q_cmd, self.q, self.qd, self._both, j == 0)
 
 
 class Physics(Block):

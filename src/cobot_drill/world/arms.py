@@ -18,7 +18,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from cobot_drill.control.jpc import JointPositionController, JPCError
+from cobot_drill.control.jpc import JointPositionController, JPCError, track_peaks
 from cobot_drill.errors import InputError
 from cobot_drill.run.backends import physics_threads
 from cobot_drill.world.sim import ArmSimulator
@@ -212,8 +212,12 @@ class JPCBatch:
         """Compute only the arms in ``live`` (the loop's ``Elements.live``, kept)."""
         self._live = live
 
-    def compute(self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray) -> None:
-        """One 1 ms update of every live arm; inputs (B, n), outputs in the buffers (B, n)."""
+    def compute(
+        self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray, peaks: np.ndarray | None = None,
+        first: bool = True,
+    ) -> None:  # fmt: skip
+        """One 1 ms update of every live arm; inputs (B, n), outputs in the buffers (B, n);
+        ``peaks``, ``first``: as :meth:`JointPositionController.compute` (every arm's)."""
         c_ref, c_q, c_qd = self._caches
         r, rq, rqd, io = c_ref.of(q_ref), c_q.of(q), c_qd.of(qd), self._io
         for i in self._live:
@@ -221,6 +225,8 @@ class JPCBatch:
             compute(r[i], rq[i], rqd[i])
             tau[...] = tau_j
             tau_cmd[...] = tau_cmd_j
+        if peaks is not None:
+            track_peaks(peaks, self.tau_cmd_buffer, qd, first)
 
 
 def side_by_side(
