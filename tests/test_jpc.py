@@ -240,3 +240,23 @@ def test_the_kernels_are_the_numpy_law_in_every_row(robot, dyn, physical):
             np.testing.assert_array_equal(jpc.tau_cmd_buffer[i], tau_cmd)
             np.testing.assert_array_equal(jpc.tau_buffer[i], tau)
             np.testing.assert_array_equal(jpc.q_des_buffer[i], q_des)
+
+
+def test_peaks_are_the_samples_running_maxima(robot, dyn):
+    """compute(..., j_sample): peaks_buffer holds max |τ_cmd| and max |q̇| over the sample's ticks
+    so far (restarted at j = 0), per arm of a batch of two (iiwa7)."""
+    jpc = JointPositionController(robot, dyn, batch=2)
+    jpc.reset(THETA_NOM)
+    rng = np.random.default_rng(11)
+    want = np.zeros((2, 14))
+    for j in (0, 1, 2, 0, 1):
+        q_ref = THETA_NOM + 0.01 * rng.standard_normal((2, 7))
+        q = THETA_NOM + 0.01 * rng.standard_normal((2, 7))
+        qd = rng.standard_normal((2, 7))
+        jpc.compute(q_ref, q, qd, j)
+        now = np.abs(np.hstack([jpc.tau_cmd_buffer, qd]))
+        want = now if j == 0 else np.maximum(want, now)
+        np.testing.assert_array_equal(jpc.peaks_buffer, want)
+    peaks = jpc.peaks_buffer.copy()
+    jpc.compute(q_ref, q, 2.0 * qd)  # without j_sample: the maxima are left alone
+    np.testing.assert_array_equal(jpc.peaks_buffer, peaks)

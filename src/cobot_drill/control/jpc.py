@@ -192,21 +192,24 @@ def _tf_vectors(dynamics: JointDynamics) -> tuple[np.ndarray, ...]:
 
 
 # The 1 kHz arithmetic around Pinocchio: one kernel before the RNEA (or the gravity), one after,
-# over all B rows of the work array W (B, ·); columns [q0, M0, θ_des, τ, τ_cmd] (n each), then
-# rigid joints: ξ = [y, w, u_k, u_{k−1}, q, q̇, 1] (6n + 1), the map's output before (lin) and
-# after (out) its offsets (offs) (m each; out = [y_{k+1}, w_{k+1}, a (, v̄)]); elastic joints:
-# the reference's history u_k .. u_{k−4} (5n) and ξ = ∫ (u − q̂) dt (n).
+# over all B rows of the work array W (B, ·); columns [q0, M0, θ_des, τ, τ_cmd] (n each), the
+# running maxima [|τ_cmd|, |q̇|] (2n), then rigid joints: ξ = [y, w, u_k, u_{k−1}, q, q̇, 1]
+# (6n + 1), the map's output before (lin) and after (out) its offsets (offs) (m each; out =
+# [y_{k+1}, w_{k+1}, a (, v̄)]); elastic joints: the reference's history u_k .. u_{k−4} (5n) and
+# ξ = ∫ (u − q̂) dt (n); last the row's live flag (1.0: computed). Numba's per-argument cost
+# (~0.08 µs each) is why the state is one array.
 _CT, _CT_PHYSICS, _PD, _ELASTIC = 0, 1, 2, 3  # the laws of _jpc_post
 
 
 @njit(cache=True)
-def _jpc_pre(W, Li, Lv, q_ref, q, qd, live, elastic):
-    """Before Pinocchio: rigid joints θ_des = y + q0, ξ's inputs and ξ' = L ξ (rows ``live``; the
-    map's non-zeros Li = [count, columns...], Lv, summed in column order), out = lin + offs, the
-    state (y, w) ← out; elastic joints the reference's history shifted, u_k = ``q_ref``."""
+def _jpc_pre(W, M, q_ref, q, qd):
+    """Before Pinocchio: rigid joints θ_des = y + q0, ξ's inputs, ξ' = L ξ on the live rows (the
+    map's non-zeros per output, summed in column order: M = [count, columns, values] (m, 1 +
+    2k)), out = lin + offs, the state (y, w) ← out; elastic joints (m = 0) the reference's
+    history shifted, u_k = ``q_ref``."""
     B, n = q_ref.shape
-    X = 5 * n
-    if elastic:
+    X, m = 7 * n, M.shape[0]
+    if m == 0:
         for b in range(B):
             w = W[b]
             for k in range(4, 0, -1):
@@ -215,7 +218,7 @@ def _jpc_pre(W, Li, Lv, q_ref, q, qd, live, elastic):
             for j in range(n):
                 w[X + j] = q_ref[b, j]
         return
-    m = Li.shape[0]
+    K = (M.shape[1] - 1) // 2
     LIN = X + 6 * n + 1
     OUT, OFFS = LIN + m, LIN + 2 * m
     for b in range(B):
@@ -226,11 +229,11 @@ def _jpc_pre(W, Li, Lv, q_ref, q, qd, live, elastic):
             w[X + 2 * n + j] = q_ref[b, j]
             w[X + 4 * n + j] = q[b, j]
             w[X + 5 * n + j] = qd[b, j]
-        if live[b]:
+        if w[-1] != 0.0:
             for r in range(m):
                 s = 0.0
-                for t in range(Li[r, 0]):
-                    s += w[X + Li[r, 1 + t]] * Lv[r, t]
+                for t in range(int(M[r, 0])):
+                    s += w[X + int(M[r, 1 + t])] * M[r, 1 + K + t]
                 w[LIN + r] = s
         for r in range(m):
             w[OUT + r] = w[LIN + r] + w[OFFS + r]
@@ -239,14 +242,14 @@ def _jpc_pre(W, Li, Lv, q_ref, q, qd, live, elastic):
 
 
 @njit(cache=True)
-def _jpc_post(W, P, q, qd, th, thd, peaks, law, track):
+def _jpc_post(W, P, q, qd, th, thd, law, j_sample):
     """After Pinocchio (τ_cmd holds its torque): the law's terms (rigid joints' armature and
     friction compensation, M0·a in PD mode, the elastic joints' state feedback, feed-forward and
-    integral), τ = τ_cmd clipped to ±τ_max (P[0]); ``track``: 1 or 2 :func:`track_peaks`."""
+    integral), τ = τ_cmd clipped to ±τ_max (P[0]); ``j_sample`` ≥ 0 (the tick in its sample):
+    the running maxima (:func:`track_peaks`, restarted at 0)."""
     B, n = q.shape
-    TC, X = 4 * n, 5 * n
-    m = (W.shape[1] - 11 * n - 1) // 3
-    ACC = 11 * n + 1 + m + 2 * n  # out's a, then v̄
+    TC, X = 4 * n, 7 * n
+    ACC = X + 6 * n + 1 + (W.shape[1] - 13 * n - 2) // 3 + 2 * n  # rigid: out's a, then v̄
     for b in range(B):
         w = W[b]
         for j in range(n):
@@ -277,8 +280,8 @@ def _jpc_post(W, P, q, qd, th, thd, peaks, law, track):
             hi = P[0, j]
             t = hi if t > hi else t
             w[3 * n + j] = -hi if t < -hi else t
-    if track:
-        track_peaks(peaks, W[:, TC : TC + n], qd, track == 1)
+    if j_sample >= 0:
+        track_peaks(W[:, 5 * n : 7 * n], W[:, TC : TC + n], qd, j_sample == 0)
 
 
 @njit(cache=True)
@@ -376,9 +379,8 @@ class JointPositionController:
             else _CT if self.physics is None else _CT_PHYSICS
         )  # fmt: skip
         self._live: list[int] = list(range(B))
-        self._all = np.ones(B, dtype=bool)  # the kernel's rows: every arm, or those in _live
-        self._mask = np.ones(B, dtype=bool)
-        self._no_peaks = np.zeros((B, 2 * n))
+        self._held = False  # some rows not live (their flags in W's last column cleared)
+        self._W[:, -1] = 1.0
         self._q_src = self._qd_src = None  # the inputs whose row views are in _q_rows, _qd_rows
         self._q_rows: list[np.ndarray] = []
         self._qd_rows: list[np.ndarray] = []
@@ -420,15 +422,15 @@ class JointPositionController:
         self._LT = self._build_map().T.copy()  # xi (B, 6n+1) @ LT -> (B, 3n [+ n])
         # Work rows xi = [y, w (deviations), u_k, u_{k-1}, q, qd (absolute), 1]; the last column
         # of L holds the constant terms of working with absolute angles. The map's non-zeros
-        # per output, in column order (_jpc_pre): Li = [count, columns...], Lv.
+        # per output, in column order (_jpc_pre): [count, columns, values].
         m = self._LT.shape[1]
         nz = [np.flatnonzero(self._LT[:, r]) for r in range(m)]
         k = max(len(c) for c in nz)
-        self._Li, self._Lv = np.zeros((m, 1 + k), dtype=np.int64), np.zeros((m, k))
+        self._map = np.zeros((m, 1 + 2 * k))
         for r, c in enumerate(nz):
-            self._Li[r, 0], self._Li[r, 1 : 1 + len(c)] = len(c), c
-            self._Lv[r, : len(c)] = self._LT[c, r]
-        self._W = np.zeros((B, 11 * n + 1 + 3 * m))
+            self._map[r, 0], self._map[r, 1 : 1 + len(c)] = len(c), c
+            self._map[r, 1 + k : 1 + k + len(c)] = self._LT[c, r]
+        self._W = np.zeros((B, 13 * n + 2 + 3 * m))
         self._W[:, n : 2 * n] = 1.0  # M0 before a reset
         self._P = np.zeros((5, n))  # τ_max, h·c, f_v, f_c, k_c
         self._P[0] = self.tau_max
@@ -445,14 +447,15 @@ class JointPositionController:
         self._q0, self._M0, self._qdes = W[:, :n], W[:, n : 2 * n], W[:, 2 * n : 3 * n]
         self._tau, self._tau_cmd = W[:, 3 * n : 4 * n], W[:, 4 * n : 5 * n]
         self._tau_rows = list(self._tau_cmd)
+        self._peaks, self._live_flag = W[:, 5 * n : 7 * n], W[:, -1]
         if self.elastic:
-            self._uh = W[:, 5 * n : 10 * n].reshape(B, 5, n).transpose(1, 0, 2)
-            self._xi_int = W[:, 10 * n : 11 * n]
+            self._uh = W[:, 7 * n : 12 * n].reshape(B, 5, n).transpose(1, 0, 2)
+            self._xi_int = W[:, 12 * n : 13 * n]
             self._u_rows = list(self._uh[0])
             return
-        m = self._LT.shape[1]
-        xi, out = W[:, 5 * n : 11 * n + 1], W[:, 11 * n + 1 + m : 11 * n + 1 + 2 * m]
-        self._xi, self._out, self._offs = xi, out, W[:, 11 * n + 1 + 2 * m :]
+        m, X = self._LT.shape[1], 7 * n
+        xi, out = W[:, X : X + 6 * n + 1], W[:, X + 6 * n + 1 + m : X + 6 * n + 1 + 2 * m]
+        self._xi, self._out, self._offs = xi, out, W[:, X + 6 * n + 1 + 2 * m : -1]
         self._xi_yw, self._xi_u = xi[:, : 2 * n], xi[:, 2 * n : 3 * n]
         self._acc_rows = list(out[:, 2 * n : 3 * n])
 
@@ -525,9 +528,9 @@ class JointPositionController:
         # τ_max, K, the motors' offset, k_q, k_qd, k_th, k_thd, k_i, τ_ff = Σ_j c_j u_{k−j}
         self._P = np.vstack([self.tau_max, self._K, self.robot.motor_offset, G[:5],
                              feedforward_taps(G)])  # fmt: skip
-        self._Li, self._Lv = np.zeros((0, 1), dtype=np.int64), np.zeros((0, 1))
+        self._map = np.zeros((0, 3))  # no linear map: _jpc_pre's elastic branch
         # u_k, u_{k−1}, ..., u_{k−4}; ξ = ∫ (u − q̂) dt
-        self._W = np.zeros((B, 11 * n))
+        self._W = np.zeros((B, 13 * n + 1))
         self._th = self._thd = None
 
     def bind_motors(self, theta: np.ndarray, theta_d: np.ndarray) -> None:
@@ -638,38 +641,31 @@ class JointPositionController:
         """Operating point of each arm's prefilter [rad] (B, n) (set by :meth:`reset`)."""
         return self._q0.copy()
 
-    def compute(
-        self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray, peaks: np.ndarray | None = None,
-        first: bool = True,
-    ) -> None:  # fmt: skip
+    def compute(self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray, j_sample: int = -1) -> None:
         """One 1 ms update of every arm, without checks or copies; inputs (B, n); elastic joints
-        read the motors of :meth:`bind_motors`. ``peaks`` (B, 2n): also the running maxima of
-        |τ_cmd| [N·m] and |q̇| [rad/s] (:func:`track_peaks`), restarted when ``first``.
+        read the motors of :meth:`bind_motors`. ``j_sample`` ≥ 0, the tick's index in its
+        sample: also the running maxima in :attr:`peaks_buffer` (restarted at 0).
 
         Results are in :attr:`tau_buffer`, :attr:`tau_cmd_buffer`, :attr:`saturated_buffer` and
         :attr:`q_des_buffer`, overwritten by the next call.
         """
         if q is not self._q_src or qd is not self._qd_src:  # row views once per input array
             self._q_src, self._qd_src, self._q_rows, self._qd_rows = q, qd, list(q), list(qd)
-        track = 0 if peaks is None else 1 if first else 2
-        if peaks is None:
-            peaks = self._no_peaks
         W, pm, pd, tau = self._W, self._pin, self._pdata, self._tau_rows
         if self.elastic:
             if self._th is None:
                 raise JPCError("elastic joints: bind_motors() the motor encoders' views first")
-            _jpc_pre(W, self._Li, self._Lv, q_ref, q, qd, self._all, True)
+            _jpc_pre(W, self._map, q_ref, q, qd)
             for i, u in enumerate(self._u_rows):
                 tau[i][...] = pin.computeGeneralizedGravity(pm, pd, u)
-            _jpc_post(W, self._P, q, qd, self._th, self._thd, peaks, _ELASTIC, track)
+            _jpc_post(W, self._P, q, qd, self._th, self._thd, _ELASTIC, j_sample)
             return
         live = self._live
-        mask = self._all
-        if len(live) != self.batch:
-            mask = self._mask
-            mask[:] = False
-            mask[live] = True
-        _jpc_pre(W, self._Li, self._Lv, q_ref, q, qd, mask, False)
+        if self._held or len(live) != self.batch:
+            self._live_flag[:] = 0.0
+            self._live_flag[live] = 1.0
+            self._held = len(live) != self.batch
+        _jpc_pre(W, self._map, q_ref, q, qd)
         q_rows = self._q_rows
         if self._ct:
             rnea, qd_rows, acc = pin.rnea, self._qd_rows, self._acc_rows
@@ -678,7 +674,7 @@ class JointPositionController:
         else:
             for i in live:
                 tau[i][...] = pin.computeGeneralizedGravity(pm, pd, q_rows[i])
-        _jpc_post(W, self._P, q, qd, q, qd, peaks, self._law, track)
+        _jpc_post(W, self._P, q, qd, q, qd, self._law, j_sample)
 
     @property
     def tau_buffer(self) -> np.ndarray:
@@ -700,6 +696,12 @@ class JointPositionController:
     @property
     def q_des_buffer(self) -> np.ndarray:
         return self._qdes
+
+    @property
+    def peaks_buffer(self) -> np.ndarray:
+        """The running maxima of :meth:`compute` with ``j_sample``: max |τ_cmd| [N·m] and max |q̇|
+        [rad/s] over the sample's ticks so far, side by side (B, 2n)."""
+        return self._peaks
 
     def step(self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray) -> JPCOutput:
         """One 1 ms update of a single arm (B = 1) with checked inputs of shape (n,).

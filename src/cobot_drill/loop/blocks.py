@@ -671,8 +671,8 @@ class Servo(Block):
     def declare(self, bus: Bus) -> None:
         n = self.jpc.n
         self.tau = bus.alias("tau", self.jpc.tau_buffer)
-        # tau_abs and qd_abs side by side in one array, (B, 2n): the JPC's kernel keeps both
-        self._both = np.zeros((bus.batch, 2 * n))
+        # tau_abs and qd_abs side by side in one array, (B, 2n), kept by the JPC's kernel
+        self._both = self.jpc.peaks_buffer
         self.tau_abs = bus.alias("tau_abs", self._both[:, :n])
         self.qd_abs = bus.alias("qd_abs", self._both[:, n:])
 
@@ -684,7 +684,7 @@ class Servo(Block):
         self._compute(q_hold, self.q, self.qd)
 
     def update(self, k: int, j: int) -> None:
-        self._compute(self.q_cmd, self.q, self.qd, self._both, j == 0)
+        self._compute(self.q_cmd, self.q, self.qd, j)
 
 
 class Physics(Block):

@@ -199,6 +199,7 @@ class JPCBatch:
         self.dt = jpcs[0].dt
         self.tau_buffer = np.zeros((B, n))
         self.tau_cmd_buffer = np.zeros((B, n))
+        self.peaks_buffer = np.zeros((B, 2 * n))  # see JointPositionController.peaks_buffer
         self._caches = (_RowCache(), _RowCache(), _RowCache())
         self._live: list[int] = list(range(B))
         # per arm, made once: its compute, (batch row, its buffer row) of tau and tau_cmd
@@ -212,12 +213,9 @@ class JPCBatch:
         """Compute only the arms in ``live`` (the loop's ``Elements.live``, kept)."""
         self._live = live
 
-    def compute(
-        self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray, peaks: np.ndarray | None = None,
-        first: bool = True,
-    ) -> None:  # fmt: skip
+    def compute(self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray, j_sample: int = -1) -> None:
         """One 1 ms update of every live arm; inputs (B, n), outputs in the buffers (B, n);
-        ``peaks``, ``first``: as :meth:`JointPositionController.compute` (every arm's)."""
+        ``j_sample``: as :meth:`JointPositionController.compute` (every arm's maxima)."""
         c_ref, c_q, c_qd = self._caches
         r, rq, rqd, io = c_ref.of(q_ref), c_q.of(q), c_qd.of(qd), self._io
         for i in self._live:
@@ -225,8 +223,8 @@ class JPCBatch:
             compute(r[i], rq[i], rqd[i])
             tau[...] = tau_j
             tau_cmd[...] = tau_cmd_j
-        if peaks is not None:
-            track_peaks(peaks, self.tau_cmd_buffer, qd, first)
+        if j_sample >= 0:
+            track_peaks(self.peaks_buffer, self.tau_cmd_buffer, qd, j_sample == 0)
 
 
 def side_by_side(
