@@ -65,6 +65,28 @@ def test_stacked_jpc_rows_are_the_arms_alone(iiwa7):
             np.testing.assert_array_equal(stack.q_des_buffer[i], alone[i].q_des_buffer[0])
 
 
+def test_a_stacked_arm_held_by_its_stack_computes_alone_afterwards(iiwa7):
+    """Arm 1 held by its stack (live = [0]) for three ticks, then reset and computed by its own
+    one-arm controller: the numbers of an arm alone (the row's live flag is cleared only during
+    the stack's compute)."""
+    _, jpcs = _arms(iiwa7, 2)
+    _, (alone,) = _arms(iiwa7, 1)
+    stack = JointPositionController.stack(jpcs)
+    stack.reset(THETA_NOM)
+    stack.follow([0])
+    rng = np.random.default_rng(4)
+    for _ in range(3):
+        u = THETA_NOM + 0.01 * rng.standard_normal((2, 7))
+        stack.compute(u, u, np.zeros((2, 7)))
+    jpcs[1].reset(THETA_NOM)
+    alone.reset(THETA_NOM)
+    for _ in range(3):
+        u = THETA_NOM + 0.01 * rng.standard_normal((1, 7))
+        jpcs[1].compute(u, u, np.zeros((1, 7)))
+        alone.compute(u.copy(), u.copy(), np.zeros((1, 7)))
+        np.testing.assert_array_equal(jpcs[1].tau_cmd_buffer, alone.tau_cmd_buffer)
+
+
 def test_stack_refuses_elastic_joints():
     robot = load_named_robot("iiwa7_physical")
     _, jpcs = _arms(robot, 2)

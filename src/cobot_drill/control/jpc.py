@@ -379,8 +379,7 @@ class JointPositionController:
             else _CT if self.physics is None else _CT_PHYSICS
         )  # fmt: skip
         self._live: list[int] = list(range(B))
-        self._held = False  # some rows not live (their flags in W's last column cleared)
-        self._W[:, -1] = 1.0
+        self._W[:, -1] = 1.0  # the rows' live flags (cleared in compute() for held rows)
         self._q_src = self._qd_src = None  # the inputs whose row views are in _q_rows, _qd_rows
         self._q_rows: list[np.ndarray] = []
         self._qd_rows: list[np.ndarray] = []
@@ -661,11 +660,13 @@ class JointPositionController:
             _jpc_post(W, self._P, q, qd, self._th, self._thd, _ELASTIC, j_sample)
             return
         live = self._live
-        if self._held or len(live) != self.batch:
+        held = len(live) != self.batch
+        if held:  # the flags cleared for this call only (a stacked arm's own compute sees 1)
             self._live_flag[:] = 0.0
             self._live_flag[live] = 1.0
-            self._held = len(live) != self.batch
         _jpc_pre(W, self._map, q_ref, q, qd)
+        if held:
+            self._live_flag[:] = 1.0
         q_rows = self._q_rows
         if self._ct:
             rnea, qd_rows, acc = pin.rnea, self._qd_rows, self._acc_rows
