@@ -23,7 +23,7 @@ from conftest import HANG_GUARD_S
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Modules a rejected or --help command line must not import.
-HEAVY = ("mujoco", "pinocchio", "matplotlib", "control", "scipy.signal", "numpy")
+HEAVY = ("mujoco", "pinocchio", "matplotlib", "control", "scipy.signal", "numpy", "numba")
 
 #: Every script: its options are all checked before its heavy imports.
 LIGHT = [

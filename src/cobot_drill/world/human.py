@@ -9,12 +9,9 @@ import functools
 import math
 from collections.abc import Sequence
 
-import llvmlite.ir as ir
 import mujoco
 import numpy as np
-from numba import njit, types
-from numba.core import cgutils
-from numba.extending import intrinsic
+from numba import njit
 from scipy import signal
 
 from cobot_drill.analysis.settings import Bounds
@@ -152,20 +149,6 @@ N_TREMOR, N_FLUCT, N_LAT = range(3)
 N_NOISE = N_LAT + 2
 
 
-@intrinsic
-def _libm_pow(typingctx, x, y):
-    """C's pow (what CPython's ``**`` of floats calls), by its glibc alias powf64: LLVM would turn
-    ``pow(u, 2.0)`` into ``u * u``, which differs from libm's pow in the last bit."""
-    sig = types.float64(types.float64, types.float64)
-
-    def codegen(context, builder, signature, args):
-        d = ir.DoubleType()
-        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(d, [d, d]), "powf64")
-        return builder.call(fn, args)
-
-    return sig, codegen
-
-
 @njit(cache=True)
 def min_jerk(t: float, T: float) -> tuple[float, float]:
     """Normalised minimum-jerk profile s(t) in [0, 1] and its rate [1/s] over duration T."""
@@ -174,8 +157,8 @@ def min_jerk(t: float, T: float) -> tuple[float, float]:
     if t >= T:
         return 1.0, 0.0
     u = t / T
-    p2, p3, p4, p5 = (_libm_pow(u, 2.0), _libm_pow(u, 3.0), _libm_pow(u, 4.0),
-                      _libm_pow(u, 5.0))  # fmt: skip
+    p2, p3, p4 = u * u, math.pow(u, 3.0), math.pow(u, 4.0)
+    p5 = math.pow(u, 5.0)
     return 10.0 * p3 - 15.0 * p4 + 6.0 * p5, (30.0 * p2 - 60.0 * p3 + 30.0 * p4) / T
 
 
