@@ -112,13 +112,19 @@ def _weakest_joint(limit: np.ndarray, per_unit: np.ndarray) -> tuple[float, int]
     return float(bound[i]), i
 
 
+#: Stops of the joints' limits: the same on every task axis's row (no axis to name).
+_JOINT_REASONS = (StopReason.TORQUE_LIMIT, StopReason.JOINT_SPEED)
+
+
 class SafetyMonitor:
     """Checks one admittance sample of B loops at a time (rate ``fs_hz``); ``tau_max`` [N*m],
-    ``qd_max`` [rad/s] (n,) or None (not checked).
+    ``qd_max`` [rad/s] (n,) or None (not checked); ``axes`` r watched task axes per loop.
 
     Every sample: one comparison of all watched values against their limits (NaN fails it), the
     per-loop checks only when it fails. At each window's end its TCP speeds are high-passed in one
     ``lfilter`` call, the state carried (the same numbers as :func:`oscillation_window_rms`).
+    With r > 1 loop i's axes are rows i·r … i·r + r − 1, each checked as a loop of its own (the
+    first row stopped names the loop's stop), and the TCP speed and |F_int| over the r axes too.
     """
 
     def __init__(
@@ -129,17 +135,19 @@ class SafetyMonitor:
         qd_max: np.ndarray | None = None,
         joint_names: tuple[str, ...] = (),
         batch: int = 1,
+        axes: int = 1,
     ):
         self.limits = limits
         self.dt = 1.0 / fs_hz
-        self.batch = B = int(batch)
+        self.batch, self.axes = int(batch), int(axes)
+        R = self.batch * self.axes  # rows
         self.window_n = max(1, round(limits.osc_window_s * fs_hz))
         self.tau_max = None if tau_max is None else np.asarray(tau_max, dtype=float)
         self.qd_max = None if qd_max is None else np.asarray(qd_max, dtype=float)
         self.joint_names = tuple(joint_names)
         self._hp_b, self._hp_a = oscillation_highpass(fs_hz)
-        self._window = np.zeros((self.window_n, B))  # the window's TCP speeds [m/s]
-        # The watched values of a sample side by side, (B, 2 + 2n): v, F_int, |tau|, |qd|.
+        self._window = np.zeros((self.window_n, R))  # the window's TCP speeds [m/s]
+        # The watched values of a sample side by side, (R, 2 + 2n): v, F_int, |tau|, |qd|.
         n = max([len(x) for x in (self.tau_max, self.qd_max) if x is not None], default=0)
         inf = np.full(n, np.inf)
         limit_row = np.concatenate(
@@ -149,34 +157,39 @@ class SafetyMonitor:
                 inf if self.qd_max is None else self.qd_max,
             )
         )
-        self._limit = np.tile(limit_row, (B, 1))
-        self._watch = np.zeros((B, 2 + 2 * n))
-        self._watch_abs = np.zeros((B, 2 + 2 * n))
-        self._within = np.zeros((B, 2 + 2 * n), dtype=bool)
-        self._zero_joints = np.zeros((B, n))
-        self._inputs: tuple = ()  # the arrays of the last call and their (B, k) views
+        self._limit = np.tile(limit_row, (R, 1))
+        self._watch = np.zeros((R, 2 + 2 * n))
+        self._watch_abs = np.zeros((R, 2 + 2 * n))
+        self._within = np.zeros((R, 2 + 2 * n), dtype=bool)
+        self._zero_joints = np.zeros((R, n))
+        self._inputs: tuple = ()  # the arrays of the last call and their (R, k) views
+        self._rows = (np.zeros(R), np.zeros(R), np.zeros((R, n)), np.zeros((R, n)))
         #: What :meth:`step` returns when no loop stopped: a shared, read-only mask of zeros.
-        self.no_stop = np.zeros(B, dtype=bool)
+        self.no_stop = np.zeros(self.batch, dtype=bool)
         self.no_stop.setflags(write=False)
         self.reset()
 
     def reset(self) -> None:
-        B = self.batch
-        self._zi = np.zeros((len(self._hp_a) - 1, B))
+        B, R = self.batch, self.batch * self.axes
+        self._zi = np.zeros((len(self._hp_a) - 1, R))
         self._n = 0
-        self._last_rms = np.full(B, np.inf)
-        self._growing = np.zeros(B, dtype=int)
-        self._loud = np.zeros(B, dtype=int)
-        self.osc_rms = np.zeros(B)
+        self._last_rms = np.full(R, np.inf)
+        self._growing = np.zeros(R, dtype=int)
+        self._loud = np.zeros(R, dtype=int)
+        self.osc_rms = np.zeros(R)
         self.stopped = np.zeros(B, dtype=bool)
         self.stops: list[Stop | None] = [None] * B
+        self._row_stopped, self._row_stops = self.stopped, self.stops
+        if self.axes > 1:
+            self._row_stopped = np.zeros(R, dtype=bool)
+            self._row_stops = [None] * R
 
     def _joint(self, i: int) -> str:
         return self.joint_names[i] if i < len(self.joint_names) else f"joint {i + 1}"
 
     def _stop(self, i: int, reason: StopReason, detail: str, new: np.ndarray) -> None:
-        if not self.stopped[i] and not new[i]:
-            self.stops[i] = Stop(reason, detail)
+        if not self._row_stopped[i] and not new[i]:
+            self._row_stops[i] = Stop(reason, detail)
             new[i] = True
 
     def step(
@@ -186,20 +199,74 @@ class SafetyMonitor:
         tau_abs: np.ndarray | None = None,
         qd_abs: np.ndarray | None = None,
     ) -> np.ndarray:
-        """One sample (``tau_abs``, ``qd_abs``: the largest since the last); returns the mask (B,)
-        of the loops that stopped now (:attr:`stops`), or the shared read-only :attr:`no_stop`."""
+        """One sample: ``v_tcp``, ``F_int`` (B,), with r > 1 (B, r); ``tau_abs``, ``qd_abs``
+        (B, n): the largest since the last. Returns the mask (B,) of the loops that stopped now
+        (:attr:`stops`), or the shared read-only :attr:`no_stop`."""
+        if self.axes == 1:
+            new = self._step_rows(v_tcp, F_int, tau_abs, qd_abs)
+            return self.no_stop if new is None else new
+        B, r = self.batch, self.axes
+        v, F, tau, qd = self._rows
+        v.reshape(B, r)[...] = v_tcp
+        F.reshape(B, r)[...] = F_int
+        if tau_abs is not None:
+            tau.reshape(B, r, -1)[...] = tau_abs[:, None, :]
+        if qd_abs is not None:
+            qd.reshape(B, r, -1)[...] = qd_abs[:, None, :]
+        rows = self._step_rows(
+            v, F, None if tau_abs is None else tau, None if qd_abs is None else qd
+        )
+        new = np.zeros(B, dtype=bool)
+        if rows is not None:
+            for i in np.flatnonzero(rows.reshape(B, r).any(axis=1) & ~self.stopped):
+                a = int(np.flatnonzero(rows[i * r : (i + 1) * r])[0])  # the first axis names it
+                stop = self._row_stops[i * r + a]
+                if stop.reason not in _JOINT_REASONS:
+                    stop = Stop(stop.reason, f"{stop.detail} along task axis {a + 1} of {r}")
+                self.stops[i] = stop
+                new[i] = True
+        self._norms(v_tcp, F_int, new)
+        if not new.any():
+            return self.no_stop
+        self.stopped |= new
+        return new
+
+    def _norms(self, v: np.ndarray, F: np.ndarray, new: np.ndarray) -> None:
+        """The TCP speed and |F_int| (B, r) over the r axes against their limits (each axis
+        within its limit, obliquely up to √r times them); summed in one order in any batch."""
+        lim, r = self.limits, self.axes
+        speed = np.sqrt(sum(v[:, a] * v[:, a] for a in range(r)))
+        force = np.sqrt(sum(F[:, a] * F[:, a] for a in range(r)))
+        over = (speed > lim.max_tcp_speed_m_per_s) | (force > lim.max_F_int_N)
+        for i in np.flatnonzero(over & ~self.stopped & ~new):
+            if speed[i] > lim.max_tcp_speed_m_per_s:
+                what = f"TCP speed {speed[i]:.3f} m/s beyond {lim.max_tcp_speed_m_per_s:g} m/s"
+                self.stops[i] = Stop(StopReason.TCP_SPEED, f"{what} over the {r} axes")
+            else:
+                what = f"|F_int| {force[i]:.1f} N beyond {lim.max_F_int_N:g} N"
+                self.stops[i] = Stop(StopReason.INTERACTION_FORCE, f"{what} over the {r} axes")
+            new[i] = True
+
+    def _step_rows(
+        self,
+        v_tcp: np.ndarray,
+        F_int: np.ndarray,
+        tau_abs: np.ndarray | None,
+        qd_abs: np.ndarray | None,
+    ) -> np.ndarray:
+        """:meth:`step` on the rows (R,): the mask of the rows that stopped now (None: none)."""
+        new = None
         if self._all_within(v_tcp, F_int, tau_abs, qd_abs):
-            new = self.no_stop
             self._window[self._n] = v_tcp
         else:
             new = self._instantaneous(v_tcp, F_int, tau_abs, qd_abs)
         self._n += 1
         if self._n == self.window_n:
-            if new is self.no_stop:
-                new = np.zeros(self.batch, dtype=bool)
+            if new is None:
+                new = np.zeros(len(self._row_stopped), dtype=bool)
             self._window_end(new)
-        if new is not self.no_stop:
-            self.stopped |= new
+        if new is not None:
+            self._row_stopped |= new
         return new
 
     def _all_within(
@@ -212,11 +279,11 @@ class SafetyMonitor:
         """Every loop finite and within every limit (the common case: nothing to report)."""
         c = self._inputs
         if not (c and c[0] is v_tcp and c[1] is F_int and c[2] is tau_abs and c[3] is qd_abs):
-            # other input arrays than last time: their (B, k) views, made once per array
-            B, zero = self.batch, self._zero_joints
+            # other input arrays than last time: their (R, k) views, made once per array
+            R, zero = len(self._row_stopped), self._zero_joints
             joints = [zero if a is None or lim is None else a
                       for a, lim in ((tau_abs, self.tau_max), (qd_abs, self.qd_max))]  # fmt: skip
-            c = (v_tcp, F_int, tau_abs, qd_abs, (v_tcp.reshape(B, 1), F_int.reshape(B, 1), *joints))
+            c = (v_tcp, F_int, tau_abs, qd_abs, (v_tcp.reshape(R, 1), F_int.reshape(R, 1), *joints))
             self._inputs = c
         np.concatenate(c[4], axis=1, out=self._watch)
         np.abs(self._watch, self._watch_abs)
@@ -230,10 +297,10 @@ class SafetyMonitor:
         tau_abs: np.ndarray | None,
         qd_abs: np.ndarray | None,
     ) -> np.ndarray:
-        """The per-loop checks, in the order of precedence of their reasons; a non-finite TCP
+        """The per-row checks, in the order of precedence of their reasons; a non-finite TCP
         speed enters the oscillation window as 0."""
         lim = self.limits
-        new = np.zeros(self.batch, dtype=bool)
+        new = np.zeros(len(self._row_stopped), dtype=bool)
         bad = ~(np.isfinite(v_tcp) & np.isfinite(F_int))
         for i in np.flatnonzero(bad):
             self._stop(i, StopReason.NON_FINITE, "non-finite TCP speed or F_int", new)

@@ -46,7 +46,7 @@ import numpy as np
 from cobot_drill import constants as C
 from cobot_drill.control.admittance import AdmittanceController, AdmittancePair, CartesianPair
 from cobot_drill.control.jpc import JointPositionController
-from cobot_drill.control.safety import SafetyLimits, SafetyMonitor, Stop, StopReason
+from cobot_drill.control.safety import SafetyLimits, SafetyMonitor, Stop
 from cobot_drill.control.spec import ControllerSpec
 from cobot_drill.errors import ConfigError, KinematicsError, SimulationError
 from cobot_drill.loop.scheduler import Block, Bus, Rate
@@ -270,14 +270,10 @@ class SensorFaultBlock(Block):
             self.F[i] = inj.step(float(self.F_true[i]), t)
 
 
-#: Stops of the joints' limits: the same on every task axis's monitor row (no axis to name).
-_JOINT_REASONS = (StopReason.TORQUE_LIMIT, StopReason.JOINT_SPEED)
-
-
 class Safety(Block):
     """The safety layer (:class:`~cobot_drill.control.safety.SafetyMonitor`) on every loop;
     ``on_stop(i, stop, t)`` is called when loop ``i`` stops. With ``axes`` r > 1 admittance-
-    controlled task axes every axis is watched (v_axes, F_int_axes: a monitor row per axis)."""
+    controlled task axes it watches v_axes and F_int_axes (each axis and their norms)."""
 
     rate = Rate.SAMPLE
     inputs = ("v", "F_int", "tau_abs", "qd_abs")
@@ -298,18 +294,12 @@ class Safety(Block):
             self.inputs = ("v_axes", "F_int_axes", "tau_abs", "qd_abs")
 
     def declare(self, bus: Bus) -> None:
-        B, r = bus.batch, self.r
         self.monitor = SafetyMonitor(
             self.limits, self.fs, self.robot.tau_max, self.robot.qd_max, self.robot.joint_names,
-            batch=B * r,
+            batch=bus.batch, axes=self.r,
         )  # fmt: skip
         self.stopped = bus.add("stopped", dtype=bool)
-        self.stop_time = np.full(B, np.nan)
-        if r > 1:  # the monitor's rows: loop i's axes at i·r .. i·r + r − 1
-            n = self.robot.n_joints
-            self._rows = [np.zeros(B * r), np.zeros(B * r), np.zeros((B * r, n)),
-                          np.zeros((B * r, n))]  # fmt: skip
-            self._stops: list[Stop | None] = [None] * B
+        self.stop_time = np.full(bus.batch, np.nan)
 
     def connect(self, bus: Bus) -> None:
         self.v, self.F = bus[self.inputs[0]], bus[self.inputs[1]]
@@ -319,65 +309,20 @@ class Safety(Block):
         self.monitor.reset()
         self.stopped[:] = False
         self.stop_time[:] = np.nan
-        if self.r > 1:
-            self._stops = [None] * len(self.stopped)
 
     @property
     def stops(self) -> list[Stop | None]:
-        return self.monitor.stops if self.r == 1 else self._stops
+        return self.monitor.stops
 
     def update(self, k: int, j: int) -> None:
-        if self.r == 1:
-            new = self.monitor.step(self.v, self.F, self.tau_abs, self.qd_abs)
-            if new is not self.monitor.no_stop and new.any():
-                self._stopped_now(np.flatnonzero(new), k, self.monitor.stops)
-                self.stopped |= new
-            return
-        B, r = len(self.stopped), self.r
-        v, F, tau, qd = self._rows
-        v.reshape(B, r)[...] = self.v
-        F.reshape(B, r)[...] = self.F
-        tau.reshape(B, r, -1)[...] = self.tau_abs[:, None, :]
-        qd.reshape(B, r, -1)[...] = self.qd_abs[:, None, :]
-        rows = self.monitor.step(v, F, tau, qd)
-        if rows is not self.monitor.no_stop and rows.any():
-            loops = np.flatnonzero(rows.reshape(B, r).any(axis=1) & ~self.stopped)
-            for i in loops:  # the first axis that stopped names the reason (and the axis)
-                a = int(np.flatnonzero(rows[i * r : (i + 1) * r])[0])
-                stop = self.monitor.stops[i * r + a]
-                if stop is not None and stop.reason not in _JOINT_REASONS:
-                    stop = Stop(stop.reason, f"{stop.detail} along task axis {a + 1} of {r}")
-                self._stops[i] = stop
-            self._stopped_now(loops, k, self._stops)
-            self.stopped[loops] = True
-        self._norms(k)
-
-    def _norms(self, k: int) -> None:
-        """The TCP speed and |F_int| over the free axes against their limits (each axis within
-        its limit, obliquely up to √r times them); summed in one order in any batch."""
-        lim, r = self.limits, self.r
-        speed = np.sqrt(sum(self.v[:, a] * self.v[:, a] for a in range(r)))
-        force = np.sqrt(sum(self.F[:, a] * self.F[:, a] for a in range(r)))
-        over = ((speed > lim.max_tcp_speed_m_per_s) | (force > lim.max_F_int_N)) & ~self.stopped
-        if not over.any():
-            return
-        loops = np.flatnonzero(over)
-        for i in loops:
-            if speed[i] > lim.max_tcp_speed_m_per_s:
-                what = f"TCP speed {speed[i]:.3f} m/s beyond {lim.max_tcp_speed_m_per_s:g} m/s"
-                self._stops[i] = Stop(StopReason.TCP_SPEED, f"{what} over the {r} axes")
-            else:
-                what = f"|F_int| {force[i]:.1f} N beyond {lim.max_F_int_N:g} N"
-                self._stops[i] = Stop(StopReason.INTERACTION_FORCE, f"{what} over the {r} axes")
-        self._stopped_now(loops, k, self._stops)
-        self.stopped[loops] = True
-
-    def _stopped_now(self, loops: np.ndarray, k: int, stops: list[Stop | None]) -> None:
-        t = k / self.fs
-        for i in loops:
-            self.stop_time[i] = t
-            if self.on_stop is not None:
-                self.on_stop(int(i), stops[i], t)
+        new = self.monitor.step(self.v, self.F, self.tau_abs, self.qd_abs)
+        if new is not self.monitor.no_stop and new.any():
+            t = k / self.fs
+            for i in np.flatnonzero(new):
+                self.stop_time[i] = t
+                if self.on_stop is not None:
+                    self.on_stop(int(i), self.monitor.stops[i], t)
+            self.stopped |= new
 
 
 class Admittance(Block):
