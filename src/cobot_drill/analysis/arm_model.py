@@ -489,22 +489,30 @@ def sampled_plant(
     F_{k+1} = Cm s_k + Dp x_ref,k−1 + Dn x_ref,k."""
     if arm.jpc_map is None and arm.ctrl is None:
         raise AnalysisError("the sampled multibody loop needs the JPC's map (ArmModel.jpc_map)")
-    n_t = sampling.ticks_per_sample
     S, U, Fs, Fu = _tick_maps(arm, corner, k_eq, k_h, arm.substeps)
-    Ns = S.shape[0]
-    u = arm.u
+    Az, Rp, Rn, Cm, Dp, Dn = sample_ticks(S, U, Fs, Fu, arm.u, sampling)
+    return Az, Rp, Rn, Cm, float(Dp), float(Dn)
+
+
+def sample_ticks(
+    S: np.ndarray, U: np.ndarray, Fs: np.ndarray, Fu: np.ndarray, u: np.ndarray,
+    sampling: Sampling,
+) -> tuple[np.ndarray, ...]:  # fmt: skip
+    """(Az, Rp, Rn, Cm, Dp, Dn): the JPC ticks of one sample, s' = S s + U u_j with the joint
+    references u_j = u ((1 − a_j) x_ref,k−1 + a_j x_ref,k) (a_j = (j + 1)/n_t interpolated, 1
+    held), the force read in the last tick F = Fs s + Fu u_j; ``u`` (n,) or (n, p)."""
+    n_t = sampling.ticks_per_sample
     interp = sampling.reference_mode == "interpolate"
-    Az, Rp, Rn = np.eye(Ns), np.zeros(Ns), np.zeros(Ns)
-    meas = None
+    Az, Rp = np.eye(S.shape[0]), np.zeros(S.shape[:1] + u.shape[1:])
+    Rn = Rp  # reassigned, never written
+    meas = ()
     for j in range(n_t):
         a_j = (j + 1) / n_t if interp else 1.0
         up, un = (1.0 - a_j) * u, a_j * u
         if j == n_t - 1:
             meas = (Fs @ Az, Fs @ Rp + Fu @ up, Fs @ Rn + Fu @ un)
         Az, Rp, Rn = S @ Az, S @ Rp + U @ up, S @ Rn + U @ un
-    assert meas is not None
-    Cm, Dp, Dn = meas
-    return Az, Rp, Rn, Cm, float(Dp), float(Dn)
+    return Az, Rp, Rn, *meas
 
 
 def sampled_matrix(

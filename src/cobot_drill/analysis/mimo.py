@@ -612,19 +612,8 @@ class PhysicalCartesianPlant(_JacobianTerms):
     def _sampled(self, env, corner, k_eq, sampling, axis):
         S, U, Fs, Fu = _tick_maps3(self, env, corner, k_eq, axis)
         Uin, rows = self._inputs(axis)
-        Ub, Fsb, Fub = U @ Uin, Fs[rows], Fu[rows] @ Uin
+        Az, Rp, Rn, Cm, Dp, Dn = am.sample_ticks(S, U, Fs[rows], Fu[rows], Uin, sampling)
         Ns, p = S.shape[0], len(rows)
-        interp = sampling.reference_mode == "interpolate"
-        n_t = sampling.ticks_per_sample
-        Az, Rp, Rn = np.eye(Ns), np.zeros((Ns, p)), np.zeros((Ns, p))
-        meas = None
-        for j in range(n_t):
-            a_j = (j + 1) / n_t if interp else 1.0
-            if j == n_t - 1:
-                meas = (Fsb @ Az, Fsb @ Rp + (1.0 - a_j) * Fub, Fsb @ Rn + a_j * Fub)
-            Az, Rp, Rn = S @ Az, S @ Rp + (1.0 - a_j) * Ub, S @ Rn + a_j * Ub
-        assert meas is not None
-        Cm, Dp, Dn = meas
         Ad = np.block([[Az, Rp], [np.zeros((p, Ns)), np.zeros((p, p))]])
         Bd = np.vstack([Rn, np.eye(p)])
         return Ad, Bd, -np.hstack([Cm, Dp]), -Dn
