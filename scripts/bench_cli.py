@@ -7,12 +7,12 @@ ratio to the baseline and the worst of the scripts. Goal (issue 25): --help and 
 within 1 s on a quiet 2-core machine.
 """
 
+# ruff: noqa: E402 (the heavy imports come after the signals are held)
 from __future__ import annotations
 
-import signal
+from cobot_drill.run.early import hold_signals
 
-if __name__ == "__main__":  # a Ctrl-C or SIGTERM while importing waits for cli.run: one line, 130
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+hold_signals(__name__)  # a signal while importing waits for cli.run
 
 import argparse
 import subprocess

@@ -5,12 +5,9 @@ of the empirical map, and the projected time of the 40 x 40 x 4 map."""
 # ruff: noqa: E402 (the heavy imports come after the command line is checked)
 from __future__ import annotations
 
-import signal
+from cobot_drill.run.early import hold_signals
 
-if __name__ == "__main__":  # a Ctrl-C or SIGTERM while importing waits for cli.run: one line, 130
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-elif __name__ == "__mp_main__":  # in a worker process: the parent takes Ctrl-C and ends it
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+hold_signals(__name__)  # a signal while importing waits for cli.run
 
 import argparse
 import time

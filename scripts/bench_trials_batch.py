@@ -15,10 +15,9 @@ cores; the bare loop on one).
 # ruff: noqa: E402 (the heavy imports come after the command line is checked)
 from __future__ import annotations
 
-import signal
+from cobot_drill.run.early import hold_signals
 
-if __name__ == "__main__":  # a Ctrl-C or SIGTERM while importing waits for cli.run: one line, 130
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+hold_signals(__name__)  # a signal while importing waits for cli.run
 
 import argparse
 import os
