@@ -425,25 +425,15 @@ def run_episodes(
     chunk_size: int = 160,
     robot: str = DEFAULT_ROBOT,
     progress: Progress | None = None,
+    *,
+    task: Callable[..., list[EpisodeResult]] = run_episode_chunk,
+    head: tuple = (),
 ) -> list[EpisodeResult]:
-    """Run episodes in chunks of ``chunk_size`` on ``backend`` (default: this process, all
-    cores); one result per spec, in the order of ``specs``."""
-    return map_chunks(run_episode_chunk, (robot,), specs, settings, backend, chunk_size, progress)
-
-
-def map_chunks(
-    task: Callable[..., list[EpisodeResult]],
-    head: tuple,
-    specs: Sequence[EpisodeSpec],
-    settings: EpisodeSettings | None,
-    backend: Backend | None,
-    chunk_size: int,
-    progress: Progress | None,
-) -> list[EpisodeResult]:
-    """``specs`` in chunks of ``chunk_size``, each ``task((*head, chunk, settings), threads)`` on
-    ``backend`` (default: this process, all cores); one result per spec, in order."""
+    """Run episodes in chunks of ``chunk_size``, each ``task((robot, *head, chunk, settings),
+    threads)`` on ``backend`` (default: this process, all cores); one result per spec, in the
+    order of ``specs``."""
     settings = settings or EpisodeSettings()
     backend = backend or LocalBackend()
     parts = chunks(tuple(specs), chunk_size)
-    out = backend.map(task, [(*head, c, settings) for c in parts], progress)
+    out = backend.map(task, [(robot, *head, c, settings) for c in parts], progress)
     return [r for part in out for r in part]
