@@ -83,8 +83,9 @@ def test_a_missing_b_min_is_named_not_nan():
 
 
 @pytest.mark.slow
-def test_sensitivity_report_writes_its_files(tmp_path):
-    sens = S.sensitivity_report(tmp_path)
+def test_write_sensitivity_writes_its_files(tmp_path):
+    sens = S.run_sensitivity()
+    S.write_sensitivity(sens, tmp_path)
     for name in ("sensitivity.json", "sensitivity.png", "sensitivity.md"):
         assert (tmp_path / name).is_file()
     assert len(sens.stiffness) == len(S.STIFFNESS_SCALES)

@@ -216,21 +216,11 @@ def plot_sensitivity(sens: Sensitivity, path: Path) -> None:
     plt.close(fig)
 
 
-def sensitivity_report(
-    folder: Path,
-    robot: str = "iiwa7_physical",
-    scales: Sequence[float] = STIFFNESS_SCALES,
-    tool_extra_kg: Sequence[float] = TOOL_EXTRA_KG,
-    assumptions: bool = True,
-    damping_scales: Sequence[float] = DAMPING_SCALES,
-) -> Sensitivity:
-    """Run the study (:func:`run_sensitivity`'s arguments) and write ``sensitivity.json``,
-    ``sensitivity.png`` and ``sensitivity.md`` (the table) into ``folder`` (created if
-    missing)."""
+def write_sensitivity(sens: Sensitivity, folder: Path) -> None:
+    """Write the study's ``sensitivity.json``, ``sensitivity.png`` and ``sensitivity.md`` (the
+    table) into ``folder`` (created if missing)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    sens = run_sensitivity(robot, scales, tool_extra_kg, assumptions, damping_scales)
     (folder / "sensitivity.json").write_text(json.dumps(sens.to_dict(), indent=1))
     plot_sensitivity(sens, folder / "sensitivity.png")
     (folder / "sensitivity.md").write_text(sensitivity_table(sens) + "\n")
-    return sens

@@ -41,9 +41,10 @@ from cobot_drill.identification.sensitivity import (
     MASSES_KG,
     Sensitivity,
     b_min_cell,
-    sensitivity_report,
+    run_sensitivity,
     sensitivity_rows,
     study_key,
+    write_sensitivity,
 )
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import load_named_robot
@@ -79,14 +80,10 @@ def compute(ctx: Context) -> Result:
     study = payload_study(name, config=cfg.physics_sweep())
     ideal = payload_study(cfg.ideal_robot, cases=DEFAULT_CASES[:1], config=cfg.physics_sweep())
     stiffness = tip_stiffness_table((cfg.ideal_robot, name), cfg.stiffness_freqs_hz)
-    sens = sensitivity_report(
-        ctx.out / "arm_physics" / "sensitivity",
-        name,
-        cfg.sens_scales,
-        cfg.sens_tool_extra_kg,
-        cfg.sens_assumptions,
-        DAMPING_SCALES,
+    sens = run_sensitivity(
+        name, cfg.sens_scales, cfg.sens_tool_extra_kg, cfg.sens_assumptions, DAMPING_SCALES
     )
+    write_sensitivity(sens, ctx.out / "arm_physics" / "sensitivity")
     robot = load_named_robot(name)
     dyn = load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
     poses, dropped = task_poses(robot)
