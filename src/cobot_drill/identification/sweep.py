@@ -468,30 +468,34 @@ def _rig_robot(robot_name: str, rig: SweepRig | None) -> RobotModel:
     return dataclasses.replace(robot, mj_model=model)
 
 
-def _worker_sim(dynamics: JointDynamics, mode: str, robot_name: str, rig: SweepRig | None = None):
+@dataclasses.dataclass(frozen=True, eq=False)
+class SweepArm:
+    """Where an experiment runs: from rest at ``q0`` [rad] on ``robot_name`` (on ``rig``), its
+    JPC of ``dynamics`` in ``mode``."""
 
-    key = (dynamics, mode, robot_name, rig)
+    q0: np.ndarray
+    dynamics: JointDynamics
+    mode: str = "computed_torque"
+    robot_name: str = DEFAULT_ROBOT
+    rig: SweepRig | None = None
+
+
+def _worker_sim(arm: SweepArm):
+    key = (arm.dynamics, arm.mode, arm.robot_name, arm.rig)
     if _WORKER.get("key") != key:
-        robot = _rig_robot(robot_name, rig)
-        _WORKER.update(
-            key=key,
-            sim=ArmSimulator(robot, JointPositionController(robot, dynamics, mode), poses=False),
-        )
+        robot = _rig_robot(arm.robot_name, arm.rig)
+        jpc = JointPositionController(robot, arm.dynamics, arm.mode)
+        _WORKER.update(key=key, sim=ArmSimulator(robot, jpc, poses=False))
     return _WORKER["sim"]
 
 
 def simulate_experiment(
-    exp: Experiment,
-    q0: np.ndarray,
-    dynamics: JointDynamics,
-    mode: str = "computed_torque",
-    robot_name: str = DEFAULT_ROBOT,
-    rig: SweepRig | None = None,
+    exp: Experiment, arm: SweepArm
 ) -> tuple[np.ndarray, np.ndarray, bool] | tuple[np.ndarray, np.ndarray, bool, np.ndarray]:
-    """``(du, y, saturated)``: one experiment from rest at ``q0``, the excited joint's reference
-    and response deviation at 1 kHz [rad] and any torque saturation; elastic: also the link's."""
-    sim = _worker_sim(dynamics, mode, robot_name, rig)
-    robot, i = sim.robot, exp.joint - 1
+    """``(du, y, saturated)``: one experiment on ``arm``, the excited joint's reference and
+    response deviation at 1 kHz [rad] and any torque saturation; elastic: also the link's."""
+    sim = _worker_sim(arm)
+    robot, i, q0, rig = sim.robot, exp.joint - 1, arm.q0, arm.rig
     sim.reset(q0)
     du = exp.excitation(np.arange(exp.n_samples) / RATE_HZ)
     ref = np.tile(q0, (exp.n_samples, 1))
@@ -515,24 +519,16 @@ def simulate_experiment(
     return du, y - q0[i], sat
 
 
-def run_experiment(
-    exp: Experiment,
-    q0: np.ndarray,
-    dynamics: JointDynamics,
-    mode: str = "computed_torque",
-    robot_name: str = DEFAULT_ROBOT,
-    keep_series: bool = False,
-    rig: SweepRig | None = None,
-) -> ExperimentResult:
-    """Simulate one experiment on the arm and measure its lines (a saturated stepped sine
-    again at half the amplitude, up to ``exp.retries`` times)."""
+def run_experiment(exp: Experiment, arm: SweepArm, keep_series: bool = False) -> ExperimentResult:
+    """Simulate one experiment on ``arm`` and measure its lines (a saturated stepped sine again
+    at half the amplitude, up to ``exp.retries`` times)."""
     t0 = time.perf_counter()
-    out = simulate_experiment(exp, q0, dynamics, mode, robot_name, rig)
+    out = simulate_experiment(exp, arm)
     for _ in range(exp.retries if exp.kind == "sine" else 0):
         if not out[2]:
             break
         exp = dataclasses.replace(exp, amps=tuple(0.5 * a for a in exp.amps))
-        out = simulate_experiment(exp, q0, dynamics, mode, robot_name, rig)
+        out = simulate_experiment(exp, arm)
     du, y, saturated = out[:3]
     s = exp.measure_start
     freqs, H, H_std, dist = analyse(exp, y[s:], du[s:])
@@ -556,9 +552,7 @@ def run_experiment(
 def run_experiment_task(task: tuple, threads: int) -> ExperimentResult:
     """A runner task (:mod:`cobot_drill.run.backends`): one experiment, measured; with
     ``keep_series`` its reference and response time series ride along (for a recording)."""
-    exp, q0, dynamics, mode, robot_name, keep_series, *rest = task
-    return run_experiment(exp, q0, dynamics, mode, robot_name, keep_series,
-                          rest[0] if rest else None)  # fmt: skip
+    return run_experiment(*task)
 
 
 def run_sweep(
@@ -596,7 +590,8 @@ def run_sweep(
         if progress is not None and (done == total or done % max(1, total // 5) == 0):
             progress(f"{done}/{total} runs measured, {time.perf_counter() - t_start:.1f} s elapsed")
 
-    tasks = [(exps[k], q0, dynamics, mode, robot_name, keep_series, rig) for k in order]
+    arm = SweepArm(q0, dynamics, mode, robot_name, rig)
+    tasks = [(exps[k], arm, keep_series) for k in order]
     out = backend.map(run_experiment_task, tasks, tell)
     by_exp = dict(zip(order, out, strict=True))
     results: dict[int, list[ExperimentResult]] = {j: [] for j in config.joints}

@@ -16,6 +16,7 @@ from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.control.jpc import RATE_HZ, JointDynamics
 from cobot_drill.identification.sweep import (
     Experiment,
+    SweepArm,
     SweepResult,
     analyse,
     plan_experiments,
@@ -40,16 +41,10 @@ class ExperimentSeries:
     H: np.ndarray  # analyse() of this run at the experiment's lines
 
 
-def experiment_series(
-    exp: Experiment,
-    q0: np.ndarray,
-    dynamics: JointDynamics,
-    mode: str,
-    robot_name: str = DEFAULT_ROBOT,
-) -> ExperimentSeries:
+def experiment_series(exp: Experiment, arm: SweepArm) -> ExperimentSeries:
     """Simulate one experiment exactly as the sweep does
     (:func:`~cobot_drill.identification.sweep.simulate_experiment`), keeping its time series."""
-    du, y, _ = simulate_experiment(exp, q0, dynamics, mode, robot_name)
+    du, y, _ = simulate_experiment(exp, arm)
     s = exp.measure_start
     _, H, _, _ = analyse(exp, y[s:], du[s:])
     return ExperimentSeries(exp, du, y, H)
@@ -82,22 +77,13 @@ def record_sweep(
     budget = torque_budget(load_named_robot(robot_name), sweep.q0)
     exps = plan_experiments(sweep.config, sweep.q0, dynamics, q_lower, q_upper, budget)
     workers = max(1, min(sweep.config.workers or (os.cpu_count() or 1), len(exps)))
+    arm = SweepArm(sweep.q0, dynamics, mode, robot_name)
     if workers == 1:
-        series = [experiment_series(e, sweep.q0, dynamics, mode, robot_name) for e in exps]
+        series = [experiment_series(e, arm) for e in exps]
     else:
         ctx = multiprocessing.get_context("spawn")
         with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            n = len(exps)
-            series = list(
-                pool.map(
-                    experiment_series,
-                    exps,
-                    [sweep.q0] * n,
-                    [dynamics] * n,
-                    [mode] * n,
-                    [robot_name] * n,
-                )
-            )
+            series = list(pool.map(experiment_series, exps, [arm] * len(exps)))
     joints = sorted({s.exp.joint for s in series})
     rec = open_recording(Path(path), recording_id, sweep_blueprint(joints))
     # per joint, its experiments from the lowest frequency (darkest) to the highest (lightest)
