@@ -85,17 +85,8 @@ def main(a: argparse.Namespace) -> int:
             if i % 9 == 0 or i == n:
                 print(f"  {i}/{n} sets done ({time.perf_counter() - t0:.0f} s)", flush=True)
 
-        rob = run_robustness(
-            variants,
-            human,
-            config,
-            material,
-            seeds,
-            a.reps,
-            backend,
-            cli.progress(every_ninth),
-            controller=spec,
-        )
+        study = RobustnessStudy(variants, human, config, material, seeds, a.reps, controller=spec)
+        rob = run_robustness(study, backend, cli.progress(every_ninth))
         record = {"operator": human, "trial": config, "material": material,
                   "variants_file": a.variants, "seeds": seeds, "reps": a.reps,
                   "backend": a.backend, "workers": a.workers, "controller": spec,
@@ -150,7 +141,12 @@ if __name__ == "__main__":
 
 from cobot_drill.experiments.trial import load_trial_config
 from cobot_drill.experiments.variants import load_variants
-from cobot_drill.report.findings import format_verdicts, run_robustness, write_robustness
+from cobot_drill.report.findings import (
+    RobustnessStudy,
+    format_verdicts,
+    run_robustness,
+    write_robustness,
+)
 from cobot_drill.report.mechanism import run_mechanism, write_mechanism
 from cobot_drill.world.human import load_human
 from cobot_drill.world.workpiece import load_material

@@ -17,6 +17,7 @@ from cobot_drill.report.findings import (
     FINDINGS,
     SETS,
     RobustnessRun,
+    RobustnessStudy,
     contrast,
     format_table,
     robustness_table,
@@ -134,10 +135,8 @@ def test_the_runner_maps_every_variant_set_and_seed(robot):
     trial = dataclasses.replace(load_trial_config(), max_duration_s=0.4)
     variants = load_variants()[:2]
     seen = []
-    run = run_robustness(
-        variants, load_human(), trial, load_material(), seeds=(0, 1), reps=2,
-        progress=lambda i, n: seen.append((i, n)),
-    )  # fmt: skip
+    study = RobustnessStudy(variants, load_human(), trial, load_material(), seeds=(0, 1), reps=2)
+    run = run_robustness(study, progress=lambda i, n: seen.append((i, n)))
     assert seen[-1] == (12, 12)
     assert set(run.metrics) == {(v.name, s) for v in variants for s in SETS}
     for ms in run.metrics.values():
@@ -195,8 +194,9 @@ def test_the_controller_file_reaches_every_trial_of_the_runner(monkeypatch):
     from cobot_drill.report import findings
 
     spec = dataclasses.replace(load_controller_spec(), admittance_rate_hz=250.0)
-    tasks = findings.robustness_tasks(load_variants()[:1], load_human(), load_trial_config(),
-                                      load_material(), (0,), 1, controller=spec)  # fmt: skip
+    study = findings.RobustnessStudy(load_variants()[:1], load_human(), load_trial_config(),
+                                     load_material(), (0,), 1, controller=spec)  # fmt: skip
+    tasks = study.tasks()
     assert len(tasks) == 3 and all(t.controller == spec for t in tasks)
     seen = []
 

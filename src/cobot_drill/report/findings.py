@@ -178,47 +178,41 @@ class RobustnessRun:
     backend: str
 
 
-def robustness_tasks(
-    variants: Sequence[OperatorVariant],
-    human: HumanParams,
-    trial: TrialConfig,
-    material: Material,
-    seeds: Sequence[int] = (0, 1, 2),
-    reps: int = 4,
-    robot: str = DEFAULT_ROBOT,
-    controller: ControllerSpec | None = None,
-) -> list[SetTask]:
-    """One task per variant, set (I-III of ``paper_sets.toml``) and seed, in that order."""
-    sets = load_sets()
-    out = []
-    for v in variants:
-        h, t = v.apply(human, trial)
-        for name in SETS:
-            s = sets[name]
-            for seed in seeds:
-                out.append(
-                    SetTask(
-                        v.name, name, s.m, s.b, int(seed), reps, h, t, material, robot, controller
-                    )
-                )
-    return out
+@dataclasses.dataclass(frozen=True, eq=False)
+class RobustnessStudy:
+    """Sets I-III of ``paper_sets.toml`` for every operator variant and seed, ``reps`` trials
+    each (``controller`` None: scenarios/controller.toml)."""
+
+    variants: Sequence[OperatorVariant]
+    human: HumanParams
+    trial: TrialConfig
+    material: Material
+    seeds: Sequence[int] = (0, 1, 2)
+    reps: int = 4
+    robot: str = DEFAULT_ROBOT
+    controller: ControllerSpec | None = None
+
+    def tasks(self) -> list[SetTask]:
+        """One task per variant, set and seed, in that order."""
+        sets, out = load_sets(), []
+        for v in self.variants:
+            h, t = v.apply(self.human, self.trial)
+            for name in SETS:
+                s = sets[name]
+                for seed in self.seeds:
+                    task = (v.name, name, s.m, s.b, int(seed), self.reps, h, t, self.material)
+                    out.append(SetTask(*task, self.robot, self.controller))
+        return out
 
 
 def run_robustness(
-    variants: Sequence[OperatorVariant],
-    human: HumanParams,
-    trial: TrialConfig,
-    material: Material,
-    seeds: Sequence[int] = (0, 1, 2),
-    reps: int = 4,
+    study: RobustnessStudy,
     backend: Backend | None = None,
     progress: Callable[[int, int], None] | None = None,
-    robot: str = DEFAULT_ROBOT,
-    controller: ControllerSpec | None = None,
 ) -> RobustnessRun:
-    """Run every variant x set x seed (``reps`` trials each) on ``backend`` (default: local)."""
+    """Run every variant x set x seed of ``study`` on ``backend`` (default: local)."""
     backend = backend or LocalBackend()
-    tasks = robustness_tasks(variants, human, trial, material, seeds, reps, robot, controller)
+    tasks = study.tasks()
     t0 = time.perf_counter()
     results = map_set_tasks(backend, tasks, progress)
     wall = time.perf_counter() - t0
@@ -226,9 +220,9 @@ def run_robustness(
     for task, ms in zip(tasks, results, strict=True):
         metrics.setdefault((task.variant, task.set_name), []).extend(ms)
     return RobustnessRun(
-        tuple(variants),
-        tuple(int(s) for s in seeds),
-        reps,
+        tuple(study.variants),
+        tuple(int(s) for s in study.seeds),
+        study.reps,
         {k: tuple(v) for k, v in metrics.items()},
         wall,
         backend.name,

@@ -18,6 +18,7 @@ from cobot_drill.report.compare import (
 )
 from cobot_drill.report.findings import (
     RobustnessRun,
+    RobustnessStudy,
     Verdict,
     robustness_table,
     run_robustness,
@@ -55,9 +56,8 @@ def compute(ctx: Context) -> Result:
     if cfg.robust_variants is not None:
         variants = variants[: cfg.robust_variants]
     backend = make_backend("process", 0)
-    rob = run_robustness(
-        variants, human, trial_cfg, material, cfg.robust_seeds, cfg.robust_reps, backend
-    )
+    study = RobustnessStudy(variants, human, trial_cfg, material, cfg.robust_seeds, cfg.robust_reps)
+    rob = run_robustness(study, backend)
     mech = run_mechanism(
         human, trial_cfg, material, seed=cfg.seed, reps=cfg.mechanism_reps, backend=backend
     )
