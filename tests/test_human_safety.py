@@ -249,6 +249,25 @@ def test_a_loop_stops_once_and_the_others_go_on():
     ]
 
 
+def test_with_two_axes_each_axis_and_their_norm_are_watched():
+    """No robot (the monitor alone, this file's limits), axes = 2, four loops: a force beyond
+    the limit on axis 2 names the axis, a joint's torque no axis, 120 N on both axes (169.7 N
+    over them) stops as a norm, the fourth runs on; a stopped loop stops once."""
+    mon = SafetyMonitor(SafetyLimits(), 500.0, TAU_MAX, QD_MAX, NAMES, batch=4, axes=2)
+    F = np.array([[0.0, 160.0], [0.0, 0.0], [120.0, 120.0], [100.0, 100.0]])
+    tau = np.zeros((4, 7))
+    tau[1, 3] = 2.0 * TAU_MAX[3]
+    new = mon.step(np.zeros((4, 2)), F, tau, np.zeros((4, 7)))
+    assert new.tolist() == [True, True, True, False]
+    force, torque, norm = mon.stops[:3]
+    assert force.reason is StopReason.INTERACTION_FORCE
+    assert force.detail == "|F_int| 160.0 N beyond 150 N along task axis 2 of 2"
+    assert torque.reason is StopReason.TORQUE_LIMIT and "axis" not in torque.detail
+    assert norm.reason is StopReason.INTERACTION_FORCE
+    assert norm.detail == "|F_int| 169.7 N beyond 150 N over the 2 axes"
+    assert not mon.step(np.zeros((4, 2)), F, tau, np.zeros((4, 7))).any()
+
+
 def _oscillate(mon: SafetyMonitor, amp: np.ndarray, f_hz: float = 8.0):
     t = np.arange(amp.size) / 500.0
     for ti, a in zip(t, amp, strict=True):

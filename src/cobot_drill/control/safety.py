@@ -112,6 +112,12 @@ def _weakest_joint(limit: np.ndarray, per_unit: np.ndarray) -> tuple[float, int]
     return float(bound[i]), i
 
 
+def _fill(rows: np.ndarray, a: np.ndarray, r: int) -> np.ndarray:
+    """``rows`` (B·r, ...) from ``a``: (B, r) one value per axis, or (B, n) on each axis's row."""
+    rows.reshape((-1, r) + rows.shape[1:])[...] = a if rows.ndim == 1 else a[:, None, :]
+    return rows
+
+
 #: Stops of the joints' limits: the same on every task axis's row (no axis to name).
 _JOINT_REASONS = (StopReason.TORQUE_LIMIT, StopReason.JOINT_SPEED)
 
@@ -202,39 +208,42 @@ class SafetyMonitor:
         """One sample: ``v_tcp``, ``F_int`` (B,), with r > 1 (B, r); ``tau_abs``, ``qd_abs``
         (B, n): the largest since the last. Returns the mask (B,) of the loops that stopped now
         (:attr:`stops`), or the shared read-only :attr:`no_stop`."""
-        if self.axes == 1:
-            new = self._step_rows(v_tcp, F_int, tau_abs, qd_abs)
-            return self.no_stop if new is None else new
-        B, r = self.batch, self.axes
-        v, F, tau, qd = self._rows
-        v.reshape(B, r)[...] = v_tcp
-        F.reshape(B, r)[...] = F_int
-        if tau_abs is not None:
-            tau.reshape(B, r, -1)[...] = tau_abs[:, None, :]
-        if qd_abs is not None:
-            qd.reshape(B, r, -1)[...] = qd_abs[:, None, :]
-        rows = self._step_rows(
-            v, F, None if tau_abs is None else tau, None if qd_abs is None else qd
-        )
+        x = (v_tcp, F_int, tau_abs, qd_abs)
+        if self.axes > 1:  # a row per axis, the joints' values on every row
+            rows = zip(x, self._rows, strict=True)
+            x = tuple(
+                None if a is None or not row.size else _fill(row, a, self.axes) for a, row in rows
+            )
+        new = None
+        if self._all_within(*x):
+            self._window[self._n] = x[0]
+        else:
+            new = self._instantaneous(*x)
+        self._n += 1
+        if self._n == self.window_n:
+            if new is None:
+                new = np.zeros(len(self._row_stopped), dtype=bool)
+            self._window_end(new)
+        if new is not None:
+            self._row_stopped |= new
+        if self.axes > 1:
+            new = self._loops(new, v_tcp, F_int)
+        return self.no_stop if new is None else new
+
+    def _loops(self, rows: np.ndarray | None, v: np.ndarray, F: np.ndarray) -> np.ndarray | None:
+        """The loops (B,) stopped now (None: none) by their rows (the first row stopped names the
+        stop) or by the TCP speed and |F_int| (B, r) over the r axes (each axis within its
+        limit, obliquely up to √r times them; summed in one order in any batch)."""
+        lim, B, r = self.limits, self.batch, self.axes
         new = np.zeros(B, dtype=bool)
         if rows is not None:
             for i in np.flatnonzero(rows.reshape(B, r).any(axis=1) & ~self.stopped):
-                a = int(np.flatnonzero(rows[i * r : (i + 1) * r])[0])  # the first axis names it
+                a = int(np.flatnonzero(rows[i * r : (i + 1) * r])[0])
                 stop = self._row_stops[i * r + a]
                 if stop.reason not in _JOINT_REASONS:
                     stop = Stop(stop.reason, f"{stop.detail} along task axis {a + 1} of {r}")
                 self.stops[i] = stop
                 new[i] = True
-        self._norms(v_tcp, F_int, new)
-        if not new.any():
-            return self.no_stop
-        self.stopped |= new
-        return new
-
-    def _norms(self, v: np.ndarray, F: np.ndarray, new: np.ndarray) -> None:
-        """The TCP speed and |F_int| (B, r) over the r axes against their limits (each axis
-        within its limit, obliquely up to √r times them); summed in one order in any batch."""
-        lim, r = self.limits, self.axes
         speed = np.sqrt(sum(v[:, a] * v[:, a] for a in range(r)))
         force = np.sqrt(sum(F[:, a] * F[:, a] for a in range(r)))
         over = (speed > lim.max_tcp_speed_m_per_s) | (force > lim.max_F_int_N)
@@ -246,27 +255,9 @@ class SafetyMonitor:
                 what = f"|F_int| {force[i]:.1f} N beyond {lim.max_F_int_N:g} N"
                 self.stops[i] = Stop(StopReason.INTERACTION_FORCE, f"{what} over the {r} axes")
             new[i] = True
-
-    def _step_rows(
-        self,
-        v_tcp: np.ndarray,
-        F_int: np.ndarray,
-        tau_abs: np.ndarray | None,
-        qd_abs: np.ndarray | None,
-    ) -> np.ndarray:
-        """:meth:`step` on the rows (R,): the mask of the rows that stopped now (None: none)."""
-        new = None
-        if self._all_within(v_tcp, F_int, tau_abs, qd_abs):
-            self._window[self._n] = v_tcp
-        else:
-            new = self._instantaneous(v_tcp, F_int, tau_abs, qd_abs)
-        self._n += 1
-        if self._n == self.window_n:
-            if new is None:
-                new = np.zeros(len(self._row_stopped), dtype=bool)
-            self._window_end(new)
-        if new is not None:
-            self._row_stopped |= new
+        if not new.any():
+            return None
+        self.stopped |= new
         return new
 
     def _all_within(
