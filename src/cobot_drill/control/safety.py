@@ -123,14 +123,11 @@ _JOINT_REASONS = (StopReason.TORQUE_LIMIT, StopReason.JOINT_SPEED)
 
 
 class SafetyMonitor:
-    """Checks one admittance sample of B loops at a time (rate ``fs_hz``); ``tau_max`` [N*m],
-    ``qd_max`` [rad/s] (n,) or None (not checked); ``axes`` r watched task axes per loop.
+    """B loops, a sample at a time (``fs_hz``); ``tau_max`` [N*m], ``qd_max`` [rad/s] (n,) or None.
 
-    Every sample: one comparison of all watched values against their limits (NaN fails it), the
-    per-loop checks only when it fails. At each window's end its TCP speeds are high-passed in one
-    ``lfilter`` call, the state carried (the same numbers as :func:`oscillation_window_rms`).
-    With r > 1 loop i's axes are rows i·r … i·r + r − 1, each checked as a loop of its own (the
-    first row stopped names the loop's stop), and the TCP speed and |F_int| over the r axes too.
+    ``axes`` r: loop i's axes are rows i·r … i·r + r − 1, each checked, and their norms. Every
+    sample one comparison of all rows with their limits (NaN fails it), the per-row checks only
+    when it fails; the oscillation windows as :func:`oscillation_window_rms`.
     """
 
     def __init__(

@@ -328,10 +328,9 @@ class Safety(Block):
 class Admittance(Block):
     """H → Y → integration (:class:`~cobot_drill.control.admittance.AdmittanceController`).
 
-    ``stop_on_safety``: a stopped loop ramps v_ref linearly to zero over ``stop_ramp_s``, then
-    holds (else the safety layer only reports). ``modes`` (one loop): the pair is
-    ``modes[admittance_mode]``, switched bumplessly at the sample after a change. With r > 1
-    admittance-controlled task axes it reads F_int_axes and writes the ``*_axes`` signals.
+    ``stop_on_safety``: a stopped loop's v_ref ramps to 0 over ``stop_ramp_s`` [s] (False: none).
+    ``modes`` (one loop): the pair ``modes[admittance_mode]``, switched bumplessly next sample.
+    With r > 1 free task axes: F_int_axes in, the ``*_axes`` signals out.
     """
 
     rate = Rate.SAMPLE
