@@ -112,13 +112,22 @@ def _weakest_joint(limit: np.ndarray, per_unit: np.ndarray) -> tuple[float, int]
     return float(bound[i]), i
 
 
-class SafetyMonitor:
-    """Checks one admittance sample of B loops at a time (rate ``fs_hz``); ``tau_max`` [N*m],
-    ``qd_max`` [rad/s] (n,) or None (not checked).
+def _fill(rows: np.ndarray, a: np.ndarray, r: int) -> np.ndarray:
+    """``rows`` (B·r, ...) from ``a``: (B, r) one value per axis, or (B, n) on each axis's row."""
+    rows.reshape((-1, r) + rows.shape[1:])[...] = a if rows.ndim == 1 else a[:, None, :]
+    return rows
 
-    Every sample: one comparison of all watched values against their limits (NaN fails it), the
-    per-loop checks only when it fails. At each window's end its TCP speeds are high-passed in one
-    ``lfilter`` call, the state carried (the same numbers as :func:`oscillation_window_rms`).
+
+#: Stops of the joints' limits: the same on every task axis's row (no axis to name).
+_JOINT_REASONS = (StopReason.TORQUE_LIMIT, StopReason.JOINT_SPEED)
+
+
+class SafetyMonitor:
+    """B loops, a sample at a time (``fs_hz``); ``tau_max`` [N*m], ``qd_max`` [rad/s] (n,) or None.
+
+    ``axes`` r: loop i's axes are rows i·r … i·r + r − 1, each checked, and their norms. Every
+    sample one comparison of all rows with their limits (NaN fails it), the per-row checks only
+    when it fails; the oscillation windows as :func:`oscillation_window_rms`.
     """
 
     def __init__(
@@ -129,17 +138,19 @@ class SafetyMonitor:
         qd_max: np.ndarray | None = None,
         joint_names: tuple[str, ...] = (),
         batch: int = 1,
+        axes: int = 1,
     ):
         self.limits = limits
         self.dt = 1.0 / fs_hz
-        self.batch = B = int(batch)
+        self.batch, self.axes = int(batch), int(axes)
+        R = self.batch * self.axes  # rows
         self.window_n = max(1, round(limits.osc_window_s * fs_hz))
         self.tau_max = None if tau_max is None else np.asarray(tau_max, dtype=float)
         self.qd_max = None if qd_max is None else np.asarray(qd_max, dtype=float)
         self.joint_names = tuple(joint_names)
         self._hp_b, self._hp_a = oscillation_highpass(fs_hz)
-        self._window = np.zeros((self.window_n, B))  # the window's TCP speeds [m/s]
-        # The watched values of a sample side by side, (B, 2 + 2n): v, F_int, |tau|, |qd|.
+        self._window = np.zeros((self.window_n, R))  # the window's TCP speeds [m/s]
+        # The watched values of a sample side by side, (R, 2 + 2n): v, F_int, |tau|, |qd|.
         n = max([len(x) for x in (self.tau_max, self.qd_max) if x is not None], default=0)
         inf = np.full(n, np.inf)
         limit_row = np.concatenate(
@@ -149,34 +160,39 @@ class SafetyMonitor:
                 inf if self.qd_max is None else self.qd_max,
             )
         )
-        self._limit = np.tile(limit_row, (B, 1))
-        self._watch = np.zeros((B, 2 + 2 * n))
-        self._watch_abs = np.zeros((B, 2 + 2 * n))
-        self._within = np.zeros((B, 2 + 2 * n), dtype=bool)
-        self._zero_joints = np.zeros((B, n))
-        self._inputs: tuple = ()  # the arrays of the last call and their (B, k) views
+        self._limit = np.tile(limit_row, (R, 1))
+        self._watch = np.zeros((R, 2 + 2 * n))
+        self._watch_abs = np.zeros((R, 2 + 2 * n))
+        self._within = np.zeros((R, 2 + 2 * n), dtype=bool)
+        self._zero_joints = np.zeros((R, n))
+        self._inputs: tuple = ()  # the arrays of the last call and their (R, k) views
+        self._rows = (np.zeros(R), np.zeros(R), np.zeros((R, n)), np.zeros((R, n)))
         #: What :meth:`step` returns when no loop stopped: a shared, read-only mask of zeros.
-        self.no_stop = np.zeros(B, dtype=bool)
+        self.no_stop = np.zeros(self.batch, dtype=bool)
         self.no_stop.setflags(write=False)
         self.reset()
 
     def reset(self) -> None:
-        B = self.batch
-        self._zi = np.zeros((len(self._hp_a) - 1, B))
+        B, R = self.batch, self.batch * self.axes
+        self._zi = np.zeros((len(self._hp_a) - 1, R))
         self._n = 0
-        self._last_rms = np.full(B, np.inf)
-        self._growing = np.zeros(B, dtype=int)
-        self._loud = np.zeros(B, dtype=int)
-        self.osc_rms = np.zeros(B)
+        self._last_rms = np.full(R, np.inf)
+        self._growing = np.zeros(R, dtype=int)
+        self._loud = np.zeros(R, dtype=int)
+        self.osc_rms = np.zeros(R)
         self.stopped = np.zeros(B, dtype=bool)
         self.stops: list[Stop | None] = [None] * B
+        self._row_stopped, self._row_stops = self.stopped, self.stops
+        if self.axes > 1:
+            self._row_stopped = np.zeros(R, dtype=bool)
+            self._row_stops = [None] * R
 
     def _joint(self, i: int) -> str:
         return self.joint_names[i] if i < len(self.joint_names) else f"joint {i + 1}"
 
     def _stop(self, i: int, reason: StopReason, detail: str, new: np.ndarray) -> None:
-        if not self.stopped[i] and not new[i]:
-            self.stops[i] = Stop(reason, detail)
+        if not self._row_stopped[i] and not new[i]:
+            self._row_stops[i] = Stop(reason, detail)
             new[i] = True
 
     def step(
@@ -186,20 +202,59 @@ class SafetyMonitor:
         tau_abs: np.ndarray | None = None,
         qd_abs: np.ndarray | None = None,
     ) -> np.ndarray:
-        """One sample (``tau_abs``, ``qd_abs``: the largest since the last); returns the mask (B,)
-        of the loops that stopped now (:attr:`stops`), or the shared read-only :attr:`no_stop`."""
-        if self._all_within(v_tcp, F_int, tau_abs, qd_abs):
-            new = self.no_stop
-            self._window[self._n] = v_tcp
+        """One sample: ``v_tcp``, ``F_int`` (B,), with r > 1 (B, r); ``tau_abs``, ``qd_abs``
+        (B, n): the largest since the last. Returns the mask (B,) of the loops that stopped now
+        (:attr:`stops`), or the shared read-only :attr:`no_stop`."""
+        x = (v_tcp, F_int, tau_abs, qd_abs)
+        if self.axes > 1:  # a row per axis, the joints' values on every row
+            rows = zip(x, self._rows, strict=True)
+            x = tuple(
+                None if a is None or not row.size else _fill(row, a, self.axes) for a, row in rows
+            )
+        new = None
+        if self._all_within(*x):
+            self._window[self._n] = x[0]
         else:
-            new = self._instantaneous(v_tcp, F_int, tau_abs, qd_abs)
+            new = self._instantaneous(*x)
         self._n += 1
         if self._n == self.window_n:
-            if new is self.no_stop:
-                new = np.zeros(self.batch, dtype=bool)
+            if new is None:
+                new = np.zeros(len(self._row_stopped), dtype=bool)
             self._window_end(new)
-        if new is not self.no_stop:
-            self.stopped |= new
+        if new is not None:
+            self._row_stopped |= new
+        if self.axes > 1:
+            new = self._loops(new, v_tcp, F_int)
+        return self.no_stop if new is None else new
+
+    def _loops(self, rows: np.ndarray | None, v: np.ndarray, F: np.ndarray) -> np.ndarray | None:
+        """The loops (B,) stopped now (None: none) by their rows (the first row stopped names the
+        stop) or by the TCP speed and |F_int| (B, r) over the r axes (each axis within its
+        limit, obliquely up to √r times them; summed in one order in any batch)."""
+        lim, B, r = self.limits, self.batch, self.axes
+        new = np.zeros(B, dtype=bool)
+        if rows is not None:
+            for i in np.flatnonzero(rows.reshape(B, r).any(axis=1) & ~self.stopped):
+                a = int(np.flatnonzero(rows[i * r : (i + 1) * r])[0])
+                stop = self._row_stops[i * r + a]
+                if stop.reason not in _JOINT_REASONS:
+                    stop = Stop(stop.reason, f"{stop.detail} along task axis {a + 1} of {r}")
+                self.stops[i] = stop
+                new[i] = True
+        speed = np.sqrt(sum(v[:, a] * v[:, a] for a in range(r)))
+        force = np.sqrt(sum(F[:, a] * F[:, a] for a in range(r)))
+        over = (speed > lim.max_tcp_speed_m_per_s) | (force > lim.max_F_int_N)
+        for i in np.flatnonzero(over & ~self.stopped & ~new):
+            if speed[i] > lim.max_tcp_speed_m_per_s:
+                what = f"TCP speed {speed[i]:.3f} m/s beyond {lim.max_tcp_speed_m_per_s:g} m/s"
+                self.stops[i] = Stop(StopReason.TCP_SPEED, f"{what} over the {r} axes")
+            else:
+                what = f"|F_int| {force[i]:.1f} N beyond {lim.max_F_int_N:g} N"
+                self.stops[i] = Stop(StopReason.INTERACTION_FORCE, f"{what} over the {r} axes")
+            new[i] = True
+        if not new.any():
+            return None
+        self.stopped |= new
         return new
 
     def _all_within(
@@ -212,11 +267,11 @@ class SafetyMonitor:
         """Every loop finite and within every limit (the common case: nothing to report)."""
         c = self._inputs
         if not (c and c[0] is v_tcp and c[1] is F_int and c[2] is tau_abs and c[3] is qd_abs):
-            # other input arrays than last time: their (B, k) views, made once per array
-            B, zero = self.batch, self._zero_joints
+            # other input arrays than last time: their (R, k) views, made once per array
+            R, zero = len(self._row_stopped), self._zero_joints
             joints = [zero if a is None or lim is None else a
                       for a, lim in ((tau_abs, self.tau_max), (qd_abs, self.qd_max))]  # fmt: skip
-            c = (v_tcp, F_int, tau_abs, qd_abs, (v_tcp.reshape(B, 1), F_int.reshape(B, 1), *joints))
+            c = (v_tcp, F_int, tau_abs, qd_abs, (v_tcp.reshape(R, 1), F_int.reshape(R, 1), *joints))
             self._inputs = c
         np.concatenate(c[4], axis=1, out=self._watch)
         np.abs(self._watch, self._watch_abs)
@@ -230,10 +285,10 @@ class SafetyMonitor:
         tau_abs: np.ndarray | None,
         qd_abs: np.ndarray | None,
     ) -> np.ndarray:
-        """The per-loop checks, in the order of precedence of their reasons; a non-finite TCP
+        """The per-row checks, in the order of precedence of their reasons; a non-finite TCP
         speed enters the oscillation window as 0."""
         lim = self.limits
-        new = np.zeros(self.batch, dtype=bool)
+        new = np.zeros(len(self._row_stopped), dtype=bool)
         bad = ~(np.isfinite(v_tcp) & np.isfinite(F_int))
         for i in np.flatnonzero(bad):
             self._stop(i, StopReason.NON_FINITE, "non-finite TCP speed or F_int", new)
