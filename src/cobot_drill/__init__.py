@@ -23,7 +23,14 @@ loads neither the simulator nor the plotting stack):
 from __future__ import annotations
 
 import importlib
+import os
 from typing import Any
+
+# One OpenBLAS thread unless the user says otherwise (set before NumPy loads OpenBLAS, which reads
+# it once): the loops' matrices are tiny, and idle BLAS threads spin after each threaded call -
+# a set-II trial took 0.33 s of CPU for 0.23 s of wall, and a process pool's workers spun against
+# each other on two cores (README, "Performance").
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from cobot_drill.errors import (
     CobotDrillError,
