@@ -260,3 +260,33 @@ def test_peaks_are_the_samples_running_maxima(robot, dyn):
     peaks = jpc.peaks_buffer.copy()
     jpc.compute(q_ref, q, 2.0 * qd)  # without j_sample: the maxima are left alone
     np.testing.assert_array_equal(jpc.peaks_buffer, peaks)
+
+
+@pytest.mark.parametrize(
+    "robot_name, mode",
+    [("iiwa7", "computed_torque"), ("iiwa7", "pd"), ("panda_physical", "computed_torque")],
+)
+def test_a_held_row_keeps_its_torques(robot_name, mode):
+    """follow([0]) on a batch of two (rigid joints): row 1 is held, its tau_cmd and tau those of
+    its last compute, tick after tick (in PD mode M0·a and on panda_physical the joints'
+    compensation h·c·a + friction were added again to the held torque every tick: iiwa7 PD
+    342.7 N·m, panda_physical 3.08 N·m off after five ticks); row 0 computes on."""
+    from cobot_drill import load_robot
+
+    r = load_robot(robot_name)
+    d = load_joint_dynamics(r.joint_dynamics, r.n_joints)
+    jpc, alone = (JointPositionController(r, d, mode, batch=B) for B in (2, 1))
+    q0 = np.asarray(r.q_nom)
+    jpc.reset(q0)
+    alone.reset(q0)
+    q, qd = np.tile(q0, (2, 1)), np.full((2, r.n_joints), 0.05)
+    for k in range(8):
+        if k == 3:
+            jpc.follow([0])
+            held = jpc.tau_cmd_buffer[1].copy(), jpc.tau_buffer[1].copy()
+        jpc.compute(q + 0.01, q, qd, 0)
+        alone.compute(q[:1] + 0.01, q[:1], qd[:1], 0)
+        np.testing.assert_array_equal(jpc.tau_cmd_buffer[0], alone.tau_cmd_buffer[0])
+        if k >= 3:
+            np.testing.assert_array_equal(jpc.tau_cmd_buffer[1], held[0])
+            np.testing.assert_array_equal(jpc.tau_buffer[1], held[1])

@@ -246,12 +246,15 @@ def _jpc_post(W, P, q, qd, th, thd, law, j_sample):
     """After Pinocchio (τ_cmd holds its torque): the law's terms (rigid joints' armature and
     friction compensation, M0·a in PD mode, the elastic joints' state feedback, feed-forward and
     integral), τ = τ_cmd clipped to ±τ_max (P[0]); ``j_sample`` ≥ 0 (the tick in its sample):
-    the running maxima (:func:`track_peaks`, restarted at 0)."""
+    the running maxima (:func:`track_peaks`, restarted at 0). A held row (live flag 0) keeps
+    its torques."""
     B, n = q.shape
     TC, X = 4 * n, 7 * n
     ACC = X + 6 * n + 1 + (W.shape[1] - 13 * n - 2) // 3 + 2 * n  # rigid: out's a, then v̄
     for b in range(B):
         w = W[b]
+        if w[-1] == 0.0:
+            continue
         for j in range(n):
             t = w[TC + j]
             if law == _CT_PHYSICS:  # P: τ_max, h·c, f_v, f_c, k_c
@@ -665,8 +668,6 @@ class JointPositionController:
             self._live_flag[:] = 0.0
             self._live_flag[live] = 1.0
         _jpc_pre(W, self._map, q_ref, q, qd)
-        if held:
-            self._live_flag[:] = 1.0
         q_rows = self._q_rows
         if self._ct:
             rnea, qd_rows, acc = pin.rnea, self._qd_rows, self._acc_rows
@@ -676,6 +677,8 @@ class JointPositionController:
             for i in live:
                 tau[i][...] = pin.computeGeneralizedGravity(pm, pd, q_rows[i])
         _jpc_post(W, self._P, q, qd, q, qd, self._law, j_sample)
+        if held:
+            self._live_flag[:] = 1.0
 
     @property
     def tau_buffer(self) -> np.ndarray:
