@@ -13,7 +13,6 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 import scipy.linalg
-from numba import njit
 
 from cobot_drill.control.joint_dynamics import (
     JOINT_DYNAMICS_FILE,
@@ -25,6 +24,7 @@ from cobot_drill.control.joint_dynamics import (
 from cobot_drill.control.spec import JPC_RATE_HZ
 from cobot_drill.errors import ConfigError, InputError
 from cobot_drill.model.robot import JointPhysics, RobotModel
+from cobot_drill.run.kernels import kernel
 
 #: Control rate of FRI's joint position controller [Hz].
 RATE_HZ = JPC_RATE_HZ
@@ -201,7 +201,7 @@ def _tf_vectors(dynamics: JointDynamics) -> tuple[np.ndarray, ...]:
 _CT, _CT_PHYSICS, _PD, _ELASTIC = 0, 1, 2, 3  # the laws of _jpc_post
 
 
-@njit(cache=True)
+@kernel
 def _jpc_pre(W, M, q_ref, q, qd):
     """Before Pinocchio: rigid joints θ_des = y + q0, ξ's inputs, ξ' = L ξ on the live rows (the
     map's non-zeros per output, summed in column order: M = [count, columns, values] (m, 1 +
@@ -241,7 +241,7 @@ def _jpc_pre(W, M, q_ref, q, qd):
             w[X + r] = w[OUT + r]
 
 
-@njit(cache=True)
+@kernel
 def _jpc_post(W, P, q, qd, th, thd, law, j_sample):
     """After Pinocchio (τ_cmd holds its torque): the law's terms (rigid joints' armature and
     friction compensation, M0·a in PD mode, the elastic joints' state feedback, feed-forward and
@@ -287,7 +287,7 @@ def _jpc_post(W, P, q, qd, th, thd, law, j_sample):
         track_peaks(W[:, 5 * n : 7 * n], W[:, TC : TC + n], qd, j_sample == 0)
 
 
-@njit(cache=True)
+@kernel
 def track_peaks(peaks, tau_cmd, qd, first):
     """The safety layer's running maxima ``peaks`` (B, 2n) = [max |τ_cmd| [N·m], max |q̇| [rad/s]]
     since the sample's first tick (``first``: they restart here)."""

@@ -12,7 +12,6 @@ from collections.abc import Callable, Sequence
 
 import mujoco
 import numpy as np
-from numba import njit
 
 from cobot_drill import constants as C
 from cobot_drill.analysis.switching import Schedule
@@ -41,6 +40,7 @@ from cobot_drill.loop.scheduler import Block, Bus, Rate
 from cobot_drill.loop.world_blocks import Board, GuideOperator, Operator
 from cobot_drill.model.kinematics import Kinematics
 from cobot_drill.model.robot import RobotModel
+from cobot_drill.run.kernels import kernel
 from cobot_drill.run.quantities import BOARD_TILT
 from cobot_drill.world.arms import ArmBatch, side_by_side
 from cobot_drill.world.excitation import DensityProfile, SpindleParams
@@ -344,7 +344,7 @@ _TARGET_REACHED, _CONTACT, _BREAK_THROUGH = 1, 2, 4
 _DRIVING_P, _PENETRATION_P, _WITHDRAWAL_P, _STOPPED_P = (int(p) for p in TrialPhase)
 
 
-@njit(cache=True)
+@kernel
 def _task_sample(
     mask, t, k, dt, display, alpha, x, F_h, F_int, F_ax, v_ax, x_surface, inv_k_e, world,
     stopped, reached, tau_abs, tau_max, f, s, out, in_contact, saturated, events,

@@ -8,11 +8,11 @@ import math
 
 import numpy as np
 import pinocchio as pin
-from numba import njit
 
 from cobot_drill import constants as C
 from cobot_drill.errors import KinematicsError, ModelError
 from cobot_drill.model.robot import RobotModel
+from cobot_drill.run.kernels import kernel
 
 
 @dataclasses.dataclass(frozen=True)
@@ -160,7 +160,7 @@ class Kinematics:
         return q_new, e
 
 
-@njit(cache=True)
+@kernel
 def _dls_step(J, p_target, R_target, p, R, q, q_lower, q_upper, lam2, q_new, err) -> float:
     """One damped least-squares IK step: ``err`` = (p_t − p, log3(R_t Rᵀ)) [m, rad] at q, then
     ``q_new`` = q + Jᵀ (J Jᵀ + λ² I)⁻¹ err clipped to the limits [rad]; returns |err|, or -1 if

@@ -11,11 +11,11 @@ from collections.abc import Sequence
 
 import mujoco
 import numpy as np
-from numba import njit
 from scipy import signal
 
 from cobot_drill.analysis.settings import Bounds
 from cobot_drill.config import check_params, load_sectioned, param
+from cobot_drill.run.kernels import kernel
 
 
 class Phase(enum.IntEnum):
@@ -149,7 +149,7 @@ N_TREMOR, N_FLUCT, N_LAT = range(3)
 N_NOISE = N_LAT + 2
 
 
-@njit(cache=True)
+@kernel
 def min_jerk(t: float, T: float) -> tuple[float, float]:
     """Normalised minimum-jerk profile s(t) in [0, 1] and its rate [1/s] over duration T."""
     if t <= 0.0:
@@ -162,7 +162,7 @@ def min_jerk(t: float, T: float) -> tuple[float, float]:
     return 10.0 * p3 - 15.0 * p4 + 6.0 * p5, (30.0 * p2 - 60.0 * p3 + 30.0 * p4) / T
 
 
-@njit(cache=True)
+@kernel
 def reach_effort(st, c, i, err, derr, integral, F_vol):
     """One tick of the voluntary reach (docs/operator.md, "Driving") with the parameter block at
     column ``c`` of row ``i``: PID on the felt error ``err`` [m], ``derr`` [m/s], saturated at
@@ -177,7 +177,7 @@ def reach_effort(st, c, i, err, derr, integral, F_vol):
     return integral, F_vol + (F_cmd - F_vol) * dt / st[i, c + C_TAU]
 
 
-@njit(cache=True)
+@kernel
 def _plan(st, ist, i, t):
     """Operator ``i``'s intended position [m] and velocity [m/s] at time ``t`` [s]."""
     phase = ist[i, I_PHASE]
@@ -191,7 +191,7 @@ def _plan(st, ist, i, t):
     return st[i, H_PFROM] + span * s, span * ds
 
 
-@njit(cache=True)
+@kernel
 def _tremor_now(st, ist, noise, i):
     """Operator ``i``'s involuntary force this tick [N]: tremor plus the fluctuation of F_vol."""
     k = ist[i, I_K]
@@ -202,7 +202,7 @@ def _tremor_now(st, ist, noise, i):
     return noise[i, N_TREMOR, k] + noise[i, N_FLUCT, k] * (F if F > 0.0 else -F)
 
 
-@njit(cache=True)
+@kernel
 def _withdraw(st, ist, i, t, x_from):
     """Operator ``i`` starts the pull-back from ``x_from`` [m] at time ``t`` [s]."""
     ist[i, I_PHASE] = _WITHDRAWAL
@@ -213,7 +213,7 @@ def _withdraw(st, ist, i, t, x_from):
     st[i, H_INT] = 0.0
 
 
-@njit(cache=True)
+@kernel
 def _release(st, ist, i):
     """Operator ``i``'s hand lets go of the handle."""
     ist[i, I_REL] = 1
@@ -222,7 +222,7 @@ def _release(st, ist, i):
     st[i, H_FVOL] = 0.0
 
 
-@njit(cache=True)
+@kernel
 def _axial_tick(st, ist, ring, noise, i, x, v, depth_display, in_contact, hole_depth):
     """Operator ``i``'s tick along the axis: the handle's ``x`` [m], ``v`` [m/s] (felt delayed),
     the displayed depth [m] and contact (seen delayed), the hole's depth [m] (a depth-scheduled
@@ -305,7 +305,7 @@ def _axial_tick(st, ist, ring, noise, i, x, v, depth_display, in_contact, hole_d
     return F, reached
 
 
-@njit(cache=True)
+@kernel
 def _lateral_plan(st, i, t):
     """Lateral hand ``i``'s intended ``(e_1, e_2 [m], ė_1, ė_2 [m/s])`` at time ``t`` [s]."""
     s, ds = min_jerk(t, st[i, L_TT])
@@ -313,7 +313,7 @@ def _lateral_plan(st, i, t):
     return a * r, b * r, -a * ds, -b * ds
 
 
-@njit(cache=True)
+@kernel
 def _lateral_tick(st, ist, ring, noise, i, e, de):
     """Lateral hand ``i``'s tick: the offsets ``e`` [m] (2,) from the hole's axis and their rates
     ``de`` [m/s] (felt delayed); writes its force along task axes 1, 2 [N] to ``L_F`` (0 once
@@ -342,7 +342,7 @@ def _lateral_tick(st, ist, ring, noise, i, e, de):
                           + st[i, c + C_BH] * (now[2 + a] - de[a]) + tremor)  # fmt: skip
 
 
-@njit(cache=True)
+@kernel
 def step_operators(st, ist, ring, noise, display, contact, depth, live, w, phase, reached,
                    x_plan, axis, first, last, derive):  # fmt: skip
     """One 1 kHz tick of the ``live`` (B,) operators: in ``st`` the handle along the axis X_IN
