@@ -13,7 +13,6 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 import scipy.linalg
-from numba import njit
 
 from cobot_drill.control.joint_dynamics import (
     JOINT_DYNAMICS_FILE,
@@ -25,6 +24,7 @@ from cobot_drill.control.joint_dynamics import (
 from cobot_drill.control.spec import JPC_RATE_HZ
 from cobot_drill.errors import ConfigError, InputError
 from cobot_drill.model.robot import JointPhysics, RobotModel
+from cobot_drill.run.kernels import kernel
 
 #: Control rate of FRI's joint position controller [Hz].
 RATE_HZ = JPC_RATE_HZ
@@ -201,7 +201,7 @@ def _tf_vectors(dynamics: JointDynamics) -> tuple[np.ndarray, ...]:
 _CT, _CT_PHYSICS, _PD, _ELASTIC = 0, 1, 2, 3  # the laws of _jpc_post
 
 
-@njit(cache=True)
+@kernel
 def _jpc_pre(W, M, q_ref, q, qd):
     """Before Pinocchio: rigid joints θ_des = y + q0, ξ's inputs, ξ' = L ξ on the live rows (the
     map's non-zeros per output, summed in column order: M = [count, columns, values] (m, 1 +
@@ -241,17 +241,20 @@ def _jpc_pre(W, M, q_ref, q, qd):
             w[X + r] = w[OUT + r]
 
 
-@njit(cache=True)
+@kernel
 def _jpc_post(W, P, q, qd, th, thd, law, j_sample):
     """After Pinocchio (τ_cmd holds its torque): the law's terms (rigid joints' armature and
     friction compensation, M0·a in PD mode, the elastic joints' state feedback, feed-forward and
     integral), τ = τ_cmd clipped to ±τ_max (P[0]); ``j_sample`` ≥ 0 (the tick in its sample):
-    the running maxima (:func:`track_peaks`, restarted at 0)."""
+    the running maxima (:func:`track_peaks`, restarted at 0). A held row (live flag 0) keeps
+    its torques."""
     B, n = q.shape
     TC, X = 4 * n, 7 * n
     ACC = X + 6 * n + 1 + (W.shape[1] - 13 * n - 2) // 3 + 2 * n  # rigid: out's a, then v̄
     for b in range(B):
         w = W[b]
+        if w[-1] == 0.0:
+            continue
         for j in range(n):
             t = w[TC + j]
             if law == _CT_PHYSICS:  # P: τ_max, h·c, f_v, f_c, k_c
@@ -284,7 +287,7 @@ def _jpc_post(W, P, q, qd, th, thd, law, j_sample):
         track_peaks(W[:, 5 * n : 7 * n], W[:, TC : TC + n], qd, j_sample == 0)
 
 
-@njit(cache=True)
+@kernel
 def track_peaks(peaks, tau_cmd, qd, first):
     """The safety layer's running maxima ``peaks`` (B, 2n) = [max |τ_cmd| [N·m], max |q̇| [rad/s]]
     since the sample's first tick (``first``: they restart here)."""
@@ -665,8 +668,6 @@ class JointPositionController:
             self._live_flag[:] = 0.0
             self._live_flag[live] = 1.0
         _jpc_pre(W, self._map, q_ref, q, qd)
-        if held:
-            self._live_flag[:] = 1.0
         q_rows = self._q_rows
         if self._ct:
             rnea, qd_rows, acc = pin.rnea, self._qd_rows, self._acc_rows
@@ -676,6 +677,8 @@ class JointPositionController:
             for i in live:
                 tau[i][...] = pin.computeGeneralizedGravity(pm, pd, q_rows[i])
         _jpc_post(W, self._P, q, qd, q, qd, self._law, j_sample)
+        if held:
+            self._live_flag[:] = 1.0
 
     @property
     def tau_buffer(self) -> np.ndarray:
