@@ -484,3 +484,18 @@ def test_operator_defaults_taken_are_named(tmp_path):
     assert "m_h" not in taken and "k_h" not in taken
     assert taken["b_h"] == load_human(str(f)).b_h and "reaction_delay_s" in taken
     assert defaults_taken(HumanParams, "human", "human").keys() <= taken.keys()
+
+
+def test_paper_task_with_own_free_axes_has_no_guide_metrics() -> None:
+    """An own controller freeing y beside x in the paper's task (not the guide task): the trial
+    runs and its metrics leave the guide task's fields empty (they needed its planned path; a
+    (n, 2) x_axes crashed against the 3-D task frame)."""
+    from cobot_drill.control.spec import ControllerSpec
+    from cobot_drill.experiments.api import run_trial
+
+    spec = ControllerSpec(axis_modes=("admittance", "admittance", "held"))
+    r = run_trial(20.0, 900.0, controller=spec, robot=DEFAULT_ROBOT, seed=0)
+    assert r.completed
+    assert r.outcome.log.axes["x_axes"].shape[1] == 2
+    assert r.metrics.lateral_error_at_contact_mm is None
+    assert r.metrics.path_deviation_max_mm is None

@@ -133,7 +133,9 @@ def compute_metrics(outcome: TrialOutcome, rep: int) -> TrialMetrics:
     band = loop_band(outcome.force_filter_cutoff_hz)
     a_v, a_v_rms = oscillation_amplitude(log["v"], outcome.rate_hz, pen, band)
     a_v_bb, _ = oscillation_amplitude(log["v"], outcome.rate_hz, pen, (band[0], None))
-    guide = _guide_metrics(outcome, drive, pen, band) if "x_axes" in log.axes else {}
+    geo = outcome.geometry
+    guided = geo is not None and geo.guided  # not a paper's task with free axes of its own
+    guide = _guide_metrics(outcome, drive, pen, band) if guided else {}
     return TrialMetrics(
         rep=rep,
         hole=outcome.hole,
