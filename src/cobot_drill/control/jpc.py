@@ -242,12 +242,12 @@ def _jpc_pre(W, M, q_ref, q, qd):
 
 
 @kernel
-def _jpc_post(W, P, q, qd, th, thd, law, j_sample):
+def _jpc_post(W, P, q, qd, th, thd, law, j_sample, dt):
     """After Pinocchio (τ_cmd holds its torque): the law's terms (rigid joints' armature and
     friction compensation, M0·a in PD mode, the elastic joints' state feedback, feed-forward and
     integral), τ = τ_cmd clipped to ±τ_max (P[0]); ``j_sample`` ≥ 0 (the tick in its sample):
     the running maxima (:func:`track_peaks`, restarted at 0). A held row (live flag 0) keeps
-    its torques."""
+    its torques. ``dt`` [s]: the tick (an argument: numba's cache keeps a global's old value)."""
     B, n = q.shape
     TC, X = 4 * n, 7 * n
     ACC = X + 6 * n + 1 + (W.shape[1] - 13 * n - 2) // 3 + 2 * n  # rigid: out's a, then v̄
@@ -277,7 +277,7 @@ def _jpc_post(W, P, q, qd, th, thd, law, j_sample):
                 for k in range(5):
                     ff = ff + P[8 + k, j] * w[X + k * n + j]
                 t = t + ff
-                w[X + 5 * n + j] = w[X + 5 * n + j] + DT * (u - q[b, j])
+                w[X + 5 * n + j] = w[X + 5 * n + j] + dt * (u - q[b, j])
                 w[2 * n + j] = u
             w[TC + j] = t
             hi = P[0, j]
@@ -660,7 +660,7 @@ class JointPositionController:
             _jpc_pre(W, self._map, q_ref, q, qd)
             for i, u in enumerate(self._u_rows):
                 tau[i][...] = pin.computeGeneralizedGravity(pm, pd, u)
-            _jpc_post(W, self._P, q, qd, self._th, self._thd, _ELASTIC, j_sample)
+            _jpc_post(W, self._P, q, qd, self._th, self._thd, _ELASTIC, j_sample, DT)
             return
         live = self._live
         held = len(live) != self.batch
@@ -676,7 +676,7 @@ class JointPositionController:
         else:
             for i in live:
                 tau[i][...] = pin.computeGeneralizedGravity(pm, pd, q_rows[i])
-        _jpc_post(W, self._P, q, qd, q, qd, self._law, j_sample)
+        _jpc_post(W, self._P, q, qd, q, qd, self._law, j_sample, DT)
         if held:
             self._live_flag[:] = 1.0
 

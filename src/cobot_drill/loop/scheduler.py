@@ -140,7 +140,7 @@ class Bus:
         return rows
 
     def slot(self, name: str) -> int | None:
-        """The arena row of signal ``name``, or None (not a scalar float made by :meth:`add`)."""
+        """The arena row of signal ``name``, or None (not a scalar float of add or add_rows)."""
         return self._slots.get(name)
 
     def alias(self, name: str, array: np.ndarray, owner: str = "") -> np.ndarray:

@@ -1,4 +1,7 @@
-"""The per-tick numba kernels' decorator (issue 25): compiled once and cached beside the source."""
+"""The per-tick numba kernels' decorator (issue 25): compiled once and cached beside the source.
+
+A kernel reads constants of its own module only, others as arguments: numba freezes a global's
+value at compilation and its cache watches only the kernel's own file."""
 
 from __future__ import annotations
 
