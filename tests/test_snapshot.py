@@ -155,7 +155,9 @@ def test_snapshots_of_a_trial_show_the_scene_plots_and_the_ar_display(robot, tmp
             scale2 = ((x1 - x0 + 1) / hud.HUD_WIDTH) * ((y1 - y0 + 1) / hud.HUD_HEIGHT)
             px = hud.HUD_PX_PER_M * scale2
             target = outcome.target_depth
-            blue = outcome.log["depth"][k] * (hud.BAR_H - 2 * hud.BLUE_INSET) * px
+            # the blue bar is the depth the display shows (hud.blue_bar of shown_depth), which
+            # in withdrawal falls below the hole's as the tip backs out
+            blue = outcome.log["display_depth"][k] * (hud.BAR_H - 2 * hud.BLUE_INSET) * px
             expected = {
                 "RED": (0.010 - target) * hud.BAR_H * px,
                 "WHITE": target * hud.BAR_H * px - blue,
