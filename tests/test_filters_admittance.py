@@ -39,20 +39,21 @@ def test_discrete_filter_equals_lfilter():
 
 
 def test_a_bank_of_filters_runs_each_row_as_lfilter():
-    """Rows with their own coefficients (a batch of admittances) are independent filters."""
+    """Rows with their own coefficients (a batch of admittances) are independent filters, each
+    scipy's lfilter to the last bit (the same recursion, in the same order)."""
     rng = np.random.default_rng(4)
     u = rng.standard_normal((300, 3))
     coeffs = [admittance_digital(m, b, 500.0) for m, b in ((20.0, 900.0), (50.0, 780.0), (1, 5))]
     f = DiscreteFilter(np.array([c[0] for c in coeffs]), np.array([c[1] for c in coeffs]))
     y = np.array([f.step(row).copy() for row in u])
     for i, (bb, aa) in enumerate(coeffs):
-        np.testing.assert_allclose(y[:, i], signal.lfilter(bb, aa, u[:, i]), atol=1e-12)
+        np.testing.assert_array_equal(y[:, i], signal.lfilter(bb / aa[0], aa / aa[0], u[:, i]))
 
 
 @pytest.mark.parametrize("design", ["butterworth", "admittance"])
 def test_a_one_row_filter_is_a_row_of_a_batch_bit_for_bit(design):
-    """The one-row fast path (floats) and the batched path (arrays) are the same computation:
-    equal to the last bit, through a reset at a non-zero input and a coefficient change."""
+    """A one-row filter is a row of a batch (one kernel over the rows): equal to the last bit,
+    through a reset at a non-zero input and a coefficient change."""
     b, a = butterworth_digital(5.0, 500.0, 2) if design == "butterworth" else (
         admittance_digital(20.0, 900.0, 500.0))  # fmt: skip
     one, two = DiscreteFilter(b, a), DiscreteFilter(b, a, batch=2)

@@ -1,5 +1,5 @@
 """The loop's wiring: every write on a declared port, the diagram's order and phases, and each
-one-loop float path of the blocks equal to its row of a batch, bit for bit."""
+one-loop path of the blocks equal to its row of a batch, bit for bit."""
 
 from __future__ import annotations
 
@@ -166,7 +166,7 @@ def _sensor_rows(robot, B: int) -> np.ndarray:
 
 def test_the_one_loop_controller_is_a_row_of_a_batch_bit_for_bit(robot):
     """Sensors, the fault pass-through, the safety layer and the admittance (H, Y, the
-    integrator: floats at B = 1, arrays beyond) of loop 0 alone equal row 0 of a batch of 3."""
+    integrator: each one kernel over the rows) of loop 0 alone equal row 0 of a batch of 3."""
     model, base = _sensor_rows(robot, 3)
     rng = np.random.default_rng(1)
     steps = [base + rng.normal(0.0, 1e-3, base.shape) * np.abs(base) for _ in range(120)]

@@ -14,6 +14,7 @@ from cobot_drill.config import check_params, param
 from cobot_drill.control.filters import DiscreteFilter, admittance_digital, butterworth_digital
 from cobot_drill.control.spec import ControllerSpec, Vector3
 from cobot_drill.errors import InputError
+from cobot_drill.run.kernels import kernel
 from cobot_drill.run.quantities import ADMITTANCE_DAMPING, ADMITTANCE_MASS
 
 
@@ -105,10 +106,7 @@ class AdmittanceController:
         self.x_ref = np.zeros(B)
         self.v_ref = np.zeros(B)
         self.F_filt = np.zeros(B)
-        self._dt = np.full(B, self.dt)
-        self._dx, self._x_next = np.zeros(B), np.zeros(B)
         self._f_modal, self._v_modal = np.zeros(B), np.zeros(B)
-        self._one = B == 1
 
     def _modes(self, p: AdmittancePair | CartesianPair):
         """(W or None, m_i, b_i) of one loop on the free axes."""
@@ -161,11 +159,12 @@ class AdmittanceController:
             fm.reshape(shape)[...] = np.einsum("lji,lj->li", W, self.F_filt.reshape(shape))
             self.Y.step(fm, out=vm)
             self.v_ref.reshape(shape)[...] = np.einsum("lij,lj->li", W, vm.reshape(shape))
-        if self._one:  # one loop: the same two operations on floats
-            xr = self.x_ref
-            xr[0] = xr.item(0) + self.v_ref.item(0) * self.dt
-            return xr
-        np.multiply(self.v_ref, self._dt, self._dx)
-        np.add(self.x_ref, self._dx, self._x_next)
-        self.x_ref[...] = self._x_next
+        _integrate(self.x_ref, self.v_ref, self.dt)
         return self.x_ref
+
+
+@kernel
+def _integrate(x_ref, v_ref, dt):
+    """x_ref ← x_ref + v_ref dt [m] on every row (v_ref: this sample's)."""
+    for i in range(x_ref.shape[0]):
+        x_ref[i] = x_ref[i] + v_ref[i] * dt

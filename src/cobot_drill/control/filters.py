@@ -8,6 +8,7 @@ from scipy import signal
 
 from cobot_drill.control.spec import ADMITTANCE_METHODS
 from cobot_drill.errors import InputError
+from cobot_drill.run.kernels import kernel
 
 
 class FilterError(InputError):
@@ -71,20 +72,8 @@ class DiscreteFilter:
         self.a = np.zeros((rows, n))
         self.b[:, : b.shape[1]] = b / a[:, :1]
         self.a[:, : a.shape[1]] = a / a[:, :1]
-        # The step (once per sample; at B = 1 numpy's per-call overhead is its whole cost) uses
-        # only operations on whole contiguous (B,) arrays into a distinct output, numpy's
-        # cheapest: coefficient j of every row is a row of the transposed arrays, and so is
-        # register i (_zt[i]).
-        self._zt = np.zeros((n - 1, rows))
-        self._b_rows = list(self.b.T.copy())
-        self._a_rows = list(self.a.T.copy())
-        self._z_rows = list(self._zt)
+        self._zt = np.zeros((n - 1, rows))  # register i of every row: _zt[i]
         self._y = np.zeros(rows)
-        self._t1, self._t2, self._t3 = np.zeros(rows), np.zeros(rows), np.zeros(rows)
-        # One row: the same recursion on Python floats (IEEE doubles, each operation as numpy's,
-        # in the same order: the same numbers), coefficients as lists, registers in _zt.
-        self._one = rows == 1
-        self._b1, self._a1 = self.b[0].tolist(), self.a[0].tolist()
 
     @property
     def batch(self) -> int:
@@ -118,47 +107,29 @@ class DiscreteFilter:
             raise FilterError("filter coefficients must be finite")
         b, a = b / a[0], a / a[0]
         self.b[i], self.a[i] = b, a
-        for j in range(2):
-            self._b_rows[j][i] = b[j]
-            self._a_rows[j][i] = a[j]
         self._zt[0, i] = b[1] * u_prev - a[1] * y_prev
-        self._b1, self._a1 = self.b[0].tolist(), self.a[0].tolist()
 
     def step(self, u: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Returns y (B,) for u (B,), into ``out`` (not ``u``; default a buffer the next call
-        overwrites): ``y = b0 u + z0``, ``z_i <- (z_{i+1} + b_{i+1} u) - a_{i+1} y``, as lfilter."""
+        overwrites): :func:`_lfilter_step`."""
         y = self._y if out is None else out
-        if self._one:
-            self._step_one(u.item(0), y)
-            return y
-        b, a, z = self._b_rows, self._a_rows, self._z_rows
-        mul, add, sub = np.multiply, np.add, np.subtract
-        nz = len(z)
-        if nz == 0:
-            mul(b[0], u, y)
-            return y
-        t1, t2, t3 = self._t1, self._t2, self._t3
-        mul(b[0], u, t1)
-        add(t1, z[0], y)
-        for i in range(nz - 1):
-            mul(b[i + 1], u, t1)
-            add(z[i + 1], t1, t2)
-            mul(a[i + 1], y, t3)
-            sub(t2, t3, z[i])
-        mul(b[nz], u, t1)
-        mul(a[nz], y, t3)
-        sub(t1, t3, z[nz - 1])
+        _lfilter_step(self.b, self.a, self._zt, u, y)
         return y
 
-    def _step_one(self, u: float, y: np.ndarray) -> None:
-        """:meth:`step` of one row on floats (the same operations in the same order)."""
-        b, a, zt = self._b1, self._a1, self._zt
-        nz = len(b) - 1
+
+@kernel
+def _lfilter_step(b, a, zt, u, y):
+    """One sample of every row r (direct form II transposed, as scipy's lfilter): y = b0 u + z0,
+    z_i ← (z_{i+1} + b_{i+1} u) − a_{i+1} y, the last z ← b_n u − a_n y; ``zt`` (n − 1, rows)."""
+    rows, n = b.shape
+    nz = n - 1
+    for r in range(rows):
+        ur = u[r]
         if nz == 0:
-            y[0] = b[0] * u
-            return
-        yv = b[0] * u + zt.item(0)
+            y[r] = b[r, 0] * ur
+            continue
+        yr = b[r, 0] * ur + zt[0, r]
         for i in range(nz - 1):
-            zt[i, 0] = (zt.item(i + 1) + b[i + 1] * u) - a[i + 1] * yv
-        zt[nz - 1, 0] = b[nz] * u - a[nz] * yv
-        y[0] = yv
+            zt[i, r] = (zt[i + 1, r] + b[r, i + 1] * ur) - a[r, i + 1] * yr
+        zt[nz - 1, r] = b[r, nz] * ur - a[r, nz] * yr
+        y[r] = yr

@@ -52,6 +52,7 @@ from cobot_drill.errors import ConfigError, KinematicsError, SimulationError
 from cobot_drill.loop.scheduler import Block, Bus, Rate
 from cobot_drill.model.kinematics import IKOptions, Kinematics
 from cobot_drill.model.robot import RobotModel
+from cobot_drill.run.kernels import kernel
 from cobot_drill.world.faults import (
     CommandChannel,
     CommandFaults,
@@ -95,40 +96,19 @@ class Sensors(Block):
         self.v = bus.add("v")
 
     def declare(self, bus: Bus) -> None:
-        B = bus.batch
         self._declare_outputs(bus)
-        self._g = np.zeros((B, 6, 2))
-        self._p = np.zeros((B, 3, 2))
-        self._s = np.zeros((B, 2))  # see _sums; columns (flange, handle)
-        self._s_tare = np.zeros((B, 2))  # the sums at the tare
-        self._s01 = np.zeros((B, 2))
-        self._dx, self._dt = np.zeros(B), np.full(B, self.dt)
-        # views made once (numpy's per-call cost dominates at B = 1)
-        g, p, sm, st = self._g, self._p, self._s, self._s_tare
-        self._g_axes, self._g_force, self._p_c = g[:, :3], g[:, 3:], (p[:, 0], p[:, 1], p[:, 2])
-        self._s_int, self._s_h, self._st_int, self._st_h = sm[:, 0], sm[:, 1], st[:, 0], st[:, 1]
+        self._s_tare = np.zeros((bus.batch, 2))  # the sums at the tare (flange, handle)
 
     def connect(self, bus: Bus) -> None:
         self.sd = bus["sensordata"]
-        self._sd_x = self.sd[:, self._a_x]
-        # One loop: the same operations on floats (in the same order: the same numbers).
-        self._one = bus.batch == 1
-        self._sd_row, self._gather_flat = self.sd[0], self._gather.ravel()
 
-    def _sums(self) -> np.ndarray:
-        """``R_a0 f_0 + R_a1 f_1 + R_a2 f_2`` of both sensors (B, 2): minus the force on the tool
-        along the axis (MuJoCo reports the force on the sensor's parent)."""
-        s, (p0, p1, p2) = self._s, self._p_c
-        self.sd.take(self._gather, 1, self._g, "clip")
-        np.multiply(self._g_axes, self._g_force, self._p)
-        np.add(p0, p1, self._s01)
-        np.add(self._s01, p2, s)
-        return s
+    def _sample(self, tare: bool) -> None:
+        _axis_sample(self.sd, self._gather, self._a_x, self._s_tare, self.dt, tare,
+                     self.F_int_true, self.F_h, self.x, self.v)  # fmt: skip
 
     def tare(self) -> None:
         """Zero both force readings at the current state and start the velocity from rest."""
-        self._s_tare[...] = self._sums()
-        self.x[...] = self._sd_x
+        self._sample(True)
 
     @property
     def positions(self) -> np.ndarray:
@@ -136,32 +116,30 @@ class Sensors(Block):
         return self.x
 
     def update(self, k: int, j: int) -> None:
-        if self._one:
-            self._update_one()
-            return
-        self._sums()
-        # F = -(sum) - (-(sum at the tare)) = (sum at the tare) - sum, exactly.
-        np.subtract(self._st_int, self._s_int, self.F_int_true)
-        np.subtract(self._st_h, self._s_h, self.F_h)
-        # v: backward difference of x (the bus still holds the last sample's x).
-        np.subtract(self._sd_x, self.x, self._dx)
-        np.divide(self._dx, self._dt, self.v)
-        self.x[...] = self._sd_x
+        self._sample(False)
 
-    def _update_one(self) -> None:
-        """:meth:`update` of one loop on floats (the operations of :meth:`_sums` and
-        :meth:`update`, in their order)."""
-        a0i, a0h, a1i, a1h, a2i, a2h, f0i, f0h, f1i, f1h, f2i, f2h = self._sd_row.take(
-            self._gather_flat
-        ).tolist()
-        s_int = (a0i * f0i + a1i * f1i) + a2i * f2i
-        s_h = (a0h * f0h + a1h * f1h) + a2h * f2h
-        st = self._s_tare
-        self.F_int_true[0] = st.item(0, 0) - s_int
-        self.F_h[0] = st.item(0, 1) - s_h
-        x_now = self._sd_row.item(self._a_x)
-        self.v[0] = (x_now - self.x.item(0)) / self.dt
-        self.x[0] = x_now
+
+@kernel
+def _axis_sample(sd, gather, a_x, s_tare, dt, tare, F_int, F_h, x, v):
+    """Both sensors' R_a0 f_0 + R_a1 f_1 + R_a2 f_2 (minus the force on the tool along the axis:
+    MuJoCo reports the force on the sensor's parent; ``gather`` (6, 2) their sensordata columns),
+    then F = (the sum at the tare) − sum [N] and v = (x − x_prev)/dt [m/s]; ``tare``: the sums
+    and x kept as the zero instead."""
+    for i in range(sd.shape[0]):
+        row = sd[i]
+        x_now = row[a_x]
+        for col in range(2):
+            g = gather[:, col]
+            total = (row[g[0]] * row[g[3]] + row[g[1]] * row[g[4]]) + row[g[2]] * row[g[5]]
+            if tare:
+                s_tare[i, col] = total
+            elif col == 0:
+                F_int[i] = s_tare[i, 0] - total
+            else:
+                F_h[i] = s_tare[i, 1] - total
+        if not tare:
+            v[i] = (x_now - x[i]) / dt
+        x[i] = x_now
 
 
 class CartesianSensors(Sensors):
