@@ -500,22 +500,27 @@ class References(Block):
         self.q_prev, self.q_target = bus["q_prev"], bus["q_target"]
 
     def declare(self, bus: Bus) -> None:
-        n = self.n
-        self.q_ref = bus.add("q_ref", (n,))
-        B = bus.batch
-        self._dq = np.zeros((B, n))  # q_target - q_prev of this sample
-        self._step = np.zeros((B, n))
-        # the fraction of the step reached at tick j, as arrays (numpy's cheapest operations)
-        self._a = [np.full((B, n), (j + 1) / self.ratio) for j in range(self.ratio)]
+        self.q_ref = bus.add("q_ref", (self.n,))
+        self._dq = np.zeros((bus.batch, self.n))  # q_target - q_prev of this sample
 
     def update(self, k: int, j: int) -> None:
         if self.interpolate:
-            if j == 0:  # the targets change only at samples
-                np.subtract(self.q_target, self.q_prev, self._dq)
-            np.multiply(self._dq, self._a[j], self._step)
-            np.add(self._step, self.q_prev, self.q_ref)
+            _interpolate(self.q_prev, self.q_target, self._dq, (j + 1) / self.ratio, j == 0,
+                         self.q_ref)  # fmt: skip
         else:
             self.q_ref[...] = self.q_target
+
+
+@kernel
+def _interpolate(q_prev, q_target, dq, a, new_sample, q_ref):
+    """q_ref = q_prev + a (q_target − q_prev) [rad], the step dq taken at a sample's first tick
+    (``new_sample``: the targets change only there); a: the fraction of it reached."""
+    B, n = q_ref.shape
+    for b in range(B):
+        for j in range(n):
+            if new_sample:
+                dq[b, j] = q_target[b, j] - q_prev[b, j]
+            q_ref[b, j] = dq[b, j] * a + q_prev[b, j]
 
 
 class CommandFaultBlock(Block):
