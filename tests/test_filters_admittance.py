@@ -170,6 +170,16 @@ def test_a_filter_step_into_a_given_output_equals_the_default():
     assert f1.z.shape == (3, 2)
 
 
+@pytest.mark.parametrize("n_u, n_out", [(1, 3), (2, 3), (4, 3), (3, 1), (3, 2)])
+def test_a_filter_step_of_the_wrong_length_is_rejected(n_u, n_out):
+    """u and out must be (B,): the kernel indexes them without bounds checks (a short u was read
+    past its end, a short out written past it; numpy's arrays raised or broadcast)."""
+    b, a = butterworth_digital(5.0, 500.0, 2)
+    f = DiscreteFilter(b, a, batch=3)
+    with pytest.raises(FilterError, match=r"\(3,\)"):
+        f.step(np.ones(n_u), out=np.zeros(n_out))
+
+
 def test_set_pair_switches_bumplessly():
     """A switch keeps the history: the first sample after it is the new backward-Euler law on the
     old v and the new force, (F T + m' v_prev)/(m' + b' T); the same pair changes nothing."""

@@ -113,6 +113,9 @@ class DiscreteFilter:
         """Returns y (B,) for u (B,), into ``out`` (not ``u``; default a buffer the next call
         overwrites): :func:`_lfilter_step`."""
         y = self._y if out is None else out
+        if u.shape != self._y.shape or y.shape != self._y.shape:  # the kernel checks no bounds
+            raise FilterError(f"filter input {u.shape} and output {y.shape}: both need "
+                              f"{self._y.shape}")  # fmt: skip
         _lfilter_step(self.b, self.a, self._zt, u, y)
         return y
 
