@@ -461,3 +461,21 @@ def test_palette_and_report_style_share_one_colour_per_set():
         assert matplotlib.rcParams["legend.fontsize"] == 8
         cycle = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
         assert tuple(cycle[0]) == style.set_color("I")
+
+
+def test_paper_task_with_own_free_axes_is_recorded(robot, tmp_path):
+    """An own controller freeing y beside x in the paper's task (r = 2, not the guide task): the
+    recording completes, its force arrows along d as in the paper's task (the guide task's 3-D
+    arrows and lateral plots need its three axes: (n, 2) @ the 3-D frame raised in matmul)."""
+    from cobot_drill.control.spec import ControllerSpec
+    from cobot_drill.recording.trial import force_vectors
+
+    spec = ControllerSpec(axis_modes=("admittance", "admittance", "held"))
+    trial = DrillingTrial(robot, AdmittancePair(m=20.0, b=900.0), load_human(), load_material(),
+                          load_trial_config(), controller=spec)  # fmt: skip
+    outcome = trial.run(0, np.random.default_rng([0, 0]))
+    assert outcome.log.axes["F_int_axes"].shape[1] == 2
+    vec = force_vectors(outcome, "F_int")
+    np.testing.assert_array_equal(vec, np.outer(outcome.log["F_int"], outcome.geometry.direction))
+    p = record_trial(TrialScene.of(trial), outcome, tmp_path / "xy.rrd", recording_id="xy")
+    assert p.stat().st_size > 0

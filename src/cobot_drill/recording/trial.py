@@ -90,11 +90,18 @@ class TrialScene:
 ARROW_SIGN: dict[str, float] = {"F_int": 1.0, "F_h": 1.0, "F_contact": -1.0}
 
 
+def guided(outcome: TrialOutcome) -> bool:
+    """The guide task (its three task axes logged): not a paper's task with free axes of its own."""
+    geo = outcome.geometry
+    return geo is not None and geo.guided
+
+
 def force_vectors(outcome: TrialOutcome, name: str) -> np.ndarray:
     """The force ``name`` of :data:`ARROW_SIGN` per log row as a base-frame vector [N] (N, 3):
-    from its components along every task axis where logged, else along the drilling direction."""
+    from its components along every task axis in the guide task, else along the drilling
+    direction."""
     log, geo = outcome.log, outcome.geometry
-    if f"{name}_axes" in log.axes:
+    if guided(outcome) and f"{name}_axes" in log.axes:
         return log.axes[f"{name}_axes"] @ geo.frame
     d = np.array([1.0, 0.0, 0.0]) if geo is None else geo.direction
     return np.outer(ARROW_SIGN[name] * np.asarray(log[name], dtype=float), d)
@@ -165,7 +172,7 @@ def _log_plots(
                 rec, "/plots/depth/target", lines, target_times, rr.Scalars.columns(scalars=target)
             )
         _log_phase_bands(rec, group, _band_level(plotted), runs, t_ns)
-    if "F_h_axes" in log.axes:  # the guide task: across d (task axes 1, 2)
+    if guided(outcome):  # the guide task: across d (task axes 1, 2)
         geo = outcome.geometry
         offset = geo.lateral(log.axes["x_axes"] @ geo.frame)  # the tip off the hole's axis [m]
         lateral = (
@@ -431,7 +438,7 @@ def _log_world(
         )
         rec.send_columns(path, indexes=[times], columns=rr.Points3D.columns(positions=at))
         F_all = np.asarray(log[name], dtype=float)
-        if f"{name}_axes" in log.axes:  # every task axis: the magnitude
+        if guided(outcome) and f"{name}_axes" in log.axes:  # every task axis: the magnitude
             F_all = np.linalg.norm(log.axes[f"{name}_axes"], axis=1)
         rec.send_columns(
             path,
@@ -489,7 +496,7 @@ def blueprint_for(sc: TrialScene, outcome: TrialOutcome):
         layout.body_paths[b] for b in layout.bodies if sc.model.body(b).name.startswith("hole_")
     ]
     return trial_blueprint(
-        guided="F_h_axes" in outcome.log.axes,
+        guided=guided(outcome),
         duration_s=float(outcome.log["t"][-1]),
         scene=scene_eye(p["base"], p["tool"], p["board"]),
         closeup=closeup_eye(p["hole"]),

@@ -19,7 +19,13 @@ from cobot_drill.experiments.trial import TrialOutcome, TrialPhase
 from cobot_drill.recording import hud
 from cobot_drill.recording.blueprint import Eye, scene_eye
 from cobot_drill.recording.palette import SIGNAL_COLORS
-from cobot_drill.recording.trial import ARROW_OFFSET_M, TrialScene, force_vectors, scene_points
+from cobot_drill.recording.trial import (
+    ARROW_OFFSET_M,
+    TrialScene,
+    force_vectors,
+    guided,
+    scene_points,
+)
 
 #: Force arrows in the video: length per newton [m/N], radius [m].
 FORCE_ARROW_M_PER_N = 0.005
@@ -242,7 +248,10 @@ def render_video(
     forces = {n: force_vectors(outcome, n) for n in sites}  # base frame [N]: 3-D where logged so
     # the caption: along d, or the magnitude where the force was logged in 3-D (as the recording)
     shown = {
-        n: np.linalg.norm(forces[n], axis=1) if f"{n}_axes" in log.axes else log[n] for n in sites
+        n: np.linalg.norm(forces[n], axis=1)
+        if guided(outcome) and f"{n}_axes" in log.axes
+        else log[n]
+        for n in sites
     }
     phase = log["phase"].astype(int)
     touched = np.maximum.accumulate(
