@@ -119,3 +119,12 @@ def test_ik_step_moves_toward_the_target(kin, robot):
     _, e2 = kin.ik_step(p + offset, R, q2)
     assert e0 == pytest.approx(np.linalg.norm(offset), rel=1e-12)
     assert e1 < 1e-2 * e0 and e2 < 1e-2 * e1
+
+
+def test_ik_step_refuses_a_target_of_the_wrong_shape(kin, robot):
+    """The step's kernel indexes without bounds checks: a 2-vector or a 3x2 target is an error."""
+    p, R = kin.fk(robot.q_nom)
+    with pytest.raises(KinematicsError, match="3-vector position and a 3x3 rotation"):
+        kin.ik_step(p[:2], R, robot.q_nom)
+    with pytest.raises(KinematicsError, match="3-vector position and a 3x3 rotation"):
+        kin.ik_step(p, R[:, :2], robot.q_nom)

@@ -128,6 +128,8 @@ class Kinematics:
     ) -> tuple[np.ndarray, float]:
         """``(q_new, e)``: one clipped damped least-squares step from ``q`` (a real-time loop's next
         cycle removes the residual) and the 6-D pose error's norm ``e`` at ``q``, before it."""
+        if p_target.shape != (3,) or R_target.shape != (3, 3):  # the kernel checks no bounds
+            raise KinematicsError("IK target needs a 3-vector position and a 3x3 rotation")
         return self._step(q, p_target, R_target, self.frame_id(site), damping, np.empty(6))
 
     def _step(
