@@ -497,10 +497,6 @@ class Human:
         return float(self.s.st[self.row, H_EASING]) if easing else None
 
     @property
-    def _tremor(self) -> np.ndarray:
-        return self.s.noise[self.row, N_TREMOR, : self.s.ist[self.row, I_NTR]]
-
-    @property
     def _fluct(self) -> np.ndarray:
         return self.s.noise[self.row, N_FLUCT, : self.s.ist[self.row, I_NTR]]
 
