@@ -111,6 +111,21 @@ def _band_filter(band_hz: tuple[float, float], fs: float) -> tuple[np.ndarray, f
     return sos, float(1.0 / np.sqrt(np.mean(np.abs(h) ** 2)))
 
 
+def _band_noise(
+    rng: np.random.Generator,
+    dt: float,
+    shape: int | tuple[int, int],
+    band_hz: tuple[float, float],
+    std: float,
+) -> np.ndarray | float:
+    """Band-limited noise of standard deviation ``std`` along the last axis of ``shape`` at tick
+    ``dt`` [s] (0.0, no draw, for ``std`` 0)."""
+    if not std:
+        return 0.0
+    sos, unit = _band_filter(band_hz, 1.0 / dt)
+    return std * unit * signal.sosfilt(sos, rng.standard_normal(shape))
+
+
 def load_human(path: str = "human") -> HumanParams:
     """Read an operator file (``[human]``, optional ``[release]``; a name of ``scenarios/`` or a
     path, :func:`~cobot_drill.config.resolve_toml`); ConfigError for a bad file, key or value."""
@@ -539,15 +554,10 @@ class Human:
         fluctuation of F_vol (0.5-4 Hz) (docs/operator.md, "Involuntary force")."""
         self.s.grow(N=n_ticks)
         noise = self.s.noise[self.row]
-        noise[N_TREMOR, :n_ticks] = self._band_noise(n_ticks, (8.0, 12.0), self.p.tremor_std_N)
-        noise[N_FLUCT, :n_ticks] = self._band_noise(n_ticks, (0.5, 4.0), self.p.force_cv)
+        rng, dt = self.rng, self.dt
+        noise[N_TREMOR, :n_ticks] = _band_noise(rng, dt, n_ticks, (8.0, 12.0), self.p.tremor_std_N)
+        noise[N_FLUCT, :n_ticks] = _band_noise(rng, dt, n_ticks, (0.5, 4.0), self.p.force_cv)
         self.s.ist[self.row, I_NTR] = n_ticks
-
-    def _band_noise(self, n: int, band_hz: tuple[float, float], std: float) -> np.ndarray | float:
-        if not std:
-            return 0.0
-        sos, unit = _band_filter(band_hz, 1.0 / self.dt)
-        return std * unit * signal.sosfilt(sos, self.rng.standard_normal(n))
 
     def plan(self, t: float) -> tuple[float, float]:
         """Intended position [m] and velocity [m/s] at time ``t`` [s]."""
@@ -627,12 +637,9 @@ class LateralHand:
         self.s.grow(N=n_ticks)
         noise = self.s.noise[self.row]
         self.s.ist[self.row, J_NTR] = n_ticks
-        if not self.tremor_std:
-            noise[N_LAT:, :n_ticks] = 0.0
-            return
-        sos, unit = _band_filter((8.0, 12.0), 1.0 / self.dt)
-        w = self.rng.standard_normal((2, n_ticks))
-        noise[N_LAT:, :n_ticks] = self.tremor_std * unit * signal.sosfilt(sos, w, axis=1)
+        noise[N_LAT:, :n_ticks] = _band_noise(
+            self.rng, self.dt, (2, n_ticks), (8.0, 12.0), self.tremor_std
+        )
 
     def plan(self, t: float) -> tuple[float, float, float, float]:
         """Intended ``(e_1, e_2 [m], ė_1, ė_2 [m/s])`` at time ``t``."""
