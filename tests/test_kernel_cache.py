@@ -9,7 +9,14 @@ import sys
 from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src"
-KERNEL_MODULES = ("world/human", "control/jpc", "model/kinematics", "experiments/trial")
+#: The modules that define kernels (run.kernels.kernel), found in the source.
+KERNEL_MODULES = tuple(
+    sorted(
+        str(f.relative_to(SRC / "cobot_drill").with_suffix(""))
+        for f in (SRC / "cobot_drill").rglob("*.py")
+        if "\n@kernel\n" in f.read_text()
+    )
+)
 
 
 def test_the_kernels_compile_without_a_writable_cache(tmp_path):
