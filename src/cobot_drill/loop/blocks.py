@@ -185,9 +185,10 @@ class CartesianSensors(Sensors):
     def tare(self) -> None:
         S, p = self._world()
         self._S_tare[...] = S
-        self.x[...] = _along(self.D[0], p)
+        x_axes = _along(self.D, p[:, None, :])  # (B, r); x: along the first
+        self.x[...] = x_axes[:, 0]
         if self.r > 1:
-            self.x_axes[...] = _along(self.D, p[:, None, :])
+            self.x_axes[...] = x_axes
 
     @property
     def positions(self) -> np.ndarray:
@@ -198,13 +199,13 @@ class CartesianSensors(Sensors):
         F = _along(self.D, (self._S_tare - S)[:, :, None, :])  # (B, 2, r)
         self.F_int_true[...] = F[:, 0, 0]
         self.F_h[...] = F[:, 1, 0]
-        x = _along(self.D[0], p)
+        x_axes = _along(self.D, p[:, None, :])  # (B, r); x: along the first
+        x = x_axes[:, 0]
         self.v[...] = (x - self.x) / self.dt
         self.x[...] = x
         if self.r > 1:
             self.F_axes[...] = F[:, 0]
             self.F_h_axes[...] = F[:, 1]
-            x_axes = _along(self.D, p[:, None, :])
             self.v_axes[...] = (x_axes - self.x_axes) / self.dt
             self.x_axes[...] = x_axes
 
