@@ -99,8 +99,7 @@ class Kinematics:
         q = self.robot.check_configuration(q_init).copy()
         p_target = np.asarray(p_target, dtype=float)
         R_target = np.asarray(R_target, dtype=float)
-        if p_target.shape != (3,) or R_target.shape != (3, 3):
-            raise KinematicsError("IK target needs a 3-vector position and a 3x3 rotation")
+        _check_target_shape(p_target, R_target)
         if not (np.all(np.isfinite(p_target)) and np.all(np.isfinite(R_target))):
             raise KinematicsError(f"IK target is not finite: {p_target}")
         fid = self.frame_id(site)
@@ -128,8 +127,7 @@ class Kinematics:
     ) -> tuple[np.ndarray, float]:
         """``(q_new, e)``: one clipped damped least-squares step from ``q`` (a real-time loop's next
         cycle removes the residual) and the 6-D pose error's norm ``e`` at ``q``, before it."""
-        if p_target.shape != (3,) or R_target.shape != (3, 3):  # the kernel checks no bounds
-            raise KinematicsError("IK target needs a 3-vector position and a 3x3 rotation")
+        _check_target_shape(p_target, R_target)
         return self._step(q, p_target, R_target, self.frame_id(site), damping, np.empty(6))
 
     def _step(
@@ -160,6 +158,12 @@ class Kinematics:
         if e < 0.0:
             raise KinematicsError("IK: J J^T + damping is not positive definite")
         return q_new, e
+
+
+def _check_target_shape(p_target: np.ndarray, R_target: np.ndarray) -> None:
+    """KinematicsError unless a 3-vector and a 3x3 rotation (the step's kernel checks no bounds)."""
+    if p_target.shape != (3,) or R_target.shape != (3, 3):
+        raise KinematicsError("IK target needs a 3-vector position and a 3x3 rotation")
 
 
 @kernel
