@@ -362,7 +362,7 @@ def _task_sample(
         xi, xs = x[i], x_surface[i]
         out[0, i] = t
         out[1, i] = world[i, 0]
-        travel = x[i] - xs
+        travel = xi - xs
         out[2, i] = travel = travel if travel > 0.0 else 0.0
         if display == 0:
             F_0, F_1, F_2 = F_h[i] - F_int[i], f[i, 0], f[i, 1]
