@@ -376,8 +376,8 @@ def _log_world(
         _grow(rec, path, unit_cylinder, t_ns[grown], centres, scales)
 
     _log_cutaway(rec, sc, outcome, board_path, depth, t_ns)
-    geo = outcome.geometry
-    if geo is not None and geo.guided:  # the tip's path and the straight reach the operator planned
+    if guided(outcome):  # the tip's path and the straight reach the operator planned
+        geo = outcome.geometry
         tip = replay.site_xpos[:, model.site(C.SITE_TCP).id]
         rec.log("/world/guide/tip_path", rr.LineStrips3D([tip], colors=[(255, 200, 60)],
                 radii=[0.0015]), static=True)  # fmt: skip
