@@ -101,10 +101,23 @@ def force_vectors(outcome: TrialOutcome, name: str) -> np.ndarray:
     from its components along every task axis in the guide task, else along the drilling
     direction."""
     log, geo = outcome.log, outcome.geometry
-    if guided(outcome) and f"{name}_axes" in log.axes:
+    if _on_task_axes(outcome, name):
         return log.axes[f"{name}_axes"] @ geo.frame
     d = np.array([1.0, 0.0, 0.0]) if geo is None else geo.direction
     return np.outer(ARROW_SIGN[name] * np.asarray(log[name], dtype=float), d)
+
+
+def force_magnitudes(outcome: TrialOutcome, name: str) -> np.ndarray:
+    """The force ``name`` per log row [N] (N,): along d, or its magnitude over every task axis
+    where :func:`force_vectors` has them."""
+    if _on_task_axes(outcome, name):
+        return np.linalg.norm(outcome.log.axes[f"{name}_axes"], axis=1)
+    return np.asarray(outcome.log[name], dtype=float)
+
+
+def _on_task_axes(outcome: TrialOutcome, name: str) -> bool:
+    """The force ``name`` logged along every task axis (the guide task)."""
+    return guided(outcome) and f"{name}_axes" in outcome.log.axes
 
 
 def time_ns(n: int, rate_hz: float) -> np.ndarray:
@@ -437,9 +450,7 @@ def _log_world(
             static=True,
         )
         rec.send_columns(path, indexes=[times], columns=rr.Points3D.columns(positions=at))
-        F_all = np.asarray(log[name], dtype=float)
-        if guided(outcome) and f"{name}_axes" in log.axes:  # every task axis: the magnitude
-            F_all = np.linalg.norm(log.axes[f"{name}_axes"], axis=1)
+        F_all = force_magnitudes(outcome, name)
         rec.send_columns(
             path,
             indexes=[label_times],

@@ -22,8 +22,8 @@ from cobot_drill.recording.palette import SIGNAL_COLORS
 from cobot_drill.recording.trial import (
     ARROW_OFFSET_M,
     TrialScene,
+    force_magnitudes,
     force_vectors,
-    guided,
     scene_points,
 )
 
@@ -247,12 +247,7 @@ def render_video(
     sites = {n: m.site(s).id for n, s in (("F_int", C.SITE_FT_INT), ("F_h", C.SITE_FT_H))}
     forces = {n: force_vectors(outcome, n) for n in sites}  # base frame [N]: 3-D where logged so
     # the caption: along d, or the magnitude where the force was logged in 3-D (as the recording)
-    shown = {
-        n: np.linalg.norm(forces[n], axis=1)
-        if guided(outcome) and f"{n}_axes" in log.axes
-        else log[n]
-        for n in sites
-    }
+    shown = {n: force_magnitudes(outcome, n) for n in sites}
     phase = log["phase"].astype(int)
     touched = np.maximum.accumulate(
         (phase == TrialPhase.PENETRATION) | (phase == TrialPhase.WITHDRAWAL)
