@@ -585,13 +585,24 @@ def poles(
 ) -> np.ndarray:  # fmt: skip
     """Closed-loop poles [rad/s] (sampled: s = ln(z)/T of the transition matrix's eigenvalues,
     the structural zeros of the buffers dropped)."""
+    ev = eigenvalues(arm, m, b, corner, k_eq, k_h, filt, sampling, plant)
+    if sampling is None:
+        return ev
+    z = ev[np.abs(ev) > 1e-12]
+    return np.log(z.astype(complex)) / sampling.dt_s
+
+
+def eigenvalues(
+    arm: ArmModel, m: float, b: float, corner: Corner, k_eq: float, k_h: float,
+    filt: FilterSettings | None = None, sampling: Sampling | None = None,
+    plant: SampledPlant | None = None,
+) -> np.ndarray:  # fmt: skip
+    """Eigenvalues of :func:`continuous_matrix` (``sampling`` None) or :func:`sampled_matrix`."""
     check_pair(m, b)
     filt = filt or FilterSettings.of()
     if sampling is None:
         return np.linalg.eigvals(continuous_matrix(arm, m, b, corner, k_eq, k_h, filt))
-    z = np.linalg.eigvals(sampled_matrix(arm, m, b, corner, k_eq, k_h, filt, sampling, plant))
-    z = z[np.abs(z) > 1e-12]
-    return np.log(z.astype(complex)) / sampling.dt_s
+    return np.linalg.eigvals(sampled_matrix(arm, m, b, corner, k_eq, k_h, filt, sampling, plant))
 
 
 def stable_grid(

@@ -10,7 +10,7 @@ from typing import Protocol
 import numpy as np
 
 from cobot_drill.analysis import arm_model as am
-from cobot_drill.analysis.loop import Corner, ScalarLoop, check_pair, first_stable_b
+from cobot_drill.analysis.loop import Corner, ScalarLoop, first_stable_b
 from cobot_drill.analysis.settings import FilterSettings, Sampling
 from cobot_drill.analysis.stability import dominant_mode, model_stability_map
 
@@ -71,16 +71,9 @@ class ArmLoop:
 
     def stable(self, m: float, b: float, corner: Corner, k_eq: float) -> bool:
         """Every closed-loop pole in the open left half plane (|z| < 1 sampled)."""
-        plant = self._plant(corner, k_eq)
-        check_pair(m, b)
-        filt = self.filt or FilterSettings.of()
-        k_h = self._k_h(k_eq)
-        if self.sampling is None:
-            ev = np.linalg.eigvals(am.continuous_matrix(self.arm, m, b, corner, k_eq, k_h, filt))
-            return bool(np.all(ev.real < 0))
-        ev = np.linalg.eigvals(am.sampled_matrix(self.arm, m, b, corner, k_eq, k_h, filt,
-                                                 self.sampling, plant))  # fmt: skip
-        return bool(np.all(np.abs(ev) < 1))
+        ev = am.eigenvalues(self.arm, m, b, corner, k_eq, self._k_h(k_eq), self.filt,
+                            self.sampling, self._plant(corner, k_eq))  # fmt: skip
+        return bool(np.all(ev.real < 0) if self.sampling is None else np.all(np.abs(ev) < 1))
 
     def lowest_stable_b(self, m: float, corners: tuple[Corner, ...], k_eq: float) -> float | None:
         """The lowest b [N·s/m] stable at every corner (:func:`first_stable_b`)."""
