@@ -202,8 +202,9 @@ def _numpy_law(jpc, xi, q_ref, q, qd):
     tau = pin.rnea(jpc.robot.pin_model, jpc.robot.pin_model.createData(), q[0], qd[0], acc)
     if jpc.physics is not None:
         vb = out[0, 3 * n :]
-        tau = tau + jpc._hc * acc
-        tau = tau + (jpc._fv * vb + np.clip(jpc._kc * vb, -jpc._fc, jpc._fc))
+        _, hc, fv, fc, kc = jpc._P
+        tau = tau + hc * acc
+        tau = tau + (fv * vb + np.clip(kc * vb, -fc, fc))
     return tau, np.maximum(np.minimum(tau, jpc.tau_max), -jpc.tau_max), q_des[0]
 
 

@@ -30,9 +30,8 @@ from cobot_drill.run.kernels import kernel
 RATE_HZ = JPC_RATE_HZ
 DT = 1.0 / RATE_HZ
 
-#: Bandwidth of the decentralised PD comparison mode [rad/s]. Decentralised gains diag(M)·ω²
-#: ignore the inertial coupling (eigenvalues of M⁻¹·diag(M) reach ~40 at θ_nom): at 1 kHz the
-#: loop is unstable above ≈ 60 rad/s, so this mode is soft by necessity.
+#: Bandwidth of the decentralised PD comparison mode [rad/s]: diag(M)·ω² ignores the inertial
+#: coupling, unstable above ≈ 60 rad/s at 1 kHz.
 PD_OMEGA = 40.0
 
 __all__ = [
@@ -66,22 +65,15 @@ class ControlMode(enum.StrEnum):
 
 
 def servo_spectral_radius(gains: ServoGains, dt: float = DT, substeps: int = 2) -> float:
-    """Largest |eigenvalue| of the sampled error dynamics of the inner servo [-].
-
-    Model: decoupled double integrator (exact computed torque), torque held over ``dt`` and
-    integrated by ``substeps`` semi-implicit Euler steps, as in MuJoCo.
-    """
-    return _spectral_radius(gains.kp, gains.kd, dt, substeps)
-
-
-def _spectral_radius(kp: float, kd: float, dt: float, substeps: int) -> float:
+    """Largest |eigenvalue| of the servo's sampled error dynamics [-]: a double integrator (exact
+    computed torque), the torque held over ``dt``, ``substeps`` semi-implicit Euler steps."""
     h = dt / substeps
     S = np.array([[1.0, h], [0.0, 1.0]])
     b = np.array([h * h, h])
     P, Bt = np.eye(2), np.zeros(2)
     for _ in range(substeps):
         P, Bt = S @ P, S @ Bt + b
-    Phi = P + np.outer(Bt, [-kp, -kd])
+    Phi = P + np.outer(Bt, [-gains.kp, -gains.kd])
     return float(np.max(np.abs(np.linalg.eigvals(Phi))))
 
 
@@ -97,10 +89,8 @@ def feedforward_taps(gains: np.ndarray, dt: float = DT) -> np.ndarray:
 
 def elastic_small_signal(gains: np.ndarray, K: np.ndarray, G0: np.ndarray,
                          dt: float = DT) -> JPCSmallSignal:  # fmt: skip
-    """The elastic joints' law (docs/jpc.md) linearised where the gravity stiffness is ``G0``
-    (g(u) ≈ g(q0) + G0 (u − q0)), for gains (9, n) and springs ``K`` [N·m/rad]. Controller
-    states z = [ξ, u_{k−2}, u_{k−3}, u_{k−4}]; it reads the links and the rotors, x = [q, θ],
-    v = [q̇, θ̇]."""
+    """The elastic joints' law (docs/jpc.md, "Small-signal law") for gains (9, n), springs ``K``
+    [N·m/rad] and the gravity stiffness ``G0`` (g(u) ≈ g(q0) + G0 (u − q0))."""
     n = gains.shape[1]
     Id, Z = np.eye(n), np.zeros((n, n))
     kq, kqd, kth, kthd, ki = (np.diag(v) for v in gains[:5])
@@ -120,7 +110,6 @@ def elastic_small_signal(gains: np.ndarray, K: np.ndarray, G0: np.ndarray,
     t[:, 4 * n : 5 * n], t[:, 5 * n : 6 * n] = tau_u + c[0], c[1]
     t[:, 6 * n : 7 * n], t[:, 7 * n : 8 * n] = -kq, -kth
     t[:, 8 * n : 9 * n], t[:, 9 * n :] = -kqd, -kthd
-    # Continuous (the feed-forward of the velocity only): ξ̇ = u − q.
     return JPCSmallSignal(
         L=L, A=np.zeros((n, n)), Bu=Id, Bs=np.zeros((n, n)), Cz=-ki, Du=tau_u,
         Ds=np.diag(gains[5]), Dq=np.hstack([-kq, -kth]), Dqd=np.hstack([-kqd, -kthd]),
@@ -130,13 +119,8 @@ def elastic_small_signal(gains: np.ndarray, K: np.ndarray, G0: np.ndarray,
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class JPCOutput:
-    """One JPC update of one arm.
-
-    Attributes:
-        tau: joint torques [N·m] (n), within ``robot.tau_max``.
-        saturated: True where the commanded torque exceeded its limit (n bools).
-        q_des: prefilter output θ_des at this tick [rad] (n).
-    """
+    """One JPC update of one arm: ``tau`` [N·m] (n) within ``robot.tau_max``, ``saturated``
+    where the commanded torque exceeded it (n bools), ``q_des`` the prefilter's θ_des [rad]."""
 
     tau: np.ndarray
     saturated: np.ndarray
@@ -149,24 +133,10 @@ class JPCOutput:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class JPCSmallSignal:
-    """The JPC's exact linear law around its operating point (deviations), for the
-    small-signal analysis of the loop (:mod:`cobot_drill.analysis.arm_model`).
-
-    Discrete (one 1 ms tick): ``[z', τ] = L [z, u_k, u_{k−1}, q, qd]`` with ``z`` the
-    controller's states (n_c), ``u`` the joint references, ``q``, ``qd`` the measured coordinates
-    and ``τ`` the torque's deviation from its rest value. Continuous (the same law without the
-    sampling's compensations): ``ż = A z + Bu u + Bs u̇``, ``τ = Cz z + Du u + Ds u̇ + Dq q
-    + Dqd q̇``.
-
-    Attributes:
-        L: (n_c + n, n_c + 4n).
-        A, Bu, Bs, Cz, Du, Ds, Dq, Dqd: the continuous law.
-        drives: ``"links"`` (rigid joints: the torque acts on, and q is, the arm's joints) or
-            ``"rotors"`` (elastic joints: the motors).
-        measures: ``"driven"`` (q, qd are the driven coordinates) or ``"all"`` (q, qd are every
-            coordinate x = [links, rotors]: the elastic joints' torque sensors read the links).
-        Cq: with ``"all"``, ż's dependence on x (continuous; None: none).
-    """
+    """The JPC's exact linear law around its operating point, in deviations (docs/jpc.md,
+    "Small-signal law"): discrete ``[z', τ] = L [z, u_k, u_{k−1}, q, qd]`` (L (n_c + n,
+    n_c + 4n)); continuous ``ż = A z + Bu u + Bs u̇ (+ Cq x)``, ``τ = Cz z + Du u + Ds u̇ + Dq q +
+    Dqd q̇``; ``drives`` "links" or "rotors", ``measures`` "driven" or "all" (x = [q, θ])."""
 
     L: np.ndarray
     A: np.ndarray
@@ -186,18 +156,11 @@ class JPCSmallSignal:
         return self.A.shape[0]
 
 
-def _tf_vectors(dynamics: JointDynamics) -> tuple[np.ndarray, ...]:
-    """(b1, b0, a1, a0) of the joints' T_i as vectors."""
-    return tuple(np.array([getattr(t, k) for t in dynamics.tfs]) for k in ("b1", "b0", "a1", "a0"))
-
-
-# The 1 kHz arithmetic around Pinocchio: one kernel before the RNEA (or the gravity), one after,
-# over all B rows of the work array W (B, ·); columns [q0, M0, θ_des, τ, τ_cmd] (n each), the
-# running maxima [|τ_cmd|, |q̇|] (2n), then rigid joints: ξ = [y, w, u_k, u_{k−1}, q, q̇, 1]
-# (6n + 1), the map's output before (lin) and after (out) its offsets (offs) (m each; out =
-# [y_{k+1}, w_{k+1}, a (, v̄)]); elastic joints: the reference's history u_k .. u_{k−4} (5n) and
-# ξ = ∫ (u − q̂) dt (n); last the row's live flag (1.0: computed). Numba's per-argument cost
-# (~0.08 µs each) is why the state is one array.
+# The work array W (B, ·), one array (numba's cost per argument): [q0, M0, θ_des, τ, τ_cmd] (n
+# each), the maxima [|τ_cmd|, |q̇|] (2n), then rigid joints ξ = [y, w, u_k, u_{k−1}, q, q̇, 1]
+# (6n + 1) and the map's output before (lin) and after (out) its offsets (offs) (m each; out =
+# [y_{k+1}, w_{k+1}, a (, v̄)]), elastic joints u_k .. u_{k−4} (5n) and ξ = ∫ (u − q̂) dt (n);
+# last the row's live flag (1.0: computed).
 _CT, _CT_PHYSICS, _PD, _ELASTIC = 0, 1, 2, 3  # the laws of _jpc_post
 
 
@@ -300,29 +263,14 @@ def track_peaks(peaks, tau_cmd, qd, first):
 
 
 class JointPositionController:
-    """The simulated FRI JPC for a batch of B arms (design: docs/jpc.md).
+    """The simulated FRI JPC for a batch of B arms (docs/jpc.md), every 1 ms: inputs (B, n)
+    ``q_ref`` [rad], measured ``q`` [rad], ``qd`` [rad/s] (elastic joints: the links, the motors
+    by :meth:`bind_motors`); outputs the buffers (B, n) ``tau`` (clipped to ``tau_max``),
+    ``tau_cmd`` (unclipped: the safety layer's), ``saturated``, ``q_des`` (θ_des).
 
-    Ports (every 1 ms), arrays of shape (B, n): inputs ``q_ref`` [rad], measured ``q`` [rad] and
-    ``qd`` [rad/s] (the arm's joints; with elastic joints the motors', link-referred); outputs in
-    :attr:`tau_buffer` (applied torques [N·m], clipped to the motors' limits),
-    :attr:`tau_cmd_buffer` (the torques the servo commanded, unclipped: the safety layer stops
-    the arm when they exceed the limits), :attr:`saturated_buffer` (bools) and
-    :attr:`q_des_buffer` (θ_des [rad]). State: per arm the prefilter's (y, w), with elastic joints
-    the internal link model's (e, ė), and the previous reference. The trial runs B = 1;
-    contact-stability episodes one arm per episode.
-
-    Args:
-        robot: the robot; its ``pin_model`` (arm + tool) is the controller's internal model, its
-            ``joint_physics`` the joints' (friction, armature, elasticity).
-        dynamics: per-joint target T_i and servo gains.
-        mode: ``"computed_torque"`` (default) or ``"pd"`` (comparison only).
-        velocity_lag_s: half the physics substep [s] (MuJoCo's qpos-vs-qvel stagger); default
-            from ``robot.mj_model.opt.timestep``.
-        batch: number of arms B.
-
-    Raises:
-        ConfigError: unknown mode, a joint count that is not the robot's, or servo gains unstable
-            at 1 kHz.
+    ``mode`` "computed_torque" or "pd" (comparison only); ``velocity_lag_s`` default half the
+    physics substep (MuJoCo's qpos-vs-qvel stagger). ConfigError: unknown mode, another joint
+    count than the robot's, servo gains unstable at 1 kHz.
     """
 
     rate_hz: int = RATE_HZ
@@ -349,8 +297,7 @@ class JointPositionController:
         self.robot = robot
         self.dynamics = dynamics
         h = float(robot.mj_model.opt.timestep)
-        substeps = max(1, round(DT / h))
-        rho = servo_spectral_radius(dynamics.servo, DT, substeps)
+        rho = servo_spectral_radius(dynamics.servo, DT, max(1, round(DT / h)))
         if not rho < 0.95:
             raise ConfigError(
                 f"servo omega = {dynamics.servo.omega} rad/s, zeta = {dynamics.servo.zeta} is "
@@ -360,41 +307,30 @@ class JointPositionController:
         self._h = h
         self.velocity_lag_s = h / 2.0 if velocity_lag_s is None else float(velocity_lag_s)
         self.tau_max = np.asarray(robot.tau_max, dtype=float)
-        self.batch = int(batch)
+        n, B = robot.n_joints, int(batch)
+        self.n, self.batch = n, B
         self._pin = robot.pin_model
         self._pdata = self._pin.createData()
-        n = robot.n_joints
-        self.n = n
         phys = robot.joint_physics
         self.physics: JointPhysics | None = None if phys is None or phys.ideal else phys
         self.elastic = robot.elastic
-        B = self.batch
         self._ct = self.mode is ControlMode.COMPUTED_TORQUE
-        # the limits per arm (B, n): same-shape operands are numpy's cheapest
-        self._tau_max_b = np.tile(self.tau_max, (self.batch, 1))
+        self._tau_max_b = np.tile(self.tau_max, (B, 1))  # same-shape operands: numpy's cheapest
         self._sat = np.zeros((B, n), dtype=bool)
         if self.elastic:
             self._init_elastic()
         else:
             self._init_rigid()
-        self._law = (
-            _ELASTIC if self.elastic else _PD if not self._ct
-            else _CT if self.physics is None else _CT_PHYSICS
-        )  # fmt: skip
         self._live: list[int] = list(range(B))
         self._W[:, -1] = 1.0  # the rows' live flags (cleared in compute() for held rows)
-        self._q_src = self._qd_src = None  # the inputs whose row views are in _q_rows, _qd_rows
-        self._q_rows: list[np.ndarray] = []
-        self._qd_rows: list[np.ndarray] = []
+        self._q_src = self._qd_src = None  # the inputs whose row views are _q_rows, _qd_rows
         self._views()
         self._ready = False
 
     @classmethod
     def stack(cls, jpcs: Sequence[JointPositionController]) -> JointPositionController:
-        """One controller of the one-arm controllers ``jpcs`` (rigid joints, computed torque, one
-        law), B = len(jpcs): their states and buffers become its rows (each one's reset and
-        step act on its row); the kernels work row by row: each arm's numbers are those it has
-        alone. JPCError: controllers that do not share one law."""
+        """One controller (B = len(jpcs)) of one-arm rigid computed-torque controllers of one law,
+        their states its rows (each one's reset and step act on its row); else JPCError."""
         j0 = jpcs[0]
         law = [(j._LT, j.tau_max, j.velocity_lag_s) for j in jpcs if not j.elastic and j._ct]
         if (
@@ -418,13 +354,17 @@ class JointPositionController:
         the others are held, their torques not recomputed); elastic joints compute every arm."""
         self._live = live
 
+    def _servo(self) -> tuple[float, float]:
+        """(Kp [1/s²], Kd [1/s]) of the servo (PD mode: at :data:`PD_OMEGA`)."""
+        s = self.dynamics.servo
+        return (s.kp, s.kd) if self._ct else (PD_OMEGA**2, 2.0 * s.zeta * PD_OMEGA)
+
     # ------------------------------------------------------------------ rigid joints
     def _init_rigid(self) -> None:
         n, B = self.n, self.batch
-        self._LT = self._build_map().T.copy()  # xi (B, 6n+1) @ LT -> (B, 3n [+ n])
-        # Work rows xi = [y, w (deviations), u_k, u_{k-1}, q, qd (absolute), 1]; the last column
-        # of L holds the constant terms of working with absolute angles. The map's non-zeros
-        # per output, in column order (_jpc_pre): [count, columns, values].
+        # ξ (B, 6n+1) @ LT -> (B, 3n [+ n]); the last column holds the constant terms of working
+        # with absolute angles; _map: the non-zeros per output in column order (_jpc_pre)
+        self._LT = self._build_map().T.copy()
         m = self._LT.shape[1]
         nz = [np.flatnonzero(self._LT[:, r]) for r in range(m)]
         k = max(len(c) for c in nz)
@@ -434,14 +374,14 @@ class JointPositionController:
             self._map[r, 1 + k : 1 + k + len(c)] = self._LT[c, r]
         self._W = np.zeros((B, 13 * n + 2 + 3 * m))
         self._W[:, n : 2 * n] = 1.0  # M0 before a reset
-        self._P = np.zeros((5, n))  # τ_max, h·c, f_v, f_c, k_c
+        self._P = np.zeros(
+            (5, n)
+        )  # τ_max, h·c (MuJoCo's implicit damping as inertia), f_v, f_c, k_c
         self._P[0] = self.tau_max
-        p = self.physics
-        if p is not None:
+        if (p := self.physics) is not None:
             c = p.viscous + p.coulomb_slope
-            self._hc = self._h * c  # MuJoCo's implicit damping: an extra inertia h·c
-            self._fv, self._fc, self._kc = p.viscous, p.coulomb, p.coulomb_slope
-            self._P[1:] = self._hc, self._fv, self._fc, self._kc
+            self._P[1:] = self._h * c, p.viscous, p.coulomb, p.coulomb_slope
+        self._law = _PD if not self._ct else _CT if p is None else _CT_PHYSICS
 
     def _views(self) -> None:
         """Views of the work rows W, made once (and again when :meth:`stack` moves W)."""
@@ -462,31 +402,25 @@ class JointPositionController:
         self._acc_rows = list(out[:, 2 * n : 3 * n])
 
     def _build_map(self) -> np.ndarray:
-        """Linear map xi → [y_{k+1}, w_{k+1}, a_lin (, v̄)] (docs/jpc.md); the
-        mean desired velocity v̄ over the tick only with joint friction."""
-        n = self.robot.n_joints
+        """The linear map ξ → [y_{k+1}, w_{k+1}, a_lin (, v̄ with joint friction)] (docs/jpc.md)."""
+        n = self.n
         fric = self.physics is not None
         L = np.zeros(((4 if fric else 3) * n, 6 * n + 1))
-        kp, kd = self.dynamics.servo.kp, self.dynamics.servo.kd
-        if self.mode is ControlMode.PD:
-            kp, kd = PD_OMEGA**2, 2.0 * self.dynamics.servo.zeta * PD_OMEGA
+        kp, kd = self._servo()
         c = self.velocity_lag_s
+        # z = [y, w, u_k, s] = to_z @ [y, w, u_k, u_{k−1}], s = (u_k − u_{k−1})/dt the slope
+        to_z = np.array(
+            [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 1 / DT, -1 / DT]], dtype=float
+        )
         for i, tf in enumerate(self.dynamics.tfs):
             b1, b0, a1, a0 = tf.b1, tf.b0, tf.a1, tf.a0
-            # Prefilter in states (y, w), w = ẏ − b1 u:
-            #   ẏ = w + b1 u, ẇ = −a0 y − a1 w + (b0 − a1 b1) u.
-            # Augmented with u and its slope s over the tick (u̇ = s, ṡ = 0): exact over dt.
+            # ẏ = w + b1 u, ẇ = −a0 y − a1 w + (b0 − a1 b1) u, u̇ = s, ṡ = 0: exact over dt
             Aug = np.zeros((4, 4))
             Aug[0, 1], Aug[0, 2] = 1.0, b1
             Aug[1, 0], Aug[1, 1], Aug[1, 2] = -a0, -a1, b0 - a1 * b1
             Aug[2, 3] = 1.0
             E = scipy.linalg.expm(Aug * DT)
-            # In terms of z = [y, w, u_k, s]; s = (u_k − u_{k−1})/dt → columns of (u_k, u_{k−1}).
-            to_z = np.array(
-                [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 1 / DT, -1 / DT]], dtype=float
-            )  # z = to_z @ [y, w, u_k, u_{k-1}]
             x_next = E[:2, :] @ to_z  # rows y_{k+1}, w_{k+1}
-            z_end = E @ to_z  # [y, w, u, s] at the end of the tick (u extrapolated)
 
             def v_tgt(z: np.ndarray, b1=b1, b0=b0, a1=a1, a0=a0) -> np.ndarray:
                 # θ̇ = w + b1 u, θ̈ = −a0 y − a1 θ̇ + b0 u + b1 s, v_tgt = θ̇ − c θ̈ (rows of z).
@@ -494,36 +428,28 @@ class JointPositionController:
                 thdd = -a0 * z[0] - a1 * thd + b0 * z[2] + b1 * z[3]
                 return thd - c * thdd
 
-            v0 = v_tgt(to_z)
-            v1 = v_tgt(z_end)
+            v0, v1 = v_tgt(to_z), v_tgt(E @ to_z)  # at the tick's start and end
             cols = [i, n + i, 2 * n + i, 3 * n + i]
             L[i, cols] = x_next[0]
             L[n + i, cols] = x_next[1]
-            if self.mode is ControlMode.COMPUTED_TORQUE:
-                a_lin = (v1 - v0) / DT + kd * v0
-            else:
-                a_lin = kd * v0
-            a_lin = a_lin.copy()
+            a_lin = (v1 - v0) / DT + kd * v0 if self._ct else kd * v0
             a_lin[0] += kp  # Kp·y
             L[2 * n + i, cols] = a_lin
             L[2 * n + i, 4 * n + i] = -kp  # −Kp·q
             L[2 * n + i, 5 * n + i] = -kd  # −Kd·qd
             if fric:  # v̄ = (y_{k+1} − y_k)/dt
-                vbar = x_next[0].copy()
-                vbar[0] -= 1.0
-                L[3 * n + i, cols] = vbar / DT
+                L[3 * n + i, cols] = (x_next[0] - [1.0, 0.0, 0.0, 0.0]) / DT
         return L
 
     # ------------------------------------------------------------------ elastic joints
     def _init_elastic(self) -> None:
-        n, B = self.n, self.batch
         p, gains = self.physics, self.robot.joint_control
         assert p is not None
         if gains is None:
             raise ConfigError(
                 f"robot {self.robot.name!r} has elastic joints but no [joint_control] gains"
             )
-        if self.mode is not ControlMode.COMPUTED_TORQUE:
+        if not self._ct:
             raise ConfigError("elastic joints have one joint controller (mode computed_torque)")
         self._K = np.array(p.stiffness)
         G = gains.matrix  # (9, n): k_q, k_qd, k_th, k_thd, k_i, f1..f4
@@ -531,94 +457,77 @@ class JointPositionController:
         self._P = np.vstack([self.tau_max, self._K, self.robot.motor_offset, G[:5],
                              feedforward_taps(G)])  # fmt: skip
         self._map = np.zeros((0, 3))  # no linear map: _jpc_pre's elastic branch
-        # u_k, u_{k−1}, ..., u_{k−4}; ξ = ∫ (u − q̂) dt
-        self._W = np.zeros((B, 13 * n + 1))
+        self._W = np.zeros((self.batch, 13 * self.n + 1))
         self._th = self._thd = None
+        self._law = _ELASTIC
 
     def bind_motors(self, theta: np.ndarray, theta_d: np.ndarray) -> None:
         """Elastic joints: the views (B, n) of the motor encoders' angle [rad] (link-referred,
-        read with the robot's ``motor_offset``) and rate [rad/s], read beside the reported
-        links q, q̇ (the links through the torque sensors, q̂ = θ − τ_J/K)."""
+        with the robot's ``motor_offset``) and rate [rad/s], read beside the links q, q̇."""
         self._th, self._thd = theta, theta_d
 
     # ------------------------------------------------------------------ common
     def reset(self, q0: np.ndarray) -> None:
-        """Start at rest at ``q0`` [rad] (the arm's joint angles), (n,) for every arm or (B, n),
-        which becomes each arm's prefilter operating point.
-
-        Raises:
-            KinematicsError: ``q0`` of the wrong shape, non-finite or outside the joint limits.
-        """
+        """Start at rest at ``q0`` [rad] ((n,) or (B, n)), each arm's operating point;
+        KinematicsError: a wrong shape, non-finite or outside the joint limits."""
         n, B = self.n, self.batch
         q0 = np.broadcast_to(np.asarray(q0, dtype=float), (B, n))
         for row in q0:
             self.robot.check_configuration(row)
         self._q0[:] = q0
+        self._qdes[:] = q0
+        self._ready = True
         if self.elastic:  # at rest at q0: no integral, the reference's history at q0
             self._uh[:] = q0
             self._xi_int[:] = 0.0
-            self._qdes[:] = q0
-            self._ready = True
             return
-        xi = self._xi
-        xi[:] = 0.0
-        # At rest with u = q0 (deviation 0): y = 0, w = −b1·0 = 0. The map works on absolute
-        # u, q: the constant terms L·(−offsets) go into the last column, per arm (a column of
-        # xi @ LT only scales the shared row, so the offsets are added to xi's constant part);
-        # row by row: each arm's offsets those it has alone.
-        offs = np.zeros((B, 6 * n + 1))
-        offs[:, 2 * n : 5 * n] = np.tile(q0, (1, 3))
+        # At rest with u = q0: y = w = 0. The map works on absolute u, q: each arm's constant
+        # terms −L·offsets (its own row's product: the numbers it has alone).
+        self._xi[:] = 0.0
+        self._xi[:, 2 * n : 3 * n] = q0
+        offs = np.zeros((1, 6 * n + 1))
         for i in range(B):
-            self._offs[i : i + 1] = -(offs[i : i + 1] @ self._LT)
-        xi[:, 2 * n : 3 * n] = q0
-        xi[:, -1] = 0.0
-        for i in range(B):
-            M = pin.crba(self._pin, self._pdata, q0[i])
-            self._M0[i] = np.diag(M)
-        self._qdes[:] = q0
-        self._ready = True
+            offs[0, 2 * n : 5 * n] = np.tile(q0[i], 3)
+            self._offs[i : i + 1] = -(offs @ self._LT)
+            self._M0[i] = np.diag(pin.crba(self._pin, self._pdata, q0[i]))
 
     def linear_map(self) -> np.ndarray:
-        """The JPC's exact linear map over one tick in deviations from the operating point,
-        xi = [y, w, u_k, u_{k−1}, q, qd] → [y_{k+1}, w_{k+1}, a_lin] (3n, 6n): the torque is
-        M(q)·a_lin + h(q, q̇) (computed-torque mode, ideal rigid joints). For the small-signal
-        analysis of the loop (:mod:`cobot_drill.analysis.arm_model`); every robot:
-        :meth:`small_signal`."""
+        """Rigid joints: the exact map over one tick in deviations, [y, w, u_k, u_{k−1}, q, qd] →
+        [y_{k+1}, w_{k+1}, a_lin] (3n, 6n), τ = M(q)·a_lin + h(q, q̇) (every robot:
+        :meth:`small_signal`)."""
         if self.elastic:
             raise JPCError("with elastic joints the JPC's linear law is small_signal()")
         return self._build_map()[: 3 * self.n, : 6 * self.n].copy()
 
     def small_signal(self, q0: np.ndarray | None = None) -> JPCSmallSignal:
-        """The JPC's exact linear law at operating point ``q0`` (default: the nominal
-        configuration), torque as torque (:class:`JPCSmallSignal`): rigid joints add M(q0) a_lin,
-        the gravity compensated at the measured q (RNEA: G0 q) and the friction feed-forward;
-        elastic joints give the motor torque of their servo, linearised."""
+        """The exact linear law at ``q0`` (default ``q_nom``), torque as torque: rigid joints
+        M(q0) a_lin, the gravity at the measured q (G0 q) and the friction feed-forward; elastic
+        joints their servo's motor torque, linearised."""
         n = self.n
         q0 = np.asarray(self.robot.q_nom if q0 is None else q0, dtype=float)
         Id, Zn = np.eye(n), np.zeros((n, n))
         if self.elastic:
-            return self._elastic_small_signal(q0)
+            G0 = np.asarray(pin.computeGeneralizedGravityDerivatives(self._pin, self._pdata, q0))
+            return elastic_small_signal(self.robot.joint_control.matrix, self._K, 0.5 * (G0 + G0.T))
         L = self._build_map()
         M = pin.crba(self._pin, self._pdata, q0)
         M0 = np.triu(M) + np.triu(M, 1).T
         G0 = np.asarray(pin.computeGeneralizedGravityDerivatives(self._pin, self._pdata, q0))
         G0 = 0.5 * (G0 + G0.T)
-        ct = self.mode is ControlMode.COMPUTED_TORQUE
+        ct = self._ct
         Ma = M0 if ct else np.diag(np.diag(M0))
         tau = Ma @ L[2 * n : 3 * n, : 6 * n]
+        _, hc, fv, _, kc = self._P
         if self.physics is not None:
-            tau = tau + (self._hc[:, None] * L[2 * n : 3 * n, : 6 * n] if ct else 0.0)
-            tau = tau + (self._fv + self._kc)[:, None] * L[3 * n :, : 6 * n] * (1.0 if ct else 0.0)
+            tau = tau + (hc[:, None] * L[2 * n : 3 * n, : 6 * n] if ct else 0.0)
+            tau = tau + (fv + kc)[:, None] * L[3 * n :, : 6 * n] * (1.0 if ct else 0.0)
         tau[:, 4 * n : 5 * n] += G0
         Lk = np.vstack([L[: 2 * n, : 6 * n], tau])
         # Continuous: prefilter states (y, w); a = θ̈_des + Kd (θ̇_des − q̇) + Kp (y − q).
-        b1, b0, a1, a0 = _tf_vectors(self.dynamics)
-        kp, kd = self.dynamics.servo.kp, self.dynamics.servo.kd
-        if not ct:
-            kp, kd = PD_OMEGA**2, 2.0 * self.dynamics.servo.zeta * PD_OMEGA
+        b1, b0, a1, a0 = np.array([(t.b1, t.b0, t.a1, t.a0) for t in self.dynamics.tfs]).T
+        kp, kd = self._servo()
         A = np.block([[Zn, Id], [-np.diag(a0), -np.diag(a1)]])
         Bu = np.vstack([np.diag(b1), np.diag(b0 - a1 * b1)])
-        Bs = np.zeros((2 * n, n))
         thd_z, thd_u = np.hstack([Zn, Id]), np.diag(b1)
         thdd_z = np.hstack([-np.diag(a0), Zn]) - a1[:, None] * thd_z
         thdd_u, thdd_s = np.diag(b0) - a1[:, None] * thd_u, np.diag(b1)
@@ -627,16 +536,11 @@ class JointPositionController:
         a_s = thdd_s if ct else np.zeros((n, n))
         Cz, Du, Ds = Ma @ a_z, Ma @ a_u, Ma @ a_s
         if self.physics is not None and ct:
-            fr = (self._fv + self._kc)[:, None]
-            Cz, Du = Cz + fr * thd_z, Du + fr * thd_u
+            Cz, Du = Cz + (fv + kc)[:, None] * thd_z, Du + (fv + kc)[:, None] * thd_u
         return JPCSmallSignal(
-            L=Lk, A=A, Bu=Bu, Bs=Bs, Cz=Cz, Du=Du, Ds=Ds, Dq=-kp * Ma + G0, Dqd=-kd * Ma,
-            drives="links",
+            L=Lk, A=A, Bu=Bu, Bs=np.zeros((2 * n, n)), Cz=Cz, Du=Du, Ds=Ds, Dq=-kp * Ma + G0,
+            Dqd=-kd * Ma, drives="links",
         )  # fmt: skip
-
-    def _elastic_small_signal(self, q0: np.ndarray) -> JPCSmallSignal:
-        G0 = np.asarray(pin.computeGeneralizedGravityDerivatives(self._pin, self._pdata, q0))
-        return elastic_small_signal(self.robot.joint_control.matrix, self._K, 0.5 * (G0 + G0.T))
 
     @property
     def q0(self) -> np.ndarray:
@@ -644,13 +548,9 @@ class JointPositionController:
         return self._q0.copy()
 
     def compute(self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray, j_sample: int = -1) -> None:
-        """One 1 ms update of every arm, without checks or copies; inputs (B, n); elastic joints
-        read the motors of :meth:`bind_motors`. ``j_sample`` ≥ 0, the tick's index in its
-        sample: also the running maxima in :attr:`peaks_buffer` (restarted at 0).
-
-        Results are in :attr:`tau_buffer`, :attr:`tau_cmd_buffer`, :attr:`saturated_buffer` and
-        :attr:`q_des_buffer`, overwritten by the next call.
-        """
+        """One 1 ms update of every arm, unchecked, inputs (B, n), results in the buffers (the
+        next call overwrites them); ``j_sample`` ≥ 0, the tick in its sample: also the running
+        maxima :attr:`peaks_buffer` (restarted at 0)."""
         if q is not self._q_src or qd is not self._qd_src:  # row views once per input array
             self._q_src, self._qd_src, self._q_rows, self._qd_rows = q, qd, list(q), list(qd)
         W, pm, pd, tau = self._W, self._pin, self._pdata, self._tau_rows
@@ -692,8 +592,7 @@ class JointPositionController:
 
     @property
     def saturated_buffer(self) -> np.ndarray:
-        """Where the commanded torque of the last update exceeded its limit (B, n) (derived from
-        :attr:`tau_cmd_buffer` when read)."""
+        """Where the last update's commanded torque exceeded its limit (B, n), derived when read."""
         np.greater(np.abs(self._tau_cmd), self._tau_max_b, self._sat)
         return self._sat
 
@@ -703,31 +602,20 @@ class JointPositionController:
 
     @property
     def peaks_buffer(self) -> np.ndarray:
-        """The running maxima of :meth:`compute` with ``j_sample``: max |τ_cmd| [N·m] and max |q̇|
-        [rad/s] over the sample's ticks so far, side by side (B, 2n)."""
+        """The running maxima of :meth:`compute` with ``j_sample`` (B, 2n): max |τ_cmd| [N·m],
+        max |q̇| [rad/s] over the sample's ticks so far."""
         return self._peaks
 
     def step(self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray) -> JPCOutput:
-        """One 1 ms update of a single arm (B = 1) with checked inputs of shape (n,).
-
-        Returns:
-            A :class:`JPCOutput` (fresh arrays).
-
-        Raises:
-            JPCError: not reset, a batch controller, or an input of the wrong shape or non-finite.
-        """
+        """One checked update of a single arm (B = 1), inputs (n,), fresh arrays out; JPCError:
+        not reset, a batch, an input of the wrong shape or non-finite."""
         if not self._ready:
             raise JPCError("call reset(q0) before step()")
         if self.batch != 1:
             raise JPCError(f"step() drives one arm; this controller has a batch of {self.batch}")
-        n = self.n
         for name, v in (("q_ref", q_ref), ("q", q), ("qd", qd)):
             a = np.asarray(v, dtype=float)
-            if a.shape != (n,) or not np.all(np.isfinite(a)):
-                raise JPCError(f"{name} must be {n} finite numbers, got {v!r}")
+            if a.shape != (self.n,) or not np.all(np.isfinite(a)):
+                raise JPCError(f"{name} must be {self.n} finite numbers, got {v!r}")
         self.compute(q_ref[None], q[None], qd[None])
-        return JPCOutput(
-            tau=self._tau[0].copy(),
-            saturated=self.saturated_buffer[0].copy(),
-            q_des=self._qdes[0].copy(),
-        )
+        return JPCOutput(self._tau[0].copy(), self.saturated_buffer[0].copy(), self._qdes[0].copy())
