@@ -1,12 +1,7 @@
-"""B single arms side by side, each stepped by its own code: the :class:`~.sim.ArmPhysics` ports
-(B, ...) over B :class:`~.sim.ArmSimulator` (:class:`ArmBatch`) and the JPC's over B one-arm
-controllers (stacked, :meth:`~cobot_drill.control.jpc.JointPositionController.stack`, or else
-:class:`JPCBatch`), so that every arm's numbers are those it has alone. Both follow
-the loop's :class:`~cobot_drill.loop.scheduler.Elements`: a retired arm is neither computed nor
-stepped. :func:`side_by_side`: one arm is the arm itself (its views, no copies). The arms step on
-up to :func:`~cobot_drill.run.backends.physics_threads` threads (MuJoCo's step releases the GIL;
-each arm's MjData is its own, so its numbers do not depend on the threads).
-"""
+"""B single arms side by side, each stepped by its own code (its numbers those it has alone):
+the physics' ports (B, ...) over B :class:`~.sim.ArmSimulator` (:class:`ArmBatch`, on up to
+:func:`~cobot_drill.run.backends.physics_threads` threads: MuJoCo's step releases the GIL) and the
+JPC's over B one-arm controllers (:class:`JPCBatch`); a retired arm is not computed or stepped."""
 
 from __future__ import annotations
 
@@ -31,13 +26,8 @@ class ArmBatchError(InputError):
     """Arms of a batch that do not share a layout or a controller."""
 
 
-def _rows(a: np.ndarray) -> list[np.ndarray]:
-    """Row views (1, ...) of ``a`` (B, ...), made once."""
-    return [a[i : i + 1] for i in range(a.shape[0])]
-
-
 class _RowCache:
-    """Row views of the last array passed (the loop passes the same arrays every tick)."""
+    """Row views (1, ...) of the last array passed (the loop passes the same arrays every tick)."""
 
     __slots__ = ("rows", "src")
 
@@ -47,7 +37,7 @@ class _RowCache:
 
     def of(self, a: np.ndarray) -> list[np.ndarray]:
         if a is not self.src:
-            self.src, self.rows = a, _rows(a)
+            self.src, self.rows = a, [a[i : i + 1] for i in range(a.shape[0])]
         return self.rows
 
 
@@ -100,14 +90,10 @@ class _Helpers:
 
 
 class ArmBatch:
-    """The ports of B :class:`~.sim.ArmSimulator` of one layout; :meth:`apply_torques` steps each
-    live arm by its own ``apply_torques`` (the wrenches copied in, the state copied out).
-
-    Ports: ``q_meas``, ``qd_meas`` (B, n) [rad, rad/s], ``sensordata`` (B, nsensordata),
-    ``qpos`` (B, nq), ``xfrc`` (B, nbody, 6) [N, N*m]; :meth:`pull` after changing an arm's MjData.
-    ``threads``: at most this many (None: :func:`~cobot_drill.run.backends.physics_threads`), at
-    least :data:`MIN_ARMS_PER_THREAD` live arms each.
-    """
+    """The :class:`~.sim.ArmPhysics` ports of B :class:`~.sim.ArmSimulator` of one layout, each
+    live arm stepped by its own ``apply_torques`` (wrenches copied in, state out; :meth:`pull`
+    after changing an arm's MjData); ``threads`` at most (None: ``physics_threads()``), at least
+    :data:`MIN_ARMS_PER_THREAD` live arms each."""
 
     def __init__(self, sims: Sequence[ArmSimulator], threads: int | None = None):
         if not sims:

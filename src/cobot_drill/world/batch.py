@@ -1,7 +1,6 @@
 """B independent scenes stepped together, one 1 ms tick a :meth:`mujoco.rollout.Rollout.rollout`
-call: the ports of :class:`cobot_drill.world.sim.ArmPhysics` with a batch dimension. The warm
-start is reset every tick, so an element's trajectory does not depend on its batch.
-"""
+call (the ports of :class:`cobot_drill.world.sim.ArmPhysics`); the warm start reset every tick, an
+element's trajectory does not depend on its batch."""
 
 from __future__ import annotations
 
@@ -19,14 +18,9 @@ class BatchPhysicsError(InputError):
 
 
 class BatchPhysics:
-    """B scenes of one layout (same nq, nv, nu, nbody, sensors), stepped in 1 ms ticks.
-
-    Args:
-        robot: the robot (addresses of the arm joints and motors).
-        models: one compiled model per element (variants of ``robot``'s scene).
-        data0: the initial state, one MjData per element (or one for all).
-        nthread: threads of the rollout pool (0 or 1: the calling thread).
-    """
+    """B scenes of one layout (nq, nv, nu, nbody, sensors) in 1 ms ticks: ``models`` one per
+    element (variants of ``robot``'s scene), ``data0`` their initial states (or one for all),
+    ``nthread`` the rollout ``pool``'s threads (0 or 1: the calling thread)."""
 
     def __init__(
         self,

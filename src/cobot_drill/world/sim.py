@@ -1,8 +1,6 @@
-"""The simulated arm: MuJoCo physics of the scene in 1 ms ticks (:meth:`ArmSimulator.apply_torques`:
-torques and ``xfrc_applied`` held over the substeps, then ``mj_kinematics``), the stage held by
-its actuator. :class:`ArmPhysics`: the ports a loop's Physics block needs, implemented by
-:class:`ArmSimulator` (B = 1) and :class:`~cobot_drill.world.batch.BatchPhysics` (docs/episodes.md).
-"""
+"""The simulated arm: MuJoCo physics of the scene in 1 ms ticks, the stage held by its actuator.
+:class:`ArmPhysics`: the ports a loop's Physics block needs, implemented by :class:`ArmSimulator`
+(B = 1) and :class:`~cobot_drill.world.batch.BatchPhysics` (docs/episodes.md)."""
 
 from __future__ import annotations
 
@@ -48,14 +46,8 @@ class SimError(InputError):
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class SimLog:
-    """Record of :meth:`ArmSimulator.run` (one row per tick).
-
-    Attributes:
-        t: tick times [s] (N), starting at 0 after the reset.
-        q_ref: joint references [rad] (N, 7).
-        q: measured joint positions at the start of each tick [rad] (N, 7).
-        saturated: torque saturation per tick and joint (N, 7 bools).
-    """
+    """Record of :meth:`ArmSimulator.run`, a row per tick: times ``t`` [s] from the reset,
+    ``q_ref`` [rad], ``q`` measured at the tick's start [rad], ``saturated`` torques (bools)."""
 
     t: np.ndarray
     q_ref: np.ndarray
@@ -64,17 +56,10 @@ class SimLog:
 
 
 class ArmSimulator:
-    """MuJoCo scene + JPC, stepped in 1 ms ticks (owns its ``MjData``; not thread-safe).
-
-    Args:
-        robot: the robot model (its ``mj_model`` is the scene).
-        poses: after each tick, the body and site poses of the state reached (``mj_kinematics``;
-            the operator reads the handle's); False where only the state and the sensors are read
-            (the identification sweeps), which MuJoCo's step computes anyway.
-
-    Raises:
-        SimError: the model timestep does not divide the 1 ms control period.
-    """
+    """The robot's scene (``mj_model``) and its JPC in 1 ms ticks (owns its ``MjData``; not
+    thread-safe). ``poses``: the bodies' and sites' poses of the state reached after each tick
+    (``mj_kinematics``; False where only the state and sensors are read). SimError: a timestep
+    that does not divide the 1 ms control period, non-contiguous arm addresses."""
 
     def __init__(self, robot: RobotModel, jpc: JointPositionController, poses: bool = True):
         self.robot = robot
@@ -88,10 +73,7 @@ class ArmSimulator:
             raise SimError(f"model timestep {h} s does not divide the control period {DT} s")
         qa, da, aa = robot.qpos_adr, robot.dof_adr, robot.actuator_ids
         n = robot.n_joints
-        contiguous = all(
-            np.array_equal(a, np.arange(a[0], a[0] + n)) for a in (qa, da, np.asarray(aa))
-        )
-        if not contiguous:
+        if not all(np.array_equal(a, np.arange(a[0], a[0] + n)) for a in (qa, da, np.asarray(aa))):
             raise SimError("the arm's qpos/dof/actuator addresses must be contiguous")
         self._q = self.data.qpos[qa[0] : qa[0] + n]
         self._qd = self.data.qvel[da[0] : da[0] + n]
@@ -107,14 +89,11 @@ class ArmSimulator:
         self.sensordata = self.data.sensordata[None]
         self.xfrc = self.data.xfrc_applied[None]
         self.qpos = self.data.qpos[None]
-        # The drilling scene's stage (absent from a bare robot's model, e.g. another arm).
         stage = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, C.JOINT_STAGE)
-        self._stage_qpos = self.model.jnt_qposadr[stage] if stage >= 0 else None
-        self._stage_act = (
-            name_id(self.model, mujoco.mjtObj.mjOBJ_ACTUATOR, C.ACTUATOR_STAGE, "actuator")
-            if stage >= 0
-            else None
-        )
+        self._stage = None  # the drilling scene's stage (qpos address, actuator); a bare arm: none
+        if stage >= 0:
+            act = name_id(self.model, mujoco.mjtObj.mjOBJ_ACTUATOR, C.ACTUATOR_STAGE, "actuator")
+            self._stage = (self.model.jnt_qposadr[stage], act)
         self._sites: dict[str, int] = {}
         self.time = 0.0
         self._ready = False
@@ -126,9 +105,8 @@ class ArmSimulator:
         q0 = self.robot.check_configuration(q0)
         mujoco.mj_resetData(self.model, self.data)
         self.robot.place(self.data, q0)  # with elastic joints also the motors, springs preloaded
-        if self._stage_qpos is not None:
-            self.data.qpos[self._stage_qpos] = 0.0
-            self.data.ctrl[self._stage_act] = 0.0
+        if self._stage is not None:
+            self.data.qpos[self._stage[0]] = self.data.ctrl[self._stage[1]] = 0.0
         mujoco.mj_forward(self.model, self.data)
         self.jpc.reset(q0)
         self.time = 0.0
@@ -156,11 +134,8 @@ class ArmSimulator:
         return self.data.site_xpos[self.site_id(site)].copy()
 
     def apply_force_at_site(self, site: str, F_world: np.ndarray) -> None:
-        """Set ``xfrc_applied`` of the site's body to the force ``F_world`` [N] acting at the site.
-
-        ``xfrc_applied`` acts at the body's centre of mass, so the moment (p_site − p_com) × F is
-        added. Positions are those of the last tick; call before every tick to follow the motion.
-        """
+        """``xfrc_applied`` of the site's body: the force ``F_world`` [N] at the site, with its
+        moment (p_site − p_com) × F about the body's centre of mass (the last tick's positions)."""
         sid = self.site_id(site)
         bid = self.model.site_bodyid[sid]
         F = np.asarray(F_world, dtype=float)
@@ -169,18 +144,8 @@ class ArmSimulator:
         self.data.xfrc_applied[bid, 3:] = np.cross(r, F)
 
     def tick(self, q_ref: np.ndarray) -> JPCOutput:
-        """One 1 ms cycle: JPC update from the current measurements, then the physics substeps.
-
-        Afterwards the body and site poses (``data.xpos``, ``data.site_xpos``) belong to the state
-        reached (``mj_step`` alone leaves them one substep behind); sensor readings and contact
-        forces are those of the last substep.
-
-        Args:
-            q_ref: joint position references [rad] (7).
-
-        Returns:
-            The JPC output applied during this tick (torques, saturation flags, θ_des).
-        """
+        """One 1 ms cycle: the JPC (checked) on the joint references ``q_ref`` [rad] (n), then
+        :meth:`apply_torques`; returns the JPC's output applied over the tick."""
         if not self._ready:
             raise SimError("call reset(q0) before tick()")
         out = self.jpc.step(np.asarray(q_ref, dtype=float), self._q, self._qd)
@@ -188,13 +153,14 @@ class ArmSimulator:
         return out
 
     def apply_torques(self, tau: np.ndarray) -> None:
-        """Hold the joint torques ``tau`` [N·m] ((1, n) or (n,)) over one 1 ms tick and step the
-        physics; afterwards (with :attr:`poses`) the poses are those of the state reached."""
+        """Hold the joint torques ``tau`` [N·m] ((1, n) or (n,)) over one 1 ms tick; then (with
+        :attr:`poses`) the poses are the state's reached (``mj_step`` leaves them a substep behind),
+        the sensors and contacts the last substep's."""
         self._ctrl_row[...] = tau
         m, d = self.model, self.data
         _mj_step(m, d, self.substeps)
         if self.poses:
-            _mj_kinematics(m, d)  # positions of the state now, not a substep ago
+            _mj_kinematics(m, d)
         self.time += DT
 
     def run(self, q_ref: np.ndarray) -> SimLog:

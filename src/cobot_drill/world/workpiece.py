@@ -73,28 +73,21 @@ class Workpiece:
         self.face_bodies = tuple(faces)
         #: y of each hole in the board's frame [m] (the faces' body positions).
         self.hole_y = tuple(float(model.body_pos[b][1]) for b in faces)
-        joints = [
-            name_id(model, mujoco.mjtObj.mjOBJ_JOINT, C.hole_face_joint(i), "joint")
-            for i in range(self.n_holes)
-        ]
+        JOINT, GEOM = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_GEOM
+        joints = [name_id(model, JOINT, C.hole_face_joint(i), "joint") for i in range(len(faces))]
         self.qadr = model.jnt_qposadr[joints].copy()
         self._qadr = [int(a) for a in self.qadr]
         self.dadr = model.jnt_dofadr[joints].copy()
         self.geoms = np.array(
-            [
-                name_id(model, mujoco.mjtObj.mjOBJ_GEOM, C.hole_face_geom(i), "geom")
-                for i in range(self.n_holes)
-            ]
+            [name_id(model, GEOM, C.hole_face_geom(i), "geom") for i in range(len(faces))]
         )
-        self.stage_qadr = model.jnt_qposadr[
-            name_id(model, mujoco.mjtObj.mjOBJ_JOINT, C.JOINT_STAGE, "joint")
-        ]
+        self.stage_qadr = model.jnt_qposadr[name_id(model, JOINT, C.JOINT_STAGE, "joint")]
         self.stage_act = name_id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, C.ACTUATOR_STAGE, "actuator")
         self.stage_dadr = int(model.jnt_dofadr[model.actuator_trnid[self.stage_act, 0]])
         #: the stage's own servo (kp [N/m], damping [N*s/m]), restored by clamp_stage(False)
         self._stage_servo = (float(model.actuator_gainprm[self.stage_act, 0]),
                              float(model.dof_damping[self.stage_dadr]))  # fmt: skip
-        self.bit_geom = name_id(model, mujoco.mjtObj.mjOBJ_GEOM, C.GEOM_BIT_TIP, "geom")
+        self.bit_geom = name_id(model, GEOM, C.GEOM_BIT_TIP, "geom")
         model.jnt_stiffness[joints] = material.k_e
         model.dof_damping[self.dadr] = material.b_e
         self.depth = np.zeros(self.n_holes)
