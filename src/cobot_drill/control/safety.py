@@ -12,9 +12,8 @@ from scipy import signal
 from cobot_drill.config import check_params, param
 from cobot_drill.errors import ConfigError
 
-#: The oscillation measure: the TCP velocity high-passed at this cutoff (2nd-order Butterworth)
-#: removes the intended motion; its RMS over windows is what the monitor and the offline
-#: analyses (contact episodes, fault scenarios) compare.
+#: The oscillation measure: the RMS over windows of the TCP velocity high-passed at this cutoff
+#: (2nd-order Butterworth: the intended motion removed), online and offline alike.
 OSC_HIGHPASS_HZ = 3.0
 
 
@@ -74,11 +73,9 @@ def check_limits_within_the_arm(
     limits: SafetyLimits, J_tcp: np.ndarray, axis: int | np.ndarray, tau_max: np.ndarray,
     qd_max: np.ndarray | None, where: str = "",
 ) -> None:  # fmt: skip
-    """ConfigError for limits the arm cannot reach at the pose of ``J_tcp`` (6×n), where they
-    would never fire: ``max_F_int_N`` above F_arm = min_i τ_max,i / |J_a,i|, or the TCP speed above
-    v_arm = min_i q̇_max,i / |u_i| with the IK's direction u = J⁺ e_a; ``axis``: a base axis, or a
-    unit direction (3,); ``where`` names the pose.
-    """
+    """ConfigError for limits that never fire at the pose ``where`` of ``J_tcp`` (6×n) along
+    ``axis`` (a base axis or a unit 3-vector e_a): ``max_F_int_N`` above min_i τ_max,i / |J_a,i|,
+    the TCP speed above min_i q̇_max,i / |u_i| (the IK's direction u = J⁺ e_a)."""
     J = np.asarray(J_tcp, dtype=float)
     e = np.zeros(J.shape[0])
     if isinstance(axis, (int, np.integer)):
@@ -123,12 +120,9 @@ _JOINT_REASONS = (StopReason.TORQUE_LIMIT, StopReason.JOINT_SPEED)
 
 
 class SafetyMonitor:
-    """B loops, a sample at a time (``fs_hz``); ``tau_max`` [N*m], ``qd_max`` [rad/s] (n,) or None.
-
-    ``axes`` r: loop i's axes are rows i·r … i·r + r − 1, each checked, and their norms. Every
-    sample one comparison of all rows with their limits (NaN fails it), the per-row checks only
-    when it fails; the oscillation windows as :func:`oscillation_window_rms`.
-    """
+    """B loops, a sample at a time (``fs_hz``); ``tau_max`` [N*m], ``qd_max`` [rad/s] (n,) or None;
+    ``axes`` r: loop i's axes rows i·r … i·r + r − 1, each checked, and their norms. One
+    comparison of all rows with their limits per sample (NaN fails it), per-row checks on a fail."""
 
     def __init__(
         self,
@@ -153,16 +147,10 @@ class SafetyMonitor:
         # The watched values of a sample side by side, (R, 2 + 2n): v, F_int, |tau|, |qd|.
         n = max([len(x) for x in (self.tau_max, self.qd_max) if x is not None], default=0)
         inf = np.full(n, np.inf)
-        limit_row = np.concatenate(
-            (
-                [limits.max_tcp_speed_m_per_s, limits.max_F_int_N],
-                inf if self.tau_max is None else self.tau_max,
-                inf if self.qd_max is None else self.qd_max,
-            )
-        )
-        self._limit = np.tile(limit_row, (R, 1))
-        self._watch = np.zeros((R, 2 + 2 * n))
-        self._watch_abs = np.zeros((R, 2 + 2 * n))
+        joint_limits = [inf if x is None else x for x in (self.tau_max, self.qd_max)]
+        limit_row = [[limits.max_tcp_speed_m_per_s, limits.max_F_int_N], *joint_limits]
+        self._limit = np.tile(np.concatenate(limit_row), (R, 1))
+        self._watch, self._watch_abs = np.zeros((R, 2 + 2 * n)), np.zeros((R, 2 + 2 * n))
         self._within = np.zeros((R, 2 + 2 * n), dtype=bool)
         self._zero_joints = np.zeros((R, n))
         self._inputs: tuple = ()  # the arrays of the last call and their (R, k) views
@@ -187,9 +175,6 @@ class SafetyMonitor:
             self._row_stopped = np.zeros(R, dtype=bool)
             self._row_stops = [None] * R
 
-    def _joint(self, i: int) -> str:
-        return self.joint_names[i] if i < len(self.joint_names) else f"joint {i + 1}"
-
     def _stop(self, i: int, reason: StopReason, detail: str, new: np.ndarray) -> None:
         if not self._row_stopped[i] and not new[i]:
             self._row_stops[i] = Stop(reason, detail)
@@ -212,10 +197,10 @@ class SafetyMonitor:
                 None if a is None or not row.size else _fill(row, a, self.axes) for a, row in rows
             )
         new = None
-        if self._all_within(*x):
+        if self._all_within(x):
             self._window[self._n] = x[0]
         else:
-            new = self._instantaneous(*x)
+            new = self._instantaneous(x)
         self._n += 1
         if self._n == self.window_n:
             if new is None:
@@ -257,14 +242,9 @@ class SafetyMonitor:
         self.stopped |= new
         return new
 
-    def _all_within(
-        self,
-        v_tcp: np.ndarray,
-        F_int: np.ndarray,
-        tau_abs: np.ndarray | None,
-        qd_abs: np.ndarray | None,
-    ) -> bool:
-        """Every loop finite and within every limit (the common case: nothing to report)."""
+    def _all_within(self, x: tuple) -> bool:
+        """Every row of ``x`` (:meth:`step`'s inputs) finite and within every limit."""
+        v_tcp, F_int, tau_abs, qd_abs = x
         c = self._inputs
         if not (c and c[0] is v_tcp and c[1] is F_int and c[2] is tau_abs and c[3] is qd_abs):
             # other input arrays than last time: their (R, k) views, made once per array
@@ -278,16 +258,10 @@ class SafetyMonitor:
         np.less_equal(self._watch_abs, self._limit, self._within)
         return np.count_nonzero(self._within) == self._within.size
 
-    def _instantaneous(
-        self,
-        v_tcp: np.ndarray,
-        F_int: np.ndarray,
-        tau_abs: np.ndarray | None,
-        qd_abs: np.ndarray | None,
-    ) -> np.ndarray:
+    def _instantaneous(self, x: tuple) -> np.ndarray:
         """The per-row checks, in the order of precedence of their reasons; a non-finite TCP
         speed enters the oscillation window as 0."""
-        lim = self.limits
+        lim, (v_tcp, F_int, tau_abs, qd_abs) = self.limits, x
         new = np.zeros(len(self._row_stopped), dtype=bool)
         bad = ~(np.isfinite(v_tcp) & np.isfinite(F_int))
         for i in np.flatnonzero(bad):
@@ -308,7 +282,8 @@ class SafetyMonitor:
             for i in np.flatnonzero(over.any(axis=1)):
                 j = int(np.argmax(arr[i] / limit))
                 value = f"{arr[i, j]:.4g} {unit} beyond its limit {limit[j]:.4g} {unit}"
-                self._stop(i, reason, f"{self._joint(j)} {what} {value}", new)
+                name = self.joint_names[j] if j < len(self.joint_names) else f"joint {j + 1}"
+                self._stop(i, reason, f"{name} {what} {value}", new)
         self._window[self._n] = np.where(bad, 0.0, v_tcp)
         return new
 
