@@ -50,16 +50,12 @@ class CartesianPair:
     @classmethod
     def diagonal(cls, m: Sequence[float], b: Sequence[float]) -> CartesianPair:
         """M = diag(m) [kg], B = diag(b) [N*s/m] (per task axis)."""
-        return cls(_rows(np.diag(np.asarray(m, float))), _rows(np.diag(np.asarray(b, float))))
+        return cls(np.diag(np.asarray(m, float)), np.diag(np.asarray(b, float)))  # type: ignore[arg-type]
 
     def modes(self, free: Sequence[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:func:`free_modes` of the block on the task axes ``free``."""
         ix = np.ix_(list(free), list(free))
         return free_modes(np.asarray(self.M)[ix], np.asarray(self.B)[ix])
-
-
-def _rows(a: np.ndarray) -> Matrix3:
-    return tuple(tuple(float(x) for x in r) for r in a)  # type: ignore[return-value]
 
 
 def free_modes(M: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

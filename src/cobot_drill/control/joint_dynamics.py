@@ -1,7 +1,5 @@
-"""The joints' reference dynamics T_i(s) = θ_i/θ_i^ref (paper eq. for T2, T4, T6) and the JPC's
-servo gains, from ``scenarios/joint_dynamics.toml`` (the paper's T2, T4, T6 stored only there;
-the other joints' stated assumptions). Methods: docs/jpc.md.
-"""
+"""The joints' reference dynamics T_i(s) = θ_i/θ_i^ref (paper eq. for T2, T4, T6, stored only in
+``scenarios/joint_dynamics.toml``; the other joints assumed) and the servo gains (docs/jpc.md)."""
 
 from __future__ import annotations
 
@@ -31,13 +29,8 @@ TF_SOURCES = ("paper", "assumed", "identified")
 
 @dataclasses.dataclass(frozen=True)
 class JointTF:
-    """Target reference dynamics of one joint, T_i(s) = (b1 s + b0)/(s² + a1 s + a0).
-
-    Attributes:
-        b1, b0, a1, a0: coefficients [1/s, 1/s², 1/s, 1/s²] (b1 = 0: no zero; a1, a0 > 0: stable).
-        source: where the numbers come from: ``"paper"`` (the paper's identification),
-            ``"assumed"`` or ``"identified"`` (by this project's sweep).
-    """
+    """One joint's target T_i(s) = (b1 s + b0)/(s² + a1 s + a0) [1/s, 1/s², 1/s, 1/s²]; ``source``
+    "paper" (its identification), "assumed" or "identified" (by this project's sweep)."""
 
     b1: float = param(lo=0.0, hi=1e4, unit="1/s")
     b0: float = param(lo=0.0, hi=1e6, lo_open=True, unit="1/s^2")
@@ -94,12 +87,8 @@ class JointTF:
 
 @dataclasses.dataclass(frozen=True)
 class ServoGains:
-    """Inner computed-torque servo of rigid joints: ``Kp = omega²``, ``Kd = 2·zeta·omega``
-    (elastic joints have their own calibrated gains, docs/jpc.md).
-
-    Attributes:
-        omega, zeta: bandwidth [rad/s] and damping ratio [-].
-    """
+    """Rigid joints' computed-torque servo, bandwidth ``omega`` [rad/s] and damping ratio ``zeta``:
+    Kp = omega², Kd = 2·zeta·omega (elastic joints have their own gains, docs/jpc.md)."""
 
     omega: float = param(300.0, lo=10.0, hi=1000.0, unit="rad/s")
     zeta: float = param(1.0, lo=0.3, hi=2.0)
@@ -120,11 +109,7 @@ class ServoGains:
 
 @dataclasses.dataclass(frozen=True)
 class JointDynamics:
-    """Per-joint reference dynamics T_1..T_n of an arm and the inner servo gains.
-
-    Attributes:
-        joints: T_i of joints 1..n in joint order.
-    """
+    """An arm's T_1..T_n (``joints``, in joint order) and the servo gains."""
 
     joints: tuple[JointTF, ...]
     servo: ServoGains = dataclasses.field(default_factory=ServoGains)
@@ -150,20 +135,9 @@ class JointDynamics:
 
 
 def load_joint_dynamics(path: str | Path | None = None, n_joints: int = 7) -> JointDynamics:
-    """Load and validate per-joint reference dynamics (default ``scenarios/joint_dynamics``).
-
-    A file may start from another one: a top-level ``base = "<name>"`` (a file in ``scenarios/``)
-    takes that file's tables, and this file's tables replace them whole (a variant that changes
-    only ``[servo]`` keeps the paper's T_i in their one place).
-
-    Args:
-        path: the TOML file (tables ``[j1]`` .. ``[jN]`` and optional ``[servo]``).
-        n_joints: the arm's joint count N.
-
-    Raises:
-        ConfigError: missing file, unknown/missing table or key, a non-finite, non-positive or
-            unstable coefficient, a base that is missing or has a base itself.
-    """
+    """``[j1]`` .. ``[jN]`` and an optional ``[servo]`` of ``path`` (default
+    ``scenarios/joint_dynamics``); ``base = "<name>"`` takes a file of ``scenarios/`` whose
+    tables this file's replace whole (one level); ConfigError naming the file, table and key."""
     name = JOINT_DYNAMICS_FILE if path is None else path
     data = dict(load_toml(name))
     source = toml_source(name)
@@ -185,12 +159,8 @@ def load_joint_dynamics(path: str | Path | None = None, n_joints: int = 7) -> Jo
 
 
 def paper_joint_tfs() -> dict[int, JointTF]:
-    """The paper's identified T2, T4, T6, read from the package's ``joint_dynamics.toml`` (the one
-    place they are stored).
-
-    Raises:
-        ConfigError: if the package's file no longer marks joints 2, 4, 6 as the paper's.
-    """
+    """The paper's T2, T4, T6 from the package's ``joint_dynamics.toml`` (their one place);
+    ConfigError if it no longer marks them source = "paper"."""
     dyn = load_joint_dynamics(scenarios_dir() / f"{JOINT_DYNAMICS_FILE}.toml")
     out = {j: dyn.tf(j) for j in (2, 4, 6)}
     bad = [j for j, t in out.items() if t.source != "paper"]

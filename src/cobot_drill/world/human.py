@@ -132,8 +132,7 @@ def load_human(path: str = "human") -> HumanParams:
     return load_sectioned(HumanParams, path, "human", ("release",))
 
 
-# --- the 1 kHz step: one numba kernel over B operators (issue 25) ----------------------------
-# The phases as plain ints (the kernel's constants).
+# --- the 1 kHz step: one numba kernel over B operators; the phases as ints (its constants) ----
 _DRIVING, _PENETRATION, _WITHDRAWAL, _DONE, _RELEASED = (int(p) for p in Phase)
 # The state of B operators lives in the arrays of an :class:`OperatorState`; the columns below.
 # A parameter block (one for the axial hand at 0, one for the lateral hand at LAT):
@@ -424,14 +423,12 @@ class OperatorState:
 
     def grow(self, L: int = 0, N: int = 0) -> None:
         """Delay lines of at least ``L`` entries, prepared forces of at least ``N`` ticks."""
-        if L > self.ring.shape[2]:
-            ring = np.zeros((*self.ring.shape[:2], L))
-            ring[:, :, : self.ring.shape[2]] = self.ring
-            self.ring = ring
-        if N > self.noise.shape[2]:
-            noise = np.zeros((*self.noise.shape[:2], N))
-            noise[:, :, : self.noise.shape[2]] = self.noise
-            self.noise = noise
+        for name, size in (("ring", L), ("noise", N)):
+            old = getattr(self, name)
+            if size > old.shape[2]:
+                new = np.zeros((*old.shape[:2], size))
+                new[:, :, : old.shape[2]] = old
+                setattr(self, name, new)
 
     @classmethod
     def join(cls, humans: Sequence[Human], laterals: Sequence[LateralHand] = ()) -> OperatorState:
@@ -474,22 +471,23 @@ class HumanOutput:
     released: bool
 
 
-class Human:
-    """Discrete-time operator model (see module docstring); ``dt`` the tick [s], ``rng`` draws.
-    Its state is row :attr:`row` of an :class:`OperatorState` (its own, or a batch's after
-    :meth:`OperatorState.join`); :meth:`step` is the kernel's tick of that row."""
+class _Hand:
+    """A hand of the operator (``dt`` the tick [s], ``rng`` its draws), its state row :attr:`row`
+    of an :class:`OperatorState` (its own, or a batch's after :meth:`OperatorState.join`)."""
 
     def __init__(self, params: HumanParams, dt: float, rng: np.random.Generator):
-        self.p = params
-        self.dt = dt
-        self.rng = rng
+        self.p, self.dt, self.rng = params, float(dt), rng
         self.n_prop = max(1, round(params.proprioceptive_delay_s / dt))
         self.s, self.row = OperatorState(1, self.n_prop), 0
-        self._io: tuple | None = None
 
-    # --- the state (row ``row`` of ``s``) ------------------------------------------------
+
+class Human(_Hand):
+    """The operator along the axis (see module docstring); :meth:`step` the kernel's tick of its
+    row."""
+
+    _io: tuple | None = None  # step's ports, made at its first call
+
     t = property(lambda self: float(self.s.st[self.row, H_T]))
-    integral = property(lambda self: float(self.s.st[self.row, H_INT]))
     m_h = property(lambda self: float(self.s.st[self.row, H_MH]))
     b_h = property(lambda self: float(self.s.st[self.row, H_BH]))
     k_h = property(lambda self: float(self.s.st[self.row, H_KH]))
@@ -599,20 +597,17 @@ class Human:
         return HumanOutput(float(s.st[i, H_F]), self.phase, bool(reached[i]), self.released)
 
 
-class LateralHand:
+class LateralHand(_Hand):
     """The hand across the drilling axis in the hand-guiding task, at 1 kHz: per task axis 1, 2
     :func:`reach_effort` toward e_plan(t) = e_0 (1 − s(t)), e the tip's offset from the hole's
-    axis [m]; F = F_vol + k_h (e_plan − e) + b_h (ė_plan − ė) + F_tremor [N] (docs/operator.md).
-    Its state: the lateral columns of row :attr:`row` of an :class:`OperatorState`, stepped by
-    :func:`step_operators` beside its :class:`Human` (:meth:`OperatorState.join`)."""
+    axis [m]; F = F_vol + k_h (e_plan − e) + b_h (ė_plan − ė) + F_tremor [N] (docs/operator.md),
+    the lateral columns of its row, stepped beside its :class:`Human`."""
 
     def __init__(
         self, params: HumanParams, dt: float, rng: np.random.Generator, tremor_std_N: float
     ):
-        self.p, self.dt, self.rng = params, float(dt), rng
+        super().__init__(params, dt, rng)
         self.tremor_std = float(tremor_std_N)
-        self.n_prop = max(1, round(params.proprioceptive_delay_s / dt))
-        self.s, self.row = OperatorState(1, self.n_prop), 0
 
     t = property(lambda self: float(self.s.st[self.row, L_T]))
     released = property(lambda self: bool(self.s.ist[self.row, J_REL]))
