@@ -228,15 +228,6 @@ def _withdraw(st, ist, i, t, x_from):
 
 
 @kernel
-def _release(st, ist, i):
-    """Operator ``i``'s hand lets go of the handle."""
-    ist[i, I_REL] = 1
-    ist[i, I_PHASE] = _RELEASED
-    st[i, H_MH] = st[i, H_BH] = st[i, H_KH] = 0.0
-    st[i, H_FVOL] = 0.0
-
-
-@kernel
 def _axial_tick(st, ist, ring, noise, i, x, v, depth_display, in_contact, hole_depth):
     """Operator ``i``'s tick along the axis: the handle's ``x`` [m], ``v`` [m/s] (felt delayed),
     the displayed depth [m] and contact (seen delayed), the hole's depth [m] (a depth-scheduled
@@ -244,7 +235,10 @@ def _axial_tick(st, ist, ring, noise, i, x, v, depth_display, in_contact, hole_d
     dt, t = st[i, C_DT], st[i, H_T]
     reached = False
     if ist[i, I_REL] == 0 and (t >= st[i, H_REL_T] or hole_depth >= st[i, H_REL_D]):
-        _release(st, ist, i)
+        ist[i, I_REL] = 1  # the hand lets go of the handle
+        ist[i, I_PHASE] = _RELEASED
+        st[i, H_MH] = st[i, H_BH] = st[i, H_KH] = 0.0
+        st[i, H_FVOL] = 0.0
     # What the operator sees now was on the display reaction_delay_s ago; what the hand feels
     # happened proprioceptive_delay_s ago (rings: the oldest entry at the head, replaced).
     hd, hp = ist[i, I_HD], ist[i, I_HP]
@@ -519,11 +513,8 @@ class Human(_Hand):
         p = self.p
         f = np.clip(1.0 + p.variability * self.rng.standard_normal(3), 0.5, 1.5)
         self.drive_T = p.drive_duration_s * f[0]
-        self.push_force = p.push_force_N * f[1]
-        self.reaction_delay = p.reaction_delay_s * f[2]
-        self.n_delay = max(1, round(self.reaction_delay / self.dt))
-        self.x0 = x0
-        self.x_surface = x_surface
+        push_force = p.push_force_N * f[1]
+        self.n_delay = max(1, round(p.reaction_delay_s * f[2] / self.dt))
         self.s.grow(L=max(self.n_delay, self.n_prop))
         s, r = self.s, self.row
         st, ist, ring = s.st[r : r + 1], s.ist[r], s.ring[r]
@@ -534,7 +525,7 @@ class Human(_Hand):
         st[0, H_VAPP : H_RATE_DT + 1] = (
             p.approach_speed_m_per_s, p.anticipation_s, p.target_depth_m, p.ease_off_s,
             p.depth_tolerance_m, p.withdraw_distance_m, p.withdraw_duration_s, p.push_ramp_s,
-            self.push_force, rel.at if rel.mode == "time" else math.inf,
+            push_force, rel.at if rel.mode == "time" else math.inf,
             rel.at if rel.mode == "depth" else math.inf, self.n_delay * self.dt,
         )  # fmt: skip
         st[0, H_PFROM], st[0, H_PTO] = x0, x_surface - p.approach_gap_m
@@ -564,10 +555,6 @@ class Human(_Hand):
     def _tremor_now(self) -> float:
         """The involuntary force this tick [N]: tremor plus the fluctuation of F_vol."""
         return _tremor_now(self.s.st, self.s.ist, self.s.noise, self.row)
-
-    def release_now(self) -> None:
-        """The hand lets go of the handle."""
-        _release(self.s.st, self.s.ist, self.row)
 
     def step(
         self, x: float, v: float, depth_display: float, in_contact: bool, hole_depth: float
@@ -615,17 +602,16 @@ class LateralHand(_Hand):
     def reset(self, e0: tuple[float, float], drive_T: float) -> None:
         """Start at ``e0`` [m] off the hole's axis (task axes 1, 2) at rest; ``drive_T`` [s] the
         reach's duration (the axial :class:`Human`'s)."""
-        self.e0, self.T = (float(e0[0]), float(e0[1])), float(drive_T)
         s, r = self.s, self.row
         st, ist, ring = s.st[r : r + 1], s.ist[r], s.ring[r]
         st[0, LAT:X_IN] = 0.0
         _params_block(st, LAT, self.p, self.dt)
-        st[0, L_E0 : L_E0 + 2], st[0, L_TT] = self.e0, self.T
+        st[0, L_E0 : L_E0 + 2], st[0, L_TT] = e0, drive_T
         n_tremor = ist[J_NTR]
         ist[J_ON:I_CHG] = 0
         ist[J_ON], ist[J_NTR], ist[J_NP] = 1, n_tremor, self.n_prop
         ring[R_LF:] = 0.0
-        ring[R_LF], ring[R_LF + 1] = self.e0  # felt: (e0, 0) for n_prop ticks
+        ring[R_LF], ring[R_LF + 1] = e0  # felt: (e0, 0) for n_prop ticks
 
     def prepare_tremor(self, n_ticks: int) -> None:
         """Draw both axes' tremor (8-12 Hz, ``tremor_std_N`` each) for ``n_ticks`` ticks."""
@@ -635,11 +621,3 @@ class LateralHand(_Hand):
         noise[N_LAT:, :n_ticks] = _band_noise(
             self.rng, self.dt, (2, n_ticks), (8.0, 12.0), self.tremor_std
         )
-
-    def plan(self, t: float) -> tuple[float, float, float, float]:
-        """Intended ``(e_1, e_2 [m], ė_1, ė_2 [m/s])`` at time ``t``."""
-        return _lateral_plan(self.s.st, self.row, float(t))
-
-    def release_now(self) -> None:
-        """The hand lets go of the handle."""
-        self.s.ist[self.row, J_REL] = 1

@@ -140,10 +140,9 @@ class Workpiece:
         data.qpos[self.qadr] = self.model.qpos_spring[self.qadr]
         data.qvel[self.dadr] = 0.0
 
-    def face_x(self, data: mujoco.MjData, hole: int | None = None) -> float:
-        """Displacement of a hole's cutting face from the board's front face [m]."""
-        h = self.active if hole is None else hole
-        return float(data.qpos[self.qadr[h]])
+    def face_x(self, data: mujoco.MjData) -> float:
+        """Displacement of the active hole's cutting face from the board's front face [m]."""
+        return float(data.qpos[self.qadr[self.active]])
 
     def step(self, data: mujoco.MjData, dt: float) -> float:
         """Advance the cutting law of the active hole by ``dt`` [s]; returns its depth [m]."""
