@@ -1,7 +1,6 @@
 """The simulated FRI Joint Position Controller (JPC) at 1 kHz: rigid joints, T_i as a prefilter and
 a computed-torque servo (the paper's assumptions); elastic joints, state feedback with integral
-action calibrated to the T_i (Albu-Schäffer/Ott/Hirzinger). Methods: docs/jpc.md.
-"""
+action calibrated to the T_i (Albu-Schäffer/Ott/Hirzinger). Methods: docs/jpc.md."""
 
 from __future__ import annotations
 
@@ -96,20 +95,16 @@ def elastic_small_signal(gains: np.ndarray, K: np.ndarray, G0: np.ndarray,
     kq, kqd, kth, kthd, ki = (np.diag(v) for v in gains[:5])
     c = [np.diag(v) for v in feedforward_taps(gains, dt)]
     tau_u = G0 + kq + kth @ (Id + G0 / K[:, None])
-    # rows over [z (4n), u_k, u_{k−1}, x (2n), v (2n)]
-    L = np.zeros((5 * n, 10 * n))
-    L[:n, :n] = Id
-    L[:n, 4 * n : 5 * n] = dt * Id
-    L[:n, 6 * n : 7 * n] = -dt * Id
-    L[n : 2 * n, 5 * n : 6 * n] = Id  # u_{k−2}' = u_{k−1}
-    L[2 * n : 3 * n, n : 2 * n] = Id
-    L[3 * n : 4 * n, 2 * n : 3 * n] = Id
-    t = L[4 * n :]
-    t[:, :n] = -ki
-    t[:, n : 2 * n], t[:, 2 * n : 3 * n], t[:, 3 * n : 4 * n] = c[2], c[3], c[4]
-    t[:, 4 * n : 5 * n], t[:, 5 * n : 6 * n] = tau_u + c[0], c[1]
-    t[:, 6 * n : 7 * n], t[:, 7 * n : 8 * n] = -kq, -kth
-    t[:, 8 * n : 9 * n], t[:, 9 * n :] = -kqd, -kthd
+    # rows [ξ', u_{k−2}', u_{k−3}', u_{k−4}', τ] over [z (4n), u_k, u_{k−1}, x (2n), v (2n)]
+    L = np.block(
+        [
+            [Id, Z, Z, Z, dt * Id, Z, -dt * Id, Z, Z, Z],
+            [Z, Z, Z, Z, Z, Id, Z, Z, Z, Z],
+            [Z, Id, Z, Z, Z, Z, Z, Z, Z, Z],
+            [Z, Z, Id, Z, Z, Z, Z, Z, Z, Z],
+            [-ki, c[2], c[3], c[4], tau_u + c[0], c[1], -kq, -kth, -kqd, -kthd],
+        ]
+    )
     return JPCSmallSignal(
         L=L, A=np.zeros((n, n)), Bu=Id, Bs=np.zeros((n, n)), Cz=-ki, Du=tau_u,
         Ds=np.diag(gains[5]), Dq=np.hstack([-kq, -kth]), Dqd=np.hstack([-kqd, -kthd]),
@@ -359,7 +354,6 @@ class JointPositionController:
         s = self.dynamics.servo
         return (s.kp, s.kd) if self._ct else (PD_OMEGA**2, 2.0 * s.zeta * PD_OMEGA)
 
-    # ------------------------------------------------------------------ rigid joints
     def _init_rigid(self) -> None:
         n, B = self.n, self.batch
         # ξ (B, 6n+1) @ LT -> (B, 3n [+ n]); the last column holds the constant terms of working
@@ -415,10 +409,7 @@ class JointPositionController:
         for i, tf in enumerate(self.dynamics.tfs):
             b1, b0, a1, a0 = tf.b1, tf.b0, tf.a1, tf.a0
             # ẏ = w + b1 u, ẇ = −a0 y − a1 w + (b0 − a1 b1) u, u̇ = s, ṡ = 0: exact over dt
-            Aug = np.zeros((4, 4))
-            Aug[0, 1], Aug[0, 2] = 1.0, b1
-            Aug[1, 0], Aug[1, 1], Aug[1, 2] = -a0, -a1, b0 - a1 * b1
-            Aug[2, 3] = 1.0
+            Aug = np.array([[0, 1, b1, 0], [-a0, -a1, b0 - a1 * b1, 0], [0, 0, 0, 1], [0, 0, 0, 0]])
             E = scipy.linalg.expm(Aug * DT)
             x_next = E[:2, :] @ to_z  # rows y_{k+1}, w_{k+1}
 
@@ -441,7 +432,6 @@ class JointPositionController:
                 L[3 * n + i, cols] = (x_next[0] - [1.0, 0.0, 0.0, 0.0]) / DT
         return L
 
-    # ------------------------------------------------------------------ elastic joints
     def _init_elastic(self) -> None:
         p, gains = self.physics, self.robot.joint_control
         assert p is not None
@@ -466,7 +456,6 @@ class JointPositionController:
         with the robot's ``motor_offset``) and rate [rad/s], read beside the links q, q̇."""
         self._th, self._thd = theta, theta_d
 
-    # ------------------------------------------------------------------ common
     def reset(self, q0: np.ndarray) -> None:
         """Start at rest at ``q0`` [rad] ((n,) or (B, n)), each arm's operating point;
         KinematicsError: a wrong shape, non-finite or outside the joint limits."""
@@ -506,21 +495,21 @@ class JointPositionController:
         n = self.n
         q0 = np.asarray(self.robot.q_nom if q0 is None else q0, dtype=float)
         Id, Zn = np.eye(n), np.zeros((n, n))
+        G0 = np.asarray(pin.computeGeneralizedGravityDerivatives(self._pin, self._pdata, q0))
+        G0 = 0.5 * (G0 + G0.T)
         if self.elastic:
-            G0 = np.asarray(pin.computeGeneralizedGravityDerivatives(self._pin, self._pdata, q0))
-            return elastic_small_signal(self.robot.joint_control.matrix, self._K, 0.5 * (G0 + G0.T))
+            return elastic_small_signal(self.robot.joint_control.matrix, self._K, G0)
         L = self._build_map()
         M = pin.crba(self._pin, self._pdata, q0)
         M0 = np.triu(M) + np.triu(M, 1).T
-        G0 = np.asarray(pin.computeGeneralizedGravityDerivatives(self._pin, self._pdata, q0))
-        G0 = 0.5 * (G0 + G0.T)
         ct = self._ct
+        comp = ct and self.physics is not None  # the joints' armature and friction compensated
         Ma = M0 if ct else np.diag(np.diag(M0))
         tau = Ma @ L[2 * n : 3 * n, : 6 * n]
         _, hc, fv, _, kc = self._P
-        if self.physics is not None:
-            tau = tau + (hc[:, None] * L[2 * n : 3 * n, : 6 * n] if ct else 0.0)
-            tau = tau + (fv + kc)[:, None] * L[3 * n :, : 6 * n] * (1.0 if ct else 0.0)
+        if comp:
+            tau = tau + hc[:, None] * L[2 * n : 3 * n, : 6 * n]
+            tau = tau + (fv + kc)[:, None] * L[3 * n :, : 6 * n]
         tau[:, 4 * n : 5 * n] += G0
         Lk = np.vstack([L[: 2 * n, : 6 * n], tau])
         # Continuous: prefilter states (y, w); a = θ̈_des + Kd (θ̇_des − q̇) + Kp (y − q).
@@ -535,7 +524,7 @@ class JointPositionController:
         a_u = kd * thd_u + (thdd_u if ct else 0.0)
         a_s = thdd_s if ct else np.zeros((n, n))
         Cz, Du, Ds = Ma @ a_z, Ma @ a_u, Ma @ a_s
-        if self.physics is not None and ct:
+        if comp:
             Cz, Du = Cz + (fv + kc)[:, None] * thd_z, Du + (fv + kc)[:, None] * thd_u
         return JPCSmallSignal(
             L=Lk, A=A, Bu=Bu, Bs=np.zeros((2 * n, n)), Cz=Cz, Du=Du, Ds=Ds, Dq=-kp * Ma + G0,

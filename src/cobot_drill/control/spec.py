@@ -1,7 +1,6 @@
 """The one specification of the admittance controller (``scenarios/controller.toml``): rates,
 force filter, discretisation and the task frame (each axis admittance-controlled or held), read by
-the trials, the episodes and the analysis (docs/episodes.md).
-"""
+the trials, the episodes and the analysis (docs/episodes.md)."""
 
 from __future__ import annotations
 
@@ -60,21 +59,6 @@ class ControllerSpec:
 
     def __post_init__(self) -> None:
         check_params(self)
-        self._check_task_frame()
-        ratio = round(JPC_RATE_HZ / self.admittance_rate_hz)
-        if abs(ratio * self.admittance_rate_hz - JPC_RATE_HZ) > 1e-9:
-            valid = ", ".join(f"{JPC_RATE_HZ / k:g}" for k in (1, 2, 4, 5, 10, 20))
-            raise ConfigError(
-                f"admittance_rate_hz = {self.admittance_rate_hz:g} Hz must divide the "
-                f"{JPC_RATE_HZ} Hz JPC rate (e.g. {valid} Hz)"
-            )
-        if self.filter_cutoff_hz >= self.admittance_rate_hz / 2:
-            raise ConfigError(
-                f"filter_cutoff_hz = {self.filter_cutoff_hz:g} Hz must be below half the "
-                f"admittance rate ({self.admittance_rate_hz / 2:g} Hz)"
-            )
-
-    def _check_task_frame(self) -> None:
         axes = self.task_axes
         if len(axes) != 3 or any(len(a) != 3 for a in axes):
             raise ConfigError(f"task_axes = {axes!r} must be 3 rows of 3 numbers (unit vectors)")
@@ -94,6 +78,18 @@ class ControllerSpec:
                 f"axis_modes = {list(self.axis_modes)}: at least one axis must be 'admittance'"
             )
         object.__setattr__(self, "task_axes", tuple(tuple(float(x) for x in a) for a in axes))
+        ratio = round(JPC_RATE_HZ / self.admittance_rate_hz)
+        if abs(ratio * self.admittance_rate_hz - JPC_RATE_HZ) > 1e-9:
+            valid = ", ".join(f"{JPC_RATE_HZ / k:g}" for k in (1, 2, 4, 5, 10, 20))
+            raise ConfigError(
+                f"admittance_rate_hz = {self.admittance_rate_hz:g} Hz must divide the "
+                f"{JPC_RATE_HZ} Hz JPC rate (e.g. {valid} Hz)"
+            )
+        if self.filter_cutoff_hz >= self.admittance_rate_hz / 2:
+            raise ConfigError(
+                f"filter_cutoff_hz = {self.filter_cutoff_hz:g} Hz must be below half the "
+                f"admittance rate ({self.admittance_rate_hz / 2:g} Hz)"
+            )
 
     @property
     def free_axes(self) -> tuple[int, ...]:
