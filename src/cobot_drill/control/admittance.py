@@ -52,11 +52,6 @@ class CartesianPair:
         """M = diag(m) [kg], B = diag(b) [N*s/m] (per task axis)."""
         return cls(np.diag(np.asarray(m, float)), np.diag(np.asarray(b, float)))  # type: ignore[arg-type]
 
-    def modes(self, free: Sequence[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """:func:`free_modes` of the block on the task axes ``free``."""
-        ix = np.ix_(list(free), list(free))
-        return free_modes(np.asarray(self.M)[ix], np.asarray(self.B)[ix])
-
 
 def free_modes(M: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(W (r, r), m_i, b_i) with (M s + B)⁻¹ = W diag(1/(m_i s + b_i)) Wᵀ: diagonal M, B their
@@ -108,7 +103,8 @@ class AdmittanceController:
         """(W or None, m_i, b_i) of one loop on the free axes."""
         if isinstance(p, AdmittancePair):
             return None, [p.m] * self.r, [p.b] * self.r
-        W, m, b = p.modes(self.free)
+        ix = np.ix_(self.free, self.free)
+        W, m, b = free_modes(np.asarray(p.M)[ix], np.asarray(p.B)[ix])
         return (None if np.array_equal(W, np.eye(self.r)) else W), m, b
 
     def use_buffers(self, F_filt: np.ndarray, v_ref: np.ndarray, x_ref: np.ndarray) -> None:

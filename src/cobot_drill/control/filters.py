@@ -81,13 +81,8 @@ class DiscreteFilter:
         """The delay registers, (B, n - 1) (a view of the state)."""
         return self._zt.T
 
-    @property
-    def dc_gain(self) -> np.ndarray:
-        """DC gain of each row, shape (B,)."""
-        return self.b.sum(axis=1) / self.a.sum(axis=1)
-
     def reset(self, u0: np.ndarray | float = 0.0) -> None:
-        """Start at rest with a constant input ``u0`` per row (output ``dc_gain * u0``)."""
+        """Start at rest with a constant input ``u0`` per row (output b(1)/a(1) u0)."""
         u0 = np.broadcast_to(np.asarray(u0, dtype=float), (self.batch,))
         for i in range(self.batch):
             if self._zt.shape[0]:

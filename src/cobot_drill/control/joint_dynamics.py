@@ -146,11 +146,11 @@ def load_joint_dynamics(path: str | Path | None = None, n_joints: int = 7) -> Jo
         base = data.pop("base")
         if not isinstance(base, str) or not base or base.endswith(".toml"):
             raise ConfigError(f"{source}: base = {base!r} must name a file in scenarios/")
-        base_data = load_toml(scenarios_dir() / f"{base}.toml")
+        base_path = scenarios_dir() / f"{base}.toml"
+        base_data = load_toml(base_path)
         if "base" in base_data:
             raise ConfigError(f"{source}: base {base!r} has a base itself; one level only")
-        require_tables(base_data, source=toml_source(scenarios_dir() / f"{base}.toml"),
-                       allowed=(*tables, "servo"))  # fmt: skip
+        require_tables(base_data, source=toml_source(base_path), allowed=(*tables, "servo"))
         data = {**base_data, **data}
     require_tables(data, source=source, allowed=(*tables, "servo"), required=tables)
     joints = tuple(from_table(JointTF, data[t], source=source, section=t) for t in tables)

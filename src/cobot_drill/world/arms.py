@@ -115,20 +115,14 @@ class ArmBatch:
         self.xfrc = np.zeros((B, m0.nbody, 6))
         self._tau = _RowCache()
         self._live: list[int] = list(range(B))
-        # per arm, made once (MjData's arrays stay where they are): its step, its wrenches' port
-        # row and MjData array, (port row, MjData array) of its state
-        self._io = [
-            (
-                s.apply_torques,
-                (s.data.xfrc_applied, self.xfrc[i]),
-                (
-                    (self.qpos[i], s.data.qpos),
-                    (self.qd_meas[i], s.data.qvel[da : da + n]),
-                    (self.sensordata[i], s.data.sensordata),
-                ),
-            )
-            for i, s in enumerate(self.sims)
-        ]
+        # per arm, made once (MjData's arrays stay where they are): its step, (MjData array, port
+        # row) of its wrenches, (port row, MjData array) of its state
+        self._io = []
+        for i, s in enumerate(self.sims):
+            d = s.data
+            state = [(self.qpos[i], d.qpos), (self.qd_meas[i], d.qvel[da : da + n])]
+            state.append((self.sensordata[i], d.sensordata))
+            self._io.append((s.apply_torques, (d.xfrc_applied, self.xfrc[i]), state))
         self.threads = physics_threads() if threads is None else int(threads)
         if self.threads < 1:
             raise ArmBatchError(f"threads = {threads!r} must be >= 1")

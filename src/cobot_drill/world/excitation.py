@@ -1,6 +1,5 @@
 """What excites the drill besides the operator: the spindle ripple F_r = ripple_fraction · thrust
-· sin(2π f t + φ) and the board's density ρ_rel(d) = exp(σ_ln g(d) − σ_ln²/2) (docs/workpiece.md).
-"""
+· sin(2π f t + φ), the board's density ρ_rel(d) = exp(σ_ln g(d) − σ_ln²/2) (docs/workpiece.md)."""
 
 from __future__ import annotations
 

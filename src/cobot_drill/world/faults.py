@@ -155,15 +155,14 @@ class CommandChannel:
             jitter = int(self.rng.integers(0, f.jitter_ms + 1)) if f.jitter_ms else 0
             delay = f.latency_ms + jitter
             self._queue.append((k + delay, k, np.array(q_ref, dtype=float)))
-        if self._queue:
-            due = [p for p in self._queue if p[0] <= k]
-            if due:
-                self._queue = deque(p for p in self._queue if p[0] > k)
-                newest = max(due, key=lambda p: p[1])
-                self.n_stale += len(due) - 1
-                if newest[1] > self._last_sent:
-                    self._held = newest[2]
-                    self._last_sent = newest[1]
-                else:
-                    self.n_stale += 1
+        due = [p for p in self._queue if p[0] <= k]
+        if due:
+            self._queue = deque(p for p in self._queue if p[0] > k)
+            newest = max(due, key=lambda p: p[1])
+            self.n_stale += len(due) - 1
+            if newest[1] > self._last_sent:
+                self._held = newest[2]
+                self._last_sent = newest[1]
+            else:
+                self.n_stale += 1
         return self._held
