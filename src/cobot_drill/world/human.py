@@ -441,8 +441,6 @@ class OperatorState:
                 out.st[i, cs], out.ist[i, ci] = s.st[r, cs], s.ist[r, ci]
                 out.ring[i, cr, : s.ring.shape[2]] = s.ring[r, cr]
                 out.noise[i, cn, : s.noise.shape[2]] = s.noise[r, cn]
-        for group, *_ in parts:
-            for i, h in enumerate(group):
                 h.s, h.row = out, i
         return out
 
