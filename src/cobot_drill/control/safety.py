@@ -135,7 +135,6 @@ class SafetyMonitor:
         axes: int = 1,
     ):
         self.limits = limits
-        self.dt = 1.0 / fs_hz
         self.batch, self.axes = int(batch), int(axes)
         R = self.batch * self.axes  # rows
         self.window_n = max(1, round(limits.osc_window_s * fs_hz))

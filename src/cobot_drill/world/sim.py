@@ -123,11 +123,9 @@ class ArmSimulator:
         return self._qd.copy()
 
     def site_id(self, site: str) -> int:
-        sid = self._sites.get(site)
-        if sid is None:
-            sid = name_id(self.model, mujoco.mjtObj.mjOBJ_SITE, site, "site")
-            self._sites[site] = sid
-        return sid
+        if site not in self._sites:
+            self._sites[site] = name_id(self.model, mujoco.mjtObj.mjOBJ_SITE, site, "site")
+        return self._sites[site]
 
     def site_pos(self, site: str) -> np.ndarray:
         """World position of a site after the last tick [m] (copy)."""
