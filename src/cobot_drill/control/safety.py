@@ -174,10 +174,24 @@ class SafetyMonitor:
             self._row_stopped = np.zeros(R, dtype=bool)
             self._row_stops = [None] * R
 
-    def _stop(self, i: int, reason: StopReason, detail: str, new: np.ndarray) -> None:
-        if not self._row_stopped[i] and not new[i]:
-            self._row_stops[i] = Stop(reason, detail)
+    def _stop(self, i: int, reason: StopReason, detail: str, new: np.ndarray, loops=False) -> None:
+        """Row ``i`` (``loops``: loop ``i``) stopped now, unless it already was."""
+        stopped, stops = (
+            (self.stopped, self.stops) if loops else (self._row_stopped, self._row_stops)
+        )
+        if not stopped[i] and not new[i]:
+            stops[i] = Stop(reason, detail)
             new[i] = True
+
+    def _speed_force(self, v: np.ndarray, F: np.ndarray, new: np.ndarray, loops=False) -> None:
+        """The TCP speed and F_int stops of the rows (``loops``: the loops' norms over r axes)."""
+        lim, over = self.limits, f" over the {self.axes} axes" if loops else ""
+        for i in np.flatnonzero(np.abs(v) > lim.max_tcp_speed_m_per_s):
+            detail = f"TCP speed {v[i]:.3f} m/s beyond {lim.max_tcp_speed_m_per_s:g} m/s{over}"
+            self._stop(i, StopReason.TCP_SPEED, detail, new, loops)
+        for i in np.flatnonzero(np.abs(F) > lim.max_F_int_N):
+            detail = f"|F_int| {abs(F[i]):.1f} N beyond {lim.max_F_int_N:g} N{over}"
+            self._stop(i, StopReason.INTERACTION_FORCE, detail, new, loops)
 
     def step(
         self,
@@ -215,7 +229,7 @@ class SafetyMonitor:
         """The loops (B,) stopped now (None: none) by their rows (the first row stopped names the
         stop) or by the TCP speed and |F_int| (B, r) over the r axes (each axis within its
         limit, obliquely up to √r times them; summed in one order in any batch)."""
-        lim, B, r = self.limits, self.batch, self.axes
+        B, r = self.batch, self.axes
         new = np.zeros(B, dtype=bool)
         if rows is not None:
             for i in np.flatnonzero(rows.reshape(B, r).any(axis=1) & ~self.stopped):
@@ -227,15 +241,7 @@ class SafetyMonitor:
                 new[i] = True
         speed = np.sqrt(sum(v[:, a] * v[:, a] for a in range(r)))
         force = np.sqrt(sum(F[:, a] * F[:, a] for a in range(r)))
-        over = (speed > lim.max_tcp_speed_m_per_s) | (force > lim.max_F_int_N)
-        for i in np.flatnonzero(over & ~self.stopped & ~new):
-            if speed[i] > lim.max_tcp_speed_m_per_s:
-                what = f"TCP speed {speed[i]:.3f} m/s beyond {lim.max_tcp_speed_m_per_s:g} m/s"
-                self.stops[i] = Stop(StopReason.TCP_SPEED, f"{what} over the {r} axes")
-            else:
-                what = f"|F_int| {force[i]:.1f} N beyond {lim.max_F_int_N:g} N"
-                self.stops[i] = Stop(StopReason.INTERACTION_FORCE, f"{what} over the {r} axes")
-            new[i] = True
+        self._speed_force(speed, force, new, loops=True)
         if not new.any():
             return None
         self.stopped |= new
@@ -260,17 +266,12 @@ class SafetyMonitor:
     def _instantaneous(self, x: tuple) -> np.ndarray:
         """The per-row checks, in the order of precedence of their reasons; a non-finite TCP
         speed enters the oscillation window as 0."""
-        lim, (v_tcp, F_int, tau_abs, qd_abs) = self.limits, x
+        v_tcp, F_int, tau_abs, qd_abs = x
         new = np.zeros(len(self._row_stopped), dtype=bool)
         bad = ~(np.isfinite(v_tcp) & np.isfinite(F_int))
         for i in np.flatnonzero(bad):
             self._stop(i, StopReason.NON_FINITE, "non-finite TCP speed or F_int", new)
-        for i in np.flatnonzero(np.abs(v_tcp) > lim.max_tcp_speed_m_per_s):
-            detail = f"TCP speed {v_tcp[i]:.3f} m/s beyond {lim.max_tcp_speed_m_per_s:g} m/s"
-            self._stop(i, StopReason.TCP_SPEED, detail, new)
-        for i in np.flatnonzero(np.abs(F_int) > lim.max_F_int_N):
-            detail = f"|F_int| {abs(F_int[i]):.1f} N beyond {lim.max_F_int_N:g} N"
-            self._stop(i, StopReason.INTERACTION_FORCE, detail, new)
+        self._speed_force(v_tcp, F_int, new)
         for arr, limit, reason, what, unit in (
             (tau_abs, self.tau_max, StopReason.TORQUE_LIMIT, "commanded torque", "N*m"),
             (qd_abs, self.qd_max, StopReason.JOINT_SPEED, "speed", "rad/s"),
