@@ -29,8 +29,9 @@ def butterworth_digital(
 
 
 def admittance_parts(fs_hz: float, method: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(num, p_m, p_b) of Y_d = num / (m p_m + b p_b) in descending powers of z: backward Euler
-    Y_d = T z/((m + bT) z - m), or Tustin s -> (2/T)(z - 1)/(z + 1)."""
+    """(num, p_m, p_b) of Y_d = num / (m p_m + b p_b) in descending powers of z: ``method``
+    "backward_euler", m (v_k - v_{k-1})/T + b v_k = F_k, Y_d = T z/((m + bT) z - m), or "tustin",
+    s -> (2/T)(z - 1)/(z + 1); FilterError for another."""
     t = 1.0 / fs_hz
     if method == "backward_euler":
         return np.array([t, 0.0]), np.array([1.0, -1.0]), np.array([t, 0.0])

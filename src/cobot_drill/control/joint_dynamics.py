@@ -135,9 +135,11 @@ class JointDynamics:
 
 
 def load_joint_dynamics(path: str | Path | None = None, n_joints: int = 7) -> JointDynamics:
-    """``[j1]`` .. ``[jN]`` and an optional ``[servo]`` of ``path`` (default
+    """``[j1]`` .. ``[jN]`` (N = ``n_joints``) and an optional ``[servo]`` of ``path`` (default
     ``scenarios/joint_dynamics``); ``base = "<name>"`` takes a file of ``scenarios/`` whose
-    tables this file's replace whole (one level); ConfigError naming the file, table and key."""
+    tables this file's replace whole (one level). ConfigError (naming the file, table and key):
+    a missing file, an unknown or missing table or key, a non-finite, non-positive or unstable
+    coefficient, a base that is missing or has a base itself."""
     name = JOINT_DYNAMICS_FILE if path is None else path
     data = dict(load_toml(name))
     source = toml_source(name)

@@ -89,7 +89,8 @@ def feedforward_taps(gains: np.ndarray, dt: float = DT) -> np.ndarray:
 def elastic_small_signal(gains: np.ndarray, K: np.ndarray, G0: np.ndarray,
                          dt: float = DT) -> JPCSmallSignal:  # fmt: skip
     """The elastic joints' law (docs/jpc.md, "Small-signal law") for gains (9, n), springs ``K``
-    [N·m/rad] and the gravity stiffness ``G0`` (g(u) ≈ g(q0) + G0 (u − q0))."""
+    [N·m/rad] and the gravity stiffness ``G0`` (g(u) ≈ g(q0) + G0 (u − q0)); z = [ξ, u_{k−2},
+    u_{k−3}, u_{k−4}], reading x = [q, θ], v = [q̇, θ̇]."""
     n = gains.shape[1]
     Id, Z = np.eye(n), np.zeros((n, n))
     kq, kqd, kth, kthd, ki = (np.diag(v) for v in gains[:5])
@@ -129,9 +130,11 @@ class JPCOutput:
 @dataclasses.dataclass(frozen=True, eq=False)
 class JPCSmallSignal:
     """The JPC's exact linear law around its operating point, in deviations (docs/jpc.md,
-    "Small-signal law"): discrete ``[z', τ] = L [z, u_k, u_{k−1}, q, qd]`` (L (n_c + n,
-    n_c + 4n)); continuous ``ż = A z + Bu u + Bs u̇ (+ Cq x)``, ``τ = Cz z + Du u + Ds u̇ + Dq q +
-    Dqd q̇``; ``drives`` "links" or "rotors", ``measures`` "driven" or "all" (x = [q, θ])."""
+    "Small-signal law"): discrete ``[z', τ] = L [z, u_k, u_{k−1}, q, qd]`` (L (3n, 6n) rigid,
+    (5n, 10n) elastic), u the joint references, τ the torque's deviation from rest; continuous
+    ``ż = A z + Bu u + Bs u̇ (+ Cq x)``, ``τ = Cz z + Du u + Ds u̇ + Dq q + Dqd q̇``. ``drives``
+    "links" (τ on the arm's joints) or "rotors" (the motors); ``measures`` "driven" (q, qd the
+    driven coordinates) or "all" (every coordinate x = [q, θ]; ``Cq`` ż's dependence on x)."""
 
     L: np.ndarray
     A: np.ndarray
@@ -260,12 +263,14 @@ def track_peaks(peaks, tau_cmd, qd, first):
 class JointPositionController:
     """The simulated FRI JPC for a batch of B arms (docs/jpc.md), every 1 ms: inputs (B, n)
     ``q_ref`` [rad], measured ``q`` [rad], ``qd`` [rad/s] (elastic joints: the links, the motors
-    by :meth:`bind_motors`); outputs the buffers (B, n) ``tau`` (clipped to ``tau_max``),
-    ``tau_cmd`` (unclipped: the safety layer's), ``saturated``, ``q_des`` (θ_des).
+    by :meth:`bind_motors`); outputs the buffers (B, n) ``tau`` [N·m] (clipped to ``tau_max``),
+    ``tau_cmd`` [N·m] (unclipped: the safety layer's), ``saturated``, ``q_des`` (θ_des [rad]).
 
-    ``mode`` "computed_torque" or "pd" (comparison only); ``velocity_lag_s`` default half the
-    physics substep (MuJoCo's qpos-vs-qvel stagger). ConfigError: unknown mode, another joint
-    count than the robot's, servo gains unstable at 1 kHz.
+    ``robot``: its ``pin_model`` (arm + tool) the internal model, its ``joint_physics`` the
+    joints'; ``dynamics`` the T_i and servo gains; ``mode`` "computed_torque" (default) or "pd"
+    (comparison only); ``velocity_lag_s`` [s] default half the physics substep (MuJoCo's
+    qpos-vs-qvel stagger); ``batch`` B. ConfigError: unknown mode, another joint count than the
+    robot's, servo gains unstable at 1 kHz.
     """
 
     rate_hz: int = RATE_HZ
@@ -325,7 +330,8 @@ class JointPositionController:
     @classmethod
     def stack(cls, jpcs: Sequence[JointPositionController]) -> JointPositionController:
         """One controller (B = len(jpcs)) of one-arm rigid computed-torque controllers of one law,
-        their states its rows (each one's reset and step act on its row); else JPCError."""
+        their states its rows (each one's reset and step act on its row; the kernels work row by
+        row, so each arm's numbers are those it has alone); else JPCError."""
         j0 = jpcs[0]
         law = [(j._LT, j.tau_max, j.velocity_lag_s) for j in jpcs if not j.elastic and j._ct]
         if (
@@ -368,9 +374,8 @@ class JointPositionController:
             self._map[r, 1 + k : 1 + k + len(c)] = self._LT[c, r]
         self._W = np.zeros((B, 13 * n + 2 + 3 * m))
         self._W[:, n : 2 * n] = 1.0  # M0 before a reset
-        self._P = np.zeros(
-            (5, n)
-        )  # τ_max, h·c (MuJoCo's implicit damping as inertia), f_v, f_c, k_c
+        # τ_max, h·c (MuJoCo's implicit damping as an extra inertia), f_v, f_c, k_c
+        self._P = np.zeros((5, n))
         self._P[0] = self.tau_max
         if (p := self.physics) is not None:
             c = p.viscous + p.coulomb_slope
@@ -482,8 +487,8 @@ class JointPositionController:
 
     def linear_map(self) -> np.ndarray:
         """Rigid joints: the exact map over one tick in deviations, [y, w, u_k, u_{k−1}, q, qd] →
-        [y_{k+1}, w_{k+1}, a_lin] (3n, 6n), τ = M(q)·a_lin + h(q, q̇) (every robot:
-        :meth:`small_signal`)."""
+        [y_{k+1}, w_{k+1}, a_lin] (3n, 6n), τ = M(q)·a_lin + h(q, q̇) (computed-torque mode, ideal
+        joints; every robot: :meth:`small_signal`)."""
         if self.elastic:
             raise JPCError("with elastic joints the JPC's linear law is small_signal()")
         return self._build_map()[: 3 * self.n, : 6 * self.n].copy()

@@ -122,7 +122,8 @@ _JOINT_REASONS = (StopReason.TORQUE_LIMIT, StopReason.JOINT_SPEED)
 class SafetyMonitor:
     """B loops, a sample at a time (``fs_hz``); ``tau_max`` [N*m], ``qd_max`` [rad/s] (n,) or None;
     ``axes`` r: loop i's axes rows i·r … i·r + r − 1, each checked, and their norms. One
-    comparison of all rows with their limits per sample (NaN fails it), per-row checks on a fail."""
+    comparison of all rows with their limits per sample (NaN fails it), per-row checks on a fail;
+    the oscillation windows as :func:`oscillation_window_rms`."""
 
     def __init__(
         self,

@@ -1,7 +1,8 @@
 """B single arms side by side, each stepped by its own code (its numbers those it has alone):
 the physics' ports (B, ...) over B :class:`~.sim.ArmSimulator` (:class:`ArmBatch`, on up to
 :func:`~cobot_drill.run.backends.physics_threads` threads: MuJoCo's step releases the GIL) and the
-JPC's over B one-arm controllers (:class:`JPCBatch`); a retired arm is not computed or stepped."""
+JPC's over B one-arm controllers (stacked, or else :class:`JPCBatch`: :func:`side_by_side`); a
+retired arm is not computed or stepped."""
 
 from __future__ import annotations
 

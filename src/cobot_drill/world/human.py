@@ -586,7 +586,8 @@ class LateralHand(_Hand):
     """The hand across the drilling axis in the hand-guiding task, at 1 kHz: per task axis 1, 2
     :func:`reach_effort` toward e_plan(t) = e_0 (1 − s(t)), e the tip's offset from the hole's
     axis [m]; F = F_vol + k_h (e_plan − e) + b_h (ė_plan − ė) + F_tremor [N] (docs/operator.md),
-    the lateral columns of its row, stepped beside its :class:`Human`."""
+    the lateral columns of its row, stepped by :func:`step_operators` beside its :class:`Human`
+    (:meth:`OperatorState.join`)."""
 
     def __init__(
         self, params: HumanParams, dt: float, rng: np.random.Generator, tremor_std_N: float
