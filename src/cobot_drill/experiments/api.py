@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TypedDict, Unpack
 
 import numpy as np
 
@@ -76,16 +77,12 @@ def resolve_inputs(
     a bad file, a target depth not less than the board's thickness."""
     cfg = trial if isinstance(trial, TrialConfig) else load_trial_config(str(trial))
     hum = human if isinstance(human, HumanParams) else load_human(str(human))
-    mat = (
-        material
-        if isinstance(material, Material)
-        else load_material(str(material) if material is not None else cfg.material)
-    )
-    spec = (
-        controller
-        if isinstance(controller, ControllerSpec)
-        else load_controller_spec(None if controller is None else str(controller))
-    )
+    mat = material
+    if not isinstance(mat, Material):
+        mat = load_material(cfg.material if material is None else str(material))
+    spec = controller
+    if not isinstance(spec, ControllerSpec):
+        spec = load_controller_spec(None if controller is None else str(controller))
     if not isinstance(robot, RobotModel):
         check_drilling_robot(str(robot))
     rob = robot if isinstance(robot, RobotModel) else load_named_robot(str(robot))
@@ -101,56 +98,43 @@ def resolve_inputs(
     return mat, hum, cfg, spec, rob
 
 
-def run_trial(
-    m: float,
-    b: float,
-    *,
-    material: str | Material | None = None,
-    human: str | HumanParams = "human",
-    trial: str | Path | TrialConfig = "trial",
-    controller: str | Path | ControllerSpec | None = None,
-    robot: str | RobotModel = DEFAULT_ROBOT,
-    seed: int = 0,
-    guide: str | Path | GuideConfig | None = None,
-    tilt_deg: float | None = None,
-) -> TrialResult:
-    """One drilling trial with Y = 1/(m s + b) (m [kg], b [N*s/m]) at hole 0 of a fresh board;
-    each input a name of ``scenarios/``, an own file or an object (:func:`resolve_inputs`);
-    ``guide``: the hand-guiding task (a guide file or object), ``tilt_deg``: the board turned
-    [deg] (default the trial settings').
+class Inputs(TypedDict, total=False):
+    """The inputs of :func:`run_trial`, :func:`run_batch` and :func:`run_trials` (each a name of
+    ``scenarios/``, an own file or an object, :func:`resolve_inputs`; ``guide``: the hand-guiding
+    task, ``tilt_deg``: the board turned [deg], default the trial settings')."""
 
-    InputError: bad inputs (before anything runs); SimulationError: the state went non-finite.
-    """
-    inputs = dict(material=material, human=human, trial=trial, controller=controller, robot=robot)
-    return run_batch([(m, b)], [seed], **inputs, batch=1, guide=guide, tilt_deg=tilt_deg)[0]
+    material: str | Material | None
+    human: str | HumanParams
+    trial: str | Path | TrialConfig
+    controller: str | Path | ControllerSpec | None
+    robot: str | RobotModel
+    guide: str | Path | GuideConfig | None
+    tilt_deg: float | None
+
+
+def run_trial(m: float, b: float, *, seed: int = 0, **inputs: Unpack[Inputs]) -> TrialResult:
+    """One drilling trial with Y = 1/(m s + b) (m [kg], b [N*s/m]) at hole 0 of a fresh board
+    (:class:`Inputs`). InputError: bad inputs (before anything runs); SimulationError: the state
+    went non-finite."""
+    return run_batch([(m, b)], [seed], batch=1, **inputs)[0]
 
 
 def run_batch(
     pairs: Sequence[tuple[float, float]],
     seeds: Sequence[int],
     *,
-    material: str | Material | None = None,
-    human: str | HumanParams = "human",
-    trial: str | Path | TrialConfig = "trial",
-    controller: str | Path | ControllerSpec | None = None,
-    robot: str | RobotModel = DEFAULT_ROBOT,
     batch: int = 32,
-    guide: str | Path | GuideConfig | None = None,
-    tilt_deg: float | None = None,
+    **inputs: Unpack[Inputs],
 ) -> list[TrialResult]:
     """``run_trial(m, b, seed=s)`` for every ``(m, b)`` of ``pairs`` with its seed, ``batch`` at a
-    time through one loop (:class:`~.trial.TrialBatch`): each result bit for bit run_trial's.
-
-    InputError: bad inputs (before anything runs); SimulationError: a state went non-finite.
-    """
+    time through one loop (:class:`~.trial.TrialBatch`): each result bit for bit run_trial's."""
     if len(pairs) != len(seeds):
         raise ConfigError(f"{len(pairs)} pairs and {len(seeds)} seeds: give one seed per pair")
     BATCH.check(batch, "batch")
     checked = [AdmittancePair(*check_pair(m, b)) for m, b in pairs]
     for s in seeds:
         SEED.check(s, "seed")
-    mat, hum, cfg, spec, rob = resolve_inputs(material, human, trial, controller, robot)
-    cfg, g = _task(cfg, guide, tilt_deg)
+    mat, hum, cfg, spec, rob, g = _resolve(**inputs)
     out: list[TrialResult] = []
     for lo in range(0, len(checked), batch):
         part, part_seeds = checked[lo : lo + batch], seeds[lo : lo + batch]
@@ -162,15 +146,16 @@ def run_batch(
     return out
 
 
-def _task(
-    cfg: TrialConfig, guide: str | Path | GuideConfig | None, tilt_deg: float | None
-) -> tuple[TrialConfig, GuideConfig | None]:
-    """The trial settings with ``tilt_deg`` (None: theirs) and the guide task's (None: none)."""
+def _resolve(
+    guide: str | Path | GuideConfig | None = None, tilt_deg: float | None = None, **inputs
+) -> tuple[Material, HumanParams, TrialConfig, ControllerSpec, RobotModel, GuideConfig | None]:
+    """:func:`resolve_inputs`, the trial settings with ``tilt_deg`` (None: theirs), the guide."""
+    mat, hum, cfg, spec, rob = resolve_inputs(**inputs)
     if tilt_deg is not None:
         cfg = dataclasses.replace(cfg, board_tilt_deg=BOARD_TILT.check(tilt_deg, "tilt_deg"))
-    if guide is None or isinstance(guide, GuideConfig):
-        return cfg, guide
-    return cfg, load_guide_config(str(guide))
+    if guide is not None and not isinstance(guide, GuideConfig):
+        guide = load_guide_config(str(guide))
+    return mat, hum, cfg, spec, rob, guide
 
 
 def run_trials(
@@ -179,15 +164,9 @@ def run_trials(
     reps: int = 4,
     *,
     name: str | None = None,
-    material: str | Material | None = None,
-    human: str | HumanParams = "human",
-    trial: str | Path | TrialConfig = "trial",
-    controller: str | Path | ControllerSpec | None = None,
-    robot: str | RobotModel = DEFAULT_ROBOT,
     seed: int = 0,
     progress: Callable[[str], None] | None = None,
-    guide: str | Path | GuideConfig | None = None,
-    tilt_deg: float | None = None,
+    **inputs: Unpack[Inputs],
 ) -> SetResult:
     """``reps`` trials of one pair as ``run_drill.py`` runs them (:func:`~cobot_drill.
     experiments.session.run_set`: hole ``r % 4``, generator ``default_rng([seed, r])``); inputs
@@ -195,8 +174,7 @@ def run_trials(
     pair = AdmittancePair(*check_pair(m, b))
     REPS.check(reps, "reps")
     SEED.check(seed, "seed")
-    mat, hum, cfg, spec, rob = resolve_inputs(material, human, trial, controller, robot)
-    cfg, g = _task(cfg, guide, tilt_deg)
+    mat, hum, cfg, spec, rob, g = _resolve(**inputs)
     label = name or f"{pair.m:g},{pair.b:g}"
     return run_set(rob, label, pair, hum, mat, cfg, reps, seed, progress, None, spec, guide=g)
 
