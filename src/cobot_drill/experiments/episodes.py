@@ -22,7 +22,7 @@ from cobot_drill.control.jpc import JointPositionController, load_joint_dynamics
 from cobot_drill.control.safety import SafetyLimits, StopReason
 from cobot_drill.control.spec import ControllerSpec, load_controller_spec
 from cobot_drill.errors import ConfigError
-from cobot_drill.loop.blocks import Recorder, Safety
+from cobot_drill.loop.blocks import Recorder
 from cobot_drill.loop.diagram import Controller, Diagram
 from cobot_drill.loop.world_blocks import BoardContact, PassiveHand
 from cobot_drill.model.kinematics import Kinematics
@@ -227,24 +227,13 @@ class BatchEpisodeSim:
             diagram.seed([np.random.default_rng([s.seed, 7]) for s in specs], r.q_nom)
         diagram.settle(r.q_nom, max(1, round(st.settle_s / st.controller.jpc_dt_s)))
         diagram.start(r.q_nom)
-        rec, physics, ik = diagram.recorder, diagram.physics, diagram.ik
+        rec = diagram.recorder
         diagram.run(rec.n_max)
         v = rec.series("v")
         fin = np.all(np.isfinite(v), axis=0) & np.all(np.isfinite(rec.series("F_int")), axis=0)
         cont = rec.series("contact")[round(st.preload_ramp_s / st.controller.dt_s) :]
-        failed = "MuJoCo reset the simulation (its state went bad)"
         return [
-            self._decide(
-                s,
-                v[:, i],
-                cont[:, i],
-                bool(fin[i]) and not physics.reset[i],
-                diagram.safety,
-                i,
-                st,
-                bool(ik.unreachable[i]),
-                failed if physics.reset[i] else "",
-            )
+            self._decide(s, i, v[:, i], cont[:, i], bool(fin[i]), diagram, st)
             for i, s in enumerate(specs)
         ]
 
@@ -313,15 +302,17 @@ class BatchEpisodeSim:
     def _decide(
         self,
         spec: EpisodeSpec,
+        i: int,
         v: np.ndarray,
         contact: np.ndarray,
         finite: bool,
-        safety: Safety,
-        i: int,
+        diagram: Diagram,
         st: EpisodeSettings,
-        diverged: bool,
-        failure: str = "",
     ) -> EpisodeResult:
+        """Episode ``i``'s verdict from its v [m/s] and its contact after the ramp."""
+        safety, reset = diagram.safety, bool(diagram.physics.reset[i])
+        diverged = bool(diagram.ik.unreachable[i])
+        finite = finite and not reset
         stop = safety.stops[i]
         stop_t = None if math.isnan(safety.stop_time[i]) else float(safety.stop_time[i])
         frac = float(np.mean(contact)) if spec.k_e > 0 and contact.size else 1.0
@@ -329,9 +320,13 @@ class BatchEpisodeSim:
             spec=spec, safety_stop=None if stop is None else stop.reason.value,
             safety_stop_time=stop_t, contact_fraction=frac, finite=finite,
         )  # fmt: skip
-        if failure:
-            return EpisodeResult(verdict=Verdict.FAILED, mode=None, sigma_per_s=math.nan,
-                                 f_hz=math.nan, note=failure, **common)  # fmt: skip
+
+        def no_mode(verdict: Verdict, note: str) -> EpisodeResult:
+            return EpisodeResult(verdict=verdict, mode=None, sigma_per_s=math.nan, f_hz=math.nan,
+                                 note=note, **common)  # fmt: skip
+
+        if reset:
+            return no_mode(Verdict.FAILED, "MuJoCo reset the simulation (its state went bad)")
         fs = st.controller.admittance_rate_hz
         k0 = round(st.fit_start_s * fs)
         k1 = v.size
@@ -358,8 +353,7 @@ class BatchEpisodeSim:
                 k1 = k_stop
                 notes.append(f"{stop.reason.value} at {stop_t:.2f} s")
         if not finite and not diverged and k1 == v.size:
-            return EpisodeResult(verdict=Verdict.FAILED, mode=None, sigma_per_s=math.nan,
-                                 f_hz=math.nan, note="non-finite state", **common)  # fmt: skip
+            return no_mode(Verdict.FAILED, "non-finite state")
         if notes:
             notes[-1] += "; mode fitted before"
         note = ", ".join(notes)
@@ -371,9 +365,7 @@ class BatchEpisodeSim:
             verdict = (Verdict.DIVERGED if diverged else
                        Verdict.LOST_CONTACT if notes else Verdict.UNDECIDED)  # fmt: skip
             why = "the reference left the workspace" if diverged else ""
-            return EpisodeResult(verdict=verdict, mode=None, sigma_per_s=math.nan,
-                                 f_hz=math.nan, note="; ".join(filter(None, (why, note, str(exc)))),
-                                 **common)  # fmt: skip
+            return no_mode(verdict, "; ".join(filter(None, (why, note, str(exc)))))
         verdict = Verdict(mode.verdict.value)
         if diverged and verdict is not Verdict.UNSTABLE:
             verdict = Verdict.DIVERGED
