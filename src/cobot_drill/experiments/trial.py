@@ -714,7 +714,7 @@ class TrialBatch:
         out: list[tuple[str, int]] = []
         sf, cf = self.diagram.sensor_faults, self.diagram.command_faults
         if sf.faults is not None:
-            inj = sf.injectors[i]
+            inj = sf.channels[i]
             out += [("spikes", inj.n_spikes), ("dropouts", inj.n_dropouts)]
         if cf.faults is not None:
             ch = cf.channels[i]

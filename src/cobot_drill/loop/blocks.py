@@ -174,9 +174,6 @@ class CartesianSensors(Sensors):
             self.v_axes = bus.add("v_axes", (self.r,))
         self._S_tare = np.zeros((B, 2, 3))
 
-    def connect(self, bus: Bus) -> None:
-        self.sd = bus["sensordata"]
-
     def _world(self) -> tuple[np.ndarray, np.ndarray]:
         """(−(forces on the tool) of both sensors (B, 2, 3), the tip (B, 3)), base frame."""
         sd = self.sd
@@ -216,37 +213,46 @@ def _along(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     return (A[..., 0] * b[..., 0] + A[..., 1] * b[..., 1]) + A[..., 2] * b[..., 2]
 
 
-class SensorFaultBlock(Block):
+class _Injected(Block):
+    """Injected faults of one signal, inputs[0] → outputs[0], by one channel per loop
+    (:attr:`channels`, set by ``seed``; time t = k dt_s + j dt_t [s]); none: passed through."""
+
+    def __init__(self, faults, dt_s: float, dt_t: float = 0.0, shape: tuple[int, ...] = ()):
+        self.faults = faults if faults is not None and faults.active else None
+        self.dt_s, self.dt_t, self.shape = float(dt_s), float(dt_t), shape
+        self.channels: list = []
+
+    def declare(self, bus: Bus) -> None:
+        self.out = bus.add(self.outputs[0], self.shape)
+
+    def connect(self, bus: Bus) -> None:
+        self.src = bus[self.inputs[0]]
+
+    def update(self, k: int, j: int) -> None:
+        if self.faults is None:
+            self.out[...] = self.src
+            return
+        t = k * self.dt_s + j * self.dt_t
+        for i, ch in enumerate(self.channels):
+            self.out[i] = ch.step(self.src[i], t)
+
+
+class SensorFaultBlock(_Injected):
     """Injected F/T sensor faults, F_int_true → F_int [N] (a
-    :class:`~cobot_drill.world.faults.SensorFaultInjector` per loop); none: F_int = F_int_true."""
+    :class:`~cobot_drill.world.faults.SensorFaultInjector` per loop)."""
 
     rate = Rate.SAMPLE
     inputs = ("F_int_true",)
     outputs = ("F_int",)
 
     def __init__(self, faults: SensorFaults | None, fs_hz: float):
-        self.faults = faults if faults is not None and faults.active else None
-        self.fs, self.dt = float(fs_hz), 1.0 / fs_hz
-        self.injectors: list[SensorFaultInjector] = []
+        super().__init__(faults, 1.0 / fs_hz)
+        self.fs = float(fs_hz)
 
     def seed(self, rngs: list[np.random.Generator]) -> None:
         """Fresh injectors drawing from ``rngs`` (one per loop) for the next run."""
         if self.faults is not None:
-            self.injectors = [SensorFaultInjector(self.faults, self.fs, g) for g in rngs]
-
-    def declare(self, bus: Bus) -> None:
-        self.F = bus.add("F_int")
-
-    def connect(self, bus: Bus) -> None:
-        self.F_true = bus["F_int_true"]
-
-    def update(self, k: int, j: int) -> None:
-        if self.faults is None:
-            self.F[...] = self.F_true
-            return
-        t = k * self.dt
-        for i, inj in enumerate(self.injectors):
-            self.F[i] = inj.step(float(self.F_true[i]), t)
+            self.channels = [SensorFaultInjector(self.faults, self.fs, g) for g in rngs]
 
 
 class Safety(Block):
@@ -524,19 +530,16 @@ def _interpolate(q_prev, q_target, dq, a, new_sample, q_ref):
             q_ref[b, j] = dq[b, j] * a + q_prev[b, j]
 
 
-class CommandFaultBlock(Block):
+class CommandFaultBlock(_Injected):
     """Injected faults of the reference path to the JPC, q_ref → q_cmd [rad] (a
-    :class:`~cobot_drill.world.faults.CommandChannel` per loop); none: q_cmd = q_ref."""
+    :class:`~cobot_drill.world.faults.CommandChannel` per loop)."""
 
     rate = Rate.TICK
     inputs = ("q_ref",)
     outputs = ("q_cmd",)
 
     def __init__(self, faults: CommandFaults | None, spec: ControllerSpec, n_joints: int):
-        self.faults = faults if faults is not None and faults.active else None
-        self.dt_s, self.dt_t = spec.dt_s, spec.jpc_dt_s
-        self.n = int(n_joints)
-        self.channels: list[CommandChannel] = []
+        super().__init__(faults, spec.dt_s, spec.jpc_dt_s, (int(n_joints),))
 
     def seed(self, rngs: list[np.random.Generator], q0: np.ndarray) -> None:
         """Fresh channels drawing from ``rngs`` (one per loop), holding ``q0`` ((n,) or (B, n))."""
@@ -545,20 +548,6 @@ class CommandFaultBlock(Block):
             self.channels = [
                 CommandChannel(self.faults, q0[min(i, len(q0) - 1)], g) for i, g in enumerate(rngs)
             ]
-
-    def declare(self, bus: Bus) -> None:
-        self.q_cmd = bus.add("q_cmd", (self.n,))
-
-    def connect(self, bus: Bus) -> None:
-        self.q_ref = bus["q_ref"]
-
-    def update(self, k: int, j: int) -> None:
-        if self.faults is None:
-            self.q_cmd[...] = self.q_ref
-            return
-        t = k * self.dt_s + j * self.dt_t
-        for i, ch in enumerate(self.channels):
-            self.q_cmd[i] = ch.step(self.q_ref[i], t)
 
 
 class ReferenceTable(Block):
