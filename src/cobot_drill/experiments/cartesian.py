@@ -26,8 +26,7 @@ from cobot_drill.experiments.episodes import (
     run_cached,
     run_episodes,
 )
-from cobot_drill.loop.cartesian_blocks import PassiveHand3
-from cobot_drill.loop.world_blocks import BoardContact
+from cobot_drill.loop.world_blocks import BoardContact, PassiveHand3
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import (
     load_named_robot,

@@ -297,6 +297,34 @@ class PassiveHand(Block):
         self.w_hand[:, self.axis] = self.feed_force(t) + self.k_h * (self.x0 - x) - self.b_h * vh
 
 
+class PassiveHand3(PassiveHand):
+    """:class:`PassiveHand`, isotropic, feeding along the unit ``direction`` u (Cartesian
+    episodes): ``F = (preload(t) + pulse(t)) u + k_h (p_0 − p) − b_h v_h`` [N] (3-D, base frame)."""
+
+    def __init__(self, model, m_h, b_h, k_h, preload_N, ramp_s, pulse_N, pulse_at_s, pulse_s,
+                 direction: np.ndarray, dt_sample: float, dt_tick: float):  # fmt: skip
+        super().__init__(model, m_h, b_h, k_h, preload_N, ramp_s, pulse_N, pulse_at_s, pulse_s,
+                         0, dt_sample, dt_tick)  # fmt: skip
+        self.u = np.asarray(direction, dtype=float)
+        self.a_p = self.a_x + np.arange(3)
+        self.a_v = self.a_v + np.arange(3)
+
+    def declare(self, bus: Bus) -> None:
+        super().declare(bus)
+        self.p0 = np.zeros((bus.batch, 3))
+        self._support = np.zeros((bus.batch, 3))
+        self._support[:, 2] = self.m_h * GRAVITY
+
+    def start(self) -> None:
+        self.p0[...] = self.sd[:, self.a_p]
+
+    def update(self, k: int, j: int) -> None:
+        t = k * self.dt_s + j * self.dt_t
+        p, vh = self.sd[:, self.a_p], self.sd[:, self.a_v]
+        F = self.feed_force(t)[:, None] * self.u + self.k_h[:, None] * (self.p0 - p)
+        self.w_hand[:, :3] = F - self.b_h[:, None] * vh + self._support
+
+
 class HeldWrench(Block):
     """A wrench held constant on ``port`` (e.g. a hand's weight), (6,) or (B, 6) [N, N*m]."""
 
