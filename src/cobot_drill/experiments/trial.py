@@ -139,11 +139,7 @@ class TrialLog:
 
     def as_dict(self) -> dict[str, np.ndarray]:
         out = {name: self.data[:, i] for i, name in enumerate(SIGNALS)}
-        out["q_ref"] = self.q_ref
-        out["q"] = self.q
-        out["qpos"] = self.qpos
-        out.update(self.axes)
-        return out
+        return {**out, "q_ref": self.q_ref, "q": self.q, "qpos": self.qpos, **self.axes}
 
     def has(self, kind: EventKind) -> bool:
         return any(e.kind is kind for e in self.events)
@@ -499,17 +495,16 @@ class TrialBatch:
             cfg.display_depth, len(spec.free_axes),
         )  # fmt: skip
         self.scheduled = AdmittanceSchedule(self.schedule, spec.dt_s, emit)
-        m_h = [h.m_h for h in self.humans]
-        frame = self.geometry.frame
-        if spec.base_axis is not None:  # the paper's task
+        m_h, frame, along = [h.m_h for h in self.humans], self.geometry.frame, spec.base_axis
+        if along is not None:  # the paper's task
             self.operator = Operator(self.models, datas, ax, dt_t, spec.dt_s, m_h, emit)
-            self.board = Board(self.workpieces, datas, dt_t, ax, cfg.spindle)
         else:
             self.operator = GuideOperator(
                 self.models, datas, frame, self.geometry.hole_point, self.robot.tcp_site, dt_t,
                 spec.dt_s, m_h, emit,
             )  # fmt: skip
-            self.board = Board(self.workpieces, datas, dt_t, ax, cfg.spindle, frame[0])
+        d = None if along is not None else frame[0]
+        self.board = Board(self.workpieces, datas, dt_t, ax, cfg.spindle, d)
         axes = tuple(AXIS_SIGNALS) if len(spec.free_axes) > 1 else ()
         n_max = round(cfg.max_duration_s / spec.dt_s)
         self.recorder = Recorder((*SIGNALS, "q_target", "q_meas", "qpos", *axes), n_max)
@@ -569,16 +564,13 @@ class TrialBatch:
                 lateral.reset((float(e0[0]), float(e0[1])), human.drive_T)
                 lateral.prepare_tremor(n_ticks)
                 laterals.append(lateral)
-            mat = wp.material
-            wp.set_density(
-                DensityProfile.draw(
-                    mat.density_std, mat.density_corr_length_m, mat.thickness, exc_rng
-                )
-            )
+            m = wp.material
+            rho = DensityProfile.draw(m.density_std, m.density_corr_length_m, m.thickness, exc_rng)
+            wp.set_density(rho)
             self.board.phase[i] = float(exc_rng.uniform(0.0, 2.0 * np.pi))
             humans.append(human)
             fault_rngs.append(fault_rng)
-        self.operator.use(humans, *([laterals] if guided else []))
+        self.operator.use(humans, laterals)
         self.diagram.seed(fault_rngs, self.q_start)
         self.diagram.start(self.q_start)
         for ev in self._events:
@@ -649,14 +641,10 @@ class TrialBatch:
                 f"{cfg.stage_move_max_s} s"
             )
         for i in range(B):
-            slide_mm = abs(targets[i] - froms[i]) * 1e3
-            if slide_mm > 1e-6:
-                data_ev = {
-                    "hole": holes[i],
-                    "distance_mm": slide_mm,
-                    "duration_s": int(ticks[i]) * dt,
-                }
-                self._events[i].append(Event(0.0, EventKind.STAGE_MOVED, data_ev))
+            mm = abs(targets[i] - froms[i]) * 1e3
+            if mm > 1e-6:
+                data = {"hole": holes[i], "distance_mm": mm, "duration_s": int(ticks[i]) * dt}
+                self._events[i].append(Event(0.0, EventKind.STAGE_MOVED, data))
 
     def _tilt_board(
         self, model: mujoco.MjModel, data: mujoco.MjData, wp: Workpiece, hole: int

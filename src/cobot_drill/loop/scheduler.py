@@ -107,19 +107,9 @@ class Bus:
         self, name: str, shape: tuple[int, ...] = (), dtype: type = float, owner: str = ""
     ) -> np.ndarray:
         """Create signal ``name`` (zeros of shape (B, *shape)) and return it."""
-        owner = self._writer(name, owner)
-        if (
-            shape == ()
-            and np.dtype(dtype) == self.arena.dtype
-            and len(self._slots) < len(self.arena)
-        ):
-            self._slots[name] = i = len(self._slots)
-            arr = self.arena[i]  # a contiguous (B,) row, zeros
-        else:
-            arr = np.zeros((self.batch, *shape), dtype=dtype)
-        self._signals[name] = arr
-        self.owner[name] = owner
-        return arr
+        if shape == () and np.dtype(dtype) == self.arena.dtype:
+            return self.add_rows((name,), owner)[0]
+        return self.alias(name, np.zeros((self.batch, *shape), dtype=dtype), owner)
 
     def add_rows(self, names: Sequence[str], owner: str = "") -> np.ndarray:
         """Create the scalar float signals ``names`` as the rows of one (len(names), B) array
@@ -262,14 +252,9 @@ class Loop:
     def run(self, n_samples: int, done: Callable[[int], bool] | None = None) -> int:
         """Run up to ``n_samples`` admittance samples; after each sample's blocks, ``done(k)``
         may end the run before its ticks. Returns the number of samples run."""
-        times = _timing
-        if times is None:
-            samples = [b.update for b in self.sample_blocks]
-            ticks = [b.update for b in self.tick_blocks]
-        else:
-            samples = [_timed(b, times) for b in self.sample_blocks]
-            ticks = [_timed(b, times) for b in self.tick_blocks]
-            t_run = time.perf_counter()
+        times, t_run = _timing, time.perf_counter()
+        samples = [b.update if times is None else _timed(b, times) for b in self.sample_blocks]
+        ticks = [b.update if times is None else _timed(b, times) for b in self.tick_blocks]
         tick_range = range(self.ticks_per_sample)
         k = self.k
         end = k + n_samples

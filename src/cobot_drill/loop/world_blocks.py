@@ -66,14 +66,10 @@ class Operator(Block):
         self._handle_pos = [d.site_xpos[self.handle] for d in datas]  # views, made once
         self.frame = np.zeros((3, 3))  # the task frame (GuideOperator); along a base axis none
 
-    def use(self, humans: Sequence[Human]) -> None:
-        """The operators of the next run (one per arm)."""
-        self.humans = tuple(humans)
-        self._join(())
-
-    def _join(self, laterals: Sequence[LateralHand]) -> None:
-        """The run's operators in one :class:`~cobot_drill.world.human.OperatorState`."""
-        self.state = s = OperatorState.join(self.humans, laterals)
+    def use(self, humans: Sequence[Human], laterals: Sequence[LateralHand] = ()) -> None:
+        """The operators of the next run (one per arm) and their lateral hands (GuideOperator)."""
+        self.humans, self.laterals = tuple(humans), tuple(laterals)
+        self.state = s = OperatorState.join(self.humans, self.laterals)
         s.st[:, H_SUP] = self.w_support
         s.st[:, FRAME : FRAME + 9] = self.frame.ravel()
         self._x, self._e = s.st[:, X_IN], s.st[:, E_IN : E_IN + 2]  # the kernel's inputs
@@ -144,11 +140,6 @@ class GuideOperator(Operator):
         tip = models[0].site(tip_site).id
         self._tip_pos = [d.site_xpos[tip] for d in datas]  # views, made once
         self.laterals: tuple[LateralHand, ...] = ()
-
-    def use(self, humans: Sequence[Human], laterals: Sequence[LateralHand] = ()) -> None:
-        """The operators of the next run, and their lateral hands (none: force along d only)."""
-        self.humans, self.laterals = tuple(humans), tuple(laterals)
-        self._join(self.laterals)
 
     def lateral_offset(self, i: int) -> np.ndarray:
         """Arm ``i``'s tip off the hole's axis along the lateral task axes [m] (2,)."""
