@@ -50,9 +50,8 @@ BIT_TIP_GEOM = "bit_tip_geom"
 
 def face_scene(robot: RobotModel, direction: Sequence[float]) -> tuple[mujoco.MjModel, float]:
     """``robot``'s scene with a face on a slide joint along the unit ``direction`` touching the
-    bit's tip at θ_nom (the board's faces no longer touch it) and the hand held at the tip (as
-    the MIMO analysis has it), and the tip's position along the direction then [m] (where
-    contact begins)."""
+    tip at θ_nom (not the board's faces), the hand at the tip (as the MIMO analysis has it); and
+    the tip's position along the direction [m] (where contact begins)."""
     u = np.asarray(direction, dtype=float)
     spec = mjcf_scene_spec(load_robot_spec(robot.name))[0]  # the loader's scene spec
     plain = spec.compile()
@@ -152,8 +151,7 @@ def run_cartesian_chunk(
     chunk: tuple[str, tuple[float, float, float], tuple[EpisodeSpec, ...], EpisodeSettings],
     threads: int,
 ) -> list[EpisodeResult]:
-    """A runner task: ``(robot name, direction, all_axes, specs, settings)`` on this process's
-    simulator."""
+    """A runner task: ``(robot name, direction, all_axes, specs, settings)`` on this process."""
     robot_name, u, all_axes, specs, settings = chunk
     key = ("cartesian", robot_name, tuple(u), bool(all_axes), int(threads))
     return run_cached(key, lambda: CartesianEpisodeSim(load_named_robot(robot_name), u, threads,

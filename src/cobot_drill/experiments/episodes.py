@@ -51,9 +51,8 @@ class Verdict(enum.StrEnum):
 
     @property
     def stable_side(self) -> bool | None:
-        """True for STABLE; False where the response grew (UNSTABLE, DIVERGED, and LOST_CONTACT:
-        a 5 N probing pulse on a 20 N feed force opens the contact only if it grows); None when
-        nothing can be said."""
+        """True for STABLE; False where the response grew (UNSTABLE, DIVERGED, LOST_CONTACT: a 5 N
+        pulse on a 20 N feed opens the contact only if it grows); None: nothing can be said."""
         if self is Verdict.STABLE:
             return True
         if self in (Verdict.UNSTABLE, Verdict.DIVERGED, Verdict.LOST_CONTACT):
@@ -422,8 +421,7 @@ def run_episodes(
     head: tuple = (),
 ) -> list[EpisodeResult]:
     """Run episodes in chunks of ``chunk_size``, each ``task((robot, *head, chunk, settings),
-    threads)`` on ``backend`` (default: this process, all cores); one result per spec, in the
-    order of ``specs``."""
+    threads)`` on ``backend`` (default: this process, all cores); results in ``specs``' order."""
     settings = settings or EpisodeSettings()
     backend = backend or LocalBackend()
     parts = chunks(tuple(specs), chunk_size)

@@ -117,8 +117,7 @@ def _run(
     progress: Callable[[str], None] | None,
     on_trial: Callable[[int, int, TrialOutcome], None] | None,
 ) -> list[SetResult]:
-    """Repetition ``r`` of every plan at hole ``r % 4`` (fresh boards every 4), drawing from
-    ``default_rng([seed, r])``."""
+    """Repetition ``r`` of every plan at hole ``r % 4`` (module docstring)."""
     B = len(plans)
     outcomes: list[list[TrialOutcome]] = [[] for _ in range(B)]
     metrics: list[list[TrialMetrics]] = [[] for _ in range(B)]

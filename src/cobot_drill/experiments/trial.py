@@ -191,10 +191,9 @@ _PHASE_NAMES = types.MappingProxyType({int(p): p.name.lower() for p in TrialPhas
 
 
 class AdmittanceSchedule(Block):
-    """A variable admittance (:class:`~cobot_drill.analysis.switching.Schedule`, one arm) after
-    the admittance: the mode from F_filt [N], the phase and the dwell time, taken by the
-    admittance at the next sample; ``admittance_mode`` (its state) is the index, 0 without a
-    schedule."""
+    """A variable admittance (:class:`~cobot_drill.analysis.switching.Schedule`, one arm): the
+    mode from F_filt [N], the phase and the dwell time, taken by the admittance next sample;
+    ``admittance_mode`` (its state) the index, 0 without a schedule."""
 
     rate = Rate.SAMPLE
     inputs = ("F_filt", "phase")
@@ -231,10 +230,9 @@ class AdmittanceSchedule(Block):
 
 
 class TrialTask(Block):
-    """The task as the system sees it, once per sample on each of B arms: the AR display's
-    values, the phase, the operator's effort E_h, the events (``emit(i, event)``), and when a
-    trial is over (:meth:`finished`; units: :data:`SIGNALS`; the arithmetic: :func:`_task_sample`).
-    """
+    """The task as the system sees it, per sample on B arms: the AR display, the phase, E_h, the
+    events (``emit(i, event)``), the end (:meth:`finished`); units :data:`SIGNALS`, arithmetic
+    :func:`_task_sample`."""
 
     rate = Rate.SAMPLE
     inputs = ("x", "v", "F_h", "F_int", "stopped", "human_phase", "target_reached", "tau_abs")
@@ -593,8 +591,7 @@ class TrialBatch:
         return outcomes
 
     def _settle(self, holes: Sequence[int]) -> None:
-        """Hold the start pose with the hands' weight supported while the stages bring the
-        holes."""
+        """Hold the start pose, the hands' weight supported, while the stages bring the holes."""
         cfg, dt, B = self.config, self.jpcs[0].dt, self.batch
         targets, froms, dofs = [], [], []
         for i, (sim, wp, model) in enumerate(
@@ -712,27 +709,14 @@ class TrialBatch:
 
 class DrillingTrial(TrialBatch):
     """One trial (a :class:`TrialBatch` of one) on its own copy of the scene, its diagram built
-    once; ``schedule``: a variable admittance whose first mode replaces ``pair``; ``guide``: the
-    hand-guiding task."""
+    once; ``config`` and the rest (controller, faults, schedule, guide) as the batch's."""
 
     def __init__(
-        self,
-        robot: RobotModel,
-        pair: AdmittancePair,
-        human: HumanParams,
-        material: Material,
-        config: TrialConfig,
-        controller: ControllerSpec | None = None,
-        faults: FaultConfig | None = None,
-        schedule: Schedule | None = None,
-        guide: GuideConfig | None = None,
+        self, robot, pair: AdmittancePair, human: HumanParams, material: Material, *args, **kwargs
     ):
-        super().__init__(
-            robot, [pair], [human], [material], config, controller, faults, schedule, guide
-        )
+        super().__init__(robot, [pair], [human], [material], *args, **kwargs)
         self.model, self.workpiece, self.sim = self.models[0], self.workpieces[0], self.sims[0]
 
     def run(self, hole: int, rng: np.random.Generator) -> TrialOutcome:
-        """One trial at ``hole`` (the stage moves the board there first); SimulationError: the
-        state went non-finite."""
+        """One trial at ``hole`` (:meth:`~TrialBatch.run_all`); SimulationError: non-finite."""
         return self.run_all([hole], [rng])[0]

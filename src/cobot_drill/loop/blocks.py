@@ -311,12 +311,9 @@ class Safety(Block):
 
 
 class Admittance(Block):
-    """H → Y → integration (:class:`~cobot_drill.control.admittance.AdmittanceController`).
-
-    ``stop_on_safety``: a stopped loop's v_ref ramps to 0 over ``stop_ramp_s`` [s] (False: none).
-    ``modes`` (one loop): the pair ``modes[admittance_mode]``, switched bumplessly next sample.
-    With r > 1 free task axes: F_int_axes in, the ``*_axes`` signals out.
-    """
+    """H → Y → integration (:class:`~cobot_drill.control.admittance.AdmittanceController`);
+    ``stop_on_safety``: a stopped loop's v_ref ramps to 0 over ``stop_ramp_s`` [s]; ``modes`` (one
+    loop): the pair ``modes[admittance_mode]``, switched bumplessly next sample; r > 1: *_axes."""
 
     rate = Rate.SAMPLE
     outputs = ("F_filt", "v_ref", "x_ref")
@@ -364,8 +361,7 @@ class Admittance(Block):
         self._one = B == 1
 
     def reset_at(self, x0: np.ndarray) -> None:
-        """At rest at ``x0`` [m] (B,) with the filter settled on zero force (after taring), in
-        the first mode."""
+        """At rest at ``x0`` [m] (B,), the filter settled on zero force, in the first mode."""
         if self.modes:
             self._mode = 0
             self.ctrl.set_pair(0, self.modes[0])
@@ -409,14 +405,9 @@ class Admittance(Block):
 
 
 class IK(Block):
-    """Joint references for the bit tip at x_ref along the axis (base axis ``axis``, or along the
-    unit ``directions`` (r, 3) of the free task axes: x_ref_axes with r > 1), the rest of its pose
-    (``p0`` [m], ``R``) held: one damped least-squares step of the full twist per sample, a full
-    solve above :attr:`FULL_SOLVE_ABOVE` (docs/episodes.md).
-
-    An unreachable target raises :class:`~cobot_drill.errors.SimulationError` with ``strict``;
-    else the loop keeps its last target and is flagged in :attr:`unreachable`.
-    """
+    """Joint references for the tip at x_ref along base ``axis`` (or the unit ``directions`` (r,
+    3): x_ref_axes with r > 1), the rest of its pose (``p0`` [m], ``R``) held (docs/episodes.md);
+    unreachable: SimulationError with ``strict``, else the last target kept, :attr:`unreachable`."""
 
     rate = Rate.SAMPLE
     inputs = ("x_ref",)
@@ -569,10 +560,9 @@ class ReferenceTable(Block):
 
 
 class Servo(Block):
-    """The JPC (:class:`~cobot_drill.control.jpc.JointPositionController`, batched), once per
-    tick: q_cmd, q_meas, qd_meas → tau [N*m] (held over the tick by :class:`Physics`), and per
-    sample the largest commanded |τ| and measured |q̇| for the safety layer (tau_abs, qd_abs).
-    """
+    """The JPC (:class:`~cobot_drill.control.jpc.JointPositionController`) per tick: q_cmd,
+    q_meas, qd_meas → tau [N*m]; per sample the largest |τ| commanded and |q̇| measured (tau_abs,
+    qd_abs)."""
 
     rate = Rate.TICK
     inputs = ("q_cmd", "q_meas", "qd_meas")
@@ -605,12 +595,9 @@ class Servo(Block):
 
 
 class Physics(Block):
-    """The arm's physics (:class:`~cobot_drill.world.sim.ArmPhysics`), one 1 ms tick: tau (B, n)
-    [N*m] and the wrench ports held over its substeps.
-
-    ``wrenches``: port → body id, (B, 6), or a range of consecutive bodies, (B, k, 6) [N, N*m]
-    (world frame, at the centre of mass). The outputs are its state at the tick's start.
-    """
+    """The arm's physics (:class:`~cobot_drill.world.sim.ArmPhysics`), one 1 ms tick of tau (B, n)
+    [N*m] and ``wrenches`` (port → body id, (B, 6), or consecutive bodies, (B, k, 6) [N, N*m],
+    world frame, at the centre of mass); outputs: its state at the tick's start."""
 
     rate = Rate.TICK
     outputs = ("q_meas", "qd_meas", "sensordata", "qpos")

@@ -57,11 +57,9 @@ class Controller:
 
 
 class Diagram:
-    """One closed loop around the arm (see the module docstring), built once, run many times.
-
-    Without a ``controller`` the tick block ``reference`` writes ``q_cmd``; ``observers`` are
-    sample blocks after the admittance; ``wrenches``: port → body id or range (:class:`Physics`).
-    """
+    """One closed loop around the arm (module docstring), built once, run many times; without a
+    ``controller`` the tick block ``reference`` writes ``q_cmd``; ``observers``: sample blocks
+    after the admittance; ``wrenches``: port → body id or range (:class:`Physics`)."""
 
     def __init__(
         self,

@@ -200,12 +200,9 @@ class Block:
 
 
 class Loop:
-    """The multi-rate scheduler of B loops run together (``blocks`` in update order per rate).
-
-    Raises ConfigError on bad wiring: a signal written twice or by a block that does not declare
-    it, an input nobody writes or its block does not declare, or an input read before it is
-    written within a rate (unless it is the writer's state).
-    """
+    """The multi-rate scheduler of B loops run together (``blocks`` in update order per rate);
+    ConfigError on bad wiring: a signal written twice or undeclared, an input nobody writes or
+    undeclared, or an input read before it is written within a rate (unless the writer's state)."""
 
     def __init__(self, blocks: Sequence[Block], ticks_per_sample: int, batch: int):
         self.bus = bus = Bus(batch)

@@ -33,12 +33,10 @@ from cobot_drill.world.workpiece import Workpiece
 
 
 class Operator(Block):
-    """The scripted operators of B arms (one :class:`~cobot_drill.world.human.Human` each, set
-    per run by :meth:`use`, stepped together by the kernel
-    :func:`~cobot_drill.world.human.step_operators`) on the AR display's values: ``w_hand`` the
-    force along the axis and the weight m_h·g supported [N]; ``x_plan`` the intended handle
-    position [m] (NaN once released) at a sample's last tick; ``target_reached`` judged at this
-    sample."""
+    """The scripted operators of B arms (a :class:`~cobot_drill.world.human.Human` each, per run
+    by :meth:`use`; kernel :func:`~cobot_drill.world.human.step_operators`) on the AR display:
+    ``w_hand`` the force along the axis, the weight m_h·g supported [N]; ``x_plan`` the intended
+    handle position [m] at a sample's last tick (NaN once released); ``target_reached``."""
 
     rate = Rate.TICK
     inputs = ("display_depth", "in_contact", "depth")
@@ -229,8 +227,7 @@ class Board(Block):
 class PassiveHand(Block):
     """A batch of passive hands (docs/episodes.md): on the hand body along the axis
     ``F = preload(t) + pulse(t) + k_h (x_0 − x) − b_h v_h`` [N] (x the tip, v_h the handle, x_0
-    the tip at the start), the weight m_h·g supported; m_h, b_h, k_h, preload_N per loop (B,).
-    """
+    the tip at the start), the weight m_h·g supported; m_h, b_h, k_h, preload_N per loop (B,)."""
 
     rate = Rate.TICK
     inputs = ("sensordata",)
