@@ -115,10 +115,6 @@ def contact_losses(F_contact: np.ndarray, window: np.ndarray) -> int:
     return int(np.count_nonzero(on[:-1] & ~on[1:]))
 
 
-def _phase_duration(phase: np.ndarray, p: TrialPhase, dt: float) -> float:
-    return float(np.count_nonzero(phase == p) * dt)
-
-
 def compute_metrics(outcome: TrialOutcome, rep: int) -> TrialMetrics:
     """Metrics of one trial from its log (see module docstring)."""
     log = outcome.log
@@ -155,9 +151,9 @@ def compute_metrics(outcome: TrialOutcome, rep: int) -> TrialMetrics:
         mean_v_drive=float(np.mean(log["v"][drive])) if drive.any() else 0.0,
         peak_F_int=float(np.max(np.abs(log["F_int"]))) if len(log["t"]) else 0.0,
         duration_s=float(log["t"][-1]) if len(log["t"]) else 0.0,
-        duration_drive_s=_phase_duration(phase, TrialPhase.DRIVING, dt),
-        duration_pen_s=_phase_duration(phase, TrialPhase.PENETRATION, dt),
-        duration_withdraw_s=_phase_duration(phase, TrialPhase.WITHDRAWAL, dt),
+        duration_drive_s=float(np.count_nonzero(drive) * dt),
+        duration_pen_s=float(np.count_nonzero(pen) * dt),
+        duration_withdraw_s=float(np.count_nonzero(phase == TrialPhase.WITHDRAWAL) * dt),
         **guide,
     )
 

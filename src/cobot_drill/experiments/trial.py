@@ -593,7 +593,7 @@ class TrialBatch:
     def _settle(self, holes: Sequence[int]) -> None:
         """Hold the start pose, the hands' weight supported, while the stages bring the holes."""
         cfg, dt, B = self.config, self.jpcs[0].dt, self.batch
-        targets, froms, dofs = [], [], []
+        targets, froms, stage = [], [], []
         for i, (sim, wp, model) in enumerate(
             zip(self.sims, self.workpieces, self.models, strict=True)
         ):
@@ -609,16 +609,15 @@ class TrialBatch:
             mujoco.mj_forward(model, data)
             targets.append(wp.stage_target(hole))
             froms.append(float(data.qpos[wp.stage_qadr]))
-            dofs.append(wp.stage_dadr)
+            stage.append((data, wp.stage_qadr, wp.stage_dadr))
         if isinstance(self.physics, ArmBatch):
             self.physics.pull()
-        stage = [(s.data, wp.stage_qadr) for s, wp in zip(self.sims, self.workpieces, strict=True)]
         arrived = np.zeros(B, dtype=bool)
 
         def at_holes() -> np.ndarray:
-            for i, (data, qadr) in enumerate(stage):
+            for i, (data, qadr, dadr) in enumerate(stage):
                 arrived[i] = not (
-                    abs(data.qpos[qadr] - targets[i]) > 1e-4 or abs(data.qvel[dofs[i]]) > 1e-3
+                    abs(data.qpos[qadr] - targets[i]) > 1e-4 or abs(data.qvel[dadr]) > 1e-3
                 )
             return arrived
 
