@@ -455,30 +455,27 @@ class IK(Block):
 
     def update(self, k: int, j: int) -> None:
         self.q_prev[...] = self.q_target
-        for i in range(self.q_target.shape[0]):
-            if not self.unreachable[i]:
-                self._update_row(i, self.q_target[i])
-
-    def _update_row(self, i: int, q_row: np.ndarray) -> None:
-        """Loop ``i``'s step (``q_row``: its row of q_target, updated in place)."""
-        p, kin, R, site = self.p, self.kin, self.R, self.site
-        if self.D is None:
-            p[self.axis] = self.x_ref.item(i)
-        else:
-            p[...] = self._p_held + self.x_ref[i] @ self.D if self.D.shape[0] > 1 else (
-                self._p_held + self.x_ref.item(i) * self.D[0])  # fmt: skip
-        q, err = kin.ik_step(p, R, q_row, site)
-        if err > self.FULL_SOLVE_ABOVE:
-            try:
-                q = kin.ik(p, R, q, site, self.options)
-            except KinematicsError as exc:
-                if self.strict:
-                    raise SimulationError(
-                        f"the loop drove the tip out of the workspace: {exc}"
-                    ) from None
-                self.unreachable[i] = True
-                return
-        q_row[...] = q
+        p, kin, R, site, D = self.p, self.kin, self.R, self.site, self.D
+        for i, q_row in enumerate(self.q_target):
+            if self.unreachable[i]:
+                continue
+            if D is None:
+                p[self.axis] = self.x_ref.item(i)
+            elif D.shape[0] > 1:
+                p[...] = self._p_held + self.x_ref[i] @ D
+            else:
+                p[...] = self._p_held + self.x_ref.item(i) * D[0]
+            q, err = kin.ik_step(p, R, q_row, site)
+            if err > self.FULL_SOLVE_ABOVE:
+                try:
+                    q = kin.ik(p, R, q, site, self.options)
+                except KinematicsError as exc:
+                    if self.strict:
+                        msg = f"the loop drove the tip out of the workspace: {exc}"
+                        raise SimulationError(msg) from None
+                    self.unreachable[i] = True
+                    continue
+            q_row[...] = q
 
 
 class References(Block):
