@@ -78,7 +78,7 @@ def run_set(
     )
     each = None if on_trial is None else (lambda i, rep, o: on_trial(trial, rep, o))
     plan = SetPlan(name, admittance, human, seed)
-    return _run(trial, [plan], robot, material, reps, progress, each)[0]
+    return _run(trial, [plan], reps, progress, each)[0]
 
 
 def run_sets(
@@ -100,7 +100,7 @@ def run_sets(
         robot, [p.admittance for p in plans], [p.human for p in plans],
         [material] * len(plans), config, controller,
     )  # fmt: skip
-    return _run(trial, plans, robot, material, reps, progress, None)
+    return _run(trial, plans, reps, progress, None)
 
 
 def _check_reps(reps: int) -> None:
@@ -111,8 +111,6 @@ def _check_reps(reps: int) -> None:
 def _run(
     trial: TrialBatch,
     plans: Sequence[SetPlan],
-    robot: RobotModel,
-    material: Material,
     reps: int,
     progress: Callable[[str], None] | None,
     on_trial: Callable[[int, int, TrialOutcome], None] | None,
@@ -140,10 +138,11 @@ def _run(
                     f"{m.depth_mm:.2f} mm, A_V {m.A_V * 1e3:.3f} mm/s, {m.contact_losses} "
                     f"contact losses, {m.duration_s:.1f} s{stop}"
                 )
-    cfg, spec = trial.config, trial.controller
+    t = trial
 
     def result(i: int, p: SetPlan) -> SetResult:
         return SetResult(p.name, p.admittance, p.seed, tuple(outcomes[i]), tuple(metrics[i]),
-                         robot.name, p.human, material, cfg, spec, trial.guide)  # fmt: skip
+                         t.robot.name, p.human, t.workpieces[i].material, t.config, t.controller,
+                         t.guide)  # fmt: skip
 
     return [result(i, p) for i, p in enumerate(plans)]
