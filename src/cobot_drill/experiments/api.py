@@ -36,8 +36,7 @@ from cobot_drill.world.workpiece import Material, load_material
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class TrialResult:
-    """One trial, its metrics and the resolved inputs it ran with (drawing from
-    ``np.random.default_rng([seed, 0])``)."""
+    """One trial, its metrics and its inputs (drawing from ``default_rng([seed, 0])``)."""
 
     outcome: TrialOutcome
     metrics: TrialMetrics
@@ -180,6 +179,5 @@ def run_trials(
 
 
 def check_pair(m: float, b: float) -> tuple[float, float]:
-    """(m [kg], b [N*s/m]) as floats within the command line's ranges (:mod:`~.run.quantities`;
-    InputError naming the argument and its range)."""
+    """(m [kg], b [N*s/m]) as floats within the command line's ranges (InputError otherwise)."""
     return ADMITTANCE_MASS.check(m, "m"), ADMITTANCE_DAMPING.check(b, "b")

@@ -51,8 +51,7 @@ class GuideConfig:
             object.__setattr__(self, "lateral_pair", pair)
 
     def admittance(self, m: float, b: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
-        """The diagonals of M [kg] and B [N*s/m] on the task axes (d, then across) for the pair
-        ``(m, b)`` along d."""
+        """The diagonals of M [kg] and B [N*s/m] on the task axes for ``(m, b)`` along d."""
         ml, bl = self.lateral_pair or (m, b)
         return (m, ml, ml), (b, bl, bl)
 
@@ -85,8 +84,7 @@ class TaskGeometry:
         return np.array([self.tip_start, p_app, self.hole_point])
 
     def lateral(self, p: np.ndarray) -> np.ndarray:
-        """Offsets of points ``p`` (..., 3) from the hole's axis along the two lateral task axes
-        [m] (..., 2)."""
+        """Offsets [m] (..., 2) of points ``p`` (..., 3) from the hole's axis, lateral task axes."""
         return (np.asarray(p) - self.hole_point) @ self.frame[1:].T
 
 
