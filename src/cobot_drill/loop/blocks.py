@@ -90,10 +90,7 @@ class Sensors(Block):
 
     def _declare_outputs(self, bus: Bus) -> None:
         """The four scalar outputs, in this order (their arena rows)."""
-        self.F_int_true = bus.add("F_int_true")
-        self.F_h = bus.add("F_h")
-        self.x = bus.add("x")
-        self.v = bus.add("v")
+        self.F_int_true, self.F_h, self.x, self.v = (bus.add(n) for n in Sensors.outputs)
 
     def declare(self, bus: Bus) -> None:
         self._declare_outputs(bus)
