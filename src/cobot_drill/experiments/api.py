@@ -8,7 +8,6 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TypedDict, Unpack
 
 import numpy as np
 
@@ -36,7 +35,7 @@ from cobot_drill.world.workpiece import Material, load_material
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class TrialResult:
-    """One trial, its metrics and its inputs (drawing from ``default_rng([seed, 0])``)."""
+    """One trial, its metrics and the resolved inputs it ran with (``default_rng([seed, 0])``)."""
 
     outcome: TrialOutcome
     metrics: TrialMetrics
@@ -97,43 +96,56 @@ def resolve_inputs(
     return mat, hum, cfg, spec, rob
 
 
-class Inputs(TypedDict, total=False):
-    """The inputs of :func:`run_trial`, :func:`run_batch` and :func:`run_trials` (each a name of
-    ``scenarios/``, an own file or an object, :func:`resolve_inputs`; ``guide``: the hand-guiding
-    task, ``tilt_deg``: the board turned [deg], default the trial settings')."""
+def run_trial(
+    m: float,
+    b: float,
+    *,
+    material: str | Material | None = None,
+    human: str | HumanParams = "human",
+    trial: str | Path | TrialConfig = "trial",
+    controller: str | Path | ControllerSpec | None = None,
+    robot: str | RobotModel = DEFAULT_ROBOT,
+    seed: int = 0,
+    guide: str | Path | GuideConfig | None = None,
+    tilt_deg: float | None = None,
+) -> TrialResult:
+    """One drilling trial with Y = 1/(m s + b) (m [kg], b [N*s/m]) at hole 0 of a fresh board;
+    each input a name of ``scenarios/``, an own file or an object (:func:`resolve_inputs`);
+    ``guide``: the hand-guiding task (a guide file or object), ``tilt_deg``: the board turned
+    [deg] (default the trial settings').
 
-    material: str | Material | None
-    human: str | HumanParams
-    trial: str | Path | TrialConfig
-    controller: str | Path | ControllerSpec | None
-    robot: str | RobotModel
-    guide: str | Path | GuideConfig | None
-    tilt_deg: float | None
-
-
-def run_trial(m: float, b: float, *, seed: int = 0, **inputs: Unpack[Inputs]) -> TrialResult:
-    """One drilling trial with Y = 1/(m s + b) (m [kg], b [N*s/m]) at hole 0 of a fresh board
-    (:class:`Inputs`). InputError: bad inputs (before anything runs); SimulationError: the state
-    went non-finite."""
-    return run_batch([(m, b)], [seed], batch=1, **inputs)[0]
+    InputError: bad inputs (before anything runs); SimulationError: the state went non-finite.
+    """
+    inputs = dict(material=material, human=human, trial=trial, controller=controller, robot=robot)
+    return run_batch([(m, b)], [seed], **inputs, batch=1, guide=guide, tilt_deg=tilt_deg)[0]
 
 
 def run_batch(
     pairs: Sequence[tuple[float, float]],
     seeds: Sequence[int],
     *,
+    material: str | Material | None = None,
+    human: str | HumanParams = "human",
+    trial: str | Path | TrialConfig = "trial",
+    controller: str | Path | ControllerSpec | None = None,
+    robot: str | RobotModel = DEFAULT_ROBOT,
     batch: int = 32,
-    **inputs: Unpack[Inputs],
+    guide: str | Path | GuideConfig | None = None,
+    tilt_deg: float | None = None,
 ) -> list[TrialResult]:
     """``run_trial(m, b, seed=s)`` for every ``(m, b)`` of ``pairs`` with its seed, ``batch`` at a
-    time through one loop (:class:`~.trial.TrialBatch`): each result bit for bit run_trial's."""
+    time through one loop (:class:`~.trial.TrialBatch`): each result bit for bit run_trial's.
+
+    InputError: bad inputs (before anything runs); SimulationError: a state went non-finite.
+    """
     if len(pairs) != len(seeds):
         raise ConfigError(f"{len(pairs)} pairs and {len(seeds)} seeds: give one seed per pair")
     BATCH.check(batch, "batch")
     checked = [AdmittancePair(*check_pair(m, b)) for m, b in pairs]
     for s in seeds:
         SEED.check(s, "seed")
-    mat, hum, cfg, spec, rob, g = _resolve(**inputs)
+    mat, hum, cfg, spec, rob = resolve_inputs(material, human, trial, controller, robot)
+    cfg, g = _task(cfg, guide, tilt_deg)
     out: list[TrialResult] = []
     for lo in range(0, len(checked), batch):
         part, part_seeds = checked[lo : lo + batch], seeds[lo : lo + batch]
@@ -145,16 +157,15 @@ def run_batch(
     return out
 
 
-def _resolve(
-    guide: str | Path | GuideConfig | None = None, tilt_deg: float | None = None, **inputs
-) -> tuple[Material, HumanParams, TrialConfig, ControllerSpec, RobotModel, GuideConfig | None]:
-    """:func:`resolve_inputs`, the trial settings with ``tilt_deg`` (None: theirs), the guide."""
-    mat, hum, cfg, spec, rob = resolve_inputs(**inputs)
+def _task(
+    cfg: TrialConfig, guide: str | Path | GuideConfig | None, tilt_deg: float | None
+) -> tuple[TrialConfig, GuideConfig | None]:
+    """The trial settings with ``tilt_deg`` (None: theirs) and the guide task's (None: none)."""
     if tilt_deg is not None:
         cfg = dataclasses.replace(cfg, board_tilt_deg=BOARD_TILT.check(tilt_deg, "tilt_deg"))
     if guide is not None and not isinstance(guide, GuideConfig):
         guide = load_guide_config(str(guide))
-    return mat, hum, cfg, spec, rob, guide
+    return cfg, guide
 
 
 def run_trials(
@@ -163,9 +174,15 @@ def run_trials(
     reps: int = 4,
     *,
     name: str | None = None,
+    material: str | Material | None = None,
+    human: str | HumanParams = "human",
+    trial: str | Path | TrialConfig = "trial",
+    controller: str | Path | ControllerSpec | None = None,
+    robot: str | RobotModel = DEFAULT_ROBOT,
     seed: int = 0,
     progress: Callable[[str], None] | None = None,
-    **inputs: Unpack[Inputs],
+    guide: str | Path | GuideConfig | None = None,
+    tilt_deg: float | None = None,
 ) -> SetResult:
     """``reps`` trials of one pair as ``run_drill.py`` runs them (:func:`~cobot_drill.
     experiments.session.run_set`: hole ``r % 4``, generator ``default_rng([seed, r])``); inputs
@@ -173,11 +190,13 @@ def run_trials(
     pair = AdmittancePair(*check_pair(m, b))
     REPS.check(reps, "reps")
     SEED.check(seed, "seed")
-    mat, hum, cfg, spec, rob, g = _resolve(**inputs)
+    mat, hum, cfg, spec, rob = resolve_inputs(material, human, trial, controller, robot)
+    cfg, g = _task(cfg, guide, tilt_deg)
     label = name or f"{pair.m:g},{pair.b:g}"
     return run_set(rob, label, pair, hum, mat, cfg, reps, seed, progress, None, spec, guide=g)
 
 
 def check_pair(m: float, b: float) -> tuple[float, float]:
-    """(m [kg], b [N*s/m]) as floats within the command line's ranges (InputError otherwise)."""
+    """(m [kg], b [N*s/m]) as floats within the command line's ranges (:mod:`~.run.quantities`;
+    InputError naming the argument and its range)."""
     return ADMITTANCE_MASS.check(m, "m"), ADMITTANCE_DAMPING.check(b, "b")
