@@ -14,6 +14,7 @@ import mujoco
 import numpy as np
 
 from cobot_drill import constants as C
+from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.control.spec import ControllerSpec, frame_along
 from cobot_drill.errors import ConfigError
 from cobot_drill.experiments.episodes import (
@@ -33,6 +34,7 @@ from cobot_drill.model.robots import (
     mjcf_scene_spec,
     model_differences,
 )
+from cobot_drill.run.backends import Backend, Progress
 from cobot_drill.world.human import set_hand_mass
 from cobot_drill.world.workpiece import Material, Workpiece
 
@@ -157,9 +159,18 @@ def run_cartesian_chunk(
 
 
 def run_cartesian_episodes(
-    *args, direction: Sequence[float], all_axes: bool = False, **kwargs
+    specs: Sequence[EpisodeSpec],
+    settings: EpisodeSettings | None = None,
+    backend: Backend | None = None,
+    chunk_size: int = 160,
+    robot: str = DEFAULT_ROBOT,
+    progress: Progress | None = None,
+    *,
+    direction: Sequence[float],
+    all_axes: bool = False,
 ) -> list[EpisodeResult]:
-    """:func:`~.episodes.run_episodes` (its arguments) along the unit ``direction``
-    (``all_axes``: admittance on every axis)."""
+    """:func:`~.episodes.run_episodes` along the unit ``direction`` (``all_axes``: admittance on
+    every axis)."""
     head = (tuple(float(x) for x in direction), bool(all_axes))
-    return run_episodes(*args, task=run_cartesian_chunk, head=head, **kwargs)
+    return run_episodes(specs, settings, backend, chunk_size, robot, progress,
+                        task=run_cartesian_chunk, head=head)  # fmt: skip

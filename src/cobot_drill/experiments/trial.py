@@ -708,14 +708,27 @@ class TrialBatch:
 
 class DrillingTrial(TrialBatch):
     """One trial (a :class:`TrialBatch` of one) on its own copy of the scene, its diagram built
-    once; ``config`` and the rest (controller, faults, schedule, guide) as the batch's."""
+    once; ``schedule``: a variable admittance whose first mode replaces ``pair``; ``guide``: the
+    hand-guiding task."""
 
     def __init__(
-        self, robot, pair: AdmittancePair, human: HumanParams, material: Material, *args, **kwargs
+        self,
+        robot: RobotModel,
+        pair: AdmittancePair,
+        human: HumanParams,
+        material: Material,
+        config: TrialConfig,
+        controller: ControllerSpec | None = None,
+        faults: FaultConfig | None = None,
+        schedule: Schedule | None = None,
+        guide: GuideConfig | None = None,
     ):
-        super().__init__(robot, [pair], [human], [material], *args, **kwargs)
+        super().__init__(
+            robot, [pair], [human], [material], config, controller, faults, schedule, guide
+        )
         self.model, self.workpiece, self.sim = self.models[0], self.workpieces[0], self.sims[0]
 
     def run(self, hole: int, rng: np.random.Generator) -> TrialOutcome:
-        """One trial at ``hole`` (:meth:`~TrialBatch.run_all`); SimulationError: non-finite."""
+        """One trial at ``hole`` (the stage moves the board there first); SimulationError: the
+        state went non-finite."""
         return self.run_all([hole], [rng])[0]
