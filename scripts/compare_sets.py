@@ -101,7 +101,7 @@ def main(a: argparse.Namespace) -> int:
         raise ConfigError(f"paper_sets.toml lacks the paper's set(s) {', '.join(missing)}")
     pairs = {n: p for n, p in pairs_of(a.pair).items() if n not in SETS}
     material, human, config, spec, robot = resolve_inputs(
-        a.material, a.human, a.trial, load_controller_spec(a.controller), a.robot
+        a.material, a.human, a.trial, a.controller, a.robot
     )
     analysis = load_analysis_config(a.config, controller=spec)
     scenario = scenario_of(human, material)

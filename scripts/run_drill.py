@@ -208,9 +208,8 @@ def main(a: argparse.Namespace) -> int:
     if a.video:
         _check_video_extra()
     admittance = AdmittancePair(m=m, b=b)
-    spec = load_controller_spec(a.controller)
     material, human, config, spec, robot = resolve_inputs(
-        a.material, a.human, a.trial, spec, a.robot
+        a.material, a.human, a.trial, a.controller, a.robot
     )
     if a.tilt is not None:
         config = dataclasses.replace(config, board_tilt_deg=a.tilt)

@@ -142,6 +142,27 @@ def test_an_unreachable_start_or_an_own_task_frame_is_refused(setup):
         GuideConfig(start_lateral_m=(0.1,))
 
 
+def test_a_controller_not_free_along_d_is_refused(setup, tmp_path):
+    """The operator and the board act along d (base x): a controller freeing y first ran (iiwa7,
+    35 kg, 1100 N*s/m, seed 0) to the 25 s limit at 0.00 mm, one with task axis 0 along -x to
+    10.00 mm not completed; a trial refuses both, naming the file."""
+    from cobot_drill.experiments.api import run_trial
+
+    robot, human, material, cfg = setup
+    y_first = ControllerSpec(task_axes=((0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (1.0, 0.0, 0.0)))
+    y_free = ControllerSpec(axis_modes=("held", "admittance", "held"))
+    for spec in (y_first, y_free):
+        with pytest.raises(ConfigError, match=r"axis_modes\[0\] 'admittance'"):
+            TrialBatch(robot, [SET_II], [human], [material], cfg, spec)
+    own = tmp_path / "minus_x.toml"
+    own.write_text(
+        "[controller]\ntask_axes = [[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]]\n"
+    )
+    with pytest.raises(ConfigError, match="task_axes must be") as exc:
+        run_trial(35.0, 1100.0, controller=str(own), robot=ROBOT)
+    assert str(exc.value).startswith(f"{own.resolve()}: "), exc.value
+
+
 def test_a_lateral_pair_sets_the_admittance_across_d(setup):
     g = GuideConfig(lateral_pair=(5.0, 150.0))
     assert g.admittance(20.0, 900.0) == ((20.0, 5.0, 5.0), (900.0, 150.0, 150.0))
@@ -198,9 +219,12 @@ def test_the_command_line_refuses_an_unreachable_task_before_any_work(tmp_path):
     far.write_text("[guide]\nstart_back_m = 0.3\nstart_lateral_m = [-0.15, -0.15]\n")
     own = tmp_path / "own_frame.toml"
     own.write_text('[controller]\naxis_modes = ["admittance", "admittance", "held"]\n')
+    y_free = tmp_path / "y_free.toml"
+    y_free.write_text('[controller]\naxis_modes = ["held", "admittance", "held"]\n')
     for args, msg in (
         (["--task", "guide", "--guide", str(far), "--tilt", "-30"], "iiwa7 cannot reach the task"),
         (["--tilt", "10", "--controller", str(own)], "set the controller's task frame"),
+        (["--controller", str(y_free)], f"{y_free.resolve()}: a drilling trial drives along"),
     ):
         r = subprocess.run([sys.executable, script, "--set", "II", "--robot", ROBOT, *args, "--out",
                             str(tmp_path / "x")], capture_output=True, text=True)  # fmt: skip

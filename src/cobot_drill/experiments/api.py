@@ -11,11 +11,11 @@ from pathlib import Path
 
 import numpy as np
 
-from cobot_drill.config import DEFAULT_ROBOT
+from cobot_drill.config import DEFAULT_ROBOT, toml_source
 from cobot_drill.control.admittance import AdmittancePair
-from cobot_drill.control.spec import ControllerSpec, load_controller_spec
+from cobot_drill.control.spec import CONTROLLER_FILE, ControllerSpec, load_controller_spec
 from cobot_drill.errors import ConfigError
-from cobot_drill.experiments.guide import GuideConfig, load_guide_config
+from cobot_drill.experiments.guide import GuideConfig, check_drilling_frame, load_guide_config
 from cobot_drill.experiments.metrics import TrialMetrics, compute_metrics
 from cobot_drill.experiments.session import SetResult, run_set
 from cobot_drill.experiments.trial import TrialBatch, TrialConfig, TrialOutcome, load_trial_config
@@ -72,15 +72,18 @@ def resolve_inputs(
 ) -> tuple[Material, HumanParams, TrialConfig, ControllerSpec, RobotModel]:
     """The configuration objects a trial runs with, from names, own files or objects (module
     docstring); ``material`` None: the trial settings' material. ConfigError: an unknown name,
-    a bad file, a target depth not less than the board's thickness."""
+    a bad file, a target depth not less than the board's thickness, a controller whose task frame
+    a trial cannot run (:func:`~.guide.check_drilling_frame`)."""
     cfg = trial if isinstance(trial, TrialConfig) else load_trial_config(str(trial))
     hum = human if isinstance(human, HumanParams) else load_human(str(human))
     mat = material
     if not isinstance(mat, Material):
         mat = load_material(cfg.material if material is None else str(material))
-    spec = controller
+    spec, source = controller, "controller"
     if not isinstance(spec, ControllerSpec):
         spec = load_controller_spec(None if controller is None else str(controller))
+        source = toml_source(CONTROLLER_FILE if controller is None else str(controller))
+    check_drilling_frame(spec, source)
     if not isinstance(robot, RobotModel):
         check_drilling_robot(str(robot))
     rob = robot if isinstance(robot, RobotModel) else load_named_robot(str(robot))

@@ -103,10 +103,25 @@ def board_frame(tilt_deg: float, axis: int = 0) -> np.ndarray:
     return rows if tilt_deg == 0.0 else rows @ rotation_z(tilt_deg).T
 
 
+def check_drilling_frame(spec: ControllerSpec, source: str = "controller") -> None:
+    """ConfigError (naming ``source``) unless a trial can run ``spec``: the operator and the board
+    act along d, so the task axes must be the default ones (the trial puts them on the board)
+    and the first, d, admittance-controlled."""
+    base = ControllerSpec()
+    if spec.task_axes != base.task_axes or spec.axis_modes[0] != "admittance":
+        raise ConfigError(
+            f"{source}: a drilling trial drives along the board's normal d: [controller].task_axes"
+            f" must be {[list(a) for a in base.task_axes]} (the trial turns them with the board)"
+            " and axis_modes[0] 'admittance' (the others 'admittance' or 'held'); got task_axes"
+            f" = {[list(a) for a in spec.task_axes]}, axis_modes = {list(spec.axis_modes)}"
+        )
+
+
 def task_controller(spec: ControllerSpec, frame: np.ndarray, guided: bool) -> ControllerSpec:
     """``spec`` with the task's frame: admittance along d only (the paper's task on a tilted
     board) or along all three axes (``guided``); ``spec`` itself for the paper's task. ConfigError:
-    a controller file with its own task frame."""
+    a controller file with its own task frame (:func:`check_drilling_frame`)."""
+    check_drilling_frame(spec)
     base = ControllerSpec()
     if not guided and np.array_equal(frame, np.asarray(base.task_axes)):
         return spec
