@@ -51,7 +51,8 @@ class GuideConfig:
             object.__setattr__(self, "lateral_pair", pair)
 
     def admittance(self, m: float, b: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
-        """The diagonals of M [kg] and B [N*s/m] on the task axes for ``(m, b)`` along d."""
+        """The diagonals of M [kg] and B [N*s/m] on the task axes (d, then across) for ``(m, b)``
+        along d."""
         ml, bl = self.lateral_pair or (m, b)
         return (m, ml, ml), (b, bl, bl)
 

@@ -230,9 +230,9 @@ class AdmittanceSchedule(Block):
 
 
 class TrialTask(Block):
-    """The task as the system sees it, per sample on B arms: the AR display, the phase, E_h, the
-    events (``emit(i, event)``), the end (:meth:`finished`); units :data:`SIGNALS`, arithmetic
-    :func:`_task_sample`."""
+    """The task as the system sees it, per sample on B arms: the AR display, the phase, the
+    operator's effort E_h, the events (``emit(i, event)``), the end (:meth:`finished`); units
+    :data:`SIGNALS`, arithmetic :func:`_task_sample`."""
 
     rate = Rate.SAMPLE
     inputs = ("x", "v", "F_h", "F_int", "stopped", "human_phase", "target_reached", "tau_abs")

@@ -309,8 +309,9 @@ class Safety(Block):
 
 class Admittance(Block):
     """H → Y → integration (:class:`~cobot_drill.control.admittance.AdmittanceController`);
-    ``stop_on_safety``: a stopped loop's v_ref ramps to 0 over ``stop_ramp_s`` [s]; ``modes`` (one
-    loop): the pair ``modes[admittance_mode]``, switched bumplessly next sample; r > 1: *_axes."""
+    ``stop_on_safety``: a stopped loop's v_ref ramps to 0 over ``stop_ramp_s`` [s] (False: none);
+    ``modes`` (one loop): the pair ``modes[admittance_mode]``, switched bumplessly next sample;
+    with r > 1 free task axes: F_int_axes in, the ``*_axes`` signals out."""
 
     rate = Rate.SAMPLE
     outputs = ("F_filt", "v_ref", "x_ref")
@@ -358,7 +359,8 @@ class Admittance(Block):
         self._one = B == 1
 
     def reset_at(self, x0: np.ndarray) -> None:
-        """At rest at ``x0`` [m] (B,), the filter settled on zero force, in the first mode."""
+        """At rest at ``x0`` [m] (B,), the filter settled on zero force (after taring), in the
+        first mode."""
         if self.modes:
             self._mode = 0
             self.ctrl.set_pair(0, self.modes[0])
@@ -403,7 +405,8 @@ class Admittance(Block):
 
 class IK(Block):
     """Joint references for the tip at x_ref along base ``axis`` (or the unit ``directions`` (r,
-    3): x_ref_axes with r > 1), the rest of its pose (``p0`` [m], ``R``) held (docs/episodes.md);
+    3): x_ref_axes with r > 1), the rest of its pose (``p0`` [m], ``R``) held: one damped
+    least-squares step per sample, a full solve above :attr:`FULL_SOLVE_ABOVE` (docs/episodes.md);
     unreachable: SimulationError with ``strict``, else the last target kept, :attr:`unreachable`."""
 
     rate = Rate.SAMPLE
@@ -555,8 +558,8 @@ class ReferenceTable(Block):
 
 class Servo(Block):
     """The JPC (:class:`~cobot_drill.control.jpc.JointPositionController`) per tick: q_cmd,
-    q_meas, qd_meas → tau [N*m]; per sample the largest |τ| commanded and |q̇| measured (tau_abs,
-    qd_abs)."""
+    q_meas, qd_meas → tau [N*m] (held over the tick by :class:`Physics`); per sample the largest
+    |τ| commanded and |q̇| measured for the safety layer (tau_abs, qd_abs)."""
 
     rate = Rate.TICK
     inputs = ("q_cmd", "q_meas", "qd_meas")

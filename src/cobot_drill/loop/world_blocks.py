@@ -36,7 +36,8 @@ class Operator(Block):
     """The scripted operators of B arms (a :class:`~cobot_drill.world.human.Human` each, per run
     by :meth:`use`; kernel :func:`~cobot_drill.world.human.step_operators`) on the AR display:
     ``w_hand`` the force along the axis, the weight m_h·g supported [N]; ``x_plan`` the intended
-    handle position [m] at a sample's last tick (NaN once released); ``target_reached``."""
+    handle position [m] at a sample's last tick (NaN once released); ``target_reached`` judged at
+    this sample."""
 
     rate = Rate.TICK
     inputs = ("display_depth", "in_contact", "depth")
@@ -287,7 +288,8 @@ class PassiveHand(Block):
 
 class PassiveHand3(PassiveHand):
     """:class:`PassiveHand`, isotropic, feeding along the unit ``direction`` u (Cartesian
-    episodes): ``F = (preload(t) + pulse(t)) u + k_h (p_0 − p) − b_h v_h`` [N] (3-D, base frame)."""
+    episodes; the face: :class:`BoardContact` along u): ``F = (preload(t) + pulse(t)) u + k_h (p_0
+    − p) − b_h v_h`` [N] (3-D, base frame; p the tip, v_h the handle, p_0 the tip at the start)."""
 
     def __init__(self, model, m_h, b_h, k_h, preload_N, ramp_s, pulse_N, pulse_at_s, pulse_s,
                  direction: np.ndarray, dt_sample: float, dt_tick: float):  # fmt: skip
