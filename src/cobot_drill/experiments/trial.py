@@ -139,11 +139,7 @@ class TrialLog:
 
     def as_dict(self) -> dict[str, np.ndarray]:
         out = {name: self.data[:, i] for i, name in enumerate(SIGNALS)}
-        out["q_ref"] = self.q_ref
-        out["q"] = self.q
-        out["qpos"] = self.qpos
-        out.update(self.axes)
-        return out
+        return {**out, "q_ref": self.q_ref, "q": self.q, "qpos": self.qpos, **self.axes}
 
     def has(self, kind: EventKind) -> bool:
         return any(e.kind is kind for e in self.events)
@@ -195,10 +191,9 @@ _PHASE_NAMES = types.MappingProxyType({int(p): p.name.lower() for p in TrialPhas
 
 
 class AdmittanceSchedule(Block):
-    """A variable admittance (:class:`~cobot_drill.analysis.switching.Schedule`, one arm) after
-    the admittance: the mode from F_filt [N], the phase and the dwell time, taken by the
-    admittance at the next sample; ``admittance_mode`` (its state) is the index, 0 without a
-    schedule."""
+    """A variable admittance (:class:`~cobot_drill.analysis.switching.Schedule`, one arm): the
+    mode from F_filt [N], the phase and the dwell time, taken by the admittance next sample;
+    ``admittance_mode`` (its state) the index, 0 without a schedule."""
 
     rate = Rate.SAMPLE
     inputs = ("F_filt", "phase")
@@ -235,10 +230,9 @@ class AdmittanceSchedule(Block):
 
 
 class TrialTask(Block):
-    """The task as the system sees it, once per sample on each of B arms: the AR display's
-    values, the phase, the operator's effort E_h, the events (``emit(i, event)``), and when a
-    trial is over (:meth:`finished`; units: :data:`SIGNALS`; the arithmetic: :func:`_task_sample`).
-    """
+    """The task as the system sees it, per sample on B arms: the AR display, the phase, the
+    operator's effort E_h, the events (``emit(i, event)``), the end (:meth:`finished`); units
+    :data:`SIGNALS`, arithmetic :func:`_task_sample`."""
 
     rate = Rate.SAMPLE
     inputs = ("x", "v", "F_h", "F_int", "stopped", "human_phase", "target_reached", "tau_abs")
@@ -499,17 +493,16 @@ class TrialBatch:
             cfg.display_depth, len(spec.free_axes),
         )  # fmt: skip
         self.scheduled = AdmittanceSchedule(self.schedule, spec.dt_s, emit)
-        m_h = [h.m_h for h in self.humans]
-        frame = self.geometry.frame
-        if spec.base_axis is not None:  # the paper's task
+        m_h, frame, along = [h.m_h for h in self.humans], self.geometry.frame, spec.base_axis
+        if along is not None:  # the paper's task
             self.operator = Operator(self.models, datas, ax, dt_t, spec.dt_s, m_h, emit)
-            self.board = Board(self.workpieces, datas, dt_t, ax, cfg.spindle)
         else:
             self.operator = GuideOperator(
                 self.models, datas, frame, self.geometry.hole_point, self.robot.tcp_site, dt_t,
                 spec.dt_s, m_h, emit,
             )  # fmt: skip
-            self.board = Board(self.workpieces, datas, dt_t, ax, cfg.spindle, frame[0])
+        d = None if along is not None else frame[0]
+        self.board = Board(self.workpieces, datas, dt_t, ax, cfg.spindle, d)
         axes = tuple(AXIS_SIGNALS) if len(spec.free_axes) > 1 else ()
         n_max = round(cfg.max_duration_s / spec.dt_s)
         self.recorder = Recorder((*SIGNALS, "q_target", "q_meas", "qpos", *axes), n_max)
@@ -569,16 +562,13 @@ class TrialBatch:
                 lateral.reset((float(e0[0]), float(e0[1])), human.drive_T)
                 lateral.prepare_tremor(n_ticks)
                 laterals.append(lateral)
-            mat = wp.material
-            wp.set_density(
-                DensityProfile.draw(
-                    mat.density_std, mat.density_corr_length_m, mat.thickness, exc_rng
-                )
-            )
+            m = wp.material
+            rho = DensityProfile.draw(m.density_std, m.density_corr_length_m, m.thickness, exc_rng)
+            wp.set_density(rho)
             self.board.phase[i] = float(exc_rng.uniform(0.0, 2.0 * np.pi))
             humans.append(human)
             fault_rngs.append(fault_rng)
-        self.operator.use(humans, *([laterals] if guided else []))
+        self.operator.use(humans, laterals)
         self.diagram.seed(fault_rngs, self.q_start)
         self.diagram.start(self.q_start)
         for ev in self._events:
@@ -601,10 +591,9 @@ class TrialBatch:
         return outcomes
 
     def _settle(self, holes: Sequence[int]) -> None:
-        """Hold the start pose with the hands' weight supported while the stages bring the
-        holes."""
+        """Hold the start pose, the hands' weight supported, while the stages bring the holes."""
         cfg, dt, B = self.config, self.jpcs[0].dt, self.batch
-        targets, froms, dofs = [], [], []
+        targets, froms, stage = [], [], []
         for i, (sim, wp, model) in enumerate(
             zip(self.sims, self.workpieces, self.models, strict=True)
         ):
@@ -620,16 +609,15 @@ class TrialBatch:
             mujoco.mj_forward(model, data)
             targets.append(wp.stage_target(hole))
             froms.append(float(data.qpos[wp.stage_qadr]))
-            dofs.append(wp.stage_dadr)
+            stage.append((data, wp.stage_qadr, wp.stage_dadr))
         if isinstance(self.physics, ArmBatch):
             self.physics.pull()
-        stage = [(s.data, wp.stage_qadr) for s, wp in zip(self.sims, self.workpieces, strict=True)]
         arrived = np.zeros(B, dtype=bool)
 
         def at_holes() -> np.ndarray:
-            for i, (data, qadr) in enumerate(stage):
+            for i, (data, qadr, dadr) in enumerate(stage):
                 arrived[i] = not (
-                    abs(data.qpos[qadr] - targets[i]) > 1e-4 or abs(data.qvel[dofs[i]]) > 1e-3
+                    abs(data.qpos[qadr] - targets[i]) > 1e-4 or abs(data.qvel[dadr]) > 1e-3
                 )
             return arrived
 
@@ -649,14 +637,10 @@ class TrialBatch:
                 f"{cfg.stage_move_max_s} s"
             )
         for i in range(B):
-            slide_mm = abs(targets[i] - froms[i]) * 1e3
-            if slide_mm > 1e-6:
-                data_ev = {
-                    "hole": holes[i],
-                    "distance_mm": slide_mm,
-                    "duration_s": int(ticks[i]) * dt,
-                }
-                self._events[i].append(Event(0.0, EventKind.STAGE_MOVED, data_ev))
+            mm = abs(targets[i] - froms[i]) * 1e3
+            if mm > 1e-6:
+                data = {"hole": holes[i], "distance_mm": mm, "duration_s": int(ticks[i]) * dt}
+                self._events[i].append(Event(0.0, EventKind.STAGE_MOVED, data))
 
     def _tilt_board(
         self, model: mujoco.MjModel, data: mujoco.MjData, wp: Workpiece, hole: int
@@ -714,7 +698,7 @@ class TrialBatch:
         out: list[tuple[str, int]] = []
         sf, cf = self.diagram.sensor_faults, self.diagram.command_faults
         if sf.faults is not None:
-            inj = sf.injectors[i]
+            inj = sf.channels[i]
             out += [("spikes", inj.n_spikes), ("dropouts", inj.n_dropouts)]
         if cf.faults is not None:
             ch = cf.channels[i]

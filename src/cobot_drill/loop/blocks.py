@@ -90,10 +90,7 @@ class Sensors(Block):
 
     def _declare_outputs(self, bus: Bus) -> None:
         """The four scalar outputs, in this order (their arena rows)."""
-        self.F_int_true = bus.add("F_int_true")
-        self.F_h = bus.add("F_h")
-        self.x = bus.add("x")
-        self.v = bus.add("v")
+        self.F_int_true, self.F_h, self.x, self.v = (bus.add(n) for n in Sensors.outputs)
 
     def declare(self, bus: Bus) -> None:
         self._declare_outputs(bus)
@@ -174,9 +171,6 @@ class CartesianSensors(Sensors):
             self.v_axes = bus.add("v_axes", (self.r,))
         self._S_tare = np.zeros((B, 2, 3))
 
-    def connect(self, bus: Bus) -> None:
-        self.sd = bus["sensordata"]
-
     def _world(self) -> tuple[np.ndarray, np.ndarray]:
         """(−(forces on the tool) of both sensors (B, 2, 3), the tip (B, 3)), base frame."""
         sd = self.sd
@@ -216,37 +210,46 @@ def _along(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     return (A[..., 0] * b[..., 0] + A[..., 1] * b[..., 1]) + A[..., 2] * b[..., 2]
 
 
-class SensorFaultBlock(Block):
+class _Injected(Block):
+    """Injected faults of one signal, inputs[0] → outputs[0], by one channel per loop
+    (:attr:`channels`, set by ``seed``; time t = k dt_s + j dt_t [s]); none: passed through."""
+
+    def __init__(self, faults, dt_s: float, dt_t: float = 0.0, shape: tuple[int, ...] = ()):
+        self.faults = faults if faults is not None and faults.active else None
+        self.dt_s, self.dt_t, self.shape = float(dt_s), float(dt_t), shape
+        self.channels: list = []
+
+    def declare(self, bus: Bus) -> None:
+        self.out = bus.add(self.outputs[0], self.shape)
+
+    def connect(self, bus: Bus) -> None:
+        self.src = bus[self.inputs[0]]
+
+    def update(self, k: int, j: int) -> None:
+        if self.faults is None:
+            self.out[...] = self.src
+            return
+        t = k * self.dt_s + j * self.dt_t
+        for i, ch in enumerate(self.channels):
+            self.out[i] = ch.step(self.src[i], t)
+
+
+class SensorFaultBlock(_Injected):
     """Injected F/T sensor faults, F_int_true → F_int [N] (a
-    :class:`~cobot_drill.world.faults.SensorFaultInjector` per loop); none: F_int = F_int_true."""
+    :class:`~cobot_drill.world.faults.SensorFaultInjector` per loop)."""
 
     rate = Rate.SAMPLE
     inputs = ("F_int_true",)
     outputs = ("F_int",)
 
     def __init__(self, faults: SensorFaults | None, fs_hz: float):
-        self.faults = faults if faults is not None and faults.active else None
-        self.fs, self.dt = float(fs_hz), 1.0 / fs_hz
-        self.injectors: list[SensorFaultInjector] = []
+        super().__init__(faults, 1.0 / fs_hz)
+        self.fs = float(fs_hz)
 
     def seed(self, rngs: list[np.random.Generator]) -> None:
         """Fresh injectors drawing from ``rngs`` (one per loop) for the next run."""
         if self.faults is not None:
-            self.injectors = [SensorFaultInjector(self.faults, self.fs, g) for g in rngs]
-
-    def declare(self, bus: Bus) -> None:
-        self.F = bus.add("F_int")
-
-    def connect(self, bus: Bus) -> None:
-        self.F_true = bus["F_int_true"]
-
-    def update(self, k: int, j: int) -> None:
-        if self.faults is None:
-            self.F[...] = self.F_true
-            return
-        t = k * self.dt
-        for i, inj in enumerate(self.injectors):
-            self.F[i] = inj.step(float(self.F_true[i]), t)
+            self.channels = [SensorFaultInjector(self.faults, self.fs, g) for g in rngs]
 
 
 class Safety(Block):
@@ -305,12 +308,10 @@ class Safety(Block):
 
 
 class Admittance(Block):
-    """H → Y → integration (:class:`~cobot_drill.control.admittance.AdmittanceController`).
-
-    ``stop_on_safety``: a stopped loop's v_ref ramps to 0 over ``stop_ramp_s`` [s] (False: none).
-    ``modes`` (one loop): the pair ``modes[admittance_mode]``, switched bumplessly next sample.
-    With r > 1 free task axes: F_int_axes in, the ``*_axes`` signals out.
-    """
+    """H → Y → integration (:class:`~cobot_drill.control.admittance.AdmittanceController`);
+    ``stop_on_safety``: a stopped loop's v_ref ramps to 0 over ``stop_ramp_s`` [s] (False: none);
+    ``modes`` (one loop): the pair ``modes[admittance_mode]``, switched bumplessly next sample;
+    with r > 1 free task axes: F_int_axes in, the ``*_axes`` signals out."""
 
     rate = Rate.SAMPLE
     outputs = ("F_filt", "v_ref", "x_ref")
@@ -358,8 +359,8 @@ class Admittance(Block):
         self._one = B == 1
 
     def reset_at(self, x0: np.ndarray) -> None:
-        """At rest at ``x0`` [m] (B,) with the filter settled on zero force (after taring), in
-        the first mode."""
+        """At rest at ``x0`` [m] (B,), the filter settled on zero force (after taring), in the
+        first mode."""
         if self.modes:
             self._mode = 0
             self.ctrl.set_pair(0, self.modes[0])
@@ -403,14 +404,10 @@ class Admittance(Block):
 
 
 class IK(Block):
-    """Joint references for the bit tip at x_ref along the axis (base axis ``axis``, or along the
-    unit ``directions`` (r, 3) of the free task axes: x_ref_axes with r > 1), the rest of its pose
-    (``p0`` [m], ``R``) held: one damped least-squares step of the full twist per sample, a full
-    solve above :attr:`FULL_SOLVE_ABOVE` (docs/episodes.md).
-
-    An unreachable target raises :class:`~cobot_drill.errors.SimulationError` with ``strict``;
-    else the loop keeps its last target and is flagged in :attr:`unreachable`.
-    """
+    """Joint references for the tip at x_ref along base ``axis`` (or the unit ``directions`` (r,
+    3): x_ref_axes with r > 1), the rest of its pose (``p0`` [m], ``R``) held: one damped
+    least-squares step per sample, a full solve above :attr:`FULL_SOLVE_ABOVE` (docs/episodes.md);
+    unreachable: SimulationError with ``strict``, else the last target kept, :attr:`unreachable`."""
 
     rate = Rate.SAMPLE
     inputs = ("x_ref",)
@@ -458,30 +455,27 @@ class IK(Block):
 
     def update(self, k: int, j: int) -> None:
         self.q_prev[...] = self.q_target
-        for i in range(self.q_target.shape[0]):
-            if not self.unreachable[i]:
-                self._update_row(i, self.q_target[i])
-
-    def _update_row(self, i: int, q_row: np.ndarray) -> None:
-        """Loop ``i``'s step (``q_row``: its row of q_target, updated in place)."""
-        p, kin, R, site = self.p, self.kin, self.R, self.site
-        if self.D is None:
-            p[self.axis] = self.x_ref.item(i)
-        else:
-            p[...] = self._p_held + self.x_ref[i] @ self.D if self.D.shape[0] > 1 else (
-                self._p_held + self.x_ref.item(i) * self.D[0])  # fmt: skip
-        q, err = kin.ik_step(p, R, q_row, site)
-        if err > self.FULL_SOLVE_ABOVE:
-            try:
-                q = kin.ik(p, R, q, site, self.options)
-            except KinematicsError as exc:
-                if self.strict:
-                    raise SimulationError(
-                        f"the loop drove the tip out of the workspace: {exc}"
-                    ) from None
-                self.unreachable[i] = True
-                return
-        q_row[...] = q
+        p, kin, R, site, D = self.p, self.kin, self.R, self.site, self.D
+        for i, q_row in enumerate(self.q_target):
+            if self.unreachable[i]:
+                continue
+            if D is None:
+                p[self.axis] = self.x_ref.item(i)
+            elif D.shape[0] > 1:
+                p[...] = self._p_held + self.x_ref[i] @ D
+            else:
+                p[...] = self._p_held + self.x_ref.item(i) * D[0]
+            q, err = kin.ik_step(p, R, q_row, site)
+            if err > self.FULL_SOLVE_ABOVE:
+                try:
+                    q = kin.ik(p, R, q, site, self.options)
+                except KinematicsError as exc:
+                    if self.strict:
+                        msg = f"the loop drove the tip out of the workspace: {exc}"
+                        raise SimulationError(msg) from None
+                    self.unreachable[i] = True
+                    continue
+            q_row[...] = q
 
 
 class References(Block):
@@ -524,19 +518,16 @@ def _interpolate(q_prev, q_target, dq, a, new_sample, q_ref):
             q_ref[b, j] = dq[b, j] * a + q_prev[b, j]
 
 
-class CommandFaultBlock(Block):
+class CommandFaultBlock(_Injected):
     """Injected faults of the reference path to the JPC, q_ref → q_cmd [rad] (a
-    :class:`~cobot_drill.world.faults.CommandChannel` per loop); none: q_cmd = q_ref."""
+    :class:`~cobot_drill.world.faults.CommandChannel` per loop)."""
 
     rate = Rate.TICK
     inputs = ("q_ref",)
     outputs = ("q_cmd",)
 
     def __init__(self, faults: CommandFaults | None, spec: ControllerSpec, n_joints: int):
-        self.faults = faults if faults is not None and faults.active else None
-        self.dt_s, self.dt_t = spec.dt_s, spec.jpc_dt_s
-        self.n = int(n_joints)
-        self.channels: list[CommandChannel] = []
+        super().__init__(faults, spec.dt_s, spec.jpc_dt_s, (int(n_joints),))
 
     def seed(self, rngs: list[np.random.Generator], q0: np.ndarray) -> None:
         """Fresh channels drawing from ``rngs`` (one per loop), holding ``q0`` ((n,) or (B, n))."""
@@ -545,20 +536,6 @@ class CommandFaultBlock(Block):
             self.channels = [
                 CommandChannel(self.faults, q0[min(i, len(q0) - 1)], g) for i, g in enumerate(rngs)
             ]
-
-    def declare(self, bus: Bus) -> None:
-        self.q_cmd = bus.add("q_cmd", (self.n,))
-
-    def connect(self, bus: Bus) -> None:
-        self.q_ref = bus["q_ref"]
-
-    def update(self, k: int, j: int) -> None:
-        if self.faults is None:
-            self.q_cmd[...] = self.q_ref
-            return
-        t = k * self.dt_s + j * self.dt_t
-        for i, ch in enumerate(self.channels):
-            self.q_cmd[i] = ch.step(self.q_ref[i], t)
 
 
 class ReferenceTable(Block):
@@ -580,10 +557,9 @@ class ReferenceTable(Block):
 
 
 class Servo(Block):
-    """The JPC (:class:`~cobot_drill.control.jpc.JointPositionController`, batched), once per
-    tick: q_cmd, q_meas, qd_meas → tau [N*m] (held over the tick by :class:`Physics`), and per
-    sample the largest commanded |τ| and measured |q̇| for the safety layer (tau_abs, qd_abs).
-    """
+    """The JPC (:class:`~cobot_drill.control.jpc.JointPositionController`) per tick: q_cmd,
+    q_meas, qd_meas → tau [N*m] (held over the tick by :class:`Physics`); per sample the largest
+    |τ| commanded and |q̇| measured for the safety layer (tau_abs, qd_abs)."""
 
     rate = Rate.TICK
     inputs = ("q_cmd", "q_meas", "qd_meas")
@@ -616,12 +592,9 @@ class Servo(Block):
 
 
 class Physics(Block):
-    """The arm's physics (:class:`~cobot_drill.world.sim.ArmPhysics`), one 1 ms tick: tau (B, n)
-    [N*m] and the wrench ports held over its substeps.
-
-    ``wrenches``: port → body id, (B, 6), or a range of consecutive bodies, (B, k, 6) [N, N*m]
-    (world frame, at the centre of mass). The outputs are its state at the tick's start.
-    """
+    """The arm's physics (:class:`~cobot_drill.world.sim.ArmPhysics`), one 1 ms tick of tau (B, n)
+    [N*m] and ``wrenches`` (port → body id, (B, 6), or consecutive bodies, (B, k, 6) [N, N*m],
+    world frame, at the centre of mass); outputs: its state at the tick's start."""
 
     rate = Rate.TICK
     outputs = ("q_meas", "qd_meas", "sensordata", "qpos")

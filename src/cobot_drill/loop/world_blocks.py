@@ -33,12 +33,11 @@ from cobot_drill.world.workpiece import Workpiece
 
 
 class Operator(Block):
-    """The scripted operators of B arms (one :class:`~cobot_drill.world.human.Human` each, set
-    per run by :meth:`use`, stepped together by the kernel
-    :func:`~cobot_drill.world.human.step_operators`) on the AR display's values: ``w_hand`` the
-    force along the axis and the weight m_h·g supported [N]; ``x_plan`` the intended handle
-    position [m] (NaN once released) at a sample's last tick; ``target_reached`` judged at this
-    sample."""
+    """The scripted operators of B arms (a :class:`~cobot_drill.world.human.Human` each, per run
+    by :meth:`use`; kernel :func:`~cobot_drill.world.human.step_operators`) on the AR display:
+    ``w_hand`` the force along the axis, the weight m_h·g supported [N]; ``x_plan`` the intended
+    handle position [m] at a sample's last tick (NaN once released); ``target_reached`` judged at
+    this sample."""
 
     rate = Rate.TICK
     inputs = ("display_depth", "in_contact", "depth")
@@ -66,14 +65,10 @@ class Operator(Block):
         self._handle_pos = [d.site_xpos[self.handle] for d in datas]  # views, made once
         self.frame = np.zeros((3, 3))  # the task frame (GuideOperator); along a base axis none
 
-    def use(self, humans: Sequence[Human]) -> None:
-        """The operators of the next run (one per arm)."""
-        self.humans = tuple(humans)
-        self._join(())
-
-    def _join(self, laterals: Sequence[LateralHand]) -> None:
-        """The run's operators in one :class:`~cobot_drill.world.human.OperatorState`."""
-        self.state = s = OperatorState.join(self.humans, laterals)
+    def use(self, humans: Sequence[Human], laterals: Sequence[LateralHand] = ()) -> None:
+        """The operators of the next run (one per arm) and their lateral hands (GuideOperator)."""
+        self.humans, self.laterals = tuple(humans), tuple(laterals)
+        self.state = s = OperatorState.join(self.humans, self.laterals)
         s.st[:, H_SUP] = self.w_support
         s.st[:, FRAME : FRAME + 9] = self.frame.ravel()
         self._x, self._e = s.st[:, X_IN], s.st[:, E_IN : E_IN + 2]  # the kernel's inputs
@@ -144,11 +139,6 @@ class GuideOperator(Operator):
         tip = models[0].site(tip_site).id
         self._tip_pos = [d.site_xpos[tip] for d in datas]  # views, made once
         self.laterals: tuple[LateralHand, ...] = ()
-
-    def use(self, humans: Sequence[Human], laterals: Sequence[LateralHand] = ()) -> None:
-        """The operators of the next run, and their lateral hands (none: force along d only)."""
-        self.humans, self.laterals = tuple(humans), tuple(laterals)
-        self._join(self.laterals)
 
     def lateral_offset(self, i: int) -> np.ndarray:
         """Arm ``i``'s tip off the hole's axis along the lateral task axes [m] (2,)."""
@@ -238,8 +228,7 @@ class Board(Block):
 class PassiveHand(Block):
     """A batch of passive hands (docs/episodes.md): on the hand body along the axis
     ``F = preload(t) + pulse(t) + k_h (x_0 − x) − b_h v_h`` [N] (x the tip, v_h the handle, x_0
-    the tip at the start), the weight m_h·g supported; m_h, b_h, k_h, preload_N per loop (B,).
-    """
+    the tip at the start), the weight m_h·g supported; m_h, b_h, k_h, preload_N per loop (B,)."""
 
     rate = Rate.TICK
     inputs = ("sensordata",)
@@ -295,6 +284,35 @@ class PassiveHand(Block):
         t = k * self.dt_s + j * self.dt_t
         x, vh = self.sd[:, self.a_x], self.sd[:, self.a_v]
         self.w_hand[:, self.axis] = self.feed_force(t) + self.k_h * (self.x0 - x) - self.b_h * vh
+
+
+class PassiveHand3(PassiveHand):
+    """:class:`PassiveHand`, isotropic, feeding along the unit ``direction`` u (Cartesian
+    episodes; the face: :class:`BoardContact` along u): ``F = (preload(t) + pulse(t)) u + k_h (p_0
+    − p) − b_h v_h`` [N] (3-D, base frame; p the tip, v_h the handle, p_0 the tip at the start)."""
+
+    def __init__(self, model, m_h, b_h, k_h, preload_N, ramp_s, pulse_N, pulse_at_s, pulse_s,
+                 direction: np.ndarray, dt_sample: float, dt_tick: float):  # fmt: skip
+        super().__init__(model, m_h, b_h, k_h, preload_N, ramp_s, pulse_N, pulse_at_s, pulse_s,
+                         0, dt_sample, dt_tick)  # fmt: skip
+        self.u = np.asarray(direction, dtype=float)
+        self.a_p = self.a_x + np.arange(3)
+        self.a_v = self.a_v + np.arange(3)
+
+    def declare(self, bus: Bus) -> None:
+        super().declare(bus)
+        self.p0 = np.zeros((bus.batch, 3))
+        self._support = np.zeros((bus.batch, 3))
+        self._support[:, 2] = self.m_h * GRAVITY
+
+    def start(self) -> None:
+        self.p0[...] = self.sd[:, self.a_p]
+
+    def update(self, k: int, j: int) -> None:
+        t = k * self.dt_s + j * self.dt_t
+        p, vh = self.sd[:, self.a_p], self.sd[:, self.a_v]
+        F = self.feed_force(t)[:, None] * self.u + self.k_h[:, None] * (self.p0 - p)
+        self.w_hand[:, :3] = F - self.b_h[:, None] * vh + self._support
 
 
 class HeldWrench(Block):
