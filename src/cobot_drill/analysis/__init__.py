@@ -5,59 +5,21 @@ functions alone (no simulator); paper sections "The Closed-Loop System", "Stabil
 import importlib
 from typing import Any
 
-#: Submodule -> the names exported from it (each imported when first used, so that the settings
-#: loader does not load python-control and SciPy's signal processing).
-_EXPORTS: dict[str, tuple[str, ...]] = {
-    "assess": ("PairAssessment", "assess_pair"),
-    "errors": ("AnalysisError",),
-    "hurwitz": ("hurwitz_stable",),
-    "loop": (
-        "CharPoly",
-        "Corner",
-        "admittance_digital",
-        "butterworth_analog",
-        "butterworth_digital",
-        "Loop",
-        "LoopTerms",
-        "ScalarLoop",
-    ),
-    "plant": (
-        "Plant",
-        "load_plant",
-        "paper_phase_margin_deg",
-        "paper_plant",
-        "paper_weights",
-        "plant_from_spec",
-    ),
-    "settings": (
-        "AnalysisConfig",
-        "Bounds",
-        "CostSettings",
-        "FilterSettings",
-        "Sampling",
-        "load_analysis_config",
-    ),
-    "stability": (
-        "CornerMap",
-        "MapGrid",
-        "StabilityMap",
-        "corners_from_bounds",
-        "model_stability_map",
-        "robustness_map",
-        "stability_map",
-    ),
-    "transparency": (
-        "TransparencyMap",
-        "cost_frequencies_hz",
-        "cost_map",
-        "cost_weights",
-        "parasitic_cost",
-        "parasitic_impedance",
-        "transparency_map",
-    ),
+#: Submodule -> the names exported from it, each imported when first used (the settings loader
+#: then does not load python-control and SciPy's signal processing).
+_EXPORTS = {
+    "assess": "assess_pair",
+    "errors": "AnalysisError",
+    "loop": "Corner Loop LoopTerms ScalarLoop admittance_digital butterworth_analog "
+    "butterworth_digital",
+    "plant": "Plant load_plant paper_plant plant_from_spec",
+    "settings": "CostSettings FilterSettings Sampling load_analysis_config",
+    "stability": "MapGrid corners_from_bounds model_stability_map stability_map",
+    "transparency": "cost_frequencies_hz cost_map cost_weights parasitic_cost "
+    "parasitic_impedance transparency_map",
 }
 _LAZY = {
-    name: f"cobot_drill.analysis.{module}" for module, names in _EXPORTS.items() for name in names
+    name: f"cobot_drill.analysis.{mod}" for mod, names in _EXPORTS.items() for name in names.split()
 }
 
 __all__ = sorted(_LAZY)
