@@ -126,17 +126,8 @@ class Sampling:
 
     def __post_init__(self) -> None:
         check_params(self)
-        if self.admittance_method not in ADMITTANCE_METHODS:
-            raise ConfigError(
-                f"admittance_method = {self.admittance_method!r} is not one of "
-                + ", ".join(ADMITTANCE_METHODS)
-            )
         if isinstance(self.delay_samples, bool) or not isinstance(self.delay_samples, int):
             raise ConfigError(f"delay_samples must be an integer >= 0, got {self.delay_samples!r}")
-        if self.delay_samples < 0:
-            raise ConfigError(f"delay_samples = {self.delay_samples} must be >= 0")
-        if not self.fs_hz > 0.0 or self.fs_hz == float("inf"):
-            raise ConfigError(f"fs_hz = {self.fs_hz!r} must be finite and > 0 [Hz]")
 
     @property
     def dt_s(self) -> float:
@@ -196,15 +187,14 @@ def load_analysis_config(
 
     Missing tables take the paper's values; ConfigError: missing file, unknown table or key,
     wrong type, value out of range."""
-    source = toml_source(path if path is not None else ANALYSIS_FILE)
-    data = load_toml(path if path is not None else ANALYSIS_FILE)
+    path = path if path is not None else ANALYSIS_FILE
+    source, data = toml_source(path), load_toml(path)
     require_tables(data, source=source, allowed=tuple(_TABLES))
-    parts = {}
-    for name, cls in _TABLES.items():
-        if name in data:
-            if not isinstance(data[name], dict):
-                raise ConfigError(f"{source}: {name} must be a table")
-            parts[name] = from_table(cls, data[name], source=source, section=name)
+    parts = {
+        name: from_table(cls, data[name], source=source, section=name)
+        for name, cls in _TABLES.items()
+        if name in data
+    }
     if not isinstance(controller, ControllerSpec):
         controller = load_controller_spec(controller)
     return AnalysisConfig(**parts, controller=controller)
