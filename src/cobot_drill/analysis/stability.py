@@ -11,16 +11,10 @@ from typing import Protocol
 import numpy as np
 
 from cobot_drill.analysis.errors import AnalysisError
-from cobot_drill.analysis.loop import GM_CAP, Corner, LoopTerms, ScalarLoop, corners_from_bounds
+from cobot_drill.analysis.loop import Corner, LoopTerms, ScalarLoop, corners_from_bounds
 from cobot_drill.analysis.plant import Plant
 from cobot_drill.analysis.settings import FilterSettings, Sampling
 from cobot_drill.run.quantities import ADMITTANCE_DAMPING, ADMITTANCE_MASS
-
-__all__ = [
-    "GM_CAP", "MAX_B_N_S_PER_M", "MAX_GRID_POINTS", "MAX_M_KG", "CornerMap", "MapGrid",
-    "StabilityMap", "corners_from_bounds", "dominant_mode", "lowest_stable_on_grid",
-    "model_stability_map", "robustness_map", "stability_map",
-]  # fmt: skip
 
 #: The largest grid the maps accept: points per axis, m [kg], b [N·s/m] (the scripts cap the
 #: points at 500: a 1000 x 1000 transparency map's responses need tens of GB).
@@ -110,6 +104,14 @@ class StabilityMap:
     sampling: Sampling | None = None
 
 
+def _corners(corners: tuple[Corner, ...] | None) -> tuple[Corner, ...]:
+    """``corners``, default the paper's four; AnalysisError if empty."""
+    corners = corners if corners is not None else corners_from_bounds()
+    if not corners:
+        raise AnalysisError("corners must hold at least one (m_eq, b_eq) corner")
+    return corners
+
+
 class GridModel(Protocol):
     """A loop model that tests a whole (m, b) grid at one corner and stiffness."""
 
@@ -126,9 +128,7 @@ def model_stability_map(
 
     Default grid 200 × 200 over (0, 60] kg × (0, 1600] N*s/m, default corners the paper's four."""
     grid = grid or MapGrid()
-    corners = corners if corners is not None else corners_from_bounds()
-    if not corners:
-        raise AnalysisError("corners must hold at least one (m_eq, b_eq) corner")
+    corners = _corners(corners)
     maps = []
     robust = np.ones((grid.m.size, grid.b.size), dtype=bool)
     for corner in corners:
@@ -157,12 +157,8 @@ def robustness_map(
     """The smallest gain margin over the corners [dB], (n_m, n_b) (default grid 60 × 60); NaN
     where not robustly stable."""
     grid = grid or MapGrid(n_m=60, n_b=60)
-    corners = corners if corners is not None else corners_from_bounds()
-    if not corners:
-        raise AnalysisError("corners must hold at least one (m_eq, b_eq) corner")
-    loops = [loop.at(c, k_eq) for c in corners]
     mm, bb = np.meshgrid(grid.m, grid.b, indexing="ij")
-    return np.min(np.stack([lp.gain_margin_db(mm, bb) for lp in loops]), axis=0)
+    return np.min([loop.at(c, k_eq).gain_margin_db(mm, bb) for c in _corners(corners)], axis=0)
 
 
 def dominant_mode(
