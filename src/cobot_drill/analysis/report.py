@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -13,17 +12,7 @@ from cobot_drill.analysis.plant import Plant
 from cobot_drill.analysis.settings import AnalysisConfig
 from cobot_drill.analysis.stability import StabilityMap
 from cobot_drill.analysis.transparency import TransparencyMap
-
-
-def _num(x: float | None) -> float | None:
-    if x is None:
-        return None
-    x = float(x)
-    return x if math.isfinite(x) else None
-
-
-def _nums(a: np.ndarray) -> list[Any]:
-    return [_num(v) if np.ndim(v) == 0 else _nums(v) for v in np.asarray(a, dtype=float)]
+from cobot_drill.run.outputs import to_jsonable
 
 
 def _corner_entries(smap: StabilityMap) -> list[dict[str, Any]]:
@@ -32,7 +21,7 @@ def _corner_entries(smap: StabilityMap) -> list[dict[str, Any]]:
             "m_eq_kg": cm.corner.m_eq,
             "b_eq_N_s_per_m": cm.corner.b_eq,
             "stable": cm.stable.tolist(),
-            "b_min_N_s_per_m": _nums(cm.b_min),
+            "b_min_N_s_per_m": to_jsonable(cm.b_min),
         }
         for cm in smap.corners
     ]
@@ -44,8 +33,8 @@ def curves_entry(curves: BoundaryCurves) -> dict[str, Any]:
         "tol_N_s_per_m": curves.tol_N_s_per_m,
         "m_kg": curves.m.tolist(),
         "index_order": ["corner", "m"],
-        "b_min_N_s_per_m": _nums(curves.corners),
-        "robust_b_min_N_s_per_m": _nums(curves.robust),
+        "b_min_N_s_per_m": to_jsonable(curves.corners),
+        "robust_b_min_N_s_per_m": to_jsonable(curves.robust),
     }
 
 
@@ -70,7 +59,7 @@ def stability_report(
         "b_N_s_per_m": smap.b.tolist(),
         "corners": _corner_entries(smap),
         "robust": smap.robust.tolist(),
-        "robust_b_min_N_s_per_m": _nums(smap.robust_b_min),
+        "robust_b_min_N_s_per_m": to_jsonable(smap.robust_b_min),
         "sets": sets,
         "pairs": pairs or {},
     }
@@ -82,7 +71,7 @@ def stability_report(
             "delay_samples": discrete.sampling.delay_samples,
             "admittance_method": discrete.sampling.admittance_method,
             "corners": _corner_entries(discrete),
-            "robust_b_min_N_s_per_m": _nums(discrete.robust_b_min),
+            "robust_b_min_N_s_per_m": to_jsonable(discrete.robust_b_min),
         }
         if discrete_curves is not None:
             rep["discrete"]["boundary_curves"] = curves_entry(discrete_curves)
@@ -92,7 +81,7 @@ def stability_report(
             "measure": "smallest gain margin over the corners [dB] (60 means >= 60)",
             "m_kg": m.tolist(),
             "b_N_s_per_m": b.tolist(),
-            "min_gain_margin_db": _nums(gm),
+            "min_gain_margin_db": to_jsonable(gm),
         }
     return rep
 
@@ -121,11 +110,8 @@ def transparency_report(
             "n_freq": c.n_freq,
             "weight": f"|Butterworth order {c.weight_order} at {c.weight_fc_hz:g} Hz|",
         },
-        "cost": _nums(tmap.cost),
-        "allowable": _nums(tmap.allowable),
+        "cost": to_jsonable(tmap.cost),
+        "allowable": to_jsonable(tmap.allowable),
         "sets": sets,
         "pairs": pairs or {},
     }
-
-
-__all__ = ["curves_entry", "stability_report", "transparency_report"]

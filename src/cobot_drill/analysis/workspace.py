@@ -14,12 +14,13 @@ from cobot_drill.analysis.loop import Corner
 from cobot_drill.analysis.models import LoopModel
 from cobot_drill.analysis.plant import Plant, combine_joints
 from cobot_drill.analysis.settings import Bounds
-from cobot_drill.analysis.stability import corners_from_bounds
+from cobot_drill.analysis.stability import corners_from_bounds, lowest_stable_on_grid
 from cobot_drill.constants import DRIVE_DISTANCE_M
 from cobot_drill.control.joint_dynamics import JointDynamics
 from cobot_drill.errors import KinematicsError
 from cobot_drill.model.kinematics import Kinematics
 from cobot_drill.model.robot import RobotModel
+from cobot_drill.run.outputs import to_jsonable
 
 #: The board's hole locations along base y [m] (drilling_scene.xml).
 HOLE_Y_M = (-0.15, -0.05, 0.05, 0.15)
@@ -104,12 +105,9 @@ def pose_terms(robot: RobotModel, dynamics: JointDynamics, q: np.ndarray) -> Pos
     G = Plant(num=num, den=den, source=f"{robot.name}: configured T_i", joints=joints, k=k,
               site=robot.tcp_site)  # fmt: skip
     mg = G.margins()
+    w_c = float(2 * math.pi * mg.gain_crossover_hz)
     return PoseTerms(
-        tuple(map(float, k_tip)),
-        tuple(map(float, k_ref)),
-        G,
-        float(mg.phase_margin_deg),
-        float(2 * math.pi * mg.gain_crossover_hz),
+        tuple(map(float, k_tip)), tuple(map(float, k_ref)), G, float(mg.phase_margin_deg), w_c
     )
 
 
@@ -134,8 +132,7 @@ class WorkspaceMap:
 
     def b_min_everywhere(self) -> np.ndarray:
         """(n_m,) the lowest b of the grid robustly stable at every pose (NaN: none)."""
-        ok = self.robust_everywhere
-        return np.array([self.b_grid[np.argmax(r)] if r.any() else np.nan for r in ok])
+        return lowest_stable_on_grid(self.robust_everywhere, self.b_grid)
 
     def b_min_over_task(self) -> np.ndarray:
         """(n_mass,) the lowest b robustly stable at every pose at each of ``masses``
@@ -148,7 +145,9 @@ class WorkspaceMap:
         return self.poses[int(np.argmax(col))]
 
     def to_dict(self) -> dict:
-        ok = self.robust_everywhere
+        def by_mass(b_min: np.ndarray) -> dict[str, float | None]:
+            return dict(zip((f"{m:g}" for m in self.masses), to_jsonable(b_min), strict=True))
+
         return {
             "k_eq_N_per_m": list(self.k_eq),
             "masses_kg": self.masses.tolist(),
@@ -157,22 +156,13 @@ class WorkspaceMap:
                        "k_paper_ref": list(t.k_paper),
                        "G_tip": {"num": list(t.G_tip.num), "den": list(t.G_tip.den)},
                        "phase_margin_deg": t.phase_margin_deg,
-                       "crossover_rad_s": t.crossover_rad_s,
-                       "robust_b_min_N_s_per_m": {f"{m:g}": _num(b) for m, b
-                                                  in zip(self.masses, bm, strict=True)}}
+                       "crossover_rad_s": t.crossover_rad_s, "robust_b_min_N_s_per_m": by_mass(bm)}
                       for p, t, bm in zip(self.poses, self.terms, self.b_min, strict=True)],
             "grid": {"m_kg": self.m_grid.tolist(), "b_N_s_per_m": self.b_grid.tolist()},
-            "robust_at_every_pose": ok.tolist(),
-            "robust_b_min_at_every_pose_N_s_per_m": [
-                _num(b) for b in self.b_min_everywhere()],
-            "robust_b_min_over_task_N_s_per_m": {
-                f"{m:g}": _num(b) for m, b in zip(self.masses, self.b_min_over_task(),
-                                                  strict=True)},
+            "robust_at_every_pose": self.robust_everywhere.tolist(),
+            "robust_b_min_at_every_pose_N_s_per_m": to_jsonable(self.b_min_everywhere()),
+            "robust_b_min_over_task_N_s_per_m": by_mass(self.b_min_over_task()),
         }  # fmt: skip
-
-
-def _num(x: float) -> float | None:
-    return None if not math.isfinite(float(x)) else float(x)
 
 
 def robust_corners(bounds: Bounds | None = None) -> tuple[tuple[Corner, ...], tuple[float, ...]]:
@@ -203,13 +193,10 @@ def workspace_map(
         loops = {k: loop_at(pose, k) for k in k_eqs}
         for k, lm in loops.items():
             for c in corners:
-                robust[i] &= _stable_grid(lm, m_grid, b_grid, c, k)
+                robust[i] &= lm.stable_grid(m_grid, b_grid, c, k)
         for j, m in enumerate(masses):
-            vals = []
-            for k, lm in loops.items():
-                v = lm.lowest_stable_b(float(m), corners, k)
-                vals.append(np.nan if v is None else v)
-            b_min[i, j] = np.nan if np.any(np.isnan(vals)) else max(vals)
+            vals = [lm.lowest_stable_b(float(m), corners, k) for k, lm in loops.items()]
+            b_min[i, j] = np.nan if None in vals else max(vals)
         if progress is not None:
             progress(f"{i + 1}/{len(poses)} poses: {pose.label}")
     return WorkspaceMap(tuple(poses), tuple(terms), masses, b_min, m_grid, b_grid, robust,
@@ -288,11 +275,3 @@ def plot_workspace(wmap: WorkspaceMap, path, title: str) -> None:
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-
-
-def _stable_grid(model: LoopModel, m: np.ndarray, b: np.ndarray, corner: Corner,
-                 k_eq: float) -> np.ndarray:  # fmt: skip
-    grid = getattr(model, "stable_grid", None)
-    if grid is not None:
-        return grid(m, b, corner, k_eq)
-    return np.array([[model.stable(float(mi), float(bi), corner, k_eq) for bi in b] for mi in m])
