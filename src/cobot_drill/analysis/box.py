@@ -108,8 +108,7 @@ class UncertaintyBox:
                      if self.lows_highs(n)[1] > self.lows_highs(n)[0])  # fmt: skip
 
     def grid(self, n: tuple[int, int, int] = BOX_GRID) -> tuple[BoxPoint, ...]:
-        """A grid of n[0] × n[1] × n[2] points, the ends of each axis included (a degenerate
-        axis has one)."""
+        """n[0] × n[1] × n[2] points, each axis' ends included (a degenerate axis: one)."""
         if len(n) != 3 or any(isinstance(x, bool) or not isinstance(x, int) or x < 1 for x in n):
             raise AnalysisError(f"box grid {n!r} must be three integers >= 1")
         axes = [np.linspace(0.0, 1.0, k if i in self.free_axes else 1) if k > 1 else
@@ -122,8 +121,7 @@ class UncertaintyBox:
         return self.grid((2, 2, 2))
 
     def where(self, p: BoxPoint, tol: float = 1e-3) -> str:
-        """``"vertex"``, ``"edge"``, ``"face"`` or ``"interior"``: how many free coordinates of
-        ``p`` lie strictly inside their range (0, 1, 2, 3)."""
+        """ "vertex", "edge", "face" or "interior": p's free coordinates strictly inside."""
         u = self.coords(p)
         inside = sum(1 for i in self.free_axes if tol < u[i] < 1.0 - tol)
         return ("vertex", "edge", "face", "interior")[inside]

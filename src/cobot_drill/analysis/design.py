@@ -82,8 +82,7 @@ class DesignMap:
 
 
 def pareto_indices(cost: np.ndarray, margin: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """(k, 2) indices of the points of ``mask`` not dominated in (lower cost, higher margin),
-    by increasing cost."""
+    """(k, 2) indices of mask's points not dominated in (lower cost, higher margin), by cost."""
     idx = np.argwhere(mask)
     if idx.size == 0:
         return idx.reshape(0, 2)
@@ -130,8 +129,7 @@ def design_map(
     box_grid: tuple[int, int, int] = BOX_GRID,
     front_levels_db: Sequence[float] | None = None,
 ) -> DesignMap:
-    """The worst-case margin and C on ``grid`` (``model`` a RayEngine), the Pareto set and front;
-    defaults: analysis.toml's box, the controller's H, front levels 0 to 20 dB by 1."""
+    """The worst-case margin and C on grid, the Pareto set and front (levels 0 to 20 dB)."""
     cost = cost or CostSettings()
     filt = filt or model.filt
     wmap = worst_case_map(model, grid, box, box_grid)
@@ -217,10 +215,7 @@ def recommend(
     cost_plant: Plant,
     design: DesignMap,
 ) -> Recommendation:
-    """The lowest-C pair of the map's range with a worst-case margin >= ``required_margin_db``.
-
-    AnalysisError: a margin outside [0, CAP_DB); DesignError: no pair meets it (the message
-    names the most robust one). ``bounds`` None: analysis.toml's."""
+    """The lowest-C pair with worst-case margin >= required_margin_db (DesignError: none)."""
     if isinstance(required_margin_db, bool) or not (
         isinstance(required_margin_db, (int, float)) and REQUIRED_MARGIN.within(required_margin_db)
     ):
@@ -286,8 +281,7 @@ def plot_design(
     ax=None,
     title: str = "",
 ):
-    """``ax`` (default a new figure's) with the margin [dB] filled, C as contour lines, the Pareto
-    set, the chosen pair and the sets."""
+    """The margin [dB] filled, C as contours, the Pareto set, the chosen pair and the sets."""
     ax = axes_or_new(ax, (7.0, 5.2))
     g = design.grid  # the rays reach beyond the range's rectangle: the axes clip to it
     levels = np.arange(-20.0, 20.1, 2.0)
@@ -340,8 +334,7 @@ def plot_tradeoff(
     sets: Sequence[DesignPoint] = (),
     ax=None,
 ):
-    """The trade-off plane: C against the worst-case margin for every pair of the map, the
-    Pareto set, the front along the rays, the chosen pair and the sets. Returns the Axes."""
+    """C against the worst-case margin: the pairs, Pareto set, front, chosen pair and sets."""
     ax = axes_or_new(ax, (5.5, 4.5))
     inside = design.grid.inside & (design.margin_db > -CAP_DB)
     ax.plot(design.margin_db[inside], design.cost[inside], ".", color="0.8", ms=2, label="pairs")

@@ -42,22 +42,18 @@ def new_axes(figsize: tuple[float, float] = (6.4, 4.8)) -> Axes:
 
 
 def check_axes(axes: Any, n: int | None = None, what: str = "ax") -> Any:
-    """``axes`` if an ``Axes`` (``n`` None) or ``n`` of them, or None; InputError naming ``what``
-    else."""
+    """``axes``: an ``Axes`` (``n`` None), ``n`` of them, or None; InputError naming ``what``."""
     if axes is None:
         return None
+    flat = [axes] if isinstance(axes, Axes) else np.asarray(axes, dtype=object).ravel()
     if n is None:
-        if not isinstance(axes, Axes):
-            raise InputError(
-                f"{what} must be a matplotlib Axes (or None: a new figure), got "
-                f"{type(axes).__name__} {axes!r}"[:200]
-            )
-        return axes
-    flat = np.asarray(axes, dtype=object).ravel() if not isinstance(axes, Axes) else [axes]
-    if len(flat) != n or not all(isinstance(a, Axes) for a in flat):
+        ok = isinstance(axes, Axes)
+    else:
+        ok = len(flat) == n and all(isinstance(a, Axes) for a in flat)
+    if not ok:
         raise InputError(
-            f"{what} must be {n} matplotlib Axes (or None: a new figure), got "
-            f"{type(axes).__name__} {axes!r}"[:200]
+            f"{what} must be {'a' if n is None else n} matplotlib Axes (or None: a new figure), "
+            f"got {type(axes).__name__} {axes!r}"[:200]
         )
     return axes
 
@@ -79,8 +75,7 @@ def save(ax: Axes, path: str | Path | None, dpi: int = 120) -> Axes:
 def mark_sets(
     ax: Axes, sets: Mapping[str, AdmittanceSet], pairs: Mapping[str, AdmittanceSet] | None = None
 ) -> None:
-    """The paper's sets (black stars) and ``pairs`` (:data:`PAIR_STYLE`), labelled inside the axes
-    (below-left near the top or right edge, never into the title)."""
+    """The paper's sets (black stars) and pairs (PAIR_STYLE), labelled inside the axes."""
     for name, s in sets.items():
         ax.plot(s.m, s.b, "k*", ms=10)
         off, ha, va = _label_side(ax, s.m, s.b)
@@ -92,8 +87,7 @@ def mark_sets(
 
 
 def _label_side(ax: Axes, x: float, y: float) -> tuple[tuple[int, int], str, str]:
-    """(offset [pt], ha, va) of a point's label: above right, or below / left where the point
-    lies in the top / right :data:`LABEL_EDGE_FRACTION` of the axes' limits."""
+    """(offset [pt], ha, va) of a label: above right, else below/left near the top/right."""
     (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
     right = x1 != x0 and (x - x0) / (x1 - x0) > 1.0 - LABEL_EDGE_FRACTION
     top = y1 != y0 and (y - y0) / (y1 - y0) > 1.0 - LABEL_EDGE_FRACTION
@@ -104,6 +98,13 @@ def _label_side(ax: Axes, x: float, y: float) -> tuple[tuple[int, int], str, str
 def _labels(ax: Axes) -> None:
     ax.set_xlabel("admittance mass m [kg]")
     ax.set_ylabel("admittance damping b [N·s/m]")
+
+
+def _boundaries(smap: StabilityMap, curves: BoundaryCurves | None) -> tuple[np.ndarray, ...]:
+    """(m, b_min per corner, robust b_min): the bisected ``curves``, else the grid's staircase."""
+    if curves is not None:
+        return curves.m, curves.corners, curves.robust
+    return smap.m, np.array([cm.b_min for cm in smap.corners]), smap.robust_b_min
 
 
 def plot_stability(
@@ -118,41 +119,21 @@ def plot_stability(
     curves: BoundaryCurves | None = None,
     discrete_curves: BoundaryCurves | None = None,
 ) -> Axes:
-    """b_min(m) per corner, the robust region shaded, the sets and ``pairs``, the sampled loop's
-    thin; ``curves``: bisected boundaries (else the grid's staircase); ``path`` None: not
-    written."""
+    """b_min(m) per corner, the robust region, the sets and pairs, the sampled loop's thin."""
     ax = axes_or_new(ax)
     ax.contourf(smap.m, smap.b, smap.robust.T.astype(float), levels=[0.5, 1.5], colors=["0.85"])
     how = "lowest stable b by bisection" if curves is not None else "lowest stable grid b"
-    if curves is not None:
-        for i, cm in enumerate(smap.corners):
-            ax.plot(curves.m, curves.corners[i], _STYLES[i % 4], color=f"C{i}",
-                    label=cm.corner.label)  # fmt: skip
-    else:
-        for i, cm in enumerate(smap.corners):
-            ax.plot(smap.m, cm.b_min, _STYLES[i % 4], color=f"C{i}", label=cm.corner.label)
+    m, b_corners, b_robust = _boundaries(smap, curves)
+    for i, cm in enumerate(smap.corners):
+        ax.plot(m, b_corners[i], _STYLES[i % 4], color=f"C{i}", label=cm.corner.label)
     if discrete is not None and discrete.sampling is not None:
         d = discrete.sampling
-        if discrete_curves is not None:
-            for i in range(len(discrete.corners)):
-                ax.plot(discrete_curves.m, discrete_curves.corners[i], _STYLES[i % 4],
-                        color=f"C{i}", lw=0.8, alpha=0.6)  # fmt: skip
-            d_m, d_rob = discrete_curves.m, discrete_curves.robust
-        else:
-            for i, cm in enumerate(discrete.corners):
-                ax.plot(discrete.m, cm.b_min, _STYLES[i % 4], color=f"C{i}", lw=0.8, alpha=0.6)
-            d_m, d_rob = discrete.m, discrete.robust_b_min
-        ax.plot(
-            d_m,
-            d_rob,
-            "k-",
-            lw=1.5,
-            label=f"robust boundary, sampled at {d.fs_hz:g} Hz (+{d.delay_samples} samples)",
-        )
-        c_m, c_rob = (
-            (curves.m, curves.robust) if curves is not None else (smap.m, smap.robust_b_min)
-        )
-        ax.plot(c_m, c_rob, "k--", lw=1.5, label="robust boundary, continuous")
+        d_m, d_corners, d_robust = _boundaries(discrete, discrete_curves)
+        for i in range(len(discrete.corners)):
+            ax.plot(d_m, d_corners[i], _STYLES[i % 4], color=f"C{i}", lw=0.8, alpha=0.6)
+        label = f"robust boundary, sampled at {d.fs_hz:g} Hz (+{d.delay_samples} samples)"
+        ax.plot(d_m, d_robust, "k-", lw=1.5, label=label)
+        ax.plot(m, b_robust, "k--", lw=1.5, label="robust boundary, continuous")
     mark_sets(ax, sets, pairs)
     _labels(ax)
     title = f"Stability map, k_eq = {smap.k_eq:g} N/m (shaded: robustly stable grid points)"
@@ -176,8 +157,7 @@ def plot_field(
     ax: Axes | None = None,
     pairs: Mapping[str, AdmittanceSet] | None = None,
 ) -> Axes:
-    """A colour map of ``values[i_m, i_b]`` (NaN left blank), the sets (and ``pairs``) marked;
-    written to ``path`` if given. Returns the Axes."""
+    """A colour map of values[i_m, i_b] (NaN blank), the sets and pairs marked."""
     ax = axes_or_new(ax)
     mesh = ax.pcolormesh(m, b, np.ma.masked_invalid(values).T, shading="auto", cmap="viridis")
     ax.figure.colorbar(mesh, ax=ax, label=colorbar)
@@ -197,8 +177,7 @@ def plot_transparency(
     axes: tuple[Axes, Axes] | None = None,
     pairs: Mapping[str, AdmittanceSet] | None = None,
 ) -> tuple[Axes, Axes]:
-    """The cost map (paper Figure "Parasitic impedance cost map") and the allowable map into
-    ``axes``, written as ``cost_map.png`` and ``allowable_map.png`` into ``out_dir`` if given."""
+    """The cost map and the allowable map (cost_map.png, allowable_map.png in out_dir)."""
     out = None if out_dir is None else Path(out_dir)
     a_cost, a_allow = check_axes(axes, 2, "axes") if axes is not None else (None, None)
     label = "C [log10(N·s/m)]"  # C = Σ W log10|ΔZ| / Σ W: the titles say so

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import dataclasses
+import functools
 import math
 from collections.abc import Sequence
 
@@ -29,10 +30,6 @@ SCAN_STEP_DEC = 0.2
 N_BISECT = 12
 
 
-def _sampling(model: LoopModel):
-    return getattr(model, "sampling", None)
-
-
 def _groups(roots: np.ndarray) -> list[np.ndarray]:
     """Roots in sections: each complex pair, and the real ones two by two (sorted)."""
     r = np.asarray(roots, dtype=complex)
@@ -43,8 +40,7 @@ def _groups(roots: np.ndarray) -> list[np.ndarray]:
 
 
 def _cascade(zeros: np.ndarray, poles: np.ndarray, gain: float, dt: float | None):
-    """k Π(x − z)/Π(x − p) as a series of first- and second-order sections (python-control
-    StateSpace; discrete with ``dt``), each zero put in the section of the nearest poles."""
+    """k Π(x − z)/Π(x − p) as first- and second-order sections (StateSpace; discrete with dt)."""
     pg = _groups(poles)
     room = [len(g) for g in pg]
     held: list[list[complex]] = [[] for _ in pg]
@@ -77,26 +73,21 @@ class RayEngine:
                 f"robustness needs a ScalarLoop or an ArmLoop, got {type(model).__name__}"
             )
         self.model = model
-        self.sampling = _sampling(model)
+        self.sampling = model.sampling
         self.filt = model.filt or FilterSettings.of()
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise AnalysisError(f"workers = {workers!r} must be an integer >= 1")
         self.workers = workers
-        self._cache: dict[tuple[float, float, float], Loop] = {}
-        self._bases: dict[tuple[float, float, float], tuple[np.ndarray, ...]] = {}
-
-    def key(self, p: BoxPoint) -> tuple[float, float, float]:
-        return (float(p.m_eq_kg), float(p.b_eq_N_s_per_m), float(p.k_eq_N_per_m))
+        self._loops: dict[BoxPoint, Loop] = {}
+        self._bases: dict[BoxPoint, tuple[np.ndarray, ...]] = {}
 
     def loop(self, p: BoxPoint) -> Loop:
-        key = self.key(p)
-        if key not in self._cache:
-            self._cache[key] = self.model.at(p.corner, p.k_eq)  # type: ignore[union-attr]
-        return self._cache[key]
+        if p not in self._loops:
+            self._loops[p] = self.model.at(p.corner, p.k_eq)  # type: ignore[union-attr]
+        return self._loops[p]
 
     def _coefficients(self, m: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(α, γ) of the ArmLoop's matrix M = Pa + α Bα + γ Bγ: continuous (1/m, b/m), sampled
-        (y0, d1) of the discrete admittance v_k = y0 F_k (+ y1 F_k−1) − d1 v_k−1."""
+        """(α, γ) of M = Pa + α Bα + γ Bγ: continuous (1/m, b/m), sampled (y0, d1)."""
         if self.sampling is None:
             return 1.0 / m, b / m
         num, pm, pb = admittance_parts(self.sampling.fs_hz, self.sampling.admittance_method)
@@ -104,17 +95,11 @@ class RayEngine:
         return num[0] / den0, (m * pm[1] + b * pb[1]) / den0
 
     def basis(self, p: BoxPoint) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(Pa, Bα, Bγ) of the closed-loop state matrix M = Pa + α Bα + γ Bγ at ``p``: one physical
-        state for every pair, M − M' of rank one (docs/analysis.md, "Rays")."""
-        key = self.key(p)
-        if key in self._bases:
-            return self._bases[key]
-        if isinstance(self.model, ScalarLoop):
-            out = self._scalar_basis(p)
-        else:
-            out = self._arm_basis(p)
-        self._bases[key] = out
-        return out
+        """(Pa, Bα, Bγ) of the closed-loop M = Pa + α Bα + γ Bγ at p (docs/analysis.md, "Rays")."""
+        if p not in self._bases:
+            scalar = isinstance(self.model, ScalarLoop)
+            self._bases[p] = self._scalar_basis(p) if scalar else self._arm_basis(p)
+        return self._bases[p]
 
     def _arm_basis(self, p: BoxPoint) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         model: ArmLoop = self.model  # type: ignore[assignment]
@@ -135,8 +120,7 @@ class RayEngine:
         return tuple(np.tensordot(sol[i], stack, axes=1) for i in range(3))  # type: ignore
 
     def _scalar_forward(self, p: BoxPoint) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(A, B, C) of S: v_ref → −F_filt of a ScalarLoop as a balanced cascade of second-order
-        sections (a companion form would spoil the Lyapunov functions of switching.py)."""
+        """(A, B, C) of v_ref → −F_filt as a balanced cascade (switching.py's Lyapunov)."""
         loop = self.loop(p)
         f = self.filt
         if self.sampling is None:
@@ -244,8 +228,7 @@ def stable_sets(
     engine: RayEngine, p: BoxPoint, m_ref: float, beta: np.ndarray,
     span: tuple[float, float] = (-CAP_DB / 20.0, CAP_DB / 20.0), step: float = SCAN_STEP_DEC,
 ) -> list[np.ndarray]:  # fmt: skip
-    """Per ray b/m = ``beta`` at ``p``: (n, 2) stable intervals in log10 k of (m_ref/k, β m_ref/k),
-    scanned over ``span`` decades, ends bisected (:data:`N_BISECT`), ±inf at the scan's ends."""
+    """Per ray β at p: (n, 2) stable intervals in log10 k over span, ends bisected (±inf: open)."""
     beta = np.atleast_1d(np.asarray(beta, dtype=float))
     n = max(2, math.ceil((span[1] - span[0]) / step) + 1)
     grid = np.linspace(span[0], span[1], n)
@@ -273,8 +256,7 @@ def stable_sets(
 
 
 def set_margin_db(intervals: np.ndarray, s: np.ndarray | float = 0.0) -> np.ndarray:
-    """Signed gain margin [dB] at log10 k = ``s`` of a ray stable on ``intervals``: 20·(distance to
-    the nearest end) inside, negative outside, −CAP_DB if none; clipped to ±CAP_DB."""
+    """Signed gain margin [dB] at log10 k = s on intervals (−CAP_DB if none), clipped ±CAP_DB."""
     s = np.asarray(s, dtype=float)
     if intervals.shape[0] == 0:
         return np.full(s.shape, -CAP_DB)
@@ -373,8 +355,7 @@ class Ray:
         return mg[i, np.arange(mg.shape[1])], i
 
     def highest_s(self, margin_db: float, s_lo: float, s_hi: float) -> float | None:
-        """The largest s in [s_lo, s_hi] (the lightest pair on the ray) whose worst-case margin is
-        at least ``margin_db``: inside the robust set, at distance >= margin/20 from its ends."""
+        """The largest s in [s_lo, s_hi] whose worst-case margin is >= margin_db (None: none)."""
         r = margin_db / 20.0
         best = None
         for lo, hi in self.robust:
@@ -397,8 +378,5 @@ def rays(engine: RayEngine, beta: np.ndarray, points: Sequence[BoxPoint], m_ref:
     out = []
     for i, bt in enumerate(np.asarray(beta, dtype=float)):
         sets = tuple(pp[i] for pp in per_point)
-        rob = sets[0]
-        for iv in sets[1:]:
-            rob = intersect(rob, iv)
-        out.append(Ray(float(bt), tuple(points), sets, rob))
+        out.append(Ray(float(bt), tuple(points), sets, functools.reduce(intersect, sets)))
     return out

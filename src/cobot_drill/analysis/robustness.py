@@ -62,8 +62,7 @@ def _decay_rate(engine: RayEngine, m: float, b: float, p: BoxPoint) -> float:
 
 
 def _delay_margin(engine: RayEngine, m: float, b: float, p: BoxPoint, n_w: int = 1500) -> float:
-    """Smallest extra delay [ms] that destabilises: min over gain crossovers ω_c of
-    (∠L(jω_c) + π mod 2π)/ω_c; 0 where unstable, CAP_DB·1000 ms-free cap where |L| never is 1."""
+    """Smallest destabilising extra delay [ms]: min (∠L(jω_c) + π mod 2π)/ω_c; 0: unstable."""
     if np.max(engine.poles(p, m, b).real) >= 0.0:
         return 0.0
     w_hi = 0.999 * math.pi / engine.sampling.dt_s if engine.sampling is not None else 2e4
@@ -148,8 +147,7 @@ def search_box(
     refine: bool = True,
     n_starts: int = 2,
 ) -> BoxSearch:
-    """Minimise ``fun`` over the box: the coarse ``grid``, then a bounded Nelder-Mead over the free
-    axes (normalised, k_eq logarithmic) from the ``n_starts`` lowest grid points, one cell wide."""
+    """Minimise fun over the box: the coarse grid, then a bounded Nelder-Mead from the best."""
     pts = box.grid(grid)
     vals = np.array([fun(p) for p in pts])
     order = np.argsort(vals, kind="stable")
@@ -198,13 +196,12 @@ def worst_case(
     m, b = (float(x) for x in check_pair(m, b))
     box = box or UncertaintyBox.from_bounds()
     engine = model if isinstance(model, RayEngine) else RayEngine(model)
-    seen: dict[tuple[float, float, float], float] = {}
+    seen: dict[BoxPoint, float] = {}
 
     def fun(p: BoxPoint) -> float:
-        key = engine.key(p)
-        if key not in seen:
-            seen[key] = margin_at(engine, metric, m, b, p)
-        return seen[key]
+        if p not in seen:
+            seen[p] = margin_at(engine, metric, m, b, p)
+        return seen[p]
 
     res = search_box(fun, box, grid, refine, n_starts)
     verts = box.vertices()
@@ -245,8 +242,7 @@ def worst_case_map(
     box: UncertaintyBox | None = None,
     box_grid: tuple[int, int, int] = BOX_GRID,
 ) -> WorstCaseMap:
-    """The worst-case margin at every pair of ``grid`` over the ``box_grid`` points, exact on each
-    ray (docs/analysis.md); :func:`worst_case` refines single pairs over the whole box."""
+    """The worst-case margin at every pair of grid over the box_grid points, exact per ray."""
     t0 = time.perf_counter()
     engine = model if isinstance(model, RayEngine) else RayEngine(model)
     box = box or UncertaintyBox.from_bounds()
@@ -287,8 +283,7 @@ def compare_candidates(
     metrics: Sequence[Metric] = tuple(Metric),
     box_grid: tuple[int, int, int] = BOX_GRID,
 ) -> tuple[CandidateScore, ...]:
-    """Score the candidates on the pairs m × b (docs/analysis.md): monotonicity in b, agreement
-    with robust stability, cost per pair."""
+    """Score the candidates on m × b: monotone in b, agreement with stability, cost per pair."""
     box = box or UncertaintyBox.from_bounds()
     engine = RayEngine(model)
     pts = box.grid(box_grid)

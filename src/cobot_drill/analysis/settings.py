@@ -43,8 +43,7 @@ class Bounds:
     def outside(
         self, m_h: float, b_h: float, k_eq: float, k_h: float | None = None
     ) -> tuple[str, ...]:
-        """One phrase per bound that (m_h [kg], b_h [N*s/m], k_h [N/m] if known) and k_eq [N/m]
-        exceed, e.g. ``"k_eq = 40401 N/m > k_eq_max = 17000 N/m"``; empty when inside."""
+        """One phrase per bound exceeded ("k_eq = 40401 N/m > k_eq_max = 17000 N/m")."""
         out = []
         checks = [("m_h", m_h, "m_h_max", self.m_h_max, "kg"),
                   ("b_h", b_h, "b_h_max", self.b_h_max, "N*s/m"),
@@ -64,8 +63,7 @@ class BoundsWarning(UserWarning):
 
 
 def warn_beyond(what: str, phrases: tuple[str, ...], bounds_source: str) -> None:
-    """Warn (:class:`BoundsWarning`) that ``what`` exceeds ``bounds_source`` by ``phrases``, if
-    any."""
+    """Warn (BoundsWarning) that what exceeds bounds_source by phrases, if any."""
     if phrases:
         warnings.warn(
             f"{what} lies beyond the {bounds_source} ({'; '.join(phrases)}): allowed, but "
@@ -87,7 +85,7 @@ class FilterSettings:
 
     @classmethod
     def of(cls, spec: ControllerSpec | None = None) -> FilterSettings:
-        """H of the controller ``spec`` (default ``scenarios/controller.toml``)."""
+        """The sampled loop of spec (default controller.toml), extra delay and sensor lag."""
         spec = spec or load_controller_spec()
         return cls(fc_hz=spec.filter_cutoff_hz, order=spec.filter_order)
 
@@ -138,8 +136,7 @@ class Sampling:
     def of(
         cls, spec: ControllerSpec | None = None, delay_samples: int = 0, sensor_lag_s: float = 0.0
     ) -> Sampling:
-        """The sampled loop of ``spec`` (default controller.toml) with extra delay and sensor
-        lag."""
+        """The sampled loop of spec (default controller.toml), extra delay and sensor lag."""
         spec = spec or load_controller_spec()
         return cls(
             spec.admittance_rate_hz, delay_samples, spec.admittance_method, spec.reference_mode,
@@ -183,10 +180,7 @@ _TABLES = {"bounds": Bounds, "cost": CostSettings, "sampled": SampledSettings}
 def load_analysis_config(
     path: str | Path | None = None, controller: ControllerSpec | str | Path | None = None
 ) -> AnalysisConfig:
-    """The analysis settings of ``path`` (default ``scenarios/analysis.toml``) and ``controller``.
-
-    Missing tables take the paper's values; ConfigError: missing file, unknown table or key,
-    wrong type, value out of range."""
+    """The settings of path (default scenarios/analysis.toml); ConfigError."""
     path = path if path is not None else ANALYSIS_FILE
     source, data = toml_source(path), load_toml(path)
     require_tables(data, source=source, allowed=tuple(_TABLES))

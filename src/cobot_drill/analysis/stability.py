@@ -124,9 +124,7 @@ def model_stability_map(
     model: GridModel, k_eq: float, grid: MapGrid | None = None,
     corners: tuple[Corner, ...] | None = None,
 ) -> StabilityMap:  # fmt: skip
-    """A loop model's stability map (paper Figures "Stability map ... k_eq = 17000", "k_e = 0").
-
-    Default grid 200 × 200 over (0, 60] kg × (0, 1600] N*s/m, default corners the paper's four."""
+    """A loop model's stability map (paper Figures "Stability map"); default the paper's grid."""
     grid = grid or MapGrid()
     corners = _corners(corners)
     maps = []
@@ -154,8 +152,7 @@ def robustness_map(
     loop: ScalarLoop, k_eq: float, grid: MapGrid | None = None,
     corners: tuple[Corner, ...] | None = None,
 ) -> np.ndarray:  # fmt: skip
-    """The smallest gain margin over the corners [dB], (n_m, n_b) (default grid 60 × 60); NaN
-    where not robustly stable."""
+    """The smallest gain margin over the corners [dB], (n_m, n_b); NaN: not robustly stable."""
     grid = grid or MapGrid(n_m=60, n_b=60)
     mm, bb = np.meshgrid(grid.m, grid.b, indexing="ij")
     return np.min([loop.at(c, k_eq).gain_margin_db(mm, bb) for c in _corners(corners)], axis=0)

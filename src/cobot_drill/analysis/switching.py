@@ -119,8 +119,7 @@ class Schedule:
         raise ScheduleError(f"no mode {name!r}; valid: {', '.join(m.name for m in self.modes)}")
 
     def next_mode(self, current: int, force_N: float, phase: str, since_switch_s: float) -> int:
-        """The mode index after one controller sample; ``force_N`` the filtered contact force's
-        magnitude, ``phase`` lower case."""
+        """The mode index after one sample; force_N the filtered force's magnitude."""
         if since_switch_s < self.min_dwell_s:
             return current
         if self.rule == "force":
@@ -141,8 +140,7 @@ class Schedule:
 
 
 def load_schedule(path: str | Path) -> Schedule:
-    """The ``[schedule]`` table of a TOML file; ConfigError (file, table, key, range) or
-    ScheduleError (inconsistent thresholds, phases, names)."""
+    """The [schedule] table of a TOML file; ConfigError or ScheduleError."""
     source = toml_source(path)
     data = load_toml(path)
     require_tables(data, source=source, allowed=("schedule",), required=("schedule",))
@@ -163,8 +161,7 @@ def rank_one(D: np.ndarray, rtol: float = 1e-8) -> bool:
 
 
 def common_lyapunov_rank_one(A1: np.ndarray, A2: np.ndarray, discrete: bool) -> tuple[bool, float]:
-    """(exists, most negative real eigenvalue of C_1 C_2 relative to its spectrum, 0 if none):
-    the exact common-Lyapunov test for stable A1, A2 differing by rank one (docs "Switching", 2)."""
+    """(exists, most negative relative real eigenvalue of C1 C2): docs "Switching", 2."""
     for A in (A1, A2):
         ev = np.linalg.eigvals(A)
         if (np.max(np.abs(ev)) >= 1.0) if discrete else (np.max(ev.real) >= 0.0):
@@ -180,15 +177,13 @@ def common_lyapunov_rank_one(A1: np.ndarray, A2: np.ndarray, discrete: bool) -> 
 
 
 def _balance(mats: list[np.ndarray]) -> list[np.ndarray]:
-    """One diagonal similarity for all modes (the switched system is unchanged), balancing the
-    first mode's matrix: the per-mode Lyapunov functions are then better conditioned."""
+    """One diagonal similarity for all modes, balancing the first (better conditioned P_i)."""
     _, (scale, _) = scipy.linalg.matrix_balance(mats[0], permute=False, separate=True)
     return [(A * scale[None, :]) / scale[:, None] for A in mats]
 
 
 def dwell_time_s(mats: list[np.ndarray], discrete: bool, dt_s: float = 0.0) -> float:
-    """A dwell time [s] stabilising switching among ``mats`` (docs "Switching", 3): N·dt_s with N >
-    ln μ/(−2 ln r), or ln μ/(2σ); inf if a mode is unstable or above :data:`MAX_DWELL_S`."""
+    """A stabilising dwell time [s] (docs "Switching", 3); inf: none below MAX_DWELL_S."""
     mats = _balance([np.asarray(A, dtype=float) for A in mats])
     n = mats[0].shape[0]
     Ps, rates = [], []
@@ -289,8 +284,7 @@ def check_schedule(
     box_grid: tuple[int, int, int] = BOX_GRID,
     refine: bool = True,
 ) -> SwitchingVerdict:
-    """The stability argument (docs/analysis.md) for ``schedule`` on the loop model of
-    ``engine`` (continuous or sampled as the model is), over the box's grid points."""
+    """The stability argument (docs/analysis.md) for schedule over the box's grid points."""
     box = box or UncertaintyBox.from_bounds()
     discrete = engine.sampling is not None
     dt = engine.sampling.dt_s if discrete else 0.0

@@ -50,8 +50,7 @@ def parasitic_cost(
     cost: CostSettings | None = None,
     filt: FilterSettings | None = None,
 ) -> np.ndarray:
-    """C = Σ W log10|ΔZ| / Σ W [log10(N*s/m)] (paper eq. parasiticcost over Σ W: independent of
-    the grid's size), shape broadcast(m, b)."""
+    """C = Σ W log10|ΔZ| / Σ W [log10(N*s/m)] (paper eq. parasiticcost), broadcast(m, b)."""
     f = cost_frequencies_hz(cost)
     wts = cost_weights(f, cost)
     return np.log10(parasitic_impedance(plant, m, b, f, filt)) @ (wts / wts.sum())

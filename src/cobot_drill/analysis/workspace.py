@@ -61,8 +61,7 @@ def _offsets() -> list[tuple[str, str, tuple[float, float, float]]]:
 def task_poses(
     robot: RobotModel, offsets: Sequence[tuple[str, str, tuple[float, float, float]]] | None = None
 ) -> tuple[list[TaskPose], list[tuple[str, str]]]:
-    """(poses, dropped (label, reason)) by IK from θ_nom, tool orientation held
-    (docs/analysis.md)."""
+    """(poses, dropped (label, reason)) by IK from θ_nom, tool orientation held."""
     kin = Kinematics(robot)
     p_nom, R = kin.fk(robot.q_nom, robot.tcp_site)
     poses, dropped = [], []
@@ -135,8 +134,7 @@ class WorkspaceMap:
         return lowest_stable_on_grid(self.robust_everywhere, self.b_grid)
 
     def b_min_over_task(self) -> np.ndarray:
-        """(n_mass,) the lowest b robustly stable at every pose at each of ``masses``
-        [N·s/m]: the largest per-pose b_min (exact, not the grid's; NaN: none at some pose)."""
+        """(n_mass,) the largest per-pose b_min [N·s/m] (NaN: none at some pose)."""
         return np.array([np.nan if np.any(np.isnan(c)) else float(np.max(c)) for c in self.b_min.T])
 
     def worst_pose(self, mass_index: int) -> TaskPose:
@@ -181,8 +179,7 @@ def workspace_map(
     bounds: Bounds | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> WorkspaceMap:
-    """The robust region over the task (docs/analysis.md); ``loop_at(pose, k_eq)`` the loop model of
-    the robot as simulated; ``bounds`` default the paper's."""
+    """The robust region over the task; loop_at(pose, k_eq) the robot's loop model."""
     corners, k_eqs = robust_corners(bounds)
     m_grid = np.linspace(2.0, 60.0, 30) if m_grid is None else np.asarray(m_grid, dtype=float)
     b_grid = np.geomspace(20.0, 5000.0, 60) if b_grid is None else np.asarray(b_grid)
@@ -219,16 +216,14 @@ def robust_at_poses(
     b: float,
     bounds: Bounds | None = None,
 ) -> list[bool]:
-    """Whether (m [kg], b [N·s/m]) is robustly stable at each pose (every corner of the
-    bounds and both k_eq bounds; ``loop_at`` as for :func:`workspace_map`)."""
+    """Whether (m [kg], b [N·s/m]) is robustly stable at each pose (corners × k_eq bounds)."""
     corners, k_eqs = robust_corners(bounds)
     return [all(loop_at(p, k).stable(float(m), float(b), c, k) for k in k_eqs for c in corners)
             for p in poses]  # fmt: skip
 
 
 def plot_workspace(wmap: WorkspaceMap, path, title: str) -> None:
-    """k_i per pose, the per-pose robust b_min, and the robust region over the task (the
-    pairs robustly stable at every pose shaded, each pose's boundary in grey)."""
+    """k_i per pose, the per-pose robust b_min, the robust region over the task."""
     fig = Figure(figsize=(16, 4.6))
     a1, a2, a3 = fig.subplots(1, 3)
     idx = np.arange(len(wmap.poses))
