@@ -11,8 +11,9 @@ import numpy as np
 import scipy.interpolate
 
 from cobot_drill.analysis.errors import AnalysisError
-from cobot_drill.analysis.figures import axes_or_new
+from cobot_drill.analysis.figures import axes_or_new, label_pair_axes
 from cobot_drill.analysis.plant import Plant
+from cobot_drill.analysis.rays import ray
 from cobot_drill.analysis.robustness import (
     BOX_GRID,
     CAP_DB,
@@ -23,7 +24,6 @@ from cobot_drill.analysis.robustness import (
     UncertaintyBox,
     WorstCase,
     WorstCaseMap,
-    ray,
     worst_case,
     worst_case_map,
 )
@@ -50,10 +50,8 @@ class DesignError(RunError):
 
 @dataclasses.dataclass(frozen=True)
 class DesignMap:
-    """Robustness (``worst.margin_db`` [dB]) and cost C on a RayGrid, (n_β, n_m) each.
-
-    ``pareto``: (k, 2) indices (i_β, i_m) of the non-dominated pairs by increasing C;
-    ``front_*``: per margin level the lowest C over the rays that meets it, and on which ray."""
+    """Worst-case margin [dB] and cost C on a RayGrid, (n_β, n_m) each; ``pareto``: (k, 2) indices
+    of the non-dominated pairs by C; ``front_*``: per margin level the lowest C and its ray."""
 
     worst: WorstCaseMap
     cost: np.ndarray
@@ -106,17 +104,26 @@ def _s_range(grid: RayGrid, beta: float) -> tuple[float, float]:
     return float(grid.s(hi_m)), float(grid.s(lo_m))
 
 
-def _ray_best(
-    r: Ray, grid: RayGrid, margin_db: float, plant: Plant, cost: CostSettings, filt: FilterSettings
-) -> tuple[float, float, float] | None:
-    """(C, m, b) of the lightest pair on ray ``r`` inside the range meeting ``margin_db``."""
-    s_lo, s_hi = _s_range(grid, r.beta_per_s)
-    s = r.highest_s(margin_db, s_lo, s_hi)
-    if s is None:
-        return None
-    m = grid.m_ref_kg * 10.0 ** (-s)
-    b = r.beta_per_s * m
-    return float(parasitic_cost(plant, m, b, cost, filt)), float(m), float(b)
+def _best_on_rays(
+    rays: Sequence[Ray],
+    grid: RayGrid,
+    margin_db: float,
+    plant: Plant,
+    cost: CostSettings,
+    filt: FilterSettings,
+) -> tuple[tuple[float, float, float], Ray] | None:
+    """((C, m, b), ray) of the lowest-C pair in the range meeting ``margin_db`` (None: none)."""
+    best = None
+    for r in rays:
+        s = r.highest_s(margin_db, *_s_range(grid, r.beta_per_s))
+        if s is None:
+            continue
+        m = grid.m_ref_kg * 10.0 ** (-s)
+        b = r.beta_per_s * m
+        c = float(parasitic_cost(plant, m, b, cost, filt))
+        if best is None or c < best[0][0]:
+            best = ((c, float(m), float(b)), r)
+    return best
 
 
 def design_map(
@@ -141,13 +148,9 @@ def design_map(
     f_cost = np.full(levels.size, np.nan)
     f_beta = np.full(levels.size, np.nan)
     for k, lvl in enumerate(levels):
-        best = None
-        for r in wmap.rays:
-            got = _ray_best(r, grid, float(lvl), cost_plant, cost, filt)
-            if got is not None and (best is None or got[0] < best[0]):
-                best = (got[0], r.beta_per_s)
+        best = _best_on_rays(wmap.rays, grid, float(lvl), cost_plant, cost, filt)
         if best is not None:
-            f_cost[k], f_beta[k] = best
+            f_cost[k], f_beta[k] = best[0][0], best[1].beta_per_s
     return DesignMap(wmap, c, pareto, levels, f_cost, f_beta, cost, filt)
 
 
@@ -227,9 +230,8 @@ def recommend(
     grid, pts = design.grid, design.worst.points
     cost, filt = design.cost_settings, design.filt
     req = float(required_margin_db)
-    cands = [(got, r) for r in design.worst.rays
-             if (got := _ray_best(r, grid, req, cost_plant, cost, filt)) is not None]  # fmt: skip
-    if not cands:
+    best = _best_on_rays(design.worst.rays, grid, req, cost_plant, cost, filt)
+    if best is None:
         i = np.unravel_index(np.argmax(np.where(grid.inside, design.margin_db, -np.inf)),
                              design.margin_db.shape)  # fmt: skip
         raise DesignError(
@@ -237,23 +239,20 @@ def recommend(
             f"{req:g} dB; the most robust is m = {grid.m[i]:.3g} kg, b = {grid.b[i]:.4g} N*s/m "
             f"with {design.margin_db[i]:.2f} dB (widen the range or lower the margin)"
         )
-    k = int(np.argmin([c[0][0] for c in cands]))
-    beta0 = cands[k][1].beta_per_s
-    best = (cands[k][0], beta0)
+    beta0 = best[1].beta_per_s
     # Polish in β: a scan of the bracket of the neighbouring rays, narrowed N_POLISH times (C
     # along the best pairs is not smooth where the range's bound starts to bind).
     betas = grid.beta_per_s
     j = int(np.searchsorted(betas, beta0))
     lo, hi = math.log(betas[max(j - 1, 0)]), math.log(betas[min(j + 1, betas.size - 1)])
     for _ in range(N_POLISH if hi > lo else 0):
-        xs = np.linspace(lo, hi, 5)
-        for x in xs[1:-1]:
-            got = _ray_best(ray(model, math.exp(x), pts, grid.m_ref_kg, grid.span), grid, req,
-                            cost_plant, cost, filt)  # fmt: skip
-            if got is not None and got[0] < best[0][0]:
-                best = (got, math.exp(x))
+        xs = np.linspace(lo, hi, 5)[1:-1]
+        scan = [ray(model, math.exp(x), pts, grid.m_ref_kg, grid.span) for x in xs]
+        got = _best_on_rays(scan, grid, req, cost_plant, cost, filt)
+        if got is not None and got[0][0] < best[0][0]:
+            best = got
         step = (hi - lo) / 4.0
-        lo, hi = math.log(best[1]) - step, math.log(best[1]) + step
+        lo, hi = math.log(best[1].beta_per_s) - step, math.log(best[1].beta_per_s) + step
     _, m, b = best[0]
     for checks in range(1, MAX_CHECKS + 1):  # noqa: B007 (reported)
         pt = place("recommended", m, b, model, design, cost_plant, box)
@@ -304,9 +303,8 @@ def plot_design(
         at = [(m_lab, float(b)) for b in b_lab[ok]]
         ax.clabel(cc, fontsize=6, fmt="C=%.2f", manual=at)
     if design.pareto.size:
-        pm = g.m[design.pareto[:, 0], design.pareto[:, 1]]
-        pb = g.b[design.pareto[:, 0], design.pareto[:, 1]]
-        ax.plot(pm, pb, ".", color="navy", ms=3, label="Pareto set (grid)")
+        i, j = design.pareto.T
+        ax.plot(g.m[i, j], g.b[i, j], ".", color="navy", ms=3, label="Pareto set (grid)")
     for p in sets:
         ax.plot(p.m_kg, p.b_N_s_per_m, "k*", ms=11)
         ax.annotate(f"{p.name} ({p.margin_db:.1f} dB, C={p.cost:.2f})", (p.m_kg, p.b_N_s_per_m),
@@ -321,8 +319,7 @@ def plot_design(
         )
     ax.set_xlim(*g.m_range_kg)
     ax.set_ylim(*g.b_range_N_s_per_m)
-    ax.set_xlabel("admittance mass m [kg]")
-    ax.set_ylabel("admittance damping b [N·s/m]")
+    label_pair_axes(ax)
     ax.set_title(title or "Design map: robustness vs parasitic cost C", fontsize=9)
     ax.legend(fontsize=7, loc="upper right")
     return ax

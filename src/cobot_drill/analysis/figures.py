@@ -95,7 +95,8 @@ def _label_side(ax: Axes, x: float, y: float) -> tuple[tuple[int, int], str, str
     return offset, "right" if right else "left", "top" if top else "bottom"
 
 
-def _labels(ax: Axes) -> None:
+def label_pair_axes(ax: Axes) -> None:
+    """The (m, b) plane's axis labels."""
     ax.set_xlabel("admittance mass m [kg]")
     ax.set_ylabel("admittance damping b [N·s/m]")
 
@@ -135,7 +136,7 @@ def plot_stability(
         ax.plot(d_m, d_robust, "k-", lw=1.5, label=label)
         ax.plot(m, b_robust, "k--", lw=1.5, label="robust boundary, continuous")
     mark_sets(ax, sets, pairs)
-    _labels(ax)
+    label_pair_axes(ax)
     title = f"Stability map, k_eq = {smap.k_eq:g} N/m (shaded: robustly stable grid points)"
     sub = "; ".join(x for x in (title_plant, f"boundaries: {how}") if x)
     ax.set_title(f"{title}\n{sub}", fontsize=8)
@@ -164,7 +165,7 @@ def plot_field(
     mark_sets(ax, sets, pairs)
     if pairs:
         ax.legend(fontsize=7, loc="lower right")
-    _labels(ax)
+    label_pair_axes(ax)
     ax.set_title(title, fontsize=9)
     return save(ax, path)
 

@@ -4,12 +4,14 @@ holes, a grid of start poses). docs/analysis.md, "The task's workspace"."""
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
 
+from cobot_drill.analysis.figures import label_pair_axes
 from cobot_drill.analysis.loop import Corner
 from cobot_drill.analysis.models import LoopModel
 from cobot_drill.analysis.plant import Plant, combine_joints
@@ -36,8 +38,7 @@ LIMIT_MARGIN_RAD = 0.1
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class TaskPose:
-    """One pose: ``kind`` "drive", "hole" or "grid"; ``offset_m`` the tip's offset from θ_nom in
-    base axes."""
+    """One pose: kind "drive", "hole" or "grid"; offset_m the tip's from θ_nom (base axes)."""
 
     label: str
     kind: str
@@ -48,13 +49,10 @@ class TaskPose:
 def _offsets() -> list[tuple[str, str, tuple[float, float, float]]]:
     out = [("drive", f"drive {1000 * dx:+.0f} mm", (dx, 0.0, 0.0)) for dx in DRIVE_DX_M]
     out += [("hole", f"hole y={y:+.2f}", (0.0, y, 0.0)) for y in HOLE_Y_M]
-    for dx in GRID_DX_M:
-        for dy in GRID_DY_M:
-            for dz in GRID_DZ_M:
-                if dy == 0.0 and dz == 0.0:
-                    continue  # on the drive path
-                out.append(("grid", f"grid dx={1000 * dx:+.0f} dy={1000 * dy:+.0f} "
-                            f"dz={1000 * dz:+.0f} mm", (dx, dy, dz)))  # fmt: skip
+    for dx, dy, dz in itertools.product(GRID_DX_M, GRID_DY_M, GRID_DZ_M):
+        if dy != 0.0 or dz != 0.0:  # dy = dz = 0: on the drive path
+            label = f"grid dx={1000 * dx:+.0f} dy={1000 * dy:+.0f} dz={1000 * dz:+.0f} mm"
+            out.append(("grid", label, (dx, dy, dz)))
     return out
 
 
@@ -264,8 +262,7 @@ def plot_workspace(wmap: WorkspaceMap, path, title: str) -> None:
         a3.contourf(mm, bb, every.astype(float), levels=[0.5, 1.5], colors=["tab:green"],
                     alpha=0.35)  # fmt: skip
     a3.set_yscale("log")
-    a3.set_xlabel("admittance mass m [kg]")
-    a3.set_ylabel("admittance damping b [N·s/m]")
+    label_pair_axes(a3)
     a3.set_title("green: robustly stable at every pose (grey: each pose's boundary)", fontsize=8)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
