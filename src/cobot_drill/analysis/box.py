@@ -17,6 +17,7 @@ from cobot_drill.analysis.settings import Bounds
 #: Default coarse grid over the box: (m_eq, b_eq, k_eq) points, k_eq log-spaced; the ends of
 #: each axis are included, so the grid holds the paper's 8 corners.
 BOX_GRID = (2, 2, 5)
+_UNITS = ("kg", "N s per m", "N per m")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,8 +48,7 @@ class BoxPoint:
 
 @dataclasses.dataclass(frozen=True)
 class UncertaintyBox:
-    """The box of equivalent impedances (docs/analysis.md), see :meth:`from_bounds`; lower bounds of
-    m_eq and b_eq default to 0."""
+    """The box of equivalent impedances (docs/analysis.md); m_eq and b_eq lows default to 0."""
 
     m_eq_max_kg: float = 5.0
     b_eq_max_N_s_per_m: float = 41.0
@@ -58,14 +58,13 @@ class UncertaintyBox:
     b_eq_min_N_s_per_m: float = 0.0
 
     def __post_init__(self) -> None:
-        for name, unit in (("m_eq", "kg"), ("b_eq", "N_s_per_m"), ("k_eq", "N_per_m")):
-            lo, hi = self.lows_highs(name)
+        for name, unit, (lo, hi) in zip(("m_eq", "b_eq", "k_eq"), _UNITS, self.ranges, strict=True):
             for v in (lo, hi):
                 if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v)):
                     raise AnalysisError(f"box bound of {name} {v!r} must be a finite number")
             if lo < 0 or hi < lo or (name == "k_eq" and lo <= 0):
                 raise AnalysisError(
-                    f"box {name} range [{lo:g}, {hi:g}] {unit.replace('_', ' ')} must satisfy "
+                    f"box {name} range [{lo:g}, {hi:g}] {unit} must satisfy "
                     f"{'0 < ' if name == 'k_eq' else '0 <= '}min <= max"
                 )
 
@@ -75,17 +74,19 @@ class UncertaintyBox:
         b = bounds or Bounds()
         return cls(b.m_h_max, b.b_h_max, b.k_eq_min, b.k_eq_max)
 
-    def lows_highs(self, name: str) -> tuple[float, float]:
-        return {
-            "m_eq": (self.m_eq_min_kg, self.m_eq_max_kg),
-            "b_eq": (self.b_eq_min_N_s_per_m, self.b_eq_max_N_s_per_m),
-            "k_eq": (self.k_eq_min_N_per_m, self.k_eq_max_N_per_m),
-        }[name]
+    @property
+    def ranges(self) -> tuple[tuple[float, float], ...]:
+        """(low, high) of m_eq [kg], b_eq [N·s/m] and k_eq [N/m]."""
+        return (
+            (self.m_eq_min_kg, self.m_eq_max_kg),
+            (self.b_eq_min_N_s_per_m, self.b_eq_max_N_s_per_m),
+            (self.k_eq_min_N_per_m, self.k_eq_max_N_per_m),
+        )
 
     def point(self, u: Sequence[float]) -> BoxPoint:
         """The point at normalised coordinates u ∈ [0, 1]³ (k_eq logarithmic), clipped."""
         u = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
-        (m0, m1), (b0, b1), (k0, k1) = (self.lows_highs(n) for n in ("m_eq", "b_eq", "k_eq"))
+        (m0, m1), (b0, b1), (k0, k1) = self.ranges
         return BoxPoint(
             float(m0 + u[0] * (m1 - m0)), float(b0 + u[1] * (b1 - b0)),
             float(k0 * (k1 / k0) ** u[2]),
@@ -93,27 +94,25 @@ class UncertaintyBox:
 
     def coords(self, p: BoxPoint) -> np.ndarray:
         """The normalised coordinates of ``p`` (0 on a degenerate axis)."""
-        out = []
-        for name, v in (("m_eq", p.m_eq_kg), ("b_eq", p.b_eq_N_s_per_m)):
-            lo, hi = self.lows_highs(name)
-            out.append(0.0 if hi == lo else (v - lo) / (hi - lo))
-        k0, k1 = self.lows_highs("k_eq")
-        out.append(0.0 if k1 == k0 else math.log(p.k_eq_N_per_m / k0) / math.log(k1 / k0))
-        return np.array(out)
+        (m0, m1), (b0, b1), (k0, k1) = self.ranges
+        u_m = 0.0 if m1 == m0 else (p.m_eq_kg - m0) / (m1 - m0)
+        u_b = 0.0 if b1 == b0 else (p.b_eq_N_s_per_m - b0) / (b1 - b0)
+        u_k = 0.0 if k1 == k0 else math.log(p.k_eq_N_per_m / k0) / math.log(k1 / k0)
+        return np.array([u_m, u_b, u_k])
 
     @property
     def free_axes(self) -> tuple[int, ...]:
         """The axes of non-zero width."""
-        return tuple(i for i, n in enumerate(("m_eq", "b_eq", "k_eq"))
-                     if self.lows_highs(n)[1] > self.lows_highs(n)[0])  # fmt: skip
+        return tuple(i for i, (lo, hi) in enumerate(self.ranges) if hi > lo)
 
     def grid(self, n: tuple[int, int, int] = BOX_GRID) -> tuple[BoxPoint, ...]:
         """n[0] × n[1] × n[2] points, each axis' ends included (a degenerate axis: one)."""
         if len(n) != 3 or any(isinstance(x, bool) or not isinstance(x, int) or x < 1 for x in n):
             raise AnalysisError(f"box grid {n!r} must be three integers >= 1")
-        axes = [np.linspace(0.0, 1.0, k if i in self.free_axes else 1) if k > 1 else
-                np.array([0.0, 1.0] if i in self.free_axes else [0.0])
-                for i, k in enumerate(n)]  # fmt: skip
+        free = self.free_axes
+        axes = [
+            np.linspace(0.0, 1.0, max(k, 2)) if i in free else np.zeros(1) for i, k in enumerate(n)
+        ]
         return tuple(self.point(u) for u in itertools.product(*axes))
 
     def vertices(self) -> tuple[BoxPoint, ...]:
