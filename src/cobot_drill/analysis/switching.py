@@ -29,6 +29,7 @@ from cobot_drill.config import (
     require_tables,
     toml_source,
 )
+from cobot_drill.run.outputs import to_jsonable
 
 #: The trial's phases a ``"phase"`` schedule assigns a mode to, in order
 #: (:class:`cobot_drill.experiments.trial.TrialPhase` names, lower case).
@@ -59,10 +60,8 @@ class Mode:
 
 @dataclasses.dataclass(frozen=True)
 class Schedule:
-    """Modes and the rule switching them (docs/analysis.md): ``"force"`` (modes by rising force).
-
-    Up at ``force_up_N[i]``, back below ``force_down_N[i]`` (hysteresis) or ``"phase"``
-    (``phase_modes`` per phase of :data:`PHASES`); at most one switch per ``min_dwell_s``."""
+    """Modes and their rule (docs/analysis.md): ``"force"`` (up at ``force_up_N[i]``, down below
+    ``force_down_N[i]``) or ``"phase"`` (``phase_modes`` per :data:`PHASES`); ``min_dwell_s``."""
 
     modes: tuple[Mode, ...] = ()
     rule: str = param("force", choices=RULES)
@@ -154,6 +153,12 @@ def _cayley(A: np.ndarray) -> np.ndarray:
     return np.linalg.solve(A + eye, A - eye)
 
 
+def _stable(A: np.ndarray, discrete: bool) -> bool:
+    """Every eigenvalue of A inside the unit circle (``discrete``) or the open left half plane."""
+    ev = np.linalg.eigvals(A)
+    return bool(np.max(np.abs(ev)) < 1.0 if discrete else np.max(ev.real) < 0.0)
+
+
 def rank_one(D: np.ndarray, rtol: float = 1e-8) -> bool:
     """Whether D has rank one (to ``rtol`` of its largest singular value)."""
     s = np.linalg.svd(D, compute_uv=False)
@@ -162,10 +167,8 @@ def rank_one(D: np.ndarray, rtol: float = 1e-8) -> bool:
 
 def common_lyapunov_rank_one(A1: np.ndarray, A2: np.ndarray, discrete: bool) -> tuple[bool, float]:
     """(exists, most negative relative real eigenvalue of C1 C2): docs "Switching", 2."""
-    for A in (A1, A2):
-        ev = np.linalg.eigvals(A)
-        if (np.max(np.abs(ev)) >= 1.0) if discrete else (np.max(ev.real) >= 0.0):
-            raise ScheduleError("the common-Lyapunov test needs two stable modes")
+    if not (_stable(A1, discrete) and _stable(A2, discrete)):
+        raise ScheduleError("the common-Lyapunov test needs two stable modes")
     if not rank_one(A1 - A2):
         raise ScheduleError("the modes' matrices differ by more than rank one")
     C1, C2 = (_cayley(A1), _cayley(A2)) if discrete else (A1, A2)
@@ -248,8 +251,7 @@ class PointCheck:
 
     def to_dict(self) -> dict:
         return {"point": self.point.to_dict(), "common_lyapunov": self.common_lyapunov,
-                "dwell_required_s": None if math.isinf(self.dwell_required_s)
-                else self.dwell_required_s}  # fmt: skip
+                "dwell_required_s": to_jsonable(self.dwell_required_s)}  # fmt: skip
 
 
 @dataclasses.dataclass(frozen=True)
@@ -268,8 +270,8 @@ class SwitchingVerdict:
         return {"accepted": self.accepted, "reasons": list(self.reasons),
                 "modes": [m.to_dict() for m in self.modes],
                 "points": [p.to_dict() for p in self.points],
-                "dwell_required_s": None if math.isinf(self.dwell_required_s)
-                else self.dwell_required_s, "discrete": self.discrete}  # fmt: skip
+                "dwell_required_s": to_jsonable(self.dwell_required_s),
+                "discrete": self.discrete}  # fmt: skip
 
 
 def mode_matrices(engine: RayEngine, schedule: Schedule, p: BoxPoint) -> list[np.ndarray]:
@@ -306,10 +308,7 @@ def check_schedule(
         for p in box.grid(box_grid):
             mats = mode_matrices(engine, schedule, p)
             cql = None
-            stable = all(
-                (np.max(np.abs(np.linalg.eigvals(A))) < 1.0) if discrete
-                else (np.max(np.linalg.eigvals(A).real) < 0.0) for A in mats
-            )  # fmt: skip
+            stable = all(_stable(A, discrete) for A in mats)
             if stable and len(mats) == 2:
                 cql, _ = common_lyapunov_rank_one(mats[0], mats[1], discrete)
             dwell = 0.0 if cql else (dwell_time_s(mats, discrete, dt) if stable else math.inf)
