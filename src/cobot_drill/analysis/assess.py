@@ -18,6 +18,7 @@ from cobot_drill.analysis.robustness import worst_case
 from cobot_drill.analysis.settings import AnalysisConfig, Bounds
 from cobot_drill.analysis.stability import corners_from_bounds
 from cobot_drill.analysis.transparency import parasitic_cost
+from cobot_drill.run.outputs import to_jsonable
 
 
 @dataclasses.dataclass(frozen=True)
@@ -162,9 +163,8 @@ class Scenario:
 
 @dataclasses.dataclass(frozen=True)
 class Verdict:
-    """One loop model's prediction for a pair in a scenario: ``stable`` with this operator, its
-    dominant pole (NaN: none in 0.5-20 Hz), ``robust`` over the bounds' corners and the
-    worst-case margin over the box (capped ±40 dB)."""
+    """One model's prediction: ``stable`` with this operator, its dominant pole (NaN: none in 0.5-20
+    Hz), ``robust`` over the bounds' corners, the worst-case margin over the box (capped ±40 dB)."""
 
     label: str
     stable: bool
@@ -193,21 +193,17 @@ class Verdict:
     def to_dict(self) -> dict:
         return {
             "model": self.label, "stable_with_this_operator": self.stable,
-            "dominant_sigma_per_s": _finite(self.sigma_per_s), "dominant_f_hz": _finite(self.f_hz),
+            "dominant_sigma_per_s": to_jsonable(self.sigma_per_s),
+            "dominant_f_hz": to_jsonable(self.f_hz),
             "robust_over_operator_bounds": self.robust, "b_min_robust_N_s_per_m": self.b_min_robust,
-            "worst_case_gain_margin_db": _finite(self.worst_margin_db),
+            "worst_case_gain_margin_db": to_jsonable(self.worst_margin_db),
             "worst_case_point": self.worst_point.to_dict(),
         }  # fmt: skip
 
 
-def _finite(x: float | None) -> float | None:
-    return None if x is None or not math.isfinite(x) else float(x)
-
-
 @dataclasses.dataclass(frozen=True)
 class ScenarioPrediction:
-    """The prediction for (m, b) in a scenario by each model (``verdicts``, in order); ``outside``:
-    how the scenario exceeds ``bounds`` (empty: inside)."""
+    """Each model's verdict for (m, b) in a scenario; outside: how it exceeds bounds."""
 
     m: float
     b: float
@@ -237,20 +233,18 @@ class ScenarioPrediction:
         right = [v for v in self.verdicts if v.stable != oscillated]
         if not wrong:
             said = "unstable" if oscillated else "stable"
-            extra = (
-                ""
-                if oscillated or all(v.robust for v in self.verdicts)
-                else (
+            extra = ""
+            if not oscillated and not all(v.robust for v in self.verdicts):
+                extra = (
                     "; not robustly stable over the operator bounds: another operator may oscillate"
                 )
-            )
             return (f"prediction vs trials: consistent: every model predicts this operator "
                     f"{said}, and {observed}{extra}")  # fmt: skip
         said = "stable" if oscillated else "unstable"
         names = ", ".join(v.label for v in wrong)
-        agree = ""
-        if right:
-            agree = f"; {', '.join(v.label for v in right)} predicted what was observed"
+        agree = (
+            f"; {', '.join(v.label for v in right)} predicted what was observed" if right else ""
+        )
         return (f"prediction vs trials: CONTRADICTION: {names} predicted this operator {said}, "
                 f"but {observed}{agree}")  # fmt: skip
 
@@ -258,7 +252,7 @@ class ScenarioPrediction:
         return {
             "m_kg": self.m, "b_N_s_per_m": self.b, "scenario": self.scenario.to_dict(),
             "bounds": {"source": self.bounds_source, **dataclasses.asdict(self.bounds)},
-            "outside_bounds": list(self.outside), "cost": _finite(self.cost),
+            "outside_bounds": list(self.outside), "cost": to_jsonable(self.cost),
             "verdicts": [v.to_dict() for v in self.verdicts],
         }  # fmt: skip
 

@@ -112,9 +112,7 @@ class RayEngine:
             plant = am.sampled_plant(model.arm, p.corner, p.k_eq, k_h, self.sampling)
             mats = [am.sampled_matrix(model.arm, m, b, p.corner, p.k_eq, k_h, self.filt,
                                       self.sampling, plant) for m, b in pairs]  # fmt: skip
-        mm = np.array([x[0] for x in pairs])
-        bb = np.array([x[1] for x in pairs])
-        a, g = self._coefficients(mm, bb)
+        a, g = self._coefficients(*np.array(pairs).T)
         sol = np.linalg.solve(np.column_stack([np.ones(3), a, g]), np.eye(3))
         stack = np.stack(mats)
         return tuple(np.tensordot(sol[i], stack, axes=1) for i in range(3))  # type: ignore
@@ -336,8 +334,7 @@ class RayGrid:
 
 @dataclasses.dataclass(frozen=True)
 class Ray:
-    """One ray's stable intervals in log10 k per box point; ``robust`` their intersection, (n,
-    2)."""
+    """One ray's stable intervals in log10 k per box point; robust: their intersection, (n, 2)."""
 
     beta_per_s: float
     points: tuple[BoxPoint, ...]

@@ -4,6 +4,7 @@ compared and why the gain margin: docs/analysis.md, "Robustness"."""
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import enum
 import math
@@ -21,18 +22,10 @@ from cobot_drill.analysis.rays import (
     Ray,
     RayEngine,
     RayGrid,
-    ray,
     rays,
     set_margin_db,
     stable_sets,
 )
-
-__all__ = [
-    "BOX_GRID", "CAP_DB", "TIE_DB", "BoxPoint", "BoxSearch", "CandidateScore", "Metric", "Ray",
-    "RayEngine", "RayGrid", "UncertaintyBox", "WorstCase", "WorstCaseMap", "compare_candidates",
-    "margin_at", "ray", "rays", "search_box", "set_margin_db", "stable_sets", "worst_case",
-    "worst_case_map",
-]  # fmt: skip
 
 #: Two worst-case values closer than this [dB] count as equal (corners "are the worst").
 TIE_DB = 0.01
@@ -103,10 +96,8 @@ def margin_at(engine: RayEngine, metric: Metric, m: float, b: float, p: BoxPoint
 # --- the worst case over the box -----------------------------------------------------------------
 @dataclasses.dataclass(frozen=True)
 class WorstCase:
-    """The worst (lowest) value of ``metric`` (unit ``metric.unit``) over the box for one pair.
-
-    ``location``: vertex, edge, face or interior; ``grid_value`` before the local search;
-    ``corners_*``: over the paper's 8 corners, ``corners_are_worst`` within :data:`TIE_DB`."""
+    """The lowest ``metric`` over the box for one pair; ``location``: vertex ... interior;
+    ``grid_value`` before the local search; ``corners_*``: over the 8 corners (within TIE_DB)."""
 
     metric: Metric
     m_kg: float
@@ -230,10 +221,7 @@ class WorstCaseMap:
     def worst_locations(self, box: UncertaintyBox) -> dict[str, int]:
         """How many pairs inside the rectangle have their worst case at a vertex, edge, ..."""
         where = [box.where(p) for p in self.points]
-        out: dict[str, int] = {}
-        for i in self.worst[self.grid.inside]:
-            out[where[i]] = out.get(where[i], 0) + 1
-        return out
+        return dict(collections.Counter(where[i] for i in self.worst[self.grid.inside]))
 
 
 def worst_case_map(
@@ -292,8 +280,7 @@ def compare_candidates(
     stable = np.ones((m_arr.size, b_arr.size), dtype=bool)
     for p in pts:
         for i, m in enumerate(m_arr):
-            s = engine.stable(p, m, b_arr / m, np.zeros((b_arr.size, 1)))[:, 0]
-            stable[i] &= s
+            stable[i] &= engine.stable(p, m, b_arr / m, np.zeros((b_arr.size, 1)))[:, 0]
     out = []
     for metric in metrics:
         t0 = time.perf_counter()

@@ -102,6 +102,7 @@ class CostSettings:
     weight_order: int = param(5, lo=1, hi=20)
 
     def __post_init__(self) -> None:
+        check_params(self)
         if self.f_max_hz <= self.f_min_hz:
             raise ConfigError(
                 f"f_max_hz = {self.f_max_hz!r} must be > f_min_hz = {self.f_min_hz!r} [Hz]"
@@ -110,10 +111,8 @@ class CostSettings:
 
 @dataclasses.dataclass(frozen=True)
 class Sampling:
-    """The sampled admittance loop (beyond the paper; docs/analysis.md "The sampled loop").
-
-    ``delay_samples``: extra delay in whole samples; ``sensor_lag_s``: how early before the
-    sample the force is measured (0: at it); the rest the controller's."""
+    """The sampled admittance loop (docs/analysis.md "The sampled loop"); ``delay_samples`` extra
+    whole samples, ``sensor_lag_s`` how early the force is measured; the rest the controller's."""
 
     fs_hz: float = param(500.0, lo=0.0, lo_open=True, hi=2000.0, unit="Hz")
     delay_samples: int = param(0, lo=0, hi=100)

@@ -25,9 +25,7 @@ MAX_B_N_S_PER_M = ADMITTANCE_DAMPING.hi
 
 @dataclasses.dataclass(frozen=True)
 class MapGrid:
-    """A linearly spaced grid of m [kg] × b [N*s/m], n_m and n_b >= 2 points.
-
-    Each axis runs from its minimum (default max/n, so the grid covers (0, max]) to its maximum."""
+    """A linear grid of m [kg] × b [N*s/m], n >= 2 points each, from min (default max/n) to max."""
 
     m_max: float = 60.0
     b_max: float = 1600.0

@@ -77,13 +77,8 @@ def transparency_map(
     """The cost map on the grid of ``stability``, and the allowable map (cost where robust)."""
     mm, bb = np.meshgrid(stability.m, stability.b, indexing="ij")
     c = parasitic_cost(plant, mm, bb, cost, filt)
-    return TransparencyMap(
-        m=stability.m,
-        b=stability.b,
-        cost=c,
-        allowable=np.where(stability.robust, c, np.nan),
-        k_eq=stability.k_eq,
-    )
+    allowable = np.where(stability.robust, c, np.nan)
+    return TransparencyMap(stability.m, stability.b, c, allowable, stability.k_eq)
 
 
 def cost_map(
