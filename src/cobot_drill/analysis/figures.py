@@ -45,10 +45,10 @@ def check_axes(axes: Any, n: int | None = None, what: str = "ax") -> Any:
     """``axes``: an ``Axes`` (``n`` None), ``n`` of them, or None; InputError naming ``what``."""
     if axes is None:
         return None
-    flat = [axes] if isinstance(axes, Axes) else np.asarray(axes, dtype=object).ravel()
     if n is None:
         ok = isinstance(axes, Axes)
     else:
+        flat = [axes] if isinstance(axes, Axes) else np.asarray(axes, dtype=object).ravel()
         ok = len(flat) == n and all(isinstance(a, Axes) for a in flat)
     if not ok:
         raise InputError(
@@ -66,9 +66,8 @@ def axes_or_new(ax: Axes | None, figsize: tuple[float, float] = (6.4, 4.8)) -> A
 def save(ax: Axes, path: str | Path | None, dpi: int = 120) -> Axes:
     """Write ``ax``'s figure to ``path`` (if given; laid out first); returns ``ax``."""
     if path is not None:
-        fig = ax.figure
-        fig.tight_layout()
-        fig.savefig(path, dpi=dpi)
+        ax.figure.tight_layout()
+        ax.figure.savefig(path, dpi=dpi)
     return ax
 
 

@@ -354,12 +354,10 @@ class Ray:
     def highest_s(self, margin_db: float, s_lo: float, s_hi: float) -> float | None:
         """The largest s in [s_lo, s_hi] whose worst-case margin is >= margin_db (None: none)."""
         r = margin_db / 20.0
-        best = None
-        for lo, hi in self.robust:
-            a, c = max(lo + r, s_lo), min(hi - r, s_hi)
-            if a <= c and (best is None or c > best):
-                best = c
-        return None if best is None else float(best)
+        ends = [
+            min(hi - r, s_hi) for lo, hi in self.robust if max(lo + r, s_lo) <= min(hi - r, s_hi)
+        ]
+        return float(max(ends)) if ends else None
 
 
 def ray(engine: RayEngine, beta: float, points: Sequence[BoxPoint], m_ref: float,

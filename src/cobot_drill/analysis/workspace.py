@@ -133,7 +133,7 @@ class WorkspaceMap:
 
     def b_min_over_task(self) -> np.ndarray:
         """(n_mass,) the largest per-pose b_min [N·s/m] (NaN: none at some pose)."""
-        return np.array([np.nan if np.any(np.isnan(c)) else float(np.max(c)) for c in self.b_min.T])
+        return np.max(self.b_min, axis=0)
 
     def worst_pose(self, mass_index: int) -> TaskPose:
         """The pose with the highest b_min at ``masses[mass_index]`` (the least favourable)."""
