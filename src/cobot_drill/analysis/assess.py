@@ -68,18 +68,10 @@ def assess_pair(
     stable = tuple(bool(lp.stable(m, b)) for lp in loops)
     gms = tuple(float(lp.gain_margin_db(m, b)) for lp in loops)
     robust = all(stable)
-    return PairAssessment(
-        m=m,
-        b=b,
-        k_eq=float(k_eq),
-        corners=corners,
-        stable=stable,
-        robust=robust,
-        b_min_robust=model.lowest_stable_b(m, corners, k_eq),
-        gain_margin_db=gms,
-        min_gain_margin_db=float(np.min(gms)) if robust else float("nan"),
-        cost=float(parasitic_cost(plant, m, b, config.cost, config.filter)),
-    )
+    b_min = model.lowest_stable_b(m, corners, k_eq)
+    min_gm = float(np.min(gms)) if robust else float("nan")
+    cost = float(parasitic_cost(plant, m, b, config.cost, config.filter))
+    return PairAssessment(m, b, float(k_eq), corners, stable, robust, b_min, gms, min_gm, cost)
 
 
 # --- the prediction of a drilling scenario -----------------------------------------------------
