@@ -67,7 +67,7 @@ def _delay_margin(engine: RayEngine, m: float, b: float, p: BoxPoint, n_w: int =
     lm = logmag(w)
     cross = np.flatnonzero(np.sign(lm[:-1]) != np.sign(lm[1:]))
     if cross.size == 0:
-        return 1e3 * CAP_DB  # no crossover in range: capped (60 s)
+        return 1e3 * CAP_DB  # no crossover in range: capped at CAP_DB s
     taus = []
     for i in cross:
         wc = scipy.optimize.brentq(lambda x: float(logmag(x)[0]), w[i], w[i + 1], xtol=1e-10)
