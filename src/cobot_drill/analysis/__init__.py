@@ -8,14 +8,16 @@ from typing import Any
 #: Submodule -> the names exported from it, each imported when first used (the settings loader
 #: then does not load python-control and SciPy's signal processing).
 _EXPORTS = {
-    "assess": "assess_pair",
+    "assess": "PairAssessment assess_pair",
     "errors": "AnalysisError",
-    "loop": "Corner Loop LoopTerms ScalarLoop admittance_digital butterworth_analog "
+    "hurwitz": "hurwitz_stable",
+    "loop": "CharPoly Corner Loop LoopTerms ScalarLoop admittance_digital butterworth_analog "
     "butterworth_digital",
     "plant": "Plant load_plant paper_plant plant_from_spec",
-    "settings": "CostSettings FilterSettings Sampling load_analysis_config",
-    "stability": "MapGrid corners_from_bounds model_stability_map stability_map",
-    "transparency": "cost_frequencies_hz cost_map cost_weights parasitic_cost "
+    "settings": "AnalysisConfig Bounds CostSettings FilterSettings Sampling load_analysis_config",
+    "stability": "CornerMap MapGrid StabilityMap corners_from_bounds model_stability_map "
+    "robustness_map stability_map",
+    "transparency": "TransparencyMap cost_frequencies_hz cost_map cost_weights parasitic_cost "
     "parasitic_impedance transparency_map",
 }
 _LAZY = {
