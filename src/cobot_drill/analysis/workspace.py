@@ -132,7 +132,8 @@ class WorkspaceMap:
         return lowest_stable_on_grid(self.robust_everywhere, self.b_grid)
 
     def b_min_over_task(self) -> np.ndarray:
-        """(n_mass,) the largest per-pose b_min [N·s/m] (NaN: none at some pose)."""
+        """(n_mass,) the lowest b [N·s/m] robustly stable at every pose at each of ``masses``: the
+        largest per-pose b_min (exact, not the grid's; NaN: none at some pose)."""
         return np.max(self.b_min, axis=0)
 
     def worst_pose(self, mass_index: int) -> TaskPose:
@@ -177,7 +178,8 @@ def workspace_map(
     bounds: Bounds | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> WorkspaceMap:
-    """The robust region over the task; loop_at(pose, k_eq) the robot's loop model."""
+    """The robust region over the task (docs/analysis.md); ``loop_at(pose, k_eq)`` the robot's loop
+    model as simulated; ``bounds`` default the paper's."""
     corners, k_eqs = robust_corners(bounds)
     m_grid = np.linspace(2.0, 60.0, 30) if m_grid is None else np.asarray(m_grid, dtype=float)
     b_grid = np.geomspace(20.0, 5000.0, 60) if b_grid is None else np.asarray(b_grid)
@@ -188,7 +190,7 @@ def workspace_map(
         loops = {k: loop_at(pose, k) for k in k_eqs}
         for k, lm in loops.items():
             for c in corners:
-                robust[i] &= lm.stable_grid(m_grid, b_grid, c, k)
+                robust[i] &= _stable_grid(lm, m_grid, b_grid, c, k)
         for j, m in enumerate(masses):
             vals = [lm.lowest_stable_b(float(m), corners, k) for k, lm in loops.items()]
             b_min[i, j] = np.nan if None in vals else max(vals)
@@ -267,3 +269,12 @@ def plot_workspace(wmap: WorkspaceMap, path, title: str) -> None:
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
+
+
+def _stable_grid(model: LoopModel, m: np.ndarray, b: np.ndarray, corner: Corner,
+                 k_eq: float) -> np.ndarray:  # fmt: skip
+    """The model's stable_grid, or per point for a LoopModel without one (the Protocol's three)."""
+    grid = getattr(model, "stable_grid", None)
+    if grid is not None:
+        return grid(m, b, corner, k_eq)
+    return np.array([[model.stable(float(mi), float(bi), corner, k_eq) for bi in b] for mi in m])
