@@ -43,7 +43,8 @@ class Bounds:
     def outside(
         self, m_h: float, b_h: float, k_eq: float, k_h: float | None = None
     ) -> tuple[str, ...]:
-        """One phrase per bound exceeded ("k_eq = 40401 N/m > k_eq_max = 17000 N/m")."""
+        """One phrase per bound that m_h [kg], b_h [N*s/m], k_eq [N/m] and k_h [N/m] (if known)
+        exceed ("k_eq = 40401 N/m > k_eq_max = 17000 N/m"); empty when inside."""
         out = []
         checks = [("m_h", m_h, "m_h_max", self.m_h_max, "kg"),
                   ("b_h", b_h, "b_h_max", self.b_h_max, "N*s/m"),
@@ -85,7 +86,7 @@ class FilterSettings:
 
     @classmethod
     def of(cls, spec: ControllerSpec | None = None) -> FilterSettings:
-        """The sampled loop of spec (default controller.toml), extra delay and sensor lag."""
+        """H of the controller ``spec`` (default ``scenarios/controller.toml``)."""
         spec = spec or load_controller_spec()
         return cls(fc_hz=spec.filter_cutoff_hz, order=spec.filter_order)
 
@@ -112,7 +113,8 @@ class CostSettings:
 @dataclasses.dataclass(frozen=True)
 class Sampling:
     """The sampled admittance loop (docs/analysis.md "The sampled loop"); ``delay_samples`` extra
-    whole samples, ``sensor_lag_s`` how early the force is measured; the rest the controller's."""
+    whole samples, ``sensor_lag_s`` how early before the sample the force is measured (0: at it);
+    the rest the controller's."""
 
     fs_hz: float = param(500.0, lo=0.0, lo_open=True, hi=2000.0, unit="Hz")
     delay_samples: int = param(0, lo=0, hi=100)
@@ -179,7 +181,8 @@ _TABLES = {"bounds": Bounds, "cost": CostSettings, "sampled": SampledSettings}
 def load_analysis_config(
     path: str | Path | None = None, controller: ControllerSpec | str | Path | None = None
 ) -> AnalysisConfig:
-    """The settings of path (default scenarios/analysis.toml); ConfigError."""
+    """The settings of path (default scenarios/analysis.toml) and controller; a missing table takes
+    the paper's values. ConfigError: missing file, unknown table or key, wrong type, range."""
     path = path if path is not None else ANALYSIS_FILE
     source, data = toml_source(path), load_toml(path)
     require_tables(data, source=source, allowed=tuple(_TABLES))

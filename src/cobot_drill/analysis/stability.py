@@ -25,7 +25,8 @@ MAX_B_N_S_PER_M = ADMITTANCE_DAMPING.hi
 
 @dataclasses.dataclass(frozen=True)
 class MapGrid:
-    """A linear grid of m [kg] × b [N*s/m], n >= 2 points each, from min (default max/n) to max."""
+    """A linear grid of m [kg] × b [N*s/m], n >= 2 points each, from min (default max/n: the grid
+    covers (0, max]) to max."""
 
     m_max: float = 60.0
     b_max: float = 1600.0
@@ -122,7 +123,8 @@ def model_stability_map(
     model: GridModel, k_eq: float, grid: MapGrid | None = None,
     corners: tuple[Corner, ...] | None = None,
 ) -> StabilityMap:  # fmt: skip
-    """A loop model's stability map (paper Figures "Stability map"); default the paper's grid."""
+    """A loop model's stability map (paper Figures "Stability map ... k_eq = 17000", "k_e = 0");
+    default grid 200 × 200 over (0, 60] kg × (0, 1600] N*s/m, default corners the paper's four."""
     grid = grid or MapGrid()
     corners = _corners(corners)
     maps = []
@@ -150,7 +152,8 @@ def robustness_map(
     loop: ScalarLoop, k_eq: float, grid: MapGrid | None = None,
     corners: tuple[Corner, ...] | None = None,
 ) -> np.ndarray:  # fmt: skip
-    """The smallest gain margin over the corners [dB], (n_m, n_b); NaN: not robustly stable."""
+    """The smallest gain margin over the corners [dB], (n_m, n_b) (default grid 60 × 60); NaN:
+    not robustly stable."""
     grid = grid or MapGrid(n_m=60, n_b=60)
     mm, bb = np.meshgrid(grid.m, grid.b, indexing="ij")
     return np.min([loop.at(c, k_eq).gain_margin_db(mm, bb) for c in _corners(corners)], axis=0)
