@@ -87,7 +87,8 @@ class RayEngine:
         return self._loops[p]
 
     def _coefficients(self, m: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(α, γ) of M = Pa + α Bα + γ Bγ: continuous (1/m, b/m), sampled (y0, d1)."""
+        """(α, γ) of M = Pa + α Bα + γ Bγ: continuous (1/m, b/m), sampled (y0, d1) of the discrete
+        admittance v_k = y0 F_k (+ y1 F_k−1) − d1 v_k−1."""
         if self.sampling is None:
             return 1.0 / m, b / m
         num, pm, pb = admittance_parts(self.sampling.fs_hz, self.sampling.admittance_method)
@@ -226,7 +227,8 @@ def stable_sets(
     engine: RayEngine, p: BoxPoint, m_ref: float, beta: np.ndarray,
     span: tuple[float, float] = (-CAP_DB / 20.0, CAP_DB / 20.0), step: float = SCAN_STEP_DEC,
 ) -> list[np.ndarray]:  # fmt: skip
-    """Per ray β at p: (n, 2) stable intervals in log10 k over span, ends bisected (±inf: open)."""
+    """Per ray b/m = β at p: (n, 2) stable intervals in log10 k of (m_ref/k, β m_ref/k), scanned
+    over span [decades], ends bisected (N_BISECT); ±inf at the scan's ends."""
     beta = np.atleast_1d(np.asarray(beta, dtype=float))
     n = max(2, math.ceil((span[1] - span[0]) / step) + 1)
     grid = np.linspace(span[0], span[1], n)
@@ -254,7 +256,8 @@ def stable_sets(
 
 
 def set_margin_db(intervals: np.ndarray, s: np.ndarray | float = 0.0) -> np.ndarray:
-    """Signed gain margin [dB] at log10 k = s on intervals (−CAP_DB if none), clipped ±CAP_DB."""
+    """Signed gain margin [dB] at log10 k = s on intervals: 20·(distance to the nearest end)
+    inside, negative outside, −CAP_DB if none; clipped to ±CAP_DB."""
     s = np.asarray(s, dtype=float)
     if intervals.shape[0] == 0:
         return np.full(s.shape, -CAP_DB)
@@ -352,7 +355,8 @@ class Ray:
         return mg[i, np.arange(mg.shape[1])], i
 
     def highest_s(self, margin_db: float, s_lo: float, s_hi: float) -> float | None:
-        """The largest s in [s_lo, s_hi] whose worst-case margin is >= margin_db (None: none)."""
+        """The largest s in [s_lo, s_hi] (the lightest pair) inside the robust set at distance
+        >= margin_db/20 from its ends, i.e. worst-case margin >= margin_db (None: none)."""
         r = margin_db / 20.0
         ends = [
             min(hi - r, s_hi) for lo, hi in self.robust if max(lo + r, s_lo) <= min(hi - r, s_hi)

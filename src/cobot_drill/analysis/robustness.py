@@ -55,7 +55,8 @@ def _decay_rate(engine: RayEngine, m: float, b: float, p: BoxPoint) -> float:
 
 
 def _delay_margin(engine: RayEngine, m: float, b: float, p: BoxPoint, n_w: int = 1500) -> float:
-    """Smallest destabilising extra delay [ms]: min (∠L(jω_c) + π mod 2π)/ω_c; 0: unstable."""
+    """Smallest destabilising extra delay [ms]: min over crossovers ω_c of (∠L(jω_c) + π mod
+    2π)/ω_c; 0: unstable; 1000·CAP_DB where |L| never crosses 1."""
     if np.max(engine.poles(p, m, b).real) >= 0.0:
         return 0.0
     w_hi = 0.999 * math.pi / engine.sampling.dt_s if engine.sampling is not None else 2e4
@@ -96,7 +97,8 @@ def margin_at(engine: RayEngine, metric: Metric, m: float, b: float, p: BoxPoint
 # --- the worst case over the box -----------------------------------------------------------------
 @dataclasses.dataclass(frozen=True)
 class WorstCase:
-    """The lowest ``metric`` over the box for one pair; ``location``: vertex ... interior;
+    """The lowest ``metric`` (unit metric.unit) over the box for one pair; ``location``: vertex,
+    edge, face or interior;
     ``grid_value`` before the local search; ``corners_*``: over the 8 corners (within TIE_DB)."""
 
     metric: Metric
@@ -138,7 +140,8 @@ def search_box(
     refine: bool = True,
     n_starts: int = 2,
 ) -> BoxSearch:
-    """Minimise fun over the box: the coarse grid, then a bounded Nelder-Mead from the best."""
+    """Minimise fun over the box: the coarse grid, then a bounded Nelder-Mead over the free axes
+    (normalised, k_eq log) from the n_starts lowest grid points, one cell wide."""
     pts = box.grid(grid)
     vals = np.array([fun(p) for p in pts])
     order = np.argsort(vals, kind="stable")

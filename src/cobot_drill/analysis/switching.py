@@ -61,7 +61,8 @@ class Mode:
 @dataclasses.dataclass(frozen=True)
 class Schedule:
     """Modes and their rule (docs/analysis.md): ``"force"`` (up at ``force_up_N[i]``, down below
-    ``force_down_N[i]``) or ``"phase"`` (``phase_modes`` per :data:`PHASES`); ``min_dwell_s``."""
+    ``force_down_N[i]``: hysteresis) or ``"phase"`` (``phase_modes`` per :data:`PHASES`); at most
+    one switch per ``min_dwell_s``."""
 
     modes: tuple[Mode, ...] = ()
     rule: str = param("force", choices=RULES)
@@ -118,7 +119,8 @@ class Schedule:
         raise ScheduleError(f"no mode {name!r}; valid: {', '.join(m.name for m in self.modes)}")
 
     def next_mode(self, current: int, force_N: float, phase: str, since_switch_s: float) -> int:
-        """The mode index after one sample; force_N the filtered force's magnitude."""
+        """The mode index after one sample; force_N the filtered force's magnitude, phase lower
+        case."""
         if since_switch_s < self.min_dwell_s:
             return current
         if self.rule == "force":
@@ -139,7 +141,8 @@ class Schedule:
 
 
 def load_schedule(path: str | Path) -> Schedule:
-    """The [schedule] table of a TOML file; ConfigError or ScheduleError."""
+    """The [schedule] table of a TOML file; ConfigError (file, table, key, range) or
+    ScheduleError (inconsistent thresholds, phases, names)."""
     source = toml_source(path)
     data = load_toml(path)
     require_tables(data, source=source, allowed=("schedule",), required=("schedule",))
@@ -166,7 +169,8 @@ def rank_one(D: np.ndarray, rtol: float = 1e-8) -> bool:
 
 
 def common_lyapunov_rank_one(A1: np.ndarray, A2: np.ndarray, discrete: bool) -> tuple[bool, float]:
-    """(exists, most negative relative real eigenvalue of C1 C2): docs "Switching", 2."""
+    """(exists, most negative real eigenvalue of C1 C2 relative to its spectrum, 0 if none): the
+    exact test for stable A1, A2 differing by rank one (docs "Switching", 2); ScheduleError else."""
     if not (_stable(A1, discrete) and _stable(A2, discrete)):
         raise ScheduleError("the common-Lyapunov test needs two stable modes")
     if not rank_one(A1 - A2):
@@ -186,7 +190,8 @@ def _balance(mats: list[np.ndarray]) -> list[np.ndarray]:
 
 
 def dwell_time_s(mats: list[np.ndarray], discrete: bool, dt_s: float = 0.0) -> float:
-    """A stabilising dwell time [s] (docs "Switching", 3); inf: none below MAX_DWELL_S."""
+    """A stabilising dwell time [s] (docs "Switching", 3): N·dt_s with N > ln μ/(−2 ln r), or
+    ln μ/(2σ); inf if a mode is unstable or above MAX_DWELL_S."""
     mats = _balance([np.asarray(A, dtype=float) for A in mats])
     n = mats[0].shape[0]
     Ps, rates = [], []
