@@ -55,7 +55,8 @@ def assess_pair(
     plant: Plant | None = None,
     config: AnalysisConfig | None = None,
 ) -> PairAssessment:
-    """Robust stability, lowest robust b and cost C of (m, b) at k_eq (the paper's defaults)."""
+    """Robust stability, lowest robust b and cost C of (m, b) at k_eq; defaults: the paper's
+    worst case 17000 N/m, G, bounds, H and cost."""
     m_arr, b_arr = check_pair(m, b)
     if m_arr.ndim or b_arr.ndim:
         raise AnalysisError(f"m and b must be scalars, got m={m!r}, b={b!r}")
@@ -122,7 +123,8 @@ class Scenario:
         return Corner(self.m_eq, self.b_eq)
 
     def corners(self, bounds: Bounds) -> tuple[Corner, ...]:
-        """The (m_eq, b_eq) corners of every operator within bounds (widened to hold this one)."""
+        """The corners of every operator within bounds on this workpiece: m_eq in {0, m_h_max},
+        b_eq in {b_e, b_e + b_h_max} (widened to hold this operator)."""
         m_hi = max(bounds.m_h_max, self.m_h)
         b_hi = max(bounds.b_h_max, self.b_h)
         return tuple(Corner(m, self.b_e + b) for m in (0.0, m_hi) for b in (0.0, b_hi))
@@ -220,7 +222,8 @@ class ScenarioPrediction:
         return out
 
     def compare(self, oscillated: bool, observed: str) -> str:
-        """One line: do the trials (oscillated or not) contradict a model's verdict?"""
+        """One line: do the trials (``oscillated``: one was stopped for oscillation) contradict a
+        model's verdict for this operator?"""
         wrong = [v for v in self.verdicts if v.stable == oscillated]
         right = [v for v in self.verdicts if v.stable != oscillated]
         if not wrong:
@@ -258,7 +261,8 @@ def predict_scenario(
     cost_plant: Plant | None = None,
     bounds_source: str = "analysis.toml",
 ) -> ScenarioPrediction:
-    """Each model's verdict: this operator, the bounds at k_eq, the worst case over the box."""
+    """Each model's verdict: this operator, the bounds at k_eq, the worst case over the box;
+    ``models``: label -> loop model, ``cost_plant`` default the paper's G."""
     m_arr, b_arr = check_pair(m, b)
     m, b = float(m_arr), float(b_arr)
     config = config or AnalysisConfig()

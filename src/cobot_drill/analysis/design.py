@@ -51,7 +51,8 @@ class DesignError(RunError):
 @dataclasses.dataclass(frozen=True)
 class DesignMap:
     """Worst-case margin [dB] and cost C on a RayGrid, (n_β, n_m) each; ``pareto``: (k, 2) indices
-    of the non-dominated pairs by C; ``front_*``: per margin level the lowest C and its ray."""
+    (i_β, i_m) of the non-dominated pairs by increasing C; ``front_*``: per margin level the lowest
+    C over the rays that meets it, and its ray."""
 
     worst: WorstCaseMap
     cost: np.ndarray
@@ -136,7 +137,8 @@ def design_map(
     box_grid: tuple[int, int, int] = BOX_GRID,
     front_levels_db: Sequence[float] | None = None,
 ) -> DesignMap:
-    """The worst-case margin and C on grid, the Pareto set and front (levels 0 to 20 dB)."""
+    """The worst-case margin and C on grid (model a RayEngine), the Pareto set and front;
+    defaults: analysis.toml's box, the controller's H, front levels 0 to 20 dB by 1."""
     cost = cost or CostSettings()
     filt = filt or model.filt
     wmap = worst_case_map(model, grid, box, box_grid)
@@ -218,7 +220,9 @@ def recommend(
     cost_plant: Plant,
     design: DesignMap,
 ) -> Recommendation:
-    """The lowest-C pair with worst-case margin >= required_margin_db (DesignError: none)."""
+    """The lowest-C pair of the map's range with worst-case margin >= required_margin_db;
+    AnalysisError: a margin outside [0, CAP_DB); DesignError: none meets it (names the most robust
+    pair). ``bounds`` None: the paper's (Bounds())."""
     if isinstance(required_margin_db, bool) or not (
         isinstance(required_margin_db, (int, float)) and REQUIRED_MARGIN.within(required_margin_db)
     ):
@@ -280,7 +284,8 @@ def plot_design(
     ax=None,
     title: str = "",
 ):
-    """The margin [dB] filled, C as contours, the Pareto set, the chosen pair and the sets."""
+    """ax (default a new figure's) with the margin [dB] filled, C as contours, the Pareto set,
+    the chosen pair and the sets; returns ax."""
     ax = axes_or_new(ax, (7.0, 5.2))
     g = design.grid  # the rays reach beyond the range's rectangle: the axes clip to it
     levels = np.arange(-20.0, 20.1, 2.0)

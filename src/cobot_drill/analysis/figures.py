@@ -119,7 +119,8 @@ def plot_stability(
     curves: BoundaryCurves | None = None,
     discrete_curves: BoundaryCurves | None = None,
 ) -> Axes:
-    """b_min(m) per corner, the robust region, the sets and pairs, the sampled loop's thin."""
+    """b_min(m) per corner, the robust region, the sets and pairs, the sampled loop's thin;
+    ``curves``: bisected boundaries (else the grid's staircase); ``path`` None: not written."""
     ax = axes_or_new(ax)
     ax.contourf(smap.m, smap.b, smap.robust.T.astype(float), levels=[0.5, 1.5], colors=["0.85"])
     how = "lowest stable b by bisection" if curves is not None else "lowest stable grid b"
@@ -177,7 +178,8 @@ def plot_transparency(
     axes: tuple[Axes, Axes] | None = None,
     pairs: Mapping[str, AdmittanceSet] | None = None,
 ) -> tuple[Axes, Axes]:
-    """The cost map and the allowable map (cost_map.png, allowable_map.png in out_dir)."""
+    """The cost map (paper Figure "Parasitic impedance cost map") and the allowable map into
+    axes, written as cost_map.png and allowable_map.png into out_dir if given."""
     out = None if out_dir is None else Path(out_dir)
     a_cost, a_allow = check_axes(axes, 2, "axes") if axes is not None else (None, None)
     label = "C [log10(N·s/m)]"  # C = Σ W log10|ΔZ| / Σ W: the titles say so

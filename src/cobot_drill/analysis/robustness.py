@@ -98,8 +98,8 @@ def margin_at(engine: RayEngine, metric: Metric, m: float, b: float, p: BoxPoint
 @dataclasses.dataclass(frozen=True)
 class WorstCase:
     """The lowest ``metric`` (unit metric.unit) over the box for one pair; ``location``: vertex,
-    edge, face or interior;
-    ``grid_value`` before the local search; ``corners_*``: over the 8 corners (within TIE_DB)."""
+    edge, face or interior; ``grid_value`` before the local search; ``corners_*``: over the 8
+    corners, ``corners_are_worst`` within TIE_DB."""
 
     metric: Metric
     m_kg: float
