@@ -138,7 +138,7 @@ def design_map(
     front_levels_db: Sequence[float] | None = None,
 ) -> DesignMap:
     """The worst-case margin and C on grid (model a RayEngine), the Pareto set and front;
-    defaults: analysis.toml's box, the controller's H, front levels 0 to 20 dB by 1."""
+    defaults: the paper's box (Bounds()), the model's H, front levels 0 to 20 dB by 1."""
     cost = cost or CostSettings()
     filt = filt or model.filt
     wmap = worst_case_map(model, grid, box, box_grid)
