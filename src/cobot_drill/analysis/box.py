@@ -120,7 +120,8 @@ class UncertaintyBox:
         return self.grid((2, 2, 2))
 
     def where(self, p: BoxPoint, tol: float = 1e-3) -> str:
-        """ "vertex", "edge", "face" or "interior": p's free coordinates strictly inside."""
+        """ "vertex", "edge", "face" or "interior": 0, 1, 2 or 3 of p's free coordinates strictly
+        inside their range."""
         u = self.coords(p)
         inside = sum(1 for i in self.free_axes if tol < u[i] < 1.0 - tol)
         return ("vertex", "edge", "face", "interior")[inside]

@@ -119,7 +119,8 @@ class RayEngine:
         return tuple(np.tensordot(sol[i], stack, axes=1) for i in range(3))  # type: ignore
 
     def _scalar_forward(self, p: BoxPoint) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(A, B, C) of v_ref → −F_filt as a balanced cascade (switching.py's Lyapunov)."""
+        """(A, B, C) of v_ref → −F_filt as a balanced cascade of sections (a companion form would
+        spoil switching.py's Lyapunov functions)."""
         loop = self.loop(p)
         f = self.filt
         if self.sampling is None:
