@@ -18,6 +18,7 @@ from cobot_drill.analysis.robustness import worst_case
 from cobot_drill.analysis.settings import AnalysisConfig, Bounds
 from cobot_drill.analysis.stability import corners_from_bounds
 from cobot_drill.analysis.transparency import parasitic_cost
+from cobot_drill.run.outputs import to_jsonable
 
 
 @dataclasses.dataclass(frozen=True)
@@ -54,9 +55,8 @@ def assess_pair(
     plant: Plant | None = None,
     config: AnalysisConfig | None = None,
 ) -> PairAssessment:
-    """Robust stability, distance to the robust boundary and the cost of (m, b) at ``k_eq``.
-
-    Defaults: the paper's worst case 17000 N/m, G, bounds, H and cost."""
+    """Robust stability, lowest robust b and cost C of (m, b) at k_eq; defaults: the paper's
+    worst case 17000 N/m, G, bounds, H and cost."""
     m_arr, b_arr = check_pair(m, b)
     if m_arr.ndim or b_arr.ndim:
         raise AnalysisError(f"m and b must be scalars, got m={m!r}, b={b!r}")
@@ -69,18 +69,10 @@ def assess_pair(
     stable = tuple(bool(lp.stable(m, b)) for lp in loops)
     gms = tuple(float(lp.gain_margin_db(m, b)) for lp in loops)
     robust = all(stable)
-    return PairAssessment(
-        m=m,
-        b=b,
-        k_eq=float(k_eq),
-        corners=corners,
-        stable=stable,
-        robust=robust,
-        b_min_robust=model.lowest_stable_b(m, corners, k_eq),
-        gain_margin_db=gms,
-        min_gain_margin_db=float(np.min(gms)) if robust else float("nan"),
-        cost=float(parasitic_cost(plant, m, b, config.cost, config.filter)),
-    )
+    b_min = model.lowest_stable_b(m, corners, k_eq)
+    min_gm = float(np.min(gms)) if robust else float("nan")
+    cost = float(parasitic_cost(plant, m, b, config.cost, config.filter))
+    return PairAssessment(m, b, float(k_eq), corners, stable, robust, b_min, gms, min_gm, cost)
 
 
 # --- the prediction of a drilling scenario -----------------------------------------------------
@@ -131,15 +123,14 @@ class Scenario:
         return Corner(self.m_eq, self.b_eq)
 
     def corners(self, bounds: Bounds) -> tuple[Corner, ...]:
-        """The corners of every operator within ``bounds`` on this workpiece (m_eq in
-        {0, m_h_max}, b_eq in {b_e, b_e + b_h_max}; widened to hold this operator)."""
+        """The corners of every operator within bounds on this workpiece: m_eq in {0, m_h_max},
+        b_eq in {b_e, b_e + b_h_max} (widened to hold this operator)."""
         m_hi = max(bounds.m_h_max, self.m_h)
         b_hi = max(bounds.b_h_max, self.b_h)
         return tuple(Corner(m, self.b_e + b) for m in (0.0, m_hi) for b in (0.0, b_hi))
 
     def box(self, bounds: Bounds) -> UncertaintyBox:
-        """The box of every operator within ``bounds`` on this workpiece (widened to hold this
-        one)."""
+        """The box of every operator within bounds on this workpiece (widened to hold this one)."""
         return UncertaintyBox(
             m_eq_max_kg=max(bounds.m_h_max, self.m_h),
             b_eq_max_N_s_per_m=self.b_e + max(bounds.b_h_max, self.b_h),
@@ -166,9 +157,8 @@ class Scenario:
 
 @dataclasses.dataclass(frozen=True)
 class Verdict:
-    """One loop model's prediction for a pair in a scenario: ``stable`` with this operator, its
-    dominant pole (NaN: none in 0.5-20 Hz), ``robust`` over the bounds' corners and the
-    worst-case margin over the box (capped ±40 dB)."""
+    """One model's prediction: ``stable`` with this operator, its dominant pole (NaN: none in 0.5-20
+    Hz), ``robust`` over the bounds' corners, the worst-case margin over the box (capped ±40 dB)."""
 
     label: str
     stable: bool
@@ -197,21 +187,17 @@ class Verdict:
     def to_dict(self) -> dict:
         return {
             "model": self.label, "stable_with_this_operator": self.stable,
-            "dominant_sigma_per_s": _finite(self.sigma_per_s), "dominant_f_hz": _finite(self.f_hz),
+            "dominant_sigma_per_s": to_jsonable(self.sigma_per_s),
+            "dominant_f_hz": to_jsonable(self.f_hz),
             "robust_over_operator_bounds": self.robust, "b_min_robust_N_s_per_m": self.b_min_robust,
-            "worst_case_gain_margin_db": _finite(self.worst_margin_db),
+            "worst_case_gain_margin_db": to_jsonable(self.worst_margin_db),
             "worst_case_point": self.worst_point.to_dict(),
         }  # fmt: skip
 
 
-def _finite(x: float | None) -> float | None:
-    return None if x is None or not math.isfinite(x) else float(x)
-
-
 @dataclasses.dataclass(frozen=True)
 class ScenarioPrediction:
-    """The prediction for (m, b) in a scenario by each model (``verdicts``, in order); ``outside``:
-    how the scenario exceeds ``bounds`` (empty: inside)."""
+    """Each model's verdict for (m, b) in a scenario; outside: how it exceeds bounds."""
 
     m: float
     b: float
@@ -242,20 +228,18 @@ class ScenarioPrediction:
         right = [v for v in self.verdicts if v.stable != oscillated]
         if not wrong:
             said = "unstable" if oscillated else "stable"
-            extra = (
-                ""
-                if oscillated or all(v.robust for v in self.verdicts)
-                else (
+            extra = ""
+            if not oscillated and not all(v.robust for v in self.verdicts):
+                extra = (
                     "; not robustly stable over the operator bounds: another operator may oscillate"
                 )
-            )
             return (f"prediction vs trials: consistent: every model predicts this operator "
                     f"{said}, and {observed}{extra}")  # fmt: skip
         said = "stable" if oscillated else "unstable"
         names = ", ".join(v.label for v in wrong)
-        agree = ""
-        if right:
-            agree = f"; {', '.join(v.label for v in right)} predicted what was observed"
+        agree = (
+            f"; {', '.join(v.label for v in right)} predicted what was observed" if right else ""
+        )
         return (f"prediction vs trials: CONTRADICTION: {names} predicted this operator {said}, "
                 f"but {observed}{agree}")  # fmt: skip
 
@@ -263,7 +247,7 @@ class ScenarioPrediction:
         return {
             "m_kg": self.m, "b_N_s_per_m": self.b, "scenario": self.scenario.to_dict(),
             "bounds": {"source": self.bounds_source, **dataclasses.asdict(self.bounds)},
-            "outside_bounds": list(self.outside), "cost": _finite(self.cost),
+            "outside_bounds": list(self.outside), "cost": to_jsonable(self.cost),
             "verdicts": [v.to_dict() for v in self.verdicts],
         }  # fmt: skip
 
@@ -277,10 +261,8 @@ def predict_scenario(
     cost_plant: Plant | None = None,
     bounds_source: str = "analysis.toml",
 ) -> ScenarioPrediction:
-    """Each model's prediction: with this operator (dominant pole), over the bounds at k_eq (lowest
-    robust b), and the worst-case margin over the box (robustness.worst_case).
-
-    ``models``: label -> loop model; ``cost_plant`` default the paper's G."""
+    """Each model's verdict: this operator, the bounds at k_eq, the worst case over the box;
+    ``models``: label -> loop model, ``cost_plant`` default the paper's G."""
     m_arr, b_arr = check_pair(m, b)
     m, b = float(m_arr), float(b_arr)
     config = config or AnalysisConfig()

@@ -11,8 +11,9 @@ import numpy as np
 import scipy.interpolate
 
 from cobot_drill.analysis.errors import AnalysisError
-from cobot_drill.analysis.figures import axes_or_new
+from cobot_drill.analysis.figures import axes_or_new, label_pair_axes
 from cobot_drill.analysis.plant import Plant
+from cobot_drill.analysis.rays import ray
 from cobot_drill.analysis.robustness import (
     BOX_GRID,
     CAP_DB,
@@ -23,7 +24,6 @@ from cobot_drill.analysis.robustness import (
     UncertaintyBox,
     WorstCase,
     WorstCaseMap,
-    ray,
     worst_case,
     worst_case_map,
 )
@@ -50,10 +50,9 @@ class DesignError(RunError):
 
 @dataclasses.dataclass(frozen=True)
 class DesignMap:
-    """Robustness (``worst.margin_db`` [dB]) and cost C on a RayGrid, (n_β, n_m) each.
-
-    ``pareto``: (k, 2) indices (i_β, i_m) of the non-dominated pairs by increasing C;
-    ``front_*``: per margin level the lowest C over the rays that meets it, and on which ray."""
+    """Worst-case margin [dB] and cost C on a RayGrid, (n_β, n_m) each; ``pareto``: (k, 2) indices
+    (i_β, i_m) of the non-dominated pairs by increasing C; ``front_*``: per margin level the lowest
+    C over the rays that meets it, and its ray."""
 
     worst: WorstCaseMap
     cost: np.ndarray
@@ -82,8 +81,7 @@ class DesignMap:
 
 
 def pareto_indices(cost: np.ndarray, margin: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """(k, 2) indices of the points of ``mask`` not dominated in (lower cost, higher margin),
-    by increasing cost."""
+    """(k, 2) indices of mask's points not dominated in (lower cost, higher margin), by cost."""
     idx = np.argwhere(mask)
     if idx.size == 0:
         return idx.reshape(0, 2)
@@ -107,17 +105,26 @@ def _s_range(grid: RayGrid, beta: float) -> tuple[float, float]:
     return float(grid.s(hi_m)), float(grid.s(lo_m))
 
 
-def _ray_best(
-    r: Ray, grid: RayGrid, margin_db: float, plant: Plant, cost: CostSettings, filt: FilterSettings
-) -> tuple[float, float, float] | None:
-    """(C, m, b) of the lightest pair on ray ``r`` inside the range meeting ``margin_db``."""
-    s_lo, s_hi = _s_range(grid, r.beta_per_s)
-    s = r.highest_s(margin_db, s_lo, s_hi)
-    if s is None:
-        return None
-    m = grid.m_ref_kg * 10.0 ** (-s)
-    b = r.beta_per_s * m
-    return float(parasitic_cost(plant, m, b, cost, filt)), float(m), float(b)
+def _best_on_rays(
+    rays: Sequence[Ray],
+    grid: RayGrid,
+    margin_db: float,
+    plant: Plant,
+    cost: CostSettings,
+    filt: FilterSettings,
+) -> tuple[tuple[float, float, float], Ray] | None:
+    """((C, m, b), ray) of the lowest-C pair in the range meeting ``margin_db`` (None: none)."""
+    best = None
+    for r in rays:
+        s = r.highest_s(margin_db, *_s_range(grid, r.beta_per_s))
+        if s is None:
+            continue
+        m = grid.m_ref_kg * 10.0 ** (-s)
+        b = r.beta_per_s * m
+        c = float(parasitic_cost(plant, m, b, cost, filt))
+        if best is None or c < best[0][0]:
+            best = ((c, float(m), float(b)), r)
+    return best
 
 
 def design_map(
@@ -130,8 +137,8 @@ def design_map(
     box_grid: tuple[int, int, int] = BOX_GRID,
     front_levels_db: Sequence[float] | None = None,
 ) -> DesignMap:
-    """The worst-case margin and C on ``grid`` (``model`` a RayEngine), the Pareto set and front;
-    defaults: analysis.toml's box, the controller's H, front levels 0 to 20 dB by 1."""
+    """The worst-case margin and C on grid (model a RayEngine), the Pareto set and front;
+    defaults: the paper's box (Bounds()), the model's H, front levels 0 to 20 dB by 1."""
     cost = cost or CostSettings()
     filt = filt or model.filt
     wmap = worst_case_map(model, grid, box, box_grid)
@@ -143,13 +150,9 @@ def design_map(
     f_cost = np.full(levels.size, np.nan)
     f_beta = np.full(levels.size, np.nan)
     for k, lvl in enumerate(levels):
-        best = None
-        for r in wmap.rays:
-            got = _ray_best(r, grid, float(lvl), cost_plant, cost, filt)
-            if got is not None and (best is None or got[0] < best[0]):
-                best = (got[0], r.beta_per_s)
+        best = _best_on_rays(wmap.rays, grid, float(lvl), cost_plant, cost, filt)
         if best is not None:
-            f_cost[k], f_beta[k] = best
+            f_cost[k], f_beta[k] = best[0][0], best[1].beta_per_s
     return DesignMap(wmap, c, pareto, levels, f_cost, f_beta, cost, filt)
 
 
@@ -217,10 +220,9 @@ def recommend(
     cost_plant: Plant,
     design: DesignMap,
 ) -> Recommendation:
-    """The lowest-C pair of the map's range with a worst-case margin >= ``required_margin_db``.
-
-    AnalysisError: a margin outside [0, CAP_DB); DesignError: no pair meets it (the message
-    names the most robust one). ``bounds`` None: analysis.toml's."""
+    """The lowest-C pair of the map's range with worst-case margin >= required_margin_db;
+    AnalysisError: a margin outside [0, CAP_DB); DesignError: none meets it (names the most robust
+    pair). ``bounds`` None: the paper's (Bounds())."""
     if isinstance(required_margin_db, bool) or not (
         isinstance(required_margin_db, (int, float)) and REQUIRED_MARGIN.within(required_margin_db)
     ):
@@ -232,9 +234,8 @@ def recommend(
     grid, pts = design.grid, design.worst.points
     cost, filt = design.cost_settings, design.filt
     req = float(required_margin_db)
-    cands = [(got, r) for r in design.worst.rays
-             if (got := _ray_best(r, grid, req, cost_plant, cost, filt)) is not None]  # fmt: skip
-    if not cands:
+    best = _best_on_rays(design.worst.rays, grid, req, cost_plant, cost, filt)
+    if best is None:
         i = np.unravel_index(np.argmax(np.where(grid.inside, design.margin_db, -np.inf)),
                              design.margin_db.shape)  # fmt: skip
         raise DesignError(
@@ -242,23 +243,20 @@ def recommend(
             f"{req:g} dB; the most robust is m = {grid.m[i]:.3g} kg, b = {grid.b[i]:.4g} N*s/m "
             f"with {design.margin_db[i]:.2f} dB (widen the range or lower the margin)"
         )
-    k = int(np.argmin([c[0][0] for c in cands]))
-    beta0 = cands[k][1].beta_per_s
-    best = (cands[k][0], beta0)
+    beta0 = best[1].beta_per_s
     # Polish in β: a scan of the bracket of the neighbouring rays, narrowed N_POLISH times (C
     # along the best pairs is not smooth where the range's bound starts to bind).
     betas = grid.beta_per_s
     j = int(np.searchsorted(betas, beta0))
     lo, hi = math.log(betas[max(j - 1, 0)]), math.log(betas[min(j + 1, betas.size - 1)])
     for _ in range(N_POLISH if hi > lo else 0):
-        xs = np.linspace(lo, hi, 5)
-        for x in xs[1:-1]:
-            got = _ray_best(ray(model, math.exp(x), pts, grid.m_ref_kg, grid.span), grid, req,
-                            cost_plant, cost, filt)  # fmt: skip
-            if got is not None and got[0] < best[0][0]:
-                best = (got, math.exp(x))
+        xs = np.linspace(lo, hi, 5)[1:-1]
+        scan = [ray(model, math.exp(x), pts, grid.m_ref_kg, grid.span) for x in xs]
+        got = _best_on_rays(scan, grid, req, cost_plant, cost, filt)
+        if got is not None and got[0][0] < best[0][0]:
+            best = got
         step = (hi - lo) / 4.0
-        lo, hi = math.log(best[1]) - step, math.log(best[1]) + step
+        lo, hi = math.log(best[1].beta_per_s) - step, math.log(best[1].beta_per_s) + step
     _, m, b = best[0]
     for checks in range(1, MAX_CHECKS + 1):  # noqa: B007 (reported)
         pt = place("recommended", m, b, model, design, cost_plant, box)
@@ -286,8 +284,8 @@ def plot_design(
     ax=None,
     title: str = "",
 ):
-    """``ax`` (default a new figure's) with the margin [dB] filled, C as contour lines, the Pareto
-    set, the chosen pair and the sets."""
+    """ax (default a new figure's) with the margin [dB] filled, C as contours, the Pareto set,
+    the chosen pair and the sets; returns ax."""
     ax = axes_or_new(ax, (7.0, 5.2))
     g = design.grid  # the rays reach beyond the range's rectangle: the axes clip to it
     levels = np.arange(-20.0, 20.1, 2.0)
@@ -310,9 +308,8 @@ def plot_design(
         at = [(m_lab, float(b)) for b in b_lab[ok]]
         ax.clabel(cc, fontsize=6, fmt="C=%.2f", manual=at)
     if design.pareto.size:
-        pm = g.m[design.pareto[:, 0], design.pareto[:, 1]]
-        pb = g.b[design.pareto[:, 0], design.pareto[:, 1]]
-        ax.plot(pm, pb, ".", color="navy", ms=3, label="Pareto set (grid)")
+        i, j = design.pareto.T
+        ax.plot(g.m[i, j], g.b[i, j], ".", color="navy", ms=3, label="Pareto set (grid)")
     for p in sets:
         ax.plot(p.m_kg, p.b_N_s_per_m, "k*", ms=11)
         ax.annotate(f"{p.name} ({p.margin_db:.1f} dB, C={p.cost:.2f})", (p.m_kg, p.b_N_s_per_m),
@@ -327,8 +324,7 @@ def plot_design(
         )
     ax.set_xlim(*g.m_range_kg)
     ax.set_ylim(*g.b_range_N_s_per_m)
-    ax.set_xlabel("admittance mass m [kg]")
-    ax.set_ylabel("admittance damping b [N·s/m]")
+    label_pair_axes(ax)
     ax.set_title(title or "Design map: robustness vs parasitic cost C", fontsize=9)
     ax.legend(fontsize=7, loc="upper right")
     return ax
@@ -340,8 +336,7 @@ def plot_tradeoff(
     sets: Sequence[DesignPoint] = (),
     ax=None,
 ):
-    """The trade-off plane: C against the worst-case margin for every pair of the map, the
-    Pareto set, the front along the rays, the chosen pair and the sets. Returns the Axes."""
+    """C against the worst-case margin: the pairs, Pareto set, front, chosen pair and sets."""
     ax = axes_or_new(ax, (5.5, 4.5))
     inside = design.grid.inside & (design.margin_db > -CAP_DB)
     ax.plot(design.margin_db[inside], design.cost[inside], ".", color="0.8", ms=2, label="pairs")

@@ -4,6 +4,7 @@ compared and why the gain margin: docs/analysis.md, "Robustness"."""
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import enum
 import math
@@ -21,18 +22,10 @@ from cobot_drill.analysis.rays import (
     Ray,
     RayEngine,
     RayGrid,
-    ray,
     rays,
     set_margin_db,
     stable_sets,
 )
-
-__all__ = [
-    "BOX_GRID", "CAP_DB", "TIE_DB", "BoxPoint", "BoxSearch", "CandidateScore", "Metric", "Ray",
-    "RayEngine", "RayGrid", "UncertaintyBox", "WorstCase", "WorstCaseMap", "compare_candidates",
-    "margin_at", "ray", "rays", "search_box", "set_margin_db", "stable_sets", "worst_case",
-    "worst_case_map",
-]  # fmt: skip
 
 #: Two worst-case values closer than this [dB] count as equal (corners "are the worst").
 TIE_DB = 0.01
@@ -62,8 +55,8 @@ def _decay_rate(engine: RayEngine, m: float, b: float, p: BoxPoint) -> float:
 
 
 def _delay_margin(engine: RayEngine, m: float, b: float, p: BoxPoint, n_w: int = 1500) -> float:
-    """Smallest extra delay [ms] that destabilises: min over gain crossovers ω_c of
-    (∠L(jω_c) + π mod 2π)/ω_c; 0 where unstable, CAP_DB·1000 ms-free cap where |L| never is 1."""
+    """Smallest destabilising extra delay [ms]: min over crossovers ω_c of (∠L(jω_c) + π mod
+    2π)/ω_c; 0: unstable; 1000·CAP_DB where |L| never crosses 1."""
     if np.max(engine.poles(p, m, b).real) >= 0.0:
         return 0.0
     w_hi = 0.999 * math.pi / engine.sampling.dt_s if engine.sampling is not None else 2e4
@@ -75,7 +68,7 @@ def _delay_margin(engine: RayEngine, m: float, b: float, p: BoxPoint, n_w: int =
     lm = logmag(w)
     cross = np.flatnonzero(np.sign(lm[:-1]) != np.sign(lm[1:]))
     if cross.size == 0:
-        return 1e3 * CAP_DB  # no crossover in range: capped (60 s)
+        return 1e3 * CAP_DB  # no crossover in range: capped at CAP_DB s
     taus = []
     for i in cross:
         wc = scipy.optimize.brentq(lambda x: float(logmag(x)[0]), w[i], w[i + 1], xtol=1e-10)
@@ -104,10 +97,9 @@ def margin_at(engine: RayEngine, metric: Metric, m: float, b: float, p: BoxPoint
 # --- the worst case over the box -----------------------------------------------------------------
 @dataclasses.dataclass(frozen=True)
 class WorstCase:
-    """The worst (lowest) value of ``metric`` (unit ``metric.unit``) over the box for one pair.
-
-    ``location``: vertex, edge, face or interior; ``grid_value`` before the local search;
-    ``corners_*``: over the paper's 8 corners, ``corners_are_worst`` within :data:`TIE_DB`."""
+    """The lowest ``metric`` (unit metric.unit) over the box for one pair; ``location``: vertex,
+    edge, face or interior; ``grid_value`` before the local search; ``corners_*``: over the 8
+    corners, ``corners_are_worst`` within TIE_DB."""
 
     metric: Metric
     m_kg: float
@@ -148,8 +140,8 @@ def search_box(
     refine: bool = True,
     n_starts: int = 2,
 ) -> BoxSearch:
-    """Minimise ``fun`` over the box: the coarse ``grid``, then a bounded Nelder-Mead over the free
-    axes (normalised, k_eq logarithmic) from the ``n_starts`` lowest grid points, one cell wide."""
+    """Minimise fun over the box: the coarse grid, then a bounded Nelder-Mead over the free axes
+    (normalised, k_eq log) from the n_starts lowest grid points, one cell wide."""
     pts = box.grid(grid)
     vals = np.array([fun(p) for p in pts])
     order = np.argsort(vals, kind="stable")
@@ -198,13 +190,12 @@ def worst_case(
     m, b = (float(x) for x in check_pair(m, b))
     box = box or UncertaintyBox.from_bounds()
     engine = model if isinstance(model, RayEngine) else RayEngine(model)
-    seen: dict[tuple[float, float, float], float] = {}
+    seen: dict[BoxPoint, float] = {}
 
     def fun(p: BoxPoint) -> float:
-        key = engine.key(p)
-        if key not in seen:
-            seen[key] = margin_at(engine, metric, m, b, p)
-        return seen[key]
+        if p not in seen:
+            seen[p] = margin_at(engine, metric, m, b, p)
+        return seen[p]
 
     res = search_box(fun, box, grid, refine, n_starts)
     verts = box.vertices()
@@ -233,10 +224,7 @@ class WorstCaseMap:
     def worst_locations(self, box: UncertaintyBox) -> dict[str, int]:
         """How many pairs inside the rectangle have their worst case at a vertex, edge, ..."""
         where = [box.where(p) for p in self.points]
-        out: dict[str, int] = {}
-        for i in self.worst[self.grid.inside]:
-            out[where[i]] = out.get(where[i], 0) + 1
-        return out
+        return dict(collections.Counter(where[i] for i in self.worst[self.grid.inside]))
 
 
 def worst_case_map(
@@ -245,8 +233,7 @@ def worst_case_map(
     box: UncertaintyBox | None = None,
     box_grid: tuple[int, int, int] = BOX_GRID,
 ) -> WorstCaseMap:
-    """The worst-case margin at every pair of ``grid`` over the ``box_grid`` points, exact on each
-    ray (docs/analysis.md); :func:`worst_case` refines single pairs over the whole box."""
+    """The worst-case margin at every pair of grid over the box_grid points, exact per ray."""
     t0 = time.perf_counter()
     engine = model if isinstance(model, RayEngine) else RayEngine(model)
     box = box or UncertaintyBox.from_bounds()
@@ -287,8 +274,7 @@ def compare_candidates(
     metrics: Sequence[Metric] = tuple(Metric),
     box_grid: tuple[int, int, int] = BOX_GRID,
 ) -> tuple[CandidateScore, ...]:
-    """Score the candidates on the pairs m × b (docs/analysis.md): monotonicity in b, agreement
-    with robust stability, cost per pair."""
+    """Score the candidates on m × b: monotone in b, agreement with stability, cost per pair."""
     box = box or UncertaintyBox.from_bounds()
     engine = RayEngine(model)
     pts = box.grid(box_grid)
@@ -297,8 +283,7 @@ def compare_candidates(
     stable = np.ones((m_arr.size, b_arr.size), dtype=bool)
     for p in pts:
         for i, m in enumerate(m_arr):
-            s = engine.stable(p, m, b_arr / m, np.zeros((b_arr.size, 1)))[:, 0]
-            stable[i] &= s
+            stable[i] &= engine.stable(p, m, b_arr / m, np.zeros((b_arr.size, 1)))[:, 0]
     out = []
     for metric in metrics:
         t0 = time.perf_counter()

@@ -43,8 +43,8 @@ class Bounds:
     def outside(
         self, m_h: float, b_h: float, k_eq: float, k_h: float | None = None
     ) -> tuple[str, ...]:
-        """One phrase per bound that (m_h [kg], b_h [N*s/m], k_h [N/m] if known) and k_eq [N/m]
-        exceed, e.g. ``"k_eq = 40401 N/m > k_eq_max = 17000 N/m"``; empty when inside."""
+        """One phrase per bound that m_h [kg], b_h [N*s/m], k_eq [N/m] and k_h [N/m] (if known)
+        exceed ("k_eq = 40401 N/m > k_eq_max = 17000 N/m"); empty when inside."""
         out = []
         checks = [("m_h", m_h, "m_h_max", self.m_h_max, "kg"),
                   ("b_h", b_h, "b_h_max", self.b_h_max, "N*s/m"),
@@ -64,8 +64,7 @@ class BoundsWarning(UserWarning):
 
 
 def warn_beyond(what: str, phrases: tuple[str, ...], bounds_source: str) -> None:
-    """Warn (:class:`BoundsWarning`) that ``what`` exceeds ``bounds_source`` by ``phrases``, if
-    any."""
+    """Warn (BoundsWarning) that what exceeds bounds_source by phrases, if any."""
     if phrases:
         warnings.warn(
             f"{what} lies beyond the {bounds_source} ({'; '.join(phrases)}): allowed, but "
@@ -104,6 +103,7 @@ class CostSettings:
     weight_order: int = param(5, lo=1, hi=20)
 
     def __post_init__(self) -> None:
+        check_params(self)
         if self.f_max_hz <= self.f_min_hz:
             raise ConfigError(
                 f"f_max_hz = {self.f_max_hz!r} must be > f_min_hz = {self.f_min_hz!r} [Hz]"
@@ -112,10 +112,9 @@ class CostSettings:
 
 @dataclasses.dataclass(frozen=True)
 class Sampling:
-    """The sampled admittance loop (beyond the paper; docs/analysis.md "The sampled loop").
-
-    ``delay_samples``: extra delay in whole samples; ``sensor_lag_s``: how early before the
-    sample the force is measured (0: at it); the rest the controller's."""
+    """The sampled admittance loop (docs/analysis.md "The sampled loop"); ``delay_samples`` extra
+    whole samples, ``sensor_lag_s`` how early before the sample the force is measured (0: at it);
+    the rest the controller's."""
 
     fs_hz: float = param(500.0, lo=0.0, lo_open=True, hi=2000.0, unit="Hz")
     delay_samples: int = param(0, lo=0, hi=100)
@@ -126,17 +125,8 @@ class Sampling:
 
     def __post_init__(self) -> None:
         check_params(self)
-        if self.admittance_method not in ADMITTANCE_METHODS:
-            raise ConfigError(
-                f"admittance_method = {self.admittance_method!r} is not one of "
-                + ", ".join(ADMITTANCE_METHODS)
-            )
         if isinstance(self.delay_samples, bool) or not isinstance(self.delay_samples, int):
             raise ConfigError(f"delay_samples must be an integer >= 0, got {self.delay_samples!r}")
-        if self.delay_samples < 0:
-            raise ConfigError(f"delay_samples = {self.delay_samples} must be >= 0")
-        if not self.fs_hz > 0.0 or self.fs_hz == float("inf"):
-            raise ConfigError(f"fs_hz = {self.fs_hz!r} must be finite and > 0 [Hz]")
 
     @property
     def dt_s(self) -> float:
@@ -147,8 +137,7 @@ class Sampling:
     def of(
         cls, spec: ControllerSpec | None = None, delay_samples: int = 0, sensor_lag_s: float = 0.0
     ) -> Sampling:
-        """The sampled loop of ``spec`` (default controller.toml) with extra delay and sensor
-        lag."""
+        """The sampled loop of spec (default controller.toml), extra delay and sensor lag."""
         spec = spec or load_controller_spec()
         return cls(
             spec.admittance_rate_hz, delay_samples, spec.admittance_method, spec.reference_mode,
@@ -192,19 +181,16 @@ _TABLES = {"bounds": Bounds, "cost": CostSettings, "sampled": SampledSettings}
 def load_analysis_config(
     path: str | Path | None = None, controller: ControllerSpec | str | Path | None = None
 ) -> AnalysisConfig:
-    """The analysis settings of ``path`` (default ``scenarios/analysis.toml``) and ``controller``.
-
-    Missing tables take the paper's values; ConfigError: missing file, unknown table or key,
-    wrong type, value out of range."""
-    source = toml_source(path if path is not None else ANALYSIS_FILE)
-    data = load_toml(path if path is not None else ANALYSIS_FILE)
+    """The settings of path (default scenarios/analysis.toml) and controller; a missing table takes
+    the paper's values. ConfigError: missing file, unknown table or key, wrong type, range."""
+    path = path if path is not None else ANALYSIS_FILE
+    source, data = toml_source(path), load_toml(path)
     require_tables(data, source=source, allowed=tuple(_TABLES))
-    parts = {}
-    for name, cls in _TABLES.items():
-        if name in data:
-            if not isinstance(data[name], dict):
-                raise ConfigError(f"{source}: {name} must be a table")
-            parts[name] = from_table(cls, data[name], source=source, section=name)
+    parts = {
+        name: from_table(cls, data[name], source=source, section=name)
+        for name, cls in _TABLES.items()
+        if name in data
+    }
     if not isinstance(controller, ControllerSpec):
         controller = load_controller_spec(controller)
     return AnalysisConfig(**parts, controller=controller)

@@ -29,6 +29,7 @@ from cobot_drill.config import (
     require_tables,
     toml_source,
 )
+from cobot_drill.run.outputs import to_jsonable
 
 #: The trial's phases a ``"phase"`` schedule assigns a mode to, in order
 #: (:class:`cobot_drill.experiments.trial.TrialPhase` names, lower case).
@@ -59,10 +60,9 @@ class Mode:
 
 @dataclasses.dataclass(frozen=True)
 class Schedule:
-    """Modes and the rule switching them (docs/analysis.md): ``"force"`` (modes by rising force).
-
-    Up at ``force_up_N[i]``, back below ``force_down_N[i]`` (hysteresis) or ``"phase"``
-    (``phase_modes`` per phase of :data:`PHASES`); at most one switch per ``min_dwell_s``."""
+    """Modes and their rule (docs/analysis.md): ``"force"`` (up at ``force_up_N[i]``, down below
+    ``force_down_N[i]``: hysteresis) or ``"phase"`` (``phase_modes`` per :data:`PHASES`); at most
+    one switch per ``min_dwell_s``."""
 
     modes: tuple[Mode, ...] = ()
     rule: str = param("force", choices=RULES)
@@ -119,8 +119,8 @@ class Schedule:
         raise ScheduleError(f"no mode {name!r}; valid: {', '.join(m.name for m in self.modes)}")
 
     def next_mode(self, current: int, force_N: float, phase: str, since_switch_s: float) -> int:
-        """The mode index after one controller sample; ``force_N`` the filtered contact force's
-        magnitude, ``phase`` lower case."""
+        """The mode index after one sample; force_N the filtered force's magnitude, phase lower
+        case."""
         if since_switch_s < self.min_dwell_s:
             return current
         if self.rule == "force":
@@ -141,7 +141,7 @@ class Schedule:
 
 
 def load_schedule(path: str | Path) -> Schedule:
-    """The ``[schedule]`` table of a TOML file; ConfigError (file, table, key, range) or
+    """The [schedule] table of a TOML file; ConfigError (file, table, key, range) or
     ScheduleError (inconsistent thresholds, phases, names)."""
     source = toml_source(path)
     data = load_toml(path)
@@ -156,6 +156,12 @@ def _cayley(A: np.ndarray) -> np.ndarray:
     return np.linalg.solve(A + eye, A - eye)
 
 
+def _stable(A: np.ndarray, discrete: bool) -> bool:
+    """Every eigenvalue of A inside the unit circle (``discrete``) or the open left half plane."""
+    ev = np.linalg.eigvals(A)
+    return bool(np.max(np.abs(ev)) < 1.0 if discrete else np.max(ev.real) < 0.0)
+
+
 def rank_one(D: np.ndarray, rtol: float = 1e-8) -> bool:
     """Whether D has rank one (to ``rtol`` of its largest singular value)."""
     s = np.linalg.svd(D, compute_uv=False)
@@ -163,12 +169,10 @@ def rank_one(D: np.ndarray, rtol: float = 1e-8) -> bool:
 
 
 def common_lyapunov_rank_one(A1: np.ndarray, A2: np.ndarray, discrete: bool) -> tuple[bool, float]:
-    """(exists, most negative real eigenvalue of C_1 C_2 relative to its spectrum, 0 if none):
-    the exact common-Lyapunov test for stable A1, A2 differing by rank one (docs "Switching", 2)."""
-    for A in (A1, A2):
-        ev = np.linalg.eigvals(A)
-        if (np.max(np.abs(ev)) >= 1.0) if discrete else (np.max(ev.real) >= 0.0):
-            raise ScheduleError("the common-Lyapunov test needs two stable modes")
+    """(exists, most negative real eigenvalue of C1 C2 relative to its spectrum, 0 if none): the
+    exact test for stable A1, A2 differing by rank one (docs "Switching", 2); ScheduleError else."""
+    if not (_stable(A1, discrete) and _stable(A2, discrete)):
+        raise ScheduleError("the common-Lyapunov test needs two stable modes")
     if not rank_one(A1 - A2):
         raise ScheduleError("the modes' matrices differ by more than rank one")
     C1, C2 = (_cayley(A1), _cayley(A2)) if discrete else (A1, A2)
@@ -180,15 +184,14 @@ def common_lyapunov_rank_one(A1: np.ndarray, A2: np.ndarray, discrete: bool) -> 
 
 
 def _balance(mats: list[np.ndarray]) -> list[np.ndarray]:
-    """One diagonal similarity for all modes (the switched system is unchanged), balancing the
-    first mode's matrix: the per-mode Lyapunov functions are then better conditioned."""
+    """One diagonal similarity for all modes, balancing the first (better conditioned P_i)."""
     _, (scale, _) = scipy.linalg.matrix_balance(mats[0], permute=False, separate=True)
     return [(A * scale[None, :]) / scale[:, None] for A in mats]
 
 
 def dwell_time_s(mats: list[np.ndarray], discrete: bool, dt_s: float = 0.0) -> float:
-    """A dwell time [s] stabilising switching among ``mats`` (docs "Switching", 3): N·dt_s with N >
-    ln μ/(−2 ln r), or ln μ/(2σ); inf if a mode is unstable or above :data:`MAX_DWELL_S`."""
+    """A stabilising dwell time [s] (docs "Switching", 3): N·dt_s with N > ln μ/(−2 ln r), or
+    ln μ/(2σ); inf if a mode is unstable or above MAX_DWELL_S."""
     mats = _balance([np.asarray(A, dtype=float) for A in mats])
     n = mats[0].shape[0]
     Ps, rates = [], []
@@ -253,8 +256,7 @@ class PointCheck:
 
     def to_dict(self) -> dict:
         return {"point": self.point.to_dict(), "common_lyapunov": self.common_lyapunov,
-                "dwell_required_s": None if math.isinf(self.dwell_required_s)
-                else self.dwell_required_s}  # fmt: skip
+                "dwell_required_s": to_jsonable(self.dwell_required_s)}  # fmt: skip
 
 
 @dataclasses.dataclass(frozen=True)
@@ -273,8 +275,8 @@ class SwitchingVerdict:
         return {"accepted": self.accepted, "reasons": list(self.reasons),
                 "modes": [m.to_dict() for m in self.modes],
                 "points": [p.to_dict() for p in self.points],
-                "dwell_required_s": None if math.isinf(self.dwell_required_s)
-                else self.dwell_required_s, "discrete": self.discrete}  # fmt: skip
+                "dwell_required_s": to_jsonable(self.dwell_required_s),
+                "discrete": self.discrete}  # fmt: skip
 
 
 def mode_matrices(engine: RayEngine, schedule: Schedule, p: BoxPoint) -> list[np.ndarray]:
@@ -289,8 +291,7 @@ def check_schedule(
     box_grid: tuple[int, int, int] = BOX_GRID,
     refine: bool = True,
 ) -> SwitchingVerdict:
-    """The stability argument (docs/analysis.md) for ``schedule`` on the loop model of
-    ``engine`` (continuous or sampled as the model is), over the box's grid points."""
+    """The stability argument (docs/analysis.md) for schedule over the box's grid points."""
     box = box or UncertaintyBox.from_bounds()
     discrete = engine.sampling is not None
     dt = engine.sampling.dt_s if discrete else 0.0
@@ -312,10 +313,7 @@ def check_schedule(
         for p in box.grid(box_grid):
             mats = mode_matrices(engine, schedule, p)
             cql = None
-            stable = all(
-                (np.max(np.abs(np.linalg.eigvals(A))) < 1.0) if discrete
-                else (np.max(np.linalg.eigvals(A).real) < 0.0) for A in mats
-            )  # fmt: skip
+            stable = all(_stable(A, discrete) for A in mats)
             if stable and len(mats) == 2:
                 cql, _ = common_lyapunov_rank_one(mats[0], mats[1], discrete)
             dwell = 0.0 if cql else (dwell_time_s(mats, discrete, dt) if stable else math.inf)

@@ -50,8 +50,7 @@ def parasitic_cost(
     cost: CostSettings | None = None,
     filt: FilterSettings | None = None,
 ) -> np.ndarray:
-    """C = Σ W log10|ΔZ| / Σ W [log10(N*s/m)] (paper eq. parasiticcost over Σ W: independent of
-    the grid's size), shape broadcast(m, b)."""
+    """C = Σ W log10|ΔZ| / Σ W [log10(N*s/m)] (paper eq. parasiticcost), broadcast(m, b)."""
     f = cost_frequencies_hz(cost)
     wts = cost_weights(f, cost)
     return np.log10(parasitic_impedance(plant, m, b, f, filt)) @ (wts / wts.sum())
@@ -78,13 +77,8 @@ def transparency_map(
     """The cost map on the grid of ``stability``, and the allowable map (cost where robust)."""
     mm, bb = np.meshgrid(stability.m, stability.b, indexing="ij")
     c = parasitic_cost(plant, mm, bb, cost, filt)
-    return TransparencyMap(
-        m=stability.m,
-        b=stability.b,
-        cost=c,
-        allowable=np.where(stability.robust, c, np.nan),
-        k_eq=stability.k_eq,
-    )
+    allowable = np.where(stability.robust, c, np.nan)
+    return TransparencyMap(stability.m, stability.b, c, allowable, stability.k_eq)
 
 
 def cost_map(

@@ -4,22 +4,25 @@ holes, a grid of start poses). docs/analysis.md, "The task's workspace"."""
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
 
+from cobot_drill.analysis.figures import label_pair_axes
 from cobot_drill.analysis.loop import Corner
 from cobot_drill.analysis.models import LoopModel
 from cobot_drill.analysis.plant import Plant, combine_joints
 from cobot_drill.analysis.settings import Bounds
-from cobot_drill.analysis.stability import corners_from_bounds
+from cobot_drill.analysis.stability import corners_from_bounds, lowest_stable_on_grid
 from cobot_drill.constants import DRIVE_DISTANCE_M
 from cobot_drill.control.joint_dynamics import JointDynamics
 from cobot_drill.errors import KinematicsError
 from cobot_drill.model.kinematics import Kinematics
 from cobot_drill.model.robot import RobotModel
+from cobot_drill.run.outputs import to_jsonable
 
 #: The board's hole locations along base y [m] (drilling_scene.xml).
 HOLE_Y_M = (-0.15, -0.05, 0.05, 0.15)
@@ -35,8 +38,7 @@ LIMIT_MARGIN_RAD = 0.1
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class TaskPose:
-    """One pose: ``kind`` "drive", "hole" or "grid"; ``offset_m`` the tip's offset from θ_nom in
-    base axes."""
+    """One pose: kind "drive", "hole" or "grid"; offset_m the tip's from θ_nom (base axes)."""
 
     label: str
     kind: str
@@ -47,21 +49,17 @@ class TaskPose:
 def _offsets() -> list[tuple[str, str, tuple[float, float, float]]]:
     out = [("drive", f"drive {1000 * dx:+.0f} mm", (dx, 0.0, 0.0)) for dx in DRIVE_DX_M]
     out += [("hole", f"hole y={y:+.2f}", (0.0, y, 0.0)) for y in HOLE_Y_M]
-    for dx in GRID_DX_M:
-        for dy in GRID_DY_M:
-            for dz in GRID_DZ_M:
-                if dy == 0.0 and dz == 0.0:
-                    continue  # on the drive path
-                out.append(("grid", f"grid dx={1000 * dx:+.0f} dy={1000 * dy:+.0f} "
-                            f"dz={1000 * dz:+.0f} mm", (dx, dy, dz)))  # fmt: skip
+    for dx, dy, dz in itertools.product(GRID_DX_M, GRID_DY_M, GRID_DZ_M):
+        if dy != 0.0 or dz != 0.0:  # dy = dz = 0: on the drive path
+            label = f"grid dx={1000 * dx:+.0f} dy={1000 * dy:+.0f} dz={1000 * dz:+.0f} mm"
+            out.append(("grid", label, (dx, dy, dz)))
     return out
 
 
 def task_poses(
     robot: RobotModel, offsets: Sequence[tuple[str, str, tuple[float, float, float]]] | None = None
 ) -> tuple[list[TaskPose], list[tuple[str, str]]]:
-    """(poses, dropped (label, reason)) by IK from θ_nom, tool orientation held
-    (docs/analysis.md)."""
+    """(poses, dropped (label, reason)) by IK from θ_nom, tool orientation held."""
     kin = Kinematics(robot)
     p_nom, R = kin.fk(robot.q_nom, robot.tcp_site)
     poses, dropped = [], []
@@ -104,12 +102,9 @@ def pose_terms(robot: RobotModel, dynamics: JointDynamics, q: np.ndarray) -> Pos
     G = Plant(num=num, den=den, source=f"{robot.name}: configured T_i", joints=joints, k=k,
               site=robot.tcp_site)  # fmt: skip
     mg = G.margins()
+    w_c = float(2 * math.pi * mg.gain_crossover_hz)
     return PoseTerms(
-        tuple(map(float, k_tip)),
-        tuple(map(float, k_ref)),
-        G,
-        float(mg.phase_margin_deg),
-        float(2 * math.pi * mg.gain_crossover_hz),
+        tuple(map(float, k_tip)), tuple(map(float, k_ref)), G, float(mg.phase_margin_deg), w_c
     )
 
 
@@ -134,13 +129,12 @@ class WorkspaceMap:
 
     def b_min_everywhere(self) -> np.ndarray:
         """(n_m,) the lowest b of the grid robustly stable at every pose (NaN: none)."""
-        ok = self.robust_everywhere
-        return np.array([self.b_grid[np.argmax(r)] if r.any() else np.nan for r in ok])
+        return lowest_stable_on_grid(self.robust_everywhere, self.b_grid)
 
     def b_min_over_task(self) -> np.ndarray:
-        """(n_mass,) the lowest b robustly stable at every pose at each of ``masses``
-        [N·s/m]: the largest per-pose b_min (exact, not the grid's; NaN: none at some pose)."""
-        return np.array([np.nan if np.any(np.isnan(c)) else float(np.max(c)) for c in self.b_min.T])
+        """(n_mass,) the lowest b [N·s/m] robustly stable at every pose at each of ``masses``: the
+        largest per-pose b_min (exact, not the grid's; NaN: none at some pose)."""
+        return np.max(self.b_min, axis=0)
 
     def worst_pose(self, mass_index: int) -> TaskPose:
         """The pose with the highest b_min at ``masses[mass_index]`` (the least favourable)."""
@@ -148,7 +142,9 @@ class WorkspaceMap:
         return self.poses[int(np.argmax(col))]
 
     def to_dict(self) -> dict:
-        ok = self.robust_everywhere
+        def by_mass(b_min: np.ndarray) -> dict[str, float | None]:
+            return dict(zip((f"{m:g}" for m in self.masses), to_jsonable(b_min), strict=True))
+
         return {
             "k_eq_N_per_m": list(self.k_eq),
             "masses_kg": self.masses.tolist(),
@@ -157,22 +153,13 @@ class WorkspaceMap:
                        "k_paper_ref": list(t.k_paper),
                        "G_tip": {"num": list(t.G_tip.num), "den": list(t.G_tip.den)},
                        "phase_margin_deg": t.phase_margin_deg,
-                       "crossover_rad_s": t.crossover_rad_s,
-                       "robust_b_min_N_s_per_m": {f"{m:g}": _num(b) for m, b
-                                                  in zip(self.masses, bm, strict=True)}}
+                       "crossover_rad_s": t.crossover_rad_s, "robust_b_min_N_s_per_m": by_mass(bm)}
                       for p, t, bm in zip(self.poses, self.terms, self.b_min, strict=True)],
             "grid": {"m_kg": self.m_grid.tolist(), "b_N_s_per_m": self.b_grid.tolist()},
-            "robust_at_every_pose": ok.tolist(),
-            "robust_b_min_at_every_pose_N_s_per_m": [
-                _num(b) for b in self.b_min_everywhere()],
-            "robust_b_min_over_task_N_s_per_m": {
-                f"{m:g}": _num(b) for m, b in zip(self.masses, self.b_min_over_task(),
-                                                  strict=True)},
+            "robust_at_every_pose": self.robust_everywhere.tolist(),
+            "robust_b_min_at_every_pose_N_s_per_m": to_jsonable(self.b_min_everywhere()),
+            "robust_b_min_over_task_N_s_per_m": by_mass(self.b_min_over_task()),
         }  # fmt: skip
-
-
-def _num(x: float) -> float | None:
-    return None if not math.isfinite(float(x)) else float(x)
 
 
 def robust_corners(bounds: Bounds | None = None) -> tuple[tuple[Corner, ...], tuple[float, ...]]:
@@ -191,8 +178,8 @@ def workspace_map(
     bounds: Bounds | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> WorkspaceMap:
-    """The robust region over the task (docs/analysis.md); ``loop_at(pose, k_eq)`` the loop model of
-    the robot as simulated; ``bounds`` default the paper's."""
+    """The robust region over the task (docs/analysis.md); ``loop_at(pose, k_eq)`` the robot's loop
+    model as simulated; ``bounds`` default the paper's."""
     corners, k_eqs = robust_corners(bounds)
     m_grid = np.linspace(2.0, 60.0, 30) if m_grid is None else np.asarray(m_grid, dtype=float)
     b_grid = np.geomspace(20.0, 5000.0, 60) if b_grid is None else np.asarray(b_grid)
@@ -205,11 +192,8 @@ def workspace_map(
             for c in corners:
                 robust[i] &= _stable_grid(lm, m_grid, b_grid, c, k)
         for j, m in enumerate(masses):
-            vals = []
-            for k, lm in loops.items():
-                v = lm.lowest_stable_b(float(m), corners, k)
-                vals.append(np.nan if v is None else v)
-            b_min[i, j] = np.nan if np.any(np.isnan(vals)) else max(vals)
+            vals = [lm.lowest_stable_b(float(m), corners, k) for k, lm in loops.items()]
+            b_min[i, j] = np.nan if None in vals else max(vals)
         if progress is not None:
             progress(f"{i + 1}/{len(poses)} poses: {pose.label}")
     return WorkspaceMap(tuple(poses), tuple(terms), masses, b_min, m_grid, b_grid, robust,
@@ -232,16 +216,14 @@ def robust_at_poses(
     b: float,
     bounds: Bounds | None = None,
 ) -> list[bool]:
-    """Whether (m [kg], b [N·s/m]) is robustly stable at each pose (every corner of the
-    bounds and both k_eq bounds; ``loop_at`` as for :func:`workspace_map`)."""
+    """Whether (m [kg], b [N·s/m]) is robustly stable at each pose (corners × k_eq bounds)."""
     corners, k_eqs = robust_corners(bounds)
     return [all(loop_at(p, k).stable(float(m), float(b), c, k) for k in k_eqs for c in corners)
             for p in poses]  # fmt: skip
 
 
 def plot_workspace(wmap: WorkspaceMap, path, title: str) -> None:
-    """k_i per pose, the per-pose robust b_min, and the robust region over the task (the
-    pairs robustly stable at every pose shaded, each pose's boundary in grey)."""
+    """k_i per pose, the per-pose robust b_min, the robust region over the task."""
     fig = Figure(figsize=(16, 4.6))
     a1, a2, a3 = fig.subplots(1, 3)
     idx = np.arange(len(wmap.poses))
@@ -282,8 +264,7 @@ def plot_workspace(wmap: WorkspaceMap, path, title: str) -> None:
         a3.contourf(mm, bb, every.astype(float), levels=[0.5, 1.5], colors=["tab:green"],
                     alpha=0.35)  # fmt: skip
     a3.set_yscale("log")
-    a3.set_xlabel("admittance mass m [kg]")
-    a3.set_ylabel("admittance damping b [N·s/m]")
+    label_pair_axes(a3)
     a3.set_title("green: robustly stable at every pose (grey: each pose's boundary)", fontsize=8)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
@@ -292,6 +273,7 @@ def plot_workspace(wmap: WorkspaceMap, path, title: str) -> None:
 
 def _stable_grid(model: LoopModel, m: np.ndarray, b: np.ndarray, corner: Corner,
                  k_eq: float) -> np.ndarray:  # fmt: skip
+    """The model's stable_grid, or per point for a LoopModel without one (the Protocol's three)."""
     grid = getattr(model, "stable_grid", None)
     if grid is not None:
         return grid(m, b, corner, k_eq)
