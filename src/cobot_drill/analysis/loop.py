@@ -57,14 +57,21 @@ def check_pair(m: np.ndarray | float, b: np.ndarray | float) -> tuple[np.ndarray
 
 
 def first_stable_b(
-    ok: Callable[[float], bool], b_max: float = 5000.0, n: int = 200, tol: float = 1e-3
-) -> float | None:
-    """The lowest b [N·s/m] where ``ok(b)``: the first of ``n`` values over (0, b_max], then a
-    bisection to ``tol`` below it; None if none is (the loop models' boundary search)."""
+    ok: Callable[[float], bool], b_max: float = 5000.0, n: int = 200, tol: float = 1e-3,
+    scan: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> float | None:  # fmt: skip
+    """The lowest b [N·s/m] where ``ok(b)``: the first of ``n`` values over (0, b_max] (``scan``: ok
+    of all at once, then b = tol below the first), a bisection to ``tol`` below it; None if none."""
     bs = np.linspace(b_max / n, b_max, n)
-    i = next((k for k, bv in enumerate(bs) if ok(float(bv))), None)
+    if scan is None:
+        i = next((k for k, bv in enumerate(bs) if ok(float(bv))), None)
+    else:
+        st = scan(bs)
+        i = int(np.argmax(st)) if st.any() else None
     if i is None:
         return None
+    if i == 0 and scan is not None and ok(tol):
+        return float(tol)
     lo, hi = (0.0, float(bs[0])) if i == 0 else (float(bs[i - 1]), float(bs[i]))
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
@@ -120,25 +127,6 @@ class LoopTerms:
             if not c0 > 0:
                 raise AnalysisError(f"compliance C(0) = {c0:.3g} m/N must be > 0")
             object.__setattr__(self, "compliance", (tuple(num.tolist()), tuple(den.tolist())))
-
-    def environment(self, corner: Corner) -> Corner:
-        """The corner with the environment's mass added to m_eq."""
-        if not self.m_env_kg:
-            return corner
-        return Corner(corner.m_eq + self.m_env_kg, corner.b_eq)
-
-    def k_eq_effective(self, k_eq: float) -> float:
-        """k_eq with the contact's stiffness in series [N/m]."""
-        k_c = self.contact_stiffness_n_per_m
-        return k_eq if math.isinf(k_c) else k_eq * k_c / (k_eq + k_c)
-
-    def arm_factors(self, corner: Corner, k_eq: float) -> tuple[np.ndarray, np.ndarray]:
-        """(d_C, d_C + n_C P): X = G d_C/(d_C + n_C P) X_ref."""
-        if self.compliance is None:
-            return np.ones(1), np.ones(1)
-        n_c, d_c = (np.asarray(p, dtype=float) for p in self.compliance)
-        P = np.array([corner.m_eq, corner.b_eq, k_eq])
-        return d_c, np.polyadd(d_c, np.polymul(n_c, P))
 
 
 NO_TERMS = LoopTerms()
@@ -293,21 +281,20 @@ class Loop:
                 f"fc_hz = {f.fc_hz} must be below the Nyquist frequency {s.fs_hz / 2} Hz"
             )
 
-    @property
-    def k_eff(self) -> float:
-        """k_eq with the contact in series [N/m]."""
-        return self.terms.k_eq_effective(self.k_eq)  # type: ignore[union-attr]
-
-    @property
-    def corner_eff(self) -> Corner:
-        """The corner with the environment's mass added to m_eq."""
-        return self.terms.environment(self.corner)  # type: ignore[union-attr]
-
     def _arm(self) -> tuple[np.ndarray, np.ndarray, list[float]]:
-        """(d_C, d_C + n_C P, sensed impedance [m_eq + m_tool, b_eq, k_eq])."""
-        c, k = self.corner_eff, self.k_eff
-        d_c, a_c = self.terms.arm_factors(c, k)  # type: ignore[union-attr]
-        return d_c, a_c, [c.m_eq + self.terms.m_tool_kg, c.b_eq, k]  # type: ignore[union-attr]
+        """(d_C, d_C + n_C P, sensed [m_eq + m_env + m_tool, b_eq, k_eq ⊕ contact]): X = G d_C/(d_C
+        + n_C P) X_ref, P = (m_eq + m_env) s² + b_eq s + k_eq (the contact in series)."""
+        t = self.terms
+        assert t is not None
+        k_c = t.contact_stiffness_n_per_m
+        k = self.k_eq if math.isinf(k_c) else self.k_eq * k_c / (self.k_eq + k_c)
+        m_eq = self.corner.m_eq + t.m_env_kg
+        if t.compliance is None:
+            d_c = a_c = np.ones(1)
+        else:
+            n_c, d_c = (np.asarray(p, dtype=float) for p in t.compliance)
+            a_c = np.polyadd(d_c, np.polymul(n_c, [m_eq, self.corner.b_eq, k]))
+        return d_c, a_c, [m_eq + t.m_tool_kg, self.corner.b_eq, k]
 
     def force_path(self) -> tuple[np.ndarray, np.ndarray]:
         """Z_c(s) = (m_eq' s² + b_eq s + k_eq)·G'(s), (num, den): reference → −sensed force."""
@@ -480,27 +467,10 @@ class ScalarLoop:
             raise AnalysisError("corners must hold at least one (m_eq, b_eq) corner")
         polys = [self.at(c, k_eq).charpoly for c in corners]
 
-        def ok(bv: np.ndarray) -> np.ndarray:
+        def scan(bv: np.ndarray) -> np.ndarray:
             out = np.ones(np.shape(bv), dtype=bool)
             for p in polys:
                 out &= p.stable(np.full(np.shape(bv), float(m)), bv)
             return out
 
-        bs = np.linspace(b_max / n, b_max, n)
-        st = ok(bs)
-        if not st.any():
-            return None
-        i = int(np.argmax(st))
-        if i == 0:
-            lo, hi = 0.0, float(bs[0])
-            if bool(ok(np.array([tol]))[0]):
-                return float(tol)
-        else:
-            lo, hi = float(bs[i - 1]), float(bs[i])
-        while hi - lo > tol:
-            mid = 0.5 * (lo + hi)
-            if bool(ok(np.array([mid]))[0]):
-                hi = mid
-            else:
-                lo = mid
-        return hi
+        return first_stable_b(lambda bv: bool(scan(np.array([bv]))[0]), b_max, n, tol, scan)
