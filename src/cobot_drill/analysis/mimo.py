@@ -72,6 +72,23 @@ class _JacobianTerms:
         """k_i = J[row, i] J†[i, col] of entry (row, col) (the paper's k_i: (0, 0))."""
         return self.J[row] * self.J_pinv[:, col]
 
+    def ss(self, diagonal_only: bool = False) -> control.StateSpace:
+        """K = J T J† (6×6 StateSpace; T the joints' ``_joint_ss``); ``diagonal_only``: its
+        off-diagonal entries dropped (the coupling's share)."""
+        return self._k(range(6), diagonal_only)
+
+    def translational(self, diagonal_only: bool = False) -> control.StateSpace:
+        """The 3×3 block v_ref (linear) → v (linear) of K, orientation references zero."""
+        return self._k(range(3), diagonal_only)
+
+    def _k(self, rows: Sequence[int], diagonal_only: bool) -> control.StateSpace:
+        t, Jp, J = self._joint_ss, self.J_pinv, self.J  # type: ignore[attr-defined]
+        blocks = [[r] for r in rows] if diagonal_only else [list(rows)]
+        parts = [
+            control.ss(t.A, t.B @ Jp[:, r], J[r] @ t.C, J[r] @ t.D @ Jp[:, r], t.dt) for r in blocks
+        ]
+        return control.append(*parts) if diagonal_only else parts[0]
+
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class CartesianPlant(_JacobianTerms):
@@ -97,28 +114,6 @@ class CartesianPlant(_JacobianTerms):
     @functools.cached_property
     def _joint_ss(self) -> control.StateSpace:
         return control.append(*(control.ss(lti.tf(*self.joints[j])) for j in sorted(self.joints)))
-
-    def ss(self, diagonal_only: bool = False) -> control.StateSpace:
-        """K as a 6×6 python-control StateSpace (2n states); ``diagonal_only``: its off-diagonal
-        entries dropped (the coupling's share)."""
-        t = self._joint_ss
-        if not diagonal_only:
-            return control.ss(t.A, t.B @ self.J_pinv, self.J @ t.C, self.J @ t.D @ self.J_pinv)
-        return self._diagonal(range(6))
-
-    def translational(self, diagonal_only: bool = False) -> control.StateSpace:
-        """The 3×3 block v_ref (linear) → v (linear) of K, orientation references zero."""
-        t = self._joint_ss
-        if diagonal_only:
-            return self._diagonal(range(3))
-        Jp = self.J_pinv[:, :3]
-        return control.ss(t.A, t.B @ Jp, self.J[:3] @ t.C, self.J[:3] @ t.D @ Jp)
-
-    def _diagonal(self, rows: Sequence[int]) -> control.StateSpace:
-        t = self._joint_ss
-        return control.append(*(control.ss(t.A, t.B @ self.J_pinv[:, [r]], self.J[[r]] @ t.C,
-                                           self.J[[r]] @ t.D @ self.J_pinv[:, [r]])
-                                for r in rows))  # fmt: skip
 
     def freqresp(self, f_hz: np.ndarray | float) -> np.ndarray:
         """K(j2πf), shape (..., 6, 6), from each T_i's response (:func:`lti.freqresp`)."""
@@ -498,23 +493,6 @@ class PhysicalCartesianPlant(_JacobianTerms):
     def joint_ss(self) -> control.StateSpace:
         """T(z) (n×n), sampled at the JPC's tick, as a python-control StateSpace."""
         return self._joint_ss
-
-    def ss(self, diagonal_only: bool = False) -> control.StateSpace:
-        """K = J T J† (6×6, sampled at the JPC's tick); ``diagonal_only``: its diagonal
-        entries alone."""
-        return self._k(range(6), diagonal_only)
-
-    def translational(self, diagonal_only: bool = False) -> control.StateSpace:
-        """The 3×3 block v_ref (linear) → v (linear) of K."""
-        return self._k(range(3), diagonal_only)
-
-    def _k(self, rows: Sequence[int], diagonal_only: bool) -> control.StateSpace:
-        t, r = self._joint_ss, list(rows)
-        if not diagonal_only:
-            return control.ss(t.A, t.B @ self.J_pinv[:, r], self.J[r] @ t.C,
-                              np.zeros((len(r), len(r))), t.dt)  # fmt: skip
-        return control.append(*(control.ss(t.A, t.B @ self.J_pinv[:, [i]], self.J[[i]] @ t.C,
-                                           np.zeros((1, 1)), t.dt) for i in r))  # fmt: skip
 
     def freqresp(self, f_hz: np.ndarray | float) -> np.ndarray:
         """K(e^{j2πf T}), shape (..., 6, 6) (T the JPC's tick)."""
