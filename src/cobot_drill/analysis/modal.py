@@ -26,6 +26,10 @@ _SE_FLOOR_REL = 1e-8  # SE floor relative to |s| = sqrt(σ² + ω²): the solver
 _EXP_CLIP = 300.0  # |σ τ| clip in the basis: e^300 squared and summed stays finite
 _MAX_REFITS = 5  # joint fits, each after removing degenerate modes
 _MIN_SAMPLES = 32
+_PENCIL_FS_HZ = 100.0  # the pencil's rate (never below 4 × band_hz[1])
+_REL_ENERGY = 1e-3  # modes refined jointly: at least this share of the dominant's energy
+_NOISE_FACTOR = 5.0  # pencil order: singular values above this × their median
+_DETECT_THRESHOLD = 50.0  # the dominant mode must explain this many noise variances
 
 
 class ModalError(CobotDrillError, ValueError):
@@ -138,9 +142,9 @@ def _poly_basis(tau: np.ndarray, half: float, trend_order: int) -> np.ndarray:
     return np.vander(tau / half, trend_order + 1, increasing=True)
 
 
-def _lowpass(y: np.ndarray, fs: float, band_hi: float, pencil_fs_hz: float):
+def _lowpass(y: np.ndarray, fs: float, band_hi: float):
     """Zero-phase low-pass for decimation by q: (y_lp, q, edge samples to drop at each end)."""
-    q = max(1, int(fs // max(pencil_fs_hz, 4.0 * band_hi)))
+    q = max(1, int(fs // max(_PENCIL_FS_HZ, 4.0 * band_hi)))
     if q == 1:
         return y, 1, 0
     sos = signal.butter(8, 0.8 / q, output="sos")
@@ -149,7 +153,7 @@ def _lowpass(y: np.ndarray, fs: float, band_hi: float, pencil_fs_hz: float):
     return signal.sosfiltfilt(sos, y), q, edge
 
 
-def _pencil(x_lp, fs, q, order, max_order, noise_factor, trend_order):
+def _pencil(x_lp, fs, q, order, max_order, trend_order):
     """Poles s = f_dec ln z [1/s] of the detrended, decimated signal; and the order used."""
     n = x_lp.size
     tau = np.arange(n) / fs - (n - 1) / (2.0 * fs)
@@ -167,7 +171,7 @@ def _pencil(x_lp, fs, q, order, max_order, noise_factor, trend_order):
     r = np.linalg.qr(H, mode="r")[: L + 1]
     _, s_val, vt = np.linalg.svd(r, full_matrices=False)
     if order is None:
-        thr = max(_PENCIL_RTOL * s_val[0], noise_factor * float(np.median(s_val)))
+        thr = max(_PENCIL_RTOL * s_val[0], _NOISE_FACTOR * float(np.median(s_val)))
         k = min(int(np.count_nonzero(s_val > thr)), max_order, L - 1)
     elif order > L - 1:
         raise ModalError(f"order must be None or an integer in [2, {L - 1}] here, got {order}")
@@ -443,12 +447,8 @@ def estimate_mode(
     confidence: float = 0.95,
     trend_order: int = 1,
     min_periods: float = 3.0,
-    pencil_fs_hz: float = 100.0,
     max_modes: int = 6,
-    rel_energy: float = 1e-3,
-    noise_factor: float = 5.0,
     n_blocks: int = 8,
-    detect_threshold: float = 50.0,
 ) -> ModeEstimate:
     """The dominant mode of ``y`` (1-D, at ``fs_hz``) in ``band_hz``, with intervals.
 
@@ -465,16 +465,8 @@ def estimate_mode(
     conf = _real("confidence", confidence, "in (0, 1)", lambda v: 0.0 < v < 1.0)
     trend_order = _integer("trend_order", trend_order, 0, 3)
     min_periods = _real("min_periods", min_periods, "in [1, 100]", lambda v: 1.0 <= v <= 100.0)
-    pencil_fs_hz = _real(
-        "pencil_fs_hz", pencil_fs_hz, "a finite number > 0 [Hz]", lambda v: 0 < v < math.inf
-    )
     max_modes = _integer("max_modes", max_modes, 1, 50)
-    rel_energy = _real("rel_energy", rel_energy, "in [0, 1]", lambda v: 0.0 <= v <= 1.0)
-    noise_factor = _real("noise_factor", noise_factor, "a number >= 1", lambda v: 1.0 <= v < 1e300)
     n_blocks = _integer("n_blocks", n_blocks, 3, 1000)
-    detect_threshold = _real(
-        "detect_threshold", detect_threshold, "a number >= 0", lambda v: 0.0 <= v < math.inf
-    )
     n = arr.size
     n_min = max(_MIN_SAMPLES, math.ceil(min_periods * fs / band[1]))
     if n < n_min:
@@ -484,11 +476,9 @@ def estimate_mode(
         )
 
     # 1. Initial poles: pencil on the low-passed signal without the filter's edge transients.
-    y_lp, q, edge = _lowpass(arr, fs, band[1], pencil_fs_hz)
+    y_lp, q, edge = _lowpass(arr, fs, band[1])
     max_order = 2 * (2 * max_modes + 2)
-    s_all, k_used, fd = _pencil(
-        y_lp[edge : n - edge], fs, q, order, max_order, noise_factor, trend_order
-    )
+    s_all, k_used, fd = _pencil(y_lp[edge : n - edge], fs, q, order, max_order, trend_order)
     span_full = (n - 1) / fs
     osc, real = _split_poles(s_all, fd, span_full)
     osc, real, _ = _prune(osc, real, np.ones(len(osc) + len(real)), 0.0, span_full, fs)
@@ -516,10 +506,10 @@ def estimate_mode(
     n_o = len(osc)
     e_dom = energy[i_dom]
     o_rank = [i for i in np.argsort(-energy[:n_o]) if i != i_dom]
-    osc_sel = [osc[i_dom]] + [osc[i] for i in o_rank if energy[i] >= rel_energy * e_dom]
+    osc_sel = [osc[i_dom]] + [osc[i] for i in o_rank if energy[i] >= _REL_ENERGY * e_dom]
     osc_sel = osc_sel[:max_modes]
     r_rank = np.argsort(-energy[n_o:])
-    real_sel = [real[i] for i in r_rank if energy[n_o + i] >= rel_energy * e_dom][:max_modes]
+    real_sel = [real[i] for i in r_rank if energy[n_o + i] >= _REL_ENERGY * e_dom][:max_modes]
 
     # 3. Window: a whole number of dominant periods, dropping the low-energy end.
     n_win = min(n, round(math.floor(periods + 1e-9) * fs / f_dom) + 1)
@@ -569,10 +559,10 @@ def estimate_mode(
     dof = max(n_win - B.shape[1] - theta.size, 1)
     noise = rss / dof * max(float(np.max(unc.hac_over_white)), 1.0)
     detect = (float(e_without @ e_without) - rss) / noise if noise > 0.0 else math.inf
-    if detect < detect_threshold:
+    if detect < _DETECT_THRESHOLD:
         raise NoModeError(
             f"no oscillatory mode found: the best {f_hz:.3g} Hz mode explains only "
-            f"{detect:.1f} noise variances (detect_threshold = {detect_threshold:g})"
+            f"{detect:.1f} noise variances (detect_threshold = {_DETECT_THRESHOLD:g})"
         )
 
     fit_r2 = 1.0 - rss / e_ref if e_ref > 0.0 else 1.0
