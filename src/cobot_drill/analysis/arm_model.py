@@ -126,83 +126,43 @@ class ArmModel:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]:
         """(A, B, B1, C, D, E) of the path x_ref (and its slope) → F_int (docs/robot.md); the hand
         m_eq, b_eq of ``corner`` and k_h [N/m], the board's k_eq − k_h at the tip."""
-        if self.joints is not None:
-            return _physical_plant(self, corner, k_eq, k_h)
-        n = self.n
-        b1, b0, a1, a0 = (self.tf[:, i] for i in range(4))
-        m_h = corner.m_eq
-        Mh, jt, jh, k_board, m_env = _environment(self, corner, k_eq, k_h)
-        Mt = self.M + Mh + m_env * np.outer(jt, jt)
-        Mt_inv_M = np.linalg.solve(Mt, self.M)
-        # Forces along the axis as rows over (θ, θ̇): F_ext = −K θ − Bd θ̇ (generalised: Jᵀ F).
-        Kx = k_board * np.outer(jt, jt) + k_h * np.outer(jh, jh)
-        Bx = corner.b_eq * np.outer(jh, jh)
-        Fk = -(k_board * jt + k_h * jh)  # F_b + F_h per θ
-        Fb = -corner.b_eq * jh  # per θ̇
-        u = self.u
-        kp, kd = self.kp, self.kd
-        Z, Id = np.zeros((n, n)), np.eye(n)
-        # Rows of θ̇_des and θ̈_des over X = [y, w, θ, θ̇], and over x_ref, ẋ_ref.
-        thd_X = np.hstack([Z, Id, Z, Z])
-        thd_r = b1 * u
-        thdd_X = np.hstack([-np.diag(a0), Z, Z, Z]) - a1[:, None] * thd_X
-        thdd_r = b0 * u - a1 * b1 * u
-        thdd_s = b1 * u
-        # θ̈ = Mt⁻¹ [M (θ̈_des + Kd (θ̇_des − θ̇) + Kp (y − θ)) − Kx θ − Bx θ̇]
-        acc_X = Mt_inv_M @ (thdd_X + kd * thd_X + kp * np.hstack([Id, Z, -Id, Z]))
-        acc_X[:, 3 * n :] -= kd * Mt_inv_M
-        acc_X -= np.linalg.solve(Mt, np.hstack([Z, Z, Kx, Bx]))
-        acc_r = Mt_inv_M @ (thdd_r + kd * thd_r)
-        acc_s = Mt_inv_M @ thdd_s
-        A = np.zeros((4 * n, 4 * n))
-        B = np.zeros(4 * n)
-        B1 = np.zeros(4 * n)
-        A[:n, n : 2 * n] = Id
-        B[:n] = b1 * u
-        A[n : 2 * n, :n] = -np.diag(a0)
-        A[n : 2 * n, n : 2 * n] = -np.diag(a1)
-        B[n : 2 * n] = (b0 - a1 * b1) * u
-        A[2 * n : 3 * n, 3 * n :] = Id
-        A[3 * n :] = acc_X
-        B[3 * n :] = acc_r
-        B1[3 * n :] = acc_s
-        s_x = self.sensed + m_h * jh + m_env * jt
-        C = np.concatenate([np.zeros(2 * n), Fk, Fb]) - s_x @ acc_X
-        D = float(-s_x @ acc_r)
-        E = float(-s_x @ acc_s)
-        return A, B, B1, C, D, E
+        return _physical_plant(self, corner, k_eq, k_h, self.ctrl or _servo_law(self))
 
 
-def _environment(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
-    """The hand's inertia, the tip's and the hand's axis rows, the board's spring in series with
-    the contact and the board face's mass (shared by both formulations)."""
-    a = arm.axis
-    Jh = arm.J_hand
-    Mh = corner.m_eq * (Jh[:3].T @ Jh[:3] + arm.hand_gyration_m**2 * Jh[3:].T @ Jh[3:])
-    jt, jh = arm.J_tip[a], Jh[a]
-    k_b = k_eq - k_h
-    m_env = arm.env_mass_kg if k_b > 0 else 0.0
-    k_c = arm.contact_stiffness_n_per_m
-    if k_b > 0 and math.isfinite(k_c):
-        k_b = k_b * k_c / (k_b + k_c)
-    return Mh, jt, jh, k_b, m_env
+def _servo_law(arm: ArmModel) -> JPCSmallSignal:
+    """The computed-torque servo of rigid ideal joints as a continuous law in a = τ/M (T = M):
+    z = [y, w] the T_i prefilter's, a = θ̈_des + kd (θ̇_des − θ̇) + kp (y − θ)."""
+    n, (b1, b0, a1, a0), kp, kd = arm.n, arm.tf.T, arm.kp, arm.kd
+    Z, Id = np.zeros((n, n)), np.eye(n)
+    A = np.block([[Z, Id], [-np.diag(a0), -np.diag(a1)]])
+    Bu = np.vstack([np.diag(b1), np.diag(b0 - a1 * b1)])
+    Cz = np.hstack([np.diag(kp - a0), np.diag(kd - a1)])
+    Du = np.diag(b0 - a1 * b1 + kd * b1)
+    return JPCSmallSignal(
+        np.zeros(0), A, Bu, 0.0 * Bu, Cz, Du, np.diag(b1), -kp * Id, -kd * Id, "links"
+    )
 
 
 def _physical_matrices(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
     """(M_t, K_x, C, T, S, k_b, jt, jh, s_x) in x = [q (, θ)] (docs/robot.md): K_x and C without
     the environment's, T (N_x, n) the JPC's output, S (n, N_x) what is measured; rigid ideal
     joints: K_x = C = 0, T = M (τ = M a), S = I."""
-    jt_ = arm.joints
-    n = arm.n
-    Mh, jt, jh, k_b, m_env = _environment(arm, corner, k_eq, k_h)
+    jt_, n, Jh = arm.joints, arm.n, arm.J_hand
+    Mh = corner.m_eq * (Jh[:3].T @ Jh[:3] + arm.hand_gyration_m**2 * Jh[3:].T @ Jh[3:])
+    jt, jh = arm.J_tip[arm.axis], Jh[arm.axis]
+    k_b = k_eq - k_h
+    m_env = arm.env_mass_kg if k_b > 0 else 0.0
+    k_c = arm.contact_stiffness_n_per_m
+    if k_b > 0 and math.isfinite(k_c):
+        k_b = k_b * k_c / (k_b + k_c)
     s_x = arm.sensed + corner.m_eq * jh + m_env * jt
+    M_arm = arm.M + Mh + m_env * np.outer(jt, jt)
     if jt_ is None:
-        Mt = arm.M + Mh + m_env * np.outer(jt, jt)
         Z = np.zeros((n, n))
-        return Mt, Z, Z.copy(), arm.M, np.eye(n), k_b, jt, jh, s_x
+        return M_arm, Z, Z.copy(), arm.M, np.eye(n), k_b, jt, jh, s_x
     Nx = jt_.n_x
     Mt = np.zeros((Nx, Nx))
-    Mt[:n, :n] = arm.M + Mh + m_env * np.outer(jt, jt)
+    Mt[:n, :n] = M_arm
     Kx = np.zeros((Nx, Nx))
     Kx[:n, :n] = jt_.G0 + jt_.K_load
     C = np.zeros((Nx, Nx))
@@ -222,20 +182,17 @@ def _physical_matrices(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
         C[:n, r] -= D
         C[r, :n] -= D
         T[r] = np.eye(n)
-        S[:, :n] = np.eye(n)  # reported: the links (through the torque sensors)
     else:
         T[:n] = np.eye(n)
-        S[:, :n] = np.eye(n)
+    S[:, :n] = np.eye(n)  # reported: the links (elastic: through the torque sensors)
     return Mt, Kx, C, T, S, k_b, jt, jh, s_x
 
 
 def _physical_plant(
-    arm: ArmModel, corner: Corner, k_eq: float, k_h: float
+    arm: ArmModel, corner: Corner, k_eq: float, k_h: float, c: JPCSmallSignal
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]:
-    """:meth:`ArmModel.plant` of the physical model: state X = [z, x, v] (the JPC's states, the
-    coordinates and their rates)."""
-    c = arm.ctrl
-    assert c is not None
+    """:meth:`ArmModel.plant` with the JPC's continuous law ``c``: state X = [z, x, v] (the JPC's
+    states, the coordinates and their rates)."""
     n, u = arm.n, arm.u
     Mt, Kx, C, T, S, k_b, jt, jh, s_x = _physical_matrices(arm, corner, k_eq, k_h)
     Nx, nc = Mt.shape[0], c.n_c
@@ -301,20 +258,12 @@ def implicit_damping(C: np.ndarray, joints: JointTerms | None, n: int) -> np.nda
 def _compliance_ss(arm: ArmModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(A, b_F, c_x): the arm held at its references, an axial force F at the tip as input, the
     tip's axial displacement as output (no hand, no environment)."""
-    A, _, _, _, _, _ = arm.plant(Corner(0.0, 0.0), 0.0, 0.0)
-    N, n, a = A.shape[0], arm.n, arm.axis
-    jt = arm.J_tip[a]
-    bF, cx = np.zeros(N), np.zeros(N)
-    if arm.joints is None:
-        bF[3 * n :] = np.linalg.solve(arm.M, jt)
-        cx[2 * n : 3 * n] = jt
-    else:
-        Mt = _physical_matrices(arm, Corner(0.0, 0.0), 0.0, 0.0)[0]
-        nc, Nx = arm.ctrl.n_c, Mt.shape[0]
-        g = np.zeros(Nx)
-        g[:n] = jt
-        bF[nc + Nx :] = np.linalg.solve(Mt, g)
-        cx[nc : nc + n] = jt
+    A = arm.plant(Corner(0.0, 0.0), 0.0, 0.0)[0]
+    Mt = _physical_matrices(arm, Corner(0.0, 0.0), 0.0, 0.0)[0]
+    n, nc, Nx = arm.n, arm.n_c, Mt.shape[0]
+    bF, cx, g = np.zeros(A.shape[0]), np.zeros(A.shape[0]), np.zeros(Nx)
+    g[:n] = cx[nc : nc + n] = arm.J_tip[arm.axis]
+    bF[nc + Nx :] = np.linalg.solve(Mt, g)
     return A, bF, cx
 
 
@@ -358,12 +307,6 @@ def tip_compliance(arm: ArmModel, f_hz: np.ndarray | float) -> np.ndarray:
     A, bF, cx = _compliance_ss(arm)
     N = A.shape[0]
     return np.array([cx @ np.linalg.solve(2j * np.pi * fk * np.eye(N) - A, bF) for fk in f])
-
-
-def _hd_ss(filt: FilterSettings, fs: float):
-    b, a = butterworth_digital(filt.fc_hz, fs, filt.order)
-    Ah, Bh, Ch, Dh = scipy.signal.tf2ss(b, a)
-    return Ah, Bh[:, 0], Ch[0], float(Dh[0, 0])
 
 
 def continuous_matrix(
@@ -538,7 +481,10 @@ def _sampled_matrix(
     Az, Rp, Rn, Cm, Dp, Dn = plant
     Ns = Az.shape[0]
     T = sampling.dt_s
-    Ah, Bh, Ch, Dh = _hd_ss(filt, sampling.fs_hz)
+    Ah, Bh, Ch, Dh = scipy.signal.tf2ss(
+        *butterworth_digital(filt.fc_hz, sampling.fs_hz, filt.order)
+    )
+    Bh, Ch, Dh = Bh[:, 0], Ch[0], float(Dh[0, 0])
     nd = sampling.delay_samples
     nhs = Ah.shape[0]
     iX = slice(0, Ns)
