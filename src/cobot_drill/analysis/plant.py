@@ -161,14 +161,12 @@ def _joint_entries(data: dict[str, Any]) -> dict[str, Any]:
     return {key: val for key, val in data.items() if key.isdigit() and isinstance(val, dict)}
 
 
-def _joint_number(key: str, path: Path, field: str) -> int:
+def _joint_number(key: str, field: str) -> int:
     """A joint key ("2", "4", ...) as an integer, or an AnalysisError."""
     try:
         return int(key)
     except (TypeError, ValueError):
-        raise AnalysisError(
-            f"{path}: {field} key {key!r} is not a joint number (use 1, 2, ...)"
-        ) from None
+        raise AnalysisError(f"{field} key {key!r} is not a joint number (use 1, 2, ...)") from None
 
 
 #: A servo follows a constant reference: the static gain of G and of each T_i read from a file
@@ -216,45 +214,44 @@ def load_plant(path: str | Path) -> Plant:
     if not p.is_file():
         raise AnalysisError(f"identification file not found: {p}")
     try:
+        return _plant_of(p)
+    except AnalysisError as exc:
+        raise AnalysisError(f"{p}: {exc}") from None
+
+
+def _plant_of(p: Path) -> Plant:
+    """:func:`load_plant`'s reading and checks; the errors name the field, the caller the file."""
+    try:
         data = json.loads(p.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise AnalysisError(f"{p}: not valid JSON: {exc}") from None
+        raise AnalysisError(f"not valid JSON: {exc}") from None
     if not isinstance(data, dict):
-        raise AnalysisError(f'{p}: the top level must be an object holding "G"')
+        raise AnalysisError('the top level must be an object holding "G"')
     g = data.get("G")
     if not isinstance(g, dict):
-        raise AnalysisError(f'{p}: missing field "G" (an object with "num" and "den")')
+        raise AnalysisError('missing field "G" (an object with "num" and "den")')
     for key in ("num", "den"):
         if key not in g:
-            raise AnalysisError(f"{p}: missing field G.{key}")
+            raise AnalysisError(f"missing field G.{key}")
     joints: dict[int, tuple[tuple[float, ...], tuple[float, ...]]] = {}
     for key, entry in _joint_entries(data).items():
         if not isinstance(entry, dict) or "num" not in entry or "den" not in entry:
-            raise AnalysisError(f'{p}: joint {key} must hold "num" and "den"')
-        try:
-            tf = (
-                _poly(entry["num"], f"joint {key}: num"),
-                _poly(entry["den"], f"joint {key}: den"),
-            )
-            check_servo(f"T_{key}", *tf, max_order=4)
-        except AnalysisError as exc:
-            raise AnalysisError(f"{p}: {exc}") from None
-        joints[_joint_number(key, p, "joint")] = tf
+            raise AnalysisError(f'joint {key} must hold "num" and "den"')
+        tf = (_poly(entry["num"], f"joint {key}: num"), _poly(entry["den"], f"joint {key}: den"))
+        check_servo(f"T_{key}", *tf, max_order=4)
+        joints[_joint_number(key, "joint")] = tf
     k: dict[int, float] = {}
     if "k" in g:
         if not isinstance(g["k"], dict):
-            raise AnalysisError(f"{p}: G.k must be an object {{joint number: weight}}")
+            raise AnalysisError("G.k must be an object {joint number: weight}")
         for key, val in g["k"].items():
             if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
-                raise AnalysisError(f"{p}: G.k.{key} must be a finite number, got {val!r}")
-            k[_joint_number(key, p, "G.k")] = float(val)
+                raise AnalysisError(f"G.k.{key} must be a finite number, got {val!r}")
+            k[_joint_number(key, "G.k")] = float(val)
     site = g.get("site", "")
     if not isinstance(site, str):
-        raise AnalysisError(f"{p}: G.site must be a site name (e.g. 'tcp'), got {site!r}")
-    try:
-        plant = Plant(num=g["num"], den=g["den"], source=str(p), joints=joints, k=k, site=site)
-    except AnalysisError as exc:
-        raise AnalysisError(f"{p}: {exc}") from None
+        raise AnalysisError(f"G.site must be a site name (e.g. 'tcp'), got {site!r}")
+    plant = Plant(num=g["num"], den=g["den"], source=str(p), joints=joints, k=k, site=site)
     if k and all(i in joints for i in k):
         num, den = combine_joints(joints, k)
         w = 2 * np.pi * np.logspace(-2, 2, 200)
@@ -262,12 +259,9 @@ def load_plant(path: str | Path) -> Plant:
         err = np.max(np.abs(plant.response(w) - ref) / np.maximum(np.abs(ref), 1e-12))
         if err > 1e-3:
             raise AnalysisError(
-                f"{p}: G.num/G.den disagree with Σ k_i T_i of the joints (relative error {err:.3g})"
+                f"G.num/G.den disagree with Σ k_i T_i of the joints (relative error {err:.3g})"
             )
-    try:
-        check_servo("G", plant.num, plant.den)
-    except AnalysisError as exc:
-        raise AnalysisError(f"{p}: {exc}") from None
+    check_servo("G", plant.num, plant.den)
     return plant
 
 
