@@ -79,30 +79,25 @@ def sampled_force_path(
     # u_j = (1 − α_j) q_prev + α_j q_now; the previous tick's is α_{−1} = 0 (the last tick of the
     # previous sample had reached q_prev in both modes).
     alpha = [(j + 1) / n_t if reference_mode == "interpolate" else 1.0 for j in range(n_t)]
-    # State z = [x, q_prev]; input q_now. Propagate x over the ticks.
-    Ax = np.eye(n)
-    Bp = np.zeros(B.shape)
-    Bn = np.zeros(B.shape)
-    prev = 0.0
-    lag_out = None
+
+    def advance(X: list, tau: float, u0: np.ndarray, s: np.ndarray) -> list:
+        """x(τ) over (x_k, q_prev, q_now) from x(0) = X, the tick's reference u0 + s t."""
+        Phi, G0, G1 = _affine_step(A, B, tau, B1)
+        return [Phi @ X[0]] + [Phi @ X[i + 1] + G0 * u0[i] + G1 * s[i] for i in range(2)]
+
+    X = [np.eye(n), np.zeros(B.shape), np.zeros(B.shape)]  # state z = [x, q_prev], input q_now
+    prev, lag_out = 0.0, None
     for j, a_j in enumerate(alpha):
         u0 = np.array([1.0 - a_j, a_j])  # coefficients of (q_prev, q_now)
         s = (u0 - np.array([1.0 - prev, prev])) / dt
         if j == n_t - 1:  # the sensor reads during the last tick, sensor_lag_s before its end
             tau = dt - sensor_lag_s
-            Phi, G0, G1 = _affine_step(A, B, tau, B1)
-            x_m = (Phi @ Ax, Phi @ Bp + G0 * u0[0] + G1 * s[0], Phi @ Bn + G0 * u0[1] + G1 * s[1])
-            u_m = u0 + s * tau
-            lag_out = (C @ x_m[0], C @ x_m[1] + D * u_m[0] + E * s[0],
-                       C @ x_m[2] + D * u_m[1] + E * s[1])  # fmt: skip
-        Phi, G0, G1 = _affine_step(A, B, dt, B1)
-        Ax, Bp, Bn = (
-            Phi @ Ax,
-            Phi @ Bp + G0 * u0[0] + G1 * s[0],
-            Phi @ Bn + G0 * u0[1] + G1 * s[1],
-        )
+            x_m, u_m = advance(X, tau, u0, s), u0 + s * tau
+            lag_out = [C @ x_m[0]] + [C @ x_m[i + 1] + D * u_m[i] + E * s[i] for i in range(2)]
+        X = advance(X, dt, u0, s)
         prev = a_j
     assert lag_out is not None
+    Ax, Bp, Bn = X
     Cx, Dp, Dn = lag_out
     # s_{k+1} = [Ax x_k + Bp q_{k-1} + Bn q_k; q_k];  F_{k+1} = Cx x_k + Dp q_{k-1} + Dn q_k.
     Ad = np.zeros((n + p, n + p))
