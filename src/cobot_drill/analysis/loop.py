@@ -25,7 +25,7 @@ from cobot_drill.control.filters import admittance_digital, admittance_parts, bu
 __all__ = [
     "GM_CAP", "MAX_SAMPLED_FS_HZ", "NO_TERMS", "CharPoly", "Corner", "Loop", "LoopTerms",
     "ScalarLoop", "admittance_digital", "butterworth_analog", "butterworth_digital",
-    "check_pair", "corners_from_bounds", "first_stable_b",
+    "check_pair", "corners_from_bounds", "first_stable_b", "sampled_controller",
 ]  # fmt: skip
 
 #: Highest controller rate [Hz] at which the sampled χ is validated against a state-space
@@ -137,6 +137,17 @@ def butterworth_analog(fc_hz: float, order: int) -> tuple[np.ndarray, np.ndarray
     _positive("fc_hz", fc_hz, "Hz")
     num, den = scipy.signal.butter(order, 2.0 * np.pi * fc_hz, btype="low", analog=True)
     return np.atleast_1d(num).astype(float), np.asarray(den, dtype=float)
+
+
+def sampled_controller(
+    filt: FilterSettings, s: Sampling, m: float, b: float
+) -> tuple[control.StateSpace, ...]:
+    """(H_d, Y_d, z^−d, I) as the controller runs them, I: x_ref,k = x_ref,k−1 + T v_ref,k."""
+    t = s.dt_s
+    h = control.ss(lti.tf(*butterworth_digital(filt.fc_hz, s.fs_hz, filt.order), dt=t))
+    y = control.ss(lti.tf(*admittance_digital(m, b, s.fs_hz, s.admittance_method), dt=t))
+    delay = control.ss(lti.tf([1.0], np.pad([1.0], (0, s.delay_samples)), dt=t))
+    return h, y, delay, control.ss(lti.tf([t, 0.0], [1.0, -1.0], dt=t))
 
 
 def _pad(*polys: np.ndarray) -> list[np.ndarray]:
@@ -393,16 +404,11 @@ class Loop:
             g = self.plant.tf() * control.tf(list(d_c), list(a_c))
             return (g, control.tf([1.0], [m, b]), control.tf(list(n_h), list(d_h)),
                     control.tf(sensed, [1.0, 0.0]))  # fmt: skip
-        s = self.sampling
-        t = s.dt_s
-        n_h, d_h = butterworth_digital(filt.fc_hz, s.fs_hz, filt.order)
-        n_y, d_y = admittance_digital(m, b, s.fs_hz, s.admittance_method)
-        h = control.ss(control.tf(list(n_h), list(d_h), t))
-        y = control.ss(control.tf(list(n_y), list(d_y), t))
-        integ = control.ss(control.tf([t, 0.0], [1.0, -1.0], t))  # x_ref,k = x_ref,k−1 + T v_ref,k
+        h, y, delay, integ = sampled_controller(filt, self.sampling, m, b)
         zeros, poles, gain = self.sampled_plant_zpk()
-        z_d = control.ss(control.zpk(zeros, poles, gain, dt=t))  # F_k = −Z_d x_ref,k
-        delay = control.ss(control.tf([1.0], list(np.pad([1.0], (0, s.delay_samples))), t))
+        z_d = control.ss(
+            control.zpk(zeros, poles, gain, dt=self.sampling.dt_s)
+        )  # F_k = −Z_d x_ref,k
         return z_d * integ, delay * y, h
 
     def loop_gain(self, m: float, b: float) -> control.TransferFunction | control.StateSpace:

@@ -14,13 +14,13 @@ import scipy.linalg
 
 from cobot_drill import lti
 from cobot_drill.analysis import arm_model as am
+from cobot_drill.analysis import loop as lp
 from cobot_drill.analysis.errors import AnalysisError
 from cobot_drill.analysis.loop import Corner, butterworth_analog, check_pair, first_stable_b
 from cobot_drill.analysis.plant import paper_joint_tf_coefficients
 from cobot_drill.analysis.sampled import sampled_force_path
 from cobot_drill.analysis.settings import FilterSettings, Sampling
 from cobot_drill.control.admittance import AdmittancePair, CartesianPair
-from cobot_drill.control.filters import admittance_digital, butterworth_digital
 from cobot_drill.control.spec import ControllerSpec
 
 __all__ = [
@@ -390,11 +390,7 @@ class MimoLoop:
                 integ = control.ss([[0.0]], [[1.0]], [[1.0], [0.0]], [[0.0], [1.0]])
                 chains.append(integ * y * h)
                 continue
-            t = s.dt_s
-            h = control.ss(lti.tf(*butterworth_digital(filt.fc_hz, s.fs_hz, filt.order), dt=t))
-            y = control.ss(lti.tf(*admittance_digital(m, b, s.fs_hz, s.admittance_method), dt=t))
-            delay = control.ss(lti.tf([1.0], np.pad([1.0], (0, s.delay_samples)), dt=t))
-            integ = control.ss(lti.tf([t, 0.0], [1.0, -1.0], dt=t))
+            h, y, delay, integ = lp.sampled_controller(filt, s, m, b)
             chains.append(integ * y * delay * h)
         c = control.append(*chains)
         if s is None:  # outputs per mode [x_i, v_i] → [x_ref (3); v_ref (3)]
