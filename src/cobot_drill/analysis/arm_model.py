@@ -126,7 +126,10 @@ class ArmModel:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]:
         """(A, B, B1, C, D, E) of the path x_ref (and its slope) → F_int (docs/robot.md); the hand
         m_eq, b_eq of ``corner`` and k_h [N/m], the board's k_eq − k_h at the tip."""
-        return _physical_plant(self, corner, k_eq, k_h, self.ctrl or _servo_law(self))
+        Mt, Kx, C, T, S, k_b, jt, jh, s_x = _physical_matrices(self, corner, k_eq, k_h)
+        hand = (jh, k_h, corner.b_eq)
+        A, B, B1, F, D, E = continuous_plant(self, (Mt, Kx, C, T, S), (jt, k_b), hand, s_x, self.u)
+        return A, B, B1, F, float(D), float(E)
 
 
 def _servo_law(arm: ArmModel) -> JPCSmallSignal:
@@ -188,18 +191,25 @@ def _physical_matrices(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
     return Mt, Kx, C, T, S, k_b, jt, jh, s_x
 
 
-def _physical_plant(
-    arm: ArmModel, corner: Corner, k_eq: float, k_h: float, c: JPCSmallSignal
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]:
-    """:meth:`ArmModel.plant` with the JPC's continuous law ``c``: state X = [z, x, v] (the JPC's
-    states, the coordinates and their rates)."""
-    n, u = arm.n, arm.u
-    Mt, Kx, C, T, S, k_b, jt, jh, s_x = _physical_matrices(arm, corner, k_eq, k_h)
-    Nx, nc = Mt.shape[0], c.n_c
+def _quad(J: np.ndarray, K: np.ndarray | float) -> np.ndarray:
+    """Jᵀ K J of rows ``J`` (p, n) and a (p, p) ``K``; K J Jᵀ of one row (n,) and a scalar."""
+    return K * np.outer(J, J) if J.ndim == 1 else J.T @ K @ J
+
+
+def continuous_plant(
+    arm: ArmModel, mats: tuple, tip: tuple, hand: tuple, sensed: np.ndarray, u: np.ndarray
+) -> tuple[np.ndarray, ...]:
+    """(A, B, B1, C, D, E) of references u x_ref (and slope) → F_int, state [z, x, v], under the
+    JPC's continuous law (rigid ideal joints: :func:`_servo_law`); mats (M_t, K_x, C, T, S) and
+    the rest as :func:`tick_map`'s."""
+    c = arm.ctrl or _servo_law(arm)
+    Mt, Kx, C, T, S = mats
+    (Jt, Kt), (Jh, Kh, Bh) = tip, hand
+    n, Nx, nc = arm.n, Mt.shape[0], c.n_c
     Ke = Kx.copy()
-    Ke[:n, :n] += k_b * np.outer(jt, jt) + k_h * np.outer(jh, jh)
+    Ke[:n, :n] += _quad(Jt, Kt) + _quad(Jh, Kh)
     Ce = C.copy()
-    Ce[:n, :n] += corner.b_eq * np.outer(jh, jh)
+    Ce[:n, :n] += _quad(Jh, Bh)
     Minv = np.linalg.inv(Mt)
     N = nc + 2 * Nx
     iz, ix, iv = slice(0, nc), slice(nc, nc + Nx), slice(nc + Nx, N)
@@ -218,19 +228,16 @@ def _physical_plant(
     acc_X[:, ix] -= Minv @ Ke
     acc_X[:, iv] -= Minv @ Ce
     A[iv] = acc_X
-    B = np.zeros(N)
-    B1 = np.zeros(N)
+    B = np.zeros((N, *u.shape[1:]))
+    B1 = np.zeros_like(B)
     B[iz] = c.Bu @ u
     B1[iz] = c.Bs @ u
     acc_r, acc_s = Minv @ (T @ tau_r), Minv @ (T @ tau_s)
     B[iv], B1[iv] = acc_r, acc_s
-    Fq = np.zeros(N)
-    Fq[nc : nc + n] = -(k_b * jt + k_h * jh)
-    Fq[nc + Nx : nc + Nx + n] = -corner.b_eq * jh
-    Cf = Fq - s_x @ acc_X[:n]
-    D = float(-s_x @ acc_r[:n])
-    E = float(-s_x @ acc_s[:n])
-    return A, B, B1, Cf, D, E
+    Fq = np.zeros((*Jt.shape[:-1], N))
+    Fq[..., nc : nc + n] = -(np.dot(Kt, Jt) + np.dot(Kh, Jh))
+    Fq[..., nc + Nx : nc + Nx + n] = -np.dot(Bh, Jh)
+    return A, B, B1, Fq - sensed @ acc_X[:n], -sensed @ acc_r[:n], -sensed @ acc_s[:n]
 
 
 def _mujoco_minor() -> tuple[int, int]:
@@ -372,7 +379,7 @@ def tick_map(
     Sm = S if arm.ctrl is None or arm.ctrl.measures != "all" else np.eye(Mt.shape[0])
     Nx, nm = Mt.shape[0], Sm.shape[0]
     Ks = Kx.copy()
-    Ks[:n, :n] += Kt * np.outer(Jt, Jt) if Jt.ndim == 1 else Jt.T @ Kt @ Jt
+    Ks[:n, :n] += _quad(Jt, Kt)
     N = nc + n + 2 * Nx + 2 * n
     iz = slice(0, nc)
     iup = slice(nc, nc + n)

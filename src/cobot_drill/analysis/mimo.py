@@ -538,30 +538,11 @@ class PhysicalCartesianPlant(_JacobianTerms):
         return self.J_pinv[:, rows], rows
 
     def _path(self, env: Environment3, corner: Corner, k_eq: float, axis: int | None):
-        """(A, B, B1, C, D, E) of u → Z u = −F_int (continuous): ``ArmModel.plant`` per input
-        direction, re-solved with the board's mass, springs, dampers (M_t a = f − ΔK x − ΔC v)."""
-        arm, n, nc = self.arm, self.arm.n, self.arm.n_c
-        Mt, _, _, _, _, Kt, Kh, Bh, s3 = self._env(env, corner, k_eq, axis)
-        free = Corner(corner.m_eq, 0.0)  # the hand's inertia, not its damper
-        Mt0 = am._physical_matrices(arm, free, 0.0, 0.0)[0]
+        """(A, B, B1, C, D, E) of u → Z u = −F_int (continuous): :func:`am.continuous_plant`."""
+        *mats, Kt, Kh, Bh, s3 = self._env(env, corner, k_eq, axis)
         U, rows = self._inputs(axis)
-        cols = [dataclasses.replace(arm, u=u).plant(free, 0.0, 0.0) for u in U.T]
-        A, B, B1 = cols[0][0].copy(), np.column_stack([c[1] for c in cols]), \
-            np.column_stack([c[2] for c in cols])  # fmt: skip
-        Jt, Jh = self.J_board, arm.J_hand[:3]
-        Nx = Mt.shape[0]
-        iv = slice(nc + Nx, nc + 2 * Nx)
-        dF = np.zeros((Nx, A.shape[0]))  # −ΔK x − ΔC v over the state
-        dF[:n, nc : nc + n] = -(Jt.T @ Kt @ Jt + Jh.T @ Kh @ Jh)
-        dF[:n, nc + Nx : nc + Nx + n] = -(Jh.T @ Bh @ Jh)
-        A[iv] = np.linalg.solve(Mt, Mt0 @ A[iv] + dF)
-        B[iv] = np.linalg.solve(Mt, Mt0 @ B[iv])
-        B1[iv] = np.linalg.solve(Mt, Mt0 @ B1[iv])
-        F = np.zeros((3, A.shape[0]))  # F_int over the state
-        F[:, nc : nc + n] = -(Kt @ Jt + Kh @ Jh)
-        F[:, nc + Nx : nc + Nx + n] = -(Bh @ Jh)
-        F -= s3 @ A[iv][:n]
-        D, E = -s3 @ B[iv][:n], -s3 @ B1[iv][:n]
+        tip, hand = (self.J_board, Kt), (self.arm.J_hand[:3], Kh, Bh)
+        A, B, B1, F, D, E = am.continuous_plant(self.arm, mats, tip, hand, s3, U)
         return A, B, B1, -F[rows], -D[rows], -E[rows]
 
     def force_path(
