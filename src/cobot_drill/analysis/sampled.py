@@ -26,24 +26,10 @@ def _strictly_proper_split(
     return np.atleast_1d(r), den, D, E
 
 
-def _companion(r: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Controllable canonical realisation (A, B, C) of the strictly proper r(s)/den(s)."""
-    a = den / den[0]
-    r = np.pad(r / den[0], (len(den) - 1 - len(r), 0))
-    n = len(a) - 1
-    A = np.zeros((n, n))
-    A[0, :] = -a[1:]
-    A[1:, :-1] = np.eye(n - 1)
-    B = np.zeros(n)
-    B[0] = 1.0
-    return A, B, r.copy()
-
-
 def _affine_step(
     A: np.ndarray, B: np.ndarray, tau: float, B1: np.ndarray | None = None
 ) -> tuple[np.ndarray, ...]:
-    """x(τ) = Φ x0 + Γ0 u0 + Γ1 s for u(t) = u0 + s t and ẋ = A x + B u + B1 u̇: (Φ, Γ0, Γ1);
-    B, B1 (n, p) or (n,)."""
+    """(Φ, Γ0, Γ1): x(τ) = Φ x0 + Γ0 u0 + Γ1 s of ẋ = A x + B u + B1 u̇, u = u0 + s t."""
     n = A.shape[0]
     B2 = B.reshape(n, -1)
     p = B2.shape[1]
@@ -111,11 +97,10 @@ def sampled_force_path(
 def sampled_impedance(
     num: np.ndarray, den: np.ndarray, sampling: Sampling
 ) -> tuple[np.ndarray, np.ndarray, float]:
-    """(zeros, poles, gain) of Z_d(z) = −F_k/x_ref,k of Z_c = num/den [N/m] (docs/analysis.md),
-    from the state-space form: accurate also for poles clustered near z = 1."""
+    """(zeros, poles, gain) of Z_d(z) = −F_k/x_ref,k of Z_c = num/den [N/m], via state space."""
     r, d, D, E = _strictly_proper_split(num, den)
-    A, B, C = _companion(r, d)
-    Ad, Bd, Cd, Dd = sampled_force_path(A, B, C, D, E, sampling)
+    A, B, C, _ = scipy.signal.tf2ss(r, d)  # controllable canonical form
+    Ad, Bd, Cd, Dd = sampled_force_path(A, B[:, 0], C[0], D, E, sampling)
     zeros, poles, gain = scipy.signal.ss2zpk(Ad, Bd, Cd, Dd)
     # F = z^{-1}·(the system's output): one more pole at z = 0.
     return np.asarray(zeros), np.concatenate([np.asarray(poles), [0.0]]), float(gain)
