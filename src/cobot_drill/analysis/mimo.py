@@ -550,9 +550,7 @@ class PhysicalCartesianPlant(_JacobianTerms):
     ) -> tuple[np.ndarray, ...]:
         """(A, B, B1, C, D, E) of the 3-D force path u → Z u = −F_int (continuous, as
         :func:`force_path`); ``diagonal_only``: the three one-axis models side by side."""
-        if not diagonal_only:
-            return self._path(env, corner, k_eq, None)
-        return _block_diag([self._path(env, corner, k_eq, a) for a in range(3)])
+        return _per_axis(lambda a: self._path(env, corner, k_eq, a), diagonal_only)
 
     def sampled_path(
         self, env: Environment3, corner: Corner, k_eq: float, sampling: Sampling,
@@ -560,9 +558,7 @@ class PhysicalCartesianPlant(_JacobianTerms):
     ) -> tuple[np.ndarray, ...]:  # fmt: skip
         """(Ad, Bd, Cd, Dd) of x_ref,k → Z u_{k+1} = −F_int,k+1, state [s, x_ref,k−1], as the
         simulation runs it (:func:`_tick_maps3`)."""
-        if not diagonal_only:
-            return self._sampled(env, corner, k_eq, sampling, None)
-        return _block_diag([self._sampled(env, corner, k_eq, sampling, a) for a in range(3)])
+        return _per_axis(lambda a: self._sampled(env, corner, k_eq, sampling, a), diagonal_only)
 
     def _sampled(self, env, corner, k_eq, sampling, axis):
         S, U, Fs, Fu = _tick_maps3(self, env, corner, k_eq, axis)
@@ -574,8 +570,11 @@ class PhysicalCartesianPlant(_JacobianTerms):
         return Ad, Bd, -np.hstack([Cm, Dp]), -Dn
 
 
-def _block_diag(parts: Sequence[tuple[np.ndarray, ...]]) -> tuple[np.ndarray, ...]:
-    """Systems side by side: each matrix block diagonal."""
+def _per_axis(path: Callable, diagonal_only: bool) -> tuple[np.ndarray, ...]:
+    """path(None), or the three one-axis path(a) side by side (each matrix block diagonal)."""
+    if not diagonal_only:
+        return path(None)
+    parts = [path(a) for a in range(3)]
     return tuple(scipy.linalg.block_diag(*(np.atleast_2d(p[i]) for p in parts))
                  for i in range(len(parts[0])))  # fmt: skip
 
