@@ -252,9 +252,7 @@ CROSS_BRANCH_DAMPING_EXPLICIT = _mujoco_minor() >= (4, 2)
 
 
 def implicit_damping(C: np.ndarray, joints: JointTerms | None, n: int) -> np.ndarray:
-    """The part of the damping matrix ``C`` that MuJoCo's implicitfast takes implicitly: the
-    entries within the mass matrix's sparsity (a rotor and its link are on different branches),
-    without the transmission's damper where MuJoCo integrates it explicitly."""
+    """The part of ``C`` MuJoCo's implicitfast integrates implicitly (docs/robot.md)."""
     if joints is not None and joints.elastic and CROSS_BRANCH_DAMPING_EXPLICIT:
         return np.diag(np.concatenate([joints.c_link, joints.c_rotor]))
     C_imp = np.diag(np.diag(C))
@@ -306,10 +304,8 @@ def reduced_compliance(
 
 
 def tip_compliance(arm: ArmModel, f_hz: np.ndarray | float) -> np.ndarray:
-    """The JPC-held arm's compliance at its tip along the axis, X/F [m/N], with the references
-    held (no hand, no environment), continuous time, at frequencies ``f_hz`` [Hz] (0: static).
-    The inverse is the tip's stiffness the board sees in series (rigid ideal joints:
-    c/(s² + Kd s + Kp) of the computed-torque servo)."""
+    """X/F [m/N] at the tip along the axis of the JPC-held arm alone (references held) at f_hz
+    [Hz]: the compliance in series with the board (rigid ideal joints: c/(s² + Kd s + Kp))."""
     f = np.atleast_1d(np.asarray(f_hz, dtype=float))
     A, bF, cx = _compliance_ss(arm)
     N = A.shape[0]
@@ -351,8 +347,7 @@ def _tick_maps(
 
 
 def _along(J: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """Jᵀ f: generalised forces of the forces ``f`` along the rows ``J`` (p, n), or along one
-    row (n,) of a force row (N,)."""
+    """Jᵀ f: generalised forces of ``f`` along rows ``J`` (p, n), or one row (n,) of f (N,)."""
     return np.outer(J, f) if J.ndim == 1 else J.T @ f
 
 
@@ -434,9 +429,7 @@ SampledPlant = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, floa
 def sampled_plant(
     arm: ArmModel, corner: Corner, k_eq: float, k_h: float, sampling: Sampling
 ) -> SampledPlant:
-    """The plant over one controller sample (the part of :func:`sampled_matrix` that does not
-    depend on m, b): s_{k+1} = Az s_k + Rp x_ref,k−1 + Rn x_ref,k and the force sample
-    F_{k+1} = Cm s_k + Dp x_ref,k−1 + Dn x_ref,k."""
+    """(Az, Rp, Rn, Cm, Dp, Dn) of one controller sample (:func:`sample_ticks`), m, b-free."""
     if arm.jpc_map is None and arm.ctrl is None:
         raise AnalysisError("the sampled multibody loop needs the JPC's map (ArmModel.jpc_map)")
     S, U, Fs, Fu = _tick_maps(arm, corner, k_eq, k_h, arm.substeps)
@@ -483,8 +476,7 @@ def _sampled_matrix(
     plant: SampledPlant, filt: FilterSettings, sampling: Sampling, y0: float, y1: float,
     d1: float,
 ) -> np.ndarray:  # fmt: skip
-    """:func:`sampled_matrix` for the digital admittance v_k = y0 F_k + y1 F_k−1 − d1 v_k−1
-    (the transition matrix is affine in y0, y1, d1)."""
+    """:func:`sampled_matrix` of the admittance v_k = y0 F_k + y1 F_k−1 − d1 v_k−1."""
     Az, Rp, Rn, Cm, Dp, Dn = plant
     Ns = Az.shape[0]
     T = sampling.dt_s
@@ -536,8 +528,7 @@ def poles(
     filt: FilterSettings | None = None, sampling: Sampling | None = None,
     plant: SampledPlant | None = None,
 ) -> np.ndarray:  # fmt: skip
-    """Closed-loop poles [rad/s] (sampled: s = ln(z)/T of the transition matrix's eigenvalues,
-    the structural zeros of the buffers dropped)."""
+    """Closed-loop poles [rad/s] (sampled: s = ln(z)/T, the buffers' z = 0 dropped)."""
     ev = eigenvalues(arm, m, b, corner, k_eq, k_h, filt, sampling, plant)
     if sampling is None:
         return ev
@@ -563,9 +554,8 @@ def stable_grid(
     filt: FilterSettings | None = None, sampling: Sampling | None = None,
     plant: SampledPlant | None = None,
 ) -> np.ndarray:  # fmt: skip
-    """Stability over a grid, bool (n_m, n_b): the closed-loop matrix is affine in the
-    admittance's coefficients (sampled: y0, y1, d1; continuous: 1/m, b/m), so it is assembled
-    from four basis matrices and every point's eigenvalues come from one batched call."""
+    """Stability over the grid m × b, bool (n_m, n_b), from one batched eigenvalue call."""
+    # the closed-loop matrix is affine in the admittance's (1/m, b/m), sampled (y0, y1, d1)
     m = np.asarray(m, dtype=float)
     b = np.asarray(b, dtype=float)
     check_pair(m[:, None], b[None, :])
@@ -573,14 +563,12 @@ def stable_grid(
     mm, bb = np.meshgrid(m, b, indexing="ij")
     if sampling is None:
         # A(1/m, b/m) = A0 + (1/m) A_inv + (b/m) A_b from three evaluations.
-        A1 = continuous_matrix(arm, 1.0, 1.0, corner, k_eq, k_h, filt)
-        A2 = continuous_matrix(arm, 1.0, 2.0, corner, k_eq, k_h, filt)
-        A3 = continuous_matrix(arm, 2.0, 2.0, corner, k_eq, k_h, filt)
+        pts = ((1.0, 1.0), (1.0, 2.0), (2.0, 2.0))
+        A1, A2, A3 = (continuous_matrix(arm, mi, bi, corner, k_eq, k_h, filt) for mi, bi in pts)
         A_b = A2 - A1  # per unit b/m
         A_inv = 2.0 * (A1 - A3)  # per unit 1/m (b/m = 1 in both)
         A0 = A1 - A_inv - A_b
-        coeff = (1.0 / mm, bb / mm)
-        mats = A0 + coeff[0][..., None, None] * A_inv + coeff[1][..., None, None] * A_b
+        mats = A0 + (1.0 / mm)[..., None, None] * A_inv + (bb / mm)[..., None, None] * A_b
         return np.all(np.linalg.eigvals(mats).real < 0, axis=-1)
     plant = plant or sampled_plant(arm, corner, k_eq, k_h, sampling)
     num, pm, pb = admittance_parts(sampling.fs_hz, sampling.admittance_method)

@@ -60,8 +60,8 @@ def first_stable_b(
     ok: Callable[[float], bool], b_max: float = 5000.0, n: int = 200, tol: float = 1e-3,
     scan: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> float | None:  # fmt: skip
-    """The lowest b [N·s/m] where ``ok(b)``: the first of ``n`` values over (0, b_max] (``scan``: ok
-    of all at once, then b = tol below the first), a bisection to ``tol`` below it; None if none."""
+    """Lowest b [N·s/m] with ok(b): first of n in (0, b_max], bisected to tol; None if none."""
+    # scan: ok of all n at once (then b = tol is tried first below the first stable value)
     bs = np.linspace(b_max / n, b_max, n)
     if scan is None:
         i = next((k for k, bv in enumerate(bs) if ok(float(bv))), None)
@@ -201,8 +201,7 @@ class CharPoly:
     def gain_margin_db(
         self, m: np.ndarray | float, b: np.ndarray | float, n_scan: int = 61, n_bisect: int = 20
     ) -> np.ndarray:
-        """Gain margin [dB] at (m, b) (batched), by a scan in k and a bisection on :meth:`stable`;
-        capped at 20·log10(GM_CAP), NaN where unstable at k = 1."""
+        """Gain margin [dB] (batched; scan, bisection in k), ≤ 20·log10(GM_CAP), NaN if unstable."""
         m, b = np.broadcast_arrays(np.asarray(m, dtype=float), np.asarray(b, dtype=float))
         nominal = self.stable(m, b)
         cap = math.log10(GM_CAP)
@@ -293,8 +292,7 @@ class Loop:
             )
 
     def _arm(self) -> tuple[np.ndarray, np.ndarray, list[float]]:
-        """(d_C, d_C + n_C P, sensed [m_eq + m_env + m_tool, b_eq, k_eq ⊕ contact]): X = G d_C/(d_C
-        + n_C P) X_ref, P = (m_eq + m_env) s² + b_eq s + k_eq (the contact in series)."""
+        """(d_C, d_C + n_C P, the sensed impedance): X = G d_C/(d_C + n_C P) X_ref."""
         t = self.terms
         assert t is not None
         k_c = t.contact_stiffness_n_per_m
@@ -393,8 +391,8 @@ class Loop:
         return r
 
     def _blocks(self, m: float, b: float) -> tuple:
-        """Continuous (G', Y, H, Z_s) as transfer functions, or sampled (Z_d·I, z^−d·Y_d, H_d) as
-        StateSpace (one degree-12 polynomial ratio would lose the roots near z = 1)."""
+        """Continuous (G', Y, H, Z_s) as tf, sampled (Z_d·I, z^−d·Y_d, H_d) as StateSpace."""
+        # sampled: one degree-12 polynomial ratio would lose the roots near z = 1
         m, b = (float(x) for x in check_pair(m, b))
         filt = self.filt
         assert filt is not None
@@ -420,8 +418,7 @@ class Loop:
         return zi * dy * h
 
     def closed_loop(self, m: float, b: float) -> control.TransferFunction | control.StateSpace:
-        """T = G' Y/(1 + G' Y H Z_s), F_h → v, uncancelled (poles = roots of χ); sampled: a force
-        added to the filtered force → v_ref,k, z^−d Y_d/(1 + L)."""
+        """T = G' Y/(1 + G' Y H Z_s), F_h → v (sampled: F_filt → v_ref,k, z^−d Y_d/(1 + L))."""
         if self.sampling is None:
             g, y, h, z = self._blocks(m, b)
             return control.feedback(g * y, h * z)
@@ -465,8 +462,7 @@ class ScalarLoop:
         self, m: float, corners: tuple[Corner, ...] | None, k_eq: float, b_max: float = 5000.0,
         n: int = 2001, tol: float = 1e-3,
     ) -> float | None:  # fmt: skip
-        """The lowest b [N*s/m] stable at every corner at m [kg]: a scan of ``n`` values over
-        (0, b_max], then a bisection to ``tol``; None if none is."""
+        """Lowest b [N*s/m] stable at every corner at m [kg] (:func:`first_stable_b`), or None."""
         check_pair(m, b_max)
         corners = corners if corners is not None else corners_from_bounds()
         if not corners:
