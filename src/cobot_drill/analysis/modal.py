@@ -292,18 +292,8 @@ def _varpro_fit(model: _Model, theta0: np.ndarray, y: np.ndarray) -> np.ndarray:
         Q, _ = np.linalg.qr(Bs)
         return -(D - Q @ (Q.T @ D))
 
-    res = optimize.least_squares(
-        fun,
-        theta0,
-        jac=jac,
-        method="lm",
-        x_scale="jac",
-        xtol=1e-12,
-        ftol=1e-12,
-        gtol=1e-12,
-        max_nfev=200 * (theta0.size + 1),
-    )
-    return res.x
+    opts = {"method": "lm", "x_scale": "jac", "xtol": 1e-12, "ftol": 1e-12, "gtol": 1e-12}
+    return optimize.least_squares(fun, theta0, jac=jac, max_nfev=200 * (theta0.size + 1), **opts).x
 
 
 def _pack(osc, real) -> np.ndarray:
