@@ -73,8 +73,7 @@ class _JacobianTerms:
         return self.J[row] * self.J_pinv[:, col]
 
     def ss(self, diagonal_only: bool = False) -> control.StateSpace:
-        """K = J T J† (6×6 StateSpace; T the joints' ``_joint_ss``); ``diagonal_only``: its
-        off-diagonal entries dropped (the coupling's share)."""
+        """K = J T J† (6×6 StateSpace); ``diagonal_only``: its off-diagonal entries dropped."""
         return self._k(range(6), diagonal_only)
 
     def translational(self, diagonal_only: bool = False) -> control.StateSpace:
@@ -154,8 +153,7 @@ class Environment3:
             raise AnalysisError("contact_stiffness_n_per_m must be > 0 (inf: rigid)")
 
     def split(self, k_eq: float) -> tuple[float, float, float]:
-        """(k_h, k_b, m_env): the hand's share of k_eq [N/m], the board's rest in series with the
-        contact [N/m], the board face's mass moving with the tip (0 without a board) [kg]."""
+        """(k_h, k_b [N/m], m_env [kg]): the hand's share of k_eq, the board's with the contact."""
         k_h = min(self.k_hand_n_per_m, k_eq)
         k_b = k_eq - k_h
         k_c = self.contact_stiffness_n_per_m
@@ -164,15 +162,17 @@ class Environment3:
         m_env = self.env_mass_kg if k_eq > k_h else 0.0
         return k_h, k_b, m_env
 
+    def parts(self, corner: Corner, k_eq: float) -> tuple[np.ndarray, ...]:
+        """(K_board, K_hand [N/m], B_hand [N·s/m], M_board [kg]), 3×3 base frame (no hand mass)."""
+        k_h, k_b, m_env = self.split(k_eq)
+        nn, eye = np.outer(self.normal, self.normal), np.eye(3)
+        K_board = k_b * nn + self.tangential_n_per_m * (eye - nn)
+        return K_board, k_h * eye, corner.b_eq * eye, m_env * nn
+
     def matrices(self, corner: Corner, k_eq: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(M_e [kg], B_e [N·s/m], K_e [N/m]), 3×3 base frame, of the hand and the board."""
-        n = np.asarray(self.normal)
-        nn, eye = np.outer(n, n), np.eye(3)
-        k_h, k_b, m_env = self.split(k_eq)
-        M = corner.m_eq * eye + m_env * nn
-        B = corner.b_eq * eye
-        K = k_h * eye + k_b * nn + self.tangential_n_per_m * (eye - nn)
-        return M, B, K
+        Kt, Kh, Bh, Me = self.parts(corner, k_eq)
+        return corner.m_eq * np.eye(3) + Me, Bh, Kh + Kt
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -261,10 +261,7 @@ class Admittance3:
         free = [i for i in range(3) if not self.held[i]]
         Mf, Bf = M[np.ix_(free, free)], B[np.ix_(free, free)]
         Rf = R[:, free]
-        if (
-            np.count_nonzero(Mf - np.diag(np.diag(Mf))) == 0
-            and np.count_nonzero(Bf - np.diag(np.diag(Bf))) == 0
-        ):
+        if not (np.any(Mf - np.diag(np.diag(Mf))) or np.any(Bf - np.diag(np.diag(Bf)))):
             return Rf, np.diag(Mf).copy(), np.diag(Bf).copy()
         lam, V = scipy.linalg.eigh(Bf, Mf)
         return Rf @ V, np.ones(len(free)), lam
@@ -348,16 +345,14 @@ class MimoLoop:
                                    label=f"{self.label} (diagonal K)")  # fmt: skip
 
     def force_path(self, corner: Corner, k_eq: float) -> tuple[np.ndarray, ...]:
-        """:func:`force_path` at a corner and normal stiffness k_eq [N/m] (a multibody arm: its
-        :meth:`PhysicalCartesianPlant.force_path`)."""
+        """:func:`force_path` (multibody: its own) at a corner and normal stiffness k_eq [N/m]."""
         if self.multibody is not None:
             return self.multibody.force_path(self.env, corner, k_eq, self.diagonal_only)
         K = self.plant.translational(self.diagonal_only)
         return force_path(K, self.env.matrices(corner, k_eq), self.arm)
 
     def plant_system(self, corner: Corner, k_eq: float) -> control.StateSpace:
-        """Z: [u; u̇] (6) → −F_int (3) (continuous), or the sampled x_ref,k (3) → −F_int,k (3)
-        (the force read one sample later), cached per corner and k_eq."""
+        """Z: [u; u̇] (6) → −F_int (3), sampled x_ref,k → −F_int,k (read a sample later); cached."""
         key = (corner, float(k_eq))
         cache = self._cache  # type: ignore[attr-defined]
         if key not in cache:
@@ -376,8 +371,7 @@ class MimoLoop:
         return cache[key]
 
     def controller(self, adm: Admittance3) -> control.StateSpace:
-        """F_int (3) → [x_ref; v_ref] (6) continuous, x_ref (3) sampled: per free mode H, the
-        extra delay, Y and the integrator (the controller specification's discretisation)."""
+        """F_int (3) → [x_ref; v_ref] (6) (sampled: x_ref (3)): per free mode H, delay, Y, I."""
         W, ms, bs = adm.modes()
         filt, s = self.filt, self.sampling
         assert filt is not None
@@ -401,8 +395,7 @@ class MimoLoop:
         return control.ss(c.A, c.B @ W.T, out @ c.C, out @ c.D @ W.T, c.dt)
 
     def closed_loop(self, adm: Admittance3, corner: Corner, k_eq: float) -> control.StateSpace:
-        """The interconnection F_h → x_ref (continuous: and v_ref): control.feedback of the
-        controller with Z (negative: F_int = F_h − Z x_ref)."""
+        """F_h → x_ref (continuous: and v_ref), the controller fed back through Z."""
         return control.feedback(self.controller(adm), self.plant_system(corner, k_eq))
 
     def poles(self, adm: Admittance3, corner: Corner, k_eq: float) -> np.ndarray:
@@ -423,9 +416,7 @@ class MimoLoop:
         corners: Sequence[Corner], k_eqs: Sequence[float], b_max: float = 5000.0,
         n: int = 200, tol: float = 1e-3,
     ) -> float | None:  # fmt: skip
-        """The lowest b [N·s/m] of ``admittance(m, b)`` stable at every corner and normal k_eq
-        (the box per direction): the first stable of ``n`` values over (0, b_max], then a
-        bisection to ``tol`` (as the one-axis models); None if none is."""
+        """Lowest b [N·s/m] of admittance(m, b) stable at every corner and k_eq (first_stable_b)."""
         check_pair(m, b_max)
         pts = [(c, float(k)) for k in k_eqs for c in corners]
         if not pts:
@@ -465,8 +456,7 @@ class PhysicalCartesianPlant(_JacobianTerms):
 
     @property
     def J_board(self) -> np.ndarray:
-        """(3, n): where the board touches (``contact``, the point's linear Jacobian; None: the
-        tip), its springs and its face's mass acting there."""
+        """(3, n): the linear Jacobian where the board touches (``contact``, None: the tip)."""
         return self.arm.J_tip[:3] if self.contact is None else self.contact
 
     @property
@@ -476,8 +466,7 @@ class PhysicalCartesianPlant(_JacobianTerms):
 
     @functools.cached_property
     def _joint_ss(self) -> control.StateSpace:
-        """T(z): joint references → reported joints (the links) per JPC tick, hand- and
-        board-free :func:`_tick_maps3`."""
+        """T(z): joint references → reported joints (links) per JPC tick, hand and board free."""
         arm, n = self.arm, self.arm.n
         free = Environment3(k_hand_n_per_m=0.0, env_mass_kg=0.0)
         S, U, _, _ = _tick_maps3(self, free, Corner(0.0, 0.0), 0.0, None)
@@ -517,11 +506,7 @@ class PhysicalCartesianPlant(_JacobianTerms):
     ) -> tuple[np.ndarray, ...]:
         """(M_t, K_x, C, T, S, K_tip, K_hand, B_hand, s3) with the hand's and the board face's
         inertia; ``axis``: every 3×3 reduced to its (a, a) entry (the one-axis model)."""
-        k_h, k_b, m_env = env.split(k_eq)
-        nv = np.asarray(env.normal)
-        nn, eye = np.outer(nv, nv), np.eye(3)
-        Kt = k_b * nn + env.tangential_n_per_m * (eye - nn)
-        Kh, Bh, Me = k_h * eye, corner.b_eq * eye, m_env * nn
+        Kt, Kh, Bh, Me = env.parts(corner, k_eq)
         if axis is not None:
             P = np.zeros((3, 3))
             P[axis, axis] = 1.0
@@ -548,16 +533,14 @@ class PhysicalCartesianPlant(_JacobianTerms):
     def force_path(
         self, env: Environment3, corner: Corner, k_eq: float, diagonal_only: bool = False
     ) -> tuple[np.ndarray, ...]:
-        """(A, B, B1, C, D, E) of the 3-D force path u → Z u = −F_int (continuous, as
-        :func:`force_path`); ``diagonal_only``: the three one-axis models side by side."""
+        """(A, B, B1, C, D, E) of u → Z u = −F_int (continuous); diagonal_only: per axis."""
         return _per_axis(lambda a: self._path(env, corner, k_eq, a), diagonal_only)
 
     def sampled_path(
         self, env: Environment3, corner: Corner, k_eq: float, sampling: Sampling,
         diagonal_only: bool = False,
     ) -> tuple[np.ndarray, ...]:  # fmt: skip
-        """(Ad, Bd, Cd, Dd) of x_ref,k → Z u_{k+1} = −F_int,k+1, state [s, x_ref,k−1], as the
-        simulation runs it (:func:`_tick_maps3`)."""
+        """(Ad, Bd, Cd, Dd) of x_ref,k → −F_int,k+1, state [s, x_ref,k−1] (:func:`_tick_maps3`)."""
         return _per_axis(lambda a: self._sampled(env, corner, k_eq, sampling, a), diagonal_only)
 
     def _sampled(self, env, corner, k_eq, sampling, axis):
@@ -583,8 +566,7 @@ def _tick_maps3(
     plant: PhysicalCartesianPlant, env: Environment3, corner: Corner, k_eq: float,
     axis: int | None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
-    """:func:`cobot_drill.analysis.arm_model.tick_map` with the 3-D environment (F_int (3));
-    along one axis the one-axis map (tests/test_mimo.py, 1e-9)."""
+    """:func:`cobot_drill.analysis.arm_model.tick_map` with the 3-D environment (F_int (3))."""
     arm = plant.arm
     Mt, Kx, C, T, S, Kt, Kh, Bh, s3 = plant._env(env, corner, k_eq, axis)
     Jt, Jh = plant.J_board, arm.J_hand[:3]
