@@ -108,14 +108,12 @@ class ArmModel:
 
     @property
     def n_c(self) -> int:
-        """The JPC's states in continuous time: y, w per joint (rigid ideal joints) or the
-        controller's."""
+        """The JPC's states in continuous time (rigid ideal joints: y, w per joint)."""
         return 2 * self.n if self.ctrl is None else self.ctrl.n_c
 
     @property
     def tick_law(self) -> tuple[np.ndarray, int]:
-        """(L, n_z): the JPC's map over one tick [z, u_k, u_prev, q, qd] → [z', τ or a] and its
-        states' count (rigid ideal joints: ``jpc_map``, y and w per joint)."""
+        """(L, n_z): the JPC's tick map [z, u_k, u_prev, q, qd] → [z', τ or a], n_z states."""
         if self.ctrl is None:
             assert self.jpc_map is not None
             return self.jpc_map, 2 * self.n
@@ -199,9 +197,8 @@ def _quad(J: np.ndarray, K: np.ndarray | float) -> np.ndarray:
 def continuous_plant(
     arm: ArmModel, mats: tuple, tip: tuple, hand: tuple, sensed: np.ndarray, u: np.ndarray
 ) -> tuple[np.ndarray, ...]:
-    """(A, B, B1, C, D, E) of references u x_ref (and slope) → F_int, state [z, x, v], under the
-    JPC's continuous law (rigid ideal joints: :func:`_servo_law`); mats (M_t, K_x, C, T, S) and
-    the rest as :func:`tick_map`'s."""
+    """(A, B, B1, C, D, E) of references u x_ref (and slope) → F_int, state [z, x, v]; mats
+    (M_t, K_x, C, T, S) and the rest as :func:`tick_map`'s (rigid ideal joints: _servo_law)."""
     c = arm.ctrl or _servo_law(arm)
     Mt, Kx, C, T, S = mats
     (Jt, Kt), (Jh, Kh, Bh) = tip, hand
@@ -261,8 +258,7 @@ def implicit_damping(C: np.ndarray, joints: JointTerms | None, n: int) -> np.nda
 
 
 def _compliance_ss(arm: ArmModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(A, b_F, c_x): the arm held at its references, an axial force F at the tip as input, the
-    tip's axial displacement as output (no hand, no environment)."""
+    """(A, b_F, c_x): the arm alone held at its references, axial tip force → axial tip travel."""
     A = arm.plant(Corner(0.0, 0.0), 0.0, 0.0)[0]
     Mt = _physical_matrices(arm, Corner(0.0, 0.0), 0.0, 0.0)[0]
     n, nc, Nx = arm.n, arm.n_c, Mt.shape[0]
@@ -355,16 +351,12 @@ def tick_map(
     arm: ArmModel, Mt: np.ndarray, Kx: np.ndarray, C: np.ndarray, T: np.ndarray,
     S: np.ndarray, tip: tuple, hand: tuple, sensed: np.ndarray, substeps: int,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
-    """(S, U, Fs, Fu): one JPC tick s' = S s + U u (u the n joint references) and the force read
-    in its last substep F = Fs s + Fu u, as the simulation runs it (docs/robot.md, "sampled
-    loop"); s = [z, u_prev, x, v, q_m, q̇_m], the last two the joints at that substep's start.
+    """(S, U, Fs, Fu): one JPC tick s' = S s + U u (u the joint references), the force read in its
+    last substep F = Fs s + Fu u (docs/robot.md, "sampled loop"), s = [z, u_prev, x, v, q_m, q̇_m].
 
-    Args:
-        Mt, Kx, C, T, S: :func:`_physical_matrices` (the environment's inertia in M_t).
-        tip: (J_t, K_t): the tip's rows (p, n), its springs (p, p) [N/m]; one axis: (n,), scalar.
-        hand: (J_h, K_h, B_h): the hand's rows, spring [N/m] and damper [N·s/m] (as ``tip``).
-        sensed: the inertia the sensor reads over the joints' accelerations (p, n) or (n,).
-    """
+    Mt, Kx, C, T, S of :func:`_physical_matrices` (the environment's inertia in M_t); tip (J_t,
+    K_t [N/m]), hand (J_h, K_h [N/m], B_h [N·s/m]) and sensed (the inertia the sensor reads): rows
+    (p, n) and (p, p) matrices, or along one axis (n,) and scalars."""
     Jt, Kt = tip
     Jh, Kh, Bh = hand
     n, h = arm.n, arm.substep_s
