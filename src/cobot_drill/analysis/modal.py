@@ -93,9 +93,6 @@ class ModeEstimate:
         return classify(self.sigma_per_s, self.sigma_ci)
 
 
-# --- input checks ---------------------------------------------------------------------------------
-
-
 def _real(name: str, val, allowed: str, ok) -> float:
     """val as a float if it is a real number satisfying ok, else ModalError naming the range."""
     if isinstance(val, bool) or not isinstance(val, numbers.Real) or not ok(float(val)):
@@ -133,9 +130,6 @@ def _check_band(band_hz, nyq: float) -> tuple[float, float]:
     if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi < nyq):
         raise ModalError(msg)
     return float(lo), float(hi)
-
-
-# --- matrix pencil on the low-passed, decimated signal --------------------------------------------
 
 
 def _poly_basis(tau: np.ndarray, half: float, trend_order: int) -> np.ndarray:
@@ -200,9 +194,6 @@ def _split_poles(s_all, fd, span):
         elif s.imag > 0.0:
             osc.append((float(s.real), float(w)))
     return osc, real
-
-
-# --- variable-projection model --------------------------------------------------------------------
 
 
 @dataclasses.dataclass
@@ -349,9 +340,6 @@ def _dominant(osc, energy, band) -> int | None:
     return min(tied, key=lambda i: -osc[i][0] / math.hypot(*osc[i]))
 
 
-# --- uncertainty ----------------------------------------------------------------------------------
-
-
 def _parzen_lrv(u: np.ndarray, lag: int) -> np.ndarray:
     """Long-run covariance Σ_|k|<lag w(k/lag) Γ_k of the rows of u (n × m), Parzen kernel."""
     n, m = u.shape
@@ -422,9 +410,6 @@ def _uncertainty(model, theta, a, B, e, idx, n_blocks, period_samples) -> _Uncer
         z2[g] = np.where(e0 > 0.0, delta**2 / np.where(e0 > 0.0, e0, 1.0), 0.0)
     infl = np.maximum(1.0, z2.mean(axis=0))
     return _Uncertainty(np.sqrt(v_hac * infl), np.sqrt(v_hac), ratio, lag, n_g)
-
-
-# --- the estimator --------------------------------------------------------------------------------
 
 
 def estimate_mode(
