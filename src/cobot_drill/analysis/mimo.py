@@ -152,19 +152,14 @@ class Environment3:
         if not self.contact_stiffness_n_per_m > 0:
             raise AnalysisError("contact_stiffness_n_per_m must be > 0 (inf: rigid)")
 
-    def split(self, k_eq: float) -> tuple[float, float, float]:
-        """(k_h, k_b [N/m], m_env [kg]): the hand's share of k_eq, the board's with the contact."""
+    def parts(self, corner: Corner, k_eq: float) -> tuple[np.ndarray, ...]:
+        """(K_board, K_hand [N/m], B_hand [N·s/m], M_board [kg]), 3×3 base frame (no hand mass)."""
         k_h = min(self.k_hand_n_per_m, k_eq)
-        k_b = k_eq - k_h
+        k_b = k_eq - k_h  # the board's share, in series with the contact
         k_c = self.contact_stiffness_n_per_m
         if k_b > 0 and math.isfinite(k_c):
             k_b = k_b * k_c / (k_b + k_c)
         m_env = self.env_mass_kg if k_eq > k_h else 0.0
-        return k_h, k_b, m_env
-
-    def parts(self, corner: Corner, k_eq: float) -> tuple[np.ndarray, ...]:
-        """(K_board, K_hand [N/m], B_hand [N·s/m], M_board [kg]), 3×3 base frame (no hand mass)."""
-        k_h, k_b, m_env = self.split(k_eq)
         nn, eye = np.outer(self.normal, self.normal), np.eye(3)
         K_board = k_b * nn + self.tangential_n_per_m * (eye - nn)
         return K_board, k_h * eye, corner.b_eq * eye, m_env * nn
