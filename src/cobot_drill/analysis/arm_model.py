@@ -237,15 +237,12 @@ def continuous_plant(
     return A, B, B1, Fq - sensed @ acc_X[:n], -sensed @ acc_r[:n], -sensed @ acc_s[:n]
 
 
-def _mujoco_minor() -> tuple[int, int]:
-    major, minor = importlib.metadata.version("mujoco").split(".")[:2]
-    return int(major), int(minor)
-
-
 #: MuJoCo ≥ 4.2 integrates velocity forces of a tendon that spans two branches of the tree (the
 #: rotor-link transmission's damper) explicitly; 4.0-4.1 put their diagonal in the implicit
 #: matrix (MuJoCo 4.2.0 changelog, bug fixes: "cross-branch tendon and actuator velocity forces").
-CROSS_BRANCH_DAMPING_EXPLICIT = _mujoco_minor() >= (4, 2)
+CROSS_BRANCH_DAMPING_EXPLICIT = tuple(
+    int(v) for v in importlib.metadata.version("mujoco").split(".")[:2]
+) >= (4, 2)
 
 
 def implicit_damping(C: np.ndarray, joints: JointTerms | None, n: int) -> np.ndarray:

@@ -442,10 +442,7 @@ class PhysicalCartesianPlant(_JacobianTerms):
         if self.arm.ctrl is None and self.arm.jpc_map is None:
             raise AnalysisError("PhysicalCartesianPlant needs an ArmModel with the JPC's law "
                                 "(joints and ctrl, or the ideal joints' jpc_map)")  # fmt: skip
-        s = np.array(self.sensed, dtype=float)
-        if s.shape != (3, self.arm.n) or not np.all(np.isfinite(s)):
-            raise AnalysisError(f"sensed must be a finite (3, {self.arm.n}), got {s.shape}")
-        object.__setattr__(self, "sensed", s)
+        object.__setattr__(self, "sensed", am._arr(self.sensed, (3, self.arm.n), "sensed"))
         if self.contact is not None:
             object.__setattr__(self, "contact", am._arr(self.contact, (3, self.arm.n), "contact"))
 
