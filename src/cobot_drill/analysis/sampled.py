@@ -57,8 +57,6 @@ def sampled_force_path(
     dt = sampling.dt_s / n_t
     if not 0.0 <= sensor_lag_s < dt:
         raise AnalysisError(f"sensor_lag_s = {sensor_lag_s} must lie in [0, {dt}) s")
-    if reference_mode not in ("interpolate", "hold"):
-        raise AnalysisError(f"reference_mode {reference_mode!r} is not 'interpolate' or 'hold'")
     n = A.shape[0]
     p = 1 if B.ndim == 1 else B.shape[1]
     # Tick j's reference start value and slope, as rows over (q_prev, q_now):
