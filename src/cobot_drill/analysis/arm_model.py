@@ -122,8 +122,7 @@ class ArmModel:
     def plant(
         self, corner: Corner, k_eq: float, k_h: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]:
-        """(A, B, B1, C, D, E) of the path x_ref (and its slope) → F_int (docs/robot.md); the hand
-        m_eq, b_eq of ``corner`` and k_h [N/m], the board's k_eq − k_h at the tip."""
+        """(A, B, B1, C, D, E) of x_ref (and slope) → F_int, hand k_h [N/m], board k_eq − k_h."""
         Mt, Kx, C, T, S, k_b, jt, jh, s_x = _physical_matrices(self, corner, k_eq, k_h)
         hand = (jh, k_h, corner.b_eq)
         A, B, B1, F, D, E = continuous_plant(self, (Mt, Kx, C, T, S), (jt, k_b), hand, s_x, self.u)
@@ -145,9 +144,8 @@ def _servo_law(arm: ArmModel) -> JPCSmallSignal:
 
 
 def _physical_matrices(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
-    """(M_t, K_x, C, T, S, k_b, jt, jh, s_x) in x = [q (, θ)] (docs/robot.md): K_x and C without
-    the environment's, T (N_x, n) the JPC's output, S (n, N_x) what is measured; rigid ideal
-    joints: K_x = C = 0, T = M (τ = M a), S = I."""
+    """(M_t, K_x, C, T, S, k_b, jt, jh, s_x) in x = [q (, θ)] (docs/robot.md), T (N_x, n) the
+    JPC's output, S (n, N_x) what is measured (rigid ideal joints: K_x = C = 0, T = M, S = I)."""
     jt_, n, Jh = arm.joints, arm.n, arm.J_hand
     Mh = corner.m_eq * (Jh[:3].T @ Jh[:3] + arm.hand_gyration_m**2 * Jh[3:].T @ Jh[3:])
     jt, jh = arm.J_tip[arm.axis], Jh[arm.axis]
@@ -430,9 +428,8 @@ def sample_ticks(
     S: np.ndarray, U: np.ndarray, Fs: np.ndarray, Fu: np.ndarray, u: np.ndarray,
     sampling: Sampling,
 ) -> tuple[np.ndarray, ...]:  # fmt: skip
-    """(Az, Rp, Rn, Cm, Dp, Dn): the JPC ticks of one sample, s' = S s + U u_j with the joint
-    references u_j = u ((1 − a_j) x_ref,k−1 + a_j x_ref,k) (a_j = (j + 1)/n_t interpolated, 1
-    held), the force read in the last tick F = Fs s + Fu u_j; ``u`` (n,) or (n, p)."""
+    """(Az, Rp, Rn, Cm, Dp, Dn): one sample's ticks s' = S s + U u_j, u_j = u ((1 − a_j) x_ref,k−1
+    + a_j x_ref,k) (a_j = (j + 1)/n_t, held: 1), F = Fs s + Fu u_j read in the last; u (n[, p])."""
     n_t = sampling.ticks_per_sample
     interp = sampling.reference_mode == "interpolate"
     Az, Rp = np.eye(S.shape[0]), np.zeros(S.shape[:1] + u.shape[1:])
@@ -451,9 +448,8 @@ def sampled_matrix(
     arm: ArmModel, m: float, b: float, corner: Corner, k_eq: float, k_h: float,
     filt: FilterSettings, sampling: Sampling, plant: SampledPlant | None = None,
 ) -> np.ndarray:  # fmt: skip
-    """The closed loop's transition matrix over one controller sample (docs/robot.md), state
-    [s, x_ref,k−1, H_d's, v_{k−1}, F_filt,k−1, the d + 1 latest forces]; ``plant``:
-    :func:`sampled_plant` of the same arguments, if already computed."""
+    """The closed loop's transition matrix over one sample (docs/robot.md), state [s, x_ref,k−1,
+    H_d's, v_{k−1}, F_filt,k−1, the d + 1 latest forces]; ``plant``: :func:`sampled_plant`'s."""
     num_y, den_y = admittance_digital(m, b, sampling.fs_hz, sampling.admittance_method)
     y0, y1 = num_y / den_y[0]
     d1 = den_y[1] / den_y[0]

@@ -262,11 +262,10 @@ def corners_from_bounds(bounds: Bounds | None = None) -> tuple[Corner, ...]:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Loop:
-    """The scalar loop at one corner and k_eq [N/m]; every method takes the admittance pair (m, b).
+    """The scalar loop at one corner and k_eq [N/m]: χ, L, T and their poles at (m, b).
 
-    The one place χ, L, T and their poles are built. ``filt`` defaults to the controller's
-    filter, ``sampling`` None is continuous time, ``terms`` None the paper's loop. AnalysisError:
-    k_eq not finite and > 0, sampled above :data:`MAX_SAMPLED_FS_HZ` or fc at or above Nyquist."""
+    ``filt`` None: the controller's filter, ``sampling`` None: continuous time, ``terms`` None:
+    the paper's loop; sampled at most :data:`MAX_SAMPLED_FS_HZ`, fc below Nyquist."""
 
     plant: Plant
     corner: Corner

@@ -206,10 +206,7 @@ def check_plant(plant: Plant) -> Plant:
 
 
 def load_plant(path: str | Path) -> Plant:
-    """G from an ``identification.json`` (``scripts/identify.py``), format in docs/analysis.md.
-
-    AnalysisError naming the file: missing, not JSON, a field missing or malformed, an improper or
-    unstable G or T_i, a static gain outside :data:`SERVO_DC_GAIN`, or G ≠ Σ k_i T_i (1e-3)."""
+    """G from an ``identification.json`` (docs/analysis.md); AnalysisError naming the file."""
     p = Path(path)
     if not p.is_file():
         raise AnalysisError(f"identification file not found: {p}")

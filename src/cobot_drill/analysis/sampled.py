@@ -49,9 +49,8 @@ def sampled_force_path(
     A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray | float, E: np.ndarray | float,
     sampling: Sampling, B1: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
-    """(Ad, Bd, Cd, Dd) of the force path ẋ = A x + B u + B1 u̇, Z u = C x + D u + E u̇ sampled
-    as the controller runs it (docs/analysis.md): s_{k+1} = Ad s_k + Bd q_k, Z u_{k+1} = Cd s_k +
-    Dd q_k, s = [x, q_{k−1}]; q the reference samples (p), B (n, p) or (n,) for one input."""
+    """(Ad, Bd, Cd, Dd) of ẋ = A x + B u + B1 u̇, Z u = C x + D u + E u̇ as the controller samples
+    it (docs/analysis.md): s_k+1 = Ad s_k + Bd q_k, Z u_k+1 = Cd s_k + Dd q_k, s = [x, q_k−1]."""
     sensor_lag_s, reference_mode = sampling.sensor_lag_s, sampling.reference_mode
     n_t = int(sampling.ticks_per_sample)
     dt = sampling.dt_s / n_t
