@@ -390,39 +390,29 @@ class Loop:
         return r
 
     def _blocks(self, m: float, b: float) -> tuple:
-        """Continuous (G', Y, H, Z_s) as tf, sampled (Z_d·I, z^−d·Y_d, H_d) as StateSpace."""
-        # sampled: one degree-12 polynomial ratio would lose the roots near z = 1
+        """(forward, feedback, L): continuous (G' Y, H Z_s, G' Y H Z_s) as tf, sampled (z^−d Y_d,
+        H_d Z_d I, Z_d I z^−d Y_d H_d) as StateSpace (a degree-12 ratio loses roots near z = 1)."""
         m, b = (float(x) for x in check_pair(m, b))
         filt = self.filt
         assert filt is not None
         if self.sampling is None:
             d_c, a_c, sensed = self._arm()
-            n_h, d_h = butterworth_analog(filt.fc_hz, filt.order)
-            g = self.plant.tf() * control.tf(list(d_c), list(a_c))
-            return (g, control.tf([1.0], [m, b]), control.tf(list(n_h), list(d_h)),
-                    control.tf(sensed, [1.0, 0.0]))  # fmt: skip
+            gy = self.plant.tf() * control.tf(list(d_c), list(a_c)) * control.tf([1.0], [m, b])
+            h = lti.tf(*butterworth_analog(filt.fc_hz, filt.order))
+            z = control.tf(sensed, [1.0, 0.0])
+            return gy, h * z, gy * h * z
         h, y, delay, integ = sampled_controller(filt, self.sampling, m, b)
-        zeros, poles, gain = self.sampled_plant_zpk()
-        z_d = control.ss(
-            control.zpk(zeros, poles, gain, dt=self.sampling.dt_s)
-        )  # F_k = −Z_d x_ref,k
-        return z_d * integ, delay * y, h
+        z_d = control.ss(control.zpk(*self.sampled_plant_zpk(), dt=self.sampling.dt_s))
+        zi, dy = z_d * integ, delay * y  # F_k = −Z_d x_ref,k
+        return dy, h * zi, zi * dy * h
 
     def loop_gain(self, m: float, b: float) -> control.TransferFunction | control.StateSpace:
         """L = G' Y H Z_s (TransferFunction), or the sampled Z_d·I·z^−d·Y_d·H_d (StateSpace)."""
-        if self.sampling is None:
-            g, y, h, z = self._blocks(m, b)
-            return g * y * h * z
-        zi, dy, h = self._blocks(m, b)
-        return zi * dy * h
+        return self._blocks(m, b)[2]
 
     def closed_loop(self, m: float, b: float) -> control.TransferFunction | control.StateSpace:
         """T = G' Y/(1 + G' Y H Z_s), F_h → v (sampled: F_filt → v_ref,k, z^−d Y_d/(1 + L))."""
-        if self.sampling is None:
-            g, y, h, z = self._blocks(m, b)
-            return control.feedback(g * y, h * z)
-        zi, dy, h = self._blocks(m, b)
-        return control.feedback(dy, h * zi)
+        return control.feedback(*self._blocks(m, b)[:2])
 
     def margins(self, m: float, b: float) -> lti.Margins:
         """Gain and phase margins of L (python-control, :func:`cobot_drill.lti.margins`)."""
