@@ -243,13 +243,6 @@ def _to_w(roots: np.ndarray, gain: float) -> np.ndarray:
     return p.real
 
 
-def _one_minus_w(k: int) -> np.ndarray:
-    p = np.ones(1)
-    for _ in range(k):
-        p = np.polymul(p, [-1.0, 1.0])
-    return p
-
-
 def corners_from_bounds(bounds: Bounds | None = None) -> tuple[Corner, ...]:
     """The four corners (m_eq, b_eq) ∈ {0, m_h_max} × {0, b_h_max} (paper: {0, 5} × {0, 41})."""
     bounds = bounds or Bounds()
@@ -348,7 +341,8 @@ class Loop:
         zeros, poles, gain = self.sampled_plant_zpk()
         n_z = _to_w(zeros, gain)
         d_z = _to_w(poles, 1.0)
-        n_z = np.polymul(n_z, _one_minus_w(len(poles) - len(zeros)))
+        k = len(poles) - len(zeros)
+        n_z = np.polymul(n_z, (-1.0) ** k * np.poly(np.ones(k)))  # times (1 − w)^k
         # Y_d = n_y/(m p_m + b p_b) and I·E, mapped by hand (z = (1+w)/(1−w), times (1−w)^deg).
         one_p = np.array([1.0, 1.0])  # 1 + w
         two_w = np.array([2.0, 0.0])  # (z − 1)(1 − w) = 2w
@@ -364,7 +358,7 @@ class Loop:
         d_ie = np.polymul(two_w, d_z)
         d = sampling.delay_samples
         d_delay = np.poly(-np.ones(d)) if d else np.ones(1)
-        n_delay = _one_minus_w(d)
+        n_delay = (-1.0) ** d * np.poly(np.ones(d))  # (1 − w)^d
         # z^-d = (1 − w)^d / (1 + w)^d: (1 + w)^d in the denominator, (1 − w)^d in the numerator.
         d_rest = np.polymul(np.polymul(d_h, d_ie), d_delay)
         n_rest = np.polymul(np.polymul(n_h, n_ie), n_delay)
