@@ -316,16 +316,9 @@ def continuous_matrix(
     N = nx + nhs + 2
     Acl = np.zeros((N, N))
     ix, ih, iv, ir = slice(0, nx), slice(nx, nx + nhs), nx + nhs, nx + nhs + 1
-    Acl[ix, ix] = A
-    Acl[ix, ir] = B
-    Acl[ix, iv] = B1
-    Acl[ih, ih] = Ah
-    Acl[ih, ix] = np.outer(Bh, C)
-    Acl[ih, ir] = Bh * D
-    Acl[ih, iv] = Bh * E
-    Acl[iv, ih] = Ch / m
-    Acl[iv, iv] = -b / m
-    Acl[ir, iv] = 1.0
+    Acl[ix, ix], Acl[ix, ir], Acl[ix, iv] = A, B, B1  # the plant
+    Acl[ih, ih], Acl[ih, ix], Acl[ih, ir], Acl[ih, iv] = Ah, np.outer(Bh, C), Bh * D, Bh * E  # H
+    Acl[iv, ih], Acl[iv, iv], Acl[ir, iv] = Ch / m, -b / m, 1.0  # Y, the integrator
     return Acl
 
 
@@ -363,12 +356,9 @@ def tick_map(
     Ks = Kx.copy()
     Ks[:n, :n] += _quad(Jt, Kt)
     N = nc + n + 2 * Nx + 2 * n
-    iz = slice(0, nc)
-    iup = slice(nc, nc + n)
-    ix = slice(nc + n, nc + n + Nx)
-    iv = slice(nc + n + Nx, nc + n + 2 * Nx)
-    im = slice(nc + n + 2 * Nx, nc + 2 * n + 2 * Nx)
-    imd = slice(nc + 2 * n + 2 * Nx, N)
+    iz, iup = slice(0, nc), slice(nc, nc + n)
+    ix, iv = slice(nc + n, nc + n + Nx), slice(nc + n + Nx, nc + n + 2 * Nx)
+    im, imd = slice(nc + n + 2 * Nx, nc + 2 * n + 2 * Nx), slice(nc + 2 * n + 2 * Nx, N)
     Xs, Xu = np.zeros((nc + 2 * n + 2 * nm, N)), np.zeros((nc + 2 * n + 2 * nm, n))
     Xs[:nc, iz] = np.eye(nc)
     Xu[nc : nc + n] = np.eye(n)
