@@ -172,14 +172,8 @@ def _physical_matrices(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
         r = slice(n, 2 * n)
         Mt[r, r] = np.diag(jt_.rotor_inertia)
         K, D = np.diag(jt_.stiffness), np.diag(jt_.damping)
-        Kx[:n, :n] += K
-        Kx[r, r] += K
-        Kx[:n, r] -= K
-        Kx[r, :n] -= K
-        C[:n, :n] += D
-        C[r, r] += D + np.diag(jt_.c_rotor)
-        C[:n, r] -= D
-        C[r, :n] -= D
+        Kx += np.block([[K, -K], [-K, K]])  # the transmission, link to rotor
+        C += np.block([[D, -D], [-D, D + np.diag(jt_.c_rotor)]])
         T[r] = np.eye(n)
     else:
         T[:n] = np.eye(n)
