@@ -29,7 +29,8 @@ __all__ = [
 ]  # fmt: skip
 
 #: Highest controller rate [Hz] at which the sampled χ is validated against a state-space
-#: reference (above, the sampled plant's zeros near z = 1 lose accuracy; the JPC runs at 1 kHz).
+#: reference (above, the sampled plant's zeros near z = 1 lose accuracy; the JPC runs at 1 kHz);
+#: Sampling rejects a higher fs_hz at construction (settings.py, the same 2000 Hz).
 MAX_SAMPLED_FS_HZ = 2000.0
 #: Gain margins are searched in [1/GM_CAP, GM_CAP] (20·log10(GM_CAP) dB means "at least").
 GM_CAP = 1000.0
@@ -258,7 +259,7 @@ class Loop:
     """The scalar loop at one corner and k_eq [N/m]: χ, L, T and their poles at (m, b).
 
     ``filt`` None: the controller's filter, ``sampling`` None: continuous time, ``terms`` None:
-    the paper's loop; sampled at most :data:`MAX_SAMPLED_FS_HZ`, fc below Nyquist."""
+    the paper's loop; AnalysisError: k_eq not finite and > 0, sampled fc at or above Nyquist."""
 
     plant: Plant
     corner: Corner
@@ -272,12 +273,6 @@ class Loop:
         object.__setattr__(self, "filt", self.filt or FilterSettings.of())
         object.__setattr__(self, "terms", self.terms or NO_TERMS)
         s, f = self.sampling, self.filt
-        if s is not None and s.fs_hz > MAX_SAMPLED_FS_HZ:
-            raise AnalysisError(
-                f"fs_hz = {s.fs_hz:g} Hz: the sampled analysis is validated up to "
-                f"{MAX_SAMPLED_FS_HZ:g} Hz (above, rounding in the ZOH zeros breaks it); use the "
-                "continuous-time analysis for faster loops"
-            )
         if s is not None and f.fc_hz >= s.fs_hz / 2.0:
             raise AnalysisError(
                 f"fc_hz = {f.fc_hz} must be below the Nyquist frequency {s.fs_hz / 2} Hz"
