@@ -264,23 +264,19 @@ def reduced_compliance(
     largest |r/p|, the others' static share a constant (C(0) exact)."""
     A, bF, cx = _compliance_ss(arm)
     w, V = np.linalg.eig(A)
-    left = np.linalg.solve(V, bF)
-    res = (cx @ V) * left
-    keep_mask = np.abs(res) > 1e-14 * np.max(np.abs(res))
-    p, r = w[keep_mask], res[keep_mask]
-    weight = np.abs(r / p)
-    order = np.argsort(-weight)
+    res = (cx @ V) * np.linalg.solve(V, bF)  # the residues
+    keep = np.abs(res) > 1e-14 * np.max(np.abs(res))
+    p, r = w[keep], res[keep]
     chosen: list[int] = []
     pairs = 0
-    for k in order:
+    for k in np.argsort(-np.abs(r / p)):
         if k in chosen:
             continue
         if pairs >= n_pairs:
             break
         chosen.append(int(k))
-        if abs(p[k].imag) > 1e-9:
-            mate = int(np.argmin(np.abs(p - np.conj(p[k]))))
-            chosen.append(mate)
+        if abs(p[k].imag) > 1e-9:  # and its conjugate
+            chosen.append(int(np.argmin(np.abs(p - np.conj(p[k])))))
         pairs += 1
     rest = [k for k in range(p.size) if k not in chosen]
     d = float(np.real(np.sum(-r[rest] / p[rest]))) if rest else 0.0
