@@ -153,7 +153,8 @@ class Environment3:
             raise AnalysisError("contact_stiffness_n_per_m must be > 0 (inf: rigid)")
 
     def parts(self, corner: Corner, k_eq: float) -> tuple[np.ndarray, ...]:
-        """(K_board, K_hand [N/m], B_hand [N·s/m], M_board [kg]), 3×3 base frame (no hand mass)."""
+        """(K_board normal, tangential, K_hand [N/m], B_hand [N·s/m], M_board [kg]), 3×3 base
+        frame (no hand mass)."""
         k_h = min(self.k_hand_n_per_m, k_eq)
         k_b = k_eq - k_h  # the board's share, in series with the contact
         k_c = self.contact_stiffness_n_per_m
@@ -161,13 +162,13 @@ class Environment3:
             k_b = k_b * k_c / (k_b + k_c)
         m_env = self.env_mass_kg if k_eq > k_h else 0.0
         nn, eye = np.outer(self.normal, self.normal), np.eye(3)
-        K_board = k_b * nn + self.tangential_n_per_m * (eye - nn)
-        return K_board, k_h * eye, corner.b_eq * eye, m_env * nn
+        K_tan = self.tangential_n_per_m * (eye - nn)
+        return k_b * nn, K_tan, k_h * eye, corner.b_eq * eye, m_env * nn
 
     def matrices(self, corner: Corner, k_eq: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(M_e [kg], B_e [N·s/m], K_e [N/m]), 3×3 base frame, of the hand and the board."""
-        Kt, Kh, Bh, Me = self.parts(corner, k_eq)
-        return corner.m_eq * np.eye(3) + Me, Bh, Kh + Kt
+        Kn, Ks, Kh, Bh, Me = self.parts(corner, k_eq)
+        return corner.m_eq * np.eye(3) + Me, Bh, Kh + Kn + Ks  # summed in this order
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -498,7 +499,8 @@ class PhysicalCartesianPlant(_JacobianTerms):
     ) -> tuple[np.ndarray, ...]:
         """(M_t, K_x, C, T, S, K_tip, K_hand, B_hand, s3) with the hand's and the board face's
         inertia; ``axis``: every 3×3 reduced to its (a, a) entry (the one-axis model)."""
-        Kt, Kh, Bh, Me = env.parts(corner, k_eq)
+        Kn, Ks, Kh, Bh, Me = env.parts(corner, k_eq)
+        Kt = Kn + Ks
         if axis is not None:
             P = np.zeros((3, 3))
             P[axis, axis] = 1.0
