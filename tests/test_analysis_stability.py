@@ -21,6 +21,7 @@ from cobot_drill.analysis import (
     model_stability_map,
     paper_plant,
 )
+from cobot_drill.analysis.sampled import sampled_impedance
 from cobot_drill.control.parameter_sets import load_sets
 from cobot_drill.errors import InputError
 
@@ -257,3 +258,11 @@ def test_bad_input(call, match: str) -> None:
     # both are InputErrors (bad input, one clear message).
     with pytest.raises(InputError, match=match):
         call()
+
+
+def test_sampled_impedance_of_a_polynomial_force_path():
+    """Z_c = (b s + k)(s + 300)/(s + 300) has r(s) = 0: realised without scipy's BadCoefficients
+    warning (an error here), Z_d(1) = k."""
+    num, den = np.polymul([41.0, 17000.0], [1.0, 300.0]), np.array([1.0, 300.0])
+    zeros, poles, gain = sampled_impedance(num, den, Sampling())
+    assert gain * np.prod(1 - zeros) / np.prod(1 - poles) == pytest.approx(17000.0, rel=1e-12)

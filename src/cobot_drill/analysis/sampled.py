@@ -26,6 +26,15 @@ def _strictly_proper_split(
     return np.atleast_1d(r), den, D, E
 
 
+def _companion(r: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Controllable canonical (A, B, C) of the strictly proper r(s)/den(s) (scipy's tf2ss form,
+    without its trimming and warning of a zero or tiny r)."""
+    n = len(den) - 1
+    A = np.eye(n, k=-1)
+    A[0] = -den[1:] / den[0]
+    return A, np.eye(n)[0], np.pad(r / den[0], (n - len(r), 0))
+
+
 def _affine_step(
     A: np.ndarray, B: np.ndarray, tau: float, B1: np.ndarray | None = None
 ) -> tuple[np.ndarray, ...]:
@@ -96,8 +105,8 @@ def sampled_impedance(
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """(zeros, poles, gain) of Z_d(z) = −F_k/x_ref,k of Z_c = num/den [N/m], via state space."""
     r, d, D, E = _strictly_proper_split(num, den)
-    A, B, C, _ = scipy.signal.tf2ss(r, d)  # controllable canonical form
-    Ad, Bd, Cd, Dd = sampled_force_path(A, B[:, 0], C[0], D, E, sampling)
+    A, B, C = _companion(r, d)
+    Ad, Bd, Cd, Dd = sampled_force_path(A, B, C, D, E, sampling)
     zeros, poles, gain = scipy.signal.ss2zpk(Ad, Bd, Cd, Dd)
     # F = z^{-1}·(the system's output): one more pole at z = 0.
     return np.asarray(zeros), np.concatenate([np.asarray(poles), [0.0]]), float(gain)
