@@ -20,7 +20,8 @@ from cobot_drill.analysis.hurwitz import hurwitz_stable
 from cobot_drill.analysis.plant import Plant
 from cobot_drill.analysis.sampled import sampled_impedance
 from cobot_drill.analysis.settings import Bounds, FilterSettings, Sampling
-from cobot_drill.control.filters import admittance_digital, admittance_parts, butterworth_digital
+from cobot_drill.control.filters import FilterError, admittance_digital, butterworth_digital
+from cobot_drill.control.spec import ADMITTANCE_METHODS
 
 __all__ = [
     "GM_CAP", "MAX_SAMPLED_FS_HZ", "NO_TERMS", "CharPoly", "Corner", "Loop", "LoopTerms",
@@ -347,7 +348,10 @@ class Loop:
             two = 2.0 * np.array([0.0, 1.0])
             n_y, pm_y, pb_y = two, (2.0 / t) * two_w, two
         else:
-            admittance_parts(sampling.fs_hz, sampling.admittance_method)  # raises
+            raise FilterError(  # Sampling admits only the two; admittance_parts' message
+                f"admittance method {sampling.admittance_method!r} is not one of "
+                f"{', '.join(ADMITTANCE_METHODS)}"
+            )
         # The integrator x_ref,k = x_ref,k−1 + T v_k, T z/(z − 1) = T (1 + w)/(2 w), and Z_d.
         n_ie = np.polymul(t * one_p, n_z)
         d_ie = np.polymul(two_w, d_z)
