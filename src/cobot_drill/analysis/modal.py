@@ -537,7 +537,7 @@ def estimate_mode(
     if detect < _DETECT_THRESHOLD:
         raise NoModeError(
             f"no oscillatory mode found: the best {f_hz:.3g} Hz mode explains only "
-            f"{detect:.1f} noise variances (detect_threshold = {_DETECT_THRESHOLD:g})"
+            f"{detect:.1f} noise variances (the detection threshold is {_DETECT_THRESHOLD:g})"
         )
 
     fit_r2 = 1.0 - rss / e_ref if e_ref > 0.0 else 1.0
