@@ -122,7 +122,8 @@ class ArmModel:
     def plant(
         self, corner: Corner, k_eq: float, k_h: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]:
-        """(A, B, B1, C, D, E) of x_ref (and slope) → F_int, hand k_h [N/m], board k_eq − k_h."""
+        """(A, B, B1, C, D, E) of x_ref (and slope) → F_int, state [z, x, v] (docs/robot.md); the
+        hand m_eq, b_eq of ``corner`` and k_h [N/m], the board's k_eq − k_h at the tip."""
         Mt, Kx, C, T, S, k_b, jt, jh, s_x = _physical_matrices(self, corner, k_eq, k_h)
         hand = (jh, k_h, corner.b_eq)
         A, B, B1, F, D, E = continuous_plant(self, (Mt, Kx, C, T, S), (jt, k_b), hand, s_x, self.u)
@@ -144,8 +145,9 @@ def _servo_law(arm: ArmModel) -> JPCSmallSignal:
 
 
 def _physical_matrices(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
-    """(M_t, K_x, C, T, S, k_b, jt, jh, s_x) in x = [q (, θ)] (docs/robot.md), T (N_x, n) the
-    JPC's output, S (n, N_x) what is measured (rigid ideal joints: K_x = C = 0, T = M, S = I)."""
+    """(M_t, K_x, C, T, S, k_b, jt, jh, s_x) in x = [q (, θ)] (docs/robot.md): K_x, C the arm's
+    alone, T (N_x, n) the JPC's output, S (n, N_x) what is measured (rigid ideal joints: K_x =
+    C = 0, T = M, S = I)."""
     jt_, n, Jh = arm.joints, arm.n, arm.J_hand
     Mh = corner.m_eq * (Jh[:3].T @ Jh[:3] + arm.hand_gyration_m**2 * Jh[3:].T @ Jh[3:])
     jt, jh = arm.J_tip[arm.axis], Jh[arm.axis]
@@ -286,7 +288,8 @@ def reduced_compliance(
 
 def tip_compliance(arm: ArmModel, f_hz: np.ndarray | float) -> np.ndarray:
     """X/F [m/N] at the tip along the axis of the JPC-held arm alone (references held) at f_hz
-    [Hz]: the compliance in series with the board (rigid ideal joints: c/(s² + Kd s + Kp))."""
+    [Hz] (0: static): the compliance in series with the board (rigid ideal joints: c/(s² + Kd s
+    + Kp))."""
     f = np.atleast_1d(np.asarray(f_hz, dtype=float))
     A, bF, cx = _compliance_ss(arm)
     N = A.shape[0]
@@ -396,7 +399,8 @@ SampledPlant = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, floa
 def sampled_plant(
     arm: ArmModel, corner: Corner, k_eq: float, k_h: float, sampling: Sampling
 ) -> SampledPlant:
-    """(Az, Rp, Rn, Cm, Dp, Dn) of one controller sample (:func:`sample_ticks`), m, b-free."""
+    """(Az, Rp, Rn, Cm, Dp, Dn), m, b-free (:func:`sample_ticks`): s_k+1 = Az s_k + Rp x_ref,k−1 +
+    Rn x_ref,k, the force sample F_k+1 = Cm s_k + Dp x_ref,k−1 + Dn x_ref,k."""
     if arm.jpc_map is None and arm.ctrl is None:
         raise AnalysisError("the sampled multibody loop needs the JPC's map (ArmModel.jpc_map)")
     S, U, Fs, Fu = _tick_maps(arm, corner, k_eq, k_h, arm.substeps)

@@ -404,7 +404,8 @@ class Loop:
         return self._blocks(m, b)[2]
 
     def closed_loop(self, m: float, b: float) -> control.TransferFunction | control.StateSpace:
-        """T = G' Y/(1 + G' Y H Z_s), F_h → v (sampled: F_filt → v_ref,k, z^−d Y_d/(1 + L))."""
+        """T = G' Y/(1 + G' Y H Z_s), F_h → v, uncancelled (poles = roots of χ); sampled: a force
+        added to the filtered force → v_ref,k, z^−d Y_d/(1 + L)."""
         return control.feedback(*self._blocks(m, b)[:2])
 
     def margins(self, m: float, b: float) -> lti.Margins:

@@ -348,7 +348,8 @@ class MimoLoop:
         return force_path(K, self.env.matrices(corner, k_eq), self.arm)
 
     def plant_system(self, corner: Corner, k_eq: float) -> control.StateSpace:
-        """Z: [u; u̇] (6) → −F_int (3), sampled x_ref,k → −F_int,k (read a sample later); cached."""
+        """Z: [u; u̇] (6) → −F_int (3), sampled x_ref,k (3) → −F_int,k (3) (read a sample later);
+        cached per corner and k_eq."""
         key = (corner, float(k_eq))
         cache = self._cache  # type: ignore[attr-defined]
         if key not in cache:
@@ -391,7 +392,8 @@ class MimoLoop:
         return control.ss(c.A, c.B @ W.T, out @ c.C, out @ c.D @ W.T, c.dt)
 
     def closed_loop(self, adm: Admittance3, corner: Corner, k_eq: float) -> control.StateSpace:
-        """F_h → x_ref (continuous: and v_ref), the controller fed back through Z."""
+        """F_h → x_ref (continuous: and v_ref), the controller fed back through Z (F_int = F_h −
+        Z x_ref)."""
         return control.feedback(self.controller(adm), self.plant_system(corner, k_eq))
 
     def poles(self, adm: Admittance3, corner: Corner, k_eq: float) -> np.ndarray:
@@ -449,7 +451,8 @@ class PhysicalCartesianPlant(_JacobianTerms):
 
     @property
     def J_board(self) -> np.ndarray:
-        """(3, n): the linear Jacobian where the board touches (``contact``, None: the tip)."""
+        """(3, n): the linear Jacobian where the board touches (``contact``, None: the tip), its
+        springs and its face's mass acting there."""
         return self.arm.J_tip[:3] if self.contact is None else self.contact
 
     @property

@@ -38,7 +38,8 @@ def _companion(r: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
 def _affine_step(
     A: np.ndarray, B: np.ndarray, tau: float, B1: np.ndarray | None = None
 ) -> tuple[np.ndarray, ...]:
-    """(Φ, Γ0, Γ1): x(τ) = Φ x0 + Γ0 u0 + Γ1 s of ẋ = A x + B u + B1 u̇, u = u0 + s t."""
+    """(Φ, Γ0, Γ1): x(τ) = Φ x0 + Γ0 u0 + Γ1 s of ẋ = A x + B u + B1 u̇, u = u0 + s t; B, B1
+    (n, p) or (n,)."""
     n = A.shape[0]
     B2 = B.reshape(n, -1)
     p = B2.shape[1]
@@ -59,7 +60,8 @@ def sampled_force_path(
     sampling: Sampling, B1: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
     """(Ad, Bd, Cd, Dd) of ẋ = A x + B u + B1 u̇, Z u = C x + D u + E u̇ as the controller samples
-    it (docs/analysis.md): s_k+1 = Ad s_k + Bd q_k, Z u_k+1 = Cd s_k + Dd q_k, s = [x, q_k−1]."""
+    it (docs/analysis.md): s_k+1 = Ad s_k + Bd q_k, Z u_k+1 = Cd s_k + Dd q_k, s = [x, q_k−1];
+    q the reference samples (p), B (n, p) or (n,) for one input."""
     sensor_lag_s, reference_mode = sampling.sensor_lag_s, sampling.reference_mode
     n_t = int(sampling.ticks_per_sample)
     dt = sampling.dt_s / n_t
@@ -103,7 +105,8 @@ def sampled_force_path(
 def sampled_impedance(
     num: np.ndarray, den: np.ndarray, sampling: Sampling
 ) -> tuple[np.ndarray, np.ndarray, float]:
-    """(zeros, poles, gain) of Z_d(z) = −F_k/x_ref,k of Z_c = num/den [N/m], via state space."""
+    """(zeros, poles, gain) of Z_d(z) = −F_k/x_ref,k of Z_c = num/den [N/m] (docs/analysis.md),
+    via state space (accurate also for poles clustered near z = 1)."""
     r, d, D, E = _strictly_proper_split(num, den)
     A, B, C = _companion(r, d)
     Ad, Bd, Cd, Dd = sampled_force_path(A, B, C, D, E, sampling)
