@@ -108,14 +108,12 @@ class ArmModel:
 
     @property
     def n_c(self) -> int:
-        """The JPC's states in continuous time: y, w per joint (rigid ideal joints) or the
-        controller's."""
+        """The JPC's states in continuous time (rigid ideal joints: y, w per joint)."""
         return 2 * self.n if self.ctrl is None else self.ctrl.n_c
 
     @property
     def tick_law(self) -> tuple[np.ndarray, int]:
-        """(L, n_z): the JPC's map over one tick [z, u_k, u_prev, q, qd] → [z', τ or a] and its
-        states' count (rigid ideal joints: ``jpc_map``, y and w per joint)."""
+        """(L, n_z): the JPC's tick map [z, u_k, u_prev, q, qd] → [z', τ or a], n_z states."""
         if self.ctrl is None:
             assert self.jpc_map is not None
             return self.jpc_map, 2 * self.n
@@ -124,85 +122,48 @@ class ArmModel:
     def plant(
         self, corner: Corner, k_eq: float, k_h: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]:
-        """(A, B, B1, C, D, E) of the path x_ref (and its slope) → F_int (docs/robot.md); the hand
-        m_eq, b_eq of ``corner`` and k_h [N/m], the board's k_eq − k_h at the tip."""
-        if self.joints is not None:
-            return _physical_plant(self, corner, k_eq, k_h)
-        n = self.n
-        b1, b0, a1, a0 = (self.tf[:, i] for i in range(4))
-        m_h = corner.m_eq
-        Mh, jt, jh, k_board, m_env = _environment(self, corner, k_eq, k_h)
-        Mt = self.M + Mh + m_env * np.outer(jt, jt)
-        Mt_inv_M = np.linalg.solve(Mt, self.M)
-        # Forces along the axis as rows over (θ, θ̇): F_ext = −K θ − Bd θ̇ (generalised: Jᵀ F).
-        Kx = k_board * np.outer(jt, jt) + k_h * np.outer(jh, jh)
-        Bx = corner.b_eq * np.outer(jh, jh)
-        Fk = -(k_board * jt + k_h * jh)  # F_b + F_h per θ
-        Fb = -corner.b_eq * jh  # per θ̇
-        u = self.u
-        kp, kd = self.kp, self.kd
-        Z, Id = np.zeros((n, n)), np.eye(n)
-        # Rows of θ̇_des and θ̈_des over X = [y, w, θ, θ̇], and over x_ref, ẋ_ref.
-        thd_X = np.hstack([Z, Id, Z, Z])
-        thd_r = b1 * u
-        thdd_X = np.hstack([-np.diag(a0), Z, Z, Z]) - a1[:, None] * thd_X
-        thdd_r = b0 * u - a1 * b1 * u
-        thdd_s = b1 * u
-        # θ̈ = Mt⁻¹ [M (θ̈_des + Kd (θ̇_des − θ̇) + Kp (y − θ)) − Kx θ − Bx θ̇]
-        acc_X = Mt_inv_M @ (thdd_X + kd * thd_X + kp * np.hstack([Id, Z, -Id, Z]))
-        acc_X[:, 3 * n :] -= kd * Mt_inv_M
-        acc_X -= np.linalg.solve(Mt, np.hstack([Z, Z, Kx, Bx]))
-        acc_r = Mt_inv_M @ (thdd_r + kd * thd_r)
-        acc_s = Mt_inv_M @ thdd_s
-        A = np.zeros((4 * n, 4 * n))
-        B = np.zeros(4 * n)
-        B1 = np.zeros(4 * n)
-        A[:n, n : 2 * n] = Id
-        B[:n] = b1 * u
-        A[n : 2 * n, :n] = -np.diag(a0)
-        A[n : 2 * n, n : 2 * n] = -np.diag(a1)
-        B[n : 2 * n] = (b0 - a1 * b1) * u
-        A[2 * n : 3 * n, 3 * n :] = Id
-        A[3 * n :] = acc_X
-        B[3 * n :] = acc_r
-        B1[3 * n :] = acc_s
-        s_x = self.sensed + m_h * jh + m_env * jt
-        C = np.concatenate([np.zeros(2 * n), Fk, Fb]) - s_x @ acc_X
-        D = float(-s_x @ acc_r)
-        E = float(-s_x @ acc_s)
-        return A, B, B1, C, D, E
+        """(A, B, B1, C, D, E) of x_ref (and slope) → F_int, state [z, x, v] (docs/robot.md); the
+        hand m_eq, b_eq of ``corner`` and k_h [N/m], the board's k_eq − k_h at the tip."""
+        Mt, Kx, C, T, S, k_b, jt, jh, s_x = _physical_matrices(self, corner, k_eq, k_h)
+        hand = (jh, k_h, corner.b_eq)
+        A, B, B1, F, D, E = continuous_plant(self, (Mt, Kx, C, T, S), (jt, k_b), hand, s_x, self.u)
+        return A, B, B1, F, float(D), float(E)
 
 
-def _environment(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
-    """The hand's inertia, the tip's and the hand's axis rows, the board's spring in series with
-    the contact and the board face's mass (shared by both formulations)."""
-    a = arm.axis
-    Jh = arm.J_hand
+def _servo_law(arm: ArmModel) -> JPCSmallSignal:
+    """The computed-torque servo of rigid ideal joints as a continuous law in a = τ/M (T = M):
+    z = [y, w] the T_i prefilter's, a = θ̈_des + kd (θ̇_des − θ̇) + kp (y − θ)."""
+    n, (b1, b0, a1, a0), kp, kd = arm.n, arm.tf.T, arm.kp, arm.kd
+    Z, Id = np.zeros((n, n)), np.eye(n)
+    A = np.block([[Z, Id], [-np.diag(a0), -np.diag(a1)]])
+    Bu = np.vstack([np.diag(b1), np.diag(b0 - a1 * b1)])
+    Cz = np.hstack([np.diag(kp - a0), np.diag(kd - a1)])
+    Du = np.diag(b0 - a1 * b1 + kd * b1)
+    return JPCSmallSignal(
+        np.zeros(0), A, Bu, 0.0 * Bu, Cz, Du, np.diag(b1), -kp * Id, -kd * Id, "links"
+    )
+
+
+def _physical_matrices(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
+    """(M_t, K_x, C, T, S, k_b, jt, jh, s_x) in x = [q (, θ)] (docs/robot.md): K_x, C the arm's
+    alone, T (N_x, n) the JPC's output, S (n, N_x) what is measured (rigid ideal joints: K_x =
+    C = 0, T = M, S = I)."""
+    jt_, n, Jh = arm.joints, arm.n, arm.J_hand
     Mh = corner.m_eq * (Jh[:3].T @ Jh[:3] + arm.hand_gyration_m**2 * Jh[3:].T @ Jh[3:])
-    jt, jh = arm.J_tip[a], Jh[a]
+    jt, jh = arm.J_tip[arm.axis], Jh[arm.axis]
     k_b = k_eq - k_h
     m_env = arm.env_mass_kg if k_b > 0 else 0.0
     k_c = arm.contact_stiffness_n_per_m
     if k_b > 0 and math.isfinite(k_c):
         k_b = k_b * k_c / (k_b + k_c)
-    return Mh, jt, jh, k_b, m_env
-
-
-def _physical_matrices(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
-    """(M_t, K_x, C, T, S, k_b, jt, jh, s_x) in x = [q (, θ)] (docs/robot.md): K_x and C without
-    the environment's, T (N_x, n) the JPC's output, S (n, N_x) what is measured; rigid ideal
-    joints: K_x = C = 0, T = M (τ = M a), S = I."""
-    jt_ = arm.joints
-    n = arm.n
-    Mh, jt, jh, k_b, m_env = _environment(arm, corner, k_eq, k_h)
     s_x = arm.sensed + corner.m_eq * jh + m_env * jt
+    M_arm = arm.M + Mh + m_env * np.outer(jt, jt)
     if jt_ is None:
-        Mt = arm.M + Mh + m_env * np.outer(jt, jt)
         Z = np.zeros((n, n))
-        return Mt, Z, Z.copy(), arm.M, np.eye(n), k_b, jt, jh, s_x
+        return M_arm, Z, Z.copy(), arm.M, np.eye(n), k_b, jt, jh, s_x
     Nx = jt_.n_x
     Mt = np.zeros((Nx, Nx))
-    Mt[:n, :n] = arm.M + Mh + m_env * np.outer(jt, jt)
+    Mt[:n, :n] = M_arm
     Kx = np.zeros((Nx, Nx))
     Kx[:n, :n] = jt_.G0 + jt_.K_load
     C = np.zeros((Nx, Nx))
@@ -213,36 +174,33 @@ def _physical_matrices(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
         r = slice(n, 2 * n)
         Mt[r, r] = np.diag(jt_.rotor_inertia)
         K, D = np.diag(jt_.stiffness), np.diag(jt_.damping)
-        Kx[:n, :n] += K
-        Kx[r, r] += K
-        Kx[:n, r] -= K
-        Kx[r, :n] -= K
-        C[:n, :n] += D
-        C[r, r] += D + np.diag(jt_.c_rotor)
-        C[:n, r] -= D
-        C[r, :n] -= D
+        Kx += np.block([[K, -K], [-K, K]])  # the transmission, link to rotor
+        C += np.block([[D, -D], [-D, D + np.diag(jt_.c_rotor)]])
         T[r] = np.eye(n)
-        S[:, :n] = np.eye(n)  # reported: the links (through the torque sensors)
     else:
         T[:n] = np.eye(n)
-        S[:, :n] = np.eye(n)
+    S[:, :n] = np.eye(n)  # reported: the links (elastic: through the torque sensors)
     return Mt, Kx, C, T, S, k_b, jt, jh, s_x
 
 
-def _physical_plant(
-    arm: ArmModel, corner: Corner, k_eq: float, k_h: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]:
-    """:meth:`ArmModel.plant` of the physical model: state X = [z, x, v] (the JPC's states, the
-    coordinates and their rates)."""
-    c = arm.ctrl
-    assert c is not None
-    n, u = arm.n, arm.u
-    Mt, Kx, C, T, S, k_b, jt, jh, s_x = _physical_matrices(arm, corner, k_eq, k_h)
-    Nx, nc = Mt.shape[0], c.n_c
+def _quad(J: np.ndarray, K: np.ndarray | float) -> np.ndarray:
+    """Jᵀ K J of rows ``J`` (p, n) and a (p, p) ``K``; K J Jᵀ of one row (n,) and a scalar."""
+    return K * np.outer(J, J) if J.ndim == 1 else J.T @ K @ J
+
+
+def continuous_plant(
+    arm: ArmModel, mats: tuple, tip: tuple, hand: tuple, sensed: np.ndarray, u: np.ndarray
+) -> tuple[np.ndarray, ...]:
+    """(A, B, B1, C, D, E) of references u x_ref (and slope) → F_int, state [z, x, v]; mats
+    (M_t, K_x, C, T, S) and the rest as :func:`tick_map`'s (rigid ideal joints: _servo_law)."""
+    c = arm.ctrl or _servo_law(arm)
+    Mt, Kx, C, T, S = mats
+    (Jt, Kt), (Jh, Kh, Bh) = tip, hand
+    n, Nx, nc = arm.n, Mt.shape[0], c.n_c
     Ke = Kx.copy()
-    Ke[:n, :n] += k_b * np.outer(jt, jt) + k_h * np.outer(jh, jh)
+    Ke[:n, :n] += _quad(Jt, Kt) + _quad(Jh, Kh)
     Ce = C.copy()
-    Ce[:n, :n] += corner.b_eq * np.outer(jh, jh)
+    Ce[:n, :n] += _quad(Jh, Bh)
     Minv = np.linalg.inv(Mt)
     N = nc + 2 * Nx
     iz, ix, iv = slice(0, nc), slice(nc, nc + Nx), slice(nc + Nx, N)
@@ -261,36 +219,28 @@ def _physical_plant(
     acc_X[:, ix] -= Minv @ Ke
     acc_X[:, iv] -= Minv @ Ce
     A[iv] = acc_X
-    B = np.zeros(N)
-    B1 = np.zeros(N)
+    B = np.zeros((N, *u.shape[1:]))
+    B1 = np.zeros_like(B)
     B[iz] = c.Bu @ u
     B1[iz] = c.Bs @ u
     acc_r, acc_s = Minv @ (T @ tau_r), Minv @ (T @ tau_s)
     B[iv], B1[iv] = acc_r, acc_s
-    Fq = np.zeros(N)
-    Fq[nc : nc + n] = -(k_b * jt + k_h * jh)
-    Fq[nc + Nx : nc + Nx + n] = -corner.b_eq * jh
-    Cf = Fq - s_x @ acc_X[:n]
-    D = float(-s_x @ acc_r[:n])
-    E = float(-s_x @ acc_s[:n])
-    return A, B, B1, Cf, D, E
-
-
-def _mujoco_minor() -> tuple[int, int]:
-    major, minor = importlib.metadata.version("mujoco").split(".")[:2]
-    return int(major), int(minor)
+    Fq = np.zeros((*Jt.shape[:-1], N))
+    Fq[..., nc : nc + n] = -(np.dot(Kt, Jt) + np.dot(Kh, Jh))
+    Fq[..., nc + Nx : nc + Nx + n] = -np.dot(Bh, Jh)
+    return A, B, B1, Fq - sensed @ acc_X[:n], -sensed @ acc_r[:n], -sensed @ acc_s[:n]
 
 
 #: MuJoCo ≥ 4.2 integrates velocity forces of a tendon that spans two branches of the tree (the
 #: rotor-link transmission's damper) explicitly; 4.0-4.1 put their diagonal in the implicit
 #: matrix (MuJoCo 4.2.0 changelog, bug fixes: "cross-branch tendon and actuator velocity forces").
-CROSS_BRANCH_DAMPING_EXPLICIT = _mujoco_minor() >= (4, 2)
+CROSS_BRANCH_DAMPING_EXPLICIT = tuple(
+    int(v) for v in importlib.metadata.version("mujoco").split(".")[:2]
+) >= (4, 2)
 
 
 def implicit_damping(C: np.ndarray, joints: JointTerms | None, n: int) -> np.ndarray:
-    """The part of the damping matrix ``C`` that MuJoCo's implicitfast takes implicitly: the
-    entries within the mass matrix's sparsity (a rotor and its link are on different branches),
-    without the transmission's damper where MuJoCo integrates it explicitly."""
+    """The part of ``C`` MuJoCo's implicitfast integrates implicitly (docs/robot.md)."""
     if joints is not None and joints.elastic and CROSS_BRANCH_DAMPING_EXPLICIT:
         return np.diag(np.concatenate([joints.c_link, joints.c_rotor]))
     C_imp = np.diag(np.diag(C))
@@ -299,22 +249,13 @@ def implicit_damping(C: np.ndarray, joints: JointTerms | None, n: int) -> np.nda
 
 
 def _compliance_ss(arm: ArmModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(A, b_F, c_x): the arm held at its references, an axial force F at the tip as input, the
-    tip's axial displacement as output (no hand, no environment)."""
-    A, _, _, _, _, _ = arm.plant(Corner(0.0, 0.0), 0.0, 0.0)
-    N, n, a = A.shape[0], arm.n, arm.axis
-    jt = arm.J_tip[a]
-    bF, cx = np.zeros(N), np.zeros(N)
-    if arm.joints is None:
-        bF[3 * n :] = np.linalg.solve(arm.M, jt)
-        cx[2 * n : 3 * n] = jt
-    else:
-        Mt = _physical_matrices(arm, Corner(0.0, 0.0), 0.0, 0.0)[0]
-        nc, Nx = arm.ctrl.n_c, Mt.shape[0]
-        g = np.zeros(Nx)
-        g[:n] = jt
-        bF[nc + Nx :] = np.linalg.solve(Mt, g)
-        cx[nc : nc + n] = jt
+    """(A, b_F, c_x): the arm alone held at its references, axial tip force → axial tip travel."""
+    A = arm.plant(Corner(0.0, 0.0), 0.0, 0.0)[0]
+    Mt = _physical_matrices(arm, Corner(0.0, 0.0), 0.0, 0.0)[0]
+    n, nc, Nx = arm.n, arm.n_c, Mt.shape[0]
+    bF, cx, g = np.zeros(A.shape[0]), np.zeros(A.shape[0]), np.zeros(Nx)
+    g[:n] = cx[nc : nc + n] = arm.J_tip[arm.axis]
+    bF[nc + Nx :] = np.linalg.solve(Mt, g)
     return A, bF, cx
 
 
@@ -325,23 +266,19 @@ def reduced_compliance(
     largest |r/p|, the others' static share a constant (C(0) exact)."""
     A, bF, cx = _compliance_ss(arm)
     w, V = np.linalg.eig(A)
-    left = np.linalg.solve(V, bF)
-    res = (cx @ V) * left
-    keep_mask = np.abs(res) > 1e-14 * np.max(np.abs(res))
-    p, r = w[keep_mask], res[keep_mask]
-    weight = np.abs(r / p)
-    order = np.argsort(-weight)
+    res = (cx @ V) * np.linalg.solve(V, bF)  # the residues
+    keep = np.abs(res) > 1e-14 * np.max(np.abs(res))
+    p, r = w[keep], res[keep]
     chosen: list[int] = []
     pairs = 0
-    for k in order:
+    for k in np.argsort(-np.abs(r / p)):
         if k in chosen:
             continue
         if pairs >= n_pairs:
             break
         chosen.append(int(k))
-        if abs(p[k].imag) > 1e-9:
-            mate = int(np.argmin(np.abs(p - np.conj(p[k]))))
-            chosen.append(mate)
+        if abs(p[k].imag) > 1e-9:  # and its conjugate
+            chosen.append(int(np.argmin(np.abs(p - np.conj(p[k])))))
         pairs += 1
     rest = [k for k in range(p.size) if k not in chosen]
     d = float(np.real(np.sum(-r[rest] / p[rest]))) if rest else 0.0
@@ -350,20 +287,13 @@ def reduced_compliance(
 
 
 def tip_compliance(arm: ArmModel, f_hz: np.ndarray | float) -> np.ndarray:
-    """The JPC-held arm's compliance at its tip along the axis, X/F [m/N], with the references
-    held (no hand, no environment), continuous time, at frequencies ``f_hz`` [Hz] (0: static).
-    The inverse is the tip's stiffness the board sees in series (rigid ideal joints:
-    c/(s² + Kd s + Kp) of the computed-torque servo)."""
+    """X/F [m/N] at the tip along the axis of the JPC-held arm alone (references held) at f_hz
+    [Hz] (0: static): the compliance in series with the board (rigid ideal joints: c/(s² + Kd s
+    + Kp))."""
     f = np.atleast_1d(np.asarray(f_hz, dtype=float))
     A, bF, cx = _compliance_ss(arm)
     N = A.shape[0]
     return np.array([cx @ np.linalg.solve(2j * np.pi * fk * np.eye(N) - A, bF) for fk in f])
-
-
-def _hd_ss(filt: FilterSettings, fs: float):
-    b, a = butterworth_digital(filt.fc_hz, fs, filt.order)
-    Ah, Bh, Ch, Dh = scipy.signal.tf2ss(b, a)
-    return Ah, Bh[:, 0], Ch[0], float(Dh[0, 0])
 
 
 def continuous_matrix(
@@ -379,16 +309,9 @@ def continuous_matrix(
     N = nx + nhs + 2
     Acl = np.zeros((N, N))
     ix, ih, iv, ir = slice(0, nx), slice(nx, nx + nhs), nx + nhs, nx + nhs + 1
-    Acl[ix, ix] = A
-    Acl[ix, ir] = B
-    Acl[ix, iv] = B1
-    Acl[ih, ih] = Ah
-    Acl[ih, ix] = np.outer(Bh, C)
-    Acl[ih, ir] = Bh * D
-    Acl[ih, iv] = Bh * E
-    Acl[iv, ih] = Ch / m
-    Acl[iv, iv] = -b / m
-    Acl[ir, iv] = 1.0
+    Acl[ix, ix], Acl[ix, ir], Acl[ix, iv] = A, B, B1  # the plant
+    Acl[ih, ih], Acl[ih, ix], Acl[ih, ir], Acl[ih, iv] = Ah, np.outer(Bh, C), Bh * D, Bh * E  # H
+    Acl[iv, ih], Acl[iv, iv], Acl[ir, iv] = Ch / m, -b / m, 1.0  # Y, the integrator
     return Acl
 
 
@@ -401,8 +324,7 @@ def _tick_maps(
 
 
 def _along(J: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """Jᵀ f: generalised forces of the forces ``f`` along the rows ``J`` (p, n), or along one
-    row (n,) of a force row (N,)."""
+    """Jᵀ f: generalised forces of ``f`` along rows ``J`` (p, n), or one row (n,) of f (N,)."""
     return np.outer(J, f) if J.ndim == 1 else J.T @ f
 
 
@@ -410,16 +332,12 @@ def tick_map(
     arm: ArmModel, Mt: np.ndarray, Kx: np.ndarray, C: np.ndarray, T: np.ndarray,
     S: np.ndarray, tip: tuple, hand: tuple, sensed: np.ndarray, substeps: int,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
-    """(S, U, Fs, Fu): one JPC tick s' = S s + U u (u the n joint references) and the force read
-    in its last substep F = Fs s + Fu u, as the simulation runs it (docs/robot.md, "sampled
-    loop"); s = [z, u_prev, x, v, q_m, q̇_m], the last two the joints at that substep's start.
+    """(S, U, Fs, Fu): one JPC tick s' = S s + U u (u the joint references), the force read in its
+    last substep F = Fs s + Fu u (docs/robot.md, "sampled loop"), s = [z, u_prev, x, v, q_m, q̇_m].
 
-    Args:
-        Mt, Kx, C, T, S: :func:`_physical_matrices` (the environment's inertia in M_t).
-        tip: (J_t, K_t): the tip's rows (p, n), its springs (p, p) [N/m]; one axis: (n,), scalar.
-        hand: (J_h, K_h, B_h): the hand's rows, spring [N/m] and damper [N·s/m] (as ``tip``).
-        sensed: the inertia the sensor reads over the joints' accelerations (p, n) or (n,).
-    """
+    Mt, Kx, C, T, S of :func:`_physical_matrices` (the environment's inertia in M_t); tip (J_t,
+    K_t [N/m]), hand (J_h, K_h [N/m], B_h [N·s/m]) and sensed (the inertia the sensor reads): rows
+    (p, n) and (p, p) matrices, or along one axis (n,) and scalars."""
     Jt, Kt = tip
     Jh, Kh, Bh = hand
     n, h = arm.n, arm.substep_s
@@ -429,14 +347,11 @@ def tick_map(
     Sm = S if arm.ctrl is None or arm.ctrl.measures != "all" else np.eye(Mt.shape[0])
     Nx, nm = Mt.shape[0], Sm.shape[0]
     Ks = Kx.copy()
-    Ks[:n, :n] += Kt * np.outer(Jt, Jt) if Jt.ndim == 1 else Jt.T @ Kt @ Jt
+    Ks[:n, :n] += _quad(Jt, Kt)
     N = nc + n + 2 * Nx + 2 * n
-    iz = slice(0, nc)
-    iup = slice(nc, nc + n)
-    ix = slice(nc + n, nc + n + Nx)
-    iv = slice(nc + n + Nx, nc + n + 2 * Nx)
-    im = slice(nc + n + 2 * Nx, nc + 2 * n + 2 * Nx)
-    imd = slice(nc + 2 * n + 2 * Nx, N)
+    iz, iup = slice(0, nc), slice(nc, nc + n)
+    ix, iv = slice(nc + n, nc + n + Nx), slice(nc + n + Nx, nc + n + 2 * Nx)
+    im, imd = slice(nc + n + 2 * Nx, nc + 2 * n + 2 * Nx), slice(nc + 2 * n + 2 * Nx, N)
     Xs, Xu = np.zeros((nc + 2 * n + 2 * nm, N)), np.zeros((nc + 2 * n + 2 * nm, n))
     Xs[:nc, iz] = np.eye(nc)
     Xu[nc : nc + n] = np.eye(n)
@@ -484,9 +399,8 @@ SampledPlant = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, floa
 def sampled_plant(
     arm: ArmModel, corner: Corner, k_eq: float, k_h: float, sampling: Sampling
 ) -> SampledPlant:
-    """The plant over one controller sample (the part of :func:`sampled_matrix` that does not
-    depend on m, b): s_{k+1} = Az s_k + Rp x_ref,k−1 + Rn x_ref,k and the force sample
-    F_{k+1} = Cm s_k + Dp x_ref,k−1 + Dn x_ref,k."""
+    """(Az, Rp, Rn, Cm, Dp, Dn), m, b-free (:func:`sample_ticks`): s_k+1 = Az s_k + Rp x_ref,k−1 +
+    Rn x_ref,k, the force sample F_k+1 = Cm s_k + Dp x_ref,k−1 + Dn x_ref,k."""
     if arm.jpc_map is None and arm.ctrl is None:
         raise AnalysisError("the sampled multibody loop needs the JPC's map (ArmModel.jpc_map)")
     S, U, Fs, Fu = _tick_maps(arm, corner, k_eq, k_h, arm.substeps)
@@ -498,9 +412,8 @@ def sample_ticks(
     S: np.ndarray, U: np.ndarray, Fs: np.ndarray, Fu: np.ndarray, u: np.ndarray,
     sampling: Sampling,
 ) -> tuple[np.ndarray, ...]:  # fmt: skip
-    """(Az, Rp, Rn, Cm, Dp, Dn): the JPC ticks of one sample, s' = S s + U u_j with the joint
-    references u_j = u ((1 − a_j) x_ref,k−1 + a_j x_ref,k) (a_j = (j + 1)/n_t interpolated, 1
-    held), the force read in the last tick F = Fs s + Fu u_j; ``u`` (n,) or (n, p)."""
+    """(Az, Rp, Rn, Cm, Dp, Dn): one sample's ticks s' = S s + U u_j, u_j = u ((1 − a_j) x_ref,k−1
+    + a_j x_ref,k) (a_j = (j + 1)/n_t, held: 1), F = Fs s + Fu u_j read in the last; u (n[, p])."""
     n_t = sampling.ticks_per_sample
     interp = sampling.reference_mode == "interpolate"
     Az, Rp = np.eye(S.shape[0]), np.zeros(S.shape[:1] + u.shape[1:])
@@ -519,9 +432,8 @@ def sampled_matrix(
     arm: ArmModel, m: float, b: float, corner: Corner, k_eq: float, k_h: float,
     filt: FilterSettings, sampling: Sampling, plant: SampledPlant | None = None,
 ) -> np.ndarray:  # fmt: skip
-    """The closed loop's transition matrix over one controller sample (docs/robot.md), state
-    [s, x_ref,k−1, H_d's, v_{k−1}, F_filt,k−1, the d + 1 latest forces]; ``plant``:
-    :func:`sampled_plant` of the same arguments, if already computed."""
+    """The closed loop's transition matrix over one sample (docs/robot.md), state [s, x_ref,k−1,
+    H_d's, v_{k−1}, F_filt,k−1, the d + 1 latest forces]; ``plant``: :func:`sampled_plant`'s."""
     num_y, den_y = admittance_digital(m, b, sampling.fs_hz, sampling.admittance_method)
     y0, y1 = num_y / den_y[0]
     d1 = den_y[1] / den_y[0]
@@ -533,34 +445,26 @@ def _sampled_matrix(
     plant: SampledPlant, filt: FilterSettings, sampling: Sampling, y0: float, y1: float,
     d1: float,
 ) -> np.ndarray:  # fmt: skip
-    """:func:`sampled_matrix` for the digital admittance v_k = y0 F_k + y1 F_k−1 − d1 v_k−1
-    (the transition matrix is affine in y0, y1, d1)."""
+    """:func:`sampled_matrix` of the admittance v_k = y0 F_k + y1 F_k−1 − d1 v_k−1."""
     Az, Rp, Rn, Cm, Dp, Dn = plant
     Ns = Az.shape[0]
     T = sampling.dt_s
-    Ah, Bh, Ch, Dh = _hd_ss(filt, sampling.fs_hz)
+    b_h, a_h = butterworth_digital(filt.fc_hz, sampling.fs_hz, filt.order)
+    Ah, Bh, Ch, Dh = scipy.signal.tf2ss(b_h, a_h)
+    Bh, Ch, Dh = Bh[:, 0], Ch[0], float(Dh[0, 0])
     nd = sampling.delay_samples
-    nhs = Ah.shape[0]
-    iX = slice(0, Ns)
-    ir = Ns
-    ih = slice(Ns + 1, Ns + 1 + nhs)
-    iv = Ns + 1 + nhs
-    ig = iv + 1
-    iF = ig + 1
+    ir, iv = Ns, Ns + 1 + Ah.shape[0]
+    iX, ih, ig, iF = slice(0, Ns), slice(Ns + 1, iv), iv + 1, iv + 2
     N = iF + nd + 1
     P = np.zeros((N, N))
-    row_Fc = np.zeros(N)
-    row_Fc[iF + nd] = 1.0
-    row_filt = np.zeros(N)
+    row_Fc = np.eye(N)[iF + nd]  # the newest force
+    row_filt = Dh * row_Fc
     row_filt[ih] = Ch
-    row_filt += Dh * row_Fc
     row_v = np.zeros(N)
     row_v[iv] = -d1
     row_v += y0 * row_filt
     row_v[ig] += y1
-    row_r = np.zeros(N)
-    row_r[ir] = 1.0
-    row_r += T * row_v
+    row_r = np.eye(N)[ir] + T * row_v
     P[iX, iX] = Az
     P[iX] += np.outer(Rp, np.eye(N)[ir]) + np.outer(Rn, row_r)
     P[ir] = row_r
@@ -583,8 +487,7 @@ def poles(
     filt: FilterSettings | None = None, sampling: Sampling | None = None,
     plant: SampledPlant | None = None,
 ) -> np.ndarray:  # fmt: skip
-    """Closed-loop poles [rad/s] (sampled: s = ln(z)/T of the transition matrix's eigenvalues,
-    the structural zeros of the buffers dropped)."""
+    """Closed-loop poles [rad/s] (sampled: s = ln(z)/T, the buffers' z = 0 dropped)."""
     ev = eigenvalues(arm, m, b, corner, k_eq, k_h, filt, sampling, plant)
     if sampling is None:
         return ev
@@ -610,9 +513,8 @@ def stable_grid(
     filt: FilterSettings | None = None, sampling: Sampling | None = None,
     plant: SampledPlant | None = None,
 ) -> np.ndarray:  # fmt: skip
-    """Stability over a grid, bool (n_m, n_b): the closed-loop matrix is affine in the
-    admittance's coefficients (sampled: y0, y1, d1; continuous: 1/m, b/m), so it is assembled
-    from four basis matrices and every point's eigenvalues come from one batched call."""
+    """Stability over the grid m × b, bool (n_m, n_b), from one batched eigenvalue call."""
+    # the closed-loop matrix is affine in the admittance's (1/m, b/m), sampled (y0, y1, d1)
     m = np.asarray(m, dtype=float)
     b = np.asarray(b, dtype=float)
     check_pair(m[:, None], b[None, :])
@@ -620,14 +522,12 @@ def stable_grid(
     mm, bb = np.meshgrid(m, b, indexing="ij")
     if sampling is None:
         # A(1/m, b/m) = A0 + (1/m) A_inv + (b/m) A_b from three evaluations.
-        A1 = continuous_matrix(arm, 1.0, 1.0, corner, k_eq, k_h, filt)
-        A2 = continuous_matrix(arm, 1.0, 2.0, corner, k_eq, k_h, filt)
-        A3 = continuous_matrix(arm, 2.0, 2.0, corner, k_eq, k_h, filt)
+        pts = ((1.0, 1.0), (1.0, 2.0), (2.0, 2.0))
+        A1, A2, A3 = (continuous_matrix(arm, mi, bi, corner, k_eq, k_h, filt) for mi, bi in pts)
         A_b = A2 - A1  # per unit b/m
         A_inv = 2.0 * (A1 - A3)  # per unit 1/m (b/m = 1 in both)
         A0 = A1 - A_inv - A_b
-        coeff = (1.0 / mm, bb / mm)
-        mats = A0 + coeff[0][..., None, None] * A_inv + coeff[1][..., None, None] * A_b
+        mats = A0 + (1.0 / mm)[..., None, None] * A_inv + (bb / mm)[..., None, None] * A_b
         return np.all(np.linalg.eigvals(mats).real < 0, axis=-1)
     plant = plant or sampled_plant(arm, corner, k_eq, k_h, sampling)
     num, pm, pb = admittance_parts(sampling.fs_hz, sampling.admittance_method)

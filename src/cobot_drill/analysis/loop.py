@@ -20,16 +20,18 @@ from cobot_drill.analysis.hurwitz import hurwitz_stable
 from cobot_drill.analysis.plant import Plant
 from cobot_drill.analysis.sampled import sampled_impedance
 from cobot_drill.analysis.settings import Bounds, FilterSettings, Sampling
-from cobot_drill.control.filters import admittance_digital, admittance_parts, butterworth_digital
+from cobot_drill.control.filters import FilterError, admittance_digital, butterworth_digital
+from cobot_drill.control.spec import ADMITTANCE_METHODS
 
 __all__ = [
     "GM_CAP", "MAX_SAMPLED_FS_HZ", "NO_TERMS", "CharPoly", "Corner", "Loop", "LoopTerms",
     "ScalarLoop", "admittance_digital", "butterworth_analog", "butterworth_digital",
-    "check_pair", "corners_from_bounds", "first_stable_b",
+    "check_pair", "corners_from_bounds", "first_stable_b", "sampled_controller",
 ]  # fmt: skip
 
 #: Highest controller rate [Hz] at which the sampled χ is validated against a state-space
-#: reference (above, the sampled plant's zeros near z = 1 lose accuracy; the JPC runs at 1 kHz).
+#: reference (above, the sampled plant's zeros near z = 1 lose accuracy; the JPC runs at 1 kHz);
+#: Sampling rejects a higher fs_hz at construction (settings.py, the same 2000 Hz).
 MAX_SAMPLED_FS_HZ = 2000.0
 #: Gain margins are searched in [1/GM_CAP, GM_CAP] (20·log10(GM_CAP) dB means "at least").
 GM_CAP = 1000.0
@@ -57,14 +59,21 @@ def check_pair(m: np.ndarray | float, b: np.ndarray | float) -> tuple[np.ndarray
 
 
 def first_stable_b(
-    ok: Callable[[float], bool], b_max: float = 5000.0, n: int = 200, tol: float = 1e-3
-) -> float | None:
-    """The lowest b [N·s/m] where ``ok(b)``: the first of ``n`` values over (0, b_max], then a
-    bisection to ``tol`` below it; None if none is (the loop models' boundary search)."""
+    ok: Callable[[float], bool], b_max: float = 5000.0, n: int = 200, tol: float = 1e-3,
+    scan: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> float | None:  # fmt: skip
+    """Lowest b [N·s/m] with ok(b): first of n in (0, b_max], bisected to tol; None if none."""
+    # scan: ok of all n at once (then b = tol is tried first below the first stable value)
     bs = np.linspace(b_max / n, b_max, n)
-    i = next((k for k, bv in enumerate(bs) if ok(float(bv))), None)
+    if scan is None:
+        i = next((k for k, bv in enumerate(bs) if ok(float(bv))), None)
+    else:
+        st = scan(bs)
+        i = int(np.argmax(st)) if st.any() else None
     if i is None:
         return None
+    if i == 0 and scan is not None and ok(tol):
+        return float(tol)
     lo, hi = (0.0, float(bs[0])) if i == 0 else (float(bs[i - 1]), float(bs[i]))
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
@@ -121,25 +130,6 @@ class LoopTerms:
                 raise AnalysisError(f"compliance C(0) = {c0:.3g} m/N must be > 0")
             object.__setattr__(self, "compliance", (tuple(num.tolist()), tuple(den.tolist())))
 
-    def environment(self, corner: Corner) -> Corner:
-        """The corner with the environment's mass added to m_eq."""
-        if not self.m_env_kg:
-            return corner
-        return Corner(corner.m_eq + self.m_env_kg, corner.b_eq)
-
-    def k_eq_effective(self, k_eq: float) -> float:
-        """k_eq with the contact's stiffness in series [N/m]."""
-        k_c = self.contact_stiffness_n_per_m
-        return k_eq if math.isinf(k_c) else k_eq * k_c / (k_eq + k_c)
-
-    def arm_factors(self, corner: Corner, k_eq: float) -> tuple[np.ndarray, np.ndarray]:
-        """(d_C, d_C + n_C P): X = G d_C/(d_C + n_C P) X_ref."""
-        if self.compliance is None:
-            return np.ones(1), np.ones(1)
-        n_c, d_c = (np.asarray(p, dtype=float) for p in self.compliance)
-        P = np.array([corner.m_eq, corner.b_eq, k_eq])
-        return d_c, np.polyadd(d_c, np.polymul(n_c, P))
-
 
 NO_TERMS = LoopTerms()
 
@@ -149,6 +139,17 @@ def butterworth_analog(fc_hz: float, order: int) -> tuple[np.ndarray, np.ndarray
     _positive("fc_hz", fc_hz, "Hz")
     num, den = scipy.signal.butter(order, 2.0 * np.pi * fc_hz, btype="low", analog=True)
     return np.atleast_1d(num).astype(float), np.asarray(den, dtype=float)
+
+
+def sampled_controller(
+    filt: FilterSettings, s: Sampling, m: float, b: float
+) -> tuple[control.StateSpace, ...]:
+    """(H_d, Y_d, z^−d, I) as the controller runs them, I: x_ref,k = x_ref,k−1 + T v_ref,k."""
+    t = s.dt_s
+    h = control.ss(lti.tf(*butterworth_digital(filt.fc_hz, s.fs_hz, filt.order), dt=t))
+    y = control.ss(lti.tf(*admittance_digital(m, b, s.fs_hz, s.admittance_method), dt=t))
+    delay = control.ss(lti.tf([1.0], np.pad([1.0], (0, s.delay_samples)), dt=t))
+    return h, y, delay, control.ss(lti.tf([t, 0.0], [1.0, -1.0], dt=t))
 
 
 def _pad(*polys: np.ndarray) -> list[np.ndarray]:
@@ -202,8 +203,7 @@ class CharPoly:
     def gain_margin_db(
         self, m: np.ndarray | float, b: np.ndarray | float, n_scan: int = 61, n_bisect: int = 20
     ) -> np.ndarray:
-        """Gain margin [dB] at (m, b) (batched), by a scan in k and a bisection on :meth:`stable`;
-        capped at 20·log10(GM_CAP), NaN where unstable at k = 1."""
+        """Gain margin [dB] (batched; scan, bisection in k), ≤ 20·log10(GM_CAP), NaN if unstable."""
         m, b = np.broadcast_arrays(np.asarray(m, dtype=float), np.asarray(b, dtype=float))
         nominal = self.stable(m, b)
         cap = math.log10(GM_CAP)
@@ -245,13 +245,6 @@ def _to_w(roots: np.ndarray, gain: float) -> np.ndarray:
     return p.real
 
 
-def _one_minus_w(k: int) -> np.ndarray:
-    p = np.ones(1)
-    for _ in range(k):
-        p = np.polymul(p, [-1.0, 1.0])
-    return p
-
-
 def corners_from_bounds(bounds: Bounds | None = None) -> tuple[Corner, ...]:
     """The four corners (m_eq, b_eq) ∈ {0, m_h_max} × {0, b_h_max} (paper: {0, 5} × {0, 41})."""
     bounds = bounds or Bounds()
@@ -264,11 +257,10 @@ def corners_from_bounds(bounds: Bounds | None = None) -> tuple[Corner, ...]:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Loop:
-    """The scalar loop at one corner and k_eq [N/m]; every method takes the admittance pair (m, b).
+    """The scalar loop at one corner and k_eq [N/m]: χ, L, T and their poles at (m, b).
 
-    The one place χ, L, T and their poles are built. ``filt`` defaults to the controller's
-    filter, ``sampling`` None is continuous time, ``terms`` None the paper's loop. AnalysisError:
-    k_eq not finite and > 0, sampled above :data:`MAX_SAMPLED_FS_HZ` or fc at or above Nyquist."""
+    ``filt`` None: the controller's filter, ``sampling`` None: continuous time, ``terms`` None:
+    the paper's loop; AnalysisError: k_eq not finite and > 0, sampled fc at or above Nyquist."""
 
     plant: Plant
     corner: Corner
@@ -282,32 +274,24 @@ class Loop:
         object.__setattr__(self, "filt", self.filt or FilterSettings.of())
         object.__setattr__(self, "terms", self.terms or NO_TERMS)
         s, f = self.sampling, self.filt
-        if s is not None and s.fs_hz > MAX_SAMPLED_FS_HZ:
-            raise AnalysisError(
-                f"fs_hz = {s.fs_hz:g} Hz: the sampled analysis is validated up to "
-                f"{MAX_SAMPLED_FS_HZ:g} Hz (above, rounding in the ZOH zeros breaks it); use the "
-                "continuous-time analysis for faster loops"
-            )
         if s is not None and f.fc_hz >= s.fs_hz / 2.0:
             raise AnalysisError(
                 f"fc_hz = {f.fc_hz} must be below the Nyquist frequency {s.fs_hz / 2} Hz"
             )
 
-    @property
-    def k_eff(self) -> float:
-        """k_eq with the contact in series [N/m]."""
-        return self.terms.k_eq_effective(self.k_eq)  # type: ignore[union-attr]
-
-    @property
-    def corner_eff(self) -> Corner:
-        """The corner with the environment's mass added to m_eq."""
-        return self.terms.environment(self.corner)  # type: ignore[union-attr]
-
     def _arm(self) -> tuple[np.ndarray, np.ndarray, list[float]]:
-        """(d_C, d_C + n_C P, sensed impedance [m_eq + m_tool, b_eq, k_eq])."""
-        c, k = self.corner_eff, self.k_eff
-        d_c, a_c = self.terms.arm_factors(c, k)  # type: ignore[union-attr]
-        return d_c, a_c, [c.m_eq + self.terms.m_tool_kg, c.b_eq, k]  # type: ignore[union-attr]
+        """(d_C, d_C + n_C P, the sensed impedance): X = G d_C/(d_C + n_C P) X_ref."""
+        t = self.terms
+        assert t is not None
+        k_c = t.contact_stiffness_n_per_m
+        k = self.k_eq if math.isinf(k_c) else self.k_eq * k_c / (self.k_eq + k_c)
+        m_eq = self.corner.m_eq + t.m_env_kg
+        if t.compliance is None:
+            d_c = a_c = np.ones(1)
+        else:
+            n_c, d_c = (np.asarray(p, dtype=float) for p in t.compliance)
+            a_c = np.polyadd(d_c, np.polymul(n_c, [m_eq, self.corner.b_eq, k]))
+        return d_c, a_c, [m_eq + t.m_tool_kg, self.corner.b_eq, k]
 
     def force_path(self) -> tuple[np.ndarray, np.ndarray]:
         """Z_c(s) = (m_eq' s² + b_eq s + k_eq)·G'(s), (num, den): reference → −sensed force."""
@@ -353,7 +337,8 @@ class Loop:
         zeros, poles, gain = self.sampled_plant_zpk()
         n_z = _to_w(zeros, gain)
         d_z = _to_w(poles, 1.0)
-        n_z = np.polymul(n_z, _one_minus_w(len(poles) - len(zeros)))
+        k = len(poles) - len(zeros)
+        n_z = np.polymul(n_z, (-1.0) ** k * np.poly(np.ones(k)))  # times (1 − w)^k
         # Y_d = n_y/(m p_m + b p_b) and I·E, mapped by hand (z = (1+w)/(1−w), times (1−w)^deg).
         one_p = np.array([1.0, 1.0])  # 1 + w
         two_w = np.array([2.0, 0.0])  # (z − 1)(1 − w) = 2w
@@ -363,13 +348,16 @@ class Loop:
             two = 2.0 * np.array([0.0, 1.0])
             n_y, pm_y, pb_y = two, (2.0 / t) * two_w, two
         else:
-            admittance_parts(sampling.fs_hz, sampling.admittance_method)  # raises
+            raise FilterError(  # Sampling admits only the two; admittance_parts' message
+                f"admittance method {sampling.admittance_method!r} is not one of "
+                f"{', '.join(ADMITTANCE_METHODS)}"
+            )
         # The integrator x_ref,k = x_ref,k−1 + T v_k, T z/(z − 1) = T (1 + w)/(2 w), and Z_d.
         n_ie = np.polymul(t * one_p, n_z)
         d_ie = np.polymul(two_w, d_z)
         d = sampling.delay_samples
         d_delay = np.poly(-np.ones(d)) if d else np.ones(1)
-        n_delay = _one_minus_w(d)
+        n_delay = (-1.0) ** d * np.poly(np.ones(d))  # (1 − w)^d
         # z^-d = (1 − w)^d / (1 + w)^d: (1 + w)^d in the denominator, (1 − w)^d in the numerator.
         d_rest = np.polymul(np.polymul(d_h, d_ie), d_delay)
         n_rest = np.polymul(np.polymul(n_h, n_ie), n_delay)
@@ -395,45 +383,30 @@ class Loop:
         return r
 
     def _blocks(self, m: float, b: float) -> tuple:
-        """Continuous (G', Y, H, Z_s) as transfer functions, or sampled (Z_d·I, z^−d·Y_d, H_d) as
-        StateSpace (one degree-12 polynomial ratio would lose the roots near z = 1)."""
+        """(forward, feedback, L): continuous (G' Y, H Z_s, G' Y H Z_s) as tf, sampled (z^−d Y_d,
+        H_d Z_d I, Z_d I z^−d Y_d H_d) as StateSpace (a degree-12 ratio loses roots near z = 1)."""
         m, b = (float(x) for x in check_pair(m, b))
         filt = self.filt
         assert filt is not None
         if self.sampling is None:
             d_c, a_c, sensed = self._arm()
-            n_h, d_h = butterworth_analog(filt.fc_hz, filt.order)
-            g = self.plant.tf() * control.tf(list(d_c), list(a_c))
-            return (g, control.tf([1.0], [m, b]), control.tf(list(n_h), list(d_h)),
-                    control.tf(sensed, [1.0, 0.0]))  # fmt: skip
-        s = self.sampling
-        t = s.dt_s
-        n_h, d_h = butterworth_digital(filt.fc_hz, s.fs_hz, filt.order)
-        n_y, d_y = admittance_digital(m, b, s.fs_hz, s.admittance_method)
-        h = control.ss(control.tf(list(n_h), list(d_h), t))
-        y = control.ss(control.tf(list(n_y), list(d_y), t))
-        integ = control.ss(control.tf([t, 0.0], [1.0, -1.0], t))  # x_ref,k = x_ref,k−1 + T v_ref,k
-        zeros, poles, gain = self.sampled_plant_zpk()
-        z_d = control.ss(control.zpk(zeros, poles, gain, dt=t))  # F_k = −Z_d x_ref,k
-        delay = control.ss(control.tf([1.0], list(np.pad([1.0], (0, s.delay_samples))), t))
-        return z_d * integ, delay * y, h
+            gy = self.plant.tf() * control.tf(list(d_c), list(a_c)) * control.tf([1.0], [m, b])
+            h = lti.tf(*butterworth_analog(filt.fc_hz, filt.order))
+            z = control.tf(sensed, [1.0, 0.0])
+            return gy, h * z, gy * h * z
+        h, y, delay, integ = sampled_controller(filt, self.sampling, m, b)
+        z_d = control.ss(control.zpk(*self.sampled_plant_zpk(), dt=self.sampling.dt_s))
+        zi, dy = z_d * integ, delay * y  # F_k = −Z_d x_ref,k
+        return dy, h * zi, zi * dy * h
 
     def loop_gain(self, m: float, b: float) -> control.TransferFunction | control.StateSpace:
         """L = G' Y H Z_s (TransferFunction), or the sampled Z_d·I·z^−d·Y_d·H_d (StateSpace)."""
-        if self.sampling is None:
-            g, y, h, z = self._blocks(m, b)
-            return g * y * h * z
-        zi, dy, h = self._blocks(m, b)
-        return zi * dy * h
+        return self._blocks(m, b)[2]
 
     def closed_loop(self, m: float, b: float) -> control.TransferFunction | control.StateSpace:
         """T = G' Y/(1 + G' Y H Z_s), F_h → v, uncancelled (poles = roots of χ); sampled: a force
         added to the filtered force → v_ref,k, z^−d Y_d/(1 + L)."""
-        if self.sampling is None:
-            g, y, h, z = self._blocks(m, b)
-            return control.feedback(g * y, h * z)
-        zi, dy, h = self._blocks(m, b)
-        return control.feedback(dy, h * zi)
+        return control.feedback(*self._blocks(m, b)[:2])
 
     def margins(self, m: float, b: float) -> lti.Margins:
         """Gain and phase margins of L (python-control, :func:`cobot_drill.lti.margins`)."""
@@ -472,35 +445,17 @@ class ScalarLoop:
         self, m: float, corners: tuple[Corner, ...] | None, k_eq: float, b_max: float = 5000.0,
         n: int = 2001, tol: float = 1e-3,
     ) -> float | None:  # fmt: skip
-        """The lowest b [N*s/m] stable at every corner at m [kg]: a scan of ``n`` values over
-        (0, b_max], then a bisection to ``tol``; None if none is."""
+        """Lowest b [N*s/m] stable at every corner at m [kg] (:func:`first_stable_b`), or None."""
         check_pair(m, b_max)
         corners = corners if corners is not None else corners_from_bounds()
         if not corners:
             raise AnalysisError("corners must hold at least one (m_eq, b_eq) corner")
         polys = [self.at(c, k_eq).charpoly for c in corners]
 
-        def ok(bv: np.ndarray) -> np.ndarray:
+        def scan(bv: np.ndarray) -> np.ndarray:
             out = np.ones(np.shape(bv), dtype=bool)
             for p in polys:
                 out &= p.stable(np.full(np.shape(bv), float(m)), bv)
             return out
 
-        bs = np.linspace(b_max / n, b_max, n)
-        st = ok(bs)
-        if not st.any():
-            return None
-        i = int(np.argmax(st))
-        if i == 0:
-            lo, hi = 0.0, float(bs[0])
-            if bool(ok(np.array([tol]))[0]):
-                return float(tol)
-        else:
-            lo, hi = float(bs[i - 1]), float(bs[i])
-        while hi - lo > tol:
-            mid = 0.5 * (lo + hi)
-            if bool(ok(np.array([mid]))[0]):
-                hi = mid
-            else:
-                lo = mid
-        return hi
+        return first_stable_b(lambda bv: bool(scan(np.array([bv]))[0]), b_max, n, tol, scan)

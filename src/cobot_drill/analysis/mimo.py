@@ -14,13 +14,13 @@ import scipy.linalg
 
 from cobot_drill import lti
 from cobot_drill.analysis import arm_model as am
+from cobot_drill.analysis import loop as lp
 from cobot_drill.analysis.errors import AnalysisError
 from cobot_drill.analysis.loop import Corner, butterworth_analog, check_pair, first_stable_b
 from cobot_drill.analysis.plant import paper_joint_tf_coefficients
 from cobot_drill.analysis.sampled import sampled_force_path
 from cobot_drill.analysis.settings import FilterSettings, Sampling
 from cobot_drill.control.admittance import AdmittancePair, CartesianPair
-from cobot_drill.control.filters import admittance_digital, butterworth_digital
 from cobot_drill.control.spec import ControllerSpec
 
 __all__ = [
@@ -72,6 +72,22 @@ class _JacobianTerms:
         """k_i = J[row, i] J†[i, col] of entry (row, col) (the paper's k_i: (0, 0))."""
         return self.J[row] * self.J_pinv[:, col]
 
+    def ss(self, diagonal_only: bool = False) -> control.StateSpace:
+        """K = J T J† (6×6 StateSpace); ``diagonal_only``: its off-diagonal entries dropped."""
+        return self._k(range(6), diagonal_only)
+
+    def translational(self, diagonal_only: bool = False) -> control.StateSpace:
+        """The 3×3 block v_ref (linear) → v (linear) of K, orientation references zero."""
+        return self._k(range(3), diagonal_only)
+
+    def _k(self, rows: Sequence[int], diagonal_only: bool) -> control.StateSpace:
+        t, Jp, J = self._joint_ss, self.J_pinv, self.J  # type: ignore[attr-defined]
+        blocks = [[r] for r in rows] if diagonal_only else [list(rows)]
+        parts = [
+            control.ss(t.A, t.B @ Jp[:, r], J[r] @ t.C, J[r] @ t.D @ Jp[:, r], t.dt) for r in blocks
+        ]
+        return control.append(*parts) if diagonal_only else parts[0]
+
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class CartesianPlant(_JacobianTerms):
@@ -97,28 +113,6 @@ class CartesianPlant(_JacobianTerms):
     @functools.cached_property
     def _joint_ss(self) -> control.StateSpace:
         return control.append(*(control.ss(lti.tf(*self.joints[j])) for j in sorted(self.joints)))
-
-    def ss(self, diagonal_only: bool = False) -> control.StateSpace:
-        """K as a 6×6 python-control StateSpace (2n states); ``diagonal_only``: its off-diagonal
-        entries dropped (the coupling's share)."""
-        t = self._joint_ss
-        if not diagonal_only:
-            return control.ss(t.A, t.B @ self.J_pinv, self.J @ t.C, self.J @ t.D @ self.J_pinv)
-        return self._diagonal(range(6))
-
-    def translational(self, diagonal_only: bool = False) -> control.StateSpace:
-        """The 3×3 block v_ref (linear) → v (linear) of K, orientation references zero."""
-        t = self._joint_ss
-        if diagonal_only:
-            return self._diagonal(range(3))
-        Jp = self.J_pinv[:, :3]
-        return control.ss(t.A, t.B @ Jp, self.J[:3] @ t.C, self.J[:3] @ t.D @ Jp)
-
-    def _diagonal(self, rows: Sequence[int]) -> control.StateSpace:
-        t = self._joint_ss
-        return control.append(*(control.ss(t.A, t.B @ self.J_pinv[:, [r]], self.J[[r]] @ t.C,
-                                           self.J[[r]] @ t.D @ self.J_pinv[:, [r]])
-                                for r in rows))  # fmt: skip
 
     def freqresp(self, f_hz: np.ndarray | float) -> np.ndarray:
         """K(j2πf), shape (..., 6, 6), from each T_i's response (:func:`lti.freqresp`)."""
@@ -158,26 +152,23 @@ class Environment3:
         if not self.contact_stiffness_n_per_m > 0:
             raise AnalysisError("contact_stiffness_n_per_m must be > 0 (inf: rigid)")
 
-    def split(self, k_eq: float) -> tuple[float, float, float]:
-        """(k_h, k_b, m_env): the hand's share of k_eq [N/m], the board's rest in series with the
-        contact [N/m], the board face's mass moving with the tip (0 without a board) [kg]."""
+    def parts(self, corner: Corner, k_eq: float) -> tuple[np.ndarray, ...]:
+        """(K_board normal, tangential, K_hand [N/m], B_hand [N·s/m], M_board [kg]), 3×3 base
+        frame (no hand mass)."""
         k_h = min(self.k_hand_n_per_m, k_eq)
-        k_b = k_eq - k_h
+        k_b = k_eq - k_h  # the board's share, in series with the contact
         k_c = self.contact_stiffness_n_per_m
         if k_b > 0 and math.isfinite(k_c):
             k_b = k_b * k_c / (k_b + k_c)
         m_env = self.env_mass_kg if k_eq > k_h else 0.0
-        return k_h, k_b, m_env
+        nn, eye = np.outer(self.normal, self.normal), np.eye(3)
+        K_tan = self.tangential_n_per_m * (eye - nn)
+        return k_b * nn, K_tan, k_h * eye, corner.b_eq * eye, m_env * nn
 
     def matrices(self, corner: Corner, k_eq: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(M_e [kg], B_e [N·s/m], K_e [N/m]), 3×3 base frame, of the hand and the board."""
-        n = np.asarray(self.normal)
-        nn, eye = np.outer(n, n), np.eye(3)
-        k_h, k_b, m_env = self.split(k_eq)
-        M = corner.m_eq * eye + m_env * nn
-        B = corner.b_eq * eye
-        K = k_h * eye + k_b * nn + self.tangential_n_per_m * (eye - nn)
-        return M, B, K
+        Kn, Ks, Kh, Bh, Me = self.parts(corner, k_eq)
+        return corner.m_eq * np.eye(3) + Me, Bh, Kh + Kn + Ks  # summed in this order
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -266,10 +257,7 @@ class Admittance3:
         free = [i for i in range(3) if not self.held[i]]
         Mf, Bf = M[np.ix_(free, free)], B[np.ix_(free, free)]
         Rf = R[:, free]
-        if (
-            np.count_nonzero(Mf - np.diag(np.diag(Mf))) == 0
-            and np.count_nonzero(Bf - np.diag(np.diag(Bf))) == 0
-        ):
+        if not (np.any(Mf - np.diag(np.diag(Mf))) or np.any(Bf - np.diag(np.diag(Bf)))):
             return Rf, np.diag(Mf).copy(), np.diag(Bf).copy()
         lam, V = scipy.linalg.eigh(Bf, Mf)
         return Rf @ V, np.ones(len(free)), lam
@@ -353,16 +341,15 @@ class MimoLoop:
                                    label=f"{self.label} (diagonal K)")  # fmt: skip
 
     def force_path(self, corner: Corner, k_eq: float) -> tuple[np.ndarray, ...]:
-        """:func:`force_path` at a corner and normal stiffness k_eq [N/m] (a multibody arm: its
-        :meth:`PhysicalCartesianPlant.force_path`)."""
+        """:func:`force_path` (multibody: its own) at a corner and normal stiffness k_eq [N/m]."""
         if self.multibody is not None:
             return self.multibody.force_path(self.env, corner, k_eq, self.diagonal_only)
         K = self.plant.translational(self.diagonal_only)
         return force_path(K, self.env.matrices(corner, k_eq), self.arm)
 
     def plant_system(self, corner: Corner, k_eq: float) -> control.StateSpace:
-        """Z: [u; u̇] (6) → −F_int (3) (continuous), or the sampled x_ref,k (3) → −F_int,k (3)
-        (the force read one sample later), cached per corner and k_eq."""
+        """Z: [u; u̇] (6) → −F_int (3), sampled x_ref,k (3) → −F_int,k (3) (read a sample later);
+        cached per corner and k_eq."""
         key = (corner, float(k_eq))
         cache = self._cache  # type: ignore[attr-defined]
         if key not in cache:
@@ -381,8 +368,7 @@ class MimoLoop:
         return cache[key]
 
     def controller(self, adm: Admittance3) -> control.StateSpace:
-        """F_int (3) → [x_ref; v_ref] (6) continuous, x_ref (3) sampled: per free mode H, the
-        extra delay, Y and the integrator (the controller specification's discretisation)."""
+        """F_int (3) → [x_ref; v_ref] (6) (sampled: x_ref (3)): per free mode H, delay, Y, I."""
         W, ms, bs = adm.modes()
         filt, s = self.filt, self.sampling
         assert filt is not None
@@ -395,11 +381,7 @@ class MimoLoop:
                 integ = control.ss([[0.0]], [[1.0]], [[1.0], [0.0]], [[0.0], [1.0]])
                 chains.append(integ * y * h)
                 continue
-            t = s.dt_s
-            h = control.ss(lti.tf(*butterworth_digital(filt.fc_hz, s.fs_hz, filt.order), dt=t))
-            y = control.ss(lti.tf(*admittance_digital(m, b, s.fs_hz, s.admittance_method), dt=t))
-            delay = control.ss(lti.tf([1.0], np.pad([1.0], (0, s.delay_samples)), dt=t))
-            integ = control.ss(lti.tf([t, 0.0], [1.0, -1.0], dt=t))
+            h, y, delay, integ = lp.sampled_controller(filt, s, m, b)
             chains.append(integ * y * delay * h)
         c = control.append(*chains)
         if s is None:  # outputs per mode [x_i, v_i] → [x_ref (3); v_ref (3)]
@@ -410,8 +392,8 @@ class MimoLoop:
         return control.ss(c.A, c.B @ W.T, out @ c.C, out @ c.D @ W.T, c.dt)
 
     def closed_loop(self, adm: Admittance3, corner: Corner, k_eq: float) -> control.StateSpace:
-        """The interconnection F_h → x_ref (continuous: and v_ref): control.feedback of the
-        controller with Z (negative: F_int = F_h − Z x_ref)."""
+        """F_h → x_ref (continuous: and v_ref), the controller fed back through Z (F_int = F_h −
+        Z x_ref)."""
         return control.feedback(self.controller(adm), self.plant_system(corner, k_eq))
 
     def poles(self, adm: Admittance3, corner: Corner, k_eq: float) -> np.ndarray:
@@ -432,9 +414,7 @@ class MimoLoop:
         corners: Sequence[Corner], k_eqs: Sequence[float], b_max: float = 5000.0,
         n: int = 200, tol: float = 1e-3,
     ) -> float | None:  # fmt: skip
-        """The lowest b [N·s/m] of ``admittance(m, b)`` stable at every corner and normal k_eq
-        (the box per direction): the first stable of ``n`` values over (0, b_max], then a
-        bisection to ``tol`` (as the one-axis models); None if none is."""
+        """Lowest b [N·s/m] of admittance(m, b) stable at every corner and k_eq (first_stable_b)."""
         check_pair(m, b_max)
         pts = [(c, float(k)) for k in k_eqs for c in corners]
         if not pts:
@@ -465,17 +445,14 @@ class PhysicalCartesianPlant(_JacobianTerms):
         if self.arm.ctrl is None and self.arm.jpc_map is None:
             raise AnalysisError("PhysicalCartesianPlant needs an ArmModel with the JPC's law "
                                 "(joints and ctrl, or the ideal joints' jpc_map)")  # fmt: skip
-        s = np.array(self.sensed, dtype=float)
-        if s.shape != (3, self.arm.n) or not np.all(np.isfinite(s)):
-            raise AnalysisError(f"sensed must be a finite (3, {self.arm.n}), got {s.shape}")
-        object.__setattr__(self, "sensed", s)
+        object.__setattr__(self, "sensed", am._arr(self.sensed, (3, self.arm.n), "sensed"))
         if self.contact is not None:
             object.__setattr__(self, "contact", am._arr(self.contact, (3, self.arm.n), "contact"))
 
     @property
     def J_board(self) -> np.ndarray:
-        """(3, n): where the board touches (``contact``, the point's linear Jacobian; None: the
-        tip), its springs and its face's mass acting there."""
+        """(3, n): the linear Jacobian where the board touches (``contact``, None: the tip), its
+        springs and its face's mass acting there."""
         return self.arm.J_tip[:3] if self.contact is None else self.contact
 
     @property
@@ -485,8 +462,7 @@ class PhysicalCartesianPlant(_JacobianTerms):
 
     @functools.cached_property
     def _joint_ss(self) -> control.StateSpace:
-        """T(z): joint references → reported joints (the links) per JPC tick, hand- and
-        board-free :func:`_tick_maps3`."""
+        """T(z): joint references → reported joints (links) per JPC tick, hand and board free."""
         arm, n = self.arm, self.arm.n
         free = Environment3(k_hand_n_per_m=0.0, env_mass_kg=0.0)
         S, U, _, _ = _tick_maps3(self, free, Corner(0.0, 0.0), 0.0, None)
@@ -498,23 +474,6 @@ class PhysicalCartesianPlant(_JacobianTerms):
     def joint_ss(self) -> control.StateSpace:
         """T(z) (n×n), sampled at the JPC's tick, as a python-control StateSpace."""
         return self._joint_ss
-
-    def ss(self, diagonal_only: bool = False) -> control.StateSpace:
-        """K = J T J† (6×6, sampled at the JPC's tick); ``diagonal_only``: its diagonal
-        entries alone."""
-        return self._k(range(6), diagonal_only)
-
-    def translational(self, diagonal_only: bool = False) -> control.StateSpace:
-        """The 3×3 block v_ref (linear) → v (linear) of K."""
-        return self._k(range(3), diagonal_only)
-
-    def _k(self, rows: Sequence[int], diagonal_only: bool) -> control.StateSpace:
-        t, r = self._joint_ss, list(rows)
-        if not diagonal_only:
-            return control.ss(t.A, t.B @ self.J_pinv[:, r], self.J[r] @ t.C,
-                              np.zeros((len(r), len(r))), t.dt)  # fmt: skip
-        return control.append(*(control.ss(t.A, t.B @ self.J_pinv[:, [i]], self.J[[i]] @ t.C,
-                                           np.zeros((1, 1)), t.dt) for i in r))  # fmt: skip
 
     def freqresp(self, f_hz: np.ndarray | float) -> np.ndarray:
         """K(e^{j2πf T}), shape (..., 6, 6) (T the JPC's tick)."""
@@ -543,11 +502,8 @@ class PhysicalCartesianPlant(_JacobianTerms):
     ) -> tuple[np.ndarray, ...]:
         """(M_t, K_x, C, T, S, K_tip, K_hand, B_hand, s3) with the hand's and the board face's
         inertia; ``axis``: every 3×3 reduced to its (a, a) entry (the one-axis model)."""
-        k_h, k_b, m_env = env.split(k_eq)
-        nv = np.asarray(env.normal)
-        nn, eye = np.outer(nv, nv), np.eye(3)
-        Kt = k_b * nn + env.tangential_n_per_m * (eye - nn)
-        Kh, Bh, Me = k_h * eye, corner.b_eq * eye, m_env * nn
+        Kn, Ks, Kh, Bh, Me = env.parts(corner, k_eq)
+        Kt = Kn + Ks
         if axis is not None:
             P = np.zeros((3, 3))
             P[axis, axis] = 1.0
@@ -564,50 +520,25 @@ class PhysicalCartesianPlant(_JacobianTerms):
         return self.J_pinv[:, rows], rows
 
     def _path(self, env: Environment3, corner: Corner, k_eq: float, axis: int | None):
-        """(A, B, B1, C, D, E) of u → Z u = −F_int (continuous): ``ArmModel.plant`` per input
-        direction, re-solved with the board's mass, springs, dampers (M_t a = f − ΔK x − ΔC v)."""
-        arm, n, nc = self.arm, self.arm.n, self.arm.n_c
-        Mt, _, _, _, _, Kt, Kh, Bh, s3 = self._env(env, corner, k_eq, axis)
-        free = Corner(corner.m_eq, 0.0)  # the hand's inertia, not its damper
-        Mt0 = am._physical_matrices(arm, free, 0.0, 0.0)[0]
+        """(A, B, B1, C, D, E) of u → Z u = −F_int (continuous): :func:`am.continuous_plant`."""
+        *mats, Kt, Kh, Bh, s3 = self._env(env, corner, k_eq, axis)
         U, rows = self._inputs(axis)
-        cols = [dataclasses.replace(arm, u=u).plant(free, 0.0, 0.0) for u in U.T]
-        A, B, B1 = cols[0][0].copy(), np.column_stack([c[1] for c in cols]), \
-            np.column_stack([c[2] for c in cols])  # fmt: skip
-        Jt, Jh = self.J_board, arm.J_hand[:3]
-        Nx = Mt.shape[0]
-        iv = slice(nc + Nx, nc + 2 * Nx)
-        dF = np.zeros((Nx, A.shape[0]))  # −ΔK x − ΔC v over the state
-        dF[:n, nc : nc + n] = -(Jt.T @ Kt @ Jt + Jh.T @ Kh @ Jh)
-        dF[:n, nc + Nx : nc + Nx + n] = -(Jh.T @ Bh @ Jh)
-        A[iv] = np.linalg.solve(Mt, Mt0 @ A[iv] + dF)
-        B[iv] = np.linalg.solve(Mt, Mt0 @ B[iv])
-        B1[iv] = np.linalg.solve(Mt, Mt0 @ B1[iv])
-        F = np.zeros((3, A.shape[0]))  # F_int over the state
-        F[:, nc : nc + n] = -(Kt @ Jt + Kh @ Jh)
-        F[:, nc + Nx : nc + Nx + n] = -(Bh @ Jh)
-        F -= s3 @ A[iv][:n]
-        D, E = -s3 @ B[iv][:n], -s3 @ B1[iv][:n]
+        tip, hand = (self.J_board, Kt), (self.arm.J_hand[:3], Kh, Bh)
+        A, B, B1, F, D, E = am.continuous_plant(self.arm, mats, tip, hand, s3, U)
         return A, B, B1, -F[rows], -D[rows], -E[rows]
 
     def force_path(
         self, env: Environment3, corner: Corner, k_eq: float, diagonal_only: bool = False
     ) -> tuple[np.ndarray, ...]:
-        """(A, B, B1, C, D, E) of the 3-D force path u → Z u = −F_int (continuous, as
-        :func:`force_path`); ``diagonal_only``: the three one-axis models side by side."""
-        if not diagonal_only:
-            return self._path(env, corner, k_eq, None)
-        return _block_diag([self._path(env, corner, k_eq, a) for a in range(3)])
+        """(A, B, B1, C, D, E) of u → Z u = −F_int (continuous); diagonal_only: per axis."""
+        return _per_axis(lambda a: self._path(env, corner, k_eq, a), diagonal_only)
 
     def sampled_path(
         self, env: Environment3, corner: Corner, k_eq: float, sampling: Sampling,
         diagonal_only: bool = False,
     ) -> tuple[np.ndarray, ...]:  # fmt: skip
-        """(Ad, Bd, Cd, Dd) of x_ref,k → Z u_{k+1} = −F_int,k+1, state [s, x_ref,k−1], as the
-        simulation runs it (:func:`_tick_maps3`)."""
-        if not diagonal_only:
-            return self._sampled(env, corner, k_eq, sampling, None)
-        return _block_diag([self._sampled(env, corner, k_eq, sampling, a) for a in range(3)])
+        """(Ad, Bd, Cd, Dd) of x_ref,k → −F_int,k+1, state [s, x_ref,k−1] (:func:`_tick_maps3`)."""
+        return _per_axis(lambda a: self._sampled(env, corner, k_eq, sampling, a), diagonal_only)
 
     def _sampled(self, env, corner, k_eq, sampling, axis):
         S, U, Fs, Fu = _tick_maps3(self, env, corner, k_eq, axis)
@@ -619,8 +550,11 @@ class PhysicalCartesianPlant(_JacobianTerms):
         return Ad, Bd, -np.hstack([Cm, Dp]), -Dn
 
 
-def _block_diag(parts: Sequence[tuple[np.ndarray, ...]]) -> tuple[np.ndarray, ...]:
-    """Systems side by side: each matrix block diagonal."""
+def _per_axis(path: Callable, diagonal_only: bool) -> tuple[np.ndarray, ...]:
+    """path(None), or the three one-axis path(a) side by side (each matrix block diagonal)."""
+    if not diagonal_only:
+        return path(None)
+    parts = [path(a) for a in range(3)]
     return tuple(scipy.linalg.block_diag(*(np.atleast_2d(p[i]) for p in parts))
                  for i in range(len(parts[0])))  # fmt: skip
 
@@ -629,8 +563,7 @@ def _tick_maps3(
     plant: PhysicalCartesianPlant, env: Environment3, corner: Corner, k_eq: float,
     axis: int | None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
-    """:func:`cobot_drill.analysis.arm_model.tick_map` with the 3-D environment (F_int (3));
-    along one axis the one-axis map (tests/test_mimo.py, 1e-9)."""
+    """:func:`cobot_drill.analysis.arm_model.tick_map` with the 3-D environment (F_int (3))."""
     arm = plant.arm
     Mt, Kx, C, T, S, Kt, Kh, Bh, s3 = plant._env(env, corner, k_eq, axis)
     Jt, Jh = plant.J_board, arm.J_hand[:3]

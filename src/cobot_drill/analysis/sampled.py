@@ -27,23 +27,19 @@ def _strictly_proper_split(
 
 
 def _companion(r: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Controllable canonical realisation (A, B, C) of the strictly proper r(s)/den(s)."""
-    a = den / den[0]
-    r = np.pad(r / den[0], (len(den) - 1 - len(r), 0))
-    n = len(a) - 1
-    A = np.zeros((n, n))
-    A[0, :] = -a[1:]
-    A[1:, :-1] = np.eye(n - 1)
-    B = np.zeros(n)
-    B[0] = 1.0
-    return A, B, r.copy()
+    """Controllable canonical (A, B, C) of the strictly proper r(s)/den(s) (scipy's tf2ss form,
+    without its trimming and warning of a zero or tiny r)."""
+    n = len(den) - 1
+    A = np.eye(n, k=-1)
+    A[0] = -den[1:] / den[0]
+    return A, np.eye(n)[0], np.pad(r / den[0], (n - len(r), 0))
 
 
 def _affine_step(
     A: np.ndarray, B: np.ndarray, tau: float, B1: np.ndarray | None = None
 ) -> tuple[np.ndarray, ...]:
-    """x(τ) = Φ x0 + Γ0 u0 + Γ1 s for u(t) = u0 + s t and ẋ = A x + B u + B1 u̇: (Φ, Γ0, Γ1);
-    B, B1 (n, p) or (n,)."""
+    """(Φ, Γ0, Γ1): x(τ) = Φ x0 + Γ0 u0 + Γ1 s of ẋ = A x + B u + B1 u̇, u = u0 + s t; B, B1
+    (n, p) or (n,)."""
     n = A.shape[0]
     B2 = B.reshape(n, -1)
     p = B2.shape[1]
@@ -63,46 +59,39 @@ def sampled_force_path(
     A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray | float, E: np.ndarray | float,
     sampling: Sampling, B1: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
-    """(Ad, Bd, Cd, Dd) of the force path ẋ = A x + B u + B1 u̇, Z u = C x + D u + E u̇ sampled
-    as the controller runs it (docs/analysis.md): s_{k+1} = Ad s_k + Bd q_k, Z u_{k+1} = Cd s_k +
-    Dd q_k, s = [x, q_{k−1}]; q the reference samples (p), B (n, p) or (n,) for one input."""
+    """(Ad, Bd, Cd, Dd) of ẋ = A x + B u + B1 u̇, Z u = C x + D u + E u̇ as the controller samples
+    it (docs/analysis.md): s_k+1 = Ad s_k + Bd q_k, Z u_k+1 = Cd s_k + Dd q_k, s = [x, q_k−1];
+    q the reference samples (p), B (n, p) or (n,) for one input."""
     sensor_lag_s, reference_mode = sampling.sensor_lag_s, sampling.reference_mode
     n_t = int(sampling.ticks_per_sample)
     dt = sampling.dt_s / n_t
     if not 0.0 <= sensor_lag_s < dt:
         raise AnalysisError(f"sensor_lag_s = {sensor_lag_s} must lie in [0, {dt}) s")
-    if reference_mode not in ("interpolate", "hold"):
-        raise AnalysisError(f"reference_mode {reference_mode!r} is not 'interpolate' or 'hold'")
     n = A.shape[0]
     p = 1 if B.ndim == 1 else B.shape[1]
     # Tick j's reference start value and slope, as rows over (q_prev, q_now):
     # u_j = (1 − α_j) q_prev + α_j q_now; the previous tick's is α_{−1} = 0 (the last tick of the
     # previous sample had reached q_prev in both modes).
     alpha = [(j + 1) / n_t if reference_mode == "interpolate" else 1.0 for j in range(n_t)]
-    # State z = [x, q_prev]; input q_now. Propagate x over the ticks.
-    Ax = np.eye(n)
-    Bp = np.zeros(B.shape)
-    Bn = np.zeros(B.shape)
-    prev = 0.0
-    lag_out = None
+
+    def advance(X: list, tau: float, u0: np.ndarray, s: np.ndarray) -> list:
+        """x(τ) over (x_k, q_prev, q_now) from x(0) = X, the tick's reference u0 + s t."""
+        Phi, G0, G1 = _affine_step(A, B, tau, B1)
+        return [Phi @ X[0]] + [Phi @ X[i + 1] + G0 * u0[i] + G1 * s[i] for i in range(2)]
+
+    X = [np.eye(n), np.zeros(B.shape), np.zeros(B.shape)]  # state z = [x, q_prev], input q_now
+    prev, lag_out = 0.0, None
     for j, a_j in enumerate(alpha):
         u0 = np.array([1.0 - a_j, a_j])  # coefficients of (q_prev, q_now)
         s = (u0 - np.array([1.0 - prev, prev])) / dt
         if j == n_t - 1:  # the sensor reads during the last tick, sensor_lag_s before its end
             tau = dt - sensor_lag_s
-            Phi, G0, G1 = _affine_step(A, B, tau, B1)
-            x_m = (Phi @ Ax, Phi @ Bp + G0 * u0[0] + G1 * s[0], Phi @ Bn + G0 * u0[1] + G1 * s[1])
-            u_m = u0 + s * tau
-            lag_out = (C @ x_m[0], C @ x_m[1] + D * u_m[0] + E * s[0],
-                       C @ x_m[2] + D * u_m[1] + E * s[1])  # fmt: skip
-        Phi, G0, G1 = _affine_step(A, B, dt, B1)
-        Ax, Bp, Bn = (
-            Phi @ Ax,
-            Phi @ Bp + G0 * u0[0] + G1 * s[0],
-            Phi @ Bn + G0 * u0[1] + G1 * s[1],
-        )
+            x_m, u_m = advance(X, tau, u0, s), u0 + s * tau
+            lag_out = [C @ x_m[0]] + [C @ x_m[i + 1] + D * u_m[i] + E * s[i] for i in range(2)]
+        X = advance(X, dt, u0, s)
         prev = a_j
     assert lag_out is not None
+    Ax, Bp, Bn = X
     Cx, Dp, Dn = lag_out
     # s_{k+1} = [Ax x_k + Bp q_{k-1} + Bn q_k; q_k];  F_{k+1} = Cx x_k + Dp q_{k-1} + Dn q_k.
     Ad = np.zeros((n + p, n + p))
@@ -117,7 +106,7 @@ def sampled_impedance(
     num: np.ndarray, den: np.ndarray, sampling: Sampling
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """(zeros, poles, gain) of Z_d(z) = −F_k/x_ref,k of Z_c = num/den [N/m] (docs/analysis.md),
-    from the state-space form: accurate also for poles clustered near z = 1."""
+    via state space (accurate also for poles clustered near z = 1)."""
     r, d, D, E = _strictly_proper_split(num, den)
     A, B, C = _companion(r, d)
     Ad, Bd, Cd, Dd = sampled_force_path(A, B, C, D, E, sampling)
