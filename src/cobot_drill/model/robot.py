@@ -1,7 +1,5 @@
-"""Load the one robot model: MuJoCo compiles the MJCF and Pinocchio is built from the same MJCF
-(as MuJoCo parsed it; placements and inertias from MuJoCo's double-precision compilation).
-Methods: docs/robot.md.
-"""
+"""The one robot model: MuJoCo compiles the MJCF, Pinocchio is built from the same MJCF with
+MuJoCo's placements and inertias (docs/robot.md)."""
 
 from __future__ import annotations
 
@@ -53,8 +51,7 @@ def load_pinocchio(path: str | Path = C.ROBOT_FILE) -> pin.Model:
 
 
 def pinocchio_from_spec(spec: mujoco.MjSpec, label: str) -> pin.Model:
-    """Pinocchio model of the single-tree robot of ``spec``: structure from ``spec.to_xml()``
-    (6 digits), numbers from MuJoCo's compilation (:func:`_align`); ModelError when unreadable."""
+    """Pinocchio model of ``spec``'s robot: structure from its XML, numbers from MuJoCo's."""
     try:
         xml = spec.to_xml()
         mj_model = spec.compile()
@@ -72,8 +69,7 @@ def pinocchio_from_spec(spec: mujoco.MjSpec, label: str) -> pin.Model:
 
 
 def _align(model: pin.Model, mj_model: mujoco.MjModel, label: str) -> None:
-    """Set ``model``'s joint, inertia and frame placements from MuJoCo at qpos0 (no rounding; mends
-    Pinocchio 4.1's sites on fixed-body chains); a joint's frame is its body's (no offset pos)."""
+    """``model``'s joint, inertia and frame placements from MuJoCo at qpos0 (no rounding)."""
     d = mujoco.MjData(mj_model)
     mujoco.mj_kinematics(mj_model, d)  # qpos0: the zero configuration of hinge joints
 
@@ -108,20 +104,15 @@ def _align(model: pin.Model, mj_model: mujoco.MjModel, label: str) -> None:
         )
     for j, inertia in inertias.items():
         model.inertias[j] = inertia
+    poses = {
+        pin.FrameType.OP_FRAME: (mujoco.mjtObj.mjOBJ_SITE, d.site_xmat, d.site_xpos),
+        pin.FrameType.BODY: (mujoco.mjtObj.mjOBJ_BODY, d.xmat, d.xpos),
+    }
     for frame in model.frames:
-        if frame.type == pin.FrameType.OP_FRAME:
-            i = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_SITE, frame.name)
-            if i < 0:
-                continue
-            M = pose(d.site_xmat[i], d.site_xpos[i])
-        elif frame.type == pin.FrameType.BODY:
-            i = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_BODY, frame.name)
-            if i < 0:
-                continue
-            M = pose(d.xmat[i], d.xpos[i])
-        else:
-            continue
-        frame.placement = oMi[frame.parentJoint].actInv(M)
+        obj, xmat, xpos = poses.get(frame.type, (None, None, None))
+        i = -1 if obj is None else mujoco.mj_name2id(mj_model, obj, frame.name)
+        if i >= 0:
+            frame.placement = oMi[frame.parentJoint].actInv(pose(xmat[i], xpos[i]))
 
 
 def name_id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str, kind: str) -> int:
@@ -144,8 +135,7 @@ def name_id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str, kind: str) -> 
 
 @dataclasses.dataclass(frozen=True)
 class JointPhysicsSources:
-    """Where each joint-physics value comes from (a citation, or ``ASSUMPTION: ...`` with the
-    reasoning), one string per quantity of :class:`JointPhysics`."""
+    """Per quantity of :class:`JointPhysics`: a citation, or ``ASSUMPTION: ...`` and why."""
 
     coulomb: str = ""
     coulomb_transition: str = ""
@@ -157,11 +147,7 @@ class JointPhysicsSources:
 
 @dataclasses.dataclass(frozen=True)
 class JointPhysics:
-    """The joints' physics beyond an ideal hinge (``[joint_physics]``; docs/robot.md): per joint,
-    link-referred, friction −sat(coulomb/v_s · q̇, coulomb) − viscous·q̇ on the motor side,
-    armature I_m·N², and Spong's rotor-link spring and damper; ``friction``, ``armature``,
-    ``elasticity`` switch them (off: zero; elasticity needs the armature).
-    """
+    """The joints beyond ideal hinges (``[joint_physics]``, link-referred, docs/robot.md)."""
 
     friction: bool = True
     armature: bool = True
@@ -255,12 +241,7 @@ JOINT_CONTROL_GAINS = ("k_q", "k_qd", "k_th", "k_thd", "k_i", "f1", "f2", "f3", 
 
 @dataclasses.dataclass(frozen=True)
 class JointControl:
-    """The elastic joints' position controller (a robot definition's ``[joint_control]``,
-    docs/jpc.md), per joint: feedback of the link through the torque sensor ``k_q``
-    [N·m/rad], ``k_qd`` [N·m·s/rad], of the motor ``k_th`` [N·m/rad], ``k_thd`` [N·m·s/rad],
-    of the integral of the link's error ``k_i`` [N·m/(rad·s)], and feed-forward of the
-    reference's derivatives 1-4 ``f1``..``f4`` [N·m·s^m/rad]; ``calibration``: how they were found.
-    """
+    """Per joint, the gains of the elastic joints' controller (``[joint_control]``, docs/jpc.md)."""
 
     k_q: tuple[float, ...] = param([], lo=-1e9, hi=1e9)
     k_qd: tuple[float, ...] = param([], lo=-1e9, hi=1e9)
@@ -287,15 +268,13 @@ class JointControl:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class RobotModel:
-    """Read-only description of the simulated robot: MuJoCo scene + Pinocchio robot (arm + tool);
-    joint limits in [rad], [N*m], [rad/s] (qd_max None: not enforced)."""
+    """The simulated robot: MuJoCo scene, Pinocchio arm + tool; limits [rad], [N*m], [rad/s]."""
 
     mj_model: mujoco.MjModel
     pin_model: pin.Model
     scene_path: Path
     robot_path: Path
-    # the measured arm joints in mj_model (elastic: the links as the torque sensors estimate them,
-    # what FRI reports; docs/robot.md)
+    # the measured arm joints (elastic: the links as the torque sensors estimate them)
     qpos_adr: np.ndarray
     dof_adr: np.ndarray
     actuator_ids: np.ndarray
@@ -351,18 +330,14 @@ class RobotModel:
         return np.asarray(g).copy()
 
     def motors_at_rest(self, q: np.ndarray) -> np.ndarray:
-        """Elastic joints: the motor encoders [rad] when the arm rests at link configuration
-        ``q`` held against gravity: the motors lead the links by the deflection K⁻¹ g(q), read
-        with the :attr:`motor_offset`."""
+        """Elastic joints: the motor encoders [rad] at rest at link ``q``: q + K⁻¹ g(q) − offset."""
         q = np.asarray(q, dtype=float)
         K = self.joint_physics.stiffness
         return q + self.gravity(q) / K - self.motor_offset
 
     def place(self, data: mujoco.MjData, q: np.ndarray) -> None:
-        """Put the arm at rest at link configuration ``q`` (qpos only; elastic: motors at
-        :meth:`motors_at_rest`); KinematicsError for a bad ``q`` (:meth:`check_configuration`)."""
-        q = self.check_configuration(q)
-        data.qpos[self.arm_qpos_adr] = q
+        """Put the arm at rest at link configuration ``q`` (qpos only); KinematicsError: bad q."""
+        data.qpos[self.arm_qpos_adr] = q = self.check_configuration(q)
         if self.elastic:
             data.qpos[self.rotor_qpos_adr] = self.motors_at_rest(q)
 
@@ -373,10 +348,10 @@ class RobotModel:
     def check_configuration(self, q: np.ndarray) -> np.ndarray:
         """``q`` as a float array of the arm's size; KinematicsError for shape, NaN or limits."""
         q = np.asarray(q, dtype=float)
-        n = len(self.joint_names)
+        n = self.n_joints
         if q.shape != (n,):
             raise KinematicsError(f"a configuration has {n} joint angles, got shape {q.shape}")
-        # Fast path (hot loops): comparisons with NaN are False, so NaN falls through to the checks.
+        # fast path: comparisons with NaN are False, so NaN falls through to the checks
         if (self.q_lower <= q).all() and (q <= self.q_upper).all():
             return q
         if not np.all(np.isfinite(q)):
@@ -394,40 +369,25 @@ def build_robot_model(
     scene_path: Path,
     robot_path: Path,
     *,
-    name: str = "iiwa7",
     joints: tuple[str, ...] = C.ARM_JOINTS,
-    tcp_site: str = C.SITE_TCP,
-    ref_site: str = C.SITE_PAPER_REF,
     q_nom: np.ndarray = C.THETA_NOM,
-    drilling_axis: int = 0,
-    joint_dynamics: str = "joint_dynamics",
     qd_max: np.ndarray | None = None,
-    scene_xml: str | None = None,
-    joint_physics: JointPhysics | None = None,
     motor_offset: np.ndarray | None = None,
-    pristine_scene: mujoco.MjModel | None = None,
-    joint_control: JointControl | None = None,
+    **fields,
 ) -> RobotModel:
-    """Check that the two models describe one arm (joints, actuators, sites) and bundle them
-    (elastic: joints ``<joint>_rotor`` are the motor encoders); ModelError when they do not."""
-    jids = [name_id(mj_model, mujoco.mjtObj.mjOBJ_JOINT, j, "joint") for j in joints]
-    elastic = joint_physics is not None and joint_physics.elastic
-    mids = (
-        [name_id(mj_model, mujoco.mjtObj.mjOBJ_JOINT, f"{j}_rotor", "joint") for j in joints]
-        if elastic
-        else jids
-    )
+    """The two models bundled (``fields``: :class:`RobotModel`'s); ModelError unless one arm."""
+    physics = fields.get("joint_physics")
+    elastic = physics is not None and physics.elastic
+    JOINT, ACT = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_ACTUATOR
+    jids = [name_id(mj_model, JOINT, j, "joint") for j in joints]
+    # elastic: joints <joint>_rotor are the motor encoders
+    mids = [name_id(mj_model, JOINT, f"{j}_rotor", "joint") for j in joints] if elastic else jids
     pin_names = list(pin_model.names)[1:]
     if pin_names != list(joints):
         raise ModelError(
             f"{robot_path}: Pinocchio joints {pin_names} are not the arm joints {list(joints)}"
         )
-    acts = [
-        name_id(mj_model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"{j}_motor", "actuator") for j in joints
-    ]
-    for site in (tcp_site, ref_site):
-        name_id(mj_model, mujoco.mjtObj.mjOBJ_SITE, site, "site")
-    q_nom = np.array(q_nom, dtype=float)
+    acts = [name_id(mj_model, ACT, f"{j}_motor", "actuator") for j in joints]
     arrays = dict(
         qpos_adr=mj_model.jnt_qposadr[jids].copy(),
         dof_adr=mj_model.jnt_dofadr[jids].copy(),
@@ -435,50 +395,35 @@ def build_robot_model(
         q_lower=mj_model.jnt_range[jids, 0].copy(),
         q_upper=mj_model.jnt_range[jids, 1].copy(),
         tau_max=mj_model.actuator_ctrlrange[acts, 1].copy(),
-        q_nom=q_nom,
+        q_nom=np.array(q_nom, dtype=float),
     )
     if qd_max is not None:
-        qd_max = np.array(qd_max, dtype=float)
-        if qd_max.shape != (len(joints),) or not np.all(qd_max > 0):
+        arrays["qd_max"] = np.array(qd_max, dtype=float)
+        if arrays["qd_max"].shape != (len(joints),) or not np.all(arrays["qd_max"] > 0):
             raise ModelError(f"{robot_path}: qd_max needs {len(joints)} positive speed limits")
-        arrays["qd_max"] = qd_max
     if elastic:
         arrays["rotor_qpos_adr"] = mj_model.jnt_qposadr[mids].copy()
         arrays["rotor_dof_adr"] = mj_model.jnt_dofadr[mids].copy()
         arrays["motor_offset"] = np.array(motor_offset, dtype=float)
-    if joint_physics is not None and joint_physics.n_joints != len(joints):
+    if physics is not None and physics.n_joints != len(joints):
         raise ModelError(
-            f"{robot_path}: joint physics for {joint_physics.n_joints} joints, the arm has "
-            f"{len(joints)}"
+            f"{robot_path}: joint physics for {physics.n_joints} joints, the arm has {len(joints)}"
         )
     for arr in arrays.values():
         arr.setflags(write=False)
     robot = RobotModel(
-        mj_model=mj_model,
-        pin_model=pin_model,
-        scene_path=scene_path,
-        robot_path=robot_path,
-        name=name,
-        joint_names=tuple(joints),
-        tcp_site=tcp_site,
-        ref_site=ref_site,
-        drilling_axis=drilling_axis,
-        joint_dynamics=joint_dynamics,
-        scene_xml=scene_xml,
-        joint_physics=joint_physics,
-        pristine_scene=pristine_scene,
-        joint_control=joint_control,
-        **arrays,
+        mj_model, pin_model, scene_path, robot_path, joint_names=tuple(joints), **fields, **arrays
     )
-    robot.check_configuration(q_nom)
+    for site in (robot.tcp_site, robot.ref_site):
+        name_id(mj_model, mujoco.mjtObj.mjOBJ_SITE, site, "site")
+    robot.check_configuration(robot.q_nom)
     return robot
 
 
 def load_robot_files(
     scene: str | Path = C.SCENE_FILE, robot: str | Path = C.ROBOT_FILE
 ) -> RobotModel:
-    """A scene (MuJoCo) and a robot (Pinocchio) sharing the arm, without a robot definition
-    (no speed limits; named robots: ``cobot_drill.load_robot``); ModelError when not."""
+    """A scene (MuJoCo) and a robot (Pinocchio) sharing the arm, without a robot definition."""
     scene_path, robot_path = _resolve(scene), _resolve(robot)
     return build_robot_model(
         load_mujoco(scene_path), load_pinocchio(robot_path), scene_path, robot_path

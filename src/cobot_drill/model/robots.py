@@ -1,7 +1,5 @@
-"""Robot definitions: ``scenarios/robots/<name>.toml`` (source ``mjcf`` or ``example-robot-data``)
-loaded into one :class:`~cobot_drill.model.robot.RobotModel` for MuJoCo and Pinocchio.
-Methods: docs/robot.md, "Robot definitions".
-"""
+"""Robot definitions ``scenarios/robots/<name>.toml`` (``mjcf`` or ``example-robot-data``) loaded
+into one :class:`~cobot_drill.model.robot.RobotModel` (docs/robot.md, "Robot definitions")."""
 
 from __future__ import annotations
 
@@ -71,8 +69,7 @@ class UrdfSource:
 
 @dataclasses.dataclass(frozen=True)
 class VariantSpec:
-    """Edits of an MJCF robot and its scene, made in code on the same files (``[variant]``):
-    the assumptions a simulation can impose (the paper's, for instance); 0 or "": unchanged."""
+    """Edits of an MJCF robot and its scene in code (``[variant]``); 0 or "": unchanged."""
 
     tool_point: str = ""  # a site to which the bit tip, the handle's line and the board move
     # the tool's mass beyond the F_int sensor: unchanged (the sensor reads its inertia too), moved
@@ -231,8 +228,7 @@ def _joint_physics(spec: RobotSpec, data: dict, src: str, names: list[str]) -> J
 
 
 def example_robot_data_dir() -> Path:
-    """``example-robot-data``'s ``robots/`` (under ``<site-packages>/cmeel.prefix/share``);
-    ModelError naming the robots that need no extra when it is not installed."""
+    """``example-robot-data``'s ``robots/`` folder; ModelError when it is not installed."""
     for base in map(Path, sys.path):
         cand = base / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
         if cand.is_dir():
@@ -275,7 +271,7 @@ def urdf_spec(spec: RobotSpec) -> mujoco.MjSpec:
     ms.option.timestep = u.timestep
     ms.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     compiled = ms.compile()
-    # Primitive geoms from the link geometry: bodies' origins and their children's.
+    # primitive geoms: a capsule from each body's origin to each child's, a sphere at a leaf
     children: dict[int, list[int]] = {}
     for b in range(1, compiled.nbody):
         children.setdefault(int(compiled.body_parentid[b]), []).append(b)
@@ -336,7 +332,6 @@ def load_named_robot(name: str = DEFAULT_ROBOT) -> RobotModel:
 
 def build_robot(spec: RobotSpec) -> RobotModel:
     """The :class:`RobotModel` of a (possibly edited) definition; ModelError for bad files."""
-    name = spec.name
     fields = dict(
         name=spec.name,
         joints=spec.joints,
@@ -347,62 +342,64 @@ def build_robot(spec: RobotSpec) -> RobotModel:
         joint_dynamics=spec.joint_dynamics,
         qd_max=np.deg2rad(spec.qd_max_deg_s),
     )
-    physics = None if spec.physics is None or spec.physics.ideal else spec.physics
-    if spec.source == "mjcf":
-        robot_path = _models_path(spec.robot_file)
-        scene_path = _models_path(spec.scene_file or spec.robot_file)
+    physics = _physics(spec)
+    mjcf = spec.source == "mjcf"
+    if mjcf:
+        robot_path, scene_path = _mjcf_paths(spec)
         if spec.variant is None and physics is None:
             return build_robot_model(
                 load_mujoco(scene_path), load_pinocchio(robot_path), scene_path, robot_path,
                 **fields,
             )  # fmt: skip
-        scene_spec, pin_model, extra = mjcf_scene_spec(spec)
-        try:
-            mj_model = scene_spec.compile()
-            xml = scene_spec.to_xml()
-        except Exception as exc:
-            raise ModelError(f"{name}: MuJoCo could not compile the variant: {exc}") from None
-        if physics is not None:
-            extra["pristine_scene"] = copy.deepcopy(mj_model)
-        return build_robot_model(
-            mj_model, pin_model, scene_path, robot_path, scene_xml=xml, **fields, **extra,
-        )  # fmt: skip
-    ms = urdf_spec(spec)
-    pin_model = pinocchio_from_spec(ms, spec.name)
-    extra = {}
-    if physics is not None:
-        extra = apply_joint_physics(ms, spec, physics, pin_model)
+        ms, pin_model, extra = mjcf_scene_spec(spec)
+    else:
+        ms = urdf_spec(spec)
+        pin_model = pinocchio_from_spec(ms, spec.name)
+        extra = {} if physics is None else apply_joint_physics(ms, spec, physics, pin_model)
     try:
         mj_model = ms.compile()
+        if mjcf:
+            extra["scene_xml"] = ms.to_xml()
     except Exception as exc:
-        raise ModelError(f"{name}: MuJoCo could not compile the model: {exc}") from None
+        what = "the variant" if mjcf else "the model"
+        raise ModelError(f"{spec.name}: MuJoCo could not compile {what}: {exc}") from None
     if physics is not None:
         extra["pristine_scene"] = copy.deepcopy(mj_model)
-    path = example_robot_data_dir() / spec.urdf.path
-    return build_robot_model(mj_model, pin_model, path, path, **fields, **extra)
+    if not mjcf:
+        robot_path = scene_path = example_robot_data_dir() / spec.urdf.path
+    return build_robot_model(mj_model, pin_model, scene_path, robot_path, **fields, **extra)
+
+
+def _physics(spec: RobotSpec) -> JointPhysics | None:
+    """The definition's joint physics, None when ideal."""
+    return None if spec.physics is None or spec.physics.ideal else spec.physics
+
+
+def _mjcf_paths(spec: RobotSpec) -> tuple[Path, Path]:
+    """``(robot file, scene file)`` of an MJCF definition, bare names in models/."""
+    robot = Path(spec.robot_file)
+    robot = robot if robot.is_absolute() else models_dir() / robot
+    scene = Path(spec.scene_file) if spec.scene_file else robot
+    return robot, scene if scene.is_absolute() else models_dir() / scene
 
 
 def mjcf_scene_spec(spec: RobotSpec) -> tuple[mujoco.MjSpec, pin.Model, dict]:
-    """(the scene's MjSpec, the Pinocchio robot, the extra :func:`build_robot_model` arguments)
-    of an MJCF definition: its files with ``[variant]`` and ``[joint_physics]`` applied, as
-    :func:`build_robot` compiles them (an experiment adds its bodies to the spec)."""
+    """(scene MjSpec, Pinocchio robot, extra :func:`build_robot_model` arguments) of an MJCF
+    definition with ``[variant]`` and ``[joint_physics]`` applied, as :func:`build_robot` has."""
     if spec.source != "mjcf":
         raise ConfigError(f"robot {spec.name!r}: source {spec.source!r} has no MJCF scene")
-    robot_path = _models_path(spec.robot_file)
-    scene_path = _models_path(spec.scene_file or spec.robot_file)
-    robot_spec, scene_spec = load_spec(robot_path), load_spec(scene_path)
+    robot_spec, scene_spec = (load_spec(p) for p in _mjcf_paths(spec))
     if spec.variant is not None:
         for s in (robot_spec, scene_spec):
             apply_variant(s, spec.variant, spec, is_scene=s is scene_spec)
     pin_model = pinocchio_from_spec(robot_spec, spec.name)
-    physics = None if spec.physics is None or spec.physics.ideal else spec.physics
+    physics = _physics(spec)
     extra = {} if physics is None else apply_joint_physics(scene_spec, spec, physics, pin_model)
     return scene_spec, pin_model, extra
 
 
 def model_differences(a: mujoco.MjModel, b: mujoco.MjModel) -> list[str]:
-    """The names of the MjModel arrays (sizes, options and every ``np.ndarray`` attribute) in
-    which ``a`` and ``b`` differ (NaN equal to NaN); empty: the same model."""
+    """The MjModel sizes, arrays and options in which ``a`` and ``b`` differ (NaN = NaN)."""
     out = [n for n in ("nq", "nv", "nu", "nbody", "njnt", "ngeom", "nsite", "ntendon", "nsensor")
            if getattr(a, n) != getattr(b, n)]  # fmt: skip
     if out:
@@ -432,10 +429,8 @@ def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def apply_joint_physics(
     ms: mujoco.MjSpec, robot: RobotSpec, physics: JointPhysics, pin_model: pin.Model
 ) -> dict:
-    """Edit the simulation's spec (the scene, or the URDF robot) to give the arm's joints
-    ``physics`` (rigid: armature, damping, a Coulomb actuator; elastic: Spong's rotor, tendon and
-    motor, docs/robot.md); the rotor inertia goes into ``pin_model`` when the joints are rigid.
-    Returns the extra :func:`build_robot_model` arguments."""
+    """Give the spec's arm joints ``physics`` (rigid: also ``pin_model``'s armature; docs/robot.md);
+    returns the extra :func:`build_robot_model` arguments."""
     data = pin_model.createData()
     q_nom = np.array(robot.q_nom, dtype=float)
     g_nom = np.asarray(pin.computeGeneralizedGravity(pin_model, data, q_nom)).copy()
@@ -490,8 +485,7 @@ def _poly(c: float) -> np.ndarray:
 
 
 def _add_friction(ms: mujoco.MjSpec, joint: str, coulomb: float, slope: float) -> None:
-    """Coulomb friction as a saturated viscous law on ``joint``: a velocity actuator (gain
-    ``slope``, ctrl 0) limited to ±``coulomb``; MuJoCo integrates its slope implicitly."""
+    """Coulomb friction on ``joint``: a velocity actuator (gain ``slope``) limited to ±coulomb."""
     if coulomb <= 0.0:
         return
     a = ms.add_actuator(name=f"{joint}_friction", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
@@ -502,8 +496,7 @@ def _add_friction(ms: mujoco.MjSpec, joint: str, coulomb: float, slope: float) -
 
 
 def apply_variant(ms: mujoco.MjSpec, v: VariantSpec, robot: RobotSpec, is_scene: bool) -> None:
-    """Edit an MJCF spec (robot's or scene's) as :class:`VariantSpec` says; the tool point's
-    shift at q_nom moves its site, bit and handle (tool frame) and the stage (world)."""
+    """Edit an MJCF spec (robot's or scene's) as :class:`VariantSpec` says."""
     if v.timestep_s:
         ms.option.timestep = v.timestep_s
     if v.contact_timeconst_s and v.contact_timeconst_s < 2.0 * ms.option.timestep:
@@ -566,9 +559,3 @@ def apply_variant(ms: mujoco.MjSpec, v: VariantSpec, robot: RobotSpec, is_scene:
         for g in ms.geoms:
             if g.name == C.GEOM_BIT_TIP or g.name.startswith("hole_"):
                 g.solref = [v.contact_timeconst_s, 1.0]
-
-
-def _models_path(name: str) -> Path:
-
-    p = Path(name)
-    return p if p.is_absolute() else models_dir() / p
