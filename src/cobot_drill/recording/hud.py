@@ -76,6 +76,11 @@ def depth_text(shown_m: float, target_m: float, hole_m: float) -> str:
     return f"depth {1e3 * shown_m:4.2f} mm / target {1e3 * target_m:g} mm   {hole}"
 
 
+def touching(phase: np.ndarray) -> np.ndarray:
+    """Rows of ``phase`` (ints) with the bit in the board: the bars are shown from the first."""
+    return (phase == TrialPhase.PENETRATION) | (phase == TrialPhase.WITHDRAWAL)
+
+
 def _texts(rec, path: str, times: rr.TimeColumn, xy: list[float], labels: list[str]) -> None:
     """Text ``labels`` at ``xy`` [px], one per time, in the display's text style."""
     positions = np.tile(xy, (len(labels), 1))
@@ -92,23 +97,20 @@ def _label(rec, path: str, xy, text: str, color=TEXT) -> None:
 def log_hud(
     rec: rr.RecordingStream,
     times_ns: np.ndarray,
-    phase: np.ndarray,
-    depth: np.ndarray,
-    shown_depth: np.ndarray,
-    distance: np.ndarray,
+    log,
     thickness: float,
     target_depth: float,
     stop_text: str | None = None,
     label_every: int = 1,
 ) -> None:
-    """Log the HUD for a whole trial, rows at ``times_ns`` (N,) [ns]; lengths [m]. ``stop_text``
-    replaces the green circle from the first STOPPED row; the texts go every ``label_every`` rows
-    (and at a phase's first), the bars every row."""
+    """The HUD of a trial's ``log`` at ``times_ns`` (N,) [ns], lengths [m]: texts every
+    ``label_every`` rows (and at a phase's first), bars every row; ``stop_text`` from STOPPED."""
     n = len(times_ns)
-    phase = np.asarray(phase).astype(int)
+    depth, shown_depth, distance = log["depth"], log["display_depth"], log["distance"]
+    phase = np.asarray(log["phase"]).astype(int)
     stopped = phase == TrialPhase.STOPPED
     k_stop = int(np.argmax(stopped)) if stopped.any() else n
-    touched = (phase == TrialPhase.PENETRATION) | (phase == TrialPhase.WITHDRAWAL)
+    touched = touching(phase)
     k_touch = int(np.argmax(touched)) if touched.any() else n
 
     def at(k: int) -> None:

@@ -141,6 +141,7 @@ class Replay:
 
     xpos: np.ndarray  # (N, nbody, 3) [m]
     xquat: np.ndarray  # (N, nbody, 4), MuJoCo's wxyz
+    xmat: np.ndarray  # (N, nbody, 9): R_world_body row-major
     site_xpos: np.ndarray  # (N, nsite, 3) [m]
 
 
@@ -151,14 +152,16 @@ def replay_kinematics(model: mujoco.MjModel, qpos: np.ndarray) -> Replay:
     n = qpos.shape[0]
     xpos = np.empty((n, m.nbody, 3))
     xquat = np.empty((n, m.nbody, 4))
+    xmat = np.empty((n, m.nbody, 9))
     site = np.empty((n, m.nsite, 3))
     for k in range(n):
         d.qpos[:] = qpos[k]
         mujoco.mj_kinematics(m, d)
         xpos[k] = d.xpos
         xquat[k] = d.xquat
+        xmat[k] = d.xmat
         site[k] = d.site_xpos
-    return Replay(xpos, xquat, site)
+    return Replay(xpos, xquat, xmat, site)
 
 
 def _floor_extent(model: mujoco.MjModel, d: mujoco.MjData, layout: SceneLayout) -> np.ndarray:

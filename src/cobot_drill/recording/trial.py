@@ -86,6 +86,8 @@ class TrialScene:
         )
 
 
+#: The sites the force arrows start beside: F_int's sensor, the handle, the bit tip.
+ARROW_SITES: dict[str, str] = {"F_int": C.SITE_FT_INT, "F_h": C.SITE_FT_H, "F_contact": C.SITE_TCP}
 #: The arrows' sign along d (the contact force: the board's push on the bit, against d).
 ARROW_SIGN: dict[str, float] = {"F_int": 1.0, "F_h": 1.0, "F_contact": -1.0}
 
@@ -97,9 +99,7 @@ def guided(outcome: TrialOutcome) -> bool:
 
 
 def force_vectors(outcome: TrialOutcome, name: str) -> np.ndarray:
-    """The force ``name`` of :data:`ARROW_SIGN` per log row as a base-frame vector [N] (N, 3):
-    from its components along every task axis in the guide task, else along the drilling
-    direction."""
+    """The force ``name`` per log row in the base frame [N] (N, 3): from task axes, or along d."""
     log, geo = outcome.log, outcome.geometry
     if _on_task_axes(outcome, name):
         return log.axes[f"{name}_axes"] @ geo.frame
@@ -108,8 +108,7 @@ def force_vectors(outcome: TrialOutcome, name: str) -> np.ndarray:
 
 
 def force_magnitudes(outcome: TrialOutcome, name: str) -> np.ndarray:
-    """The force ``name`` per log row [N] (N,): along d, or its magnitude over every task axis
-    where :func:`force_vectors` has them."""
+    """The force ``name`` per log row [N] (N,): along d, or its magnitude over the task axes."""
     if _on_task_axes(outcome, name):
         return np.linalg.norm(outcome.log.axes[f"{name}_axes"], axis=1)
     return np.asarray(outcome.log[name], dtype=float)
@@ -125,10 +124,6 @@ def time_ns(n: int, rate_hz: float) -> np.ndarray:
     return np.round(np.arange(n) * (1e9 / rate_hz)).astype(np.int64)
 
 
-def _series_name(signal: str, unit: str) -> str:
-    return f"{signal} [{unit}]" if unit else signal
-
-
 def _phase_runs(phase: np.ndarray) -> list[tuple[int, int, str]]:
     """``(first row, last row (the next run's first, or the end), phase name)`` per run."""
     phase = np.asarray(phase).astype(int)
@@ -140,51 +135,34 @@ def _phase_runs(phase: np.ndarray) -> list[tuple[int, int, str]]:
     ]
 
 
-def _log_phase_bands(
-    rec: rr.RecordingStream, group: str, y_band: float, runs, t_ns: np.ndarray
-) -> None:
-    for i, (a, b, name) in enumerate(runs):
-        color = PHASE_COLORS.get(name, (150, 150, 150))
-        send_series(
-            rec,
-            f"/plots/{group}/phases/{i}_{name}",
-            rr.SeriesLines(colors=[color], names=[name], widths=[PHASE_BAND_WIDTH]),
-            time_column(t_ns[[a, b]]),
-            rr.Scalars.columns(scalars=np.full(2, y_band)),
-        )
-
-
-def _band_level(values: list[np.ndarray]) -> float:
-    lo = min(float(np.min(v)) for v in values)
-    hi = max(float(np.max(v)) for v in values)
-    return lo - 0.07 * max(hi - lo, 1e-9)
-
-
 def _log_plots(
     rec: rr.RecordingStream, outcome: TrialOutcome, times: rr.TimeColumn, t_ns: np.ndarray
 ) -> None:
     log = outcome.log
     runs = _phase_runs(log["phase"])
+
+    def plot(path: str, colors, names, at: rr.TimeColumn, values: np.ndarray, **style) -> None:
+        """One plot's series: ``values`` (N,) or, for k lines, (N, k)."""
+        scalars = rr.Scalars.columns(scalars=values.ravel())
+        if values.ndim == 2:
+            scalars = scalars.partition(np.full(len(values), values.shape[1]))
+        send_series(rec, path, rr.SeriesLines(colors=colors, names=names, **style), at, scalars)
+
     for group, (scale, unit, signals) in PLOTS.items():
-        plotted = []
-        for name in signals:
-            values = np.asarray(log[name], dtype=np.float64) * scale
-            plotted.append(values)
-            lines = rr.SeriesLines(colors=[SIGNAL_COLORS[name]], names=[_series_name(name, unit)])
-            send_series(
-                rec, f"/plots/{group}/{name}", lines, times, rr.Scalars.columns(scalars=values)
-            )
+        path = f"/plots/{group}"
+        plotted = [np.asarray(log[name], dtype=np.float64) * scale for name in signals]
+        for name, values in zip(signals, plotted, strict=True):
+            plot(f"{path}/{name}", [SIGNAL_COLORS[name]], [f"{name} [{unit}]"], times, values)
         if group == "depth":  # the operator's target, for reading the depth against it
-            target = np.full(2, outcome.target_depth * scale)
-            plotted.append(target)
-            lines = rr.SeriesLines(
-                colors=[SIGNAL_COLORS["target_depth"]], names=[f"target [{unit}]"], widths=[1.0]
-            )
-            target_times = time_column(t_ns[[0, -1]])
-            send_series(
-                rec, "/plots/depth/target", lines, target_times, rr.Scalars.columns(scalars=target)
-            )
-        _log_phase_bands(rec, group, _band_level(plotted), runs, t_ns)
+            plotted.append(np.full(2, outcome.target_depth * scale))
+            colors, ends = [SIGNAL_COLORS["target_depth"]], time_column(t_ns[[0, -1]])
+            plot(f"{path}/target", colors, [f"target [{unit}]"], ends, plotted[-1], widths=[1.0])
+        lo = min(float(np.min(v)) for v in plotted)
+        hi = max(float(np.max(v)) for v in plotted)
+        band = np.full(2, lo - 0.07 * max(hi - lo, 1e-9))  # the phases' bands under the data
+        for i, (a, b, phase) in enumerate(runs):
+            colors, at = [PHASE_COLORS.get(phase, (150, 150, 150))], time_column(t_ns[[a, b]])
+            plot(f"{path}/phases/{i}_{phase}", colors, [phase], at, band, widths=[PHASE_BAND_WIDTH])
     if guided(outcome):  # the guide task: across d (task axes 1, 2)
         geo = outcome.geometry
         offset = geo.lateral(log.axes["x_axes"] @ geo.frame)  # the tip off the hole's axis [m]
@@ -194,31 +172,16 @@ def _log_plots(
         )
         for group, scale, unit, values, color in lateral:
             for a, name in enumerate(("along the board", "up")):
-                lines = rr.SeriesLines(colors=[lighter(color, 0.5 * a)],
-                                       names=[f"{name} [{unit}]"])  # fmt: skip
-                send_series(rec, f"/plots/{group}/{a}", lines, times,
-                            rr.Scalars.columns(scalars=scale * values[:, a]))  # fmt: skip
-    # (N, k) columns per row: joint i's (reference, measured), then every joint's error
-    for i, joint in enumerate(C.ARM_JOINTS):
-        c = JOINT_COLORS[i]
-        lines = rr.SeriesLines(
-            colors=[lighter(c, 0.55), c],
-            names=[f"{joint} q_ref [rad]", f"{joint} q [rad]"],
-            widths=[3.5, 1.5],
+                colors, names = [lighter(color, 0.5 * a)], [f"{name} [{unit}]"]
+                plot(f"/plots/{group}/{a}", colors, names, times, scale * values[:, a])
+    for i, joint in enumerate(C.ARM_JOINTS):  # joint i's (reference, measured)
+        c, values = JOINT_COLORS[i], np.column_stack([log.q_ref[:, i], log.q[:, i]])
+        names = [f"{joint} q_ref [rad]", f"{joint} q [rad]"]
+        plot(
+            f"/plots/joints/{joint}", [lighter(c, 0.55), c], names, times, values, widths=[3.5, 1.5]
         )
-        pairs = np.column_stack([log.q_ref[:, i], log.q[:, i]])
-        send_series(rec, f"/plots/joints/{joint}", lines, times, _rows_of(pairs))
-    lines = rr.SeriesLines(
-        colors=list(JOINT_COLORS), names=[f"{j} q − q_ref [mrad]" for j in C.ARM_JOINTS]
-    )
-    send_series(rec, "/plots/joint_error", lines, times, _rows_of((log.q - log.q_ref) * 1e3))
-
-
-def _rows_of(values: np.ndarray) -> rr.ComponentColumnList:
-    """``rr.Scalars`` columns of ``values`` (N, k): one row of k scalars per time."""
-    return rr.Scalars.columns(scalars=values.ravel()).partition(
-        np.full(len(values), values.shape[1])
-    )
+    names = [f"{j} q − q_ref [mrad]" for j in C.ARM_JOINTS]
+    plot("/plots/joint_error", list(JOINT_COLORS), names, times, (log.q - log.q_ref) * 1e3)
 
 
 def scene_rows(n: int, rate_hz: float) -> np.ndarray:
@@ -227,25 +190,23 @@ def scene_rows(n: int, rate_hz: float) -> np.ndarray:
     return np.unique(np.r_[np.arange(0, n, every), n - 1])
 
 
-def _stage_preroll(sc: TrialScene, outcome: TrialOutcome) -> np.ndarray:
-    """``qpos`` rows of the stage's slide before the trial (empty when not shown)."""
+def _stage_preroll(sc: TrialScene, outcome: TrialOutcome, every: int) -> tuple[np.ndarray, ...]:
+    """Every ``every``-th ``qpos`` row of the stage's slide before the trial and its time [ns]."""
     moved = [e for e in outcome.log.events if e.kind is EventKind.STAGE_MOVED]
     if sc.stage_from_m is None or not moved:
-        return np.empty((0, outcome.log.qpos.shape[1]))
-    m = sc.model
+        return np.empty((0, outcome.log.qpos.shape[1])), np.empty(0, dtype=np.int64)
+    m, q0 = sc.model, outcome.log.qpos[0]
     qadr = int(m.jnt_qposadr[m.joint(C.JOINT_STAGE).id])
-    q0 = outcome.log.qpos[0]
-    y = stage_slide(
-        m, sc.stage_from_m, float(q0[qadr]), float(moved[0].data["duration_s"]), outcome.rate_hz
-    )
+    duration = float(moved[0].data["duration_s"])
+    y = stage_slide(m, sc.stage_from_m, float(q0[qadr]), duration, outcome.rate_hz)
     rows = np.tile(q0, (len(y), 1))
     rows[:, qadr] = y
-    return rows
+    t = time_ns(len(y) + 1, outcome.rate_hz)
+    return rows[::every], (t[:-1] - t[-1])[::every]
 
 
 def cutaway_paths(board_path: str) -> dict[str, str]:
-    """Entities drawn only in the close-up (``cutaway``) or only in the scene (``board``,
-    ``holes``) view."""
+    """Entities only in the close-up (``cutaway``) or only in the scene (``board``, ``holes``)."""
     return {
         "cutaway": f"{board_path}/cutaway",
         "board": f"{board_path}/{C.GEOM_BOARD}",
@@ -269,9 +230,8 @@ def _log_cutaway(
     depth: np.ndarray,
     t_ns: np.ndarray,
 ) -> None:
-    """The board with the corner in front of and above the trial's hole cut away (two boxes),
-    the hole's section on the two cut faces (dark, as deep as the hole) and the target depth
-    (a white line across them); all in the board's frame."""
+    """The board cut away in front of and above the trial's hole (two boxes), the hole's section
+    on the cut faces and the target depth (a white line); in the board's frame."""
     m = sc.model
     g = m.geom(C.GEOM_BOARD).id
     gx, gy, gz = m.geom_pos[g]
@@ -294,19 +254,9 @@ def _log_cutaway(
         )
     eps = 2e-4  # in front of the cut faces [m]
     # unit section: x in [0, 1] (scaled by the depth), on the face y = y_h and the face z = z_h
-    pos = np.array(
-        [
-            [0, -eps, 0],
-            [1, -eps, 0],
-            [1, -eps, r],
-            [0, -eps, r],
-            [0, 0, eps],
-            [1, 0, eps],
-            [1, -r, eps],
-            [0, -r, eps],
-        ],
-        dtype=float,
-    )
+    face_y = [[0, -eps, 0], [1, -eps, 0], [1, -eps, r], [0, -eps, r]]
+    face_z = [[0, 0, eps], [1, 0, eps], [1, -r, eps], [0, -r, eps]]
+    pos = np.array(face_y + face_z, dtype=float)
     nor = np.array([[0, -1, 0]] * 4 + [[0, 0, 1]] * 4, dtype=float)
     tri = np.array([[0, 1, 2], [0, 2, 3], [4, 6, 5], [4, 7, 6]], dtype=np.int32)
     section = scene.mesh_archetype(meshes.TriMesh(pos, nor, tri), np.array(HOLE_COLOR))
@@ -315,29 +265,14 @@ def _log_cutaway(
         at = np.tile([front, y_h, z_h], (grown.size, 1))
         scale = np.column_stack([depth[grown], np.ones((grown.size, 2))])
         _grow(rec, f"{base}/hole_section", section, t_ns[grown], at, scale)
-    x_t = front + outcome.target_depth
-    rec.log(
-        f"{base}/target",
-        rr.LineStrips3D(
-            [
-                [
-                    [x_t, y_h - 2 * eps, z_h + 2.5 * r],
-                    [x_t, y_h - 2 * eps, z_h + 2 * eps],
-                    [x_t, y_h - 2.5 * r, z_h + 2 * eps],
-                ]
-            ],
-            radii=[0.0003],
-            colors=[(245, 245, 245)],
-        ),
-        static=True,
-    )
+    x_t, y_c, z_c = front + outcome.target_depth, y_h - 2 * eps, z_h + 2 * eps
+    target = [[x_t, y_c, z_h + 2.5 * r], [x_t, y_c, z_c], [x_t, y_h - 2.5 * r, z_c]]
+    lines = rr.LineStrips3D([target], radii=[0.0003], colors=[(245, 245, 245)])
+    rec.log(f"{base}/target", lines, static=True)
 
 
 def _log_world(
-    rec: rr.RecordingStream,
-    sc: TrialScene,
-    outcome: TrialOutcome,
-    t_ns: np.ndarray,
+    rec: rr.RecordingStream, sc: TrialScene, outcome: TrialOutcome, t_ns: np.ndarray
 ) -> None:
     """The 3D scene at :data:`SCENE_RATE_HZ` (:func:`scene_rows` of the log)."""
     model, log = sc.model, outcome.log
@@ -345,23 +280,16 @@ def _log_world(
     board_geom = model.geom(C.GEOM_BOARD).id
     scene.log_scene_static(rec, model, layout, log.qpos[0], alpha={board_geom: BOARD_ALPHA})
     rows = scene_rows(len(t_ns), outcome.rate_hz)
-    every = max(1, round(outcome.rate_hz / SCENE_RATE_HZ))
-    pre = _stage_preroll(sc, outcome)
-    n_all = len(pre)
-    pre_ns = time_ns(n_all + 1, outcome.rate_hz)[:n_all] - time_ns(n_all + 1, outcome.rate_hz)[-1]
-    pre, pre_ns = pre[::every], pre_ns[::every]
-    n_pre = len(pre)
-    replay_all = scene.replay_kinematics(model, np.vstack([pre, log.qpos[rows]]))
-    scene.send_body_poses(rec, layout, replay_all, np.r_[pre_ns, t_ns[rows]])
-    replay = scene.Replay(
-        replay_all.xpos[n_pre:], replay_all.xquat[n_pre:], replay_all.site_xpos[n_pre:]
-    )
+    pre, pre_ns = _stage_preroll(sc, outcome, max(1, round(outcome.rate_hz / SCENE_RATE_HZ)))
+    replay = scene.replay_kinematics(model, np.vstack([pre, log.qpos[rows]]))
+    scene.send_body_poses(rec, layout, replay, np.r_[pre_ns, t_ns[rows]])
+    n_pre = len(pre)  # the trial's rows from here on
+    xpos, xmat, site_xpos = replay.xpos[n_pre:], replay.xmat[n_pre:], replay.site_xpos[n_pre:]
     t_ns = t_ns[rows]
     times = time_column(t_ns)
 
     # The holes: dark cylinders from the board's front face, in the board's frame.
-    wp = model.body(C.BODY_WORKPIECE).id
-    board_path = layout.body_paths[wp]
+    board_path = layout.body_paths[model.body(C.BODY_WORKPIECE).id]
     radius = float(model.geom_size[model.geom(C.GEOM_BIT).id][0])
     unit_cylinder = scene.mesh_archetype(meshes.cylinder(radius, 0.5), np.array(HOLE_COLOR))
     depth = np.asarray(log["depth"], dtype=float)[rows]
@@ -369,121 +297,74 @@ def _log_world(
     depths[outcome.hole] = depth
     q_hole = scene.wxyz_to_xyzw(_Z_TO_X)
     for i, d in sorted(depths.items()):
-        face = model.body(C.hole_face_body(i)).id
         path = f"{board_path}/holes/hole_{i}"
         d = np.atleast_1d(np.asarray(d, dtype=float))
         grown = np.flatnonzero(d > 0)
         if not grown.size:
             continue
-        centres = model.body_pos[face] + np.outer(d[grown] / 2, [1.0, 0.0, 0.0])
+        face = model.body_pos[model.body(C.hole_face_body(i)).id]
+        centres = face + np.outer(d[grown] / 2, [1.0, 0.0, 0.0])
         scales = np.column_stack([np.ones((grown.size, 2)), d[grown]])
-        if i != outcome.hole:  # drilled before this trial: static
-            rec.log(
-                path,
-                rr.Transform3D(translation=centres[-1], quaternion=q_hole, scale=scales[-1]),
-                unit_cylinder,
-                static=True,
-            )
-            continue
-        rec.log(path, rr.Transform3D.from_fields(quaternion=q_hole), static=True)
-        _grow(rec, path, unit_cylinder, t_ns[grown], centres, scales)
+        if i == outcome.hole:
+            rec.log(path, rr.Transform3D.from_fields(quaternion=q_hole), static=True)
+            _grow(rec, path, unit_cylinder, t_ns[grown], centres, scales)
+        else:  # drilled before this trial: static
+            pose = rr.Transform3D(translation=centres[-1], quaternion=q_hole, scale=scales[-1])
+            rec.log(path, pose, unit_cylinder, static=True)
 
     _log_cutaway(rec, sc, outcome, board_path, depth, t_ns)
     if guided(outcome):  # the tip's path and the straight reach the operator planned
-        geo = outcome.geometry
-        tip = replay.site_xpos[:, model.site(C.SITE_TCP).id]
-        rec.log("/world/guide/tip_path", rr.LineStrips3D([tip], colors=[(255, 200, 60)],
-                radii=[0.0015]), static=True)  # fmt: skip
-        rec.log("/world/guide/plan", rr.LineStrips3D([geo.planned_path(outcome.approach_gap_m)],
-                colors=[(200, 200, 200, 160)], radii=[0.001]), static=True)  # fmt: skip
+        tip = site_xpos[:, model.site(C.SITE_TCP).id]
+        plan = outcome.geometry.planned_path(outcome.approach_gap_m)
+        path_lines = rr.LineStrips3D([tip], colors=[(255, 200, 60)], radii=[0.0015])
+        rec.log("/world/guide/tip_path", path_lines, static=True)
+        plan_lines = rr.LineStrips3D([plan], colors=[(200, 200, 200, 160)], radii=[0.001])
+        rec.log("/world/guide/plan", plan_lines, static=True)
 
-    # Force arrows: F_int at the flange sensor, F_h at the handle, the contact force at the tip,
-    # drawn ARROW_OFFSET_M beside their point (inside the tool they would be hidden; the offset
-    # is fixed in the sensor's body, as of the first row), with a static leader line in that body.
-    label_rows = np.arange(0, len(log["t"]), max(1, round(outcome.rate_hz / LABEL_RATE_HZ)))
-    t_label = time_ns(len(log["t"]), outcome.rate_hz)[label_rows]
-    label_times = time_column(t_label)
+    # Force arrows ARROW_OFFSET_M beside their point (fixed in the nearest drawn body carrying it,
+    # as of the first row), with a static leader line in that body.
     starts = {}
-    for name, site_name in (
-        ("F_int", C.SITE_FT_INT),
-        ("F_h", C.SITE_FT_H),
-        ("F_contact", C.SITE_TCP),
-    ):
+    for name, site_name in ARROW_SITES.items():
         site = model.site(site_name).id
         body = int(model.site_bodyid[site])
-        while body not in layout.body_paths:  # the nearest drawn body carrying the site
+        while body not in layout.body_paths:
             body = int(model.body_parentid[body])
-        R = _mats(replay.xquat[:, body])  # (N, 3, 3) world <- body
+        R = xmat[:, body].reshape(-1, 3, 3)  # world <- body
         off_b = R[0].T @ ARROW_OFFSET_M[name]
-        origins = replay.site_xpos[:, site] + R @ off_b
-        starts[name] = origins
-        leader = f"{layout.body_paths[body]}/force_leaders/{name}"
-        p0 = R[0].T @ (replay.site_xpos[0, site] - replay.xpos[0, body])
-        rec.log(
-            leader,
-            rr.LineStrips3D([[p0, p0 + off_b]], colors=[(200, 200, 200, 160)], radii=[0.0012]),
-            static=True,
-        )
+        starts[name] = origins = site_xpos[:, site] + R @ off_b
+        p0 = R[0].T @ (site_xpos[0, site] - xpos[0, body])
+        leader = rr.LineStrips3D([[p0, p0 + off_b]], colors=[(200, 200, 200, 160)], radii=[0.0012])
+        rec.log(f"{layout.body_paths[body]}/force_leaders/{name}", leader, static=True)
         path = f"/world/forces/{name}"
-        rec.log(
-            path,
-            rr.Arrows3D.from_fields(colors=[SIGNAL_COLORS[name]], radii=[FORCE_ARROW_RADIUS_M]),
-            static=True,
-        )
+        style = rr.Arrows3D.from_fields(colors=[SIGNAL_COLORS[name]], radii=[FORCE_ARROW_RADIUS_M])
+        rec.log(path, style, static=True)
         vec = FORCE_ARROW_M_PER_N * force_vectors(outcome, name)[rows]
-        rec.send_columns(
-            path, indexes=[times], columns=rr.Arrows3D.columns(vectors=vec, origins=origins)
-        )
-    # The labels apart from the arrows (the three start within a few cm of each other and their
-    # labels overlapped there): one column above the starts, a row apart.
+        columns = rr.Arrows3D.columns(vectors=vec, origins=origins)
+        rec.send_columns(path, indexes=[times], columns=columns)
+    # The labels (their arrows start within a few cm): one column above the starts, a row apart.
+    label_rows = np.arange(0, len(log["t"]), max(1, round(outcome.rate_hz / LABEL_RATE_HZ)))
+    label_times = time_column(time_ns(len(log["t"]), outcome.rate_hz)[label_rows])
     column = np.mean([starts[n] for n in LABEL_ORDER], axis=0)
     column[:, 2] = np.max([starts[n][:, 2] for n in LABEL_ORDER], axis=0) + LABEL_ABOVE_M
     for k, name in enumerate(LABEL_ORDER):
         at = column.copy()
         at[:, 2] += (len(LABEL_ORDER) - 1 - k) * LABEL_ROW_M
         path = f"/world/forces/{name}_label"
-        rec.log(
-            path,
-            rr.Points3D.from_fields(
-                colors=[SIGNAL_COLORS[name]], radii=[LABEL_POINT_RADIUS_M], show_labels=True
-            ),
-            static=True,
-        )
+        dot = dict(colors=[SIGNAL_COLORS[name]], radii=[LABEL_POINT_RADIUS_M], show_labels=True)
+        rec.log(path, rr.Points3D.from_fields(**dot), static=True)
         rec.send_columns(path, indexes=[times], columns=rr.Points3D.columns(positions=at))
-        F_all = force_magnitudes(outcome, name)
-        rec.send_columns(
-            path,
-            indexes=[label_times],
-            columns=rr.Points3D.columns(labels=[f"{name} {f:.1f} N" for f in F_all[label_rows]]),
-        )
+        labels = [f"{name} {f:.1f} N" for f in force_magnitudes(outcome, name)[label_rows]]
+        rec.send_columns(path, indexes=[label_times], columns=rr.Points3D.columns(labels=labels))
 
 
-def _mats(quats_wxyz: np.ndarray) -> np.ndarray:
-    """Rotation matrices ``(N, 3, 3)`` of MuJoCo quaternions ``(N, 4)``."""
-    w, x, y, z = (quats_wxyz[:, i] for i in range(4))
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        axis=1,
-    )
-
-
-def _log_events(rec: rr.RecordingStream, outcome: TrialOutcome) -> None:
-    for ev in outcome.log.events:
-        t, text = ev.t, ev.text
-        k = round(t * outcome.rate_hz)
-        level = "WARN" if ev.kind is EventKind.SAFETY_STOP else "INFO"
-        t_k = int(time_ns(k + 1, outcome.rate_hz)[k])
-        rec.set_time(TIMELINE, duration=np.timedelta64(t_k, "ns"))
-        rec.log("/events", rr.TextLog(text, level=level))
+def stop_text(outcome: TrialOutcome) -> str | None:
+    """The AR display's text after a safety stop (None: no stop)."""
+    stop = outcome.safety_stop
+    return None if stop is None else f"SAFETY STOP: {stop.value}"
 
 
 def scene_points(sc: TrialScene, outcome: TrialOutcome) -> dict[str, np.ndarray]:
-    """World positions [m] at the trial's start: ``base`` (arm base), ``tool`` (bit tip),
-    ``board`` (board centre) and ``hole`` (the trial's hole on the board's front face)."""
+    """World positions [m] at the start: ``base``, ``tool`` (tip), ``board`` (centre), ``hole``."""
     m = sc.model
     d = mujoco.MjData(m)
     d.qpos[:] = outcome.log.qpos[0]
@@ -498,8 +379,7 @@ def scene_points(sc: TrialScene, outcome: TrialOutcome) -> dict[str, np.ndarray]
 
 
 def blueprint_for(sc: TrialScene, outcome: TrialOutcome):
-    """The trial's layout (:func:`~.blueprint.trial_blueprint`): time axes over the trial, the
-    scene's camera on the arm, drill and board, the close-up's on the hole."""
+    """The trial's layout: time axes over the trial, the cameras on the arm and on the hole."""
     p = scene_points(sc, outcome)
     layout = scene.scene_layout(sc.model)
     paths = cutaway_paths(layout.body_paths[sc.model.body(C.BODY_WORKPIECE).id])
@@ -529,35 +409,26 @@ def record_trial(
     recording_id: str,
     name: str | None = None,
 ) -> Path:
-    """Write one trial's recording (``.rrd``, blueprint included) to ``path``; returns it.
-    ``recording_id``: stable (``"drill_II_seed0_rep00"``); ``name``: shown (default: the id)."""
+    """Write one trial's ``.rrd`` (blueprint included) to ``path``; returns it. ``recording_id``:
+    stable (``"drill_II_seed0_rep00"``); ``name``: shown (default: the id)."""
     path = Path(path)
-    log = outcome.log
-    n = log.data.shape[0]
-    t_ns = time_ns(n, outcome.rate_hz)
-    times = time_column(t_ns)
+    t_ns = time_ns(outcome.log.data.shape[0], outcome.rate_hz)
     rec = scene.open_recording(path, recording_id, blueprint_for(sc, outcome))
     try:
         rec.send_recording_name(name or recording_id)
         rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         _log_world(rec, sc, outcome, t_ns)
-        _log_plots(rec, outcome, times, t_ns)
-        stop_text = None
-        if outcome.safety_stop is not None:
-            stop_text = f"SAFETY STOP: {outcome.safety_stop.value}"
-        hud.log_hud(
-            rec,
-            t_ns,
-            log["phase"],
-            log["depth"],
-            log["display_depth"],
-            log["distance"],
-            sc.thickness,
-            outcome.target_depth,
-            stop_text,
-            label_every=max(1, round(outcome.rate_hz / LABEL_RATE_HZ)),
-        )
-        _log_events(rec, outcome)
+        _log_plots(rec, outcome, time_column(t_ns), t_ns)
+        every = max(1, round(outcome.rate_hz / LABEL_RATE_HZ))
+        text = stop_text(outcome)
+        hud.log_hud(rec, t_ns, outcome.log, sc.thickness, outcome.target_depth, text, every)
+        for ev in outcome.log.events:
+            k = round(ev.t * outcome.rate_hz)
+            rec.set_time(
+                TIMELINE, duration=np.timedelta64(int(time_ns(k + 1, outcome.rate_hz)[k]), "ns")
+            )
+            level = "WARN" if ev.kind is EventKind.SAFETY_STOP else "INFO"
+            rec.log("/events", rr.TextLog(ev.text, level=level))
     finally:
         rec.flush()
         rec.disconnect()
@@ -565,9 +436,8 @@ def record_trial(
 
 
 class SetRecorder:
-    """``on_trial`` callback of :func:`~cobot_drill.experiments.session.run_set`: writes
-    ``out_dir/trial_XX.rrd`` (the folder made on the first trial); ``paths`` in trial order,
-    ``seconds`` the wall time spent [s]."""
+    """``on_trial`` of :func:`~cobot_drill.experiments.session.run_set`: ``out_dir/trial_XX.rrd``
+    each; ``paths`` in trial order, ``seconds`` the wall time spent [s]."""
 
     def __init__(self, out_dir: str | Path, set_name: str, seed: int):
         self.out_dir = Path(out_dir)
@@ -580,7 +450,6 @@ class SetRecorder:
     def __call__(self, trial, rep: int, outcome: TrialOutcome) -> None:
         t0 = time.perf_counter()
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        rid = f"drill_{self.set_name}_seed{self.seed}_rep{rep:02d}"
         qadr = int(trial.model.jnt_qposadr[trial.model.joint(C.JOINT_STAGE).id])
         sc = TrialScene.of(trial, stage_from_m=self._stage_y)
         self._stage_y = float(outcome.log.qpos[-1, qadr])
@@ -588,7 +457,7 @@ class SetRecorder:
             sc,
             outcome,
             self.out_dir / f"trial_{rep:02d}.rrd",
-            recording_id=rid,
+            recording_id=f"drill_{self.set_name}_seed{self.seed}_rep{rep:02d}",
             name=f"set {self.set_name}, seed {self.seed}, trial {rep + 1} (hole {outcome.hole})",
         )
         self.paths.append(path)

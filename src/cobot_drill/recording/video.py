@@ -13,7 +13,6 @@ import mujoco
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from cobot_drill import constants as C
 from cobot_drill.errors import InputError
 from cobot_drill.experiments.trial import TrialOutcome, TrialPhase
 from cobot_drill.recording import hud
@@ -21,10 +20,12 @@ from cobot_drill.recording.blueprint import Eye, scene_eye
 from cobot_drill.recording.palette import SIGNAL_COLORS
 from cobot_drill.recording.trial import (
     ARROW_OFFSET_M,
+    ARROW_SITES,
     TrialScene,
     force_magnitudes,
     force_vectors,
     scene_points,
+    stop_text,
 )
 
 #: Force arrows in the video: length per newton [m/N], radius [m].
@@ -244,16 +245,13 @@ def render_video(
     cam = free_camera(scene_eye(p["base"], p["tool"], p["board"]))
     cam.distance *= VIEW_DISTANCE
     data = mujoco.MjData(m)
-    sites = {n: m.site(s).id for n, s in (("F_int", C.SITE_FT_INT), ("F_h", C.SITE_FT_H))}
+    sites = {n: m.site(ARROW_SITES[n]).id for n in ("F_int", "F_h")}
     forces = {n: force_vectors(outcome, n) for n in sites}  # base frame [N]: 3-D where logged so
     # the caption: along d, or the magnitude where the force was logged in 3-D (as the recording)
     shown = {n: force_magnitudes(outcome, n) for n in sites}
     phase = log["phase"].astype(int)
-    touched = np.maximum.accumulate(
-        (phase == TrialPhase.PENETRATION) | (phase == TrialPhase.WITHDRAWAL)
-    )
+    touched = np.maximum.accumulate(hud.touching(phase))
     stopped = np.maximum.accumulate(phase == TrialPhase.STOPPED)
-    stop_text = None if outcome.safety_stop is None else f"SAFETY STOP: {outcome.safety_stop.value}"
     lay = layout(w, h, hud_fraction)
     font = _font(lay.font_px)
     renderer = _Offscreen(m, w, h)
@@ -285,7 +283,7 @@ def render_video(
                     outcome.target_depth,
                     bool(touched[k]),
                     not bool(stopped[k]),
-                    stop_text,
+                    stop_text(outcome),
                     lay.hud_scale,
                 )
                 frame.paste(panel, lay.hud_xy, panel)
