@@ -46,14 +46,11 @@ class Kinematics:
             self._frames[site] = fid
         return fid
 
-    def _update(self, q: np.ndarray) -> None:
-        pin.framesForwardKinematics(self.model, self.data, q)
-
     def fk(self, q: np.ndarray, site: str = C.SITE_TCP) -> tuple[np.ndarray, np.ndarray]:
         """``(p_world_site [m], R_world_site)`` at ``q`` (KinematicsError outside the limits)."""
         q = self.robot.check_configuration(q)
         fid = self.frame_id(site)
-        self._update(q)
+        pin.framesForwardKinematics(self.model, self.data, q)
         oMf = self.data.oMf[fid]
         return oMf.translation.copy(), oMf.rotation.copy()
 
@@ -68,8 +65,7 @@ class Kinematics:
     def jacobian_coefficients(
         self, q: np.ndarray | None = None, site: str | None = None, axis: int | None = None
     ) -> np.ndarray:
-        """The paper's k_i = J[axis, i] J^+[i, axis] of G = Σ k_i T_i, one per joint (they sum to 1:
-        J J^+ = I); defaults: the robot's nominal q, reference site and drilling axis."""
+        """The paper's k_i = J[axis, i] J^+[i, axis] of G = Σ k_i T_i (Σ = 1); None: the robot's."""
         q = self.robot.q_nom if q is None else q
         site = self.robot.ref_site if site is None else site
         axis = self.robot.drilling_axis if axis is None else axis
@@ -80,8 +76,7 @@ class Kinematics:
     def moving_joints(
         self, q: np.ndarray, site: str, axis: int = 0, tol: float = 1e-3
     ) -> tuple[int, ...]:
-        """Joint numbers (1-based) whose k_i exceeds ``tol`` in magnitude: the joints that move
-        for motion along ``axis`` and so need identifying (paper: 2, 4, 6 for the iiwa)."""
+        """Joints (1-based) with |k_i| > ``tol``: those moving along ``axis`` (iiwa: 2, 4, 6)."""
         k = self.jacobian_coefficients(q, site, axis)
         return tuple(int(i) + 1 for i in np.flatnonzero(np.abs(k) > tol))
 
@@ -93,9 +88,8 @@ class Kinematics:
         site: str = C.SITE_TCP,
         options: IKOptions = IKOptions(),
     ) -> np.ndarray:
-        """Joint angles placing ``site`` at ``(p_target, R_target)``: damped least-squares Newton
-        steps from ``q_init``, each clipped to the joint limits (minimum-norm: the redundant arm
-        stays near ``q_init``). KinematicsError with the remaining error if not reached."""
+        """Joint angles placing ``site`` at ``(p_target, R_target)`` by clipped damped least-squares
+        steps from ``q_init``; KinematicsError with the remaining error if not reached."""
         q = self.robot.check_configuration(q_init).copy()
         p_target = np.asarray(p_target, dtype=float)
         R_target = np.asarray(R_target, dtype=float)
@@ -125,8 +119,7 @@ class Kinematics:
         site: str = C.SITE_TCP,
         damping: float = 1e-6,
     ) -> tuple[np.ndarray, float]:
-        """``(q_new, e)``: one clipped damped least-squares step from ``q`` (a real-time loop's next
-        cycle removes the residual) and the 6-D pose error's norm ``e`` at ``q``, before it."""
+        """``(q_new, e)``: one clipped damped least-squares step from ``q``; |pose error| at q."""
         _check_target_shape(p_target, R_target)
         return self._step(q, p_target, R_target, self.frame_id(site), damping, np.empty(6))
 
@@ -139,8 +132,7 @@ class Kinematics:
         damping: float,
         err: np.ndarray,
     ) -> tuple[np.ndarray, float]:
-        """:func:`_dls_step` from ``q``: the next q, and the frame's 6-D pose error at ``q`` (in
-        ``err``) and its norm (one Pinocchio call: forward kinematics, placement, Jacobian)."""
+        """:func:`_dls_step` from ``q``: the next q and |error| (the 6-D error at q in ``err``)."""
         J = pin.computeFrameJacobian(
             self.model, self.data, q, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         )
@@ -149,19 +141,15 @@ class Kinematics:
             M = self.data.oMf[fid]
             placement = self._placements[fid] = (M, M.translation, M.rotation)
         _, p, R = placement
-        q_new = np.empty(q.shape[0])
-        robot = self.robot
-        e = _dls_step(
-            J, p_target, R_target, p, R, q, robot.q_lower, robot.q_upper, damping * damping,
-            q_new, err,
-        )  # fmt: skip
+        q_new, lo, hi = np.empty(q.shape[0]), self.robot.q_lower, self.robot.q_upper
+        e = _dls_step(J, p_target, R_target, p, R, q, lo, hi, damping * damping, q_new, err)
         if e < 0.0:
             raise KinematicsError("IK: J J^T + damping is not positive definite")
         return q_new, e
 
 
 def _check_target_shape(p_target: np.ndarray, R_target: np.ndarray) -> None:
-    """KinematicsError unless a 3-vector and a 3x3 rotation (the step's kernel checks no bounds)."""
+    """KinematicsError unless a 3-vector and a 3x3 matrix (the kernel checks no bounds)."""
     if p_target.shape != (3,) or R_target.shape != (3, 3):
         raise KinematicsError("IK target needs a 3-vector position and a 3x3 rotation")
 

@@ -145,6 +145,18 @@ class JointPhysicsSources:
     damping: str = ""
 
 
+def _in_effect(switch: str, values: str, doc: str) -> property:
+    """A read-only array property: the field ``values`` while ``switch`` is on, else zeros."""
+
+    def get(self) -> np.ndarray:
+        on = getattr(self, switch)
+        a = np.array(getattr(self, values), dtype=float) if on else np.zeros(self.n_joints)
+        a.setflags(write=False)
+        return a
+
+    return property(get, doc=doc)
+
+
 @dataclasses.dataclass(frozen=True)
 class JointPhysics:
     """The joints beyond ideal hinges (``[joint_physics]``, link-referred, docs/robot.md)."""
@@ -162,8 +174,7 @@ class JointPhysics:
 
     def __post_init__(self) -> None:
         check_params(self)
-        names = ("coulomb_N_m", "coulomb_transition_rad_s", "viscous_N_m_s_per_rad",
-                 "armature_kg_m2", "stiffness_N_m_per_rad", "damping_N_m_s_per_rad")  # fmt: skip
+        names = [f.name for f in dataclasses.fields(self) if f.type == "tuple[float, ...]"]
         lens = {len(getattr(self, k)) for k in names}
         if len(lens) != 1 or 0 in lens:
             got = ", ".join(f"{k}: {len(getattr(self, k))}" for k in names)
@@ -181,40 +192,16 @@ class JointPhysics:
     def n_joints(self) -> int:
         return len(self.coulomb_N_m)
 
-    def _on(self, switch: bool, values: tuple[float, ...]) -> np.ndarray:
-        a = np.array(values, dtype=float) if switch else np.zeros(self.n_joints)
-        a.setflags(write=False)
-        return a
-
-    @property
-    def coulomb(self) -> np.ndarray:
-        """Coulomb friction in effect [N·m] (zeros when friction is off)."""
-        return self._on(self.friction, self.coulomb_N_m)
+    coulomb = _in_effect("friction", "coulomb_N_m", "Coulomb friction in effect [N·m].")
+    viscous = _in_effect("friction", "viscous_N_m_s_per_rad", "Viscous friction [N·m·s/rad].")
+    rotor_inertia = _in_effect("armature", "armature_kg_m2", "Armature in effect [kg·m²].")
+    stiffness = _in_effect("elasticity", "stiffness_N_m_per_rad", "Joint stiffness [N·m/rad].")
+    damping = _in_effect("elasticity", "damping_N_m_s_per_rad", "Spring damping [N·m·s/rad].")
 
     @property
     def coulomb_slope(self) -> np.ndarray:
         """Small-motion slope of the regularised Coulomb law, coulomb/v_s [N·m·s/rad]."""
         return self.coulomb / np.array(self.coulomb_transition_rad_s)
-
-    @property
-    def viscous(self) -> np.ndarray:
-        """Viscous friction in effect [N·m·s/rad]."""
-        return self._on(self.friction, self.viscous_N_m_s_per_rad)
-
-    @property
-    def rotor_inertia(self) -> np.ndarray:
-        """Armature in effect [kg·m²]."""
-        return self._on(self.armature, self.armature_kg_m2)
-
-    @property
-    def stiffness(self) -> np.ndarray:
-        """Joint stiffness in effect [N·m/rad] (zeros: rigid joints)."""
-        return self._on(self.elasticity, self.stiffness_N_m_per_rad)
-
-    @property
-    def damping(self) -> np.ndarray:
-        """Damping of the elastic element in effect [N·m·s/rad]."""
-        return self._on(self.elasticity, self.damping_N_m_s_per_rad)
 
     @property
     def elastic(self) -> bool:

@@ -78,36 +78,27 @@ def closeup_eye(hole: np.ndarray) -> Eye:
     return Eye(tuple((hole + [-0.014, -0.042, 0.018]).round(4)), tuple(hole + [0.002, 0.0, 0.002]))
 
 
-def _time_axis(duration_s: float | None) -> rrb.archetypes.TimeAxis | None:
-    if duration_s is None:
-        return None
-    end = duration_s * (1 + LEGEND_MARGIN)
-    return rrb.archetypes.TimeAxis(
-        view_range=rr.TimeRange(
-            start=rr.TimeRangeBoundary.absolute(seconds=-0.01 * duration_s),
-            end=rr.TimeRangeBoundary.absolute(seconds=end),
-        )
-    )
-
-
-def _plot(origin: str, name: str, duration_s: float | None, legend: bool = True):
+def _plot(origin: str, name: str, duration_s: float, legend: bool = True):
+    """A time series view over -1 % .. 100 % + :data:`LEGEND_MARGIN` of ``duration_s``."""
+    start = rr.TimeRangeBoundary.absolute(seconds=-0.01 * duration_s)
+    end = rr.TimeRangeBoundary.absolute(seconds=duration_s * (1 + LEGEND_MARGIN))
     return rrb.TimeSeriesView(
         origin=origin,
         name=name,
-        axis_x=_time_axis(duration_s),
+        axis_x=rrb.archetypes.TimeAxis(view_range=rr.TimeRange(start=start, end=end)),
         plot_legend=rrb.PlotLegend("RightTop", visible=legend),
     )
 
 
-def _world_view(name: str, hide: tuple[str, ...], eye: Eye | None) -> rrb.Spatial3DView:
-    """A 3D view of ``/world`` without the paths ``hide``, from ``eye`` (None: the viewer's)."""
+def _world_view(name: str, hide: tuple[str, ...], eye: Eye) -> rrb.Spatial3DView:
+    """A 3D view of ``/world`` without the paths ``hide``, from ``eye``."""
     return rrb.Spatial3DView(
         origin="/world",
         contents=["+ $origin/**", *(f"- {p}" for p in hide)],
         name=name,
         background=SCENE_BACKGROUND,
         line_grid=rrb.LineGrid3D(visible=False),
-        eye_controls=eye.controls() if eye else None,
+        eye_controls=eye.controls(),
     )
 
 
@@ -128,16 +119,14 @@ def _events_view(name: str, time_and_level: bool) -> rrb.TextLogView:
 
 
 def trial_blueprint(
-    duration_s: float | None = None,
-    scene: Eye | None = None,
-    closeup: Eye | None = None,
+    duration_s: float,
+    scene: Eye,
+    closeup: Eye,
     scene_hide: tuple[str, ...] = (),
     closeup_hide: tuple[str, ...] = (),
-    active_tab: int = 0,
     guided: bool = False,
 ) -> rrb.Blueprint:
-    """The trial layout (module docstring): time axes to ``duration_s`` [s] plus
-    :data:`LEGEND_MARGIN`, the 3D views' cameras and hidden paths (None, (): the viewer's);
+    """The trial layout: plots over ``duration_s`` [s], the 3D views' cameras and hidden paths;
     ``guided``: the hand-guiding task's tab too."""
     tabs = [
         rrb.Vertical(*(_plot(f"/plots/{sub}", name, duration_s) for name, sub in views), name=tab)
@@ -166,7 +155,7 @@ def trial_blueprint(
         row_shares=[1.0, BOTTOM_ROW_SHARE],
     )
     right = rrb.Vertical(
-        rrb.Tabs(*tabs, active_tab=active_tab),
+        rrb.Tabs(*tabs, active_tab=0),
         _events_view("events", time_and_level=True),
         row_shares=[3.3, 1.0],
     )

@@ -29,6 +29,10 @@ GREEN = (*HUD_COLORS["green"], 255)
 TEXT = (*HUD_COLORS["text"], 255)
 CANVAS = (*HUD_COLORS["canvas"], 255)
 OUTLINE = (20, 20, 25, 255)
+BLUE_OUTLINE = (15, 45, 120, 255)
+ACTIVE_XY, ACTIVE_R = (28.0, 28.0), 13.0  # the green circle's centre and radius [px]
+ACTIVE_TEXT_XY, STATUS_XY = (112.0, 28.0), (X_MID, 28.0)  # its label, the safety stop's [px]
+DISTANCE_XY, DEPTH_TEXT_XY = (X_MID, HUD_HEIGHT / 2), (X_MID, BAR_Y + BAR_H + 34.0)
 
 PATH_CANVAS = "/hud/canvas"
 PATH_ACTIVE = "/hud/active"
@@ -52,8 +56,7 @@ def _solid(rgba: tuple[int, int, int, int]) -> np.ndarray:
 
 
 def fill(mins: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(translation, scale)`` ``(N, 3)`` that stretch a 2 × 2 px image over boxes
-    ``(mins, sizes)`` ``(N, 2)`` [px]."""
+    """``(translation, scale)`` (N, 3) stretching a 2 × 2 px image over boxes (N, 2) [px]."""
     mins, sizes = np.atleast_2d(mins), np.atleast_2d(sizes)
     n = len(mins)
     return np.column_stack([mins, np.zeros(n)]), np.column_stack([sizes / 2, np.ones(n)])
@@ -65,6 +68,12 @@ def blue_bar(depth_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     mins = np.column_stack([BAR_RIGHT - w, np.full(w.shape, BAR_Y + BLUE_INSET)])
     sizes = np.column_stack([w, np.full(w.shape, BAR_H - 2 * BLUE_INSET)])
     return mins, sizes
+
+
+def board_bars(thickness_m: float, target_m: float) -> tuple[tuple[float, float, tuple], ...]:
+    """``(x0, width [px], rgba)`` of the red bar (the board beyond the target) and the white."""
+    w_total, w_white = thickness_m * HUD_PX_PER_M, target_m * HUD_PX_PER_M
+    return (BAR_RIGHT - w_total, w_total - w_white, RED), (BAR_RIGHT - w_white, w_white, WHITE)
 
 
 def distance_text(distance_m: float) -> str:
@@ -116,57 +125,44 @@ def log_hud(
     def at(k: int) -> None:
         rec.set_time(TIMELINE, duration=np.timedelta64(int(times_ns[k]), "ns"))
 
-    # The display's canvas, a filled panel.
-    t0, s0 = fill(np.zeros(2), np.array([HUD_WIDTH, HUD_HEIGHT]))
-    rec.log(
-        PATH_CANVAS,
-        rr.Transform3D(translation=t0[0], scale=s0[0]),
-        rr.Image(_solid(CANVAS), draw_order=0.0),
-        static=True,
-    )
-    # Green circle from the start, cleared at the stop.
-    if n:
+    def panel(path: str, mins, sizes, rgba, draw_order: float, **static) -> None:
+        tr, sc = fill(mins, sizes)
+        pose = rr.Transform3D(translation=tr[0], scale=sc[0])
+        rec.log(path, pose, rr.Image(_solid(rgba), draw_order=draw_order), **static)
+
+    panel(PATH_CANVAS, np.zeros(2), np.array([HUD_WIDTH, HUD_HEIGHT]), CANVAS, 0.0, static=True)
+    if n:  # the green circle from the start, cleared at the stop
         at(0)
-        rec.log(
-            PATH_ACTIVE,
-            rr.Points2D(positions=[[28.0, 28.0]], radii=[13.0], colors=[GREEN], draw_order=5.0),
+        circle = rr.Points2D(
+            positions=[ACTIVE_XY], radii=[ACTIVE_R], colors=[GREEN], draw_order=5.0
         )
-        _label(rec, PATH_ACTIVE_TEXT, [112.0, 28.0], "controller active")
+        rec.log(PATH_ACTIVE, circle)
+        _label(rec, PATH_ACTIVE_TEXT, ACTIVE_TEXT_XY, "controller active")
     if k_stop < n:
         at(k_stop)
         rec.log(PATH_ACTIVE, rr.Clear(recursive=False))
         rec.log(PATH_ACTIVE_TEXT, rr.Clear(recursive=False))
-        _label(rec, PATH_STATUS, [X_MID, 28.0], stop_text or "safety stop", RED)
+        _label(rec, PATH_STATUS, STATUS_XY, stop_text or "safety stop", RED)
 
     # Driving: distance to the workpiece, until the first contact.
     rows = np.arange(0, k_touch, label_every)
     if rows.size:
         labels = [distance_text(d) for d in distance[rows]]
-        _texts(rec, PATH_DISTANCE, time_column(times_ns[rows]), [X_MID, HUD_HEIGHT / 2], labels)
+        _texts(rec, PATH_DISTANCE, time_column(times_ns[rows]), DISTANCE_XY, labels)
     if k_touch >= n:
         return
     at(k_touch)
     rec.log(PATH_DISTANCE, rr.Clear(recursive=False))
 
     # From the first contact: the board's cross-section (red + white), the blue bar growing.
-    w_total = thickness * HUD_PX_PER_M
-    w_white = target_depth * HUD_PX_PER_M
-    x_left = BAR_RIGHT - w_total
-    for path, path_fill, x0, w, color in (
-        (PATH_RED, PATH_RED_FILL, x_left, w_total - w_white, RED),
-        (PATH_WHITE, PATH_WHITE_FILL, BAR_RIGHT - w_white, w_white, WHITE),
+    paths = ((PATH_RED, PATH_RED_FILL), (PATH_WHITE, PATH_WHITE_FILL))
+    for (path, path_fill), (x0, w, color) in zip(
+        paths, board_bars(thickness, target_depth), strict=True
     ):
         mins, sizes = np.array([x0, BAR_Y]), np.array([w, BAR_H])
-        rec.log(
-            path,
-            rr.Boxes2D(mins=[mins], sizes=[sizes], colors=[OUTLINE], radii=[0.75], draw_order=2.0),
-        )
-        tr, sc = fill(mins, sizes)
-        rec.log(
-            path_fill,
-            rr.Transform3D(translation=tr[0], scale=sc[0]),
-            rr.Image(_solid(color), draw_order=1.0),
-        )
+        style = dict(colors=[OUTLINE], radii=[0.75], draw_order=2.0)
+        rec.log(path, rr.Boxes2D(mins=[mins], sizes=[sizes], **style))
+        panel(path_fill, mins, sizes, color, 1.0)
     rows = np.arange(k_touch, n)
     mins, sizes = blue_bar(shown_depth[rows])
     half = sizes / 2
@@ -177,7 +173,7 @@ def log_hud(
     )
     rec.log(
         PATH_BLUE,
-        rr.Boxes2D.from_fields(colors=[(15, 45, 120, 255)], radii=[0.75], draw_order=4.0),
+        rr.Boxes2D.from_fields(colors=[BLUE_OUTLINE], radii=[0.75], draw_order=4.0),
         static=True,
     )
     grown = sizes[:, 0] > 0  # a zero-width fill would be a singular transform: drawn from > 0
@@ -196,4 +192,4 @@ def log_hud(
         depth_text(sd, target_depth, d)
         for d, sd in zip(depth[rows], shown_depth[rows], strict=True)
     ]
-    _texts(rec, PATH_DEPTH_TEXT, time_column(times_ns[rows]), [X_MID, BAR_Y + BAR_H + 34.0], labels)
+    _texts(rec, PATH_DEPTH_TEXT, time_column(times_ns[rows]), DEPTH_TEXT_XY, labels)

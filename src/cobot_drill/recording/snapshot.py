@@ -102,21 +102,11 @@ def headless_viewer(
     window: tuple[int, int] = SNAPSHOT_WINDOW, log_path: Path | None = None
 ) -> Iterator:
     """A headless Rerun viewer (own process group, SIGTERM then SIGKILL at the end) on a free
-    loopback port; yields a connected ``ViewerClient``. SnapshotError: it exited or did not answer
-    within :data:`START_TIMEOUT_S` (no Vulkan adapter: ``apt-get install mesa-vulkan-drivers``)."""
+    loopback port; yields a connected ``ViewerClient``. SnapshotError: it exited or is silent."""
     port = _free_port()
     log = open(log_path or os.devnull, "wb")  # closed below
-    cmd = [
-        _rerun_binary(),
-        "--headless",
-        "--bind",
-        "127.0.0.1",
-        "--port",
-        str(port),
-        "--window-size",
-        f"{window[0]}x{window[1]}",
-        "--hide-welcome-screen",
-    ]
+    cmd = [_rerun_binary(), "--headless", "--bind", "127.0.0.1", "--port", str(port)]
+    cmd += ["--window-size", f"{window[0]}x{window[1]}", "--hide-welcome-screen"]
     env = {**os.environ, "RERUN_ANALYTICS": "0"}
     proc = subprocess.Popen(
         cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True, env=env
@@ -190,9 +180,8 @@ def render_snapshots(
     *,
     window: tuple[int, int] = SNAPSHOT_WINDOW,
 ) -> list[Path]:
-    """Screenshots of ``rrd`` at ``times_s`` [s of sim_time]: the PNG paths in that order,
-    ``out_dir/<snapshot_name(t)>`` and ``viewer.log``, made beside the new ``out_dir`` and renamed
-    to it once complete. InputError: bad file, moment or ``out_dir``; SnapshotError: the viewer."""
+    """PNGs of ``rrd`` at ``times_s`` [s] in the new ``out_dir`` (with ``viewer.log``; renamed to
+    it once complete), in that order. InputError: bad arguments; SnapshotError: the viewer."""
     rrd = Path(rrd).resolve()
     out_dir = check_new_folder(out_dir)
     times = check_times(times_s, recording_span(rrd))

@@ -33,11 +33,12 @@ FORCE_ARROW_M_PER_N = 0.005
 FORCE_ARROW_RADIUS_M = 0.006
 #: Camera distance against the recording's default eye (MuJoCo's 45° field of view is narrower).
 VIEW_DISTANCE = 1.3
-#: The AR display's width as a fraction of the frame's (it scales with the frame: at 1280 x 720
-#: it is 422 x 211 px in the top right corner, above the arm; at 640 x 368, 211 x 106 px).
+#: The AR display's width as a fraction of the frame's (top right, above the arm).
 HUD_FRAME_FRACTION = 0.33
 #: Margins of the display and the caption against the frame's width [-].
 MARGIN_FRAME_FRACTION = 1 / 80
+#: The encoder's settings (imageio-ffmpeg).
+FFMPEG = dict(codec="libx264", pixelformat="yuv420p", macro_block_size=16, ffmpeg_log_level="error")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -54,16 +55,15 @@ class Layout:
         return round(hud.HUD_WIDTH * self.hud_scale), round(hud.HUD_HEIGHT * self.hud_scale)
 
     def caption_xy(self, width: int, height: int, caption_px: float) -> tuple[int, int]:
-        """The caption's top left corner: top left beside the display if it fits there, else
-        the bottom left (a small frame), never under the display."""
+        """The caption's top left corner: beside the display if it fits, else bottom left."""
         if self.margin_px + caption_px <= self.hud_xy[0] - self.margin_px:
             return self.margin_px, self.margin_px
         return self.margin_px, height - self.margin_px - self.font_px
 
 
 def layout(width: int, height: int, hud_fraction: float = HUD_FRAME_FRACTION) -> Layout:
-    """The overlays of a ``width × height`` frame: the display ``hud_fraction`` of its width in
-    the top right corner, the caption's font 1/40 of its height (at least 10 px)."""
+    """The overlays of a frame: the display ``hud_fraction`` of its width, the font 1/40 of its
+    height (at least 10 px)."""
     margin = max(4, round(width * MARGIN_FRAME_FRACTION))
     scale = hud_fraction * width / hud.HUD_WIDTH
     x = width - round(hud.HUD_WIDTH * scale) - margin
@@ -90,9 +90,8 @@ def hud_image(
     stop_text: str | None = None,
     scale: float = 1.0,
 ) -> Image.Image:
-    """The AR display at one moment (lengths [m]) as an RGBA image, ``HUD_WIDTH × HUD_HEIGHT`` ×
-    ``scale`` px in the recording's geometry (:mod:`.hud`): the bars once ``touched``, the green
-    circle while ``active`` (no safety stop)."""
+    """The AR display at one moment (lengths [m]) as an RGBA image of :mod:`.hud`'s geometry times
+    ``scale``: the bars once ``touched``, the green circle while ``active``."""
     s = float(scale)
     img = Image.new("RGBA", (round(hud.HUD_WIDTH * s), round(hud.HUD_HEIGHT * s)), hud.CANVAS)
     dr = ImageDraw.Draw(img)
@@ -105,22 +104,20 @@ def hud_image(
         dr.text((x * s, y * s), msg, fill=color, font=font, anchor="mm")
 
     if active:
-        r = 13 * s
-        dr.ellipse([28 * s - r, 28 * s - r, 28 * s + r, 28 * s + r], fill=hud.GREEN)
-        text(112, 28, "controller active")
+        (x, y), r = hud.ACTIVE_XY, hud.ACTIVE_R * s
+        dr.ellipse([x * s - r, y * s - r, x * s + r, y * s + r], fill=hud.GREEN)
+        text(*hud.ACTIVE_TEXT_XY, "controller active")
     elif stop_text:
-        text(hud.X_MID, 28, stop_text, hud.RED)
+        text(*hud.STATUS_XY, stop_text, hud.RED)
     if not touched:
-        text(hud.X_MID, hud.HUD_HEIGHT / 2, hud.distance_text(distance))
+        text(*hud.DISTANCE_XY, hud.distance_text(distance))
         return img
-    w_total = thickness * hud.HUD_PX_PER_M
-    w_white = target_depth * hud.HUD_PX_PER_M
-    box(hud.BAR_RIGHT - w_total, hud.BAR_Y, w_total - w_white, hud.BAR_H, hud.RED)
-    box(hud.BAR_RIGHT - w_white, hud.BAR_Y, w_white, hud.BAR_H, hud.WHITE)
+    for x0, w, color in hud.board_bars(thickness, target_depth):
+        box(x0, hud.BAR_Y, w, hud.BAR_H, color)
     (mins,), (sizes,) = hud.blue_bar(np.array([shown_depth]))
     if sizes[0] > 0:
-        box(*mins, *sizes, hud.BLUE, outline=(15, 45, 120, 255))
-    text(hud.X_MID, hud.BAR_Y + hud.BAR_H + 34, hud.depth_text(shown_depth, target_depth, depth))
+        box(*mins, *sizes, hud.BLUE, outline=hud.BLUE_OUTLINE)
+    text(*hud.DEPTH_TEXT_XY, hud.depth_text(shown_depth, target_depth, depth))
     return img
 
 
@@ -157,15 +154,9 @@ class _Offscreen:
             if self.scene.ngeom >= self.scene.maxgeom or np.linalg.norm(end - start) < 1e-4:
                 continue
             g = self.scene.geoms[self.scene.ngeom]
-            mujoco.mjv_initGeom(
-                g,
-                mujoco.mjtGeom.mjGEOM_ARROW,
-                np.zeros(3),
-                np.zeros(3),
-                np.zeros(9),
-                np.asarray(rgba, np.float32),
-            )
-            mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_ARROW, FORCE_ARROW_RADIUS_M, start, end)
+            z, arrow = np.zeros(3), mujoco.mjtGeom.mjGEOM_ARROW
+            mujoco.mjv_initGeom(g, arrow, z, z, np.zeros(9), np.asarray(rgba, np.float32))
+            mujoco.mjv_connector(g, arrow, FORCE_ARROW_RADIUS_M, start, end)
             self.scene.ngeom += 1
         mujoco.mjr_render(self.rect, self.scene, self.ctx)
         mujoco.mjr_readPixels(self.rgb, None, self.rect, self.ctx)
@@ -209,9 +200,8 @@ def render_video(
     end_s: float | None = None,
     hud_fraction: float = HUD_FRAME_FRACTION,
 ) -> Path:
-    """Render the trial's ``start_s``..``end_s`` [s] (default all) to the new ``.mp4`` ``path``:
-    ``floor((end_s − start_s) · fps) + 1`` frames of ``size`` [px] (multiples of 16); returns
-    ``path``. InputError: bad fps, size, time range or path."""
+    """Render ``start_s``..``end_s`` [s] of the trial (default all), ``floor((end_s − start_s) fps)
+    + 1`` frames of ``size`` [px], to the new ``.mp4`` ``path``; InputError: bad arguments."""
     try:  # the optional 'video' extra
         import imageio.v2 as imageio
     except ImportError:
@@ -246,9 +236,9 @@ def render_video(
     cam.distance *= VIEW_DISTANCE
     data = mujoco.MjData(m)
     sites = {n: m.site(ARROW_SITES[n]).id for n in ("F_int", "F_h")}
-    forces = {n: force_vectors(outcome, n) for n in sites}  # base frame [N]: 3-D where logged so
-    # the caption: along d, or the magnitude where the force was logged in 3-D (as the recording)
-    shown = {n: force_magnitudes(outcome, n) for n in sites}
+    forces = {n: force_vectors(outcome, n) for n in sites}  # base frame [N]
+    shown = {n: force_magnitudes(outcome, n) for n in sites}  # the caption's [N]
+    depth, shown_depth, distance = (log[c] for c in ("depth", "display_depth", "distance"))
     phase = log["phase"].astype(int)
     touched = np.maximum.accumulate(hud.touching(phase))
     stopped = np.maximum.accumulate(phase == TrialPhase.STOPPED)
@@ -257,14 +247,7 @@ def render_video(
     renderer = _Offscreen(m, w, h)
     tmp = path.with_name(f".{path.name}.part.mp4")
     try:
-        with imageio.get_writer(
-            tmp,
-            fps=fps,
-            codec="libx264",
-            pixelformat="yuv420p",
-            macro_block_size=16,
-            ffmpeg_log_level="error",
-        ) as writer:
+        with imageio.get_writer(tmp, fps=fps, **FFMPEG) as writer:
             for k in rows:
                 data.qpos[:] = log.qpos[k]
                 mujoco.mj_kinematics(m, data)
@@ -275,16 +258,10 @@ def render_video(
                     end = start + FORCE_ARROW_M_PER_N * forces[name][k]
                     arrows.append((start, end, (*np.array(SIGNAL_COLORS[name]) / 255, 1.0)))
                 frame = Image.fromarray(renderer.render(data, cam, arrows))
+                moment = (float(depth[k]), float(shown_depth[k]), float(distance[k]))
+                state = (bool(touched[k]), not bool(stopped[k]), stop_text(outcome))
                 panel = hud_image(
-                    float(log["depth"][k]),
-                    float(log["display_depth"][k]),
-                    float(log["distance"][k]),
-                    scene.thickness,
-                    outcome.target_depth,
-                    bool(touched[k]),
-                    not bool(stopped[k]),
-                    stop_text(outcome),
-                    lay.hud_scale,
+                    *moment, scene.thickness, outcome.target_depth, *state, lay.hud_scale
                 )
                 frame.paste(panel, lay.hud_xy, panel)
                 caption = (
