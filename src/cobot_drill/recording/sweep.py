@@ -1,12 +1,8 @@
 """Record the identification sweeps (reference and response [rad] per joint and frequency) to an
-``.rrd``: each experiment re-run, its DFT checked against the sweep's H (docs/recording.md)."""
+``.rrd``: each experiment re-run as the sweep runs it, its H checked (docs/recording.md)."""
 
 from __future__ import annotations
 
-import concurrent.futures as cf
-import dataclasses
-import multiprocessing
-import os
 from pathlib import Path
 
 import numpy as np
@@ -18,36 +14,17 @@ from cobot_drill.identification.sweep import (
     Experiment,
     SweepArm,
     SweepResult,
-    analyse,
     plan_experiments,
-    simulate_experiment,
+    run_experiment_task,
     torque_budget,
 )
 from cobot_drill.model.robots import load_named_robot
 from cobot_drill.recording.blueprint import TIMELINE, sweep_blueprint
 from cobot_drill.recording.palette import JOINT_COLORS, lighter
 from cobot_drill.recording.scene import open_recording, send_series, time_column
+from cobot_drill.run.backends import ProcessBackend
 
 SAMPLES_PER_PERIOD = 50
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class ExperimentSeries:
-    """Time series of one experiment at 1 kHz: reference and response deviations from q0 [rad]."""
-
-    exp: Experiment
-    reference: np.ndarray
-    response: np.ndarray
-    H: np.ndarray  # analyse() of this run at the experiment's lines
-
-
-def experiment_series(exp: Experiment, arm: SweepArm) -> ExperimentSeries:
-    """Simulate one experiment exactly as the sweep does
-    (:func:`~cobot_drill.identification.sweep.simulate_experiment`), keeping its time series."""
-    du, y, _ = simulate_experiment(exp, arm)
-    s = exp.measure_start
-    _, H, _, _ = analyse(exp, y[s:], du[s:])
-    return ExperimentSeries(exp, du, y, H)
 
 
 def _shade(rgb, t: float):
@@ -76,28 +53,20 @@ def record_sweep(
     relative deviation of the re-run's H from the sweep's (0: reproduced, as it should be)."""
     budget = torque_budget(load_named_robot(robot_name), sweep.q0)
     exps = plan_experiments(sweep.config, sweep.q0, dynamics, q_lower, q_upper, budget)
-    workers = max(1, min(sweep.config.workers or (os.cpu_count() or 1), len(exps)))
     arm = SweepArm(sweep.q0, dynamics, mode, robot_name)
-    if workers == 1:
-        series = [experiment_series(e, arm) for e in exps]
-    else:
-        ctx = multiprocessing.get_context("spawn")
-        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            series = list(pool.map(experiment_series, exps, [arm] * len(exps)))
-    joints = sorted({s.exp.joint for s in series})
+    tasks = [(e, arm, True) for e in exps]  # as the sweep runs them, with the time series
+    results = ProcessBackend(workers=sweep.config.workers).map(run_experiment_task, tasks)
+    joints = sorted({e.joint for e in exps})
     rec = open_recording(Path(path), recording_id, sweep_blueprint(joints))
     # per joint, its experiments from the lowest frequency (darkest) to the highest (lightest)
     rank = {}
     for j in joints:
-        exps_j = sorted(
-            (s.exp.f0 * s.exp.lines[0], i) for i, s in enumerate(series) if s.exp.joint == j
-        )
+        exps_j = sorted((e.f0 * e.lines[0], i) for i, e in enumerate(exps) if e.joint == j)
         for r, (_, i) in enumerate(exps_j):
             rank[i] = r / max(1, len(exps_j) - 1)
     dev = 0.0
     try:
-        for i, s in enumerate(series):
-            e = s.exp
+        for i, (e, s) in enumerate(zip(exps, results, strict=True)):
             frf = sweep.frf[e.joint]
             f_lines = e.f0 * np.asarray(e.lines)
             idx = [int(np.argmin(np.abs(frf.freqs_hz - f))) for f in f_lines]
@@ -109,8 +78,8 @@ def record_sweep(
             c = _shade(JOINT_COLORS[e.joint - 1], rank[i])
             f_hz = e.f0 * e.lines[0]
             for name, arr, color, width in (
-                ("reference", s.reference, lighter(c, 0.55), 3.0),
-                ("response", s.response, c, 1.5),
+                ("reference", s.u, lighter(c, 0.55), 3.0),
+                ("response", s.y, c, 1.5),
             ):
                 label = f"j{e.joint} {name} {f_hz:.3g} Hz [rad]"
                 lines = rr.SeriesLines(colors=[color], names=[label], widths=[width])
