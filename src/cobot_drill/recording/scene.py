@@ -39,8 +39,7 @@ def _texture_mean(model: mujoco.MjModel, tex: int) -> np.ndarray:
 
 
 def geom_rgba(model: mujoco.MjModel, g: int) -> np.ndarray:
-    """A geom's colour as MuJoCo draws it (RGBA u8): its material's rgba if any (times the mean
-    colour of the material's texture, if it has one), else its own."""
+    """A geom's colour as MuJoCo draws it (RGBA u8): its material's (times its texture's mean)."""
     mat = model.geom_matid[g]
     rgba = np.array(model.mat_rgba[mat] if mat >= 0 else model.geom_rgba[g], dtype=float)
     if mat >= 0:
@@ -55,20 +54,17 @@ def geom_mesh(
 ) -> meshes.TriMesh:
     """The triangle mesh of one geom in its own frame (a plane ``plane_half`` [m], default its
     size); ValueError for a mesh, hfield or sdf geom (the scene has none)."""
-    t = mujoco.mjtGeom(int(model.geom_type[g]))
-    s = model.geom_size[g]
-    if t == mujoco.mjtGeom.mjGEOM_BOX:
-        return meshes.box(s)
-    if t == mujoco.mjtGeom.mjGEOM_PLANE:
-        return meshes.quad(*(plane_half or (s[0], s[1])))
-    if t == mujoco.mjtGeom.mjGEOM_SPHERE:
-        return meshes.sphere(s[0])
-    if t == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
-        return meshes.ellipsoid(s)
-    if t == mujoco.mjtGeom.mjGEOM_CYLINDER:
-        return meshes.cylinder(s[0], s[1])
-    if t == mujoco.mjtGeom.mjGEOM_CAPSULE:
-        return meshes.capsule(s[0], s[1])
+    t, s, G = mujoco.mjtGeom(int(model.geom_type[g])), model.geom_size[g], mujoco.mjtGeom
+    make = {
+        G.mjGEOM_BOX: lambda: meshes.box(s),
+        G.mjGEOM_PLANE: lambda: meshes.quad(*(plane_half or (s[0], s[1]))),
+        G.mjGEOM_SPHERE: lambda: meshes.sphere(s[0]),
+        G.mjGEOM_ELLIPSOID: lambda: meshes.ellipsoid(s),
+        G.mjGEOM_CYLINDER: lambda: meshes.cylinder(s[0], s[1]),
+        G.mjGEOM_CAPSULE: lambda: meshes.capsule(s[0], s[1]),
+    }.get(t)
+    if make is not None:
+        return make()
     raise ValueError(
         f"geom {model.geom(g).name!r}: type {t.name} has no mesh here "
         "(supported: box, plane, sphere, ellipsoid, cylinder, capsule)"
@@ -81,8 +77,7 @@ _GEOM_MESHES: dict[tuple, rr.Mesh3D] = {}
 def geom_archetype(
     model: mujoco.MjModel, g: int, rgba: np.ndarray, plane_half: tuple[float, float] | None = None
 ) -> rr.Mesh3D:
-    """The ``Mesh3D`` of one geom (:func:`geom_mesh` in ``rgba``), cached by shape and colour:
-    a set's trials record the same shapes again."""
+    """The ``Mesh3D`` of one geom in ``rgba``, cached by shape and colour (trials repeat them)."""
     key = (int(model.geom_type[g]), tuple(model.geom_size[g]), plane_half, tuple(rgba))
     arch = _GEOM_MESHES.get(key)
     if arch is None:
@@ -123,14 +118,11 @@ def scene_layout(model: mujoco.MjModel, root: str = "/world") -> SceneLayout:
         and model.geom_rgba[g][3] > 0
     )
     bodies = tuple(sorted({int(model.geom_bodyid[g]) for g in geoms}))
-    body_paths = {}
-    for b in bodies:
-        name = model.body(b).name or f"body_{b}"
-        body_paths[b] = f"{root}/{_clean(name)}"
-    geom_paths = {}
-    for g in geoms:
-        name = model.geom(g).name or f"geom_{g}"
-        geom_paths[g] = f"{body_paths[int(model.geom_bodyid[g])]}/{_clean(name)}"
+    body_paths = {b: f"{root}/{_clean(model.body(b).name or f'body_{b}')}" for b in bodies}
+    geom_paths = {
+        g: f"{body_paths[int(model.geom_bodyid[g])]}/{_clean(model.geom(g).name or f'geom_{g}')}"
+        for g in geoms
+    }
     moving = tuple(b for b in bodies if b != 0 and model.body_weldid[b] != 0)
     return SceneLayout(geoms, bodies, moving, body_paths, geom_paths)
 
@@ -183,8 +175,8 @@ def log_scene_static(
     qpos: np.ndarray | None = None,
     alpha: dict[int, int] | None = None,
 ) -> None:
-    """Meshes and in-body poses of all drawn geoms, and the poses of world-fixed bodies (static);
-    planes cut to the other geoms' extent at ``qpos`` (default qpos0), ``alpha`` by geom id."""
+    """Static meshes and poses of the drawn geoms and world-fixed bodies; planes cut to the other
+    geoms' extent at ``qpos`` (default qpos0); ``alpha`` by geom id."""
     d = mujoco.MjData(copy.deepcopy(model))
     if qpos is not None:
         d.qpos[:] = qpos
@@ -238,13 +230,9 @@ def time_column(times_ns) -> rr.TimeColumn:
 
 
 def send_body_poses(
-    rec: rr.RecordingStream,
-    layout: SceneLayout,
-    replay: Replay,
-    times_ns: np.ndarray,
+    rec: rr.RecordingStream, layout: SceneLayout, replay: Replay, times_ns: np.ndarray
 ) -> None:
-    """Poses of the moving bodies as columns at ``times_ns`` [ns] (a row per ``qpos`` row); a
-    body that did not move gets one row at the first time."""
+    """Poses of the moving bodies at ``times_ns`` [ns] (one row at the first if it did not move)."""
     all_rows, first_row = time_column(times_ns), time_column(times_ns[:1])
     xpos = np.ascontiguousarray(replay.xpos.transpose(1, 0, 2))  # (nbody, N, 3)
     xquat = np.ascontiguousarray(replay.xquat.transpose(1, 0, 2))

@@ -18,12 +18,7 @@ from cobot_drill.experiments.trial import TrialOutcome, TrialPhase
 from cobot_drill.loop.events import EventKind
 from cobot_drill.recording import hud, meshes, scene
 from cobot_drill.recording.blueprint import TIMELINE, closeup_eye, scene_eye, trial_blueprint
-from cobot_drill.recording.palette import (
-    JOINT_COLORS,
-    PHASE_COLORS,
-    SIGNAL_COLORS,
-    lighter,
-)
+from cobot_drill.recording.palette import JOINT_COLORS, PHASE_COLORS, SIGNAL_COLORS, lighter
 from cobot_drill.recording.scene import send_series, time_column
 from cobot_drill.recording.stage import stage_slide
 
@@ -78,12 +73,9 @@ class TrialScene:
     @classmethod
     def of(cls, trial, stage_from_m: float | None = None) -> TrialScene:
         """From a :class:`cobot_drill.experiments.trial.DrillingTrial` after its run."""
-        return cls(
-            model=trial.model,
-            thickness=float(trial.workpiece.material.thickness),
-            hole_depths=tuple(float(d) for d in trial.workpiece.depth),
-            stage_from_m=stage_from_m,
-        )
+        wp = trial.workpiece
+        depths = tuple(float(d) for d in wp.depth)
+        return cls(trial.model, float(wp.material.thickness), depths, stage_from_m)
 
 
 #: The sites the force arrows start beside: F_int's sensor, the handle, the bit tip.
