@@ -291,26 +291,14 @@ def urdf_spec(spec: RobotSpec) -> mujoco.MjSpec:
         if body is None:
             raise ModelError(f"{spec.name}: site {s.name!r}: no body {s.body!r} in {path.name}")
         body.add_site(name=s.name, pos=list(s.pos), size=[0.005, 0, 0])
+    motor = dict(trntype=mujoco.mjtTrn.mjTRN_JOINT, ctrllimited=True)
     for j in spec.joints:
-        k = compiled.joint(j).id
-        lim = float(compiled.jnt_actfrcrange[k, 1])
+        lim = float(compiled.jnt_actfrcrange[compiled.joint(j).id, 1])
         if not lim > 0:
             raise ModelError(f"{path}: joint {j!r} has no effort limit")
-        ms.add_actuator(
-            name=f"{j}_motor",
-            target=j,
-            trntype=mujoco.mjtTrn.mjTRN_JOINT,
-            ctrlrange=[-lim, lim],
-            ctrllimited=True,
-        )
-    ms.worldbody.add_geom(
-        name="floor",
-        type=mujoco.mjtGeom.mjGEOM_PLANE,
-        size=[3, 3, 0.05],
-        contype=0,
-        conaffinity=0,
-        rgba=[0.2, 0.3, 0.4, 1],
-    )
+        ms.add_actuator(name=f"{j}_motor", target=j, ctrlrange=[-lim, lim], **motor)
+    floor = dict(size=[3, 3, 0.05], contype=0, conaffinity=0, rgba=[0.2, 0.3, 0.4, 1])
+    ms.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, **floor)
     ms.worldbody.add_light(name="top", pos=[0, 0, 3], dir=[0, 0, -1])
     return ms
 
@@ -420,12 +408,6 @@ def model_differences(a: mujoco.MjModel, b: mujoco.MjModel) -> list[str]:
     return out
 
 
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    out = np.empty(4)
-    mujoco.mju_mulQuat(out, np.asarray(a, dtype=float), np.asarray(b, dtype=float))
-    return out
-
-
 def apply_joint_physics(
     ms: mujoco.MjSpec, robot: RobotSpec, physics: JointPhysics, pin_model: pin.Model
 ) -> dict:
@@ -436,12 +418,16 @@ def apply_joint_physics(
     g_nom = np.asarray(pin.computeGeneralizedGravity(pin_model, data, q_nom)).copy()
     B, Fv = physics.rotor_inertia, physics.viscous
     Fc, kc = physics.coulomb, physics.coulomb_slope
+
+    def motor_side(i: int, joint: str) -> None:
+        """Joint ``joint`` of spec ``ms`` with arm joint i's rotor inertia and friction."""
+        js = ms.joint(joint)
+        js.armature, js.damping = float(B[i]), _poly(Fv[i])
+        _add_friction(ms, joint, float(Fc[i]), float(kc[i]))
+
     if not physics.elastic:
         for i, j in enumerate(robot.joints):
-            js = ms.joint(j)
-            js.armature = float(B[i])
-            js.damping = _poly(Fv[i])
-            _add_friction(ms, j, float(Fc[i]), float(kc[i]))
+            motor_side(i, j)
         pin_model.armature[:] = B
         return {"joint_physics": physics}
     K, D = physics.stiffness, physics.damping
@@ -455,7 +441,9 @@ def apply_joint_physics(
         axis = np.array(js.axis, dtype=float)
         axis /= np.linalg.norm(axis)
         turn = np.concatenate([[np.cos(q_nom[i] / 2)], np.sin(q_nom[i] / 2) * axis])
-        body.quat = _quat_mul(model.body_quat[model.body(body.name).id], turn)
+        quat = np.empty(4)
+        mujoco.mju_mulQuat(quat, model.body_quat[model.body(body.name).id], turn)
+        body.quat = quat
         if hasattr(body, "alt"):
             body.alt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT
         js.ref = float(q_nom[i])
@@ -466,8 +454,6 @@ def apply_joint_physics(
         rj = rotor.add_joint(name=f"{j}_rotor", type=mujoco.mjtJoint.mjJNT_HINGE,
                              axis=[0.0, 0.0, 1.0])  # fmt: skip
         rj.ref = float(q_nom[i])
-        rj.armature = float(B[i])
-        rj.damping = _poly(Fv[i])
         rj.limited = mujoco.mjtLimited.mjLIMITED_FALSE
         tendon = ms.add_tendon(name=f"{j}_transmission")
         tendon.stiffness, tendon.damping = _poly(K[i]), _poly(D[i])
@@ -475,7 +461,7 @@ def apply_joint_physics(
         tendon.wrap_joint(f"{j}_rotor", 1.0)
         tendon.wrap_joint(j, -1.0)
         ms.actuator(f"{j}_motor").target = f"{j}_rotor"
-        _add_friction(ms, f"{j}_rotor", float(Fc[i]), float(kc[i]))
+        motor_side(i, f"{j}_rotor")
     return {"joint_physics": physics, "motor_offset": offset, "joint_control": robot.control}
 
 
