@@ -278,8 +278,6 @@ class RobotModel:
     qd_max: np.ndarray | None = None
     scene_xml: str | None = None  # the scene as one MJCF document for a [variant]; None: the file
     joint_physics: JointPhysics | None = None
-    link_qpos_adr: np.ndarray | None = None  # the arm's link joints (None: the measured ones)
-    link_dof_adr: np.ndarray | None = None
     rotor_qpos_adr: np.ndarray | None = None  # elastic joints' motor rotors (None: rigid)
     rotor_dof_adr: np.ndarray | None = None
     # elastic joints' encoder offset K⁻¹ g(q_nom) [rad]: motors at q_nom hold the links at rest
@@ -302,13 +300,13 @@ class RobotModel:
 
     @property
     def arm_qpos_adr(self) -> np.ndarray:
-        """qpos addresses of the arm's (link) joints."""
-        return self.qpos_adr if self.link_qpos_adr is None else self.link_qpos_adr
+        """qpos addresses of the arm's link joints (the measured ones)."""
+        return self.qpos_adr
 
     @property
     def arm_dof_adr(self) -> np.ndarray:
-        """dof addresses of the arm's (link) joints."""
-        return self.dof_adr if self.link_dof_adr is None else self.link_dof_adr
+        """dof addresses of the arm's link joints (the measured ones)."""
+        return self.dof_adr
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Gravity torques of arm and tool at link configuration ``q`` [N·m] (Pinocchio)."""

@@ -41,15 +41,14 @@ def _concat(*meshes: TriMesh) -> TriMesh:
     return TriMesh(np.concatenate(pos), np.concatenate(nor), np.concatenate(tri))
 
 
-def _grid_triangles(rows: int, cols: int, start: int = 0) -> np.ndarray:
-    """Two triangles per cell of a ``(rows+1) × (cols+1)`` vertex grid (row-major)."""
+def _grid_triangles(rows: int, cols: int) -> np.ndarray:
+    """Two triangles per cell of a ``(rows+1) × (cols+1)`` vertex grid (row-major), int32."""
     r, c = np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij")
-    a = start + r * (cols + 1) + c
+    a = r * (cols + 1) + c
     b, d = a + 1, a + cols + 1
     e = d + 1
-    return np.concatenate(
-        [np.stack([a, d, b], -1).reshape(-1, 3), np.stack([b, d, e], -1).reshape(-1, 3)]
-    )
+    tri = np.concatenate([np.stack([a, d, b], -1), np.stack([b, d, e], -1)], axis=None)
+    return tri.reshape(-1, 3).astype(np.int32)
 
 
 def box(half: np.ndarray) -> TriMesh:
@@ -71,23 +70,22 @@ def box(half: np.ndarray) -> TriMesh:
     return TriMesh(np.array(pos), np.array(nor), np.array(tri, dtype=np.int32))
 
 
-def _sphere_rows(theta: np.ndarray, n_around: int) -> tuple[np.ndarray, np.ndarray]:
-    """Unit-sphere points and normals on rows of polar angle ``theta`` (duplicated seam)."""
+def _sphere_rows(theta: np.ndarray, n_around: int) -> np.ndarray:
+    """Unit-sphere points (= normals) on rows of polar angle ``theta`` (duplicated seam)."""
     phi = np.linspace(0.0, 2 * np.pi, n_around + 1)
     t, p = np.meshgrid(theta, phi, indexing="ij")
-    unit = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1).reshape(-1, 3)
-    return unit, unit.copy()
+    return np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1).reshape(-1, 3)
 
 
 def ellipsoid(semi_axes: np.ndarray, n_around: int = N_AROUND, n_polar: int = N_POLAR) -> TriMesh:
     """Ellipsoid of semi-axes ``(a, b, c)`` [m] (a sphere when they are equal)."""
     abc = np.asarray(semi_axes, dtype=float)
-    unit, _ = _sphere_rows(np.linspace(0.0, np.pi, n_polar + 1), n_around)
+    unit = _sphere_rows(np.linspace(0.0, np.pi, n_polar + 1), n_around)
     pos = unit * abc
     nor = unit / abc
     nor /= np.linalg.norm(nor, axis=1, keepdims=True)
     # rows run from the +z pole down: (a, d, b) is CCW seen from outside.
-    return TriMesh(pos, nor, _grid_triangles(n_polar, n_around).astype(np.int32))
+    return TriMesh(pos, nor, _grid_triangles(n_polar, n_around))
 
 
 def sphere(radius: float, n_around: int = N_AROUND, n_polar: int = N_POLAR) -> TriMesh:
@@ -114,7 +112,7 @@ def cylinder(radius: float, half_length: float, n_around: int = N_AROUND) -> Tri
     phi = np.linspace(0.0, 2 * np.pi, n_around + 1)
     ring = np.column_stack([np.cos(phi), np.sin(phi), np.zeros_like(phi)])
     pos = np.vstack([ring * r + [0, 0, h], ring * r - [0, 0, h]])
-    side = TriMesh(pos, np.vstack([ring, ring]), _grid_triangles(1, n_around).astype(np.int32))
+    side = TriMesh(pos, np.vstack([ring, ring]), _grid_triangles(1, n_around))
     return _concat(side, _disc(r, h, True, n_around), _disc(r, -h, False, n_around))
 
 
@@ -127,12 +125,12 @@ def capsule(
     theta = np.concatenate(
         [np.linspace(0.0, np.pi / 2, half + 1), np.linspace(np.pi / 2, np.pi, half + 1)]
     )
-    unit, nor = _sphere_rows(theta, n_around)
-    pos = unit * r
+    nor = _sphere_rows(theta, n_around)
+    pos = nor * r
     rows = len(theta)
     shift = np.where(np.repeat(np.arange(rows) <= half, n_around + 1), h, -h)
     pos[:, 2] += shift
-    return TriMesh(pos, nor, _grid_triangles(rows - 1, n_around).astype(np.int32))
+    return TriMesh(pos, nor, _grid_triangles(rows - 1, n_around))
 
 
 def quad(half_x: float, half_y: float) -> TriMesh:

@@ -375,21 +375,16 @@ def blueprint_for(sc: TrialScene, outcome: TrialOutcome):
     p = scene_points(sc, outcome)
     layout = scene.scene_layout(sc.model)
     paths = cutaway_paths(layout.body_paths[sc.model.body(C.BODY_WORKPIECE).id])
-    faces = [
-        layout.body_paths[b] for b in layout.bodies if sc.model.body(b).name.startswith("hole_")
-    ]
+    hide = [paths["board"], f"{paths['holes']}/**", "/world/forces/**"]
+    faces = [b for b in layout.bodies if sc.model.body(b).name.startswith("hole_")]
+    hide += [f"{layout.body_paths[b]}/**" for b in faces]
     return trial_blueprint(
         guided=guided(outcome),
         duration_s=float(outcome.log["t"][-1]),
         scene=scene_eye(p["base"], p["tool"], p["board"]),
         closeup=closeup_eye(p["hole"]),
         scene_hide=(f"{paths['cutaway']}/**",),
-        closeup_hide=(
-            paths["board"],
-            f"{paths['holes']}/**",
-            "/world/forces/**",
-            *(f"{f}/**" for f in faces),
-        ),
+        closeup_hide=tuple(hide),
     )
 
 
