@@ -145,6 +145,14 @@ class JointPhysicsSources:
     damping: str = ""
 
 
+def _check_per_joint(obj, names, what: str) -> None:
+    """ConfigError unless the fields ``names`` of ``obj`` have one length, not zero."""
+    lens = {len(getattr(obj, k)) for k in names}
+    if len(lens) != 1 or 0 in lens:
+        got = ", ".join(f"{k}: {len(getattr(obj, k))}" for k in names)
+        raise ConfigError(f"{type(obj).__name__} needs one value per joint in every {what} ({got})")
+
+
 def _in_effect(switch: str, values: str, doc: str) -> property:
     """A read-only array property: the field ``values`` while ``switch`` is on, else zeros."""
 
@@ -175,10 +183,7 @@ class JointPhysics:
     def __post_init__(self) -> None:
         check_params(self)
         names = [f.name for f in dataclasses.fields(self) if f.type == "tuple[float, ...]"]
-        lens = {len(getattr(self, k)) for k in names}
-        if len(lens) != 1 or 0 in lens:
-            got = ", ".join(f"{k}: {len(getattr(self, k))}" for k in names)
-            raise ConfigError(f"JointPhysics needs one value per joint in every array ({got})")
+        _check_per_joint(self, names, "array")
         if self.elasticity:
             if self.armature is False or min(self.armature_kg_m2) <= 0.0:
                 raise ConfigError(
@@ -243,9 +248,7 @@ class JointControl:
 
     def __post_init__(self) -> None:
         check_params(self)
-        lens = {len(getattr(self, k)) for k in JOINT_CONTROL_GAINS}
-        if len(lens) != 1 or 0 in lens:
-            raise ConfigError("JointControl needs one value per joint in every gain")
+        _check_per_joint(self, JOINT_CONTROL_GAINS, "gain")
 
     @property
     def matrix(self) -> np.ndarray:

@@ -1,7 +1,5 @@
-"""Rerun recordings of drilling trials (3D scene, signals, the paper's AR display, events) and of
-identification sweeps, written headless as ``.rrd`` files with their viewer layout; screenshots of
-them in the real viewer (:mod:`.snapshot`), a trial's video (:mod:`.video`, ``render_video``) and
-the colours shared with the report (:mod:`.palette`)."""
+"""Rerun recordings (``.rrd``, with their layout) of drilling trials and identification sweeps,
+their screenshots (:mod:`.snapshot`), a trial's video (:mod:`.video`) and the shared colours."""
 
 from cobot_drill.recording.hud import HUD_PX_PER_M
 from cobot_drill.recording.trial import SetRecorder, TrialScene, open_viewer, record_trial, time_ns

@@ -1,6 +1,5 @@
-"""The paper's AR display as a 2D panel ``/hud`` [display px, x right, y down]: the distance
-while driving, the board's bars and the displayed depth after contact, a green circle while the
-controller is active (docs/recording.md)."""
+"""The paper's AR display as a 2D panel ``/hud`` [px, x right, y down]: distance, board bars,
+depth and the controller's green circle (docs/recording.md)."""
 
 from __future__ import annotations
 

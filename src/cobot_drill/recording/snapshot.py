@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -212,8 +213,6 @@ def render_snapshots(
                 ) from exc
         tmp.rename(out_dir)
     except BaseException:
-        for f in tmp.iterdir():
-            f.unlink()
-        tmp.rmdir()
+        shutil.rmtree(tmp)
         raise
     return [out_dir / snapshot_name(t) for t in times]

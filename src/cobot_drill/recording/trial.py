@@ -214,14 +214,7 @@ def _grow(rec: rr.RecordingStream, path: str, mesh, t_ns: np.ndarray, translatio
     rec.send_columns(path, indexes=[time_column(t_ns)], columns=columns)
 
 
-def _log_cutaway(
-    rec: rr.RecordingStream,
-    sc: TrialScene,
-    outcome: TrialOutcome,
-    board_path: str,
-    depth: np.ndarray,
-    t_ns: np.ndarray,
-) -> None:
+def _log_cutaway(rec, sc: TrialScene, outcome: TrialOutcome, board_path: str, depth, t_ns) -> None:
     """The board cut away in front of and above the trial's hole (two boxes), the hole's section
     on the cut faces and the target depth (a white line); in the board's frame."""
     m = sc.model
@@ -238,12 +231,8 @@ def _log_cutaway(
         ("below", (gx - hx, y0, z0), (gx + hx, y_h, z_h)),
     ):
         lo, hi = np.array(lo), np.array(hi)
-        rec.log(
-            f"{base}/{name}",
-            rr.Transform3D(translation=(lo + hi) / 2),
-            scene.mesh_archetype(meshes.box((hi - lo) / 2), rgba),
-            static=True,
-        )
+        box = scene.mesh_archetype(meshes.box((hi - lo) / 2), rgba)
+        rec.log(f"{base}/{name}", rr.Transform3D(translation=(lo + hi) / 2), box, static=True)
     eps = 2e-4  # in front of the cut faces [m]
     # unit section: x in [0, 1] (scaled by the depth), on the face y = y_h and the face z = z_h
     face_y = [[0, -eps, 0], [1, -eps, 0], [1, -eps, r], [0, -eps, r]]
