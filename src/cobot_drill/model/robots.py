@@ -162,57 +162,52 @@ def load_robot_spec(name: str) -> RobotSpec:
             raise ConfigError(f"{src}: [variant] needs source 'mjcf'")
         variant = from_table(VariantSpec, data["variant"], source=src, section="variant")
         spec = dataclasses.replace(spec, variant=variant)
-    if len(spec.q_nom) != len(spec.joints) or not spec.joints:
-        raise ConfigError(
-            f"{src}: [robot].q_nom has {len(spec.q_nom)} angles for {len(spec.joints)} joints"
-        )
-    if len(spec.qd_max_deg_s) != len(spec.joints):
-        raise ConfigError(
-            f"{src}: [robot].qd_max_deg_s has {len(spec.qd_max_deg_s)} limits for "
-            f"{len(spec.joints)} joints"
-        )
-    physics = _joint_physics(spec, data, src, names)
-    if physics is not None and physics.n_joints != len(spec.joints):
-        raise ConfigError(
-            f"{src}: [joint_physics] has values for {physics.n_joints} joints, the arm has "
-            f"{len(spec.joints)}"
-        )
-    control, csrc = None, src
-    ctable = data.get("joint_control")
-    if ctable is None and spec.joint_physics and spec.joint_physics != spec.name:
-        other = robots_dir() / f"{spec.joint_physics}.toml"  # its joints come with their controller
-        ctable, csrc = load_toml(other).get("joint_control"), toml_source(other)
-    if ctable is not None:
-        control = from_table(JointControl, ctable, source=csrc, section="joint_control")
-        if len(control.k_q) != len(spec.joints):
-            raise ConfigError(f"{csrc}: [joint_control] has gains for {len(control.k_q)} joints, "
-                              f"the arm has {len(spec.joints)}")  # fmt: skip
+    n = len(spec.joints)
+
+    def per_joint(source: str, key: str, k: int, values: str) -> None:
+        if k != n or not n:
+            raise ConfigError(f"{source}: {key} has {k} {values} for {n} joints")
+
+    per_joint(src, "[robot].q_nom", len(spec.q_nom), "angles")
+    per_joint(src, "[robot].qd_max_deg_s", len(spec.qd_max_deg_s), "limits")
+    pdata, psrc = _physics_file(spec, data, src, names)
+    physics = _joint_physics(pdata.get("joint_physics"), psrc)
+    if physics is not None:
+        per_joint(src, "[joint_physics]", physics.n_joints, "values")
+    cdata, csrc = (data, src) if "joint_control" in data else (pdata, psrc)  # with the joints
+    control = cdata.get("joint_control")
+    if control is not None:
+        control = from_table(JointControl, control, source=csrc, section="joint_control")
+        per_joint(csrc, "[joint_control]", len(control.k_q), "gains")
     return dataclasses.replace(spec, physics=physics, control=control)
 
 
-def _joint_physics(spec: RobotSpec, data: dict, src: str, names: list[str]) -> JointPhysics | None:
-    """The ``[joint_physics]`` a definition uses: its own table, or (``[robot].joint_physics``)
-    the table of another robot's file."""
+def _physics_file(spec: RobotSpec, data: dict, src: str, names: list[str]) -> tuple[dict, str]:
+    """(TOML data, source) whose ``[joint_physics]`` and ``[joint_control]`` the definition uses:
+    its own, or those of the robot ``[robot].joint_physics`` names."""
     ref = spec.joint_physics
-    if ref and "joint_physics" in data and ref != spec.name:
+    if not ref or ref == spec.name:
+        return data, src
+    if "joint_physics" in data:
         raise ConfigError(
             f"{src}: [robot].joint_physics = {ref!r} and a [joint_physics] table: give one"
         )
-    if ref and ref != spec.name:
-        if ref not in names:
-            raise ConfigError(
-                f"{src}: [robot].joint_physics = {ref!r} is not a robot; valid robots: "
-                f"{', '.join(names)}"
-            )
-        path = robots_dir() / f"{ref}.toml"
-        other = load_toml(path)
-        if "joint_physics" not in other:
-            raise ConfigError(f"{src}: [robot].joint_physics = {ref!r}: {path.name} has no "
-                              "[joint_physics] table")  # fmt: skip
-        table, src = other["joint_physics"], toml_source(path)
-    elif "joint_physics" in data:
-        table = data["joint_physics"]
-    else:
+    if ref not in names:
+        raise ConfigError(
+            f"{src}: [robot].joint_physics = {ref!r} is not a robot; valid robots: "
+            f"{', '.join(names)}"
+        )
+    path = robots_dir() / f"{ref}.toml"
+    other = load_toml(path)
+    if "joint_physics" not in other:
+        raise ConfigError(f"{src}: [robot].joint_physics = {ref!r}: {path.name} has no "
+                          "[joint_physics] table")  # fmt: skip
+    return other, toml_source(path)
+
+
+def _joint_physics(table: dict | None, src: str) -> JointPhysics | None:
+    """A ``[joint_physics]`` table parsed, its sources required (None: no table)."""
+    if table is None:
         return None
     table = dict(table)
     sources = table.pop("sources", {})
