@@ -443,9 +443,7 @@ def apply_joint_physics(
             body.alt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT
         js.ref = float(q_nom[i])
         rotor = base.add_body(name=f"{j}_rotor")
-        rotor.explicitinertial = True
-        rotor.mass = 1e-6
-        rotor.inertia = np.array([1e-9, 1e-9, 1e-9])
+        rotor.explicitinertial, rotor.mass, rotor.inertia = True, 1e-6, np.full(3, 1e-9)
         rj = rotor.add_joint(name=f"{j}_rotor", type=mujoco.mjtJoint.mjJNT_HINGE,
                              axis=[0.0, 0.0, 1.0])  # fmt: skip
         rj.ref = float(q_nom[i])
@@ -500,13 +498,9 @@ def apply_variant(ms: mujoco.MjSpec, v: VariantSpec, robot: RobotSpec, is_scene:
         shift_w = data.site_xpos[target.id] - data.site_xpos[tcp.id]
         body = model.site_bodyid[tcp.id]
         shift_b = data.xmat[body].reshape(3, 3).T @ shift_w
-        ms.site(robot.tcp_site).pos = np.array(ms.site(robot.tcp_site).pos) + shift_b
-        for name in (C.GEOM_BIT, C.GEOM_BIT_TIP):
-            g = ms.geom(name)
-            if g is not None:
-                g.pos = np.array(g.pos) + shift_b
-        h = ms.body(C.BODY_HANDLE)
-        h.pos = np.array(h.pos) + shift_b
+        bit = [g for g in (ms.geom(C.GEOM_BIT), ms.geom(C.GEOM_BIT_TIP)) if g is not None]
+        for e in [ms.site(robot.tcp_site), ms.body(C.BODY_HANDLE), *bit]:
+            e.pos = np.array(e.pos) + shift_b
         if is_scene:
             stage = ms.body(C.BODY_STAGE_BASE)
             stage.pos = np.array(stage.pos) + shift_w
@@ -528,14 +522,11 @@ def apply_variant(ms: mujoco.MjSpec, v: VariantSpec, robot: RobotSpec, is_scene:
                 proxy = ms.body(model.body(mount).name).add_body(
                     name=f"{name}_mass", pos=R_w_mount.T @ (data.xipos[b] - p_w_mount), quat=quat,
                 )  # fmt: skip
-                proxy.explicitinertial = True
+                proxy.explicitinertial, proxy.mass = True, float(model.body_mass[b])
                 proxy.ipos, proxy.iquat = np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
-                proxy.mass = float(model.body_mass[b])
                 proxy.inertia = np.array(model.body_inertia[b])
             body = ms.body(name)
-            body.explicitinertial = True
-            body.mass = 0.0
-            body.inertia = np.zeros(3)
+            body.explicitinertial, body.mass, body.inertia = True, 0.0, np.zeros(3)
     if v.contact_timeconst_s:
         for g in ms.geoms:
             if g.name == C.GEOM_BIT_TIP or g.name.startswith("hole_"):

@@ -91,10 +91,8 @@ def touching(phase: np.ndarray) -> np.ndarray:
 
 def _texts(rec, path: str, times: rr.TimeColumn, xy: list[float], labels: list[str]) -> None:
     """Text ``labels`` at ``xy`` [px], one per time, in the display's text style."""
-    positions = np.tile(xy, (len(labels), 1))
-    rec.send_columns(
-        path, indexes=[times], columns=rr.Points2D.columns(positions=positions, labels=labels)
-    )
+    columns = rr.Points2D.columns(positions=np.tile(xy, (len(labels), 1)), labels=labels)
+    rec.send_columns(path, indexes=[times], columns=columns)
     rec.log(path, rr.Points2D.from_fields(colors=[TEXT], **_TEXT_STYLE), static=True)
 
 
@@ -165,30 +163,18 @@ def log_hud(
     rows = np.arange(k_touch, n)
     mins, sizes = blue_bar(shown_depth[rows])
     half = sizes / 2
-    rec.send_columns(
-        PATH_BLUE,
-        indexes=[time_column(times_ns[rows])],
-        columns=rr.Boxes2D.columns(half_sizes=half, centers=mins + half),
-    )
-    rec.log(
-        PATH_BLUE,
-        rr.Boxes2D.from_fields(colors=[BLUE_OUTLINE], radii=[0.75], draw_order=4.0),
-        static=True,
-    )
+    boxes = rr.Boxes2D.columns(half_sizes=half, centers=mins + half)
+    rec.send_columns(PATH_BLUE, indexes=[time_column(times_ns[rows])], columns=boxes)
+    style = rr.Boxes2D.from_fields(colors=[BLUE_OUTLINE], radii=[0.75], draw_order=4.0)
+    rec.log(PATH_BLUE, style, static=True)
     grown = sizes[:, 0] > 0  # a zero-width fill would be a singular transform: drawn from > 0
     if grown.any():
         k0 = int(np.argmax(grown))
         at(rows[k0])
         rec.log(PATH_BLUE_FILL, rr.Image(_solid(BLUE), draw_order=3.0))
         tr, sc = fill(mins[k0:], sizes[k0:])
-        rec.send_columns(
-            PATH_BLUE_FILL,
-            indexes=[time_column(times_ns[rows[k0:]])],
-            columns=rr.Transform3D.columns(translation=tr, scale=sc),
-        )
+        poses = rr.Transform3D.columns(translation=tr, scale=sc)
+        rec.send_columns(PATH_BLUE_FILL, indexes=[time_column(times_ns[rows[k0:]])], columns=poses)
     rows = np.arange(k_touch, n, label_every)
-    labels = [
-        depth_text(sd, target_depth, d)
-        for d, sd in zip(depth[rows], shown_depth[rows], strict=True)
-    ]
+    labels = [depth_text(shown_depth[k], target_depth, depth[k]) for k in rows]
     _texts(rec, PATH_DEPTH_TEXT, time_column(times_ns[rows]), DEPTH_TEXT_XY, labels)

@@ -181,13 +181,9 @@ def log_scene_static(
     if qpos is not None:
         d.qpos[:] = qpos
     mujoco.mj_kinematics(model, d)
-    for b in layout.bodies:
-        if b not in layout.moving:
-            rec.log(
-                layout.body_paths[b],
-                rr.Transform3D(translation=d.xpos[b], quaternion=wxyz_to_xyzw(d.xquat[b])),
-                static=True,
-            )
+    for b in [b for b in layout.bodies if b not in layout.moving]:
+        pose = rr.Transform3D(translation=d.xpos[b], quaternion=wxyz_to_xyzw(d.xquat[b]))
+        rec.log(layout.body_paths[b], pose, static=True)
     extent = _floor_extent(model, d, layout)
     for g in layout.geoms:
         pos, quat = model.geom_pos[g].copy(), model.geom_quat[g]
@@ -201,12 +197,8 @@ def log_scene_static(
         rgba = geom_rgba(model, g)
         if alpha and g in alpha:
             rgba[3] = alpha[g]
-        rec.log(
-            layout.geom_paths[g],
-            rr.Transform3D(translation=pos, quaternion=wxyz_to_xyzw(quat)),
-            geom_archetype(model, g, rgba, plane_half),
-            static=True,
-        )
+        pose = rr.Transform3D(translation=pos, quaternion=wxyz_to_xyzw(quat))
+        rec.log(layout.geom_paths[g], pose, geom_archetype(model, g, rgba, plane_half), static=True)
 
 
 def open_recording(path, recording_id: str, blueprint) -> rr.RecordingStream:
@@ -242,8 +234,5 @@ def send_body_poses(
         if (xp == xp[0]).all() and (xq == xq[0]).all():
             times = first_row
             xp, xq = xp[:1], xq[:1]
-        rec.send_columns(
-            layout.body_paths[b],
-            indexes=[times],
-            columns=rr.Transform3D.columns(translation=xp, quaternion=wxyz_to_xyzw(xq)),
-        )
+        poses = rr.Transform3D.columns(translation=xp, quaternion=wxyz_to_xyzw(xq))
+        rec.send_columns(layout.body_paths[b], indexes=[times], columns=poses)
