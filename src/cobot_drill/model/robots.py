@@ -315,16 +315,9 @@ def load_named_robot(name: str = DEFAULT_ROBOT) -> RobotModel:
 
 def build_robot(spec: RobotSpec) -> RobotModel:
     """The :class:`RobotModel` of a (possibly edited) definition; ModelError for bad files."""
-    fields = dict(
-        name=spec.name,
-        joints=spec.joints,
-        tcp_site=spec.tcp_site,
-        ref_site=spec.ref_site,
-        q_nom=np.array(spec.q_nom),
-        drilling_axis=spec.drilling_axis,
-        joint_dynamics=spec.joint_dynamics,
-        qd_max=np.deg2rad(spec.qd_max_deg_s),
-    )
+    same = ("name", "joints", "tcp_site", "ref_site", "drilling_axis", "joint_dynamics")
+    fields = {k: getattr(spec, k) for k in same}
+    fields |= dict(q_nom=np.array(spec.q_nom), qd_max=np.deg2rad(spec.qd_max_deg_s))
     physics = _physics(spec)
     mjcf = spec.source == "mjcf"
     if mjcf:

@@ -429,14 +429,10 @@ class SetRecorder:
         qadr = int(trial.model.jnt_qposadr[trial.model.joint(C.JOINT_STAGE).id])
         sc = TrialScene.of(trial, stage_from_m=self._stage_y)
         self._stage_y = float(outcome.log.qpos[-1, qadr])
-        path = record_trial(
-            sc,
-            outcome,
-            self.out_dir / f"trial_{rep:02d}.rrd",
-            recording_id=f"drill_{self.set_name}_seed{self.seed}_rep{rep:02d}",
-            name=f"set {self.set_name}, seed {self.seed}, trial {rep + 1} (hole {outcome.hole})",
-        )
-        self.paths.append(path)
+        rid = f"drill_{self.set_name}_seed{self.seed}_rep{rep:02d}"
+        name = f"set {self.set_name}, seed {self.seed}, trial {rep + 1} (hole {outcome.hole})"
+        out = self.out_dir / f"trial_{rep:02d}.rrd"
+        self.paths.append(record_trial(sc, outcome, out, recording_id=rid, name=name))
         self.seconds += time.perf_counter() - t0
 
 
