@@ -138,57 +138,36 @@ def trial_blueprint(
     ]
     joints.append(_plot(f"/plots/{JOINT_ERROR_VIEW[1]}", JOINT_ERROR_VIEW[0], duration_s, False))
     tabs.append(rrb.Grid(*joints, grid_columns=2, name="joints"))
+    bounds = rrb.VisualBounds2D(x_range=[0.0, hud.HUD_WIDTH], y_range=[0.0, hud.HUD_HEIGHT])
+    ar = rrb.Spatial2DView(
+        origin="/hud", name="AR display", visual_bounds=bounds, background=AR_BACKGROUND
+    )
+    closeup_view = _world_view("close-up: cut board, hole, target (white)", closeup_hide, closeup)
+    bottom = rrb.Horizontal(closeup_view, ar, column_shares=[1.0, AR_COLUMN_SHARE])
     left = rrb.Vertical(
-        _world_view("scene", scene_hide, scene),
-        rrb.Horizontal(
-            _world_view("close-up: cut board, hole, target (white)", closeup_hide, closeup),
-            rrb.Spatial2DView(
-                origin="/hud",
-                name="AR display",
-                visual_bounds=rrb.VisualBounds2D(
-                    x_range=[0.0, hud.HUD_WIDTH], y_range=[0.0, hud.HUD_HEIGHT]
-                ),
-                background=AR_BACKGROUND,
-            ),
-            column_shares=[1.0, AR_COLUMN_SHARE],
-        ),
-        row_shares=[1.0, BOTTOM_ROW_SHARE],
+        _world_view("scene", scene_hide, scene), bottom, row_shares=[1.0, BOTTOM_ROW_SHARE]
     )
-    right = rrb.Vertical(
-        rrb.Tabs(*tabs, active_tab=0),
-        _events_view("events", time_and_level=True),
-        row_shares=[3.3, 1.0],
-    )
-    return rrb.Blueprint(
-        rrb.Horizontal(left, right, column_shares=[LEFT_SHARE, 1.0]),
-        rrb.TimePanel(timeline=TIMELINE, state="collapsed"),
-        collapse_panels=True,
-    )
+    events = _events_view("events", time_and_level=True)
+    right = rrb.Vertical(rrb.Tabs(*tabs, active_tab=0), events, row_shares=[3.3, 1.0])
+    return _blueprint(rrb.Horizontal(left, right, column_shares=[LEFT_SHARE, 1.0]))
 
 
 def sweep_blueprint(joints: tuple[int, ...] | list[int] = ()) -> rrb.Blueprint:
     """A sweep recording: one tab per joint (1-based numbers; none given: one view of all),
     reference vs response deviations from q0 [rad] over sim time, above the experiments' log."""
-    if joints:
-        plots = rrb.Tabs(
-            *(
-                rrb.TimeSeriesView(
-                    origin=f"/sweep/j{j}",
-                    name=f"j{j}: reference (light) vs response [rad]",
-                    plot_legend=rrb.PlotLegend("RightTop"),
-                )
-                for j in joints
-            ),
-            active_tab=0,
-        )
-    else:
-        plots = rrb.TimeSeriesView(origin="/sweep", name="reference vs response [rad]")
+    legend = rrb.PlotLegend("RightTop")
+    names = {j: f"j{j}: reference (light) vs response [rad]" for j in joints}
+    views = [
+        rrb.TimeSeriesView(origin=f"/sweep/j{j}", name=names[j], plot_legend=legend) for j in joints
+    ]
+    whole = rrb.TimeSeriesView(origin="/sweep", name="reference vs response [rad]")
+    plots = rrb.Tabs(*views, active_tab=0) if joints else whole
+    events = _events_view("experiments: |H| and arg H per line", time_and_level=False)
+    return _blueprint(rrb.Vertical(plots, events, row_shares=[3, 1]))
+
+
+def _blueprint(root) -> rrb.Blueprint:
+    """``root`` as a blueprint, the time panel and the side panels collapsed."""
     return rrb.Blueprint(
-        rrb.Vertical(
-            plots,
-            _events_view("experiments: |H| and arg H per line", time_and_level=False),
-            row_shares=[3, 1],
-        ),
-        rrb.TimePanel(timeline=TIMELINE, state="collapsed"),
-        collapse_panels=True,
+        root, rrb.TimePanel(timeline=TIMELINE, state="collapsed"), collapse_panels=True
     )
