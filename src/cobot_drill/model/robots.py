@@ -72,12 +72,10 @@ class VariantSpec:
     """Edits of an MJCF robot and its scene in code (``[variant]``); 0 or "": unchanged."""
 
     tool_point: str = ""  # a site to which the bit tip, the handle's line and the board move
-    # the tool's mass beyond the F_int sensor: unchanged (the sensor reads its inertia too), moved
-    # to the sensor's parent (the sensor reads contact only) or removed
+    # the tool's mass beyond the F_int sensor: unchanged, moved before the sensor, or removed
     tool_mass: str = param("beyond_sensor", choices=("beyond_sensor", "before_sensor", "none"))
     timestep_s: float = param(0.0, lo=0.0, hi=0.001, unit="s")  # physics step, divides 1 ms
-    # the bit-board solref time constant (at least two steps)
-    contact_timeconst_s: float = param(0.0, lo=0.0, hi=0.01, unit="s")
+    contact_timeconst_s: float = param(0.0, lo=0.0, hi=0.01, unit="s")  # bit-board solref
     # at the drill's centre of mass (inertia scaled), simulation and controller alike; < 0 removes
     tool_extra_kg: float = param(0.0, lo=-1.5, hi=20.0, unit="kg")
 
@@ -96,9 +94,8 @@ class RobotSpec:
     """One robot (``scenarios/robots/<name>.toml``: ``[robot]`` and, for URDFs, ``[urdf]``)."""
 
     name: str
-    # mjcf: robot_file and scene_file in models/
     source: str = param("mjcf", choices=("mjcf", "example-robot-data"))
-    robot_file: str = ""
+    robot_file: str = ""  # mjcf: in models/
     scene_file: str = ""
     joints: tuple[str, ...] = param([])
     tcp_site: str = "tcp"
@@ -108,7 +105,7 @@ class RobotSpec:
     joint_dynamics: str = "joint_dynamics"
     # the maps' default G: the paper's (identified, the iiwa only) or Σ k_i T_i of joint_dynamics
     plant: str = param("model", choices=("paper", "model"))
-    # joint speed limits (data sheet) the safety layer enforces
+    # the joints' speed limits (data sheet) the safety layer enforces
     qd_max_deg_s: tuple[float, ...] = param([], lo=1.0, hi=1000.0, unit="deg/s")
     urdf: UrdfSource | None = None
     variant: VariantSpec | None = None
