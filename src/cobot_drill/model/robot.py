@@ -409,10 +409,9 @@ def build_robot_model(
 
 
 def load_robot_files(
-    scene: str | Path = C.SCENE_FILE, robot: str | Path = C.ROBOT_FILE
+    scene: str | Path = C.SCENE_FILE, robot: str | Path = C.ROBOT_FILE, **fields
 ) -> RobotModel:
-    """A scene (MuJoCo) and a robot (Pinocchio) sharing the arm, without a robot definition."""
+    """A scene (MuJoCo) and a robot (Pinocchio) sharing the arm (:func:`build_robot_model`)."""
     scene_path, robot_path = _resolve(scene), _resolve(robot)
-    return build_robot_model(
-        load_mujoco(scene_path), load_pinocchio(robot_path), scene_path, robot_path
-    )
+    mj_model, pin_model = load_mujoco(scene_path), load_pinocchio(robot_path)
+    return build_robot_model(mj_model, pin_model, scene_path, robot_path, **fields)

@@ -31,8 +31,7 @@ from cobot_drill.model.robot import (
     JointPhysicsSources,
     RobotModel,
     build_robot_model,
-    load_mujoco,
-    load_pinocchio,
+    load_robot_files,
     load_spec,
     pinocchio_from_spec,
 )
@@ -320,10 +319,7 @@ def build_robot(spec: RobotSpec) -> RobotModel:
     if mjcf:
         robot_path, scene_path = _mjcf_paths(spec)
         if spec.variant is None and physics is None:
-            return build_robot_model(
-                load_mujoco(scene_path), load_pinocchio(robot_path), scene_path, robot_path,
-                **fields,
-            )  # fmt: skip
+            return load_robot_files(scene_path, robot_path, **fields)
         ms, pin_model, extra = mjcf_scene_spec(spec)
     else:
         ms = urdf_spec(spec)
