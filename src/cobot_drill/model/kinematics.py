@@ -65,7 +65,8 @@ class Kinematics:
     def jacobian_coefficients(
         self, q: np.ndarray | None = None, site: str | None = None, axis: int | None = None
     ) -> np.ndarray:
-        """The paper's k_i = J[axis, i] J^+[i, axis] of G = Σ k_i T_i (Σ = 1); None: the robot's."""
+        """The paper's k_i = J[axis, i] J^+[i, axis] of G = Σ k_i T_i (Σ = 1: J J^+ = I); None:
+        the robot's nominal q, reference site and drilling axis."""
         q = self.robot.q_nom if q is None else q
         site = self.robot.ref_site if site is None else site
         axis = self.robot.drilling_axis if axis is None else axis

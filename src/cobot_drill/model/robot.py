@@ -51,7 +51,8 @@ def load_pinocchio(path: str | Path = C.ROBOT_FILE) -> pin.Model:
 
 
 def pinocchio_from_spec(spec: mujoco.MjSpec, label: str) -> pin.Model:
-    """Pinocchio model of ``spec``'s robot: structure from its XML, numbers from MuJoCo's."""
+    """Pinocchio model of ``spec``'s robot: structure from its XML, numbers from MuJoCo's;
+    ModelError when unreadable."""
     try:
         xml = spec.to_xml()
         mj_model = spec.compile()
@@ -155,6 +156,7 @@ def _check_per_joint(obj, names, what: str) -> None:
 
 def _in_effect(switch: str, values: str, doc: str) -> property:
     """A read-only array property: the field ``values`` while ``switch`` is on, else zeros."""
+    doc = f"{doc[:-1]} in effect (zeros while ``{switch}`` is off)."
 
     def get(self) -> np.ndarray:
         on = getattr(self, switch)
@@ -167,7 +169,10 @@ def _in_effect(switch: str, values: str, doc: str) -> property:
 
 @dataclasses.dataclass(frozen=True)
 class JointPhysics:
-    """The joints beyond ideal hinges (``[joint_physics]``, link-referred, docs/robot.md)."""
+    """The joints beyond ideal hinges (``[joint_physics]``, link-referred, docs/robot.md):
+    friction −sat(coulomb/v_s · q̇, coulomb) − viscous·q̇ on the motor side, armature I_m·N², Spong's
+    rotor-link spring and damper; ``friction``, ``armature``, ``elasticity`` switch them (off: zero;
+    elasticity needs the armature)."""
 
     friction: bool = True
     armature: bool = True
@@ -197,9 +202,9 @@ class JointPhysics:
     def n_joints(self) -> int:
         return len(self.coulomb_N_m)
 
-    coulomb = _in_effect("friction", "coulomb_N_m", "Coulomb friction in effect [N·m].")
+    coulomb = _in_effect("friction", "coulomb_N_m", "Coulomb friction [N·m].")
     viscous = _in_effect("friction", "viscous_N_m_s_per_rad", "Viscous friction [N·m·s/rad].")
-    rotor_inertia = _in_effect("armature", "armature_kg_m2", "Armature in effect [kg·m²].")
+    rotor_inertia = _in_effect("armature", "armature_kg_m2", "Armature [kg·m²].")
     stiffness = _in_effect("elasticity", "stiffness_N_m_per_rad", "Joint stiffness [N·m/rad].")
     damping = _in_effect("elasticity", "damping_N_m_s_per_rad", "Spring damping [N·m·s/rad].")
 
@@ -233,7 +238,11 @@ JOINT_CONTROL_GAINS = ("k_q", "k_qd", "k_th", "k_thd", "k_i", "f1", "f2", "f3", 
 
 @dataclasses.dataclass(frozen=True)
 class JointControl:
-    """Per joint, the gains of the elastic joints' controller (``[joint_control]``, docs/jpc.md)."""
+    """Per joint, the gains of the elastic joints' controller (``[joint_control]``, docs/jpc.md):
+    link feedback through the torque sensor ``k_q`` [N·m/rad], ``k_qd`` [N·m·s/rad], motor
+    feedback ``k_th`` [N·m/rad], ``k_thd`` [N·m·s/rad], the link error's integral ``k_i``
+    [N·m/(rad·s)], the reference's derivatives 1-4 ``f1``..``f4`` [N·m·s^m/rad];
+    ``calibration``: how they were found."""
 
     k_q: tuple[float, ...] = param([], lo=-1e9, hi=1e9)
     k_qd: tuple[float, ...] = param([], lo=-1e9, hi=1e9)
@@ -258,13 +267,15 @@ class JointControl:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class RobotModel:
-    """The simulated robot: MuJoCo scene, Pinocchio arm + tool; limits [rad], [N*m], [rad/s]."""
+    """The simulated robot: MuJoCo scene, Pinocchio arm + tool; limits [rad], [N*m], [rad/s]
+    (qd_max None: not enforced)."""
 
     mj_model: mujoco.MjModel
     pin_model: pin.Model
     scene_path: Path
     robot_path: Path
-    # the measured arm joints (elastic: the links as the torque sensors estimate them)
+    # the measured arm joints (elastic: the links as the torque sensors estimate them, what FRI
+    # reports; docs/robot.md)
     qpos_adr: np.ndarray
     dof_adr: np.ndarray
     actuator_ids: np.ndarray
@@ -411,7 +422,8 @@ def build_robot_model(
 def load_robot_files(
     scene: str | Path = C.SCENE_FILE, robot: str | Path = C.ROBOT_FILE, **fields
 ) -> RobotModel:
-    """A scene (MuJoCo) and a robot (Pinocchio) sharing the arm (:func:`build_robot_model`)."""
+    """A scene (MuJoCo) and a robot (Pinocchio) sharing the arm, ``fields`` as
+    :func:`build_robot_model` (none: no speed limits; named robots: ``cobot_drill.load_robot``)."""
     scene_path, robot_path = _resolve(scene), _resolve(robot)
     mj_model, pin_model = load_mujoco(scene_path), load_pinocchio(robot_path)
     return build_robot_model(mj_model, pin_model, scene_path, robot_path, **fields)

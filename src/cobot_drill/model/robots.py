@@ -71,10 +71,12 @@ class VariantSpec:
     """Edits of an MJCF robot and its scene in code (``[variant]``); 0 or "": unchanged."""
 
     tool_point: str = ""  # a site to which the bit tip, the handle's line and the board move
-    # the tool's mass beyond the F_int sensor: unchanged, moved before the sensor, or removed
+    # the tool's mass beyond the F_int sensor: unchanged (the sensor reads its inertia too), moved
+    # to the sensor's parent (the sensor reads contact only) or removed
     tool_mass: str = param("beyond_sensor", choices=("beyond_sensor", "before_sensor", "none"))
     timestep_s: float = param(0.0, lo=0.0, hi=0.001, unit="s")  # physics step, divides 1 ms
-    contact_timeconst_s: float = param(0.0, lo=0.0, hi=0.01, unit="s")  # bit-board solref
+    # the bit-board solref time constant (at least two steps)
+    contact_timeconst_s: float = param(0.0, lo=0.0, hi=0.01, unit="s")
     # at the drill's centre of mass (inertia scaled), simulation and controller alike; < 0 removes
     tool_extra_kg: float = param(0.0, lo=-1.5, hi=20.0, unit="kg")
 

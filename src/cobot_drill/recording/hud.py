@@ -109,7 +109,8 @@ def log_hud(
     stop_text: str | None = None,
     label_every: int = 1,
 ) -> None:
-    """The HUD of a trial's ``log`` at ``times_ns`` (N,) [ns], lengths [m]: texts every
+    """The HUD of a trial's ``log`` (its ``phase``, ``depth``, ``display_depth``, ``distance``)
+    at ``times_ns`` (N,) [ns], lengths [m]: texts every
     ``label_every`` rows (and at a phase's first), bars every row; ``stop_text`` from STOPPED."""
     n = len(times_ns)
     depth, shown_depth, distance = log["depth"], log["display_depth"], log["distance"]

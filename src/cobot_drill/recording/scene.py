@@ -39,7 +39,8 @@ def _texture_mean(model: mujoco.MjModel, tex: int) -> np.ndarray:
 
 
 def geom_rgba(model: mujoco.MjModel, g: int) -> np.ndarray:
-    """A geom's colour as MuJoCo draws it (RGBA u8): its material's (times its texture's mean)."""
+    """A geom's colour as MuJoCo draws it (RGBA u8): its material's (times its texture's mean)
+    if it has one, else its own."""
     mat = model.geom_matid[g]
     rgba = np.array(model.mat_rgba[mat] if mat >= 0 else model.geom_rgba[g], dtype=float)
     if mat >= 0:

@@ -103,7 +103,8 @@ def headless_viewer(
     window: tuple[int, int] = SNAPSHOT_WINDOW, log_path: Path | None = None
 ) -> Iterator:
     """A headless Rerun viewer (own process group, SIGTERM then SIGKILL at the end) on a free
-    loopback port; yields a connected ``ViewerClient``. SnapshotError: it exited or is silent."""
+    loopback port; yields a connected ``ViewerClient``. SnapshotError: it exited (no Vulkan
+    adapter) or did not answer within :data:`START_TIMEOUT_S`."""
     port = _free_port()
     log = open(log_path or os.devnull, "wb")  # closed below
     cmd = [_rerun_binary(), "--headless", "--bind", "127.0.0.1", "--port", str(port)]
@@ -181,8 +182,9 @@ def render_snapshots(
     *,
     window: tuple[int, int] = SNAPSHOT_WINDOW,
 ) -> list[Path]:
-    """PNGs of ``rrd`` at ``times_s`` [s] in the new ``out_dir`` (with ``viewer.log``; renamed to
-    it once complete), in that order. InputError: bad arguments; SnapshotError: the viewer."""
+    """PNGs of ``rrd`` at ``times_s`` [s of sim_time], ``out_dir/<snapshot_name(t)>`` in that order,
+    in the new ``out_dir`` (with ``viewer.log``; renamed to it once complete). InputError: bad file,
+    moment or ``out_dir``; SnapshotError: the viewer."""
     rrd = Path(rrd).resolve()
     out_dir = check_new_folder(out_dir)
     times = check_times(times_s, recording_span(rrd))

@@ -91,7 +91,8 @@ def guided(outcome: TrialOutcome) -> bool:
 
 
 def force_vectors(outcome: TrialOutcome, name: str) -> np.ndarray:
-    """The force ``name`` per log row in the base frame [N] (N, 3): from task axes, or along d."""
+    """The force ``name`` (of :data:`ARROW_SIGN`) per log row in the base frame [N] (N, 3): from
+    every task axis in the guide task, else along d."""
     log, geo = outcome.log, outcome.geometry
     if _on_task_axes(outcome, name):
         return log.axes[f"{name}_axes"] @ geo.frame
@@ -413,7 +414,7 @@ def record_trial(
 
 class SetRecorder:
     """``on_trial`` of :func:`~cobot_drill.experiments.session.run_set`: ``out_dir/trial_XX.rrd``
-    each; ``paths`` in trial order, ``seconds`` the wall time spent [s]."""
+    each (the folder made on the first); ``paths`` in trial order, ``seconds`` wall time [s]."""
 
     def __init__(self, out_dir: str | Path, set_name: str, seed: int):
         self.out_dir = Path(out_dir)

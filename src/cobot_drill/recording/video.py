@@ -201,7 +201,8 @@ def render_video(
     hud_fraction: float = HUD_FRAME_FRACTION,
 ) -> Path:
     """Render ``start_s``..``end_s`` [s] of the trial (default all), ``floor((end_s − start_s) fps)
-    + 1`` frames of ``size`` [px], to the new ``.mp4`` ``path``; InputError: bad arguments."""
+    + 1`` frames of ``size`` [px] (multiples of 16), to the new ``.mp4`` ``path``; returns it.
+    InputError: bad fps, size, time range or path."""
     try:  # the optional 'video' extra
         import imageio.v2 as imageio
     except ImportError:
