@@ -239,9 +239,9 @@ JOINT_CONTROL_GAINS = ("k_q", "k_qd", "k_th", "k_thd", "k_i", "f1", "f2", "f3", 
 @dataclasses.dataclass(frozen=True)
 class JointControl:
     """Per joint, the gains of the elastic joints' controller (``[joint_control]``, docs/jpc.md):
-    link feedback through the torque sensor ``k_q`` [N·m/rad], ``k_qd`` [N·m·s/rad], motor
-    feedback ``k_th`` [N·m/rad], ``k_thd`` [N·m·s/rad], the link error's integral ``k_i``
-    [N·m/(rad·s)], the reference's derivatives 1-4 ``f1``..``f4`` [N·m·s^m/rad];
+    feedback of the link through the torque sensor ``k_q`` [N·m/rad], ``k_qd`` [N·m·s/rad], of the
+    motor ``k_th`` [N·m/rad], ``k_thd`` [N·m·s/rad], of the link error's integral ``k_i``
+    [N·m/(rad·s)], feed-forward of the reference's derivatives 1-4 ``f1``..``f4`` [N·m·s^m/rad];
     ``calibration``: how they were found."""
 
     k_q: tuple[float, ...] = param([], lo=-1e9, hi=1e9)
