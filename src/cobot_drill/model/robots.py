@@ -1,7 +1,5 @@
-"""Robot definitions: ``scenarios/robots/<name>.toml`` (source ``mjcf`` or ``example-robot-data``)
-loaded into one :class:`~cobot_drill.model.robot.RobotModel` for MuJoCo and Pinocchio.
-Methods: docs/robot.md, "Robot definitions".
-"""
+"""Robot definitions ``scenarios/robots/<name>.toml`` (``mjcf`` or ``example-robot-data``) loaded
+into one :class:`~cobot_drill.model.robot.RobotModel` (docs/robot.md, "Robot definitions")."""
 
 from __future__ import annotations
 
@@ -33,8 +31,7 @@ from cobot_drill.model.robot import (
     JointPhysicsSources,
     RobotModel,
     build_robot_model,
-    load_mujoco,
-    load_pinocchio,
+    load_robot_files,
     load_spec,
     pinocchio_from_spec,
 )
@@ -71,8 +68,7 @@ class UrdfSource:
 
 @dataclasses.dataclass(frozen=True)
 class VariantSpec:
-    """Edits of an MJCF robot and its scene, made in code on the same files (``[variant]``):
-    the assumptions a simulation can impose (the paper's, for instance); 0 or "": unchanged."""
+    """Edits of an MJCF robot and its scene in code (``[variant]``); 0 or "": unchanged."""
 
     tool_point: str = ""  # a site to which the bit tip, the handle's line and the board move
     # the tool's mass beyond the F_int sensor: unchanged (the sensor reads its inertia too), moved
@@ -99,9 +95,8 @@ class RobotSpec:
     """One robot (``scenarios/robots/<name>.toml``: ``[robot]`` and, for URDFs, ``[urdf]``)."""
 
     name: str
-    # mjcf: robot_file and scene_file in models/
     source: str = param("mjcf", choices=("mjcf", "example-robot-data"))
-    robot_file: str = ""
+    robot_file: str = ""  # mjcf: in models/
     scene_file: str = ""
     joints: tuple[str, ...] = param([])
     tcp_site: str = "tcp"
@@ -111,7 +106,7 @@ class RobotSpec:
     joint_dynamics: str = "joint_dynamics"
     # the maps' default G: the paper's (identified, the iiwa only) or Σ k_i T_i of joint_dynamics
     plant: str = param("model", choices=("paper", "model"))
-    # joint speed limits (data sheet) the safety layer enforces
+    # the joints' speed limits (data sheet) the safety layer enforces
     qd_max_deg_s: tuple[float, ...] = param([], lo=1.0, hi=1000.0, unit="deg/s")
     urdf: UrdfSource | None = None
     variant: VariantSpec | None = None
@@ -165,57 +160,52 @@ def load_robot_spec(name: str) -> RobotSpec:
             raise ConfigError(f"{src}: [variant] needs source 'mjcf'")
         variant = from_table(VariantSpec, data["variant"], source=src, section="variant")
         spec = dataclasses.replace(spec, variant=variant)
-    if len(spec.q_nom) != len(spec.joints) or not spec.joints:
-        raise ConfigError(
-            f"{src}: [robot].q_nom has {len(spec.q_nom)} angles for {len(spec.joints)} joints"
-        )
-    if len(spec.qd_max_deg_s) != len(spec.joints):
-        raise ConfigError(
-            f"{src}: [robot].qd_max_deg_s has {len(spec.qd_max_deg_s)} limits for "
-            f"{len(spec.joints)} joints"
-        )
-    physics = _joint_physics(spec, data, src, names)
-    if physics is not None and physics.n_joints != len(spec.joints):
-        raise ConfigError(
-            f"{src}: [joint_physics] has values for {physics.n_joints} joints, the arm has "
-            f"{len(spec.joints)}"
-        )
-    control, csrc = None, src
-    ctable = data.get("joint_control")
-    if ctable is None and spec.joint_physics and spec.joint_physics != spec.name:
-        other = robots_dir() / f"{spec.joint_physics}.toml"  # its joints come with their controller
-        ctable, csrc = load_toml(other).get("joint_control"), toml_source(other)
-    if ctable is not None:
-        control = from_table(JointControl, ctable, source=csrc, section="joint_control")
-        if len(control.k_q) != len(spec.joints):
-            raise ConfigError(f"{csrc}: [joint_control] has gains for {len(control.k_q)} joints, "
-                              f"the arm has {len(spec.joints)}")  # fmt: skip
+    n = len(spec.joints)
+
+    def per_joint(source: str, key: str, k: int, values: str) -> None:
+        if k != n or not n:
+            raise ConfigError(f"{source}: {key} has {k} {values} for {n} joints")
+
+    per_joint(src, "[robot].q_nom", len(spec.q_nom), "angles")
+    per_joint(src, "[robot].qd_max_deg_s", len(spec.qd_max_deg_s), "limits")
+    pdata, psrc = _physics_file(spec, data, src, names)
+    physics = _joint_physics(pdata.get("joint_physics"), psrc)
+    if physics is not None:
+        per_joint(src, "[joint_physics]", physics.n_joints, "values")
+    cdata, csrc = (data, src) if "joint_control" in data else (pdata, psrc)  # with the joints
+    control = cdata.get("joint_control")
+    if control is not None:
+        control = from_table(JointControl, control, source=csrc, section="joint_control")
+        per_joint(csrc, "[joint_control]", len(control.k_q), "gains")
     return dataclasses.replace(spec, physics=physics, control=control)
 
 
-def _joint_physics(spec: RobotSpec, data: dict, src: str, names: list[str]) -> JointPhysics | None:
-    """The ``[joint_physics]`` a definition uses: its own table, or (``[robot].joint_physics``)
-    the table of another robot's file."""
+def _physics_file(spec: RobotSpec, data: dict, src: str, names: list[str]) -> tuple[dict, str]:
+    """(TOML data, source) whose ``[joint_physics]`` and ``[joint_control]`` the definition uses:
+    its own, or those of the robot ``[robot].joint_physics`` names."""
     ref = spec.joint_physics
-    if ref and "joint_physics" in data and ref != spec.name:
+    if not ref or ref == spec.name:
+        return data, src
+    if "joint_physics" in data:
         raise ConfigError(
             f"{src}: [robot].joint_physics = {ref!r} and a [joint_physics] table: give one"
         )
-    if ref and ref != spec.name:
-        if ref not in names:
-            raise ConfigError(
-                f"{src}: [robot].joint_physics = {ref!r} is not a robot; valid robots: "
-                f"{', '.join(names)}"
-            )
-        path = robots_dir() / f"{ref}.toml"
-        other = load_toml(path)
-        if "joint_physics" not in other:
-            raise ConfigError(f"{src}: [robot].joint_physics = {ref!r}: {path.name} has no "
-                              "[joint_physics] table")  # fmt: skip
-        table, src = other["joint_physics"], toml_source(path)
-    elif "joint_physics" in data:
-        table = data["joint_physics"]
-    else:
+    if ref not in names:
+        raise ConfigError(
+            f"{src}: [robot].joint_physics = {ref!r} is not a robot; valid robots: "
+            f"{', '.join(names)}"
+        )
+    path = robots_dir() / f"{ref}.toml"
+    other = load_toml(path)
+    if "joint_physics" not in other:
+        raise ConfigError(f"{src}: [robot].joint_physics = {ref!r}: {path.name} has no "
+                          "[joint_physics] table")  # fmt: skip
+    return other, toml_source(path)
+
+
+def _joint_physics(table: dict | None, src: str) -> JointPhysics | None:
+    """A ``[joint_physics]`` table parsed, its sources required (None: no table)."""
+    if table is None:
         return None
     table = dict(table)
     sources = table.pop("sources", {})
@@ -231,8 +221,7 @@ def _joint_physics(spec: RobotSpec, data: dict, src: str, names: list[str]) -> J
 
 
 def example_robot_data_dir() -> Path:
-    """``example-robot-data``'s ``robots/`` (under ``<site-packages>/cmeel.prefix/share``);
-    ModelError naming the robots that need no extra when it is not installed."""
+    """``example-robot-data``'s ``robots/`` folder; ModelError when it is not installed."""
     for base in map(Path, sys.path):
         cand = base / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
         if cand.is_dir():
@@ -275,7 +264,7 @@ def urdf_spec(spec: RobotSpec) -> mujoco.MjSpec:
     ms.option.timestep = u.timestep
     ms.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     compiled = ms.compile()
-    # Primitive geoms from the link geometry: bodies' origins and their children's.
+    # primitive geoms: a capsule from each body's origin to each child's, a sphere at a leaf
     children: dict[int, list[int]] = {}
     for b in range(1, compiled.nbody):
         children.setdefault(int(compiled.body_parentid[b]), []).append(b)
@@ -295,26 +284,14 @@ def urdf_spec(spec: RobotSpec) -> mujoco.MjSpec:
         if body is None:
             raise ModelError(f"{spec.name}: site {s.name!r}: no body {s.body!r} in {path.name}")
         body.add_site(name=s.name, pos=list(s.pos), size=[0.005, 0, 0])
+    motor = dict(trntype=mujoco.mjtTrn.mjTRN_JOINT, ctrllimited=True)
     for j in spec.joints:
-        k = compiled.joint(j).id
-        lim = float(compiled.jnt_actfrcrange[k, 1])
+        lim = float(compiled.jnt_actfrcrange[compiled.joint(j).id, 1])
         if not lim > 0:
             raise ModelError(f"{path}: joint {j!r} has no effort limit")
-        ms.add_actuator(
-            name=f"{j}_motor",
-            target=j,
-            trntype=mujoco.mjtTrn.mjTRN_JOINT,
-            ctrlrange=[-lim, lim],
-            ctrllimited=True,
-        )
-    ms.worldbody.add_geom(
-        name="floor",
-        type=mujoco.mjtGeom.mjGEOM_PLANE,
-        size=[3, 3, 0.05],
-        contype=0,
-        conaffinity=0,
-        rgba=[0.2, 0.3, 0.4, 1],
-    )
+        ms.add_actuator(name=f"{j}_motor", target=j, ctrlrange=[-lim, lim], **motor)
+    floor = dict(size=[3, 3, 0.05], contype=0, conaffinity=0, rgba=[0.2, 0.3, 0.4, 1])
+    ms.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, **floor)
     ms.worldbody.add_light(name="top", pos=[0, 0, 3], dir=[0, 0, -1])
     return ms
 
@@ -336,73 +313,64 @@ def load_named_robot(name: str = DEFAULT_ROBOT) -> RobotModel:
 
 def build_robot(spec: RobotSpec) -> RobotModel:
     """The :class:`RobotModel` of a (possibly edited) definition; ModelError for bad files."""
-    name = spec.name
-    fields = dict(
-        name=spec.name,
-        joints=spec.joints,
-        tcp_site=spec.tcp_site,
-        ref_site=spec.ref_site,
-        q_nom=np.array(spec.q_nom),
-        drilling_axis=spec.drilling_axis,
-        joint_dynamics=spec.joint_dynamics,
-        qd_max=np.deg2rad(spec.qd_max_deg_s),
-    )
-    physics = None if spec.physics is None or spec.physics.ideal else spec.physics
-    if spec.source == "mjcf":
-        robot_path = _models_path(spec.robot_file)
-        scene_path = _models_path(spec.scene_file or spec.robot_file)
+    same = ("name", "joints", "tcp_site", "ref_site", "drilling_axis", "joint_dynamics")
+    fields = {k: getattr(spec, k) for k in same}
+    fields |= dict(q_nom=np.array(spec.q_nom), qd_max=np.deg2rad(spec.qd_max_deg_s))
+    physics = _physics(spec)
+    mjcf = spec.source == "mjcf"
+    if mjcf:
+        robot_path, scene_path = _mjcf_paths(spec)
         if spec.variant is None and physics is None:
-            return build_robot_model(
-                load_mujoco(scene_path), load_pinocchio(robot_path), scene_path, robot_path,
-                **fields,
-            )  # fmt: skip
-        scene_spec, pin_model, extra = mjcf_scene_spec(spec)
-        try:
-            mj_model = scene_spec.compile()
-            xml = scene_spec.to_xml()
-        except Exception as exc:
-            raise ModelError(f"{name}: MuJoCo could not compile the variant: {exc}") from None
-        if physics is not None:
-            extra["pristine_scene"] = copy.deepcopy(mj_model)
-        return build_robot_model(
-            mj_model, pin_model, scene_path, robot_path, scene_xml=xml, **fields, **extra,
-        )  # fmt: skip
-    ms = urdf_spec(spec)
-    pin_model = pinocchio_from_spec(ms, spec.name)
-    extra = {}
-    if physics is not None:
-        extra = apply_joint_physics(ms, spec, physics, pin_model)
+            return load_robot_files(scene_path, robot_path, **fields)
+        ms, pin_model, extra = mjcf_scene_spec(spec)
+    else:
+        ms = urdf_spec(spec)
+        pin_model = pinocchio_from_spec(ms, spec.name)
+        extra = {} if physics is None else apply_joint_physics(ms, spec, physics, pin_model)
     try:
         mj_model = ms.compile()
+        if mjcf:
+            extra["scene_xml"] = ms.to_xml()
     except Exception as exc:
-        raise ModelError(f"{name}: MuJoCo could not compile the model: {exc}") from None
+        what = "the variant" if mjcf else "the model"
+        raise ModelError(f"{spec.name}: MuJoCo could not compile {what}: {exc}") from None
     if physics is not None:
         extra["pristine_scene"] = copy.deepcopy(mj_model)
-    path = example_robot_data_dir() / spec.urdf.path
-    return build_robot_model(mj_model, pin_model, path, path, **fields, **extra)
+    if not mjcf:
+        robot_path = scene_path = example_robot_data_dir() / spec.urdf.path
+    return build_robot_model(mj_model, pin_model, scene_path, robot_path, **fields, **extra)
+
+
+def _physics(spec: RobotSpec) -> JointPhysics | None:
+    """The definition's joint physics, None when ideal."""
+    return None if spec.physics is None or spec.physics.ideal else spec.physics
+
+
+def _mjcf_paths(spec: RobotSpec) -> tuple[Path, Path]:
+    """``(robot file, scene file)`` of an MJCF definition, bare names in models/."""
+    robot = Path(spec.robot_file)
+    robot = robot if robot.is_absolute() else models_dir() / robot
+    scene = Path(spec.scene_file) if spec.scene_file else robot
+    return robot, scene if scene.is_absolute() else models_dir() / scene
 
 
 def mjcf_scene_spec(spec: RobotSpec) -> tuple[mujoco.MjSpec, pin.Model, dict]:
-    """(the scene's MjSpec, the Pinocchio robot, the extra :func:`build_robot_model` arguments)
-    of an MJCF definition: its files with ``[variant]`` and ``[joint_physics]`` applied, as
-    :func:`build_robot` compiles them (an experiment adds its bodies to the spec)."""
+    """(scene MjSpec, Pinocchio robot, extra :func:`build_robot_model` arguments) of an MJCF
+    definition with ``[variant]`` and ``[joint_physics]`` applied, as :func:`build_robot` has."""
     if spec.source != "mjcf":
         raise ConfigError(f"robot {spec.name!r}: source {spec.source!r} has no MJCF scene")
-    robot_path = _models_path(spec.robot_file)
-    scene_path = _models_path(spec.scene_file or spec.robot_file)
-    robot_spec, scene_spec = load_spec(robot_path), load_spec(scene_path)
+    robot_spec, scene_spec = (load_spec(p) for p in _mjcf_paths(spec))
     if spec.variant is not None:
         for s in (robot_spec, scene_spec):
             apply_variant(s, spec.variant, spec, is_scene=s is scene_spec)
     pin_model = pinocchio_from_spec(robot_spec, spec.name)
-    physics = None if spec.physics is None or spec.physics.ideal else spec.physics
+    physics = _physics(spec)
     extra = {} if physics is None else apply_joint_physics(scene_spec, spec, physics, pin_model)
     return scene_spec, pin_model, extra
 
 
 def model_differences(a: mujoco.MjModel, b: mujoco.MjModel) -> list[str]:
-    """The names of the MjModel arrays (sizes, options and every ``np.ndarray`` attribute) in
-    which ``a`` and ``b`` differ (NaN equal to NaN); empty: the same model."""
+    """The MjModel sizes, arrays and options in which ``a`` and ``b`` differ (NaN = NaN)."""
     out = [n for n in ("nq", "nv", "nu", "nbody", "njnt", "ngeom", "nsite", "ntendon", "nsensor")
            if getattr(a, n) != getattr(b, n)]  # fmt: skip
     if out:
@@ -423,30 +391,26 @@ def model_differences(a: mujoco.MjModel, b: mujoco.MjModel) -> list[str]:
     return out
 
 
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    out = np.empty(4)
-    mujoco.mju_mulQuat(out, np.asarray(a, dtype=float), np.asarray(b, dtype=float))
-    return out
-
-
 def apply_joint_physics(
     ms: mujoco.MjSpec, robot: RobotSpec, physics: JointPhysics, pin_model: pin.Model
 ) -> dict:
-    """Edit the simulation's spec (the scene, or the URDF robot) to give the arm's joints
-    ``physics`` (rigid: armature, damping, a Coulomb actuator; elastic: Spong's rotor, tendon and
-    motor, docs/robot.md); the rotor inertia goes into ``pin_model`` when the joints are rigid.
-    Returns the extra :func:`build_robot_model` arguments."""
+    """Give the spec's arm joints ``physics`` (rigid: also ``pin_model``'s armature; docs/robot.md);
+    returns the extra :func:`build_robot_model` arguments."""
     data = pin_model.createData()
     q_nom = np.array(robot.q_nom, dtype=float)
     g_nom = np.asarray(pin.computeGeneralizedGravity(pin_model, data, q_nom)).copy()
     B, Fv = physics.rotor_inertia, physics.viscous
     Fc, kc = physics.coulomb, physics.coulomb_slope
+
+    def motor_side(i: int, joint: str) -> None:
+        """Joint ``joint`` of spec ``ms`` with arm joint i's rotor inertia and friction."""
+        js = ms.joint(joint)
+        js.armature, js.damping = float(B[i]), _poly(Fv[i])
+        _add_friction(ms, joint, float(Fc[i]), float(kc[i]))
+
     if not physics.elastic:
         for i, j in enumerate(robot.joints):
-            js = ms.joint(j)
-            js.armature = float(B[i])
-            js.damping = _poly(Fv[i])
-            _add_friction(ms, j, float(Fc[i]), float(kc[i]))
+            motor_side(i, j)
         pin_model.armature[:] = B
         return {"joint_physics": physics}
     K, D = physics.stiffness, physics.damping
@@ -460,19 +424,17 @@ def apply_joint_physics(
         axis = np.array(js.axis, dtype=float)
         axis /= np.linalg.norm(axis)
         turn = np.concatenate([[np.cos(q_nom[i] / 2)], np.sin(q_nom[i] / 2) * axis])
-        body.quat = _quat_mul(model.body_quat[model.body(body.name).id], turn)
+        quat = np.empty(4)
+        mujoco.mju_mulQuat(quat, model.body_quat[model.body(body.name).id], turn)
+        body.quat = quat
         if hasattr(body, "alt"):
             body.alt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT
         js.ref = float(q_nom[i])
         rotor = base.add_body(name=f"{j}_rotor")
-        rotor.explicitinertial = True
-        rotor.mass = 1e-6
-        rotor.inertia = np.array([1e-9, 1e-9, 1e-9])
+        rotor.explicitinertial, rotor.mass, rotor.inertia = True, 1e-6, np.full(3, 1e-9)
         rj = rotor.add_joint(name=f"{j}_rotor", type=mujoco.mjtJoint.mjJNT_HINGE,
                              axis=[0.0, 0.0, 1.0])  # fmt: skip
         rj.ref = float(q_nom[i])
-        rj.armature = float(B[i])
-        rj.damping = _poly(Fv[i])
         rj.limited = mujoco.mjtLimited.mjLIMITED_FALSE
         tendon = ms.add_tendon(name=f"{j}_transmission")
         tendon.stiffness, tendon.damping = _poly(K[i]), _poly(D[i])
@@ -480,7 +442,7 @@ def apply_joint_physics(
         tendon.wrap_joint(f"{j}_rotor", 1.0)
         tendon.wrap_joint(j, -1.0)
         ms.actuator(f"{j}_motor").target = f"{j}_rotor"
-        _add_friction(ms, f"{j}_rotor", float(Fc[i]), float(kc[i]))
+        motor_side(i, f"{j}_rotor")
     return {"joint_physics": physics, "motor_offset": offset, "joint_control": robot.control}
 
 
@@ -490,8 +452,7 @@ def _poly(c: float) -> np.ndarray:
 
 
 def _add_friction(ms: mujoco.MjSpec, joint: str, coulomb: float, slope: float) -> None:
-    """Coulomb friction as a saturated viscous law on ``joint``: a velocity actuator (gain
-    ``slope``, ctrl 0) limited to ±``coulomb``; MuJoCo integrates its slope implicitly."""
+    """Coulomb friction on ``joint``: a velocity actuator (gain ``slope``) limited to ±coulomb."""
     if coulomb <= 0.0:
         return
     a = ms.add_actuator(name=f"{joint}_friction", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
@@ -502,8 +463,7 @@ def _add_friction(ms: mujoco.MjSpec, joint: str, coulomb: float, slope: float) -
 
 
 def apply_variant(ms: mujoco.MjSpec, v: VariantSpec, robot: RobotSpec, is_scene: bool) -> None:
-    """Edit an MJCF spec (robot's or scene's) as :class:`VariantSpec` says; the tool point's
-    shift at q_nom moves its site, bit and handle (tool frame) and the stage (world)."""
+    """Edit an MJCF spec (robot's or scene's) as :class:`VariantSpec` says."""
     if v.timestep_s:
         ms.option.timestep = v.timestep_s
     if v.contact_timeconst_s and v.contact_timeconst_s < 2.0 * ms.option.timestep:
@@ -526,13 +486,9 @@ def apply_variant(ms: mujoco.MjSpec, v: VariantSpec, robot: RobotSpec, is_scene:
         shift_w = data.site_xpos[target.id] - data.site_xpos[tcp.id]
         body = model.site_bodyid[tcp.id]
         shift_b = data.xmat[body].reshape(3, 3).T @ shift_w
-        ms.site(robot.tcp_site).pos = np.array(ms.site(robot.tcp_site).pos) + shift_b
-        for name in (C.GEOM_BIT, C.GEOM_BIT_TIP):
-            g = ms.geom(name)
-            if g is not None:
-                g.pos = np.array(g.pos) + shift_b
-        h = ms.body(C.BODY_HANDLE)
-        h.pos = np.array(h.pos) + shift_b
+        bit = [g for g in (ms.geom(C.GEOM_BIT), ms.geom(C.GEOM_BIT_TIP)) if g is not None]
+        for e in [ms.site(robot.tcp_site), ms.body(C.BODY_HANDLE), *bit]:
+            e.pos = np.array(e.pos) + shift_b
         if is_scene:
             stage = ms.body(C.BODY_STAGE_BASE)
             stage.pos = np.array(stage.pos) + shift_w
@@ -554,21 +510,12 @@ def apply_variant(ms: mujoco.MjSpec, v: VariantSpec, robot: RobotSpec, is_scene:
                 proxy = ms.body(model.body(mount).name).add_body(
                     name=f"{name}_mass", pos=R_w_mount.T @ (data.xipos[b] - p_w_mount), quat=quat,
                 )  # fmt: skip
-                proxy.explicitinertial = True
+                proxy.explicitinertial, proxy.mass = True, float(model.body_mass[b])
                 proxy.ipos, proxy.iquat = np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
-                proxy.mass = float(model.body_mass[b])
                 proxy.inertia = np.array(model.body_inertia[b])
             body = ms.body(name)
-            body.explicitinertial = True
-            body.mass = 0.0
-            body.inertia = np.zeros(3)
+            body.explicitinertial, body.mass, body.inertia = True, 0.0, np.zeros(3)
     if v.contact_timeconst_s:
         for g in ms.geoms:
             if g.name == C.GEOM_BIT_TIP or g.name.startswith("hole_"):
                 g.solref = [v.contact_timeconst_s, 1.0]
-
-
-def _models_path(name: str) -> Path:
-
-    p = Path(name)
-    return p if p.is_absolute() else models_dir() / p

@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -102,21 +103,12 @@ def headless_viewer(
     window: tuple[int, int] = SNAPSHOT_WINDOW, log_path: Path | None = None
 ) -> Iterator:
     """A headless Rerun viewer (own process group, SIGTERM then SIGKILL at the end) on a free
-    loopback port; yields a connected ``ViewerClient``. SnapshotError: it exited or did not answer
-    within :data:`START_TIMEOUT_S` (no Vulkan adapter: ``apt-get install mesa-vulkan-drivers``)."""
+    loopback port; yields a connected ``ViewerClient``. SnapshotError: it exited (no Vulkan
+    adapter) or did not answer within :data:`START_TIMEOUT_S`."""
     port = _free_port()
     log = open(log_path or os.devnull, "wb")  # closed below
-    cmd = [
-        _rerun_binary(),
-        "--headless",
-        "--bind",
-        "127.0.0.1",
-        "--port",
-        str(port),
-        "--window-size",
-        f"{window[0]}x{window[1]}",
-        "--hide-welcome-screen",
-    ]
+    cmd = [_rerun_binary(), "--headless", "--bind", "127.0.0.1", "--port", str(port)]
+    cmd += ["--window-size", f"{window[0]}x{window[1]}", "--hide-welcome-screen"]
     env = {**os.environ, "RERUN_ANALYTICS": "0"}
     proc = subprocess.Popen(
         cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True, env=env
@@ -190,9 +182,9 @@ def render_snapshots(
     *,
     window: tuple[int, int] = SNAPSHOT_WINDOW,
 ) -> list[Path]:
-    """Screenshots of ``rrd`` at ``times_s`` [s of sim_time]: the PNG paths in that order,
-    ``out_dir/<snapshot_name(t)>`` and ``viewer.log``, made beside the new ``out_dir`` and renamed
-    to it once complete. InputError: bad file, moment or ``out_dir``; SnapshotError: the viewer."""
+    """PNGs of ``rrd`` at ``times_s`` [s of sim_time], ``out_dir/<snapshot_name(t)>`` in that order,
+    in the new ``out_dir`` (with ``viewer.log``; renamed to it once complete). InputError: bad file,
+    moment or ``out_dir``; SnapshotError: the viewer."""
     rrd = Path(rrd).resolve()
     out_dir = check_new_folder(out_dir)
     times = check_times(times_s, recording_span(rrd))
@@ -223,8 +215,6 @@ def render_snapshots(
                 ) from exc
         tmp.rename(out_dir)
     except BaseException:
-        for f in tmp.iterdir():
-            f.unlink()
-        tmp.rmdir()
+        shutil.rmtree(tmp)
         raise
     return [out_dir / snapshot_name(t) for t in times]
