@@ -36,8 +36,7 @@ def least_damping(lam: np.ndarray, dt_s: float = 1e-3, f_min_hz: float = 0.5) ->
 
 def joint_control_table(gains: np.ndarray, residuals: list[tuple[float, float]],
                         how: str = "") -> str:  # fmt: skip
-    """The ``[joint_control]`` TOML table of calibrated gains (9, n); ``how``: the search's
-    command line options."""
+    """The ``[joint_control]`` TOML table of gains (9, n); ``how``: the search's options."""
     names = JOINT_CONTROL_GAINS
     rows = ["[joint_control]"]
     worst = ", ".join(f"j{i + 1} {db:.3f} dB / {deg:.2f} deg" for i, (db, deg) in
@@ -66,9 +65,7 @@ _FEED_FORWARD = (
 
 def coupled_responses(arm, gains: np.ndarray, K: np.ndarray, G0: np.ndarray, f_hz: np.ndarray,
                       joints) -> tuple[dict[int, np.ndarray], float]:  # fmt: skip
-    """Each joint's reported response to its own command on the whole arm's small-signal
-    sampled model (:mod:`cobot_drill.analysis.arm_model`, the multibody links coupled), and the
-    closed loop's spectral radius."""
+    """Each joint's reported response to its command on the coupled sampled arm; ρ(S)."""
     arm = dataclasses.replace(arm, ctrl=elastic_small_signal(gains, K, G0))
     S, U, _, _ = _tick_maps(arm, Corner(0.0, 0.0), 0.0, 0.0, arm.substeps)
     lam = np.linalg.eigvals(S)
@@ -91,15 +88,11 @@ def _coupled_setup(robot):
 
 def coupled_deviation(robot, gains: np.ndarray, targets: dict,
                       nfreq: int = 40) -> list[tuple[float, float]]:  # fmt: skip
-    """Per joint (in ``targets``' order) the worst |ΔdB|, |Δdeg| of the coupled sampled model's
-    reported response from its target over the band."""
+    """Per joint the worst |ΔdB|, |Δdeg| of the coupled model's response from its target."""
     arm, K, G0 = _coupled_setup(robot)
     f = np.geomspace(*F_BAND_HZ, nfreq)
     H, _ = coupled_responses(arm, gains, K, G0, f, sorted(targets))
-    out = []
-    for j in sorted(targets):
-        out.append(max_deviation(H[j] / targets[j].freqresp(f)))
-    return out
+    return [max_deviation(H[j] / targets[j].freqresp(f)) for j in sorted(targets)]
 
 
 #: Loads the calibrated arm must stay stable with (hand mass at the tool [kg], stiffness at the
@@ -108,9 +101,7 @@ ROBUST_CASES = ((0.0, 0.0), (5.0, 0.0), (0.0, 50000.0), (5.0, 50000.0), (2.0, 17
 
 
 def as_gains(p: np.ndarray, K: np.ndarray) -> np.ndarray:
-    """Feedback gains (5, n) from the torque-feedback form's (K_P, K_D, K_T, K_S, K_I) > 0
-    (docs/jpc.md): k_q = −K K_T, k_qd = −K K_S, k_th = K_P − k_q, k_thd = K_D − k_qd,
-    k_i = −K_I."""
+    """Feedback gains (5, n) of the torque-feedback form (K_P, K_D, K_T, K_S, K_I) (docs/jpc.md)."""
     KP, KD, KT, KS, KI = p
     kq, kqd = -K * KT, -K * KS
     return np.array([kq, kqd, KP - kq, KD - kqd, -KI])
@@ -123,15 +114,13 @@ def torque_feedback_form(fb: np.ndarray, K: np.ndarray) -> np.ndarray:
 
 
 def link_stiffness(gains: np.ndarray, K: np.ndarray) -> np.ndarray:
-    """Each joint's proportional stiffness against a torque at its link, the integral action
-    aside [N·m/rad] (n,): K K_P / (K (1 + K_T) + K_P) (docs/jpc.md)."""
+    """Each link's stiffness against a torque at it, K K_P / (K (1 + K_T) + K_P) [N·m/rad]."""
     KP, _, KT, _, _ = torque_feedback_form(gains[:5], K)
     return K * KP / (K * (1.0 + KT) + KP)
 
 
 def held_link_stiffness(robot, targets: dict) -> np.ndarray:
-    """M_ii ω_i² [N·m/rad] (n,): the stiffness that holds link i (the others held) at its
-    T_i's natural frequency ω_i (the T_i read as the controller-held elastic joint's mode)."""
+    """M_ii ω_i² [N·m/rad] (n,): link i held at its T_i's natural frequency ω_i."""
     arm = arm_model(robot)
     return np.diag(arm.M) * np.array([targets[j].a0 for j in sorted(targets)])
 
@@ -142,10 +131,7 @@ STIFFNESS_FLOOR = 1.0
 
 @dataclasses.dataclass(frozen=True)
 class Constraints:
-    """What a calibration must keep: each link held at least ``stiffness_floor`` times
-    :func:`held_link_stiffness`, every oscillatory mode of :data:`ROBUST_CASES` damped at least
-    ``zeta_min``, the command's first ``n_ff`` derivatives fed forward (2: velocity and
-    acceleration; 3 adds the jerk)."""
+    """Floors of a calibration: link stiffness, damping of :data:`ROBUST_CASES`, feed-forward."""
 
     stiffness_floor: float = STIFFNESS_FLOOR
     zeta_min: float = ZETA_MIN
@@ -167,9 +153,7 @@ def _encode(gains: np.ndarray, K: np.ndarray) -> np.ndarray:
 
 
 def _problem(robot, targets: dict, weights: dict, nfreq: int, cons: Constraints):
-    """The calibration's ``full`` (search vector → gains (9, n), the feed-forward by least
-    squares) and ``residuals`` (search vector → the fit's scaled deviations per joint, and the
-    constraints' relative violations × 100)."""
+    """The calibration's ``full`` (vector → gains, the feed-forward by LS) and ``residuals``."""
     arm, K, G0 = _coupled_setup(robot)
     n = robot.n_joints
     k_floor = cons.stiffness_floor * held_link_stiffness(robot, targets)
@@ -195,12 +179,8 @@ def _problem(robot, targets: dict, weights: dict, nfreq: int, cons: Constraints)
             w = 1.0 / np.abs(R[j])
             A = np.array([cols[m][j] - base[j] for m in range(n_ff)]).T * w[:, None]
             y = (R[j] - base[j]) * w
-            g[5 : 5 + n_ff, j - 1] = (
-                np.linalg.lstsq(
-                    np.vstack([A.real, A.imag]) * sc, np.concatenate([y.real, y.imag]), rcond=None
-                )[0]
-                * sc
-            )
+            lhs, rhs = np.vstack([A.real, A.imag]) * sc, np.concatenate([y.real, y.imag])
+            g[5 : 5 + n_ff, j - 1] = np.linalg.lstsq(lhs, rhs, rcond=None)[0] * sc
         return g
 
     def residuals(p):
@@ -226,9 +206,7 @@ def calibrate_robust(robot, gains: np.ndarray, targets: dict, weights: dict,
                      nfreq: int = 30, max_nfev: int = 30, log=None, n_ff: int = 2,
                      stiffness_floor: float = STIFFNESS_FLOOR,
                      zeta_min: float = ZETA_MIN) -> np.ndarray:  # fmt: skip
-    """The gains (9, n) refined by local least squares to the targets, stable (ζ ≥ ``zeta_min``)
-    under :data:`ROBUST_CASES`, links held ≥ ``stiffness_floor`` × T_i's stiffness, feed-forward
-    of the first ``n_ff`` derivatives (docs/jpc.md, "Calibration")."""
+    """The gains refined by local least squares to the targets within the constraints."""
     K = np.array(robot.joint_physics.stiffness)
     full, residuals = _problem(robot, targets, weights, nfreq,
                                Constraints(stiffness_floor, zeta_min, n_ff))  # fmt: skip
@@ -247,8 +225,7 @@ def calibrate_robust(robot, gains: np.ndarray, targets: dict, weights: dict,
 
 @dataclasses.dataclass(frozen=True)
 class GlobalResult:
-    """A global search's best gains (9, n), its worst scaled deviation over the weighted joints
-    (1: 0.5 dB / 3 deg), its worst constraint violation [%] and the evaluations it took."""
+    """A global search's gains (9, n), worst scaled deviation, violation [%], evaluations."""
 
     gains: np.ndarray
     worst: float
@@ -261,9 +238,7 @@ def calibrate_global(robot, gains: np.ndarray, targets: dict, weights: dict,
                      max_evaluations: int = 20000, seed: int = 0,
                      log_span: float = np.log(4.0), kt_span: float = 1.5,
                      ks_span: float = 3.0) -> GlobalResult:  # fmt: skip
-    """Differential evolution of ``joints``' log K_P, log K_D, log K_I (± ``log_span``), K_T
-    (± ``kt_span``), K_S (± ``ks_span`` × 10 ms) around ``gains``; objective: worst |ΔdB|/0.5,
-    |Δdeg|/3 plus the worst constraint violation [%] (docs/jpc.md, "Calibration")."""
+    """Differential evolution of ``joints``' torque-feedback gains near ``gains`` (docs/jpc.md)."""
     K = np.array(robot.joint_physics.stiffness)
     n = robot.n_joints
     _, residuals = _problem(robot, targets, weights, nfreq, cons)
@@ -297,10 +272,7 @@ def calibrate_global(robot, gains: np.ndarray, targets: dict, weights: dict,
 
 
 def passive_start(robot, targets: dict) -> np.ndarray:
-    """A stable start (9, n) in the torque-feedback form: the motor's inertia halved by the
-    torque feedback (K_T = 1), a small torque-derivative gain (K_S = 2 ms), the motor stiffness
-    K_P in series with the spring giving the link T_i's natural frequency on M_ii, K_D for T_i's
-    damping on M_ii + B/2, K_I = K_P · 1/s; no feed-forward."""
+    """A stable start (9, n) in the torque-feedback form, no feed-forward (docs/jpc.md)."""
     arm, K, _ = _coupled_setup(robot)
     M = np.diag(arm.M)
     B = np.array(robot.joint_physics.rotor_inertia)

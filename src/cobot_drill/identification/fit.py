@@ -25,8 +25,7 @@ def max_deviation(ratio: np.ndarray) -> tuple[float, float]:
 
 @dataclasses.dataclass(frozen=True)
 class Fit21:
-    """A fitted T(s) = (b1 s + b0)/(s² + a1 s + a0) [1/s, 1/s², 1/s, 1/s²]; ``fit_percent`` on
-    the complex response [%]; ``max_*_dev``: :func:`max_deviation` of Ĥ/H at the fitted points."""
+    """A fitted (b1 s + b0)/(s² + a1 s + a0); ``fit_percent`` [%], ``max_*_dev`` of Ĥ/H."""
 
     b1: float
     b0: float
@@ -54,15 +53,14 @@ class Fit21:
 
     def bandwidth_hz(self, f_max_hz: float = 500.0) -> float:
         """The lowest frequency [Hz] where |T| is 3 dB below |T(0)| (NaN: not below f_max_hz)."""
-        g0 = abs(self.b0 / self.a0)
+        half = abs(self.b0 / self.a0) / np.sqrt(2.0)
         f = np.geomspace(1e-3, f_max_hz, 2000)
-        below = np.nonzero(np.abs(self.freqresp(f)) < g0 / np.sqrt(2.0))[0]
+        below = np.nonzero(np.abs(self.freqresp(f)) < half)[0]
         if below.size == 0:
             return float("nan")
         k = int(below[0])
         if k == 0:
             return float(f[0])
-        half = g0 / np.sqrt(2.0)
         return float(scipy.optimize.brentq(
             lambda x: abs(self.freqresp(np.array([x]))[0]) - half, f[k - 1], f[k]))  # fmt: skip
 
@@ -95,10 +93,7 @@ def fit_tf21(
     sk_iterations: int = 5,
     sigma_floor: float = 1e-4,
 ) -> Fit21:
-    """Fit a 2/1 transfer function to measured points (Levy, then Sanathanan–Koerner);
-    ``sigma`` each H's absolute uncertainty (None: equal weights), ``sigma_floor`` the relative
-    one below which points weigh no more (a noise-free simulation gives σ ≈ 1e-15). FitError:
-    fewer than 3 points, non-finite data, unknown residual, or no stable fit."""
+    """Levy then Sanathanan–Koerner 2/1 fit; ``sigma``: |ΔH| (None: equal), floored relative."""
     f = np.asarray(f_hz, dtype=float)
     H = np.asarray(H, dtype=complex)
     if f.shape != H.shape or f.ndim != 1 or f.size < 3:
@@ -121,8 +116,7 @@ def fit_tf21(
     if not (p[2] > 0 and p[3] > 0):  # unstable linear start: fall back to a neutral guess
         wn = 2 * np.pi * np.median(f)
         p = np.array([0.0, wn * wn, 2 * 0.7 * wn, wn * wn])
-    x0 = p.copy()
-    scale = np.maximum(np.abs(x0), 1e-6 * np.abs(x0).max())
+    scale = np.maximum(np.abs(p), 1e-6 * np.abs(p).max())
 
     def resid(z: np.ndarray) -> np.ndarray:
         Hh = tf21_response(z * scale, f)
@@ -134,17 +128,11 @@ def fit_tf21(
         return np.concatenate([r.real, r.imag])
 
     lo = np.array([-np.inf, -np.inf, 0.0, 0.0])
-    z0 = x0 / scale
+    z0 = p / scale
     z0[2:] = np.maximum(z0[2:], 1e-9)
+    tol = {"xtol": 1e-14, "ftol": 1e-14, "gtol": 1e-14}
     sol = scipy.optimize.least_squares(
-        resid,
-        z0,
-        bounds=(lo, np.inf),
-        x_scale=1.0,
-        xtol=1e-14,
-        ftol=1e-14,
-        gtol=1e-14,
-        max_nfev=2000,
+        resid, z0, bounds=(lo, np.inf), x_scale=1.0, max_nfev=2000, **tol
     )
     pf = sol.x * scale
     if not (np.all(np.isfinite(pf)) and pf[2] > 0 and pf[3] > 0):
@@ -152,13 +140,5 @@ def fit_tf21(
     Hh = tf21_response(pf, f)
     fit_percent = 100.0 * (1.0 - np.linalg.norm(H - Hh) / np.linalg.norm(H - H.mean()))
     max_db_dev, max_deg_dev = max_deviation(Hh / H)
-    return Fit21(
-        b1=float(pf[0]),
-        b0=float(pf[1]),
-        a1=float(pf[2]),
-        a0=float(pf[3]),
-        fit_percent=float(fit_percent),
-        max_db_dev=max_db_dev,
-        max_deg_dev=max_deg_dev,
-        n_points=int(f.size),
-    )
+    b1, b0, a1, a0 = (float(v) for v in pf)
+    return Fit21(b1, b0, a1, a0, float(fit_percent), max_db_dev, max_deg_dev, int(f.size))

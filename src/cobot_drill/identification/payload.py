@@ -16,7 +16,7 @@ from cobot_drill.control.joint_dynamics import paper_joint_tfs
 from cobot_drill.control.jpc import DT, JointPositionController, load_joint_dynamics
 from cobot_drill.identification.fit import Fit21, fit_tf21, max_deviation
 from cobot_drill.identification.plant import arm_model
-from cobot_drill.identification.report import identify
+from cobot_drill.identification.report import bode, bode_labels, identify
 from cobot_drill.identification.sweep import SweepConfig, SweepRig
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import build_robot, load_named_robot
@@ -39,10 +39,7 @@ CHECK_TOL_DB, CHECK_TOL_DEG = 0.5, 3.0
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class JointCase:
-    """One joint in one case: the 2/1 fit of the reported response and its points' largest
-    deviation from the paper's T_i [dB, deg] (NaN: no paper T_i); ``*_link``: elastic joints'
-    link (None / NaN otherwise); ``freqs_hz``, ``H``: the unflagged points (None: not kept).
-    """
+    """One joint in one case: the fits (reported, link) and deviations from the paper's T_i."""
 
     joint: int
     fit: Fit21
@@ -67,8 +64,7 @@ def payload_study(
     config: SweepConfig | None = None,
     spec=None,
 ) -> dict[str, list[JointCase]]:
-    """label -> a :class:`JointCase` per joint: T_i at θ_nom for every (label, payload) case
-    (docs/identification.md); ``spec``: a definition changed in code (overrides ``robot``)."""
+    """label -> a :class:`JointCase` per joint, T_i at θ_nom per case; ``spec`` for ``robot``."""
     r = load_named_robot(robot) if spec is None else build_robot(spec)
     dyn = load_joint_dynamics(r.joint_dynamics, r.n_joints)
     config = config or SweepConfig()
@@ -94,24 +90,20 @@ def payload_study(
 
 
 def fit_deviation(fit: Fit21, joint: int, f_hz: np.ndarray = CHECK_BAND_HZ) -> tuple[float, float]:
-    """The fit's largest deviation from the paper's T_``joint`` over ``f_hz`` [dB, deg]
-    (NaN: the paper has no T_i for this joint)."""
+    """The fit's largest deviation from the paper's T_``joint`` [dB, deg] (NaN: none)."""
     return _deviation(np.asarray(f_hz, dtype=float), fit.freqresp(f_hz),
                       paper_joint_tfs().get(joint))  # fmt: skip
 
 
 def case_check(row: JointCase) -> tuple[float, float, bool]:
-    """The issue's check of one case's joint (the reported position, as FRI reports it): the
-    larger of the fit's deviation from the paper's T_i over 0.01-20 Hz and the measured points'
-    [dB, deg], and whether both are within 0.5 dB and 3 deg."""
+    """The issue's check of a case's joint: worst fit/points deviation [dB, deg], within 0.5/3."""
     fdb, fdeg = fit_deviation(row.fit, row.joint)
     db, deg = max(fdb, row.max_db), max(fdeg, row.max_deg)
     return db, deg, bool(db <= CHECK_TOL_DB and deg <= CHECK_TOL_DEG)
 
 
 def plot_payload_study(study: dict[str, list[JointCase]], path) -> None:
-    """Bode plot of each case's measured points (markers) and fit (dashed), reported, beside
-    the paper's T_i, one column per joint."""
+    """Bode plot of each case's points and fit beside the paper's T_i, a column per joint."""
     paper = paper_joint_tfs()
     joints = [r.joint for r in next(iter(study.values()))]
     f = CHECK_BAND_HZ
@@ -120,23 +112,14 @@ def plot_payload_study(study: dict[str, list[JointCase]], path) -> None:
     for col, j in enumerate(joints):
         am, ap = axes[0, col], axes[1, col]
         if j in paper:
-            Hp = paper[j].freqresp(f)
-            am.semilogx(f, 20 * np.log10(np.abs(Hp)), "k-", lw=2.5, alpha=0.4, label="paper")
-            ap.semilogx(f, np.degrees(np.angle(Hp)), "k-", lw=2.5, alpha=0.4)
+            bode(am, ap, f, paper[j].freqresp(f), "k-", "paper", False, lw=2.5, alpha=0.4)
         for i, (label, rows) in enumerate(study.items()):
             row = next(r for r in rows if r.joint == j)
-            H = row.fit.freqresp(f)
-            am.semilogx(f, 20 * np.log10(np.abs(H)), f"C{i}--", lw=1.2, label=label)
-            ap.semilogx(f, np.degrees(np.angle(H)), f"C{i}--", lw=1.2)
+            bode(am, ap, f, row.fit.freqresp(f), f"C{i}--", label, False, lw=1.2)
             if row.H is not None:
-                am.semilogx(row.freqs_hz, 20 * np.log10(np.abs(row.H)), f"C{i}o", ms=3)
-                ap.semilogx(row.freqs_hz, np.degrees(np.angle(row.H)), f"C{i}o", ms=3)
+                bode(am, ap, row.freqs_hz, row.H, f"C{i}o", unwrap=False, ms=3)
         am.set_title(f"T{j} (reported)", fontsize=9)
-        am.set_ylabel("magnitude [dB]")
-        ap.set_ylabel("phase [deg]")
-        ap.set_xlabel("frequency [Hz]")
-        for ax in (am, ap):
-            ax.grid(True, which="both", alpha=0.3)
+        bode_labels(am, ap)
         am.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -182,18 +165,14 @@ def study_to_dict(study: dict[str, list[JointCase]]) -> dict:
 def model_tip_stiffness(
     robot: RobotModel, f_hz: Sequence[float] = STIFFNESS_FREQS_HZ, q: np.ndarray | None = None
 ) -> np.ndarray:
-    """The JPC-held arm's stiffness F/X at the tip along the axis [N/m] (complex, one per
-    frequency), from the small-signal model of the simulated arm."""
+    """The JPC-held arm's tip stiffness F/X along the axis [N/m] (complex) of the model."""
     return 1.0 / tip_compliance(arm_model(robot, q=q), np.asarray(f_hz, dtype=float))
 
 
 def simulated_tip_stiffness(
     robot: RobotModel, f_hz: float, force_N: float = 5.0, periods: int = 4, settle_s: float = 1.5
 ) -> complex:
-    """The tip's stiffness F/X along the axis at ``f_hz`` [N/m] (complex; 0 Hz: static),
-    measured in the simulation: the JPC holds θ_nom, a force ``force_N``·sin(2πft) along the
-    axis acts at the tip (``xfrc_applied``), the displacement's DFT over whole periods after
-    ``settle_s`` (static: a constant force, the settled deflection)."""
+    """The tip's stiffness F/X along the axis at ``f_hz`` [N/m] measured in simulation."""
     dyn = load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
     sim = ArmSimulator(robot, JointPositionController(robot, dyn))
     q = np.asarray(robot.q_nom, dtype=float)
@@ -209,23 +188,22 @@ def simulated_tip_stiffness(
     p0 = sim.site_pos(site)[a]
     if f_hz == 0.0:  # raised-cosine ramp over 1 s (no vibration), then held
         n_ramp, n = round(1.0 / DT), round((1.0 + max(settle_s, 1.0)) / DT)
-        F = np.zeros(3)
-        for k in range(n):
-            F[a] = force_N * 0.5 * (1.0 - np.cos(np.pi * min(k / n_ramp, 1.0)))
-            sim.apply_force_at_site(site, F)
-            sim.tick(q)
-        return complex(force_N / (sim.site_pos(site)[a] - p0))
-    per = round(1.0 / (f_hz * DT))
-    f = 1.0 / (per * DT)
-    n_settle = per * int(np.ceil(settle_s * f))
-    n = n_settle + periods * per
+        force = [force_N * 0.5 * (1.0 - np.cos(np.pi * min(k / n_ramp, 1.0))) for k in range(n)]
+    else:
+        per = round(1.0 / (f_hz * DT))
+        f = 1.0 / (per * DT)
+        n_settle = per * int(np.ceil(settle_s * f))
+        n = n_settle + periods * per
+        force = [force_N * np.sin(2 * np.pi * f * k * DT) for k in range(n)]
     x = np.empty(n)
     F = np.zeros(3)
     for k in range(n):
-        F[a] = force_N * np.sin(2 * np.pi * f * k * DT)
+        F[a] = force[k]
         sim.apply_force_at_site(site, F)
         sim.tick(q)
         x[k] = sim.site_pos(site)[a] - p0
+    if f_hz == 0.0:
+        return complex(force_N / x[-1])
     t = np.arange(n_settle, n) * DT
     e = np.exp(-2j * np.pi * f * t)
     # The force of tick k is held over [t_k, t_k + dt] (its centre t_k + dt/2); the
@@ -238,8 +216,7 @@ def simulated_tip_stiffness(
 def tip_stiffness_table(
     robots: Sequence[str] = ("iiwa7", "iiwa7_physical"), f_hz: Sequence[float] = STIFFNESS_FREQS_HZ
 ) -> dict:
-    """|F/X| at the tip along the axis [N/m] per robot and frequency: the model's and the
-    simulation's (docs/identification.md)."""
+    """|F/X| at the tip along the axis [N/m] per robot and frequency: model and simulation."""
     out = {}
     for name in robots:
         r = load_named_robot(name)

@@ -29,8 +29,7 @@ from cobot_drill.model.robots import load_named_robot, robot_names
 def jacobian_k(
     robot: RobotModel, q: np.ndarray | None = None, site: str | None = None
 ) -> np.ndarray:
-    """The k_i at ``q`` (default the nominal configuration) and ``site`` (default the robot's
-    reference site, the iiwa's ``paper_ref``) along the robot's drilling axis (n values)."""
+    """The n k_i at ``q`` (default θ_nom) and ``site`` (default ``ref_site``) along the axis."""
     q = robot.q_nom if q is None else q
     site = robot.ref_site if site is None else site
     return Kinematics(robot).jacobian_coefficients(q, site=site, axis=robot.drilling_axis)
@@ -58,9 +57,7 @@ def unmodelled_k(k_all: np.ndarray, joints: set[int] | dict) -> float:
 def configured_plant(
     robot: RobotModel, dynamics: JointDynamics, q: np.ndarray | None = None, site: str | None = None
 ) -> Plant:
-    """The G the configured JPC is built to give: Σ k_i T_i of the reference dynamics, over the
-    joints that move ``site`` along the axis (:meth:`Kinematics.moving_joints`), at ``q``
-    (default the nominal configuration). No simulation: ``identify.py`` measures G."""
+    """Σ k_i T_i of the configured dynamics over the joints that move ``site`` along the axis."""
     q = robot.q_nom if q is None else q
     site = robot.ref_site if site is None else site
     k_all = jacobian_k(robot, q, site)
@@ -83,15 +80,13 @@ def _tool_bodies(m: mujoco.MjModel) -> list[int]:
 
 
 def tool_mass_beyond_sensor(robot: RobotModel) -> float:
-    """Mass [kg] of :func:`_tool_bodies`: MuJoCo's force sensor reads the force on them minus
-    their inertia."""
+    """Mass [kg] of :func:`_tool_bodies` (the force sensor reads their inertia)."""
     m = robot.mj_model
     return sum(float(m.body_mass[b]) for b in _tool_bodies(m))
 
 
 def arm_mobility(robot: RobotModel, q: np.ndarray, site: str) -> np.ndarray:
-    """J M⁻¹ Jᵀ, translational, at ``site`` [1/kg]: the inverse of the arm-and-tool's Cartesian
-    inertia (rigid joints)."""
+    """J M⁻¹ Jᵀ, translational, at ``site`` [1/kg] (rigid joints)."""
     J = Kinematics(robot).jacobian(q, site)[:3]
     M = pin.crba(robot.pin_model, robot.pin_model.createData(), q)
     M = np.triu(M) + np.triu(M, 1).T
@@ -101,9 +96,7 @@ def arm_mobility(robot: RobotModel, q: np.ndarray, site: str) -> np.ndarray:
 def arm_compliance(
     robot: RobotModel, dynamics: JointDynamics, q: np.ndarray | None = None, site: str | None = None
 ) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """(num, den) of the JPC-held arm's compliance C(s) = X/F [m/N] along the axis at ``site``:
-    c/(s² + Kd s + Kp), c = (J M⁻¹ Jᵀ)_aa (rigid ideal joints), else the multibody model's
-    reduced to two modes and a constant (docs/identification.md)."""
+    """(num, den) of the JPC-held arm's compliance X/F [m/N] along the axis at ``site``."""
     q = robot.q_nom if q is None else np.asarray(q, dtype=float)
     site = robot.tcp_site if site is None else site
     if robot.joint_physics is not None and not robot.joint_physics.ideal:
@@ -116,8 +109,7 @@ def arm_compliance(
 
 @dataclasses.dataclass(frozen=True)
 class SimPlantOptions:
-    """Which assumptions of the paper the analysis drops to describe the robot as simulated
-    (docs/identification.md); each True keeps that part of the robot as simulated."""
+    """Which assumptions of the paper to drop; each True keeps that part as simulated."""
 
     point: str = "control"  # where G is taken: the tool point (the iiwa's bit tip) or "paper"
     tool_mass: bool = True  # the tool's mass beyond the F_int sensor in the force path
@@ -147,22 +139,25 @@ PAPER_ASSUMPTIONS = SimPlantOptions(
 
 
 def board_face_mass(robot: RobotModel) -> float:
-    """Mass [kg] of the board's cutting face the bit touches (the scene's first hole face; all
-    are alike): it moves with the tip while in contact."""
+    """Mass [kg] of the board's cutting face the bit touches (moves with the tip)."""
     m = robot.mj_model
     return float(m.body_mass[m.body(C.hole_face_body(0)).id])
 
 
-def operating_point(robot: RobotModel, offset_m: float, q0: np.ndarray | None = None) -> np.ndarray:
-    """The configuration with the tip ``offset_m`` beyond its position at ``q0`` (default the
-    nominal configuration) along the axis (orientation held), by IK from ``q0``."""
+def operating_point(
+    robot: RobotModel, offset_m: float, q0: np.ndarray | None = None, direction=None
+) -> np.ndarray:
+    """θ [rad] with the tip ``offset_m`` [m] along ``direction`` (default the axis) from ``q0``."""
     q0 = np.asarray(robot.q_nom if q0 is None else q0, dtype=float)
     if offset_m == 0.0:
         return q0.copy()
     kin = Kinematics(robot)
     p, R = kin.fk(q0, robot.tcp_site)
-    p = p.copy()
-    p[robot.drilling_axis] += offset_m
+    if direction is None:
+        p = p.copy()
+        p[robot.drilling_axis] += offset_m
+    else:
+        p = p + offset_m * np.asarray(direction, dtype=float)
     return kin.ik(p, R, q0, robot.tcp_site)
 
 
@@ -170,8 +165,7 @@ _CONTACT: dict[tuple[str, float], float] = {}
 
 
 def _contact_stiffness(robot: RobotModel, k_e: float) -> float:
-    """The bit-board contact's own stiffness [N/m], measured once per robot definition file (why:
-    docs/identification.md, "G and the robot as simulated")."""
+    """The bit-board contact's own stiffness [N/m], measured once per robot definition."""
     key = (robot.name, float(k_e))
     if key not in _CONTACT:
         base = load_named_robot(robot.name) if robot.name in robot_names() else robot
@@ -189,10 +183,7 @@ def sim_loop(
     k_h_max: float = 401.0,
     q0: np.ndarray | None = None,
 ) -> LoopModel:
-    """The loop model of ``robot`` as simulated at the pose ``q0`` [rad] (default θ_nom; the JPC
-    reset there), the assumptions of ``options`` dropped (default all; :data:`PAPER_ASSUMPTIONS`:
-    the paper's analysis); ``k_e`` [N/m] the board's for the contact's measurement, the hand
-    min(``k_h_max``, k_eq) [N/m]."""
+    """The loop model of ``robot`` as simulated at ``q0``, the assumptions of ``options`` off."""
     o = options or SimPlantOptions()
     controller = controller or load_controller_spec()
     dynamics = dynamics or load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
@@ -229,13 +220,11 @@ def episode_loop_at(
     controller: ControllerSpec | None = None,
     dynamics: JointDynamics | None = None,
     label: str = "",
+    delay_samples: int = 0,
 ) -> LoopModel:
-    """The loop of ``robot`` as the contact episodes run it at pose ``q0`` (default θ_nom): the hand
-    k_h = min(k_h_max, k_eq), the board k_eq − k_h (if any) with the bit pressed
-    ``preload_N``/k_eq into it (:func:`cobot_drill.validation.boundary.episode_loop_model`)."""
-    k_h = min(k_h_max, k_eq)
-    k_e = k_eq - k_h
-    opts = SimPlantOptions(contact=k_e > 0, board_mass=k_e > 0,
+    """The loop of ``robot`` as the contact episodes run it at ``q0`` (default θ_nom)."""
+    k_e = k_eq - min(k_h_max, k_eq)
+    opts = SimPlantOptions(contact=k_e > 0, board_mass=k_e > 0, delay_samples=delay_samples,
                            operating_point_m=preload_N / k_eq if k_e > 0 else 0.0)  # fmt: skip
     return sim_loop(robot, opts, controller, dynamics, k_e=k_e if k_e > 0 else 16599.0,
                     label=label, k_h_max=k_h_max, q0=q0)  # fmt: skip
@@ -252,8 +241,7 @@ def simulation_steps(
     k_eq: float = 17000.0,
     controller: ControllerSpec | None = None,
 ) -> list[LoopModel]:
-    """The steps from the paper's analysis to the robot as simulated, one assumption at a time
-    (the report's step-by-step table, labelled below)."""
+    """The steps from the paper's analysis to the robot as simulated, one at a time."""
     controller = controller or load_controller_spec()
     o = PAPER_ASSUMPTIONS
     steps: list[tuple[str, SimPlantOptions]] = [
@@ -289,9 +277,7 @@ def arm_model(
     q_ctrl: np.ndarray | None = None,
     feed_force_N: float = 0.0,
 ) -> ArmModel:
-    """The :class:`~cobot_drill.analysis.arm_model.ArmModel` of ``robot`` at ``q`` (default θ_nom),
-    tip at ``site`` (default the tool point), read from the simulation (docs/identification.md);
-    the JPC linearised at ``q_ctrl`` (default θ_nom); ``feed_force_N``: :func:`load_stiffness`'s."""
+    """The :class:`ArmModel` of ``robot`` at ``q`` from the simulation (docs/identification.md)."""
     dynamics = dynamics or load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
     q = robot.q_nom if q is None else np.asarray(q, dtype=float)
     site = robot.tcp_site if site is None else site
@@ -321,9 +307,7 @@ def arm_model(
 
 
 def sensed_rows(robot: RobotModel, q: np.ndarray, data: mujoco.MjData | None = None) -> np.ndarray:
-    """Σ m_b J_b over the tool's bodies beyond the F_int sensor (hand excluded), per base axis
-    (3, n) [kg·m, kg] at ``q``: the inertia the sensor reads (``ArmModel.sensed`` is one row);
-    ``data`` is left placed at ``q``."""
+    """Σ m_b J_b (3, n) over the tool's bodies beyond the F_int sensor at ``q``."""
     m = robot.mj_model
     d = mujoco.MjData(m) if data is None else data
     robot.place(d, q)
@@ -341,9 +325,7 @@ def sensed_rows(robot: RobotModel, q: np.ndarray, data: mujoco.MjData | None = N
 def load_stiffness(
     robot: RobotModel, q: np.ndarray, feed_force_N: float, eps_rad: float = 1e-6
 ) -> np.ndarray:
-    """The feed force's stiffness −∂Q/∂q [N·m/rad] (n, n) at ``q``, Q = J_handᵀ f − J_bitᵀ f with
-    f = ``feed_force_N`` along the axis at the hand's centre of mass and the bit tip sphere's
-    centre (docs/identification.md; central differences of ``eps_rad``)."""
+    """The feed force's stiffness −∂Q/∂q [N·m/rad] (n, n) at ``q`` (docs/identification.md)."""
     n = robot.n_joints
     if feed_force_N == 0.0:
         return np.zeros((n, n))
@@ -375,9 +357,7 @@ def load_stiffness(
 def joint_terms(
     robot: RobotModel, q: np.ndarray, data: mujoco.MjData, feed_force_N: float = 0.0
 ) -> JointTerms:
-    """The joints' physics of ``robot`` at ``q`` as the simulation has them, with the feed
-    force's stiffness (:func:`load_stiffness`) on elastic joints
-    (:class:`~cobot_drill.analysis.arm_model.JointTerms`; docs/identification.md)."""
+    """The joints' :class:`JointTerms` at ``q`` as simulated, with the feed force's stiffness."""
     m = robot.mj_model
     G0 = np.asarray(pin.computeGeneralizedGravityDerivatives(
         robot.pin_model, robot.pin_model.createData(), np.asarray(q, dtype=float)))  # fmt: skip

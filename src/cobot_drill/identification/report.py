@@ -53,8 +53,7 @@ COMPARE_BAND_HZ = np.geomspace(0.01, 20.0, 200)
 
 
 def joint_origin(robot: RobotModel, dynamics: JointDynamics, joint: int) -> str:
-    """Where the measured T_``joint`` comes from: the physics of an elastic arm (measured), or
-    the ideal arm's JPC prefilter (the paper's T_i, or a stated stand-in assumption)."""
+    """Where the measured T_``joint`` comes from: the elastic arm's physics, or the prefilter."""
     tf = dynamics.tf(joint)
     if robot.elastic:
         target = "the paper's" if tf.source == "paper" else f"the {tf.source}"
@@ -75,8 +74,7 @@ def stand_in_of(joint: int) -> tuple[int, JointTF] | None:
 
 
 def joint_summary(ident: Identification, joint: int) -> dict[str, Any]:
-    """Per joint: origin, the fit's bandwidth [Hz], and its largest deviation over 0.01–20 Hz
-    from the paper's T_j or (joints the paper did not identify) its MIMO stand-in [dB, deg]."""
+    """Per joint: origin, bandwidth [Hz], deviation from the paper's T_j or its stand-in."""
     fit = ident.fits[joint]
     out: dict[str, Any] = {"origin": ident.origins.get(joint, ""),
                            "bandwidth_hz": fit.bandwidth_hz()}  # fmt: skip
@@ -112,9 +110,7 @@ def identify(
     keep_series: bool = False,
     rig: SweepRig | None = None,
 ) -> Identification:
-    """Measure the simulated arm, fit each joint's T_i (unflagged points), build G at ``site``
-    (default: the robot's reference site); IdentificationError for bad settings or too few points.
-    """
+    """Measure, fit each joint's T_i and build G at ``site``; IdentificationError if unable."""
     q0 = robot.check_configuration(q0)
     sweep = run_sweep(
         config,
@@ -180,8 +176,7 @@ def to_json(ident: Identification) -> dict:
 
 
 def _reference(ident: Identification, j: int) -> tuple[tuple[float, ...], str] | None:
-    """The curve to compare joint ``j`` with: the configured T_j (labelled "paper" when it is the
-    paper's, as T2, T4, T6 of the iiwa's default file)."""
+    """The configured T_j to compare joint ``j`` with, labelled "paper" if it is the paper's."""
     if ident.target is None:
         return None
     tf = ident.target.tf(j)
@@ -190,8 +185,7 @@ def _reference(ident: Identification, j: int) -> tuple[tuple[float, ...], str] |
 
 
 def comparison_table(ident: Identification, target: JointDynamics | None = None) -> str:
-    """Fitted T_i beside the configured reference dynamics (``target``, default the one the
-    identification ran with; for the iiwa's default file T2, T4, T6 are the paper's)."""
+    """Fitted T_i beside the configured reference dynamics (``target``, default the run's)."""
     if target is not None:
         ident = dataclasses.replace(ident, target=target)
     rows = [
@@ -221,45 +215,52 @@ def comparison_table(ident: Identification, target: JointDynamics | None = None)
     return "\n".join(rows)
 
 
+def bode(ax_m, ax_p, f, H, fmt: str = "-", label=None, unwrap: bool = True, **kw) -> None:
+    """20 log10 |H| [dB] on ``ax_m`` and ∠H [deg] on ``ax_p`` against ``f``, log-scaled."""
+    ax_m.semilogx(f, 20 * np.log10(np.abs(H)), fmt, label=label, **kw)
+    ax_p.semilogx(f, np.degrees(np.unwrap(np.angle(H)) if unwrap else np.angle(H)), fmt, **kw)
+
+
+def bode_labels(ax_m, ax_p, unit: str = "Hz") -> None:
+    """Axis labels and grids of a Bode pair."""
+    ax_m.set_ylabel("magnitude [dB]")
+    ax_p.set_ylabel("phase [deg]")
+    ax_p.set_xlabel(f"frequency [{unit}]")
+    for ax in (ax_m, ax_p):
+        ax.grid(True, which="both", alpha=0.3)
+
+
 def _bode_joint(ax_m, ax_p, frf: JointFRF, fit: Fit21, j: int, ref) -> None:
     f = np.geomspace(frf.freqs_hz.min(), frf.freqs_hz.max(), 400)
-    Hf = fit.freqresp(f)
     ok = ~frf.flagged
     ax_m.semilogx(frf.freqs_hz[ok], frf.mag_db[ok], "o", ms=4, label="measured (simulation)")
     ax_p.semilogx(frf.freqs_hz[ok], frf.phase_deg[ok], "o", ms=4)
     if (~ok).any():
         ax_m.semilogx(frf.freqs_hz[~ok], frf.mag_db[~ok], "rx", label="flagged (not fitted)")
         ax_p.semilogx(frf.freqs_hz[~ok], frf.phase_deg[~ok], "rx")
-    ax_m.semilogx(f, 20 * np.log10(np.abs(Hf)), "-", label="fit")
-    ax_p.semilogx(f, np.degrees(np.unwrap(np.angle(Hf))), "-")
+    bode(ax_m, ax_p, f, fit.freqresp(f), label="fit")
     if ref is not None:
-        Hp = tf21_response(np.array(ref[0]), f)
-        ax_m.semilogx(f, 20 * np.log10(np.abs(Hp)), "k--", lw=1, label=ref[1])
-        ax_p.semilogx(f, np.degrees(np.unwrap(np.angle(Hp))), "k--", lw=1)
+        bode(ax_m, ax_p, f, tf21_response(np.array(ref[0]), f), "k--", ref[1], lw=1)
     ax_m.set_title(f"joint {j}: T{j}(s) = θ{j}/θ{j}_ref")
-    ax_m.set_ylabel("magnitude [dB]")
-    ax_p.set_ylabel("phase [deg]")
-    ax_p.set_xlabel("frequency [Hz]")
-    ax_m.grid(True, which="both", alpha=0.3)
-    ax_p.grid(True, which="both", alpha=0.3)
+    bode_labels(ax_m, ax_p)
     ax_m.legend(fontsize=7)
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
 
 
 def write_figures(ident: Identification, out_dir: Path) -> list[Path]:
     """Bode plots of data vs fit per joint, and root locus + Bode of G with the phase margin."""
-    paths = []
     joints = list(ident.fits)
     fig, axes = plt.subplots(2, len(joints), figsize=(4.5 * len(joints), 6), squeeze=False)
     for c, j in enumerate(joints):
-        _bode_joint(
-            axes[0, c], axes[1, c], ident.sweep.frf[j], ident.fits[j], j, _reference(ident, j)
-        )
-    fig.tight_layout()
-    p = out_dir / "bode_joints.png"
-    fig.savefig(p, dpi=120)
-    plt.close(fig)
-    paths.append(p)
-
+        frf, fit = ident.sweep.frf[j], ident.fits[j]
+        _bode_joint(axes[0, c], axes[1, c], frf, fit, j, _reference(ident, j))
+    paths = [_save(fig, out_dir / "bode_joints.png")]
     G = ident.G
     if G is None:
         return paths
@@ -281,16 +282,10 @@ def write_figures(ident: Identification, out_dir: Path) -> list[Path]:
     ax_rl.set_title("root locus of G(s)")
     ax_rl.legend(fontsize=7)
     w = np.geomspace(2 * np.pi * 0.01, 2 * np.pi * 100, 600)
-    Gw = G.response(w)
-    mg = G.margins()
-    ax_m.semilogx(w, 20 * np.log10(np.abs(Gw)))
+    bode(ax_m, ax_p, w, G.response(w))
     ax_m.axhline(0, color="grey", lw=0.8)
-    ax_m.set_xlabel("frequency [rad/s]")
-    ax_m.set_ylabel("magnitude [dB]")
-    ax_m.set_title("Bode magnitude of G(s)")
-    ph = np.degrees(np.unwrap(np.angle(Gw)))
-    ax_p.semilogx(w, ph)
     ax_p.axhline(-180, color="grey", lw=0.8)
+    mg = G.margins()
     if np.isfinite(mg.gain_crossover_hz):
         wc = 2 * np.pi * mg.gain_crossover_hz
         phc = np.degrees(np.angle(G.response(wc)))
@@ -304,24 +299,17 @@ def write_figures(ident: Identification, out_dir: Path) -> list[Path]:
             ha="right",  # below-left of the crossover: the curve runs above it there
         )
         ax_p.vlines(wc, -180, phc, colors="tab:blue", linestyles=":")
-    ax_p.set_xlabel("frequency [rad/s]")
-    ax_p.set_ylabel("phase [deg]")
+    ax_m.set_title("Bode magnitude of G(s)")
     ax_p.set_title("Bode phase of G(s)")
-    for ax in (ax_m, ax_p):
-        ax.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
-    p = out_dir / "G_rootlocus_bode.png"
-    fig.savefig(p, dpi=120)
-    plt.close(fig)
-    paths.append(p)
-    return paths
+    bode_labels(ax_m, ax_p, "rad/s")
+    ax_m.set_xlabel("frequency [rad/s]")
+    return [*paths, _save(fig, out_dir / "G_rootlocus_bode.png")]
 
 
 def write_outputs(
     ident: Identification, out_dir: Path, configuration: Mapping[str, Any] | None = None
 ) -> list[Path]:
-    """Create ``out_dir`` and write ``identification.json`` (with ``configuration`` and the
-    provenance, :func:`cobot_drill.run.provenance.with_provenance`) and the figures into it."""
+    """Create ``out_dir`` and write ``identification.json`` (provenance) and the figures."""
     out_dir.mkdir(parents=True, exist_ok=True)
     p = out_dir / "identification.json"
     doc = to_jsonable(with_provenance(to_json(ident), configuration))

@@ -34,8 +34,7 @@ TOOL_EXTRA_KG = (-1.0, 0.0, 1.0, 2.0, 3.0)
 
 
 def episode_loop(spec: RobotSpec, k_eq: float = 17000.0):
-    """The loop model of a robot definition as the contact episodes run it
-    (:func:`~cobot_drill.identification.plant.episode_loop_at` at θ_nom)."""
+    """The loop model of a robot definition as the contact episodes run it, at θ_nom."""
     return episode_loop_at(build_robot(spec), k_eq=k_eq, label=spec.name)
 
 
@@ -60,14 +59,11 @@ def _physics(spec: RobotSpec, **changes) -> RobotSpec:
 
 
 def stiffness_variant(spec: RobotSpec, scale: float) -> RobotSpec:
-    """``spec`` with every joint's stiffness scaled by ``scale``, the damping by √scale (the
-    transmission's damping ratio kept)."""
+    """``spec`` with the joints' stiffness scaled by ``scale``, the damping by √scale."""
     p = spec.physics
-    return _physics(
-        spec,
-        stiffness_N_m_per_rad=np.array(p.stiffness_N_m_per_rad) * scale,
-        damping_N_m_s_per_rad=np.array(p.damping_N_m_s_per_rad) * math.sqrt(scale),
-    )
+    k = np.array(p.stiffness_N_m_per_rad) * scale
+    d = np.array(p.damping_N_m_s_per_rad) * math.sqrt(scale)
+    return _physics(spec, stiffness_N_m_per_rad=k, damping_N_m_s_per_rad=d)
 
 
 def damping_variant(spec: RobotSpec, scale: float) -> RobotSpec:
@@ -86,9 +82,9 @@ def assumption_variants(spec: RobotSpec) -> list[tuple[str, RobotSpec]]:
     """One assumption changed at a time, from the physical definition ``spec``."""
     p = spec.physics
     d = np.array(p.damping_N_m_s_per_rad)
-    out = [("sourced values", spec), ("ideal joints (today's default)",
-                                       dataclasses.replace(spec, physics=None))]  # fmt: skip
-    out += [
+    return [
+        ("sourced values", spec),
+        ("ideal joints (today's default)", dataclasses.replace(spec, physics=None)),
         ("no friction", _physics(spec, friction=False)),
         ("Coulomb x3", _physics(spec, coulomb_N_m=np.array(p.coulomb_N_m) * 3.0)),
         ("armature x0.3", _physics(spec, armature_kg_m2=np.array(p.armature_kg_m2) * 0.3)),
@@ -97,14 +93,11 @@ def assumption_variants(spec: RobotSpec) -> list[tuple[str, RobotSpec]]:
         ("joint damping x0.5", _physics(spec, damping_N_m_s_per_rad=d * 0.5)),
         ("joint damping x3", _physics(spec, damping_N_m_s_per_rad=d * 3.0)),
     ]
-    return out
 
 
 @dataclasses.dataclass(frozen=True)
 class Sensitivity:
-    """The study's numbers, rows of b_min [N·s/m] per (m, corner) key of :func:`b_min_row`:
-    ``stiffness``, ``damping`` (scale, J2's value, row); ``tool``, ``tool_ideal`` (extra kg, tool
-    mass beyond the sensor [kg], row); ``assumptions``, ``servo`` (stiff or damped) (label, row)."""
+    """The study's rows of b_min [N·s/m] per :func:`study_key` (docs/identification.md)."""
 
     robot: str
     stiffness: tuple
@@ -137,27 +130,23 @@ def run_sensitivity(
     assumptions: bool = True,
     damping_scales: Sequence[float] = DAMPING_SCALES,
 ) -> Sensitivity:
-    """The study (docs/identification.md) for the physical definition ``robot``: ``scales`` and
-    ``damping_scales`` of the sourced values, ``tool_extra_kg`` [kg] added to the drill, and with
-    ``assumptions`` one assumption changed at a time and the damped motor loop."""
+    """The study (docs/identification.md) for the physical definition ``robot``."""
     spec = load_robot_spec(robot)
     if spec.physics is None:
         raise ValueError(f"robot {robot!r} has no [joint_physics] to vary")
-    k2 = spec.physics.stiffness_N_m_per_rad[1]
-    stiff = tuple((float(s), float(k2 * s), b_min_row(stiffness_variant(spec, s))) for s in scales)
-    d2 = spec.physics.damping_N_m_s_per_rad[1]
-    damp = tuple((float(s), float(d2 * s), b_min_row(damping_variant(spec, s)))
-                 for s in damping_scales)  # fmt: skip
-    tool_base = 2.15
-    tool = tuple((float(e), tool_base + e, b_min_row(tool_variant(spec, e))) for e in tool_extra_kg)
-    ideal = dataclasses.replace(spec, physics=None)
-    tool_ideal = tuple((float(e), tool_base + e, b_min_row(tool_variant(ideal, e)))
-                       for e in tool_extra_kg)  # fmt: skip
-    variants = assumption_variants(spec)
-    if not assumptions:
-        variants = variants[:2]
-    rows = tuple((lab, b_min_row(s)) for lab, s in variants)
-    return Sensitivity(robot, stiff, tool, tool_ideal, rows, (), damp)
+    k2, d2 = spec.physics.stiffness_N_m_per_rad[1], spec.physics.damping_N_m_s_per_rad[1]
+    ideal, tool_base = dataclasses.replace(spec, physics=None), 2.15
+
+    def rows(values, variant, base, value):  # (v, its value, the row) per value v
+        return tuple((float(v), value(v), b_min_row(variant(base, v))) for v in values)
+
+    stiff = rows(scales, stiffness_variant, spec, lambda s: float(k2 * s))
+    damp = rows(damping_scales, damping_variant, spec, lambda s: float(d2 * s))
+    tool = rows(tool_extra_kg, tool_variant, spec, lambda e: tool_base + e)
+    tool_ideal = rows(tool_extra_kg, tool_variant, ideal, lambda e: tool_base + e)
+    variants = assumption_variants(spec)[: None if assumptions else 2]
+    changes = tuple((lab, b_min_row(s)) for lab, s in variants)
+    return Sensitivity(robot, stiff, tool, tool_ideal, changes, (), damp)
 
 
 def sensitivity_rows(sens: Sensitivity) -> tuple[tuple[str, ...], tuple[tuple[str, ...], ...]]:
@@ -186,9 +175,7 @@ def sensitivity_table(sens: Sensitivity) -> str:
 
 
 def plot_sensitivity(sens: Sensitivity, path: Path) -> None:
-    """b_min against the joint stiffness (left), the joint damping (middle) and the tool's mass
-    beyond the sensor (right), one line per (m, corner); the tool panel with ideal joints
-    dashed."""
+    """b_min against joint stiffness, joint damping and tool mass, a line per (m, corner)."""
     fig, (ax1, ax3, ax2) = plt.subplots(1, 3, figsize=(15, 4.2))
     keys = [(m, c) for m in MASSES_KG for c in CORNERS]
     for i, (m, c) in enumerate(keys):
@@ -217,8 +204,7 @@ def plot_sensitivity(sens: Sensitivity, path: Path) -> None:
 
 
 def write_sensitivity(sens: Sensitivity, folder: Path) -> None:
-    """Write the study's ``sensitivity.json``, ``sensitivity.png`` and ``sensitivity.md`` (the
-    table) into ``folder`` (created if missing)."""
+    """Write ``sensitivity.json``, ``.png`` and ``.md`` into ``folder`` (created if missing)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "sensitivity.json").write_text(json.dumps(sens.to_dict(), indent=1))

@@ -47,11 +47,8 @@ class IdentificationError(InputError):
 
 @dataclasses.dataclass(frozen=True)
 class SweepConfig:
-    """Settings of a sine-sweep identification (each one's role: docs/identification.md):
-    ``amplitude_deg`` the reference's peak; ``periods``, ``multisine_periods`` measured per run
-    (their spread is the error), the ``settle_*`` ones discarded before; ``ramp_periods`` a stepped
-    sine's fade-in (None: 2 on elastic joints, else 0); ``torque_fraction`` of the headroom
-    (limit minus gravity at q0) a stepped sine may use (0: never lowered); ``workers`` 0: all."""
+    """Settings of a sine sweep (roles: docs/identification.md); ``ramp_periods`` None: 2 on
+    elastic joints, else 0; ``torque_fraction`` 0: never lowered; ``workers`` 0: all."""
 
     joints: tuple[int, ...] = param([2, 4, 6], lo=1, hi=C.N_ARM)
     amplitude_deg: float = param(0.5, **SWEEP_AMPLITUDE.meta)
@@ -72,37 +69,26 @@ class SweepConfig:
     def __post_init__(self) -> None:
         try:
             check_sweep_joints(self.joints, C.N_ARM)
-        except InputError as exc:
-            raise IdentificationError(str(exc)) from None
-        for name in ("fmin", "fmax"):
-            f = getattr(self, name)
-            if not SWEEP_FREQUENCY.within(f):
-                raise IdentificationError(
-                    f"{name} = {f!r} Hz is outside {SWEEP_FREQUENCY.bounds} (1 kHz sampling)"
-                )
-        try:
+            for name in ("fmin", "fmax"):
+                f = getattr(self, name)
+                if not SWEEP_FREQUENCY.within(f):
+                    raise InputError(
+                        f"{name} = {f!r} Hz is outside {SWEEP_FREQUENCY.bounds} (1 kHz sampling)"
+                    )
             check_sweep_band(self.fmin, self.fmax)
+            if not SWEEP_AMPLITUDE.within(self.amplitude_deg):
+                raise InputError(
+                    f"amplitude_deg = {self.amplitude_deg!r} must be a positive number of degrees "
+                    f"within {SWEEP_AMPLITUDE.bounds}"
+                )
+            if min(self.periods, self.multisine_periods) < SWEEP_PERIODS.lo:
+                raise InputError(
+                    f"need periods ≥ {SWEEP_PERIODS.lo}, got {self.periods}, "
+                    f"{self.multisine_periods} (multisine)"
+                )
+            check_params(self)
         except InputError as exc:
             raise IdentificationError(str(exc)) from None
-        if not SWEEP_AMPLITUDE.within(self.amplitude_deg):
-            raise IdentificationError(
-                f"amplitude_deg = {self.amplitude_deg!r} must be a positive number of degrees "
-                f"within {SWEEP_AMPLITUDE.bounds}"
-            )
-        if not SWEEP_FREQUENCIES.within(self.nfreq):
-            raise IdentificationError(f"nfreq = {self.nfreq} must be {SWEEP_FREQUENCIES.bounds}")
-        if (
-            self.periods < SWEEP_PERIODS.lo
-            or self.multisine_periods < SWEEP_PERIODS.lo
-            or self.settle_periods < 1
-            or self.settle_time_constants < 5.0
-        ):
-            raise IdentificationError(
-                f"need periods ≥ {SWEEP_PERIODS.lo}, settle_periods ≥ 1 and settle_time_constants "
-                f"≥ 5, got "
-                f"{self.periods}, {self.settle_periods}, {self.settle_time_constants}"
-            )
-        check_params(self)
 
     @property
     def amplitude_rad(self) -> float:
@@ -111,10 +97,7 @@ class SweepConfig:
 
 @dataclasses.dataclass(frozen=True)
 class SweepRig:
-    """What the sweep runs on beyond a named robot: a definition changed in code (``spec``;
-    None: the file), a payload the controller does not know (the hand at the handle, its weight
-    held; ``tool_extra_kg`` at the drill, not compensated) and whether the bit meets the board.
-    """
+    """A changed definition (``spec``), a payload the controller does not know, the contact."""
 
     spec: RobotSpec | None = None
     hand_kg: float = param(0.0, lo=0.0, hi=20.0, unit="kg")
@@ -131,9 +114,8 @@ class SweepRig:
 
 @dataclasses.dataclass(frozen=True)
 class Experiment:
-    """One simulation run: ``joint`` excited at lines n·f0 (f0 = 1000/period_samples Hz; stepped
-    sine: one line) with ``amps``, ``phases`` [rad]; ``settle_samples`` whole periods discarded
-    after a ``ramp_samples`` fade-in; ``retries`` at half the amplitude on torque saturation."""
+    """One run: ``joint`` excited at lines n·f0 (f0 = 1000/period_samples Hz) with ``amps``,
+    ``phases`` [rad]; ``settle_samples`` discarded after a ``ramp_samples`` fade-in."""
 
     joint: int
     period_samples: int
@@ -170,16 +152,13 @@ class Experiment:
         t_ramp = self.ramp_samples / RATE_HZ
         x = np.sin(np.outer(t - t_ramp, w) + np.asarray(self.phases)) @ np.asarray(self.amps)
         if self.ramp_samples:
-            env = 0.5 * (1.0 - np.cos(np.pi * np.clip(t / t_ramp, 0.0, 1.0)))
-            x *= env
+            x *= 0.5 * (1.0 - np.cos(np.pi * np.clip(t / t_ramp, 0.0, 1.0)))
         return x
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class ExperimentResult:
-    """Measured lines of one :class:`Experiment`: ``H`` θ_i/θ_i^ref, ``H_std`` std over periods
-    / √P; ``u``, ``y`` reference and response deviation at 1 kHz [rad] (``keep_series``, else
-    None); ``H_link`` the elastic joints' link; ``amplitude_rad`` (lower after a saturated run)."""
+    """Measured lines of one :class:`Experiment` (series kept with ``keep_series``)."""
 
     joint: int
     freqs_hz: np.ndarray
@@ -197,9 +176,7 @@ class ExperimentResult:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class JointFRF:
-    """Measured frequency response θ_i/θ_i^ref of one joint (all its experiments, sorted);
-    ``flagged``: not to be fitted (saturated or distorted); ``H_link``: elastic joints' links.
-    """
+    """Measured θ_i/θ_i^ref of one joint, sorted; ``flagged``: saturated or distorted."""
 
     joint: int
     freqs_hz: np.ndarray
@@ -221,12 +198,9 @@ class JointFRF:
     def flag_reasons(self, distortion_limit: float) -> list[str | None]:
         out: list[str | None] = []
         for s, d in zip(self.saturated, self.distortion, strict=True):
-            why = []
-            if s:
-                why.append("torque saturation")
-            if d > distortion_limit:
-                why.append(f"harmonic distortion {100 * d:.1f} %")
-            out.append(", ".join(why) if why else None)
+            why = ["torque saturation"] if s else []
+            why += [f"harmonic distortion {100 * d:.1f} %"] if d > distortion_limit else []
+            out.append(", ".join(why) or None)
         return out
 
 
@@ -268,9 +242,8 @@ def _slowest_time_constant(
 
 @dataclasses.dataclass(frozen=True)
 class TorqueBudget:
-    """What the motors can spend on an excitation at q0, per joint (n,): ``inertia`` M_ii
-    [kg·m²] (elastic: plus the rotor's), ``gravity``, ``tau_max`` [N·m]; elastic joints only:
-    ``link_decay_s`` 2 M_ii / D (motors held), (B, K, D) ``elastic`` (3, n), ``mass_matrix``."""
+    """What the motors can spend at q0 (n,): ``inertia`` M_ii [kg·m²] (+ rotor), ``gravity``,
+    ``tau_max`` [N·m]; elastic: ``link_decay_s`` 2 M_ii / D, (B, K, D) ``elastic``, full M."""
 
     inertia: np.ndarray
     gravity: np.ndarray
@@ -280,8 +253,7 @@ class TorqueBudget:
     mass_matrix: np.ndarray | None = None
 
     def impedance(self, joint: int, f_hz: float) -> np.ndarray:
-        """|τ_k/θ_i| [N·m/rad] (n,) of every motor k, joint i moving at ``f_hz``, the others held:
-        M_ii ω² rigid; elastic |B s² δ_ki + Z_ki(s)|, Z = S − S (M s² + S)⁻¹ S, S = D s + K."""
+        """|τ_k/θ_i| [N·m/rad] (n,) of every motor k, joint i at ``f_hz`` (docs)."""
         i = joint - 1
         w = 2 * np.pi * f_hz
         out = np.zeros(self.inertia.size)
@@ -298,9 +270,7 @@ class TorqueBudget:
 
 
 def torque_budget(robot: RobotModel, q0: np.ndarray, simulated: bool = False) -> TorqueBudget:
-    """The :class:`TorqueBudget` of ``robot`` at ``q0``: Pinocchio's CRBA and gravity (the
-    controller's model), or with ``simulated`` the simulation model's (a payload the
-    experimenter knows of: the hand, a heavier tool; the hand's weight is held)."""
+    """The :class:`TorqueBudget` of ``robot`` at ``q0``: Pinocchio's, or ``simulated``."""
     model = robot.pin_model
     data = model.createData()
     q0 = np.asarray(q0, dtype=float)
@@ -336,9 +306,7 @@ def torque_limited_amplitude(
     amplitude_rad: float, f_hz: float, joint: int, dynamics: JointDynamics,
     budget: TorqueBudget | None, fraction: float,
 ) -> float:  # fmt: skip
-    """The stepped sine's amplitude [rad] at ``f_hz``: ``amplitude_rad``, or less where a motor's
-    expected torque |τ_k/θ_i| A |T_i(j2πf)| (the configured T_i) exceeds ``fraction`` of its
-    headroom tau_max − |g(q0)| (docs/identification.md)."""
+    """The stepped sine's amplitude [rad] within ``fraction`` of the headroom."""
     if budget is None or fraction == 0:
         return amplitude_rad
     headroom = np.maximum(0.0, budget.tau_max - np.abs(budget.gravity))
@@ -357,8 +325,7 @@ def plan_experiments(
     q_upper,
     budget: TorqueBudget | None = None,
 ) -> list[Experiment]:
-    """The runs of a sweep (amplitudes within ``budget``: :func:`torque_limited_amplitude`);
-    IdentificationError, before anything runs, when one would leave the joint limits."""
+    """The runs of a sweep; IdentificationError if one would leave the joint limits."""
     A = config.amplitude_rad
     for j in config.joints:
         i = j - 1
@@ -377,6 +344,10 @@ def plan_experiments(
     exps: list[Experiment] = []
     for j in config.joints:
         tau = _slowest_time_constant(dynamics, j, budget)
+
+        def settle(f: float, tau=tau) -> int:  # periods: ≥ settle_periods, ≥ n time constants
+            return max(config.settle_periods, int(np.ceil(config.settle_time_constants * tau * f)))
+
         if low.size:
             N0 = round(RATE_HZ / config.fmin)
             f0 = RATE_HZ / N0
@@ -385,39 +356,24 @@ def plan_experiments(
             phases = -np.pi * k * (k + 1) / len(lines) + np.pi / 2  # Schroeder (cosine → sine)
             t = np.arange(N0) / RATE_HZ
             unit = Experiment(j, N0, tuple(lines), (1.0,) * len(lines), tuple(phases), 0, 1, "")
-            peak = np.max(np.abs(unit.excitation(t)))
-            n_settle = N0 * max(
-                config.settle_periods, int(np.ceil(config.settle_time_constants * tau * f0))
-            )
+            amps = (A / np.max(np.abs(unit.excitation(t))),) * len(lines)
+            n_set, P = N0 * settle(f0), config.multisine_periods
             exps.append(
-                Experiment(
-                    j,
-                    N0,
-                    tuple(lines),
-                    (A / peak,) * len(lines),
-                    tuple(phases),
-                    n_settle,
-                    config.multisine_periods,
-                    "multisine",
-                    ramp_samples=N0 // 10,
-                )
+                Experiment(j, N0, unit.lines, amps, unit.phases, n_set, P, "multisine", N0 // 10)
             )
         for f in high:
             Np = max(3, round(RATE_HZ / f))
             fa = RATE_HZ / Np
-            n_per = max(
-                config.settle_periods, int(np.ceil(config.settle_time_constants * tau * fa))
-            )
             Af = torque_limited_amplitude(A, fa, j, dynamics, budget, config.torque_fraction)
-            exps.append(Experiment(j, Np, (1,), (Af,), (0.0,), n_per * Np, config.periods, "sine",
-                                   ramp_samples=ramp * Np,
-                                   retries=config.saturation_retries))  # fmt: skip
+            n_set, P, retries = settle(fa) * Np, config.periods, config.saturation_retries
+            exps.append(
+                Experiment(j, Np, (1,), (Af,), (0.0,), n_set, P, "sine", ramp * Np, retries)
+            )
     return exps
 
 
 def analyse(exp: Experiment, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, ...]:
-    """DFT over whole periods: (freqs, H, H_std, distortion) of the measured window's joint
-    deviation ``y`` and reference deviation ``u`` [rad] (periods·N samples)."""
+    """DFT over whole periods: (freqs, H, H_std, distortion) of ``y`` over ``u`` [rad]."""
     P, N = exp.periods, exp.period_samples
     Y = np.fft.rfft(y.reshape(P, N), axis=1)
     U = np.fft.rfft(u.reshape(P, N), axis=1)
@@ -443,8 +399,7 @@ _WORKER: dict = {}
 
 
 def _rig_robot(robot_name: str, rig: SweepRig | None) -> RobotModel:
-    """The robot of a rig: the named one or the rig's definition, on a private copy of its scene
-    with the payload (the controller's model, ``pin_model``, is unchanged)."""
+    """The robot of a rig on a private copy of its scene (the controller's model unchanged)."""
     robots = _WORKER.setdefault("robots", {})
     spec = None if rig is None else rig.spec
     key = (robot_name, spec)
@@ -470,8 +425,7 @@ def _rig_robot(robot_name: str, rig: SweepRig | None) -> RobotModel:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class SweepArm:
-    """Where an experiment runs: from rest at ``q0`` [rad] on ``robot_name`` (on ``rig``), its
-    JPC of ``dynamics`` in ``mode``."""
+    """Where an experiment runs: from rest at ``q0`` [rad], the JPC of ``dynamics``."""
 
     q0: np.ndarray
     dynamics: JointDynamics
@@ -491,9 +445,8 @@ def _worker_sim(arm: SweepArm):
 
 def simulate_experiment(
     exp: Experiment, arm: SweepArm
-) -> tuple[np.ndarray, np.ndarray, bool] | tuple[np.ndarray, np.ndarray, bool, np.ndarray]:
-    """``(du, y, saturated)``: one experiment on ``arm``, the excited joint's reference and
-    response deviation at 1 kHz [rad] and any torque saturation; elastic: also the link's."""
+) -> tuple[np.ndarray, np.ndarray, bool, np.ndarray | None]:
+    """(du, y, saturated, link deviation or None) of one experiment at 1 kHz [rad]."""
     sim = _worker_sim(arm)
     robot, i, q0, rig = sim.robot, exp.joint - 1, arm.q0, arm.rig
     sim.reset(q0)
@@ -513,15 +466,12 @@ def simulate_experiment(
     loop.run(exp.n_samples)
     y = rec.series("q_meas")[:, 0, i]
     sat = bool(np.any(rec.series("tau_abs") > sim.jpc.tau_max))
-    if robot.elastic:
-        links = rec.series("qpos")[:, 0, robot.arm_qpos_adr[i]]
-        return du, y - q0[i], sat, links - q0[i]
-    return du, y - q0[i], sat
+    links = rec.series("qpos")[:, 0, robot.arm_qpos_adr[i]] - q0[i] if robot.elastic else None
+    return du, y - q0[i], sat, links
 
 
 def run_experiment(exp: Experiment, arm: SweepArm, keep_series: bool = False) -> ExperimentResult:
-    """Simulate one experiment on ``arm`` and measure its lines (a saturated stepped sine again
-    at half the amplitude, up to ``exp.retries`` times)."""
+    """One experiment measured (a saturated sine again at half amplitude, ``retries``)."""
     t0 = time.perf_counter()
     out = simulate_experiment(exp, arm)
     for _ in range(exp.retries if exp.kind == "sine" else 0):
@@ -529,10 +479,10 @@ def run_experiment(exp: Experiment, arm: SweepArm, keep_series: bool = False) ->
             break
         exp = dataclasses.replace(exp, amps=tuple(0.5 * a for a in exp.amps))
         out = simulate_experiment(exp, arm)
-    du, y, saturated = out[:3]
+    du, y, saturated, links = out
     s = exp.measure_start
     freqs, H, H_std, dist = analyse(exp, y[s:], du[s:])
-    H_link = analyse(exp, out[3][s:], du[s:])[1] if len(out) > 3 else None
+    H_link = None if links is None else analyse(exp, links[s:], du[s:])[1]
     return ExperimentResult(
         joint=exp.joint,
         freqs_hz=freqs,
@@ -550,8 +500,7 @@ def run_experiment(exp: Experiment, arm: SweepArm, keep_series: bool = False) ->
 
 
 def run_experiment_task(task: tuple, threads: int) -> ExperimentResult:
-    """A runner task (:mod:`cobot_drill.run.backends`): one experiment, measured; with
-    ``keep_series`` its reference and response time series ride along (for a recording)."""
+    """A runner task (:mod:`cobot_drill.run.backends`): one experiment, measured."""
     return run_experiment(*task)
 
 
@@ -569,9 +518,7 @@ def run_sweep(
     keep_series: bool = False,
     rig: SweepRig | None = None,
 ) -> SweepResult:
-    """θ_i/θ_i^ref of every configured joint on the simulated arm, the runs on ``backend``
-    (default: ``config.workers`` processes, longest first); IdentificationError before any run.
-    """
+    """θ_i/θ_i^ref of every configured joint on ``backend``; IdentificationError before runs."""
     mode = ControlMode(mode).value
     q0 = np.asarray(q0, dtype=float)
     robot = _rig_robot(robot_name, None if rig is None else SweepRig(spec=rig.spec))
@@ -600,22 +547,17 @@ def run_sweep(
     frf = {}
     for j in config.joints:
         rs = results[j]
-        f = np.concatenate([r.freqs_hz for r in rs])
-        idx = np.argsort(f)
+        idx = np.argsort(np.concatenate([r.freqs_hz for r in rs]))
+
+        def cat(field: str, rs=rs, idx=idx) -> np.ndarray:
+            return np.concatenate([getattr(r, field) for r in rs])[idx]
+
         sat = np.concatenate([np.full(len(r.freqs_hz), r.saturated) for r in rs])[idx]
-        dist = np.concatenate([r.distortion for r in rs])[idx]
-        H_link = (np.concatenate([r.H_link for r in rs])[idx]
-                  if all(r.H_link is not None for r in rs) else None)  # fmt: skip
-        frf[j] = JointFRF(
-            joint=j,
-            freqs_hz=f[idx],
-            H=np.concatenate([r.H for r in rs])[idx],
-            H_std=np.concatenate([r.H_std for r in rs])[idx],
-            distortion=dist,
-            saturated=sat,
-            flagged=sat | (dist > config.distortion_limit),
-            H_link=H_link,
-        )
+        dist = cat("distortion")
+        H_link = cat("H_link") if all(r.H_link is not None for r in rs) else None
+        flagged = sat | (dist > config.distortion_limit)
+        f, H, H_std = cat("freqs_hz"), cat("H"), cat("H_std")
+        frf[j] = JointFRF(j, f, H, H_std, dist, sat, flagged, H_link)
     return SweepResult(
         config=config,
         q0=q0.copy(),

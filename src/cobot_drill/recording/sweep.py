@@ -44,7 +44,7 @@ class ExperimentSeries:
 def experiment_series(exp: Experiment, arm: SweepArm) -> ExperimentSeries:
     """Simulate one experiment exactly as the sweep does
     (:func:`~cobot_drill.identification.sweep.simulate_experiment`), keeping its time series."""
-    du, y, _ = simulate_experiment(exp, arm)
+    du, y, *_ = simulate_experiment(exp, arm)
     s = exp.measure_start
     _, H, _, _ = analyse(exp, y[s:], du[s:])
     return ExperimentSeries(exp, du, y, H)

@@ -3,9 +3,10 @@ episodes' σ(b) [1/s], by a bracketing secant search (Illinois; docs/report.md).
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 
 from cobot_drill.analysis.loop import Corner
 from cobot_drill.analysis.models import LoopModel
@@ -18,7 +19,7 @@ from cobot_drill.experiments.episodes import (
     EpisodeSpec,
     run_episodes,
 )
-from cobot_drill.identification.plant import SimPlantOptions, sim_loop
+from cobot_drill.identification.plant import episode_loop_at
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.run.backends import Backend
 
@@ -32,8 +33,7 @@ ABS_TOL_N_S_PER_M = 10.0
 
 @dataclasses.dataclass(frozen=True)
 class BoundaryPoint:
-    """The simulated boundary ``b_sim`` [N·s/m] (nan: no bracket, ± ``b_sim_halfwidth``) and the
-    model's ``b_analytic`` at one (m, corner); ``episodes``: (b, σ, verdict) in order."""
+    """Simulated ``b_sim`` ± ``b_sim_halfwidth`` (NaN: no bracket) beside ``b_analytic`` [N·s/m]."""
 
     m: float
     corner: Corner
@@ -71,49 +71,39 @@ class BoundaryPoint:
 
 
 def latency_samples(settings: EpisodeSettings) -> int:
-    """The episodes' command latency in whole controller samples (the nearest), as the analysis
-    models it: a delay anywhere in the single loop moves its poles alike."""
+    """The episodes' command latency in whole controller samples (the nearest)."""
     spec = settings.controller or load_controller_spec()
     return round(settings.faults.command.latency_ms * 1e-3 * spec.admittance_rate_hz)
 
 
 def episode_loop_model(
-    robot: RobotModel,
-    settings: EpisodeSettings,
-    k_eq: float,
-    k_h_max: float = 401.0,
-    label: str = "",
+    robot: RobotModel, settings: EpisodeSettings, k_eq: float, k_h_max: float = 401.0, label=""
 ) -> LoopModel:
-    """``robot``'s loop model as the episodes at ``k_eq`` run it: multibody, sampled, linearised
-    where the feed force holds the bit (no board: nominal pose), with the command latency."""
+    """``robot``'s loop model as the episodes at ``k_eq`` run it, with their command latency."""
+    st, delay = settings, latency_samples(settings)
+    return episode_loop_at(
+        robot, None, k_eq, st.preload_N, k_h_max, st.controller, None, label, delay
+    )
+
+
+def corner_episode(
+    corner: Corner, k_eq: float, m: float, b: float, k_h_max: float = 401.0, **kw
+) -> EpisodeSpec:
+    """The episode of (m, b) at a corner: m_h = m_eq, b_h = b_eq, k_h = min(k_h_max, k_eq)."""
     k_h = min(k_h_max, k_eq)
-    k_e = k_eq - k_h
-    offset = settings.preload_N / k_eq if k_e > 0 else 0.0
-    opts = SimPlantOptions(
-        contact=k_e > 0,
-        board_mass=k_e > 0,
-        operating_point_m=offset,
-        delay_samples=latency_samples(settings),
-    )
-    return sim_loop(
-        robot,
-        opts,
-        settings.controller,
-        k_e=k_e if k_e > 0 else 16599.0,
-        label=label,
-        k_h_max=k_h_max,
-    )
+    return EpisodeSpec(m=m, b=b, m_h=corner.m_eq, b_h=corner.b_eq, k_h=k_h, k_e=k_eq - k_h, **kw)
 
 
-def _sigma(r: EpisodeResult) -> float | None:
-    """σ for the search: the fitted one, UNFITTED_GROWTH for an unfitted growth, None if the
-    episode says nothing (failed, or undecided without a mode)."""
+def episode_sigma(r: EpisodeResult) -> float:
+    """σ [1/s] for a search: the fitted one, UNFITTED_GROWTH for an unfitted growth, else NaN."""
     if r.mode is not None:
         return r.sigma_per_s
-    side = r.verdict.stable_side
-    if side is False:
-        return UNFITTED_GROWTH
-    return None
+    return UNFITTED_GROWTH if r.verdict.stable_side is False else math.nan
+
+
+def verdict_counts(verdicts: Iterable[str]) -> dict[str, int]:
+    """How many of each verdict, in the verdicts' alphabetical order."""
+    return dict(sorted(collections.Counter(verdicts).items()))
 
 
 @dataclasses.dataclass
@@ -131,8 +121,7 @@ class _Search:
         if self.done:
             return None
         if self.lo is None:
-            base = self.hi[0] if self.hi is not None else self.b_analytic
-            return 0.9 * base if self.hi is not None else 0.95 * base
+            return 0.9 * self.hi[0] if self.hi is not None else 0.95 * self.b_analytic
         if self.hi is None:
             return 1.1 * self.lo[0]
         (b0, s0), (b1, s1) = self.lo, self.hi
@@ -142,14 +131,12 @@ class _Search:
         return b0 + s0 * (b1 - b0) / (s0 - s1)
 
     def take(self, b: float, r: EpisodeResult) -> None:
-        s = _sigma(r)
-        self.history.append((b, math.nan if s is None else s, r.verdict.value))
-        if s is None:
+        s = episode_sigma(r)
+        self.history.append((b, s, r.verdict.value))
+        if math.isnan(s):
             self.done = True  # nothing to say: stop (reported with the bracket so far)
             return
-        half = 0.0
-        if r.mode is not None:
-            half = 0.5 * (r.mode.sigma_ci[1] - r.mode.sigma_ci[0])
+        half = 0.0 if r.mode is None else 0.5 * (r.mode.sigma_ci[1] - r.mode.sigma_ci[0])
         if s > 0:  # replaces the unstable end; the stable end is kept
             if self.kept == "hi" and self.hi is not None:
                 self.hi = (self.hi[0], 0.5 * self.hi[1])  # Illinois: an end kept twice, σ halved
@@ -162,9 +149,8 @@ class _Search:
             self.done = True
 
     def result(self, k_eq: float) -> BoundaryPoint:
-        if self.lo is None or self.hi is None:
-            b, hw = math.nan, math.nan
-        else:
+        b, hw = math.nan, math.nan
+        if self.lo is not None and self.hi is not None:
             (b0, s0), (b1, s1) = self.lo, self.hi
             b = b0 + s0 * (b1 - b0) / (s0 - s1) if s0 != s1 else 0.5 * (b0 + b1)
             hw = 0.5 * abs(b1 - b0)
@@ -185,38 +171,29 @@ def simulated_boundary(
     progress: Callable[[str], None] | None = None,
     robot: str = DEFAULT_ROBOT,
 ) -> list[BoundaryPoint]:
-    """The simulated b_min(m) per corner beside ``model``'s; ConfigError: no mass or corner, bad
-    tolerance."""
+    """The simulated b_min(m) per corner beside ``model``'s; ConfigError: bad arguments."""
     if not masses or not corners:
         raise ConfigError("the boundary search needs at least one mass and one corner")
     if not 0 < tol_rel < 0.5:
         raise ConfigError(f"tol_rel = {tol_rel!r} must be in (0, 0.5)")
     settings = settings or EpisodeSettings()
-    k_h = min(k_h_max, k_eq)
     searches = []
     for c in corners:
         for m in masses:
             ba = model.lowest_stable_b(m, (c,), k_eq)
-            searches.append(_Search(float(m), c, math.nan if ba is None else ba))
+            ba = math.nan if ba is None else ba
+            searches.append(_Search(float(m), c, ba, done=not math.isfinite(ba)))
     # Round 0: both ends of the ±5 % bracket.
-    pending = []
-    for s in searches:
-        if math.isfinite(s.b_analytic):
-            pending += [(s, 0.95 * s.b_analytic), (s, 1.05 * s.b_analytic)]
-        else:
-            s.done = True
+    pending = [(s, f * s.b_analytic) for s in searches if not s.done for f in (0.95, 1.05)]
     for rnd in range(max_rounds):
         if not pending:
             break
-        specs = [
-            EpisodeSpec(m=s.m, b=b, m_h=s.corner.m_eq, b_h=s.corner.b_eq, k_h=k_h, k_e=k_eq - k_h)
-            for s, b in pending
-        ]
+        specs = [corner_episode(s.corner, k_eq, s.m, b, k_h_max) for s, b in pending]
         res = run_episodes(specs, settings, backend, chunk_size, robot=robot)
         for (s, b), r in zip(pending, res, strict=True):
             s.take(b, r)
-        open_ = sum(not s.done for s in searches)
         if progress is not None:
+            open_ = sum(not s.done for s in searches)
             progress(f"round {rnd + 1}: {len(specs)} episodes, {open_} boundaries still open")
         pending = [(s, b) for s in searches if (b := s.next_b(tol_rel)) is not None]
     return [s.result(k_eq) for s in searches]

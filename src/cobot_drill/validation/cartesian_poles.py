@@ -1,7 +1,5 @@
-"""Pole for pole in every Cartesian direction: the Cartesian contact episodes
-(:mod:`~cobot_drill.experiments.cartesian`) beside the MIMO analysis
-(:class:`~cobot_drill.analysis.mimo.MimoLoop`) along the same direction; goal |Δσ| ≤ 0.05 /s and
-|Δf| ≤ 2 % per point, the boundary within 2 % per group (docs/report.md, "Cartesian poles")."""
+"""Pole for pole along Cartesian directions: the Cartesian contact episodes beside the MIMO
+analysis; goal |Δσ| ≤ 0.05 /s, |Δf| ≤ 2 % per point, boundary within 2 % (docs/report.md)."""
 
 from __future__ import annotations
 
@@ -23,19 +21,18 @@ from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.spec import ControllerSpec, direction_of
 from cobot_drill.experiments.cartesian import BIT_TIP_GEOM, along, run_cartesian_episodes
 from cobot_drill.experiments.episodes import EpisodeSettings
-from cobot_drill.model.kinematics import Kinematics
+from cobot_drill.identification.plant import operating_point
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import load_named_robot
 from cobot_drill.run.backends import Backend
-from cobot_drill.run.outputs import to_jsonable, write_json
-from cobot_drill.run.provenance import with_provenance
 from cobot_drill.validation.poles import (
     PoleComparison,
     PolePoint,
+    by_group,
     compare_poles,
-    plot_sigma_curves,
     pole_points,
     summary,
+    write_poles,
 )
 
 #: The issue's goal for the boundaries: the episodes' within 2 % of the analysis'.
@@ -50,8 +47,7 @@ MimoFactory = Callable[[np.ndarray], MimoLoop]
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class DirectionLoop:
-    """A :class:`MimoLoop` with the controller ``spec``'s task frame and (m, b) on its
-    admittance-controlled axes: the one-axis loop models' methods."""
+    """A :class:`MimoLoop` with ``spec``'s task frame, (m, b) on its admittance axes."""
 
     loop: MimoLoop
     spec: ControllerSpec
@@ -70,25 +66,14 @@ class DirectionLoop:
         return self.loop.lowest_stable_b(self.admittance, m, corners, [k_eq])
 
 
-def operating_point(robot: RobotModel, u: np.ndarray, offset_m: float) -> np.ndarray:
-    """θ [rad] with the tip ``offset_m`` [m] along ``u`` from θ_nom's, its orientation held."""
-    kin = Kinematics(robot)
-    p, R = kin.fk(robot.q_nom, robot.tcp_site)
-    return kin.ik(p + offset_m * np.asarray(u, dtype=float), R, robot.q_nom, robot.tcp_site)
-
-
 def direction_loop(
     factory: MimoFactory, robot: RobotModel, settings: EpisodeSettings, name: str, k_eq: float,
     all_axes: bool = False,
 ) -> DirectionLoop:  # fmt: skip
-    """The analysis of the episodes along direction ``name`` (board normal u): ``factory``'s loop
-    linearised at the tip pressed ``preload_N / k_eq`` along u, the controller's task frame
-    (``all_axes``: every axis admittance-controlled), its multibody arm (``body``, or a physical
-    arm's plant) in the scene of :func:`~cobot_drill.experiments.cartesian.face_scene`
-    (:func:`face_contact_jacobian`)."""
+    """The analysis along ``name``: ``factory``'s loop with the tip pressed along u."""
     assert settings.controller is not None
     u = np.array(direction_of(name))
-    loop = factory(operating_point(robot, u, settings.preload_N / k_eq))
+    loop = factory(operating_point(robot, settings.preload_N / k_eq, direction=u))
     loop = dataclasses.replace(loop, env=dataclasses.replace(loop.env, normal=tuple(u)))
     b = loop.multibody
     if b is not None:  # the hand at the tip, the face at the tip sphere's front
@@ -101,9 +86,7 @@ def direction_loop(
 
 
 def face_contact_jacobian(robot: RobotModel, q: np.ndarray, u: Sequence[float]) -> np.ndarray:
-    """(3, n) [m/rad]: the linear Jacobian at ``q`` of the point where the face of the Cartesian
-    episodes touches the bit, the tip sphere's front along the unit ``u`` (the tool point only
-    along the bit's axis)."""
+    """(3, n) [m/rad]: the linear Jacobian at ``q`` of the tip sphere's front along unit ``u``."""
     m = robot.mj_model
     d = mujoco.MjData(m)
     robot.place(d, q)
@@ -116,8 +99,7 @@ def face_contact_jacobian(robot: RobotModel, q: np.ndarray, u: Sequence[float]) 
 
 
 def crossing(b: np.ndarray, sigma: np.ndarray) -> float:
-    """The b [N·s/m] where σ(b) [1/s] crosses 0 from above, linear between the two points that
-    bracket it (NaN: no bracket)."""
+    """The b [N·s/m] where σ(b) [1/s] first crosses 0 from above, linearly (NaN: no bracket)."""
     order = np.argsort(b)
     b, s = np.asarray(b, float)[order], np.asarray(sigma, float)[order]
     for i in range(len(b) - 1):
@@ -128,8 +110,7 @@ def crossing(b: np.ndarray, sigma: np.ndarray) -> float:
 
 @dataclasses.dataclass(frozen=True)
 class GroupBoundary:
-    """One group's boundary: the analysis' b_min (its middle point, to 0.1 N·s/m) and the
-    episodes' (σ_sim's zero crossing, :func:`crossing`) [N·s/m]."""
+    """One group's b_min [N·s/m]: the analysis' (the middle point) and σ_sim's :func:`crossing`."""
 
     group: str
     b_analysis: float
@@ -151,11 +132,8 @@ class GroupBoundary:
 
 def boundaries(comparisons: Sequence[PoleComparison]) -> list[GroupBoundary]:
     """Per group (three b around the analysis' b_min): the two boundaries."""
-    groups: dict[str, list[PoleComparison]] = {}
-    for c in comparisons:
-        groups.setdefault(c.point.group, []).append(c)
     out = []
-    for g, cs in groups.items():
+    for g, cs in by_group(comparisons).items():
         b = np.array([c.point.b for c in cs])
         mid = cs[len(cs) // 2].point.b if len(cs) % 2 else math.nan
         sigma = np.array([c.episode.sigma_per_s for c in cs])
@@ -186,8 +164,7 @@ def met(comparisons: Sequence[PoleComparison]) -> bool:
 
 
 def around(b0: float, offsets: Sequence[float]) -> list[float]:
-    """b [N·s/m] at ``b0`` + each offset, the offsets shrunk in proportion where the lowest
-    would fall below b0/2 (a boundary of 20 N·s/m: ±10 in place of ±40)."""
+    """b [N·s/m] at ``b0`` + each offset, the offsets scaled so that none falls below b0/2."""
     reach = max((-d for d in offsets), default=0.0)
     scale = min(1.0, 0.5 * b0 / reach) if reach > 0 else 1.0
     return [round(b0 + scale * d, 1) for d in offsets]
@@ -207,10 +184,7 @@ def run_cartesian_poles(
     progress: Callable[[str], None] | None = None,
     all_axes: bool = False,
 ) -> list[PoleComparison]:
-    """Per direction (names: :func:`~cobot_drill.control.spec.direction_of`): the points of
-    :func:`~.poles.pole_points` around ``factory``'s boundary (``offsets``: :func:`around`;
-    ``corners``: default the bounds'), simulated along it and analysed by
-    :func:`direction_loop` (``all_axes``: the admittance on every axis, M = m I, B = b I)."""
+    """Per direction: the points :func:`around` its boundary, simulated and analysed along it."""
     settings = settings or EpisodeSettings()
     bounds = bounds or Bounds()
     r = load_named_robot(robot)
@@ -237,27 +211,18 @@ def write_cartesian_poles(
     robot: str,
     configuration: Mapping[str, Any] | None = None,
 ) -> dict:
-    """Write ``cartesian_poles.json`` (the summary, the boundaries and every point) and
-    ``cartesian_poles.png`` (σ against b per direction and corner) into ``folder``."""
-    doc = to_jsonable(
-        with_provenance(
-            {
-                "robot": robot,
-                "summary": cartesian_summary(comparisons),
-                "boundaries": [b.as_dict() for b in boundaries(comparisons)],
-                "points": [{"direction": c.point.case, **c.as_dict()} for c in comparisons],
-            },
-            configuration,
-        )
-    )
-    write_json(folder / "cartesian_poles.json", doc)
-    plot_sigma_curves(comparisons, folder / "cartesian_poles.png")
-    return doc
+    """Write ``cartesian_poles.json`` (with the boundaries) and ``.png`` into ``folder``."""
+    doc = {
+        "summary": cartesian_summary(comparisons),
+        "boundaries": [b.as_dict() for b in boundaries(comparisons)],
+        "points": [{"direction": c.point.case, **c.as_dict()} for c in comparisons],
+    }
+    return write_poles(comparisons, folder, robot, configuration, "cartesian_poles", doc)
 
 
 __all__ = [
     "BOUNDARY_TOL_REL", "DEFAULT_DIRECTIONS", "DirectionLoop", "GroupBoundary", "PolePoint",
     "around", "boundaries", "cartesian_summary", "crossing", "direction_loop",
-    "face_contact_jacobian", "met", "operating_point",
+    "face_contact_jacobian", "met",
     "run_cartesian_poles", "write_cartesian_poles",
 ]  # fmt: skip

@@ -34,7 +34,7 @@ from cobot_drill.experiments.trial import DrillingTrial, load_trial_config
 from cobot_drill.identification.plant import configured_plant
 from cobot_drill.model.robots import load_named_robot
 from cobot_drill.run.backends import Backend, LocalBackend
-from cobot_drill.validation.boundary import episode_loop_model
+from cobot_drill.validation.boundary import episode_loop_model, episode_sigma
 from cobot_drill.world.human import load_human
 from cobot_drill.world.workpiece import load_material
 
@@ -54,8 +54,7 @@ MARGIN_TOL_DB = 0.1
 
 @dataclasses.dataclass(frozen=True)
 class Candidate:
-    """A pair (or a schedule) of the check: its name, its pair (a schedule: its first mode), the
-    schedule if any, and the predicted worst-case margin [dB] (a schedule: its modes' least)."""
+    """A pair (a schedule: its first mode) and its predicted worst-case margin [dB]."""
 
     name: str
     pair: AdmittancePair
@@ -65,9 +64,7 @@ class Candidate:
 
 @dataclasses.dataclass(frozen=True)
 class MeasuredMargin:
-    """One pair's simulated gain margin 20 log10 κ* [dB] at the worst case (NaN: none bracketed, ±
-    ``bracket_db``) beside ``predicted_db``; ``episodes``: (κ, σ [1/s], verdict); ``at``: the box's
-    point both are taken at (its worst case)."""
+    """A pair's simulated margin ± ``bracket_db`` [dB] (NaN: none) at ``at``; (κ, σ, verdict)."""
 
     name: str
     m_kg: float
@@ -98,8 +95,7 @@ class DesignCheck:
         return float(vals.mean()), float(vals.std(ddof=1)) if vals.size > 1 else math.nan, vals.size
 
     def beats_set_ii(self, name: str = "recommended") -> tuple[bool, list[str]]:
-        """Whether ``name`` beats set II on the driving metrics at no loss of robustness, and
-        the reasons it does not (empty if it does)."""
+        """Whether ``name`` beats set II on driving at no loss of robustness; the reasons if not."""
         why = []
         for field, label, _, _, lower in METRICS[:3]:
             (a, sa, na), (b, sb, nb) = self.stats(name, field), self.stats("II", field)
@@ -166,6 +162,25 @@ def _trial_task(task: tuple, threads: int) -> list[TrialMetrics]:
     return out
 
 
+@dataclasses.dataclass
+class _MarginSearch:
+    name: str
+    m: float
+    b: float
+    pred: float
+    at: BoxPoint
+    lo: tuple[float, float] | None = None  # (κ, σ) stable, the largest
+    hi: tuple[float, float] | None = None  # (κ, σ) unstable, the smallest
+    pending: list[float] = dataclasses.field(default_factory=list)
+    hist: list[tuple[float, float, str]] = dataclasses.field(default_factory=list)
+
+    def secant(self) -> tuple[float, float, float]:
+        """(x, ln κ_lo, ln κ_hi): σ = 0 on the secant in ln κ at x."""
+        (k0, s0), (k1, s1) = self.lo, self.hi
+        a, b = math.log(k0), math.log(k1)
+        return a + s0 * (b - a) / (s0 - s1), a, b
+
+
 def _measure_margins(
     pairs: Sequence[tuple[str, float, float, float, BoxPoint]],
     settings: EpisodeSettings,
@@ -174,72 +189,48 @@ def _measure_margins(
     tol_db: float = 0.05,
     robot: str = DEFAULT_ROBOT,
 ) -> list[MeasuredMargin]:
-    """Secant search on ln κ for every (name, m, b, predicted dB, the box's point it is predicted
-    at: the hand m_eq, b_eq, and k_eq), batched."""
+    """Batched secant searches on ln κ for (name, m, b, predicted dB, the box's point)."""
     k_h = 401.0
-    state = []
-    for name, m, b, pred, at in pairs:
-        k0 = 10 ** (pred / 20.0)
-        state.append(
-            {
-                "name": name,
-                "m": m,
-                "b": b,
-                "pred": pred,
-                "at": at,
-                "lo": None,
-                "hi": None,
-                "pending": [k0 * 0.97, k0 * 1.03],
-                "hist": [],
-            }
-        )
+    state = [_MarginSearch(*p) for p in pairs]
+    for s in state:
+        k0 = 10 ** (s.pred / 20.0)
+        s.pending = [k0 * 0.97, k0 * 1.03]
     for _ in range(rounds):
-        jobs = [(s, k) for s in state for k in s["pending"]]
+        jobs = [(s, k) for s in state for k in s.pending]
         if not jobs:
             break
         specs = [
-            EpisodeSpec(m=s["m"] / k, b=s["b"] / k, m_h=s["at"].m_eq_kg, b_h=s["at"].b_eq_N_s_per_m,
-                        k_h=k_h, k_e=s["at"].k_eq_N_per_m - k_h)
+            EpisodeSpec(m=s.m / k, b=s.b / k, m_h=s.at.m_eq_kg, b_h=s.at.b_eq_N_s_per_m,
+                        k_h=k_h, k_e=s.at.k_eq_N_per_m - k_h)
             for s, k in jobs
         ]  # fmt: skip
         res = run_episodes(specs, settings, backend, robot=robot)
-        for s in state:
-            s["pending"] = []
         for (s, k), r in zip(jobs, res, strict=True):
-            sig = (
-                r.sigma_per_s
-                if r.mode is not None
-                else (1.0 if r.verdict.stable_side is False else math.nan)
-            )
-            s["hist"].append((float(k), float(sig), r.verdict.value))
-            if not math.isfinite(sig):
+            sig = episode_sigma(r)
+            s.hist.append((float(k), float(sig), r.verdict.value))
+            if math.isnan(sig):
                 continue
             if sig > 0:  # unstable: κ beyond the margin (the loop gain too high)
-                if s["hi"] is None or k < s["hi"][0]:
-                    s["hi"] = (k, sig)
-            elif s["lo"] is None or k > s["lo"][0]:
-                s["lo"] = (k, sig)
+                if s.hi is None or k < s.hi[0]:
+                    s.hi = (k, sig)
+            elif s.lo is None or k > s.lo[0]:
+                s.lo = (k, sig)
         for s in state:
-            lo, hi = s["lo"], s["hi"]
-            if lo is None:
-                s["pending"] = [min(k for k, *_ in s["hist"]) * 0.9]
-            elif hi is None:
-                s["pending"] = [max(k for k, *_ in s["hist"]) * 1.1]
-            elif 20 * math.log10(hi[0] / lo[0]) > 2 * tol_db:
-                a, b = math.log(lo[0]), math.log(hi[0])
-                x = a + lo[1] * (b - a) / (lo[1] - hi[1])  # σ = 0 on the secant in ln κ
-                s["pending"] = [math.exp(min(max(x, a + 0.1 * (b - a)), b - 0.1 * (b - a)))]
+            s.pending = []
+            if s.lo is None:
+                s.pending = [min(k for k, *_ in s.hist) * 0.9]
+            elif s.hi is None:
+                s.pending = [max(k for k, *_ in s.hist) * 1.1]
+            elif 20 * math.log10(s.hi[0] / s.lo[0]) > 2 * tol_db:
+                x, a, b = s.secant()
+                s.pending = [math.exp(min(max(x, a + 0.1 * (b - a)), b - 0.1 * (b - a)))]
     out = []
     for s in state:
-        lo, hi = s["lo"], s["hi"]
-        if lo is None or hi is None:
-            meas, half = math.nan, math.nan
-        else:
-            a, b = math.log(lo[0]), math.log(hi[0])
-            x = a + lo[1] * (b - a) / (lo[1] - hi[1])
+        meas, half = math.nan, math.nan
+        if s.lo is not None and s.hi is not None:
+            x, a, b = s.secant()
             meas, half = 20 * x / math.log(10), 10 * (b - a) / math.log(10)
-        hist = tuple(s["hist"])
-        out.append(MeasuredMargin(s["name"], s["m"], s["b"], s["pred"], meas, half, hist, s["at"]))
+        out.append(MeasuredMargin(s.name, s.m, s.b, s.pred, meas, half, tuple(s.hist), s.at))
     return out
 
 
@@ -252,8 +243,7 @@ def check_design(
     controller: ControllerSpec | None = None,
     robot_name: str = DEFAULT_ROBOT,
 ) -> DesignCheck:
-    """Recommend on the robot as simulated (set II's margin required), then run the trials and the
-    margin measurements, all with ``controller`` (default controller.toml)."""
+    """Recommend on the robot as simulated, then run the trials and measure the margins."""
     say = progress or (lambda _s: None)
     backend = backend or LocalBackend()
     robot = load_named_robot(robot_name)
@@ -287,21 +277,12 @@ def check_design(
     cands.append(
         Candidate("schedule", AdmittancePair(first.m_kg, first.b_N_s_per_m), sch, sch_margin)
     )
-    tasks, owners = [], []
-    for c in cands:
-        for seed in seeds:
-            tasks.append(
-                (
-                    c.pair.m,
-                    c.pair.b,
-                    None if c.schedule is None else schedule,
-                    int(seed),
-                    int(reps),
-                    config.controller,
-                    robot_name,
-                )
-            )
-            owners.append(c.name)
+    rest = (int(reps), config.controller, robot_name)
+    named_schedule = {c.name: None if c.schedule is None else schedule for c in cands}
+    tasks = [
+        (c.pair.m, c.pair.b, named_schedule[c.name], int(s), *rest) for c in cands for s in seeds
+    ]
+    owners = [c.name for c in cands for _ in seeds]
     say(f"trials: {len(tasks) * reps} ({len(cands)} candidates x {len(seeds)} seeds x {reps})")
     res = backend.map(_trial_task, tasks)
     trials: dict[str, list[TrialMetrics]] = {c.name: [] for c in cands}
@@ -309,10 +290,8 @@ def check_design(
         trials[name] += ms
     named = [(c.name, c.pair.m, c.pair.b) for c in cands if c.schedule is None]
     named += [(f"schedule:{md.name}", md.m_kg, md.b_N_s_per_m) for md in sch.modes]
-    pairs = []
-    for name, m, b in named:
-        wc = worst_case(engine, m, b, box)
-        pairs.append((name, m, b, wc.value, wc.point))
+    wcs = [worst_case(engine, m, b, box) for _, m, b in named]
+    pairs = [(*n, wc.value, wc.point) for n, wc in zip(named, wcs, strict=True)]
     say(f"measured margins: {len(pairs)} pairs, each at its worst case of the box")
     margins = _measure_margins(pairs, settings, backend, robot=robot_name)
     return DesignCheck(

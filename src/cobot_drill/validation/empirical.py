@@ -13,11 +13,11 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from cobot_drill.analysis import Corner, FilterSettings, Sampling, corners_from_bounds
-from cobot_drill.analysis.models import LoopModel, ScalarLoop
+from cobot_drill.analysis.models import ScalarLoop
 from cobot_drill.analysis.plant import paper_plant
 from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.control.spec import load_controller_spec
-from cobot_drill.experiments.episodes import EpisodeSettings, EpisodeSpec
+from cobot_drill.experiments.episodes import EpisodeSettings
 from cobot_drill.model.robots import load_named_robot
 from cobot_drill.run.backends import Backend
 from cobot_drill.run.outputs import to_jsonable, write_json
@@ -25,9 +25,11 @@ from cobot_drill.validation.boundary import (
     ABS_TOL_N_S_PER_M,
     REL_TOL,
     BoundaryPoint,
+    corner_episode,  # noqa: F401 (the episode of a map's point, read here by its users)
     episode_loop_model,
     latency_samples,
     simulated_boundary,
+    verdict_counts,
 )
 
 #: The issue's masses: 20 values over 1..60 kg.
@@ -36,16 +38,9 @@ DEFAULT_MASSES = tuple(float(m) for m in np.linspace(1.0, 60.0, 20))
 _STYLES = ("-", "--", "-.", ":")
 
 
-def corner_episode(corner: Corner, k_eq: float, m: float, b: float, k_h_max: float = 401.0):
-    """The episode of one pair and corner (docs/report.md)."""
-    k_h = min(k_h_max, k_eq)
-    return EpisodeSpec(m=m, b=b, m_h=corner.m_eq, b_h=corner.b_eq, k_h=k_h, k_e=k_eq - k_h)
-
-
 @dataclasses.dataclass(frozen=True, eq=False)
 class BoundaryMap:
-    """The simulated boundary per corner and mass (``points[i * n_m + j]``: corner i, mass j) and
-    the analytic ``curves`` (label -> (n_corner, n_fine) b_min [N·s/m]) at ``curve_m``."""
+    """Simulated boundary (``points[i * n_m + j]``: corner i, mass j), analytic ``curves``."""
 
     robot: str
     k_eq: float
@@ -104,29 +99,8 @@ class BoundaryMap:
                 "offset_N_s_per_m": worst.offset,
             },
             "episodes": self.episodes,
-            "episode_verdicts": {
-                v: sum(e[2] == v for p in self.points for e in p.episodes)
-                for v in sorted({e[2] for p in self.points for e in p.episodes})
-            },
+            "episode_verdicts": verdict_counts(e[2] for p in self.points for e in p.episodes),
         }
-
-
-def reference_curves(
-    robot_model: LoopModel, settings: EpisodeSettings, delay_samples: int
-) -> dict[str, LoopModel]:
-    """The analytic curves of a boundary map: the robot as simulated (the reference), the paper's
-    G continuous and sampled as the episodes' controller runs it."""
-    spec = settings.controller or load_controller_spec()
-    filt = FilterSettings.of(spec)
-    sampling = Sampling.of(spec, delay_samples)
-    rate = f"{spec.admittance_rate_hz:g} Hz" + (
-        f" +{delay_samples} samples" if delay_samples else ""
-    )
-    return {
-        robot_model.label: robot_model,
-        "paper's G, continuous": ScalarLoop(paper_plant(), filt=filt, label="paper continuous"),
-        f"paper's G, sampled {rate}": ScalarLoop(paper_plant(), filt=filt, sampling=sampling),
-    }
 
 
 def boundary_map(
@@ -140,8 +114,7 @@ def boundary_map(
     n_curve: int = 60,
     progress: Callable[[str], None] | None = None,
 ) -> BoundaryMap:
-    """Search the simulated boundary at every mass and corner (default the paper's four); the
-    hand's share of k_eq is min(k_h_max, k_eq); ``progress`` gets one line per search round."""
+    """Search the simulated boundary at every mass and corner (default the paper's four)."""
     settings = settings or EpisodeSettings()
     corners = tuple(corners) if corners is not None else corners_from_bounds()
     delay = latency_samples(settings)
@@ -151,9 +124,17 @@ def boundary_map(
     points = simulated_boundary(
         model, masses, corners, k_eq, settings, backend, k_h_max, progress=progress, robot=robot
     )
+    spec = settings.controller or load_controller_spec()
+    filt, sampling = FilterSettings.of(spec), Sampling.of(spec, delay)
+    rate = f"{spec.admittance_rate_hz:g} Hz" + (f" +{delay} samples" if delay else "")
+    references = {  # the robot as simulated (the reference), the paper's G continuous and sampled
+        model.label: model,
+        "paper's G, continuous": ScalarLoop(paper_plant(), filt=filt, label="paper continuous"),
+        f"paper's G, sampled {rate}": ScalarLoop(paper_plant(), filt=filt, sampling=sampling),
+    }
     curve_m = np.linspace(min(masses), max(masses), n_curve)
     curves = {}
-    for label, lm in reference_curves(model, settings, delay).items():
+    for label, lm in references.items():
         curves[label] = np.array(
             [
                 [
@@ -211,8 +192,7 @@ def boundary_report(bmap: BoundaryMap) -> dict[str, Any]:
 def plot_boundary_map(
     bmap: BoundaryMap, path: str | Path | None = None, mark: Callable[[Axes], None] | None = None
 ) -> tuple[Axes, Axes]:
-    """The two Axes: simulated b_min(m) with brackets over the analytic curves, below the offset
-    from the reference with the goal band; ``mark(ax)`` adds marks before the legend."""
+    """Simulated b_min(m) over the analytic curves, below the offset and the goal band."""
     fig = Figure(figsize=(8.5, 7.5))
     ax, ax2 = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1.3]})
     b_sim, hw, b_ref = bmap.b_sim, bmap.b_sim_halfwidth, bmap.b_analytic

@@ -36,8 +36,7 @@ BOUNDARY_REL_TOL = 0.02
 
 @dataclasses.dataclass(frozen=True)
 class WorkedExample:
-    """One of the paper's worked examples: the episode ``spec`` (m, b, m_h, b_h, k_h, k_e), the
-    paper's verdict and ``quote`` where the paper says so."""
+    """A worked example of the paper: the episode ``spec``, its verdict and ``quote``."""
 
     label: str
     spec: EpisodeSpec
@@ -112,7 +111,7 @@ class ExampleOutcome:
             "paper_stable": self.example.paper_stable,
             "verdict": r.verdict.value,
             "sigma_sim_per_s": r.sigma_per_s,
-            "sigma_ci_per_s": _ci(r),
+            "sigma_ci_per_s": None if r.mode is None else [float(v) for v in r.mode.sigma_ci],
             "f_sim_hz": r.f_hz,
             "contact_fraction": r.contact_fraction,
             "sigma_paper_per_s": self.sigma_paper,
@@ -122,14 +121,9 @@ class ExampleOutcome:
         }
 
 
-def _ci(r: EpisodeResult) -> list[float] | None:
-    return None if r.mode is None else [float(v) for v in r.mode.sigma_ci]
-
-
 @dataclasses.dataclass(frozen=True)
 class PaperIdealReport:
-    """What :func:`run_paper_ideal` measured; ``steps``: the step table from the paper's analysis
-    to the scenario as simulated (the residuals that cannot be imposed)."""
+    """What :func:`run_paper_ideal` measured; ``steps``: paper's analysis to scenario."""
 
     examples: tuple[ExampleOutcome, ...]
     boundary: tuple[BoundaryPoint, ...]
@@ -178,8 +172,7 @@ def run_paper_ideal(
     cases: Sequence[tuple[float, tuple[float, ...], tuple[Corner, ...]]] = BOUNDARY_CASES,
     progress: Callable[[str], None] | None = None,
 ) -> PaperIdealReport:
-    """The worked examples and the boundary search in the paper-ideal scenario (the settings'
-    controller replaced by the scenario's); the step table is of the first case."""
+    """The worked examples and the boundary search with the scenario's controller and robot."""
     controller = paper_ideal_controller()
     settings = dataclasses.replace(settings or EpisodeSettings(), controller=controller)
     robot = load_named_robot(ROBOT)
@@ -200,17 +193,14 @@ def run_paper_ideal(
         boundary += simulated_boundary(
             paper, masses, corners, k_eq, settings, backend, progress=progress, robot=ROBOT
         )
-    sim_b = tuple(_none_nan(sim_plant.lowest_stable_b(p.m, (p.corner,), p.k_eq)) for p in boundary)
+    sim_b = tuple(sim_plant.lowest_stable_b(p.m, (p.corner,), p.k_eq) for p in boundary)
     k_eq, masses, corners = cases[0]
     steps = boundary_shift_table(
         simulation_steps(robot, controller=controller), masses, corners, k_eq
     )
+    sim_b = tuple(math.nan if b is None else float(b) for b in sim_b)
     return PaperIdealReport(examples, tuple(boundary), tuple(steps), sim_b)
 
 
 def _sigma(model: LoopModel, e: WorkedExample) -> float:
     return dominant(model, e.spec.m, e.spec.b, e.corner, e.k_eq)[0]
-
-
-def _none_nan(v: float | None) -> float:
-    return math.nan if v is None else float(v)

@@ -30,7 +30,7 @@ from cobot_drill.model.robots import load_named_robot
 from cobot_drill.run.backends import Backend
 from cobot_drill.run.outputs import to_jsonable, write_json
 from cobot_drill.run.provenance import with_provenance
-from cobot_drill.validation.boundary import episode_loop_model
+from cobot_drill.validation.boundary import corner_episode, episode_loop_model, verdict_counts
 
 #: The issue's agreement goals.
 SIGMA_TOL_PER_S = 0.05
@@ -51,15 +51,7 @@ class PolePoint:
 
     def episode(self, band_hz: tuple[float, float] | None = None) -> EpisodeSpec:
         """The episode that realises this point, its mode looked for in ``band_hz``."""
-        return EpisodeSpec(
-            m=self.m,
-            b=self.b,
-            m_h=self.corner.m_eq,
-            b_h=self.corner.b_eq,
-            k_h=self.k_h,
-            k_e=self.k_eq - self.k_h,
-            band_hz=band_hz,
-        )
+        return corner_episode(self.corner, self.k_eq, self.m, self.b, self.k_h, band_hz=band_hz)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -161,9 +153,7 @@ def compare_poles(
     robot: str = DEFAULT_ROBOT,
     runner: Callable[..., list[EpisodeResult]] = run_episodes,
 ) -> list[PoleComparison]:
-    """Every point simulated beside its analysis' dominant pole (``models``: case -> loop model),
-    the simulated mode sought within 0.7-1.4x the analysis' frequency; ``runner`` runs the
-    episodes (:func:`~.episodes.run_episodes`' arguments)."""
+    """Every point simulated (mode sought in 0.7-1.4x the analysis' f) beside the dominant pole."""
     settings = settings or EpisodeSettings()
     analytic = [dominant(models[p.case], p.m, p.b, p.corner, p.k_eq, band_hz) for p in points]
     specs = [
@@ -184,20 +174,22 @@ def summary(comparisons: Sequence[PoleComparison]) -> dict:
         "max_abs_d_sigma_per_s": max((abs(c.d_sigma) for c in ok), default=math.nan),
         "max_abs_d_f_rel": max((abs(c.d_f_rel) for c in ok), default=math.nan),
         "goal": {"abs_d_sigma_per_s": SIGMA_TOL_PER_S, "abs_d_f_rel": F_TOL_REL},
-        "verdict_counts": {
-            v: sum(c.episode.verdict.value == v for c in comparisons)
-            for v in sorted({c.episode.verdict.value for c in comparisons})
-        },
+        "verdict_counts": verdict_counts(c.episode.verdict.value for c in comparisons),
     }
+
+
+def by_group(comparisons: Sequence[PoleComparison]) -> dict[str, list[PoleComparison]]:
+    """The comparisons per point group, in order."""
+    groups: dict[str, list[PoleComparison]] = {}
+    for c in comparisons:
+        groups.setdefault(c.point.group, []).append(c)
+    return groups
 
 
 def sigma_curves(comparisons: Sequence[PoleComparison]) -> dict[str, dict[str, np.ndarray]]:
     """Per group: b, σ_sim (with interval), σ_analysis - for the figure."""
-    groups: dict[str, list[PoleComparison]] = {}
-    for c in comparisons:
-        groups.setdefault(c.point.group, []).append(c)
     out = {}
-    for g, cs in groups.items():
+    for g, cs in by_group(comparisons).items():
         cs = sorted(cs, key=lambda c: c.point.b)
         ci = np.array([c.episode.mode.sigma_ci if c.episode.mode else (np.nan, np.nan) for c in cs])
         out[g] = {
@@ -220,8 +212,7 @@ def run_poles(
     soft: bool = True,
     progress: Callable[[str], None] | None = None,
 ) -> list[PoleComparison]:
-    """The default points (docs/report.md) of ``robot``, simulated and analysed by
-    :func:`~cobot_drill.validation.boundary.episode_loop_model`."""
+    """The default points (docs/report.md) of ``robot``, simulated and analysed."""
     settings = settings or EpisodeSettings()
     bounds = bounds or Bounds()
     r = load_named_robot(robot)
@@ -235,8 +226,7 @@ def run_poles(
 
 
 def plot_sigma_curves(comparisons: Sequence[PoleComparison], path: Path) -> None:
-    """σ against b per group: the simulation (markers with their interval) and the analysis'
-    dominant pole (line), one panel per corner and case, one colour per mass."""
+    """σ against b: simulation (markers) and analysis (lines), a panel per corner and case."""
     curves = sigma_curves(comparisons)
     panels: dict[str, list[tuple[str, dict]]] = {}
     for g, c in curves.items():
@@ -287,19 +277,13 @@ def write_poles(
     folder: Path,
     robot: str,
     configuration: Mapping[str, Any] | None = None,
+    name: str = "poles",
+    doc: Mapping[str, Any] | None = None,
 ) -> dict:
-    """Write ``poles.json`` (the summary and every point, ``configuration`` and the provenance)
-    and ``poles.png`` into ``folder``."""
-    doc = to_jsonable(
-        with_provenance(
-            {
-                "robot": robot,
-                "summary": summary(comparisons),
-                "points": [c.as_dict() for c in comparisons],
-            },
-            configuration,
-        )
-    )
-    write_json(folder / "poles.json", doc)
-    plot_sigma_curves(comparisons, folder / "poles.png")
+    """Write ``<name>.json`` (``doc``, default summary and points) and ``<name>.png``."""
+    if doc is None:
+        doc = {"summary": summary(comparisons), "points": [c.as_dict() for c in comparisons]}
+    doc = to_jsonable(with_provenance({"robot": robot, **doc}, configuration))
+    write_json(folder / f"{name}.json", doc)
+    plot_sigma_curves(comparisons, folder / f"{name}.png")
     return doc

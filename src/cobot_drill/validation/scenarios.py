@@ -59,8 +59,7 @@ class FaultScenario:
 
 
 def load_fault_scenario(path: str | Path) -> FaultScenario:
-    """One scenario file (bare names in ``scenarios/faults/``); ConfigError: missing file, unknown
-    table or key, bad value, unknown set or material."""
+    """One scenario file (bare names: in ``scenarios/faults/``); ConfigError names what is wrong."""
     p = Path(path)
     if p.suffix != ".toml":  # a bare name: a file of scenarios/faults/
         p = scenarios_dir() / "faults" / p.with_suffix(".toml")
@@ -127,8 +126,7 @@ def run_fault_scenario(
     only: tuple[str, ...] | None = None,
     controller: ControllerSpec | None = None,
 ) -> list[ScenarioTrial]:
-    """One trial per set/pair of ``scenario`` (``only``: those labels; ConfigError for an unknown
-    one)."""
+    """One trial per set/pair of ``scenario`` (``only``: those labels; ConfigError if unknown)."""
     h = scenario.header
     if only is not None:
         unknown = [x for x in only if x not in scenario.labels()]

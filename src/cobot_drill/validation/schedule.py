@@ -17,8 +17,7 @@ K_EQ_MAX = 17000.0
 def check_schedule_on(
     robot: RobotModel, schedule: Schedule, controller: ControllerSpec | None = None
 ) -> SwitchingVerdict:
-    """Every mode's margin and the switching argument over the paper's box on ``robot`` as
-    simulated; ScheduleError (an InputError) with the first reason if rejected."""
+    """The schedule's margins and switching on ``robot`` as simulated; ScheduleError if rejected."""
     settings = EpisodeSettings(controller=controller)
     engine = RayEngine(episode_loop_model(robot, settings, K_EQ_MAX, label=robot.name))
     return require_stable(schedule, engine)
