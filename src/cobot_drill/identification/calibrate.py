@@ -37,10 +37,9 @@ def least_damping(lam: np.ndarray, dt_s: float = 1e-3, f_min_hz: float = 0.5) ->
 def joint_control_table(gains: np.ndarray, residuals: list[tuple[float, float]],
                         how: str = "") -> str:  # fmt: skip
     """The ``[joint_control]`` TOML table of gains (9, n); ``how``: the search's options."""
-    names = JOINT_CONTROL_GAINS
-    rows = ["[joint_control]"]
     worst = ", ".join(f"j{i + 1} {db:.3f} dB / {deg:.2f} deg" for i, (db, deg) in
                       enumerate(residuals))  # fmt: skip
+    rows = ["[joint_control]"]
     rows.append(
         f'calibration = "scripts/calibrate_arm.py{how} (cobot_drill.identification.calibrate.'
         "calibrate_global, calibrate_robust): the gains refined on the coupled arm's sampled "
@@ -51,9 +50,8 @@ def joint_control_table(gains: np.ndarray, residuals: list[tuple[float, float]],
         f"{_FEED_FORWARD[int(np.any(gains[7] != 0))]}. Worst deviation from T_i on that model: "
         f'{worst}"'
     )
-    for i, k in enumerate(names):
-        vals = ", ".join(f"{v:.10g}" for v in gains[i])
-        rows.append(f"{k} = [{vals}]")
+    for k, g in zip(JOINT_CONTROL_GAINS, gains, strict=True):
+        rows.append(f"{k} = [{', '.join(f'{v:.10g}' for v in g)}]")
     return "\n".join(rows)
 
 
@@ -69,9 +67,8 @@ def coupled_responses(arm, gains: np.ndarray, K: np.ndarray, G0: np.ndarray, f_h
     arm = dataclasses.replace(arm, ctrl=elastic_small_signal(gains, K, G0))
     S, U, _, _ = _tick_maps(arm, Corner(0.0, 0.0), 0.0, 0.0, arm.substeps)
     lam = np.linalg.eigvals(S)
-    n = arm.n
+    n, Ns = arm.n, S.shape[0]
     nc = arm.ctrl.L.shape[0] - n
-    Ns = S.shape[0]
     cols = [j - 1 for j in joints]
     X = np.array([np.linalg.solve(zk * np.eye(Ns) - S, U[:, cols])
                   for zk in np.exp(2j * np.pi * np.asarray(f_hz) * 1e-3)])  # fmt: skip

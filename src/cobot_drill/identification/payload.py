@@ -230,19 +230,3 @@ def tip_stiffness_table(
             "simulated_phase_deg": [float(np.degrees(np.angle(k))) for k in ks],
         }
     return out
-
-
-__all__ = [
-    "CHECK_BAND_HZ",
-    "DEFAULT_CASES",
-    "JointCase",
-    "case_check",
-    "fit_deviation",
-    "model_tip_stiffness",
-    "payload_study",
-    "payload_table",
-    "plot_payload_study",
-    "simulated_tip_stiffness",
-    "study_to_dict",
-    "tip_stiffness_table",
-]

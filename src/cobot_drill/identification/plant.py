@@ -243,11 +243,8 @@ def simulation_steps(
 ) -> list[LoopModel]:
     """The steps from the paper's analysis to the robot as simulated, one at a time."""
     controller = controller or load_controller_spec()
-    o = PAPER_ASSUMPTIONS
-    steps: list[tuple[str, SimPlantOptions]] = [
-        ("G at the control point", dataclasses.replace(o, point="control"))
-    ]
-    o = steps[-1][1]
+    o = dataclasses.replace(PAPER_ASSUMPTIONS, point="control")
+    steps = [("G at the control point", o)]
     for label, change in (
         ("+ tool mass beyond the sensor", {"tool_mass": True}),
         ("+ arm compliance (scalar)", {"arm_compliance": True}),

@@ -18,7 +18,7 @@ import numpy as np
 from cobot_drill import constants as C
 from cobot_drill.analysis.mimo import PAPER_STAND_INS
 from cobot_drill.analysis.plant import Plant
-from cobot_drill.control.joint_dynamics import JointTF, paper_joint_tfs
+from cobot_drill.control.joint_dynamics import paper_joint_tfs
 from cobot_drill.control.jpc import ControlMode, JointDynamics
 from cobot_drill.identification.fit import Fit21, fit_tf21, max_deviation, tf21_response
 from cobot_drill.identification.plant import jacobian_k, plant_from_fits, unmodelled_k
@@ -65,23 +65,15 @@ def joint_origin(robot: RobotModel, dynamics: JointDynamics, joint: int) -> str:
             "JPC's prefilter (ideal joints; the paper did not identify this joint)")  # fmt: skip
 
 
-def stand_in_of(joint: int) -> tuple[int, JointTF] | None:
-    """(i, the paper's T_i) that the MIMO analysis takes for ``joint``: its own if the paper
-    identified it, else :data:`cobot_drill.analysis.mimo.PAPER_STAND_INS`'s (None: neither)."""
-    paper = paper_joint_tfs()
-    i = joint if joint in paper else PAPER_STAND_INS.get(joint)
-    return None if i not in paper else (i, paper[i])
-
-
 def joint_summary(ident: Identification, joint: int) -> dict[str, Any]:
     """Per joint: origin, bandwidth [Hz], deviation from the paper's T_j or its stand-in."""
     fit = ident.fits[joint]
     out: dict[str, Any] = {"origin": ident.origins.get(joint, ""),
                            "bandwidth_hz": fit.bandwidth_hz()}  # fmt: skip
-    ref = stand_in_of(joint)
-    if ref is not None:
-        i, tf = ref
-        r = fit.freqresp(COMPARE_BAND_HZ) / tf.freqresp(COMPARE_BAND_HZ)
+    paper = paper_joint_tfs()  # the paper's T_joint, else the MIMO analysis' stand-in for it
+    i = joint if joint in paper else PAPER_STAND_INS.get(joint)
+    if i in paper:
+        r = fit.freqresp(COMPARE_BAND_HZ) / paper[i].freqresp(COMPARE_BAND_HZ)
         out["against"] = "paper" if i == joint else f"stand-in: the paper's T_{i}"
         out["max_db"], out["max_deg"] = max_deviation(r)
     return out

@@ -234,9 +234,8 @@ def _slowest_time_constant(
     poles = np.roots([1.0, tf.a1, tf.a0])
     tau_prefilter = 1.0 / np.min(-poles.real)
     tau_servo = 1.0 / (dynamics.servo.zeta * dynamics.servo.omega)
-    tau_link = 0.0
-    if budget is not None and budget.link_decay_s is not None:
-        tau_link = float(budget.link_decay_s[joint - 1])
+    decay = None if budget is None else budget.link_decay_s
+    tau_link = 0.0 if decay is None else float(decay[joint - 1])
     return float(max(tau_prefilter, tau_servo, tau_link))
 
 
@@ -271,9 +270,7 @@ class TorqueBudget:
 
 def torque_budget(robot: RobotModel, q0: np.ndarray, simulated: bool = False) -> TorqueBudget:
     """The :class:`TorqueBudget` of ``robot`` at ``q0``: Pinocchio's, or ``simulated``."""
-    model = robot.pin_model
-    data = model.createData()
-    q0 = np.asarray(q0, dtype=float)
+    model, data, q0 = robot.pin_model, robot.pin_model.createData(), np.asarray(q0, dtype=float)
     M = pin.crba(model, data, q0)
     g = pin.computeGeneralizedGravity(model, data, q0)
     if simulated:
@@ -385,12 +382,10 @@ def analyse(exp: Experiment, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, 
     H_std = spread / np.sqrt(P)
     excited = set(exp.lines)
     dist = np.zeros(len(lines))
-    for k, n in enumerate(exp.lines):
-        acc = 0.0
-        for h in (2, 3):
-            b = h * n
-            if b < Ysum.size and b not in excited:
-                acc += abs(Ysum[b]) ** 2
+    for k, n in enumerate(exp.lines):  # the harmonics 2n, 3n that are not excited themselves
+        acc = sum(
+            abs(Ysum[h * n]) ** 2 for h in (2, 3) if h * n < Ysum.size and h * n not in excited
+        )
         dist[k] = np.sqrt(acc) / abs(Ysum[n])
     return exp.f0 * lines, H, H_std, dist
 
@@ -470,8 +465,9 @@ def simulate_experiment(
     return du, y - q0[i], sat, links
 
 
-def run_experiment(exp: Experiment, arm: SweepArm, keep_series: bool = False) -> ExperimentResult:
-    """One experiment measured (a saturated sine again at half amplitude, ``retries``)."""
+def run_experiment_task(task: tuple, threads: int) -> ExperimentResult:
+    """A runner task: (experiment, arm, keep_series) measured; saturated sines at half amplitude."""
+    exp, arm, keep_series = task
     t0 = time.perf_counter()
     out = simulate_experiment(exp, arm)
     for _ in range(exp.retries if exp.kind == "sine" else 0):
@@ -483,25 +479,11 @@ def run_experiment(exp: Experiment, arm: SweepArm, keep_series: bool = False) ->
     s = exp.measure_start
     freqs, H, H_std, dist = analyse(exp, y[s:], du[s:])
     H_link = None if links is None else analyse(exp, links[s:], du[s:])[1]
+    u, y = (du, y) if keep_series else (None, None)
+    wall, amp = time.perf_counter() - t0, float(max(exp.amps))
     return ExperimentResult(
-        joint=exp.joint,
-        freqs_hz=freqs,
-        H=H,
-        H_std=H_std,
-        distortion=dist,
-        saturated=saturated,
-        sim_seconds=exp.sim_seconds,
-        wall_seconds=time.perf_counter() - t0,
-        u=du if keep_series else None,
-        y=y if keep_series else None,
-        H_link=H_link,
-        amplitude_rad=float(max(exp.amps)),
+        exp.joint, freqs, H, H_std, dist, saturated, exp.sim_seconds, wall, u, y, H_link, amp
     )
-
-
-def run_experiment_task(task: tuple, threads: int) -> ExperimentResult:
-    """A runner task (:mod:`cobot_drill.run.backends`): one experiment, measured."""
-    return run_experiment(*task)
 
 
 def run_sweep(
@@ -541,12 +523,10 @@ def run_sweep(
     tasks = [(exps[k], arm, keep_series) for k in order]
     out = backend.map(run_experiment_task, tasks, tell)
     by_exp = dict(zip(order, out, strict=True))
-    results: dict[int, list[ExperimentResult]] = {j: [] for j in config.joints}
-    for k in range(len(exps)):
-        results[exps[k].joint].append(by_exp[k])
+    runs = tuple(by_exp[k] for k in range(len(exps)))
     frf = {}
     for j in config.joints:
-        rs = results[j]
+        rs = [r for r in runs if r.joint == j]
         idx = np.argsort(np.concatenate([r.freqs_hz for r in rs]))
 
         def cat(field: str, rs=rs, idx=idx) -> np.ndarray:
@@ -563,7 +543,7 @@ def run_sweep(
         q0=q0.copy(),
         frf=frf,
         experiments=tuple(exps),
-        runs=tuple(by_exp[k] for k in range(len(exps))),
+        runs=runs,
         sim_seconds=float(sum(e.sim_seconds for e in exps)),
         wall_seconds=time.perf_counter() - t_start,
     )

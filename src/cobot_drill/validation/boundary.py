@@ -101,6 +101,17 @@ def episode_sigma(r: EpisodeResult) -> float:
     return UNFITTED_GROWTH if r.verdict.stable_side is False else math.nan
 
 
+def secant_zero(x0: float, s0: float, x1: float, s1: float) -> float:
+    """Where the line through (x0, σ0) and (x1, σ1) crosses σ = 0."""
+    return x0 + s0 * (x1 - x0) / (s0 - s1)
+
+
+def lowest_b(model: LoopModel, m: float, corner: Corner, k_eq: float) -> float:
+    """``model``'s lowest stable b [N·s/m] at (m, corner, k_eq); NaN: none."""
+    b = model.lowest_stable_b(m, (corner,), k_eq)
+    return math.nan if b is None else b
+
+
 def verdict_counts(verdicts: Iterable[str]) -> dict[str, int]:
     """How many of each verdict, in the verdicts' alphabetical order."""
     return dict(sorted(collections.Counter(verdicts).items()))
@@ -128,7 +139,7 @@ class _Search:
         if abs(b1 - b0) <= tol_rel * b1:
             self.done = True
             return None
-        return b0 + s0 * (b1 - b0) / (s0 - s1)
+        return secant_zero(b0, s0, b1, s1)
 
     def take(self, b: float, r: EpisodeResult) -> None:
         s = episode_sigma(r)
@@ -152,7 +163,7 @@ class _Search:
         b, hw = math.nan, math.nan
         if self.lo is not None and self.hi is not None:
             (b0, s0), (b1, s1) = self.lo, self.hi
-            b = b0 + s0 * (b1 - b0) / (s0 - s1) if s0 != s1 else 0.5 * (b0 + b1)
+            b = secant_zero(b0, s0, b1, s1) if s0 != s1 else 0.5 * (b0 + b1)
             hw = 0.5 * abs(b1 - b0)
         return BoundaryPoint(self.m, self.corner, k_eq, b, hw, self.b_analytic, tuple(self.history))
 
@@ -180,8 +191,7 @@ def simulated_boundary(
     searches = []
     for c in corners:
         for m in masses:
-            ba = model.lowest_stable_b(m, (c,), k_eq)
-            ba = math.nan if ba is None else ba
+            ba = lowest_b(model, m, c, k_eq)
             searches.append(_Search(float(m), c, ba, done=not math.isfinite(ba)))
     # Round 0: both ends of the ±5 % bracket.
     pending = [(s, f * s.b_analytic) for s in searches if not s.done for f in (0.95, 1.05)]

@@ -25,9 +25,9 @@ from cobot_drill.identification.plant import operating_point
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import load_named_robot
 from cobot_drill.run.backends import Backend
+from cobot_drill.validation.boundary import secant_zero
 from cobot_drill.validation.poles import (
     PoleComparison,
-    PolePoint,
     by_group,
     compare_poles,
     pole_points,
@@ -104,7 +104,7 @@ def crossing(b: np.ndarray, sigma: np.ndarray) -> float:
     b, s = np.asarray(b, float)[order], np.asarray(sigma, float)[order]
     for i in range(len(b) - 1):
         if s[i] > 0 >= s[i + 1]:
-            return float(b[i] + s[i] * (b[i + 1] - b[i]) / (s[i] - s[i + 1]))
+            return float(secant_zero(b[i], s[i], b[i + 1], s[i + 1]))
     return math.nan
 
 
@@ -218,11 +218,3 @@ def write_cartesian_poles(
         "points": [{"direction": c.point.case, **c.as_dict()} for c in comparisons],
     }
     return write_poles(comparisons, folder, robot, configuration, "cartesian_poles", doc)
-
-
-__all__ = [
-    "BOUNDARY_TOL_REL", "DEFAULT_DIRECTIONS", "DirectionLoop", "GroupBoundary", "PolePoint",
-    "around", "boundaries", "cartesian_summary", "crossing", "direction_loop",
-    "face_contact_jacobian", "met",
-    "run_cartesian_poles", "write_cartesian_poles",
-]  # fmt: skip

@@ -34,7 +34,7 @@ from cobot_drill.experiments.trial import DrillingTrial, load_trial_config
 from cobot_drill.identification.plant import configured_plant
 from cobot_drill.model.robots import load_named_robot
 from cobot_drill.run.backends import Backend, LocalBackend
-from cobot_drill.validation.boundary import episode_loop_model, episode_sigma
+from cobot_drill.validation.boundary import episode_loop_model, episode_sigma, secant_zero
 from cobot_drill.world.human import load_human
 from cobot_drill.world.workpiece import load_material
 
@@ -143,15 +143,8 @@ def _trial_task(task: tuple, threads: int) -> list[TrialMetrics]:
     m, b, schedule_name, seed, reps, spec, robot_name = task
     robot = load_named_robot(robot_name)
     schedule = None if schedule_name is None else load_schedule(schedule_name)
-    trial = DrillingTrial(
-        robot,
-        AdmittancePair(m, b),
-        load_human(),
-        load_material(),
-        load_trial_config(),
-        spec,
-        schedule=schedule,
-    )
+    pair, human, cfg = AdmittancePair(m, b), load_human(), load_trial_config()
+    trial = DrillingTrial(robot, pair, human, load_material(), cfg, spec, schedule=schedule)
     out = []
     for rep in range(reps):
         hole = rep % trial.workpiece.n_holes
@@ -178,7 +171,7 @@ class _MarginSearch:
         """(x, ln κ_lo, ln κ_hi): σ = 0 on the secant in ln κ at x."""
         (k0, s0), (k1, s1) = self.lo, self.hi
         a, b = math.log(k0), math.log(k1)
-        return a + s0 * (b - a) / (s0 - s1), a, b
+        return secant_zero(a, s0, b, s1), a, b
 
 
 def _measure_margins(
@@ -267,16 +260,11 @@ def check_design(
     )
     sch = load_schedule(schedule)
     sch_margin = min(worst_case(engine, md.m_kg, md.b_N_s_per_m, box).value for md in sch.modes)
-    cands = [
-        Candidate(n, AdmittancePair(sets[n].m, sets[n].b), None, placed[n].margin_db) for n in sets
-    ]
-    cands.append(
-        Candidate("recommended", AdmittancePair(rec.m_kg, rec.b_N_s_per_m), None, rec.margin_db)
-    )
     first = sch.modes[0]
-    cands.append(
-        Candidate("schedule", AdmittancePair(first.m_kg, first.b_N_s_per_m), sch, sch_margin)
-    )
+    rows = [(n, sets[n].m, sets[n].b, None, placed[n].margin_db) for n in sets]
+    rows.append(("recommended", rec.m_kg, rec.b_N_s_per_m, None, rec.margin_db))
+    rows.append(("schedule", first.m_kg, first.b_N_s_per_m, sch, sch_margin))
+    cands = [Candidate(n, AdmittancePair(m, b), sc, margin) for n, m, b, sc, margin in rows]
     rest = (int(reps), config.controller, robot_name)
     named_schedule = {c.name: None if c.schedule is None else schedule for c in cands}
     tasks = [
@@ -294,12 +282,13 @@ def check_design(
     pairs = [(*n, wc.value, wc.point) for n, wc in zip(named, wcs, strict=True)]
     say(f"measured margins: {len(pairs)} pairs, each at its worst case of the box")
     margins = _measure_margins(pairs, settings, backend, robot=robot_name)
+    ii, trials_t = placed["II"], {k: tuple(v) for k, v in trials.items()}
     return DesignCheck(
         tuple(cands),
-        {k: tuple(v) for k, v in trials.items()},
+        trials_t,
         tuple(margins),
         rec,
-        placed["II"],
+        ii,
         dmap,
         recommendation,
         tuple(placed.values()),

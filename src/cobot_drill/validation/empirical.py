@@ -28,6 +28,7 @@ from cobot_drill.validation.boundary import (
     corner_episode,  # noqa: F401 (the episode of a map's point, read here by its users)
     episode_loop_model,
     latency_samples,
+    lowest_b,
     simulated_boundary,
     verdict_counts,
 )
@@ -133,48 +134,28 @@ def boundary_map(
         f"paper's G, sampled {rate}": ScalarLoop(paper_plant(), filt=filt, sampling=sampling),
     }
     curve_m = np.linspace(min(masses), max(masses), n_curve)
-    curves = {}
-    for label, lm in references.items():
-        curves[label] = np.array(
-            [
-                [
-                    np.nan if (v := lm.lowest_stable_b(float(m), (c,), k_eq)) is None else v
-                    for m in curve_m
-                ]
-                for c in corners
-            ]
-        )
-    return BoundaryMap(
-        robot,
-        float(k_eq),
-        float(k_h_max),
-        np.asarray(masses, dtype=float),
-        corners,
-        tuple(points),
-        curve_m,
-        curves,
-        model.label,
-        settings,
-        delay,
-    )
+    curves = {
+        label: np.array([[lowest_b(lm, float(m), c, k_eq) for m in curve_m] for c in corners])
+        for label, lm in references.items()
+    }
+    k, m_kg, pts = (float(k_eq), float(k_h_max)), np.asarray(masses, dtype=float), tuple(points)
+    return BoundaryMap(robot, *k, m_kg, corners, pts, curve_m, curves, model.label, settings, delay)
 
 
 def boundary_report(bmap: BoundaryMap) -> dict[str, Any]:
     """The ``empirical_map.json`` content."""
     st = bmap.settings
+    skip = ("faults", "safety", "controller")
+    episode = {k: v for k, v in dataclasses.asdict(st).items() if k not in skip}
+    episode["faults"] = dataclasses.asdict(st.faults)
+    episode["controller"] = None if st.controller is None else dataclasses.asdict(st.controller)
     return to_jsonable(
         {
             "robot": bmap.robot,
             "k_eq_N_per_m": bmap.k_eq,
             "k_h_max_N_per_m": bmap.k_h_max,
             "method": "secant search on the zero crossing of the episodes' fitted sigma(b)",
-            "episode": {
-                k: v
-                for k, v in dataclasses.asdict(st).items()
-                if k not in ("faults", "safety", "controller")
-            }
-            | {"faults": dataclasses.asdict(st.faults)}
-            | {"controller": None if st.controller is None else dataclasses.asdict(st.controller)},
+            "episode": episode,
             "delay_samples": bmap.delay_samples,
             "summary": bmap.summary(),
             "masses_kg": bmap.masses,
@@ -195,29 +176,14 @@ def plot_boundary_map(
     """Simulated b_min(m) over the analytic curves, below the offset and the goal band."""
     fig = Figure(figsize=(8.5, 7.5))
     ax, ax2 = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1.3]})
-    b_sim, hw, b_ref = bmap.b_sim, bmap.b_sim_halfwidth, bmap.b_analytic
+    b_sim, hw, b_ref, m = bmap.b_sim, bmap.b_sim_halfwidth, bmap.b_analytic, bmap.masses
     for i, c in enumerate(bmap.corners):
-        col = f"C{i}"
+        col, lab = f"C{i}", f"simulated, {c.label}"
         for k, curve in enumerate(bmap.curves.values()):
-            ax.plot(
-                bmap.curve_m,
-                curve[i],
-                _STYLES[k % 4],
-                color=col,
-                lw=1.8 if k == 0 else 1.2,
-                alpha=1.0 if k == 0 else 0.6,
-            )
-        ax.errorbar(
-            bmap.masses,
-            b_sim[i],
-            yerr=hw[i],
-            fmt="o",
-            ms=4,
-            color=col,
-            capsize=2,
-            label=f"simulated, {c.label}",
-        )
-        ax2.plot(bmap.masses, b_sim[i] - b_ref[i], "o-", ms=3, color=col, lw=0.8)
+            w = {"lw": 1.8, "alpha": 1.0} if k == 0 else {"lw": 1.2, "alpha": 0.6}
+            ax.plot(bmap.curve_m, curve[i], _STYLES[k % 4], color=col, **w)
+        ax.errorbar(m, b_sim[i], yerr=hw[i], fmt="o", ms=4, color=col, capsize=2, label=lab)
+        ax2.plot(m, b_sim[i] - b_ref[i], "o-", ms=3, color=col, lw=0.8)
     for k, label in enumerate(bmap.curves):  # the curves' styles, in grey
         ax.plot([], [], _STYLES[k % 4], color="0.3", lw=1.8 if k == 0 else 1.2, label=label)
     if mark is not None:

@@ -20,7 +20,7 @@ from cobot_drill.identification.plant import paper_loop, sim_loop, simulation_st
 from cobot_drill.model.robots import load_named_robot
 from cobot_drill.resources import scenarios_dir
 from cobot_drill.run.backends import Backend
-from cobot_drill.validation.boundary import BoundaryPoint, simulated_boundary
+from cobot_drill.validation.boundary import BoundaryPoint, lowest_b, simulated_boundary
 
 #: The scenario's robot definition and controller (``scenarios/``).
 ROBOT = "iiwa7_paper_ideal"
@@ -193,12 +193,11 @@ def run_paper_ideal(
         boundary += simulated_boundary(
             paper, masses, corners, k_eq, settings, backend, progress=progress, robot=ROBOT
         )
-    sim_b = tuple(sim_plant.lowest_stable_b(p.m, (p.corner,), p.k_eq) for p in boundary)
+    sim_b = tuple(float(lowest_b(sim_plant, p.m, p.corner, p.k_eq)) for p in boundary)
     k_eq, masses, corners = cases[0]
     steps = boundary_shift_table(
         simulation_steps(robot, controller=controller), masses, corners, k_eq
     )
-    sim_b = tuple(math.nan if b is None else float(b) for b in sim_b)
     return PaperIdealReport(examples, tuple(boundary), tuple(steps), sim_b)
 
 

@@ -242,17 +242,9 @@ def plot_sigma_curves(comparisons: Sequence[PoleComparison], path: Path) -> None
             col = f"C{i}"
             lab = g.rsplit(", ", 1)[-1] if not g.startswith("soft") else g.split(", ", 2)[-1]
             ax.plot(c["b"], c["sigma_analysis"], "-", color=col, lw=1.2)
-            lo, hi = c["sigma_sim"] - c["sigma_sim_lo"], c["sigma_sim_hi"] - c["sigma_sim"]
-            ax.errorbar(
-                c["b"],
-                c["sigma_sim"],
-                yerr=np.vstack([lo, hi]),
-                fmt="o",
-                ms=4,
-                color=col,
-                capsize=2,
-                label=lab,
-            )
+            s = c["sigma_sim"]
+            err = np.vstack([s - c["sigma_sim_lo"], c["sigma_sim_hi"] - s])
+            ax.errorbar(c["b"], s, yerr=err, fmt="o", ms=4, color=col, capsize=2, label=lab)
         ax.axhline(0.0, color="0.5", lw=0.6)
         ax.set_title(key, fontsize=8)
         ax.set_xlabel("admittance damping b [N·s/m]")

@@ -75,19 +75,14 @@ def load_fault_scenario(path: str | Path) -> FaultScenario:
             )
     if not header.sets and not header.pairs:
         raise ConfigError(f"{src}: [scenario] names no trial (give sets or pairs)")
-    for i, (m, b) in enumerate(header.pairs):
+    checks = [(f"pairs[{i}]", AdmittancePair, p) for i, p in enumerate(header.pairs)]
+    checks += [(f"material = {header.material!r}", load_material, (header.material,))]
+    checks += [(f"human = {header.human!r}", load_human, (header.human,))]
+    for what, check, args in checks:
         try:
-            AdmittancePair(m=m, b=b)
+            check(*args)
         except ConfigError as exc:
-            raise ConfigError(f"{src}: [scenario].pairs[{i}]: {exc}") from None
-    for what, load, name in (
-        ("material", load_material, header.material),
-        ("human", load_human, header.human),
-    ):
-        try:
-            load(name)
-        except ConfigError as exc:
-            raise ConfigError(f"{src}: [scenario].{what} = {name!r}: {exc}") from None
+            raise ConfigError(f"{src}: [scenario].{what}: {exc}") from None
     return FaultScenario(p.stem, header, fault_config_from_tables(data, src))
 
 
