@@ -1,6 +1,5 @@
 """Fit T(s) = (b1 s + b0)/(s² + a1 s + a0) to frequency-response data (our own tfest(…, 2, 1):
-Levy, Sanathanan–Koerner, log-residual least squares). Methods: docs/identification.md.
-"""
+Levy, Sanathanan–Koerner, log-residual least squares). Methods: docs/identification.md."""
 
 from __future__ import annotations
 

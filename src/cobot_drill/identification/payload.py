@@ -1,6 +1,5 @@
 """T_i with the operator's hand and a heavier tool the controller does not know, and the arm's
-stiffness at the tip (issue 14, item 3). Methods: docs/identification.md.
-"""
+stiffness at the tip. Methods: docs/identification.md."""
 
 from __future__ import annotations
 

@@ -1,6 +1,5 @@
 """G(s) = Σ k_i T_i(s) along the drilling axis at a named point (paper eq. for G = K_11), and the
-robot as simulated (:func:`sim_loop`, :func:`arm_model`). Methods: docs/identification.md.
-"""
+robot as simulated (:func:`sim_loop`, :func:`arm_model`). Methods: docs/identification.md."""
 
 from __future__ import annotations
 

@@ -1,6 +1,5 @@
-"""The identification re-run at other poses of the task (issue 14, item 5), and the task moved
-to a pose for a trial there. Methods: docs/identification.md, "Other poses of the task".
-"""
+"""The identification re-run at other poses of the task, and the task moved to a pose for a trial
+there. Methods: docs/identification.md, "Other poses of the task"."""
 
 from __future__ import annotations
 

@@ -137,7 +137,7 @@ def identify(
 
 
 def to_json(ident: Identification) -> dict:
-    """The ``identification.json`` document (keys as in issue 3, plus per-point flags)."""
+    """The ``identification.json`` document (per joint: fit, points and their flags; G)."""
     cfg = ident.sweep.config
     doc: dict = {}
     for j, frf in ident.sweep.frf.items():

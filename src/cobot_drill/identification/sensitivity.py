@@ -1,7 +1,5 @@
 """How the lowest robustly stable b (m = 20, 50 kg; corners (0, 0), (5, 41)) depends on the
-joints' stiffness, damping and the tool's mass, one assumption at a time (issues 14, 24).
-Methods: docs/identification.md, "Sensitivity to the joints' physics".
-"""
+joints' physics and the tool's mass, one assumption at a time (docs/identification.md)."""
 
 from __future__ import annotations
 
@@ -26,8 +24,7 @@ MASSES_KG = (20.0, 50.0)
 CORNERS = (Corner(0.0, 0.0), Corner(5.0, 41.0))
 #: Joint-stiffness scales of the sourced values (5000/2500 N·m/rad: 2000-15000 on J1-J5).
 STIFFNESS_SCALES = (0.4, 0.6, 0.8, 1.0, 1.5, 2.0, 3.0)
-#: Joint-damping scales of the assumed values (ζ = 0.1 of the motor-link mode: 0.05-0.3; the
-#: issue-24 review's x3, and x0.5).
+#: Joint-damping scales of the assumed values (ζ = 0.1 of the motor-link mode: 0.05-0.3).
 DAMPING_SCALES = (0.5, 1.0, 2.0, 3.0)
 #: Tool mass beyond the sensor, added to the drill [kg] (the tool has 2.15 kg).
 TOOL_EXTRA_KG = (-1.0, 0.0, 1.0, 2.0, 3.0)

@@ -1,6 +1,5 @@
 """Frequency response θ_i/θ_i^ref of one joint of the simulated arm by stepped sines and a
-multisine (the paper's Identification Method). Methods: docs/identification.md.
-"""
+multisine (the paper's Identification Method). Methods: docs/identification.md."""
 
 from __future__ import annotations
 
