@@ -266,12 +266,9 @@ def write_figures(ident: Identification, out_dir: Path) -> list[Path]:
     cl = control.feedback(G.tf(), 1).poles()
     ax_rl.plot(cl.real, cl.imag, "s", color="tab:red", ms=5, label="closed loop, K = 1")
     R = 1.3 * max(np.abs(np.concatenate([G.poles(), G.zeros()])).max(), 1.0)
-    ax_rl.set_xlim(-R, 0.25 * R)
-    ax_rl.set_ylim(-R, R)
     ax_rl.axvline(0, color="grey", lw=0.8)
-    ax_rl.set_xlabel("real axis [rad/s]")
-    ax_rl.set_ylabel("imaginary axis [rad/s]")
-    ax_rl.set_title("root locus of G(s)")
+    ax_rl.set(xlim=(-R, 0.25 * R), ylim=(-R, R), title="root locus of G(s)")
+    ax_rl.set(xlabel="real axis [rad/s]", ylabel="imaginary axis [rad/s]")
     ax_rl.legend(fontsize=7)
     w = np.geomspace(2 * np.pi * 0.01, 2 * np.pi * 100, 600)
     bode(ax_m, ax_p, w, G.response(w))
@@ -283,18 +280,12 @@ def write_figures(ident: Identification, out_dir: Path) -> list[Path]:
         phc = np.degrees(np.angle(G.response(wc)))
         ax_m.plot([wc], [0.0], "o", color="tab:blue")
         ax_p.plot([wc], [phc], "o", color="tab:blue")
-        ax_p.annotate(
-            f"phase margin {mg.phase_margin_deg:.1f}°",
-            (wc, phc),
-            textcoords="offset points",
-            xytext=(-8, -30),
-            ha="right",  # below-left of the crossover: the curve runs above it there
-        )
+        text = f"phase margin {mg.phase_margin_deg:.1f}°"  # below-left: the curve runs above
+        ax_p.annotate(text, (wc, phc), textcoords="offset points", xytext=(-8, -30), ha="right")
         ax_p.vlines(wc, -180, phc, colors="tab:blue", linestyles=":")
-    ax_m.set_title("Bode magnitude of G(s)")
-    ax_p.set_title("Bode phase of G(s)")
     bode_labels(ax_m, ax_p, "rad/s")
-    ax_m.set_xlabel("frequency [rad/s]")
+    ax_m.set(title="Bode magnitude of G(s)", xlabel="frequency [rad/s]")
+    ax_p.set_title("Bode phase of G(s)")
     return [*paths, _save(fig, out_dir / "G_rootlocus_bode.png")]
 
 

@@ -184,8 +184,7 @@ def plot_sensitivity(sens: Sensitivity, path: Path) -> None:
         ax3.plot([d[1] for d in sens.damping], [d[2][k] for d in sens.damping], "o-", color=col)
         ax2.plot([t[1] for t in sens.tool_ideal], [t[2][k] for t in sens.tool_ideal], "s--",
                  color=col, alpha=0.6)  # fmt: skip
-    ax1.set_xscale("log")
-    ax1.set_xlabel("joint stiffness of J1-J5 [N·m/rad] (J6-J7: half)")
+    ax1.set(xscale="log", xlabel="joint stiffness of J1-J5 [N·m/rad] (J6-J7: half)")
     ax2.set_xlabel("tool mass beyond the F_int sensor [kg] (dashed: ideal joints)")
     ax3.set_xlabel("joint damping of J1-J2 [N·m·s/rad] (the others in proportion)")
     for ax in (ax1, ax3, ax2):

@@ -186,22 +186,6 @@ def by_group(comparisons: Sequence[PoleComparison]) -> dict[str, list[PoleCompar
     return groups
 
 
-def sigma_curves(comparisons: Sequence[PoleComparison]) -> dict[str, dict[str, np.ndarray]]:
-    """Per group: b, σ_sim (with interval), σ_analysis - for the figure."""
-    out = {}
-    for g, cs in by_group(comparisons).items():
-        cs = sorted(cs, key=lambda c: c.point.b)
-        ci = np.array([c.episode.mode.sigma_ci if c.episode.mode else (np.nan, np.nan) for c in cs])
-        out[g] = {
-            "b": np.array([c.point.b for c in cs]),
-            "sigma_sim": np.array([c.episode.sigma_per_s for c in cs]),
-            "sigma_sim_lo": ci[:, 0],
-            "sigma_sim_hi": ci[:, 1],
-            "sigma_analysis": np.array([c.sigma_analytic for c in cs]),
-        }
-    return out
-
-
 def run_poles(
     robot: str = DEFAULT_ROBOT,
     k_eq: float = 17000.0,
@@ -227,28 +211,29 @@ def run_poles(
 
 def plot_sigma_curves(comparisons: Sequence[PoleComparison], path: Path) -> None:
     """σ against b: simulation (markers) and analysis (lines), a panel per corner and case."""
-    curves = sigma_curves(comparisons)
-    panels: dict[str, list[tuple[str, dict]]] = {}
-    for g, c in curves.items():
+    panels: dict[str, list[tuple[str, list[PoleComparison]]]] = {}
+    for g, cs in by_group(comparisons).items():
         key = g.rsplit(", m=", 1)[0] if not g.startswith("soft") else "soft: k_e=0, m=0.5"
-        panels.setdefault(key, []).append((g, c))
+        panels.setdefault(key, []).append((g, sorted(cs, key=lambda c: c.point.b)))
     n = len(panels)
     cols = min(n, 3)
     rows = (n + cols - 1) // cols
     fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 3.8 * rows), squeeze=False)
     for k, (key, groups) in enumerate(panels.items()):
         ax = axes[k // cols][k % cols]
-        for i, (g, c) in enumerate(groups):
+        for i, (g, cs) in enumerate(groups):
             col = f"C{i}"
             lab = g.rsplit(", ", 1)[-1] if not g.startswith("soft") else g.split(", ", 2)[-1]
-            ax.plot(c["b"], c["sigma_analysis"], "-", color=col, lw=1.2)
-            s = c["sigma_sim"]
-            err = np.vstack([s - c["sigma_sim_lo"], c["sigma_sim_hi"] - s])
-            ax.errorbar(c["b"], s, yerr=err, fmt="o", ms=4, color=col, capsize=2, label=lab)
+            b, s = np.array([c.point.b for c in cs]), np.array([c.episode.sigma_per_s for c in cs])
+            ax.plot(b, [c.sigma_analytic for c in cs], "-", color=col, lw=1.2)
+            ci = np.array(
+                [c.episode.mode.sigma_ci if c.episode.mode else (np.nan,) * 2 for c in cs]
+            )
+            err = np.vstack([s - ci[:, 0], ci[:, 1] - s])
+            ax.errorbar(b, s, yerr=err, fmt="o", ms=4, color=col, capsize=2, label=lab)
         ax.axhline(0.0, color="0.5", lw=0.6)
         ax.set_title(key, fontsize=8)
-        ax.set_xlabel("admittance damping b [N·s/m]")
-        ax.set_ylabel("growth rate σ [1/s]")
+        ax.set(xlabel="admittance damping b [N·s/m]", ylabel="growth rate σ [1/s]")
         ax.legend(fontsize=6, title="markers: simulation; lines: analysis", title_fontsize=6)
     for k in range(n, rows * cols):
         axes[k // cols][k % cols].axis("off")

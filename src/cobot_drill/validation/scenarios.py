@@ -110,11 +110,6 @@ def _digest(o: TrialOutcome) -> str:
     return h.hexdigest()[:16]
 
 
-def _max_osc_rms(o: TrialOutcome, window_s: float = 0.2) -> float:
-    rms = oscillation_window_rms(o.log["v"], o.rate_hz, window_s)
-    return float(rms.max()) if rms.size else 0.0
-
-
 def run_fault_scenario(
     robot: RobotModel,
     scenario: FaultScenario,
@@ -144,6 +139,7 @@ def run_fault_scenario(
         )
         o = trial.run(1, np.random.default_rng([h.seed, 1]))
         data = np.delete(o.log.data, list(o.log.as_dict()).index("x_plan"), axis=1)
+        rms = oscillation_window_rms(o.log["v"], o.rate_hz, 0.2)  # over 0.2 s windows
         out.append(
             ScenarioTrial(
                 label=label,
@@ -153,7 +149,7 @@ def run_fault_scenario(
                 safety_stop=o.safety_stop.value if o.safety_stop else None,
                 stop_time=o.stop_time,
                 final_depth_mm=o.final_depth * 1e3,
-                max_osc_rms_mm_s=_max_osc_rms(o) * 1e3,
+                max_osc_rms_mm_s=(float(rms.max()) if rms.size else 0.0) * 1e3,
                 finite=bool(np.all(np.isfinite(data)) and np.all(np.isfinite(o.log.qpos))),
                 digest=_digest(o),
                 fault_counts=dict(o.fault_counts),
