@@ -10,6 +10,7 @@ import pytest
 
 from cobot_drill import THETA_NOM
 from cobot_drill.control.jpc import load_joint_dynamics
+from cobot_drill.errors import ConfigError
 from cobot_drill.identification import (
     IdentificationError,
     SweepConfig,
@@ -140,6 +141,35 @@ def test_plan_settles_and_uses_whole_periods(robot, dyn):
 def test_bad_sweep_settings_raise(kw, match):
     with pytest.raises(IdentificationError, match=match):
         SweepConfig(**kw)
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        ({"settle_periods": 0}, "settle_periods ≥ 1"),
+        ({"settle_time_constants": 4.0}, "settle_time_constants ≥ 5"),
+        ({"nfreq": 401}, r"nfreq = 401 must be an integer in \[4, 400\]"),
+    ],
+)
+def test_bad_settle_settings_raise_identification_error(kw, match):
+    with pytest.raises(IdentificationError, match=match):
+        SweepConfig(**kw)
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        ({"workers": 100}, r"SweepConfig.workers = 100.0 is outside the allowed range \[0, 64\]"),
+        ({"periods": 51}, r"SweepConfig.periods = 51.0 is outside the allowed range \[2, 50\]"),
+        ({"torque_fraction": 2.0}, r"SweepConfig.torque_fraction = 2.0 is outside"),
+        ({"ramp_periods": -1}, r"SweepConfig.ramp_periods = -1.0 is outside"),
+    ],
+)
+def test_other_sweep_ranges_raise_config_error(kw, match):
+    """The ranges of the fields' params: ConfigError (not IdentificationError), as from TOML."""
+    with pytest.raises(ConfigError, match=match) as info:
+        SweepConfig(**kw)
+    assert not isinstance(info.value, IdentificationError)
 
 
 def test_amplitude_leaving_joint_limits_raises_before_running(robot, dyn):

@@ -80,14 +80,18 @@ class SweepConfig:
                     f"amplitude_deg = {self.amplitude_deg!r} must be a positive number of degrees "
                     f"within {SWEEP_AMPLITUDE.bounds}"
                 )
-            if min(self.periods, self.multisine_periods) < SWEEP_PERIODS.lo:
+            if not SWEEP_FREQUENCIES.within(self.nfreq):
+                raise InputError(f"nfreq = {self.nfreq} must be {SWEEP_FREQUENCIES.bounds}")
+            if (min(self.periods, self.multisine_periods) < SWEEP_PERIODS.lo
+                    or self.settle_periods < 1 or self.settle_time_constants < 5.0):  # fmt: skip
                 raise InputError(
-                    f"need periods ≥ {SWEEP_PERIODS.lo}, got {self.periods}, "
-                    f"{self.multisine_periods} (multisine)"
+                    f"need periods ≥ {SWEEP_PERIODS.lo}, settle_periods ≥ 1 and "
+                    f"settle_time_constants ≥ 5, got {self.periods}, {self.settle_periods}, "
+                    f"{self.settle_time_constants}"
                 )
-            check_params(self)
         except InputError as exc:
             raise IdentificationError(str(exc)) from None
+        check_params(self)  # the other ranges: ConfigError naming the field
 
     @property
     def amplitude_rad(self) -> float:
