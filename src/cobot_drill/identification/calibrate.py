@@ -98,7 +98,8 @@ ROBUST_CASES = ((0.0, 0.0), (5.0, 0.0), (0.0, 50000.0), (5.0, 50000.0), (2.0, 17
 
 
 def as_gains(p: np.ndarray, K: np.ndarray) -> np.ndarray:
-    """Feedback gains (5, n) of the torque-feedback form (K_P, K_D, K_T, K_S, K_I) (docs/jpc.md)."""
+    """Feedback gains (5, n) of the torque-feedback form (K_P, K_D, K_T, K_S, K_I) (docs/jpc.md):
+    k_q = −K K_T, k_qd = −K K_S, k_th = K_P − k_q, k_thd = K_D − k_qd, k_i = −K_I."""
     KP, KD, KT, KS, KI = p
     kq, kqd = -K * KT, -K * KS
     return np.array([kq, kqd, KP - kq, KD - kqd, -KI])
