@@ -245,3 +245,21 @@ def test_amplitude_is_lowered_within_the_torque_headroom(robot, dyn):
     need = budget.inertia[1] * w * w * abs(complex(dyn.tf(2).freqresp(f20))) * amps[f20]
     assert need == pytest.approx(0.5 * (176.0 - abs(budget.gravity[1])), rel=1e-9)
     assert amps[f20] < cfg.amplitude_rad
+
+
+def test_sweep_runs_the_robot_it_is_given_in_worker_processes_too():
+    """A robot built in code under a name no file has (iiwa7_physical, its joints half as stiff):
+    the sweep runs that model, not a reload by name, in this process and in workers alike."""
+    from cobot_drill.identification.sensitivity import stiffness_variant
+    from cobot_drill.model.robots import build_robot, load_named_robot, load_robot_spec
+
+    spec = stiffness_variant(load_robot_spec("iiwa7_physical"), 0.5)
+    robot = build_robot(dataclasses.replace(spec, name="iiwa7_physical_soft"))
+    dyn = load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
+    cfg = SweepConfig(joints=(2,), fmin=2.0, fmax=20.0, nfreq=4, multisine_below_hz=0.0, workers=1)
+    H = identify(robot, dyn, cfg).sweep.frf[2].H
+    two = dataclasses.replace(cfg, workers=2)
+    swept = run_sweep(two, dyn, robot.q_nom, robot_name=robot.name, robot=robot)
+    np.testing.assert_array_equal(swept.frf[2].H, H)
+    H_named = identify(load_named_robot("iiwa7_physical"), dyn, cfg).sweep.frf[2].H
+    assert np.max(np.abs(H / H_named - 1.0)) > 1e-2  # the softer joints' own response

@@ -102,7 +102,9 @@ def identify(
     keep_series: bool = False,
     rig: SweepRig | None = None,
 ) -> Identification:
-    """Measure, fit each joint's T_i and build G at ``site``; IdentificationError if unable."""
+    """Measure ``robot`` itself (workers get a copy), fit each joint's T_i (unflagged points),
+    build G at ``site`` (default the robot's reference site); IdentificationError for bad
+    settings or too few points."""
     q0 = robot.check_configuration(q0)
     sweep = run_sweep(
         config,
@@ -115,6 +117,7 @@ def identify(
         robot_name=robot.name,
         keep_series=keep_series,
         rig=rig,
+        robot=robot,
     )
     fits = {}
     for j, frf in sweep.frf.items():

@@ -396,14 +396,17 @@ def analyse(exp: Experiment, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, 
 _WORKER: dict = {}
 
 
-def _rig_robot(robot_name: str, rig: SweepRig | None) -> RobotModel:
-    """The robot of a rig on a private copy of its scene (the controller's model unchanged)."""
-    robots = _WORKER.setdefault("robots", {})
-    spec = None if rig is None else rig.spec
-    key = (robot_name, spec)
-    robot = robots.get(key)
+def _rig_robot(
+    robot_name: str, rig: SweepRig | None, robot: RobotModel | None = None
+) -> RobotModel:
+    """``robot`` (None: the rig's definition, else ``robot_name``'s) with the rig's payload on a
+    private copy of its scene (the controller's model unchanged)."""
     if robot is None:
-        robot = robots[key] = load_named_robot(robot_name) if spec is None else build_robot(spec)
+        robots, spec = _WORKER.setdefault("robots", {}), None if rig is None else rig.spec
+        key = (robot_name, spec)
+        if key not in robots:
+            robots[key] = load_named_robot(robot_name) if spec is None else build_robot(spec)
+        robot = robots[key]
     if rig is None or not (rig.payload or not rig.contact):
         return robot
     model = robot.new_scene_model()
@@ -430,12 +433,13 @@ class SweepArm:
     mode: str = "computed_torque"
     robot_name: str = DEFAULT_ROBOT
     rig: SweepRig | None = None
+    robot: RobotModel | None = None  # a model built in code (None: robot_name's or rig.spec's)
 
 
 def _worker_sim(arm: SweepArm):
-    key = (arm.dynamics, arm.mode, arm.robot_name, arm.rig)
+    key = (arm.dynamics, arm.mode, arm.robot_name, arm.rig, arm.robot)
     if _WORKER.get("key") != key:
-        robot = _rig_robot(arm.robot_name, arm.rig)
+        robot = _rig_robot(arm.robot_name, arm.rig, arm.robot)
         jpc = JointPositionController(robot, arm.dynamics, arm.mode)
         _WORKER.update(key=key, sim=ArmSimulator(robot, jpc, poses=False))
     return _WORKER["sim"]
@@ -502,16 +506,19 @@ def run_sweep(
     backend: Backend | None = None,
     keep_series: bool = False,
     rig: SweepRig | None = None,
+    robot: RobotModel | None = None,
 ) -> SweepResult:
-    """θ_i/θ_i^ref of every configured joint on ``backend``; IdentificationError before runs."""
+    """θ_i/θ_i^ref of every configured joint on ``backend``; IdentificationError before runs.
+    ``robot``: the model to sweep (None: ``robot_name``'s, or ``rig.spec``'s), sent to workers."""
     mode = ControlMode(mode).value
     q0 = np.asarray(q0, dtype=float)
-    robot = _rig_robot(robot_name, None if rig is None else SweepRig(spec=rig.spec))
+    given = robot
+    robot = _rig_robot(robot_name, None if rig is None else SweepRig(spec=rig.spec), given)
     if q_lower is None or q_upper is None:
         robot.check_configuration(q0)
         q_lower, q_upper = robot.q_lower, robot.q_upper
     payload = rig is not None and rig.payload
-    budget = torque_budget(_rig_robot(robot_name, rig) if payload else robot, q0, payload)
+    budget = torque_budget(_rig_robot(robot_name, rig, given) if payload else robot, q0, payload)
     exps = plan_experiments(config, q0, dynamics, q_lower, q_upper, budget)
     order = sorted(range(len(exps)), key=lambda k: -exps[k].n_samples)
     if backend is None:
@@ -522,7 +529,7 @@ def run_sweep(
         if progress is not None and (done == total or done % max(1, total // 5) == 0):
             progress(f"{done}/{total} runs measured, {time.perf_counter() - t_start:.1f} s elapsed")
 
-    arm = SweepArm(q0, dynamics, mode, robot_name, rig)
+    arm = SweepArm(q0, dynamics, mode, robot_name, rig, given)
     tasks = [(exps[k], arm, keep_series) for k in order]
     out = backend.map(run_experiment_task, tasks, tell)
     by_exp = dict(zip(order, out, strict=True))
