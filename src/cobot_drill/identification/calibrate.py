@@ -63,7 +63,8 @@ _FEED_FORWARD = (
 
 def coupled_responses(arm, gains: np.ndarray, K: np.ndarray, G0: np.ndarray, f_hz: np.ndarray,
                       joints) -> tuple[dict[int, np.ndarray], float]:  # fmt: skip
-    """Each joint's reported response to its command on the coupled sampled arm; ρ(S)."""
+    """Each joint's reported response to its own command on the whole arm's small-signal sampled
+    model (:mod:`cobot_drill.analysis.arm_model`), and the closed loop's spectral radius."""
     arm = dataclasses.replace(arm, ctrl=elastic_small_signal(gains, K, G0))
     S, U, _, _ = _tick_maps(arm, Corner(0.0, 0.0), 0.0, 0.0, arm.substeps)
     lam = np.linalg.eigvals(S)
@@ -85,7 +86,8 @@ def _coupled_setup(robot):
 
 def coupled_deviation(robot, gains: np.ndarray, targets: dict,
                       nfreq: int = 40) -> list[tuple[float, float]]:  # fmt: skip
-    """Per joint the worst |ΔdB|, |Δdeg| of the coupled model's response from its target."""
+    """Per joint (sorted) the worst |ΔdB|, |Δdeg| of the coupled model's response from its
+    target over F_BAND_HZ."""
     arm, K, G0 = _coupled_setup(robot)
     f = np.geomspace(*F_BAND_HZ, nfreq)
     H, _ = coupled_responses(arm, gains, K, G0, f, sorted(targets))
@@ -112,7 +114,8 @@ def torque_feedback_form(fb: np.ndarray, K: np.ndarray) -> np.ndarray:
 
 
 def link_stiffness(gains: np.ndarray, K: np.ndarray) -> np.ndarray:
-    """Each link's stiffness against a torque at it, K K_P / (K (1 + K_T) + K_P) [N·m/rad]."""
+    """Each link's stiffness against a torque at it, the integral action aside [N·m/rad] (n,):
+    K K_P / (K (1 + K_T) + K_P) (docs/jpc.md)."""
     KP, _, KT, _, _ = torque_feedback_form(gains[:5], K)
     return K * KP / (K * (1.0 + KT) + KP)
 
@@ -129,7 +132,10 @@ STIFFNESS_FLOOR = 1.0
 
 @dataclasses.dataclass(frozen=True)
 class Constraints:
-    """Floors of a calibration: link stiffness, damping of :data:`ROBUST_CASES`, feed-forward."""
+    """What a calibration must keep: each link held at least ``stiffness_floor`` times
+    :func:`held_link_stiffness`, every oscillatory mode of :data:`ROBUST_CASES` damped at least
+    ``zeta_min``, the command's first ``n_ff`` derivatives fed forward (2: velocity and
+    acceleration; 3 adds the jerk)."""
 
     stiffness_floor: float = STIFFNESS_FLOOR
     zeta_min: float = ZETA_MIN
@@ -204,7 +210,8 @@ def calibrate_robust(robot, gains: np.ndarray, targets: dict, weights: dict,
                      nfreq: int = 30, max_nfev: int = 30, log=None, n_ff: int = 2,
                      stiffness_floor: float = STIFFNESS_FLOOR,
                      zeta_min: float = ZETA_MIN) -> np.ndarray:  # fmt: skip
-    """The gains refined by local least squares to the targets within the constraints."""
+    """The gains (9, n) refined by local least squares to the targets within
+    ``Constraints(stiffness_floor, zeta_min, n_ff)`` (docs/jpc.md, "Calibration")."""
     K = np.array(robot.joint_physics.stiffness)
     full, residuals = _problem(robot, targets, weights, nfreq,
                                Constraints(stiffness_floor, zeta_min, n_ff))  # fmt: skip
@@ -223,7 +230,8 @@ def calibrate_robust(robot, gains: np.ndarray, targets: dict, weights: dict,
 
 @dataclasses.dataclass(frozen=True)
 class GlobalResult:
-    """A global search's gains (9, n), worst scaled deviation, violation [%], evaluations."""
+    """A global search's best gains (9, n), its worst scaled deviation over the weighted joints
+    (1: 0.5 dB / 3 deg), its worst constraint violation [%] and the evaluations it took."""
 
     gains: np.ndarray
     worst: float
@@ -236,7 +244,9 @@ def calibrate_global(robot, gains: np.ndarray, targets: dict, weights: dict,
                      max_evaluations: int = 20000, seed: int = 0,
                      log_span: float = np.log(4.0), kt_span: float = 1.5,
                      ks_span: float = 3.0) -> GlobalResult:  # fmt: skip
-    """Differential evolution of ``joints``' torque-feedback gains near ``gains`` (docs/jpc.md)."""
+    """Differential evolution of ``joints``' log K_P, log K_D, log K_I (± ``log_span``), K_T
+    (± ``kt_span``), K_S (± ``ks_span`` × 10 ms) around ``gains``; objective: worst |ΔdB|/0.5,
+    |Δdeg|/3 plus the worst constraint violation [%] (docs/jpc.md, "Calibration")."""
     K = np.array(robot.joint_physics.stiffness)
     n = robot.n_joints
     _, residuals = _problem(robot, targets, weights, nfreq, cons)

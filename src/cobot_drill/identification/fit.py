@@ -24,7 +24,8 @@ def max_deviation(ratio: np.ndarray) -> tuple[float, float]:
 
 @dataclasses.dataclass(frozen=True)
 class Fit21:
-    """A fitted (b1 s + b0)/(s² + a1 s + a0); ``fit_percent`` [%], ``max_*_dev`` of Ĥ/H."""
+    """A fitted T(s) = (b1 s + b0)/(s² + a1 s + a0) [1/s, 1/s², 1/s, 1/s²]; ``fit_percent`` on
+    the complex response [%]; ``max_*_dev``: :func:`max_deviation` of Ĥ/H at the fitted points."""
 
     b1: float
     b0: float
@@ -92,7 +93,10 @@ def fit_tf21(
     sk_iterations: int = 5,
     sigma_floor: float = 1e-4,
 ) -> Fit21:
-    """Levy then Sanathanan–Koerner 2/1 fit; ``sigma``: |ΔH| (None: equal), floored relative."""
+    """Fit a 2/1 transfer function to measured points (Levy, then Sanathanan–Koerner); ``sigma``
+    each H's absolute uncertainty (None: equal weights), ``sigma_floor`` the relative one below
+    which points weigh no more. FitError: fewer than 3 points, non-finite data, unknown residual,
+    or no stable fit."""
     f = np.asarray(f_hz, dtype=float)
     H = np.asarray(H, dtype=complex)
     if f.shape != H.shape or f.ndim != 1 or f.size < 3:

@@ -38,7 +38,9 @@ CHECK_TOL_DB, CHECK_TOL_DEG = 0.5, 3.0
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class JointCase:
-    """One joint in one case: the fits (reported, link) and deviations from the paper's T_i."""
+    """One joint in one case: the 2/1 fit of the reported response and its points' largest
+    deviation from the paper's T_i [dB, deg] (NaN: no paper T_i); ``*_link``: elastic joints'
+    link (None / NaN otherwise); ``freqs_hz``, ``H``: the unflagged points (None: not kept)."""
 
     joint: int
     fit: Fit21
@@ -63,7 +65,8 @@ def payload_study(
     config: SweepConfig | None = None,
     spec=None,
 ) -> dict[str, list[JointCase]]:
-    """label -> a :class:`JointCase` per joint, T_i at θ_nom per case; ``spec`` for ``robot``."""
+    """label -> a :class:`JointCase` per joint: T_i at θ_nom for every (label, payload) case;
+    ``spec``: a definition changed in code (overrides ``robot``)."""
     r = load_named_robot(robot) if spec is None else build_robot(spec)
     dyn = load_joint_dynamics(r.joint_dynamics, r.n_joints)
     config = config or SweepConfig()
@@ -89,13 +92,15 @@ def payload_study(
 
 
 def fit_deviation(fit: Fit21, joint: int, f_hz: np.ndarray = CHECK_BAND_HZ) -> tuple[float, float]:
-    """The fit's largest deviation from the paper's T_``joint`` [dB, deg] (NaN: none)."""
+    """The fit's largest deviation from the paper's T_``joint`` over ``f_hz`` [dB, deg] (NaN:
+    the paper has no T_i for this joint)."""
     return _deviation(np.asarray(f_hz, dtype=float), fit.freqresp(f_hz),
                       paper_joint_tfs().get(joint))  # fmt: skip
 
 
 def case_check(row: JointCase) -> tuple[float, float, bool]:
-    """The issue's check of a case's joint: worst fit/points deviation [dB, deg], within 0.5/3."""
+    """The check of a case's joint (reported position): the larger of the fit's deviation from
+    the paper's T_i over 0.01-20 Hz and the points' [dB, deg], and whether within 0.5 dB, 3 deg."""
     fdb, fdeg = fit_deviation(row.fit, row.joint)
     db, deg = max(fdb, row.max_db), max(fdeg, row.max_deg)
     return db, deg, bool(db <= CHECK_TOL_DB and deg <= CHECK_TOL_DEG)
@@ -171,7 +176,10 @@ def model_tip_stiffness(
 def simulated_tip_stiffness(
     robot: RobotModel, f_hz: float, force_N: float = 5.0, periods: int = 4, settle_s: float = 1.5
 ) -> complex:
-    """The tip's stiffness F/X along the axis at ``f_hz`` [N/m] measured in simulation."""
+    """The tip's stiffness F/X along the axis at ``f_hz`` [N/m] (complex; 0 Hz: static) measured
+    in simulation: the JPC holds θ_nom, ``force_N``·sin(2πft) along the axis at the tip, the
+    displacement's DFT over ``periods`` whole periods after ``settle_s`` (0 Hz: the force ramped
+    in and held, the settled deflection)."""
     dyn = load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
     sim = ArmSimulator(robot, JointPositionController(robot, dyn))
     q = np.asarray(robot.q_nom, dtype=float)

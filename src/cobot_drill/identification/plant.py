@@ -56,7 +56,8 @@ def unmodelled_k(k_all: np.ndarray, joints: set[int] | dict) -> float:
 def configured_plant(
     robot: RobotModel, dynamics: JointDynamics, q: np.ndarray | None = None, site: str | None = None
 ) -> Plant:
-    """Σ k_i T_i of the configured dynamics over the joints that move ``site`` along the axis."""
+    """The G the configured JPC is built to give: Σ k_i T_i of the reference dynamics over the
+    joints that move ``site`` along the axis, at ``q`` (default θ_nom); no simulation."""
     q = robot.q_nom if q is None else q
     site = robot.ref_site if site is None else site
     k_all = jacobian_k(robot, q, site)
@@ -79,7 +80,8 @@ def _tool_bodies(m: mujoco.MjModel) -> list[int]:
 
 
 def tool_mass_beyond_sensor(robot: RobotModel) -> float:
-    """Mass [kg] of :func:`_tool_bodies` (the force sensor reads their inertia)."""
+    """Mass [kg] of :func:`_tool_bodies`: MuJoCo's force sensor reads the force on them minus
+    their inertia."""
     m = robot.mj_model
     return sum(float(m.body_mass[b]) for b in _tool_bodies(m))
 
@@ -95,7 +97,9 @@ def arm_mobility(robot: RobotModel, q: np.ndarray, site: str) -> np.ndarray:
 def arm_compliance(
     robot: RobotModel, dynamics: JointDynamics, q: np.ndarray | None = None, site: str | None = None
 ) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """(num, den) of the JPC-held arm's compliance X/F [m/N] along the axis at ``site``."""
+    """(num, den) of the JPC-held arm's compliance C(s) = X/F [m/N] along the axis at ``site``:
+    c/(s² + Kd s + Kp), c = (J M⁻¹ Jᵀ)_aa (rigid ideal joints), else the multibody model's
+    reduced to two modes and a constant (docs/identification.md)."""
     q = robot.q_nom if q is None else np.asarray(q, dtype=float)
     site = robot.tcp_site if site is None else site
     if robot.joint_physics is not None and not robot.joint_physics.ideal:
@@ -146,7 +150,8 @@ def board_face_mass(robot: RobotModel) -> float:
 def operating_point(
     robot: RobotModel, offset_m: float, q0: np.ndarray | None = None, direction=None
 ) -> np.ndarray:
-    """θ [rad] with the tip ``offset_m`` [m] along ``direction`` (default the axis) from ``q0``."""
+    """θ [rad] with the tip ``offset_m`` [m] along the unit ``direction`` (default the drilling
+    axis) from its position at ``q0`` (default θ_nom), orientation held, by IK from ``q0``."""
     q0 = np.asarray(robot.q_nom if q0 is None else q0, dtype=float)
     if offset_m == 0.0:
         return q0.copy()
@@ -182,7 +187,10 @@ def sim_loop(
     k_h_max: float = 401.0,
     q0: np.ndarray | None = None,
 ) -> LoopModel:
-    """The loop model of ``robot`` as simulated at ``q0``, the assumptions of ``options`` off."""
+    """The loop model of ``robot`` as simulated at the pose ``q0`` [rad] (default θ_nom), the
+    assumptions of ``options`` dropped (default all; :data:`PAPER_ASSUMPTIONS`: the paper's
+    analysis); ``k_e`` [N/m] the board's for the contact's measurement, the hand
+    min(``k_h_max``, k_eq) [N/m]."""
     o = options or SimPlantOptions()
     controller = controller or load_controller_spec()
     dynamics = dynamics or load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
@@ -221,7 +229,9 @@ def episode_loop_at(
     label: str = "",
     delay_samples: int = 0,
 ) -> LoopModel:
-    """The loop of ``robot`` as the contact episodes run it at ``q0`` (default θ_nom)."""
+    """The loop of ``robot`` as the contact episodes run it at ``q0`` (default θ_nom): the hand
+    k_h = min(k_h_max, k_eq), the board k_eq − k_h (if any) with the bit pressed
+    ``preload_N``/k_eq into it, ``delay_samples`` of command latency."""
     k_e = k_eq - min(k_h_max, k_eq)
     opts = SimPlantOptions(contact=k_e > 0, board_mass=k_e > 0, delay_samples=delay_samples,
                            operating_point_m=preload_N / k_eq if k_e > 0 else 0.0)  # fmt: skip
@@ -273,7 +283,9 @@ def arm_model(
     q_ctrl: np.ndarray | None = None,
     feed_force_N: float = 0.0,
 ) -> ArmModel:
-    """The :class:`ArmModel` of ``robot`` at ``q`` from the simulation (docs/identification.md)."""
+    """The :class:`~cobot_drill.analysis.arm_model.ArmModel` of ``robot`` at ``q`` (default θ_nom),
+    tip at ``site`` (default the tool point), read from the simulation (docs/identification.md);
+    the JPC linearised at ``q_ctrl`` (default θ_nom); ``feed_force_N``: :func:`load_stiffness`'s."""
     dynamics = dynamics or load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
     q = robot.q_nom if q is None else np.asarray(q, dtype=float)
     site = robot.tcp_site if site is None else site
@@ -303,7 +315,8 @@ def arm_model(
 
 
 def sensed_rows(robot: RobotModel, q: np.ndarray, data: mujoco.MjData | None = None) -> np.ndarray:
-    """Σ m_b J_b (3, n) over the tool's bodies beyond the F_int sensor at ``q``."""
+    """Σ m_b J_b over the tool's bodies beyond the F_int sensor (hand excluded), per base axis
+    (3, n) [kg·m, kg] at ``q``; ``data`` is left placed at ``q``."""
     m = robot.mj_model
     d = mujoco.MjData(m) if data is None else data
     robot.place(d, q)
@@ -321,7 +334,9 @@ def sensed_rows(robot: RobotModel, q: np.ndarray, data: mujoco.MjData | None = N
 def load_stiffness(
     robot: RobotModel, q: np.ndarray, feed_force_N: float, eps_rad: float = 1e-6
 ) -> np.ndarray:
-    """The feed force's stiffness −∂Q/∂q [N·m/rad] (n, n) at ``q`` (docs/identification.md)."""
+    """The feed force's stiffness −∂Q/∂q [N·m/rad] (n, n) at ``q``, Q = J_handᵀ f − J_bitᵀ f with
+    f = ``feed_force_N`` along the axis at the hand's centre of mass and the bit tip sphere's
+    centre (docs/identification.md; central differences of ``eps_rad``)."""
     n = robot.n_joints
     if feed_force_N == 0.0:
         return np.zeros((n, n))

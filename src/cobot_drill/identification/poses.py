@@ -23,7 +23,8 @@ from cobot_drill.model.robot import RobotModel
 
 @dataclasses.dataclass(frozen=True)
 class PoseIdentification:
-    """T_i at pose ``label``: per joint the fit and the deviation from the configured T_i."""
+    """T_i at pose ``label``: per joint the 2/1 fit (b1, b0, a1, a0) and the points' largest
+    deviation from the configured T_i [dB, deg]."""
 
     label: str
     fits: dict[int, tuple[float, float, float, float]]
@@ -59,7 +60,8 @@ def identify_at_poses(
 
 
 def robot_at_pose(robot: RobotModel, pose: TaskPose) -> RobotModel:
-    """``robot`` with the task moved to ``pose``; ModelError if elastic or without the stage."""
+    """``robot`` with the task moved to ``pose``: nominal pose ``pose.q``, the stage moved by
+    ``pose.offset_m``; ModelError if elastic or without the stage."""
     if robot.elastic:
         raise ModelError(
             f"robot {robot.name!r} has elastic joints: its rest deflection belongs to its own "

@@ -66,7 +66,8 @@ def joint_origin(robot: RobotModel, dynamics: JointDynamics, joint: int) -> str:
 
 
 def joint_summary(ident: Identification, joint: int) -> dict[str, Any]:
-    """Per joint: origin, bandwidth [Hz], deviation from the paper's T_j or its stand-in."""
+    """Per joint: origin, the fit's bandwidth [Hz], and its largest deviation over 0.01–20 Hz from
+    the paper's T_j or (joints the paper did not identify) its MIMO stand-in [dB, deg]."""
     fit = ident.fits[joint]
     out: dict[str, Any] = {"origin": ident.origins.get(joint, ""),
                            "bandwidth_hz": fit.bandwidth_hz()}  # fmt: skip
@@ -295,7 +296,8 @@ def write_figures(ident: Identification, out_dir: Path) -> list[Path]:
 def write_outputs(
     ident: Identification, out_dir: Path, configuration: Mapping[str, Any] | None = None
 ) -> list[Path]:
-    """Create ``out_dir`` and write ``identification.json`` (provenance) and the figures."""
+    """Create ``out_dir`` and write ``identification.json`` (with ``configuration`` and the
+    provenance) and the figures into it."""
     out_dir.mkdir(parents=True, exist_ok=True)
     p = out_dir / "identification.json"
     doc = to_jsonable(with_provenance(to_json(ident), configuration))

@@ -94,7 +94,9 @@ def assumption_variants(spec: RobotSpec) -> list[tuple[str, RobotSpec]]:
 
 @dataclasses.dataclass(frozen=True)
 class Sensitivity:
-    """The study's rows of b_min [N·s/m] per :func:`study_key` (docs/identification.md)."""
+    """The study's rows of b_min [N·s/m] per :func:`study_key`: ``stiffness``, ``damping``
+    (scale, J2's value, row); ``tool``, ``tool_ideal`` (extra kg, tool mass beyond the sensor
+    [kg], row); ``assumptions``, ``servo`` (label, row)."""
 
     robot: str
     stiffness: tuple
@@ -127,7 +129,9 @@ def run_sensitivity(
     assumptions: bool = True,
     damping_scales: Sequence[float] = DAMPING_SCALES,
 ) -> Sensitivity:
-    """The study (docs/identification.md) for the physical definition ``robot``."""
+    """The study (docs/identification.md) for the physical definition ``robot``: ``scales`` and
+    ``damping_scales`` of the sourced values, ``tool_extra_kg`` [kg] added to the drill, with
+    ``assumptions`` one assumption changed at a time; ValueError without [joint_physics]."""
     spec = load_robot_spec(robot)
     if spec.physics is None:
         raise ValueError(f"robot {robot!r} has no [joint_physics] to vary")

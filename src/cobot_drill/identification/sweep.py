@@ -46,8 +46,11 @@ class IdentificationError(InputError):
 
 @dataclasses.dataclass(frozen=True)
 class SweepConfig:
-    """Settings of a sine sweep (roles: docs/identification.md); ``ramp_periods`` None: 2 on
-    elastic joints, else 0; ``torque_fraction`` 0: never lowered; ``workers`` 0: all."""
+    """Settings of a sine sweep (roles: docs/identification.md): ``amplitude_deg`` the reference's
+    peak; ``periods``, ``multisine_periods`` measured per run (their spread is the error), the
+    ``settle_*`` ones discarded before; ``ramp_periods`` a stepped sine's fade-in (None: 2 on
+    elastic joints, else 0); ``torque_fraction`` of the headroom (limit minus gravity at q0) a
+    stepped sine may use (0: never lowered); ``workers`` 0: all."""
 
     joints: tuple[int, ...] = param([2, 4, 6], lo=1, hi=C.N_ARM)
     amplitude_deg: float = param(0.5, **SWEEP_AMPLITUDE.meta)
@@ -100,7 +103,9 @@ class SweepConfig:
 
 @dataclasses.dataclass(frozen=True)
 class SweepRig:
-    """A changed definition (``spec``), a payload the controller does not know, the contact."""
+    """What the sweep runs on beyond a named robot: a definition changed in code (``spec``;
+    None: the file), a payload the controller does not know (``hand_kg`` at the handle, its weight
+    held; ``tool_extra_kg`` at the drill, not compensated), whether the bit meets the board."""
 
     spec: RobotSpec | None = None
     hand_kg: float = param(0.0, lo=0.0, hi=20.0, unit="kg")
@@ -117,8 +122,9 @@ class SweepRig:
 
 @dataclasses.dataclass(frozen=True)
 class Experiment:
-    """One run: ``joint`` excited at lines n·f0 (f0 = 1000/period_samples Hz) with ``amps``,
-    ``phases`` [rad]; ``settle_samples`` discarded after a ``ramp_samples`` fade-in."""
+    """One run: ``joint`` excited at lines n·f0 (f0 = 1000/period_samples Hz; stepped sine: one
+    line) with ``amps``, ``phases`` [rad]; ``settle_samples`` (whole periods) discarded after a
+    ``ramp_samples`` fade-in; ``retries`` at half the amplitude on torque saturation."""
 
     joint: int
     period_samples: int
@@ -161,7 +167,9 @@ class Experiment:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class ExperimentResult:
-    """Measured lines of one :class:`Experiment` (series kept with ``keep_series``)."""
+    """Measured lines of one :class:`Experiment`: ``H`` θ_i/θ_i^ref, ``H_std`` std over periods
+    / √P; ``u``, ``y`` reference and response deviation at 1 kHz [rad] (``keep_series``, else
+    None); ``H_link`` the elastic joints' link; ``amplitude_rad`` (lower after a saturated run)."""
 
     joint: int
     freqs_hz: np.ndarray
@@ -179,7 +187,8 @@ class ExperimentResult:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class JointFRF:
-    """Measured θ_i/θ_i^ref of one joint, sorted; ``flagged``: saturated or distorted."""
+    """Measured θ_i/θ_i^ref of one joint (all its experiments, sorted); ``flagged``: not to be
+    fitted (saturated or distorted); ``H_link``: elastic joints' links."""
 
     joint: int
     freqs_hz: np.ndarray
@@ -272,7 +281,8 @@ class TorqueBudget:
 
 
 def torque_budget(robot: RobotModel, q0: np.ndarray, simulated: bool = False) -> TorqueBudget:
-    """The :class:`TorqueBudget` of ``robot`` at ``q0``: Pinocchio's, or ``simulated``."""
+    """The :class:`TorqueBudget` of ``robot`` at ``q0``: Pinocchio's CRBA and gravity (the
+    controller's model), or with ``simulated`` the simulation model's (a known payload)."""
     model, data, q0 = robot.pin_model, robot.pin_model.createData(), np.asarray(q0, dtype=float)
     M = pin.crba(model, data, q0)
     g = pin.computeGeneralizedGravity(model, data, q0)
@@ -306,7 +316,9 @@ def torque_limited_amplitude(
     amplitude_rad: float, f_hz: float, joint: int, dynamics: JointDynamics,
     budget: TorqueBudget | None, fraction: float,
 ) -> float:  # fmt: skip
-    """The stepped sine's amplitude [rad] within ``fraction`` of the headroom."""
+    """The stepped sine's amplitude [rad] at ``f_hz``: ``amplitude_rad``, or less where a motor's
+    expected torque |τ_k/θ_i| A |T_i(j2πf)| exceeds ``fraction`` of its headroom
+    tau_max − |g(q0)| (docs/identification.md)."""
     if budget is None or fraction == 0:
         return amplitude_rad
     headroom = np.maximum(0.0, budget.tau_max - np.abs(budget.gravity))
@@ -373,7 +385,8 @@ def plan_experiments(
 
 
 def analyse(exp: Experiment, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, ...]:
-    """DFT over whole periods: (freqs, H, H_std, distortion) of ``y`` over ``u`` [rad]."""
+    """DFT over whole periods: (freqs, H, H_std, distortion) of the measured window's joint
+    deviation ``y`` over the reference deviation ``u`` [rad] (periods·N samples)."""
     P, N = exp.periods, exp.period_samples
     Y = np.fft.rfft(y.reshape(P, N), axis=1)
     U = np.fft.rfft(u.reshape(P, N), axis=1)
@@ -448,7 +461,8 @@ def _worker_sim(arm: SweepArm):
 def simulate_experiment(
     exp: Experiment, arm: SweepArm
 ) -> tuple[np.ndarray, np.ndarray, bool, np.ndarray | None]:
-    """(du, y, saturated, link deviation or None) of one experiment at 1 kHz [rad]."""
+    """One experiment on ``arm``: the excited joint's reference and response deviation at 1 kHz
+    [rad], any torque saturation, and the link's deviation (elastic; else None)."""
     sim = _worker_sim(arm)
     robot, i, q0, rig = sim.robot, exp.joint - 1, arm.q0, arm.rig
     sim.reset(q0)
@@ -508,7 +522,8 @@ def run_sweep(
     rig: SweepRig | None = None,
     robot: RobotModel | None = None,
 ) -> SweepResult:
-    """θ_i/θ_i^ref of every configured joint on ``backend``; IdentificationError before runs.
+    """θ_i/θ_i^ref of every configured joint, the runs on ``backend`` (default: ``config.workers``
+    processes, longest first); IdentificationError before any run.
     ``robot``: the model to sweep (None: ``robot_name``'s, or ``rig.spec``'s), sent to workers."""
     mode = ControlMode(mode).value
     q0 = np.asarray(q0, dtype=float)
