@@ -33,7 +33,8 @@ ABS_TOL_N_S_PER_M = 10.0
 
 @dataclasses.dataclass(frozen=True)
 class BoundaryPoint:
-    """Simulated ``b_sim`` ± ``b_sim_halfwidth`` (NaN: no bracket) beside ``b_analytic`` [N·s/m]."""
+    """Simulated ``b_sim`` ± ``b_sim_halfwidth`` (NaN: no bracket) beside the model's
+    ``b_analytic`` [N·s/m] at one (m, corner); ``episodes``: (b, σ, verdict) in order."""
 
     m: float
     corner: Corner
@@ -79,7 +80,8 @@ def latency_samples(settings: EpisodeSettings) -> int:
 def episode_loop_model(
     robot: RobotModel, settings: EpisodeSettings, k_eq: float, k_h_max: float = 401.0, label=""
 ) -> LoopModel:
-    """``robot``'s loop model as the episodes at ``k_eq`` run it, with their command latency."""
+    """``robot``'s loop model as the episodes at ``k_eq`` run it: multibody, sampled, linearised
+    where the feed force holds the bit (no board: nominal pose), with the command latency."""
     st, delay = settings, latency_samples(settings)
     return episode_loop_at(
         robot, None, k_eq, st.preload_N, k_h_max, st.controller, None, label, delay
@@ -182,7 +184,8 @@ def simulated_boundary(
     progress: Callable[[str], None] | None = None,
     robot: str = DEFAULT_ROBOT,
 ) -> list[BoundaryPoint]:
-    """The simulated b_min(m) per corner beside ``model``'s; ConfigError: bad arguments."""
+    """The simulated b_min(m) per corner beside ``model``'s; ConfigError: no mass or corner,
+    ``tol_rel`` outside (0, 0.5)."""
     if not masses or not corners:
         raise ConfigError("the boundary search needs at least one mass and one corner")
     if not 0 < tol_rel < 0.5:

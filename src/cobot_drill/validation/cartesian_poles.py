@@ -70,7 +70,9 @@ def direction_loop(
     factory: MimoFactory, robot: RobotModel, settings: EpisodeSettings, name: str, k_eq: float,
     all_axes: bool = False,
 ) -> DirectionLoop:  # fmt: skip
-    """The analysis along ``name``: ``factory``'s loop with the tip pressed along u."""
+    """The analysis of the episodes along direction ``name`` (board normal u): ``factory``'s loop
+    linearised at the tip pressed ``preload_N / k_eq`` along u, the controller's task frame
+    (``all_axes``: every axis admittance-controlled), the face at :func:`face_contact_jacobian`."""
     assert settings.controller is not None
     u = np.array(direction_of(name))
     loop = factory(operating_point(robot, settings.preload_N / k_eq, direction=u))
@@ -184,7 +186,10 @@ def run_cartesian_poles(
     progress: Callable[[str], None] | None = None,
     all_axes: bool = False,
 ) -> list[PoleComparison]:
-    """Per direction: the points :func:`around` its boundary, simulated and analysed along it."""
+    """Per direction (names: :func:`~cobot_drill.control.spec.direction_of`): the points of
+    :func:`~.poles.pole_points` around ``factory``'s boundary (``offsets``: :func:`around`;
+    ``corners``: default the bounds'), simulated and analysed by :func:`direction_loop`
+    (``all_axes``: the admittance on every axis, M = m I, B = b I)."""
     settings = settings or EpisodeSettings()
     bounds = bounds or Bounds()
     r = load_named_robot(robot)

@@ -54,7 +54,8 @@ MARGIN_TOL_DB = 0.1
 
 @dataclasses.dataclass(frozen=True)
 class Candidate:
-    """A pair (a schedule: its first mode) and its predicted worst-case margin [dB]."""
+    """A pair (a schedule: its first mode), the schedule if any, and the predicted worst-case
+    margin [dB] (a schedule: its modes' least)."""
 
     name: str
     pair: AdmittancePair
@@ -64,7 +65,9 @@ class Candidate:
 
 @dataclasses.dataclass(frozen=True)
 class MeasuredMargin:
-    """A pair's simulated margin ± ``bracket_db`` [dB] (NaN: none) at ``at``; (κ, σ, verdict)."""
+    """One pair's simulated gain margin 20 log10 κ* [dB] at the box's worst case ``at`` (NaN:
+    none bracketed, ± ``bracket_db``) beside ``predicted_db``; ``episodes``: (κ, σ [1/s],
+    verdict)."""
 
     name: str
     m_kg: float
@@ -236,7 +239,8 @@ def check_design(
     controller: ControllerSpec | None = None,
     robot_name: str = DEFAULT_ROBOT,
 ) -> DesignCheck:
-    """Recommend on the robot as simulated, then run the trials and measure the margins."""
+    """Recommend on the robot as simulated (set II's margin required), then run the trials and
+    measure the margins, all with ``controller`` (default controller.toml)."""
     say = progress or (lambda _s: None)
     backend = backend or LocalBackend()
     robot = load_named_robot(robot_name)

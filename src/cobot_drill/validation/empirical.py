@@ -41,7 +41,8 @@ _STYLES = ("-", "--", "-.", ":")
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class BoundaryMap:
-    """Simulated boundary (``points[i * n_m + j]``: corner i, mass j), analytic ``curves``."""
+    """The simulated boundary per corner and mass (``points[i * n_m + j]``: corner i, mass j) and
+    the analytic ``curves`` (label -> (n_corner, n_fine) b_min [N·s/m]) at ``curve_m``."""
 
     robot: str
     k_eq: float
@@ -115,7 +116,8 @@ def boundary_map(
     n_curve: int = 60,
     progress: Callable[[str], None] | None = None,
 ) -> BoundaryMap:
-    """Search the simulated boundary at every mass and corner (default the paper's four)."""
+    """Search the simulated boundary at every mass and corner (default the paper's four); the
+    hand's share of k_eq is min(k_h_max, k_eq); ``progress`` gets one line per search round."""
     settings = settings or EpisodeSettings()
     corners = tuple(corners) if corners is not None else corners_from_bounds()
     delay = latency_samples(settings)
@@ -173,7 +175,8 @@ def boundary_report(bmap: BoundaryMap) -> dict[str, Any]:
 def plot_boundary_map(
     bmap: BoundaryMap, path: str | Path | None = None, mark: Callable[[Axes], None] | None = None
 ) -> tuple[Axes, Axes]:
-    """Simulated b_min(m) over the analytic curves, below the offset and the goal band."""
+    """The two Axes: simulated b_min(m) with brackets over the analytic curves, below the offset
+    from the reference with the goal band; ``mark(ax)`` adds marks before the legend."""
     fig = Figure(figsize=(8.5, 7.5))
     ax, ax2 = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1.3]})
     b_sim, hw, b_ref, m = bmap.b_sim, bmap.b_sim_halfwidth, bmap.b_analytic, bmap.masses

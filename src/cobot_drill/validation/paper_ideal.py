@@ -172,7 +172,8 @@ def run_paper_ideal(
     cases: Sequence[tuple[float, tuple[float, ...], tuple[Corner, ...]]] = BOUNDARY_CASES,
     progress: Callable[[str], None] | None = None,
 ) -> PaperIdealReport:
-    """The worked examples and the boundary search with the scenario's controller and robot."""
+    """The worked examples and the boundary search in the paper-ideal scenario (the settings'
+    controller replaced by the scenario's); the step table is of the first case."""
     controller = paper_ideal_controller()
     settings = dataclasses.replace(settings or EpisodeSettings(), controller=controller)
     robot = load_named_robot(ROBOT)

@@ -153,7 +153,8 @@ def compare_poles(
     robot: str = DEFAULT_ROBOT,
     runner: Callable[..., list[EpisodeResult]] = run_episodes,
 ) -> list[PoleComparison]:
-    """Every point simulated (mode sought in 0.7-1.4x the analysis' f) beside the dominant pole."""
+    """Every point simulated beside its analysis' dominant pole (``models``: case -> loop model),
+    the mode sought within 0.7-1.4x the analysis' frequency; ``runner`` runs the episodes."""
     settings = settings or EpisodeSettings()
     analytic = [dominant(models[p.case], p.m, p.b, p.corner, p.k_eq, band_hz) for p in points]
     specs = [
