@@ -264,7 +264,8 @@ class TorqueBudget:
     mass_matrix: np.ndarray | None = None
 
     def impedance(self, joint: int, f_hz: float) -> np.ndarray:
-        """|τ_k/θ_i| [N·m/rad] (n,) of every motor k, joint i at ``f_hz`` (docs)."""
+        """|τ_k/θ_i| [N·m/rad] (n,) of every motor k, joint i moving at ``f_hz``, the others held:
+        M_ii ω² rigid; elastic |B s² δ_ki + Z_ki(s)|, Z = S − S (M s² + S)⁻¹ S, S = D s + K."""
         i = joint - 1
         w = 2 * np.pi * f_hz
         out = np.zeros(self.inertia.size)
