@@ -358,7 +358,7 @@ def plan_experiments(
     for j in config.joints:
         tau = _slowest_time_constant(dynamics, j, budget)
 
-        def settle(f: float, tau=tau) -> int:  # periods: ≥ settle_periods, ≥ n time constants
+        def settle(f: float, tau=tau) -> int:  # ≥ settle_periods, ≥ settle_time_constants τ
             return max(config.settle_periods, int(np.ceil(config.settle_time_constants * tau * f)))
 
         if low.size:
