@@ -165,6 +165,7 @@ def main(a: argparse.Namespace) -> int:
                 q_lower=robot.q_lower,
                 q_upper=robot.q_upper,
                 robot_name=robot.name,
+                robot=robot,
             )
             size_mb, wall = path.stat().st_size / 1e6, time.perf_counter() - t0
             names.append(path.name)

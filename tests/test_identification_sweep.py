@@ -10,6 +10,7 @@ import pytest
 
 from cobot_drill import THETA_NOM
 from cobot_drill.control.jpc import load_joint_dynamics
+from cobot_drill.errors import ConfigError
 from cobot_drill.identification import (
     IdentificationError,
     SweepConfig,
@@ -142,6 +143,35 @@ def test_bad_sweep_settings_raise(kw, match):
         SweepConfig(**kw)
 
 
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        ({"settle_periods": 0}, "settle_periods ≥ 1"),
+        ({"settle_time_constants": 4.0}, "settle_time_constants ≥ 5"),
+        ({"nfreq": 401}, r"nfreq = 401 must be an integer in \[4, 400\]"),
+    ],
+)
+def test_bad_settle_settings_raise_identification_error(kw, match):
+    with pytest.raises(IdentificationError, match=match):
+        SweepConfig(**kw)
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        ({"workers": 100}, r"SweepConfig.workers = 100.0 is outside the allowed range \[0, 64\]"),
+        ({"periods": 51}, r"SweepConfig.periods = 51.0 is outside the allowed range \[2, 50\]"),
+        ({"torque_fraction": 2.0}, r"SweepConfig.torque_fraction = 2.0 is outside"),
+        ({"ramp_periods": -1}, r"SweepConfig.ramp_periods = -1.0 is outside"),
+    ],
+)
+def test_other_sweep_ranges_raise_config_error(kw, match):
+    """The ranges of the fields' params: ConfigError (not IdentificationError), as from TOML."""
+    with pytest.raises(ConfigError, match=match) as info:
+        SweepConfig(**kw)
+    assert not isinstance(info.value, IdentificationError)
+
+
 def test_amplitude_leaving_joint_limits_raises_before_running(robot, dyn):
     q0 = THETA_NOM.copy()
     q0[1] = robot.q_upper[1] - np.deg2rad(0.3)
@@ -215,3 +245,21 @@ def test_amplitude_is_lowered_within_the_torque_headroom(robot, dyn):
     need = budget.inertia[1] * w * w * abs(complex(dyn.tf(2).freqresp(f20))) * amps[f20]
     assert need == pytest.approx(0.5 * (176.0 - abs(budget.gravity[1])), rel=1e-9)
     assert amps[f20] < cfg.amplitude_rad
+
+
+def test_sweep_runs_the_robot_it_is_given_in_worker_processes_too():
+    """A robot built in code under a name no file has (iiwa7_physical, its joints half as stiff):
+    the sweep runs that model, not a reload by name, in this process and in workers alike."""
+    from cobot_drill.identification.sensitivity import stiffness_variant
+    from cobot_drill.model.robots import build_robot, load_named_robot, load_robot_spec
+
+    spec = stiffness_variant(load_robot_spec("iiwa7_physical"), 0.5)
+    robot = build_robot(dataclasses.replace(spec, name="iiwa7_physical_soft"))
+    dyn = load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
+    cfg = SweepConfig(joints=(2,), fmin=2.0, fmax=20.0, nfreq=4, multisine_below_hz=0.0, workers=1)
+    H = identify(robot, dyn, cfg).sweep.frf[2].H
+    two = dataclasses.replace(cfg, workers=2)
+    swept = run_sweep(two, dyn, robot.q_nom, robot_name=robot.name, robot=robot)
+    np.testing.assert_array_equal(swept.frf[2].H, H)
+    H_named = identify(load_named_robot("iiwa7_physical"), dyn, cfg).sweep.frf[2].H
+    assert np.max(np.abs(H / H_named - 1.0)) > 1e-2  # the softer joints' own response

@@ -12,6 +12,7 @@ from cobot_drill import THETA_NOM
 from cobot_drill.control.jpc import RATE_HZ, load_joint_dynamics
 from cobot_drill.identification import SweepConfig, run_sweep
 from cobot_drill.identification.sweep import plan_experiments
+from cobot_drill.model.robots import load_named_robot
 from cobot_drill.recording.sweep import record_sweep
 
 
@@ -56,3 +57,15 @@ def test_sweep_recording(robot, tmp_path):
     t = np.asarray(t) * 1e-9
     assert len(t) > 100
     np.testing.assert_allclose(v, e.excitation(np.round(t * RATE_HZ) / RATE_HZ), atol=1e-12)
+
+
+def test_sweep_recording_elastic_arm(tmp_path):
+    """An elastic arm's experiments return the link's response too; the re-run reproduces H."""
+    robot = load_named_robot("iiwa7_physical")
+    cfg = SweepConfig(joints=(6,), fmin=2.0, fmax=20.0, nfreq=4, multisine_below_hz=0.0, workers=1)
+    dyn = load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
+    q0 = robot.check_configuration(robot.q_nom)
+    lim = dict(q_lower=robot.q_lower, q_upper=robot.q_upper, robot_name=robot.name)
+    sweep = run_sweep(cfg, dyn, q0, **lim)
+    _, dev = record_sweep(sweep, dyn, tmp_path / "sweeps.rrd", **lim, robot=robot)
+    assert dev == 0.0

@@ -1,6 +1,5 @@
 """G(s) = Σ k_i T_i(s) along the drilling axis at a named point (paper eq. for G = K_11), and the
-robot as simulated (:func:`sim_loop`, :func:`arm_model`). Methods: docs/identification.md.
-"""
+robot as simulated (:func:`sim_loop`, :func:`arm_model`). Methods: docs/identification.md."""
 
 from __future__ import annotations
 
@@ -29,8 +28,7 @@ from cobot_drill.model.robots import load_named_robot, robot_names
 def jacobian_k(
     robot: RobotModel, q: np.ndarray | None = None, site: str | None = None
 ) -> np.ndarray:
-    """The k_i at ``q`` (default the nominal configuration) and ``site`` (default the robot's
-    reference site, the iiwa's ``paper_ref``) along the robot's drilling axis (n values)."""
+    """The n k_i at ``q`` (default θ_nom) and ``site`` (default ``ref_site``) along the axis."""
     q = robot.q_nom if q is None else q
     site = robot.ref_site if site is None else site
     return Kinematics(robot).jacobian_coefficients(q, site=site, axis=robot.drilling_axis)
@@ -58,9 +56,8 @@ def unmodelled_k(k_all: np.ndarray, joints: set[int] | dict) -> float:
 def configured_plant(
     robot: RobotModel, dynamics: JointDynamics, q: np.ndarray | None = None, site: str | None = None
 ) -> Plant:
-    """The G the configured JPC is built to give: Σ k_i T_i of the reference dynamics, over the
-    joints that move ``site`` along the axis (:meth:`Kinematics.moving_joints`), at ``q``
-    (default the nominal configuration). No simulation: ``identify.py`` measures G."""
+    """The G the configured JPC is built to give: Σ k_i T_i of the reference dynamics over the
+    joints that move ``site`` along the axis, at ``q`` (default θ_nom); no simulation."""
     q = robot.q_nom if q is None else q
     site = robot.ref_site if site is None else site
     k_all = jacobian_k(robot, q, site)
@@ -90,8 +87,7 @@ def tool_mass_beyond_sensor(robot: RobotModel) -> float:
 
 
 def arm_mobility(robot: RobotModel, q: np.ndarray, site: str) -> np.ndarray:
-    """J M⁻¹ Jᵀ, translational, at ``site`` [1/kg]: the inverse of the arm-and-tool's Cartesian
-    inertia (rigid joints)."""
+    """J M⁻¹ Jᵀ, translational, at ``site`` [1/kg] (rigid joints)."""
     J = Kinematics(robot).jacobian(q, site)[:3]
     M = pin.crba(robot.pin_model, robot.pin_model.createData(), q)
     M = np.triu(M) + np.triu(M, 1).T
@@ -116,8 +112,7 @@ def arm_compliance(
 
 @dataclasses.dataclass(frozen=True)
 class SimPlantOptions:
-    """Which assumptions of the paper the analysis drops to describe the robot as simulated
-    (docs/identification.md); each True keeps that part of the robot as simulated."""
+    """Which assumptions of the paper to drop; each True keeps that part as simulated."""
 
     point: str = "control"  # where G is taken: the tool point (the iiwa's bit tip) or "paper"
     tool_mass: bool = True  # the tool's mass beyond the F_int sensor in the force path
@@ -147,22 +142,26 @@ PAPER_ASSUMPTIONS = SimPlantOptions(
 
 
 def board_face_mass(robot: RobotModel) -> float:
-    """Mass [kg] of the board's cutting face the bit touches (the scene's first hole face; all
-    are alike): it moves with the tip while in contact."""
+    """Mass [kg] of the board's cutting face the bit touches (moves with the tip)."""
     m = robot.mj_model
     return float(m.body_mass[m.body(C.hole_face_body(0)).id])
 
 
-def operating_point(robot: RobotModel, offset_m: float, q0: np.ndarray | None = None) -> np.ndarray:
-    """The configuration with the tip ``offset_m`` beyond its position at ``q0`` (default the
-    nominal configuration) along the axis (orientation held), by IK from ``q0``."""
+def operating_point(
+    robot: RobotModel, offset_m: float, q0: np.ndarray | None = None, direction=None
+) -> np.ndarray:
+    """θ [rad] with the tip ``offset_m`` [m] along the unit ``direction`` (default the drilling
+    axis) from its position at ``q0`` (default θ_nom), orientation held, by IK from ``q0``."""
     q0 = np.asarray(robot.q_nom if q0 is None else q0, dtype=float)
     if offset_m == 0.0:
         return q0.copy()
     kin = Kinematics(robot)
     p, R = kin.fk(q0, robot.tcp_site)
-    p = p.copy()
-    p[robot.drilling_axis] += offset_m
+    if direction is None:
+        p = p.copy()
+        p[robot.drilling_axis] += offset_m
+    else:
+        p = p + offset_m * np.asarray(direction, dtype=float)
     return kin.ik(p, R, q0, robot.tcp_site)
 
 
@@ -170,8 +169,7 @@ _CONTACT: dict[tuple[str, float], float] = {}
 
 
 def _contact_stiffness(robot: RobotModel, k_e: float) -> float:
-    """The bit-board contact's own stiffness [N/m], measured once per robot definition file (why:
-    docs/identification.md, "G and the robot as simulated")."""
+    """The bit-board contact's own stiffness [N/m], measured once per robot definition."""
     key = (robot.name, float(k_e))
     if key not in _CONTACT:
         base = load_named_robot(robot.name) if robot.name in robot_names() else robot
@@ -189,9 +187,9 @@ def sim_loop(
     k_h_max: float = 401.0,
     q0: np.ndarray | None = None,
 ) -> LoopModel:
-    """The loop model of ``robot`` as simulated at the pose ``q0`` [rad] (default θ_nom; the JPC
-    reset there), the assumptions of ``options`` dropped (default all; :data:`PAPER_ASSUMPTIONS`:
-    the paper's analysis); ``k_e`` [N/m] the board's for the contact's measurement, the hand
+    """The loop model of ``robot`` as simulated at the pose ``q0`` [rad] (default θ_nom), the
+    assumptions of ``options`` dropped (default all; :data:`PAPER_ASSUMPTIONS`: the paper's
+    analysis); ``k_e`` [N/m] the board's for the contact's measurement, the hand
     min(``k_h_max``, k_eq) [N/m]."""
     o = options or SimPlantOptions()
     controller = controller or load_controller_spec()
@@ -229,13 +227,13 @@ def episode_loop_at(
     controller: ControllerSpec | None = None,
     dynamics: JointDynamics | None = None,
     label: str = "",
+    delay_samples: int = 0,
 ) -> LoopModel:
-    """The loop of ``robot`` as the contact episodes run it at pose ``q0`` (default θ_nom): the hand
+    """The loop of ``robot`` as the contact episodes run it at ``q0`` (default θ_nom): the hand
     k_h = min(k_h_max, k_eq), the board k_eq − k_h (if any) with the bit pressed
-    ``preload_N``/k_eq into it (:func:`cobot_drill.validation.boundary.episode_loop_model`)."""
-    k_h = min(k_h_max, k_eq)
-    k_e = k_eq - k_h
-    opts = SimPlantOptions(contact=k_e > 0, board_mass=k_e > 0,
+    ``preload_N``/k_eq into it, ``delay_samples`` of command latency."""
+    k_e = k_eq - min(k_h_max, k_eq)
+    opts = SimPlantOptions(contact=k_e > 0, board_mass=k_e > 0, delay_samples=delay_samples,
                            operating_point_m=preload_N / k_eq if k_e > 0 else 0.0)  # fmt: skip
     return sim_loop(robot, opts, controller, dynamics, k_e=k_e if k_e > 0 else 16599.0,
                     label=label, k_h_max=k_h_max, q0=q0)  # fmt: skip
@@ -252,14 +250,10 @@ def simulation_steps(
     k_eq: float = 17000.0,
     controller: ControllerSpec | None = None,
 ) -> list[LoopModel]:
-    """The steps from the paper's analysis to the robot as simulated, one assumption at a time
-    (the report's step-by-step table, labelled below)."""
+    """The steps from the paper's analysis to the robot as simulated, one at a time."""
     controller = controller or load_controller_spec()
-    o = PAPER_ASSUMPTIONS
-    steps: list[tuple[str, SimPlantOptions]] = [
-        ("G at the control point", dataclasses.replace(o, point="control"))
-    ]
-    o = steps[-1][1]
+    o = dataclasses.replace(PAPER_ASSUMPTIONS, point="control")
+    steps = [("G at the control point", o)]
     for label, change in (
         ("+ tool mass beyond the sensor", {"tool_mass": True}),
         ("+ arm compliance (scalar)", {"arm_compliance": True}),
@@ -322,8 +316,7 @@ def arm_model(
 
 def sensed_rows(robot: RobotModel, q: np.ndarray, data: mujoco.MjData | None = None) -> np.ndarray:
     """Σ m_b J_b over the tool's bodies beyond the F_int sensor (hand excluded), per base axis
-    (3, n) [kg·m, kg] at ``q``: the inertia the sensor reads (``ArmModel.sensed`` is one row);
-    ``data`` is left placed at ``q``."""
+    (3, n) [kg·m, kg] at ``q``; ``data`` is left placed at ``q``."""
     m = robot.mj_model
     d = mujoco.MjData(m) if data is None else data
     robot.place(d, q)
@@ -375,9 +368,7 @@ def load_stiffness(
 def joint_terms(
     robot: RobotModel, q: np.ndarray, data: mujoco.MjData, feed_force_N: float = 0.0
 ) -> JointTerms:
-    """The joints' physics of ``robot`` at ``q`` as the simulation has them, with the feed
-    force's stiffness (:func:`load_stiffness`) on elastic joints
-    (:class:`~cobot_drill.analysis.arm_model.JointTerms`; docs/identification.md)."""
+    """The joints' :class:`JointTerms` at ``q`` as simulated, with the feed force's stiffness."""
     m = robot.mj_model
     G0 = np.asarray(pin.computeGeneralizedGravityDerivatives(
         robot.pin_model, robot.pin_model.createData(), np.asarray(q, dtype=float)))  # fmt: skip

@@ -1,6 +1,5 @@
 """Frequency response θ_i/θ_i^ref of one joint of the simulated arm by stepped sines and a
-multisine (the paper's Identification Method). Methods: docs/identification.md.
-"""
+multisine (the paper's Identification Method). Methods: docs/identification.md."""
 
 from __future__ import annotations
 
@@ -47,11 +46,11 @@ class IdentificationError(InputError):
 
 @dataclasses.dataclass(frozen=True)
 class SweepConfig:
-    """Settings of a sine-sweep identification (each one's role: docs/identification.md):
-    ``amplitude_deg`` the reference's peak; ``periods``, ``multisine_periods`` measured per run
-    (their spread is the error), the ``settle_*`` ones discarded before; ``ramp_periods`` a stepped
-    sine's fade-in (None: 2 on elastic joints, else 0); ``torque_fraction`` of the headroom
-    (limit minus gravity at q0) a stepped sine may use (0: never lowered); ``workers`` 0: all."""
+    """Settings of a sine sweep (roles: docs/identification.md): ``amplitude_deg`` the reference's
+    peak; ``periods``, ``multisine_periods`` measured per run (their spread is the error), the
+    ``settle_*`` ones discarded before; ``ramp_periods`` a stepped sine's fade-in (None: 2 on
+    elastic joints, else 0); ``torque_fraction`` of the headroom (limit minus gravity at q0) a
+    stepped sine may use (0: never lowered); ``workers`` 0: all."""
 
     joints: tuple[int, ...] = param([2, 4, 6], lo=1, hi=C.N_ARM)
     amplitude_deg: float = param(0.5, **SWEEP_AMPLITUDE.meta)
@@ -72,37 +71,30 @@ class SweepConfig:
     def __post_init__(self) -> None:
         try:
             check_sweep_joints(self.joints, C.N_ARM)
-        except InputError as exc:
-            raise IdentificationError(str(exc)) from None
-        for name in ("fmin", "fmax"):
-            f = getattr(self, name)
-            if not SWEEP_FREQUENCY.within(f):
-                raise IdentificationError(
-                    f"{name} = {f!r} Hz is outside {SWEEP_FREQUENCY.bounds} (1 kHz sampling)"
-                )
-        try:
+            for name in ("fmin", "fmax"):
+                f = getattr(self, name)
+                if not SWEEP_FREQUENCY.within(f):
+                    raise InputError(
+                        f"{name} = {f!r} Hz is outside {SWEEP_FREQUENCY.bounds} (1 kHz sampling)"
+                    )
             check_sweep_band(self.fmin, self.fmax)
+            if not SWEEP_AMPLITUDE.within(self.amplitude_deg):
+                raise InputError(
+                    f"amplitude_deg = {self.amplitude_deg!r} must be a positive number of degrees "
+                    f"within {SWEEP_AMPLITUDE.bounds}"
+                )
+            if not SWEEP_FREQUENCIES.within(self.nfreq):
+                raise InputError(f"nfreq = {self.nfreq} must be {SWEEP_FREQUENCIES.bounds}")
+            if (min(self.periods, self.multisine_periods) < SWEEP_PERIODS.lo
+                    or self.settle_periods < 1 or self.settle_time_constants < 5.0):  # fmt: skip
+                raise InputError(
+                    f"need periods ≥ {SWEEP_PERIODS.lo}, settle_periods ≥ 1 and "
+                    f"settle_time_constants ≥ 5, got {self.periods}, {self.settle_periods}, "
+                    f"{self.settle_time_constants}"
+                )
         except InputError as exc:
             raise IdentificationError(str(exc)) from None
-        if not SWEEP_AMPLITUDE.within(self.amplitude_deg):
-            raise IdentificationError(
-                f"amplitude_deg = {self.amplitude_deg!r} must be a positive number of degrees "
-                f"within {SWEEP_AMPLITUDE.bounds}"
-            )
-        if not SWEEP_FREQUENCIES.within(self.nfreq):
-            raise IdentificationError(f"nfreq = {self.nfreq} must be {SWEEP_FREQUENCIES.bounds}")
-        if (
-            self.periods < SWEEP_PERIODS.lo
-            or self.multisine_periods < SWEEP_PERIODS.lo
-            or self.settle_periods < 1
-            or self.settle_time_constants < 5.0
-        ):
-            raise IdentificationError(
-                f"need periods ≥ {SWEEP_PERIODS.lo}, settle_periods ≥ 1 and settle_time_constants "
-                f"≥ 5, got "
-                f"{self.periods}, {self.settle_periods}, {self.settle_time_constants}"
-            )
-        check_params(self)
+        check_params(self)  # the other ranges: ConfigError naming the field
 
     @property
     def amplitude_rad(self) -> float:
@@ -112,9 +104,8 @@ class SweepConfig:
 @dataclasses.dataclass(frozen=True)
 class SweepRig:
     """What the sweep runs on beyond a named robot: a definition changed in code (``spec``;
-    None: the file), a payload the controller does not know (the hand at the handle, its weight
-    held; ``tool_extra_kg`` at the drill, not compensated) and whether the bit meets the board.
-    """
+    None: the file), a payload the controller does not know (``hand_kg`` at the handle, its weight
+    held; ``tool_extra_kg`` at the drill, not compensated), whether the bit meets the board."""
 
     spec: RobotSpec | None = None
     hand_kg: float = param(0.0, lo=0.0, hi=20.0, unit="kg")
@@ -131,9 +122,9 @@ class SweepRig:
 
 @dataclasses.dataclass(frozen=True)
 class Experiment:
-    """One simulation run: ``joint`` excited at lines n·f0 (f0 = 1000/period_samples Hz; stepped
-    sine: one line) with ``amps``, ``phases`` [rad]; ``settle_samples`` whole periods discarded
-    after a ``ramp_samples`` fade-in; ``retries`` at half the amplitude on torque saturation."""
+    """One run: ``joint`` excited at lines n·f0 (f0 = 1000/period_samples Hz; stepped sine: one
+    line) with ``amps``, ``phases`` [rad]; ``settle_samples`` (whole periods) discarded after a
+    ``ramp_samples`` fade-in; ``retries`` at half the amplitude on torque saturation."""
 
     joint: int
     period_samples: int
@@ -170,8 +161,7 @@ class Experiment:
         t_ramp = self.ramp_samples / RATE_HZ
         x = np.sin(np.outer(t - t_ramp, w) + np.asarray(self.phases)) @ np.asarray(self.amps)
         if self.ramp_samples:
-            env = 0.5 * (1.0 - np.cos(np.pi * np.clip(t / t_ramp, 0.0, 1.0)))
-            x *= env
+            x *= 0.5 * (1.0 - np.cos(np.pi * np.clip(t / t_ramp, 0.0, 1.0)))
         return x
 
 
@@ -197,9 +187,8 @@ class ExperimentResult:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class JointFRF:
-    """Measured frequency response θ_i/θ_i^ref of one joint (all its experiments, sorted);
-    ``flagged``: not to be fitted (saturated or distorted); ``H_link``: elastic joints' links.
-    """
+    """Measured θ_i/θ_i^ref of one joint (all its experiments, sorted); ``flagged``: not to be
+    fitted (saturated or distorted); ``H_link``: elastic joints' links."""
 
     joint: int
     freqs_hz: np.ndarray
@@ -221,12 +210,9 @@ class JointFRF:
     def flag_reasons(self, distortion_limit: float) -> list[str | None]:
         out: list[str | None] = []
         for s, d in zip(self.saturated, self.distortion, strict=True):
-            why = []
-            if s:
-                why.append("torque saturation")
-            if d > distortion_limit:
-                why.append(f"harmonic distortion {100 * d:.1f} %")
-            out.append(", ".join(why) if why else None)
+            why = ["torque saturation"] if s else []
+            why += [f"harmonic distortion {100 * d:.1f} %"] if d > distortion_limit else []
+            out.append(", ".join(why) or None)
         return out
 
 
@@ -260,17 +246,15 @@ def _slowest_time_constant(
     poles = np.roots([1.0, tf.a1, tf.a0])
     tau_prefilter = 1.0 / np.min(-poles.real)
     tau_servo = 1.0 / (dynamics.servo.zeta * dynamics.servo.omega)
-    tau_link = 0.0
-    if budget is not None and budget.link_decay_s is not None:
-        tau_link = float(budget.link_decay_s[joint - 1])
+    decay = None if budget is None else budget.link_decay_s
+    tau_link = 0.0 if decay is None else float(decay[joint - 1])
     return float(max(tau_prefilter, tau_servo, tau_link))
 
 
 @dataclasses.dataclass(frozen=True)
 class TorqueBudget:
-    """What the motors can spend on an excitation at q0, per joint (n,): ``inertia`` M_ii
-    [kg·m²] (elastic: plus the rotor's), ``gravity``, ``tau_max`` [N·m]; elastic joints only:
-    ``link_decay_s`` 2 M_ii / D (motors held), (B, K, D) ``elastic`` (3, n), ``mass_matrix``."""
+    """What the motors can spend at q0 (n,): ``inertia`` M_ii [kg·m²] (+ rotor), ``gravity``,
+    ``tau_max`` [N·m]; elastic: ``link_decay_s`` 2 M_ii / D, (B, K, D) ``elastic``, full M."""
 
     inertia: np.ndarray
     gravity: np.ndarray
@@ -299,11 +283,8 @@ class TorqueBudget:
 
 def torque_budget(robot: RobotModel, q0: np.ndarray, simulated: bool = False) -> TorqueBudget:
     """The :class:`TorqueBudget` of ``robot`` at ``q0``: Pinocchio's CRBA and gravity (the
-    controller's model), or with ``simulated`` the simulation model's (a payload the
-    experimenter knows of: the hand, a heavier tool; the hand's weight is held)."""
-    model = robot.pin_model
-    data = model.createData()
-    q0 = np.asarray(q0, dtype=float)
+    controller's model), or with ``simulated`` the simulation model's (a known payload)."""
+    model, data, q0 = robot.pin_model, robot.pin_model.createData(), np.asarray(q0, dtype=float)
     M = pin.crba(model, data, q0)
     g = pin.computeGeneralizedGravity(model, data, q0)
     if simulated:
@@ -337,8 +318,8 @@ def torque_limited_amplitude(
     budget: TorqueBudget | None, fraction: float,
 ) -> float:  # fmt: skip
     """The stepped sine's amplitude [rad] at ``f_hz``: ``amplitude_rad``, or less where a motor's
-    expected torque |τ_k/θ_i| A |T_i(j2πf)| (the configured T_i) exceeds ``fraction`` of its
-    headroom tau_max − |g(q0)| (docs/identification.md)."""
+    expected torque |τ_k/θ_i| A |T_i(j2πf)| exceeds ``fraction`` of its headroom
+    tau_max − |g(q0)| (docs/identification.md)."""
     if budget is None or fraction == 0:
         return amplitude_rad
     headroom = np.maximum(0.0, budget.tau_max - np.abs(budget.gravity))
@@ -357,8 +338,7 @@ def plan_experiments(
     q_upper,
     budget: TorqueBudget | None = None,
 ) -> list[Experiment]:
-    """The runs of a sweep (amplitudes within ``budget``: :func:`torque_limited_amplitude`);
-    IdentificationError, before anything runs, when one would leave the joint limits."""
+    """The runs of a sweep; IdentificationError if one would leave the joint limits."""
     A = config.amplitude_rad
     for j in config.joints:
         i = j - 1
@@ -377,6 +357,10 @@ def plan_experiments(
     exps: list[Experiment] = []
     for j in config.joints:
         tau = _slowest_time_constant(dynamics, j, budget)
+
+        def settle(f: float, tau=tau) -> int:  # ≥ settle_periods, ≥ settle_time_constants τ
+            return max(config.settle_periods, int(np.ceil(config.settle_time_constants * tau * f)))
+
         if low.size:
             N0 = round(RATE_HZ / config.fmin)
             f0 = RATE_HZ / N0
@@ -385,39 +369,25 @@ def plan_experiments(
             phases = -np.pi * k * (k + 1) / len(lines) + np.pi / 2  # Schroeder (cosine → sine)
             t = np.arange(N0) / RATE_HZ
             unit = Experiment(j, N0, tuple(lines), (1.0,) * len(lines), tuple(phases), 0, 1, "")
-            peak = np.max(np.abs(unit.excitation(t)))
-            n_settle = N0 * max(
-                config.settle_periods, int(np.ceil(config.settle_time_constants * tau * f0))
-            )
+            amps = (A / np.max(np.abs(unit.excitation(t))),) * len(lines)
+            n_set, P = N0 * settle(f0), config.multisine_periods
             exps.append(
-                Experiment(
-                    j,
-                    N0,
-                    tuple(lines),
-                    (A / peak,) * len(lines),
-                    tuple(phases),
-                    n_settle,
-                    config.multisine_periods,
-                    "multisine",
-                    ramp_samples=N0 // 10,
-                )
+                Experiment(j, N0, unit.lines, amps, unit.phases, n_set, P, "multisine", N0 // 10)
             )
         for f in high:
             Np = max(3, round(RATE_HZ / f))
             fa = RATE_HZ / Np
-            n_per = max(
-                config.settle_periods, int(np.ceil(config.settle_time_constants * tau * fa))
-            )
             Af = torque_limited_amplitude(A, fa, j, dynamics, budget, config.torque_fraction)
-            exps.append(Experiment(j, Np, (1,), (Af,), (0.0,), n_per * Np, config.periods, "sine",
-                                   ramp_samples=ramp * Np,
-                                   retries=config.saturation_retries))  # fmt: skip
+            n_set, P, retries = settle(fa) * Np, config.periods, config.saturation_retries
+            exps.append(
+                Experiment(j, Np, (1,), (Af,), (0.0,), n_set, P, "sine", ramp * Np, retries)
+            )
     return exps
 
 
 def analyse(exp: Experiment, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, ...]:
     """DFT over whole periods: (freqs, H, H_std, distortion) of the measured window's joint
-    deviation ``y`` and reference deviation ``u`` [rad] (periods·N samples)."""
+    deviation ``y`` over the reference deviation ``u`` [rad] (periods·N samples)."""
     P, N = exp.periods, exp.period_samples
     Y = np.fft.rfft(y.reshape(P, N), axis=1)
     U = np.fft.rfft(u.reshape(P, N), axis=1)
@@ -429,12 +399,10 @@ def analyse(exp: Experiment, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, 
     H_std = spread / np.sqrt(P)
     excited = set(exp.lines)
     dist = np.zeros(len(lines))
-    for k, n in enumerate(exp.lines):
-        acc = 0.0
-        for h in (2, 3):
-            b = h * n
-            if b < Ysum.size and b not in excited:
-                acc += abs(Ysum[b]) ** 2
+    for k, n in enumerate(exp.lines):  # the harmonics 2n, 3n that are not excited themselves
+        acc = sum(
+            abs(Ysum[h * n]) ** 2 for h in (2, 3) if h * n < Ysum.size and h * n not in excited
+        )
         dist[k] = np.sqrt(acc) / abs(Ysum[n])
     return exp.f0 * lines, H, H_std, dist
 
@@ -442,15 +410,17 @@ def analyse(exp: Experiment, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, 
 _WORKER: dict = {}
 
 
-def _rig_robot(robot_name: str, rig: SweepRig | None) -> RobotModel:
-    """The robot of a rig: the named one or the rig's definition, on a private copy of its scene
-    with the payload (the controller's model, ``pin_model``, is unchanged)."""
-    robots = _WORKER.setdefault("robots", {})
-    spec = None if rig is None else rig.spec
-    key = (robot_name, spec)
-    robot = robots.get(key)
+def _rig_robot(
+    robot_name: str, rig: SweepRig | None, robot: RobotModel | None = None
+) -> RobotModel:
+    """``robot`` (None: the rig's definition, else ``robot_name``'s) with the rig's payload on a
+    private copy of its scene (the controller's model unchanged)."""
     if robot is None:
-        robot = robots[key] = load_named_robot(robot_name) if spec is None else build_robot(spec)
+        robots, spec = _WORKER.setdefault("robots", {}), None if rig is None else rig.spec
+        key = (robot_name, spec)
+        if key not in robots:
+            robots[key] = load_named_robot(robot_name) if spec is None else build_robot(spec)
+        robot = robots[key]
     if rig is None or not (rig.payload or not rig.contact):
         return robot
     model = robot.new_scene_model()
@@ -470,20 +440,20 @@ def _rig_robot(robot_name: str, rig: SweepRig | None) -> RobotModel:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class SweepArm:
-    """Where an experiment runs: from rest at ``q0`` [rad] on ``robot_name`` (on ``rig``), its
-    JPC of ``dynamics`` in ``mode``."""
+    """Where an experiment runs: from rest at ``q0`` [rad], the JPC of ``dynamics``."""
 
     q0: np.ndarray
     dynamics: JointDynamics
     mode: str = "computed_torque"
     robot_name: str = DEFAULT_ROBOT
     rig: SweepRig | None = None
+    robot: RobotModel | None = None  # a model built in code (None: robot_name's or rig.spec's)
 
 
 def _worker_sim(arm: SweepArm):
-    key = (arm.dynamics, arm.mode, arm.robot_name, arm.rig)
+    key = (arm.dynamics, arm.mode, arm.robot_name, arm.rig, arm.robot)
     if _WORKER.get("key") != key:
-        robot = _rig_robot(arm.robot_name, arm.rig)
+        robot = _rig_robot(arm.robot_name, arm.rig, arm.robot)
         jpc = JointPositionController(robot, arm.dynamics, arm.mode)
         _WORKER.update(key=key, sim=ArmSimulator(robot, jpc, poses=False))
     return _WORKER["sim"]
@@ -514,14 +484,13 @@ def simulate_experiment(
     y = rec.series("q_meas")[:, 0, i]
     sat = bool(np.any(rec.series("tau_abs") > sim.jpc.tau_max))
     if robot.elastic:
-        links = rec.series("qpos")[:, 0, robot.arm_qpos_adr[i]]
-        return du, y - q0[i], sat, links - q0[i]
+        return du, y - q0[i], sat, rec.series("qpos")[:, 0, robot.arm_qpos_adr[i]] - q0[i]
     return du, y - q0[i], sat
 
 
-def run_experiment(exp: Experiment, arm: SweepArm, keep_series: bool = False) -> ExperimentResult:
-    """Simulate one experiment on ``arm`` and measure its lines (a saturated stepped sine again
-    at half the amplitude, up to ``exp.retries`` times)."""
+def run_experiment_task(task: tuple, threads: int) -> ExperimentResult:
+    """A runner task: (experiment, arm, keep_series) measured; saturated sines at half amplitude."""
+    exp, arm, keep_series = task
     t0 = time.perf_counter()
     out = simulate_experiment(exp, arm)
     for _ in range(exp.retries if exp.kind == "sine" else 0):
@@ -529,30 +498,15 @@ def run_experiment(exp: Experiment, arm: SweepArm, keep_series: bool = False) ->
             break
         exp = dataclasses.replace(exp, amps=tuple(0.5 * a for a in exp.amps))
         out = simulate_experiment(exp, arm)
-    du, y, saturated = out[:3]
+    (du, y, saturated), links = out[:3], (out[3] if len(out) > 3 else None)
     s = exp.measure_start
     freqs, H, H_std, dist = analyse(exp, y[s:], du[s:])
-    H_link = analyse(exp, out[3][s:], du[s:])[1] if len(out) > 3 else None
+    H_link = None if links is None else analyse(exp, links[s:], du[s:])[1]
+    u, y = (du, y) if keep_series else (None, None)
+    wall, amp = time.perf_counter() - t0, float(max(exp.amps))
     return ExperimentResult(
-        joint=exp.joint,
-        freqs_hz=freqs,
-        H=H,
-        H_std=H_std,
-        distortion=dist,
-        saturated=saturated,
-        sim_seconds=exp.sim_seconds,
-        wall_seconds=time.perf_counter() - t0,
-        u=du if keep_series else None,
-        y=y if keep_series else None,
-        H_link=H_link,
-        amplitude_rad=float(max(exp.amps)),
+        exp.joint, freqs, H, H_std, dist, saturated, exp.sim_seconds, wall, u, y, H_link, amp
     )
-
-
-def run_experiment_task(task: tuple, threads: int) -> ExperimentResult:
-    """A runner task (:mod:`cobot_drill.run.backends`): one experiment, measured; with
-    ``keep_series`` its reference and response time series ride along (for a recording)."""
-    return run_experiment(*task)
 
 
 def run_sweep(
@@ -568,18 +522,20 @@ def run_sweep(
     backend: Backend | None = None,
     keep_series: bool = False,
     rig: SweepRig | None = None,
+    robot: RobotModel | None = None,
 ) -> SweepResult:
-    """θ_i/θ_i^ref of every configured joint on the simulated arm, the runs on ``backend``
-    (default: ``config.workers`` processes, longest first); IdentificationError before any run.
-    """
+    """θ_i/θ_i^ref of every configured joint, the runs on ``backend`` (default: ``config.workers``
+    processes, longest first); IdentificationError before any run.
+    ``robot``: the model to sweep (None: ``robot_name``'s, or ``rig.spec``'s), sent to workers."""
     mode = ControlMode(mode).value
     q0 = np.asarray(q0, dtype=float)
-    robot = _rig_robot(robot_name, None if rig is None else SweepRig(spec=rig.spec))
+    given = robot
+    robot = _rig_robot(robot_name, None if rig is None else SweepRig(spec=rig.spec), given)
     if q_lower is None or q_upper is None:
         robot.check_configuration(q0)
         q_lower, q_upper = robot.q_lower, robot.q_upper
     payload = rig is not None and rig.payload
-    budget = torque_budget(_rig_robot(robot_name, rig) if payload else robot, q0, payload)
+    budget = torque_budget(_rig_robot(robot_name, rig, given) if payload else robot, q0, payload)
     exps = plan_experiments(config, q0, dynamics, q_lower, q_upper, budget)
     order = sorted(range(len(exps)), key=lambda k: -exps[k].n_samples)
     if backend is None:
@@ -590,38 +546,31 @@ def run_sweep(
         if progress is not None and (done == total or done % max(1, total // 5) == 0):
             progress(f"{done}/{total} runs measured, {time.perf_counter() - t_start:.1f} s elapsed")
 
-    arm = SweepArm(q0, dynamics, mode, robot_name, rig)
+    arm = SweepArm(q0, dynamics, mode, robot_name, rig, given)
     tasks = [(exps[k], arm, keep_series) for k in order]
     out = backend.map(run_experiment_task, tasks, tell)
     by_exp = dict(zip(order, out, strict=True))
-    results: dict[int, list[ExperimentResult]] = {j: [] for j in config.joints}
-    for k in range(len(exps)):
-        results[exps[k].joint].append(by_exp[k])
+    runs = tuple(by_exp[k] for k in range(len(exps)))
     frf = {}
     for j in config.joints:
-        rs = results[j]
-        f = np.concatenate([r.freqs_hz for r in rs])
-        idx = np.argsort(f)
+        rs = [r for r in runs if r.joint == j]
+        idx = np.argsort(np.concatenate([r.freqs_hz for r in rs]))
+
+        def cat(field: str, rs=rs, idx=idx) -> np.ndarray:
+            return np.concatenate([getattr(r, field) for r in rs])[idx]
+
         sat = np.concatenate([np.full(len(r.freqs_hz), r.saturated) for r in rs])[idx]
-        dist = np.concatenate([r.distortion for r in rs])[idx]
-        H_link = (np.concatenate([r.H_link for r in rs])[idx]
-                  if all(r.H_link is not None for r in rs) else None)  # fmt: skip
-        frf[j] = JointFRF(
-            joint=j,
-            freqs_hz=f[idx],
-            H=np.concatenate([r.H for r in rs])[idx],
-            H_std=np.concatenate([r.H_std for r in rs])[idx],
-            distortion=dist,
-            saturated=sat,
-            flagged=sat | (dist > config.distortion_limit),
-            H_link=H_link,
-        )
+        dist = cat("distortion")
+        H_link = cat("H_link") if all(r.H_link is not None for r in rs) else None
+        flagged = sat | (dist > config.distortion_limit)
+        f, H, H_std = cat("freqs_hz"), cat("H"), cat("H_std")
+        frf[j] = JointFRF(j, f, H, H_std, dist, sat, flagged, H_link)
     return SweepResult(
         config=config,
         q0=q0.copy(),
         frf=frf,
         experiments=tuple(exps),
-        runs=tuple(by_exp[k] for k in range(len(exps))),
+        runs=runs,
         sim_seconds=float(sum(e.sim_seconds for e in exps)),
         wall_seconds=time.perf_counter() - t_start,
     )

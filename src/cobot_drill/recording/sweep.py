@@ -18,6 +18,7 @@ from cobot_drill.identification.sweep import (
     run_experiment_task,
     torque_budget,
 )
+from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import load_named_robot
 from cobot_drill.recording.blueprint import TIMELINE, sweep_blueprint
 from cobot_drill.recording.palette import JOINT_COLORS, lighter
@@ -48,12 +49,14 @@ def record_sweep(
     q_upper: np.ndarray,
     recording_id: str = "identification_sweep",
     robot_name: str = DEFAULT_ROBOT,
+    robot: RobotModel | None = None,
 ) -> tuple[Path, float]:
-    """Re-run the sweep's experiments into ``path``; returns ``(path, max_rel_dev)``, the largest
-    relative deviation of the re-run's H from the sweep's (0: reproduced, as it should be)."""
-    budget = torque_budget(load_named_robot(robot_name), sweep.q0)
+    """Re-run the sweep's experiments into ``path`` on ``robot`` (None: ``robot_name``'s); returns
+    ``(path, max_rel_dev)``, the largest relative deviation of the re-run's H from the sweep's
+    (0: reproduced, as it should be)."""
+    budget = torque_budget(robot or load_named_robot(robot_name), sweep.q0)
     exps = plan_experiments(sweep.config, sweep.q0, dynamics, q_lower, q_upper, budget)
-    arm = SweepArm(sweep.q0, dynamics, mode, robot_name)
+    arm = SweepArm(sweep.q0, dynamics, mode, robot_name, robot=robot)
     tasks = [(e, arm, True) for e in exps]  # as the sweep runs them, with the time series
     results = ProcessBackend(workers=sweep.config.workers).map(run_experiment_task, tasks)
     joints = sorted({e.joint for e in exps})

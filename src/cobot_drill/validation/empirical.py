@@ -13,11 +13,11 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from cobot_drill.analysis import Corner, FilterSettings, Sampling, corners_from_bounds
-from cobot_drill.analysis.models import LoopModel, ScalarLoop
+from cobot_drill.analysis.models import ScalarLoop
 from cobot_drill.analysis.plant import paper_plant
 from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.control.spec import load_controller_spec
-from cobot_drill.experiments.episodes import EpisodeSettings, EpisodeSpec
+from cobot_drill.experiments.episodes import EpisodeSettings
 from cobot_drill.model.robots import load_named_robot
 from cobot_drill.run.backends import Backend
 from cobot_drill.run.outputs import to_jsonable, write_json
@@ -25,21 +25,18 @@ from cobot_drill.validation.boundary import (
     ABS_TOL_N_S_PER_M,
     REL_TOL,
     BoundaryPoint,
+    corner_episode,  # noqa: F401 (re-exported: scripts/bench_empirical.py, tests import it here)
     episode_loop_model,
     latency_samples,
+    lowest_b,
     simulated_boundary,
+    verdict_counts,
 )
 
 #: The issue's masses: 20 values over 1..60 kg.
 DEFAULT_MASSES = tuple(float(m) for m in np.linspace(1.0, 60.0, 20))
 
 _STYLES = ("-", "--", "-.", ":")
-
-
-def corner_episode(corner: Corner, k_eq: float, m: float, b: float, k_h_max: float = 401.0):
-    """The episode of one pair and corner (docs/report.md)."""
-    k_h = min(k_h_max, k_eq)
-    return EpisodeSpec(m=m, b=b, m_h=corner.m_eq, b_h=corner.b_eq, k_h=k_h, k_e=k_eq - k_h)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -104,29 +101,8 @@ class BoundaryMap:
                 "offset_N_s_per_m": worst.offset,
             },
             "episodes": self.episodes,
-            "episode_verdicts": {
-                v: sum(e[2] == v for p in self.points for e in p.episodes)
-                for v in sorted({e[2] for p in self.points for e in p.episodes})
-            },
+            "episode_verdicts": verdict_counts(e[2] for p in self.points for e in p.episodes),
         }
-
-
-def reference_curves(
-    robot_model: LoopModel, settings: EpisodeSettings, delay_samples: int
-) -> dict[str, LoopModel]:
-    """The analytic curves of a boundary map: the robot as simulated (the reference), the paper's
-    G continuous and sampled as the episodes' controller runs it."""
-    spec = settings.controller or load_controller_spec()
-    filt = FilterSettings.of(spec)
-    sampling = Sampling.of(spec, delay_samples)
-    rate = f"{spec.admittance_rate_hz:g} Hz" + (
-        f" +{delay_samples} samples" if delay_samples else ""
-    )
-    return {
-        robot_model.label: robot_model,
-        "paper's G, continuous": ScalarLoop(paper_plant(), filt=filt, label="paper continuous"),
-        f"paper's G, sampled {rate}": ScalarLoop(paper_plant(), filt=filt, sampling=sampling),
-    }
 
 
 def boundary_map(
@@ -151,49 +127,37 @@ def boundary_map(
     points = simulated_boundary(
         model, masses, corners, k_eq, settings, backend, k_h_max, progress=progress, robot=robot
     )
+    spec = settings.controller or load_controller_spec()
+    filt, sampling = FilterSettings.of(spec), Sampling.of(spec, delay)
+    rate = f"{spec.admittance_rate_hz:g} Hz" + (f" +{delay} samples" if delay else "")
+    references = {  # the robot as simulated (the reference), the paper's G continuous and sampled
+        model.label: model,
+        "paper's G, continuous": ScalarLoop(paper_plant(), filt=filt, label="paper continuous"),
+        f"paper's G, sampled {rate}": ScalarLoop(paper_plant(), filt=filt, sampling=sampling),
+    }
     curve_m = np.linspace(min(masses), max(masses), n_curve)
-    curves = {}
-    for label, lm in reference_curves(model, settings, delay).items():
-        curves[label] = np.array(
-            [
-                [
-                    np.nan if (v := lm.lowest_stable_b(float(m), (c,), k_eq)) is None else v
-                    for m in curve_m
-                ]
-                for c in corners
-            ]
-        )
-    return BoundaryMap(
-        robot,
-        float(k_eq),
-        float(k_h_max),
-        np.asarray(masses, dtype=float),
-        corners,
-        tuple(points),
-        curve_m,
-        curves,
-        model.label,
-        settings,
-        delay,
-    )
+    curves = {
+        label: np.array([[lowest_b(lm, float(m), c, k_eq) for m in curve_m] for c in corners])
+        for label, lm in references.items()
+    }
+    k, m_kg, pts = (float(k_eq), float(k_h_max)), np.asarray(masses, dtype=float), tuple(points)
+    return BoundaryMap(robot, *k, m_kg, corners, pts, curve_m, curves, model.label, settings, delay)
 
 
 def boundary_report(bmap: BoundaryMap) -> dict[str, Any]:
     """The ``empirical_map.json`` content."""
     st = bmap.settings
+    skip = ("faults", "safety", "controller")
+    episode = {k: v for k, v in dataclasses.asdict(st).items() if k not in skip}
+    episode["faults"] = dataclasses.asdict(st.faults)
+    episode["controller"] = None if st.controller is None else dataclasses.asdict(st.controller)
     return to_jsonable(
         {
             "robot": bmap.robot,
             "k_eq_N_per_m": bmap.k_eq,
             "k_h_max_N_per_m": bmap.k_h_max,
             "method": "secant search on the zero crossing of the episodes' fitted sigma(b)",
-            "episode": {
-                k: v
-                for k, v in dataclasses.asdict(st).items()
-                if k not in ("faults", "safety", "controller")
-            }
-            | {"faults": dataclasses.asdict(st.faults)}
-            | {"controller": None if st.controller is None else dataclasses.asdict(st.controller)},
+            "episode": episode,
             "delay_samples": bmap.delay_samples,
             "summary": bmap.summary(),
             "masses_kg": bmap.masses,
@@ -215,29 +179,14 @@ def plot_boundary_map(
     from the reference with the goal band; ``mark(ax)`` adds marks before the legend."""
     fig = Figure(figsize=(8.5, 7.5))
     ax, ax2 = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1.3]})
-    b_sim, hw, b_ref = bmap.b_sim, bmap.b_sim_halfwidth, bmap.b_analytic
+    b_sim, hw, b_ref, m = bmap.b_sim, bmap.b_sim_halfwidth, bmap.b_analytic, bmap.masses
     for i, c in enumerate(bmap.corners):
-        col = f"C{i}"
+        col, lab = f"C{i}", f"simulated, {c.label}"
         for k, curve in enumerate(bmap.curves.values()):
-            ax.plot(
-                bmap.curve_m,
-                curve[i],
-                _STYLES[k % 4],
-                color=col,
-                lw=1.8 if k == 0 else 1.2,
-                alpha=1.0 if k == 0 else 0.6,
-            )
-        ax.errorbar(
-            bmap.masses,
-            b_sim[i],
-            yerr=hw[i],
-            fmt="o",
-            ms=4,
-            color=col,
-            capsize=2,
-            label=f"simulated, {c.label}",
-        )
-        ax2.plot(bmap.masses, b_sim[i] - b_ref[i], "o-", ms=3, color=col, lw=0.8)
+            w = {"lw": 1.8, "alpha": 1.0} if k == 0 else {"lw": 1.2, "alpha": 0.6}
+            ax.plot(bmap.curve_m, curve[i], _STYLES[k % 4], color=col, **w)
+        ax.errorbar(m, b_sim[i], yerr=hw[i], fmt="o", ms=4, color=col, capsize=2, label=lab)
+        ax2.plot(m, b_sim[i] - b_ref[i], "o-", ms=3, color=col, lw=0.8)
     for k, label in enumerate(bmap.curves):  # the curves' styles, in grey
         ax.plot([], [], _STYLES[k % 4], color="0.3", lw=1.8 if k == 0 else 1.2, label=label)
     if mark is not None:

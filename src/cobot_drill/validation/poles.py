@@ -30,7 +30,7 @@ from cobot_drill.model.robots import load_named_robot
 from cobot_drill.run.backends import Backend
 from cobot_drill.run.outputs import to_jsonable, write_json
 from cobot_drill.run.provenance import with_provenance
-from cobot_drill.validation.boundary import episode_loop_model
+from cobot_drill.validation.boundary import corner_episode, episode_loop_model, verdict_counts
 
 #: The issue's agreement goals.
 SIGMA_TOL_PER_S = 0.05
@@ -51,15 +51,7 @@ class PolePoint:
 
     def episode(self, band_hz: tuple[float, float] | None = None) -> EpisodeSpec:
         """The episode that realises this point, its mode looked for in ``band_hz``."""
-        return EpisodeSpec(
-            m=self.m,
-            b=self.b,
-            m_h=self.corner.m_eq,
-            b_h=self.corner.b_eq,
-            k_h=self.k_h,
-            k_e=self.k_eq - self.k_h,
-            band_hz=band_hz,
-        )
+        return corner_episode(self.corner, self.k_eq, self.m, self.b, self.k_h, band_hz=band_hz)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -162,8 +154,7 @@ def compare_poles(
     runner: Callable[..., list[EpisodeResult]] = run_episodes,
 ) -> list[PoleComparison]:
     """Every point simulated beside its analysis' dominant pole (``models``: case -> loop model),
-    the simulated mode sought within 0.7-1.4x the analysis' frequency; ``runner`` runs the
-    episodes (:func:`~.episodes.run_episodes`' arguments)."""
+    the mode sought within 0.7-1.4x the analysis' frequency; ``runner`` runs the episodes."""
     settings = settings or EpisodeSettings()
     analytic = [dominant(models[p.case], p.m, p.b, p.corner, p.k_eq, band_hz) for p in points]
     specs = [
@@ -184,30 +175,16 @@ def summary(comparisons: Sequence[PoleComparison]) -> dict:
         "max_abs_d_sigma_per_s": max((abs(c.d_sigma) for c in ok), default=math.nan),
         "max_abs_d_f_rel": max((abs(c.d_f_rel) for c in ok), default=math.nan),
         "goal": {"abs_d_sigma_per_s": SIGMA_TOL_PER_S, "abs_d_f_rel": F_TOL_REL},
-        "verdict_counts": {
-            v: sum(c.episode.verdict.value == v for c in comparisons)
-            for v in sorted({c.episode.verdict.value for c in comparisons})
-        },
+        "verdict_counts": verdict_counts(c.episode.verdict.value for c in comparisons),
     }
 
 
-def sigma_curves(comparisons: Sequence[PoleComparison]) -> dict[str, dict[str, np.ndarray]]:
-    """Per group: b, σ_sim (with interval), σ_analysis - for the figure."""
+def by_group(comparisons: Sequence[PoleComparison]) -> dict[str, list[PoleComparison]]:
+    """The comparisons per point group, in order."""
     groups: dict[str, list[PoleComparison]] = {}
     for c in comparisons:
         groups.setdefault(c.point.group, []).append(c)
-    out = {}
-    for g, cs in groups.items():
-        cs = sorted(cs, key=lambda c: c.point.b)
-        ci = np.array([c.episode.mode.sigma_ci if c.episode.mode else (np.nan, np.nan) for c in cs])
-        out[g] = {
-            "b": np.array([c.point.b for c in cs]),
-            "sigma_sim": np.array([c.episode.sigma_per_s for c in cs]),
-            "sigma_sim_lo": ci[:, 0],
-            "sigma_sim_hi": ci[:, 1],
-            "sigma_analysis": np.array([c.sigma_analytic for c in cs]),
-        }
-    return out
+    return groups
 
 
 def run_poles(
@@ -220,8 +197,7 @@ def run_poles(
     soft: bool = True,
     progress: Callable[[str], None] | None = None,
 ) -> list[PoleComparison]:
-    """The default points (docs/report.md) of ``robot``, simulated and analysed by
-    :func:`~cobot_drill.validation.boundary.episode_loop_model`."""
+    """The default points (docs/report.md) of ``robot``, simulated and analysed."""
     settings = settings or EpisodeSettings()
     bounds = bounds or Bounds()
     r = load_named_robot(robot)
@@ -235,38 +211,30 @@ def run_poles(
 
 
 def plot_sigma_curves(comparisons: Sequence[PoleComparison], path: Path) -> None:
-    """σ against b per group: the simulation (markers with their interval) and the analysis'
-    dominant pole (line), one panel per corner and case, one colour per mass."""
-    curves = sigma_curves(comparisons)
-    panels: dict[str, list[tuple[str, dict]]] = {}
-    for g, c in curves.items():
+    """σ against b: simulation (markers) and analysis (lines), a panel per corner and case."""
+    panels: dict[str, list[tuple[str, list[PoleComparison]]]] = {}
+    for g, cs in by_group(comparisons).items():
         key = g.rsplit(", m=", 1)[0] if not g.startswith("soft") else "soft: k_e=0, m=0.5"
-        panels.setdefault(key, []).append((g, c))
+        panels.setdefault(key, []).append((g, sorted(cs, key=lambda c: c.point.b)))
     n = len(panels)
     cols = min(n, 3)
     rows = (n + cols - 1) // cols
     fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 3.8 * rows), squeeze=False)
     for k, (key, groups) in enumerate(panels.items()):
         ax = axes[k // cols][k % cols]
-        for i, (g, c) in enumerate(groups):
+        for i, (g, cs) in enumerate(groups):
             col = f"C{i}"
             lab = g.rsplit(", ", 1)[-1] if not g.startswith("soft") else g.split(", ", 2)[-1]
-            ax.plot(c["b"], c["sigma_analysis"], "-", color=col, lw=1.2)
-            lo, hi = c["sigma_sim"] - c["sigma_sim_lo"], c["sigma_sim_hi"] - c["sigma_sim"]
-            ax.errorbar(
-                c["b"],
-                c["sigma_sim"],
-                yerr=np.vstack([lo, hi]),
-                fmt="o",
-                ms=4,
-                color=col,
-                capsize=2,
-                label=lab,
+            b, s = np.array([c.point.b for c in cs]), np.array([c.episode.sigma_per_s for c in cs])
+            ax.plot(b, [c.sigma_analytic for c in cs], "-", color=col, lw=1.2)
+            ci = np.array(
+                [c.episode.mode.sigma_ci if c.episode.mode else (np.nan,) * 2 for c in cs]
             )
+            err = np.vstack([s - ci[:, 0], ci[:, 1] - s])
+            ax.errorbar(b, s, yerr=err, fmt="o", ms=4, color=col, capsize=2, label=lab)
         ax.axhline(0.0, color="0.5", lw=0.6)
         ax.set_title(key, fontsize=8)
-        ax.set_xlabel("admittance damping b [N·s/m]")
-        ax.set_ylabel("growth rate σ [1/s]")
+        ax.set(xlabel="admittance damping b [N·s/m]", ylabel="growth rate σ [1/s]")
         ax.legend(fontsize=6, title="markers: simulation; lines: analysis", title_fontsize=6)
     for k in range(n, rows * cols):
         axes[k // cols][k % cols].axis("off")
@@ -287,19 +255,13 @@ def write_poles(
     folder: Path,
     robot: str,
     configuration: Mapping[str, Any] | None = None,
+    name: str = "poles",
+    doc: Mapping[str, Any] | None = None,
 ) -> dict:
-    """Write ``poles.json`` (the summary and every point, ``configuration`` and the provenance)
-    and ``poles.png`` into ``folder``."""
-    doc = to_jsonable(
-        with_provenance(
-            {
-                "robot": robot,
-                "summary": summary(comparisons),
-                "points": [c.as_dict() for c in comparisons],
-            },
-            configuration,
-        )
-    )
-    write_json(folder / "poles.json", doc)
-    plot_sigma_curves(comparisons, folder / "poles.png")
+    """Write ``<name>.json`` (``doc``, default summary and points) and ``<name>.png``."""
+    if doc is None:
+        doc = {"summary": summary(comparisons), "points": [c.as_dict() for c in comparisons]}
+    doc = to_jsonable(with_provenance({"robot": robot, **doc}, configuration))
+    write_json(folder / f"{name}.json", doc)
+    plot_sigma_curves(comparisons, folder / f"{name}.png")
     return doc

@@ -59,8 +59,7 @@ class FaultScenario:
 
 
 def load_fault_scenario(path: str | Path) -> FaultScenario:
-    """One scenario file (bare names in ``scenarios/faults/``); ConfigError: missing file, unknown
-    table or key, bad value, unknown set or material."""
+    """One scenario file (bare names: in ``scenarios/faults/``); ConfigError names what is wrong."""
     p = Path(path)
     if p.suffix != ".toml":  # a bare name: a file of scenarios/faults/
         p = scenarios_dir() / "faults" / p.with_suffix(".toml")
@@ -76,19 +75,14 @@ def load_fault_scenario(path: str | Path) -> FaultScenario:
             )
     if not header.sets and not header.pairs:
         raise ConfigError(f"{src}: [scenario] names no trial (give sets or pairs)")
-    for i, (m, b) in enumerate(header.pairs):
+    checks = [(f"pairs[{i}]", AdmittancePair, p) for i, p in enumerate(header.pairs)]
+    checks += [(f"material = {header.material!r}", load_material, (header.material,))]
+    checks += [(f"human = {header.human!r}", load_human, (header.human,))]
+    for what, check, args in checks:
         try:
-            AdmittancePair(m=m, b=b)
+            check(*args)
         except ConfigError as exc:
-            raise ConfigError(f"{src}: [scenario].pairs[{i}]: {exc}") from None
-    for what, load, name in (
-        ("material", load_material, header.material),
-        ("human", load_human, header.human),
-    ):
-        try:
-            load(name)
-        except ConfigError as exc:
-            raise ConfigError(f"{src}: [scenario].{what} = {name!r}: {exc}") from None
+            raise ConfigError(f"{src}: [scenario].{what}: {exc}") from None
     return FaultScenario(p.stem, header, fault_config_from_tables(data, src))
 
 
@@ -116,19 +110,13 @@ def _digest(o: TrialOutcome) -> str:
     return h.hexdigest()[:16]
 
 
-def _max_osc_rms(o: TrialOutcome, window_s: float = 0.2) -> float:
-    rms = oscillation_window_rms(o.log["v"], o.rate_hz, window_s)
-    return float(rms.max()) if rms.size else 0.0
-
-
 def run_fault_scenario(
     robot: RobotModel,
     scenario: FaultScenario,
     only: tuple[str, ...] | None = None,
     controller: ControllerSpec | None = None,
 ) -> list[ScenarioTrial]:
-    """One trial per set/pair of ``scenario`` (``only``: those labels; ConfigError for an unknown
-    one)."""
+    """One trial per set/pair of ``scenario`` (``only``: those labels; ConfigError if unknown)."""
     h = scenario.header
     if only is not None:
         unknown = [x for x in only if x not in scenario.labels()]
@@ -151,6 +139,7 @@ def run_fault_scenario(
         )
         o = trial.run(1, np.random.default_rng([h.seed, 1]))
         data = np.delete(o.log.data, list(o.log.as_dict()).index("x_plan"), axis=1)
+        rms = oscillation_window_rms(o.log["v"], o.rate_hz, 0.2)  # over 0.2 s windows
         out.append(
             ScenarioTrial(
                 label=label,
@@ -160,7 +149,7 @@ def run_fault_scenario(
                 safety_stop=o.safety_stop.value if o.safety_stop else None,
                 stop_time=o.stop_time,
                 final_depth_mm=o.final_depth * 1e3,
-                max_osc_rms_mm_s=_max_osc_rms(o) * 1e3,
+                max_osc_rms_mm_s=(float(rms.max()) if rms.size else 0.0) * 1e3,
                 finite=bool(np.all(np.isfinite(data)) and np.all(np.isfinite(o.log.qpos))),
                 digest=_digest(o),
                 fault_counts=dict(o.fault_counts),
