@@ -6,8 +6,8 @@ from __future__ import annotations
 import contextlib
 import datetime as _dt
 import errno
+import itertools
 import json
-import math
 import os
 import secrets
 import shutil
@@ -33,6 +33,7 @@ from cobot_drill.run.mujoco_log import (
     route_as_parent,
     route_mujoco_log,
 )
+from cobot_drill.run.provenance import to_jsonable
 
 _PARTIAL = ".partial"
 
@@ -46,21 +47,13 @@ class PublishError(RunError):
 
 
 # --- files -----------------------------------------------------------------------------------
-def _temp_name(path: Path) -> Path:
-    """A hidden temporary sibling of ``path`` that keeps its suffix (``savefig`` and
-    ``np.savez`` pick the format or extension from it)."""
-    tag = f"{os.getpid()}-{secrets.token_hex(3)}"
-    return path.with_name(f".{path.stem}.tmp-{tag}{path.suffix}")
-
-
 @contextlib.contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
-    """Write ``path`` through a temporary name: yields the temporary path, renamed to ``path``
-    (``os.replace``) when the block ends without error and removed otherwise. Readers see the old
-    file, or none, or the whole new one - never half of it."""
+    """A hidden temporary sibling of ``path`` with its suffix (``savefig``, ``np.savez`` read it),
+    renamed to ``path`` when the block ends without error, else removed."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = _temp_name(path)
+    tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}-{secrets.token_hex(3)}{path.suffix}")
     try:
         yield tmp
         os.replace(tmp, path)
@@ -70,23 +63,8 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
         raise
 
 
-def to_jsonable(x: Any) -> Any:
-    """numpy scalars/arrays to Python; non-finite floats to None (JSON has no NaN)."""
-    if isinstance(x, dict):
-        return {str(k): to_jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [to_jsonable(v) for v in x]
-    if hasattr(x, "dtype") and hasattr(x, "tolist"):  # a numpy array or scalar
-        return to_jsonable(x.tolist())
-    if isinstance(x, float):
-        return x if math.isfinite(x) else None
-    return x
-
-
 def write_json(path: Path, data: dict[str, Any]) -> None:
-    """Write strict JSON atomically (:func:`atomic_path`): numpy values converted, non-finite
-    floats as null (:func:`to_jsonable`); ``allow_nan=False`` then guards against anything left
-    over."""
+    """Strict JSON (:func:`to_jsonable`: non-finite floats null), written atomically."""
     text = json.dumps(to_jsonable(data), allow_nan=False, indent=1)
     with atomic_path(path) as tmp:
         tmp.write_text(text)
@@ -94,38 +72,39 @@ def write_json(path: Path, data: dict[str, Any]) -> None:
 
 # --- MuJoCo's log: while a RunDir is open, into its folder -------------------------------------
 def worker_initializer(mujoco_log: str | None = None) -> None:
-    """Initializer of a worker process: ignore SIGINT (the parent takes Ctrl-C and ends the
-    workers) and send MuJoCo's log to ``mujoco_log`` (None: no log file)."""
+    """A worker process: SIGINT ignored (the parent ends the workers), MuJoCo's log to
+    ``mujoco_log`` (None: no log file)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     route_mujoco_log(mujoco_log)
 
 
-# The run folders that take MuJoCo's log, most recent last (it goes into the last one), and the
-# setting before the first of them.
-_MJ_STACK: list[Any] = []
+# The run folders taking MuJoCo's log (the last one gets it) and the setting before the first.
+_MJ_STACK: list[RunDir] = []
 _MJ_BASE: list[tuple[str, bool, bool]] = []
 _MJ_LOCK = threading.Lock()
 
 
+def _mujoco_log_into(run: RunDir) -> tuple[str, bool, bool]:
+    previous = route_mujoco_log(run.path / MUJOCO_LOG)
+    os.environ[MUJOCO_LOG_ENV] = str((run.path / MUJOCO_LOG).absolute())
+    return previous
+
+
 def _mujoco_log_open(run: RunDir) -> None:
     with _MJ_LOCK:
-        previous = route_mujoco_log(run.path / MUJOCO_LOG)
+        previous = _mujoco_log_into(run)
         if not _MJ_STACK:
             _MJ_BASE[:] = [previous]
         _MJ_STACK.append(run)
-        os.environ[MUJOCO_LOG_ENV] = str((run.path / MUJOCO_LOG).absolute())
 
 
 def _mujoco_log_close(run: RunDir) -> None:
     with _MJ_LOCK:
-        if run in _MJ_STACK:
-            _MJ_STACK.remove(run)
+        _MJ_STACK.remove(run)
         if _MJ_STACK:
-            route_mujoco_log(_MJ_STACK[-1].path / MUJOCO_LOG)
-            os.environ[MUJOCO_LOG_ENV] = str((_MJ_STACK[-1].path / MUJOCO_LOG).absolute())
+            _mujoco_log_into(_MJ_STACK[-1])
         else:
-            if _MJ_BASE:
-                restore_mujoco_log(_MJ_BASE.pop())
+            restore_mujoco_log(_MJ_BASE.pop())
             os.environ.pop(MUJOCO_LOG_ENV, None)
 
 
@@ -133,22 +112,24 @@ route_as_parent()
 
 
 # --- folders ---------------------------------------------------------------------------------
+def _names(base: Path, stem: str) -> Iterator[Path]:
+    """``base/stem``, then ``base/stem_1``, ``base/stem_2`` ..."""
+    yield base / stem
+    for n in range(1, 10000):
+        yield base / f"{stem}_{n}"
+
+
+def _stem(prefix: str) -> str:
+    return f"{prefix}_{_dt.datetime.now().strftime('%Y%m%d-%H%M%S')}"
+
+
 def new_run_dir(prefix: str, out: str | Path | None = None, root: Path | None = None) -> Path:
-    """Choose (not create) an output folder: ``out`` (OutputError unless new or empty), or a new
-    ``root/prefix_YYYYmmdd-HHMMSS[_n]``; for library functions (a script passes ``RunDir.path``)."""
+    """Choose (not create) a library function's output folder (a script passes ``RunDir.path``):
+    ``out`` (:func:`check_output_folder`) or a new ``root/prefix_YYYYmmdd-HHMMSS[_n]``."""
     if out is not None:
-        p = Path(out)
-        if p.exists() and (not p.is_dir() or any(p.iterdir())):
-            raise OutputError(f"--out {p} already exists and is not empty; choose a new folder")
-        return p
+        return check_output_folder(out)
     root = runs_dir() if root is None else Path(root)
-    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-    p = root / f"{prefix}_{stamp}"
-    n = 1
-    while p.exists():
-        p = root / f"{prefix}_{stamp}_{n}"
-        n += 1
-    return p
+    return next(p for p in _names(root, _stem(prefix)) if not p.exists())
 
 
 def partial_name(final: Path) -> Path:
@@ -168,50 +149,65 @@ def rename_noreplace(src: Path, dst: Path) -> None:
         raise
 
 
-def _make_parents(folder: Path) -> list[Path]:
-    """Create the missing ancestors of ``folder`` (not ``folder``); returns those created,
-    outermost first."""
-    missing = []
-    p = folder.parent
-    while not p.exists():
-        missing.append(p)
-        if p.parent == p:
-            break
-        p = p.parent
-    created = []
-    for d in reversed(missing):
-        try:
-            d.mkdir()
-        except FileExistsError:
-            continue
-        except OSError as exc:
-            _remove_empty(created)
-            raise OutputError(f"cannot create the folder {d}: {exc.strerror}") from None
-        created.append(d)
-    return created
-
-
 def _remove_empty(dirs: list[Path]) -> None:
     for d in reversed(dirs):
         with contextlib.suppress(OSError):
             d.rmdir()
 
 
-def _claim(final: Path) -> Path | None:
-    """Create ``final``'s partial folder exclusively; None if another run holds it."""
-    partial = partial_name(final)
+_Claim = tuple[Path, Path, list[Path], tuple[str, Path] | None]
+
+
+def _claim_auto(prefix: str, root: str | Path | None) -> _Claim:
+    """(final, partial, [], (stem, base)) of the first free ``base/prefix_DATE-TIME[_n]``."""
+    base = runs_dir() if root is None else Path(root)
+    try:  # the root is shared by all runs: created if missing, never removed
+        base.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create the output root {base}: {exc.strerror}") from None
+    stem = _stem(prefix)
+    for final in _names(base, stem):
+        if os.path.lexists(final):
+            continue
+        partial = partial_name(final)
+        try:
+            os.mkdir(partial)
+        except FileExistsError:
+            continue
+        except OSError as exc:
+            raise OutputError(f"cannot create a folder in {base}: {exc.strerror}") from None
+        if os.path.lexists(final):  # published between our two looks: not ours
+            os.rmdir(partial)
+            continue
+        return final, partial, [], (stem, base)
+    raise OutputError(f"no free folder name {stem}_N in {base}")  # pragma: no cover
+
+
+def _claim_explicit(out: str | Path) -> _Claim:
+    """(final, partial, the parent folders created, None) of ``--out``."""
+    final = check_output_folder(out)
+    created: list[Path] = []
     try:
+        for d in reversed(list(itertools.takewhile(lambda p: not p.exists(), final.parents))):
+            with contextlib.suppress(FileExistsError):
+                d.mkdir()
+                created.append(d)
+        partial = partial_name(final)
         os.mkdir(partial)
-    except FileExistsError:
-        return None
-    return partial
+    except OSError as exc:
+        _remove_empty(created)
+        if isinstance(exc, FileExistsError):
+            raise OutputError(
+                f"--out {final} is being written by another run ({partial.name} exists; if no "
+                "run is using it, a killed run left it: remove it)"
+            ) from None
+        raise OutputError(f"--out {final}: cannot create it: {exc.strerror}") from None
+    return final, partial, created, None
 
 
-#: Open run folders of this process (for the emergency clean-up of :mod:`cobot_drill.run.cli`).
+#: Open run folders of this process (for the emergency clean-up of :mod:`cobot_drill.run.exits`).
 _LIVE: set[RunDir] = set()
 _LIVE_LOCK = threading.Lock()
-
-
 #: Final names of the folders this process removed unpublished, and of those it published (for
 #: the one-line message of an interrupted run).
 _DISCARDED: list[Path] = []
@@ -235,30 +231,23 @@ def take_discarded() -> tuple[list[Path], list[Path]]:
 
 
 class RunDir:
-    """A run's output folder, claimed at the start and published complete (module docstring).
-
-    Use :meth:`create` as a context manager: leaving it without :meth:`publish` removes the
-    partial folder and the parent folders it created. :attr:`path` is where to write now (the
-    partial folder, then :attr:`final`); :attr:`mujoco_warnings` is counted at publish.
-    """
+    """A run's output folder, claimed by :meth:`create` and published complete; as a context
+    manager, left unpublished it removes the partial folder and the parents it created.
+    :attr:`path`: where to write now (the partial folder, then :attr:`final`)."""
 
     def __init__(
-        self, final: Path, partial: Path, explicit: bool, created: list[Path], mujoco_log: bool
+        self, final: Path, partial: Path, created: list[Path], auto: tuple[str, Path] | None
     ) -> None:
         self.final = final
         self.path = partial
-        self.explicit = explicit
         self.published = False
-        self.mujoco_warnings = 0
+        self.mujoco_warnings = 0  # counted at publish
         self._created = created
-        self._prefix_root: tuple[str, Path] | None = None
-        self._mj_log = mujoco_log
-        if mujoco_log:
-            _mujoco_log_open(self)
+        self._auto = auto  # (stem, base) of an automatic name; None: --out
+        self._mj_log = False
         with _LIVE_LOCK:
             _LIVE.add(self)
 
-    # --- creation ----------------------------------------------------------------------
     @classmethod
     def create(
         cls,
@@ -268,87 +257,27 @@ class RunDir:
         *,
         mujoco_log: bool = True,
     ) -> RunDir:
-        """Claim a new run folder: ``out`` (new, or an existing empty folder), or a new
-        ``root/prefix_YYYYmmdd-HHMMSS[_n]`` (``root`` default: :func:`runs_dir`); ``mujoco_log``:
-        MuJoCo's log into it while open. OutputError (saying why): ``out`` is a file, not empty,
-        being written by another run, or cannot be created.
+        """Claim ``out`` (new or an empty folder) or a new ``root/prefix_YYYYmmdd-HHMMSS[_n]``
+        (``root``: :func:`runs_dir`); ``mujoco_log``: MuJoCo's log into it while open.
+        OutputError (saying why): a file, not empty, being written by another run, not creatable.
         """
         check_interrupt()
         run = None
         try:
             with critical_section():  # a signal now is raised once the claim is recorded
-                run = cls._create(prefix, out, root, mujoco_log)
+                if out is None:
+                    run = cls(*_claim_auto(prefix, root))
+                else:
+                    run = cls(*_claim_explicit(out))
+                    check_output_folder(run.final)  # it may have been filled between two looks
+                if mujoco_log:
+                    _mujoco_log_open(run)
+                    run._mj_log = True
         except BaseException:
             if run is not None:
                 run.discard()
             raise
         return run
-
-    @classmethod
-    def _create(
-        cls, prefix: str, out: str | Path | None, root: str | Path | None, mujoco_log: bool
-    ) -> RunDir:
-        if out is not None:
-            if str(out) == "":
-                raise OutputError("--out is empty; give a folder")
-            return cls._create_explicit(Path(out), mujoco_log)
-        base = runs_dir() if root is None else Path(root)
-        try:  # the root is shared by all runs: created if missing, never removed
-            base.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise OutputError(f"cannot create the output root {base}: {exc.strerror}") from None
-        stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-        for n in range(10000):
-            final = base / (f"{prefix}_{stamp}" if n == 0 else f"{prefix}_{stamp}_{n}")
-            if os.path.lexists(final):
-                continue
-            try:
-                partial = _claim(final)
-            except OSError as exc:
-                raise OutputError(f"cannot create a folder in {base}: {exc.strerror}") from None
-            if partial is None:
-                continue
-            if os.path.lexists(final):  # published between our two looks: not ours
-                os.rmdir(partial)
-                continue
-            run = cls._open(final, partial, False, [], mujoco_log)
-            run._prefix_root = (f"{prefix}_{stamp}", base)
-            return run
-        raise OutputError(f"no free folder name {prefix}_{stamp}_N in {base}")  # pragma: no cover
-
-    @classmethod
-    def _create_explicit(cls, final: Path, mujoco_log: bool) -> RunDir:
-        check_output_folder(final)
-        created = _make_parents(final)
-        try:
-            partial = _claim(final)
-        except OSError as exc:
-            _remove_empty(created)
-            raise OutputError(f"--out {final}: cannot create it: {exc.strerror}") from None
-        if partial is None:
-            _remove_empty(created)
-            raise OutputError(
-                f"--out {final} is being written by another run ({partial_name(final).name} "
-                "exists; if no run is using it, a killed run left it: remove it)"
-            )
-        try:
-            check_output_folder(final)  # it may have been filled between the two looks
-        except OutputError:
-            os.rmdir(partial)
-            _remove_empty(created)
-            raise
-        return cls._open(final, partial, True, created, mujoco_log)
-
-    @classmethod
-    def _open(
-        cls, final: Path, partial: Path, explicit: bool, created: list[Path], mujoco_log: bool
-    ) -> RunDir:
-        try:
-            return cls(final, partial, explicit, created, mujoco_log)
-        except BaseException:
-            shutil.rmtree(partial, ignore_errors=True)
-            _remove_empty(created)
-            raise
 
     # --- writing -----------------------------------------------------------------------
     def _target(self, name: str | Path) -> Path:
@@ -359,28 +288,22 @@ class RunDir:
 
     @contextlib.contextmanager
     def path_for(self, name: str | Path) -> Iterator[Path]:
-        """A temporary path for the file ``name`` of the folder, renamed to it when the block
-        ends without error (:func:`atomic_path`); e.g. ``with run.path_for("a.png") as p:
-        fig.savefig(p)``."""
+        """A temporary path for the file ``name``, renamed to it when the block ends without
+        error (:func:`atomic_path`): ``with run.path_for("a.png") as p: fig.savefig(p)``."""
         with atomic_path(self._target(name)) as tmp:
             yield tmp
 
     def file(self, name: str | Path) -> Path:
-        """Where the file ``name`` will be (inside :attr:`path`), for library functions that
-        write it themselves."""
+        """Where the file ``name`` will be, for library functions that write it themselves."""
         target = self._target(name)
         target.parent.mkdir(parents=True, exist_ok=True)
         return target
 
-    def write_bytes(self, name: str | Path, data: bytes) -> Path:
-        """Write ``data`` to the file ``name`` atomically; returns its path."""
-        with self.path_for(name) as tmp:
-            tmp.write_bytes(data)
-        return self._target(name)
-
     def write_text(self, name: str | Path, text: str) -> Path:
         """Write ``text`` (UTF-8) to the file ``name`` atomically; returns its path."""
-        return self.write_bytes(name, text.encode())
+        with self.path_for(name) as tmp:
+            tmp.write_bytes(text.encode())
+        return self._target(name)
 
     def write_json(self, name: str | Path, data: dict[str, Any]) -> Path:
         """Strict JSON (:func:`write_json`) to the file ``name`` atomically; returns its path."""
@@ -396,10 +319,8 @@ class RunDir:
 
     def publish(self) -> Path:
         """Rename the complete folder to :attr:`final` in one step; returns it (now :attr:`path`).
-
         Interrupted: an interruption was requested (nothing published); PublishError: ``--out``
-        appeared meanwhile (an automatic name takes the next free one instead).
-        """
+        appeared meanwhile (an automatic name takes the next free one instead)."""
         if self.published:
             return self.final
         check_interrupt()
@@ -415,7 +336,7 @@ class RunDir:
         return self.final
 
     def _rename_to_final(self) -> Path:
-        if self.explicit:
+        if self._auto is None:
             try:
                 if self.final.is_dir():  # the empty folder the user gave: replaced in one step
                     os.rename(self.path, self.final)
@@ -429,10 +350,8 @@ class RunDir:
                     "run; nothing published"
                 ) from None
             return self.final
-        assert self._prefix_root is not None
-        stem, base = self._prefix_root
-        candidates = [self.final] + [base / f"{stem}_{n}" for n in range(1, 10000)]
-        for final in candidates:
+        stem, base = self._auto
+        for final in itertools.chain([self.final], _names(base, stem)):
             claimed_by_other = final != self.final and os.path.lexists(partial_name(final))
             if os.path.lexists(final) or claimed_by_other:
                 continue
@@ -444,8 +363,8 @@ class RunDir:
         raise PublishError(f"no free folder name {stem}_N in {base}")  # pragma: no cover
 
     def discard(self) -> None:
-        """Remove the partial folder (and the parent folders it created, if empty). The folder
-        is first renamed aside, so its claim ends at once even if the removal is cut short."""
+        """Remove the partial folder (and the parent folders it created, if empty); renamed aside
+        first, so that its claim ends at once even if the removal is cut short."""
         if self.published:
             return
         if interrupt_pending() is not None:

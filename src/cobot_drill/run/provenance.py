@@ -224,19 +224,21 @@ def si_key(name: str, unit: str) -> str:
     return f"{name}_{suffix}"
 
 
-def _value(x: Any) -> Any:
+def to_jsonable(x: Any) -> Any:
+    """JSON values: dataclasses as :func:`record_of`, enums their values, numpy values and paths
+    converted, non-finite floats None (JSON has no NaN)."""
     if dataclasses.is_dataclass(x) and not isinstance(x, type):
         return record_of(x)
     if isinstance(x, enum.Enum):
         return x.value
     if isinstance(x, Mapping):
-        return {str(k): _value(v) for k, v in x.items()}
+        return {str(k): to_jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_value(v) for v in x]
+        return [to_jsonable(v) for v in x]
     if isinstance(x, Path):
         return str(x)
     if hasattr(x, "tolist") and not isinstance(x, (str, bytes)):  # numpy arrays and scalars
-        return _value(x.tolist())
+        return to_jsonable(x.tolist())
     if isinstance(x, float) and not math.isfinite(x):
         return None
     return x
@@ -252,7 +254,7 @@ def record_of(obj: Any) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for f in dataclasses.fields(obj):
         unit = str(f.metadata.get("unit", "") or "")
-        value = _value(getattr(obj, f.name))
+        value = to_jsonable(getattr(obj, f.name))
         suffix = unit_suffix(unit)
         if suffix is None:
             out[f.name] = value
@@ -265,7 +267,7 @@ def record_of(obj: Any) -> dict[str, Any]:
 def configuration(**parts: Any) -> dict[str, Any]:
     """The ``"configuration"`` section: each part a dataclass (:func:`record_of`), a dict (kept,
     its values converted) or a plain value."""
-    return {name: _value(v) for name, v in parts.items()}
+    return {name: to_jsonable(v) for name, v in parts.items()}
 
 
 def with_provenance(
