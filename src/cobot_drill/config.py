@@ -36,14 +36,7 @@ def param(
 ) -> Any:
     """A dataclass field with a validated range ``[lo, hi]`` (``lo_open``/``hi_open`` exclude ends),
     applied to every element of a sequence; ``choices`` restricts strings."""
-    meta = {
-        "lo": lo,
-        "hi": hi,
-        "lo_open": lo_open,
-        "hi_open": hi_open,
-        "unit": unit,
-        "choices": choices,
-    }
+    meta = dict(lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open, unit=unit, choices=choices)
     if isinstance(default, (list, dict)):
         frozen = tuple(default) if isinstance(default, list) else default
         return dataclasses.field(default_factory=lambda: frozen, metadata=meta)
@@ -63,22 +56,27 @@ def range_text(meta: dict[str, Any]) -> str:
     return f"{left}{lo_s}, {hi_s}{right}{unit}"
 
 
+def within(value: float, meta: dict[str, Any]) -> bool:
+    """Whether ``value`` is finite and inside the range of a :func:`param` field."""
+    lo, hi = meta.get("lo"), meta.get("hi")
+    if (
+        not math.isfinite(value)
+        or (lo is not None and value < lo)
+        or (hi is not None and value > hi)
+    ):
+        return False
+    return not ((meta.get("lo_open") and value == lo) or (meta.get("hi_open") and value == hi))
+
+
 def check_range(value: float, meta: dict[str, Any], where: str) -> None:
     """Raise ConfigError if ``value`` is not finite or outside the field's range."""
-    lo, hi = meta.get("lo"), meta.get("hi")
-    bad = not math.isfinite(value)
-    if lo is not None:
-        bad |= value < lo or (meta.get("lo_open", False) and value == lo)
-    if hi is not None:
-        bad |= value > hi or (meta.get("hi_open", False) and value == hi)
-    if bad:
+    if not within(value, meta):
         raise ConfigError(f"{where} = {value!r} is outside the allowed range {range_text(meta)}")
 
 
 def check_params(obj: Any) -> None:
-    """Check every :func:`param` range and choice of a dataclass instance (call it from
-    ``__post_init__``): objects built in code are held to the ranges of TOML; ConfigError names
-    the class, the field, the value and the range."""
+    """Every :func:`param` range and choice of a dataclass instance (from ``__post_init__``: code
+    is held to the ranges of TOML); ConfigError names class, field, value and range."""
     name = type(obj).__name__
     for f in dataclasses.fields(obj):
         meta = dict(f.metadata)
@@ -94,10 +92,6 @@ def check_params(obj: Any) -> None:
                 check_range(float(v), meta, where)
             elif isinstance(v, str) and meta.get("choices") and v not in meta["choices"]:
                 raise ConfigError(f"{where} = {v!r} is not {range_text(meta)}")
-
-
-def _type_name(tp: Any) -> str:
-    return getattr(tp, "__name__", str(tp))
 
 
 def _convert(value: Any, tp: Any, meta: dict[str, Any], where: str) -> Any:
@@ -139,9 +133,7 @@ def _convert(value: Any, tp: Any, meta: dict[str, Any], where: str) -> Any:
         if meta.get("choices") and value not in meta["choices"]:
             raise ConfigError(f"{where} = {value!r} is not {range_text(meta)}")
         return value
-    raise TypeError(
-        f"unsupported configuration type {_type_name(tp)} at {where}"
-    )  # pragma: no cover
+    raise TypeError(f"unsupported configuration type {tp} at {where}")  # pragma: no cover
 
 
 def _build(cls: type[T], table: dict[str, Any], where: str, complete: bool = False) -> T:
@@ -183,12 +175,9 @@ def from_table(
 
 
 def resolve_toml(path: str | Path) -> Path:
-    """The file a scenario argument names: a path ending in ``.toml`` as given; without the
-    suffix, an absolute path's ``.toml`` file; a relative name is the scenario of that name in
-    ``scenarios/`` (``"human"``, ``"faults/release"``: a file in the working directory never
-    replaces one of the package's) or, if there is none, the ``.toml`` file of that path relative
-    to the working directory (a researcher's own file, ``my/heavy_human``). ConfigError: not a
-    name or path, or another suffix."""
+    """The file a scenario argument names: ``*.toml`` as given, else NAME.toml: of ``scenarios/``
+    (never replaced by a file in the working directory) or else relative to the working directory
+    (``my/heavy_human``); an absolute path's own. ConfigError: not a name or path, other suffix."""
     if not isinstance(path, (str, os.PathLike)):
         given = f"{type(path).__name__} {path!r}"[:200]
         raise ConfigError(f"a scenario file is given by its name or path, not {given}")

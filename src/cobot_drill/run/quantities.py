@@ -6,19 +6,45 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
 import numbers
 from typing import Any
 
-from cobot_drill.config import range_text
+from cobot_drill.config import range_text, within
 from cobot_drill.errors import InputError
 
 #: Seeds are integers in [0, SEED_MAX] (the conventional 32-bit seeds; numpy takes any >= 0).
 SEED_MAX = 2**32 - 1
 
 
+class _Range:
+    """``conv(text)`` for the command line (ArgumentTypeError), ``check(value, name)`` for code
+    (InputError naming ``name``): one range, the same words."""
+
+    def __call__(self, text: str) -> Any:
+        try:
+            value = self._parse(text)
+        except (TypeError, ValueError):
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not {self._kind} (allowed: {self.bounds})"
+            ) from None
+        if not self.within(value):
+            raise argparse.ArgumentTypeError(
+                f"{str(text).strip()} is outside the allowed range{self._sep} {self.bounds}"
+            )
+        return value
+
+    def check(self, value: Any, name: str) -> Any:
+        if isinstance(value, bool) or not isinstance(value, self._type):
+            raise InputError(f"{name} must be {self._must}{self.bounds}, got {value!r}")
+        if not self.within(self._cast(value)):
+            raise InputError(
+                f"{name} = {value!r} is outside the allowed range{self._sep} {self.bounds}"
+            )
+        return self._cast(value)
+
+
 @dataclasses.dataclass(frozen=True)
-class Real:
+class Real(_Range):
     """A finite float within ``[lo, hi]`` (``lo_open``/``hi_open`` exclude an end) [unit]."""
 
     lo: float
@@ -26,10 +52,12 @@ class Real:
     unit: str = ""
     lo_open: bool = False
     hi_open: bool = False
+    _kind, _must, _sep = "a number", "a number in ", ""
+    _type, _parse, _cast = numbers.Real, float, float
 
     @property
     def bounds(self) -> str:
-        return range_text(dataclasses.asdict(self))
+        return range_text(self.meta)
 
     @property
     def meta(self) -> dict[str, Any]:
@@ -37,34 +65,11 @@ class Real:
         return dataclasses.asdict(self)
 
     def within(self, value: float) -> bool:
-        bad = not math.isfinite(value) or value < self.lo or value > self.hi
-        bad |= (self.lo_open and value == self.lo) or (self.hi_open and value == self.hi)
-        return not bad
-
-    def __call__(self, text: str) -> float:
-        try:
-            value = float(text)
-        except (TypeError, ValueError):
-            raise argparse.ArgumentTypeError(
-                f"{text!r} is not a number (allowed: {self.bounds})"
-            ) from None
-        if not self.within(value):
-            raise argparse.ArgumentTypeError(
-                f"{text.strip()} is outside the allowed range {self.bounds}"
-            )
-        return value
-
-    def check(self, value: Any, name: str) -> float:
-        """``value`` given in code as a float, or InputError naming ``name`` and the range."""
-        if isinstance(value, bool) or not isinstance(value, numbers.Real):
-            raise InputError(f"{name} must be a number in {self.bounds}, got {value!r}")
-        if not self.within(float(value)):
-            raise InputError(f"{name} = {value!r} is outside the allowed range {self.bounds}")
-        return float(value)
+        return within(value, self.meta)
 
 
 @dataclasses.dataclass(frozen=True)
-class Integer:
+class Integer(_Range):
     """An integer within ``[lo, hi]``; ``zero`` (if given) says what 0 means when 0 is allowed
     outside the range (e.g. ``"off"``, ``"all cores"``)."""
 
@@ -72,6 +77,11 @@ class Integer:
     hi: int
     unit: str = ""
     zero: str | None = None
+    _kind, _must, _sep, _type, _cast = "an integer", "", ":", numbers.Integral, int
+
+    @staticmethod
+    def _parse(text: str) -> int:
+        return int(str(text).strip(), 10)
 
     @property
     def bounds(self) -> str:
@@ -88,25 +98,6 @@ class Integer:
 
     def within(self, value: int) -> bool:
         return (value == 0 and self.zero is not None) or self.lo <= value <= self.hi
-
-    def __call__(self, text: str) -> int:
-        try:
-            value = int(str(text).strip(), 10)
-        except (TypeError, ValueError):
-            raise argparse.ArgumentTypeError(
-                f"{text!r} is not an integer (allowed: {self.bounds})"
-            ) from None
-        if not self.within(value):
-            raise argparse.ArgumentTypeError(f"{value} is outside the allowed range: {self.bounds}")
-        return value
-
-    def check(self, value: Any, name: str) -> int:
-        """``value`` given in code as an int, or InputError naming ``name`` and the range."""
-        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-            raise InputError(f"{name} must be {self.bounds}, got {value!r}")
-        if not self.within(int(value)):
-            raise InputError(f"{name} = {value!r} is outside the allowed range: {self.bounds}")
-        return int(value)
 
 
 # --- the quantities ----------------------------------------------------------------------------
