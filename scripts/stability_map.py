@@ -33,7 +33,6 @@ def build_parser() -> cli.Parser:
     p = cli.Parser(__file__, __doc__)
     p.add_argument("--keq", type=cli.STIFFNESS, default=17000.0, help="k_eq [N/m]")
     cli.add_map_arguments(p)
-    p.set_types(cli.map_option_types())
     p.add_argument(
         "--discrete",
         action=argparse.BooleanOptionalAction,

@@ -31,7 +31,6 @@ def build_parser() -> cli.Parser:
         "--keq", type=cli.STIFFNESS, default=17000.0, help="k_eq [N/m] of the allowable map"
     )
     cli.add_map_arguments(p)
-    p.set_types(cli.map_option_types())
     return p
 
 

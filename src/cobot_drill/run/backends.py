@@ -7,7 +7,7 @@ import concurrent.futures as cf
 import dataclasses
 import multiprocessing
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any, Protocol
 
 from cobot_drill.errors import ConfigError, RunError
@@ -30,6 +30,11 @@ def cores() -> int:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux
         return os.cpu_count() or 1
+
+
+def max_workers() -> int:
+    """The most workers allowed: :data:`MAX_WORKERS_PER_CORE` per usable core."""
+    return MAX_WORKERS_PER_CORE * cores()
 
 
 def physics_threads() -> int:
@@ -67,11 +72,20 @@ class Backend(Protocol):
     def map(self, fn: TaskFn, tasks: Sequence[Any], progress: Progress | None = None) -> list: ...
 
 
+def _in_order(results: Iterable[Any], n: int, progress: Progress | None) -> list:
+    """The ``n`` results as they come, ``progress(done, n)`` after each."""
+    out = []
+    for r in results:
+        out.append(r)
+        if progress is not None:
+            progress(len(out), n)
+    return out
+
+
 def _check_workers(workers: int, what: str = "workers") -> int:
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
         raise ConfigError(f"{what} = {workers!r} must be an integer >= 0 (0: all cores)")
-    limit = MAX_WORKERS_PER_CORE * cores()
-    if workers > limit:
+    if workers > (limit := max_workers()):
         raise ConfigError(
             f"{what} = {workers} is more than {MAX_WORKERS_PER_CORE} per core ({limit} here)"
         )
@@ -87,12 +101,7 @@ class LocalBackend:
 
     def map(self, fn: TaskFn, tasks: Sequence[Any], progress: Progress | None = None) -> list:
         n = _check_workers(self.threads, "threads")
-        out = []
-        for i, t in enumerate(tasks):
-            out.append(fn(t, n))
-            if progress is not None:
-                progress(i + 1, len(tasks))
-        return out
+        return _in_order((fn(t, n) for t in tasks), len(tasks), progress)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -108,9 +117,7 @@ class ProcessBackend:
             return LocalBackend(threads=1).map(fn, tasks, progress)
         ctx = multiprocessing.get_context("spawn")
         out: list[Any] = [None] * len(tasks)
-        # Workers ignore Ctrl-C (the parent handles it and ends them), log MuJoCo's warnings
-        # where the parent's run does and step their physics on one thread.
-        log = os.environ.get(mujoco_log.MUJOCO_LOG_ENV)
+        log = os.environ.get(mujoco_log.MUJOCO_LOG_ENV)  # the workers log where the run does
         pool = cf.ProcessPoolExecutor(
             max_workers=n, mp_context=ctx, initializer=_worker_init, initargs=(log,)
         )
@@ -158,21 +165,16 @@ class RayBackend:
                 raise RunError(f"could not start or reach Ray ({self.address}): {exc}") from None
         remote = ray.remote(num_cpus=1)(_one_thread)
         refs = [remote.remote(fn, t, 1) for t in tasks]
-        out: list[Any] = []
-        for i, ref in enumerate(refs):
-            out.append(ray.get(ref))
-            if progress is not None:
-                progress(i + 1, len(tasks))
-        return out
+        return _in_order((ray.get(ref) for ref in refs), len(tasks), progress)
 
 
 BACKENDS = ("local", "process", "ray")
 
 
 def make_backend(name: str = "local", workers: int = 0, address: str | None = None) -> Backend:
-    """A backend by name: ``local`` (``workers`` threads per task), ``process`` (``workers``
-    processes) or ``ray`` (``workers`` CPUs of a local instance, or the cluster at ``address``);
-    ConfigError: an unknown backend, or a worker count that is negative or oversubscribes."""
+    """``local`` (``workers`` threads per task), ``process`` (``workers`` processes) or ``ray``
+    (``workers`` CPUs of a local instance, or the cluster at ``address``); ConfigError: unknown
+    backend, negative or oversubscribing ``workers``."""
     _check_workers(workers)
     if name in ("local", "thread"):  # "thread": the earlier name of the local backend
         return LocalBackend(threads=workers)

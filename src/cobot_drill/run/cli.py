@@ -11,14 +11,24 @@ import sys
 import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from types import SimpleNamespace
 from typing import Any, NoReturn
 
 from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.errors import InputError
 from cobot_drill.run.backends import BACKENDS, Backend, make_backend, physics_threads
 from cobot_drill.run.converters import *  # noqa: F403 (the converters, as cli.NAME)
-from cobot_drill.run.converters import PAIR, robot_names, scenario, text, workers
+from cobot_drill.run.converters import (
+    ADMITTANCE_DAMPING,
+    ADMITTANCE_MASS,
+    MAP_POINTS,
+    PAIR,
+    PlantSpec,
+    out_folder,
+    robot_names,
+    scenario,
+    text,
+    workers,
+)
 from cobot_drill.run.converters import __all__ as _converters
 from cobot_drill.run.exits import (
     CLEANUP_S,
@@ -70,35 +80,32 @@ def add_runner_arguments(
 
 
 def add_map_arguments(ap: argparse.ArgumentParser) -> None:
-    """The options every map script shares (their converters: :func:`map_option_types`): robot
-    and plant, the (m, b) grid (defaults: the paper's), settings, controller, own pairs, output
-    folder."""
-    g = SimpleNamespace(**PAPER_GRID)
+    """The options every map script shares: robot and plant, the (m, b) grid (defaults: the
+    paper's), settings, controller, own pairs, output folder."""
+    g = PAPER_GRID
+    add_robot_argument(ap, "arm of scenarios/robots/", listed=False)
     ap.add_argument(
-        "--robot",
-        default=DEFAULT_ROBOT,
-        help="arm of scenarios/robots/ (default " + DEFAULT_ROBOT + ")",
-    )
-    ap.add_argument(
-        "--plant", default=None,
+        "--plant", type=PlantSpec(), default=None,
         help="'paper', 'model', 'sim' (the robot as simulated: G at the tool point, tool mass, "
              "multibody arm, contact, the sampled loop) or an identification.json path "
              "(default: the robot's)",
     )  # fmt: skip
-    ap.add_argument("--m-max", type=float, default=g.m_max, help="largest m [kg]")
-    ap.add_argument("--b-max", type=float, default=g.b_max, help="largest b [N*s/m]")
-    ap.add_argument("--n-m", type=int, default=g.n_m, help="number of m values")
-    ap.add_argument("--n-b", type=int, default=g.n_b, help="number of b values")
-    ap.add_argument("--m-min", type=float, default=None, help="smallest m [kg] (default m_max/n_m)")
-    ap.add_argument("--b-min", type=float, default=None, help="smallest b (default b_max/n_b)")
+    ap.add_argument("--m-max", type=ADMITTANCE_MASS, default=g["m_max"], help="largest m [kg]")
     ap.add_argument(
-        "--config", default=None,
+        "--b-max", type=ADMITTANCE_DAMPING, default=g["b_max"], help="largest b [N*s/m]"
+    )
+    ap.add_argument("--n-m", type=MAP_POINTS, default=g["n_m"], help="number of m values")
+    ap.add_argument("--n-b", type=MAP_POINTS, default=g["n_b"], help="number of b values")
+    ap.add_argument("--m-min", type=ADMITTANCE_MASS, help="smallest m [kg] (default m_max/n_m)")
+    ap.add_argument("--b-min", type=ADMITTANCE_DAMPING, help="smallest b (default b_max/n_b)")
+    ap.add_argument(
+        "--config", type=scenario("analysis settings file"), default=None,
         help="analysis settings: bounds, cost ([bounds], [cost], [sampled]); a name of "
              "scenarios/ or your own file, with or without .toml (default analysis)",
     )  # fmt: skip
     add_controller_argument(ap)
     add_pair_argument(ap)
-    ap.add_argument("--out", default=None, help="output folder (new; default under runs/)")
+    ap.add_argument("--out", type=out_folder(), help="output folder (new; default under runs/)")
 
 
 def add_controller_argument(ap: argparse.ArgumentParser) -> None:
@@ -158,27 +165,6 @@ class Parser(argparse.ArgumentParser):
                 help_text += " (default: %(default)s)"
             kw["help"] = help_text
         return super().add_argument(*args, **kw)
-
-    def set_type(self, dest: str, conv: Callable[[str], Any], help_text: str | None = None) -> None:
-        """Give the option stored in ``dest`` (added elsewhere, e.g. by a shared helper) the
-        converter ``conv``, and its bounds in the help."""
-        for action in self._actions:
-            if action.dest == dest:
-                action.type = conv
-                bounds = getattr(conv, "bounds", None)
-                base = help_text if help_text is not None else action.help or ""
-                if bounds and "allowed" not in base:
-                    base += f"; allowed: {bounds.replace('%', '%%')}"
-                action.help = base
-                return
-        raise KeyError(f"no option stores {dest!r}")  # a programming error
-
-    def set_types(self, types: dict[str, Callable[[str], Any]]) -> None:
-        """:meth:`set_type` for every ``dest: converter`` whose option this parser has."""
-        dests = {a.dest for a in self._actions}
-        for dest, conv in types.items():
-            if dest in dests:
-                self.set_type(dest, conv)
 
     def error(self, message: str) -> NoReturn:
         raise UsageError(f"{message} (see {self.prog} --help)")

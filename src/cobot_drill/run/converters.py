@@ -1,7 +1,6 @@
-"""The command line's converters (``type=`` of an option): each checks one option's text against
-stated bounds and says them in the option's help (``bounds``). Ranges per quantity come from
-:mod:`cobot_drill.run.quantities`; a value outside them is an ``argparse.ArgumentTypeError``
-naming the value and the allowed range. Light to import: no simulator, no plotting."""
+"""The command line's converters (``type=`` of an option): each checks an option's text against
+its ``bounds`` (said in the help; ranges of :mod:`.quantities`), an ArgumentTypeError naming the
+value and the range; light to import."""
 
 from __future__ import annotations
 
@@ -17,7 +16,7 @@ from cobot_drill.config import load_toml, resolve_toml, toml_source
 from cobot_drill.errors import ConfigError, InputError
 from cobot_drill.resources import scenarios_dir
 from cobot_drill.run import outputs
-from cobot_drill.run.backends import MAX_WORKERS_PER_CORE, cores
+from cobot_drill.run.backends import max_workers
 from cobot_drill.run.quantities import (
     ADMITTANCE_DAMPING,
     ADMITTANCE_MASS,
@@ -37,27 +36,20 @@ __all__ = [
     "ADMITTANCE_DAMPING", "ADMITTANCE_MASS", "BOARD_TILT", "CORNER_DAMPING", "CORNER_MASS",
     "EPISODE_MAP_POINTS", "FAULT_SETS", "MAP_POINTS", "MAX_INPUT_BYTES", "PAIR", "SEED_MAX",
     "STIFFNESS", "Integer", "MaterialSpec", "OutFolder", "PlantSpec", "Real", "Scenario", "Text",
-    "Vector", "check_new_folder", "check_only_labels", "check_recording_file",
-    "check_robot_name", "check_text_file", "count_or_off", "fault_scenario_files",
-    "fault_scenario_labels", "fault_trial_labels", "from_param", "integer", "map_option_types",
-    "material", "material_table", "max_workers", "out_folder", "plant_spec", "real",
-    "robot_names", "scenario", "scenario_path", "seed", "text", "vector", "workers",
+    "Vector", "check_new_folder", "check_only_labels", "check_recording_file", "check_robot_name",
+    "check_text_file", "count_or_off", "fault_scenario_files", "fault_scenario_labels",
+    "fault_trial_labels", "from_param", "integer", "material",
+    "material_table", "max_workers", "out_folder", "real", "robot_names", "scenario",
+    "scenario_path", "seed", "text", "vector", "workers",
 ]  # fmt: skip
 
 #: Largest input file read by a converter's check [bytes] (scenario files are a few kB).
 MAX_INPUT_BYTES = 16 * 2**20
 
 
-def real(
-    lo: float, hi: float, unit: str = "", *, lo_open: bool = False, hi_open: bool = False
-) -> Real:
-    """Converter: a finite float in ``[lo, hi]`` [unit] (``lo_open``/``hi_open``: open ends)."""
-    return Real(float(lo), float(hi), unit, lo_open, hi_open)
-
-
-def integer(lo: int, hi: int, unit: str = "") -> Integer:
-    """Converter: an integer in ``[lo, hi]``."""
-    return Integer(int(lo), int(hi), unit)
+#: Converters: a finite float in ``[lo, hi]`` [unit] (``lo_open``/``hi_open``: open ends); an
+#: integer in ``[lo, hi]``.
+real, integer = Real, Integer
 
 
 def count_or_off(lo: int, hi: int, zero: str = "off", unit: str = "") -> Integer:
@@ -70,13 +62,8 @@ def seed() -> Integer:
     return SEED
 
 
-def max_workers() -> int:
-    """The most workers an option accepts: :data:`MAX_WORKERS_PER_CORE` per usable core."""
-    return MAX_WORKERS_PER_CORE * cores()
-
-
 def workers() -> Integer:
-    """Converter: worker threads/processes, 0 (all cores) or 1 .. 4 x the usable cores."""
+    """Converter: worker threads/processes, 0 (all cores) or 1 .. :func:`max_workers`."""
     return Integer(1, max_workers(), zero="all cores")
 
 
@@ -107,8 +94,7 @@ def text(what: str = "a name", choices: Sequence[str] | None = None) -> Text:
 
 
 def check_text_file(path: Path, what: str = "file") -> Path:
-    """ArgumentTypeError (naming the file and the fault) unless ``path`` is a readable UTF-8
-    text file of sane size, before a loader parses it."""
+    """``path`` if a readable UTF-8 text file of sane size, else ArgumentTypeError saying why."""
     if not path.exists():
         raise argparse.ArgumentTypeError(f"{path}: {what} not found")
     if not path.is_file():
@@ -136,10 +122,9 @@ def check_text_file(path: Path, what: str = "file") -> Path:
 
 @dataclasses.dataclass(frozen=True)
 class Scenario:
-    """A scenario file: a path, with or without ``.toml`` (a researcher's own file, absolute or
-    relative to the working directory), or a name of ``scenarios/`` (``human``,
-    ``faults/release``); it must exist and be a UTF-8 text file. Returns the text as given (the
-    loaders resolve it the same way, :func:`cobot_drill.config.resolve_toml`)."""
+    """Converter: a scenario file that exists and is text, a name of ``scenarios/`` (``folder``:
+    bare names first in that sub-folder) or a path, ``.toml`` optional (:func:`scenario_path`);
+    returns the text as given."""
 
     what: str = "scenario file"
     folder: str = ""
@@ -170,18 +155,13 @@ class Scenario:
         return value
 
 
-def scenario(what: str = "scenario file", folder: str = "") -> Scenario:
-    """Converter: a scenario name or ``.toml`` path that exists and is text (``folder``: the
-    sub-folder of ``scenarios/`` bare names live in, e.g. ``"faults"``)."""
-    return Scenario(what, folder)
+scenario = Scenario
 
 
 @dataclasses.dataclass(frozen=True)
 class MaterialSpec:
-    """A workpiece material: a name of ``scenarios/materials.toml`` (``strand_board``), a
-    researcher's own file holding one material (``my/mdf`` or ``my/mdf.toml``) or ``FILE:NAME``
-    for one of several in a file. A file must exist and be text; names are checked by
-    :func:`material_table` (the loader's check, made by the scripts before the heavy imports)."""
+    """Converter ``--material``: a name of ``scenarios/materials.toml``, an own file holding one
+    material (``my/mdf``) or ``FILE:NAME``; a file must be text (names: :func:`material_table`)."""
 
     @property
     def bounds(self) -> str:
@@ -210,15 +190,12 @@ class MaterialSpec:
         return value
 
 
-def material() -> MaterialSpec:
-    """Converter: ``--material`` (:class:`MaterialSpec`)."""
-    return MaterialSpec()
+material = MaterialSpec
 
 
 @dataclasses.dataclass(frozen=True)
 class PlantSpec:
-    """``paper``, ``model``, ``sim`` (the robot as simulated) or the path of an existing
-    ``identification.json``."""
+    """Converter: ``paper``, ``model``, ``sim`` or the path of an ``identification.json``."""
 
     keywords: tuple[str, ...] = ("paper", "model", "sim")
 
@@ -232,11 +209,6 @@ class PlantSpec:
             return value
         check_text_file(Path(value), "identification file")
         return value
-
-
-def plant_spec(keywords: Sequence[str] = ("paper", "model", "sim")) -> PlantSpec:
-    """Converter: a plant keyword or the path of a readable JSON text file."""
-    return PlantSpec(tuple(keywords))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -270,15 +242,15 @@ class Vector:
 
 
 def vector(*parts: tuple[str, Real], example: str = "", what: str = "") -> Vector:
-    """Converter: comma-separated numbers, each within its own bounds, e.g.
-    ``vector(("m", real(0.01, 1000, "kg")), ("b", real(0.1, 1e5, "N*s/m")))`` for ``--pair``."""
+    """Converter: comma-separated numbers, each within its bounds (``vector(("m", real(...)),
+    ...)``)."""
     return Vector(tuple(parts), example, what)
 
 
 @dataclasses.dataclass(frozen=True)
 class OutFolder:
-    """An output folder that can be created: new (its nearest existing ancestor a writable
-    folder) or an existing empty folder; checked when the option is read, before any work."""
+    """Converter ``--out``: a folder that can be created, new or empty
+    (:func:`~cobot_drill.run.outputs.check_output_folder`), checked before any work."""
 
     @property
     def bounds(self) -> str:
@@ -291,15 +263,12 @@ class OutFolder:
             raise argparse.ArgumentTypeError(str(exc).removeprefix("--out ")) from None
 
 
-def out_folder() -> OutFolder:
-    """Converter: ``--out``, checked creatable and writable up front
-    (:func:`cobot_drill.run.outputs.check_output_folder`)."""
-    return OutFolder()
+out_folder = OutFolder
 
 
 def scenario_path(value: str, folder: str = "") -> Path:
-    """The file a scenario option names (see :class:`Scenario`): a name of ``scenarios/folder``
-    if there is one, else the path as :func:`~cobot_drill.config.resolve_toml` finds it."""
+    """The file a scenario option names: of ``scenarios/folder`` if there, else as
+    :func:`~cobot_drill.config.resolve_toml` finds it."""
     p = Path(value)
     if folder and p.suffix != ".toml" and not p.is_absolute():
         packaged = resolve_toml(Path(folder) / p)
@@ -311,8 +280,8 @@ def scenario_path(value: str, folder: str = "") -> Path:
 def from_param(
     cls: type, name: str, lo: float | None = None, hi: float | None = None
 ) -> Real | Integer:
-    """Converter with the range of a :func:`cobot_drill.config.param` field (``lo``/``hi``
-    narrow it), e.g. ``from_param(Sampling, "delay_samples")``; ValueError: no finite range."""
+    """Converter with the range of a :func:`~cobot_drill.config.param` field (``lo``/``hi`` narrow
+    it), e.g. ``from_param(Sampling, "delay_samples")``; ValueError: no finite range."""
     f = {f.name: f for f in dataclasses.fields(cls)}[name]
     meta = dict(f.metadata)
     lo_v = meta.get("lo") if lo is None else lo
@@ -334,32 +303,14 @@ def from_param(
 PAIR = vector(("m", ADMITTANCE_MASS), ("b", ADMITTANCE_DAMPING), example="35,1100", what="pair")
 
 
-def map_option_types(points: Integer = MAP_POINTS) -> dict[str, Any]:
-    """Converters of the options every map script shares (``cli.add_map_arguments``),
-    by destination: the grid bounds and sizes, the plant, the settings file, the robot, --out."""
-    return {
-        "m_max": ADMITTANCE_MASS,
-        "b_max": ADMITTANCE_DAMPING,
-        "m_min": ADMITTANCE_MASS,
-        "b_min": ADMITTANCE_DAMPING,
-        "n_m": points,
-        "n_b": points,
-        "plant": plant_spec(),
-        "config": scenario("analysis settings file"),
-        "robot": text("a robot name"),
-        "out": out_folder(),
-    }
-
-
 def robot_names() -> list[str]:
-    """The robots of ``scenarios/robots/`` (``model.robots.robot_names``'s list, read here without
-    loading the model layer: a test checks they agree)."""
+    """The robots of ``scenarios/robots/`` (``model.robots.robot_names``, light; tested alike)."""
     return sorted(p.stem for p in (scenarios_dir() / "robots").glob("*.toml"))
 
 
 def check_robot_name(name: str, names: Sequence[str] | None = None) -> str:
-    """``name`` if it is one of ``names`` (default :func:`robot_names`), else ConfigError listing
-    them (the model layer's check, here so that a script makes it before loading that layer)."""
+    """``name`` if one of ``names`` (:func:`robot_names`), else ConfigError listing them (the
+    model layer's check, light)."""
     names = robot_names() if names is None else names
     if name not in names:
         raise ConfigError(f"unknown robot {name!r}; valid robots: {', '.join(names)}")
@@ -368,8 +319,8 @@ def check_robot_name(name: str, names: Sequence[str] | None = None) -> str:
 
 def material_table(spec: str, path: str = "materials") -> tuple[str, dict[str, Any], str]:
     """``(name, table, source)`` of a material of ``path``, ``FILE:name`` or ``FILE`` (one
-    material), read with tomllib (the check of ``world.workpiece.load_material``); ConfigError
-    naming what is wrong (an unknown material lists the valid ones)."""
+    material): ``world.workpiece.load_material``'s check, light; ConfigError saying what is
+    wrong."""
     name = spec
     if not isinstance(name, str) or not name.strip():
         raise ConfigError(f"a material name is needed, got {name!r}")
@@ -399,7 +350,6 @@ def material_table(spec: str, path: str = "materials") -> tuple[str, dict[str, A
 
 
 def _is_material_file(spec: str) -> bool:
-    """Whether a material argument names a file rather than a material of materials.toml."""
     try:
         return resolve_toml(spec).is_file() and ("/" in spec or spec.endswith(".toml"))
     except ConfigError:
@@ -424,8 +374,8 @@ def fault_scenario_files() -> list[Path]:
 
 
 def fault_scenario_labels(path: str | Path) -> tuple[str, ...] | None:
-    """The trial labels of a fault scenario file, read with tomllib; None if its ``[scenario]``
-    sets or pairs are malformed (``validation.scenarios.load_fault_scenario`` says how)."""
+    """A fault scenario file's trial labels; None if its ``[scenario]`` sets or pairs are malformed
+    (``validation.scenarios.load_fault_scenario`` says how)."""
     table = load_toml(path).get("scenario")
     if not isinstance(table, dict):
         return None
@@ -444,8 +394,8 @@ def fault_scenario_labels(path: str | Path) -> tuple[str, ...] | None:
 
 
 def check_only_labels(only: Sequence[str], labels: dict[str, Sequence[str]]) -> None:
-    """``--only`` of run_faults.py: every label a trial of some scenario (``labels``: per scenario
-    its trial labels) and every scenario with a trial selected; else ConfigError."""
+    """``--only`` of run_faults.py: each label a trial of some scenario (``labels``: per scenario),
+    each scenario with a trial selected; else ConfigError."""
     known = {lab for labs in labels.values() for lab in labs}
     unknown = [o for o in only if o not in known]
     if unknown:
