@@ -48,9 +48,7 @@ def _interrupted_text(signum: int | None) -> str:
 
 
 def _say_interrupted(prog: str, signum: int | None) -> None:
-    """The interruption's one line, said by whichever of the main thread and the watchdog comes
-    first (:func:`handle_signals`' gate); the main thread coming second waits for the watchdog's
-    exit instead of saying a second line."""
+    """The interruption's one line, unless the watchdog said it (then wait for its exit)."""
     gate = _sig["said"]
     if gate is not None and not gate.acquire(blocking=False):
         gate.acquire()  # the watchdog has said it and is ending the process
@@ -63,8 +61,8 @@ def _discard_all() -> None:
 
 
 def guarded(prog: str, body: Callable[[], int | None]) -> int:
-    """Run ``body`` and map its outcome to an exit status with at most one line on stderr (see
-    the module docstring); open run folders are removed on any failure."""
+    """``body()``'s exit status with at most one line on stderr; any failure removes the open run
+    folders."""
     caught: list[warnings.WarningMessage] = []
     outputs.take_discarded()  # the message of an interruption names this run's folders only
     try:
@@ -120,8 +118,8 @@ def _print_warnings(caught: list[warnings.WarningMessage]) -> None:
 def script(
     build: Callable[[], argparse.ArgumentParser],
 ) -> Callable[[Callable[[argparse.Namespace], int | None]], Callable[..., int]]:
-    """Decorator: ``body(args)`` becomes ``main(argv=None) -> int`` (parse with ``build()``,
-    run, map the outcome to an exit status, :func:`guarded`). ``main.parser`` is ``build``."""
+    """Decorator: ``body(args)`` becomes ``main(argv=None) -> int`` (:func:`guarded`, parsed by
+    ``main.parser = build``)."""
 
     def wrap(body: Callable[[argparse.Namespace], int | None]) -> Callable[..., int]:
         @functools.wraps(body)
@@ -144,15 +142,12 @@ def note_mujoco_warnings(run: outputs.RunDir) -> None:
         )
 
 
-def checkpoint() -> None:
-    """A safe point of a long run: raises :class:`~cobot_drill.run.interrupts.Interrupted` once an
-    interruption was requested (even if its ``KeyboardInterrupt`` was swallowed)."""
-    interrupts.check_interrupt()
+#: A safe point of a long run: Interrupted once an interruption was requested (even if swallowed).
+checkpoint = interrupts.check_interrupt
 
 
 def progress(fn: Callable[..., Any] = print) -> Callable[..., Any]:
-    """A progress callback that is also a safe point: it raises
-    :class:`~cobot_drill.run.interrupts.Interrupted` once an interruption was requested."""
+    """``fn`` as a progress callback that is also a safe point (:data:`checkpoint`)."""
 
     def call(*args: Any, **kw: Any) -> Any:
         interrupts.check_interrupt()
@@ -176,9 +171,8 @@ _sig: dict[str, Any] = {
 
 
 def _on_signal(signum: int, frame: Any) -> None:
-    """The Python-level handler (main thread): record, then raise :class:`Interrupted` once - or
-    again when the first one was swallowed (:func:`_unraisable`); inside a critical section the
-    raise waits for its end."""
+    """The main thread's handler: record, raise Interrupted once (again if the first was
+    swallowed, :func:`_unraisable`); inside a critical section, at its end."""
     interrupts.request_interrupt(signum)
     if interrupts.in_critical_section():
         interrupts.defer_interrupt()
@@ -192,8 +186,8 @@ def _on_signal(signum: int, frame: Any) -> None:
 
 
 def _unraisable(hook: Callable[[Any], None], u: Any) -> None:
-    """``sys.unraisablehook``: an interruption raised where Python cannot propagate it (a
-    ``__del__``, a callback from C) is not printed but delivered again, so it is never lost."""
+    """``sys.unraisablehook``: an interruption Python cannot propagate (a ``__del__``, a callback
+    from C) is delivered again, not printed."""
     if u.exc_type is not None and issubclass(u.exc_type, KeyboardInterrupt):
         _sig["reraise"] += 1
         with contextlib.suppress(Exception):  # the watchdog delivers it again, from outside
@@ -203,8 +197,7 @@ def _unraisable(hook: Callable[[Any], None], u: Any) -> None:
 
 
 def end_children(timeout_s: float = 1.0) -> None:
-    """Terminate this process's worker processes (``multiprocessing``: process pools), then
-    kill those still there after ``timeout_s``; an interrupted run leaves none behind."""
+    """Terminate this process's worker processes, kill those still there after ``timeout_s``."""
     kids = multiprocessing.active_children()
     for p in kids:
         with contextlib.suppress(Exception):
@@ -218,8 +211,7 @@ def end_children(timeout_s: float = 1.0) -> None:
 
 
 def _emergency(signum: int) -> NoReturn:
-    """The watchdog's way out: remove the partial folders, end the workers, one line, exit 130
-    at once."""
+    """The watchdog's way out: partial folders removed, workers ended, one line, exit 130."""
     with contextlib.suppress(Exception):
         _discard_all()
     with contextlib.suppress(Exception):
@@ -265,8 +257,7 @@ def _watchdog(sock: socket.socket, finished: threading.Event) -> None:
                 if first is None:
                     first = b
                     deadline = time.monotonic() + GRACE_S
-                    end_children()  # the workers' results are not needed any more; a pool
-                    # whose workers are gone lets the main thread's clean-up through at once
+                    end_children()  # a pool without workers lets the clean-up through at once
                 elif not finished.is_set():
                     _emergency(first)  # asked twice: stop now
             continue
@@ -281,14 +272,9 @@ def _watchdog(sock: socket.socket, finished: threading.Event) -> None:
 
 @contextlib.contextmanager
 def handle_signals(after: Callable[[int, Any], None] | None = None) -> Iterator[None]:
-    """While the block runs, SIGINT/SIGTERM raise :class:`~.interrupts.Interrupted` in the main
-    thread; a watchdog thread removes the partial folders and exits 130 if the main thread has not
-    begun to clean up within :data:`GRACE_S`, or at once on a second signal. ``after``: the
-    handler left when the block ends (default: the previous ones). Main thread only.
-
-    Scripts block both signals while importing (a signal waits, pending, and arrives here); their
-    worker processes block SIGINT for good (the parent ends them, :func:`end_children`).
-    """
+    """In the block SIGINT/SIGTERM raise Interrupted in the main thread; a watchdog cleans up and
+    exits 130 if the main thread has not begun to within :data:`GRACE_S`, or on a second signal.
+    ``after``: the handler left afterwards (default: the previous ones). Main thread only."""
     old = {s: signal.signal(s, _on_signal) for s in _SIGNALS}
     old_hook = sys.unraisablehook
     rsock, wsock = socket.socketpair()
@@ -330,11 +316,9 @@ def _late_signal(signum: int, frame: Any) -> None:
 
 
 def run(main: Callable[[Sequence[str] | None], int], argv: Sequence[str] | None = None) -> NoReturn:
-    """The entry of a script (``if __name__ == "__main__": cli.run(main)``): MuJoCo's log off
-    the working directory (printed instead; a run folder takes it while open), signals handled
-    (:func:`handle_signals`), exit with ``main``'s status. After an interruption the worker
-    processes are ended and the process exits within :data:`GRACE_S` even if worker threads are
-    still inside a task."""
+    """A script's entry (``cli.run(main)``): MuJoCo's log printed, not in the working directory,
+    signals handled (:func:`handle_signals`), exit with ``main``'s status; after an interruption
+    within :data:`GRACE_S`, workers ended, even if worker threads are still inside a task."""
     build = getattr(main, "parser", None)
     _sig["prog"] = build().prog if callable(build) else Path(sys.argv[0]).name or "cobot_drill"
     mujoco_log.route_mujoco_log(None, console=True)
@@ -353,14 +337,11 @@ def run(main: Callable[[Sequence[str] | None], int], argv: Sequence[str] | None 
         sys.stderr.flush()
     if status == EXIT_INTERRUPTED:
         end_children()
-        # The one line is out. What the interpreter's teardown may still print about pools whose
-        # workers were just ended (concurrent.futures' exit hook writing to a closed wake-up
-        # pipe: "Exception ignored ... Bad file descriptor", seen 1 in ~3 runs) is not the
-        # user's business: stderr goes to the null device from here on.
+        # The one line is out: the teardown's noise about the ended pools' closed wake-up pipes
+        # ("Exception ignored ... Bad file descriptor") goes to the null device.
         with contextlib.suppress(OSError):
             os.dup2(os.open(os.devnull, os.O_WRONLY), 2)
-        # Exit normally (finalizers release the pools' semaphores), but at the latest after
-        # GRACE_S: worker threads still inside a long task must not hold the exit up.
+        # Exit normally (finalizers release the pools' semaphores), at the latest after GRACE_S.
         timer = threading.Timer(GRACE_S, os._exit, args=(EXIT_INTERRUPTED,))
         timer.daemon = True
         timer.start()

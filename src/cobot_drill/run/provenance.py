@@ -29,33 +29,27 @@ PACKAGES = (
 _HEX40 = re.compile(r"^[0-9a-f]{40}$")
 
 
+@functools.cache
+def _version(name: str) -> str | None:
+    try:
+        return importlib.metadata.version(name)
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
 def package_version() -> str:
     """The installed version of cobot-drill (``"unknown"`` if it is not installed)."""
-    try:
-        return importlib.metadata.version("cobot-drill")
-    except importlib.metadata.PackageNotFoundError:
-        return "unknown"
-
-
-@functools.cache
-def _package_versions() -> tuple[tuple[str, str | None], ...]:
-    out = []
-    for name in PACKAGES:
-        try:
-            out.append((name, importlib.metadata.version(name)))
-        except importlib.metadata.PackageNotFoundError:
-            out.append((name, None))
-    return tuple(out)
+    return _version("cobot-drill") or "unknown"
 
 
 def package_versions() -> dict[str, str | None]:
     """``{distribution: version}`` of :data:`PACKAGES` (None: not installed; read once)."""
-    return dict(_package_versions())
+    return {name: _version(name) for name in PACKAGES}
 
 
 def git_commit(root: Path | None = None) -> str | None:
-    """The commit the checkout ``root`` (default: the one the package runs from) is at, read from
-    its ``.git`` folder; None if there is no checkout or the commit cannot be read."""
+    """The commit of the checkout ``root`` (default: the package's), read from its ``.git``; None
+    without a checkout or if unreadable."""
     root = checkout_root() if root is None else Path(root)
     if root is None:
         return None
@@ -99,8 +93,7 @@ def _common_dir(git: Path) -> Path:
 
 def git_dirty(root: Path | None = None) -> bool | None:
     """Whether the checkout ``root`` (default: the package's) had uncommitted changes to tracked
-    files when the process first asked (one ``git status`` per process, not one per record);
-    None without a checkout or without git."""
+    files when first asked (one ``git status`` per process); None without a checkout or git."""
     return _git_dirty(checkout_root() if root is None else Path(root))
 
 
@@ -109,22 +102,9 @@ def _git_dirty(root: Path | None) -> bool | None:
     git = shutil.which("git")
     if root is None or git is None or not (root / ".git").exists():
         return None
+    cmd = [git, "--no-optional-locks", "-C", str(root), "status", "--porcelain", "-uno"]
     try:
-        r = subprocess.run(
-            [
-                git,
-                "--no-optional-locks",
-                "-C",
-                str(root),
-                "status",
-                "--porcelain",
-                "--untracked-files=no",
-            ],
-            capture_output=True,
-            text=True,
-            timeout=30,
-            check=False,
-        )
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=30, check=False)
     except (OSError, subprocess.SubprocessError):
         return None
     return bool(r.stdout.strip()) if r.returncode == 0 else None
@@ -147,9 +127,8 @@ def _normalise(name: str) -> str:
 
 
 def lock_comparison(path: Path | None = None) -> dict[str, Any]:
-    """The installed versions of :data:`PACKAGES` against the lock: ``{"matches": bool,
-    "differ": {name: {"locked": v, "installed": v}}}``; a package not installed is no difference
-    (an extra), ``"matches"`` None if the lock cannot be read."""
+    """:data:`PACKAGES` installed against the lock: ``{"matches": bool, "differ": {name:
+    {"locked": v, "installed": v}}}`` (not installed: no difference; unreadable lock: None)."""
     try:
         locked = locked_versions(path)
     except OSError:
@@ -195,9 +174,8 @@ def provenance(argv: list[str] | None = None) -> dict[str, Any]:
 
 # --- units -------------------------------------------------------------------------------------
 def unit_suffix(unit: str) -> str | None:
-    """The key suffix of a unit: ``"N*s/m"`` -> ``"N_s_per_m"``, ``"Hz"`` -> ``"hz"``,
-    ``"m/(N*s)"`` -> ``"m_per_N_s"``; ``""`` for no unit; None for a unit that is no single SI
-    expression (e.g. ``"s or m"``)."""
+    """A unit's key suffix (``"N*s/m"`` -> ``"N_s_per_m"``, ``"Hz"`` -> ``"hz"``); ``""``: no unit;
+    None: no single SI expression (``"s or m"``)."""
     unit = unit.strip()
     if not unit:
         return ""
@@ -245,10 +223,8 @@ def to_jsonable(x: Any) -> Any:
 
 
 def record_of(obj: Any) -> dict[str, Any]:
-    """A configuration dataclass as a dict with unit-suffixed keys (module docstring); nested
-    dataclasses become nested dicts, enums their values, arrays lists, non-finite floats None.
-    A field whose unit is not one SI expression keeps its name and gets a sibling
-    ``NAME_unit``."""
+    """A configuration dataclass as a dict, keys unit-suffixed (:func:`si_key`; a unit that is no
+    SI expression: a sibling ``NAME_unit``), values :func:`to_jsonable`."""
     if not (dataclasses.is_dataclass(obj) and not isinstance(obj, type)):
         raise TypeError(f"record_of needs a dataclass instance, got {type(obj).__name__}")
     out: dict[str, Any] = {}
