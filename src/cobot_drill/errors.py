@@ -1,6 +1,5 @@
-"""The package's exceptions: :class:`InputError` (also a ValueError: bad input, exit 2) and
-:class:`RunError` (also a RuntimeError: the work failed, exit 1); every module's derives from
-one."""
+"""The package's exceptions: :class:`InputError` (a ValueError: bad input, exit 2) and
+:class:`RunError` (a RuntimeError: the work failed, exit 1), the base of every module's."""
 
 
 class CobotDrillError(Exception):

@@ -1,11 +1,6 @@
-"""The scalar LTI representation: python-control transfer functions, evaluated in one place.
-
-Transfer functions (T_i, G, H, Y, the fits) are :class:`control.TransferFunction`; frequencies in
-Hz (s = j 2π f, z = e^{j 2π f T}). Scalar polynomials and transfer functions are evaluated at jω
-only here, classical margins by ``control.stability_margins``; matrix models (MIMO loop, arm state
-space, sweep impedance) solve their own resolvents, and the maps' gain and delay margins are
-searched by a stability test or on L's crossovers (analysis/loop.py, analysis/robustness.py).
-"""
+"""Scalar LTI models as :class:`control.TransferFunction` (T_i, G, H, Y, the fits), frequencies in
+Hz (s = j 2π f, z = e^{j 2π f T}): scalar polynomials and transfer functions are evaluated at jω
+only here, classical margins by ``control.stability_margins`` (matrix models: docs/analysis.md)."""
 
 from __future__ import annotations
 
@@ -21,9 +16,8 @@ TransferFunction = control.TransferFunction
 
 def tf(num: Sequence[float], den: Sequence[float], dt: float | None = None) -> TransferFunction:
     """A SISO transfer function from coefficients in descending powers of s (or z, with ``dt``)."""
-    if dt is None:
-        return control.tf(list(map(float, num)), list(map(float, den)))
-    return control.tf(list(map(float, num)), list(map(float, den)), float(dt))
+    args = (list(map(float, num)), list(map(float, den)))
+    return control.tf(*args) if dt is None else control.tf(*args, float(dt))
 
 
 def coefficients(sys: TransferFunction) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -39,14 +33,13 @@ def evaluate(sys: TransferFunction, x: np.ndarray | complex) -> np.ndarray:
 
 
 def ratio(num: Sequence[float], den: Sequence[float], x: np.ndarray | complex) -> np.ndarray:
-    """num(x)/den(x) of coefficients in descending powers, in Horner form (no TransferFunction
-    built: for a fit's residual)."""
+    """num(x)/den(x) of descending-power coefficients (no TransferFunction: a fit's residual)."""
     return np.polyval(num, x) / np.polyval(den, x)
 
 
 def polynomial(coeffs: Sequence[np.ndarray | float], f_hz: np.ndarray | float) -> np.ndarray:
-    """p(j 2π f) of coefficients in descending powers of s, in Horner form; array coefficients
-    (shape ``(..., 1)``) broadcast against the frequencies (one polynomial per grid point)."""
+    """p(j 2π f) of coefficients in descending powers of s; array coefficients (``(..., 1)``: one
+    polynomial per grid point) broadcast against the frequencies."""
     s = 2j * np.pi * np.asarray(f_hz, dtype=float)
     out = np.zeros_like(s)
     for c in coeffs:

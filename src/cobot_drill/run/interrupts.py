@@ -1,6 +1,6 @@
-"""Interruptions (Ctrl-C, SIGTERM) as state shared by the signal handler (:mod:`.exits`) and the
-run folders (:mod:`.outputs`): the first signal is recorded, a run checks it at safe points, and a
-critical section (a rename and its bookkeeping) is never cut in two."""
+"""Interruptions (Ctrl-C, SIGTERM) shared by the signal handler (:mod:`.exits`) and the run folders
+(:mod:`.outputs`): the first signal recorded, checked at safe points, never cutting a critical
+section (a rename and its bookkeeping) in two."""
 
 from __future__ import annotations
 
@@ -30,8 +30,6 @@ def signal_name(signum: int) -> str:
         return f"signal {signum}"
 
 
-# One process-wide state: the first interrupting signal, and whether the main thread is inside a
-# section that must not be torn apart (publishing, removing a partial folder).
 _state = threading.local()  # per thread: depth of critical sections
 _interrupt: dict[str, Any] = {"signum": None, "deferred": False}
 
@@ -71,8 +69,7 @@ def defer_interrupt() -> None:
 
 @contextlib.contextmanager
 def critical_section() -> Iterator[None]:
-    """A section an interruption must not cut in two (a rename and its bookkeeping); a signal
-    arriving inside is raised as :class:`Interrupted` when the section ends."""
+    """A section an interruption must not cut in two: a signal inside raises at its end."""
     _state.depth = getattr(_state, "depth", 0) + 1
     try:
         yield

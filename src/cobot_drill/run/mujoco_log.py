@@ -1,6 +1,5 @@
-"""MuJoCo's log (its warnings; by default ``MUJOCO_LOG.TXT`` in the working directory) sent to a
-file of ours or off. A setting made before MuJoCo is imported is applied when it is, so a command
-line that stops at its options never loads MuJoCo."""
+"""MuJoCo's log (by default ``MUJOCO_LOG.TXT`` in the working directory) to a file of ours or off;
+a setting made before MuJoCo is imported is applied when it is (options never load MuJoCo)."""
 
 from __future__ import annotations
 
@@ -16,8 +15,7 @@ from cobot_drill.errors import InputError
 
 #: File name of MuJoCo's log (MuJoCo's own default name).
 MUJOCO_LOG = "MUJOCO_LOG.TXT"
-#: Environment variable naming the log of the open run folder, so that worker processes (which
-#: import the script, hence this module) log into it too.
+#: Environment variable naming the open run folder's log, for the worker processes.
 MUJOCO_LOG_ENV = "COBOT_DRILL_MUJOCO_LOG"
 
 #: (logfile, logto_file, logto_console): MuJoCo's defaults, and the setting waiting for its import.
@@ -58,9 +56,13 @@ class _ApplyOnImport(importlib.abc.MetaPathFinder):
         return spec
 
 
-def _configure(setting: tuple[str, bool, bool]) -> tuple[str, bool, bool]:
+def _loaded() -> Any:
     mujoco = sys.modules.get("mujoco")
-    if mujoco is not None and hasattr(mujoco, "MjLogConfig"):
+    return mujoco if mujoco is not None and hasattr(mujoco, "MjLogConfig") else None
+
+
+def _configure(setting: tuple[str, bool, bool]) -> tuple[str, bool, bool]:
+    if (mujoco := _loaded()) is not None:
         old = _get(mujoco)
         _set(mujoco, setting)
         return old
@@ -72,15 +74,11 @@ def _configure(setting: tuple[str, bool, bool]) -> tuple[str, bool, bool]:
 
 
 def route_mujoco_log(path: str | Path | None, console: bool = False) -> tuple[str, bool, bool]:
-    """Send MuJoCo's log to the file ``path`` (None: no file); ``console``: also print it. This
-    process only (workers: :func:`worker_initializer`). Returns the previous setting."""
+    """MuJoCo's log to the file ``path`` (None: no file; ``console``: printed too) in this process;
+    returns the previous setting."""
     if path is None:
-        logfile = MUJOCO_LOG
-        mujoco = sys.modules.get("mujoco")
-        if mujoco is not None and hasattr(mujoco, "MjLogConfig"):
-            logfile = _get(mujoco)[0]
-        elif _pending:
-            logfile = _pending[-1][0]
+        mujoco = _loaded()
+        logfile = _get(mujoco)[0] if mujoco is not None else (_pending or [_DEFAULT])[-1][0]
         return _configure((logfile, False, console))
     text = str(Path(path).absolute())
     if len(text.encode()) >= 1023:
