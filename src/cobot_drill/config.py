@@ -1,6 +1,5 @@
-"""Strict TOML configuration: scenario files become frozen dataclasses (:func:`param` records
-each key's range and unit) or a :class:`~cobot_drill.errors.ConfigError` naming file, key and
-range."""
+"""Strict TOML configuration: scenario files become frozen dataclasses (:func:`param`: each key's
+range and unit) or a ConfigError naming file, key and range."""
 
 from __future__ import annotations
 
@@ -97,16 +96,14 @@ def check_params(obj: Any) -> None:
 def _convert(value: Any, tp: Any, meta: dict[str, Any], where: str) -> Any:
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):
-        args = [a for a in typing.get_args(tp) if a is not type(None)]
-        if value is None:
-            return None
-        return _convert(value, args[0], meta, where)
+        arg = next(a for a in typing.get_args(tp) if a is not type(None))
+        return None if value is None else _convert(value, arg, meta, where)
     if origin is tuple:
         args = typing.get_args(tp)
         if not isinstance(value, list):
             raise ConfigError(f"{where} must be an array, got {type(value).__name__} {value!r}")
         if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_convert(v, args[0], meta, f"{where}[{i}]") for i, v in enumerate(value))
+            args = (args[0],) * len(value)
         if len(value) != len(args):
             raise ConfigError(f"{where} must have {len(args)} elements, got {len(value)}")
         return tuple(
@@ -114,8 +111,6 @@ def _convert(value: Any, tp: Any, meta: dict[str, Any], where: str) -> Any:
             for i, (v, a) in enumerate(zip(value, args, strict=True))
         )
     if dataclasses.is_dataclass(tp):
-        if not isinstance(value, dict):
-            raise ConfigError(f"{where} must be a table, got {type(value).__name__}")
         return _build(tp, value, where)
     if tp is float or tp is int:
         if isinstance(value, bool) or not isinstance(value, (int, float) if tp is float else int):
@@ -168,8 +163,7 @@ def _build(cls: type[T], table: dict[str, Any], where: str, complete: bool = Fal
 def from_table(
     cls: type[T], table: dict[str, Any], *, source: str, section: str = "", complete: bool = False
 ) -> T:
-    """The frozen dataclass ``cls`` from a TOML table, every key validated (ConfigError naming
-    ``source`` and ``section``); ``complete``: every field must be given, no default taken."""
+    """``cls`` from a TOML table, every key validated (``complete``: each must be given)."""
     where = f"{source}: [{section}]" if section else f"{source}:"
     return _build(cls, table, where, complete)
 
@@ -214,8 +208,7 @@ def load_toml(path: str | Path) -> dict[str, Any]:
 
 
 def load_sectioned(cls: type[T], path: str | Path, main: str, nested: tuple[str, ...] = ()) -> T:
-    """``cls`` from the table ``[main]``, its dataclass fields named in ``nested`` from optional
-    tables of those names (``[human]``, ``[release]``); unknown tables and keys: ConfigError."""
+    """``cls`` from the table ``[main]``, its fields named in ``nested`` from optional tables."""
     data = load_toml(path)
     src = toml_source(path)
     require_tables(data, source=src, allowed=(main, *nested), required=(main,))
@@ -226,8 +219,7 @@ def load_sectioned(cls: type[T], path: str | Path, main: str, nested: tuple[str,
 
 
 def defaults_taken(cls: type, path: str | Path, section: str) -> dict[str, Any]:
-    """The scalar fields of ``cls`` that the table ``[section]`` of the file leaves out, with the
-    defaults they take: ``{name: default}`` (to print and record them)."""
+    """``{name: default}`` of the scalar fields of ``cls`` the file's ``[section]`` leaves out."""
     table = load_toml(path).get(section, {})
     return {
         f.name: f.default

@@ -7,11 +7,12 @@ import concurrent.futures as cf
 import dataclasses
 import multiprocessing
 import os
+import signal
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any, Protocol
 
 from cobot_drill.errors import ConfigError, RunError
-from cobot_drill.run import mujoco_log, outputs
+from cobot_drill.run import mujoco_log
 
 TaskFn = Callable[[Any, int], Any]
 Progress = Callable[[int, int], None]
@@ -38,8 +39,7 @@ def max_workers() -> int:
 
 
 def physics_threads() -> int:
-    """Threads a loop may step its physics on: :data:`PHYSICS_THREADS_ENV`, else :func:`cores`
-    (ConfigError: not a positive integer)."""
+    """Threads a loop may step its physics on: :data:`PHYSICS_THREADS_ENV`, else :func:`cores`."""
     text = os.environ.get(PHYSICS_THREADS_ENV)
     if text is None:
         return cores()
@@ -53,8 +53,9 @@ def physics_threads() -> int:
 
 
 def _worker_init(log: str | None) -> None:
-    """A pool worker: :func:`~.outputs.worker_initializer`, one physics thread (one core)."""
-    outputs.worker_initializer(log)
+    """A pool worker: SIGINT ignored (the parent ends it), MuJoCo's log to ``log``, one thread."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    mujoco_log.route_mujoco_log(log)
     os.environ[PHYSICS_THREADS_ENV] = "1"
 
 
@@ -172,9 +173,8 @@ BACKENDS = ("local", "process", "ray")
 
 
 def make_backend(name: str = "local", workers: int = 0, address: str | None = None) -> Backend:
-    """``local`` (``workers`` threads per task), ``process`` (``workers`` processes) or ``ray``
-    (``workers`` CPUs of a local instance, or the cluster at ``address``); ConfigError: unknown
-    backend, negative or oversubscribing ``workers``."""
+    """``local`` (``workers`` threads a task), ``process`` (processes) or ``ray`` (CPUs, or the
+    cluster at ``address``); ConfigError: unknown backend, negative or oversubscribing workers."""
     _check_workers(workers)
     if name in ("local", "thread"):  # "thread": the earlier name of the local backend
         return LocalBackend(threads=workers)

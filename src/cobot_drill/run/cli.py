@@ -1,7 +1,5 @@
-"""The scripts' command line: :class:`Parser` (errors: one line, exit 2), the converters of
-:mod:`.converters` and the exits of :mod:`.exits` under one name; light to import
-(:func:`answer_early` before the heavy imports). A script's shape: docs/index.md.
-"""
+"""The scripts' command line: :class:`Parser`, the converters of :mod:`.converters` and the exits
+of :mod:`.exits` under one name; light to import (a script's shape: docs/index.md)."""
 
 from __future__ import annotations
 
@@ -15,20 +13,9 @@ from typing import Any, NoReturn
 
 from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.errors import InputError
+from cobot_drill.run import converters as conv
 from cobot_drill.run.backends import BACKENDS, Backend, make_backend, physics_threads
 from cobot_drill.run.converters import *  # noqa: F403 (the converters, as cli.NAME)
-from cobot_drill.run.converters import (
-    ADMITTANCE_DAMPING,
-    ADMITTANCE_MASS,
-    MAP_POINTS,
-    PAIR,
-    PlantSpec,
-    out_folder,
-    robot_names,
-    scenario,
-    text,
-    workers,
-)
 from cobot_drill.run.converters import __all__ as _converters
 from cobot_drill.run.exits import (
     CLEANUP_S,
@@ -46,7 +33,7 @@ from cobot_drill.run.exits import (
     run,
     script,
 )
-from cobot_drill.run.quantities import PAPER_GRID
+from cobot_drill.run.quantities import ADMITTANCE_DAMPING, ADMITTANCE_MASS, MAP_POINTS, PAPER_GRID
 
 __all__ = [
     *_converters,
@@ -65,27 +52,27 @@ class UsageError(InputError):
 def add_runner_arguments(
     p: argparse.ArgumentParser, default: str = "local", workers_help: str = "threads/processes"
 ) -> None:
-    """The runner's options: ``--backend`` (local threads, processes, or Ray), ``--workers`` and
-    ``--ray-address`` (join an existing Ray cluster); :func:`backend_of` builds the backend."""
+    """``--backend``, ``--workers``, ``--ray-address`` (:func:`backend_of` builds the backend)."""
     p.add_argument(
-        "--backend", type=text("a backend", BACKENDS), default=default,
+        "--backend", type=conv.text("a backend", BACKENDS), default=default,
         help="where the tasks run: local threads, worker processes or Ray (the 'cluster' extra)",
     )  # fmt: skip
-    p.add_argument("--workers", type=workers(), default=0, help=f"{workers_help} (0: all cores)")
     p.add_argument(
-        "--ray-address", type=text("a Ray address"), default=None,
+        "--workers", type=conv.workers(), default=0, help=f"{workers_help} (0: all cores)"
+    )
+    p.add_argument(
+        "--ray-address", type=conv.text("a Ray address"), default=None,
         help="with --backend ray: the cluster to join ('auto' on a node after `ray start "
              "--head`, or ray://HOST:10001); default: a local Ray instance of --workers CPUs",
     )  # fmt: skip
 
 
 def add_map_arguments(ap: argparse.ArgumentParser) -> None:
-    """The options every map script shares: robot and plant, the (m, b) grid (defaults: the
-    paper's), settings, controller, own pairs, output folder."""
+    """The options every map script shares (the (m, b) grid's defaults: the paper's)."""
     g = PAPER_GRID
     add_robot_argument(ap, "arm of scenarios/robots/", listed=False)
     ap.add_argument(
-        "--plant", type=PlantSpec(), default=None,
+        "--plant", type=conv.PlantSpec(), default=None,
         help="'paper', 'model', 'sim' (the robot as simulated: G at the tool point, tool mass, "
              "multibody arm, contact, the sampled loop) or an identification.json path "
              "(default: the robot's)",
@@ -99,19 +86,21 @@ def add_map_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--m-min", type=ADMITTANCE_MASS, help="smallest m [kg] (default m_max/n_m)")
     ap.add_argument("--b-min", type=ADMITTANCE_DAMPING, help="smallest b (default b_max/n_b)")
     ap.add_argument(
-        "--config", type=scenario("analysis settings file"), default=None,
+        "--config", type=conv.scenario("analysis settings file"), default=None,
         help="analysis settings: bounds, cost ([bounds], [cost], [sampled]); a name of "
              "scenarios/ or your own file, with or without .toml (default analysis)",
     )  # fmt: skip
     add_controller_argument(ap)
     add_pair_argument(ap)
-    ap.add_argument("--out", type=out_folder(), help="output folder (new; default under runs/)")
+    ap.add_argument(
+        "--out", type=conv.out_folder(), help="output folder (new; default under runs/)"
+    )
 
 
 def add_controller_argument(ap: argparse.ArgumentParser) -> None:
     """``--controller``: the controller specification file (rate, H, Y's method)."""
     ap.add_argument(
-        "--controller", type=scenario("controller specification"), default=None,
+        "--controller", type=conv.scenario("controller specification"), default=None,
         help="controller specification (rate, force filter H, discretisation of Y): a name of "
              "scenarios/ or your own file, with or without .toml (default controller)",
     )  # fmt: skip
@@ -120,24 +109,21 @@ def add_controller_argument(ap: argparse.ArgumentParser) -> None:
 def add_robot_argument(
     ap: argparse.ArgumentParser, help: str, default: str = DEFAULT_ROBOT, listed: bool = True
 ) -> None:
-    """``--robot NAME`` of ``scenarios/robots/`` (``listed``: argparse refuses other names; else the
-    script's early check does, with the valid names in its message)."""
-    names = robot_names() if listed else None
-    ap.add_argument("--robot", type=text("a robot name", names), default=default, help=help)
+    """``--robot NAME`` (``listed``: argparse refuses other names; else the early check does)."""
+    names = conv.robot_names() if listed else None
+    ap.add_argument("--robot", type=conv.text("a robot name", names), default=default, help=help)
 
 
 def add_pair_argument(ap: argparse.ArgumentParser, what: str = "mark and report") -> None:
-    """``--pair M,B``: a researcher's own admittance pair, repeatable (:data:`PAIR`: m and
-    b within their bounds; a bad value is a one-line error and exit status 2)."""
+    """``--pair M,B``: an own admittance pair, repeatable (:data:`PAIR`)."""
     ap.add_argument(
-        "--pair", type=PAIR, action="append", default=None,
+        "--pair", type=conv.PAIR, action="append", default=None,
         help=f"an own admittance pair M,B [kg, N*s/m] to {what}, repeatable",
     )  # fmt: skip
 
 
 def backend_of(args: argparse.Namespace) -> Backend:
-    """The backend of :func:`add_runner_arguments`' options (UsageError: ``--ray-address``
-    without ``--backend ray``)."""
+    """The backend of :func:`add_runner_arguments`' options (UsageError: inconsistent)."""
     if args.ray_address is not None and args.backend != "ray":
         raise UsageError("--ray-address needs --backend ray")
     return make_backend(args.backend, args.workers, args.ray_address)
@@ -145,9 +131,7 @@ def backend_of(args: argparse.Namespace) -> Backend:
 
 # --- parser ----------------------------------------------------------------------------------
 class Parser(argparse.ArgumentParser):
-    """``argparse`` for a script's ``__file__`` and ``__doc__``: one-line errors (UsageError:
-    ``prog: error: ...``, exit 2) and help texts stating each option's allowed values and default.
-    """
+    """``argparse`` with one-line errors (UsageError, exit 2), help stating bounds and defaults."""
 
     def __init__(self, script_file: str | Path, description: str | None = None, **kw: Any):
         kw.setdefault("formatter_class", argparse.RawDescriptionHelpFormatter)
@@ -184,10 +168,8 @@ def about(source: str | Path) -> Iterator[None]:
 def answer_early(
     main: Callable[..., int], check: Callable[[argparse.Namespace], Any] | None = None
 ) -> None:
-    """As a program, before the heavy imports: ``--help`` and options the parser, the physics
-    threads' environment variable or ``check(args)`` refuse (InputError) end the process here
-    with ``main``'s status and line; else return.
-    ``main``: a :func:`script`; ``check``: reads and validates input files (light loaders)."""
+    """Before the heavy imports: ``--help``, or options that the parser, the physics threads'
+    variable or ``check(args)`` refuse, end the process with ``main``'s status and line."""
     parser = main.parser()  # type: ignore[attr-defined]
 
     def body() -> None:

@@ -1,6 +1,5 @@
-"""The command line's converters (``type=`` of an option): each checks an option's text against
-its ``bounds`` (said in the help; ranges of :mod:`.quantities`), an ArgumentTypeError naming the
-value and the range; light to import."""
+"""The command line's converters (``type=``): each checks an option's text against its ``bounds``
+(said in the help), else an ArgumentTypeError naming value and range; light to import."""
 
 from __future__ import annotations
 
@@ -122,9 +121,7 @@ def check_text_file(path: Path, what: str = "file") -> Path:
 
 @dataclasses.dataclass(frozen=True)
 class Scenario:
-    """Converter: a scenario file that exists and is text, a name of ``scenarios/`` (``folder``:
-    bare names first in that sub-folder) or a path, ``.toml`` optional (:func:`scenario_path`);
-    returns the text as given."""
+    """Converter: an existing text scenario file, by name or path (:func:`scenario_path`)."""
 
     what: str = "scenario file"
     folder: str = ""
@@ -160,8 +157,7 @@ scenario = Scenario
 
 @dataclasses.dataclass(frozen=True)
 class MaterialSpec:
-    """Converter ``--material``: a name of ``scenarios/materials.toml``, an own file holding one
-    material (``my/mdf``) or ``FILE:NAME``; a file must be text (names: :func:`material_table`)."""
+    """Converter ``--material``: a name, an own file of one material or ``FILE:NAME`` (bounds)."""
 
     @property
     def bounds(self) -> str:
@@ -242,15 +238,13 @@ class Vector:
 
 
 def vector(*parts: tuple[str, Real], example: str = "", what: str = "") -> Vector:
-    """Converter: comma-separated numbers, each within its bounds (``vector(("m", real(...)),
-    ...)``)."""
+    """Converter: comma-separated numbers, each of ``parts`` ``(name, Real)`` within its bounds."""
     return Vector(tuple(parts), example, what)
 
 
 @dataclasses.dataclass(frozen=True)
 class OutFolder:
-    """Converter ``--out``: a folder that can be created, new or empty
-    (:func:`~cobot_drill.run.outputs.check_output_folder`), checked before any work."""
+    """Converter ``--out``: a new or empty folder that can be created (``check_output_folder``)."""
 
     @property
     def bounds(self) -> str:
@@ -267,8 +261,7 @@ out_folder = OutFolder
 
 
 def scenario_path(value: str, folder: str = "") -> Path:
-    """The file a scenario option names: of ``scenarios/folder`` if there, else as
-    :func:`~cobot_drill.config.resolve_toml` finds it."""
+    """A scenario option's file: of ``scenarios/folder`` if there, else ``resolve_toml``'s."""
     p = Path(value)
     if folder and p.suffix != ".toml" and not p.is_absolute():
         packaged = resolve_toml(Path(folder) / p)
@@ -280,8 +273,7 @@ def scenario_path(value: str, folder: str = "") -> Path:
 def from_param(
     cls: type, name: str, lo: float | None = None, hi: float | None = None
 ) -> Real | Integer:
-    """Converter with the range of a :func:`~cobot_drill.config.param` field (``lo``/``hi`` narrow
-    it), e.g. ``from_param(Sampling, "delay_samples")``; ValueError: no finite range."""
+    """Converter with the range of ``cls``'s :func:`~cobot_drill.config.param` field ``name``."""
     f = {f.name: f for f in dataclasses.fields(cls)}[name]
     meta = dict(f.metadata)
     lo_v = meta.get("lo") if lo is None else lo
@@ -290,13 +282,8 @@ def from_param(
         raise ValueError(f"{cls.__name__}.{name} has no finite range; give lo and hi")
     if f.type in (int, "int"):
         return Integer(math.ceil(lo_v), math.floor(hi_v), meta.get("unit", ""))
-    return Real(
-        float(lo_v),
-        float(hi_v),
-        meta.get("unit", ""),
-        bool(meta.get("lo_open")) and lo is None,
-        bool(meta.get("hi_open")) and hi is None,
-    )
+    opens = (bool(meta.get("lo_open")) and lo is None, bool(meta.get("hi_open")) and hi is None)
+    return Real(float(lo_v), float(hi_v), meta.get("unit", ""), *opens)
 
 
 #: An admittance pair ``--pair M,B`` (repeatable on the map scripts and compare_sets.py).
@@ -309,8 +296,7 @@ def robot_names() -> list[str]:
 
 
 def check_robot_name(name: str, names: Sequence[str] | None = None) -> str:
-    """``name`` if one of ``names`` (:func:`robot_names`), else ConfigError listing them (the
-    model layer's check, light)."""
+    """``name`` if one of ``names`` (:func:`robot_names`), else ConfigError listing them."""
     names = robot_names() if names is None else names
     if name not in names:
         raise ConfigError(f"unknown robot {name!r}; valid robots: {', '.join(names)}")
@@ -318,9 +304,7 @@ def check_robot_name(name: str, names: Sequence[str] | None = None) -> str:
 
 
 def material_table(spec: str, path: str = "materials") -> tuple[str, dict[str, Any], str]:
-    """``(name, table, source)`` of a material of ``path``, ``FILE:name`` or ``FILE`` (one
-    material): ``world.workpiece.load_material``'s check, light; ConfigError saying what is
-    wrong."""
+    """``(name, table, source)`` of a material (``load_material``'s check), or ConfigError."""
     name = spec
     if not isinstance(name, str) or not name.strip():
         raise ConfigError(f"a material name is needed, got {name!r}")
@@ -374,8 +358,7 @@ def fault_scenario_files() -> list[Path]:
 
 
 def fault_scenario_labels(path: str | Path) -> tuple[str, ...] | None:
-    """A fault scenario file's trial labels; None if its ``[scenario]`` sets or pairs are malformed
-    (``validation.scenarios.load_fault_scenario`` says how)."""
+    """A fault scenario file's trial labels; None if its ``[scenario]`` is malformed."""
     table = load_toml(path).get("scenario")
     if not isinstance(table, dict):
         return None
@@ -394,8 +377,7 @@ def fault_scenario_labels(path: str | Path) -> tuple[str, ...] | None:
 
 
 def check_only_labels(only: Sequence[str], labels: dict[str, Sequence[str]]) -> None:
-    """``--only`` of run_faults.py: each label a trial of some scenario (``labels``: per scenario),
-    each scenario with a trial selected; else ConfigError."""
+    """``--only``: each label some scenario's trial, each scenario with one; else ConfigError."""
     known = {lab for labs in labels.values() for lab in labs}
     unknown = [o for o in only if o not in known]
     if unknown:

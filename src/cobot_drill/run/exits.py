@@ -61,8 +61,7 @@ def _discard_all() -> None:
 
 
 def guarded(prog: str, body: Callable[[], int | None]) -> int:
-    """``body()``'s exit status with at most one line on stderr; any failure removes the open run
-    folders."""
+    """``body()``'s exit status, at most one line on stderr; a failure removes open run folders."""
     caught: list[warnings.WarningMessage] = []
     outputs.take_discarded()  # the message of an interruption names this run's folders only
     try:
@@ -107,19 +106,15 @@ def _report(prog: str, exc: BaseException) -> int:
 
 
 def _print_warnings(caught: list[warnings.WarningMessage]) -> None:
-    seen = set()
-    for w in caught or ():
-        line = f"warning: {w.category.__name__}: {_one_line(str(w.message))}"
-        if line not in seen:
-            seen.add(line)
-            print(line, file=sys.stderr)
+    lines = (f"warning: {w.category.__name__}: {_one_line(str(w.message))}" for w in caught or ())
+    for line in dict.fromkeys(lines):  # each once, in order
+        print(line, file=sys.stderr)
 
 
 def script(
     build: Callable[[], argparse.ArgumentParser],
 ) -> Callable[[Callable[[argparse.Namespace], int | None]], Callable[..., int]]:
-    """Decorator: ``body(args)`` becomes ``main(argv=None) -> int`` (:func:`guarded`, parsed by
-    ``main.parser = build``)."""
+    """Decorator: ``body(args)`` becomes ``main(argv=None) -> int`` (:func:`guarded`)."""
 
     def wrap(body: Callable[[argparse.Namespace], int | None]) -> Callable[..., int]:
         @functools.wraps(body)
@@ -186,8 +181,7 @@ def _on_signal(signum: int, frame: Any) -> None:
 
 
 def _unraisable(hook: Callable[[Any], None], u: Any) -> None:
-    """``sys.unraisablehook``: an interruption Python cannot propagate (a ``__del__``, a callback
-    from C) is delivered again, not printed."""
+    """``sys.unraisablehook``: an interruption in a ``__del__`` or C callback is delivered again."""
     if u.exc_type is not None and issubclass(u.exc_type, KeyboardInterrupt):
         _sig["reraise"] += 1
         with contextlib.suppress(Exception):  # the watchdog delivers it again, from outside

@@ -11,7 +11,6 @@ import json
 import os
 import secrets
 import shutil
-import signal
 import threading
 from collections.abc import Iterator
 from pathlib import Path
@@ -49,8 +48,7 @@ class PublishError(RunError):
 # --- files -----------------------------------------------------------------------------------
 @contextlib.contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
-    """A hidden temporary sibling of ``path`` with its suffix (``savefig``, ``np.savez`` read it),
-    renamed to ``path`` when the block ends without error, else removed."""
+    """A hidden temporary sibling of ``path`` (same suffix), renamed to ``path`` at a clean exit."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}-{secrets.token_hex(3)}{path.suffix}")
@@ -71,13 +69,6 @@ def write_json(path: Path, data: dict[str, Any]) -> None:
 
 
 # --- MuJoCo's log: while a RunDir is open, into its folder -------------------------------------
-def worker_initializer(mujoco_log: str | None = None) -> None:
-    """A worker process: SIGINT ignored (the parent ends the workers), MuJoCo's log to
-    ``mujoco_log`` (None: no log file)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    route_mujoco_log(mujoco_log)
-
-
 # The run folders taking MuJoCo's log (the last one gets it) and the setting before the first.
 _MJ_STACK: list[RunDir] = []
 _MJ_BASE: list[tuple[str, bool, bool]] = []
@@ -124,8 +115,7 @@ def _stem(prefix: str) -> str:
 
 
 def new_run_dir(prefix: str, out: str | Path | None = None, root: Path | None = None) -> Path:
-    """Choose (not create) a library function's output folder (a script passes ``RunDir.path``):
-    ``out`` (:func:`check_output_folder`) or a new ``root/prefix_YYYYmmdd-HHMMSS[_n]``."""
+    """A library function's output folder, not created: ``out`` (checked) or a new name."""
     if out is not None:
         return check_output_folder(out)
     root = runs_dir() if root is None else Path(root)
@@ -138,8 +128,7 @@ def partial_name(final: Path) -> Path:
 
 
 def rename_noreplace(src: Path, dst: Path) -> None:
-    """Rename the folder ``src`` to ``dst`` in one step: FileExistsError if ``dst`` exists, OSError
-    if someone wrote into it meanwhile (no platform call: why in docs/index.md, "Run folders")."""
+    """Rename the folder ``src`` to ``dst``: FileExistsError if it exists (docs/index.md: why)."""
     os.mkdir(dst)
     try:
         os.rename(src, dst)
@@ -187,12 +176,12 @@ def _claim_explicit(out: str | Path) -> _Claim:
     """(final, partial, the parent folders created, None) of ``--out``."""
     final = check_output_folder(out)
     created: list[Path] = []
+    partial = partial_name(final)
     try:
         for d in reversed(list(itertools.takewhile(lambda p: not p.exists(), final.parents))):
             with contextlib.suppress(FileExistsError):
                 d.mkdir()
                 created.append(d)
-        partial = partial_name(final)
         os.mkdir(partial)
     except OSError as exc:
         _remove_empty(created)
@@ -205,11 +194,10 @@ def _claim_explicit(out: str | Path) -> _Claim:
     return final, partial, created, None
 
 
-#: Open run folders of this process (for the emergency clean-up of :mod:`cobot_drill.run.exits`).
+#: This process's open run folders (for :mod:`.exits`' emergency clean-up) and the final names of
+#: those it removed unpublished or published (for an interrupted run's one line).
 _LIVE: set[RunDir] = set()
 _LIVE_LOCK = threading.Lock()
-#: Final names of the folders this process removed unpublished, and of those it published (for
-#: the one-line message of an interrupted run).
 _DISCARDED: list[Path] = []
 _PUBLISHED: list[Path] = []
 
@@ -221,8 +209,7 @@ def live_run_dirs() -> list[RunDir]:
 
 
 def take_discarded() -> tuple[list[Path], list[Path]]:
-    """The final names of the folders removed unpublished, and of those published, since the
-    last call."""
+    """The final names of the folders removed unpublished and of those published, since last."""
     with _LIVE_LOCK:
         out = (list(_DISCARDED), list(_PUBLISHED))
         _DISCARDED.clear()
@@ -231,9 +218,7 @@ def take_discarded() -> tuple[list[Path], list[Path]]:
 
 
 class RunDir:
-    """A run's output folder, claimed by :meth:`create` and published complete; as a context
-    manager, left unpublished it removes the partial folder and the parents it created.
-    :attr:`path`: where to write now (the partial folder, then :attr:`final`)."""
+    """A run's output folder (:meth:`create`, a context manager), to write in :attr:`path`."""
 
     def __init__(
         self, final: Path, partial: Path, created: list[Path], auto: tuple[str, Path] | None
@@ -257,10 +242,7 @@ class RunDir:
         *,
         mujoco_log: bool = True,
     ) -> RunDir:
-        """Claim ``out`` (new or an empty folder) or a new ``root/prefix_YYYYmmdd-HHMMSS[_n]``
-        (``root``: :func:`runs_dir`); ``mujoco_log``: MuJoCo's log into it while open.
-        OutputError (saying why): a file, not empty, being written by another run, not creatable.
-        """
+        """Claim ``out`` or a new ``root/prefix_YYYYmmdd-HHMMSS[_n]``; OutputError saying why."""
         check_interrupt()
         run = None
         try:
@@ -288,8 +270,7 @@ class RunDir:
 
     @contextlib.contextmanager
     def path_for(self, name: str | Path) -> Iterator[Path]:
-        """A temporary path for the file ``name``, renamed to it when the block ends without
-        error (:func:`atomic_path`): ``with run.path_for("a.png") as p: fig.savefig(p)``."""
+        """:func:`atomic_path` of the file ``name``: ``with run.path_for("a.png") as p: ...``."""
         with atomic_path(self._target(name)) as tmp:
             yield tmp
 
@@ -318,9 +299,7 @@ class RunDir:
             _mujoco_log_close(self)
 
     def publish(self) -> Path:
-        """Rename the complete folder to :attr:`final` in one step; returns it (now :attr:`path`).
-        Interrupted: an interruption was requested (nothing published); PublishError: ``--out``
-        appeared meanwhile (an automatic name takes the next free one instead)."""
+        """Rename the complete folder to :attr:`final` (now :attr:`path`), unless interrupted."""
         if self.published:
             return self.final
         check_interrupt()
@@ -363,8 +342,7 @@ class RunDir:
         raise PublishError(f"no free folder name {stem}_N in {base}")  # pragma: no cover
 
     def discard(self) -> None:
-        """Remove the partial folder (and the parent folders it created, if empty); renamed aside
-        first, so that its claim ends at once even if the removal is cut short."""
+        """Remove the partial folder (renamed aside first: the claim ends) and its new parents."""
         if self.published:
             return
         if interrupt_pending() is not None:
@@ -397,13 +375,11 @@ class RunDir:
 
 
 def check_output_folder(out: str | Path) -> Path:
-    """Check, without creating anything, that ``out`` can become a run's output folder: it does
-    not exist or is an empty folder, and its nearest existing ancestor is a folder in which a
-    folder can be created (tried with a probe folder, removed at once); else OutputError saying why.
-    """
+    """``out`` if it can be a run's folder (new or empty, creatable: probed); else OutputError."""
     p = Path(out)
     if str(out) == "":
         raise OutputError("--out is empty; give a folder")
+    probe_in = p.parent
     if p.exists() or p.is_symlink():
         if not p.is_dir():
             raise OutputError(f"--out {p} is a file, not a folder; choose a new folder")
@@ -413,9 +389,7 @@ def check_output_folder(out: str | Path) -> Path:
             raise OutputError(f"--out {p} cannot be read: {exc.strerror}") from None
         if not empty:
             raise OutputError(f"--out {p} already exists and is not empty; choose a new folder")
-        probe_in = p.parent
     else:
-        probe_in = p.parent
         while not probe_in.exists():
             if probe_in.is_symlink():
                 raise OutputError(f"--out {p}: {probe_in} is a broken link")

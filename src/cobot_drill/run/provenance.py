@@ -48,8 +48,7 @@ def package_versions() -> dict[str, str | None]:
 
 
 def git_commit(root: Path | None = None) -> str | None:
-    """The commit of the checkout ``root`` (default: the package's), read from its ``.git``; None
-    without a checkout or if unreadable."""
+    """The commit of the checkout ``root`` (default: the package's) from its ``.git``, or None."""
     root = checkout_root() if root is None else Path(root)
     if root is None:
         return None
@@ -92,8 +91,7 @@ def _common_dir(git: Path) -> Path:
 
 
 def git_dirty(root: Path | None = None) -> bool | None:
-    """Whether the checkout ``root`` (default: the package's) had uncommitted changes to tracked
-    files when first asked (one ``git status`` per process); None without a checkout or git."""
+    """Whether the checkout ``root`` had changes to tracked files when first asked, or None."""
     return _git_dirty(checkout_root() if root is None else Path(root))
 
 
@@ -194,8 +192,7 @@ def unit_suffix(unit: str) -> str | None:
 
 
 def si_key(name: str, unit: str) -> str:
-    """``name`` with its unit appended unless it already ends in it (``m_h``, kg -> ``m_h_kg``;
-    ``reaction_delay_s``, s -> unchanged)."""
+    """``name`` with its unit appended unless it ends in it (``m_h``, kg -> ``m_h_kg``)."""
     suffix = unit_suffix(unit)
     if not suffix or name.endswith("_" + suffix) or name == suffix:
         return name
@@ -203,8 +200,7 @@ def si_key(name: str, unit: str) -> str:
 
 
 def to_jsonable(x: Any) -> Any:
-    """JSON values: dataclasses as :func:`record_of`, enums their values, numpy values and paths
-    converted, non-finite floats None (JSON has no NaN)."""
+    """JSON values: dataclasses :func:`record_of`, enums, numpy, paths; non-finite floats None."""
     if dataclasses.is_dataclass(x) and not isinstance(x, type):
         return record_of(x)
     if isinstance(x, enum.Enum):
@@ -241,16 +237,14 @@ def record_of(obj: Any) -> dict[str, Any]:
 
 
 def configuration(**parts: Any) -> dict[str, Any]:
-    """The ``"configuration"`` section: each part a dataclass (:func:`record_of`), a dict (kept,
-    its values converted) or a plain value."""
+    """The ``"configuration"`` section: each part :func:`to_jsonable`."""
     return {name: to_jsonable(v) for name, v in parts.items()}
 
 
 def with_provenance(
     doc: Mapping[str, Any], config: Mapping[str, Any] | None = None, argv: list[str] | None = None
 ) -> dict[str, Any]:
-    """``doc`` with the ``"configuration"`` (``config``, see :func:`configuration`) and
-    ``"provenance"`` sections added (they replace keys of those names)."""
+    """``doc`` with the ``"configuration"`` (``config``) and ``"provenance"`` sections."""
     out = dict(doc)
     out["configuration"] = configuration(**dict(config or {}))
     out["provenance"] = provenance(argv)

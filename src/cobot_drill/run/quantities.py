@@ -1,6 +1,5 @@
-"""One allowed range per user-given quantity for the command line (``conv("35")``), the API
-(``ADMITTANCE_MASS.check(m, "m")``) and config fields (``param(..., **ADMITTANCE_MASS.meta)``), in
-the same words; light to import, with tested copies of the defaults help texts state."""
+"""One allowed range per user-given quantity, in the same words for the command line
+(``conv("35")``), code (``.check(m, "m")``) and config fields (``param(..., **X.meta)``)."""
 
 from __future__ import annotations
 
@@ -17,8 +16,7 @@ SEED_MAX = 2**32 - 1
 
 
 class _Range:
-    """``conv(text)`` for the command line (ArgumentTypeError), ``check(value, name)`` for code
-    (InputError naming ``name``): one range, the same words."""
+    """``conv(text)``: ArgumentTypeError; ``check(value, name)``: InputError naming ``name``."""
 
     def __call__(self, text: str) -> Any:
         try:
@@ -70,8 +68,7 @@ class Real(_Range):
 
 @dataclasses.dataclass(frozen=True)
 class Integer(_Range):
-    """An integer within ``[lo, hi]``; ``zero`` (if given) says what 0 means when 0 is allowed
-    outside the range (e.g. ``"off"``, ``"all cores"``)."""
+    """An integer within ``[lo, hi]``, or 0 meaning ``zero`` if given (``"off"``)."""
 
     lo: int
     hi: int
@@ -101,8 +98,7 @@ class Integer(_Range):
 
 
 # --- the quantities ----------------------------------------------------------------------------
-#: Admittance mass m of Y = 1/(m s + b) [kg]: the paper's maps span (0, 60]; below 0.01 kg or
-#: above 1000 kg the loop's numbers lose meaning (and precision).
+#: Admittance mass m of Y = 1/(m s + b) [kg] (the paper's maps: (0, 60]; beyond, no meaning).
 ADMITTANCE_MASS = Real(0.01, 1000.0, "kg")
 #: Admittance damping b [N*s/m]: the paper's maps span (0, 1600].
 ADMITTANCE_DAMPING = Real(0.1, 1e5, "N*s/m")
@@ -113,8 +109,7 @@ CORNER_MASS = Real(0.0, 50.0, "kg")
 CORNER_DAMPING = Real(0.0, 1000.0, "N*s/m")
 #: The board's tangential stiffness beyond the hand's [N/m] (cartesian_map.py; 0: sliding).
 TANGENTIAL_STIFFNESS = Real(0.0, 1e7, "N/m")
-#: The board's tilt about base z [deg] (both ways), the tool turned with it: the iiwa reaches the
-#: hole across it (a start pose it cannot reach is an error naming the pose, tests/test_guide.py).
+#: The board's tilt about base z [deg], the tool turned with it (the iiwa reaches across it).
 BOARD_TILT = Real(-30.0, 30.0, "deg")
 #: Masses of the Cartesian map (cartesian_map.py --n-m: m_max·k/n_m, k = 1 .. n_m).
 CARTESIAN_MASSES = Integer(2, 60)
@@ -124,8 +119,7 @@ SEED = Integer(0, SEED_MAX)
 REPS = Integer(1, 100)
 #: Trials run together through one batched loop (the API's batch, compare_sets.py --batch).
 BATCH = Integer(1, 256)
-#: Grid points per axis of an analytic (m, b) map: 500 x 500 x 4 corners needs about 2 GB for
-#: the transparency map's frequency responses.
+#: Grid points per axis of an analytic (m, b) map (500: ~2 GB of frequency responses).
 MAP_POINTS = Integer(2, 500)
 #: Grid points per axis of a simulated (m, b) map (one MuJoCo episode per point and corner).
 EPISODE_MAP_POINTS = Integer(2, 100)
@@ -150,8 +144,7 @@ N_ARM = 7
 
 
 def check_sweep_joints(joints: tuple, n_arm: int = N_ARM) -> None:
-    """A sweep's joint numbers: each an int in 1..``n_arm``, at least one, none repeated; else
-    InputError (``SweepConfig``'s check, light for the command line)."""
+    """A sweep's joints: ints in 1..``n_arm``, at least one, none repeated; else InputError."""
     bad = [j for j in joints if not (isinstance(j, int) and 1 <= j <= n_arm)]
     if bad or not joints:
         raise InputError(f"unknown joint(s) {bad or '(none given)'}; valid joints: 1..{n_arm}")
@@ -166,8 +159,7 @@ def check_sweep_band(fmin: float, fmax: float) -> None:
 
 
 def parse_pose(text: str | None, n_arm: int = N_ARM) -> tuple[float, ...] | None:
-    """``--pose``: ``n_arm`` comma-separated joint angles [rad], or None for 'nom'/not given;
-    else InputError."""
+    """``--pose``: ``n_arm`` comma-separated joint angles [rad], None for 'nom'; else InputError."""
     if text is None or text == "nom":
         return None
     try:
@@ -181,8 +173,7 @@ def parse_pose(text: str | None, n_arm: int = N_ARM) -> tuple[float, ...] | None
     return q
 
 
-#: The default sweep (``SweepConfig()``), for the command line's help without the simulator (a
-#: test checks that they agree).
+#: The default sweep (``SweepConfig()``'s, tested) for the command line's help.
 SWEEP_DEFAULTS = {
     "amplitude_deg": 0.5, "fmin": 0.01, "fmax": 20.0, "nfreq": 25, "periods": 3,
     "multisine_below_hz": 1.0, "workers": 0,
@@ -191,9 +182,7 @@ SWEEP_DEFAULTS = {
 EPISODE_DURATION = Real(0.5, 120.0, "s")
 #: The least time to fit an episode's mode after its pulse [s]: 3 periods at 2 Hz.
 MIN_FIT_S = 1.5
-#: The default episode (``EpisodeSettings()``), for the command line's help and bounds without
-#: the simulator: its length, feed force [N], pulse start, fit delay and shortest length [s]
-#: (a test checks that they agree).
+#: The default episode (``EpisodeSettings()``'s, tested) for the command line [s, N].
 EPISODE_DEFAULTS = {
     "duration_s": 12.0, "preload_N": 20.0, "pulse_at_s": 4.0, "fit_delay_s": 0.5,
     "min_duration_s": 6.02,
@@ -206,11 +195,9 @@ DEFAULT_EPISODE_DURATION = dataclasses.replace(
 FEED_FORCE = Real(0.0, 200.0, "N")
 #: Extra latency of every joint reference, whole 1 ms ticks [ms] (CommandFaults.latency_ms).
 COMMAND_LATENCY = Integer(0, 200, "ms")
-#: The empirical map's default masses: m_min .. m_max [kg], n_m evenly spaced (validation's
-#: DEFAULT_MASSES; a test checks that they agree).
+#: The empirical map's default masses [kg] (validation's DEFAULT_MASSES, tested).
 EMPIRICAL_MASSES = {"m_min": 1.0, "m_max": 60.0, "n_m": 20}
-#: Gain margins are capped at +-MARGIN_CAP_DB [dB] (a factor of 100 on the loop gain): "at least
-#: that much".
+#: Gain margins are capped at +-MARGIN_CAP_DB [dB] (a factor of 100): "at least that much".
 MARGIN_CAP_DB = 40.0
 #: A required worst-case gain margin [dB] (the design's, a driving mode's): below the cap.
 REQUIRED_MARGIN = Real(0.0, MARGIN_CAP_DB, "dB", hi_open=True)
