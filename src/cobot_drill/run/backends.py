@@ -117,24 +117,19 @@ class ProcessBackend:
         if n == 1 or len(tasks) <= 1:
             return LocalBackend(threads=1).map(fn, tasks, progress)
         ctx = multiprocessing.get_context("spawn")
-        out: list[Any] = [None] * len(tasks)
         log = os.environ.get(mujoco_log.MUJOCO_LOG_ENV)  # the workers log where the run does
         pool = cf.ProcessPoolExecutor(
             max_workers=n, mp_context=ctx, initializer=_worker_init, initargs=(log,)
         )
         try:
             futs = {pool.submit(fn, t, 1): i for i, t in enumerate(tasks)}
-            done = 0
-            for fut in cf.as_completed(futs):
-                out[futs[fut]] = fut.result()
-                done += 1
-                if progress is not None:
-                    progress(done, len(tasks))
+            done = ((futs[f], f.result()) for f in cf.as_completed(futs))
+            results = _in_order(done, len(tasks), progress)
         except BaseException:
             pool.shutdown(wait=False, cancel_futures=True)  # a failed task or an interruption
             raise
         pool.shutdown(wait=True)
-        return out
+        return [r for _, r in sorted(results, key=lambda ir: ir[0])]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -154,14 +149,13 @@ class RayBackend:
                 "backend 'ray' needs the optional dependency ray: pip install -e '.[cluster]'"
             ) from None
         if not ray.is_initialized():
-            kw: dict[str, Any] = {"ignore_reinit_error": True, "log_to_driver": False}
             if self.address is None:
                 cpus = _check_workers(self.num_cpus, "num_cpus")
-                kw |= {"num_cpus": cpus, "include_dashboard": False}
+                kw = {"num_cpus": cpus, "include_dashboard": False}
             else:
-                kw["address"] = self.address
+                kw = {"address": self.address}
             try:
-                ray.init(**kw)
+                ray.init(ignore_reinit_error=True, log_to_driver=False, **kw)
             except Exception as exc:  # Ray raises ConnectionError, RuntimeError, ...
                 raise RunError(f"could not start or reach Ray ({self.address}): {exc}") from None
         remote = ray.remote(num_cpus=1)(_one_thread)

@@ -159,12 +159,10 @@ scenario = Scenario
 class MaterialSpec:
     """Converter ``--material``: a name, an own file of one material or ``FILE:NAME`` (bounds)."""
 
-    @property
-    def bounds(self) -> str:
-        return (
-            "a name of scenarios/materials.toml, your own FILE holding one material, or "
-            "FILE:NAME (FILE with or without .toml)"
-        )
+    bounds = (
+        "a name of scenarios/materials.toml, your own FILE holding one material, or FILE:NAME "
+        "(FILE with or without .toml)"
+    )
 
     def __call__(self, value: str) -> str:
         Text("a material")(value)
@@ -246,9 +244,7 @@ def vector(*parts: tuple[str, Real], example: str = "", what: str = "") -> Vecto
 class OutFolder:
     """Converter ``--out``: a new or empty folder that can be created (``check_output_folder``)."""
 
-    @property
-    def bounds(self) -> str:
-        return "a new or empty folder"
+    bounds = "a new or empty folder"
 
     def __call__(self, value: str) -> Path:
         try:

@@ -111,12 +111,13 @@ def _print_warnings(caught: list[warnings.WarningMessage]) -> None:
         print(line, file=sys.stderr)
 
 
-def script(
-    build: Callable[[], argparse.ArgumentParser],
-) -> Callable[[Callable[[argparse.Namespace], int | None]], Callable[..., int]]:
+_Body = Callable[[argparse.Namespace], int | None]
+
+
+def script(build: Callable[[], argparse.ArgumentParser]) -> Callable[[_Body], Callable[..., int]]:
     """Decorator: ``body(args)`` becomes ``main(argv=None) -> int`` (:func:`guarded`)."""
 
-    def wrap(body: Callable[[argparse.Namespace], int | None]) -> Callable[..., int]:
+    def wrap(body: _Body) -> Callable[..., int]:
         @functools.wraps(body)
         def main(argv: Sequence[str] | None = None) -> int:
             parser = build()
@@ -206,12 +207,9 @@ def end_children(timeout_s: float = 1.0) -> None:
 
 def _emergency(signum: int) -> NoReturn:
     """The watchdog's way out: partial folders removed, workers ended, one line, exit 130."""
-    with contextlib.suppress(Exception):
-        _discard_all()
-    with contextlib.suppress(Exception):
-        end_children()
-    with contextlib.suppress(Exception):
-        sys.stdout.flush()
+    for step in (_discard_all, end_children, sys.stdout.flush):
+        with contextlib.suppress(Exception):
+            step()
     gate = _sig["said"]
     if gate is None or gate.acquire(blocking=False):
         msg = f"{_sig['prog']}: {_interrupted_text(signum)}\n"

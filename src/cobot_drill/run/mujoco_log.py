@@ -86,9 +86,8 @@ def route_mujoco_log(path: str | Path | None, console: bool = False) -> tuple[st
     return _configure((text, True, console))
 
 
-def restore_mujoco_log(previous: tuple[str, bool, bool]) -> None:
-    """Undo :func:`route_mujoco_log`."""
-    _configure(tuple(previous))  # type: ignore[arg-type]
+#: Undo :func:`route_mujoco_log` (given the setting it returned).
+restore_mujoco_log = _configure
 
 
 def count_mujoco_warnings(path: Path) -> int:

@@ -114,12 +114,11 @@ def _stem(prefix: str) -> str:
     return f"{prefix}_{_dt.datetime.now().strftime('%Y%m%d-%H%M%S')}"
 
 
-def new_run_dir(prefix: str, out: str | Path | None = None, root: Path | None = None) -> Path:
+def new_run_dir(prefix: str, out: str | Path | None = None) -> Path:
     """A library function's output folder, not created: ``out`` (checked) or a new name."""
     if out is not None:
         return check_output_folder(out)
-    root = runs_dir() if root is None else Path(root)
-    return next(p for p in _names(root, _stem(prefix)) if not p.exists())
+    return next(p for p in _names(runs_dir(), _stem(prefix)) if not p.exists())
 
 
 def partial_name(final: Path) -> Path:
@@ -235,12 +234,7 @@ class RunDir:
 
     @classmethod
     def create(
-        cls,
-        prefix: str,
-        out: str | Path | None = None,
-        root: str | Path | None = None,
-        *,
-        mujoco_log: bool = True,
+        cls, prefix: str, out: str | Path | None = None, root: str | Path | None = None
     ) -> RunDir:
         """Claim ``out`` or a new ``root/prefix_YYYYmmdd-HHMMSS[_n]``; OutputError saying why."""
         check_interrupt()
@@ -252,9 +246,8 @@ class RunDir:
                 else:
                     run = cls(*_claim_explicit(out))
                     check_output_folder(run.final)  # it may have been filled between two looks
-                if mujoco_log:
-                    _mujoco_log_open(run)
-                    run._mj_log = True
+                _mujoco_log_open(run)
+                run._mj_log = True
         except BaseException:
             if run is not None:
                 run.discard()

@@ -242,10 +242,10 @@ def configuration(**parts: Any) -> dict[str, Any]:
 
 
 def with_provenance(
-    doc: Mapping[str, Any], config: Mapping[str, Any] | None = None, argv: list[str] | None = None
+    doc: Mapping[str, Any], config: Mapping[str, Any] | None = None
 ) -> dict[str, Any]:
     """``doc`` with the ``"configuration"`` (``config``) and ``"provenance"`` sections."""
     out = dict(doc)
     out["configuration"] = configuration(**dict(config or {}))
-    out["provenance"] = provenance(argv)
+    out["provenance"] = provenance()
     return out

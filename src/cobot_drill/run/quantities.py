@@ -58,8 +58,7 @@ class Real(_Range):
         return range_text(self.meta)
 
     @property
-    def meta(self) -> dict[str, Any]:
-        """The range as keywords of :func:`cobot_drill.config.param` (a configuration field)."""
+    def meta(self) -> dict[str, Any]:  # the range as keywords of config.param
         return dataclasses.asdict(self)
 
     def within(self, value: float) -> bool:
@@ -87,8 +86,7 @@ class Integer(_Range):
         return f"0 ({self.zero}) or {text}" if self.zero is not None and self.lo > 0 else text
 
     @property
-    def meta(self) -> dict[str, Any]:
-        """The range as keywords of :func:`cobot_drill.config.param` (a range without ``zero``)."""
+    def meta(self) -> dict[str, Any]:  # the range as keywords of config.param
         if self.zero is not None:
             raise ValueError("a configuration field cannot say what 0 means")  # a programming error
         return {"lo": self.lo, "hi": self.hi, "unit": self.unit}
