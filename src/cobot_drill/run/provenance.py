@@ -60,11 +60,9 @@ def git_commit(root: Path | None = None) -> str | None:
                 return None
             git = (root / text.split(":", 1)[1].strip()).resolve()
         head = (git / "HEAD").read_text().strip()
-        if _HEX40.match(head):
-            return head
-        if not head.startswith("ref:"):
-            return None
-        ref = head.split(":", 1)[1].strip()
+        if not head.startswith("ref:"):  # a detached HEAD
+            return head if _HEX40.match(head) else None
+        ref = head.removeprefix("ref:").strip()
         for base in (git, _common_dir(git)):
             p = base / ref
             if p.is_file():
@@ -135,9 +133,7 @@ def lock_comparison(path: Path | None = None) -> dict[str, Any]:
     differ = {
         name: {"locked": locked[_normalise(name)], "installed": version}
         for name, version in installed.items()
-        if version is not None
-        and _normalise(name) in locked
-        and locked[_normalise(name)] != version
+        if version is not None and locked.get(_normalise(name), version) != version
     }
     return {"matches": not differ, "differ": differ}
 
