@@ -208,7 +208,8 @@ def load_toml(path: str | Path) -> dict[str, Any]:
 
 
 def load_sectioned(cls: type[T], path: str | Path, main: str, nested: tuple[str, ...] = ()) -> T:
-    """``cls`` from the table ``[main]``, its fields named in ``nested`` from optional tables."""
+    """``cls`` from the table ``[main]``, its fields named in ``nested`` from optional tables of
+    those names; unknown tables and keys: ConfigError."""
     data = load_toml(path)
     src = toml_source(path)
     require_tables(data, source=src, allowed=(main, *nested), required=(main,))

@@ -39,7 +39,8 @@ def max_workers() -> int:
 
 
 def physics_threads() -> int:
-    """Threads a loop may step its physics on: :data:`PHYSICS_THREADS_ENV`, else :func:`cores`."""
+    """Threads a loop may step its physics on: :data:`PHYSICS_THREADS_ENV`, else :func:`cores`
+    (ConfigError: not an integer >= 1)."""
     text = os.environ.get(PHYSICS_THREADS_ENV)
     if text is None:
         return cores()

@@ -123,7 +123,8 @@ def add_pair_argument(ap: argparse.ArgumentParser, what: str = "mark and report"
 
 
 def backend_of(args: argparse.Namespace) -> Backend:
-    """The backend of :func:`add_runner_arguments`' options (UsageError: inconsistent)."""
+    """The backend of :func:`add_runner_arguments`' options (UsageError: ``--ray-address`` without
+    ``--backend ray``)."""
     if args.ray_address is not None and args.backend != "ray":
         raise UsageError("--ray-address needs --backend ray")
     return make_backend(args.backend, args.workers, args.ray_address)
@@ -169,7 +170,8 @@ def answer_early(
     main: Callable[..., int], check: Callable[[argparse.Namespace], Any] | None = None
 ) -> None:
     """Before the heavy imports: ``--help``, or options that the parser, the physics threads'
-    variable or ``check(args)`` refuse, end the process with ``main``'s status and line."""
+    variable or ``check(args)`` (light loaders of the input files) refuse, end the process with
+    ``main``'s status and line."""
     parser = main.parser()  # type: ignore[attr-defined]
 
     def body() -> None:

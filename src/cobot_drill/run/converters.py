@@ -121,7 +121,8 @@ def check_text_file(path: Path, what: str = "file") -> Path:
 
 @dataclasses.dataclass(frozen=True)
 class Scenario:
-    """Converter: an existing text scenario file, by name or path (:func:`scenario_path`)."""
+    """Converter: an existing text scenario file, by name (``folder``: of that sub-folder first) or
+    path (:func:`scenario_path`); returns the text as given."""
 
     what: str = "scenario file"
     folder: str = ""
@@ -269,7 +270,8 @@ def scenario_path(value: str, folder: str = "") -> Path:
 def from_param(
     cls: type, name: str, lo: float | None = None, hi: float | None = None
 ) -> Real | Integer:
-    """Converter with the range of ``cls``'s :func:`~cobot_drill.config.param` field ``name``."""
+    """Converter with the range of ``cls``'s :func:`~cobot_drill.config.param` field ``name``
+    (``lo``/``hi`` narrow it); ValueError: no finite range."""
     f = {f.name: f for f in dataclasses.fields(cls)}[name]
     meta = dict(f.metadata)
     lo_v = meta.get("lo") if lo is None else lo
@@ -300,7 +302,8 @@ def check_robot_name(name: str, names: Sequence[str] | None = None) -> str:
 
 
 def material_table(spec: str, path: str = "materials") -> tuple[str, dict[str, Any], str]:
-    """``(name, table, source)`` of a material (``load_material``'s check), or ConfigError."""
+    """``(name, table, source)`` of a material of ``path``, ``FILE:name`` or ``FILE`` (one
+    material): ``load_material``'s check; ConfigError saying what is wrong."""
     name = spec
     if not isinstance(name, str) or not name.strip():
         raise ConfigError(f"a material name is needed, got {name!r}")

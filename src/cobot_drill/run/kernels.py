@@ -9,7 +9,8 @@ from numba import njit
 
 
 def kernel(fn: Callable) -> Callable:
-    """``numba.njit(cache=True)``, uncached where numba has no writable place for the cache."""
+    """``numba.njit(cache=True)``; where numba has no writable place for the cache, uncached
+    (compiled in every process)."""
     try:
         return njit(cache=True)(fn)
     except RuntimeError as e:

@@ -48,7 +48,8 @@ class PublishError(RunError):
 # --- files -----------------------------------------------------------------------------------
 @contextlib.contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
-    """A hidden temporary sibling of ``path`` (same suffix), renamed to ``path`` at a clean exit."""
+    """A hidden temporary sibling of ``path`` (same suffix), renamed to ``path`` at a clean exit of
+    the block, else removed."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}-{secrets.token_hex(3)}{path.suffix}")
@@ -127,7 +128,8 @@ def partial_name(final: Path) -> Path:
 
 
 def rename_noreplace(src: Path, dst: Path) -> None:
-    """Rename the folder ``src`` to ``dst``: FileExistsError if it exists (docs/index.md: why)."""
+    """Rename the folder ``src`` to ``dst``: FileExistsError if it exists, OSError if written into
+    meanwhile (no platform call: why in docs/index.md)."""
     os.mkdir(dst)
     try:
         os.rename(src, dst)
@@ -217,7 +219,8 @@ def take_discarded() -> tuple[list[Path], list[Path]]:
 
 
 class RunDir:
-    """A run's output folder (:meth:`create`, a context manager), to write in :attr:`path`."""
+    """A run's output folder (:meth:`create`, a context manager: left unpublished, it removes the
+    partial folder and the parents it created), to write in :attr:`path`."""
 
     def __init__(
         self, final: Path, partial: Path, created: list[Path], auto: tuple[str, Path] | None
@@ -292,7 +295,8 @@ class RunDir:
             _mujoco_log_close(self)
 
     def publish(self) -> Path:
-        """Rename the complete folder to :attr:`final` (now :attr:`path`), unless interrupted."""
+        """Rename the complete folder to :attr:`final` (now :attr:`path`); Interrupted: nothing
+        published; PublishError: ``--out`` appeared meanwhile (an automatic name takes the next)."""
         if self.published:
             return self.final
         check_interrupt()

@@ -89,7 +89,8 @@ def _common_dir(git: Path) -> Path:
 
 
 def git_dirty(root: Path | None = None) -> bool | None:
-    """Whether the checkout ``root`` had changes to tracked files when first asked, or None."""
+    """Whether the checkout ``root`` had changes to tracked files when first asked (one ``git
+    status`` per process); None without a checkout or git."""
     return _git_dirty(checkout_root() if root is None else Path(root))
 
 
