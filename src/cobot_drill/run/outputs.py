@@ -91,12 +91,14 @@ def _mujoco_log_open(run: RunDir) -> None:
 
 
 def _mujoco_log_close(run: RunDir) -> None:
-    with _MJ_LOCK:
-        _MJ_STACK.remove(run)
+    with _MJ_LOCK:  # idempotent: the watchdog's clean-up may race the main thread's
+        if run in _MJ_STACK:
+            _MJ_STACK.remove(run)
         if _MJ_STACK:
             _mujoco_log_into(_MJ_STACK[-1])
         else:
-            restore_mujoco_log(_MJ_BASE.pop())
+            if _MJ_BASE:
+                restore_mujoco_log(_MJ_BASE.pop())
             os.environ.pop(MUJOCO_LOG_ENV, None)
 
 
