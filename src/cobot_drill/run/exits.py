@@ -207,7 +207,7 @@ def end_children(timeout_s: float = 1.0) -> None:
 
 def _emergency(signum: int) -> NoReturn:
     """The watchdog's way out: partial folders removed, workers ended, one line, exit 130."""
-    for step in (_discard_all, end_children, sys.stdout.flush):
+    for step in (_discard_all, end_children, lambda: sys.stdout.flush()):  # stdout may be None
         with contextlib.suppress(Exception):
             step()
     gate = _sig["said"]
