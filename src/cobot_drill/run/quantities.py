@@ -96,7 +96,8 @@ class Integer(_Range):
 
 
 # --- the quantities ----------------------------------------------------------------------------
-#: Admittance mass m of Y = 1/(m s + b) [kg] (the paper's maps: (0, 60]; beyond, no meaning).
+#: Admittance mass m of Y = 1/(m s + b) [kg]: the paper's maps span (0, 60]; outside this range
+#: the loop's numbers lose meaning (and precision).
 ADMITTANCE_MASS = Real(0.01, 1000.0, "kg")
 #: Admittance damping b [N*s/m]: the paper's maps span (0, 1600].
 ADMITTANCE_DAMPING = Real(0.1, 1e5, "N*s/m")
