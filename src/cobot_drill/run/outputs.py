@@ -118,7 +118,8 @@ def _stem(prefix: str) -> str:
 
 
 def new_run_dir(prefix: str, out: str | Path | None = None) -> Path:
-    """A library function's output folder, not created: ``out`` (checked) or a new name."""
+    """A library function's output folder, not created: ``out`` (:func:`check_output_folder`) or
+    a new ``runs_dir()/prefix_YYYYmmdd-HHMMSS[_n]``."""
     if out is not None:
         return check_output_folder(out)
     return next(p for p in _names(runs_dir(), _stem(prefix)) if not p.exists())
@@ -241,7 +242,9 @@ class RunDir:
     def create(
         cls, prefix: str, out: str | Path | None = None, root: str | Path | None = None
     ) -> RunDir:
-        """Claim ``out`` or a new ``root/prefix_YYYYmmdd-HHMMSS[_n]``; OutputError saying why."""
+        """Claim ``out`` (new, or an existing empty folder) or a new
+        ``root/prefix_YYYYmmdd-HHMMSS[_n]`` (``root`` default :func:`runs_dir`); OutputError saying
+        why."""
         check_interrupt()
         run = None
         try:
