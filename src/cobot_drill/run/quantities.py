@@ -26,8 +26,9 @@ class _Range:
                 f"{text!r} is not {self._kind} (allowed: {self.bounds})"
             ) from None
         if not self.within(value):
+            shown = value if isinstance(value, int) else str(text).strip()  # an int as parsed
             raise argparse.ArgumentTypeError(
-                f"{str(text).strip()} is outside the allowed range{self._sep} {self.bounds}"
+                f"{shown} is outside the allowed range{self._sep} {self.bounds}"
             )
         return value
 
