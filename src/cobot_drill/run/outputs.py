@@ -332,7 +332,7 @@ class RunDir:
                 ) from None
             return self.final
         stem, base = self._auto
-        for final in itertools.chain([self.final], _names(base, stem)):
+        for final in itertools.chain([self.final], itertools.islice(_names(base, stem), 1, None)):
             claimed_by_other = final != self.final and os.path.lexists(partial_name(final))
             if os.path.lexists(final) or claimed_by_other:
                 continue
