@@ -1,6 +1,5 @@
-"""Strict TOML configuration: scenario files become frozen dataclasses (:func:`param` records
-each key's range and unit) or a :class:`~cobot_drill.errors.ConfigError` naming file, key and
-range."""
+"""Strict TOML configuration: scenario files become frozen dataclasses (:func:`param`: each key's
+range and unit) or a ConfigError naming file, key and range."""
 
 from __future__ import annotations
 
@@ -36,14 +35,7 @@ def param(
 ) -> Any:
     """A dataclass field with a validated range ``[lo, hi]`` (``lo_open``/``hi_open`` exclude ends),
     applied to every element of a sequence; ``choices`` restricts strings."""
-    meta = {
-        "lo": lo,
-        "hi": hi,
-        "lo_open": lo_open,
-        "hi_open": hi_open,
-        "unit": unit,
-        "choices": choices,
-    }
+    meta = dict(lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open, unit=unit, choices=choices)
     if isinstance(default, (list, dict)):
         frozen = tuple(default) if isinstance(default, list) else default
         return dataclasses.field(default_factory=lambda: frozen, metadata=meta)
@@ -63,22 +55,27 @@ def range_text(meta: dict[str, Any]) -> str:
     return f"{left}{lo_s}, {hi_s}{right}{unit}"
 
 
+def within(value: float, meta: dict[str, Any]) -> bool:
+    """Whether ``value`` is finite and inside the range of a :func:`param` field."""
+    lo, hi = meta.get("lo"), meta.get("hi")
+    if (
+        not math.isfinite(value)
+        or (lo is not None and value < lo)
+        or (hi is not None and value > hi)
+    ):
+        return False
+    return not ((meta.get("lo_open") and value == lo) or (meta.get("hi_open") and value == hi))
+
+
 def check_range(value: float, meta: dict[str, Any], where: str) -> None:
     """Raise ConfigError if ``value`` is not finite or outside the field's range."""
-    lo, hi = meta.get("lo"), meta.get("hi")
-    bad = not math.isfinite(value)
-    if lo is not None:
-        bad |= value < lo or (meta.get("lo_open", False) and value == lo)
-    if hi is not None:
-        bad |= value > hi or (meta.get("hi_open", False) and value == hi)
-    if bad:
+    if not within(value, meta):
         raise ConfigError(f"{where} = {value!r} is outside the allowed range {range_text(meta)}")
 
 
 def check_params(obj: Any) -> None:
-    """Check every :func:`param` range and choice of a dataclass instance (call it from
-    ``__post_init__``): objects built in code are held to the ranges of TOML; ConfigError names
-    the class, the field, the value and the range."""
+    """Every :func:`param` range and choice of a dataclass instance (from ``__post_init__``: code
+    is held to the ranges of TOML); ConfigError names class, field, value and range."""
     name = type(obj).__name__
     for f in dataclasses.fields(obj):
         meta = dict(f.metadata)
@@ -96,23 +93,17 @@ def check_params(obj: Any) -> None:
                 raise ConfigError(f"{where} = {v!r} is not {range_text(meta)}")
 
 
-def _type_name(tp: Any) -> str:
-    return getattr(tp, "__name__", str(tp))
-
-
 def _convert(value: Any, tp: Any, meta: dict[str, Any], where: str) -> Any:
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):
-        args = [a for a in typing.get_args(tp) if a is not type(None)]
-        if value is None:
-            return None
-        return _convert(value, args[0], meta, where)
+        arg = next(a for a in typing.get_args(tp) if a is not type(None))
+        return None if value is None else _convert(value, arg, meta, where)
     if origin is tuple:
         args = typing.get_args(tp)
         if not isinstance(value, list):
             raise ConfigError(f"{where} must be an array, got {type(value).__name__} {value!r}")
         if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_convert(v, args[0], meta, f"{where}[{i}]") for i, v in enumerate(value))
+            args = (args[0],) * len(value)
         if len(value) != len(args):
             raise ConfigError(f"{where} must have {len(args)} elements, got {len(value)}")
         return tuple(
@@ -120,8 +111,6 @@ def _convert(value: Any, tp: Any, meta: dict[str, Any], where: str) -> Any:
             for i, (v, a) in enumerate(zip(value, args, strict=True))
         )
     if dataclasses.is_dataclass(tp):
-        if not isinstance(value, dict):
-            raise ConfigError(f"{where} must be a table, got {type(value).__name__}")
         return _build(tp, value, where)
     if tp is float or tp is int:
         if isinstance(value, bool) or not isinstance(value, (int, float) if tp is float else int):
@@ -139,9 +128,7 @@ def _convert(value: Any, tp: Any, meta: dict[str, Any], where: str) -> Any:
         if meta.get("choices") and value not in meta["choices"]:
             raise ConfigError(f"{where} = {value!r} is not {range_text(meta)}")
         return value
-    raise TypeError(
-        f"unsupported configuration type {_type_name(tp)} at {where}"
-    )  # pragma: no cover
+    raise TypeError(f"unsupported configuration type {tp} at {where}")  # pragma: no cover
 
 
 def _build(cls: type[T], table: dict[str, Any], where: str, complete: bool = False) -> T:
@@ -176,19 +163,15 @@ def _build(cls: type[T], table: dict[str, Any], where: str, complete: bool = Fal
 def from_table(
     cls: type[T], table: dict[str, Any], *, source: str, section: str = "", complete: bool = False
 ) -> T:
-    """The frozen dataclass ``cls`` from a TOML table, every key validated (ConfigError naming
-    ``source`` and ``section``); ``complete``: every field must be given, no default taken."""
+    """``cls`` from a TOML table, every key validated (``complete``: each must be given)."""
     where = f"{source}: [{section}]" if section else f"{source}:"
     return _build(cls, table, where, complete)
 
 
 def resolve_toml(path: str | Path) -> Path:
-    """The file a scenario argument names: a path ending in ``.toml`` as given; without the
-    suffix, an absolute path's ``.toml`` file; a relative name is the scenario of that name in
-    ``scenarios/`` (``"human"``, ``"faults/release"``: a file in the working directory never
-    replaces one of the package's) or, if there is none, the ``.toml`` file of that path relative
-    to the working directory (a researcher's own file, ``my/heavy_human``). ConfigError: not a
-    name or path, or another suffix."""
+    """The file a scenario argument names: ``*.toml`` as given, else NAME.toml: of ``scenarios/``
+    (never replaced by a file in the working directory) or else relative to the working directory
+    (``my/heavy_human``); an absolute path's own. ConfigError: not a name or path, other suffix."""
     if not isinstance(path, (str, os.PathLike)):
         given = f"{type(path).__name__} {path!r}"[:200]
         raise ConfigError(f"a scenario file is given by its name or path, not {given}")
@@ -225,8 +208,8 @@ def load_toml(path: str | Path) -> dict[str, Any]:
 
 
 def load_sectioned(cls: type[T], path: str | Path, main: str, nested: tuple[str, ...] = ()) -> T:
-    """``cls`` from the table ``[main]``, its dataclass fields named in ``nested`` from optional
-    tables of those names (``[human]``, ``[release]``); unknown tables and keys: ConfigError."""
+    """``cls`` from the table ``[main]``, its fields named in ``nested`` from optional tables of
+    those names; unknown tables and keys: ConfigError."""
     data = load_toml(path)
     src = toml_source(path)
     require_tables(data, source=src, allowed=(main, *nested), required=(main,))
@@ -237,8 +220,7 @@ def load_sectioned(cls: type[T], path: str | Path, main: str, nested: tuple[str,
 
 
 def defaults_taken(cls: type, path: str | Path, section: str) -> dict[str, Any]:
-    """The scalar fields of ``cls`` that the table ``[section]`` of the file leaves out, with the
-    defaults they take: ``{name: default}`` (to print and record them)."""
+    """``{name: default}`` of the scalar fields of ``cls`` the file's ``[section]`` leaves out."""
     table = load_toml(path).get(section, {})
     return {
         f.name: f.default

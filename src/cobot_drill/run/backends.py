@@ -7,11 +7,12 @@ import concurrent.futures as cf
 import dataclasses
 import multiprocessing
 import os
-from collections.abc import Callable, Sequence
+import signal
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any, Protocol
 
 from cobot_drill.errors import ConfigError, RunError
-from cobot_drill.run import mujoco_log, outputs
+from cobot_drill.run import mujoco_log
 
 TaskFn = Callable[[Any, int], Any]
 Progress = Callable[[int, int], None]
@@ -32,9 +33,14 @@ def cores() -> int:
         return os.cpu_count() or 1
 
 
+def max_workers() -> int:
+    """The most workers allowed: :data:`MAX_WORKERS_PER_CORE` per usable core."""
+    return MAX_WORKERS_PER_CORE * cores()
+
+
 def physics_threads() -> int:
     """Threads a loop may step its physics on: :data:`PHYSICS_THREADS_ENV`, else :func:`cores`
-    (ConfigError: not a positive integer)."""
+    (ConfigError: not an integer >= 1)."""
     text = os.environ.get(PHYSICS_THREADS_ENV)
     if text is None:
         return cores()
@@ -48,8 +54,9 @@ def physics_threads() -> int:
 
 
 def _worker_init(log: str | None) -> None:
-    """A pool worker: :func:`~.outputs.worker_initializer`, one physics thread (one core)."""
-    outputs.worker_initializer(log)
+    """A pool worker: SIGINT ignored (the parent ends it), MuJoCo's log to ``log``, one thread."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    mujoco_log.route_mujoco_log(log)
     os.environ[PHYSICS_THREADS_ENV] = "1"
 
 
@@ -67,11 +74,20 @@ class Backend(Protocol):
     def map(self, fn: TaskFn, tasks: Sequence[Any], progress: Progress | None = None) -> list: ...
 
 
+def _in_order(results: Iterable[Any], n: int, progress: Progress | None) -> list:
+    """The ``n`` results as they come, ``progress(done, n)`` after each."""
+    out = []
+    for r in results:
+        out.append(r)
+        if progress is not None:
+            progress(len(out), n)
+    return out
+
+
 def _check_workers(workers: int, what: str = "workers") -> int:
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
         raise ConfigError(f"{what} = {workers!r} must be an integer >= 0 (0: all cores)")
-    limit = MAX_WORKERS_PER_CORE * cores()
-    if workers > limit:
+    if workers > (limit := max_workers()):
         raise ConfigError(
             f"{what} = {workers} is more than {MAX_WORKERS_PER_CORE} per core ({limit} here)"
         )
@@ -87,12 +103,7 @@ class LocalBackend:
 
     def map(self, fn: TaskFn, tasks: Sequence[Any], progress: Progress | None = None) -> list:
         n = _check_workers(self.threads, "threads")
-        out = []
-        for i, t in enumerate(tasks):
-            out.append(fn(t, n))
-            if progress is not None:
-                progress(i + 1, len(tasks))
-        return out
+        return _in_order((fn(t, n) for t in tasks), len(tasks), progress)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -107,26 +118,19 @@ class ProcessBackend:
         if n == 1 or len(tasks) <= 1:
             return LocalBackend(threads=1).map(fn, tasks, progress)
         ctx = multiprocessing.get_context("spawn")
-        out: list[Any] = [None] * len(tasks)
-        # Workers ignore Ctrl-C (the parent handles it and ends them), log MuJoCo's warnings
-        # where the parent's run does and step their physics on one thread.
-        log = os.environ.get(mujoco_log.MUJOCO_LOG_ENV)
+        log = os.environ.get(mujoco_log.MUJOCO_LOG_ENV)  # the workers log where the run does
         pool = cf.ProcessPoolExecutor(
             max_workers=n, mp_context=ctx, initializer=_worker_init, initargs=(log,)
         )
         try:
             futs = {pool.submit(fn, t, 1): i for i, t in enumerate(tasks)}
-            done = 0
-            for fut in cf.as_completed(futs):
-                out[futs[fut]] = fut.result()
-                done += 1
-                if progress is not None:
-                    progress(done, len(tasks))
+            done = ((futs[f], f.result()) for f in cf.as_completed(futs))
+            results = _in_order(done, len(tasks), progress)
         except BaseException:
             pool.shutdown(wait=False, cancel_futures=True)  # a failed task or an interruption
             raise
         pool.shutdown(wait=True)
-        return out
+        return [r for _, r in sorted(results, key=lambda ir: ir[0])]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -146,33 +150,26 @@ class RayBackend:
                 "backend 'ray' needs the optional dependency ray: pip install -e '.[cluster]'"
             ) from None
         if not ray.is_initialized():
-            kw: dict[str, Any] = {"ignore_reinit_error": True, "log_to_driver": False}
             if self.address is None:
                 cpus = _check_workers(self.num_cpus, "num_cpus")
-                kw |= {"num_cpus": cpus, "include_dashboard": False}
+                kw = {"num_cpus": cpus, "include_dashboard": False}
             else:
-                kw["address"] = self.address
+                kw = {"address": self.address}
             try:
-                ray.init(**kw)
+                ray.init(ignore_reinit_error=True, log_to_driver=False, **kw)
             except Exception as exc:  # Ray raises ConnectionError, RuntimeError, ...
                 raise RunError(f"could not start or reach Ray ({self.address}): {exc}") from None
         remote = ray.remote(num_cpus=1)(_one_thread)
         refs = [remote.remote(fn, t, 1) for t in tasks]
-        out: list[Any] = []
-        for i, ref in enumerate(refs):
-            out.append(ray.get(ref))
-            if progress is not None:
-                progress(i + 1, len(tasks))
-        return out
+        return _in_order((ray.get(ref) for ref in refs), len(tasks), progress)
 
 
 BACKENDS = ("local", "process", "ray")
 
 
 def make_backend(name: str = "local", workers: int = 0, address: str | None = None) -> Backend:
-    """A backend by name: ``local`` (``workers`` threads per task), ``process`` (``workers``
-    processes) or ``ray`` (``workers`` CPUs of a local instance, or the cluster at ``address``);
-    ConfigError: an unknown backend, or a worker count that is negative or oversubscribes."""
+    """``local`` (``workers`` threads a task), ``process`` (processes) or ``ray`` (CPUs, or the
+    cluster at ``address``); ConfigError: unknown backend, negative or oversubscribing workers."""
     _check_workers(workers)
     if name in ("local", "thread"):  # "thread": the earlier name of the local backend
         return LocalBackend(threads=workers)

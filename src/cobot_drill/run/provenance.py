@@ -29,33 +29,26 @@ PACKAGES = (
 _HEX40 = re.compile(r"^[0-9a-f]{40}$")
 
 
+@functools.cache
+def _version(name: str) -> str | None:
+    try:
+        return importlib.metadata.version(name)
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
 def package_version() -> str:
     """The installed version of cobot-drill (``"unknown"`` if it is not installed)."""
-    try:
-        return importlib.metadata.version("cobot-drill")
-    except importlib.metadata.PackageNotFoundError:
-        return "unknown"
-
-
-@functools.cache
-def _package_versions() -> tuple[tuple[str, str | None], ...]:
-    out = []
-    for name in PACKAGES:
-        try:
-            out.append((name, importlib.metadata.version(name)))
-        except importlib.metadata.PackageNotFoundError:
-            out.append((name, None))
-    return tuple(out)
+    return _version("cobot-drill") or "unknown"
 
 
 def package_versions() -> dict[str, str | None]:
     """``{distribution: version}`` of :data:`PACKAGES` (None: not installed; read once)."""
-    return dict(_package_versions())
+    return {name: _version(name) for name in PACKAGES}
 
 
 def git_commit(root: Path | None = None) -> str | None:
-    """The commit the checkout ``root`` (default: the one the package runs from) is at, read from
-    its ``.git`` folder; None if there is no checkout or the commit cannot be read."""
+    """The commit of the checkout ``root`` (default: the package's) from its ``.git``, or None."""
     root = checkout_root() if root is None else Path(root)
     if root is None:
         return None
@@ -67,11 +60,9 @@ def git_commit(root: Path | None = None) -> str | None:
                 return None
             git = (root / text.split(":", 1)[1].strip()).resolve()
         head = (git / "HEAD").read_text().strip()
-        if _HEX40.match(head):
-            return head
-        if not head.startswith("ref:"):
-            return None
-        ref = head.split(":", 1)[1].strip()
+        if not head.startswith("ref:"):  # a detached HEAD
+            return head if _HEX40.match(head) else None
+        ref = head.removeprefix("ref:").strip()
         for base in (git, _common_dir(git)):
             p = base / ref
             if p.is_file():
@@ -98,9 +89,8 @@ def _common_dir(git: Path) -> Path:
 
 
 def git_dirty(root: Path | None = None) -> bool | None:
-    """Whether the checkout ``root`` (default: the package's) had uncommitted changes to tracked
-    files when the process first asked (one ``git status`` per process, not one per record);
-    None without a checkout or without git."""
+    """Whether the checkout ``root`` had changes to tracked files when first asked (one ``git
+    status`` per process); None without a checkout or git."""
     return _git_dirty(checkout_root() if root is None else Path(root))
 
 
@@ -109,22 +99,9 @@ def _git_dirty(root: Path | None) -> bool | None:
     git = shutil.which("git")
     if root is None or git is None or not (root / ".git").exists():
         return None
+    cmd = [git, "--no-optional-locks", "-C", str(root), "status", "--porcelain", "-uno"]
     try:
-        r = subprocess.run(
-            [
-                git,
-                "--no-optional-locks",
-                "-C",
-                str(root),
-                "status",
-                "--porcelain",
-                "--untracked-files=no",
-            ],
-            capture_output=True,
-            text=True,
-            timeout=30,
-            check=False,
-        )
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=30, check=False)
     except (OSError, subprocess.SubprocessError):
         return None
     return bool(r.stdout.strip()) if r.returncode == 0 else None
@@ -147,9 +124,8 @@ def _normalise(name: str) -> str:
 
 
 def lock_comparison(path: Path | None = None) -> dict[str, Any]:
-    """The installed versions of :data:`PACKAGES` against the lock: ``{"matches": bool,
-    "differ": {name: {"locked": v, "installed": v}}}``; a package not installed is no difference
-    (an extra), ``"matches"`` None if the lock cannot be read."""
+    """:data:`PACKAGES` installed against the lock: ``{"matches": bool, "differ": {name:
+    {"locked": v, "installed": v}}}`` (not installed: no difference; unreadable lock: None)."""
     try:
         locked = locked_versions(path)
     except OSError:
@@ -158,9 +134,7 @@ def lock_comparison(path: Path | None = None) -> dict[str, Any]:
     differ = {
         name: {"locked": locked[_normalise(name)], "installed": version}
         for name, version in installed.items()
-        if version is not None
-        and _normalise(name) in locked
-        and locked[_normalise(name)] != version
+        if version is not None and locked.get(_normalise(name), version) != version
     }
     return {"matches": not differ, "differ": differ}
 
@@ -195,9 +169,8 @@ def provenance(argv: list[str] | None = None) -> dict[str, Any]:
 
 # --- units -------------------------------------------------------------------------------------
 def unit_suffix(unit: str) -> str | None:
-    """The key suffix of a unit: ``"N*s/m"`` -> ``"N_s_per_m"``, ``"Hz"`` -> ``"hz"``,
-    ``"m/(N*s)"`` -> ``"m_per_N_s"``; ``""`` for no unit; None for a unit that is no single SI
-    expression (e.g. ``"s or m"``)."""
+    """A unit's key suffix (``"N*s/m"`` -> ``"N_s_per_m"``, ``"Hz"`` -> ``"hz"``); ``""``: no unit;
+    None: no single SI expression (``"s or m"``)."""
     unit = unit.strip()
     if not unit:
         return ""
@@ -216,43 +189,41 @@ def unit_suffix(unit: str) -> str | None:
 
 
 def si_key(name: str, unit: str) -> str:
-    """``name`` with its unit appended unless it already ends in it (``m_h``, kg -> ``m_h_kg``;
-    ``reaction_delay_s``, s -> unchanged)."""
+    """``name`` with its unit appended unless it ends in it (``m_h``, kg -> ``m_h_kg``)."""
     suffix = unit_suffix(unit)
     if not suffix or name.endswith("_" + suffix) or name == suffix:
         return name
     return f"{name}_{suffix}"
 
 
-def _value(x: Any) -> Any:
+def to_jsonable(x: Any) -> Any:
+    """JSON values: dataclasses :func:`record_of`, enums, numpy, paths; non-finite floats None."""
     if dataclasses.is_dataclass(x) and not isinstance(x, type):
         return record_of(x)
     if isinstance(x, enum.Enum):
         return x.value
     if isinstance(x, Mapping):
-        return {str(k): _value(v) for k, v in x.items()}
+        return {str(k): to_jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_value(v) for v in x]
+        return [to_jsonable(v) for v in x]
     if isinstance(x, Path):
         return str(x)
     if hasattr(x, "tolist") and not isinstance(x, (str, bytes)):  # numpy arrays and scalars
-        return _value(x.tolist())
+        return to_jsonable(x.tolist())
     if isinstance(x, float) and not math.isfinite(x):
         return None
     return x
 
 
 def record_of(obj: Any) -> dict[str, Any]:
-    """A configuration dataclass as a dict with unit-suffixed keys (module docstring); nested
-    dataclasses become nested dicts, enums their values, arrays lists, non-finite floats None.
-    A field whose unit is not one SI expression keeps its name and gets a sibling
-    ``NAME_unit``."""
+    """A configuration dataclass as a dict, keys unit-suffixed (:func:`si_key`; a unit that is no
+    SI expression: a sibling ``NAME_unit``), values :func:`to_jsonable`."""
     if not (dataclasses.is_dataclass(obj) and not isinstance(obj, type)):
         raise TypeError(f"record_of needs a dataclass instance, got {type(obj).__name__}")
     out: dict[str, Any] = {}
     for f in dataclasses.fields(obj):
         unit = str(f.metadata.get("unit", "") or "")
-        value = _value(getattr(obj, f.name))
+        value = to_jsonable(getattr(obj, f.name))
         suffix = unit_suffix(unit)
         if suffix is None:
             out[f.name] = value
@@ -263,17 +234,15 @@ def record_of(obj: Any) -> dict[str, Any]:
 
 
 def configuration(**parts: Any) -> dict[str, Any]:
-    """The ``"configuration"`` section: each part a dataclass (:func:`record_of`), a dict (kept,
-    its values converted) or a plain value."""
-    return {name: _value(v) for name, v in parts.items()}
+    """The ``"configuration"`` section: each part :func:`to_jsonable`."""
+    return {name: to_jsonable(v) for name, v in parts.items()}
 
 
 def with_provenance(
-    doc: Mapping[str, Any], config: Mapping[str, Any] | None = None, argv: list[str] | None = None
+    doc: Mapping[str, Any], config: Mapping[str, Any] | None = None
 ) -> dict[str, Any]:
-    """``doc`` with the ``"configuration"`` (``config``, see :func:`configuration`) and
-    ``"provenance"`` sections added (they replace keys of those names)."""
+    """``doc`` with the ``"configuration"`` (``config``) and ``"provenance"`` sections."""
     out = dict(doc)
     out["configuration"] = configuration(**dict(config or {}))
-    out["provenance"] = provenance(argv)
+    out["provenance"] = provenance()
     return out

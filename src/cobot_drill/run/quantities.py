@@ -1,24 +1,49 @@
-"""One allowed range per user-given quantity for the command line (``conv("35")``), the API
-(``ADMITTANCE_MASS.check(m, "m")``) and config fields (``param(..., **ADMITTANCE_MASS.meta)``), in
-the same words; light to import, with tested copies of the defaults help texts state."""
+"""One allowed range per user-given quantity, in the same words for the command line
+(``conv("35")``), code (``.check(m, "m")``) and config fields (``param(..., **X.meta)``)."""
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
 import numbers
 from typing import Any
 
-from cobot_drill.config import range_text
+from cobot_drill.config import range_text, within
 from cobot_drill.errors import InputError
 
 #: Seeds are integers in [0, SEED_MAX] (the conventional 32-bit seeds; numpy takes any >= 0).
 SEED_MAX = 2**32 - 1
 
 
+class _Range:
+    """``conv(text)``: ArgumentTypeError; ``check(value, name)``: InputError naming ``name``."""
+
+    def __call__(self, text: str) -> Any:
+        try:
+            value = self._parse(text)
+        except (TypeError, ValueError):
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not {self._kind} (allowed: {self.bounds})"
+            ) from None
+        if not self.within(value):
+            shown = value if isinstance(value, int) else str(text).strip()  # an int as parsed
+            raise argparse.ArgumentTypeError(
+                f"{shown} is outside the allowed range{self._sep} {self.bounds}"
+            )
+        return value
+
+    def check(self, value: Any, name: str) -> Any:
+        if isinstance(value, bool) or not isinstance(value, self._type):
+            raise InputError(f"{name} must be {self._must}{self.bounds}, got {value!r}")
+        if not self.within(self._cast(value)):
+            raise InputError(
+                f"{name} = {value!r} is outside the allowed range{self._sep} {self.bounds}"
+            )
+        return self._cast(value)
+
+
 @dataclasses.dataclass(frozen=True)
-class Real:
+class Real(_Range):
     """A finite float within ``[lo, hi]`` (``lo_open``/``hi_open`` exclude an end) [unit]."""
 
     lo: float
@@ -26,52 +51,34 @@ class Real:
     unit: str = ""
     lo_open: bool = False
     hi_open: bool = False
+    _kind, _must, _sep = "a number", "a number in ", ""
+    _type, _parse, _cast = numbers.Real, float, float
 
     @property
     def bounds(self) -> str:
-        return range_text(dataclasses.asdict(self))
+        return range_text(self.meta)
 
     @property
-    def meta(self) -> dict[str, Any]:
-        """The range as keywords of :func:`cobot_drill.config.param` (a configuration field)."""
+    def meta(self) -> dict[str, Any]:  # the range as keywords of config.param
         return dataclasses.asdict(self)
 
     def within(self, value: float) -> bool:
-        bad = not math.isfinite(value) or value < self.lo or value > self.hi
-        bad |= (self.lo_open and value == self.lo) or (self.hi_open and value == self.hi)
-        return not bad
-
-    def __call__(self, text: str) -> float:
-        try:
-            value = float(text)
-        except (TypeError, ValueError):
-            raise argparse.ArgumentTypeError(
-                f"{text!r} is not a number (allowed: {self.bounds})"
-            ) from None
-        if not self.within(value):
-            raise argparse.ArgumentTypeError(
-                f"{text.strip()} is outside the allowed range {self.bounds}"
-            )
-        return value
-
-    def check(self, value: Any, name: str) -> float:
-        """``value`` given in code as a float, or InputError naming ``name`` and the range."""
-        if isinstance(value, bool) or not isinstance(value, numbers.Real):
-            raise InputError(f"{name} must be a number in {self.bounds}, got {value!r}")
-        if not self.within(float(value)):
-            raise InputError(f"{name} = {value!r} is outside the allowed range {self.bounds}")
-        return float(value)
+        return within(value, self.meta)
 
 
 @dataclasses.dataclass(frozen=True)
-class Integer:
-    """An integer within ``[lo, hi]``; ``zero`` (if given) says what 0 means when 0 is allowed
-    outside the range (e.g. ``"off"``, ``"all cores"``)."""
+class Integer(_Range):
+    """An integer within ``[lo, hi]``, or 0 meaning ``zero`` if given (``"off"``)."""
 
     lo: int
     hi: int
     unit: str = ""
     zero: str | None = None
+    _kind, _must, _sep, _type, _cast = "an integer", "", ":", numbers.Integral, int
+
+    @staticmethod
+    def _parse(text: str) -> int:
+        return int(str(text).strip(), 10)
 
     @property
     def bounds(self) -> str:
@@ -80,8 +87,7 @@ class Integer:
         return f"0 ({self.zero}) or {text}" if self.zero is not None and self.lo > 0 else text
 
     @property
-    def meta(self) -> dict[str, Any]:
-        """The range as keywords of :func:`cobot_drill.config.param` (a range without ``zero``)."""
+    def meta(self) -> dict[str, Any]:  # the range as keywords of config.param
         if self.zero is not None:
             raise ValueError("a configuration field cannot say what 0 means")  # a programming error
         return {"lo": self.lo, "hi": self.hi, "unit": self.unit}
@@ -89,29 +95,10 @@ class Integer:
     def within(self, value: int) -> bool:
         return (value == 0 and self.zero is not None) or self.lo <= value <= self.hi
 
-    def __call__(self, text: str) -> int:
-        try:
-            value = int(str(text).strip(), 10)
-        except (TypeError, ValueError):
-            raise argparse.ArgumentTypeError(
-                f"{text!r} is not an integer (allowed: {self.bounds})"
-            ) from None
-        if not self.within(value):
-            raise argparse.ArgumentTypeError(f"{value} is outside the allowed range: {self.bounds}")
-        return value
-
-    def check(self, value: Any, name: str) -> int:
-        """``value`` given in code as an int, or InputError naming ``name`` and the range."""
-        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-            raise InputError(f"{name} must be {self.bounds}, got {value!r}")
-        if not self.within(int(value)):
-            raise InputError(f"{name} = {value!r} is outside the allowed range: {self.bounds}")
-        return int(value)
-
 
 # --- the quantities ----------------------------------------------------------------------------
-#: Admittance mass m of Y = 1/(m s + b) [kg]: the paper's maps span (0, 60]; below 0.01 kg or
-#: above 1000 kg the loop's numbers lose meaning (and precision).
+#: Admittance mass m of Y = 1/(m s + b) [kg]: the paper's maps span (0, 60]; outside this range
+#: the loop's numbers lose meaning (and precision).
 ADMITTANCE_MASS = Real(0.01, 1000.0, "kg")
 #: Admittance damping b [N*s/m]: the paper's maps span (0, 1600].
 ADMITTANCE_DAMPING = Real(0.1, 1e5, "N*s/m")
@@ -122,8 +109,7 @@ CORNER_MASS = Real(0.0, 50.0, "kg")
 CORNER_DAMPING = Real(0.0, 1000.0, "N*s/m")
 #: The board's tangential stiffness beyond the hand's [N/m] (cartesian_map.py; 0: sliding).
 TANGENTIAL_STIFFNESS = Real(0.0, 1e7, "N/m")
-#: The board's tilt about base z [deg] (both ways), the tool turned with it: the iiwa reaches the
-#: hole across it (a start pose it cannot reach is an error naming the pose, tests/test_guide.py).
+#: The board's tilt about base z [deg], the tool turned with it (the iiwa reaches across it).
 BOARD_TILT = Real(-30.0, 30.0, "deg")
 #: Masses of the Cartesian map (cartesian_map.py --n-m: m_max·k/n_m, k = 1 .. n_m).
 CARTESIAN_MASSES = Integer(2, 60)
@@ -133,8 +119,7 @@ SEED = Integer(0, SEED_MAX)
 REPS = Integer(1, 100)
 #: Trials run together through one batched loop (the API's batch, compare_sets.py --batch).
 BATCH = Integer(1, 256)
-#: Grid points per axis of an analytic (m, b) map: 500 x 500 x 4 corners needs about 2 GB for
-#: the transparency map's frequency responses.
+#: Grid points per axis of an analytic (m, b) map (500: ~2 GB of frequency responses).
 MAP_POINTS = Integer(2, 500)
 #: Grid points per axis of a simulated (m, b) map (one MuJoCo episode per point and corner).
 EPISODE_MAP_POINTS = Integer(2, 100)
@@ -159,8 +144,7 @@ N_ARM = 7
 
 
 def check_sweep_joints(joints: tuple, n_arm: int = N_ARM) -> None:
-    """A sweep's joint numbers: each an int in 1..``n_arm``, at least one, none repeated; else
-    InputError (``SweepConfig``'s check, light for the command line)."""
+    """A sweep's joints: ints in 1..``n_arm``, at least one, none repeated; else InputError."""
     bad = [j for j in joints if not (isinstance(j, int) and 1 <= j <= n_arm)]
     if bad or not joints:
         raise InputError(f"unknown joint(s) {bad or '(none given)'}; valid joints: 1..{n_arm}")
@@ -175,8 +159,7 @@ def check_sweep_band(fmin: float, fmax: float) -> None:
 
 
 def parse_pose(text: str | None, n_arm: int = N_ARM) -> tuple[float, ...] | None:
-    """``--pose``: ``n_arm`` comma-separated joint angles [rad], or None for 'nom'/not given;
-    else InputError."""
+    """``--pose``: ``n_arm`` comma-separated joint angles [rad], None for 'nom'; else InputError."""
     if text is None or text == "nom":
         return None
     try:
@@ -190,8 +173,7 @@ def parse_pose(text: str | None, n_arm: int = N_ARM) -> tuple[float, ...] | None
     return q
 
 
-#: The default sweep (``SweepConfig()``), for the command line's help without the simulator (a
-#: test checks that they agree).
+#: The default sweep (``SweepConfig()``'s, tested) for the command line's help.
 SWEEP_DEFAULTS = {
     "amplitude_deg": 0.5, "fmin": 0.01, "fmax": 20.0, "nfreq": 25, "periods": 3,
     "multisine_below_hz": 1.0, "workers": 0,
@@ -200,9 +182,7 @@ SWEEP_DEFAULTS = {
 EPISODE_DURATION = Real(0.5, 120.0, "s")
 #: The least time to fit an episode's mode after its pulse [s]: 3 periods at 2 Hz.
 MIN_FIT_S = 1.5
-#: The default episode (``EpisodeSettings()``), for the command line's help and bounds without
-#: the simulator: its length, feed force [N], pulse start, fit delay and shortest length [s]
-#: (a test checks that they agree).
+#: The default episode (``EpisodeSettings()``'s, tested) for the command line [s, N].
 EPISODE_DEFAULTS = {
     "duration_s": 12.0, "preload_N": 20.0, "pulse_at_s": 4.0, "fit_delay_s": 0.5,
     "min_duration_s": 6.02,
@@ -215,11 +195,9 @@ DEFAULT_EPISODE_DURATION = dataclasses.replace(
 FEED_FORCE = Real(0.0, 200.0, "N")
 #: Extra latency of every joint reference, whole 1 ms ticks [ms] (CommandFaults.latency_ms).
 COMMAND_LATENCY = Integer(0, 200, "ms")
-#: The empirical map's default masses: m_min .. m_max [kg], n_m evenly spaced (validation's
-#: DEFAULT_MASSES; a test checks that they agree).
+#: The empirical map's default masses [kg] (validation's DEFAULT_MASSES, tested).
 EMPIRICAL_MASSES = {"m_min": 1.0, "m_max": 60.0, "n_m": 20}
-#: Gain margins are capped at +-MARGIN_CAP_DB [dB] (a factor of 100 on the loop gain): "at least
-#: that much".
+#: Gain margins are capped at +-MARGIN_CAP_DB [dB] (a factor of 100): "at least that much".
 MARGIN_CAP_DB = 40.0
 #: A required worst-case gain margin [dB] (the design's, a driving mode's): below the cap.
 REQUIRED_MARGIN = Real(0.0, MARGIN_CAP_DB, "dB", hi_open=True)
