@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from matplotlib.axes import Axes
 
 from cobot_drill.analysis.assess import Scenario, ScenarioPrediction, predict_scenario
 from cobot_drill.analysis.box import UncertaintyBox
@@ -55,8 +55,7 @@ from cobot_drill.validation.empirical import BoundaryMap, boundary_report, plot_
 from cobot_drill.world.human import HumanParams, load_human
 from cobot_drill.world.workpiece import Material, load_material
 
-#: Masses at most on the boundary curves of a multibody model (each point is a bisection of
-#: eigenvalue problems; a scalar loop's curves are batched and take every grid mass).
+#: Masses at most on a multibody model's boundary curves (a scalar loop's take every grid mass).
 MAX_CURVE_POINTS_MULTIBODY = 30
 #: Bisection steps of the boundary curves (the bracket ends at 2**-20 of the grid's b spacing).
 CURVE_BISECTIONS = 20
@@ -64,8 +63,7 @@ CURVE_BISECTIONS = 20
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class SimAnalysis:
-    """``--plant sim``: the robot as simulated (identification.plant.sim_loop) at the nominal pose;
-    ``plant`` is G at the tool point (the transparency cost's G)."""
+    """``--plant sim``: the robot as simulated (sim_loop) at θ_nom; ``plant``: G at its tool."""
 
     robot: RobotModel
     controller: ControllerSpec
@@ -79,23 +77,19 @@ class SimAnalysis:
     def model(
         self, sampling: Sampling | None = None, k_e: float = 16599.0, k_h_max: float = 401.0
     ) -> LoopModel:
-        """The loop model, continuous (``sampling`` None) or sampled; the contact on a board of
-        ``k_e`` [N/m], the hand's stiffness min(k_h_max, k_eq) [N/m]."""
-        if sampling is None:
-            opts = SimPlantOptions(sampled=False, sensor_timing=False)
-            return sim_loop(self.robot, opts, self.controller, k_e=k_e, label=self.source,
-                            k_h_max=k_h_max)  # fmt: skip
-        spec = dataclasses.replace(
-            self.controller, admittance_rate_hz=sampling.fs_hz,
-            admittance_method=sampling.admittance_method, reference_mode=sampling.reference_mode,
-        )  # fmt: skip
-        opts = SimPlantOptions(delay_samples=sampling.delay_samples)
+        """The loop, continuous (``sampling`` None) or sampled; board k_e, hand k_h_max [N/m]."""
+        spec, opts = self.controller, SimPlantOptions(sampled=False, sensor_timing=False)
+        if sampling is not None:
+            spec = dataclasses.replace(
+                spec, admittance_rate_hz=sampling.fs_hz, reference_mode=sampling.reference_mode,
+                admittance_method=sampling.admittance_method,
+            )  # fmt: skip
+            opts = SimPlantOptions(delay_samples=sampling.delay_samples)
         return sim_loop(self.robot, opts, spec, k_e=k_e, label=self.source, k_h_max=k_h_max)
 
 
 def map_inputs(args: argparse.Namespace) -> tuple[AnalysisConfig, Plant | SimAnalysis, MapGrid]:
-    """Validated settings (``--config``, ``--controller``), G and grid from the options of
-    :func:`add_map_arguments`."""
+    """Validated settings (``--config``, ``--controller``), G and grid of a map script's options."""
     config = load_analysis_config(args.config, controller=getattr(args, "controller", None))
     plant = resolve_plant(getattr(args, "robot", DEFAULT_ROBOT), args.plant, config.controller)
     check_plant(_cost_plant(plant))  # a G (and T_i) no servo has is bad input
@@ -111,12 +105,7 @@ def config_source(path: str | Path | None, default: str) -> str:
 def resolve_plant(
     robot: str = DEFAULT_ROBOT, plant: str | None = None, controller: ControllerSpec | None = None
 ) -> Plant | SimAnalysis:
-    """The maps' G for ``--robot``/``--plant``: "paper" (the iiwa's), "model" (Σ k_i T_i of the
-    configured joints at θ_nom), "sim" (:class:`SimAnalysis`) or an ``identification.json``.
-
-    Default: the robot definition's ``plant``. ConfigError: unknown robot; AnalysisError: a G
-    that does not belong to the robot."""
-
+    """G of ``--robot``/``--plant`` (default the robot's): "paper", "model", "sim" or a file."""
     spec = load_robot_spec(robot)
     choice = plant or spec.plant
     if choice == "paper" and spec.plant != "paper":
@@ -124,16 +113,16 @@ def resolve_plant(
             f"the paper's G belongs to the iiwa; for --robot {robot} use --plant model or an "
             "identification.json of that robot"
         )
+    if choice == "sim" and spec.source != "mjcf":
+        raise AnalysisError(
+            f"--plant sim needs the drilling tool and scene (F/T sensor, board); robot "
+            f"{robot!r} has neither; use --plant model"
+        )
     if choice in ("model", "sim"):
         r = load_named_robot(robot)
-        if choice == "model":
-            return configured_plant(r, load_joint_dynamics(r.joint_dynamics))
-        if spec.source != "mjcf":
-            raise AnalysisError(
-                f"--plant sim needs the drilling tool and scene (F/T sensor, board); robot "
-                f"{robot!r} has neither; use --plant model"
-            )
         dyn = load_joint_dynamics(r.joint_dynamics)
+        if choice == "model":
+            return configured_plant(r, dyn)
         return SimAnalysis(
             r, controller or load_controller_spec(), configured_plant(r, dyn, site=r.tcp_site)
         )
@@ -151,8 +140,7 @@ def pairs_of(values: Sequence[tuple[float, float]] | None) -> dict[str, Admittan
 
 
 def scenario_k_e(k_eq: float | None, k_h_max: float) -> float:
-    """The workpiece's k_e [N/m] of a map at ``k_eq`` = k_e + k_h_max (the default board's 16599
-    when ``k_eq`` is None or not above the hand's k_h_max)."""
+    """k_e [N/m] of a map at ``k_eq`` = k_e + k_h_max (16599 when k_eq is None or <= k_h_max)."""
     return 16599.0 if k_eq is None or k_eq <= k_h_max else k_eq - k_h_max
 
 
@@ -161,21 +149,21 @@ def loop_models(
     k_eq: float | None = None,
 ) -> dict[str, LoopModel]:  # fmt: skip
     """``{"continuous": ..., "sampled": ...}`` (the latter with ``sampling``) of a map's G."""
-    if isinstance(plant, SimAnalysis):
-        kw = {"k_e": scenario_k_e(k_eq, config.bounds.k_h_max), "k_h_max": config.bounds.k_h_max}
-        out = {"continuous": plant.model(None, **kw)}
-        if sampling is not None:
-            out["sampled"] = plant.model(sampling, **kw)
-        return out
-    out = {"continuous": ScalarLoop(plant, filt=config.filter, label="continuous")}
+    k_h = config.bounds.k_h_max
+
+    def model(s: Sampling | None, label: str) -> LoopModel:
+        if isinstance(plant, SimAnalysis):
+            return plant.model(s, k_e=scenario_k_e(k_eq, k_h), k_h_max=k_h)
+        return ScalarLoop(plant, filt=config.filter, sampling=s, label=label)
+
+    out = {"continuous": model(None, "continuous")}
     if sampling is not None:
-        out["sampled"] = ScalarLoop(plant, filt=config.filter, sampling=sampling, label="sampled")
+        out["sampled"] = model(sampling, "sampled")
     return out
 
 
 def plant_title(plant: Plant | SimAnalysis) -> str:
-    """What a map's G is, for headers and titles: the paper's, the robot's configured joint
-    dynamics, an identification file, or the robot as simulated."""
+    """What a map's G is, for headers and titles."""
     if isinstance(plant, SimAnalysis):
         return plant.source
     if plant.source == "paper":
@@ -206,10 +194,9 @@ def pair_entries(
     config: AnalysisConfig,
     cost_plant: Plant,
 ) -> dict[str, dict[str, Any]]:
-    """Per pair and model: stability per corner at ``k_eq``, robust, the lowest robust b at its m,
-    the worst-case margin over the operator bounds and where, and the cost C."""
-    corners = corners_from_bounds(config.bounds)
+    """Per pair and model: stability per corner, robust b_min, worst-case margin, cost C."""
     b = config.bounds
+    corners = corners_from_bounds(b)
     box = UncertaintyBox(b.m_h_max, b.b_h_max, float(k_eq), float(k_eq))
     engines = {name: RayEngine(model) for name, model in models.items()}
     out: dict[str, dict[str, Any]] = {}
@@ -269,26 +256,17 @@ def _point_stable(model: LoopModel, k_eq: float) -> Callable[[Corner, np.ndarray
                                                               np.ndarray]:  # fmt: skip
     """``f(corner, m, b)``: stability at the points (m[i], b[i]), batched for a scalar loop."""
     if isinstance(model, ScalarLoop):
-        loops: dict[Corner, Any] = {}
-
-        def scalar(c: Corner, m: np.ndarray, b: np.ndarray) -> np.ndarray:
-            if c not in loops:
-                loops[c] = model.at(c, k_eq)
-            return np.asarray(loops[c].charpoly.stable(m, b), dtype=bool)
-
-        return scalar
-
-    def points(c: Corner, m: np.ndarray, b: np.ndarray) -> np.ndarray:
-        pts = zip(m, b, strict=True)
-        return np.array([bool(model.stable(float(x), float(y), c, k_eq)) for x, y in pts],
-                        dtype=bool)  # fmt: skip
-
-    return points
+        loop = functools.cache(lambda c: model.at(c, k_eq))
+        return lambda c, m, b: np.asarray(loop(c).charpoly.stable(m, b), dtype=bool)
+    return lambda c, m, b: np.array(
+        [bool(model.stable(float(x), float(y), c, k_eq)) for x, y in zip(m, b, strict=True)],
+        dtype=bool,
+    )
 
 
 def boundary_curves(model: LoopModel, smap: StabilityMap, label: str = "") -> BoundaryCurves:
-    """The map's boundaries (lowest stable b per corner and robust), bisected below the grid's
-    (:data:`CURVE_BISECTIONS`) at every mass, or :data:`MAX_CURVE_POINTS_MULTIBODY` of them."""
+    """The map's boundaries (per corner and robust) bisected :data:`CURVE_BISECTIONS` times below
+    the grid's, at every mass or :data:`MAX_CURVE_POINTS_MULTIBODY` of them."""
     n = smap.m.size
     if isinstance(model, ScalarLoop) or n <= MAX_CURVE_POINTS_MULTIBODY:
         idx = np.arange(n)
@@ -296,61 +274,57 @@ def boundary_curves(model: LoopModel, smap: StabilityMap, label: str = "") -> Bo
         idx = np.unique(np.round(np.linspace(0, n - 1, MAX_CURVE_POINTS_MULTIBODY)).astype(int))
     m, bg = smap.m[idx], smap.b
     f = _point_stable(model, smap.k_eq)
-    corners = [cm.corner for cm in smap.corners]
 
-    def bisect(grid_b_min: np.ndarray, ok: Callable[[np.ndarray, np.ndarray], np.ndarray]):
-        out = grid_b_min[idx].astype(float).copy()
+    def bisect(grid_b_min: np.ndarray, corners: list[Corner]) -> np.ndarray:
+        out = grid_b_min[idx].astype(float)
         j = np.searchsorted(bg, out)  # index of the grid's lowest stable b
         sel = np.isfinite(out) & (j > 0)
-        lo = np.where(sel, bg[np.maximum(j - 1, 0)], np.nan)
-        hi = out.copy()
-        mm = m[sel]
-        lo_s, hi_s = lo[sel], hi[sel]
+        mm, lo, hi = m[sel], bg[j[sel] - 1], out[sel]
         for _ in range(CURVE_BISECTIONS):
-            mid = 0.5 * (lo_s + hi_s)
-            st = ok(mm, mid)
-            hi_s = np.where(st, mid, hi_s)
-            lo_s = np.where(st, lo_s, mid)
-        out[sel] = hi_s
+            mid = 0.5 * (lo + hi)
+            st = np.logical_and.reduce([f(c, mm, mid) for c in corners])
+            hi, lo = np.where(st, mid, hi), np.where(st, lo, mid)
+        out[sel] = hi
         return out
 
-    per_corner = np.array(
-        [bisect(cm.b_min, lambda mm, bb, c=cm.corner: f(c, mm, bb)) for cm in smap.corners]
-    )
-
-    def all_ok(mm: np.ndarray, bb: np.ndarray) -> np.ndarray:
-        st = np.ones(mm.shape, dtype=bool)
-        for c in corners:
-            st &= f(c, mm, bb)
-        return st
-
-    robust = bisect(smap.robust_b_min, all_ok)
+    per_corner = np.array([bisect(cm.b_min, [cm.corner]) for cm in smap.corners])
+    robust = bisect(smap.robust_b_min, [cm.corner for cm in smap.corners])
     spacing = float(bg[1] - bg[0]) if bg.size > 1 else 0.0
     return BoundaryCurves(m, per_corner, robust, label, spacing / 2**CURVE_BISECTIONS)
 
 
 # --- the map runs ------------------------------------------------------------------------------
-def _grid_record(grid: MapGrid) -> dict[str, Any]:
-    return {"m_min_kg": float(grid.m[0]), "m_max_kg": grid.m_max, "n_m": grid.n_m,
-            "b_min_N_s_per_m": float(grid.b[0]), "b_max_N_s_per_m": grid.b_max,
-            "n_b": grid.n_b}  # fmt: skip
-
-
 def map_configuration(
     plant: Plant | SimAnalysis, k_eq: float, grid: MapGrid, config: AnalysisConfig,
     sampling: Sampling | None, pairs: Mapping[str, AdmittanceSet], **more: Any,
 ) -> dict[str, Any]:  # fmt: skip
-    """The ``"configuration"`` of a map's record: plant, robot, controller, bounds, cost, grid,
-    k_eq, sampled loop, pairs (and ``more``)."""
+    """The ``"configuration"`` of a map's record (and ``more``)."""
     return {
         "plant": plant.source,
         "robot": plant.robot.name if isinstance(plant, SimAnalysis) else None,
         "controller": config.controller, "bounds": config.bounds, "cost": config.cost,
         "sampled_extra_delay": config.sampled, "k_eq_N_per_m": float(k_eq),
-        "grid": _grid_record(grid), "sampling": sampling,
+        "grid": {"m_min_kg": float(grid.m[0]), "m_max_kg": grid.m_max, "n_m": grid.n_m,
+                 "b_min_N_s_per_m": float(grid.b[0]), "b_max_N_s_per_m": grid.b_max,
+                 "n_b": grid.n_b},
+        "sampling": sampling,
         "pairs": {n: {"m_kg": p.m, "b_N_s_per_m": p.b} for n, p in pairs.items()},
         **more,
     }  # fmt: skip
+
+
+def _entries(plant, models, k_eq, config, pairs) -> tuple[dict[str, Any], dict[str, Any]]:
+    """:func:`pair_entries` of the paper's sets and of ``pairs``."""
+    cost = _cost_plant(plant)
+    sets_rep, pairs_rep = (
+        pair_entries(p, models, k_eq, config, cost) for p in (load_sets(), pairs)
+    )
+    return sets_rep, pairs_rep
+
+
+def _write_record(target: Path, name: str, rep: dict, configuration: dict) -> None:
+    target.mkdir(parents=True, exist_ok=True)
+    write_json(target / f"{name}.json", with_provenance(rep, configuration))
 
 
 def run_stability_map(
@@ -364,31 +338,26 @@ def run_stability_map(
     pairs: Mapping[str, AdmittanceSet] | None = None,
     record: Mapping[str, Any] | None = None,
 ) -> Path:
-    """The output folder: ``stability_map.json`` and ``.png``, the sampled comparison
-    (``sampling``) and the robustness map (``robustness_grid``, paper's loop only);
-    docs/report.md."""
+    """The folder of ``stability_map.json``/``.png``, the sampled comparison (``sampling``) and the
+    robustness map (``robustness_grid``, paper's loop only); docs/report.md."""
     target = new_run_dir("stability_map", out)
-    sets = load_sets()
-    pairs = dict(pairs or {})
+    sets, pairs = load_sets(), dict(pairs or {})
     corners = corners_from_bounds(config.bounds)
     models = loop_models(plant, config, sampling, k_eq)
-    rob = None
     smap = model_stability_map(models["continuous"], k_eq, grid, corners)
-    dmap = model_stability_map(models["sampled"], k_eq, grid, corners) if sampling else None
+    curves = boundary_curves(models["continuous"], smap, "continuous")
+    dmap = dcurves = rob = None
+    if sampling:
+        dmap = model_stability_map(models["sampled"], k_eq, grid, corners)
+        dcurves = boundary_curves(models["sampled"], dmap, "sampled")
     if not isinstance(plant, SimAnalysis) and robustness_grid is not None:
         gm = robustness_map(models["continuous"], k_eq, robustness_grid, corners)
         rob = (robustness_grid.m, robustness_grid.b, gm)
-    curves = boundary_curves(models["continuous"], smap, "continuous")
-    dcurves = boundary_curves(models["sampled"], dmap, "sampled") if dmap is not None else None
-    cost_plant = _cost_plant(plant)
-    sets_rep = pair_entries(sets, models, k_eq, config, cost_plant)
-    pairs_rep = pair_entries(pairs, models, k_eq, config, cost_plant)
+    sets_rep, pairs_rep = _entries(plant, models, k_eq, config, pairs)
     rep = stability_report(smap, sets_rep, plant, dmap, rob, pairs=pairs_rep, curves=curves,
                            discrete_curves=dcurves)  # fmt: skip
-    rep = with_provenance(rep, map_configuration(plant, k_eq, grid, config, sampling, pairs,
-                                                 **dict(record or {})))  # fmt: skip
-    target.mkdir(parents=True, exist_ok=True)
-    write_json(target / "stability_map.json", rep)
+    conf = map_configuration(plant, k_eq, grid, config, sampling, pairs, **dict(record or {}))
+    _write_record(target, "stability_map", rep, conf)
     title = plant_title(plant)
     plot_stability(smap, sets, target / "stability_map.png", title_plant=title,
                    pairs=pairs, curves=curves)  # fmt: skip
@@ -415,44 +384,33 @@ def run_transparency_map(
     pairs: Mapping[str, AdmittanceSet] | None = None,
     record: Mapping[str, Any] | None = None,
 ) -> Path:
-    """The output folder with ``transparency_map.json`` and the cost and allowable PNGs at ``k_eq``
+    """The folder of ``transparency_map.json`` and the cost and allowable PNGs at ``k_eq``
     (:class:`SimAnalysis`: G at the tool point, allowable where the sampled robot is robust)."""
     target = new_run_dir("transparency_map", out)
-    sets = load_sets()
     pairs = dict(pairs or {})
-    corners = corners_from_bounds(config.bounds)
     if isinstance(plant, SimAnalysis):
         models = {"sampled": loop_models(plant, config, config.discrete, k_eq)["sampled"]}
     else:
         models = loop_models(plant, config, None)
-    smap = model_stability_map(next(iter(models.values())), k_eq, grid, corners)
+    model = next(iter(models.values()))
+    smap = model_stability_map(model, k_eq, grid, corners_from_bounds(config.bounds))
     tmap = transparency_map(_cost_plant(plant), smap, config.cost, config.filter)
-    sets_rep = pair_entries(sets, models, k_eq, config, _cost_plant(plant))
-    pairs_rep = pair_entries(pairs, models, k_eq, config, _cost_plant(plant))
+    sets_rep, pairs_rep = _entries(plant, models, k_eq, config, pairs)
     rep = transparency_report(tmap, sets_rep, plant, config, pairs=pairs_rep)
-    rep = with_provenance(rep, map_configuration(plant, k_eq, grid, config, None, pairs,
-                                                 **dict(record or {})))  # fmt: skip
-    target.mkdir(parents=True, exist_ok=True)
-    write_json(target / "transparency_map.json", rep)
-    plot_transparency(tmap, sets, target, pairs=pairs)
+    conf = map_configuration(plant, k_eq, grid, config, None, pairs, **dict(record or {}))
+    _write_record(target, "transparency_map", rep, conf)
+    plot_transparency(tmap, load_sets(), target, pairs=pairs)
     return target
 
 
 # --- the prediction of a scenario --------------------------------------------------------------
 def scenario_models(
-    robot: RobotModel,
-    controller: ControllerSpec,
-    k_e: float,
-    k_h: float,
-    delay_samples: int = 0,
-    plant: Plant | None = None,
+    robot: RobotModel, controller: ControllerSpec, k_e: float, k_h: float, delay_samples: int = 0
 ) -> dict[str, LoopModel]:
-    """A scenario's loop models: the robot's G continuous and sampled (``delay_samples`` extra),
-    and with the drilling scene the robot as simulated (board ``k_e``, hand ``k_h``)."""
+    """The robot's G continuous and sampled, and with the drilling scene the robot as simulated
+    (board ``k_e``, hand ``k_h`` [N/m])."""
     spec = load_robot_spec(robot.name)
-    g = plant if plant is not None else resolve_plant(robot.name, None, controller)
-    if isinstance(g, SimAnalysis):  # a robot whose own G is the simulated one
-        g = g.plant
+    g = scenario_cost_plant(robot, controller)
     filt = FilterSettings.of(controller)
     sampling = Sampling.of(controller, delay_samples)
     rate = f"{controller.admittance_rate_hz:g} Hz"
@@ -484,8 +442,7 @@ def predict(
     robot: str | RobotModel = DEFAULT_ROBOT,
     config: str | Path | AnalysisConfig | None = None,
 ) -> ScenarioPrediction:
-    """(m [kg], b [N*s/m]) in a scenario: :func:`predict_scenario` of :func:`scenario_models`, each
-    argument a name, file or object; InputError: a bad pair, file or value."""
+    """:func:`predict_scenario` of (m [kg], b [N*s/m]); each argument a name, file or object."""
     m, b = check_pair(m, b)
     mat = material if isinstance(material, Material) else load_material(material)
     hum = human if isinstance(human, HumanParams) else load_human(human)
@@ -503,8 +460,7 @@ def predict(
 
 
 def scenario_cost_plant(robot: RobotModel, controller: ControllerSpec) -> Plant:
-    """The G of a scenario's transparency cost: the robot's (its definition's plant; the
-    paper's for the iiwa), as the maps of that robot use it."""
+    """G of a scenario's transparency cost: the robot's own, as its maps use it."""
     return _cost_plant(resolve_plant(robot.name, None, controller))
 
 
@@ -513,23 +469,18 @@ def _at_mass(masses: np.ndarray, values: np.ndarray, m: float) -> tuple[float | 
     """``values`` (over ascending ``masses``) linearly interpolated at ``m``: (value, "") or
     (None, why not): outside the masses, or no boundary at a neighbouring mass."""
     masses = np.asarray(masses, dtype=float)
-    if masses.size == 1:
-        if not np.isclose(m, masses[0]):
-            return None, f"m = {m:g} kg is not the one mass searched ({masses[0]:g} kg)"
-        v = float(values[0])
-    elif not masses[0] <= m <= masses[-1]:
+    near = np.flatnonzero(np.isclose(m, masses))
+    if masses.size == 1 and not near.size:
+        return None, f"m = {m:g} kg is not the one mass searched ({masses[0]:g} kg)"
+    if masses.size > 1 and not masses[0] <= m <= masses[-1]:
         return None, (f"m = {m:g} kg is outside the masses searched "
                       f"({masses[0]:g}..{masses[-1]:g} kg)")  # fmt: skip
+    if near.size:
+        v = float(values[near[0]])
     else:
-        j = int(np.clip(np.searchsorted(masses, m), 1, masses.size - 1))
-        lo, hi = float(values[j - 1]), float(values[j])
-        if np.isclose(m, masses[j - 1]):
-            v = lo
-        elif np.isclose(m, masses[j]):
-            v = hi
-        else:
-            w = (m - masses[j - 1]) / (masses[j] - masses[j - 1])
-            v = (1.0 - w) * lo + w * hi
+        j = int(np.searchsorted(masses, m))
+        w = (m - masses[j - 1]) / (masses[j] - masses[j - 1])
+        v = (1.0 - w) * float(values[j - 1]) + w * float(values[j])
     if not np.isfinite(v):
         return None, "no simulated boundary at a neighbouring mass (no bracket)"
     return v, ""
@@ -581,33 +532,21 @@ def format_empirical_pair_table(entries: Mapping[str, Mapping[str, Any]], title:
     return "\n".join(rows)
 
 
-def plot_empirical_map(
-    bmap: BoundaryMap,
-    path: str | Path | None = None,
-    sets: Mapping[str, AdmittanceSet] | None = None,
-    pairs: Mapping[str, AdmittanceSet] | None = None,
-) -> tuple[Axes, Axes]:
-    """The two Axes of validation.empirical.plot_boundary_map with ``sets`` and ``pairs`` marked;
-    ``path`` written if given."""
-    return plot_boundary_map(bmap, path, mark=lambda ax: mark_sets(ax, sets or {}, pairs))
-
-
 def write_empirical_map(
     bmap: BoundaryMap,
     folder: str | Path,
     pairs: Mapping[str, AdmittanceSet] | None = None,
     configuration: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """The record written to ``folder`` as ``empirical_map.json`` (boundary report, pair entries,
-    configuration, provenance), with ``empirical_map.png``."""
-    folder = Path(folder)
-    sets = load_sets()
-    pairs = dict(pairs or {})
+    """The record written to ``folder`` as ``empirical_map.json``, with ``empirical_map.png``."""
+    folder, sets, pairs = Path(folder), load_sets(), dict(pairs or {})
     rep = boundary_report(bmap) | {
         "sets": empirical_pair_entries(bmap, sets),
         "pairs": empirical_pair_entries(bmap, pairs),
     }
     rep = to_jsonable(with_provenance(rep, configuration))
     write_json(folder / "empirical_map.json", rep)
-    plot_empirical_map(bmap, folder / "empirical_map.png", sets, pairs)
+    plot_boundary_map(
+        bmap, folder / "empirical_map.png", mark=lambda ax: mark_sets(ax, sets, pairs)
+    )
     return rep
