@@ -57,20 +57,19 @@ def normalised(result: SetResult, signal: str, phase: TrialPhase) -> np.ndarray:
     return np.array(rows) if rows else np.zeros((0, N_NORM))
 
 
-def _save(fig: Figure, path: str | Path | None, dpi: int = 110) -> None:
-    if path is not None:
-        fig.savefig(path, dpi=dpi)
-
-
-def _color(result: SetResult, order: int) -> tuple[float, float, float]:
-    return style.set_color(result.name, order)
+def _colors(results: Sequence[SetResult]) -> list[tuple[float, float, float]]:
+    """Each set's colour: I-III their own, the others the extra colours in turn."""
+    out, extra = [], 0
+    for r in results:
+        out.append(style.set_color(r.name, extra))
+        extra += r.name not in style.SET_COLORS
+    return out
 
 
 def plot_normalised_signals(
     results: Sequence[SetResult], path: str | Path | None = None, axes: np.ndarray | None = None
 ) -> np.ndarray:
-    """F_int, F_h, v, E_h vs normalised time per phase (paper's time-plot figure) into (4, 2)
-    ``axes``: the mean over a set's trials, ± one standard deviation where it has two or more."""
+    """F_int, F_h, v, E_h vs normalised time per phase into (4, 2) ``axes``: mean ± std (n ≥ 2)."""
     phases = (TrialPhase.DRIVING, TrialPhase.PENETRATION)
     check_axes(axes, 2 * len(_SIGNALS), "axes")
     if axes is None:
@@ -78,26 +77,16 @@ def plot_normalised_signals(
         axes = fig.subplots(len(_SIGNALS), 2, sharex=True)
     axes = np.asarray(axes)
     tn = np.linspace(0, 1, N_NORM)
-    extra = 0
-    for r in results:
-        color = _color(r, extra)
-        extra += r.name not in style.SET_COLORS
+    for r, color in zip(results, _colors(results), strict=True):
         for i, (sig, scale, label) in enumerate(_SIGNALS):
             for j, ph in enumerate(phases):
                 Y = normalised(r, sig, ph) * scale
                 if Y.size == 0:
                     continue
-                a = r.admittance
-                ax = axes[i, j]
-                n = Y.shape[0]
+                a, ax, n = r.admittance, axes[i, j], Y.shape[0]
                 spread = "mean ± std" if n > 1 else "single trial"
-                ax.plot(
-                    tn,
-                    Y.mean(0),
-                    lw=1.2,
-                    color=color,
-                    label=f"{r.name}: m={a.m:g}, b={a.b:g} ({spread}, n = {n})",
-                )
+                what = f"{r.name}: m={a.m:g}, b={a.b:g} ({spread}, n = {n})"
+                ax.plot(tn, Y.mean(0), lw=1.2, color=color, label=what)
                 if n > 1:
                     sd = Y.std(0, ddof=1)
                     ax.fill_between(tn, Y.mean(0) - sd, Y.mean(0) + sd, color=color, alpha=0.2)
@@ -108,13 +97,13 @@ def plot_normalised_signals(
     axes[0, 0].legend(fontsize=7)
     for ax in axes.flat:
         ax.grid(alpha=0.3)
-    _save(axes.flat[0].figure, path)
+    if path is not None:
+        axes.flat[0].figure.savefig(path, dpi=110)
     return axes
 
 
 def mean_se(x: np.ndarray) -> tuple[float, float | None]:
-    """Mean and standard error of ``x``; the error is None with fewer than two values (no
-    spread can be estimated from one)."""
+    """Mean and standard error of ``x`` (None with fewer than two values)."""
     x = np.asarray(x, dtype=float)
     if x.size < 2:
         return float(np.mean(x)) if x.size else float("nan"), None
@@ -124,18 +113,12 @@ def mean_se(x: np.ndarray) -> tuple[float, float | None]:
 def plot_bars(
     results: Sequence[SetResult], path: str | Path | None = None, axes: Sequence[Axes] | None = None
 ) -> tuple[Axes, Axes]:
-    """A_V and ε per set (paper's bar figure) into two ``axes``: the mean, every trial a dot, ± one
-    standard error for sets of two or more, n on each bar."""
+    """A_V and ε per set into two ``axes``: mean, trials as dots, ± standard error (n ≥ 2)."""
     check_axes(axes, 2, "axes")
     if axes is None:
         fig = Figure(figsize=(9, 3.8), layout="constrained")
         axes = tuple(fig.subplots(1, 2))
-    names = [r.name for r in results]
-    colors, extra = [], 0
-    for r in results:
-        colors.append(_color(r, extra))
-        extra += r.name not in style.SET_COLORS
-    ns = [r.n for r in results]
+    names, colors, ns = [r.name for r in results], _colors(results), [r.n for r in results]
     for ax, key, scale, label in (
         (axes[0], "A_V", 1e3, "A_V [mm/s]"),
         (axes[1], "depth_error_mm", 1.0, "ε [mm]"),
@@ -148,14 +131,8 @@ def plot_bars(
             ax.plot(np.full(v.size, x[i]), v, "o", color="k", ms=3, alpha=0.7)
             if se is not None:
                 ax.errorbar(x[i], mu, yerr=se, color="k", capsize=5, lw=1.2)
-            ax.annotate(
-                f"n = {v.size}",
-                (x[i], 0),
-                textcoords="offset points",
-                xytext=(0, 3),
-                ha="center",
-                fontsize=7,
-            )
+            at = {"textcoords": "offset points", "xytext": (0, 3), "ha": "center", "fontsize": 7}
+            ax.annotate(f"n = {v.size}", (x[i], 0), **at)
         ax.set_xticks(x, names)
         ax.set_ylabel(label)
         ax.set_xlabel("parameter set")
@@ -167,22 +144,20 @@ def plot_bars(
     else:
         how = "bars: mean (± standard error where n ≥ 2); dots: trials"
     axes[0].figure.suptitle(how, fontsize=8)
-    _save(axes[0].figure, path)
+    if path is not None:
+        axes[0].figure.savefig(path, dpi=110)
     return axes[0], axes[1]
 
 
 @dataclasses.dataclass(frozen=True)
 class FindingCheck:
-    """One finding of the paper, whether these trials show it (``detail``: the numbers).
-
-    ``n_per_set``: the fewest trials of a set it rests on; ``known_deviation``: the pointer to
-    :data:`KNOWN_DEVIATIONS` for a finding known not to reproduce robustly, else ""."""
+    """One finding of the paper, whether these trials show it (``detail``: the numbers)."""
 
     finding: str
     holds: bool
     detail: str
-    n_per_set: int = 0
-    known_deviation: str = ""
+    n_per_set: int = 0  # the fewest trials of a set it rests on
+    known_deviation: str = ""  # the pointer of KNOWN_DEVIATIONS, else ""
 
     @property
     def verdict(self) -> str:
@@ -194,9 +169,7 @@ class FindingCheck:
     def line(self) -> str:
         """One console line: the verdict, the finding, the numbers and what they rest on."""
         note = "; one trial per set: no spread, a single sample" if self.n_per_set == 1 else ""
-        known = (
-            f" (known: {self.known_deviation})" if not self.holds and self.known_deviation else ""
-        )
+        known = f" (known: {self.known_deviation})" if self.verdict == "known deviation" else ""
         return f"[{self.verdict}] {self.finding}: {self.detail}{note}{known}"
 
 
@@ -218,37 +191,31 @@ def check_findings(results: dict[str, SetResult]) -> list[FindingCheck]:
         detail = ", ".join(f"{k}: {fmt.format(v * scale)}" for k, v in vals.items())
         out.append(check(f.statement, all(vals[hi] > vals[lo] for hi, lo in f.contrasts), detail))
     allm = [m for r in results.values() for m in r.metrics]
-    out.append(
-        check(
+    lost, worst = sum(m.contact_losses for m in allm), max(m.depth_error_mm for m in allm)
+    done, stops = sum(m.completed for m in allm), sum(m.safety_stop is not None for m in allm)
+    more = (
+        (
             "every trial completes without a safety stop",
             all(m.completed and m.safety_stop is None for m in allm),
-            f"{sum(m.completed for m in allm)}/{len(allm)} completed, "
-            f"{sum(m.safety_stop is not None for m in allm)} safety stops",
-        )
-    )
-    lost = sum(m.contact_losses for m in allm)
-    out.append(
-        check(
+            f"{done}/{len(allm)} completed, {stops} safety stops",
+        ),
+        (
             "every penetration is one continuous push (no contact loss)",
             lost == 0,
             f"{lost} contact losses in {len(allm)} trials "
             f"(at most {max(m.contact_losses for m in allm)} in one)",
-        )
-    )
-    worst = max(m.depth_error_mm for m in allm)
-    out.append(
-        check(
+        ),
+        (
             "every hole ends within 1 mm of 5 mm",
             worst <= 1.0,
             f"largest |depth - 5 mm| = {worst:.3f} mm",
-        )
+        ),
     )
-    return out
+    return out + [check(*c) for c in more]
 
 
 def results_record(results: Sequence[SetResult]) -> dict[str, dict[str, object]]:
-    """Per set (or own pair): m, b, trials, the mean A_V [m/s] and ε [m] with their standard
-    errors (None with one trial), trials completed and safety stops - the bars' numbers."""
+    """Per set or pair, the bars' numbers: A_V [m/s] and ε [m] (mean, se), completed, stops."""
     out: dict[str, dict[str, object]] = {}
     for r in results:
         av, av_se = mean_se([m.A_V for m in r.metrics])
@@ -268,8 +235,7 @@ def results_record(results: Sequence[SetResult]) -> dict[str, dict[str, object]]
 
 
 def format_results_table(results: Sequence[SetResult], title: str = "") -> str:
-    """Console table of :func:`results_record`: per set or pair, A_V and ε (mean, ± standard
-    error only with two or more trials), trials completed and safety stops."""
+    """Console table of :func:`results_record`."""
 
     def pm(mean: float, se: float | None, scale: float) -> str:
         return f"{mean * scale:.3f}" + ("" if se is None else f" ± {se * scale:.3f}")

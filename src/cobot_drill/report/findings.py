@@ -1,5 +1,5 @@
-"""How robust each of the paper's findings is over operator variants and seeds: contrasts with 95
-% intervals (Welch), a status per variant and a verdict per finding (docs/report.md)."""
+"""How robust each of the paper's findings is over operator variants and seeds: Welch's 95 %
+intervals, a status per variant and a verdict per finding (docs/report.md)."""
 
 from __future__ import annotations
 
@@ -26,6 +26,7 @@ from cobot_drill.experiments.metrics import TrialMetrics
 from cobot_drill.experiments.session import SetPlan, run_sets
 from cobot_drill.experiments.trial import TrialConfig
 from cobot_drill.experiments.variants import OperatorVariant
+from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import load_named_robot
 from cobot_drill.run.backends import Backend, LocalBackend
 from cobot_drill.run.outputs import to_jsonable, write_json
@@ -121,7 +122,8 @@ class SetTask:
 
 
 @functools.lru_cache(maxsize=2)
-def _robot(name: str):
+def cached_robot(name: str) -> RobotModel:
+    """The robot ``name``, loaded once per process (runner tasks)."""
     return load_named_robot(name)
 
 
@@ -130,12 +132,12 @@ SET_BATCH = 16
 
 
 def run_set_batch(tasks: tuple[SetTask, ...], threads: int) -> list[tuple[TrialMetrics, ...]]:
-    """A runner task: sets that share reps, trial settings, material, robot and controller, side
-    by side (:func:`~cobot_drill.experiments.session.run_sets`; each as it is alone)."""
-    del threads
+    """A runner task: sets that share :func:`_shared` side by side (each as it is alone)."""
     t = tasks[0]
     plans = [SetPlan(k.set_name, AdmittancePair(m=k.m, b=k.b), k.human, k.seed) for k in tasks]
-    results = run_sets(_robot(t.robot), plans, t.material, t.trial, t.reps, controller=t.controller)
+    results = run_sets(
+        cached_robot(t.robot), plans, t.material, t.trial, t.reps, controller=t.controller
+    )
     return [r.metrics for r in results]
 
 
@@ -145,8 +147,8 @@ def map_set_tasks(
     progress: Callable[[int, int], None] | None = None,
     batch: int = SET_BATCH,
 ) -> list[tuple[TrialMetrics, ...]]:
-    """Every task's metrics, in order: compatible neighbours in batches of up to ``batch`` sets,
-    the batches spread over ``backend``'s workers; ``progress(sets done, sets)``."""
+    """Every task's metrics, in order: neighbours sharing :func:`_shared` in batches of up to
+    ``batch`` sets over ``backend``'s workers; ``progress(sets done, sets)``."""
     groups: list[list[SetTask]] = []
     for t in tasks:
         g = groups[-1] if groups else None
@@ -180,8 +182,7 @@ class RobustnessRun:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class RobustnessStudy:
-    """Sets I-III of ``paper_sets.toml`` for every operator variant and seed, ``reps`` trials
-    each (``controller`` None: scenarios/controller.toml)."""
+    """Sets I-III for every operator variant and seed, ``reps`` trials each."""
 
     variants: Sequence[OperatorVariant]
     human: HumanParams
@@ -251,8 +252,7 @@ class Contrast:
 
 
 def contrast(high: str, low: str, x_high: np.ndarray, x_low: np.ndarray) -> Contrast:
-    """Welch's 95 % interval for ``mean(x_high) - mean(x_low)`` and Hedges' g (bias-corrected
-    standardised difference; 0 when both samples are constant and equal)."""
+    """Welch's 95 % interval of ``mean(x_high) - mean(x_low)`` and Hedges' g (0: both constant)."""
     a, b = np.asarray(x_high, dtype=float), np.asarray(x_low, dtype=float)
     na, nb = a.size, b.size
     if na < 2 or nb < 2:
@@ -317,43 +317,26 @@ def robustness_table(
         for v in run.variants:
             cs = []
             for hi, lo in f.contrasts:
-                xs = [
+                x_hi, x_lo = (
                     np.array([getattr(m, f.metric) for m in run.metrics[(v.name, s)]]) * f.scale
                     for s in (hi, lo)
-                ]
-                cs.append(contrast(hi, lo, xs[0], xs[1]))
+                )
+                cs.append(contrast(hi, lo, x_hi, x_lo))
             incomplete = sum(
                 not m.completed for s in SETS for m in run.metrics.get((v.name, s), ())
             )
             st = status(cs)
             statuses.append((v.name, st))
             rows.append(RobustnessRow(f.key, v.name, st, tuple(cs), incomplete))
-        k = sum(st == "holds" for _, st in statuses)
-        n = len(statuses)
-        word = (
-            "holds in all"
-            if k == n
-            else "holds in none"
-            if k == 0
-            else f"holds in some ({k} of {n})"
-        )
-        verdicts.append(
-            Verdict(
-                f.key,
-                f.statement,
-                f.mechanism,
-                word,
-                k,
-                n,
-                tuple(name for name, st in statuses if st == "contradicted"),
-            )
-        )
+        k, n = sum(st == "holds" for _, st in statuses), len(statuses)
+        word = {0: "holds in none", n: "holds in all"}.get(k, f"holds in some ({k} of {n})")
+        contra = tuple(name for name, st in statuses if st == "contradicted")
+        verdicts.append(Verdict(f.key, f.statement, f.mechanism, word, k, n, contra))
     return tuple(rows), tuple(verdicts)
 
 
 def format_table(rows: Sequence[RobustnessRow], findings: Sequence[Finding] = FINDINGS) -> str:
-    """The table as Markdown: one row per finding and variant, each contrast's difference with
-    its 95 % interval, the relative difference and Hedges' g."""
+    """Markdown, a row per finding and variant: each contrast's Δ [95 % CI], relative and g."""
     by_key = {f.key: f for f in findings}
     out = [
         "| finding | variant | status | contrasts: Δ [95 % CI] (relative, g) | incomplete |",
@@ -384,8 +367,7 @@ def format_verdicts(verdicts: Sequence[Verdict]) -> str:
 def plot_robustness(
     rows: Sequence[RobustnessRow], path: Path, findings: Sequence[Finding] = FINDINGS
 ) -> None:
-    """Per finding, each contrast's difference with its 95 % interval per variant (a forest
-    plot): right of the dashed line is the paper's direction."""
+    """A forest plot per finding: each contrast's Δ and 95 % interval per variant."""
     fs = [f for f in findings if any(r.finding == f.key for r in rows)]
     fig, axes = plt.subplots(1, len(fs), figsize=(3.4 * len(fs), 0.45 * 12 + 1.5), sharey=True)
     axes = np.atleast_1d(axes)
@@ -396,24 +378,11 @@ def plot_robustness(
             (r,) = [r for r in rows if r.finding == f.key and r.variant == name]
             n = len(r.contrasts)
             for j, c in enumerate(r.contrasts):
-                y = i + (j - (n - 1) / 2) * 0.25
-                ax.errorbar(
-                    c.diff,
-                    y,
-                    xerr=[[c.diff - c.ci_low], [c.ci_high - c.diff]],
-                    fmt="o",
-                    ms=4,
-                    capsize=2,
-                    color=colors[r.status],
-                )
+                y, err = i + (j - (n - 1) / 2) * 0.25, [[c.diff - c.ci_low], [c.ci_high - c.diff]]
+                ax.errorbar(c.diff, y, xerr=err, fmt="o", ms=4, capsize=2, color=colors[r.status])
                 if i == 0:
-                    ax.annotate(
-                        f"{c.high}−{c.low}",
-                        (c.diff, y),
-                        fontsize=6,
-                        xytext=(3, 3),
-                        textcoords="offset points",
-                    )
+                    where = {"xytext": (3, 3), "textcoords": "offset points"}
+                    ax.annotate(f"{c.high}−{c.low}", (c.diff, y), fontsize=6, **where)
         ax.axvline(0.0, color="k", ls="--", lw=0.8)
         ax.set_title(f.key, fontsize=9)
         ax.set_xlabel(f"Δ [{f.unit}]")
@@ -434,20 +403,9 @@ def robustness_dict(
     run: RobustnessRun, rows: Sequence[RobustnessRow], verdicts: Sequence[Verdict]
 ) -> dict:
     """The JSON content: settings, variants, per-set means, rows and verdicts."""
+    keys = (*(f.metric for f in FINDINGS), "A_V_rms", "depth_overshoot_mm", "contact_losses")
     means = {
-        f"{v}/{s}": {
-            k: float(np.mean([getattr(m, k) for m in ms]))
-            for k in (
-                "mean_F_h_drive",
-                "E_h_drive",
-                "mean_v_drive",
-                "A_V",
-                "A_V_rms",
-                "depth_error_mm",
-                "depth_overshoot_mm",
-                "contact_losses",
-            )
-        }
+        f"{v}/{s}": {k: float(np.mean([getattr(m, k) for m in ms])) for k in keys}
         for (v, s), ms in run.metrics.items()
     }
     return to_jsonable(
@@ -467,18 +425,22 @@ def robustness_dict(
 def write_robustness(
     run: RobustnessRun, folder: Path, configuration: Mapping[str, Any] | None = None
 ) -> tuple[tuple[Verdict, ...], Path]:
-    """(verdicts, figure path) after writing ``robustness.json``, ``.md`` and ``.png`` into
-    ``folder``."""
+    """(verdicts, figure): ``robustness.json``, ``.md`` and ``.png`` written into ``folder``."""
     rows, verdicts = robustness_table(run)
-    folder.mkdir(parents=True, exist_ok=True)
-    doc = with_provenance(robustness_dict(run, rows, verdicts), configuration)
-    write_json(folder / "robustness.json", to_jsonable(doc))
+    doc = robustness_dict(run, rows, verdicts)
+    fig = write_study(folder, "robustness", doc, configuration, lambda p: plot_robustness(rows, p))
     (folder / "robustness.md").write_text(
         f"# Robustness of the paper's findings\n\n{len(run.variants)} operator variants x "
         f"{len(run.seeds)} seeds x 3 sets x {run.reps} trials ({run.wall_s:.0f} s on the "
         f"{run.backend} backend).\n\n## Verdicts\n\n{format_verdicts(verdicts)}\n\n"
         f"## Effect sizes\n\n{format_table(rows)}\n"
     )
-    fig = folder / "robustness.png"
-    plot_robustness(rows, fig)
     return verdicts, fig
+
+
+def write_study(folder: Path, name: str, doc: dict, configuration, plot: Callable) -> Path:
+    """``name.json`` (``doc``, ``configuration``, provenance), ``plot(name.png)`` in ``folder``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    write_json(folder / f"{name}.json", to_jsonable(with_provenance(doc, configuration)))
+    plot(folder / f"{name}.png")
+    return folder / f"{name}.png"

@@ -26,10 +26,10 @@ from cobot_drill.experiments.metrics import TrialMetrics
 from cobot_drill.experiments.trial import TrialConfig
 from cobot_drill.identification.plant import SimPlantOptions, sim_loop
 from cobot_drill.model.robots import load_named_robot
-from cobot_drill.report.findings import SetTask, map_set_tasks
+from cobot_drill.report.compare import mean_se
+from cobot_drill.report.findings import SetTask, map_set_tasks, write_study
 from cobot_drill.run.backends import Backend, LocalBackend
-from cobot_drill.run.outputs import to_jsonable, write_json
-from cobot_drill.run.provenance import with_provenance
+from cobot_drill.run.outputs import to_jsonable
 from cobot_drill.world.human import HumanParams
 from cobot_drill.world.workpiece import Material
 
@@ -72,8 +72,7 @@ class PairPoint:
 
     @property
     def se_A_V(self) -> float:
-        a = np.asarray(self.A_V)
-        return float(a.std(ddof=1) / math.sqrt(a.size)) if a.size > 1 else 0.0
+        return mean_se(self.A_V)[1] or 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -104,8 +103,7 @@ def damping_ratio(sigma: float, f_hz: float) -> float:
 
 
 def spearman(x: Sequence[float], y: Sequence[float]) -> tuple[float, float]:
-    """Spearman's ρ and its p-value; (0, 1) when either input is constant (no rank order, so
-    no rank association)."""
+    """Spearman's ρ and its p-value; (0, 1) when either input is constant (no rank order)."""
     if len(set(x)) < 2 or len(set(y)) < 2:
         return 0.0, 1.0
     r = stats.spearmanr(x, y)
@@ -140,79 +138,37 @@ def run_mechanism(
     points = []
     for (label, m, b), ms in zip(pairs, results, strict=True):
         sigma, f = dominant(model, m, b, corner, k_eq)
-        points.append(
-            PairPoint(
-                label,
-                m,
-                b,
-                sigma,
-                f,
-                damping_ratio(sigma, f),
-                tuple(x.A_V for x in ms),
-                tuple(x.A_V_rms for x in ms),
-                tuple(x.A_V_broadband for x in ms),
-                sum(x.completed for x in ms),
-            )
-        )
+        series = (tuple(getattr(x, k) for x in ms) for k in ("A_V", "A_V_rms", "A_V_broadband"))
+        done = sum(x.completed for x in ms)
+        points.append(PairPoint(label, m, b, sigma, f, damping_ratio(sigma, f), *series, done))
     z = [p.zeta for p in points]
-
-    def rho(values: Sequence[float]) -> tuple[float, float]:
-        return spearman(z, values)
-
-    r, p = rho([p.mean_A_V for p in points])
-    zt = [p.zeta for p in points for _ in p.A_V]
-    at = [a for p in points for a in p.A_V]
-    return MechanismResult(
-        tuple(points),
-        corner,
-        k_eq,
-        r,
-        p,
-        rho([float(np.mean(p.A_V_rms)) for p in points])[0],
-        rho([float(np.mean(p.A_V_broadband)) for p in points])[0],
-        spearman(zt, at)[0],
-        seed,
-        reps,
-        wall,
+    rho, p_value = spearman(z, [p.mean_A_V for p in points])
+    rms, broad = (
+        spearman(z, [float(np.mean(getattr(p, k))) for p in points])[0]
+        for k in ("A_V_rms", "A_V_broadband")
     )
+    trials = spearman([p.zeta for p in points for _ in p.A_V], [a for p in points for a in p.A_V])
+    rhos = (rho, p_value, rms, broad, trials[0])
+    return MechanismResult(tuple(points), corner, k_eq, *rhos, seed, reps, wall)
 
 
 def plot_mechanism(result: MechanismResult, path: Path) -> None:
-    """A_V (mean ± standard error over the trials) against ζ of the dominant pole, each pair
-    labelled; beside it A_V_rms and the broadband A_V (with the spindle's vibration)."""
+    """A_V (mean ± standard error), A_V_rms and broadband A_V against the dominant pole's ζ."""
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     pts = sorted(result.points, key=lambda p: p.zeta)
     z = np.array([p.zeta for p in pts])
-    ax.errorbar(
-        z,
-        [1e3 * p.mean_A_V for p in pts],
-        yerr=[1e3 * p.se_A_V for p in pts],
-        fmt="o-",
-        capsize=3,
-        label=f"A_V (2 Hz to H's corner), ρ = {result.rho:+.2f}",
-    )
-    ax.plot(
-        z,
-        [1e3 * float(np.mean(p.A_V_rms)) for p in pts],
-        "s--",
-        ms=4,
-        label=f"A_V_rms, ρ = {result.rho_rms:+.2f}",
-    )
-    ax.plot(
-        z,
-        [1e3 * float(np.mean(p.A_V_broadband)) for p in pts],
-        "^:",
-        ms=4,
-        label=f"A_V broadband (> 2 Hz), ρ = {result.rho_broadband:+.2f}",
-    )
+    mean, se = [1e3 * p.mean_A_V for p in pts], [1e3 * p.se_A_V for p in pts]
+    label = f"A_V (2 Hz to H's corner), ρ = {result.rho:+.2f}"
+    ax.errorbar(z, mean, yerr=se, fmt="o-", capsize=3, label=label)
+    for key, fmt, what, rho in (
+        ("A_V_rms", "s--", "A_V_rms", result.rho_rms),
+        ("A_V_broadband", "^:", "A_V broadband (> 2 Hz)", result.rho_broadband),
+    ):
+        y = [1e3 * float(np.mean(getattr(p, key))) for p in pts]
+        ax.plot(z, y, fmt, ms=4, label=f"{what}, ρ = {rho:+.2f}")
     for i, p in enumerate(pts):  # labels alternately above and below the line
-        ax.annotate(
-            f"{p.label}\n{p.f_hz:.1f} Hz",
-            (p.zeta, 1e3 * p.mean_A_V),
-            fontsize=7,
-            xytext=(5, 8 if i % 2 else -24),
-            textcoords="offset points",
-        )
+        at = {"xytext": (5, 8 if i % 2 else -24), "textcoords": "offset points"}
+        ax.annotate(f"{p.label}\n{p.f_hz:.1f} Hz", (p.zeta, 1e3 * p.mean_A_V), fontsize=7, **at)
     ax.set_xlabel(
         "damping ratio ζ of the loop's dominant pole (analysis of the robot as simulated)"
     )
@@ -257,11 +213,6 @@ def mechanism_dict(result: MechanismResult) -> dict:
 def write_mechanism(
     result: MechanismResult, folder: Path, configuration: Mapping[str, Any] | None = None
 ) -> Path:
-    """``mechanism.json`` (with ``configuration`` and the provenance) and ``mechanism.png`` into
-    ``folder``; returns the figure's path."""
-    folder.mkdir(parents=True, exist_ok=True)
-    doc = with_provenance(mechanism_dict(result), configuration)
-    write_json(folder / "mechanism.json", to_jsonable(doc))
-    fig = folder / "mechanism.png"
-    plot_mechanism(result, fig)
-    return fig
+    """``mechanism.json`` and ``mechanism.png`` into ``folder``; returns the figure's path."""
+    doc = mechanism_dict(result)
+    return write_study(folder, "mechanism", doc, configuration, lambda p: plot_mechanism(result, p))

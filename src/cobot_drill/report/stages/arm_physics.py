@@ -1,12 +1,9 @@
-"""Stage 6, beyond the paper (issues 14, 24): the arm as physical as public data allow
-(``cfg.physical_robot``) beside the ideal arm (the paper's assumptions): T_i at θ_nom with and
-without payload, the tip stiffness, b_min's sensitivity to the joints' stiffness, damping and
-tool, and the robust region over the task's workspace."""
+"""Stage 6, beyond the paper: the physical arm (``cfg.physical_robot``) beside the ideal one: T_i
+with and without payload, tip stiffness, b_min's sensitivity, the robust region over the task."""
 
 from __future__ import annotations
 
 import dataclasses
-import functools
 
 import numpy as np
 
@@ -19,11 +16,10 @@ from cobot_drill.analysis.workspace import (
     task_poses,
     workspace_map,
 )
-from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.joint_dynamics import paper_joint_tfs
 from cobot_drill.control.jpc import load_joint_dynamics
 from cobot_drill.control.parameter_sets import load_sets
-from cobot_drill.experiments.session import SetPlan, run_sets
+from cobot_drill.experiments.session import run_sets
 from cobot_drill.experiments.trial import load_trial_config
 from cobot_drill.identification.payload import (
     DEFAULT_CASES,
@@ -46,12 +42,12 @@ from cobot_drill.identification.sensitivity import (
     study_key,
     write_sensitivity,
 )
-from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import load_named_robot
 from cobot_drill.report.compare import FindingCheck, check_findings
 from cobot_drill.report.document import Heading, Paragraph, Table
+from cobot_drill.report.findings import cached_robot
 from cobot_drill.report.mechanism import MechanismResult, run_mechanism
-from cobot_drill.report.stages.common import Context, Figures, Row, Section, info
+from cobot_drill.report.stages.common import Context, Figures, Row, Section, info, paper_plans
 from cobot_drill.run.backends import make_backend
 from cobot_drill.run.outputs import write_json
 from cobot_drill.world.human import load_human
@@ -101,7 +97,6 @@ def compute(ctx: Context) -> Result:
         np.linspace(2.0, 60.0, cfg.workspace_n_m),
         np.geomspace(20.0, 5000.0, cfg.workspace_n_b),
     )
-    # One pose per task on the process pool (the poses are independent; the same numbers).
     parts = make_backend("process", 0).map(_pose_map, [(name, p, *grids) for p in poses])
     wmap = dataclasses.replace(
         parts[0], poses=tuple(poses), terms=tuple(terms),
@@ -116,15 +111,10 @@ def compute(ctx: Context) -> Result:
                   tuple(ideal["nominal"]), findings, mech)  # fmt: skip
 
 
-@functools.cache
-def _robot(name: str) -> RobotModel:
-    return load_named_robot(name)
-
-
 def _pose_map(task: tuple, threads: int) -> WorkspaceMap:
     """A runner task: the workspace map of one pose, ``(robot name, pose, m_grid, b_grid)``."""
     name, pose, m_grid, b_grid = task
-    robot = _robot(name)
+    robot = cached_robot(name)
     return workspace_map([pose], [None], lambda p, k: episode_loop_at(robot, p.q, k),
                          m_grid=m_grid, b_grid=b_grid)  # fmt: skip
 
@@ -133,20 +123,16 @@ def _findings(task: tuple, threads: int) -> tuple[FindingCheck, ...]:
     """A runner task: the paper's findings on one arm, ``(robot name, plans, reps)``."""
     robot, plans, reps = task
     trial_cfg = load_trial_config()
-    named = [p.name for p in plans]
-    sets = run_sets(_robot(robot), plans, load_material(trial_cfg.material), trial_cfg, reps)
-    return tuple(check_findings(dict(zip(named, sets, strict=True))))
+    sets = run_sets(cached_robot(robot), plans, load_material(trial_cfg.material), trial_cfg, reps)
+    return tuple(check_findings(dict(zip([p.name for p in plans], sets, strict=True))))
 
 
 def _experiment(ctx: Context, name: str) -> tuple[dict, MechanismResult]:
-    """The paper's experiment on both arms (sets I-III, ``cfg.reps`` each, the default operator;
-    one arm per process) and the A_V mechanism on the physical arm."""
+    """Sets I-III on both arms (one per process) and the A_V mechanism on the physical arm."""
     cfg, human, trial_cfg = ctx.cfg, load_human(), load_trial_config()
     material = load_material(trial_cfg.material)
-    plans = [SetPlan(n, AdmittancePair(m=s.m, b=s.b), human, cfg.seed)
-             for n, s in load_sets().items()]  # fmt: skip
-    backend = make_backend("process", 0)
-    robots = (cfg.ideal_robot, name)
+    plans = paper_plans(human, cfg.seed)
+    backend, robots = make_backend("process", 0), (cfg.ideal_robot, name)
     checks = backend.map(_findings, [(r, plans, cfg.reps) for r in robots])
     findings = dict(zip(robots, checks, strict=True))
     mech = run_mechanism(human, trial_cfg, material, seed=cfg.seed, reps=cfg.mechanism_reps,
@@ -268,21 +254,13 @@ def _intro(res: Result, ctx: Context) -> Paragraph:
     )
 
 
-def _fit_cells(label: str, joint: int, side: str, f, db: float, deg: float) -> tuple[str, ...]:
-    """A row of the payload table: a 2/1 fit's coefficients and its deviation from the paper's."""
-    coeffs = (f"{f.b1:.2f}", f"{f.b0:.1f}", f"{f.a1:.2f}", f"{f.a0:.1f}")
-    return (label, f"T{joint}", side, *coeffs, f"{db:.2f}", f"{deg:.2f}")
-
-
 def _identification(res: Result) -> tuple[list[Row], list]:
     name, paper, rows, table = res.robot, paper_joint_tfs(), [], []
     for label, cases in res.study.items():
         for jc in cases:
             t, f = paper[jc.joint], jc.fit
             db, deg, ok = case_check(jc)
-            # The check is the arm as the paper identified it (no payload); with a payload the
-            # deviation is the change the sweep measures: no verdict.
-            nominal = label == "nominal"
+            nominal = label == "nominal"  # with a payload: the change the sweep measures
             rows.append(
                 Row(
                     f"{name}: T{jc.joint} at θ_nom, {label} (reported link), 0.01–20 Hz vs paper",
@@ -293,7 +271,8 @@ def _identification(res: Result) -> tuple[list[Row], list]:
                     ok if nominal else None,
                 )
             )
-            table.append(_fit_cells(label, jc.joint, "reported", f, db, deg))
+            coeffs = (f"{f.b1:.2f}", f"{f.b0:.1f}", f"{f.a1:.2f}", f"{f.a0:.1f}")
+            table.append((label, f"T{jc.joint}", "reported", *coeffs, f"{db:.2f}", f"{deg:.2f}"))
     for j, t in paper.items():
         table.append(
             ("paper", f"T{j}", "-", f"{t.b1:g}", f"{t.b0:g}", f"{t.a1:g}", f"{t.a0:g}", "-", "-")
@@ -412,8 +391,7 @@ def _tip_cell(tab: dict) -> str:
 
 
 def _side_by_side(res: Result, ctx: Context) -> tuple[list[Row], list]:
-    """The two arms in one table (issue 24, item 6): T_i at θ_nom, b_min, tip stiffness and
-    b_min's spread over the joints' sourced stiffness and damping ranges."""
+    """The two arms in one table: T_i at θ_nom, b_min, tip stiffness and b_min's ranges."""
     sens, ideal_name, name = res.sensitivity, ctx.cfg.ideal_robot, res.robot
     src = dict(sens.assumptions)
     phys, ideal = src["sourced values"], src["ideal joints (today's default)"]

@@ -8,9 +8,13 @@ import shutil
 from collections.abc import Callable
 from pathlib import Path
 
+from cobot_drill.control.admittance import AdmittancePair
+from cobot_drill.control.parameter_sets import load_sets
+from cobot_drill.experiments.session import SetPlan
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.report.document import Block, Figure
 from cobot_drill.report.settings import ReproduceConfig
+from cobot_drill.world.human import HumanParams
 
 
 @dataclasses.dataclass(frozen=True)
@@ -50,6 +54,11 @@ class Row:
         if self.passed is False and self.known:
             verdict = f"known deviation: {self.known}"
         return (self.quantity, self.paper, self.ours, self.tolerance, verdict)
+
+
+def paper_plans(human: HumanParams, seed: int) -> list[SetPlan]:
+    """Sets I-III (``paper_sets.toml``) as trial plans of the operator ``human``."""
+    return [SetPlan(n, AdmittancePair(m=s.m, b=s.b), human, seed) for n, s in load_sets().items()]
 
 
 def info(quantity: str, paper: str, ours: str) -> Row:

@@ -5,9 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from cobot_drill.control.admittance import AdmittancePair
-from cobot_drill.control.parameter_sets import load_sets
-from cobot_drill.experiments.session import SetPlan, SetResult, run_sets
+from cobot_drill.experiments.session import SetResult, run_sets
 from cobot_drill.experiments.trial import load_trial_config
 from cobot_drill.experiments.variants import load_variants
 from cobot_drill.report.compare import (
@@ -26,7 +24,7 @@ from cobot_drill.report.findings import (
 )
 from cobot_drill.report.mechanism import MechanismResult, run_mechanism, write_mechanism
 from cobot_drill.report.sets import write_set
-from cobot_drill.report.stages.common import Context, Figures, Row, Section
+from cobot_drill.report.stages.common import Context, Figures, Row, Section, paper_plans
 from cobot_drill.run.backends import make_backend
 from cobot_drill.run.outputs import write_json
 from cobot_drill.world.human import load_human
@@ -48,10 +46,9 @@ def compute(ctx: Context) -> Result:
     cfg = ctx.cfg
     human, trial_cfg = load_human(), load_trial_config()
     material = load_material(trial_cfg.material)
-    named = load_sets()
-    plans = [SetPlan(n, AdmittancePair(m=s.m, b=s.b), human, cfg.seed) for n, s in named.items()]
+    plans = paper_plans(human, cfg.seed)
     batch = run_sets(ctx.robot, plans, material, trial_cfg, cfg.reps, ctx.progress)
-    sets = dict(zip(named, batch, strict=True))  # side by side: each set as it is alone
+    sets = {p.name: r for p, r in zip(plans, batch, strict=True)}  # each set as it is alone
     variants = load_variants()
     if cfg.robust_variants is not None:
         variants = variants[: cfg.robust_variants]
