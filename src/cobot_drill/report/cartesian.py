@@ -28,7 +28,7 @@ from cobot_drill.analysis.mimo import (
 from cobot_drill.analysis.models import ArmLoop, LoopModel
 from cobot_drill.analysis.settings import FilterSettings
 from cobot_drill.control.jpc import load_joint_dynamics
-from cobot_drill.control.spec import ControllerSpec, load_controller_spec
+from cobot_drill.control.spec import ControllerSpec
 from cobot_drill.identification.plant import SimPlantOptions, arm_mobility, sensed_rows, sim_loop
 from cobot_drill.model.kinematics import Kinematics
 from cobot_drill.model.robot import RobotModel
@@ -47,24 +47,20 @@ def sim_mimo_loop(
     k_h_max: float = 401.0, tangential_n_per_m: float = 0.0, q0: np.ndarray | None = None,
     delay_samples: int = 0,
 ) -> MimoLoop:  # fmt: skip
-    """The MIMO loop of ``robot`` as simulated at ``q0`` (default θ_nom; the JPC reset there),
-    docs/analysis.md "The ideal arm's force path": K at the tool point of the configured T_i, the
-    hand and board loading :func:`physical_mimo_loop`'s arm, the scalar terms kept as ``arm``."""
-    controller = controller or load_controller_spec()
+    """The MIMO loop of ``robot`` as simulated at ``q0`` (default θ_nom), docs/analysis.md "The
+    ideal arm's force path"; physical joints: :func:`physical_mimo_loop`."""
     q = np.asarray(robot.q_nom if q0 is None else q0, dtype=float)
+    body = physical_mimo_loop(robot, controller, k_e, k_h_max, tangential_n_per_m, q, delay_samples)
     if robot.joint_physics is not None and not robot.joint_physics.ideal:
-        return physical_mimo_loop(robot, controller, k_e, k_h_max, tangential_n_per_m, q,
-                                  delay_samples)  # fmt: skip
+        return body
     opts = SimPlantOptions(multibody=False, delay_samples=delay_samples)
     scalar = sim_loop(robot, opts, controller, k_e=k_e, q0=q)
     dyn = load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
     joints = {j: (dyn.tf(j).num, dyn.tf(j).den) for j in range(1, robot.n_joints + 1)}
     sources = {j: f"configured ({dyn.tf(j).source})" for j in joints}
     plant = cartesian_plant(robot, joints, sources, robot.tcp_site, q)
-    terms = scalar.terms
-    arm = ArmTerms3(terms.m_tool_kg, arm_mobility(robot, q, robot.tcp_site), dyn.servo.kp,
+    arm = ArmTerms3(scalar.terms.m_tool_kg, arm_mobility(robot, q, robot.tcp_site), dyn.servo.kp,
                     dyn.servo.kd)  # fmt: skip
-    body = physical_mimo_loop(robot, controller, k_e, k_h_max, tangential_n_per_m, q, delay_samples)
     return MimoLoop(plant, body.env, body.filt, body.sampling, arm, body=body.plant,
                     label=f"{robot.name} as simulated (K at {robot.tcp_site}, the multibody "
                           "arm loaded in 3-D)")  # fmt: skip
@@ -75,10 +71,8 @@ def physical_mimo_loop(
     k_h_max: float = 401.0, tangential_n_per_m: float = 0.0, q0: np.ndarray | None = None,
     delay_samples: int = 0,
 ) -> MimoLoop:  # fmt: skip
-    """The MIMO loop of the one-axis ``--plant sim`` multibody arm (:func:`sim_loop`) at ``q0``
-    (default θ_nom) loaded in 3-D (:class:`PhysicalCartesianPlant`), the board's normal along the
-    drilling axis."""
-    controller = controller or load_controller_spec()
+    """The MIMO loop of the ``--plant sim`` multibody arm at ``q0`` (default θ_nom) loaded in 3-D,
+    the board's normal along the drilling axis."""
     q = np.asarray(robot.q_nom if q0 is None else q0, dtype=float)
     one = sim_loop(robot, SimPlantOptions(delay_samples=delay_samples), controller, k_e=k_e,
                    k_h_max=k_h_max, q0=q)  # fmt: skip
@@ -101,9 +95,8 @@ def paper_mimo_loop(
     tangential_n_per_m: float = 0.0, stand_ins: dict[int, int] | None = None,
     q: np.ndarray | None = None,
 ) -> MimoLoop:  # fmt: skip
-    """The paper's analysis in 3-D: K of the paper's T_i (joints 1, 3, 5, 7 stand-ins) at the
-    robot's reference site and ``q`` (default θ_nom), a rigid arm and contact, continuous time,
-    the controller's H."""
+    """The paper's analysis in 3-D: K of its T_i (stand-ins for 1, 3, 5, 7) at the reference site
+    and ``q`` (default θ_nom), rigid arm and contact, continuous time, the controller's H."""
     joints, sources = paper_joints(robot.n_joints, stand_ins)
     plant = cartesian_plant(robot, joints, sources, robot.ref_site, q)
     normal = np.eye(3)[robot.drilling_axis]
@@ -122,8 +115,7 @@ COUPLING_OF = ("x", "y", "z", "isotropic")
 
 
 def admittance_of(name: str) -> Callable[[float, float], Admittance3]:
-    """(m, b) → the admittance ``name``: one of :data:`DIRECTIONS` (the others held stiff) or
-    ``"isotropic"`` (every axis)."""
+    """(m, b) → the admittance ``name``: one of :data:`DIRECTIONS` (others held) or isotropic."""
     if name == "isotropic":
         return Admittance3.isotropic
     if name in AXES:
@@ -135,9 +127,8 @@ def admittance_of(name: str) -> Callable[[float, float], Admittance3]:
 
 @dataclasses.dataclass(frozen=True)
 class CartesianMap:
-    """Robust b_min [N·s/m] per admittance (``b_min[name]``, NaN: none up to b_max) at each
-    mass [kg] of one loop, K full and with its off-diagonal entries dropped (``b_min_diagonal``),
-    and the one-axis analysis's boundary at the same masses (``one_axis``)."""
+    """Robust b_min [N·s/m] per admittance and mass [kg] (NaN: none), K full and diagonal, and the
+    one-axis analysis's boundary at the same masses."""
 
     label: str
     masses: np.ndarray
@@ -176,14 +167,17 @@ def _nan_none(a: np.ndarray) -> list[float | None]:
     return [None if not np.isfinite(x) else float(x) for x in np.asarray(a, dtype=float)]
 
 
+def _none_nan(bs) -> np.ndarray:
+    return np.array([np.nan if b is None else b for b in bs])
+
+
 def cartesian_map(
     loop: MimoLoop, one_axis: LoopModel, masses: Sequence[float], corners: Sequence[Corner],
     k_eq: float, directions: Sequence[str] = tuple(DIRECTIONS),
     coupling_of: Sequence[str] = COUPLING_OF, progress: Callable[[str], None] | None = None,
 ) -> CartesianMap:  # fmt: skip
-    """The robust b_min of each admittance at each mass over the corners at normal stiffness
-    ``k_eq`` [N/m] (the box per direction: the hand's corners, the board's k_eq along its
-    normal, the hand's k_h and the tangential stiffness across), and ``one_axis``'s."""
+    """The robust b_min of each admittance and ``one_axis`` at each mass over the corners, the
+    normal stiffness ``k_eq`` [N/m]."""
     t0 = time.perf_counter()
     m = np.asarray(masses, dtype=float)
     flat = loop.uncoupled()
@@ -191,8 +185,7 @@ def cartesian_map(
 
     def col(lp: MimoLoop, name: str) -> np.ndarray:
         adm = admittance_of(name)
-        out = [lp.lowest_stable_b(adm, float(mi), corners, [k_eq]) for mi in m]
-        return np.array([np.nan if b is None else b for b in out])
+        return _none_nan(lp.lowest_stable_b(adm, float(mi), corners, [k_eq]) for mi in m)
 
     b_min, b_diag = {}, {}
     for name in names:
@@ -201,57 +194,32 @@ def cartesian_map(
             b_diag[name] = col(flat, name)
         if progress:
             progress(f"{loop.label}: {name} done ({time.perf_counter() - t0:.0f} s)")
-    ref = [one_axis.lowest_stable_b(float(mi), tuple(corners), k_eq) for mi in m]
-    one = np.array([np.nan if b is None else b for b in ref])
+    one = _none_nan(one_axis.lowest_stable_b(float(mi), tuple(corners), k_eq) for mi in m)
     return CartesianMap(loop.label, m, b_min, b_diag, one, time.perf_counter() - t0)
 
 
 def plot_cartesian(maps: Sequence[CartesianMap], path: str | Path, title: str) -> None:
-    """Per loop (a column): b_min vs m per axis and isotropic, the one-axis boundary marked
-    (top); the coupling's share and the x entry against the one-axis analysis in % (bottom)."""
+    """Per loop a column: b_min vs m, the one-axis boundary marked; below, the coupling's share
+    and x against the one-axis analysis [%]."""
     fig = Figure(figsize=(6.2 * len(maps), 7.4))
     axes = fig.subplots(2, len(maps), squeeze=False, sharey="row", height_ratios=(3, 2))
     styles = {"isotropic": ("0.55", "-", 4.0), "x": ("C0", "-", 1.5), "y": ("C1", "-", 1.5),
               "z": ("C2", "-", 1.5)}  # fmt: skip
     for top, bottom, mp in zip(axes[0], axes[1], maps, strict=True):
         for name, (c, ls, lw) in styles.items():
+            line = {"color": c, "lw": lw, "marker": "o", "ms": 3}
             if name in mp.b_min:
-                label = (
-                    f"{name} (y, z held)"
-                    if name == "x"
-                    else ("M = m I, B = b I" if name == "isotropic" else f"{name} (others held)")
+                label = {"x": "x (y, z held)", "isotropic": "M = m I, B = b I"}.get(
+                    name, f"{name} (others held)"
                 )
-                top.plot(
-                    mp.masses, mp.b_min[name], ls, color=c, lw=lw, marker="o", ms=3, label=label
-                )
+                top.plot(mp.masses, mp.b_min[name], ls, label=label, **line)
             if name in mp.b_min_diagonal:
-                bottom.plot(
-                    mp.masses,
-                    100 * mp.coupling_share(name),
-                    ls,
-                    color=c,
-                    lw=lw,
-                    marker="o",
-                    ms=3,
-                    label=f"{name}: coupling's share",
-                )
-        top.plot(
-            mp.masses,
-            mp.one_axis,
-            "x",
-            color="r",
-            ms=8,
-            mew=1.5,
-            label="one-axis analysis (stability_map.py)",
-        )
-        bottom.plot(
-            mp.masses,
-            100 * mp.x_against_one_axis(),
-            "--",
-            color="r",
-            lw=1.2,
-            label="x − one-axis analysis",
-        )
+                share = 100 * mp.coupling_share(name)
+                bottom.plot(mp.masses, share, ls, label=f"{name}: coupling's share", **line)
+        label = "one-axis analysis (stability_map.py)"
+        top.plot(mp.masses, mp.one_axis, "x", color="r", ms=8, mew=1.5, label=label)
+        x_rel = 100 * mp.x_against_one_axis()
+        bottom.plot(mp.masses, x_rel, "--", color="r", lw=1.2, label="x − one-axis analysis")
         top.set_yscale("log")
         top.set_ylabel("robust b_min [N·s/m]")
         top.set_title(mp.label, fontsize=9)
@@ -270,10 +238,8 @@ def guide_prediction(
     robot: RobotModel, analysis, scenario, M: Sequence[float], B: Sequence[float],
     tilt_deg: float = 0.0,
 ) -> str:  # fmt: skip
-    """One line: the MIMO loop of the robot as simulated (at θ_nom, the board along the drilling
-    axis: a turned board's task frame as the base axes) with diagonal ``M`` [kg], ``B`` [N*s/m]
-    on them, robustly over ``analysis``'s bounds and for the ``scenario``'s operator (its
-    least-damped oscillatory pole)."""
+    """One line: the robot's MIMO loop at θ_nom with diagonal ``M`` [kg], ``B`` [N*s/m], robust
+    over ``analysis``'s bounds, and the ``scenario``'s operator's least-damped pole."""
     b, d = analysis.bounds, analysis.sampled.delay_samples
     adm = Admittance3(*(tuple(tuple(float(x) for x in r) for r in np.diag(a)) for a in (M, B)))
     box = sim_mimo_loop(robot, analysis.controller, scenario.k_e, b.k_h_max, delay_samples=d)
@@ -284,6 +250,7 @@ def guide_prediction(
     top = osc[np.argmax(osc.real)] if osc.size else p[np.argmax(p.real)]
     verdict = "stable" if np.all(p.real < 0) else "UNSTABLE"
     diag = ", ".join
+    untilted = f"; for the board untilted (the pose at {tilt_deg:g} deg is not analysed)"
     return (
         f"  MIMO, robot as simulated (M = diag({diag(f'{x:g}' for x in M)}) kg, B = diag("
         f"{diag(f'{x:g}' for x in B)}) N·s/m, at theta_nom, the hand passive): this operator "
@@ -291,9 +258,5 @@ def guide_prediction(
         f"{abs(top.imag) / (2 * np.pi):.2f} Hz); over the operator bounds "
         f"{'robustly stable' if robust else 'NOT robustly stable'}; it has no model of the "
         "operator's delayed voluntary control (docs/operator.md, 'Hand guiding')"
-        + (
-            f"; for the board untilted (the pose at {tilt_deg:g} deg is not analysed)"
-            if tilt_deg
-            else ""
-        )
+        + (untilted if tilt_deg else "")
     )
