@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import itertools
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -149,17 +150,13 @@ def map_set_tasks(
 ) -> list[tuple[TrialMetrics, ...]]:
     """Every task's metrics, in order: neighbours sharing :func:`_shared` in batches of up to
     ``batch`` sets over ``backend``'s workers; ``progress(sets done, sets)``."""
-    groups: list[list[SetTask]] = []
-    for t in tasks:
-        g = groups[-1] if groups else None
-        if g is not None and len(g) < batch and _shared(g[0]) == _shared(t):
-            g.append(t)
-        else:
-            groups.append([t])
-    sizes = np.cumsum([len(g) for g in groups])
-    n = len(tasks)
+    groups: list[tuple[SetTask, ...]] = []
+    for _, same in itertools.groupby(tasks, _shared):
+        same = tuple(same)
+        groups += [same[i : i + batch] for i in range(0, len(same), batch)]
+    sizes, n = np.cumsum([len(g) for g in groups]), len(tasks)
     each = None if progress is None else (lambda i, _: progress(int(sizes[i - 1]), n))
-    out = backend.map(run_set_batch, [tuple(g) for g in groups], each)
+    out = backend.map(run_set_batch, groups, each)
     return [ms for part in out for ms in part]
 
 

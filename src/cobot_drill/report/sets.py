@@ -97,41 +97,31 @@ def set_configuration(result: SetResult) -> dict[str, Any]:
     }
 
 
-def _series_record(result: SetResult) -> dict[str, Any]:
-    return {
+def summary_dict(
+    result: SetResult, extra: Mapping[str, Any] | None = None,
+    configuration: Mapping[str, Any] | None = None,
+) -> dict:  # fmt: skip
+    """The ``summary.json`` of a set (docs/report.md); ``configuration`` overrides the result's."""
+    series = {
         "files": [f"trial_{rep:02d}.npz" for rep in range(len(result.outcomes))],
         "rate_hz": result.outcomes[0].rate_hz if result.outcomes else None,
         "signal_units": {k: _unit(k) for k in SIGNALS},
         **({"task_axis_signals": {k: _unit(k) for k in AXIS_SIGNALS}} if result.guide else {}),
         "phase_names": {str(k): v for k, v in PHASE_NAMES.items()},
         "human_phase_names": {str(k): v for k, v in HUMAN_PHASE_NAMES.items()},
-        "joint_arrays": {"q_ref": "rad", "q": "rad", "qpos": "MuJoCo qpos (m, rad)"},
+        "joint_arrays": {k: NPZ_UNITS[k] for k in ("q_ref", "q", "qpos")},
     }
-
-
-def summary_dict(
-    result: SetResult, extra: Mapping[str, Any] | None = None,
-    configuration: Mapping[str, Any] | None = None,
-) -> dict:  # fmt: skip
-    """The ``summary.json`` content of a set (docs/report.md); ``configuration`` adds to (and
-    overrides) what the result itself records."""
     d: dict[str, Any] = {
         "set": result.name,
         "m_kg": result.admittance.m,
         "b_N_s_per_m": result.admittance.b,
         "seed": result.seed,
         "trials": [trial_record(m, result.seed) for m in result.metrics],
-        "time_series": _series_record(result),
+        "time_series": series,
+        **(extra or {}),
     }
-    if extra:
-        d.update(extra)
     config = set_configuration(result) | dict(configuration or {})
     return to_jsonable(with_provenance(d, config))
-
-
-def _named(codes: np.ndarray, names: Mapping[int, str]) -> np.ndarray:
-    c = np.asarray(codes).astype(int)
-    return np.array([names.get(int(x), str(int(x))) for x in c]) if c.size else np.array([], str)
 
 
 def write_set(
@@ -147,7 +137,8 @@ def write_set(
             if key in arrays:
                 code = np.asarray(arrays[key]).astype(np.int8)
                 arrays[f"{key}_code"] = code
-                arrays[key] = _named(code, names)
+                named = [names.get(int(x), str(int(x))) for x in code]
+                arrays[key] = np.array(named) if code.size else np.array([], str)
         if "saturated" in arrays:
             arrays["saturated"] = np.asarray(arrays["saturated"]).astype(bool)
         events = outcome.log.events
@@ -189,15 +180,13 @@ def _unit(name: str) -> str:
 
 
 def min_contact_s(limits: SafetyLimits | None = None) -> float:
-    """The contact time [s] a trial needs to show an oscillation: (``growth_windows`` + 1) or
-    ``sustained_windows`` windows of ``osc_window_s`` of the safety limits (default 4 x 0.2 s)."""
+    """The contact time [s] a trial needs to show an oscillation (default 4 windows of 0.2 s)."""
     lim = limits or SafetyLimits()
     return max(lim.growth_windows + 1, lim.sustained_windows) * lim.osc_window_s
 
 
 def observed(result: SetResult) -> tuple[bool | None, str]:
-    """(True: a trial was stopped for oscillation, False: trials long enough in contact did not
-    oscillate, None: no evidence) and a phrase for the message."""
+    """(oscillated: True, False, or None without evidence) and a phrase for the message."""
     ms = result.metrics
     osc = [m for m in ms if m.safety_stop in OSCILLATION_STOPS]
     other = sorted({m.safety_stop for m in ms if m.safety_stop and m.safety_stop not in
@@ -230,8 +219,7 @@ def observed(result: SetResult) -> tuple[bool | None, str]:
 
 
 def prediction_vs_trials(prediction: ScenarioPrediction, result: SetResult) -> str:
-    """One line: the trials' evidence (:func:`observed`) against the prediction's verdicts
-    (:meth:`ScenarioPrediction.compare`), or "inconclusive", naming why, without evidence."""
+    """One line: the trials' evidence (:func:`observed`) against the prediction's verdicts."""
     oscillated, seen = observed(result)
     if oscillated is None:
         said = "; ".join(
@@ -267,11 +255,8 @@ def format_table(result: SetResult) -> str:
                  f"{'rep':>3} {'aim err':>8} {'path dev':>8} {'A_V lat':>8} {'F_h lat':>8}",
                  f"{'':>3} {'[mm]':>8} {'[mm]':>8} {'[mm/s]':>8} {'[N]':>8}"]  # fmt: skip
         for m in guided:
-            aim = (
-                "-"
-                if m.lateral_error_at_contact_mm is None
-                else f"{m.lateral_error_at_contact_mm:.2f}"
-            )
+            aim = m.lateral_error_at_contact_mm
+            aim = "-" if aim is None else f"{aim:.2f}"
             rows.append(f"{m.rep:>3} {aim:>8} {m.path_deviation_max_mm:8.1f} "
                         f"{m.A_V_lateral * 1e3:8.3f} {m.mean_F_h_lateral_drive:8.1f}")  # fmt: skip
     return "\n".join(rows)
