@@ -29,43 +29,19 @@ def worked_examples_table(
     default_results: Sequence[EpisodeResult],
     ideal: PaperIdealReport,
 ) -> tuple[Table, list[tuple[str, str, str, str, bool]]]:
-    """(table, check rows (quantity, paper, ours, tolerance, passed)) of the worked examples: the
-    paper's analysis, the default robot's analysis and simulation, the paper-ideal simulation."""
+    """(table, check rows (quantity, paper, ours, tolerance, passed)) of the worked examples."""
     rows, checks = [], []
     for e, r, o in zip(examples, default_results, ideal.examples, strict=True):
         s_paper = dominant(paper, e.spec.m, e.spec.b, e.corner, e.k_eq)[0]
         s_sim = dominant(sim_plant, e.spec.m, e.spec.b, e.corner, e.k_eq)[0]
         word = "stable" if e.paper_stable else "unstable"
-        rows.append(
-            (
-                e.label,
-                word,
-                _f(s_paper),
-                _f(s_sim),
-                _verdict(r),
-                _f(o.sigma_sim_plant),
-                _verdict(o.result),
-            )
-        )
-        checks.append(
-            (
-                f"worked example, paper-ideal scenario: {e.label}",
-                word,
-                _verdict(o.result),
-                "same verdict",
-                o.reproduced,
-            )
-        )
+        v_ideal, v_ours = _verdict(o.result), _verdict(r)
+        rows.append((e.label, word, _f(s_paper), _f(s_sim), v_ours, _f(o.sigma_sim_plant), v_ideal))
+        q = f"worked example, paper-ideal scenario: {e.label}"
+        checks.append((q, word, v_ideal, "same verdict", o.reproduced))
+        q, sigma = f"worked example, robot as simulated: {e.label}", f"σ {_f(s_sim)} /s"
         like = r.verdict.stable_side is (s_sim < 0)
-        checks.append(
-            (
-                f"worked example, robot as simulated: {e.label}",
-                f"analysis of the robot: σ {_f(s_sim)} /s",
-                _verdict(r),
-                "same sign of σ",
-                like,
-            )
-        )
+        checks.append((q, f"analysis of the robot: {sigma}", v_ours, "same sign of σ", like))
     table = Table(
         (
             "example",
@@ -88,8 +64,8 @@ def _point_key(m: float, c: Corner) -> str:
 def step_table(
     steps: Sequence[dict], simulated: Sequence[BoundaryPoint], title: str
 ) -> list[Block]:
-    """The step-by-step boundary table (docs/report.md): per (m, corner) b_min [N·s/m] and the
-    step's shift in brackets; last row the simulated boundary and its offset from the last step."""
+    """The step-by-step boundary table (docs/report.md): b_min [N·s/m] (shift) per step and
+    (m, corner), last the simulated boundary (offset from the last step)."""
     keys: list[str] = []
     per: dict[str, dict[str, tuple[float, float]]] = {}
     labels: list[str] = []

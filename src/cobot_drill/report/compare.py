@@ -9,13 +9,12 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.axes import Axes
-from matplotlib.figure import Figure
 
-from cobot_drill.analysis.figures import check_axes
 from cobot_drill.experiments.session import SetResult
 from cobot_drill.experiments.trial import TrialPhase
 from cobot_drill.report import style
 from cobot_drill.report.findings import FINDINGS, SETS
+from cobot_drill.report.trial_figures import given_or_new_axes
 
 N_NORM = 200  # samples of normalised time per phase
 _SIGNALS = (
@@ -71,11 +70,7 @@ def plot_normalised_signals(
 ) -> np.ndarray:
     """F_int, F_h, v, E_h vs normalised time per phase into (4, 2) ``axes``: mean ± std (n ≥ 2)."""
     phases = (TrialPhase.DRIVING, TrialPhase.PENETRATION)
-    check_axes(axes, 2 * len(_SIGNALS), "axes")
-    if axes is None:
-        fig = Figure(figsize=(11, 10), layout="constrained")
-        axes = fig.subplots(len(_SIGNALS), 2, sharex=True)
-    axes = np.asarray(axes)
+    axes = given_or_new_axes(axes, len(_SIGNALS), 2, (11, 10), sharex=True)
     tn = np.linspace(0, 1, N_NORM)
     for r, color in zip(results, _colors(results), strict=True):
         for i, (sig, scale, label) in enumerate(_SIGNALS):
@@ -114,10 +109,7 @@ def plot_bars(
     results: Sequence[SetResult], path: str | Path | None = None, axes: Sequence[Axes] | None = None
 ) -> tuple[Axes, Axes]:
     """A_V and ε per set into two ``axes``: mean, trials as dots, ± standard error (n ≥ 2)."""
-    check_axes(axes, 2, "axes")
-    if axes is None:
-        fig = Figure(figsize=(9, 3.8), layout="constrained")
-        axes = tuple(fig.subplots(1, 2))
+    axes = given_or_new_axes(axes, 1, 2, (9, 3.8))
     names, colors, ns = [r.name for r in results], _colors(results), [r.n for r in results]
     for ax, key, scale, label in (
         (axes[0], "A_V", 1e3, "A_V [mm/s]"),

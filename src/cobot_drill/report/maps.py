@@ -219,8 +219,9 @@ def pair_entries(
     return out
 
 
-def format_pair_table(entries: Mapping[str, Mapping[str, Any]], title: str = "") -> str:
-    """Console table of :func:`pair_entries` (sets and pairs alike)."""
+def pair_table(doc: Mapping[str, Any], title: str = "") -> str:
+    """Console table of a map's record: :func:`pair_entries` of its sets and pairs."""
+    entries = {**doc.get("sets", {}), **doc.get("pairs", {})}
     models = [k for k in ("continuous", "sampled") if any(k in e for e in entries.values())]
     head = f"{'pair':<12} {'m':>7} {'b':>8}"
     units = f"{'':<12} {'[kg]':>7} {'[N·s/m]':>8}"
@@ -244,11 +245,6 @@ def format_pair_table(entries: Mapping[str, Mapping[str, Any]], title: str = "")
         row += f" | {'n/a' if cost is None else f'{cost:.2f}':>8}"
         rows.append(row)
     return "\n".join(rows)
-
-
-def pair_table(doc: Mapping[str, Any], title: str = "") -> str:
-    """:func:`format_pair_table` of a map's record (its ``"sets"`` and ``"pairs"``)."""
-    return format_pair_table({**doc.get("sets", {}), **doc.get("pairs", {})}, title)
 
 
 # --- boundaries from the lowest stable b -------------------------------------------------------

@@ -33,7 +33,7 @@ from cobot_drill.run.outputs import to_jsonable
 from cobot_drill.world.human import HumanParams
 from cobot_drill.world.workpiece import Material
 
-#: The sweep of the issue: b = 900 N·s/m and these masses [kg].
+#: The mechanism's sweep: b = 900 N·s/m and these masses [kg].
 SWEEP_B = 900.0
 SWEEP_MASSES = (10.0, 20.0, 35.0, 50.0, 65.0)
 

@@ -44,7 +44,7 @@ class ReproduceConfig:
     design_seeds: tuple[int, ...] = (0, 1, 2)
     design_reps: int = 4
     fault_scenarios: tuple[str, ...] | None = None  # None: every file of scenarios/faults/
-    # The arm's physics (issue 14): robot, sweeps (None: by mode), tip-stiffness frequencies [Hz],
+    # The arm's physics: robot, sweeps (None: by mode), tip-stiffness frequencies [Hz],
     # joint-stiffness scales, tool masses added [kg], one assumption changed at a time, the task's
     # poses (None: all of analysis.workspace.task_poses) and the robust set's (m, b) grid.
     physical_robot: str = "iiwa7_physical"

@@ -24,16 +24,20 @@ _PANELS = (
 )
 
 
+def given_or_new_axes(axes, rows: int, cols: int, figsize: tuple, **kw) -> np.ndarray:
+    """``axes`` (checked: ``rows`` x ``cols`` of them) or those of a new figure, as an array."""
+    check_axes(axes, rows * cols, "axes")
+    if axes is None:
+        axes = Figure(figsize=figsize, layout="constrained").subplots(rows, cols, **kw)
+    return np.asarray(axes)
+
+
 def plot_set_signals(
     result: SetResult, path: str | Path | None = None, axes: Sequence[Axes] | None = None
 ) -> np.ndarray:
     """Signals of every trial of a set against time, one panel per signal (``axes``: seven
     Axes, default a new figure). Returns the Axes."""
-    check_axes(axes, len(_PANELS), "axes")
-    if axes is None:
-        fig = Figure(figsize=(9, 12.5), layout="constrained")
-        axes = fig.subplots(len(_PANELS), 1, sharex=True)
-    axes = np.asarray(axes)
+    axes = given_or_new_axes(axes, len(_PANELS), 1, (9, 12.5), sharex=True)
     for rep, outcome in enumerate(result.outcomes):
         log = outcome.log
         for ax, (name, scale, label) in zip(axes, _PANELS, strict=True):

@@ -84,14 +84,9 @@ def _word(stable: bool) -> str:
 def section(res: Result, ctx: Context, figs: Figures) -> Section:
     pm, pm_paper = res.phase_margin_deg, paper_phase_margin_deg()
     (s5, s0), (a, b), bmin = res.m50_b780, res.m05_b17, res.b_min_401
+    ok = abs(pm - pm_paper) <= 1.0
     rows = [
-        Row(
-            "phase margin of the paper's G",
-            f"{pm_paper:g}°",
-            f"{pm:.2f}°",
-            "±1°",
-            abs(pm - pm_paper) <= 1.0,
-        ),
+        Row("phase margin of the paper's G", f"{pm_paper:g}°", f"{pm:.2f}°", "±1°", ok),
         Row(
             "m=50, b=780, k_eq=17000: stable with m_eq=5, unstable with m_eq=0",
             "stable / unstable",
@@ -115,15 +110,8 @@ def section(res: Result, ctx: Context, figs: Figures) -> Section:
         ),
     ]
     for name, (m, b_, ok) in res.sets.items():
-        rows.append(
-            Row(
-                f"set {name} (m={m:g}, b={b_:g}) robustly stable at k_eq=17000",
-                "yes",
-                "yes" if ok else "no",
-                "exact",
-                ok,
-            )
-        )
+        q = f"set {name} (m={m:g}, b={b_:g}) robustly stable at k_eq=17000"
+        rows.append(Row(q, "yes", "yes" if ok else "no", "exact", ok))
     sampled = tuple(figs[f"{name}_sampled"] for _, name, _ in MAPS)
     main = tuple(f for key, f in figs.items() if not key.endswith("_sampled"))
     return Section(rows=tuple(rows), figures=main, beyond=sampled)

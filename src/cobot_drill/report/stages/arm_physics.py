@@ -66,9 +66,9 @@ class Result:
     dropped: tuple[tuple[str, str], ...]  # (label, reason) of poses out of reach
     workspace: WorkspaceMap
     sets_robust: dict[str, tuple[float, float, list[bool]]]  # set → (m, b, robust per pose)
-    ideal_nominal: tuple[JointCase, ...] = ()  # the default (ideal) arm's T_i at θ_nom
-    findings: dict[str, tuple[FindingCheck, ...]] | None = None  # the paper's, per robot
-    mechanism: MechanismResult | None = None  # A_V against ζ on the physical arm
+    ideal_nominal: tuple[JointCase, ...]  # the default (ideal) arm's T_i at θ_nom
+    findings: dict[str, tuple[FindingCheck, ...]]  # the paper's, per robot
+    mechanism: MechanismResult  # A_V against ζ on the physical arm
 
 
 def compute(ctx: Context) -> Result:
@@ -142,8 +142,6 @@ def _experiment(ctx: Context, name: str) -> tuple[dict, MechanismResult]:
 
 def _experiment_blocks(res: Result, ctx: Context) -> list:
     """The findings side by side, and the physical arm's dominant poles against A_V."""
-    if res.findings is None or res.mechanism is None:
-        return []
     robots = tuple(res.findings)
     rows = []
     for i, f in enumerate(res.findings[robots[0]]):
@@ -314,13 +312,9 @@ def _stiffness(res: Result, ctx: Context) -> tuple[list[Row], list]:
     for r in robots:
         ks = tab[r]["simulated_N_per_m"]
         lo = min(ks[i] for i in band) if band else float("nan")
-        rows.append(
-            info(
-                f"arm stiffness at the tip along the axis, {r}: static / lowest over 1–20 Hz",
-                "∞ (the analysis: external forces do not move the arm)",
-                f"{ks[0]:.3g} / {lo:.3g} N/m (simulated)" if f[0] == 0.0 else f"{lo:.3g} N/m",
-            )
-        )
+        q = f"arm stiffness at the tip along the axis, {r}: static / lowest over 1–20 Hz"
+        ours = f"{ks[0]:.3g} / {lo:.3g} N/m (simulated)" if f[0] == 0.0 else f"{lo:.3g} N/m"
+        rows.append(info(q, "∞ (the analysis: external forces do not move the arm)", ours))
     head = ("f [Hz]", "paper", *(f"{r} {k}" for r in robots for k in ("model", "simulated")))
     blocks = [
         Paragraph(
@@ -343,17 +337,12 @@ def _sensitivity(res: Result, ctx: Context) -> tuple[list[Row], list]:
     rows = []
     for m in MASSES_KG:
         ks = [k for k in keys if k.startswith(f"m={m:g},")]
-        rows.append(
-            info(
-                f"b_min at m = {m:g}, k_eq = 17000 (corners (0,0), (5,41)), the robot as "
-                f"simulated: {name} vs {ctx.cfg.ideal_robot}",
-                "-",
-                " / ".join(f"{phys[k]:.0f}" for k in ks)
-                + " vs "
-                + " / ".join(f"{ideal[k]:.0f}" for k in ks)
-                + " N·s/m",
-            )
+        q = (
+            f"b_min at m = {m:g}, k_eq = 17000 (corners (0,0), (5,41)), the robot as "
+            f"simulated: {name} vs {cfg.ideal_robot}"
         )
+        ours = " vs ".join(" / ".join(f"{row[k]:.0f}" for k in ks) for row in (phys, ideal))
+        rows.append(info(q, "-", f"{ours} N·s/m"))
 
     def spread(items) -> str:
         return "; ".join(
@@ -390,7 +379,7 @@ def _tip_cell(tab: dict) -> str:
     return f"{_stiffness_cell(ks[0])} / {min(band):.3g}" if f[0] == 0.0 and band else "-"
 
 
-def _side_by_side(res: Result, ctx: Context) -> tuple[list[Row], list]:
+def _side_by_side(res: Result, ctx: Context) -> list:
     """The two arms in one table: T_i at θ_nom, b_min, tip stiffness and b_min's ranges."""
     sens, ideal_name, name = res.sensitivity, ctx.cfg.ideal_robot, res.robot
     src = dict(sens.assumptions)
@@ -431,7 +420,7 @@ def _side_by_side(res: Result, ctx: Context) -> tuple[list[Row], list]:
         "Set II's trials on the physical arm are run by scripts/run_drill.py --robot "
         f"{name}, not by this report."
     )
-    return [], [text, Table(head, tuple(table))]
+    return [text, Table(head, tuple(table))]
 
 
 def _workspace(res: Result) -> tuple[list[Row], Paragraph]:
@@ -446,25 +435,15 @@ def _workspace(res: Result) -> tuple[list[Row], Paragraph]:
             f"(least favourable pose: {worst.label}; robust at every pose: b ≥ "
             f"{over[j]:.0f})"
         )
-        rows.append(
-            info(
-                f"workspace ({name}, {n} poses): lowest b robust at every pose, m = {m:g}",
-                "-",
-                f"{over[j]:.0f} N·s/m (per pose {lo:.0f}–{hi:.0f}; worst {worst.label})",
-            )
-        )
+        q = f"workspace ({name}, {n} poses): lowest b robust at every pose, m = {m:g}"
+        ours = f"{over[j]:.0f} N·s/m (per pose {lo:.0f}–{hi:.0f}; worst {worst.label})"
+        rows.append(info(q, "-", ours))
     verdicts = []
     for sname, (m, b, ok) in res.sets_robust.items():
-        word = "yes" if all(ok) else "no"
-        verdicts.append(f"set {sname} {'is' if all(ok) else 'is NOT'} ({sum(ok)}/{len(ok)} poses)")
-        rows.append(
-            info(
-                f"workspace ({name}): set {sname} (m={m:g}, b={b:g}) robustly stable at every task "
-                "pose",
-                "-",
-                f"{word} ({sum(ok)}/{len(ok)} poses)",
-            )
-        )
+        count = f"({sum(ok)}/{len(ok)} poses)"
+        verdicts.append(f"set {sname} {'is' if all(ok) else 'is NOT'} {count}")
+        q = f"workspace ({name}): set {sname} (m={m:g}, b={b:g}) robustly stable at every task pose"
+        rows.append(info(q, "-", f"{'yes' if all(ok) else 'no'} {count}"))
     dropped = f" ({len(res.dropped)} dropped as unreachable)" if res.dropped else ""
     text = (
         f"The robust region over the task's workspace for {name}: {n} poses{dropped} (drive "
@@ -484,7 +463,7 @@ def section(res: Result, ctx: Context, figs: Figures) -> Section:
     r_st, b_st = _stiffness(res, ctx)
     r_se, b_se = _sensitivity(res, ctx)
     r_ws, p_ws = _workspace(res)
-    _, b_sb = _side_by_side(res, ctx)
+    b_sb = _side_by_side(res, ctx)
     beyond = (
         Heading(f"The arm's physics and the task's workspace (robot {res.robot})", 3),
         _intro(res, ctx),

@@ -3,8 +3,6 @@ recommended pair and a variable schedule, checked in simulation."""
 
 from __future__ import annotations
 
-import dataclasses
-
 from matplotlib.figure import Figure as MplFigure
 
 from cobot_drill.analysis.design import plot_design
@@ -27,19 +25,16 @@ ABOUT = (
 )
 
 
-@dataclasses.dataclass(frozen=True)
-class Result:
-    check: DesignCheck
+Result = DesignCheck
 
 
 def compute(ctx: Context) -> Result:
-    cfg = ctx.cfg
-    backend = make_backend("process", 0)
-    return Result(check_design(cfg.design_seeds, cfg.design_reps, backend, progress=ctx.progress))
+    backend, cfg = make_backend("process", 0), ctx.cfg
+    return check_design(cfg.design_seeds, cfg.design_reps, backend, progress=ctx.progress)
 
 
-def plot(res: Result, ctx: Context) -> Figures:
-    dc, folder = res.check, ctx.out / "design"
+def plot(dc: Result, ctx: Context) -> Figures:
+    folder = ctx.out / "design"
     folder.mkdir()
     write_json(folder / "design_check.json", dc.to_dict())
     fig = MplFigure(figsize=(8.0, 5.6))
@@ -91,8 +86,7 @@ def _candidates(dc: DesignCheck) -> Table:
     return Table(head, tuple(rows))
 
 
-def section(res: Result, ctx: Context, figs: Figures) -> Section:
-    dc = res.check
+def section(dc: Result, ctx: Context, figs: Figures) -> Section:
     n = len(ctx.cfg.design_seeds) * ctx.cfg.design_reps
     ok, why = dc.beats_set_ii()
     rec = dc.recommended
@@ -107,15 +101,9 @@ def section(res: Result, ctx: Context, figs: Figures) -> Section:
         ),
     ]
     for m in dc.margins:
-        rows.append(
-            Row(
-                f"design: measured vs predicted worst-case gain margin, {m.name}",
-                f"{m.predicted_db:.2f} dB",
-                f"{m.measured_db:.2f} dB",
-                "±0.2 dB",
-                abs(m.measured_db - m.predicted_db) <= 0.2,
-            )
-        )
+        q = f"design: measured vs predicted worst-case gain margin, {m.name}"
+        ok = abs(m.measured_db - m.predicted_db) <= 0.2
+        rows.append(Row(q, f"{m.predicted_db:.2f} dB", f"{m.measured_db:.2f} dB", "±0.2 dB", ok))
     spread = ")." if n > 1 else "; one trial: no spread)."
     beyond = (
         Heading("Design: a robustness metric and an optimal admittance", 3),

@@ -81,43 +81,16 @@ def section(res: Result, ctx: Context, figs: Figures) -> Section:
     rows = []
     for j, kp in paper_weights().items():
         ours = res.k[j]
-        rows.append(
-            Row(
-                f"k{j} (eq. G = Σ k_i T_i)",
-                f"{kp:+.4f}",
-                f"{ours:+.4f}",
-                "±0.0005",
-                abs(ours - kp) <= 5e-4,
-            )
-        )
+        ok = abs(ours - kp) <= 5e-4
+        rows.append(Row(f"k{j} (eq. G = Σ k_i T_i)", f"{kp:+.4f}", f"{ours:+.4f}", "±0.0005", ok))
     for fc in res.fits:
         for name, ours, paper in zip(("b1", "b0", "a1", "a0"), fc.fit, fc.paper, strict=True):
-            rows.append(
-                Row(
-                    f"T{fc.joint} {name}",
-                    f"{paper:g}",
-                    f"{ours:.4g}",
-                    "±5 %",
-                    abs(ours / paper - 1) <= 0.05,
-                )
-            )
-        rows.append(
-            Row(
-                f"T{fc.joint}(jω) 0.01–20 Hz, fit vs paper",
-                "-",
-                f"{fc.max_db:.3f} dB, {fc.max_deg:.2f}°",
-                "≤ 0.5 dB, ≤ 3°",
-                fc.max_db <= 0.5 and fc.max_deg <= 3.0,
-            )
-        )
+            ok = abs(ours / paper - 1) <= 0.05
+            rows.append(Row(f"T{fc.joint} {name}", f"{paper:g}", f"{ours:.4g}", "±5 %", ok))
+        ours, ok = f"{fc.max_db:.3f} dB, {fc.max_deg:.2f}°", fc.max_db <= 0.5 and fc.max_deg <= 3.0
+        q = f"T{fc.joint}(jω) 0.01–20 Hz, fit vs paper"
+        rows.append(Row(q, "-", ours, "≤ 0.5 dB, ≤ 3°", ok))
     pm, pm_paper = res.phase_margin_deg, paper_phase_margin_deg()
-    rows.append(
-        Row(
-            "phase margin of identified G",
-            f"{pm_paper:g}°",
-            f"{pm:.1f}°",
-            "±2°",
-            abs(pm - pm_paper) <= 2.0,
-        )
-    )
+    ok = abs(pm - pm_paper) <= 2.0
+    rows.append(Row("phase margin of identified G", f"{pm_paper:g}°", f"{pm:.1f}°", "±2°", ok))
     return Section(rows=tuple(rows), figures=tuple(figs.values()))

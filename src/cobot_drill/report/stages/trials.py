@@ -121,18 +121,12 @@ def section(res: Result, ctx: Context, figs: Figures) -> Section:
     for c in res.findings:
         q = f"finding: {c.finding}{note}"
         rows.append(Row(q, "holds", c.detail, "qualitative", c.holds, _known(q, res.verdicts)))
-    n_var = len(res.robustness.variants)
+    n_var, n_seeds = len(res.robustness.variants), len(cfg.robust_seeds)
+    runs = f"{n_var} operator variants x {n_seeds} seeds x {cfg.robust_reps} trials"
     for v in res.verdicts:
         where = f"; contradicted in {', '.join(v.contradicted_in)}" if v.contradicted_in else ""
         rows.append(
-            Row(
-                f"finding robustness: {v.statement}",
-                "-",
-                f"{v.verdict}{where}",
-                f"{n_var} operator variants x {len(cfg.robust_seeds)} seeds x "
-                f"{cfg.robust_reps} trials",
-                None,
-            )
+            Row(f"finding robustness: {v.statement}", "-", f"{v.verdict}{where}", runs, None)
         )
     mech = res.mechanism
     rows.append(

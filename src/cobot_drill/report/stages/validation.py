@@ -125,28 +125,22 @@ def plot(res: Result, ctx: Context) -> Figures:
 
 def _boundary_rows(res: Result) -> list[Row]:
     ideal, rows = res.ideal, []
-    for p in ideal.boundary:
-        if p.k_eq == 17000.0:
-            rows.append(
-                Row(
-                    f"paper-ideal boundary, m={p.m:g}, {p.corner.label}: simulated vs the "
-                    "paper's continuous analysis",
-                    f"{p.b_analytic:.1f} N·s/m",
-                    f"{p.b_sim:.1f} N·s/m ({p.offset / p.b_analytic:+.1%})",
-                    "±2 %",
-                    ideal.boundary_within(p),
-                )
+    for p in (p for p in ideal.boundary if p.k_eq == 17000.0):
+        q = (
+            f"paper-ideal boundary, m={p.m:g}, {p.corner.label}: simulated vs the "
+            "paper's continuous analysis"
+        )
+        ours = f"{p.b_sim:.1f} N·s/m ({p.offset / p.b_analytic:+.1%})"
+        rows.append(Row(q, f"{p.b_analytic:.1f} N·s/m", ours, "±2 %", ideal.boundary_within(p)))
+    for p in (p for p in ideal.boundary if p.k_eq != 17000.0):
+        rows.append(
+            info(
+                f"paper-ideal boundary, k_e=0, m={p.m:g}, {p.corner.label}",
+                f"{p.b_analytic:.2f} N·s/m (continuous)",
+                f"{p.b_sim:.2f} N·s/m ({p.offset:+.2f}; the 1 kHz sampled loop's "
+                "share in the table above)",
             )
-    for p in ideal.boundary:
-        if p.k_eq != 17000.0:
-            rows.append(
-                info(
-                    f"paper-ideal boundary, k_e=0, m={p.m:g}, {p.corner.label}",
-                    f"{p.b_analytic:.2f} N·s/m (continuous)",
-                    f"{p.b_sim:.2f} N·s/m ({p.offset:+.2f}; the 1 kHz sampled loop's "
-                    "share in the table above)",
-                )
-            )
+        )
     sm = res.boundary.summary()
     rows.append(
         Row(
@@ -190,16 +184,11 @@ def section(res: Result, ctx: Context, figs: Figures) -> Section:
         )
         for name, t in res.faults
     )
-    n_finite = sum(r[-1] == "yes" for r in faults)
+    n_finite, n = sum(r[-1] == "yes" for r in faults), len(faults)
     rows = [Row(*c) for c in checks] + _boundary_rows(res)
+    ok = n_finite == n
     rows.append(
-        Row(
-            "fault scenarios: no NaN, no crash",
-            "-",
-            f"{n_finite}/{len(faults)} trials finite",
-            "all",
-            n_finite == len(faults),
-        )
+        Row("fault scenarios: no NaN, no crash", "-", f"{n_finite}/{n} trials finite", "all", ok)
     )
     iboundary = [p for p in res.ideal.boundary if p.k_eq == 17000.0]
     beyond = [
