@@ -177,25 +177,20 @@ def _experiment_blocks(res: Result, ctx: Context) -> list:
 
 def plot(res: Result, ctx: Context) -> Figures:
     name, folder = res.robot, ctx.out / "arm_physics"
-    (folder / "identification").mkdir(parents=True)
-    write_json(folder / "identification" / "payload_study.json", study_to_dict(res.study))
-    plot_payload_study(res.study, folder / "identification" / "payload_bode.png")
-    (folder / "tip_stiffness").mkdir()
-    write_json(folder / "tip_stiffness" / "tip_stiffness.json", res.stiffness)
-    (folder / "workspace").mkdir()
+    ident, tip, ws = (
+        ctx.folder("arm_physics", f) for f in ("identification", "tip_stiffness", "workspace")
+    )
+    write_json(ident / "payload_study.json", study_to_dict(res.study))
+    plot_payload_study(res.study, ident / "payload_bode.png")
+    write_json(tip / "tip_stiffness.json", res.stiffness)
     dropped = [{"label": lab, "reason": why} for lab, why in res.dropped]
-    write_json(
-        folder / "workspace" / "workspace_map.json",
-        {"robot": name, **res.workspace.to_dict(), "dropped": dropped},
-    )
-    plot_workspace(
-        res.workspace,
-        folder / "workspace" / "workspace_map.png",
-        f"{name}: the task's workspace ({res.n_poses} poses)",
-    )
+    wmap = {"robot": name, **res.workspace.to_dict(), "dropped": dropped}
+    write_json(ws / "workspace_map.json", wmap)
+    title = f"{name}: the task's workspace ({res.n_poses} poses)"
+    plot_workspace(res.workspace, ws / "workspace_map.png", title)
     return {
         "payload": ctx.figure(
-            folder / "identification" / "payload_bode.png",
+            ident / "payload_bode.png",
             "arm_physics_payload_bode.png",
             f"{name}: T2, T4, T6 measured (markers) and fitted (dashed), the reported (link) "
             "position, without payload, with the hand and with the heavier tool, beside the "
@@ -210,7 +205,7 @@ def plot(res: Result, ctx: Context) -> Figures:
             "(right; dashed: ideal joints).",
         ),
         "workspace": ctx.figure(
-            folder / "workspace" / "workspace_map.png",
+            ws / "workspace_map.png",
             "arm_physics_workspace_map.png",
             f"{name}: k_i along the axis per pose, the per-pose lowest robust b at m = 20 and "
             "50 kg, and the (m, b) robustly stable at every pose of the task (green).",

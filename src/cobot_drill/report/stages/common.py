@@ -26,6 +26,11 @@ class Context:
     robot: RobotModel
     progress: Callable[[str], None]
 
+    def folder(self, *parts: str) -> Path:
+        """The new folder ``out/parts`` (FileExistsError if it exists)."""
+        (path := self.out.joinpath(*parts)).mkdir(parents=True)
+        return path
+
     def figure(self, src: Path, name: str, caption: str) -> Figure:
         """``src`` copied to ``out/figures/name``, as a report figure."""
         dst = self.out / "figures" / name

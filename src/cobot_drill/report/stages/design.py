@@ -34,8 +34,7 @@ def compute(ctx: Context) -> Result:
 
 
 def plot(dc: Result, ctx: Context) -> Figures:
-    folder = ctx.out / "design"
-    folder.mkdir()
+    folder = ctx.folder("design")
     write_json(folder / "design_check.json", dc.to_dict())
     fig = MplFigure(figsize=(8.0, 5.6))
     title = f"Design map, {ctx.robot.name} as simulated: worst-case gain margin over the box"

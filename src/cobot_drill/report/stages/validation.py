@@ -73,12 +73,8 @@ def compute(ctx: Context) -> Result:
     cases = BOUNDARY_CASES if cfg.ideal_soft_case else BOUNDARY_CASES[:1]
     ideal = run_paper_ideal(cases=cases, progress=ctx.progress)
     default_res = run_episodes([e.spec for e in WORKED_EXAMPLES], settings, robot=name)
-    bmap = boundary_map(
-        masses=tuple(sorted(set(cfg.boundary_masses))),
-        settings=settings,
-        progress=ctx.progress,
-        robot=name,
-    )
+    masses = tuple(sorted(set(cfg.boundary_masses)))
+    bmap = boundary_map(masses=masses, settings=settings, progress=ctx.progress, robot=name)
     poles = run_poles(masses=cfg.pole_masses, settings=settings, progress=None, robot=name)
     steps = boundary_shift_table(
         simulation_steps(robot), (20.0, 50.0), (Corner(0.0, 0.0), Corner(5.0, 41.0)), 17000.0
@@ -95,14 +91,11 @@ def compute(ctx: Context) -> Result:
 
 
 def plot(res: Result, ctx: Context) -> Figures:
-    (ctx.out / "paper_ideal").mkdir()
-    write_json(ctx.out / "paper_ideal" / "paper_ideal.json", res.ideal.as_dict())
-    folder = ctx.out / "empirical_map"
-    folder.mkdir()
+    write_json(ctx.folder("paper_ideal") / "paper_ideal.json", res.ideal.as_dict())
+    folder = ctx.folder("empirical_map")
     write_boundary_map(res.boundary, folder)
     write_json(folder / "steps.json", {"steps": list(res.steps)})
-    pfolder = ctx.out / "poles"
-    pfolder.mkdir()
+    pfolder = ctx.folder("poles")
     write_poles(res.poles, pfolder, ctx.cfg.ideal_robot)
     return {
         "empirical_map": ctx.figure(
