@@ -188,7 +188,7 @@ class RobustnessStudy:
     seeds: Sequence[int] = (0, 1, 2)
     reps: int = 4
     robot: str = DEFAULT_ROBOT
-    controller: ControllerSpec | None = None
+    controller: ControllerSpec | None = None  # None: scenarios/controller.toml
 
     def tasks(self) -> list[SetTask]:
         """One task per variant, set and seed, in that order."""
@@ -249,7 +249,8 @@ class Contrast:
 
 
 def contrast(high: str, low: str, x_high: np.ndarray, x_low: np.ndarray) -> Contrast:
-    """Welch's 95 % interval of ``mean(x_high) - mean(x_low)`` and Hedges' g (0: both constant)."""
+    """Welch's 95 % interval of ``mean(x_high) - mean(x_low)`` and Hedges' g (0 when both samples
+    are constant and equal); ValueError with fewer than two trials per set."""
     a, b = np.asarray(x_high, dtype=float), np.asarray(x_low, dtype=float)
     na, nb = a.size, b.size
     if na < 2 or nb < 2:

@@ -77,7 +77,8 @@ class SimAnalysis:
     def model(
         self, sampling: Sampling | None = None, k_e: float = 16599.0, k_h_max: float = 401.0
     ) -> LoopModel:
-        """The loop, continuous (``sampling`` None) or sampled; board k_e, hand k_h_max [N/m]."""
+        """The loop, continuous (``sampling`` None) or sampled; the board's ``k_e``, the hand's
+        stiffness min(k_h_max, k_eq) [N/m]."""
         spec, opts = self.controller, SimPlantOptions(sampled=False, sensor_timing=False)
         if sampling is not None:
             spec = dataclasses.replace(
@@ -105,7 +106,8 @@ def config_source(path: str | Path | None, default: str) -> str:
 def resolve_plant(
     robot: str = DEFAULT_ROBOT, plant: str | None = None, controller: ControllerSpec | None = None
 ) -> Plant | SimAnalysis:
-    """G of ``--robot``/``--plant`` (default the robot's): "paper", "model", "sim" or a file."""
+    """G of ``--robot``/``--plant`` (default the robot's): "paper", "model", "sim" or a file;
+    ConfigError: unknown robot, AnalysisError: a G that does not belong to the robot."""
     spec = load_robot_spec(robot)
     choice = plant or spec.plant
     if choice == "paper" and spec.plant != "paper":
@@ -438,7 +440,8 @@ def predict(
     robot: str | RobotModel = DEFAULT_ROBOT,
     config: str | Path | AnalysisConfig | None = None,
 ) -> ScenarioPrediction:
-    """:func:`predict_scenario` of (m [kg], b [N*s/m]); each argument a name, file or object."""
+    """:func:`predict_scenario` of (m [kg], b [N*s/m]); each argument a name, file or object;
+    InputError: a bad pair, file or value."""
     m, b = check_pair(m, b)
     mat = material if isinstance(material, Material) else load_material(material)
     hum = human if isinstance(human, HumanParams) else load_human(human)
