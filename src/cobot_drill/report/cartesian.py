@@ -48,7 +48,8 @@ def sim_mimo_loop(
     delay_samples: int = 0,
 ) -> MimoLoop:  # fmt: skip
     """The MIMO loop of ``robot`` as simulated at ``q0`` (default θ_nom), docs/analysis.md "The
-    ideal arm's force path"; physical joints: :func:`physical_mimo_loop`."""
+    ideal arm's force path": K at the tool point of the configured T_i, the hand and board loading
+    :func:`physical_mimo_loop`'s arm, the scalar terms as ``arm``; physical joints: that loop."""
     q = np.asarray(robot.q_nom if q0 is None else q0, dtype=float)
     body = physical_mimo_loop(robot, controller, k_e, k_h_max, tangential_n_per_m, q, delay_samples)
     if robot.joint_physics is not None and not robot.joint_physics.ideal:
@@ -127,8 +128,9 @@ def admittance_of(name: str) -> Callable[[float, float], Admittance3]:
 
 @dataclasses.dataclass(frozen=True)
 class CartesianMap:
-    """Robust b_min [N·s/m] per admittance and mass [kg] (NaN: none), K full and diagonal, and the
-    one-axis analysis's boundary at the same masses."""
+    """Robust b_min [N·s/m] per admittance and mass [kg] (NaN: none up to b_max): ``b_min[name]``
+    (K full), ``b_min_diagonal`` (K's off-diagonal entries dropped), ``one_axis`` (the one-axis
+    analysis's boundary at the same masses)."""
 
     label: str
     masses: np.ndarray
@@ -176,8 +178,9 @@ def cartesian_map(
     k_eq: float, directions: Sequence[str] = tuple(DIRECTIONS),
     coupling_of: Sequence[str] = COUPLING_OF, progress: Callable[[str], None] | None = None,
 ) -> CartesianMap:  # fmt: skip
-    """The robust b_min of each admittance and ``one_axis`` at each mass over the corners, the
-    normal stiffness ``k_eq`` [N/m]."""
+    """The robust b_min of each admittance and ``one_axis`` at each mass over the corners at normal
+    stiffness ``k_eq`` [N/m] (per direction the box: the hand's corners, the board's k_eq along
+    its normal, the hand's k_h and the tangential stiffness across)."""
     t0 = time.perf_counter()
     m = np.asarray(masses, dtype=float)
     flat = loop.uncoupled()
@@ -238,8 +241,9 @@ def guide_prediction(
     robot: RobotModel, analysis, scenario, M: Sequence[float], B: Sequence[float],
     tilt_deg: float = 0.0,
 ) -> str:  # fmt: skip
-    """One line: the robot's MIMO loop at θ_nom with diagonal ``M`` [kg], ``B`` [N*s/m], robust
-    over ``analysis``'s bounds, and the ``scenario``'s operator's least-damped pole."""
+    """One line: the robot's MIMO loop at θ_nom (the board along the drilling axis: a turned
+    board's task frame as the base axes) with diagonal ``M`` [kg], ``B`` [N*s/m], robust over
+    ``analysis``'s bounds, and the ``scenario``'s operator's least-damped oscillatory pole."""
     b, d = analysis.bounds, analysis.sampled.delay_samples
     adm = Admittance3(*(tuple(tuple(float(x) for x in r) for r in np.diag(a)) for a in (M, B)))
     box = sim_mimo_loop(robot, analysis.controller, scenario.k_e, b.k_h_max, delay_samples=d)

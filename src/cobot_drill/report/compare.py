@@ -207,7 +207,8 @@ def check_findings(results: dict[str, SetResult]) -> list[FindingCheck]:
 
 
 def results_record(results: Sequence[SetResult]) -> dict[str, dict[str, object]]:
-    """Per set or pair, the bars' numbers: A_V [m/s] and ε [m] (mean, se), completed, stops."""
+    """Per set or pair, the bars' numbers: m, b, trials, A_V [m/s] and ε [m] (mean, se; se None
+    with one trial), completed, stops."""
     out: dict[str, dict[str, object]] = {}
     for r in results:
         av, av_se = mean_se([m.A_V for m in r.metrics])

@@ -249,8 +249,9 @@ class Contrast:
 
 
 def contrast(high: str, low: str, x_high: np.ndarray, x_low: np.ndarray) -> Contrast:
-    """Welch's 95 % interval of ``mean(x_high) - mean(x_low)`` and Hedges' g (0 when both samples
-    are constant and equal); ValueError with fewer than two trials per set."""
+    """Welch's 95 % interval of ``mean(x_high) - mean(x_low)`` and Hedges' g (bias-corrected
+    standardised difference; 0 when both samples are constant and equal); ValueError with fewer
+    than two trials per set."""
     a, b = np.asarray(x_high, dtype=float), np.asarray(x_low, dtype=float)
     na, nb = a.size, b.size
     if na < 2 or nb < 2:
@@ -365,7 +366,8 @@ def format_verdicts(verdicts: Sequence[Verdict]) -> str:
 def plot_robustness(
     rows: Sequence[RobustnessRow], path: Path, findings: Sequence[Finding] = FINDINGS
 ) -> None:
-    """A forest plot per finding: each contrast's Δ and 95 % interval per variant."""
+    """A forest plot per finding: each contrast's Δ and 95 % interval per variant (right of the
+    dashed line: the paper's direction)."""
     fs = [f for f in findings if any(r.finding == f.key for r in rows)]
     fig, axes = plt.subplots(1, len(fs), figsize=(3.4 * len(fs), 0.45 * 12 + 1.5), sharey=True)
     axes = np.atleast_1d(axes)

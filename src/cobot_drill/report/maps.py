@@ -63,7 +63,8 @@ CURVE_BISECTIONS = 20
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class SimAnalysis:
-    """``--plant sim``: the robot as simulated (sim_loop) at θ_nom; ``plant``: G at its tool."""
+    """``--plant sim``: the robot as simulated (sim_loop) at θ_nom; ``plant``: G at its tool point
+    (the transparency cost's G)."""
 
     robot: RobotModel
     controller: ControllerSpec
@@ -106,7 +107,8 @@ def config_source(path: str | Path | None, default: str) -> str:
 def resolve_plant(
     robot: str = DEFAULT_ROBOT, plant: str | None = None, controller: ControllerSpec | None = None
 ) -> Plant | SimAnalysis:
-    """G of ``--robot``/``--plant`` (default the robot's): "paper", "model", "sim" or a file;
+    """G of ``--robot``/``--plant`` (default the robot's): "paper" (the iiwa's), "model" (Σ k_i T_i
+    of the configured joints at θ_nom), "sim" (:class:`SimAnalysis`) or an identification.json;
     ConfigError: unknown robot, AnalysisError: a G that does not belong to the robot."""
     spec = load_robot_spec(robot)
     choice = plant or spec.plant
@@ -196,7 +198,8 @@ def pair_entries(
     config: AnalysisConfig,
     cost_plant: Plant,
 ) -> dict[str, dict[str, Any]]:
-    """Per pair and model: stability per corner, robust b_min, worst-case margin, cost C."""
+    """Per pair and model: stability per corner at ``k_eq`` and robust, the lowest robust b at its
+    m, the worst-case margin over the operator bounds and where, the cost C."""
     b = config.bounds
     corners = corners_from_bounds(b)
     box = UncertaintyBox(b.m_h_max, b.b_h_max, float(k_eq), float(k_eq))
@@ -296,7 +299,8 @@ def map_configuration(
     plant: Plant | SimAnalysis, k_eq: float, grid: MapGrid, config: AnalysisConfig,
     sampling: Sampling | None, pairs: Mapping[str, AdmittanceSet], **more: Any,
 ) -> dict[str, Any]:  # fmt: skip
-    """The ``"configuration"`` of a map's record (and ``more``)."""
+    """The ``"configuration"`` of a map's record: plant, robot, controller, bounds, cost, grid,
+    k_eq, sampled loop, pairs (and ``more``)."""
     return {
         "plant": plant.source,
         "robot": plant.robot.name if isinstance(plant, SimAnalysis) else None,

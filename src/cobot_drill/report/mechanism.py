@@ -153,7 +153,8 @@ def run_mechanism(
 
 
 def plot_mechanism(result: MechanismResult, path: Path) -> None:
-    """A_V (mean ± standard error), A_V_rms and broadband A_V against the dominant pole's ζ."""
+    """A_V (mean ± standard error), A_V_rms and broadband A_V (with the spindle's vibration)
+    against the dominant pole's ζ, each pair labelled."""
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     pts = sorted(result.points, key=lambda p: p.zeta)
     z = np.array([p.zeta for p in pts])

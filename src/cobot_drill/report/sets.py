@@ -180,13 +180,15 @@ def _unit(name: str) -> str:
 
 
 def min_contact_s(limits: SafetyLimits | None = None) -> float:
-    """The contact time [s] a trial needs to show an oscillation (default 4 windows of 0.2 s)."""
+    """The contact time [s] a trial needs to show an oscillation: max(growth_windows + 1,
+    sustained_windows) x osc_window_s of the safety limits (default 4 x 0.2 s)."""
     lim = limits or SafetyLimits()
     return max(lim.growth_windows + 1, lim.sustained_windows) * lim.osc_window_s
 
 
 def observed(result: SetResult) -> tuple[bool | None, str]:
-    """(oscillated: True, False, or None without evidence) and a phrase for the message."""
+    """(True: a trial was stopped for oscillation, False: trials long enough in contact did not
+    oscillate, None: no evidence) and a phrase for the message."""
     ms = result.metrics
     osc = [m for m in ms if m.safety_stop in OSCILLATION_STOPS]
     other = sorted({m.safety_stop for m in ms if m.safety_stop and m.safety_stop not in
@@ -219,7 +221,8 @@ def observed(result: SetResult) -> tuple[bool | None, str]:
 
 
 def prediction_vs_trials(prediction: ScenarioPrediction, result: SetResult) -> str:
-    """One line: the trials' evidence (:func:`observed`) against the prediction's verdicts."""
+    """One line: the trials' evidence (:func:`observed`) against the prediction's verdicts, or
+    "inconclusive", naming why, without evidence."""
     oscillated, seen = observed(result)
     if oscillated is None:
         said = "; ".join(
