@@ -49,7 +49,7 @@ from cobot_drill.experiments.api import check_pair
 from cobot_drill.identification.plant import SimPlantOptions, configured_plant, sim_loop
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import load_named_robot, load_robot_spec
-from cobot_drill.run.outputs import new_run_dir, to_jsonable, write_json
+from cobot_drill.run.outputs import RunDir, new_run_dir, to_jsonable, write_json
 from cobot_drill.run.provenance import with_provenance
 from cobot_drill.validation.empirical import BoundaryMap, boundary_report, plot_boundary_map
 from cobot_drill.world.human import HumanParams, load_human
@@ -329,6 +329,17 @@ def _write_record(target: Path, name: str, rep: dict, configuration: dict) -> No
     write_json(target / f"{name}.json", with_provenance(rep, configuration))
 
 
+def _publish(prefix: str, out: Path | None, write: Callable[[Path], None]) -> Path:
+    """``write(folder)`` into ``out`` (the caller's folder, e.g. a script's ``RunDir.path``), or
+    into a new :class:`RunDir` of ``runs/`` published once complete (nothing if interrupted)."""
+    if out is not None:
+        write(out)
+        return out
+    with RunDir.create(prefix, mujoco_log=False) as run:
+        write(run.path)
+        return run.publish()
+
+
 def run_stability_map(
     plant: Plant | SimAnalysis,
     k_eq: float,
@@ -341,8 +352,9 @@ def run_stability_map(
     record: Mapping[str, Any] | None = None,
 ) -> Path:
     """The folder of ``stability_map.json``/``.png``, the sampled comparison (``sampling``) and the
-    robustness map (``robustness_grid``, paper's loop only); docs/report.md."""
-    target = new_run_dir("stability_map", out)
+    robustness map (``robustness_grid``, paper's loop only); docs/report.md. ``out`` None: a new
+    folder of ``runs/`` that appears complete or not at all."""
+    out = None if out is None else new_run_dir("stability_map", out)
     sets, pairs = load_sets(), dict(pairs or {})
     corners = corners_from_bounds(config.bounds)
     models = loop_models(plant, config, sampling, k_eq)
@@ -359,22 +371,25 @@ def run_stability_map(
     rep = stability_report(smap, sets_rep, plant, dmap, rob, pairs=pairs_rep, curves=curves,
                            discrete_curves=dcurves)  # fmt: skip
     conf = map_configuration(plant, k_eq, grid, config, sampling, pairs, **dict(record or {}))
-    _write_record(target, "stability_map", rep, conf)
     title = plant_title(plant)
-    plot_stability(smap, sets, target / "stability_map.png", title_plant=title,
-                   pairs=pairs, curves=curves)  # fmt: skip
-    if dmap is not None:
-        plot_stability(smap, sets, target / "stability_continuous_vs_sampled.png", discrete=dmap,
-                       title_plant=title, pairs=pairs, curves=curves,
-                       discrete_curves=dcurves)  # fmt: skip
-    if rob is not None:
-        plot_field(
-            rob[0], rob[1], rob[2], sets, target / "robustness_map.png",
-            f"Smallest gain margin over the corners, k_eq = {k_eq:g} N/m\n{title}, continuous "
-            f"loop (H at {config.filter.fc_hz:g} Hz)",
-            "gain margin [dB] (blank: not robustly stable)", pairs=pairs,
-        )  # fmt: skip
-    return target
+
+    def write(target: Path) -> None:
+        _write_record(target, "stability_map", rep, conf)
+        plot_stability(smap, sets, target / "stability_map.png", title_plant=title,
+                       pairs=pairs, curves=curves)  # fmt: skip
+        if dmap is not None:
+            plot_stability(smap, sets, target / "stability_continuous_vs_sampled.png",
+                           discrete=dmap, title_plant=title, pairs=pairs, curves=curves,
+                           discrete_curves=dcurves)  # fmt: skip
+        if rob is not None:
+            plot_field(
+                rob[0], rob[1], rob[2], sets, target / "robustness_map.png",
+                f"Smallest gain margin over the corners, k_eq = {k_eq:g} N/m\n{title}, "
+                f"continuous loop (H at {config.filter.fc_hz:g} Hz)",
+                "gain margin [dB] (blank: not robustly stable)", pairs=pairs,
+            )  # fmt: skip
+
+    return _publish("stability_map", out, write)
 
 
 def run_transparency_map(
@@ -387,8 +402,9 @@ def run_transparency_map(
     record: Mapping[str, Any] | None = None,
 ) -> Path:
     """The folder of ``transparency_map.json`` and the cost and allowable PNGs at ``k_eq``
-    (:class:`SimAnalysis`: G at the tool point, allowable where the sampled robot is robust)."""
-    target = new_run_dir("transparency_map", out)
+    (:class:`SimAnalysis`: G at the tool point, allowable where the sampled robot is robust);
+    ``out`` None: a new folder of ``runs/`` that appears complete or not at all."""
+    out = None if out is None else new_run_dir("transparency_map", out)
     pairs = dict(pairs or {})
     if isinstance(plant, SimAnalysis):
         models = {"sampled": loop_models(plant, config, config.discrete, k_eq)["sampled"]}
@@ -400,9 +416,12 @@ def run_transparency_map(
     sets_rep, pairs_rep = _entries(plant, models, k_eq, config, pairs)
     rep = transparency_report(tmap, sets_rep, plant, config, pairs=pairs_rep)
     conf = map_configuration(plant, k_eq, grid, config, None, pairs, **dict(record or {}))
-    _write_record(target, "transparency_map", rep, conf)
-    plot_transparency(tmap, load_sets(), target, pairs=pairs)
-    return target
+
+    def write(target: Path) -> None:
+        _write_record(target, "transparency_map", rep, conf)
+        plot_transparency(tmap, load_sets(), target, pairs=pairs)
+
+    return _publish("transparency_map", out, write)
 
 
 # --- the prediction of a scenario --------------------------------------------------------------
