@@ -1,12 +1,9 @@
-"""Stage 6, beyond the paper (issues 14, 24): the arm as physical as public data allow
-(``cfg.physical_robot``) beside the ideal arm (the paper's assumptions): T_i at θ_nom with and
-without payload, the tip stiffness, b_min's sensitivity to the joints' stiffness, damping and
-tool, and the robust region over the task's workspace."""
+"""Stage 6, beyond the paper: the physical arm (``cfg.physical_robot``) beside the ideal one: T_i
+with and without payload, tip stiffness, b_min's sensitivity, the robust region over the task."""
 
 from __future__ import annotations
 
 import dataclasses
-import functools
 
 import numpy as np
 
@@ -19,11 +16,10 @@ from cobot_drill.analysis.workspace import (
     task_poses,
     workspace_map,
 )
-from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.joint_dynamics import paper_joint_tfs
 from cobot_drill.control.jpc import load_joint_dynamics
 from cobot_drill.control.parameter_sets import load_sets
-from cobot_drill.experiments.session import SetPlan, run_sets
+from cobot_drill.experiments.session import run_sets
 from cobot_drill.experiments.trial import load_trial_config
 from cobot_drill.identification.payload import (
     DEFAULT_CASES,
@@ -46,12 +42,12 @@ from cobot_drill.identification.sensitivity import (
     study_key,
     write_sensitivity,
 )
-from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import load_named_robot
 from cobot_drill.report.compare import FindingCheck, check_findings
 from cobot_drill.report.document import Heading, Paragraph, Table
+from cobot_drill.report.findings import cached_robot
 from cobot_drill.report.mechanism import MechanismResult, run_mechanism
-from cobot_drill.report.stages.common import Context, Figures, Row, Section, info
+from cobot_drill.report.stages.common import Context, Figures, Row, Section, info, paper_plans
 from cobot_drill.run.backends import make_backend
 from cobot_drill.run.outputs import write_json
 from cobot_drill.world.human import load_human
@@ -70,9 +66,9 @@ class Result:
     dropped: tuple[tuple[str, str], ...]  # (label, reason) of poses out of reach
     workspace: WorkspaceMap
     sets_robust: dict[str, tuple[float, float, list[bool]]]  # set → (m, b, robust per pose)
-    ideal_nominal: tuple[JointCase, ...] = ()  # the default (ideal) arm's T_i at θ_nom
-    findings: dict[str, tuple[FindingCheck, ...]] | None = None  # the paper's, per robot
-    mechanism: MechanismResult | None = None  # A_V against ζ on the physical arm
+    ideal_nominal: tuple[JointCase, ...]  # the default (ideal) arm's T_i at θ_nom
+    findings: dict[str, tuple[FindingCheck, ...]]  # the paper's, per robot
+    mechanism: MechanismResult  # A_V against ζ on the physical arm
 
 
 def compute(ctx: Context) -> Result:
@@ -101,7 +97,6 @@ def compute(ctx: Context) -> Result:
         np.linspace(2.0, 60.0, cfg.workspace_n_m),
         np.geomspace(20.0, 5000.0, cfg.workspace_n_b),
     )
-    # One pose per task on the process pool (the poses are independent; the same numbers).
     parts = make_backend("process", 0).map(_pose_map, [(name, p, *grids) for p in poses])
     wmap = dataclasses.replace(
         parts[0], poses=tuple(poses), terms=tuple(terms),
@@ -116,15 +111,10 @@ def compute(ctx: Context) -> Result:
                   tuple(ideal["nominal"]), findings, mech)  # fmt: skip
 
 
-@functools.cache
-def _robot(name: str) -> RobotModel:
-    return load_named_robot(name)
-
-
 def _pose_map(task: tuple, threads: int) -> WorkspaceMap:
     """A runner task: the workspace map of one pose, ``(robot name, pose, m_grid, b_grid)``."""
     name, pose, m_grid, b_grid = task
-    robot = _robot(name)
+    robot = cached_robot(name)
     return workspace_map([pose], [None], lambda p, k: episode_loop_at(robot, p.q, k),
                          m_grid=m_grid, b_grid=b_grid)  # fmt: skip
 
@@ -133,20 +123,16 @@ def _findings(task: tuple, threads: int) -> tuple[FindingCheck, ...]:
     """A runner task: the paper's findings on one arm, ``(robot name, plans, reps)``."""
     robot, plans, reps = task
     trial_cfg = load_trial_config()
-    named = [p.name for p in plans]
-    sets = run_sets(_robot(robot), plans, load_material(trial_cfg.material), trial_cfg, reps)
-    return tuple(check_findings(dict(zip(named, sets, strict=True))))
+    sets = run_sets(cached_robot(robot), plans, load_material(trial_cfg.material), trial_cfg, reps)
+    return tuple(check_findings(dict(zip([p.name for p in plans], sets, strict=True))))
 
 
 def _experiment(ctx: Context, name: str) -> tuple[dict, MechanismResult]:
-    """The paper's experiment on both arms (sets I-III, ``cfg.reps`` each, the default operator;
-    one arm per process) and the A_V mechanism on the physical arm."""
+    """Sets I-III on both arms (one per process) and the A_V mechanism on the physical arm."""
     cfg, human, trial_cfg = ctx.cfg, load_human(), load_trial_config()
     material = load_material(trial_cfg.material)
-    plans = [SetPlan(n, AdmittancePair(m=s.m, b=s.b), human, cfg.seed)
-             for n, s in load_sets().items()]  # fmt: skip
-    backend = make_backend("process", 0)
-    robots = (cfg.ideal_robot, name)
+    plans = paper_plans(human, cfg.seed)
+    backend, robots = make_backend("process", 0), (cfg.ideal_robot, name)
     checks = backend.map(_findings, [(r, plans, cfg.reps) for r in robots])
     findings = dict(zip(robots, checks, strict=True))
     mech = run_mechanism(human, trial_cfg, material, seed=cfg.seed, reps=cfg.mechanism_reps,
@@ -156,8 +142,6 @@ def _experiment(ctx: Context, name: str) -> tuple[dict, MechanismResult]:
 
 def _experiment_blocks(res: Result, ctx: Context) -> list:
     """The findings side by side, and the physical arm's dominant poles against A_V."""
-    if res.findings is None or res.mechanism is None:
-        return []
     robots = tuple(res.findings)
     rows = []
     for i, f in enumerate(res.findings[robots[0]]):
@@ -193,25 +177,20 @@ def _experiment_blocks(res: Result, ctx: Context) -> list:
 
 def plot(res: Result, ctx: Context) -> Figures:
     name, folder = res.robot, ctx.out / "arm_physics"
-    (folder / "identification").mkdir(parents=True)
-    write_json(folder / "identification" / "payload_study.json", study_to_dict(res.study))
-    plot_payload_study(res.study, folder / "identification" / "payload_bode.png")
-    (folder / "tip_stiffness").mkdir()
-    write_json(folder / "tip_stiffness" / "tip_stiffness.json", res.stiffness)
-    (folder / "workspace").mkdir()
+    ident, tip, ws = (
+        ctx.folder("arm_physics", f) for f in ("identification", "tip_stiffness", "workspace")
+    )
+    write_json(ident / "payload_study.json", study_to_dict(res.study))
+    plot_payload_study(res.study, ident / "payload_bode.png")
+    write_json(tip / "tip_stiffness.json", res.stiffness)
     dropped = [{"label": lab, "reason": why} for lab, why in res.dropped]
-    write_json(
-        folder / "workspace" / "workspace_map.json",
-        {"robot": name, **res.workspace.to_dict(), "dropped": dropped},
-    )
-    plot_workspace(
-        res.workspace,
-        folder / "workspace" / "workspace_map.png",
-        f"{name}: the task's workspace ({res.n_poses} poses)",
-    )
+    wmap = {"robot": name, **res.workspace.to_dict(), "dropped": dropped}
+    write_json(ws / "workspace_map.json", wmap)
+    title = f"{name}: the task's workspace ({res.n_poses} poses)"
+    plot_workspace(res.workspace, ws / "workspace_map.png", title)
     return {
         "payload": ctx.figure(
-            folder / "identification" / "payload_bode.png",
+            ident / "payload_bode.png",
             "arm_physics_payload_bode.png",
             f"{name}: T2, T4, T6 measured (markers) and fitted (dashed), the reported (link) "
             "position, without payload, with the hand and with the heavier tool, beside the "
@@ -226,7 +205,7 @@ def plot(res: Result, ctx: Context) -> Figures:
             "(right; dashed: ideal joints).",
         ),
         "workspace": ctx.figure(
-            folder / "workspace" / "workspace_map.png",
+            ws / "workspace_map.png",
             "arm_physics_workspace_map.png",
             f"{name}: k_i along the axis per pose, the per-pose lowest robust b at m = 20 and "
             "50 kg, and the (m, b) robustly stable at every pose of the task (green).",
@@ -268,21 +247,13 @@ def _intro(res: Result, ctx: Context) -> Paragraph:
     )
 
 
-def _fit_cells(label: str, joint: int, side: str, f, db: float, deg: float) -> tuple[str, ...]:
-    """A row of the payload table: a 2/1 fit's coefficients and its deviation from the paper's."""
-    coeffs = (f"{f.b1:.2f}", f"{f.b0:.1f}", f"{f.a1:.2f}", f"{f.a0:.1f}")
-    return (label, f"T{joint}", side, *coeffs, f"{db:.2f}", f"{deg:.2f}")
-
-
 def _identification(res: Result) -> tuple[list[Row], list]:
     name, paper, rows, table = res.robot, paper_joint_tfs(), [], []
     for label, cases in res.study.items():
         for jc in cases:
             t, f = paper[jc.joint], jc.fit
             db, deg, ok = case_check(jc)
-            # The check is the arm as the paper identified it (no payload); with a payload the
-            # deviation is the change the sweep measures: no verdict.
-            nominal = label == "nominal"
+            nominal = label == "nominal"  # with a payload: the change the sweep measures
             rows.append(
                 Row(
                     f"{name}: T{jc.joint} at θ_nom, {label} (reported link), 0.01–20 Hz vs paper",
@@ -293,7 +264,8 @@ def _identification(res: Result) -> tuple[list[Row], list]:
                     ok if nominal else None,
                 )
             )
-            table.append(_fit_cells(label, jc.joint, "reported", f, db, deg))
+            coeffs = (f"{f.b1:.2f}", f"{f.b0:.1f}", f"{f.a1:.2f}", f"{f.a0:.1f}")
+            table.append((label, f"T{jc.joint}", "reported", *coeffs, f"{db:.2f}", f"{deg:.2f}"))
     for j, t in paper.items():
         table.append(
             ("paper", f"T{j}", "-", f"{t.b1:g}", f"{t.b0:g}", f"{t.a1:g}", f"{t.a0:g}", "-", "-")
@@ -335,13 +307,9 @@ def _stiffness(res: Result, ctx: Context) -> tuple[list[Row], list]:
     for r in robots:
         ks = tab[r]["simulated_N_per_m"]
         lo = min(ks[i] for i in band) if band else float("nan")
-        rows.append(
-            info(
-                f"arm stiffness at the tip along the axis, {r}: static / lowest over 1–20 Hz",
-                "∞ (the analysis: external forces do not move the arm)",
-                f"{ks[0]:.3g} / {lo:.3g} N/m (simulated)" if f[0] == 0.0 else f"{lo:.3g} N/m",
-            )
-        )
+        q = f"arm stiffness at the tip along the axis, {r}: static / lowest over 1–20 Hz"
+        ours = f"{ks[0]:.3g} / {lo:.3g} N/m (simulated)" if f[0] == 0.0 else f"{lo:.3g} N/m"
+        rows.append(info(q, "∞ (the analysis: external forces do not move the arm)", ours))
     head = ("f [Hz]", "paper", *(f"{r} {k}" for r in robots for k in ("model", "simulated")))
     blocks = [
         Paragraph(
@@ -364,17 +332,12 @@ def _sensitivity(res: Result, ctx: Context) -> tuple[list[Row], list]:
     rows = []
     for m in MASSES_KG:
         ks = [k for k in keys if k.startswith(f"m={m:g},")]
-        rows.append(
-            info(
-                f"b_min at m = {m:g}, k_eq = 17000 (corners (0,0), (5,41)), the robot as "
-                f"simulated: {name} vs {ctx.cfg.ideal_robot}",
-                "-",
-                " / ".join(f"{phys[k]:.0f}" for k in ks)
-                + " vs "
-                + " / ".join(f"{ideal[k]:.0f}" for k in ks)
-                + " N·s/m",
-            )
+        q = (
+            f"b_min at m = {m:g}, k_eq = 17000 (corners (0,0), (5,41)), the robot as "
+            f"simulated: {name} vs {cfg.ideal_robot}"
         )
+        ours = " vs ".join(" / ".join(f"{row[k]:.0f}" for k in ks) for row in (phys, ideal))
+        rows.append(info(q, "-", f"{ours} N·s/m"))
 
     def spread(items) -> str:
         return "; ".join(
@@ -411,9 +374,8 @@ def _tip_cell(tab: dict) -> str:
     return f"{_stiffness_cell(ks[0])} / {min(band):.3g}" if f[0] == 0.0 and band else "-"
 
 
-def _side_by_side(res: Result, ctx: Context) -> tuple[list[Row], list]:
-    """The two arms in one table (issue 24, item 6): T_i at θ_nom, b_min, tip stiffness and
-    b_min's spread over the joints' sourced stiffness and damping ranges."""
+def _side_by_side(res: Result, ctx: Context) -> list:
+    """The two arms in one table: T_i at θ_nom, b_min, tip stiffness and b_min's ranges."""
     sens, ideal_name, name = res.sensitivity, ctx.cfg.ideal_robot, res.robot
     src = dict(sens.assumptions)
     phys, ideal = src["sourced values"], src["ideal joints (today's default)"]
@@ -453,7 +415,7 @@ def _side_by_side(res: Result, ctx: Context) -> tuple[list[Row], list]:
         "Set II's trials on the physical arm are run by scripts/run_drill.py --robot "
         f"{name}, not by this report."
     )
-    return [], [text, Table(head, tuple(table))]
+    return [text, Table(head, tuple(table))]
 
 
 def _workspace(res: Result) -> tuple[list[Row], Paragraph]:
@@ -468,25 +430,15 @@ def _workspace(res: Result) -> tuple[list[Row], Paragraph]:
             f"(least favourable pose: {worst.label}; robust at every pose: b ≥ "
             f"{over[j]:.0f})"
         )
-        rows.append(
-            info(
-                f"workspace ({name}, {n} poses): lowest b robust at every pose, m = {m:g}",
-                "-",
-                f"{over[j]:.0f} N·s/m (per pose {lo:.0f}–{hi:.0f}; worst {worst.label})",
-            )
-        )
+        q = f"workspace ({name}, {n} poses): lowest b robust at every pose, m = {m:g}"
+        ours = f"{over[j]:.0f} N·s/m (per pose {lo:.0f}–{hi:.0f}; worst {worst.label})"
+        rows.append(info(q, "-", ours))
     verdicts = []
     for sname, (m, b, ok) in res.sets_robust.items():
-        word = "yes" if all(ok) else "no"
-        verdicts.append(f"set {sname} {'is' if all(ok) else 'is NOT'} ({sum(ok)}/{len(ok)} poses)")
-        rows.append(
-            info(
-                f"workspace ({name}): set {sname} (m={m:g}, b={b:g}) robustly stable at every task "
-                "pose",
-                "-",
-                f"{word} ({sum(ok)}/{len(ok)} poses)",
-            )
-        )
+        count = f"({sum(ok)}/{len(ok)} poses)"
+        verdicts.append(f"set {sname} {'is' if all(ok) else 'is NOT'} {count}")
+        q = f"workspace ({name}): set {sname} (m={m:g}, b={b:g}) robustly stable at every task pose"
+        rows.append(info(q, "-", f"{'yes' if all(ok) else 'no'} {count}"))
     dropped = f" ({len(res.dropped)} dropped as unreachable)" if res.dropped else ""
     text = (
         f"The robust region over the task's workspace for {name}: {n} poses{dropped} (drive "
@@ -506,7 +458,7 @@ def section(res: Result, ctx: Context, figs: Figures) -> Section:
     r_st, b_st = _stiffness(res, ctx)
     r_se, b_se = _sensitivity(res, ctx)
     r_ws, p_ws = _workspace(res)
-    _, b_sb = _side_by_side(res, ctx)
+    b_sb = _side_by_side(res, ctx)
     beyond = (
         Heading(f"The arm's physics and the task's workspace (robot {res.robot})", 3),
         _intro(res, ctx),

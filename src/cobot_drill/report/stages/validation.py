@@ -73,12 +73,8 @@ def compute(ctx: Context) -> Result:
     cases = BOUNDARY_CASES if cfg.ideal_soft_case else BOUNDARY_CASES[:1]
     ideal = run_paper_ideal(cases=cases, progress=ctx.progress)
     default_res = run_episodes([e.spec for e in WORKED_EXAMPLES], settings, robot=name)
-    bmap = boundary_map(
-        masses=tuple(sorted(set(cfg.boundary_masses))),
-        settings=settings,
-        progress=ctx.progress,
-        robot=name,
-    )
+    masses = tuple(sorted(set(cfg.boundary_masses)))
+    bmap = boundary_map(masses=masses, settings=settings, progress=ctx.progress, robot=name)
     poles = run_poles(masses=cfg.pole_masses, settings=settings, progress=None, robot=name)
     steps = boundary_shift_table(
         simulation_steps(robot), (20.0, 50.0), (Corner(0.0, 0.0), Corner(5.0, 41.0)), 17000.0
@@ -95,14 +91,11 @@ def compute(ctx: Context) -> Result:
 
 
 def plot(res: Result, ctx: Context) -> Figures:
-    (ctx.out / "paper_ideal").mkdir()
-    write_json(ctx.out / "paper_ideal" / "paper_ideal.json", res.ideal.as_dict())
-    folder = ctx.out / "empirical_map"
-    folder.mkdir()
+    write_json(ctx.folder("paper_ideal") / "paper_ideal.json", res.ideal.as_dict())
+    folder = ctx.folder("empirical_map")
     write_boundary_map(res.boundary, folder)
     write_json(folder / "steps.json", {"steps": list(res.steps)})
-    pfolder = ctx.out / "poles"
-    pfolder.mkdir()
+    pfolder = ctx.folder("poles")
     write_poles(res.poles, pfolder, ctx.cfg.ideal_robot)
     return {
         "empirical_map": ctx.figure(
@@ -125,28 +118,22 @@ def plot(res: Result, ctx: Context) -> Figures:
 
 def _boundary_rows(res: Result) -> list[Row]:
     ideal, rows = res.ideal, []
-    for p in ideal.boundary:
-        if p.k_eq == 17000.0:
-            rows.append(
-                Row(
-                    f"paper-ideal boundary, m={p.m:g}, {p.corner.label}: simulated vs the "
-                    "paper's continuous analysis",
-                    f"{p.b_analytic:.1f} N·s/m",
-                    f"{p.b_sim:.1f} N·s/m ({p.offset / p.b_analytic:+.1%})",
-                    "±2 %",
-                    ideal.boundary_within(p),
-                )
+    for p in (p for p in ideal.boundary if p.k_eq == 17000.0):
+        q = (
+            f"paper-ideal boundary, m={p.m:g}, {p.corner.label}: simulated vs the "
+            "paper's continuous analysis"
+        )
+        ours = f"{p.b_sim:.1f} N·s/m ({p.offset / p.b_analytic:+.1%})"
+        rows.append(Row(q, f"{p.b_analytic:.1f} N·s/m", ours, "±2 %", ideal.boundary_within(p)))
+    for p in (p for p in ideal.boundary if p.k_eq != 17000.0):
+        rows.append(
+            info(
+                f"paper-ideal boundary, k_e=0, m={p.m:g}, {p.corner.label}",
+                f"{p.b_analytic:.2f} N·s/m (continuous)",
+                f"{p.b_sim:.2f} N·s/m ({p.offset:+.2f}; the 1 kHz sampled loop's "
+                "share in the table above)",
             )
-    for p in ideal.boundary:
-        if p.k_eq != 17000.0:
-            rows.append(
-                info(
-                    f"paper-ideal boundary, k_e=0, m={p.m:g}, {p.corner.label}",
-                    f"{p.b_analytic:.2f} N·s/m (continuous)",
-                    f"{p.b_sim:.2f} N·s/m ({p.offset:+.2f}; the 1 kHz sampled loop's "
-                    "share in the table above)",
-                )
-            )
+        )
     sm = res.boundary.summary()
     rows.append(
         Row(
@@ -190,16 +177,11 @@ def section(res: Result, ctx: Context, figs: Figures) -> Section:
         )
         for name, t in res.faults
     )
-    n_finite = sum(r[-1] == "yes" for r in faults)
+    n_finite, n = sum(r[-1] == "yes" for r in faults), len(faults)
     rows = [Row(*c) for c in checks] + _boundary_rows(res)
+    ok = n_finite == n
     rows.append(
-        Row(
-            "fault scenarios: no NaN, no crash",
-            "-",
-            f"{n_finite}/{len(faults)} trials finite",
-            "all",
-            n_finite == len(faults),
-        )
+        Row("fault scenarios: no NaN, no crash", "-", f"{n_finite}/{n} trials finite", "all", ok)
     )
     iboundary = [p for p in res.ideal.boundary if p.k_eq == 17000.0]
     beyond = [
