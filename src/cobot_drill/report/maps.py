@@ -335,7 +335,7 @@ def _publish(prefix: str, out: Path | None, write: Callable[[Path], None]) -> Pa
     if out is not None:
         write(out)
         return out
-    with RunDir.create(prefix, mujoco_log=False) as run:
+    with RunDir.create(prefix) as run:
         write(run.path)
         return run.publish()
 
