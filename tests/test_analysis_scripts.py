@@ -95,6 +95,8 @@ def test_bad_input_exit_2_subprocess(tmp_path, script: str, args: list[str], mat
         ("stability_map.py", ["--delay", "1000000"], "argument --delay: 1000000 is outside"),
         ("stability_map.py", ["--n-robust", "1"], "argument --n-robust: 1 is outside"),
         ("stability_map.py", ["--plant", "/nonexistent/identification.json"], "not found"),
+        ("stability_map.py", ["--plant", "simulated"], "--plant: 'simulated' is not one of paper,"),
+        ("transparency_map.py", ["--plant", "Paper"], "not one of paper, model, sim, nor an"),
         ("transparency_map.py", ["--m-max", "0"], "argument --m-max: 0 is outside"),
         ("stability_map.py", ["--admittance", "euler"], "'euler' is not one of backward_euler"),
         ("empirical_map.py", ["--workers", "1000000"], "argument --workers: 1000000 is outside"),

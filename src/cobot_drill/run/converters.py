@@ -202,7 +202,13 @@ class PlantSpec:
         Text("a plant")(value)
         if value in self.keywords:
             return value
-        check_text_file(Path(value), "identification file")
+        path = Path(value)
+        if not path.exists() and path.suffix != ".json" and len(path.parts) == 1:
+            raise argparse.ArgumentTypeError(
+                f"{value!r} is not one of {', '.join(self.keywords)}, nor an identification file "
+                f"({value}: not found)"
+            )
+        check_text_file(path, "identification file")
         return value
 
 
