@@ -165,7 +165,7 @@ def summary(key: str, cmap) -> str:
 
 def check_files(args: argparse.Namespace) -> None:
     """The robot's name, the analysis settings and the controller, read without the simulator."""
-    cli.check_robot_name(args.robot)
+    cli.check_robot_name(args.robot, option="--robot")
     load_analysis_config(args.config, controller=args.controller)
 
 

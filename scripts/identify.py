@@ -183,9 +183,13 @@ def main(a: argparse.Namespace) -> int:
 def check_robot(args: argparse.Namespace) -> None:
     """The robot's name, ``--joints`` (syntax, range, repeats), the band and ``--pose``, checked
     without the model layer."""
-    cli.check_robot_name(args.robot)
+    cli.check_robot_name(args.robot, option="--robot")
     if args.joints != "auto":
-        check_sweep_joints(parse_joints(args.joints))
+        joints = parse_joints(args.joints)
+        try:
+            check_sweep_joints(joints)
+        except InputError as exc:
+            raise InputError(f"argument --joints: {exc}") from None
     check_sweep_band(args.fmin, args.fmax)
     parse_pose(args.pose)
 

@@ -49,7 +49,7 @@ def main(args: argparse.Namespace) -> int:
 
 def check_robot(args: argparse.Namespace) -> None:
     """The robot's name, checked without the model layer."""
-    cli.check_robot_name(args.robot)
+    cli.check_robot_name(args.robot, option="--robot")
 
 
 if __name__ == "__main__":

@@ -61,7 +61,7 @@ def check_files(args: argparse.Namespace) -> None:
     """The input files read without the simulator: the analysis settings and the controller (and
     the robot's name)."""
     load_analysis_config(args.config, controller=args.controller)
-    cli.check_robot_name(args.robot)
+    cli.check_robot_name(args.robot, option="--robot")
 
 
 if __name__ == "__main__":

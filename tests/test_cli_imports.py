@@ -47,7 +47,7 @@ _UNKNOWN_MATERIAL = (
     "materials.toml: unknown material 'nope'; valid: strand_board",
 )
 _OUTSIDE = "is outside the allowed range"
-_UNKNOWN_ROBOT = (["--robot", "ur5"], "unknown robot 'ur5'; valid robots: iiwa7")
+_UNKNOWN_ROBOT = (["--robot", "ur5"], "argument --robot: unknown robot 'ur5'; valid robots: iiwa7")
 #: Per script: (argv, what the one line says) beyond --help, an unknown option and ``nan``s.
 _CASES: dict[str, list[tuple[list[str], str]]] = {
     "run_drill.py": [
@@ -115,7 +115,7 @@ _CASES: dict[str, list[tuple[list[str], str]]] = {
         (["--periods", "1"], "argument --periods: 1 is outside"),
         (["--multisine-below-hz", "500"], f"{_OUTSIDE} [0, 500) Hz"),
         (["--joints", "a,b"], "--joints 'a,b': give joint numbers like 2,4,6"),
-        (["--joints", "2,9"], "unknown joint(s) [9]; valid joints: 1..7"),
+        (["--joints", "2,9"], "argument --joints: unknown joint(s) [9]; valid joints: 1..7"),
         (["--joints", "2,2"], "joints [2, 2] repeat a joint"),
         (["--fmin", "5", "--fmax", "1"], "fmin = 5.0 Hz must be below fmax = 1.0 Hz"),
         (["--pose", "0.1,0.2"], "--pose '0.1,0.2': give 7 comma-separated joint angles [rad]"),

@@ -54,7 +54,9 @@ def test_show_model_unknown_robot_lists_valid_ones():
     )
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1, r.stderr
-    assert lines[0].startswith("show_model.py: error: unknown robot 'ur5'; valid robots: iiwa7")
+    assert lines[0].startswith(
+        "show_model.py: error: argument --robot: unknown robot 'ur5'; valid robots: iiwa7"
+    )
     assert "panda" in lines[0]
 
 

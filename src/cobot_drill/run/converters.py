@@ -299,11 +299,13 @@ def robot_names() -> list[str]:
     return sorted(p.stem for p in (scenarios_dir() / "robots").glob("*.toml"))
 
 
-def check_robot_name(name: str, names: Sequence[str] | None = None) -> str:
-    """``name`` if one of ``names`` (:func:`robot_names`), else ConfigError listing them."""
+def check_robot_name(name: str, names: Sequence[str] | None = None, option: str = "") -> str:
+    """``name`` if one of ``names`` (:func:`robot_names`), else ConfigError listing them (after
+    ``argument OPTION:`` when ``option`` names the command-line option)."""
     names = robot_names() if names is None else names
     if name not in names:
-        raise ConfigError(f"unknown robot {name!r}; valid robots: {', '.join(names)}")
+        where = f"argument {option}: " if option else ""
+        raise ConfigError(f"{where}unknown robot {name!r}; valid robots: {', '.join(names)}")
     return name
 
 
