@@ -1,5 +1,6 @@
 """The simulated stability boundary b_min(m) [N·s/m] per corner: the zero crossing of the MuJoCo
-episodes' σ(b) [1/s], by a bracketing secant search (Illinois; docs/report.md)."""
+episodes' σ(b) [1/s], by a bracketing secant search (Illinois; docs/report.md); the episode of a
+corner (:func:`corner_episode`) and the loop model the episodes run (:func:`episode_loop_model`)."""
 
 from __future__ import annotations
 
