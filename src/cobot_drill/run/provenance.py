@@ -1,5 +1,6 @@
 """The ``"provenance"`` and ``"configuration"`` sections of every JSON record, keys unit-suffixed
-(what they hold: docs/index.md, "Run folders, records and runners")."""
+(what they hold: docs/index.md, "Run folders, records and runners"), and :func:`to_jsonable`, the
+walker that makes any record JSON values (non-finite floats null)."""
 
 from __future__ import annotations
 
