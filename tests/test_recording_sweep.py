@@ -69,3 +69,21 @@ def test_sweep_recording_elastic_arm(tmp_path):
     sweep = run_sweep(cfg, dyn, q0, **lim)
     _, dev = record_sweep(sweep, dyn, tmp_path / "sweeps.rrd", **lim, robot=robot)
     assert dev == 0.0
+
+
+def test_sweep_recording_of_a_robot_built_in_code(tmp_path):
+    """A robot no file names (iiwa7_physical, its joints half as stiff): the re-run is of that
+    model (robot=), not a reload by name, and reproduces H."""
+    import dataclasses
+
+    from cobot_drill.identification.sensitivity import stiffness_variant
+    from cobot_drill.model.robots import build_robot, load_robot_spec
+
+    spec = stiffness_variant(load_robot_spec("iiwa7_physical"), 0.5)
+    robot = build_robot(dataclasses.replace(spec, name="iiwa7_physical_soft"))
+    cfg = SweepConfig(joints=(2,), fmin=2.0, fmax=20.0, nfreq=4, multisine_below_hz=0.0, workers=1)
+    dyn = load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
+    lim = dict(q_lower=robot.q_lower, q_upper=robot.q_upper, robot_name=robot.name)
+    sweep = run_sweep(cfg, dyn, robot.q_nom, **lim, robot=robot)
+    _, dev = record_sweep(sweep, dyn, tmp_path / "sweeps.rrd", **lim, robot=robot)
+    assert dev == 0.0
