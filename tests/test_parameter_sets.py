@@ -31,6 +31,8 @@ def test_unknown_set_lists_valid_names() -> None:
         ("[sets.A]\nm = 20.0\n", r"\[sets\.A\]\.b is missing"),
         ("[sets.A]\nm = 20.0\nb = 900.0\nk = 1.0\n", r"unknown key 'k'"),
         ("[sets.A]\nm = '20'\nb = 900.0\n", r"m must be a number"),
+        ('[sets."a\\nb"]\nm = 20.0\nb = 900.0\n', r"set name 'a\\nb': letters, digits"),
+        ("[sets]\nx = 0.0\n", r"sets\.x must be a table"),
         ("[other]\nx = 1\n", r"unknown table 'other'"),
         ("[sets]\n", r"at least one"),
         ("sets = 3\n", r"at least one"),

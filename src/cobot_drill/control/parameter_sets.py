@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from pathlib import Path
 
 from cobot_drill.config import from_table, load_toml, param, require_tables, toml_source
@@ -42,7 +43,8 @@ class _SetTable:
 
 def load_sets(path: str | Path | None = None) -> dict[str, AdmittanceSet]:
     """The ``[sets.NAME]`` tables of ``path`` (default ``scenarios/paper_sets.toml``) by name, in
-    file order; ConfigError: a missing file, unknown tables or keys, bad m or b, no set."""
+    file order; ConfigError: a missing file, unknown tables or keys, a name other than letters,
+    digits, _ and -, bad m or b, no set."""
     source = toml_source(path if path is not None else SETS_FILE)
     data = load_toml(path if path is not None else SETS_FILE)
     require_tables(data, source=source, allowed=("sets",), required=("sets",))
@@ -51,6 +53,10 @@ def load_sets(path: str | Path | None = None) -> dict[str, AdmittanceSet]:
         raise ConfigError(f"{source}: [sets] must hold at least one [sets.NAME] table")
     sets: dict[str, AdmittanceSet] = {}
     for name, table in tables.items():
+        if not re.fullmatch(r"[A-Za-z0-9_-]+", name):
+            raise ConfigError(
+                f"{source}: set name {name!r}: letters, digits, _ and - only (e.g. II)"
+            )
         if not isinstance(table, dict):
             raise ConfigError(f"{source}: sets.{name} must be a table with keys m, b")
         row = from_table(_SetTable, table, source=source, section=f"sets.{name}")
