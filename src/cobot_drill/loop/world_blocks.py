@@ -297,7 +297,7 @@ class PassiveHand3(PassiveHand):
                          0, dt_sample, dt_tick)  # fmt: skip
         self.u = np.asarray(direction, dtype=float)
         self.a_p = self.a_x + np.arange(3)
-        self.a_v = self.a_v + np.arange(3)
+        self.a_vh = self.a_v + np.arange(3)
 
     def declare(self, bus: Bus) -> None:
         super().declare(bus)
@@ -310,7 +310,7 @@ class PassiveHand3(PassiveHand):
 
     def update(self, k: int, j: int) -> None:
         t = k * self.dt_s + j * self.dt_t
-        p, vh = self.sd[:, self.a_p], self.sd[:, self.a_v]
+        p, vh = self.sd[:, self.a_p], self.sd[:, self.a_vh]
         F = self.feed_force(t)[:, None] * self.u + self.k_h[:, None] * (self.p0 - p)
         self.w_hand[:, :3] = F - self.b_h[:, None] * vh + self._support
 
