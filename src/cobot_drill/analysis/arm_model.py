@@ -162,24 +162,15 @@ def _physical_matrices(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
         Z = np.zeros((n, n))
         return M_arm, Z, Z.copy(), arm.M, np.eye(n), k_b, jt, jh, s_x
     Nx = jt_.n_x
-    Mt = np.zeros((Nx, Nx))
-    Mt[:n, :n] = M_arm
-    Kx = np.zeros((Nx, Nx))
-    Kx[:n, :n] = jt_.G0 + jt_.K_load
-    C = np.zeros((Nx, Nx))
-    C[:n, :n] = np.diag(jt_.c_link)
-    T = np.zeros((Nx, n))
-    S = np.zeros((n, Nx))
+    Mt, Kx, C = (np.pad(a, (0, Nx - n)) for a in (M_arm, jt_.G0 + jt_.K_load, np.diag(jt_.c_link)))
+    T = np.eye(Nx, n, -n if jt_.elastic else 0)  # the JPC drives the rotors (elastic), else links
     if jt_.elastic:
         r = slice(n, 2 * n)
         Mt[r, r] = np.diag(jt_.rotor_inertia)
         K, D = np.diag(jt_.stiffness), np.diag(jt_.damping)
         Kx += np.block([[K, -K], [-K, K]])  # the transmission, link to rotor
         C += np.block([[D, -D], [-D, D + np.diag(jt_.c_rotor)]])
-        T[r] = np.eye(n)
-    else:
-        T[:n] = np.eye(n)
-    S[:, :n] = np.eye(n)  # reported: the links (elastic: through the torque sensors)
+    S = np.eye(n, Nx)  # reported: the links (elastic: through the torque sensors)
     return Mt, Kx, C, T, S, k_b, jt, jh, s_x
 
 
