@@ -343,45 +343,37 @@ def tick_map(
     iz, iup = slice(0, nc), slice(nc, nc + n)
     ix, iv = slice(nc + n, nc + n + Nx), slice(nc + n + Nx, nc + n + 2 * Nx)
     im, imd = slice(nc + n + 2 * Nx, nc + 2 * n + 2 * Nx), slice(nc + 2 * n + 2 * Nx, N)
-    Xs, Xu = np.zeros((nc + 2 * n + 2 * nm, N)), np.zeros((nc + 2 * n + 2 * nm, n))
-    Xs[:nc, iz] = np.eye(nc)
-    Xu[nc : nc + n] = np.eye(n)
-    Xs[nc + n : nc + 2 * n, iup] = np.eye(n)
-    Xs[nc + 2 * n : nc + 2 * n + nm, ix] = Sm
-    Xs[nc + 2 * n + nm :, iv] = Sm
-    Os, Ou = L @ Xs, L @ Xu
-    tau_s, tau_u = T @ Os[nc:], T @ Ou[nc:]
+    X = np.zeros((nc + 2 * n + 2 * nm, N + n))  # columns: the state s, then the references u
+    X[:nc, iz] = np.eye(nc)
+    X[nc : nc + n, N:] = np.eye(n)
+    X[nc + n : nc + 2 * n, iup] = np.eye(n)
+    X[nc + 2 * n : nc + 2 * n + nm, ix] = Sm
+    X[nc + 2 * n + nm :, iv] = Sm
+    law = L @ X
+    tau = T @ law[nc:]
     # The hand's spring and damper from last tick's sensors, held over this tick.
-    fh = np.zeros(Jh.shape[:-1] + (N,))
+    fh = np.zeros(Jh.shape[:-1] + (N + n,))
     fh[..., im] = -np.dot(Kh, Jh)
     fh[..., imd] = -np.dot(Bh, Jh)
-    Fh = np.zeros((Nx, N))
+    Fh = np.zeros((Nx, N + n))
     Fh[:n] = _along(Jh, fh)
-    cur_s, cur_u = np.eye(N), np.zeros((N, n))
-    Fs = Fu = m_s = m_u = None
+    cur, cols = np.eye(N, N + n), (slice(0, N), slice(N, N + n))
+    F = meas = None
     # MuJoCo's semi-implicit Euler: v += h W⁻¹ f, x += h v, the board's spring every substep.
     for k in range(substeps):
-        x_s, x_u, v_s, v_u = cur_s[ix], cur_u[ix], cur_s[iv], cur_u[iv]
-        f_s = tau_s + Fh - Ks @ x_s - C @ v_s
-        f_u = tau_u - Ks @ x_u - C @ v_u
-        acc_s, acc_u = Wi @ f_s, Wi @ f_u
+        x, v = cur[ix], cur[iv]
+        acc = Wi @ (tau + Fh - Ks @ x - C @ v)
         if k == substeps - 1:
-            Fs = -np.dot(Kt, Jt @ x_s[:n]) + fh - sensed @ acc_s[:n]
-            Fu = -np.dot(Kt, Jt @ x_u[:n]) - sensed @ acc_u[:n]
-            m_s = np.vstack([x_s[:n], v_s[:n]]).copy()
-            m_u = np.vstack([x_u[:n], v_u[:n]]).copy()
-        nxt_s, nxt_u = cur_s.copy(), cur_u.copy()
-        nxt_s[iv] = v_s + h * acc_s
-        nxt_u[iv] = v_u + h * acc_u
-        nxt_s[ix] = x_s + h * nxt_s[iv]
-        nxt_u[ix] = x_u + h * nxt_u[iv]
-        cur_s, cur_u = nxt_s, nxt_u
-    cur_s[iz], cur_u[iz] = Os[:nc], Ou[:nc]
-    cur_s[iup], cur_u[iup] = 0.0, np.eye(n)
-    cur_s[nc + n + 2 * Nx :] = m_s
-    cur_u[nc + n + 2 * Nx :] = m_u
-    assert Fs is not None and Fu is not None
-    return cur_s, cur_u, Fs, Fu
+            # per column block (a vector-matrix product's rounding depends on the width)
+            F = [-np.dot(Kt, Jt @ x[:n, c]) + fh[..., c] - sensed @ acc[:n, c] for c in cols]
+            meas = np.vstack([x[:n], v[:n]])
+        cur[iv] = v + h * acc
+        cur[ix] = x + h * cur[iv]
+    cur[iz] = law[:nc]
+    cur[iup] = np.eye(n, N + n, N)
+    cur[nc + n + 2 * Nx :] = meas
+    assert F is not None
+    return cur[:, :N], cur[:, N:], *F
 
 
 SampledPlant = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]
