@@ -465,7 +465,7 @@ class PhysicalCartesianPlant(_JacobianTerms):
         """T(z): joint references → reported joints (links) per JPC tick, hand and board free."""
         arm, n = self.arm, self.arm.n
         free = Environment3(k_hand_n_per_m=0.0, env_mass_kg=0.0)
-        S, U, _, _ = _tick_maps3(self, free, Corner(0.0, 0.0), 0.0, None)
+        S, U, _, _ = self._ticks(free, Corner(0.0, 0.0), 0.0, None)
         nc = arm.tick_law[1]
         Cy = np.zeros((n, S.shape[0]))
         Cy[:, nc + n : nc + 2 * n] = np.eye(n)
@@ -500,8 +500,8 @@ class PhysicalCartesianPlant(_JacobianTerms):
     def _env(
         self, env: Environment3, corner: Corner, k_eq: float, axis: int | None
     ) -> tuple[np.ndarray, ...]:
-        """(M_t, K_x, C, T, S, K_tip, K_hand, B_hand, s3) with the hand's and the board face's
-        inertia; ``axis``: every 3×3 reduced to its (a, a) entry (the one-axis model)."""
+        """((M_t, K_x, C, T, S), (J_b, K_tip), (J_h, K_hand, B_hand), s3), the hand's and the board
+        face's inertia in M_t; ``axis``: every 3×3 reduced to its (a, a) entry (one-axis model)."""
         Kn, Ks, Kh, Bh, Me = env.parts(corner, k_eq)
         Kt = Kn + Ks
         if axis is not None:
@@ -509,11 +509,16 @@ class PhysicalCartesianPlant(_JacobianTerms):
             P[axis, axis] = 1.0
             Kt, Kh, Bh, Me = (a[axis, axis] * P for a in (Kt, Kh, Bh, Me))
         arm, n = self.arm, self.arm.n
-        Mt, Kx, C, T, S = am._physical_matrices(arm, corner, 0.0, 0.0)[:5]
+        mats = am._physical_matrices(arm, corner, 0.0, 0.0)[:5]
         Jt, Jh = self.J_board, arm.J_hand[:3]
-        Mt[:n, :n] += Jt.T @ Me @ Jt
+        mats[0][:n, :n] += Jt.T @ Me @ Jt
         s3 = self.sensed + corner.m_eq * Jh + Me @ Jt
-        return Mt, Kx, C, T, S, Kt, Kh, Bh, s3
+        return mats, (Jt, Kt), (Jh, Kh, Bh), s3
+
+    def _ticks(self, env: Environment3, corner: Corner, k_eq: float, axis: int | None):
+        """:func:`cobot_drill.analysis.arm_model.tick_map` with the 3-D environment (F_int (3))."""
+        mats, tip, hand, s3 = self._env(env, corner, k_eq, axis)
+        return am.tick_map(self.arm, *mats, tip, hand, s3, self.arm.substeps)
 
     def _inputs(self, axis: int | None) -> tuple[np.ndarray, list[int]]:
         rows = [0, 1, 2] if axis is None else [axis]
@@ -521,9 +526,8 @@ class PhysicalCartesianPlant(_JacobianTerms):
 
     def _path(self, env: Environment3, corner: Corner, k_eq: float, axis: int | None):
         """(A, B, B1, C, D, E) of u → Z u = −F_int (continuous): :func:`am.continuous_plant`."""
-        *mats, Kt, Kh, Bh, s3 = self._env(env, corner, k_eq, axis)
+        mats, tip, hand, s3 = self._env(env, corner, k_eq, axis)
         U, rows = self._inputs(axis)
-        tip, hand = (self.J_board, Kt), (self.arm.J_hand[:3], Kh, Bh)
         A, B, B1, F, D, E = am.continuous_plant(self.arm, mats, tip, hand, s3, U)
         return A, B, B1, -F[rows], -D[rows], -E[rows]
 
@@ -537,11 +541,11 @@ class PhysicalCartesianPlant(_JacobianTerms):
         self, env: Environment3, corner: Corner, k_eq: float, sampling: Sampling,
         diagonal_only: bool = False,
     ) -> tuple[np.ndarray, ...]:  # fmt: skip
-        """(Ad, Bd, Cd, Dd) of x_ref,k → −F_int,k+1, state [s, x_ref,k−1] (:func:`_tick_maps3`)."""
+        """(Ad, Bd, Cd, Dd) of x_ref,k → −F_int,k+1, state [s, x_ref,k−1] (:meth:`_ticks`)."""
         return _per_axis(lambda a: self._sampled(env, corner, k_eq, sampling, a), diagonal_only)
 
     def _sampled(self, env, corner, k_eq, sampling, axis):
-        S, U, Fs, Fu = _tick_maps3(self, env, corner, k_eq, axis)
+        S, U, Fs, Fu = self._ticks(env, corner, k_eq, axis)
         Uin, rows = self._inputs(axis)
         Az, Rp, Rn, Cm, Dp, Dn = am.sample_ticks(S, U, Fs[rows], Fu[rows], Uin, sampling)
         Ns, p = S.shape[0], len(rows)
@@ -557,17 +561,6 @@ def _per_axis(path: Callable, diagonal_only: bool) -> tuple[np.ndarray, ...]:
     parts = [path(a) for a in range(3)]
     return tuple(scipy.linalg.block_diag(*(np.atleast_2d(p[i]) for p in parts))
                  for i in range(len(parts[0])))  # fmt: skip
-
-
-def _tick_maps3(
-    plant: PhysicalCartesianPlant, env: Environment3, corner: Corner, k_eq: float,
-    axis: int | None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
-    """:func:`cobot_drill.analysis.arm_model.tick_map` with the 3-D environment (F_int (3))."""
-    arm = plant.arm
-    Mt, Kx, C, T, S, Kt, Kh, Bh, s3 = plant._env(env, corner, k_eq, axis)
-    Jt, Jh = plant.J_board, arm.J_hand[:3]
-    return am.tick_map(arm, Mt, Kx, C, T, S, (Jt, Kt), (Jh, Kh, Bh), s3, arm.substeps)
 
 
 def spec_admittance(spec: ControllerSpec, pair: AdmittancePair | CartesianPair) -> Admittance3:
