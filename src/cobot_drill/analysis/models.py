@@ -52,27 +52,21 @@ class ArmLoop:
     def __post_init__(self) -> None:
         object.__setattr__(self, "_plants", {})
 
-    def _k_h(self, k_eq: float) -> float:
-        return min(self.k_h_max, k_eq)
-
-    def _plant(self, corner: Corner, k_eq: float) -> am.SampledPlant | None:
-        """The sampled plant of a corner and stiffness, cached (independent of (m, b))."""
-        if self.sampling is None:
-            return None
-        key = (corner, float(k_eq))
+    def _args(self, corner: Corner, k_eq: float) -> tuple:
+        """(corner, k_eq, k_h, filt, sampling, the sampled plant) of the arm_model functions; the
+        sampled plant of a corner and stiffness cached (independent of (m, b)), continuous: None."""
+        k_h, key = min(self.k_h_max, k_eq), (corner, float(k_eq))
         cache = self._plants  # type: ignore[attr-defined]
-        if key not in cache:
-            cache[key] = am.sampled_plant(self.arm, corner, k_eq, self._k_h(k_eq), self.sampling)
-        return cache[key]
+        if self.sampling is not None and key not in cache:
+            cache[key] = am.sampled_plant(self.arm, corner, k_eq, k_h, self.sampling)
+        return corner, k_eq, k_h, self.filt, self.sampling, cache.get(key)
 
     def poles(self, m: float, b: float, corner: Corner, k_eq: float) -> np.ndarray:
-        return am.poles(self.arm, m, b, corner, k_eq, self._k_h(k_eq), self.filt, self.sampling,
-                        self._plant(corner, k_eq))  # fmt: skip
+        return am.poles(self.arm, m, b, *self._args(corner, k_eq))
 
     def stable(self, m: float, b: float, corner: Corner, k_eq: float) -> bool:
         """Every closed-loop pole in the open left half plane (|z| < 1 sampled)."""
-        ev = am.eigenvalues(self.arm, m, b, corner, k_eq, self._k_h(k_eq), self.filt,
-                            self.sampling, self._plant(corner, k_eq))  # fmt: skip
+        ev = am.eigenvalues(self.arm, m, b, *self._args(corner, k_eq))
         return bool(np.all(ev.real < 0) if self.sampling is None else np.all(np.abs(ev) < 1))
 
     def lowest_stable_b(self, m: float, corners: tuple[Corner, ...], k_eq: float) -> float | None:
@@ -81,8 +75,7 @@ class ArmLoop:
 
     def stable_grid(self, m: np.ndarray, b: np.ndarray, corner: Corner, k_eq: float) -> np.ndarray:
         """Stability over the grid m × b, bool (n_m, n_b)."""
-        return am.stable_grid(self.arm, m, b, corner, k_eq, self._k_h(k_eq), self.filt,
-                              self.sampling, self._plant(corner, k_eq))  # fmt: skip
+        return am.stable_grid(self.arm, m, b, *self._args(corner, k_eq))
 
 
 def boundary_shift_table(
