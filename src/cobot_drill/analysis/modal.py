@@ -242,15 +242,10 @@ class _Model:
 
     def mode_energy(self, theta, a):
         """Σ y_k² over the window: the oscillatory modes, then the real poles."""
-        B = self.basis(theta)
-        e = []
-        for k in range(self.n_osc):
-            yk = B[:, 2 * k] * a[2 * k] + B[:, 2 * k + 1] * a[2 * k + 1]
-            e.append(float(yk @ yk))
-        for j in range(2 * self.n_osc, 2 * self.n_osc + self.n_real):
-            yk = B[:, j] * a[j]
-            e.append(float(yk @ yk))
-        return np.array(e)
+        B, n_o, n_r = self.basis(theta), 2 * self.n_osc, self.n_real
+        cols = [(i, i + 1) for i in range(0, n_o, 2)] + [(j,) for j in range(n_o, n_o + n_r)]
+        ys = (sum(B[:, i] * a[i] for i in c) for c in cols)  # the oscillatory pairs, the real poles
+        return np.array([float(yk @ yk) for yk in ys])
 
 
 def _scaled_lstsq(basis: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, ...]:
