@@ -195,11 +195,8 @@ def continuous_plant(
     Minv = np.linalg.inv(Mt)
     N = nc + 2 * Nx
     iz, ix, iv = slice(0, nc), slice(nc, nc + Nx), slice(nc + Nx, N)
-    tau_X = np.zeros((n, N))
-    tau_X[:, iz] = c.Cz
     Sm = np.eye(Nx) if c.measures == "all" else S  # what the JPC reads
-    tau_X[:, ix] = c.Dq @ Sm
-    tau_X[:, iv] = c.Dqd @ Sm
+    tau_X = np.hstack([c.Cz, c.Dq @ Sm, c.Dqd @ Sm])  # over [z, x, v]
     tau_r, tau_s = c.Du @ u, c.Ds @ u
     A = np.zeros((N, N))
     A[iz, iz] = c.A
@@ -210,12 +207,10 @@ def continuous_plant(
     acc_X[:, ix] -= Minv @ Ke
     acc_X[:, iv] -= Minv @ Ce
     A[iv] = acc_X
-    B = np.zeros((N, *u.shape[1:]))
-    B1 = np.zeros_like(B)
-    B[iz] = c.Bu @ u
-    B1[iz] = c.Bs @ u
     acc_r, acc_s = Minv @ (T @ tau_r), Minv @ (T @ tau_s)
-    B[iv], B1[iv] = acc_r, acc_s
+    B, B1 = (
+        np.concatenate([g @ u, np.zeros_like(a), a]) for g, a in ((c.Bu, acc_r), (c.Bs, acc_s))
+    )
     Fq = np.zeros((*Jt.shape[:-1], N))
     Fq[..., nc : nc + n] = -(np.dot(Kt, Jt) + np.dot(Kh, Jh))
     Fq[..., nc + Nx : nc + Nx + n] = -np.dot(Bh, Jh)
