@@ -94,9 +94,7 @@ def sampled_force_path(
     Ax, Bp, Bn = X
     Cx, Dp, Dn = lag_out
     # s_{k+1} = [Ax x_k + Bp q_{k-1} + Bn q_k; q_k];  F_{k+1} = Cx x_k + Dp q_{k-1} + Dn q_k.
-    Ad = np.zeros((n + p, n + p))
-    Ad[:n, :n] = Ax
-    Ad[:n, n:] = Bp.reshape(n, p)
+    Ad = np.block([[Ax, Bp.reshape(n, p)], [np.zeros((p, n + p))]])
     Bd = np.vstack([Bn.reshape(n, p), np.eye(p)])
     Cd = np.hstack([np.atleast_2d(Cx), np.reshape(Dp, (-1, p))])
     return Ad, Bd, Cd, np.reshape(Dn, (-1, p))
