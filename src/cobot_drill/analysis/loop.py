@@ -296,9 +296,7 @@ class Loop:
     def force_path(self) -> tuple[np.ndarray, np.ndarray]:
         """Z_c(s) = (m_eq' s² + b_eq s + k_eq)·G'(s), (num, den): reference → −sensed force."""
         d_c, a_c, sensed = self._arm()
-        num = np.polymul(np.polymul(self.plant.num, d_c), sensed)
-        den = np.polymul(self.plant.den, a_c)
-        return num, den
+        return np.polymul(np.polymul(self.plant.num, d_c), sensed), np.polymul(self.plant.den, a_c)
 
     def sampled_plant_zpk(self) -> tuple[np.ndarray, np.ndarray, float]:
         """(zeros, poles, gain) of the sampled plant Z_d(z), F_k = −Z_d x_ref,k."""
@@ -315,10 +313,8 @@ class Loop:
         n_h, d_h = butterworth_analog(self.filt.fc_hz, self.filt.order)  # type: ignore[union-attr]
         d_c, a_c, sensed = self._arm()
         base = np.polymul(np.polymul(np.polymul(self.plant.den, d_h), a_c), [1.0, 0.0])
-        p_m = np.polymul(base, [1.0, 0.0])
-        p_b = base
         q = np.polymul(np.polymul(np.polymul(self.plant.num, n_h), d_c), sensed)
-        p_m, p_b, q = _pad(p_m, p_b, q)
+        p_m, p_b, q = _pad(np.polymul(base, [1.0, 0.0]), base, q)
         return CharPoly(p_m=p_m, p_b=p_b, q=q, discrete=False)
 
     def _sampled_charpoly(self) -> CharPoly:
@@ -361,10 +357,9 @@ class Loop:
         # z^-d = (1 − w)^d / (1 + w)^d: (1 + w)^d in the denominator, (1 − w)^d in the numerator.
         d_rest = np.polymul(np.polymul(d_h, d_ie), d_delay)
         n_rest = np.polymul(np.polymul(n_h, n_ie), n_delay)
-        p_m = np.polymul(pm_y, d_rest)
-        p_b = np.polymul(pb_y, d_rest)
-        q = np.polymul(n_y, n_rest)
-        p_m, p_b, q = _pad(p_m, p_b, q)
+        p_m, p_b, q = _pad(
+            np.polymul(pm_y, d_rest), np.polymul(pb_y, d_rest), np.polymul(n_y, n_rest)
+        )
         return CharPoly(p_m=p_m, p_b=p_b, q=q, discrete=True, dt_s=t)
 
     def stable(
