@@ -447,10 +447,7 @@ class ScalarLoop:
             raise AnalysisError("corners must hold at least one (m_eq, b_eq) corner")
         polys = [self.at(c, k_eq).charpoly for c in corners]
 
-        def scan(bv: np.ndarray) -> np.ndarray:
-            out = np.ones(np.shape(bv), dtype=bool)
-            for p in polys:
-                out &= p.stable(np.full(np.shape(bv), float(m)), bv)
-            return out
+        def scan(bv: np.ndarray) -> np.ndarray:  # stable at every corner
+            return np.all([p.stable(np.full(np.shape(bv), float(m)), bv) for p in polys], axis=0)
 
         return first_stable_b(lambda bv: bool(scan(np.array([bv]))[0]), b_max, n, tol, scan)
