@@ -162,24 +162,15 @@ def _physical_matrices(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
         Z = np.zeros((n, n))
         return M_arm, Z, Z.copy(), arm.M, np.eye(n), k_b, jt, jh, s_x
     Nx = jt_.n_x
-    Mt = np.zeros((Nx, Nx))
-    Mt[:n, :n] = M_arm
-    Kx = np.zeros((Nx, Nx))
-    Kx[:n, :n] = jt_.G0 + jt_.K_load
-    C = np.zeros((Nx, Nx))
-    C[:n, :n] = np.diag(jt_.c_link)
-    T = np.zeros((Nx, n))
-    S = np.zeros((n, Nx))
+    Mt, Kx, C = (np.pad(a, (0, Nx - n)) for a in (M_arm, jt_.G0 + jt_.K_load, np.diag(jt_.c_link)))
+    T = np.eye(Nx, n, -n if jt_.elastic else 0)  # the JPC drives the rotors (elastic), else links
     if jt_.elastic:
         r = slice(n, 2 * n)
         Mt[r, r] = np.diag(jt_.rotor_inertia)
         K, D = np.diag(jt_.stiffness), np.diag(jt_.damping)
         Kx += np.block([[K, -K], [-K, K]])  # the transmission, link to rotor
         C += np.block([[D, -D], [-D, D + np.diag(jt_.c_rotor)]])
-        T[r] = np.eye(n)
-    else:
-        T[:n] = np.eye(n)
-    S[:, :n] = np.eye(n)  # reported: the links (elastic: through the torque sensors)
+    S = np.eye(n, Nx)  # reported: the links (elastic: through the torque sensors)
     return Mt, Kx, C, T, S, k_b, jt, jh, s_x
 
 
@@ -204,11 +195,8 @@ def continuous_plant(
     Minv = np.linalg.inv(Mt)
     N = nc + 2 * Nx
     iz, ix, iv = slice(0, nc), slice(nc, nc + Nx), slice(nc + Nx, N)
-    tau_X = np.zeros((n, N))
-    tau_X[:, iz] = c.Cz
     Sm = np.eye(Nx) if c.measures == "all" else S  # what the JPC reads
-    tau_X[:, ix] = c.Dq @ Sm
-    tau_X[:, iv] = c.Dqd @ Sm
+    tau_X = np.hstack([c.Cz, c.Dq @ Sm, c.Dqd @ Sm])  # over [z, x, v]
     tau_r, tau_s = c.Du @ u, c.Ds @ u
     A = np.zeros((N, N))
     A[iz, iz] = c.A
@@ -219,12 +207,10 @@ def continuous_plant(
     acc_X[:, ix] -= Minv @ Ke
     acc_X[:, iv] -= Minv @ Ce
     A[iv] = acc_X
-    B = np.zeros((N, *u.shape[1:]))
-    B1 = np.zeros_like(B)
-    B[iz] = c.Bu @ u
-    B1[iz] = c.Bs @ u
     acc_r, acc_s = Minv @ (T @ tau_r), Minv @ (T @ tau_s)
-    B[iv], B1[iv] = acc_r, acc_s
+    B, B1 = (
+        np.concatenate([g @ u, np.zeros_like(a), a]) for g, a in ((c.Bu, acc_r), (c.Bs, acc_s))
+    )
     Fq = np.zeros((*Jt.shape[:-1], N))
     Fq[..., nc : nc + n] = -(np.dot(Kt, Jt) + np.dot(Kh, Jh))
     Fq[..., nc + Nx : nc + Nx + n] = -np.dot(Bh, Jh)
@@ -352,45 +338,37 @@ def tick_map(
     iz, iup = slice(0, nc), slice(nc, nc + n)
     ix, iv = slice(nc + n, nc + n + Nx), slice(nc + n + Nx, nc + n + 2 * Nx)
     im, imd = slice(nc + n + 2 * Nx, nc + 2 * n + 2 * Nx), slice(nc + 2 * n + 2 * Nx, N)
-    Xs, Xu = np.zeros((nc + 2 * n + 2 * nm, N)), np.zeros((nc + 2 * n + 2 * nm, n))
-    Xs[:nc, iz] = np.eye(nc)
-    Xu[nc : nc + n] = np.eye(n)
-    Xs[nc + n : nc + 2 * n, iup] = np.eye(n)
-    Xs[nc + 2 * n : nc + 2 * n + nm, ix] = Sm
-    Xs[nc + 2 * n + nm :, iv] = Sm
-    Os, Ou = L @ Xs, L @ Xu
-    tau_s, tau_u = T @ Os[nc:], T @ Ou[nc:]
+    X = np.zeros((nc + 2 * n + 2 * nm, N + n))  # columns: the state s, then the references u
+    X[:nc, iz] = np.eye(nc)
+    X[nc : nc + n, N:] = np.eye(n)
+    X[nc + n : nc + 2 * n, iup] = np.eye(n)
+    X[nc + 2 * n : nc + 2 * n + nm, ix] = Sm
+    X[nc + 2 * n + nm :, iv] = Sm
+    law = L @ X
+    tau = T @ law[nc:]
     # The hand's spring and damper from last tick's sensors, held over this tick.
-    fh = np.zeros(Jh.shape[:-1] + (N,))
+    fh = np.zeros(Jh.shape[:-1] + (N + n,))
     fh[..., im] = -np.dot(Kh, Jh)
     fh[..., imd] = -np.dot(Bh, Jh)
-    Fh = np.zeros((Nx, N))
+    Fh = np.zeros((Nx, N + n))
     Fh[:n] = _along(Jh, fh)
-    cur_s, cur_u = np.eye(N), np.zeros((N, n))
-    Fs = Fu = m_s = m_u = None
+    cur, cols = np.eye(N, N + n), (slice(0, N), slice(N, N + n))
+    F = meas = None
     # MuJoCo's semi-implicit Euler: v += h W⁻¹ f, x += h v, the board's spring every substep.
     for k in range(substeps):
-        x_s, x_u, v_s, v_u = cur_s[ix], cur_u[ix], cur_s[iv], cur_u[iv]
-        f_s = tau_s + Fh - Ks @ x_s - C @ v_s
-        f_u = tau_u - Ks @ x_u - C @ v_u
-        acc_s, acc_u = Wi @ f_s, Wi @ f_u
+        x, v = cur[ix], cur[iv]
+        acc = Wi @ (tau + Fh - Ks @ x - C @ v)
         if k == substeps - 1:
-            Fs = -np.dot(Kt, Jt @ x_s[:n]) + fh - sensed @ acc_s[:n]
-            Fu = -np.dot(Kt, Jt @ x_u[:n]) - sensed @ acc_u[:n]
-            m_s = np.vstack([x_s[:n], v_s[:n]]).copy()
-            m_u = np.vstack([x_u[:n], v_u[:n]]).copy()
-        nxt_s, nxt_u = cur_s.copy(), cur_u.copy()
-        nxt_s[iv] = v_s + h * acc_s
-        nxt_u[iv] = v_u + h * acc_u
-        nxt_s[ix] = x_s + h * nxt_s[iv]
-        nxt_u[ix] = x_u + h * nxt_u[iv]
-        cur_s, cur_u = nxt_s, nxt_u
-    cur_s[iz], cur_u[iz] = Os[:nc], Ou[:nc]
-    cur_s[iup], cur_u[iup] = 0.0, np.eye(n)
-    cur_s[nc + n + 2 * Nx :] = m_s
-    cur_u[nc + n + 2 * Nx :] = m_u
-    assert Fs is not None and Fu is not None
-    return cur_s, cur_u, Fs, Fu
+            # per column block (a vector-matrix product's rounding depends on the width)
+            F = [-np.dot(Kt, Jt @ x[:n, c]) + fh[..., c] - sensed @ acc[:n, c] for c in cols]
+            meas = np.vstack([x[:n], v[:n]])
+        cur[iv] = v + h * acc
+        cur[ix] = x + h * cur[iv]
+    cur[iz] = law[:nc]
+    cur[iup] = np.eye(n, N + n, N)
+    cur[nc + n + 2 * Nx :] = meas
+    assert F is not None
+    return cur[:, :N], cur[:, N:], *F
 
 
 SampledPlant = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]
