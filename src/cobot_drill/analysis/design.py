@@ -10,18 +10,13 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import scipy.interpolate
 
+from cobot_drill.analysis.box import BOX_GRID, UncertaintyBox
 from cobot_drill.analysis.errors import AnalysisError
 from cobot_drill.analysis.figures import axes_or_new, label_pair_axes
 from cobot_drill.analysis.plant import Plant
-from cobot_drill.analysis.rays import ray
+from cobot_drill.analysis.rays import CAP_DB, Ray, RayEngine, RayGrid, ray
 from cobot_drill.analysis.robustness import (
-    BOX_GRID,
-    CAP_DB,
     Metric,
-    Ray,
-    RayEngine,
-    RayGrid,
-    UncertaintyBox,
     WorstCase,
     WorstCaseMap,
     worst_case,

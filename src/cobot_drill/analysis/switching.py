@@ -11,16 +11,10 @@ from pathlib import Path
 import numpy as np
 import scipy.linalg
 
+from cobot_drill.analysis.box import BOX_GRID, BoxPoint, UncertaintyBox
 from cobot_drill.analysis.errors import AnalysisError
-from cobot_drill.analysis.robustness import (
-    BOX_GRID,
-    BoxPoint,
-    Metric,
-    RayEngine,
-    UncertaintyBox,
-    WorstCase,
-    worst_case,
-)
+from cobot_drill.analysis.rays import RayEngine
+from cobot_drill.analysis.robustness import Metric, WorstCase, worst_case
 from cobot_drill.config import (
     check_params,
     from_table,
