@@ -15,14 +15,7 @@ from cobot_drill.analysis.box import BOX_GRID, BoxPoint, UncertaintyBox
 from cobot_drill.analysis.errors import AnalysisError
 from cobot_drill.analysis.rays import RayEngine
 from cobot_drill.analysis.robustness import Metric, WorstCase, worst_case
-from cobot_drill.config import (
-    check_params,
-    from_table,
-    load_toml,
-    param,
-    require_tables,
-    toml_source,
-)
+from cobot_drill.config import check_params, load_sectioned, param
 from cobot_drill.run.outputs import to_jsonable
 
 #: The trial's phases a ``"phase"`` schedule assigns a mode to, in order
@@ -137,10 +130,7 @@ class Schedule:
 def load_schedule(path: str | Path) -> Schedule:
     """The [schedule] table of a TOML file; ConfigError (file, table, key, range) or
     ScheduleError (inconsistent thresholds, phases, names)."""
-    source = toml_source(path)
-    data = load_toml(path)
-    require_tables(data, source=source, allowed=("schedule",), required=("schedule",))
-    return from_table(Schedule, data["schedule"], source=source, section="schedule")
+    return load_sectioned(Schedule, path, "schedule")
 
 
 # --- the argument ---------------------------------------------------------------------------
