@@ -263,8 +263,7 @@ def predict_scenario(
 ) -> ScenarioPrediction:
     """Each model's verdict: this operator, the bounds at k_eq, the worst case over the box;
     ``models``: label -> loop model, ``cost_plant`` default the paper's G."""
-    m_arr, b_arr = check_pair(m, b)
-    m, b = float(m_arr), float(b_arr)
+    m, b = (float(x) for x in check_pair(m, b))
     config = config or AnalysisConfig()
     corners = scenario.corners(config.bounds)
     box = scenario.box(config.bounds)

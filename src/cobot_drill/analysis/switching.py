@@ -122,9 +122,7 @@ class Schedule:
         return current
 
     def to_dict(self) -> dict:
-        d = dataclasses.asdict(self)
-        d["modes"] = [dataclasses.asdict(m) for m in self.modes]
-        return d
+        return {**dataclasses.asdict(self), "modes": [dataclasses.asdict(m) for m in self.modes]}
 
 
 def load_schedule(path: str | Path) -> Schedule:
