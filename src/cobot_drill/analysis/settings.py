@@ -45,15 +45,12 @@ class Bounds:
     ) -> tuple[str, ...]:
         """One phrase per bound that m_h [kg], b_h [N*s/m], k_eq [N/m] and k_h [N/m] (if known)
         exceed ("k_eq = 40401 N/m > k_eq_max = 17000 N/m"); empty when inside."""
-        out = []
-        checks = [("m_h", m_h, "m_h_max", self.m_h_max, "kg"),
-                  ("b_h", b_h, "b_h_max", self.b_h_max, "N*s/m"),
-                  ("k_eq", k_eq, "k_eq_max", self.k_eq_max, "N/m")]  # fmt: skip
-        if k_h is not None:
-            checks.insert(2, ("k_h", k_h, "k_h_max", self.k_h_max, "N/m"))
-        for name, value, bound, limit, unit in checks:
-            if value > limit:
-                out.append(f"{name} = {value:g} {unit} > {bound} = {limit:g} {unit}")
+        units = {"m_h": "kg", "b_h": "N*s/m", "k_h": "N/m", "k_eq": "N/m"}
+        out = [
+            f"{n} = {v:g} {units[n]} > {n}_max = {getattr(self, n + '_max'):g} {units[n]}"
+            for n, v in zip(units, (m_h, b_h, k_h, k_eq), strict=True)
+            if v is not None and v > getattr(self, n + "_max")
+        ]
         if k_eq < self.k_eq_min:
             out.append(f"k_eq = {k_eq:g} N/m < k_eq_min = {self.k_eq_min:g} N/m")
         return tuple(out)
