@@ -58,13 +58,12 @@ def range_text(meta: dict[str, Any]) -> str:
 def within(value: float, meta: dict[str, Any]) -> bool:
     """Whether ``value`` is finite and inside the range of a :func:`param` field."""
     lo, hi = meta.get("lo"), meta.get("hi")
-    if (
-        not math.isfinite(value)
-        or (lo is not None and value < lo)
-        or (hi is not None and value > hi)
-    ):
-        return False
-    return not ((meta.get("lo_open") and value == lo) or (meta.get("hi_open") and value == hi))
+    return (
+        math.isfinite(value)
+        and (lo is None or not value < lo)
+        and (hi is None or not value > hi)
+        and not ((meta.get("lo_open") and value == lo) or (meta.get("hi_open") and value == hi))
+    )
 
 
 def check_range(value: float, meta: dict[str, Any], where: str) -> None:
