@@ -153,9 +153,6 @@ class Scenario:
         return value
 
 
-scenario = Scenario
-
-
 @dataclasses.dataclass(frozen=True)
 class MaterialSpec:
     """Converter ``--material``: a name, an own file of one material or ``FILE:NAME`` (bounds)."""
@@ -183,9 +180,6 @@ class MaterialSpec:
             )
         check_text_file(resolve_toml(file), "material file")
         return value
-
-
-material = MaterialSpec
 
 
 @dataclasses.dataclass(frozen=True)
@@ -260,7 +254,8 @@ class OutFolder:
             raise argparse.ArgumentTypeError(str(exc).removeprefix("--out ")) from None
 
 
-out_folder = OutFolder
+#: The converter classes under their option-style names (``type=cli.scenario("...")``).
+scenario, material, out_folder = Scenario, MaterialSpec, OutFolder
 
 
 def scenario_path(value: str, folder: str = "") -> Path:
@@ -374,13 +369,11 @@ def fault_scenario_labels(path: str | Path) -> tuple[str, ...] | None:
     def number(v: Any) -> bool:
         return isinstance(v, int | float) and not isinstance(v, bool)
 
-    if not isinstance(sets, list | tuple) or not all(isinstance(x, str) for x in sets):
-        return None
-    if not isinstance(pairs, list | tuple) or not all(
+    sets_ok = isinstance(sets, list | tuple) and all(isinstance(x, str) for x in sets)
+    pairs_ok = isinstance(pairs, list | tuple) and all(
         isinstance(p, list | tuple) and len(p) == 2 and all(map(number, p)) for p in pairs
-    ):
-        return None
-    return fault_trial_labels(sets, pairs)
+    )
+    return fault_trial_labels(sets, pairs) if sets_ok and pairs_ok else None
 
 
 def check_only_labels(only: Sequence[str], labels: dict[str, Sequence[str]]) -> None:
