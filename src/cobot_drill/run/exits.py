@@ -47,14 +47,6 @@ def _interrupted_text(signum: int | None) -> str:
     return f"interrupted ({what}); " + ("; ".join(parts) or "nothing was written")
 
 
-def _say_interrupted(prog: str, signum: int | None) -> None:
-    """The interruption's one line, unless the watchdog said it (then wait for its exit)."""
-    gate = _sig["said"]
-    if gate is not None and not gate.acquire(blocking=False):
-        gate.acquire()  # the watchdog has said it and is ending the process
-    _say(prog, _interrupted_text(signum))
-
-
 def _discard_all() -> None:
     for run in outputs.live_run_dirs():
         run.discard()
@@ -78,7 +70,9 @@ def guarded(prog: str, body: Callable[[], int | None]) -> int:
             raise
         status = _report(prog, exc)
     if status != EXIT_BAD_INPUT:  # bad input: its one line only
-        _print_warnings(caught)
+        lines = (f"warning: {w.category.__name__}: {_one_line(str(w.message))}" for w in caught)
+        for line in dict.fromkeys(lines):  # each once, in order
+            print(line, file=sys.stderr)
     return status
 
 
@@ -87,7 +81,10 @@ def _report(prog: str, exc: BaseException) -> int:
     if isinstance(exc, KeyboardInterrupt):
         signum = exc.signum if isinstance(exc, interrupts.Interrupted) else None
         signum = signum or interrupts.interrupt_pending() or signal.SIGINT
-        _say_interrupted(prog, signum)
+        gate = _sig["said"]  # the one line, unless the watchdog said it (then wait for its exit)
+        if gate is not None and not gate.acquire(blocking=False):
+            gate.acquire()  # the watchdog has said it and is ending the process
+        _say(prog, _interrupted_text(signum))
         return EXIT_INTERRUPTED
     if isinstance(exc, InputError):
         _say(prog, f"error: {exc}")
@@ -103,12 +100,6 @@ def _report(prog: str, exc: BaseException) -> int:
         _say(prog, f"internal error: {type(exc).__name__}: {exc} (a bug; traceback follows)")
         traceback.print_exc()
     return EXIT_FAILED
-
-
-def _print_warnings(caught: list[warnings.WarningMessage]) -> None:
-    lines = (f"warning: {w.category.__name__}: {_one_line(str(w.message))}" for w in caught or ())
-    for line in dict.fromkeys(lines):  # each once, in order
-        print(line, file=sys.stderr)
 
 
 _Body = Callable[[argparse.Namespace], int | None]
