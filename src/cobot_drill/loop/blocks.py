@@ -649,10 +649,9 @@ class Recorder(Block):
         # x columns: a sparse selection, as the episodes record, takes a view per signal).
         slots = {nm: bus.slot(nm) for nm in self.names}
         in_arena = {nm: i for nm, i in slots.items() if i is not None}
-        span = max(in_arena.values()) - min(in_arena.values()) + 1 if in_arena else 0
-        if len(in_arena) > 1 and span <= 2 * len(in_arena):
-            lo, hi = min(in_arena.values()), max(in_arena.values()) + 1
-            flat.append(bus.arena[lo:hi].T)
+        lo, hi = min(in_arena.values(), default=0), max(in_arena.values(), default=0) + 1
+        if len(in_arena) > 1 and hi - lo <= 2 * len(in_arena):
+            flat.append((c, bus.arena[lo:hi].T))
             for nm, i in in_arena.items():
                 self._cols[nm] = (c + i - lo, c + i - lo + 1, (), bus.arena.dtype)
             c += hi - lo
@@ -666,15 +665,12 @@ class Recorder(Block):
                 v.shape = (a.shape[0], -1)
             except AttributeError:
                 raise ConfigError(f"the recorder cannot view signal {nm!r} as (B, -1)") from None
-            flat.append(v)
+            flat.append((c, v))
             self._cols[nm] = (c, c + v.shape[1], a.shape[1:], a.dtype)
             c += v.shape[1]
         self._rows = np.zeros((self.n_max, bus.batch, c))
         # one copy per source into its columns (cheaper than one concatenate of them all)
-        self._copies, c = [], 0
-        for v in flat:
-            self._copies.append((self._rows[:, :, c : c + v.shape[1]], v))
-            c += v.shape[1]
+        self._copies = [(self._rows[:, :, c0 : c0 + v.shape[1]], v) for c0, v in flat]
         self.n = 0
 
     def reset(self) -> None:
