@@ -343,9 +343,7 @@ class Admittance(Block):
 
     def declare(self, bus: Bus) -> None:
         # the controller writes its outputs straight into the bus's signals
-        self.F_filt = bus.add("F_filt")
-        self.v_ref = bus.add("v_ref")
-        self.x_ref = bus.add("x_ref")
+        self.F_filt, self.v_ref, self.x_ref = (bus.add(n) for n in Admittance.outputs)
         if self.r == 1:
             self.ctrl.use_buffers(self.F_filt, self.v_ref, self.x_ref)
         else:  # per free axis (B, r), their rows the controller's (loop-major)
