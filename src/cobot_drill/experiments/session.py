@@ -76,9 +76,8 @@ def run_set(
     trial = DrillingTrial(
         robot, admittance, human, material, config, controller, schedule=schedule, guide=guide
     )
-    each = None if on_trial is None else (lambda i, rep, o: on_trial(trial, rep, o))
     plan = SetPlan(name, admittance, human, seed)
-    return _run(trial, [plan], reps, progress, each)[0]
+    return _run(trial, [plan], reps, progress, on_trial)[0]
 
 
 def run_sets(
@@ -113,7 +112,7 @@ def _run(
     plans: Sequence[SetPlan],
     reps: int,
     progress: Callable[[str], None] | None,
-    on_trial: Callable[[int, int, TrialOutcome], None] | None,
+    on_trial: Callable[..., None] | None,
 ) -> list[SetResult]:
     """Repetition ``r`` of every plan at hole ``r % 4`` (module docstring)."""
     B = len(plans)
@@ -127,7 +126,7 @@ def _run(
         rngs = [np.random.default_rng([p.seed, rep]) for p in plans]
         for i, outcome in enumerate(trial.run_all([hole] * B, rngs)):
             if on_trial is not None:
-                on_trial(i, rep, outcome)
+                on_trial(trial, rep, outcome)
             m = compute_metrics(outcome, rep)
             outcomes[i].append(outcome)
             metrics[i].append(m)
