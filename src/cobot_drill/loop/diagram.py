@@ -98,14 +98,8 @@ class Diagram:
             )
             self.ik = IK(c.kin, c.p0, c.R, ax or 0, c.strict_ik, None if ax is not None else dirs)
             self.command_faults = CommandFaultBlock(f and f.command, spec, robot.n_joints)
-            sample = [
-                self.sensors,
-                self.sensor_faults,
-                self.safety,
-                self.admittance,
-                *observers,
-                self.ik,
-            ]
+            ctrl = [self.sensors, self.sensor_faults, self.safety, self.admittance]
+            sample = [*ctrl, *observers, self.ik]
             tick = [References(spec, robot.n_joints), self.command_faults]
             ticks_per_sample = ticks_per_sample or spec.ticks_per_sample
         else:
