@@ -284,8 +284,7 @@ class TrialTask(Block):
         self._out = bus.add_rows(self.rows)
         for name, row in zip(self.rows, self._out, strict=True):
             setattr(self, name, row)
-        self.in_contact = bus.add("in_contact", dtype=bool)
-        self.saturated = bus.add("saturated", dtype=bool)
+        self.in_contact, self.saturated = (bus.add(n, dtype=bool) for n in self.outputs[-2:])
 
     def reset(self) -> None:
         self.E_h[:] = 0.0

@@ -165,10 +165,8 @@ class CartesianSensors(Sensors):
         B = bus.batch
         self._declare_outputs(bus)
         if self.r > 1:
-            self.F_axes = bus.add("F_int_axes", (self.r,))
-            self.F_h_axes = bus.add("F_h_axes", (self.r,))
-            self.x_axes = bus.add("x_axes", (self.r,))
-            self.v_axes = bus.add("v_axes", (self.r,))
+            axes = (bus.add(n, (self.r,)) for n in self.outputs[len(Sensors.outputs) :])
+            self.F_axes, self.F_h_axes, self.x_axes, self.v_axes = axes
         self._S_tare = np.zeros((B, 2, 3))
 
     def _world(self) -> tuple[np.ndarray, np.ndarray]:
@@ -440,9 +438,7 @@ class IK(Block):
         self.x_ref = bus[self.inputs[0]]
 
     def declare(self, bus: Bus) -> None:
-        n = self.kin.robot.n_joints
-        self.q_target = bus.add("q_target", (n,))
-        self.q_prev = bus.add("q_prev", (n,))
+        self.q_target, self.q_prev = (bus.add(s, (self.kin.robot.n_joints,)) for s in IK.outputs)
         self.unreachable = np.zeros(bus.batch, dtype=bool)
 
     def reset_at(self, q0: np.ndarray) -> None:
