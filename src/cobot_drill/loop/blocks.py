@@ -165,10 +165,8 @@ class CartesianSensors(Sensors):
         B = bus.batch
         self._declare_outputs(bus)
         if self.r > 1:
-            self.F_axes = bus.add("F_int_axes", (self.r,))
-            self.F_h_axes = bus.add("F_h_axes", (self.r,))
-            self.x_axes = bus.add("x_axes", (self.r,))
-            self.v_axes = bus.add("v_axes", (self.r,))
+            axes = (bus.add(n, (self.r,)) for n in self.outputs[len(Sensors.outputs) :])
+            self.F_axes, self.F_h_axes, self.x_axes, self.v_axes = axes
         self._S_tare = np.zeros((B, 2, 3))
 
     def _world(self) -> tuple[np.ndarray, np.ndarray]:
@@ -343,9 +341,7 @@ class Admittance(Block):
 
     def declare(self, bus: Bus) -> None:
         # the controller writes its outputs straight into the bus's signals
-        self.F_filt = bus.add("F_filt")
-        self.v_ref = bus.add("v_ref")
-        self.x_ref = bus.add("x_ref")
+        self.F_filt, self.v_ref, self.x_ref = (bus.add(n) for n in Admittance.outputs)
         if self.r == 1:
             self.ctrl.use_buffers(self.F_filt, self.v_ref, self.x_ref)
         else:  # per free axis (B, r), their rows the controller's (loop-major)
@@ -442,9 +438,7 @@ class IK(Block):
         self.x_ref = bus[self.inputs[0]]
 
     def declare(self, bus: Bus) -> None:
-        n = self.kin.robot.n_joints
-        self.q_target = bus.add("q_target", (n,))
-        self.q_prev = bus.add("q_prev", (n,))
+        self.q_target, self.q_prev = (bus.add(s, (self.kin.robot.n_joints,)) for s in IK.outputs)
         self.unreachable = np.zeros(bus.batch, dtype=bool)
 
     def reset_at(self, q0: np.ndarray) -> None:
@@ -649,10 +643,9 @@ class Recorder(Block):
         # x columns: a sparse selection, as the episodes record, takes a view per signal).
         slots = {nm: bus.slot(nm) for nm in self.names}
         in_arena = {nm: i for nm, i in slots.items() if i is not None}
-        span = max(in_arena.values()) - min(in_arena.values()) + 1 if in_arena else 0
-        if len(in_arena) > 1 and span <= 2 * len(in_arena):
-            lo, hi = min(in_arena.values()), max(in_arena.values()) + 1
-            flat.append(bus.arena[lo:hi].T)
+        lo, hi = min(in_arena.values(), default=0), max(in_arena.values(), default=0) + 1
+        if len(in_arena) > 1 and hi - lo <= 2 * len(in_arena):
+            flat.append((c, bus.arena[lo:hi].T))
             for nm, i in in_arena.items():
                 self._cols[nm] = (c + i - lo, c + i - lo + 1, (), bus.arena.dtype)
             c += hi - lo
@@ -666,15 +659,12 @@ class Recorder(Block):
                 v.shape = (a.shape[0], -1)
             except AttributeError:
                 raise ConfigError(f"the recorder cannot view signal {nm!r} as (B, -1)") from None
-            flat.append(v)
+            flat.append((c, v))
             self._cols[nm] = (c, c + v.shape[1], a.shape[1:], a.dtype)
             c += v.shape[1]
         self._rows = np.zeros((self.n_max, bus.batch, c))
         # one copy per source into its columns (cheaper than one concatenate of them all)
-        self._copies, c = [], 0
-        for v in flat:
-            self._copies.append((self._rows[:, :, c : c + v.shape[1]], v))
-            c += v.shape[1]
+        self._copies = [(self._rows[:, :, c0 : c0 + v.shape[1]], v) for c0, v in flat]
         self.n = 0
 
     def reset(self) -> None:
