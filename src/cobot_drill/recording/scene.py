@@ -142,19 +142,14 @@ def replay_kinematics(model: mujoco.MjModel, qpos: np.ndarray) -> Replay:
     """Body and site poses for every row of ``qpos`` (``(N, nq)``), on a copy of ``model``."""
     m = copy.deepcopy(model)
     d = mujoco.MjData(m)
-    n = qpos.shape[0]
-    xpos = np.empty((n, m.nbody, 3))
-    xquat = np.empty((n, m.nbody, 4))
-    xmat = np.empty((n, m.nbody, 9))
-    site = np.empty((n, m.nsite, 3))
-    for k in range(n):
-        d.qpos[:] = qpos[k]
+    names = [f.name for f in dataclasses.fields(Replay)]  # MjData's arrays of the same names
+    out = {a: np.empty((qpos.shape[0], *getattr(d, a).shape)) for a in names}
+    for k, row in enumerate(qpos):
+        d.qpos[:] = row
         mujoco.mj_kinematics(m, d)
-        xpos[k] = d.xpos
-        xquat[k] = d.xquat
-        xmat[k] = d.xmat
-        site[k] = d.site_xpos
-    return Replay(xpos, xquat, xmat, site)
+        for a in names:
+            out[a][k] = getattr(d, a)
+    return Replay(**out)
 
 
 def _floor_extent(model: mujoco.MjModel, d: mujoco.MjData, layout: SceneLayout) -> np.ndarray:
