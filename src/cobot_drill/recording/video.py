@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import importlib
 import math
 import os
 from pathlib import Path
@@ -128,12 +129,8 @@ class _Offscreen:
         backend = os.environ.get("MUJOCO_GL", "").lower()
         if not backend and not os.environ.get("DISPLAY"):
             backend = "egl"
-        if backend == "egl":
-            from mujoco.egl import GLContext
-        elif backend == "osmesa":
-            from mujoco.osmesa import GLContext
-        else:
-            from mujoco.glfw import GLContext
+        backend = backend if backend in ("egl", "osmesa") else "glfw"
+        GLContext = importlib.import_module(f"mujoco.{backend}").GLContext
         self.model = copy.deepcopy(model)
         self.model.vis.global_.offwidth = max(width, self.model.vis.global_.offwidth)
         self.model.vis.global_.offheight = max(height, self.model.vis.global_.offheight)
