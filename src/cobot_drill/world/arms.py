@@ -7,6 +7,7 @@ retired arm is not computed or stepped."""
 from __future__ import annotations
 
 import itertools
+import operator
 import queue
 import threading
 import weakref
@@ -99,11 +100,9 @@ class ArmBatch:
     def __init__(self, sims: Sequence[ArmSimulator], threads: int | None = None):
         if not sims:
             raise ArmBatchError("a batch needs at least one arm")
-        m0 = sims[0].model
-        for s in sims:
-            m = s.model
-            if (m.nq, m.nv, m.nbody, m.nsensordata) != (m0.nq, m0.nv, m0.nbody, m0.nsensordata):
-                raise ArmBatchError("the arms of a batch must share their scene's layout")
+        m0, layout = sims[0].model, operator.attrgetter("nq", "nv", "nbody", "nsensordata")
+        if any(layout(s.model) != layout(m0) for s in sims):
+            raise ArmBatchError("the arms of a batch must share their scene's layout")
         self.sims = tuple(sims)
         self.robot = sims[0].robot
         self.model = m0

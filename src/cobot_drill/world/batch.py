@@ -4,6 +4,8 @@ element's trajectory does not depend on its batch."""
 
 from __future__ import annotations
 
+import operator
+
 import mujoco
 import numpy as np
 from mujoco import rollout
@@ -32,12 +34,9 @@ class BatchPhysics:
     ):
         if not models:
             raise BatchPhysicsError("a batch needs at least one model")
-        m0 = models[0]
-        for m in models:
-            if (m.nq, m.nv, m.nu, m.nbody, m.nsensordata) != (
-                m0.nq, m0.nv, m0.nu, m0.nbody, m0.nsensordata,
-            ):  # fmt: skip
-                raise BatchPhysicsError("the models of a batch must share their layout")
+        m0, layout = models[0], operator.attrgetter("nq", "nv", "nu", "nbody", "nsensordata")
+        if any(layout(m) != layout(m0) for m in models):
+            raise BatchPhysicsError("the models of a batch must share their layout")
         self.robot = robot
         self.models = list(models)
         self.model = m0  # the layout
