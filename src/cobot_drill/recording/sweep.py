@@ -11,7 +11,6 @@ import rerun as rr
 from cobot_drill.config import DEFAULT_ROBOT
 from cobot_drill.control.jpc import RATE_HZ, JointDynamics
 from cobot_drill.identification.sweep import (
-    Experiment,
     SweepArm,
     SweepResult,
     plan_experiments,
@@ -32,11 +31,6 @@ def _shade(rgb, t: float):
     """``rgb`` from darker (``t = 0``) to lighter (``t = 1``)."""
     dark = tuple(round(0.6 * v) for v in rgb)
     return tuple(round(d + (lighter(rgb, 0.35)[k] - d) * t) for k, d in enumerate(dark))
-
-
-def _label(exp: Experiment) -> str:
-    f = exp.f0 * exp.lines[0]
-    return f"{exp.kind}_{f:.4g}Hz".replace(".", "p")
 
 
 def record_sweep(
@@ -77,9 +71,9 @@ def record_sweep(
             step = max(1, int(e.period_samples / (SAMPLES_PER_PERIOD * max(e.lines))))
             k = np.arange(0, e.n_samples, step)
             times = time_column(k * round(1e9 / RATE_HZ))
-            base = f"/sweep/j{e.joint}/{_label(e)}"
-            c = _shade(JOINT_COLORS[e.joint - 1], rank[i])
             f_hz = e.f0 * e.lines[0]
+            base = f"/sweep/j{e.joint}/" + f"{e.kind}_{f_hz:.4g}Hz".replace(".", "p")
+            c = _shade(JOINT_COLORS[e.joint - 1], rank[i])
             for name, arr, color, width in (
                 ("reference", s.u, lighter(c, 0.55), 3.0),
                 ("response", s.y, c, 1.5),
