@@ -400,10 +400,9 @@ def record_trial(
         text = stop_text(outcome)
         hud.log_hud(rec, t_ns, outcome.log, sc.thickness, outcome.target_depth, text, every)
         for ev in outcome.log.events:
-            k = round(ev.t * outcome.rate_hz)
-            rec.set_time(
-                TIMELINE, duration=np.timedelta64(int(time_ns(k + 1, outcome.rate_hz)[k]), "ns")
-            )
+            k = round(ev.t * outcome.rate_hz)  # its log row, at the row's time
+            t_k = int(time_ns(k + 1, outcome.rate_hz)[k])
+            rec.set_time(TIMELINE, duration=np.timedelta64(t_k, "ns"))
             level = "WARN" if ev.kind is EventKind.SAFETY_STOP else "INFO"
             rec.log("/events", rr.TextLog(ev.text, level=level))
     finally:
