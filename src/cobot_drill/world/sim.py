@@ -75,14 +75,12 @@ class ArmSimulator:
         n = robot.n_joints
         if not all(np.array_equal(a, np.arange(a[0], a[0] + n)) for a in (qa, da, np.asarray(aa))):
             raise SimError("the arm's qpos/dof/actuator addresses must be contiguous")
-        self._q = self.data.qpos[qa[0] : qa[0] + n]
-        self._qd = self.data.qvel[da[0] : da[0] + n]
-        self._ctrl = self.data.ctrl[aa[0] : aa[0] + n]
-        self._ctrl_row = self._ctrl[None]  # (1, n): takes (1, n) and (n,) torques alike
+        self._ctrl_row = self.data.ctrl[None, aa[0] : aa[0] + n]  # takes (1, n) and (n,) torques
         self.batch = 1
         #: Port views (1, ...) of the MjData: measured joints, sensors, applied body wrenches.
         self.q_meas = self.data.qpos[None, qa[0] : qa[0] + n]
         self.qd_meas = self.data.qvel[None, da[0] : da[0] + n]
+        self._q, self._qd = self.q_meas[0], self.qd_meas[0]  # the same, (n,)
         if robot.elastic:  # the motor encoders beside the links (through the torque sensors)
             ra, rda = int(robot.rotor_qpos_adr[0]), int(robot.rotor_dof_adr[0])
             jpc.bind_motors(self.data.qpos[None, ra : ra + n], self.data.qvel[None, rda : rda + n])
