@@ -48,14 +48,15 @@ class BatchPhysics:
         spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         ns = mujoco.mj_stateSize(m0, spec)
         self.state = np.zeros((B, ns))
+        self._ctrl_spec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED
+        self._ctrl = np.zeros((B, 1, mujoco.mj_stateSize(m0, self._ctrl_spec)))
+        self.sensordata = np.zeros((B, m0.nsensordata))
         d0s = data0 if len(data0) == B else [data0[0]] * B
         for i, (m, d) in enumerate(zip(self.models, d0s, strict=True)):
             mujoco.mj_getState(m, d, self.state[i], spec)
-        self._ctrl_spec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED
-        nctrl = mujoco.mj_stateSize(m0, self._ctrl_spec)
-        self._ctrl = np.zeros((B, 1, nctrl))
-        for i, d in enumerate(d0s):
             self._ctrl[i, 0, : m0.nu] = d.ctrl
+            mujoco.mj_forward(m, d)  # the sensors of the initial state (its state unchanged)
+            self.sensordata[i] = d.sensordata
         self._out_state = np.zeros((B, self.substeps, ns))
         self._out_sens = np.zeros((B, self.substeps, m0.nsensordata))
         self._warm = np.zeros((B, m0.nv))
@@ -74,11 +75,6 @@ class BatchPhysics:
         self.xfrc = self._ctrl[:, 0, m0.nu :].reshape(B, m0.nbody, 6)
         if not np.shares_memory(self.xfrc, self._ctrl):
             raise BatchPhysicsError("xfrc view of the control array could not be formed")
-        # Sensors of the initial state (a forward pass per element).
-        self.sensordata = np.zeros((B, m0.nsensordata))
-        for i, (m, d) in enumerate(zip(self.models, d0s, strict=True)):
-            mujoco.mj_forward(m, d)
-            self.sensordata[i] = d.sensordata
         self.time = 0.0
         #: The state's clock at the start (the simulations' own time) [s] (B,).
         self.state_time0 = self.state[:, 0].copy()
