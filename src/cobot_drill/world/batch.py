@@ -4,6 +4,8 @@ element's trajectory does not depend on its batch."""
 
 from __future__ import annotations
 
+import operator
+
 import mujoco
 import numpy as np
 from mujoco import rollout
@@ -32,12 +34,9 @@ class BatchPhysics:
     ):
         if not models:
             raise BatchPhysicsError("a batch needs at least one model")
-        m0 = models[0]
-        for m in models:
-            if (m.nq, m.nv, m.nu, m.nbody, m.nsensordata) != (
-                m0.nq, m0.nv, m0.nu, m0.nbody, m0.nsensordata,
-            ):  # fmt: skip
-                raise BatchPhysicsError("the models of a batch must share their layout")
+        m0, layout = models[0], operator.attrgetter("nq", "nv", "nu", "nbody", "nsensordata")
+        if any(layout(m) != layout(m0) for m in models):
+            raise BatchPhysicsError("the models of a batch must share their layout")
         self.robot = robot
         self.models = list(models)
         self.model = m0  # the layout
@@ -49,14 +48,15 @@ class BatchPhysics:
         spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         ns = mujoco.mj_stateSize(m0, spec)
         self.state = np.zeros((B, ns))
+        self._ctrl_spec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED
+        self._ctrl = np.zeros((B, 1, mujoco.mj_stateSize(m0, self._ctrl_spec)))
+        self.sensordata = np.zeros((B, m0.nsensordata))
         d0s = data0 if len(data0) == B else [data0[0]] * B
         for i, (m, d) in enumerate(zip(self.models, d0s, strict=True)):
             mujoco.mj_getState(m, d, self.state[i], spec)
-        self._ctrl_spec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED
-        nctrl = mujoco.mj_stateSize(m0, self._ctrl_spec)
-        self._ctrl = np.zeros((B, 1, nctrl))
-        for i, d in enumerate(d0s):
             self._ctrl[i, 0, : m0.nu] = d.ctrl
+            mujoco.mj_forward(m, d)  # the sensors of the initial state (its state unchanged)
+            self.sensordata[i] = d.sensordata
         self._out_state = np.zeros((B, self.substeps, ns))
         self._out_sens = np.zeros((B, self.substeps, m0.nsensordata))
         self._warm = np.zeros((B, m0.nv))
@@ -75,11 +75,6 @@ class BatchPhysics:
         self.xfrc = self._ctrl[:, 0, m0.nu :].reshape(B, m0.nbody, 6)
         if not np.shares_memory(self.xfrc, self._ctrl):
             raise BatchPhysicsError("xfrc view of the control array could not be formed")
-        # Sensors of the initial state (a forward pass per element).
-        self.sensordata = np.zeros((B, m0.nsensordata))
-        for i, (m, d) in enumerate(zip(self.models, d0s, strict=True)):
-            mujoco.mj_forward(m, d)
-            self.sensordata[i] = d.sensordata
         self.time = 0.0
         #: The state's clock at the start (the simulations' own time) [s] (B,).
         self.state_time0 = self.state[:, 0].copy()
