@@ -385,10 +385,13 @@ class JointPositionController:
     def _views(self) -> None:
         """Views of the work rows W, made once (and again when :meth:`stack` moves W)."""
         n, W, B = self.n, self._W, self.batch
-        self._q0, self._M0, self._qdes = W[:, :n], W[:, n : 2 * n], W[:, 2 * n : 3 * n]
-        self._tau, self._tau_cmd = W[:, 3 * n : 4 * n], W[:, 4 * n : 5 * n]
-        self._tau_rows = list(self._tau_cmd)
-        self._peaks, self._live_flag = W[:, 5 * n : 7 * n], W[:, -1]
+        self._q0, self._M0, self.q_des_buffer = W[:, :n], W[:, n : 2 * n], W[:, 2 * n : 3 * n]
+        # the applied (clipped) and the commanded (unclipped) torques [N·m] (B, n)
+        self.tau_buffer, self.tau_cmd_buffer = W[:, 3 * n : 4 * n], W[:, 4 * n : 5 * n]
+        self._tau_rows = list(self.tau_cmd_buffer)
+        # the running maxima of compute() with j_sample (B, 2n): max |τ_cmd| [N·m], max |q̇| [rad/s]
+        # over the sample's ticks so far
+        self.peaks_buffer, self._live_flag = W[:, 5 * n : 7 * n], W[:, -1]
         if self.elastic:
             self._uh = W[:, 7 * n : 12 * n].reshape(B, 5, n).transpose(1, 0, 2)
             self._xi_int = W[:, 12 * n : 13 * n]
@@ -469,7 +472,7 @@ class JointPositionController:
         for row in q0:
             self.robot.check_configuration(row)
         self._q0[:] = q0
-        self._qdes[:] = q0
+        self.q_des_buffer[:] = q0
         self._ready = True
         if self.elastic:  # at rest at q0: no integral, the reference's history at q0
             self._uh[:] = q0
@@ -575,30 +578,10 @@ class JointPositionController:
             self._live_flag[:] = 1.0
 
     @property
-    def tau_buffer(self) -> np.ndarray:
-        """Applied (clipped) torques [N·m] (B, n)."""
-        return self._tau
-
-    @property
-    def tau_cmd_buffer(self) -> np.ndarray:
-        """Commanded (unclipped) torques [N·m] (B, n)."""
-        return self._tau_cmd
-
-    @property
     def saturated_buffer(self) -> np.ndarray:
         """Where the last update's commanded torque exceeded its limit (B, n), derived when read."""
-        np.greater(np.abs(self._tau_cmd), self._tau_max_b, self._sat)
+        np.greater(np.abs(self.tau_cmd_buffer), self._tau_max_b, self._sat)
         return self._sat
-
-    @property
-    def q_des_buffer(self) -> np.ndarray:
-        return self._qdes
-
-    @property
-    def peaks_buffer(self) -> np.ndarray:
-        """The running maxima of :meth:`compute` with ``j_sample`` (B, 2n): max |τ_cmd| [N·m],
-        max |q̇| [rad/s] over the sample's ticks so far."""
-        return self._peaks
 
     def step(self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray) -> JPCOutput:
         """One checked update of a single arm (B = 1), inputs (n,), fresh arrays out; JPCError:
@@ -612,4 +595,6 @@ class JointPositionController:
             if a.shape != (self.n,) or not np.all(np.isfinite(a)):
                 raise JPCError(f"{name} must be {self.n} finite numbers, got {v!r}")
         self.compute(q_ref[None], q[None], qd[None])
-        return JPCOutput(self._tau[0].copy(), self.saturated_buffer[0].copy(), self._qdes[0].copy())
+        return JPCOutput(
+            self.tau_buffer[0].copy(), self.saturated_buffer[0].copy(), self.q_des_buffer[0].copy()
+        )
