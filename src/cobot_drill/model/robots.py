@@ -327,6 +327,7 @@ def build_robot(spec: RobotSpec) -> RobotModel:
         ms = urdf_spec(spec)
         pin_model = pinocchio_from_spec(ms, spec.name)
         extra = {} if physics is None else apply_joint_physics(ms, spec, physics, pin_model)
+        robot_path = scene_path = example_robot_data_dir() / spec.urdf.path
     try:
         mj_model = ms.compile()
         if mjcf:
@@ -336,8 +337,6 @@ def build_robot(spec: RobotSpec) -> RobotModel:
         raise ModelError(f"{spec.name}: MuJoCo could not compile {what}: {exc}") from None
     if physics is not None:
         extra["pristine_scene"] = copy.deepcopy(mj_model)
-    if not mjcf:
-        robot_path = scene_path = example_robot_data_dir() / spec.urdf.path
     return build_robot_model(mj_model, pin_model, scene_path, robot_path, **fields, **extra)
 
 
