@@ -312,15 +312,9 @@ class RobotModel:
         """The joints are elastic: the JPC drives the motors, reads them and the torque sensors."""
         return self.joint_physics is not None and self.joint_physics.elastic
 
-    @property
-    def arm_qpos_adr(self) -> np.ndarray:
-        """qpos addresses of the arm's link joints (the measured ones)."""
-        return self.qpos_adr
-
-    @property
-    def arm_dof_adr(self) -> np.ndarray:
-        """dof addresses of the arm's link joints (the measured ones)."""
-        return self.dof_adr
+    # qpos and dof addresses of the arm's link joints (the measured ones)
+    arm_qpos_adr = property(lambda self: self.qpos_adr)
+    arm_dof_adr = property(lambda self: self.dof_adr)
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Gravity torques of arm and tool at link configuration ``q`` [N·m] (Pinocchio)."""
