@@ -13,13 +13,10 @@ import numpy as np
 import pinocchio as pin
 import scipy.linalg
 
-from cobot_drill.control.joint_dynamics import (
-    JOINT_DYNAMICS_FILE,
-    JointDynamics,
-    JointTF,
-    ServoGains,
-    load_joint_dynamics,
-)
+from cobot_drill.control.joint_dynamics import JOINT_DYNAMICS_FILE as JOINT_DYNAMICS_FILE
+from cobot_drill.control.joint_dynamics import JointDynamics, ServoGains
+from cobot_drill.control.joint_dynamics import JointTF as JointTF
+from cobot_drill.control.joint_dynamics import load_joint_dynamics as load_joint_dynamics
 from cobot_drill.control.spec import JPC_RATE_HZ
 from cobot_drill.errors import ConfigError, InputError
 from cobot_drill.model.robot import JointPhysics, RobotModel
@@ -32,24 +29,6 @@ DT = 1.0 / RATE_HZ
 #: Bandwidth of the decentralised PD comparison mode [rad/s]: diag(M)·ω² ignores the inertial
 #: coupling, unstable above ≈ 60 rad/s at 1 kHz.
 PD_OMEGA = 40.0
-
-__all__ = [
-    "DT",
-    "JOINT_DYNAMICS_FILE",
-    "PD_OMEGA",
-    "RATE_HZ",
-    "ControlMode",
-    "JPCError",
-    "JPCOutput",
-    "JPCSmallSignal",
-    "JointDynamics",
-    "JointPositionController",
-    "JointTF",
-    "ServoGains",
-    "load_joint_dynamics",
-    "servo_spectral_radius",
-    "track_peaks",
-]
 
 
 class JPCError(InputError):
