@@ -122,10 +122,7 @@ class JointDynamics:
     def n_joints(self) -> int:
         return len(self.joints)
 
-    @property
-    def tfs(self) -> tuple[JointTF, ...]:
-        """T_1..T_n in joint order."""
-        return self.joints
+    tfs = property(lambda self: self.joints)  # T_1..T_n in joint order
 
     def tf(self, joint: int) -> JointTF:
         """T_i of joint number ``joint`` (1..n)."""
