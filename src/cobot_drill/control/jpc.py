@@ -13,13 +13,10 @@ import numpy as np
 import pinocchio as pin
 import scipy.linalg
 
-from cobot_drill.control.joint_dynamics import (
-    JOINT_DYNAMICS_FILE,
-    JointDynamics,
-    JointTF,
-    ServoGains,
-    load_joint_dynamics,
-)
+from cobot_drill.control.joint_dynamics import JOINT_DYNAMICS_FILE as JOINT_DYNAMICS_FILE
+from cobot_drill.control.joint_dynamics import JointDynamics, ServoGains
+from cobot_drill.control.joint_dynamics import JointTF as JointTF
+from cobot_drill.control.joint_dynamics import load_joint_dynamics as load_joint_dynamics
 from cobot_drill.control.spec import JPC_RATE_HZ
 from cobot_drill.errors import ConfigError, InputError
 from cobot_drill.model.robot import JointPhysics, RobotModel
@@ -32,24 +29,6 @@ DT = 1.0 / RATE_HZ
 #: Bandwidth of the decentralised PD comparison mode [rad/s]: diag(M)·ω² ignores the inertial
 #: coupling, unstable above ≈ 60 rad/s at 1 kHz.
 PD_OMEGA = 40.0
-
-__all__ = [
-    "DT",
-    "JOINT_DYNAMICS_FILE",
-    "PD_OMEGA",
-    "RATE_HZ",
-    "ControlMode",
-    "JPCError",
-    "JPCOutput",
-    "JPCSmallSignal",
-    "JointDynamics",
-    "JointPositionController",
-    "JointTF",
-    "ServoGains",
-    "load_joint_dynamics",
-    "servo_spectral_radius",
-    "track_peaks",
-]
 
 
 class JPCError(InputError):
@@ -385,10 +364,13 @@ class JointPositionController:
     def _views(self) -> None:
         """Views of the work rows W, made once (and again when :meth:`stack` moves W)."""
         n, W, B = self.n, self._W, self.batch
-        self._q0, self._M0, self._qdes = W[:, :n], W[:, n : 2 * n], W[:, 2 * n : 3 * n]
-        self._tau, self._tau_cmd = W[:, 3 * n : 4 * n], W[:, 4 * n : 5 * n]
-        self._tau_rows = list(self._tau_cmd)
-        self._peaks, self._live_flag = W[:, 5 * n : 7 * n], W[:, -1]
+        self._q0, self._M0, self.q_des_buffer = W[:, :n], W[:, n : 2 * n], W[:, 2 * n : 3 * n]
+        # the applied (clipped) and the commanded (unclipped) torques [N·m] (B, n)
+        self.tau_buffer, self.tau_cmd_buffer = W[:, 3 * n : 4 * n], W[:, 4 * n : 5 * n]
+        self._tau_rows = list(self.tau_cmd_buffer)
+        # the running maxima of compute() with j_sample (B, 2n): max |τ_cmd| [N·m], max |q̇| [rad/s]
+        # over the sample's ticks so far
+        self.peaks_buffer, self._live_flag = W[:, 5 * n : 7 * n], W[:, -1]
         if self.elastic:
             self._uh = W[:, 7 * n : 12 * n].reshape(B, 5, n).transpose(1, 0, 2)
             self._xi_int = W[:, 12 * n : 13 * n]
@@ -469,7 +451,7 @@ class JointPositionController:
         for row in q0:
             self.robot.check_configuration(row)
         self._q0[:] = q0
-        self._qdes[:] = q0
+        self.q_des_buffer[:] = q0
         self._ready = True
         if self.elastic:  # at rest at q0: no integral, the reference's history at q0
             self._uh[:] = q0
@@ -575,30 +557,10 @@ class JointPositionController:
             self._live_flag[:] = 1.0
 
     @property
-    def tau_buffer(self) -> np.ndarray:
-        """Applied (clipped) torques [N·m] (B, n)."""
-        return self._tau
-
-    @property
-    def tau_cmd_buffer(self) -> np.ndarray:
-        """Commanded (unclipped) torques [N·m] (B, n)."""
-        return self._tau_cmd
-
-    @property
     def saturated_buffer(self) -> np.ndarray:
         """Where the last update's commanded torque exceeded its limit (B, n), derived when read."""
-        np.greater(np.abs(self._tau_cmd), self._tau_max_b, self._sat)
+        np.greater(np.abs(self.tau_cmd_buffer), self._tau_max_b, self._sat)
         return self._sat
-
-    @property
-    def q_des_buffer(self) -> np.ndarray:
-        return self._qdes
-
-    @property
-    def peaks_buffer(self) -> np.ndarray:
-        """The running maxima of :meth:`compute` with ``j_sample`` (B, 2n): max |τ_cmd| [N·m],
-        max |q̇| [rad/s] over the sample's ticks so far."""
-        return self._peaks
 
     def step(self, q_ref: np.ndarray, q: np.ndarray, qd: np.ndarray) -> JPCOutput:
         """One checked update of a single arm (B = 1), inputs (n,), fresh arrays out; JPCError:
@@ -612,4 +574,6 @@ class JointPositionController:
             if a.shape != (self.n,) or not np.all(np.isfinite(a)):
                 raise JPCError(f"{name} must be {self.n} finite numbers, got {v!r}")
         self.compute(q_ref[None], q[None], qd[None])
-        return JPCOutput(self._tau[0].copy(), self.saturated_buffer[0].copy(), self._qdes[0].copy())
+        return JPCOutput(
+            self.tau_buffer[0].copy(), self.saturated_buffer[0].copy(), self.q_des_buffer[0].copy()
+        )
