@@ -92,6 +92,13 @@ def check_params(obj: Any) -> None:
                 raise ConfigError(f"{where} = {v!r} is not {range_text(meta)}")
 
 
+class Checked:
+    """Base of a parameter dataclass: its instances are held to their :func:`param` ranges."""
+
+    def __post_init__(self) -> None:
+        check_params(self)
+
+
 def _convert(value: Any, tp: Any, meta: dict[str, Any], where: str) -> Any:
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):

@@ -8,6 +8,7 @@ import warnings
 from pathlib import Path
 
 from cobot_drill.config import (
+    Checked,
     check_params,
     from_table,
     load_toml,
@@ -72,14 +73,11 @@ def warn_beyond(what: str, phrases: tuple[str, ...], bounds_source: str) -> None
 
 
 @dataclasses.dataclass(frozen=True)
-class FilterSettings:
+class FilterSettings(Checked):
     """The force filter H(s), a Butterworth low pass (paper: 2nd order, 5 Hz); see :meth:`of`."""
 
     fc_hz: float = param(5.0, lo=0.0, lo_open=True, unit="Hz")
     order: int = param(2, lo=1, hi=10)
-
-    def __post_init__(self) -> None:
-        check_params(self)
 
     @classmethod
     def of(cls, spec: ControllerSpec | None = None) -> FilterSettings:
@@ -143,13 +141,10 @@ class Sampling:
 
 
 @dataclasses.dataclass(frozen=True)
-class SampledSettings:
+class SampledSettings(Checked):
     """``[sampled]``: the extra delay in whole samples (a what-if beyond the controller's own)."""
 
     delay_samples: int = param(0, lo=0, hi=100)
-
-    def __post_init__(self) -> None:
-        check_params(self)
 
 
 @dataclasses.dataclass(frozen=True)

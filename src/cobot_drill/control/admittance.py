@@ -10,7 +10,7 @@ from collections.abc import Sequence
 import numpy as np
 import scipy.linalg
 
-from cobot_drill.config import check_params, param
+from cobot_drill.config import Checked, param
 from cobot_drill.control.filters import DiscreteFilter, admittance_digital, butterworth_digital
 from cobot_drill.control.spec import ControllerSpec, Vector3
 from cobot_drill.errors import InputError
@@ -19,14 +19,11 @@ from cobot_drill.run.quantities import ADMITTANCE_DAMPING, ADMITTANCE_MASS
 
 
 @dataclasses.dataclass(frozen=True)
-class AdmittancePair:
+class AdmittancePair(Checked):
     """m [kg], b [N*s/m] of Y(s) = 1/(m s + b) (paper eq. 2; ranges: :mod:`~.run.quantities`)."""
 
     m: float = param(20.0, **ADMITTANCE_MASS.meta)
     b: float = param(900.0, **ADMITTANCE_DAMPING.meta)
-
-    def __post_init__(self) -> None:
-        check_params(self)
 
 
 Matrix3 = tuple[Vector3, Vector3, Vector3]

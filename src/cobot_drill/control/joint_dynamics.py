@@ -10,6 +10,7 @@ import numpy as np
 
 from cobot_drill import lti
 from cobot_drill.config import (
+    Checked,
     check_params,
     from_table,
     load_toml,
@@ -86,15 +87,12 @@ class JointTF:
 
 
 @dataclasses.dataclass(frozen=True)
-class ServoGains:
+class ServoGains(Checked):
     """Rigid joints' computed-torque servo, bandwidth ``omega`` [rad/s] and damping ratio ``zeta``:
     Kp = omega², Kd = 2·zeta·omega (elastic joints have their own gains, docs/jpc.md)."""
 
     omega: float = param(300.0, lo=10.0, hi=1000.0, unit="rad/s")
     zeta: float = param(1.0, lo=0.3, hi=2.0)
-
-    def __post_init__(self) -> None:
-        check_params(self)
 
     @property
     def kp(self) -> float:

@@ -9,7 +9,7 @@ import enum
 import numpy as np
 from scipy import signal
 
-from cobot_drill.config import check_params, param
+from cobot_drill.config import Checked, param
 from cobot_drill.errors import ConfigError
 
 #: The oscillation measure: the RMS over windows of the TCP velocity high-passed at this cutoff
@@ -53,7 +53,7 @@ class Stop:
 
 
 @dataclasses.dataclass(frozen=True)
-class SafetyLimits:
+class SafetyLimits(Checked):
     """Limits of the safety layer (see module docstring); the joint limits are the robot's."""
 
     max_tcp_speed_m_per_s: float = param(0.25, lo=0.0, lo_open=True, hi=2.0, unit="m/s")
@@ -64,9 +64,6 @@ class SafetyLimits:
     osc_rms_limit_m_per_s: float = param(0.010, lo=0.0, lo_open=True, hi=1.0, unit="m/s")
     sustained_windows: int = param(2, lo=1, hi=100)
     growth_windows: int = param(3, lo=1, hi=100)
-
-    def __post_init__(self) -> None:
-        check_params(self)
 
 
 def check_limits_within_the_arm(

@@ -15,7 +15,7 @@ import numpy as np
 
 from cobot_drill import constants as C
 from cobot_drill.analysis.switching import Schedule
-from cobot_drill.config import check_params, load_sectioned, load_toml, param, toml_source
+from cobot_drill.config import Checked, load_sectioned, load_toml, param, toml_source
 from cobot_drill.control.admittance import AdmittancePair, CartesianPair
 from cobot_drill.control.jpc import JointPositionController, load_joint_dynamics
 from cobot_drill.control.safety import (
@@ -66,7 +66,7 @@ DISPLAY_FORCE_CUTOFF_HZ = 5.0  # first order (H's corner is 5 Hz too)
 
 
 @dataclasses.dataclass(frozen=True)
-class TrialConfig:
+class TrialConfig(Checked):
     """Trial settings (``scenarios/trial.toml`` ``[trial]`` and ``[safety]``); the controller's
     rates and filter are the :class:`~cobot_drill.control.spec.ControllerSpec`'s."""
 
@@ -80,9 +80,6 @@ class TrialConfig:
     board_tilt_deg: float = param(0.0, **BOARD_TILT.meta)
     safety: SafetyLimits = dataclasses.field(default_factory=SafetyLimits)
     spindle: SpindleParams = dataclasses.field(default_factory=SpindleParams)
-
-    def __post_init__(self) -> None:
-        check_params(self)
 
 
 def load_trial_config(path: str = "trial") -> TrialConfig:

@@ -17,6 +17,7 @@ import pinocchio as pin
 from cobot_drill import constants as C
 from cobot_drill.config import (
     DEFAULT_ROBOT,
+    Checked,
     check_params,
     from_table,
     load_toml,
@@ -40,19 +41,16 @@ from cobot_drill.run.converters import check_robot_name
 
 
 @dataclasses.dataclass(frozen=True)
-class SiteSpec:
+class SiteSpec(Checked):
     """A site added to a URDF-built model: ``pos`` [m] in the frame of ``body``."""
 
     name: str
     body: str
     pos: tuple[float, float, float] = param([0.0, 0.0, 0.0], lo=-5.0, hi=5.0, unit="m")
 
-    def __post_init__(self) -> None:
-        check_params(self)
-
 
 @dataclasses.dataclass(frozen=True)
-class UrdfSource:
+class UrdfSource(Checked):
     """How to turn a URDF of ``example-robot-data`` into a simulation model."""
 
     path: str  # inside the package's robots/ folder
@@ -61,9 +59,6 @@ class UrdfSource:
     rgba: tuple[float, float, float, float] = param([0.9, 0.9, 0.9, 1.0], lo=0.0, hi=1.0)
     timestep: float = param(0.0005, lo=1e-5, hi=0.001, unit="s")
     sites: tuple[SiteSpec, ...] = param([])
-
-    def __post_init__(self) -> None:
-        check_params(self)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -91,7 +86,7 @@ class VariantSpec:
 
 
 @dataclasses.dataclass(frozen=True)
-class RobotSpec:
+class RobotSpec(Checked):
     """One robot (``scenarios/robots/<name>.toml``: ``[robot]`` and, for URDFs, ``[urdf]``)."""
 
     name: str
@@ -113,9 +108,6 @@ class RobotSpec:
     joint_physics: str = ""  # the robot whose [joint_physics] this one uses ("": its own, if any)
     physics: JointPhysics | None = None  # parsed (None: ideal)
     control: JointControl | None = None  # [joint_control] (docs/jpc.md)
-
-    def __post_init__(self) -> None:
-        check_params(self)
 
 
 def robots_dir() -> Path:

@@ -8,22 +8,19 @@ import math
 
 import numpy as np
 
-from cobot_drill.config import check_params, param
+from cobot_drill.config import Checked, param
 
 #: Depth resolution of a density profile [m] (a tenth of the shortest correlation length allowed).
 PROFILE_STEP_M = 2e-5
 
 
 @dataclasses.dataclass(frozen=True)
-class SpindleParams:
+class SpindleParams(Checked):
     """The drill's spindle (``[spindle]`` of ``scenarios/trial.toml``)."""
 
     speed_rpm: float = param(1500.0, lo=0.0, hi=6000.0, unit="rpm")
     flutes: int = param(2, lo=1, hi=8)
     ripple_fraction: float = param(0.10, lo=0.0, hi=0.5)
-
-    def __post_init__(self) -> None:
-        check_params(self)
 
     @property
     def frequency_hz(self) -> float:

@@ -9,13 +9,13 @@ from typing import Any
 
 import numpy as np
 
-from cobot_drill.config import check_params, from_table, param
+from cobot_drill.config import Checked, from_table, param
 from cobot_drill.errors import ConfigError
 from cobot_drill.run.quantities import COMMAND_LATENCY
 
 
 @dataclasses.dataclass(frozen=True)
-class SensorFaults:
+class SensorFaults(Checked):
     """Faults of the flange F/T sensor's F_int: white noise, a bias, Poisson spikes of random
     sign, dropouts holding the last good sample for ``dropout_hold_cycles`` samples."""
 
@@ -36,12 +36,9 @@ class SensorFaults:
             or self.dropout_rate_hz
         )
 
-    def __post_init__(self) -> None:
-        check_params(self)
-
 
 @dataclasses.dataclass(frozen=True)
-class CommandFaults:
+class CommandFaults(Checked):
     """Faults of the joint-reference path to the JPC: a latency, lost 1 ms packets, and a jitter
     of a further uniform 0..``jitter_ms`` ticks per packet."""
 
@@ -53,9 +50,6 @@ class CommandFaults:
     @property
     def active(self) -> bool:
         return bool(self.latency_ms or self.loss_probability or self.jitter_ms)
-
-    def __post_init__(self) -> None:
-        check_params(self)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -14,7 +14,7 @@ import numpy as np
 from scipy import signal
 
 from cobot_drill.analysis.settings import Bounds
-from cobot_drill.config import check_params, load_sectioned, param
+from cobot_drill.config import Checked, load_sectioned, param
 from cobot_drill.run.kernels import kernel
 
 
@@ -29,14 +29,11 @@ class Phase(enum.IntEnum):
 
 
 @dataclasses.dataclass(frozen=True)
-class ReleaseParams:
+class ReleaseParams(Checked):
     """Scheduled release of the handle."""
 
     mode: str = param("none", choices=("none", "time", "depth"))
     at: float = param(0.0, lo=0.0, unit="s or m")
-
-    def __post_init__(self) -> None:
-        check_params(self)
 
 
 #: Physical ranges of the passive arm impedance (beyond them no human arm: an error; beyond the
@@ -45,7 +42,7 @@ M_H_MAX_KG, B_H_MAX_N_S_PER_M, K_H_MAX_N_PER_M = 50.0, 1000.0, 1e4
 
 
 @dataclasses.dataclass(frozen=True)
-class HumanParams:
+class HumanParams(Checked):
     """Operator parameters (``scenarios/human.toml``); :meth:`beyond_bounds` says how far m_h,
     b_h, k_h lie beyond the analysis' bounds."""
 
@@ -75,9 +72,6 @@ class HumanParams:
     penetration: str = param("continuous", choices=("continuous", "pecking"))
     variability: float = param(0.1, lo=0.0, hi=0.3)
     release: ReleaseParams = dataclasses.field(default_factory=ReleaseParams)
-
-    def __post_init__(self) -> None:
-        check_params(self)
 
     def beyond_bounds(self, bounds: Bounds | None = None) -> tuple[str, ...]:
         """How m_h, b_h, k_h exceed ``bounds`` (default the paper's), one phrase each."""
