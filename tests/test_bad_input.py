@@ -317,6 +317,17 @@ def test_mass_beyond_the_range_same_words_from_api_and_command_line():
     assert all(f"is outside the allowed range {ADMITTANCE_MASS.bounds}" in s for s in said), said
 
 
+def test_an_integer_too_large_for_a_float_is_outside_the_range_not_an_overflow():
+    from cobot_drill.control.admittance import AdmittancePair
+    from cobot_drill.run.quantities import ADMITTANCE_MASS
+
+    for v in (10**400, -(10**400)):
+        with pytest.raises(InputError, match=r"^m = -?10+ is outside the allowed range \[0\.01"):
+            ADMITTANCE_MASS.check(v, "m")
+        with pytest.raises(ConfigError, match=r"^AdmittancePair\.m = -?inf is outside the allowed"):
+            AdmittancePair(v, 900.0)
+
+
 def test_the_admittance_pair_reads_the_same_range():
     from cobot_drill.control.admittance import AdmittancePair
 

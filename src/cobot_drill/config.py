@@ -55,6 +55,14 @@ def range_text(meta: dict[str, Any]) -> str:
     return f"{left}{lo_s}, {hi_s}{right}{unit}"
 
 
+def as_float(value: Any) -> float:
+    """``float(value)``; an integer too large for a float is ±inf (outside every range)."""
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf if value > 0 else -math.inf
+
+
 def within(value: float, meta: dict[str, Any]) -> bool:
     """Whether ``value`` is finite and inside the range of a :func:`param` field."""
     lo, hi = meta.get("lo"), meta.get("hi")
@@ -87,7 +95,7 @@ def check_params(obj: Any) -> None:
             if isinstance(v, bool) or v is None:
                 continue
             if isinstance(v, (int, float)):
-                check_range(float(v), meta, where)
+                check_range(as_float(v), meta, where)
             elif isinstance(v, str) and meta.get("choices") and v not in meta["choices"]:
                 raise ConfigError(f"{where} = {v!r} is not {range_text(meta)}")
 

@@ -8,7 +8,7 @@ import dataclasses
 import numbers
 from typing import Any
 
-from cobot_drill.config import range_text, within
+from cobot_drill.config import as_float, range_text, within
 from cobot_drill.errors import InputError
 
 #: Seeds are integers in [0, SEED_MAX] (the conventional 32-bit seeds; numpy takes any >= 0).
@@ -52,7 +52,7 @@ class Real(_Range):
     lo_open: bool = False
     hi_open: bool = False
     _kind, _must, _sep = "a number", "a number in ", ""
-    _type, _parse, _cast = numbers.Real, float, float
+    _type, _parse, _cast = numbers.Real, float, staticmethod(as_float)
 
     @property
     def bounds(self) -> str:
