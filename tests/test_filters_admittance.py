@@ -185,6 +185,7 @@ def test_set_pair_switches_bumplessly():
     old v and the new force, (F T + m' v_prev)/(m' + b' T); the same pair changes nothing."""
     from cobot_drill.control.admittance import AdmittanceController, AdmittancePair
     from cobot_drill.control.spec import load_controller_spec
+    from cobot_drill.errors import InputError
 
     spec = load_controller_spec()
     F = np.random.default_rng(0).standard_normal(300) * 10.0
@@ -207,3 +208,6 @@ def test_set_pair_switches_bumplessly():
             assert c.v_ref[0] == pytest.approx((f * T + 5.0 * v_prev) / (5.0 + 500.0 * T),
                                                rel=1e-12)  # fmt: skip
     assert c.pairs[0] == AdmittancePair(5.0, 500.0)
+    for i in (-1, 1, 0.0, True):  # one loop: only loop 0 (no wrap-around from the end)
+        with pytest.raises(InputError, match=r"set_pair: loop .* is not one of 0\.\.0"):
+            c.set_pair(i, AdmittancePair(5.0, 500.0))

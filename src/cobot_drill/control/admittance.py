@@ -5,6 +5,7 @@ T v_ref[k], for B loops (docs/episodes.md, "The loop"); one axis is the paper's 
 from __future__ import annotations
 
 import dataclasses
+import numbers
 from collections.abc import Sequence
 
 import numpy as np
@@ -127,6 +128,12 @@ class AdmittanceController:
         spec = self.spec
         if self._W is not None or not isinstance(pair, AdmittancePair):
             raise InputError("set_pair switches (m, b) pairs of loops with diagonal M, B only")
+        if (
+            isinstance(i, bool)
+            or not isinstance(i, numbers.Integral)
+            or not 0 <= i < len(self.pairs)
+        ):
+            raise InputError(f"set_pair: loop {i!r} is not one of 0..{len(self.pairs) - 1}")
         num, den = admittance_digital(
             pair.m, pair.b, spec.admittance_rate_hz, spec.admittance_method
         )

@@ -232,7 +232,10 @@ def urdf_spec(spec: RobotSpec) -> mujoco.MjSpec:
     path = example_robot_data_dir() / u.path
     if not path.is_file():
         raise ModelError(f"{path}: URDF not found in example-robot-data")
-    root = ET.parse(path).getroot()
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise ModelError(f"{path}: not a readable URDF: {exc}") from None
     drop = set(u.drop_links)
     for link in list(root.findall("link")):
         if link.get("name") in drop:
@@ -242,7 +245,10 @@ def urdf_spec(spec: RobotSpec) -> mujoco.MjSpec:
             for e in link.findall(tag):
                 link.remove(e)
     for joint in list(root.findall("joint")):
-        if joint.find("child").get("link") in drop:
+        child = joint.find("child")
+        if child is None:
+            raise ModelError(f"{path}: joint {joint.get('name')!r} has no <child> link")
+        if child.get("link") in drop:
             root.remove(joint)
     ext = ET.SubElement(root, "mujoco")
     ET.SubElement(ext, "compiler", {"fusestatic": "false", "balanceinertia": "false"})
