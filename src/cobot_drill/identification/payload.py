@@ -6,7 +6,6 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 
-import mujoco
 import numpy as np
 from matplotlib.figure import Figure
 
@@ -184,10 +183,6 @@ def simulated_tip_stiffness(
     sim = ArmSimulator(robot, JointPositionController(robot, dyn))
     q = np.asarray(robot.q_nom, dtype=float)
     sim.reset(q)
-    if robot.elastic:
-        robot.place(sim.data, q)
-        mujoco.mj_forward(sim.model, sim.data)
-        sim.jpc.reset(q)
     a = robot.drilling_axis
     site = robot.tcp_site
     for _ in range(100):
@@ -229,11 +224,8 @@ def tip_stiffness_table(
         r = load_named_robot(name)
         km = model_tip_stiffness(r, f_hz)
         ks = [simulated_tip_stiffness(r, f) for f in f_hz]
-        out[name] = {
-            "f_hz": list(f_hz),
-            "model_N_per_m": [float(abs(k)) for k in km],
-            "model_phase_deg": [float(np.degrees(np.angle(k))) for k in km],
-            "simulated_N_per_m": [float(abs(k)) for k in ks],
-            "simulated_phase_deg": [float(np.degrees(np.angle(k))) for k in ks],
-        }
+        out[name] = {"f_hz": list(f_hz)}
+        for side, k in (("model", km), ("simulated", ks)):
+            out[name][f"{side}_N_per_m"] = [float(abs(v)) for v in k]
+            out[name][f"{side}_phase_deg"] = [float(np.degrees(np.angle(v))) for v in k]
     return out
