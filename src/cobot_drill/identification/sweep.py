@@ -461,9 +461,9 @@ def _worker_sim(arm: SweepArm):
 
 def simulate_experiment(
     exp: Experiment, arm: SweepArm
-) -> tuple[np.ndarray, np.ndarray, bool, np.ndarray | None]:
-    """``(du, y, saturated, link)``: one experiment on ``arm``, the excited joint's reference and
-    response deviation at 1 kHz [rad], any torque saturation and (elastic, else None) the link's."""
+) -> tuple[np.ndarray, np.ndarray, bool] | tuple[np.ndarray, np.ndarray, bool, np.ndarray]:
+    """``(du, y, saturated)``: one experiment on ``arm``, the excited joint's reference and
+    response deviation at 1 kHz [rad] and any torque saturation; elastic: also the link's."""
     sim = _worker_sim(arm)
     robot, i, q0, rig = sim.robot, exp.joint - 1, arm.q0, arm.rig
     sim.reset(q0)
@@ -483,8 +483,9 @@ def simulate_experiment(
     loop.run(exp.n_samples)
     y = rec.series("q_meas")[:, 0, i]
     sat = bool(np.any(rec.series("tau_abs") > sim.jpc.tau_max))
-    link = rec.series("qpos")[:, 0, robot.arm_qpos_adr[i]] - q0[i] if robot.elastic else None
-    return du, y - q0[i], sat, link
+    if robot.elastic:
+        return du, y - q0[i], sat, rec.series("qpos")[:, 0, robot.arm_qpos_adr[i]] - q0[i]
+    return du, y - q0[i], sat
 
 
 def run_experiment_task(task: tuple, threads: int) -> ExperimentResult:
@@ -497,7 +498,7 @@ def run_experiment_task(task: tuple, threads: int) -> ExperimentResult:
             break
         exp = dataclasses.replace(exp, amps=tuple(0.5 * a for a in exp.amps))
         out = simulate_experiment(exp, arm)
-    du, y, saturated, links = out
+    (du, y, saturated), links = out[:3], (out[3] if len(out) > 3 else None)
     s = exp.measure_start
     freqs, H, H_std, dist = analyse(exp, y[s:], du[s:])
     H_link = None if links is None else analyse(exp, links[s:], du[s:])[1]
