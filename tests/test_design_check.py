@@ -92,3 +92,18 @@ def test_the_design_text_says_where_each_worst_case_lies():
     )
     text = ABOUT.format(worst=_worst_points(two))
     assert "II at m_eq = 5 kg, b_eq = 0 N·s/m, k_eq = 401.66 N/m; III at m_eq = 0 kg" in text
+
+
+@pytest.mark.parametrize("own", ["recommended", "schedule"])
+def test_a_set_named_as_a_candidate_is_refused_before_any_work(monkeypatch, own):
+    from cobot_drill.control.parameter_sets import AdmittanceSet
+    from cobot_drill.errors import ConfigError
+    from cobot_drill.validation import design_check
+
+    def sets():
+        return {"II": AdmittanceSet("II", 20.0, 900.0), own: AdmittanceSet(own, 30.0, 800.0)}
+
+    monkeypatch.setattr(design_check, "load_sets", sets)
+    monkeypatch.setattr(design_check, "load_named_robot", lambda *_: pytest.fail("work began"))
+    with pytest.raises(ConfigError, match=rf"paper_sets.toml: a set named '{own}' has the name"):
+        design_check.check_design()

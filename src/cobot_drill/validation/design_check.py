@@ -23,11 +23,12 @@ from cobot_drill.analysis.rays import RayEngine, RayGrid
 from cobot_drill.analysis.robustness import worst_case
 from cobot_drill.analysis.settings import load_analysis_config
 from cobot_drill.analysis.switching import Schedule, load_schedule
-from cobot_drill.config import DEFAULT_ROBOT
+from cobot_drill.config import DEFAULT_ROBOT, toml_source
 from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.jpc import load_joint_dynamics
-from cobot_drill.control.parameter_sets import load_sets
+from cobot_drill.control.parameter_sets import SETS_FILE, load_sets
 from cobot_drill.control.spec import ControllerSpec
+from cobot_drill.errors import ConfigError
 from cobot_drill.experiments.episodes import EpisodeSettings, EpisodeSpec, run_episodes
 from cobot_drill.experiments.metrics import TrialMetrics, compute_metrics
 from cobot_drill.experiments.trial import DrillingTrial, load_trial_config
@@ -241,6 +242,13 @@ def check_design(
 ) -> DesignCheck:
     """Recommend on the robot as simulated (set II's margin required), then run the trials and
     measure the margins, all with ``controller`` (default controller.toml)."""
+    sets = load_sets()
+    for own in ("recommended", "schedule"):  # the candidates' names: trials are kept by name
+        if own in sets:
+            raise ConfigError(
+                f"{toml_source(SETS_FILE)}: a set named {own!r} has the name of one of "
+                "check_design's own candidates; rename the set"
+            )
     say = progress or (lambda _s: None)
     backend = backend or LocalBackend()
     robot = load_named_robot(robot_name)
@@ -252,7 +260,6 @@ def check_design(
     box = UncertaintyBox.from_bounds(config.bounds)
     grid = RayGrid.covering((1.0, 60.0), (10.0, 1600.0), 41, 41)
     dmap = design_map(engine, plant, grid, box, config.cost, engine.filt)
-    sets = load_sets()
     placed = {p.name: p for p in place_sets(sets, engine, dmap, plant, box)}
     recommendation = recommend(box, max(0.0, placed["II"].margin_db), engine, plant, dmap)
     rec = recommendation.point
