@@ -136,6 +136,7 @@ def test_plan_settles_and_uses_whole_periods(robot, dyn):
         ({"joints": (2, 2)}, "repeat"),
         ({"nfreq": 2}, "nfreq"),
         ({"periods": 1}, "periods ≥ 2"),
+        ({"multisine_periods": 1}, "multisine_periods ≥ 2, .* got 3, 1, 1, 5.0"),
     ],
 )
 def test_bad_sweep_settings_raise(kw, match):

@@ -88,9 +88,9 @@ class SweepConfig:
             if (min(self.periods, self.multisine_periods) < SWEEP_PERIODS.lo
                     or self.settle_periods < 1 or self.settle_time_constants < 5.0):  # fmt: skip
                 raise InputError(
-                    f"need periods ≥ {SWEEP_PERIODS.lo}, settle_periods ≥ 1 and "
-                    f"settle_time_constants ≥ 5, got {self.periods}, {self.settle_periods}, "
-                    f"{self.settle_time_constants}"
+                    f"need periods and multisine_periods ≥ {SWEEP_PERIODS.lo}, settle_periods ≥ 1 "
+                    f"and settle_time_constants ≥ 5, got {self.periods}, {self.multisine_periods}, "
+                    f"{self.settle_periods}, {self.settle_time_constants}"
                 )
         except InputError as exc:
             raise IdentificationError(str(exc)) from None
