@@ -14,15 +14,10 @@ from cobot_drill.experiments.session import SetResult
 from cobot_drill.experiments.trial import TrialPhase
 from cobot_drill.report import style
 from cobot_drill.report.findings import FINDINGS, SETS
-from cobot_drill.report.trial_figures import given_or_new_axes
+from cobot_drill.report.trial_figures import PANELS, given_or_new_axes
 
 N_NORM = 200  # samples of normalised time per phase
-_SIGNALS = (
-    ("F_int", 1.0, "F_int [N]"),
-    ("F_h", 1.0, "F_h [N]"),
-    ("v", 1e3, "v [mm/s]"),
-    ("E_h", 1.0, "E_h [J]"),
-)
+_SIGNALS = tuple(p for p in PANELS if p[0] in ("F_int", "F_h", "v", "E_h"))
 
 #: Where the robustness of the findings over operator variants and seeds is measured.
 _ROBUSTNESS = (

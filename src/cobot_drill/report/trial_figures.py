@@ -13,7 +13,8 @@ from matplotlib.figure import Figure
 from cobot_drill.analysis.figures import check_axes
 from cobot_drill.experiments.session import SetResult
 
-_PANELS = (
+#: The signals' panels: (signal, display scale, axis label).
+PANELS = (
     ("F_int", 1.0, "F_int [N]"),
     ("F_h", 1.0, "F_h [N]"),
     ("v", 1e3, "v [mm/s]"),
@@ -37,10 +38,10 @@ def plot_set_signals(
 ) -> np.ndarray:
     """Signals of every trial of a set against time, one panel per signal (``axes``: seven
     Axes, default a new figure). Returns the Axes."""
-    axes = given_or_new_axes(axes, len(_PANELS), 1, (9, 12.5), sharex=True)
+    axes = given_or_new_axes(axes, len(PANELS), 1, (9, 12.5), sharex=True)
     for rep, outcome in enumerate(result.outcomes):
         log = outcome.log
-        for ax, (name, scale, label) in zip(axes, _PANELS, strict=True):
+        for ax, (name, scale, label) in zip(axes, PANELS, strict=True):
             ax.plot(log["t"], log[name] * scale, lw=0.8, label=f"trial {rep + 1}")
             ax.set_ylabel(label)
     axes[0].legend(loc="upper right", fontsize=7)
