@@ -66,17 +66,11 @@ def step_table(
 ) -> list[Block]:
     """The step-by-step boundary table (docs/report.md): b_min [N·s/m] (shift) per step and
     (m, corner), last the simulated boundary (offset from the last step)."""
-    keys: list[str] = []
-    per: dict[str, dict[str, tuple[float, float]]] = {}
-    labels: list[str] = []
+    per: dict[str, dict[str, tuple[float, float]]] = {}  # (m, corner) -> step -> (b_min, shift)
     for r in steps:
         k = _point_key(r["m_kg"], Corner(r["m_eq_kg"], r["b_eq_N_s_per_m"]))
-        if k not in per:
-            keys.append(k)
-            per[k] = {}
-        if r["step"] not in labels:
-            labels.append(r["step"])
-        per[k][r["step"]] = (r["b_min_N_s_per_m"], r["shift_N_s_per_m"])
+        per.setdefault(k, {})[r["step"]] = (r["b_min_N_s_per_m"], r["shift_N_s_per_m"])
+    keys, labels = list(per), list(dict.fromkeys(r["step"] for r in steps))
     sim = {_point_key(p.m, p.corner): p for p in simulated}
     rows = []
     for lab in labels:
