@@ -435,12 +435,11 @@ def scenario_models(
     filt = FilterSettings.of(controller)
     sampling = Sampling.of(controller, delay_samples)
     rate = f"{controller.admittance_rate_hz:g} Hz"
+    of = " (paper's G)" if spec.plant == "paper" else ""
     out: dict[str, LoopModel] = {
-        "continuous (paper's G)" if spec.plant == "paper" else "continuous":
-            ScalarLoop(g, filt=filt, label="continuous"),
-        f"sampled at {rate} (paper's G)" if spec.plant == "paper" else f"sampled at {rate}":
-            ScalarLoop(g, filt=filt, sampling=sampling, label="sampled"),
-    }  # fmt: skip
+        f"continuous{of}": ScalarLoop(g, filt=filt, label="continuous"),
+        f"sampled at {rate}{of}": ScalarLoop(g, filt=filt, sampling=sampling, label="sampled"),
+    }
     if spec.source == "mjcf":
         opts = SimPlantOptions(delay_samples=delay_samples)
         out[f"robot as simulated (sim plant, sampled at {rate})"] = sim_loop(
