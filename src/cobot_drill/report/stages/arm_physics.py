@@ -20,7 +20,6 @@ from cobot_drill.control.joint_dynamics import paper_joint_tfs
 from cobot_drill.control.jpc import load_joint_dynamics
 from cobot_drill.control.parameter_sets import load_sets
 from cobot_drill.experiments.session import run_sets
-from cobot_drill.experiments.trial import load_trial_config
 from cobot_drill.identification.payload import (
     DEFAULT_CASES,
     JointCase,
@@ -47,11 +46,9 @@ from cobot_drill.report.compare import FindingCheck, check_findings
 from cobot_drill.report.document import Heading, Paragraph, Table
 from cobot_drill.report.findings import cached_robot
 from cobot_drill.report.mechanism import MechanismResult, run_mechanism
-from cobot_drill.report.stages.common import Context, Figures, Row, Section, info, paper_plans
+from cobot_drill.report.stages.common import Context, Figures, Row, Section, info, paper_experiment
 from cobot_drill.run.backends import make_backend
 from cobot_drill.run.outputs import write_json
-from cobot_drill.world.human import load_human
-from cobot_drill.world.workpiece import load_material
 
 TITLE = "beyond the paper: arm physics and workspace"
 
@@ -120,20 +117,19 @@ def _pose_map(task: tuple, threads: int) -> WorkspaceMap:
 
 
 def _findings(task: tuple, threads: int) -> tuple[FindingCheck, ...]:
-    """A runner task: the paper's findings on one arm, ``(robot name, plans, reps)``."""
-    robot, plans, reps = task
-    trial_cfg = load_trial_config()
-    sets = run_sets(cached_robot(robot), plans, load_material(trial_cfg.material), trial_cfg, reps)
+    """A runner task: the paper's findings on one arm, ``(robot name, plans, material, trial
+    configuration, reps)``."""
+    robot, plans, material, trial_cfg, reps = task
+    sets = run_sets(cached_robot(robot), plans, material, trial_cfg, reps)
     return tuple(check_findings(dict(zip([p.name for p in plans], sets, strict=True))))
 
 
 def _experiment(ctx: Context, name: str) -> tuple[dict, MechanismResult]:
     """Sets I-III on both arms (one per process) and the A_V mechanism on the physical arm."""
-    cfg, human, trial_cfg = ctx.cfg, load_human(), load_trial_config()
-    material = load_material(trial_cfg.material)
-    plans = paper_plans(human, cfg.seed)
+    cfg = ctx.cfg
+    human, trial_cfg, material, plans = paper_experiment(cfg.seed)
     backend, robots = make_backend("process", 0), (cfg.ideal_robot, name)
-    checks = backend.map(_findings, [(r, plans, cfg.reps) for r in robots])
+    checks = backend.map(_findings, [(r, plans, material, trial_cfg, cfg.reps) for r in robots])
     findings = dict(zip(robots, checks, strict=True))
     mech = run_mechanism(human, trial_cfg, material, seed=cfg.seed, reps=cfg.mechanism_reps,
                          backend=backend, robot=name)  # fmt: skip

@@ -11,10 +11,12 @@ from pathlib import Path
 from cobot_drill.control.admittance import AdmittancePair
 from cobot_drill.control.parameter_sets import load_sets
 from cobot_drill.experiments.session import SetPlan
+from cobot_drill.experiments.trial import TrialConfig, load_trial_config
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.report.document import Block, Figure
 from cobot_drill.report.settings import ReproduceConfig
-from cobot_drill.world.human import HumanParams
+from cobot_drill.world.human import HumanParams, load_human
+from cobot_drill.world.workpiece import Material, load_material
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,9 +63,12 @@ class Row:
         return (self.quantity, self.paper, self.ours, self.tolerance, verdict)
 
 
-def paper_plans(human: HumanParams, seed: int) -> list[SetPlan]:
-    """Sets I-III (``paper_sets.toml``) as trial plans of the operator ``human``."""
-    return [SetPlan(n, AdmittancePair(m=s.m, b=s.b), human, seed) for n, s in load_sets().items()]
+def paper_experiment(seed: int) -> tuple[HumanParams, TrialConfig, Material, list[SetPlan]]:
+    """The default operator, trial configuration and its material, and sets I-III
+    (``paper_sets.toml``) as that operator's trial plans."""
+    human, trial = load_human(), load_trial_config()
+    plans = [SetPlan(n, AdmittancePair(m=s.m, b=s.b), human, seed) for n, s in load_sets().items()]
+    return human, trial, load_material(trial.material), plans
 
 
 def info(quantity: str, paper: str, ours: str) -> Row:

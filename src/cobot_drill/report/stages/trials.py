@@ -6,7 +6,6 @@ from __future__ import annotations
 import dataclasses
 
 from cobot_drill.experiments.session import SetResult, run_sets
-from cobot_drill.experiments.trial import load_trial_config
 from cobot_drill.experiments.variants import load_variants
 from cobot_drill.report.compare import (
     FindingCheck,
@@ -24,11 +23,9 @@ from cobot_drill.report.findings import (
 )
 from cobot_drill.report.mechanism import MechanismResult, run_mechanism, write_mechanism
 from cobot_drill.report.sets import write_set
-from cobot_drill.report.stages.common import Context, Figures, Row, Section, paper_plans
+from cobot_drill.report.stages.common import Context, Figures, Row, Section, paper_experiment
 from cobot_drill.run.backends import make_backend
 from cobot_drill.run.outputs import write_json
-from cobot_drill.world.human import load_human
-from cobot_drill.world.workpiece import load_material
 
 TITLE = "drilling trials of sets I-III"
 
@@ -44,9 +41,7 @@ class Result:
 
 def compute(ctx: Context) -> Result:
     cfg = ctx.cfg
-    human, trial_cfg = load_human(), load_trial_config()
-    material = load_material(trial_cfg.material)
-    plans = paper_plans(human, cfg.seed)
+    human, trial_cfg, material, plans = paper_experiment(cfg.seed)
     batch = run_sets(ctx.robot, plans, material, trial_cfg, cfg.reps, ctx.progress)
     sets = {p.name: r for p, r in zip(plans, batch, strict=True)}  # each set as it is alone
     variants = load_variants()
