@@ -34,14 +34,6 @@ from cobot_drill.model.kinematics import Kinematics
 from cobot_drill.model.robot import RobotModel
 
 
-def cartesian_plant(
-    robot: RobotModel, joints: dict, sources: dict, site: str, q: np.ndarray | None = None
-) -> CartesianPlant:
-    """K(s) of ``robot`` at ``q`` (default the nominal configuration) and ``site``."""
-    q = np.asarray(robot.q_nom if q is None else q, dtype=float)
-    return CartesianPlant(Kinematics(robot).jacobian(q, site), joints, sources, site, q)
-
-
 def sim_mimo_loop(
     robot: RobotModel, controller: ControllerSpec | None = None, k_e: float = 16599.0,
     k_h_max: float = 401.0, tangential_n_per_m: float = 0.0, q0: np.ndarray | None = None,
@@ -59,7 +51,8 @@ def sim_mimo_loop(
     dyn = load_joint_dynamics(robot.joint_dynamics, robot.n_joints)
     joints = {j: (dyn.tf(j).num, dyn.tf(j).den) for j in range(1, robot.n_joints + 1)}
     sources = {j: f"configured ({dyn.tf(j).source})" for j in joints}
-    plant = cartesian_plant(robot, joints, sources, robot.tcp_site, q)
+    J = Kinematics(robot).jacobian(q, robot.tcp_site)
+    plant = CartesianPlant(J, joints, sources, robot.tcp_site, q)
     arm = ArmTerms3(scalar.terms.m_tool_kg, arm_mobility(robot, q, robot.tcp_site), dyn.servo.kp,
                     dyn.servo.kd)  # fmt: skip
     return MimoLoop(plant, body.env, body.filt, body.sampling, arm, body=body.plant,
@@ -99,7 +92,9 @@ def paper_mimo_loop(
     """The paper's analysis in 3-D: K of its T_i (stand-ins for 1, 3, 5, 7) at the reference site
     and ``q`` (default θ_nom), rigid arm and contact, continuous time, the controller's H."""
     joints, sources = paper_joints(robot.n_joints, stand_ins)
-    plant = cartesian_plant(robot, joints, sources, robot.ref_site, q)
+    q = np.asarray(robot.q_nom if q is None else q, dtype=float)
+    J = Kinematics(robot).jacobian(q, robot.ref_site)
+    plant = CartesianPlant(J, joints, sources, robot.ref_site, q)
     normal = np.eye(3)[robot.drilling_axis]
     env = Environment3(tuple(normal), k_h_max, tangential_n_per_m)
     return MimoLoop(plant, env, FilterSettings.of(controller), None,
