@@ -39,15 +39,11 @@ SWEEP_MASSES = (10.0, 20.0, 35.0, 50.0, 65.0)
 
 def default_pairs() -> tuple[tuple[str, float, float], ...]:
     """``(label, m, b)``: the b = 900 sweep, then the paper's sets not already in it."""
-    pairs = [(f"m={m:g}", m, SWEEP_B) for m in SWEEP_MASSES]
+    labels = {(m, SWEEP_B): f"m={m:g}" for m in SWEEP_MASSES}
     for name, s in load_sets().items():
-        for i, (_, m, b) in enumerate(pairs):
-            if (m, b) == (s.m, s.b):
-                pairs[i] = (f"{name} (m={m:g})", m, b)
-                break
-        else:
-            pairs.append((f"{name} (m={s.m:g}, b={s.b:g})", s.m, s.b))
-    return tuple(pairs)
+        at = (s.m, s.b)
+        labels[at] = f"{name} (m={s.m:g})" if at in labels else f"{name} (m={s.m:g}, b={s.b:g})"
+    return tuple((label, m, b) for (m, b), label in labels.items())
 
 
 @dataclasses.dataclass(frozen=True)
