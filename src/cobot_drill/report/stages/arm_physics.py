@@ -139,13 +139,10 @@ def _experiment(ctx: Context, name: str) -> tuple[dict, MechanismResult]:
 def _experiment_blocks(res: Result, ctx: Context) -> list:
     """The findings side by side, and the physical arm's dominant poles against A_V."""
     robots = tuple(res.findings)
-    rows = []
-    for i, f in enumerate(res.findings[robots[0]]):
-        cells = [f.finding]
-        for r in robots:
-            g = res.findings[r][i]
-            cells.append(("holds" if g.holds else "does not hold") + f": {g.detail}")
-        rows.append(tuple(cells))
+    rows = tuple(
+        (gs[0].finding, *(f"{'holds' if g.holds else 'does not hold'}: {g.detail}" for g in gs))
+        for gs in zip(*res.findings.values(), strict=True)
+    )
     mech = res.mechanism
     pts = tuple(
         (p.label, f"{p.m:g}", f"{p.b:g}", f"{p.zeta:.3f}", f"{p.f_hz:.2f}",
@@ -159,7 +156,7 @@ def _experiment_blocks(res: Result, ctx: Context) -> list:
             f"{ctx.cfg.seed}, the default operator): which of the paper's findings these trials "
             "show."
         ),
-        Table(("finding", *robots), tuple(rows)),
+        Table(("finding", *robots), rows),
         Paragraph(
             f"The paper's mechanism for 'A_V larger for III' on {res.robot}: the damping ratio ζ "
             "of the least-damped pole of its loop (analysis of the robot as simulated, "
