@@ -29,7 +29,6 @@ from cobot_drill.model.robots import load_named_robot
 from cobot_drill.report.compare import mean_se
 from cobot_drill.report.findings import SetTask, map_set_tasks, write_study
 from cobot_drill.run.backends import Backend, LocalBackend
-from cobot_drill.run.outputs import to_jsonable
 from cobot_drill.world.human import HumanParams
 from cobot_drill.world.workpiece import Material
 
@@ -40,15 +39,11 @@ SWEEP_MASSES = (10.0, 20.0, 35.0, 50.0, 65.0)
 
 def default_pairs() -> tuple[tuple[str, float, float], ...]:
     """``(label, m, b)``: the b = 900 sweep, then the paper's sets not already in it."""
-    pairs = [(f"m={m:g}", m, SWEEP_B) for m in SWEEP_MASSES]
+    labels = {(m, SWEEP_B): f"m={m:g}" for m in SWEEP_MASSES}
     for name, s in load_sets().items():
-        for i, (_, m, b) in enumerate(pairs):
-            if (m, b) == (s.m, s.b):
-                pairs[i] = (f"{name} (m={m:g})", m, b)
-                break
-        else:
-            pairs.append((f"{name} (m={s.m:g}, b={s.b:g})", s.m, s.b))
-    return tuple(pairs)
+        at = (s.m, s.b)
+        labels[at] = f"{name} (m={s.m:g})" if at in labels else f"{name} (m={s.m:g}, b={s.b:g})"
+    return tuple((label, m, b) for (m, b), label in labels.items())
 
 
 @dataclasses.dataclass(frozen=True)
@@ -190,25 +185,23 @@ def plot_mechanism(result: MechanismResult, path: Path) -> None:
 
 def mechanism_dict(result: MechanismResult) -> dict:
     """The JSON content of a mechanism check."""
-    return to_jsonable(
-        {
-            "k_eq": result.k_eq,
-            "corner": dataclasses.asdict(result.corner),
-            "spearman_rho_zeta_vs_mean_A_V": result.rho,
-            "p_value": result.p_value,
-            "spearman_rho_zeta_vs_A_V_rms": result.rho_rms,
-            "spearman_rho_zeta_vs_A_V_broadband": result.rho_broadband,
-            "spearman_rho_zeta_vs_A_V_per_trial": result.rho_trials,
-            "holds": result.holds,
-            "seed": result.seed,
-            "reps": result.reps,
-            "wall_time_s": result.wall_s,
-            "points": [
-                dataclasses.asdict(p) | {"mean_A_V": p.mean_A_V, "se_A_V": p.se_A_V}
-                for p in result.points
-            ],
-        }
-    )
+    return {
+        "k_eq": result.k_eq,
+        "corner": dataclasses.asdict(result.corner),
+        "spearman_rho_zeta_vs_mean_A_V": result.rho,
+        "p_value": result.p_value,
+        "spearman_rho_zeta_vs_A_V_rms": result.rho_rms,
+        "spearman_rho_zeta_vs_A_V_broadband": result.rho_broadband,
+        "spearman_rho_zeta_vs_A_V_per_trial": result.rho_trials,
+        "holds": result.holds,
+        "seed": result.seed,
+        "reps": result.reps,
+        "wall_time_s": result.wall_s,
+        "points": [
+            dataclasses.asdict(p) | {"mean_A_V": p.mean_A_V, "se_A_V": p.se_A_V}
+            for p in result.points
+        ],
+    }
 
 
 def write_mechanism(
