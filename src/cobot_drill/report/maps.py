@@ -49,7 +49,13 @@ from cobot_drill.experiments.api import check_pair
 from cobot_drill.identification.plant import SimPlantOptions, configured_plant, sim_loop
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import load_named_robot, load_robot_spec
-from cobot_drill.run.outputs import RunDir, new_run_dir, to_jsonable, write_json
+from cobot_drill.run.outputs import (
+    RunDir,
+    live_run_dirs,
+    new_run_dir,
+    to_jsonable,
+    write_json,
+)
 from cobot_drill.run.provenance import with_provenance
 from cobot_drill.validation.empirical import BoundaryMap, boundary_report, plot_boundary_map
 from cobot_drill.world.human import HumanParams, load_human
@@ -330,12 +336,14 @@ def _write_record(target: Path, name: str, rep: dict, configuration: dict) -> No
 
 
 def _publish(prefix: str, out: Path | None, write: Callable[[Path], None]) -> Path:
-    """``write(folder)`` into ``out`` (the caller's folder, e.g. a script's ``RunDir.path``), or
-    into a new :class:`RunDir` of ``runs/`` published once complete (nothing if interrupted)."""
-    if out is not None:
+    """``write(folder)`` into ``out`` if it lies in a run folder being written (a script's or the
+    report's :class:`RunDir` publishes it), else into a new :class:`RunDir` (``out``, or one of
+    ``runs/``) published once complete (nothing if interrupted)."""
+    open_runs = [r.path.absolute() for r in live_run_dirs()]
+    if out is not None and any(out.absolute().is_relative_to(p) for p in open_runs):
         write(out)
         return out
-    with RunDir.create(prefix) as run:
+    with RunDir.create(prefix, out) as run:
         write(run.path)
         return run.publish()
 
