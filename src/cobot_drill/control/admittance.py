@@ -124,7 +124,8 @@ class AdmittanceController:
 
     def set_pair(self, i: int, pair: AdmittancePair) -> None:
         """Switch loop ``i`` to ``pair`` between two samples, bumplessly: Y's new coefficients act
-        on the same history, v continuous (the switched loop :mod:`~.analysis.switching` checks)."""
+        on the same history, v continuous (the switched loop :mod:`~.analysis.switching` checks).
+        InputError: ``i`` not one of 0..B-1, ``pair`` not an AdmittancePair, or full M, B."""
         spec = self.spec
         if self._W is not None or not isinstance(pair, AdmittancePair):
             raise InputError("set_pair switches (m, b) pairs of loops with diagonal M, B only")
