@@ -120,7 +120,7 @@ class JointDynamics:
     def n_joints(self) -> int:
         return len(self.joints)
 
-    tfs = property(lambda self: self.joints)  # T_1..T_n in joint order
+    tfs = property(lambda self: self.joints, doc="T_1..T_n in joint order")
 
     def tf(self, joint: int) -> JointTF:
         """T_i of joint number ``joint`` (1..n)."""

@@ -312,9 +312,8 @@ class RobotModel:
         """The joints are elastic: the JPC drives the motors, reads them and the torque sensors."""
         return self.joint_physics is not None and self.joint_physics.elastic
 
-    # qpos and dof addresses of the arm's link joints (the measured ones)
-    arm_qpos_adr = property(lambda self: self.qpos_adr)
-    arm_dof_adr = property(lambda self: self.dof_adr)
+    arm_qpos_adr = property(lambda self: self.qpos_adr, doc="qpos addresses of the link joints")
+    arm_dof_adr = property(lambda self: self.dof_adr, doc="dof addresses of the link joints")
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Gravity torques of arm and tool at link configuration ``q`` [N·m] (Pinocchio)."""
