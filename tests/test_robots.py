@@ -69,6 +69,21 @@ def test_panda_model_from_the_urdf(panda):
     assert m.nmesh == 0
 
 
+def test_an_unreadable_urdf_or_a_joint_without_child_is_a_model_error(tmp_path):
+    import dataclasses
+
+    spec = R.load_robot_spec("panda")
+    (tmp_path / "bad.urdf").write_text("<robot><link name='a'/")
+    (tmp_path / "nochild.urdf").write_text(
+        "<robot name='x'><link name='a'/><joint name='j' type='fixed'><parent link='a'/></joint>"
+        "</robot>"
+    )
+    for file, words in (("bad.urdf", "not a readable URDF"), ("nochild.urdf", "joint 'j' has no")):
+        urdf = dataclasses.replace(spec.urdf, path=str(tmp_path / file))  # absolute: this file
+        with pytest.raises(ModelError, match=f"{file}: {words}"):
+            R.urdf_spec(dataclasses.replace(spec, urdf=urdf))
+
+
 def test_panda_nominal_tool_axis_and_k(panda):
     kin = Kinematics(panda)
     _, Rm = kin.fk(panda.q_nom, panda.tcp_site)
