@@ -90,7 +90,7 @@ def test_bad_input_exit_2_subprocess(tmp_path, script: str, args: list[str], mat
         ("transparency_map.py", ["--keq", "1e300"], "argument --keq: 1e300 is outside"),
         ("stability_map.py", ["--n-m", "1"], "argument --n-m: 1 is outside"),
         ("stability_map.py", ["--n-m", "100000000"], "argument --n-m: 100000000 is outside"),
-        ("stability_map.py", ["--b-min", "2000"], "inverted"),
+        ("stability_map.py", ["--b-min", "2000"], "--b-min 2000 N*s/m must be below --b-max 1600"),
         ("stability_map.py", ["--delay", "-1"], "argument --delay: -1 is outside"),
         ("stability_map.py", ["--delay", "1000000"], "argument --delay: 1000000 is outside"),
         ("stability_map.py", ["--n-robust", "1"], "argument --n-robust: 1 is outside"),
@@ -106,6 +106,16 @@ def test_bad_input_exit_2_subprocess(tmp_path, script: str, args: list[str], mat
         ("empirical_map.py", ["--duration", "0.6"], "outside the allowed range [6.02, 120] s"),
         ("empirical_map.py", ["--latency-ms", "500"], "argument --latency-ms: 500 is outside"),
         ("empirical_map.py", ["--m-min", "50", "--m-max", "20"], "must be below --m-max"),
+        (
+            "stability_map.py",
+            ["--m-min", "50", "--m-max", "10"],
+            "--m-min 50 kg must be below --m-max 10 kg",
+        ),
+        (
+            "transparency_map.py",
+            ["--b-min", "900", "--b-max", "900"],
+            "--b-min 900 N*s/m must be below --b-max 900 N*s/m",
+        ),
         ("empirical_map.py", ["--robot", "ur5"], "argument --robot: 'ur5' is not one of"),
     ],
 )
