@@ -112,7 +112,7 @@ def _run(
     plans: Sequence[SetPlan],
     reps: int,
     progress: Callable[[str], None] | None,
-    on_trial: Callable[..., None] | None,
+    on_trial: Callable[[TrialBatch, int, TrialOutcome], None] | None,
 ) -> list[SetResult]:
     """Repetition ``r`` of every plan at hole ``r % 4`` (module docstring)."""
     B = len(plans)
