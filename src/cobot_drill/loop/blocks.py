@@ -141,7 +141,7 @@ def _axis_sample(sd, gather, a_x, s_tare, dt, tare, F_int, F_h, x, v):
 
 class CartesianSensors(Sensors):
     """:class:`Sensors` along the unit ``directions`` (r, 3) of the free task axes: F_int, F_h,
-    x, v along the first, F_int_axes and x_axes (B, r) along all when r > 1."""
+    x, v along the first; F_int_axes, F_h_axes, x_axes, v_axes (B, r) along all when r > 1."""
 
     def __init__(self, model, directions: np.ndarray, dt: float):
         self.dt = float(dt)
