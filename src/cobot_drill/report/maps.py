@@ -45,7 +45,6 @@ from cobot_drill.config import DEFAULT_ROBOT, toml_source
 from cobot_drill.control.jpc import load_joint_dynamics
 from cobot_drill.control.parameter_sets import AdmittanceSet, load_sets
 from cobot_drill.control.spec import ControllerSpec, load_controller_spec
-from cobot_drill.errors import InputError
 from cobot_drill.experiments.api import check_pair
 from cobot_drill.identification.plant import SimPlantOptions, configured_plant, sim_loop
 from cobot_drill.model.robot import RobotModel
@@ -98,11 +97,12 @@ class SimAnalysis:
 
 
 def map_inputs(args: argparse.Namespace) -> tuple[AnalysisConfig, Plant | SimAnalysis, MapGrid]:
-    """Validated settings (``--config``, ``--controller``), G and grid of a map script's options."""
+    """Validated settings (``--config``, ``--controller``), G and grid of a map script's options;
+    AnalysisError (as MapGrid's) for an inverted or empty range, before any work."""
     for ax, unit in (("m", "kg"), ("b", "N*s/m")):
         lo, hi = getattr(args, f"{ax}_min"), getattr(args, f"{ax}_max")
         if lo is not None and not lo < hi:
-            raise InputError(f"--{ax}-min {lo:g} {unit} must be below --{ax}-max {hi:g} {unit}")
+            raise AnalysisError(f"--{ax}-min {lo:g} {unit} must be below --{ax}-max {hi:g} {unit}")
     config = load_analysis_config(args.config, controller=getattr(args, "controller", None))
     plant = resolve_plant(getattr(args, "robot", DEFAULT_ROBOT), args.plant, config.controller)
     check_plant(_cost_plant(plant))  # a G (and T_i) no servo has is bad input
