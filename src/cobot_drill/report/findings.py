@@ -30,7 +30,7 @@ from cobot_drill.experiments.variants import OperatorVariant
 from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import load_named_robot
 from cobot_drill.run.backends import Backend, LocalBackend
-from cobot_drill.run.outputs import write_json
+from cobot_drill.run.outputs import to_jsonable, write_json
 from cobot_drill.run.provenance import with_provenance
 from cobot_drill.world.human import HumanParams
 from cobot_drill.world.workpiece import Material
@@ -408,16 +408,18 @@ def robustness_dict(
         f"{v}/{s}": {k: float(np.mean([getattr(m, k) for m in ms])) for k in keys}
         for (v, s), ms in run.metrics.items()
     }
-    return {
-        "seeds": list(run.seeds),
-        "reps_per_seed": run.reps,
-        "wall_time_s": run.wall_s,
-        "backend": run.backend,
-        "variants": [dataclasses.asdict(v) for v in run.variants],
-        "set_means": means,
-        "rows": [dataclasses.asdict(r) for r in rows],
-        "verdicts": [dataclasses.asdict(v) for v in verdicts],
-    }
+    return to_jsonable(
+        {
+            "seeds": list(run.seeds),
+            "reps_per_seed": run.reps,
+            "wall_time_s": run.wall_s,
+            "backend": run.backend,
+            "variants": [dataclasses.asdict(v) for v in run.variants],
+            "set_means": means,
+            "rows": [dataclasses.asdict(r) for r in rows],
+            "verdicts": [dataclasses.asdict(v) for v in verdicts],
+        }
+    )
 
 
 def write_robustness(

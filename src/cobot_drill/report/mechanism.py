@@ -29,6 +29,7 @@ from cobot_drill.model.robots import load_named_robot
 from cobot_drill.report.compare import mean_se
 from cobot_drill.report.findings import SetTask, map_set_tasks, write_study
 from cobot_drill.run.backends import Backend, LocalBackend
+from cobot_drill.run.outputs import to_jsonable
 from cobot_drill.world.human import HumanParams
 from cobot_drill.world.workpiece import Material
 
@@ -185,23 +186,25 @@ def plot_mechanism(result: MechanismResult, path: Path) -> None:
 
 def mechanism_dict(result: MechanismResult) -> dict:
     """The JSON content of a mechanism check."""
-    return {
-        "k_eq": result.k_eq,
-        "corner": dataclasses.asdict(result.corner),
-        "spearman_rho_zeta_vs_mean_A_V": result.rho,
-        "p_value": result.p_value,
-        "spearman_rho_zeta_vs_A_V_rms": result.rho_rms,
-        "spearman_rho_zeta_vs_A_V_broadband": result.rho_broadband,
-        "spearman_rho_zeta_vs_A_V_per_trial": result.rho_trials,
-        "holds": result.holds,
-        "seed": result.seed,
-        "reps": result.reps,
-        "wall_time_s": result.wall_s,
-        "points": [
-            dataclasses.asdict(p) | {"mean_A_V": p.mean_A_V, "se_A_V": p.se_A_V}
-            for p in result.points
-        ],
-    }
+    return to_jsonable(
+        {
+            "k_eq": result.k_eq,
+            "corner": dataclasses.asdict(result.corner),
+            "spearman_rho_zeta_vs_mean_A_V": result.rho,
+            "p_value": result.p_value,
+            "spearman_rho_zeta_vs_A_V_rms": result.rho_rms,
+            "spearman_rho_zeta_vs_A_V_broadband": result.rho_broadband,
+            "spearman_rho_zeta_vs_A_V_per_trial": result.rho_trials,
+            "holds": result.holds,
+            "seed": result.seed,
+            "reps": result.reps,
+            "wall_time_s": result.wall_s,
+            "points": [
+                dataclasses.asdict(p) | {"mean_A_V": p.mean_A_V, "se_A_V": p.se_A_V}
+                for p in result.points
+            ],
+        }
+    )
 
 
 def write_mechanism(
