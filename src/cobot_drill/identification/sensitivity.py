@@ -31,8 +31,9 @@ TOOL_EXTRA_KG = (-1.0, 0.0, 1.0, 2.0, 3.0)
 
 
 def b_min_row(spec: RobotSpec, k_eq: float = 17000.0) -> dict[str, float]:
-    """b_min [N·s/m] at each (m, corner) of the study (NaN: none below 5000 N·s/m)."""
-    loop = episode_loop_at(build_robot(spec), k_eq=k_eq, label=spec.name)  # as the episodes run it
+    """b_min [N·s/m] at each (m, corner) of the study (NaN: none below 5000 N·s/m), of the loop
+    as the contact episodes run it at θ_nom and ``k_eq`` [N/m]."""
+    loop = episode_loop_at(build_robot(spec), k_eq=k_eq, label=spec.name)
     out = {}
     for m in MASSES_KG:
         for c in CORNERS:

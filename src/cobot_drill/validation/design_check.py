@@ -241,7 +241,8 @@ def check_design(
     robot_name: str = DEFAULT_ROBOT,
 ) -> DesignCheck:
     """Recommend on the robot as simulated (set II's margin required), then run the trials and
-    measure the margins, all with ``controller`` (default controller.toml)."""
+    measure the margins, all with ``controller`` (default controller.toml); ConfigError before any
+    work: a set of paper_sets.toml named like a candidate ("recommended", "schedule")."""
     sets = load_sets()
     for own in ("recommended", "schedule"):  # the candidates' names: trials are kept by name
         if own in sets:
