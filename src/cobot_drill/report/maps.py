@@ -365,8 +365,8 @@ def run_stability_map(
     record: Mapping[str, Any] | None = None,
 ) -> Path:
     """The folder of ``stability_map.json``/``.png``, the sampled comparison (``sampling``) and the
-    robustness map (``robustness_grid``, paper's loop only); docs/report.md. ``out`` None: a new
-    folder of ``runs/`` that appears complete or not at all."""
+    robustness map (``robustness_grid``, paper's loop only); docs/report.md. ``out`` (None: a new
+    folder of ``runs/``) appears complete or not at all (:func:`_publish`)."""
     out = None if out is None else new_run_dir("stability_map", out)
     sets, pairs = load_sets(), dict(pairs or {})
     corners = corners_from_bounds(config.bounds)
@@ -416,7 +416,7 @@ def run_transparency_map(
 ) -> Path:
     """The folder of ``transparency_map.json`` and the cost and allowable PNGs at ``k_eq``
     (:class:`SimAnalysis`: G at the tool point, allowable where the sampled robot is robust);
-    ``out`` None: a new folder of ``runs/`` that appears complete or not at all."""
+    ``out`` (None: a new folder of ``runs/``) appears complete or not at all (:func:`_publish`)."""
     out = None if out is None else new_run_dir("transparency_map", out)
     pairs = dict(pairs or {})
     if isinstance(plant, SimAnalysis):
