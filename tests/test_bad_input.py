@@ -91,6 +91,10 @@ class _Human:
         ({"reps": 2.5}, r"reps must be an integer"),
         ({"gains": [1.0, -1.0]}, r"gains\[1\] = -1\.0 is outside"),
         ({"gains": 3.0}, r"gains must be an array"),
+        # TOML integers are unbounded in tomllib: 10**400 is outside the range, not an OverflowError
+        ({"m_h": 10**400}, r"\[human\]\.m_h = inf is outside the allowed range \[0, 5\] kg"),
+        ({"reps": -(10**400)}, r"reps = -inf is outside the allowed range \[1, 100\]"),
+        ({"gains": [10**400]}, r"gains\[0\] = inf is outside"),
     ],
 )
 def test_config_validation_names_file_key_and_range(table, match):

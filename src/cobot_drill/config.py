@@ -130,7 +130,7 @@ def _convert(value: Any, tp: Any, meta: dict[str, Any], where: str) -> Any:
         if isinstance(value, bool) or not isinstance(value, (int, float) if tp is float else int):
             kind = "a number" if tp is float else "an integer"
             raise ConfigError(f"{where} must be {kind} {range_text(meta)}, got {value!r}")
-        check_range(float(value), meta, where)
+        check_range(as_float(value), meta, where)
         return float(value) if tp is float else value
     if tp is bool:
         if not isinstance(value, bool):
