@@ -94,7 +94,7 @@ class _Human:
         # TOML integers are unbounded in tomllib: 10**400 is outside the range, not an OverflowError
         ({"m_h": 10**400}, r"\[human\]\.m_h = inf is outside the allowed range \[0, 5\] kg"),
         ({"reps": -(10**400)}, r"reps = -inf is outside the allowed range \[1, 100\]"),
-        ({"gains": [10**400]}, r"gains\[0\] = inf is outside"),
+        ({"gains": [10**400]}, r"gains\[0\] = inf is outside the allowed range \[0, inf\)$"),
     ],
 )
 def test_config_validation_names_file_key_and_range(table, match):

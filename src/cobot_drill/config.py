@@ -47,8 +47,8 @@ def range_text(meta: dict[str, Any]) -> str:
     if meta.get("choices"):
         return "one of " + ", ".join(repr(c) for c in meta["choices"])
     lo, hi = meta.get("lo"), meta.get("hi")
-    left = "(" if meta.get("lo_open") else "["
-    right = ")" if meta.get("hi_open") else "]"
+    left = "(" if meta.get("lo_open") or lo is None else "["  # an unbounded side is open
+    right = ")" if meta.get("hi_open") or hi is None else "]"
     lo_s = "-inf" if lo is None else f"{lo:g}"
     hi_s = "inf" if hi is None else f"{hi:g}"
     unit = f" {meta['unit']}" if meta.get("unit") else ""
