@@ -47,8 +47,8 @@ def range_text(meta: dict[str, Any]) -> str:
     if meta.get("choices"):
         return "one of " + ", ".join(repr(c) for c in meta["choices"])
     lo, hi = meta.get("lo"), meta.get("hi")
-    left = "(" if meta.get("lo_open") else "["
-    right = ")" if meta.get("hi_open") else "]"
+    left = "(" if meta.get("lo_open") or lo is None else "["  # an unbounded side is open
+    right = ")" if meta.get("hi_open") or hi is None else "]"
     lo_s = "-inf" if lo is None else f"{lo:g}"
     hi_s = "inf" if hi is None else f"{hi:g}"
     unit = f" {meta['unit']}" if meta.get("unit") else ""
@@ -130,7 +130,7 @@ def _convert(value: Any, tp: Any, meta: dict[str, Any], where: str) -> Any:
         if isinstance(value, bool) or not isinstance(value, (int, float) if tp is float else int):
             kind = "a number" if tp is float else "an integer"
             raise ConfigError(f"{where} must be {kind} {range_text(meta)}, got {value!r}")
-        check_range(float(value), meta, where)
+        check_range(as_float(value), meta, where)
         return float(value) if tp is float else value
     if tp is bool:
         if not isinstance(value, bool):
