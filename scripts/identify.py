@@ -122,6 +122,7 @@ def build_parser() -> cli.Parser:
 
 @cli.script(build_parser)
 def main(a: argparse.Namespace) -> int:
+    check_sweep_band(a.fmin, a.fmax, options=True)  # in words of the options, also in process
     robot = load_named_robot(a.robot)
     pose = parse_pose(a.pose, robot.n_joints)
     q0 = robot.check_configuration(robot.q_nom if pose is None else np.array(pose))
@@ -190,7 +191,7 @@ def check_robot(args: argparse.Namespace) -> None:
             check_sweep_joints(joints)
         except InputError as exc:
             raise InputError(f"argument --joints: {exc}") from None
-    check_sweep_band(args.fmin, args.fmax)
+    check_sweep_band(args.fmin, args.fmax, options=True)
     parse_pose(args.pose)
 
 

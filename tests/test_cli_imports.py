@@ -117,7 +117,7 @@ _CASES: dict[str, list[tuple[list[str], str]]] = {
         (["--joints", "a,b"], "--joints 'a,b': give joint numbers like 2,4,6"),
         (["--joints", "2,9"], "argument --joints: unknown joint(s) [9]; valid joints: 1..7"),
         (["--joints", "2,2"], "joints [2, 2] repeat a joint"),
-        (["--fmin", "5", "--fmax", "1"], "fmin = 5.0 Hz must be below fmax = 1.0 Hz"),
+        (["--fmin", "5", "--fmax", "1"], "--fmin 5 Hz must be below --fmax 1 Hz"),
         (["--pose", "0.1,0.2"], "--pose '0.1,0.2': give 7 comma-separated joint angles [rad]"),
         (["--pose", "a,b,c,d,e,f,g"], "give 7 comma-separated joint angles"),
         _UNKNOWN_ROBOT,

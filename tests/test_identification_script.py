@@ -45,7 +45,7 @@ def test_writes_json_and_figures(main, tmp_path, capsys):
         (["--fmax", "600"], "argument --fmax: 600 is outside the allowed range [0.001, 500) Hz"),
         (["--fmin", "0"], "argument --fmin: 0 is outside"),
         (["--fmin", "1e-300"], "argument --fmin: 1e-300 is outside"),
-        (["--fmin", "30"], "fmin = 30.0 Hz must be below fmax = 20.0 Hz"),
+        (["--fmin", "30"], "--fmin 30 Hz must be below --fmax 20 Hz"),
         (["--amplitude-deg", "0"], "argument --amplitude-deg: 0 is outside"),
         (["--amplitude-deg", "200"], "argument --amplitude-deg: 200 is outside"),
         (["--amplitude-deg", "80"], "leaves joint"),

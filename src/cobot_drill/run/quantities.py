@@ -152,9 +152,12 @@ def check_sweep_joints(joints: tuple, n_arm: int = N_ARM) -> None:
         raise InputError(f"joints {list(joints)} repeat a joint")
 
 
-def check_sweep_band(fmin: float, fmax: float) -> None:
-    """A sweep's band: fmin below fmax [Hz]; else InputError (``SweepConfig``'s check, light)."""
+def check_sweep_band(fmin: float, fmax: float, options: bool = False) -> None:
+    """A sweep's band: fmin below fmax [Hz]; else InputError naming the fields (``SweepConfig``'s
+    check, light) or with ``options`` the command line's ``--fmin``/``--fmax``."""
     if not fmin < fmax:
+        if options:
+            raise InputError(f"--fmin {fmin:g} Hz must be below --fmax {fmax:g} Hz")
         raise InputError(f"fmin = {fmin} Hz must be below fmax = {fmax} Hz")
 
 
