@@ -187,7 +187,8 @@ class JointPhysics:
 
     def __post_init__(self) -> None:
         check_params(self)
-        names = [f.name for f in dataclasses.fields(self) if f.type == "tuple[float, ...]"]
+        names = ("coulomb_N_m", "coulomb_transition_rad_s", "viscous_N_m_s_per_rad",
+                 "armature_kg_m2", "stiffness_N_m_per_rad", "damping_N_m_s_per_rad")  # fmt: skip
         _check_per_joint(self, names, "array")
         if self.elasticity:
             if self.armature is False or min(self.armature_kg_m2) <= 0.0:
