@@ -156,7 +156,7 @@ def _check_per_joint(obj, names, what: str) -> None:
 
 def _in_effect(switch: str, values: str, doc: str) -> property:
     """A read-only array property: the field ``values`` while ``switch`` is on, else zeros."""
-    doc = f"{doc[:-1]} in effect (zeros while ``{switch}`` is off)."
+    doc = f"{doc} in effect (zeros while ``{switch}`` is off)."
 
     def get(self) -> np.ndarray:
         on = getattr(self, switch)
@@ -203,11 +203,11 @@ class JointPhysics:
     def n_joints(self) -> int:
         return len(self.coulomb_N_m)
 
-    coulomb = _in_effect("friction", "coulomb_N_m", "Coulomb friction [N·m].")
-    viscous = _in_effect("friction", "viscous_N_m_s_per_rad", "Viscous friction [N·m·s/rad].")
-    rotor_inertia = _in_effect("armature", "armature_kg_m2", "Armature [kg·m²].")
-    stiffness = _in_effect("elasticity", "stiffness_N_m_per_rad", "Joint stiffness [N·m/rad].")
-    damping = _in_effect("elasticity", "damping_N_m_s_per_rad", "Spring damping [N·m·s/rad].")
+    coulomb = _in_effect("friction", "coulomb_N_m", "Coulomb friction [N·m]")
+    viscous = _in_effect("friction", "viscous_N_m_s_per_rad", "Viscous friction [N·m·s/rad]")
+    rotor_inertia = _in_effect("armature", "armature_kg_m2", "Armature [kg·m²]")
+    stiffness = _in_effect("elasticity", "stiffness_N_m_per_rad", "Joint stiffness [N·m/rad]")
+    damping = _in_effect("elasticity", "damping_N_m_s_per_rad", "Spring damping [N·m·s/rad]")
 
     @property
     def coulomb_slope(self) -> np.ndarray:
