@@ -330,7 +330,8 @@ class RobotModel:
 
     def place(self, data: mujoco.MjData, q: np.ndarray) -> None:
         """Put the arm at rest at link configuration ``q`` (qpos only); KinematicsError: bad q."""
-        data.qpos[self.arm_qpos_adr] = q = self.check_configuration(q)
+        q = self.check_configuration(q)
+        data.qpos[self.arm_qpos_adr] = q
         if self.elastic:
             data.qpos[self.rotor_qpos_adr] = self.motors_at_rest(q)
 
