@@ -345,10 +345,12 @@ def _physics(spec: RobotSpec) -> JointPhysics | None:
 
 def _mjcf_paths(spec: RobotSpec) -> tuple[Path, Path]:
     """``(robot file, scene file)`` of an MJCF definition, bare names in models/."""
-    robot = Path(spec.robot_file)
-    robot = robot if robot.is_absolute() else models_dir() / robot
-    scene = Path(spec.scene_file) if spec.scene_file else robot
-    return robot, scene if scene.is_absolute() else models_dir() / scene
+
+    def in_models(name: str) -> Path:
+        p = Path(name)
+        return p if p.is_absolute() else models_dir() / p
+
+    return in_models(spec.robot_file), in_models(spec.scene_file or spec.robot_file)
 
 
 def mjcf_scene_spec(spec: RobotSpec) -> tuple[mujoco.MjSpec, pin.Model, dict]:
@@ -356,7 +358,8 @@ def mjcf_scene_spec(spec: RobotSpec) -> tuple[mujoco.MjSpec, pin.Model, dict]:
     definition with ``[variant]`` and ``[joint_physics]`` applied, as :func:`build_robot` has."""
     if spec.source != "mjcf":
         raise ConfigError(f"robot {spec.name!r}: source {spec.source!r} has no MJCF scene")
-    robot_spec, scene_spec = (load_spec(p) for p in _mjcf_paths(spec))
+    robot_path, scene_path = _mjcf_paths(spec)
+    robot_spec, scene_spec = load_spec(robot_path), load_spec(scene_path)
     if spec.variant is not None:
         for s in (robot_spec, scene_spec):
             apply_variant(s, spec.variant, spec, is_scene=s is scene_spec)
