@@ -13,7 +13,6 @@ import numpy as np
 import pinocchio as pin
 import scipy.linalg
 
-from cobot_drill.control.joint_dynamics import JOINT_DYNAMICS_FILE as JOINT_DYNAMICS_FILE
 from cobot_drill.control.joint_dynamics import JointDynamics, ServoGains
 from cobot_drill.control.joint_dynamics import JointTF as JointTF
 from cobot_drill.control.joint_dynamics import load_joint_dynamics as load_joint_dynamics
