@@ -316,11 +316,11 @@ def robustness_table(
         for v in run.variants:
             cs = []
             for hi, lo in f.contrasts:
-                x_hi, x_lo = (
+                xs = [
                     np.array([getattr(m, f.metric) for m in run.metrics[(v.name, s)]]) * f.scale
                     for s in (hi, lo)
-                )
-                cs.append(contrast(hi, lo, x_hi, x_lo))
+                ]
+                cs.append(contrast(hi, lo, xs[0], xs[1]))
             incomplete = sum(
                 not m.completed for s in SETS for m in run.metrics.get((v.name, s), ())
             )

@@ -329,9 +329,8 @@ def map_configuration(
 def _entries(plant, models, k_eq, config, pairs) -> tuple[dict[str, Any], dict[str, Any]]:
     """:func:`pair_entries` of the paper's sets and of ``pairs``."""
     cost = _cost_plant(plant)
-    sets_rep, pairs_rep = (
-        pair_entries(p, models, k_eq, config, cost) for p in (load_sets(), pairs)
-    )
+    sets_rep = pair_entries(load_sets(), models, k_eq, config, cost)
+    pairs_rep = pair_entries(pairs, models, k_eq, config, cost)
     return sets_rep, pairs_rep
 
 

@@ -134,18 +134,20 @@ def run_mechanism(
     points = []
     for (label, m, b), ms in zip(pairs, results, strict=True):
         sigma, f = dominant(model, m, b, corner, k_eq)
-        series = (tuple(getattr(x, k) for x in ms) for k in ("A_V", "A_V_rms", "A_V_broadband"))
+        A_V = tuple(x.A_V for x in ms)
+        A_V_rms = tuple(x.A_V_rms for x in ms)
+        A_V_broadband = tuple(x.A_V_broadband for x in ms)
         done = sum(x.completed for x in ms)
-        points.append(PairPoint(label, m, b, sigma, f, damping_ratio(sigma, f), *series, done))
+        zeta = damping_ratio(sigma, f)
+        points.append(PairPoint(label, m, b, sigma, f, zeta, A_V, A_V_rms, A_V_broadband, done))
     z = [p.zeta for p in points]
     rho, p_value = spearman(z, [p.mean_A_V for p in points])
-    rms, broad = (
-        spearman(z, [float(np.mean(getattr(p, k))) for p in points])[0]
-        for k in ("A_V_rms", "A_V_broadband")
-    )
-    trials = spearman([p.zeta for p in points for _ in p.A_V], [a for p in points for a in p.A_V])
-    rhos = (rho, p_value, rms, broad, trials[0])
-    return MechanismResult(tuple(points), corner, k_eq, *rhos, seed, reps, wall)
+    rho_rms = spearman(z, [float(np.mean(p.A_V_rms)) for p in points])[0]
+    rho_broadband = spearman(z, [float(np.mean(p.A_V_broadband)) for p in points])[0]
+    z_trials = [p.zeta for p in points for _ in p.A_V]
+    rho_trials = spearman(z_trials, [a for p in points for a in p.A_V])[0]
+    return MechanismResult(tuple(points), corner, k_eq, rho, p_value, rho_rms, rho_broadband,
+                           rho_trials, seed, reps, wall)  # fmt: skip
 
 
 def plot_mechanism(result: MechanismResult, path: Path) -> None:

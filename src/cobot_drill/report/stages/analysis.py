@@ -32,9 +32,11 @@ class Result:
 def compute(ctx: Context) -> Result:
     G = paper_plant()
     loop = ScalarLoop(G)
-    s5, s0 = (loop.stable(50.0, 780.0, Corner(m_eq, 0.0), 17000.0) for m_eq in (5.0, 0.0))
+    s5 = loop.stable(50.0, 780.0, Corner(5.0, 0.0), 17000.0)
+    s0 = loop.stable(50.0, 780.0, Corner(0.0, 0.0), 17000.0)
     bmin = loop.lowest_stable_b(0.5, (Corner(0.0, 41.0), Corner(5.0, 41.0)), 401.0)
-    a, b = (loop.stable(0.5, 17.0, Corner(5.0, b_eq), 401.0) for b_eq in (0.0, 41.0))
+    a = loop.stable(0.5, 17.0, Corner(5.0, 0.0), 401.0)
+    b = loop.stable(0.5, 17.0, Corner(5.0, 41.0), 401.0)
     corners = corners_from_bounds()
     sets = {
         n: (s.m, s.b, all(loop.stable(s.m, s.b, c, 17000.0) for c in corners))

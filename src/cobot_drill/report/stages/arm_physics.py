@@ -170,9 +170,9 @@ def _experiment_blocks(res: Result, ctx: Context) -> list:
 
 def plot(res: Result, ctx: Context) -> Figures:
     name, folder = res.robot, ctx.out / "arm_physics"
-    ident, tip, ws = (
-        ctx.folder("arm_physics", f) for f in ("identification", "tip_stiffness", "workspace")
-    )
+    ident = ctx.folder("arm_physics", "identification")
+    tip = ctx.folder("arm_physics", "tip_stiffness")
+    ws = ctx.folder("arm_physics", "workspace")
     write_json(ident / "payload_study.json", study_to_dict(res.study))
     plot_payload_study(res.study, ident / "payload_bode.png")
     write_json(tip / "tip_stiffness.json", res.stiffness)

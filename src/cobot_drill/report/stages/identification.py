@@ -55,7 +55,8 @@ def compute(ctx: Context) -> Result:
     for j, fit in ident.fits.items():
         tp = paper_joint_tfs()[j]
         ours, paper = (fit.b1, fit.b0, fit.a1, fit.a0), (tp.b1, tp.b0, tp.a1, tp.a0)
-        H_fit, H_pap = (tf21_response(np.array(c), F_CHECK_HZ) for c in (ours, paper))
+        H_fit = tf21_response(np.array(ours), F_CHECK_HZ)
+        H_pap = tf21_response(np.array(paper), F_CHECK_HZ)
         ddb = np.max(np.abs(20 * np.log10(np.abs(H_fit) / np.abs(H_pap))))
         ddeg = np.max(np.abs(np.degrees(np.angle(H_fit / H_pap))))
         fits.append(FitCheck(j, ours, paper, float(ddb), float(ddeg)))
