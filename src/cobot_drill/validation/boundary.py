@@ -79,14 +79,15 @@ def latency_samples(settings: EpisodeSettings) -> int:
 
 
 def episode_loop_model(
-    robot: RobotModel, settings: EpisodeSettings, k_eq: float, k_h_max: float = 401.0, label=""
-) -> LoopModel:
+    robot: RobotModel, settings: EpisodeSettings, k_eq: float, k_h_max: float = 401.0,
+    label: str = "",
+) -> LoopModel:  # fmt: skip
     """``robot``'s loop model as the episodes at ``k_eq`` run it: multibody, sampled, linearised
     where the feed force holds the bit (no board: nominal pose), with the command latency."""
-    st, delay = settings, latency_samples(settings)
     return episode_loop_at(
-        robot, None, k_eq, st.preload_N, k_h_max, st.controller, None, label, delay
-    )
+        robot, k_eq=k_eq, preload_N=settings.preload_N, k_h_max=k_h_max,
+        controller=settings.controller, label=label, delay_samples=latency_samples(settings),
+    )  # fmt: skip
 
 
 def corner_episode(

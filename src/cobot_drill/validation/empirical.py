@@ -140,8 +140,9 @@ def boundary_map(
         label: np.array([[lowest_b(lm, float(m), c, k_eq) for m in curve_m] for c in corners])
         for label, lm in references.items()
     }
-    k, m_kg, pts = (float(k_eq), float(k_h_max)), np.asarray(masses, dtype=float), tuple(points)
-    return BoundaryMap(robot, *k, m_kg, corners, pts, curve_m, curves, model.label, settings, delay)
+    m_kg = np.asarray(masses, dtype=float)
+    return BoundaryMap(robot, float(k_eq), float(k_h_max), m_kg, corners, tuple(points), curve_m,
+                       curves, model.label, settings, delay)  # fmt: skip
 
 
 def boundary_report(bmap: BoundaryMap) -> dict[str, Any]:
