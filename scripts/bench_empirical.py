@@ -73,7 +73,7 @@ import numpy as np
 from cobot_drill import load_robot
 from cobot_drill.analysis import corners_from_bounds
 from cobot_drill.experiments.episodes import BatchEpisodeSim, EpisodeSettings
-from cobot_drill.validation.empirical import corner_episode
+from cobot_drill.validation.boundary import corner_episode
 
 if __name__ == "__main__":
     cli.run(main)

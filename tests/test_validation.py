@@ -21,8 +21,8 @@ from cobot_drill.experiments.episodes import (
     run_episodes,
 )
 from cobot_drill.run.backends import LocalBackend, ProcessBackend, RayBackend, make_backend
-from cobot_drill.validation.boundary import episode_loop_model, latency_samples
-from cobot_drill.validation.empirical import boundary_map, corner_episode, write_boundary_map
+from cobot_drill.validation.boundary import corner_episode, episode_loop_model, latency_samples
+from cobot_drill.validation.empirical import boundary_map, write_boundary_map
 
 ROOT = Path(__file__).resolve().parents[1]
 

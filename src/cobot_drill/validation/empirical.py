@@ -25,7 +25,6 @@ from cobot_drill.validation.boundary import (
     ABS_TOL_N_S_PER_M,
     REL_TOL,
     BoundaryPoint,
-    corner_episode,  # noqa: F401 (re-exported: scripts/bench_empirical.py, tests import it here)
     episode_loop_model,
     latency_samples,
     lowest_b,
