@@ -147,8 +147,10 @@ def _trial_task(task: tuple, threads: int) -> list[TrialMetrics]:
     m, b, schedule_name, seed, reps, spec, robot_name = task
     robot = load_named_robot(robot_name)
     schedule = None if schedule_name is None else load_schedule(schedule_name)
-    pair, human, cfg = AdmittancePair(m, b), load_human(), load_trial_config()
-    trial = DrillingTrial(robot, pair, human, load_material(), cfg, spec, schedule=schedule)
+    trial = DrillingTrial(
+        robot, AdmittancePair(m, b), load_human(), load_material(), load_trial_config(), spec,
+        schedule=schedule,
+    )  # fmt: skip
     out = []
     for rep in range(reps):
         hole = rep % trial.workpiece.n_holes
@@ -277,11 +279,11 @@ def check_design(
     rows.append(("recommended", rec.m_kg, rec.b_N_s_per_m, None, rec.margin_db))
     rows.append(("schedule", first.m_kg, first.b_N_s_per_m, sch, sch_margin))
     cands = [Candidate(n, AdmittancePair(m, b), sc, margin) for n, m, b, sc, margin in rows]
-    rest = (int(reps), config.controller, robot_name)
-    named_schedule = {c.name: None if c.schedule is None else schedule for c in cands}
     tasks = [
-        (c.pair.m, c.pair.b, named_schedule[c.name], int(s), *rest) for c in cands for s in seeds
-    ]
+        (c.pair.m, c.pair.b, None if c.schedule is None else schedule, int(s), int(reps),
+         config.controller, robot_name)
+        for c in cands for s in seeds
+    ]  # fmt: skip
     owners = [c.name for c in cands for _ in seeds]
     say(f"trials: {len(tasks) * reps} ({len(cands)} candidates x {len(seeds)} seeds x {reps})")
     res = backend.map(_trial_task, tasks)
@@ -294,13 +296,12 @@ def check_design(
     pairs = [(*n, wc.value, wc.point) for n, wc in zip(named, wcs, strict=True)]
     say(f"measured margins: {len(pairs)} pairs, each at its worst case of the box")
     margins = _measure_margins(pairs, settings, backend, robot=robot_name)
-    ii, trials_t = placed["II"], {k: tuple(v) for k, v in trials.items()}
     return DesignCheck(
         tuple(cands),
-        trials_t,
+        {k: tuple(v) for k, v in trials.items()},
         tuple(margins),
         rec,
-        ii,
+        placed["II"],
         dmap,
         recommendation,
         tuple(placed.values()),
