@@ -75,7 +75,7 @@ def load_fault_scenario(path: str | Path) -> FaultScenario:
             )
     if not header.sets and not header.pairs:
         raise ConfigError(f"{src}: [scenario] names no trial (give sets or pairs)")
-    checks = [(f"pairs[{i}]", AdmittancePair, p) for i, p in enumerate(header.pairs)]
+    checks = [(f"pairs[{i}]", AdmittancePair, pair) for i, pair in enumerate(header.pairs)]
     checks += [(f"material = {header.material!r}", load_material, (header.material,))]
     checks += [(f"human = {header.human!r}", load_human, (header.human,))]
     for what, check, args in checks:
