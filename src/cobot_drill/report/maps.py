@@ -51,8 +51,8 @@ from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import load_named_robot, load_robot_spec
 from cobot_drill.run.outputs import (
     RunDir,
+    check_output_folder,
     live_run_dirs,
-    new_run_dir,
     to_jsonable,
     write_json,
 )
@@ -366,7 +366,7 @@ def run_stability_map(
     """The folder of ``stability_map.json``/``.png``, the sampled comparison (``sampling``) and the
     robustness map (``robustness_grid``, paper's loop only); docs/report.md. ``out`` (None: a new
     folder of ``runs/``) appears complete or not at all (:func:`_publish`)."""
-    out = None if out is None else new_run_dir("stability_map", out)
+    out = None if out is None else check_output_folder(out)  # before any work
     sets, pairs = load_sets(), dict(pairs or {})
     corners = corners_from_bounds(config.bounds)
     models = loop_models(plant, config, sampling, k_eq)
@@ -416,7 +416,7 @@ def run_transparency_map(
     """The folder of ``transparency_map.json`` and the cost and allowable PNGs at ``k_eq``
     (:class:`SimAnalysis`: G at the tool point, allowable where the sampled robot is robust);
     ``out`` (None: a new folder of ``runs/``) appears complete or not at all (:func:`_publish`)."""
-    out = None if out is None else new_run_dir("transparency_map", out)
+    out = None if out is None else check_output_folder(out)  # before any work
     pairs = dict(pairs or {})
     if isinstance(plant, SimAnalysis):
         models = {"sampled": loop_models(plant, config, config.discrete, k_eq)["sampled"]}
