@@ -178,27 +178,20 @@ def check_findings(results: dict[str, SetResult]) -> list[FindingCheck]:
         detail = ", ".join(f"{k}: {fmt.format(v * scale)}" for k, v in vals.items())
         out.append(check(f.statement, all(vals[hi] > vals[lo] for hi, lo in f.contrasts), detail))
     allm = [m for r in results.values() for m in r.metrics]
-    lost, worst = sum(m.contact_losses for m in allm), max(m.depth_error_mm for m in allm)
-    done, stops = sum(m.completed for m in allm), sum(m.safety_stop is not None for m in allm)
-    more = (
-        (
-            "every trial completes without a safety stop",
-            all(m.completed and m.safety_stop is None for m in allm),
-            f"{done}/{len(allm)} completed, {stops} safety stops",
-        ),
-        (
-            "every penetration is one continuous push (no contact loss)",
-            lost == 0,
-            f"{lost} contact losses in {len(allm)} trials "
-            f"(at most {max(m.contact_losses for m in allm)} in one)",
-        ),
-        (
-            "every hole ends within 1 mm of 5 mm",
-            worst <= 1.0,
-            f"largest |depth - 5 mm| = {worst:.3f} mm",
-        ),
-    )
-    return out + [check(*c) for c in more]
+    done = sum(m.completed for m in allm)
+    stops = sum(m.safety_stop is not None for m in allm)
+    clean = all(m.completed and m.safety_stop is None for m in allm)
+    detail = f"{done}/{len(allm)} completed, {stops} safety stops"
+    out.append(check("every trial completes without a safety stop", clean, detail))
+    lost = sum(m.contact_losses for m in allm)
+    most = max(m.contact_losses for m in allm)
+    detail = f"{lost} contact losses in {len(allm)} trials (at most {most} in one)"
+    one_push = "every penetration is one continuous push (no contact loss)"
+    out.append(check(one_push, lost == 0, detail))
+    worst = max(m.depth_error_mm for m in allm)
+    detail = f"largest |depth - 5 mm| = {worst:.3f} mm"
+    out.append(check("every hole ends within 1 mm of 5 mm", worst <= 1.0, detail))
+    return out
 
 
 def results_record(results: Sequence[SetResult]) -> dict[str, dict[str, object]]:
