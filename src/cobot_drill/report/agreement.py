@@ -39,9 +39,10 @@ def worked_examples_table(
         rows.append((e.label, word, _f(s_paper), _f(s_sim), v_ours, _f(o.sigma_sim_plant), v_ideal))
         q = f"worked example, paper-ideal scenario: {e.label}"
         checks.append((q, word, v_ideal, "same verdict", o.reproduced))
-        q, sigma = f"worked example, robot as simulated: {e.label}", f"σ {_f(s_sim)} /s"
+        q = f"worked example, robot as simulated: {e.label}"
         like = r.verdict.stable_side is (s_sim < 0)
-        checks.append((q, f"analysis of the robot: {sigma}", v_ours, "same sign of σ", like))
+        said = f"analysis of the robot: σ {_f(s_sim)} /s"
+        checks.append((q, said, v_ours, "same sign of σ", like))
     table = Table(
         (
             "example",

@@ -378,7 +378,8 @@ def plot_robustness(
             (r,) = [r for r in rows if r.finding == f.key and r.variant == name]
             n = len(r.contrasts)
             for j, c in enumerate(r.contrasts):
-                y, err = i + (j - (n - 1) / 2) * 0.25, [[c.diff - c.ci_low], [c.ci_high - c.diff]]
+                y = i + (j - (n - 1) / 2) * 0.25
+                err = [[c.diff - c.ci_low], [c.ci_high - c.diff]]
                 ax.errorbar(c.diff, y, xerr=err, fmt="o", ms=4, capsize=2, color=colors[r.status])
                 if i == 0:
                     where = {"xytext": (3, 3), "textcoords": "offset points"}

@@ -87,7 +87,8 @@ def section(res: Result, ctx: Context, figs: Figures) -> Section:
         for name, ours, paper in zip(("b1", "b0", "a1", "a0"), fc.fit, fc.paper, strict=True):
             ok = abs(ours / paper - 1) <= 0.05
             rows.append(Row(f"T{fc.joint} {name}", f"{paper:g}", f"{ours:.4g}", "±5 %", ok))
-        ours, ok = f"{fc.max_db:.3f} dB, {fc.max_deg:.2f}°", fc.max_db <= 0.5 and fc.max_deg <= 3.0
+        ours = f"{fc.max_db:.3f} dB, {fc.max_deg:.2f}°"
+        ok = fc.max_db <= 0.5 and fc.max_deg <= 3.0
         q = f"T{fc.joint}(jω) 0.01–20 Hz, fit vs paper"
         rows.append(Row(q, "-", ours, "≤ 0.5 dB, ≤ 3°", ok))
     pm, pm_paper = res.phase_margin_deg, paper_phase_margin_deg()
