@@ -207,7 +207,7 @@ def _measure_margins(
         for (s, k), r in zip(jobs, res, strict=True):
             sig = episode_sigma(r)
             s.hist.append((float(k), float(sig), r.verdict.value))
-            if math.isnan(sig):
+            if not math.isfinite(sig):
                 continue
             if sig > 0:  # unstable: κ beyond the margin (the loop gain too high)
                 if s.hi is None or k < s.hi[0]:
