@@ -316,11 +316,11 @@ def robustness_table(
         for v in run.variants:
             cs = []
             for hi, lo in f.contrasts:
-                x_hi, x_lo = (
+                xs = [
                     np.array([getattr(m, f.metric) for m in run.metrics[(v.name, s)]]) * f.scale
                     for s in (hi, lo)
-                )
-                cs.append(contrast(hi, lo, x_hi, x_lo))
+                ]
+                cs.append(contrast(hi, lo, xs[0], xs[1]))
             incomplete = sum(
                 not m.completed for s in SETS for m in run.metrics.get((v.name, s), ())
             )
@@ -378,7 +378,8 @@ def plot_robustness(
             (r,) = [r for r in rows if r.finding == f.key and r.variant == name]
             n = len(r.contrasts)
             for j, c in enumerate(r.contrasts):
-                y, err = i + (j - (n - 1) / 2) * 0.25, [[c.diff - c.ci_low], [c.ci_high - c.diff]]
+                y = i + (j - (n - 1) / 2) * 0.25
+                err = [[c.diff - c.ci_low], [c.ci_high - c.diff]]
                 ax.errorbar(c.diff, y, xerr=err, fmt="o", ms=4, capsize=2, color=colors[r.status])
                 if i == 0:
                     where = {"xytext": (3, 3), "textcoords": "offset points"}

@@ -51,8 +51,8 @@ from cobot_drill.model.robot import RobotModel
 from cobot_drill.model.robots import load_named_robot, load_robot_spec
 from cobot_drill.run.outputs import (
     RunDir,
+    check_output_folder,
     live_run_dirs,
-    new_run_dir,
     to_jsonable,
     write_json,
 )
@@ -329,9 +329,8 @@ def map_configuration(
 def _entries(plant, models, k_eq, config, pairs) -> tuple[dict[str, Any], dict[str, Any]]:
     """:func:`pair_entries` of the paper's sets and of ``pairs``."""
     cost = _cost_plant(plant)
-    sets_rep, pairs_rep = (
-        pair_entries(p, models, k_eq, config, cost) for p in (load_sets(), pairs)
-    )
+    sets_rep = pair_entries(load_sets(), models, k_eq, config, cost)
+    pairs_rep = pair_entries(pairs, models, k_eq, config, cost)
     return sets_rep, pairs_rep
 
 
@@ -367,7 +366,7 @@ def run_stability_map(
     """The folder of ``stability_map.json``/``.png``, the sampled comparison (``sampling``) and the
     robustness map (``robustness_grid``, paper's loop only); docs/report.md. ``out`` (None: a new
     folder of ``runs/``) appears complete or not at all (:func:`_publish`)."""
-    out = None if out is None else new_run_dir("stability_map", out)
+    out = None if out is None else check_output_folder(out)  # before any work
     sets, pairs = load_sets(), dict(pairs or {})
     corners = corners_from_bounds(config.bounds)
     models = loop_models(plant, config, sampling, k_eq)
@@ -417,7 +416,7 @@ def run_transparency_map(
     """The folder of ``transparency_map.json`` and the cost and allowable PNGs at ``k_eq``
     (:class:`SimAnalysis`: G at the tool point, allowable where the sampled robot is robust);
     ``out`` (None: a new folder of ``runs/``) appears complete or not at all (:func:`_publish`)."""
-    out = None if out is None else new_run_dir("transparency_map", out)
+    out = None if out is None else check_output_folder(out)  # before any work
     pairs = dict(pairs or {})
     if isinstance(plant, SimAnalysis):
         models = {"sampled": loop_models(plant, config, config.discrete, k_eq)["sampled"]}
