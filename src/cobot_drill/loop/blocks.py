@@ -90,7 +90,10 @@ class Sensors(Block):
 
     def _declare_outputs(self, bus: Bus) -> None:
         """The four scalar outputs, in this order (their arena rows)."""
-        self.F_int_true, self.F_h, self.x, self.v = (bus.add(n) for n in Sensors.outputs)
+        self.F_int_true = bus.add("F_int_true")
+        self.F_h = bus.add("F_h")
+        self.x = bus.add("x")
+        self.v = bus.add("v")
 
     def declare(self, bus: Bus) -> None:
         self._declare_outputs(bus)
@@ -165,8 +168,10 @@ class CartesianSensors(Sensors):
         B = bus.batch
         self._declare_outputs(bus)
         if self.r > 1:
-            axes = (bus.add(n, (self.r,)) for n in self.outputs[len(Sensors.outputs) :])
-            self.F_axes, self.F_h_axes, self.x_axes, self.v_axes = axes
+            self.F_axes = bus.add("F_int_axes", (self.r,))
+            self.F_h_axes = bus.add("F_h_axes", (self.r,))
+            self.x_axes = bus.add("x_axes", (self.r,))
+            self.v_axes = bus.add("v_axes", (self.r,))
         self._S_tare = np.zeros((B, 2, 3))
 
     def _world(self) -> tuple[np.ndarray, np.ndarray]:
@@ -341,7 +346,9 @@ class Admittance(Block):
 
     def declare(self, bus: Bus) -> None:
         # the controller writes its outputs straight into the bus's signals
-        self.F_filt, self.v_ref, self.x_ref = (bus.add(n) for n in Admittance.outputs)
+        self.F_filt = bus.add("F_filt")
+        self.v_ref = bus.add("v_ref")
+        self.x_ref = bus.add("x_ref")
         if self.r == 1:
             self.ctrl.use_buffers(self.F_filt, self.v_ref, self.x_ref)
         else:  # per free axis (B, r), their rows the controller's (loop-major)
@@ -438,7 +445,9 @@ class IK(Block):
         self.x_ref = bus[self.inputs[0]]
 
     def declare(self, bus: Bus) -> None:
-        self.q_target, self.q_prev = (bus.add(s, (self.kin.robot.n_joints,)) for s in IK.outputs)
+        n = self.kin.robot.n_joints
+        self.q_target = bus.add("q_target", (n,))
+        self.q_prev = bus.add("q_prev", (n,))
         self.unreachable = np.zeros(bus.batch, dtype=bool)
 
     def reset_at(self, q0: np.ndarray) -> None:
