@@ -281,7 +281,8 @@ class TrialTask(Block):
         self._out = bus.add_rows(self.rows)
         for name, row in zip(self.rows, self._out, strict=True):
             setattr(self, name, row)
-        self.in_contact, self.saturated = (bus.add(n, dtype=bool) for n in self.outputs[-2:])
+        self.in_contact = bus.add("in_contact", dtype=bool)
+        self.saturated = bus.add("saturated", dtype=bool)
 
     def reset(self) -> None:
         self.E_h[:] = 0.0
@@ -489,16 +490,18 @@ class TrialBatch:
             cfg.display_depth, len(spec.free_axes),
         )  # fmt: skip
         self.scheduled = AdmittanceSchedule(self.schedule, spec.dt_s, emit)
-        m_h, frame, along = [h.m_h for h in self.humans], self.geometry.frame, spec.base_axis
-        if along is not None:  # the paper's task
+        m_h = [h.m_h for h in self.humans]
+        frame = self.geometry.frame
+        if spec.base_axis is not None:  # the paper's task
             self.operator = Operator(self.models, datas, ax, dt_t, spec.dt_s, m_h, emit)
+            direction = None  # the ripple along the base axis
         else:
             self.operator = GuideOperator(
                 self.models, datas, frame, self.geometry.hole_point, self.robot.tcp_site, dt_t,
                 spec.dt_s, m_h, emit,
             )  # fmt: skip
-        d = None if along is not None else frame[0]
-        self.board = Board(self.workpieces, datas, dt_t, ax, cfg.spindle, d)
+            direction = frame[0]  # along d
+        self.board = Board(self.workpieces, datas, dt_t, ax, cfg.spindle, direction)
         axes = tuple(AXIS_SIGNALS) if len(spec.free_axes) > 1 else ()
         n_max = round(cfg.max_duration_s / spec.dt_s)
         self.recorder = Recorder((*SIGNALS, "q_target", "q_meas", "qpos", *axes), n_max)
