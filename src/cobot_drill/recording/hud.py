@@ -21,9 +21,12 @@ BAR_H = 44.0  # height of the board bars [px]
 BLUE_INSET = 8.0  # the blue bar is drawn inside the white/red bars [px]
 X_MID = HUD_WIDTH / 2  # texts are centred here [px]
 
-RED, WHITE, BLUE, GREEN, TEXT, CANVAS = (
-    (*HUD_COLORS[name], 255) for name in ("red", "white", "blue", "green", "text", "canvas")
-)
+RED = (*HUD_COLORS["red"], 255)
+WHITE = (*HUD_COLORS["white"], 255)
+BLUE = (*HUD_COLORS["blue"], 255)
+GREEN = (*HUD_COLORS["green"], 255)
+TEXT = (*HUD_COLORS["text"], 255)
+CANVAS = (*HUD_COLORS["canvas"], 255)
 OUTLINE = (20, 20, 25, 255)
 BLUE_OUTLINE = (15, 45, 120, 255)
 ACTIVE_XY, ACTIVE_R = (28.0, 28.0), 13.0  # the green circle's centre and radius [px]

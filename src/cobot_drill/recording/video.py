@@ -236,10 +236,13 @@ def render_video(
     sites = {n: m.site(ARROW_SITES[n]).id for n in ("F_int", "F_h")}
     forces = {n: force_vectors(outcome, n) for n in sites}  # base frame [N]
     shown = {n: force_magnitudes(outcome, n) for n in sites}  # the caption's [N]
-    depth, shown_depth, distance = (log[c] for c in ("depth", "display_depth", "distance"))
+    depth = log["depth"]
+    shown_depth = log["display_depth"]
+    distance = log["distance"]
     phase = log["phase"].astype(int)
     touched = np.maximum.accumulate(hud.touching(phase))
     stopped = np.maximum.accumulate(phase == TrialPhase.STOPPED)
+    status = stop_text(outcome)
     lay = layout(w, h, hud_fraction)
     font = _font(lay.font_px)
     renderer = _Offscreen(m, w, h)
@@ -256,10 +259,16 @@ def render_video(
                     end = start + FORCE_ARROW_M_PER_N * forces[name][k]
                     arrows.append((start, end, (*np.array(SIGNAL_COLORS[name]) / 255, 1.0)))
                 frame = Image.fromarray(renderer.render(data, cam, arrows))
-                moment = (float(depth[k]), float(shown_depth[k]), float(distance[k]))
-                state = (bool(touched[k]), not bool(stopped[k]), stop_text(outcome))
                 panel = hud_image(
-                    *moment, scene.thickness, outcome.target_depth, *state, lay.hud_scale
+                    float(depth[k]),
+                    float(shown_depth[k]),
+                    float(distance[k]),
+                    scene.thickness,
+                    outcome.target_depth,
+                    touched=bool(touched[k]),
+                    active=not bool(stopped[k]),
+                    stop_text=status,
+                    scale=lay.hud_scale,
                 )
                 frame.paste(panel, lay.hud_xy, panel)
                 caption = (
