@@ -126,7 +126,7 @@ def task_controller(spec: ControllerSpec, frame: np.ndarray, guided: bool) -> Co
     base = ControllerSpec()
     if not guided and np.array_equal(frame, np.asarray(base.task_axes)):
         return spec
-    if spec.task_axes != base.task_axes or spec.axis_modes != base.axis_modes:
+    if spec.axis_modes != base.axis_modes:  # its task_axes are the defaults (checked above)
         raise ConfigError(
             "the tilted board and the hand-guiding task set the controller's task frame "
             f"themselves: give a controller without task_axes/axis_modes (got {spec.axis_modes})"
