@@ -137,11 +137,10 @@ def _run(
                     f"{m.depth_mm:.2f} mm, A_V {m.A_V * 1e3:.3f} mm/s, {m.contact_losses} "
                     f"contact losses, {m.duration_s:.1f} s{stop}"
                 )
-    t = trial
 
     def result(i: int, p: SetPlan) -> SetResult:
         return SetResult(p.name, p.admittance, p.seed, tuple(outcomes[i]), tuple(metrics[i]),
-                         t.robot.name, p.human, t.workpieces[i].material, t.config, t.controller,
-                         t.guide)  # fmt: skip
+                         trial.robot.name, p.human, trial.workpieces[i].material, trial.config,
+                         trial.controller, trial.guide)  # fmt: skip
 
     return [result(i, p) for i, p in enumerate(plans)]
