@@ -120,8 +120,11 @@ class ArmBatch:
         self._io = []
         for i, s in enumerate(self.sims):
             d = s.data
-            state = [(self.qpos[i], d.qpos), (self.qd_meas[i], d.qvel[da : da + n])]
-            state.append((self.sensordata[i], d.sensordata))
+            state = (
+                (self.qpos[i], d.qpos),
+                (self.qd_meas[i], d.qvel[da : da + n]),
+                (self.sensordata[i], d.sensordata),
+            )
             self._io.append((s.apply_torques, (d.xfrc_applied, self.xfrc[i]), state))
         self.threads = physics_threads() if threads is None else int(threads)
         if self.threads < 1:
