@@ -74,12 +74,12 @@ class Workpiece:
         #: y of each hole in the board's frame [m] (the faces' body positions).
         self.hole_y = tuple(float(model.body_pos[b][1]) for b in faces)
         JOINT, GEOM = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_GEOM
-        joints = [name_id(model, JOINT, C.hole_face_joint(i), "joint") for i in range(len(faces))]
+        joints = [name_id(model, JOINT, C.hole_face_joint(i), "joint") for i in range(self.n_holes)]
         self.qadr = model.jnt_qposadr[joints].copy()
         self._qadr = [int(a) for a in self.qadr]
         self.dadr = model.jnt_dofadr[joints].copy()
         self.geoms = np.array(
-            [name_id(model, GEOM, C.hole_face_geom(i), "geom") for i in range(len(faces))]
+            [name_id(model, GEOM, C.hole_face_geom(i), "geom") for i in range(self.n_holes)]
         )
         self.stage_qadr = model.jnt_qposadr[name_id(model, JOINT, C.JOINT_STAGE, "joint")]
         self.stage_act = name_id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, C.ACTUATOR_STAGE, "actuator")
