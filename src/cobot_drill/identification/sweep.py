@@ -284,7 +284,9 @@ class TorqueBudget:
 def torque_budget(robot: RobotModel, q0: np.ndarray, simulated: bool = False) -> TorqueBudget:
     """The :class:`TorqueBudget` of ``robot`` at ``q0``: Pinocchio's CRBA and gravity (the
     controller's model), or with ``simulated`` the simulation model's (a known payload)."""
-    model, data, q0 = robot.pin_model, robot.pin_model.createData(), np.asarray(q0, dtype=float)
+    model = robot.pin_model
+    data = model.createData()
+    q0 = np.asarray(q0, dtype=float)
     M = pin.crba(model, data, q0)
     g = pin.computeGeneralizedGravity(model, data, q0)
     if simulated:
@@ -370,18 +372,16 @@ def plan_experiments(
             t = np.arange(N0) / RATE_HZ
             unit = Experiment(j, N0, tuple(lines), (1.0,) * len(lines), tuple(phases), 0, 1, "")
             amps = (A / np.max(np.abs(unit.excitation(t))),) * len(lines)
-            n_set, P = N0 * settle(f0), config.multisine_periods
-            exps.append(
-                Experiment(j, N0, unit.lines, amps, unit.phases, n_set, P, "multisine", N0 // 10)
-            )
+            exps.append(Experiment(j, N0, unit.lines, amps, unit.phases, N0 * settle(f0),
+                                   config.multisine_periods, "multisine",
+                                   ramp_samples=N0 // 10))  # fmt: skip
         for f in high:
             Np = max(3, round(RATE_HZ / f))
             fa = RATE_HZ / Np
             Af = torque_limited_amplitude(A, fa, j, dynamics, budget, config.torque_fraction)
-            n_set, P, retries = settle(fa) * Np, config.periods, config.saturation_retries
-            exps.append(
-                Experiment(j, Np, (1,), (Af,), (0.0,), n_set, P, "sine", ramp * Np, retries)
-            )
+            exps.append(Experiment(j, Np, (1,), (Af,), (0.0,), settle(fa) * Np, config.periods,
+                                   "sine", ramp_samples=ramp * Np,
+                                   retries=config.saturation_retries))  # fmt: skip
     return exps
 
 
@@ -498,14 +498,23 @@ def run_experiment_task(task: tuple, threads: int) -> ExperimentResult:
             break
         exp = dataclasses.replace(exp, amps=tuple(0.5 * a for a in exp.amps))
         out = simulate_experiment(exp, arm)
-    (du, y, saturated), links = out[:3], (out[3] if len(out) > 3 else None)
+    du, y, saturated = out[:3]
     s = exp.measure_start
     freqs, H, H_std, dist = analyse(exp, y[s:], du[s:])
-    H_link = None if links is None else analyse(exp, links[s:], du[s:])[1]
-    u, y = (du, y) if keep_series else (None, None)
-    wall, amp = time.perf_counter() - t0, float(max(exp.amps))
+    H_link = analyse(exp, out[3][s:], du[s:])[1] if len(out) > 3 else None
     return ExperimentResult(
-        exp.joint, freqs, H, H_std, dist, saturated, exp.sim_seconds, wall, u, y, H_link, amp
+        joint=exp.joint,
+        freqs_hz=freqs,
+        H=H,
+        H_std=H_std,
+        distortion=dist,
+        saturated=saturated,
+        sim_seconds=exp.sim_seconds,
+        wall_seconds=time.perf_counter() - t0,
+        u=du if keep_series else None,
+        y=y if keep_series else None,
+        H_link=H_link,
+        amplitude_rad=float(max(exp.amps)),
     )
 
 
@@ -562,9 +571,16 @@ def run_sweep(
         sat = np.concatenate([np.full(len(r.freqs_hz), r.saturated) for r in rs])[idx]
         dist = cat("distortion")
         H_link = cat("H_link") if all(r.H_link is not None for r in rs) else None
-        flagged = sat | (dist > config.distortion_limit)
-        f, H, H_std = cat("freqs_hz"), cat("H"), cat("H_std")
-        frf[j] = JointFRF(j, f, H, H_std, dist, sat, flagged, H_link)
+        frf[j] = JointFRF(
+            joint=j,
+            freqs_hz=cat("freqs_hz"),
+            H=cat("H"),
+            H_std=cat("H_std"),
+            distortion=dist,
+            saturated=sat,
+            flagged=sat | (dist > config.distortion_limit),
+            H_link=H_link,
+        )
     return SweepResult(
         config=config,
         q0=q0.copy(),
