@@ -68,7 +68,8 @@ def coupled_responses(arm, gains: np.ndarray, K: np.ndarray, G0: np.ndarray, f_h
     arm = dataclasses.replace(arm, ctrl=elastic_small_signal(gains, K, G0))
     S, U, _, _ = _tick_maps(arm, Corner(0.0, 0.0), 0.0, 0.0, arm.substeps)
     lam = np.linalg.eigvals(S)
-    n, Ns = arm.n, S.shape[0]
+    n = arm.n
+    Ns = S.shape[0]
     nc = arm.ctrl.L.shape[0] - n
     cols = [j - 1 for j in joints]
     X = np.array([np.linalg.solve(zk * np.eye(Ns) - S, U[:, cols])

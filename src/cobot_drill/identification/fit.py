@@ -133,10 +133,10 @@ def fit_tf21(
     lo = np.array([-np.inf, -np.inf, 0.0, 0.0])
     z0 = p / scale
     z0[2:] = np.maximum(z0[2:], 1e-9)
-    tol = {"xtol": 1e-14, "ftol": 1e-14, "gtol": 1e-14}
     sol = scipy.optimize.least_squares(
-        resid, z0, bounds=(lo, np.inf), x_scale=1.0, max_nfev=2000, **tol
-    )
+        resid, z0, bounds=(lo, np.inf), x_scale=1.0, xtol=1e-14, ftol=1e-14, gtol=1e-14,
+        max_nfev=2000,
+    )  # fmt: skip
     pf = sol.x * scale
     if not (np.all(np.isfinite(pf)) and pf[2] > 0 and pf[3] > 0):
         raise FitError(f"no stable 2/1 fit found (a1, a0 = {pf[2]:.4g}, {pf[3]:.4g})")

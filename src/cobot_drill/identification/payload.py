@@ -115,10 +115,10 @@ def plot_payload_study(study: dict[str, list[JointCase]], path) -> None:
     for col, j in enumerate(joints):
         am, ap = axes[0, col], axes[1, col]
         if j in paper:
-            bode(am, ap, f, paper[j].freqresp(f), "k-", "paper", False, lw=2.5, alpha=0.4)
+            bode(am, ap, f, paper[j].freqresp(f), "k-", "paper", unwrap=False, lw=2.5, alpha=0.4)
         for i, (label, rows) in enumerate(study.items()):
             row = next(r for r in rows if r.joint == j)
-            bode(am, ap, f, row.fit.freqresp(f), f"C{i}--", label, False, lw=1.2)
+            bode(am, ap, f, row.fit.freqresp(f), f"C{i}--", label, unwrap=False, lw=1.2)
             if row.H is not None:
                 bode(am, ap, row.freqs_hz, row.H, f"C{i}o", unwrap=False, ms=3)
         am.set_title(f"T{j} (reported)", fontsize=9)

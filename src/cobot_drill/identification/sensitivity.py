@@ -131,8 +131,10 @@ def run_sensitivity(
     spec = load_robot_spec(robot)
     if spec.physics is None:
         raise ValueError(f"robot {robot!r} has no [joint_physics] to vary")
-    k2, d2 = spec.physics.stiffness_N_m_per_rad[1], spec.physics.damping_N_m_s_per_rad[1]
-    ideal, tool_base = dataclasses.replace(spec, physics=None), 2.15
+    k2 = spec.physics.stiffness_N_m_per_rad[1]
+    d2 = spec.physics.damping_N_m_s_per_rad[1]
+    ideal = dataclasses.replace(spec, physics=None)
+    tool_base = 2.15
 
     def rows(values, variant, base, value):  # (v, its value, the row) per value v
         return tuple((float(v), value(v), b_min_row(variant(base, v))) for v in values)
