@@ -74,8 +74,8 @@ class Backend(Protocol):
     def map(self, fn: TaskFn, tasks: Sequence[Any], progress: Progress | None = None) -> list: ...
 
 
-def _in_order(results: Iterable[Any], n: int, progress: Progress | None) -> list:
-    """The ``n`` results as they come, ``progress(done, n)`` after each."""
+def _collect(results: Iterable[Any], n: int, progress: Progress | None) -> list:
+    """The ``n`` results in the order they come, ``progress(done, n)`` after each."""
     out = []
     for r in results:
         out.append(r)
@@ -103,7 +103,7 @@ class LocalBackend:
 
     def map(self, fn: TaskFn, tasks: Sequence[Any], progress: Progress | None = None) -> list:
         n = _check_workers(self.threads, "threads")
-        return _in_order((fn(t, n) for t in tasks), len(tasks), progress)
+        return _collect((fn(t, n) for t in tasks), len(tasks), progress)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -125,7 +125,7 @@ class ProcessBackend:
         try:
             futs = {pool.submit(fn, t, 1): i for i, t in enumerate(tasks)}
             done = ((futs[f], f.result()) for f in cf.as_completed(futs))
-            results = _in_order(done, len(tasks), progress)
+            results = _collect(done, len(tasks), progress)
         except BaseException:
             pool.shutdown(wait=False, cancel_futures=True)  # a failed task or an interruption
             raise
@@ -161,7 +161,7 @@ class RayBackend:
                 raise RunError(f"could not start or reach Ray ({self.address}): {exc}") from None
         remote = ray.remote(num_cpus=1)(_one_thread)
         refs = [remote.remote(fn, t, 1) for t in tasks]
-        return _in_order((ray.get(ref) for ref in refs), len(tasks), progress)
+        return _collect((ray.get(ref) for ref in refs), len(tasks), progress)
 
 
 BACKENDS = ("local", "process", "ray")
