@@ -157,12 +157,8 @@ def operating_point(
         return q0.copy()
     kin = Kinematics(robot)
     p, R = kin.fk(q0, robot.tcp_site)
-    if direction is None:
-        p = p.copy()
-        p[robot.drilling_axis] += offset_m
-    else:
-        p = p + offset_m * np.asarray(direction, dtype=float)
-    return kin.ik(p, R, q0, robot.tcp_site)
+    u = np.eye(3)[robot.drilling_axis] if direction is None else np.asarray(direction, dtype=float)
+    return kin.ik(p + offset_m * u, R, q0, robot.tcp_site)
 
 
 _CONTACT: dict[tuple[str, float], float] = {}
