@@ -68,8 +68,8 @@ def within(value: float, meta: dict[str, Any]) -> bool:
     lo, hi = meta.get("lo"), meta.get("hi")
     return (
         math.isfinite(value)
-        and (lo is None or not value < lo)
-        and (hi is None or not value > hi)
+        and (lo is None or value >= lo)
+        and (hi is None or value <= hi)
         and not ((meta.get("lo_open") and value == lo) or (meta.get("hi_open") and value == hi))
     )
 
