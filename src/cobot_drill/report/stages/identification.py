@@ -11,7 +11,7 @@ from cobot_drill.analysis.plant import paper_phase_margin_deg, paper_weights
 from cobot_drill.control.joint_dynamics import paper_joint_tfs
 from cobot_drill.control.jpc import load_joint_dynamics
 from cobot_drill.identification import identify, write_outputs
-from cobot_drill.identification.fit import tf21_response
+from cobot_drill.identification.fit import max_deviation, tf21_response
 from cobot_drill.model.kinematics import Kinematics
 from cobot_drill.report.stages.common import Context, Figures, Row, Section
 
@@ -57,9 +57,7 @@ def compute(ctx: Context) -> Result:
         ours, paper = (fit.b1, fit.b0, fit.a1, fit.a0), (tp.b1, tp.b0, tp.a1, tp.a0)
         H_fit = tf21_response(np.array(ours), F_CHECK_HZ)
         H_pap = tf21_response(np.array(paper), F_CHECK_HZ)
-        ddb = np.max(np.abs(20 * np.log10(np.abs(H_fit) / np.abs(H_pap))))
-        ddeg = np.max(np.abs(np.degrees(np.angle(H_fit / H_pap))))
-        fits.append(FitCheck(j, ours, paper, float(ddb), float(ddeg)))
+        fits.append(FitCheck(j, ours, paper, *max_deviation(H_fit / H_pap)))
     weights = {j: float(k[j - 1]) for j in paper_weights()}
     return Result(weights, tuple(fits), ident.G.phase_margin_deg(), ident)
 
