@@ -20,8 +20,7 @@ from cobot_drill.analysis.hurwitz import hurwitz_stable
 from cobot_drill.analysis.plant import Plant
 from cobot_drill.analysis.sampled import sampled_impedance
 from cobot_drill.analysis.settings import Bounds, FilterSettings, Sampling
-from cobot_drill.control.filters import FilterError, admittance_digital, butterworth_digital
-from cobot_drill.control.spec import ADMITTANCE_METHODS
+from cobot_drill.control.filters import admittance_digital, admittance_parts, butterworth_digital
 
 __all__ = [
     "GM_CAP", "MAX_SAMPLED_FS_HZ", "NO_TERMS", "CharPoly", "Corner", "Loop", "LoopTerms",
@@ -245,6 +244,14 @@ def _to_w(roots: np.ndarray, gain: float) -> np.ndarray:
     return p.real
 
 
+def _one_minus_w(k: int) -> np.ndarray:
+    """(1 − w)^k as a w-polynomial."""
+    p = np.ones(1)
+    for _ in range(k):
+        p = np.polymul(p, [-1.0, 1.0])
+    return p
+
+
 def corners_from_bounds(bounds: Bounds | None = None) -> tuple[Corner, ...]:
     """The four corners (m_eq, b_eq) ∈ {0, m_h_max} × {0, b_h_max} (paper: {0, 5} × {0, 41})."""
     bounds = bounds or Bounds()
@@ -333,8 +340,7 @@ class Loop:
         zeros, poles, gain = self.sampled_plant_zpk()
         n_z = _to_w(zeros, gain)
         d_z = _to_w(poles, 1.0)
-        k = len(poles) - len(zeros)
-        n_z = np.polymul(n_z, (-1.0) ** k * np.poly(np.ones(k)))  # times (1 − w)^k
+        n_z = np.polymul(n_z, _one_minus_w(len(poles) - len(zeros)))
         # Y_d = n_y/(m p_m + b p_b) and I·E, mapped by hand (z = (1+w)/(1−w), times (1−w)^deg).
         one_p = np.array([1.0, 1.0])  # 1 + w
         two_w = np.array([2.0, 0.0])  # (z − 1)(1 − w) = 2w
@@ -344,16 +350,13 @@ class Loop:
             two = 2.0 * np.array([0.0, 1.0])
             n_y, pm_y, pb_y = two, (2.0 / t) * two_w, two
         else:
-            raise FilterError(  # Sampling admits only the two; admittance_parts' message
-                f"admittance method {sampling.admittance_method!r} is not one of "
-                f"{', '.join(ADMITTANCE_METHODS)}"
-            )
+            admittance_parts(sampling.fs_hz, sampling.admittance_method)  # raises FilterError
         # The integrator x_ref,k = x_ref,k−1 + T v_k, T z/(z − 1) = T (1 + w)/(2 w), and Z_d.
         n_ie = np.polymul(t * one_p, n_z)
         d_ie = np.polymul(two_w, d_z)
         d = sampling.delay_samples
         d_delay = np.poly(-np.ones(d)) if d else np.ones(1)
-        n_delay = (-1.0) ** d * np.poly(np.ones(d))  # (1 − w)^d
+        n_delay = _one_minus_w(d)
         # z^-d = (1 − w)^d / (1 + w)^d: (1 + w)^d in the denominator, (1 − w)^d in the numerator.
         d_rest = np.polymul(np.polymul(d_h, d_ie), d_delay)
         n_rest = np.polymul(np.polymul(n_h, n_ie), n_delay)
