@@ -19,7 +19,7 @@ from cobot_drill.analysis.errors import AnalysisError
 from cobot_drill.analysis.hurwitz import hurwitz_stable
 from cobot_drill.analysis.plant import Plant
 from cobot_drill.analysis.sampled import sampled_impedance
-from cobot_drill.analysis.settings import Bounds, FilterSettings, Sampling
+from cobot_drill.analysis.settings import MAX_SAMPLED_FS_HZ, Bounds, FilterSettings, Sampling
 from cobot_drill.control.filters import admittance_digital, admittance_parts, butterworth_digital
 
 __all__ = [
@@ -28,10 +28,6 @@ __all__ = [
     "check_pair", "corners_from_bounds", "first_stable_b", "sampled_controller",
 ]  # fmt: skip
 
-#: Highest controller rate [Hz] at which the sampled χ is validated against a state-space
-#: reference (above, the sampled plant's zeros near z = 1 lose accuracy; the JPC runs at 1 kHz);
-#: Sampling rejects a higher fs_hz at construction (settings.py, the same 2000 Hz).
-MAX_SAMPLED_FS_HZ = 2000.0
 #: Gain margins are searched in [1/GM_CAP, GM_CAP] (20·log10(GM_CAP) dB means "at least").
 GM_CAP = 1000.0
 

@@ -21,6 +21,10 @@ from cobot_drill.errors import ConfigError
 
 #: Default settings file (bare name: looked up in ``scenarios/``).
 ANALYSIS_FILE = "analysis"
+#: Highest controller rate [Hz] at which the sampled χ is validated against a state-space
+#: reference (above, the sampled plant's zeros near z = 1 lose accuracy; the JPC runs at 1 kHz):
+#: :class:`Sampling` rejects a higher fs_hz.
+MAX_SAMPLED_FS_HZ = 2000.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -111,7 +115,7 @@ class Sampling:
     whole samples, ``sensor_lag_s`` how early before the sample the force is measured (0: at it);
     the rest the controller's."""
 
-    fs_hz: float = param(500.0, lo=0.0, lo_open=True, hi=2000.0, unit="Hz")
+    fs_hz: float = param(500.0, lo=0.0, lo_open=True, hi=MAX_SAMPLED_FS_HZ, unit="Hz")
     delay_samples: int = param(0, lo=0, hi=100)
     admittance_method: str = param("backward_euler", choices=ADMITTANCE_METHODS)
     reference_mode: str = param("interpolate", choices=("interpolate", "hold"))
