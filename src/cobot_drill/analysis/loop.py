@@ -25,7 +25,7 @@ from cobot_drill.control.filters import admittance_digital, admittance_parts, bu
 __all__ = [
     "GM_CAP", "MAX_SAMPLED_FS_HZ", "NO_TERMS", "CharPoly", "Corner", "Loop", "LoopTerms",
     "ScalarLoop", "admittance_digital", "butterworth_analog", "butterworth_digital",
-    "check_pair", "corners_from_bounds", "first_stable_b", "sampled_controller",
+    "check_corners", "check_pair", "corners_from_bounds", "first_stable_b", "sampled_controller",
 ]  # fmt: skip
 
 #: Gain margins are searched in [1/GM_CAP, GM_CAP] (20·log10(GM_CAP) dB means "at least").
@@ -240,6 +240,14 @@ def _to_w(roots: np.ndarray, gain: float) -> np.ndarray:
     return p.real
 
 
+def check_corners(corners: tuple[Corner, ...] | None) -> tuple[Corner, ...]:
+    """``corners``, default the paper's four; AnalysisError if empty."""
+    corners = corners if corners is not None else corners_from_bounds()
+    if not corners:
+        raise AnalysisError("corners must hold at least one (m_eq, b_eq) corner")
+    return corners
+
+
 def _one_minus_w(k: int) -> np.ndarray:
     """(1 − w)^k as a w-polynomial."""
     p = np.ones(1)
@@ -441,10 +449,7 @@ class ScalarLoop:
     ) -> float | None:  # fmt: skip
         """Lowest b [N*s/m] stable at every corner at m [kg] (:func:`first_stable_b`), or None."""
         check_pair(m, b_max)
-        corners = corners if corners is not None else corners_from_bounds()
-        if not corners:
-            raise AnalysisError("corners must hold at least one (m_eq, b_eq) corner")
-        polys = [self.at(c, k_eq).charpoly for c in corners]
+        polys = [self.at(c, k_eq).charpoly for c in check_corners(corners)]
 
         def scan(bv: np.ndarray) -> np.ndarray:  # stable at every corner
             return np.all([p.stable(np.full(np.shape(bv), float(m)), bv) for p in polys], axis=0)

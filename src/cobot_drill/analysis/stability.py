@@ -11,7 +11,8 @@ from typing import Protocol
 import numpy as np
 
 from cobot_drill.analysis.errors import AnalysisError
-from cobot_drill.analysis.loop import Corner, LoopTerms, ScalarLoop, corners_from_bounds
+from cobot_drill.analysis.loop import Corner, LoopTerms, ScalarLoop, check_corners
+from cobot_drill.analysis.loop import corners_from_bounds as corners_from_bounds  # re-exported
 from cobot_drill.analysis.plant import Plant
 from cobot_drill.analysis.settings import FilterSettings, Sampling
 from cobot_drill.run.quantities import ADMITTANCE_DAMPING, ADMITTANCE_MASS
@@ -103,14 +104,6 @@ class StabilityMap:
     sampling: Sampling | None = None
 
 
-def _corners(corners: tuple[Corner, ...] | None) -> tuple[Corner, ...]:
-    """``corners``, default the paper's four; AnalysisError if empty."""
-    corners = corners if corners is not None else corners_from_bounds()
-    if not corners:
-        raise AnalysisError("corners must hold at least one (m_eq, b_eq) corner")
-    return corners
-
-
 class GridModel(Protocol):
     """A loop model that tests a whole (m, b) grid at one corner and stiffness."""
 
@@ -126,7 +119,7 @@ def model_stability_map(
     """A loop model's stability map (paper Figures "Stability map ... k_eq = 17000", "k_e = 0");
     default grid 200 × 200 over (0, 60] kg × (0, 1600] N*s/m, default corners the paper's four."""
     grid = grid or MapGrid()
-    corners = _corners(corners)
+    corners = check_corners(corners)
     maps = []
     robust = np.ones((grid.m.size, grid.b.size), dtype=bool)
     for corner in corners:
@@ -156,7 +149,7 @@ def robustness_map(
     not robustly stable."""
     grid = grid or MapGrid(n_m=60, n_b=60)
     mm, bb = np.meshgrid(grid.m, grid.b, indexing="ij")
-    return np.min([loop.at(c, k_eq).gain_margin_db(mm, bb) for c in _corners(corners)], axis=0)
+    return np.min([loop.at(c, k_eq).gain_margin_db(mm, bb) for c in check_corners(corners)], axis=0)
 
 
 def dominant_mode(
