@@ -162,7 +162,9 @@ def _physical_matrices(arm: ArmModel, corner: Corner, k_eq: float, k_h: float):
         Z = np.zeros((n, n))
         return M_arm, Z, Z.copy(), arm.M, np.eye(n), k_b, jt, jh, s_x
     Nx = jt_.n_x
-    Mt, Kx, C = (np.pad(a, (0, Nx - n)) for a in (M_arm, jt_.G0 + jt_.K_load, np.diag(jt_.c_link)))
+    Mt = np.pad(M_arm, (0, Nx - n))
+    Kx = np.pad(jt_.G0 + jt_.K_load, (0, Nx - n))
+    C = np.pad(np.diag(jt_.c_link), (0, Nx - n))
     T = np.eye(Nx, n, -n if jt_.elastic else 0)  # the JPC drives the rotors (elastic), else links
     if jt_.elastic:
         r = slice(n, 2 * n)
@@ -208,9 +210,8 @@ def continuous_plant(
     acc_X[:, iv] -= Minv @ Ce
     A[iv] = acc_X
     acc_r, acc_s = Minv @ (T @ tau_r), Minv @ (T @ tau_s)
-    B, B1 = (
-        np.concatenate([g @ u, np.zeros_like(a), a]) for g, a in ((c.Bu, acc_r), (c.Bs, acc_s))
-    )
+    B = np.concatenate([c.Bu @ u, np.zeros_like(acc_r), acc_r])  # over [z, x, v]
+    B1 = np.concatenate([c.Bs @ u, np.zeros_like(acc_s), acc_s])
     Fq = np.zeros((*Jt.shape[:-1], N))
     Fq[..., nc : nc + n] = -(np.dot(Kt, Jt) + np.dot(Kh, Jh))
     Fq[..., nc + Nx : nc + Nx + n] = -np.dot(Bh, Jh)
@@ -500,8 +501,9 @@ def stable_grid(
     mm, bb = np.meshgrid(m, b, indexing="ij")
     if sampling is None:
         # A(1/m, b/m) = A0 + (1/m) A_inv + (b/m) A_b from three evaluations.
-        pts = ((1.0, 1.0), (1.0, 2.0), (2.0, 2.0))
-        A1, A2, A3 = (continuous_matrix(arm, mi, bi, corner, k_eq, k_h, filt) for mi, bi in pts)
+        A1 = continuous_matrix(arm, 1.0, 1.0, corner, k_eq, k_h, filt)
+        A2 = continuous_matrix(arm, 1.0, 2.0, corner, k_eq, k_h, filt)
+        A3 = continuous_matrix(arm, 2.0, 2.0, corner, k_eq, k_h, filt)
         A_b = A2 - A1  # per unit b/m
         A_inv = 2.0 * (A1 - A3)  # per unit 1/m (b/m = 1 in both)
         A0 = A1 - A_inv - A_b

@@ -242,10 +242,10 @@ class _Model:
 
     def mode_energy(self, theta, a):
         """Σ y_k² over the window: the oscillatory modes, then the real poles."""
-        B, n_o, n_r = self.basis(theta), 2 * self.n_osc, self.n_real
-        cols = [(i, i + 1) for i in range(0, n_o, 2)] + [(j,) for j in range(n_o, n_o + n_r)]
-        ys = (sum(B[:, i] * a[i] for i in c) for c in cols)  # the oscillatory pairs, the real poles
-        return np.array([float(yk @ yk) for yk in ys])
+        B, n_o = self.basis(theta), 2 * self.n_osc
+        osc = [B[:, i] * a[i] + B[:, i + 1] * a[i + 1] for i in range(0, n_o, 2)]  # cos, sin pairs
+        real = [B[:, j] * a[j] for j in range(n_o, n_o + self.n_real)]
+        return np.array([float(yk @ yk) for yk in osc + real])
 
 
 def _scaled_lstsq(basis: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, ...]:

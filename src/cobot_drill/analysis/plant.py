@@ -177,7 +177,8 @@ SERVO_DC_GAIN = (0.5, 2.0)
 def check_servo(what: str, num: Sequence[float], den: Sequence[float], max_order: int = 12) -> None:
     """AnalysisError naming ``what`` unless num/den is finite, proper, of order 1..max_order and
     of static gain within :data:`SERVO_DC_GAIN` (a servo)."""
-    num, den = ([float(c) for c in p] for p in (num, den))
+    num = [float(c) for c in num]
+    den = [float(c) for c in den]
     if not all(math.isfinite(c) for c in (*num, *den)):
         raise AnalysisError(f"{what}: coefficients must be finite")
     if len(num) > len(den):
