@@ -296,9 +296,16 @@ def continuous_matrix(
     N = nx + nhs + 2
     Acl = np.zeros((N, N))
     ix, ih, iv, ir = slice(0, nx), slice(nx, nx + nhs), nx + nhs, nx + nhs + 1
-    Acl[ix, ix], Acl[ix, ir], Acl[ix, iv] = A, B, B1  # the plant
-    Acl[ih, ih], Acl[ih, ix], Acl[ih, ir], Acl[ih, iv] = Ah, np.outer(Bh, C), Bh * D, Bh * E  # H
-    Acl[iv, ih], Acl[iv, iv], Acl[ir, iv] = Ch / m, -b / m, 1.0  # Y, the integrator
+    Acl[ix, ix] = A  # the plant
+    Acl[ix, ir] = B
+    Acl[ix, iv] = B1
+    Acl[ih, ih] = Ah  # H
+    Acl[ih, ix] = np.outer(Bh, C)
+    Acl[ih, ir] = Bh * D
+    Acl[ih, iv] = Bh * E
+    Acl[iv, ih] = Ch / m  # Y, the integrator
+    Acl[iv, iv] = -b / m
+    Acl[ir, iv] = 1.0
     return Acl
 
 
