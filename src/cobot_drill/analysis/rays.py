@@ -359,9 +359,11 @@ class Ray:
         """The largest s in [s_lo, s_hi] (the lightest pair) inside the robust set at distance
         >= margin_db/20 from its ends, i.e. worst-case margin >= margin_db (None: none)."""
         r = margin_db / 20.0
-        ends = [
-            min(hi - r, s_hi) for lo, hi in self.robust if max(lo + r, s_lo) <= min(hi - r, s_hi)
-        ]
+        ends = []  # per robust interval, its highest s meeting the margin
+        for lo, hi in self.robust:
+            a, c = max(lo + r, s_lo), min(hi - r, s_hi)
+            if a <= c:
+                ends.append(c)
         return float(max(ends)) if ends else None
 
 
