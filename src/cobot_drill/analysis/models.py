@@ -55,7 +55,8 @@ class ArmLoop:
     def _args(self, corner: Corner, k_eq: float) -> tuple:
         """(corner, k_eq, k_h, filt, sampling, the sampled plant) of the arm_model functions; the
         sampled plant of a corner and stiffness cached (independent of (m, b)), continuous: None."""
-        k_h, key = min(self.k_h_max, k_eq), (corner, float(k_eq))
+        k_h = min(self.k_h_max, k_eq)
+        key = (corner, float(k_eq))
         cache = self._plants  # type: ignore[attr-defined]
         if self.sampling is not None and key not in cache:
             cache[key] = am.sampled_plant(self.arm, corner, k_eq, k_h, self.sampling)
