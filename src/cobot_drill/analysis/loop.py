@@ -19,20 +19,15 @@ from cobot_drill.analysis.errors import AnalysisError
 from cobot_drill.analysis.hurwitz import hurwitz_stable
 from cobot_drill.analysis.plant import Plant
 from cobot_drill.analysis.sampled import sampled_impedance
-from cobot_drill.analysis.settings import Bounds, FilterSettings, Sampling
-from cobot_drill.control.filters import FilterError, admittance_digital, butterworth_digital
-from cobot_drill.control.spec import ADMITTANCE_METHODS
+from cobot_drill.analysis.settings import MAX_SAMPLED_FS_HZ, Bounds, FilterSettings, Sampling
+from cobot_drill.control.filters import admittance_digital, admittance_parts, butterworth_digital
 
 __all__ = [
     "GM_CAP", "MAX_SAMPLED_FS_HZ", "NO_TERMS", "CharPoly", "Corner", "Loop", "LoopTerms",
     "ScalarLoop", "admittance_digital", "butterworth_analog", "butterworth_digital",
-    "check_pair", "corners_from_bounds", "first_stable_b", "sampled_controller",
+    "check_corners", "check_pair", "corners_from_bounds", "first_stable_b", "sampled_controller",
 ]  # fmt: skip
 
-#: Highest controller rate [Hz] at which the sampled χ is validated against a state-space
-#: reference (above, the sampled plant's zeros near z = 1 lose accuracy; the JPC runs at 1 kHz);
-#: Sampling rejects a higher fs_hz at construction (settings.py, the same 2000 Hz).
-MAX_SAMPLED_FS_HZ = 2000.0
 #: Gain margins are searched in [1/GM_CAP, GM_CAP] (20·log10(GM_CAP) dB means "at least").
 GM_CAP = 1000.0
 
@@ -245,6 +240,22 @@ def _to_w(roots: np.ndarray, gain: float) -> np.ndarray:
     return p.real
 
 
+def check_corners(corners: tuple[Corner, ...] | None) -> tuple[Corner, ...]:
+    """``corners``, default the paper's four; AnalysisError if empty."""
+    corners = corners if corners is not None else corners_from_bounds()
+    if not corners:
+        raise AnalysisError("corners must hold at least one (m_eq, b_eq) corner")
+    return corners
+
+
+def _one_minus_w(k: int) -> np.ndarray:
+    """(1 − w)^k as a w-polynomial."""
+    p = np.ones(1)
+    for _ in range(k):
+        p = np.polymul(p, [-1.0, 1.0])
+    return p
+
+
 def corners_from_bounds(bounds: Bounds | None = None) -> tuple[Corner, ...]:
     """The four corners (m_eq, b_eq) ∈ {0, m_h_max} × {0, b_h_max} (paper: {0, 5} × {0, 41})."""
     bounds = bounds or Bounds()
@@ -333,8 +344,7 @@ class Loop:
         zeros, poles, gain = self.sampled_plant_zpk()
         n_z = _to_w(zeros, gain)
         d_z = _to_w(poles, 1.0)
-        k = len(poles) - len(zeros)
-        n_z = np.polymul(n_z, (-1.0) ** k * np.poly(np.ones(k)))  # times (1 − w)^k
+        n_z = np.polymul(n_z, _one_minus_w(len(poles) - len(zeros)))
         # Y_d = n_y/(m p_m + b p_b) and I·E, mapped by hand (z = (1+w)/(1−w), times (1−w)^deg).
         one_p = np.array([1.0, 1.0])  # 1 + w
         two_w = np.array([2.0, 0.0])  # (z − 1)(1 − w) = 2w
@@ -344,16 +354,13 @@ class Loop:
             two = 2.0 * np.array([0.0, 1.0])
             n_y, pm_y, pb_y = two, (2.0 / t) * two_w, two
         else:
-            raise FilterError(  # Sampling admits only the two; admittance_parts' message
-                f"admittance method {sampling.admittance_method!r} is not one of "
-                f"{', '.join(ADMITTANCE_METHODS)}"
-            )
+            admittance_parts(sampling.fs_hz, sampling.admittance_method)  # raises FilterError
         # The integrator x_ref,k = x_ref,k−1 + T v_k, T z/(z − 1) = T (1 + w)/(2 w), and Z_d.
         n_ie = np.polymul(t * one_p, n_z)
         d_ie = np.polymul(two_w, d_z)
         d = sampling.delay_samples
         d_delay = np.poly(-np.ones(d)) if d else np.ones(1)
-        n_delay = (-1.0) ** d * np.poly(np.ones(d))  # (1 − w)^d
+        n_delay = _one_minus_w(d)
         # z^-d = (1 − w)^d / (1 + w)^d: (1 + w)^d in the denominator, (1 − w)^d in the numerator.
         d_rest = np.polymul(np.polymul(d_h, d_ie), d_delay)
         n_rest = np.polymul(np.polymul(n_h, n_ie), n_delay)
@@ -442,10 +449,7 @@ class ScalarLoop:
     ) -> float | None:  # fmt: skip
         """Lowest b [N*s/m] stable at every corner at m [kg] (:func:`first_stable_b`), or None."""
         check_pair(m, b_max)
-        corners = corners if corners is not None else corners_from_bounds()
-        if not corners:
-            raise AnalysisError("corners must hold at least one (m_eq, b_eq) corner")
-        polys = [self.at(c, k_eq).charpoly for c in corners]
+        polys = [self.at(c, k_eq).charpoly for c in check_corners(corners)]
 
         def scan(bv: np.ndarray) -> np.ndarray:  # stable at every corner
             return np.all([p.stable(np.full(np.shape(bv), float(m)), bv) for p in polys], axis=0)
